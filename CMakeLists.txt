@@ -1,0 +1,124 @@
+cmake_minimum_required(VERSION 3.25)
+
+# The version lives in one place: the SABRE_VERSION_* macros of the public header.
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/include/sabre/sabre.h" _sabre_version_lines
+     REGEX "^#define SABRE_VERSION_(MAJOR|MINOR|PATCH) [0-9]+$")
+foreach(_part MAJOR MINOR PATCH)
+  string(REGEX REPLACE ".*#define SABRE_VERSION_${_part} ([0-9]+).*" "\\1" _sabre_${_part} "${_sabre_version_lines}")
+endforeach()
+
+project(sabre
+  VERSION ${_sabre_MAJOR}.${_sabre_MINOR}.${_sabre_PATCH}
+  DESCRIPTION "Sparse voxel octree scenes: storage, construction, queries and ray casting"
+  LANGUAGES C CXX)
+
+option(SABRE_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
+option(SABRE_BUILD_TOOLS "Build the sabre command-line tool" ${PROJECT_IS_TOP_LEVEL})
+option(SABRE_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(SABRE_INSTALL "Generate the install rules" ON)
+option(SABRE_WERROR "Treat compiler warnings as errors" OFF)
+set(SABRE_SANITIZE "" CACHE STRING "Sanitizers for all Sabre targets, e.g. address,undefined (empty: none)")
+set(SABRE_ENTRIES_PER_BLOCK 32768 CACHE STRING "Nodes per SVO block (SVO_ENTRIES_PER_BLOCK), 16..32768")
+
+if(NOT SABRE_ENTRIES_PER_BLOCK MATCHES "^[0-9]+$" OR SABRE_ENTRIES_PER_BLOCK LESS 16
+   OR SABRE_ENTRIES_PER_BLOCK GREATER 32768)
+  message(FATAL_ERROR "SABRE_ENTRIES_PER_BLOCK must be an integer in [16, 32768], got '${SABRE_ENTRIES_PER_BLOCK}'")
+endif()
+
+if(PROJECT_IS_TOP_LEVEL)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+    set_property(CACHE CMAKE_BUILD_TYPE PROPERTY STRINGS Debug Release RelWithDebInfo MinSizeRel)
+  endif()
+  set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(SabreOptions) # sabre_target_defaults()
+include(GNUInstallDirs)
+
+set(THREADS_PREFER_PTHREAD_FLAG ON)
+find_package(Threads REQUIRED)
+
+find_path(SABRE_STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb
+          DOC "Directory holding stb_image_write.h (Debian: libstb-dev)")
+if(NOT SABRE_STB_INCLUDE_DIR)
+  message(FATAL_ERROR "stb_image_write.h not found: install libstb-dev (./scripts/deps.sh), "
+                      "or set SABRE_STB_INCLUDE_DIR to the directory that holds it.")
+endif()
+
+# ---- the library ------------------------------------------------------------------------
+file(GLOB SABRE_SOURCES CONFIGURE_DEPENDS
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/common/*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/svo/*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/image/*.cpp")
+if(NOT SABRE_SOURCES)
+  message(FATAL_ERROR "No library sources found under src/common, src/svo, src/image.")
+endif()
+
+# Compile flags shared by every build of the library sources.
+function(sabre_library_defaults target entries_per_block)
+  sabre_target_defaults(${target})
+  target_compile_features(${target} PUBLIC cxx_std_17)
+  target_compile_definitions(${target} PRIVATE SBR_BUILDING_LIBRARY SVO_ENTRIES_PER_BLOCK=${entries_per_block})
+  target_include_directories(${target}
+    PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_include_directories(${target} SYSTEM PRIVATE ${SABRE_STB_INCLUDE_DIR})
+  set_target_properties(${target} PROPERTIES
+    CXX_EXTENSIONS OFF
+    CXX_VISIBILITY_PRESET hidden
+    VISIBILITY_INLINES_HIDDEN ON)
+endfunction()
+
+# One compile of the sources, position independent, shared by libsabre.so and libsabre.a.
+add_library(sabre_objects OBJECT ${SABRE_SOURCES})
+sabre_library_defaults(sabre_objects ${SABRE_ENTRIES_PER_BLOCK})
+set_target_properties(sabre_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(sabre_objects PRIVATE Threads::Threads)
+
+add_library(sabre SHARED $<TARGET_OBJECTS:sabre_objects>)
+add_library(sabre_static STATIC $<TARGET_OBJECTS:sabre_objects>)
+foreach(_t sabre sabre_static)
+  target_compile_features(${_t} PUBLIC cxx_std_17)
+  target_include_directories(${_t} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  set_target_properties(${_t} PROPERTIES OUTPUT_NAME sabre)
+  if(SABRE_SANITIZE)
+    target_link_options(${_t} PUBLIC -fsanitize=${SABRE_SANITIZE})
+  endif()
+endforeach()
+set_target_properties(sabre PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_libraries(sabre PRIVATE Threads::Threads)
+target_link_libraries(sabre_static PUBLIC Threads::Threads)
+# Users of the static library must not see SBR_API as an import/export attribute.
+target_compile_definitions(sabre_static INTERFACE SBR_STATIC)
+add_library(sabre::sabre ALIAS sabre)
+add_library(sabre::sabre_static ALIAS sabre_static)
+
+# ---- tests, tools, benchmarks -----------------------------------------------------------
+if(SABRE_BUILD_TESTS)
+  # Same sources with 64 nodes per block, so that far pointers appear in every test scene.
+  # Its definitions are PUBLIC: white-box tests include src/ headers whose layout depends on them.
+  add_library(sabre_tiny STATIC ${SABRE_SOURCES})
+  sabre_library_defaults(sabre_tiny 64)
+  target_compile_definitions(sabre_tiny PUBLIC SBR_STATIC SVO_ENTRIES_PER_BLOCK=64)
+  target_include_directories(sabre_tiny PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(sabre_tiny PUBLIC Threads::Threads)
+
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+if(SABRE_BUILD_TOOLS AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/tools/CMakeLists.txt")
+  add_subdirectory(tools)
+endif()
+
+if(SABRE_BUILD_BENCH AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt")
+  add_subdirectory(bench)
+endif()
+
+# ---- install ----------------------------------------------------------------------------
+if(SABRE_INSTALL)
+  include(SabreInstall)
+endif()
