@@ -1,0 +1,53 @@
+find_package(GTest REQUIRED) # Debian: libgtest-dev
+include(SabreTest)
+
+file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/output")
+
+# ---- one GoogleTest executable per module (each also built as <name>_tiny) ----------------
+sabre_add_test(svo SOURCES svo_test.cpp LABELS unit)
+sabre_add_test(raycast SOURCES raycast_test.cpp LABELS unit)
+sabre_add_test(errors SOURCES errors_test.cpp LABELS unit)
+
+# ---- the public headers are C99 ---------------------------------------------------------
+set(SABRE_C99_FLAGS -std=c99 -pedantic -Werror -Wall -Wextra)
+# As a test of its own, so a header that stops being C99 shows up in ctest output by name.
+add_test(NAME c99_headers
+  COMMAND ${CMAKE_C_COMPILER} ${SABRE_C99_FLAGS} -fsyntax-only
+          -I "${PROJECT_SOURCE_DIR}/include" "${CMAKE_CURRENT_SOURCE_DIR}/c99_headers.c")
+# And linked against the shared library: the C ABI resolves and reports the header's version.
+add_executable(c99_version c99_headers.c)
+target_compile_options(c99_version PRIVATE ${SABRE_C99_FLAGS})
+set_target_properties(c99_version PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_link_libraries(c99_version PRIVATE sabre)
+add_test(NAME c99_version COMMAND c99_version)
+set_tests_properties(c99_headers c99_version PROPERTIES LABELS unit)
+
+# ---- a downstream project, via find_package after install and via add_subdirectory --------
+foreach(_mode install subdirectory)
+  add_test(NAME consumer_${_mode}
+    COMMAND ${CMAKE_COMMAND}
+      -D MODE=${_mode}
+      -D SABRE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -D SABRE_BINARY_DIR=${PROJECT_BINARY_DIR}
+      -D CONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+      -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_${_mode}
+      -D CONFIG=$<CONFIG>
+      -D GENERATOR=${CMAKE_GENERATOR}
+      -D C_COMPILER=${CMAKE_C_COMPILER}
+      -D CXX_COMPILER=${CMAKE_CXX_COMPILER}
+      -D INSTALL_LIBDIR=${CMAKE_INSTALL_LIBDIR}
+      -D ENTRIES_PER_BLOCK=${SABRE_ENTRIES_PER_BLOCK}
+      -P ${PROJECT_SOURCE_DIR}/cmake/RunConsumerTest.cmake)
+  set_tests_properties(consumer_${_mode} PROPERTIES LABELS unit TIMEOUT 600)
+endforeach()
+
+# c99_headers.c must include every public header: catch a new header nobody added there.
+file(GLOB _public_headers CONFIGURE_DEPENDS RELATIVE "${PROJECT_SOURCE_DIR}/include"
+     "${PROJECT_SOURCE_DIR}/include/sabre/*.h")
+file(READ "${CMAKE_CURRENT_SOURCE_DIR}/c99_headers.c" _c99_source)
+foreach(_h IN LISTS _public_headers)
+  string(FIND "${_c99_source}" "#include <${_h}>" _at)
+  if(_at EQUAL -1)
+    message(FATAL_ERROR "tests/c99_headers.c must #include <${_h}> (every public header must compile as C99)")
+  endif()
+endforeach()
