@@ -1,0 +1,364 @@
+/*
+ * SVO ray traversal after Laine & Karras, "Efficient Sparse Voxel Octrees" (I3D 2010), and report
+ * section 6.3: push (enter a child), advance (flip the octant bits of the axes the ray leaves
+ * through), pop (the highest differing bit of the integer cell coordinates names the level to
+ * resume at; its node comes back from the stack).
+ *
+ * One source for C++ and GLSL (as PNanoVDB.h serves C and GLSL): the shared part below uses only
+ * #defines, structs and functions over scalar components, no templates, pointers or references.
+ * Each side supplies, before the shared part:
+ *   sbr_real, sbr_uint, sbr_int            the scalar types (C++: double, uint32_t, int32_t)
+ *   SBR_TR_FN, SBR_INOUT(T), SBR_OUT(T)    function qualifier and parameter modes
+ *   sbr_bitcount, sbr_findmsb, sbr_floor, sbr_min, sbr_max
+ *   SBR_TR_BIG                             a finite "never" for t (must exceed any real t twice over)
+ *   sbr_tr_buf                             the node storage handle (C++: the scene's block table;
+ *                                          GLSL: a dummy, the fetches read SSBOs)
+ *   sbr_uint sbr_tr_fetch_node(sbr_tr_buf, sbr_uint Blk, sbr_uint Slot)
+ *   sbr_uint sbr_tr_fetch_far_block(sbr_tr_buf, sbr_uint Blk, sbr_uint Index)
+ *   sbr_uint sbr_tr_fetch_far_offset(sbr_tr_buf, sbr_uint Blk, sbr_uint Index)
+ * The C++ side is in this file; a shader defines the same names and then pastes svo_layout.h and
+ * this file (the C++ part is hidden behind __cplusplus).
+ *
+ * Method. Work in voxel units (the root is [0, N)^3, N = 2^MaxDepth). The ray is mirrored so that
+ * every direction component is >= 0: a mirrored axis maps coordinate x to N - x, which flips that
+ * axis' octant bit (MirrorMask). The current cell is integer (mirrored) coordinates of its min
+ * corner plus its scale s (side 2^s), so the path through the tree is exact at any depth and every
+ * step moves to an adjacent cell, which bounds the loop. The crossing time of a cell plane is
+ * computed directly from the plane's original-space coordinate B (an exact integer):
+ * t = (B - o) * invD, never accumulated; because one formula serves every plane, the push
+ * (which half of a cell the ray is in) and the advance (which face it leaves through) always agree.
+ * Ties step every tied axis at once (a ray through an edge enters the diagonal cell). The ray
+ * enters the cell that holds o + eps * d for an infinitesimal eps > 0; a zero direction component
+ * is replaced by the centre of the voxel holding o on that axis (the floor rule) and never steps.
+ */
+#ifndef SBR_SVO_TRAVERSE_H
+#define SBR_SVO_TRAVERSE_H
+
+#ifdef __cplusplus
+#include "svo/scene.h"
+#include "svo/svo_layout.h"
+
+#include <cmath>
+#include <cstdint>
+
+typedef double sbr_real;
+typedef uint32_t sbr_uint;
+typedef int32_t sbr_int;
+#define SBR_TR_FN static inline
+#define SBR_INOUT(T) T&
+#define SBR_OUT(T) T&
+#define SBR_TR_BIG 1e300
+static inline sbr_int sbr_bitcount(sbr_uint X) { return __builtin_popcount(X); }
+static inline sbr_int sbr_findmsb(sbr_uint X) { return X ? 31 - __builtin_clz(X) : -1; }
+static inline sbr_real sbr_floor(sbr_real X) { return std::floor(X); }
+static inline sbr_real sbr_min(sbr_real A, sbr_real B) { return A < B ? A : B; }
+static inline sbr_real sbr_max(sbr_real A, sbr_real B) { return A > B ? A : B; }
+
+// Node storage: the scene's block table. Entries live inline in each block.
+struct sbr_tr_buf
+{
+    sbr::Block* const* Blocks;
+};
+static inline sbr_tr_buf sbr_tr_make_buf(const sbr_svo* Scene) { return sbr_tr_buf{Scene->Blocks.data()}; }
+static inline sbr_uint sbr_tr_fetch_node(sbr_tr_buf B, sbr_uint Blk, sbr_uint Slot) { return B.Blocks[Blk]->Entries[Slot]; }
+static inline sbr_uint sbr_tr_fetch_far_block(sbr_tr_buf B, sbr_uint Blk, sbr_uint Index)
+{
+    return B.Blocks[Blk]->FarPtrs.data()[Index].BlkIndex;
+}
+static inline sbr_uint sbr_tr_fetch_far_offset(sbr_tr_buf B, sbr_uint Blk, sbr_uint Index)
+{
+    return B.Blocks[Blk]->FarPtrs.data()[Index].NodeOffset;
+}
+#endif /* __cplusplus */
+
+/* ---- shared part (C++ and GLSL) ------------------------------------------------------------ */
+
+/* Deepest tree plus one: the fixed stack size. */
+#define SBR_TR_STACK 21
+
+/* The scene as the traversal needs it. */
+struct sbr_tr_scene
+{
+    sbr_int MaxDepth;
+    sbr_uint RootBlk;
+    sbr_uint RootSlot;
+};
+
+/* A prepared ray (sbr_tr_setup). Voxel units; D is the unit direction. */
+struct sbr_tr_ray
+{
+    sbr_real OX, OY, OZ; /* origin; a zero-direction axis holds the centre of the origin's voxel */
+    sbr_real DX, DY, DZ; /* direction */
+    sbr_real IX, IY, IZ; /* 1 / direction, SBR_TR_BIG for zero components */
+    sbr_int BX, BY, BZ;  /* original plane of mirrored coordinate e: B = BX + SX * e */
+    sbr_int SX, SY, SZ;  /* +1, or -1 for a mirrored axis */
+    sbr_uint Mirror;     /* bit k set: axis k is mirrored (direction < 0) */
+    sbr_real TMax;       /* last t at which a cell may be entered (negative: the ray misses) */
+    sbr_real Lod;        /* stop at an occupied cell of side < Lod * t (0: off) */
+};
+
+/* The first occupied cell the ray enters. */
+struct sbr_tr_hit
+{
+    bool Hit;
+    sbr_real T;          /* entry t, voxel units */
+    sbr_int Scale;       /* cell side 2^Scale; Scale == MaxDepth: the whole root (LOD) */
+    sbr_int CX, CY, CZ;  /* cell min corner, original voxel coordinates */
+    sbr_uint ParentBlk;  /* the cell is octant Oct of this node (attribute record) */
+    sbr_uint ParentSlot;
+    sbr_uint Oct;
+    sbr_uint EntryMask;  /* axes crossed to enter the cell; 0 when the origin lies in it */
+};
+
+/* Crossing t of the plane whose mirrored coordinate is E on one axis. */
+#define SBR_TR_PLANE_T(E, B, S, O, I) ((sbr_real((B) + (S) * (E)) - (O)) * (I))
+
+SBR_TR_FN sbr_tr_ray sbr_tr_setup(sbr_int MaxDepth, sbr_real OX, sbr_real OY, sbr_real OZ, sbr_real DX, sbr_real DY,
+                                  sbr_real DZ, sbr_real TMax, sbr_real Lod)
+{
+    sbr_tr_ray R;
+    sbr_int N = 1 << MaxDepth;
+    sbr_real RN = sbr_real(N);
+    R.DX = DX; R.DY = DY; R.DZ = DZ;
+    R.TMax = TMax;
+    R.Lod = Lod;
+    R.Mirror = 0u;
+    R.OX = OX; R.IX = SBR_TR_BIG; R.BX = 0; R.SX = 1;
+    if (DX != sbr_real(0)) R.IX = sbr_real(1) / DX;
+    else { R.OX = sbr_floor(OX) + sbr_real(0.5); if (!(OX >= sbr_real(0) && OX < RN)) R.TMax = sbr_real(-1); }
+    if (DX < sbr_real(0)) { R.Mirror |= 1u; R.BX = N; R.SX = -1; }
+    R.OY = OY; R.IY = SBR_TR_BIG; R.BY = 0; R.SY = 1;
+    if (DY != sbr_real(0)) R.IY = sbr_real(1) / DY;
+    else { R.OY = sbr_floor(OY) + sbr_real(0.5); if (!(OY >= sbr_real(0) && OY < RN)) R.TMax = sbr_real(-1); }
+    if (DY < sbr_real(0)) { R.Mirror |= 2u; R.BY = N; R.SY = -1; }
+    R.OZ = OZ; R.IZ = SBR_TR_BIG; R.BZ = 0; R.SZ = 1;
+    if (DZ != sbr_real(0)) R.IZ = sbr_real(1) / DZ;
+    else { R.OZ = sbr_floor(OZ) + sbr_real(0.5); if (!(OZ >= sbr_real(0) && OZ < RN)) R.TMax = sbr_real(-1); }
+    if (DZ < sbr_real(0)) { R.Mirror |= 4u; R.BZ = N; R.SZ = -1; }
+    return R;
+}
+
+/* Original min corner of the cell whose mirrored min corner is C, side Size, on one axis. */
+#define SBR_TR_UNMIRROR(C, B, S, Size) ((B) + (S) * (C) - ((S) < 0 ? (Size) : 0))
+
+SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OUT(sbr_tr_hit) H)
+{
+    H.Hit = false;
+    H.T = sbr_real(0);
+    H.Scale = 0;
+    H.CX = 0; H.CY = 0; H.CZ = 0;
+    H.ParentBlk = 0u; H.ParentSlot = 0u; H.Oct = 0u;
+    H.EntryMask = 0u;
+
+    sbr_int N = 1 << Sc.MaxDepth;
+    /* Clip to the root box. */
+    sbr_real T0X = SBR_TR_PLANE_T(0, R.BX, R.SX, R.OX, R.IX);
+    sbr_real T0Y = SBR_TR_PLANE_T(0, R.BY, R.SY, R.OY, R.IY);
+    sbr_real T0Z = SBR_TR_PLANE_T(0, R.BZ, R.SZ, R.OZ, R.IZ);
+    sbr_real TX = SBR_TR_PLANE_T(N, R.BX, R.SX, R.OX, R.IX);
+    sbr_real TY = SBR_TR_PLANE_T(N, R.BY, R.SY, R.OY, R.IY);
+    sbr_real TZ = SBR_TR_PLANE_T(N, R.BZ, R.SZ, R.OZ, R.IZ);
+    sbr_real TEnter = sbr_max(sbr_max(T0X, T0Y), T0Z);
+    sbr_real TExit = sbr_min(sbr_min(TX, TY), TZ);
+    sbr_uint Entry = 0u;
+    if (TEnter >= sbr_real(0))
+        Entry = (T0X == TEnter ? 1u : 0u) | (T0Y == TEnter ? 2u : 0u) | (T0Z == TEnter ? 4u : 0u);
+    sbr_real T = sbr_max(TEnter, sbr_real(0));
+    if (T >= TExit || T > R.TMax) return;
+
+    sbr_uint P = sbr_tr_fetch_node(Buf, Sc.RootBlk, Sc.RootSlot);
+    if ((P & SBR_NODE_OCCUPIED_MASK) == 0u) return;
+    if (R.Lod > sbr_real(0) && sbr_real(N) < R.Lod * T)
+    {
+        H.Hit = true; H.T = T; H.Scale = Sc.MaxDepth; H.EntryMask = Entry;
+        H.ParentBlk = Sc.RootBlk; H.ParentSlot = Sc.RootSlot;
+        return;
+    }
+
+    sbr_uint StackNode[SBR_TR_STACK];
+    sbr_uint StackBlk[SBR_TR_STACK];
+    sbr_uint StackSlot[SBR_TR_STACK];
+    sbr_uint PBlk = Sc.RootBlk;
+    sbr_uint PSlot = Sc.RootSlot;
+    sbr_int S = Sc.MaxDepth; /* scale of the current cell */
+    sbr_int CX = 0, CY = 0, CZ = 0;
+    bool Push = true;
+    while (true)
+    {
+        if (Push)
+        {
+            /* Enter node P (the current cell): pick the child half the ray is in on each axis. The
+             * child's exit on an axis is the mid plane (lower half) or the cell's own exit. */
+            S -= 1;
+            StackNode[S] = P; StackBlk[S] = PBlk; StackSlot[S] = PSlot;
+            sbr_int Half = 1 << S;
+            sbr_real MX = SBR_TR_PLANE_T(CX + Half, R.BX, R.SX, R.OX, R.IX);
+            sbr_real MY = SBR_TR_PLANE_T(CY + Half, R.BY, R.SY, R.OY, R.IY);
+            sbr_real MZ = SBR_TR_PLANE_T(CZ + Half, R.BZ, R.SZ, R.OZ, R.IZ);
+            if (MX <= T) CX += Half; else TX = MX;
+            if (MY <= T) CY += Half; else TY = MY;
+            if (MZ <= T) CZ += Half; else TZ = MZ;
+        }
+        sbr_uint Oct = (sbr_uint((CX >> S) & 1) | (sbr_uint((CY >> S) & 1) << 1u) | (sbr_uint((CZ >> S) & 1) << 2u)) ^ R.Mirror;
+        if ((P & (0x100u << Oct)) != 0u)
+        {
+            sbr_int Size = 1 << S;
+            if ((P & (1u << Oct)) != 0u || sbr_real(Size) < R.Lod * T)
+            {
+                H.Hit = true; H.T = T; H.Scale = S; H.EntryMask = Entry;
+                H.CX = SBR_TR_UNMIRROR(CX, R.BX, R.SX, Size);
+                H.CY = SBR_TR_UNMIRROR(CY, R.BY, R.SY, Size);
+                H.CZ = SBR_TR_UNMIRROR(CZ, R.BZ, R.SZ, Size);
+                H.ParentBlk = PBlk; H.ParentSlot = PSlot; H.Oct = Oct;
+                return;
+            }
+            /* Push: the stored child (siblings are contiguous, far pointers live in P's block). */
+            sbr_uint NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
+            sbr_uint Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
+            if ((P & SBR_NODE_FAR_BIT) != 0u)
+            {
+                sbr_uint FarBlk = sbr_tr_fetch_far_block(Buf, PBlk, Ptr);
+                Ptr = sbr_tr_fetch_far_offset(Buf, PBlk, Ptr);
+                PBlk = FarBlk;
+            }
+            PSlot = Ptr + sbr_uint(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
+            P = sbr_tr_fetch_node(Buf, PBlk, PSlot);
+            Push = true;
+            continue;
+        }
+        Push = false;
+
+        /* Advance: leave through the nearest exit plane(s). */
+        sbr_real TC = sbr_min(sbr_min(TX, TY), TZ);
+        if (TC > R.TMax) return;
+        sbr_int Size = 1 << S;
+        sbr_int Diff = 0;
+        Entry = 0u;
+        if (TX == TC) { Diff |= CX ^ (CX + Size); CX += Size; Entry |= 1u; }
+        if (TY == TC) { Diff |= CY ^ (CY + Size); CY += Size; Entry |= 2u; }
+        if (TZ == TC) { Diff |= CZ ^ (CZ + Size); CZ += Size; Entry |= 4u; }
+        T = TC;
+        if ((Diff >> (S + 1)) != 0)
+        {
+            /* Pop: the highest differing bit is the scale of the cell the ray enters. */
+            S = sbr_findmsb(sbr_uint(Diff));
+            if (S >= Sc.MaxDepth) return; /* left the root */
+            P = StackNode[S]; PBlk = StackBlk[S]; PSlot = StackSlot[S];
+            sbr_int Mask = ~((1 << S) - 1);
+            CX &= Mask; CY &= Mask; CZ &= Mask;
+            Size = 1 << S;
+            TX = SBR_TR_PLANE_T(CX + Size, R.BX, R.SX, R.OX, R.IX);
+            TY = SBR_TR_PLANE_T(CY + Size, R.BY, R.SY, R.OY, R.IY);
+            TZ = SBR_TR_PLANE_T(CZ + Size, R.BZ, R.SZ, R.OZ, R.IZ);
+        }
+        else
+        {
+            if ((Entry & 1u) != 0u) TX = SBR_TR_PLANE_T(CX + Size, R.BX, R.SX, R.OX, R.IX);
+            if ((Entry & 2u) != 0u) TY = SBR_TR_PLANE_T(CY + Size, R.BY, R.SY, R.OY, R.IY);
+            if ((Entry & 4u) != 0u) TZ = SBR_TR_PLANE_T(CZ + Size, R.BZ, R.SZ, R.OZ, R.IZ);
+        }
+    }
+}
+
+/* The finest voxel at the hit's entry point, on one axis (original coordinates): the entered face
+ * for an entry axis, else the floor rule at o + t d, kept inside the cell. */
+SBR_TR_FN sbr_int sbr_tr_entry_voxel(bool EntryAxis, sbr_real O, sbr_real D, sbr_real T, sbr_int C, sbr_int Size)
+{
+    sbr_int V;
+    if (EntryAxis) V = D < sbr_real(0) ? C + Size - 1 : C;
+    else
+    {
+        sbr_real P = O + T * D;
+        if (D < sbr_real(0))
+        {
+            sbr_real F = sbr_floor(P);
+            V = sbr_int(F) - (F == P ? 1 : 0);
+        }
+        else V = sbr_int(sbr_floor(D == sbr_real(0) ? O : P));
+    }
+    return V < C ? C : (V > C + Size - 1 ? C + Size - 1 : V);
+}
+
+
+#ifdef __cplusplus
+/* ---- C++ helpers over the shared part --------------------------------------------------------- */
+namespace sbr {
+
+// Dir / |Dir| (false for a zero direction). Used by every caller so that equal inputs give
+// bit-equal rays.
+inline bool UnitDir(const sbr_dvec3& D, sbr_dvec3& Unit)
+{
+    double L = std::sqrt(D.X * D.X + D.Y * D.Y + D.Z * D.Z);
+    if (!(L > 1e-150 && L < 1e150))
+    {
+        // Rescale first so that tiny or huge components neither underflow nor overflow.
+        double M = std::fmax(std::fabs(D.X), std::fmax(std::fabs(D.Y), std::fabs(D.Z)));
+        if (!(M > 0) || !std::isfinite(M)) return false;
+        sbr_dvec3 S{D.X / M, D.Y / M, D.Z / M};
+        L = std::sqrt(S.X * S.X + S.Y * S.Y + S.Z * S.Z);
+        Unit = sbr_dvec3{S.X / L, S.Y / L, S.Z / L};
+        return true;
+    }
+    Unit = sbr_dvec3{D.X / L, D.Y / L, D.Z / L};
+    return true;
+}
+
+// A world-space ray prepared for sbr_tr_cast. Dir must be unit length and finite.
+inline sbr_tr_ray PrepareRay(const sbr_svo& Scene, const sbr_dvec3& Origin, const sbr_dvec3& Dir, double MaxDistance,
+                             double LodFactor)
+{
+    const double Inv = 1.0 / Scene.VoxelSize;
+    return sbr_tr_setup(int32_t(Scene.MaxDepth), (Origin.X - Scene.Origin.X) * Inv, (Origin.Y - Scene.Origin.Y) * Inv,
+                        (Origin.Z - Scene.Origin.Z) * Inv, Dir.X, Dir.Y, Dir.Z,
+                        MaxDistance > 0 ? MaxDistance * Inv : SBR_TR_BIG, LodFactor);
+}
+
+inline sbr_tr_scene TraversalScene(const sbr_svo& Scene)
+{
+    sbr_tr_scene S;
+    S.MaxDepth = int32_t(Scene.MaxDepth);
+    S.RootBlk = Scene.Root.Blk;
+    S.RootSlot = Scene.Root.Slot;
+    return S;
+}
+
+// Colour and packed normal of a hit cell (zero where the scene has no such attribute).
+inline void HitAttributes(const sbr_svo& Scene, const sbr_tr_hit& H, uint32_t& Colour, uint32_t& Normal)
+{
+    Colour = 0;
+    Normal = 0;
+    if (!Scene.AttrStride) return;
+    if (H.Scale >= int32_t(Scene.MaxDepth))
+    {
+        if (Scene.HasColour) Colour = Scene.RootAttr[0];
+        if (Scene.HasNormal) Normal = Scene.RootAttr[1];
+        return;
+    }
+    const uint8_t* A = Scene.Attr(NodeRef{H.ParentBlk, H.ParentSlot}, H.Oct);
+    if (Scene.HasColour) std::memcpy(&Colour, A + Scene.ColourOffset, 4);
+    if (Scene.HasNormal) std::memcpy(&Normal, A + Scene.NormalOffset, 4);
+}
+
+// The face entered (outward normal of the cell's face), lowest entry axis; zero when inside.
+inline sbr_ivec3 HitFaceNormal(const sbr_tr_ray& R, uint32_t EntryMask)
+{
+    sbr_ivec3 F{0, 0, 0};
+    if (EntryMask & 1u) F.X = (R.Mirror & 1u) ? 1 : -1;
+    else if (EntryMask & 2u) F.Y = (R.Mirror & 2u) ? 1 : -1;
+    else if (EntryMask & 4u) F.Z = (R.Mirror & 4u) ? 1 : -1;
+    return F;
+}
+
+// The finest voxel at the entry point of a hit.
+inline sbr_ivec3 HitVoxel(const sbr_tr_ray& R, const sbr_tr_hit& H)
+{
+    const int32_t Size = int32_t(1) << H.Scale;
+    return sbr_ivec3{sbr_tr_entry_voxel((H.EntryMask & 1u) != 0, R.OX, R.DX, H.T, H.CX, Size),
+                     sbr_tr_entry_voxel((H.EntryMask & 2u) != 0, R.OY, R.DY, H.T, H.CY, Size),
+                     sbr_tr_entry_voxel((H.EntryMask & 4u) != 0, R.OZ, R.DZ, H.T, H.CZ, Size)};
+}
+
+} // namespace sbr
+#endif /* __cplusplus */
+
+#endif /* SBR_SVO_TRAVERSE_H */
