@@ -1,0 +1,355 @@
+/*
+ * Sabre: sparse voxel octree storage, construction, queries and ray casting.
+ *
+ * The C API of the library. Everything here has C linkage and compiles as C99.
+ *
+ * Conventions
+ * - Every call that can fail returns an sbr_result (SBR_OK = 0) and, on failure, leaves a
+ *   readable message for the calling thread in SBR_GetLastError().
+ * - Option structs: zero means "default"; each field says what zero means.
+ * - Voxel coordinates are integers in [0, 2^MaxDepth) along each axis. World positions are
+ *   doubles: World = Origin + Voxel * VoxelSize.
+ * - Octants are numbered x = bit 0, y = bit 1, z = bit 2 (0..7, increasing in X, then Y, then Z).
+ *
+ * Thread safety
+ * - Different scenes may be used from different threads freely.
+ * - Read-only calls on one scene (queries, statistics, ray casts, CPU rendering) may run
+ *   concurrently from several threads as long as no call that modifies that scene runs.
+ * - Samplers passed to SBR_CreateScene may be called from several threads at once (set
+ *   sbr_scene_desc.Threads = 1 to avoid that); they must not modify shared state unsynchronised.
+ */
+#ifndef SABRE_SABRE_H
+#define SABRE_SABRE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define SABRE_VERSION_MAJOR 0
+#define SABRE_VERSION_MINOR 1
+#define SABRE_VERSION_PATCH 0
+/* Encoded as major * 10000 + minor * 100 + patch. */
+#define SABRE_VERSION (SABRE_VERSION_MAJOR * 10000 + SABRE_VERSION_MINOR * 100 + SABRE_VERSION_PATCH)
+
+/* Deepest supported tree: 2^20 = 1,048,576 voxels along each axis. */
+#define SBR_MAX_DEPTH 20
+/* Valid range of sbr_scene_desc.ScaleExponent. */
+#define SBR_MIN_SCALE_EXPONENT (-64)
+#define SBR_MAX_SCALE_EXPONENT 64
+
+#if defined(SBR_STATIC)
+#define SBR_API
+#elif defined(_WIN32)
+#if defined(SBR_BUILDING_LIBRARY)
+#define SBR_API __declspec(dllexport)
+#else
+#define SBR_API __declspec(dllimport)
+#endif
+#else
+#define SBR_API __attribute__((visibility("default")))
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---------------------------------------------------------------------------------------------
+ * Results and errors
+ * ------------------------------------------------------------------------------------------- */
+typedef enum sbr_result
+{
+    SBR_OK = 0,
+    SBR_ERROR_INVALID_ARGUMENT = 1, /* a value outside its documented range */
+    SBR_ERROR_NULL_POINTER = 2,     /* a required pointer or handle was NULL */
+    SBR_ERROR_OUT_OF_MEMORY = 3,    /* an allocation failed; nothing was changed */
+    SBR_ERROR_OUT_OF_RANGE = 4,     /* a coordinate outside the scene */
+    SBR_ERROR_IO = 5,               /* a file could not be read or written */
+    SBR_ERROR_CORRUPT = 6,          /* input data is malformed */
+    SBR_ERROR_UNSUPPORTED = 7,      /* valid input that this build cannot handle */
+    SBR_ERROR_CANCELLED = 8,        /* a progress callback asked to stop */
+    SBR_ERROR_INTERNAL = 9          /* a bug in Sabre: please report it */
+} sbr_result;
+
+/* The message of the last failed call on this thread ("" if none). Valid until the next call. */
+SBR_API const char* SBR_GetLastError(void);
+/* A short constant name for a result code, e.g. "SBR_ERROR_OUT_OF_MEMORY". */
+SBR_API const char* SBR_ResultString(sbr_result Result);
+/* SABRE_VERSION of the library actually linked. */
+SBR_API uint32_t SBR_GetVersion(void);
+
+/* ---------------------------------------------------------------------------------------------
+ * Basic types
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbrv3 { float X, Y, Z; } sbrv3;           /* colours (0..1) and normals */
+typedef struct sbr_dvec3 { double X, Y, Z; } sbr_dvec3;  /* world positions and directions */
+typedef struct sbr_ivec3 { int32_t X, Y, Z; } sbr_ivec3; /* voxel coordinates */
+
+/* An axis-aligned cube of voxels: [Min, Min + Size) on each axis, Size a power of two. */
+typedef struct sbr_box
+{
+    sbr_ivec3 Min;
+    int32_t Size;
+} sbr_box;
+
+/* Opaque scene handle (a sparse voxel octree and its attributes). */
+typedef struct sbr_svo sbr_svo;
+
+/* Memory hooks. All memory a scene holds goes through these. Alloc returns NULL on failure;
+ * Align is a power of two. Leave both NULL for malloc/free. */
+typedef struct sbr_allocator
+{
+    void* (*Alloc)(size_t Size, size_t Align, void* UserData);
+    void (*Free)(void* Ptr, size_t Size, void* UserData);
+    void* UserData;
+} sbr_allocator;
+
+/* ---------------------------------------------------------------------------------------------
+ * Samplers (report section 3.3.1)
+ * ------------------------------------------------------------------------------------------- */
+typedef enum sbr_shape_class
+{
+    SBR_SHAPE_EMPTY = 0,   /* no voxel inside the box is occupied */
+    SBR_SHAPE_PARTIAL = 1, /* some may be: subdivide (for Size == 1: the voxel is occupied) */
+    SBR_SHAPE_FULL = 2     /* every voxel inside is occupied: store one coarse leaf */
+} sbr_shape_class;
+
+/* Classify one box. PARTIAL may be conservative: boxes found empty below are pruned. */
+typedef sbr_shape_class (*sbr_shape_fn)(sbr_box Box, const sbr_svo* Scene, const void* UserData);
+/* Optional, faster: classify the 8 children of Parent at once. Bit i of *OutOccupied is set when
+ * child octant i is PARTIAL or FULL, bit i of *OutFull when it is FULL. */
+typedef void (*sbr_shape8_fn)(sbr_box Parent, const sbr_svo* Scene, const void* UserData,
+                              uint8_t* OutOccupied, uint8_t* OutFull);
+/* Attribute for a leaf box (a voxel or a coarse leaf): colour as RGB in 0..1, or a normal. */
+typedef sbrv3 (*sbr_data_fn)(sbr_box Box, const sbr_svo* Scene, const void* UserData);
+
+typedef struct sbr_shape_sampler
+{
+    sbr_shape_fn SamplerFn;    /* required */
+    sbr_shape8_fn ChildrenFn;  /* optional; when set it is used instead of SamplerFn below the root */
+    const void* UserData;      /* passed through, read-only */
+} sbr_shape_sampler;
+
+typedef struct sbr_data_sampler
+{
+    sbr_data_fn SamplerFn; /* NULL: the scene has no such attribute */
+    const void* UserData;
+} sbr_data_sampler;
+
+/* ---------------------------------------------------------------------------------------------
+ * Scene construction (report listing 4)
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_scene_desc
+{
+    /* Root side = 2^ScaleExponent world units (0: the unit cube). SBR_MIN/MAX_SCALE_EXPONENT. */
+    int32_t ScaleExponent;
+    /* Tree depth, 1..SBR_MAX_DEPTH: 2^MaxDepth voxels along each axis. Required. */
+    uint32_t MaxDepth;
+    sbr_shape_sampler Shape; /* required */
+    sbr_data_sampler Colour; /* optional */
+    sbr_data_sampler Normal; /* optional */
+    /* World position of the corner of voxel (0,0,0) (zero: the world origin). */
+    sbr_dvec3 Origin;
+    /* World size of one voxel (0: 2^(ScaleExponent - MaxDepth), the report's scale bias). */
+    double VoxelSize;
+    /* Worker threads for construction (0: all hardware threads). */
+    uint32_t Threads;
+    sbr_allocator Allocator; /* zero: malloc/free */
+} sbr_scene_desc;
+
+/* Build a scene by sampling. On failure *OutScene is NULL. */
+SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_svo** OutScene);
+/* Free a scene and everything it holds. NULL is ignored. */
+SBR_API void SBR_DestroyScene(sbr_svo* Scene);
+
+typedef struct sbr_scene_info
+{
+    uint32_t MaxDepth;
+    int32_t ScaleExponent;
+    sbr_dvec3 Origin;
+    double VoxelSize;
+    uint32_t HasColour;
+    uint32_t HasNormal;
+    uint32_t EntriesPerBlock; /* SVO_ENTRIES_PER_BLOCK this library was built with */
+} sbr_scene_info;
+SBR_API sbr_result SBR_GetSceneInfo(const sbr_svo* Scene, sbr_scene_info* OutInfo);
+
+typedef struct sbr_scene_stats
+{
+    uint64_t Nodes;          /* stored 32-bit nodes (non-leaf occupied octants plus the root) */
+    uint64_t Blocks;         /* node blocks */
+    uint64_t FarPtrs;        /* far pointers in use */
+    uint64_t Leaves;         /* leaf octants (voxels and coarse leaves) */
+    uint64_t Voxels;         /* finest-level voxels represented (a coarse leaf counts all) */
+    uint64_t GeometryBytes;  /* nodes (whole blocks), far pointer tables, block headers */
+    uint64_t AttributeBytes; /* attribute records and their per-node offsets */
+    uint64_t TotalBytes;     /* everything the scene holds, the scene object included */
+} sbr_scene_stats;
+SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* OutStats);
+
+/* Check every structural invariant (masks consistent, pointers and far pointers in range, no
+ * cycles, attribute runs in range). SBR_ERROR_CORRUPT with a message naming the first problem. */
+SBR_API sbr_result SBR_ValidateScene(const sbr_svo* Scene);
+
+/* ---------------------------------------------------------------------------------------------
+ * Point queries
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_voxel_info
+{
+    uint32_t Occupied; /* 1 when the voxel lies in a leaf */
+    uint32_t Depth;    /* depth of that leaf (MaxDepth for a single voxel; less for coarse) */
+    sbr_box Leaf;      /* the leaf's box, in voxels */
+    uint32_t Colour;   /* RGBA8, R in the low byte (0 without colours) */
+    sbrv3 Normal;      /* unit normal (zero without normals) */
+} sbr_voxel_info;
+/* Fails with SBR_ERROR_OUT_OF_RANGE for coordinates outside the scene. */
+SBR_API sbr_result SBR_QueryVoxel(const sbr_svo* Scene, sbr_ivec3 Voxel, sbr_voxel_info* OutInfo);
+/* The voxel containing a world position (SBR_ERROR_OUT_OF_RANGE outside; NaN is invalid). */
+SBR_API sbr_result SBR_WorldToVoxel(const sbr_svo* Scene, sbr_dvec3 Position, sbr_ivec3* OutVoxel);
+
+/* ---------------------------------------------------------------------------------------------
+ * Ray casting (Laine & Karras traversal over the node layout)
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_ray
+{
+    sbr_dvec3 Origin;   /* world */
+    sbr_dvec3 Dir;      /* world; need not be normalised, must not be zero */
+    double MaxDistance; /* world distance along the normalised direction (0: unlimited) */
+    /* Level of detail: stop at a cell whose world size is below LodFactor * distance
+     * (e.g. the angle of one pixel). 0: off, always descend to leaves. */
+    double LodFactor;
+} sbr_ray;
+
+typedef struct sbr_ray_hit
+{
+    uint32_t Hit;        /* 1 when the ray entered an occupied cell */
+    uint32_t Depth;      /* depth of the cell hit (MaxDepth for a voxel) */
+    double Distance;     /* world distance from the origin to where the ray enters the cell */
+    sbr_box Cell;        /* the cell hit, in voxels */
+    sbr_ivec3 Voxel;     /* the finest voxel at the entry point, inside Cell */
+    sbr_ivec3 FaceNormal;/* the face entered: one axis -1 or +1; zero if the origin was inside */
+    uint32_t Colour;     /* RGBA8 of the cell (0 without colours) */
+    sbrv3 Normal;        /* the stored normal (zero without normals) */
+} sbr_ray_hit;
+
+SBR_API sbr_result SBR_CastRay(const sbr_svo* Scene, const sbr_ray* Ray, sbr_ray_hit* OutHit);
+
+/* Report section 4.1: the finest voxel the ray hits first (*OutFound = 0 on a miss), and the
+ * last empty finest voxel the ray passed through before that hit (*OutFound = 0 when there is
+ * none inside the scene, e.g. the ray starts inside a voxel). */
+SBR_API sbr_result SBR_GetNearestLeafSlot(const sbr_svo* Scene, sbr_dvec3 Origin, sbr_dvec3 Dir,
+                                          uint32_t* OutFound, sbr_ivec3* OutVoxel);
+SBR_API sbr_result SBR_GetNearestFreeSlot(const sbr_svo* Scene, sbr_dvec3 Origin, sbr_dvec3 Dir,
+                                          uint32_t* OutFound, sbr_ivec3* OutVoxel);
+
+/* ---------------------------------------------------------------------------------------------
+ * Images (CPU ray caster)
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_view_data
+{
+    sbr_dvec3 Position; /* eye, world */
+    sbr_dvec3 Forward;  /* unit view direction */
+    sbr_dvec3 Right;    /* unit, perpendicular to Forward */
+    sbr_dvec3 Up;       /* unit, Right x Forward */
+    double FovY;        /* vertical field of view in radians (0: 60 degrees) */
+    uint32_t Width, Height;
+} sbr_view_data;
+
+/* Fill the orientation of a view from an eye, a target and an up vector (f = normalize(target -
+ * eye), r = normalize(f x up), u = r x f). Pixel (px, py), py = 0 at the top, looks along
+ * normalize(f + sx r + sy u) with sx = (2(px+0.5)/W - 1) tan(FovY/2) W/H and
+ * sy = (1 - 2(py+0.5)/H) tan(FovY/2). */
+SBR_API sbr_result SBR_LookAt(sbr_view_data* View, sbr_dvec3 Eye, sbr_dvec3 Target, sbr_dvec3 Up);
+
+typedef enum sbr_shading
+{
+    SBR_SHADING_FULL = 0,   /* colour x (ambient + Lambert), sky colour on a miss */
+    SBR_SHADING_DEPTH = 1,  /* grey by distance: near bright, far dark, misses black */
+    SBR_SHADING_NORMALS = 2 /* the stored (or face) normal as RGB */
+} sbr_shading;
+
+typedef struct sbr_render_options
+{
+    sbr_shading Shading;
+    double LodPixels;    /* stop at cells smaller than this many pixels (0: off) */
+    uint32_t Threads;    /* 0: all hardware threads */
+    sbrv3 LightDir;      /* direction towards the light (zero: a default from above) */
+    sbrv3 SkyColour;     /* miss colour for full shading (zero: a default sky blue) */
+    uint32_t Shadows;    /* 1: cast a shadow ray per hit */
+} sbr_render_options;
+
+typedef struct sbr_render_stats
+{
+    uint64_t Rays;
+    uint64_t Hits;
+    double DepthMin, DepthMax, DepthMean; /* over hits, world units */
+    double WallMs;
+} sbr_render_stats;
+
+/* Render Width x Height RGBA8 pixels (row 0 at the top) into OutRGBA (4 * W * H bytes).
+ * OutDepth (optional, W * H floats) receives the hit distance, +infinity on a miss.
+ * OutStats is optional. */
+SBR_API sbr_result SBR_RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View,
+                                      const sbr_render_options* Options, uint8_t* OutRGBA,
+                                      float* OutDepth, sbr_render_stats* OutStats);
+
+/* Write RGBA8 pixels as a PNG file. */
+SBR_API sbr_result SBR_WritePNG(const char* Path, const uint8_t* RGBA, uint32_t Width, uint32_t Height);
+
+/* ---------------------------------------------------------------------------------------------
+ * Built-in samplers for demos and tests. The parameter struct is the sampler's UserData and
+ * must outlive the SBR_CreateScene call. All lengths are in voxels of the scene being built.
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_sphere_params
+{
+    sbr_dvec3 Centre; /* voxels, e.g. (N/2, N/2, N/2) */
+    double Radius;    /* voxels */
+    double Thickness; /* shell only: 0 = the voxels the surface passes through */
+    sbrv3 Colour;     /* colour sampler: zero = colour by position */
+} sbr_sphere_params;
+
+/* Solid sphere: a voxel is occupied when its centre lies within Radius of Centre. */
+SBR_API sbr_shape_sampler SBR_SolidSphereSampler(const sbr_sphere_params* Params);
+/* Sphere shell: a voxel is occupied when its box holds points both inside and outside. */
+SBR_API sbr_shape_sampler SBR_SphereShellSampler(const sbr_sphere_params* Params);
+/* Radial unit normal, and colour (Params->Colour, or zero: (box centre - Centre) / (2 Radius) + 0.5
+ * as RGB, i.e. the position in the sphere's bounding cube). */
+SBR_API sbr_data_sampler SBR_SphereNormalSampler(const sbr_sphere_params* Params);
+SBR_API sbr_data_sampler SBR_SphereColourSampler(const sbr_sphere_params* Params);
+
+typedef struct sbr_box_params
+{
+    sbr_ivec3 Min, Max; /* voxels [Min, Max) */
+    sbrv3 Colour;       /* zero: white */
+} sbr_box_params;
+SBR_API sbr_shape_sampler SBR_BoxSampler(const sbr_box_params* Params);
+SBR_API sbr_data_sampler SBR_BoxColourSampler(const sbr_box_params* Params);
+/* Outward normal of the nearest face. */
+SBR_API sbr_data_sampler SBR_BoxNormalSampler(const sbr_box_params* Params);
+
+typedef struct sbr_terrain_params
+{
+    uint32_t Seed;
+    double BaseHeight; /* voxels (0: a quarter of the scene) */
+    double Amplitude;  /* voxels (0: a quarter of the scene) */
+    double Wavelength; /* voxels of the first octave (0: half the scene) */
+    uint32_t Octaves;  /* 0: 6 */
+    uint32_t SceneSize;/* voxels along an axis (2^MaxDepth); required */
+} sbr_terrain_params;
+/* Fractal value-noise height field: voxel (x, y, z) is occupied when y + 0.5 < h(x + 0.5, z + 0.5). */
+SBR_API sbr_shape_sampler SBR_TerrainSampler(const sbr_terrain_params* Params);
+/* Colours by height (water, sand, grass, rock, snow) and the height field's normal. */
+SBR_API sbr_data_sampler SBR_TerrainColourSampler(const sbr_terrain_params* Params);
+SBR_API sbr_data_sampler SBR_TerrainNormalSampler(const sbr_terrain_params* Params);
+/* The height h at a column (voxels), for tests and tools. */
+SBR_API double SBR_TerrainHeight(const sbr_terrain_params* Params, double X, double Z);
+
+/* Pack helpers for attribute values. */
+SBR_API uint32_t SBR_PackColour(sbrv3 Colour);   /* RGB 0..1 to RGBA8, alpha 255 */
+SBR_API sbrv3 SBR_UnpackColour(uint32_t Colour);
+SBR_API uint32_t SBR_PackNormal(sbrv3 Normal);   /* octahedral, 16 + 16 bits */
+SBR_API sbrv3 SBR_UnpackNormal(uint32_t Packed);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SABRE_SABRE_H */

@@ -1,0 +1,50 @@
+// Thread-local error messages and result names.
+#include "svo/scene.h"
+
+#include <cstdarg>
+#include <cstdio>
+
+namespace {
+thread_local char gLastError[512] = "";
+}
+
+namespace sbr {
+
+sbr_result Fail(sbr_result Code, const char* Fmt, ...)
+{
+    va_list Args;
+    va_start(Args, Fmt);
+    std::vsnprintf(gLastError, sizeof(gLastError), Fmt, Args);
+    va_end(Args);
+    return Code;
+}
+
+void ClearError() { gLastError[0] = '\0'; }
+
+} // namespace sbr
+
+extern "C" {
+
+SBR_API const char* SBR_GetLastError(void) { return gLastError; }
+
+SBR_API const char* SBR_ResultString(sbr_result Result)
+{
+    switch (Result)
+    {
+    case SBR_OK: return "SBR_OK";
+    case SBR_ERROR_INVALID_ARGUMENT: return "SBR_ERROR_INVALID_ARGUMENT";
+    case SBR_ERROR_NULL_POINTER: return "SBR_ERROR_NULL_POINTER";
+    case SBR_ERROR_OUT_OF_MEMORY: return "SBR_ERROR_OUT_OF_MEMORY";
+    case SBR_ERROR_OUT_OF_RANGE: return "SBR_ERROR_OUT_OF_RANGE";
+    case SBR_ERROR_IO: return "SBR_ERROR_IO";
+    case SBR_ERROR_CORRUPT: return "SBR_ERROR_CORRUPT";
+    case SBR_ERROR_UNSUPPORTED: return "SBR_ERROR_UNSUPPORTED";
+    case SBR_ERROR_CANCELLED: return "SBR_ERROR_CANCELLED";
+    case SBR_ERROR_INTERNAL: return "SBR_ERROR_INTERNAL";
+    }
+    return "SBR_ERROR_UNKNOWN";
+}
+
+SBR_API uint32_t SBR_GetVersion(void) { return SABRE_VERSION; }
+
+} // extern "C"

@@ -1,0 +1,410 @@
+// Built-in samplers (sphere, sphere shell, box, terrain) and attribute packing.
+// All arithmetic is in voxel units with doubles: box corners and voxel centres are exact there,
+// so the classifications are exact for the integer workloads of bench/WORKLOADS.md.
+#include "svo/scene.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace {
+
+using sbr_box_t = sbr_box;
+
+// Squared distance from C to the nearest and farthest point of [Lo, Hi] on one axis.
+inline void AxisRange(double C, double Lo, double Hi, double& Min2, double& Max2)
+{
+    double DMin = C < Lo ? Lo - C : (C > Hi ? C - Hi : 0.0);
+    double DMax = std::max(std::fabs(Lo - C), std::fabs(Hi - C));
+    Min2 = DMin * DMin;
+    Max2 = DMax * DMax;
+}
+
+// Per axis and half (0, 1) of the parent: the squared distance ranges of the child intervals.
+// Inset = 0.5 measures voxel centres, 0 measures box corners.
+struct ChildRanges
+{
+    double Min2[3][2], Max2[3][2];
+    ChildRanges(const sbr_box_t& P, const sbr_dvec3& C, double Inset)
+    {
+        double H = P.Size / 2;
+        const int32_t M[3] = {P.Min.X, P.Min.Y, P.Min.Z};
+        const double Cc[3] = {C.X, C.Y, C.Z};
+        for (int A = 0; A < 3; ++A)
+            for (int Hf = 0; Hf < 2; ++Hf)
+            {
+                double Lo = M[A] + Hf * H + Inset, Hi = M[A] + Hf * H + H - Inset;
+                AxisRange(Cc[A], Lo, Hi, Min2[A][Hf], Max2[A][Hf]);
+            }
+    }
+    double MinD(uint32_t I) const { return Min2[0][I & 1] + Min2[1][I >> 1 & 1] + Min2[2][I >> 2]; }
+    double MaxD(uint32_t I) const { return Max2[0][I & 1] + Max2[1][I >> 1 & 1] + Max2[2][I >> 2]; }
+};
+
+void BoxRange(const sbr_box_t& B, const sbr_dvec3& C, double Inset, double& MinD, double& MaxD)
+{
+    double Mn[3], Mx[3];
+    const int32_t M[3] = {B.Min.X, B.Min.Y, B.Min.Z};
+    const double Cc[3] = {C.X, C.Y, C.Z};
+    for (int A = 0; A < 3; ++A) AxisRange(Cc[A], M[A] + Inset, M[A] + B.Size - Inset, Mn[A], Mx[A]);
+    MinD = Mn[0] + Mn[1] + Mn[2];
+    MaxD = Mx[0] + Mx[1] + Mx[2];
+}
+
+// ---- solid sphere: voxel centres within the radius ----------------------------------------
+sbr_shape_class SolidClass(double MinD, double MaxD, double R2)
+{
+    if (MinD > R2) return SBR_SHAPE_EMPTY;
+    return MaxD <= R2 ? SBR_SHAPE_FULL : SBR_SHAPE_PARTIAL;
+}
+
+sbr_shape_class SolidSphereFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    const auto* P = static_cast<const sbr_sphere_params*>(U);
+    double MinD, MaxD;
+    BoxRange(B, P->Centre, 0.5, MinD, MaxD);
+    return SolidClass(MinD, MaxD, P->Radius * P->Radius);
+}
+
+void SolidSphere8(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
+{
+    const auto* P = static_cast<const sbr_sphere_params*>(U);
+    ChildRanges R(B, P->Centre, 0.5);
+    double R2 = P->Radius * P->Radius;
+    uint32_t O = 0, F = 0;
+    for (uint32_t I = 0; I < 8; ++I)
+    {
+        sbr_shape_class C = SolidClass(R.MinD(I), R.MaxD(I), R2);
+        O |= uint32_t(C != SBR_SHAPE_EMPTY) << I;
+        F |= uint32_t(C == SBR_SHAPE_FULL) << I;
+    }
+    *Occ = uint8_t(O);
+    *Full = uint8_t(F);
+}
+
+// ---- sphere shell: boxes holding points both inside and outside ----------------------------
+sbr_shape_class ShellClass(double MinD, double MaxD, const sbr_sphere_params* P)
+{
+    double R2 = P->Radius * P->Radius;
+    if (P->Thickness > 0)
+    {
+        double In = std::max(0.0, P->Radius - P->Thickness);
+        double In2 = In * In;
+        if (MinD > R2 || MaxD < In2) return SBR_SHAPE_EMPTY;
+        return (MinD >= In2 && MaxD <= R2) ? SBR_SHAPE_FULL : SBR_SHAPE_PARTIAL;
+    }
+    return (MinD <= R2 && R2 < MaxD) ? SBR_SHAPE_PARTIAL : SBR_SHAPE_EMPTY;
+}
+
+sbr_shape_class ShellFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    const auto* P = static_cast<const sbr_sphere_params*>(U);
+    double MinD, MaxD;
+    BoxRange(B, P->Centre, 0.0, MinD, MaxD);
+    return ShellClass(MinD, MaxD, P);
+}
+
+void Shell8(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
+{
+    const auto* P = static_cast<const sbr_sphere_params*>(U);
+    ChildRanges R(B, P->Centre, 0.0);
+    uint32_t O = 0, F = 0;
+    if (P->Thickness <= 0)
+    {
+        double R2 = P->Radius * P->Radius;
+        for (uint32_t I = 0; I < 8; ++I) O |= uint32_t(R.MinD(I) <= R2 && R2 < R.MaxD(I)) << I;
+    }
+    else
+    {
+        for (uint32_t I = 0; I < 8; ++I)
+        {
+            sbr_shape_class C = ShellClass(R.MinD(I), R.MaxD(I), P);
+            O |= uint32_t(C != SBR_SHAPE_EMPTY) << I;
+            F |= uint32_t(C == SBR_SHAPE_FULL) << I;
+        }
+    }
+    *Occ = uint8_t(O);
+    *Full = uint8_t(F);
+}
+
+sbr_dvec3 BoxCentre(const sbr_box_t& B)
+{
+    double H = B.Size * 0.5;
+    return sbr_dvec3{B.Min.X + H, B.Min.Y + H, B.Min.Z + H};
+}
+
+sbrv3 SphereNormalFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    const auto* P = static_cast<const sbr_sphere_params*>(U);
+    sbr_dvec3 C = BoxCentre(B);
+    double D[3] = {C.X - P->Centre.X, C.Y - P->Centre.Y, C.Z - P->Centre.Z};
+    double L = std::sqrt(D[0] * D[0] + D[1] * D[1] + D[2] * D[2]);
+    if (L <= 0) return sbrv3{0, 1, 0};
+    return sbrv3{float(D[0] / L), float(D[1] / L), float(D[2] / L)};
+}
+
+sbrv3 SphereColourFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    const auto* P = static_cast<const sbr_sphere_params*>(U);
+    if (P->Colour.X != 0 || P->Colour.Y != 0 || P->Colour.Z != 0) return P->Colour;
+    sbr_dvec3 C = BoxCentre(B);
+    double S = P->Radius > 0 ? 0.5 / P->Radius : 0.0;
+    auto F = [&](double V, double Cc) { return float(std::min(1.0, std::max(0.0, (V - Cc) * S + 0.5))); };
+    return sbrv3{F(C.X, P->Centre.X), F(C.Y, P->Centre.Y), F(C.Z, P->Centre.Z)};
+}
+
+// ---- box --------------------------------------------------------------------------------
+sbr_shape_class BoxFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    const auto* P = static_cast<const sbr_box_params*>(U);
+    const int64_t M[3] = {B.Min.X, B.Min.Y, B.Min.Z};
+    const int64_t Lo[3] = {P->Min.X, P->Min.Y, P->Min.Z};
+    const int64_t Hi[3] = {P->Max.X, P->Max.Y, P->Max.Z};
+    bool Full = true;
+    for (int A = 0; A < 3; ++A)
+    {
+        if (M[A] >= Hi[A] || M[A] + B.Size <= Lo[A]) return SBR_SHAPE_EMPTY;
+        Full = Full && M[A] >= Lo[A] && M[A] + B.Size <= Hi[A];
+    }
+    return Full ? SBR_SHAPE_FULL : SBR_SHAPE_PARTIAL;
+}
+
+sbrv3 BoxColourFn(sbr_box, const sbr_svo*, const void* U)
+{
+    const auto* P = static_cast<const sbr_box_params*>(U);
+    if (P->Colour.X != 0 || P->Colour.Y != 0 || P->Colour.Z != 0) return P->Colour;
+    return sbrv3{1, 1, 1};
+}
+
+sbrv3 BoxNormalFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    const auto* P = static_cast<const sbr_box_params*>(U);
+    sbr_dvec3 C = BoxCentre(B);
+    const double Cc[3] = {C.X, C.Y, C.Z};
+    const double Lo[3] = {double(P->Min.X), double(P->Min.Y), double(P->Min.Z)};
+    const double Hi[3] = {double(P->Max.X), double(P->Max.Y), double(P->Max.Z)};
+    int BestAxis = 1;
+    double BestDist = INFINITY, Sign = 1;
+    for (int A = 0; A < 3; ++A)
+    {
+        double DLo = Cc[A] - Lo[A], DHi = Hi[A] - Cc[A];
+        if (DLo < BestDist) { BestDist = DLo; BestAxis = A; Sign = -1; }
+        if (DHi < BestDist) { BestDist = DHi; BestAxis = A; Sign = 1; }
+    }
+    float N[3] = {0, 0, 0};
+    N[BestAxis] = float(Sign);
+    return sbrv3{N[0], N[1], N[2]};
+}
+
+// ---- terrain: fractal value noise --------------------------------------------------------
+struct TerrainCfg
+{
+    double Base, Amp, Wave;
+    uint32_t Octaves, Seed;
+    double Lipschitz; // bound on |dh/dx| and |dh/dz|
+};
+
+TerrainCfg Config(const sbr_terrain_params* P)
+{
+    double N = P->SceneSize ? double(P->SceneSize) : 256.0;
+    TerrainCfg C;
+    C.Base = P->BaseHeight != 0 ? P->BaseHeight : N * 0.25;
+    C.Amp = P->Amplitude != 0 ? P->Amplitude : N * 0.25;
+    C.Wave = P->Wavelength > 0 ? P->Wavelength : N * 0.5;
+    C.Octaves = P->Octaves ? std::min(P->Octaves, 16u) : 6u;
+    C.Seed = P->Seed;
+    double AmpSum = 0, Slope = 0, A = 1, W = C.Wave;
+    for (uint32_t K = 0; K < C.Octaves; ++K, A *= 0.5, W *= 0.5)
+    {
+        AmpSum += A;
+        Slope += A * 3.0 / W; // bilinear value noise with smoothstep: |d/du| <= 1.5 * 2
+    }
+    C.Lipschitz = std::fabs(C.Amp) * Slope / AmpSum;
+    return C;
+}
+
+inline uint32_t Hash(int64_t X, int64_t Z, uint32_t K, uint32_t Seed)
+{
+    uint64_t H = uint64_t(X) * 0x9E3779B97F4A7C15ull ^ uint64_t(Z) * 0xC2B2AE3D27D4EB4Full ^
+                 (uint64_t(K) << 32 | Seed) * 0x165667B19E3779F9ull;
+    H ^= H >> 31;
+    H *= 0xBF58476D1CE4E5B9ull;
+    H ^= H >> 29;
+    return uint32_t(H >> 32);
+}
+
+inline double Lattice(int64_t X, int64_t Z, uint32_t K, uint32_t Seed)
+{
+    return Hash(X, Z, K, Seed) * (2.0 / 4294967295.0) - 1.0;
+}
+
+double Height(const TerrainCfg& C, double X, double Z)
+{
+    double Sum = 0, AmpSum = 0, A = 1, W = C.Wave;
+    for (uint32_t K = 0; K < C.Octaves; ++K, A *= 0.5, W *= 0.5)
+    {
+        double U = X / W, V = Z / W;
+        double Fu = std::floor(U), Fv = std::floor(V);
+        int64_t I = int64_t(Fu), J = int64_t(Fv);
+        double Tu = U - Fu, Tv = V - Fv;
+        double Su = Tu * Tu * (3 - 2 * Tu), Sv = Tv * Tv * (3 - 2 * Tv);
+        double A00 = Lattice(I, J, K, C.Seed), A10 = Lattice(I + 1, J, K, C.Seed);
+        double A01 = Lattice(I, J + 1, K, C.Seed), A11 = Lattice(I + 1, J + 1, K, C.Seed);
+        double N = (A00 + (A10 - A00) * Su) * (1 - Sv) + (A01 + (A11 - A01) * Su) * Sv;
+        Sum += A * N;
+        AmpSum += A;
+    }
+    return C.Base + C.Amp * Sum / AmpSum;
+}
+
+// Bounds of h over the column centres of [X0, X0 + S) x [Z0, Z0 + S).
+void HeightRange(const TerrainCfg& C, double X0, double Z0, double S, double& Lo, double& Hi)
+{
+    if (S <= 1)
+    {
+        Lo = Hi = Height(C, X0 + 0.5, Z0 + 0.5);
+        return;
+    }
+    double H = Height(C, X0 + S * 0.5, Z0 + S * 0.5);
+    double Reach = C.Lipschitz * 2.0 * (S * 0.5 - 0.5);
+    double Margin = 1e-9 * (std::fabs(H) + 1.0);
+    Lo = H - Reach - Margin;
+    Hi = H + Reach + Margin;
+}
+
+sbr_shape_class TerrainClass(double Y0, double S, double Lo, double Hi)
+{
+    if (Y0 + 0.5 >= Hi) return SBR_SHAPE_EMPTY;
+    if (Y0 + S - 0.5 < Lo) return SBR_SHAPE_FULL;
+    return SBR_SHAPE_PARTIAL;
+}
+
+sbr_shape_class TerrainFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
+    double Lo, Hi;
+    HeightRange(C, B.Min.X, B.Min.Z, B.Size, Lo, Hi);
+    return TerrainClass(B.Min.Y, B.Size, Lo, Hi);
+}
+
+void Terrain8(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
+{
+    TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
+    double H = B.Size / 2;
+    double Lo[4], Hi[4];
+    for (uint32_t Q = 0; Q < 4; ++Q) HeightRange(C, B.Min.X + (Q & 1) * H, B.Min.Z + (Q >> 1) * H, H, Lo[Q], Hi[Q]);
+    uint32_t O = 0, F = 0;
+    for (uint32_t I = 0; I < 8; ++I)
+    {
+        uint32_t Q = (I & 1) | (I >> 2) << 1;
+        sbr_shape_class Cl = TerrainClass(B.Min.Y + (I >> 1 & 1) * H, H, Lo[Q], Hi[Q]);
+        O |= uint32_t(Cl != SBR_SHAPE_EMPTY) << I;
+        F |= uint32_t(Cl == SBR_SHAPE_FULL) << I;
+    }
+    *Occ = uint8_t(O);
+    *Full = uint8_t(F);
+}
+
+sbrv3 TerrainColourFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
+    double Y = B.Min.Y + B.Size * 0.5;
+    double T = C.Amp != 0 ? (Y - (C.Base - C.Amp)) / (2 * C.Amp) : 0.5;
+    // A little per-voxel variation keeps flat colours from banding.
+    double J = (Hash(B.Min.X, B.Min.Z, 99, C.Seed ^ uint32_t(B.Min.Y)) & 0xFF) / 255.0 * 0.06 - 0.03;
+    sbrv3 Col;
+    if (T < 0.30) Col = sbrv3{0.16f, 0.32f, 0.62f};      // water
+    else if (T < 0.36) Col = sbrv3{0.82f, 0.76f, 0.52f}; // sand
+    else if (T < 0.60) Col = sbrv3{0.30f, 0.58f, 0.22f}; // grass
+    else if (T < 0.80) Col = sbrv3{0.48f, 0.44f, 0.40f}; // rock
+    else Col = sbrv3{0.95f, 0.95f, 0.97f};               // snow
+    auto Cl = [&](float V) { return float(std::min(1.0, std::max(0.0, V + J))); };
+    return sbrv3{Cl(Col.X), Cl(Col.Y), Cl(Col.Z)};
+}
+
+sbrv3 TerrainNormalFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
+    double X = B.Min.X + B.Size * 0.5, Z = B.Min.Z + B.Size * 0.5;
+    double E = std::max(0.5, B.Size * 0.5);
+    double Dx = (Height(C, X + E, Z) - Height(C, X - E, Z)) / (2 * E);
+    double Dz = (Height(C, X, Z + E) - Height(C, X, Z - E)) / (2 * E);
+    double L = std::sqrt(Dx * Dx + 1 + Dz * Dz);
+    return sbrv3{float(-Dx / L), float(1 / L), float(-Dz / L)};
+}
+
+inline float Clamp01(float V) { return V < 0 ? 0 : (V > 1 ? 1 : V); }
+
+} // namespace
+
+extern "C" {
+
+SBR_API sbr_shape_sampler SBR_SolidSphereSampler(const sbr_sphere_params* P)
+{
+    return sbr_shape_sampler{SolidSphereFn, SolidSphere8, P};
+}
+SBR_API sbr_shape_sampler SBR_SphereShellSampler(const sbr_sphere_params* P)
+{
+    return sbr_shape_sampler{ShellFn, Shell8, P};
+}
+SBR_API sbr_data_sampler SBR_SphereNormalSampler(const sbr_sphere_params* P) { return sbr_data_sampler{SphereNormalFn, P}; }
+SBR_API sbr_data_sampler SBR_SphereColourSampler(const sbr_sphere_params* P) { return sbr_data_sampler{SphereColourFn, P}; }
+SBR_API sbr_shape_sampler SBR_BoxSampler(const sbr_box_params* P) { return sbr_shape_sampler{BoxFn, nullptr, P}; }
+SBR_API sbr_data_sampler SBR_BoxColourSampler(const sbr_box_params* P) { return sbr_data_sampler{BoxColourFn, P}; }
+SBR_API sbr_data_sampler SBR_BoxNormalSampler(const sbr_box_params* P) { return sbr_data_sampler{BoxNormalFn, P}; }
+SBR_API sbr_shape_sampler SBR_TerrainSampler(const sbr_terrain_params* P) { return sbr_shape_sampler{TerrainFn, Terrain8, P}; }
+SBR_API sbr_data_sampler SBR_TerrainColourSampler(const sbr_terrain_params* P) { return sbr_data_sampler{TerrainColourFn, P}; }
+SBR_API sbr_data_sampler SBR_TerrainNormalSampler(const sbr_terrain_params* P) { return sbr_data_sampler{TerrainNormalFn, P}; }
+
+SBR_API double SBR_TerrainHeight(const sbr_terrain_params* P, double X, double Z)
+{
+    if (!P) return 0;
+    return Height(Config(P), X, Z);
+}
+
+SBR_API uint32_t SBR_PackColour(sbrv3 C)
+{
+    auto Q = [](float V) { return uint32_t(std::lround(Clamp01(std::isnan(V) ? 0.f : V) * 255.0f)); };
+    return Q(C.X) | Q(C.Y) << 8 | Q(C.Z) << 16 | 0xFFu << 24;
+}
+
+SBR_API sbrv3 SBR_UnpackColour(uint32_t C)
+{
+    return sbrv3{float(C & 0xFF) / 255.f, float(C >> 8 & 0xFF) / 255.f, float(C >> 16 & 0xFF) / 255.f};
+}
+
+SBR_API uint32_t SBR_PackNormal(sbrv3 N)
+{
+    double X = N.X, Y = N.Y, Z = N.Z;
+    if (!std::isfinite(X) || !std::isfinite(Y) || !std::isfinite(Z)) X = Y = Z = 0;
+    double L1 = std::fabs(X) + std::fabs(Y) + std::fabs(Z);
+    if (L1 <= 0) return 0; // decodes to +Z
+    X /= L1;
+    Y /= L1;
+    if (Z < 0)
+    {
+        double Ox = (1 - std::fabs(Y)) * (X >= 0 ? 1 : -1);
+        double Oy = (1 - std::fabs(X)) * (Y >= 0 ? 1 : -1);
+        X = Ox;
+        Y = Oy;
+    }
+    auto Q = [](double V) { return uint32_t(uint16_t(int16_t(std::lround(std::max(-1.0, std::min(1.0, V)) * 32767.0)))); };
+    return Q(X) | Q(Y) << 16;
+}
+
+SBR_API sbrv3 SBR_UnpackNormal(uint32_t P)
+{
+    double X = std::max(-1.0, int16_t(P & 0xFFFF) / 32767.0);
+    double Y = std::max(-1.0, int16_t(P >> 16) / 32767.0);
+    double Z = 1 - std::fabs(X) - std::fabs(Y);
+    if (Z < 0)
+    {
+        double Ox = (1 - std::fabs(Y)) * (X >= 0 ? 1 : -1);
+        double Oy = (1 - std::fabs(X)) * (Y >= 0 ? 1 : -1);
+        X = Ox;
+        Y = Oy;
+    }
+    double L = std::sqrt(X * X + Y * Y + Z * Z);
+    return sbrv3{float(X / L), float(Y / L), float(Z / L)};
+}
+
+} // extern "C"

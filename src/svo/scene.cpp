@@ -1,0 +1,188 @@
+// Scene lifetime, information, statistics and the structural validator.
+#include "svo/scene.h"
+
+#include <algorithm>
+#include <cmath>
+
+sbr_svo::~sbr_svo()
+{
+    for (sbr::Block* B : Blocks)
+    {
+        if (!B) continue;
+        B->~Block();
+        Mem.Release(B, sizeof(sbr::Block));
+    }
+}
+
+uint32_t sbr_svo::NewBlock()
+{
+    if (Blocks.size() == Blocks.capacity()) Blocks.reserve(std::max<size_t>(16, Blocks.capacity() * 2)); // may throw first
+    void* P = Mem.Allocate(sizeof(sbr::Block), alignof(sbr::Block));
+    Blocks.push_back(new (P) sbr::Block(&Mem));
+    return uint32_t(Blocks.size() - 1);
+}
+
+namespace sbr {
+namespace {
+
+struct Walk
+{
+    uint64_t Nodes = 0, Leaves = 0, Voxels = 0;
+};
+
+// Visits every stored node once from the root; checks structural invariants on the way.
+// Returns an empty string when the tree is valid, else the first problem found.
+bool WalkTree(const sbr_svo& S, Walk& W, char* Problem, size_t ProblemSize)
+{
+    struct Frame
+    {
+        NodeRef R;
+        uint32_t Level;
+    };
+    Frame Pending[SBR_MAX_DEPTH + 1][8];
+    uint32_t PendingCount[SBR_MAX_DEPTH + 1];
+    uint32_t PendingNext[SBR_MAX_DEPTH + 1];
+
+    auto Bad = [&](const char* Fmt, uint32_t A, uint32_t B, uint32_t C) {
+        std::snprintf(Problem, ProblemSize, Fmt, A, B, C);
+        return false;
+    };
+    const uint64_t TotalSlots = [&] {
+        uint64_t T = 0;
+        for (const Block* B : S.Blocks) T += B->NextFreeSlot;
+        return T;
+    }();
+    if (S.Root.Blk >= S.Blocks.size() || S.Root.Slot >= S.Blocks[S.Root.Blk]->NextFreeSlot)
+        return Bad("root %u:%u is outside the blocks (%u)", S.Root.Blk, S.Root.Slot, uint32_t(S.Blocks.size()));
+    // Iterative depth-first walk; Pending[L] holds the children still to visit at level L.
+    PendingCount[0] = 1;
+    PendingNext[0] = 0;
+    Pending[0][0] = Frame{S.Root, 0};
+    int32_t L = 0;
+    while (L >= 0)
+    {
+        if (PendingNext[L] == PendingCount[L])
+        {
+            --L;
+            continue;
+        }
+        Frame F = Pending[L][PendingNext[L]++];
+        ++W.Nodes;
+        if (W.Nodes > TotalSlots) return Bad("more nodes reachable than slots used (a cycle?) at %u:%u%c", F.R.Blk, F.R.Slot, ' ');
+        uint32_t N = S.Node(F.R);
+        uint32_t Leaf = LeafMask(N), Occ = OccupiedMask(N);
+        if (Leaf & ~Occ) return Bad("node %u:%u has leaf bits %x outside its occupied mask", F.R.Blk, F.R.Slot, Leaf);
+        if (F.Level > 0 && Occ == 0) return Bad("stored node %u:%u is empty%c", F.R.Blk, F.R.Slot, ' ');
+        uint32_t ChildLevel = F.Level + 1;
+        if (ChildLevel == S.MaxDepth && Leaf != Occ)
+            return Bad("node %u:%u at the deepest level has non-leaf children (%x)", F.R.Blk, F.R.Slot, Occ & ~Leaf);
+        uint32_t LeafCount = PopCount(Leaf);
+        W.Leaves += LeafCount;
+        uint32_t Shift = 3 * (S.MaxDepth - ChildLevel);
+        W.Voxels += uint64_t(LeafCount) << Shift;
+        if (S.AttrStride)
+        {
+            const Block* B = S.Blocks[F.R.Blk];
+            if (F.R.Slot >= B->AttrBase.size())
+                return Bad("node %u:%u has no attribute offset%c", F.R.Blk, F.R.Slot, ' ');
+            uint64_t End = (uint64_t(B->AttrBase[F.R.Slot]) + PopCount(Occ)) * S.AttrStride;
+            if (End > B->AttrRecords.size())
+                return Bad("node %u:%u attribute run ends past its block's records (%u)", F.R.Blk, F.R.Slot,
+                           uint32_t(B->AttrRecords.size()));
+        }
+        uint32_t NonLeaf = Occ & ~Leaf & 0xFFu;
+        if (!NonLeaf) continue;
+        NodeRef C;
+        if (IsFar(N))
+        {
+            const Block* B = S.Blocks[F.R.Blk];
+            if (ChildPtr(N) >= B->FarPtrs.size())
+                return Bad("node %u:%u far pointer index %u out of range", F.R.Blk, F.R.Slot, ChildPtr(N));
+            FarPtr P = B->FarPtrs[ChildPtr(N)];
+            C = NodeRef{P.BlkIndex, P.NodeOffset};
+        }
+        else
+        {
+            C = NodeRef{F.R.Blk, ChildPtr(N)};
+        }
+        uint32_t Count = PopCount(NonLeaf);
+        if (C.Blk >= S.Blocks.size()) return Bad("node %u:%u points to block %u, which does not exist", F.R.Blk, F.R.Slot, C.Blk);
+        if (uint64_t(C.Slot) + Count > S.Blocks[C.Blk]->NextFreeSlot)
+            return Bad("node %u:%u children run past their block's used slots (slot %u)", F.R.Blk, F.R.Slot, C.Slot);
+        L = int32_t(ChildLevel);
+        PendingCount[L] = 0;
+        PendingNext[L] = 0;
+        for (uint32_t K = 0; K < Count; ++K) Pending[L][PendingCount[L]++] = Frame{NodeRef{C.Blk, C.Slot + K}, ChildLevel};
+    }
+    return true;
+}
+
+} // namespace
+} // namespace sbr
+
+extern "C" {
+
+SBR_API void SBR_DestroyScene(sbr_svo* Scene)
+{
+    if (!Scene) return;
+    sbr::Memory Mem = Scene->Mem;
+    Scene->~sbr_svo();
+    Mem.Release(Scene, sizeof(sbr_svo));
+}
+
+SBR_API sbr_result SBR_GetSceneInfo(const sbr_svo* Scene, sbr_scene_info* Info)
+{
+    return sbr::Guard("SBR_GetSceneInfo", [&]() -> sbr_result {
+        if (!Scene || !Info) return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_GetSceneInfo: %s is NULL", !Scene ? "Scene" : "OutInfo");
+        Info->MaxDepth = Scene->MaxDepth;
+        Info->ScaleExponent = Scene->ScaleExponent;
+        Info->Origin = Scene->Origin;
+        Info->VoxelSize = Scene->VoxelSize;
+        Info->HasColour = Scene->HasColour;
+        Info->HasNormal = Scene->HasNormal;
+        Info->EntriesPerBlock = sbr::kEntriesPerBlock;
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* Stats)
+{
+    return sbr::Guard("SBR_GetSceneStats", [&]() -> sbr_result {
+        if (!Scene || !Stats) return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_GetSceneStats: %s is NULL", !Scene ? "Scene" : "OutStats");
+        sbr::Walk W;
+        char Problem[256];
+        if (!sbr::WalkTree(*Scene, W, Problem, sizeof(Problem)))
+            return sbr::Fail(SBR_ERROR_CORRUPT, "SBR_GetSceneStats: invalid tree: %s", Problem);
+        *Stats = sbr_scene_stats{};
+        Stats->Nodes = W.Nodes;
+        Stats->Leaves = W.Leaves;
+        Stats->Voxels = W.Voxels;
+        Stats->Blocks = Scene->Blocks.size();
+        uint64_t Geo = Scene->Blocks.capacity() * sizeof(sbr::Block*);
+        uint64_t Attr = 0;
+        for (const sbr::Block* B : Scene->Blocks)
+        {
+            Stats->FarPtrs += B->FarPtrs.size();
+            Geo += sizeof(sbr::Block) + B->FarPtrs.capacity() * sizeof(sbr::FarPtr);
+            Attr += B->AttrBase.capacity() * sizeof(uint32_t) + B->AttrRecords.capacity();
+        }
+        Stats->GeometryBytes = Geo;
+        Stats->AttributeBytes = Attr;
+        Stats->TotalBytes = Geo + Attr + sizeof(sbr_svo);
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_ValidateScene(const sbr_svo* Scene)
+{
+    return sbr::Guard("SBR_ValidateScene", [&]() -> sbr_result {
+        if (!Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_ValidateScene: Scene is NULL");
+        sbr::Walk W;
+        char Problem[256];
+        if (!sbr::WalkTree(*Scene, W, Problem, sizeof(Problem)))
+            return sbr::Fail(SBR_ERROR_CORRUPT, "SBR_ValidateScene: %s", Problem);
+        return SBR_OK;
+    });
+}
+
+} // extern "C"

@@ -1,0 +1,191 @@
+// Internal definition of a scene: blocks of 32-bit nodes, far pointer tables and attributes.
+// Only the C++ standard library is used here.
+#pragma once
+
+#include "sabre/sabre.h"
+#include "svo/svo_layout.h"
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <new>
+#include <string>
+#include <vector>
+
+namespace sbr {
+
+// ---- errors -------------------------------------------------------------------------------
+// Records Message as this thread's last error and returns Code.
+sbr_result Fail(sbr_result Code, const char* Fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+void ClearError();
+
+// Runs Fn (returning sbr_result), mapping exceptions to result codes. Every C entry point uses it.
+template <typename F>
+sbr_result Guard(const char* Function, F&& Fn) noexcept
+{
+    try
+    {
+        ClearError();
+        return Fn();
+    }
+    catch (const std::bad_alloc&)
+    {
+        return Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: out of memory", Function);
+    }
+    catch (const std::exception& E)
+    {
+        return Fail(SBR_ERROR_INTERNAL, "%s: internal error: %s", Function, E.what());
+    }
+    catch (...)
+    {
+        return Fail(SBR_ERROR_INTERNAL, "%s: internal error", Function);
+    }
+}
+
+// ---- memory -------------------------------------------------------------------------------
+// The scene's allocator hooks (malloc/free when the user gave none). Throws std::bad_alloc.
+struct Memory
+{
+    sbr_allocator Hooks{};
+    void* Allocate(size_t Size, size_t Align = alignof(std::max_align_t));
+    void Release(void* Ptr, size_t Size) noexcept;
+};
+
+// std::allocator that routes through a Memory (stateful; containers keep a pointer to it).
+template <typename T>
+struct HookAllocator
+{
+    using value_type = T;
+    Memory* Mem = nullptr;
+    HookAllocator() = default;
+    explicit HookAllocator(Memory* M) : Mem(M) {}
+    template <typename U>
+    HookAllocator(const HookAllocator<U>& O) : Mem(O.Mem) {}
+    T* allocate(size_t N)
+    {
+        if (N > SIZE_MAX / sizeof(T)) throw std::bad_alloc();
+        return static_cast<T*>(Mem->Allocate(N * sizeof(T), alignof(T)));
+    }
+    void deallocate(T* P, size_t N) noexcept { Mem->Release(P, N * sizeof(T)); }
+    template <typename U>
+    bool operator==(const HookAllocator<U>& O) const { return Mem == O.Mem; }
+    template <typename U>
+    bool operator!=(const HookAllocator<U>& O) const { return Mem != O.Mem; }
+};
+
+template <typename T>
+using Vec = std::vector<T, HookAllocator<T>>;
+
+// ---- node helpers (layout in svo_layout.h) ------------------------------------------------
+inline uint32_t LeafMask(uint32_t N) { return N & SBR_NODE_LEAF_MASK; }
+inline uint32_t OccupiedMask(uint32_t N) { return (N & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT; }
+inline uint32_t ChildPtr(uint32_t N) { return (N & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT; }
+inline bool IsFar(uint32_t N) { return (N & SBR_NODE_FAR_BIT) != 0; }
+inline uint32_t NonLeafMask(uint32_t N) { return OccupiedMask(N) & ~LeafMask(N) & 0xFFu; }
+inline uint32_t MakeNode(uint32_t Leaf, uint32_t Occupied, uint32_t Ptr, bool Far)
+{
+    return (Leaf & 0xFFu) | ((Occupied & 0xFFu) << SBR_NODE_OCCUPIED_SHIFT) |
+           ((Ptr & SBR_NODE_MAX_CHILD_PTR) << SBR_NODE_CHILD_PTR_SHIFT) | (Far ? SBR_NODE_FAR_BIT : 0u);
+}
+// Population count of an 8-bit mask (all node masks are 8 bits; a table needs no POPCNT).
+struct PopTable
+{
+    uint8_t V[256];
+    constexpr PopTable() : V()
+    {
+        for (int I = 0; I < 256; ++I) V[I] = uint8_t((I & 1) + (I >> 1 & 1) + (I >> 2 & 1) + (I >> 3 & 1) + (I >> 4 & 1) +
+                                                     (I >> 5 & 1) + (I >> 6 & 1) + (I >> 7 & 1));
+    }
+};
+inline constexpr PopTable kPop{};
+inline uint32_t PopCount(uint32_t X) { return kPop.V[X & 0xFFu]; }
+
+struct FarPtr
+{
+    uint32_t BlkIndex;
+    uint32_t NodeOffset;
+};
+static_assert(sizeof(FarPtr) == 4 * SBR_FAR_PTR_WORDS, "far pointer is two words");
+
+constexpr uint32_t kEntriesPerBlock = SVO_ENTRIES_PER_BLOCK;
+
+// A fixed-size block of nodes (report listing 1). Blocks refer to each other by index only.
+struct Block
+{
+    uint32_t NextFreeSlot = 0;          // stack pointer of the node slots
+    uint32_t Entries[kEntriesPerBlock]; // the nodes
+    Vec<FarPtr> FarPtrs;                // grows as needed
+    Vec<uint32_t> AttrBase;             // per used slot: first attribute record (if attributes)
+    Vec<uint8_t> AttrRecords;           // AttrStride bytes per record (if attributes)
+    explicit Block(Memory* M) : FarPtrs(HookAllocator<FarPtr>(M)), AttrBase(HookAllocator<uint32_t>(M)),
+                                AttrRecords(HookAllocator<uint8_t>(M)) {}
+};
+
+// Where a node lives.
+struct NodeRef
+{
+    uint32_t Blk;
+    uint32_t Slot;
+};
+
+} // namespace sbr
+
+// The scene (opaque to users).
+struct sbr_svo
+{
+    sbr::Memory Mem;
+    uint32_t MaxDepth = 0;
+    int32_t ScaleExponent = 0;
+    sbr_dvec3 Origin{0, 0, 0};
+    double VoxelSize = 1.0;
+    bool HasColour = false;
+    bool HasNormal = false;
+    uint32_t AttrStride = 0;    // bytes per attribute record (0: no attributes)
+    uint32_t ColourOffset = 0;  // byte offset of the colour channel in a record
+    uint32_t NormalOffset = 0;  // byte offset of the normal channel in a record
+    sbr::NodeRef Root{0, 0};
+    uint32_t RootAttr[2] = {0, 0}; // colour and normal of the whole scene (LOD at the root)
+    sbr::Vec<sbr::Block*> Blocks;
+
+    explicit sbr_svo(const sbr_allocator& A) : Blocks(sbr::HookAllocator<sbr::Block*>(&Mem)) { Mem.Hooks = A; }
+    ~sbr_svo();
+    sbr_svo(const sbr_svo&) = delete;
+    sbr_svo& operator=(const sbr_svo&) = delete;
+
+    uint32_t Node(sbr::NodeRef R) const { return Blocks[R.Blk]->Entries[R.Slot]; }
+    // Location of the first stored child of the node at R.
+    sbr::NodeRef FirstChild(sbr::NodeRef R) const
+    {
+        uint32_t N = Node(R);
+        if (!sbr::IsFar(N)) return {R.Blk, sbr::ChildPtr(N)};
+        const sbr::FarPtr& F = Blocks[R.Blk]->FarPtrs[sbr::ChildPtr(N)];
+        return {F.BlkIndex, F.NodeOffset};
+    }
+    // Location of the stored child in octant Oct (must be occupied and not a leaf).
+    sbr::NodeRef Child(sbr::NodeRef R, uint32_t Oct) const
+    {
+        sbr::NodeRef C = FirstChild(R);
+        C.Slot += sbr::PopCount(sbr::NonLeafMask(Node(R)) & ((1u << Oct) - 1u));
+        return C;
+    }
+    // Attribute record of (node, octant) (octant must be occupied), or null without attributes.
+    const uint8_t* Attr(sbr::NodeRef R, uint32_t Oct) const
+    {
+        if (!AttrStride) return nullptr;
+        const sbr::Block* B = Blocks[R.Blk];
+        uint32_t Rank = sbr::PopCount(sbr::OccupiedMask(B->Entries[R.Slot]) & ((1u << Oct) - 1u));
+        return B->AttrRecords.data() + size_t(B->AttrBase[R.Slot] + Rank) * AttrStride;
+    }
+    // Allocates a new empty block and returns its index.
+    uint32_t NewBlock();
+};
+
+namespace sbr {
+// Colour (RGBA8) and normal of (node, octant); zero for channels the scene lacks.
+void ReadAttr(const sbr_svo& S, NodeRef R, uint32_t Oct, uint32_t& Colour, sbrv3& Normal);
+} // namespace sbr
