@@ -3,7 +3,7 @@
 #                      (and, with pkg-config, compile main.c from `pkg-config --cflags --libs sabre`)
 #   MODE=subdirectory  add_subdirectory of the source tree
 # Inputs: SABRE_SOURCE_DIR SABRE_BINARY_DIR CONSUMER_SOURCE_DIR WORK_DIR CONFIG GENERATOR
-#         C_COMPILER CXX_COMPILER INSTALL_LIBDIR ENTRIES_PER_BLOCK
+#         C_COMPILER CXX_COMPILER INSTALL_LIBDIR ENTRIES_PER_BLOCK SANITIZE
 cmake_minimum_required(VERSION 3.25)
 
 function(run)
@@ -59,6 +59,9 @@ if(MODE STREQUAL "install")
       message(FATAL_ERROR "consumer: pkg-config --cflags --libs sabre failed")
     endif()
     separate_arguments(_flags UNIX_COMMAND "${_flags}")
+    if(SANITIZE) # a sanitized libsabre.so needs its runtime first in the program's link
+      list(PREPEND _flags "-fsanitize=${SANITIZE}")
+    endif()
     run("${C_COMPILER}" -std=c99 "${CONSUMER_SOURCE_DIR}/main.c" ${_flags}
         "-Wl,-rpath,${_prefix}/${INSTALL_LIBDIR}" -o "${WORK_DIR}/consumer_pkgconfig")
     run("${WORK_DIR}/consumer_pkgconfig")

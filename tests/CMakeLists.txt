@@ -37,6 +37,7 @@ foreach(_mode install subdirectory)
       -D CXX_COMPILER=${CMAKE_CXX_COMPILER}
       -D INSTALL_LIBDIR=${CMAKE_INSTALL_LIBDIR}
       -D ENTRIES_PER_BLOCK=${SABRE_ENTRIES_PER_BLOCK}
+      -D SANITIZE=${SABRE_SANITIZE}
       -P ${PROJECT_SOURCE_DIR}/cmake/RunConsumerTest.cmake)
   set_tests_properties(consumer_${_mode} PROPERTIES LABELS unit TIMEOUT 600)
 endforeach()
