@@ -154,7 +154,7 @@ sbr_scene_stats Stats(const sbr_svo* Scene)
 // A camera that frames each built-in scene well (world units: the scene is the unit cube).
 void DefaultCamera(const std::string& Scene, double Out[6])
 {
-    static const double kTerrain[6] = {-0.22, 0.72, -0.28, 0.58, 0.18, 0.62};
+    static const double kTerrain[6] = {-0.38, 0.82, -0.48, 0.5, 0.14, 0.5};
     static const double kObject[6] = {1.25, 0.95, -0.45, 0.5, 0.5, 0.5};
     const double* C = Scene == "terrain" ? kTerrain : kObject;
     for (int I = 0; I < 6; ++I) Out[I] = C[I];
