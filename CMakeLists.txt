@@ -100,7 +100,7 @@ add_library(sabre::sabre_static ALIAS sabre_static)
 if(SABRE_BUILD_TESTS)
   # Same sources with 64 nodes per block, so that far pointers appear in every test scene.
   # Its definitions are PUBLIC: white-box tests include src/ headers whose layout depends on them.
-  add_library(sabre_tiny STATIC ${SABRE_SOURCES})
+  add_library(sabre_tiny STATIC EXCLUDE_FROM_ALL ${SABRE_SOURCES}) # built when a test needs it
   sabre_library_defaults(sabre_tiny 64)
   target_compile_definitions(sabre_tiny PUBLIC SBR_STATIC SVO_ENTRIES_PER_BLOCK=64)
   target_include_directories(sabre_tiny PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
