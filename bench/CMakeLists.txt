@@ -1,0 +1,11 @@
+# sabre_bench: the workloads of shared/bench/WORKLOADS.md (W1, W2, W4 so far), one JSON object per
+# line. Uses only the public C API, through the shared library, like an application would.
+add_executable(sabre_bench sabre_bench.cpp)
+sabre_target_defaults(sabre_bench)
+target_link_libraries(sabre_bench PRIVATE sabre::sabre)
+target_compile_features(sabre_bench PRIVATE cxx_std_17)
+# Recorded in the "info" line, so a Debug build cannot pass for a benchmark run.
+target_compile_definitions(sabre_bench PRIVATE "SABRE_BENCH_BUILD_TYPE=\"$<IF:$<BOOL:$<CONFIG>>,$<CONFIG>,none>\"")
+set_target_properties(sabre_bench PROPERTIES
+  CXX_EXTENSIONS OFF
+  RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")

@@ -1,0 +1,609 @@
+// sabre_bench: the fixed benchmark workloads of bench/WORKLOADS.md (shared/bench/WORKLOADS.md),
+// run with Sabre through its public C API only. Prints one JSON object per line on stdout, with
+// the same keys as the OpenVDB peer (shared/peers/openvdb/vdb_bench), so that the two can be
+// compared line by line (scripts/bench_compare.sh, scripts/bench_tables.py).
+//
+//   sabre_bench                         every implemented workload (W1, W2, W4), medians of 3
+//   sabre_bench --only W1,W4 --d 10,12 --reps 5 --threads 1,2
+//
+// Timings use std::chrono::steady_clock and cover the measured call only: SBR_CreateScene for
+// W1/W2, SBR_RenderImageCPU for W4. Scene destruction and statistics are outside the timer.
+// Expected voxel counts are computed here, independently of the library, with the exact integer
+// forms of WORKLOADS.md (a closed form per column, never a loop over voxels).
+#include <sabre/sabre.h>
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point T0) { return std::chrono::duration<double, std::milli>(Clock::now() - T0).count(); }
+
+struct BenchError : std::runtime_error
+{
+    using std::runtime_error::runtime_error;
+};
+
+void Check(sbr_result R, const char* Call)
+{
+    if (R == SBR_OK) return;
+    std::string M = SBR_GetLastError();
+    if (M.empty()) M = SBR_ResultString(R);
+    throw BenchError(std::string(Call) + ": " + M);
+}
+
+// ---- one JSON object per line --------------------------------------------------------------
+class JsonLine
+{
+public:
+    JsonLine& Add(const char* K, const std::string& V)
+    {
+        Key(K);
+        S_ += '"';
+        for (char C : V)
+        {
+            if (C == '"' || C == '\\') { S_ += '\\'; S_ += C; }
+            else if (static_cast<unsigned char>(C) < 0x20) { char B[8]; std::snprintf(B, sizeof B, "\\u%04x", C); S_ += B; }
+            else S_ += C;
+        }
+        S_ += '"';
+        return *this;
+    }
+    JsonLine& Add(const char* K, const char* V) { return Add(K, std::string(V)); }
+    JsonLine& Add(const char* K, bool V) { Key(K); S_ += V ? "true" : "false"; return *this; }
+    JsonLine& Add(const char* K, int V) { return Add(K, int64_t(V)); }
+    JsonLine& Add(const char* K, uint32_t V) { return Add(K, uint64_t(V)); }
+    JsonLine& Add(const char* K, int64_t V) { Key(K); S_ += std::to_string(V); return *this; }
+    JsonLine& Add(const char* K, uint64_t V) { Key(K); S_ += std::to_string(V); return *this; }
+    JsonLine& Add(const char* K, double V) { Key(K); Num(V); return *this; }
+    JsonLine& Add(const char* K, const std::vector<double>& V)
+    {
+        Key(K);
+        S_ += '[';
+        for (size_t I = 0; I < V.size(); ++I) { if (I) S_ += ','; Num(V[I]); }
+        S_ += ']';
+        return *this;
+    }
+    JsonLine& Null(const char* K) { Key(K); S_ += "null"; return *this; }
+    void Print()
+    {
+        std::printf("{%s}\n", S_.c_str());
+        std::fflush(stdout);
+    }
+
+private:
+    void Key(const char* K)
+    {
+        if (!S_.empty()) S_ += ',';
+        S_ += '"';
+        S_ += K;
+        S_ += "\":";
+    }
+    void Num(double V)
+    {
+        if (!std::isfinite(V)) { S_ += "null"; return; }
+        char B[32];
+        std::snprintf(B, sizeof B, "%.7g", V);
+        S_ += B;
+    }
+    std::string S_;
+};
+
+double Median(std::vector<double> V)
+{
+    if (V.empty()) return 0;
+    std::sort(V.begin(), V.end());
+    size_t H = V.size() / 2;
+    return V.size() % 2 ? V[H] : 0.5 * (V[H - 1] + V[H]);
+}
+
+// ---- exact integer counts --------------------------------------------------------------------
+// floor(sqrt(X)) for X >= 0, exact for every 64-bit X used here.
+int64_t ISqrt(int64_t X)
+{
+    if (X <= 0) return 0;
+    int64_t R = int64_t(std::sqrt(double(X)));
+    while (R > 0 && R * R > X) --R;
+    while ((R + 1) * (R + 1) <= X) ++R;
+    return R;
+}
+
+// W1, half-voxel units: u = 2i+1-N (odd, |u| <= N-1); occupied iff u^2+v^2+w^2 <= floor(81 N^2/100).
+// Per column (u, v) the occupied w are the odd w with w^2 <= T - u^2 - v^2. By symmetry only
+// u, v > 0 are visited (times 4).
+uint64_t SolidExpected(uint32_t D)
+{
+    const int64_t N = int64_t(1) << D;
+    const int64_t T = (81 * N * N) / 100;
+    uint64_t Total = 0;
+    for (int64_t U = 1; U <= N - 1; U += 2)
+    {
+        const int64_t RU = T - U * U;
+        if (RU < 0) break;
+        for (int64_t V = 1; V <= N - 1; V += 2)
+        {
+            const int64_t Rem = RU - V * V;
+            if (Rem < 0) break;
+            const int64_t S = std::min(ISqrt(Rem), N - 1);
+            Total += 2 * uint64_t((S + 1) / 2); // odd w in [-S, S]
+        }
+    }
+    return 4 * Total;
+}
+
+// W2, voxel units with integer box corners, centre c = N/2: with R2 = floor(81 N^2/400) the voxel
+// is occupied iff minDist2(c, box) <= R2 < maxDist2(c, box corners). Along each axis, voxel
+// c + m and voxel c - 1 - m (m >= 0) have min distance m and max distance m + 1, so per column
+// (mx, my) the occupied mz form one interval [M0, M1] (times 2 for both caps), and only the
+// quadrant mx, my >= 0 is visited (times 4).
+uint64_t ShellExpected(uint32_t D)
+{
+    const int64_t N = int64_t(1) << D;
+    if (N < 2) return 0;
+    const int64_t R2 = (81 * N * N) / 400;
+    const int64_t Half = N / 2;
+    uint64_t Total = 0;
+    for (int64_t X = 0; X < Half; ++X)
+    {
+        if (X * X > R2) break;
+        for (int64_t Y = 0; Y < Half; ++Y)
+        {
+            const int64_t AMin = X * X + Y * Y;
+            if (AMin > R2) break;
+            const int64_t AMax = (X + 1) * (X + 1) + (Y + 1) * (Y + 1);
+            const int64_t M1 = std::min(ISqrt(R2 - AMin), Half - 1); // AMin + m^2 <= R2
+            const int64_t M0 = R2 - AMax < 0 ? 0 : ISqrt(R2 - AMax);  // AMax + (m+1)^2 > R2
+            if (M1 >= M0) Total += 2 * uint64_t(M1 - M0 + 1);
+        }
+    }
+    return 4 * Total;
+}
+
+// ---- options --------------------------------------------------------------------------------
+struct Options
+{
+    std::set<std::string> Only; // empty: all
+    std::vector<uint32_t> D;    // empty: per-workload defaults
+    std::vector<uint32_t> W1D = {8, 9, 10, 11, 12};
+    std::vector<uint32_t> W2D = {8, 9, 10, 11, 12, 13};
+    std::vector<uint32_t> W4D = {10, 12};
+    std::vector<uint32_t> Threads = {1, 2};
+    int Reps = 3;
+    double W2BudgetS = 60;
+    std::string Mesh = "../shared/data/meshes/bunny.glb";
+    std::string OutDir; // empty: no images
+    bool Has(const char* W) const { return Only.empty() || Only.count(W) != 0; }
+};
+
+std::vector<std::string> Split(const std::string& S)
+{
+    std::vector<std::string> Out;
+    std::stringstream In(S);
+    std::string Item;
+    while (std::getline(In, Item, ','))
+        if (!Item.empty()) Out.push_back(Item);
+    return Out;
+}
+
+// "10,12" or "8:12" (inclusive range) or a mix: "8:10,12".
+std::vector<uint32_t> ParseUInts(const std::string& S, const char* Opt)
+{
+    std::vector<uint32_t> Out;
+    for (const std::string& Item : Split(S))
+    {
+        char* End = nullptr;
+        unsigned long Lo = std::strtoul(Item.c_str(), &End, 10), Hi = Lo;
+        if (End && *End == ':') Hi = std::strtoul(End + 1, &End, 10);
+        if (!End || *End || End == Item.c_str() || Hi < Lo || Hi > 1000)
+            throw BenchError(std::string("bad value for ") + Opt + ": '" + S + "'");
+        for (unsigned long V = Lo; V <= Hi; ++V) Out.push_back(uint32_t(V));
+    }
+    if (Out.empty()) throw BenchError(std::string("empty value for ") + Opt);
+    return Out;
+}
+
+void Usage(FILE* F)
+{
+    std::fprintf(F,
+                 "usage: sabre_bench [--only W1,W2,W4] [--d 8:12 | --d 10,12] [--reps N] [--threads 1,2]\n"
+                 "                   [--w1-d LIST] [--w2-d LIST] [--w4-d LIST] [--w2-budget-s S]\n"
+                 "                   [--mesh PATH] [--out DIR]\n"
+                 "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
+                 "  --only       workloads to run (W1..W7; default: all; unimplemented ones print \"skipped\")\n"
+                 "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
+                 "  --reps       repetitions per configuration; the median is reported, plus *_all (3)\n"
+                 "  --threads    CPU thread counts (1,2)\n"
+                 "  --w2-budget-s  skip a W2 depth when 4 x (previous d's 1-thread median) x reps exceeds it (60)\n"
+                 "  --mesh       the W5 mesh (W5 is not implemented yet)\n"
+                 "  --out        write the W4 depth images (PNG) of the first thread count there\n");
+}
+
+Options ParseArgs(int Argc, char** Argv)
+{
+    Options O;
+    for (int A = 1; A < Argc; ++A)
+    {
+        std::string S = Argv[A];
+        auto Next = [&]() -> std::string {
+            if (A + 1 >= Argc) throw BenchError("missing value after " + S);
+            return Argv[++A];
+        };
+        if (S == "--help" || S == "-h") { Usage(stdout); std::exit(0); }
+        else if (S == "--only")
+        {
+            for (std::string W : Split(Next()))
+            {
+                for (char& C : W) C = char(std::toupper(static_cast<unsigned char>(C)));
+                if (W.size() < 2 || W[0] != 'W' || W[1] < '1' || W[1] > '7') throw BenchError("unknown workload '" + W + "'");
+                O.Only.insert(W.substr(0, 2));
+            }
+        }
+        else if (S == "--d") O.D = ParseUInts(Next(), "--d");
+        else if (S == "--w1-d") O.W1D = ParseUInts(Next(), "--w1-d");
+        else if (S == "--w2-d") O.W2D = ParseUInts(Next(), "--w2-d");
+        else if (S == "--w4-d") O.W4D = ParseUInts(Next(), "--w4-d");
+        else if (S == "--threads") O.Threads = ParseUInts(Next(), "--threads");
+        else if (S == "--reps") O.Reps = std::max(1, std::atoi(Next().c_str()));
+        else if (S == "--w2-budget-s") O.W2BudgetS = std::atof(Next().c_str());
+        else if (S == "--mesh") O.Mesh = Next();
+        else if (S == "--out") O.OutDir = Next();
+        else
+        {
+            Usage(stderr);
+            throw BenchError("unknown option '" + S + "'");
+        }
+    }
+    if (!O.D.empty()) O.W1D = O.W2D = O.W4D = O.D;
+    for (uint32_t T : O.Threads)
+        if (T == 0) throw BenchError("--threads: 0 is not a thread count");
+    for (const auto* L : {&O.W1D, &O.W2D, &O.W4D})
+        for (uint32_t D : *L)
+            if (D < 1 || D > SBR_MAX_DEPTH) throw BenchError("depth " + std::to_string(D) + " outside 1.." + std::to_string(SBR_MAX_DEPTH));
+    return O;
+}
+
+// ---- machine -----------------------------------------------------------------------------------
+std::string CpuModel()
+{
+    std::ifstream In("/proc/cpuinfo");
+    std::string Line;
+    while (std::getline(In, Line))
+        if (Line.rfind("model name", 0) == 0)
+        {
+            size_t C = Line.find(':');
+            if (C == std::string::npos) break;
+            size_t B = Line.find_first_not_of(" \t", C + 1);
+            return B == std::string::npos ? std::string() : Line.substr(B);
+        }
+    return "unknown";
+}
+
+double MaxRssMiB()
+{
+    struct rusage U;
+    getrusage(RUSAGE_SELF, &U);
+    return double(U.ru_maxrss) / 1024.0; // Linux: KiB
+}
+
+// Available memory in bytes (MemAvailable), 0 if unknown.
+uint64_t MemAvailable()
+{
+    std::ifstream In("/proc/meminfo");
+    std::string Key;
+    uint64_t V;
+    std::string Unit;
+    while (In >> Key >> V >> Unit)
+        if (Key == "MemAvailable:") return V * 1024;
+    return 0;
+}
+
+std::string Compiler()
+{
+#if defined(__clang__)
+    return std::string("clang ") + __clang_version__;
+#elif defined(__GNUC__)
+    return std::string("gcc ") + __VERSION__;
+#else
+    return "unknown";
+#endif
+}
+
+// ---- scenes -------------------------------------------------------------------------------------
+enum class Shape { Solid, Shell };
+
+struct SceneHolder
+{
+    sbr_svo* S = nullptr;
+    SceneHolder() = default;
+    SceneHolder(const SceneHolder&) = delete;
+    SceneHolder& operator=(const SceneHolder&) = delete;
+    ~SceneHolder() { Reset(); }
+    void Reset()
+    {
+        SBR_DestroyScene(S);
+        S = nullptr;
+    }
+};
+
+sbr_sphere_params SphereParams(uint32_t D)
+{
+    const double N = double(uint64_t(1) << D);
+    sbr_sphere_params P{};
+    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    return P;
+}
+
+// Builds the W1/W2 scene; returns the build time in ms (SBR_CreateScene only).
+double Build(Shape K, uint32_t D, uint32_t Threads, const sbr_sphere_params& P, SceneHolder& Out)
+{
+    sbr_scene_desc Desc{};
+    Desc.ScaleExponent = 0; // the unit cube, as the peer's world
+    Desc.MaxDepth = D;
+    Desc.Shape = K == Shape::Solid ? SBR_SolidSphereSampler(&P) : SBR_SphereShellSampler(&P);
+    Desc.Threads = Threads;
+    Out.Reset();
+    sbr_svo* S = nullptr;
+    const auto T0 = Clock::now();
+    sbr_result R = SBR_CreateScene(&Desc, &S);
+    const double Ms = MsSince(T0);
+    Check(R, "SBR_CreateScene");
+    Out.S = S;
+    return Ms;
+}
+
+void AddStats(JsonLine& J, const sbr_svo* S, uint64_t Expected)
+{
+    sbr_scene_stats St{};
+    Check(SBR_GetSceneStats(S, &St), "SBR_GetSceneStats");
+    J.Add("active_voxels", St.Voxels)
+        .Add("expected_voxels", Expected)
+        .Add("count_ok", St.Voxels == Expected)
+        .Add("count_diff", int64_t(St.Voxels) - int64_t(Expected))
+        .Add("mem_bytes", St.TotalBytes)
+        .Add("geometry_bytes", St.GeometryBytes)
+        .Add("attribute_bytes", St.AttributeBytes)
+        .Add("bytes_per_voxel", St.Voxels ? double(St.TotalBytes) / double(St.Voxels) : 0.0)
+        .Add("nodes", St.Nodes)
+        .Add("blocks", St.Blocks)
+        .Add("far_ptrs", St.FarPtrs)
+        .Add("leaves", St.Leaves);
+}
+
+// ---- W1 / W2 ------------------------------------------------------------------------------------
+void RunBuildWorkload(const Options& O, Shape K)
+{
+    const bool Solid = K == Shape::Solid;
+    const char* Name = Solid ? "W1_solid_sphere" : "W2_sphere_shell";
+    const char* Method = Solid ? "SBR_CreateScene(SBR_SolidSphereSampler)" : "SBR_CreateScene(SBR_SphereShellSampler)";
+    double LastMs = 0;      // previous depth's median, first thread count
+    uint64_t LastMem = 0;   // previous depth's mem_bytes
+    uint32_t LastD = 0;
+    for (uint32_t D : Solid ? O.W1D : O.W2D)
+    {
+        const uint64_t N = uint64_t(1) << D;
+        if (!Solid && LastMs > 0 && D == LastD + 1)
+        {
+            // The peer's rule: the time grows about 4x per depth.
+            if (4.0 * LastMs * O.Reps > O.W2BudgetS * 1000.0)
+            {
+                JsonLine().Add("workload", Name).Add("d", D).Add("N", N).Add("skipped", true)
+                    .Add("reason", "predicted build time over budget (--w2-budget-s)").Print();
+                continue;
+            }
+            // Memory grows about 4x per depth; keep a 2x margin for the build's temporaries.
+            const uint64_t Avail = MemAvailable();
+            if (Avail && LastMem * 4 * 2 > Avail)
+            {
+                JsonLine().Add("workload", Name).Add("d", D).Add("N", N).Add("skipped", true)
+                    .Add("reason", "predicted memory over the available memory").Print();
+                continue;
+            }
+        }
+        const uint64_t Expected = Solid ? SolidExpected(D) : ShellExpected(D);
+        const sbr_sphere_params P = SphereParams(D);
+        for (size_t TI = 0; TI < O.Threads.size(); ++TI)
+        {
+            const uint32_t T = O.Threads[TI];
+            std::vector<double> Ms;
+            SceneHolder S;
+            for (int R = 0; R < O.Reps; ++R)
+            {
+                S.Reset(); // destruction outside the timer
+                Ms.push_back(Build(K, D, T, P, S));
+            }
+            const double Med = Median(Ms);
+            if (TI == 0) LastMs = Med;
+            JsonLine J;
+            J.Add("workload", Name).Add("d", D).Add("N", N).Add("method", Method).Add("threads", T)
+                .Add("reps", O.Reps).Add("build_ms", Med).Add("build_ms_all", Ms);
+            AddStats(J, S.S, Expected);
+            sbr_scene_stats St{};
+            Check(SBR_GetSceneStats(S.S, &St), "SBR_GetSceneStats");
+            LastMem = St.TotalBytes;
+            if (!Solid) J.Add("ns_per_voxel", St.Voxels ? Med * 1e6 / double(St.Voxels) : 0.0);
+            J.Print();
+        }
+        LastD = D;
+    }
+}
+
+// ---- W4 -------------------------------------------------------------------------------------------
+struct Camera
+{
+    const char* Name;
+    sbr_dvec3 Eye;
+};
+const Camera kCameras[] = {{"far", {1.6, 1.2, -0.9}}, {"close", {0.5, 0.62, -0.25}}};
+
+// The peer's published results (shared/peers/openvdb/RESULTS.md, NodeLevel=2, identical at 1 and
+// 2 threads): hits and depth statistics.
+struct Ref
+{
+    const char* Camera;
+    uint32_t D;
+    uint64_t Hits;
+    double DMin, DMean, DMax;
+};
+const Ref kRefs[] = {
+    {"far", 10, 71975, 1.461732, 1.589251, 1.866285},
+    {"far", 12, 71659, 1.462813, 1.589343, 1.862818},
+    {"close", 10, 587930, 0.3086027, 0.392695, 0.6209943},
+    {"close", 12, 585178, 0.3093401, 0.3930193, 0.6173387},
+};
+
+const Ref* FindRef(const char* Cam, uint32_t D)
+{
+    for (const Ref& R : kRefs)
+        if (D == R.D && std::strcmp(Cam, R.Camera) == 0) return &R;
+    return nullptr;
+}
+
+bool Close(double A, double B, double Rel) { return std::fabs(A - B) <= Rel * std::max(std::fabs(A), std::fabs(B)); }
+
+void RunW4(const Options& O)
+{
+    const uint32_t W = 1280, H = 720;
+    const size_t Px = size_t(W) * H;
+    std::vector<uint8_t> Rgba(Px * 4);
+    std::vector<float> Depth(Px);
+    for (uint32_t D : O.W4D)
+    {
+        const uint64_t N = uint64_t(1) << D;
+        const sbr_sphere_params P = SphereParams(D);
+        SceneHolder S;
+        const double BuildMs = Build(Shape::Shell, D, 0, P, S); // untimed for W4 (setup)
+        for (const Camera& C : kCameras)
+        {
+            sbr_view_data View{};
+            View.FovY = 60.0 * 3.14159265358979323846 / 180.0;
+            View.Width = W;
+            View.Height = H;
+            Check(SBR_LookAt(&View, C.Eye, sbr_dvec3{0.5, 0.5, 0.5}, sbr_dvec3{0, 1, 0}), "SBR_LookAt");
+            for (size_t TI = 0; TI < O.Threads.size(); ++TI)
+            {
+                const uint32_t T = O.Threads[TI];
+                sbr_render_options Opt{};
+                Opt.Shading = SBR_SHADING_DEPTH;
+                Opt.LodPixels = 0; // level of detail off
+                Opt.Threads = T;
+                std::vector<double> Ms;
+                sbr_render_stats St{};
+                for (int R = 0; R < O.Reps; ++R)
+                {
+                    const auto T0 = Clock::now();
+                    sbr_result Res = SBR_RenderImageCPU(S.S, &View, &Opt, Rgba.data(), Depth.data(), &St);
+                    Ms.push_back(MsSince(T0));
+                    Check(Res, "SBR_RenderImageCPU");
+                }
+                // Depth statistics recomputed here from OutDepth (float), as a cross-check of
+                // the library's own (double) statistics.
+                uint64_t Hits = 0;
+                for (float V : Depth) Hits += std::isfinite(V) ? 1 : 0;
+                const double Med = Median(Ms);
+                JsonLine J;
+                J.Add("workload", "W4_raycast").Add("d", D).Add("N", N).Add("target", "W2_sphere_shell")
+                    .Add("method", "SBR_RenderImageCPU(depth, LOD off)").Add("camera", C.Name).Add("width", W)
+                    .Add("height", H).Add("threads", T).Add("reps", O.Reps).Add("hits", St.Hits)
+                    .Add("hits_from_depth_image", Hits).Add("wall_ms", Med).Add("wall_ms_all", Ms)
+                    .Add("mrays_per_s", double(Px) / (Med * 1000.0)).Add("scene_build_ms", BuildMs)
+                    .Add("depth_min", St.DepthMin).Add("depth_mean", St.DepthMean).Add("depth_max", St.DepthMax);
+                if (const Ref* Rf = FindRef(C.Name, D))
+                {
+                    const double HitTol = 1e-4 * double(Rf->Hits);
+                    const bool HitsOk = std::fabs(double(St.Hits) - double(Rf->Hits)) <= HitTol;
+                    // The references are printed with 7 significant digits, so 1e-5 relative is
+                    // checked against a rounded value: allow the rounding on top.
+                    const double DepthTol = 1e-5 + 5e-7;
+                    const bool DepthOk = Close(St.DepthMin, Rf->DMin, DepthTol) && Close(St.DepthMean, Rf->DMean, DepthTol) &&
+                                         Close(St.DepthMax, Rf->DMax, DepthTol);
+                    J.Add("ref_hits", Rf->Hits).Add("hits_ok", HitsOk).Add("ref_depth_mean", Rf->DMean)
+                        .Add("depth_ok", DepthOk);
+                }
+                else
+                    J.Null("ref_hits").Null("hits_ok");
+                if (TI == 0 && !O.OutDir.empty())
+                {
+                    std::string Path = O.OutDir + "/w4_" + C.Name + "_d" + std::to_string(D) + ".png";
+                    if (SBR_WritePNG(Path.c_str(), Rgba.data(), W, H) == SBR_OK) J.Add("image", Path);
+                }
+                J.Print();
+            }
+        }
+    }
+}
+
+void Skip(const char* Name, const char* Reason)
+{
+    JsonLine().Add("workload", Name).Add("skipped", true).Add("reason", Reason).Print();
+}
+
+} // namespace
+
+int main(int Argc, char** Argv)
+{
+    try
+    {
+        const Options O = ParseArgs(Argc, Argv);
+        const auto TStart = Clock::now();
+        {
+            const uint32_t V = SBR_GetVersion();
+            char Ver[32];
+            std::snprintf(Ver, sizeof Ver, "%u.%u.%u", V / 10000, V / 100 % 100, V % 100);
+            // Entries per block of the linked library, from a one-voxel scene.
+            sbr_box_params BP{};
+            BP.Min = sbr_ivec3{0, 0, 0};
+            BP.Max = sbr_ivec3{1, 1, 1};
+            sbr_scene_desc Desc{};
+            Desc.MaxDepth = 1;
+            Desc.Shape = SBR_BoxSampler(&BP);
+            Desc.Threads = 1;
+            sbr_svo* S = nullptr;
+            sbr_scene_info Info{};
+            if (SBR_CreateScene(&Desc, &S) == SBR_OK) SBR_GetSceneInfo(S, &Info);
+            SBR_DestroyScene(S);
+            std::string Threads;
+            for (uint32_t T : O.Threads) Threads += (Threads.empty() ? "" : ",") + std::to_string(T);
+            JsonLine().Add("workload", "info").Add("library", "Sabre").Add("sabre_version", Ver)
+                .Add("header_version", SABRE_VERSION_MAJOR * 10000 + SABRE_VERSION_MINOR * 100 + SABRE_VERSION_PATCH)
+                .Add("entries_per_block", Info.EntriesPerBlock).Add("compiler", Compiler())
+#ifdef SABRE_BENCH_BUILD_TYPE
+                .Add("build_type", SABRE_BENCH_BUILD_TYPE)
+#endif
+                .Add("nproc", int64_t(sysconf(_SC_NPROCESSORS_ONLN))).Add("cpu", CpuModel()).Add("reps", O.Reps)
+                .Add("threads", Threads).Print();
+        }
+        if (O.Has("W1")) RunBuildWorkload(O, Shape::Solid);
+        if (O.Has("W2")) RunBuildWorkload(O, Shape::Shell);
+        if (O.Has("W3")) Skip("W3_edits", "not implemented yet: the public API has no single-voxel insert/delete");
+        if (O.Has("W4")) RunW4(O);
+        if (O.Has("W5")) Skip("W5_mesh", "not implemented yet: the public API has no mesh voxeliser");
+        if (O.Has("W6")) Skip("W6_gpu_frame", "not implemented yet: no GPU renderer in this build (and no GPU on this machine)");
+        if (O.Has("W7")) Skip("W7_brush_edits", "not implemented yet: the public API has no brush edits");
+        JsonLine().Add("workload", "done").Add("total_s", MsSince(TStart) / 1000.0).Add("max_rss_mib", MaxRssMiB()).Print();
+        return 0;
+    }
+    catch (const std::exception& E)
+    {
+        std::fflush(stdout);
+        std::fprintf(stderr, "sabre_bench: %s\n", E.what());
+        return 1;
+    }
+}
