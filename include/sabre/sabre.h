@@ -334,7 +334,8 @@ typedef struct sbr_terrain_params
     uint32_t Octaves;  /* 0: 6 */
     uint32_t SceneSize;/* voxels along an axis (2^MaxDepth); required */
 } sbr_terrain_params;
-/* Fractal value-noise height field: voxel (x, y, z) is occupied when y + 0.5 < h(x + 0.5, z + 0.5). */
+/* Fractal value-noise height field, flat water below BaseHeight - 0.4 Amplitude: voxel (x, y, z)
+ * is occupied when y + 0.5 < h(x + 0.5, z + 0.5). */
 SBR_API sbr_shape_sampler SBR_TerrainSampler(const sbr_terrain_params* Params);
 /* Colours by height (water, sand, grass, rock, snow) and the height field's normal. */
 SBR_API sbr_data_sampler SBR_TerrainColourSampler(const sbr_terrain_params* Params);

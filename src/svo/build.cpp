@@ -25,12 +25,6 @@ struct Agg
     double N[3] = {0, 0, 0}; // sum of W * normal
 };
 
-struct TmpNode
-{
-    uint32_t Masks; // leaf mask | occupied mask << 8
-    uint32_t Child; // index of the first stored child (see Stream::Bias)
-};
-
 // An append-only array in fixed-size chunks: no copying on growth, and chunks of 2 MiB of
 // nodes suit huge pages.
 template <typename T, size_t Shift>
@@ -62,15 +56,19 @@ struct Chunked
 };
 
 // One worker's output: a post-order sequence of sibling arrays with their attribute runs.
-// Child indices are positions in this stream plus Bias (0 for workers; the global index of
-// the stream's first node for the top levels, whose indices are global).
+// Masks holds every node (leaf mask | occupied mask << 8); Children holds, in the same order,
+// the first-child index of just the nodes that have stored children (most nodes, those just
+// above the voxels, have none, so this keeps the temporary stream at about 3 bytes a node).
+// Child indices are positions in Masks plus Bias (0 for workers; the global index of the
+// stream's first node for the top levels, whose indices are global).
 struct Stream
 {
-    Chunked<TmpNode, 18> Nodes;
+    Chunked<uint16_t, 20> Masks;
+    Chunked<uint32_t, 19> Children;
     Chunked<uint8_t, 18> ArraySizes; // sizes of the sibling arrays, in order
     Chunked<uint32_t, 18> Attrs;     // per stored node: one record (AttrWords words) per occupied child
     uint64_t Bias = 0;
-    explicit Stream(Memory* M) : Nodes(M), ArraySizes(M), Attrs(M) {}
+    explicit Stream(Memory* M) : Masks(M), Children(M), ArraySizes(M), Attrs(M) {}
 };
 
 // What building a node returns to its parent: its masks, the stream index of its first child
@@ -159,6 +157,30 @@ struct Builder
         NodeOut<Attrs> Kids[8];
         uint32_t KidOct[8];
         uint32_t NK = 0;
+        if (!Attrs && H == 2)
+        {
+            // Children just above the voxels: classify their voxels here instead of recursing
+            // (three quarters of all nodes are at this level).
+            for (uint32_t M = NonLeaf; M; M &= M - 1)
+            {
+                uint32_t I = uint32_t(__builtin_ctz(M));
+                uint8_t VOcc, VFull;
+                Classify8(X + int32_t(I & 1) * 2, Y + int32_t(I >> 1 & 1) * 2, Z + int32_t(I >> 2) * 2, 2, VOcc, VFull);
+                if (VOcc)
+                {
+                    Kids[NK].Masks = uint32_t(VOcc) | uint32_t(VOcc) << 8;
+                    Kids[NK].Child = 0;
+                    KidOct[NK++] = I;
+                }
+                else
+                {
+                    Occ &= ~(1u << I);
+                }
+            }
+            if (!Occ) return false;
+            Finish<Attrs>(St, X, Y, Z, S, Leaf, Occ, Kids, KidOct, NK, Out);
+            return true;
+        }
         for (uint32_t M = NonLeaf; M; M &= M - 1)
         {
             uint32_t I = uint32_t(__builtin_ctz(M));
@@ -182,9 +204,13 @@ struct Builder
         Out.Child = 0;
         if (NK)
         {
-            if (St.Bias + St.Nodes.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc(); // 32-bit node indices
-            Out.Child = uint32_t(St.Bias + St.Nodes.Size);
-            for (uint32_t K = 0; K < NK; ++K) St.Nodes.PushBack(TmpNode{Kids[K].Masks, Kids[K].Child});
+            if (St.Bias + St.Masks.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc(); // 32-bit node indices
+            Out.Child = uint32_t(St.Bias + St.Masks.Size);
+            for (uint32_t K = 0; K < NK; ++K)
+            {
+                St.Masks.PushBack(uint16_t(Kids[K].Masks));
+                if (NonLeafMask(Kids[K].Masks)) St.Children.PushBack(Kids[K].Child);
+            }
             St.ArraySizes.PushBack(uint8_t(NK));
             if constexpr (Attrs)
             {
@@ -277,6 +303,7 @@ struct Task
     NodeOut<Attrs> Out;
     uint32_t Worker = 0;
     size_t NodeBegin = 0, NodeEnd = 0;   // range in the worker's stream
+    size_t ChildBegin = 0;
     size_t ArrBegin = 0, ArrEnd = 0;
     size_t AttrBegin = 0;
     uint64_t Base = 0;                   // global index of NodeBegin
@@ -358,7 +385,7 @@ struct Region
 {
     uint64_t GlobalBegin, GlobalEnd;
     const Stream* St;
-    size_t NodeBegin, ArrBegin, ArrEnd, AttrBegin;
+    size_t NodeBegin, ChildBegin, ArrBegin, ArrEnd, AttrBegin;
     uint32_t Delta; // global child index = stored child index + Delta (mod 2^32)
 };
 
@@ -371,10 +398,12 @@ struct Packer
     Vec<uint64_t> First;        // First[b]: global index of block b's slot 0; plus a sentinel
     Vec<size_t> StartRegion;    // per block: the region holding First[b]
     Vec<size_t> StartAttr;      // per block: attribute word cursor (in that region's stream) at First[b]
+    Vec<size_t> StartChild;     // per block: Children cursor (in that region's stream) at First[b]
 
     Packer(sbr_svo& S, uint32_t W, const Vec<Region>& R)
         : Scene(S), AttrWords(W), Regions(R), First(HookAllocator<uint64_t>(&S.Mem)),
-          StartRegion(HookAllocator<size_t>(&S.Mem)), StartAttr(HookAllocator<size_t>(&S.Mem))
+          StartRegion(HookAllocator<size_t>(&S.Mem)), StartAttr(HookAllocator<size_t>(&S.Mem)),
+          StartChild(HookAllocator<size_t>(&S.Mem))
     {
     }
 
@@ -388,6 +417,7 @@ struct Packer
             const Region& R = Regions[RI];
             size_t Node = R.NodeBegin;
             size_t Attr = R.AttrBegin;
+            size_t Child = R.ChildBegin;
             for (size_t A = R.ArrBegin; A < R.ArrEnd; ++A)
             {
                 uint32_t Size = R.St->ArraySizes[A];
@@ -396,10 +426,15 @@ struct Packer
                     First.push_back(Global);
                     StartRegion.push_back(RI);
                     StartAttr.push_back(Attr);
+                    StartChild.push_back(Child);
                     Fill = 0;
                 }
-                if (AttrWords)
-                    for (uint32_t K = 0; K < Size; ++K) Attr += size_t(PopCount(R.St->Nodes[Node + K].Masks >> 8)) * AttrWords;
+                for (uint32_t K = 0; K < Size; ++K)
+                {
+                    uint32_t M = R.St->Masks[Node + K];
+                    Child += NonLeafMask(M) != 0;
+                    if (AttrWords) Attr += size_t(PopCount(M >> 8)) * AttrWords;
+                }
                 Node += Size;
                 Fill += Size;
                 Global += Size;
@@ -423,6 +458,7 @@ struct Packer
         Blk.NextFreeSlot = uint32_t(End - Begin);
         size_t RI = StartRegion[Bi];
         size_t Attr = StartAttr[Bi];
+        size_t ChildCur = StartChild[Bi];
         if (AttrWords)
         {
             // Exact sizes first, so the tables hold no slack.
@@ -431,7 +467,7 @@ struct Packer
             {
                 while (G >= Regions[R2].GlobalEnd) ++R2;
                 const Region& R = Regions[R2];
-                Words += size_t(PopCount(R.St->Nodes[R.NodeBegin + size_t(G - R.GlobalBegin)].Masks >> 8)) * AttrWords;
+                Words += size_t(PopCount(uint32_t(R.St->Masks[R.NodeBegin + size_t(G - R.GlobalBegin)]) >> 8)) * AttrWords;
             }
             Blk.AttrBase.reserve(size_t(End - Begin));
             Blk.AttrRecords.resize(Words * 4);
@@ -443,14 +479,14 @@ struct Packer
             {
                 ++RI;
                 Attr = Regions[RI].AttrBegin;
+                ChildCur = Regions[RI].ChildBegin;
             }
             const Region& R = Regions[RI];
-            const TmpNode& T = R.St->Nodes[R.NodeBegin + size_t(G - R.GlobalBegin)];
-            uint32_t Masks = T.Masks;
+            uint32_t Masks = R.St->Masks[R.NodeBegin + size_t(G - R.GlobalBegin)];
             uint32_t Word = Masks & 0xFFFFu;
             if (NonLeafMask(Masks))
             {
-                uint64_t CG = uint32_t(T.Child + R.Delta);
+                uint64_t CG = uint32_t(R.St->Children[ChildCur++] + R.Delta);
                 NodeRef C = Locate(CG, Bi);
                 if (C.Blk == Bi)
                 {
@@ -558,11 +594,12 @@ void BuildAll(sbr_svo& Scene, const Builder& B, uint32_t Threads)
             Task<Attrs>& Tk = Tasks[I];
             Stream& St = *Streams[W];
             Tk.Worker = W;
-            Tk.NodeBegin = St.Nodes.Size;
+            Tk.NodeBegin = St.Masks.Size;
+            Tk.ChildBegin = St.Children.Size;
             Tk.ArrBegin = St.ArraySizes.Size;
             Tk.AttrBegin = St.Attrs.Size;
             Tk.NonEmpty = B.Build<Attrs>(St, Tk.Box.Min.X, Tk.Box.Min.Y, Tk.Box.Min.Z, Tk.Box.Size, Tk.Out);
-            Tk.NodeEnd = St.Nodes.Size;
+            Tk.NodeEnd = St.Masks.Size;
             Tk.ArrEnd = St.ArraySizes.Size;
         });
         uint64_t Base = 0;
@@ -572,7 +609,8 @@ void BuildAll(sbr_svo& Scene, const Builder& B, uint32_t Threads)
             if (Tk.NodeEnd > Tk.NodeBegin)
             {
                 Regions.push_back(Region{Base, Base + (Tk.NodeEnd - Tk.NodeBegin), Streams[Tk.Worker], Tk.NodeBegin,
-                                         Tk.ArrBegin, Tk.ArrEnd, Tk.AttrBegin, uint32_t(Base - Tk.NodeBegin)});
+                                         Tk.ChildBegin, Tk.ArrBegin, Tk.ArrEnd, Tk.AttrBegin,
+                                         uint32_t(Base - Tk.NodeBegin)});
             }
             Base += Tk.NodeEnd - Tk.NodeBegin;
         }
@@ -596,7 +634,8 @@ void BuildAll(sbr_svo& Scene, const Builder& B, uint32_t Threads)
     Stream& TopSt = *Streams.back();
     uint64_t TopBase = RootNonEmpty ? TopSt.Bias : 0;
     if (!RootNonEmpty) TopSt.Bias = 0;
-    TopSt.Nodes.PushBack(TmpNode{Root.Masks, Root.Child});
+    TopSt.Masks.PushBack(uint16_t(Root.Masks));
+    if (NonLeafMask(Root.Masks)) TopSt.Children.PushBack(Root.Child);
     TopSt.ArraySizes.PushBack(1);
     if constexpr (Attrs)
     {
@@ -609,14 +648,13 @@ void BuildAll(sbr_svo& Scene, const Builder& B, uint32_t Threads)
     }
     // Top-stream child indices are global already; a single-stream build used local ones,
     // which equal global ones because that stream starts at global 0.
-    Regions.push_back(Region{TopBase, TopBase + TopSt.Nodes.Size, &TopSt, 0, 0, TopSt.ArraySizes.Size, 0, 0});
-    uint64_t RootGlobal = TopBase + TopSt.Nodes.Size - 1;
+    Regions.push_back(Region{TopBase, TopBase + TopSt.Masks.Size, &TopSt, 0, 0, 0, TopSt.ArraySizes.Size, 0, 0});
+    uint64_t RootGlobal = TopBase + TopSt.Masks.Size - 1;
 
     Packer P(Scene, B.AttrWords, Regions);
     P.Plan();
     size_t NumBlocks = P.First.size() - 1;
-    Scene.Blocks.reserve(NumBlocks);
-    for (size_t I = 0; I < NumBlocks; ++I) Scene.NewBlock();
+    Scene.NewBlocks(NumBlocks);
     ParallelFor(NumBlocks, Threads, [&](size_t Bi, uint32_t) { P.Fill(Bi); });
     Scene.Root = P.Locate(RootGlobal, NumBlocks - 1);
     if constexpr (Attrs)

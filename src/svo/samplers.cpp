@@ -103,27 +103,56 @@ sbr_shape_class ShellFn(sbr_box B, const sbr_svo*, const void* U)
     return ShellClass(MinD, MaxD, P);
 }
 
+// Squared distance ranges of the two halves of [M, M + 2H] on one axis, from C.
+inline void HalfRanges(double M, double H, double C, double& Min0, double& Min1, double& Max0, double& Max1)
+{
+    double A = M - C, B = A + H, E = B + H; // the three boundaries, relative to C
+    double N0 = std::max(0.0, std::max(A, -B)), N1 = std::max(0.0, std::max(B, -E));
+    double X0 = std::max(-A, B), X1 = std::max(-B, E);
+    Min0 = N0 * N0; Min1 = N1 * N1; Max0 = X0 * X0; Max1 = X1 * X1;
+}
+
+// The 8 child sums X[i & 1] + Y[i >> 1 & 1] + Z[i >> 2], unrolled.
+inline void Sums8(const double X[2], const double Y[2], const double Z[2], double Out[8])
+{
+    double Xy[4] = {X[0] + Y[0], X[1] + Y[0], X[0] + Y[1], X[1] + Y[1]};
+    for (int I = 0; I < 4; ++I)
+    {
+        Out[I] = Xy[I] + Z[0];
+        Out[I + 4] = Xy[I] + Z[1];
+    }
+}
+
 void Shell8(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
 {
     const auto* P = static_cast<const sbr_sphere_params*>(U);
-    ChildRanges R(B, P->Centre, 0.0);
-    uint32_t O = 0, F = 0;
-    if (P->Thickness <= 0)
+    if (P->Thickness > 0)
     {
-        double R2 = P->Radius * P->Radius;
-        for (uint32_t I = 0; I < 8; ++I) O |= uint32_t(R.MinD(I) <= R2 && R2 < R.MaxD(I)) << I;
-    }
-    else
-    {
+        ChildRanges R(B, P->Centre, 0.0);
+        uint32_t O = 0, F = 0;
         for (uint32_t I = 0; I < 8; ++I)
         {
             sbr_shape_class C = ShellClass(R.MinD(I), R.MaxD(I), P);
             O |= uint32_t(C != SBR_SHAPE_EMPTY) << I;
             F |= uint32_t(C == SBR_SHAPE_FULL) << I;
         }
+        *Occ = uint8_t(O);
+        *Full = uint8_t(F);
+        return;
     }
+    double H = B.Size * 0.5;
+    double Mn[3][2], Mx[3][2];
+    HalfRanges(B.Min.X, H, P->Centre.X, Mn[0][0], Mn[0][1], Mx[0][0], Mx[0][1]);
+    HalfRanges(B.Min.Y, H, P->Centre.Y, Mn[1][0], Mn[1][1], Mx[1][0], Mx[1][1]);
+    HalfRanges(B.Min.Z, H, P->Centre.Z, Mn[2][0], Mn[2][1], Mx[2][0], Mx[2][1]);
+    double MinD[8], MaxD[8];
+    Sums8(Mn[0], Mn[1], Mn[2], MinD);
+    Sums8(Mx[0], Mx[1], Mx[2], MaxD);
+    double R2 = P->Radius * P->Radius;
+    uint32_t O = 0;
+    for (uint32_t I = 0; I < 8; ++I) O |= uint32_t((MinD[I] <= R2) & (R2 < MaxD[I])) << I;
     *Occ = uint8_t(O);
-    *Full = uint8_t(F);
+    *Full = 0;
 }
 
 sbr_dvec3 BoxCentre(const sbr_box_t& B)
@@ -237,9 +266,11 @@ inline double Lattice(int64_t X, int64_t Z, uint32_t K, uint32_t Seed)
     return Hash(X, Z, K, Seed) * (2.0 / 4294967295.0) - 1.0;
 }
 
-double Height(const TerrainCfg& C, double X, double Z)
+// Height of the noise field at (X, Z) and, when asked, its gradient. Below the water level the
+// surface is flat water.
+double Height(const TerrainCfg& C, double X, double Z, double* DhDx = nullptr, double* DhDz = nullptr)
 {
-    double Sum = 0, AmpSum = 0, A = 1, W = C.Wave;
+    double Sum = 0, AmpSum = 0, A = 1, W = C.Wave, Gx = 0, Gz = 0;
     for (uint32_t K = 0; K < C.Octaves; ++K, A *= 0.5, W *= 0.5)
     {
         double U = X / W, V = Z / W;
@@ -249,11 +280,25 @@ double Height(const TerrainCfg& C, double X, double Z)
         double Su = Tu * Tu * (3 - 2 * Tu), Sv = Tv * Tv * (3 - 2 * Tv);
         double A00 = Lattice(I, J, K, C.Seed), A10 = Lattice(I + 1, J, K, C.Seed);
         double A01 = Lattice(I, J + 1, K, C.Seed), A11 = Lattice(I + 1, J + 1, K, C.Seed);
-        double N = (A00 + (A10 - A00) * Su) * (1 - Sv) + (A01 + (A11 - A01) * Su) * Sv;
-        Sum += A * N;
+        double Bot = A00 + (A10 - A00) * Su, TopRow = A01 + (A11 - A01) * Su;
+        Sum += A * (Bot * (1 - Sv) + TopRow * Sv);
+        if (DhDx)
+        {
+            double DSu = 6 * Tu * (1 - Tu) / W, DSv = 6 * Tv * (1 - Tv) / W;
+            Gx += A * ((A10 - A00) * (1 - Sv) + (A11 - A01) * Sv) * DSu;
+            Gz += A * (TopRow - Bot) * DSv;
+        }
         AmpSum += A;
     }
-    return C.Base + C.Amp * Sum / AmpSum;
+    double H = C.Base + C.Amp * Sum / AmpSum;
+    double Water = C.Base - 0.4 * C.Amp;
+    if (DhDx)
+    {
+        bool Flat = H < Water;
+        *DhDx = Flat ? 0 : C.Amp * Gx / AmpSum;
+        *DhDz = Flat ? 0 : C.Amp * Gz / AmpSum;
+    }
+    return std::max(H, Water);
 }
 
 // Bounds of h over the column centres of [X0, X0 + S) x [Z0, Z0 + S).
@@ -308,11 +353,15 @@ sbrv3 TerrainColourFn(sbr_box B, const sbr_svo*, const void* U)
 {
     TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
     double Y = B.Min.Y + B.Size * 0.5;
-    double T = C.Amp != 0 ? (Y - (C.Base - C.Amp)) / (2 * C.Amp) : 0.5;
+    double Surface = Height(C, B.Min.X + B.Size * 0.5, B.Min.Z + B.Size * 0.5);
+    double T = C.Amp != 0 ? (Surface - (C.Base - C.Amp)) / (2 * C.Amp) : 0.5;
+    double Below = Surface - Y; // depth of the box centre under the surface, voxels
     // A little per-voxel variation keeps flat colours from banding.
     double J = (Hash(B.Min.X, B.Min.Z, 99, C.Seed ^ uint32_t(B.Min.Y)) & 0xFF) / 255.0 * 0.06 - 0.03;
     sbrv3 Col;
-    if (T < 0.30) Col = sbrv3{0.16f, 0.32f, 0.62f};      // water
+    if (Below > 3 + 0.01 * C.Amp) Col = Below > 0.2 * C.Amp ? sbrv3{0.36f, 0.34f, 0.33f}  // stone
+                                                            : sbrv3{0.45f, 0.32f, 0.20f}; // soil
+    else if (T < 0.301) Col = sbrv3{0.16f, 0.32f, 0.62f}; // water
     else if (T < 0.36) Col = sbrv3{0.82f, 0.76f, 0.52f}; // sand
     else if (T < 0.60) Col = sbrv3{0.30f, 0.58f, 0.22f}; // grass
     else if (T < 0.80) Col = sbrv3{0.48f, 0.44f, 0.40f}; // rock
@@ -324,10 +373,8 @@ sbrv3 TerrainColourFn(sbr_box B, const sbr_svo*, const void* U)
 sbrv3 TerrainNormalFn(sbr_box B, const sbr_svo*, const void* U)
 {
     TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
-    double X = B.Min.X + B.Size * 0.5, Z = B.Min.Z + B.Size * 0.5;
-    double E = std::max(0.5, B.Size * 0.5);
-    double Dx = (Height(C, X + E, Z) - Height(C, X - E, Z)) / (2 * E);
-    double Dz = (Height(C, X, Z + E) - Height(C, X, Z - E)) / (2 * E);
+    double Dx, Dz;
+    Height(C, B.Min.X + B.Size * 0.5, B.Min.Z + B.Size * 0.5, &Dx, &Dz);
     double L = std::sqrt(Dx * Dx + 1 + Dz * Dz);
     return sbrv3{float(-Dx / L), float(1 / L), float(-Dz / L)};
 }

@@ -9,8 +9,26 @@ sbr_svo::~sbr_svo()
     for (sbr::Block* B : Blocks)
     {
         if (!B) continue;
+        bool InArena = B->InArena;
         B->~Block();
-        Mem.Release(B, sizeof(sbr::Block));
+        if (!InArena) Mem.Release(B, sizeof(sbr::Block));
+    }
+    for (const Arena& A : Arenas) Mem.Release(A.Ptr, A.Bytes);
+}
+
+void sbr_svo::NewBlocks(size_t Count)
+{
+    if (Count == 0) return;
+    Blocks.reserve(Blocks.size() + Count);
+    Arenas.reserve(Arenas.size() + 1);
+    size_t Bytes = Count * sizeof(sbr::Block);
+    char* P = static_cast<char*>(Mem.Allocate(Bytes, alignof(sbr::Block)));
+    Arenas.push_back(Arena{P, Bytes});
+    for (size_t I = 0; I < Count; ++I)
+    {
+        sbr::Block* B = new (P + I * sizeof(sbr::Block)) sbr::Block(&Mem);
+        B->InArena = true;
+        Blocks.push_back(B);
     }
 }
 
@@ -158,7 +176,7 @@ SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* Stat
         Stats->Leaves = W.Leaves;
         Stats->Voxels = W.Voxels;
         Stats->Blocks = Scene->Blocks.size();
-        uint64_t Geo = Scene->Blocks.capacity() * sizeof(sbr::Block*);
+        uint64_t Geo = Scene->Blocks.capacity() * sizeof(sbr::Block*) + Scene->Arenas.capacity() * sizeof(sbr_svo::Arena);
         uint64_t Attr = 0;
         for (const sbr::Block* B : Scene->Blocks)
         {

@@ -118,6 +118,7 @@ constexpr uint32_t kEntriesPerBlock = SVO_ENTRIES_PER_BLOCK;
 struct Block
 {
     uint32_t NextFreeSlot = 0;          // stack pointer of the node slots
+    bool InArena = false;               // memory owned by one of the scene's arenas
     uint32_t Entries[kEntriesPerBlock]; // the nodes
     Vec<FarPtr> FarPtrs;                // grows as needed
     Vec<uint32_t> AttrBase;             // per used slot: first attribute record (if attributes)
@@ -151,8 +152,18 @@ struct sbr_svo
     sbr::NodeRef Root{0, 0};
     uint32_t RootAttr[2] = {0, 0}; // colour and normal of the whole scene (LOD at the root)
     sbr::Vec<sbr::Block*> Blocks;
+    struct Arena
+    {
+        void* Ptr;
+        size_t Bytes;
+    };
+    sbr::Vec<Arena> Arenas; // blocks allocated together (a bulk build), freed with the scene
 
-    explicit sbr_svo(const sbr_allocator& A) : Blocks(sbr::HookAllocator<sbr::Block*>(&Mem)) { Mem.Hooks = A; }
+    explicit sbr_svo(const sbr_allocator& A)
+        : Blocks(sbr::HookAllocator<sbr::Block*>(&Mem)), Arenas(sbr::HookAllocator<Arena>(&Mem))
+    {
+        Mem.Hooks = A;
+    }
     ~sbr_svo();
     sbr_svo(const sbr_svo&) = delete;
     sbr_svo& operator=(const sbr_svo&) = delete;
@@ -183,6 +194,8 @@ struct sbr_svo
     }
     // Allocates a new empty block and returns its index.
     uint32_t NewBlock();
+    // Appends Count new empty blocks in one allocation (fewer page faults for bulk builds).
+    void NewBlocks(size_t Count);
 };
 
 namespace sbr {
