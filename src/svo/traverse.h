@@ -48,8 +48,25 @@ typedef int32_t sbr_int;
 #define SBR_INOUT(T) T&
 #define SBR_OUT(T) T&
 #define SBR_TR_BIG 1e300
+#if defined(__POPCNT__)
 static inline sbr_int sbr_bitcount(sbr_uint X) { return __builtin_popcount(X); }
-static inline sbr_int sbr_findmsb(sbr_uint X) { return X ? 31 - __builtin_clz(X) : -1; }
+#else
+/* Without -mpopcnt, __builtin_popcount is a library call; the traversal only counts 8-bit masks,
+ * and a table lookup has the shortest latency on the push's dependency chain. */
+struct sbr_tr_pop8
+{
+    uint8_t V[256];
+    constexpr sbr_tr_pop8() : V()
+    {
+        for (int I = 0; I < 256; ++I) V[I] = uint8_t((I & 1) + (I >> 1 & 1) + (I >> 2 & 1) + (I >> 3 & 1) + (I >> 4 & 1) +
+                                                     (I >> 5 & 1) + (I >> 6 & 1) + (I >> 7 & 1));
+    }
+};
+inline constexpr sbr_tr_pop8 kSbrTrPop8{};
+static inline sbr_int sbr_bitcount(sbr_uint X) { return kSbrTrPop8.V[X & 0xFFu]; } /* X < 256 here */
+#endif
+/* findMSB; X is never 0 in the traversal (clz(0) is undefined, hence the | 1). */
+static inline sbr_int sbr_findmsb(sbr_uint X) { return 31 - __builtin_clz(X | 1u); }
 static inline sbr_real sbr_floor(sbr_real X) { return std::floor(X); }
 static inline sbr_real sbr_min(sbr_real A, sbr_real B) { return A < B ? A : B; }
 static inline sbr_real sbr_max(sbr_real A, sbr_real B) { return A > B ? A : B; }
@@ -180,29 +197,33 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
     sbr_uint StackSlot[SBR_TR_STACK];
     sbr_uint PBlk = Sc.RootBlk;
     sbr_uint PSlot = Sc.RootSlot;
-    sbr_int S = Sc.MaxDepth; /* scale of the current cell */
+    /* Plane of mirrored coordinate E on an axis: B + S * E = (E ^ M) + K with M = 0 or -1 and
+     * K = B - M (two's complement negation without a multiply). */
+    sbr_int MX = R.SX < 0 ? -1 : 0, MY = R.SY < 0 ? -1 : 0, MZ = R.SZ < 0 ? -1 : 0;
+    sbr_int KX = R.BX - MX, KY = R.BY - MY, KZ = R.BZ - MZ;
+#define SBR_TR_T(E, M, K, O, I) ((sbr_real(((E) ^ (M)) + (K)) - (O)) * (I))
+
+    /* Current cell: mirrored min corner C, scale S (side Size = 2^S), child octant Oct of the
+     * node P; TX, TY, TZ are its exit planes' t and T its entry t. Start by entering the root. */
+    sbr_int S = Sc.MaxDepth - 1;
+    sbr_int Size = 1 << S;
     sbr_int CX = 0, CY = 0, CZ = 0;
-    bool Push = true;
+    sbr_uint Oct;
+    {
+        StackNode[S] = P; StackBlk[S] = PBlk; StackSlot[S] = PSlot;
+        sbr_real HX = SBR_TR_T(Size, MX, KX, R.OX, R.IX);
+        sbr_real HY = SBR_TR_T(Size, MY, KY, R.OY, R.IY);
+        sbr_real HZ = SBR_TR_T(Size, MZ, KZ, R.OZ, R.IZ);
+        bool UX = HX <= T, UY = HY <= T, UZ = HZ <= T;
+        CX = UX ? Size : 0; TX = UX ? TX : HX;
+        CY = UY ? Size : 0; TY = UY ? TY : HY;
+        CZ = UZ ? Size : 0; TZ = UZ ? TZ : HZ;
+        Oct = ((UX ? 1u : 0u) | (UY ? 2u : 0u) | (UZ ? 4u : 0u)) ^ R.Mirror;
+    }
     while (true)
     {
-        if (Push)
-        {
-            /* Enter node P (the current cell): pick the child half the ray is in on each axis. The
-             * child's exit on an axis is the mid plane (lower half) or the cell's own exit. */
-            S -= 1;
-            StackNode[S] = P; StackBlk[S] = PBlk; StackSlot[S] = PSlot;
-            sbr_int Half = 1 << S;
-            sbr_real MX = SBR_TR_PLANE_T(CX + Half, R.BX, R.SX, R.OX, R.IX);
-            sbr_real MY = SBR_TR_PLANE_T(CY + Half, R.BY, R.SY, R.OY, R.IY);
-            sbr_real MZ = SBR_TR_PLANE_T(CZ + Half, R.BZ, R.SZ, R.OZ, R.IZ);
-            if (MX <= T) CX += Half; else TX = MX;
-            if (MY <= T) CY += Half; else TY = MY;
-            if (MZ <= T) CZ += Half; else TZ = MZ;
-        }
-        sbr_uint Oct = (sbr_uint((CX >> S) & 1) | (sbr_uint((CY >> S) & 1) << 1u) | (sbr_uint((CZ >> S) & 1) << 2u)) ^ R.Mirror;
         if ((P & (0x100u << Oct)) != 0u)
         {
-            sbr_int Size = 1 << S;
             if ((P & (1u << Oct)) != 0u || sbr_real(Size) < R.Lod * T)
             {
                 H.Hit = true; H.T = T; H.Scale = S; H.EntryMask = Entry;
@@ -212,7 +233,9 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
                 H.ParentBlk = PBlk; H.ParentSlot = PSlot; H.Oct = Oct;
                 return;
             }
-            /* Push: the stored child (siblings are contiguous, far pointers live in P's block). */
+            /* Push: fetch the stored child (siblings are contiguous; a far pointer lives in P's
+             * block), then pick the child's half the ray is in on each axis. The child's exit on
+             * an axis is the mid plane (lower half) or the cell's own exit (upper half). */
             sbr_uint NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
             sbr_uint Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
             if ((P & SBR_NODE_FAR_BIT) != 0u)
@@ -223,41 +246,45 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
             }
             PSlot = Ptr + sbr_uint(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
             P = sbr_tr_fetch_node(Buf, PBlk, PSlot);
-            Push = true;
+            S -= 1;
+            Size = 1 << S;
+            StackNode[S] = P; StackBlk[S] = PBlk; StackSlot[S] = PSlot;
+            sbr_real HX = SBR_TR_T(CX + Size, MX, KX, R.OX, R.IX);
+            sbr_real HY = SBR_TR_T(CY + Size, MY, KY, R.OY, R.IY);
+            sbr_real HZ = SBR_TR_T(CZ + Size, MZ, KZ, R.OZ, R.IZ);
+            /* Selects, not branches: the halves are random. */
+            sbr_int UX = HX <= T ? -1 : 0, UY = HY <= T ? -1 : 0, UZ = HZ <= T ? -1 : 0;
+            CX += Size & UX; TX = UX != 0 ? TX : HX;
+            CY += Size & UY; TY = UY != 0 ? TY : HY;
+            CZ += Size & UZ; TZ = UZ != 0 ? TZ : HZ;
+            Oct = sbr_uint((UX & 1) | (UY & 2) | (UZ & 4)) ^ R.Mirror;
             continue;
         }
-        Push = false;
 
-        /* Advance: leave through the nearest exit plane(s). */
+        /* Advance: leave through the nearest exit plane(s), every tied axis at once. */
         sbr_real TC = sbr_min(sbr_min(TX, TY), TZ);
         if (TC > R.TMax) return;
-        sbr_int Size = 1 << S;
-        sbr_int Diff = 0;
-        Entry = 0u;
-        if (TX == TC) { Diff |= CX ^ (CX + Size); CX += Size; Entry |= 1u; }
-        if (TY == TC) { Diff |= CY ^ (CY + Size); CY += Size; Entry |= 2u; }
-        if (TZ == TC) { Diff |= CZ ^ (CZ + Size); CZ += Size; Entry |= 4u; }
+        sbr_int AX = TX == TC ? -1 : 0, AY = TY == TC ? -1 : 0, AZ = TZ == TC ? -1 : 0;
+        Entry = sbr_uint((AX & 1) | (AY & 2) | (AZ & 4));
+        sbr_int NX = CX + (Size & AX);
+        sbr_int NY = CY + (Size & AY);
+        sbr_int NZ = CZ + (Size & AZ);
+        /* Pop: the highest differing bit is the scale of the cell the ray enters. It is S itself
+         * when no coordinate carried out of the parent, and StackNode[S] is then the parent. */
+        S = sbr_findmsb(sbr_uint((CX ^ NX) | (CY ^ NY) | (CZ ^ NZ)));
+        if (S >= Sc.MaxDepth) return; /* left the root */
         T = TC;
-        if ((Diff >> (S + 1)) != 0)
-        {
-            /* Pop: the highest differing bit is the scale of the cell the ray enters. */
-            S = sbr_findmsb(sbr_uint(Diff));
-            if (S >= Sc.MaxDepth) return; /* left the root */
-            P = StackNode[S]; PBlk = StackBlk[S]; PSlot = StackSlot[S];
-            sbr_int Mask = ~((1 << S) - 1);
-            CX &= Mask; CY &= Mask; CZ &= Mask;
-            Size = 1 << S;
-            TX = SBR_TR_PLANE_T(CX + Size, R.BX, R.SX, R.OX, R.IX);
-            TY = SBR_TR_PLANE_T(CY + Size, R.BY, R.SY, R.OY, R.IY);
-            TZ = SBR_TR_PLANE_T(CZ + Size, R.BZ, R.SZ, R.OZ, R.IZ);
-        }
-        else
-        {
-            if ((Entry & 1u) != 0u) TX = SBR_TR_PLANE_T(CX + Size, R.BX, R.SX, R.OX, R.IX);
-            if ((Entry & 2u) != 0u) TY = SBR_TR_PLANE_T(CY + Size, R.BY, R.SY, R.OY, R.IY);
-            if ((Entry & 4u) != 0u) TZ = SBR_TR_PLANE_T(CZ + Size, R.BZ, R.SZ, R.OZ, R.IZ);
-        }
+        P = StackNode[S]; PBlk = StackBlk[S]; PSlot = StackSlot[S];
+        Size = 1 << S;
+        sbr_int Mask = -Size;
+        CX = NX & Mask; CY = NY & Mask; CZ = NZ & Mask;
+        Oct = (sbr_uint((CX >> S) & 1) | (sbr_uint((CY >> S) & 1) << 1u) | (sbr_uint((CZ >> S) & 1) << 2u)) ^ R.Mirror;
+        /* Unconditionally: an axis that did not step gets the same value back (same plane). */
+        TX = SBR_TR_T(CX + Size, MX, KX, R.OX, R.IX);
+        TY = SBR_TR_T(CY + Size, MY, KY, R.OY, R.IY);
+        TZ = SBR_TR_T(CZ + Size, MZ, KZ, R.OZ, R.IZ);
     }
+#undef SBR_TR_T
 }
 
 /* The finest voxel at the hit's entry point, on one axis (original coordinates): the entered face
