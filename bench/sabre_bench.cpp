@@ -408,9 +408,10 @@ void RunBuildWorkload(const Options& O, Shape K)
                     .Add("reason", "predicted build time over budget (--w2-budget-s)").Print();
                 continue;
             }
-            // Memory grows about 4x per depth; keep a 2x margin for the build's temporaries.
+            // Memory grows about 4x per depth, and the build's peak is about 3x the final scene
+            // (measured: 1.0 GiB RSS for the 342 MB W2 d=13 scene).
             const uint64_t Avail = MemAvailable();
-            if (Avail && LastMem * 4 * 2 > Avail)
+            if (Avail && LastMem * 4 * 3 > Avail)
             {
                 JsonLine().Add("workload", Name).Add("d", D).Add("N", N).Add("skipped", true)
                     .Add("reason", "predicted memory over the available memory").Print();

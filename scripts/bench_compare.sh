@@ -2,9 +2,11 @@
 # bench_compare.sh: Sabre vs OpenVDB on the workloads W1, W2 and W4 of shared/bench/WORKLOADS.md.
 #
 # Usage (from anywhere; run it on a quiet machine, nothing else compiling):
-#   scripts/bench_compare.sh                      # full comparison: W1 d 8..12, W2 d 8..13, W4 d 10,12,
-#                                                 #   medians of 3 reps, 1 round (~10 min on 2 cores)
-#   scripts/bench_compare.sh --runs 3             # 3 interleaved rounds (the peer's RESULTS.md protocol)
+#   scripts/bench_compare.sh --rev HEAD --runs 3  # THE comparison for docs/PERFORMANCE.md: the committed
+#                                                 #   HEAD, 3 interleaved rounds (the peer's RESULTS.md
+#                                                 #   protocol), about 5 min per round on 2 cores
+#   scripts/bench_compare.sh                      # one round on the working tree: W1 d 8..12,
+#                                                 #   W2 d 8..13, W4 d 10,12, medians of 3 reps
 #   scripts/bench_compare.sh --quick              # functional check: d 8..10, W4 d 10, 1 rep
 #   scripts/bench_compare.sh --out DIR --reps 5 --install-deps
 #   scripts/bench_compare.sh --rev HEAD           # benchmark a committed revision (git archive into a

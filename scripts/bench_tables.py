@@ -57,7 +57,7 @@ class Group:
 
     def spread(self, key):
         v = self.vals(key)
-        return (min(v), max(v)) if len(v) > 1 else None
+        return (min(v), max(v)) if len(v) > 1 and min(v) != max(v) else None
 
     def first(self, key):
         for j in self.lines:
