@@ -59,7 +59,7 @@ endif()
 # Compile flags shared by every build of the library sources.
 function(sabre_library_defaults target entries_per_block)
   sabre_target_defaults(${target})
-  target_compile_features(${target} PUBLIC cxx_std_17)
+  target_compile_features(${target} PRIVATE cxx_std_17)
   target_compile_definitions(${target} PRIVATE SBR_BUILDING_LIBRARY SVO_ENTRIES_PER_BLOCK=${entries_per_block})
   target_include_directories(${target}
     PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
@@ -79,8 +79,8 @@ target_link_libraries(sabre_objects PRIVATE Threads::Threads)
 
 add_library(sabre SHARED $<TARGET_OBJECTS:sabre_objects>)
 add_library(sabre_static STATIC $<TARGET_OBJECTS:sabre_objects>)
+# The public API is C: consumers inherit no C++ standard requirement.
 foreach(_t sabre sabre_static)
-  target_compile_features(${_t} PUBLIC cxx_std_17)
   target_include_directories(${_t} PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   set_target_properties(${_t} PROPERTIES OUTPUT_NAME sabre)

@@ -42,6 +42,7 @@ function(sabre_add_test name)
   foreach(_exe IN LISTS _variants)
     add_executable(${_exe} ${_present})
     sabre_target_defaults(${_exe})
+    target_compile_features(${_exe} PRIVATE cxx_std_17)
     set_target_properties(${_exe} PROPERTIES CXX_EXTENSIONS OFF)
     target_compile_definitions(${_exe} PRIVATE ${_defs_${_exe}}
       SABRE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SABRE_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/output")
