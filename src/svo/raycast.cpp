@@ -59,8 +59,9 @@ SBR_API sbr_result SBR_CastRay(const sbr_svo* Scene, const sbr_ray* Ray, sbr_ray
         OutHit->Depth = Scene->MaxDepth - uint32_t(H.Scale);
         OutHit->Distance = H.T * Scene->VoxelSize;
         OutHit->Cell = sbr_box{{H.CX, H.CY, H.CZ}, int32_t(1) << H.Scale};
-        OutHit->Voxel = sbr::HitVoxel(T.Ray, H);
-        OutHit->FaceNormal = sbr::HitFaceNormal(T.Ray, H.EntryMask);
+        const sbr::HitEntry E = sbr::EntryOf(*Scene, T.Ray, H);
+        OutHit->Voxel = E.Voxel;
+        OutHit->FaceNormal = E.Face;
         uint32_t Colour, Normal;
         sbr::HitAttributes(*Scene, H, Colour, Normal);
         OutHit->Colour = Colour;
@@ -83,7 +84,7 @@ SBR_API sbr_result SBR_GetNearestLeafSlot(const sbr_svo* Scene, sbr_dvec3 Origin
         Trace T = Cast(*Scene, Origin, Unit, 0, 0);
         if (!T.Hit.Hit) return SBR_OK;
         *OutFound = 1;
-        *OutVoxel = sbr::HitVoxel(T.Ray, T.Hit);
+        *OutVoxel = sbr::EntryOf(*Scene, T.Ray, T.Hit).Voxel;
         return SBR_OK;
     });
 }
@@ -100,15 +101,14 @@ SBR_API sbr_result SBR_GetNearestFreeSlot(const sbr_svo* Scene, sbr_dvec3 Origin
         sbr_dvec3 Unit;
         if (sbr_result R = CheckRay("SBR_GetNearestFreeSlot", Origin, Dir, Unit)) return R;
         Trace T = Cast(*Scene, Origin, Unit, 0, 0);
-        if (!T.Hit.Hit || !T.Hit.EntryMask) return SBR_OK; // a miss, or the origin lies in the leaf
-        // The point just before the entry point: one voxel back across every entered face (all of
-        // them when the ray came in through an edge or corner). It lies in the empty cell the ray
-        // left, unless that was outside the scene.
-        sbr_ivec3 V = sbr::HitVoxel(T.Ray, T.Hit);
+        if (!T.Hit.Hit) return SBR_OK;
+        // The voxel just before the entry point, one step back across every voxel plane the ray
+        // crosses there (several at an edge or corner): it lies in the empty space the ray came
+        // through, unless that was outside the scene or the origin lies in the hit cell.
+        const sbr::HitEntry E = sbr::EntryOf(*Scene, T.Ray, T.Hit);
+        if (!E.Crossed) return SBR_OK;
+        const sbr_ivec3 V = E.Previous;
         const int32_t N = int32_t(1) << Scene->MaxDepth;
-        if (T.Hit.EntryMask & 1u) V.X += (T.Ray.Mirror & 1u) ? 1 : -1;
-        if (T.Hit.EntryMask & 2u) V.Y += (T.Ray.Mirror & 2u) ? 1 : -1;
-        if (T.Hit.EntryMask & 4u) V.Z += (T.Ray.Mirror & 4u) ? 1 : -1;
         if (V.X < 0 || V.Y < 0 || V.Z < 0 || V.X >= N || V.Y >= N || V.Z >= N) return SBR_OK;
         *OutFound = 1;
         *OutVoxel = V;

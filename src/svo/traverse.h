@@ -287,25 +287,34 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
 #undef SBR_TR_T
 }
 
-/* The finest voxel at the hit's entry point, on one axis (original coordinates): the entered face
- * for an entry axis, else the floor rule at o + t d, kept inside the cell. */
-SBR_TR_FN sbr_int sbr_tr_entry_voxel(bool EntryAxis, sbr_real O, sbr_real D, sbr_real T, sbr_int C, sbr_int Size)
+/* The finest voxel at a hit's entry point on one axis (original coordinates), found with the
+ * traversal's own plane formula so that it agrees with the traversal at ties: the voxel whose near
+ * plane the ray has crossed at T and whose far plane it has not. Crossed is set when the near plane
+ * is crossed exactly at T (the ray enters the voxel through it). For a hit with EntryMask 0 the
+ * origin lies in the cell and Crossed means nothing. */
+SBR_TR_FN sbr_int sbr_tr_entry_voxel(sbr_int MaxDepth, sbr_real O, sbr_real D, sbr_real I, sbr_int B, sbr_int S, sbr_real T,
+                                     sbr_int C, sbr_int Size, SBR_OUT(bool) Crossed)
 {
+    Crossed = false;
     sbr_int V;
-    if (EntryAxis) V = D < sbr_real(0) ? C + Size - 1 : C;
+    if (D == sbr_real(0)) V = sbr_int(sbr_floor(O));
     else
     {
         sbr_real P = O + T * D;
-        if (D < sbr_real(0))
-        {
-            sbr_real F = sbr_floor(P);
-            V = sbr_int(F) - (F == P ? 1 : 0);
-        }
-        else V = sbr_int(sbr_floor(D == sbr_real(0) ? O : P));
+        sbr_real F = sbr_floor(P);
+        V = sbr_int(F) - ((D < sbr_real(0) && F == P) ? 1 : 0);
     }
-    return V < C ? C : (V > C + Size - 1 ? C + Size - 1 : V);
+    V = V < C ? C : (V > C + Size - 1 ? C + Size - 1 : V);
+    if (D == sbr_real(0)) return V;
+    /* Mirrored coordinates, where t grows with the coordinate. */
+    sbr_int N = 1 << MaxDepth;
+    sbr_int E = S < 0 ? N - 1 - V : V;
+    sbr_int Lo = S < 0 ? N - (C + Size) : C;
+    while (E < Lo + Size - 1 && SBR_TR_PLANE_T(E + 1, B, S, O, I) <= T) E += 1;
+    while (E > Lo && SBR_TR_PLANE_T(E, B, S, O, I) > T) E -= 1;
+    Crossed = SBR_TR_PLANE_T(E, B, S, O, I) == T;
+    return S < 0 ? N - 1 - E : E;
 }
-
 
 #ifdef __cplusplus
 /* ---- C++ helpers over the shared part --------------------------------------------------------- */
@@ -334,10 +343,12 @@ inline bool UnitDir(const sbr_dvec3& D, sbr_dvec3& Unit)
 inline sbr_tr_ray PrepareRay(const sbr_svo& Scene, const sbr_dvec3& Origin, const sbr_dvec3& Dir, double MaxDistance,
                              double LodFactor)
 {
-    const double Inv = 1.0 / Scene.VoxelSize;
-    return sbr_tr_setup(int32_t(Scene.MaxDepth), (Origin.X - Scene.Origin.X) * Inv, (Origin.Y - Scene.Origin.Y) * Inv,
-                        (Origin.Z - Scene.Origin.Z) * Inv, Dir.X, Dir.Y, Dir.Z,
-                        MaxDistance > 0 ? MaxDistance * Inv : SBR_TR_BIG, LodFactor);
+    // Divide (as SBR_WorldToVoxel does) rather than multiply by a rounded inverse: the voxel-space
+    // origin is then the correctly rounded one.
+    const double VS = Scene.VoxelSize;
+    return sbr_tr_setup(int32_t(Scene.MaxDepth), (Origin.X - Scene.Origin.X) / VS, (Origin.Y - Scene.Origin.Y) / VS,
+                        (Origin.Z - Scene.Origin.Z) / VS, Dir.X, Dir.Y, Dir.Z, MaxDistance > 0 ? MaxDistance / VS : SBR_TR_BIG,
+                        LodFactor);
 }
 
 inline sbr_tr_scene TraversalScene(const sbr_svo& Scene)
@@ -366,7 +377,50 @@ inline void HitAttributes(const sbr_svo& Scene, const sbr_tr_hit& H, uint32_t& C
     if (Scene.HasNormal) std::memcpy(&Normal, A + Scene.NormalOffset, 4);
 }
 
-// The face entered (outward normal of the cell's face), lowest entry axis; zero when inside.
+// Where a hit enters its cell: the finest voxel at the entry point, the axes whose voxel plane the
+// ray crosses exactly there (several at an edge or corner), and the entered face of the cell (its
+// outward normal, the lowest such axis; zero when the origin lies in the cell).
+struct HitEntry
+{
+    sbr_ivec3 Voxel;
+    uint32_t Crossed;   // bit k: the voxel is entered across axis k
+    sbr_ivec3 Face;
+    sbr_ivec3 Previous; // the voxel just before the entry point (valid when Crossed != 0)
+};
+
+inline HitEntry EntryOf(const sbr_svo& Scene, const sbr_tr_ray& R, const sbr_tr_hit& H)
+{
+    HitEntry Out{};
+    const int32_t D = int32_t(Scene.MaxDepth);
+    const int32_t Size = int32_t(1) << H.Scale;
+    bool C[3];
+    int32_t V[3] = {sbr_tr_entry_voxel(D, R.OX, R.DX, R.IX, R.BX, R.SX, H.T, H.CX, Size, C[0]),
+                    sbr_tr_entry_voxel(D, R.OY, R.DY, R.IY, R.BY, R.SY, H.T, H.CY, Size, C[1]),
+                    sbr_tr_entry_voxel(D, R.OZ, R.DZ, R.IZ, R.BZ, R.SZ, H.T, H.CZ, Size, C[2])};
+    const int32_t Cell[3] = {H.CX, H.CY, H.CZ};
+    int32_t F[3] = {0, 0, 0}, P[3] = {V[0], V[1], V[2]};
+    bool FaceSet = false;
+    for (uint32_t K = 0; K < 3 && H.EntryMask; ++K)
+    {
+        if (!C[K]) continue;
+        const bool Mirrored = (R.Mirror >> K & 1u) != 0;
+        Out.Crossed |= 1u << K;
+        P[K] += Mirrored ? 1 : -1;
+        const bool OnFace = V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]);
+        if (OnFace && !FaceSet)
+        {
+            F[K] = Mirrored ? 1 : -1;
+            FaceSet = true;
+        }
+    }
+    Out.Voxel = sbr_ivec3{V[0], V[1], V[2]};
+    Out.Face = sbr_ivec3{F[0], F[1], F[2]};
+    Out.Previous = sbr_ivec3{P[0], P[1], P[2]};
+    return Out;
+}
+
+// The face entered by the lowest axis of a traversal entry mask (no voxel-level search): cheap,
+// for shading.
 inline sbr_ivec3 HitFaceNormal(const sbr_tr_ray& R, uint32_t EntryMask)
 {
     sbr_ivec3 F{0, 0, 0};
@@ -374,15 +428,6 @@ inline sbr_ivec3 HitFaceNormal(const sbr_tr_ray& R, uint32_t EntryMask)
     else if (EntryMask & 2u) F.Y = (R.Mirror & 2u) ? 1 : -1;
     else if (EntryMask & 4u) F.Z = (R.Mirror & 4u) ? 1 : -1;
     return F;
-}
-
-// The finest voxel at the entry point of a hit.
-inline sbr_ivec3 HitVoxel(const sbr_tr_ray& R, const sbr_tr_hit& H)
-{
-    const int32_t Size = int32_t(1) << H.Scale;
-    return sbr_ivec3{sbr_tr_entry_voxel((H.EntryMask & 1u) != 0, R.OX, R.DX, H.T, H.CX, Size),
-                     sbr_tr_entry_voxel((H.EntryMask & 2u) != 0, R.OY, R.DY, H.T, H.CY, Size),
-                     sbr_tr_entry_voxel((H.EntryMask & 4u) != 0, R.OZ, R.DZ, H.T, H.CZ, Size)};
 }
 
 } // namespace sbr
