@@ -61,12 +61,13 @@ struct Renderer
     // True when the light is blocked from the entry point of hit H of ray Ray.
     bool InShadow(const sbr_tr_ray& Ray, const sbr_tr_hit& Hit) const
     {
-        // Start exactly on the entered face so the shadow ray cannot see the cell it leaves.
-        const int32_t Size = int32_t(1) << Hit.Scale;
+        // Start exactly on the voxel planes crossed at the entry point, so that the shadow ray
+        // cannot see the cell it leaves.
+        const sbr::HitEntry E = sbr::EntryOf(*Scene, Ray, Hit);
         double P[3] = {Ray.OX + Hit.T * Ray.DX, Ray.OY + Hit.T * Ray.DY, Ray.OZ + Hit.T * Ray.DZ};
-        const int32_t C[3] = {Hit.CX, Hit.CY, Hit.CZ};
+        const int32_t V[3] = {E.Voxel.X, E.Voxel.Y, E.Voxel.Z};
         for (uint32_t K = 0; K < 3; ++K)
-            if (Hit.EntryMask >> K & 1u) P[K] = double((Ray.Mirror >> K & 1u) ? C[K] + Size : C[K]);
+            if (E.Crossed >> K & 1u) P[K] = double((Ray.Mirror >> K & 1u) ? V[K] + 1 : V[K]);
         sbr_tr_ray S = sbr_tr_setup(Sc.MaxDepth, P[0], P[1], P[2], Light[0], Light[1], Light[2], SBR_TR_BIG, 0.0);
         sbr_tr_hit SH;
         sbr_tr_cast(Buf, Sc, S, SH);
@@ -112,7 +113,7 @@ struct Renderer
                     }
                     else
                     {
-                        sbr_ivec3 Face = sbr::HitFaceNormal(Ray, Hit.EntryMask);
+                        sbr_ivec3 Face = sbr::EntryOf(*Scene, Ray, Hit).Face;
                         N[0] = float(Face.X); N[1] = float(Face.Y); N[2] = float(Face.Z);
                         if (!Hit.EntryMask) { N[0] = -float(Dir.X); N[1] = -float(Dir.Y); N[2] = -float(Dir.Z); }
                     }
