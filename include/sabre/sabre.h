@@ -160,6 +160,35 @@ SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_svo** OutScen
 /* Free a scene and everything it holds. NULL is ignored. */
 SBR_API void SBR_DestroyScene(sbr_svo* Scene);
 
+/* ---------------------------------------------------------------------------------------------
+ * Construction from a list of voxels (point clouds, mesh voxelisers, file importers)
+ * ------------------------------------------------------------------------------------------- */
+/* Morton code of a voxel: bit 3k is bit k of X, bit 3k+1 of Y, bit 3k+2 of Z, so sorting by
+ * code visits voxels in the tree's depth-first octant order. Coordinates must be < 2^21. */
+SBR_API uint64_t SBR_MortonEncode(sbr_ivec3 Voxel);
+SBR_API sbr_ivec3 SBR_MortonDecode(uint64_t Code);
+
+typedef struct sbr_voxel_list_desc
+{
+    int32_t ScaleExponent;   /* as sbr_scene_desc */
+    uint32_t MaxDepth;       /* as sbr_scene_desc; required */
+    sbr_dvec3 Origin;        /* as sbr_scene_desc */
+    double VoxelSize;        /* as sbr_scene_desc */
+    uint32_t Threads;        /* as sbr_scene_desc */
+    sbr_allocator Allocator; /* as sbr_scene_desc */
+    const uint64_t* Codes;   /* Count Morton codes (SBR_MortonEncode), each < 8^MaxDepth */
+    size_t Count;
+    const uint32_t* Colours; /* optional: RGBA8 per voxel (SBR_PackColour) */
+    const uint32_t* Normals; /* optional: packed normal per voxel (SBR_PackNormal) */
+    /* 1: Codes are strictly increasing (no duplicates), checked. 0: the library sorts a copy and
+     * keeps the first of any duplicates. */
+    uint32_t Sorted;
+} sbr_voxel_list_desc;
+
+/* Build a scene holding exactly the listed voxels, with their attributes. Eight full sibling
+ * voxels are stored as leaf bits of one node; interior attributes are averaged as for samplers. */
+SBR_API sbr_result SBR_CreateSceneFromVoxels(const sbr_voxel_list_desc* Desc, sbr_svo** OutScene);
+
 typedef struct sbr_scene_info
 {
     uint32_t MaxDepth;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
 
 sbr_svo::~sbr_svo()
 {
@@ -136,6 +137,50 @@ bool WalkTree(const sbr_svo& S, Walk& W, char* Problem, size_t ProblemSize)
 }
 
 } // namespace
+} // namespace sbr
+
+namespace sbr {
+
+sbr_result CheckSceneParams(const char* Fn, const SceneParams& P)
+{
+    if (P.MaxDepth < 1 || P.MaxDepth > SBR_MAX_DEPTH)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: MaxDepth %u is outside 1..%d", Fn, P.MaxDepth, SBR_MAX_DEPTH);
+    if (P.ScaleExponent < SBR_MIN_SCALE_EXPONENT || P.ScaleExponent > SBR_MAX_SCALE_EXPONENT)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: ScaleExponent %d is outside %d..%d", Fn, P.ScaleExponent,
+                    SBR_MIN_SCALE_EXPONENT, SBR_MAX_SCALE_EXPONENT);
+    if (!(P.VoxelSize >= 0) || std::isinf(P.VoxelSize))
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: VoxelSize must be finite and >= 0", Fn);
+    if (!std::isfinite(P.Origin.X) || !std::isfinite(P.Origin.Y) || !std::isfinite(P.Origin.Z))
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Origin must be finite", Fn);
+    if ((P.Allocator.Alloc == nullptr) != (P.Allocator.Free == nullptr))
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: give both Allocator.Alloc and Allocator.Free, or neither", Fn);
+    return SBR_OK;
+}
+
+sbr_svo* NewScene(const SceneParams& P)
+{
+    Memory Mem;
+    Mem.Hooks = P.Allocator;
+    void* Raw = Mem.Allocate(sizeof(sbr_svo), alignof(sbr_svo));
+    sbr_svo* S = new (Raw) sbr_svo(P.Allocator);
+    S->MaxDepth = P.MaxDepth;
+    S->ScaleExponent = P.ScaleExponent;
+    S->Origin = P.Origin;
+    S->VoxelSize = P.VoxelSize > 0 ? P.VoxelSize : std::ldexp(1.0, P.ScaleExponent - int32_t(P.MaxDepth));
+    S->HasColour = P.HasColour;
+    S->HasNormal = P.HasNormal;
+    S->AttrStride = 4 * (uint32_t(P.HasColour) + uint32_t(P.HasNormal));
+    S->ColourOffset = 0;
+    S->NormalOffset = P.HasColour ? 4 : 0;
+    return S;
+}
+
+uint32_t ThreadCount(uint32_t Requested)
+{
+    if (Requested) return Requested;
+    return std::max(1u, std::thread::hardware_concurrency());
+}
+
 } // namespace sbr
 
 extern "C" {

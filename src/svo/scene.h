@@ -202,3 +202,33 @@ namespace sbr {
 // Colour (RGBA8) and normal of (node, octant); zero for channels the scene lacks.
 void ReadAttr(const sbr_svo& S, NodeRef R, uint32_t Oct, uint32_t& Colour, sbrv3& Normal);
 } // namespace sbr
+
+namespace sbr {
+// Parameters every new scene needs, however it is built.
+struct SceneParams
+{
+    uint32_t MaxDepth;
+    int32_t ScaleExponent;
+    sbr_dvec3 Origin;
+    double VoxelSize; // 0: 2^(ScaleExponent - MaxDepth)
+    sbr_allocator Allocator;
+    bool HasColour, HasNormal;
+};
+// SBR_OK, or a failure naming Function and the bad parameter.
+sbr_result CheckSceneParams(const char* Function, const SceneParams& P);
+// A scene with no blocks yet (throws std::bad_alloc).
+sbr_svo* NewScene(const SceneParams& P);
+// Threads option: 0 means all hardware threads.
+uint32_t ThreadCount(uint32_t Requested);
+
+// Destroys a scene under construction unless released.
+struct SceneOwner
+{
+    sbr_svo* S;
+    explicit SceneOwner(sbr_svo* Scene) : S(Scene) {}
+    ~SceneOwner() { if (S) SBR_DestroyScene(S); }
+    SceneOwner(const SceneOwner&) = delete;
+    SceneOwner& operator=(const SceneOwner&) = delete;
+    sbr_svo* Release() { sbr_svo* R = S; S = nullptr; return R; }
+};
+} // namespace sbr

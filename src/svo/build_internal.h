@@ -1,0 +1,437 @@
+// Shared machinery of the two construction paths (samplers: build.cpp; voxel lists:
+// build_voxels.cpp): post-order streams of sibling arrays, their attribute runs, and the packer
+// that lays them out in blocks with near or far child pointers.
+#pragma once
+
+#include "svo/scene.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace sbr {
+namespace build {
+
+struct Agg
+{
+    double W;    // voxels represented
+    double C[3]; // sum of W * colour
+    double N[3]; // sum of W * normal
+    static Agg Zero() { return Agg{0, {0, 0, 0}, {0, 0, 0}}; }
+};
+
+// An append-only array in fixed-size chunks: no copying on growth, and chunks of 2 MiB of
+// nodes suit huge pages.
+template <typename T, size_t Shift>
+struct Chunked
+{
+    static constexpr size_t kChunk = size_t(1) << Shift;
+    Memory* Mem;
+    Vec<T*> Chunks;
+    size_t Size = 0;
+    explicit Chunked(Memory* M) : Mem(M), Chunks(HookAllocator<T*>(M)) {}
+    ~Chunked()
+    {
+        for (T* C : Chunks) Mem->Release(C, kChunk * sizeof(T));
+    }
+    Chunked(const Chunked&) = delete;
+    Chunked& operator=(const Chunked&) = delete;
+    void PushBack(const T& V)
+    {
+        if ((Size >> Shift) == Chunks.size())
+        {
+            Chunks.reserve(Chunks.size() + 1);
+            Chunks.push_back(static_cast<T*>(Mem->Allocate(kChunk * sizeof(T), alignof(T))));
+        }
+        Chunks[Size >> Shift][Size & (kChunk - 1)] = V;
+        ++Size;
+    }
+    T& operator[](size_t I) { return Chunks[I >> Shift][I & (kChunk - 1)]; }
+    const T& operator[](size_t I) const { return Chunks[I >> Shift][I & (kChunk - 1)]; }
+};
+
+// One worker's output: a post-order sequence of sibling arrays with their attribute runs.
+// Masks holds every node (leaf mask | occupied mask << 8); Children holds, in the same order,
+// the first-child index of just the nodes that have stored children (most nodes, those just
+// above the voxels, have none, so this keeps the temporary stream at about 3 bytes a node).
+// Child indices are positions in Masks plus Bias (0 for workers; the global index of the
+// stream's first node for the top levels, whose indices are global).
+struct Stream
+{
+    Chunked<uint16_t, 20> Masks;
+    Chunked<uint32_t, 19> Children;
+    Chunked<uint8_t, 18> ArraySizes; // sizes of the sibling arrays, in order
+    Chunked<uint32_t, 18> Attrs;     // per stored node: one record (AttrWords words) per occupied child
+    uint64_t Bias = 0;
+    explicit Stream(Memory* M) : Masks(M), Children(M), ArraySizes(M), Attrs(M) {}
+};
+
+// What building a node returns to its parent: its masks, the stream index of its first child
+// and, with attributes, the records of its occupied children and their aggregate.
+template <bool Attrs>
+struct NodeOut
+{
+    uint32_t Masks;
+    uint32_t Child;
+};
+template <>
+struct NodeOut<true>
+{
+    uint32_t Masks;
+    uint32_t Child;
+    Agg A;
+    uint32_t Col[8];
+    uint32_t Nrm[8];
+};
+
+// Emits sibling arrays and computes interior attributes (count-weighted mean colour,
+// normalised mean normal).
+struct Emitter
+{
+    bool HasColour = false;
+    bool HasNormal = false;
+
+    // Store the sibling array of the NK stored children and fill Out for the node.
+    // LeafAttr(Octant, Col, Nrm, Agg) gives the attributes of a leaf child.
+    template <bool Attrs, typename LeafFn>
+    void Finish(Stream& St, uint32_t Leaf, uint32_t Occ, NodeOut<Attrs>* Kids, const uint32_t* KidOct, uint32_t NK,
+                NodeOut<Attrs>& Out, LeafFn&& LeafAttr) const
+    {
+        Out.Masks = (Leaf & 0xFFu) | (Occ << 8);
+        Out.Child = 0;
+        if (NK)
+        {
+            if (St.Bias + St.Masks.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc(); // 32-bit node indices
+            Out.Child = uint32_t(St.Bias + St.Masks.Size);
+            for (uint32_t K = 0; K < NK; ++K)
+            {
+                St.Masks.PushBack(uint16_t(Kids[K].Masks));
+                if (NonLeafMask(Kids[K].Masks)) St.Children.PushBack(Kids[K].Child);
+            }
+            St.ArraySizes.PushBack(uint8_t(NK));
+            if constexpr (Attrs)
+            {
+                for (uint32_t K = 0; K < NK; ++K)
+                {
+                    uint32_t Cnt = PopCount(Kids[K].Masks >> 8);
+                    for (uint32_t R = 0; R < Cnt; ++R)
+                    {
+                        if (HasColour) St.Attrs.PushBack(Kids[K].Col[R]);
+                        if (HasNormal) St.Attrs.PushBack(Kids[K].Nrm[R]);
+                    }
+                }
+            }
+        }
+        if constexpr (Attrs)
+        {
+        Agg Total = Agg::Zero();
+        uint32_t Rank = 0, K = 0;
+        for (uint32_t I = 0; I < 8; ++I)
+        {
+            if (!(Occ >> I & 1u)) continue;
+            Agg A = Agg::Zero();
+            uint32_t Col = 0, Nrm = 0;
+            if (Leaf >> I & 1u)
+            {
+                LeafAttr(I, Col, Nrm, A);
+            }
+            else
+            {
+                while (KidOct[K] != I) ++K;
+                A = Kids[K].A;
+                Summarise(A, Col, Nrm);
+            }
+            Out.Col[Rank] = Col;
+            Out.Nrm[Rank] = Nrm;
+            ++Rank;
+            Total.W += A.W;
+            for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
+        }
+        Out.A = Total;
+        }
+        else
+        {
+            (void)KidOct;
+            (void)LeafAttr;
+        }
+    }
+
+    // Interior attribute: count-weighted mean colour, normalised mean normal.
+    void Summarise(const Agg& A, uint32_t& Col, uint32_t& Nrm) const
+    {
+        if (HasColour)
+        {
+            double W = A.W > 0 ? A.W : 1.0;
+            Col = SBR_PackColour(sbrv3{float(A.C[0] / W), float(A.C[1] / W), float(A.C[2] / W)});
+        }
+        if (HasNormal)
+        {
+            double L = std::sqrt(A.N[0] * A.N[0] + A.N[1] * A.N[1] + A.N[2] * A.N[2]);
+            double W = A.W > 0 ? A.W : 1.0;
+            // Opposite normals cancel (a thin wall seen from both sides): fall back to the
+            // axis of largest magnitude, or +Y, so the record always holds a unit normal.
+            if (L <= 1e-3 * W)
+            {
+                double Ax = std::fabs(A.N[0]), Ay = std::fabs(A.N[1]), Az = std::fabs(A.N[2]);
+                sbrv3 F{0, 1, 0};
+                if (L > 0)
+                {
+                    if (Ax >= Ay && Ax >= Az) F = sbrv3{A.N[0] > 0 ? 1.f : -1.f, 0, 0};
+                    else if (Ay >= Az) F = sbrv3{0, A.N[1] > 0 ? 1.f : -1.f, 0};
+                    else F = sbrv3{0, 0, A.N[2] > 0 ? 1.f : -1.f};
+                }
+                Nrm = SBR_PackNormal(F);
+            }
+            else
+            {
+                Nrm = SBR_PackNormal(sbrv3{float(A.N[0] / L), float(A.N[1] / L), float(A.N[2] / L)});
+            }
+        }
+    }
+
+};
+
+// A run of consecutive global node indices that lives in one stream.
+struct Region
+{
+    uint64_t GlobalBegin, GlobalEnd;
+    const Stream* St;
+    size_t NodeBegin, ChildBegin, ArrBegin, ArrEnd, AttrBegin;
+    uint32_t Delta; // global child index = stored child index + Delta (mod 2^32)
+};
+
+// Packs the regions (in order) into blocks and converts child indices to block pointers.
+struct Packer
+{
+    sbr_svo& Scene;
+    uint32_t AttrWords;
+    const Vec<Region>& Regions;
+    Vec<uint64_t> First;        // First[b]: global index of block b's slot 0; plus a sentinel
+    Vec<size_t> StartRegion;    // per block: the region holding First[b]
+    Vec<size_t> StartAttr;      // per block: attribute word cursor (in that region's stream) at First[b]
+    Vec<size_t> StartChild;     // per block: Children cursor (in that region's stream) at First[b]
+
+    Packer(sbr_svo& S, uint32_t W, const Vec<Region>& R)
+        : Scene(S), AttrWords(W), Regions(R), First(HookAllocator<uint64_t>(&S.Mem)),
+          StartRegion(HookAllocator<size_t>(&S.Mem)), StartAttr(HookAllocator<size_t>(&S.Mem)),
+          StartChild(HookAllocator<size_t>(&S.Mem))
+    {
+    }
+
+    // 1. Assign sibling arrays to blocks (a sibling array never straddles two blocks).
+    void Plan()
+    {
+        uint64_t Global = 0;
+        uint32_t Fill = kEntriesPerBlock;
+        for (size_t RI = 0; RI < Regions.size(); ++RI)
+        {
+            const Region& R = Regions[RI];
+            size_t Node = R.NodeBegin;
+            size_t Attr = R.AttrBegin;
+            size_t Child = R.ChildBegin;
+            for (size_t A = R.ArrBegin; A < R.ArrEnd; ++A)
+            {
+                uint32_t Size = R.St->ArraySizes[A];
+                if (Fill + Size > kEntriesPerBlock)
+                {
+                    First.push_back(Global);
+                    StartRegion.push_back(RI);
+                    StartAttr.push_back(Attr);
+                    StartChild.push_back(Child);
+                    Fill = 0;
+                }
+                for (uint32_t K = 0; K < Size; ++K)
+                {
+                    uint32_t M = R.St->Masks[Node + K];
+                    Child += NonLeafMask(M) != 0;
+                    if (AttrWords) Attr += size_t(PopCount(M >> 8)) * AttrWords;
+                }
+                Node += Size;
+                Fill += Size;
+                Global += Size;
+            }
+        }
+        First.push_back(Global);
+    }
+
+    NodeRef Locate(uint64_t G, size_t Hint) const
+    {
+        if (G >= First[Hint] && G < First[Hint + 1]) return NodeRef{uint32_t(Hint), uint32_t(G - First[Hint])};
+        size_t B = size_t(std::upper_bound(First.begin(), First.end(), G) - First.begin()) - 1;
+        return NodeRef{uint32_t(B), uint32_t(G - First[B])};
+    }
+
+    // 2. Fill block Bi (blocks are independent, so this runs in parallel).
+    void Fill(size_t Bi)
+    {
+        Block& Blk = *Scene.Blocks[Bi];
+        uint64_t Begin = First[Bi], End = First[Bi + 1];
+        Blk.NextFreeSlot = uint32_t(End - Begin);
+        size_t RI = StartRegion[Bi];
+        size_t Attr = StartAttr[Bi];
+        size_t ChildCur = StartChild[Bi];
+        if (AttrWords)
+        {
+            // Exact sizes first, so the tables hold no slack.
+            size_t Words = 0, R2 = RI;
+            for (uint64_t G = Begin; G < End; ++G)
+            {
+                while (G >= Regions[R2].GlobalEnd) ++R2;
+                const Region& R = Regions[R2];
+                Words += size_t(PopCount(uint32_t(R.St->Masks[R.NodeBegin + size_t(G - R.GlobalBegin)]) >> 8)) * AttrWords;
+            }
+            Blk.AttrBase.reserve(size_t(End - Begin));
+            Blk.AttrRecords.resize(Words * 4);
+        }
+        size_t OutWords = 0;
+        for (uint64_t G = Begin; G < End; ++G)
+        {
+            while (G >= Regions[RI].GlobalEnd)
+            {
+                ++RI;
+                Attr = Regions[RI].AttrBegin;
+                ChildCur = Regions[RI].ChildBegin;
+            }
+            const Region& R = Regions[RI];
+            uint32_t Masks = R.St->Masks[R.NodeBegin + size_t(G - R.GlobalBegin)];
+            uint32_t Word = Masks & 0xFFFFu;
+            if (NonLeafMask(Masks))
+            {
+                uint64_t CG = uint32_t(R.St->Children[ChildCur++] + R.Delta);
+                NodeRef C = Locate(CG, Bi);
+                if (C.Blk == Bi)
+                {
+                    Word = MakeNode(Masks, Masks >> 8, C.Slot, false);
+                }
+                else
+                {
+                    uint32_t FI = uint32_t(Blk.FarPtrs.size());
+                    Blk.FarPtrs.push_back(FarPtr{C.Blk, C.Slot});
+                    Word = MakeNode(Masks, Masks >> 8, FI, true);
+                }
+            }
+            Blk.Entries[G - Begin] = Word;
+            if (AttrWords)
+            {
+                uint32_t Cnt = PopCount(Masks >> 8);
+                Blk.AttrBase.push_back(uint32_t(OutWords / AttrWords));
+                uint32_t* Dst = reinterpret_cast<uint32_t*>(Blk.AttrRecords.data());
+                for (size_t K = 0; K < size_t(Cnt) * AttrWords; ++K) Dst[OutWords + K] = R.St->Attrs[Attr + K];
+                OutWords += size_t(Cnt) * AttrWords;
+                Attr += size_t(Cnt) * AttrWords;
+            }
+        }
+        Blk.FarPtrs.shrink_to_fit();
+    }
+};
+
+template <typename F>
+void ParallelFor(size_t Count, uint32_t Threads, F&& Fn)
+{
+    std::atomic<size_t> Next{0};
+    std::exception_ptr Error;
+    std::mutex ErrorLock;
+    auto Work = [&](uint32_t Worker) {
+        try
+        {
+            for (size_t I; (I = Next.fetch_add(1)) < Count;) Fn(I, Worker);
+        }
+        catch (...)
+        {
+            std::lock_guard<std::mutex> L(ErrorLock);
+            if (!Error) Error = std::current_exception();
+            Next = Count;
+        }
+    };
+    uint32_t N = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Count)));
+    std::vector<std::thread> Pool;
+    try
+    {
+        for (uint32_t I = 1; I < N; ++I) Pool.emplace_back(Work, I);
+    }
+    catch (...)
+    {
+        // No more threads: the ones we have (at least this one) finish the work.
+    }
+    Work(0);
+    for (auto& Th : Pool) Th.join();
+    if (Error) std::rethrow_exception(Error);
+}
+
+
+// Lays out the streams of a finished build (Regions in global order; the last stream holds
+// the top levels) in blocks, appends the root as the final sibling array and sets the scene's
+// root and root attribute.
+template <bool Attrs>
+void PackScene(sbr_svo& Scene, Vec<Stream*>& Streams, Vec<Region>& Regions, NodeOut<Attrs>& Root, bool RootNonEmpty,
+               const Emitter& E, uint32_t AttrWords, uint32_t Threads)
+{
+    Memory* M = &Scene.Mem;
+    if (!RootNonEmpty)
+    {
+        Regions.clear();
+        Root = NodeOut<Attrs>{};
+        Streams.reserve(Streams.size() + 1);
+        void* P = M->Allocate(sizeof(Stream), alignof(Stream));
+        Streams.push_back(new (P) Stream(M));
+    }
+    // The root is the top stream's last sibling array, of size 1.
+    Stream& TopSt = *Streams.back();
+    uint64_t TopBase = RootNonEmpty ? TopSt.Bias : 0;
+    if (!RootNonEmpty) TopSt.Bias = 0;
+    TopSt.Masks.PushBack(uint16_t(Root.Masks));
+    if (NonLeafMask(Root.Masks)) TopSt.Children.PushBack(Root.Child);
+    TopSt.ArraySizes.PushBack(1);
+    if constexpr (Attrs)
+    {
+        uint32_t Cnt = PopCount(Root.Masks >> 8);
+        for (uint32_t R = 0; R < Cnt; ++R)
+        {
+            if (E.HasColour) TopSt.Attrs.PushBack(Root.Col[R]);
+            if (E.HasNormal) TopSt.Attrs.PushBack(Root.Nrm[R]);
+        }
+    }
+    // Top-stream child indices are global already; a single-stream build used local ones,
+    // which equal global ones because that stream starts at global 0.
+    Regions.push_back(Region{TopBase, TopBase + TopSt.Masks.Size, &TopSt, 0, 0, 0, TopSt.ArraySizes.Size, 0, 0});
+    uint64_t RootGlobal = TopBase + TopSt.Masks.Size - 1;
+
+    Packer P(Scene, AttrWords, Regions);
+    P.Plan();
+    size_t NumBlocks = P.First.size() - 1;
+    Scene.NewBlocks(NumBlocks);
+    ParallelFor(NumBlocks, Threads, [&](size_t Bi, uint32_t) { P.Fill(Bi); });
+    Scene.Root = P.Locate(RootGlobal, NumBlocks - 1);
+    if constexpr (Attrs)
+        if (RootNonEmpty) E.Summarise(Root.A, Scene.RootAttr[0], Scene.RootAttr[1]);
+}
+
+// Owns the streams of one build.
+struct StreamSet
+{
+    Memory* M;
+    Vec<Stream*> Streams;
+    explicit StreamSet(Memory* Mem) : M(Mem), Streams(HookAllocator<Stream*>(Mem)) {}
+    ~StreamSet()
+    {
+        for (Stream* P : Streams)
+        {
+            P->~Stream();
+            M->Release(P, sizeof(Stream));
+        }
+    }
+    Stream* New()
+    {
+        Streams.reserve(Streams.size() + 1);
+        void* P = M->Allocate(sizeof(Stream), alignof(Stream));
+        Streams.push_back(new (P) Stream(M));
+        return Streams.back();
+    }
+};
+
+} // namespace build
+} // namespace sbr

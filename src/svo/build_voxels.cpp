@@ -1,0 +1,335 @@
+// SVO construction from a Morton-ordered list of voxels (mesh voxelisers, importers, point
+// clouds). Sorted codes put every subtree in one contiguous range, so the tree is built by
+// splitting ranges on their octant digits, the same post-order emission as the sampler build,
+// with subtrees three levels down built in parallel. Out-of-core SVO builders sort voxels in
+// Morton order for the same reason (Baert, Lagae and Dutre 2013).
+#include "svo/build_internal.h"
+
+namespace sbr {
+namespace {
+using namespace build;
+
+template <bool Attrs>
+struct VoxelBuilder
+{
+    const uint64_t* Codes;
+    const uint32_t* Cols; // may be null
+    const uint32_t* Nrms; // may be null
+    uint32_t MaxDepth;
+    Emitter E;
+
+    // First index in [Lo, Hi) whose code is >= Key.
+    size_t LowerBound(size_t Lo, size_t Hi, uint64_t Key) const
+    {
+        return size_t(std::lower_bound(Codes + Lo, Codes + Hi, Key) - Codes);
+    }
+
+    void VoxelAttr(size_t I, uint32_t& Col, uint32_t& Nrm, Agg& A) const
+    {
+        A = Agg::Zero();
+        A.W = 1;
+        if (Cols)
+        {
+            Col = Cols[I];
+            sbrv3 Q = SBR_UnpackColour(Col);
+            A.C[0] = Q.X; A.C[1] = Q.Y; A.C[2] = Q.Z;
+        }
+        if (Nrms)
+        {
+            Nrm = Nrms[I];
+            sbrv3 Q = SBR_UnpackNormal(Nrm);
+            A.N[0] = Q.X; A.N[1] = Q.Y; A.N[2] = Q.Z;
+        }
+    }
+
+    // Children of one node while it is being built; a child whose 8 children are all leaves
+    // with the same attributes is merged into one coarse leaf.
+    struct Kids
+    {
+        NodeOut<Attrs> K[8];
+        uint32_t Oct[8];
+        uint32_t N = 0;
+        uint32_t Leaf = 0, Occ = 0;
+        NodeOut<Attrs> Merged[8]; // by octant: the merged child's record (attributes in slot 0)
+    };
+
+    static bool Uniform(const NodeOut<Attrs>& C)
+    {
+        if ((C.Masks & 0xFFFFu) != 0xFFFFu) return false;
+        if constexpr (Attrs)
+        {
+            for (int R = 1; R < 8; ++R)
+                if (C.Col[R] != C.Col[0] || C.Nrm[R] != C.Nrm[0]) return false;
+        }
+        return true;
+    }
+
+    // Takes the child just built into Ks.K[Ks.N], for octant I.
+    void Add(Kids& Ks, uint32_t I) const
+    {
+        const NodeOut<Attrs>& C = Ks.K[Ks.N];
+        Ks.Occ |= 1u << I;
+        if (Uniform(C))
+        {
+            Ks.Leaf |= 1u << I;
+            Ks.Merged[I] = C;
+            return;
+        }
+        Ks.Oct[Ks.N++] = I;
+    }
+
+    void Finish(Stream& St, Kids& Ks, NodeOut<Attrs>& Out) const
+    {
+        E.template Finish<Attrs>(St, Ks.Leaf, Ks.Occ, Ks.K, Ks.Oct, Ks.N, Out,
+                                 [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Agg& A) {
+                                     if constexpr (Attrs)
+                                     {
+                                         Col = Ks.Merged[I].Col[0];
+                                         Nrm = Ks.Merged[I].Nrm[0];
+                                         A = Ks.Merged[I].A;
+                                     }
+                                 });
+    }
+
+    // The node at Level holding codes [Lo, Hi) (non-empty, all with the same prefix).
+    void Build(Stream& St, size_t Lo, size_t Hi, uint32_t Level, NodeOut<Attrs>& Out) const
+    {
+        uint32_t Shift = 3 * (MaxDepth - Level - 1); // position of the child octant digit
+        if (Level + 1 == MaxDepth)
+        {
+            // Children are voxels.
+            size_t Index[8];
+            uint32_t Occ = 0;
+            for (size_t I = Lo; I < Hi; ++I)
+            {
+                uint32_t Oct = uint32_t(Codes[I] & 7u);
+                Occ |= 1u << Oct;
+                Index[Oct] = I;
+            }
+            E.template Finish<Attrs>(St, Occ, Occ, static_cast<NodeOut<Attrs>*>(nullptr), nullptr, 0, Out,
+                                     [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Agg& A) {
+                                         VoxelAttr(Index[I], Col, Nrm, A);
+                                     });
+            return;
+        }
+        Kids Ks;
+        uint64_t Base = Codes[Lo] >> (Shift + 3) << (Shift + 3);
+        size_t Start = Lo;
+        while (Start < Hi)
+        {
+            uint32_t Oct = uint32_t(Codes[Start] >> Shift & 7u);
+            size_t End = (Hi - Start <= 16) ? Start : LowerBound(Start, Hi, Base + (uint64_t(Oct + 1) << Shift));
+            if (Hi - Start <= 16)
+                while (End < Hi && (Codes[End] >> Shift & 7u) == Oct) ++End;
+            Build(St, Start, End, Level + 1, Ks.K[Ks.N]);
+            Add(Ks, Oct);
+            Start = End;
+        }
+        Finish(St, Ks, Out);
+    }
+};
+
+template <bool Attrs>
+void BuildFromVoxels(sbr_svo& Scene, const VoxelBuilder<Attrs>& B, size_t Count, uint32_t Threads)
+{
+    Memory* M = &Scene.Mem;
+    NodeOut<Attrs> Root{};
+    bool RootNonEmpty = Count > 0;
+    StreamSet Set(M);
+    Vec<Region> Regions{HookAllocator<Region>(M)};
+    const uint32_t D = Scene.MaxDepth;
+
+    if (Count > 0 && D >= 5)
+    {
+        // Tasks: the non-empty boxes three levels down, in code order.
+        const uint32_t TaskLevel = 3;
+        const uint32_t TaskShift = 3 * (D - TaskLevel);
+        struct Range
+        {
+            size_t Lo, Hi;
+            NodeOut<Attrs> Out;
+            uint32_t Worker;
+            size_t NodeBegin, NodeEnd, ChildBegin, ArrBegin, ArrEnd, AttrBegin;
+            uint64_t Base;
+        };
+        Vec<Range> Tasks{HookAllocator<Range>(M)};
+        for (size_t Lo = 0; Lo < Count;)
+        {
+            uint64_t Prefix = B.Codes[Lo] >> TaskShift;
+            size_t Hi = B.LowerBound(Lo, Count, (Prefix + 1) << TaskShift);
+            Range R{};
+            R.Lo = Lo;
+            R.Hi = Hi;
+            Tasks.push_back(R);
+            Lo = Hi;
+        }
+        uint32_t Workers = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Tasks.size())));
+        for (uint32_t I = 0; I < Workers; ++I) Set.New();
+        ParallelFor(Tasks.size(), Workers, [&](size_t I, uint32_t W) {
+            Range& T = Tasks[I];
+            Stream& St = *Set.Streams[W];
+            T.Worker = W;
+            T.NodeBegin = St.Masks.Size;
+            T.ChildBegin = St.Children.Size;
+            T.ArrBegin = St.ArraySizes.Size;
+            T.AttrBegin = St.Attrs.Size;
+            B.Build(St, T.Lo, T.Hi, TaskLevel, T.Out);
+            T.NodeEnd = St.Masks.Size;
+            T.ArrEnd = St.ArraySizes.Size;
+        });
+        uint64_t Base = 0;
+        for (Range& T : Tasks)
+        {
+            T.Base = Base;
+            if (T.NodeEnd > T.NodeBegin)
+                Regions.push_back(Region{Base, Base + (T.NodeEnd - T.NodeBegin), Set.Streams[T.Worker], T.NodeBegin,
+                                         T.ChildBegin, T.ArrBegin, T.ArrEnd, T.AttrBegin, uint32_t(Base - T.NodeBegin)});
+            Base += T.NodeEnd - T.NodeBegin;
+        }
+        if (Base >= 0xFFFFFFF0ull) throw std::bad_alloc(); // node indices are 32-bit
+        Stream* TopSt = Set.New();
+        TopSt->Bias = Base;
+
+        // Levels 0..2 over the task results, in the same order.
+        size_t Next = 0;
+        struct Assembler
+        {
+            const VoxelBuilder<Attrs>& B;
+            Vec<Range>& Tasks;
+            size_t& Next;
+            Stream& St;
+            uint32_t TaskLevel;
+            void Run(uint32_t Level, NodeOut<Attrs>& Out)
+            {
+                typename VoxelBuilder<Attrs>::Kids Ks;
+                uint32_t Shift = 3 * (B.MaxDepth - Level - 1);
+                uint64_t Parent = B.Codes[Tasks[Next].Lo] >> (Shift + 3);
+                while (Next < Tasks.size() && (B.Codes[Tasks[Next].Lo] >> (Shift + 3)) == Parent)
+                {
+                    uint32_t Oct = uint32_t(B.Codes[Tasks[Next].Lo] >> Shift & 7u);
+                    NodeOut<Attrs>& C = Ks.K[Ks.N];
+                    if (Level + 1 == TaskLevel)
+                    {
+                        Range& T = Tasks[Next++];
+                        C = T.Out;
+                        C.Child = uint32_t(T.Base + (T.Out.Child - T.NodeBegin)); // global
+                    }
+                    else
+                    {
+                        Run(Level + 1, C);
+                    }
+                    B.Add(Ks, Oct);
+                }
+                B.Finish(St, Ks, Out);
+            }
+        } A{B, Tasks, Next, *TopSt, TaskLevel};
+        A.Run(0, Root);
+    }
+    else if (Count > 0)
+    {
+        B.Build(*Set.New(), 0, Count, 0, Root);
+    }
+    PackScene<Attrs>(Scene, Set.Streams, Regions, Root, RootNonEmpty, B.E, Scene.AttrStride / 4, Threads);
+}
+
+} // namespace
+} // namespace sbr
+
+extern "C" {
+
+SBR_API uint64_t SBR_MortonEncode(sbr_ivec3 V)
+{
+    auto Spread = [](uint64_t X) {
+        X &= 0x1FFFFFull;
+        X = (X | X << 32) & 0x1F00000000FFFFull;
+        X = (X | X << 16) & 0x1F0000FF0000FFull;
+        X = (X | X << 8) & 0x100F00F00F00F00Full;
+        X = (X | X << 4) & 0x10C30C30C30C30C3ull;
+        X = (X | X << 2) & 0x1249249249249249ull;
+        return X;
+    };
+    return Spread(uint32_t(V.X)) | Spread(uint32_t(V.Y)) << 1 | Spread(uint32_t(V.Z)) << 2;
+}
+
+SBR_API sbr_ivec3 SBR_MortonDecode(uint64_t C)
+{
+    auto Compact = [](uint64_t X) {
+        X &= 0x1249249249249249ull;
+        X = (X ^ (X >> 2)) & 0x10C30C30C30C30C3ull;
+        X = (X ^ (X >> 4)) & 0x100F00F00F00F00Full;
+        X = (X ^ (X >> 8)) & 0x1F0000FF0000FFull;
+        X = (X ^ (X >> 16)) & 0x1F00000000FFFFull;
+        X = (X ^ (X >> 32)) & 0x1FFFFFull;
+        return int32_t(X);
+    };
+    return sbr_ivec3{Compact(C), Compact(C >> 1), Compact(C >> 2)};
+}
+
+SBR_API sbr_result SBR_CreateSceneFromVoxels(const sbr_voxel_list_desc* Desc, sbr_svo** OutScene)
+{
+    return sbr::Guard("SBR_CreateSceneFromVoxels", [&]() -> sbr_result {
+        const char* Fn = "SBR_CreateSceneFromVoxels";
+        if (!OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
+        *OutScene = nullptr;
+        if (!Desc) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Desc is NULL", Fn);
+        sbr::SceneParams P{Desc->MaxDepth, Desc->ScaleExponent, Desc->Origin, Desc->VoxelSize, Desc->Allocator,
+                           Desc->Colours != nullptr, Desc->Normals != nullptr};
+        if (sbr_result R = sbr::CheckSceneParams(Fn, P)) return R;
+        if (Desc->Count && !Desc->Codes) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Codes is NULL", Fn);
+        const uint64_t Limit = uint64_t(1) << (3 * Desc->MaxDepth);
+
+        sbr::SceneOwner Own(sbr::NewScene(P));
+        sbr_svo* Scene = Own.S;
+        sbr::Memory* M = &Scene->Mem;
+        const uint64_t* Codes = Desc->Codes;
+        const uint32_t* Cols = Desc->Colours;
+        const uint32_t* Nrms = Desc->Normals;
+        size_t Count = Desc->Count;
+        sbr::Vec<uint64_t> SortedCodes{sbr::HookAllocator<uint64_t>(M)};
+        sbr::Vec<uint32_t> SortedCols{sbr::HookAllocator<uint32_t>(M)}, SortedNrms{sbr::HookAllocator<uint32_t>(M)};
+        for (size_t I = 0; I < Count; ++I)
+            if (Codes[I] >= Limit)
+                return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "%s: code %zu (%llu) is outside a depth-%u scene", Fn, I,
+                                 (unsigned long long)Codes[I], Desc->MaxDepth);
+        if (Desc->Sorted)
+        {
+            for (size_t I = 1; I < Count; ++I)
+                if (Codes[I] <= Codes[I - 1])
+                    return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Sorted is set but code %zu is not greater than code %zu",
+                                     Fn, I, I - 1);
+        }
+        else if (Count)
+        {
+            sbr::Vec<size_t> Order{sbr::HookAllocator<size_t>(M)};
+            Order.resize(Count);
+            for (size_t I = 0; I < Count; ++I) Order[I] = I;
+            std::stable_sort(Order.begin(), Order.end(), [&](size_t A, size_t B) { return Codes[A] < Codes[B]; });
+            SortedCodes.reserve(Count);
+            if (Cols) SortedCols.reserve(Count);
+            if (Nrms) SortedNrms.reserve(Count);
+            for (size_t K = 0; K < Count; ++K)
+            {
+                size_t I = Order[K];
+                if (K && Codes[I] == SortedCodes.back()) continue; // keep the first of duplicates
+                SortedCodes.push_back(Codes[I]);
+                if (Cols) SortedCols.push_back(Cols[I]);
+                if (Nrms) SortedNrms.push_back(Nrms[I]);
+            }
+            Codes = SortedCodes.data();
+            Count = SortedCodes.size();
+            if (Cols) Cols = SortedCols.data();
+            if (Nrms) Nrms = SortedNrms.data();
+        }
+        uint32_t Threads = sbr::ThreadCount(Desc->Threads);
+        sbr::build::Emitter E{Scene->HasColour, Scene->HasNormal};
+        if (Scene->AttrStride)
+            sbr::BuildFromVoxels<true>(*Scene, sbr::VoxelBuilder<true>{Codes, Cols, Nrms, Desc->MaxDepth, E}, Count, Threads);
+        else
+            sbr::BuildFromVoxels<false>(*Scene, sbr::VoxelBuilder<false>{Codes, Cols, Nrms, Desc->MaxDepth, E}, Count,
+                                        Threads);
+        *OutScene = Own.Release();
+        return SBR_OK;
+    });
+}
+
+} // extern "C"
