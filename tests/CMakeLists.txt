@@ -7,6 +7,7 @@ file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/output")
 sabre_add_test(svo SOURCES svo_test.cpp LABELS unit)
 sabre_add_test(raycast SOURCES raycast_test.cpp LABELS unit)
 sabre_add_test(errors SOURCES errors_test.cpp LABELS unit)
+sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
 
 # ---- the public headers are C99 ---------------------------------------------------------
 set(SABRE_C99_FLAGS -std=c99 -pedantic -Werror -Wall -Wextra)
