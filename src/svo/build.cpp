@@ -7,11 +7,24 @@
 // level are built in parallel into private streams, which are then packed into fixed-size
 // blocks (a sibling array never straddles two blocks) with near or far child pointers.
 #include "svo/build_internal.h"
+#include "svo/sampler_kernels.h"
+
+#include <type_traits>
 
 namespace sbr {
 namespace {
 using namespace build;
 
+// How the builder classifies children: through the sampler's function pointers, or, for the
+// built-in sphere samplers, by calling their kernels inline (no indirect call per node).
+enum class Kernel
+{
+    Generic,
+    ThinShell,
+    SolidSphere
+};
+
+template <Kernel K>
 struct Builder
 {
     const sbr_svo* Scene;
@@ -23,6 +36,17 @@ struct Builder
 
     void Classify8(int32_t X, int32_t Y, int32_t Z, int32_t S, uint8_t& Occ, uint8_t& Full) const
     {
+        if constexpr (K == Kernel::ThinShell)
+        {
+            kernels::ThinShellChildren(*static_cast<const sbr_sphere_params*>(Shape.UserData), sbr_box{{X, Y, Z}, S}, Occ, Full);
+            return;
+        }
+        if constexpr (K == Kernel::SolidSphere)
+        {
+            kernels::SolidSphereChildren(*static_cast<const sbr_sphere_params*>(Shape.UserData), sbr_box{{X, Y, Z}, S}, Occ,
+                                         Full);
+            return;
+        }
         if (Shape.ChildrenFn)
         {
             Occ = 0;
@@ -151,10 +175,10 @@ struct Task
 
 // Top levels: the same recursion as Builder::Build, but boxes at TaskSize are either collected
 // as tasks (Collect) or taken from finished tasks (Assemble), in the same depth-first order.
-template <bool Attrs>
+template <bool Attrs, typename BuilderT>
 struct Top
 {
-    const Builder& B;
+    const BuilderT& B;
     int32_t TaskSize;
     Vec<Task<Attrs>>& Tasks;
     size_t Next = 0;
@@ -220,8 +244,8 @@ struct Top
     }
 };
 
-template <bool Attrs>
-void BuildAll(sbr_svo& Scene, const Builder& B, uint32_t Threads)
+template <bool Attrs, typename BuilderT>
+void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads)
 {
     const int32_t RootSize = int32_t(1) << Scene.MaxDepth;
     Memory* M = &Scene.Mem;
@@ -233,7 +257,7 @@ void BuildAll(sbr_svo& Scene, const Builder& B, uint32_t Threads)
     uint32_t TaskLevel = Scene.MaxDepth >= 5 ? 3u : 0u;
     Vec<Task<Attrs>> Tasks{HookAllocator<Task<Attrs>>(M)};
     Vec<Region> Regions{HookAllocator<Region>(M)};
-    Top<Attrs> T{B, RootSize >> TaskLevel, Tasks};
+    Top<Attrs, BuilderT> T{B, RootSize >> TaskLevel, Tasks};
 
     sbr_box RootBox{{0, 0, 0}, RootSize};
     sbr_shape_class RootClass = B.Shape.SamplerFn(RootBox, &Scene, B.Shape.UserData);
@@ -250,7 +274,7 @@ void BuildAll(sbr_svo& Scene, const Builder& B, uint32_t Threads)
             Tk.ChildBegin = St.Children.Size;
             Tk.ArrBegin = St.ArraySizes.Size;
             Tk.AttrBegin = St.Attrs.Size;
-            Tk.NonEmpty = B.Build<Attrs>(St, Tk.Box.Min.X, Tk.Box.Min.Y, Tk.Box.Min.Z, Tk.Box.Size, Tk.Out);
+            Tk.NonEmpty = B.template Build<Attrs>(St, Tk.Box.Min.X, Tk.Box.Min.Y, Tk.Box.Min.Z, Tk.Box.Size, Tk.Out);
             Tk.NodeEnd = St.Masks.Size;
             Tk.ArrEnd = St.ArraySizes.Size;
         });
@@ -273,7 +297,7 @@ void BuildAll(sbr_svo& Scene, const Builder& B, uint32_t Threads)
     }
     else if (RootClass != SBR_SHAPE_EMPTY)
     {
-        RootNonEmpty = B.Build<Attrs>(*Set.New(), 0, 0, 0, RootSize, Root);
+        RootNonEmpty = B.template Build<Attrs>(*Set.New(), 0, 0, 0, RootSize, Root);
     }
     PackScene<Attrs>(Scene, Set.Streams, Regions, Root, RootNonEmpty, B.E, B.AttrWords, Threads);
 }
@@ -297,13 +321,23 @@ extern "C" SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_sv
         sbr::SceneOwner Own(sbr::NewScene(P));
         sbr_svo* Scene = Own.S;
         uint32_t Words = Scene->AttrStride / 4;
-        sbr::Builder B{Scene, Desc->Shape, Desc->Colour, Desc->Normal, Desc->MaxDepth, Words,
-                       sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}};
         uint32_t Threads = sbr::ThreadCount(Desc->Threads);
-        if (Words)
-            sbr::BuildAll<true>(*Scene, B, Threads);
+        auto Run = [&](auto KernelTag) {
+            constexpr sbr::Kernel K = decltype(KernelTag)::value;
+            sbr::Builder<K> B{Scene, Desc->Shape, Desc->Colour, Desc->Normal, Desc->MaxDepth, Words,
+                              sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}};
+            if (Words)
+                sbr::BuildAll<true>(*Scene, B, Threads);
+            else
+                sbr::BuildAll<false>(*Scene, B, Threads);
+        };
+        const auto* Sphere = static_cast<const sbr_sphere_params*>(Desc->Shape.UserData);
+        if (Desc->Shape.ChildrenFn == sbr::ShellChildrenFn && Sphere && Sphere->Thickness <= 0)
+            Run(std::integral_constant<sbr::Kernel, sbr::Kernel::ThinShell>{});
+        else if (Desc->Shape.ChildrenFn == sbr::SolidSphereChildrenFn && Sphere)
+            Run(std::integral_constant<sbr::Kernel, sbr::Kernel::SolidSphere>{});
         else
-            sbr::BuildAll<false>(*Scene, B, Threads);
+            Run(std::integral_constant<sbr::Kernel, sbr::Kernel::Generic>{});
 
         *OutScene = Own.Release();
         return SBR_OK;

@@ -2,6 +2,7 @@
 // All arithmetic is in voxel units with doubles: box corners and voxel centres are exact there,
 // so the classifications are exact for the integer workloads of bench/WORKLOADS.md.
 #include "svo/scene.h"
+#include "svo/sampler_kernels.h"
 
 #include <algorithm>
 #include <cmath>
@@ -65,22 +66,6 @@ sbr_shape_class SolidSphereFn(sbr_box B, const sbr_svo*, const void* U)
     return SolidClass(MinD, MaxD, P->Radius * P->Radius);
 }
 
-void SolidSphere8(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
-{
-    const auto* P = static_cast<const sbr_sphere_params*>(U);
-    ChildRanges R(B, P->Centre, 0.5);
-    double R2 = P->Radius * P->Radius;
-    uint32_t O = 0, F = 0;
-    for (uint32_t I = 0; I < 8; ++I)
-    {
-        sbr_shape_class C = SolidClass(R.MinD(I), R.MaxD(I), R2);
-        O |= uint32_t(C != SBR_SHAPE_EMPTY) << I;
-        F |= uint32_t(C == SBR_SHAPE_FULL) << I;
-    }
-    *Occ = uint8_t(O);
-    *Full = uint8_t(F);
-}
-
 // ---- sphere shell: boxes holding points both inside and outside ----------------------------
 sbr_shape_class ShellClass(double MinD, double MaxD, const sbr_sphere_params* P)
 {
@@ -101,58 +86,6 @@ sbr_shape_class ShellFn(sbr_box B, const sbr_svo*, const void* U)
     double MinD, MaxD;
     BoxRange(B, P->Centre, 0.0, MinD, MaxD);
     return ShellClass(MinD, MaxD, P);
-}
-
-// Squared distance ranges of the two halves of [M, M + 2H] on one axis, from C.
-inline void HalfRanges(double M, double H, double C, double& Min0, double& Min1, double& Max0, double& Max1)
-{
-    double A = M - C, B = A + H, E = B + H; // the three boundaries, relative to C
-    double N0 = std::max(0.0, std::max(A, -B)), N1 = std::max(0.0, std::max(B, -E));
-    double X0 = std::max(-A, B), X1 = std::max(-B, E);
-    Min0 = N0 * N0; Min1 = N1 * N1; Max0 = X0 * X0; Max1 = X1 * X1;
-}
-
-// The 8 child sums X[i & 1] + Y[i >> 1 & 1] + Z[i >> 2], unrolled.
-inline void Sums8(const double X[2], const double Y[2], const double Z[2], double Out[8])
-{
-    double Xy[4] = {X[0] + Y[0], X[1] + Y[0], X[0] + Y[1], X[1] + Y[1]};
-    for (int I = 0; I < 4; ++I)
-    {
-        Out[I] = Xy[I] + Z[0];
-        Out[I + 4] = Xy[I] + Z[1];
-    }
-}
-
-void Shell8(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
-{
-    const auto* P = static_cast<const sbr_sphere_params*>(U);
-    if (P->Thickness > 0)
-    {
-        ChildRanges R(B, P->Centre, 0.0);
-        uint32_t O = 0, F = 0;
-        for (uint32_t I = 0; I < 8; ++I)
-        {
-            sbr_shape_class C = ShellClass(R.MinD(I), R.MaxD(I), P);
-            O |= uint32_t(C != SBR_SHAPE_EMPTY) << I;
-            F |= uint32_t(C == SBR_SHAPE_FULL) << I;
-        }
-        *Occ = uint8_t(O);
-        *Full = uint8_t(F);
-        return;
-    }
-    double H = B.Size * 0.5;
-    double Mn[3][2], Mx[3][2];
-    HalfRanges(B.Min.X, H, P->Centre.X, Mn[0][0], Mn[0][1], Mx[0][0], Mx[0][1]);
-    HalfRanges(B.Min.Y, H, P->Centre.Y, Mn[1][0], Mn[1][1], Mx[1][0], Mx[1][1]);
-    HalfRanges(B.Min.Z, H, P->Centre.Z, Mn[2][0], Mn[2][1], Mx[2][0], Mx[2][1]);
-    double MinD[8], MaxD[8];
-    Sums8(Mn[0], Mn[1], Mn[2], MinD);
-    Sums8(Mx[0], Mx[1], Mx[2], MaxD);
-    double R2 = P->Radius * P->Radius;
-    uint32_t O = 0;
-    for (uint32_t I = 0; I < 8; ++I) O |= uint32_t((MinD[I] <= R2) & (R2 < MaxD[I])) << I;
-    *Occ = uint8_t(O);
-    *Full = 0;
 }
 
 sbr_dvec3 BoxCentre(const sbr_box_t& B)
@@ -383,15 +316,44 @@ inline float Clamp01(float V) { return V < 0 ? 0 : (V > 1 ? 1 : V); }
 
 } // namespace
 
+namespace sbr {
+
+void SolidSphereChildrenFn(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
+{
+    kernels::SolidSphereChildren(*static_cast<const sbr_sphere_params*>(U), B, *Occ, *Full);
+}
+
+void ShellChildrenFn(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
+{
+    const auto* P = static_cast<const sbr_sphere_params*>(U);
+    if (P->Thickness <= 0)
+    {
+        kernels::ThinShellChildren(*P, B, *Occ, *Full);
+        return;
+    }
+    ChildRanges R(B, P->Centre, 0.0);
+    uint32_t O = 0, F = 0;
+    for (uint32_t I = 0; I < 8; ++I)
+    {
+        sbr_shape_class C = ShellClass(R.MinD(I), R.MaxD(I), P);
+        O |= uint32_t(C != SBR_SHAPE_EMPTY) << I;
+        F |= uint32_t(C == SBR_SHAPE_FULL) << I;
+    }
+    *Occ = uint8_t(O);
+    *Full = uint8_t(F);
+}
+
+} // namespace sbr
+
 extern "C" {
 
 SBR_API sbr_shape_sampler SBR_SolidSphereSampler(const sbr_sphere_params* P)
 {
-    return sbr_shape_sampler{SolidSphereFn, SolidSphere8, P};
+    return sbr_shape_sampler{SolidSphereFn, sbr::SolidSphereChildrenFn, P};
 }
 SBR_API sbr_shape_sampler SBR_SphereShellSampler(const sbr_sphere_params* P)
 {
-    return sbr_shape_sampler{ShellFn, Shell8, P};
+    return sbr_shape_sampler{ShellFn, sbr::ShellChildrenFn, P};
 }
 SBR_API sbr_data_sampler SBR_SphereNormalSampler(const sbr_sphere_params* P) { return sbr_data_sampler{SphereNormalFn, P}; }
 SBR_API sbr_data_sampler SBR_SphereColourSampler(const sbr_sphere_params* P) { return sbr_data_sampler{SphereColourFn, P}; }
