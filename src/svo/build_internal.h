@@ -64,10 +64,13 @@ struct Stream
 {
     Chunked<uint16_t, 20> Masks;
     Chunked<uint32_t, 19> Children;
-    Chunked<uint8_t, 18> ArraySizes; // sizes of the sibling arrays, in order
-    Chunked<uint32_t, 18> Attrs;     // per stored node: one record (AttrWords words) per occupied child
+    // Per sibling array, in order: its size (low 4 bits) and how many of its nodes have stored
+    // children (high 4 bits), so the packer plans blocks without reading the nodes.
+    Chunked<uint8_t, 18> ArraySizes;
+    Chunked<uint8_t, 18> ArrayRecords; // attributes only: records of the array's nodes (<= 64)
+    Chunked<uint32_t, 18> Attrs;       // per stored node: one record (AttrWords words) per occupied child
     uint64_t Bias = 0;
-    explicit Stream(Memory* M) : Masks(M), Children(M), ArraySizes(M), Attrs(M) {}
+    explicit Stream(Memory* M) : Masks(M), Children(M), ArraySizes(M), ArrayRecords(M), Attrs(M) {}
 };
 
 // What building a node returns to its parent: its masks, the stream index of its first child
@@ -107,14 +110,22 @@ struct Emitter
         {
             if (St.Bias + St.Masks.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc(); // 32-bit node indices
             Out.Child = uint32_t(St.Bias + St.Masks.Size);
+            uint32_t WithChildren = 0;
             for (uint32_t K = 0; K < NK; ++K)
             {
                 St.Masks.PushBack(uint16_t(Kids[K].Masks));
-                if (NonLeafMask(Kids[K].Masks)) St.Children.PushBack(Kids[K].Child);
+                if (NonLeafMask(Kids[K].Masks))
+                {
+                    St.Children.PushBack(Kids[K].Child);
+                    ++WithChildren;
+                }
             }
-            St.ArraySizes.PushBack(uint8_t(NK));
+            St.ArraySizes.PushBack(uint8_t(NK | WithChildren << 4));
             if constexpr (Attrs)
             {
+                uint32_t Records = 0;
+                for (uint32_t K = 0; K < NK; ++K) Records += PopCount(Kids[K].Masks >> 8);
+                St.ArrayRecords.PushBack(uint8_t(Records));
                 for (uint32_t K = 0; K < NK; ++K)
                 {
                     uint32_t Cnt = PopCount(Kids[K].Masks >> 8);
@@ -230,12 +241,12 @@ struct Packer
         for (size_t RI = 0; RI < Regions.size(); ++RI)
         {
             const Region& R = Regions[RI];
-            size_t Node = R.NodeBegin;
             size_t Attr = R.AttrBegin;
             size_t Child = R.ChildBegin;
             for (size_t A = R.ArrBegin; A < R.ArrEnd; ++A)
             {
-                uint32_t Size = R.St->ArraySizes[A];
+                uint32_t Packed = R.St->ArraySizes[A];
+                uint32_t Size = Packed & 15u;
                 if (Fill + Size > kEntriesPerBlock)
                 {
                     First.push_back(Global);
@@ -244,13 +255,8 @@ struct Packer
                     StartChild.push_back(Child);
                     Fill = 0;
                 }
-                for (uint32_t K = 0; K < Size; ++K)
-                {
-                    uint32_t M = R.St->Masks[Node + K];
-                    Child += NonLeafMask(M) != 0;
-                    if (AttrWords) Attr += size_t(PopCount(M >> 8)) * AttrWords;
-                }
-                Node += Size;
+                Child += Packed >> 4;
+                if (AttrWords) Attr += size_t(R.St->ArrayRecords[A]) * AttrWords;
                 Fill += Size;
                 Global += Size;
             }
@@ -385,10 +391,11 @@ void PackScene(sbr_svo& Scene, Vec<Stream*>& Streams, Vec<Region>& Regions, Node
     if (!RootNonEmpty) TopSt.Bias = 0;
     TopSt.Masks.PushBack(uint16_t(Root.Masks));
     if (NonLeafMask(Root.Masks)) TopSt.Children.PushBack(Root.Child);
-    TopSt.ArraySizes.PushBack(1);
+    TopSt.ArraySizes.PushBack(uint8_t(1u | (NonLeafMask(Root.Masks) ? 1u : 0u) << 4));
     if constexpr (Attrs)
     {
         uint32_t Cnt = PopCount(Root.Masks >> 8);
+        TopSt.ArrayRecords.PushBack(uint8_t(Cnt));
         for (uint32_t R = 0; R < Cnt; ++R)
         {
             if (E.HasColour) TopSt.Attrs.PushBack(Root.Col[R]);
