@@ -47,11 +47,20 @@ if(NOT SABRE_STB_INCLUDE_DIR)
                       "or set SABRE_STB_INCLUDE_DIR to the directory that holds it.")
 endif()
 
+# The mesh importer compiles tinygltf's header implementation itself (src/import/tinygltf_impl.cpp).
+find_path(SABRE_TINYGLTF_INCLUDE_DIR tiny_gltf.h DOC "Directory holding tiny_gltf.h (Debian: libtinygltf-dev)")
+find_path(SABRE_JSON_INCLUDE_DIR nlohmann/json.hpp DOC "Directory holding nlohmann/json.hpp (Debian: nlohmann-json3-dev)")
+if(NOT SABRE_TINYGLTF_INCLUDE_DIR OR NOT SABRE_JSON_INCLUDE_DIR)
+  message(FATAL_ERROR "tiny_gltf.h or nlohmann/json.hpp not found: install libtinygltf-dev and "
+                      "nlohmann-json3-dev (./scripts/deps.sh).")
+endif()
+
 # ---- the library ------------------------------------------------------------------------
 file(GLOB SABRE_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/src/common/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/svo/*.cpp"
-  "${CMAKE_CURRENT_SOURCE_DIR}/src/image/*.cpp")
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/image/*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/import/*.cpp")
 if(NOT SABRE_SOURCES)
   message(FATAL_ERROR "No library sources found under src/common, src/svo, src/image.")
 endif()
@@ -64,7 +73,8 @@ function(sabre_library_defaults target entries_per_block)
   target_include_directories(${target}
     PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  target_include_directories(${target} SYSTEM PRIVATE ${SABRE_STB_INCLUDE_DIR})
+  target_include_directories(${target} SYSTEM PRIVATE ${SABRE_STB_INCLUDE_DIR}
+    ${SABRE_TINYGLTF_INCLUDE_DIR} ${SABRE_JSON_INCLUDE_DIR})
   set_target_properties(${target} PROPERTIES
     CXX_EXTENSIONS OFF
     CXX_VISIBILITY_PRESET hidden

@@ -12,6 +12,8 @@ packages=(
   libgtest-dev # GoogleTest (tests)
   libstb-dev   # stb_image_write.h (PNG writer)
   libcli11-dev # CLI11 (the sabre command line)
+  libtinygltf-dev    # tiny_gltf.h (mesh import; compiled inside the project)
+  nlohmann-json3-dev # nlohmann/json.hpp (tinygltf's JSON parser)
 )
 
 missing=()

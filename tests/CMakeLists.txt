@@ -7,6 +7,13 @@ file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/output")
 sabre_add_test(svo SOURCES svo_test.cpp LABELS unit)
 sabre_add_test(raycast SOURCES raycast_test.cpp LABELS unit)
 sabre_add_test(errors SOURCES errors_test.cpp LABELS unit)
+sabre_add_test(import SOURCES import_test.cpp LABELS unit)
+# The shared test meshes (../shared/data/meshes next to the repository; tests skip without them).
+foreach(_t import import_tiny)
+  if(TARGET ${_t})
+    target_compile_definitions(${_t} PRIVATE SABRE_MESH_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")
+  endif()
+endforeach()
 sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
 
 # ---- the public headers are C99 ---------------------------------------------------------

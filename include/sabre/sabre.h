@@ -324,6 +324,64 @@ SBR_API sbr_result SBR_RenderImageCPU(const sbr_svo* Scene, const sbr_view_data*
 SBR_API sbr_result SBR_WritePNG(const char* Path, const uint8_t* RGBA, uint32_t Width, uint32_t Height);
 
 /* ---------------------------------------------------------------------------------------------
+ * Mesh import (report chapter 5): glTF 2.0 meshes voxelised into a scene
+ * ------------------------------------------------------------------------------------------- */
+/* Progress of a long call: Fraction done in 0..1, from the calling thread. Return nonzero to
+ * cancel (the call then fails with SBR_ERROR_CANCELLED and creates nothing). */
+typedef int (*sbr_progress_fn)(double Fraction, void* UserData);
+
+typedef enum sbr_import_flags
+{
+    SBR_IMPORT_SOLID = 1,     /* also fill the inside of closed meshes (not implemented yet:
+                                 SBR_ERROR_UNSUPPORTED) */
+    SBR_IMPORT_NO_COLOUR = 2, /* store no colours */
+    SBR_IMPORT_NO_NORMAL = 4, /* store no normals */
+    SBR_IMPORT_BOUNDS = 8     /* the grid spans the bounding cube of BoundsMin..BoundsMax instead
+                                 of the mesh's; surface outside it is dropped */
+} sbr_import_flags;
+
+typedef struct sbr_import_stats
+{
+    uint64_t Triangles;           /* triangles of the default scene (instances counted per node) */
+    uint64_t DegenerateTriangles; /* zero-area triangles among them, skipped */
+    uint64_t Vertices;            /* vertices of all primitive instances */
+    uint64_t Pairs;               /* voxel-triangle overlaps found */
+    uint64_t Voxels;              /* distinct surface voxels stored */
+    sbr_dvec3 BoundsMin, BoundsMax; /* world bounds of the triangles */
+    double LoadMs, VoxeliseMs, BuildMs; /* file read and parse; voxelisation; SVO construction */
+} sbr_import_stats;
+
+typedef struct sbr_import_options
+{
+    uint32_t Flags;                 /* sbr_import_flags (0: surface, colours and normals) */
+    sbr_dvec3 BoundsMin, BoundsMax; /* world box, with SBR_IMPORT_BOUNDS */
+    uint32_t Threads;               /* 0: all hardware threads */
+    uint64_t MaxVoxels;             /* refuse larger results (0: 2^28) */
+    uint64_t MaxTriangles;          /* refuse larger meshes (0: 2^26) */
+    uint32_t MaxImageSide;          /* refuse larger textures (0: 16384 pixels; and at most 2^26
+                                       pixels in all), checked before decoding */
+    sbr_progress_fn Progress;       /* optional */
+    void* ProgressUserData;
+    sbr_allocator Allocator;        /* for the scene (zero: malloc/free) */
+    sbr_import_stats* OutStats;     /* optional: filled on success */
+} sbr_import_options;
+
+/* Voxelise a glTF 2.0 file (.glb, or .gltf with external or data-URI buffers and images): every
+ * triangle of the default scene, node transforms applied, marks every voxel whose box it touches
+ * (exact triangle-box overlap). The grid is the bounding cube of the mesh (side = the largest
+ * extent, centred), 2^MaxDepth voxels along it (1..SBR_MAX_DEPTH); the scene's Origin and
+ * VoxelSize carry that transform. Colour = base colour factor x COLOR_0 x base colour texture at
+ * the interpolated coordinate, as linear RGB (sRGB textures are decoded); normal = interpolated
+ * vertex normal, or the face normal. Where several triangles touch a voxel their attributes are
+ * averaged, weighted by triangle area. Options may be NULL (all defaults).
+ * Fails with SBR_ERROR_IO (missing or unreadable file), SBR_ERROR_CORRUPT (malformed file, index
+ * or accessor out of range, non-finite vertex, no triangles), SBR_ERROR_UNSUPPORTED (a required
+ * extension such as Draco or meshopt compression, an undecodable texture), SBR_ERROR_OUT_OF_MEMORY
+ * (over a limit of the options) or SBR_ERROR_CANCELLED, with a message naming the file and cause. */
+SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDepth, const sbr_import_options* Options,
+                                     sbr_svo** OutScene);
+
+/* ---------------------------------------------------------------------------------------------
  * Built-in samplers for demos and tests. The parameter struct is the sampler's UserData and
  * must outlive the SBR_CreateScene call. All lengths are in voxels of the scene being built.
  * ------------------------------------------------------------------------------------------- */
