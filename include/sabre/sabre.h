@@ -32,6 +32,8 @@
 
 /* Deepest supported tree: 2^20 = 1,048,576 voxels along each axis. */
 #define SBR_MAX_DEPTH 20
+/* Thread counts above this are clamped to it. */
+#define SBR_MAX_THREADS 256
 /* Valid range of sbr_scene_desc.ScaleExponent. */
 #define SBR_MIN_SCALE_EXPONENT (-64)
 #define SBR_MAX_SCALE_EXPONENT 64
@@ -150,7 +152,7 @@ typedef struct sbr_scene_desc
     sbr_dvec3 Origin;
     /* World size of one voxel (0: 2^(ScaleExponent - MaxDepth), the report's scale bias). */
     double VoxelSize;
-    /* Worker threads for construction (0: all hardware threads). */
+    /* Worker threads for construction (0: all hardware threads; at most SBR_MAX_THREADS). */
     uint32_t Threads;
     sbr_allocator Allocator; /* zero: malloc/free */
 } sbr_scene_desc;
@@ -384,6 +386,8 @@ SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDepth, const 
 /* ---------------------------------------------------------------------------------------------
  * Built-in samplers for demos and tests. The parameter struct is the sampler's UserData and
  * must outlive the SBR_CreateScene call. All lengths are in voxels of the scene being built.
+ * Given NULL parameters they return an empty sampler (SamplerFn NULL), which SBR_CreateScene
+ * refuses with SBR_ERROR_NULL_POINTER (a data sampler: the attribute is left out).
  * ------------------------------------------------------------------------------------------- */
 typedef struct sbr_sphere_params
 {

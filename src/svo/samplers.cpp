@@ -349,20 +349,20 @@ extern "C" {
 
 SBR_API sbr_shape_sampler SBR_SolidSphereSampler(const sbr_sphere_params* P)
 {
-    return sbr_shape_sampler{SolidSphereFn, sbr::SolidSphereChildrenFn, P};
+    return P ? sbr_shape_sampler{SolidSphereFn, sbr::SolidSphereChildrenFn, P} : sbr_shape_sampler{};
 }
 SBR_API sbr_shape_sampler SBR_SphereShellSampler(const sbr_sphere_params* P)
 {
-    return sbr_shape_sampler{ShellFn, sbr::ShellChildrenFn, P};
+    return P ? sbr_shape_sampler{ShellFn, sbr::ShellChildrenFn, P} : sbr_shape_sampler{};
 }
-SBR_API sbr_data_sampler SBR_SphereNormalSampler(const sbr_sphere_params* P) { return sbr_data_sampler{SphereNormalFn, P}; }
-SBR_API sbr_data_sampler SBR_SphereColourSampler(const sbr_sphere_params* P) { return sbr_data_sampler{SphereColourFn, P}; }
-SBR_API sbr_shape_sampler SBR_BoxSampler(const sbr_box_params* P) { return sbr_shape_sampler{BoxFn, nullptr, P}; }
-SBR_API sbr_data_sampler SBR_BoxColourSampler(const sbr_box_params* P) { return sbr_data_sampler{BoxColourFn, P}; }
-SBR_API sbr_data_sampler SBR_BoxNormalSampler(const sbr_box_params* P) { return sbr_data_sampler{BoxNormalFn, P}; }
-SBR_API sbr_shape_sampler SBR_TerrainSampler(const sbr_terrain_params* P) { return sbr_shape_sampler{TerrainFn, Terrain8, P}; }
-SBR_API sbr_data_sampler SBR_TerrainColourSampler(const sbr_terrain_params* P) { return sbr_data_sampler{TerrainColourFn, P}; }
-SBR_API sbr_data_sampler SBR_TerrainNormalSampler(const sbr_terrain_params* P) { return sbr_data_sampler{TerrainNormalFn, P}; }
+SBR_API sbr_data_sampler SBR_SphereNormalSampler(const sbr_sphere_params* P) { return P ? sbr_data_sampler{SphereNormalFn, P} : sbr_data_sampler{}; }
+SBR_API sbr_data_sampler SBR_SphereColourSampler(const sbr_sphere_params* P) { return P ? sbr_data_sampler{SphereColourFn, P} : sbr_data_sampler{}; }
+SBR_API sbr_shape_sampler SBR_BoxSampler(const sbr_box_params* P) { return P ? sbr_shape_sampler{BoxFn, nullptr, P} : sbr_shape_sampler{}; }
+SBR_API sbr_data_sampler SBR_BoxColourSampler(const sbr_box_params* P) { return P ? sbr_data_sampler{BoxColourFn, P} : sbr_data_sampler{}; }
+SBR_API sbr_data_sampler SBR_BoxNormalSampler(const sbr_box_params* P) { return P ? sbr_data_sampler{BoxNormalFn, P} : sbr_data_sampler{}; }
+SBR_API sbr_shape_sampler SBR_TerrainSampler(const sbr_terrain_params* P) { return P ? sbr_shape_sampler{TerrainFn, Terrain8, P} : sbr_shape_sampler{}; }
+SBR_API sbr_data_sampler SBR_TerrainColourSampler(const sbr_terrain_params* P) { return P ? sbr_data_sampler{TerrainColourFn, P} : sbr_data_sampler{}; }
+SBR_API sbr_data_sampler SBR_TerrainNormalSampler(const sbr_terrain_params* P) { return P ? sbr_data_sampler{TerrainNormalFn, P} : sbr_data_sampler{}; }
 
 SBR_API double SBR_TerrainHeight(const sbr_terrain_params* P, double X, double Z)
 {

@@ -177,8 +177,8 @@ sbr_svo* NewScene(const SceneParams& P)
 
 uint32_t ThreadCount(uint32_t Requested)
 {
-    if (Requested) return Requested;
-    return std::max(1u, std::thread::hardware_concurrency());
+    if (Requested) return std::min<uint32_t>(Requested, SBR_MAX_THREADS);
+    return std::max(1u, std::min<uint32_t>(std::thread::hardware_concurrency(), SBR_MAX_THREADS));
 }
 
 } // namespace sbr
