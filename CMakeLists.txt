@@ -16,6 +16,7 @@ option(SABRE_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
 option(SABRE_BUILD_TOOLS "Build the sabre command-line tool" ${PROJECT_IS_TOP_LEVEL})
 option(SABRE_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(SABRE_INSTALL "Generate the install rules" ON)
+option(SABRE_BUILD_FUZZERS "Build the libFuzzer targets under fuzz/ (clang only)" OFF)
 option(SABRE_WERROR "Treat compiler warnings as errors" OFF)
 set(SABRE_SANITIZE "" CACHE STRING "Sanitizers for all Sabre targets, e.g. address,undefined (empty: none)")
 set(SABRE_ENTRIES_PER_BLOCK 32768 CACHE STRING "Nodes per SVO block (SVO_ENTRIES_PER_BLOCK), 16..32768")
@@ -126,6 +127,14 @@ endif()
 
 if(SABRE_BUILD_BENCH AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt")
   add_subdirectory(bench)
+endif()
+
+if(SABRE_BUILD_FUZZERS)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    add_subdirectory(fuzz)
+  else()
+    message(WARNING "SABRE_BUILD_FUZZERS needs clang (libFuzzer); fuzzers not built with ${CMAKE_CXX_COMPILER_ID}")
+  endif()
 endif()
 
 # ---- install ----------------------------------------------------------------------------

@@ -663,11 +663,18 @@ sbr_result LoadGLTF(const char* Function, const char* Path, const LoadLimits& Li
         std::fclose(F);
         if (Got != Bytes.size()) return Fail(SBR_ERROR_IO, "%s: %s: read error", Function, Path);
     }
-    if (Bytes.empty()) return Fail(SBR_ERROR_CORRUPT, "%s: %s: empty file", Function, Path);
-
     std::string Dir = Path;
     size_t Slash = Dir.find_last_of('/');
     Dir = Slash == std::string::npos ? std::string(".") : Dir.substr(0, Slash + 1);
+    return LoadGLTFMemory(Function, Path, Bytes, Dir, Limits, Out);
+}
+
+sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<unsigned char>& Bytes,
+                          const std::string& Dir, const LoadLimits& Limits, Mesh& Out)
+{
+    if (Bytes.empty()) return Fail(SBR_ERROR_CORRUPT, "%s: %s: empty file", Function, Path);
+    if (uint64_t(Bytes.size()) > kMaxFileBytes)
+        return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s: over the 2 GiB limit", Function, Path);
 
     tinygltf::Model Model;
     tinygltf::TinyGLTF Parser;

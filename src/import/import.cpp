@@ -77,6 +77,9 @@ extern "C" SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDe
         }
         else
             VP.G = sbr::import::BoundingCubeGrid(Mn, Mx, MaxDepth);
+        if (!std::isfinite(VP.G.VoxelSize) || !(VP.G.VoxelSize > 0) || !std::isfinite(VP.G.Origin[0]) ||
+            !std::isfinite(VP.G.Origin[1]) || !std::isfinite(VP.G.Origin[2]))
+            return sbr::Fail(SBR_ERROR_CORRUPT, "%s: %s: the mesh's extent is not representable", Fn, Path);
         VP.Colour = WantC;
         VP.Normal = WantN;
         VP.Threads = Opt.Threads;

@@ -74,6 +74,11 @@ struct LoadLimits
 // leaves a message naming Path and the cause (sbr::Fail); Function prefixes it.
 sbr_result LoadGLTF(const char* Function, const char* Path, const LoadLimits& Limits, Mesh& Out);
 
+// The same from bytes in memory (a .glb, or .gltf text); external files are looked up in Dir.
+// Bytes may be modified.
+sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<unsigned char>& Bytes,
+                          const std::string& Dir, const LoadLimits& Limits, Mesh& Out);
+
 // Decodes a PNG or JPEG through stb_image into 8-bit RGBA, refusing images larger than the limits
 // before anything is allocated. On failure Err holds the cause.
 bool DecodeImage(const uint8_t* Bytes, size_t Size, uint32_t MaxSide, uint64_t MaxPixels, Texture& Out,

@@ -518,8 +518,8 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
 
     // ---- pass 2: bricks -------------------------------------------------------------------------
     std::vector<BrickOut> BOut(NB);
+    sbr::Memory OutMem; // malloc/free, huge pages for the large pages; outlives TOut (declared first)
     std::vector<ThreadOut> TOut(Threads);
-    sbr::Memory OutMem; // malloc/free, huge pages for the large pages
     std::atomic<size_t> NextBrick{0};
     std::atomic<size_t> BricksDone{0};
     std::atomic<uint64_t> VoxelCount{0}, PairsFound{0};

@@ -1,0 +1,15 @@
+# libFuzzer targets (clang only): the library sources compiled again with coverage and
+# AddressSanitizer/UBSan, so that tinygltf, stb_image and the importer are all instrumented.
+add_library(sabre_fuzz STATIC EXCLUDE_FROM_ALL ${SABRE_SOURCES})
+sabre_library_defaults(sabre_fuzz ${SABRE_ENTRIES_PER_BLOCK})
+target_compile_definitions(sabre_fuzz PUBLIC SBR_STATIC)
+# sabre_library_defaults names include/ and src/ relative to the current folder: name them here.
+target_include_directories(sabre_fuzz PUBLIC ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/src)
+target_compile_options(sabre_fuzz PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+target_link_libraries(sabre_fuzz PUBLIC Threads::Threads)
+
+add_executable(fuzz_import fuzz_import.cpp)
+target_compile_options(fuzz_import PRIVATE -fsanitize=fuzzer,address,undefined -g)
+target_link_options(fuzz_import PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(fuzz_import PRIVATE sabre_fuzz)
+target_compile_features(fuzz_import PRIVATE cxx_std_17)
