@@ -60,6 +60,7 @@ endif()
 file(GLOB SABRE_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/src/common/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/svo/*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/edit/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/image/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/import/*.cpp")
 if(NOT SABRE_SOURCES)

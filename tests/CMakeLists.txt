@@ -15,6 +15,8 @@ foreach(_t import import_tiny)
   endif()
 endforeach()
 sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
+sabre_add_test(edit SOURCES edit_test.cpp LABELS unit)
+sabre_add_test(edit_slow SOURCES edit_slow_test.cpp LABELS slow)
 
 # ---- the public headers are C99 ---------------------------------------------------------
 set(SABRE_C99_FLAGS -std=c99 -pedantic -Werror -Wall -Wextra)

@@ -272,6 +272,137 @@ SBR_API sbr_result SBR_GetNearestFreeSlot(const sbr_svo* Scene, sbr_dvec3 Origin
                                           uint32_t* OutFound, sbr_ivec3* OutVoxel);
 
 /* ---------------------------------------------------------------------------------------------
+ * Edits (report chapter 4): single voxels, brushes, change tracking and compaction
+ *
+ * Edits are not thread safe: no other call may use the scene while one runs. Each edit is all or
+ * nothing: on any failure (bad input, out of memory) the scene is exactly as before the call.
+ * Interior attribute records along an edited path are re-derived from their children: the
+ * count-weighted mean colour and the normalised count-weighted mean of the child normals.
+ * Eight leaf children with the same attributes merge into one coarse leaf, so a scene built by
+ * edits has the same nodes as one built by a sampler that reports those boxes as full.
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_empty_scene_desc
+{
+    int32_t ScaleExponent;   /* as sbr_scene_desc */
+    uint32_t MaxDepth;       /* as sbr_scene_desc; required */
+    sbr_dvec3 Origin;        /* as sbr_scene_desc */
+    double VoxelSize;        /* as sbr_scene_desc */
+    uint32_t HasColour;      /* 1: the scene stores colours */
+    uint32_t HasNormal;      /* 1: the scene stores normals */
+    sbr_allocator Allocator; /* as sbr_scene_desc */
+} sbr_empty_scene_desc;
+/* A scene holding no voxels, to be filled by edits. */
+SBR_API sbr_result SBR_CreateEmptyScene(const sbr_empty_scene_desc* Desc, sbr_svo** OutScene);
+
+typedef struct sbr_voxel_attr
+{
+    uint32_t Colour; /* RGBA8 (SBR_PackColour); 0: opaque white */
+    sbrv3 Normal;    /* zero: derived from the 26 neighbours (pointing away from occupied ones) */
+} sbr_voxel_attr;
+
+/* Insert (or overwrite the attributes of) one voxel. Attr may be NULL (defaults). Channels the
+ * scene lacks are ignored. SBR_ERROR_OUT_OF_RANGE outside the scene. */
+SBR_API sbr_result SBR_InsertVoxel(sbr_svo* Scene, sbr_ivec3 Voxel, const sbr_voxel_attr* Attr);
+/* Delete one voxel (a coarse leaf holding it is split). With normals, the occupied face
+ * neighbours it exposes get normals derived from their neighbours (see sbr_edit_options).
+ * Deleting an empty voxel is not an error. */
+SBR_API sbr_result SBR_DeleteVoxel(sbr_svo* Scene, sbr_ivec3 Voxel);
+/* The same at a world position (SBR_WorldToVoxel rules; NaN or infinity is invalid). */
+SBR_API sbr_result SBR_InsertVoxelAt(sbr_svo* Scene, sbr_dvec3 Position, const sbr_voxel_attr* Attr);
+SBR_API sbr_result SBR_DeleteVoxelAt(sbr_svo* Scene, sbr_dvec3 Position);
+
+typedef enum sbr_brush_shape
+{
+    SBR_BRUSH_SPHERE = 0, /* voxels whose centre lies within Radius of Centre */
+    SBR_BRUSH_BOX = 1     /* voxels whose centre c has |c - Centre| <= HalfExtent on every axis */
+} sbr_brush_shape;
+
+typedef enum sbr_brush_op
+{
+    SBR_BRUSH_ADD = 0,    /* fill: every voxel in the shape is occupied, with the brush attributes */
+    SBR_BRUSH_REMOVE = 1, /* carve: every voxel in the shape is emptied */
+    SBR_BRUSH_PAINT = 2   /* recolour the occupied voxels in the shape (normals are kept) */
+} sbr_brush_op;
+
+typedef struct sbr_brush
+{
+    sbr_brush_shape Shape;
+    sbr_brush_op Op;
+    sbr_dvec3 Centre;     /* voxel units (voxel (i,j,k) has its centre at i+0.5, j+0.5, k+0.5) */
+    double Radius;        /* sphere: > 0 */
+    sbr_dvec3 HalfExtent; /* box: each > 0 */
+    uint32_t Colour;      /* RGBA8; 0: opaque white */
+    sbrv3 Normal;         /* add: zero gives each leaf the shape's outward normal at its centre */
+    uint32_t World;       /* 1: Centre, Radius and HalfExtent are in world units */
+} sbr_brush;
+
+/* Apply a brush in one pass over the octants it touches; covered octants become coarse leaves.
+ * *OutVoxelsChanged (optional): voxels whose occupancy changed (add, remove) or that were
+ * repainted (paint). Zero or negative sizes and non-finite values are SBR_ERROR_INVALID_ARGUMENT;
+ * a brush entirely outside the scene changes nothing. */
+SBR_API sbr_result SBR_ApplyBrush(sbr_svo* Scene, const sbr_brush* Brush, uint64_t* OutVoxelsChanged);
+
+typedef struct sbr_edit_options
+{
+    /* Compact automatically after an edit once the slots orphaned by reallocation exceed this
+     * fraction of the used slots (and 4096 slots). 0: 0.5; negative: never. */
+    double CompactWaste;
+    /* 1: deletes leave the normals of the neighbours they expose alone. 0: re-derive them. */
+    uint32_t KeepNeighbourNormals;
+} sbr_edit_options;
+SBR_API sbr_result SBR_SetEditOptions(sbr_svo* Scene, const sbr_edit_options* Options);
+
+/* Re-pack the tree into as few blocks as a fresh build of the same voxels uses, dropping every
+ * orphaned slot; what the tree represents is unchanged. Every block counts as changed after. */
+SBR_API sbr_result SBR_CompactScene(sbr_svo* Scene);
+
+typedef struct sbr_edit_stats
+{
+    uint64_t UsedSlots;     /* node slots below each block's NextFreeSlot, summed */
+    uint64_t WastedSlots;   /* of those, orphaned by reallocation (free for reuse) */
+    uint64_t WastedFarPtrs; /* orphaned far pointers */
+    uint64_t WastedRecords; /* orphaned attribute records */
+    uint64_t Compactions;   /* explicit and automatic, since creation */
+    uint64_t ChangedBlocks; /* blocks with changes not yet taken */
+} sbr_edit_stats;
+SBR_API sbr_result SBR_GetEditStats(const sbr_svo* Scene, sbr_edit_stats* OutStats);
+
+/* Change tracking for a GPU copy: per block, the ranges written since the last take. */
+typedef struct sbr_block_change
+{
+    uint32_t Block;
+    uint32_t NodeBegin, NodeEnd;     /* node slots [Begin, End): Entries (and AttrBase) */
+    uint32_t FarPtrBegin, FarPtrEnd; /* far pointer table entries */
+    uint32_t AttrBegin, AttrEnd;     /* bytes of the attribute records */
+} sbr_block_change;
+
+typedef struct sbr_change_info
+{
+    uint32_t Blocks;        /* blocks the scene has now (new ones are listed as changed) */
+    uint32_t RootBlock, RootSlot;
+    uint32_t RootChanged;   /* the root's place or the scene-wide attributes changed */
+    uint32_t Relaid;        /* a compaction replaced every block (all are listed, whole) */
+    uint64_t ChangedBlocks; /* entries in the list */
+    uint64_t Bytes;         /* bytes the listed ranges cover (nodes and offsets, far pointers, records) */
+} sbr_change_info;
+/* With Out == NULL, only fills *OutInfo. Otherwise writes the ChangedBlocks entries to Out (which
+ * must hold them: SBR_ERROR_INVALID_ARGUMENT otherwise, nothing taken) and clears them. */
+SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t Capacity, sbr_change_info* OutInfo);
+
+/* Read-only view of one block, as a GPU upload copies it (valid until the next edit). */
+typedef struct sbr_block_data
+{
+    const uint32_t* Nodes;      /* NodeCount node words (svo_layout.h) */
+    uint32_t NodeCount;
+    const uint32_t* FarPtrs;    /* FarPtrCount pairs {block, slot} */
+    uint32_t FarPtrCount;
+    const uint32_t* AttrBase;   /* NodeCount first-record indices (NULL without attributes) */
+    const uint8_t* AttrRecords; /* AttrBytes bytes */
+    uint64_t AttrBytes;
+} sbr_block_data;
+SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_block_data* OutData);
+
+/* ---------------------------------------------------------------------------------------------
  * Images (CPU ray caster)
  * ------------------------------------------------------------------------------------------- */
 typedef struct sbr_view_data

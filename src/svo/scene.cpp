@@ -7,6 +7,7 @@
 
 sbr_svo::~sbr_svo()
 {
+    sbr::DestroyEditState(*this);
     for (sbr::Block* B : Blocks)
     {
         if (!B) continue;
@@ -227,11 +228,11 @@ SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* Stat
         {
             Stats->FarPtrs += B->FarPtrs.size();
             Geo += sizeof(sbr::Block) + B->FarPtrs.capacity() * sizeof(sbr::FarPtr);
-            Attr += B->AttrBase.capacity() * sizeof(uint32_t) + B->AttrRecords.capacity();
+            Attr += B->AttrBase.capacity() * sizeof(uint32_t) + B->AttrRecords.capacity() + B->Weight.capacity() * sizeof(float);
         }
         Stats->GeometryBytes = Geo;
         Stats->AttributeBytes = Attr;
-        Stats->TotalBytes = Geo + Attr + sizeof(sbr_svo);
+        Stats->TotalBytes = Geo + Attr + sizeof(sbr_svo) + sbr::EditStateBytes(*Scene);
         return SBR_OK;
     });
 }
@@ -243,6 +244,8 @@ SBR_API sbr_result SBR_ValidateScene(const sbr_svo* Scene)
         sbr::Walk W;
         char Problem[256];
         if (!sbr::WalkTree(*Scene, W, Problem, sizeof(Problem)))
+            return sbr::Fail(SBR_ERROR_CORRUPT, "SBR_ValidateScene: %s", Problem);
+        if (!sbr::ValidateEdits(*Scene, Problem, sizeof(Problem))) // waste, free lists, weights
             return sbr::Fail(SBR_ERROR_CORRUPT, "SBR_ValidateScene: %s", Problem);
         return SBR_OK;
     });

@@ -114,6 +114,30 @@ static_assert(sizeof(FarPtr) == 4 * SBR_FAR_PTR_WORDS, "far pointer is two words
 
 constexpr uint32_t kEntriesPerBlock = SVO_ENTRIES_PER_BLOCK;
 
+// Per-block state of dynamic edits (src/edit): runs orphaned by reallocation, kept in free lists
+// for reuse (the first word of a free run links to the next run of the same size; a free far
+// pointer has BlkIndex == kNone and links through NodeOffset), the waste they amount to, the
+// ranges changed since the last SBR_TakeChanges, and undo bookkeeping of the running edit.
+constexpr uint32_t kNone = 0xFFFFFFFFu;
+struct BlockEdit
+{
+    uint32_t FreeNodes[9];    // by run length 1..8: first slot of a free node run
+    uint32_t FreeRecs[9];     // by run length 1..8: first record of a free attribute run
+    uint32_t FreeFar = kNone; // first free far pointer
+    uint32_t WasteSlots = 0, WasteRecords = 0, WasteFarPtrs = 0;
+    uint32_t DirtyNodes[2] = {kNone, 0}, DirtyFar[2] = {kNone, 0}, DirtyAttr[2] = {kNone, 0}; // [lo, hi)
+    uint32_t Listed = 0;      // in the scene's changed-block list
+    uint32_t Epoch = 0;       // edit that last snapshotted this block
+    uint32_t SnapSlots = 0;   // NextFreeSlot, far pointer and record byte counts when that edit
+    uint32_t SnapFar = 0;     // first touched it (what existed before it)
+    uint32_t SnapRecs = 0;
+    BlockEdit()
+    {
+        for (uint32_t& F : FreeNodes) F = kNone;
+        for (uint32_t& F : FreeRecs) F = kNone;
+    }
+};
+
 // A fixed-size block of nodes (report listing 1). Blocks refer to each other by index only.
 struct Block
 {
@@ -123,9 +147,15 @@ struct Block
     Vec<FarPtr> FarPtrs;                // grows as needed
     Vec<uint32_t> AttrBase;             // per used slot: first attribute record (if attributes)
     Vec<uint8_t> AttrRecords;           // AttrStride bytes per record (if attributes)
+    Vec<float> Weight;                  // per used slot once edited (attributes only): voxels below
+    BlockEdit Edit;
     explicit Block(Memory* M) : FarPtrs(HookAllocator<FarPtr>(M)), AttrBase(HookAllocator<uint32_t>(M)),
-                                AttrRecords(HookAllocator<uint8_t>(M)) {}
+                                AttrRecords(HookAllocator<uint8_t>(M)), Weight(HookAllocator<float>(M)) {}
 };
+struct EditState; // src/edit: undo log, change list, options (created by the first edit)
+void DestroyEditState(sbr_svo& S) noexcept;
+bool ValidateEdits(const sbr_svo& S, char* Problem, size_t ProblemSize);
+size_t EditStateBytes(const sbr_svo& S) noexcept;
 
 // Where a node lives.
 struct NodeRef
@@ -158,6 +188,7 @@ struct sbr_svo
         size_t Bytes;
     };
     sbr::Vec<Arena> Arenas; // blocks allocated together (a bulk build), freed with the scene
+    sbr::EditState* Edit = nullptr; // dynamic edit state (src/edit), null until the first edit
 
     explicit sbr_svo(const sbr_allocator& A)
         : Blocks(sbr::HookAllocator<sbr::Block*>(&Mem)), Arenas(sbr::HookAllocator<Arena>(&Mem))

@@ -1,0 +1,532 @@
+// Compaction (report 8.1.3), attribute weights, the edit invariants of the validator, change
+// tracking for GPU uploads, edit options and empty scenes.
+#include "edit/edit.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace sbr {
+
+uint64_t UsedSlots(const sbr_svo& S)
+{
+    uint64_t N = 0;
+    for (const Block* B : S.Blocks) N += B->NextFreeSlot;
+    return N;
+}
+
+uint64_t WastedSlots(const sbr_svo& S)
+{
+    uint64_t N = 0;
+    for (const Block* B : S.Blocks) N += B->Edit.WasteSlots;
+    return N;
+}
+
+namespace {
+
+float FillWeights(sbr_svo& S, NodeRef R, uint32_t Level)
+{
+    uint32_t W = S.Node(R);
+    uint32_t H = S.MaxDepth - Level - 1;
+    float Sum = float(PopCount(LeafMask(W))) * std::ldexp(1.0f, int(3 * H));
+    if (NonLeafMask(W))
+    {
+        NodeRef C = S.FirstChild(R);
+        for (uint32_t I = 0, K = PopCount(NonLeafMask(W)); I < K; ++I) Sum += FillWeights(S, NodeRef{C.Blk, C.Slot + I}, Level + 1);
+    }
+    S.Blocks[R.Blk]->Weight[R.Slot] = Sum;
+    return Sum;
+}
+
+// Re-packs the tree into fresh blocks in the build's order: post-order sibling arrays, a new
+// block whenever an array does not fit, near pointers within a block, far pointers across.
+struct Repacker
+{
+    sbr_svo& S;
+    Vec<Block*> NB;
+    uint32_t Cur = kNone;
+    const bool Attrs, Weights;
+
+    Repacker(sbr_svo& Scene, bool W) : S(Scene), NB(HookAllocator<Block*>(&Scene.Mem)), Attrs(Scene.AttrStride != 0), Weights(W) {}
+    ~Repacker()
+    {
+        for (Block* B : NB)
+        {
+            B->~Block();
+            S.Mem.Release(B, sizeof(Block));
+        }
+    }
+    void Seal(Block* B)
+    {
+        B->FarPtrs.shrink_to_fit();
+        B->AttrBase.shrink_to_fit();
+        B->AttrRecords.shrink_to_fit();
+        B->Weight.shrink_to_fit();
+    }
+    NodeRef Alloc(uint32_t K)
+    {
+        if (Cur == kNone || NB[Cur]->NextFreeSlot + K > kEntriesPerBlock)
+        {
+            NB.reserve(NB.size() + 1);
+            void* P = S.Mem.Allocate(sizeof(Block), alignof(Block));
+            Block* B = new (P) Block(&S.Mem);
+            NB.push_back(B);
+            if (Cur != kNone) Seal(NB[Cur]);
+            Cur = uint32_t(NB.size() - 1);
+        }
+        Block* B = NB[Cur];
+        NodeRef R{Cur, B->NextFreeSlot};
+        B->NextFreeSlot += K;
+        return R;
+    }
+    void Emit(NodeRef From, NodeRef To, NodeRef Kids)
+    {
+        uint32_t W = S.Node(From);
+        Block* B = NB[To.Blk];
+        uint32_t Word = MakeNode(LeafMask(W), OccupiedMask(W), 0, false);
+        if (NonLeafMask(W))
+        {
+            if (Kids.Blk == To.Blk)
+                Word = MakeNode(LeafMask(W), OccupiedMask(W), Kids.Slot, false);
+            else
+            {
+                B->FarPtrs.push_back(FarPtr{Kids.Blk, Kids.Slot});
+                Word = MakeNode(LeafMask(W), OccupiedMask(W), uint32_t(B->FarPtrs.size() - 1), true);
+            }
+        }
+        B->Entries[To.Slot] = Word;
+        if (Attrs)
+        {
+            const Block* FB = S.Blocks[From.Blk];
+            size_t Bytes = size_t(PopCount(OccupiedMask(W))) * S.AttrStride;
+            size_t At = B->AttrRecords.size();
+            B->AttrBase.push_back(uint32_t(At / S.AttrStride));
+            const uint8_t* Src = FB->AttrRecords.data() + size_t(FB->AttrBase[From.Slot]) * S.AttrStride;
+            B->AttrRecords.insert(B->AttrRecords.end(), Src, Src + Bytes);
+            if (Weights) B->Weight.push_back(FB->Weight[From.Slot]);
+        }
+    }
+    // Places the children of the stored node R (which has some); returns where they went.
+    NodeRef Children(NodeRef R)
+    {
+        uint32_t W = S.Node(R);
+        NodeRef C = S.FirstChild(R);
+        uint32_t K = PopCount(NonLeafMask(W));
+        NodeRef Loc[8];
+        for (uint32_t I = 0; I < K; ++I)
+            if (NonLeafMask(S.Node(NodeRef{C.Blk, C.Slot + I}))) Loc[I] = Children(NodeRef{C.Blk, C.Slot + I});
+        NodeRef A = Alloc(K);
+        for (uint32_t I = 0; I < K; ++I) Emit(NodeRef{C.Blk, C.Slot + I}, NodeRef{A.Blk, A.Slot + I}, Loc[I]);
+        return A;
+    }
+};
+
+} // namespace
+
+void EnsureWeights(sbr_svo& S, EditState& E)
+{
+    if (!S.AttrStride || E.Weights) return;
+    try
+    {
+        for (Block* B : S.Blocks) B->Weight.resize(B->NextFreeSlot);
+    }
+    catch (...)
+    {
+        for (Block* B : S.Blocks) Vec<float>(HookAllocator<float>(&S.Mem)).swap(B->Weight);
+        throw;
+    }
+    FillWeights(S, S.Root, 0);
+    E.Weights = true;
+}
+
+void CompactScene(sbr_svo& S)
+{
+    EditState& E = GetEditState(S);
+    Repacker P(S, E.Weights);
+    NodeRef Kids{0, 0};
+    if (NonLeafMask(S.Node(S.Root))) Kids = P.Children(S.Root);
+    NodeRef Root = P.Alloc(1);
+    P.Emit(S.Root, Root, Kids);
+    P.Seal(P.NB[P.Cur]);
+    // Everything is in place: nothing below may fail.
+    E.Changed.clear();
+    E.Changed.reserve(P.NB.size()); // may throw: the old tree is still intact
+    Vec<sbr_svo::Arena> NoArenas(HookAllocator<sbr_svo::Arena>(&S.Mem));
+    for (Block* B : S.Blocks)
+    {
+        bool InArena = B->InArena;
+        B->~Block();
+        if (!InArena) S.Mem.Release(B, sizeof(Block));
+    }
+    for (const sbr_svo::Arena& A : S.Arenas) S.Mem.Release(A.Ptr, A.Bytes);
+    S.Arenas.swap(NoArenas);
+    S.Blocks.swap(P.NB);
+    P.NB.clear();
+    S.Blocks.shrink_to_fit();
+    S.Root = Root;
+    E.Used = 0;
+    for (uint32_t I = 0; I < S.Blocks.size(); ++I)
+    {
+        Block* B = S.Blocks[I];
+        B->Edit.DirtyNodes[0] = 0;
+        B->Edit.DirtyNodes[1] = B->NextFreeSlot;
+        B->Edit.DirtyFar[0] = 0;
+        B->Edit.DirtyFar[1] = uint32_t(B->FarPtrs.size());
+        B->Edit.DirtyAttr[0] = 0;
+        B->Edit.DirtyAttr[1] = uint32_t(B->AttrRecords.size());
+        B->Edit.Listed = 1;
+        E.Changed.push_back(I);
+        E.Used += B->NextFreeSlot;
+    }
+    E.Waste = 0;
+    E.AllocBlock = uint32_t(S.Blocks.size() - 1);
+    E.Relaid = 1;
+    E.RootChanged = 1;
+    ++E.Compactions;
+}
+
+void MaybeAutoCompact(sbr_svo& S) noexcept
+{
+    EditState& E = *S.Edit;
+    if (E.CompactWaste < 0) return;
+    if (E.Waste < 4096 || double(E.Waste) <= E.CompactWaste * double(E.Used)) return;
+    try
+    {
+        CompactScene(S);
+    }
+    catch (...)
+    {
+        // Out of memory for the copy: the tree is unchanged, and still valid.
+    }
+}
+
+// ---- validator: the invariants edits add ----------------------------------------------------
+namespace {
+
+struct Checker
+{
+    const sbr_svo& S;
+    char* Problem;
+    size_t Size;
+    Vec<uint8_t> SlotMark, FarMark, RecMark;
+    Vec<size_t> SlotAt, FarAt, RecAt; // per block: offset of its marks
+    bool Weights;
+    Checker(const sbr_svo& Sc, char* P, size_t N, Memory* M)
+        : S(Sc), Problem(P), Size(N), SlotMark(HookAllocator<uint8_t>(M)), FarMark(HookAllocator<uint8_t>(M)),
+          RecMark(HookAllocator<uint8_t>(M)), SlotAt(HookAllocator<size_t>(M)), FarAt(HookAllocator<size_t>(M)),
+          RecAt(HookAllocator<size_t>(M)), Weights(Sc.Edit && Sc.Edit->Weights)
+    {
+    }
+    bool Bad(const char* Fmt, uint32_t A, uint32_t B, uint32_t C = 0)
+    {
+        std::snprintf(Problem, Size, Fmt, A, B, C);
+        return false;
+    }
+    bool Walk(NodeRef R, uint32_t Level, double& Voxels)
+    {
+        const Block* B = S.Blocks[R.Blk];
+        uint8_t& M = SlotMark[SlotAt[R.Blk] + R.Slot];
+        if (M) return Bad("node %u:%u is reached twice", R.Blk, R.Slot);
+        M = 1;
+        uint32_t W = B->Entries[R.Slot];
+        uint32_t H = S.MaxDepth - Level - 1;
+        Voxels = double(PopCount(LeafMask(W))) * std::ldexp(1.0, int(3 * H));
+        if (S.AttrStride)
+        {
+            uint32_t Base = B->AttrBase[R.Slot];
+            for (uint32_t I = 0, K = PopCount(OccupiedMask(W)); I < K; ++I)
+            {
+                uint8_t& RM = RecMark[RecAt[R.Blk] + Base + I];
+                if (RM) return Bad("node %u:%u shares attribute record %u with another node", R.Blk, R.Slot, Base + I);
+                RM = 1;
+            }
+        }
+        if (NonLeafMask(W))
+        {
+            if (IsFar(W))
+            {
+                uint8_t& FM = FarMark[FarAt[R.Blk] + ChildPtr(W)];
+                if (FM) return Bad("far pointer %u of block %u is used twice (node slot %u)", ChildPtr(W), R.Blk, R.Slot);
+                FM = 1;
+            }
+            NodeRef C = S.FirstChild(R);
+            for (uint32_t I = 0, K = PopCount(NonLeafMask(W)); I < K; ++I)
+            {
+                double V;
+                if (!Walk(NodeRef{C.Blk, C.Slot + I}, Level + 1, V)) return false;
+                Voxels += V;
+            }
+        }
+        if (Weights)
+        {
+            double Wt = B->Weight[R.Slot];
+            if (std::fabs(Wt - Voxels) > 1e-4 * Voxels + 0.5)
+                return Bad("node %u:%u weight %u differs from the voxels below it", R.Blk, R.Slot, uint32_t(Wt));
+        }
+        return true;
+    }
+    bool Run()
+    {
+        size_t NS = 0, NF = 0, NR = 0;
+        for (const Block* B : S.Blocks)
+        {
+            SlotAt.push_back(NS);
+            FarAt.push_back(NF);
+            RecAt.push_back(NR);
+            NS += B->NextFreeSlot;
+            NF += B->FarPtrs.size();
+            NR += S.AttrStride ? B->AttrRecords.size() / S.AttrStride : 0;
+        }
+        SlotMark.assign(NS, 0);
+        FarMark.assign(NF, 0);
+        RecMark.assign(NR, 0);
+        for (uint32_t Bi = 0; Bi < S.Blocks.size(); ++Bi)
+        {
+            const Block* B = S.Blocks[Bi];
+            if (S.AttrStride && B->AttrBase.size() < B->NextFreeSlot) return Bad("block %u has %u attribute offsets for more slots", Bi, uint32_t(B->AttrBase.size()));
+            if (Weights && B->Weight.size() < B->NextFreeSlot) return Bad("block %u has %u weights for more slots", Bi, uint32_t(B->Weight.size()));
+        }
+        double V;
+        if (!Walk(S.Root, 0, V)) return false;
+        uint64_t Waste = 0;
+        for (uint32_t Bi = 0; Bi < S.Blocks.size(); ++Bi)
+        {
+            const Block* B = S.Blocks[Bi];
+            uint32_t Free = 0;
+            for (uint32_t L = 1; L <= 8; ++L)
+            {
+                uint32_t Steps = 0;
+                for (uint32_t P = B->Edit.FreeNodes[L]; P != kNone; P = B->Entries[P])
+                {
+                    if (++Steps > B->NextFreeSlot || P + L > B->NextFreeSlot) return Bad("block %u free run list %u is broken at %u", Bi, L, P);
+                    for (uint32_t K = 0; K < L; ++K)
+                    {
+                        uint8_t& M = SlotMark[SlotAt[Bi] + P + K];
+                        if (M) return Bad("block %u slot %u is both free and in use (or free twice)", Bi, P + K);
+                        M = 1;
+                    }
+                    Free += L;
+                }
+            }
+            if (Free != B->Edit.WasteSlots) return Bad("block %u counts %u wasted slots, its free runs hold %u", Bi, B->Edit.WasteSlots, Free);
+            Waste += Free;
+            for (uint32_t K = 0; K < B->NextFreeSlot; ++K)
+                if (!SlotMark[SlotAt[Bi] + K]) return Bad("block %u slot %u is neither reachable nor free (leaked)", Bi, K);
+            uint32_t FreeFar = 0, Steps = 0;
+            for (uint32_t P = B->Edit.FreeFar; P != kNone; P = B->FarPtrs[P].NodeOffset)
+            {
+                if (++Steps > B->FarPtrs.size() || P >= B->FarPtrs.size() || B->FarPtrs[P].BlkIndex != kNone)
+                    return Bad("block %u far pointer free list is broken at %u%c", Bi, P, ' ');
+                uint8_t& M = FarMark[FarAt[Bi] + P];
+                if (M) return Bad("block %u far pointer %u is both free and in use", Bi, P);
+                M = 1;
+                ++FreeFar;
+            }
+            if (FreeFar != B->Edit.WasteFarPtrs) return Bad("block %u counts %u wasted far pointers, its free list holds %u", Bi, B->Edit.WasteFarPtrs, FreeFar);
+            for (uint32_t K = 0; K < B->FarPtrs.size(); ++K)
+                if (!FarMark[FarAt[Bi] + K]) return Bad("block %u far pointer %u is neither used nor free (leaked)", Bi, K);
+            if (S.AttrStride)
+            {
+                uint32_t Recs = uint32_t(B->AttrRecords.size() / S.AttrStride), FreeRecs = 0;
+                for (uint32_t L = 1; L <= 8; ++L)
+                {
+                    uint32_t St = 0;
+                    for (uint32_t P = B->Edit.FreeRecs[L]; P != kNone;
+                         P = reinterpret_cast<const uint32_t*>(B->AttrRecords.data())[size_t(P) * (S.AttrStride / 4)])
+                    {
+                        if (++St > Recs || P + L > Recs) return Bad("block %u free record list %u is broken at %u", Bi, L, P);
+                        for (uint32_t K = 0; K < L; ++K)
+                        {
+                            uint8_t& M = RecMark[RecAt[Bi] + P + K];
+                            if (M) return Bad("block %u record %u is both free and in use", Bi, P + K);
+                            M = 1;
+                        }
+                        FreeRecs += L;
+                    }
+                }
+                if (FreeRecs != B->Edit.WasteRecords) return Bad("block %u counts %u wasted records, its free runs hold %u", Bi, B->Edit.WasteRecords, FreeRecs);
+                for (uint32_t K = 0; K < Recs; ++K)
+                    if (!RecMark[RecAt[Bi] + K]) return Bad("block %u attribute record %u is neither used nor free (leaked)", Bi, K);
+            }
+        }
+        const EditState& E = *S.Edit;
+        if (E.Waste != Waste) return Bad("the scene counts %u wasted slots, the blocks %u%c", uint32_t(E.Waste), uint32_t(Waste), ' ');
+        if (E.Used != UsedSlots(S)) return Bad("the scene counts %u used slots, the blocks %u%c", uint32_t(E.Used), uint32_t(UsedSlots(S)), ' ');
+        uint32_t Listed = 0;
+        for (const Block* B : S.Blocks) Listed += B->Edit.Listed;
+        if (Listed != E.Changed.size()) return Bad("%u blocks are marked changed, %u listed%c", Listed, uint32_t(E.Changed.size()), ' ');
+        for (uint32_t Bi : E.Changed)
+            if (Bi >= S.Blocks.size() || !S.Blocks[Bi]->Edit.Listed) return Bad("changed block %u is not marked%c%c", Bi, ' ', ' ');
+        return true;
+    }
+};
+
+} // namespace
+
+bool ValidateEdits(const sbr_svo& S, char* Problem, size_t ProblemSize)
+{
+    if (!S.Edit) return true; // as built: packed exactly, nothing orphaned
+    Checker C(S, Problem, ProblemSize, const_cast<Memory*>(&S.Mem));
+    return C.Run();
+}
+
+} // namespace sbr
+
+using namespace sbr;
+
+extern "C" {
+
+SBR_API sbr_result SBR_CreateEmptyScene(const sbr_empty_scene_desc* Desc, sbr_svo** OutScene)
+{
+    return Guard("SBR_CreateEmptyScene", [&]() -> sbr_result {
+        if (!OutScene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CreateEmptyScene: OutScene is NULL");
+        *OutScene = nullptr;
+        if (!Desc) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CreateEmptyScene: Desc is NULL");
+        if (Desc->MaxDepth < 1 || Desc->MaxDepth > SBR_MAX_DEPTH)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: MaxDepth %u is outside 1..%d", Desc->MaxDepth, SBR_MAX_DEPTH);
+        if (Desc->ScaleExponent < SBR_MIN_SCALE_EXPONENT || Desc->ScaleExponent > SBR_MAX_SCALE_EXPONENT)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: ScaleExponent %d is outside %d..%d", Desc->ScaleExponent,
+                        SBR_MIN_SCALE_EXPONENT, SBR_MAX_SCALE_EXPONENT);
+        if (!(Desc->VoxelSize >= 0) || std::isinf(Desc->VoxelSize))
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: VoxelSize must be finite and >= 0");
+        if (!std::isfinite(Desc->Origin.X) || !std::isfinite(Desc->Origin.Y) || !std::isfinite(Desc->Origin.Z))
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: Origin must be finite");
+        if ((Desc->Allocator.Alloc == nullptr) != (Desc->Allocator.Free == nullptr))
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: give both Allocator.Alloc and Allocator.Free, or neither");
+        Memory Mem;
+        Mem.Hooks = Desc->Allocator;
+        sbr_svo* S = new (Mem.Allocate(sizeof(sbr_svo), alignof(sbr_svo))) sbr_svo(Desc->Allocator);
+        struct Owner
+        {
+            sbr_svo* S;
+            ~Owner() { if (S) SBR_DestroyScene(S); }
+        } Own{S};
+        S->MaxDepth = Desc->MaxDepth;
+        S->ScaleExponent = Desc->ScaleExponent;
+        S->Origin = Desc->Origin;
+        S->VoxelSize = Desc->VoxelSize > 0 ? Desc->VoxelSize : std::ldexp(1.0, Desc->ScaleExponent - int32_t(Desc->MaxDepth));
+        S->HasColour = Desc->HasColour != 0;
+        S->HasNormal = Desc->HasNormal != 0;
+        S->AttrStride = 4 * (uint32_t(S->HasColour) + uint32_t(S->HasNormal));
+        S->ColourOffset = 0;
+        S->NormalOffset = S->HasColour ? 4 : 0;
+        uint32_t B = S->NewBlock();
+        S->Blocks[B]->NextFreeSlot = 1;
+        S->Blocks[B]->Entries[0] = 0;
+        if (S->AttrStride) S->Blocks[B]->AttrBase.push_back(0);
+        S->Root = NodeRef{B, 0};
+        *OutScene = S;
+        Own.S = nullptr;
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_CompactScene(sbr_svo* Scene)
+{
+    return Guard("SBR_CompactScene", [&]() -> sbr_result {
+        if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CompactScene: Scene is NULL");
+        CompactScene(*Scene);
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_SetEditOptions(sbr_svo* Scene, const sbr_edit_options* Options)
+{
+    return Guard("SBR_SetEditOptions", [&]() -> sbr_result {
+        if (!Scene || !Options) return Fail(SBR_ERROR_NULL_POINTER, "SBR_SetEditOptions: %s is NULL", !Scene ? "Scene" : "Options");
+        if (std::isnan(Options->CompactWaste)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_SetEditOptions: CompactWaste is NaN");
+        EditState& E = GetEditState(*Scene);
+        E.CompactWaste = Options->CompactWaste == 0 ? 0.5 : Options->CompactWaste;
+        E.NeighbourNormals = Options->KeepNeighbourNormals == 0;
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_GetEditStats(const sbr_svo* Scene, sbr_edit_stats* Out)
+{
+    return Guard("SBR_GetEditStats", [&]() -> sbr_result {
+        if (!Scene || !Out) return Fail(SBR_ERROR_NULL_POINTER, "SBR_GetEditStats: %s is NULL", !Scene ? "Scene" : "OutStats");
+        *Out = sbr_edit_stats{};
+        for (const Block* B : Scene->Blocks)
+        {
+            Out->UsedSlots += B->NextFreeSlot;
+            Out->WastedSlots += B->Edit.WasteSlots;
+            Out->WastedFarPtrs += B->Edit.WasteFarPtrs;
+            Out->WastedRecords += B->Edit.WasteRecords;
+        }
+        if (Scene->Edit)
+        {
+            Out->Compactions = Scene->Edit->Compactions;
+            Out->ChangedBlocks = Scene->Edit->Changed.size();
+        }
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t Capacity, sbr_change_info* Info)
+{
+    return Guard("SBR_TakeChanges", [&]() -> sbr_result {
+        if (!Scene || !Info) return Fail(SBR_ERROR_NULL_POINTER, "SBR_TakeChanges: %s is NULL", !Scene ? "Scene" : "OutInfo");
+        *Info = sbr_change_info{};
+        Info->Blocks = uint32_t(Scene->Blocks.size());
+        Info->RootBlock = Scene->Root.Blk;
+        Info->RootSlot = Scene->Root.Slot;
+        if (!Scene->Edit) return SBR_OK;
+        EditState& E = *Scene->Edit;
+        Info->ChangedBlocks = E.Changed.size();
+        Info->RootChanged = E.RootChanged;
+        Info->Relaid = E.Relaid;
+        if (!Out) return SBR_OK; // count only
+        if (Capacity < E.Changed.size())
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_TakeChanges: %zu changed blocks do not fit %zu entries", E.Changed.size(), Capacity);
+        const uint64_t NodeBytes = 4 + (Scene->AttrStride ? 4 : 0);
+        size_t N = 0;
+        for (uint32_t Bi : E.Changed)
+        {
+            Block* B = Scene->Blocks[Bi];
+            sbr_block_change C{};
+            C.Block = Bi;
+            auto Range = [](const uint32_t* R, uint32_t Limit, uint32_t& Lo, uint32_t& Hi) {
+                Lo = Hi = 0;
+                if (R[0] < R[1] && R[0] < Limit)
+                {
+                    Lo = R[0];
+                    Hi = std::min(R[1], Limit);
+                }
+            };
+            Range(B->Edit.DirtyNodes, B->NextFreeSlot, C.NodeBegin, C.NodeEnd);
+            Range(B->Edit.DirtyFar, uint32_t(B->FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
+            Range(B->Edit.DirtyAttr, uint32_t(B->AttrRecords.size()), C.AttrBegin, C.AttrEnd);
+            Info->Bytes += (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
+                           (C.AttrEnd - C.AttrBegin);
+            Out[N++] = C;
+            B->Edit.DirtyNodes[0] = B->Edit.DirtyFar[0] = B->Edit.DirtyAttr[0] = kNone;
+            B->Edit.DirtyNodes[1] = B->Edit.DirtyFar[1] = B->Edit.DirtyAttr[1] = 0;
+            B->Edit.Listed = 0;
+        }
+        E.Changed.clear();
+        E.RootChanged = 0;
+        E.Relaid = 0;
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_block_data* Out)
+{
+    return Guard("SBR_GetBlockData", [&]() -> sbr_result {
+        if (!Scene || !Out) return Fail(SBR_ERROR_NULL_POINTER, "SBR_GetBlockData: %s is NULL", !Scene ? "Scene" : "OutData");
+        if (Block >= Scene->Blocks.size())
+            return Fail(SBR_ERROR_OUT_OF_RANGE, "SBR_GetBlockData: block %u of %zu", Block, Scene->Blocks.size());
+        const sbr::Block* B = Scene->Blocks[Block];
+        *Out = sbr_block_data{};
+        Out->Nodes = B->Entries;
+        Out->NodeCount = B->NextFreeSlot;
+        Out->FarPtrs = reinterpret_cast<const uint32_t*>(B->FarPtrs.data());
+        Out->FarPtrCount = uint32_t(B->FarPtrs.size());
+        Out->AttrBase = Scene->AttrStride ? B->AttrBase.data() : nullptr;
+        Out->AttrRecords = B->AttrRecords.data();
+        Out->AttrBytes = B->AttrRecords.size();
+        return SBR_OK;
+    });
+}
+
+} // extern "C"

@@ -1,0 +1,1198 @@
+// Dynamic edits: single voxels and brushes (report sections 4.2 to 4.4).
+//
+// One recursive engine serves every edit. It visits only the octants a shape touches; an octant
+// the shape covers becomes a (coarse) leaf or empty at once, one it cuts is descended into,
+// splitting a coarse leaf into eight when needed. On the way back up, a node whose eight children
+// are leaves with the same attributes merges into a leaf of its parent, and an empty node
+// disappears. A node whose set of stored children changes gets a new sibling array (report
+// 4.4): in its own block when a run is free there, else in another block behind a far pointer;
+// every moved child is re-encoded for its new place (near only when its own children share the
+// new block) and its attribute run moves with it. Orphaned runs go to per-block free lists.
+#include "edit/edit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace sbr {
+
+void Sum::Add(const sbr_svo& S, double Weight, Val V)
+{
+    W += Weight;
+    if (S.HasColour)
+    {
+        sbrv3 Q = SBR_UnpackColour(V.C);
+        C[0] += Weight * Q.X; C[1] += Weight * Q.Y; C[2] += Weight * Q.Z;
+    }
+    if (S.HasNormal)
+    {
+        sbrv3 Q = SBR_UnpackNormal(V.N);
+        N[0] += Weight * Q.X; N[1] += Weight * Q.Y; N[2] += Weight * Q.Z;
+    }
+}
+
+Val Summarise(const sbr_svo& S, const Sum& A)
+{
+    Val V;
+    double W = A.W > 0 ? A.W : 1.0;
+    if (S.HasColour) V.C = SBR_PackColour(sbrv3{float(A.C[0] / W), float(A.C[1] / W), float(A.C[2] / W)});
+    if (S.HasNormal)
+    {
+        double L = std::sqrt(A.N[0] * A.N[0] + A.N[1] * A.N[1] + A.N[2] * A.N[2]);
+        if (L <= 1e-3 * W)
+        {
+            double Ax = std::fabs(A.N[0]), Ay = std::fabs(A.N[1]), Az = std::fabs(A.N[2]);
+            sbrv3 F{0, 1, 0};
+            if (L > 0)
+            {
+                if (Ax >= Ay && Ax >= Az) F = sbrv3{A.N[0] > 0 ? 1.f : -1.f, 0, 0};
+                else if (Ay >= Az) F = sbrv3{0, A.N[1] > 0 ? 1.f : -1.f, 0};
+                else F = sbrv3{0, 0, A.N[2] > 0 ? 1.f : -1.f};
+            }
+            V.N = SBR_PackNormal(F);
+        }
+        else
+        {
+            V.N = SBR_PackNormal(sbrv3{float(A.N[0] / L), float(A.N[1] / L), float(A.N[2] / L)});
+        }
+    }
+    return V;
+}
+
+EditState& GetEditState(sbr_svo& S)
+{
+    if (!S.Edit)
+    {
+        void* P = S.Mem.Allocate(sizeof(EditState), alignof(EditState));
+        S.Edit = new (P) EditState(&S.Mem);
+        S.Edit->AllocBlock = S.Blocks.empty() ? kNone : uint32_t(S.Blocks.size() - 1);
+        S.Edit->Used = UsedSlots(S);
+        S.Edit->Waste = WastedSlots(S);
+    }
+    return *S.Edit;
+}
+
+void DestroyEditState(sbr_svo& S) noexcept
+{
+    if (!S.Edit) return;
+    S.Edit->~EditState();
+    S.Mem.Release(S.Edit, sizeof(EditState));
+    S.Edit = nullptr;
+}
+
+size_t EditStateBytes(const sbr_svo& S) noexcept
+{
+    if (!S.Edit) return 0;
+    const EditState& E = *S.Edit;
+    return sizeof(EditState) + E.Log.capacity() * sizeof(EditState::LogEntry) + E.Snaps.capacity() * sizeof(EditState::Snap) +
+           E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t);
+}
+
+namespace {
+
+enum : uint32_t { kLogNode, kLogFarBlk, kLogFarOff, kLogBase, kLogRec, kLogWeight };
+enum : uint32_t { kFreeNodes, kFreeFar, kFreeRecs };
+
+inline float Vol(uint32_t H) { return std::ldexp(1.0f, int(3 * H)); } // voxels in an octant of side 2^H
+
+// ---- the transaction ----------------------------------------------------------------------
+struct Txn
+{
+    sbr_svo& S;
+    EditState& E;
+    const bool Attrs;
+    const uint32_t RecWords; // 32-bit words per attribute record
+
+    Txn(sbr_svo& Scene, EditState& State)
+        : S(Scene), E(State), Attrs(Scene.AttrStride != 0), RecWords(Scene.AttrStride / 4)
+    {
+        ++E.Epoch;
+        if (E.Epoch == 0) // wrapped: no block may look touched
+        {
+            for (Block* B : S.Blocks) B->Edit.Epoch = 0;
+            E.Epoch = 1;
+        }
+        E.Log.clear();
+        E.Snaps.clear();
+        E.Frees.clear();
+        E.SnapBlocks = S.Blocks.size();
+        E.SnapChanged = E.Changed.size();
+        E.SnapRoot = S.Root;
+        E.SnapRootAttr[0] = S.RootAttr[0];
+        E.SnapRootAttr[1] = S.RootAttr[1];
+        E.SnapAllocBlock = E.AllocBlock;
+        E.SnapRootChanged = E.RootChanged;
+        E.SnapUsed = E.Used;
+        E.SnapWaste = E.Waste;
+    }
+
+    void Touch(uint32_t Blk)
+    {
+        Block* B = S.Blocks[Blk];
+        if (B->Edit.Epoch == E.Epoch) return;
+        E.Snaps.push_back(EditState::Snap{Blk, B->NextFreeSlot, B->Edit, B->FarPtrs.size(), B->AttrBase.size(),
+                                          B->Weight.size(), B->AttrRecords.size()});
+        B->Edit.Epoch = E.Epoch;
+        B->Edit.SnapSlots = B->NextFreeSlot;
+        B->Edit.SnapFar = uint32_t(B->FarPtrs.size());
+        B->Edit.SnapRecs = uint32_t(B->AttrRecords.size());
+    }
+    void List(uint32_t Blk)
+    {
+        Block* B = S.Blocks[Blk];
+        if (B->Edit.Listed) return;
+        E.Changed.push_back(Blk);
+        B->Edit.Listed = 1;
+    }
+    static void Widen(uint32_t* R, uint32_t Lo, uint32_t Hi)
+    {
+        if (Lo < R[0]) R[0] = Lo;
+        if (Hi > R[1]) R[1] = Hi;
+    }
+    void Log(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Old) { E.Log.push_back(EditState::LogEntry{Kind, Blk, Index, Old}); }
+
+    void SetNode(NodeRef R, uint32_t V, bool Dirty = true)
+    {
+        Touch(R.Blk);
+        Block* B = S.Blocks[R.Blk];
+        if (Dirty)
+        {
+            List(R.Blk);
+            Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + 1);
+        }
+        if (R.Slot < B->Edit.SnapSlots) Log(kLogNode, R.Blk, R.Slot, B->Entries[R.Slot]);
+        B->Entries[R.Slot] = V;
+    }
+    void SetFar(uint32_t Blk, uint32_t I, FarPtr F, bool Dirty = true)
+    {
+        Touch(Blk);
+        Block* B = S.Blocks[Blk];
+        if (Dirty)
+        {
+            List(Blk);
+            Widen(B->Edit.DirtyFar, I, I + 1);
+        }
+        if (I < B->Edit.SnapFar) // existed before the edit
+        {
+            Log(kLogFarBlk, Blk, I, B->FarPtrs[I].BlkIndex);
+            Log(kLogFarOff, Blk, I, B->FarPtrs[I].NodeOffset);
+        }
+        B->FarPtrs[I] = F;
+    }
+    void SetBase(NodeRef R, uint32_t V)
+    {
+        Touch(R.Blk);
+        Block* B = S.Blocks[R.Blk];
+        List(R.Blk);
+        Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + 1);
+        if (R.Slot < B->Edit.SnapSlots) Log(kLogBase, R.Blk, R.Slot, B->AttrBase[R.Slot]);
+        B->AttrBase[R.Slot] = V;
+    }
+    void SetWeight(NodeRef R, float W)
+    {
+        if (!E.Weights) return;
+        Block* B = S.Blocks[R.Blk];
+        Touch(R.Blk);
+        uint32_t Old;
+        std::memcpy(&Old, &B->Weight[R.Slot], 4);
+        if (R.Slot < B->Edit.SnapSlots) Log(kLogWeight, R.Blk, R.Slot, Old);
+        B->Weight[R.Slot] = W;
+    }
+    uint32_t* RecWord(uint32_t Blk, uint32_t Word) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->AttrRecords.data()) + Word; }
+    void SetRecWord(uint32_t Blk, uint32_t Word, uint32_t V, bool Dirty = true)
+    {
+        Touch(Blk);
+        Block* B = S.Blocks[Blk];
+        if (Dirty)
+        {
+            List(Blk);
+            Widen(B->Edit.DirtyAttr, Word * 4, Word * 4 + 4);
+        }
+        if (size_t(Word) * 4 < B->Edit.SnapRecs) Log(kLogRec, Blk, Word, *RecWord(Blk, Word));
+        *RecWord(Blk, Word) = V;
+    }
+    void SetRec(uint32_t Blk, uint32_t Rec, Val V)
+    {
+        uint32_t W0 = Rec * RecWords;
+        if (S.HasColour) SetRecWord(Blk, W0 + S.ColourOffset / 4, V.C);
+        if (S.HasNormal) SetRecWord(Blk, W0 + S.NormalOffset / 4, V.N);
+    }
+    Val GetRec(uint32_t Blk, uint32_t Rec)
+    {
+        Val V;
+        const uint32_t* W = RecWord(Blk, Rec * RecWords);
+        if (S.HasColour) V.C = W[S.ColourOffset / 4];
+        if (S.HasNormal) V.N = W[S.NormalOffset / 4];
+        return V;
+    }
+
+    // -- allocation (runs freed by this edit are not reused until it commits) --
+    uint32_t NewBlock()
+    {
+        uint32_t B = S.NewBlock();
+        S.Blocks[B]->Edit.Epoch = E.Epoch;
+        S.Blocks[B]->Edit.SnapSlots = 0;
+        S.Blocks[B]->Edit.SnapFar = 0;
+        S.Blocks[B]->Edit.SnapRecs = 0;
+        E.AllocBlock = B;
+        return B;
+    }
+    bool TryNodes(uint32_t Blk, uint32_t K, NodeRef& Out)
+    {
+        Block* B = S.Blocks[Blk];
+        for (uint32_t M = K; M <= 8; ++M)
+        {
+            uint32_t Head = B->Edit.FreeNodes[M];
+            if (Head == kNone) continue;
+            Touch(Blk);
+            B->Edit.FreeNodes[M] = B->Entries[Head];
+            B->Edit.WasteSlots -= K;
+            E.Waste -= K;
+            if (M > K)
+            {
+                uint32_t Rest = Head + K, R = M - K;
+                SetNode(NodeRef{Blk, Rest}, B->Edit.FreeNodes[R], false);
+                B->Edit.FreeNodes[R] = Rest;
+            }
+            Out = NodeRef{Blk, Head};
+            return true;
+        }
+        if (B->NextFreeSlot + K > kEntriesPerBlock) return false;
+        Touch(Blk);
+        uint32_t Slot = B->NextFreeSlot;
+        if (Attrs) B->AttrBase.resize(Slot + K);
+        if (E.Weights) B->Weight.resize(Slot + K);
+        B->NextFreeSlot = Slot + K;
+        E.Used += K;
+        Out = NodeRef{Blk, Slot};
+        return true;
+    }
+    // The block for a new branch of about Need slots: one that can take all of it, so that its
+    // sibling arrays point to each other with near pointers.
+    uint32_t BranchBlock(uint32_t Hint, uint32_t Need)
+    {
+        if (Hint != kNone && S.Blocks[Hint]->NextFreeSlot + Need <= kEntriesPerBlock) return Hint;
+        if (E.AllocBlock != kNone && S.Blocks[E.AllocBlock]->NextFreeSlot + Need <= kEntriesPerBlock) return E.AllocBlock;
+        return NewBlock();
+    }
+    NodeRef AllocNodes(uint32_t Hint, uint32_t K)
+    {
+        NodeRef R;
+        if (Hint != kNone && TryNodes(Hint, K, R)) return R;
+        if (E.AllocBlock != kNone && E.AllocBlock != Hint && TryNodes(E.AllocBlock, K, R)) return R;
+        uint32_t B = NewBlock();
+        TryNodes(B, K, R);
+        return R;
+    }
+    uint32_t AllocFar(uint32_t Blk)
+    {
+        Touch(Blk);
+        Block* B = S.Blocks[Blk];
+        uint32_t I = B->Edit.FreeFar;
+        if (I != kNone)
+        {
+            B->Edit.FreeFar = B->FarPtrs[I].NodeOffset;
+            B->Edit.WasteFarPtrs -= 1;
+            return I;
+        }
+        if (B->FarPtrs.size() > SBR_NODE_MAX_CHILD_PTR) throw std::length_error("far pointer table of a block is full");
+        B->FarPtrs.push_back(FarPtr{kNone, kNone});
+        return uint32_t(B->FarPtrs.size() - 1);
+    }
+    uint32_t AllocRecs(uint32_t Blk, uint32_t K)
+    {
+        Touch(Blk);
+        Block* B = S.Blocks[Blk];
+        for (uint32_t M = K; M <= 8; ++M)
+        {
+            uint32_t Head = B->Edit.FreeRecs[M];
+            if (Head == kNone) continue;
+            B->Edit.FreeRecs[M] = *RecWord(Blk, Head * RecWords);
+            B->Edit.WasteRecords -= K;
+            if (M > K)
+            {
+                uint32_t Rest = Head + K, R = M - K;
+                SetRecWord(Blk, Rest * RecWords, B->Edit.FreeRecs[R], false);
+                B->Edit.FreeRecs[R] = Rest;
+            }
+            return Head;
+        }
+        size_t Recs = B->AttrRecords.size() / S.AttrStride;
+        if (Recs + K > 0xFFFFFFF0u) throw std::length_error("attribute records of a block are full");
+        B->AttrRecords.resize((Recs + K) * S.AttrStride);
+        return uint32_t(Recs);
+    }
+    void FreeLater(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
+    {
+        if (Size) E.Frees.push_back(EditState::Pending{Kind, Blk, Index, Size});
+    }
+
+    // -- node words --
+    NodeRef Target(NodeRef R, uint32_t W) const
+    {
+        if (!IsFar(W)) return NodeRef{R.Blk, ChildPtr(W)};
+        const FarPtr& F = S.Blocks[R.Blk]->FarPtrs[ChildPtr(W)];
+        return NodeRef{F.BlkIndex, F.NodeOffset};
+    }
+    // The word for a node in block Blk with children at C (OldFar: a far slot of Blk it may reuse).
+    uint32_t Encode(uint32_t Blk, uint32_t Leaf, uint32_t Occ, NodeRef C, uint32_t OldFar)
+    {
+        if (C.Blk == Blk)
+        {
+            if (OldFar != kNone) FreeLater(kFreeFar, Blk, OldFar, 1);
+            return MakeNode(Leaf, Occ, C.Slot, false);
+        }
+        uint32_t I = OldFar != kNone ? OldFar : AllocFar(Blk);
+        SetFar(Blk, I, FarPtr{C.Blk, C.Slot});
+        return MakeNode(Leaf, Occ, I, true);
+    }
+
+    void Commit()
+    {
+        for (const EditState::Pending& P : E.Frees)
+        {
+            Block* B = S.Blocks[P.Blk];
+            if (P.Kind == kFreeNodes)
+            {
+                B->Entries[P.Index] = B->Edit.FreeNodes[P.Size];
+                B->Edit.FreeNodes[P.Size] = P.Index;
+                B->Edit.WasteSlots += P.Size;
+                E.Waste += P.Size;
+            }
+            else if (P.Kind == kFreeFar)
+            {
+                B->FarPtrs[P.Index] = FarPtr{kNone, B->Edit.FreeFar};
+                B->Edit.FreeFar = P.Index;
+                B->Edit.WasteFarPtrs += 1;
+            }
+            else
+            {
+                *RecWord(P.Blk, P.Index * RecWords) = B->Edit.FreeRecs[P.Size];
+                B->Edit.FreeRecs[P.Size] = P.Index;
+                B->Edit.WasteRecords += P.Size;
+            }
+        }
+        Clear();
+    }
+    void Clear()
+    {
+        E.Log.clear();
+        E.Snaps.clear();
+        E.Frees.clear();
+        if (E.Log.capacity() > (size_t(1) << 16)) Vec<EditState::LogEntry>(HookAllocator<EditState::LogEntry>(&S.Mem)).swap(E.Log);
+        if (E.Frees.capacity() > (size_t(1) << 16)) Vec<EditState::Pending>(HookAllocator<EditState::Pending>(&S.Mem)).swap(E.Frees);
+    }
+    void Rollback() noexcept
+    {
+        for (size_t I = E.Log.size(); I-- > 0;)
+        {
+            const EditState::LogEntry& L = E.Log[I];
+            Block* B = S.Blocks[L.Blk];
+            switch (L.Kind)
+            {
+            case kLogNode: B->Entries[L.Index] = L.Old; break;
+            case kLogFarBlk: B->FarPtrs[L.Index].BlkIndex = L.Old; break;
+            case kLogFarOff: B->FarPtrs[L.Index].NodeOffset = L.Old; break;
+            case kLogBase: B->AttrBase[L.Index] = L.Old; break;
+            case kLogRec: *RecWord(L.Blk, L.Index) = L.Old; break;
+            case kLogWeight: std::memcpy(&B->Weight[L.Index], &L.Old, 4); break;
+            }
+        }
+        for (size_t I = E.Snaps.size(); I-- > 0;)
+        {
+            const EditState::Snap& Sn = E.Snaps[I];
+            Block* B = S.Blocks[Sn.Blk];
+            B->NextFreeSlot = Sn.NextFreeSlot;
+            B->Edit = Sn.Edit;
+            B->FarPtrs.resize(Sn.Far);
+            B->AttrBase.resize(Sn.Base);
+            B->Weight.resize(Sn.Weight);
+            B->AttrRecords.resize(Sn.Recs);
+        }
+        while (S.Blocks.size() > E.SnapBlocks)
+        {
+            Block* B = S.Blocks.back();
+            S.Blocks.pop_back();
+            B->~Block();
+            S.Mem.Release(B, sizeof(Block));
+        }
+        E.Changed.resize(E.SnapChanged);
+        S.Root = E.SnapRoot;
+        S.RootAttr[0] = E.SnapRootAttr[0];
+        S.RootAttr[1] = E.SnapRootAttr[1];
+        E.AllocBlock = E.SnapAllocBlock;
+        E.RootChanged = E.SnapRootChanged;
+        E.Used = E.SnapUsed;
+        E.Waste = E.SnapWaste;
+        E.Log.clear();
+        E.Snaps.clear();
+        E.Frees.clear();
+    }
+};
+
+// ---- shapes -------------------------------------------------------------------------------
+enum Cls : uint32_t { kOutside = 0, kPartial = 1, kCovered = 2 };
+enum Op : uint32_t { kAdd = 0, kRemove = 1, kPaint = 2 };
+
+// What a shape does to a leaf box: the value it stores (Add) or paints over Old (Paint).
+struct Painter
+{
+    Op Operation;
+    Val V;
+    bool SetC = true, SetN = true;
+    bool Uniform = true;       // value independent of the box
+    uint32_t NormalKind = 0;   // 0: V.N; 1: radial from Centre; 2: box face
+    double Cx = 0, Cy = 0, Cz = 0, Hx = 0, Hy = 0, Hz = 0;
+    bool HasNormal = false;
+    Val Apply(Val Old, int32_t X, int32_t Y, int32_t Z, int32_t H) const
+    {
+        Val R = Old;
+        if (SetC) R.C = V.C;
+        if (SetN)
+        {
+            R.N = V.N;
+            if (NormalKind && HasNormal)
+            {
+                double Px = X + H * 0.5 - Cx, Py = Y + H * 0.5 - Cy, Pz = Z + H * 0.5 - Cz;
+                sbrv3 N{0, 1, 0};
+                if (NormalKind == 1)
+                {
+                    double L = std::sqrt(Px * Px + Py * Py + Pz * Pz);
+                    if (L > 0) N = sbrv3{float(Px / L), float(Py / L), float(Pz / L)};
+                }
+                else
+                {
+                    double Dx = Hx - std::fabs(Px), Dy = Hy - std::fabs(Py), Dz = Hz - std::fabs(Pz);
+                    if (Dx <= Dy && Dx <= Dz) N = sbrv3{Px >= 0 ? 1.f : -1.f, 0, 0};
+                    else if (Dy <= Dz) N = sbrv3{0, Py >= 0 ? 1.f : -1.f, 0};
+                    else N = sbrv3{0, 0, Pz >= 0 ? 1.f : -1.f};
+                }
+                R.N = SBR_PackNormal(N);
+            }
+        }
+        return R;
+    }
+};
+
+struct PointShape
+{
+    int32_t X, Y, Z;
+    uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const
+    {
+        return 1u << (uint32_t(X - NX >= H) | uint32_t(Y - NY >= H) << 1 | uint32_t(Z - NZ >= H) << 2);
+    }
+    Cls Classify(int32_t, int32_t, int32_t, int32_t H) const { return H == 1 ? kCovered : kPartial; }
+};
+
+// Voxels whose centres lie in the sphere (|c - Centre| <= R) or in the box (|c - Centre| <= Half per axis).
+struct SphereShape
+{
+    double Cx, Cy, Cz, R2;
+    int32_t Lo[3], Hi[3]; // voxel bounds of the shape (inclusive)
+    uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return OctMask(Lo, Hi, NX, NY, NZ, H); }
+    static uint32_t OctMask(const int32_t* Lo, const int32_t* Hi, int32_t NX, int32_t NY, int32_t NZ, int32_t H)
+    {
+        const int32_t N[3] = {NX, NY, NZ};
+        uint32_t Axis[3];
+        for (int A = 0; A < 3; ++A)
+        {
+            uint32_t M = 0;
+            if (Lo[A] < N[A] + H && Hi[A] >= N[A]) M |= 1; // low half [N, N+H)
+            if (Lo[A] < N[A] + 2 * H && Hi[A] >= N[A] + H) M |= 2;
+            Axis[A] = M;
+        }
+        uint32_t R = 0;
+        for (uint32_t I = 0; I < 8; ++I)
+            if ((Axis[0] >> (I & 1) & 1) && (Axis[1] >> (I >> 1 & 1) & 1) && (Axis[2] >> (I >> 2) & 1)) R |= 1u << I;
+        return R;
+    }
+    Cls Classify(int32_t X, int32_t Y, int32_t Z, int32_t H) const
+    {
+        const double B[3][2] = {{X + 0.5, X + H - 0.5}, {Y + 0.5, Y + H - 0.5}, {Z + 0.5, Z + H - 0.5}};
+        const double C[3] = {Cx, Cy, Cz};
+        double Min = 0, Max = 0;
+        for (int A = 0; A < 3; ++A)
+        {
+            double Lo = B[A][0] - C[A], Hi = B[A][1] - C[A];
+            double Near = Lo > 0 ? Lo : (Hi < 0 ? Hi : 0);
+            Min += Near * Near;
+            double Far = std::fabs(Lo) > std::fabs(Hi) ? Lo : Hi;
+            Max += Far * Far;
+        }
+        if (Min > R2) return kOutside;
+        if (Max <= R2) return kCovered;
+        return kPartial;
+    }
+};
+
+struct BoxShape
+{
+    double Lo[3], Hi[3]; // voxel centres c with Lo <= c <= Hi
+    int32_t ILo[3], IHi[3];
+    uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return SphereShape::OctMask(ILo, IHi, NX, NY, NZ, H); }
+    Cls Classify(int32_t X, int32_t Y, int32_t Z, int32_t H) const
+    {
+        const int32_t P[3] = {X, Y, Z};
+        bool Cover = true;
+        for (int A = 0; A < 3; ++A)
+        {
+            double L = P[A] + 0.5, U = P[A] + H - 0.5;
+            if (U < Lo[A] || L > Hi[A]) return kOutside;
+            if (L < Lo[A] || U > Hi[A]) Cover = false;
+        }
+        return Cover ? kCovered : kPartial;
+    }
+};
+
+// ---- the engine ---------------------------------------------------------------------------
+enum Kind : uint8_t { kEmpty, kLeaf, kSame, kInPlace, kVirtual };
+
+struct Result
+{
+    Kind K;
+    Val V;           // kLeaf: the leaf's value; kInPlace / kVirtual: the summary for the parent
+    float Weight;    // kInPlace / kVirtual: voxels below
+    uint32_t Leaf, Occ; // kVirtual
+    NodeRef Kids;    // kVirtual with stored children
+    Val Recs[8];     // kVirtual: by rank
+};
+
+// A node being edited: an existing one (Exists) or one being created (from empty or a split leaf).
+struct Work
+{
+    bool Exists;
+    NodeRef Self;
+    uint32_t Word;
+    uint32_t Leaf, Occ;
+    NodeRef First;  // first stored child (Exists and NonLeaf)
+    Val Rec[8];     // by octant (attribute scenes)
+};
+
+template <typename Shape>
+struct Engine
+{
+    Txn& T;
+    const Shape& Sh;
+    const Painter& P;
+    const uint32_t MaxDepth;
+    uint64_t Changed = 0;
+    int64_t Delta = 0;
+
+    Engine(Txn& Tx, const Shape& S, const Painter& Pa) : T(Tx), Sh(S), P(Pa), MaxDepth(Tx.S.MaxDepth) {}
+
+    void Load(NodeRef R, Work& W)
+    {
+        W.Exists = true;
+        W.Self = R;
+        W.Word = T.S.Node(R);
+        W.Leaf = LeafMask(W.Word);
+        W.Occ = OccupiedMask(W.Word);
+        W.First = NonLeafMask(W.Word) ? T.Target(R, W.Word) : NodeRef{0, 0};
+        if (T.Attrs)
+        {
+            uint32_t Base = T.S.Blocks[R.Blk]->AttrBase[R.Slot], Rank = 0;
+            for (uint32_t I = 0; I < 8; ++I)
+                if (W.Occ >> I & 1u) W.Rec[I] = T.GetRec(R.Blk, Base + Rank++);
+        }
+    }
+    NodeRef ChildOf(const Work& W, uint32_t I) const
+    {
+        return NodeRef{W.First.Blk, W.First.Slot + PopCount(NonLeafMask(W.Word) & ((1u << I) - 1u))};
+    }
+    float WeightOf(NodeRef R) const { return T.E.Weights ? T.S.Blocks[R.Blk]->Weight[R.Slot] : 0.f; }
+
+    // Frees everything below the stored node R (not R's own slot) and counts its voxels.
+    uint64_t FreeSubtree(NodeRef R, uint32_t Level)
+    {
+        uint32_t W = T.S.Node(R);
+        uint32_t H = MaxDepth - Level - 1;
+        uint64_t Count = uint64_t(PopCount(LeafMask(W))) << (3 * H);
+        uint32_t NL = NonLeafMask(W);
+        if (NL)
+        {
+            NodeRef C = T.Target(R, W);
+            uint32_t K = PopCount(NL);
+            for (uint32_t I = 0; I < K; ++I) Count += FreeSubtree(NodeRef{C.Blk, C.Slot + I}, Level + 1);
+            T.FreeLater(kFreeNodes, C.Blk, C.Slot, K);
+            if (IsFar(W)) T.FreeLater(kFreeFar, R.Blk, ChildPtr(W), 1);
+        }
+        if (T.Attrs) T.FreeLater(kFreeRecs, R.Blk, T.S.Blocks[R.Blk]->AttrBase[R.Slot], PopCount(OccupiedMask(W)));
+        return Count;
+    }
+    // Frees an existing node's own storage (its child array must already be empty or freed).
+    void FreeOwn(const Work& W, bool ArrayToo)
+    {
+        if (ArrayToo && NonLeafMask(W.Word)) T.FreeLater(kFreeNodes, W.First.Blk, W.First.Slot, PopCount(NonLeafMask(W.Word)));
+        if (IsFar(W.Word) && NonLeafMask(W.Word)) T.FreeLater(kFreeFar, W.Self.Blk, ChildPtr(W.Word), 1);
+        if (T.Attrs) T.FreeLater(kFreeRecs, W.Self.Blk, T.S.Blocks[W.Self.Blk]->AttrBase[W.Self.Slot], PopCount(W.Occ));
+    }
+
+    // Moves the stored node at From (its word and run already current) to To.
+    void Move(NodeRef From, NodeRef To)
+    {
+        Block* FB = T.S.Blocks[From.Blk];
+        uint32_t W = FB->Entries[From.Slot];
+        uint32_t Word = W;
+        if (NonLeafMask(W) && To.Blk != From.Blk)
+        {
+            NodeRef C = T.Target(From, W);
+            if (IsFar(W)) T.FreeLater(kFreeFar, From.Blk, ChildPtr(W), 1);
+            Word = T.Encode(To.Blk, LeafMask(W), OccupiedMask(W), C, kNone);
+        }
+        T.SetNode(To, Word);
+        if (T.Attrs)
+        {
+            uint32_t Base = FB->AttrBase[From.Slot];
+            if (To.Blk == From.Blk)
+                T.SetBase(To, Base);
+            else
+            {
+                uint32_t K = PopCount(OccupiedMask(W));
+                uint32_t NB = T.AllocRecs(To.Blk, K);
+                for (uint32_t I = 0; I < K; ++I) T.SetRec(To.Blk, NB + I, T.GetRec(From.Blk, Base + I));
+                T.SetBase(To, NB);
+                T.FreeLater(kFreeRecs, From.Blk, Base, K);
+            }
+            T.SetWeight(To, WeightOf(From));
+        }
+    }
+    void Place(const Result& R, NodeRef To)
+    {
+        uint32_t Word = MakeNode(R.Leaf, R.Occ, 0, false);
+        if (R.Occ & ~R.Leaf & 0xFFu) Word = T.Encode(To.Blk, R.Leaf, R.Occ, R.Kids, kNone);
+        T.SetNode(To, Word);
+        if (T.Attrs)
+        {
+            uint32_t K = PopCount(R.Occ);
+            uint32_t NB = T.AllocRecs(To.Blk, K);
+            for (uint32_t I = 0; I < K; ++I) T.SetRec(To.Blk, NB + I, R.Recs[I]);
+            T.SetBase(To, NB);
+            T.SetWeight(To, R.Weight);
+        }
+    }
+
+    // Edits the node W covering [X, X + 2H)^3 at depth Level; Hint: the block to place new runs in.
+    void Visit(Work& W, uint32_t Level, int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t Hint, bool Root, Result& Out)
+    {
+        const uint32_t HLog = MaxDepth - Level - 1; // octant side 2^HLog == H
+        uint32_t NewLeaf = W.Leaf, NewOcc = W.Occ;
+        Val NewRec[8];
+        if (T.Attrs)
+            for (uint32_t I = 0; I < 8; ++I) NewRec[I] = W.Rec[I];
+        uint32_t Touched = 0;  // octants whose value or state changed
+        uint32_t Virt = 0;     // octants now holding a created node (in Kid[])
+        float KidW[8];
+        Result Kid[8];
+        const uint32_t ChildHint = W.Exists ? W.Self.Blk : Hint;
+        for (uint32_t M = Sh.Octants(X, Y, Z, H); M; M &= M - 1)
+        {
+            const uint32_t I = uint32_t(__builtin_ctz(M)), Bit = 1u << I;
+            const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
+            Cls C = Sh.Classify(CX, CY, CZ, H);
+            if (C == kOutside) continue;
+            const bool Occ = W.Occ & Bit, Leaf = W.Leaf & Bit;
+            const uint64_t V = uint64_t(1) << (3 * HLog);
+            Val Old = T.Attrs && Occ ? W.Rec[I] : Val{};
+            if (C == kCovered && P.Operation != kPaint)
+            {
+                if (P.Operation == kAdd)
+                {
+                    Val NV = T.Attrs ? P.Apply(Old, CX, CY, CZ, H) : Val{};
+                    if (Occ && Leaf && NV == Old) continue;
+                    uint64_t Had = !Occ ? 0 : Leaf ? V : FreeSubtree(ChildOf(W, I), Level + 1);
+                    Changed += V - Had;
+                    Delta += int64_t(V - Had);
+                    NewLeaf |= Bit;
+                    NewOcc |= Bit;
+                    NewRec[I] = NV;
+                }
+                else
+                {
+                    if (!Occ) continue;
+                    uint64_t Had = Leaf ? V : FreeSubtree(ChildOf(W, I), Level + 1);
+                    Changed += Had;
+                    Delta -= int64_t(Had);
+                    NewLeaf &= ~Bit;
+                    NewOcc &= ~Bit;
+                }
+                Touched |= Bit;
+                continue;
+            }
+            if (C == kCovered && (Leaf || !Occ)) // paint a leaf
+            {
+                if (!Occ || !T.Attrs) continue;
+                Val NV = P.Apply(Old, CX, CY, CZ, H);
+                if (NV == Old) continue;
+                NewRec[I] = NV;
+                Changed += V;
+                Touched |= Bit;
+                continue;
+            }
+            // Partial (or painting a stored node): descend.
+            Work CW;
+            if (Occ && !Leaf)
+            {
+                Load(ChildOf(W, I), CW);
+            }
+            else
+            {
+                if (!Occ && P.Operation != kAdd) continue;
+                if (Occ && P.Operation != kRemove && P.Uniform && (!T.Attrs || P.Apply(Old, CX, CY, CZ, H) == Old)) continue;
+                CW.Exists = false;
+                CW.Self = CW.First = NodeRef{0, 0};
+                CW.Word = 0;
+                CW.Leaf = CW.Occ = Occ ? 0xFFu : 0u;
+                if (T.Attrs)
+                    for (uint32_t K = 0; K < 8; ++K) CW.Rec[K] = Old;
+            }
+            Result& R = Kid[I];
+            const uint32_t Need = std::min<uint32_t>(8 * HLog, kEntriesPerBlock / 2);
+            Visit(CW, Level + 1, CX, CY, CZ, H / 2, CW.Exists ? ChildHint : T.BranchBlock(ChildHint, Need), false, R);
+            switch (R.K)
+            {
+            case kSame: break;
+            case kEmpty:
+                NewLeaf &= ~Bit;
+                NewOcc &= ~Bit;
+                Touched |= Bit;
+                break;
+            case kLeaf:
+                NewLeaf |= Bit;
+                NewOcc |= Bit;
+                NewRec[I] = R.V;
+                Touched |= Bit;
+                break;
+            case kInPlace:
+                NewRec[I] = R.V;
+                KidW[I] = R.Weight;
+                Touched |= Bit;
+                break;
+            case kVirtual:
+                NewLeaf &= ~Bit;
+                NewOcc |= Bit;
+                NewRec[I] = R.V;
+                KidW[I] = R.Weight;
+                Virt |= Bit;
+                Touched |= Bit;
+                break;
+            }
+        }
+        if (!Touched)
+        {
+            Out.K = kSame;
+            return;
+        }
+        if (!Root && !NewOcc)
+        {
+            if (W.Exists) FreeOwn(W, true);
+            Out.K = kEmpty;
+            return;
+        }
+        if (!Root && NewLeaf == 0xFFu)
+        {
+            bool Same = true;
+            if (T.Attrs)
+                for (uint32_t I = 1; I < 8; ++I) Same = Same && NewRec[I] == NewRec[0];
+            if (Same)
+            {
+                if (W.Exists) FreeOwn(W, true);
+                Out.K = kLeaf;
+                Out.V = NewRec[0];
+                return;
+            }
+        }
+        const uint32_t OldNL = W.Exists ? NonLeafMask(W.Word) : 0u;
+        const uint32_t NL = NewOcc & ~NewLeaf & 0xFFu;
+        NodeRef Arr = W.Exists ? W.First : NodeRef{0, 0};
+        const bool Realloc = NL != OldNL || Virt != 0;
+        if (Realloc && NL)
+        {
+            uint32_t K = PopCount(NL);
+            Arr = T.AllocNodes(ChildHint, K);
+            uint32_t Rank = 0;
+            for (uint32_t M = NL; M; M &= M - 1)
+            {
+                uint32_t I = uint32_t(__builtin_ctz(M));
+                NodeRef To{Arr.Blk, Arr.Slot + Rank++};
+                if (Virt >> I & 1u) Place(Kid[I], To);
+                else Move(ChildOf(W, I), To);
+            }
+        }
+        if (Realloc && OldNL) T.FreeLater(kFreeNodes, W.First.Blk, W.First.Slot, PopCount(OldNL));
+        // Weight and summary.
+        float Weight = 0;
+        if (T.Attrs)
+        {
+            Sum A;
+            for (uint32_t I = 0; I < 8; ++I)
+            {
+                if (!(NewOcc >> I & 1u)) continue;
+                float Wi;
+                if (NewLeaf >> I & 1u) Wi = Vol(HLog);
+                else if (Touched >> I & 1u) Wi = KidW[I];
+                else Wi = WeightOf(ChildOf(W, I));
+                Weight += Wi;
+                A.Add(T.S, Wi, NewRec[I]);
+            }
+            Out.V = Summarise(T.S, A);
+        }
+        Out.Weight = Weight;
+        if (!W.Exists)
+        {
+            Out.K = kVirtual;
+            Out.Leaf = NewLeaf;
+            Out.Occ = NewOcc;
+            Out.Kids = Arr;
+            if (T.Attrs)
+            {
+                uint32_t Rank = 0;
+                for (uint32_t I = 0; I < 8; ++I)
+                    if (NewOcc >> I & 1u) Out.Recs[Rank++] = NewRec[I];
+            }
+            return;
+        }
+        // Update the existing node in place.
+        uint32_t Word;
+        const uint32_t OldFar = IsFar(W.Word) && OldNL ? ChildPtr(W.Word) : kNone;
+        if (!NL)
+        {
+            if (OldFar != kNone) T.FreeLater(kFreeFar, W.Self.Blk, OldFar, 1);
+            Word = MakeNode(NewLeaf, NewOcc, 0, false);
+        }
+        else if (Realloc || !OldNL)
+            Word = T.Encode(W.Self.Blk, NewLeaf, NewOcc, Arr, OldFar);
+        else
+            Word = (W.Word & ~(SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK)) | MakeNode(NewLeaf, NewOcc, 0, false);
+        if (Word != W.Word) T.SetNode(W.Self, Word);
+        if (T.Attrs)
+        {
+            Block* B = T.S.Blocks[W.Self.Blk];
+            uint32_t Base = B->AttrBase[W.Self.Slot];
+            if (NewOcc == W.Occ)
+            {
+                uint32_t Rank = 0;
+                for (uint32_t I = 0; I < 8; ++I)
+                {
+                    if (!(NewOcc >> I & 1u)) continue;
+                    if (NewRec[I] != W.Rec[I]) T.SetRec(W.Self.Blk, Base + Rank, NewRec[I]);
+                    ++Rank;
+                }
+            }
+            else
+            {
+                uint32_t K = PopCount(NewOcc);
+                uint32_t NB = K ? T.AllocRecs(W.Self.Blk, K) : 0;
+                uint32_t Rank = 0;
+                for (uint32_t I = 0; I < 8; ++I)
+                    if (NewOcc >> I & 1u) T.SetRec(W.Self.Blk, NB + Rank++, NewRec[I]);
+                T.SetBase(W.Self, NB);
+                T.FreeLater(kFreeRecs, W.Self.Blk, Base, PopCount(W.Occ));
+            }
+            T.SetWeight(W.Self, Weight);
+        }
+        Out.K = kInPlace;
+    }
+
+    void Run()
+    {
+        Work W;
+        Load(T.S.Root, W);
+        Result R;
+        int32_t Half = int32_t(1) << (MaxDepth - 1);
+        Visit(W, 0, 0, 0, 0, Half, T.S.Root.Blk, true, R);
+        if (R.K == kInPlace && T.Attrs)
+        {
+            if (T.S.HasColour) T.S.RootAttr[0] = R.V.C;
+            if (T.S.HasNormal) T.S.RootAttr[1] = R.V.N;
+            T.E.RootChanged = 1;
+        }
+    }
+};
+
+// ---- point queries used by edits -----------------------------------------------------------
+bool Lookup(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, Val* V)
+{
+    const int32_t N = int32_t(1) << S.MaxDepth;
+    if (X < 0 || Y < 0 || Z < 0 || X >= N || Y >= N || Z >= N) return false;
+    NodeRef R = S.Root;
+    for (uint32_t Level = 0; Level < S.MaxDepth; ++Level)
+    {
+        uint32_t Bit = S.MaxDepth - Level - 1;
+        uint32_t Oct = (uint32_t(X) >> Bit & 1u) | (uint32_t(Y) >> Bit & 1u) << 1 | (uint32_t(Z) >> Bit & 1u) << 2;
+        uint32_t W = S.Node(R);
+        if (!(OccupiedMask(W) >> Oct & 1u)) return false;
+        if (LeafMask(W) >> Oct & 1u)
+        {
+            if (V && S.AttrStride)
+            {
+                const uint8_t* A = S.Attr(R, Oct);
+                if (S.HasColour) std::memcpy(&V->C, A + S.ColourOffset, 4);
+                if (S.HasNormal) std::memcpy(&V->N, A + S.NormalOffset, 4);
+            }
+            return true;
+        }
+        R = S.Child(R, Oct);
+    }
+    return false;
+}
+
+// The normal of a voxel from its 26 neighbours: away from the occupied ones. False when they cancel.
+bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& Packed)
+{
+    int32_t Sx = 0, Sy = 0, Sz = 0;
+    for (int32_t Dz = -1; Dz <= 1; ++Dz)
+        for (int32_t Dy = -1; Dy <= 1; ++Dy)
+            for (int32_t Dx = -1; Dx <= 1; ++Dx)
+                if ((Dx | Dy | Dz) && Lookup(S, X + Dx, Y + Dy, Z + Dz, nullptr))
+                {
+                    Sx -= Dx;
+                    Sy -= Dy;
+                    Sz -= Dz;
+                }
+    if (!(Sx | Sy | Sz)) return false;
+    double L = std::sqrt(double(Sx * Sx + Sy * Sy + Sz * Sz));
+    Packed = SBR_PackNormal(sbrv3{float(Sx / L), float(Sy / L), float(Sz / L)});
+    return true;
+}
+
+template <typename Shape>
+void RunShape(Txn& T, const Shape& Sh, const Painter& P, uint64_t* Changed)
+{
+    Engine<Shape> En(T, Sh, P);
+    En.Run();
+    if (Changed) *Changed += En.Changed;
+}
+
+// Runs Fn(Txn&) as one transaction: committed on success, rolled back on any exception.
+template <typename F>
+void Transact(sbr_svo& S, F&& Fn)
+{
+    EditState& E = GetEditState(S);
+    EnsureWeights(S, E);
+    Txn T(S, E);
+    try
+    {
+        Fn(T);
+    }
+    catch (...)
+    {
+        T.Rollback();
+        throw;
+    }
+    T.Commit();
+    MaybeAutoCompact(S);
+}
+
+Val DefaultVal(const sbr_svo& S, const sbr_voxel_attr* A)
+{
+    Val V;
+    uint32_t C = A ? A->Colour : 0u;
+    if (S.HasColour) V.C = C ? C : 0xFFFFFFFFu;
+    return V;
+}
+
+bool BadNormal(const sbrv3& N) { return !std::isfinite(N.X) || !std::isfinite(N.Y) || !std::isfinite(N.Z); }
+bool ZeroNormal(const sbrv3& N) { return N.X == 0 && N.Y == 0 && N.Z == 0; }
+
+sbr_result CheckVoxel(const char* Fn, const sbr_svo* S, sbr_ivec3 V)
+{
+    const int64_t N = int64_t(1) << S->MaxDepth;
+    if (V.X < 0 || V.Y < 0 || V.Z < 0 || V.X >= N || V.Y >= N || V.Z >= N)
+        return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: voxel (%d, %d, %d) is outside the scene [0, %lld)", Fn, V.X, V.Y, V.Z,
+                    (long long)N);
+    return SBR_OK;
+}
+
+sbr_result ToVoxel(const char* Fn, const sbr_svo* S, sbr_dvec3 P, sbr_ivec3& Out)
+{
+    if (!std::isfinite(P.X) || !std::isfinite(P.Y) || !std::isfinite(P.Z))
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: position (%g, %g, %g) is not finite", Fn, P.X, P.Y, P.Z);
+    const double N = std::ldexp(1.0, int(S->MaxDepth));
+    double C[3] = {(P.X - S->Origin.X) / S->VoxelSize, (P.Y - S->Origin.Y) / S->VoxelSize, (P.Z - S->Origin.Z) / S->VoxelSize};
+    for (double& X : C)
+    {
+        X = std::floor(X);
+        if (!(X >= 0 && X < N))
+            return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: position (%g, %g, %g) is outside the scene", Fn, P.X, P.Y, P.Z);
+    }
+    Out = sbr_ivec3{int32_t(C[0]), int32_t(C[1]), int32_t(C[2])};
+    return SBR_OK;
+}
+
+sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr* A)
+{
+    if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
+    if (A && BadNormal(A->Normal)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the normal is not finite", Fn);
+    Painter P{};
+    P.Operation = kAdd;
+    P.V = DefaultVal(*S, A);
+    P.HasNormal = S->HasNormal;
+    if (S->HasNormal)
+    {
+        if (A && !ZeroNormal(A->Normal))
+            P.V.N = SBR_PackNormal(A->Normal);
+        else if (!DeriveNormal(*S, V.X, V.Y, V.Z, P.V.N))
+            P.V.N = SBR_PackNormal(sbrv3{0, 1, 0});
+    }
+    PointShape Sh{V.X, V.Y, V.Z};
+    Transact(*S, [&](Txn& T) { RunShape(T, Sh, P, nullptr); });
+    return SBR_OK;
+}
+
+sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
+{
+    if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
+    Painter P{};
+    P.Operation = kRemove;
+    PointShape Sh{V.X, V.Y, V.Z};
+    Transact(*S, [&](Txn& T) {
+        uint64_t Changed = 0;
+        RunShape(T, Sh, P, &Changed);
+        if (!Changed || !S->HasNormal || !T.E.NeighbourNormals) return;
+        // The six face neighbours the delete exposed get normals derived from their neighbours.
+        static const int32_t D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
+        for (const auto& d : D)
+        {
+            int32_t X = V.X + d[0], Y = V.Y + d[1], Z = V.Z + d[2];
+            if (!Lookup(*S, X, Y, Z, nullptr)) continue;
+            Painter Q{};
+            Q.Operation = kPaint;
+            Q.SetC = false;
+            Q.HasNormal = true;
+            if (!DeriveNormal(*S, X, Y, Z, Q.V.N)) continue;
+            RunShape(T, PointShape{X, Y, Z}, Q, nullptr);
+        }
+    });
+    return SBR_OK;
+}
+
+} // namespace
+
+} // namespace sbr
+
+using namespace sbr;
+
+extern "C" {
+
+SBR_API sbr_result SBR_InsertVoxel(sbr_svo* Scene, sbr_ivec3 Voxel, const sbr_voxel_attr* Attr)
+{
+    return Guard("SBR_InsertVoxel", [&]() -> sbr_result {
+        if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_InsertVoxel: Scene is NULL");
+        return Insert("SBR_InsertVoxel", Scene, Voxel, Attr);
+    });
+}
+
+SBR_API sbr_result SBR_DeleteVoxel(sbr_svo* Scene, sbr_ivec3 Voxel)
+{
+    return Guard("SBR_DeleteVoxel", [&]() -> sbr_result {
+        if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_DeleteVoxel: Scene is NULL");
+        return Delete("SBR_DeleteVoxel", Scene, Voxel);
+    });
+}
+
+SBR_API sbr_result SBR_InsertVoxelAt(sbr_svo* Scene, sbr_dvec3 Position, const sbr_voxel_attr* Attr)
+{
+    return Guard("SBR_InsertVoxelAt", [&]() -> sbr_result {
+        if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_InsertVoxelAt: Scene is NULL");
+        sbr_ivec3 V;
+        if (sbr_result R = ToVoxel("SBR_InsertVoxelAt", Scene, Position, V)) return R;
+        return Insert("SBR_InsertVoxelAt", Scene, V, Attr);
+    });
+}
+
+SBR_API sbr_result SBR_DeleteVoxelAt(sbr_svo* Scene, sbr_dvec3 Position)
+{
+    return Guard("SBR_DeleteVoxelAt", [&]() -> sbr_result {
+        if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_DeleteVoxelAt: Scene is NULL");
+        sbr_ivec3 V;
+        if (sbr_result R = ToVoxel("SBR_DeleteVoxelAt", Scene, Position, V)) return R;
+        return Delete("SBR_DeleteVoxelAt", Scene, V);
+    });
+}
+
+SBR_API sbr_result SBR_ApplyBrush(sbr_svo* Scene, const sbr_brush* Brush, uint64_t* OutVoxelsChanged)
+{
+    return Guard("SBR_ApplyBrush", [&]() -> sbr_result {
+        if (OutVoxelsChanged) *OutVoxelsChanged = 0;
+        if (!Scene || !Brush) return Fail(SBR_ERROR_NULL_POINTER, "SBR_ApplyBrush: %s is NULL", !Scene ? "Scene" : "Brush");
+        const sbr_brush& B = *Brush;
+        if (B.Shape != SBR_BRUSH_SPHERE && B.Shape != SBR_BRUSH_BOX)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown shape %d", int(B.Shape));
+        if (B.Op != SBR_BRUSH_ADD && B.Op != SBR_BRUSH_REMOVE && B.Op != SBR_BRUSH_PAINT)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown operation %d", int(B.Op));
+        if (!std::isfinite(B.Centre.X) || !std::isfinite(B.Centre.Y) || !std::isfinite(B.Centre.Z))
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: centre is not finite");
+        if (BadNormal(B.Normal)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: the normal is not finite");
+        // Voxel units.
+        const double Scale = B.World ? 1.0 / Scene->VoxelSize : 1.0;
+        double C[3] = {B.Centre.X, B.Centre.Y, B.Centre.Z};
+        if (B.World)
+        {
+            C[0] = (C[0] - Scene->Origin.X) * Scale;
+            C[1] = (C[1] - Scene->Origin.Y) * Scale;
+            C[2] = (C[2] - Scene->Origin.Z) * Scale;
+        }
+        double Ext[3];
+        if (B.Shape == SBR_BRUSH_SPHERE)
+        {
+            if (!(B.Radius > 0) || !std::isfinite(B.Radius))
+                return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: sphere radius %g must be finite and > 0", B.Radius);
+            Ext[0] = Ext[1] = Ext[2] = B.Radius * Scale;
+        }
+        else
+        {
+            const double H[3] = {B.HalfExtent.X, B.HalfExtent.Y, B.HalfExtent.Z};
+            for (int A = 0; A < 3; ++A)
+            {
+                if (!(H[A] > 0) || !std::isfinite(H[A]))
+                    return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: box half extents must be finite and > 0");
+                Ext[A] = H[A] * Scale;
+            }
+        }
+        // Voxels whose centre may be inside, clamped to the scene (none: nothing to do).
+        const double N = std::ldexp(1.0, int(Scene->MaxDepth));
+        int32_t Lo[3], Hi[3];
+        for (int A = 0; A < 3; ++A)
+        {
+            double L = std::ceil(C[A] - Ext[A] - 0.5), U = std::floor(C[A] + Ext[A] - 0.5);
+            if (!(U >= 0) || !(L < N) || L > U) return SBR_OK;
+            Lo[A] = int32_t(std::max(0.0, L));
+            Hi[A] = int32_t(std::min(N - 1, U));
+        }
+        if (B.Op == SBR_BRUSH_PAINT && !Scene->AttrStride) return SBR_OK; // nothing to paint
+        Painter P{};
+        P.Operation = B.Op == SBR_BRUSH_ADD ? kAdd : B.Op == SBR_BRUSH_REMOVE ? kRemove : kPaint;
+        sbr_voxel_attr A{B.Colour, B.Normal};
+        P.V = DefaultVal(*Scene, &A);
+        P.HasNormal = Scene->HasNormal;
+        if (P.Operation == kPaint) P.SetN = false;
+        if (Scene->HasNormal && P.Operation == kAdd)
+        {
+            if (!ZeroNormal(B.Normal))
+                P.V.N = SBR_PackNormal(B.Normal);
+            else
+            {
+                P.Uniform = false;
+                P.NormalKind = B.Shape == SBR_BRUSH_SPHERE ? 1 : 2;
+                P.Cx = C[0]; P.Cy = C[1]; P.Cz = C[2];
+                P.Hx = Ext[0]; P.Hy = Ext[1]; P.Hz = Ext[2];
+            }
+        }
+        uint64_t Changed = 0;
+        if (B.Shape == SBR_BRUSH_SPHERE)
+        {
+            SphereShape Sh{C[0], C[1], C[2], Ext[0] * Ext[0], {Lo[0], Lo[1], Lo[2]}, {Hi[0], Hi[1], Hi[2]}};
+            Transact(*Scene, [&](Txn& T) { RunShape(T, Sh, P, &Changed); });
+        }
+        else
+        {
+            BoxShape Sh{{C[0] - Ext[0], C[1] - Ext[1], C[2] - Ext[2]}, {C[0] + Ext[0], C[1] + Ext[1], C[2] + Ext[2]},
+                        {Lo[0], Lo[1], Lo[2]}, {Hi[0], Hi[1], Hi[2]}};
+            Transact(*Scene, [&](Txn& T) { RunShape(T, Sh, P, &Changed); });
+        }
+        if (OutVoxelsChanged) *OutVoxelsChanged = Changed;
+        return SBR_OK;
+    });
+}
+
+} // extern "C"

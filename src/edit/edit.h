@@ -1,0 +1,77 @@
+// Dynamic edits (report chapter 4): internal state shared by the edit module's files.
+//
+// Every edit runs as a transaction: writes to storage that existed before the edit are logged
+// (kind, block, index, old word) and each touched block's header is snapshotted once, so that an
+// exception (an allocation failure) rolls the scene back exactly. Runs orphaned by the edit are
+// freed only when it commits, so an edit never reuses storage it may have to restore.
+#pragma once
+
+#include "svo/scene.h"
+
+namespace sbr {
+
+struct Val
+{
+    uint32_t C = 0, N = 0; // packed colour and normal (0 for channels the scene lacks)
+    bool operator==(const Val& O) const { return C == O.C && N == O.N; }
+    bool operator!=(const Val& O) const { return !(*this == O); }
+};
+
+struct EditState
+{
+    struct LogEntry
+    {
+        uint32_t Kind, Blk, Index, Old;
+    };
+    struct Snap
+    {
+        uint32_t Blk, NextFreeSlot;
+        BlockEdit Edit;
+        size_t Far, Base, Weight, Recs;
+    };
+    struct Pending
+    {
+        uint32_t Kind, Blk, Index, Size;
+    };
+    Vec<LogEntry> Log;
+    Vec<Snap> Snaps;
+    Vec<Pending> Frees;
+    Vec<uint32_t> Changed; // blocks whose BlockEdit dirty ranges are set
+    uint32_t Epoch = 0;
+    uint32_t AllocBlock = kNone; // block new runs go to when the preferred one is full
+    uint32_t RootChanged = 0, Relaid = 0;
+    bool Weights = false;        // Block::Weight filled (attribute scenes, after the first edit)
+    double CompactWaste = 0.5;
+    bool NeighbourNormals = true;
+    uint64_t Compactions = 0;
+    uint64_t Used = 0, Waste = 0; // node slots below NextFreeSlot over all blocks, and those in free runs
+    // scene-level snapshot of the running edit
+    size_t SnapBlocks = 0, SnapChanged = 0;
+    NodeRef SnapRoot{0, 0};
+    uint32_t SnapRootAttr[2] = {0, 0};
+    uint32_t SnapAllocBlock = kNone, SnapRootChanged = 0;
+    uint64_t SnapUsed = 0, SnapWaste = 0;
+
+    explicit EditState(Memory* M)
+        : Log(HookAllocator<LogEntry>(M)), Snaps(HookAllocator<Snap>(M)), Frees(HookAllocator<Pending>(M)),
+          Changed(HookAllocator<uint32_t>(M))
+    {
+    }
+};
+
+EditState& GetEditState(sbr_svo& S);       // creates it on first use (may throw)
+void EnsureWeights(sbr_svo& S, EditState& E); // fills Block::Weight for attribute scenes (may throw)
+void CompactScene(sbr_svo& S);             // re-pack every block (all or nothing; may throw)
+void MaybeAutoCompact(sbr_svo& S) noexcept;
+uint64_t UsedSlots(const sbr_svo& S);
+uint64_t WastedSlots(const sbr_svo& S);
+
+// Summaries: count-weighted mean colour, normalised mean normal (as build.cpp's Summarise).
+struct Sum
+{
+    double W = 0, C[3] = {0, 0, 0}, N[3] = {0, 0, 0};
+    void Add(const sbr_svo& S, double Weight, Val V);
+};
+Val Summarise(const sbr_svo& S, const Sum& A);
+
+} // namespace sbr

@@ -1,0 +1,281 @@
+// Dense reference grid for the edit tests: occupancy and attributes per voxel, updated from the
+// definitions in sabre.h (not from the library's code), and a tree expander that reads the SVO
+// through its layout (svo_layout.h) into the same form.
+#pragma once
+
+#include "sabre/sabre.h"
+#include "svo/scene.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace edit_test {
+
+struct SceneDeleter
+{
+    void operator()(sbr_svo* S) const { SBR_DestroyScene(S); }
+};
+using ScenePtr = std::unique_ptr<sbr_svo, SceneDeleter>;
+
+inline ScenePtr Empty(uint32_t D, bool Colour, bool Normal, sbr_allocator A = {})
+{
+    sbr_empty_scene_desc E{};
+    E.MaxDepth = D;
+    E.HasColour = Colour;
+    E.HasNormal = Normal;
+    E.Allocator = A;
+    sbr_svo* S = nullptr;
+    EXPECT_EQ(SBR_CreateEmptyScene(&E, &S), SBR_OK) << SBR_GetLastError();
+    return ScenePtr(S);
+}
+
+struct Grid
+{
+    int N;
+    bool Colour, Normal;
+    std::vector<uint8_t> Occ;
+    std::vector<uint32_t> C, Nrm;
+    Grid(int n, bool c, bool nm)
+        : N(n), Colour(c), Normal(nm), Occ(size_t(n) * n * n), C(c ? Occ.size() : 0), Nrm(nm ? Occ.size() : 0) {}
+    void Reset()
+    {
+        std::fill(Occ.begin(), Occ.end(), 0);
+        std::fill(C.begin(), C.end(), 0);
+        std::fill(Nrm.begin(), Nrm.end(), 0);
+    }
+    size_t At(int X, int Y, int Z) const { return (size_t(Z) * N + Y) * N + X; }
+    bool In(int X, int Y, int Z) const { return X >= 0 && Y >= 0 && Z >= 0 && X < N && Y < N && Z < N; }
+    bool Get(int X, int Y, int Z) const { return In(X, Y, Z) && Occ[At(X, Y, Z)]; }
+    uint64_t Count() const
+    {
+        uint64_t K = 0;
+        for (uint8_t O : Occ) K += O;
+        return K;
+    }
+    // sabre.h: away from the occupied ones of the 26 neighbours; false when they cancel.
+    bool Derive(int X, int Y, int Z, uint32_t& Out) const
+    {
+        int Sx = 0, Sy = 0, Sz = 0;
+        for (int Dz = -1; Dz <= 1; ++Dz)
+            for (int Dy = -1; Dy <= 1; ++Dy)
+                for (int Dx = -1; Dx <= 1; ++Dx)
+                    if ((Dx || Dy || Dz) && Get(X + Dx, Y + Dy, Z + Dz)) { Sx -= Dx; Sy -= Dy; Sz -= Dz; }
+        if (!Sx && !Sy && !Sz) return false;
+        double L = std::sqrt(double(Sx * Sx + Sy * Sy + Sz * Sz));
+        Out = SBR_PackNormal(sbrv3{float(Sx / L), float(Sy / L), float(Sz / L)});
+        return true;
+    }
+    void Set(int X, int Y, int Z, uint32_t Col, uint32_t Nm)
+    {
+        size_t I = At(X, Y, Z);
+        Occ[I] = 1;
+        if (Colour) C[I] = Col;
+        if (Normal) Nrm[I] = Nm;
+    }
+    void Clear(int X, int Y, int Z)
+    {
+        size_t I = At(X, Y, Z);
+        Occ[I] = 0;
+        if (Colour) C[I] = 0;
+        if (Normal) Nrm[I] = 0;
+    }
+    void Insert(int X, int Y, int Z, uint32_t Col, sbrv3 Nm)
+    {
+        uint32_t P = 0;
+        if (Nm.X != 0 || Nm.Y != 0 || Nm.Z != 0) P = SBR_PackNormal(Nm);
+        else if (!Derive(X, Y, Z, P)) P = SBR_PackNormal(sbrv3{0, 1, 0});
+        Set(X, Y, Z, Col ? Col : 0xFFFFFFFFu, P);
+    }
+    void Delete(int X, int Y, int Z)
+    {
+        if (!Get(X, Y, Z)) return;
+        Clear(X, Y, Z);
+        if (!Normal) return;
+        static const int D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
+        for (const auto& d : D)
+        {
+            int Qx = X + d[0], Qy = Y + d[1], Qz = Z + d[2];
+            uint32_t P;
+            if (Get(Qx, Qy, Qz) && Derive(Qx, Qy, Qz, P)) Nrm[At(Qx, Qy, Qz)] = P;
+        }
+    }
+    // Brush with an explicit normal (or a scene without normals): one value for every voxel.
+    uint64_t Brush(const sbr_brush& B)
+    {
+        uint64_t Changed = 0;
+        double Ext = B.Shape == SBR_BRUSH_SPHERE ? B.Radius : std::max(B.HalfExtent.X, std::max(B.HalfExtent.Y, B.HalfExtent.Z));
+        int Lo[3], Hi[3];
+        const double Cc[3] = {B.Centre.X, B.Centre.Y, B.Centre.Z};
+        for (int A = 0; A < 3; ++A)
+        {
+            Lo[A] = std::max(0, int(std::floor(Cc[A] - Ext)) - 1);
+            Hi[A] = std::min(N - 1, int(std::ceil(Cc[A] + Ext)) + 1);
+        }
+        uint32_t Col = B.Colour ? B.Colour : 0xFFFFFFFFu;
+        uint32_t Nm = SBR_PackNormal(B.Normal);
+        for (int Z = Lo[2]; Z <= Hi[2]; ++Z)
+            for (int Y = Lo[1]; Y <= Hi[1]; ++Y)
+                for (int X = Lo[0]; X <= Hi[0]; ++X)
+                {
+                    double Dx = X + 0.5 - B.Centre.X, Dy = Y + 0.5 - B.Centre.Y, Dz = Z + 0.5 - B.Centre.Z;
+                    bool Inside = B.Shape == SBR_BRUSH_SPHERE
+                                      ? Dx * Dx + Dy * Dy + Dz * Dz <= B.Radius * B.Radius
+                                      : std::fabs(Dx) <= B.HalfExtent.X && std::fabs(Dy) <= B.HalfExtent.Y && std::fabs(Dz) <= B.HalfExtent.Z;
+                    if (!Inside) continue;
+                    size_t I = At(X, Y, Z);
+                    if (B.Op == SBR_BRUSH_ADD)
+                    {
+                        if (!Occ[I]) ++Changed;
+                        Set(X, Y, Z, Col, Nm);
+                    }
+                    else if (B.Op == SBR_BRUSH_REMOVE)
+                    {
+                        if (Occ[I]) ++Changed;
+                        Clear(X, Y, Z);
+                    }
+                    else if (Occ[I] && Colour && C[I] != Col)
+                    {
+                        ++Changed;
+                        C[I] = Col;
+                    }
+                }
+        return Changed;
+    }
+};
+
+// Expands the tree into a grid through the node layout (independent of the edit code).
+inline void ExpandNode(const sbr_svo& S, sbr::NodeRef R, int X, int Y, int Z, int Size, Grid& G)
+{
+    uint32_t W = S.Node(R);
+    int H = Size / 2;
+    for (uint32_t I = 0; I < 8; ++I)
+    {
+        if (!(sbr::OccupiedMask(W) >> I & 1u)) continue;
+        int CX = X + int(I & 1) * H, CY = Y + int(I >> 1 & 1) * H, CZ = Z + int(I >> 2) * H;
+        if (sbr::LeafMask(W) >> I & 1u)
+        {
+            uint32_t Col = 0, Nm = 0;
+            if (const uint8_t* A = S.Attr(R, I))
+            {
+                if (S.HasColour) std::memcpy(&Col, A + S.ColourOffset, 4);
+                if (S.HasNormal) std::memcpy(&Nm, A + S.NormalOffset, 4);
+            }
+            for (int z = CZ; z < CZ + H; ++z)
+                for (int y = CY; y < CY + H; ++y)
+                    for (int x = CX; x < CX + H; ++x) G.Set(x, y, z, Col, Nm);
+        }
+        else
+        {
+            ExpandNode(S, S.Child(R, I), CX, CY, CZ, H, G);
+        }
+    }
+}
+
+inline void ExpandInto(const sbr_svo* S, Grid& G)
+{
+    G.Reset();
+    ExpandNode(*S, S->Root, 0, 0, 0, G.N, G);
+}
+inline Grid Expand(const sbr_svo* S)
+{
+    Grid G(1 << S->MaxDepth, S->HasColour, S->HasNormal);
+    ExpandNode(*S, S->Root, 0, 0, 0, G.N, G);
+    return G;
+}
+
+// Compares every voxel; returns a description of the first difference ("" when equal).
+inline std::string Diff(const Grid& A, const Grid& B)
+{
+    if (A.N != B.N) return "size";
+    for (int Z = 0; Z < A.N; ++Z)
+        for (int Y = 0; Y < A.N; ++Y)
+            for (int X = 0; X < A.N; ++X)
+            {
+                size_t I = A.At(X, Y, Z);
+                if (A.Occ[I] != B.Occ[I] || (A.Colour && A.C[I] != B.C[I]) || (A.Normal && A.Nrm[I] != B.Nrm[I]))
+                {
+                    char Buf[200];
+                    std::snprintf(Buf, sizeof(Buf), "voxel (%d,%d,%d): occ %d/%d colour %08x/%08x normal %08x/%08x", X, Y, Z,
+                                  A.Occ[I], B.Occ[I], A.Colour ? A.C[I] : 0, A.Colour ? B.C[I] : 0, A.Normal ? A.Nrm[I] : 0,
+                                  A.Normal ? B.Nrm[I] : 0);
+                    return Buf;
+                }
+            }
+    return "";
+}
+
+inline uint64_t Xorshift(uint64_t& S)
+{
+    S ^= S << 13;
+    S ^= S >> 7;
+    S ^= S << 17;
+    return S;
+}
+
+// Random inserts, deletes and brushes on a scene and the grid; checks all every CheckEvery ops.
+inline void PropertyRun(uint32_t D, bool Colour, bool Normal, uint32_t Ops, uint32_t CheckEvery, uint64_t Seed, double CompactWaste)
+{
+    ScenePtr S = Empty(D, Colour, Normal);
+    ASSERT_TRUE(S);
+    sbr_edit_options O{};
+    O.CompactWaste = CompactWaste;
+    ASSERT_EQ(SBR_SetEditOptions(S.get(), &O), SBR_OK);
+    const int N = 1 << D;
+    Grid G(N, Colour, Normal), Got(N, Colour, Normal);
+    uint64_t R = Seed;
+    auto Rand = [&](uint64_t M) { return Xorshift(R) % M; };
+    // Edits cluster around a few centres so that deletes and brushes meet earlier edits.
+    for (uint32_t Op = 1; Op <= Ops; ++Op)
+    {
+        int Cx = int(Rand(N)), Cy = int(Rand(N)), Cz = int(Rand(N));
+        if (Rand(4) != 0) { Cx = N / 2 + int(Rand(N / 4)) - N / 8; Cy = N / 2 + int(Rand(N / 4)) - N / 8; Cz = N / 2 + int(Rand(N / 4)) - N / 8; }
+        uint32_t Col = SBR_PackColour(sbrv3{float(Rand(4)) / 3.f, float(Rand(4)) / 3.f, 0.5f});
+        uint64_t Kind = Rand(100);
+        if (Kind < 45)
+        {
+            sbrv3 Nm = Rand(3) == 0 ? sbrv3{0, 0, 0} : sbrv3{0, 1, 0};
+            sbr_voxel_attr A{Col, Nm};
+            ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{Cx, Cy, Cz}, &A), SBR_OK) << SBR_GetLastError();
+            G.Insert(Cx, Cy, Cz, Col, Nm);
+        }
+        else if (Kind < 80)
+        {
+            ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{Cx, Cy, Cz}), SBR_OK) << SBR_GetLastError();
+            G.Delete(Cx, Cy, Cz);
+        }
+        else
+        {
+            sbr_brush B{};
+            B.Shape = Rand(2) ? SBR_BRUSH_SPHERE : SBR_BRUSH_BOX;
+            B.Op = Kind < 88 ? SBR_BRUSH_ADD : Kind < 96 ? SBR_BRUSH_REMOVE : SBR_BRUSH_PAINT;
+            B.Centre = sbr_dvec3{Cx + 0.25 * double(Rand(4)), Cy + 0.25 * double(Rand(4)), Cz + 0.5 * double(Rand(2))};
+            double Size = Rand(200) == 0 ? 4.0 + double(Rand(N / 3)) : 0.5 + double(Rand(6));
+            B.Radius = Size;
+            B.HalfExtent = sbr_dvec3{Size, 0.5 + double(Rand(6)), Size * 0.5 + 0.5};
+            B.Colour = Col;
+            B.Normal = sbrv3{0, 0, 1};
+            uint64_t Changed = 0;
+            ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, &Changed), SBR_OK) << SBR_GetLastError();
+            ASSERT_EQ(Changed, G.Brush(B)) << "op " << Op;
+        }
+        if (Op % CheckEvery == 0 || Op == Ops)
+        {
+            ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "op " << Op << ": " << SBR_GetLastError();
+            sbr_scene_stats St{};
+            ASSERT_EQ(SBR_GetSceneStats(S.get(), &St), SBR_OK);
+            ASSERT_EQ(St.Voxels, G.Count()) << "op " << Op;
+            ExpandInto(S.get(), Got);
+            std::string Dd = Diff(Got, G);
+            ASSERT_EQ(Dd, "") << "op " << Op;
+        }
+    }
+}
+
+} // namespace edit_test

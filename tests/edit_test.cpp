@@ -1,0 +1,545 @@
+// Dynamic edit tests: random edits against a dense reference grid, insert-a-box equals
+// build-the-box, delete everything then compact, ray-after-insert, bad input, allocation
+// failure in the middle of edits, change tracking replayed onto a mirror, memory after
+// compaction against a fresh build. Expected values come from edit_reference.h's own grid.
+#include "edit_reference.h"
+
+#include <algorithm>
+#include <functional>
+#include <map>
+
+using namespace edit_test;
+
+namespace {
+
+sbr_scene_stats Stats(const sbr_svo* S)
+{
+    sbr_scene_stats St{};
+    EXPECT_EQ(SBR_GetSceneStats(S, &St), SBR_OK) << SBR_GetLastError();
+    return St;
+}
+sbr_edit_stats EStats(const sbr_svo* S)
+{
+    sbr_edit_stats St{};
+    EXPECT_EQ(SBR_GetEditStats(S, &St), SBR_OK) << SBR_GetLastError();
+    return St;
+}
+
+// A shape sampler over a grid (3D prefix sums): EMPTY, FULL or PARTIAL per box.
+struct GridSampler
+{
+    int N;
+    std::vector<uint32_t> P; // (N+1)^3 prefix counts
+    explicit GridSampler(const Grid& G) : N(G.N), P(size_t(N + 1) * (N + 1) * (N + 1))
+    {
+        auto I = [&](int x, int y, int z) { return (size_t(z) * (N + 1) + y) * (N + 1) + x; };
+        for (int z = 1; z <= N; ++z)
+            for (int y = 1; y <= N; ++y)
+                for (int x = 1; x <= N; ++x)
+                    P[I(x, y, z)] = G.Occ[G.At(x - 1, y - 1, z - 1)] + P[I(x - 1, y, z)] + P[I(x, y - 1, z)] + P[I(x, y, z - 1)] -
+                                    P[I(x - 1, y - 1, z)] - P[I(x - 1, y, z - 1)] - P[I(x, y - 1, z - 1)] + P[I(x - 1, y - 1, z - 1)];
+    }
+    uint64_t Count(const sbr_box& B) const
+    {
+        auto I = [&](int x, int y, int z) { return (size_t(z) * (N + 1) + y) * (N + 1) + x; };
+        int x0 = B.Min.X, y0 = B.Min.Y, z0 = B.Min.Z, x1 = x0 + B.Size, y1 = y0 + B.Size, z1 = z0 + B.Size;
+        return int64_t(P[I(x1, y1, z1)]) - P[I(x0, y1, z1)] - P[I(x1, y0, z1)] - P[I(x1, y1, z0)] + P[I(x0, y0, z1)] +
+               P[I(x0, y1, z0)] + P[I(x1, y0, z0)] - P[I(x0, y0, z0)];
+    }
+    static sbr_shape_class Fn(sbr_box B, const sbr_svo*, const void* U)
+    {
+        const GridSampler* G = static_cast<const GridSampler*>(U);
+        uint64_t C = G->Count(B);
+        if (!C) return SBR_SHAPE_EMPTY;
+        return C == uint64_t(B.Size) * B.Size * B.Size ? SBR_SHAPE_FULL : SBR_SHAPE_PARTIAL;
+    }
+};
+
+ScenePtr BuildFrom(const GridSampler& GS, uint32_t D)
+{
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = D;
+    Desc.Shape.SamplerFn = &GridSampler::Fn;
+    Desc.Shape.UserData = &GS;
+    Desc.Threads = 1;
+    sbr_svo* S = nullptr;
+    EXPECT_EQ(SBR_CreateScene(&Desc, &S), SBR_OK) << SBR_GetLastError();
+    return ScenePtr(S);
+}
+
+TEST(Edit, PropertyGeometry) { PropertyRun(7, false, false, 200000, 1000, 42, 0); }
+TEST(Edit, PropertyAttributes) { PropertyRun(7, true, true, 60000, 1000, 7, 0); }
+TEST(Edit, PropertyNoAutoCompaction) { PropertyRun(6, true, false, 20000, 500, 9, -1); }
+
+TEST(Edit, InsertBoxEqualsBuildBox)
+{
+    const uint32_t D = 6;
+    sbr_box_params BP{};
+    BP.Min = sbr_ivec3{3, 8, 0};
+    BP.Max = sbr_ivec3{41, 40, 33};
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = D;
+    Desc.Shape = SBR_BoxSampler(&BP);
+    Desc.Threads = 1;
+    sbr_svo* Built = nullptr;
+    ASSERT_EQ(SBR_CreateScene(&Desc, &Built), SBR_OK);
+    ScenePtr B(Built);
+    ScenePtr S = Empty(D, false, false);
+    std::vector<sbr_ivec3> V;
+    for (int z = BP.Min.Z; z < BP.Max.Z; ++z)
+        for (int y = BP.Min.Y; y < BP.Max.Y; ++y)
+            for (int x = BP.Min.X; x < BP.Max.X; ++x) V.push_back(sbr_ivec3{x, y, z});
+    uint64_t R = 5;
+    for (size_t I = V.size(); I > 1; --I) std::swap(V[I - 1], V[Xorshift(R) % I]);
+    for (const sbr_ivec3& P : V) ASSERT_EQ(SBR_InsertVoxel(S.get(), P, nullptr), SBR_OK);
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats A = Stats(S.get()), Bs = Stats(B.get());
+    EXPECT_EQ(A.Voxels, Bs.Voxels);
+    EXPECT_EQ(A.Nodes, Bs.Nodes);
+    EXPECT_EQ(A.Leaves, Bs.Leaves);
+    ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK);
+    A = Stats(S.get());
+    EXPECT_EQ(A.Nodes, Bs.Nodes);
+    EXPECT_LE(A.Blocks, Bs.Blocks); // packed at least as tightly as the build
+    EXPECT_LE(double(A.GeometryBytes), 1.05 * double(Bs.GeometryBytes));
+    EXPECT_EQ(Diff(Expand(S.get()), Expand(B.get())), "");
+}
+
+TEST(Edit, DeleteEverythingThenCompact)
+{
+    sbr_sphere_params SP{};
+    SP.Centre = sbr_dvec3{32, 32, 32};
+    SP.Radius = 27;
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = 6;
+    Desc.Shape = SBR_SphereShellSampler(&SP);
+    Desc.Colour = SBR_SphereColourSampler(&SP);
+    Desc.Normal = SBR_SphereNormalSampler(&SP);
+    sbr_svo* Raw = nullptr;
+    ASSERT_EQ(SBR_CreateScene(&Desc, &Raw), SBR_OK);
+    ScenePtr S(Raw);
+    sbr_edit_options O{};
+    O.CompactWaste = -1;
+    ASSERT_EQ(SBR_SetEditOptions(S.get(), &O), SBR_OK);
+    Grid G = Expand(S.get());
+    ASSERT_GT(G.Count(), 1000u);
+    int K = 0;
+    for (int z = 0; z < G.N; ++z)
+        for (int y = 0; y < G.N; ++y)
+            for (int x = 0; x < G.N; ++x)
+                if (G.Get(x, y, z))
+                {
+                    ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{x, y, z}), SBR_OK) << SBR_GetLastError();
+                    if (++K % 997 == 0) ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+                }
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Stats(S.get()).Voxels, 0u);
+    EXPECT_GT(EStats(S.get()).WastedSlots, 0u);
+    ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK);
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats St = Stats(S.get());
+    sbr_edit_stats E = EStats(S.get());
+    EXPECT_EQ(St.Nodes, 1u);
+    EXPECT_EQ(St.Blocks, 1u);
+    EXPECT_EQ(St.FarPtrs, 0u);
+    EXPECT_EQ(E.UsedSlots, 1u);
+    EXPECT_EQ(E.WastedSlots, 0u);
+    EXPECT_EQ(E.WastedRecords, 0u);
+    EXPECT_EQ(E.WastedFarPtrs, 0u);
+}
+
+TEST(Edit, CoarseBrushes)
+{
+    ScenePtr S = Empty(9, true, false);
+    sbr_brush B{};
+    B.Shape = SBR_BRUSH_BOX;
+    B.Op = SBR_BRUSH_ADD;
+    B.Centre = sbr_dvec3{128, 128, 128};
+    B.HalfExtent = sbr_dvec3{128, 128, 128}; // exactly octant 0
+    uint64_t Changed = 0;
+    ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, &Changed), SBR_OK);
+    EXPECT_EQ(Changed, 256u * 256 * 256);
+    sbr_scene_stats St = Stats(S.get());
+    EXPECT_EQ(St.Nodes, 1u);
+    EXPECT_EQ(St.Leaves, 1u);
+    // A big sphere: nodes grow with the surface, not the volume.
+    B.Shape = SBR_BRUSH_SPHERE;
+    B.Centre = sbr_dvec3{300, 300, 300};
+    B.Radius = 150;
+    ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, &Changed), SBR_OK);
+    St = Stats(S.get());
+    EXPECT_LT(St.Nodes * 50, Changed);
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+    // Remove a small sphere inside the coarse box: coarse leaves are split only around it.
+    B.Op = SBR_BRUSH_REMOVE;
+    B.Centre = sbr_dvec3{60, 60, 60};
+    B.Radius = 3;
+    ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, &Changed), SBR_OK);
+    EXPECT_GT(Changed, 0u);
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+}
+
+TEST(Edit, RayAfterInsert)
+{
+    sbr_sphere_params SP{};
+    SP.Centre = sbr_dvec3{64, 64, 64};
+    SP.Radius = 40;
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = 7;
+    Desc.Shape = SBR_SphereShellSampler(&SP);
+    sbr_svo* Raw = nullptr;
+    ASSERT_EQ(SBR_CreateScene(&Desc, &Raw), SBR_OK);
+    ScenePtr S(Raw);
+    uint64_t R = 3;
+    int Placed = 0;
+    for (int I = 0; I < 200; ++I)
+    {
+        sbr_dvec3 O{-0.2 + 1.4 * double(Xorshift(R) % 1000) / 1000, 1.3, -0.2 + 1.4 * double(Xorshift(R) % 1000) / 1000};
+        sbr_dvec3 T{0.3 + 0.4 * double(Xorshift(R) % 100) / 100, 0.5, 0.3 + 0.4 * double(Xorshift(R) % 100) / 100};
+        sbr_dvec3 D{T.X - O.X, T.Y - O.Y, T.Z - O.Z};
+        uint32_t Found = 0;
+        sbr_ivec3 Free{};
+        ASSERT_EQ(SBR_GetNearestFreeSlot(S.get(), O, D, &Found, &Free), SBR_OK);
+        if (!Found) continue;
+        ASSERT_EQ(SBR_InsertVoxel(S.get(), Free, nullptr), SBR_OK);
+        sbr_ivec3 Hit{};
+        ASSERT_EQ(SBR_GetNearestLeafSlot(S.get(), O, D, &Found, &Hit), SBR_OK);
+        ASSERT_TRUE(Found);
+        EXPECT_EQ(Hit.X, Free.X);
+        EXPECT_EQ(Hit.Y, Free.Y);
+        EXPECT_EQ(Hit.Z, Free.Z);
+        // Destroy it again: the ray hits what it hit before.
+        ASSERT_EQ(SBR_DeleteVoxel(S.get(), Hit), SBR_OK);
+        sbr_voxel_info Q{};
+        ASSERT_EQ(SBR_QueryVoxel(S.get(), Hit, &Q), SBR_OK);
+        EXPECT_EQ(Q.Occupied, 0u);
+        ++Placed;
+    }
+    EXPECT_GT(Placed, 50);
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+}
+
+TEST(Edit, DerivedNormals)
+{
+    ScenePtr S = Empty(5, false, true);
+    for (int z = 4; z < 12; ++z)
+        for (int x = 4; x < 12; ++x)
+            for (int y = 4; y < 6; ++y) ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{x, y, z}, nullptr), SBR_OK);
+    sbr_voxel_info Q{};
+    // Re-insert a top voxel in the middle: its neighbours are below and beside it: normal +Y.
+    ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{8, 5, 8}, nullptr), SBR_OK);
+    ASSERT_EQ(SBR_QueryVoxel(S.get(), sbr_ivec3{8, 5, 8}, &Q), SBR_OK);
+    EXPECT_GT(Q.Normal.Y, 0.99f);
+    // Deleting (8,5,8) exposes (8,4,8) below: its normal is re-derived (+Y still, from below).
+    ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{9, 5, 8}), SBR_OK);
+    ASSERT_EQ(SBR_QueryVoxel(S.get(), sbr_ivec3{8, 5, 8}, &Q), SBR_OK);
+    EXPECT_GT(Q.Normal.X, 0.1f); // now open towards +X
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+}
+
+// A snapshot for "unchanged": the voxels, the stats and the change list.
+struct Snapshot
+{
+    Grid G;
+    sbr_scene_stats St;
+    sbr_edit_stats E;
+    explicit Snapshot(const sbr_svo* S) : G(Expand(S)), St(Stats(S)), E(EStats(S)) {}
+    void ExpectSame(const sbr_svo* S, const char* What) const
+    {
+        EXPECT_EQ(Diff(Expand(S), G), "") << What;
+        sbr_scene_stats T = Stats(S);
+        EXPECT_EQ(T.Nodes, St.Nodes) << What;
+        EXPECT_EQ(T.Blocks, St.Blocks) << What;
+        EXPECT_EQ(T.FarPtrs, St.FarPtrs) << What;
+        EXPECT_EQ(T.TotalBytes, St.TotalBytes) << What;
+        sbr_edit_stats F = EStats(S);
+        EXPECT_EQ(F.UsedSlots, E.UsedSlots) << What;
+        EXPECT_EQ(F.WastedSlots, E.WastedSlots) << What;
+        EXPECT_EQ(F.ChangedBlocks, E.ChangedBlocks) << What;
+        EXPECT_EQ(SBR_ValidateScene(S), SBR_OK) << What << ": " << SBR_GetLastError();
+    }
+};
+
+TEST(Edit, BadInput)
+{
+    ScenePtr S = Empty(5, true, true);
+    sbr_brush B{};
+    B.Shape = SBR_BRUSH_SPHERE;
+    B.Centre = sbr_dvec3{10, 10, 10};
+    B.Radius = 5;
+    ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, nullptr), SBR_OK);
+    ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{1, 2, 3}, nullptr), SBR_OK);
+    Snapshot Before(S.get());
+    const double NaN = std::nan(""), Inf = INFINITY;
+    struct Case
+    {
+        const char* What;
+        sbr_result Expect;
+        sbr_result Got;
+    };
+    std::vector<Case> Cases;
+    auto Add = [&](const char* W, sbr_result E, sbr_result G) { Cases.push_back(Case{W, E, G}); };
+    Add("insert null", SBR_ERROR_NULL_POINTER, SBR_InsertVoxel(nullptr, sbr_ivec3{0, 0, 0}, nullptr));
+    Add("delete null", SBR_ERROR_NULL_POINTER, SBR_DeleteVoxel(nullptr, sbr_ivec3{0, 0, 0}));
+    Add("brush null scene", SBR_ERROR_NULL_POINTER, SBR_ApplyBrush(nullptr, &B, nullptr));
+    Add("brush null brush", SBR_ERROR_NULL_POINTER, SBR_ApplyBrush(S.get(), nullptr, nullptr));
+    Add("compact null", SBR_ERROR_NULL_POINTER, SBR_CompactScene(nullptr));
+    Add("insert -1", SBR_ERROR_OUT_OF_RANGE, SBR_InsertVoxel(S.get(), sbr_ivec3{-1, 0, 0}, nullptr));
+    Add("insert 32", SBR_ERROR_OUT_OF_RANGE, SBR_InsertVoxel(S.get(), sbr_ivec3{0, 32, 0}, nullptr));
+    Add("delete 32", SBR_ERROR_OUT_OF_RANGE, SBR_DeleteVoxel(S.get(), sbr_ivec3{0, 0, 32}));
+    Add("insert at NaN", SBR_ERROR_INVALID_ARGUMENT, SBR_InsertVoxelAt(S.get(), sbr_dvec3{NaN, 0, 0}, nullptr));
+    Add("insert at inf", SBR_ERROR_INVALID_ARGUMENT, SBR_InsertVoxelAt(S.get(), sbr_dvec3{0, Inf, 0}, nullptr));
+    Add("delete at NaN", SBR_ERROR_INVALID_ARGUMENT, SBR_DeleteVoxelAt(S.get(), sbr_dvec3{0, 0, NaN}));
+    Add("insert at outside", SBR_ERROR_OUT_OF_RANGE, SBR_InsertVoxelAt(S.get(), sbr_dvec3{1.5, 0.5, 0.5}, nullptr));
+    Add("delete at outside", SBR_ERROR_OUT_OF_RANGE, SBR_DeleteVoxelAt(S.get(), sbr_dvec3{0.5, -0.01, 0.5}));
+    sbr_voxel_attr BadN{0, sbrv3{NaN, 0, 0}};
+    Add("insert NaN normal", SBR_ERROR_INVALID_ARGUMENT, SBR_InsertVoxel(S.get(), sbr_ivec3{5, 5, 5}, &BadN));
+    for (double Radius : {0.0, -1.0, NaN, Inf})
+    {
+        sbr_brush C = B;
+        C.Radius = Radius;
+        Add("sphere radius", SBR_ERROR_INVALID_ARGUMENT, SBR_ApplyBrush(S.get(), &C, nullptr));
+    }
+    for (double H : {0.0, -2.0, NaN})
+    {
+        sbr_brush C = B;
+        C.Shape = SBR_BRUSH_BOX;
+        C.HalfExtent = sbr_dvec3{2, H, 2};
+        Add("box extent", SBR_ERROR_INVALID_ARGUMENT, SBR_ApplyBrush(S.get(), &C, nullptr));
+    }
+    {
+        sbr_brush C = B;
+        C.Centre.Y = NaN;
+        Add("brush centre NaN", SBR_ERROR_INVALID_ARGUMENT, SBR_ApplyBrush(S.get(), &C, nullptr));
+        C = B;
+        C.Shape = sbr_brush_shape(7);
+        Add("brush shape", SBR_ERROR_INVALID_ARGUMENT, SBR_ApplyBrush(S.get(), &C, nullptr));
+        C = B;
+        C.Op = sbr_brush_op(9);
+        Add("brush op", SBR_ERROR_INVALID_ARGUMENT, SBR_ApplyBrush(S.get(), &C, nullptr));
+    }
+    for (const Case& C : Cases)
+    {
+        EXPECT_EQ(C.Got, C.Expect) << C.What;
+        Before.ExpectSame(S.get(), C.What);
+    }
+    // Each call leaves its own message.
+    EXPECT_EQ(SBR_ApplyBrush(S.get(), nullptr, nullptr), SBR_ERROR_NULL_POINTER);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("SBR_ApplyBrush"), std::string::npos);
+    EXPECT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{0, 99, 0}, nullptr), SBR_ERROR_OUT_OF_RANGE);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("outside"), std::string::npos);
+    // A brush outside the scene is valid and changes nothing.
+    sbr_brush Far = B;
+    Far.Centre = sbr_dvec3{-100, 10, 10};
+    uint64_t Changed = 1;
+    EXPECT_EQ(SBR_ApplyBrush(S.get(), &Far, &Changed), SBR_OK);
+    EXPECT_EQ(Changed, 0u);
+    Before.ExpectSame(S.get(), "brush outside");
+}
+
+struct FailingAllocator
+{
+    long Countdown = -1; // allocations left before failing (-1: never fail)
+    long Live = 0;
+    static void* Alloc(size_t Size, size_t Align, void* U)
+    {
+        auto* A = static_cast<FailingAllocator*>(U);
+        if (A->Countdown == 0) return nullptr;
+        if (A->Countdown > 0) --A->Countdown;
+        ++A->Live;
+        size_t Rounded = (Size + Align - 1) / Align * Align;
+        return Align <= alignof(std::max_align_t) ? std::malloc(Size) : std::aligned_alloc(Align, Rounded);
+    }
+    static void Free(void* P, size_t, void* U)
+    {
+        --static_cast<FailingAllocator*>(U)->Live;
+        std::free(P);
+    }
+};
+
+TEST(Edit, AllocationFailureIsAllOrNothing)
+{
+    FailingAllocator FA;
+    sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
+    for (int Attrs = 0; Attrs < 2; ++Attrs)
+    {
+        ScenePtr S = Empty(6, Attrs, Attrs, A);
+        ASSERT_TRUE(S);
+        Grid G(64, Attrs, Attrs), Pre(64, Attrs, Attrs), Got(64, Attrs, Attrs);
+        uint64_t R = 11;
+        int Failures = 0;
+        for (int Op = 0; Op < 150; ++Op)
+        {
+            int X = 8 + int(Xorshift(R) % 48), Y = 8 + int(Xorshift(R) % 48), Z = 8 + int(Xorshift(R) % 48);
+            sbr_brush B{};
+            B.Shape = Op % 2 ? SBR_BRUSH_SPHERE : SBR_BRUSH_BOX;
+            B.Op = Op % 5 == 4 ? SBR_BRUSH_REMOVE : Op % 7 == 6 ? SBR_BRUSH_PAINT : SBR_BRUSH_ADD;
+            B.Centre = sbr_dvec3{double(X), double(Y), double(Z)};
+            B.Radius = 1 + double(Xorshift(R) % 7);
+            B.HalfExtent = sbr_dvec3{B.Radius, 2, 3};
+            B.Colour = SBR_PackColour(sbrv3{0.2f * float(Op % 5), 0.5f, 1});
+            B.Normal = sbrv3{1, 0, 0};
+            auto Apply = [&]() -> sbr_result {
+                switch (Op % 3)
+                {
+                case 0: return SBR_ApplyBrush(S.get(), &B, nullptr);
+                case 1: { sbr_voxel_attr VA{B.Colour, sbrv3{0, 1, 0}}; return SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, &VA); }
+                default: return SBR_DeleteVoxel(S.get(), sbr_ivec3{X + 1, Y, Z});
+                }
+            };
+            // Fail the k-th allocation of this edit, for growing k, until it succeeds.
+            for (long K = 0;; ++K)
+            {
+                ExpandInto(S.get(), Pre);
+                FA.Countdown = K;
+                sbr_result Res = Apply();
+                FA.Countdown = -1;
+                ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "op " << Op << " fail at " << K << ": " << SBR_GetLastError();
+                if (Res == SBR_OK) break;
+                ASSERT_EQ(Res, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+                ExpandInto(S.get(), Got);
+                ASSERT_EQ(Diff(Got, Pre), "") << "op " << Op << " fail at " << K;
+                ++Failures;
+            }
+            if (Op % 3 == 0) G.Brush(B);
+            else if (Op % 3 == 1) G.Insert(X, Y, Z, B.Colour, sbrv3{0, 1, 0});
+            else G.Delete(X + 1, Y, Z);
+            if (Op % 25 == 0) ASSERT_EQ(Diff(Expand(S.get()), G), "") << "op " << Op;
+        }
+        EXPECT_GT(Failures, 10);
+        ASSERT_EQ(Diff(Expand(S.get()), G), "");
+        // Compaction under failure: all or nothing too.
+        for (long K = 0;; ++K)
+        {
+            FA.Countdown = K;
+            sbr_result Res = SBR_CompactScene(S.get());
+            FA.Countdown = -1;
+            ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+            ASSERT_EQ(Diff(Expand(S.get()), G), "");
+            if (Res == SBR_OK) break;
+            ASSERT_EQ(Res, SBR_ERROR_OUT_OF_MEMORY);
+        }
+    }
+    EXPECT_EQ(FA.Live, 0);
+}
+
+// The changes, replayed onto a copy of the blocks taken at the start, reproduce the scene.
+TEST(Edit, ChangeTrackingReplaysOntoMirror)
+{
+    ScenePtr S = Empty(6, true, true);
+    struct MirrorBlock
+    {
+        std::vector<uint32_t> Nodes, Far, Base;
+        std::vector<uint8_t> Recs;
+    };
+    std::vector<MirrorBlock> M;
+    sbr_change_info Info{};
+    std::vector<sbr_block_change> Ch(1 << 16);
+    auto Sync = [&]() {
+        ASSERT_EQ(SBR_TakeChanges(S.get(), Ch.data(), Ch.size(), &Info), SBR_OK) << SBR_GetLastError();
+        M.resize(Info.Blocks);
+        for (uint64_t I = 0; I < Info.ChangedBlocks; ++I)
+        {
+            const sbr_block_change& C = Ch[I];
+            sbr_block_data D{};
+            ASSERT_EQ(SBR_GetBlockData(S.get(), C.Block, &D), SBR_OK);
+            MirrorBlock& B = M[C.Block];
+            B.Nodes.resize(std::max<size_t>(B.Nodes.size(), D.NodeCount));
+            B.Base.resize(std::max<size_t>(B.Base.size(), D.NodeCount));
+            B.Far.resize(std::max<size_t>(B.Far.size(), 2 * size_t(D.FarPtrCount)));
+            B.Recs.resize(std::max<size_t>(B.Recs.size(), D.AttrBytes));
+            for (uint32_t K = C.NodeBegin; K < C.NodeEnd; ++K) { B.Nodes[K] = D.Nodes[K]; B.Base[K] = D.AttrBase[K]; }
+            for (uint32_t K = C.FarPtrBegin; K < C.FarPtrEnd; ++K) { B.Far[2 * K] = D.FarPtrs[2 * K]; B.Far[2 * K + 1] = D.FarPtrs[2 * K + 1]; }
+            for (uint32_t K = C.AttrBegin; K < C.AttrEnd; ++K) B.Recs[K] = D.AttrRecords[K];
+        }
+    };
+    // Expand the mirror through the layout.
+    std::function<void(uint32_t, uint32_t, int, int, int, int, Grid&)> Walk = [&](uint32_t Bk, uint32_t Sl, int X, int Y, int Z, int Size, Grid& G) {
+        const MirrorBlock& B = M[Bk];
+        uint32_t W = B.Nodes[Sl];
+        uint32_t Occ = sbr::OccupiedMask(W), Leaf = sbr::LeafMask(W);
+        uint32_t CB = Bk, CS = sbr::ChildPtr(W);
+        if (sbr::IsFar(W)) { CB = B.Far[2 * CS]; CS = B.Far[2 * CS + 1]; }
+        int H = Size / 2, Rank = 0, Kid = 0;
+        for (uint32_t I = 0; I < 8; ++I)
+        {
+            if (!(Occ >> I & 1u)) continue;
+            int CX = X + int(I & 1) * H, CY = Y + int(I >> 1 & 1) * H, CZ = Z + int(I >> 2) * H;
+            const uint32_t* Rec = reinterpret_cast<const uint32_t*>(B.Recs.data()) + size_t(B.Base[Sl] + Rank++) * 2;
+            if (Leaf >> I & 1u)
+            {
+                for (int z = CZ; z < CZ + H; ++z)
+                    for (int y = CY; y < CY + H; ++y)
+                        for (int x = CX; x < CX + H; ++x) G.Set(x, y, z, Rec[0], Rec[1]);
+            }
+            else
+                Walk(CB, CS + Kid++, CX, CY, CZ, H, G);
+        }
+    };
+    Sync();
+    uint64_t R = 77;
+    for (int Round = 0; Round < 24; ++Round)
+    {
+        for (int I = 0; I < 50; ++I)
+        {
+            int X = 8 + int(Xorshift(R) % 48), Y = 8 + int(Xorshift(R) % 48), Z = 8 + int(Xorshift(R) % 48);
+            if (I % 10 == 9)
+            {
+                sbr_brush B{};
+                B.Shape = SBR_BRUSH_SPHERE;
+                B.Op = I % 20 == 19 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
+                B.Centre = sbr_dvec3{double(X), double(Y), double(Z)};
+                B.Radius = 6;
+                B.Colour = SBR_PackColour(sbrv3{0.1f, 0.9f, 0.3f});
+                ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, nullptr), SBR_OK);
+            }
+            else if (I % 3)
+            {
+                sbr_voxel_attr A{SBR_PackColour(sbrv3{float(I % 4) / 4, 0, 1}), sbrv3{0, 0, 0}};
+                ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, &A), SBR_OK);
+            }
+            else
+                ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{X, Y, Z}), SBR_OK);
+        }
+        if (Round == 12) ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK);
+        Sync();
+        ASSERT_EQ(Info.ChangedBlocks > 0, true);
+        Grid G(64, true, true);
+        Walk(Info.RootBlock, Info.RootSlot, 0, 0, 0, 64, G);
+        ASSERT_EQ(Diff(G, Expand(S.get())), "") << "round " << Round;
+        // Nothing left to take.
+        ASSERT_EQ(SBR_TakeChanges(S.get(), nullptr, 0, &Info), SBR_OK);
+        EXPECT_EQ(Info.ChangedBlocks, 0u);
+    }
+}
+
+// Memory after many random edits and a compaction is that of a fresh build of the same voxels.
+void MemoryAfterEdits(uint32_t D, uint32_t Edits)
+{
+    ScenePtr S = Empty(D, false, false);
+    const int N = 1 << D;
+    uint64_t R = 1234;
+    for (uint32_t I = 0; I < Edits; ++I)
+    {
+        // A shell-like band keeps the scene from filling up or emptying.
+        int X = int(Xorshift(R) % N), Y = int(Xorshift(R) % N), Z = int(Xorshift(R) % (N / 2));
+        sbr_result Res = (Xorshift(R) % 3) ? SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, nullptr)
+                                           : SBR_DeleteVoxel(S.get(), sbr_ivec3{X, Y, Z});
+        ASSERT_EQ(Res, SBR_OK);
+    }
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK);
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+    Grid G = Expand(S.get());
+    GridSampler GS(G);
+    ScenePtr F = BuildFrom(GS, D);
+    sbr_scene_stats A = Stats(S.get()), B = Stats(F.get());
+    EXPECT_EQ(A.Voxels, B.Voxels);
+    EXPECT_EQ(A.Nodes, B.Nodes);
+    EXPECT_LE(double(A.TotalBytes), 1.05 * double(B.TotalBytes)) << A.TotalBytes << " vs fresh " << B.TotalBytes;
+    EXPECT_EQ(Diff(G, Expand(F.get())), "");
+}
+
+TEST(Edit, MemoryAfterEditsAndCompaction) { MemoryAfterEdits(7, 300000); }
+
+} // namespace
