@@ -3,7 +3,7 @@
 // the same keys as the OpenVDB peer (shared/peers/openvdb/vdb_bench), so that the two can be
 // compared line by line (scripts/bench_compare.sh, scripts/bench_tables.py).
 //
-//   sabre_bench                         every implemented workload (W1, W2, W4), medians of 3
+//   sabre_bench                         every implemented workload (W1..W4, W7), medians of 3
 //   sabre_bench --only W1,W4 --d 10,12 --reps 5 --threads 1,2
 //
 // Timings use std::chrono::steady_clock and cover the measured call only: SBR_CreateScene for
@@ -558,6 +558,188 @@ void Skip(const char* Name, const char* Reason)
 
 } // namespace
 
+// ---- W3 / W7 (edits) -------------------------------------------------------------------------
+// WORKLOADS.md's xorshift64 coordinate generator: x, then y, then z, each (s >> 11) % N.
+struct EditGen
+{
+    uint64_t S;
+    uint32_t N;
+    int32_t Next()
+    {
+        S ^= S << 13;
+        S ^= S >> 7;
+        S ^= S << 17;
+        return int32_t((S >> 11) % N);
+    }
+    sbr_ivec3 Voxel()
+    {
+        sbr_ivec3 V;
+        V.X = Next();
+        V.Y = Next();
+        V.Z = Next();
+        return V;
+    }
+};
+
+uint64_t TotalBytes(const sbr_svo* S)
+{
+    sbr_scene_stats St{};
+    Check(SBR_GetSceneStats(S, &St), "SBR_GetSceneStats");
+    return St.TotalBytes;
+}
+
+uint64_t ActiveVoxels(const sbr_svo* S)
+{
+    sbr_scene_stats St{};
+    Check(SBR_GetSceneStats(S, &St), "SBR_GetSceneStats");
+    return St.Voxels;
+}
+
+void RunW3(const Options& O)
+{
+    const uint32_t D = 10, N = 1u << D, Count = 1000000;
+    const sbr_sphere_params P = SphereParams(D);
+    EditGen G{42, N};
+    std::vector<sbr_ivec3> V(Count);
+    for (sbr_ivec3& C : V) C = G.Voxel();
+    std::vector<double> InsNs, DelNs, CompactMs;
+    uint64_t Before = 0, AfterIns = 0, AfterDel = 0, MemBefore = 0, MemIns = 0, MemDel = 0, MemCompact = 0;
+    uint64_t Compactions = 0;
+    for (int Rep = 0; Rep < O.Reps; ++Rep)
+    {
+        SceneHolder S;
+        Build(Shape::Shell, D, 0, P, S);
+        Before = ActiveVoxels(S.S);
+        MemBefore = TotalBytes(S.S);
+        auto T0 = Clock::now();
+        for (const sbr_ivec3& C : V) Check(SBR_InsertVoxel(S.S, C, nullptr), "SBR_InsertVoxel");
+        InsNs.push_back(MsSince(T0) * 1e6 / Count);
+        AfterIns = ActiveVoxels(S.S);
+        MemIns = TotalBytes(S.S);
+        T0 = Clock::now();
+        for (const sbr_ivec3& C : V) Check(SBR_DeleteVoxel(S.S, C), "SBR_DeleteVoxel");
+        DelNs.push_back(MsSince(T0) * 1e6 / Count);
+        AfterDel = ActiveVoxels(S.S);
+        MemDel = TotalBytes(S.S);
+        sbr_edit_stats E{};
+        Check(SBR_GetEditStats(S.S, &E), "SBR_GetEditStats");
+        Compactions = E.Compactions;
+        T0 = Clock::now();
+        Check(SBR_CompactScene(S.S), "SBR_CompactScene");
+        CompactMs.push_back(MsSince(T0));
+        MemCompact = TotalBytes(S.S);
+        Check(SBR_ValidateScene(S.S), "SBR_ValidateScene");
+    }
+    JsonLine J;
+    J.Add("workload", "W3_edits").Add("d", D).Add("N", N).Add("start", "W2_sphere_shell").Add("variant", "SBR_InsertVoxel/SBR_DeleteVoxel")
+        .Add("threads", 1).Add("inserts", uint64_t(Count)).Add("insert_seed", 42).Add("deletes", uint64_t(Count))
+        .Add("delete_order", "insert coordinates, same order").Add("reps", O.Reps)
+        .Add("ns_per_insert", Median(InsNs)).Add("ns_per_insert_all", InsNs)
+        .Add("ns_per_delete", Median(DelNs)).Add("ns_per_delete_all", DelNs)
+        .Add("active_before", Before).Add("active_after_insert", AfterIns).Add("active_after_delete", AfterDel)
+        .Add("expected_after_insert", uint64_t(4997846)).Add("expected_after_delete", uint64_t(3998763))
+        .Add("count_ok", AfterIns == 4997846 && AfterDel == 3998763)
+        .Add("mem_bytes_before", MemBefore).Add("mem_bytes_after_insert", MemIns).Add("mem_bytes_after_delete", MemDel)
+        .Add("auto_compactions", Compactions).Add("compact_ms", Median(CompactMs)).Add("mem_bytes_after_compact", MemCompact)
+        .Add("first_insert", "(" + std::to_string(V[0].X) + "," + std::to_string(V[0].Y) + "," + std::to_string(V[0].Z) + ")");
+    J.Print();
+}
+
+// Voxels a sphere brush (centre c, radius r, voxel centres) would change, from point queries.
+uint64_t PredictSphere(const sbr_svo* S, double Cx, double Cy, double Cz, double R, bool Add, int32_t N)
+{
+    uint64_t K = 0;
+    for (int32_t Z = int32_t(std::ceil(Cz - R - 0.5)); Z <= int32_t(std::floor(Cz + R - 0.5)); ++Z)
+        for (int32_t Y = int32_t(std::ceil(Cy - R - 0.5)); Y <= int32_t(std::floor(Cy + R - 0.5)); ++Y)
+            for (int32_t X = int32_t(std::ceil(Cx - R - 0.5)); X <= int32_t(std::floor(Cx + R - 0.5)); ++X)
+            {
+                if (X < 0 || Y < 0 || Z < 0 || X >= N || Y >= N || Z >= N) continue;
+                double Dx = X + 0.5 - Cx, Dy = Y + 0.5 - Cy, Dz = Z + 0.5 - Cz;
+                if (Dx * Dx + Dy * Dy + Dz * Dz > R * R) continue;
+                sbr_voxel_info I{};
+                Check(SBR_QueryVoxel(S, sbr_ivec3{X, Y, Z}, &I), "SBR_QueryVoxel");
+                K += Add ? !I.Occupied : I.Occupied;
+            }
+    return K;
+}
+
+void RunW7(const Options& O)
+{
+    const uint32_t D = 10, N = 1u << D, Brushes = 1000;
+    const sbr_sphere_params P = SphereParams(D);
+    EditGen G{44, N};
+    std::vector<sbr_ivec3> C(Brushes / 2);
+    for (sbr_ivec3& V : C) V = G.Voxel();
+    std::vector<double> Rates, Ms;
+    uint64_t Changed = 0, Expected = 0;
+    for (int Rep = 0; Rep < O.Reps; ++Rep)
+    {
+        SceneHolder S;
+        Build(Shape::Shell, D, 0, P, S);
+        double T = 0;
+        Changed = 0;
+        for (uint32_t B = 0; B < Brushes; ++B)
+        {
+            const sbr_ivec3& V = C[B / 2];
+            sbr_brush Br{};
+            Br.Shape = SBR_BRUSH_SPHERE;
+            Br.Op = B % 2 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
+            Br.Centre = sbr_dvec3{V.X + 0.5, V.Y + 0.5, V.Z + 0.5};
+            Br.Radius = B % 2 ? 5 : 8;
+            if (Rep == 0) Expected += PredictSphere(S.S, Br.Centre.X, Br.Centre.Y, Br.Centre.Z, Br.Radius, !(B % 2), int32_t(N));
+            uint64_t K = 0;
+            auto T0 = Clock::now();
+            Check(SBR_ApplyBrush(S.S, &Br, &K), "SBR_ApplyBrush");
+            T += MsSince(T0);
+            Changed += K;
+        }
+        Ms.push_back(T);
+        Rates.push_back(double(Changed) / (T / 1000.0));
+        Check(SBR_ValidateScene(S.S), "SBR_ValidateScene");
+    }
+    // One radius-8 brush until a copy of the blocks (a host mirror: no GPU here) is current.
+    SceneHolder S;
+    Build(Shape::Shell, D, 0, P, S);
+    sbr_change_info Info{};
+    std::vector<sbr_block_change> Ch(4096);
+    Check(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &Info), "SBR_TakeChanges");
+    std::vector<std::vector<uint8_t>> Mirror(Info.Blocks + 8, std::vector<uint8_t>(size_t(1) << 20));
+    sbr_brush Br{};
+    Br.Shape = SBR_BRUSH_SPHERE;
+    Br.Op = SBR_BRUSH_ADD;
+    Br.Centre = sbr_dvec3{C[0].X + 0.5, C[0].Y + 0.5, C[0].Z + 0.5};
+    Br.Radius = 8;
+    auto T0 = Clock::now();
+    Check(SBR_ApplyBrush(S.S, &Br, nullptr), "SBR_ApplyBrush");
+    const double EditMs = MsSince(T0);
+    T0 = Clock::now();
+    Check(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &Info), "SBR_TakeChanges");
+    if (Mirror.size() < Info.Blocks) Mirror.resize(Info.Blocks, std::vector<uint8_t>(size_t(1) << 20));
+    uint64_t Bytes = 0;
+    for (uint64_t I = 0; I < Info.ChangedBlocks; ++I)
+    {
+        sbr_block_data B{};
+        Check(SBR_GetBlockData(S.S, Ch[I].Block, &B), "SBR_GetBlockData");
+        std::vector<uint8_t>& M = Mirror[Ch[I].Block];
+        size_t Lo = size_t(Ch[I].NodeBegin) * 4, Hi = size_t(Ch[I].NodeEnd) * 4;
+        std::memcpy(M.data() + Lo, reinterpret_cast<const uint8_t*>(B.Nodes) + Lo, Hi - Lo);
+        Bytes += Hi - Lo;
+        size_t FLo = size_t(Ch[I].FarPtrBegin) * 8, FHi = size_t(Ch[I].FarPtrEnd) * 8;
+        if (FHi > FLo && FHi <= M.size() / 2)
+            std::memcpy(M.data() + M.size() / 2 + FLo, reinterpret_cast<const uint8_t*>(B.FarPtrs) + FLo, FHi - FLo);
+        Bytes += FHi - FLo;
+    }
+    const double UploadMs = MsSince(T0);
+    JsonLine J;
+    J.Add("workload", "W7_brush_edits").Add("d", D).Add("N", N).Add("start", "W2_sphere_shell").Add("brushes", Brushes)
+        .Add("seed", 44).Add("reps", O.Reps).Add("voxels_changed", Changed).Add("expected_voxels_changed", Expected)
+        .Add("count_ok", Changed == Expected).Add("brush_ms", Median(Ms)).Add("brush_ms_all", Ms)
+        .Add("voxels_changed_per_s", Median(Rates)).Add("edit_ms", EditMs).Add("upload_ms", UploadMs)
+        .Add("upload_bytes", Bytes).Add("upload_target", "host mirror of the changed ranges (no GPU on this machine)")
+        .Add("changed_blocks", Info.ChangedBlocks);
+    J.Print();
+}
+
 int main(int Argc, char** Argv)
 {
     try
@@ -593,11 +775,11 @@ int main(int Argc, char** Argv)
         }
         if (O.Has("W1")) RunBuildWorkload(O, Shape::Solid);
         if (O.Has("W2")) RunBuildWorkload(O, Shape::Shell);
-        if (O.Has("W3")) Skip("W3_edits", "not implemented yet: the public API has no single-voxel insert/delete");
+        if (O.Has("W3")) RunW3(O);
         if (O.Has("W4")) RunW4(O);
         if (O.Has("W5")) Skip("W5_mesh", "not implemented yet: the public API has no mesh voxeliser");
         if (O.Has("W6")) Skip("W6_gpu_frame", "not implemented yet: no GPU renderer in this build (and no GPU on this machine)");
-        if (O.Has("W7")) Skip("W7_brush_edits", "not implemented yet: the public API has no brush edits");
+        if (O.Has("W7")) RunW7(O);
         JsonLine().Add("workload", "done").Add("total_s", MsSince(TStart) / 1000.0).Add("max_rss_mib", MaxRssMiB()).Print();
         return 0;
     }
