@@ -184,6 +184,7 @@ struct Options
     std::vector<uint32_t> W1D = {8, 9, 10, 11, 12};
     std::vector<uint32_t> W2D = {8, 9, 10, 11, 12, 13};
     std::vector<uint32_t> W4D = {10, 12};
+    std::vector<uint32_t> W5D = {10, 11};
     std::vector<uint32_t> Threads = {1, 2};
     int Reps = 3;
     double W2BudgetS = 60;
@@ -231,7 +232,7 @@ void Usage(FILE* F)
                  "  --reps       repetitions per configuration; the median is reported, plus *_all (3)\n"
                  "  --threads    CPU thread counts (1,2)\n"
                  "  --w2-budget-s  skip a W2 depth when 4 x (previous d's 1-thread median) x reps exceeds it (60)\n"
-                 "  --mesh       the W5 mesh (W5 is not implemented yet)\n"
+                 "  --mesh       the W5 mesh (default ../shared/data/meshes/bunny.glb; W5 depths 10,11)\n"
                  "  --out        write the W4 depth images (PNG) of the first thread count there\n");
 }
 
@@ -270,10 +271,10 @@ Options ParseArgs(int Argc, char** Argv)
             throw BenchError("unknown option '" + S + "'");
         }
     }
-    if (!O.D.empty()) O.W1D = O.W2D = O.W4D = O.D;
+    if (!O.D.empty()) O.W1D = O.W2D = O.W4D = O.W5D = O.D;
     for (uint32_t T : O.Threads)
         if (T == 0) throw BenchError("--threads: 0 is not a thread count");
-    for (const auto* L : {&O.W1D, &O.W2D, &O.W4D})
+    for (const auto* L : {&O.W1D, &O.W2D, &O.W4D, &O.W5D})
         for (uint32_t D : *L)
             if (D < 1 || D > SBR_MAX_DEPTH) throw BenchError("depth " + std::to_string(D) + " outside 1.." + std::to_string(SBR_MAX_DEPTH));
     return O;
@@ -663,6 +664,50 @@ uint64_t PredictSphere(const sbr_svo* S, double Cx, double Cy, double Cz, double
     return K;
 }
 
+// ---- W5 -------------------------------------------------------------------------------------------
+// bunny.glb over its bounding cube, colours and normals stored; the timer covers the whole
+// SBR_ImportGLBFile call (file read, parse, voxelisation, SVO build).
+void RunW5(const Options& O)
+{
+    const uint64_t Lo = 2480209, Hi = 4285197; // WORKLOADS.md's bracket at d = 10
+    for (uint32_t D : O.W5D)
+    {
+        const uint64_t N = uint64_t(1) << D;
+        for (uint32_t T : O.Threads)
+        {
+            std::vector<double> Ms;
+            SceneHolder S;
+            sbr_import_stats IS{};
+            for (int R = 0; R < O.Reps; ++R)
+            {
+                S.Reset();
+                sbr_import_options Opt{};
+                Opt.Threads = T;
+                Opt.OutStats = &IS;
+                auto T0 = std::chrono::steady_clock::now();
+                Check(SBR_ImportGLBFile(O.Mesh.c_str(), D, &Opt, &S.S), "SBR_ImportGLBFile");
+                Ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - T0).count());
+            }
+            sbr_scene_stats St{};
+            Check(SBR_GetSceneStats(S.S, &St), "SBR_GetSceneStats");
+            sbr_scene_info Info{};
+            Check(SBR_GetSceneInfo(S.S, &Info), "SBR_GetSceneInfo");
+            JsonLine J;
+            J.Add("workload", "W5_mesh").Add("d", D).Add("N", N).Add("mesh", O.Mesh)
+                .Add("method", "SBR_ImportGLBFile(exact triangle-box SAT, 32^3 bricks, SBR_CreateSceneFromVoxels)")
+                .Add("threads", T).Add("reps", O.Reps).Add("build_ms", Median(Ms)).Add("build_ms_all", Ms)
+                .Add("load_ms", IS.LoadMs).Add("voxelise_ms", IS.VoxeliseMs).Add("svo_build_ms", IS.BuildMs)
+                .Add("triangles", IS.Triangles).Add("voxel_size", Info.VoxelSize)
+                .Add("active_voxels", St.Voxels);
+            if (D == 10) J.Add("expected_voxels_min", Lo).Add("expected_voxels_max", Hi).Add("count_ok", St.Voxels >= Lo && St.Voxels <= Hi);
+            J.Add("mem_bytes", St.TotalBytes).Add("geometry_bytes", St.GeometryBytes)
+                .Add("attribute_bytes", St.AttributeBytes)
+                .Add("bytes_per_voxel", St.Voxels ? double(St.TotalBytes) / double(St.Voxels) : 0.0);
+            J.Print();
+        }
+    }
+}
+
 void RunW7(const Options& O)
 {
     const uint32_t D = 10, N = 1u << D, Brushes = 1000;
@@ -777,7 +822,7 @@ int main(int Argc, char** Argv)
         if (O.Has("W2")) RunBuildWorkload(O, Shape::Shell);
         if (O.Has("W3")) RunW3(O);
         if (O.Has("W4")) RunW4(O);
-        if (O.Has("W5")) Skip("W5_mesh", "not implemented yet: the public API has no mesh voxeliser");
+        if (O.Has("W5")) RunW5(O);
         if (O.Has("W6")) Skip("W6_gpu_frame", "not implemented yet: no GPU renderer in this build (and no GPU on this machine)");
         if (O.Has("W7")) RunW7(O);
         JsonLine().Add("workload", "done").Add("total_s", MsSince(TStart) / 1000.0).Add("max_rss_mib", MaxRssMiB()).Print();
