@@ -14,9 +14,40 @@ foreach(_t import import_tiny)
     target_compile_definitions(${_t} PRIVATE SABRE_MESH_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")
   endif()
 endforeach()
-sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
 sabre_add_test(edit SOURCES edit_test.cpp LABELS unit)
 sabre_add_test(edit_slow SOURCES edit_slow_test.cpp LABELS slow)
+sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
+
+# ---- reliability (docs/RELIABILITY.md): fault injection, threads, soak -----------------------
+sabre_add_test(faults SOURCES faults_test.cpp LABELS unit)
+sabre_add_test(concurrency SOURCES concurrency_test.cpp LABELS unit)
+sabre_add_test(soak SOURCES soak_test.cpp LABELS unit)           # 1 million edits
+sabre_add_test(soak_long SOURCES soak_test.cpp LABELS slow)      # 10 million edits, by hand
+foreach(_t faults faults_tiny)
+  if(TARGET ${_t})
+    target_compile_definitions(${_t} PRIVATE SABRE_FAULTS_MESH_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")
+  endif()
+endforeach()
+foreach(_t soak_long soak_long_tiny)
+  if(TARGET ${_t})
+    target_compile_definitions(${_t} PRIVATE SABRE_SOAK_EDITS=10000000)
+  endif()
+endforeach()
+
+# Every fuzz target's saved crashes (fuzz/regressions/<target>/) replayed by an ordinary program,
+# so they run in every build, the sanitizer stage included (scripts/ci_fuzz.sh keeps new ones).
+file(GLOB _fuzz_targets CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/fuzz/fuzz_*.cpp")
+foreach(_src IN LISTS _fuzz_targets)
+  get_filename_component(_fuzz "${_src}" NAME_WE)
+  add_executable(replay_${_fuzz} "${_src}" "${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp")
+  sabre_target_defaults(replay_${_fuzz})
+  target_compile_features(replay_${_fuzz} PRIVATE cxx_std_17)
+  target_compile_definitions(replay_${_fuzz} PRIVATE SVO_ENTRIES_PER_BLOCK=${SABRE_ENTRIES_PER_BLOCK})
+  target_include_directories(replay_${_fuzz} PRIVATE "${PROJECT_SOURCE_DIR}/src")
+  target_link_libraries(replay_${_fuzz} PRIVATE sabre_static)
+  add_test(NAME fuzz_replay_${_fuzz} COMMAND replay_${_fuzz} "${PROJECT_SOURCE_DIR}/fuzz/regressions/${_fuzz}")
+  set_tests_properties(fuzz_replay_${_fuzz} PROPERTIES LABELS unit)
+endforeach()
 
 # ---- the public headers are C99 ---------------------------------------------------------
 set(SABRE_C99_FLAGS -std=c99 -pedantic -Werror -Wall -Wextra)

@@ -11,12 +11,24 @@
  *   doubles: World = Origin + Voxel * VoxelSize.
  * - Octants are numbered x = bit 0, y = bit 1, z = bit 2 (0..7, increasing in X, then Y, then Z).
  *
- * Thread safety
- * - Different scenes may be used from different threads freely.
- * - Read-only calls on one scene (queries, statistics, ray casts, CPU rendering) may run
- *   concurrently from several threads as long as no call that modifies that scene runs.
+ * Thread safety (tests/concurrency_test.cpp, run under ThreadSanitizer in CI)
+ * - Any thread, any time (no scene state): SBR_GetLastError (per thread: a failure on one thread
+ *   never shows on another), SBR_ResultString, SBR_GetVersion, SBR_MortonEncode/Decode,
+ *   SBR_LookAt, SBR_WritePNG (distinct paths), SBR_PackColour/Normal, SBR_UnpackColour/Normal,
+ *   SBR_TerrainHeight and the built-in sampler constructors.
+ * - Creating scenes: SBR_CreateScene, SBR_CreateSceneFromVoxels, SBR_CreateEmptyScene and
+ *   SBR_ImportGLBFile may run concurrently from any number of threads (each builds its own
+ *   scene). Different scenes may then be used from different threads freely.
+ * - Readers of one scene may run concurrently with each other, from any number of threads, while
+ *   no writer of that scene runs: SBR_GetSceneInfo, SBR_GetSceneStats, SBR_ValidateScene,
+ *   SBR_QueryVoxel, SBR_WorldToVoxel, SBR_CastRay, SBR_GetNearestLeafSlot, SBR_GetNearestFreeSlot,
+ *   SBR_RenderImageCPU, SBR_GetEditStats and SBR_GetBlockData.
+ * - Writers of one scene need it to themselves (no other call on that scene at the same time):
+ *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_ApplyBrush, SBR_SetEditOptions,
+ *   SBR_CompactScene, SBR_TakeChanges and SBR_DestroyScene.
  * - Samplers passed to SBR_CreateScene may be called from several threads at once (set
  *   sbr_scene_desc.Threads = 1 to avoid that); they must not modify shared state unsynchronised.
+ *   Allocator hooks may likewise be called from the library's worker threads at once.
  */
 #ifndef SABRE_SABRE_H
 #define SABRE_SABRE_H
