@@ -13,3 +13,11 @@ target_compile_options(fuzz_import PRIVATE -fsanitize=fuzzer,address,undefined -
 target_link_options(fuzz_import PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(fuzz_import PRIVATE sabre_fuzz)
 target_compile_features(fuzz_import PRIVATE cxx_std_17)
+
+# SBR_CreateSceneFromVoxels (docs/RELIABILITY.md); CI builds every fuzz/fuzz_*.cpp itself
+# (scripts/ci_fuzz.sh, against the sanitizer build's libsabre.a).
+add_executable(fuzz_voxels fuzz_voxels.cpp)
+target_compile_options(fuzz_voxels PRIVATE -fsanitize=fuzzer,address,undefined -g)
+target_link_options(fuzz_voxels PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(fuzz_voxels PRIVATE sabre_fuzz)
+target_compile_features(fuzz_voxels PRIVATE cxx_std_17)
