@@ -6,6 +6,7 @@ file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/output")
 # ---- one GoogleTest executable per module (each also built as <name>_tiny) ----------------
 sabre_add_test(svo SOURCES svo_test.cpp LABELS unit)
 sabre_add_test(raycast SOURCES raycast_test.cpp LABELS unit)
+sabre_add_test(render SOURCES render_test.cpp LABELS unit)
 sabre_add_test(errors SOURCES errors_test.cpp LABELS unit)
 sabre_add_test(import SOURCES import_test.cpp LABELS unit)
 # The shared test meshes (../shared/data/meshes next to the repository; tests skip without them).

@@ -1,6 +1,14 @@
-// CPU image rendering: one primary ray per pixel through svo/traverse.h, rows handed out to
-// std::threads, simple shading (colour x (ambient + Lambert), optional shadow rays).
-#include "svo/traverse.h"
+// CPU image rendering: one primary ray per pixel through svo/traverse.h, 8x8-pixel tiles handed
+// out to std::threads, simple shading (colour x (ambient + Lambert), optional shadow rays).
+//
+// Beam start (Laine & Karras 2010, section 5.2, made exact): before tracing a tile, a best-first
+// search of the octree with the tile's pyramid (the eye and the four corner pixels' rays; every
+// pixel ray of the tile lies inside it) finds a lower bound on the distance of any occupied cell
+// a tile ray can stop at. Each ray then starts just below that bound (sbr_tr_ray::TStart), which
+// skips the steps through the empty space in front of the surface and gives every ray the same
+// hit, bit for bit, as tracing it from the eye (traverse.h); a tile the pyramid finds nothing in
+// is all misses.
+#include "svo/render_cpu.h"
 
 #include <algorithm>
 #include <atomic>
@@ -32,6 +40,44 @@ struct RowStats
     double Max = -std::numeric_limits<double>::infinity();
 };
 
+// A side plane of a tile's pyramid, through the eye: inside is N . (p - eye) >= 0.
+struct BeamPlane
+{
+    double NX, NY, NZ, Abs, Slack; // Abs = |NX| + |NY| + |NZ|
+};
+
+// Squared distance from E to the box [Lo, Lo + Size)^3, and to its farthest corner.
+inline double BoxNear2(const double E[3], const int32_t Lo[3], int32_t Size)
+{
+    double Sum = 0;
+    for (int K = 0; K < 3; ++K)
+    {
+        const double A = double(Lo[K]) - E[K], B = double(Lo[K]) + double(Size) - E[K];
+        const double N = A > 0 ? A : (B < 0 ? -B : 0.0);
+        Sum += N * N;
+    }
+    return Sum;
+}
+inline double BoxFar2(const double E[3], const int32_t Lo[3], int32_t Size)
+{
+    double Sum = 0;
+    for (int K = 0; K < 3; ++K)
+    {
+        const double F = std::max(std::fabs(double(Lo[K]) - E[K]), std::fabs(double(Lo[K]) + double(Size) - E[K]));
+        Sum += F * F;
+    }
+    return Sum;
+}
+
+struct BeamNode
+{
+    double Dist2;
+    uint32_t Blk, Slot;
+    int32_t Lo[3];
+    int32_t Scale; // the node's cell side is 2^Scale
+    bool operator<(const BeamNode& O) const { return Dist2 > O.Dist2; } // min-heap by distance
+};
+
 struct Renderer
 {
     const sbr_svo* Scene;
@@ -47,8 +93,13 @@ struct Renderer
     float Sky[3];
     uint8_t* RGBA;
     float* Depth;
-    RowStats* Rows;
-    std::atomic<uint32_t> NextRow{0};
+    sbr_tr_hit* HitsOut; // optional, per pixel
+    RowStats* Tiles;
+    uint32_t TilesX, TilesY;
+    bool Beam;
+    double EyeV[3]; // the eye in voxel units, as PrepareRay computes the ray origin
+    std::atomic<uint32_t> NextTile{0};
+    static constexpr uint32_t kTile = 8;
 
     // Camera ray of pixel (Px, Py) exactly as SBR_LookAt documents (not yet normalised).
     sbr_dvec3 PixelDir(uint32_t Px, uint32_t Py) const
@@ -74,19 +125,24 @@ struct Renderer
         return SH.Hit;
     }
 
-    void RenderRow(uint32_t Py)
+    // One pixel; TStart < 0: the tile's beam found nothing, the ray misses.
+    void RenderPixel(uint32_t Px, uint32_t Py, double TStart, RowStats& St)
     {
-        RowStats St;
         uint8_t* Out = RGBA + size_t(Py) * W * 4;
         float* DOut = Depth + size_t(Py) * W;
-        for (uint32_t Px = 0; Px < W; ++Px)
         {
             sbr_dvec3 Dir = F;
             sbr::UnitDir(PixelDir(Px, Py), Dir);
-            sbr_tr_ray Ray = sbr::PrepareRay(*Scene, Eye, Dir, 0.0, Lod);
-            sbr_tr_hit Hit;
-            sbr_tr_cast(Buf, Sc, Ray, Hit);
+            // sbr::PrepareRay(*Scene, Eye, Dir, 0.0, Lod) with the eye's voxel coordinates hoisted.
+            sbr_tr_ray Ray = sbr_tr_setup(Sc.MaxDepth, EyeV[0], EyeV[1], EyeV[2], Dir.X, Dir.Y, Dir.Z, SBR_TR_BIG, Lod);
+            sbr_tr_hit Hit{};
+            if (TStart >= 0)
+            {
+                Ray.TStart = TStart;
+                sbr_tr_cast(Buf, Sc, Ray, Hit);
+            }
             ++St.Rays;
+            if (HitsOut) HitsOut[size_t(Py) * W + Px] = Hit;
             float Rgb[3] = {0, 0, 0};
             if (!Hit.Hit)
             {
@@ -145,16 +201,118 @@ struct Renderer
             Out[4 * Px + 2] = ToByte(Rgb[2]);
             Out[4 * Px + 3] = 255;
         }
-        Rows[Py] = St;
+    }
+
+    // The beam's lower bound on the distance (voxel units) of any occupied cell a ray of the tile
+    // [X0, X1] x [Y0, Y1] (pixel centres, inclusive) can stop at: a best-first search over the
+    // occupied cells that touch the pyramid, treating a cell as a leaf wherever some ray might
+    // stop in it (a leaf, or, with LOD, a cell smaller than Lod x its farthest distance). +inf:
+    // no ray of the tile can hit anything.
+    double BeamBound(uint32_t X0, uint32_t Y0, uint32_t X1, uint32_t Y1, std::vector<BeamNode>& Heap) const
+    {
+        const sbr_dvec3 C[4] = {PixelDir(X0, Y0), PixelDir(X1, Y0), PixelDir(X1, Y1), PixelDir(X0, Y1)};
+        const sbr_dvec3 Mid{C[0].X + C[1].X + C[2].X + C[3].X, C[0].Y + C[1].Y + C[2].Y + C[3].Y,
+                            C[0].Z + C[1].Z + C[2].Z + C[3].Z};
+        const double RootSide = double(int64_t(1) << Sc.MaxDepth);
+        const double Reach = std::fabs(EyeV[0]) + std::fabs(EyeV[1]) + std::fabs(EyeV[2]) + 4 * RootSide;
+        BeamPlane Pl[4];
+        for (int I = 0; I < 4; ++I)
+        {
+            sbr_dvec3 N = Cross(C[I], C[(I + 1) & 3]);
+            if (Dot(N, Mid) < 0) N = sbr_dvec3{-N.X, -N.Y, -N.Z};
+            // Outside the pyramid: entirely on the outer side of one plane, by a margin far above
+            // the rounding of the pixel directions and of the test (relative 1e-16) so that a box
+            // a ray may touch is kept. Every box point is within Reach of the eye.
+            Pl[I] = BeamPlane{N.X, N.Y, N.Z, std::fabs(N.X) + std::fabs(N.Y) + std::fabs(N.Z),
+                              -1e-9 * Reach * std::sqrt(Dot(N, N))};
+        }
+        auto Outside = [&](const int32_t Lo[3], int32_t Size) {
+            const double H = 0.5 * double(Size);
+            const double Cx = double(Lo[0]) + H - EyeV[0], Cy = double(Lo[1]) + H - EyeV[1], Cz = double(Lo[2]) + H - EyeV[2];
+            for (const BeamPlane& P : Pl)
+                if (P.NX * Cx + P.NY * Cy + P.NZ * Cz + H * P.Abs < P.Slack) return true;
+            return false;
+        };
+        const double Inf = std::numeric_limits<double>::infinity();
+        const int32_t D = Sc.MaxDepth;
+        const uint32_t Root = sbr_tr_fetch_node(Buf, Sc.RootBlk, Sc.RootSlot);
+        if ((Root & SBR_NODE_OCCUPIED_MASK) == 0) return Inf;
+        const int32_t Zero[3] = {0, 0, 0};
+        double Near2 = BoxNear2(EyeV, Zero, int32_t(1) << D);
+        if (Outside(Zero, int32_t(1) << D)) return Inf;
+        // LOD: the traversal stops at an occupied cell of side Size entered at t when
+        // Size < Lod * t, and t is at most the cell's farthest distance (plus rounding).
+        const double LodF = Lod * (1 + 1e-9);
+        auto LodLeaf = [&](const int32_t Lo[3], int32_t Size) {
+            return Lod > 0 && double(Size) < LodF * (std::sqrt(BoxFar2(EyeV, Lo, Size)) + 1e-6);
+        };
+        if (LodLeaf(Zero, int32_t(1) << D)) return std::sqrt(Near2);
+        double Best2 = Inf;
+        Heap.clear();
+        Heap.push_back(BeamNode{Near2, Sc.RootBlk, Sc.RootSlot, {0, 0, 0}, D});
+        while (!Heap.empty())
+        {
+            std::pop_heap(Heap.begin(), Heap.end());
+            const BeamNode Nd = Heap.back();
+            Heap.pop_back();
+            if (Nd.Dist2 >= Best2) break;
+            SBR_TR_STEP(4)
+            const uint32_t P = sbr_tr_fetch_node(Buf, Nd.Blk, Nd.Slot);
+            const uint32_t NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
+            uint32_t Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
+            uint32_t Blk = Nd.Blk;
+            if (NonLeaf && (P & SBR_NODE_FAR_BIT))
+            {
+                const uint32_t FarBlk = sbr_tr_fetch_far_block(Buf, Blk, Ptr);
+                Ptr = sbr_tr_fetch_far_offset(Buf, Blk, Ptr);
+                Blk = FarBlk;
+            }
+            const int32_t Half = int32_t(1) << (Nd.Scale - 1);
+            for (uint32_t Oct = 0; Oct < 8; ++Oct)
+            {
+                if (!(P >> SBR_NODE_OCCUPIED_SHIFT >> Oct & 1u)) continue;
+                const int32_t Lo[3] = {Nd.Lo[0] + ((Oct & 1u) ? Half : 0), Nd.Lo[1] + ((Oct & 2u) ? Half : 0),
+                                       Nd.Lo[2] + ((Oct & 4u) ? Half : 0)};
+                Near2 = BoxNear2(EyeV, Lo, Half);
+                if (Near2 >= Best2 || Outside(Lo, Half)) continue;
+                if ((P >> Oct & 1u) || LodLeaf(Lo, Half))
+                {
+                    Best2 = Near2;
+                    continue;
+                }
+                const uint32_t Slot = Ptr + uint32_t(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
+                Heap.push_back(BeamNode{Near2, Blk, Slot, {Lo[0], Lo[1], Lo[2]}, Nd.Scale - 1});
+                std::push_heap(Heap.begin(), Heap.end());
+            }
+        }
+        return std::sqrt(Best2);
+    }
+
+    void RenderTile(uint32_t Tile, std::vector<BeamNode>& Heap)
+    {
+        RowStats St;
+        const uint32_t X0 = Tile % TilesX * kTile, Y0 = Tile / TilesX * kTile;
+        const uint32_t X1 = std::min(W, X0 + kTile) - 1, Y1 = std::min(H, Y0 + kTile) - 1;
+        double TStart = 0;
+        if (Beam)
+        {
+            const double B = BeamBound(X0, Y0, X1, Y1, Heap);
+            // Just below the bound: below it by far more than the rounding of any hit's t.
+            TStart = std::isinf(B) ? -1.0 : std::max(0.0, B * (1 - 1e-7) - 1e-6);
+        }
+        for (uint32_t Py = Y0; Py <= Y1; ++Py)
+            for (uint32_t Px = X0; Px <= X1; ++Px) RenderPixel(Px, Py, TStart, St);
+        Tiles[Tile] = St;
     }
 
     void Work()
     {
+        std::vector<BeamNode> Heap;
         for (;;)
         {
-            uint32_t Py = NextRow.fetch_add(1, std::memory_order_relaxed);
-            if (Py >= H) return;
-            RenderRow(Py);
+            uint32_t Tile = NextTile.fetch_add(1, std::memory_order_relaxed);
+            if (Tile >= TilesX * TilesY) return;
+            RenderTile(Tile, Heap);
         }
     }
 };
@@ -199,6 +357,14 @@ SBR_API sbr_result SBR_LookAt(sbr_view_data* View, sbr_dvec3 Eye, sbr_dvec3 Targ
 
 SBR_API sbr_result SBR_RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, const sbr_render_options* Options,
                                       uint8_t* OutRGBA, float* OutDepth, sbr_render_stats* OutStats)
+{
+    return sbr::RenderImageCPU(Scene, View, Options, OutRGBA, OutDepth, OutStats, true, nullptr);
+}
+
+} // extern "C"
+
+sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, const sbr_render_options* Options,
+                               uint8_t* OutRGBA, float* OutDepth, sbr_render_stats* OutStats, bool Beam, sbr_tr_hit* OutHits)
 {
     return sbr::Guard("SBR_RenderImageCPU", [&]() -> sbr_result {
         auto Start = std::chrono::steady_clock::now();
@@ -255,11 +421,18 @@ SBR_API sbr_result SBR_RenderImageCPU(const sbr_svo* Scene, const sbr_view_data*
         std::vector<float> DepthTmp;
         if (!OutDepth) DepthTmp.resize(size_t(Rd.W) * Rd.H);
         Rd.Depth = OutDepth ? OutDepth : DepthTmp.data();
-        std::vector<RowStats> Rows(Rd.H);
-        Rd.Rows = Rows.data();
+        Rd.TilesX = (Rd.W + Renderer::kTile - 1) / Renderer::kTile;
+        Rd.TilesY = (Rd.H + Renderer::kTile - 1) / Renderer::kTile;
+        std::vector<RowStats> Tiles(size_t(Rd.TilesX) * Rd.TilesY);
+        Rd.Tiles = Tiles.data();
+        Rd.EyeV[0] = (Rd.Eye.X - Scene->Origin.X) / Scene->VoxelSize;
+        Rd.EyeV[1] = (Rd.Eye.Y - Scene->Origin.Y) / Scene->VoxelSize;
+        Rd.EyeV[2] = (Rd.Eye.Z - Scene->Origin.Z) / Scene->VoxelSize;
+        Rd.HitsOut = OutHits;
+        Rd.Beam = Beam && std::isfinite(Rd.EyeV[0]) && std::isfinite(Rd.EyeV[1]) && std::isfinite(Rd.EyeV[2]);
 
         uint32_t Threads = Opt.Threads ? Opt.Threads : std::max(1u, std::thread::hardware_concurrency());
-        Threads = std::min(Threads, Rd.H);
+        Threads = std::min(Threads, Rd.TilesX * Rd.TilesY);
         std::vector<std::thread> Pool;
         Pool.reserve(Threads - 1);
         for (uint32_t I = 1; I < Threads; ++I)
@@ -270,12 +443,12 @@ SBR_API sbr_result SBR_RenderImageCPU(const sbr_svo* Scene, const sbr_view_data*
         Rd.Work();
         for (std::thread& T : Pool) T.join();
 
-        // Statistics in row order, so they do not depend on the thread count.
+        // Statistics in tile order, so they do not depend on the thread count.
         sbr_render_stats St{};
         St.DepthMin = std::numeric_limits<double>::infinity();
         St.DepthMax = -std::numeric_limits<double>::infinity();
         double Sum = 0;
-        for (const RowStats& R : Rows)
+        for (const RowStats& R : Tiles)
         {
             St.Rays += R.Rays;
             St.Hits += R.Hits;
@@ -310,4 +483,4 @@ SBR_API sbr_result SBR_RenderImageCPU(const sbr_svo* Scene, const sbr_view_data*
     });
 }
 
-} // extern "C"
+

@@ -90,6 +90,12 @@ static inline sbr_uint sbr_tr_fetch_far_offset(sbr_tr_buf B, sbr_uint Blk, sbr_u
 
 /* ---- shared part (C++ and GLSL) ------------------------------------------------------------ */
 
+/* Instrumentation hook: SBR_TR_STEP(K) runs once per loop step (K: 0 push, 1 advance, 2 pop,
+ * 3 start descent). Empty unless the includer defines it (step-count measurements). */
+#ifndef SBR_TR_STEP
+#define SBR_TR_STEP(K)
+#endif
+
 /* Deepest tree plus one: the fixed stack size. */
 #define SBR_TR_STACK 21
 
@@ -112,6 +118,7 @@ struct sbr_tr_ray
     sbr_uint Mirror;     /* bit k set: axis k is mirrored (direction < 0) */
     sbr_real TMax;       /* last t at which a cell may be entered (negative: the ray misses) */
     sbr_real Lod;        /* stop at an occupied cell of side < Lod * t (0: off) */
+    sbr_real TStart;     /* a t below the first hit's (0: none; see sbr_tr_cast) */
 };
 
 /* The first occupied cell the ray enters. */
@@ -139,6 +146,7 @@ SBR_TR_FN sbr_tr_ray sbr_tr_setup(sbr_int MaxDepth, sbr_real OX, sbr_real OY, sb
     R.DX = DX; R.DY = DY; R.DZ = DZ;
     R.TMax = TMax;
     R.Lod = Lod;
+    R.TStart = sbr_real(0);
     R.Mirror = 0u;
     R.OX = OX; R.IX = SBR_TR_BIG; R.BX = 0; R.SX = 1;
     if (DX != sbr_real(0)) R.IX = sbr_real(1) / DX;
@@ -180,7 +188,8 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
     sbr_uint Entry = 0u;
     if (TEnter >= sbr_real(0))
         Entry = (T0X == TEnter ? 1u : 0u) | (T0Y == TEnter ? 2u : 0u) | (T0Z == TEnter ? 4u : 0u);
-    sbr_real T = sbr_max(TEnter, sbr_real(0));
+    sbr_real T0 = sbr_max(TEnter, sbr_real(0));
+    sbr_real T = T0;
     if (T >= TExit || T > R.TMax) return;
 
     sbr_uint P = sbr_tr_fetch_node(Buf, Sc.RootBlk, Sc.RootSlot);
@@ -204,21 +213,73 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
 #define SBR_TR_T(E, M, K, O, I) ((sbr_real(((E) ^ (M)) + (K)) - (O)) * (I))
 
     /* Current cell: mirrored min corner C, scale S (side Size = 2^S), child octant Oct of the
-     * node P; TX, TY, TZ are its exit planes' t and T its entry t. Start by entering the root. */
+     * node P; TX, TY, TZ are its exit planes' t and T its entry t. Start by entering the root.
+     *
+     * Start t (R.TStart > T0, from a caller that knows every occupied cell the ray may stop at lies
+     * beyond it, e.g. a beam bound): the ray starts at T = TStart instead, in the cell that holds
+     * o + (TStart + eps) * d, found by descending from the root with the same plane t and the same
+     * half rule as the pushes. The full traversal passes through exactly that cell, empty, with
+     * the same exit planes and the same ancestors on its stack, so everything after the first
+     * advance is identical to it. The one difference during the descent is LOD: the full traversal
+     * tests a cell at the t it entered it, which is max(T0, t of the cell's near planes), so the
+     * descent tests that. Should the descent end in an occupied cell (TStart was no bound), the ray
+     * starts again from the root entry. */
+    sbr_real RX = TX, RY = TY, RZ = TZ;
     sbr_int S = Sc.MaxDepth - 1;
     sbr_int Size = 1 << S;
     sbr_int CX = 0, CY = 0, CZ = 0;
-    sbr_uint Oct;
+    sbr_uint Oct = 0u;
+    sbr_uint PRoot = P;
+    for (sbr_int Pass = 0; Pass < 2; ++Pass)
     {
+        T = (Pass == 0 && R.TStart > T0) ? R.TStart : T0;
+        if (T >= TExit || T > R.TMax) return;
+        P = PRoot; PBlk = Sc.RootBlk; PSlot = Sc.RootSlot;
+        S = Sc.MaxDepth - 1;
+        Size = 1 << S;
         StackNode[S] = P; StackBlk[S] = PBlk; StackSlot[S] = PSlot;
         sbr_real HX = SBR_TR_T(Size, MX, KX, R.OX, R.IX);
         sbr_real HY = SBR_TR_T(Size, MY, KY, R.OY, R.IY);
         sbr_real HZ = SBR_TR_T(Size, MZ, KZ, R.OZ, R.IZ);
         bool UX = HX <= T, UY = HY <= T, UZ = HZ <= T;
-        CX = UX ? Size : 0; TX = UX ? TX : HX;
-        CY = UY ? Size : 0; TY = UY ? TY : HY;
-        CZ = UZ ? Size : 0; TZ = UZ ? TZ : HZ;
+        CX = UX ? Size : 0; TX = UX ? RX : HX;
+        CY = UY ? Size : 0; TY = UY ? RY : HY;
+        CZ = UZ ? Size : 0; TZ = UZ ? RZ : HZ;
         Oct = ((UX ? 1u : 0u) | (UY ? 2u : 0u) | (UZ ? 4u : 0u)) ^ R.Mirror;
+        if (T == T0) break;
+        /* Descend to the start cell (the push below, with the LOD test at the cell's entry t). */
+        while ((P & (0x100u << Oct)) != 0u && (P & (1u << Oct)) == 0u)
+        {
+            if (R.Lod > sbr_real(0))
+            {
+                sbr_real TL = sbr_max(sbr_max(T0, SBR_TR_T(CX, MX, KX, R.OX, R.IX)),
+                                      sbr_max(SBR_TR_T(CY, MY, KY, R.OY, R.IY), SBR_TR_T(CZ, MZ, KZ, R.OZ, R.IZ)));
+                if (sbr_real(Size) < R.Lod * TL) break;
+            }
+            SBR_TR_STEP(3)
+            sbr_uint NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
+            sbr_uint Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
+            if ((P & SBR_NODE_FAR_BIT) != 0u)
+            {
+                sbr_uint FarBlk = sbr_tr_fetch_far_block(Buf, PBlk, Ptr);
+                Ptr = sbr_tr_fetch_far_offset(Buf, PBlk, Ptr);
+                PBlk = FarBlk;
+            }
+            PSlot = Ptr + sbr_uint(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
+            P = sbr_tr_fetch_node(Buf, PBlk, PSlot);
+            S -= 1;
+            Size = 1 << S;
+            StackNode[S] = P; StackBlk[S] = PBlk; StackSlot[S] = PSlot;
+            HX = SBR_TR_T(CX + Size, MX, KX, R.OX, R.IX);
+            HY = SBR_TR_T(CY + Size, MY, KY, R.OY, R.IY);
+            HZ = SBR_TR_T(CZ + Size, MZ, KZ, R.OZ, R.IZ);
+            sbr_int VX = HX <= T ? -1 : 0, VY = HY <= T ? -1 : 0, VZ = HZ <= T ? -1 : 0;
+            CX += Size & VX; TX = VX != 0 ? TX : HX;
+            CY += Size & VY; TY = VY != 0 ? TY : HY;
+            CZ += Size & VZ; TZ = VZ != 0 ? TZ : HZ;
+            Oct = sbr_uint((VX & 1) | (VY & 2) | (VZ & 4)) ^ R.Mirror;
+        }
+        if ((P & (0x100u << Oct)) == 0u) break; /* an empty cell: trace on from here */
     }
     while (true)
     {
@@ -236,6 +297,7 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
             /* Push: fetch the stored child (siblings are contiguous; a far pointer lives in P's
              * block), then pick the child's half the ray is in on each axis. The child's exit on
              * an axis is the mid plane (lower half) or the cell's own exit (upper half). */
+            SBR_TR_STEP(0)
             sbr_uint NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
             sbr_uint Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
             if ((P & SBR_NODE_FAR_BIT) != 0u)
@@ -262,6 +324,7 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
         }
 
         /* Advance: leave through the nearest exit plane(s), every tied axis at once. */
+        SBR_TR_STEP(1)
         sbr_real TC = sbr_min(sbr_min(TX, TY), TZ);
         if (TC > R.TMax) return;
         sbr_int AX = TX == TC ? -1 : 0, AY = TY == TC ? -1 : 0, AZ = TZ == TC ? -1 : 0;
@@ -273,6 +336,8 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
          * when no coordinate carried out of the parent, and StackNode[S] is then the parent. */
         S = sbr_findmsb(sbr_uint((CX ^ NX) | (CY ^ NY) | (CZ ^ NZ)));
         if (S >= Sc.MaxDepth) return; /* left the root */
+        if (sbr_uint(CX ^ NX) >= sbr_uint(Size) * 2u || sbr_uint(CY ^ NY) >= sbr_uint(Size) * 2u ||
+            sbr_uint(CZ ^ NZ) >= sbr_uint(Size) * 2u) { SBR_TR_STEP(2) }
         T = TC;
         P = StackNode[S]; PBlk = StackBlk[S]; PSlot = StackSlot[S];
         Size = 1 << S;
