@@ -56,13 +56,21 @@ if(NOT SABRE_TINYGLTF_INCLUDE_DIR OR NOT SABRE_JSON_INCLUDE_DIR)
                       "nlohmann-json3-dev (./scripts/deps.sh).")
 endif()
 
+# Scene file checksums: xxHash, header only (XXH_INLINE_ALL), so nothing more is linked.
+find_path(SABRE_XXHASH_INCLUDE_DIR xxhash.h DOC "Directory holding xxhash.h (Debian: libxxhash-dev)")
+if(NOT SABRE_XXHASH_INCLUDE_DIR)
+  message(FATAL_ERROR "xxhash.h not found: install libxxhash-dev (./scripts/deps.sh), "
+                      "or set SABRE_XXHASH_INCLUDE_DIR to the directory that holds it.")
+endif()
+
 # ---- the library ------------------------------------------------------------------------
 file(GLOB SABRE_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/src/common/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/svo/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/edit/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/image/*.cpp"
-  "${CMAKE_CURRENT_SOURCE_DIR}/src/import/*.cpp")
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/import/*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/io/*.cpp")
 if(NOT SABRE_SOURCES)
   message(FATAL_ERROR "No library sources found under src/common, src/svo, src/image.")
 endif()
@@ -76,7 +84,7 @@ function(sabre_library_defaults target entries_per_block)
     PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_include_directories(${target} SYSTEM PRIVATE ${SABRE_STB_INCLUDE_DIR}
-    ${SABRE_TINYGLTF_INCLUDE_DIR} ${SABRE_JSON_INCLUDE_DIR})
+    ${SABRE_TINYGLTF_INCLUDE_DIR} ${SABRE_JSON_INCLUDE_DIR} ${SABRE_XXHASH_INCLUDE_DIR})
   set_target_properties(${target} PROPERTIES
     CXX_EXTENSIONS OFF
     CXX_VISIBILITY_PRESET hidden

@@ -9,3 +9,10 @@ target_compile_definitions(sabre_bench PRIVATE "SABRE_BENCH_BUILD_TYPE=\"$<IF:$<
 set_target_properties(sabre_bench PROPERTIES
   CXX_EXTENSIONS OFF
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")
+
+# sabre_io_bench: scene file save/load times and sizes (W2 d = 12), same JSON-line style.
+add_executable(sabre_io_bench sabre_io_bench.cpp)
+sabre_target_defaults(sabre_io_bench)
+target_link_libraries(sabre_io_bench PRIVATE sabre::sabre)
+target_compile_features(sabre_io_bench PRIVATE cxx_std_17)
+set_target_properties(sabre_io_bench PROPERTIES CXX_EXTENSIONS OFF RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")

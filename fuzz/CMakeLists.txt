@@ -21,3 +21,15 @@ target_compile_options(fuzz_voxels PRIVATE -fsanitize=fuzzer,address,undefined -
 target_link_options(fuzz_voxels PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(fuzz_voxels PRIVATE sabre_fuzz)
 target_compile_features(fuzz_voxels PRIVATE cxx_std_17)
+
+# Scene file loader (SBR_LoadSceneFromMemory), seeded by fuzz_make_corpus: docs/FORMAT.md, "Fuzzing".
+add_executable(fuzz_load fuzz_load.cpp)
+target_compile_options(fuzz_load PRIVATE -fsanitize=fuzzer,address,undefined -g)
+target_link_options(fuzz_load PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(fuzz_load PRIVATE sabre_fuzz)
+target_compile_features(fuzz_load PRIVATE cxx_std_17)
+add_executable(fuzz_make_corpus make_corpus.cpp)
+target_compile_options(fuzz_make_corpus PRIVATE -fsanitize=address,undefined -g)
+target_link_options(fuzz_make_corpus PRIVATE -fsanitize=address,undefined)
+target_link_libraries(fuzz_make_corpus PRIVATE sabre_fuzz)
+target_compile_features(fuzz_make_corpus PRIVATE cxx_std_17)

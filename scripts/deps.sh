@@ -12,6 +12,7 @@ packages=(
   libgtest-dev # GoogleTest (tests)
   libstb-dev   # stb_image_write.h (PNG writer)
   libcli11-dev # CLI11 (the sabre command line)
+  libxxhash-dev # xxhash.h (scene file checksums; header only)
   libtinygltf-dev    # tiny_gltf.h (mesh import; compiled inside the project)
   nlohmann-json3-dev # nlohmann/json.hpp (tinygltf's JSON parser)
 )

@@ -18,6 +18,14 @@ endforeach()
 sabre_add_test(edit SOURCES edit_test.cpp LABELS unit)
 sabre_add_test(edit_slow SOURCES edit_slow_test.cpp LABELS slow)
 sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
+sabre_add_test(io SOURCES io_test.cpp LABELS unit)
+set(SABRE_MESH_DIR "${PROJECT_SOURCE_DIR}/../shared/data/meshes" CACHE PATH "The shared test meshes (bunny_lowres.glb, ...)")
+if(TARGET io AND SABRE_BUILD_TOOLS)
+  # The command-line tests run the real `sabre` binary (only in the default build, not io_tiny).
+  target_compile_definitions(io PRIVATE "SABRE_CLI=\"$<TARGET_FILE:sabre_cli>\""
+    "SABRE_MESH_DIR=\"${SABRE_MESH_DIR}\"")
+  add_dependencies(io sabre_cli)
+endif()
 
 # ---- reliability (docs/RELIABILITY.md): fault injection, threads, soak -----------------------
 sabre_add_test(faults SOURCES faults_test.cpp LABELS unit)

@@ -10,6 +10,11 @@ sabre_target_defaults(sabre_cli)
 target_include_directories(sabre_cli SYSTEM PRIVATE "${SABRE_CLI11_INCLUDE_DIR}")
 target_link_libraries(sabre_cli PRIVATE sabre::sabre)
 target_compile_features(sabre_cli PRIVATE cxx_std_17)
+# `sabre voxelize` and `sabre render IN.glb` use the mesh importer where the library has one.
+file(STRINGS "${PROJECT_SOURCE_DIR}/include/sabre/sabre.h" _sabre_glb REGEX "SBR_ImportGLBFile\\(")
+if(_sabre_glb)
+  target_compile_definitions(sabre_cli PRIVATE SABRE_HAVE_GLB_IMPORT=1)
+endif()
 set_target_properties(sabre_cli PROPERTIES
   OUTPUT_NAME sabre
   CXX_EXTENSIONS OFF

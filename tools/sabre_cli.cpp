@@ -1,10 +1,15 @@
-// The `sabre` command line: builds the built-in scenes and renders them with the CPU ray caster.
-// Uses only the public C API (include/sabre/sabre.h).
+// The `sabre` command line: scene files (.svo, MagicaVoxel .vox), mesh voxelisation (.glb), CPU
+// rendering of files and built-in scenes, file inspection. Uses only the public C API
+// (include/sabre/sabre.h). Every failure is one line on stderr and a non-zero exit code.
 #include <sabre/sabre.h>
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -14,6 +19,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 namespace {
 
@@ -49,6 +56,7 @@ struct SceneOptions
     uint32_t Depth = 9;
     uint32_t Seed = 1;
     uint32_t Threads = 0;
+    bool DepthGiven = false;
 };
 
 // A built-in scene over the unit cube. The sampler parameters must outlive the build.
@@ -160,9 +168,140 @@ void DefaultCamera(const std::string& Scene, double Out[6])
     for (int I = 0; I < 6; ++I) Out[I] = C[I];
 }
 
+
+std::string Extension(const std::string& Path)
+{
+    std::string E = std::filesystem::path(Path).extension().string();
+    for (char& C : E) C = char(std::tolower(static_cast<unsigned char>(C)));
+    return E;
+}
+
+#if defined(SABRE_HAVE_GLB_IMPORT)
+// A progress bar on stderr when it is a terminal.
+int Progress(double Fraction, void* UserData)
+{
+    int& Last = *static_cast<int*>(UserData);
+    int Pct = static_cast<int>(Fraction * 100.0);
+    if (Pct == Last) return 0;
+    Last = Pct;
+    const int Width = 40, Fill = Pct * Width / 100;
+    std::fprintf(stderr, "\r[%s%s] %3d%%", std::string(size_t(Fill), '#').c_str(), std::string(size_t(Width - Fill), ' ').c_str(), Pct);
+    if (Pct >= 100) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+    return 0;
+}
+#endif
+
+// Owns a scene read from a file.
+struct FileScene
+{
+    sbr_svo* Scene = nullptr;
+    double LoadMs = 0;
+    FileScene() = default;
+    FileScene(const FileScene&) = delete;
+    FileScene& operator=(const FileScene&) = delete;
+    ~FileScene() { SBR_DestroyScene(Scene); }
+};
+
+// Reads a scene: .svo (SBR_LoadScene), .vox (MagicaVoxel) or .glb/.gltf (voxelised at Depth).
+void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, FileScene& Out)
+{
+    const std::string E = Extension(Path);
+    std::error_code Ec;
+    if (std::filesystem::is_directory(Path, Ec)) throw CliError(Path + ": is a directory, not a scene file");
+    auto Start = std::chrono::steady_clock::now();
+    if (E == ".svo")
+        Check(SBR_LoadScene(Path.c_str(), nullptr, &Out.Scene), "load");
+    else if (E == ".vox")
+    {
+        sbr_vox_options O{};
+        O.Threads = Threads;
+        Check(SBR_ImportVoxFile(Path.c_str(), &O, &Out.Scene), "import");
+    }
+    else if (E == ".glb" || E == ".gltf")
+    {
+#if defined(SABRE_HAVE_GLB_IMPORT)
+        if (!Depth) throw CliError(Path + ": meshes need --depth D (2^D voxels along the longest side)");
+        sbr_import_options O{};
+        O.Flags = Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u;
+        O.Threads = Threads;
+        int Last = -1;
+        if (ShowProgress && ::isatty(2))
+        {
+            O.Progress = Progress;
+            O.ProgressUserData = &Last;
+        }
+        Check(SBR_ImportGLBFile(Path.c_str(), Depth, &O, &Out.Scene), "import");
+#else
+        (void)Depth;
+        (void)Solid;
+        (void)ShowProgress;
+        throw CliError(Path + ": mesh import (.glb, .gltf) is not available in this build of Sabre");
+#endif
+    }
+    else
+        throw CliError(Path + ": unknown input type '" + E + "' (expected .svo, .vox, .glb or .gltf)");
+    Out.LoadMs = MsSince(Start);
+}
+
+void EnsureParent(const std::string& Out)
+{
+    std::filesystem::path Path(Out);
+    if (!Path.has_parent_path()) return;
+    std::error_code Ec;
+    std::filesystem::create_directories(Path.parent_path(), Ec);
+    if (Ec) throw CliError("cannot create " + Path.parent_path().string() + ": " + Ec.message());
+}
+
+// Writes a scene: .svo (SBR_SaveScene, atomic) or .vox (MagicaVoxel).
+void SaveScene(const sbr_svo* Scene, const std::string& Path)
+{
+    const std::string E = Extension(Path);
+    if (E != ".svo" && E != ".vox")
+        throw CliError(Path + ": unknown output type '" + E + "' (expected .svo or .vox)");
+    EnsureParent(Path);
+    if (E == ".svo") Check(SBR_SaveScene(Scene, Path.c_str(), nullptr), "save");
+    else Check(SBR_ExportVoxFile(Scene, Path.c_str(), nullptr), "export");
+}
+
+uint64_t FileBytes(const std::string& Path)
+{
+    std::error_code Ec;
+    uint64_t N = std::filesystem::file_size(Path, Ec);
+    return Ec ? 0 : N;
+}
+
+struct VoxelizeOptions
+{
+    std::string In, Out;
+    uint32_t Depth = 0;
+    bool Solid = false;
+    uint32_t Threads = 0;
+};
+
+int Voxelize(const VoxelizeOptions& VO)
+{
+    FileScene S;
+    LoadScene(VO.In, VO.Depth, VO.Solid, VO.Threads, true, S);
+    auto Start = std::chrono::steady_clock::now();
+    SaveScene(S.Scene, VO.Out);
+    const double SaveMs = MsSince(Start);
+    const sbr_scene_stats St = Stats(S.Scene);
+    sbr_scene_info I{};
+    Check(SBR_GetSceneInfo(S.Scene, &I), "SBR_GetSceneInfo");
+    std::printf("wrote %s: depth %u, %llu voxels, %llu nodes, %s in memory, %s on disk\n", VO.Out.c_str(), I.MaxDepth,
+                static_cast<unsigned long long>(St.Voxels), static_cast<unsigned long long>(St.Nodes),
+                FormatBytes(St.TotalBytes).c_str(), FormatBytes(FileBytes(VO.Out)).c_str());
+    std::printf("time: read and voxelise %.1f ms, save %.1f ms\n", S.LoadMs, SaveMs);
+    return 0;
+}
+
 struct RenderOptions
 {
+    std::vector<std::string> Files; // [IN] OUT.png
     std::string Out;
+    bool Gpu = false;
+    bool Solid = false;
     std::string Size = "640x360";
     std::string Camera; // empty: the scene's default
     double FovDeg = 60;
@@ -177,22 +316,57 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
         if (V < 1 || V > 16384 || V != std::floor(V))
             throw CliError("--size: width and height must be whole numbers in 1..16384, got '" + RO.Size + "'");
     const uint32_t W = static_cast<uint32_t>(Size[0]), H = static_cast<uint32_t>(Size[1]);
-    double Cam[6];
-    if (RO.Camera.empty()) DefaultCamera(SO.Name, Cam);
+    if (RO.Gpu) throw CliError("--gpu: GPU rendering is not available in this build (use --cpu)");
+    const bool FromFile = RO.Files.size() == 2;
+    const std::string Out = RO.Files.back();
+    if (Extension(Out) != ".png") throw CliError(Out + ": the output must be a .png file");
+    double Cam[9] = {0, 0, 0, 0, 0, 0, 0, 1, 0};
+    BuiltScene Built;
+    FileScene Loaded;
+    const sbr_svo* Scene = nullptr;
+    double SceneMs = 0;
+    if (FromFile)
+    {
+        LoadScene(RO.Files[0], SO.DepthGiven ? SO.Depth : 0, RO.Solid, SO.Threads, true, Loaded);
+        Scene = Loaded.Scene;
+        SceneMs = Loaded.LoadMs;
+    }
     else
     {
-        std::vector<double> C = ParseList(RO.Camera, ',', 6, "--camera");
-        for (int I = 0; I < 6; ++I) Cam[I] = C[I];
+        BuildScene(SO, Built);
+        Scene = Built.Scene;
+        SceneMs = Built.BuildMs;
     }
-
-    BuiltScene Scene;
-    BuildScene(SO, Scene);
+    if (RO.Camera.empty())
+    {
+        if (FromFile)
+        {
+            // Look at the scene's cube from above, front left (as the built-in objects).
+            sbr_scene_info I{};
+            Check(SBR_GetSceneInfo(Scene, &I), "SBR_GetSceneInfo");
+            const double Side = I.VoxelSize * std::ldexp(1.0, static_cast<int>(I.MaxDepth));
+            const double C[3] = {I.Origin.X + Side / 2, I.Origin.Y + Side / 2, I.Origin.Z + Side / 2};
+            const double D[3] = {0.75, 0.45, -0.95};
+            for (int K = 0; K < 3; ++K)
+            {
+                Cam[K] = C[K] + D[K] * Side;
+                Cam[3 + K] = C[K];
+            }
+        }
+        else DefaultCamera(SO.Name, Cam);
+    }
+    else
+    {
+        const size_t Count = std::count(RO.Camera.begin(), RO.Camera.end(), ',') == 8 ? 9 : 6;
+        std::vector<double> C = ParseList(RO.Camera, ',', Count, "--camera");
+        for (size_t I = 0; I < Count; ++I) Cam[I] = C[I];
+    }
 
     sbr_view_data View{};
     View.Width = W;
     View.Height = H;
     View.FovY = RO.FovDeg * 3.14159265358979323846 / 180.0;
-    Check(SBR_LookAt(&View, {Cam[0], Cam[1], Cam[2]}, {Cam[3], Cam[4], Cam[5]}, {0, 1, 0}), "SBR_LookAt");
+    Check(SBR_LookAt(&View, {Cam[0], Cam[1], Cam[2]}, {Cam[3], Cam[4], Cam[5]}, {Cam[6], Cam[7], Cam[8]}), "--camera");
 
     sbr_render_options Options{};
     Options.Shading = kShadings.at(RO.Shading);
@@ -201,25 +375,65 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
     std::vector<uint8_t> Pixels(size_t(W) * H * 4);
     sbr_render_stats RS{};
     auto Start = std::chrono::steady_clock::now();
-    Check(SBR_RenderImageCPU(Scene.Scene, &View, &Options, Pixels.data(), nullptr, &RS), "SBR_RenderImageCPU");
+    Check(SBR_RenderImageCPU(Scene, &View, &Options, Pixels.data(), nullptr, &RS), "SBR_RenderImageCPU");
     const double RenderMs = MsSince(Start);
 
-    std::filesystem::path Path(RO.Out);
-    if (Path.has_parent_path())
-    {
-        std::error_code Ec;
-        std::filesystem::create_directories(Path.parent_path(), Ec);
-        if (Ec) throw CliError("cannot create " + Path.parent_path().string() + ": " + Ec.message());
-    }
-    Check(SBR_WritePNG(RO.Out.c_str(), Pixels.data(), W, H), "SBR_WritePNG");
+    EnsureParent(Out);
+    Check(SBR_WritePNG(Out.c_str(), Pixels.data(), W, H), "SBR_WritePNG");
 
-    const sbr_scene_stats S = Stats(Scene.Scene);
-    std::printf("wrote %s (%ux%u, %s shading)\n", RO.Out.c_str(), W, H, RO.Shading.c_str());
-    std::printf("scene %s depth %u: %llu voxels, %llu nodes, %s, build %.1f ms\n", SO.Name.c_str(), SO.Depth,
+    const sbr_scene_stats S = Stats(Scene);
+    sbr_scene_info SI{};
+    Check(SBR_GetSceneInfo(Scene, &SI), "SBR_GetSceneInfo");
+    std::printf("wrote %s (%ux%u, %s shading, CPU)\n", Out.c_str(), W, H, RO.Shading.c_str());
+    std::printf("scene %s depth %u: %llu voxels, %llu nodes, %s, %s %.1f ms\n",
+                FromFile ? RO.Files[0].c_str() : SO.Name.c_str(), SI.MaxDepth,
                 static_cast<unsigned long long>(S.Voxels), static_cast<unsigned long long>(S.Nodes),
-                FormatBytes(S.TotalBytes).c_str(), Scene.BuildMs);
+                FormatBytes(S.TotalBytes).c_str(), FromFile ? "load" : "build", SceneMs);
     std::printf("render: %llu rays, %llu hits, %.1f ms\n", static_cast<unsigned long long>(RS.Rays),
                 static_cast<unsigned long long>(RS.Hits), RenderMs);
+    return 0;
+}
+
+// Header, statistics and validation of a scene file (or any readable scene).
+int InfoFile(const std::string& Path, uint32_t Threads)
+{
+    const auto U = [](uint64_t V) { return static_cast<unsigned long long>(V); };
+    std::printf("file             %s\n", Path.c_str());
+    if (Extension(Path) == ".svo")
+    {
+        sbr_scene_file_info F{};
+        Check(SBR_ReadSceneFileInfo(Path.c_str(), &F), "header");
+        std::printf("format version   %u\n", F.FormatVersion);
+        std::printf("file bytes       %llu (%s)\n", U(F.FileBytes), FormatBytes(F.FileBytes).c_str());
+        std::printf("entries/block    %u\n", F.EntriesPerBlock);
+        std::printf("depth            %u (%u voxels per axis)\n", F.MaxDepth, 1u << F.MaxDepth);
+        std::printf("scale exponent   %d\n", F.ScaleExponent);
+        std::printf("origin           %g, %g, %g\n", F.Origin.X, F.Origin.Y, F.Origin.Z);
+        std::printf("voxel size       %g\n", F.VoxelSize);
+        std::printf("attributes       %s%s\n", F.HasColour ? "colour " : "", F.HasNormal ? "normal" : "");
+        std::printf("blocks           %u\n", F.Blocks);
+        std::printf("nodes            %llu\n", U(F.Nodes));
+        std::printf("far pointers     %llu\n", U(F.FarPtrs));
+        std::printf("attr records     %llu\n", U(F.AttrRecords));
+    }
+    FileScene S;
+    try
+    {
+        LoadScene(Path, 0, false, Threads, false, S);
+    }
+    catch (const CliError&)
+    {
+        std::printf("validation       FAILED\n");
+        throw;
+    }
+    const sbr_scene_stats St = Stats(S.Scene);
+    std::printf("voxels           %llu\n", U(St.Voxels));
+    std::printf("leaves           %llu\n", U(St.Leaves));
+    std::printf("memory bytes     %llu (%s)\n", U(St.TotalBytes), FormatBytes(St.TotalBytes).c_str());
+    if (St.Voxels) std::printf("bytes per voxel  %.3f (in memory)\n", double(St.TotalBytes) / double(St.Voxels));
+    std::printf("load ms          %.1f\n", S.LoadMs);
+    Check(SBR_ValidateScene(S.Scene), "validation");
+    std::printf("validation       ok (checksums, sizes, structure)\n");
     return 0;
 }
 
@@ -254,9 +468,10 @@ void AddSceneOptions(CLI::App* Cmd, SceneOptions& O)
     std::vector<std::string> Names;
     for (const auto& Kv : kScenes) Names.push_back(Kv.first);
     Cmd->add_option("--scene", O.Name, "Built-in scene")->check(CLI::IsMember(Names))->capture_default_str();
-    Cmd->add_option("--depth", O.Depth, "Tree depth: 2^D voxels per axis")
-        ->check(CLI::Range(1u, static_cast<unsigned>(SBR_MAX_DEPTH)))
-        ->capture_default_str();
+    Cmd->add_option_function<uint32_t>(
+           "--depth", [&O](const uint32_t& D) { O.Depth = D; O.DepthGiven = true; },
+           "Tree depth: 2^D voxels per axis (built-in scenes, default 9; meshes: required)")
+        ->check(CLI::Range(1u, static_cast<unsigned>(SBR_MAX_DEPTH)));
     Cmd->add_option("--seed", O.Seed, "Terrain seed")->capture_default_str();
     Cmd->add_option("--threads", O.Threads, "Worker threads for building and rendering (0: all)")
         ->capture_default_str();
@@ -276,11 +491,17 @@ int main(int Argc, char** Argv)
 
     SceneOptions RenderScene, InfoScene;
     RenderOptions RO;
-    CLI::App* RenderCmd = App.add_subcommand("render", "Build a built-in scene and ray cast it into a PNG");
-    RenderCmd->add_option("out", RO.Out, "Output PNG file")->required();
+    CLI::App* RenderCmd = App.add_subcommand(
+        "render", "Ray cast a scene file (.svo, .vox, .glb) or a built-in scene into a PNG:\n"
+                  "  sabre render IN.svo OUT.png   or   sabre render OUT.png --scene terrain");
+    RenderCmd->add_option("files", RO.Files, "[IN.(svo|vox|glb)] OUT.png")->required()->expected(1, 2);
+    RenderCmd->add_flag("--cpu", "Render with the CPU ray caster (the default)");
+    RenderCmd->add_flag("--gpu", RO.Gpu, "Render on the GPU (not available in this build)");
+    RenderCmd->add_flag("--solid", RO.Solid, "Meshes: fill closed meshes");
     AddSceneOptions(RenderCmd, RenderScene);
     RenderCmd->add_option("--size", RO.Size, "Image size WxH")->capture_default_str();
-    RenderCmd->add_option("--camera", RO.Camera, "Eye and target: ex,ey,ez,tx,ty,tz (default: per scene)");
+    RenderCmd->add_option("--camera", RO.Camera,
+                          "Eye, target and optional up: ex,ey,ez,tx,ty,tz[,ux,uy,uz] (default: per scene)");
     RenderCmd->add_option("--fov", RO.FovDeg, "Vertical field of view in degrees")
         ->check(CLI::Range(1.0, 179.0))
         ->capture_default_str();
@@ -291,8 +512,27 @@ int main(int Argc, char** Argv)
         ->check(CLI::Range(0.0, 1e6))
         ->capture_default_str();
 
-    CLI::App* InfoCmd = App.add_subcommand("info", "Build a built-in scene and print its statistics");
+    std::string InfoIn;
+    CLI::App* InfoCmd = App.add_subcommand(
+        "info", "Print a scene file's header, statistics and validation result (sabre info IN.svo),\n"
+                "or a built-in scene's statistics (sabre info --scene sphere)");
+    InfoCmd->add_option("in", InfoIn, "Scene file (.svo, .vox)");
     AddSceneOptions(InfoCmd, InfoScene);
+
+    VoxelizeOptions VO;
+    CLI::App* VoxCmd = App.add_subcommand(
+        "voxelize", "Voxelise a mesh (.glb, .gltf) or convert a scene (.vox, .svo) into OUT.svo or OUT.vox");
+    VoxCmd->add_option("in", VO.In, "Input: .glb, .gltf, .vox or .svo")->required();
+    VoxCmd->add_option("out", VO.Out, "Output: .svo or .vox")->required();
+    VoxCmd->add_option("--depth", VO.Depth, "Meshes: 2^D voxels along the longest side")
+        ->check(CLI::Range(1u, static_cast<unsigned>(SBR_MAX_DEPTH)));
+    VoxCmd->add_flag("--solid", VO.Solid, "Meshes: also fill the inside of closed meshes");
+    VoxCmd->add_option("--threads", VO.Threads, "Worker threads (0: all)")->capture_default_str();
+
+    std::vector<std::string> BenchArgs;
+    CLI::App* BenchCmd = App.add_subcommand("bench", "Run sabre_bench (bench/WORKLOADS.md) with the given arguments");
+    BenchCmd->add_option("args", BenchArgs, "Arguments for sabre_bench (after --)");
+    BenchCmd->allow_extras();
 
     try
     {
@@ -311,6 +551,22 @@ int main(int Argc, char** Argv)
     try
     {
         if (RenderCmd->parsed()) return Render(RenderScene, RO);
+        if (VoxCmd->parsed()) return Voxelize(VO);
+        if (BenchCmd->parsed())
+        {
+            // sabre_bench sits next to this executable.
+            std::error_code Ec;
+            std::filesystem::path Self = std::filesystem::read_symlink("/proc/self/exe", Ec);
+            std::string Bench = (Self.parent_path() / "sabre_bench").string();
+            std::vector<std::string> All = BenchArgs;
+            for (const std::string& E : BenchCmd->remaining()) All.push_back(E);
+            std::vector<char*> Args{const_cast<char*>(Bench.c_str())};
+            for (std::string& A : All) Args.push_back(const_cast<char*>(A.c_str()));
+            Args.push_back(nullptr);
+            ::execv(Bench.c_str(), Args.data());
+            throw CliError("cannot run " + Bench + ": " + std::strerror(errno));
+        }
+        if (!InfoIn.empty()) return InfoFile(InfoIn, InfoScene.Threads);
         return Info(InfoScene);
     }
     catch (const std::bad_alloc&)

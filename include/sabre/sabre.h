@@ -527,6 +527,89 @@ SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDepth, const 
                                      sbr_svo** OutScene);
 
 /* ---------------------------------------------------------------------------------------------
+ * Scene files (docs/FORMAT.md): a whole scene in one checksummed little-endian binary file, and
+ * MagicaVoxel .vox import and export
+ *
+ * Saving writes the tree compacted (the canonical block layout of a fresh build: no orphaned
+ * slots, far pointers or records) to a temporary file in the destination's folder, syncs it and
+ * renames it over the destination, so the previous file survives any failure. Loading checks the
+ * header, every size against the file size, every section checksum and the whole structure
+ * (SBR_ValidateScene) before it returns a scene; a file that fails any check is SBR_ERROR_CORRUPT
+ * and creates nothing. The file records SVO_ENTRIES_PER_BLOCK: a library built with another
+ * value refuses it (SBR_ERROR_UNSUPPORTED), as it refuses a newer format version.
+ * Threads: saving and exporting read the scene (like SBR_GetSceneStats); loading and importing
+ * create a new scene and may run concurrently from any number of threads.
+ * ------------------------------------------------------------------------------------------- */
+/* Version of the scene file format this library writes; it reads every version up to this one. */
+#define SBR_SCENE_FILE_VERSION 1
+
+typedef struct sbr_save_options
+{
+    uint32_t NoSync; /* 1: skip fsync of the file and its folder (faster; not crash safe). 0: sync */
+} sbr_save_options;
+
+typedef struct sbr_load_options
+{
+    sbr_allocator Allocator; /* for the scene (zero: malloc/free) */
+    /* Loading always proves the structure in one linear pass over the canonical layout (every
+     * invariant of SBR_ValidateScene; docs/FORMAT.md). 1: also run SBR_ValidateScene (a tree walk,
+     * about twice the load time). */
+    uint32_t FullValidation;
+} sbr_load_options;
+
+/* Write Scene to Path (options may be NULL). SBR_ERROR_IO with the path and the system's reason
+ * when the file cannot be written (the previous file, if any, is then unchanged); SBR_ERROR_CORRUPT
+ * when the scene itself fails SBR_ValidateScene. */
+SBR_API sbr_result SBR_SaveScene(const sbr_svo* Scene, const char* Path, const sbr_save_options* Options);
+/* Read a scene file (options may be NULL). On failure *OutScene is NULL: SBR_ERROR_IO (missing,
+ * unreadable, a directory), SBR_ERROR_CORRUPT (any check failed; the message names it),
+ * SBR_ERROR_UNSUPPORTED (a newer format version, another SVO_ENTRIES_PER_BLOCK). */
+SBR_API sbr_result SBR_LoadScene(const char* Path, const sbr_load_options* Options, sbr_svo** OutScene);
+
+/* The same file image in memory. With Buffer == NULL only *OutSize (the exact file size) is set;
+ * otherwise Capacity must be at least that (SBR_ERROR_INVALID_ARGUMENT, nothing written). */
+SBR_API sbr_result SBR_SaveSceneToMemory(const sbr_svo* Scene, void* Buffer, size_t Capacity, size_t* OutSize);
+SBR_API sbr_result SBR_LoadSceneFromMemory(const void* Data, size_t Size, const sbr_load_options* Options,
+                                           sbr_svo** OutScene);
+
+typedef struct sbr_scene_file_info
+{
+    uint32_t FormatVersion;
+    uint32_t EntriesPerBlock; /* of the library that wrote it */
+    uint32_t MaxDepth;
+    int32_t ScaleExponent;
+    sbr_dvec3 Origin;
+    double VoxelSize;
+    uint32_t HasColour, HasNormal;
+    uint32_t Blocks;
+    uint64_t Nodes, FarPtrs, AttrRecords;
+    uint64_t FileBytes;
+} sbr_scene_file_info;
+/* Read and check only the header of a scene file (magic, version, header checksum, sizes against
+ * the file size); the sections are not read. */
+SBR_API sbr_result SBR_ReadSceneFileInfo(const char* Path, sbr_scene_file_info* OutInfo);
+
+typedef struct sbr_vox_options
+{
+    sbr_allocator Allocator; /* import: for the scene (zero: malloc/free) */
+    uint32_t Threads;        /* import: construction threads (0: all hardware threads) */
+} sbr_vox_options;
+
+/* Import a MagicaVoxel .vox file (versions 150 and 200): every model of the scene graph placed by
+ * its transforms (translation and axis rotation; the first frame), or every model at the origin
+ * without a scene graph; colours from the file's palette (or the default palette). MagicaVoxel is
+ * z-up: its (x, y, z) becomes Sabre's (x, z, -y). The grid is the bounding box of the placed
+ * models, 2^MaxDepth >= its largest side, with VoxelSize 1 and Origin its minimum corner, so
+ * world coordinates are MagicaVoxel's. The scene has colours and no normals. */
+SBR_API sbr_result SBR_ImportVoxFile(const char* Path, const sbr_vox_options* Options, sbr_svo** OutScene);
+/* Export the finest voxels of a scene of depth <= 11 (2048^3) as 256^3 models (one for depth
+ * <= 8), each placed by a translation under one group, atomically as SBR_SaveScene. Colours are
+ * mapped to a palette of at most 255 entries (exact when the scene has at most 255 distinct
+ * colours; otherwise bucket means); a scene without colours exports white. SBR_ERROR_UNSUPPORTED
+ * above depth 11. */
+SBR_API sbr_result SBR_ExportVoxFile(const sbr_svo* Scene, const char* Path, const sbr_vox_options* Options);
+
+/* ---------------------------------------------------------------------------------------------
  * Built-in samplers for demos and tests. The parameter struct is the sampler's UserData and
  * must outlive the SBR_CreateScene call. All lengths are in voxels of the scene being built.
  * Given NULL parameters they return an empty sampler (SamplerFn NULL), which SBR_CreateScene

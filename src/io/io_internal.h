@@ -1,0 +1,108 @@
+// File helpers shared by the scene file and .vox code: atomic output files, checked input files
+// and little-endian encoding. POSIX only (open, fsync, rename).
+#pragma once
+
+#include "svo/scene.h"
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+
+namespace sbr {
+namespace io {
+
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+constexpr bool kBigEndian = true;
+#else
+constexpr bool kBigEndian = false;
+#endif
+
+inline void Put32(uint8_t* P, uint32_t V)
+{
+    for (int I = 0; I < 4; ++I) P[I] = uint8_t(V >> (8 * I));
+}
+inline void Put64(uint8_t* P, uint64_t V)
+{
+    for (int I = 0; I < 8; ++I) P[I] = uint8_t(V >> (8 * I));
+}
+inline uint32_t Get32(const uint8_t* P)
+{
+    return uint32_t(P[0]) | uint32_t(P[1]) << 8 | uint32_t(P[2]) << 16 | uint32_t(P[3]) << 24;
+}
+inline uint64_t Get64(const uint8_t* P) { return uint64_t(Get32(P)) | uint64_t(Get32(P + 4)) << 32; }
+inline void PutF64(uint8_t* P, double V)
+{
+    uint64_t U;
+    std::memcpy(&U, &V, 8);
+    Put64(P, U);
+}
+inline double GetF64(const uint8_t* P)
+{
+    uint64_t U = Get64(P);
+    double V;
+    std::memcpy(&V, &U, 8);
+    return V;
+}
+// Byte-swaps 32-bit words in place on big-endian hosts (the files are little-endian).
+inline void SwapWords(void* Data, size_t Words)
+{
+    if constexpr (kBigEndian)
+    {
+        uint32_t* W = static_cast<uint32_t*>(Data);
+        for (size_t I = 0; I < Words; ++I) W[I] = __builtin_bswap32(W[I]);
+    }
+    else
+    {
+        (void)Data;
+        (void)Words;
+    }
+}
+
+// Output written atomically: a temporary file in Path's folder, renamed over Path by Commit.
+// Until Commit succeeds Path is untouched; the destructor removes an uncommitted temporary.
+class AtomicFile
+{
+public:
+    AtomicFile() = default;
+    ~AtomicFile();
+    AtomicFile(const AtomicFile&) = delete;
+    AtomicFile& operator=(const AtomicFile&) = delete;
+
+    sbr_result Open(const char* Fn, const char* Path);
+    sbr_result Write(const void* Data, size_t Bytes); // buffered
+    sbr_result WriteAt(uint64_t Offset, const void* Data, size_t Bytes); // unbuffered, after Write's data
+    sbr_result Commit(bool Sync); // flush, fsync, rename over Path, fsync the folder
+
+private:
+    sbr_result Flush();
+    sbr_result Error(const char* What, int Errno);
+    const char* Fn_ = "";
+    std::string Path_, Temp_, Dir_;
+    int Fd_ = -1;
+    uint8_t* Buf_ = nullptr;
+    size_t Used_ = 0;
+};
+
+// A regular file opened for reading, with its size.
+class InputFile
+{
+public:
+    InputFile() = default;
+    ~InputFile();
+    InputFile(const InputFile&) = delete;
+    InputFile& operator=(const InputFile&) = delete;
+
+    sbr_result Open(const char* Fn, const char* Path);
+    uint64_t Size() const { return Size_; }
+    // Reads exactly Bytes at the current position (SBR_ERROR_IO, or SBR_ERROR_CORRUPT at the end).
+    sbr_result Read(void* Dst, size_t Bytes);
+
+private:
+    const char* Fn_ = "";
+    std::string Path_;
+    int Fd_ = -1;
+    uint64_t Size_ = 0;
+};
+
+} // namespace io
+} // namespace sbr

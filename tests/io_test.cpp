@@ -1,0 +1,924 @@
+// Scene files: round trips (every voxel, attribute and rendered pixel), compaction of orphaned
+// storage, and bad input: every truncated prefix, random bit flips, forged sizes and counts (with
+// valid checksums), wrong magic, newer versions, empty files, directories, unwritable paths.
+// MagicaVoxel .vox round trips, and the `sabre` command line run as a real process.
+#include "sabre/sabre.h"
+#include "svo/scene.h"
+
+#define XXH_INLINE_ALL
+#include <xxhash.h>
+
+#include <gtest/gtest.h>
+
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+struct Scene
+{
+    sbr_svo* S = nullptr;
+    Scene() = default;
+    explicit Scene(sbr_svo* P) : S(P) {}
+    Scene(const Scene&) = delete;
+    Scene& operator=(const Scene&) = delete;
+    ~Scene() { SBR_DestroyScene(S); }
+};
+
+std::string OutDir()
+{
+    std::string D = std::string(SABRE_TEST_OUTPUT_DIR) + "/io_" + std::to_string(SVO_ENTRIES_PER_BLOCK);
+    ::mkdir(D.c_str(), 0777);
+    return D;
+}
+
+// A sphere shell with colours and normals (far pointers with 64 nodes per block).
+sbr_svo* Shell(uint32_t Depth, bool Colour = true, bool Normal = true)
+{
+    static sbr_sphere_params P;
+    double N = std::ldexp(1.0, int(Depth));
+    P = sbr_sphere_params{};
+    P.Centre = {N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    sbr_scene_desc D{};
+    D.MaxDepth = Depth;
+    D.ScaleExponent = 2;
+    D.Origin = {-1.5, 0.25, 3};
+    D.Shape = SBR_SphereShellSampler(&P);
+    if (Colour) D.Colour = SBR_SphereColourSampler(&P);
+    if (Normal) D.Normal = SBR_SphereNormalSampler(&P);
+    D.Threads = 2;
+    sbr_svo* S = nullptr;
+    EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_OK) << SBR_GetLastError();
+    return S;
+}
+
+// A solid box with coarse leaves, colours only.
+sbr_svo* BoxScene(uint32_t Depth)
+{
+    static sbr_box_params P;
+    int32_t N = 1 << Depth;
+    P = sbr_box_params{{N / 8, N / 4, 1}, {N - 3, N / 2 + 3, N / 2}, {0.2f, 0.6f, 0.9f}};
+    sbr_scene_desc D{};
+    D.MaxDepth = Depth;
+    D.Shape = SBR_BoxSampler(&P);
+    D.Colour = SBR_BoxColourSampler(&P);
+    sbr_svo* S = nullptr;
+    EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_OK) << SBR_GetLastError();
+    return S;
+}
+
+std::vector<uint8_t> Image(const sbr_svo* S)
+{
+    size_t Size = 0;
+    EXPECT_EQ(SBR_SaveSceneToMemory(S, nullptr, 0, &Size), SBR_OK) << SBR_GetLastError();
+    std::vector<uint8_t> Buf(Size);
+    size_t Size2 = 0;
+    EXPECT_EQ(SBR_SaveSceneToMemory(S, Buf.data(), Buf.size(), &Size2), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Size, Size2);
+    return Buf;
+}
+
+std::vector<uint8_t> ReadFile(const std::string& Path)
+{
+    std::ifstream F(Path, std::ios::binary);
+    return std::vector<uint8_t>((std::istreambuf_iterator<char>(F)), std::istreambuf_iterator<char>());
+}
+
+void WriteFile(const std::string& Path, const std::vector<uint8_t>& Data)
+{
+    std::ofstream F(Path, std::ios::binary | std::ios::trunc);
+    F.write(reinterpret_cast<const char*>(Data.data()), std::streamsize(Data.size()));
+}
+
+// Every voxel of A and B: occupancy, leaf box, colour and normal.
+void ExpectSameVoxels(const sbr_svo* A, const sbr_svo* B)
+{
+    sbr_scene_info IA, IB;
+    ASSERT_EQ(SBR_GetSceneInfo(A, &IA), SBR_OK);
+    ASSERT_EQ(SBR_GetSceneInfo(B, &IB), SBR_OK);
+    ASSERT_EQ(IA.MaxDepth, IB.MaxDepth);
+    EXPECT_EQ(IA.ScaleExponent, IB.ScaleExponent);
+    EXPECT_EQ(IA.VoxelSize, IB.VoxelSize);
+    EXPECT_EQ(IA.Origin.X, IB.Origin.X);
+    EXPECT_EQ(IA.Origin.Y, IB.Origin.Y);
+    EXPECT_EQ(IA.Origin.Z, IB.Origin.Z);
+    EXPECT_EQ(IA.HasColour, IB.HasColour);
+    EXPECT_EQ(IA.HasNormal, IB.HasNormal);
+    const int32_t N = 1 << IA.MaxDepth;
+    uint64_t Diff = 0;
+    for (int32_t Z = 0; Z < N; ++Z)
+        for (int32_t Y = 0; Y < N; ++Y)
+            for (int32_t X = 0; X < N; ++X)
+            {
+                sbr_voxel_info VA, VB;
+                ASSERT_EQ(SBR_QueryVoxel(A, {X, Y, Z}, &VA), SBR_OK);
+                ASSERT_EQ(SBR_QueryVoxel(B, {X, Y, Z}, &VB), SBR_OK);
+                Diff += VA.Occupied != VB.Occupied || VA.Depth != VB.Depth || VA.Colour != VB.Colour ||
+                        std::memcmp(&VA.Normal, &VB.Normal, sizeof(sbrv3)) != 0 ||
+                        std::memcmp(&VA.Leaf, &VB.Leaf, sizeof(sbr_box)) != 0;
+            }
+    EXPECT_EQ(Diff, 0u);
+    sbr_scene_stats SA, SB;
+    ASSERT_EQ(SBR_GetSceneStats(A, &SA), SBR_OK);
+    ASSERT_EQ(SBR_GetSceneStats(B, &SB), SBR_OK);
+    EXPECT_EQ(SA.Voxels, SB.Voxels);
+    EXPECT_EQ(SA.Leaves, SB.Leaves);
+    EXPECT_EQ(SA.Nodes, SB.Nodes);
+}
+
+std::vector<uint8_t> Render(const sbr_svo* S, sbr_shading Shading)
+{
+    sbr_scene_info I;
+    EXPECT_EQ(SBR_GetSceneInfo(S, &I), SBR_OK);
+    double Side = I.VoxelSize * std::ldexp(1.0, int(I.MaxDepth));
+    sbr_dvec3 C{I.Origin.X + Side / 2, I.Origin.Y + Side / 2, I.Origin.Z + Side / 2};
+    sbr_view_data V{};
+    V.Width = 96;
+    V.Height = 64;
+    EXPECT_EQ(SBR_LookAt(&V, {C.X + 1.3 * Side, C.Y + 0.9 * Side, C.Z - 1.1 * Side}, C, {0, 1, 0}), SBR_OK);
+    sbr_render_options O{};
+    O.Shading = Shading;
+    O.Threads = 2;
+    std::vector<uint8_t> Px(size_t(V.Width) * V.Height * 4);
+    EXPECT_EQ(SBR_RenderImageCPU(S, &V, &O, Px.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    return Px;
+}
+
+// Recomputes the header checksum after a forged field (bytes 248..255 over 0..247).
+void Reseal(std::vector<uint8_t>& F)
+{
+    uint64_t H = XXH3_64bits(F.data(), 248);
+    for (int I = 0; I < 8; ++I) F[248 + I] = uint8_t(H >> (8 * I));
+}
+uint32_t Get32(const std::vector<uint8_t>& F, size_t At)
+{
+    return uint32_t(F[At]) | uint32_t(F[At + 1]) << 8 | uint32_t(F[At + 2]) << 16 | uint32_t(F[At + 3]) << 24;
+}
+void Put32(std::vector<uint8_t>& F, size_t At, uint32_t V)
+{
+    for (int I = 0; I < 4; ++I) F[At + I] = uint8_t(V >> (8 * I));
+}
+void Put64(std::vector<uint8_t>& F, size_t At, uint64_t V)
+{
+    for (int I = 0; I < 8; ++I) F[At + I] = uint8_t(V >> (8 * I));
+}
+// Recomputes section I's checksum (after forging its content) and the header's.
+void ResealSection(std::vector<uint8_t>& F, int I)
+{
+    uint64_t Off = uint64_t(Get32(F, 128 + 24 * I)) | uint64_t(Get32(F, 132 + 24 * I)) << 32;
+    uint64_t Len = uint64_t(Get32(F, 136 + 24 * I)) | uint64_t(Get32(F, 140 + 24 * I)) << 32;
+    Put64(F, 144 + 24 * I, XXH3_64bits(F.data() + Off, Len));
+    Reseal(F);
+}
+
+sbr_result Load(const std::vector<uint8_t>& F, Scene& Out)
+{
+    return SBR_LoadSceneFromMemory(F.data(), F.size(), nullptr, &Out.S);
+}
+
+// ---- round trips --------------------------------------------------------------------------
+TEST(SceneFile, RoundTripEveryVoxelAttributeAndPixel)
+{
+    for (int Kind = 0; Kind < 3; ++Kind)
+    {
+        SCOPED_TRACE("scene kind " + std::to_string(Kind));
+        Scene A(Kind == 0 ? Shell(6) : Kind == 1 ? BoxScene(6) : Shell(5, false, false));
+        ASSERT_NE(A.S, nullptr);
+        std::string Path = OutDir() + "/roundtrip" + std::to_string(Kind) + ".svo";
+        ASSERT_EQ(SBR_SaveScene(A.S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+        Scene B;
+        ASSERT_EQ(SBR_LoadScene(Path.c_str(), nullptr, &B.S), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK);
+        ExpectSameVoxels(A.S, B.S);
+        EXPECT_EQ(Render(A.S, SBR_SHADING_FULL), Render(B.S, SBR_SHADING_FULL));
+        EXPECT_EQ(Render(A.S, SBR_SHADING_NORMALS), Render(B.S, SBR_SHADING_NORMALS));
+        // The file packs sibling arrays in post-order into full blocks, as the builder does (its
+        // parallel build orders the top levels last, so the layouts may differ slightly).
+        sbr_scene_stats SA, SB;
+        ASSERT_EQ(SBR_GetSceneStats(A.S, &SA), SBR_OK);
+        ASSERT_EQ(SBR_GetSceneStats(B.S, &SB), SBR_OK);
+        EXPECT_LE(SB.Blocks, SA.Blocks + 1);
+        EXPECT_LE(SB.FarPtrs, SA.FarPtrs + SA.Blocks);
+        EXPECT_LE(SB.TotalBytes, SA.TotalBytes + sizeof(sbr::Block));
+        EXPECT_EQ(A.S->RootAttr[0], B.S->RootAttr[0]);
+        EXPECT_EQ(A.S->RootAttr[1], B.S->RootAttr[1]);
+        for (const sbr::Block* Blk : B.S->Blocks) // exact sizes: nothing but what the tree uses
+        {
+            EXPECT_EQ(Blk->FarPtrs.size(), Blk->FarPtrs.capacity());
+            EXPECT_EQ(Blk->AttrBase.size(), B.S->AttrStride ? Blk->NextFreeSlot : 0u);
+        }
+        // Saving is deterministic, the file is the memory image, and a loaded scene saves to the
+        // same bytes (the layout is canonical).
+        EXPECT_EQ(ReadFile(Path), Image(A.S));
+        EXPECT_EQ(Image(B.S), Image(A.S));
+        sbr_scene_file_info FI;
+        ASSERT_EQ(SBR_ReadSceneFileInfo(Path.c_str(), &FI), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(FI.FormatVersion, uint32_t(SBR_SCENE_FILE_VERSION));
+        EXPECT_EQ(FI.EntriesPerBlock, uint32_t(SVO_ENTRIES_PER_BLOCK));
+        EXPECT_EQ(FI.Blocks, A.S->Blocks.size());
+        EXPECT_EQ(FI.FileBytes, ReadFile(Path).size());
+        sbr_scene_stats St;
+        ASSERT_EQ(SBR_GetSceneStats(A.S, &St), SBR_OK);
+        EXPECT_EQ(FI.Nodes, St.Nodes);
+        EXPECT_LE(FI.FileBytes, St.TotalBytes) << "file larger than the scene in memory";
+    }
+}
+
+TEST(SceneFile, EmptySceneRoundTrip)
+{
+    sbr_voxel_list_desc D{};
+    D.MaxDepth = 4;
+    Scene A;
+    ASSERT_EQ(SBR_CreateSceneFromVoxels(&D, &A.S), SBR_OK) << SBR_GetLastError();
+    std::vector<uint8_t> F = Image(A.S);
+    Scene B;
+    ASSERT_EQ(Load(F, B), SBR_OK) << SBR_GetLastError();
+    ExpectSameVoxels(A.S, B.S);
+}
+
+// Simulates what edits leave behind: a sibling array moved to a new block (its old slots and
+// records orphaned, a far pointer added). The file holds only the live tree, in the layout of a
+// fresh build.
+TEST(SceneFile, SaveCompactsOrphanedStorage)
+{
+    Scene A(Shell(6));
+    sbr_svo& S = *A.S;
+    Scene Fresh(Shell(6));
+    const std::vector<uint8_t> Canonical = Image(Fresh.S);
+    uint32_t Moved = 0;
+    // Move the child arrays of the root's children: each to a block of its own.
+    sbr::NodeRef Root = S.Root;
+    uint32_t RootNode = S.Node(Root);
+    for (uint32_t K = 0; K < sbr::PopCount(sbr::NonLeafMask(RootNode)); ++K)
+    {
+        sbr::NodeRef P = S.FirstChild(Root);
+        P.Slot += K;
+        uint32_t N = S.Node(P);
+        if (!sbr::NonLeafMask(N)) continue;
+        sbr::NodeRef C = S.FirstChild(P);
+        uint32_t Count = sbr::PopCount(sbr::NonLeafMask(N));
+        uint32_t NB = S.NewBlock();
+        sbr::Block& Dst = *S.Blocks[NB];
+        const sbr::Block& Src = *S.Blocks[C.Blk];
+        for (uint32_t I = 0; I < Count; ++I)
+        {
+            uint32_t W = Src.Entries[C.Slot + I];
+            // Children of the moved nodes stay where they are: through far pointers.
+            if (sbr::NonLeafMask(W))
+            {
+                sbr::NodeRef G = S.FirstChild(sbr::NodeRef{C.Blk, C.Slot + I});
+                Dst.FarPtrs.push_back(sbr::FarPtr{G.Blk, G.Slot});
+                W = sbr::MakeNode(sbr::LeafMask(W), sbr::OccupiedMask(W), uint32_t(Dst.FarPtrs.size() - 1), true);
+            }
+            Dst.Entries[I] = W;
+            if (S.AttrStride)
+            {
+                uint32_t Recs = sbr::PopCount(sbr::OccupiedMask(W));
+                Dst.AttrBase.push_back(uint32_t(Dst.AttrRecords.size() / S.AttrStride));
+                const uint8_t* R = Src.AttrRecords.data() + size_t(Src.AttrBase[C.Slot + I]) * S.AttrStride;
+                Dst.AttrRecords.insert(Dst.AttrRecords.end(), R, R + Recs * S.AttrStride);
+            }
+        }
+        Dst.NextFreeSlot = Count;
+        sbr::Block& PB = *S.Blocks[P.Blk];
+        PB.FarPtrs.push_back(sbr::FarPtr{NB, 0});
+        PB.Entries[P.Slot] = sbr::MakeNode(sbr::LeafMask(N), sbr::OccupiedMask(N), uint32_t(PB.FarPtrs.size() - 1), true);
+        ++Moved;
+    }
+    ASSERT_GT(Moved, 0u);
+    ASSERT_EQ(SBR_ValidateScene(&S), SBR_OK) << SBR_GetLastError();
+    std::vector<uint8_t> F = Image(&S);
+    // Re-packed: the size of a fresh build's file (the builder orders the top levels last, so
+    // far pointers may differ by a few), nothing orphaned kept.
+    EXPECT_LE(F.size(), Canonical.size() + 8 * Fresh.S->Blocks.size()) << "orphaned storage was saved";
+    EXPECT_GE(F.size() + 8 * Fresh.S->Blocks.size(), Canonical.size());
+    Scene B;
+    ASSERT_EQ(Load(F, B), SBR_OK) << SBR_GetLastError();
+    ExpectSameVoxels(&S, B.S);
+    EXPECT_LE(B.S->Blocks.size(), Fresh.S->Blocks.size() + 1);
+    EXPECT_EQ(Image(B.S), F) << "the re-packed layout is canonical: it saves as it is";
+}
+
+// Real edits (brushes) orphan slots and records; the file holds only the live tree, and the
+// loaded scene has the same voxels, attributes and pixels.
+TEST(SceneFile, EditedSceneRoundTrip)
+{
+    Scene A(Shell(6));
+    sbr_edit_options EO{};
+    EO.CompactWaste = -1; // keep the waste, so that saving must drop it
+    ASSERT_EQ(SBR_SetEditOptions(A.S, &EO), SBR_OK);
+    for (int I = 0; I < 6; ++I)
+    {
+        sbr_brush B{};
+        B.Shape = I % 2 ? SBR_BRUSH_BOX : SBR_BRUSH_SPHERE;
+        B.Op = I % 3 == 0 ? SBR_BRUSH_ADD : I % 3 == 1 ? SBR_BRUSH_REMOVE : SBR_BRUSH_PAINT;
+        B.Centre = {10.0 + 8 * I, 20.0 + 3 * I, 32.0};
+        B.Radius = 7;
+        B.HalfExtent = {5, 6, 7};
+        B.Colour = 0xFF00FF00u + uint32_t(I);
+        ASSERT_EQ(SBR_ApplyBrush(A.S, &B, nullptr), SBR_OK) << SBR_GetLastError();
+    }
+    ASSERT_EQ(SBR_InsertVoxel(A.S, {1, 2, 3}, nullptr), SBR_OK);
+    ASSERT_EQ(SBR_DeleteVoxel(A.S, {32, 32, 61}), SBR_OK);
+    sbr_edit_stats ES{};
+    ASSERT_EQ(SBR_GetEditStats(A.S, &ES), SBR_OK);
+    std::string Path = OutDir() + "/edited.svo";
+    ASSERT_EQ(SBR_SaveScene(A.S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+    Scene B;
+    sbr_load_options LO{};
+    LO.FullValidation = 1;
+    ASSERT_EQ(SBR_LoadScene(Path.c_str(), &LO, &B.S), SBR_OK) << SBR_GetLastError();
+    ExpectSameVoxels(A.S, B.S);
+    EXPECT_EQ(Render(A.S, SBR_SHADING_FULL), Render(B.S, SBR_SHADING_FULL));
+    EXPECT_EQ(Render(A.S, SBR_SHADING_NORMALS), Render(B.S, SBR_SHADING_NORMALS));
+    sbr_scene_stats SA, SB;
+    ASSERT_EQ(SBR_GetSceneStats(A.S, &SA), SBR_OK);
+    ASSERT_EQ(SBR_GetSceneStats(B.S, &SB), SBR_OK);
+    EXPECT_LE(ReadFile(Path).size(), SA.TotalBytes);
+    // Compaction in memory and the file agree on the size (within the far pointers' layout).
+    ASSERT_EQ(SBR_CompactScene(A.S), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats SC;
+    ASSERT_EQ(SBR_GetSceneStats(A.S, &SC), SBR_OK);
+    EXPECT_LE(SB.Blocks, SC.Blocks + 1);
+    ExpectSameVoxels(A.S, B.S);
+    // The loaded scene can be edited further.
+    sbr_brush Br{};
+    Br.Centre = {40, 40, 40};
+    Br.Radius = 4;
+    ASSERT_EQ(SBR_ApplyBrush(B.S, &Br, nullptr), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_ApplyBrush(A.S, &Br, nullptr), SBR_OK);
+    ExpectSameVoxels(A.S, B.S);
+}
+
+// ---- bad input ----------------------------------------------------------------------------
+TEST(SceneFile, EveryTruncatedPrefixIsRefused)
+{
+    Scene A(Shell(3));
+    std::vector<uint8_t> F = Image(A.S);
+    ASSERT_LE(F.size(), 8192u);
+    for (size_t Len = 0; Len < F.size(); ++Len)
+    {
+        Scene B;
+        ASSERT_NE(SBR_LoadSceneFromMemory(F.data(), Len, nullptr, &B.S), SBR_OK) << "prefix " << Len;
+        ASSERT_EQ(B.S, nullptr);
+        ASSERT_NE(std::string(SBR_GetLastError()), "");
+    }
+    // A larger file: sampled prefixes, through the file loader.
+    Scene Big(Shell(7));
+    std::vector<uint8_t> G = Image(Big.S);
+    ASSERT_GT(G.size(), 8192u);
+    std::string Path = OutDir() + "/truncated.svo";
+    std::mt19937 Rng(7);
+    for (int I = 0; I < 120; ++I)
+    {
+        size_t Len = I < 20 ? G.size() - 1 - size_t(I) : Rng() % G.size();
+        WriteFile(Path, std::vector<uint8_t>(G.begin(), G.begin() + std::ptrdiff_t(Len)));
+        Scene B;
+        ASSERT_EQ(SBR_LoadScene(Path.c_str(), nullptr, &B.S), SBR_ERROR_CORRUPT) << "prefix " << Len;
+    }
+    // And trailing garbage.
+    G.push_back(0);
+    Scene B;
+    EXPECT_EQ(Load(G, B), SBR_ERROR_CORRUPT);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("trailing"), std::string::npos) << SBR_GetLastError();
+}
+
+TEST(SceneFile, RandomBitFlipsAreRefusedOrValid)
+{
+    for (int Kind = 0; Kind < 2; ++Kind)
+    {
+        Scene A(Kind == 0 ? Shell(5) : BoxScene(5));
+        const std::vector<uint8_t> F = Image(A.S);
+        std::mt19937_64 Rng(1234 + Kind);
+        int Refused = 0;
+        const int Flips = 2500;
+        for (int I = 0; I < Flips; ++I)
+        {
+            std::vector<uint8_t> G = F;
+            size_t Bit = Rng() % (G.size() * 8);
+            G[Bit / 8] ^= uint8_t(1u << (Bit % 8));
+            Scene B;
+            sbr_result R = Load(G, B);
+            if (R != SBR_OK)
+            {
+                ++Refused;
+                ASSERT_EQ(B.S, nullptr);
+                continue;
+            }
+            ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK) << "bit " << Bit;
+        }
+        // Checksums cover every byte: nothing flipped gets through.
+        EXPECT_EQ(Refused, Flips);
+    }
+}
+
+TEST(SceneFile, ForgedFieldsWithValidChecksumsAreRefused)
+{
+    Scene A(Shell(5));
+    const std::vector<uint8_t> F = Image(A.S);
+    struct Forge
+    {
+        size_t At;
+        uint32_t Value;
+    };
+    // Header fields (offsets in docs/FORMAT.md), each forged and resealed.
+    const Forge Forges[] = {
+        {16, 128},        {20, 0},           {20, 21},       {24, 1000},     {28, 8},         {64, 12},
+        {68, 0},          {68, 1000000},     {68, 0xFFFFFFFF}, {72, 1000},   {76, 0xFFFF},    {88, 0xFFFFFFFF},
+        {92, 0xFFFFFFFF}, {96, 3},           {104, 1},       {112, 1 << 30}, {116, 1},        {120, 4},
+        {128, 0},         {136, 32},         {152, 260},     {160, 1 << 20},
+    };
+    for (const Forge& Fg : Forges)
+    {
+        std::vector<uint8_t> G = F;
+        Put32(G, Fg.At, Fg.Value);
+        Reseal(G);
+        Scene B;
+        EXPECT_NE(Load(G, B), SBR_OK) << "field at " << Fg.At;
+        EXPECT_EQ(B.S, nullptr);
+    }
+    // Non-finite origin and voxel size.
+    for (size_t At : {32u, 56u})
+    {
+        std::vector<uint8_t> G = F;
+        Put64(G, At, 0x7FF8000000000000ull);
+        Reseal(G);
+        Scene B;
+        EXPECT_EQ(Load(G, B), SBR_ERROR_CORRUPT);
+    }
+    // Forged block table counts and forged nodes, their checksums recomputed.
+    std::mt19937 Rng(99);
+    const uint64_t BlocksOff = Get32(F, 128), NodesOff = Get32(F, 152), NodesLen = Get32(F, 160);
+    for (int I = 0; I < 300; ++I)
+    {
+        std::vector<uint8_t> G = F;
+        int Sec;
+        if (I < 60)
+        {
+            Sec = 0;
+            size_t At = BlocksOff + 4 * (Rng() % (A.S->Blocks.size() * 4));
+            Put32(G, At, I % 3 == 0 ? Get32(G, At) + 1 : I % 3 == 1 ? Get32(G, At) - 1 : Rng());
+        }
+        else
+        {
+            Sec = I % 4 == 0 ? 2 : 1;
+            size_t At = Sec == 1 ? NodesOff + 4 * (Rng() % (NodesLen / 4)) : size_t(Get32(F, 176) + 4 * (Rng() % std::max<uint32_t>(1, Get32(F, 184) / 4)));
+            if (At + 4 > G.size()) continue;
+            Put32(G, At, Get32(G, At) ^ (1u << (Rng() % 32)));
+        }
+        ResealSection(G, Sec);
+        Scene B;
+        if (Load(G, B) == SBR_OK)
+        {
+            ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK);
+            // A consistent forgery (e.g. a flipped leaf bit) is a different, valid scene.
+        }
+    }
+}
+
+TEST(SceneFile, WrongMagicNewerVersionEmptyDirectoryMissing)
+{
+    Scene A(Shell(4));
+    std::vector<uint8_t> F = Image(A.S);
+    std::string Dir = OutDir();
+    Scene B;
+    std::vector<uint8_t> G = F;
+    G[1] = 'X';
+    EXPECT_EQ(Load(G, B), SBR_ERROR_CORRUPT);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("magic"), std::string::npos) << SBR_GetLastError();
+
+    G = F;
+    Put32(G, 8, SBR_SCENE_FILE_VERSION + 1);
+    Reseal(G);
+    EXPECT_EQ(Load(G, B), SBR_ERROR_UNSUPPORTED);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("newer"), std::string::npos) << SBR_GetLastError();
+    WriteFile(Dir + "/newer.svo", G);
+    sbr_scene_file_info FI;
+    EXPECT_EQ(SBR_ReadSceneFileInfo((Dir + "/newer.svo").c_str(), &FI), SBR_ERROR_UNSUPPORTED);
+
+    WriteFile(Dir + "/empty.svo", {});
+    EXPECT_EQ(SBR_LoadScene((Dir + "/empty.svo").c_str(), nullptr, &B.S), SBR_ERROR_CORRUPT);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("empty"), std::string::npos) << SBR_GetLastError();
+    EXPECT_EQ(SBR_LoadScene(Dir.c_str(), nullptr, &B.S), SBR_ERROR_IO);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("directory"), std::string::npos) << SBR_GetLastError();
+    EXPECT_EQ(SBR_LoadScene((Dir + "/missing.svo").c_str(), nullptr, &B.S), SBR_ERROR_IO);
+    EXPECT_EQ(B.S, nullptr);
+    EXPECT_EQ(SBR_LoadScene(nullptr, nullptr, &B.S), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(SBR_SaveScene(nullptr, "x.svo", nullptr), SBR_ERROR_NULL_POINTER);
+    // Another block size is refused by name.
+    G = F;
+    Put32(G, 16, SVO_ENTRIES_PER_BLOCK == 64 ? 32768 : 64);
+    Reseal(G);
+    EXPECT_EQ(Load(G, B), SBR_ERROR_UNSUPPORTED);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("per block"), std::string::npos) << SBR_GetLastError();
+}
+
+size_t CountEntries(const std::string& Dir)
+{
+    size_t N = 0;
+    std::string Cmd = "ls -A '" + Dir + "'";
+    FILE* P = ::popen(Cmd.c_str(), "r");
+    char Line[512];
+    while (P && std::fgets(Line, sizeof Line, P)) ++N;
+    if (P) ::pclose(P);
+    return N;
+}
+
+TEST(SceneFile, FailedSavesLeaveTheOldFileAndNoTemporaries)
+{
+    std::string Dir = OutDir() + "/atomic";
+    ::mkdir(Dir.c_str(), 0777);
+    std::system(("rm -f '" + Dir + "'/* '" + Dir + "'/.??*").c_str());
+    std::string Path = Dir + "/scene.svo";
+    Scene A(Shell(5));
+    ASSERT_EQ(SBR_SaveScene(A.S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+    const std::vector<uint8_t> Old = ReadFile(Path);
+    // An invalid scene is never written.
+    Scene Bad(Shell(5));
+    sbr::Block& B0 = *Bad.S->Blocks[Bad.S->Root.Blk];
+    B0.Entries[Bad.S->Root.Slot] |= 0xFFu; // leaf bits everywhere: leaf outside occupied or lost children
+    B0.Entries[Bad.S->Root.Slot] &= ~0xFF00u;
+    EXPECT_EQ(SBR_SaveScene(Bad.S, Path.c_str(), nullptr), SBR_ERROR_CORRUPT);
+    EXPECT_EQ(ReadFile(Path), Old);
+    // Unwritable destinations: a directory, a path below a regular file, a missing folder.
+    EXPECT_EQ(SBR_SaveScene(A.S, Dir.c_str(), nullptr), SBR_ERROR_IO);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("directory"), std::string::npos) << SBR_GetLastError();
+    EXPECT_EQ(SBR_SaveScene(A.S, (Path + "/x.svo").c_str(), nullptr), SBR_ERROR_IO);
+    EXPECT_EQ(SBR_SaveScene(A.S, (Dir + "/missing/x.svo").c_str(), nullptr), SBR_ERROR_IO);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("missing"), std::string::npos) << SBR_GetLastError();
+    EXPECT_EQ(ReadFile(Path), Old);
+    EXPECT_EQ(CountEntries(Dir), 1u) << "a temporary file was left behind";
+    // A successful save replaces the file (no sync: same result).
+    Scene C(BoxScene(5));
+    sbr_save_options O{};
+    O.NoSync = 1;
+    ASSERT_EQ(SBR_SaveScene(C.S, Path.c_str(), &O), SBR_OK);
+    EXPECT_EQ(ReadFile(Path), Image(C.S));
+    EXPECT_EQ(CountEntries(Dir), 1u);
+    size_t Need = 0;
+    std::vector<uint8_t> Small(10);
+    EXPECT_EQ(SBR_SaveSceneToMemory(C.S, Small.data(), Small.size(), &Need), SBR_ERROR_INVALID_ARGUMENT);
+}
+
+// All scene memory goes through the allocator hooks; a failing allocation leaks nothing.
+struct Counting
+{
+    int64_t Live = 0, Calls = 0, FailAt = -1;
+};
+void* CAlloc(size_t Size, size_t Align, void* U)
+{
+    Counting& C = *static_cast<Counting*>(U);
+    if (C.FailAt >= 0 && C.Calls++ == C.FailAt) return nullptr;
+    void* P = nullptr;
+    if (posix_memalign(&P, std::max(Align, sizeof(void*)), Size ? Size : 1) != 0) return nullptr;
+    C.Live += int64_t(Size);
+    return P;
+}
+void CFree(void* P, size_t Size, void* U)
+{
+    static_cast<Counting*>(U)->Live -= int64_t(Size);
+    std::free(P);
+}
+
+TEST(SceneFile, LoadUsesTheAllocatorAndSurvivesAllocationFailures)
+{
+    Scene A(Shell(5));
+    std::vector<uint8_t> F = Image(A.S);
+    Counting C;
+    sbr_load_options O{};
+    O.Allocator = {CAlloc, CFree, &C};
+    sbr_svo* S = nullptr;
+    ASSERT_EQ(SBR_LoadSceneFromMemory(F.data(), F.size(), &O, &S), SBR_OK);
+    EXPECT_GT(C.Live, 0);
+    SBR_DestroyScene(S);
+    EXPECT_EQ(C.Live, 0);
+    for (int64_t K = 0; K < 200; ++K)
+    {
+        Counting D;
+        D.FailAt = K;
+        O.Allocator = {CAlloc, CFree, &D};
+        sbr_result R = SBR_LoadSceneFromMemory(F.data(), F.size(), &O, &S);
+        if (R == SBR_OK)
+        {
+            SBR_DestroyScene(S);
+            EXPECT_EQ(D.Live, 0);
+            break;
+        }
+        EXPECT_EQ(R, SBR_ERROR_OUT_OF_MEMORY);
+        EXPECT_EQ(S, nullptr);
+        EXPECT_EQ(D.Live, 0) << "leak after failing allocation " << K;
+    }
+}
+
+// ---- MagicaVoxel .vox ---------------------------------------------------------------------
+TEST(Vox, ExportImportKeepsVoxelsAndColours)
+{
+    for (uint32_t Depth : {5u, 9u})
+    {
+        SCOPED_TRACE("depth " + std::to_string(Depth));
+        // Up to 255 distinct colours survive exactly: a box (one colour) and a voxel list.
+        std::vector<uint64_t> Codes;
+        std::vector<uint32_t> Cols;
+        std::mt19937 Rng(5 + Depth);
+        const int32_t N = 1 << Depth;
+        for (int I = 0; I < 3000; ++I)
+        {
+            sbr_ivec3 V{int32_t(Rng() % N), int32_t(Rng() % N), int32_t(Rng() % N)};
+            Codes.push_back(SBR_MortonEncode(V));
+            Cols.push_back(0xFF000000u | (Rng() % 200) * 0x010305u);
+        }
+        Codes.push_back(SBR_MortonEncode({N - 1, N - 1, N - 1})); // far corner
+        Cols.push_back(0xFF0000FFu);
+        sbr_voxel_list_desc D{};
+        D.MaxDepth = Depth;
+        D.Codes = Codes.data();
+        D.Count = Codes.size();
+        D.Colours = Cols.data();
+        Scene A;
+        ASSERT_EQ(SBR_CreateSceneFromVoxels(&D, &A.S), SBR_OK) << SBR_GetLastError();
+        std::string Path = OutDir() + "/export" + std::to_string(Depth) + ".vox";
+        ASSERT_EQ(SBR_ExportVoxFile(A.S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+        Scene B;
+        ASSERT_EQ(SBR_ImportVoxFile(Path.c_str(), nullptr, &B.S), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK);
+        sbr_scene_info I;
+        ASSERT_EQ(SBR_GetSceneInfo(B.S, &I), SBR_OK);
+        EXPECT_EQ(I.MaxDepth, Depth);
+        EXPECT_EQ(I.VoxelSize, 1.0);
+        EXPECT_EQ(I.HasColour, 1u);
+        EXPECT_EQ(I.HasNormal, 0u);
+        for (size_t K = 0; K < Codes.size(); ++K)
+        {
+            sbr_voxel_info VA, VB;
+            sbr_ivec3 V = SBR_MortonDecode(Codes[K]);
+            ASSERT_EQ(SBR_QueryVoxel(A.S, V, &VA), SBR_OK);
+            ASSERT_EQ(SBR_QueryVoxel(B.S, V, &VB), SBR_OK);
+            ASSERT_EQ(VB.Occupied, 1u);
+            EXPECT_EQ(VB.Colour, VA.Colour);
+        }
+        sbr_scene_stats SA, SB;
+        ASSERT_EQ(SBR_GetSceneStats(A.S, &SA), SBR_OK);
+        ASSERT_EQ(SBR_GetSceneStats(B.S, &SB), SBR_OK);
+        EXPECT_EQ(SA.Voxels, SB.Voxels);
+        // And back: the second export is byte for byte the first.
+        std::string Path2 = OutDir() + "/export" + std::to_string(Depth) + "b.vox";
+        ASSERT_EQ(SBR_ExportVoxFile(B.S, Path2.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(ReadFile(Path), ReadFile(Path2));
+    }
+    // Many colours: mapped to at most 255, close to the originals; coarse leaves expand.
+    Scene S(Shell(6));
+    std::string Path = OutDir() + "/shell.vox";
+    ASSERT_EQ(SBR_ExportVoxFile(S.S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+    Scene B;
+    ASSERT_EQ(SBR_ImportVoxFile(Path.c_str(), nullptr, &B.S), SBR_OK) << SBR_GetLastError();
+    const int32_t N = 64;
+    for (int32_t Z = 0; Z < N; ++Z)
+        for (int32_t Y = 0; Y < N; ++Y)
+            for (int32_t X = 0; X < N; ++X)
+            {
+                sbr_voxel_info VA, VB;
+                ASSERT_EQ(SBR_QueryVoxel(S.S, {X, Y, Z}, &VA), SBR_OK);
+                ASSERT_EQ(SBR_QueryVoxel(B.S, {X, Y, Z}, &VB), SBR_OK);
+                ASSERT_EQ(VA.Occupied, VB.Occupied);
+                if (!VA.Occupied) continue;
+                for (int C = 0; C < 3; ++C)
+                    ASSERT_LE(std::abs(int(VA.Colour >> (8 * C) & 0xFF) - int(VB.Colour >> (8 * C) & 0xFF)), 40);
+            }
+    Scene Deep(Shell(12, false, false));
+    EXPECT_EQ(SBR_ExportVoxFile(Deep.S, Path.c_str(), nullptr), SBR_ERROR_UNSUPPORTED);
+}
+
+// A hand-written file: two models, one rotated and translated by the scene graph, palette colours.
+TEST(Vox, SceneGraphTransformsAndBadFiles)
+{
+    std::vector<uint8_t> F;
+    auto U32 = [&](uint32_t V) { for (int I = 0; I < 4; ++I) F.push_back(uint8_t(V >> (8 * I))); };
+    auto Id = [&](const char* S) { F.insert(F.end(), S, S + 4); };
+    auto Str = [&](const std::string& S) { U32(uint32_t(S.size())); F.insert(F.end(), S.begin(), S.end()); };
+    std::vector<size_t> Open;
+    auto Begin = [&](const char* S) { Id(S); Open.push_back(F.size()); U32(0); U32(0); };
+    auto End = [&]() { size_t At = Open.back(); Open.pop_back(); Put32(F, At, uint32_t(F.size() - At - 8)); };
+    Id("VOX ");
+    U32(150);
+    Id("MAIN");
+    U32(0);
+    size_t MainKids = F.size();
+    U32(0);
+    // Model 0: 2x1x1 (x = 0: colour 1, x = 1: colour 2). Model 1: a single voxel of colour 3.
+    Begin("SIZE"); U32(2); U32(1); U32(1); End();
+    Begin("XYZI"); U32(2); F.insert(F.end(), {0, 0, 0, 1, 1, 0, 0, 2}); End();
+    Begin("SIZE"); U32(1); U32(1); U32(1); End();
+    Begin("XYZI"); U32(1); F.insert(F.end(), {0, 0, 0, 3}); End();
+    // 0: transform -> 1: group {2, 4}; 2: transform (rotate x -> y, t = 10 0 0) -> 3: shape model 0;
+    // 4: transform (t = 0 0 5) -> 5: shape model 1.
+    Begin("nTRN"); U32(0); U32(0); U32(1); U32(0xFFFFFFFF); U32(0xFFFFFFFF); U32(1); U32(0); End();
+    Begin("nGRP"); U32(1); U32(0); U32(2); U32(2); U32(4); End();
+    // _r: row 0 non-zero in column 1, row 1 in column 0 (bits 2-3 = 0), row 2 in column 2: 1.
+    Begin("nTRN"); U32(2); U32(0); U32(3); U32(0xFFFFFFFF); U32(0); U32(1); U32(2); Str("_r"); Str("1"); Str("_t"); Str("10 0 0"); End();
+    Begin("nSHP"); U32(3); U32(0); U32(1); U32(0); U32(0); End();
+    Begin("nTRN"); U32(4); U32(0); U32(5); U32(0xFFFFFFFF); U32(0); U32(1); U32(1); Str("_t"); Str("0 0 5"); End();
+    Begin("nSHP"); U32(5); U32(0); U32(1); U32(1); U32(0); End();
+    Begin("RGBA");
+    for (uint32_t I = 0; I < 256; ++I) U32(0xFF000000u | (I + 1) * 0x010101u); // index i: grey i
+    End();
+    Put32(F, MainKids, uint32_t(F.size() - MainKids - 4));
+    const std::string Path = OutDir() + "/graph.vox";
+    WriteFile(Path, F);
+    Scene S;
+    ASSERT_EQ(SBR_ImportVoxFile(Path.c_str(), nullptr, &S.S), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats St;
+    ASSERT_EQ(SBR_GetSceneStats(S.S, &St), SBR_OK);
+    EXPECT_EQ(St.Voxels, 3u);
+    // Model 0 (even x side 2, pivot at x = 1) rotated so x runs along y: MagicaVoxel voxels
+    // (10, -1, 0) [colour 1] and (10, 0, 0) [colour 2]; model 1 at (0, 0, 5) [colour 3].
+    // Sabre (x, z, -1 - y): (10, 0, 0), (10, 0, -1), (0, 5, -1); the grid starts at (0, 0, -1).
+    sbr_scene_info I;
+    ASSERT_EQ(SBR_GetSceneInfo(S.S, &I), SBR_OK);
+    EXPECT_EQ(I.Origin.X, 0.0);
+    EXPECT_EQ(I.Origin.Y, 0.0);
+    EXPECT_EQ(I.Origin.Z, -1.0);
+    struct Want { sbr_dvec3 W; uint32_t Grey; } Wants[] = {{{10.5, 0.5, 0.5}, 1}, {{10.5, 0.5, -0.5}, 2}, {{0.5, 5.5, -0.5}, 3}};
+    for (const Want& W : Wants)
+    {
+        sbr_ivec3 V;
+        ASSERT_EQ(SBR_WorldToVoxel(S.S, W.W, &V), SBR_OK);
+        sbr_voxel_info VI;
+        ASSERT_EQ(SBR_QueryVoxel(S.S, V, &VI), SBR_OK);
+        EXPECT_EQ(VI.Occupied, 1u) << W.W.X << "," << W.W.Y << "," << W.W.Z;
+        EXPECT_EQ(VI.Colour, 0xFF000000u | W.Grey * 0x010101u);
+    }
+    // Truncations, flips and garbage: refused or a valid scene, never a crash.
+    std::mt19937 Rng(3);
+    for (size_t Len = 0; Len < F.size(); ++Len)
+    {
+        WriteFile(Path, std::vector<uint8_t>(F.begin(), F.begin() + std::ptrdiff_t(Len)));
+        Scene B;
+        if (SBR_ImportVoxFile(Path.c_str(), nullptr, &B.S) == SBR_OK)
+        {
+            EXPECT_EQ(SBR_ValidateScene(B.S), SBR_OK);
+        }
+    }
+    for (int K = 0; K < 1500; ++K)
+    {
+        std::vector<uint8_t> G = F;
+        size_t Bit = Rng() % (G.size() * 8);
+        G[Bit / 8] ^= uint8_t(1u << (Bit % 8));
+        WriteFile(Path, G);
+        Scene B;
+        if (SBR_ImportVoxFile(Path.c_str(), nullptr, &B.S) == SBR_OK)
+        {
+            ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK);
+        }
+    }
+    Scene B;
+    EXPECT_EQ(SBR_ImportVoxFile(OutDir().c_str(), nullptr, &B.S), SBR_ERROR_IO);
+    WriteFile(Path, {});
+    EXPECT_EQ(SBR_ImportVoxFile(Path.c_str(), nullptr, &B.S), SBR_ERROR_CORRUPT);
+}
+
+// ---- the sabre command line ---------------------------------------------------------------
+#if defined(SABRE_CLI)
+struct CliRun
+{
+    int Code;
+    std::string Out, Err;
+};
+
+CliRun Sabre(const std::string& Args)
+{
+    const std::string Dir = OutDir();
+    const std::string Cmd = std::string("'") + SABRE_CLI + "' " + Args + " >'" + Dir + "/cli.out' 2>'" + Dir + "/cli.err'";
+    int Status = std::system(Cmd.c_str());
+    CliRun R;
+    R.Code = WIFEXITED(Status) ? WEXITSTATUS(Status) : -1;
+    std::vector<uint8_t> O = ReadFile(Dir + "/cli.out"), E = ReadFile(Dir + "/cli.err");
+    R.Out.assign(O.begin(), O.end());
+    R.Err.assign(E.begin(), E.end());
+    return R;
+}
+
+size_t Lines(const std::string& S) { return size_t(std::count(S.begin(), S.end(), '\n')); }
+#endif
+
+
+TEST(Cli, SaveInfoRenderConvertAndFailures)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    const std::string D = OutDir() + "/cli";
+    std::system(("rm -rf '" + D + "' && mkdir -p '" + D + "'").c_str());
+    Scene A(Shell(7));
+    const std::string Svo = D + "/shell.svo";
+    ASSERT_EQ(SBR_SaveScene(A.S, Svo.c_str(), nullptr), SBR_OK);
+
+    CliRun R = Sabre("info '" + Svo + "'");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    EXPECT_NE(R.Out.find("format version   1"), std::string::npos) << R.Out;
+    EXPECT_NE(R.Out.find("validation       ok"), std::string::npos) << R.Out;
+    sbr_scene_stats St;
+    ASSERT_EQ(SBR_GetSceneStats(A.S, &St), SBR_OK);
+    EXPECT_NE(R.Out.find("voxels           " + std::to_string(St.Voxels)), std::string::npos) << R.Out;
+
+    // Render the file; the PNG matches an in-process render of the loaded scene byte for byte
+    // is not required (PNG encoding), but it must exist and the hit count must match.
+    R = Sabre("render '" + Svo + "' '" + D + "/shell.png' --size 64x48");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    EXPECT_GT(ReadFile(D + "/shell.png").size(), 100u);
+    EXPECT_NE(R.Out.find("render: 3072 rays"), std::string::npos) << R.Out;
+
+    // Convert to .vox and back; the voxel count survives.
+    R = Sabre("voxelize '" + Svo + "' '" + D + "/shell.vox'");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    R = Sabre("voxelize '" + D + "/shell.vox' '" + D + "/back.svo'");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    R = Sabre("info '" + D + "/back.svo'");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    EXPECT_NE(R.Out.find("voxels           " + std::to_string(St.Voxels)), std::string::npos) << R.Out;
+
+    // Every command has --help.
+    for (const char* Cmd : {"", "render", "info", "voxelize", "bench"})
+    {
+        R = Sabre(std::string(Cmd) + " --help");
+        EXPECT_EQ(R.Code, 0) << Cmd;
+        EXPECT_NE(R.Out.find("Usage"), std::string::npos) << Cmd;
+    }
+
+    // Failures: non-zero, one line on stderr, the old output intact.
+    const std::vector<uint8_t> Old = ReadFile(Svo);
+    std::vector<uint8_t> Bad = Old;
+    Bad[Bad.size() / 2] ^= 4;
+    WriteFile(D + "/flipped.svo", Bad);
+    WriteFile(D + "/short.svo", std::vector<uint8_t>(Old.begin(), Old.begin() + 100));
+    WriteFile(D + "/empty.svo", {});
+    WriteFile(D + "/text.svo", {'h', 'e', 'l', 'l', 'o'});
+    WriteFile(D + "/file", {'x'});
+    const std::string Fails[] = {
+        "info '" + D + "/flipped.svo'",
+        "info '" + D + "/short.svo'",
+        "info '" + D + "/empty.svo'",
+        "info '" + D + "/text.svo'",
+        "info '" + D + "'",
+        "info '" + D + "/missing.svo'",
+        "render '" + D + "/flipped.svo' '" + D + "/x.png'",
+        "render '" + Svo + "' '" + D + "/x.png' --gpu",
+        "render '" + Svo + "' '" + D + "/x.png' --size 0x5",
+        "voxelize '" + D + "/short.svo' '" + Svo + "'",
+        "voxelize '" + Svo + "' '" + D + "/file/out.svo'",
+        "voxelize '" + Svo + "' '" + D + "'",
+        "voxelize '" + Svo + "' '" + D + "/out.txt'",
+        "voxelize '" + D + "/missing.glb' '" + Svo + "' --depth 6",
+        "render",
+        "nosuchcommand",
+    };
+    for (const std::string& F : Fails)
+    {
+        R = Sabre(F);
+        EXPECT_NE(R.Code, 0) << F;
+        EXPECT_EQ(Lines(R.Err), 1u) << F << ": " << R.Err;
+        EXPECT_EQ(ReadFile(Svo), Old) << F;
+    }
+#endif
+}
+
+TEST(Cli, VoxelizeSharedMesh)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    const std::string Mesh = std::string(SABRE_MESH_DIR) + "/bunny_lowres.glb";
+    if (!std::ifstream(Mesh)) GTEST_SKIP() << Mesh << " is not there";
+    const std::string D = OutDir() + "/cli";
+    ::mkdir(D.c_str(), 0777);
+    CliRun R = Sabre("voxelize '" + Mesh + "' '" + D + "/bunny.svo' --depth 7");
+    if (R.Code != 0 && R.Err.find("not available") != std::string::npos) GTEST_SKIP() << R.Err;
+    ASSERT_EQ(R.Code, 0) << R.Err;
+    EXPECT_NE(R.Out.find("voxels"), std::string::npos);
+    Scene S;
+    ASSERT_EQ(SBR_LoadScene((D + "/bunny.svo").c_str(), nullptr, &S.S), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats St;
+    ASSERT_EQ(SBR_GetSceneStats(S.S, &St), SBR_OK);
+    EXPECT_GT(St.Voxels, 1000u);
+    R = Sabre("render '" + Mesh + "' '" + D + "/bunny.png' --depth 7 --size 64x48");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    R = Sabre("render '" + Mesh + "' '" + D + "/bunny.png'");
+    EXPECT_NE(R.Code, 0) << "a mesh needs --depth";
+#endif
+}
+
+} // namespace
