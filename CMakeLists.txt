@@ -75,6 +75,30 @@ if(NOT SABRE_SOURCES)
   message(FATAL_ERROR "No library sources found under src/common, src/svo, src/image.")
 endif()
 
+# The GPU renderer (src/render, shaders/): OpenGL 4.5 compute shaders, headless through EGL. Only
+# the headers are needed to build: libEGL and the GL functions are loaded at run time (dlopen), so
+# the library runs, and reports SBR_ERROR_UNSUPPORTED from the GPU calls, where there is no driver.
+find_path(SABRE_GL_INCLUDE_DIR GL/glcorearb.h DOC "Directory holding GL/glcorearb.h (Debian: libgl-dev)")
+find_path(SABRE_EGL_INCLUDE_DIR EGL/egl.h DOC "Directory holding EGL/egl.h (Debian: libegl-dev)")
+if(SABRE_GL_INCLUDE_DIR AND SABRE_EGL_INCLUDE_DIR)
+  set(_sabre_gl_default ON)
+else()
+  set(_sabre_gl_default OFF)
+endif()
+option(SABRE_WITH_GL "Build the OpenGL renderer (default: on when the GL and EGL headers are found)" ${_sabre_gl_default})
+if(SABRE_WITH_GL)
+  if(NOT SABRE_GL_INCLUDE_DIR OR NOT SABRE_EGL_INCLUDE_DIR)
+    message(FATAL_ERROR "SABRE_WITH_GL: GL/glcorearb.h or EGL/egl.h not found: install libgl-dev and libegl-dev "
+                        "(./scripts/deps.sh), or configure with -DSABRE_WITH_GL=OFF.")
+  endif()
+  include(SabreShaders)
+  sabre_embed_shaders(_sabre_shaders_cpp)
+  file(GLOB _sabre_gl_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/render/*.cpp")
+  list(APPEND SABRE_SOURCES ${_sabre_gl_sources} "${_sabre_shaders_cpp}")
+else()
+  list(APPEND SABRE_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/src/render/none/render_none.cpp")
+endif()
+
 # Compile flags shared by every build of the library sources.
 function(sabre_library_defaults target entries_per_block)
   sabre_target_defaults(${target})
@@ -89,6 +113,10 @@ function(sabre_library_defaults target entries_per_block)
     CXX_EXTENSIONS OFF
     CXX_VISIBILITY_PRESET hidden
     VISIBILITY_INLINES_HIDDEN ON)
+  if(SABRE_WITH_GL)
+    target_include_directories(${target} SYSTEM PRIVATE ${SABRE_GL_INCLUDE_DIR} ${SABRE_EGL_INCLUDE_DIR})
+    add_dependencies(${target} sabre_shaders)
+  endif()
 endfunction()
 
 # One compile of the sources, position independent, shared by libsabre.so and libsabre.a.
@@ -109,8 +137,8 @@ foreach(_t sabre sabre_static)
   endif()
 endforeach()
 set_target_properties(sabre PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
-target_link_libraries(sabre PRIVATE Threads::Threads)
-target_link_libraries(sabre_static PUBLIC Threads::Threads)
+target_link_libraries(sabre PRIVATE Threads::Threads ${CMAKE_DL_LIBS})
+target_link_libraries(sabre_static PUBLIC Threads::Threads ${CMAKE_DL_LIBS})
 # Users of the static library must not see SBR_API as an import/export attribute.
 target_compile_definitions(sabre_static INTERFACE SBR_STATIC)
 add_library(sabre::sabre ALIAS sabre)
@@ -124,7 +152,7 @@ if(SABRE_BUILD_TESTS)
   sabre_library_defaults(sabre_tiny 64)
   target_compile_definitions(sabre_tiny PUBLIC SBR_STATIC SVO_ENTRIES_PER_BLOCK=64)
   target_include_directories(sabre_tiny PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  target_link_libraries(sabre_tiny PUBLIC Threads::Threads)
+  target_link_libraries(sabre_tiny PUBLIC Threads::Threads ${CMAKE_DL_LIBS})
 
   enable_testing()
   add_subdirectory(tests)

@@ -3,11 +3,12 @@
 // the same keys as the OpenVDB peer (shared/peers/openvdb/vdb_bench), so that the two can be
 // compared line by line (scripts/bench_compare.sh, scripts/bench_tables.py).
 //
-//   sabre_bench                         every implemented workload (W1..W4, W7), medians of 3
+//   sabre_bench                         every implemented workload (W1..W7), medians of 3
 //   sabre_bench --only W1,W4 --d 10,12 --reps 5 --threads 1,2
 //
 // Timings use std::chrono::steady_clock and cover the measured call only: SBR_CreateScene for
-// W1/W2, SBR_RenderImageCPU for W4. Scene destruction and statistics are outside the timer.
+// W1/W2, SBR_RenderImageCPU for W4. Scene destruction and statistics are outside the timer. W6
+// reports the GPU timer queries of SBR_DrawRenderData (medians over the timed frames).
 // Expected voxel counts are computed here, independently of the library, with the exact integer
 // forms of WORKLOADS.md (a closed form per column, never a loop over voxels).
 #include <sabre/sabre.h>
@@ -185,6 +186,11 @@ struct Options
     std::vector<uint32_t> W2D = {8, 9, 10, 11, 12, 13};
     std::vector<uint32_t> W4D = {10, 12};
     std::vector<uint32_t> W5D = {10, 11};
+    std::vector<uint32_t> W6D = {10, 12};
+    int W6Warmup = 10, W6Frames = 30;
+    double W6BudgetS = 120;
+    std::string W6Shading = "depth,full";
+    std::string W6Sizes = "1280x720,1920x1080";
     std::vector<uint32_t> Threads = {1, 2};
     int Reps = 3;
     double W2BudgetS = 60;
@@ -225,7 +231,8 @@ void Usage(FILE* F)
     std::fprintf(F,
                  "usage: sabre_bench [--only W1,W2,W4] [--d 8:12 | --d 10,12] [--reps N] [--threads 1,2]\n"
                  "                   [--w1-d LIST] [--w2-d LIST] [--w4-d LIST] [--w2-budget-s S]\n"
-                 "                   [--mesh PATH] [--out DIR]\n"
+                 "                   [--mesh PATH] [--out DIR] [--w6-d LIST] [--w6-warmup N] [--w6-frames N]\n"
+                 "                   [--w6-budget-s S] [--w6-shading depth,full] [--w6-sizes 1280x720,1920x1080]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
                  "  --only       workloads to run (W1..W7; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
@@ -233,7 +240,10 @@ void Usage(FILE* F)
                  "  --threads    CPU thread counts (1,2)\n"
                  "  --w2-budget-s  skip a W2 depth when 4 x (previous d's 1-thread median) x reps exceeds it (60)\n"
                  "  --mesh       the W5 mesh (default ../shared/data/meshes/bunny.glb; W5 depths 10,11)\n"
-                 "  --out        write the W4 depth images (PNG) of the first thread count there\n");
+                 "  --out        write the W4 depth images (PNG) of the first thread count there\n"
+
+                 "  --w6-*       W6 (GPU frames): depths (10,12), warm-up (10) and timed (30) frames, a per-line\n"
+                 "               budget that cuts the frame counts (120 s), shading modes and image sizes\n");
 }
 
 Options ParseArgs(int Argc, char** Argv)
@@ -260,6 +270,12 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--w1-d") O.W1D = ParseUInts(Next(), "--w1-d");
         else if (S == "--w2-d") O.W2D = ParseUInts(Next(), "--w2-d");
         else if (S == "--w4-d") O.W4D = ParseUInts(Next(), "--w4-d");
+        else if (S == "--w6-d") O.W6D = ParseUInts(Next(), "--w6-d");
+        else if (S == "--w6-warmup") O.W6Warmup = std::max(0, std::atoi(Next().c_str()));
+        else if (S == "--w6-frames") O.W6Frames = std::max(1, std::atoi(Next().c_str()));
+        else if (S == "--w6-budget-s") O.W6BudgetS = std::atof(Next().c_str());
+        else if (S == "--w6-shading") O.W6Shading = Next();
+        else if (S == "--w6-sizes") O.W6Sizes = Next();
         else if (S == "--threads") O.Threads = ParseUInts(Next(), "--threads");
         else if (S == "--reps") O.Reps = std::max(1, std::atoi(Next().c_str()));
         else if (S == "--w2-budget-s") O.W2BudgetS = std::atof(Next().c_str());
@@ -271,10 +287,10 @@ Options ParseArgs(int Argc, char** Argv)
             throw BenchError("unknown option '" + S + "'");
         }
     }
-    if (!O.D.empty()) O.W1D = O.W2D = O.W4D = O.W5D = O.D;
+    if (!O.D.empty()) O.W1D = O.W2D = O.W4D = O.W5D = O.W6D = O.D;
     for (uint32_t T : O.Threads)
         if (T == 0) throw BenchError("--threads: 0 is not a thread count");
-    for (const auto* L : {&O.W1D, &O.W2D, &O.W4D, &O.W5D})
+    for (const auto* L : {&O.W1D, &O.W2D, &O.W4D, &O.W5D, &O.W6D})
         for (uint32_t D : *L)
             if (D < 1 || D > SBR_MAX_DEPTH) throw BenchError("depth " + std::to_string(D) + " outside 1.." + std::to_string(SBR_MAX_DEPTH));
     return O;
@@ -552,6 +568,138 @@ void RunW4(const Options& O)
     }
 }
 
+// ---- W6 ---------------------------------------------------------------------------------------
+// W2 with attributes for full shading: colour = the voxel's position in the unit cube as RGB, normal
+// = the sphere's radial direction.
+sbrv3 PositionColour(sbr_box B, const sbr_svo* Scene, const void*)
+{
+    sbr_scene_info I{};
+    SBR_GetSceneInfo(Scene, &I);
+    const float N = float(uint64_t(1) << I.MaxDepth), H = 0.5f * float(B.Size);
+    return sbrv3{(float(B.Min.X) + H) / N, (float(B.Min.Y) + H) / N, (float(B.Min.Z) + H) / N};
+}
+
+void RunW6(const Options& O)
+{
+    std::vector<std::pair<uint32_t, uint32_t>> Sizes;
+    for (const std::string& Sz : Split(O.W6Sizes))
+    {
+        unsigned W = 0, H = 0;
+        if (std::sscanf(Sz.c_str(), "%ux%u", &W, &H) != 2 || !W || !H) throw BenchError("bad --w6-sizes '" + O.W6Sizes + "'");
+        Sizes.push_back({W, H});
+    }
+    for (uint32_t D : O.W6D)
+    {
+        const uint64_t N = uint64_t(1) << D;
+        const sbr_sphere_params P = SphereParams(D);
+        for (const std::string& Mode : Split(O.W6Shading))
+        {
+            const bool Full = Mode == "full";
+            if (!Full && Mode != "depth") throw BenchError("bad --w6-shading '" + O.W6Shading + "'");
+            SceneHolder S;
+            sbr_scene_desc Desc{};
+            Desc.MaxDepth = D;
+            Desc.Shape = SBR_SphereShellSampler(&P);
+            if (Full)
+            {
+                Desc.Colour = sbr_data_sampler{PositionColour, nullptr};
+                Desc.Normal = SBR_SphereNormalSampler(&P);
+            }
+            const auto TB = Clock::now();
+            Check(SBR_CreateScene(&Desc, &S.S), "SBR_CreateScene");
+            const double BuildMs = MsSince(TB);
+            sbr_render_data_options RO{};
+            RO.Context = SBR_GL_CONTEXT_HEADLESS;
+            sbr_render_data* Rd = nullptr;
+            const auto TU = Clock::now();
+            sbr_result Res = SBR_CreateRenderData(S.S, &RO, &Rd);
+            const double UploadMs = MsSince(TU);
+            if (Res != SBR_OK)
+            {
+                JsonLine().Add("workload", "W6_gpu_frame").Add("d", D).Add("shading", Mode).Add("skipped", true)
+                    .Add("reason", SBR_GetLastError()).Print();
+                continue;
+            }
+            sbr_render_data_info Info{};
+            Check(SBR_GetRenderDataInfo(Rd, &Info), "SBR_GetRenderDataInfo");
+            for (const auto& Sz : Sizes)
+                for (const Camera& C : kCameras)
+                {
+                    const uint32_t W = Sz.first, H = Sz.second;
+                    sbr_view_data View{};
+                    View.FovY = 60.0 * 3.14159265358979323846 / 180.0;
+                    View.Width = W;
+                    View.Height = H;
+                    Check(SBR_LookAt(&View, C.Eye, sbr_dvec3{0.5, 0.5, 0.5}, sbr_dvec3{0, 1, 0}), "SBR_LookAt");
+                    sbr_render_options Opt{};
+                    Opt.Shading = Full ? SBR_SHADING_FULL : SBR_SHADING_DEPTH;
+                    // The first frame (with the kernel's first run) sets the frame counts' budget, as the peer does.
+                    sbr_gpu_frame_stats St{};
+                    Check(SBR_DrawRenderData(Rd, &View, &Opt, nullptr, &St), "SBR_DrawRenderData");
+                    int Warm = O.W6Warmup, Frames = O.W6Frames;
+                    const double Per = std::max(St.WallMs, 1e-3) / 1000.0;
+                    while ((Warm + Frames) * Per > O.W6BudgetS && (Warm > 1 || Frames > 3))
+                    {
+                        if (Warm > 1) Warm = Warm / 2;
+                        else Frames = std::max(3, Frames * 2 / 3);
+                    }
+                    for (int F = 1; F < Warm; ++F) Check(SBR_DrawRenderData(Rd, &View, &Opt, nullptr, &St), "SBR_DrawRenderData");
+                    std::vector<double> Gpu, Wall, Elapsed, Stamp;
+                    const char* Timer = "";
+                    for (int F = 0; F < Frames; ++F)
+                    {
+                        Check(SBR_DrawRenderData(Rd, &View, &Opt, nullptr, &St), "SBR_DrawRenderData");
+                        Gpu.push_back(St.GpuMs);
+                        Wall.push_back(St.WallMs);
+                        Elapsed.push_back(St.ElapsedMs);
+                        Stamp.push_back(St.TimestampMs);
+                        Timer = St.GpuTimer;
+                    }
+                    const double Med = Median(Gpu);
+                    JsonLine J;
+                    J.Add("workload", "W6_gpu_frame").Add("d", D).Add("N", N).Add("target", "W2_sphere_shell")
+                        .Add("method", "SBR_DrawRenderData (OpenGL compute, LOD off)").Add("camera", C.Name).Add("width", W)
+                        .Add("height", H).Add("shading", Mode).Add("threads", "gpu").Add("renderer", Info.Renderer)
+                        .Add("gl_version", Info.Version).Add("egl_platform", Info.Platform).Add("precision", Info.Double ? "fp64" : "fp32")
+                        .Add("block_buffers", Info.BlockBuffers).Add("record_buffers", Info.RecordBuffers)
+                        .Add("gpu_bytes", Info.GpuBytes).Add("warmup", Warm).Add("frames", Frames).Add("gpu_ms", Med)
+                        .Add("gpu_ms_all", Gpu).Add("gpu_timer", Timer).Add("time_elapsed_ms", Median(Elapsed))
+                        .Add("timestamp_ms", Median(Stamp)).Add("wall_ms", Median(Wall))
+                        .Add("mrays_per_s", double(W) * H / (Med * 1000.0)).Add("scene_build_ms", BuildMs)
+                        .Add("upload_ms", UploadMs);
+                    if (W == 1280 && H == 720)
+                    {
+                        // Hits and depths read back (outside the timed frames).
+                        std::vector<float> Depth(size_t(W) * H);
+                        sbr_gpu_target T{};
+                        T.Depth = Depth.data();
+                        if (!O.OutDir.empty())
+                        {
+                            static thread_local std::string Path;
+                            Path = O.OutDir + "/w6_" + C.Name + "_d" + std::to_string(D) + "_" + Mode + ".png";
+                            T.PNGPath = Path.c_str();
+                        }
+                        Check(SBR_DrawRenderData(Rd, &View, &Opt, &T, &St), "SBR_DrawRenderData");
+                        J.Add("hits", St.Hits).Add("depth_min", St.DepthMin).Add("depth_mean", St.DepthMean)
+                            .Add("depth_max", St.DepthMax);
+                        if (const Ref* Rf = FindRef(C.Name, D))
+                        {
+                            const bool HitsOk = std::fabs(double(St.Hits) - double(Rf->Hits)) <= 1e-4 * double(Rf->Hits);
+                            const double Tol = 1e-5 + 5e-7;
+                            const bool DepthOk = Close(St.DepthMin, Rf->DMin, Tol) && Close(St.DepthMean, Rf->DMean, Tol) &&
+                                                 Close(St.DepthMax, Rf->DMax, Tol);
+                            J.Add("ref_hits", Rf->Hits).Add("hits_ok", HitsOk).Add("ref_depth_mean", Rf->DMean)
+                                .Add("depth_ok", DepthOk);
+                        }
+                        if (T.PNGPath) J.Add("image", T.PNGPath);
+                    }
+                    J.Print();
+                }
+            SBR_DestroyRenderData(Rd);
+        }
+    }
+}
+
 void Skip(const char* Name, const char* Reason)
 {
     JsonLine().Add("workload", Name).Add("skipped", true).Add("reason", Reason).Print();
@@ -823,7 +971,7 @@ int main(int Argc, char** Argv)
         if (O.Has("W3")) RunW3(O);
         if (O.Has("W4")) RunW4(O);
         if (O.Has("W5")) RunW5(O);
-        if (O.Has("W6")) Skip("W6_gpu_frame", "not implemented yet: no GPU renderer in this build (and no GPU on this machine)");
+        if (O.Has("W6")) RunW6(O);
         if (O.Has("W7")) RunW7(O);
         JsonLine().Add("workload", "done").Add("total_s", MsSince(TStart) / 1000.0).Add("max_rss_mib", MaxRssMiB()).Print();
         return 0;

@@ -15,6 +15,10 @@ packages=(
   libxxhash-dev # xxhash.h (scene file checksums; header only)
   libtinygltf-dev    # tiny_gltf.h (mesh import; compiled inside the project)
   nlohmann-json3-dev # nlohmann/json.hpp (tinygltf's JSON parser)
+  libegl-dev   # EGL/egl.h (GPU renderer; libEGL itself is loaded at run time)
+  libgl-dev    # GL/glcorearb.h (GPU renderer)
+  libegl-mesa0 libgl1-mesa-dri # Mesa's EGL and llvmpipe: the GPU tests run headless on the CPU
+  glslang-tools # glslangValidator (the shader check test)
 )
 
 missing=()

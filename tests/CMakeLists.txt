@@ -58,6 +58,12 @@ foreach(_src IN LISTS _fuzz_targets)
   set_tests_properties(fuzz_replay_${_fuzz} PROPERTIES LABELS unit)
 endforeach()
 
+if(SABRE_WITH_GL)
+  # The shaders through glslangValidator (no GPU); the renderer on the GPU, headless through EGL.
+  sabre_add_test(render_shaders SOURCES render_shaders_test.cpp LABELS unit)
+  sabre_add_test(render_gl SOURCES render_gl_test.cpp LABELS gpu)
+endif()
+
 # ---- the public headers are C99 ---------------------------------------------------------
 set(SABRE_C99_FLAGS -std=c99 -pedantic -Werror -Wall -Wextra)
 # As a test of its own, so a header that stops being C99 shows up in ctest output by name.

@@ -1,5 +1,6 @@
 // The `sabre` command line: scene files (.svo, MagicaVoxel .vox), mesh voxelisation (.glb), CPU
-// rendering of files and built-in scenes, file inspection. Uses only the public C API
+// rendering of files and built-in scenes (on the GPU, OpenGL compute headless through EGL, when one
+// works; else the CPU ray caster), file inspection. Uses only the public C API
 // (include/sabre/sabre.h). Every failure is one line on stderr and a non-zero exit code.
 #include <sabre/sabre.h>
 
@@ -300,14 +301,50 @@ struct RenderOptions
 {
     std::vector<std::string> Files; // [IN] OUT.png
     std::string Out;
-    bool Gpu = false;
     bool Solid = false;
     std::string Size = "640x360";
     std::string Camera; // empty: the scene's default
     double FovDeg = 60;
     std::string Shading = "full";
     double LodPixels = 0;
+    bool Gpu = false, Cpu = false; // neither: the GPU when it works, else the CPU
 };
+
+// Renders on the GPU through a headless EGL context. False (and Why set) when there is no usable
+// OpenGL 4.5 driver; any other failure throws.
+bool RenderGpu(const sbr_svo* Scene, const sbr_view_data& View, const sbr_render_options& Options, uint8_t* Pixels,
+               std::string& Why)
+{
+    sbr_render_data_options O{};
+    O.Context = SBR_GL_CONTEXT_HEADLESS;
+    sbr_render_data* Rd = nullptr;
+    auto Start = std::chrono::steady_clock::now();
+    if (SBR_CreateRenderData(Scene, &O, &Rd) != SBR_OK)
+    {
+        Why = SBR_GetLastError();
+        return false;
+    }
+    const double UploadMs = MsSince(Start);
+    sbr_render_data_info Info{};
+    SBR_GetRenderDataInfo(Rd, &Info);
+    sbr_gpu_target T{};
+    T.RGBA = Pixels;
+    sbr_gpu_frame_stats St{};
+    const sbr_result R = SBR_DrawRenderData(Rd, &View, &Options, &T, &St);
+    const std::string Error = R == SBR_OK ? "" : SBR_GetLastError();
+    // A second frame: the first includes the driver's compilation of the kernel.
+    sbr_gpu_frame_stats St2{};
+    if (R == SBR_OK) SBR_DrawRenderData(Rd, &View, &Options, nullptr, &St2);
+    SBR_DestroyRenderData(Rd);
+    if (R != SBR_OK) throw CliError("SBR_DrawRenderData: " + Error);
+    std::printf("gpu: %s, %s, %s (%s)\n", Info.Renderer, Info.Version, Info.Platform, Info.Double ? "fp64" : "fp32");
+    std::printf("gpu time per frame: %.2f ms (first frame %.2f ms; %s), %.2f Mrays/s; upload %.1f ms\n", St2.GpuMs,
+                St.GpuMs, St2.GpuTimer ? St2.GpuTimer : St.GpuTimer,
+                St2.GpuMs > 0 ? double(View.Width) * View.Height / (St2.GpuMs * 1000.0) : 0.0, UploadMs);
+    std::printf("render: %llu rays, %llu hits, %.1f ms wall\n", static_cast<unsigned long long>(St.Rays),
+                static_cast<unsigned long long>(St.Hits), St.WallMs);
+    return true;
+}
 
 int Render(const SceneOptions& SO, const RenderOptions& RO)
 {
@@ -316,7 +353,6 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
         if (V < 1 || V > 16384 || V != std::floor(V))
             throw CliError("--size: width and height must be whole numbers in 1..16384, got '" + RO.Size + "'");
     const uint32_t W = static_cast<uint32_t>(Size[0]), H = static_cast<uint32_t>(Size[1]);
-    if (RO.Gpu) throw CliError("--gpu: GPU rendering is not available in this build (use --cpu)");
     const bool FromFile = RO.Files.size() == 2;
     const std::string Out = RO.Files.back();
     if (Extension(Out) != ".png") throw CliError(Out + ": the output must be a .png file");
@@ -373,10 +409,22 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
     Options.LodPixels = RO.LodPixels;
     Options.Threads = SO.Threads;
     std::vector<uint8_t> Pixels(size_t(W) * H * 4);
+    bool OnGpu = false;
+    if (!RO.Cpu)
+    {
+        std::string Why;
+        OnGpu = RenderGpu(Scene, View, Options, Pixels.data(), Why);
+        if (!OnGpu && RO.Gpu) throw CliError("--gpu: " + Why);
+        if (!OnGpu) std::printf("gpu: not available (%s); rendering on the CPU\n", Why.c_str());
+    }
     sbr_render_stats RS{};
-    auto Start = std::chrono::steady_clock::now();
-    Check(SBR_RenderImageCPU(Scene, &View, &Options, Pixels.data(), nullptr, &RS), "SBR_RenderImageCPU");
-    const double RenderMs = MsSince(Start);
+    double RenderMs = 0;
+    if (!OnGpu)
+    {
+        auto Start = std::chrono::steady_clock::now();
+        Check(SBR_RenderImageCPU(Scene, &View, &Options, Pixels.data(), nullptr, &RS), "SBR_RenderImageCPU");
+        RenderMs = MsSince(Start);
+    }
 
     EnsureParent(Out);
     Check(SBR_WritePNG(Out.c_str(), Pixels.data(), W, H), "SBR_WritePNG");
@@ -384,13 +432,14 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
     const sbr_scene_stats S = Stats(Scene);
     sbr_scene_info SI{};
     Check(SBR_GetSceneInfo(Scene, &SI), "SBR_GetSceneInfo");
-    std::printf("wrote %s (%ux%u, %s shading, CPU)\n", Out.c_str(), W, H, RO.Shading.c_str());
+    std::printf("wrote %s (%ux%u, %s shading, %s)\n", Out.c_str(), W, H, RO.Shading.c_str(), OnGpu ? "GPU" : "CPU");
     std::printf("scene %s depth %u: %llu voxels, %llu nodes, %s, %s %.1f ms\n",
                 FromFile ? RO.Files[0].c_str() : SO.Name.c_str(), SI.MaxDepth,
                 static_cast<unsigned long long>(S.Voxels), static_cast<unsigned long long>(S.Nodes),
                 FormatBytes(S.TotalBytes).c_str(), FromFile ? "load" : "build", SceneMs);
-    std::printf("render: %llu rays, %llu hits, %.1f ms\n", static_cast<unsigned long long>(RS.Rays),
-                static_cast<unsigned long long>(RS.Hits), RenderMs);
+    if (!OnGpu)
+        std::printf("render (cpu): %llu rays, %llu hits, %.1f ms\n", static_cast<unsigned long long>(RS.Rays),
+                    static_cast<unsigned long long>(RS.Hits), RenderMs);
     return 0;
 }
 
@@ -495,8 +544,6 @@ int main(int Argc, char** Argv)
         "render", "Ray cast a scene file (.svo, .vox, .glb) or a built-in scene into a PNG:\n"
                   "  sabre render IN.svo OUT.png   or   sabre render OUT.png --scene terrain");
     RenderCmd->add_option("files", RO.Files, "[IN.(svo|vox|glb)] OUT.png")->required()->expected(1, 2);
-    RenderCmd->add_flag("--cpu", "Render with the CPU ray caster (the default)");
-    RenderCmd->add_flag("--gpu", RO.Gpu, "Render on the GPU (not available in this build)");
     RenderCmd->add_flag("--solid", RO.Solid, "Meshes: fill closed meshes");
     AddSceneOptions(RenderCmd, RenderScene);
     RenderCmd->add_option("--size", RO.Size, "Image size WxH")->capture_default_str();
@@ -508,6 +555,8 @@ int main(int Argc, char** Argv)
     RenderCmd->add_option("--shading", RO.Shading, "Shading mode")
         ->check(CLI::IsMember({"full", "depth", "normals"}))
         ->capture_default_str();
+    CLI::Option* GpuFlag = RenderCmd->add_flag("--gpu", RO.Gpu, "Render on the GPU (OpenGL 4.5 compute, headless EGL); fail if unavailable");
+    RenderCmd->add_flag("--cpu", RO.Cpu, "Render with the CPU ray caster")->excludes(GpuFlag);
     RenderCmd->add_option("--lod", RO.LodPixels, "Level of detail: stop at cells below this many pixels (0: off)")
         ->check(CLI::Range(0.0, 1e6))
         ->capture_default_str();

@@ -610,6 +610,133 @@ SBR_API sbr_result SBR_ImportVoxFile(const char* Path, const sbr_vox_options* Op
 SBR_API sbr_result SBR_ExportVoxFile(const sbr_svo* Scene, const char* Path, const sbr_vox_options* Options);
 
 /* ---------------------------------------------------------------------------------------------
+ * GPU rendering (report chapter 6): an OpenGL 4.5 compute-shader ray caster
+ *
+ * A render data is a scene's copy in GPU storage buffers plus the compiled kernels, bound to one
+ * OpenGL context: the caller's current context (a window from GLFW, SDL, ...), or a headless EGL
+ * context that the library creates (no window system, no DISPLAY: Mesa llvmpipe in CI, NVIDIA's
+ * EGL on a server). With the caller's context every call must be made with that context current;
+ * a headless one is made current by the calls themselves (and the EGL binding before is restored).
+ * The kernel runs the CPU ray caster's traversal (src/svo/traverse.h) and shading, so the images
+ * agree. Calls on one render data are not thread safe. A build without OpenGL (CMake
+ * SABRE_WITH_GL=OFF) has these functions, failing with SBR_ERROR_UNSUPPORTED.
+ * Failures name their cause: no current context, OpenGL below 4.5 or without compute shaders, a
+ * kernel that does not compile or link (with the driver's log), a scene over the GPU's buffer
+ * limits (SBR_ERROR_UNSUPPORTED); buffers the GPU cannot allocate (SBR_ERROR_OUT_OF_MEMORY); a GL
+ * error raised by a call (SBR_ERROR_INTERNAL, with the KHR_debug message when Debug is set).
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_render_data sbr_render_data;
+
+typedef enum sbr_gl_context
+{
+    SBR_GL_CONTEXT_CURRENT = 0, /* the context current on the calling thread */
+    SBR_GL_CONTEXT_HEADLESS = 1 /* a headless EGL context owned by the render data */
+} sbr_gl_context;
+
+typedef enum sbr_gpu_precision
+{
+    SBR_GPU_PRECISION_AUTO = 0,  /* float up to MaxDepth 14, double for deeper scenes */
+    SBR_GPU_PRECISION_FLOAT = 1, /* fastest; rays through voxel edges may go the other way */
+    SBR_GPU_PRECISION_DOUBLE = 2 /* GLSL double: the CPU ray caster's arithmetic */
+} sbr_gpu_precision;
+
+typedef struct sbr_render_data_options
+{
+    sbr_gl_context Context;      /* 0: the current context */
+    sbr_gpu_precision Precision; /* 0: auto */
+    /* 1: KHR_debug output (and a debug context when headless); any GL error message fails the call.
+     * Installs the library's debug callback on the context. 0: glGetError checks only. */
+    uint32_t Debug;
+    uint32_t EglPlatform;        /* headless: 0 surfaceless then device, 1 surfaceless only, 2 device only */
+    /* Largest storage buffer to use (0: GL_MAX_SHADER_STORAGE_BLOCK_SIZE). Node and attribute data
+     * are split over up to 8 buffers each of at most this size. */
+    uint64_t MaxBufferBytes;
+} sbr_render_data_options;
+
+/* Upload a scene. Options may be NULL (defaults). The render data keeps no pointer to the scene. */
+SBR_API sbr_result SBR_CreateRenderData(const sbr_svo* Scene, const sbr_render_data_options* Options,
+                                        sbr_render_data** OutRenderData);
+/* Free the GPU objects (and a headless context). NULL is ignored. */
+SBR_API void SBR_DestroyRenderData(sbr_render_data* RenderData);
+
+typedef struct sbr_gpu_update_stats
+{
+    uint64_t BlocksUploaded;
+    uint64_t BytesUploaded;  /* bytes sent to the GPU by this call */
+    uint32_t BuffersGrown;   /* buffers reallocated at twice their capacity (copied on the GPU) */
+    uint32_t Recompiled;     /* 1 when the kernel was rebuilt (a buffer was added) */
+    double WallMs;
+} sbr_gpu_update_stats;
+
+/* Bring the GPU copy up to date with Scene after edits: re-upload the listed blocks (block indices,
+ * e.g. sbr_block_change.Block from the edits' change tracking; blocks the scene gained since the
+ * last upload must be listed too), or with Blocks == NULL every block. A block whose attribute
+ * records or far pointers outgrew their space moves to the end of its buffer; buffers grow by
+ * doubling, copied on the GPU. The root and scene-wide attributes are always refreshed.
+ * Scene must be the scene the render data was created from (same depth and attributes).
+ * OutStats is optional. */
+SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data* RenderData, const sbr_svo* Scene, const uint32_t* Blocks,
+                                        size_t BlockCount, sbr_gpu_update_stats* OutStats);
+
+/* Where a frame goes. Any combination; all zero renders into the render data's own image only. */
+typedef struct sbr_gpu_target
+{
+    uint8_t* RGBA;       /* optional: 4 * W * H bytes read back, row 0 at the top (as the CPU renderer) */
+    float* Depth;        /* optional: W * H world distances, +infinity on a miss */
+    int32_t* Cells;      /* optional: 4 * W * H: the hit cell's min corner (voxels) and log2 of its
+                            side, per pixel, or four -1 on a miss (picking, tests) */
+    const char* PNGPath; /* optional: the image written as a PNG file */
+    /* 1: draw the image into the current draw framebuffer with a fullscreen triangle, over the
+     * current viewport (uses program, vertex array and texture unit 0 bindings; restores none). */
+    uint32_t Present;
+} sbr_gpu_target;
+
+typedef struct sbr_gpu_frame_stats
+{
+    double GpuMs;          /* GPU time of the frame's dispatches, by GpuTimer */
+    const char* GpuTimer;  /* "GL_TIME_ELAPSED", or "GL_TIMESTAMP pair" where GL_TIME_ELAPSED does not
+                              cover compute work (llvmpipe reports about 1 ns); a static string */
+    double ElapsedMs;      /* the GL_TIME_ELAPSED query */
+    double TimestampMs;    /* the GL_TIMESTAMP pair around the dispatches */
+    double WallMs;         /* host time of the whole call, read back included */
+    uint64_t Rays;         /* primary rays (W * H) */
+    uint32_t ReadBack;     /* 1 when the image was read back: then Hits and the depths are set */
+    uint64_t Hits;
+    double DepthMin, DepthMax, DepthMean; /* over hits, world units */
+} sbr_gpu_frame_stats;
+
+/* Ray cast one frame with the camera of View (as SBR_RenderImageCPU: the same rays, shading modes,
+ * level of detail, light, sky and shadow options; Options->Threads is ignored). Options may be
+ * NULL. Target and OutStats are optional. Waits for the GPU (the timer queries). */
+SBR_API sbr_result SBR_DrawRenderData(sbr_render_data* RenderData, const sbr_view_data* View,
+                                      const sbr_render_options* Options, const sbr_gpu_target* Target,
+                                      sbr_gpu_frame_stats* OutStats);
+
+typedef struct sbr_render_data_info
+{
+    char Renderer[128];          /* GL_RENDERER, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)" */
+    char Version[128];           /* GL_VERSION */
+    char Platform[64];           /* "current context", or the EGL platform of a headless context */
+    uint64_t MaxStorageBlockBytes; /* GL_MAX_SHADER_STORAGE_BLOCK_SIZE */
+    uint64_t BufferLimitBytes;   /* the limit used per buffer */
+    uint32_t BlockBuffers;       /* buffers holding nodes (and per-node attribute offsets) */
+    uint32_t RecordBuffers;      /* buffers holding attribute records */
+    uint32_t Double;             /* 1: the kernel traverses in double */
+    uint64_t GpuBytes;           /* bytes of all GPU buffers (capacity) */
+    uint64_t AttributeBytes;     /* GPU bytes used by attributes: records plus per-node offsets */
+    uint64_t RawAttributeBytes;  /* the records' own bytes (8 a record with colour and normal) */
+    uint64_t GLErrors;           /* GL errors seen since creation (zero unless a call failed) */
+} sbr_render_data_info;
+SBR_API sbr_result SBR_GetRenderDataInfo(const sbr_render_data* RenderData, sbr_render_data_info* OutInfo);
+
+/* One-shot: render a scene on the GPU into memory (as SBR_RenderImageCPU, same arguments), through
+ * the current context if there is one, else a temporary headless context. OutDepth and OutStats
+ * are optional. */
+SBR_API sbr_result SBR_RenderImageGPU(const sbr_svo* Scene, const sbr_view_data* View,
+                                      const sbr_render_options* Options, uint8_t* OutRGBA, float* OutDepth,
+                                      sbr_gpu_frame_stats* OutStats);
+
+/* ---------------------------------------------------------------------------------------------
  * Built-in samplers for demos and tests. The parameter struct is the sampler's UserData and
  * must outlive the SBR_CreateScene call. All lengths are in voxels of the scene being built.
  * Given NULL parameters they return an empty sampler (SamplerFn NULL), which SBR_CreateScene

@@ -1,0 +1,171 @@
+// Sabre's GPU ray caster: one invocation per pixel, the traversal of src/svo/traverse.h (Laine &
+// Karras 2010, report section 6.3) over the scene in storage buffers (svo_gpu.glsl), shaded as the
+// CPU renderer (src/svo/render_cpu.cpp) shades: colour x (ambient + Lambert) with an optional
+// shadow ray, sky colour on a miss; depth; or normals as RGB.
+//
+// Outputs: SbrColour (r32ui, RGBA8 packed with R in the low byte, row 0 = top of the image) and
+// SbrDepth (r32f, world distance, +infinity on a miss), and on request SbrCells (the hit cell). In
+// depth shading the grey levels need the image's depth range: depth_grey.comp finds it and writes
+// the colours. (No barrier or shared memory here: on llvmpipe a barrier splits the kernel into
+// coroutines.)
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+layout(r32ui, binding = 0) writeonly restrict uniform uimage2D SbrColour;
+layout(r32f, binding = 1) writeonly restrict uniform image2D SbrDepth;
+layout(rgba32i, binding = 2) writeonly restrict uniform iimage2D SbrCells; // when uWantCells
+
+uniform ivec2 uSize;       // image size in pixels
+uniform sbr_vec3 uEye;     // eye, voxel units
+uniform sbr_vec3 uForward; // camera basis (SBR_LookAt)
+uniform sbr_vec3 uRight;
+uniform sbr_vec3 uUp;
+uniform sbr_real uTanHalf; // tan(FovY / 2)
+uniform sbr_real uLod;     // level of detail factor (0: off)
+uniform sbr_real uVoxelSize;
+uniform int uMaxDepth;
+uniform uvec2 uRoot;       // root block, slot
+uniform uvec2 uRootAttr;   // colour and packed normal of the whole scene
+uniform int uShading;      // sbr_shading
+uniform int uShadows;
+uniform vec3 uLight;       // unit, towards the light
+uniform vec3 uSky;
+uniform int uWantCells;    // 1: write the hit cells (SbrCells)
+
+const float kAmbient = 0.25;
+
+float ToUnit(float V) { return floor(clamp(V, 0.0, 1.0) * 255.0 + 0.5); }
+uint PackRgb(vec3 C) { return uint(ToUnit(C.x)) | (uint(ToUnit(C.y)) << 8u) | (uint(ToUnit(C.z)) << 16u) | 0xFF000000u; }
+
+// SBR_UnpackNormal.
+sbr_vec3 UnpackNormal(uint P)
+{
+    sbr_real X = max(sbr_real(-1), sbr_real(int(P << 16u) >> 16) / sbr_real(32767));
+    sbr_real Y = max(sbr_real(-1), sbr_real(int(P) >> 16) / sbr_real(32767));
+    sbr_real Z = sbr_real(1) - abs(X) - abs(Y);
+    if (Z < sbr_real(0))
+    {
+        sbr_real Ox = (sbr_real(1) - abs(Y)) * (X >= sbr_real(0) ? sbr_real(1) : sbr_real(-1));
+        sbr_real Oy = (sbr_real(1) - abs(X)) * (Y >= sbr_real(0) ? sbr_real(1) : sbr_real(-1));
+        X = Ox;
+        Y = Oy;
+    }
+    sbr_real L = sqrt(X * X + Y * Y + Z * Z);
+    return sbr_vec3(X / L, Y / L, Z / L);
+}
+
+void main()
+{
+    ivec2 Px = ivec2(gl_GlobalInvocationID.xy);
+    bool Inside = Px.x < uSize.x && Px.y < uSize.y;
+    uint Colour = 0xFF000000u;
+    float Depth = uintBitsToFloat(0x7F800000u); // +infinity
+    if (Inside)
+    {
+        // The camera ray exactly as SBR_LookAt documents it, in the CPU renderer's order.
+        sbr_real W = sbr_real(uSize.x), H = sbr_real(uSize.y);
+        sbr_real Sx = (sbr_real(2) * (sbr_real(Px.x) + sbr_real(0.5)) / W - sbr_real(1)) * uTanHalf * W / H;
+        sbr_real Sy = (sbr_real(1) - sbr_real(2) * (sbr_real(Px.y) + sbr_real(0.5)) / H) * uTanHalf;
+        sbr_vec3 D = sbr_vec3(uForward.x + Sx * uRight.x + Sy * uUp.x, uForward.y + Sx * uRight.y + Sy * uUp.y,
+                              uForward.z + Sx * uRight.z + Sy * uUp.z);
+        sbr_real Len = sqrt(D.x * D.x + D.y * D.y + D.z * D.z);
+        D = sbr_vec3(D.x / Len, D.y / Len, D.z / Len);
+
+        sbr_tr_scene Sc;
+        Sc.MaxDepth = uMaxDepth;
+        Sc.RootBlk = uRoot.x;
+        Sc.RootSlot = uRoot.y;
+        sbr_tr_ray R = sbr_tr_setup(uMaxDepth, uEye.x, uEye.y, uEye.z, D.x, D.y, D.z, SBR_TR_BIG, uLod);
+        sbr_tr_hit Hit;
+        sbr_tr_cast(0u, Sc, R, Hit);
+
+        vec3 Rgb = vec3(0.0);
+        if (!Hit.Hit)
+        {
+            if (uShading == 0) Rgb = uSky;
+        }
+        else
+        {
+            Depth = float(Hit.T * uVoxelSize);
+            if (uShading != 1)
+            {
+                uint HitColour = 0u, HitNormal = 0u;
+#if SBR_REC_CHUNKS > 0
+                if (Hit.Scale >= uMaxDepth)
+                {
+                    HitColour = uRootAttr.x;
+                    HitNormal = uRootAttr.y;
+                }
+                else
+                {
+                    uint A = sbr_attr_record(Hit.ParentBlk, Hit.ParentSlot, Hit.Oct);
+#if SBR_COLOUR_WORD >= 0
+                    HitColour = sbr_rec_word(A + uint(SBR_COLOUR_WORD));
+#endif
+#if SBR_NORMAL_WORD >= 0
+                    HitNormal = sbr_rec_word(A + uint(SBR_NORMAL_WORD));
+#endif
+                }
+#endif
+                // Where the ray enters the cell (sbr::EntryOf): the entry voxel and crossed planes.
+                int Size = 1 << Hit.Scale;
+                bool CX, CY, CZ;
+                int VX = sbr_tr_entry_voxel(uMaxDepth, R.OX, R.DX, R.IX, R.BX, R.SX, Hit.T, Hit.CX, Size, CX);
+                int VY = sbr_tr_entry_voxel(uMaxDepth, R.OY, R.DY, R.IY, R.BY, R.SY, Hit.T, Hit.CY, Size, CY);
+                int VZ = sbr_tr_entry_voxel(uMaxDepth, R.OZ, R.DZ, R.IZ, R.BZ, R.SZ, Hit.T, Hit.CZ, Size, CZ);
+                bvec3 Crossed = bvec3(CX, CY, CZ);
+                ivec3 V = ivec3(VX, VY, VZ);
+                ivec3 Cell = ivec3(Hit.CX, Hit.CY, Hit.CZ);
+
+                vec3 N;
+#if SBR_NORMAL_WORD >= 0
+                N = vec3(UnpackNormal(HitNormal));
+#else
+                N = vec3(0.0);
+                if (Hit.EntryMask != 0u)
+                {
+                    for (int K = 0; K < 3; ++K)
+                    {
+                        if (!Crossed[K]) continue;
+                        bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
+                        if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
+                        {
+                            N[K] = Mirrored ? 1.0 : -1.0;
+                            break;
+                        }
+                    }
+                }
+                else N = -vec3(D);
+#endif
+                if (uShading == 2) Rgb = N * 0.5 + 0.5;
+                else
+                {
+                    vec3 Base = vec3(0.8);
+#if SBR_COLOUR_WORD >= 0
+                    Base = vec3(float(HitColour & 0xFFu), float((HitColour >> 8u) & 0xFFu), float((HitColour >> 16u) & 0xFFu)) / 255.0;
+#endif
+                    float Lambert = max(0.0, N.x * uLight.x + N.y * uLight.y + N.z * uLight.z);
+                    if (uShadows != 0 && Lambert > 0.0 && Hit.EntryMask != 0u)
+                    {
+                        // Start exactly on the voxel planes crossed at the entry point, as the CPU does.
+                        sbr_vec3 P = sbr_vec3(R.OX + Hit.T * R.DX, R.OY + Hit.T * R.DY, R.OZ + Hit.T * R.DZ);
+                        for (int K = 0; K < 3; ++K)
+                            if (Crossed[K]) P[K] = sbr_real(((R.Mirror >> uint(K)) & 1u) != 0u ? V[K] + 1 : V[K]);
+                        sbr_tr_ray S = sbr_tr_setup(uMaxDepth, P.x, P.y, P.z, sbr_real(uLight.x), sbr_real(uLight.y),
+                                                    sbr_real(uLight.z), SBR_TR_BIG, sbr_real(0));
+                        sbr_tr_hit SH;
+                        sbr_tr_cast(0u, Sc, S, SH);
+                        if (SH.Hit) Lambert = 0.0;
+                    }
+                    float Shade = kAmbient + (1.0 - kAmbient) * Lambert;
+                    Rgb = Base * Shade;
+                }
+            }
+        }
+        if (uWantCells != 0)
+            imageStore(SbrCells, Px, Hit.Hit ? ivec4(Hit.CX, Hit.CY, Hit.CZ, Hit.Scale) : ivec4(-1));
+        Colour = PackRgb(Rgb);
+        imageStore(SbrColour, Px, uvec4(Colour));
+        imageStore(SbrDepth, Px, vec4(Depth));
+    }
+}

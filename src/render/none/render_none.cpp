@@ -1,0 +1,40 @@
+// The GPU rendering API in a build without OpenGL (CMake SABRE_WITH_GL=OFF): every call fails
+// with SBR_ERROR_UNSUPPORTED, so programs link and run the same either way.
+#include "svo/scene.h"
+
+namespace {
+sbr_result NoGl(const char* Function)
+{
+    return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: this build of Sabre has no OpenGL renderer (configured with SABRE_WITH_GL=OFF)",
+                     Function);
+}
+} // namespace
+
+extern "C" {
+
+SBR_API sbr_result SBR_CreateRenderData(const sbr_svo*, const sbr_render_data_options*, sbr_render_data** Out)
+{
+    if (Out) *Out = nullptr;
+    return NoGl("SBR_CreateRenderData");
+}
+SBR_API void SBR_DestroyRenderData(sbr_render_data*) {}
+SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data*, const sbr_svo*, const uint32_t*, size_t, sbr_gpu_update_stats*)
+{
+    return NoGl("SBR_UpdateRenderData");
+}
+SBR_API sbr_result SBR_DrawRenderData(sbr_render_data*, const sbr_view_data*, const sbr_render_options*, const sbr_gpu_target*,
+                                      sbr_gpu_frame_stats*)
+{
+    return NoGl("SBR_DrawRenderData");
+}
+SBR_API sbr_result SBR_GetRenderDataInfo(const sbr_render_data*, sbr_render_data_info*)
+{
+    return NoGl("SBR_GetRenderDataInfo");
+}
+SBR_API sbr_result SBR_RenderImageGPU(const sbr_svo*, const sbr_view_data*, const sbr_render_options*, uint8_t*, float*,
+                                      sbr_gpu_frame_stats*)
+{
+    return NoGl("SBR_RenderImageGPU");
+}
+
+} // extern "C"

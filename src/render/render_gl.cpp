@@ -1,0 +1,1001 @@
+// GPU rendering with OpenGL 4.5 compute shaders (report chapter 6; Laine & Karras, "Efficient
+// Sparse Voxel Octrees", I3D 2010): the scene's blocks in shader storage buffers, one kernel
+// invocation per pixel running src/svo/traverse.h, timer queries, read back or presentation.
+//
+// GPU layout (shaders/svo_gpu.glsl reads it):
+//   block heap   per block SVO_ENTRIES_PER_BLOCK node words, then (with attributes) as many
+//                first-record offsets (the CPU's AttrBase), at block index x block words, split
+//                over up to 8 buffers of whole blocks, each within the storage buffer limit
+//   record heap  the attribute records (1 or 2 words), each block's run at its RecBase, split over
+//                up to 8 buffers of 2^k words
+//   meta         per block {far table word, RecBase}, then the far pointer tables
+// A record lookup is constant time, AttrBase + rank within the node, and the GPU copy costs the
+// records plus 4 bytes a node (for the W2 shell, about 1.1x the records' own bytes).
+// Buffers grow by doubling with a GPU-side copy (glCopyNamedBufferSubData); a buffer the GPU may
+// still be reading is only ever written through glNamedBufferSubData, which GL orders after the
+// commands already submitted, so no frame in flight sees a half-written block.
+#include "render/egl_context.h"
+#include "render/gl_api.h"
+#include "render/shaders.h"
+#include "svo/scene.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+using namespace sbr::gl;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr uint32_t kMaxChunks = 8;
+constexpr uint32_t kNoWord = 0xFFFFFFFFu;
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point T0) { return std::chrono::duration<double, std::milli>(Clock::now() - T0).count(); }
+
+struct GpuBuffer
+{
+    GLuint Id = 0;
+    uint64_t Bytes = 0; // capacity
+};
+
+struct BlockPlace
+{
+    uint32_t RecBase = 0, RecCap = 0; // records
+    uint32_t FarBase = 0, FarCap = 0; // far table: first word in meta, capacity in far pointers
+};
+
+} // namespace
+
+struct sbr_render_data
+{
+    const Api* G = nullptr;
+    EglContext Egl; // headless only
+    bool Debug = false;
+    std::vector<std::string> DebugErrors;
+    uint64_t GLErrors = 0;
+    std::string Renderer, Version, Platform;
+    uint64_t MaxSsbo = 0, Limit = 0;
+    GLint MaxComputeBlocks = 0;
+    bool TimeElapsedCoversCompute = true; // learnt from the first frame
+
+    // Scene parameters.
+    uint32_t MaxDepth = 0;
+    double VoxelSize = 1;
+    sbr_dvec3 Origin{0, 0, 0};
+    sbr::NodeRef Root{0, 0};
+    uint32_t RootAttr[2] = {0, 0};
+    bool HasColour = false, HasNormal = false;
+    uint32_t AttrStride = 0;
+
+    KernelConfig Config;
+    GLuint Raycast = 0, DepthGrey = 0, Present = 0;
+    GLuint Vao = 0;
+    GLuint ColourTex = 0, DepthTex = 0, CellTex = 0, NoCellTex = 0;
+    uint32_t TexW = 0, TexH = 0, CellW = 0, CellH = 0;
+    GLuint Queries[3] = {0, 0, 0}; // timestamp before, time elapsed, timestamp after
+    GpuBuffer Stats;
+
+    std::vector<GpuBuffer> BlockChunks; // capacity in whole blocks
+    std::vector<GpuBuffer> RecChunks;   // capacity in words (a power of two)
+    GpuBuffer Meta;
+    uint32_t BlockCount = 0;            // blocks uploaded
+    uint64_t RecUsed = 0;               // records allocated in the record heap
+    uint32_t MetaDirCap = 0;            // blocks the meta directory has room for
+    uint64_t MetaUsed = 0;              // words used in meta
+    std::vector<BlockPlace> Places;
+    uint64_t RawRecordBytes = 0, BaseBytes = 0;
+
+    ~sbr_render_data();
+};
+
+namespace {
+
+void APIENTRY DebugCallback(GLenum Source, GLenum Type, GLuint Id, GLenum Severity, GLsizei Length,
+                            const GLchar* Message, const void* User)
+{
+    (void)Source;
+    (void)Id;
+    (void)Length;
+    if (Type != GL_DEBUG_TYPE_ERROR && Severity != GL_DEBUG_SEVERITY_HIGH) return;
+    auto* Rd = static_cast<sbr_render_data*>(const_cast<void*>(User));
+    if (Rd->DebugErrors.size() < 16) Rd->DebugErrors.push_back(Message ? Message : "(no message)");
+}
+
+const char* GlErrorName(GLenum E)
+{
+    switch (E)
+    {
+    case GL_INVALID_ENUM: return "GL_INVALID_ENUM";
+    case GL_INVALID_VALUE: return "GL_INVALID_VALUE";
+    case GL_INVALID_OPERATION: return "GL_INVALID_OPERATION";
+    case GL_OUT_OF_MEMORY: return "GL_OUT_OF_MEMORY";
+    case GL_INVALID_FRAMEBUFFER_OPERATION: return "GL_INVALID_FRAMEBUFFER_OPERATION";
+    default: return "GL error";
+    }
+}
+
+// SBR_OK, or a failure naming the GL errors raised since the last check (glGetError and the
+// KHR_debug messages).
+sbr_result CheckGl(sbr_render_data& Rd, const char* Function, const char* What)
+{
+    const Api& G = *Rd.G;
+    GLenum First = GL_NO_ERROR;
+    for (int I = 0; I < 16; ++I)
+    {
+        GLenum E = G.glGetError();
+        if (E == GL_NO_ERROR) break;
+        if (First == GL_NO_ERROR) First = E;
+        ++Rd.GLErrors;
+    }
+    if (First == GL_NO_ERROR && Rd.DebugErrors.empty()) return SBR_OK;
+    std::string Msg = Rd.DebugErrors.empty() ? std::string() : Rd.DebugErrors.front();
+    if (First == GL_NO_ERROR) ++Rd.GLErrors;
+    Rd.DebugErrors.clear();
+    if (First == GL_OUT_OF_MEMORY)
+        return sbr::Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: the GPU is out of memory (%s)%s%s", Function, What,
+                         Msg.empty() ? "" : ": ", Msg.c_str());
+    return sbr::Fail(SBR_ERROR_INTERNAL, "%s: %s while %s%s%s", Function, First != GL_NO_ERROR ? GlErrorName(First) : "GL error",
+                     What, Msg.empty() ? "" : ": ", Msg.c_str());
+}
+
+// Replaces "N:line" source numbers in a driver log with file names where the log uses the
+// common "N:L(C)" / "N(L)" forms; the numbers are explained either way.
+std::string ExplainLog(const std::string& Log)
+{
+    std::string Out = Log;
+    Out += "\n(source strings: ";
+    for (int I = 0; I <= 4; ++I)
+    {
+        Out += std::to_string(I) + " = " + RaycastSourceName(I);
+        Out += I < 4 ? ", " : ")";
+    }
+    return Out;
+}
+
+sbr_result CompileProgram(sbr_render_data& Rd, const char* Function, const char* Name,
+                          const std::vector<std::pair<GLenum, std::string>>& Stages, bool Explain, GLuint& Out)
+{
+    const Api& G = *Rd.G;
+    Out = 0;
+    GLuint P = G.glCreateProgram();
+    std::vector<GLuint> Shaders;
+    auto Cleanup = [&] {
+        for (GLuint S : Shaders) G.glDeleteShader(S);
+    };
+    for (const auto& St : Stages)
+    {
+        GLuint S = G.glCreateShader(St.first);
+        Shaders.push_back(S);
+        const GLchar* Src = St.second.c_str();
+        G.glShaderSource(S, 1, &Src, nullptr);
+        G.glCompileShader(S);
+        GLint Ok = 0;
+        G.glGetShaderiv(S, GL_COMPILE_STATUS, &Ok);
+        if (!Ok)
+        {
+            GLint Len = 0;
+            G.glGetShaderiv(S, GL_INFO_LOG_LENGTH, &Len);
+            std::string Log(size_t(std::max(Len, 1)), '\0');
+            G.glGetShaderInfoLog(S, Len, nullptr, &Log[0]);
+            Log.resize(std::strlen(Log.c_str()));
+            Cleanup();
+            G.glDeleteProgram(P);
+            Rd.DebugErrors.clear(); // the compile failure is the error reported
+            while (G.glGetError() != GL_NO_ERROR) {}
+            return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: the %s shader does not compile on %s: %s", Function, Name,
+                             Rd.Renderer.c_str(), (Explain ? ExplainLog(Log) : Log).c_str());
+        }
+        G.glAttachShader(P, S);
+    }
+    G.glLinkProgram(P);
+    GLint Ok = 0;
+    G.glGetProgramiv(P, GL_LINK_STATUS, &Ok);
+    Cleanup();
+    if (!Ok)
+    {
+        GLint Len = 0;
+        G.glGetProgramiv(P, GL_INFO_LOG_LENGTH, &Len);
+        std::string Log(size_t(std::max(Len, 1)), '\0');
+        G.glGetProgramInfoLog(P, Len, nullptr, &Log[0]);
+        Log.resize(std::strlen(Log.c_str()));
+        G.glDeleteProgram(P);
+        Rd.DebugErrors.clear();
+        while (G.glGetError() != GL_NO_ERROR) {}
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: the %s program does not link on %s: %s", Function, Name,
+                         Rd.Renderer.c_str(), Log.c_str());
+    }
+    Out = P;
+    return CheckGl(Rd, Function, "building a shader program");
+}
+
+uint32_t Log2Floor(uint64_t V)
+{
+    uint32_t L = 0;
+    while ((V >> (L + 1)) != 0) ++L;
+    return L;
+}
+
+uint64_t NextPow2(uint64_t V)
+{
+    uint64_t P = 1;
+    while (P < V) P <<= 1;
+    return P;
+}
+
+// Ensures buffer B holds at least Need bytes (capacity NextPow2, at most Max): a new buffer, the
+// first Keep bytes copied on the GPU. Grown counts reallocations of an existing buffer.
+sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint64_t Need, uint64_t Max, uint64_t Keep,
+                   uint32_t& Grown)
+{
+    if (B.Id && B.Bytes >= Need) return SBR_OK;
+    const Api& G = *Rd.G;
+    uint64_t Cap = std::min(Max, std::max<uint64_t>(NextPow2(std::max<uint64_t>(Need, 256)), B.Bytes * 2));
+    if (Cap < Need) Cap = Need;
+    GLuint Id = 0;
+    G.glCreateBuffers(1, &Id);
+    G.glNamedBufferStorage(Id, GLsizeiptr(Cap), nullptr, GL_DYNAMIC_STORAGE_BIT);
+    if (sbr_result E = CheckGl(Rd, Function, "allocating a storage buffer"))
+    {
+        G.glDeleteBuffers(1, &Id);
+        return E;
+    }
+    if (B.Id)
+    {
+        if (Keep) G.glCopyNamedBufferSubData(B.Id, Id, 0, 0, GLsizeiptr(std::min(Keep, B.Bytes)));
+        G.glDeleteBuffers(1, &B.Id);
+        ++Grown;
+    }
+    B.Id = Id;
+    B.Bytes = Cap;
+    return CheckGl(Rd, Function, "growing a storage buffer");
+}
+
+struct Uploader
+{
+    sbr_render_data& Rd;
+    const char* Function;
+    uint64_t Bytes = 0;
+    uint32_t Grown = 0;
+
+    void Put(const GpuBuffer& B, uint64_t Offset, const void* Data, uint64_t Size)
+    {
+        if (!Size) return;
+        Rd.G->glNamedBufferSubData(B.Id, GLintptr(Offset), GLsizeiptr(Size), Data);
+        Bytes += Size;
+    }
+};
+
+// Words of one block in the block heap.
+uint32_t BlockWords(const sbr_render_data& Rd) { return sbr::kEntriesPerBlock * (Rd.AttrStride ? 2u : 1u); }
+
+void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S)
+{
+    Rd.MaxDepth = S.MaxDepth;
+    Rd.VoxelSize = S.VoxelSize;
+    Rd.Origin = S.Origin;
+    Rd.Root = S.Root;
+    Rd.RootAttr[0] = S.HasColour ? S.RootAttr[0] : 0;
+    Rd.RootAttr[1] = S.HasNormal ? S.RootAttr[1] : 0;
+    Rd.HasColour = S.HasColour;
+    Rd.HasNormal = S.HasNormal;
+    Rd.AttrStride = S.AttrStride;
+}
+
+// (Re)builds the kernel when the configuration changed.
+sbr_result EnsureKernel(sbr_render_data& Rd, const char* Function, bool Fp64, uint32_t& Recompiled)
+{
+    KernelConfig C;
+    C.Fp64 = Fp64;
+    C.EntriesPerBlock = sbr::kEntriesPerBlock;
+    C.BlockWords = BlockWords(Rd);
+    C.BlocksPerChunk = uint32_t(Rd.Limit / (uint64_t(C.BlockWords) * 4));
+    C.BlockChunks = uint32_t(std::max<size_t>(1, Rd.BlockChunks.size()));
+    C.RecWords = Rd.AttrStride / 4;
+    C.RecChunkLog2 = Log2Floor(Rd.Limit / 4);
+    C.RecChunks = C.RecWords ? uint32_t(std::max<size_t>(1, Rd.RecChunks.size())) : 0;
+    C.ColourWord = Rd.HasColour ? int32_t(0) : -1;
+    C.NormalWord = Rd.HasNormal ? int32_t(Rd.HasColour ? 1 : 0) : -1;
+    if (Rd.Raycast && C == Rd.Config) return SBR_OK;
+    if (GLint(C.StorageBlocks()) > Rd.MaxComputeBlocks)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: the scene needs %u storage buffers in the kernel, but %s allows %d "
+                         "(GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS)",
+                         Function, C.StorageBlocks(), Rd.Renderer.c_str(), Rd.MaxComputeBlocks);
+    GLuint P = 0;
+    if (sbr_result E = CompileProgram(Rd, Function, "ray-casting compute", {{GL_COMPUTE_SHADER, RaycastSource(C)}}, true, P))
+        return E;
+    if (Rd.Raycast) Rd.G->glDeleteProgram(Rd.Raycast);
+    Rd.Raycast = P;
+    Rd.Config = C;
+    Recompiled = 1;
+    return SBR_OK;
+}
+
+// Uploads block B of S (nodes, offsets, records, far table), moving its records or far table to
+// the end of their heap when they outgrew their place.
+sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool Fresh, Uploader& Up)
+{
+    const char* Function = Up.Function;
+    const sbr::Block& Blk = *S.Blocks[B];
+    const uint32_t BW = BlockWords(Rd);
+    const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
+    const uint32_t Chunk = B / PerChunk, InChunk = B - Chunk * PerChunk;
+    if (Chunk >= kMaxChunks)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: the scene is too large for the GPU: %u blocks of %u bytes need more than %u buffers of "
+                         "%llu bytes (GL_MAX_SHADER_STORAGE_BLOCK_SIZE or MaxBufferBytes)",
+                         Function, uint32_t(S.Blocks.size()), BW * 4, kMaxChunks, (unsigned long long)Rd.Limit);
+    if (Rd.BlockChunks.size() <= Chunk) Rd.BlockChunks.resize(Chunk + 1);
+    GpuBuffer& CB = Rd.BlockChunks[Chunk];
+    // A chunk that is not the last holds exactly PerChunk blocks; the last grows by doubling.
+    const uint64_t NeedBlocks = InChunk + 1;
+    if (sbr_result E = Reserve(Rd, Function, CB, NeedBlocks * BW * 4, uint64_t(PerChunk) * BW * 4, CB.Bytes, Up.Grown))
+        return E;
+    const uint64_t Base = uint64_t(InChunk) * BW * 4;
+    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
+    Up.Put(CB, Base, Blk.Entries, uint64_t(Used) * 4);
+
+    if (Rd.Places.size() <= B) Rd.Places.resize(B + 1);
+    BlockPlace& Pl = Rd.Places[B];
+    if (Rd.AttrStride)
+    {
+        const uint32_t Bases = std::min<uint32_t>(uint32_t(Blk.AttrBase.size()), sbr::kEntriesPerBlock);
+        Up.Put(CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk.AttrBase.data(), uint64_t(Bases) * 4);
+        const uint64_t Recs = Blk.AttrRecords.size() / Rd.AttrStride;
+        if (Fresh || Recs > Pl.RecCap)
+        {
+            Pl.RecBase = uint32_t(Rd.RecUsed);
+            Pl.RecCap = uint32_t(Fresh ? Recs : Recs * 2);
+            Rd.RecUsed += Pl.RecCap;
+        }
+        const uint32_t RW = Rd.AttrStride / 4;
+        const uint64_t ChunkWords = Rd.Limit / 4 >= 1 ? (uint64_t(1) << Log2Floor(Rd.Limit / 4)) : 1;
+        const uint64_t EndWord = Rd.RecUsed * RW;
+        if (EndWord > ChunkWords * kMaxChunks)
+            return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                             "%s: the scene is too large for the GPU: %llu bytes of attributes need more than %u "
+                             "buffers of %llu bytes (GL_MAX_SHADER_STORAGE_BLOCK_SIZE or MaxBufferBytes)",
+                             Function, (unsigned long long)(EndWord * 4), kMaxChunks,
+                             (unsigned long long)(ChunkWords * 4));
+        // Make room up to EndWord: full chunks before the last, the last by doubling.
+        const uint32_t Chunks = uint32_t((EndWord + ChunkWords - 1) / ChunkWords);
+        if (Rd.RecChunks.size() < Chunks) Rd.RecChunks.resize(Chunks);
+        for (uint32_t C = 0; C < Chunks; ++C)
+        {
+            const uint64_t Need = C + 1 < Chunks ? ChunkWords : EndWord - uint64_t(C) * ChunkWords;
+            if (sbr_result E = Reserve(Rd, Function, Rd.RecChunks[C], Need * 4, ChunkWords * 4, Rd.RecChunks[C].Bytes, Up.Grown))
+                return E;
+        }
+        // Copy the block's records, split where they straddle a chunk boundary.
+        uint64_t W0 = uint64_t(Pl.RecBase) * RW, Left = Recs * RW;
+        const uint8_t* Src = Blk.AttrRecords.data();
+        while (Left)
+        {
+            const uint64_t C = W0 / ChunkWords, Off = W0 - C * ChunkWords;
+            const uint64_t N = std::min(Left, ChunkWords - Off);
+            Up.Put(Rd.RecChunks[C], Off * 4, Src, N * 4);
+            Src += N * 4;
+            W0 += N;
+            Left -= N;
+        }
+    }
+
+    // Far pointer table, in meta after the directory.
+    const uint32_t Far = uint32_t(Blk.FarPtrs.size());
+    if (Fresh || Far > Pl.FarCap)
+    {
+        Pl.FarBase = uint32_t(Rd.MetaUsed);
+        Pl.FarCap = Fresh ? Far : std::max<uint32_t>(Far * 2, 8);
+        Rd.MetaUsed += uint64_t(Pl.FarCap) * 2;
+    }
+    if (Rd.MetaUsed * 4 > Rd.Limit)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: the scene is too large for the GPU: its block directory and far pointer tables (%llu bytes) "
+                         "exceed the storage buffer limit of %llu bytes",
+                         Function, (unsigned long long)(Rd.MetaUsed * 4), (unsigned long long)Rd.Limit);
+    if (sbr_result E = Reserve(Rd, Function, Rd.Meta, Rd.MetaUsed * 4, Rd.Limit, Rd.Meta.Bytes, Up.Grown)) return E;
+    Up.Put(Rd.Meta, uint64_t(Pl.FarBase) * 4, Blk.FarPtrs.data(), uint64_t(Far) * 8);
+    const uint32_t Dir[2] = {Pl.FarBase, Pl.RecBase};
+    Up.Put(Rd.Meta, uint64_t(B) * 8, Dir, 8);
+    return SBR_OK;
+}
+
+// Uploads the listed blocks (all with Blocks == null, laid out afresh).
+sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks, size_t Count,
+                  sbr_gpu_update_stats& St)
+{
+    const auto T0 = Clock::now();
+    Uploader Up{Rd, Function};
+    const uint32_t NB = uint32_t(S.Blocks.size());
+    const bool All = Blocks == nullptr;
+    if (All || NB > Rd.MetaDirCap)
+    {
+        // A fresh layout: the directory first (room for growth), then everything packed.
+        Rd.MetaDirCap = std::max<uint32_t>(64, uint32_t(NextPow2(NB) * (All ? 1 : 2)));
+        Rd.MetaUsed = uint64_t(Rd.MetaDirCap) * 2;
+        Rd.RecUsed = 0;
+        Rd.Places.assign(NB, BlockPlace{});
+        for (uint32_t B = 0; B < NB; ++B)
+        {
+            if (sbr_result E = UploadBlock(Rd, S, B, true, Up)) return E;
+            ++St.BlocksUploaded;
+        }
+    }
+    else
+    {
+        for (size_t I = 0; I < Count; ++I)
+            if (Blocks[I] >= NB)
+                return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Blocks[%zu] = %u, but the scene has %u blocks", Function, I,
+                                 Blocks[I], NB);
+        // Blocks the scene gained since the last upload, listed or not, then the listed old ones.
+        for (uint32_t B = Rd.BlockCount; B < NB; ++B)
+        {
+            if (sbr_result E = UploadBlock(Rd, S, B, true, Up)) return E;
+            ++St.BlocksUploaded;
+        }
+        std::vector<uint8_t> Done(Rd.BlockCount, 0);
+        for (size_t I = 0; I < Count; ++I)
+        {
+            const uint32_t B = Blocks[I];
+            if (B >= Rd.BlockCount || Done[B]) continue;
+            Done[B] = 1;
+            if (sbr_result E = UploadBlock(Rd, S, B, false, Up)) return E;
+            ++St.BlocksUploaded;
+        }
+    }
+    Rd.BlockCount = All ? NB : std::max(Rd.BlockCount, NB);
+    CopySceneParams(Rd, S);
+    Rd.RawRecordBytes = 0;
+    Rd.BaseBytes = 0;
+    for (const sbr::Block* B : S.Blocks)
+    {
+        Rd.RawRecordBytes += B->AttrRecords.size();
+        Rd.BaseBytes += B->AttrBase.size() * 4;
+    }
+    St.BytesUploaded += Up.Bytes;
+    St.BuffersGrown += Up.Grown;
+    St.WallMs += MsSince(T0);
+    return CheckGl(Rd, Function, "uploading the scene");
+}
+
+bool WantDouble(const sbr_render_data_options& O, uint32_t MaxDepth)
+{
+    if (O.Precision == SBR_GPU_PRECISION_DOUBLE) return true;
+    if (O.Precision == SBR_GPU_PRECISION_FLOAT) return false;
+    return MaxDepth > 14;
+}
+
+// Checks the context and reads the limits.
+sbr_result InitContext(sbr_render_data& Rd, const char* Function, const sbr_render_data_options& O)
+{
+    const Api& G = *Rd.G;
+    const GLubyte* V = G.glGetString(GL_VERSION);
+    if (!V)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: no current OpenGL context on this thread (make one current, or set "
+                         "Options->Context = SBR_GL_CONTEXT_HEADLESS)",
+                         Function);
+    Rd.Version = reinterpret_cast<const char*>(V);
+    const GLubyte* R = G.glGetString(GL_RENDERER);
+    Rd.Renderer = R ? reinterpret_cast<const char*>(R) : "unknown renderer";
+    GLint Major = 0, Minor = 0, Flags = 0, Profile = 0;
+    G.glGetIntegerv(GL_MAJOR_VERSION, &Major);
+    G.glGetIntegerv(GL_MINOR_VERSION, &Minor);
+    (void)Flags;
+    (void)Profile;
+    if (Major * 10 + Minor < 45)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: OpenGL %d.%d (%s, %s) is below 4.5, which the renderer needs%s", Function, Major, Minor,
+                         Rd.Version.c_str(), Rd.Renderer.c_str(),
+                         Major * 10 + Minor < 43 ? " (and it has no compute shaders before 4.3)" : "");
+    while (G.glGetError() != GL_NO_ERROR) {} // not ours
+    GLint MaxCompute = 0;
+    G.glGetIntegerv(GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS, &MaxCompute);
+    GLint MaxInvocations = 0;
+    G.glGetIntegerv(GL_MAX_COMPUTE_WORK_GROUP_INVOCATIONS, &MaxInvocations);
+    if (MaxCompute < 3 || MaxInvocations < 64)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: %s has no usable compute shaders (%d storage blocks, %d invocations per work group)",
+                         Function, Rd.Renderer.c_str(), MaxCompute, MaxInvocations);
+    Rd.MaxComputeBlocks = MaxCompute;
+    GLint64 MaxSsbo = 0;
+    G.glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &MaxSsbo);
+    Rd.MaxSsbo = uint64_t(std::max<GLint64>(MaxSsbo, 0));
+    // Whole blocks must fit one buffer; keep a power of two so record chunks are 2^k words.
+    uint64_t Limit = Rd.MaxSsbo;
+    if (O.MaxBufferBytes && O.MaxBufferBytes < Limit) Limit = O.MaxBufferBytes;
+    Limit = std::min<uint64_t>(Limit, uint64_t(1) << 31); // 32-bit word indices within a buffer
+    Limit = uint64_t(1) << Log2Floor(std::max<uint64_t>(Limit, 1));
+    const uint64_t BlockBytes = uint64_t(sbr::kEntriesPerBlock) * 4 * 2;
+    if (Limit < BlockBytes)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: storage buffers of at most %llu bytes cannot hold one block of %llu bytes "
+                         "(GL_MAX_SHADER_STORAGE_BLOCK_SIZE %llu, MaxBufferBytes %llu)",
+                         Function, (unsigned long long)Limit, (unsigned long long)BlockBytes,
+                         (unsigned long long)Rd.MaxSsbo, (unsigned long long)O.MaxBufferBytes);
+    Rd.Limit = Limit;
+    if (Rd.Debug)
+    {
+        G.glEnable(GL_DEBUG_OUTPUT);
+        G.glEnable(GL_DEBUG_OUTPUT_SYNCHRONOUS);
+        G.glDebugMessageCallback(DebugCallback, &Rd);
+        G.glDebugMessageControl(GL_DONT_CARE, GL_DONT_CARE, GL_DONT_CARE, 0, nullptr, GL_TRUE);
+    }
+    return CheckGl(Rd, Function, "reading the context's limits");
+}
+
+sbr_result CreateObjects(sbr_render_data& Rd, const char* Function)
+{
+    const Api& G = *Rd.G;
+    if (sbr_result E = CompileProgram(Rd, Function, "depth shading compute",
+                                      {{GL_COMPUTE_SHADER, SimpleSource(kDepthGreyComp)}}, false, Rd.DepthGrey))
+        return E;
+    if (sbr_result E = CompileProgram(Rd, Function, "present",
+                                      {{GL_VERTEX_SHADER, SimpleSource(kPresentVert)},
+                                       {GL_FRAGMENT_SHADER, SimpleSource(kPresentFrag)}},
+                                      false, Rd.Present))
+        return E;
+    G.glCreateVertexArrays(1, &Rd.Vao);
+    G.glCreateQueries(GL_TIMESTAMP, 1, &Rd.Queries[0]);
+    G.glCreateQueries(GL_TIME_ELAPSED, 1, &Rd.Queries[1]);
+    G.glCreateQueries(GL_TIMESTAMP, 1, &Rd.Queries[2]);
+    uint32_t Grown = 0;
+    if (sbr_result E = Reserve(Rd, Function, Rd.Stats, 256, 256, 0, Grown)) return E;
+    return CheckGl(Rd, Function, "creating the renderer's objects");
+}
+
+sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt)
+{
+    auto Unit = [&](const char* Name, const sbr_dvec3& V) -> sbr_result {
+        const double L = std::sqrt(V.X * V.X + V.Y * V.Y + V.Z * V.Z);
+        if (!std::isfinite(L) || !(L > 0.5 && L < 2.0))
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: View->%s (%g, %g, %g) is not a unit vector", Function, Name, V.X,
+                             V.Y, V.Z);
+        return SBR_OK;
+    };
+    if (View->Width == 0 || View->Height == 0 || View->Width > 16384 || View->Height > 16384)
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: image size %ux%u is outside 1..16384", Function, View->Width,
+                         View->Height);
+    if (!std::isfinite(View->Position.X) || !std::isfinite(View->Position.Y) || !std::isfinite(View->Position.Z))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: View->Position is not finite", Function);
+    if (sbr_result E = Unit("Forward", View->Forward)) return E;
+    if (sbr_result E = Unit("Right", View->Right)) return E;
+    if (sbr_result E = Unit("Up", View->Up)) return E;
+    const double Fov = View->FovY == 0 ? kPi / 3 : View->FovY;
+    if (!(Fov > 0 && Fov < kPi))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: FovY %g must be in (0, pi) radians", Function, View->FovY);
+    if (Opt.Shading != SBR_SHADING_FULL && Opt.Shading != SBR_SHADING_DEPTH && Opt.Shading != SBR_SHADING_NORMALS)
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown shading mode %d", Function, int(Opt.Shading));
+    if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: LodPixels %g must be finite and >= 0", Function, Opt.LodPixels);
+    if (!std::isfinite(Opt.LightDir.X) || !std::isfinite(Opt.LightDir.Y) || !std::isfinite(Opt.LightDir.Z))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: LightDir is not finite", Function);
+    return SBR_OK;
+}
+
+sbr_result EnsureImages(sbr_render_data& Rd, const char* Function, uint32_t W, uint32_t H)
+{
+    if (Rd.ColourTex && Rd.TexW == W && Rd.TexH == H) return SBR_OK;
+    const Api& G = *Rd.G;
+    if (Rd.ColourTex) G.glDeleteTextures(1, &Rd.ColourTex);
+    if (Rd.DepthTex) G.glDeleteTextures(1, &Rd.DepthTex);
+    G.glCreateTextures(GL_TEXTURE_2D, 1, &Rd.ColourTex);
+    G.glTextureStorage2D(Rd.ColourTex, 1, GL_R32UI, GLsizei(W), GLsizei(H));
+    G.glTextureParameteri(Rd.ColourTex, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    G.glTextureParameteri(Rd.ColourTex, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    G.glCreateTextures(GL_TEXTURE_2D, 1, &Rd.DepthTex);
+    G.glTextureStorage2D(Rd.DepthTex, 1, GL_R32F, GLsizei(W), GLsizei(H));
+    Rd.TexW = W;
+    Rd.TexH = H;
+    return CheckGl(Rd, Function, "allocating the frame images");
+}
+
+void BindScene(const sbr_render_data& Rd)
+{
+    const Api& G = *Rd.G;
+    const KernelConfig& C = Rd.Config;
+    for (uint32_t I = 0; I < C.BlockChunks; ++I)
+        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, I, I < Rd.BlockChunks.size() ? Rd.BlockChunks[I].Id : Rd.Stats.Id);
+    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindMeta(), Rd.Meta.Id);
+    for (uint32_t I = 0; I < C.RecChunks; ++I)
+        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, I < Rd.RecChunks.size() ? Rd.RecChunks[I].Id : Rd.Stats.Id);
+}
+
+// Frame statistics from a depth image, in row order, in double (as the CPU renderer).
+void DepthStats(const float* Depth, size_t Count, sbr_gpu_frame_stats& St)
+{
+    double Sum = 0, Lo = std::numeric_limits<double>::infinity(), Hi = -Lo;
+    uint64_t Hits = 0;
+    for (size_t I = 0; I < Count; ++I)
+    {
+        const float D = Depth[I];
+        if (!std::isfinite(D)) continue;
+        ++Hits;
+        Sum += D;
+        Lo = std::min(Lo, double(D));
+        Hi = std::max(Hi, double(D));
+    }
+    St.ReadBack = 1;
+    St.Hits = Hits;
+    St.DepthMin = Hits ? Lo : 0;
+    St.DepthMax = Hits ? Hi : 0;
+    St.DepthMean = Hits ? Sum / double(Hits) : 0;
+}
+
+sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
+                const sbr_gpu_target& T, sbr_gpu_frame_stats& St)
+{
+    const auto T0 = Clock::now();
+    const Api& G = *Rd.G;
+    if (sbr_result E = CheckView(Function, View, Opt)) return E;
+    const uint32_t W = View->Width, H = View->Height;
+    if (sbr_result E = EnsureImages(Rd, Function, W, H)) return E;
+    while (G.glGetError() != GL_NO_ERROR) {} // the caller's, not ours
+    Rd.DebugErrors.clear();
+
+    const double Fov = View->FovY == 0 ? kPi / 3 : View->FovY;
+    const double TanHalf = std::tan(Fov / 2);
+    const double Lod = Opt.LodPixels * 2 * TanHalf / H;
+    sbrv3 L = Opt.LightDir;
+    if (L.X == 0 && L.Y == 0 && L.Z == 0) L = sbrv3{0.35f, 1.0f, 0.25f};
+    const float LL = std::sqrt(L.X * L.X + L.Y * L.Y + L.Z * L.Z);
+    const float Light[3] = {L.X / LL, L.Y / LL, L.Z / LL};
+    sbrv3 Sky = Opt.SkyColour;
+    if (Sky.X == 0 && Sky.Y == 0 && Sky.Z == 0) Sky = sbrv3{0.53f, 0.72f, 0.92f};
+    const double VS = Rd.VoxelSize;
+    const double Eye[3] = {(View->Position.X - Rd.Origin.X) / VS, (View->Position.Y - Rd.Origin.Y) / VS,
+                           (View->Position.Z - Rd.Origin.Z) / VS};
+
+    const GLuint P = Rd.Raycast;
+    auto Loc = [&](const char* Name) { return G.glGetUniformLocation(P, Name); };
+    auto Vec3 = [&](const char* Name, double X, double Y, double Z) {
+        if (Rd.Config.Fp64) G.glProgramUniform3d(P, Loc(Name), X, Y, Z);
+        else G.glProgramUniform3f(P, Loc(Name), float(X), float(Y), float(Z));
+    };
+    auto Real = [&](const char* Name, double X) {
+        if (Rd.Config.Fp64) G.glProgramUniform1d(P, Loc(Name), X);
+        else G.glProgramUniform1f(P, Loc(Name), float(X));
+    };
+    G.glProgramUniform2i(P, Loc("uSize"), GLint(W), GLint(H));
+    Vec3("uEye", Eye[0], Eye[1], Eye[2]);
+    Vec3("uForward", View->Forward.X, View->Forward.Y, View->Forward.Z);
+    Vec3("uRight", View->Right.X, View->Right.Y, View->Right.Z);
+    Vec3("uUp", View->Up.X, View->Up.Y, View->Up.Z);
+    Real("uTanHalf", TanHalf);
+    Real("uLod", Lod);
+    Real("uVoxelSize", VS);
+    G.glProgramUniform1i(P, Loc("uMaxDepth"), GLint(Rd.MaxDepth));
+    G.glProgramUniform2ui(P, Loc("uRoot"), Rd.Root.Blk, Rd.Root.Slot);
+    G.glProgramUniform2ui(P, Loc("uRootAttr"), Rd.RootAttr[0], Rd.RootAttr[1]);
+    G.glProgramUniform1i(P, Loc("uShading"), GLint(Opt.Shading));
+    G.glProgramUniform1i(P, Loc("uShadows"), Opt.Shadows ? 1 : 0);
+    G.glProgramUniform3f(P, Loc("uLight"), Light[0], Light[1], Light[2]);
+    G.glProgramUniform3f(P, Loc("uSky"), Sky.X, Sky.Y, Sky.Z);
+    G.glProgramUniform1i(P, Loc("uWantCells"), T.Cells ? 1 : 0);
+    if (T.Cells && (!Rd.CellTex || Rd.CellW != W || Rd.CellH != H))
+    {
+        if (Rd.CellTex) G.glDeleteTextures(1, &Rd.CellTex);
+        G.glCreateTextures(GL_TEXTURE_2D, 1, &Rd.CellTex);
+        G.glTextureStorage2D(Rd.CellTex, 1, GL_RGBA32I, GLsizei(W), GLsizei(H));
+        Rd.CellW = W;
+        Rd.CellH = H;
+    }
+    if (!Rd.NoCellTex)
+    {
+        G.glCreateTextures(GL_TEXTURE_2D, 1, &Rd.NoCellTex);
+        G.glTextureStorage2D(Rd.NoCellTex, 1, GL_RGBA32I, 1, 1);
+    }
+    G.glProgramUniform2i(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uSize"), GLint(W), GLint(H));
+
+    const bool DepthMode = Opt.Shading == SBR_SHADING_DEPTH;
+    if (DepthMode)
+    {
+        const uint32_t Reset[2] = {0xFFFFFFFFu, 0u};
+        G.glNamedBufferSubData(Rd.Stats.Id, 0, 8, Reset);
+    }
+    BindScene(Rd);
+    G.glBindImageTexture(0, Rd.ColourTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
+    G.glBindImageTexture(1, Rd.DepthTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
+    G.glBindImageTexture(2, T.Cells ? Rd.CellTex : Rd.NoCellTex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32I);
+    const GLuint GX = (W + 7) / 8, GY = (H + 7) / 8;
+
+    G.glQueryCounter(Rd.Queries[0], GL_TIMESTAMP);
+    G.glBeginQuery(GL_TIME_ELAPSED, Rd.Queries[1]);
+    G.glUseProgram(P);
+    G.glDispatchCompute(GX, GY, 1);
+    if (DepthMode)
+    {
+        G.glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT);
+        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, Rd.Stats.Id);
+        G.glUseProgram(Rd.DepthGrey);
+        const GLint PassLoc = G.glGetUniformLocation(Rd.DepthGrey, "uPass");
+        G.glProgramUniform1i(Rd.DepthGrey, PassLoc, 0);
+        G.glDispatchCompute((H + 63) / 64, 1, 1);
+        G.glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+        G.glProgramUniform1i(Rd.DepthGrey, PassLoc, 1);
+        G.glDispatchCompute(GLuint((uint64_t(W) * H + 63) / 64), 1, 1);
+    }
+    G.glEndQuery(GL_TIME_ELAPSED);
+    G.glQueryCounter(Rd.Queries[2], GL_TIMESTAMP);
+    G.glUseProgram(0);
+    G.glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+    if (sbr_result E = CheckGl(Rd, Function, "dispatching the ray-casting kernel")) return E;
+
+    GLuint64 Ts0 = 0, Elapsed = 0, Ts1 = 0;
+    G.glGetQueryObjectui64v(Rd.Queries[0], GL_QUERY_RESULT, &Ts0);
+    G.glGetQueryObjectui64v(Rd.Queries[1], GL_QUERY_RESULT, &Elapsed);
+    G.glGetQueryObjectui64v(Rd.Queries[2], GL_QUERY_RESULT, &Ts1);
+    St.ElapsedMs = double(Elapsed) * 1e-6;
+    St.TimestampMs = Ts1 > Ts0 ? double(Ts1 - Ts0) * 1e-6 : 0.0;
+    // llvmpipe's GL_TIME_ELAPSED does not cover compute work (about 1 ns); the timestamp pair does.
+    if (St.ElapsedMs < 0.01 * St.TimestampMs) Rd.TimeElapsedCoversCompute = false;
+    St.GpuTimer = Rd.TimeElapsedCoversCompute ? "GL_TIME_ELAPSED" : "GL_TIMESTAMP pair";
+    St.GpuMs = Rd.TimeElapsedCoversCompute ? St.ElapsedMs : St.TimestampMs;
+    St.Rays = uint64_t(W) * H;
+
+    if (T.Present)
+    {
+        const GLboolean Depth = G.glIsEnabled(GL_DEPTH_TEST), Blend = G.glIsEnabled(GL_BLEND),
+                        Scissor = G.glIsEnabled(GL_SCISSOR_TEST);
+        G.glDisable(GL_DEPTH_TEST);
+        G.glDisable(GL_BLEND);
+        G.glDisable(GL_SCISSOR_TEST);
+        G.glUseProgram(Rd.Present);
+        G.glBindVertexArray(Rd.Vao);
+        G.glBindTextureUnit(0, Rd.ColourTex);
+        G.glDrawArrays(GL_TRIANGLES, 0, 3);
+        G.glBindVertexArray(0);
+        G.glUseProgram(0);
+        if (Depth) G.glEnable(GL_DEPTH_TEST);
+        if (Blend) G.glEnable(GL_BLEND);
+        if (Scissor) G.glEnable(GL_SCISSOR_TEST);
+        if (sbr_result E = CheckGl(Rd, Function, "presenting the image")) return E;
+    }
+
+    const size_t Px = size_t(W) * H;
+    const bool WantRgba = T.RGBA || T.PNGPath;
+    if (WantRgba || T.Depth || T.Cells)
+    {
+        std::vector<uint8_t> RgbaTmp;
+        uint8_t* Rgba = T.RGBA;
+        if (WantRgba && !Rgba)
+        {
+            RgbaTmp.resize(Px * 4);
+            Rgba = RgbaTmp.data();
+        }
+        if (Rgba) G.glGetTextureImage(Rd.ColourTex, 0, GL_RED_INTEGER, GL_UNSIGNED_INT, GLsizei(Px * 4), Rgba);
+        std::vector<float> DepthTmp;
+        float* Depth = T.Depth;
+        if (!Depth)
+        {
+            DepthTmp.resize(Px);
+            Depth = DepthTmp.data();
+        }
+        G.glGetTextureImage(Rd.DepthTex, 0, GL_RED, GL_FLOAT, GLsizei(Px * 4), Depth);
+        if (T.Cells) G.glGetTextureImage(Rd.CellTex, 0, GL_RGBA_INTEGER, GL_INT, GLsizei(Px * 16), T.Cells);
+        if (sbr_result E = CheckGl(Rd, Function, "reading the image back")) return E;
+        DepthStats(Depth, Px, St);
+        if (T.PNGPath)
+            if (sbr_result E = SBR_WritePNG(T.PNGPath, Rgba, W, H)) return E;
+    }
+    St.WallMs = MsSince(T0);
+    return SBR_OK;
+}
+
+sbr_result LoadApi(const char* Function, const Api*& G)
+{
+    const char* Why = nullptr;
+    G = Load(&Why);
+    if (!G) return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: %s", Function, Why ? Why : "OpenGL is not available");
+    return SBR_OK;
+}
+
+} // namespace
+
+sbr_render_data::~sbr_render_data()
+{
+    if (!G) return;
+    CurrentScope Scope(*G, Egl);
+    if (G->glGetString(GL_VERSION))
+    {
+        for (GpuBuffer& B : BlockChunks)
+            if (B.Id) G->glDeleteBuffers(1, &B.Id);
+        for (GpuBuffer& B : RecChunks)
+            if (B.Id) G->glDeleteBuffers(1, &B.Id);
+        for (GpuBuffer* B : {&Meta, &Stats})
+            if (B->Id) G->glDeleteBuffers(1, &B->Id);
+        for (GLuint Prog : {Raycast, DepthGrey, Present})
+            if (Prog) G->glDeleteProgram(Prog);
+        if (Vao) G->glDeleteVertexArrays(1, &Vao);
+        if (ColourTex) G->glDeleteTextures(1, &ColourTex);
+        for (GLuint Tex : {DepthTex, CellTex, NoCellTex})
+            if (Tex) G->glDeleteTextures(1, &Tex);
+        if (Queries[0]) G->glDeleteQueries(3, Queries);
+        if (Debug) G->glDebugMessageCallback(nullptr, nullptr);
+    }
+    if (Egl.Ctx != EGL_NO_CONTEXT) DestroyHeadless(*G, Egl);
+}
+
+extern "C" {
+
+SBR_API sbr_result SBR_CreateRenderData(const sbr_svo* Scene, const sbr_render_data_options* Options,
+                                        sbr_render_data** OutRenderData)
+{
+    static const char* const F = "SBR_CreateRenderData";
+    return sbr::Guard(F, [&]() -> sbr_result {
+        if (!OutRenderData) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutRenderData is NULL", F);
+        *OutRenderData = nullptr;
+        if (!Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", F);
+        sbr_render_data_options O{};
+        if (Options) O = *Options;
+        if (O.Context != SBR_GL_CONTEXT_CURRENT && O.Context != SBR_GL_CONTEXT_HEADLESS)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Context %d", F, int(O.Context));
+        if (O.Precision < SBR_GPU_PRECISION_AUTO || O.Precision > SBR_GPU_PRECISION_DOUBLE)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Precision %d", F, int(O.Precision));
+        if (O.EglPlatform > 2)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Options->EglPlatform %u is not 0, 1 or 2", F, O.EglPlatform);
+        const Api* G = nullptr;
+        if (sbr_result E = LoadApi(F, G)) return E;
+        std::unique_ptr<sbr_render_data> Rd(new sbr_render_data());
+        Rd->Debug = O.Debug != 0;
+        if (O.Context == SBR_GL_CONTEXT_HEADLESS)
+        {
+            if (sbr_result E = CreateHeadless(F, *G, int(O.EglPlatform), 4, 5, Rd->Debug, Rd->Egl)) return E;
+            Rd->Platform = "EGL " + Rd->Egl.Platform;
+        }
+        else Rd->Platform = "current context";
+        Rd->G = G; // from here on the destructor releases what was made
+        CurrentScope Scope(*G, Rd->Egl);
+        if (!Scope.Ok()) return sbr::Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
+        if (sbr_result E = InitContext(*Rd, F, O)) return E;
+        if (sbr_result E = CreateObjects(*Rd, F)) return E;
+        CopySceneParams(*Rd, *Scene);
+        sbr_gpu_update_stats St{};
+        if (sbr_result E = Upload(*Rd, F, *Scene, nullptr, 0, St)) return E;
+        uint32_t Recompiled = 0;
+        if (sbr_result E = EnsureKernel(*Rd, F, WantDouble(O, Scene->MaxDepth), Recompiled)) return E;
+        if (sbr_result E = CheckGl(*Rd, F, "creating the render data")) return E;
+        *OutRenderData = Rd.release();
+        return SBR_OK;
+    });
+}
+
+SBR_API void SBR_DestroyRenderData(sbr_render_data* RenderData)
+{
+    try
+    {
+        delete RenderData;
+    }
+    catch (...)
+    {
+    }
+}
+
+SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data* Rd, const sbr_svo* Scene, const uint32_t* Blocks, size_t BlockCount,
+                                        sbr_gpu_update_stats* OutStats)
+{
+    static const char* const F = "SBR_UpdateRenderData";
+    return sbr::Guard(F, [&]() -> sbr_result {
+        if (OutStats) *OutStats = sbr_gpu_update_stats{};
+        if (!Rd || !Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", F, !Rd ? "RenderData" : "Scene");
+        if (!Blocks && BlockCount)
+            return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Blocks is NULL but BlockCount is %zu", F, BlockCount);
+        if (Scene->MaxDepth != Rd->MaxDepth || Scene->AttrStride != Rd->AttrStride || Scene->HasColour != Rd->HasColour ||
+            Scene->HasNormal != Rd->HasNormal)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT,
+                             "%s: Scene (depth %u) is not the scene the render data was created from (depth %u, same "
+                             "attributes required)",
+                             F, Scene->MaxDepth, Rd->MaxDepth);
+        CurrentScope Scope(*Rd->G, Rd->Egl);
+        if (!Scope.Ok()) return sbr::Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
+        if (!Rd->G->glGetString(GL_VERSION)) return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: no current OpenGL context", F);
+        while (Rd->G->glGetError() != GL_NO_ERROR) {}
+        sbr_gpu_update_stats St{};
+        if (sbr_result E = Upload(*Rd, F, *Scene, Blocks, BlockCount, St)) return E;
+        uint32_t Recompiled = 0;
+        if (sbr_result E = EnsureKernel(*Rd, F, Rd->Config.Fp64, Recompiled)) return E;
+        St.Recompiled = Recompiled;
+        if (OutStats) *OutStats = St;
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_DrawRenderData(sbr_render_data* Rd, const sbr_view_data* View, const sbr_render_options* Options,
+                                      const sbr_gpu_target* Target, sbr_gpu_frame_stats* OutStats)
+{
+    static const char* const F = "SBR_DrawRenderData";
+    return sbr::Guard(F, [&]() -> sbr_result {
+        if (OutStats) *OutStats = sbr_gpu_frame_stats{};
+        if (!Rd || !View) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", F, !Rd ? "RenderData" : "View");
+        sbr_render_options Opt{};
+        if (Options) Opt = *Options;
+        sbr_gpu_target T{};
+        if (Target) T = *Target;
+        CurrentScope Scope(*Rd->G, Rd->Egl);
+        if (!Scope.Ok()) return sbr::Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
+        if (!Rd->G->glGetString(GL_VERSION)) return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: no current OpenGL context", F);
+        sbr_gpu_frame_stats St{};
+        if (sbr_result E = Draw(*Rd, F, View, Opt, T, St)) return E;
+        if (OutStats) *OutStats = St;
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_GetRenderDataInfo(const sbr_render_data* Rd, sbr_render_data_info* Out)
+{
+    return sbr::Guard("SBR_GetRenderDataInfo", [&]() -> sbr_result {
+        if (!Rd || !Out)
+            return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_GetRenderDataInfo: %s is NULL", !Rd ? "RenderData" : "OutInfo");
+        *Out = sbr_render_data_info{};
+        std::snprintf(Out->Renderer, sizeof Out->Renderer, "%s", Rd->Renderer.c_str());
+        std::snprintf(Out->Version, sizeof Out->Version, "%s", Rd->Version.c_str());
+        std::snprintf(Out->Platform, sizeof Out->Platform, "%s", Rd->Platform.c_str());
+        Out->MaxStorageBlockBytes = Rd->MaxSsbo;
+        Out->BufferLimitBytes = Rd->Limit;
+        Out->BlockBuffers = uint32_t(Rd->BlockChunks.size());
+        Out->RecordBuffers = uint32_t(Rd->RecChunks.size());
+        Out->Double = Rd->Config.Fp64 ? 1 : 0;
+        uint64_t Bytes = Rd->Meta.Bytes + Rd->Stats.Bytes;
+        for (const GpuBuffer& B : Rd->BlockChunks) Bytes += B.Bytes;
+        for (const GpuBuffer& B : Rd->RecChunks) Bytes += B.Bytes;
+        Out->GpuBytes = Bytes;
+        Out->AttributeBytes = Rd->AttrStride ? Rd->RecUsed * Rd->AttrStride + Rd->BaseBytes : 0;
+        Out->RawAttributeBytes = Rd->RawRecordBytes;
+        Out->GLErrors = Rd->GLErrors;
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_RenderImageGPU(const sbr_svo* Scene, const sbr_view_data* View, const sbr_render_options* Options,
+                                      uint8_t* OutRGBA, float* OutDepth, sbr_gpu_frame_stats* OutStats)
+{
+    static const char* const F = "SBR_RenderImageGPU";
+    return sbr::Guard(F, [&]() -> sbr_result {
+        if (OutStats) *OutStats = sbr_gpu_frame_stats{};
+        if (!Scene || !View || !OutRGBA)
+            return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", F, !Scene ? "Scene" : !View ? "View" : "OutRGBA");
+        const Api* G = nullptr;
+        if (sbr_result E = LoadApi(F, G)) return E;
+        sbr_render_data_options O{};
+        O.Context = G->glGetString(GL_VERSION) ? SBR_GL_CONTEXT_CURRENT : SBR_GL_CONTEXT_HEADLESS;
+        sbr_render_data* Rd = nullptr;
+        if (sbr_result E = SBR_CreateRenderData(Scene, &O, &Rd)) return E;
+        sbr_gpu_target T{};
+        T.RGBA = OutRGBA;
+        T.Depth = OutDepth;
+        sbr_result E = SBR_DrawRenderData(Rd, View, Options, &T, OutStats);
+        std::string Msg = E ? SBR_GetLastError() : "";
+        SBR_DestroyRenderData(Rd);
+        if (E) return sbr::Fail(E, "%s", Msg.c_str());
+        return SBR_OK;
+    });
+}
+
+} // extern "C"
+
+namespace sbr {
+namespace gl {
+
+// For the tests (render/render_internal.h): compile a compute shader on the render data's context
+// through the same path as the kernel, and delete it again.
+sbr_result CompileComputeForTest(sbr_render_data* Rd, const char* Source)
+{
+    return sbr::Guard("CompileComputeForTest", [&]() -> sbr_result {
+        CurrentScope Scope(*Rd->G, Rd->Egl);
+        GLuint P = 0;
+        if (sbr_result E = CompileProgram(*Rd, "CompileComputeForTest", "test compute", {{GL_COMPUTE_SHADER, Source}}, false, P))
+            return E;
+        Rd->G->glDeleteProgram(P);
+        return SBR_OK;
+    });
+}
+
+} // namespace gl
+} // namespace sbr

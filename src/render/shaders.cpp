@@ -1,0 +1,57 @@
+// Assembly of the GLSL sources (see shaders.h).
+#include "render/shaders.h"
+
+#include <cstdio>
+
+namespace sbr {
+namespace gl {
+
+bool KernelConfig::operator==(const KernelConfig& O) const
+{
+    return Fp64 == O.Fp64 && EntriesPerBlock == O.EntriesPerBlock && BlockWords == O.BlockWords &&
+           BlocksPerChunk == O.BlocksPerChunk && BlockChunks == O.BlockChunks && RecWords == O.RecWords &&
+           RecChunkLog2 == O.RecChunkLog2 && RecChunks == O.RecChunks && ColourWord == O.ColourWord &&
+           NormalWord == O.NormalWord;
+}
+
+std::string RaycastSource(const KernelConfig& C)
+{
+    char Defs[1024];
+    std::snprintf(Defs, sizeof Defs,
+                  "#version 450\n"
+                  "#define SBR_FP64 %d\n"
+                  "#define SVO_ENTRIES_PER_BLOCK %u\n"
+                  "#define SBR_BLOCK_WORDS %u\n"
+                  "#define SBR_BLOCKS_PER_CHUNK %u\n"
+                  "#define SBR_BLOCK_CHUNKS %u\n"
+                  "#define SBR_REC_WORDS %u\n"
+                  "#define SBR_REC_CHUNK_LOG2 %u\n"
+                  "#define SBR_REC_CHUNKS %u\n"
+                  "#define SBR_COLOUR_WORD %d\n"
+                  "#define SBR_NORMAL_WORD %d\n"
+                  "#define SBR_BIND_META %u\n"
+                  "#define SBR_BIND_REC %u\n",
+                  C.Fp64 ? 1 : 0, C.EntriesPerBlock, C.BlockWords, C.BlocksPerChunk, C.BlockChunks, C.RecWords,
+                  C.RecChunkLog2, C.RecChunks, C.ColourWord, C.NormalWord, C.BindMeta(), C.BindRec());
+    std::string S = Defs;
+    const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, kRaycastComp};
+    for (int I = 0; I < 4; ++I)
+    {
+        S += "#line 1 " + std::to_string(I + 1) + "\n";
+        S += Parts[I];
+        S += "\n";
+    }
+    return S;
+}
+
+const char* RaycastSourceName(int Number)
+{
+    static const char* const kNames[] = {"(configuration)", "src/svo/svo_layout.h", "shaders/svo_gpu.glsl",
+                                         "src/svo/traverse.h", "shaders/raycast.comp"};
+    return Number >= 0 && Number <= 4 ? kNames[Number] : "(unknown)";
+}
+
+std::string SimpleSource(const char* Body) { return std::string("#version 450\n#line 1 1\n") + Body; }
+
+} // namespace gl
+} // namespace sbr

@@ -1,0 +1,50 @@
+// The GLSL sources, embedded at build time (cmake/EmbedShaders.cmake writes the definitions into
+// the build folder), and the assembly of the ray-casting kernel from its pieces.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace sbr {
+namespace gl {
+
+extern const char* const kSvoLayoutH;   // src/svo/svo_layout.h
+extern const char* const kTraverseH;    // src/svo/traverse.h
+extern const char* const kSvoGpuGlsl;   // shaders/svo_gpu.glsl
+extern const char* const kRaycastComp;  // shaders/raycast.comp
+extern const char* const kDepthGreyComp;// shaders/depth_grey.comp
+extern const char* const kPresentVert;  // shaders/present.vert
+extern const char* const kPresentFrag;  // shaders/present.frag
+
+// What the kernel is compiled for (the #defines documented in shaders/svo_gpu.glsl).
+struct KernelConfig
+{
+    bool Fp64 = false;
+    uint32_t EntriesPerBlock = 0;
+    uint32_t BlockWords = 0;
+    uint32_t BlocksPerChunk = 0;
+    uint32_t BlockChunks = 1;
+    uint32_t RecWords = 0; // 0: no attributes
+    uint32_t RecChunkLog2 = 0;
+    uint32_t RecChunks = 0;
+    int32_t ColourWord = -1, NormalWord = -1;
+
+    // Bindings: block heap 0..BlockChunks-1, then meta, then records.
+    uint32_t BindMeta() const { return BlockChunks; }
+    uint32_t BindRec() const { return BlockChunks + 1; }
+    uint32_t StorageBlocks() const { return BlockChunks + RecChunks + 1; }
+    bool operator==(const KernelConfig& O) const;
+    bool operator!=(const KernelConfig& O) const { return !(*this == O); }
+};
+
+// The ray-casting kernel's full source: #version, the configuration, svo_layout.h, svo_gpu.glsl,
+// traverse.h and raycast.comp, each after a #line directive naming its source-string number
+// (1 to 4 in that order; 0 is the configuration).
+std::string RaycastSource(const KernelConfig& C);
+// Which file a source-string number of RaycastSource stands for.
+const char* RaycastSourceName(int Number);
+// The other programs: "#version 450" plus the file.
+std::string SimpleSource(const char* Body);
+
+} // namespace gl
+} // namespace sbr

@@ -1,0 +1,644 @@
+// GPU renderer (src/render) against the CPU ray caster, headless through EGL (Mesa llvmpipe in CI).
+// Each golden comparison renders the same camera on both sides: the hit cell of every pixel (GPU
+// picking output vs SBR_CastRay with the renderer's exact ray), colours (vs SBR_RenderImageCPU) and
+// depths. On failure a side-by-side diff image is written to the test output folder. Every render
+// data is created with Debug = 1 (KHR_debug): any GL error fails the call, and the tests also check
+// the error count. Images are small: llvmpipe is a CPU.
+#include "render/render_internal.h"
+#include "sabre/sabre.h"
+#include "svo/scene.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct Scene
+{
+    sbr_sphere_params Sphere{};
+    sbr_box_params Box{};
+    sbr_terrain_params Terrain{};
+    sbr_svo* S = nullptr;
+    Scene() = default;
+    Scene(const Scene&) = delete;
+    Scene& operator=(const Scene&) = delete;
+    ~Scene() { SBR_DestroyScene(S); }
+};
+
+enum class Kind { SolidSphere, Shell, ShellNoAttr, Box, Terrain, TerrainNoAttr };
+
+// Radius: of the spheres, in voxels (0: 0.45 N).
+void Build(Scene& Out, Kind K, uint32_t Depth, double Radius = 0)
+{
+    const double N = std::ldexp(1.0, int(Depth));
+    sbr_scene_desc D{};
+    D.MaxDepth = Depth;
+    switch (K)
+    {
+    case Kind::SolidSphere:
+    case Kind::Shell:
+    case Kind::ShellNoAttr:
+        Out.Sphere.Centre = {N / 2, N / 2, N / 2};
+        Out.Sphere.Radius = Radius > 0 ? Radius : 0.45 * N;
+        D.Shape = K == Kind::SolidSphere ? SBR_SolidSphereSampler(&Out.Sphere) : SBR_SphereShellSampler(&Out.Sphere);
+        if (K != Kind::ShellNoAttr)
+        {
+            D.Colour = SBR_SphereColourSampler(&Out.Sphere);
+            D.Normal = SBR_SphereNormalSampler(&Out.Sphere);
+        }
+        break;
+    case Kind::Box:
+        Out.Box.Min = {int32_t(N / 4), int32_t(N / 8), int32_t(N / 4)};
+        Out.Box.Max = {int32_t(3 * N / 4), int32_t(5 * N / 8), int32_t(N / 2)};
+        Out.Box.Colour = {0.85f, 0.55f, 0.3f};
+        D.Shape = SBR_BoxSampler(&Out.Box);
+        D.Colour = SBR_BoxColourSampler(&Out.Box);
+        break;
+    case Kind::Terrain:
+    case Kind::TerrainNoAttr:
+        Out.Terrain.Seed = 7;
+        Out.Terrain.SceneSize = uint32_t(N);
+        D.Shape = SBR_TerrainSampler(&Out.Terrain);
+        if (K == Kind::Terrain)
+        {
+            D.Colour = SBR_TerrainColourSampler(&Out.Terrain);
+            D.Normal = SBR_TerrainNormalSampler(&Out.Terrain);
+        }
+        break;
+    }
+    ASSERT_EQ(SBR_CreateScene(&D, &Out.S), SBR_OK) << SBR_GetLastError();
+}
+
+struct RenderData
+{
+    sbr_render_data* Rd = nullptr;
+    RenderData() = default;
+    RenderData(const RenderData&) = delete;
+    RenderData& operator=(const RenderData&) = delete;
+    ~RenderData() { SBR_DestroyRenderData(Rd); }
+    uint64_t GLErrors() const
+    {
+        sbr_render_data_info I{};
+        EXPECT_EQ(SBR_GetRenderDataInfo(Rd, &I), SBR_OK);
+        return I.GLErrors;
+    }
+};
+
+void Create(RenderData& Out, const sbr_svo* S, sbr_gpu_precision Precision = SBR_GPU_PRECISION_AUTO, uint64_t MaxBufferBytes = 0)
+{
+    sbr_render_data_options O{};
+    O.Context = SBR_GL_CONTEXT_HEADLESS;
+    O.Debug = 1;
+    O.Precision = Precision;
+    O.MaxBufferBytes = MaxBufferBytes;
+    ASSERT_EQ(SBR_CreateRenderData(S, &O, &Out.Rd), SBR_OK) << SBR_GetLastError();
+}
+
+sbr_view_data Camera(uint32_t W, uint32_t H, sbr_dvec3 Eye, sbr_dvec3 Target, sbr_dvec3 Up = {0, 1, 0}, double FovDeg = 60)
+{
+    sbr_view_data V{};
+    V.Width = W;
+    V.Height = H;
+    V.FovY = FovDeg * kPi / 180;
+    EXPECT_EQ(SBR_LookAt(&V, Eye, Target, Up), SBR_OK) << SBR_GetLastError();
+    return V;
+}
+
+struct Tolerance
+{
+    double MinCellAgreement = 0.999; // share of pixels whose hit cell (or miss) agrees
+    int MaxChannel = 3;              // colour difference allowed on a pixel whose cell agrees...
+    double MaxColourOff = 0.001;     // ...except on this share of them (shadow rays at ties)
+    double DepthRel = 1e-4;          // depth difference on agreeing pixels, relative
+};
+
+struct Compared
+{
+    double CellAgreement = 0;
+    double ColourOff = 0;
+    double WorstDepthRel = 0;
+    uint64_t GpuHits = 0, CpuHits = 0;
+};
+
+// Renders View both ways and compares; writes <Name>_diff.png (CPU | GPU | differences) when a
+// tolerance is exceeded.
+Compared Compare(const sbr_svo* S, sbr_render_data* Rd, const sbr_view_data& V, const sbr_render_options& O,
+                 const char* Name, const Tolerance& Tol = Tolerance())
+{
+    Compared C;
+    const uint32_t W = V.Width, H = V.Height;
+    const size_t Px = size_t(W) * H;
+    std::vector<uint8_t> Gpu(Px * 4), Cpu(Px * 4);
+    std::vector<float> GpuDepth(Px), CpuDepth(Px);
+    std::vector<int32_t> Cells(Px * 4);
+    sbr_gpu_target T{};
+    T.RGBA = Gpu.data();
+    T.Depth = GpuDepth.data();
+    T.Cells = Cells.data();
+    sbr_gpu_frame_stats GS{};
+    EXPECT_EQ(SBR_DrawRenderData(Rd, &V, &O, &T, &GS), SBR_OK) << SBR_GetLastError();
+    sbr_render_stats CS{};
+    EXPECT_EQ(SBR_RenderImageCPU(S, &V, &O, Cpu.data(), CpuDepth.data(), &CS), SBR_OK) << SBR_GetLastError();
+    C.GpuHits = GS.Hits;
+    C.CpuHits = CS.Hits;
+
+    sbr_scene_info Info{};
+    SBR_GetSceneInfo(S, &Info);
+    const double Fov = V.FovY == 0 ? kPi / 3 : V.FovY, TanHalf = std::tan(Fov / 2);
+    const double Lod = O.LodPixels * 2 * TanHalf / H;
+    uint64_t Agree = 0, ColourOff = 0;
+    std::vector<uint8_t> Bad(Px, 0);
+    for (uint32_t Y = 0; Y < H; ++Y)
+        for (uint32_t X = 0; X < W; ++X)
+        {
+            const size_t I = size_t(Y) * W + X;
+            // The renderer's ray (SBR_LookAt's formula, not yet normalised: SBR_CastRay normalises
+            // it exactly as the renderers do).
+            const double Sx = (2.0 * (X + 0.5) / W - 1.0) * TanHalf * W / H;
+            const double Sy = (1.0 - 2.0 * (Y + 0.5) / H) * TanHalf;
+            sbr_ray R{};
+            R.Origin = V.Position;
+            R.Dir = {V.Forward.X + Sx * V.Right.X + Sy * V.Up.X, V.Forward.Y + Sx * V.Right.Y + Sy * V.Up.Y,
+                     V.Forward.Z + Sx * V.Right.Z + Sy * V.Up.Z};
+            R.LodFactor = Lod;
+            sbr_ray_hit Hit{};
+            EXPECT_EQ(SBR_CastRay(S, &R, &Hit), SBR_OK);
+            const int32_t* G = &Cells[4 * I];
+            bool Same;
+            if (!Hit.Hit) Same = G[3] == -1;
+            else
+            {
+                const int32_t Scale = int32_t(Info.MaxDepth - Hit.Depth);
+                Same = G[3] == Scale && G[0] == Hit.Cell.Min.X && G[1] == Hit.Cell.Min.Y && G[2] == Hit.Cell.Min.Z;
+            }
+            if (!Same)
+            {
+                Bad[I] = 1;
+                continue;
+            }
+            ++Agree;
+            int Worst = 0;
+            for (int K = 0; K < 3; ++K) Worst = std::max(Worst, std::abs(int(Gpu[4 * I + K]) - int(Cpu[4 * I + K])));
+            if (Worst > Tol.MaxChannel)
+            {
+                ++ColourOff;
+                Bad[I] = 2;
+            }
+            if (Hit.Hit && std::isfinite(CpuDepth[I]))
+                C.WorstDepthRel = std::max(C.WorstDepthRel, std::fabs(double(GpuDepth[I]) - CpuDepth[I]) / CpuDepth[I]);
+        }
+    C.CellAgreement = double(Agree) / double(Px);
+    C.ColourOff = Agree ? double(ColourOff) / double(Agree) : 0;
+    const bool Ok = C.CellAgreement >= Tol.MinCellAgreement && C.ColourOff <= Tol.MaxColourOff && C.WorstDepthRel <= Tol.DepthRel;
+    EXPECT_GE(C.CellAgreement, Tol.MinCellAgreement) << Name;
+    EXPECT_LE(C.ColourOff, Tol.MaxColourOff) << Name;
+    EXPECT_LE(C.WorstDepthRel, Tol.DepthRel) << Name;
+    if (!Ok)
+    {
+        // CPU | GPU | differences (red: hit cell differs, yellow: colour differs).
+        std::vector<uint8_t> Diff(Px * 4 * 3);
+        for (uint32_t Y = 0; Y < H; ++Y)
+            for (uint32_t X = 0; X < W; ++X)
+            {
+                const size_t I = size_t(Y) * W + X, Row = size_t(Y) * W * 3;
+                std::memcpy(&Diff[4 * (Row + X)], &Cpu[4 * I], 4);
+                std::memcpy(&Diff[4 * (Row + W + X)], &Gpu[4 * I], 4);
+                uint8_t* D = &Diff[4 * (Row + 2 * W + X)];
+                D[0] = Bad[I] ? 255 : Cpu[4 * I] / 4;
+                D[1] = Bad[I] == 2 ? 255 : Cpu[4 * I + 1] / 4;
+                D[2] = Cpu[4 * I + 2] / 4;
+                D[3] = 255;
+            }
+        const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/gpu_" + Name + "_diff.png";
+        SBR_WritePNG(Path.c_str(), Diff.data(), W * 3, H);
+        ADD_FAILURE() << Name << ": cells agree on " << C.CellAgreement * 100 << "% of pixels, colours off on "
+                      << C.ColourOff * 100 << "%, worst depth " << C.WorstDepthRel << "; diff image " << Path;
+    }
+    return C;
+}
+
+sbr_render_options Shading(sbr_shading S, uint32_t Shadows = 0, double Lod = 0)
+{
+    sbr_render_options O{};
+    O.Shading = S;
+    O.Shadows = Shadows;
+    O.LodPixels = Lod;
+    return O;
+}
+
+// ---- golden comparisons ------------------------------------------------------------------------
+
+TEST(RenderGL, HeadlessContextAndInfo)
+{
+    Scene S;
+    Build(S, Kind::Box, 5);
+    RenderData R;
+    Create(R, S.S);
+    sbr_render_data_info I{};
+    ASSERT_EQ(SBR_GetRenderDataInfo(R.Rd, &I), SBR_OK);
+    EXPECT_NE(std::string(I.Renderer), "");
+    EXPECT_EQ(std::string(I.Platform).rfind("EGL ", 0), 0u) << I.Platform;
+    EXPECT_GE(I.MaxStorageBlockBytes, uint64_t(1) << 24);
+    EXPECT_EQ(I.BlockBuffers, 1u);
+    std::printf("renderer: %s, %s, %s, max storage block %llu bytes\n", I.Renderer, I.Version, I.Platform,
+                (unsigned long long)I.MaxStorageBlockBytes);
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+TEST(RenderGL, BuiltInShapesMatchCpu)
+{
+    const sbr_view_data V = Camera(160, 120, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+    for (Kind K : {Kind::SolidSphere, Kind::Shell, Kind::Box})
+    {
+        Scene S;
+        Build(S, K, 7);
+        RenderData R;
+        Create(R, S.S);
+        const std::string Name = "shape" + std::to_string(int(K));
+        Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL, 1), (Name + "_full").c_str());
+        Compare(S.S, R.Rd, V, Shading(SBR_SHADING_NORMALS), (Name + "_normals").c_str());
+        Compare(S.S, R.Rd, V, Shading(SBR_SHADING_DEPTH), (Name + "_depth").c_str());
+        EXPECT_EQ(R.GLErrors(), 0u);
+    }
+}
+
+TEST(RenderGL, TerrainWithShadowsAndWithoutAttributesMatchesCpu)
+{
+    const sbr_view_data V = Camera(200, 120, {-0.38, 0.82, -0.48}, {0.5, 0.14, 0.5});
+    for (Kind K : {Kind::Terrain, Kind::TerrainNoAttr})
+    {
+        Scene S;
+        Build(S, K, 8);
+        RenderData R;
+        Create(R, S.S);
+        Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL, 1), K == Kind::Terrain ? "terrain" : "terrain_face_normals");
+        EXPECT_EQ(R.GLErrors(), 0u);
+    }
+}
+
+TEST(RenderGL, DoublePrecisionIsExact)
+{
+    // In double the GPU runs the CPU's arithmetic: every hit cell agrees.
+    Scene S;
+    Build(S, Kind::Shell, 8);
+    RenderData R;
+    Create(R, S.S, SBR_GPU_PRECISION_DOUBLE);
+    sbr_render_data_info I{};
+    SBR_GetRenderDataInfo(R.Rd, &I);
+    EXPECT_EQ(I.Double, 1u);
+    Tolerance T;
+    T.MinCellAgreement = 1.0;
+    T.DepthRel = 1e-6;
+    Compare(S.S, R.Rd, Camera(160, 120, {0.5, 0.62, -0.25}, {0.5, 0.5, 0.5}), Shading(SBR_SHADING_FULL, 1), "double", T);
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+TEST(RenderGL, CamerasInsideAndAxisAligned)
+{
+    Scene S;
+    Build(S, Kind::Terrain, 8);
+    RenderData R;
+    Create(R, S.S);
+    // Inside the scene, under the terrain surface and above it, looking along each axis (odd sizes:
+    // the centre row and column have exactly zero direction components).
+    Compare(S.S, R.Rd, Camera(161, 121, {0.5, 0.3, 0.5}, {0.9, 0.1, 0.7}), Shading(SBR_SHADING_FULL), "inside");
+    Compare(S.S, R.Rd, Camera(161, 121, {0.5, 0.05, 0.5}, {0.5, 0.05, 1.5}), Shading(SBR_SHADING_NORMALS), "inside_ground");
+    Compare(S.S, R.Rd, Camera(161, 121, {0.5, 2.0, 0.5}, {0.5, -1.0, 0.5}, {0, 0, 1}), Shading(SBR_SHADING_FULL, 1), "down");
+    Compare(S.S, R.Rd, Camera(161, 121, {-0.5, 0.3, 0.5}, {1.5, 0.3, 0.5}), Shading(SBR_SHADING_DEPTH), "along_x");
+    Compare(S.S, R.Rd, Camera(161, 121, {0.5, 0.3, 1.7}, {0.5, 0.3, -1.0}), Shading(SBR_SHADING_FULL), "along_minus_z");
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+TEST(RenderGL, LevelOfDetailMatchesCpu)
+{
+    Scene S;
+    Build(S, Kind::Shell, 9);
+    RenderData R;
+    Create(R, S.S);
+    const sbr_view_data V = Camera(160, 120, {1.6, 1.2, -0.9}, {0.5, 0.5, 0.5});
+    Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL, 0, 1.0), "lod1");
+    Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL, 0, 8.0), "lod8");
+    // Far enough away for the whole scene to be one cell (the root's attributes).
+    Compare(S.S, R.Rd, Camera(64, 48, {40, 30, -30}, {0.5, 0.5, 0.5}), Shading(SBR_SHADING_FULL, 0, 200.0), "lod_root");
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+TEST(RenderGL, DeepScenesNearTheSurface)
+{
+    // MaxDepth 16 and 20 (auto precision: double): a sphere shell of radius 48 voxels at the centre
+    // of the scene, the camera a few voxels above its top.
+    for (uint32_t D : {16u, 20u})
+    {
+        Scene S;
+        Build(S, Kind::Shell, D, 48);
+        RenderData R;
+        Create(R, S.S);
+        sbr_render_data_info I{};
+        SBR_GetRenderDataInfo(R.Rd, &I);
+        EXPECT_EQ(I.Double, 1u);
+        const double Vox = std::ldexp(1.0, -int(D));
+        const double Top = 0.5 + 48 * Vox;
+        const sbr_dvec3 Eye{0.5 + 3 * Vox, Top + 6 * Vox, 0.5 - 2 * Vox};
+        const std::string Name = "deep" + std::to_string(D);
+        Compare(S.S, R.Rd, Camera(160, 120, Eye, {0.5 + 20 * Vox, Top - 10 * Vox, 0.5 + 15 * Vox}),
+                Shading(SBR_SHADING_FULL, 1), Name.c_str());
+        Compare(S.S, R.Rd, Camera(160, 120, Eye, {0.5 + 3 * Vox, 0.0, 0.5 - 2 * Vox}, {0, 0, 1}),
+                Shading(SBR_SHADING_NORMALS), (Name + "_down").c_str());
+        // And from outside, the whole sphere in view.
+        Compare(S.S, R.Rd, Camera(160, 120, {0.5 + 150 * Vox, 0.5 + 90 * Vox, 0.5 - 120 * Vox}, {0.5, 0.5, 0.5}),
+                Shading(SBR_SHADING_FULL), (Name + "_outside").c_str());
+        EXPECT_EQ(R.GLErrors(), 0u);
+    }
+}
+
+TEST(RenderGL, SplitStorageBuffersMatchCpu)
+{
+    // Buffers limited to about a sixth of the larger heap: nodes or records (or both) span several
+    // buffers, chosen in the kernel by a switch.
+    Scene S;
+    Build(S, Kind::Shell, 9);
+    sbr_scene_info Info{};
+    SBR_GetSceneInfo(S.S, &Info);
+    sbr_scene_stats St{};
+    SBR_GetSceneStats(S.S, &St);
+    const uint64_t BlockHeap = St.Blocks * uint64_t(Info.EntriesPerBlock) * 8;
+    uint64_t Limit = 1;
+    while (Limit * 6 < std::max(BlockHeap, St.AttributeBytes)) Limit *= 2;
+    Limit = std::max(Limit, uint64_t(Info.EntriesPerBlock) * 8);
+    RenderData R;
+    Create(R, S.S, SBR_GPU_PRECISION_AUTO, Limit);
+    sbr_render_data_info I{};
+    SBR_GetRenderDataInfo(R.Rd, &I);
+    EXPECT_GT(I.BlockBuffers + I.RecordBuffers, 2u) << "limit " << Limit;
+    EXPECT_LE(I.BlockBuffers, 8u);
+    EXPECT_LE(I.RecordBuffers, 8u);
+    Compare(S.S, R.Rd, Camera(160, 120, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5}), Shading(SBR_SHADING_FULL, 1), "split");
+    // The attribute copy costs at most 1.5x the records' own bytes.
+    EXPECT_LE(double(I.AttributeBytes), 1.5 * double(I.RawAttributeBytes));
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+TEST(RenderGL, W4CameraOnW2MatchesCpuPath)
+{
+    // W4 of WORKLOADS.md on W2 d = 10 (sphere shell, no attributes): same hits and depth statistics
+    // as the CPU path, both cameras, 1280x720.
+    Scene S;
+    Build(S, Kind::ShellNoAttr, 10);
+    RenderData R;
+    Create(R, S.S);
+    for (sbr_dvec3 Eye : {sbr_dvec3{1.6, 1.2, -0.9}, sbr_dvec3{0.5, 0.62, -0.25}})
+    {
+        const sbr_view_data V = Camera(1280, 720, Eye, {0.5, 0.5, 0.5});
+        const sbr_render_options O = Shading(SBR_SHADING_DEPTH);
+        std::vector<float> Depth(size_t(1280) * 720);
+        sbr_gpu_target T{};
+        T.Depth = Depth.data();
+        sbr_gpu_frame_stats G{};
+        ASSERT_EQ(SBR_DrawRenderData(R.Rd, &V, &O, &T, &G), SBR_OK) << SBR_GetLastError();
+        std::vector<uint8_t> Rgba(size_t(1280) * 720 * 4);
+        sbr_render_stats C{};
+        ASSERT_EQ(SBR_RenderImageCPU(S.S, &V, &O, Rgba.data(), nullptr, &C), SBR_OK);
+        EXPECT_EQ(G.ReadBack, 1u);
+        EXPECT_LE(std::fabs(double(G.Hits) - double(C.Hits)), 1e-4 * double(C.Hits));
+        EXPECT_NEAR(G.DepthMin, C.DepthMin, 1e-5 * C.DepthMin);
+        EXPECT_NEAR(G.DepthMean, C.DepthMean, 1e-5 * C.DepthMean);
+        EXPECT_NEAR(G.DepthMax, C.DepthMax, 1e-5 * C.DepthMax);
+        EXPECT_GT(G.GpuMs, 0.0);
+        EXPECT_TRUE(G.GpuTimer != nullptr);
+        std::printf("W4 eye (%g, %g, %g): GPU %llu hits, mean %.7f, %.1f ms (%s); CPU %llu hits, mean %.7f\n", Eye.X, Eye.Y,
+                    Eye.Z, (unsigned long long)G.Hits, G.DepthMean, G.GpuMs, G.GpuTimer, (unsigned long long)C.Hits,
+                    C.DepthMean);
+    }
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+// ---- incremental updates -----------------------------------------------------------------------
+
+// An edit done by hand on the node words (the edits module's change tracking lists such blocks):
+// the nodes in slots [Begin, End) of block B lose a leaf octant (no sibling array or record moves,
+// so the scene stays valid without attributes), or, with attributes, their colours are repainted.
+void EditBlock(sbr_svo* S, uint32_t B, uint32_t Begin, uint32_t End, bool Paint)
+{
+    sbr::Block& Blk = *S->Blocks[B];
+    for (uint32_t Slot = Begin; Slot < End && Slot < Blk.NextFreeSlot; ++Slot)
+    {
+        uint32_t& N = Blk.Entries[Slot];
+        if (Paint)
+        {
+            const uint32_t Occ = sbr::OccupiedMask(N);
+            for (uint32_t Oct = 0; Oct < 8; ++Oct)
+                if (Occ >> Oct & 1u)
+                {
+                    uint8_t* A = Blk.AttrRecords.data() +
+                                 size_t(Blk.AttrBase[Slot] + sbr::PopCount(Occ & ((1u << Oct) - 1u))) * S->AttrStride;
+                    const uint32_t Red = 0xFF2020E0u;
+                    std::memcpy(A + S->ColourOffset, &Red, 4);
+                }
+        }
+        else
+        {
+            // The lowest leaf octant, where the node keeps another child (no node may be empty).
+            const uint32_t Leaf = sbr::LeafMask(N) & (0u - sbr::LeafMask(N));
+            if (Leaf && sbr::PopCount(sbr::OccupiedMask(N)) > 1) N &= ~(Leaf | Leaf << SBR_NODE_OCCUPIED_SHIFT);
+        }
+    }
+}
+
+TEST(RenderGL, IncrementalUpdateUploadsOnlyTheEditedBlock)
+{
+    for (bool Paint : {false, true})
+    {
+        Scene S;
+        Build(S, Paint ? Kind::Shell : Kind::ShellNoAttr, 9);
+        RenderData R;
+        Create(R, S.S);
+        sbr_scene_stats St{};
+        SBR_GetSceneStats(S.S, &St);
+        const sbr_view_data V = Camera(160, 120, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+        Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL), Paint ? "before_paint" : "before_edit");
+        // Edit a stretch of the block holding the most leaves in view: the last one, and the one
+        // in the middle.
+        const uint32_t NB = uint32_t(St.Blocks);
+        std::vector<uint32_t> Edited = {NB - 1};
+        if (NB > 2) Edited.push_back(NB / 2);
+        for (uint32_t B : Edited) EditBlock(S.S, B, 0, 4000, Paint);
+        ASSERT_EQ(SBR_ValidateScene(S.S), SBR_OK) << SBR_GetLastError();
+        sbr_gpu_update_stats U{};
+        ASSERT_EQ(SBR_UpdateRenderData(R.Rd, S.S, Edited.data(), Edited.size(), &U), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(U.BlocksUploaded, Edited.size());
+        sbr_scene_info Info{};
+        SBR_GetSceneInfo(S.S, &Info);
+        // Bytes proportional to the edited blocks (nodes, offsets, records, far pointers), not the scene.
+        uint64_t Expected = 0;
+        for (uint32_t B : Edited)
+        {
+            const sbr::Block& Blk = *S.S->Blocks[B];
+            Expected += uint64_t(Blk.NextFreeSlot) * 4 * (S.S->AttrStride ? 2 : 1) + Blk.AttrRecords.size() +
+                        Blk.FarPtrs.size() * 8 + 8;
+        }
+        EXPECT_LE(U.BytesUploaded, Expected);
+        EXPECT_LT(U.BytesUploaded, St.TotalBytes / 2 + 1) << "scene " << St.TotalBytes << " bytes";
+        const Compared C = Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL), Paint ? "after_paint" : "after_edit");
+        // And a full re-upload gives the same image.
+        ASSERT_EQ(SBR_UpdateRenderData(R.Rd, S.S, nullptr, 0, &U), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(U.BlocksUploaded, NB);
+        const Compared Full = Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL), Paint ? "full_paint" : "full_edit");
+        EXPECT_EQ(C.GpuHits, Full.GpuHits);
+        EXPECT_EQ(R.GLErrors(), 0u);
+    }
+}
+
+TEST(RenderGL, BrushEditsAndIncrementalUpdateMatchCpu)
+{
+    // Edits through the public API, their change tracking (SBR_TakeChanges) listing the blocks to
+    // upload: after each batch the GPU image equals a CPU render of the edited scene, and the bytes
+    // uploaded follow the edit, not the scene.
+    Scene S;
+    Build(S, Kind::Shell, 9);
+    RenderData R;
+    Create(R, S.S);
+    auto Take = [&](std::vector<uint32_t>& Blocks, sbr_change_info& CI) {
+        ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
+        std::vector<sbr_block_change> Ch(size_t(CI.ChangedBlocks));
+        ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
+        Blocks.clear();
+        for (const sbr_block_change& C : Ch) Blocks.push_back(C.Block);
+    };
+    std::vector<uint32_t> Blocks;
+    sbr_change_info CI{};
+    Take(Blocks, CI); // whatever the build left listed: already uploaded
+    const sbr_view_data V = Camera(160, 120, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+    // The shell's surface point facing the camera, in voxels.
+    const sbr_dvec3 P{389.7, 336.0, 86.8};
+    const sbr_brush_op Ops[] = {SBR_BRUSH_REMOVE, SBR_BRUSH_ADD, SBR_BRUSH_PAINT, SBR_BRUSH_REMOVE};
+    for (int Step = 0; Step < 4; ++Step)
+    {
+        sbr_brush B{};
+        B.Shape = Step == 1 ? SBR_BRUSH_BOX : SBR_BRUSH_SPHERE;
+        B.Op = Ops[Step];
+        B.Centre = Step == 3 ? P : sbr_dvec3{P.X + 10.0 * Step, P.Y - 6.0 * Step, P.Z};
+        B.Radius = Step == 3 ? 12 : 8;
+        B.HalfExtent = {6, 6, 6};
+        B.Colour = 0xFF3050F0u;
+        uint64_t Changed = 0;
+        ASSERT_EQ(SBR_ApplyBrush(S.S, &B, &Changed), SBR_OK) << SBR_GetLastError();
+        EXPECT_GT(Changed, 0u) << "step " << Step;
+        Take(Blocks, CI);
+        sbr_gpu_update_stats U{};
+        ASSERT_EQ(SBR_UpdateRenderData(R.Rd, S.S, CI.Relaid ? nullptr : Blocks.data(), CI.Relaid ? 0 : Blocks.size(), &U),
+                  SBR_OK)
+            << SBR_GetLastError();
+        sbr_scene_stats St{};
+        SBR_GetSceneStats(S.S, &St);
+        if (!CI.Relaid)
+        {
+            EXPECT_LT(U.BytesUploaded, St.TotalBytes / 4) << "step " << Step;
+        }
+        std::printf("brush step %d: %llu voxels changed, %zu blocks, %llu bytes uploaded (changes %llu bytes, scene %llu), %.2f ms\n",
+                    Step, (unsigned long long)Changed, Blocks.size(), (unsigned long long)U.BytesUploaded,
+                    (unsigned long long)CI.Bytes, (unsigned long long)St.TotalBytes, U.WallMs);
+        const std::string Name = "brush" + std::to_string(Step);
+        Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL, 1), Name.c_str());
+    }
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+// ---- bad input -------------------------------------------------------------------------------
+
+TEST(RenderGL, NoCurrentContextIsReported)
+{
+    Scene S;
+    Build(S, Kind::Box, 4);
+    // A fresh thread has no current context.
+    std::thread([&] {
+        sbr_render_data* Rd = nullptr;
+        EXPECT_EQ(SBR_CreateRenderData(S.S, nullptr, &Rd), SBR_ERROR_UNSUPPORTED);
+        EXPECT_NE(std::string(SBR_GetLastError()).find("no current OpenGL context"), std::string::npos) << SBR_GetLastError();
+        EXPECT_EQ(Rd, nullptr);
+    }).join();
+}
+
+TEST(RenderGL, BadArgumentsAndShaderErrors)
+{
+    Scene S;
+    Build(S, Kind::Box, 5);
+    sbr_render_data* Null = nullptr;
+    EXPECT_EQ(SBR_CreateRenderData(nullptr, nullptr, &Null), SBR_ERROR_NULL_POINTER);
+    sbr_render_data_options O{};
+    O.Context = sbr_gl_context(7);
+    EXPECT_EQ(SBR_CreateRenderData(S.S, &O, &Null), SBR_ERROR_INVALID_ARGUMENT);
+    RenderData R;
+    Create(R, S.S);
+    sbr_view_data V = Camera(32, 32, {2, 2, 2}, {0.5, 0.5, 0.5});
+    V.Width = 0;
+    EXPECT_EQ(SBR_DrawRenderData(R.Rd, &V, nullptr, nullptr, nullptr), SBR_ERROR_INVALID_ARGUMENT);
+    V = Camera(32, 32, {2, 2, 2}, {0.5, 0.5, 0.5});
+    V.Forward = {0, 0, 0};
+    EXPECT_EQ(SBR_DrawRenderData(R.Rd, &V, nullptr, nullptr, nullptr), SBR_ERROR_INVALID_ARGUMENT);
+    const uint32_t Bad = 1000;
+    EXPECT_EQ(SBR_UpdateRenderData(R.Rd, S.S, &Bad, 1, nullptr), SBR_ERROR_INVALID_ARGUMENT);
+    // A shader that does not compile: the result names the cause and carries the driver's log.
+    EXPECT_EQ(sbr::gl::CompileComputeForTest(R.Rd, "#version 450\nlayout(local_size_x = 1) in;\nvoid main() { undefined_name = 1; }\n"),
+              SBR_ERROR_UNSUPPORTED);
+    const std::string Msg = SBR_GetLastError();
+    EXPECT_NE(Msg.find("does not compile"), std::string::npos) << Msg;
+    EXPECT_NE(Msg.find("undefined_name"), std::string::npos) << Msg;
+    // A different scene cannot update this render data.
+    Scene Other;
+    Build(Other, Kind::Box, 6);
+    EXPECT_EQ(SBR_UpdateRenderData(R.Rd, Other.S, nullptr, 0, nullptr), SBR_ERROR_INVALID_ARGUMENT);
+    // The failures above are argument checks and a test shader: no GL error was raised.
+    V = Camera(32, 32, {2, 2, 2}, {0.5, 0.5, 0.5});
+    EXPECT_EQ(SBR_DrawRenderData(R.Rd, &V, nullptr, nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+TEST(RenderGL, SceneTooLargeForTheBuffersIsReported)
+{
+    // Buffers that hold one block each: a scene of more than 8 blocks cannot be split further.
+    Scene S;
+    Build(S, Kind::Terrain, 9);
+    sbr_scene_stats St{};
+    SBR_GetSceneStats(S.S, &St);
+    sbr_scene_info Info{};
+    SBR_GetSceneInfo(S.S, &Info);
+    if (St.Blocks <= 8) GTEST_SKIP() << "only " << St.Blocks << " blocks";
+    sbr_render_data_options O{};
+    O.Context = SBR_GL_CONTEXT_HEADLESS;
+    O.Debug = 1;
+    O.MaxBufferBytes = uint64_t(Info.EntriesPerBlock) * 8;
+    sbr_render_data* Rd = nullptr;
+    EXPECT_EQ(SBR_CreateRenderData(S.S, &O, &Rd), SBR_ERROR_UNSUPPORTED);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("too large for the GPU"), std::string::npos) << SBR_GetLastError();
+    EXPECT_EQ(Rd, nullptr);
+}
+
+TEST(RenderGL, OneShotRenderImageGPU)
+{
+    Scene S;
+    Build(S, Kind::SolidSphere, 6);
+    const sbr_view_data V = Camera(64, 48, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+    std::vector<uint8_t> Gpu(64 * 48 * 4), Cpu(64 * 48 * 4);
+    sbr_gpu_frame_stats G{};
+    // Run it on a fresh thread: no context is current there, so a headless one is made.
+    sbr_result Res = SBR_ERROR_INTERNAL;
+    std::thread([&] { Res = SBR_RenderImageGPU(S.S, &V, nullptr, Gpu.data(), nullptr, &G); }).join();
+    ASSERT_EQ(Res, SBR_OK);
+    ASSERT_EQ(SBR_RenderImageCPU(S.S, &V, nullptr, Cpu.data(), nullptr, nullptr), SBR_OK);
+    size_t Off = 0;
+    for (size_t I = 0; I < Gpu.size(); ++I) Off += std::abs(int(Gpu[I]) - int(Cpu[I])) > 3;
+    EXPECT_LE(Off, Gpu.size() / 1000 + 4);
+    EXPECT_EQ(G.ReadBack, 1u);
+}
+
+} // namespace
