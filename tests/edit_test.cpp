@@ -130,7 +130,7 @@ TEST(Edit, DeleteEverythingThenCompact)
                 if (G.Get(x, y, z))
                 {
                     ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{x, y, z}), SBR_OK) << SBR_GetLastError();
-                    if (++K % 997 == 0) ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+                    if (++K % 997 == 0) { ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError(); }
                 }
     ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
     EXPECT_EQ(Stats(S.get()).Voxels, 0u);
@@ -292,7 +292,7 @@ TEST(Edit, BadInput)
     Add("delete at NaN", SBR_ERROR_INVALID_ARGUMENT, SBR_DeleteVoxelAt(S.get(), sbr_dvec3{0, 0, NaN}));
     Add("insert at outside", SBR_ERROR_OUT_OF_RANGE, SBR_InsertVoxelAt(S.get(), sbr_dvec3{1.5, 0.5, 0.5}, nullptr));
     Add("delete at outside", SBR_ERROR_OUT_OF_RANGE, SBR_DeleteVoxelAt(S.get(), sbr_dvec3{0.5, -0.01, 0.5}));
-    sbr_voxel_attr BadN{0, sbrv3{NaN, 0, 0}};
+    sbr_voxel_attr BadN{0, sbrv3{float(NaN), 0, 0}};
     Add("insert NaN normal", SBR_ERROR_INVALID_ARGUMENT, SBR_InsertVoxel(S.get(), sbr_ivec3{5, 5, 5}, &BadN));
     for (double Radius : {0.0, -1.0, NaN, Inf})
     {
@@ -404,7 +404,7 @@ TEST(Edit, AllocationFailureIsAllOrNothing)
             if (Op % 3 == 0) G.Brush(B);
             else if (Op % 3 == 1) G.Insert(X, Y, Z, B.Colour, sbrv3{0, 1, 0});
             else G.Delete(X + 1, Y, Z);
-            if (Op % 25 == 0) ASSERT_EQ(Diff(Expand(S.get()), G), "") << "op " << Op;
+            if (Op % 25 == 0) { ASSERT_EQ(Diff(Expand(S.get()), G), "") << "op " << Op; }
         }
         EXPECT_GT(Failures, 10);
         ASSERT_EQ(Diff(Expand(S.get()), G), "");
@@ -501,7 +501,7 @@ TEST(Edit, ChangeTrackingReplaysOntoMirror)
             else
                 ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{X, Y, Z}), SBR_OK);
         }
-        if (Round == 12) ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK);
+        if (Round == 12) { ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK); }
         Sync();
         ASSERT_EQ(Info.ChangedBlocks > 0, true);
         Grid G(64, true, true);

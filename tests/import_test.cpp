@@ -549,7 +549,9 @@ TEST(ImportFiles, EverySharedMeshImportsOrIsRefused)
                 Stack.push_back(R);
             }
             else if ((N.size() > 4 && N.substr(N.size() - 4) == ".glb") || (N.size() > 5 && N.substr(N.size() - 5) == ".gltf"))
+            {
                 EXPECT_TRUE(Listed.count(R)) << R << " is not in the SOURCES.md table of this test";
+            }
         }
         closedir(D);
     }
