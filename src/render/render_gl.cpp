@@ -34,7 +34,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr uint32_t kMaxChunks = 8;
-constexpr uint32_t kNoWord = 0xFFFFFFFFu;
 
 using Clock = std::chrono::steady_clock;
 double MsSince(Clock::time_point T0) { return std::chrono::duration<double, std::milli>(Clock::now() - T0).count(); }
