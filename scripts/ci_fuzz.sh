@@ -4,7 +4,7 @@
 # compiled with -fsanitize=fuzzer-no-link for this: the library is not compiled again), and runs
 # each for SABRE_FUZZ_SECONDS (default 45) from a seed corpus made at run time in a temporary
 # folder: the shared meshes (../shared/data/meshes, files under 1 MiB) for fuzz_import, saved
-# scenes (fuzz/corpus/<target>/, and what the shared data holds) for fuzz_load, and for every
+# scenes written by fuzz/make_corpus.cpp for fuzz_load, fuzz/corpus/<target>/, and for every
 # target the saved regressions fuzz/regressions/<target>/.
 # Any crash, leak, timeout or out-of-memory fails the stage, and its input is copied to
 # fuzz/regressions/<target>/ (commit it with the fix: the fuzz_replay_<target> ctest replays it).
@@ -44,6 +44,11 @@ for t in "${targets[@]}"; do
   pids+=($!)
   if [ ${#pids[@]} -ge "$jobs" ]; then wait "${pids[0]}"; pids=("${pids[@]:1}"); fi
 done
+if [ -f "$root/fuzz/make_corpus.cpp" ]; then # a plain program (no libFuzzer main)
+  clang++ "${flags[@]/-fsanitize=fuzzer,address,undefined/-fsanitize=fuzzer-no-link,address,undefined}" \
+    "$root/fuzz/make_corpus.cpp" "$lib" -lpthread -o "$bin/make_corpus" &
+  pids+=($!)
+fi
 for p in "${pids[@]}"; do wait "$p"; done
 
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/sabre-fuzz.XXXXXX")
@@ -62,8 +67,8 @@ for t in "${targets[@]}"; do
       if [ -d "$meshes" ]; then
         find "$meshes" \( -name '*.glb' -o -name '*.gltf' \) -size -1024k -exec cp {} "$corpus/" \;
       fi ;;
-    fuzz_load)
-      if [ -d "$meshes/../scenes" ]; then find "$meshes/../scenes" -type f -size -1024k -exec cp {} "$corpus/" \; ; fi ;;
+    fuzz_load) # small saved scenes, written by fuzz/make_corpus.cpp (the files engineer's seed maker)
+      if [ -x "$bin/make_corpus" ]; then ASAN_OPTIONS=detect_leaks=0 "$bin/make_corpus" "$corpus" >/dev/null; fi ;;
   esac
   for d in "$root/fuzz/corpus/$t" "$root/fuzz/regressions/$t"; do
     if [ -d "$d" ]; then find "$d" -maxdepth 1 -type f ! -name '.*' -exec cp {} "$corpus/" \; ; fi

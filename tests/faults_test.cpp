@@ -11,8 +11,8 @@
 // SBR_CreateSceneFromVoxels (sorted, unsorted with duplicates, attributes), SBR_RenderImageCPU,
 // SBR_ImportGLBFile (a small mesh from ../shared/data/meshes, skipped without it) and, once the
 // edit module is in the tree (src/edit/edit.h), SBR_CreateEmptyScene, SBR_InsertVoxel,
-// SBR_DeleteVoxel, SBR_ApplyBrush (add, remove, paint) and SBR_CompactScene.
-// Hook for scene files: when the loader lands, add a LoadScene case below (see the note there).
+// SBR_DeleteVoxel, SBR_ApplyBrush (add, remove, paint) and SBR_CompactScene, and once scene files
+// are in (src/io) SBR_LoadScene, SBR_LoadSceneFromMemory and SBR_SaveScene.
 #include "sabre/sabre.h"
 
 #include <gtest/gtest.h>
@@ -561,10 +561,81 @@ TEST(Faults, ImportGLB)
 #endif
 
 // ---- scene files ----------------------------------------------------------------------------------
-// Hook: when the scene-file loader lands (src/io, issue 6), add here
-//   EveryK_Create("load <small saved scene>", [&](const sbr_allocator& H, sbr_svo** Out) { ... load ... });
-// on a scene of a few hundred voxels saved once before the loop, and an EveryK_OnScene case for
-// save (the file on disk must stay the previous one whenever save reports out of memory).
+#if __has_include("io/io_internal.h")
+TEST(Faults, LoadScene)
+{
+    // A small saved scene (a sphere shell with attributes, d=5), loaded from memory and from a
+    // file with every allocation refused in turn.
+    sbr_sphere_params P{};
+    P.Centre = sbr_dvec3{16, 16, 16};
+    P.Radius = 12.4;
+    sbr_scene_desc D{};
+    D.MaxDepth = 5;
+    D.Shape = SBR_SphereShellSampler(&P);
+    D.Colour = SBR_SphereColourSampler(&P);
+    D.Normal = SBR_SphereNormalSampler(&P);
+    D.Threads = 1;
+    sbr_svo* Src = nullptr;
+    ASSERT_EQ(SBR_CreateScene(&D, &Src), SBR_OK) << SBR_GetLastError();
+    size_t Size = 0;
+    ASSERT_EQ(SBR_SaveSceneToMemory(Src, nullptr, 0, &Size), SBR_OK) << SBR_GetLastError();
+    std::vector<uint8_t> File(Size);
+    ASSERT_EQ(SBR_SaveSceneToMemory(Src, File.data(), File.size(), &Size), SBR_OK) << SBR_GetLastError();
+    const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/faults_load.svo";
+    ASSERT_EQ(SBR_SaveScene(Src, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+    const uint64_t Want = Fingerprint(Src);
+    SBR_DestroyScene(Src);
+    for (uint32_t Full : {0u, 1u})
+    {
+        EveryK_Create("load from memory d=5 attrs" + std::string(Full ? " full validation" : ""),
+                      [&](const sbr_allocator& Hooks, sbr_svo** Out) {
+                          sbr_load_options O{};
+                          O.Allocator = Hooks;
+                          O.FullValidation = Full;
+                          sbr_result R = SBR_LoadSceneFromMemory(File.data(), File.size(), &O, Out);
+                          if (R == SBR_OK && Fingerprint(*Out) != Want) return SBR_ERROR_INTERNAL;
+                          return R;
+                      });
+    }
+    EveryK_Create("load file d=5 attrs", [&](const sbr_allocator& Hooks, sbr_svo** Out) {
+        sbr_load_options O{};
+        O.Allocator = Hooks;
+        return SBR_LoadScene(Path.c_str(), &O, Out);
+    });
+}
+
+TEST(Faults, SaveScene)
+{
+    // Saving with allocations refused: SBR_OK or out of memory, and the file on disk is then
+    // either the new scene or still the previous one, never a broken file.
+    auto Setup = [&](HookAlloc& A) {
+        sbr_box_params Bx{};
+        Bx.Min = sbr_ivec3{1, 2, 3};
+        Bx.Max = sbr_ivec3{12, 9, 15};
+        sbr_scene_desc D{};
+        D.MaxDepth = 4;
+        D.Shape = SBR_BoxSampler(&Bx);
+        D.Colour = SBR_BoxColourSampler(&Bx);
+        D.Threads = 1;
+        D.Allocator = A.Hooks();
+        sbr_svo* S = nullptr;
+        EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_OK) << SBR_GetLastError();
+        return S;
+    };
+    const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/faults_save.svo";
+    EveryK_OnScene("save file d=4", Setup, [&](sbr_svo* S) {
+        sbr_save_options O{};
+        O.NoSync = 1;
+        sbr_result R = SBR_SaveScene(S, Path.c_str(), &O);
+        // Whatever happened, the file loads (the previous or the new scene).
+        sbr_svo* L = nullptr;
+        gInj.Armed = false;
+        if (SBR_LoadScene(Path.c_str(), nullptr, &L) != SBR_OK) R = SBR_ERROR_INTERNAL;
+        SBR_DestroyScene(L);
+        return R;
+    }, true);
+}
+#endif
 
 // ---- edits ----------------------------------------------------------------------------------------
 #if SABRE_FAULTS_HAVE_EDITS

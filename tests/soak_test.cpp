@@ -5,8 +5,8 @@
 // checked; every SABRE_SOAK_CHECK_EVERY edits the scene is validated and every reference voxel
 // queried (plus random empty ones), then compacted, and its memory is compared with a fresh build
 // of the same voxels: it must stay bounded.
-// Hook for scene files: when save/load land (src/io, issue 6), add a save, load and fingerprint
-// comparison at each checkpoint (see RoundTrip below).
+// With scene files in the tree (src/io), every compaction is followed by a save/load round trip
+// through memory, checked against the reference, and editing continues on the loaded copy.
 #include "sabre/sabre.h"
 
 #include <gtest/gtest.h>
@@ -89,7 +89,7 @@ struct Soak
     sbr_svo* S = nullptr;
     Reference Ref;
     std::mt19937_64 Rng{0x5AB4Eull};
-    uint64_t Singles = 0, Brushes = 0, BrushVoxels = 0, Compactions = 0, Checks = 0;
+    uint64_t Singles = 0, Brushes = 0, BrushVoxels = 0, Compactions = 0, Checks = 0, RoundTrips = 0;
     uint64_t MaxBytes = 0, MaxVoxels = 0;
     double WorstRatio = 0; // scene bytes after compaction / a fresh build's bytes
 
@@ -245,9 +245,26 @@ struct Soak
         ASSERT_EQ(E.WastedSlots, 0u) << "compaction left orphaned slots";
     }
 
-    // Hook for scene files (issue 6): save S to a temporary file, load it, compare Check() on the
-    // loaded scene and fingerprints, then continue editing the loaded copy.
-    void RoundTrip(uint64_t) {}
+    // Scene files (when src/io is in the tree): save to memory, load, check the loaded copy
+    // against the reference, and continue editing the loaded copy.
+    void RoundTrip(uint64_t Done)
+    {
+#if __has_include("io/io_internal.h")
+        size_t Size = 0;
+        ASSERT_EQ(SBR_SaveSceneToMemory(S, nullptr, 0, &Size), SBR_OK) << SBR_GetLastError();
+        std::vector<uint8_t> File(Size);
+        ASSERT_EQ(SBR_SaveSceneToMemory(S, File.data(), File.size(), &Size), SBR_OK) << SBR_GetLastError();
+        sbr_svo* L = nullptr;
+        ASSERT_EQ(SBR_LoadSceneFromMemory(File.data(), File.size(), nullptr, &L), SBR_OK)
+            << "after " << Done << " edits: " << SBR_GetLastError();
+        SBR_DestroyScene(S);
+        S = L;
+        ++RoundTrips;
+        Check(Done);
+#else
+        (void)Done;
+#endif
+    }
 };
 
 TEST(Soak, RandomEditsAgainstHashedReference)
@@ -275,7 +292,9 @@ TEST(Soak, RandomEditsAgainstHashedReference)
                 K.CompactAndMeasure(I);
                 if (::testing::Test::HasFatalFailure()) return;
                 K.Check(I);
+                if (::testing::Test::HasFatalFailure()) return;
                 K.RoundTrip(I);
+                if (::testing::Test::HasFatalFailure()) return;
             }
         }
     }
@@ -283,11 +302,11 @@ TEST(Soak, RandomEditsAgainstHashedReference)
     ASSERT_EQ(SBR_GetEditStats(K.S, &E), SBR_OK);
     const double Secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - T0).count();
     std::printf("[ soak ] %llu edits (%llu single-voxel, %llu brushes over %llu voxels) in %.1f s; %llu checks, "
-                "%llu explicit + %llu total compactions; peak %llu voxels, peak %llu bytes before a compaction, "
+                "%llu save/load round trips, %llu explicit + %llu total compactions; peak %llu voxels, peak %llu bytes before a compaction, "
                 "worst compacted/fresh bytes %.2f\n",
                 (unsigned long long)Edits, (unsigned long long)K.Singles, (unsigned long long)K.Brushes,
                 (unsigned long long)K.BrushVoxels, Secs, (unsigned long long)K.Checks,
-                (unsigned long long)K.Compactions, (unsigned long long)E.Compactions,
+                (unsigned long long)K.RoundTrips, (unsigned long long)K.Compactions, (unsigned long long)E.Compactions,
                 (unsigned long long)K.MaxVoxels, (unsigned long long)K.MaxBytes, K.WorstRatio);
     ::testing::Test::RecordProperty("edits", std::to_string(Edits));
 }
