@@ -1,8 +1,14 @@
 // The CPU renderer's beam start (render_cpu.cpp, traverse.h TStart) against per-pixel SBR_CastRay:
 // depth, hit t and hit cell bit for bit, on scenes and cameras chosen for the edge cases (rays
 // through voxel edges, axis-aligned views, eyes inside the scene, deep trees, LOD); and the beam
-// renderer's RGBA against the plain renderer's in every shading mode.
+// renderer's RGBA against the plain renderer's in every shading mode; and the traversal's shared
+// start node (sbr_tr_cast_from) against the plain traversal, for start nodes right and wrong.
 #include "sabre/sabre.h"
+
+#include <cstdint>
+// Step counts of this file's copy of the traversal (traverse.h's hook): 0 push, 3 start descent.
+static uint64_t gTrSteps[4];
+#define SBR_TR_STEP(K) { ++gTrSteps[K]; }
 #include "svo/render_cpu.h"
 
 #include <gtest/gtest.h>
@@ -345,6 +351,131 @@ TEST(RenderBeam, DeepSceneCloseToTheSurface)
         EXPECT_GT(CheckView(S, MakeView(Cm), 0, What.c_str()), 0u) << What;
         if (I == 2) CheckView(S, MakeView(Cm), 2.0, "deep camera 2, LOD 2 px");
         ++I;
+    }
+}
+
+
+// ---- shared start node (sbr_tr_cast_from) ------------------------------------------------------
+// The chain of occupied non-leaf nodes from the root toward the point Q (voxel units), at most
+// Levels below the root.
+sbr_tr_start StartToward(const sbr_svo* S, const double Q[3], int Levels)
+{
+    const sbr_tr_buf Buf = sbr_tr_make_buf(S);
+    const sbr_tr_scene Sc = sbr::TraversalScene(*S);
+    sbr_tr_start St{};
+    int32_t L[3] = {0, 0, 0};
+    int32_t K = Sc.MaxDepth - 1;
+    uint32_t Blk = Sc.RootBlk, Slot = Sc.RootSlot, P = sbr_tr_fetch_node(Buf, Blk, Slot);
+    St.StackNode[K] = P; St.StackBlk[K] = Blk; St.StackSlot[K] = Slot;
+    for (int Lv = 0; Lv < Levels && K > 0; ++Lv)
+    {
+        const int32_t Half = int32_t(1) << K;
+        uint32_t Oct = 0;
+        for (int A = 0; A < 3; ++A)
+            if (Q[A] >= double(L[A] + Half)) Oct |= 1u << A;
+        if (!(P >> SBR_NODE_OCCUPIED_SHIFT >> Oct & 1u) || (P >> Oct & 1u)) break;
+        const uint32_t NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
+        uint32_t Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
+        if (P & SBR_NODE_FAR_BIT)
+        {
+            const uint32_t FarBlk = sbr_tr_fetch_far_block(Buf, Blk, Ptr);
+            Ptr = sbr_tr_fetch_far_offset(Buf, Blk, Ptr);
+            Blk = FarBlk;
+        }
+        Slot = Ptr + uint32_t(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
+        P = sbr_tr_fetch_node(Buf, Blk, Slot);
+        for (int A = 0; A < 3; ++A) L[A] += (Oct >> A & 1u) ? Half : 0;
+        K -= 1;
+        St.StackNode[K] = P; St.StackBlk[K] = Blk; St.StackSlot[K] = Slot;
+    }
+    St.Scale = K;
+    St.LX = L[0]; St.LY = L[1]; St.LZ = L[2];
+    return St;
+}
+
+bool SameHit(const sbr_tr_hit& A, const sbr_tr_hit& B)
+{
+    return A.Hit == B.Hit && std::memcmp(&A.T, &B.T, sizeof A.T) == 0 && A.Scale == B.Scale && A.CX == B.CX && A.CY == B.CY &&
+           A.CZ == B.CZ && A.ParentBlk == B.ParentBlk && A.ParentSlot == B.ParentSlot && A.Oct == B.Oct &&
+           A.EntryMask == B.EntryMask;
+}
+
+// Random rays with a start t (below the first hit, beyond it, or exactly on a voxel plane), each
+// traced from the start nodes on its own descent path at every depth and from start nodes off it
+// (toward a nearby point, or somewhere else): the same hit as without a start node, bit for bit;
+// and start nodes on the path do save the start descent's steps.
+TEST(RenderBeam, SharedStartNode)
+{
+    const Scenes& Scs = GetScenes();
+    const sbr_svo* List[] = {Scs.Shell.S, Scs.Noise.S, Scs.Terrain.S, Scs.Deep.S};
+    std::mt19937_64 Rng(11);
+    std::uniform_real_distribution<double> U(0, 1);
+    for (const sbr_svo* S : List)
+    {
+        const sbr_tr_buf Buf = sbr_tr_make_buf(S);
+        const sbr_tr_scene Sc = sbr::TraversalScene(*S);
+        const double N = double(int64_t(1) << Sc.MaxDepth);
+        const bool Deep = Sc.MaxDepth > 10;
+        uint64_t DescentPlain = 0, DescentShared = 0, Bad = 0;
+        for (int I = 0; I < 3000; ++I)
+        {
+            double O[3], D[3];
+            for (int K = 0; K < 3; ++K)
+            {
+                O[K] = (I % 3 == 0 ? U(Rng) * 1.6 - 0.3 : U(Rng)) * N;
+                if (I % 7 == 1) O[K] = std::floor(O[K]); // on voxel planes
+                D[K] = U(Rng) * 2 - 1;
+                if (I % 11 == 2 && K == I % 3) D[K] = 0; // axis-parallel
+            }
+            if (Deep)
+                for (int K = 0; K < 3; ++K) // near the sphere
+                    O[K] = (K == 0 ? Scs.DeepP.Centre.X : K == 1 ? Scs.DeepP.Centre.Y : Scs.DeepP.Centre.Z) + (U(Rng) * 2 - 1) * 90;
+            const double L = std::sqrt(D[0] * D[0] + D[1] * D[1] + D[2] * D[2]);
+            sbr_tr_ray R = sbr_tr_setup(Sc.MaxDepth, O[0], O[1], O[2], D[0] / L, D[1] / L, D[2] / L, SBR_TR_BIG, 0.0);
+            sbr_tr_hit Full;
+            sbr_tr_cast(Buf, Sc, R, Full);
+            const double TEnd = Full.Hit ? Full.T : 2 * N;
+            double TS = U(Rng) * TEnd;
+            if (I % 5 == 3) TS = TEnd * (1 + U(Rng)); // no bound: beyond the hit
+            if (I % 5 == 4)
+            {
+                // Exactly on a plane of the x axis, as the traversal computes its t.
+                const double E = std::floor(R.OX + TS * R.DX + 0.5);
+                if (R.DX != 0) TS = std::max(0.0, (E - R.OX) * R.IX);
+            }
+            R.TStart = TS;
+            sbr_tr_hit Ref;
+            gTrSteps[3] = 0;
+            sbr_tr_cast(Buf, Sc, R, Ref);
+            DescentPlain += gTrSteps[3];
+            if (Full.Hit && TS < Full.T)
+            {
+                EXPECT_TRUE(SameHit(Full, Ref)) << "TStart below the hit changed it";
+            }
+            const double Q[3] = {R.OX + TS * R.DX, R.OY + TS * R.DY, R.OZ + TS * R.DZ};
+            for (int Lv = 0; Lv <= Sc.MaxDepth; ++Lv)
+            {
+                sbr_tr_start St = StartToward(S, Q, Lv);
+                sbr_tr_hit H;
+                gTrSteps[3] = 0;
+                sbr_tr_cast_from(Buf, Sc, R, St, H);
+                if (Lv == Sc.MaxDepth) DescentShared += gTrSteps[3];
+                if (!SameHit(H, Ref) && Bad++ < 5) ADD_FAILURE() << "ray " << I << ": start node " << Lv << " levels down";
+            }
+            // Off the path: toward a point a little or far away.
+            for (int J = 0; J < 4; ++J)
+            {
+                const double Off = J < 2 ? 1e-9 * N : (J == 2 ? 1.0 : N * U(Rng));
+                const double Q2[3] = {Q[0] + Off * (U(Rng) * 2 - 1), Q[1] + Off * (U(Rng) * 2 - 1), Q[2] + Off * (U(Rng) * 2 - 1)};
+                sbr_tr_start St = StartToward(S, Q2, Sc.MaxDepth);
+                sbr_tr_hit H;
+                sbr_tr_cast_from(Buf, Sc, R, St, H);
+                if (!SameHit(H, Ref) && Bad++ < 5) ADD_FAILURE() << "ray " << I << ": start node off the path (" << J << ")";
+            }
+        }
+        EXPECT_EQ(Bad, 0u);
+        // Start nodes on the path cut the start descent (most rays start in their node's cell).
+        EXPECT_LT(DescentShared * 2, DescentPlain) << "plain " << DescentPlain << ", shared " << DescentShared;
     }
 }
 

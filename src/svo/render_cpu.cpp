@@ -8,10 +8,20 @@
 // skips the steps through the empty space in front of the surface and gives every ray the same
 // hit, bit for bit, as tracing it from the eye (traverse.h); a tile the pyramid finds nothing in
 // is all misses.
+//
+// Shared descent: the rays of each quadrant of a tile start their descent to the start cell from
+// the deepest node whose cell holds all their start points (sbr_tr_cast_from), with the stack
+// above it prefilled, instead of pushing down from the root one by one; the traversal checks
+// each ray against that node's cell with its own plane t and descends from the root where it
+// falls outside, so every ray still takes exactly the path of SBR_CastRay. The rays' square
+// roots and divisions are done two at a time (SSE2; correctly rounded, the same bits).
 #include "svo/render_cpu.h"
 
 #include <algorithm>
 #include <atomic>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -125,22 +135,117 @@ struct Renderer
         return SH.Hit;
     }
 
-    // One pixel; TStart < 0: the tile's beam found nothing, the ray misses.
-    void RenderPixel(uint32_t Px, uint32_t Py, double TStart, RowStats& St)
+    // The ray of pixel (Px, Py): sbr::PrepareRay(*Scene, Eye, Dir, 0.0, Lod) with the eye's voxel
+    // coordinates hoisted, starting at TStart.
+    sbr_tr_ray PixelRay(uint32_t Px, uint32_t Py, double TStart) const
+    {
+        sbr_dvec3 Dir = F;
+        sbr::UnitDir(PixelDir(Px, Py), Dir);
+        sbr_tr_ray Ray = sbr_tr_setup(Sc.MaxDepth, EyeV[0], EyeV[1], EyeV[2], Dir.X, Dir.Y, Dir.Z, SBR_TR_BIG, Lod);
+        Ray.TStart = TStart;
+        return Ray;
+    }
+
+    // The rays of pixels (Px, Py) and (Px + 1, Py), as PixelRay gives them: the square roots and
+    // divisions two at a time (correctly rounded in both lanes, so the same bits).
+    void PixelRay2(uint32_t Px, uint32_t Py, double TStart, sbr_tr_ray& R0, sbr_tr_ray& R1) const
+    {
+#if defined(__SSE2__)
+        const sbr_dvec3 A = PixelDir(Px, Py), B = PixelDir(Px + 1, Py);
+        // sbr::UnitDir's length, term for term.
+        const double A2 = A.X * A.X + A.Y * A.Y + A.Z * A.Z, B2 = B.X * B.X + B.Y * B.Y + B.Z * B.Z;
+        const __m128d L = _mm_sqrt_pd(_mm_set_pd(B2, A2));
+        double Ls[2];
+        _mm_storeu_pd(Ls, L);
+        if (Ls[0] > 1e-150 && Ls[0] < 1e150 && Ls[1] > 1e-150 && Ls[1] < 1e150)
+        {
+            const __m128d UX = _mm_div_pd(_mm_set_pd(B.X, A.X), L), UY = _mm_div_pd(_mm_set_pd(B.Y, A.Y), L),
+                          UZ = _mm_div_pd(_mm_set_pd(B.Z, A.Z), L);
+            const __m128d One = _mm_set1_pd(1.0);
+            double U[3][2], I[3][2];
+            _mm_storeu_pd(U[0], UX); _mm_storeu_pd(U[1], UY); _mm_storeu_pd(U[2], UZ);
+            _mm_storeu_pd(I[0], _mm_div_pd(One, UX)); _mm_storeu_pd(I[1], _mm_div_pd(One, UY));
+            _mm_storeu_pd(I[2], _mm_div_pd(One, UZ));
+            R0 = sbr_tr_setup_inv(Sc.MaxDepth, EyeV[0], EyeV[1], EyeV[2], U[0][0], U[1][0], U[2][0], I[0][0], I[1][0], I[2][0],
+                                  SBR_TR_BIG, Lod);
+            R1 = sbr_tr_setup_inv(Sc.MaxDepth, EyeV[0], EyeV[1], EyeV[2], U[0][1], U[1][1], U[2][1], I[0][1], I[1][1], I[2][1],
+                                  SBR_TR_BIG, Lod);
+            R0.TStart = TStart;
+            R1.TStart = TStart;
+            return;
+        }
+#endif
+        R0 = PixelRay(Px, Py, TStart);
+        R1 = PixelRay(Px + 1, Py, TStart);
+    }
+
+    // Shared descent: the deepest node whose cell holds the start points (at t = TStart) of all
+    // Count rays, by their bounding box, with a margin, on the path of nodes a start descent
+    // pushes (occupied non-leaf children). The traversal checks each ray against the node's cell
+    // with its own plane t, so the box needs no exactness: a ray outside it descends from the root.
+    // Rays: the tile's rays in row order, Stride a row; the group is columns [I0, I1] of rows
+    // [J0, J1].
+    void SharedStart(const sbr_tr_ray* Rays, uint32_t Stride, uint32_t I0, uint32_t I1, uint32_t J0, uint32_t J1,
+                     double TStart, sbr_tr_start& St) const
+    {
+        const double Inf = std::numeric_limits<double>::infinity();
+        double Lo[3] = {Inf, Inf, Inf}, Hi[3] = {-Inf, -Inf, -Inf};
+        for (uint32_t J = J0; J <= J1; ++J)
+        for (uint32_t I = I0; I <= I1; ++I)
+        {
+            const sbr_tr_ray& R = Rays[J * Stride + I];
+            const double P[3] = {R.OX + TStart * R.DX, R.OY + TStart * R.DY, R.OZ + TStart * R.DZ};
+            for (int K = 0; K < 3; ++K)
+            {
+                Lo[K] = std::min(Lo[K], P[K]);
+                Hi[K] = std::max(Hi[K], P[K]);
+            }
+        }
+        const double Eps = 1e-6 * (1.0 + TStart);
+        int32_t L[3] = {0, 0, 0};
+        int32_t S = Sc.MaxDepth - 1;
+        uint32_t P = sbr_tr_fetch_node(Buf, Sc.RootBlk, Sc.RootSlot);
+        uint32_t Blk = Sc.RootBlk, Slot = Sc.RootSlot;
+        St.StackNode[S] = P; St.StackBlk[S] = Blk; St.StackSlot[S] = Slot;
+        while (S > 0)
+        {
+            const int32_t Half = int32_t(1) << S;
+            uint32_t Oct = 0;
+            bool Split = false;
+            for (int K = 0; K < 3 && !Split; ++K)
+            {
+                const double M = double(L[K] + Half);
+                if (Lo[K] >= M + Eps) Oct |= 1u << K;
+                else if (!(Hi[K] < M - Eps)) Split = true;
+            }
+            if (Split || !(P >> SBR_NODE_OCCUPIED_SHIFT >> Oct & 1u) || (P >> Oct & 1u)) break;
+            const uint32_t NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
+            uint32_t Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
+            if (P & SBR_NODE_FAR_BIT)
+            {
+                const uint32_t FarBlk = sbr_tr_fetch_far_block(Buf, Blk, Ptr);
+                Ptr = sbr_tr_fetch_far_offset(Buf, Blk, Ptr);
+                Blk = FarBlk;
+            }
+            Slot = Ptr + uint32_t(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
+            P = sbr_tr_fetch_node(Buf, Blk, Slot);
+            for (int K = 0; K < 3; ++K) L[K] += (Oct >> K & 1u) ? Half : 0;
+            S -= 1;
+            St.StackNode[S] = P; St.StackBlk[S] = Blk; St.StackSlot[S] = Slot;
+        }
+        St.Scale = S;
+        St.LX = L[0]; St.LY = L[1]; St.LZ = L[2];
+    }
+
+    // One pixel; Ray.TStart < 0: the tile's beam found nothing, the ray misses.
+    void RenderPixel(uint32_t Px, uint32_t Py, const sbr_tr_ray& Ray, sbr_tr_start& Start, RowStats& St)
     {
         uint8_t* Out = RGBA + size_t(Py) * W * 4;
         float* DOut = Depth + size_t(Py) * W;
         {
-            sbr_dvec3 Dir = F;
-            sbr::UnitDir(PixelDir(Px, Py), Dir);
-            // sbr::PrepareRay(*Scene, Eye, Dir, 0.0, Lod) with the eye's voxel coordinates hoisted.
-            sbr_tr_ray Ray = sbr_tr_setup(Sc.MaxDepth, EyeV[0], EyeV[1], EyeV[2], Dir.X, Dir.Y, Dir.Z, SBR_TR_BIG, Lod);
+            const sbr_dvec3 Dir{Ray.DX, Ray.DY, Ray.DZ};
             sbr_tr_hit Hit{};
-            if (TStart >= 0)
-            {
-                Ray.TStart = TStart;
-                sbr_tr_cast(Buf, Sc, Ray, Hit);
-            }
+            if (Ray.TStart >= 0) sbr_tr_cast_from(Buf, Sc, Ray, Start, Hit);
             ++St.Rays;
             if (HitsOut) HitsOut[size_t(Py) * W + Px] = Hit;
             float Rgb[3] = {0, 0, 0};
@@ -288,20 +393,44 @@ struct Renderer
         return std::sqrt(Best2);
     }
 
+    // Just below a beam bound: below it by far more than the rounding of any hit's t (-1: none).
+    static double StartBelow(double B) { return std::isinf(B) ? -1.0 : std::max(0.0, B * (1 - 1e-7) - 1e-6); }
+
+    // A tile: every ray starts below the tile's beam bound, and each quadrant's rays from the
+    // node shared by their start points. Pixels are traced in row order (the statistics'
+    // summation order).
     void RenderTile(uint32_t Tile, std::vector<BeamNode>& Heap)
     {
         RowStats St;
         const uint32_t X0 = Tile % TilesX * kTile, Y0 = Tile / TilesX * kTile;
         const uint32_t X1 = std::min(W, X0 + kTile) - 1, Y1 = std::min(H, Y0 + kTile) - 1;
-        double TStart = 0;
-        if (Beam)
-        {
-            const double B = BeamBound(X0, Y0, X1, Y1, Heap);
-            // Just below the bound: below it by far more than the rounding of any hit's t.
-            TStart = std::isinf(B) ? -1.0 : std::max(0.0, B * (1 - 1e-7) - 1e-6);
-        }
+        const uint32_t XS = X0 + (X1 - X0 + 2) / 2, YS = Y0 + (Y1 - Y0 + 2) / 2; // first column / row of the second half
+        const double TStart = Beam ? StartBelow(BeamBound(X0, Y0, X1, Y1, Heap)) : 0.0;
+        sbr_tr_ray Rays[kTile * kTile];
+        uint32_t Count = 0;
         for (uint32_t Py = Y0; Py <= Y1; ++Py)
-            for (uint32_t Px = X0; Px <= X1; ++Px) RenderPixel(Px, Py, TStart, St);
+        {
+            uint32_t Px = X0;
+            for (; Px + 1 <= X1; Px += 2, Count += 2) PixelRay2(Px, Py, TStart, Rays[Count], Rays[Count + 1]);
+            for (; Px <= X1; ++Px) Rays[Count++] = PixelRay(Px, Py, TStart);
+        }
+        sbr_tr_start Start[4];
+        for (uint32_t Q = 0; Q < 4; ++Q)
+        {
+            Start[Q].Scale = Sc.MaxDepth;
+            Start[Q].LX = Start[Q].LY = Start[Q].LZ = 0;
+            const uint32_t QX0 = (Q & 1u) ? XS : X0, QX1 = (Q & 1u) ? X1 : XS - 1;
+            const uint32_t QY0 = (Q & 2u) ? YS : Y0, QY1 = (Q & 2u) ? Y1 : YS - 1;
+            if (TStart > 0 && !(Lod > 0) && QX0 <= QX1 && QY0 <= QY1)
+                SharedStart(Rays, X1 - X0 + 1, QX0 - X0, QX1 - X0, QY0 - Y0, QY1 - Y0, TStart, Start[Q]);
+        }
+        Count = 0;
+        for (uint32_t Py = Y0; Py <= Y1; ++Py)
+            for (uint32_t Px = X0; Px <= X1; ++Px)
+            {
+                const uint32_t Q = (Px >= XS ? 1u : 0u) | (Py >= YS ? 2u : 0u);
+                RenderPixel(Px, Py, Rays[Count++], Start[Q], St);
+            }
         Tiles[Tile] = St;
     }
 

@@ -86,6 +86,8 @@ static inline sbr_uint sbr_tr_fetch_far_offset(sbr_tr_buf B, sbr_uint Blk, sbr_u
 {
     return B.Blocks[Blk]->FarPtrs.data()[Index].NodeOffset;
 }
+/* The shared start node (sbr_tr_start, sbr_tr_cast_from); a shader may define it too. */
+#define SBR_TR_SHARED_START 1
 #endif /* __cplusplus */
 
 /* ---- shared part (C++ and GLSL) ------------------------------------------------------------ */
@@ -134,11 +136,31 @@ struct sbr_tr_hit
     sbr_uint EntryMask;  /* axes crossed to enter the cell; 0 when the origin lies in it */
 };
 
+/* A node on the way of a ray's start descent, found by the caller for many rays at once (e.g. a
+ * tile of a beam, sbr_tr_cast_from): the rays start their descent from it instead of the root.
+ * Only where SBR_TR_SHARED_START is defined (C++; a shader that wants it defines it), so that a
+ * kernel without it compiles to the plain sbr_tr_cast.
+ * Stack entry k is the node whose children have side 2^k, as the traversal pushes them: entries
+ * Scale .. MaxDepth - 1 (the node itself, then its ancestors up to the root) must be filled, and
+ * each must be an occupied non-leaf child of the next. Scale >= MaxDepth - 1: none. */
+#if defined(SBR_TR_SHARED_START)
+struct sbr_tr_start
+{
+    sbr_int Scale;       /* the node's children have side 2^Scale */
+    sbr_int LX, LY, LZ;  /* the node's cell min corner, original voxel coordinates (side 2^(Scale + 1)) */
+    sbr_uint StackNode[SBR_TR_STACK];
+    sbr_uint StackBlk[SBR_TR_STACK];
+    sbr_uint StackSlot[SBR_TR_STACK];
+};
+#endif
+
 /* Crossing t of the plane whose mirrored coordinate is E on one axis. */
 #define SBR_TR_PLANE_T(E, B, S, O, I) ((sbr_real((B) + (S) * (E)) - (O)) * (I))
 
-SBR_TR_FN sbr_tr_ray sbr_tr_setup(sbr_int MaxDepth, sbr_real OX, sbr_real OY, sbr_real OZ, sbr_real DX, sbr_real DY,
-                                  sbr_real DZ, sbr_real TMax, sbr_real Lod)
+/* sbr_tr_setup with the inverse direction given (IX = 1 / DX etc., computed by the caller in the
+ * same precision; read only for nonzero components). */
+SBR_TR_FN sbr_tr_ray sbr_tr_setup_inv(sbr_int MaxDepth, sbr_real OX, sbr_real OY, sbr_real OZ, sbr_real DX, sbr_real DY,
+                                      sbr_real DZ, sbr_real IX, sbr_real IY, sbr_real IZ, sbr_real TMax, sbr_real Lod)
 {
     sbr_tr_ray R;
     sbr_int N = 1 << MaxDepth;
@@ -149,24 +171,39 @@ SBR_TR_FN sbr_tr_ray sbr_tr_setup(sbr_int MaxDepth, sbr_real OX, sbr_real OY, sb
     R.TStart = sbr_real(0);
     R.Mirror = 0u;
     R.OX = OX; R.IX = SBR_TR_BIG; R.BX = 0; R.SX = 1;
-    if (DX != sbr_real(0)) R.IX = sbr_real(1) / DX;
+    if (DX != sbr_real(0)) R.IX = IX;
     else { R.OX = sbr_floor(OX) + sbr_real(0.5); if (!(OX >= sbr_real(0) && OX < RN)) R.TMax = sbr_real(-1); }
     if (DX < sbr_real(0)) { R.Mirror |= 1u; R.BX = N; R.SX = -1; }
     R.OY = OY; R.IY = SBR_TR_BIG; R.BY = 0; R.SY = 1;
-    if (DY != sbr_real(0)) R.IY = sbr_real(1) / DY;
+    if (DY != sbr_real(0)) R.IY = IY;
     else { R.OY = sbr_floor(OY) + sbr_real(0.5); if (!(OY >= sbr_real(0) && OY < RN)) R.TMax = sbr_real(-1); }
     if (DY < sbr_real(0)) { R.Mirror |= 2u; R.BY = N; R.SY = -1; }
     R.OZ = OZ; R.IZ = SBR_TR_BIG; R.BZ = 0; R.SZ = 1;
-    if (DZ != sbr_real(0)) R.IZ = sbr_real(1) / DZ;
+    if (DZ != sbr_real(0)) R.IZ = IZ;
     else { R.OZ = sbr_floor(OZ) + sbr_real(0.5); if (!(OZ >= sbr_real(0) && OZ < RN)) R.TMax = sbr_real(-1); }
     if (DZ < sbr_real(0)) { R.Mirror |= 4u; R.BZ = N; R.SZ = -1; }
     return R;
 }
 
+SBR_TR_FN sbr_tr_ray sbr_tr_setup(sbr_int MaxDepth, sbr_real OX, sbr_real OY, sbr_real OZ, sbr_real DX, sbr_real DY,
+                                  sbr_real DZ, sbr_real TMax, sbr_real Lod)
+{
+    sbr_real IX = SBR_TR_BIG, IY = SBR_TR_BIG, IZ = SBR_TR_BIG;
+    if (DX != sbr_real(0)) IX = sbr_real(1) / DX;
+    if (DY != sbr_real(0)) IY = sbr_real(1) / DY;
+    if (DZ != sbr_real(0)) IZ = sbr_real(1) / DZ;
+    return sbr_tr_setup_inv(MaxDepth, OX, OY, OZ, DX, DY, DZ, IX, IY, IZ, TMax, Lod);
+}
+
 /* Original min corner of the cell whose mirrored min corner is C, side Size, on one axis. */
 #define SBR_TR_UNMIRROR(C, B, S, Size) ((B) + (S) * (C) - ((S) < 0 ? (Size) : 0))
 
+#if defined(SBR_TR_SHARED_START)
+SBR_TR_FN void sbr_tr_cast_from(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_INOUT(sbr_tr_start) St,
+                                SBR_OUT(sbr_tr_hit) H)
+#else
 SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OUT(sbr_tr_hit) H)
+#endif
 {
     H.Hit = false;
     H.T = sbr_real(0);
@@ -223,7 +260,14 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
      * advance is identical to it. The one difference during the descent is LOD: the full traversal
      * tests a cell at the t it entered it, which is max(T0, t of the cell's near planes), so the
      * descent tests that. Should the descent end in an occupied cell (TStart was no bound), the ray
-     * starts again from the root entry. */
+     * starts again from the root entry.
+     *
+     * Shared start node (St, with TStart and without LOD): the descent begins at St's node when the
+     * start point lies in its cell by the plane t on every axis (the near plane crossed at T, the
+     * far one not). Plane t is monotone in the plane coordinate, so every mid plane above the node
+     * is then decided as the descent from the root would decide it (those below the node's near
+     * plane crossed, those above its far plane not), and that descent passes through exactly the
+     * stack entries St holds. Otherwise the ray descends from the root. */
     sbr_real RX = TX, RY = TY, RZ = TZ;
     sbr_int S = Sc.MaxDepth - 1;
     sbr_int Size = 1 << S;
@@ -236,15 +280,41 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
         if (T >= TExit || T > R.TMax) return;
         P = PRoot; PBlk = Sc.RootBlk; PSlot = Sc.RootSlot;
         S = Sc.MaxDepth - 1;
+        sbr_int AX = 0, AY = 0, AZ = 0; /* mirrored min corner of P's cell */
+        sbr_real EX = RX, EY = RY, EZ = RZ; /* and its exit planes' t */
+#if defined(SBR_TR_SHARED_START)
+        if (Pass == 0 && T != T0 && St.Scale >= 0 && St.Scale < Sc.MaxDepth - 1 && !(R.Lod > sbr_real(0)))
+        {
+            sbr_int Z = 2 << St.Scale;
+            sbr_int QX = R.SX < 0 ? N - (St.LX + Z) : St.LX;
+            sbr_int QY = R.SY < 0 ? N - (St.LY + Z) : St.LY;
+            sbr_int QZ = R.SZ < 0 ? N - (St.LZ + Z) : St.LZ;
+            sbr_real FX = SBR_TR_T(QX + Z, MX, KX, R.OX, R.IX);
+            sbr_real FY = SBR_TR_T(QY + Z, MY, KY, R.OY, R.IY);
+            sbr_real FZ = SBR_TR_T(QZ + Z, MZ, KZ, R.OZ, R.IZ);
+            if (SBR_TR_T(QX, MX, KX, R.OX, R.IX) <= T && SBR_TR_T(QY, MY, KY, R.OY, R.IY) <= T &&
+                SBR_TR_T(QZ, MZ, KZ, R.OZ, R.IZ) <= T && FX > T && FY > T && FZ > T)
+            {
+                for (sbr_int K = St.Scale; K < Sc.MaxDepth; ++K)
+                {
+                    StackNode[K] = St.StackNode[K]; StackBlk[K] = St.StackBlk[K]; StackSlot[K] = St.StackSlot[K];
+                }
+                S = St.Scale;
+                P = St.StackNode[S]; PBlk = St.StackBlk[S]; PSlot = St.StackSlot[S];
+                AX = QX; AY = QY; AZ = QZ;
+                EX = FX; EY = FY; EZ = FZ;
+            }
+        }
+#endif
         Size = 1 << S;
         StackNode[S] = P; StackBlk[S] = PBlk; StackSlot[S] = PSlot;
-        sbr_real HX = SBR_TR_T(Size, MX, KX, R.OX, R.IX);
-        sbr_real HY = SBR_TR_T(Size, MY, KY, R.OY, R.IY);
-        sbr_real HZ = SBR_TR_T(Size, MZ, KZ, R.OZ, R.IZ);
+        sbr_real HX = SBR_TR_T(AX + Size, MX, KX, R.OX, R.IX);
+        sbr_real HY = SBR_TR_T(AY + Size, MY, KY, R.OY, R.IY);
+        sbr_real HZ = SBR_TR_T(AZ + Size, MZ, KZ, R.OZ, R.IZ);
         bool UX = HX <= T, UY = HY <= T, UZ = HZ <= T;
-        CX = UX ? Size : 0; TX = UX ? RX : HX;
-        CY = UY ? Size : 0; TY = UY ? RY : HY;
-        CZ = UZ ? Size : 0; TZ = UZ ? RZ : HZ;
+        CX = AX + (UX ? Size : 0); TX = UX ? EX : HX;
+        CY = AY + (UY ? Size : 0); TY = UY ? EY : HY;
+        CZ = AZ + (UZ ? Size : 0); TZ = UZ ? EZ : HZ;
         Oct = ((UX ? 1u : 0u) | (UY ? 2u : 0u) | (UZ ? 4u : 0u)) ^ R.Mirror;
         if (T == T0) break;
         /* Descend to the start cell (the push below, with the LOD test at the cell's entry t). */
@@ -351,6 +421,17 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
     }
 #undef SBR_TR_T
 }
+
+#if defined(SBR_TR_SHARED_START)
+/* The first occupied cell the ray enters (sbr_tr_cast_from without a shared start node). */
+SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OUT(sbr_tr_hit) H)
+{
+    sbr_tr_start St;
+    St.Scale = Sc.MaxDepth;
+    St.LX = 0; St.LY = 0; St.LZ = 0;
+    sbr_tr_cast_from(Buf, Sc, R, St, H);
+}
+#endif
 
 /* The finest voxel at a hit's entry point on one axis (original coordinates), found with the
  * traversal's own plane formula so that it agrees with the traversal at ties: the voxel whose near
