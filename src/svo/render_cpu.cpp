@@ -25,6 +25,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <new>
 #include <system_error>
 #include <thread>
 #include <vector>
@@ -434,14 +435,25 @@ struct Renderer
         Tiles[Tile] = St;
     }
 
-    void Work()
+    // Never throws (it runs on worker threads): an allocation failure stops every worker and is
+    // reported through OutOfMemory once they are joined.
+    std::atomic<bool> OutOfMemory{false};
+    void Work() noexcept
     {
-        std::vector<BeamNode> Heap;
-        for (;;)
+        try
         {
-            uint32_t Tile = NextTile.fetch_add(1, std::memory_order_relaxed);
-            if (Tile >= TilesX * TilesY) return;
-            RenderTile(Tile, Heap);
+            std::vector<BeamNode> Heap;
+            for (;;)
+            {
+                uint32_t Tile = NextTile.fetch_add(1, std::memory_order_relaxed);
+                if (Tile >= TilesX * TilesY) return;
+                RenderTile(Tile, Heap);
+            }
+        }
+        catch (...)
+        {
+            OutOfMemory.store(true);
+            NextTile.store(TilesX * TilesY); // the other workers stop after their current tile
         }
     }
 };
@@ -567,10 +579,11 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
         for (uint32_t I = 1; I < Threads; ++I)
         {
             try { Pool.emplace_back([&Rd] { Rd.Work(); }); }
-            catch (const std::system_error&) { break; } // fewer threads still render the image
+            catch (...) { break; } // no thread (system_error) or no memory for one (bad_alloc): fewer threads still render the image
         }
         Rd.Work();
         for (std::thread& T : Pool) T.join();
+        if (Rd.OutOfMemory.load()) throw std::bad_alloc();
 
         // Statistics in tile order, so they do not depend on the thread count.
         sbr_render_stats St{};
