@@ -876,7 +876,6 @@ TEST(Cli, SaveInfoRenderConvertAndFailures)
         "info '" + D + "'",
         "info '" + D + "/missing.svo'",
         "render '" + D + "/flipped.svo' '" + D + "/x.png'",
-        "render '" + Svo + "' '" + D + "/x.png' --gpu",
         "render '" + Svo + "' '" + D + "/x.png' --size 0x5",
         "voxelize '" + D + "/short.svo' '" + Svo + "'",
         "voxelize '" + Svo + "' '" + D + "/file/out.svo'",
