@@ -34,28 +34,7 @@ void Sum::Add(const sbr_svo& S, double Weight, Val V)
 Val Summarise(const sbr_svo& S, const Sum& A)
 {
     Val V;
-    double W = A.W > 0 ? A.W : 1.0;
-    if (S.HasColour) V.C = SBR_PackColour(sbrv3{float(A.C[0] / W), float(A.C[1] / W), float(A.C[2] / W)});
-    if (S.HasNormal)
-    {
-        double L = std::sqrt(A.N[0] * A.N[0] + A.N[1] * A.N[1] + A.N[2] * A.N[2]);
-        if (L <= 1e-3 * W)
-        {
-            double Ax = std::fabs(A.N[0]), Ay = std::fabs(A.N[1]), Az = std::fabs(A.N[2]);
-            sbrv3 F{0, 1, 0};
-            if (L > 0)
-            {
-                if (Ax >= Ay && Ax >= Az) F = sbrv3{A.N[0] > 0 ? 1.f : -1.f, 0, 0};
-                else if (Ay >= Az) F = sbrv3{0, A.N[1] > 0 ? 1.f : -1.f, 0};
-                else F = sbrv3{0, 0, A.N[2] > 0 ? 1.f : -1.f};
-            }
-            V.N = SBR_PackNormal(F);
-        }
-        else
-        {
-            V.N = SBR_PackNormal(sbrv3{float(A.N[0] / L), float(A.N[1] / L), float(A.N[2] / L)});
-        }
-    }
+    SummariseAttributes(A.W, A.C, A.N, S.HasColour, S.HasNormal, V.C, V.N);
     return V;
 }
 

@@ -174,34 +174,7 @@ struct Emitter
     // Interior attribute: count-weighted mean colour, normalised mean normal.
     void Summarise(const Agg& A, uint32_t& Col, uint32_t& Nrm) const
     {
-        if (HasColour)
-        {
-            double W = A.W > 0 ? A.W : 1.0;
-            Col = SBR_PackColour(sbrv3{float(A.C[0] / W), float(A.C[1] / W), float(A.C[2] / W)});
-        }
-        if (HasNormal)
-        {
-            double L = std::sqrt(A.N[0] * A.N[0] + A.N[1] * A.N[1] + A.N[2] * A.N[2]);
-            double W = A.W > 0 ? A.W : 1.0;
-            // Opposite normals cancel (a thin wall seen from both sides): fall back to the
-            // axis of largest magnitude, or +Y, so the record always holds a unit normal.
-            if (L <= 1e-3 * W)
-            {
-                double Ax = std::fabs(A.N[0]), Ay = std::fabs(A.N[1]), Az = std::fabs(A.N[2]);
-                sbrv3 F{0, 1, 0};
-                if (L > 0)
-                {
-                    if (Ax >= Ay && Ax >= Az) F = sbrv3{A.N[0] > 0 ? 1.f : -1.f, 0, 0};
-                    else if (Ay >= Az) F = sbrv3{0, A.N[1] > 0 ? 1.f : -1.f, 0};
-                    else F = sbrv3{0, 0, A.N[2] > 0 ? 1.f : -1.f};
-                }
-                Nrm = SBR_PackNormal(F);
-            }
-            else
-            {
-                Nrm = SBR_PackNormal(sbrv3{float(A.N[0] / L), float(A.N[1] / L), float(A.N[2] / L)});
-            }
-        }
+        SummariseAttributes(A.W, A.C, A.N, HasColour, HasNormal, Col, Nrm);
     }
 
 };

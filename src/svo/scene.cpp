@@ -176,6 +176,29 @@ sbr_svo* NewScene(const SceneParams& P)
     return S;
 }
 
+void SummariseAttributes(double Weight, const double C[3], const double N[3], bool HasColour, bool HasNormal,
+                         uint32_t& Colour, uint32_t& Normal)
+{
+    const double W = Weight > 0 ? Weight : 1.0;
+    if (HasColour) Colour = SBR_PackColour(sbrv3{float(C[0] / W), float(C[1] / W), float(C[2] / W)});
+    if (!HasNormal) return;
+    double L = std::sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
+    if (L > 1e-3 * W)
+    {
+        Normal = SBR_PackNormal(sbrv3{float(N[0] / L), float(N[1] / L), float(N[2] / L)});
+        return;
+    }
+    double Ax = std::fabs(N[0]), Ay = std::fabs(N[1]), Az = std::fabs(N[2]);
+    sbrv3 F{0, 1, 0};
+    if (L > 0)
+    {
+        if (Ax >= Ay && Ax >= Az) F = sbrv3{N[0] > 0 ? 1.f : -1.f, 0, 0};
+        else if (Ay >= Az) F = sbrv3{0, N[1] > 0 ? 1.f : -1.f, 0};
+        else F = sbrv3{0, 0, N[2] > 0 ? 1.f : -1.f};
+    }
+    Normal = SBR_PackNormal(F);
+}
+
 uint32_t ThreadCount(uint32_t Requested)
 {
     if (Requested) return std::min<uint32_t>(Requested, SBR_MAX_THREADS);

@@ -263,3 +263,12 @@ struct SceneOwner
     sbr_svo* Release() { sbr_svo* R = S; S = nullptr; return R; }
 };
 } // namespace sbr
+
+namespace sbr {
+// The attribute of an interior octant from its children's sums (W voxels; C and N are sums of
+// W * colour and W * normal): count-weighted mean colour, normalised mean normal. Opposite normals
+// that cancel (a thin wall seen from both sides) fall back to the axis of largest magnitude, or
+// +Y, so the record always holds a unit normal. Used by construction and by edits alike.
+void SummariseAttributes(double W, const double C[3], const double N[3], bool HasColour, bool HasNormal,
+                         uint32_t& Colour, uint32_t& Normal);
+} // namespace sbr
