@@ -529,8 +529,13 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
         double Fov = View->FovY == 0 ? kPi / 3 : View->FovY;
         if (!(Fov > 0 && Fov < kPi))
             return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: FovY %g must be in (0, pi) radians", View->FovY);
-        if (Opt.Shading != SBR_SHADING_FULL && Opt.Shading != SBR_SHADING_DEPTH && Opt.Shading != SBR_SHADING_NORMALS)
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: unknown shading mode %d", int(Opt.Shading));
+        // Read the mode as an integer: a C caller may pass any value, and loading an out-of-range
+        // value through the enum type is undefined in C++.
+        static_assert(sizeof(sbr_shading) == sizeof(int), "sbr_shading is an int-sized enum");
+        int ShadingValue;
+        std::memcpy(&ShadingValue, &Opt.Shading, sizeof ShadingValue);
+        if (ShadingValue != SBR_SHADING_FULL && ShadingValue != SBR_SHADING_DEPTH && ShadingValue != SBR_SHADING_NORMALS)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: unknown shading mode %d", ShadingValue);
         if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
             return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: LodPixels %g must be finite and >= 0",
                              Opt.LodPixels);
