@@ -801,12 +801,13 @@ struct CliRun
 
 CliRun Sabre(const std::string& Args)
 {
-    const std::string Dir = OutDir();
-    const std::string Cmd = std::string("'") + SABRE_CLI + "' " + Args + " >'" + Dir + "/cli.out' 2>'" + Dir + "/cli.err'";
+    // Per test: ctest runs the Cli tests of one executable as parallel processes.
+    const std::string Base = OutDir() + "/cli_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    const std::string Cmd = std::string("'") + SABRE_CLI + "' " + Args + " >'" + Base + ".out' 2>'" + Base + ".err'";
     int Status = std::system(Cmd.c_str());
     CliRun R;
     R.Code = WIFEXITED(Status) ? WEXITSTATUS(Status) : -1;
-    std::vector<uint8_t> O = ReadFile(Dir + "/cli.out"), E = ReadFile(Dir + "/cli.err");
+    std::vector<uint8_t> O = ReadFile(Base + ".out"), E = ReadFile(Base + ".err");
     R.Out.assign(O.begin(), O.end());
     R.Err.assign(E.begin(), E.end());
     return R;
@@ -821,7 +822,7 @@ TEST(Cli, SaveInfoRenderConvertAndFailures)
 #if !defined(SABRE_CLI)
     GTEST_SKIP() << "the command-line tests run in the default build only";
 #else
-    const std::string D = OutDir() + "/cli";
+    const std::string D = OutDir() + "/cli_save"; // per test: the Cli tests run in parallel
     std::system(("rm -rf '" + D + "' && mkdir -p '" + D + "'").c_str());
     Scene A(Shell(7));
     const std::string Svo = D + "/shell.svo";
@@ -902,7 +903,7 @@ TEST(Cli, VoxelizeSharedMesh)
 #else
     const std::string Mesh = std::string(SABRE_MESH_DIR) + "/bunny_lowres.glb";
     if (!std::ifstream(Mesh)) GTEST_SKIP() << Mesh << " is not there";
-    const std::string D = OutDir() + "/cli";
+    const std::string D = OutDir() + "/cli_mesh";
     ::mkdir(D.c_str(), 0777);
     CliRun R = Sabre("voxelize '" + Mesh + "' '" + D + "/bunny.svo' --depth 7");
     if (R.Code != 0 && R.Err.find("not available") != std::string::npos) GTEST_SKIP() << R.Err;
