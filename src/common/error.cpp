@@ -3,6 +3,7 @@
 
 #include <cstdarg>
 #include <cstdio>
+#include <cstring>
 
 namespace {
 thread_local char gLastError[512] = "";
@@ -29,7 +30,11 @@ SBR_API const char* SBR_GetLastError(void) { return gLastError; }
 
 SBR_API const char* SBR_ResultString(sbr_result Result)
 {
-    switch (Result)
+    // Switch on the integer: a C caller may pass any value, and loading an out-of-range value
+    // through the enum type is undefined in C++ (UBSan's enum check).
+    int Value;
+    std::memcpy(&Value, &Result, sizeof Value);
+    switch (Value)
     {
     case SBR_OK: return "SBR_OK";
     case SBR_ERROR_INVALID_ARGUMENT: return "SBR_ERROR_INVALID_ARGUMENT";
