@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 namespace sbr {
@@ -1095,10 +1096,16 @@ SBR_API sbr_result SBR_ApplyBrush(sbr_svo* Scene, const sbr_brush* Brush, uint64
         if (OutVoxelsChanged) *OutVoxelsChanged = 0;
         if (!Scene || !Brush) return Fail(SBR_ERROR_NULL_POINTER, "SBR_ApplyBrush: %s is NULL", !Scene ? "Scene" : "Brush");
         const sbr_brush& B = *Brush;
-        if (B.Shape != SBR_BRUSH_SPHERE && B.Shape != SBR_BRUSH_BOX)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown shape %d", int(B.Shape));
-        if (B.Op != SBR_BRUSH_ADD && B.Op != SBR_BRUSH_REMOVE && B.Op != SBR_BRUSH_PAINT)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown operation %d", int(B.Op));
+        // Shape and Op read as integers: a C caller may pass any value, and loading an
+        // out-of-range value through the enum type is undefined in C++ (UBSan's enum check).
+        static_assert(sizeof(sbr_brush_shape) == sizeof(int) && sizeof(sbr_brush_op) == sizeof(int), "int-sized enums");
+        int ShapeValue, OpValue;
+        std::memcpy(&ShapeValue, &B.Shape, sizeof ShapeValue);
+        std::memcpy(&OpValue, &B.Op, sizeof OpValue);
+        if (ShapeValue != SBR_BRUSH_SPHERE && ShapeValue != SBR_BRUSH_BOX)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown shape %d", ShapeValue);
+        if (OpValue != SBR_BRUSH_ADD && OpValue != SBR_BRUSH_REMOVE && OpValue != SBR_BRUSH_PAINT)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown operation %d", OpValue);
         if (!std::isfinite(B.Centre.X) || !std::isfinite(B.Centre.Y) || !std::isfinite(B.Centre.Z))
             return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: centre is not finite");
         if (BadNormal(B.Normal)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: the normal is not finite");
