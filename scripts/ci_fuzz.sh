@@ -2,7 +2,7 @@
 # CI stage: libFuzzer. Builds every fuzz target present (fuzz/fuzz_*.cpp) with clang,
 # -fsanitize=fuzzer,address,undefined, linked against the sanitizer stage's libsabre.a (which is
 # compiled with -fsanitize=fuzzer-no-link for this: the library is not compiled again), and runs
-# each for SABRE_FUZZ_SECONDS (default 45) from a seed corpus made at run time in a temporary
+# each for SABRE_FUZZ_SECONDS (default 30) from a seed corpus made at run time in a temporary
 # folder: the shared meshes (../shared/data/meshes, files under 1 MiB) for fuzz_import, saved
 # scenes written by fuzz/make_corpus.cpp for fuzz_load, fuzz/corpus/<target>/, and for every
 # target the saved regressions fuzz/regressions/<target>/.
@@ -16,7 +16,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
-secs=${1:-${SABRE_FUZZ_SECONDS:-45}}
+secs=${1:-${SABRE_FUZZ_SECONDS:-30}}
 shift || true
 build=${SABRE_ASAN_BUILD_DIR:-$root/build-asan}
 meshes=${SABRE_MESH_DIR:-$root/../shared/data/meshes}

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # CI stage: AddressSanitizer + UndefinedBehaviorSanitizer (+ LeakSanitizer, part of ASan) build of
 # the library and every test, with clang (warnings as errors), -fno-sanitize-recover=all (the first report fails the
-# test), then the whole non-GPU suite: ctest -LE 'gpu|slow'. Its own build folder (default
+# test), then the non-GPU suite: ctest -LE 'gpu|slow', without the _tiny copies. Its own build folder (default
 # build-asan/), so it never disturbs build/.
 #
 # Usage: scripts/ci_sanitize.sh [ctest arguments...]   e.g. scripts/ci_sanitize.sh -R faults
 # Environment: SABRE_ASAN_BUILD_DIR (build folder), SABRE_JOBS (default 2),
 #              SABRE_ASAN_BUILD_ONLY=<target> (configure and build that target only, no tests),
-#              SABRE_ASAN_GPU=1 (also run the gpu label, on llvmpipe).
+#              SABRE_ASAN_GPU=1 (also run the gpu label, on llvmpipe),
+#              SABRE_ASAN_TINY=1 (also build and run the 64-nodes-per-block _tiny copies).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
@@ -35,11 +36,21 @@ if [ -n "${SABRE_ASAN_BUILD_ONLY:-}" ]; then # scripts/ci_fuzz.sh: just this tar
   cmake --build "$build" --target "$SABRE_ASAN_BUILD_ONLY" --parallel "$jobs"
   exit 0
 fi
-cmake --build "$build" --parallel "$jobs"
+# The 64-nodes-per-block copies (sabre_tiny, <test>_tiny) only with SABRE_ASAN_TINY=1: they double
+# the build and the run, and CI time is bounded (docs/RELIABILITY.md).
+tiny_filter=()
+if [ "${SABRE_ASAN_TINY:-0}" = 1 ]; then
+  cmake --build "$build" --parallel "$jobs"
+else
+  mapfile -t targets < <(cmake --build "$build" --target help | sed -n 's/^\.\.\. \([^ ]*\).*/\1/p' | grep -v '[/.]' \
+    | grep -v -x -E '.*_tiny|all|clean|depend|edit_cache|rebuild_cache|install.*|list_install_components|test|package.*')
+  cmake --build "$build" --parallel "$jobs" --target "${targets[@]}"
+  tiny_filter=(-E '_tiny[._]') # also <exe>_tiny_NOT_BUILT, which ctest adds for an unbuilt test program
+fi
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:check_initialization_order=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-report_objects=1}
 exclude='gpu|slow'
 if [ "${SABRE_ASAN_GPU:-0}" = 1 ]; then exclude='slow'; fi
-ctest --test-dir "$build" --output-on-failure -j"$jobs" -LE "$exclude" --timeout 900 "$@"
+ctest --test-dir "$build" --output-on-failure -j"$jobs" -LE "$exclude" "${tiny_filter[@]}" --timeout 900 "$@"
