@@ -700,7 +700,7 @@ void RunW6(const Options& O)
     }
 }
 
-void Skip(const char* Name, const char* Reason)
+[[maybe_unused]] void Skip(const char* Name, const char* Reason) // for workloads a build cannot run
 {
     JsonLine().Add("workload", Name).Add("skipped", true).Add("reason", Reason).Print();
 }
