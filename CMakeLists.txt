@@ -15,6 +15,7 @@ project(sabre
 option(SABRE_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
 option(SABRE_BUILD_TOOLS "Build the sabre command-line tool" ${PROJECT_IS_TOP_LEVEL})
 option(SABRE_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(SABRE_BUILD_VIEWER "Build the viewer application (apps/viewer; needs GLFW and Dear ImGui)" ${PROJECT_IS_TOP_LEVEL})
 option(SABRE_INSTALL "Generate the install rules" ON)
 option(SABRE_BUILD_FUZZERS "Build the libFuzzer targets under fuzz/ (clang only)" OFF)
 option(SABRE_WERROR "Treat compiler warnings as errors" OFF)
@@ -144,7 +145,13 @@ target_compile_definitions(sabre_static INTERFACE SBR_STATIC)
 add_library(sabre::sabre ALIAS sabre)
 add_library(sabre::sabre_static ALIAS sabre_static)
 
-# ---- tests, tools, benchmarks -----------------------------------------------------------
+# ---- tests, tools, benchmarks, the viewer ------------------------------------------------
+# The viewer first: its tests (tests/viewer_test.cpp) need to know whether it is built.
+set(SABRE_VIEWER_BUILT OFF)
+if(SABRE_BUILD_VIEWER AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/apps/viewer/CMakeLists.txt")
+  add_subdirectory(apps/viewer)
+endif()
+
 if(SABRE_BUILD_TESTS)
   # Same sources with 64 nodes per block, so that far pointers appear in every test scene.
   # Its definitions are PUBLIC: white-box tests include src/ headers whose layout depends on them.

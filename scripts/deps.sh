@@ -19,6 +19,9 @@ packages=(
   libgl-dev    # GL/glcorearb.h (GPU renderer)
   libegl-mesa0 libgl1-mesa-dri # Mesa's EGL and llvmpipe: the GPU tests run headless on the CPU
   glslang-tools # glslangValidator (the shader check test)
+  libglfw3-dev  # GLFW 3.3: the viewer's window and input (apps/viewer)
+  libimgui-dev  # Dear ImGui 1.86 with its glfw and opengl3 backends (libimgui.a): the viewer's overlay
+  xvfb xauth    # a virtual X server: the viewer's tests open a real window without a display
 )
 
 missing=()

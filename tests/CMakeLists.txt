@@ -108,3 +108,20 @@ foreach(_h IN LISTS _public_headers)
     message(FATAL_ERROR "tests/c99_headers.c must #include <${_h}> (every public header must compile as C99)")
   endif()
 endforeach()
+
+# ---- the viewer (apps/viewer) in a real window under Xvfb, on llvmpipe ----------------------
+if(SABRE_VIEWER_BUILT)
+  add_executable(viewer_test viewer_test.cpp)
+  sabre_target_defaults(viewer_test)
+  target_compile_features(viewer_test PRIVATE cxx_std_17)
+  target_include_directories(viewer_test SYSTEM PRIVATE "${SABRE_STB_INCLUDE_DIR}")
+  # Public API only, through the shared library the viewer uses (its saved scenes need the same
+  # entries per block).
+  target_link_libraries(viewer_test PRIVATE sabre GTest::gtest GTest::gtest_main "${SABRE_STB_LIBRARY}")
+  target_compile_definitions(viewer_test PRIVATE "SABRE_VIEWER=\"$<TARGET_FILE:sabre_viewer>\""
+    "SABRE_VIEWER_BUNNY=\"${PROJECT_SOURCE_DIR}/assets/bunny.glb\""
+    "SABRE_VIEWER_TEST_OUT=\"${CMAKE_CURRENT_BINARY_DIR}/output\"")
+  add_dependencies(viewer_test sabre_viewer)
+  gtest_discover_tests(viewer_test TEST_PREFIX viewer_test. DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+    WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}" PROPERTIES LABELS gpu TIMEOUT 300)
+endif()

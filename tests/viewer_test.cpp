@@ -1,0 +1,488 @@
+// The viewer (apps/viewer, sabre_viewer) driven by scripts in a real window under Xvfb, on Mesa's
+// llvmpipe: its screenshots against the CPU ray caster rendering the same scene, camera and edits
+// (built here independently through the public API), and its saved scene against the same edits
+// applied here voxel by voxel. Also the failure paths: files that do not load, no display, an
+// OpenGL below 4.5, a bad script. Each test starts its own Xvfb (-displayfd picks a free display).
+#include <sabre/sabre.h>
+
+#include <gtest/gtest.h>
+#include <stb_image.h>
+
+#include <cerrno>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#ifndef SABRE_VIEWER
+#error "SABRE_VIEWER (the sabre_viewer executable) must be defined"
+#endif
+
+namespace {
+
+const std::string kOut = std::string(SABRE_VIEWER_TEST_OUT) + "/";
+constexpr uint32_t kW = 320, kH = 240;
+
+// An Xvfb server for one test.
+struct Xvfb
+{
+    pid_t Pid = -1;
+    std::string Display;
+    ~Xvfb() { Stop(); }
+    void Stop()
+    {
+        if (Pid > 0)
+        {
+            ::kill(Pid, SIGTERM);
+            ::waitpid(Pid, nullptr, 0);
+            Pid = -1;
+        }
+    }
+    bool Start(std::string& Why)
+    {
+        int Fd[2];
+        if (::pipe(Fd) != 0) return Why = "pipe failed", false;
+        Pid = ::fork();
+        if (Pid == 0)
+        {
+            ::close(Fd[0]);
+            const std::string FdText = std::to_string(Fd[1]);
+            const int Null = ::open("/dev/null", O_WRONLY);
+            if (Null >= 0)
+            {
+                ::dup2(Null, 1);
+                ::dup2(Null, 2);
+            }
+            ::execlp("Xvfb", "Xvfb", "-displayfd", FdText.c_str(), "-screen", "0", "640x480x24", "-nolisten", "tcp",
+                     static_cast<char*>(nullptr));
+            ::_exit(127);
+        }
+        ::close(Fd[1]);
+        std::string Number;
+        pollfd P{Fd[0], POLLIN, 0};
+        while (::poll(&P, 1, 20000) > 0)
+        {
+            char C = 0;
+            if (::read(Fd[0], &C, 1) != 1 || C == '\n') break;
+            Number += C;
+        }
+        ::close(Fd[0]);
+        if (Number.empty())
+        {
+            Stop();
+            return Why = "Xvfb did not start (install xvfb: ./scripts/deps.sh)", false;
+        }
+        Display = ":" + Number;
+        return true;
+    }
+};
+
+struct RunResult
+{
+    int Code = -1;
+    std::string Output; // stdout and stderr
+};
+
+// Runs sabre_viewer with Args and the environment changes Env ("NAME=value", or "NAME" to unset).
+RunResult RunViewer(const std::vector<std::string>& Args, const std::vector<std::string>& Env, const std::string& Log)
+{
+    RunResult R;
+    const pid_t Pid = ::fork();
+    if (Pid == 0)
+    {
+        for (const std::string& E : Env)
+        {
+            const size_t Eq = E.find('=');
+            if (Eq == std::string::npos) ::unsetenv(E.c_str());
+            else ::setenv(E.substr(0, Eq).c_str(), E.substr(Eq + 1).c_str(), 1);
+        }
+        const int Fd = ::open(Log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (Fd >= 0)
+        {
+            ::dup2(Fd, 1);
+            ::dup2(Fd, 2);
+        }
+        std::vector<char*> Argv{const_cast<char*>(SABRE_VIEWER)};
+        for (const std::string& A : Args) Argv.push_back(const_cast<char*>(A.c_str()));
+        Argv.push_back(nullptr);
+        ::execv(SABRE_VIEWER, Argv.data());
+        ::_exit(127);
+    }
+    // At most two minutes (llvmpipe compiles the kernel on the first frame).
+    int Status = 0;
+    for (int I = 0; I < 1200; ++I)
+    {
+        const pid_t W = ::waitpid(Pid, &Status, WNOHANG);
+        if (W == Pid) break;
+        ::usleep(100000);
+        if (I == 1199)
+        {
+            ::kill(Pid, SIGKILL);
+            ::waitpid(Pid, &Status, 0);
+        }
+    }
+    R.Code = WIFEXITED(Status) ? WEXITSTATUS(Status) : 128 + (WIFSIGNALED(Status) ? WTERMSIG(Status) : 0);
+    std::ifstream In(Log);
+    std::stringstream S;
+    S << In.rdbuf();
+    R.Output = S.str();
+    return R;
+}
+
+RunResult RunScript(const std::string& Name, const std::string& Script, std::vector<std::string> Env = {})
+{
+    const std::string Path = kOut + Name + ".txt";
+    std::ofstream(Path) << Script;
+    Xvfb X;
+    std::string Why;
+    if (!X.Start(Why))
+    {
+        ADD_FAILURE() << Why;
+        return {};
+    }
+    Env.push_back("DISPLAY=" + X.Display);
+    Env.push_back("LIBGL_ALWAYS_SOFTWARE=1");
+    Env.push_back("WAYLAND_DISPLAY");
+    return RunViewer({"--size", std::to_string(kW) + "x" + std::to_string(kH), "--script", Path}, Env,
+                     kOut + Name + ".log");
+}
+
+// ---- the reference: the same scene and edits through the public API --------------------------
+
+struct Scene
+{
+    sbr_svo* S = nullptr;
+    Scene() = default;
+    Scene(const Scene&) = delete;
+    Scene& operator=(const Scene&) = delete;
+    ~Scene() { SBR_DestroyScene(S); }
+};
+
+// The viewer's sphere (README, Viewer): solid, radius 0.45 of the unit cube, coloured by position.
+void BuildSphere(uint32_t Depth, Scene& Out)
+{
+    const double N = std::ldexp(1.0, int(Depth));
+    sbr_sphere_params P{};
+    P.Centre = {N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    sbr_scene_desc D{};
+    D.MaxDepth = Depth;
+    D.Shape = SBR_SolidSphereSampler(&P);
+    D.Colour = SBR_SphereColourSampler(&P);
+    D.Normal = SBR_SphereNormalSampler(&P);
+    ASSERT_EQ(SBR_CreateScene(&D, &Out.S), SBR_OK) << SBR_GetLastError();
+}
+
+void Copy(const sbr_svo* From, Scene& To)
+{
+    size_t Size = 0;
+    ASSERT_EQ(SBR_SaveSceneToMemory(From, nullptr, 0, &Size), SBR_OK);
+    std::vector<uint8_t> Bytes(Size);
+    ASSERT_EQ(SBR_SaveSceneToMemory(From, Bytes.data(), Size, &Size), SBR_OK);
+    ASSERT_EQ(SBR_LoadSceneFromMemory(Bytes.data(), Size, nullptr, &To.S), SBR_OK) << SBR_GetLastError();
+}
+
+struct Cam
+{
+    sbr_dvec3 Eye, Target;
+    sbr_view_data View() const
+    {
+        sbr_view_data V{};
+        V.Width = kW;
+        V.Height = kH;
+        V.FovY = 60 * 3.14159265358979323846 / 180;
+        EXPECT_EQ(SBR_LookAt(&V, Eye, Target, {0, 1, 0}), SBR_OK);
+        return V;
+    }
+};
+
+// The ray through the centre of pixel (X, Y): SBR_LookAt's documented formula.
+sbr_dvec3 PixelRay(const sbr_view_data& V, int X, int Y)
+{
+    const double T = std::tan(V.FovY / 2);
+    const double Sx = (2.0 * (X + 0.5) / V.Width - 1.0) * T * V.Width / V.Height;
+    const double Sy = (1.0 - 2.0 * (Y + 0.5) / V.Height) * T;
+    return {V.Forward.X + Sx * V.Right.X + Sy * V.Up.X, V.Forward.Y + Sx * V.Right.Y + Sy * V.Up.Y,
+            V.Forward.Z + Sx * V.Right.Z + Sy * V.Up.Z};
+}
+
+sbr_ivec3 Pick(const sbr_svo* S, const sbr_view_data& V, int X, int Y, bool Free)
+{
+    uint32_t Found = 0;
+    sbr_ivec3 Out{-1, -1, -1};
+    const sbr_dvec3 D = PixelRay(V, X, Y);
+    EXPECT_EQ(Free ? SBR_GetNearestFreeSlot(S, V.Position, D, &Found, &Out)
+                   : SBR_GetNearestLeafSlot(S, V.Position, D, &Found, &Out),
+              SBR_OK);
+    EXPECT_EQ(Found, 1u) << "pixel " << X << "," << Y << " hits nothing";
+    return Out;
+}
+
+std::vector<uint8_t> RenderCpu(const sbr_svo* S, const sbr_view_data& V)
+{
+    std::vector<uint8_t> Px(size_t(kW) * kH * 4);
+    sbr_render_options O{};
+    EXPECT_EQ(SBR_RenderImageCPU(S, &V, &O, Px.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    return Px;
+}
+
+std::vector<uint8_t> ReadPng(const std::string& Path)
+{
+    int W = 0, H = 0, C = 0;
+    stbi_uc* P = stbi_load(Path.c_str(), &W, &H, &C, 4);
+    if (!P)
+    {
+        ADD_FAILURE() << Path << ": cannot read the screenshot";
+        return {};
+    }
+    EXPECT_EQ(uint32_t(W), kW);
+    EXPECT_EQ(uint32_t(H), kH);
+    std::vector<uint8_t> Out(P, P + size_t(W) * H * 4);
+    stbi_image_free(P);
+    return Out;
+}
+
+// Pixels whose colour differs by more than Threshold in some channel.
+size_t Differing(const std::vector<uint8_t>& A, const std::vector<uint8_t>& B, int Threshold = 24)
+{
+    if (A.size() != B.size()) return SIZE_MAX;
+    size_t N = 0;
+    for (size_t I = 0; I < A.size(); I += 4)
+        for (int C = 0; C < 3; ++C)
+            if (std::abs(int(A[I + C]) - int(B[I + C])) > Threshold)
+            {
+                ++N;
+                break;
+            }
+    return N;
+}
+
+// The screenshot agrees with the CPU reference on all but 0.5% of the pixels (the GPU traverses in
+// float: rays through voxel edges may go the other way), and the reference has the edits in it.
+void ExpectScreenshot(const std::string& Name, const sbr_svo* Reference, const sbr_view_data& V)
+{
+    const std::vector<uint8_t> Shot = ReadPng(kOut + Name), Ref = RenderCpu(Reference, V);
+    if (Shot.empty()) return;
+    const size_t Bad = Differing(Shot, Ref);
+    EXPECT_LE(Bad, size_t(kW) * kH / 200) << Name << ": " << Bad << " pixels differ from the CPU ray caster";
+    if (Bad > size_t(kW) * kH / 200) SBR_WritePNG((kOut + "ref_" + Name).c_str(), Ref.data(), kW, kH);
+}
+
+void ExpectSameVoxels(const sbr_svo* A, const sbr_svo* B)
+{
+    sbr_scene_info Ia{}, Ib{};
+    ASSERT_EQ(SBR_GetSceneInfo(A, &Ia), SBR_OK);
+    ASSERT_EQ(SBR_GetSceneInfo(B, &Ib), SBR_OK);
+    ASSERT_EQ(Ia.MaxDepth, Ib.MaxDepth);
+    const int32_t N = int32_t(1) << Ia.MaxDepth;
+    uint64_t Wrong = 0;
+    for (int32_t Z = 0; Z < N; ++Z)
+        for (int32_t Y = 0; Y < N; ++Y)
+            for (int32_t X = 0; X < N; ++X)
+            {
+                sbr_voxel_info Va{}, Vb{};
+                ASSERT_EQ(SBR_QueryVoxel(A, {X, Y, Z}, &Va), SBR_OK);
+                ASSERT_EQ(SBR_QueryVoxel(B, {X, Y, Z}, &Vb), SBR_OK);
+                const bool Same = Va.Occupied == Vb.Occupied &&
+                                  (!Va.Occupied || (Va.Colour == Vb.Colour && std::fabs(Va.Normal.X - Vb.Normal.X) < 1e-3f &&
+                                                    std::fabs(Va.Normal.Y - Vb.Normal.Y) < 1e-3f &&
+                                                    std::fabs(Va.Normal.Z - Vb.Normal.Z) < 1e-3f));
+                if (!Same && Wrong++ < 5)
+                    ADD_FAILURE() << "voxel " << X << "," << Y << "," << Z << ": occupied " << Va.Occupied << " vs "
+                                  << Vb.Occupied << ", colour " << std::hex << Va.Colour << " vs " << Vb.Colour << std::dec;
+            }
+    EXPECT_EQ(Wrong, 0u);
+}
+
+sbr_voxel_info Query(const sbr_svo* S, sbr_ivec3 V)
+{
+    sbr_voxel_info I{};
+    EXPECT_EQ(SBR_QueryVoxel(S, V, &I), SBR_OK);
+    return I;
+}
+
+sbr_brush Brush(sbr_brush_op Op, sbr_ivec3 At, double Radius, uint32_t Colour)
+{
+    sbr_brush B{};
+    B.Shape = SBR_BRUSH_SPHERE;
+    B.Op = Op;
+    B.Centre = {At.X + 0.5, At.Y + 0.5, At.Z + 0.5};
+    B.Radius = Radius;
+    B.Colour = Colour;
+    return B;
+}
+
+TEST(Viewer, ScriptedEditsMatchCpuReferenceAndScene)
+{
+    const RunResult R = RunScript("edits", R"(# the sphere, a camera move, edits at screen positions and voxels, undo
+scene sphere 7
+camera 1.25 0.95 -0.45 0.5 0.5 0.5
+ui off
+screenshot )" + kOut + R"(edits_0.png
+move 0.05 -0.1 0.1
+wait 1
+screenshot )" + kOut + R"(edits_1.png
+colour 255 0 0
+mode remove
+size 9
+brush 160 120
+place 110 90
+place voxel 5 60 5
+destroy 215 150
+screenshot )" + kOut + R"(edits_2.png
+mode paint
+colour 0 0 255
+size 7
+brush 130 160
+screenshot )" + kOut + R"(edits_3.png
+undo
+screenshot )" + kOut + R"(edits_4.png
+save )" + kOut + R"(edits_final.svo
+)");
+    ASSERT_EQ(R.Code, 0) << R.Output;
+
+    Scene Ref;
+    BuildSphere(7, Ref);
+    Cam C{{1.25, 0.95, -0.45}, {0.5, 0.5, 0.5}};
+    ExpectScreenshot("edits_0.png", Ref.S, C.View());
+    C.Eye = {C.Eye.X + 0.05, C.Eye.Y - 0.1, C.Eye.Z + 0.1};
+    C.Target = {C.Target.X + 0.05, C.Target.Y - 0.1, C.Target.Z + 0.1};
+    const sbr_view_data V = C.View();
+    const std::vector<uint8_t> Before = RenderCpu(Ref.S, V);
+    ExpectScreenshot("edits_1.png", Ref.S, V);
+
+    // The same edits: picks by the documented pixel rays, then the public edit calls.
+    const uint32_t Red = SBR_PackColour({1, 0, 0}), Blue = SBR_PackColour({0, 0, 1});
+    const sbr_ivec3 Carve = Pick(Ref.S, V, 160, 120, false);
+    sbr_brush B = Brush(SBR_BRUSH_REMOVE, Carve, 9, Red);
+    ASSERT_EQ(SBR_ApplyBrush(Ref.S, &B, nullptr), SBR_OK) << SBR_GetLastError();
+    const sbr_ivec3 Placed = Pick(Ref.S, V, 110, 90, true);
+    sbr_voxel_attr A{};
+    A.Colour = Red;
+    ASSERT_EQ(SBR_InsertVoxel(Ref.S, Placed, &A), SBR_OK);
+    ASSERT_EQ(SBR_InsertVoxel(Ref.S, {5, 60, 5}, &A), SBR_OK);
+    const sbr_ivec3 Destroyed = Pick(Ref.S, V, 215, 150, false);
+    ASSERT_EQ(SBR_DeleteVoxel(Ref.S, Destroyed), SBR_OK);
+    ExpectScreenshot("edits_2.png", Ref.S, V);
+    const std::vector<uint8_t> Carved = RenderCpu(Ref.S, V);
+    EXPECT_GT(Differing(Before, Carved, 4), 200u) << "the edits should be visible";
+
+    Scene Edited; // before the paint, which the script undoes
+    Copy(Ref.S, Edited);
+    const sbr_ivec3 Painted = Pick(Ref.S, V, 130, 160, false);
+    B = Brush(SBR_BRUSH_PAINT, Painted, 7, Blue);
+    ASSERT_EQ(SBR_ApplyBrush(Ref.S, &B, nullptr), SBR_OK);
+    ExpectScreenshot("edits_3.png", Ref.S, V);
+    EXPECT_GT(Differing(Carved, RenderCpu(Ref.S, V)), 150u) << "the blue paint should be visible";
+    ExpectScreenshot("edits_4.png", Edited.S, V);
+
+    // The saved scene: the edits where the script put them, the paint undone, nothing else changed.
+    Scene Saved;
+    ASSERT_EQ(SBR_LoadScene((kOut + "edits_final.svo").c_str(), nullptr, &Saved.S), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Query(Saved.S, Placed).Occupied, 1u);
+    EXPECT_EQ(Query(Saved.S, Placed).Colour, Red);
+    EXPECT_EQ(Query(Saved.S, {5, 60, 5}).Occupied, 1u);
+    EXPECT_EQ(Query(Saved.S, Destroyed).Occupied, 0u);
+    EXPECT_EQ(Query(Saved.S, Carve).Occupied, 0u);
+    EXPECT_NE(Query(Saved.S, Painted).Colour, Blue);
+    ExpectSameVoxels(Saved.S, Edited.S);
+}
+
+TEST(Viewer, UndoRestoresTheSceneExactly)
+{
+    // Every kind of edit, then as many undos: the scene is the sphere again, voxel for voxel.
+    const RunResult R = RunScript("undo", R"(scene sphere 6
+camera 1.25 0.95 -0.45 0.5 0.5 0.5
+ui off
+place 150 110
+destroy 170 120
+mode add
+shape box
+size 3
+brush 140 100
+mode remove
+shape sphere
+size 5
+brush 175 125
+mode paint
+brush 160 140
+undo 5
+save )" + kOut + R"(undo_final.svo
+)");
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    EXPECT_NE(R.Output.find("undid place"), std::string::npos) << R.Output;
+    Scene Ref, Saved;
+    BuildSphere(6, Ref);
+    ASSERT_EQ(SBR_LoadScene((kOut + "undo_final.svo").c_str(), nullptr, &Saved.S), SBR_OK) << SBR_GetLastError();
+    ExpectSameVoxels(Saved.S, Ref.S);
+}
+
+TEST(Viewer, OpensTheBundledBunnyByDefault)
+{
+    const RunResult R = RunScript("bunny", "wait 1\nsave " + kOut + "bunny.svo\n");
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    Scene Saved, Ref;
+    ASSERT_EQ(SBR_LoadScene((kOut + "bunny.svo").c_str(), nullptr, &Saved.S), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_ImportGLBFile(SABRE_VIEWER_BUNNY, 10, nullptr, &Ref.S), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats A{}, B{};
+    SBR_GetSceneStats(Saved.S, &A);
+    SBR_GetSceneStats(Ref.S, &B);
+    EXPECT_EQ(A.Voxels, B.Voxels);
+    EXPECT_EQ(A.Nodes, B.Nodes);
+    EXPECT_GT(A.Voxels, 10000u);
+}
+
+TEST(Viewer, FilesThatFailToLoadKeepTheCurrentScene)
+{
+    const std::string Corrupt = kOut + "corrupt.glb", Svo = kOut + "corrupt.svo";
+    std::ofstream(Corrupt) << "glTF this is not a binary glTF file";
+    std::ofstream(Svo) << "not a scene";
+    const RunResult R = RunScript("badfile", "scene sphere 5\nscene " + kOut + "missing.glb\nscene " + Corrupt +
+                                                 "\nscene " + Svo + "\nscene " + kOut + "notes.txt\nsave " + kOut +
+                                                 "badfile.svo\n");
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    for (const char* Name : {"missing.glb", "corrupt.glb", "corrupt.svo", "notes.txt"})
+        EXPECT_NE(R.Output.find(std::string(Name)), std::string::npos) << Name << ":\n" << R.Output;
+    EXPECT_NE(R.Output.find("the current scene is kept"), std::string::npos) << R.Output;
+    Scene Saved, Ref;
+    ASSERT_EQ(SBR_LoadScene((kOut + "badfile.svo").c_str(), nullptr, &Saved.S), SBR_OK) << SBR_GetLastError();
+    BuildSphere(5, Ref);
+    ExpectSameVoxels(Saved.S, Ref.S);
+}
+
+TEST(Viewer, NoDisplayIsAClearFailure)
+{
+    const RunResult R = RunViewer({"--exit-after", "1"}, {"DISPLAY", "WAYLAND_DISPLAY"}, kOut + "nodisplay.log");
+    EXPECT_EQ(R.Code, 3) << R.Output;
+    EXPECT_NE(R.Output.find("no display"), std::string::npos) << R.Output;
+}
+
+TEST(Viewer, OpenGLBelow45IsAClearFailure)
+{
+    // Mesa caps the context version it offers at the override.
+    const RunResult R = RunScript("oldgl", "quit\n", {"MESA_GL_VERSION_OVERRIDE=3.3"});
+    EXPECT_EQ(R.Code, 3) << R.Output;
+    EXPECT_NE(R.Output.find("OpenGL 4.5"), std::string::npos) << R.Output;
+}
+
+TEST(Viewer, BadScriptsAreRefused)
+{
+    RunResult R = RunScript("badscript", "scene sphere 4\nfly 1 2 3\n");
+    EXPECT_EQ(R.Code, 1) << R.Output;
+    EXPECT_NE(R.Output.find(":2: unknown command 'fly'"), std::string::npos) << R.Output;
+    R = RunScript("badargs", "scene sphere 4\nmove 1 x 3\n");
+    EXPECT_EQ(R.Code, 1) << R.Output;
+    EXPECT_NE(R.Output.find("'x' is not a number"), std::string::npos) << R.Output;
+}
+
+} // namespace
