@@ -32,5 +32,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
     P.MaxVoxels = 1 << 16;
     sbr::import::VoxelList Out;
     sbr::import::Voxelise("fuzz", "input", M, P, Out);
+    // The solid fill too (column crossings, inside runs, coarse cells), on whatever the mesh is.
+    P.Solid = true;
+    sbr::import::VoxelList Solid;
+    sbr::import::Voxelise("fuzz", "input", M, P, Solid);
     return 0;
 }

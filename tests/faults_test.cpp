@@ -536,15 +536,14 @@ TEST(Faults, ImportGLB)
             std::fclose(F);
         else
             GTEST_SKIP() << "no shared meshes at " << SABRE_FAULTS_MESH_DIR;
-        // KNOWN ISSUE (importer, src/import/gltf_load.cpp): a std::bad_alloc thrown inside
-        // tinygltf's parse comes back as SBR_ERROR_CORRUPT "invalid glTF binary: std::bad_alloc"
-        // instead of SBR_ERROR_OUT_OF_MEMORY. Tolerated here, and printed, until the importer maps
-        // it; then delete the "std::bad_alloc" argument.
-        // KNOWN ISSUE (importer): refusing operator new inside tinygltf's parse can end in
-        // std::terminate: nlohmann::json's destructor allocates (a stack of nested values) while
-        // the std::bad_alloc unwinds, inside a noexcept destructor. So by default the import runs
-        // with refusals through the scene's allocator hooks only; SABRE_FAULTS_IMPORT_NEW=1
-        // refuses operator new too (reproduces the crash, for whoever fixes it).
+        // A std::bad_alloc inside tinygltf's JSON parse (which tinygltf catches and returns as
+        // its error text) and anywhere else in the import is SBR_ERROR_OUT_OF_MEMORY naming the
+        // file (gltf_load.cpp, import.cpp).
+        // KNOWN LIMITATION (nlohmann-json 3.11.2, Debian 12): its ~basic_json() is noexcept but
+        // allocates (json_value::destroy flattens nested values into a std::vector), so refusing
+        // exactly that operator new ends in std::terminate; nothing the importer can catch. So by
+        // default the import runs with refusals through the scene's allocator hooks only;
+        // SABRE_FAULTS_IMPORT_NEW=1 refuses operator new too (reproduces it).
         const char* Env = std::getenv("SABRE_FAULTS_IMPORT_NEW");
         gInj.CountNew = Env && Env[0] == '1';
         EveryK_Create(std::string("import ") + File + " d=4" + (gInj.CountNew ? "" : " (hooks only)"),
@@ -553,8 +552,7 @@ TEST(Faults, ImportGLB)
                           O.Threads = 1;
                           O.Allocator = Hooks;
                           return SBR_ImportGLBFile(Path.c_str(), 4, &O, Out);
-                      },
-                      "std::bad_alloc");
+                      });
         gInj.CountNew = true;
     }
 }

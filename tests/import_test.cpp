@@ -242,6 +242,19 @@ TEST(ImportVoxels, SameResultOnOneAndTwoThreads)
     EXPECT_EQ(0, std::memcmp(A.Codes.P, B.Codes.P, A.Count * 8));
     EXPECT_EQ(0, std::memcmp(A.Colours.P, B.Colours.P, A.Count * 4));
     EXPECT_EQ(0, std::memcmp(A.Normals.P, B.Normals.P, A.Count * 4));
+    // Solid too (crossings sorted, bricks in order).
+    P.Solid = true;
+    VoxelList C, E;
+    P.Threads = 1;
+    ASSERT_EQ(Voxelise("t", "d", M, P, C), SBR_OK);
+    P.Threads = 2;
+    ASSERT_EQ(Voxelise("t", "d", M, P, E), SBR_OK);
+    ASSERT_EQ(C.Count, E.Count);
+    EXPECT_GT(C.Represented, A.Count * 3);
+    EXPECT_EQ(0, std::memcmp(C.Codes.P, E.Codes.P, C.Count * 8));
+    EXPECT_EQ(0, std::memcmp(C.Levels.P, E.Levels.P, C.Count));
+    EXPECT_EQ(0, std::memcmp(C.Colours.P, E.Colours.P, C.Count * 4));
+    EXPECT_EQ(0, std::memcmp(C.Normals.P, E.Normals.P, C.Count * 4));
 }
 
 TEST(ImportVoxels, TriangleBoxOverlapAgreesWithReference)
@@ -766,7 +779,7 @@ TEST(ImportOptions, ProgressCancelAndFlags)
     S = nullptr;
     EXPECT_EQ(SBR_ImportGLBFile(Path.c_str(), 7, &O, &S), SBR_ERROR_CANCELLED);
     EXPECT_EQ(S, nullptr);
-    // No attributes; a solid fill is refused until it exists; limits.
+    // No attributes; limits.
     sbr_import_options N{};
     N.Flags = SBR_IMPORT_NO_COLOUR | SBR_IMPORT_NO_NORMAL;
     ASSERT_EQ(SBR_ImportGLBFile(Path.c_str(), 6, &N, &S), SBR_OK);
@@ -775,8 +788,24 @@ TEST(ImportOptions, ProgressCancelAndFlags)
     EXPECT_EQ(Info.HasColour, 0u);
     EXPECT_EQ(Info.HasNormal, 0u);
     SBR_DestroyScene(S);
-    N.Flags = SBR_IMPORT_SOLID;
-    EXPECT_EQ(SBR_ImportGLBFile(Path.c_str(), 6, &N, &S), SBR_ERROR_UNSUPPORTED);
+    // Solid without attributes; a solid past MaxVoxels is refused.
+    N.Flags = SBR_IMPORT_SOLID | SBR_IMPORT_NO_COLOUR | SBR_IMPORT_NO_NORMAL;
+    sbr_import_stats SSt{};
+    N.OutStats = &SSt;
+    ASSERT_EQ(SBR_ImportGLBFile(Path.c_str(), 6, &N, &S), SBR_OK) << SBR_GetLastError();
+    SBR_GetSceneInfo(S, &Info);
+    EXPECT_EQ(Info.HasColour, 0u);
+    sbr_scene_stats SS{};
+    SBR_GetSceneStats(S, &SS);
+    EXPECT_EQ(SS.Voxels, SSt.Voxels);
+    EXPECT_LT(SS.Leaves, SS.Voxels); // the inside merges into coarse leaves
+    EXPECT_EQ(SBR_ValidateScene(S), SBR_OK);
+    SBR_DestroyScene(S);
+    N.OutStats = nullptr;
+    N.MaxVoxels = 1000;
+    EXPECT_EQ(SBR_ImportGLBFile(Path.c_str(), 8, &N, &S), SBR_ERROR_OUT_OF_MEMORY);
+    EXPECT_EQ(S, nullptr);
+    N.MaxVoxels = 0;
     N.Flags = 0;
     N.MaxVoxels = 1000;
     EXPECT_EQ(SBR_ImportGLBFile(Path.c_str(), 8, &N, &S), SBR_ERROR_OUT_OF_MEMORY);
@@ -793,4 +822,248 @@ TEST(ImportOptions, ProgressCancelAndFlags)
     SBR_GetSceneInfo(S, &Info);
     EXPECT_DOUBLE_EQ(Info.VoxelSize, 2.0 / 32);
     SBR_DestroyScene(S);
+}
+
+// ---- solid fill ----------------------------------------------------------------------------------
+namespace {
+// An independent inside test: a ray from the point in a fixed, generic (tilted) direction, against
+// every triangle (Moeller-Trumbore), odd number of hits = inside. Triangles are only pre-filtered
+// by the bounding box of their projection along the ray into 2D bins; the 3D test decides.
+struct RayRef
+{
+    static constexpr double kA = 0.0123, kB = 0.0371; // direction (kA, kB, 1)
+    std::vector<std::array<double, 9>> T;
+    double Lo[2], Hi[2];
+    int Bins = 32;
+    std::vector<std::vector<uint32_t>> Bin;
+    void Shear(const double* P, double& U, double& V) const { U = P[0] - kA * P[2], V = P[1] - kB * P[2]; }
+    RayRef(const Mesh& M, const RefGrid& G)
+    {
+        for (const Tri& Tr : M.Tris)
+        {
+            std::array<double, 9> A;
+            for (int V = 0; V < 3; ++V)
+                for (int K = 0; K < 3; ++K) A[size_t(V * 3 + K)] = (M.Verts[Tr.V[V]].P[K] - G.Origin[K]) / G.Voxel;
+            T.push_back(A);
+        }
+        Lo[0] = Lo[1] = 1e300, Hi[0] = Hi[1] = -1e300;
+        for (auto& A : T)
+            for (int V = 0; V < 3; ++V)
+            {
+                double U, W;
+                Shear(&A[size_t(V * 3)], U, W);
+                Lo[0] = std::min(Lo[0], U), Hi[0] = std::max(Hi[0], U), Lo[1] = std::min(Lo[1], W), Hi[1] = std::max(Hi[1], W);
+            }
+        Bin.resize(size_t(Bins * Bins));
+        for (uint32_t I = 0; I < T.size(); ++I)
+        {
+            double Mn[2] = {1e300, 1e300}, Mx[2] = {-1e300, -1e300};
+            for (int V = 0; V < 3; ++V)
+            {
+                double UV[2];
+                Shear(&T[I][size_t(V * 3)], UV[0], UV[1]);
+                for (int K = 0; K < 2; ++K) Mn[K] = std::min(Mn[K], UV[K]), Mx[K] = std::max(Mx[K], UV[K]);
+            }
+            int B0[2], B1[2];
+            for (int K = 0; K < 2; ++K) B0[K] = BinOf(Mn[K], K), B1[K] = BinOf(Mx[K], K);
+            for (int Y = B0[1]; Y <= B1[1]; ++Y)
+                for (int X = B0[0]; X <= B1[0]; ++X) Bin[size_t(Y * Bins + X)].push_back(I);
+        }
+    }
+    int BinOf(double V, int K) const
+    {
+        double F = (V - Lo[K]) / (Hi[K] - Lo[K] + 1e-9) * Bins;
+        return std::min(Bins - 1, std::max(0, int(std::floor(F))));
+    }
+    bool Inside(const double P[3]) const
+    {
+        double U, W;
+        Shear(P, U, W);
+        if (U < Lo[0] || U > Hi[0] || W < Lo[1] || W > Hi[1]) return false;
+        const double D[3] = {kA, kB, 1};
+        int Hits = 0;
+        for (uint32_t I : Bin[size_t(BinOf(W, 1) * Bins + BinOf(U, 0))])
+        {
+            const double* A = &T[I][0];
+            double E1[3], E2[3], S[3], Pv[3], Qv[3];
+            for (int K = 0; K < 3; ++K) E1[K] = A[3 + K] - A[K], E2[K] = A[6 + K] - A[K], S[K] = P[K] - A[K];
+            Pv[0] = D[1] * E2[2] - D[2] * E2[1], Pv[1] = D[2] * E2[0] - D[0] * E2[2], Pv[2] = D[0] * E2[1] - D[1] * E2[0];
+            const double Det = E1[0] * Pv[0] + E1[1] * Pv[1] + E1[2] * Pv[2];
+            if (Det == 0) continue;
+            const double Bu = (S[0] * Pv[0] + S[1] * Pv[1] + S[2] * Pv[2]) / Det;
+            if (Bu < 0 || Bu > 1) continue;
+            Qv[0] = S[1] * E1[2] - S[2] * E1[1], Qv[1] = S[2] * E1[0] - S[0] * E1[2], Qv[2] = S[0] * E1[1] - S[1] * E1[0];
+            const double Bv = (D[0] * Qv[0] + D[1] * Qv[1] + D[2] * Qv[2]) / Det;
+            if (Bv < 0 || Bu + Bv > 1) continue;
+            const double Tt = (E2[0] * Qv[0] + E2[1] * Qv[1] + E2[2] * Qv[2]) / Det;
+            if (Tt > 0) ++Hits;
+        }
+        return Hits & 1;
+    }
+};
+
+// The solid scene holds exactly the surface voxels (brute force) and the voxels whose centre the
+// ray reference finds inside; wholly inside regions are coarse leaves.
+void ExpectSolidMatches(const std::string& Path, uint32_t Depth, bool Closed)
+{
+    Mesh M = Load(Path);
+    ASSERT_FALSE(M.Tris.empty());
+    const RefGrid G = MakeRefGrid(M, Depth);
+    const auto Surface = Reference(M, G);
+    const RayRef Ray(M, G);
+    Imported I;
+    sbr_import_stats St{};
+    sbr_import_options O{};
+    O.Flags = SBR_IMPORT_SOLID;
+    O.OutStats = &St;
+    ASSERT_EQ(SBR_ImportGLBFile(Path.c_str(), Depth, &O, &I.S), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(SBR_ValidateScene(I.S), SBR_OK) << SBR_GetLastError();
+    if (Closed)
+    {
+        EXPECT_EQ(St.OpenColumns, 0u) << Path;
+    }
+    uint64_t Want = 0, Missing = 0, Extra = 0, Inside = 0;
+    for (int64_t Z = 0; Z < G.N; ++Z)
+        for (int64_t Y = 0; Y < G.N; ++Y)
+            for (int64_t X = 0; X < G.N; ++X)
+            {
+                const bool Surf = Surface.count(Code(X, Y, Z)) != 0;
+                const double C[3] = {X + 0.5, Y + 0.5, Z + 0.5};
+                const bool In = !Surf && Ray.Inside(C);
+                Inside += In;
+                sbr_voxel_info VI{};
+                ASSERT_EQ(SBR_QueryVoxel(I.S, sbr_ivec3{int32_t(X), int32_t(Y), int32_t(Z)}, &VI), SBR_OK);
+                const bool Expect = Surf || In;
+                Want += Expect;
+                if (Closed)
+                {
+                    Missing += Expect && !VI.Occupied;
+                    Extra += !Expect && VI.Occupied;
+                }
+                else
+                {
+                    // Holes: the importer may leave columns hollow, never fills outside.
+                    Missing += Surf && !VI.Occupied;
+                    Extra += !Expect && VI.Occupied;
+                }
+            }
+    EXPECT_EQ(Missing, 0u) << Path << " at " << G.N << "^3";
+    EXPECT_EQ(Extra, 0u) << Path << " at " << G.N << "^3";
+    EXPECT_GT(Inside, Surface.size() / 4) << "the mesh has an inside";
+    sbr_scene_stats SS{};
+    ASSERT_EQ(SBR_GetSceneStats(I.S, &SS), SBR_OK);
+    if (Closed)
+    {
+        EXPECT_EQ(SS.Voxels, Want);
+        EXPECT_EQ(St.Voxels, Want);
+    }
+    // Coarse leaves: far fewer leaves than voxels once the inside is large.
+    EXPECT_LT(SS.Leaves * (Depth >= 6 ? 2 : 1), SS.Voxels) << "coarse leaves expected";
+    std::printf("  %s solid %lld^3: %llu voxels (%llu inside), %llu leaves, %llu nodes, %llu open columns\n",
+                Path.c_str(), (long long)G.N, (unsigned long long)SS.Voxels, (unsigned long long)Inside,
+                (unsigned long long)SS.Leaves, (unsigned long long)SS.Nodes, (unsigned long long)St.OpenColumns);
+}
+
+// A closed icosphere (subdivided icosahedron), radius R around (0.1, -0.2, 0.3), as a .gltf.
+std::string Icosphere(int Subdiv, double R)
+{
+    const double T = (1 + std::sqrt(5.0)) / 2;
+    std::vector<std::array<double, 3>> V = {{-1, T, 0}, {1, T, 0}, {-1, -T, 0}, {1, -T, 0}, {0, -1, T}, {0, 1, T},
+                                            {0, -1, -T}, {0, 1, -T}, {T, 0, -1}, {T, 0, 1}, {-T, 0, -1}, {-T, 0, 1}};
+    std::vector<std::array<int, 3>> F = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+                                         {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
+                                         {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+    for (int S = 0; S < Subdiv; ++S)
+    {
+        std::map<std::pair<int, int>, int> Mid;
+        auto Get = [&](int A, int B) {
+            auto K = std::make_pair(std::min(A, B), std::max(A, B));
+            auto It = Mid.find(K);
+            if (It != Mid.end()) return It->second;
+            V.push_back({(V[size_t(A)][0] + V[size_t(B)][0]) / 2, (V[size_t(A)][1] + V[size_t(B)][1]) / 2,
+                         (V[size_t(A)][2] + V[size_t(B)][2]) / 2});
+            return Mid[K] = int(V.size() - 1);
+        };
+        std::vector<std::array<int, 3>> G;
+        for (auto& Tr : F)
+        {
+            int A = Get(Tr[0], Tr[1]), B = Get(Tr[1], Tr[2]), C = Get(Tr[2], Tr[0]);
+            G.push_back({Tr[0], A, C}), G.push_back({Tr[1], B, A}), G.push_back({Tr[2], C, B}), G.push_back({A, B, C});
+        }
+        F = G;
+    }
+    std::vector<float> Pos;
+    for (auto& P : V)
+    {
+        double L = std::sqrt(P[0] * P[0] + P[1] * P[1] + P[2] * P[2]);
+        Pos.push_back(float(0.1 + R * P[0] / L)), Pos.push_back(float(-0.2 + R * P[1] / L)), Pos.push_back(float(0.3 + R * P[2] / L));
+    }
+    std::vector<uint16_t> Idx;
+    for (auto& Tr : F)
+        for (int K : Tr) Idx.push_back(uint16_t(K));
+    return TriangleGltf(Pos, Idx);
+}
+} // namespace
+
+TEST(ImportSolid, BoxMatchesRayReference64)
+{
+    REQUIRE_MESH(Path, "Box.glb");
+    ExpectSolidMatches(Path, 6, true);
+}
+TEST(ImportSolid, BunnyLowresMatchesRayReference64)
+{
+    REQUIRE_MESH(Path, "bunny_lowres.glb");
+    ExpectSolidMatches(Path, 6, true);
+}
+TEST(ImportSolid, DuckMatchesRayReference64)
+{
+    REQUIRE_MESH(Path, "Duck.glb");
+    ExpectSolidMatches(Path, 6, true);
+}
+TEST(ImportSolid, IcosphereMatchesRayReference)
+{
+    const std::string P = TempPath("icosphere.gltf");
+    WriteFile(P, Icosphere(3, 0.75));
+    ExpectSolidMatches(P, 6, true);
+    ExpectSolidMatches(P, 4, true);  // small depths: cells are voxels
+    ExpectSolidMatches(P, 7, true);  // bricks wholly inside: coarse cells
+}
+
+TEST(ImportSolid, OpenMeshStaysHollow)
+{
+    // One quad: every column crosses it once (odd: a hole), so the solid is the surface alone.
+    sbr_import_stats A{}, B{};
+    ASSERT_EQ(ImportText("quad_surface.gltf", TriangleGltf(kQuad, {0, 1, 2, 0, 2, 3}), 5, nullptr, &A), SBR_OK);
+    const std::string P = TempPath("quad_solid.gltf");
+    WriteFile(P, TriangleGltf(kQuad, {0, 1, 2, 0, 2, 3}));
+    sbr_import_options O{};
+    O.Flags = SBR_IMPORT_SOLID;
+    O.OutStats = &B;
+    Imported I;
+    ASSERT_EQ(SBR_ImportGLBFile(P.c_str(), 5, &O, &I.S), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(B.Voxels, A.Voxels);
+    EXPECT_EQ(B.OpenColumns, 32u * 32u);
+}
+
+TEST(ImportSolid, BoundsInsideTheMeshAreAllInside)
+{
+    // The grid lies wholly inside the sphere: no surface in it, every voxel inside, one colour,
+    // so the scene is a handful of coarse leaves.
+    const std::string P = TempPath("icosphere_inside.gltf");
+    WriteFile(P, Icosphere(2, 0.75));
+    sbr_import_options O{};
+    O.Flags = SBR_IMPORT_SOLID | SBR_IMPORT_BOUNDS;
+    O.BoundsMin = sbr_dvec3{0.0, -0.3, 0.2};
+    O.BoundsMax = sbr_dvec3{0.2, -0.1, 0.4};
+    Imported I;
+    ASSERT_EQ(SBR_ImportGLBFile(P.c_str(), 7, &O, &I.S), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats SS{};
+    ASSERT_EQ(SBR_GetSceneStats(I.S, &SS), SBR_OK);
+    EXPECT_EQ(SS.Voxels, uint64_t(1) << 21);
+    EXPECT_LE(SS.Leaves, 8u);
+    EXPECT_EQ(SBR_ValidateScene(I.S), SBR_OK);
+    // Without the solid flag there is nothing to import there.
+    O.Flags = SBR_IMPORT_BOUNDS;
+    sbr_svo* S = nullptr;
+    EXPECT_EQ(SBR_ImportGLBFile(P.c_str(), 7, &O, &S), SBR_ERROR_INVALID_ARGUMENT);
 }

@@ -477,8 +477,13 @@ typedef int (*sbr_progress_fn)(double Fraction, void* UserData);
 
 typedef enum sbr_import_flags
 {
-    SBR_IMPORT_SOLID = 1,     /* also fill the inside of closed meshes (not implemented yet:
-                                 SBR_ERROR_UNSUPPORTED) */
+    SBR_IMPORT_SOLID = 1,     /* also fill the inside: every voxel whose centre is inside by the
+                                 parity of the mesh's crossings of the vertical (+Z) line below
+                                 it (exact predicates: shared edges count once). Meant for closed
+                                 meshes; a voxel column the mesh crosses an odd number of times
+                                 (a hole) is left hollow. Inside voxels take the base colour
+                                 factor of the material of the crossing below them and the
+                                 normal +Y; wholly inside regions become coarse leaves */
     SBR_IMPORT_NO_COLOUR = 2, /* store no colours */
     SBR_IMPORT_NO_NORMAL = 4, /* store no normals */
     SBR_IMPORT_BOUNDS = 8     /* the grid spans the bounding cube of BoundsMin..BoundsMax instead
@@ -491,9 +496,13 @@ typedef struct sbr_import_stats
     uint64_t DegenerateTriangles; /* zero-area triangles among them, skipped */
     uint64_t Vertices;            /* vertices of all primitive instances */
     uint64_t Pairs;               /* voxel-triangle overlaps found */
-    uint64_t Voxels;              /* distinct surface voxels stored */
+    uint64_t Voxels;              /* distinct voxels stored (solid: inside ones too, a coarse
+                                     leaf counting all its voxels) */
     sbr_dvec3 BoundsMin, BoundsMax; /* world bounds of the triangles */
     double LoadMs, VoxeliseMs, BuildMs; /* file read and parse; voxelisation; SVO construction */
+    uint64_t Entries;             /* voxel-list entries built from (solid: a coarse cell is one) */
+    uint64_t OpenColumns;         /* solid: voxel columns crossed an odd number of times (holes),
+                                     left hollow; 0 for a closed mesh */
 } sbr_import_stats;
 
 typedef struct sbr_import_options

@@ -703,6 +703,11 @@ sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<un
                                         unsigned(Bytes.size()), Dir);
     if (!Ok)
     {
+        // tinygltf catches every std::exception of its JSON parse and returns what() as the
+        // error: an allocation failure there is out of memory, not a malformed file (nlohmann's
+        // own parse errors read "[json.exception...]").
+        if (Err.find("std::bad_alloc") != std::string::npos)
+            return Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: %s: out of memory while parsing the glTF JSON", Function, Path);
         std::string Why = Trim(Err.empty() ? std::string("unknown parse error") : Err);
         bool Missing = Why.find("File not found") != std::string::npos || Why.find("Failed to load external") != std::string::npos;
         return Fail(Missing ? SBR_ERROR_IO : SBR_ERROR_CORRUPT, "%s: %s: %s%s", Function, Path,

@@ -14,11 +14,12 @@ double MsSince(std::chrono::steady_clock::time_point T0)
 }
 } // namespace
 
-extern "C" SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDepth, const sbr_import_options* Options,
-                                                sbr_svo** OutScene)
+namespace {
+const char* const Fn = "SBR_ImportGLBFile";
+
+sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options* Options, sbr_svo** OutScene)
 {
-    static const char* const Fn = "SBR_ImportGLBFile";
-    return sbr::Guard(Fn, [&]() -> sbr_result {
+    {
         if (!OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
         *OutScene = nullptr;
         if (!Path) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Path is NULL", Fn);
@@ -28,8 +29,6 @@ extern "C" SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDe
         if (Options) Opt = *Options;
         if (Opt.Flags & ~uint32_t(SBR_IMPORT_SOLID | SBR_IMPORT_NO_COLOUR | SBR_IMPORT_NO_NORMAL | SBR_IMPORT_BOUNDS))
             return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown flags 0x%x", Fn, Opt.Flags);
-        if (Opt.Flags & SBR_IMPORT_SOLID)
-            return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: SBR_IMPORT_SOLID is not implemented yet", Fn);
         if (Opt.Flags & SBR_IMPORT_BOUNDS)
         {
             const double B[6] = {Opt.BoundsMin.X, Opt.BoundsMin.Y, Opt.BoundsMin.Z,
@@ -82,6 +81,7 @@ extern "C" SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDe
             return sbr::Fail(SBR_ERROR_CORRUPT, "%s: %s: the mesh's extent is not representable", Fn, Path);
         VP.Colour = WantC;
         VP.Normal = WantN;
+        VP.Solid = (Opt.Flags & SBR_IMPORT_SOLID) != 0;
         VP.Threads = Opt.Threads;
         if (Opt.MaxVoxels) VP.MaxVoxels = Opt.MaxVoxels;
         VP.Progress = Opt.Progress;
@@ -115,7 +115,7 @@ extern "C" SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDe
         D.Normals = WantN ? List.Normals.P : nullptr;
         D.Sorted = 1;
         sbr_svo* Scene = nullptr;
-        R = SBR_CreateSceneFromVoxels(&D, &Scene);
+        R = sbr::CreateSceneFromCells(Fn, &D, VP.Solid ? List.Levels.P : nullptr, &Scene);
         if (R != SBR_OK)
         {
             // Keep the builder's message, naming the file.
@@ -131,7 +131,9 @@ extern "C" SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDe
             S.DegenerateTriangles = List.Degenerate;
             S.Vertices = NVerts;
             S.Pairs = List.Pairs;
-            S.Voxels = List.Count;
+            S.Voxels = List.Represented;
+            S.Entries = List.Count;
+            S.OpenColumns = List.OpenColumns;
             S.BoundsMin = sbr_dvec3{Mn[0], Mn[1], Mn[2]};
             S.BoundsMax = sbr_dvec3{Mx[0], Mx[1], Mx[2]};
             S.LoadMs = LoadMs;
@@ -140,5 +142,22 @@ extern "C" SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDe
         }
         *OutScene = Scene;
         return SBR_OK;
+    }
+}
+} // namespace
+
+extern "C" SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDepth, const sbr_import_options* Options,
+                                                sbr_svo** OutScene)
+{
+    return sbr::Guard(Fn, [&]() -> sbr_result {
+        try
+        {
+            return Import(Path, MaxDepth, Options, OutScene);
+        }
+        catch (const std::bad_alloc&)
+        {
+            // Anywhere in the parse (tinygltf, nlohmann::json), the voxeliser or the build.
+            return sbr::Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: %s: out of memory", Fn, Path ? Path : "(null)");
+        }
     });
 }

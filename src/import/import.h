@@ -128,7 +128,10 @@ struct VoxelList
     RawBuf<uint64_t> Codes;   // strictly increasing Morton codes
     RawBuf<uint32_t> Colours; // RGBA8 (SBR_PackColour), when requested
     RawBuf<uint32_t> Normals; // SBR_PackNormal, when requested
+    RawBuf<uint8_t> Levels;   // solid only: the level of each entry's cell (MaxDepth: a voxel)
     size_t Count = 0;
+    uint64_t Represented = 0; // voxels the entries stand for (solid: cells count all their voxels)
+    uint64_t OpenColumns = 0; // solid: voxel columns crossed an odd number of times (left hollow)
     uint64_t Pairs = 0;       // voxel-triangle overlaps
     uint64_t Degenerate = 0;  // zero-area triangles (skipped)
 };
@@ -138,6 +141,7 @@ struct VoxeliseParams
     Grid G{};
     bool Colour = true;
     bool Normal = true;
+    bool Solid = false; // also fill the inside (see Voxelise)
     uint32_t Threads = 0;
     uint64_t MaxVoxels = uint64_t(1) << 28;
     sbr_progress_fn Progress = nullptr;
@@ -147,6 +151,12 @@ struct VoxeliseParams
 
 // Every voxel whose closed box the triangle touches (exact separating-axis test), with
 // area-weighted attributes. Sets a message (sbr::Fail) on failure.
+// Solid: also every voxel whose centre is inside the mesh by the parity of the crossings of the
+// vertical line through it below the centre (exact integer predicates on the xy projection, so
+// shared edges and vertices count once), as runs per voxel column; a column the mesh crosses an
+// odd number of times (a hole: the mesh is not closed there) is left hollow. Interior voxels take
+// the base colour factor of the material of the triangle that opens their run (the crossing
+// below them) and the normal +Y; 32^3 bricks wholly inside become coarse cells (Levels).
 sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const VoxeliseParams& P,
                     VoxelList& Out);
 

@@ -349,11 +349,12 @@ struct ThreadOut
     {
         RawBuf<uint64_t> Codes;
         RawBuf<uint32_t> Colours, Normals;
+        RawBuf<uint8_t> Levels;
     };
     std::vector<std::unique_ptr<Page>> Pages;
     size_t Used = kPage; // in the last page
     // Room for Need more records in one page; returns the page index.
-    uint32_t Reserve(sbr::Memory& M, size_t Need, bool C, bool N)
+    uint32_t Reserve(sbr::Memory& M, size_t Need, bool C, bool N, bool L)
     {
         if (Pages.empty() || Used + Need > kPage)
         {
@@ -361,6 +362,7 @@ struct ThreadOut
             Pg->Codes.Allocate(M, kPage);
             if (C) Pg->Colours.Allocate(M, kPage);
             if (N) Pg->Normals.Allocate(M, kPage);
+            if (L) Pg->Levels.Allocate(M, kPage);
             Pages.push_back(std::move(Pg));
             Used = 0;
         }
@@ -372,6 +374,79 @@ struct Pair
 {
     uint64_t Brick;
     uint32_t Tri;
+};
+
+// ---- solid fill: crossings of voxel columns ------------------------------------------------------
+// A crossing: the vertical line through the centre of voxel column (x, y) meets triangle Tri at
+// height z; voxels k with centre k + 0.5 > z, i.e. k >= T = floor(z - 0.5) + 1, toggle parity.
+// Key = column key << 22 | T (T in 0..N <= 2^21); column key = brick column << 2*SBits | local
+// y << SBits | local x, brick column = by * Bricks + bx.
+struct Crossing
+{
+    uint64_t Key;
+    uint32_t Tri;
+};
+constexpr int kTBits = 22;
+
+using I128 = __int128;
+
+// Orientation of (A, B, P) in fixed point, exact, with P perturbed by (e, e^2) so that it is
+// never zero, and antisymmetric in A, B (computed from the lexicographically smaller end): a
+// point on an edge shared by two triangles is inside exactly one of them.
+inline int Side(const int64_t* A, const int64_t* B, int64_t Px, int64_t Py)
+{
+    const bool Swap = B[0] < A[0] || (B[0] == A[0] && B[1] < A[1]);
+    const int64_t* Lo = Swap ? B : A;
+    const int64_t* Hi = Swap ? A : B;
+    const I128 E = I128(Hi[0] - Lo[0]) * I128(Py - Lo[1]) - I128(Hi[1] - Lo[1]) * I128(Px - Lo[0]);
+    int S = E > 0 ? 1 : E < 0 ? -1 : 0;
+    if (S == 0) S = Hi[1] != Lo[1] ? (Hi[1] < Lo[1] ? 1 : -1) : 1; // Hi.x > Lo.x when Hi.y == Lo.y
+    return Swap ? -S : S;
+}
+inline I128 Orient(const int64_t* A, const int64_t* B, int64_t Px, int64_t Py)
+{
+    return I128(B[0] - A[0]) * I128(Py - A[1]) - I128(B[1] - A[1]) * I128(Px - A[0]);
+}
+
+struct SolidColumns
+{
+    std::vector<Crossing> X;                          // sorted by Key, then Tri
+    std::vector<std::pair<uint64_t, size_t>> Columns; // brick column -> first crossing (sorted)
+    uint64_t OpenColumns = 0;
+
+    // Crossings [Begin, End) of a brick column (empty when it has none).
+    void Range(uint64_t BrickColumn, size_t& Begin, size_t& End) const
+    {
+        auto It = std::lower_bound(Columns.begin(), Columns.end(), std::make_pair(BrickColumn, size_t(0)));
+        if (It == Columns.end() || It->first != BrickColumn)
+        {
+            Begin = End = 0;
+            return;
+        }
+        Begin = It->second;
+        End = (It + 1 == Columns.end()) ? X.size() : (It + 1)->second;
+    }
+
+    // Calls Run(local column, A, B, Tri) for every inside run [A, B) (voxel z, A < B) of the
+    // valid columns in [Begin, End); Tri opens the run.
+    template <typename F>
+    void Runs(size_t Begin, size_t End, int SBits, F&& Run) const
+    {
+        const uint64_t TMask = (uint64_t(1) << kTBits) - 1, LMask = (uint64_t(1) << (2 * SBits)) - 1;
+        for (size_t C0 = Begin; C0 < End;)
+        {
+            const uint64_t Col = X[C0].Key >> kTBits;
+            size_t C1 = C0 + 1;
+            while (C1 < End && (X[C1].Key >> kTBits) == Col) ++C1;
+            if (((C1 - C0) & 1) == 0)
+                for (size_t I = C0; I < C1; I += 2)
+                {
+                    const uint64_t A = X[I].Key & TMask, B = X[I + 1].Key & TMask;
+                    if (A < B) Run(uint32_t(Col & LMask), A, B, X[I].Tri);
+                }
+            C0 = C1;
+        }
+    }
 };
 
 } // namespace
@@ -401,6 +476,144 @@ Grid BoundingCubeGrid(const double Min[3], const double Max[3], uint32_t Depth)
     G.Depth = Depth;
     return G;
 }
+
+namespace {
+
+// Rasterises every triangle's xy projection over the voxel column centres (exact fixed-point
+// predicates) into sorted crossings. GP: grid coordinates of the vertices. Returns 0, or
+// SBR_ERROR_OUT_OF_MEMORY past WorkCap (rows and columns visited, or crossings), or
+// SBR_ERROR_INVALID_ARGUMENT when the vertices lie too far outside the grid for fixed point.
+int BuildColumns(const Mesh& M, const std::vector<double>& GP, uint32_t D, int SBits, uint32_t Threads,
+                 uint64_t WorkCap, const std::atomic<bool>& Cancel, SolidColumns& Out)
+{
+    const int64_t N = int64_t(1) << D;
+    const int64_t Bricks = int64_t(1) << (int(D) - SBits);
+    const size_t NV = GP.size() / 3, NT = M.Tris.size();
+    // Fixed point with F fractional bits, |coordinate| < 2^61 (so differences and their products
+    // fit in 64 and 128 bits).
+    double MaxAbs = 0;
+    for (size_t I = 0; I < NV; ++I) MaxAbs = std::max({MaxAbs, std::fabs(GP[I * 3]), std::fabs(GP[I * 3 + 1])});
+    if (!(MaxAbs < std::ldexp(1.0, 58))) return SBR_ERROR_INVALID_ARGUMENT;
+    int F = 20;
+    while (F > 1 && MaxAbs * std::ldexp(1.0, F) >= std::ldexp(1.0, 60)) --F;
+    const double Scale = std::ldexp(1.0, F);
+    std::vector<int64_t> Q(NV * 2);
+    for (size_t I = 0; I < NV; ++I)
+        for (int K = 0; K < 2; ++K) Q[I * 2 + size_t(K)] = std::llround(GP[I * 3 + size_t(K)] * Scale);
+    const int64_t Half = int64_t(1) << (F - 1); // 0.5 in fixed point
+
+    std::atomic<uint64_t> Work{0};
+    std::atomic<int> Error{0};
+    std::vector<std::vector<Crossing>> Per(Threads);
+    auto Job = [&](uint32_t T) {
+        try
+        {
+            auto& Xs = Per[T];
+            uint64_t Local = 0;
+            for (size_t I = NT * T / Threads, End = NT * (T + 1) / Threads; I < End; ++I)
+            {
+                if ((I & 255) == 0)
+                {
+                    if (Cancel.load() || Error.load()) return;
+                    if (Work.fetch_add(Local) + Local > WorkCap)
+                    {
+                        Error = SBR_ERROR_OUT_OF_MEMORY;
+                        return;
+                    }
+                    Local = 0;
+                }
+                const Tri& Tr = M.Tris[I];
+                const int64_t* V[3] = {&Q[size_t(Tr.V[0]) * 2], &Q[size_t(Tr.V[1]) * 2], &Q[size_t(Tr.V[2]) * 2]};
+                const I128 Area2 = Orient(V[0], V[1], V[2][0], V[2][1]);
+                if (Area2 == 0) continue; // vertical or degenerate: no generic line meets it
+                const double Zv[3] = {GP[size_t(Tr.V[0]) * 3 + 2], GP[size_t(Tr.V[1]) * 3 + 2], GP[size_t(Tr.V[2]) * 3 + 2]};
+                double Fx[3], Fy[3];
+                for (int K = 0; K < 3; ++K) Fx[K] = double(V[K][0]) / Scale, Fy[K] = double(V[K][1]) / Scale;
+                const double YMin = std::min({Fy[0], Fy[1], Fy[2]}), YMax = std::max({Fy[0], Fy[1], Fy[2]});
+                const double XMin = std::min({Fx[0], Fx[1], Fx[2]}), XMax = std::max({Fx[0], Fx[1], Fx[2]});
+                // Columns whose centre c + 0.5 may lie in the projection (one column of margin).
+                const int64_t Y0 = std::max<int64_t>(0, int64_t(std::floor(YMin - 0.5)) - 1);
+                const int64_t Y1 = std::min<int64_t>(N - 1, int64_t(std::ceil(YMax - 0.5)) + 1);
+                if (Y0 > Y1 || XMax < -1 || XMin > double(N) + 1) continue;
+                for (int64_t Y = Y0; Y <= Y1; ++Y)
+                {
+                    const double Yc = double(Y) + 0.5;
+                    double Lo = 1e300, Hi = -1e300;
+                    for (int E = 0; E < 3; ++E)
+                    {
+                        const int A = E, B = (E + 1) % 3;
+                        if ((Fy[A] - Yc) * (Fy[B] - Yc) > 0) continue;
+                        if (Fy[A] == Fy[B])
+                        {
+                            Lo = std::min({Lo, Fx[A], Fx[B]}), Hi = std::max({Hi, Fx[A], Fx[B]});
+                            continue;
+                        }
+                        const double X = Fx[A] + (Yc - Fy[A]) * (Fx[B] - Fx[A]) / (Fy[B] - Fy[A]);
+                        Lo = std::min(Lo, X), Hi = std::max(Hi, X);
+                    }
+                    if (Lo > Hi) continue;
+                    const int64_t X0 = std::max<int64_t>(0, int64_t(std::floor(std::max(Lo, -2.0) - 0.5)) - 1);
+                    const int64_t X1 = std::min<int64_t>(N - 1, int64_t(std::ceil(std::min(Hi, double(N) + 2) - 0.5)) + 1);
+                    Local += 1 + uint64_t(std::max<int64_t>(0, X1 - X0 + 1));
+                    const int64_t Py = (Y << F) + Half;
+                    for (int64_t X = X0; X <= X1; ++X)
+                    {
+                        const int64_t Px = (X << F) + Half;
+                        const int S0 = Side(V[0], V[1], Px, Py);
+                        if (Side(V[1], V[2], Px, Py) != S0 || Side(V[2], V[0], Px, Py) != S0) continue;
+                        // Height by barycentric weights (exact, then one rounding each).
+                        const double W0 = double(Orient(V[1], V[2], Px, Py)), W1 = double(Orient(V[2], V[0], Px, Py));
+                        const double W2 = double(Orient(V[0], V[1], Px, Py)), WS = double(Area2);
+                        const double Z = (W0 * Zv[0] + W1 * Zv[1] + W2 * Zv[2]) / WS;
+                        double Tz = std::floor(Z - 0.5) + 1;
+                        Tz = std::min(double(N), std::max(0.0, Tz));
+                        const uint64_t Col = uint64_t((Y >> SBits) * Bricks + (X >> SBits)) << (2 * SBits) |
+                                             uint64_t(Y & ((1 << SBits) - 1)) << SBits | uint64_t(X & ((1 << SBits) - 1));
+                        Xs.push_back(Crossing{Col << kTBits | uint64_t(Tz), uint32_t(I)});
+                        ++Local;
+                    }
+                }
+            }
+            if (Work.fetch_add(Local) + Local > WorkCap) Error = SBR_ERROR_OUT_OF_MEMORY;
+        }
+        catch (const std::bad_alloc&)
+        {
+            Error = SBR_ERROR_OUT_OF_MEMORY;
+        }
+    };
+    {
+        std::vector<std::thread> Pool;
+        for (uint32_t T = 1; T < Threads; ++T) Pool.emplace_back(Job, T);
+        Job(0);
+        for (auto& Th : Pool) Th.join();
+    }
+    if (Error) return Error.load();
+    size_t Total = 0;
+    for (auto& V : Per) Total += V.size();
+    Out.X.reserve(Total);
+    for (auto& V : Per)
+    {
+        Out.X.insert(Out.X.end(), V.begin(), V.end());
+        std::vector<Crossing>().swap(V);
+    }
+    std::sort(Out.X.begin(), Out.X.end(),
+              [](const Crossing& A, const Crossing& B) { return A.Key < B.Key || (A.Key == B.Key && A.Tri < B.Tri); });
+    const int BShift = kTBits + 2 * SBits;
+    for (size_t I = 0; I < Out.X.size(); ++I)
+    {
+        if (I == 0 || (Out.X[I].Key >> BShift) != (Out.X[I - 1].Key >> BShift))
+            Out.Columns.emplace_back(Out.X[I].Key >> BShift, I);
+        if (I == 0 || (Out.X[I].Key >> kTBits) != (Out.X[I - 1].Key >> kTBits))
+        {
+            size_t J = I + 1;
+            while (J < Out.X.size() && (Out.X[J].Key >> kTBits) == (Out.X[I].Key >> kTBits)) ++J;
+            Out.OpenColumns += (J - I) & 1;
+        }
+    }
+    return 0;
+}
+
+} // namespace
 
 sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const VoxeliseParams& P, VoxelList& Out)
 {
@@ -513,8 +726,110 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
     std::vector<size_t> BrickStart;
     for (size_t I = 0; I < Pairs.size(); ++I)
         if (I == 0 || Pairs[I].Brick != Pairs[I - 1].Brick) BrickStart.push_back(I);
-    const size_t NB = BrickStart.size();
+    const size_t NSurf = BrickStart.size();
     BrickStart.push_back(Pairs.size());
+
+    // The bricks to build, in Morton order: surface bricks (their pairs), and with Solid the
+    // bricks the inside runs reach (Full: wholly inside and without surface: coarse cells).
+    struct Item
+    {
+        uint64_t Code;
+        size_t P0, P1; // pairs
+        bool Full;
+    };
+    std::vector<Item> Items;
+    SolidColumns Cols;
+    const uint64_t Bricks1u = uint64_t(Bricks1);
+    if (P.Solid)
+    {
+        const uint64_t WorkCap = 4 * P.MaxVoxels + (uint64_t(1) << 24);
+        int E = BuildColumns(M, GP, D, SBits, Threads, WorkCap, Cancel, Cols);
+        if (Cancel) return Fail(SBR_ERROR_CANCELLED, "%s: %s: cancelled by the progress callback", Function, Path);
+        if (E == SBR_ERROR_INVALID_ARGUMENT)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s: the mesh reaches too far outside the grid for a solid fill",
+                        Function, Path);
+        if (E)
+            return Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: %s: the solid fill at depth %u would exceed %llu column crossings (sbr_import_options.MaxVoxels)",
+                        Function, Path, D, (unsigned long long)WorkCap);
+        Out.OpenColumns = Cols.OpenColumns;
+        // Per brick column: how many of its S^2 columns cover each brick wholly (a difference
+        // list over bz), and which bricks runs reach partly.
+        std::vector<uint64_t> Inside; // brick Morton code << 1 | full
+        std::vector<std::pair<uint64_t, int64_t>> Events;
+        std::vector<uint64_t> Part;
+        const uint64_t S2 = uint64_t(1) << (2 * SBits);
+        for (size_t C = 0; C < Cols.Columns.size(); ++C)
+        {
+            const uint64_t BC = Cols.Columns[C].first;
+            const uint64_t Bx = BC % Bricks1u, By = BC / Bricks1u;
+            const size_t B0 = Cols.Columns[C].second, B1 = C + 1 < Cols.Columns.size() ? Cols.Columns[C + 1].second : Cols.X.size();
+            Events.clear();
+            Part.clear();
+            Cols.Runs(B0, B1, SBits, [&](uint32_t, uint64_t A, uint64_t B, uint32_t) {
+                const uint64_t F0 = (A + uint64_t(BrickSide) - 1) >> SBits, F1 = B >> SBits;
+                if (F0 < F1) Events.emplace_back(F0, 1), Events.emplace_back(F1, -1);
+                if ((A >> SBits) < F0 || F0 >= F1) Part.push_back(A >> SBits);
+                if (((B - 1) >> SBits) >= F1 && (B - 1) >> SBits != A >> SBits) Part.push_back((B - 1) >> SBits);
+            });
+            std::sort(Events.begin(), Events.end());
+            std::sort(Part.begin(), Part.end());
+            Part.erase(std::unique(Part.begin(), Part.end()), Part.end());
+            int64_t Cover = 0;
+            size_t PI = 0;
+            for (size_t I = 0; I < Events.size();)
+            {
+                const uint64_t Z = Events[I].first;
+                while (I < Events.size() && Events[I].first == Z) Cover += Events[I++].second;
+                const uint64_t ZEnd = I < Events.size() ? Events[I].first : Z;
+                if (Cover <= 0) continue;
+                if (Inside.size() + (ZEnd - Z) > P.MaxVoxels)
+                    return Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: %s: the solid at depth %u would exceed %llu cells (sbr_import_options.MaxVoxels)",
+                                Function, Path, D, (unsigned long long)P.MaxVoxels);
+                for (uint64_t Bz = Z; Bz < ZEnd; ++Bz)
+                {
+                    while (PI < Part.size() && Part[PI] < Bz) Inside.push_back(Morton(Bx, By, Part[PI++]) << 1);
+                    const bool Partly = PI < Part.size() && Part[PI] == Bz;
+                    if (Partly) ++PI;
+                    Inside.push_back(Morton(Bx, By, Bz) << 1 | (uint64_t(Cover) == S2 && !Partly ? 1u : 0u));
+                }
+            }
+            while (PI < Part.size()) Inside.push_back(Morton(Bx, By, Part[PI++]) << 1);
+        }
+        std::sort(Inside.begin(), Inside.end());
+        Items.reserve(NSurf + Inside.size());
+        size_t J = 0;
+        for (size_t I = 0; I < NSurf || J < Inside.size();)
+        {
+            const uint64_t SC = I < NSurf ? Pairs[BrickStart[I]].Brick : UINT64_MAX;
+            const uint64_t IC = J < Inside.size() ? Inside[J] >> 1 : UINT64_MAX;
+            if (SC <= IC)
+            {
+                Items.push_back(Item{SC, BrickStart[I], BrickStart[I + 1], false});
+                ++I;
+                if (IC == SC) ++J;
+            }
+            else
+            {
+                Items.push_back(Item{IC, 0, 0, (Inside[J] & 1) != 0});
+                ++J;
+            }
+        }
+    }
+    else
+    {
+        Items.reserve(NSurf);
+        for (size_t I = 0; I < NSurf; ++I) Items.push_back(Item{Pairs[BrickStart[I]].Brick, BrickStart[I], BrickStart[I + 1], false});
+    }
+    const size_t NB = Items.size();
+    const bool Solid = P.Solid;
+    const uint32_t BrickLevel = uint32_t(CBits);
+    const uint32_t CellLevel = std::max(BrickLevel, std::min<uint32_t>(D, 4));
+    const uint32_t CellsPerBrick = 1u << (3 * (CellLevel - BrickLevel));
+    const uint32_t InteriorNormal = SBR_PackNormal(sbrv3{0, 1, 0});
+    auto InteriorColour = [&](uint32_t TI) {
+        const Material& Mt = M.Materials[M.Prims[M.Tris[TI].Prim].Material];
+        return SBR_PackColour(sbrv3{Mt.Factor[0], Mt.Factor[1], Mt.Factor[2]});
+    };
 
     // ---- pass 2: bricks -------------------------------------------------------------------------
     std::vector<BrickOut> BOut(NB);
@@ -522,7 +837,7 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
     std::vector<ThreadOut> TOut(Threads);
     std::atomic<size_t> NextBrick{0};
     std::atomic<size_t> BricksDone{0};
-    std::atomic<uint64_t> VoxelCount{0}, PairsFound{0};
+    std::atomic<uint64_t> VoxelCount{0}, PairsFound{0}, Represented{0};
     const int LocalBits = 3 * SBits;
     const size_t LocalN = size_t(1) << LocalBits;
     uint32_t Spread5[32];
@@ -536,7 +851,7 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
             std::vector<uint64_t> Mask(std::max<size_t>(1, LocalN / 64), 0);
             ThreadOut& O = TOut[T];
             Setup S;
-            uint64_t LocalPairs = 0;
+            uint64_t LocalPairs = 0, LocalRep = 0;
             auto LastReport = std::chrono::steady_clock::now();
             for (;;)
             {
@@ -546,11 +861,47 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
                 const size_t Last = std::min(NB, First + 8);
                 for (size_t Bk = First; Bk < Last; ++Bk)
                 {
-                    const uint64_t Code = Pairs[BrickStart[Bk]].Brick;
+                    const Item& It = Items[Bk];
+                    const uint64_t Code = It.Code;
+                    BrickOut& BO = BOut[Bk];
+                    BO.Thread = T;
+                    const uint64_t Prefix = Code << LocalBits;
+                    size_t CB = 0, CE = 0; // the brick column's crossings
+                    const uint64_t Bx = Compact3(Code), By = Compact3(Code >> 1), Bz = Compact3(Code >> 2);
+                    if (Solid) Cols.Range(By * Bricks1u + Bx, CB, CE);
+                    if (It.Full)
+                    {
+                        // Wholly inside: coarse cells, attributes of the run holding the brick's
+                        // first voxel (column 0 is valid: every column covers a full brick).
+                        uint32_t Opener = 0;
+                        Cols.Runs(CB, CE, SBits, [&](uint32_t L, uint64_t A, uint64_t B, uint32_t Tri) {
+                            if (L == 0 && A <= (Bz << SBits) && B > (Bz << SBits)) Opener = Tri;
+                        });
+                        BO.Page = O.Reserve(OutMem, CellsPerBrick, WantC, WantN, true);
+                        BO.Offset = O.Used;
+                        ThreadOut::Page& Pg = *O.Pages[BO.Page];
+                        const uint32_t Col = WantC ? InteriorColour(Opener) : 0;
+                        for (uint32_t Ci = 0; Ci < CellsPerBrick; ++Ci)
+                        {
+                            Pg.Codes.P[O.Used + Ci] = Prefix | uint64_t(Ci) << (3 * (D - CellLevel));
+                            Pg.Levels.P[O.Used + Ci] = uint8_t(CellLevel);
+                            if (WantC) Pg.Colours.P[O.Used + Ci] = Col;
+                            if (WantN) Pg.Normals.P[O.Used + Ci] = InteriorNormal;
+                        }
+                        O.Used += CellsPerBrick;
+                        BO.Count = CellsPerBrick;
+                        LocalRep += uint64_t(1) << (3 * SBits);
+                        if (VoxelCount.fetch_add(BO.Count) + BO.Count > P.MaxVoxels)
+                        {
+                            Error = SBR_ERROR_OUT_OF_MEMORY;
+                            break;
+                        }
+                        continue;
+                    }
                     const int64_t Lo[3] = {int64_t(Compact3(Code)) << SBits, int64_t(Compact3(Code >> 1)) << SBits,
                                            int64_t(Compact3(Code >> 2)) << SBits};
                     const int64_t Hi[3] = {Lo[0] + BrickSide - 1, Lo[1] + BrickSide - 1, Lo[2] + BrickSide - 1};
-                    for (size_t Pi = BrickStart[Bk]; Pi < BrickStart[Bk + 1]; ++Pi)
+                    for (size_t Pi = It.P0; Pi < It.P1; ++Pi)
                     {
                         const uint32_t TI = Pairs[Pi].Tri;
                         const Tri& Tr = M.Tris[TI];
@@ -635,18 +986,40 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
                             for (int K = 0; K < 3; ++K) A.C[K] += Wt * Col[K], A.N[K] += Wt * Nr[K];
                         });
                     }
+                    if (Solid)
+                    {
+                        // Inside runs through the brick: voxels the surface did not reach.
+                        const uint64_t Z0 = Bz << SBits, Z1 = Z0 + uint64_t(BrickSide);
+                        const uint32_t LM = (1u << SBits) - 1;
+                        Cols.Runs(CB, CE, SBits, [&](uint32_t L, uint64_t A, uint64_t B, uint32_t Tri) {
+                            A = std::max(A, Z0), B = std::min(B, Z1);
+                            if (A >= B) return;
+                            const uint32_t XY = Spread5[L & LM] | Spread5[(L >> SBits) & LM] << 1;
+                            const uint32_t Col = WantC ? InteriorColour(Tri) : 0;
+                            for (uint64_t Z = A; Z < B; ++Z)
+                            {
+                                const uint32_t Li = XY | Spread5[Z - Z0] << 2;
+                                uint64_t& Wd = Mask[Li >> 6];
+                                const uint64_t Bit = uint64_t(1) << (Li & 63);
+                                if (Wd & Bit) continue;
+                                Wd |= Bit;
+                                Acc& Ac = Scratch[Li];
+                                Ac.W = 0; // interior: Col in C[0] as bits
+                                std::memcpy(&Ac.C[0], &Col, 4);
+                            }
+                        });
+                    }
                     // Emit the brick's voxels in Morton order.
                     size_t InBrick = 0;
                     for (uint64_t Wd : Mask) InBrick += size_t(__builtin_popcountll(Wd));
-                    BrickOut& BO = BOut[Bk];
-                    BO.Thread = T;
-                    BO.Page = O.Reserve(OutMem, InBrick, WantC, WantN);
+                    LocalRep += InBrick;
+                    BO.Page = O.Reserve(OutMem, InBrick, WantC, WantN, Solid);
                     BO.Offset = O.Used;
                     ThreadOut::Page& Pg = *O.Pages[BO.Page];
                     uint64_t* OC = Pg.Codes.P + O.Used;
                     uint32_t* OCol = WantC ? Pg.Colours.P + O.Used : nullptr;
                     uint32_t* ONrm = WantN ? Pg.Normals.P + O.Used : nullptr;
-                    const uint64_t Prefix = Code << LocalBits;
+                    if (Solid) std::memset(Pg.Levels.P + O.Used, int(D), InBrick);
                     for (size_t Wi = 0; Wi < Mask.size(); ++Wi)
                     {
                         uint64_t Bits = Mask[Wi];
@@ -657,6 +1030,12 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
                             Bits &= Bits - 1;
                             const Acc& A = Scratch[L];
                             *OC++ = Prefix | L;
+                            if (A.W == 0) // interior (solid)
+                            {
+                                if (WantC) std::memcpy(OCol++, &A.C[0], 4);
+                                if (WantN) *ONrm++ = InteriorNormal;
+                                continue;
+                            }
                             if (WantC)
                             {
                                 const float Inv = 1.0f / A.W;
@@ -691,6 +1070,7 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
                 }
             }
             PairsFound += LocalPairs;
+            Represented += LocalRep;
         }
         catch (const std::bad_alloc&)
         {
@@ -713,10 +1093,12 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
     // ---- concatenate the bricks in order --------------------------------------------------------
     const uint64_t Total = VoxelCount.load();
     Out.Pairs = PairsFound.load();
+    Out.Represented = Represented.load();
     Out.Count = size_t(Total);
     Out.Codes.Allocate(Out.Mem, std::max<size_t>(1, Out.Count));
     if (WantC) Out.Colours.Allocate(Out.Mem, std::max<size_t>(1, Out.Count));
     if (WantN) Out.Normals.Allocate(Out.Mem, std::max<size_t>(1, Out.Count));
+    if (Solid) Out.Levels.Allocate(Out.Mem, std::max<size_t>(1, Out.Count));
     std::vector<uint64_t> Dst(NB + 1, 0);
     for (size_t B = 0; B < NB; ++B) Dst[B + 1] = Dst[B] + BOut[B].Count;
     auto Copy = [&](size_t B0, size_t B1) {
@@ -728,6 +1110,7 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
             std::memcpy(Out.Codes.P + Dst[B], Pg.Codes.P + BO.Offset, BO.Count * sizeof(uint64_t));
             if (WantC) std::memcpy(Out.Colours.P + Dst[B], Pg.Colours.P + BO.Offset, BO.Count * sizeof(uint32_t));
             if (WantN) std::memcpy(Out.Normals.P + Dst[B], Pg.Normals.P + BO.Offset, BO.Count * sizeof(uint32_t));
+            if (Solid) std::memcpy(Out.Levels.P + Dst[B], Pg.Levels.P + BO.Offset, BO.Count);
         }
     };
     if (Threads > 1 && Total > (1u << 16))

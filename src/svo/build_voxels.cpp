@@ -15,6 +15,7 @@ struct VoxelBuilder
     const uint64_t* Codes;
     const uint32_t* Cols; // may be null
     const uint32_t* Nrms; // may be null
+    const uint8_t* Levels; // may be null (every entry a voxel); else the level of each entry's cell
     uint32_t MaxDepth;
     Emitter E;
 
@@ -42,6 +43,18 @@ struct VoxelBuilder
         }
     }
 
+    // Entry I is a whole cell at Level (a coarse leaf), not a voxel below it.
+    bool IsCell(size_t I, uint32_t Level) const { return Levels && Levels[I] == Level; }
+
+    // The leaf record of a coarse cell: its attributes, weighted by the voxels it stands for.
+    void CellAttr(size_t I, uint32_t Level, uint32_t& Col, uint32_t& Nrm, Agg& A) const
+    {
+        VoxelAttr(I, Col, Nrm, A);
+        const double W = std::ldexp(1.0, int(3 * (MaxDepth - Level)));
+        A.W = W;
+        for (int K = 0; K < 3; ++K) A.C[K] *= W, A.N[K] *= W;
+    }
+
     // Children of one node while it is being built; a child whose 8 children are all leaves
     // with the same attributes is merged into one coarse leaf.
     struct Kids
@@ -62,6 +75,18 @@ struct VoxelBuilder
                 if (C.Col[R] != C.Col[0] || C.Nrm[R] != C.Nrm[0]) return false;
         }
         return true;
+    }
+
+    // Takes entry Index, a coarse cell at the children's level Level, as the leaf child I.
+    void AddCell(Kids& Ks, uint32_t I, size_t Index, uint32_t Level) const
+    {
+        Ks.Occ |= 1u << I;
+        Ks.Leaf |= 1u << I;
+        if constexpr (Attrs)
+        {
+            NodeOut<Attrs>& C = Ks.Merged[I];
+            CellAttr(Index, Level, C.Col[0], C.Nrm[0], C.A);
+        }
     }
 
     // Takes the child just built into Ks.K[Ks.N], for octant I.
@@ -121,8 +146,13 @@ struct VoxelBuilder
             size_t End = (Hi - Start <= 16) ? Start : LowerBound(Start, Hi, Base + (uint64_t(Oct + 1) << Shift));
             if (Hi - Start <= 16)
                 while (End < Hi && (Codes[End] >> Shift & 7u) == Oct) ++End;
-            Build(St, Start, End, Level + 1, Ks.K[Ks.N]);
-            Add(Ks, Oct);
+            if (End == Start + 1 && IsCell(Start, Level + 1))
+                AddCell(Ks, Oct, Start, Level + 1);
+            else
+            {
+                Build(St, Start, End, Level + 1, Ks.K[Ks.N]);
+                Add(Ks, Oct);
+            }
             Start = End;
         }
         Finish(St, Ks, Out);
@@ -267,8 +297,17 @@ SBR_API sbr_ivec3 SBR_MortonDecode(uint64_t C)
 
 SBR_API sbr_result SBR_CreateSceneFromVoxels(const sbr_voxel_list_desc* Desc, sbr_svo** OutScene)
 {
-    return sbr::Guard("SBR_CreateSceneFromVoxels", [&]() -> sbr_result {
-        const char* Fn = "SBR_CreateSceneFromVoxels";
+    return sbr::Guard("SBR_CreateSceneFromVoxels",
+                      [&]() { return sbr::CreateSceneFromCells("SBR_CreateSceneFromVoxels", Desc, nullptr, OutScene); });
+}
+
+} // extern "C"
+
+namespace sbr {
+
+sbr_result CreateSceneFromCells(const char* Fn, const sbr_voxel_list_desc* Desc, const uint8_t* Levels, sbr_svo** OutScene)
+{
+    {
         if (!OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
         *OutScene = nullptr;
         if (!Desc) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Desc is NULL", Fn);
@@ -291,7 +330,25 @@ SBR_API sbr_result SBR_CreateSceneFromVoxels(const sbr_voxel_list_desc* Desc, sb
             if (Codes[I] >= Limit)
                 return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "%s: code %zu (%llu) is outside a depth-%u scene", Fn, I,
                                  (unsigned long long)Codes[I], Desc->MaxDepth);
-        if (Desc->Sorted)
+        if (Levels)
+        {
+            // Cells: sorted, aligned, disjoint, at levels the parallel build can take whole.
+            const uint32_t MinLevel = std::min<uint32_t>(Desc->MaxDepth, 4);
+            if (!Desc->Sorted) return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cells must be sorted", Fn);
+            uint64_t End = 0;
+            for (size_t I = 0; I < Count; ++I)
+            {
+                if (Levels[I] < MinLevel || Levels[I] > Desc->MaxDepth)
+                    return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cell %zu has level %u outside %u..%u", Fn, I,
+                                     unsigned(Levels[I]), MinLevel, Desc->MaxDepth);
+                const uint64_t Size = uint64_t(1) << (3 * (Desc->MaxDepth - Levels[I]));
+                if ((Codes[I] & (Size - 1)) || (I && Codes[I] < End))
+                    return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cell %zu is unaligned or overlaps cell %zu", Fn, I,
+                                     I - 1);
+                End = Codes[I] + Size;
+            }
+        }
+        else if (Desc->Sorted)
         {
             for (size_t I = 1; I < Count; ++I)
                 if (Codes[I] <= Codes[I - 1])
@@ -323,13 +380,14 @@ SBR_API sbr_result SBR_CreateSceneFromVoxels(const sbr_voxel_list_desc* Desc, sb
         uint32_t Threads = sbr::ThreadCount(Desc->Threads);
         sbr::build::Emitter E{Scene->HasColour, Scene->HasNormal};
         if (Scene->AttrStride)
-            sbr::BuildFromVoxels<true>(*Scene, sbr::VoxelBuilder<true>{Codes, Cols, Nrms, Desc->MaxDepth, E}, Count, Threads);
+            sbr::BuildFromVoxels<true>(*Scene, sbr::VoxelBuilder<true>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E}, Count,
+                                       Threads);
         else
-            sbr::BuildFromVoxels<false>(*Scene, sbr::VoxelBuilder<false>{Codes, Cols, Nrms, Desc->MaxDepth, E}, Count,
-                                        Threads);
+            sbr::BuildFromVoxels<false>(*Scene, sbr::VoxelBuilder<false>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E},
+                                        Count, Threads);
         *OutScene = Own.Release();
         return SBR_OK;
-    });
+    }
 }
 
-} // extern "C"
+} // namespace sbr

@@ -154,6 +154,14 @@ struct Block
 };
 struct EditState; // src/edit: undo log, change list, options (created by the first edit)
 void DestroyEditState(sbr_svo& S) noexcept;
+
+// SBR_CreateSceneFromVoxels with optional coarse cells (not inside a Guard: the caller's).
+// Levels null: Desc lists voxels. Otherwise Levels[i] is the level (min(MaxDepth, 4)..MaxDepth) of
+// entry i's cell, whose Morton code is that of its first voxel; the cells are sorted and
+// disjoint (Desc->Sorted must be set) and each stands for all its voxels, with entry i's
+// attributes (a coarse leaf; uniform siblings merge further up).
+sbr_result CreateSceneFromCells(const char* Function, const sbr_voxel_list_desc* Desc, const uint8_t* Levels,
+                                sbr_svo** OutScene);
 bool ValidateEdits(const sbr_svo& S, char* Problem, size_t ProblemSize);
 size_t EditStateBytes(const sbr_svo& S) noexcept;
 
