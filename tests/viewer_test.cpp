@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -159,13 +160,20 @@ RunResult RunScript(const std::string& Name, const std::string& Script, std::vec
 
 // ---- the reference: the same scene and edits through the public API --------------------------
 
-struct Scene
+struct SceneFree
 {
-    sbr_svo* S = nullptr;
-    Scene() = default;
-    Scene(const Scene&) = delete;
-    Scene& operator=(const Scene&) = delete;
-    ~Scene() { SBR_DestroyScene(S); }
+    void operator()(sbr_svo* S) const { SBR_DestroyScene(S); }
+};
+using Scene = std::unique_ptr<sbr_svo, SceneFree>;
+// The out-parameter of a creating call, owned by a Scene once the call's expression ends:
+// SBR_LoadScene(Path, nullptr, Into(S)).
+struct Into
+{
+    Scene& To;
+    sbr_svo* Raw = nullptr;
+    explicit Into(Scene& S) : To(S) {}
+    ~Into() { To.reset(Raw); }
+    operator sbr_svo**() { return &Raw; }
 };
 
 // The viewer's sphere (README, Viewer): solid, radius 0.45 of the unit cube, coloured by position.
@@ -180,7 +188,7 @@ void BuildSphere(uint32_t Depth, Scene& Out)
     D.Shape = SBR_SolidSphereSampler(&P);
     D.Colour = SBR_SphereColourSampler(&P);
     D.Normal = SBR_SphereNormalSampler(&P);
-    ASSERT_EQ(SBR_CreateScene(&D, &Out.S), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_CreateScene(&D, Into(Out)), SBR_OK) << SBR_GetLastError();
 }
 
 void Copy(const sbr_svo* From, Scene& To)
@@ -189,7 +197,7 @@ void Copy(const sbr_svo* From, Scene& To)
     ASSERT_EQ(SBR_SaveSceneToMemory(From, nullptr, 0, &Size), SBR_OK);
     std::vector<uint8_t> Bytes(Size);
     ASSERT_EQ(SBR_SaveSceneToMemory(From, Bytes.data(), Size, &Size), SBR_OK);
-    ASSERT_EQ(SBR_LoadSceneFromMemory(Bytes.data(), Size, nullptr, &To.S), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_LoadSceneFromMemory(Bytes.data(), Size, nullptr, Into(To)), SBR_OK) << SBR_GetLastError();
 }
 
 struct Cam
@@ -354,48 +362,48 @@ save )" + kOut + R"(edits_final.svo
     Scene Ref;
     BuildSphere(7, Ref);
     Cam C{{1.25, 0.95, -0.45}, {0.5, 0.5, 0.5}};
-    ExpectScreenshot("edits_0.png", Ref.S, C.View());
+    ExpectScreenshot("edits_0.png", Ref.get(), C.View());
     C.Eye = {C.Eye.X + 0.05, C.Eye.Y - 0.1, C.Eye.Z + 0.1};
     C.Target = {C.Target.X + 0.05, C.Target.Y - 0.1, C.Target.Z + 0.1};
     const sbr_view_data V = C.View();
-    const std::vector<uint8_t> Before = RenderCpu(Ref.S, V);
-    ExpectScreenshot("edits_1.png", Ref.S, V);
+    const std::vector<uint8_t> Before = RenderCpu(Ref.get(), V);
+    ExpectScreenshot("edits_1.png", Ref.get(), V);
 
     // The same edits: picks by the documented pixel rays, then the public edit calls.
     const uint32_t Red = SBR_PackColour({1, 0, 0}), Blue = SBR_PackColour({0, 0, 1});
-    const sbr_ivec3 Carve = Pick(Ref.S, V, 160, 120, false);
+    const sbr_ivec3 Carve = Pick(Ref.get(), V, 160, 120, false);
     sbr_brush B = Brush(SBR_BRUSH_REMOVE, Carve, 9, Red);
-    ASSERT_EQ(SBR_ApplyBrush(Ref.S, &B, nullptr), SBR_OK) << SBR_GetLastError();
-    const sbr_ivec3 Placed = Pick(Ref.S, V, 110, 90, true);
+    ASSERT_EQ(SBR_ApplyBrush(Ref.get(), &B, nullptr), SBR_OK) << SBR_GetLastError();
+    const sbr_ivec3 Placed = Pick(Ref.get(), V, 110, 90, true);
     sbr_voxel_attr A{};
     A.Colour = Red;
-    ASSERT_EQ(SBR_InsertVoxel(Ref.S, Placed, &A), SBR_OK);
-    ASSERT_EQ(SBR_InsertVoxel(Ref.S, {5, 60, 5}, &A), SBR_OK);
-    const sbr_ivec3 Destroyed = Pick(Ref.S, V, 215, 150, false);
-    ASSERT_EQ(SBR_DeleteVoxel(Ref.S, Destroyed), SBR_OK);
-    ExpectScreenshot("edits_2.png", Ref.S, V);
-    const std::vector<uint8_t> Carved = RenderCpu(Ref.S, V);
+    ASSERT_EQ(SBR_InsertVoxel(Ref.get(), Placed, &A), SBR_OK);
+    ASSERT_EQ(SBR_InsertVoxel(Ref.get(), {5, 60, 5}, &A), SBR_OK);
+    const sbr_ivec3 Destroyed = Pick(Ref.get(), V, 215, 150, false);
+    ASSERT_EQ(SBR_DeleteVoxel(Ref.get(), Destroyed), SBR_OK);
+    ExpectScreenshot("edits_2.png", Ref.get(), V);
+    const std::vector<uint8_t> Carved = RenderCpu(Ref.get(), V);
     EXPECT_GT(Differing(Before, Carved, 4), 200u) << "the edits should be visible";
 
     Scene Edited; // before the paint, which the script undoes
-    Copy(Ref.S, Edited);
-    const sbr_ivec3 Painted = Pick(Ref.S, V, 130, 160, false);
+    Copy(Ref.get(), Edited);
+    const sbr_ivec3 Painted = Pick(Ref.get(), V, 130, 160, false);
     B = Brush(SBR_BRUSH_PAINT, Painted, 7, Blue);
-    ASSERT_EQ(SBR_ApplyBrush(Ref.S, &B, nullptr), SBR_OK);
-    ExpectScreenshot("edits_3.png", Ref.S, V);
-    EXPECT_GT(Differing(Carved, RenderCpu(Ref.S, V)), 150u) << "the blue paint should be visible";
-    ExpectScreenshot("edits_4.png", Edited.S, V);
+    ASSERT_EQ(SBR_ApplyBrush(Ref.get(), &B, nullptr), SBR_OK);
+    ExpectScreenshot("edits_3.png", Ref.get(), V);
+    EXPECT_GT(Differing(Carved, RenderCpu(Ref.get(), V)), 150u) << "the blue paint should be visible";
+    ExpectScreenshot("edits_4.png", Edited.get(), V);
 
     // The saved scene: the edits where the script put them, the paint undone, nothing else changed.
     Scene Saved;
-    ASSERT_EQ(SBR_LoadScene((kOut + "edits_final.svo").c_str(), nullptr, &Saved.S), SBR_OK) << SBR_GetLastError();
-    EXPECT_EQ(Query(Saved.S, Placed).Occupied, 1u);
-    EXPECT_EQ(Query(Saved.S, Placed).Colour, Red);
-    EXPECT_EQ(Query(Saved.S, {5, 60, 5}).Occupied, 1u);
-    EXPECT_EQ(Query(Saved.S, Destroyed).Occupied, 0u);
-    EXPECT_EQ(Query(Saved.S, Carve).Occupied, 0u);
-    EXPECT_NE(Query(Saved.S, Painted).Colour, Blue);
-    ExpectSameVoxels(Saved.S, Edited.S);
+    ASSERT_EQ(SBR_LoadScene((kOut + "edits_final.svo").c_str(), nullptr, Into(Saved)), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Query(Saved.get(), Placed).Occupied, 1u);
+    EXPECT_EQ(Query(Saved.get(), Placed).Colour, Red);
+    EXPECT_EQ(Query(Saved.get(), {5, 60, 5}).Occupied, 1u);
+    EXPECT_EQ(Query(Saved.get(), Destroyed).Occupied, 0u);
+    EXPECT_EQ(Query(Saved.get(), Carve).Occupied, 0u);
+    EXPECT_NE(Query(Saved.get(), Painted).Colour, Blue);
+    ExpectSameVoxels(Saved.get(), Edited.get());
 }
 
 TEST(Viewer, UndoRestoresTheSceneExactly)
@@ -423,8 +431,8 @@ save )" + kOut + R"(undo_final.svo
     EXPECT_NE(R.Output.find("undid place"), std::string::npos) << R.Output;
     Scene Ref, Saved;
     BuildSphere(6, Ref);
-    ASSERT_EQ(SBR_LoadScene((kOut + "undo_final.svo").c_str(), nullptr, &Saved.S), SBR_OK) << SBR_GetLastError();
-    ExpectSameVoxels(Saved.S, Ref.S);
+    ASSERT_EQ(SBR_LoadScene((kOut + "undo_final.svo").c_str(), nullptr, Into(Saved)), SBR_OK) << SBR_GetLastError();
+    ExpectSameVoxels(Saved.get(), Ref.get());
 }
 
 TEST(Viewer, OpensTheBundledBunnyByDefault)
@@ -432,11 +440,11 @@ TEST(Viewer, OpensTheBundledBunnyByDefault)
     const RunResult R = RunScript("bunny", "wait 1\nsave " + kOut + "bunny.svo\n");
     ASSERT_EQ(R.Code, 0) << R.Output;
     Scene Saved, Ref;
-    ASSERT_EQ(SBR_LoadScene((kOut + "bunny.svo").c_str(), nullptr, &Saved.S), SBR_OK) << SBR_GetLastError();
-    ASSERT_EQ(SBR_ImportGLBFile(SABRE_VIEWER_BUNNY, 10, nullptr, &Ref.S), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_LoadScene((kOut + "bunny.svo").c_str(), nullptr, Into(Saved)), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_ImportGLBFile(SABRE_VIEWER_BUNNY, 10, nullptr, Into(Ref)), SBR_OK) << SBR_GetLastError();
     sbr_scene_stats A{}, B{};
-    SBR_GetSceneStats(Saved.S, &A);
-    SBR_GetSceneStats(Ref.S, &B);
+    SBR_GetSceneStats(Saved.get(), &A);
+    SBR_GetSceneStats(Ref.get(), &B);
     EXPECT_EQ(A.Voxels, B.Voxels);
     EXPECT_EQ(A.Nodes, B.Nodes);
     EXPECT_GT(A.Voxels, 10000u);
@@ -455,9 +463,9 @@ TEST(Viewer, FilesThatFailToLoadKeepTheCurrentScene)
         EXPECT_NE(R.Output.find(std::string(Name)), std::string::npos) << Name << ":\n" << R.Output;
     EXPECT_NE(R.Output.find("the current scene is kept"), std::string::npos) << R.Output;
     Scene Saved, Ref;
-    ASSERT_EQ(SBR_LoadScene((kOut + "badfile.svo").c_str(), nullptr, &Saved.S), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_LoadScene((kOut + "badfile.svo").c_str(), nullptr, Into(Saved)), SBR_OK) << SBR_GetLastError();
     BuildSphere(5, Ref);
-    ExpectSameVoxels(Saved.S, Ref.S);
+    ExpectSameVoxels(Saved.get(), Ref.get());
 }
 
 TEST(Viewer, NoDisplayIsAClearFailure)

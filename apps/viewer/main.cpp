@@ -567,6 +567,14 @@ void Viewer::DrawOverlay()
     static const int kEdges[12][2] = {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3},
                                       {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
     for (const auto& E : kEdges) L->AddLine(P[E[0]], P[E[1]], IM_COL32(255, 230, 40, 255), 2.0f);
+    // A voxel a few pixels wide gets a ring around it too, so it can be seen.
+    float X0 = P[0].x, X1 = P[0].x, Y0 = P[0].y, Y1 = P[0].y;
+    for (const ImVec2& Q : P)
+    {
+        X0 = std::min(X0, Q.x), X1 = std::max(X1, Q.x);
+        Y0 = std::min(Y0, Q.y), Y1 = std::max(Y1, Q.y);
+    }
+    if (X1 - X0 < 8 && Y1 - Y0 < 8) L->AddCircle({(X0 + X1) / 2, (Y0 + Y1) / 2}, 7.0f, IM_COL32(255, 230, 40, 255), 16, 1.5f);
 }
 
 void Viewer::DrawUi()
@@ -576,16 +584,18 @@ void Viewer::DrawUi()
     ImGui::SetNextWindowBgAlpha(0.8f);
     ImGui::Begin("Sabre");
     // Frame time graph and the renderer's figures
+    // The graph scales to the median of the last 240 frames (a scene upload's long frame would
+    // flatten the rest), so frames up to 3x the median fit.
     const float Ms = FrameMs_[(FrameAt_ + FrameMs_.size() - 1) % FrameMs_.size()];
-    float Max = 1;
-    for (float F : FrameMs_) Max = std::max(Max, F);
-    char Overlay[64];
-    std::snprintf(Overlay, sizeof Overlay, "frame %.1f ms (%.0f fps)", Ms, Ms > 0 ? 1000.0 / Ms : 0.0);
-    ImGui::PlotLines("##frames", FrameMs_.data(), int(FrameMs_.size()), int(FrameAt_), Overlay, 0.0f, Max * 1.1f,
-                     {-1, 50});
+    std::vector<float> Sorted(FrameMs_.begin(), FrameMs_.begin() + long(std::clamp<uint64_t>(Frames_, 1, FrameMs_.size())));
+    std::nth_element(Sorted.begin(), Sorted.begin() + Sorted.size() / 2, Sorted.end());
+    const float Median = std::max(Sorted[Sorted.size() / 2], 1.0f);
+    ImGui::Text("frame %.1f ms (%.0f fps), median %.1f ms", Ms, Ms > 0 ? 1000.0 / Ms : 0.0, Median);
+    ImGui::PlotLines("##frames", FrameMs_.data(), int(FrameMs_.size()), int(FrameAt_), nullptr, 0.0f, 3 * Median,
+                     {ImGui::GetContentRegionAvail().x, 50});
     // Some drivers (llvmpipe through GLX) answer the timer queries with zero: then the draw
     // call's host time, which waits for the GPU, is the best figure there is.
-    if (Frame_.GpuMs > 0) ImGui::Text("GPU %.2f ms (%s)", Frame_.GpuMs, Frame_.GpuTimer ? Frame_.GpuTimer : "-");
+    if (Frame_.GpuMs > 0.01) ImGui::Text("GPU %.2f ms (%s)", Frame_.GpuMs, Frame_.GpuTimer ? Frame_.GpuTimer : "-");
     else ImGui::Text("GPU %.2f ms (draw call; timer reads 0)", Frame_.WallMs);
     ImGui::TextWrapped("%s", RdInfo_.Renderer[0] ? RdInfo_.Renderer : "(no renderer yet)");
     if (Scene_)
