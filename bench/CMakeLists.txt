@@ -1,4 +1,4 @@
-# sabre_bench: the workloads of shared/bench/WORKLOADS.md (W1, W2, W4 so far), one JSON object per
+# sabre_bench: the workloads of shared/bench/WORKLOADS.md (W1..W7) and scene files (IO), one JSON object per
 # line. Uses only the public C API, through the shared library, like an application would.
 add_executable(sabre_bench sabre_bench.cpp)
 sabre_target_defaults(sabre_bench)
@@ -10,9 +10,3 @@ set_target_properties(sabre_bench PROPERTIES
   CXX_EXTENSIONS OFF
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")
 
-# sabre_io_bench: scene file save/load times and sizes (W2 d = 12), same JSON-line style.
-add_executable(sabre_io_bench sabre_io_bench.cpp)
-sabre_target_defaults(sabre_io_bench)
-target_link_libraries(sabre_io_bench PRIVATE sabre::sabre)
-target_compile_features(sabre_io_bench PRIVATE cxx_std_17)
-set_target_properties(sabre_io_bench PROPERTIES CXX_EXTENSIONS OFF RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")

@@ -3,7 +3,7 @@
 // the same keys as the OpenVDB peer (shared/peers/openvdb/vdb_bench), so that the two can be
 // compared line by line (scripts/bench_compare.sh, scripts/bench_tables.py).
 //
-//   sabre_bench                         every implemented workload (W1..W7), medians of 3
+//   sabre_bench                         every implemented workload (W1..W7, IO), medians of 3
 //   sabre_bench --only W1,W4 --d 10,12 --reps 5 --threads 1,2
 //
 // Timings use std::chrono::steady_clock and cover the measured call only: SBR_CreateScene for
@@ -196,6 +196,9 @@ struct Options
     double W2BudgetS = 60;
     std::string Mesh = "../shared/data/meshes/bunny.glb";
     std::string OutDir; // empty: no images
+    std::vector<uint32_t> IOD = {12}; // IO: W2 depths saved and loaded
+    uint32_t IOMeshD = 11;            // IO: the mesh imported at this depth (0: none)
+    std::string IODir = "/tmp";       // IO: where the files go (removed after)
     bool Has(const char* W) const { return Only.empty() || Only.count(W) != 0; }
 };
 
@@ -233,8 +236,9 @@ void Usage(FILE* F)
                  "                   [--w1-d LIST] [--w2-d LIST] [--w4-d LIST] [--w2-budget-s S]\n"
                  "                   [--mesh PATH] [--out DIR] [--w6-d LIST] [--w6-warmup N] [--w6-frames N]\n"
                  "                   [--w6-budget-s S] [--w6-shading depth,full] [--w6-sizes 1280x720,1920x1080]\n"
+                 "                   [--io-d LIST] [--io-mesh-d D] [--io-dir DIR]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
-                 "  --only       workloads to run (W1..W7; default: all; unimplemented ones print \"skipped\")\n"
+                 "  --only       workloads to run (W1..W7, IO; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
                  "  --reps       repetitions per configuration; the median is reported, plus *_all (3)\n"
                  "  --threads    CPU thread counts (1,2)\n"
@@ -242,6 +246,8 @@ void Usage(FILE* F)
                  "  --mesh       the W5 mesh (default ../shared/data/meshes/bunny.glb; W5 depths 10,11)\n"
                  "  --out        write the W4 depth images (PNG) of the first thread count there\n"
 
+                 "  --io-d       IO (scene files): W2 depths saved and loaded (12); --io-mesh-d: the mesh at this\n"
+                 "               depth too (11 = 2048^3; 0: none); --io-dir: the folder for the files (/tmp)\n"
                  "  --w6-*       W6 (GPU frames): depths (10,12), warm-up (10) and timed (30) frames, a per-line\n"
                  "               budget that cuts the frame counts (120 s), shading modes and image sizes\n");
 }
@@ -262,6 +268,7 @@ Options ParseArgs(int Argc, char** Argv)
             for (std::string W : Split(Next()))
             {
                 for (char& C : W) C = char(std::toupper(static_cast<unsigned char>(C)));
+                if (W == "IO") { O.Only.insert(W); continue; }
                 if (W.size() < 2 || W[0] != 'W' || W[1] < '1' || W[1] > '7') throw BenchError("unknown workload '" + W + "'");
                 O.Only.insert(W.substr(0, 2));
             }
@@ -281,16 +288,20 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--w2-budget-s") O.W2BudgetS = std::atof(Next().c_str());
         else if (S == "--mesh") O.Mesh = Next();
         else if (S == "--out") O.OutDir = Next();
+        else if (S == "--io-d") O.IOD = ParseUInts(Next(), "--io-d");
+        else if (S == "--io-mesh-d") O.IOMeshD = uint32_t(std::atoi(Next().c_str()));
+        else if (S == "--io-dir") O.IODir = Next();
         else
         {
             Usage(stderr);
             throw BenchError("unknown option '" + S + "'");
         }
     }
-    if (!O.D.empty()) O.W1D = O.W2D = O.W4D = O.W5D = O.W6D = O.D;
+    if (!O.D.empty()) O.W1D = O.W2D = O.W4D = O.W5D = O.W6D = O.IOD = O.D;
     for (uint32_t T : O.Threads)
         if (T == 0) throw BenchError("--threads: 0 is not a thread count");
-    for (const auto* L : {&O.W1D, &O.W2D, &O.W4D, &O.W5D, &O.W6D})
+    if (O.IOMeshD > SBR_MAX_DEPTH) throw BenchError("--io-mesh-d: depth outside 0.." + std::to_string(SBR_MAX_DEPTH));
+    for (const auto* L : {&O.W1D, &O.W2D, &O.W4D, &O.W5D, &O.W6D, &O.IOD})
         for (uint32_t D : *L)
             if (D < 1 || D > SBR_MAX_DEPTH) throw BenchError("depth " + std::to_string(D) + " outside 1.." + std::to_string(SBR_MAX_DEPTH));
     return O;
@@ -933,6 +944,79 @@ void RunW7(const Options& O)
     J.Print();
 }
 
+// ---- IO: scene files ----------------------------------------------------------------------------
+// SBR_SaveScene (with and without fsync) and SBR_LoadScene of the file just written, so from the
+// page cache (the first load warms it further and is not counted). Wall time plus the CPU time of
+// the whole process (getrusage: the load checks the structure on several threads). The issue's
+// targets: load >= 1 GB/s from the page cache, file size <= in-memory size.
+double ProcessCpuMs()
+{
+    rusage U{};
+    getrusage(RUSAGE_SELF, &U);
+    return (U.ru_utime.tv_sec + U.ru_stime.tv_sec) * 1e3 + (U.ru_utime.tv_usec + U.ru_stime.tv_usec) / 1e3;
+}
+
+void RunIOScene(const Options& O, const sbr_svo* S, const char* Scene, uint32_t D)
+{
+    sbr_scene_stats St{};
+    Check(SBR_GetSceneStats(S, &St), "SBR_GetSceneStats");
+    const std::string Path = O.IODir + "/sabre_bench_io_" + std::to_string(::getpid()) + ".svo";
+    std::vector<double> Save, SaveNoSync, Load, LoadCpu;
+    sbr_save_options NoSync{};
+    NoSync.NoSync = 1;
+    for (int R = 0; R < O.Reps; ++R)
+    {
+        auto T0 = Clock::now();
+        Check(SBR_SaveScene(S, Path.c_str(), nullptr), "SBR_SaveScene");
+        Save.push_back(MsSince(T0));
+        T0 = Clock::now();
+        Check(SBR_SaveScene(S, Path.c_str(), &NoSync), "SBR_SaveScene");
+        SaveNoSync.push_back(MsSince(T0));
+    }
+    sbr_scene_file_info FI{};
+    Check(SBR_ReadSceneFileInfo(Path.c_str(), &FI), "SBR_ReadSceneFileInfo");
+    sbr_scene_stats LSt{};
+    for (int R = 0; R < O.Reps + 1; ++R)
+    {
+        SceneHolder L;
+        const double C0 = ProcessCpuMs();
+        auto T0 = Clock::now();
+        Check(SBR_LoadScene(Path.c_str(), nullptr, &L.S), "SBR_LoadScene");
+        const double Ms = MsSince(T0), Cpu = ProcessCpuMs() - C0;
+        if (R) Load.push_back(Ms), LoadCpu.push_back(Cpu);
+        Check(SBR_GetSceneStats(L.S, &LSt), "SBR_GetSceneStats");
+    }
+    ::unlink(Path.c_str());
+    const double LoadMs = *std::min_element(Load.begin(), Load.end());
+    JsonLine J;
+    J.Add("workload", "io_scene_file").Add("scene", Scene).Add("d", D).Add("N", uint64_t(1) << D).Add("reps", O.Reps)
+        .Add("active_voxels", St.Voxels).Add("nodes", St.Nodes).Add("blocks", St.Blocks).Add("mem_bytes", St.TotalBytes)
+        .Add("file_bytes", FI.FileBytes).Add("file_le_mem", FI.FileBytes <= St.TotalBytes)
+        .Add("save_ms", Median(Save)).Add("save_ms_all", Save).Add("save_nosync_ms", Median(SaveNoSync))
+        .Add("save_nosync_ms_all", SaveNoSync).Add("load_ms", Median(Load)).Add("load_ms_min", LoadMs)
+        .Add("load_ms_all", Load).Add("load_gb_per_s", double(FI.FileBytes) / (Median(Load) * 1e6))
+        .Add("load_gb_per_s_best", double(FI.FileBytes) / (LoadMs * 1e6)).Add("load_cpu_ms", Median(LoadCpu))
+        .Add("load_cpu_ms_all", LoadCpu).Add("voxels_ok", LSt.Voxels == St.Voxels && LSt.TotalBytes == St.TotalBytes);
+    J.Print();
+}
+
+void RunIO(const Options& O)
+{
+    for (uint32_t D : O.IOD)
+    {
+        const sbr_sphere_params P = SphereParams(D);
+        SceneHolder S;
+        Build(Shape::Shell, D, 0, P, S);
+        RunIOScene(O, S.S, "W2_sphere_shell", D);
+    }
+    if (O.IOMeshD)
+    {
+        SceneHolder S;
+        Check(SBR_ImportGLBFile(O.Mesh.c_str(), O.IOMeshD, nullptr, &S.S), "SBR_ImportGLBFile");
+        RunIOScene(O, S.S, "W5_mesh", O.IOMeshD);
+    }
+}
+
 int main(int Argc, char** Argv)
 {
     try
@@ -973,6 +1057,7 @@ int main(int Argc, char** Argv)
         if (O.Has("W5")) RunW5(O);
         if (O.Has("W6")) RunW6(O);
         if (O.Has("W7")) RunW7(O);
+        if (O.Has("IO")) RunIO(O);
         JsonLine().Add("workload", "done").Add("total_s", MsSince(TStart) / 1000.0).Add("max_rss_mib", MaxRssMiB()).Print();
         return 0;
     }

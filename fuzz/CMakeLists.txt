@@ -33,3 +33,10 @@ target_compile_options(fuzz_make_corpus PRIVATE -fsanitize=address,undefined -g)
 target_link_options(fuzz_make_corpus PRIVATE -fsanitize=address,undefined)
 target_link_libraries(fuzz_make_corpus PRIVATE sabre_fuzz)
 target_compile_features(fuzz_make_corpus PRIVATE cxx_std_17)
+
+# MagicaVoxel .vox importer (sbr::io::ImportVoxData), seeded by fuzz_make_corpus's .vox files.
+add_executable(fuzz_vox fuzz_vox.cpp)
+target_compile_options(fuzz_vox PRIVATE -fsanitize=fuzzer,address,undefined -g)
+target_link_options(fuzz_vox PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(fuzz_vox PRIVATE sabre_fuzz)
+target_compile_features(fuzz_vox PRIVATE cxx_std_17)

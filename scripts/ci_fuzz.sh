@@ -4,7 +4,8 @@
 # compiled with -fsanitize=fuzzer-no-link for this: the library is not compiled again), and runs
 # each for SABRE_FUZZ_SECONDS (default 30) from a seed corpus made at run time in a temporary
 # folder: the shared meshes (../shared/data/meshes, files under 1 MiB) for fuzz_import, saved
-# scenes written by fuzz/make_corpus.cpp for fuzz_load, fuzz/corpus/<target>/, and for every
+# scenes written by fuzz/make_corpus.cpp for fuzz_load (.svo) and fuzz_vox (the same exported as
+# .vox), fuzz/corpus/<target>/, and for every
 # target the saved regressions fuzz/regressions/<target>/.
 # Any crash, leak, timeout or out-of-memory fails the stage, and its input is copied to
 # fuzz/regressions/<target>/ (commit it with the fix: the fuzz_replay_<target> ctest replays it).
@@ -67,8 +68,8 @@ for t in "${targets[@]}"; do
       if [ -d "$meshes" ]; then
         find "$meshes" \( -name '*.glb' -o -name '*.gltf' \) -size -1024k -exec cp {} "$corpus/" \;
       fi ;;
-    fuzz_load) # small saved scenes, written by fuzz/make_corpus.cpp (the files engineer's seed maker)
-      if [ -x "$bin/make_corpus" ]; then ASAN_OPTIONS=detect_leaks=0 "$bin/make_corpus" "$corpus" >/dev/null; fi ;;
+    fuzz_load|fuzz_vox) # small saved scenes (.svo) or the same exported as .vox, by fuzz/make_corpus.cpp
+      if [ -x "$bin/make_corpus" ]; then ASAN_OPTIONS=detect_leaks=0 "$bin/make_corpus" "$corpus" "${t#fuzz_}" >/dev/null; fi ;;
   esac
   for d in "$root/fuzz/corpus/$t" "$root/fuzz/regressions/$t"; do
     if [ -d "$d" ]; then find "$d" -maxdepth 1 -type f ! -name '.*' -exec cp {} "$corpus/" \; ; fi

@@ -491,6 +491,67 @@ TEST(SceneFile, ForgedFieldsWithValidChecksumsAreRefused)
     }
 }
 
+// The loader's structure check (per-block passes, no tree walk: docs/FORMAT.md) against the tree
+// walk of SBR_ValidateScene: every node's child pointer forged to every slot of its range, every
+// leaf bit flipped, every far pointer aimed at every block and slot, checksums recomputed. Each
+// forgery is refused, or loads a scene the validator accepts (shared children, cycles, unreachable
+// nodes and too-deep trees must all be caught by the loader itself).
+TEST(SceneFile, ForgedPointersAgainstTheValidator)
+{
+    Scene A(Shell(4));
+    const std::vector<uint8_t> F = Image(A.S);
+    const uint64_t NodesOff = Get32(F, 152), NodesLen = Get32(F, 160);
+    const uint64_t FarOff = Get32(F, 176), FarLen = Get32(F, 184);
+    const uint32_t Blocks = uint32_t(A.S->Blocks.size());
+    const uint32_t Slots = std::min<uint32_t>(SVO_ENTRIES_PER_BLOCK, 64);
+    uint64_t Tried = 0, Loaded = 0;
+    auto Try = [&](std::vector<uint8_t>& G, int Sec) {
+        ResealSection(G, Sec);
+        Scene B;
+        ++Tried;
+        if (Load(G, B) != SBR_OK) return;
+        ++Loaded;
+        ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK) << SBR_GetLastError();
+    };
+    for (uint64_t At = NodesOff; At + 4 <= NodesOff + NodesLen; At += 4)
+    {
+        const uint32_t N = Get32(F, size_t(At));
+        // A node with non-leaf children and a near pointer: any other pointer breaks the tree.
+        const bool Inner = (((N & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT) & ~N & 0xFFu) != 0 &&
+                           !(N & SBR_NODE_FAR_BIT);
+        for (uint32_t P = 0; P < Slots; ++P)
+        {
+            std::vector<uint8_t> G = F;
+            Put32(G, size_t(At), (N & ~SBR_NODE_CHILD_PTR_MASK) | (P << SBR_NODE_CHILD_PTR_SHIFT));
+            const uint64_t Before = Loaded;
+            Try(G, 1);
+            if (::testing::Test::HasFatalFailure()) return;
+            if (Inner && P != (N & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT)
+                ASSERT_EQ(Loaded, Before) << "node word at " << At << " with child pointer " << P << " was accepted";
+        }
+        for (uint32_t Bit = 0; Bit < 8; ++Bit)
+        {
+            std::vector<uint8_t> G = F;
+            Put32(G, size_t(At), N ^ (1u << Bit));
+            Try(G, 1);
+            if (::testing::Test::HasFatalFailure()) return;
+        }
+    }
+    for (uint64_t At = FarOff; At + 8 <= FarOff + FarLen; At += 8)
+        for (uint32_t B = 0; B < Blocks; ++B)
+            for (uint32_t P = 0; P < Slots; ++P)
+            {
+                std::vector<uint8_t> G = F;
+                Put32(G, size_t(At), B);
+                Put32(G, size_t(At + 4), P);
+                Try(G, 2);
+                if (::testing::Test::HasFatalFailure()) return;
+            }
+    EXPECT_GT(Loaded, 0u); // the unforged values, and pointers of nodes without non-leaf children
+    std::printf("[ forged ] %llu pointer forgeries, %llu loaded (each valid)\n", (unsigned long long)Tried,
+                (unsigned long long)Loaded);
+}
+
 TEST(SceneFile, WrongMagicNewerVersionEmptyDirectoryMissing)
 {
     Scene A(Shell(4));
@@ -853,7 +914,7 @@ TEST(Cli, SaveInfoRenderConvertAndFailures)
     EXPECT_NE(R.Out.find("voxels           " + std::to_string(St.Voxels)), std::string::npos) << R.Out;
 
     // Every command has --help.
-    for (const char* Cmd : {"", "render", "info", "voxelize", "bench"})
+    for (const char* Cmd : {"", "render", "info", "voxelize", "edit", "bench"})
     {
         R = Sabre(std::string(Cmd) + " --help");
         EXPECT_EQ(R.Code, 0) << Cmd;
@@ -918,6 +979,190 @@ TEST(Cli, VoxelizeSharedMesh)
     EXPECT_EQ(R.Code, 0) << R.Err;
     R = Sabre("render '" + Mesh + "' '" + D + "/bunny.png'");
     EXPECT_NE(R.Code, 0) << "a mesh needs --depth";
+#endif
+}
+
+// `sabre edit`: each brush through the real binary, the result loaded and compared voxel by voxel
+// with a dense reference of the input with the brush applied by the rule of sbr_brush_shape.
+TEST(Cli, EditBrushesAgainstDenseReference)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    const std::string D = OutDir() + "/cli_edit";
+    std::system(("rm -rf '" + D + "' && mkdir -p '" + D + "'").c_str());
+    const uint32_t Depth = 6;
+    const int N = 1 << Depth;
+    Scene A(Shell(Depth, true, false));
+    const std::string In = D + "/in.svo";
+    ASSERT_EQ(SBR_SaveScene(A.S, In.c_str(), nullptr), SBR_OK);
+    // Dense reference: occupancy and colour per voxel.
+    std::vector<uint8_t> Occ(size_t(N) * N * N);
+    std::vector<uint32_t> Col(Occ.size());
+    auto Idx = [N](int X, int Y, int Z) { return (size_t(Z) * N + Y) * N + X; };
+    for (int Z = 0; Z < N; ++Z)
+        for (int Y = 0; Y < N; ++Y)
+            for (int X = 0; X < N; ++X)
+            {
+                sbr_voxel_info I;
+                ASSERT_EQ(SBR_QueryVoxel(A.S, {X, Y, Z}, &I), SBR_OK);
+                Occ[Idx(X, Y, Z)] = uint8_t(I.Occupied);
+                Col[Idx(X, Y, Z)] = I.Colour;
+            }
+    struct Case
+    {
+        std::string Args;
+        bool Sphere;
+        double C[3], R, H[3];
+        int Op; // 0 add, 1 remove, 2 paint
+        uint32_t Colour;
+    };
+    // Colour ff8000 is RGBA8 0xff0080ff (R in the low byte); 20a0c0 is 0xffc0a020.
+    const Case Cases[] = {
+        {"--brush sphere --op add --center 20.5,30,32 --radius 9.5 --colour ff8000", true, {20.5, 30, 32}, 9.5, {}, 0, 0xff0080ffu},
+        {"--brush sphere --op remove --center 32,32,10 --radius 12", true, {32, 32, 10}, 12, {}, 1, 0},
+        {"--brush box --op paint --min 0,20,0 --max 63,40,63 --colour 20a0c0", false, {32, 30.5, 32}, 0, {32, 10.5, 32}, 2, 0xffc0a020u},
+        {"--brush box --op remove --min 5,6,7 --max 40,41,42", false, {23, 24, 25}, 0, {18, 18, 18}, 1, 0},
+        {"--brush box --op add --min 60,0,0 --max 63,3,1", false, {62, 2, 1}, 0, {2, 2, 1}, 0, 0xffffffffu},
+    };
+    std::string Cur = In;
+    int Step = 0;
+    for (const Case& K : Cases)
+    {
+        const std::string Out = D + "/step" + std::to_string(Step++) + ".svo";
+        CliRun R = Sabre("edit '" + Cur + "' '" + Out + "' " + K.Args);
+        ASSERT_EQ(R.Code, 0) << K.Args << ": " << R.Err;
+        EXPECT_TRUE(R.Err.empty()) << R.Err;
+        uint64_t Changed = 0;
+        for (int Z = 0; Z < N; ++Z)
+            for (int Y = 0; Y < N; ++Y)
+                for (int X = 0; X < N; ++X)
+                {
+                    const double P[3] = {X + 0.5, Y + 0.5, Z + 0.5};
+                    bool In = true;
+                    double D2 = 0;
+                    for (int A = 0; A < 3; ++A)
+                    {
+                        D2 += (P[A] - K.C[A]) * (P[A] - K.C[A]);
+                        if (!K.Sphere && std::fabs(P[A] - K.C[A]) > K.H[A]) In = false;
+                    }
+                    if (K.Sphere) In = D2 <= K.R * K.R;
+                    if (!In) continue;
+                    const size_t I = Idx(X, Y, Z);
+                    if (K.Op == 0) { Changed += !Occ[I]; Occ[I] = 1; Col[I] = K.Colour; }
+                    else if (K.Op == 1) { Changed += Occ[I]; Occ[I] = 0; Col[I] = 0; }
+                    else if (Occ[I]) { ++Changed; Col[I] = K.Colour; }
+                }
+        EXPECT_NE(R.Out.find(std::to_string(Changed) + " voxels changed"), std::string::npos) << K.Args << ": " << R.Out;
+        Scene B;
+        ASSERT_EQ(SBR_LoadScene(Out.c_str(), nullptr, &B.S), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK);
+        size_t Wrong = 0;
+        for (int Z = 0; Z < N; ++Z)
+            for (int Y = 0; Y < N; ++Y)
+                for (int X = 0; X < N; ++X)
+                {
+                    sbr_voxel_info I;
+                    ASSERT_EQ(SBR_QueryVoxel(B.S, {X, Y, Z}, &I), SBR_OK);
+                    const size_t J = Idx(X, Y, Z);
+                    if (I.Occupied != Occ[J] || (Occ[J] && I.Colour != Col[J]))
+                        if (Wrong++ < 5)
+                            ADD_FAILURE() << K.Args << ": voxel " << X << "," << Y << "," << Z << " occupied "
+                                          << I.Occupied << " colour " << std::hex << I.Colour << ", expected "
+                                          << int(Occ[J]) << " " << Col[J] << std::dec;
+                }
+        EXPECT_EQ(Wrong, 0u) << K.Args;
+        Cur = Out;
+    }
+    // In place: OUT == IN is replaced atomically.
+    const std::string Same = D + "/same.svo";
+    ASSERT_EQ(SBR_SaveScene(A.S, Same.c_str(), nullptr), SBR_OK);
+    CliRun R = Sabre("edit '" + Same + "' '" + Same + "' --op remove --center 32,32,32 --radius 100");
+    ASSERT_EQ(R.Code, 0) << R.Err;
+    Scene E;
+    ASSERT_EQ(SBR_LoadScene(Same.c_str(), nullptr, &E.S), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats St;
+    ASSERT_EQ(SBR_GetSceneStats(E.S, &St), SBR_OK);
+    EXPECT_EQ(St.Voxels, 0u);
+#endif
+}
+
+// Every bad input of `sabre edit` (issue: truncated, flipped bits, wrong magic, an empty file, a
+// directory, an unwritable output, bad options): a non-zero exit, one line on stderr, and the
+// existing output file untouched.
+TEST(Cli, EditFailuresKeepTheOldOutput)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    const std::string D = OutDir() + "/cli_edit_bad";
+    std::system(("rm -rf '" + D + "' && mkdir -p '" + D + "/dir'").c_str());
+    Scene A(Shell(5));
+    const std::string In = D + "/in.svo", Out = D + "/out.svo";
+    ASSERT_EQ(SBR_SaveScene(A.S, In.c_str(), nullptr), SBR_OK);
+    ASSERT_EQ(SBR_SaveScene(A.S, Out.c_str(), nullptr), SBR_OK);
+    const std::vector<uint8_t> Good = ReadFile(In), Old = ReadFile(Out);
+    std::vector<uint8_t> Flip = Good;
+    Flip[Flip.size() / 3] ^= 0x10;
+    WriteFile(D + "/flipped.svo", Flip);
+    WriteFile(D + "/short.svo", std::vector<uint8_t>(Good.begin(), Good.begin() + long(Good.size() / 2)));
+    WriteFile(D + "/header.svo", std::vector<uint8_t>(Good.begin(), Good.begin() + 40));
+    std::vector<uint8_t> Magic = Good;
+    Magic[1] = 'X';
+    WriteFile(D + "/magic.svo", Magic);
+    WriteFile(D + "/empty.svo", {});
+    WriteFile(D + "/file", {'x'});
+    const std::string Brush = " --center 8,8,8 --radius 3";
+    const std::string Fails[] = {
+        "edit '" + D + "/flipped.svo' '" + Out + "'" + Brush,
+        "edit '" + D + "/short.svo' '" + Out + "'" + Brush,
+        "edit '" + D + "/header.svo' '" + Out + "'" + Brush,
+        "edit '" + D + "/magic.svo' '" + Out + "'" + Brush,
+        "edit '" + D + "/empty.svo' '" + Out + "'" + Brush,
+        "edit '" + D + "/dir' '" + Out + "'" + Brush,
+        "edit '" + D + "/dir.svo' '" + Out + "'" + Brush, // missing
+        "edit '" + In + "' '" + D + "/dir'" + Brush,      // output is a directory
+        "edit '" + In + "' '" + D + "/file/out.svo'" + Brush, // output folder is a file
+        "edit '" + In + "' /proc/sabre_edit_test.svo" + Brush, // unwritable folder (even for root)
+        "edit '" + In + "' '" + D + "/out.png'" + Brush,
+        "edit '" + In + "' '" + Out + "' --center 8,8,8",              // no radius
+        "edit '" + In + "' '" + Out + "' --center 8,8 --radius 3",     // two coordinates
+        "edit '" + In + "' '" + Out + "' --center 8,x,8 --radius 3",
+        "edit '" + In + "' '" + Out + "' --radius 3",
+        "edit '" + In + "' '" + Out + "' --brush box --min 0,0,0",
+        "edit '" + In + "' '" + Out + "' --brush box --min 4,0,0 --max 3,5,5",
+        "edit '" + In + "' '" + Out + "' --brush box --min 0.5,0,0 --max 3,5,5",
+        "edit '" + In + "' '" + Out + "' --brush cone --center 8,8,8 --radius 3",
+        "edit '" + In + "' '" + Out + "' --op paint" + Brush,        // paint needs a colour
+        "edit '" + In + "' '" + Out + "' --colour 12345" + Brush,
+        "edit '" + In + "' '" + Out + "' --colour gg0000" + Brush,
+        "edit '" + In + "' '" + Out + "' --op remove --colour ff0000" + Brush,
+        "edit '" + In + "' '" + Out + "' --center nan,8,8 --radius 3",
+        "edit '" + In + "'" + Brush,
+    };
+    for (const std::string& F : Fails)
+    {
+        CliRun R = Sabre(F);
+        EXPECT_NE(R.Code, 0) << F;
+        EXPECT_EQ(Lines(R.Err), 1u) << F << ": " << R.Err;
+        EXPECT_EQ(ReadFile(Out), Old) << F;
+        EXPECT_EQ(ReadFile(In), Good) << F;
+    }
+    // No temporary files left behind by the failed writes.
+    CliRun R = Sabre("edit --help");
+    EXPECT_EQ(R.Code, 0);
+    EXPECT_NE(R.Out.find("--brush"), std::string::npos) << R.Out;
+    R = Sabre("edit '" + In + "' '" + Out + "'" + Brush);
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    EXPECT_NE(ReadFile(Out), Old);
+    std::string Listing;
+    {
+        FILE* P = ::popen(("ls -A '" + D + "'").c_str(), "r");
+        char Buf[256];
+        while (P && std::fgets(Buf, sizeof Buf, P)) Listing += Buf;
+        if (P) ::pclose(P);
+    }
+    EXPECT_EQ(Listing.find(".tmp-"), std::string::npos) << Listing;
 #endif
 }
 

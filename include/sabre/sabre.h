@@ -560,10 +560,12 @@ typedef struct sbr_save_options
 typedef struct sbr_load_options
 {
     sbr_allocator Allocator; /* for the scene (zero: malloc/free) */
-    /* Loading always proves the structure in one linear pass over the canonical layout (every
-     * invariant of SBR_ValidateScene; docs/FORMAT.md). 1: also run SBR_ValidateScene (a tree walk,
-     * about twice the load time). */
+    /* Loading always proves the structure with per-block passes over the canonical layout (every
+     * invariant of SBR_ValidateScene; docs/FORMAT.md), on Threads threads. 1: also run
+     * SBR_ValidateScene (a tree walk, about twice the load time). */
     uint32_t FullValidation;
+    /* Threads for the structure check (0: all hardware threads; small scenes use one). */
+    uint32_t Threads;
 } sbr_load_options;
 
 /* Write Scene to Path (options may be NULL). SBR_ERROR_IO with the path and the system's reason

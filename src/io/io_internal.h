@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstring>
 #include <string>
+#include <vector>
 
 namespace sbr {
 namespace io {
@@ -103,6 +104,11 @@ private:
     int Fd_ = -1;
     uint64_t Size_ = 0;
 };
+
+// Imports a MagicaVoxel .vox image (SBR_ImportVoxFile after reading the file; the fuzz target).
+// Name is the file's name in messages.
+sbr_result ImportVoxData(const char* Fn, const char* Name, const std::vector<uint8_t>& Data,
+                         const sbr_vox_options* Opt, sbr_svo** Out);
 
 } // namespace io
 } // namespace sbr

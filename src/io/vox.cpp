@@ -152,14 +152,13 @@ bool FrameTransform(const std::map<std::string, std::string>& D, Xform& X)
     return true;
 }
 
-sbr_result ImportVox(const char* Fn, const char* Path, const sbr_vox_options* Opt, sbr_svo** Out)
+} // namespace
+
+namespace io {
+sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uint8_t>& Data, const sbr_vox_options* Opt,
+                         sbr_svo** Out)
 {
     auto Corrupt = [&](const char* Why) { return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, Path, Why); };
-    InputFile F;
-    if (sbr_result R = F.Open(Fn, Path)) return R;
-    if (F.Size() > (uint64_t(1) << 32)) return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s: larger than 4 GiB", Fn, Path);
-    std::vector<uint8_t> Data(size_t(F.Size()));
-    if (sbr_result R = F.Read(Data.data(), Data.size())) return R;
     if (Data.empty()) return Corrupt("the file is empty");
     if (Data.size() < 8 || std::memcmp(Data.data(), "VOX ", 4) != 0) return Corrupt("not a MagicaVoxel file (wrong magic)");
     Reader Top{Data.data(), Data.size(), 8};
@@ -316,7 +315,7 @@ sbr_result ImportVox(const char* Fn, const char* Path, const sbr_vox_options* Op
     uint64_t Total = 0;
     for (const Placed& P : Place)
     {
-        int32_t WS[3];
+        int32_t WS[3] = {0, 0, 0}; // set by WorldSize (R is a signed permutation)
         WorldSize(P, WS);
         for (int Corner = 0; Corner < 2; ++Corner)
         {
@@ -344,7 +343,7 @@ sbr_result ImportVox(const char* Fn, const char* Path, const sbr_vox_options* Op
     for (const Placed& P : Place)
     {
         const Model& M = Models[P.Model];
-        int32_t WS[3];
+        int32_t WS[3] = {0, 0, 0}; // set by WorldSize (R is a signed permutation)
         WorldSize(P, WS);
         for (uint32_t I = 0; I < M.Count; ++I)
         {
@@ -383,6 +382,20 @@ sbr_result ImportVox(const char* Fn, const char* Path, const sbr_vox_options* Op
     }
     return SBR_OK;
 }
+} // namespace io
+
+namespace {
+
+sbr_result ImportVox(const char* Fn, const char* Path, const sbr_vox_options* Opt, sbr_svo** Out)
+{
+    InputFile F;
+    if (sbr_result R = F.Open(Fn, Path)) return R;
+    if (F.Size() > (uint64_t(1) << 32)) return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s: larger than 4 GiB", Fn, Path);
+    std::vector<uint8_t> Data(size_t(F.Size()));
+    if (sbr_result R = F.Read(Data.data(), Data.size())) return R;
+    return ImportVoxData(Fn, Path, Data, Opt, Out);
+}
+
 
 // ---- writing --------------------------------------------------------------------------------
 struct VoxOut
