@@ -527,7 +527,9 @@ TEST(SceneFile, ForgedPointersAgainstTheValidator)
             Try(G, 1);
             if (::testing::Test::HasFatalFailure()) return;
             if (Inner && P != (N & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT)
+            {
                 ASSERT_EQ(Loaded, Before) << "node word at " << At << " with child pointer " << P << " was accepted";
+            }
         }
         for (uint32_t Bit = 0; Bit < 8; ++Bit)
         {
@@ -1065,11 +1067,12 @@ TEST(Cli, EditBrushesAgainstDenseReference)
                     sbr_voxel_info I;
                     ASSERT_EQ(SBR_QueryVoxel(B.S, {X, Y, Z}, &I), SBR_OK);
                     const size_t J = Idx(X, Y, Z);
-                    if (I.Occupied != Occ[J] || (Occ[J] && I.Colour != Col[J]))
-                        if (Wrong++ < 5)
-                            ADD_FAILURE() << K.Args << ": voxel " << X << "," << Y << "," << Z << " occupied "
-                                          << I.Occupied << " colour " << std::hex << I.Colour << ", expected "
-                                          << int(Occ[J]) << " " << Col[J] << std::dec;
+                    if ((I.Occupied != Occ[J] || (Occ[J] && I.Colour != Col[J])) && Wrong++ < 5)
+                    {
+                        ADD_FAILURE() << K.Args << ": voxel " << X << "," << Y << "," << Z << " occupied "
+                                      << I.Occupied << " colour " << std::hex << I.Colour << ", expected "
+                                      << int(Occ[J]) << " " << Col[J] << std::dec;
+                    }
                 }
         EXPECT_EQ(Wrong, 0u) << K.Args;
         Cur = Out;
