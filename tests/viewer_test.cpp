@@ -455,9 +455,15 @@ TEST(Viewer, FilesThatFailToLoadKeepTheCurrentScene)
     const std::string Corrupt = kOut + "corrupt.glb", Svo = kOut + "corrupt.svo";
     std::ofstream(Corrupt) << "glTF this is not a binary glTF file";
     std::ofstream(Svo) << "not a scene";
+    // A good file to open after the failures (a command-line path works the same way).
+    Scene Good;
+    BuildSphere(4, Good);
+    ASSERT_EQ(SBR_SaveScene(Good.get(), (kOut + "good.svo").c_str(), nullptr), SBR_OK) << SBR_GetLastError();
     const RunResult R = RunScript("badfile", "scene sphere 5\nscene " + kOut + "missing.glb\nscene " + Corrupt +
-                                                 "\nscene " + Svo + "\nscene " + kOut + "notes.txt\nsave " + kOut +
-                                                 "badfile.svo\n");
+                                                 "\nscene " + Svo + "\nscene " + kOut + "notes.txt\nui on\nwait 2\n"
+                                                 "screenshot " + kOut + "badfile.png\nsave " + kOut +
+                                                 "badfile.svo\nscene " + kOut + "good.svo\nsave " + kOut +
+                                                 "reloaded.svo\n");
     ASSERT_EQ(R.Code, 0) << R.Output;
     for (const char* Name : {"missing.glb", "corrupt.glb", "corrupt.svo", "notes.txt"})
         EXPECT_NE(R.Output.find(std::string(Name)), std::string::npos) << Name << ":\n" << R.Output;
@@ -466,6 +472,21 @@ TEST(Viewer, FilesThatFailToLoadKeepTheCurrentScene)
     ASSERT_EQ(SBR_LoadScene((kOut + "badfile.svo").c_str(), nullptr, Into(Saved)), SBR_OK) << SBR_GetLastError();
     BuildSphere(5, Ref);
     ExpectSameVoxels(Saved.get(), Ref.get());
+    Scene Reloaded;
+    ASSERT_EQ(SBR_LoadScene((kOut + "reloaded.svo").c_str(), nullptr, Into(Reloaded)), SBR_OK) << SBR_GetLastError();
+    ExpectSameVoxels(Reloaded.get(), Good.get());
+}
+
+TEST(Viewer, ExitAfterClosesTheWindow)
+{
+    Xvfb X;
+    std::string Why;
+    ASSERT_TRUE(X.Start(Why)) << Why;
+    const RunResult R = RunViewer({"sphere", "--depth", "5", "--size", "320x240", "--exit-after", "5"},
+                                  {"DISPLAY=" + X.Display, "LIBGL_ALWAYS_SOFTWARE=1", "WAYLAND_DISPLAY"},
+                                  kOut + "exitafter.log");
+    EXPECT_EQ(R.Code, 0) << R.Output;
+    EXPECT_NE(R.Output.find("loading sphere at depth 5"), std::string::npos) << R.Output;
 }
 
 TEST(Viewer, NoDisplayIsAClearFailure)
