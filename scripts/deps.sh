@@ -22,6 +22,7 @@ packages=(
   libglfw3-dev  # GLFW 3.3: the viewer's window and input (apps/viewer)
   libimgui-dev  # Dear ImGui 1.86 with its glfw and opengl3 backends (libimgui.a): the viewer's overlay
   xvfb xauth    # a virtual X server: the viewer's tests open a real window without a display
+  libglx-mesa0  # Mesa's GLX (llvmpipe in the viewer's window)
 )
 
 missing=()
