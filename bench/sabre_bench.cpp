@@ -330,6 +330,14 @@ double MaxRssMiB()
     return double(U.ru_maxrss) / 1024.0; // Linux: KiB
 }
 
+// CPU seconds (user + system) this process has used, all threads.
+double CpuSeconds()
+{
+    struct rusage U;
+    getrusage(RUSAGE_SELF, &U);
+    return double(U.ru_utime.tv_sec + U.ru_stime.tv_sec) + 1e-6 * double(U.ru_utime.tv_usec + U.ru_stime.tv_usec);
+}
+
 // Available memory in bytes (MemAvailable), 0 if unknown.
 uint64_t MemAvailable()
 {
@@ -834,7 +842,7 @@ void RunW5(const Options& O)
         const uint64_t N = uint64_t(1) << D;
         for (uint32_t T : O.Threads)
         {
-            std::vector<double> Ms;
+            std::vector<double> Ms, Cpu;
             SceneHolder S;
             sbr_import_stats IS{};
             for (int R = 0; R < O.Reps; ++R)
@@ -843,9 +851,11 @@ void RunW5(const Options& O)
                 sbr_import_options Opt{};
                 Opt.Threads = T;
                 Opt.OutStats = &IS;
+                const double C0 = CpuSeconds();
                 auto T0 = std::chrono::steady_clock::now();
                 Check(SBR_ImportGLBFile(O.Mesh.c_str(), D, &Opt, &S.S), "SBR_ImportGLBFile");
                 Ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - T0).count());
+                Cpu.push_back(CpuSeconds() - C0);
             }
             sbr_scene_stats St{};
             Check(SBR_GetSceneStats(S.S, &St), "SBR_GetSceneStats");
@@ -853,9 +863,10 @@ void RunW5(const Options& O)
             Check(SBR_GetSceneInfo(S.S, &Info), "SBR_GetSceneInfo");
             JsonLine J;
             J.Add("workload", "W5_mesh").Add("d", D).Add("N", N).Add("mesh", O.Mesh)
-                .Add("method", "SBR_ImportGLBFile(exact triangle-box SAT, 32^3 bricks, SBR_CreateSceneFromVoxels)")
+                .Add("method", "SBR_ImportGLBFile(exact triangle-box SAT, 32^3 bricks streamed into the bottom-up SVO build)")
                 .Add("threads", T).Add("reps", O.Reps).Add("build_ms", Median(Ms)).Add("build_ms_all", Ms)
-                .Add("load_ms", IS.LoadMs).Add("voxelise_ms", IS.VoxeliseMs).Add("svo_build_ms", IS.BuildMs)
+                .Add("build_ms_min", *std::min_element(Ms.begin(), Ms.end())).Add("cpu_s", Median(Cpu)).Add("cpu_s_all", Cpu)
+                .Add("load_ms", IS.LoadMs).Add("voxelise_and_build_ms", IS.VoxeliseMs).Add("svo_build_ms", IS.BuildMs)
                 .Add("triangles", IS.Triangles).Add("voxel_size", Info.VoxelSize)
                 .Add("active_voxels", St.Voxels);
             if (D == 10) J.Add("expected_voxels_min", Lo).Add("expected_voxels_max", Hi).Add("count_ok", St.Voxels >= Lo && St.Voxels <= Hi);

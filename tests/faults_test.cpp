@@ -546,13 +546,18 @@ TEST(Faults, ImportGLB)
         // SABRE_FAULTS_IMPORT_NEW=1 refuses operator new too (reproduces it).
         const char* Env = std::getenv("SABRE_FAULTS_IMPORT_NEW");
         gInj.CountNew = Env && Env[0] == '1';
-        EveryK_Create(std::string("import ") + File + " d=4" + (gInj.CountNew ? "" : " (hooks only)"),
-                      [&](const sbr_allocator& Hooks, sbr_svo** Out) {
-                          sbr_import_options O{};
-                          O.Threads = 1;
-                          O.Allocator = Hooks;
-                          return SBR_ImportGLBFile(Path.c_str(), 4, &O, Out);
-                      });
+        // d=4: voxel list then build; d=6: bricks streamed into the build; solid: cells too.
+        for (uint32_t Depth : {4u, 6u})
+            for (uint32_t Flags : {0u, uint32_t(SBR_IMPORT_SOLID)})
+                EveryK_Create(std::string("import ") + File + " d=" + std::to_string(Depth) + (Flags ? " solid" : "") +
+                                  (gInj.CountNew ? "" : " (hooks only)"),
+                              [&](const sbr_allocator& Hooks, sbr_svo** Out) {
+                                  sbr_import_options O{};
+                                  O.Flags = Flags;
+                                  O.Threads = Depth == 6 ? 2 : 1;
+                                  O.Allocator = Hooks;
+                                  return SBR_ImportGLBFile(Path.c_str(), Depth, &O, Out);
+                              });
         gInj.CountNew = true;
     }
 }

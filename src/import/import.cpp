@@ -88,17 +88,6 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
         VP.ProgressUserData = Opt.ProgressUserData;
         VP.ProgressBase = 0.1;
         VP.ProgressSpan = 0.8;
-        auto T1 = std::chrono::steady_clock::now();
-        sbr::import::VoxelList List;
-        R = sbr::import::Voxelise(Fn, Path, Mesh, VP, List);
-        if (R != SBR_OK) return R;
-        const double VoxMs = MsSince(T1);
-        if (List.Count == 0)
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s: no surface inside the bounds", Fn, Path);
-        const size_t NTris = Mesh.Tris.size(), NVerts = Mesh.Verts.size();
-        { sbr::import::Mesh Drop; std::swap(Drop, Mesh); } // free the mesh before the build
-
-        auto T2 = std::chrono::steady_clock::now();
         sbr_voxel_list_desc D{};
         D.MaxDepth = MaxDepth;
         // Root side = the next power of two above the cube (the report's scale), for information;
@@ -109,18 +98,41 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
         D.VoxelSize = VP.G.VoxelSize;
         D.Threads = Opt.Threads;
         D.Allocator = Opt.Allocator;
-        D.Codes = List.Codes.P;
-        D.Count = List.Count;
-        D.Colours = WantC ? List.Colours.P : nullptr;
-        D.Normals = WantN ? List.Normals.P : nullptr;
         D.Sorted = 1;
+        // From depth 6 (bricks below the root) the voxeliser streams bricks into the builder.
         sbr_svo* Scene = nullptr;
-        R = sbr::CreateSceneFromCells(Fn, &D, VP.Solid ? List.Levels.P : nullptr, &Scene);
-        if (R != SBR_OK)
+        sbr::SceneOwner Own(nullptr);
+        const bool Streamed = MaxDepth >= 6;
+        if (Streamed)
         {
-            // Keep the builder's message, naming the file.
-            std::string Msg = SBR_GetLastError();
-            return sbr::Fail(R, "%s: %s: %s", Fn, Path, Msg.c_str());
+            VP.Build = &D;
+            VP.OutScene = &Scene;
+        }
+        auto T1 = std::chrono::steady_clock::now();
+        sbr::import::VoxelList List;
+        R = sbr::import::Voxelise(Fn, Path, Mesh, VP, List);
+        Own.S = Scene;
+        if (R != SBR_OK) return R;
+        const double VoxMs = MsSince(T1);
+        if (List.Count == 0)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s: no surface inside the bounds", Fn, Path);
+        const size_t NTris = Mesh.Tris.size(), NVerts = Mesh.Verts.size();
+        auto T2 = std::chrono::steady_clock::now();
+        if (!Streamed)
+        {
+            { sbr::import::Mesh Drop; std::swap(Drop, Mesh); } // free the mesh before the build
+            D.Codes = List.Codes.P;
+            D.Count = List.Count;
+            D.Colours = WantC ? List.Colours.P : nullptr;
+            D.Normals = WantN ? List.Normals.P : nullptr;
+            R = sbr::CreateSceneFromCells(Fn, &D, VP.Solid ? List.Levels.P : nullptr, &Scene);
+            if (R != SBR_OK)
+            {
+                // Keep the builder's message, naming the file.
+                std::string Msg = SBR_GetLastError();
+                return sbr::Fail(R, "%s: %s: %s", Fn, Path, Msg.c_str());
+            }
+            Own.S = Scene;
         }
         if (Opt.Progress) Opt.Progress(1.0, Opt.ProgressUserData); // done: too late to cancel
         if (Opt.OutStats)
@@ -137,10 +149,10 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
             S.BoundsMin = sbr_dvec3{Mn[0], Mn[1], Mn[2]};
             S.BoundsMax = sbr_dvec3{Mx[0], Mx[1], Mx[2]};
             S.LoadMs = LoadMs;
-            S.VoxeliseMs = VoxMs;
+            S.VoxeliseMs = VoxMs; // streamed: voxelisation and SVO build together
             S.BuildMs = MsSince(T2);
         }
-        *OutScene = Scene;
+        *OutScene = Own.Release();
         return SBR_OK;
     }
 }

@@ -147,6 +147,10 @@ struct VoxeliseParams
     sbr_progress_fn Progress = nullptr;
     void* ProgressUserData = nullptr;
     double ProgressBase = 0, ProgressSpan = 1; // reported fraction = Base + Span * done
+    // Streamed build (depth >= 6): with OutScene set, the bricks go straight into a scene built
+    // with Build's depth, transform, allocator and threads, and Out receives only the counts.
+    const sbr_voxel_list_desc* Build = nullptr;
+    sbr_svo** OutScene = nullptr;
 };
 
 // Every voxel whose closed box the triangle touches (exact separating-axis test), with

@@ -844,14 +844,207 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
     for (uint32_t I = 0; I < 32; ++I) Spread5[I] = uint32_t(Spread3(I));
     const bool WantC = P.Colour, WantN = P.Normal;
 
+    // One brick into Get(count)'s storage (Morton order); returns the count.
+    struct Dest
+    {
+        uint64_t* Codes;
+        uint32_t* Colours;
+        uint32_t* Normals;
+        uint8_t* Levels;
+    };
+    struct WorkerState
+    {
+        std::vector<Acc> Scratch;
+        std::vector<uint64_t> Mask;
+        Setup S;
+        uint64_t Pairs = 0, Rep = 0;
+        explicit WorkerState(size_t N) : Scratch(N), Mask(std::max<size_t>(1, N / 64), 0) {}
+    };
+    auto DoBrick = [&](size_t Bk, WorkerState& Ws, auto&& Get) -> size_t {
+        const Item& It = Items[Bk];
+        const uint64_t Code = It.Code;
+        const uint64_t Prefix = Code << LocalBits;
+        size_t CB = 0, CE = 0; // the brick column's crossings
+        const uint64_t Bx = Compact3(Code), By = Compact3(Code >> 1), Bz = Compact3(Code >> 2);
+        if (Solid) Cols.Range(By * Bricks1u + Bx, CB, CE);
+        if (It.Full)
+        {
+            // Wholly inside: coarse cells, attributes of the run holding the brick's
+            // first voxel (column 0 is valid: every column covers a full brick).
+            uint32_t Opener = 0;
+            Cols.Runs(CB, CE, SBits, [&](uint32_t L, uint64_t A, uint64_t B, uint32_t Tri) {
+                if (L == 0 && A <= (Bz << SBits) && B > (Bz << SBits)) Opener = Tri;
+            });
+            const Dest Dst = Get(CellsPerBrick);
+            const uint32_t Col = WantC ? InteriorColour(Opener) : 0;
+            for (uint32_t Ci = 0; Ci < CellsPerBrick; ++Ci)
+            {
+                Dst.Codes[Ci] = Prefix | uint64_t(Ci) << (3 * (D - CellLevel));
+                Dst.Levels[Ci] = uint8_t(CellLevel);
+                if (WantC) Dst.Colours[Ci] = Col;
+                if (WantN) Dst.Normals[Ci] = InteriorNormal;
+            }
+            Ws.Rep += uint64_t(1) << (3 * SBits);
+            return size_t(CellsPerBrick);
+        }
+        const int64_t Lo[3] = {int64_t(Compact3(Code)) << SBits, int64_t(Compact3(Code >> 1)) << SBits,
+                               int64_t(Compact3(Code >> 2)) << SBits};
+        const int64_t Hi[3] = {Lo[0] + BrickSide - 1, Lo[1] + BrickSide - 1, Lo[2] + BrickSide - 1};
+        for (size_t Pi = It.P0; Pi < It.P1; ++Pi)
+        {
+            const uint32_t TI = Pairs[Pi].Tri;
+            const Tri& Tr = M.Tris[TI];
+            if (!MakeSetup(&GP[size_t(Tr.V[0]) * 3], &GP[size_t(Tr.V[1]) * 3], &GP[size_t(Tr.V[2]) * 3], Ws.S))
+                continue;
+            const Prim& Pr = M.Prims[Tr.Prim];
+            const Material& Mt = M.Materials[Pr.Material];
+            const Texture* Tex = (WantC && Pr.HasUV && Mt.Texture >= 0) ? &M.Textures[size_t(Mt.Texture)] : nullptr;
+            const bool Interp = (WantC && (Pr.HasColour || Tex)) || (WantN && Pr.HasNormal);
+            const float Wt = float(std::max(Ws.S.Area, 1e-20));
+            const double NL = 2 * Ws.S.Area;
+            const float FN[3] = {float(Ws.S.N[0] / NL), float(Ws.S.N[1] / NL), float(Ws.S.N[2] / NL)};
+            // Constant attributes (no per-vertex data): the material factor, the face normal.
+            float CC[3] = {Mt.Factor[0], Mt.Factor[1], Mt.Factor[2]};
+            // Barycentric set-up: least-squares (projection onto the plane).
+            double E0[3], E1[3], D00 = 0, D01 = 0, D11 = 0;
+            for (int K = 0; K < 3; ++K)
+            {
+                E0[K] = Ws.S.V[1][K] - Ws.S.V[0][K];
+                E1[K] = Ws.S.V[2][K] - Ws.S.V[0][K];
+                D00 += E0[K] * E0[K], D01 += E0[K] * E1[K], D11 += E1[K] * E1[K];
+            }
+            const double Den = D00 * D11 - D01 * D01;
+            const Vertex* VX[3] = {&M.Verts[Tr.V[0]], &M.Verts[Tr.V[1]], &M.Verts[Tr.V[2]]};
+            Enumerate(Ws.S, Lo, Hi, 0.0, [&](int64_t X, int64_t Y, int64_t Z) {
+                ++Ws.Pairs;
+                const uint32_t L = Spread5[X - Lo[0]] | Spread5[Y - Lo[1]] << 1 | Spread5[Z - Lo[2]] << 2;
+                Acc& A = Ws.Scratch[L];
+                float Col[3] = {CC[0], CC[1], CC[2]}, Nr[3] = {FN[0], FN[1], FN[2]};
+                if (Interp)
+                {
+                    const double Pc[3] = {double(X) + 0.5 - Ws.S.V[0][0], double(Y) + 0.5 - Ws.S.V[0][1],
+                                          double(Z) + 0.5 - Ws.S.V[0][2]};
+                    const double D20 = Pc[0] * E0[0] + Pc[1] * E0[1] + Pc[2] * E0[2];
+                    const double D21 = Pc[0] * E1[0] + Pc[1] * E1[1] + Pc[2] * E1[2];
+                    double Bv = (D11 * D20 - D01 * D21) / Den, Bw = (D00 * D21 - D01 * D20) / Den;
+                    double Bu = 1 - Bv - Bw;
+                    if (!(Bu >= 0 && Bv >= 0 && Bw >= 0))
+                    {
+                        Bu = std::max(Bu, 0.0), Bv = std::max(Bv, 0.0), Bw = std::max(Bw, 0.0);
+                        double Sum = Bu + Bv + Bw;
+                        if (!(Sum > 0)) Bu = 1, Bv = Bw = 0, Sum = 1;
+                        Bu /= Sum, Bv /= Sum, Bw /= Sum;
+                    }
+                    const float Bf[3] = {float(Bu), float(Bv), float(Bw)};
+                    if (WantC && Pr.HasColour)
+                        for (int K = 0; K < 3; ++K)
+                            Col[K] *= Bf[0] * VX[0]->C[K] + Bf[1] * VX[1]->C[K] + Bf[2] * VX[2]->C[K];
+                    if (Tex)
+                    {
+                        const double Tu = Bu * VX[0]->UV[0] + Bv * VX[1]->UV[0] + Bw * VX[2]->UV[0];
+                        const double Tv = Bu * VX[0]->UV[1] + Bv * VX[1]->UV[1] + Bw * VX[2]->UV[1];
+                        float Tc[3];
+                        SampleTexture(*Tex, Tu, Tv, Tc);
+                        for (int K = 0; K < 3; ++K) Col[K] *= Tc[K];
+                    }
+                    if (WantN && Pr.HasNormal)
+                    {
+                        float Sq = 0;
+                        float In[3];
+                        for (int K = 0; K < 3; ++K)
+                        {
+                            In[K] = Bf[0] * VX[0]->N[K] + Bf[1] * VX[1]->N[K] + Bf[2] * VX[2]->N[K];
+                            Sq += In[K] * In[K];
+                        }
+                        if (Sq > 1e-12f)
+                        {
+                            const float Inv = 1.0f / std::sqrt(Sq);
+                            for (int K = 0; K < 3; ++K) Nr[K] = In[K] * Inv;
+                        }
+                    }
+                }
+                uint64_t& Wd = Ws.Mask[L >> 6];
+                const uint64_t Bit = uint64_t(1) << (L & 63);
+                if (!(Wd & Bit))
+                {
+                    Wd |= Bit;
+                    A.W = 0;
+                    for (int K = 0; K < 3; ++K) A.C[K] = 0, A.N[K] = 0, A.N0[K] = Nr[K];
+                }
+                A.W += Wt;
+                for (int K = 0; K < 3; ++K) A.C[K] += Wt * Col[K], A.N[K] += Wt * Nr[K];
+            });
+        }
+        if (Solid)
+        {
+            // Inside runs through the brick: voxels the surface did not reach.
+            const uint64_t Z0 = Bz << SBits, Z1 = Z0 + uint64_t(BrickSide);
+            const uint32_t LM = (1u << SBits) - 1;
+            Cols.Runs(CB, CE, SBits, [&](uint32_t L, uint64_t A, uint64_t B, uint32_t Tri) {
+                A = std::max(A, Z0), B = std::min(B, Z1);
+                if (A >= B) return;
+                const uint32_t XY = Spread5[L & LM] | Spread5[(L >> SBits) & LM] << 1;
+                const uint32_t Col = WantC ? InteriorColour(Tri) : 0;
+                for (uint64_t Z = A; Z < B; ++Z)
+                {
+                    const uint32_t Li = XY | Spread5[Z - Z0] << 2;
+                    uint64_t& Wd = Ws.Mask[Li >> 6];
+                    const uint64_t Bit = uint64_t(1) << (Li & 63);
+                    if (Wd & Bit) continue;
+                    Wd |= Bit;
+                    Acc& Ac = Ws.Scratch[Li];
+                    Ac.W = 0; // interior: Col in C[0] as bits
+                    std::memcpy(&Ac.C[0], &Col, 4);
+                }
+            });
+        }
+        // Emit the brick's voxels in Morton order.
+        size_t InBrick = 0;
+        for (uint64_t Wd : Ws.Mask) InBrick += size_t(__builtin_popcountll(Wd));
+        Ws.Rep += InBrick;
+        const Dest Dst = Get(InBrick);
+        uint64_t* OC = Dst.Codes;
+        uint32_t* OCol = Dst.Colours;
+        uint32_t* ONrm = Dst.Normals;
+        if (Solid) std::memset(Dst.Levels, int(D), InBrick);
+        for (size_t Wi = 0; Wi < Ws.Mask.size(); ++Wi)
+        {
+            uint64_t Bits = Ws.Mask[Wi];
+            Ws.Mask[Wi] = 0;
+            while (Bits)
+            {
+                const uint32_t L = uint32_t(Wi * 64) + uint32_t(__builtin_ctzll(Bits));
+                Bits &= Bits - 1;
+                const Acc& A = Ws.Scratch[L];
+                *OC++ = Prefix | L;
+                if (A.W == 0) // interior (solid)
+                {
+                    if (WantC) std::memcpy(OCol++, &A.C[0], 4);
+                    if (WantN) *ONrm++ = InteriorNormal;
+                    continue;
+                }
+                if (WantC)
+                {
+                    const float Inv = 1.0f / A.W;
+                    *OCol++ = SBR_PackColour(sbrv3{A.C[0] * Inv, A.C[1] * Inv, A.C[2] * Inv});
+                }
+                if (WantN)
+                {
+                    float Sq = A.N[0] * A.N[0] + A.N[1] * A.N[1] + A.N[2] * A.N[2];
+                    sbrv3 Nv = Sq > 1e-20f * A.W * A.W ? sbrv3{A.N[0], A.N[1], A.N[2]}
+                                                        : sbrv3{A.N0[0], A.N0[1], A.N0[2]};
+                    *ONrm++ = SBR_PackNormal(Nv); // octahedral: the length does not matter
+                }
+            }
+        }
+        return InBrick;
+    };
+
     auto Pass2 = [&](uint32_t T) {
         try
         {
-            std::vector<Acc> Scratch(LocalN);
-            std::vector<uint64_t> Mask(std::max<size_t>(1, LocalN / 64), 0);
+            WorkerState Ws(LocalN);
             ThreadOut& O = TOut[T];
-            Setup S;
-            uint64_t LocalPairs = 0, LocalRep = 0;
             auto LastReport = std::chrono::steady_clock::now();
             for (;;)
             {
@@ -861,197 +1054,17 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
                 const size_t Last = std::min(NB, First + 8);
                 for (size_t Bk = First; Bk < Last; ++Bk)
                 {
-                    const Item& It = Items[Bk];
-                    const uint64_t Code = It.Code;
                     BrickOut& BO = BOut[Bk];
                     BO.Thread = T;
-                    const uint64_t Prefix = Code << LocalBits;
-                    size_t CB = 0, CE = 0; // the brick column's crossings
-                    const uint64_t Bx = Compact3(Code), By = Compact3(Code >> 1), Bz = Compact3(Code >> 2);
-                    if (Solid) Cols.Range(By * Bricks1u + Bx, CB, CE);
-                    if (It.Full)
-                    {
-                        // Wholly inside: coarse cells, attributes of the run holding the brick's
-                        // first voxel (column 0 is valid: every column covers a full brick).
-                        uint32_t Opener = 0;
-                        Cols.Runs(CB, CE, SBits, [&](uint32_t L, uint64_t A, uint64_t B, uint32_t Tri) {
-                            if (L == 0 && A <= (Bz << SBits) && B > (Bz << SBits)) Opener = Tri;
-                        });
-                        BO.Page = O.Reserve(OutMem, CellsPerBrick, WantC, WantN, true);
+                    const size_t Count = DoBrick(Bk, Ws, [&](size_t Need) {
+                        BO.Page = O.Reserve(OutMem, Need, WantC, WantN, Solid);
                         BO.Offset = O.Used;
                         ThreadOut::Page& Pg = *O.Pages[BO.Page];
-                        const uint32_t Col = WantC ? InteriorColour(Opener) : 0;
-                        for (uint32_t Ci = 0; Ci < CellsPerBrick; ++Ci)
-                        {
-                            Pg.Codes.P[O.Used + Ci] = Prefix | uint64_t(Ci) << (3 * (D - CellLevel));
-                            Pg.Levels.P[O.Used + Ci] = uint8_t(CellLevel);
-                            if (WantC) Pg.Colours.P[O.Used + Ci] = Col;
-                            if (WantN) Pg.Normals.P[O.Used + Ci] = InteriorNormal;
-                        }
-                        O.Used += CellsPerBrick;
-                        BO.Count = CellsPerBrick;
-                        LocalRep += uint64_t(1) << (3 * SBits);
-                        if (VoxelCount.fetch_add(BO.Count) + BO.Count > P.MaxVoxels)
-                        {
-                            Error = SBR_ERROR_OUT_OF_MEMORY;
-                            break;
-                        }
-                        continue;
-                    }
-                    const int64_t Lo[3] = {int64_t(Compact3(Code)) << SBits, int64_t(Compact3(Code >> 1)) << SBits,
-                                           int64_t(Compact3(Code >> 2)) << SBits};
-                    const int64_t Hi[3] = {Lo[0] + BrickSide - 1, Lo[1] + BrickSide - 1, Lo[2] + BrickSide - 1};
-                    for (size_t Pi = It.P0; Pi < It.P1; ++Pi)
-                    {
-                        const uint32_t TI = Pairs[Pi].Tri;
-                        const Tri& Tr = M.Tris[TI];
-                        if (!MakeSetup(&GP[size_t(Tr.V[0]) * 3], &GP[size_t(Tr.V[1]) * 3], &GP[size_t(Tr.V[2]) * 3], S))
-                            continue;
-                        const Prim& Pr = M.Prims[Tr.Prim];
-                        const Material& Mt = M.Materials[Pr.Material];
-                        const Texture* Tex = (WantC && Pr.HasUV && Mt.Texture >= 0) ? &M.Textures[size_t(Mt.Texture)] : nullptr;
-                        const bool Interp = (WantC && (Pr.HasColour || Tex)) || (WantN && Pr.HasNormal);
-                        const float Wt = float(std::max(S.Area, 1e-20));
-                        const double NL = 2 * S.Area;
-                        const float FN[3] = {float(S.N[0] / NL), float(S.N[1] / NL), float(S.N[2] / NL)};
-                        // Constant attributes (no per-vertex data): the material factor, the face normal.
-                        float CC[3] = {Mt.Factor[0], Mt.Factor[1], Mt.Factor[2]};
-                        // Barycentric set-up: least-squares (projection onto the plane).
-                        double E0[3], E1[3], D00 = 0, D01 = 0, D11 = 0;
-                        for (int K = 0; K < 3; ++K)
-                        {
-                            E0[K] = S.V[1][K] - S.V[0][K];
-                            E1[K] = S.V[2][K] - S.V[0][K];
-                            D00 += E0[K] * E0[K], D01 += E0[K] * E1[K], D11 += E1[K] * E1[K];
-                        }
-                        const double Den = D00 * D11 - D01 * D01;
-                        const Vertex* VX[3] = {&M.Verts[Tr.V[0]], &M.Verts[Tr.V[1]], &M.Verts[Tr.V[2]]};
-                        Enumerate(S, Lo, Hi, 0.0, [&](int64_t X, int64_t Y, int64_t Z) {
-                            ++LocalPairs;
-                            const uint32_t L = Spread5[X - Lo[0]] | Spread5[Y - Lo[1]] << 1 | Spread5[Z - Lo[2]] << 2;
-                            Acc& A = Scratch[L];
-                            float Col[3] = {CC[0], CC[1], CC[2]}, Nr[3] = {FN[0], FN[1], FN[2]};
-                            if (Interp)
-                            {
-                                const double Pc[3] = {double(X) + 0.5 - S.V[0][0], double(Y) + 0.5 - S.V[0][1],
-                                                      double(Z) + 0.5 - S.V[0][2]};
-                                const double D20 = Pc[0] * E0[0] + Pc[1] * E0[1] + Pc[2] * E0[2];
-                                const double D21 = Pc[0] * E1[0] + Pc[1] * E1[1] + Pc[2] * E1[2];
-                                double Bv = (D11 * D20 - D01 * D21) / Den, Bw = (D00 * D21 - D01 * D20) / Den;
-                                double Bu = 1 - Bv - Bw;
-                                if (!(Bu >= 0 && Bv >= 0 && Bw >= 0))
-                                {
-                                    Bu = std::max(Bu, 0.0), Bv = std::max(Bv, 0.0), Bw = std::max(Bw, 0.0);
-                                    double Sum = Bu + Bv + Bw;
-                                    if (!(Sum > 0)) Bu = 1, Bv = Bw = 0, Sum = 1;
-                                    Bu /= Sum, Bv /= Sum, Bw /= Sum;
-                                }
-                                const float Bf[3] = {float(Bu), float(Bv), float(Bw)};
-                                if (WantC && Pr.HasColour)
-                                    for (int K = 0; K < 3; ++K)
-                                        Col[K] *= Bf[0] * VX[0]->C[K] + Bf[1] * VX[1]->C[K] + Bf[2] * VX[2]->C[K];
-                                if (Tex)
-                                {
-                                    const double Tu = Bu * VX[0]->UV[0] + Bv * VX[1]->UV[0] + Bw * VX[2]->UV[0];
-                                    const double Tv = Bu * VX[0]->UV[1] + Bv * VX[1]->UV[1] + Bw * VX[2]->UV[1];
-                                    float Tc[3];
-                                    SampleTexture(*Tex, Tu, Tv, Tc);
-                                    for (int K = 0; K < 3; ++K) Col[K] *= Tc[K];
-                                }
-                                if (WantN && Pr.HasNormal)
-                                {
-                                    float Sq = 0;
-                                    float In[3];
-                                    for (int K = 0; K < 3; ++K)
-                                    {
-                                        In[K] = Bf[0] * VX[0]->N[K] + Bf[1] * VX[1]->N[K] + Bf[2] * VX[2]->N[K];
-                                        Sq += In[K] * In[K];
-                                    }
-                                    if (Sq > 1e-12f)
-                                    {
-                                        const float Inv = 1.0f / std::sqrt(Sq);
-                                        for (int K = 0; K < 3; ++K) Nr[K] = In[K] * Inv;
-                                    }
-                                }
-                            }
-                            uint64_t& Wd = Mask[L >> 6];
-                            const uint64_t Bit = uint64_t(1) << (L & 63);
-                            if (!(Wd & Bit))
-                            {
-                                Wd |= Bit;
-                                A.W = 0;
-                                for (int K = 0; K < 3; ++K) A.C[K] = 0, A.N[K] = 0, A.N0[K] = Nr[K];
-                            }
-                            A.W += Wt;
-                            for (int K = 0; K < 3; ++K) A.C[K] += Wt * Col[K], A.N[K] += Wt * Nr[K];
-                        });
-                    }
-                    if (Solid)
-                    {
-                        // Inside runs through the brick: voxels the surface did not reach.
-                        const uint64_t Z0 = Bz << SBits, Z1 = Z0 + uint64_t(BrickSide);
-                        const uint32_t LM = (1u << SBits) - 1;
-                        Cols.Runs(CB, CE, SBits, [&](uint32_t L, uint64_t A, uint64_t B, uint32_t Tri) {
-                            A = std::max(A, Z0), B = std::min(B, Z1);
-                            if (A >= B) return;
-                            const uint32_t XY = Spread5[L & LM] | Spread5[(L >> SBits) & LM] << 1;
-                            const uint32_t Col = WantC ? InteriorColour(Tri) : 0;
-                            for (uint64_t Z = A; Z < B; ++Z)
-                            {
-                                const uint32_t Li = XY | Spread5[Z - Z0] << 2;
-                                uint64_t& Wd = Mask[Li >> 6];
-                                const uint64_t Bit = uint64_t(1) << (Li & 63);
-                                if (Wd & Bit) continue;
-                                Wd |= Bit;
-                                Acc& Ac = Scratch[Li];
-                                Ac.W = 0; // interior: Col in C[0] as bits
-                                std::memcpy(&Ac.C[0], &Col, 4);
-                            }
-                        });
-                    }
-                    // Emit the brick's voxels in Morton order.
-                    size_t InBrick = 0;
-                    for (uint64_t Wd : Mask) InBrick += size_t(__builtin_popcountll(Wd));
-                    LocalRep += InBrick;
-                    BO.Page = O.Reserve(OutMem, InBrick, WantC, WantN, Solid);
-                    BO.Offset = O.Used;
-                    ThreadOut::Page& Pg = *O.Pages[BO.Page];
-                    uint64_t* OC = Pg.Codes.P + O.Used;
-                    uint32_t* OCol = WantC ? Pg.Colours.P + O.Used : nullptr;
-                    uint32_t* ONrm = WantN ? Pg.Normals.P + O.Used : nullptr;
-                    if (Solid) std::memset(Pg.Levels.P + O.Used, int(D), InBrick);
-                    for (size_t Wi = 0; Wi < Mask.size(); ++Wi)
-                    {
-                        uint64_t Bits = Mask[Wi];
-                        Mask[Wi] = 0;
-                        while (Bits)
-                        {
-                            const uint32_t L = uint32_t(Wi * 64) + uint32_t(__builtin_ctzll(Bits));
-                            Bits &= Bits - 1;
-                            const Acc& A = Scratch[L];
-                            *OC++ = Prefix | L;
-                            if (A.W == 0) // interior (solid)
-                            {
-                                if (WantC) std::memcpy(OCol++, &A.C[0], 4);
-                                if (WantN) *ONrm++ = InteriorNormal;
-                                continue;
-                            }
-                            if (WantC)
-                            {
-                                const float Inv = 1.0f / A.W;
-                                *OCol++ = SBR_PackColour(sbrv3{A.C[0] * Inv, A.C[1] * Inv, A.C[2] * Inv});
-                            }
-                            if (WantN)
-                            {
-                                float Sq = A.N[0] * A.N[0] + A.N[1] * A.N[1] + A.N[2] * A.N[2];
-                                sbrv3 Nv = Sq > 1e-20f * A.W * A.W ? sbrv3{A.N[0], A.N[1], A.N[2]}
-                                                                    : sbrv3{A.N0[0], A.N0[1], A.N0[2]};
-                                *ONrm++ = SBR_PackNormal(Nv); // octahedral: the length does not matter
-                            }
-                        }
-                    }
-                    O.Used += InBrick;
-                    BO.Count = InBrick;
+                        return Dest{Pg.Codes.P + O.Used, WantC ? Pg.Colours.P + O.Used : nullptr,
+                                    WantN ? Pg.Normals.P + O.Used : nullptr, Solid ? Pg.Levels.P + O.Used : nullptr};
+                    });
+                    O.Used += Count;
+                    BO.Count = Count;
                     if (VoxelCount.fetch_add(BO.Count) + BO.Count > P.MaxVoxels)
                     {
                         Error = SBR_ERROR_OUT_OF_MEMORY;
@@ -1069,14 +1082,97 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
                     }
                 }
             }
-            PairsFound += LocalPairs;
-            Represented += LocalRep;
+            PairsFound += Ws.Pairs;
+            Represented += Ws.Rep;
         }
         catch (const std::bad_alloc&)
         {
             Error = SBR_ERROR_OUT_OF_MEMORY;
         }
     };
+    if (P.OutScene)
+    {
+        // Streamed: each brick is voxelised into its worker's buffer and built into the SVO at
+        // once (a task of the bottom-up builder), so no list of all voxels is ever held.
+        std::vector<uint64_t> TaskCodes(NB);
+        for (size_t I = 0; I < NB; ++I) TaskCodes[I] = Items[I].Code << LocalBits;
+        struct Buf
+        {
+            RawBuf<uint64_t> Codes;
+            RawBuf<uint32_t> Colours, Normals;
+            RawBuf<uint8_t> Levels;
+            std::unique_ptr<WorkerState> Ws;
+        };
+        std::vector<std::unique_ptr<Buf>> Bufs(Threads);
+        std::atomic<size_t> Done{0};
+        auto LastReport = std::chrono::steady_clock::now();
+        struct Stop
+        {
+        };
+        const size_t Cap = std::max<size_t>(LocalN, CellsPerBrick);
+        sbr::CellSource Src;
+        Src.Tasks = NB;
+        Src.TaskLevel = BrickLevel;
+        Src.TaskCodes = TaskCodes.data();
+        Src.Colours = WantC;
+        Src.Normals = WantN;
+        Src.Produce = [&](size_t Bk, uint32_t W, sbr::CellSpan& Sp) {
+            if (Cancel.load() || Error.load()) throw Stop{};
+            if (!Bufs[W])
+            {
+                auto B = std::make_unique<Buf>();
+                B->Codes.Allocate(OutMem, Cap);
+                if (WantC) B->Colours.Allocate(OutMem, Cap);
+                if (WantN) B->Normals.Allocate(OutMem, Cap);
+                if (Solid) B->Levels.Allocate(OutMem, Cap);
+                B->Ws = std::make_unique<WorkerState>(LocalN);
+                Bufs[W] = std::move(B);
+            }
+            Buf& B = *Bufs[W];
+            const size_t Count = DoBrick(Bk, *B.Ws, [&](size_t) {
+                return Dest{B.Codes.P, B.Colours.P, B.Normals.P, B.Levels.P};
+            });
+            if (VoxelCount.fetch_add(Count) + Count > P.MaxVoxels)
+            {
+                Error = SBR_ERROR_OUT_OF_MEMORY;
+                throw Stop{};
+            }
+            Sp = sbr::CellSpan{B.Codes.P, B.Colours.P, B.Normals.P, B.Levels.P, Count};
+            const size_t Dn = Done.fetch_add(1) + 1;
+            if (W == 0 && P.Progress && (Dn & 15) == 0)
+            {
+                auto Now = std::chrono::steady_clock::now();
+                if (Now - LastReport > std::chrono::milliseconds(20))
+                {
+                    LastReport = Now;
+                    Report(0.1 + 0.85 * double(Dn) / double(NB));
+                }
+            }
+        };
+        sbr_result R = SBR_OK;
+        try
+        {
+            R = sbr::CreateSceneFromCellSource(Function, P.Build, Src, P.OutScene);
+        }
+        catch (const Stop&)
+        {
+        }
+        catch (const std::bad_alloc&)
+        {
+            return Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: %s: out of memory building the scene", Function, Path);
+        }
+        if (Cancel) return Fail(SBR_ERROR_CANCELLED, "%s: %s: cancelled by the progress callback", Function, Path);
+        if (Error)
+            return Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: %s: more than %llu voxels at depth %u (sbr_import_options.MaxVoxels)",
+                        Function, Path, (unsigned long long)P.MaxVoxels, D);
+        if (R != SBR_OK) return R;
+        Out.Count = size_t(VoxelCount.load());
+        for (auto& B : Bufs)
+            if (B) PairsFound += B->Ws->Pairs, Represented += B->Ws->Rep;
+        Out.Pairs = PairsFound.load();
+        Out.Represented = Represented.load();
+        return SBR_OK;
+    }
     {
         std::vector<std::thread> Pool;
         const uint32_t N2 = uint32_t(std::min<size_t>(Threads, std::max<size_t>(1, NB / 4)));

@@ -159,88 +159,103 @@ struct VoxelBuilder
     }
 };
 
+// Tasks (boxes at one level, in code order) are produced and built in parallel into the
+// workers' streams; the levels above them are assembled on this thread.
 template <bool Attrs>
-void BuildFromVoxels(sbr_svo& Scene, const VoxelBuilder<Attrs>& B, size_t Count, uint32_t Threads)
+void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, const Emitter& E, uint32_t Threads)
 {
     Memory* M = &Scene.Mem;
+    using B = VoxelBuilder<Attrs>;
+    const B Top{nullptr, nullptr, nullptr, nullptr, MaxDepth, E};
     NodeOut<Attrs> Root{};
-    bool RootNonEmpty = Count > 0;
     StreamSet Set(M);
     Vec<Region> Regions{HookAllocator<Region>(M)};
-    const uint32_t D = Scene.MaxDepth;
-
-    if (Count > 0 && D >= 5)
+    const uint32_t TaskLevel = Src.TaskLevel;
+    struct Range
     {
-        // Tasks: the non-empty boxes three levels down, in code order.
-        const uint32_t TaskLevel = 3;
-        const uint32_t TaskShift = 3 * (D - TaskLevel);
-        struct Range
+        NodeOut<Attrs> Out;
+        NodeOut<Attrs> Cell; // a task that is one coarse cell: its record (slot 0)
+        uint32_t Worker;
+        size_t NodeBegin, NodeEnd, ChildBegin, ArrBegin, ArrEnd, AttrBegin;
+        uint64_t Base, Code;
+        bool Empty, IsCell;
+    };
+    Vec<Range> Tasks{HookAllocator<Range>(M)};
+    Tasks.resize(Src.Tasks);
+    uint32_t Workers = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Src.Tasks)));
+    for (uint32_t I = 0; I < Workers; ++I) Set.New();
+    ParallelFor(Src.Tasks, Workers, [&](size_t I, uint32_t W) {
+        Range& T = Tasks[I];
+        Stream& St = *Set.Streams[W];
+        CellSpan Sp{};
+        Src.Produce(I, W, Sp);
+        T.Code = Src.TaskCodes[I];
+        T.Worker = W;
+        T.NodeBegin = T.NodeEnd = St.Masks.Size;
+        T.ChildBegin = St.Children.Size;
+        T.ArrBegin = T.ArrEnd = St.ArraySizes.Size;
+        T.AttrBegin = St.Attrs.Size;
+        T.Empty = Sp.Count == 0;
+        T.IsCell = Sp.Count == 1 && Sp.Levels && Sp.Levels[0] == TaskLevel;
+        if (T.Empty) return;
+        const B Bd{Sp.Codes, Sp.Colours, Sp.Normals, Sp.Levels, MaxDepth, E};
+        if (T.IsCell)
         {
-            size_t Lo, Hi;
-            NodeOut<Attrs> Out;
-            uint32_t Worker;
-            size_t NodeBegin, NodeEnd, ChildBegin, ArrBegin, ArrEnd, AttrBegin;
-            uint64_t Base;
-        };
-        Vec<Range> Tasks{HookAllocator<Range>(M)};
-        for (size_t Lo = 0; Lo < Count;)
-        {
-            uint64_t Prefix = B.Codes[Lo] >> TaskShift;
-            size_t Hi = B.LowerBound(Lo, Count, (Prefix + 1) << TaskShift);
-            Range R{};
-            R.Lo = Lo;
-            R.Hi = Hi;
-            Tasks.push_back(R);
-            Lo = Hi;
+            if constexpr (Attrs) Bd.CellAttr(0, TaskLevel, T.Cell.Col[0], T.Cell.Nrm[0], T.Cell.A);
+            return;
         }
-        uint32_t Workers = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Tasks.size())));
-        for (uint32_t I = 0; I < Workers; ++I) Set.New();
-        ParallelFor(Tasks.size(), Workers, [&](size_t I, uint32_t W) {
-            Range& T = Tasks[I];
-            Stream& St = *Set.Streams[W];
-            T.Worker = W;
-            T.NodeBegin = St.Masks.Size;
-            T.ChildBegin = St.Children.Size;
-            T.ArrBegin = St.ArraySizes.Size;
-            T.AttrBegin = St.Attrs.Size;
-            B.Build(St, T.Lo, T.Hi, TaskLevel, T.Out);
-            T.NodeEnd = St.Masks.Size;
-            T.ArrEnd = St.ArraySizes.Size;
-        });
-        uint64_t Base = 0;
-        for (Range& T : Tasks)
-        {
-            T.Base = Base;
-            if (T.NodeEnd > T.NodeBegin)
-                Regions.push_back(Region{Base, Base + (T.NodeEnd - T.NodeBegin), Set.Streams[T.Worker], T.NodeBegin,
-                                         T.ChildBegin, T.ArrBegin, T.ArrEnd, T.AttrBegin, uint32_t(Base - T.NodeBegin)});
-            Base += T.NodeEnd - T.NodeBegin;
-        }
-        if (Base >= 0xFFFFFFF0ull) throw std::bad_alloc(); // node indices are 32-bit
-        Stream* TopSt = Set.New();
-        TopSt->Bias = Base;
-
-        // Levels 0..2 over the task results, in the same order.
+        Bd.Build(St, 0, Sp.Count, TaskLevel, T.Out);
+        T.NodeEnd = St.Masks.Size;
+        T.ArrEnd = St.ArraySizes.Size;
+    });
+    // Drop the empty tasks.
+    size_t NT = 0;
+    for (size_t I = 0; I < Tasks.size(); ++I)
+        if (!Tasks[I].Empty) Tasks[NT++] = Tasks[I];
+    Tasks.resize(NT);
+    const bool RootNonEmpty = NT > 0;
+    uint64_t Base = 0;
+    for (Range& T : Tasks)
+    {
+        T.Base = Base;
+        if (T.NodeEnd > T.NodeBegin)
+            Regions.push_back(Region{Base, Base + (T.NodeEnd - T.NodeBegin), Set.Streams[T.Worker], T.NodeBegin,
+                                     T.ChildBegin, T.ArrBegin, T.ArrEnd, T.AttrBegin, uint32_t(Base - T.NodeBegin)});
+        Base += T.NodeEnd - T.NodeBegin;
+    }
+    if (Base >= 0xFFFFFFF0ull) throw std::bad_alloc(); // node indices are 32-bit
+    Stream* TopSt = Set.New();
+    TopSt->Bias = Base;
+    if (RootNonEmpty)
+    {
+        // Levels 0 .. TaskLevel - 1 over the task results, in the same order.
         size_t Next = 0;
         struct Assembler
         {
-            const VoxelBuilder<Attrs>& B;
+            const B& Bd;
             Vec<Range>& Tasks;
             size_t& Next;
             Stream& St;
             uint32_t TaskLevel;
             void Run(uint32_t Level, NodeOut<Attrs>& Out)
             {
-                typename VoxelBuilder<Attrs>::Kids Ks;
-                uint32_t Shift = 3 * (B.MaxDepth - Level - 1);
-                uint64_t Parent = B.Codes[Tasks[Next].Lo] >> (Shift + 3);
-                while (Next < Tasks.size() && (B.Codes[Tasks[Next].Lo] >> (Shift + 3)) == Parent)
+                typename B::Kids Ks;
+                const uint32_t Shift = 3 * (Bd.MaxDepth - Level - 1);
+                const uint64_t Parent = Tasks[Next].Code >> (Shift + 3);
+                while (Next < Tasks.size() && (Tasks[Next].Code >> (Shift + 3)) == Parent)
                 {
-                    uint32_t Oct = uint32_t(B.Codes[Tasks[Next].Lo] >> Shift & 7u);
+                    const uint32_t Oct = uint32_t(Tasks[Next].Code >> Shift & 7u);
                     NodeOut<Attrs>& C = Ks.K[Ks.N];
                     if (Level + 1 == TaskLevel)
                     {
                         Range& T = Tasks[Next++];
+                        if (T.IsCell)
+                        {
+                            Ks.Occ |= 1u << Oct;
+                            Ks.Leaf |= 1u << Oct;
+                            Ks.Merged[Oct] = T.Cell;
+                            continue;
+                        }
                         C = T.Out;
                         C.Child = uint32_t(T.Base + (T.Out.Child - T.NodeBegin)); // global
                     }
@@ -248,18 +263,56 @@ void BuildFromVoxels(sbr_svo& Scene, const VoxelBuilder<Attrs>& B, size_t Count,
                     {
                         Run(Level + 1, C);
                     }
-                    B.Add(Ks, Oct);
+                    Bd.Add(Ks, Oct);
                 }
-                B.Finish(St, Ks, Out);
+                Bd.Finish(St, Ks, Out);
             }
-        } A{B, Tasks, Next, *TopSt, TaskLevel};
+        } A{Top, Tasks, Next, *TopSt, TaskLevel};
         A.Run(0, Root);
     }
-    else if (Count > 0)
+    PackScene<Attrs>(Scene, Set.Streams, Regions, Root, RootNonEmpty, E, Scene.AttrStride / 4, Threads);
+}
+
+template <bool Attrs>
+void BuildFromVoxels(sbr_svo& Scene, const VoxelBuilder<Attrs>& B, size_t Count, uint32_t Threads)
+{
+    Memory* M = &Scene.Mem;
+    const uint32_t D = Scene.MaxDepth;
+    if (Count > 0 && D >= 5)
     {
-        B.Build(*Set.New(), 0, Count, 0, Root);
+        // Tasks: the non-empty boxes three levels down, in code order.
+        const uint32_t TaskLevel = 3;
+        const uint32_t TaskShift = 3 * (D - TaskLevel);
+        Vec<size_t> Starts{HookAllocator<size_t>(M)};
+        Vec<uint64_t> Codes{HookAllocator<uint64_t>(M)};
+        for (size_t Lo = 0; Lo < Count;)
+        {
+            const uint64_t Prefix = B.Codes[Lo] >> TaskShift;
+            Starts.push_back(Lo);
+            Codes.push_back(Prefix << TaskShift);
+            Lo = B.LowerBound(Lo, Count, (Prefix + 1) << TaskShift);
+        }
+        Starts.push_back(Count);
+        CellSource Src;
+        Src.Tasks = Codes.size();
+        Src.TaskLevel = TaskLevel;
+        Src.TaskCodes = Codes.data();
+        Src.Produce = [&](size_t I, uint32_t, CellSpan& Sp) {
+            const size_t Lo = Starts[I];
+            Sp.Codes = B.Codes + Lo;
+            Sp.Colours = B.Cols ? B.Cols + Lo : nullptr;
+            Sp.Normals = B.Nrms ? B.Nrms + Lo : nullptr;
+            Sp.Levels = B.Levels ? B.Levels + Lo : nullptr;
+            Sp.Count = Starts[I + 1] - Lo;
+        };
+        BuildFromSource<Attrs>(Scene, Src, D, B.E, Threads);
+        return;
     }
-    PackScene<Attrs>(Scene, Set.Streams, Regions, Root, RootNonEmpty, B.E, Scene.AttrStride / 4, Threads);
+    NodeOut<Attrs> Root{};
+    StreamSet Set(M);
+    Vec<Region> Regions{HookAllocator<Region>(M)};
+    if (Count > 0) B.Build(*Set.New(), 0, Count, 0, Root);
+    PackScene<Attrs>(Scene, Set.Streams, Regions, Root, Count > 0, B.E, Scene.AttrStride / 4, Threads);
 }
 
 } // namespace
@@ -388,6 +441,28 @@ sbr_result CreateSceneFromCells(const char* Fn, const sbr_voxel_list_desc* Desc,
         *OutScene = Own.Release();
         return SBR_OK;
     }
+}
+
+sbr_result CreateSceneFromCellSource(const char* Fn, const sbr_voxel_list_desc* Desc, const CellSource& Src,
+                                     sbr_svo** OutScene)
+{
+    if (!OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
+    *OutScene = nullptr;
+    sbr::SceneParams P{Desc->MaxDepth, Desc->ScaleExponent, Desc->Origin, Desc->VoxelSize, Desc->Allocator,
+                       Src.Colours, Src.Normals};
+    if (sbr_result R = sbr::CheckSceneParams(Fn, P)) return R;
+    if (Src.TaskLevel < 1 || Src.TaskLevel > Desc->MaxDepth)
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: task level %u outside 1..%u", Fn, Src.TaskLevel, Desc->MaxDepth);
+    sbr::SceneOwner Own(sbr::NewScene(P));
+    sbr_svo* Scene = Own.S;
+    const uint32_t Threads = sbr::ThreadCount(Desc->Threads);
+    sbr::build::Emitter E{Scene->HasColour, Scene->HasNormal};
+    if (Scene->AttrStride)
+        sbr::BuildFromSource<true>(*Scene, Src, Desc->MaxDepth, E, Threads);
+    else
+        sbr::BuildFromSource<false>(*Scene, Src, Desc->MaxDepth, E, Threads);
+    *OutScene = Own.Release();
+    return SBR_OK;
 }
 
 } // namespace sbr

@@ -370,9 +370,19 @@ SBR_API double SBR_TerrainHeight(const sbr_terrain_params* P, double X, double Z
     return Height(Config(P), X, Z);
 }
 
+// std::lround (halves away from zero) without the libm call: exact, for |V| < 2^62.
+static inline int64_t RoundHalfAway(double V)
+{
+    int64_t T = int64_t(V); // towards zero
+    const double F = V - double(T); // exact
+    if (F >= 0.5) ++T;
+    else if (F <= -0.5) --T;
+    return T;
+}
+
 SBR_API uint32_t SBR_PackColour(sbrv3 C)
 {
-    auto Q = [](float V) { return uint32_t(std::lround(Clamp01(std::isnan(V) ? 0.f : V) * 255.0f)); };
+    auto Q = [](float V) { return uint32_t(RoundHalfAway(double(Clamp01(std::isnan(V) ? 0.f : V) * 255.0f))); };
     return Q(C.X) | Q(C.Y) << 8 | Q(C.Z) << 16 | 0xFFu << 24;
 }
 
@@ -396,7 +406,7 @@ SBR_API uint32_t SBR_PackNormal(sbrv3 N)
         X = Ox;
         Y = Oy;
     }
-    auto Q = [](double V) { return uint32_t(uint16_t(int16_t(std::lround(std::max(-1.0, std::min(1.0, V)) * 32767.0)))); };
+    auto Q = [](double V) { return uint32_t(uint16_t(int16_t(RoundHalfAway(std::max(-1.0, std::min(1.0, V)) * 32767.0)))); };
     return Q(X) | Q(Y) << 16;
 }
 

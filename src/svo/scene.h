@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <new>
 #include <string>
 #include <vector>
@@ -162,6 +163,32 @@ void DestroyEditState(sbr_svo& S) noexcept;
 // attributes (a coarse leaf; uniform siblings merge further up).
 sbr_result CreateSceneFromCells(const char* Function, const sbr_voxel_list_desc* Desc, const uint8_t* Levels,
                                 sbr_svo** OutScene);
+
+// The same, streamed: the entries come task by task (boxes at TaskLevel >= 1, TaskCodes[i] = the
+// Morton code of task i's first voxel, increasing), each produced by Produce(i, Worker, Span) on
+// one of Desc->Threads workers into storage that stays valid until that worker's next call; a
+// span holds task i's entries, sorted (possibly none; one cell at TaskLevel: the whole box).
+// Desc gives the scene (depth, transform, allocator, Threads); its Codes, Count, Colours and
+// Normals are not read (the source's Colours/Normals say which attributes the spans carry).
+// Exceptions from Produce propagate (after the workers stop).
+struct CellSpan
+{
+    const uint64_t* Codes;
+    const uint32_t* Colours;
+    const uint32_t* Normals;
+    const uint8_t* Levels;
+    size_t Count;
+};
+struct CellSource
+{
+    size_t Tasks = 0;
+    uint32_t TaskLevel = 0;
+    const uint64_t* TaskCodes = nullptr;
+    bool Colours = false, Normals = false;
+    std::function<void(size_t Task, uint32_t Worker, CellSpan& Out)> Produce;
+};
+sbr_result CreateSceneFromCellSource(const char* Function, const sbr_voxel_list_desc* Desc, const CellSource& Src,
+                                     sbr_svo** OutScene);
 bool ValidateEdits(const sbr_svo& S, char* Problem, size_t ProblemSize);
 size_t EditStateBytes(const sbr_svo& S) noexcept;
 
