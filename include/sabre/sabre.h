@@ -527,7 +527,8 @@ typedef struct sbr_import_options
  * VoxelSize carry that transform. Colour = base colour factor x COLOR_0 x base colour texture at
  * the interpolated coordinate, as linear RGB (sRGB textures are decoded); normal = interpolated
  * vertex normal, or the face normal. Where several triangles touch a voxel their attributes are
- * averaged, weighted by triangle area. Options may be NULL (all defaults).
+ * averaged, weighted by triangle area. With SBR_IMPORT_SOLID the inside is filled too (see the
+ * flag). Options may be NULL (all defaults).
  * Fails with SBR_ERROR_IO (missing or unreadable file), SBR_ERROR_CORRUPT (malformed file, index
  * or accessor out of range, non-finite vertex, no triangles), SBR_ERROR_UNSUPPORTED (a required
  * extension such as Draco or meshopt compression, an undecodable texture), SBR_ERROR_OUT_OF_MEMORY
