@@ -273,7 +273,7 @@ inline void PropertyRun(uint32_t D, bool Colour, bool Normal, uint32_t Ops, uint
             ASSERT_EQ(St.Voxels, G.Count()) << "op " << Op;
             ExpandInto(S.get(), Got);
             std::string Dd = Diff(Got, G);
-            ASSERT_EQ(Dd, "") << "op " << Op;
+            ASSERT_EQ(Dd, "") << "op " << Op << " kind " << Kind << " at " << Cx << "," << Cy << "," << Cz;
         }
     }
 }

@@ -306,6 +306,7 @@ struct Checker
                     }
                     Free += L;
                 }
+                if (Steps != B->Edit.FreeRuns[L]) return Bad("block %u counts %u free runs of length %u, its list holds more or fewer", Bi, B->Edit.FreeRuns[L], L);
             }
             if (Free != B->Edit.WasteSlots) return Bad("block %u counts %u wasted slots, its free runs hold %u", Bi, B->Edit.WasteSlots, Free);
             Waste += Free;

@@ -65,7 +65,7 @@ size_t EditStateBytes(const sbr_svo& S) noexcept
     if (!S.Edit) return 0;
     const EditState& E = *S.Edit;
     return sizeof(EditState) + E.Log.capacity() * sizeof(EditState::LogEntry) + E.Snaps.capacity() * sizeof(EditState::Snap) +
-           E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t);
+           E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t) + E.Runs.capacity();
 }
 
 namespace {
@@ -226,6 +226,7 @@ struct Txn
             if (Head == kNone) continue;
             Touch(Blk);
             B->Edit.FreeNodes[M] = B->Entries[Head];
+            B->Edit.FreeRuns[M] -= 1;
             B->Edit.WasteSlots -= K;
             E.Waste -= K;
             if (M > K)
@@ -233,6 +234,7 @@ struct Txn
                 uint32_t Rest = Head + K, R = M - K;
                 SetNode(NodeRef{Blk, Rest}, B->Edit.FreeNodes[R], false);
                 B->Edit.FreeNodes[R] = Rest;
+                B->Edit.FreeRuns[R] += 1;
             }
             Out = NodeRef{Blk, Head};
             return true;
@@ -336,6 +338,7 @@ struct Txn
             {
                 B->Entries[P.Index] = B->Edit.FreeNodes[P.Size];
                 B->Edit.FreeNodes[P.Size] = P.Index;
+                B->Edit.FreeRuns[P.Size] += 1;
                 B->Edit.WasteSlots += P.Size;
                 E.Waste += P.Size;
             }
@@ -889,6 +892,8 @@ struct Engine
     }
 };
 
+} // namespace
+
 // ---- point queries used by edits -----------------------------------------------------------
 bool Lookup(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, Val* V)
 {
@@ -934,6 +939,8 @@ bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& P
     Packed = SBR_PackNormal(sbrv3{float(Sx / L), float(Sy / L), float(Sz / L)});
     return true;
 }
+
+namespace {
 
 template <typename Shape>
 void RunShape(Txn& T, const Shape& Sh, const Painter& P, uint64_t* Changed)
@@ -1014,6 +1021,13 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
         else if (!DeriveNormal(*S, V.X, V.Y, V.Z, P.V.N))
             P.V.N = SBR_PackNormal(sbrv3{0, 1, 0});
     }
+    EditState& E = GetEditState(*S);
+    EnsureWeights(*S, E);
+    if (PointInsert(*S, E, V.X, V.Y, V.Z, P.V))
+    {
+        MaybeAutoCompact(*S);
+        return SBR_OK;
+    }
     PointShape Sh{V.X, V.Y, V.Z};
     Transact(*S, [&](Txn& T) { RunShape(T, Sh, P, nullptr); });
     return SBR_OK;
@@ -1022,6 +1036,14 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
 sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
 {
     if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
+    EditState& E = GetEditState(*S);
+    EnsureWeights(*S, E);
+    bool Removed = false;
+    if (PointDelete(*S, E, V.X, V.Y, V.Z, Removed))
+    {
+        if (Removed) MaybeAutoCompact(*S);
+        return SBR_OK;
+    }
     Painter P{};
     P.Operation = kRemove;
     PointShape Sh{V.X, V.Y, V.Z};

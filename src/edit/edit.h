@@ -37,6 +37,7 @@ struct EditState
     Vec<Snap> Snaps;
     Vec<Pending> Frees;
     Vec<uint32_t> Changed; // blocks whose BlockEdit dirty ranges are set
+    Vec<uint8_t> Runs;     // point.cpp: lengths of the arrays of a subtree being moved, in copy order
     uint32_t Epoch = 0;
     uint32_t AllocBlock = kNone; // block new runs go to when the preferred one is full
     uint32_t RootChanged = 0, Relaid = 0;
@@ -54,7 +55,7 @@ struct EditState
 
     explicit EditState(Memory* M)
         : Log(HookAllocator<LogEntry>(M)), Snaps(HookAllocator<Snap>(M)), Frees(HookAllocator<Pending>(M)),
-          Changed(HookAllocator<uint32_t>(M))
+          Changed(HookAllocator<uint32_t>(M)), Runs(HookAllocator<uint8_t>(M))
     {
     }
 };
@@ -65,6 +66,18 @@ void CompactScene(sbr_svo& S);             // re-pack every block (all or nothin
 void MaybeAutoCompact(sbr_svo& S) noexcept;
 uint64_t UsedSlots(const sbr_svo& S);
 uint64_t WastedSlots(const sbr_svo& S);
+
+// Point queries: whether voxel (X, Y, Z) is occupied (and its attributes); the normal of a voxel
+// from its 26 neighbours (away from the occupied ones), false when they cancel.
+bool Lookup(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, Val* V);
+bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& Packed);
+
+// Single-voxel fast paths (point.cpp). False: the general engine must do the edit, and nothing
+// changed. They change nothing until every allocation they need has succeeded (all or nothing
+// without an undo log). Delete sets Removed when the voxel was occupied, and re-derives the
+// normals of the neighbours it exposes (as the engine path does).
+bool PointInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V);
+bool PointDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed);
 
 // Summaries: count-weighted mean colour, normalised mean normal (as build.cpp's Summarise).
 struct Sum

@@ -123,6 +123,7 @@ constexpr uint32_t kNone = 0xFFFFFFFFu;
 struct BlockEdit
 {
     uint32_t FreeNodes[9];    // by run length 1..8: first slot of a free node run
+    uint32_t FreeRuns[9];     // by run length 1..8: runs in that list
     uint32_t FreeRecs[9];     // by run length 1..8: first record of a free attribute run
     uint32_t FreeFar = kNone; // first free far pointer
     uint32_t WasteSlots = 0, WasteRecords = 0, WasteFarPtrs = 0;
@@ -135,6 +136,7 @@ struct BlockEdit
     BlockEdit()
     {
         for (uint32_t& F : FreeNodes) F = kNone;
+        for (uint32_t& F : FreeRuns) F = 0;
         for (uint32_t& F : FreeRecs) F = kNone;
     }
 };

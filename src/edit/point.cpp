@@ -1,0 +1,734 @@
+// Single-voxel edits without the general engine (edit.cpp): one descent, then changes in place.
+//
+// An insert below an empty octant grows the parent's sibling array by one (at the end of its
+// block when it is the last run there, else into a free run or the block's tail) and hangs a chain
+// of one-child nodes below it, all in the block of that array, so every pointer stays near. A
+// delete shrinks arrays in place and frees what empties. Interior attributes and weights are
+// recomputed along the path only.
+//
+// All or nothing without an undo log: every allocation the edit can need (vector capacity, a new
+// block) is made before the first write, so nothing after it can fail. When the block of the
+// array is full, the largest subtree around the path that fits a quarter block moves to a block
+// with room (evict): a change of layout only, never of what the tree represents, complete before
+// the edit starts. Cases these paths do not handle (merging eight leaves, splitting a coarse leaf,
+// no subtree small enough to move) return false before any change and go to the engine.
+#include "edit/edit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace sbr {
+namespace {
+
+inline float VolOf(uint32_t H) { return std::ldexp(1.0f, int(3 * H)); }
+
+inline uint32_t OctantAt(int32_t X, int32_t Y, int32_t Z, uint32_t Bit)
+{
+    return (uint32_t(X) >> Bit & 1u) | (uint32_t(Y) >> Bit & 1u) << 1 | (uint32_t(Z) >> Bit & 1u) << 2;
+}
+
+struct Path
+{
+    NodeRef R[SBR_MAX_DEPTH];
+    uint32_t W[SBR_MAX_DEPTH];
+    uint32_t O[SBR_MAX_DEPTH];
+};
+
+// Grows a vector's capacity to at least Need (geometrically, at most Cap entries); may throw.
+template <typename T>
+void Room(Vec<T>& V, size_t Need, size_t Cap = SIZE_MAX)
+{
+    if (V.capacity() >= Need) return;
+    size_t N = V.capacity() + V.capacity() / 2 + 16;
+    if (N > Cap) N = Cap;
+    if (N < Need) N = Need;
+    V.reserve(N);
+}
+
+struct Point
+{
+    sbr_svo& S;
+    EditState& E;
+    const bool Attrs, Weights;
+    const uint32_t Stride, RecWords, MaxDepth;
+
+    Point(sbr_svo& Scene, EditState& State)
+        : S(Scene), E(State), Attrs(Scene.AttrStride != 0), Weights(State.Weights), Stride(Scene.AttrStride),
+          RecWords(Scene.AttrStride / 4), MaxDepth(Scene.MaxDepth)
+    {
+    }
+
+    // Descends to the level whose octant O[L] holds the voxel: empty or a leaf.
+    uint32_t Descend(int32_t X, int32_t Y, int32_t Z, Path& P) const
+    {
+        NodeRef R = S.Root;
+        for (uint32_t L = 0;; ++L)
+        {
+            const uint32_t W = S.Blocks[R.Blk]->Entries[R.Slot], O = OctantAt(X, Y, Z, MaxDepth - 1 - L), Bit = 1u << O;
+            P.R[L] = R;
+            P.W[L] = W;
+            P.O[L] = O;
+            if (!(OccupiedMask(W) & Bit) || (LeafMask(W) & Bit) || L + 1 >= MaxDepth) return L;
+            NodeRef C = FirstOf(R, W);
+            C.Slot += PopCount(NonLeafMask(W) & (Bit - 1u));
+            R = C;
+        }
+    }
+    NodeRef FirstOf(NodeRef R, uint32_t W) const
+    {
+        if (!IsFar(W)) return NodeRef{R.Blk, ChildPtr(W)};
+        const FarPtr& F = S.Blocks[R.Blk]->FarPtrs[ChildPtr(W)];
+        return NodeRef{F.BlkIndex, F.NodeOffset};
+    }
+
+    // ---- change tracking (E.Changed has room for every block: see Prepare) ----
+    void Mark(uint32_t Blk)
+    {
+        Block* B = S.Blocks[Blk];
+        if (B->Edit.Listed) return;
+        E.Changed.push_back(Blk);
+        B->Edit.Listed = 1;
+    }
+    static void Widen(uint32_t* R, uint32_t Lo, uint32_t Hi)
+    {
+        if (Lo < R[0]) R[0] = Lo;
+        if (Hi > R[1]) R[1] = Hi;
+    }
+    void DirtyNodes(uint32_t Blk, uint32_t Lo, uint32_t Hi) { Mark(Blk); Widen(S.Blocks[Blk]->Edit.DirtyNodes, Lo, Hi); }
+    void DirtyFar(uint32_t Blk, uint32_t I) { Mark(Blk); Widen(S.Blocks[Blk]->Edit.DirtyFar, I, I + 1); }
+    void DirtyRecs(uint32_t Blk, uint32_t Lo, uint32_t Hi) { Mark(Blk); Widen(S.Blocks[Blk]->Edit.DirtyAttr, Lo * Stride, Hi * Stride); }
+
+    // ---- capacity (may throw; changes nothing the tree or its counts can see) ----
+    void Prepare(uint32_t Blk, uint32_t Slots, uint32_t Recs, uint32_t Far)
+    {
+        Block* B = S.Blocks[Blk];
+        if (Attrs && Slots) Room(B->AttrBase, size_t(B->NextFreeSlot) + Slots, kEntriesPerBlock);
+        if (Weights && Slots) Room(B->Weight, size_t(B->NextFreeSlot) + Slots, kEntriesPerBlock);
+        if (Attrs && Recs) Room(B->AttrRecords, B->AttrRecords.size() + size_t(Recs) * Stride);
+        if (Far) Room(B->FarPtrs, B->FarPtrs.size() + Far);
+    }
+    void PrepareChanges() { Room(E.Changed, S.Blocks.size() + 1); }
+
+    // ---- slot, record and far pointer runs (never throw once prepared) ----
+    // Tail slots that runs of the lengths Seq[0..N) take in block B, allocated in that order by
+    // AllocSlots (smallest free run that fits, split; else the tail).
+    static uint32_t TailUse(const Block* B, const uint8_t* Seq, size_t N)
+    {
+        uint32_t Cnt[9], T = 0;
+        for (uint32_t K = 0; K <= 8; ++K) Cnt[K] = B->Edit.FreeRuns[K];
+        for (size_t I = 0; I < N; ++I)
+        {
+            const uint32_t K = Seq[I];
+            uint32_t M = K;
+            while (M <= 8 && !Cnt[M]) ++M;
+            if (M > 8)
+                T += K;
+            else
+            {
+                Cnt[M] -= 1;
+                Cnt[M - K] += M > K;
+            }
+        }
+        return T;
+    }
+    // The runs an insert allocates: its array (Array slots, 0: grown in place) and its chain.
+    static size_t InsertRuns(uint32_t Array, uint32_t Chain, uint8_t* Seq)
+    {
+        size_t N = 0;
+        if (Array) Seq[N++] = uint8_t(Array);
+        for (uint32_t I = 1; I < Chain; ++I) Seq[N++] = 1; // the chain: one-node arrays (reusing free singles)
+        return N;
+    }
+    uint32_t AllocSlots(uint32_t Blk, uint32_t K)
+    {
+        Block* B = S.Blocks[Blk];
+        for (uint32_t M = K; M <= 8; ++M)
+        {
+            const uint32_t Head = B->Edit.FreeNodes[M];
+            if (Head == kNone) continue;
+            B->Edit.FreeNodes[M] = B->Entries[Head];
+            B->Edit.FreeRuns[M] -= 1;
+            B->Edit.WasteSlots -= K;
+            E.Waste -= K;
+            if (M > K)
+            {
+                const uint32_t Rest = Head + K, R = M - K;
+                B->Entries[Rest] = B->Edit.FreeNodes[R];
+                B->Edit.FreeNodes[R] = Rest;
+                B->Edit.FreeRuns[R] += 1;
+            }
+            return Head;
+        }
+        const uint32_t Slot = B->NextFreeSlot;
+        B->NextFreeSlot = Slot + K;
+        if (Attrs) B->AttrBase.resize(Slot + K);
+        if (Weights) B->Weight.resize(Slot + K);
+        E.Used += K;
+        return Slot;
+    }
+    void FreeSlots(uint32_t Blk, uint32_t Slot, uint32_t K)
+    {
+        Block* B = S.Blocks[Blk];
+        B->Entries[Slot] = B->Edit.FreeNodes[K];
+        B->Edit.FreeNodes[K] = Slot;
+        B->Edit.FreeRuns[K] += 1;
+        B->Edit.WasteSlots += K;
+        E.Waste += K;
+    }
+    uint32_t* Rec(uint32_t Blk, uint32_t R) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->AttrRecords.data()) + size_t(R) * RecWords; }
+    uint32_t AllocRecs(uint32_t Blk, uint32_t K)
+    {
+        Block* B = S.Blocks[Blk];
+        for (uint32_t M = K; M <= 8; ++M)
+        {
+            const uint32_t Head = B->Edit.FreeRecs[M];
+            if (Head == kNone) continue;
+            B->Edit.FreeRecs[M] = *Rec(Blk, Head);
+            B->Edit.WasteRecords -= K;
+            if (M > K)
+            {
+                const uint32_t Rest = Head + K, R = M - K;
+                *Rec(Blk, Rest) = B->Edit.FreeRecs[R];
+                B->Edit.FreeRecs[R] = Rest;
+            }
+            return Head;
+        }
+        const uint32_t First = uint32_t(B->AttrRecords.size() / Stride);
+        B->AttrRecords.resize(B->AttrRecords.size() + size_t(K) * Stride);
+        return First;
+    }
+    void FreeRecs(uint32_t Blk, uint32_t First, uint32_t K)
+    {
+        if (!K) return;
+        Block* B = S.Blocks[Blk];
+        *Rec(Blk, First) = B->Edit.FreeRecs[K];
+        B->Edit.FreeRecs[K] = First;
+        B->Edit.WasteRecords += K;
+    }
+    uint32_t AllocFar(uint32_t Blk)
+    {
+        Block* B = S.Blocks[Blk];
+        uint32_t I = B->Edit.FreeFar;
+        if (I != kNone)
+        {
+            B->Edit.FreeFar = B->FarPtrs[I].NodeOffset;
+            B->Edit.WasteFarPtrs -= 1;
+            return I;
+        }
+        B->FarPtrs.push_back(FarPtr{kNone, kNone});
+        return uint32_t(B->FarPtrs.size() - 1);
+    }
+    void FreeFar(uint32_t Blk, uint32_t I)
+    {
+        Block* B = S.Blocks[Blk];
+        B->FarPtrs[I] = FarPtr{kNone, B->Edit.FreeFar};
+        B->Edit.FreeFar = I;
+        B->Edit.WasteFarPtrs += 1;
+    }
+    // Whether N more far pointers surely fit the block's table (15-bit indices).
+    bool FarRoom(uint32_t Blk, size_t N) const { return S.Blocks[Blk]->FarPtrs.size() + N <= size_t(SBR_NODE_MAX_CHILD_PTR) + 1u; }
+    // The word of the node at Self with masks Leaf/Occ and children at C (reusing its far slot OldFar).
+    uint32_t Encode(NodeRef Self, uint32_t Leaf, uint32_t Occ, NodeRef C, uint32_t OldFar)
+    {
+        if (C.Blk == Self.Blk)
+        {
+            if (OldFar != kNone) FreeFar(Self.Blk, OldFar);
+            return MakeNode(Leaf, Occ, C.Slot, false);
+        }
+        const uint32_t I = OldFar != kNone ? OldFar : AllocFar(Self.Blk);
+        S.Blocks[Self.Blk]->FarPtrs[I] = FarPtr{C.Blk, C.Slot};
+        DirtyFar(Self.Blk, I);
+        return MakeNode(Leaf, Occ, I, true);
+    }
+    void SetNode(NodeRef R, uint32_t W)
+    {
+        S.Blocks[R.Blk]->Entries[R.Slot] = W;
+        DirtyNodes(R.Blk, R.Slot, R.Slot + 1);
+    }
+    // Moves the node at slot From to slot To of the same block (word, attribute offset, weight).
+    void Shift(Block* B, uint32_t From, uint32_t To)
+    {
+        B->Entries[To] = B->Entries[From];
+        if (Attrs) B->AttrBase[To] = B->AttrBase[From];
+        if (Weights) B->Weight[To] = B->Weight[From];
+    }
+
+    // ---- attributes along the path ----
+    Val GetVal(uint32_t Blk, uint32_t R)
+    {
+        Val V;
+        const uint32_t* W = Rec(Blk, R);
+        if (S.HasColour) V.C = W[S.ColourOffset / 4];
+        if (S.HasNormal) V.N = W[S.NormalOffset / 4];
+        return V;
+    }
+    void PutVal(uint32_t Blk, uint32_t R, Val V)
+    {
+        uint32_t* W = Rec(Blk, R);
+        if (S.HasColour) W[S.ColourOffset / 4] = V.C;
+        if (S.HasNormal) W[S.NormalOffset / 4] = V.N;
+        DirtyRecs(Blk, R, R + 1);
+    }
+    uint32_t RecOf(NodeRef R, uint32_t W, uint32_t Oct) const
+    {
+        return S.Blocks[R.Blk]->AttrBase[R.Slot] + PopCount(OccupiedMask(W) & ((1u << Oct) - 1u));
+    }
+    // Summary and weight of the stored node at R on level Level, from its records (as the engine).
+    Val Summary(NodeRef R, uint32_t Level, float& Weight)
+    {
+        const Block* B = S.Blocks[R.Blk];
+        const uint32_t W = B->Entries[R.Slot], H = MaxDepth - Level - 1;
+        const NodeRef C = NonLeafMask(W) ? FirstOf(R, W) : NodeRef{0, 0};
+        uint32_t Base = B->AttrBase[R.Slot], Kid = 0;
+        Sum A;
+        Weight = 0;
+        for (uint32_t I = 0; I < 8; ++I)
+        {
+            if (!(OccupiedMask(W) >> I & 1u)) continue;
+            float Wi;
+            if (LeafMask(W) >> I & 1u)
+                Wi = VolOf(H);
+            else
+                Wi = Weights ? S.Blocks[C.Blk]->Weight[C.Slot + Kid++] : 0.f;
+            Weight += Wi;
+            A.Add(S, Wi, GetVal(R.Blk, Base++));
+        }
+        return Summarise(S, A);
+    }
+    // Recomputes weights and summaries from level From up to the root (P.R[0..From] current).
+    void UpdatePath(const Path& P, uint32_t From)
+    {
+        if (!Attrs) return;
+        for (uint32_t J = From;; --J)
+        {
+            float Wt;
+            const Val V = Summary(P.R[J], J, Wt);
+            if (Weights) S.Blocks[P.R[J].Blk]->Weight[P.R[J].Slot] = Wt;
+            if (J == 0)
+            {
+                if (S.HasColour) S.RootAttr[0] = V.C;
+                if (S.HasNormal) S.RootAttr[1] = V.N;
+                E.RootChanged = 1;
+                return;
+            }
+            const NodeRef Up = P.R[J - 1];
+            PutVal(Up.Blk, RecOf(Up, S.Blocks[Up.Blk]->Entries[Up.Slot], P.O[J - 1]), V);
+        }
+    }
+    // Inserts (Grow) a record at rank Rank into the K records of the node at R, or removes it.
+    void GrowRecs(NodeRef R, uint32_t K, uint32_t Rank)
+    {
+        Block* B = S.Blocks[R.Blk];
+        const uint32_t Old = B->AttrBase[R.Slot];
+        const bool AtTail = K && size_t(Old + K) * Stride == B->AttrRecords.size();
+        const uint32_t New = AtTail ? AllocRecsTail(R.Blk) - K : AllocRecs(R.Blk, K + 1);
+        if (AtTail)
+            std::memmove(Rec(R.Blk, New + Rank + 1), Rec(R.Blk, New + Rank), size_t(K - Rank) * Stride);
+        else
+        {
+            std::memcpy(Rec(R.Blk, New), Rec(R.Blk, Old), size_t(Rank) * Stride);
+            std::memcpy(Rec(R.Blk, New + Rank + 1), Rec(R.Blk, Old + Rank), size_t(K - Rank) * Stride);
+            FreeRecs(R.Blk, Old, K);
+            B->AttrBase[R.Slot] = New;
+        }
+        std::memset(Rec(R.Blk, New + Rank), 0, Stride);
+        DirtyRecs(R.Blk, New, New + K + 1);
+        DirtyNodes(R.Blk, R.Slot, R.Slot + 1);
+    }
+    uint32_t AllocRecsTail(uint32_t Blk)
+    {
+        Block* B = S.Blocks[Blk];
+        B->AttrRecords.resize(B->AttrRecords.size() + Stride);
+        return uint32_t(B->AttrRecords.size() / Stride) - 1;
+    }
+    void ShrinkRecs(NodeRef R, uint32_t K, uint32_t Rank)
+    {
+        const uint32_t Base = S.Blocks[R.Blk]->AttrBase[R.Slot];
+        std::memmove(Rec(R.Blk, Base + Rank), Rec(R.Blk, Base + Rank + 1), size_t(K - 1 - Rank) * Stride);
+        FreeRecs(R.Blk, Base + K - 1, 1);
+        if (K > 1) DirtyRecs(R.Blk, Base + Rank, Base + K - 1);
+    }
+
+    // ---- evict: move a subtree out of a full block ----
+    struct Count
+    {
+        uint32_t Slots = 0, Recs = 0, Far = 0;
+        uint32_t Runs[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}; // arrays by length
+    };
+    // Counts the run of K nodes at A and what is below it in the same block (near pointers).
+    bool Measure(NodeRef A, uint32_t K, Count& C, uint32_t Limit)
+    {
+        C.Slots += K;
+        C.Runs[K] += 1;
+        if (C.Slots > Limit) return false;
+        E.Runs.push_back(uint8_t(K)); // capacity: Limit
+        const Block* B = S.Blocks[A.Blk];
+        for (uint32_t I = 0; I < K; ++I)
+        {
+            const uint32_t W = B->Entries[A.Slot + I];
+            C.Recs += PopCount(OccupiedMask(W));
+            if (!NonLeafMask(W)) continue;
+            if (IsFar(W)) ++C.Far;
+            else if (!Measure(NodeRef{A.Blk, ChildPtr(W)}, PopCount(NonLeafMask(W)), C, Limit)) return false;
+        }
+        return true;
+    }
+    // Copies the run of K nodes at A (block Ba) and its near descendants to block Bn: each array
+    // into a free run there (as TailUse planned), else at the tail.
+    uint32_t CopyOut(NodeRef A, uint32_t K, uint32_t Bn)
+    {
+        Block* BA = S.Blocks[A.Blk];
+        Block* BN = S.Blocks[Bn];
+        const uint32_t To = AllocSlots(Bn, K);
+        for (uint32_t I = 0; I < K; ++I)
+        {
+            const uint32_t W = BA->Entries[A.Slot + I];
+            uint32_t Word = MakeNode(LeafMask(W), OccupiedMask(W), 0, false);
+            if (NonLeafMask(W))
+            {
+                NodeRef C;
+                if (!IsFar(W))
+                    C = NodeRef{Bn, CopyOut(NodeRef{A.Blk, ChildPtr(W)}, PopCount(NonLeafMask(W)), Bn)};
+                else
+                {
+                    const FarPtr F = BA->FarPtrs[ChildPtr(W)];
+                    FreeFar(A.Blk, ChildPtr(W));
+                    C = NodeRef{F.BlkIndex, F.NodeOffset};
+                }
+                Word = Encode(NodeRef{Bn, To + I}, LeafMask(W), OccupiedMask(W), C, kNone);
+            }
+            BN->Entries[To + I] = Word;
+            if (Attrs)
+            {
+                const uint32_t K2 = PopCount(OccupiedMask(W)), Old = BA->AttrBase[A.Slot + I];
+                const uint32_t New = K2 ? AllocRecs(Bn, K2) : 0;
+                std::memcpy(Rec(Bn, New), Rec(A.Blk, Old), size_t(K2) * Stride);
+                FreeRecs(A.Blk, Old, K2);
+                BN->AttrBase[To + I] = New;
+                if (K2) DirtyRecs(Bn, New, New + K2);
+            }
+            if (Weights) BN->Weight[To + I] = BA->Weight[A.Slot + I];
+        }
+        FreeSlots(A.Blk, A.Slot, K);
+        DirtyNodes(Bn, To, To + K);
+        return To;
+    }
+    // A new block, given back if preparing it fails.
+    uint32_t FreshBlock(uint32_t Slots, uint32_t Recs, uint32_t Far)
+    {
+        const uint32_t Bn = S.NewBlock();
+        try
+        {
+            Prepare(Bn, Slots, Recs, Far);
+            PrepareChanges();
+        }
+        catch (...)
+        {
+            Block* B = S.Blocks.back();
+            S.Blocks.pop_back();
+            B->~Block();
+            S.Mem.Release(B, sizeof(Block));
+            throw;
+        }
+        return Bn;
+    }
+    // Moves a subtree holding the array of P.R[Lowest] (in block Ba) to a block with room for it
+    // plus Need more slots. False when no subtree qualifies (nothing changed).
+    bool Evict(const Path& P, uint32_t Lowest, uint32_t Ba, uint32_t Array, uint32_t Singles, uint32_t NeedRecs)
+    {
+        const uint32_t Need = Array + Singles;
+        const uint32_t Limit = kEntriesPerBlock / 4;
+        if (Need + Limit > kEntriesPerBlock) return false;
+        uint32_t Top = Lowest;
+        while (Top > 0 && P.R[Top].Blk == Ba && !IsFar(P.W[Top])) --Top;
+        // Top..Lowest: nodes whose arrays lie in Ba with a near chain down to Lowest's.
+        for (uint32_t Q = Top; Q <= Lowest; ++Q)
+        {
+            const uint32_t W = P.W[Q];
+            const NodeRef A = FirstOf(P.R[Q], W);
+            if (A.Blk != Ba) continue;
+            Count C;
+            Room(E.Runs, Limit + Need + 8);
+            E.Runs.clear();
+            if (!Measure(A, PopCount(NonLeafMask(W)), C, Limit)) continue;
+            // Then the edit's own array and chain (as the retried insert allocates them).
+            uint8_t Seq[SBR_MAX_DEPTH + 2];
+            const size_t NS = InsertRuns(Array, Singles + 1, Seq);
+            E.Runs.insert(E.Runs.end(), Seq, Seq + NS);
+            // The block to move it to: the current allocation block when it has room to spare.
+            const NodeRef Self = P.R[Q];
+            if (!IsFar(W) && !FarRoom(Self.Blk, 1)) return false;
+            if (!IsFar(W)) Prepare(Self.Blk, 0, 0, 1);
+            // The block to move it to: the one with most free room (runs and tail), if the move
+            // leaves its tail Need slots and a little more room; else the allocation block; else a new one.
+            uint32_t Bn = kNone;
+            {
+                uint32_t Best = kNone, BestRoom = 0;
+                for (uint32_t I = 0; I < S.Blocks.size(); ++I)
+                {
+                    const Block* B = S.Blocks[I];
+                    const uint32_t Room = kEntriesPerBlock - B->NextFreeSlot + B->Edit.WasteSlots;
+                    if (I != Ba && Room > BestRoom && FarRoom(I, C.Far + 2)) { BestRoom = Room; Best = I; }
+                }
+                const uint32_t Try[2] = {Best, E.AllocBlock};
+                for (uint32_t I : Try)
+                {
+                    if (I == kNone || I == Ba || I >= S.Blocks.size() || !FarRoom(I, C.Far + 2)) continue;
+                    const Block* B = S.Blocks[I];
+                    const uint32_t Tail = kEntriesPerBlock - B->NextFreeSlot;
+                    if (kEntriesPerBlock - B->NextFreeSlot + B->Edit.WasteSlots < C.Slots + Need + kEntriesPerBlock / 16) continue;
+                    if (TailUse(B, E.Runs.data(), E.Runs.size()) > Tail) continue;
+                    Bn = I;
+                    break;
+                }
+            }
+            if (Bn == kNone)
+                Bn = FreshBlock(C.Slots + Need, C.Recs + NeedRecs, C.Far + 2);
+            else
+            {
+                Prepare(Bn, C.Slots + Need, C.Recs + NeedRecs, C.Far + 2);
+                PrepareChanges();
+            }
+            E.AllocBlock = Bn;
+            // Nothing below throws.
+            const uint32_t To = CopyOut(A, PopCount(NonLeafMask(W)), Bn);
+            const uint32_t Word = Encode(Self, LeafMask(W), OccupiedMask(W), NodeRef{Bn, To}, IsFar(W) ? ChildPtr(W) : kNone);
+            SetNode(Self, Word);
+            return true;
+        }
+        return false;
+    }
+
+    // ---- insert ----
+    // False: the engine must do it (nothing changed).
+    bool Insert(int32_t X, int32_t Y, int32_t Z, Val V)
+    {
+        for (int Try = 0; Try < 2; ++Try)
+        {
+            Path P;
+            const uint32_t L = Descend(X, Y, Z, P);
+            const uint32_t W = P.W[L], Bit = 1u << P.O[L];
+            const NodeRef N = P.R[L];
+            if (OccupiedMask(W) & Bit) // a leaf already: same attributes, or a voxel to repaint
+            {
+                if (!Attrs) return true;
+                const uint32_t R = RecOf(N, W, P.O[L]);
+                if (GetVal(N.Blk, R) == V) return true;
+                if (L + 1 != MaxDepth) return false; // a coarse leaf to split
+                PrepareChanges();
+                PutVal(N.Blk, R, V);
+                UpdatePath(P, L);
+                return true;
+            }
+            const uint32_t Occ = OccupiedMask(W), Leaf = LeafMask(W), NL = NonLeafMask(W);
+            if (L + 1 == MaxDepth) // set a voxel bit in the deepest node
+            {
+                if ((Leaf | Bit) == 0xFFu && L > 0) return false; // eight leaves: the engine merges
+                if (Attrs) Prepare(N.Blk, 0, PopCount(Occ) + 1, 0);
+                PrepareChanges();
+                SetNode(N, (W & ~(SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK)) | MakeNode(Leaf | Bit, Occ | Bit, 0, false));
+                if (Attrs)
+                {
+                    GrowRecs(N, PopCount(Occ), PopCount(Occ & (Bit - 1u)));
+                    PutVal(N.Blk, RecOf(N, MakeNode(Leaf | Bit, Occ | Bit, 0, false), P.O[L]), V);
+                }
+                UpdatePath(P, L);
+                return true;
+            }
+            // A new branch: N's array grows by one, with a chain of one-child nodes below.
+            const uint32_t K = PopCount(NL), Chain = MaxDepth - 1 - L;
+            const NodeRef Old = K ? FirstOf(N, W) : NodeRef{N.Blk, kNone};
+            const uint32_t Ba = Old.Blk;
+            Block* BA = S.Blocks[Ba];
+            const bool Tail = K && Old.Slot + K == BA->NextFreeSlot && BA->NextFreeSlot < kEntriesPerBlock;
+            // (A near pointer means the same block: N.Blk != Ba only behind N's own far pointer.)
+            uint8_t Seq[SBR_MAX_DEPTH + 2];
+            const size_t NS = InsertRuns(Tail ? 0 : K + 1, Chain, Seq);
+            const bool Fits = TailUse(BA, Seq, NS) + (Tail ? 1u : 0u) <= kEntriesPerBlock - BA->NextFreeSlot;
+            if (!Fits)
+            {
+                if (Try == 1 || (K == 0 && L == 0)) return false;
+                if (!Evict(P, K ? L : L - 1, Ba, K + 1, Chain - 1, Chain + 8)) return false;
+                continue; // the path moved: descend again
+            }
+            if (N.Blk == Ba)
+                Prepare(Ba, K + Chain, Attrs ? Chain + PopCount(Occ) + 1 : 0, 0);
+            else
+            {
+                Prepare(Ba, K + Chain, Attrs ? Chain : 0, 0);
+                if (Attrs) Prepare(N.Blk, 0, PopCount(Occ) + 1, 0);
+            }
+            PrepareChanges();
+            // Nothing below throws.
+            const uint32_t Rank = PopCount(NL & (Bit - 1u));
+            uint32_t Arr;
+            if (Tail)
+            {
+                Arr = Old.Slot;
+                BA->NextFreeSlot += 1;
+                if (Attrs) BA->AttrBase.resize(BA->NextFreeSlot);
+                if (Weights) BA->Weight.resize(BA->NextFreeSlot);
+                E.Used += 1;
+                for (uint32_t I = K; I > Rank; --I) Shift(BA, Arr + I - 1, Arr + I);
+            }
+            else
+            {
+                Arr = AllocSlots(Ba, K + 1);
+                for (uint32_t I = 0; I < Rank; ++I) Shift(BA, Old.Slot + I, Arr + I);
+                for (uint32_t I = Rank; I < K; ++I) Shift(BA, Old.Slot + I, Arr + I + 1);
+                if (K) FreeSlots(Ba, Old.Slot, K);
+            }
+            DirtyNodes(Ba, Arr, Arr + K + 1);
+            // The chain: levels L+1 .. MaxDepth-1, the first at Arr + Rank.
+            uint32_t Slot[SBR_MAX_DEPTH];
+            Slot[L + 1] = Arr + Rank;
+            for (uint32_t J = L + 2; J < MaxDepth; ++J) Slot[J] = AllocSlots(Ba, 1);
+            for (uint32_t J = L + 1; J < MaxDepth; ++J)
+            {
+                const uint32_t O = OctantAt(X, Y, Z, MaxDepth - 1 - J), B = 1u << O;
+                P.R[J] = NodeRef{Ba, Slot[J]};
+                P.O[J] = O;
+                BA->Entries[Slot[J]] = J + 1 < MaxDepth ? MakeNode(0, B, Slot[J + 1], false) : MakeNode(B, B, 0, false);
+                DirtyNodes(Ba, Slot[J], Slot[J] + 1);
+                if (Attrs)
+                {
+                    const uint32_t R = AllocRecs(Ba, 1);
+                    BA->AttrBase[Slot[J]] = R;
+                    std::memset(Rec(Ba, R), 0, Stride);
+                    if (J + 1 == MaxDepth) PutVal(Ba, R, V);
+                    else DirtyRecs(Ba, R, R + 1);
+                }
+                if (Weights) BA->Weight[Slot[J]] = 1.f;
+            }
+            // N itself.
+            const uint32_t OldFar = K && IsFar(W) ? ChildPtr(W) : kNone;
+            SetNode(N, Encode(N, Leaf, Occ | Bit, NodeRef{Ba, Arr}, OldFar));
+            if (Attrs) GrowRecs(N, PopCount(Occ), PopCount(Occ & (Bit - 1u)));
+            UpdatePath(P, MaxDepth - 1);
+            return true;
+        }
+        return false;
+    }
+
+    // ---- delete ----
+    // Removes the voxel leaf at level L (the deepest); nodes that empty disappear.
+    void RemoveAt(Path& P, uint32_t L)
+    {
+        uint32_t J = L;
+        bool ChildGone = false; // octant O[J] of R[J] held a stored node that just disappeared
+        for (;;)
+        {
+            const NodeRef N = P.R[J];
+            Block* B = S.Blocks[N.Blk];
+            const uint32_t W = B->Entries[N.Slot], Bit = 1u << P.O[J];
+            const uint32_t Occ = OccupiedMask(W) & ~Bit, Leaf = LeafMask(W) & ~Bit;
+            if (J > 0 && !Occ)
+            {
+                // N empties: free its array (its one stored child), far slot and record.
+                if (ChildGone)
+                {
+                    const NodeRef A = FirstOf(N, W);
+                    FreeSlots(A.Blk, A.Slot, 1);
+                    if (IsFar(W)) FreeFar(N.Blk, ChildPtr(W));
+                }
+                if (Attrs) FreeRecs(N.Blk, B->AttrBase[N.Slot], 1);
+                ChildGone = true;
+                --J;
+                continue;
+            }
+            uint32_t Word = (W & ~(SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK)) | MakeNode(Leaf, Occ, 0, false);
+            if (ChildGone)
+            {
+                const uint32_t NL = NonLeafMask(W), K = PopCount(NL), Rank = PopCount(NL & (Bit - 1u));
+                const NodeRef A = FirstOf(N, W);
+                if (K == 1)
+                {
+                    FreeSlots(A.Blk, A.Slot, 1);
+                    if (IsFar(W)) FreeFar(N.Blk, ChildPtr(W));
+                    Word = MakeNode(Leaf, Occ, 0, false);
+                }
+                else
+                {
+                    Block* BA = S.Blocks[A.Blk];
+                    for (uint32_t I = Rank; I + 1 < K; ++I) Shift(BA, A.Slot + I + 1, A.Slot + I);
+                    FreeSlots(A.Blk, A.Slot + K - 1, 1);
+                    DirtyNodes(A.Blk, A.Slot + Rank, A.Slot + K - 1);
+                }
+            }
+            SetNode(N, Word);
+            if (Attrs) ShrinkRecs(N, PopCount(OccupiedMask(W)), PopCount(OccupiedMask(W) & (Bit - 1u)));
+            UpdatePath(P, J);
+            return;
+        }
+    }
+
+    // Level of the leaf holding voxel (X, Y, Z), or -1 when it is empty or outside.
+    int LeafLevel(int32_t X, int32_t Y, int32_t Z, Path& P) const
+    {
+        const int32_t Side = int32_t(1) << MaxDepth;
+        if (X < 0 || Y < 0 || Z < 0 || X >= Side || Y >= Side || Z >= Side) return -1;
+        const uint32_t L = Descend(X, Y, Z, P);
+        return OccupiedMask(P.W[L]) >> P.O[L] & 1u ? int(L) : -1;
+    }
+
+    bool Delete(int32_t X, int32_t Y, int32_t Z, bool& Removed)
+    {
+        Removed = false;
+        Path P;
+        const uint32_t L = Descend(X, Y, Z, P);
+        if (!(OccupiedMask(P.W[L]) >> P.O[L] & 1u)) return true;
+        if (L + 1 != MaxDepth) return false; // a coarse leaf to split
+        static const int32_t D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
+        const bool Normals = S.HasNormal && E.NeighbourNormals;
+        if (Normals)
+            for (const auto& d : D)
+            {
+                Path Q;
+                const int Lv = LeafLevel(X + d[0], Y + d[1], Z + d[2], Q);
+                if (Lv >= 0 && uint32_t(Lv) + 1 != MaxDepth) return false; // a coarse neighbour would split
+            }
+        PrepareChanges();
+        // Nothing below throws.
+        RemoveAt(P, L);
+        Removed = true;
+        if (Normals) RefreshNeighbours(X, Y, Z, D);
+        return true;
+    }
+    // The six face neighbours of a removed voxel get normals derived from their neighbours.
+    void RefreshNeighbours(int32_t X, int32_t Y, int32_t Z, const int32_t (*D)[3])
+    {
+        for (int I = 0; I < 6; ++I)
+        {
+            const int32_t Qx = X + D[I][0], Qy = Y + D[I][1], Qz = Z + D[I][2];
+            Path Q;
+            const int Lv = LeafLevel(Qx, Qy, Qz, Q);
+            if (Lv < 0) continue;
+            uint32_t Nm;
+            if (!DeriveNormal(S, Qx, Qy, Qz, Nm)) continue;
+            const NodeRef N = Q.R[Lv];
+            const uint32_t R = RecOf(N, Q.W[Lv], Q.O[Lv]);
+            Val V = GetVal(N.Blk, R);
+            if (V.N == Nm) continue;
+            V.N = Nm;
+            PutVal(N.Blk, R, V);
+            UpdatePath(Q, uint32_t(Lv));
+        }
+    }
+};
+
+} // namespace
+
+bool PointInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V)
+{
+    Point P(S, E);
+    return P.Insert(X, Y, Z, V);
+}
+
+bool PointDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed)
+{
+    Point P(S, E);
+    return P.Delete(X, Y, Z, Removed);
+}
+
+} // namespace sbr
