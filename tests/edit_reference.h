@@ -120,6 +120,7 @@ struct Grid
         }
         uint32_t Col = B.Colour ? B.Colour : 0xFFFFFFFFu;
         uint32_t Nm = SBR_PackNormal(B.Normal);
+        std::vector<int> Gone; // removed voxels (x, y, z)
         for (int Z = Lo[2]; Z <= Hi[2]; ++Z)
             for (int Y = Lo[1]; Y <= Hi[1]; ++Y)
                 for (int X = Lo[0]; X <= Hi[0]; ++X)
@@ -137,7 +138,11 @@ struct Grid
                     }
                     else if (B.Op == SBR_BRUSH_REMOVE)
                     {
-                        if (Occ[I]) ++Changed;
+                        if (Occ[I])
+                        {
+                            ++Changed;
+                            Gone.insert(Gone.end(), {X, Y, Z});
+                        }
                         Clear(X, Y, Z);
                     }
                     else if (Occ[I] && Colour && C[I] != Col)
@@ -145,6 +150,17 @@ struct Grid
                         ++Changed;
                         C[I] = Col;
                     }
+                }
+        // sabre.h: the occupied face neighbours of removed voxels get derived normals, as after a
+        // single delete (from the occupancy after the whole brush).
+        static const int D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
+        if (Normal)
+            for (size_t K = 0; K < Gone.size(); K += 3)
+                for (const auto& d : D)
+                {
+                    int Qx = Gone[K] + d[0], Qy = Gone[K + 1] + d[1], Qz = Gone[K + 2] + d[2];
+                    uint32_t P;
+                    if (Get(Qx, Qy, Qz) && Derive(Qx, Qy, Qz, P)) Nrm[At(Qx, Qy, Qz)] = P;
                 }
         return Changed;
     }

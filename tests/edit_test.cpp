@@ -148,6 +148,56 @@ TEST(Edit, DeleteEverythingThenCompact)
     EXPECT_EQ(E.WastedFarPtrs, 0u);
 }
 
+// A remove brush exposes voxels; like a single delete, their normals are re-derived from their
+// neighbours (checked against the grid, which does the same from the voxels the brush removed).
+TEST(Edit, RemoveBrushRefreshesExposedNormals)
+{
+    ScenePtr S = Empty(6, true, true);
+    Grid G(64, true, true);
+    sbr_brush B{};
+    B.Shape = SBR_BRUSH_BOX;
+    B.Op = SBR_BRUSH_ADD;
+    B.Centre = sbr_dvec3{32, 20, 32};
+    B.HalfExtent = sbr_dvec3{20, 8, 20};
+    B.Colour = 0xFF336699u;
+    B.Normal = sbrv3{0, 1, 0};
+    ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, nullptr), SBR_OK) << SBR_GetLastError();
+    G.Brush(B);
+    const uint32_t Up = SBR_PackNormal(sbrv3{0, 1, 0});
+    for (int K = 0; K < 3; ++K)
+    {
+        sbr_brush R{};
+        R.Shape = K == 1 ? SBR_BRUSH_BOX : SBR_BRUSH_SPHERE;
+        R.Op = SBR_BRUSH_REMOVE;
+        R.Centre = sbr_dvec3{20.0 + 11 * K, 28.5, 25.25 + 6 * K};
+        R.Radius = 4.5 + K;
+        R.HalfExtent = sbr_dvec3{3, 5, 2.5};
+        uint64_t Changed = 0;
+        ASSERT_EQ(SBR_ApplyBrush(S.get(), &R, &Changed), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(Changed, G.Brush(R));
+        ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << "brush " << K;
+    }
+    size_t Refreshed = 0;
+    for (size_t I = 0; I < G.Occ.size(); ++I) Refreshed += G.Occ[I] && G.Nrm[I] != Up;
+    EXPECT_GT(Refreshed, 100u); // the check above compared real changes
+    // Turned off: the normals stay as they were.
+    ScenePtr T = Empty(6, true, true);
+    sbr_edit_options O{};
+    O.KeepNeighbourNormals = 1;
+    ASSERT_EQ(SBR_SetEditOptions(T.get(), &O), SBR_OK);
+    ASSERT_EQ(SBR_ApplyBrush(T.get(), &B, nullptr), SBR_OK);
+    sbr_brush R{};
+    R.Shape = SBR_BRUSH_SPHERE;
+    R.Op = SBR_BRUSH_REMOVE;
+    R.Centre = sbr_dvec3{20, 28.5, 25.25};
+    R.Radius = 4.5;
+    ASSERT_EQ(SBR_ApplyBrush(T.get(), &R, nullptr), SBR_OK);
+    Grid H = Expand(T.get());
+    for (size_t I = 0; I < H.Occ.size(); ++I)
+        if (H.Occ[I]) { ASSERT_EQ(H.Nrm[I], Up); }
+}
+
 TEST(Edit, CoarseBrushes)
 {
     ScenePtr S = Empty(9, true, false);
@@ -540,6 +590,6 @@ void MemoryAfterEdits(uint32_t D, uint32_t Edits)
     EXPECT_EQ(Diff(G, Expand(F.get())), "");
 }
 
-TEST(Edit, MemoryAfterEditsAndCompaction) { MemoryAfterEdits(7, 300000); }
+TEST(Edit, MemoryAfterEditsAndCompaction) { MemoryAfterEdits(7, 1000000); } // the issue: 10^6 random edits
 
 } // namespace

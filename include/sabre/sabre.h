@@ -332,7 +332,9 @@ typedef enum sbr_brush_shape
 typedef enum sbr_brush_op
 {
     SBR_BRUSH_ADD = 0,    /* fill: every voxel in the shape is occupied, with the brush attributes */
-    SBR_BRUSH_REMOVE = 1, /* carve: every voxel in the shape is emptied */
+    SBR_BRUSH_REMOVE = 1, /* carve: every voxel in the shape is emptied; with normals, the occupied face
+                           * neighbours of the removed voxels get derived normals, as after
+                           * SBR_DeleteVoxel (see sbr_edit_options) */
     SBR_BRUSH_PAINT = 2   /* recolour the occupied voxels in the shape (normals are kept) */
 } sbr_brush_op;
 
@@ -359,7 +361,8 @@ typedef struct sbr_edit_options
     /* Compact automatically after an edit once the slots orphaned by reallocation exceed this
      * fraction of the used slots (and 4096 slots). 0: 0.5; negative: never. */
     double CompactWaste;
-    /* 1: deletes leave the normals of the neighbours they expose alone. 0: re-derive them. */
+    /* 1: deletes and remove brushes leave the normals of the neighbours they expose alone.
+     * 0: re-derive them. */
     uint32_t KeepNeighbourNormals;
 } sbr_edit_options;
 SBR_API sbr_result SBR_SetEditOptions(sbr_svo* Scene, const sbr_edit_options* Options);

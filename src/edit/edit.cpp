@@ -65,7 +65,8 @@ size_t EditStateBytes(const sbr_svo& S) noexcept
     if (!S.Edit) return 0;
     const EditState& E = *S.Edit;
     return sizeof(EditState) + E.Log.capacity() * sizeof(EditState::LogEntry) + E.Snaps.capacity() * sizeof(EditState::Snap) +
-           E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t) + E.Runs.capacity();
+           E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t) + E.Runs.capacity() +
+           E.RemovedBoxes.capacity() * sizeof(int32_t) + E.Exposed.capacity() * sizeof(uint64_t);
 }
 
 namespace {
@@ -560,6 +561,7 @@ struct Engine
     const uint32_t MaxDepth;
     uint64_t Changed = 0;
     int64_t Delta = 0;
+    Vec<int32_t>* RemovedBoxes = nullptr; // removed leaf boxes (X, Y, Z, side), when wanted
 
     Engine(Txn& Tx, const Shape& S, const Painter& Pa) : T(Tx), Sh(S), P(Pa), MaxDepth(Tx.S.MaxDepth) {}
 
@@ -584,18 +586,38 @@ struct Engine
     }
     float WeightOf(NodeRef R) const { return T.E.Weights ? T.S.Blocks[R.Blk]->Weight[R.Slot] : 0.f; }
 
-    // Frees everything below the stored node R (not R's own slot) and counts its voxels.
-    uint64_t FreeSubtree(NodeRef R, uint32_t Level)
+    // Records a removed leaf box (for the normals of the neighbours it exposes).
+    void Removed(int32_t X, int32_t Y, int32_t Z, int32_t H)
+    {
+        if (!RemovedBoxes) return;
+        const int32_t B[4] = {X, Y, Z, H};
+        RemovedBoxes->insert(RemovedBoxes->end(), B, B + 4);
+    }
+    // Frees everything below the stored node R (not R's own slot) and counts its voxels; Remove:
+    // the node's box at (X, Y, Z) is being emptied (its leaves are recorded).
+    uint64_t FreeSubtree(NodeRef R, uint32_t Level, bool Remove = false, int32_t X = 0, int32_t Y = 0, int32_t Z = 0)
     {
         uint32_t W = T.S.Node(R);
         uint32_t H = MaxDepth - Level - 1;
         uint64_t Count = uint64_t(PopCount(LeafMask(W))) << (3 * H);
+        const int32_t Side = int32_t(1) << H;
+        if (Remove && RemovedBoxes)
+            for (uint32_t M = LeafMask(W); M; M &= M - 1)
+            {
+                const uint32_t I = uint32_t(__builtin_ctz(M));
+                Removed(X + int32_t(I & 1) * Side, Y + int32_t(I >> 1 & 1) * Side, Z + int32_t(I >> 2) * Side, Side);
+            }
         uint32_t NL = NonLeafMask(W);
         if (NL)
         {
             NodeRef C = T.Target(R, W);
             uint32_t K = PopCount(NL);
-            for (uint32_t I = 0; I < K; ++I) Count += FreeSubtree(NodeRef{C.Blk, C.Slot + I}, Level + 1);
+            for (uint32_t I = 0, M = NL; I < K; ++I, M &= M - 1)
+            {
+                const uint32_t O = uint32_t(__builtin_ctz(M));
+                Count += FreeSubtree(NodeRef{C.Blk, C.Slot + I}, Level + 1, Remove, X + int32_t(O & 1) * Side,
+                                     Y + int32_t(O >> 1 & 1) * Side, Z + int32_t(O >> 2) * Side);
+            }
             T.FreeLater(kFreeNodes, C.Blk, C.Slot, K);
             if (IsFar(W)) T.FreeLater(kFreeFar, R.Blk, ChildPtr(W), 1);
         }
@@ -692,7 +714,8 @@ struct Engine
                 else
                 {
                     if (!Occ) continue;
-                    uint64_t Had = Leaf ? V : FreeSubtree(ChildOf(W, I), Level + 1);
+                    if (Leaf) Removed(CX, CY, CZ, H);
+                    uint64_t Had = Leaf ? V : FreeSubtree(ChildOf(W, I), Level + 1, true, CX, CY, CZ);
                     Changed += Had;
                     Delta -= int64_t(Had);
                     NewLeaf &= ~Bit;
@@ -943,11 +966,73 @@ bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& P
 namespace {
 
 template <typename Shape>
-void RunShape(Txn& T, const Shape& Sh, const Painter& P, uint64_t* Changed)
+void RunShape(Txn& T, const Shape& Sh, const Painter& P, uint64_t* Changed, Vec<int32_t>* RemovedBoxes = nullptr)
 {
     Engine<Shape> En(T, Sh, P);
+    En.RemovedBoxes = RemovedBoxes;
     En.Run();
     if (Changed) *Changed += En.Changed;
+}
+
+// An occupied voxel next to removed ones gets a normal derived from its neighbours (kept when
+// they cancel).
+void RefreshNormal(Txn& T, int32_t X, int32_t Y, int32_t Z)
+{
+    if (!Lookup(T.S, X, Y, Z, nullptr)) return;
+    Painter Q{};
+    Q.Operation = kPaint;
+    Q.SetC = false;
+    Q.HasNormal = true;
+    if (!DeriveNormal(T.S, X, Y, Z, Q.V.N)) return;
+    RunShape(T, PointShape{X, Y, Z}, Q, nullptr);
+}
+
+// After a remove brush: the face neighbours of every removed leaf box (E.RemovedBoxes) that are
+// still occupied get derived normals, as after a single delete.
+void RefreshExposed(Txn& T)
+{
+    const int32_t N = int32_t(1) << T.S.MaxDepth;
+    Vec<uint64_t>& Q = T.E.Exposed;
+    Q.clear();
+    const Vec<int32_t>& B = T.E.RemovedBoxes;
+    for (size_t I = 0; I + 3 < B.size(); I += 4)
+    {
+        const int32_t P[3] = {B[I], B[I + 1], B[I + 2]}, H = B[I + 3];
+        for (int A = 0; A < 3; ++A)
+        {
+            const int U = (A + 1) % 3, W = (A + 2) % 3;
+            for (int Side = 0; Side < 2; ++Side)
+            {
+                const int32_t C = Side ? P[A] + H : P[A] - 1;
+                if (C < 0 || C >= N) continue;
+                int32_t Q3[3];
+                Q3[A] = C;
+                for (int32_t J = 0; J < H; ++J)
+                    for (int32_t K = 0; K < H; ++K)
+                    {
+                        Q3[U] = P[U] + J;
+                        Q3[W] = P[W] + K;
+                        Q.push_back(uint64_t(uint32_t(Q3[0])) | uint64_t(uint32_t(Q3[1])) << 21 | uint64_t(uint32_t(Q3[2])) << 42);
+                    }
+            }
+        }
+    }
+    std::sort(Q.begin(), Q.end());
+    Q.erase(std::unique(Q.begin(), Q.end()), Q.end());
+    for (const uint64_t C : Q)
+        RefreshNormal(T, int32_t(C & 0x1FFFFF), int32_t(C >> 21 & 0x1FFFFF), int32_t(C >> 42 & 0x1FFFFF));
+}
+
+// A brush; a remove brush then refreshes the normals of the neighbours it exposed.
+template <typename Shape>
+void RunBrush(Txn& T, const Shape& Sh, const Painter& P, uint64_t* Changed)
+{
+    const bool Normals = P.Operation == kRemove && T.S.HasNormal && T.E.NeighbourNormals;
+    T.E.RemovedBoxes.clear();
+    uint64_t K = 0;
+    RunShape(T, Sh, P, &K, Normals ? &T.E.RemovedBoxes : nullptr);
+    *Changed += K;
+    if (Normals && K) RefreshExposed(T);
 }
 
 // Runs Fn(Txn&) as one transaction: committed on success, rolled back on any exception.
@@ -1053,17 +1138,7 @@ sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
         if (!Changed || !S->HasNormal || !T.E.NeighbourNormals) return;
         // The six face neighbours the delete exposed get normals derived from their neighbours.
         static const int32_t D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
-        for (const auto& d : D)
-        {
-            int32_t X = V.X + d[0], Y = V.Y + d[1], Z = V.Z + d[2];
-            if (!Lookup(*S, X, Y, Z, nullptr)) continue;
-            Painter Q{};
-            Q.Operation = kPaint;
-            Q.SetC = false;
-            Q.HasNormal = true;
-            if (!DeriveNormal(*S, X, Y, Z, Q.V.N)) continue;
-            RunShape(T, PointShape{X, Y, Z}, Q, nullptr);
-        }
+        for (const auto& d : D) RefreshNormal(T, V.X + d[0], V.Y + d[1], V.Z + d[2]);
     });
     return SBR_OK;
 }
@@ -1190,13 +1265,13 @@ SBR_API sbr_result SBR_ApplyBrush(sbr_svo* Scene, const sbr_brush* Brush, uint64
         if (B.Shape == SBR_BRUSH_SPHERE)
         {
             SphereShape Sh{C[0], C[1], C[2], Ext[0] * Ext[0], {Lo[0], Lo[1], Lo[2]}, {Hi[0], Hi[1], Hi[2]}};
-            Transact(*Scene, [&](Txn& T) { RunShape(T, Sh, P, &Changed); });
+            Transact(*Scene, [&](Txn& T) { RunBrush(T, Sh, P, &Changed); });
         }
         else
         {
             BoxShape Sh{{C[0] - Ext[0], C[1] - Ext[1], C[2] - Ext[2]}, {C[0] + Ext[0], C[1] + Ext[1], C[2] + Ext[2]},
                         {Lo[0], Lo[1], Lo[2]}, {Hi[0], Hi[1], Hi[2]}};
-            Transact(*Scene, [&](Txn& T) { RunShape(T, Sh, P, &Changed); });
+            Transact(*Scene, [&](Txn& T) { RunBrush(T, Sh, P, &Changed); });
         }
         if (OutVoxelsChanged) *OutVoxelsChanged = Changed;
         return SBR_OK;

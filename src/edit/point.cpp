@@ -500,11 +500,127 @@ struct Point
         return false;
     }
 
+    // ---- repack: pack one block in place ----
+    // The arrays stored in block Ba are found from what points into it (far pointers of any block,
+    // the root) and their near descendants, then laid out again without the free runs between
+    // them. Only those pointers change. False when it cannot be done (nothing changed).
+    bool Repack(uint32_t Ba)
+    {
+        Block* B = S.Blocks[Ba];
+        const uint32_t Used = B->NextFreeSlot;
+        struct Entry
+        {
+            uint32_t Blk, Far, Slot, Len; // Far == kNone: the root
+        };
+        Vec<Entry> Entries(HookAllocator<Entry>(&S.Mem));
+        Vec<uint8_t> Free(HookAllocator<uint8_t>(&S.Mem));
+        Vec<uint32_t> NewSlot(HookAllocator<uint32_t>(&S.Mem)), Order(HookAllocator<uint32_t>(&S.Mem));
+        if (S.Root.Blk == Ba) Entries.push_back(Entry{Ba, kNone, S.Root.Slot, 1});
+        // Far pointers into Ba, and the length of the array each one points to (from its owner).
+        for (uint32_t Src = 0; Src < S.Blocks.size(); ++Src)
+        {
+            const Block* SB = S.Blocks[Src];
+            bool Any = false;
+            for (const FarPtr& F : SB->FarPtrs) Any = Any || F.BlkIndex == Ba;
+            if (!Any) continue;
+            Free.assign(SB->NextFreeSlot, 0);
+            for (uint32_t M = 1; M <= 8; ++M)
+                for (uint32_t H = SB->Edit.FreeNodes[M]; H != kNone; H = SB->Entries[H])
+                    for (uint32_t I = 0; I < M; ++I) Free[H + I] = 1;
+            for (uint32_t I = 0; I < SB->NextFreeSlot; ++I)
+            {
+                const uint32_t W = SB->Entries[I];
+                if (Free[I] || !IsFar(W) || !NonLeafMask(W)) continue;
+                const FarPtr& F = SB->FarPtrs[ChildPtr(W)];
+                if (F.BlkIndex == Ba) Entries.push_back(Entry{Src, ChildPtr(W), F.NodeOffset, PopCount(NonLeafMask(W))});
+            }
+        }
+        NewSlot.assign(Used, kNone);
+        Order.reserve(size_t(2) * Used + 2);
+        // New places, arrays in depth-first order (each array contiguous, as before).
+        uint32_t Next = 0;
+        for (const Entry& En : Entries)
+        {
+            const size_t First = Order.size();
+            Order.push_back(En.Slot);
+            Order.push_back(En.Len);
+            for (size_t Q = First; Q < Order.size(); Q += 2)
+            {
+                const uint32_t A = Order[Q], K = Order[Q + 1];
+                if (A + K > Used) return false;
+                for (uint32_t I = 0; I < K; ++I)
+                {
+                    if (NewSlot[A + I] != kNone) return false; // reached twice: leave it alone
+                    NewSlot[A + I] = Next++;
+                }
+                for (uint32_t I = 0; I < K; ++I)
+                {
+                    const uint32_t W = B->Entries[A + I];
+                    if (NonLeafMask(W) && !IsFar(W)) { Order.push_back(ChildPtr(W)); Order.push_back(PopCount(NonLeafMask(W))); }
+                }
+            }
+        }
+        if (Next + B->Edit.WasteSlots != Used) return false; // not every slot accounted for
+        Vec<uint32_t> Words(HookAllocator<uint32_t>(&S.Mem)), Base(HookAllocator<uint32_t>(&S.Mem));
+        Vec<float> Wt(HookAllocator<float>(&S.Mem));
+        Words.resize(Next);
+        if (Attrs) Base.resize(Next);
+        if (Weights) Wt.resize(Next);
+        PrepareChanges();
+        // Nothing below throws.
+        for (uint32_t I = 0; I < Used; ++I)
+        {
+            const uint32_t To = NewSlot[I];
+            if (To == kNone) continue;
+            uint32_t W = B->Entries[I];
+            if (NonLeafMask(W) && !IsFar(W)) W = MakeNode(LeafMask(W), OccupiedMask(W), NewSlot[ChildPtr(W)], false);
+            Words[To] = W;
+            if (Attrs) Base[To] = B->AttrBase[I];
+            if (Weights) Wt[To] = B->Weight[I];
+        }
+        std::memcpy(B->Entries, Words.data(), size_t(Next) * 4);
+        if (Attrs)
+        {
+            std::memcpy(B->AttrBase.data(), Base.data(), size_t(Next) * 4);
+            B->AttrBase.resize(Next);
+        }
+        if (Weights)
+        {
+            std::memcpy(B->Weight.data(), Wt.data(), size_t(Next) * sizeof(float));
+            B->Weight.resize(Next);
+        }
+        for (const Entry& En : Entries)
+        {
+            if (En.Far == kNone)
+            {
+                S.Root.Slot = NewSlot[En.Slot];
+                E.RootChanged = 1;
+            }
+            else
+            {
+                S.Blocks[En.Blk]->FarPtrs[En.Far].NodeOffset = NewSlot[En.Slot];
+                DirtyFar(En.Blk, En.Far);
+            }
+        }
+        for (uint32_t M = 0; M <= 8; ++M)
+        {
+            B->Edit.FreeNodes[M] = kNone;
+            B->Edit.FreeRuns[M] = 0;
+        }
+        E.Waste -= B->Edit.WasteSlots;
+        E.Used -= Used - Next;
+        B->Edit.WasteSlots = 0;
+        B->NextFreeSlot = Next;
+        if (Next) DirtyNodes(Ba, 0, Next);
+        return true;
+    }
+
     // ---- insert ----
     // False: the engine must do it (nothing changed).
     bool Insert(int32_t X, int32_t Y, int32_t Z, Val V)
     {
-        for (int Try = 0; Try < 2; ++Try)
+        bool Repacked = false, Evicted = false;
+        for (;;)
         {
             Path P;
             const uint32_t L = Descend(X, Y, Z, P);
@@ -548,9 +664,16 @@ struct Point
             const bool Fits = TailUse(BA, Seq, NS) + (Tail ? 1u : 0u) <= kEntriesPerBlock - BA->NextFreeSlot;
             if (!Fits)
             {
-                if (Try == 1 || (K == 0 && L == 0)) return false;
+                // A block with much free room in runs too short for this: pack it in place.
+                if (!Repacked && BA->Edit.WasteSlots >= kEntriesPerBlock / 8 && Repack(Ba))
+                {
+                    Repacked = true;
+                    continue; // the path moved: descend again
+                }
+                if (Evicted || (K == 0 && L == 0)) return false;
                 if (!Evict(P, K ? L : L - 1, Ba, K + 1, Chain - 1, Chain + 8)) return false;
-                continue; // the path moved: descend again
+                Evicted = true;
+                continue;
             }
             if (N.Blk == Ba)
                 Prepare(Ba, K + Chain, Attrs ? Chain + PopCount(Occ) + 1 : 0, 0);
@@ -608,7 +731,6 @@ struct Point
             UpdatePath(P, MaxDepth - 1);
             return true;
         }
-        return false;
     }
 
     // ---- delete ----
