@@ -1067,3 +1067,78 @@ TEST(ImportSolid, BoundsInsideTheMeshAreAllInside)
     sbr_svo* S = nullptr;
     EXPECT_EQ(SBR_ImportGLBFile(P.c_str(), 7, &O, &S), SBR_ERROR_INVALID_ARGUMENT);
 }
+
+// KHR_texture_transform: a quad with uv = (x, y), a 2x2 NEAREST texture, and offset, rotation,
+// scale and a texCoord override; every voxel's colour is the texel at the transformed uv
+// (uv' = (sx cos u + sy sin v + ox, -sx sin u + sy cos v + oy): the extension's example, offset
+// (0, 1), rotation 90 degrees, scale 0.5, maps the quad onto the image's lower left quadrant).
+TEST(ImportAttributes, TextureTransform)
+{
+    const uint8_t Texels[16] = {255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255}; // red green / blue white
+    const std::string Png = TempPath("tt.png");
+    ASSERT_EQ(SBR_WritePNG(Png.c_str(), Texels, 2, 2), SBR_OK);
+    std::ifstream In(Png, std::ios::binary);
+    const std::vector<uint8_t> PngBytes((std::istreambuf_iterator<char>(In)), std::istreambuf_iterator<char>());
+    struct Case
+    {
+        const char* Ext; // the extension object ("" for none)
+        double Ox, Oy, Rot, Sx, Sy;
+        bool UseSet1; // texCoord override to TEXCOORD_1 (= (y, 0))
+    };
+    const Case Cases[] = {{"", 0, 0, 0, 1, 1, false},
+                          {"\"offset\":[0.5,0.25]", 0.5, 0.25, 0, 1, 1, false},
+                          {"\"offset\":[0,1],\"rotation\":1.5707963267948966,\"scale\":[0.5,0.5]", 0, 1, 1.5707963267948966, 0.5, 0.5, false},
+                          {"\"rotation\":0.7,\"scale\":[1.5,-1],\"texCoord\":1", 0, 0, 0.7, 1.5, -1, true}};
+    for (const Case& C : Cases)
+    {
+        std::string J = TriangleGltf(kQuad, {0, 1, 2, 0, 2, 3});
+        const std::string Attr = "\"attributes\":{\"POSITION\":0}";
+        J.replace(J.find(Attr), Attr.size(), "\"attributes\":{\"POSITION\":0,\"TEXCOORD_0\":2,\"TEXCOORD_1\":3},\"material\":0");
+        // TEXCOORD_0 = (x, y): the positions read with a 12-byte stride; TEXCOORD_1 = (y, z) =
+        // (y, 0): the same view 4 bytes on.
+        size_t BV = J.find("\"bufferViews\":[");
+        J.insert(J.find(']', BV), ",{\"buffer\":0,\"byteOffset\":0,\"byteLength\":48,\"byteStride\":12}");
+        size_t A = J.find("\"accessors\":[");
+        J.insert(J.find(']', A), ",{\"bufferView\":2,\"componentType\":5126,\"type\":\"VEC2\",\"count\":4},"
+                                 "{\"bufferView\":2,\"byteOffset\":4,\"componentType\":5126,\"type\":\"VEC2\",\"count\":4}");
+        std::string Tex = "{\"index\":0";
+        if (*C.Ext) Tex += std::string(",\"extensions\":{\"KHR_texture_transform\":{") + C.Ext + "}}";
+        Tex += "}";
+        J.insert(J.size() - 1, ",\"extensionsUsed\":[\"KHR_texture_transform\"],\"extensionsRequired\":[\"KHR_texture_transform\"],"
+                               "\"materials\":[{\"pbrMetallicRoughness\":{\"baseColorTexture\":" + Tex + "}}],"
+                               "\"samplers\":[{\"magFilter\":9728,\"minFilter\":9728}],"
+                               "\"textures\":[{\"source\":0,\"sampler\":0}],\"images\":[{\"uri\":\"data:image/png;base64," +
+                                   Base64(PngBytes) + "\"}]");
+        const std::string P = TempPath("texture_transform.gltf");
+        WriteFile(P, J);
+        Imported I;
+        ASSERT_EQ(SBR_ImportGLBFile(P.c_str(), 5, nullptr, &I.S), SBR_OK) << SBR_GetLastError();
+        int Checked = 0, Bad = 0;
+        for (int Y = 0; Y < 32; ++Y)
+            for (int X = 0; X < 32; ++X)
+            {
+                // The quad spans the whole grid in x and y; uv = the voxel centre's (x, y).
+                const double X0 = (X + 0.5) / 32, Y0 = (Y + 0.5) / 32;
+                const double U = C.UseSet1 ? Y0 : X0, V = C.UseSet1 ? 0.0 : Y0;
+                const double Cs = std::cos(C.Rot), Sn = std::sin(C.Rot);
+                const double Ut = C.Sx * Cs * U + C.Sy * Sn * V + C.Ox, Vt = -C.Sx * Sn * U + C.Sy * Cs * V + C.Oy;
+                const double Fu = (Ut - std::floor(Ut)) * 2, Fv = (Vt - std::floor(Vt)) * 2; // texel space, repeat
+                // Skip voxels whose uv footprint (a voxel: 1/32, stretched by at most 2) meets a texel edge.
+                auto Near = [](double F) { double D = F - std::floor(F); return D < 0.15 || D > 0.85; };
+                if (Near(Fu) || Near(Fv)) continue;
+                const int Tx = int(Fu) % 2, Ty = int(Fv) % 2;
+                const uint8_t* Want = &Texels[(Ty * 2 + Tx) * 4];
+                sbr_voxel_info VI{};
+                ASSERT_EQ(SBR_QueryVoxel(I.S, sbr_ivec3{X, Y, 16}, &VI), SBR_OK);
+                ASSERT_TRUE(VI.Occupied);
+                const sbrv3 Got = SBR_UnpackColour(VI.Colour);
+                const double G[3] = {Got.X, Got.Y, Got.Z};
+                bool Ok = true;
+                for (int K = 0; K < 3; ++K) Ok = Ok && std::fabs(G[K] - Want[K] / 255.0) < 0.01;
+                Bad += !Ok;
+                ++Checked;
+            }
+        EXPECT_GT(Checked, 200) << C.Ext;
+        EXPECT_EQ(Bad, 0) << C.Ext;
+    }
+}

@@ -528,9 +528,9 @@ typedef struct sbr_import_options
  * (exact triangle-box overlap). The grid is the bounding cube of the mesh (side = the largest
  * extent, centred), 2^MaxDepth voxels along it (1..SBR_MAX_DEPTH); the scene's Origin and
  * VoxelSize carry that transform. Colour = base colour factor x COLOR_0 x base colour texture at
- * the interpolated coordinate, as linear RGB (sRGB textures are decoded); normal = interpolated
- * vertex normal, or the face normal. Where several triangles touch a voxel their attributes are
- * averaged, weighted by triangle area. With SBR_IMPORT_SOLID the inside is filled too (see the
+ * the interpolated coordinate (KHR_texture_transform applied), as linear RGB (sRGB textures are
+ * decoded); normal = interpolated vertex normal, or the face normal. Where several triangles touch
+ * a voxel their attributes are averaged, weighted by triangle area. With SBR_IMPORT_SOLID the inside is filled too (see the
  * flag). Options may be NULL (all defaults).
  * Fails with SBR_ERROR_IO (missing or unreadable file), SBR_ERROR_CORRUPT (malformed file, index
  * or accessor out of range, non-finite vertex, no triangles), SBR_ERROR_UNSUPPORTED (a required

@@ -283,6 +283,9 @@ struct Loader
     std::map<int, uint32_t> MaterialOf; // glTF material -> Out.Materials
     std::map<int, int> TextureOf;       // glTF image -> Out.Textures (-1: none)
     std::vector<int> MaterialTexCoord;  // per Out.Materials entry
+    // Per Out.Materials entry: the base colour texture's KHR_texture_transform as the affine map
+    // uv' = (M[0] u + M[1] v + M[2], M[3] u + M[4] v + M[5]) (identity without one).
+    std::vector<std::array<double, 6>> MaterialUVMap;
 
     std::shared_ptr<Decoded> Get(int Index, const std::string& What)
     {
@@ -341,12 +344,42 @@ struct Loader
         return R;
     }
 
+    // KHR_texture_transform: uv' = T(offset) R(rotation) S(scale) uv, and texCoord overriding
+    // the set. Malformed members are ignored (the identity, as without the extension).
+    static void TextureTransform(const tinygltf::Value& V, int& TexCoord, std::array<double, 6>& M)
+    {
+        if (!V.IsObject()) return;
+        auto Num = [](const tinygltf::Value& X, double Def) {
+            if (!X.IsNumber() && !X.IsInt()) return Def;
+            const double D = X.GetNumberAsDouble();
+            return std::isfinite(D) ? D : Def;
+        };
+        auto Pair = [&](const char* Key, double Def, double Out[2]) {
+            Out[0] = Out[1] = Def;
+            if (!V.Has(Key)) return;
+            const tinygltf::Value& A = V.Get(Key);
+            if (A.IsArray() && A.ArrayLen() == 2) Out[0] = Num(A.Get(0), Def), Out[1] = Num(A.Get(1), Def);
+        };
+        double Off[2], Sc[2];
+        Pair("offset", 0, Off);
+        Pair("scale", 1, Sc);
+        const double Rot = V.Has("rotation") ? Num(V.Get("rotation"), 0) : 0;
+        const double C = std::cos(Rot), S = std::sin(Rot);
+        M = {C * Sc[0], S * Sc[1], Off[0], -S * Sc[0], C * Sc[1], Off[1]};
+        if (V.Has("texCoord") && V.Get("texCoord").IsInt())
+        {
+            const int T = V.Get("texCoord").GetNumberAsInt();
+            if (T >= 0 && T < 64) TexCoord = T;
+        }
+    }
+
     uint32_t MaterialIndex(int Mat)
     {
         auto It = MaterialOf.find(Mat);
         if (It != MaterialOf.end()) return It->second;
         Material Mt;
         int TexCoord = -1;
+        std::array<double, 6> UVMap = {1, 0, 0, 0, 1, 0};
         if (Mat >= 0)
         {
             if (size_t(Mat) >= G.materials.size())
@@ -363,10 +396,13 @@ struct Loader
             {
                 Mt.Texture = ImageTexture(PBR.baseColorTexture.index, "material " + std::to_string(Mat));
                 TexCoord = PBR.baseColorTexture.texCoord;
+                auto X = PBR.baseColorTexture.extensions.find("KHR_texture_transform");
+                if (X != PBR.baseColorTexture.extensions.end()) TextureTransform(X->second, TexCoord, UVMap);
             }
         }
         Out.Materials.push_back(Mt);
         MaterialTexCoord.push_back(TexCoord);
+        MaterialUVMap.push_back(UVMap);
         uint32_t R = uint32_t(Out.Materials.size() - 1);
         MaterialOf.emplace(Mat, R);
         return R;
@@ -395,6 +431,7 @@ struct Loader
 
         const uint32_t MatIdx = MaterialIndex(P.material);
         const int TexCoord = MaterialTexCoord[MatIdx];
+        const std::array<double, 6> UVMap = MaterialUVMap[MatIdx];
 
         auto Attr = [&](const std::string& Key, int MinComps, int MaxComps) -> std::shared_ptr<Decoded> {
             auto It = P.attributes.find(Key);
@@ -481,11 +518,19 @@ struct Loader
             }
             V.UV[0] = V.UV[1] = 0;
             if (UV)
+            {
+                double T[2];
                 for (int R = 0; R < 2; ++R)
                 {
-                    double U = UV->V[size_t(I) * 2 + size_t(R)];
+                    const double U = UV->V[size_t(I) * 2 + size_t(R)];
+                    T[R] = std::isfinite(U) ? U : 0.0;
+                }
+                for (int R = 0; R < 2; ++R)
+                {
+                    const double U = UVMap[size_t(R) * 3] * T[0] + UVMap[size_t(R) * 3 + 1] * T[1] + UVMap[size_t(R) * 3 + 2];
                     V.UV[R] = std::isfinite(U) ? float(U) : 0.0f;
                 }
+            }
             V.C[0] = V.C[1] = V.C[2] = V.C[3] = 1;
             if (Col)
                 for (int R = 0; R < Col->Comps; ++R)
@@ -632,7 +677,7 @@ std::vector<std::string> RequiredExtensions(const char* J, size_t N)
 
 bool SupportedExtension(const std::string& E)
 {
-    return E == "KHR_mesh_quantization" || E == "KHR_materials_emissive_strength";
+    return E == "KHR_mesh_quantization" || E == "KHR_materials_emissive_strength" || E == "KHR_texture_transform";
 }
 
 std::string ExtensionRefusal(const std::string& E)
@@ -717,7 +762,7 @@ sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<un
     Bytes.shrink_to_fit();
     try
     {
-        Loader L{Model, Limits, Out, {}, {}, {}, {}};
+        Loader L{Model, Limits, Out, {}, {}, {}, {}, {}};
         L.Run();
     }
     catch (const LoadError& E)
