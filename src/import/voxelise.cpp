@@ -856,9 +856,10 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
     {
         std::vector<Acc> Scratch;
         std::vector<uint64_t> Mask;
+        std::vector<uint8_t> Cell4; // per mask word: emitted as one 4^3 cell
         Setup S;
         uint64_t Pairs = 0, Rep = 0;
-        explicit WorkerState(size_t N) : Scratch(N), Mask(std::max<size_t>(1, N / 64), 0) {}
+        explicit WorkerState(size_t N) : Scratch(N), Mask(std::max<size_t>(1, N / 64), 0), Cell4(Mask.size(), 0) {}
     };
     auto DoBrick = [&](size_t Bk, WorkerState& Ws, auto&& Get) -> size_t {
         const Item& It = Items[Bk];
@@ -998,25 +999,50 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
                 }
             });
         }
-        // Emit the brick's voxels in Morton order.
-        size_t InBrick = 0;
-        for (uint64_t Wd : Ws.Mask) InBrick += size_t(__builtin_popcountll(Wd));
-        Ws.Rep += InBrick;
+        // Emit the brick's voxels in Morton order. Solid, from depth 6: an aligned 4^3 block (one
+        // mask word) wholly inside with one colour goes out as one cell two levels up.
+        const bool Merge4 = Solid && D >= 6 && LocalN >= 64;
+        size_t InBrick = 0, Voxels = 0;
+        for (size_t Wi = 0; Wi < Ws.Mask.size(); ++Wi)
+        {
+            const uint64_t Wd = Ws.Mask[Wi];
+            const size_t Pc = size_t(__builtin_popcountll(Wd));
+            Voxels += Pc;
+            bool Cell = false;
+            if (Merge4 && Wd == ~uint64_t(0))
+            {
+                const Acc* A = &Ws.Scratch[Wi * 64];
+                Cell = A[0].W == 0;
+                for (int K = 1; K < 64 && Cell; ++K) Cell = A[K].W == 0 && std::memcmp(&A[K].C[0], &A[0].C[0], 4) == 0;
+            }
+            Ws.Cell4[Wi] = Cell;
+            InBrick += Cell ? 1 : Pc;
+        }
+        Ws.Rep += Voxels;
         const Dest Dst = Get(InBrick);
         uint64_t* OC = Dst.Codes;
         uint32_t* OCol = Dst.Colours;
         uint32_t* ONrm = Dst.Normals;
-        if (Solid) std::memset(Dst.Levels, int(D), InBrick);
+        uint8_t* OLv = Dst.Levels;
         for (size_t Wi = 0; Wi < Ws.Mask.size(); ++Wi)
         {
             uint64_t Bits = Ws.Mask[Wi];
             Ws.Mask[Wi] = 0;
+            if (Ws.Cell4[Wi])
+            {
+                *OC++ = Prefix | uint64_t(Wi * 64);
+                *OLv++ = uint8_t(D - 2);
+                if (WantC) std::memcpy(OCol++, &Ws.Scratch[Wi * 64].C[0], 4);
+                if (WantN) *ONrm++ = InteriorNormal;
+                continue;
+            }
             while (Bits)
             {
                 const uint32_t L = uint32_t(Wi * 64) + uint32_t(__builtin_ctzll(Bits));
                 Bits &= Bits - 1;
                 const Acc& A = Ws.Scratch[L];
                 *OC++ = Prefix | L;
+                if (Solid) *OLv++ = uint8_t(D);
                 if (A.W == 0) // interior (solid)
                 {
                     if (WantC) std::memcpy(OCol++, &A.C[0], 4);
