@@ -69,7 +69,8 @@ for t in "${targets[@]}"; do
         find "$meshes" \( -name '*.glb' -o -name '*.gltf' \) -size -1024k -exec cp {} "$corpus/" \;
       fi ;;
     fuzz_load|fuzz_vox) # small saved scenes (.svo) or the same exported as .vox, by fuzz/make_corpus.cpp
-      if [ -x "$bin/make_corpus" ]; then ASAN_OPTIONS=detect_leaks=0 "$bin/make_corpus" "$corpus" "${t#fuzz_}" >/dev/null; fi ;;
+      kind=svo; [ "$t" = fuzz_vox ] && kind=vox
+      if [ -x "$bin/make_corpus" ]; then ASAN_OPTIONS=detect_leaks=0 "$bin/make_corpus" "$corpus" "$kind" >/dev/null; fi ;;
   esac
   for d in "$root/fuzz/corpus/$t" "$root/fuzz/regressions/$t"; do
     if [ -d "$d" ]; then find "$d" -maxdepth 1 -type f ! -name '.*' -exec cp {} "$corpus/" \; ; fi

@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # CI stage: AddressSanitizer + UndefinedBehaviorSanitizer (+ LeakSanitizer, part of ASan) build of
 # the library and every test, with clang (warnings as errors), -fno-sanitize-recover=all (the first report fails the
-# test), then the non-GPU suite: ctest -LE 'gpu|slow', without the _tiny copies. Its own build folder (default
-# build-asan/), so it never disturbs build/.
+# test), then the suite: ctest -LE slow, the gpu label included (headless EGL on Mesa llvmpipe; LeakSanitizer
+# ignores the driver's own allocations: scripts/lsan_gpu.supp), without the _tiny copies. Its own build folder
+# (default build-asan/), so it never disturbs build/.
 #
 # Usage: scripts/ci_sanitize.sh [ctest arguments...]   e.g. scripts/ci_sanitize.sh -R faults
 # Environment: SABRE_ASAN_BUILD_DIR (build folder), SABRE_JOBS (default 2),
 #              SABRE_ASAN_BUILD_ONLY=<target> (configure and build that target only, no tests),
-#              SABRE_ASAN_GPU=1 (also run the gpu label, on llvmpipe),
+#              SABRE_ASAN_GPU=0 (leave out the gpu label; default 1: run it, on llvmpipe),
 #              SABRE_ASAN_TINY=1 (also build and run the 64-nodes-per-block _tiny copies).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -50,7 +51,7 @@ fi
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:check_initialization_order=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-export LSAN_OPTIONS=${LSAN_OPTIONS:-report_objects=1}
-exclude='gpu|slow'
-if [ "${SABRE_ASAN_GPU:-0}" = 1 ]; then exclude='slow'; fi
+export LSAN_OPTIONS=${LSAN_OPTIONS:-report_objects=1:suppressions=$root/scripts/lsan_gpu.supp}
+exclude='slow'
+if [ "${SABRE_ASAN_GPU:-1}" = 0 ]; then exclude='gpu|slow'; fi
 ctest --test-dir "$build" --output-on-failure -j"$jobs" -LE "$exclude" "${tiny_filter[@]}" --timeout 900 "$@"

@@ -32,6 +32,15 @@ sabre_add_test(faults SOURCES faults_test.cpp LABELS unit)
 sabre_add_test(concurrency SOURCES concurrency_test.cpp LABELS unit)
 sabre_add_test(soak SOURCES soak_test.cpp LABELS unit)           # 1 million edits
 sabre_add_test(soak_long SOURCES soak_test.cpp LABELS slow)      # 10 million edits, by hand
+# The GPU copy under fault injection (render data create and update): the same file, GPU tests only.
+if(SABRE_WITH_GL)
+  sabre_add_test(faults_gpu SOURCES faults_test.cpp LABELS gpu)
+  foreach(_t faults_gpu faults_gpu_tiny)
+    if(TARGET ${_t})
+      target_compile_definitions(${_t} PRIVATE SABRE_FAULTS_GPU=1)
+    endif()
+  endforeach()
+endif()
 foreach(_t faults faults_tiny)
   if(TARGET ${_t})
     target_compile_definitions(${_t} PRIVATE SABRE_FAULTS_MESH_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")

@@ -17,6 +17,8 @@
 
 #include <gtest/gtest.h>
 
+#include <dlfcn.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
@@ -47,6 +49,10 @@ struct Injector
     std::atomic<int64_t> Failed{0};  // refusals made
     std::atomic<int64_t> NewLive{0}; // operator new blocks allocated while armed, not yet deleted
     std::atomic<int64_t> NewSeen{0}; // operator new calls while armed (figures)
+    // true: operator new counts (and refuses) only calls from this executable (the library is
+    // linked statically), not from other modules: the GPU driver (Mesa, LLVM) allocates through
+    // operator new too, and refusing those would test the driver, not Sabre.
+    std::atomic<bool> OwnOnly{false};
 };
 Injector gInj;
 
@@ -73,9 +79,21 @@ struct alignas(16) NewHeader
 static_assert(sizeof(NewHeader) == 16, "header is 16 bytes");
 constexpr uint32_t kMagic = 0x5AB4EAD1u;
 
-void* RawNew(size_t Size, size_t Align, bool Throw)
+// Whether the code at Caller lies in this executable (not in a shared library).
+bool OwnCode(void* Caller)
+{
+    static void* const Self = [] {
+        Dl_info I{};
+        return dladdr(reinterpret_cast<void*>(&OwnCode), &I) ? I.dli_fbase : nullptr;
+    }();
+    Dl_info I{};
+    return dladdr(Caller, &I) && I.dli_fbase == Self;
+}
+
+void* RawNew(size_t Size, size_t Align, bool Throw, void* Caller)
 {
     bool Armed = gInj.Armed.load(std::memory_order_relaxed);
+    if (Armed && gInj.OwnOnly.load(std::memory_order_relaxed) && !OwnCode(Caller)) Armed = false;
     if (Armed && gInj.CountNew.load(std::memory_order_relaxed))
     {
         gInj.NewSeen.fetch_add(1, std::memory_order_relaxed);
@@ -115,14 +133,14 @@ void RawDelete(void* P) noexcept
 } // namespace
 
 // Every replaceable form, so that no sanitizer runtime's own operator new is linked beside these.
-void* operator new(size_t N) { return RawNew(N, 16, true); }
-void* operator new[](size_t N) { return RawNew(N, 16, true); }
-void* operator new(size_t N, const std::nothrow_t&) noexcept { return RawNew(N, 16, false); }
-void* operator new[](size_t N, const std::nothrow_t&) noexcept { return RawNew(N, 16, false); }
-void* operator new(size_t N, std::align_val_t A) { return RawNew(N, size_t(A), true); }
-void* operator new[](size_t N, std::align_val_t A) { return RawNew(N, size_t(A), true); }
-void* operator new(size_t N, std::align_val_t A, const std::nothrow_t&) noexcept { return RawNew(N, size_t(A), false); }
-void* operator new[](size_t N, std::align_val_t A, const std::nothrow_t&) noexcept { return RawNew(N, size_t(A), false); }
+void* operator new(size_t N) { return RawNew(N, 16, true, __builtin_return_address(0)); }
+void* operator new[](size_t N) { return RawNew(N, 16, true, __builtin_return_address(0)); }
+void* operator new(size_t N, const std::nothrow_t&) noexcept { return RawNew(N, 16, false, __builtin_return_address(0)); }
+void* operator new[](size_t N, const std::nothrow_t&) noexcept { return RawNew(N, 16, false, __builtin_return_address(0)); }
+void* operator new(size_t N, std::align_val_t A) { return RawNew(N, size_t(A), true, __builtin_return_address(0)); }
+void* operator new[](size_t N, std::align_val_t A) { return RawNew(N, size_t(A), true, __builtin_return_address(0)); }
+void* operator new(size_t N, std::align_val_t A, const std::nothrow_t&) noexcept { return RawNew(N, size_t(A), false, __builtin_return_address(0)); }
+void* operator new[](size_t N, std::align_val_t A, const std::nothrow_t&) noexcept { return RawNew(N, size_t(A), false, __builtin_return_address(0)); }
 void operator delete(void* P) noexcept { RawDelete(P); }
 void operator delete[](void* P) noexcept { RawDelete(P); }
 void operator delete(void* P, size_t) noexcept { RawDelete(P); }
@@ -271,7 +289,7 @@ void Report(const std::string& Name, const Figures& F)
 constexpr int64_t kMaxPoints = 20000;
 
 // Scene-creating calls: Make(Hooks, Out) with allocation k refused, every k.
-void EveryK_Create(const std::string& Name, const std::function<sbr_result(const sbr_allocator&, sbr_svo**)>& Make,
+[[maybe_unused]] void EveryK_Create(const std::string& Name, const std::function<sbr_result(const sbr_allocator&, sbr_svo**)>& Make,
                    const char* KnownIssue = nullptr)
 {
     SCOPED_TRACE(Name);
@@ -325,7 +343,7 @@ void EveryK_Create(const std::string& Name, const std::function<sbr_result(const
 // on it with allocation k refused. On SBR_ERROR_OUT_OF_MEMORY the scene must be valid and exactly
 // as before (edits are all or nothing); on success it must be valid and equal to the unrefused
 // result (ExpectSame) or just valid.
-void EveryK_OnScene(const std::string& Name, const std::function<sbr_svo*(HookAlloc&)>& Setup,
+[[maybe_unused]] void EveryK_OnScene(const std::string& Name, const std::function<sbr_svo*(HookAlloc&)>& Setup,
                     const std::function<sbr_result(sbr_svo*)>& Call, bool ExpectSame)
 {
     SCOPED_TRACE(Name);
@@ -387,6 +405,7 @@ void EveryK_OnScene(const std::string& Name, const std::function<sbr_svo*(HookAl
     Report(Name, F);
 }
 
+#if !defined(SABRE_FAULTS_GPU) // faults_gpu (label gpu) runs only the render data tests below
 // ---- scene building ----------------------------------------------------------------------------
 TEST(Faults, SphereSampler)
 {
@@ -640,10 +659,24 @@ TEST(Faults, SaveScene)
 }
 #endif
 
+#endif // !SABRE_FAULTS_GPU
+
 // ---- edits ----------------------------------------------------------------------------------------
 #if SABRE_FAULTS_HAVE_EDITS
 // A scene built from a voxel list and never edited: the first edit allocates the edit state.
-sbr_svo* FreshBase(HookAlloc& A, bool Attrs)
+// A sphere brush that adds voxels of one colour.
+sbr_brush AddSphere(sbr_dvec3 Centre, double Radius, uint32_t Colour)
+{
+    sbr_brush B{};
+    B.Shape = SBR_BRUSH_SPHERE;
+    B.Op = SBR_BRUSH_ADD;
+    B.Centre = Centre;
+    B.Radius = Radius;
+    B.Colour = Colour;
+    return B;
+}
+
+[[maybe_unused]] sbr_svo* FreshBase(HookAlloc& A, bool Attrs)
 {
     std::vector<uint64_t> Codes;
     std::vector<uint32_t> Cols;
@@ -700,6 +733,7 @@ sbr_svo* EditBase(HookAlloc& A, bool Attrs)
     return S;
 }
 
+#if !defined(SABRE_FAULTS_GPU)
 TEST(Faults, CreateEmptyScene)
 {
     EveryK_Create("empty scene d=4 attrs", [&](const sbr_allocator& Hooks, sbr_svo** Out) {
@@ -727,12 +761,7 @@ TEST(Faults, Edits)
                        [&](sbr_svo* S) { return SBR_InsertVoxel(S, sbr_ivec3{9, 11, 13}, &At); }, true);
         EveryK_OnScene("delete voxel (splits a coarse leaf)" + Tag, Setup,
                        [&](sbr_svo* S) { return SBR_DeleteVoxel(S, sbr_ivec3{3, 3, 3}); }, true);
-        sbr_brush Add{};
-        Add.Shape = SBR_BRUSH_SPHERE;
-        Add.Op = SBR_BRUSH_ADD;
-        Add.Centre = sbr_dvec3{10, 9, 8};
-        Add.Radius = 4.2;
-        Add.Colour = 0xFF00FFFFu;
+        const sbr_brush Add = AddSphere(sbr_dvec3{10, 9, 8}, 4.2, 0xFF00FFFFu);
         EveryK_OnScene("brush add sphere r=4.2" + Tag, Setup, [&](sbr_svo* S) { return SBR_ApplyBrush(S, &Add, nullptr); },
                        true);
         sbr_brush Rem{};
@@ -749,6 +778,180 @@ TEST(Faults, Edits)
                        true);
         EveryK_OnScene("compact" + Tag, Setup, [&](sbr_svo* S) { return SBR_CompactScene(S); }, true);
     }
+}
+
+TEST(Faults, TakeChanges)
+{
+    // The change list of edited scenes (EditBase leaves changes pending; the fresh variant has one
+    // edit): on success it is emptied and every listed entry was written, on out of memory it is
+    // kept whole (the helper retries the call, which must then list the same blocks).
+    std::vector<sbr_block_change> Buf(4096);
+    for (int Variant = 0; Variant < 2; ++Variant)
+    {
+        auto Setup = [&](HookAlloc& A) {
+            sbr_svo* S = Variant ? FreshBase(A, true) : EditBase(A, true);
+            if (S && Variant && SBR_DeleteVoxel(S, sbr_ivec3{3, 3, 3}) != SBR_OK) return static_cast<sbr_svo*>(nullptr);
+            return S;
+        };
+        EveryK_OnScene(std::string("take changes") + (Variant ? " (one edit)" : " (edited scene)"), Setup,
+                       [&](sbr_svo* S) {
+                           sbr_edit_stats E0{}, E1{};
+                           if (SBR_GetEditStats(S, &E0) != SBR_OK || E0.ChangedBlocks == 0) return SBR_ERROR_INTERNAL;
+                           sbr_change_info I{};
+                           sbr_result R = SBR_TakeChanges(S, Buf.data(), Buf.size(), &I);
+                           if (SBR_GetEditStats(S, &E1) != SBR_OK) return SBR_ERROR_INTERNAL;
+                           if (R == SBR_OK && (E1.ChangedBlocks != 0 || I.ChangedBlocks != E0.ChangedBlocks))
+                               return SBR_ERROR_INTERNAL;
+                           if (R != SBR_OK && E1.ChangedBlocks != E0.ChangedBlocks) return SBR_ERROR_INTERNAL;
+                           for (uint64_t K = 0; R == SBR_OK && K < I.ChangedBlocks; ++K)
+                               if (Buf[K].Block >= I.Blocks || Buf[K].NodeBegin > Buf[K].NodeEnd) return SBR_ERROR_INTERNAL;
+                           return R;
+                       },
+                       true);
+    }
+}
+#endif // !SABRE_FAULTS_GPU
+#endif
+
+// ---- the GPU copy (faults_gpu, label gpu: headless EGL, Mesa llvmpipe in CI) -------------------
+#if defined(SABRE_FAULTS_GPU) && SABRE_FAULTS_HAVE_EDITS
+// Hits of a small depth frame of Rd, or -1 on failure.
+int64_t GpuHits(sbr_render_data* Rd)
+{
+    sbr_view_data V{};
+    V.Width = 48;
+    V.Height = 32;
+    V.FovY = 1.0;
+    if (SBR_LookAt(&V, sbr_dvec3{1.6, 1.2, -0.9}, sbr_dvec3{0.5, 0.5, 0.5}, sbr_dvec3{0, 1, 0}) != SBR_OK) return -1;
+    sbr_render_options O{};
+    O.Shading = SBR_SHADING_DEPTH;
+    std::vector<float> Depth(size_t(V.Width) * V.Height);
+    sbr_gpu_target T{};
+    T.Depth = Depth.data();
+    sbr_gpu_frame_stats St{};
+    if (SBR_DrawRenderData(Rd, &V, &O, &T, &St) != SBR_OK || !St.ReadBack) return -1;
+    // The reference: the CPU ray caster on the same view (the GPU kernel runs its traversal).
+    return int64_t(St.Hits);
+}
+
+int64_t CpuHits(const sbr_svo* S)
+{
+    sbr_view_data V{};
+    V.Width = 48;
+    V.Height = 32;
+    V.FovY = 1.0;
+    SBR_LookAt(&V, sbr_dvec3{1.6, 1.2, -0.9}, sbr_dvec3{0.5, 0.5, 0.5}, sbr_dvec3{0, 1, 0});
+    sbr_render_options O{};
+    O.Shading = SBR_SHADING_DEPTH;
+    O.Threads = 1;
+    std::vector<uint8_t> Px(size_t(V.Width) * V.Height * 4);
+    sbr_render_stats St{};
+    if (SBR_RenderImageCPU(S, &V, &O, Px.data(), nullptr, &St) != SBR_OK) return -1;
+    return int64_t(St.Hits);
+}
+
+// Every allocation of Sabre's own code in SBR_CreateRenderData, then in SBR_UpdateRenderData after
+// an edit that grows the scene, refused in turn (the driver's allocations are left alone: OwnOnly).
+// Each call returns SBR_OK or SBR_ERROR_OUT_OF_MEMORY; after a refused create nothing is left
+// (*Out NULL, no live blocks), after a refused update the render data is still usable: a retry
+// succeeds and its frame has the CPU ray caster's hit count for the edited scene.
+TEST(FaultsGpu, CreateAndUpdateRenderData)
+{
+    HookAlloc A;
+    sbr_svo* S = EditBase(A, true);
+    ASSERT_TRUE(S);
+    sbr_render_data_options O{};
+    O.Context = SBR_GL_CONTEXT_HEADLESS;
+    sbr_render_data* Probe = nullptr;
+    if (SBR_CreateRenderData(S, &O, &Probe) != SBR_OK)
+    {
+        std::string Why = SBR_GetLastError();
+        SBR_DestroyScene(S);
+        GTEST_SKIP() << "no OpenGL 4.5 through EGL here: " << Why;
+    }
+    const int64_t Before = CpuHits(S);
+    ASSERT_GT(Before, 0);
+    ASSERT_EQ(GpuHits(Probe), Before);
+    SBR_DestroyRenderData(Probe);
+    const uint64_t Print = Fingerprint(S);
+    gInj.OwnOnly = true;
+    Figures F;
+    bool Done = false;
+    for (int64_t K = 0; K < kMaxPoints && !Done; ++K)
+    {
+        sbr_render_data* Rd = reinterpret_cast<sbr_render_data*>(uintptr_t(0x1234));
+        sbr_result R = WithFailure(K, [&] { return SBR_CreateRenderData(S, &O, &Rd); });
+        const int64_t Failed = gInj.Failed;
+        ++F.Points;
+        if (R == SBR_OK)
+        {
+            ASSERT_NE(Rd, nullptr);
+            ASSERT_EQ(GpuHits(Rd), Before) << "k=" << K;
+            Done = Failed == 0;
+            F.Absorbed += Failed != 0;
+            SBR_DestroyRenderData(Rd);
+        }
+        else
+        {
+            ASSERT_EQ(R, SBR_ERROR_OUT_OF_MEMORY) << "k=" << K << ": " << SBR_ResultString(R) << ": " << SBR_GetLastError();
+            ASSERT_EQ(Failed, 1) << "k=" << K;
+            ASSERT_EQ(Rd, nullptr) << "k=" << K << ": *OutRenderData not cleared";
+            ++F.Refused;
+        }
+        ASSERT_EQ(gInj.NewLive.load(), 0) << "k=" << K << ": operator new blocks leaked";
+        ASSERT_EQ(SBR_ValidateScene(S), SBR_OK);
+        ASSERT_EQ(Fingerprint(S), Print) << "k=" << K;
+    }
+    EXPECT_TRUE(Done);
+    Report("create render data d=4 attrs", F);
+
+    // Updates: a fresh render data per k (unarmed), then the scene grows by a brush and the
+    // changed blocks are uploaded with allocation k refused.
+    const sbr_brush B = AddSphere(sbr_dvec3{11, 10, 9}, 4.5, 0xFF00A0FFu);
+    Figures U;
+    Done = false;
+    for (int64_t K = 0; K < kMaxPoints && !Done; ++K)
+    {
+        HookAlloc A2;
+        sbr_svo* E = EditBase(A2, true);
+        ASSERT_TRUE(E);
+        sbr_change_info CI{};
+        std::vector<sbr_block_change> Ch(4096);
+        ASSERT_EQ(SBR_TakeChanges(E, Ch.data(), Ch.size(), &CI), SBR_OK);
+        sbr_render_data* Rd = nullptr;
+        ASSERT_EQ(SBR_CreateRenderData(E, &O, &Rd), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_ApplyBrush(E, &B, nullptr), SBR_OK);
+        ASSERT_EQ(SBR_TakeChanges(E, Ch.data(), Ch.size(), &CI), SBR_OK);
+        std::vector<uint32_t> Blocks;
+        for (uint64_t I = 0; I < CI.ChangedBlocks; ++I) Blocks.push_back(Ch[I].Block);
+        const int64_t After = CpuHits(E);
+        sbr_result R = WithFailure(K, [&] { return SBR_UpdateRenderData(Rd, E, Blocks.data(), Blocks.size(), nullptr); });
+        const int64_t Failed = gInj.Failed;
+        ++U.Points;
+        if (R == SBR_OK)
+        {
+            Done = Failed == 0;
+            U.Absorbed += Failed != 0;
+        }
+        else
+        {
+            ASSERT_EQ(R, SBR_ERROR_OUT_OF_MEMORY) << "k=" << K << ": " << SBR_ResultString(R) << ": " << SBR_GetLastError();
+            ASSERT_EQ(Failed, 1) << "k=" << K;
+            ++U.Refused;
+            ASSERT_EQ(SBR_UpdateRenderData(Rd, E, Blocks.data(), Blocks.size(), nullptr), SBR_OK)
+                << "k=" << K << ": retry failed: " << SBR_GetLastError();
+        }
+        ASSERT_EQ(GpuHits(Rd), After) << "k=" << K;
+        SBR_DestroyRenderData(Rd);
+        ASSERT_EQ(gInj.NewLive.load(), 0) << "k=" << K << ": operator new blocks leaked";
+        SBR_DestroyScene(E);
+        ASSERT_EQ(A2.Live.load(), 0);
+    }
+    EXPECT_TRUE(Done);
+    Report("update render data after a brush, d=4 attrs", U);
+    gInj.OwnOnly = false;
+    SBR_DestroyScene(S);
+    ASSERT_EQ(A.Live.load(), 0);
 }
 #endif
 

@@ -240,10 +240,13 @@ bool CheckCanonical(const sbr_svo& S, char* Why, size_t WhySize, uint32_t Thread
     if (!Threads) Threads = ThreadCount(0);
     // A thread per 256 Ki nodes at most (about a millisecond of work): one for small scenes.
     Threads = uint32_t(std::min<uint64_t>({Threads, Count, std::max<uint64_t>(1, Nodes >> 18)}));
-    // Per worker: each slot's entry (index into the block's Entries) and level below it.
-    std::vector<std::vector<uint32_t>> EntOf(Threads, std::vector<uint32_t>(kEntriesPerBlock));
-    std::vector<std::vector<uint8_t>> DepthOf(Threads, std::vector<uint8_t>(kEntriesPerBlock));
-    std::vector<std::vector<int32_t>> MaxOf(Threads, std::vector<int32_t>(kEntriesPerBlock));
+    // Per worker: each slot's entry (index into the block's Entries) and level below it, and each
+    // entry's deepest level with non-leaf children; as long as the fullest block.
+    uint32_t MaxUsed = 0;
+    for (const Block* B : S.Blocks) MaxUsed = std::max(MaxUsed, B->NextFreeSlot);
+    std::vector<std::vector<uint32_t>> EntOf(Threads, std::vector<uint32_t>(MaxUsed));
+    std::vector<std::vector<uint8_t>> DepthOf(Threads, std::vector<uint8_t>(MaxUsed));
+    std::vector<std::vector<int32_t>> MaxOf(Threads, std::vector<int32_t>(MaxUsed));
     auto Note = [&](uint32_t Bi, const char* Fmt, uint32_t A, uint32_t B) {
         char M[160];
         std::snprintf(M, sizeof M, Fmt, A, B);

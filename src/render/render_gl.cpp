@@ -834,10 +834,17 @@ SBR_API sbr_result SBR_CreateRenderData(const sbr_svo* Scene, const sbr_render_d
         if (!Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", F);
         sbr_render_data_options O{};
         if (Options) O = *Options;
-        if (O.Context != SBR_GL_CONTEXT_CURRENT && O.Context != SBR_GL_CONTEXT_HEADLESS)
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Context %d", F, int(O.Context));
-        if (O.Precision < SBR_GPU_PRECISION_AUTO || O.Precision > SBR_GPU_PRECISION_DOUBLE)
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Precision %d", F, int(O.Precision));
+        // The enums read as integers: an out-of-range value from C is refused without undefined
+        // behaviour (UBSan's enum check, GPU tests under the sanitizer stage).
+        static_assert(sizeof(sbr_gl_context) == sizeof(int) && sizeof(sbr_gpu_precision) == sizeof(int),
+                      "int-sized enums");
+        int Context, Precision;
+        std::memcpy(&Context, &O.Context, sizeof Context);
+        std::memcpy(&Precision, &O.Precision, sizeof Precision);
+        if (Context != SBR_GL_CONTEXT_CURRENT && Context != SBR_GL_CONTEXT_HEADLESS)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Context %d", F, int(Context));
+        if (Precision < SBR_GPU_PRECISION_AUTO || Precision > SBR_GPU_PRECISION_DOUBLE)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Precision %d", F, int(Precision));
         if (O.EglPlatform > 2)
             return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Options->EglPlatform %u is not 0, 1 or 2", F, O.EglPlatform);
         const Api* G = nullptr;
