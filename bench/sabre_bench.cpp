@@ -770,7 +770,7 @@ void RunW3(const Options& O)
     EditGen G{42, N};
     std::vector<sbr_ivec3> V(Count);
     for (sbr_ivec3& C : V) C = G.Voxel();
-    std::vector<double> InsNs, DelNs, CompactMs;
+    std::vector<double> InsNs, DelNs, CompactMs, InsCpuNs, DelCpuNs;
     uint64_t Before = 0, AfterIns = 0, AfterDel = 0, MemBefore = 0, MemIns = 0, MemDel = 0, MemCompact = 0;
     uint64_t Compactions = 0;
     for (int Rep = 0; Rep < O.Reps; ++Rep)
@@ -780,13 +780,17 @@ void RunW3(const Options& O)
         Before = ActiveVoxels(S.S);
         MemBefore = TotalBytes(S.S);
         auto T0 = Clock::now();
+        double C0 = CpuSeconds();
         for (const sbr_ivec3& C : V) Check(SBR_InsertVoxel(S.S, C, nullptr), "SBR_InsertVoxel");
         InsNs.push_back(MsSince(T0) * 1e6 / Count);
+        InsCpuNs.push_back((CpuSeconds() - C0) * 1e9 / Count);
         AfterIns = ActiveVoxels(S.S);
         MemIns = TotalBytes(S.S);
         T0 = Clock::now();
+        C0 = CpuSeconds();
         for (const sbr_ivec3& C : V) Check(SBR_DeleteVoxel(S.S, C), "SBR_DeleteVoxel");
         DelNs.push_back(MsSince(T0) * 1e6 / Count);
+        DelCpuNs.push_back((CpuSeconds() - C0) * 1e9 / Count);
         AfterDel = ActiveVoxels(S.S);
         MemDel = TotalBytes(S.S);
         sbr_edit_stats E{};
@@ -804,6 +808,7 @@ void RunW3(const Options& O)
         .Add("delete_order", "insert coordinates, same order").Add("reps", O.Reps)
         .Add("ns_per_insert", Median(InsNs)).Add("ns_per_insert_all", InsNs)
         .Add("ns_per_delete", Median(DelNs)).Add("ns_per_delete_all", DelNs)
+        .Add("cpu_ns_per_insert", Median(InsCpuNs)).Add("cpu_ns_per_delete", Median(DelCpuNs))
         .Add("active_before", Before).Add("active_after_insert", AfterIns).Add("active_after_delete", AfterDel)
         .Add("expected_after_insert", uint64_t(4997846)).Add("expected_after_delete", uint64_t(3998763))
         .Add("count_ok", AfterIns == 4997846 && AfterDel == 3998763)
@@ -885,13 +890,13 @@ void RunW7(const Options& O)
     EditGen G{44, N};
     std::vector<sbr_ivec3> C(Brushes / 2);
     for (sbr_ivec3& V : C) V = G.Voxel();
-    std::vector<double> Rates, Ms;
+    std::vector<double> Rates, Ms, CpuRates;
     uint64_t Changed = 0, Expected = 0;
     for (int Rep = 0; Rep < O.Reps; ++Rep)
     {
         SceneHolder S;
         Build(Shape::Shell, D, 0, P, S);
-        double T = 0;
+        double T = 0, Cpu = 0;
         Changed = 0;
         for (uint32_t B = 0; B < Brushes; ++B)
         {
@@ -904,12 +909,15 @@ void RunW7(const Options& O)
             if (Rep == 0) Expected += PredictSphere(S.S, Br.Centre.X, Br.Centre.Y, Br.Centre.Z, Br.Radius, !(B % 2), int32_t(N));
             uint64_t K = 0;
             auto T0 = Clock::now();
+            const double C0 = CpuSeconds();
             Check(SBR_ApplyBrush(S.S, &Br, &K), "SBR_ApplyBrush");
             T += MsSince(T0);
+            Cpu += CpuSeconds() - C0;
             Changed += K;
         }
         Ms.push_back(T);
         Rates.push_back(double(Changed) / (T / 1000.0));
+        CpuRates.push_back(Cpu > 0 ? double(Changed) / Cpu : 0.0);
         Check(SBR_ValidateScene(S.S), "SBR_ValidateScene");
     }
     // One radius-8 brush until a copy of the blocks (a host mirror: no GPU here) is current.
@@ -949,7 +957,7 @@ void RunW7(const Options& O)
     J.Add("workload", "W7_brush_edits").Add("d", D).Add("N", N).Add("start", "W2_sphere_shell").Add("brushes", Brushes)
         .Add("seed", 44).Add("reps", O.Reps).Add("voxels_changed", Changed).Add("expected_voxels_changed", Expected)
         .Add("count_ok", Changed == Expected).Add("brush_ms", Median(Ms)).Add("brush_ms_all", Ms)
-        .Add("voxels_changed_per_s", Median(Rates)).Add("edit_ms", EditMs).Add("upload_ms", UploadMs)
+        .Add("voxels_changed_per_s", Median(Rates)).Add("voxels_changed_per_cpu_s", Median(CpuRates)).Add("edit_ms", EditMs).Add("upload_ms", UploadMs)
         .Add("upload_bytes", Bytes).Add("upload_target", "host mirror of the changed ranges (no GPU on this machine)")
         .Add("changed_blocks", Info.ChangedBlocks);
     J.Print();

@@ -118,18 +118,8 @@ struct Txn
         B->Edit.SnapFar = uint32_t(B->FarPtrs.size());
         B->Edit.SnapRecs = uint32_t(B->AttrRecords.size());
     }
-    void List(uint32_t Blk)
-    {
-        Block* B = S.Blocks[Blk];
-        if (B->Edit.Listed) return;
-        E.Changed.push_back(Blk);
-        B->Edit.Listed = 1;
-    }
-    static void Widen(uint32_t* R, uint32_t Lo, uint32_t Hi)
-    {
-        if (Lo < R[0]) R[0] = Lo;
-        if (Hi > R[1]) R[1] = Hi;
-    }
+    void List(uint32_t Blk) { ListChanged(S, E, Blk); }
+    static void Widen(uint32_t* R, uint32_t Lo, uint32_t Hi) { WidenRange(R, Lo, Hi); }
     void Log(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Old) { E.Log.push_back(EditState::LogEntry{Kind, Blk, Index, Old}); }
 
     void SetNode(NodeRef R, uint32_t V, bool Dirty = true)
@@ -687,7 +677,14 @@ struct Engine
         uint32_t Touched = 0;  // octants whose value or state changed
         uint32_t Virt = 0;     // octants now holding a created node (in Kid[])
         float KidW[8];
-        Result Kid[8];
+        // Left unset (Visit fills each one it uses): zeroing eight results per node, most of
+        // them attribute records a geometry scene never reads, cost about a fifth of a brush.
+        union Kids
+        {
+            Result R[8];
+            Kids() {}
+        } KidStore;
+        Result* const Kid = KidStore.R;
         const uint32_t ChildHint = W.Exists ? W.Self.Blk : Hint;
         for (uint32_t M = Sh.Octants(X, Y, Z, H); M; M &= M - 1)
         {
@@ -735,7 +732,12 @@ struct Engine
                 continue;
             }
             // Partial (or painting a stored node): descend.
-            Work CW;
+            union CWork
+            {
+                Work W;
+                CWork() {}
+            } CWStore; // (as Kid: Load or the branch below sets what is read)
+            Work& CW = CWStore.W;
             if (Occ && !Leaf)
             {
                 Load(ChildOf(W, I), CW);
@@ -827,6 +829,7 @@ struct Engine
         if (Realloc && OldNL) T.FreeLater(kFreeNodes, W.First.Blk, W.First.Slot, PopCount(OldNL));
         // Weight and summary.
         float Weight = 0;
+        Out.V = Val{};
         if (T.Attrs)
         {
             Sum A;

@@ -63,6 +63,21 @@ struct EditState
     }
 };
 
+// Change tracking: block Blk goes into E.Changed (once; may throw unless E.Changed has room for
+// every block); a dirty range R = [lo, hi) grows to hold [Lo, Hi).
+inline void ListChanged(sbr_svo& S, EditState& E, uint32_t Blk)
+{
+    Block* B = S.Blocks[Blk];
+    if (B->Edit.Listed) return;
+    E.Changed.push_back(Blk);
+    B->Edit.Listed = 1;
+}
+inline void WidenRange(uint32_t* R, uint32_t Lo, uint32_t Hi)
+{
+    if (Lo < R[0]) R[0] = Lo;
+    if (Hi > R[1]) R[1] = Hi;
+}
+
 EditState& GetEditState(sbr_svo& S);       // creates it on first use (may throw)
 void EnsureWeights(sbr_svo& S, EditState& E); // fills Block::Weight for attribute scenes (may throw)
 void CompactScene(sbr_svo& S);             // re-pack every block (all or nothing; may throw)
