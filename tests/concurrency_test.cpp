@@ -35,9 +35,23 @@ sbr_terrain_params Terrain(uint32_t Depth)
     return T;
 }
 
-sbr_result BuildTerrain(const sbr_terrain_params& T, uint32_t Depth, uint32_t Threads, sbr_svo** Out)
+// Progress fractions of one build, appended without a lock: the library calls the callback from
+// the calling thread only (ThreadSanitizer would report calls from two threads at once here).
+int RecordFraction(double Fraction, void* UserData)
+{
+    static_cast<std::vector<double>*>(UserData)->push_back(Fraction);
+    return 0;
+}
+
+sbr_result BuildTerrain(const sbr_terrain_params& T, uint32_t Depth, uint32_t Threads, sbr_svo** Out,
+                        std::vector<double>* Fractions = nullptr)
 {
     sbr_scene_desc D{};
+    if (Fractions)
+    {
+        D.Progress = RecordFraction;
+        D.ProgressUserData = Fractions;
+    }
     D.MaxDepth = Depth;
     D.Shape = SBR_TerrainSampler(&T);
     D.Colour = SBR_TerrainColourSampler(&T);
@@ -183,16 +197,25 @@ TEST(Concurrency, ScenesBuiltConcurrently)
         Want[size_t(I)] = ReadEverything(S.S, Depth, 5);
     }
     std::vector<uint64_t> Got(kThreads);
+    std::vector<std::vector<double>> Fractions(kThreads); // of the second round (progress reported)
     OnThreads(kThreads, [&](int I) {
         for (int Round = 0; Round < 2; ++Round)
         {
             sbr_svo* S = nullptr;
-            if (BuildTerrain(Params[size_t(I)], Depth, 1 + uint32_t((I + Round) % 2), &S) != SBR_OK) return;
+            if (BuildTerrain(Params[size_t(I)], Depth, 1 + uint32_t((I + Round) % 2), &S,
+                             Round == 1 ? &Fractions[size_t(I)] : nullptr) != SBR_OK)
+                return;
             Got[size_t(I)] = ReadEverything(S, Depth, 5);
             SBR_DestroyScene(S);
         }
     });
-    for (int I = 0; I < kThreads; ++I) EXPECT_EQ(Got[size_t(I)], Want[size_t(I)]) << "scene " << I;
+    for (int I = 0; I < kThreads; ++I)
+    {
+        EXPECT_EQ(Got[size_t(I)], Want[size_t(I)]) << "scene " << I;
+        ASSERT_GE(Fractions[size_t(I)].size(), 3u) << "scene " << I;
+        EXPECT_EQ(Fractions[size_t(I)].front(), 0.0) << "scene " << I;
+        EXPECT_EQ(Fractions[size_t(I)].back(), 1.0) << "scene " << I;
+    }
 
     // The same with voxel lists.
     std::vector<uint64_t> Codes;

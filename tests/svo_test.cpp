@@ -19,6 +19,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <unordered_map>
 #include <vector>
 
@@ -1749,6 +1750,139 @@ TEST(Allocator, FailingAllocatorEveryK)
     Empty.PartialIfEmpty = 1.0;
     Empty.Prepare();
     FailEveryAllocation(Desc(5, sbr_shape_sampler{Noise::Fn, nullptr, &Empty}), "empty scene d=5");
+}
+
+// ---- 7. progress and cancellation -----------------------------------------------------------
+
+// Records every progress call; asks to cancel at call number CancelAt (1-based; 0: never).
+struct ProgressLog
+{
+    std::vector<double> Fractions;
+    std::thread::id Caller = std::this_thread::get_id();
+    bool OtherThread = false;
+    size_t CancelAt = 0;
+    bool CancelAtOne = false; // also ask to cancel at 1.0
+
+    static int Fn(double F, void* U)
+    {
+        auto* L = static_cast<ProgressLog*>(U);
+        if (std::this_thread::get_id() != L->Caller) L->OtherThread = true;
+        L->Fractions.push_back(F);
+        return L->Fractions.size() == L->CancelAt || (L->CancelAtOne && F == 1.0) ? 1 : 0;
+    }
+};
+
+// The viewer's scenes at depth D: a solid sphere with colours and normals, and the terrain.
+struct ProgressScenes
+{
+    sbr_sphere_params Sphere;
+    sbr_terrain_params Terrain{};
+    sbr_scene_desc S, T;
+    explicit ProgressScenes(uint32_t D) : Sphere(Centred(1 << D, 0.45))
+    {
+        S = Desc(D, SBR_SolidSphereSampler(&Sphere));
+        S.Colour = SBR_SphereColourSampler(&Sphere);
+        S.Normal = SBR_SphereNormalSampler(&Sphere);
+        Terrain.Seed = 1;
+        Terrain.SceneSize = 1u << D;
+        T = Desc(D, SBR_TerrainSampler(&Terrain));
+        T.Colour = SBR_TerrainColourSampler(&Terrain);
+        T.Normal = SBR_TerrainNormalSampler(&Terrain);
+    }
+};
+
+TEST(Progress, FractionsIncreaseToOneFromTheCallingThread)
+{
+    for (uint32_t D : {4u, 8u})
+    {
+        ProgressScenes Sc(D);
+        for (const sbr_scene_desc* Base : {&Sc.S, &Sc.T})
+            for (uint32_t Threads : {1u, 2u})
+            {
+                const std::string Name = std::string(Base == &Sc.S ? "sphere" : "terrain") + " d=" + std::to_string(D) +
+                                         " threads=" + std::to_string(Threads);
+                SCOPED_TRACE(Name);
+                sbr_scene_desc Plain = *Base;
+                Plain.Threads = Threads;
+                sbr_scene_desc Reported = Plain;
+                ProgressLog Log;
+                Reported.Progress = ProgressLog::Fn;
+                Reported.ProgressUserData = &Log;
+                auto A = Build(Plain), B = Build(Reported);
+                ASSERT_TRUE(A && B);
+                ExpectIdentical(A.get(), B.get(), Name + ": with and without a callback");
+                const std::vector<double>& F = Log.Fractions;
+                ASSERT_GE(F.size(), 3u);
+                EXPECT_EQ(F.front(), 0.0);
+                EXPECT_EQ(F.back(), 1.0);
+                for (size_t I = 1; I < F.size(); ++I) EXPECT_LT(F[I - 1], F[I]) << "call " << I;
+                EXPECT_FALSE(Log.OtherThread) << "a call came from a worker thread";
+                // One report per task the calling thread finished: with one thread, every task
+                // (all octants of the top three levels that reach the surface: well over 8).
+                if (D >= 5 && Threads == 1) { EXPECT_GT(F.size(), 10u); }
+            }
+    }
+}
+
+TEST(Progress, CancelLeavesNoSceneAndNoLeakThenRebuildMatches)
+{
+    ProgressScenes Sc(8);
+    for (const sbr_scene_desc* Base : {&Sc.S, &Sc.T})
+        for (uint32_t Threads : {1u, 2u})
+        {
+            const std::string Name =
+                std::string(Base == &Sc.S ? "sphere" : "terrain") + " d=8 threads=" + std::to_string(Threads);
+            SCOPED_TRACE(Name);
+            sbr_scene_desc Plain = *Base;
+            Plain.Threads = Threads;
+            auto Ref = Build(Plain);
+            ASSERT_TRUE(Ref);
+            ProgressLog Count;
+            sbr_scene_desc Counted = Plain;
+            Counted.Progress = ProgressLog::Fn;
+            Counted.ProgressUserData = &Count;
+            ASSERT_TRUE(Build(Counted));
+            const size_t Calls = Count.Fractions.size();
+            ASSERT_GE(Calls, 3u);
+            // The first call (before sampling), the second (after a task, inside the parallel
+            // loop), and with one thread (where the calls are the same every time) one in the
+            // middle and the one before the final 1.0.
+            std::vector<size_t> Points{1, 2};
+            if (Threads == 1) Points.insert(Points.end(), {Calls / 2, Calls - 1});
+            CountingAllocator CA;
+            ProgressLog Log;
+            sbr_scene_desc D = Plain;
+            D.Allocator = CA.Hooks();
+            D.Progress = ProgressLog::Fn;
+            D.ProgressUserData = &Log;
+            for (size_t At : Points)
+            {
+                SCOPED_TRACE("cancel at call " + std::to_string(At) + " of " + std::to_string(Calls));
+                Log.Fractions.clear();
+                Log.CancelAt = At;
+                sbr_svo* S = reinterpret_cast<sbr_svo*>(uintptr_t(0x1234));
+                EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_ERROR_CANCELLED);
+                EXPECT_EQ(S, nullptr);
+                EXPECT_NE(std::strstr(SBR_GetLastError(), "SBR_CreateScene"), nullptr) << SBR_GetLastError();
+                EXPECT_NE(std::strstr(SBR_GetLastError(), "cancelled"), nullptr) << SBR_GetLastError();
+                EXPECT_EQ(Log.Fractions.size(), At) << "progress was reported after the cancel";
+                EXPECT_EQ(CA.Outstanding, 0u) << "leak after cancelling";
+                EXPECT_EQ(CA.Allocs, CA.Frees);
+                EXPECT_FALSE(CA.Problems) << CA.Problem;
+            }
+            // The same desc, asking to stop only at the final 1.0 (too late: ignored), builds the
+            // same scene as without a callback.
+            Log.Fractions.clear();
+            Log.CancelAt = 0;
+            Log.CancelAtOne = true;
+            {
+                auto Again = Build(D);
+                ASSERT_TRUE(Again);
+                ExpectIdentical(Ref.get(), Again.get(), Name + ": rebuilt after cancelling");
+                EXPECT_EQ(Log.Fractions.back(), 1.0);
+            }
+            EXPECT_EQ(CA.Outstanding, 0u);
+        }
 }
 
 } // namespace

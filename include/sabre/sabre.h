@@ -29,6 +29,8 @@
  * - Samplers passed to SBR_CreateScene may be called from several threads at once (set
  *   sbr_scene_desc.Threads = 1 to avoid that); they must not modify shared state unsynchronised.
  *   Allocator hooks may likewise be called from the library's worker threads at once.
+ * - Progress callbacks (sbr_scene_desc.Progress, sbr_import_options.Progress) are called only from
+ *   the thread that made the call, one call at a time.
  */
 #ifndef SABRE_SABRE_H
 #define SABRE_SABRE_H
@@ -151,6 +153,12 @@ typedef struct sbr_data_sampler
 /* ---------------------------------------------------------------------------------------------
  * Scene construction (report listing 4)
  * ------------------------------------------------------------------------------------------- */
+/* Progress of a long call (SBR_CreateScene, SBR_ImportGLBFile): Fraction done in 0..1, never
+ * decreasing, always from the thread that made the call (never from a worker thread, so calls
+ * are serialised), ending with 1.0 on success. Return nonzero to cancel: the call then fails
+ * with SBR_ERROR_CANCELLED and creates nothing (the return value of the final 1.0 is ignored). */
+typedef int (*sbr_progress_fn)(double Fraction, void* UserData);
+
 typedef struct sbr_scene_desc
 {
     /* Root side = 2^ScaleExponent world units (0: the unit cube). SBR_MIN/MAX_SCALE_EXPONENT. */
@@ -167,9 +175,16 @@ typedef struct sbr_scene_desc
     /* Worker threads for construction (0: all hardware threads; at most SBR_MAX_THREADS). */
     uint32_t Threads;
     sbr_allocator Allocator; /* zero: malloc/free */
+    /* Optional (NULL: no reports). Called with 0.0 before sampling, after each subtree task the
+     * calling thread finishes (up to 512 of them, with the fraction of all tasks finished so far;
+     * trees of depth < 5 are one task), before packing the blocks, and with 1.0 when done. */
+    sbr_progress_fn Progress;
+    void* ProgressUserData; /* passed to Progress */
 } sbr_scene_desc;
 
-/* Build a scene by sampling. On failure *OutScene is NULL. */
+/* Build a scene by sampling. On failure *OutScene is NULL; SBR_ERROR_CANCELLED when Progress
+ * asked to stop (the samplers are not called again after that call returns, except by worker
+ * threads finishing the task they are in). */
 SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_svo** OutScene);
 /* Free a scene and everything it holds. NULL is ignored. */
 SBR_API void SBR_DestroyScene(sbr_svo* Scene);
@@ -474,10 +489,6 @@ SBR_API sbr_result SBR_WritePNG(const char* Path, const uint8_t* RGBA, uint32_t 
 /* ---------------------------------------------------------------------------------------------
  * Mesh import (report chapter 5): glTF 2.0 meshes voxelised into a scene
  * ------------------------------------------------------------------------------------------- */
-/* Progress of a long call: Fraction done in 0..1, from the calling thread. Return nonzero to
- * cancel (the call then fails with SBR_ERROR_CANCELLED and creates nothing). */
-typedef int (*sbr_progress_fn)(double Fraction, void* UserData);
-
 typedef enum sbr_import_flags
 {
     SBR_IMPORT_SOLID = 1,     /* also fill the inside: every voxel whose centre is inside by the

@@ -9,6 +9,7 @@
 #include "svo/build_internal.h"
 #include "svo/sampler_kernels.h"
 
+#include <atomic>
 #include <type_traits>
 
 namespace sbr {
@@ -158,6 +159,32 @@ struct Builder
     void Summarise(const Agg& A, uint32_t& Col, uint32_t& Nrm) const { E.Summarise(A, Col, Nrm); }
 };
 
+// The client's progress callback (sbr_scene_desc.Progress). Only the calling thread (worker 0 of
+// ParallelFor) reports, so calls are serialised and, with the counter only growing, the fractions
+// never decrease. A request to cancel throws Cancelled, which ParallelFor hands back to the caller
+// after the other workers have finished their current task.
+struct Cancelled
+{
+};
+
+struct BuildProgress
+{
+    sbr_progress_fn Fn;
+    void* UserData;
+    double Last = -1;
+
+    // Report Fraction if it is past the last one; throws Cancelled when the client asks to stop.
+    void Report(double Fraction)
+    {
+        if (!Fn || Fraction <= Last) return;
+        Last = Fraction;
+        if (Fn(Fraction, UserData)) throw Cancelled{};
+    }
+};
+
+// Share of the fraction for the sampling tasks; packing the blocks takes the rest.
+constexpr double kTaskShare = 0.9;
+
 // A subtree below the task level, built by one worker into its stream.
 template <bool Attrs>
 struct Task
@@ -245,7 +272,7 @@ struct Top
 };
 
 template <bool Attrs, typename BuilderT>
-void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads)
+void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, BuildProgress& Prog)
 {
     const int32_t RootSize = int32_t(1) << Scene.MaxDepth;
     Memory* M = &Scene.Mem;
@@ -266,6 +293,8 @@ void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads)
         T.Collect(0, 0, 0, RootSize);
         uint32_t Workers = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Tasks.size())));
         for (uint32_t I = 0; I < Workers; ++I) Set.New();
+        std::atomic<size_t> Finished{0};
+        const double PerTask = kTaskShare / double(std::max<size_t>(1, Tasks.size()));
         ParallelFor(Tasks.size(), Workers, [&](size_t I, uint32_t W) {
             Task<Attrs>& Tk = Tasks[I];
             Stream& St = *Set.Streams[W];
@@ -277,7 +306,13 @@ void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads)
             Tk.NonEmpty = B.template Build<Attrs>(St, Tk.Box.Min.X, Tk.Box.Min.Y, Tk.Box.Min.Z, Tk.Box.Size, Tk.Out);
             Tk.NodeEnd = St.Masks.Size;
             Tk.ArrEnd = St.ArraySizes.Size;
+            if (Prog.Fn)
+            {
+                const size_t Done = Finished.fetch_add(1, std::memory_order_relaxed) + 1;
+                if (W == 0) Prog.Report(PerTask * double(Done)); // the calling thread only
+            }
         });
+        Prog.Report(kTaskShare);
         uint64_t Base = 0;
         for (Task<Attrs>& Tk : Tasks)
         {
@@ -299,6 +334,7 @@ void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads)
     {
         RootNonEmpty = B.template Build<Attrs>(*Set.New(), 0, 0, 0, RootSize, Root);
     }
+    Prog.Report(kTaskShare);
     PackScene<Attrs>(Scene, Set.Streams, Regions, Root, RootNonEmpty, B.E, B.AttrWords, Threads);
 }
 
@@ -322,23 +358,33 @@ extern "C" SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_sv
         sbr_svo* Scene = Own.S;
         uint32_t Words = Scene->AttrStride / 4;
         uint32_t Threads = sbr::ThreadCount(Desc->Threads);
+        sbr::BuildProgress Prog{Desc->Progress, Desc->ProgressUserData};
         auto Run = [&](auto KernelTag) {
             constexpr sbr::Kernel K = decltype(KernelTag)::value;
             sbr::Builder<K> B{Scene, Desc->Shape, Desc->Colour, Desc->Normal, Desc->MaxDepth, Words,
                               sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}};
             if (Words)
-                sbr::BuildAll<true>(*Scene, B, Threads);
+                sbr::BuildAll<true>(*Scene, B, Threads, Prog);
             else
-                sbr::BuildAll<false>(*Scene, B, Threads);
+                sbr::BuildAll<false>(*Scene, B, Threads, Prog);
         };
         const auto* Sphere = static_cast<const sbr_sphere_params*>(Desc->Shape.UserData);
-        if (Desc->Shape.ChildrenFn == sbr::ShellChildrenFn && Sphere && Sphere->Thickness <= 0)
-            Run(std::integral_constant<sbr::Kernel, sbr::Kernel::ThinShell>{});
-        else if (Desc->Shape.ChildrenFn == sbr::SolidSphereChildrenFn && Sphere)
-            Run(std::integral_constant<sbr::Kernel, sbr::Kernel::SolidSphere>{});
-        else
-            Run(std::integral_constant<sbr::Kernel, sbr::Kernel::Generic>{});
-
+        try
+        {
+            Prog.Report(0.0);
+            if (Desc->Shape.ChildrenFn == sbr::ShellChildrenFn && Sphere && Sphere->Thickness <= 0)
+                Run(std::integral_constant<sbr::Kernel, sbr::Kernel::ThinShell>{});
+            else if (Desc->Shape.ChildrenFn == sbr::SolidSphereChildrenFn && Sphere)
+                Run(std::integral_constant<sbr::Kernel, sbr::Kernel::SolidSphere>{});
+            else
+                Run(std::integral_constant<sbr::Kernel, sbr::Kernel::Generic>{});
+        }
+        catch (const sbr::Cancelled&)
+        {
+            return sbr::Fail(SBR_ERROR_CANCELLED, "SBR_CreateScene: cancelled by the progress callback at %.3f",
+                             Prog.Last);
+        }
+        if (Desc->Progress) Desc->Progress(1.0, Desc->ProgressUserData); // done: too late to cancel
         *OutScene = Own.Release();
         return SBR_OK;
     });
