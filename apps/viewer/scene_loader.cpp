@@ -26,13 +26,16 @@ std::string LastError(const char* What, sbr_result R)
 }
 
 // The built-in scenes over the unit cube. The sampler parameters must outlive SBR_CreateScene.
-std::unique_ptr<LoadedScene> BuildProcedural(const SceneRequest& R, std::string& Error)
+std::unique_ptr<LoadedScene> BuildProcedural(const SceneRequest& R, sbr_progress_fn Progress, void* ProgressUserData,
+                                             std::string& Error)
 {
     const double N = std::ldexp(1.0, int(R.Depth));
     sbr_sphere_params Sphere{};
     sbr_terrain_params Terrain{};
     sbr_scene_desc Desc{};
     Desc.MaxDepth = R.Depth;
+    Desc.Progress = Progress;
+    Desc.ProgressUserData = ProgressUserData;
     if (R.Name == "sphere")
     {
         // A solid sphere of radius 0.45 filling the unit cube, coloured by position.
@@ -101,7 +104,7 @@ std::unique_ptr<LoadedScene> BuildScene(const SceneRequest& R, sbr_progress_fn P
         Error = R.Name + ": depth " + std::to_string(R.Depth) + " is outside 1.." + std::to_string(SBR_MAX_DEPTH);
         return nullptr;
     }
-    if (R.Name == "sphere" || R.Name == "terrain") Out = BuildProcedural(R, Error);
+    if (R.Name == "sphere" || R.Name == "terrain") Out = BuildProcedural(R, Progress, ProgressUserData, Error);
     else
     {
         std::string Path = R.Name;
@@ -181,7 +184,7 @@ void SceneLoader::Launch(const SceneRequest& Request)
     Running_ = true;
     Done_ = false;
     Cancel_ = false;
-    Progress_ = IsMesh(Request.Name) ? 0.0 : -1.0;
+    Progress_ = IsMesh(Request.Name) || Request.Name == "sphere" || Request.Name == "terrain" ? 0.0 : -1.0;
     Result_.reset();
     Error_.clear();
     Worker_ = std::thread([this, Request] {

@@ -42,8 +42,9 @@ struct LoadedScene
     ~LoadedScene() { SBR_DestroyScene(Scene); }
 };
 
-// Builds one request at a time on a worker thread. A new request cancels the running one (meshes
-// stop at their next progress callback; sampler builds run to the end and are dropped).
+// Builds one request at a time on a worker thread. A new request cancels the running one: meshes
+// and the sampler scenes (sphere, terrain) stop at their next progress callback (.svo and .vox
+// loads run to the end and are dropped).
 class SceneLoader
 {
 public:
@@ -55,7 +56,7 @@ public:
     void Start(const SceneRequest& Request);
     // True while a request is being built.
     bool Busy() const;
-    // Fraction done (0..1; -1 when the build reports no progress, i.e. sampler scenes).
+    // Fraction done (0..1; -1 when the build reports no progress, i.e. .svo and .vox loads).
     double Progress() const { return Progress_.load(); }
     SceneRequest Pending() const; // the request being built (or queued behind a cancelled one)
     // Collect a finished build: a scene (Out set, true) or a failure (Error set, true); false
