@@ -191,6 +191,7 @@ struct Options
     double W6BudgetS = 120;
     std::string W6Shading = "depth,full";
     std::string W6Sizes = "1280x720,1920x1080";
+    bool W6NoBeam = false;
     std::vector<uint32_t> Threads = {1, 2};
     int Reps = 3;
     double W2BudgetS = 60;
@@ -237,6 +238,7 @@ void Usage(FILE* F)
                  "                   [--mesh PATH] [--out DIR] [--w6-d LIST] [--w6-warmup N] [--w6-frames N]\n"
                  "                   [--w6-budget-s S] [--w6-shading depth,full] [--w6-sizes 1280x720,1920x1080]\n"
                  "                   [--io-d LIST] [--io-mesh-d D] [--io-dir DIR]\n"
+                 "                   [--w6-nobeam]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
                  "  --only       workloads to run (W1..W7, IO; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
@@ -249,7 +251,8 @@ void Usage(FILE* F)
                  "  --io-d       IO (scene files): W2 depths saved and loaded (12); --io-mesh-d: the mesh at this\n"
                  "               depth too (11 = 2048^3; 0: none); --io-dir: the folder for the files (/tmp)\n"
                  "  --w6-*       W6 (GPU frames): depths (10,12), warm-up (10) and timed (30) frames, a per-line\n"
-                 "               budget that cuts the frame counts (120 s), shading modes and image sizes\n");
+                 "               budget that cuts the frame counts (120 s), shading modes and image sizes;\n"
+                 "               --w6-nobeam traces every ray from the eye (no beam pre-pass)\n");
 }
 
 Options ParseArgs(int Argc, char** Argv)
@@ -283,6 +286,7 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--w6-budget-s") O.W6BudgetS = std::atof(Next().c_str());
         else if (S == "--w6-shading") O.W6Shading = Next();
         else if (S == "--w6-sizes") O.W6Sizes = Next();
+        else if (S == "--w6-nobeam") O.W6NoBeam = true;
         else if (S == "--threads") O.Threads = ParseUInts(Next(), "--threads");
         else if (S == "--reps") O.Reps = std::max(1, std::atoi(Next().c_str()));
         else if (S == "--w2-budget-s") O.W2BudgetS = std::atof(Next().c_str());
@@ -629,6 +633,7 @@ void RunW6(const Options& O)
             const double BuildMs = MsSince(TB);
             sbr_render_data_options RO{};
             RO.Context = SBR_GL_CONTEXT_HEADLESS;
+            RO.NoBeam = O.W6NoBeam ? 1 : 0;
             sbr_render_data* Rd = nullptr;
             const auto TU = Clock::now();
             sbr_result Res = SBR_CreateRenderData(S.S, &RO, &Rd);
@@ -663,7 +668,7 @@ void RunW6(const Options& O)
                         else Frames = std::max(3, Frames * 2 / 3);
                     }
                     for (int F = 1; F < Warm; ++F) Check(SBR_DrawRenderData(Rd, &View, &Opt, nullptr, &St), "SBR_DrawRenderData");
-                    std::vector<double> Gpu, Wall, Elapsed, Stamp;
+                    std::vector<double> Gpu, Wall, Elapsed, Stamp, BeamMs, CastMs;
                     const char* Timer = "";
                     for (int F = 0; F < Frames; ++F)
                     {
@@ -672,18 +677,22 @@ void RunW6(const Options& O)
                         Wall.push_back(St.WallMs);
                         Elapsed.push_back(St.ElapsedMs);
                         Stamp.push_back(St.TimestampMs);
+                        BeamMs.push_back(St.BeamMs);
+                        CastMs.push_back(St.RaycastMs);
                         Timer = St.GpuTimer;
                     }
                     const double Med = Median(Gpu);
                     JsonLine J;
                     J.Add("workload", "W6_gpu_frame").Add("d", D).Add("N", N).Add("target", "W2_sphere_shell")
-                        .Add("method", "SBR_DrawRenderData (OpenGL compute, LOD off)").Add("camera", C.Name).Add("width", W)
+                        .Add("method", O.W6NoBeam ? "SBR_DrawRenderData (OpenGL compute, LOD off, no beam pass)"
+                                                  : "SBR_DrawRenderData (OpenGL compute, LOD off, beam pass)").Add("camera", C.Name).Add("width", W)
                         .Add("height", H).Add("shading", Mode).Add("threads", "gpu").Add("renderer", Info.Renderer)
                         .Add("gl_version", Info.Version).Add("egl_platform", Info.Platform).Add("precision", Info.Double ? "fp64" : "fp32")
                         .Add("block_buffers", Info.BlockBuffers).Add("record_buffers", Info.RecordBuffers)
                         .Add("gpu_bytes", Info.GpuBytes).Add("warmup", Warm).Add("frames", Frames).Add("gpu_ms", Med)
                         .Add("gpu_ms_all", Gpu).Add("gpu_timer", Timer).Add("time_elapsed_ms", Median(Elapsed))
-                        .Add("timestamp_ms", Median(Stamp)).Add("wall_ms", Median(Wall))
+                        .Add("timestamp_ms", Median(Stamp)).Add("beam_ms", Median(BeamMs))
+                        .Add("raycast_ms", Median(CastMs)).Add("wall_ms", Median(Wall))
                         .Add("mrays_per_s", double(W) * H / (Med * 1000.0)).Add("scene_build_ms", BuildMs)
                         .Add("upload_ms", UploadMs);
                     if (W == 1280 && H == 720)

@@ -8,12 +8,20 @@
 // depth shading the grey levels need the image's depth range: depth_grey.comp finds it and writes
 // the colours. (No barrier or shared memory here: on llvmpipe a barrier splits the kernel into
 // coroutines.)
+//
+// Variants, compiled on demand (the library's #defines): SBR_SHADING (0 full, 1 depth, 2 normals),
+// SBR_SHADOWS (0/1), SBR_CELLS (0/1: write SbrCells), SBR_BEAM (0/1: start each ray at its tile's
+// bound from beam.comp). They are compile-time rather than uniform branches because llvmpipe runs
+// both sides of every branch under a lane mask (only loops end early): code a mode does not use
+// costs every pixel its full time there.
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = SBR_WG_X, local_size_y = SBR_WG_Y) in;
 
 layout(r32ui, binding = 0) writeonly restrict uniform uimage2D SbrColour;
 layout(r32f, binding = 1) writeonly restrict uniform image2D SbrDepth;
-layout(rgba32i, binding = 2) writeonly restrict uniform iimage2D SbrCells; // when uWantCells
+#if SBR_CELLS
+layout(rgba32i, binding = 2) writeonly restrict uniform iimage2D SbrCells;
+#endif
 
 uniform ivec2 uSize;       // image size in pixels
 uniform sbr_vec3 uEye;     // eye, voxel units
@@ -26,11 +34,14 @@ uniform sbr_real uVoxelSize;
 uniform int uMaxDepth;
 uniform uvec2 uRoot;       // root block, slot
 uniform uvec2 uRootAttr;   // colour and packed normal of the whole scene
-uniform int uShading;      // sbr_shading
-uniform int uShadows;
 uniform vec3 uLight;       // unit, towards the light
 uniform vec3 uSky;
-uniform int uWantCells;    // 1: write the hit cells (SbrCells)
+#if SBR_BEAM
+uniform int uTilesX;       // tiles across (8x8 pixels)
+
+// Per tile: a t below every first hit of its rays, or -1: they all miss (beam.comp).
+layout(std430, binding = SBR_BIND_TILES) readonly restrict buffer SbrTilesBuf { sbr_real SbrTileStart[]; };
+#endif
 
 const float kAmbient = 0.25;
 
@@ -77,17 +88,33 @@ void main()
         Sc.RootSlot = uRoot.y;
         sbr_tr_ray R = sbr_tr_setup(uMaxDepth, uEye.x, uEye.y, uEye.z, D.x, D.y, D.z, SBR_TR_BIG, uLod);
         sbr_tr_hit Hit;
+        Hit.Hit = false;
+        Hit.T = sbr_real(0);
+        Hit.Scale = 0;
+        Hit.CX = 0; Hit.CY = 0; Hit.CZ = 0;
+        Hit.ParentBlk = 0u; Hit.ParentSlot = 0u; Hit.Oct = 0u; Hit.EntryMask = 0u;
+#if SBR_BEAM
+        sbr_real Start = SbrTileStart[uint(Px.y >> 3) * uint(uTilesX) + uint(Px.x >> 3)];
+        if (Start >= sbr_real(0))
+        {
+            R.TStart = Start;
+            sbr_tr_cast(0u, Sc, R, Hit);
+        }
+#else
         sbr_tr_cast(0u, Sc, R, Hit);
+#endif
 
         vec3 Rgb = vec3(0.0);
         if (!Hit.Hit)
         {
-            if (uShading == 0) Rgb = uSky;
+#if SBR_SHADING == 0
+            Rgb = uSky;
+#endif
         }
         else
         {
             Depth = float(Hit.T * uVoxelSize);
-            if (uShading != 1)
+#if SBR_SHADING != 1
             {
                 uint HitColour = 0u, HitNormal = 0u;
 #if SBR_REC_CHUNKS > 0
@@ -137,15 +164,17 @@ void main()
                 }
                 else N = -vec3(D);
 #endif
-                if (uShading == 2) Rgb = N * 0.5 + 0.5;
-                else
+#if SBR_SHADING == 2
+                Rgb = N * 0.5 + 0.5;
+#else
                 {
                     vec3 Base = vec3(0.8);
 #if SBR_COLOUR_WORD >= 0
                     Base = vec3(float(HitColour & 0xFFu), float((HitColour >> 8u) & 0xFFu), float((HitColour >> 16u) & 0xFFu)) / 255.0;
 #endif
                     float Lambert = max(0.0, N.x * uLight.x + N.y * uLight.y + N.z * uLight.z);
-                    if (uShadows != 0 && Lambert > 0.0 && Hit.EntryMask != 0u)
+#if SBR_SHADOWS
+                    if (Lambert > 0.0 && Hit.EntryMask != 0u)
                     {
                         // Start exactly on the voxel planes crossed at the entry point, as the CPU does.
                         sbr_vec3 P = sbr_vec3(R.OX + Hit.T * R.DX, R.OY + Hit.T * R.DY, R.OZ + Hit.T * R.DZ);
@@ -157,15 +186,21 @@ void main()
                         sbr_tr_cast(0u, Sc, S, SH);
                         if (SH.Hit) Lambert = 0.0;
                     }
+#endif
                     float Shade = kAmbient + (1.0 - kAmbient) * Lambert;
                     Rgb = Base * Shade;
                 }
+#endif
             }
+#endif
         }
-        if (uWantCells != 0)
-            imageStore(SbrCells, Px, Hit.Hit ? ivec4(Hit.CX, Hit.CY, Hit.CZ, Hit.Scale) : ivec4(-1));
+#if SBR_CELLS
+        imageStore(SbrCells, Px, Hit.Hit ? ivec4(Hit.CX, Hit.CY, Hit.CZ, Hit.Scale) : ivec4(-1));
+#endif
+#if SBR_SHADING != 1
         Colour = PackRgb(Rgb);
-        imageStore(SbrColour, Px, uvec4(Colour));
+        imageStore(SbrColour, Px, uvec4(Colour)); // depth shading: depth_grey.comp writes the colours
+#endif
         imageStore(SbrDepth, Px, vec4(Depth));
     }
 }

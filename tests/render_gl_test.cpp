@@ -422,6 +422,79 @@ TEST(RenderGL, W4CameraOnW2MatchesCpuPath)
     EXPECT_EQ(R.GLErrors(), 0u);
 }
 
+TEST(RenderGL, BeamStartGivesTheSameHits)
+{
+    // The beam pre-pass only moves each ray's start forward to just before its tile's nearest
+    // occupied cell: every pixel's hit cell and depth equal those of rays traced from the eye
+    // (NoBeam), bit for bit, in float and in double, on scenes with far pointers (tiny blocks),
+    // from outside, near the surface and inside the scene, with shadows and normals shading.
+    struct Case
+    {
+        Kind K;
+        uint32_t Depth;
+        sbr_dvec3 Eye, Target;
+        sbr_shading Shade;
+        uint32_t Shadows;
+    };
+    const Case Cases[] = {
+        {Kind::ShellNoAttr, 10, {1.6, 1.2, -0.9}, {0.5, 0.5, 0.5}, SBR_SHADING_DEPTH, 0},
+        {Kind::ShellNoAttr, 10, {0.5, 0.62, -0.25}, {0.5, 0.5, 0.5}, SBR_SHADING_DEPTH, 0},
+        {Kind::Terrain, 9, {0.1, 0.45, 0.1}, {0.8, 0.1, 0.9}, SBR_SHADING_FULL, 1},
+        {Kind::Shell, 8, {0.5, 0.5, 0.5}, {0.9, 0.6, 0.2}, SBR_SHADING_NORMALS, 0},
+        {Kind::Box, 7, {0.5, 1.5, -0.6}, {0.5, 0.2, 0.5}, SBR_SHADING_FULL, 0},
+    };
+    for (const Case& C : Cases)
+    {
+        Scene S;
+        Build(S, C.K, C.Depth);
+        for (sbr_gpu_precision Pr : {SBR_GPU_PRECISION_FLOAT, SBR_GPU_PRECISION_DOUBLE})
+        {
+            const sbr_view_data V = Camera(203, 117, C.Eye, C.Target);
+            const size_t Px = size_t(V.Width) * V.Height;
+            std::vector<int32_t> Cells[2];
+            std::vector<float> Depth[2];
+            std::vector<uint8_t> Rgba[2];
+            for (int NoBeam = 0; NoBeam < 2; ++NoBeam)
+            {
+                sbr_render_data_options O{};
+                O.Context = SBR_GL_CONTEXT_HEADLESS;
+                O.Debug = 1;
+                O.Precision = Pr;
+                O.NoBeam = uint32_t(NoBeam);
+                RenderData R;
+                ASSERT_EQ(SBR_CreateRenderData(S.S, &O, &R.Rd), SBR_OK) << SBR_GetLastError();
+                Cells[NoBeam].resize(Px * 4);
+                Depth[NoBeam].resize(Px);
+                Rgba[NoBeam].resize(Px * 4);
+                sbr_gpu_target T{};
+                T.Cells = Cells[NoBeam].data();
+                T.Depth = Depth[NoBeam].data();
+                T.RGBA = Rgba[NoBeam].data();
+                const sbr_render_options Opt = Shading(C.Shade, C.Shadows);
+                sbr_gpu_frame_stats St{};
+                ASSERT_EQ(SBR_DrawRenderData(R.Rd, &V, &Opt, &T, &St), SBR_OK) << SBR_GetLastError();
+                if (NoBeam)
+                {
+                    EXPECT_EQ(St.BeamMs, 0.0);
+                }
+                EXPECT_EQ(R.GLErrors(), 0u);
+            }
+            size_t CellsDiffer = 0, DepthDiffer = 0, RgbaDiffer = 0;
+            for (size_t I = 0; I < Px; ++I)
+            {
+                CellsDiffer += std::memcmp(&Cells[0][4 * I], &Cells[1][4 * I], 16) != 0;
+                DepthDiffer += std::memcmp(&Depth[0][I], &Depth[1][I], 4) != 0;
+                RgbaDiffer += std::memcmp(&Rgba[0][4 * I], &Rgba[1][4 * I], 4) != 0;
+            }
+            const size_t Hits = size_t(std::count_if(Depth[1].begin(), Depth[1].end(), [](float D) { return std::isfinite(D); }));
+            EXPECT_GT(Hits, Px / 20) << "depth " << C.Depth << ": the camera should see the scene";
+            EXPECT_EQ(CellsDiffer, 0u) << "depth " << C.Depth << " precision " << int(Pr);
+            EXPECT_EQ(DepthDiffer, 0u) << "depth " << C.Depth << " precision " << int(Pr);
+            EXPECT_EQ(RgbaDiffer, 0u) << "depth " << C.Depth << " precision " << int(Pr);
+        }
+    }
+}
+
 // ---- incremental updates -----------------------------------------------------------------------
 
 // An edit done by hand on the node words (the edits module's change tracking lists such blocks):

@@ -63,7 +63,18 @@ TEST(Shaders, KernelConfigurationsValidate)
         K.RecChunks = C.RecChunks;
         K.ColourWord = C.Colour;
         K.NormalWord = C.Normal;
-        Validate(sbr::gl::RaycastSource(K), C.Name);
+        // Every variant of the kernel (shading modes, shadows, picking, beam start).
+        for (int Key = 0; Key < sbr::gl::kKernelVariants; ++Key)
+        {
+            sbr::gl::KernelVariant V;
+            V.Shading = Key & 3;
+            V.Shadows = (Key & 4) != 0;
+            V.Cells = (Key & 8) != 0;
+            V.Beam = (Key & 16) != 0;
+            if (V.Shading > 2 || V.Key() != Key) continue;
+            Validate(sbr::gl::RaycastSource(K, V), std::to_string(Key) + "_" + C.Name);
+        }
+        Validate(sbr::gl::BeamSource(K), (std::string("beam_") + C.Name).c_str());
     }
 }
 

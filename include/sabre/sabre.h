@@ -677,6 +677,9 @@ typedef struct sbr_render_data_options
     /* Largest storage buffer to use (0: GL_MAX_SHADER_STORAGE_BLOCK_SIZE). Node and attribute data
      * are split over up to 8 buffers each of at most this size. */
     uint64_t MaxBufferBytes;
+    /* 1: no beam pre-pass (each ray traced from the eye; for comparisons). 0: a first pass bounds
+     * the first hit of each 8x8 tile's rays, which then start just before it (same hits). */
+    uint32_t NoBeam;
 } sbr_render_data_options;
 
 /* Upload a scene. Options may be NULL (defaults). The render data keeps no pointer to the scene. */
@@ -729,6 +732,8 @@ typedef struct sbr_gpu_frame_stats
     uint32_t ReadBack;     /* 1 when the image was read back: then Hits and the depths are set */
     uint64_t Hits;
     double DepthMin, DepthMax, DepthMean; /* over hits, world units */
+    double BeamMs;         /* of the frame: the beam pre-pass (GL_TIMESTAMP pair; 0 when it did not run) */
+    double RaycastMs;      /* of the frame: the ray-casting pass (GL_TIMESTAMP pair) */
 } sbr_gpu_frame_stats;
 
 /* Ray cast one frame with the camera of View (as SBR_RenderImageCPU: the same rays, shading modes,

@@ -2,6 +2,13 @@
 // Sparse Voxel Octrees", I3D 2010): the scene's blocks in shader storage buffers, one kernel
 // invocation per pixel running src/svo/traverse.h, timer queries, read back or presentation.
 //
+// A frame: the beam pass (shaders/beam.comp, one invocation per 8x8 tile: a lower bound on the
+// first hit of the tile's rays, or "all miss"), then the ray-casting pass (shaders/raycast.comp,
+// rays start at their tile's bound, the same hits as from the eye), then in depth shading the grey
+// levels (depth_grey.comp). The ray-casting kernel is compiled per variant (shading mode, shadows,
+// picking, beam) on first use: llvmpipe executes both sides of a branch, so a uniform switch would
+// make every pixel pay for the code of every mode.
+//
 // GPU layout (shaders/svo_gpu.glsl reads it):
 //   block heap   per block SVO_ENTRIES_PER_BLOCK node words, then (with attributes) as many
 //                first-record offsets (the CPU's AttrBase), at block index x block words, split
@@ -74,12 +81,18 @@ struct sbr_render_data
     uint32_t AttrStride = 0;
 
     KernelConfig Config;
-    GLuint Raycast = 0, DepthGrey = 0, Present = 0;
+    GLuint Raycast = 0; // the default variant (full shading, beam), compiled with the configuration
+    GLuint Variants[kKernelVariants] = {}; // raycast.comp's variants, compiled on first use (Variants[Key])
+    GLuint Beam = 0, DepthGrey = 0, Present = 0;
+    bool BeamOn = true;                 // the beam pre-pass (Options.NoBeam = 0)
     GLuint Vao = 0;
     GLuint ColourTex = 0, DepthTex = 0, CellTex = 0, NoCellTex = 0;
     uint32_t TexW = 0, TexH = 0, CellW = 0, CellH = 0;
-    GLuint Queries[3] = {0, 0, 0}; // timestamp before, time elapsed, timestamp after
+    // Timestamp before, time elapsed, timestamp after, timestamps after the beam pass and after
+    // the ray-casting pass.
+    GLuint Queries[5] = {0, 0, 0, 0, 0};
     GpuBuffer Stats;
+    GpuBuffer Tiles;                    // per 8x8 tile, the beam pass's start t (sbr_real)
 
     std::vector<GpuBuffer> BlockChunks; // capacity in whole blocks
     std::vector<GpuBuffer> RecChunks;   // capacity in words (a power of two)
@@ -307,13 +320,39 @@ sbr_result EnsureKernel(sbr_render_data& Rd, const char* Function, bool Fp64, ui
                          "%s: the scene needs %u storage buffers in the kernel, but %s allows %d "
                          "(GL_MAX_COMPUTE_SHADER_STORAGE_BLOCKS)",
                          Function, C.StorageBlocks(), Rd.Renderer.c_str(), Rd.MaxComputeBlocks);
-    GLuint P = 0;
-    if (sbr_result E = CompileProgram(Rd, Function, "ray-casting compute", {{GL_COMPUTE_SHADER, RaycastSource(C)}}, true, P))
+    GLuint P = 0, B = 0;
+    KernelVariant V;
+    V.Beam = true;
+    if (sbr_result E = CompileProgram(Rd, Function, "ray-casting compute", {{GL_COMPUTE_SHADER, RaycastSource(C, V)}}, true, P))
         return E;
-    if (Rd.Raycast) Rd.G->glDeleteProgram(Rd.Raycast);
+    if (sbr_result E = CompileProgram(Rd, Function, "beam compute", {{GL_COMPUTE_SHADER, BeamSource(C)}}, true, B))
+    {
+        Rd.G->glDeleteProgram(P);
+        return E;
+    }
+    for (GLuint& Prog : Rd.Variants)
+    {
+        if (Prog) Rd.G->glDeleteProgram(Prog);
+        Prog = 0;
+    }
+    if (Rd.Beam) Rd.G->glDeleteProgram(Rd.Beam);
     Rd.Raycast = P;
+    Rd.Variants[V.Key()] = P;
+    Rd.Beam = B;
     Rd.Config = C;
     Recompiled = 1;
+    return SBR_OK;
+}
+
+// The ray-casting program of variant V (compiled on first use).
+sbr_result VariantProgram(sbr_render_data& Rd, const char* Function, const KernelVariant& V, GLuint& Out)
+{
+    GLuint& P = Rd.Variants[V.Key()];
+    if (!P)
+        if (sbr_result E = CompileProgram(Rd, Function, "ray-casting compute",
+                                          {{GL_COMPUTE_SHADER, RaycastSource(Rd.Config, V)}}, true, P))
+            return E;
+    Out = P;
     return SBR_OK;
 }
 
@@ -545,8 +584,10 @@ sbr_result CreateObjects(sbr_render_data& Rd, const char* Function)
     G.glCreateQueries(GL_TIMESTAMP, 1, &Rd.Queries[0]);
     G.glCreateQueries(GL_TIME_ELAPSED, 1, &Rd.Queries[1]);
     G.glCreateQueries(GL_TIMESTAMP, 1, &Rd.Queries[2]);
+    G.glCreateQueries(GL_TIMESTAMP, 2, &Rd.Queries[3]);
     uint32_t Grown = 0;
     if (sbr_result E = Reserve(Rd, Function, Rd.Stats, 256, 256, 0, Grown)) return E;
+    if (sbr_result E = Reserve(Rd, Function, Rd.Tiles, 256, Rd.Limit, 0, Grown)) return E;
     return CheckGl(Rd, Function, "creating the renderer's objects");
 }
 
@@ -603,6 +644,7 @@ void BindScene(const sbr_render_data& Rd)
     for (uint32_t I = 0; I < C.BlockChunks; ++I)
         G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, I, I < Rd.BlockChunks.size() ? Rd.BlockChunks[I].Id : Rd.Stats.Id);
     G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindMeta(), Rd.Meta.Id);
+    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindTiles(), Rd.Tiles.Id);
     for (uint32_t I = 0; I < C.RecChunks; ++I)
         G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, I < Rd.RecChunks.size() ? Rd.RecChunks[I].Id : Rd.Stats.Id);
 }
@@ -652,7 +694,23 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     const double Eye[3] = {(View->Position.X - Rd.Origin.X) / VS, (View->Position.Y - Rd.Origin.Y) / VS,
                            (View->Position.Z - Rd.Origin.Z) / VS};
 
-    const GLuint P = Rd.Raycast;
+    // The beam pass bounds the first hit of rays that stop at leaves only (no level of detail).
+    const bool Beam = Rd.BeamOn && Lod == 0;
+    const uint32_t TilesX = (W + 7) / 8, TilesY = (H + 7) / 8;
+    if (Beam)
+    {
+        uint32_t Grown = 0;
+        const uint64_t Need = uint64_t(TilesX) * TilesY * (Rd.Config.Fp64 ? 8 : 4);
+        if (sbr_result E = Reserve(Rd, Function, Rd.Tiles, Need, std::max(Need, Rd.Limit), 0, Grown)) return E;
+    }
+    KernelVariant Variant;
+    Variant.Shading = int(Opt.Shading);
+    Variant.Shadows = Opt.Shadows != 0 && Opt.Shading == SBR_SHADING_FULL;
+    Variant.Cells = T.Cells != nullptr;
+    Variant.Beam = Beam;
+    GLuint Kernel = 0;
+    if (sbr_result E = VariantProgram(Rd, Function, Variant, Kernel)) return E;
+    GLuint P = Kernel;
     auto Loc = [&](const char* Name) { return G.glGetUniformLocation(P, Name); };
     auto Vec3 = [&](const char* Name, double X, double Y, double Z) {
         if (Rd.Config.Fp64) G.glProgramUniform3d(P, Loc(Name), X, Y, Z);
@@ -662,22 +720,27 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
         if (Rd.Config.Fp64) G.glProgramUniform1d(P, Loc(Name), X);
         else G.glProgramUniform1f(P, Loc(Name), float(X));
     };
-    G.glProgramUniform2i(P, Loc("uSize"), GLint(W), GLint(H));
-    Vec3("uEye", Eye[0], Eye[1], Eye[2]);
-    Vec3("uForward", View->Forward.X, View->Forward.Y, View->Forward.Z);
-    Vec3("uRight", View->Right.X, View->Right.Y, View->Right.Z);
-    Vec3("uUp", View->Up.X, View->Up.Y, View->Up.Z);
-    Real("uTanHalf", TanHalf);
+    // The camera and scene, on both programs (beam.comp and raycast.comp declare the same names).
+    for (GLuint Prog : {Rd.Beam, Kernel})
+    {
+        P = Prog;
+        G.glProgramUniform2i(P, Loc("uSize"), GLint(W), GLint(H));
+        Vec3("uEye", Eye[0], Eye[1], Eye[2]);
+        Vec3("uForward", View->Forward.X, View->Forward.Y, View->Forward.Z);
+        Vec3("uRight", View->Right.X, View->Right.Y, View->Right.Z);
+        Vec3("uUp", View->Up.X, View->Up.Y, View->Up.Z);
+        Real("uTanHalf", TanHalf);
+        G.glProgramUniform1i(P, Loc("uMaxDepth"), GLint(Rd.MaxDepth));
+        G.glProgramUniform2ui(P, Loc("uRoot"), Rd.Root.Blk, Rd.Root.Slot);
+    }
+    P = Kernel;
+    G.glProgramUniform2i(Rd.Beam, G.glGetUniformLocation(Rd.Beam, "uTiles"), GLint(TilesX), GLint(TilesY));
+    G.glProgramUniform1i(P, Loc("uTilesX"), GLint(TilesX));
     Real("uLod", Lod);
     Real("uVoxelSize", VS);
-    G.glProgramUniform1i(P, Loc("uMaxDepth"), GLint(Rd.MaxDepth));
-    G.glProgramUniform2ui(P, Loc("uRoot"), Rd.Root.Blk, Rd.Root.Slot);
     G.glProgramUniform2ui(P, Loc("uRootAttr"), Rd.RootAttr[0], Rd.RootAttr[1]);
-    G.glProgramUniform1i(P, Loc("uShading"), GLint(Opt.Shading));
-    G.glProgramUniform1i(P, Loc("uShadows"), Opt.Shadows ? 1 : 0);
     G.glProgramUniform3f(P, Loc("uLight"), Light[0], Light[1], Light[2]);
     G.glProgramUniform3f(P, Loc("uSky"), Sky.X, Sky.Y, Sky.Z);
-    G.glProgramUniform1i(P, Loc("uWantCells"), T.Cells ? 1 : 0);
     if (T.Cells && (!Rd.CellTex || Rd.CellW != W || Rd.CellH != H))
     {
         if (Rd.CellTex) G.glDeleteTextures(1, &Rd.CellTex);
@@ -703,12 +766,20 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     G.glBindImageTexture(0, Rd.ColourTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
     G.glBindImageTexture(1, Rd.DepthTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
     G.glBindImageTexture(2, T.Cells ? Rd.CellTex : Rd.NoCellTex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32I);
-    const GLuint GX = (W + 7) / 8, GY = (H + 7) / 8;
+    const GLuint GX = (W + kWorkGroupX - 1) / kWorkGroupX, GY = (H + kWorkGroupY - 1) / kWorkGroupY;
 
     G.glQueryCounter(Rd.Queries[0], GL_TIMESTAMP);
     G.glBeginQuery(GL_TIME_ELAPSED, Rd.Queries[1]);
+    if (Beam)
+    {
+        G.glUseProgram(Rd.Beam);
+        G.glDispatchCompute((TilesX * TilesY + 63) / 64, 1, 1);
+        G.glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+    }
+    G.glQueryCounter(Rd.Queries[3], GL_TIMESTAMP);
     G.glUseProgram(P);
     G.glDispatchCompute(GX, GY, 1);
+    G.glQueryCounter(Rd.Queries[4], GL_TIMESTAMP);
     if (DepthMode)
     {
         G.glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT);
@@ -731,6 +802,11 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     G.glGetQueryObjectui64v(Rd.Queries[0], GL_QUERY_RESULT, &Ts0);
     G.glGetQueryObjectui64v(Rd.Queries[1], GL_QUERY_RESULT, &Elapsed);
     G.glGetQueryObjectui64v(Rd.Queries[2], GL_QUERY_RESULT, &Ts1);
+    GLuint64 TsBeam = 0, TsCast = 0;
+    G.glGetQueryObjectui64v(Rd.Queries[3], GL_QUERY_RESULT, &TsBeam);
+    G.glGetQueryObjectui64v(Rd.Queries[4], GL_QUERY_RESULT, &TsCast);
+    St.BeamMs = Beam && TsBeam > Ts0 ? double(TsBeam - Ts0) * 1e-6 : 0.0;
+    St.RaycastMs = TsCast > TsBeam ? double(TsCast - TsBeam) * 1e-6 : 0.0;
     St.ElapsedMs = double(Elapsed) * 1e-6;
     St.TimestampMs = Ts1 > Ts0 ? double(Ts1 - Ts0) * 1e-6 : 0.0;
     // llvmpipe's GL_TIME_ELAPSED does not cover compute work (about 1 ns); the timestamp pair does.
@@ -808,15 +884,17 @@ sbr_render_data::~sbr_render_data()
             if (B.Id) G->glDeleteBuffers(1, &B.Id);
         for (GpuBuffer& B : RecChunks)
             if (B.Id) G->glDeleteBuffers(1, &B.Id);
-        for (GpuBuffer* B : {&Meta, &Stats})
+        for (GpuBuffer* B : {&Meta, &Stats, &Tiles})
             if (B->Id) G->glDeleteBuffers(1, &B->Id);
-        for (GLuint Prog : {Raycast, DepthGrey, Present})
+        for (GLuint Prog : Variants)
+            if (Prog) G->glDeleteProgram(Prog);
+        for (GLuint Prog : {Beam, DepthGrey, Present})
             if (Prog) G->glDeleteProgram(Prog);
         if (Vao) G->glDeleteVertexArrays(1, &Vao);
         if (ColourTex) G->glDeleteTextures(1, &ColourTex);
         for (GLuint Tex : {DepthTex, CellTex, NoCellTex})
             if (Tex) G->glDeleteTextures(1, &Tex);
-        if (Queries[0]) G->glDeleteQueries(3, Queries);
+        if (Queries[0]) G->glDeleteQueries(5, Queries);
         if (Debug) G->glDebugMessageCallback(nullptr, nullptr);
     }
     if (Egl.Ctx != EGL_NO_CONTEXT) DestroyHeadless(*G, Egl);
@@ -851,6 +929,7 @@ SBR_API sbr_result SBR_CreateRenderData(const sbr_svo* Scene, const sbr_render_d
         if (sbr_result E = LoadApi(F, G)) return E;
         std::unique_ptr<sbr_render_data> Rd(new sbr_render_data());
         Rd->Debug = O.Debug != 0;
+        Rd->BeamOn = O.NoBeam == 0;
         if (O.Context == SBR_GL_CONTEXT_HEADLESS)
         {
             if (sbr_result E = CreateHeadless(F, *G, int(O.EglPlatform), 4, 5, Rd->Debug, Rd->Egl)) return E;

@@ -14,7 +14,9 @@ bool KernelConfig::operator==(const KernelConfig& O) const
            NormalWord == O.NormalWord;
 }
 
-std::string RaycastSource(const KernelConfig& C)
+namespace {
+
+std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const char* Body)
 {
     char Defs[1024];
     std::snprintf(Defs, sizeof Defs,
@@ -30,11 +32,19 @@ std::string RaycastSource(const KernelConfig& C)
                   "#define SBR_COLOUR_WORD %d\n"
                   "#define SBR_NORMAL_WORD %d\n"
                   "#define SBR_BIND_META %u\n"
-                  "#define SBR_BIND_REC %u\n",
+                  "#define SBR_BIND_REC %u\n"
+                  "#define SBR_BIND_TILES %u\n"
+                  "#define SBR_WG_X %u\n"
+                  "#define SBR_WG_Y %u\n"
+                  "#define SBR_SHADING %d\n"
+                  "#define SBR_SHADOWS %d\n"
+                  "#define SBR_CELLS %d\n"
+                  "#define SBR_BEAM %d\n",
                   C.Fp64 ? 1 : 0, C.EntriesPerBlock, C.BlockWords, C.BlocksPerChunk, C.BlockChunks, C.RecWords,
-                  C.RecChunkLog2, C.RecChunks, C.ColourWord, C.NormalWord, C.BindMeta(), C.BindRec());
+                  C.RecChunkLog2, C.RecChunks, C.ColourWord, C.NormalWord, C.BindMeta(), C.BindRec(), C.BindTiles(),
+                  kWorkGroupX, kWorkGroupY, V.Shading, V.Shadows ? 1 : 0, V.Cells ? 1 : 0, V.Beam ? 1 : 0);
     std::string S = Defs;
-    const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, kRaycastComp};
+    const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, Body};
     for (int I = 0; I < 4; ++I)
     {
         S += "#line 1 " + std::to_string(I + 1) + "\n";
@@ -44,10 +54,15 @@ std::string RaycastSource(const KernelConfig& C)
     return S;
 }
 
+} // namespace
+
+std::string RaycastSource(const KernelConfig& C, const KernelVariant& V) { return KernelSource(C, V, kRaycastComp); }
+std::string BeamSource(const KernelConfig& C) { return KernelSource(C, KernelVariant(), kBeamComp); }
+
 const char* RaycastSourceName(int Number)
 {
     static const char* const kNames[] = {"(configuration)", "src/svo/svo_layout.h", "shaders/svo_gpu.glsl",
-                                         "src/svo/traverse.h", "shaders/raycast.comp"};
+                                         "src/svo/traverse.h", "shaders/raycast.comp or beam.comp"};
     return Number >= 0 && Number <= 4 ? kNames[Number] : "(unknown)";
 }
 

@@ -12,6 +12,7 @@ extern const char* const kSvoLayoutH;   // src/svo/svo_layout.h
 extern const char* const kTraverseH;    // src/svo/traverse.h
 extern const char* const kSvoGpuGlsl;   // shaders/svo_gpu.glsl
 extern const char* const kRaycastComp;  // shaders/raycast.comp
+extern const char* const kBeamComp;     // shaders/beam.comp
 extern const char* const kDepthGreyComp;// shaders/depth_grey.comp
 extern const char* const kPresentVert;  // shaders/present.vert
 extern const char* const kPresentFrag;  // shaders/present.frag
@@ -29,19 +30,37 @@ struct KernelConfig
     uint32_t RecChunks = 0;
     int32_t ColourWord = -1, NormalWord = -1;
 
-    // Bindings: block heap 0..BlockChunks-1, then meta, then records.
+    // Bindings: block heap 0..BlockChunks-1, then meta, then records, then the tiles' beam starts.
     uint32_t BindMeta() const { return BlockChunks; }
     uint32_t BindRec() const { return BlockChunks + 1; }
-    uint32_t StorageBlocks() const { return BlockChunks + RecChunks + 1; }
+    uint32_t BindTiles() const { return BlockChunks + 1 + RecChunks; }
+    uint32_t StorageBlocks() const { return BlockChunks + RecChunks + 2; }
     bool operator==(const KernelConfig& O) const;
     bool operator!=(const KernelConfig& O) const { return !(*this == O); }
 };
 
+// Which ray-casting kernel (raycast.comp's compile-time variants).
+struct KernelVariant
+{
+    int Shading = 0;     // sbr_shading
+    bool Shadows = false;
+    bool Cells = false;  // writes the hit cells
+    bool Beam = false;   // starts rays at the beam pass's tile bounds
+    int Key() const { return Shading | (Shadows ? 4 : 0) | (Cells ? 8 : 0) | (Beam ? 16 : 0); }
+};
+constexpr int kKernelVariants = 32; // Key() < kKernelVariants
+
+// Work group of the ray-casting kernel (pixels). On llvmpipe a work group runs on one thread in
+// SIMD batches of its lanes.
+constexpr uint32_t kWorkGroupX = 8, kWorkGroupY = 8;
+
 // The ray-casting kernel's full source: #version, the configuration, svo_layout.h, svo_gpu.glsl,
 // traverse.h and raycast.comp, each after a #line directive naming its source-string number
 // (1 to 4 in that order; 0 is the configuration).
-std::string RaycastSource(const KernelConfig& C);
-// Which file a source-string number of RaycastSource stands for.
+std::string RaycastSource(const KernelConfig& C, const KernelVariant& V);
+// The beam pre-pass (beam.comp in place of raycast.comp, same numbering).
+std::string BeamSource(const KernelConfig& C);
+// Which file a source-string number of RaycastSource stands for (4: the kernel's body).
 const char* RaycastSourceName(int Number);
 // The other programs: "#version 450" plus the file.
 std::string SimpleSource(const char* Body);
