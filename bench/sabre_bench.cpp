@@ -929,13 +929,27 @@ void RunW7(const Options& O)
         CpuRates.push_back(Cpu > 0 ? double(Changed) / Cpu : 0.0);
         Check(SBR_ValidateScene(S.S), "SBR_ValidateScene");
     }
-    // One radius-8 brush until a copy of the blocks (a host mirror: no GPU here) is current.
+    // One radius-8 brush until the GPU copy of the scene is current: the edit on the CPU
+    // (edit_ms), then the change list and the range upload through the staging ring, waiting for
+    // the GPU copy to finish (upload_ms). Without a GPU context, a host mirror of the ranges.
     SceneHolder S;
     Build(Shape::Shell, D, 0, P, S);
     sbr_change_info Info{};
     std::vector<sbr_block_change> Ch(4096);
     Check(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &Info), "SBR_TakeChanges");
-    std::vector<std::vector<uint8_t>> Mirror(Info.Blocks + 8, std::vector<uint8_t>(size_t(1) << 20));
+    sbr_render_data_options RO{};
+    RO.Context = SBR_GL_CONTEXT_HEADLESS;
+    sbr_render_data* Rd = nullptr;
+    std::string Target;
+    if (SBR_CreateRenderData(S.S, &RO, &Rd) == SBR_OK)
+    {
+        sbr_render_data_info RI{};
+        Check(SBR_GetRenderDataInfo(Rd, &RI), "SBR_GetRenderDataInfo");
+        Target = std::string("GPU copy (SBR_UpdateRenderDataRanges, waited for) on ") + RI.Renderer;
+    }
+    else Target = std::string("host mirror of the changed ranges (no GPU context: ") + SBR_GetLastError() + ")";
+    std::vector<std::vector<uint8_t>> Mirror;
+    if (!Rd) Mirror.assign(Info.Blocks + 8, std::vector<uint8_t>(size_t(1) << 20));
     sbr_brush Br{};
     Br.Shape = SBR_BRUSH_SPHERE;
     Br.Op = SBR_BRUSH_ADD;
@@ -946,28 +960,42 @@ void RunW7(const Options& O)
     const double EditMs = MsSince(T0);
     T0 = Clock::now();
     Check(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &Info), "SBR_TakeChanges");
-    if (Mirror.size() < Info.Blocks) Mirror.resize(Info.Blocks, std::vector<uint8_t>(size_t(1) << 20));
     uint64_t Bytes = 0;
-    for (uint64_t I = 0; I < Info.ChangedBlocks; ++I)
+    uint32_t Moved = 0;
+    if (Rd)
     {
-        sbr_block_data B{};
-        Check(SBR_GetBlockData(S.S, Ch[I].Block, &B), "SBR_GetBlockData");
-        std::vector<uint8_t>& M = Mirror[Ch[I].Block];
-        size_t Lo = size_t(Ch[I].NodeBegin) * 4, Hi = size_t(Ch[I].NodeEnd) * 4;
-        std::memcpy(M.data() + Lo, reinterpret_cast<const uint8_t*>(B.Nodes) + Lo, Hi - Lo);
-        Bytes += Hi - Lo;
-        size_t FLo = size_t(Ch[I].FarPtrBegin) * 8, FHi = size_t(Ch[I].FarPtrEnd) * 8;
-        if (FHi > FLo && FHi <= M.size() / 2)
-            std::memcpy(M.data() + M.size() / 2 + FLo, reinterpret_cast<const uint8_t*>(B.FarPtrs) + FLo, FHi - FLo);
-        Bytes += FHi - FLo;
+        sbr_gpu_update_stats U{};
+        Check(SBR_UpdateRenderDataRanges(Rd, S.S, Ch.data(), size_t(Info.ChangedBlocks), SBR_GPU_UPDATE_WAIT, &U),
+              "SBR_UpdateRenderDataRanges");
+        Bytes = U.BytesUploaded;
+        Moved = U.BlocksMoved;
+    }
+    else
+    {
+        if (Mirror.size() < Info.Blocks) Mirror.resize(Info.Blocks, std::vector<uint8_t>(size_t(1) << 20));
+        for (uint64_t I = 0; I < Info.ChangedBlocks; ++I)
+        {
+            sbr_block_data B{};
+            Check(SBR_GetBlockData(S.S, Ch[I].Block, &B), "SBR_GetBlockData");
+            std::vector<uint8_t>& M = Mirror[Ch[I].Block];
+            size_t Lo = size_t(Ch[I].NodeBegin) * 4, Hi = size_t(Ch[I].NodeEnd) * 4;
+            std::memcpy(M.data() + Lo, reinterpret_cast<const uint8_t*>(B.Nodes) + Lo, Hi - Lo);
+            Bytes += Hi - Lo;
+            size_t FLo = size_t(Ch[I].FarPtrBegin) * 8, FHi = size_t(Ch[I].FarPtrEnd) * 8;
+            if (FHi > FLo && FHi <= M.size() / 2)
+                std::memcpy(M.data() + M.size() / 2 + FLo, reinterpret_cast<const uint8_t*>(B.FarPtrs) + FLo, FHi - FLo);
+            Bytes += FHi - FLo;
+        }
     }
     const double UploadMs = MsSince(T0);
+    SBR_DestroyRenderData(Rd);
     JsonLine J;
     J.Add("workload", "W7_brush_edits").Add("d", D).Add("N", N).Add("start", "W2_sphere_shell").Add("brushes", Brushes)
         .Add("seed", 44).Add("reps", O.Reps).Add("voxels_changed", Changed).Add("expected_voxels_changed", Expected)
         .Add("count_ok", Changed == Expected).Add("brush_ms", Median(Ms)).Add("brush_ms_all", Ms)
         .Add("voxels_changed_per_s", Median(Rates)).Add("voxels_changed_per_cpu_s", Median(CpuRates)).Add("edit_ms", EditMs).Add("upload_ms", UploadMs)
-        .Add("upload_bytes", Bytes).Add("upload_target", "host mirror of the changed ranges (no GPU on this machine)")
+        .Add("upload_bytes", Bytes).Add("upload_target", Target).Add("blocks_moved", Moved)
+        .Add("edit_plus_upload_ms", EditMs + UploadMs).Add("target_ms", 2.0)
         .Add("changed_blocks", Info.ChangedBlocks);
     J.Print();
 }

@@ -626,6 +626,96 @@ TEST(RenderGL, BrushEditsAndIncrementalUpdateMatchCpu)
     EXPECT_EQ(R.GLErrors(), 0u);
 }
 
+TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
+{
+    // SBR_UpdateRenderDataRanges sends exactly the changed ranges (SBR_TakeChanges), or whole the
+    // blocks it reports as moved; the bytes follow the edit's tracked ranges, not the scene. The staging ring is
+    // tiny (4 slots of 4 KiB), so the first upload and the larger edits wrap it many times within
+    // one call: each slot is fenced and waited for before it is written again, and the images stay
+    // those of the CPU renderer.
+    Scene S;
+    Build(S, Kind::Shell, 9);
+    sbr_render_data_options O{};
+    O.Context = SBR_GL_CONTEXT_HEADLESS;
+    O.Debug = 1;
+    O.StagingBytes = 16384;
+    RenderData R;
+    ASSERT_EQ(SBR_CreateRenderData(S.S, &O, &R.Rd), SBR_OK) << SBR_GetLastError();
+    sbr_change_info CI{};
+    ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK);
+    std::vector<sbr_block_change> Ch(size_t(CI.ChangedBlocks) + 1);
+    ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK); // the build's: already uploaded
+    uint32_t Blocks = CI.Blocks;
+    const sbr_view_data V = Camera(160, 120, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+    const sbr_dvec3 P{389.7, 336.0, 86.8}; // the surface facing the camera, voxels
+    sbr_scene_stats Scn{};
+    SBR_GetSceneStats(S.S, &Scn);
+    const sbr_brush_op Ops[] = {SBR_BRUSH_PAINT, SBR_BRUSH_REMOVE, SBR_BRUSH_ADD, SBR_BRUSH_PAINT, SBR_BRUSH_ADD};
+    const double Radii[] = {3, 8, 8, 20, 2};
+    uint64_t Exact = 0;
+    for (int Step = 0; Step < 5; ++Step)
+    {
+        sbr_brush B{};
+        B.Shape = SBR_BRUSH_SPHERE;
+        B.Op = Ops[Step];
+        B.Centre = sbr_dvec3{P.X + 7.0 * Step, P.Y - 5.0 * Step, P.Z};
+        B.Radius = Radii[Step];
+        B.Colour = 0xFF20C0F0u + uint32_t(Step);
+        uint64_t Changed = 0;
+        ASSERT_EQ(SBR_ApplyBrush(S.S, &B, &Changed), SBR_OK) << SBR_GetLastError();
+        ASSERT_GT(Changed, 0u);
+        ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK);
+        Ch.resize(size_t(CI.ChangedBlocks));
+        ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK);
+        ASSERT_EQ(CI.Relaid, 0u);
+        // The bytes of the listed ranges, record bytes widened to whole words, counted here; a block
+        // the scene gained also gets its directory entry (8 bytes).
+        uint64_t Expected = 0, Whole = 0;
+        for (const sbr_block_change& C : Ch)
+        {
+            if (C.Block >= Blocks) Expected += 8;
+            const sbr::Block& Blk = *S.S->Blocks[C.Block];
+            Expected += uint64_t(C.NodeEnd - C.NodeBegin) * 8 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
+            if (C.AttrEnd > C.AttrBegin) Expected += uint64_t((C.AttrEnd + 3) / 4 - C.AttrBegin / 4) * 4;
+            Whole = std::max<uint64_t>(Whole, uint64_t(Blk.NextFreeSlot) * 8 + Blk.AttrRecords.size() + Blk.FarPtrs.size() * 8 + 8);
+        }
+        sbr_gpu_update_stats U{};
+        ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, Ch.data(), Ch.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
+            << SBR_GetLastError();
+        EXPECT_EQ(U.BlocksUploaded, Ch.size());
+        if (U.BlocksMoved == 0)
+        {
+            EXPECT_EQ(U.BytesUploaded, Expected) << "step " << Step;
+            ++Exact;
+        }
+        else
+        {
+            EXPECT_LE(U.BytesUploaded, Expected + U.BlocksMoved * Whole) << "step " << Step;
+        }
+        // The ranges are what the change tracking reports (its bytes, widened to words), a share of the scene.
+        EXPECT_GE(Expected, CI.Bytes);
+        EXPECT_LE(Expected, CI.Bytes + 16 * Ch.size());
+        Blocks = CI.Blocks;
+        EXPECT_LT(U.BytesUploaded, Scn.TotalBytes / 4) << "step " << Step;
+        std::printf("range step %d (r %g): %zu blocks, %llu bytes (ranges %llu), %u moved, %u fence waits, %.2f ms\n", Step,
+                    Radii[Step], Ch.size(), (unsigned long long)U.BytesUploaded, (unsigned long long)Expected, U.BlocksMoved,
+                    U.FenceWaits, U.WallMs);
+        const std::string Name = "ranges" + std::to_string(Step);
+        Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL), Name.c_str());
+    }
+    EXPECT_GE(Exact, 2u); // the paints at least
+    // An empty list uploads nothing; a bad block index is refused.
+    sbr_gpu_update_stats U{};
+    ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, nullptr, 0, 0, &U), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(U.BytesUploaded, 0u);
+    sbr_block_change Bad{};
+    Bad.Block = 1u << 30;
+    EXPECT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, &Bad, 1, 0, &U), SBR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, nullptr, 1, 0, &U), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, &Bad, 0, 8, &U), SBR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
 // ---- bad input -------------------------------------------------------------------------------
 
 TEST(RenderGL, NoCurrentContextIsReported)

@@ -680,6 +680,10 @@ typedef struct sbr_render_data_options
     /* 1: no beam pre-pass (each ray traced from the eye; for comparisons). 0: a first pass bounds
      * the first hit of each 8x8 tile's rays, which then start just before it (same hits). */
     uint32_t NoBeam;
+    /* Bytes of the staging ring through which uploads go (0: 16 MiB): a persistently mapped buffer
+     * in 4 slots, each fenced after its copies; the CPU writes a slot again only once the GPU has
+     * copied out of it (waiting if need be: sbr_gpu_update_stats.FenceWaits). */
+    uint64_t StagingBytes;
 } sbr_render_data_options;
 
 /* Upload a scene. Options may be NULL (defaults). The render data keeps no pointer to the scene. */
@@ -694,7 +698,9 @@ typedef struct sbr_gpu_update_stats
     uint64_t BytesUploaded;  /* bytes sent to the GPU by this call */
     uint32_t BuffersGrown;   /* buffers reallocated at twice their capacity (copied on the GPU) */
     uint32_t Recompiled;     /* 1 when the kernel was rebuilt (a buffer was added) */
-    double WallMs;
+    double WallMs;           /* host time of the call (with SBR_GPU_UPDATE_WAIT: until the GPU copy is done) */
+    uint32_t FenceWaits;     /* times the call waited for the GPU to release a staging slot */
+    uint32_t BlocksMoved;    /* SBR_UpdateRenderDataRanges: blocks sent whole (records or far pointers outgrew their place) */
 } sbr_gpu_update_stats;
 
 /* Bring the GPU copy up to date with Scene after edits: re-upload the listed blocks (block indices,
@@ -706,6 +712,20 @@ typedef struct sbr_gpu_update_stats
  * OutStats is optional. */
 SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data* RenderData, const sbr_svo* Scene, const uint32_t* Blocks,
                                         size_t BlockCount, sbr_gpu_update_stats* OutStats);
+
+/* SBR_UpdateRenderDataRanges flags. */
+#define SBR_GPU_UPDATE_WAIT 1u /* return only once the GPU copy is complete (for timing) */
+
+/* As SBR_UpdateRenderData, sending only the byte ranges that changed, from the edits' change
+ * tracking (SBR_TakeChanges): per listed block its node words and first-record offsets
+ * [NodeBegin, NodeEnd), far pointers [FarPtrBegin, FarPtrEnd) and record bytes [AttrBegin,
+ * AttrEnd) (widened to whole 4-byte words); a block whose records or far pointers outgrew their
+ * GPU space is sent whole to a new place, and blocks the scene gained are sent whole (list them).
+ * After a compaction (sbr_change_info.Relaid) use SBR_UpdateRenderData with Blocks == NULL.
+ * Flags: 0 or SBR_GPU_UPDATE_WAIT. */
+SBR_API sbr_result SBR_UpdateRenderDataRanges(sbr_render_data* RenderData, const sbr_svo* Scene,
+                                              const sbr_block_change* Changes, size_t Count, uint32_t Flags,
+                                              sbr_gpu_update_stats* OutStats);
 
 /* Where a frame goes. Any combination; all zero renders into the render data's own image only. */
 typedef struct sbr_gpu_target

@@ -77,7 +77,9 @@ namespace gl {
     X(PFNGLVIEWPORTPROC, glViewport)                                                               \
     X(PFNGLFENCESYNCPROC, glFenceSync)                                                             \
     X(PFNGLCLIENTWAITSYNCPROC, glClientWaitSync)                                                   \
-    X(PFNGLDELETESYNCPROC, glDeleteSync)
+    X(PFNGLDELETESYNCPROC, glDeleteSync)                                                           \
+    X(PFNGLMAPNAMEDBUFFERRANGEPROC, glMapNamedBufferRange)                                         \
+    X(PFNGLUNMAPNAMEDBUFFERPROC, glUnmapNamedBuffer)
 
 #define SBR_EGL_FUNCTIONS(X)                                                                       \
     X(PFNEGLGETPROCADDRESSPROC, eglGetProcAddress)                                                 \

@@ -18,9 +18,13 @@
 //   meta         per block {far table word, RecBase}, then the far pointer tables
 // A record lookup is constant time, AttrBase + rank within the node, and the GPU copy costs the
 // records plus 4 bytes a node (for the W2 shell, about 1.1x the records' own bytes).
-// Buffers grow by doubling with a GPU-side copy (glCopyNamedBufferSubData); a buffer the GPU may
-// still be reading is only ever written through glNamedBufferSubData, which GL orders after the
-// commands already submitted, so no frame in flight sees a half-written block.
+// Buffers grow by doubling with a GPU-side copy (glCopyNamedBufferSubData). Uploads go through a
+// staging ring: a persistently mapped buffer in kRingSlots slots; the bytes are written into the
+// current slot and copied on the GPU (glCopyNamedBufferSubData, which GL orders after the frames
+// already submitted, so no frame in flight sees a half-written block); a full slot gets a fence
+// (glFenceSync), and the CPU writes into a slot again only after its fence has signalled
+// (glClientWaitSync), so memory the GPU may still be copying from is never overwritten.
+// SBR_UpdateRenderDataRanges sends only the byte ranges the edits changed (sbr_block_change).
 #include "render/egl_context.h"
 #include "render/gl_api.h"
 #include "render/shaders.h"
@@ -50,6 +54,8 @@ struct GpuBuffer
     GLuint Id = 0;
     uint64_t Bytes = 0; // capacity
 };
+
+constexpr uint32_t kRingSlots = 4;
 
 struct BlockPlace
 {
@@ -103,6 +109,14 @@ struct sbr_render_data
     uint64_t MetaUsed = 0;              // words used in meta
     std::vector<BlockPlace> Places;
     uint64_t RawRecordBytes = 0, BaseBytes = 0;
+
+    // The staging ring (see the top of the file).
+    GLuint Ring = 0;
+    uint8_t* RingMap = nullptr;
+    uint64_t SlotBytes = 0;
+    uint32_t Slot = 0;          // the slot being filled
+    uint64_t SlotUsed = 0;      // bytes written into it
+    GLsync Fences[kRingSlots] = {};
 
     ~sbr_render_data();
 };
@@ -269,18 +283,64 @@ sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint
     return CheckGl(Rd, Function, "growing a storage buffer");
 }
 
+// Ends the slot being filled: a fence after the copies out of it, and on to the next slot.
+void CloseSlot(sbr_render_data& Rd)
+{
+    if (!Rd.SlotUsed) return;
+    Rd.Fences[Rd.Slot] = Rd.G->glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+    Rd.G->glFlush();
+    Rd.Slot = (Rd.Slot + 1) % kRingSlots;
+    Rd.SlotUsed = 0;
+}
+
+// Waits until the GPU has finished copying out of the current slot (its fence from the last round).
+// Waits counts the waits that found the fence unsignalled.
+sbr_result WaitSlot(sbr_render_data& Rd, const char* Function, uint32_t& Waits)
+{
+    GLsync& F = Rd.Fences[Rd.Slot];
+    if (!F) return SBR_OK;
+    GLenum R = Rd.G->glClientWaitSync(F, 0, 0);
+    if (R == GL_TIMEOUT_EXPIRED)
+    {
+        ++Waits;
+        R = Rd.G->glClientWaitSync(F, GL_SYNC_FLUSH_COMMANDS_BIT, 10'000'000'000ull);
+    }
+    Rd.G->glDeleteSync(F);
+    F = nullptr;
+    if (R != GL_ALREADY_SIGNALED && R != GL_CONDITION_SATISFIED)
+        return sbr::Fail(SBR_ERROR_INTERNAL, "%s: the GPU did not release the staging buffer (glClientWaitSync: %s)",
+                         Function, R == GL_TIMEOUT_EXPIRED ? "10 s timeout" : "wait failed");
+    return SBR_OK;
+}
+
 struct Uploader
 {
     sbr_render_data& Rd;
     const char* Function;
     uint64_t Bytes = 0;
     uint32_t Grown = 0;
+    uint32_t Waits = 0;
+    uint32_t Moved = 0;
+    sbr_result Error = SBR_OK;
 
+    // Copies Size bytes to B at Offset through the staging ring.
     void Put(const GpuBuffer& B, uint64_t Offset, const void* Data, uint64_t Size)
     {
-        if (!Size) return;
-        Rd.G->glNamedBufferSubData(B.Id, GLintptr(Offset), GLsizeiptr(Size), Data);
-        Bytes += Size;
+        const uint8_t* Src = static_cast<const uint8_t*>(Data);
+        while (Size && !Error)
+        {
+            if (Rd.SlotUsed == 0 && (Error = WaitSlot(Rd, Function, Waits))) return;
+            const uint64_t N = std::min(Size, Rd.SlotBytes - Rd.SlotUsed);
+            const uint64_t At = uint64_t(Rd.Slot) * Rd.SlotBytes + Rd.SlotUsed;
+            std::memcpy(Rd.RingMap + At, Src, N);
+            Rd.G->glCopyNamedBufferSubData(Rd.Ring, B.Id, GLintptr(At), GLintptr(Offset), GLsizeiptr(N));
+            Rd.SlotUsed += N;
+            if (Rd.SlotUsed == Rd.SlotBytes) CloseSlot(Rd);
+            Src += N;
+            Offset += N;
+            Size -= N;
+            Bytes += N;
+        }
     }
 };
 
@@ -356,6 +416,31 @@ sbr_result VariantProgram(sbr_render_data& Rd, const char* Function, const Kerne
     return SBR_OK;
 }
 
+// Words of the record heap per record-heap buffer.
+uint64_t RecChunkWords(const sbr_render_data& Rd) { return uint64_t(1) << Log2Floor(std::max<uint64_t>(Rd.Limit / 4, 1)); }
+
+// Copies words [W0, W0 + Words) of block Blk's records to their place, split where they straddle
+// a record-heap buffer boundary.
+void PutRecords(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk, uint64_t W0, uint64_t Words, Uploader& Up)
+{
+    const uint64_t ChunkWords = RecChunkWords(Rd);
+    uint64_t W = uint64_t(Pl.RecBase) * (Rd.AttrStride / 4) + W0;
+    const uint8_t* Src = Blk.AttrRecords.data() + W0 * 4;
+    while (Words)
+    {
+        const uint64_t C = W / ChunkWords, Off = W - C * ChunkWords;
+        const uint64_t N = std::min(Words, ChunkWords - Off);
+        Up.Put(Rd.RecChunks[C], Off * 4, Src, N * 4);
+        Src += N * 4;
+        W += N;
+        Words -= N;
+    }
+}
+
+// Room for growth given to a block's records and far pointers when they are laid out afresh, so
+// that edits can add to them in place (and uploads stay range-exact) for a while: 1/8 more.
+uint32_t WithSlack(uint64_t N) { return uint32_t(N + N / 8 + (N ? 4 : 0)); }
+
 // Uploads block B of S (nodes, offsets, records, far table), moving its records or far table to
 // the end of their heap when they outgrew their place.
 sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool Fresh, Uploader& Up)
@@ -390,11 +475,11 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
         if (Fresh || Recs > Pl.RecCap)
         {
             Pl.RecBase = uint32_t(Rd.RecUsed);
-            Pl.RecCap = uint32_t(Fresh ? Recs : Recs * 2);
+            Pl.RecCap = Fresh ? WithSlack(Recs) : uint32_t(Recs * 2);
             Rd.RecUsed += Pl.RecCap;
         }
         const uint32_t RW = Rd.AttrStride / 4;
-        const uint64_t ChunkWords = Rd.Limit / 4 >= 1 ? (uint64_t(1) << Log2Floor(Rd.Limit / 4)) : 1;
+        const uint64_t ChunkWords = RecChunkWords(Rd);
         const uint64_t EndWord = Rd.RecUsed * RW;
         if (EndWord > ChunkWords * kMaxChunks)
             return sbr::Fail(SBR_ERROR_UNSUPPORTED,
@@ -411,18 +496,7 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
             if (sbr_result E = Reserve(Rd, Function, Rd.RecChunks[C], Need * 4, ChunkWords * 4, Rd.RecChunks[C].Bytes, Up.Grown))
                 return E;
         }
-        // Copy the block's records, split where they straddle a chunk boundary.
-        uint64_t W0 = uint64_t(Pl.RecBase) * RW, Left = Recs * RW;
-        const uint8_t* Src = Blk.AttrRecords.data();
-        while (Left)
-        {
-            const uint64_t C = W0 / ChunkWords, Off = W0 - C * ChunkWords;
-            const uint64_t N = std::min(Left, ChunkWords - Off);
-            Up.Put(Rd.RecChunks[C], Off * 4, Src, N * 4);
-            Src += N * 4;
-            W0 += N;
-            Left -= N;
-        }
+        PutRecords(Rd, Pl, Blk, 0, Recs * RW, Up);
     }
 
     // Far pointer table, in meta after the directory.
@@ -430,7 +504,7 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
     if (Fresh || Far > Pl.FarCap)
     {
         Pl.FarBase = uint32_t(Rd.MetaUsed);
-        Pl.FarCap = Fresh ? Far : std::max<uint32_t>(Far * 2, 8);
+        Pl.FarCap = Fresh ? WithSlack(Far) : std::max<uint32_t>(Far * 2, 8);
         Rd.MetaUsed += uint64_t(Pl.FarCap) * 2;
     }
     if (Rd.MetaUsed * 4 > Rd.Limit)
@@ -445,14 +519,53 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
     return SBR_OK;
 }
 
-// Uploads the listed blocks (all with Blocks == null, laid out afresh).
-sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks, size_t Count,
-                  sbr_gpu_update_stats& St)
+// Uploads the changed ranges of an already uploaded block (nodes and their offsets, records, far
+// pointers), or the whole block where its records or far pointers outgrew their place.
+sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_change& C, Uploader& Up)
+{
+    const uint32_t B = C.Block;
+    const sbr::Block& Blk = *S.Blocks[B];
+    const BlockPlace& Pl = Rd.Places[B];
+    const uint64_t Recs = Rd.AttrStride ? Blk.AttrRecords.size() / Rd.AttrStride : 0;
+    if (Recs > Pl.RecCap || Blk.FarPtrs.size() > Pl.FarCap)
+    {
+        ++Up.Moved;
+        return UploadBlock(Rd, S, B, false, Up);
+    }
+    const uint32_t BW = BlockWords(Rd);
+    const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
+    GpuBuffer& CB = Rd.BlockChunks[B / PerChunk];
+    const uint64_t Base = uint64_t(B % PerChunk) * BW * 4;
+    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
+    const uint32_t N0 = std::min(C.NodeBegin, Used), N1 = std::min(std::max(C.NodeEnd, N0), Used);
+    Up.Put(CB, Base + uint64_t(N0) * 4, Blk.Entries + N0, uint64_t(N1 - N0) * 4);
+    if (Rd.AttrStride)
+    {
+        const uint32_t Bases = std::min<uint32_t>(uint32_t(Blk.AttrBase.size()), sbr::kEntriesPerBlock);
+        const uint32_t A0 = std::min(N0, Bases), A1 = std::min(N1, Bases);
+        Up.Put(CB, Base + uint64_t(sbr::kEntriesPerBlock + A0) * 4, Blk.AttrBase.data() + A0, uint64_t(A1 - A0) * 4);
+        // Record bytes, widened to whole words.
+        const uint64_t Bytes = Blk.AttrRecords.size();
+        const uint64_t R0 = std::min<uint64_t>(C.AttrBegin, Bytes) / 4;
+        const uint64_t R1 = (std::min<uint64_t>(std::max(C.AttrEnd, C.AttrBegin), Bytes) + 3) / 4;
+        PutRecords(Rd, Pl, Blk, R0, R1 - R0, Up);
+    }
+    const uint32_t Far = uint32_t(Blk.FarPtrs.size());
+    const uint32_t F0 = std::min(C.FarPtrBegin, Far), F1 = std::min(std::max(C.FarPtrEnd, F0), Far);
+    Up.Put(Rd.Meta, (uint64_t(Pl.FarBase) + uint64_t(F0) * 2) * 4, Blk.FarPtrs.data() + F0, uint64_t(F1 - F0) * 8);
+    return SBR_OK;
+}
+
+// Uploads the listed blocks (all with Blocks and Changes null, laid out afresh): whole, or with
+// Changes only their changed ranges.
+sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks,
+                  const sbr_block_change* Changes, size_t Count, sbr_gpu_update_stats& St)
 {
     const auto T0 = Clock::now();
     Uploader Up{Rd, Function};
     const uint32_t NB = uint32_t(S.Blocks.size());
-    const bool All = Blocks == nullptr;
+    const bool All = Blocks == nullptr && Changes == nullptr;
+    auto BlockOf = [&](size_t I) { return Changes ? Changes[I].Block : Blocks[I]; };
     if (All || NB > Rd.MetaDirCap)
     {
         // A fresh layout: the directory first (room for growth), then everything packed.
@@ -469,9 +582,9 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     else
     {
         for (size_t I = 0; I < Count; ++I)
-            if (Blocks[I] >= NB)
-                return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Blocks[%zu] = %u, but the scene has %u blocks", Function, I,
-                                 Blocks[I], NB);
+            if (BlockOf(I) >= NB)
+                return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s[%zu] = %u, but the scene has %u blocks", Function,
+                                 Changes ? "Changes" : "Blocks", I, BlockOf(I), NB);
         // Blocks the scene gained since the last upload, listed or not, then the listed old ones.
         for (uint32_t B = Rd.BlockCount; B < NB; ++B)
         {
@@ -481,10 +594,10 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
         std::vector<uint8_t> Done(Rd.BlockCount, 0);
         for (size_t I = 0; I < Count; ++I)
         {
-            const uint32_t B = Blocks[I];
+            const uint32_t B = BlockOf(I);
             if (B >= Rd.BlockCount || Done[B]) continue;
             Done[B] = 1;
-            if (sbr_result E = UploadBlock(Rd, S, B, false, Up)) return E;
+            if (sbr_result E = Changes ? UploadRanges(Rd, S, Changes[I], Up) : UploadBlock(Rd, S, B, false, Up)) return E;
             ++St.BlocksUploaded;
         }
     }
@@ -497,8 +610,12 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
         Rd.RawRecordBytes += B->AttrRecords.size();
         Rd.BaseBytes += B->AttrBase.size() * 4;
     }
+    CloseSlot(Rd);
+    if (Up.Error) return Up.Error;
     St.BytesUploaded += Up.Bytes;
     St.BuffersGrown += Up.Grown;
+    St.FenceWaits += Up.Waits;
+    St.BlocksMoved += Up.Moved;
     St.WallMs += MsSince(T0);
     return CheckGl(Rd, Function, "uploading the scene");
 }
@@ -569,7 +686,7 @@ sbr_result InitContext(sbr_render_data& Rd, const char* Function, const sbr_rend
     return CheckGl(Rd, Function, "reading the context's limits");
 }
 
-sbr_result CreateObjects(sbr_render_data& Rd, const char* Function)
+sbr_result CreateObjects(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes)
 {
     const Api& G = *Rd.G;
     if (sbr_result E = CompileProgram(Rd, Function, "depth shading compute",
@@ -588,6 +705,18 @@ sbr_result CreateObjects(sbr_render_data& Rd, const char* Function)
     uint32_t Grown = 0;
     if (sbr_result E = Reserve(Rd, Function, Rd.Stats, 256, 256, 0, Grown)) return E;
     if (sbr_result E = Reserve(Rd, Function, Rd.Tiles, 256, Rd.Limit, 0, Grown)) return E;
+    // The staging ring: persistently mapped, coherent, written by the CPU only.
+    Rd.SlotBytes = std::max<uint64_t>(4096, (StagingBytes ? StagingBytes : (uint64_t(16) << 20)) / kRingSlots);
+    G.glCreateBuffers(1, &Rd.Ring);
+    const GLbitfield Flags = GL_MAP_WRITE_BIT | GL_MAP_PERSISTENT_BIT | GL_MAP_COHERENT_BIT;
+    G.glNamedBufferStorage(Rd.Ring, GLsizeiptr(Rd.SlotBytes * kRingSlots), nullptr, Flags);
+    Rd.RingMap = static_cast<uint8_t*>(G.glMapNamedBufferRange(Rd.Ring, 0, GLsizeiptr(Rd.SlotBytes * kRingSlots), Flags));
+    if (!Rd.RingMap)
+    {
+        if (sbr_result E = CheckGl(Rd, Function, "mapping the staging buffer")) return E;
+        return sbr::Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: the staging buffer (%llu bytes) cannot be mapped", Function,
+                         (unsigned long long)(Rd.SlotBytes * kRingSlots));
+    }
     return CheckGl(Rd, Function, "creating the renderer's objects");
 }
 
@@ -884,6 +1013,13 @@ sbr_render_data::~sbr_render_data()
             if (B.Id) G->glDeleteBuffers(1, &B.Id);
         for (GpuBuffer& B : RecChunks)
             if (B.Id) G->glDeleteBuffers(1, &B.Id);
+        for (GLsync& Fence : Fences)
+            if (Fence) G->glDeleteSync(Fence);
+        if (Ring)
+        {
+            if (RingMap) G->glUnmapNamedBuffer(Ring);
+            G->glDeleteBuffers(1, &Ring);
+        }
         for (GpuBuffer* B : {&Meta, &Stats, &Tiles})
             if (B->Id) G->glDeleteBuffers(1, &B->Id);
         for (GLuint Prog : Variants)
@@ -940,10 +1076,10 @@ SBR_API sbr_result SBR_CreateRenderData(const sbr_svo* Scene, const sbr_render_d
         CurrentScope Scope(*G, Rd->Egl);
         if (!Scope.Ok()) return sbr::Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
         if (sbr_result E = InitContext(*Rd, F, O)) return E;
-        if (sbr_result E = CreateObjects(*Rd, F)) return E;
+        if (sbr_result E = CreateObjects(*Rd, F, O.StagingBytes)) return E;
         CopySceneParams(*Rd, *Scene);
         sbr_gpu_update_stats St{};
-        if (sbr_result E = Upload(*Rd, F, *Scene, nullptr, 0, St)) return E;
+        if (sbr_result E = Upload(*Rd, F, *Scene, nullptr, nullptr, 0, St)) return E;
         uint32_t Recompiled = 0;
         if (sbr_result E = EnsureKernel(*Rd, F, WantDouble(O, Scene->MaxDepth), Recompiled)) return E;
         if (sbr_result E = CheckGl(*Rd, F, "creating the render data")) return E;
@@ -963,15 +1099,23 @@ SBR_API void SBR_DestroyRenderData(sbr_render_data* RenderData)
     }
 }
 
-SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data* Rd, const sbr_svo* Scene, const uint32_t* Blocks, size_t BlockCount,
-                                        sbr_gpu_update_stats* OutStats)
+} // extern "C"
+
+namespace {
+
+sbr_result Update(const char* F, sbr_render_data* Rd, const sbr_svo* Scene, const uint32_t* Blocks,
+                  const sbr_block_change* Changes, bool Ranges, size_t Count, uint32_t Flags, sbr_gpu_update_stats* OutStats)
 {
-    static const char* const F = "SBR_UpdateRenderData";
     return sbr::Guard(F, [&]() -> sbr_result {
         if (OutStats) *OutStats = sbr_gpu_update_stats{};
         if (!Rd || !Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", F, !Rd ? "RenderData" : "Scene");
-        if (!Blocks && BlockCount)
-            return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Blocks is NULL but BlockCount is %zu", F, BlockCount);
+        if (!Blocks && !Changes && Count)
+            return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL but the count is %zu", F, Ranges ? "Changes" : "Blocks",
+                             Count);
+        static const sbr_block_change kNoChange{};
+        if (Ranges && !Changes) Changes = &kNoChange; // nothing listed: not a full upload
+        if (Flags & ~uint32_t(SBR_GPU_UPDATE_WAIT))
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Flags 0x%x", F, Flags);
         if (Scene->MaxDepth != Rd->MaxDepth || Scene->AttrStride != Rd->AttrStride || Scene->HasColour != Rd->HasColour ||
             Scene->HasNormal != Rd->HasNormal)
             return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT,
@@ -982,14 +1126,42 @@ SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data* Rd, const sbr_svo* Scen
         if (!Scope.Ok()) return sbr::Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
         if (!Rd->G->glGetString(GL_VERSION)) return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: no current OpenGL context", F);
         while (Rd->G->glGetError() != GL_NO_ERROR) {}
+        const auto T0 = Clock::now();
         sbr_gpu_update_stats St{};
-        if (sbr_result E = Upload(*Rd, F, *Scene, Blocks, BlockCount, St)) return E;
+        if (sbr_result E = Upload(*Rd, F, *Scene, Blocks, Changes, Count, St)) return E;
         uint32_t Recompiled = 0;
         if (sbr_result E = EnsureKernel(*Rd, F, Rd->Config.Fp64, Recompiled)) return E;
         St.Recompiled = Recompiled;
+        if (Flags & SBR_GPU_UPDATE_WAIT)
+        {
+            // The slot closed last holds the last copies (GL runs the copies in order).
+            Rd->Slot = (Rd->Slot + kRingSlots - 1) % kRingSlots;
+            uint32_t Waits = 0;
+            sbr_result E = WaitSlot(*Rd, F, Waits);
+            Rd->Slot = (Rd->Slot + 1) % kRingSlots;
+            if (E) return E;
+            Rd->G->glFinish(); // and any buffer growth copies
+        }
+        St.WallMs = MsSince(T0);
         if (OutStats) *OutStats = St;
         return SBR_OK;
     });
+}
+
+} // namespace
+
+extern "C" {
+
+SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data* Rd, const sbr_svo* Scene, const uint32_t* Blocks, size_t BlockCount,
+                                        sbr_gpu_update_stats* OutStats)
+{
+    return Update("SBR_UpdateRenderData", Rd, Scene, Blocks, nullptr, false, BlockCount, 0, OutStats);
+}
+
+SBR_API sbr_result SBR_UpdateRenderDataRanges(sbr_render_data* Rd, const sbr_svo* Scene, const sbr_block_change* Changes,
+                                              size_t Count, uint32_t Flags, sbr_gpu_update_stats* OutStats)
+{
+    return Update("SBR_UpdateRenderDataRanges", Rd, Scene, nullptr, Changes, true, Count, Flags, OutStats);
 }
 
 SBR_API sbr_result SBR_DrawRenderData(sbr_render_data* Rd, const sbr_view_data* View, const sbr_render_options* Options,

@@ -22,6 +22,12 @@ SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data*, const sbr_svo*, const 
 {
     return NoGl("SBR_UpdateRenderData");
 }
+
+SBR_API sbr_result SBR_UpdateRenderDataRanges(sbr_render_data*, const sbr_svo*, const sbr_block_change*, size_t, uint32_t,
+                                              sbr_gpu_update_stats*)
+{
+    return NoGl("SBR_UpdateRenderDataRanges");
+}
 SBR_API sbr_result SBR_DrawRenderData(sbr_render_data*, const sbr_view_data*, const sbr_render_options*, const sbr_gpu_target*,
                                       sbr_gpu_frame_stats*)
 {
