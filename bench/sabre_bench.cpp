@@ -192,6 +192,7 @@ struct Options
     std::string W6Shading = "depth,full";
     std::string W6Sizes = "1280x720,1920x1080";
     bool W6NoBeam = false;
+    uint32_t W6Egl = 0; // sbr_render_data_options.EglPlatform
     std::vector<uint32_t> Threads = {1, 2};
     int Reps = 3;
     double W2BudgetS = 60;
@@ -238,7 +239,7 @@ void Usage(FILE* F)
                  "                   [--mesh PATH] [--out DIR] [--w6-d LIST] [--w6-warmup N] [--w6-frames N]\n"
                  "                   [--w6-budget-s S] [--w6-shading depth,full] [--w6-sizes 1280x720,1920x1080]\n"
                  "                   [--io-d LIST] [--io-mesh-d D] [--io-dir DIR]\n"
-                 "                   [--w6-nobeam]\n"
+                 "                   [--w6-nobeam] [--w6-egl auto|surfaceless|device]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
                  "  --only       workloads to run (W1..W7, IO; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
@@ -252,7 +253,8 @@ void Usage(FILE* F)
                  "               depth too (11 = 2048^3; 0: none); --io-dir: the folder for the files (/tmp)\n"
                  "  --w6-*       W6 (GPU frames): depths (10,12), warm-up (10) and timed (30) frames, a per-line\n"
                  "               budget that cuts the frame counts (120 s), shading modes and image sizes;\n"
-                 "               --w6-nobeam traces every ray from the eye (no beam pre-pass)\n");
+                 "               --w6-nobeam traces every ray from the eye (no beam pre-pass); --w6-egl picks the\n"
+                 "               headless EGL platform (auto: surfaceless, then device; device: a GPU's EGL device)\n");
 }
 
 Options ParseArgs(int Argc, char** Argv)
@@ -287,6 +289,14 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--w6-shading") O.W6Shading = Next();
         else if (S == "--w6-sizes") O.W6Sizes = Next();
         else if (S == "--w6-nobeam") O.W6NoBeam = true;
+        else if (S == "--w6-egl")
+        {
+            const std::string E = Next();
+            if (E == "auto") O.W6Egl = 0;
+            else if (E == "surfaceless") O.W6Egl = 1;
+            else if (E == "device") O.W6Egl = 2;
+            else throw BenchError("bad --w6-egl '" + E + "' (auto, surfaceless or device)");
+        }
         else if (S == "--threads") O.Threads = ParseUInts(Next(), "--threads");
         else if (S == "--reps") O.Reps = std::max(1, std::atoi(Next().c_str()));
         else if (S == "--w2-budget-s") O.W2BudgetS = std::atof(Next().c_str());
@@ -611,29 +621,58 @@ void RunW6(const Options& O)
         if (std::sscanf(Sz.c_str(), "%ux%u", &W, &H) != 2 || !W || !H) throw BenchError("bad --w6-sizes '" + O.W6Sizes + "'");
         Sizes.push_back({W, H});
     }
-    for (uint32_t D : O.W6D)
+    // The W2 shell at each depth, then with full shading the W5 bunny at d = 10 (its own colours
+    // and normals; the cameras are W4's, mapped from the unit cube onto the bunny's cube).
+    std::vector<std::pair<uint32_t, bool>> Targets;
+    for (uint32_t D : O.W6D) Targets.push_back({D, false});
+    bool AnyFull = false;
+    for (const std::string& Mode : Split(O.W6Shading)) AnyFull |= Mode == "full";
+    if (AnyFull && !O.Mesh.empty()) Targets.push_back({10, true});
+    for (const auto& Tg : Targets)
     {
+        const uint32_t D = Tg.first;
+        const bool Bunny = Tg.second;
         const uint64_t N = uint64_t(1) << D;
         const sbr_sphere_params P = SphereParams(D);
         for (const std::string& Mode : Split(O.W6Shading))
         {
             const bool Full = Mode == "full";
             if (!Full && Mode != "depth") throw BenchError("bad --w6-shading '" + O.W6Shading + "'");
+            if (Bunny && !Full) continue;
             SceneHolder S;
-            sbr_scene_desc Desc{};
-            Desc.MaxDepth = D;
-            Desc.Shape = SBR_SphereShellSampler(&P);
-            if (Full)
-            {
-                Desc.Colour = sbr_data_sampler{PositionColour, nullptr};
-                Desc.Normal = SBR_SphereNormalSampler(&P);
-            }
             const auto TB = Clock::now();
-            Check(SBR_CreateScene(&Desc, &S.S), "SBR_CreateScene");
+            if (Bunny)
+            {
+                if (SBR_ImportGLBFile(O.Mesh.c_str(), D, nullptr, &S.S) != SBR_OK)
+                {
+                    JsonLine().Add("workload", "W6_gpu_frame").Add("target", "W5_bunny").Add("skipped", true)
+                        .Add("reason", SBR_GetLastError()).Print();
+                    continue;
+                }
+            }
+            else
+            {
+                sbr_scene_desc Desc{};
+                Desc.MaxDepth = D;
+                Desc.Shape = SBR_SphereShellSampler(&P);
+                if (Full)
+                {
+                    Desc.Colour = sbr_data_sampler{PositionColour, nullptr};
+                    Desc.Normal = SBR_SphereNormalSampler(&P);
+                }
+                Check(SBR_CreateScene(&Desc, &S.S), "SBR_CreateScene");
+            }
             const double BuildMs = MsSince(TB);
+            sbr_scene_info SI{};
+            Check(SBR_GetSceneInfo(S.S, &SI), "SBR_GetSceneInfo");
+            const double Side = SI.VoxelSize * double(uint64_t(1) << SI.MaxDepth);
+            auto World = [&](sbr_dvec3 U) {
+                return sbr_dvec3{SI.Origin.X + Side * U.X, SI.Origin.Y + Side * U.Y, SI.Origin.Z + Side * U.Z};
+            };
             sbr_render_data_options RO{};
             RO.Context = SBR_GL_CONTEXT_HEADLESS;
             RO.NoBeam = O.W6NoBeam ? 1 : 0;
+            RO.EglPlatform = O.W6Egl;
             sbr_render_data* Rd = nullptr;
             const auto TU = Clock::now();
             sbr_result Res = SBR_CreateRenderData(S.S, &RO, &Rd);
@@ -654,7 +693,7 @@ void RunW6(const Options& O)
                     View.FovY = 60.0 * 3.14159265358979323846 / 180.0;
                     View.Width = W;
                     View.Height = H;
-                    Check(SBR_LookAt(&View, C.Eye, sbr_dvec3{0.5, 0.5, 0.5}, sbr_dvec3{0, 1, 0}), "SBR_LookAt");
+                    Check(SBR_LookAt(&View, World(C.Eye), World(sbr_dvec3{0.5, 0.5, 0.5}), sbr_dvec3{0, 1, 0}), "SBR_LookAt");
                     sbr_render_options Opt{};
                     Opt.Shading = Full ? SBR_SHADING_FULL : SBR_SHADING_DEPTH;
                     // The first frame (with the kernel's first run) sets the frame counts' budget, as the peer does.
@@ -683,7 +722,7 @@ void RunW6(const Options& O)
                     }
                     const double Med = Median(Gpu);
                     JsonLine J;
-                    J.Add("workload", "W6_gpu_frame").Add("d", D).Add("N", N).Add("target", "W2_sphere_shell")
+                    J.Add("workload", "W6_gpu_frame").Add("d", D).Add("N", N).Add("target", Bunny ? "W5_bunny" : "W2_sphere_shell")
                         .Add("method", O.W6NoBeam ? "SBR_DrawRenderData (OpenGL compute, LOD off, no beam pass)"
                                                   : "SBR_DrawRenderData (OpenGL compute, LOD off, beam pass)").Add("camera", C.Name).Add("width", W)
                         .Add("height", H).Add("shading", Mode).Add("threads", "gpu").Add("renderer", Info.Renderer)
@@ -704,13 +743,13 @@ void RunW6(const Options& O)
                         if (!O.OutDir.empty())
                         {
                             static thread_local std::string Path;
-                            Path = O.OutDir + "/w6_" + C.Name + "_d" + std::to_string(D) + "_" + Mode + ".png";
+                            Path = O.OutDir + "/w6_" + (Bunny ? "bunny_" : "") + C.Name + "_d" + std::to_string(D) + "_" + Mode + ".png";
                             T.PNGPath = Path.c_str();
                         }
                         Check(SBR_DrawRenderData(Rd, &View, &Opt, &T, &St), "SBR_DrawRenderData");
                         J.Add("hits", St.Hits).Add("depth_min", St.DepthMin).Add("depth_mean", St.DepthMean)
                             .Add("depth_max", St.DepthMax);
-                        if (const Ref* Rf = FindRef(C.Name, D))
+                        if (const Ref* Rf = Bunny ? nullptr : FindRef(C.Name, D))
                         {
                             const bool HitsOk = std::fabs(double(St.Hits) - double(Rf->Hits)) <= 1e-4 * double(Rf->Hits);
                             const double Tol = 1e-5 + 5e-7;

@@ -727,7 +727,8 @@ SBR_API sbr_result SBR_UpdateRenderDataRanges(sbr_render_data* RenderData, const
                                               const sbr_block_change* Changes, size_t Count, uint32_t Flags,
                                               sbr_gpu_update_stats* OutStats);
 
-/* Where a frame goes. Any combination; all zero renders into the render data's own image only. */
+/* Where a frame goes. Any combination; all zero renders into the render data's own image only (in
+ * depth shading the grey levels are then not made: only the distances, as a depth-only renderer). */
 typedef struct sbr_gpu_target
 {
     uint8_t* RGBA;       /* optional: 4 * W * H bytes read back, row 0 at the top (as the CPU renderer) */

@@ -885,7 +885,10 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     }
     G.glProgramUniform2i(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uSize"), GLint(W), GLint(H));
 
-    const bool DepthMode = Opt.Shading == SBR_SHADING_DEPTH;
+    // Depth shading writes the distances; the grey levels (depth_grey.comp) are made only when the
+    // colours are looked at (read back, written out or presented), as a frame's own image is not
+    // kept between calls.
+    const bool DepthMode = Opt.Shading == SBR_SHADING_DEPTH && (T.RGBA || T.PNGPath || T.Present);
     if (DepthMode)
     {
         const uint32_t Reset[2] = {0xFFFFFFFFu, 0u};
