@@ -52,6 +52,10 @@ echo "== W6 (EGL ${SABRE_EGL:-device})"
   --w6-frames "${SABRE_W6_FRAMES:-30}" --w6-egl "${SABRE_EGL:-device}" | tee "$out"
 
 echo "== summary"
+if ! command -v python3 > /dev/null; then
+  grep -o '"camera":"[a-z]*"\|"width":[0-9]*\|"shading":"[a-z]*"\|"gpu_ms":[0-9.e+-]*\|"mrays_per_s":[0-9.e+-]*\|"renderer":"[^"]*"' "$out"
+  exit 0
+fi
 python3 - "$out" <<'EOF'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.startswith("{")]
