@@ -374,16 +374,7 @@ sbr_tr_start StartToward(const sbr_svo* S, const double Q[3], int Levels)
         for (int A = 0; A < 3; ++A)
             if (Q[A] >= double(L[A] + Half)) Oct |= 1u << A;
         if (!(P >> SBR_NODE_OCCUPIED_SHIFT >> Oct & 1u) || (P >> Oct & 1u)) break;
-        const uint32_t NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
-        uint32_t Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
-        if (P & SBR_NODE_FAR_BIT)
-        {
-            const uint32_t FarBlk = sbr_tr_fetch_far_block(Buf, Blk, Ptr);
-            Ptr = sbr_tr_fetch_far_offset(Buf, Blk, Ptr);
-            Blk = FarBlk;
-        }
-        Slot = Ptr + uint32_t(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
-        P = sbr_tr_fetch_node(Buf, Blk, Slot);
+        P = sbr_tr_child(Buf, P, Oct, Blk, Slot);
         for (int A = 0; A < 3; ++A) L[A] += (Oct >> A & 1u) ? Half : 0;
         K -= 1;
         St.StackNode[K] = P; St.StackBlk[K] = Blk; St.StackSlot[K] = Slot;

@@ -220,16 +220,7 @@ struct Renderer
                 else if (!(Hi[K] < M - Eps)) Split = true;
             }
             if (Split || !(P >> SBR_NODE_OCCUPIED_SHIFT >> Oct & 1u) || (P >> Oct & 1u)) break;
-            const uint32_t NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
-            uint32_t Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
-            if (P & SBR_NODE_FAR_BIT)
-            {
-                const uint32_t FarBlk = sbr_tr_fetch_far_block(Buf, Blk, Ptr);
-                Ptr = sbr_tr_fetch_far_offset(Buf, Blk, Ptr);
-                Blk = FarBlk;
-            }
-            Slot = Ptr + uint32_t(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
-            P = sbr_tr_fetch_node(Buf, Blk, Slot);
+            P = sbr_tr_child(Buf, P, Oct, Blk, Slot);
             for (int K = 0; K < 3; ++K) L[K] += (Oct >> K & 1u) ? Half : 0;
             S -= 1;
             St.StackNode[S] = P; St.StackBlk[S] = Blk; St.StackSlot[S] = Slot;

@@ -98,6 +98,23 @@ static inline sbr_uint sbr_tr_fetch_far_offset(sbr_tr_buf B, sbr_uint Blk, sbr_u
 #define SBR_TR_STEP(K)
 #endif
 
+/* The stored child of node P (in block Blk) in octant Oct, which P holds as a non-leaf: follows
+ * P's far pointer (it lives in P's block) and counts the non-leaf children before Oct (siblings are
+ * contiguous). Blk becomes the child's block and Slot its slot; returns its node word. */
+SBR_TR_FN sbr_uint sbr_tr_child(sbr_tr_buf Buf, sbr_uint P, sbr_uint Oct, SBR_INOUT(sbr_uint) Blk, SBR_OUT(sbr_uint) Slot)
+{
+    sbr_uint NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
+    sbr_uint Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
+    if ((P & SBR_NODE_FAR_BIT) != 0u)
+    {
+        sbr_uint FarBlk = sbr_tr_fetch_far_block(Buf, Blk, Ptr);
+        Ptr = sbr_tr_fetch_far_offset(Buf, Blk, Ptr);
+        Blk = FarBlk;
+    }
+    Slot = Ptr + sbr_uint(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
+    return sbr_tr_fetch_node(Buf, Blk, Slot);
+}
+
 /* Deepest tree plus one: the fixed stack size. */
 #define SBR_TR_STACK 21
 
@@ -327,16 +344,7 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
                 if (sbr_real(Size) < R.Lod * TL) break;
             }
             SBR_TR_STEP(3)
-            sbr_uint NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
-            sbr_uint Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
-            if ((P & SBR_NODE_FAR_BIT) != 0u)
-            {
-                sbr_uint FarBlk = sbr_tr_fetch_far_block(Buf, PBlk, Ptr);
-                Ptr = sbr_tr_fetch_far_offset(Buf, PBlk, Ptr);
-                PBlk = FarBlk;
-            }
-            PSlot = Ptr + sbr_uint(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
-            P = sbr_tr_fetch_node(Buf, PBlk, PSlot);
+            P = sbr_tr_child(Buf, P, Oct, PBlk, PSlot);
             S -= 1;
             Size = 1 << S;
             StackNode[S] = P; StackBlk[S] = PBlk; StackSlot[S] = PSlot;
@@ -368,16 +376,7 @@ SBR_TR_FN void sbr_tr_cast(sbr_tr_buf Buf, sbr_tr_scene Sc, sbr_tr_ray R, SBR_OU
              * block), then pick the child's half the ray is in on each axis. The child's exit on
              * an axis is the mid plane (lower half) or the cell's own exit (upper half). */
             SBR_TR_STEP(0)
-            sbr_uint NonLeaf = (P >> SBR_NODE_OCCUPIED_SHIFT) & ~P & 0xFFu;
-            sbr_uint Ptr = (P & SBR_NODE_CHILD_PTR_MASK) >> SBR_NODE_CHILD_PTR_SHIFT;
-            if ((P & SBR_NODE_FAR_BIT) != 0u)
-            {
-                sbr_uint FarBlk = sbr_tr_fetch_far_block(Buf, PBlk, Ptr);
-                Ptr = sbr_tr_fetch_far_offset(Buf, PBlk, Ptr);
-                PBlk = FarBlk;
-            }
-            PSlot = Ptr + sbr_uint(sbr_bitcount(NonLeaf & ((1u << Oct) - 1u)));
-            P = sbr_tr_fetch_node(Buf, PBlk, PSlot);
+            P = sbr_tr_child(Buf, P, Oct, PBlk, PSlot);
             S -= 1;
             Size = 1 << S;
             StackNode[S] = P; StackBlk[S] = PBlk; StackSlot[S] = PSlot;
