@@ -261,16 +261,9 @@ struct Txn
     {
         Touch(Blk);
         Block* B = S.Blocks[Blk];
-        uint32_t I = B->Edit.FreeFar;
-        if (I != kNone)
-        {
-            B->Edit.FreeFar = B->FarPtrs[I].NodeOffset;
-            B->Edit.WasteFarPtrs -= 1;
-            return I;
-        }
-        if (B->FarPtrs.size() > SBR_NODE_MAX_CHILD_PTR) throw std::length_error("far pointer table of a block is full");
-        B->FarPtrs.push_back(FarPtr{kNone, kNone});
-        return uint32_t(B->FarPtrs.size() - 1);
+        if (B->Edit.FreeFar == kNone && B->FarPtrs.size() > SBR_NODE_MAX_CHILD_PTR)
+            throw std::length_error("far pointer table of a block is full");
+        return TakeFarSlot(*B);
     }
     uint32_t AllocRecs(uint32_t Blk, uint32_t K)
     {
@@ -325,26 +318,9 @@ struct Txn
         for (const EditState::Pending& P : E.Frees)
         {
             Block* B = S.Blocks[P.Blk];
-            if (P.Kind == kFreeNodes)
-            {
-                B->Entries[P.Index] = B->Edit.FreeNodes[P.Size];
-                B->Edit.FreeNodes[P.Size] = P.Index;
-                B->Edit.FreeRuns[P.Size] += 1;
-                B->Edit.WasteSlots += P.Size;
-                E.Waste += P.Size;
-            }
-            else if (P.Kind == kFreeFar)
-            {
-                B->FarPtrs[P.Index] = FarPtr{kNone, B->Edit.FreeFar};
-                B->Edit.FreeFar = P.Index;
-                B->Edit.WasteFarPtrs += 1;
-            }
-            else
-            {
-                *RecWord(P.Blk, P.Index * RecWords) = B->Edit.FreeRecs[P.Size];
-                B->Edit.FreeRecs[P.Size] = P.Index;
-                B->Edit.WasteRecords += P.Size;
-            }
+            if (P.Kind == kFreeNodes) PushFreeNodes(*B, E, P.Index, P.Size);
+            else if (P.Kind == kFreeFar) PushFreeFar(*B, P.Index);
+            else PushFreeRecs(*B, RecWords, P.Index, P.Size);
         }
         Clear();
     }

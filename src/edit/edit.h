@@ -78,6 +78,45 @@ inline void WidenRange(uint32_t* R, uint32_t Lo, uint32_t Hi)
     if (Hi > R[1]) R[1] = Hi;
 }
 
+// Per-block free lists: one per run length 1..8 of node slots and of attribute records, and one
+// of far pointer slots, each linked through the first word of its free places. Returning places
+// (the engine at commit, the single-voxel path at once) and taking a far pointer slot are the same
+// for both; taking runs differs (the engine logs its writes for undo).
+inline void PushFreeNodes(Block& B, EditState& E, uint32_t Slot, uint32_t K)
+{
+    B.Entries[Slot] = B.Edit.FreeNodes[K];
+    B.Edit.FreeNodes[K] = Slot;
+    B.Edit.FreeRuns[K] += 1;
+    B.Edit.WasteSlots += K;
+    E.Waste += K;
+}
+inline void PushFreeFar(Block& B, uint32_t I)
+{
+    B.FarPtrs[I] = FarPtr{kNone, B.Edit.FreeFar};
+    B.Edit.FreeFar = I;
+    B.Edit.WasteFarPtrs += 1;
+}
+inline void PushFreeRecs(Block& B, uint32_t RecWords, uint32_t First, uint32_t K)
+{
+    reinterpret_cast<uint32_t*>(B.AttrRecords.data())[size_t(First) * RecWords] = B.Edit.FreeRecs[K];
+    B.Edit.FreeRecs[K] = First;
+    B.Edit.WasteRecords += K;
+}
+// A far pointer slot: the head of the free list, else a new entry at the end of the table (the
+// caller makes sure the table may grow: 15-bit indices, and capacity where it must not throw).
+inline uint32_t TakeFarSlot(Block& B)
+{
+    const uint32_t I = B.Edit.FreeFar;
+    if (I != kNone)
+    {
+        B.Edit.FreeFar = B.FarPtrs[I].NodeOffset;
+        B.Edit.WasteFarPtrs -= 1;
+        return I;
+    }
+    B.FarPtrs.push_back(FarPtr{kNone, kNone});
+    return uint32_t(B.FarPtrs.size() - 1);
+}
+
 EditState& GetEditState(sbr_svo& S);       // creates it on first use (may throw)
 void EnsureWeights(sbr_svo& S, EditState& E); // fills Block::Weight for attribute scenes (may throw)
 void CompactScene(sbr_svo& S);             // re-pack every block (all or nothing; may throw)

@@ -157,15 +157,7 @@ struct Point
         E.Used += K;
         return Slot;
     }
-    void FreeSlots(uint32_t Blk, uint32_t Slot, uint32_t K)
-    {
-        Block* B = S.Blocks[Blk];
-        B->Entries[Slot] = B->Edit.FreeNodes[K];
-        B->Edit.FreeNodes[K] = Slot;
-        B->Edit.FreeRuns[K] += 1;
-        B->Edit.WasteSlots += K;
-        E.Waste += K;
-    }
+    void FreeSlots(uint32_t Blk, uint32_t Slot, uint32_t K) { PushFreeNodes(*S.Blocks[Blk], E, Slot, K); }
     uint32_t* Rec(uint32_t Blk, uint32_t R) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->AttrRecords.data()) + size_t(R) * RecWords; }
     uint32_t AllocRecs(uint32_t Blk, uint32_t K)
     {
@@ -190,32 +182,10 @@ struct Point
     }
     void FreeRecs(uint32_t Blk, uint32_t First, uint32_t K)
     {
-        if (!K) return;
-        Block* B = S.Blocks[Blk];
-        *Rec(Blk, First) = B->Edit.FreeRecs[K];
-        B->Edit.FreeRecs[K] = First;
-        B->Edit.WasteRecords += K;
+        if (K) PushFreeRecs(*S.Blocks[Blk], RecWords, First, K);
     }
-    uint32_t AllocFar(uint32_t Blk)
-    {
-        Block* B = S.Blocks[Blk];
-        uint32_t I = B->Edit.FreeFar;
-        if (I != kNone)
-        {
-            B->Edit.FreeFar = B->FarPtrs[I].NodeOffset;
-            B->Edit.WasteFarPtrs -= 1;
-            return I;
-        }
-        B->FarPtrs.push_back(FarPtr{kNone, kNone});
-        return uint32_t(B->FarPtrs.size() - 1);
-    }
-    void FreeFar(uint32_t Blk, uint32_t I)
-    {
-        Block* B = S.Blocks[Blk];
-        B->FarPtrs[I] = FarPtr{kNone, B->Edit.FreeFar};
-        B->Edit.FreeFar = I;
-        B->Edit.WasteFarPtrs += 1;
-    }
+    uint32_t AllocFar(uint32_t Blk) { return TakeFarSlot(*S.Blocks[Blk]); } // room reserved (FarRoom)
+    void FreeFar(uint32_t Blk, uint32_t I) { PushFreeFar(*S.Blocks[Blk], I); }
     // Whether N more far pointers surely fit the block's table (15-bit indices).
     bool FarRoom(uint32_t Blk, size_t N) const { return S.Blocks[Blk]->FarPtrs.size() + N <= size_t(SBR_NODE_MAX_CHILD_PTR) + 1u; }
     // The word of the node at Self with masks Leaf/Occ and children at C (reusing its far slot OldFar).
