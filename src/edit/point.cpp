@@ -496,24 +496,28 @@ struct Point
             }
         }
         NewSlot.assign(Used, kNone);
-        Order.reserve(size_t(2) * Used + 2);
-        // New places, arrays in depth-first order (each array contiguous, as before).
+        Order.reserve(size_t(2) * Used + 2); // a stack of (slot, length): each slot is expanded once
+        // New places, arrays in depth-first pre-order (each array contiguous, as before), so that
+        // an array's first child array follows it and a small subtree shares a few cache lines:
+        // the deep levels of a descent then cost one miss, not one per level.
         uint32_t Next = 0;
         for (const Entry& En : Entries)
         {
-            const size_t First = Order.size();
             Order.push_back(En.Slot);
             Order.push_back(En.Len);
-            for (size_t Q = First; Q < Order.size(); Q += 2)
+            while (!Order.empty())
             {
-                const uint32_t A = Order[Q], K = Order[Q + 1];
+                const uint32_t K = Order.back();
+                Order.pop_back();
+                const uint32_t A = Order.back();
+                Order.pop_back();
                 if (A + K > Used) return false;
                 for (uint32_t I = 0; I < K; ++I)
                 {
                     if (NewSlot[A + I] != kNone) return false; // reached twice: leave it alone
                     NewSlot[A + I] = Next++;
                 }
-                for (uint32_t I = 0; I < K; ++I)
+                for (uint32_t I = K; I-- > 0;) // pushed last first: the first child's array comes next
                 {
                     const uint32_t W = B->Entries[A + I];
                     if (NonLeafMask(W) && !IsFar(W)) { Order.push_back(ChildPtr(W)); Order.push_back(PopCount(NonLeafMask(W))); }
