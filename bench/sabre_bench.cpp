@@ -191,6 +191,7 @@ struct Options
     double W6BudgetS = 120;
     std::string W6Shading = "depth,full";
     std::string W6Sizes = "1280x720,1920x1080";
+    std::string W6Cameras = "far,close";
     bool W6NoBeam = false;
     uint32_t W6Egl = 0; // sbr_render_data_options.EglPlatform
     std::vector<uint32_t> Threads = {1, 2};
@@ -238,6 +239,7 @@ void Usage(FILE* F)
                  "                   [--w1-d LIST] [--w2-d LIST] [--w4-d LIST] [--w2-budget-s S]\n"
                  "                   [--mesh PATH] [--out DIR] [--w6-d LIST] [--w6-warmup N] [--w6-frames N]\n"
                  "                   [--w6-budget-s S] [--w6-shading depth,full] [--w6-sizes 1280x720,1920x1080]\n"
+                 "                   [--w6-cameras far,close]\n"
                  "                   [--io-d LIST] [--io-mesh-d D] [--io-dir DIR]\n"
                  "                   [--w6-nobeam] [--w6-egl auto|surfaceless|device]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
@@ -252,7 +254,7 @@ void Usage(FILE* F)
                  "  --io-d       IO (scene files): W2 depths saved and loaded (12); --io-mesh-d: the mesh at this\n"
                  "               depth too (11 = 2048^3; 0: none); --io-dir: the folder for the files (/tmp)\n"
                  "  --w6-*       W6 (GPU frames): depths (10,12), warm-up (10) and timed (30) frames, a per-line\n"
-                 "               budget that cuts the frame counts (120 s), shading modes and image sizes;\n"
+                 "               budget that cuts the frame counts (120 s), shading modes, image sizes and cameras;\n"
                  "               --w6-nobeam traces every ray from the eye (no beam pre-pass); --w6-egl picks the\n"
                  "               headless EGL platform (auto: surfaceless, then device; device: a GPU's EGL device)\n");
 }
@@ -288,6 +290,7 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--w6-budget-s") O.W6BudgetS = std::atof(Next().c_str());
         else if (S == "--w6-shading") O.W6Shading = Next();
         else if (S == "--w6-sizes") O.W6Sizes = Next();
+        else if (S == "--w6-cameras") O.W6Cameras = Next();
         else if (S == "--w6-nobeam") O.W6NoBeam = true;
         else if (S == "--w6-egl")
         {
@@ -621,6 +624,9 @@ void RunW6(const Options& O)
         if (std::sscanf(Sz.c_str(), "%ux%u", &W, &H) != 2 || !W || !H) throw BenchError("bad --w6-sizes '" + O.W6Sizes + "'");
         Sizes.push_back({W, H});
     }
+    const std::vector<std::string> W6Cams = Split(O.W6Cameras);
+    for (const std::string& Name : W6Cams)
+        if (Name != "far" && Name != "close") throw BenchError("bad --w6-cameras '" + O.W6Cameras + "'");
     // The W2 shell at each depth, then with full shading the W5 bunny at d = 10 (its own colours
     // and normals; the cameras are W4's, mapped from the unit cube onto the bunny's cube).
     std::vector<std::pair<uint32_t, bool>> Targets;
@@ -688,6 +694,7 @@ void RunW6(const Options& O)
             for (const auto& Sz : Sizes)
                 for (const Camera& C : kCameras)
                 {
+                    if (std::find(W6Cams.begin(), W6Cams.end(), C.Name) == W6Cams.end()) continue;
                     const uint32_t W = Sz.first, H = Sz.second;
                     sbr_view_data View{};
                     View.FovY = 60.0 * 3.14159265358979323846 / 180.0;
@@ -709,6 +716,9 @@ void RunW6(const Options& O)
                     for (int F = 1; F < Warm; ++F) Check(SBR_DrawRenderData(Rd, &View, &Opt, nullptr, &St), "SBR_DrawRenderData");
                     std::vector<double> Gpu, Wall, Elapsed, Stamp, BeamMs, CastMs;
                     const char* Timer = "";
+                    // The process's CPU time (llvmpipe's threads are ours): under load from other
+                    // processes it changes much less than the clocks do.
+                    const double Cpu0 = CpuSeconds();
                     for (int F = 0; F < Frames; ++F)
                     {
                         Check(SBR_DrawRenderData(Rd, &View, &Opt, nullptr, &St), "SBR_DrawRenderData");
@@ -720,6 +730,7 @@ void RunW6(const Options& O)
                         CastMs.push_back(St.RaycastMs);
                         Timer = St.GpuTimer;
                     }
+                    const double CpuMs = (CpuSeconds() - Cpu0) * 1000.0 / Frames;
                     const double Med = Median(Gpu);
                     JsonLine J;
                     J.Add("workload", "W6_gpu_frame").Add("d", D).Add("N", N).Add("target", Bunny ? "W5_bunny" : "W2_sphere_shell")
@@ -731,7 +742,7 @@ void RunW6(const Options& O)
                         .Add("gpu_bytes", Info.GpuBytes).Add("warmup", Warm).Add("frames", Frames).Add("gpu_ms", Med)
                         .Add("gpu_ms_all", Gpu).Add("gpu_timer", Timer).Add("time_elapsed_ms", Median(Elapsed))
                         .Add("timestamp_ms", Median(Stamp)).Add("beam_ms", Median(BeamMs))
-                        .Add("raycast_ms", Median(CastMs)).Add("wall_ms", Median(Wall))
+                        .Add("raycast_ms", Median(CastMs)).Add("wall_ms", Median(Wall)).Add("cpu_ms_per_frame", CpuMs)
                         .Add("mrays_per_s", double(W) * H / (Med * 1000.0)).Add("scene_build_ms", BuildMs)
                         .Add("upload_ms", UploadMs);
                     if (W == 1280 && H == 720)

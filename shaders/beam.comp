@@ -1,23 +1,38 @@
 // Beam start per 8x8-pixel tile, before raycast.comp (Laine & Karras 2010, section 5.2, made
 // conservative as the CPU renderer's BeamBound in src/svo/render_cpu.cpp): one invocation per tile
 // searches the octree for the nearest occupied leaf cell that touches the tile's pyramid (the eye
-// and the rays of its four corner pixels; every pixel ray of the tile lies inside it) and writes
-// a t just below that cell's distance from the eye, or -1 when no cell touches the pyramid (every
-// ray of the tile misses). raycast.comp starts each ray there (sbr_tr_ray::TStart): the traversal
+// and the rays of its four corner pixels; every pixel ray of the tile lies inside it) and appends
+// the tile with a t just below that cell's distance from the eye to the tile list; a tile no cell
+// touches (every ray of it misses) is left out. raycast.comp runs one work group per listed tile
+// (an indirect dispatch: the list's count is its group count), so tiles that miss cost nothing
+// there: the library clears the images to the miss result first. (On llvmpipe a work group whose
+// rays all miss would otherwise still execute every instruction of the kernel under an empty lane
+// mask.) Only tiles inside uTileRect run here: the library's bound of the root cube's projection.
+// raycast.comp starts each ray there (sbr_tr_ray::TStart): the traversal
 // then skips the empty space in front of the surface and, because no occupied cell a ray can stop
 // at lies nearer, finds the same first hit as from the eye (src/svo/traverse.h).
 //
 // The search is depth first with an explicit stack (no heap on a GPU), children in front-to-back
-// order from the eye, pruned by the nearest leaf found so far. Margins cover the rounding of the
+// order from the eye, pruned by the nearest leaf found so far. An occupied cell small against the
+// tile's footprint at its distance (uCut2) counts as a leaf: it holds one, so its distance is
+// still a bound, and the search ends levels sooner. Margins cover the rounding of the
 // kernel's arithmetic (float or double, as the traversal's): the pyramid's planes are widened by
 // kSlack x the scene's reach, the bound lowered by kRel of the bound and of the reach.
 
 layout(local_size_x = 64) in;
 
-layout(std430, binding = SBR_BIND_TILES) writeonly restrict buffer SbrTilesBuf { sbr_real SbrTileStart[]; };
+// The tile list: its first three words are glDispatchComputeIndirect's group counts (the library
+// sets them to 0, 1, 1 before the pass).
+struct SbrTileEntry { uint Tile; sbr_real Start; };
+layout(std430, binding = SBR_BIND_TILES) restrict buffer SbrTilesBuf
+{
+    uint SbrTileCount, SbrTileGroupsY, SbrTileGroupsZ, SbrTilePad;
+    SbrTileEntry SbrTileList[];
+};
 
 uniform ivec2 uSize;       // image size in pixels
 uniform ivec2 uTiles;      // tiles across and down
+uniform ivec4 uTileRect;   // the tiles searched: first tile across and down, count across and down
 uniform sbr_vec3 uEye;     // eye, voxel units
 uniform sbr_vec3 uForward; // camera basis (SBR_LookAt)
 uniform sbr_vec3 uRight;
@@ -25,6 +40,7 @@ uniform sbr_vec3 uUp;
 uniform sbr_real uTanHalf; // tan(FovY / 2)
 uniform int uMaxDepth;
 uniform uvec2 uRoot;       // root block, slot
+uniform sbr_real uCut2;    // an occupied cell of side h with h^2 < uCut2 * (its distance)^2 counts as a leaf
 
 #if SBR_FP64
 const sbr_real kSlack = 1e-9lf, kRel = 1e-9lf;
@@ -91,9 +107,14 @@ void Enter(int L, uint Node, uint Blk, ivec3 Lo)
 
 void main()
 {
-    uint Tile = gl_GlobalInvocationID.x;
-    if (Tile >= uint(uTiles.x) * uint(uTiles.y)) return;
-    int X0 = int(Tile % uint(uTiles.x)) * 8, Y0 = int(Tile / uint(uTiles.x)) * 8;
+    // Each run of 8 invocations (llvmpipe's SIMD width) takes a 4x2 block of tiles, in rows of
+    // blocks over the rectangle: neighbouring pyramids visit similar nodes.
+    uint I = gl_GlobalInvocationID.x, Lane = I & 7u, Block = I >> 3u;
+    uint BlocksX = (uint(uTileRect.z) + 3u) / 4u;
+    int TX = uTileRect.x + int((Block % BlocksX) * 4u + (Lane & 3u));
+    int TY = uTileRect.y + int((Block / BlocksX) * 2u + (Lane >> 2u));
+    if (TX >= uTileRect.x + uTileRect.z || TY >= uTileRect.y + uTileRect.w) return;
+    int X0 = TX * 8, Y0 = TY * 8;
     int X1 = min(X0 + 7, uSize.x - 1), Y1 = min(Y0 + 7, uSize.y - 1);
     sbr_vec3 C[4] = sbr_vec3[4](PixelDir(X0, Y0), PixelDir(X1, Y0), PixelDir(X1, Y1), PixelDir(X0, Y1));
     sbr_vec3 Mid = C[0] + C[1] + C[2] + C[3];
@@ -131,7 +152,7 @@ void main()
             ivec3 Lo = StLo[L] + ivec3(int(Oct & 1u), int((Oct >> 1u) & 1u), int((Oct >> 2u) & 1u)) * Half;
             sbr_real Near2 = BoxNear2(Lo, Half);
             if (Near2 >= Best2 || Outside(Lo, Half)) continue;
-            if ((P >> Oct & 1u) != 0u)
+            if ((P >> Oct & 1u) != 0u || sbr_real(Half) * sbr_real(Half) < uCut2 * Near2)
             {
                 Best2 = Near2;
                 continue;
@@ -143,11 +164,11 @@ void main()
             Enter(L, sbr_tr_fetch_node(0u, Blk, Slot), Blk, Lo);
         }
     }
-    sbr_real Start = sbr_real(-1);
     if (Best2 < Big)
     {
         sbr_real B = sqrt(Best2);
-        Start = max(sbr_real(0), B - kRel * (B + Reach));
+        uint At = atomicAdd(SbrTileCount, 1u);
+        SbrTileList[At].Tile = uint(TY) * uint(uTiles.x) + uint(TX);
+        SbrTileList[At].Start = max(sbr_real(0), B - kRel * (B + Reach));
     }
-    SbrTileStart[Tile] = Start;
 }

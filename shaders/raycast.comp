@@ -39,8 +39,18 @@ uniform vec3 uSky;
 #if SBR_BEAM
 uniform int uTilesX;       // tiles across (8x8 pixels)
 
-// Per tile: a t below every first hit of its rays, or -1: they all miss (beam.comp).
-layout(std430, binding = SBR_BIND_TILES) readonly restrict buffer SbrTilesBuf { sbr_real SbrTileStart[]; };
+// The tiles some ray of which may hit, each with a t below every first hit of its rays
+// (beam.comp): one work group per entry, an indirect dispatch. The other pixels keep the miss
+// result the library clears the images to.
+#if SBR_WG_X != 8 || SBR_WG_Y != 8
+#error "the beam tiles are 8x8 pixels: one work group each"
+#endif
+struct SbrTileEntry { uint Tile; sbr_real Start; };
+layout(std430, binding = SBR_BIND_TILES) readonly restrict buffer SbrTilesBuf
+{
+    uint SbrTileCount, SbrTileGroupsY, SbrTileGroupsZ, SbrTilePad;
+    SbrTileEntry SbrTileList[];
+};
 #endif
 
 const float kAmbient = 0.25;
@@ -67,7 +77,21 @@ sbr_vec3 UnpackNormal(uint P)
 
 void main()
 {
-    ivec2 Px = ivec2(gl_GlobalInvocationID.xy);
+    // llvmpipe runs 8 invocations of a work group at once, consecutive in x (a row of the 8x8
+    // group): give each such run a 4x2 block of pixels instead, whose rays are closer together and
+    // so take more similar paths (the run lasts as long as its longest ray).
+#if SBR_WG_X == 8 && SBR_WG_Y == 8
+    uint Lane = gl_LocalInvocationID.x, Run = gl_LocalInvocationID.y;
+    ivec2 Sub = ivec2(int((Run & 1u) * 4u + (Lane & 3u)), int((Run >> 1u) * 2u + (Lane >> 2u)));
+#else
+    ivec2 Sub = ivec2(gl_LocalInvocationID.xy);
+#endif
+#if SBR_BEAM
+    uint Tile = SbrTileList[gl_WorkGroupID.x].Tile;
+    ivec2 Px = ivec2(int(Tile % uint(uTilesX)), int(Tile / uint(uTilesX))) * 8 + Sub;
+#else
+    ivec2 Px = ivec2(gl_WorkGroupID.xy) * ivec2(SBR_WG_X, SBR_WG_Y) + Sub;
+#endif
     bool Inside = Px.x < uSize.x && Px.y < uSize.y;
     uint Colour = 0xFF000000u;
     float Depth = uintBitsToFloat(0x7F800000u); // +infinity
@@ -94,12 +118,8 @@ void main()
         Hit.CX = 0; Hit.CY = 0; Hit.CZ = 0;
         Hit.ParentBlk = 0u; Hit.ParentSlot = 0u; Hit.Oct = 0u; Hit.EntryMask = 0u;
 #if SBR_BEAM
-        sbr_real Start = SbrTileStart[uint(Px.y >> 3) * uint(uTilesX) + uint(Px.x >> 3)];
-        if (Start >= sbr_real(0))
-        {
-            R.TStart = Start;
-            sbr_tr_cast(0u, Sc, R, Hit);
-        }
+        R.TStart = SbrTileList[gl_WorkGroupID.x].Start;
+        sbr_tr_cast(0u, Sc, R, Hit);
 #else
         sbr_tr_cast(0u, Sc, R, Hit);
 #endif

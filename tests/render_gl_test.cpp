@@ -427,7 +427,8 @@ TEST(RenderGL, BeamStartGivesTheSameHits)
     // The beam pre-pass only moves each ray's start forward to just before its tile's nearest
     // occupied cell: every pixel's hit cell and depth equal those of rays traced from the eye
     // (NoBeam), bit for bit, in float and in double, on scenes with far pointers (tiny blocks),
-    // from outside, near the surface and inside the scene, with shadows and normals shading.
+    // from outside, near the surface and inside the scene, with shadows and normals shading, and
+    // with the scene partly or wholly out of view.
     struct Case
     {
         Kind K;
@@ -435,6 +436,7 @@ TEST(RenderGL, BeamStartGivesTheSameHits)
         sbr_dvec3 Eye, Target;
         sbr_shading Shade;
         uint32_t Shadows;
+        bool InView = true;
     };
     const Case Cases[] = {
         {Kind::ShellNoAttr, 10, {1.6, 1.2, -0.9}, {0.5, 0.5, 0.5}, SBR_SHADING_DEPTH, 0},
@@ -442,6 +444,10 @@ TEST(RenderGL, BeamStartGivesTheSameHits)
         {Kind::Terrain, 9, {0.1, 0.45, 0.1}, {0.8, 0.1, 0.9}, SBR_SHADING_FULL, 1},
         {Kind::Shell, 8, {0.5, 0.5, 0.5}, {0.9, 0.6, 0.2}, SBR_SHADING_NORMALS, 0},
         {Kind::Box, 7, {0.5, 1.5, -0.6}, {0.5, 0.2, 0.5}, SBR_SHADING_FULL, 0},
+        // The root cube partly off the image (the beam searches only the tiles of its projection;
+        // the rest are cleared to the sky), and not in view at all (no tile listed).
+        {Kind::Shell, 8, {1.2, 0.7, -0.8}, {1.3, 0.55, 0.5}, SBR_SHADING_FULL, 0},
+        {Kind::Shell, 8, {0.5, 0.5, -0.6}, {0.5, 0.5, -2.0}, SBR_SHADING_FULL, 0, false},
     };
     for (const Case& C : Cases)
     {
@@ -487,7 +493,8 @@ TEST(RenderGL, BeamStartGivesTheSameHits)
                 RgbaDiffer += std::memcmp(&Rgba[0][4 * I], &Rgba[1][4 * I], 4) != 0;
             }
             const size_t Hits = size_t(std::count_if(Depth[1].begin(), Depth[1].end(), [](float D) { return std::isfinite(D); }));
-            EXPECT_GT(Hits, Px / 20) << "depth " << C.Depth << ": the camera should see the scene";
+            if (C.InView) EXPECT_GT(Hits, Px / 20) << "depth " << C.Depth << ": the camera should see the scene";
+            else EXPECT_EQ(Hits, 0u) << "depth " << C.Depth << ": the scene is behind the camera";
             EXPECT_EQ(CellsDiffer, 0u) << "depth " << C.Depth << " precision " << int(Pr);
             EXPECT_EQ(DepthDiffer, 0u) << "depth " << C.Depth << " precision " << int(Pr);
             EXPECT_EQ(RgbaDiffer, 0u) << "depth " << C.Depth << " precision " << int(Pr);

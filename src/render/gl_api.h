@@ -44,6 +44,7 @@ namespace gl {
     X(PFNGLPROGRAMUNIFORM1IPROC, glProgramUniform1i)                                               \
     X(PFNGLPROGRAMUNIFORM2IPROC, glProgramUniform2i)                                               \
     X(PFNGLPROGRAMUNIFORM2UIPROC, glProgramUniform2ui)                                             \
+    X(PFNGLPROGRAMUNIFORM4IPROC, glProgramUniform4i)                                               \
     X(PFNGLPROGRAMUNIFORM1FPROC, glProgramUniform1f)                                               \
     X(PFNGLPROGRAMUNIFORM3FPROC, glProgramUniform3f)                                               \
     X(PFNGLPROGRAMUNIFORM1DPROC, glProgramUniform1d)                                               \
@@ -62,6 +63,9 @@ namespace gl {
     X(PFNGLBINDTEXTUREUNITPROC, glBindTextureUnit)                                                 \
     X(PFNGLGETTEXTUREIMAGEPROC, glGetTextureImage)                                                 \
     X(PFNGLDISPATCHCOMPUTEPROC, glDispatchCompute)                                                 \
+    X(PFNGLDISPATCHCOMPUTEINDIRECTPROC, glDispatchComputeIndirect)                                 \
+    X(PFNGLBINDBUFFERPROC, glBindBuffer)                                                           \
+    X(PFNGLCLEARTEXIMAGEPROC, glClearTexImage)                                                     \
     X(PFNGLMEMORYBARRIERPROC, glMemoryBarrier)                                                     \
     X(PFNGLCREATEQUERIESPROC, glCreateQueries)                                                     \
     X(PFNGLDELETEQUERIESPROC, glDeleteQueries)                                                     \

@@ -98,7 +98,7 @@ struct sbr_render_data
     // the ray-casting pass.
     GLuint Queries[5] = {0, 0, 0, 0, 0};
     GpuBuffer Stats;
-    GpuBuffer Tiles;                    // per 8x8 tile, the beam pass's start t (sbr_real)
+    GpuBuffer Tiles;                    // the beam pass's tile list (beam.comp): group counts, entries
 
     std::vector<GpuBuffer> BlockChunks; // capacity in whole blocks
     std::vector<GpuBuffer> RecChunks;   // capacity in words (a power of two)
@@ -799,6 +799,62 @@ void DepthStats(const float* Depth, size_t Count, sbr_gpu_frame_stats& St)
     St.DepthMean = Hits ? Sum / double(Hits) : 0;
 }
 
+// The 8x8 tiles some ray of which may enter the root cube [0, N)^3 (eye in voxel units): the
+// rectangle [X0, X1) x [Y0, Y1) of tiles around the projections of the cube's corners, widened by
+// two pixels for the rounding of the kernels' rays; the whole image when a corner lies behind or
+// near the eye plane (the projection is then no bound). A ray that enters the cube passes through
+// the convex hull of the corners' projections, so its pixel centre lies in that rectangle.
+struct TileRect
+{
+    uint32_t X0, Y0, X1, Y1;
+};
+
+TileRect RootTiles(const sbr_view_data& View, const double Eye[3], double N, double TanHalf, uint32_t W, uint32_t H)
+{
+    const uint32_t TilesX = (W + 7) / 8, TilesY = (H + 7) / 8;
+    const TileRect All{0, 0, TilesX, TilesY};
+    // Camera coordinates (a, b, c) of a point p: p - eye = a F + b R + c U (Cramer's rule; the basis
+    // need not be orthonormal). The pixel ray is F + Sx R + Sy U, so the point's Sx = b / a.
+    const sbr_dvec3 F = View.Forward, R = View.Right, U = View.Up;
+    auto Det = [](const sbr_dvec3& A, const sbr_dvec3& B, const sbr_dvec3& C) {
+        return A.X * (B.Y * C.Z - B.Z * C.Y) - A.Y * (B.X * C.Z - B.Z * C.X) + A.Z * (B.X * C.Y - B.Y * C.X);
+    };
+    const double D = Det(F, R, U);
+    if (!(std::fabs(D) > 1e-6)) return All;
+    const double Aspect = double(W) / double(H);
+    double SxLo = 1e300, SxHi = -1e300, SyLo = 1e300, SyHi = -1e300;
+    for (int K = 0; K < 8; ++K)
+    {
+        const sbr_dvec3 P{(K & 1 ? N : 0.0) - Eye[0], (K & 2 ? N : 0.0) - Eye[1], (K & 4 ? N : 0.0) - Eye[2]};
+        const double A = Det(P, R, U) / D, B = Det(F, P, U) / D, C = Det(F, R, P) / D;
+        // Behind or close to the eye plane (relative to the cube's size and distance).
+        if (!(A > 1e-3 * (N + std::fabs(B) + std::fabs(C)))) return All;
+        SxLo = std::min(SxLo, B / A);
+        SxHi = std::max(SxHi, B / A);
+        SyLo = std::min(SyLo, C / A);
+        SyHi = std::max(SyHi, C / A);
+    }
+    // Pixel centre px + 0.5 = (Sx / (TanHalf W / H) + 1) W / 2; py + 0.5 = (1 - Sy / TanHalf) H / 2.
+    const double PxLo = (SxLo / (TanHalf * Aspect) + 1) * 0.5 * W - 0.5 - 2, PxHi = (SxHi / (TanHalf * Aspect) + 1) * 0.5 * W - 0.5 + 2;
+    const double PyLo = (1 - SyHi / TanHalf) * 0.5 * H - 0.5 - 2, PyHi = (1 - SyLo / TanHalf) * 0.5 * H - 0.5 + 2;
+    if (!(PxHi >= 0 && PyHi >= 0 && PxLo < double(W) && PyLo < double(H))) return TileRect{0, 0, 0, 0};
+    auto Tile = [](double Px, uint32_t Max) { return uint32_t(std::min(double(Max), std::max(0.0, std::floor(Px / 8)))); };
+    TileRect T{Tile(PxLo, TilesX), Tile(PyLo, TilesY), Tile(PxHi, TilesX - 1) + 1, Tile(PyHi, TilesY - 1) + 1};
+    return T;
+}
+
+// beam.comp's cut: an occupied cell of side below this fraction of a tile's footprint at its
+// distance bounds the tile's first hits as a leaf would (see Draw).
+constexpr double kBeamCut = 0.5;
+
+// The packed colour raycast.comp writes for RGB (its PackRgb).
+uint32_t PackRgb(const float C[3])
+{
+    uint32_t V = 0xFF000000u;
+    for (int K = 0; K < 3; ++K) V |= uint32_t(std::floor(std::min(1.0f, std::max(0.0f, C[K])) * 255.0f + 0.5f)) << (8 * K);
+    return V;
+}
+
 sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
                 const sbr_gpu_target& T, sbr_gpu_frame_stats& St)
 {
@@ -826,10 +882,11 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     // The beam pass bounds the first hit of rays that stop at leaves only (no level of detail).
     const bool Beam = Rd.BeamOn && Lod == 0;
     const uint32_t TilesX = (W + 7) / 8, TilesY = (H + 7) / 8;
+    const TileRect Rect = RootTiles(*View, Eye, double(uint64_t(1) << Rd.MaxDepth), TanHalf, W, H);
     if (Beam)
     {
         uint32_t Grown = 0;
-        const uint64_t Need = uint64_t(TilesX) * TilesY * (Rd.Config.Fp64 ? 8 : 4);
+        const uint64_t Need = 16 + uint64_t(TilesX) * TilesY * (Rd.Config.Fp64 ? 16 : 8);
         if (sbr_result E = Reserve(Rd, Function, Rd.Tiles, Need, std::max(Need, Rd.Limit), 0, Grown)) return E;
     }
     KernelVariant Variant;
@@ -864,6 +921,16 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     }
     P = Kernel;
     G.glProgramUniform2i(Rd.Beam, G.glGetUniformLocation(Rd.Beam, "uTiles"), GLint(TilesX), GLint(TilesY));
+    {
+        // The beam search stops at occupied cells smaller than half a tile's footprint at their
+        // distance: a bound looser by at most about that, for a much shorter search. (Measured
+        // on W6, d = 10: 0 (leaves only) and 1 cost the frame more, far and close.)
+        const double Cut = kBeamCut * 8 * 2 * TanHalf / H;
+        if (Rd.Config.Fp64) G.glProgramUniform1d(Rd.Beam, G.glGetUniformLocation(Rd.Beam, "uCut2"), Cut * Cut);
+        else G.glProgramUniform1f(Rd.Beam, G.glGetUniformLocation(Rd.Beam, "uCut2"), float(Cut * Cut));
+    }
+    G.glProgramUniform4i(Rd.Beam, G.glGetUniformLocation(Rd.Beam, "uTileRect"), GLint(Rect.X0), GLint(Rect.Y0),
+                         GLint(Rect.X1 - Rect.X0), GLint(Rect.Y1 - Rect.Y0));
     G.glProgramUniform1i(P, Loc("uTilesX"), GLint(TilesX));
     Real("uLod", Lod);
     Real("uVoxelSize", VS);
@@ -904,13 +971,42 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     G.glBeginQuery(GL_TIME_ELAPSED, Rd.Queries[1]);
     if (Beam)
     {
-        G.glUseProgram(Rd.Beam);
-        G.glDispatchCompute((TilesX * TilesY + 63) / 64, 1, 1);
-        G.glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+        // The kernel runs only over the tiles the beam pass lists: every other pixel keeps the miss
+        // result cleared here (full shading: the sky; normals: black; depth shading's colours
+        // come from depth_grey.comp).
+        const float Inf = std::numeric_limits<float>::infinity();
+        G.glClearTexImage(Rd.DepthTex, 0, GL_RED, GL_FLOAT, &Inf);
+        if (Opt.Shading != SBR_SHADING_DEPTH)
+        {
+            const float SkyRgb[3] = {Sky.X, Sky.Y, Sky.Z}, Black[3] = {0, 0, 0};
+            const uint32_t Miss = PackRgb(Opt.Shading == SBR_SHADING_FULL ? SkyRgb : Black);
+            G.glClearTexImage(Rd.ColourTex, 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &Miss);
+        }
+        if (T.Cells)
+        {
+            const GLint None[4] = {-1, -1, -1, -1};
+            G.glClearTexImage(Rd.CellTex, 0, GL_RGBA_INTEGER, GL_INT, None);
+        }
+        const uint32_t Groups[4] = {0, 1, 1, 0};
+        G.glNamedBufferSubData(Rd.Tiles.Id, 0, 16, Groups);
+        // beam.comp's invocations go in 4x2 blocks of tiles, 8 blocks per work group.
+        const uint32_t Blocks = ((Rect.X1 - Rect.X0 + 3) / 4) * ((Rect.Y1 - Rect.Y0 + 1) / 2);
+        if (Rect.X1 > Rect.X0 && Rect.Y1 > Rect.Y0)
+        {
+            G.glUseProgram(Rd.Beam);
+            G.glDispatchCompute((Blocks + 7) / 8, 1, 1);
+        }
+        G.glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_COMMAND_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
     }
     G.glQueryCounter(Rd.Queries[3], GL_TIMESTAMP);
     G.glUseProgram(P);
-    G.glDispatchCompute(GX, GY, 1);
+    if (Beam)
+    {
+        G.glBindBuffer(GL_DISPATCH_INDIRECT_BUFFER, Rd.Tiles.Id);
+        G.glDispatchComputeIndirect(0);
+        G.glBindBuffer(GL_DISPATCH_INDIRECT_BUFFER, 0);
+    }
+    else G.glDispatchCompute(GX, GY, 1);
     G.glQueryCounter(Rd.Queries[4], GL_TIMESTAMP);
     if (DepthMode)
     {
