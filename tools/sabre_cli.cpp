@@ -60,19 +60,23 @@ struct SceneOptions
     bool DepthGiven = false;
 };
 
+// Owns a scene (built, read or imported) and how long making it took.
+struct OwnedScene
+{
+    sbr_svo* Scene = nullptr;
+    double Ms = 0;
+    OwnedScene() = default;
+    OwnedScene(const OwnedScene&) = delete;
+    OwnedScene& operator=(const OwnedScene&) = delete;
+    ~OwnedScene() { SBR_DestroyScene(Scene); }
+};
+
 // A built-in scene over the unit cube. The sampler parameters must outlive the build.
-struct BuiltScene
+struct BuiltScene : OwnedScene
 {
     sbr_sphere_params Sphere{};
     sbr_box_params Box{};
     sbr_terrain_params Terrain{};
-    sbr_svo* Scene = nullptr;
-    double BuildMs = 0;
-
-    BuiltScene() = default;
-    BuiltScene(const BuiltScene&) = delete;
-    BuiltScene& operator=(const BuiltScene&) = delete;
-    ~BuiltScene() { SBR_DestroyScene(Scene); }
 };
 
 void BuildScene(const SceneOptions& O, BuiltScene& Out)
@@ -113,7 +117,7 @@ void BuildScene(const SceneOptions& O, BuiltScene& Out)
     }
     auto Start = std::chrono::steady_clock::now();
     Check(SBR_CreateScene(&Desc, &Out.Scene), "SBR_CreateScene");
-    Out.BuildMs = MsSince(Start);
+    Out.Ms = MsSince(Start);
 }
 
 // Parses exactly Count numbers separated by Sep ("1.5,2,3" or "640x360").
@@ -193,19 +197,8 @@ int Progress(double Fraction, void* UserData)
 }
 #endif
 
-// Owns a scene read from a file.
-struct FileScene
-{
-    sbr_svo* Scene = nullptr;
-    double LoadMs = 0;
-    FileScene() = default;
-    FileScene(const FileScene&) = delete;
-    FileScene& operator=(const FileScene&) = delete;
-    ~FileScene() { SBR_DestroyScene(Scene); }
-};
-
 // Reads a scene: .svo (SBR_LoadScene), .vox (MagicaVoxel) or .glb/.gltf (voxelised at Depth).
-void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, FileScene& Out)
+void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out)
 {
     const std::string E = Extension(Path);
     std::error_code Ec;
@@ -242,7 +235,7 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
     }
     else
         throw CliError(Path + ": unknown input type '" + E + "' (expected .svo, .vox, .glb or .gltf)");
-    Out.LoadMs = MsSince(Start);
+    Out.Ms = MsSince(Start);
 }
 
 void EnsureParent(const std::string& Out)
@@ -282,7 +275,7 @@ struct VoxelizeOptions
 
 int Voxelize(const VoxelizeOptions& VO)
 {
-    FileScene S;
+    OwnedScene S;
     LoadScene(VO.In, VO.Depth, VO.Solid, VO.Threads, true, S);
     auto Start = std::chrono::steady_clock::now();
     SaveScene(S.Scene, VO.Out);
@@ -293,7 +286,7 @@ int Voxelize(const VoxelizeOptions& VO)
     std::printf("wrote %s: depth %u, %llu voxels, %llu nodes, %s in memory, %s on disk\n", VO.Out.c_str(), I.MaxDepth,
                 static_cast<unsigned long long>(St.Voxels), static_cast<unsigned long long>(St.Nodes),
                 FormatBytes(St.TotalBytes).c_str(), FormatBytes(FileBytes(VO.Out)).c_str());
-    std::printf("time: read and voxelise %.1f ms, save %.1f ms\n", S.LoadMs, SaveMs);
+    std::printf("time: read and voxelise %.1f ms, save %.1f ms\n", S.Ms, SaveMs);
     return 0;
 }
 
@@ -358,20 +351,20 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
     if (Extension(Out) != ".png") throw CliError(Out + ": the output must be a .png file");
     double Cam[9] = {0, 0, 0, 0, 0, 0, 0, 1, 0};
     BuiltScene Built;
-    FileScene Loaded;
+    OwnedScene Loaded;
     const sbr_svo* Scene = nullptr;
     double SceneMs = 0;
     if (FromFile)
     {
         LoadScene(RO.Files[0], SO.DepthGiven ? SO.Depth : 0, RO.Solid, SO.Threads, true, Loaded);
         Scene = Loaded.Scene;
-        SceneMs = Loaded.LoadMs;
+        SceneMs = Loaded.Ms;
     }
     else
     {
         BuildScene(SO, Built);
         Scene = Built.Scene;
-        SceneMs = Built.BuildMs;
+        SceneMs = Built.Ms;
     }
     if (RO.Camera.empty())
     {
@@ -505,7 +498,7 @@ int Edit(const EditOptions& EO)
         throw CliError("--op paint needs --colour RRGGBB");
     const std::string E = Extension(EO.In);
     if (E != ".svo" && E != ".vox") throw CliError(EO.In + ": edit reads .svo or .vox scenes");
-    FileScene S;
+    OwnedScene S;
     LoadScene(EO.In, 0, false, EO.Threads, false, S);
     uint64_t Changed = 0;
     auto Start = std::chrono::steady_clock::now();
@@ -517,7 +510,7 @@ int Edit(const EditOptions& EO)
     const sbr_scene_stats St = Stats(S.Scene);
     std::printf("%s %s: %llu voxels changed; wrote %s: %llu voxels\n", EO.Brush.c_str(), EO.Op.c_str(),
                 static_cast<unsigned long long>(Changed), EO.Out.c_str(), static_cast<unsigned long long>(St.Voxels));
-    std::printf("time: load %.1f ms, edit %.1f ms, save %.1f ms\n", S.LoadMs, EditMs, SaveMs);
+    std::printf("time: load %.1f ms, edit %.1f ms, save %.1f ms\n", S.Ms, EditMs, SaveMs);
     return 0;
 }
 
@@ -543,7 +536,7 @@ int InfoFile(const std::string& Path, uint32_t Threads)
         std::printf("far pointers     %llu\n", U(F.FarPtrs));
         std::printf("attr records     %llu\n", U(F.AttrRecords));
     }
-    FileScene S;
+    OwnedScene S;
     try
     {
         LoadScene(Path, 0, false, Threads, false, S);
@@ -558,7 +551,7 @@ int InfoFile(const std::string& Path, uint32_t Threads)
     std::printf("leaves           %llu\n", U(St.Leaves));
     std::printf("memory bytes     %llu (%s)\n", U(St.TotalBytes), FormatBytes(St.TotalBytes).c_str());
     if (St.Voxels) std::printf("bytes per voxel  %.3f (in memory)\n", double(St.TotalBytes) / double(St.Voxels));
-    std::printf("load ms          %.1f\n", S.LoadMs);
+    std::printf("load ms          %.1f\n", S.Ms);
     Check(SBR_ValidateScene(S.Scene), "validation");
     std::printf("validation       ok (checksums, sizes, structure)\n");
     return 0;
@@ -586,7 +579,7 @@ int Info(const SceneOptions& SO)
     std::printf("attribute bytes  %llu (%s)\n", U(S.AttributeBytes), FormatBytes(S.AttributeBytes).c_str());
     std::printf("total bytes      %llu (%s)\n", U(S.TotalBytes), FormatBytes(S.TotalBytes).c_str());
     if (S.Voxels) std::printf("bytes per voxel  %.3f\n", double(S.TotalBytes) / double(S.Voxels));
-    std::printf("build ms         %.1f\n", Scene.BuildMs);
+    std::printf("build ms         %.1f\n", Scene.Ms);
     return 0;
 }
 
