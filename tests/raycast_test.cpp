@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_scenes.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -16,34 +18,19 @@
 
 namespace {
 
+using sbr_test::Hash;
+using sbr_test::HashColour;
+using sbr_test::HashNormal;
+using sbr_test::SceneHandle;
+
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // ---- scenes ------------------------------------------------------------------------------------
-
-struct SceneHandle
-{
-    sbr_svo* S = nullptr;
-    SceneHandle() = default;
-    SceneHandle(const SceneHandle&) = delete;
-    SceneHandle& operator=(const SceneHandle&) = delete;
-    ~SceneHandle() { SBR_DestroyScene(S); }
-};
 
 // Random noise plus a solid block (its aligned 16-cubes become coarse leaves).
 constexpr int kNoiseN = 128;
 const int kBlockMin[3] = {64, 32, 16};
 const int kBlockMax[3] = {96, 64, 48};
-
-uint32_t Hash(int X, int Y, int Z, int W = 0)
-{
-    uint32_t H = uint32_t(X) * 73856093u ^ uint32_t(Y) * 19349663u ^ uint32_t(Z) * 83492791u ^ uint32_t(W) * 2654435761u;
-    H ^= H >> 13;
-    H *= 0x5bd1e995u;
-    H ^= H >> 15;
-    H *= 0x27d4eb2du;
-    H ^= H >> 16;
-    return H;
-}
 
 bool InBlock(int X, int Y, int Z)
 {
@@ -64,20 +51,6 @@ sbr_shape_class NoiseShape(sbr_box B, const sbr_svo*, const void*)
     return SBR_SHAPE_PARTIAL;
 }
 
-sbrv3 NoiseColour(sbr_box B, const sbr_svo*, const void*)
-{
-    uint32_t H = Hash(B.Min.X, B.Min.Y, B.Min.Z, B.Size);
-    return sbrv3{float(H & 255u) / 255.f, float(H >> 8 & 255u) / 255.f, float(H >> 16 & 255u) / 255.f};
-}
-
-sbrv3 NoiseNormal(sbr_box B, const sbr_svo*, const void*)
-{
-    uint32_t H = Hash(B.Min.X, B.Min.Y, B.Min.Z, B.Size + 7);
-    float V[3] = {float(H & 1023u) / 1023.f - 0.5f, float(H >> 10 & 1023u) / 1023.f - 0.5f, float(H >> 20 & 1023u) / 1023.f - 0.45f};
-    float L = std::sqrt(V[0] * V[0] + V[1] * V[1] + V[2] * V[2]);
-    return sbrv3{V[0] / L, V[1] / L, V[2] / L};
-}
-
 void BuildNoise(SceneHandle& H, bool Attributes = true)
 {
     sbr_scene_desc D{};
@@ -85,8 +58,8 @@ void BuildNoise(SceneHandle& H, bool Attributes = true)
     D.Shape.SamplerFn = NoiseShape;
     if (Attributes)
     {
-        D.Colour.SamplerFn = NoiseColour;
-        D.Normal.SamplerFn = NoiseNormal;
+        D.Colour.SamplerFn = HashColour;
+        D.Normal.SamplerFn = HashNormal;
     }
     ASSERT_EQ(SBR_CreateScene(&D, &H.S), SBR_OK) << SBR_GetLastError();
 }
@@ -330,8 +303,8 @@ TEST(RayCast, RandomRaysMatchDenseReference)
                     Hit.Voxel.Y >= Hit.Cell.Min.Y && Hit.Voxel.Y < Hit.Cell.Min.Y + Hit.Cell.Size &&
                     Hit.Voxel.Z >= Hit.Cell.Min.Z && Hit.Voxel.Z < Hit.Cell.Min.Z + Hit.Cell.Size);
         if (Hit.Cell.Size > 1) ++Coarse;
-        EXPECT_EQ(Hit.Colour, SBR_PackColour(NoiseColour(Hit.Cell, nullptr, nullptr)));
-        sbrv3 N = SBR_UnpackNormal(SBR_PackNormal(NoiseNormal(Hit.Cell, nullptr, nullptr)));
+        EXPECT_EQ(Hit.Colour, SBR_PackColour(HashColour(Hit.Cell, nullptr, nullptr)));
+        sbrv3 N = SBR_UnpackNormal(SBR_PackNormal(HashNormal(Hit.Cell, nullptr, nullptr)));
         EXPECT_EQ(std::memcmp(&N, &Hit.Normal, sizeof N), 0);
     }
     EXPECT_EQ(Mismatches, 0);

@@ -13,6 +13,8 @@ static uint64_t gTrSteps[4];
 
 #include <gtest/gtest.h>
 
+#include "test_scenes.h"
+
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -21,27 +23,12 @@ static uint64_t gTrSteps[4];
 
 namespace {
 
+using sbr_test::Hash;
+using sbr_test::HashColour;
+using sbr_test::HashNormal;
+using sbr_test::SceneHandle;
+
 constexpr double kPi = 3.14159265358979323846;
-
-struct SceneHandle
-{
-    sbr_svo* S = nullptr;
-    SceneHandle() = default;
-    SceneHandle(const SceneHandle&) = delete;
-    SceneHandle& operator=(const SceneHandle&) = delete;
-    ~SceneHandle() { SBR_DestroyScene(S); }
-};
-
-uint32_t Hash(int X, int Y, int Z, int W = 0)
-{
-    uint32_t H = uint32_t(X) * 73856093u ^ uint32_t(Y) * 19349663u ^ uint32_t(Z) * 83492791u ^ uint32_t(W) * 2654435761u;
-    H ^= H >> 13;
-    H *= 0x5bd1e995u;
-    H ^= H >> 15;
-    H *= 0x27d4eb2du;
-    H ^= H >> 16;
-    return H;
-}
 
 // ---- scenes ------------------------------------------------------------------------------------
 // Noise (1% of voxels) plus a solid block, whose aligned cubes become coarse leaves (d = 7).
@@ -59,20 +46,6 @@ sbr_shape_class NoiseShape(sbr_box B, const sbr_svo*, const void*)
         return InBlock || Hash(B.Min.X, B.Min.Y, B.Min.Z) % 100 == 0 ? SBR_SHAPE_PARTIAL : SBR_SHAPE_EMPTY;
     }
     return SBR_SHAPE_PARTIAL;
-}
-
-sbrv3 CellColour(sbr_box B, const sbr_svo*, const void*)
-{
-    uint32_t H = Hash(B.Min.X, B.Min.Y, B.Min.Z, B.Size);
-    return sbrv3{float(H & 255u) / 255.f, float(H >> 8 & 255u) / 255.f, float(H >> 16 & 255u) / 255.f};
-}
-
-sbrv3 CellNormal(sbr_box B, const sbr_svo*, const void*)
-{
-    uint32_t H = Hash(B.Min.X, B.Min.Y, B.Min.Z, B.Size + 7);
-    float V[3] = {float(H & 1023u) / 1023.f - 0.5f, float(H >> 10 & 1023u) / 1023.f - 0.5f, float(H >> 20 & 1023u) / 1023.f - 0.45f};
-    float L = std::sqrt(V[0] * V[0] + V[1] * V[1] + V[2] * V[2]);
-    return sbrv3{V[0] / L, V[1] / L, V[2] / L};
 }
 
 // Terrain (d = 8): column (x, z) is solid for y < height(x, z).
@@ -121,8 +94,8 @@ Scenes& GetScenes()
         N.MaxDepth = 7;
         N.Shape.SamplerFn = NoiseShape;
         EXPECT_EQ(SBR_CreateScene(&N, &Sc->Noise.S), SBR_OK) << SBR_GetLastError();
-        N.Colour.SamplerFn = CellColour;
-        N.Normal.SamplerFn = CellNormal;
+        N.Colour.SamplerFn = HashColour;
+        N.Normal.SamplerFn = HashNormal;
         EXPECT_EQ(SBR_CreateScene(&N, &Sc->NoiseAttr.S), SBR_OK) << SBR_GetLastError();
 
         Sc->Heights.resize(kTerrainN * kTerrainN);
@@ -132,7 +105,7 @@ Scenes& GetScenes()
         T.MaxDepth = 8;
         T.Shape.SamplerFn = TerrainShape;
         T.Shape.UserData = Sc->Heights.data();
-        T.Colour.SamplerFn = CellColour;
+        T.Colour.SamplerFn = HashColour;
         EXPECT_EQ(SBR_CreateScene(&T, &Sc->Terrain.S), SBR_OK) << SBR_GetLastError();
 
         // Deep: d = 17, a solid sphere of radius 60 voxels (coarse leaves inside, voxels on the

@@ -1,0 +1,49 @@
+// Pieces the CPU ray-casting and rendering tests share: a scene owner and the hashed cell
+// attributes their noise scenes store (colour and normal from the cell's corner and size, so a
+// test can recompute what any hit cell must hold).
+#pragma once
+
+#include "sabre/sabre.h"
+
+#include <cmath>
+#include <cstdint>
+
+namespace sbr_test {
+
+struct SceneHandle
+{
+    sbr_svo* S = nullptr;
+    SceneHandle() = default;
+    SceneHandle(const SceneHandle&) = delete;
+    SceneHandle& operator=(const SceneHandle&) = delete;
+    ~SceneHandle() { SBR_DestroyScene(S); }
+};
+
+inline uint32_t Hash(int X, int Y, int Z, int W = 0)
+{
+    uint32_t H = uint32_t(X) * 73856093u ^ uint32_t(Y) * 19349663u ^ uint32_t(Z) * 83492791u ^ uint32_t(W) * 2654435761u;
+    H ^= H >> 13;
+    H *= 0x5bd1e995u;
+    H ^= H >> 15;
+    H *= 0x27d4eb2du;
+    H ^= H >> 16;
+    return H;
+}
+
+// Colour and normal samplers: a function of the cell alone.
+inline sbrv3 HashColour(sbr_box B, const sbr_svo*, const void*)
+{
+    const uint32_t H = Hash(B.Min.X, B.Min.Y, B.Min.Z, B.Size);
+    return sbrv3{float(H & 255u) / 255.f, float(H >> 8 & 255u) / 255.f, float(H >> 16 & 255u) / 255.f};
+}
+
+inline sbrv3 HashNormal(sbr_box B, const sbr_svo*, const void*)
+{
+    const uint32_t H = Hash(B.Min.X, B.Min.Y, B.Min.Z, B.Size + 7);
+    const float V[3] = {float(H & 1023u) / 1023.f - 0.5f, float(H >> 10 & 1023u) / 1023.f - 0.5f,
+                        float(H >> 20 & 1023u) / 1023.f - 0.45f};
+    const float L = std::sqrt(V[0] * V[0] + V[1] * V[1] + V[2] * V[2]);
+    return sbrv3{V[0] / L, V[1] / L, V[2] / L};
+}
+
+} // namespace sbr_test
