@@ -158,6 +158,15 @@ std::vector<uint8_t> Render(const sbr_svo* S, sbr_shading Shading)
     return Px;
 }
 
+// What a round trip must keep: every voxel with its attributes, and the pixels of shaded and
+// normal renders (interior averages included).
+void ExpectSameScene(const sbr_svo* A, const sbr_svo* B)
+{
+    ExpectSameVoxels(A, B);
+    EXPECT_EQ(Render(A, SBR_SHADING_FULL), Render(B, SBR_SHADING_FULL));
+    EXPECT_EQ(Render(A, SBR_SHADING_NORMALS), Render(B, SBR_SHADING_NORMALS));
+}
+
 // Recomputes the header checksum after a forged field (bytes 248..255 over 0..247).
 void Reseal(std::vector<uint8_t>& F)
 {
@@ -203,9 +212,7 @@ TEST(SceneFile, RoundTripEveryVoxelAttributeAndPixel)
         Scene B;
         ASSERT_EQ(SBR_LoadScene(Path.c_str(), nullptr, &B.S), SBR_OK) << SBR_GetLastError();
         ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK);
-        ExpectSameVoxels(A.S, B.S);
-        EXPECT_EQ(Render(A.S, SBR_SHADING_FULL), Render(B.S, SBR_SHADING_FULL));
-        EXPECT_EQ(Render(A.S, SBR_SHADING_NORMALS), Render(B.S, SBR_SHADING_NORMALS));
+        ExpectSameScene(A.S, B.S);
         // The file packs sibling arrays in post-order into full blocks, as the builder does (its
         // parallel build orders the top levels last, so the layouts may differ slightly).
         sbr_scene_stats SA, SB;
@@ -342,9 +349,7 @@ TEST(SceneFile, EditedSceneRoundTrip)
     sbr_load_options LO{};
     LO.FullValidation = 1;
     ASSERT_EQ(SBR_LoadScene(Path.c_str(), &LO, &B.S), SBR_OK) << SBR_GetLastError();
-    ExpectSameVoxels(A.S, B.S);
-    EXPECT_EQ(Render(A.S, SBR_SHADING_FULL), Render(B.S, SBR_SHADING_FULL));
-    EXPECT_EQ(Render(A.S, SBR_SHADING_NORMALS), Render(B.S, SBR_SHADING_NORMALS));
+    ExpectSameScene(A.S, B.S);
     sbr_scene_stats SA, SB;
     ASSERT_EQ(SBR_GetSceneStats(A.S, &SA), SBR_OK);
     ASSERT_EQ(SBR_GetSceneStats(B.S, &SB), SBR_OK);
