@@ -75,6 +75,20 @@ struct Point
             R = C;
         }
     }
+    static void Prefetch(const Block* B, uint32_t Slot)
+    {
+#if defined(__GNUC__)
+        __builtin_prefetch(&B->Entries[Slot]);
+#else
+        (void)B, (void)Slot;
+#endif
+    }
+    // The run AllocSlots(K) would pop from the free lists, if any.
+    static void PrefetchFree(const Block* B, uint32_t K)
+    {
+        for (uint32_t M = K; M <= 8; ++M)
+            if (B->Edit.FreeNodes[M] != kNone) return Prefetch(B, B->Edit.FreeNodes[M]);
+    }
     NodeRef FirstOf(NodeRef R, uint32_t W) const
     {
         if (!IsFar(W)) return NodeRef{R.Blk, ChildPtr(W)};
@@ -622,6 +636,11 @@ struct Point
             const uint32_t Ba = Old.Blk;
             Block* BA = S.Blocks[Ba];
             const bool Tail = K && Old.Slot + K == BA->NextFreeSlot && BA->NextFreeSlot < kEntriesPerBlock;
+            // The words read next are far apart and mostly not cached: start loading the old array
+            // and the free runs the allocations will pop (their links), so the misses overlap.
+            if (K) Prefetch(BA, Old.Slot);
+            PrefetchFree(BA, K + 1);
+            if (Chain > 1) PrefetchFree(BA, 1);
             // (A near pointer means the same block: N.Blk != Ba only behind N's own far pointer.)
             uint8_t Seq[SBR_MAX_DEPTH + 2];
             const size_t NS = InsertRuns(Tail ? 0 : K + 1, Chain, Seq);
