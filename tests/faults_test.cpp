@@ -630,6 +630,7 @@ TEST(Faults, SaveScene)
 {
     // Saving with allocations refused: SBR_OK or out of memory, and the file on disk is then
     // either the new scene or still the previous one, never a broken file.
+    bool Edited = false;
     auto Setup = [&](HookAlloc& A) {
         sbr_box_params Bx{};
         Bx.Min = sbr_ivec3{1, 2, 3};
@@ -642,17 +643,84 @@ TEST(Faults, SaveScene)
         D.Allocator = A.Hooks();
         sbr_svo* S = nullptr;
         EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_OK) << SBR_GetLastError();
+        // An edited scene: validating it before the write allocates (free lists).
+        if (S && Edited) { EXPECT_EQ(SBR_InsertVoxel(S, sbr_ivec3{14, 1, 1}, nullptr), SBR_OK) << SBR_GetLastError(); }
         return S;
     };
     const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/faults_save.svo";
-    EveryK_OnScene("save file d=4", Setup, [&](sbr_svo* S) {
-        sbr_save_options O{};
-        O.NoSync = 1;
-        sbr_result R = SBR_SaveScene(S, Path.c_str(), &O);
-        // Whatever happened, the file loads (the previous or the new scene).
-        sbr_svo* L = nullptr;
+    for (bool E : {false, true})
+    {
+        Edited = E;
+        EveryK_OnScene(E ? "save file d=4 edited" : "save file d=4", Setup, [&](sbr_svo* S) {
+            sbr_save_options O{};
+            O.NoSync = 1;
+            sbr_result R = SBR_SaveScene(S, Path.c_str(), &O);
+            // Whatever happened, the file loads (the previous or the new scene).
+            sbr_svo* L = nullptr;
+            gInj.Armed = false;
+            if (SBR_LoadScene(Path.c_str(), nullptr, &L) != SBR_OK) R = SBR_ERROR_INTERNAL;
+            SBR_DestroyScene(L);
+            return R;
+        }, true);
+    }
+}
+
+TEST(Faults, VoxFiles)
+{
+    // A MagicaVoxel file written from a scene with colours (exported unrefused), imported with
+    // every allocation refused in turn; then exports refused in turn: the file on disk is the
+    // previous one or the new one, never a broken file.
+    auto Setup = [&](HookAlloc& A) {
+        // A box (one colour: the export's palette stays small, so every k runs quickly) with a
+        // few voxels of other colours.
+        sbr_box_params Bx{};
+        Bx.Min = sbr_ivec3{1, 2, 3};
+        Bx.Max = sbr_ivec3{12, 9, 15};
+        sbr_scene_desc D{};
+        D.MaxDepth = 4;
+        D.Shape = SBR_BoxSampler(&Bx);
+        D.Colour = SBR_BoxColourSampler(&Bx);
+        D.Threads = 1;
+        D.Allocator = A.Hooks();
+        sbr_svo* S = nullptr;
+        EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_OK) << SBR_GetLastError();
+        for (int32_t I = 0; S && I < 3; ++I)
+        {
+            sbr_voxel_attr At{};
+            At.Colour = 0xFF000000u | (0x40u << (8 * I));
+            EXPECT_EQ(SBR_InsertVoxel(S, sbr_ivec3{14, I, 2 * I}, &At), SBR_OK) << SBR_GetLastError();
+        }
+        return S;
+    };
+    const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/faults.vox";
+    uint64_t Voxels = 0;
+    {
+        HookAlloc A;
+        sbr_svo* S = Setup(A);
+        ASSERT_TRUE(S);
+        ASSERT_EQ(SBR_ExportVoxFile(S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+        sbr_scene_stats St{};
+        ASSERT_EQ(SBR_GetSceneStats(S, &St), SBR_OK);
+        Voxels = St.Voxels;
+        SBR_DestroyScene(S);
+    }
+    EveryK_Create("import .vox d=4", [&](const sbr_allocator& Hooks, sbr_svo** Out) {
+        sbr_vox_options O{};
+        O.Allocator = Hooks;
+        O.Threads = 1;
+        sbr_result R = SBR_ImportVoxFile(Path.c_str(), &O, Out);
+        sbr_scene_stats St{};
+        if (R == SBR_OK && (SBR_GetSceneStats(*Out, &St) != SBR_OK || St.Voxels != Voxels)) return SBR_ERROR_INTERNAL;
+        return R;
+    });
+    EveryK_OnScene("export .vox d=4", Setup, [&](sbr_svo* S) {
+        sbr_result R = SBR_ExportVoxFile(S, Path.c_str(), nullptr);
         gInj.Armed = false;
-        if (SBR_LoadScene(Path.c_str(), nullptr, &L) != SBR_OK) R = SBR_ERROR_INTERNAL;
+        sbr_svo* L = nullptr;
+        sbr_scene_stats St{};
+        if (SBR_ImportVoxFile(Path.c_str(), nullptr, &L) != SBR_OK || SBR_GetSceneStats(L, &St) != SBR_OK ||
+            St.Voxels != Voxels)
+            R = SBR_ERROR_INTERNAL;
         SBR_DestroyScene(L);
         return R;
     }, true);
@@ -777,6 +845,15 @@ TEST(Faults, Edits)
         EveryK_OnScene("brush paint sphere" + Tag, Setup, [&](sbr_svo* S) { return SBR_ApplyBrush(S, &Paint, nullptr); },
                        true);
         EveryK_OnScene("compact" + Tag, Setup, [&](sbr_svo* S) { return SBR_CompactScene(S); }, true);
+        // Options first (on a fresh scene this allocates the edit state), then a delete inside the
+        // box whose exposed neighbours keep their normals: the result must show both took effect.
+        EveryK_OnScene("set edit options, then delete" + Tag, Setup, [&](sbr_svo* S) {
+            sbr_edit_options O{};
+            O.CompactWaste = -1;
+            O.KeepNeighbourNormals = 1;
+            const sbr_result R = SBR_SetEditOptions(S, &O);
+            return R != SBR_OK ? R : SBR_DeleteVoxel(S, sbr_ivec3{3, 3, 3});
+        }, true);
     }
 }
 

@@ -166,5 +166,14 @@ sbr_result InputFile::Read(void* Dst, size_t Bytes)
     return SBR_OK;
 }
 
+sbr_result CheckSceneValid(const char* Fn, const sbr_svo* S, const char* What)
+{
+    const sbr_result R = SBR_ValidateScene(S);
+    if (R == SBR_OK) return SBR_OK;
+    const std::string Why = SBR_GetLastError();
+    if (R == SBR_ERROR_OUT_OF_MEMORY) return Fail(R, "%s: out of memory checking the scene: %s", Fn, Why.c_str());
+    return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, What, Why.c_str());
+}
+
 } // namespace io
 } // namespace sbr

@@ -105,6 +105,11 @@ private:
     uint64_t Size_ = 0;
 };
 
+// SBR_ValidateScene before writing (or after reading) a scene: SBR_OK; out of memory as such
+// (the check itself allocates on edited scenes); any other failure SBR_ERROR_CORRUPT, its message
+// "Fn: What: <the validator's reason>".
+sbr_result CheckSceneValid(const char* Fn, const sbr_svo* S, const char* What);
+
 // Imports a MagicaVoxel .vox image (SBR_ImportVoxFile after reading the file; the fuzz target).
 // Name is the file's name in messages.
 sbr_result ImportVoxData(const char* Fn, const char* Name, const std::vector<uint8_t>& Data,

@@ -653,11 +653,7 @@ sbr_result Prepare(const char* Fn, const sbr_svo* Scene, std::unique_ptr<Plan>& 
         H.Layout();
         return SBR_OK;
     }
-    if (SBR_ValidateScene(Scene) != SBR_OK)
-    {
-        std::string Err = SBR_GetLastError();
-        return Fail(SBR_ERROR_CORRUPT, "%s: the scene is invalid, nothing written: %s", Fn, Err.c_str());
-    }
+    if (sbr_result R = CheckSceneValid(Fn, Scene, "the scene is invalid, nothing written")) return R;
     P.reset(new Plan(*Scene));
     size_t Slots = 0;
     for (const Block* B : Scene->Blocks) Slots += B->NextFreeSlot;
@@ -824,11 +820,8 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
 
     char Why[256];
     if (!CheckCanonical(S, Why, sizeof Why, Opt ? Opt->Threads : 0)) return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, Name, Why);
-    if (Opt && Opt->FullValidation && SBR_ValidateScene(&S) != SBR_OK)
-    {
-        std::string Err = SBR_GetLastError();
-        return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, Name, Err.c_str());
-    }
+    if (Opt && Opt->FullValidation)
+        if (sbr_result R = CheckSceneValid(Fn, &S, Name)) return R;
     *Out = Own.Release();
     return SBR_OK;
 }

@@ -428,11 +428,7 @@ sbr_result ExportVox(const char* Fn, const sbr_svo& S, const char* Path)
     if (S.MaxDepth > 11)
         return Fail(SBR_ERROR_UNSUPPORTED, "%s: depth %u is above 11 (MagicaVoxel scenes span at most 2048 voxels)", Fn,
                     S.MaxDepth);
-    if (SBR_ValidateScene(&S) != SBR_OK)
-    {
-        std::string Why = SBR_GetLastError();
-        return Fail(SBR_ERROR_CORRUPT, "%s: the scene is invalid, nothing written: %s", Fn, Why.c_str());
-    }
+    if (sbr_result R = CheckSceneValid(Fn, &S, "the scene is invalid, nothing written")) return R;
     const int32_t N = 1 << S.MaxDepth;
     const int32_t Side = std::min(N, kMaxModelSide);
     const int32_t Tiles = N / Side;
