@@ -877,11 +877,15 @@ TEST(Faults, TakeChanges)
                            sbr_change_info I{};
                            sbr_result R = SBR_TakeChanges(S, Buf.data(), Buf.size(), &I);
                            if (SBR_GetEditStats(S, &E1) != SBR_OK) return SBR_ERROR_INTERNAL;
-                           if (R == SBR_OK && (E1.ChangedBlocks != 0 || I.ChangedBlocks != E0.ChangedBlocks))
-                               return SBR_ERROR_INTERNAL;
-                           if (R != SBR_OK && E1.ChangedBlocks != E0.ChangedBlocks) return SBR_ERROR_INTERNAL;
-                           for (uint64_t K = 0; R == SBR_OK && K < I.ChangedBlocks; ++K)
+                           if (R != SBR_OK) return E1.ChangedBlocks != E0.ChangedBlocks ? SBR_ERROR_INTERNAL : R;
+                           // A block is listed once per changed range, its entries together.
+                           uint64_t Blocks = 0;
+                           for (uint64_t K = 0; K < I.ChangedBlocks; ++K)
+                           {
                                if (Buf[K].Block >= I.Blocks || Buf[K].NodeBegin > Buf[K].NodeEnd) return SBR_ERROR_INTERNAL;
+                               Blocks += K == 0 || Buf[K].Block != Buf[K - 1].Block;
+                           }
+                           if (E1.ChangedBlocks != 0 || Blocks != E0.ChangedBlocks) return SBR_ERROR_INTERNAL;
                            return R;
                        },
                        true);

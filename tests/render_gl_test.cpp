@@ -689,7 +689,11 @@ TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
         sbr_gpu_update_stats U{};
         ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, Ch.data(), Ch.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
             << SBR_GetLastError();
-        EXPECT_EQ(U.BlocksUploaded, Ch.size());
+        std::vector<uint32_t> Distinct;
+        for (const sbr_block_change& C : Ch) Distinct.push_back(C.Block);
+        std::sort(Distinct.begin(), Distinct.end());
+        Distinct.erase(std::unique(Distinct.begin(), Distinct.end()), Distinct.end());
+        EXPECT_EQ(U.BlocksUploaded, Distinct.size()); // a block with several ranges is listed once per range
         if (U.BlocksMoved == 0)
         {
             EXPECT_EQ(U.BytesUploaded, Expected) << "step " << Step;
@@ -721,6 +725,111 @@ TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
     EXPECT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, nullptr, 1, 0, &U), SBR_ERROR_NULL_POINTER);
     EXPECT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, &Bad, 0, 8, &U), SBR_ERROR_INVALID_ARGUMENT);
     EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+// Every block's arrays, as an upload copies them (node words, first-record offsets, far pointers,
+// record bytes), to diff against after an edit.
+struct BlockImage
+{
+    std::vector<uint32_t> Nodes, Bases, Far;
+    std::vector<uint8_t> Recs;
+};
+std::vector<BlockImage> Snapshot(const sbr_svo* S)
+{
+    std::vector<BlockImage> Out;
+    for (uint32_t B = 0;; ++B)
+    {
+        sbr_block_data D{};
+        if (SBR_GetBlockData(S, B, &D) != SBR_OK) break;
+        BlockImage I;
+        I.Nodes.assign(D.Nodes, D.Nodes + D.NodeCount);
+        if (D.AttrBase) I.Bases.assign(D.AttrBase, D.AttrBase + D.NodeCount);
+        I.Far.assign(D.FarPtrs, D.FarPtrs + 2 * size_t(D.FarPtrCount));
+        I.Recs.assign(D.AttrRecords, D.AttrRecords + D.AttrBytes);
+        Out.push_back(std::move(I));
+    }
+    return Out;
+}
+// Bytes the GPU copy must receive to go from Before to After: the 4-byte words that differ (a
+// word past the old end counts as different), whole blocks for blocks the scene gained.
+uint64_t ChangedBytes(const std::vector<BlockImage>& Before, const std::vector<BlockImage>& After)
+{
+    auto Words = [](const auto& A, const auto& B, size_t Unit) {
+        uint64_t N = 0;
+        for (size_t I = 0; I < B.size(); I += Unit)
+            if (I >= A.size() || std::memcmp(&A[I], &B[I], std::min(Unit, B.size() - I) * sizeof(B[0])) != 0) N += 4;
+        return N;
+    };
+    uint64_t Bytes = 0;
+    for (size_t B = 0; B < After.size(); ++B)
+    {
+        static const BlockImage kEmpty{};
+        const BlockImage& O = B < Before.size() ? Before[B] : kEmpty;
+        const BlockImage& N = After[B];
+        Bytes += Words(O.Nodes, N.Nodes, 1) + Words(O.Bases, N.Bases, 1) + Words(O.Far, N.Far, 1) + Words(O.Recs, N.Recs, 4);
+    }
+    return Bytes;
+}
+
+TEST(RenderGL, SmallBrushUploadsFollowWhatTheEditWrote)
+{
+    // The change tracking keeps several ranges per block, so a small brush sends about what it
+    // wrote (diffed here, block by block, before and after the edit), not everything between its
+    // first and last write in each block; the GPU image after the range update is the CPU one.
+    // With and without attributes (W7 is geometry only).
+    for (const Kind K : {Kind::ShellNoAttr, Kind::Shell})
+    {
+        Scene S;
+        Build(S, K, 9);
+        RenderData R;
+        Create(R, S.S);
+        sbr_change_info CI{};
+        std::vector<sbr_block_change> Ch;
+        auto Take = [&] {
+            ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
+            Ch.resize(size_t(CI.ChangedBlocks));
+            ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
+        };
+        Take(); // the build's: already uploaded
+        const sbr_view_data V = Camera(160, 120, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+        const sbr_dvec3 P{389.7, 336.0, 86.8}; // the surface facing the camera, voxels
+        const double Radii[] = {2, 3, 8, 2, 5};
+        for (int Step = 0; Step < 5; ++Step)
+        {
+            const std::vector<BlockImage> Before = Snapshot(S.S);
+            sbr_brush B{};
+            B.Shape = SBR_BRUSH_SPHERE;
+            B.Op = Step % 2 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
+            const double Shift = Step < 2 ? 0.0 : Step < 4 ? 9.0 : -6.0; // removes hit what the add before made
+            B.Centre = sbr_dvec3{P.X + Shift, P.Y - 0.5 * Shift, P.Z - 0.3 * Shift};
+            B.Radius = Radii[Step];
+            B.Colour = 0xFF40A0E0u;
+            uint64_t Changed = 0;
+            ASSERT_EQ(SBR_ApplyBrush(S.S, &B, &Changed), SBR_OK) << SBR_GetLastError();
+            ASSERT_GT(Changed, 0u);
+            const uint64_t Written = ChangedBytes(Before, Snapshot(S.S));
+            Take();
+            ASSERT_EQ(CI.Relaid, 0u);
+            sbr_gpu_update_stats U{};
+            ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, Ch.data(), Ch.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
+                << SBR_GetLastError();
+            std::printf("%s step %d (r %g): %llu voxels, %llu bytes differ, %llu uploaded in %zu ranges, %u moved\n",
+                        K == Kind::Shell ? "attributes" : "geometry", Step, Radii[Step], (unsigned long long)Changed,
+                        (unsigned long long)Written, (unsigned long long)U.BytesUploaded, Ch.size(), U.BlocksMoved);
+            ASSERT_GT(Written, 0u);
+            // A range also covers the unchanged words between writes it merged, and a written word
+            // may keep its value (a node rewritten in place): a small multiple plus a little per
+            // range. A block whose far table or records outgrew their GPU place sends that table.
+            uint64_t Moved = 0;
+            if (U.BlocksMoved)
+                for (const sbr_block_change& C : Ch)
+                    Moved += S.S->Blocks[C.Block]->FarPtrs.size() * 8 + S.S->Blocks[C.Block]->AttrRecords.size();
+            EXPECT_LE(U.BytesUploaded, 3 * Written + 64 * Ch.size() + Moved) << "step " << Step;
+            const std::string Name = std::string(K == Kind::Shell ? "small_attr" : "small_geom") + std::to_string(Step);
+            Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL), Name.c_str());
+        }
+        EXPECT_EQ(R.GLErrors(), 0u);
+    }
 }
 
 // ---- bad input -------------------------------------------------------------------------------

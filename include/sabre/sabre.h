@@ -397,7 +397,13 @@ typedef struct sbr_edit_stats
 } sbr_edit_stats;
 SBR_API sbr_result SBR_GetEditStats(const sbr_svo* Scene, sbr_edit_stats* OutStats);
 
-/* Change tracking for a GPU copy: per block, the ranges written since the last take. */
+/* Change tracking for a GPU copy: per block, the ranges written since the last take. A block
+ * keeps up to 16 disjoint ranges per array (nodes, far pointers, records; the two nearest merge
+ * when a write would make more), so the bytes to send follow what the edits wrote, not the span
+ * between their first and last write. A block is listed once per range, in increasing order:
+ * its i-th entry holds the i-th node range, the i-th far pointer range and the i-th record range
+ * (an empty [0, 0) where that array has fewer). A block with no range left (all clipped) still
+ * has one entry. Callers that only want the blocks may treat repeated Block values as one. */
 typedef struct sbr_block_change
 {
     uint32_t Block;
@@ -412,7 +418,7 @@ typedef struct sbr_change_info
     uint32_t RootBlock, RootSlot;
     uint32_t RootChanged;   /* the root's place or the scene-wide attributes changed */
     uint32_t Relaid;        /* a compaction replaced every block (all are listed, whole) */
-    uint64_t ChangedBlocks; /* entries in the list */
+    uint64_t ChangedBlocks; /* entries in the list (blocks with several ranges count once per range) */
     uint64_t Bytes;         /* bytes the listed ranges cover (nodes and offsets, far pointers, records) */
 } sbr_change_info;
 /* With Out == NULL, only fills *OutInfo. Otherwise writes the ChangedBlocks entries to Out (which
@@ -700,7 +706,8 @@ typedef struct sbr_gpu_update_stats
     uint32_t Recompiled;     /* 1 when the kernel was rebuilt (a buffer was added) */
     double WallMs;           /* host time of the call (with SBR_GPU_UPDATE_WAIT: until the GPU copy is done) */
     uint32_t FenceWaits;     /* times the call waited for the GPU to release a staging slot */
-    uint32_t BlocksMoved;    /* SBR_UpdateRenderDataRanges: blocks sent whole (records or far pointers outgrew their place) */
+    uint32_t BlocksMoved;    /* SBR_UpdateRenderDataRanges: blocks whose records or far pointer table outgrew its
+                                place and moved (that table sent whole; the nodes still by range) */
 } sbr_gpu_update_stats;
 
 /* Bring the GPU copy up to date with Scene after edits: re-upload the listed blocks (block indices,
@@ -719,8 +726,9 @@ SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data* RenderData, const sbr_s
 /* As SBR_UpdateRenderData, sending only the byte ranges that changed, from the edits' change
  * tracking (SBR_TakeChanges): per listed block its node words and first-record offsets
  * [NodeBegin, NodeEnd), far pointers [FarPtrBegin, FarPtrEnd) and record bytes [AttrBegin,
- * AttrEnd) (widened to whole 4-byte words); a block whose records or far pointers outgrew their
- * GPU space is sent whole to a new place, and blocks the scene gained are sent whole (list them).
+ * AttrEnd) (widened to whole 4-byte words), every entry of a block listed several times; where
+ * a block's records or far pointer table outgrew its GPU space, that table alone moves to a new
+ * place and is sent whole, and blocks the scene gained are sent whole (list them).
  * After a compaction (sbr_change_info.Relaid) use SBR_UpdateRenderData with Blocks == NULL.
  * Flags: 0 or SBR_GPU_UPDATE_WAIT. */
 SBR_API sbr_result SBR_UpdateRenderDataRanges(sbr_render_data* RenderData, const sbr_svo* Scene,

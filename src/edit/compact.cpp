@@ -167,12 +167,12 @@ void CompactScene(sbr_svo& S)
     for (uint32_t I = 0; I < S.Blocks.size(); ++I)
     {
         Block* B = S.Blocks[I];
-        B->Edit.DirtyNodes[0] = 0;
-        B->Edit.DirtyNodes[1] = B->NextFreeSlot;
-        B->Edit.DirtyFar[0] = 0;
-        B->Edit.DirtyFar[1] = uint32_t(B->FarPtrs.size());
-        B->Edit.DirtyAttr[0] = 0;
-        B->Edit.DirtyAttr[1] = uint32_t(B->AttrRecords.size());
+        B->Edit.DirtyNodes.Clear();
+        B->Edit.DirtyNodes.Add(0, B->NextFreeSlot);
+        B->Edit.DirtyFar.Clear();
+        B->Edit.DirtyFar.Add(0, uint32_t(B->FarPtrs.size()));
+        B->Edit.DirtyAttr.Clear();
+        B->Edit.DirtyAttr.Add(0, uint32_t(B->AttrRecords.size()));
         B->Edit.Listed = 1;
         E.Changed.push_back(I);
         E.Used += B->NextFreeSlot;
@@ -473,35 +473,49 @@ SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t
         Info->RootSlot = Scene->Root.Slot;
         if (!Scene->Edit) return SBR_OK;
         EditState& E = *Scene->Edit;
-        Info->ChangedBlocks = E.Changed.size();
         Info->RootChanged = E.RootChanged;
         Info->Relaid = E.Relaid;
+        // A block has one entry per dirty range, the i-th entry holding its i-th node, far pointer
+        // and record range (empty where that array has fewer); at least one entry per block.
+        auto Entries = [&](const Block* B) {
+            return std::max<uint32_t>({1u, B->Edit.DirtyNodes.CountBelow(B->NextFreeSlot),
+                                       B->Edit.DirtyFar.CountBelow(uint32_t(B->FarPtrs.size())),
+                                       B->Edit.DirtyAttr.CountBelow(uint32_t(B->AttrRecords.size()))});
+        };
+        uint64_t Total = 0;
+        for (uint32_t Bi : E.Changed) Total += Entries(Scene->Blocks[Bi]);
+        Info->ChangedBlocks = Total;
         if (!Out) return SBR_OK; // count only
-        if (Capacity < E.Changed.size())
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_TakeChanges: %zu changed blocks do not fit %zu entries", E.Changed.size(), Capacity);
+        if (Capacity < Total)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_TakeChanges: %llu change entries do not fit %zu entries",
+                        (unsigned long long)Total, Capacity);
         const uint64_t NodeBytes = 4 + (Scene->AttrStride ? 4 : 0);
         size_t N = 0;
         for (uint32_t Bi : E.Changed)
         {
             Block* B = Scene->Blocks[Bi];
-            sbr_block_change C{};
-            C.Block = Bi;
-            auto Range = [](const uint32_t* R, uint32_t Limit, uint32_t& Lo, uint32_t& Hi) {
+            auto Range = [](const DirtyRanges& R, uint32_t I, uint32_t Limit, uint32_t& Lo, uint32_t& Hi) {
                 Lo = Hi = 0;
-                if (R[0] < R[1] && R[0] < Limit)
+                if (I < R.CountBelow(Limit))
                 {
-                    Lo = R[0];
-                    Hi = std::min(R[1], Limit);
+                    Lo = R.R[I].Lo;
+                    Hi = std::min(R.R[I].Hi, Limit);
                 }
             };
-            Range(B->Edit.DirtyNodes, B->NextFreeSlot, C.NodeBegin, C.NodeEnd);
-            Range(B->Edit.DirtyFar, uint32_t(B->FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
-            Range(B->Edit.DirtyAttr, uint32_t(B->AttrRecords.size()), C.AttrBegin, C.AttrEnd);
-            Info->Bytes += (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
-                           (C.AttrEnd - C.AttrBegin);
-            Out[N++] = C;
-            B->Edit.DirtyNodes[0] = B->Edit.DirtyFar[0] = B->Edit.DirtyAttr[0] = kNone;
-            B->Edit.DirtyNodes[1] = B->Edit.DirtyFar[1] = B->Edit.DirtyAttr[1] = 0;
+            for (uint32_t I = 0, K = Entries(B); I < K; ++I)
+            {
+                sbr_block_change C{};
+                C.Block = Bi;
+                Range(B->Edit.DirtyNodes, I, B->NextFreeSlot, C.NodeBegin, C.NodeEnd);
+                Range(B->Edit.DirtyFar, I, uint32_t(B->FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
+                Range(B->Edit.DirtyAttr, I, uint32_t(B->AttrRecords.size()), C.AttrBegin, C.AttrEnd);
+                Info->Bytes += (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
+                               (C.AttrEnd - C.AttrBegin);
+                Out[N++] = C;
+            }
+            B->Edit.DirtyNodes.Clear();
+            B->Edit.DirtyFar.Clear();
+            B->Edit.DirtyAttr.Clear();
             B->Edit.Listed = 0;
         }
         E.Changed.clear();

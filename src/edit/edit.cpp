@@ -119,7 +119,7 @@ struct Txn
         B->Edit.SnapRecs = uint32_t(B->AttrRecords.size());
     }
     void List(uint32_t Blk) { ListChanged(S, E, Blk); }
-    static void Widen(uint32_t* R, uint32_t Lo, uint32_t Hi) { WidenRange(R, Lo, Hi); }
+    static void Widen(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { WidenRange(R, Lo, Hi); }
     void Log(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Old) { E.Log.push_back(EditState::LogEntry{Kind, Blk, Index, Old}); }
 
     void SetNode(NodeRef R, uint32_t V, bool Dirty = true)

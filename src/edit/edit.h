@@ -64,7 +64,7 @@ struct EditState
 };
 
 // Change tracking: block Blk goes into E.Changed (once; may throw unless E.Changed has room for
-// every block); a dirty range R = [lo, hi) grows to hold [Lo, Hi).
+// every block); [Lo, Hi) joins the block's dirty ranges R (never throws).
 inline void ListChanged(sbr_svo& S, EditState& E, uint32_t Blk)
 {
     Block* B = S.Blocks[Blk];
@@ -72,11 +72,7 @@ inline void ListChanged(sbr_svo& S, EditState& E, uint32_t Blk)
     E.Changed.push_back(Blk);
     B->Edit.Listed = 1;
 }
-inline void WidenRange(uint32_t* R, uint32_t Lo, uint32_t Hi)
-{
-    if (Lo < R[0]) R[0] = Lo;
-    if (Hi > R[1]) R[1] = Hi;
-}
+inline void WidenRange(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { R.Add(Lo, Hi); }
 
 // Per-block free lists: one per run length 1..8 of node slots and of attribute records, and one
 // of far pointer slots, each linked through the first word of its free places. Returning places

@@ -98,7 +98,7 @@ struct Point
 
     // ---- change tracking (E.Changed has room for every block: see Prepare) ----
     void Mark(uint32_t Blk) { ListChanged(S, E, Blk); }
-    static void Widen(uint32_t* R, uint32_t Lo, uint32_t Hi) { WidenRange(R, Lo, Hi); }
+    static void Widen(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { WidenRange(R, Lo, Hi); }
     void DirtyNodes(uint32_t Blk, uint32_t Lo, uint32_t Hi) { Mark(Blk); Widen(S.Blocks[Blk]->Edit.DirtyNodes, Lo, Hi); }
     void DirtyFar(uint32_t Blk, uint32_t I) { Mark(Blk); Widen(S.Blocks[Blk]->Edit.DirtyFar, I, I + 1); }
     void DirtyRecs(uint32_t Blk, uint32_t Lo, uint32_t Hi) { Mark(Blk); Widen(S.Blocks[Blk]->Edit.DirtyAttr, Lo * Stride, Hi * Stride); }

@@ -441,6 +441,66 @@ void PutRecords(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk
 // that edits can add to them in place (and uploads stay range-exact) for a while: 1/8 more.
 uint32_t WithSlack(uint64_t N) { return uint32_t(N + N / 8 + (N ? 4 : 0)); }
 
+// Places block B's attribute records (afresh, or at the end of the record heap when they outgrew
+// their place) and sends them all.
+sbr_result PlaceRecords(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
+{
+    const uint64_t Recs = Blk.AttrRecords.size() / Rd.AttrStride;
+    if (Fresh || Recs > Pl.RecCap)
+    {
+        Pl.RecBase = uint32_t(Rd.RecUsed);
+        Pl.RecCap = Fresh ? WithSlack(Recs) : uint32_t(Recs * 2);
+        Rd.RecUsed += Pl.RecCap;
+    }
+    const uint32_t RW = Rd.AttrStride / 4;
+    const uint64_t ChunkWords = RecChunkWords(Rd);
+    const uint64_t EndWord = Rd.RecUsed * RW;
+    if (EndWord > ChunkWords * kMaxChunks)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: the scene is too large for the GPU: %llu bytes of attributes need more than %u "
+                         "buffers of %llu bytes (GL_MAX_SHADER_STORAGE_BLOCK_SIZE or MaxBufferBytes)",
+                         Up.Function, (unsigned long long)(EndWord * 4), kMaxChunks, (unsigned long long)(ChunkWords * 4));
+    // Make room up to EndWord: full chunks before the last, the last by doubling.
+    const uint32_t Chunks = uint32_t((EndWord + ChunkWords - 1) / ChunkWords);
+    if (Rd.RecChunks.size() < Chunks) Rd.RecChunks.resize(Chunks);
+    for (uint32_t C = 0; C < Chunks; ++C)
+    {
+        const uint64_t Need = C + 1 < Chunks ? ChunkWords : EndWord - uint64_t(C) * ChunkWords;
+        if (sbr_result E = Reserve(Rd, Up.Function, Rd.RecChunks[C], Need * 4, ChunkWords * 4, Rd.RecChunks[C].Bytes, Up.Grown))
+            return E;
+    }
+    PutRecords(Rd, Pl, Blk, 0, Recs * RW, Up);
+    return SBR_OK;
+}
+
+// Places block B's far pointer table in meta (afresh, or at the end when it outgrew its place)
+// and sends it all.
+sbr_result PlaceFarTable(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
+{
+    const uint32_t Far = uint32_t(Blk.FarPtrs.size());
+    if (Fresh || Far > Pl.FarCap)
+    {
+        Pl.FarBase = uint32_t(Rd.MetaUsed);
+        Pl.FarCap = Fresh ? WithSlack(Far) : std::max<uint32_t>(Far * 2, 8);
+        Rd.MetaUsed += uint64_t(Pl.FarCap) * 2;
+    }
+    if (Rd.MetaUsed * 4 > Rd.Limit)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: the scene is too large for the GPU: its block directory and far pointer tables (%llu bytes) "
+                         "exceed the storage buffer limit of %llu bytes",
+                         Up.Function, (unsigned long long)(Rd.MetaUsed * 4), (unsigned long long)Rd.Limit);
+    if (sbr_result E = Reserve(Rd, Up.Function, Rd.Meta, Rd.MetaUsed * 4, Rd.Limit, Rd.Meta.Bytes, Up.Grown)) return E;
+    Up.Put(Rd.Meta, uint64_t(Pl.FarBase) * 4, Blk.FarPtrs.data(), uint64_t(Far) * 8);
+    return SBR_OK;
+}
+
+// Block B's directory entry: where its far table and records are.
+void PutDirectory(sbr_render_data& Rd, uint32_t B, const BlockPlace& Pl, Uploader& Up)
+{
+    const uint32_t Dir[2] = {Pl.FarBase, Pl.RecBase};
+    Up.Put(Rd.Meta, uint64_t(B) * 8, Dir, 8);
+}
+
 // Uploads block B of S (nodes, offsets, records, far table), moving its records or far table to
 // the end of their heap when they outgrew their place.
 sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool Fresh, Uploader& Up)
@@ -471,67 +531,40 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
     {
         const uint32_t Bases = std::min<uint32_t>(uint32_t(Blk.AttrBase.size()), sbr::kEntriesPerBlock);
         Up.Put(CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk.AttrBase.data(), uint64_t(Bases) * 4);
-        const uint64_t Recs = Blk.AttrRecords.size() / Rd.AttrStride;
-        if (Fresh || Recs > Pl.RecCap)
-        {
-            Pl.RecBase = uint32_t(Rd.RecUsed);
-            Pl.RecCap = Fresh ? WithSlack(Recs) : uint32_t(Recs * 2);
-            Rd.RecUsed += Pl.RecCap;
-        }
-        const uint32_t RW = Rd.AttrStride / 4;
-        const uint64_t ChunkWords = RecChunkWords(Rd);
-        const uint64_t EndWord = Rd.RecUsed * RW;
-        if (EndWord > ChunkWords * kMaxChunks)
-            return sbr::Fail(SBR_ERROR_UNSUPPORTED,
-                             "%s: the scene is too large for the GPU: %llu bytes of attributes need more than %u "
-                             "buffers of %llu bytes (GL_MAX_SHADER_STORAGE_BLOCK_SIZE or MaxBufferBytes)",
-                             Function, (unsigned long long)(EndWord * 4), kMaxChunks,
-                             (unsigned long long)(ChunkWords * 4));
-        // Make room up to EndWord: full chunks before the last, the last by doubling.
-        const uint32_t Chunks = uint32_t((EndWord + ChunkWords - 1) / ChunkWords);
-        if (Rd.RecChunks.size() < Chunks) Rd.RecChunks.resize(Chunks);
-        for (uint32_t C = 0; C < Chunks; ++C)
-        {
-            const uint64_t Need = C + 1 < Chunks ? ChunkWords : EndWord - uint64_t(C) * ChunkWords;
-            if (sbr_result E = Reserve(Rd, Function, Rd.RecChunks[C], Need * 4, ChunkWords * 4, Rd.RecChunks[C].Bytes, Up.Grown))
-                return E;
-        }
-        PutRecords(Rd, Pl, Blk, 0, Recs * RW, Up);
+        if (sbr_result E = PlaceRecords(Rd, Blk, Pl, Fresh, Up)) return E;
     }
-
-    // Far pointer table, in meta after the directory.
-    const uint32_t Far = uint32_t(Blk.FarPtrs.size());
-    if (Fresh || Far > Pl.FarCap)
-    {
-        Pl.FarBase = uint32_t(Rd.MetaUsed);
-        Pl.FarCap = Fresh ? WithSlack(Far) : std::max<uint32_t>(Far * 2, 8);
-        Rd.MetaUsed += uint64_t(Pl.FarCap) * 2;
-    }
-    if (Rd.MetaUsed * 4 > Rd.Limit)
-        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
-                         "%s: the scene is too large for the GPU: its block directory and far pointer tables (%llu bytes) "
-                         "exceed the storage buffer limit of %llu bytes",
-                         Function, (unsigned long long)(Rd.MetaUsed * 4), (unsigned long long)Rd.Limit);
-    if (sbr_result E = Reserve(Rd, Function, Rd.Meta, Rd.MetaUsed * 4, Rd.Limit, Rd.Meta.Bytes, Up.Grown)) return E;
-    Up.Put(Rd.Meta, uint64_t(Pl.FarBase) * 4, Blk.FarPtrs.data(), uint64_t(Far) * 8);
-    const uint32_t Dir[2] = {Pl.FarBase, Pl.RecBase};
-    Up.Put(Rd.Meta, uint64_t(B) * 8, Dir, 8);
+    if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, Fresh, Up)) return E;
+    PutDirectory(Rd, B, Pl, Up);
     return SBR_OK;
 }
 
-// Uploads the changed ranges of an already uploaded block (nodes and their offsets, records, far
-// pointers), or the whole block where its records or far pointers outgrew their place.
-sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_change& C, Uploader& Up)
+// What of a block an update has sent so far (a block may be listed once per changed range).
+enum : uint8_t { kSentRanges = 1, kSentRecords = 2, kSentFarTable = 4, kSentWhole = 8 };
+
+// Uploads one changed range entry of an already uploaded block (nodes and their offsets, records,
+// far pointers). Where the block's records or far pointers outgrew their place, that table alone
+// moves and is sent whole (once: Sent remembers), and the directory entry follows it.
+sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_change& C, Uploader& Up, uint8_t& Sent)
 {
     const uint32_t B = C.Block;
     const sbr::Block& Blk = *S.Blocks[B];
-    const BlockPlace& Pl = Rd.Places[B];
+    BlockPlace& Pl = Rd.Places[B];
     const uint64_t Recs = Rd.AttrStride ? Blk.AttrRecords.size() / Rd.AttrStride : 0;
-    if (Recs > Pl.RecCap || Blk.FarPtrs.size() > Pl.FarCap)
+    const bool MoveRecs = Rd.AttrStride && !(Sent & kSentRecords) && Recs > Pl.RecCap;
+    const bool MoveFar = !(Sent & kSentFarTable) && Blk.FarPtrs.size() > Pl.FarCap;
+    if (MoveRecs || MoveFar) ++Up.Moved;
+    if (MoveRecs)
     {
-        ++Up.Moved;
-        return UploadBlock(Rd, S, B, false, Up);
+        if (sbr_result E = PlaceRecords(Rd, Blk, Pl, false, Up)) return E;
+        Sent |= kSentRecords;
     }
+    if (MoveFar)
+    {
+        if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, false, Up)) return E;
+        Sent |= kSentFarTable;
+    }
+    if (MoveRecs || MoveFar) PutDirectory(Rd, B, Pl, Up);
+    Sent |= kSentRanges;
     const uint32_t BW = BlockWords(Rd);
     const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
     GpuBuffer& CB = Rd.BlockChunks[B / PerChunk];
@@ -548,11 +581,12 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
         const uint64_t Bytes = Blk.AttrRecords.size();
         const uint64_t R0 = std::min<uint64_t>(C.AttrBegin, Bytes) / 4;
         const uint64_t R1 = (std::min<uint64_t>(std::max(C.AttrEnd, C.AttrBegin), Bytes) + 3) / 4;
-        PutRecords(Rd, Pl, Blk, R0, R1 - R0, Up);
+        if (!(Sent & kSentRecords)) PutRecords(Rd, Pl, Blk, R0, R1 - R0, Up);
     }
     const uint32_t Far = uint32_t(Blk.FarPtrs.size());
     const uint32_t F0 = std::min(C.FarPtrBegin, Far), F1 = std::min(std::max(C.FarPtrEnd, F0), Far);
-    Up.Put(Rd.Meta, (uint64_t(Pl.FarBase) + uint64_t(F0) * 2) * 4, Blk.FarPtrs.data() + F0, uint64_t(F1 - F0) * 8);
+    if (!(Sent & kSentFarTable))
+        Up.Put(Rd.Meta, (uint64_t(Pl.FarBase) + uint64_t(F0) * 2) * 4, Blk.FarPtrs.data() + F0, uint64_t(F1 - F0) * 8);
     return SBR_OK;
 }
 
@@ -591,14 +625,23 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
             if (sbr_result E = UploadBlock(Rd, S, B, true, Up)) return E;
             ++St.BlocksUploaded;
         }
-        std::vector<uint8_t> Done(Rd.BlockCount, 0);
+        // A block may be listed several times (SBR_TakeChanges lists it once per changed range):
+        // each range is sent; a block sent whole is not sent again.
+        std::vector<uint8_t> Sent(Rd.BlockCount, 0);
         for (size_t I = 0; I < Count; ++I)
         {
             const uint32_t B = BlockOf(I);
-            if (B >= Rd.BlockCount || Done[B]) continue;
-            Done[B] = 1;
-            if (sbr_result E = Changes ? UploadRanges(Rd, S, Changes[I], Up) : UploadBlock(Rd, S, B, false, Up)) return E;
-            ++St.BlocksUploaded;
+            if (B >= Rd.BlockCount || (Sent[B] & kSentWhole)) continue;
+            if (!Sent[B]) ++St.BlocksUploaded;
+            if (Changes)
+            {
+                if (sbr_result E = UploadRanges(Rd, S, Changes[I], Up, Sent[B])) return E;
+            }
+            else
+            {
+                if (sbr_result E = UploadBlock(Rd, S, B, false, Up)) return E;
+                Sent[B] = kSentWhole;
+            }
         }
     }
     Rd.BlockCount = All ? NB : std::max(Rd.BlockCount, NB);

@@ -120,6 +120,66 @@ constexpr uint32_t kEntriesPerBlock = SVO_ENTRIES_PER_BLOCK;
 // pointer has BlkIndex == kNone and links through NodeOffset), the waste they amount to, the
 // ranges changed since the last SBR_TakeChanges, and undo bookkeeping of the running edit.
 constexpr uint32_t kNone = 0xFFFFFFFFu;
+
+// The parts of one array of a block written since the last SBR_TakeChanges: up to kMax disjoint,
+// sorted, non-touching ranges [Lo, Hi). One interval per block made a brush upload everything
+// between the nodes it rewrote in place and the runs it took at the end of the block (whole
+// spans of blocks); a few intervals keep the upload near what the edit wrote. When a new range
+// would make one too many, the two ranges with the smallest gap between them merge (the gap is
+// uploaded too, so the waste stays the smallest possible with kMax ranges).
+struct DirtyRanges
+{
+    static constexpr uint32_t kMax = 16;
+    struct Range
+    {
+        uint32_t Lo, Hi;
+    };
+    uint32_t Count = 0;
+    Range R[kMax + 1];
+
+    void Clear() { Count = 0; }
+    void Add(uint32_t Lo, uint32_t Hi)
+    {
+        if (Lo >= Hi) return;
+        uint32_t I = 0;
+        while (I < Count && R[I].Hi < Lo) ++I;
+        if (I < Count && R[I].Lo <= Hi) // overlaps or touches range I (and maybe the next ones)
+        {
+            if (Lo < R[I].Lo) R[I].Lo = Lo;
+            if (Hi <= R[I].Hi) return;
+            R[I].Hi = Hi;
+            uint32_t J = I + 1;
+            while (J < Count && R[J].Lo <= Hi)
+            {
+                if (R[J].Hi > R[I].Hi) R[I].Hi = R[J].Hi;
+                ++J;
+            }
+            if (J > I + 1)
+            {
+                std::memmove(R + I + 1, R + J, sizeof(Range) * (Count - J));
+                Count -= J - I - 1;
+            }
+            return;
+        }
+        std::memmove(R + I + 1, R + I, sizeof(Range) * (Count - I));
+        R[I] = Range{Lo, Hi};
+        if (++Count <= kMax) return;
+        uint32_t Best = 0;
+        for (uint32_t K = 1; K + 1 < Count; ++K)
+            if (R[K + 1].Lo - R[K].Hi < R[Best + 1].Lo - R[Best].Hi) Best = K;
+        R[Best].Hi = R[Best + 1].Hi;
+        std::memmove(R + Best + 1, R + Best + 2, sizeof(Range) * (Count - Best - 2));
+        --Count;
+    }
+    // The ranges clipped to [0, Limit) (ranges may reach past the array's end after a rollback).
+    uint32_t CountBelow(uint32_t Limit) const
+    {
+        uint32_t N = 0;
+        while (N < Count && R[N].Lo < Limit) ++N;
+        return N;
+    }
+};
+
 struct BlockEdit
 {
     uint32_t FreeNodes[9];    // by run length 1..8: first slot of a free node run
@@ -127,7 +187,7 @@ struct BlockEdit
     uint32_t FreeRecs[9];     // by run length 1..8: first record of a free attribute run
     uint32_t FreeFar = kNone; // first free far pointer
     uint32_t WasteSlots = 0, WasteRecords = 0, WasteFarPtrs = 0;
-    uint32_t DirtyNodes[2] = {kNone, 0}, DirtyFar[2] = {kNone, 0}, DirtyAttr[2] = {kNone, 0}; // [lo, hi)
+    DirtyRanges DirtyNodes, DirtyFar, DirtyAttr; // node slots, far pointer entries, record bytes
     uint32_t Listed = 0;      // in the scene's changed-block list
     uint32_t Epoch = 0;       // edit that last snapshotted this block
     uint32_t SnapSlots = 0;   // NextFreeSlot, far pointer and record byte counts when that edit
