@@ -424,6 +424,18 @@ struct Painter
     }
 };
 
+// The class of each octant in M of the node at (X, Y, Z) whose octants have side H (one Classify
+// per octant; the sphere shares its per-axis work between the octants).
+template <typename Shape>
+void ClassifyEach(const Shape& Sh, int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out)
+{
+    for (; M; M &= M - 1)
+    {
+        const uint32_t I = uint32_t(__builtin_ctz(M));
+        Out[I] = Sh.Classify(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H);
+    }
+}
+
 struct PointShape
 {
     int32_t X, Y, Z;
@@ -432,6 +444,7 @@ struct PointShape
         return 1u << (uint32_t(X - NX >= H) | uint32_t(Y - NY >= H) << 1 | uint32_t(Z - NZ >= H) << 2);
     }
     Cls Classify(int32_t, int32_t, int32_t, int32_t H) const { return H == 1 ? kCovered : kPartial; }
+    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
 };
 
 // Voxels whose centres lie in the sphere (|c - Centre| <= R) or in the box (|c - Centre| <= Half per axis).
@@ -439,6 +452,26 @@ struct SphereShape
 {
     double Cx, Cy, Cz, R2;
     int32_t Lo[3], Hi[3]; // voxel bounds of the shape (inclusive)
+    // In doubled coordinates (a voxel centre at 2i + 1) a centre on a multiple of half a voxel is
+    // an integer, and so is every squared distance: the classification (Children), in doubles
+    // most of a brush's time, is then exact integer arithmetic (Exact; Q4 = floor(4 R2)).
+    bool Exact = false;
+    int64_t C2[3] = {0, 0, 0}, Q4 = 0;
+
+    SphereShape(double X, double Y, double Z, double RR, const int32_t* L, const int32_t* H) : Cx(X), Cy(Y), Cz(Z), R2(RR)
+    {
+        const double C[3] = {X, Y, Z};
+        Exact = 4 * RR < 4e18;
+        for (int A = 0; A < 3; ++A)
+        {
+            Lo[A] = L[A];
+            Hi[A] = H[A];
+            const double D = 2 * C[A];
+            Exact = Exact && D == std::floor(D) && std::fabs(D) < 1e9;
+            C2[A] = Exact ? int64_t(D) : 0;
+        }
+        if (Exact) Q4 = int64_t(std::floor(4 * RR));
+    }
     uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return OctMask(Lo, Hi, NX, NY, NZ, H); }
     static uint32_t OctMask(const int32_t* Lo, const int32_t* Hi, int32_t NX, int32_t NY, int32_t NZ, int32_t H)
     {
@@ -473,6 +506,27 @@ struct SphereShape
         if (Max <= R2) return kCovered;
         return kPartial;
     }
+    // Exact: the near and far squared distances per axis of the low and high half, added per octant.
+    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const
+    {
+        if (!Exact) return ClassifyEach(*this, X, Y, Z, H, M, Out);
+        const int32_t P[3] = {X, Y, Z};
+        int64_t Near[3][2], Far[3][2];
+        for (int A = 0; A < 3; ++A)
+            for (int Half = 0; Half < 2; ++Half)
+            {
+                const int64_t L = 2 * (int64_t(P[A]) + Half * int64_t(H)) + 1 - C2[A], U = L + 2 * int64_t(H) - 2;
+                const int64_t N = L > 0 ? L : (U < 0 ? U : 0), F = -L > U ? L : U;
+                Near[A][Half] = N * N;
+                Far[A][Half] = F * F;
+            }
+        for (; M; M &= M - 1)
+        {
+            const uint32_t I = uint32_t(__builtin_ctz(M)), I0 = I & 1, I1 = I >> 1 & 1, I2 = I >> 2;
+            const int64_t Min = Near[0][I0] + Near[1][I1] + Near[2][I2], Max = Far[0][I0] + Far[1][I1] + Far[2][I2];
+            Out[I] = Min > Q4 ? kOutside : Max <= Q4 ? kCovered : kPartial;
+        }
+    }
 };
 
 struct BoxShape
@@ -492,6 +546,7 @@ struct BoxShape
         }
         return Cover ? kCovered : kPartial;
     }
+    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
 };
 
 // ---- the engine ---------------------------------------------------------------------------
@@ -662,11 +717,14 @@ struct Engine
         } KidStore;
         Result* const Kid = KidStore.R;
         const uint32_t ChildHint = W.Exists ? W.Self.Blk : Hint;
-        for (uint32_t M = Sh.Octants(X, Y, Z, H); M; M &= M - 1)
+        const uint32_t Candidates = Sh.Octants(X, Y, Z, H);
+        Cls Class[8];
+        Sh.Children(X, Y, Z, H, Candidates, Class);
+        for (uint32_t M = Candidates; M; M &= M - 1)
         {
             const uint32_t I = uint32_t(__builtin_ctz(M)), Bit = 1u << I;
             const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
-            Cls C = Sh.Classify(CX, CY, CZ, H);
+            const Cls C = Class[I];
             if (C == kOutside) continue;
             const bool Occ = W.Occ & Bit, Leaf = W.Leaf & Bit;
             const uint64_t V = uint64_t(1) << (3 * HLog);
@@ -1243,7 +1301,7 @@ SBR_API sbr_result SBR_ApplyBrush(sbr_svo* Scene, const sbr_brush* Brush, uint64
         uint64_t Changed = 0;
         if (B.Shape == SBR_BRUSH_SPHERE)
         {
-            SphereShape Sh{C[0], C[1], C[2], Ext[0] * Ext[0], {Lo[0], Lo[1], Lo[2]}, {Hi[0], Hi[1], Hi[2]}};
+            const SphereShape Sh(C[0], C[1], C[2], Ext[0] * Ext[0], Lo, Hi);
             Transact(*Scene, [&](Txn& T) { RunBrush(T, Sh, P, &Changed); });
         }
         else
