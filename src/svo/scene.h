@@ -141,6 +141,11 @@ struct DirtyRanges
     void Add(uint32_t Lo, uint32_t Hi)
     {
         if (Lo >= Hi) return;
+        if (Count && Lo >= R[Count - 1].Lo && Lo <= R[Count - 1].Hi) // in or just past the top range (runs taken at the end)
+        {
+            if (Hi > R[Count - 1].Hi) R[Count - 1].Hi = Hi;
+            return;
+        }
         uint32_t I = 0;
         while (I < Count && R[I].Hi < Lo) ++I;
         if (I < Count && R[I].Lo <= Hi) // overlaps or touches range I (and maybe the next ones)
