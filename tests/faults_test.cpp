@@ -626,42 +626,50 @@ TEST(Faults, LoadScene)
     });
 }
 
+// A box of one colour (d = 4) and Edits voxels of other colours inserted after the build (an
+// edited scene: validating it before a write allocates, for the free lists).
+sbr_svo* BoxBase(HookAlloc& A, int Edits)
+{
+    sbr_box_params Bx{};
+    Bx.Min = sbr_ivec3{1, 2, 3};
+    Bx.Max = sbr_ivec3{12, 9, 15};
+    sbr_scene_desc D{};
+    D.MaxDepth = 4;
+    D.Shape = SBR_BoxSampler(&Bx);
+    D.Colour = SBR_BoxColourSampler(&Bx);
+    D.Threads = 1;
+    D.Allocator = A.Hooks();
+    sbr_svo* S = nullptr;
+    EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_OK) << SBR_GetLastError();
+    for (int32_t I = 0; S && I < Edits; ++I)
+    {
+        sbr_voxel_attr At{};
+        At.Colour = 0xFF000000u | (0x40u << (8 * (I % 3)));
+        EXPECT_EQ(SBR_InsertVoxel(S, sbr_ivec3{14, I, 2 * I}, &At), SBR_OK) << SBR_GetLastError();
+    }
+    return S;
+}
+
 TEST(Faults, SaveScene)
 {
     // Saving with allocations refused: SBR_OK or out of memory, and the file on disk is then
     // either the new scene or still the previous one, never a broken file.
-    bool Edited = false;
-    auto Setup = [&](HookAlloc& A) {
-        sbr_box_params Bx{};
-        Bx.Min = sbr_ivec3{1, 2, 3};
-        Bx.Max = sbr_ivec3{12, 9, 15};
-        sbr_scene_desc D{};
-        D.MaxDepth = 4;
-        D.Shape = SBR_BoxSampler(&Bx);
-        D.Colour = SBR_BoxColourSampler(&Bx);
-        D.Threads = 1;
-        D.Allocator = A.Hooks();
-        sbr_svo* S = nullptr;
-        EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_OK) << SBR_GetLastError();
-        // An edited scene: validating it before the write allocates (free lists).
-        if (S && Edited) { EXPECT_EQ(SBR_InsertVoxel(S, sbr_ivec3{14, 1, 1}, nullptr), SBR_OK) << SBR_GetLastError(); }
-        return S;
-    };
     const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/faults_save.svo";
-    for (bool E : {false, true})
+    for (int Edits : {0, 1})
     {
-        Edited = E;
-        EveryK_OnScene(E ? "save file d=4 edited" : "save file d=4", Setup, [&](sbr_svo* S) {
-            sbr_save_options O{};
-            O.NoSync = 1;
-            sbr_result R = SBR_SaveScene(S, Path.c_str(), &O);
-            // Whatever happened, the file loads (the previous or the new scene).
-            sbr_svo* L = nullptr;
-            gInj.Armed = false;
-            if (SBR_LoadScene(Path.c_str(), nullptr, &L) != SBR_OK) R = SBR_ERROR_INTERNAL;
-            SBR_DestroyScene(L);
-            return R;
-        }, true);
+        EveryK_OnScene(Edits ? "save file d=4 edited" : "save file d=4", [&](HookAlloc& A) { return BoxBase(A, Edits); },
+                       [&](sbr_svo* S) {
+                           sbr_save_options O{};
+                           O.NoSync = 1;
+                           sbr_result R = SBR_SaveScene(S, Path.c_str(), &O);
+                           // Whatever happened, the file loads (the previous or the new scene).
+                           sbr_svo* L = nullptr;
+                           gInj.Armed = false;
+                           if (SBR_LoadScene(Path.c_str(), nullptr, &L) != SBR_OK) R = SBR_ERROR_INTERNAL;
+                           SBR_DestroyScene(L);
+                           return R;
+                       },
+                       true);
     }
 }
 
@@ -669,29 +677,9 @@ TEST(Faults, VoxFiles)
 {
     // A MagicaVoxel file written from a scene with colours (exported unrefused), imported with
     // every allocation refused in turn; then exports refused in turn: the file on disk is the
-    // previous one or the new one, never a broken file.
-    auto Setup = [&](HookAlloc& A) {
-        // A box (one colour: the export's palette stays small, so every k runs quickly) with a
-        // few voxels of other colours.
-        sbr_box_params Bx{};
-        Bx.Min = sbr_ivec3{1, 2, 3};
-        Bx.Max = sbr_ivec3{12, 9, 15};
-        sbr_scene_desc D{};
-        D.MaxDepth = 4;
-        D.Shape = SBR_BoxSampler(&Bx);
-        D.Colour = SBR_BoxColourSampler(&Bx);
-        D.Threads = 1;
-        D.Allocator = A.Hooks();
-        sbr_svo* S = nullptr;
-        EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_OK) << SBR_GetLastError();
-        for (int32_t I = 0; S && I < 3; ++I)
-        {
-            sbr_voxel_attr At{};
-            At.Colour = 0xFF000000u | (0x40u << (8 * I));
-            EXPECT_EQ(SBR_InsertVoxel(S, sbr_ivec3{14, I, 2 * I}, &At), SBR_OK) << SBR_GetLastError();
-        }
-        return S;
-    };
+    // previous one or the new one, never a broken file. (One box colour and three others: the
+    // export's palette stays small, so every k runs quickly.)
+    auto Setup = [](HookAlloc& A) { return BoxBase(A, 3); };
     const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/faults.vox";
     uint64_t Voxels = 0;
     {
