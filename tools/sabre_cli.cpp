@@ -317,7 +317,7 @@ bool RenderGpu(const sbr_svo* Scene, const sbr_view_data& View, const sbr_render
         Why = SBR_GetLastError();
         return false;
     }
-    const double UploadMs = MsSince(Start);
+    const double SetupMs = MsSince(Start); // the headless context, the kernels' compilation and the upload
     sbr_render_data_info Info{};
     SBR_GetRenderDataInfo(Rd, &Info);
     sbr_gpu_target T{};
@@ -331,9 +331,11 @@ bool RenderGpu(const sbr_svo* Scene, const sbr_view_data& View, const sbr_render
     SBR_DestroyRenderData(Rd);
     if (R != SBR_OK) throw CliError("SBR_DrawRenderData: " + Error);
     std::printf("gpu: %s, %s, %s (%s)\n", Info.Renderer, Info.Version, Info.Platform, Info.Double ? "fp64" : "fp32");
-    std::printf("gpu time per frame: %.2f ms (first frame %.2f ms; %s), %.2f Mrays/s; upload %.1f ms\n", St2.GpuMs,
-                St.GpuMs, St2.GpuTimer ? St2.GpuTimer : St.GpuTimer,
-                St2.GpuMs > 0 ? double(View.Width) * View.Height / (St2.GpuMs * 1000.0) : 0.0, UploadMs);
+    std::printf("gpu time per frame: %.2f ms (first frame %.2f ms; %s), %.2f Mrays/s\n", St2.GpuMs, St.GpuMs,
+                St2.GpuTimer ? St2.GpuTimer : St.GpuTimer,
+                St2.GpuMs > 0 ? double(View.Width) * View.Height / (St2.GpuMs * 1000.0) : 0.0);
+    std::printf("gpu set-up: %.1f ms (context, kernel compilation, %s of buffers)\n", SetupMs,
+                FormatBytes(Info.GpuBytes).c_str());
     std::printf("render: %llu rays, %llu hits, %.1f ms wall\n", static_cast<unsigned long long>(St.Rays),
                 static_cast<unsigned long long>(St.Hits), St.WallMs);
     return true;
