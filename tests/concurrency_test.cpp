@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_scenes.h"
+
 #include <atomic>
 #include <cmath>
 #include <cstdint>
@@ -18,14 +20,7 @@ namespace {
 
 constexpr int kThreads = 4;
 
-struct Scene
-{
-    sbr_svo* S = nullptr;
-    Scene() = default;
-    Scene(const Scene&) = delete;
-    Scene& operator=(const Scene&) = delete;
-    ~Scene() { SBR_DestroyScene(S); }
-};
+using Scene = sbr_test::SceneHandle;
 
 sbr_terrain_params Terrain(uint32_t Depth)
 {
