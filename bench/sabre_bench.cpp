@@ -829,7 +829,7 @@ void RunW3(const Options& O)
     EditGen G{42, N};
     std::vector<sbr_ivec3> V(Count);
     for (sbr_ivec3& C : V) C = G.Voxel();
-    std::vector<double> InsNs, DelNs, CompactMs, InsCpuNs, DelCpuNs;
+    std::vector<double> InsNs, DelNs, CompactMs, InsCpuNs, DelCpuNs, QueryNs;
     uint64_t Before = 0, AfterIns = 0, AfterDel = 0, MemBefore = 0, MemIns = 0, MemDel = 0, MemCompact = 0;
     uint64_t Compactions = 0;
     for (int Rep = 0; Rep < O.Reps; ++Rep)
@@ -845,6 +845,17 @@ void RunW3(const Options& O)
         InsCpuNs.push_back((CpuSeconds() - C0) * 1e9 / Count);
         AfterIns = ActiveVoxels(S.S);
         MemIns = TotalBytes(S.S);
+        // The descent alone, for comparison: a point query at each coordinate the deletes visit.
+        T0 = Clock::now();
+        uint64_t Found = 0;
+        for (const sbr_ivec3& C : V)
+        {
+            sbr_voxel_info I{};
+            Check(SBR_QueryVoxel(S.S, C, &I), "SBR_QueryVoxel");
+            Found += I.Occupied;
+        }
+        QueryNs.push_back(MsSince(T0) * 1e6 / Count);
+        if (Found != Count) throw BenchError("W3: a query after the inserts found an empty voxel");
         T0 = Clock::now();
         C0 = CpuSeconds();
         for (const sbr_ivec3& C : V) Check(SBR_DeleteVoxel(S.S, C), "SBR_DeleteVoxel");
@@ -866,7 +877,7 @@ void RunW3(const Options& O)
         .Add("threads", 1).Add("inserts", uint64_t(Count)).Add("insert_seed", 42).Add("deletes", uint64_t(Count))
         .Add("delete_order", "insert coordinates, same order").Add("reps", O.Reps)
         .Add("ns_per_insert", Median(InsNs)).Add("ns_per_insert_all", InsNs)
-        .Add("ns_per_delete", Median(DelNs)).Add("ns_per_delete_all", DelNs)
+        .Add("ns_per_delete", Median(DelNs)).Add("ns_per_delete_all", DelNs).Add("ns_per_query", Median(QueryNs))
         .Add("cpu_ns_per_insert", Median(InsCpuNs)).Add("cpu_ns_per_delete", Median(DelCpuNs))
         .Add("active_before", Before).Add("active_after_insert", AfterIns).Add("active_after_delete", AfterDel)
         .Add("expected_after_insert", uint64_t(4997846)).Add("expected_after_delete", uint64_t(3998763))
