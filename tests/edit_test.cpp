@@ -4,6 +4,8 @@
 // compaction against a fresh build. Expected values come from edit_reference.h's own grid.
 #include "edit_reference.h"
 
+#include "edit/edit.h" // EditState::Cells: whether the single-voxel paths ran from the cell table
+
 #include <algorithm>
 #include <functional>
 #include <map>
@@ -70,6 +72,68 @@ ScenePtr BuildFrom(const GridSampler& GS, uint32_t D)
 TEST(Edit, PropertyGeometry) { PropertyRun(7, false, false, 200000, 1000, 42, 0); }
 TEST(Edit, PropertyAttributes) { PropertyRun(7, true, true, 60000, 1000, 7, 0); }
 TEST(Edit, PropertyNoAutoCompaction) { PropertyRun(6, true, false, 20000, 500, 9, -1); }
+
+// Single-voxel edits only (no brush, so the cell table of point.cpp stays in use): a sphere shell,
+// then random inserts and deletes, uniform and clustered (so arrays at the table's level grow,
+// shrink and empty, and full blocks make the edits move subtrees). The validator compares the
+// table with a fresh walk whenever it is in use; the grid checks what the edits did.
+TEST(Edit, PointEditsKeepTheCellTable)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    sbr_sphere_params SP{};
+    SP.Centre = sbr_dvec3{N / 2.0, N / 2.0, N / 2.0};
+    SP.Radius = 0.45 * N;
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = D;
+    Desc.Shape = SBR_SphereShellSampler(&SP);
+    Desc.Threads = 1;
+    sbr_svo* Built = nullptr;
+    ASSERT_EQ(SBR_CreateScene(&Desc, &Built), SBR_OK) << SBR_GetLastError();
+    ScenePtr S(Built);
+    Grid G = Expand(S.get()), Got(N, false, false);
+    uint64_t R = 11;
+    auto Rand = [&](uint64_t M) { return int(Xorshift(R) % M); };
+    std::vector<sbr_ivec3> Done;
+    uint32_t Checks = 0, WithTable = 0;
+    for (uint32_t Op = 1; Op <= 60000; ++Op)
+    {
+        sbr_ivec3 V{Rand(N), Rand(N), Rand(N)};
+        if (Rand(3) == 0) V = sbr_ivec3{N / 4 + Rand(N / 8), N / 4 + Rand(N / 8), N / 2 + Rand(N / 8)};
+        const bool Again = !Done.empty() && Rand(5) < 2; // revisit an earlier insert (a delete that hits)
+        if (Again) V = Done[size_t(Rand(int(Done.size())))];
+        if (Op > 30000 ? Rand(3) != 0 : Again)
+        {
+            ASSERT_EQ(SBR_DeleteVoxel(S.get(), V), SBR_OK) << SBR_GetLastError();
+            G.Delete(V.X, V.Y, V.Z);
+        }
+        else
+        {
+            ASSERT_EQ(SBR_InsertVoxel(S.get(), V, nullptr), SBR_OK) << SBR_GetLastError();
+            G.Insert(V.X, V.Y, V.Z, 0, sbrv3{0, 0, 0});
+            Done.push_back(V);
+        }
+        if (Op % 500 == 0)
+        {
+            ++Checks;
+            WithTable += S->Edit->Cells.Valid;
+            ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "op " << Op << ": " << SBR_GetLastError();
+        }
+        if (Op % 5000 == 0)
+        {
+            ExpandInto(S.get(), Got);
+            ASSERT_EQ(Diff(Got, G), "") << "op " << Op;
+        }
+    }
+    EXPECT_GE(WithTable * 4, Checks) << "the table was in use at " << WithTable << " of " << Checks << " checks";
+    ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK);
+    EXPECT_FALSE(S->Edit->Cells.Valid); // a compaction moves every node
+    ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{1, 2, 3}, nullptr), SBR_OK);
+    G.Insert(1, 2, 3, 0, sbrv3{0, 0, 0});
+    ExpandInto(S.get(), Got);
+    EXPECT_EQ(Diff(Got, G), "");
+    EXPECT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+}
 
 TEST(Edit, InsertBoxEqualsBuildBox)
 {

@@ -163,6 +163,7 @@ void CompactScene(sbr_svo& S)
     P.NB.clear();
     S.Blocks.shrink_to_fit();
     S.Root = Root;
+    DropCells(E);
     E.Used = 0;
     for (uint32_t I = 0; I < S.Blocks.size(); ++I)
     {
@@ -357,6 +358,14 @@ struct Checker
         if (Listed != E.Changed.size()) return Bad("%u blocks are marked changed, %u listed%c", Listed, uint32_t(E.Changed.size()), ' ');
         for (uint32_t Bi : E.Changed)
             if (Bi >= S.Blocks.size() || !S.Blocks[Bi]->Edit.Listed) return Bad("changed block %u is not marked%c%c", Bi, ' ', ' ');
+        if (E.Cells.Valid)
+        {
+            Vec<uint32_t> Fresh(HookAllocator<uint32_t>(const_cast<Memory*>(&S.Mem)));
+            BuildCells(S, Fresh);
+            for (uint32_t I = 0; I < Fresh.size(); ++I)
+                if (I >= E.Cells.Ref.size() || Fresh[I] != E.Cells.Ref[I])
+                    return Bad("cell table entry %u holds %u, the tree %u", I, I < E.Cells.Ref.size() ? E.Cells.Ref[I] : kNone, Fresh[I]);
+        }
         return true;
     }
 };

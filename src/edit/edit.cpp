@@ -66,7 +66,8 @@ size_t EditStateBytes(const sbr_svo& S) noexcept
     const EditState& E = *S.Edit;
     return sizeof(EditState) + E.Log.capacity() * sizeof(EditState::LogEntry) + E.Snaps.capacity() * sizeof(EditState::Snap) +
            E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t) + E.Runs.capacity() +
-           E.RemovedBoxes.capacity() * sizeof(int32_t) + E.Exposed.capacity() * sizeof(uint64_t);
+           E.RemovedBoxes.capacity() * sizeof(int32_t) + E.Exposed.capacity() * sizeof(uint64_t) +
+           E.Cells.Ref.capacity() * sizeof(uint32_t);
 }
 
 namespace {
@@ -1078,6 +1079,7 @@ void Transact(sbr_svo& S, F&& Fn)
 {
     EditState& E = GetEditState(S);
     EnsureWeights(S, E);
+    DropCells(E); // the engine moves nodes of any level
     Txn T(S, E);
     try
     {

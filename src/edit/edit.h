@@ -17,6 +17,27 @@ struct Val
     bool operator!=(const Val& O) const { return !(*this == O); }
 };
 
+// The node of level kLevel of every cell (side 2^(MaxDepth - kLevel)) of a scene, for the
+// single-voxel paths (point.cpp) of scenes without attributes: their descent starts there,
+// skipping the top levels with their far pointer hops and unpredictable branches. W3, interleaved
+// with the build before it: 621 -> 585 ns per insert, 396 -> 370 per delete (16 KB). Levels 5 and
+// 6 (128 KB, 1 MB) measured no better and worse: their rebuilds cost more than they save. Only
+// point.cpp keeps it exact, where it moves, makes or frees nodes of level <= kLevel; every other
+// change of layout (an engine edit, a compaction) drops it, and it is rebuilt once kRebuildAfter
+// point edits have run without it (a rebuild walks levels 0..kLevel: at most 4,681 nodes).
+struct CellTable
+{
+    static constexpr uint32_t kLevel = 4, kSide = 1u << kLevel;
+    static constexpr uint32_t kRebuildAfter = 128;
+    static constexpr uint32_t kMaxBlocks = 1u << 17; // block << 15 | slot in 32 bits
+    Vec<uint32_t> Ref;                                // kSide^3 cells, x fastest: block << 15 | slot, or kNone
+    bool Valid = false;                               // Ref describes the tree
+    uint32_t Without = 0;                             // point edits since it was dropped
+    explicit CellTable(Memory* M) : Ref(HookAllocator<uint32_t>(M)) {}
+    static uint32_t Pack(NodeRef R) { return R.Blk << 15 | R.Slot; }
+    static NodeRef Unpack(uint32_t V) { return NodeRef{V >> 15, V & 0x7FFFu}; }
+};
+
 struct EditState
 {
     struct LogEntry
@@ -40,6 +61,7 @@ struct EditState
     Vec<uint8_t> Runs;     // point.cpp: lengths of the arrays of a subtree being moved, in copy order
     Vec<int32_t> RemovedBoxes; // leaf boxes (x, y, z, side) a remove brush emptied (exposed normals)
     Vec<uint64_t> Exposed;     // their face neighbours (packed coordinates)
+    CellTable Cells;           // point.cpp's shortcut past the top levels
     uint32_t Epoch = 0;
     uint32_t AllocBlock = kNone; // block new runs go to when the preferred one is full
     uint32_t RootChanged = 0, Relaid = 0;
@@ -58,7 +80,7 @@ struct EditState
     explicit EditState(Memory* M)
         : Log(HookAllocator<LogEntry>(M)), Snaps(HookAllocator<Snap>(M)), Frees(HookAllocator<Pending>(M)),
           Changed(HookAllocator<uint32_t>(M)), Runs(HookAllocator<uint8_t>(M)), RemovedBoxes(HookAllocator<int32_t>(M)),
-          Exposed(HookAllocator<uint64_t>(M))
+          Exposed(HookAllocator<uint64_t>(M)), Cells(M)
     {
     }
 };
@@ -131,6 +153,12 @@ bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& P
 // normals of the neighbours it exposes (as the engine path does).
 bool PointInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V);
 bool PointDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed);
+// The cell table as a fresh walk of the tree gives it (Out: kSide^3 entries; may throw; the
+// scene has at most CellTable::kMaxBlocks blocks). FillCells writes the cells below node R of
+// level L (cell X, Y, Z of that level) into Out; false when one lies past kMaxBlocks.
+void BuildCells(const sbr_svo& S, Vec<uint32_t>& Out);
+bool FillCells(const sbr_svo& S, uint32_t* Out, NodeRef R, uint32_t L, uint32_t X, uint32_t Y, uint32_t Z);
+inline void DropCells(EditState& E) { E.Cells.Valid = false; E.Cells.Without = 0; }
 
 // Summaries: count-weighted mean colour, normalised mean normal (as build.cpp's Summarise).
 struct Sum

@@ -33,6 +33,7 @@ struct Path
     NodeRef R[SBR_MAX_DEPTH];
     uint32_t W[SBR_MAX_DEPTH];
     uint32_t O[SBR_MAX_DEPTH];
+    uint32_t Top; // R, W, O are set from this level down (0, or the cell table's level)
 };
 
 // Grows a vector's capacity to at least Need (geometrically, at most Cap entries); may throw.
@@ -52,18 +53,82 @@ struct Point
     EditState& E;
     const bool Attrs, Weights;
     const uint32_t Stride, RecWords, MaxDepth;
+    // Whether descents may start from the cell table: attribute scenes need the whole path to
+    // update the summaries above, and shallow scenes have nothing to skip.
+    const bool UseCells;
 
     Point(sbr_svo& Scene, EditState& State)
         : S(Scene), E(State), Attrs(Scene.AttrStride != 0), Weights(State.Weights), Stride(Scene.AttrStride),
-          RecWords(Scene.AttrStride / 4), MaxDepth(Scene.MaxDepth)
+          RecWords(Scene.AttrStride / 4), MaxDepth(Scene.MaxDepth), UseCells(!Attrs && MaxDepth >= CellTable::kLevel + 2)
     {
     }
 
-    // Descends to the level whose octant O[L] holds the voxel: empty or a leaf.
-    uint32_t Descend(int32_t X, int32_t Y, int32_t Z, Path& P) const
+    // ---- the cell table (edit.h) ----
+    // Whether it may start this descent: valid, or due for a rebuild that succeeds (never throws;
+    // without memory for it, edits descend from the root).
+    bool Cells()
+    {
+        if (!UseCells) return false;
+        CellTable& T = E.Cells;
+        if (T.Valid) return true;
+        if (++T.Without < CellTable::kRebuildAfter || S.Blocks.size() > CellTable::kMaxBlocks) return false;
+        try
+        {
+            BuildCells(S, T.Ref);
+        }
+        catch (const std::bad_alloc&)
+        {
+            T.Without = 0;
+            return false;
+        }
+        T.Valid = true;
+        return true;
+    }
+    bool Tracking() const { return UseCells && E.Cells.Valid; }
+    uint32_t CellOf(int32_t X, int32_t Y, int32_t Z) const
+    {
+        const uint32_t Sh = MaxDepth - CellTable::kLevel;
+        return (uint32_t(X) >> Sh) + CellTable::kSide * ((uint32_t(Y) >> Sh) + CellTable::kSide * (uint32_t(Z) >> Sh));
+    }
+    // The cell of octant O of the node of level kLevel - 1 holding voxel (X, Y, Z).
+    uint32_t SiblingCell(int32_t X, int32_t Y, int32_t Z, uint32_t O) const
+    {
+        const uint32_t Sh = MaxDepth - CellTable::kLevel;
+        const uint32_t Cx = (uint32_t(X) >> Sh & ~1u) | (O & 1u), Cy = (uint32_t(Y) >> Sh & ~1u) | (O >> 1 & 1u),
+                       Cz = (uint32_t(Z) >> Sh & ~1u) | (O >> 2);
+        return Cx + CellTable::kSide * (Cy + CellTable::kSide * Cz);
+    }
+    void PutCell(uint32_t Cell, NodeRef R)
+    {
+        if (R.Blk >= CellTable::kMaxBlocks) return DropCells(E);
+        E.Cells.Ref[Cell] = CellTable::Pack(R);
+    }
+    // The stored children (mask NL, the first at First) of the node of level kLevel - 1 holding
+    // voxel (X, Y, Z): their array moved or changed.
+    void PutSiblings(int32_t X, int32_t Y, int32_t Z, uint32_t NL, NodeRef First)
+    {
+        for (uint32_t O = 0, I = 0; O < 8; ++O)
+            if (NL >> O & 1u) PutCell(SiblingCell(X, Y, Z, O), NodeRef{First.Blk, First.Slot + I++});
+    }
+
+    // Descends to the level whose octant O[L] holds the voxel: empty or a leaf. From the cell
+    // table's level when it holds the voxel's cell (unless Full: the caller needs the path from
+    // the root).
+    uint32_t Descend(int32_t X, int32_t Y, int32_t Z, Path& P, bool Full = false)
     {
         NodeRef R = S.Root;
-        for (uint32_t L = 0;; ++L)
+        uint32_t L = 0;
+        if (!Full && Cells())
+        {
+            const uint32_t V = E.Cells.Ref[CellOf(X, Y, Z)];
+            if (V != kNone)
+            {
+                R = CellTable::Unpack(V);
+                L = CellTable::kLevel;
+            }
+        }
+        P.Top = L;
+        for (;; ++L)
         {
             const uint32_t W = S.Blocks[R.Blk]->Entries[R.Slot], O = OctantAt(X, Y, Z, MaxDepth - 1 - L), Bit = 1u << O;
             P.R[L] = R;
@@ -409,7 +474,8 @@ struct Point
     }
     // Moves a subtree holding the array of P.R[Lowest] (in block Ba) to a block with room for it
     // plus Need more slots. False when no subtree qualifies (nothing changed).
-    bool Evict(const Path& P, uint32_t Lowest, uint32_t Ba, uint32_t Array, uint32_t Singles, uint32_t NeedRecs)
+    bool Evict(int32_t X, int32_t Y, int32_t Z, const Path& P, uint32_t Lowest, uint32_t Ba, uint32_t Array, uint32_t Singles,
+               uint32_t NeedRecs)
     {
         const uint32_t Need = Array + Singles;
         const uint32_t Limit = kEntriesPerBlock / 4;
@@ -469,6 +535,11 @@ struct Point
             const uint32_t To = CopyOut(A, PopCount(NonLeafMask(W)), Bn);
             const uint32_t Word = Encode(Self, LeafMask(W), OccupiedMask(W), NodeRef{Bn, To}, IsFar(W) ? ChildPtr(W) : kNone);
             SetNode(Self, Word);
+            if (Q + 1 <= CellTable::kLevel && Tracking()) // nodes of the table's level moved: find them again
+            {
+                const uint32_t Sh = MaxDepth - Q;
+                if (!FillCells(S, E.Cells.Ref.data(), Self, Q, uint32_t(X) >> Sh, uint32_t(Y) >> Sh, uint32_t(Z) >> Sh)) DropCells(E);
+            }
             return true;
         }
         return false;
@@ -567,6 +638,9 @@ struct Point
             std::memcpy(B->Weight.data(), Wt.data(), size_t(Next) * sizeof(float));
             B->Weight.resize(Next);
         }
+        if (Tracking())
+            for (uint32_t& V : E.Cells.Ref)
+                if (V != kNone && CellTable::Unpack(V).Blk == Ba) V = CellTable::Pack(NodeRef{Ba, NewSlot[V & 0x7FFFu]});
         for (const Entry& En : Entries)
         {
             if (En.Far == kNone)
@@ -597,11 +671,11 @@ struct Point
     // False: the engine must do it (nothing changed).
     bool Insert(int32_t X, int32_t Y, int32_t Z, Val V)
     {
-        bool Repacked = false, Evicted = false;
+        bool Repacked = false, Evicted = false, Full = false;
         for (;;)
         {
             Path P;
-            const uint32_t L = Descend(X, Y, Z, P);
+            const uint32_t L = Descend(X, Y, Z, P, Full);
             const uint32_t W = P.W[L], Bit = 1u << P.O[L];
             const NodeRef N = P.R[L];
             if (OccupiedMask(W) & Bit) // a leaf already: same attributes, or a voxel to repaint
@@ -654,7 +728,12 @@ struct Point
                     continue; // the path moved: descend again
                 }
                 if (Evicted || (K == 0 && L == 0)) return false;
-                if (!Evict(P, K ? L : L - 1, Ba, K + 1, Chain - 1, Chain + 8)) return false;
+                if (P.Top > 0)
+                {
+                    Full = true; // Evict looks for the subtree to move from the root down
+                    continue;
+                }
+                if (!Evict(X, Y, Z, P, K ? L : L - 1, Ba, K + 1, Chain - 1, Chain + 8)) return false;
                 Evicted = true;
                 continue;
             }
@@ -710,6 +789,8 @@ struct Point
             // N itself.
             const uint32_t OldFar = K && IsFar(W) ? ChildPtr(W) : kNone;
             SetNode(N, Encode(N, Leaf, Occ | Bit, NodeRef{Ba, Arr}, OldFar));
+            if (L + 1 == CellTable::kLevel && Tracking()) PutSiblings(X, Y, Z, NL | Bit, NodeRef{Ba, Arr}); // the array moved
+            else if (L + 1 < CellTable::kLevel && Tracking()) PutCell(CellOf(X, Y, Z), P.R[CellTable::kLevel]); // a new cell
             if (Attrs) GrowRecs(N, PopCount(Occ), PopCount(Occ & (Bit - 1u)));
             UpdatePath(P, MaxDepth - 1);
             return true;
@@ -717,8 +798,8 @@ struct Point
     }
 
     // ---- delete ----
-    // Removes the voxel leaf at level L (the deepest); nodes that empty disappear.
-    void RemoveAt(Path& P, uint32_t L)
+    // Removes voxel (X, Y, Z), a leaf at level L (the deepest); nodes that empty disappear.
+    void RemoveAt(int32_t X, int32_t Y, int32_t Z, Path& P, uint32_t L)
     {
         uint32_t J = L;
         bool ChildGone = false; // octant O[J] of R[J] held a stored node that just disappeared
@@ -760,6 +841,12 @@ struct Point
                     FreeSlots(A.Blk, A.Slot + K - 1, 1);
                     DirtyNodes(A.Blk, A.Slot + Rank, A.Slot + K - 1);
                 }
+                // The nodes of levels J+1..L went: the table's cell may have gone, its siblings moved.
+                if (J + 1 <= CellTable::kLevel && Tracking())
+                {
+                    E.Cells.Ref[CellOf(X, Y, Z)] = kNone;
+                    if (J + 1 == CellTable::kLevel && K > 1) PutSiblings(X, Y, Z, NL & ~Bit, A);
+                }
             }
             SetNode(N, Word);
             if (Attrs) ShrinkRecs(N, PopCount(OccupiedMask(W)), PopCount(OccupiedMask(W) & (Bit - 1u)));
@@ -769,7 +856,7 @@ struct Point
     }
 
     // Level of the leaf holding voxel (X, Y, Z), or -1 when it is empty or outside.
-    int LeafLevel(int32_t X, int32_t Y, int32_t Z, Path& P) const
+    int LeafLevel(int32_t X, int32_t Y, int32_t Z, Path& P)
     {
         const int32_t Side = int32_t(1) << MaxDepth;
         if (X < 0 || Y < 0 || Z < 0 || X >= Side || Y >= Side || Z >= Side) return -1;
@@ -784,6 +871,12 @@ struct Point
         const uint32_t L = Descend(X, Y, Z, P);
         if (!(OccupiedMask(P.W[L]) >> P.O[L] & 1u)) return true;
         if (L + 1 != MaxDepth) return false; // a coarse leaf to split
+        if (P.Top > 0) // the nodes that empty reach above the path read: read it from the root
+        {
+            uint32_t J = L;
+            while (J >= P.Top && OccupiedMask(P.W[J]) == 1u << P.O[J]) --J;
+            if (J < P.Top) Descend(X, Y, Z, P, true);
+        }
         static const int32_t D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
         const bool Normals = S.HasNormal && E.NeighbourNormals;
         if (Normals)
@@ -795,7 +888,7 @@ struct Point
             }
         PrepareChanges();
         // Nothing below throws.
-        RemoveAt(P, L);
+        RemoveAt(X, Y, Z, P, L);
         Removed = true;
         if (Normals) RefreshNeighbours(X, Y, Z, D);
         return true;
@@ -834,6 +927,41 @@ bool PointDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool
 {
     Point P(S, E);
     return P.Delete(X, Y, Z, Removed);
+}
+
+bool FillCells(const sbr_svo& S, uint32_t* Out, NodeRef R, uint32_t L, uint32_t X, uint32_t Y, uint32_t Z)
+{
+    constexpr uint32_t Level = CellTable::kLevel, Side = CellTable::kSide;
+    struct Item
+    {
+        NodeRef R;
+        uint32_t L, X, Y, Z; // level, cell of that level
+    };
+    Item Stack[8 * Level + 1];
+    uint32_t N = 0;
+    Stack[N++] = Item{R, L, X, Y, Z};
+    while (N)
+    {
+        const Item It = Stack[--N];
+        if (It.L == Level)
+        {
+            if (It.R.Blk >= CellTable::kMaxBlocks) return false;
+            Out[It.X + Side * (It.Y + Side * It.Z)] = CellTable::Pack(It.R);
+            continue;
+        }
+        const uint32_t W = S.Node(It.R);
+        for (uint32_t O = 0; O < 8; ++O)
+            if (NonLeafMask(W) >> O & 1u)
+                Stack[N++] = Item{S.Child(It.R, O), It.L + 1, It.X * 2 + (O & 1u), It.Y * 2 + (O >> 1 & 1u), It.Z * 2 + (O >> 2)};
+    }
+    return true;
+}
+
+void BuildCells(const sbr_svo& S, Vec<uint32_t>& Out)
+{
+    constexpr uint32_t Side = CellTable::kSide;
+    Out.assign(size_t(Side) * Side * Side, kNone);
+    if (!FillCells(S, Out.data(), S.Root, 0, 0, 0, 0)) throw std::bad_alloc(); // callers check the block count first
 }
 
 } // namespace sbr
