@@ -538,9 +538,12 @@ TEST(Edit, AllocationFailureIsAllOrNothing)
 }
 
 // The changes, replayed onto a copy of the blocks taken at the start, reproduce the scene.
-TEST(Edit, ChangeTrackingReplaysOntoMirror)
+// Change tracking: the ranges SBR_TakeChanges lists, copied onto a mirror of the blocks, give
+// the scene again (Attrs: with colours and normals; without, brushes build their new branches
+// with the geometry scenes' builder).
+void ChangeTrackingRun(bool Attrs)
 {
-    ScenePtr S = Empty(6, true, true);
+    ScenePtr S = Empty(6, Attrs, Attrs);
     struct MirrorBlock
     {
         std::vector<uint32_t> Nodes, Far, Base;
@@ -562,7 +565,7 @@ TEST(Edit, ChangeTrackingReplaysOntoMirror)
             B.Base.resize(std::max<size_t>(B.Base.size(), D.NodeCount));
             B.Far.resize(std::max<size_t>(B.Far.size(), 2 * size_t(D.FarPtrCount)));
             B.Recs.resize(std::max<size_t>(B.Recs.size(), D.AttrBytes));
-            for (uint32_t K = C.NodeBegin; K < C.NodeEnd; ++K) { B.Nodes[K] = D.Nodes[K]; B.Base[K] = D.AttrBase[K]; }
+            for (uint32_t K = C.NodeBegin; K < C.NodeEnd; ++K) { B.Nodes[K] = D.Nodes[K]; B.Base[K] = Attrs ? D.AttrBase[K] : 0; }
             for (uint32_t K = C.FarPtrBegin; K < C.FarPtrEnd; ++K) { B.Far[2 * K] = D.FarPtrs[2 * K]; B.Far[2 * K + 1] = D.FarPtrs[2 * K + 1]; }
             for (uint32_t K = C.AttrBegin; K < C.AttrEnd; ++K) B.Recs[K] = D.AttrRecords[K];
         }
@@ -579,12 +582,12 @@ TEST(Edit, ChangeTrackingReplaysOntoMirror)
         {
             if (!(Occ >> I & 1u)) continue;
             int CX = X + int(I & 1) * H, CY = Y + int(I >> 1 & 1) * H, CZ = Z + int(I >> 2) * H;
-            const uint32_t* Rec = reinterpret_cast<const uint32_t*>(B.Recs.data()) + size_t(B.Base[Sl] + Rank++) * 2;
+            const uint32_t* Rec = Attrs ? reinterpret_cast<const uint32_t*>(B.Recs.data()) + size_t(B.Base[Sl] + Rank++) * 2 : nullptr;
             if (Leaf >> I & 1u)
             {
                 for (int z = CZ; z < CZ + H; ++z)
                     for (int y = CY; y < CY + H; ++y)
-                        for (int x = CX; x < CX + H; ++x) G.Set(x, y, z, Rec[0], Rec[1]);
+                        for (int x = CX; x < CX + H; ++x) G.Set(x, y, z, Rec ? Rec[0] : 0u, Rec ? Rec[1] : 0u);
             }
             else
                 Walk(CB, CS + Kid++, CX, CY, CZ, H, G);
@@ -603,7 +606,7 @@ TEST(Edit, ChangeTrackingReplaysOntoMirror)
                 B.Shape = SBR_BRUSH_SPHERE;
                 B.Op = I % 20 == 19 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
                 B.Centre = sbr_dvec3{double(X), double(Y), double(Z)};
-                B.Radius = 6;
+                B.Radius = I % 20 == 19 ? 4 : 6;
                 B.Colour = SBR_PackColour(sbrv3{0.1f, 0.9f, 0.3f});
                 ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, nullptr), SBR_OK);
             }
@@ -618,7 +621,7 @@ TEST(Edit, ChangeTrackingReplaysOntoMirror)
         if (Round == 12) { ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK); }
         Sync();
         ASSERT_EQ(Info.ChangedBlocks > 0, true);
-        Grid G(64, true, true);
+        Grid G(64, Attrs, Attrs);
         Walk(Info.RootBlock, Info.RootSlot, 0, 0, 0, 64, G);
         ASSERT_EQ(Diff(G, Expand(S.get())), "") << "round " << Round;
         // Nothing left to take.
@@ -626,6 +629,58 @@ TEST(Edit, ChangeTrackingReplaysOntoMirror)
         EXPECT_EQ(Info.ChangedBlocks, 0u);
     }
 }
+
+TEST(Edit, ChangeTrackingReplaysOntoMirror) { ChangeTrackingRun(true); }
+TEST(Edit, ChangeTrackingReplaysOntoMirrorGeometry) { ChangeTrackingRun(false); }
+
+// Brushes that create branches where nothing is stored (W7's adds in empty space, then smaller
+// removes at the same centres), boxes that leave coarse leaves and removes that cut those
+// leaves open, with centres on and off the half-voxel grid (the sphere's exact and inexact
+// classification), against the grid after every brush.
+void CreatedBranchesRun(bool Colour, bool Normal, uint64_t Seed)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    ScenePtr S = Empty(D, Colour, Normal);
+    ASSERT_TRUE(S);
+    Grid G(N, Colour, Normal), Got(N, Colour, Normal);
+    uint64_t R = Seed;
+    auto Rand = [&](uint64_t M) { return Xorshift(R) % M; };
+    for (int Op = 0; Op < 240; ++Op)
+    {
+        const double Off[4] = {0.5, 0.0, 0.25, 0.5};
+        const double Cx = double(Rand(N)) + Off[Rand(4)], Cy = double(Rand(N)) + Off[Rand(4)], Cz = double(Rand(N)) + Off[Rand(4)];
+        const double Radius = 2.0 + double(Rand(12)) + (Rand(3) == 0 ? 0.5 : 0.0);
+        sbr_brush B{};
+        B.Colour = SBR_PackColour(sbrv3{float(Rand(4)) / 3.f, 0.25f, 0.5f});
+        B.Normal = sbrv3{0, 0, 1};
+        B.Centre = sbr_dvec3{Cx, Cy, Cz};
+        const uint32_t Kind = uint32_t(Rand(4));
+        // Two brushes at one centre: an add and a smaller remove, a box add and a sphere
+        // remove across its corner (a coarse leaf cut open), or a remove of more than was added.
+        for (int Step = 0; Step < 2; ++Step)
+        {
+            B.Shape = Kind == 1 && Step == 0 ? SBR_BRUSH_BOX : SBR_BRUSH_SPHERE;
+            B.Op = Step == 0 ? SBR_BRUSH_ADD : SBR_BRUSH_REMOVE;
+            B.Radius = Step == 0 ? Radius : Kind == 3 ? Radius + 2 : std::max(1.0, Radius - 3);
+            B.HalfExtent = sbr_dvec3{Radius, Radius, Radius};
+            if (Kind == 1 && Step == 1) B.Centre = sbr_dvec3{Cx + Radius, Cy + Radius, Cz - Radius};
+            uint64_t Changed = 0;
+            ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, &Changed), SBR_OK) << SBR_GetLastError();
+            ASSERT_EQ(Changed, G.Brush(B)) << "op " << Op << " step " << Step;
+            if (Op % 8 != 7 && Op >= 8) continue;
+            ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "op " << Op << ": " << SBR_GetLastError();
+            sbr_scene_stats St{};
+            ASSERT_EQ(SBR_GetSceneStats(S.get(), &St), SBR_OK);
+            ASSERT_EQ(St.Voxels, G.Count()) << "op " << Op;
+            ExpandInto(S.get(), Got);
+            ASSERT_EQ(Diff(Got, G), "") << "op " << Op << " step " << Step;
+        }
+    }
+}
+
+TEST(Edit, CreatedBranchesGeometry) { CreatedBranchesRun(false, false, 5); }
+TEST(Edit, CreatedBranchesAttributes) { CreatedBranchesRun(true, true, 6); }
 
 // Memory after many random edits and a compaction is that of a fresh build of the same voxels.
 void MemoryAfterEdits(uint32_t D, uint32_t Edits)

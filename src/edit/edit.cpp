@@ -135,6 +135,20 @@ struct Txn
         if (R.Slot < B->Edit.SnapSlots) Log(kLogNode, R.Blk, R.Slot, B->Entries[R.Slot]);
         B->Entries[R.Slot] = V;
     }
+    // K consecutive node words at R (a run just taken): one snapshot, change-list and range
+    // update for the run, undo entries only for the slots that existed before the edit.
+    void SetNodes(NodeRef R, const uint32_t* V, uint32_t K)
+    {
+        Touch(R.Blk);
+        Block* B = S.Blocks[R.Blk];
+        List(R.Blk);
+        Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + K);
+        for (uint32_t I = 0; I < K; ++I)
+        {
+            if (R.Slot + I < B->Edit.SnapSlots) Log(kLogNode, R.Blk, R.Slot + I, B->Entries[R.Slot + I]);
+            B->Entries[R.Slot + I] = V[I];
+        }
+    }
     void SetFar(uint32_t Blk, uint32_t I, FarPtr F, bool Dirty = true)
     {
         Touch(Blk);
@@ -437,6 +451,26 @@ void ClassifyEach(const Shape& Sh, int32_t X, int32_t Y, int32_t Z, int32_t H, u
     }
 }
 
+// The same as two masks: the octants of M the shape covers and those it cuts.
+struct Masks
+{
+    uint32_t Cover = 0, Part = 0;
+};
+template <typename Shape>
+Masks MasksOf(const Shape& Sh, int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M)
+{
+    Cls C[8];
+    Sh.Children(X, Y, Z, H, M, C);
+    Masks R;
+    for (; M; M &= M - 1)
+    {
+        const uint32_t I = uint32_t(__builtin_ctz(M));
+        R.Cover |= uint32_t(C[I] == kCovered) << I;
+        R.Part |= uint32_t(C[I] == kPartial) << I;
+    }
+    return R;
+}
+
 struct PointShape
 {
     int32_t X, Y, Z;
@@ -446,6 +480,7 @@ struct PointShape
     }
     Cls Classify(int32_t, int32_t, int32_t, int32_t H) const { return H == 1 ? kCovered : kPartial; }
     void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
+    Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
 };
 
 // Voxels whose centres lie in the sphere (|c - Centre| <= R) or in the box (|c - Centre| <= Half per axis).
@@ -528,6 +563,34 @@ struct SphereShape
             Out[I] = Min > Q4 ? kOutside : Max <= Q4 ? kCovered : kPartial;
         }
     }
+    // Children as masks, without branches on the classes (the fresh-node builder's test: which
+    // octants it covers and which it cuts, hard to predict on a sphere's surface).
+    Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const
+    {
+        if (!Exact) return MasksOf(*this, X, Y, Z, H, M);
+        const int32_t P[3] = {X, Y, Z};
+        int64_t Near[3][2], Far[3][2];
+        for (int A = 0; A < 3; ++A)
+            for (int Half = 0; Half < 2; ++Half)
+            {
+                const int64_t L = 2 * (int64_t(P[A]) + Half * int64_t(H)) + 1 - C2[A], U = L + 2 * int64_t(H) - 2;
+                const int64_t N = L > 0 ? L : (U < 0 ? U : 0), F = -L > U ? L : U;
+                Near[A][Half] = N * N;
+                Far[A][Half] = F * F;
+            }
+        uint32_t In = 0, Cut = 0;
+        for (uint32_t I = 0; I < 8; ++I)
+        {
+            const uint32_t I0 = I & 1, I1 = I >> 1 & 1, I2 = I >> 2;
+            const int64_t Min = Near[0][I0] + Near[1][I1] + Near[2][I2], Max = Far[0][I0] + Far[1][I1] + Far[2][I2];
+            In |= uint32_t(Max <= Q4) << I;
+            Cut |= uint32_t(Min <= Q4) << I;
+        }
+        Masks R;
+        R.Cover = In & M;
+        R.Part = Cut & ~In & M;
+        return R;
+    }
 };
 
 struct BoxShape
@@ -548,6 +611,7 @@ struct BoxShape
         return Cover ? kCovered : kPartial;
     }
     void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
+    Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
 };
 
 // ---- the engine ---------------------------------------------------------------------------
@@ -698,6 +762,78 @@ struct Engine
         }
     }
 
+    // A node the edit creates in a geometry scene, covering [X, X + 2H)^3 at depth Level: below an
+    // empty octant an Add cuts (Full false), or a leaf a Remove cuts (Full true). Nothing is
+    // stored below it, so the shape alone decides it: what Visit would make of a created node,
+    // without the per-octant bookkeeping of an existing one (covered octants are set or cleared
+    // as masks; only cut ones recurse). Out: kSame, kEmpty, kLeaf or kVirtual (Leaf, Occ, Kids).
+    struct Built
+    {
+        Kind K;
+        uint32_t Leaf, Occ;
+        NodeRef Kids;
+    };
+    void Fresh(uint32_t Level, int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t Hint, bool Full, Built& Out)
+    {
+        const uint32_t HLog = MaxDepth - Level - 1; // octant side 2^HLog == H
+        const Masks Cl = Sh.Split(X, Y, Z, H, Sh.Octants(X, Y, Z, H));
+        const uint64_t Voxels = uint64_t(PopCount(Cl.Cover)) << (3 * HLog);
+        Changed += Voxels;
+        uint32_t Leaf, Occ, Touched = Cl.Cover;
+        if (Full)
+        {
+            Delta -= int64_t(Voxels);
+            Leaf = Occ = 0xFFu & ~Cl.Cover;
+            if (RemovedBoxes)
+                for (uint32_t M = Cl.Cover; M; M &= M - 1)
+                {
+                    const uint32_t I = uint32_t(__builtin_ctz(M));
+                    Removed(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H);
+                }
+        }
+        else
+        {
+            Delta += int64_t(Voxels);
+            Leaf = Occ = Cl.Cover;
+        }
+        Built Kid[8];
+        if (Cl.Part)
+        {
+            const uint32_t Need = std::min<uint32_t>(8 * HLog, kEntriesPerBlock / 2);
+            for (uint32_t M = Cl.Part; M; M &= M - 1)
+            {
+                const uint32_t I = uint32_t(__builtin_ctz(M)), Bit = 1u << I;
+                Built& K = Kid[I];
+                Fresh(Level + 1, X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H / 2,
+                      T.BranchBlock(Hint, Need), Full, K);
+                switch (K.K)
+                {
+                case kSame: continue;
+                case kEmpty: Leaf &= ~Bit; Occ &= ~Bit; break;
+                case kLeaf: Leaf |= Bit; Occ |= Bit; break;
+                default: Leaf &= ~Bit; Occ |= Bit; break;
+                }
+                Touched |= Bit;
+            }
+        }
+        Out.K = !Touched ? kSame : !Occ ? kEmpty : Leaf == 0xFFu ? kLeaf : kVirtual;
+        Out.Leaf = Leaf;
+        Out.Occ = Occ;
+        Out.Kids = NodeRef{0, 0};
+        const uint32_t NL = Occ & ~Leaf & 0xFFu;
+        if (Out.K != kVirtual || !NL) return;
+        const uint32_t K = PopCount(NL);
+        const NodeRef Arr = T.AllocNodes(Hint, K);
+        uint32_t Words[8], Rank = 0;
+        for (uint32_t M = NL; M; M &= M - 1)
+        {
+            const Built& C = Kid[__builtin_ctz(M)];
+            Words[Rank++] = C.Occ & ~C.Leaf & 0xFFu ? T.Encode(Arr.Blk, C.Leaf, C.Occ, C.Kids, kNone) : MakeNode(C.Leaf, C.Occ, 0, false);
+        }
+        T.SetNodes(Arr, Words, K);
+        Out.Kids = Arr;
+    }
+
     // Edits the node W covering [X, X + 2H)^3 at depth Level; Hint: the block to place new runs in.
     void Visit(Work& W, uint32_t Level, int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t Hint, bool Root, Result& Out)
     {
@@ -781,6 +917,25 @@ struct Engine
             {
                 if (!Occ && P.Operation != kAdd) continue;
                 if (Occ && P.Operation != kRemove && P.Uniform && (!T.Attrs || P.Apply(Old, CX, CY, CZ, H) == Old)) continue;
+                if (!T.Attrs && P.Operation == (Occ ? kRemove : kAdd)) // geometry: the builder makes the created node
+                {
+                    Built B;
+                    const uint32_t Need = std::min<uint32_t>(8 * HLog, kEntriesPerBlock / 2);
+                    Fresh(Level + 1, CX, CY, CZ, H / 2, T.BranchBlock(ChildHint, Need), Occ, B);
+                    Result& R = Kid[I];
+                    R.K = B.K;
+                    R.V = Val{};
+                    R.Weight = 0;
+                    R.Leaf = B.Leaf;
+                    R.Occ = B.Occ;
+                    R.Kids = B.Kids;
+                    if (B.K == kSame) continue;
+                    Touched |= Bit;
+                    NewLeaf = B.K == kLeaf ? NewLeaf | Bit : NewLeaf & ~Bit;
+                    NewOcc = B.K == kEmpty ? NewOcc & ~Bit : NewOcc | Bit;
+                    if (B.K == kVirtual) Virt |= Bit;
+                    continue;
+                }
                 CW.Exists = false;
                 CW.Self = CW.First = NodeRef{0, 0};
                 CW.Word = 0;
