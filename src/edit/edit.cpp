@@ -511,18 +511,18 @@ struct SphereShape
     uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return OctMask(Lo, Hi, NX, NY, NZ, H); }
     static uint32_t OctMask(const int32_t* Lo, const int32_t* Hi, int32_t NX, int32_t NY, int32_t NZ, int32_t H)
     {
+        // Per axis, the octants on its low half (bit I of the mask: octant I) and on its high half
+        // that the bounds reach; an octant is a candidate when all three axes reach it (no
+        // branches: every brush asks this at every node it visits).
+        static constexpr uint32_t kHalf[3][2] = {{0x55u, 0xAAu}, {0x33u, 0xCCu}, {0x0Fu, 0xF0u}};
         const int32_t N[3] = {NX, NY, NZ};
-        uint32_t Axis[3];
+        uint32_t R = 0xFFu;
         for (int A = 0; A < 3; ++A)
         {
-            uint32_t M = 0;
-            if (Lo[A] < N[A] + H && Hi[A] >= N[A]) M |= 1; // low half [N, N+H)
-            if (Lo[A] < N[A] + 2 * H && Hi[A] >= N[A] + H) M |= 2;
-            Axis[A] = M;
+            const uint32_t LoHalf = uint32_t(Lo[A] < N[A] + H) & uint32_t(Hi[A] >= N[A]);          // [N, N+H)
+            const uint32_t HiHalf = uint32_t(Lo[A] < N[A] + 2 * H) & uint32_t(Hi[A] >= N[A] + H); // [N+H, N+2H)
+            R &= (kHalf[A][0] & (0u - LoHalf)) | (kHalf[A][1] & (0u - HiHalf));
         }
-        uint32_t R = 0;
-        for (uint32_t I = 0; I < 8; ++I)
-            if ((Axis[0] >> (I & 1) & 1) && (Axis[1] >> (I >> 1 & 1) & 1) && (Axis[2] >> (I >> 2) & 1)) R |= 1u << I;
         return R;
     }
     Cls Classify(int32_t X, int32_t Y, int32_t Z, int32_t H) const
@@ -773,6 +773,23 @@ struct Engine
         uint32_t Leaf, Occ;
         NodeRef Kids;
     };
+    // Fresh for a node whose octants are voxels, [X, X + 2)^3: each is covered or outside, and
+    // nothing below it is stored.
+    void FreshVoxels(int32_t X, int32_t Y, int32_t Z, bool Full, Built& Out)
+    {
+        const uint32_t Cover = Sh.Split(X, Y, Z, 1, Sh.Octants(X, Y, Z, 1)).Cover;
+        Changed += PopCount(Cover);
+        Delta += Full ? -int64_t(PopCount(Cover)) : int64_t(PopCount(Cover));
+        if (Full && RemovedBoxes)
+            for (uint32_t M = Cover; M; M &= M - 1)
+            {
+                const uint32_t I = uint32_t(__builtin_ctz(M));
+                Removed(X + int32_t(I & 1), Y + int32_t(I >> 1 & 1), Z + int32_t(I >> 2), 1);
+            }
+        Out.Leaf = Out.Occ = Full ? 0xFFu & ~Cover : Cover;
+        Out.Kids = NodeRef{0, 0};
+        Out.K = !Cover ? kSame : !Out.Occ ? kEmpty : Out.Leaf == 0xFFu ? kLeaf : kVirtual;
+    }
     void Fresh(uint32_t Level, int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t Hint, bool Full, Built& Out)
     {
         const uint32_t HLog = MaxDepth - Level - 1; // octant side 2^HLog == H
@@ -803,9 +820,10 @@ struct Engine
             for (uint32_t M = Cl.Part; M; M &= M - 1)
             {
                 const uint32_t I = uint32_t(__builtin_ctz(M)), Bit = 1u << I;
+                const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
                 Built& K = Kid[I];
-                Fresh(Level + 1, X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H / 2,
-                      T.BranchBlock(Hint, Need), Full, K);
+                if (HLog == 1) FreshVoxels(CX, CY, CZ, Full, K); // most created nodes: no call, no block
+                else Fresh(Level + 1, CX, CY, CZ, H / 2, T.BranchBlock(Hint, Need), Full, K);
                 switch (K.K)
                 {
                 case kSame: continue;
