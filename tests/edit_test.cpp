@@ -3,6 +3,7 @@
 // failure in the middle of edits, change tracking replayed onto a mirror, memory after
 // compaction against a fresh build. Expected values come from edit_reference.h's own grid.
 #include "edit_reference.h"
+#include "test_scenes.h"
 
 #include "edit/edit.h" // EditState::Cells: whether the single-voxel paths ran from the cell table
 
@@ -398,6 +399,7 @@ TEST(Edit, BadInput)
     Add("brush null scene", SBR_ERROR_NULL_POINTER, SBR_ApplyBrush(nullptr, &B, nullptr));
     Add("brush null brush", SBR_ERROR_NULL_POINTER, SBR_ApplyBrush(S.get(), nullptr, nullptr));
     Add("compact null", SBR_ERROR_NULL_POINTER, SBR_CompactScene(nullptr));
+    Add("compact with options null", SBR_ERROR_NULL_POINTER, SBR_CompactSceneWithOptions(nullptr, nullptr));
     Add("insert -1", SBR_ERROR_OUT_OF_RANGE, SBR_InsertVoxel(S.get(), sbr_ivec3{-1, 0, 0}, nullptr));
     Add("insert 32", SBR_ERROR_OUT_OF_RANGE, SBR_InsertVoxel(S.get(), sbr_ivec3{0, 32, 0}, nullptr));
     Add("delete 32", SBR_ERROR_OUT_OF_RANGE, SBR_DeleteVoxel(S.get(), sbr_ivec3{0, 0, 32}));
@@ -710,5 +712,169 @@ void MemoryAfterEdits(uint32_t D, uint32_t Edits)
 }
 
 TEST(Edit, MemoryAfterEditsAndCompaction) { MemoryAfterEdits(7, 1000000); } // the issue: 10^6 random edits
+
+// ---- compaction with a progress callback ------------------------------------------------------
+
+// A depth-7 scene with colours and normals after random inserts and deletes with automatic
+// compaction off (so orphaned slots pile up), and the grid of the same edits. The same seed gives
+// the same scene, slot for slot.
+ScenePtr Wasteful(uint64_t Seed, Grid& G, sbr_allocator A = {})
+{
+    ScenePtr S = Empty(7, true, true, A);
+    if (!S) return S;
+    sbr_edit_options O{};
+    O.CompactWaste = -1;
+    EXPECT_EQ(SBR_SetEditOptions(S.get(), &O), SBR_OK);
+    const int N = 1 << 7;
+    uint64_t R = Seed;
+    for (int I = 0; I < 60000; ++I)
+    {
+        const int X = int(Xorshift(R) % N), Y = int(Xorshift(R) % N), Z = int(Xorshift(R) % (N / 2));
+        if (Xorshift(R) % 3)
+        {
+            const sbr_voxel_attr VA{SBR_PackColour(sbrv3{float(I % 4) / 4, 0.5f, 1}), sbrv3{0, 1, 0}};
+            EXPECT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, &VA), SBR_OK);
+            G.Insert(X, Y, Z, VA.Colour, VA.Normal);
+        }
+        else
+        {
+            EXPECT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{X, Y, Z}), SBR_OK);
+            G.Delete(X, Y, Z);
+        }
+    }
+    return S;
+}
+
+// A and B hold the same words in every block (nodes and free slots, far pointers, attribute
+// offsets and records), the same root and the same edit statistics.
+void ExpectSameBlocks(const sbr_svo* A, const sbr_svo* B, const std::string& What)
+{
+    SCOPED_TRACE(What);
+    ASSERT_EQ(Stats(A).Blocks, Stats(B).Blocks);
+    EXPECT_EQ(A->Root.Blk, B->Root.Blk);
+    EXPECT_EQ(A->Root.Slot, B->Root.Slot);
+    for (uint32_t I = 0; I < Stats(A).Blocks; ++I)
+    {
+        sbr_block_data X{}, Y{};
+        ASSERT_EQ(SBR_GetBlockData(A, I, &X), SBR_OK);
+        ASSERT_EQ(SBR_GetBlockData(B, I, &Y), SBR_OK);
+        ASSERT_EQ(X.NodeCount, Y.NodeCount) << "block " << I;
+        ASSERT_EQ(X.FarPtrCount, Y.FarPtrCount) << "block " << I;
+        ASSERT_EQ(X.AttrBytes, Y.AttrBytes) << "block " << I;
+        auto Same = [](const void* P, const void* Q, size_t Bytes) { return Bytes == 0 || std::memcmp(P, Q, Bytes) == 0; };
+        EXPECT_TRUE(Same(X.Nodes, Y.Nodes, X.NodeCount * sizeof(uint32_t))) << "block " << I;
+        EXPECT_TRUE(Same(X.FarPtrs, Y.FarPtrs, X.FarPtrCount * 2 * sizeof(uint32_t))) << "block " << I;
+        EXPECT_TRUE(Same(X.AttrBase, Y.AttrBase, X.NodeCount * sizeof(uint32_t))) << "block " << I;
+        EXPECT_TRUE(Same(X.AttrRecords, Y.AttrRecords, X.AttrBytes)) << "block " << I;
+    }
+    const sbr_edit_stats E = EStats(A), F = EStats(B);
+    EXPECT_EQ(E.UsedSlots, F.UsedSlots);
+    EXPECT_EQ(E.WastedSlots, F.WastedSlots);
+    EXPECT_EQ(E.WastedFarPtrs, F.WastedFarPtrs);
+    EXPECT_EQ(E.WastedRecords, F.WastedRecords);
+    EXPECT_EQ(E.Compactions, F.Compactions);
+    EXPECT_EQ(E.ChangedBlocks, F.ChangedBlocks);
+    EXPECT_EQ(Stats(A).TotalBytes, Stats(B).TotalBytes);
+}
+
+TEST(Edit, CompactWithProgressMatchesPlainCompaction)
+{
+    Grid G(128, true, true), G2(128, true, true), G3(128, true, true);
+    ScenePtr Plain = Wasteful(5, G), Reported = Wasteful(5, G2), NoOptions = Wasteful(5, G3);
+    ASSERT_TRUE(Plain && Reported && NoOptions);
+    ASSERT_GT(EStats(Plain.get()).WastedSlots, 1000u) << "nothing for the compaction to drop";
+    ASSERT_EQ(SBR_CompactScene(Plain.get()), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_CompactSceneWithOptions(NoOptions.get(), nullptr), SBR_OK) << SBR_GetLastError();
+    sbr_test::ProgressLog Log;
+    sbr_compact_options O{};
+    O.Progress = sbr_test::ProgressLog::Fn;
+    O.ProgressUserData = &Log;
+    ASSERT_EQ(SBR_CompactSceneWithOptions(Reported.get(), &O), SBR_OK) << SBR_GetLastError();
+    ExpectSameBlocks(Plain.get(), Reported.get(), "with and without a callback");
+    ExpectSameBlocks(Plain.get(), NoOptions.get(), "SBR_CompactScene and no options");
+    EXPECT_EQ(EStats(Reported.get()).WastedSlots, 0u);
+    EXPECT_EQ(EStats(Reported.get()).Compactions, 1u);
+    ASSERT_EQ(SBR_ValidateScene(Reported.get()), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Diff(Expand(Reported.get()), G), "");
+    const std::vector<double>& F = Log.Fractions;
+    // 0, a report about every 1024 slots placed (the live slots are well over 20 * 1024), and 1.
+    const uint64_t Live = EStats(Reported.get()).UsedSlots;
+    ASSERT_GT(Live, 20u * 1024u);
+    EXPECT_GE(F.size(), size_t(Live / 2048));
+    EXPECT_EQ(F.front(), 0.0);
+    EXPECT_EQ(F.back(), 1.0);
+    for (size_t I = 1; I < F.size(); ++I) EXPECT_LT(F[I - 1], F[I]) << "call " << I;
+    EXPECT_FALSE(Log.OtherThread);
+}
+
+// A cancelled compaction leaves the scene exactly as it was (its twin, never compacted), valid,
+// holding the grid's voxels, with every byte of the copy freed; a cancel asked at 1.0 is ignored.
+TEST(Edit, CancelledCompactionLeavesTheSceneAsItWas)
+{
+    FailingAllocator FA;
+    const sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
+    Grid G(128, true, true), G2(128, true, true), G3(128, true, true);
+    ScenePtr S = Wasteful(9, G, A), Twin = Wasteful(9, G2), Done = Wasteful(9, G3);
+    ASSERT_TRUE(S && Twin && Done);
+    sbr_test::ProgressLog Count;
+    sbr_compact_options O{};
+    O.Progress = sbr_test::ProgressLog::Fn;
+    O.ProgressUserData = &Count;
+    ASSERT_EQ(SBR_CompactSceneWithOptions(Done.get(), &O), SBR_OK) << SBR_GetLastError();
+    const size_t Calls = Count.Fractions.size();
+    ASSERT_GE(Calls, 10u);
+    const long LiveBefore = FA.Live;
+    sbr_test::ProgressLog Log;
+    O.ProgressUserData = &Log;
+    // The first call (before copying), the second (the first block of the copy started), one in
+    // the middle and the last before 1.0 (the copy nearly done).
+    for (size_t At : {size_t(1), size_t(2), Calls / 2, Calls - 1})
+    {
+        SCOPED_TRACE("cancel at call " + std::to_string(At) + " of " + std::to_string(Calls));
+        Log.Fractions.clear();
+        Log.CancelAt = At;
+        EXPECT_EQ(SBR_CompactSceneWithOptions(S.get(), &O), SBR_ERROR_CANCELLED);
+        EXPECT_NE(std::strstr(SBR_GetLastError(), "SBR_CompactSceneWithOptions"), nullptr) << SBR_GetLastError();
+        EXPECT_NE(std::strstr(SBR_GetLastError(), "cancelled"), nullptr) << SBR_GetLastError();
+        EXPECT_EQ(Log.Fractions.size(), At) << "progress was reported after the cancel";
+        EXPECT_EQ(FA.Live, LiveBefore) << "the copy was not freed";
+        ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+        ExpectSameBlocks(S.get(), Twin.get(), "after the cancel");
+        EXPECT_EQ(Diff(Expand(S.get()), G), "");
+    }
+    Log.Fractions.clear();
+    Log.CancelAt = 0;
+    Log.CancelAtOne = true;
+    ASSERT_EQ(SBR_CompactSceneWithOptions(S.get(), &O), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Log.Fractions.back(), 1.0);
+    ExpectSameBlocks(S.get(), Done.get(), "compacted after the cancels");
+    EXPECT_EQ(Diff(Expand(S.get()), G), "");
+    S.reset();
+    EXPECT_EQ(FA.Live, 0);
+
+    // A scene never edited: a cancel leaves it as built, its memory included (no edit state).
+    sbr_sphere_params P{};
+    P.Centre = sbr_dvec3{128, 128, 128};
+    P.Radius = 115;
+    sbr_scene_desc D{};
+    D.MaxDepth = 8;
+    D.Shape = SBR_SphereShellSampler(&P);
+    D.Colour = SBR_SphereColourSampler(&P);
+    sbr_svo *Built = nullptr, *BuiltTwin = nullptr;
+    ASSERT_EQ(SBR_CreateScene(&D, &Built), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_CreateScene(&D, &BuiltTwin), SBR_OK) << SBR_GetLastError();
+    ScenePtr B1(Built), B2(BuiltTwin);
+    for (size_t At : {size_t(1), size_t(2)})
+    {
+        SCOPED_TRACE("never edited, cancel at call " + std::to_string(At));
+        Log.Fractions.clear();
+        Log.CancelAt = At;
+        Log.CancelAtOne = false;
+        EXPECT_EQ(SBR_CompactSceneWithOptions(B1.get(), &O), SBR_ERROR_CANCELLED);
+        EXPECT_EQ(Log.Fractions.size(), At);
+        ASSERT_EQ(SBR_ValidateScene(B1.get()), SBR_OK) << SBR_GetLastError();
+        ExpectSameBlocks(B1.get(), B2.get(), "never edited, after the cancel");
+    }
+}
 
 } // namespace

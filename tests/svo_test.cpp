@@ -6,6 +6,7 @@
 // reference octree count); the only literal results are the published W1/W2 voxel counts.
 #include "sabre/sabre.h"
 #include "svo/scene.h"
+#include "test_scenes.h"
 
 #include <gtest/gtest.h>
 
@@ -1754,23 +1755,7 @@ TEST(Allocator, FailingAllocatorEveryK)
 
 // ---- 7. progress and cancellation -----------------------------------------------------------
 
-// Records every progress call; asks to cancel at call number CancelAt (1-based; 0: never).
-struct ProgressLog
-{
-    std::vector<double> Fractions;
-    std::thread::id Caller = std::this_thread::get_id();
-    bool OtherThread = false;
-    size_t CancelAt = 0;
-    bool CancelAtOne = false; // also ask to cancel at 1.0
-
-    static int Fn(double F, void* U)
-    {
-        auto* L = static_cast<ProgressLog*>(U);
-        if (std::this_thread::get_id() != L->Caller) L->OtherThread = true;
-        L->Fractions.push_back(F);
-        return L->Fractions.size() == L->CancelAt || (L->CancelAtOne && F == 1.0) ? 1 : 0;
-    }
-};
+using sbr_test::ProgressLog;
 
 // The viewer's scenes at depth D: a solid sphere with colours and normals, and the terrain.
 struct ProgressScenes
@@ -1883,6 +1868,166 @@ TEST(Progress, CancelLeavesNoSceneAndNoLeakThenRebuildMatches)
             }
             EXPECT_EQ(CA.Outstanding, 0u);
         }
+}
+
+// A voxel list at depth D: the voxels a hash picks (about a fifth), in a scrambled order unless
+// Sorted, with colours and normals that are functions of the voxel, and the dense grid of them.
+struct VoxelListCase
+{
+    uint32_t Depth;
+    Dense Ref;
+    std::vector<uint64_t> Codes;
+    std::vector<uint32_t> Cols, Nrms;
+
+    static bool Picked(int X, int Y, int Z) { return Unit01(HashBox(X, Y, Z, 1, 77)) < 0.2; }
+    static uint32_t Colour(int X, int Y, int Z) { return 0xFF000000u | uint32_t(HashBox(X, Y, Z, 1, 78) & 0xFFFFFFu); }
+    static uint32_t Normal(int X, int Y, int Z) { return SBR_PackNormal(sbrv3{float(X % 3) - 1, float(1 + Y % 2), float(Z % 2)}); }
+
+    VoxelListCase(uint32_t D, bool Sorted) : Depth(D), Ref(MakeDense(1 << D, Picked))
+    {
+        const int N = 1 << D;
+        for (int Z = 0; Z < N; ++Z)
+            for (int Y = 0; Y < N; ++Y)
+                for (int X = 0; X < N; ++X)
+                    if (Ref.At(X, Y, Z)) Codes.push_back(SBR_MortonEncode(sbr_ivec3{X, Y, Z}));
+        if (Sorted)
+            std::sort(Codes.begin(), Codes.end());
+        else // a fixed scramble: by a hash of the code
+            std::sort(Codes.begin(), Codes.end(), [](uint64_t A, uint64_t B) { return Mix64(A) < Mix64(B); });
+        for (uint64_t C : Codes)
+        {
+            const sbr_ivec3 V = SBR_MortonDecode(C);
+            Cols.push_back(Colour(V.X, V.Y, V.Z));
+            Nrms.push_back(Normal(V.X, V.Y, V.Z));
+        }
+    }
+    sbr_voxel_list_desc Desc(uint32_t Sorted, uint32_t Threads) const
+    {
+        sbr_voxel_list_desc D{};
+        D.MaxDepth = Depth;
+        D.Codes = Codes.data();
+        D.Count = Codes.size();
+        D.Colours = Cols.data();
+        D.Normals = Nrms.data();
+        D.Sorted = Sorted;
+        D.Threads = Threads;
+        return D;
+    }
+    // Every voxel against the grid, with the listed attributes.
+    void ExpectMatches(const sbr_svo* S) const
+    {
+        ASSERT_EQ(SBR_ValidateScene(S), SBR_OK) << SBR_GetLastError();
+        for (int Z = 0; Z < Ref.N; ++Z)
+            for (int Y = 0; Y < Ref.N; ++Y)
+                for (int X = 0; X < Ref.N; ++X)
+                {
+                    const sbr_voxel_info I = Query(S, X, Y, Z);
+                    ASSERT_EQ(I.Occupied != 0, Ref.At(X, Y, Z)) << X << "," << Y << "," << Z;
+                    if (I.Occupied) { ASSERT_EQ(I.Colour, Colour(X, Y, Z)) << X << "," << Y << "," << Z; }
+                }
+        EXPECT_EQ(Stats(S).Voxels, Ref.Count);
+    }
+};
+
+ScenePtr BuildList(const sbr_voxel_list_desc& D)
+{
+    sbr_svo* S = nullptr;
+    sbr_result R = SBR_CreateSceneFromVoxels(&D, &S);
+    EXPECT_EQ(R, SBR_OK) << SBR_ResultString(R) << ": " << SBR_GetLastError();
+    return ScenePtr(S);
+}
+
+TEST(Progress, VoxelListFractionsIncreaseToOneFromTheCallingThread)
+{
+    for (uint32_t D : {4u, 7u})
+        for (uint32_t Sorted : {1u, 0u})
+        {
+            const VoxelListCase Case(D, Sorted != 0);
+            for (uint32_t Threads : {1u, 2u})
+            {
+                const std::string Name = "d=" + std::to_string(D) + (Sorted ? " sorted" : " unsorted") +
+                                         " threads=" + std::to_string(Threads);
+                SCOPED_TRACE(Name);
+                const sbr_voxel_list_desc Plain = Case.Desc(Sorted, Threads);
+                sbr_voxel_list_desc Reported = Plain;
+                ProgressLog Log;
+                Reported.Progress = ProgressLog::Fn;
+                Reported.ProgressUserData = &Log;
+                auto A = BuildList(Plain), B = BuildList(Reported);
+                ASSERT_TRUE(A && B);
+                ExpectIdentical(A.get(), B.get(), Name + ": with and without a callback");
+                Case.ExpectMatches(B.get());
+                const std::vector<double>& F = Log.Fractions;
+                ASSERT_GE(F.size(), 4u); // 0, the list done, the tasks done, 1
+                EXPECT_EQ(F.front(), 0.0);
+                EXPECT_EQ(F.back(), 1.0);
+                for (size_t I = 1; I < F.size(); ++I) EXPECT_LT(F[I - 1], F[I]) << "call " << I;
+                EXPECT_FALSE(Log.OtherThread) << "a call came from a worker thread";
+                // One report per task the calling thread finished: with one thread, all 512 boxes
+                // three levels down (a fifth of the voxels leaves none empty).
+                if (D >= 5 && Threads == 1) { EXPECT_GT(F.size(), 512u); }
+            }
+        }
+}
+
+TEST(Progress, VoxelListCancelLeavesNoSceneAndNoLeakThenRebuildMatches)
+{
+    for (uint32_t Sorted : {1u, 0u})
+    {
+        const VoxelListCase Case(7, Sorted != 0);
+        for (uint32_t Threads : {1u, 2u})
+        {
+            const std::string Name = std::string(Sorted ? "sorted" : "unsorted") + " threads=" + std::to_string(Threads);
+            SCOPED_TRACE(Name);
+            const sbr_voxel_list_desc Plain = Case.Desc(Sorted, Threads);
+            auto Ref = BuildList(Plain);
+            ASSERT_TRUE(Ref);
+            ProgressLog Count;
+            sbr_voxel_list_desc Counted = Plain;
+            Counted.Progress = ProgressLog::Fn;
+            Counted.ProgressUserData = &Count;
+            ASSERT_TRUE(BuildList(Counted));
+            const size_t Calls = Count.Fractions.size();
+            ASSERT_GE(Calls, 4u);
+            // The first call (before any sorting), the second (the list ready), the third (after
+            // a task, inside the parallel loop), and with one thread (where the calls are the
+            // same every time) one in the middle and the one before the final 1.0 (before packing).
+            std::vector<size_t> Points{1, 2, 3};
+            if (Threads == 1) Points.insert(Points.end(), {Calls / 2, Calls - 1});
+            CountingAllocator CA;
+            ProgressLog Log;
+            sbr_voxel_list_desc D = Plain;
+            D.Allocator = CA.Hooks();
+            D.Progress = ProgressLog::Fn;
+            D.ProgressUserData = &Log;
+            for (size_t At : Points)
+            {
+                SCOPED_TRACE("cancel at call " + std::to_string(At) + " of " + std::to_string(Calls));
+                Log.Fractions.clear();
+                Log.CancelAt = At;
+                sbr_svo* S = reinterpret_cast<sbr_svo*>(uintptr_t(0x1234));
+                EXPECT_EQ(SBR_CreateSceneFromVoxels(&D, &S), SBR_ERROR_CANCELLED);
+                EXPECT_EQ(S, nullptr);
+                EXPECT_NE(std::strstr(SBR_GetLastError(), "SBR_CreateSceneFromVoxels"), nullptr) << SBR_GetLastError();
+                EXPECT_NE(std::strstr(SBR_GetLastError(), "cancelled"), nullptr) << SBR_GetLastError();
+                EXPECT_EQ(Log.Fractions.size(), At) << "progress was reported after the cancel";
+                EXPECT_EQ(CA.Outstanding, 0u) << "leak after cancelling";
+                EXPECT_EQ(CA.Allocs, CA.Frees);
+                EXPECT_FALSE(CA.Problems) << CA.Problem;
+            }
+            // Asking to stop only at the final 1.0 is too late: ignored.
+            Log.Fractions.clear();
+            Log.CancelAt = 0;
+            Log.CancelAtOne = true;
+            {
+                auto Again = BuildList(D);
+                ASSERT_TRUE(Again);
+                ExpectIdentical(Ref.get(), Again.get(), Name + ": rebuilt after cancelling");
+                EXPECT_EQ(Log.Fractions.back(), 1.0);
+            }
+            EXPECT_EQ(CA.Outstanding, 0u);
+        }
+    }
 }
 
 } // namespace

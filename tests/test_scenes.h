@@ -1,12 +1,15 @@
-// Pieces the CPU ray-casting and rendering tests share: a scene owner and the hashed cell
-// attributes their noise scenes store (colour and normal from the cell's corner and size, so a
-// test can recompute what any hit cell must hold).
+// Pieces the tests share: a scene owner, a progress callback recorder, and the hashed cell
+// attributes the ray-casting and rendering noise scenes store (colour and normal from the cell's
+// corner and size, so a test can recompute what any hit cell must hold).
 #pragma once
 
 #include "sabre/sabre.h"
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <thread>
+#include <vector>
 
 namespace sbr_test {
 
@@ -17,6 +20,25 @@ struct SceneHandle
     SceneHandle(const SceneHandle&) = delete;
     SceneHandle& operator=(const SceneHandle&) = delete;
     ~SceneHandle() { SBR_DestroyScene(S); }
+};
+
+// Records every call of a progress callback (sbr_progress_fn); asks to cancel at call number
+// CancelAt (1-based; 0: never).
+struct ProgressLog
+{
+    std::vector<double> Fractions;
+    std::thread::id Caller = std::this_thread::get_id();
+    bool OtherThread = false;
+    size_t CancelAt = 0;
+    bool CancelAtOne = false; // also ask to cancel at 1.0
+
+    static int Fn(double F, void* U)
+    {
+        auto* L = static_cast<ProgressLog*>(U);
+        if (std::this_thread::get_id() != L->Caller) L->OtherThread = true;
+        L->Fractions.push_back(F);
+        return L->Fractions.size() == L->CancelAt || (L->CancelAtOne && F == 1.0) ? 1 : 0;
+    }
 };
 
 inline uint32_t Hash(int X, int Y, int Z, int W = 0)

@@ -25,12 +25,13 @@
  *   SBR_RenderImageCPU, SBR_GetEditStats and SBR_GetBlockData.
  * - Writers of one scene need it to themselves (no other call on that scene at the same time):
  *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_ApplyBrush, SBR_SetEditOptions,
- *   SBR_CompactScene, SBR_TakeChanges and SBR_DestroyScene.
+ *   SBR_CompactScene(WithOptions), SBR_TakeChanges and SBR_DestroyScene.
  * - Samplers passed to SBR_CreateScene may be called from several threads at once (set
  *   sbr_scene_desc.Threads = 1 to avoid that); they must not modify shared state unsynchronised.
  *   Allocator hooks may likewise be called from the library's worker threads at once.
- * - Progress callbacks (sbr_scene_desc.Progress, sbr_import_options.Progress) are called only from
- *   the thread that made the call, one call at a time.
+ * - Progress callbacks (sbr_scene_desc.Progress, sbr_voxel_list_desc.Progress,
+ *   sbr_import_options.Progress, sbr_compact_options.Progress) are called only from the thread
+ *   that made the call, one call at a time.
  */
 #ifndef SABRE_SABRE_H
 #define SABRE_SABRE_H
@@ -153,10 +154,11 @@ typedef struct sbr_data_sampler
 /* ---------------------------------------------------------------------------------------------
  * Scene construction (report listing 4)
  * ------------------------------------------------------------------------------------------- */
-/* Progress of a long call (SBR_CreateScene, SBR_ImportGLBFile): Fraction done in 0..1, never
- * decreasing, always from the thread that made the call (never from a worker thread, so calls
- * are serialised), ending with 1.0 on success. Return nonzero to cancel: the call then fails
- * with SBR_ERROR_CANCELLED and creates nothing (the return value of the final 1.0 is ignored). */
+/* Progress of a long call (SBR_CreateScene, SBR_CreateSceneFromVoxels, SBR_ImportGLBFile,
+ * SBR_CompactSceneWithOptions): Fraction done in 0..1, never decreasing, always from the thread
+ * that made the call (never from a worker thread, so calls are serialised), ending with 1.0 on
+ * success. Return nonzero to cancel: the call then fails with SBR_ERROR_CANCELLED and creates
+ * (or, for compaction, changes) nothing; the return value of the final 1.0 is ignored. */
 typedef int (*sbr_progress_fn)(double Fraction, void* UserData);
 
 typedef struct sbr_scene_desc
@@ -212,10 +214,18 @@ typedef struct sbr_voxel_list_desc
     /* 1: Codes are strictly increasing (no duplicates), checked. 0: the library sorts a copy and
      * keeps the first of any duplicates. */
     uint32_t Sorted;
+    /* Optional (NULL: no reports). Called with 0.0 once the codes are checked, with 0.1 once the
+     * list is sorted (Sorted = 0) or right after 0.0, after each subtree task the calling thread
+     * finishes (the non-empty boxes three levels down: up to 512, at 0.1 + 0.8 x the fraction of
+     * tasks finished; trees of depth < 5 are one task), with 0.9 before packing the blocks, and
+     * with 1.0 when done. */
+    sbr_progress_fn Progress;
+    void* ProgressUserData; /* passed to Progress */
 } sbr_voxel_list_desc;
 
 /* Build a scene holding exactly the listed voxels, with their attributes. Eight full sibling
- * voxels are stored as leaf bits of one node; interior attributes are averaged as for samplers. */
+ * voxels are stored as leaf bits of one node; interior attributes are averaged as for samplers.
+ * On failure *OutScene is NULL; SBR_ERROR_CANCELLED when Progress asked to stop. */
 SBR_API sbr_result SBR_CreateSceneFromVoxels(const sbr_voxel_list_desc* Desc, sbr_svo** OutScene);
 
 typedef struct sbr_scene_info
@@ -383,8 +393,24 @@ typedef struct sbr_edit_options
 SBR_API sbr_result SBR_SetEditOptions(sbr_svo* Scene, const sbr_edit_options* Options);
 
 /* Re-pack the tree into as few blocks as a fresh build of the same voxels uses, dropping every
- * orphaned slot; what the tree represents is unchanged. Every block counts as changed after. */
+ * orphaned slot; what the tree represents is unchanged. Every block counts as changed after.
+ * All or nothing: on failure (out of memory) the scene is exactly as it was. */
 SBR_API sbr_result SBR_CompactScene(sbr_svo* Scene);
+
+typedef struct sbr_compact_options
+{
+    /* Optional (NULL: no reports). Called with 0.0 first, with the fraction of the tree's live
+     * node slots copied so far every 1/256 of them (at least 1024 slots apart), and with 1.0 when
+     * done. Compaction copies the tree before it frees the old one, so a cancel leaves the scene
+     * exactly as it was (nodes, blocks, statistics and pending changes); the 1.0 comes after the
+     * scene is compacted (too late to cancel). Automatic compaction after edits reports nothing. */
+    sbr_progress_fn Progress;
+    void* ProgressUserData; /* passed to Progress */
+} sbr_compact_options;
+
+/* SBR_CompactScene with options (NULL: as SBR_CompactScene). SBR_ERROR_CANCELLED when Progress
+ * asked to stop. */
+SBR_API sbr_result SBR_CompactSceneWithOptions(sbr_svo* Scene, const sbr_compact_options* Options);
 
 typedef struct sbr_edit_stats
 {

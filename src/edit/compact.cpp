@@ -39,14 +39,24 @@ float FillWeights(sbr_svo& S, NodeRef R, uint32_t Level)
 
 // Re-packs the tree into fresh blocks in the build's order: post-order sibling arrays, a new
 // block whenever an array does not fit, near pointers within a block, far pointers across.
+// Prog (optional) hears the fraction of the live slots placed, every 1/256 of them (at least
+// 1024 slots apart); its Cancelled unwinds through here, and the destructor frees the copy.
 struct Repacker
 {
     sbr_svo& S;
     Vec<Block*> NB;
     uint32_t Cur = kNone;
     const bool Attrs, Weights;
+    ProgressReporter* Prog;
+    uint64_t Placed = 0, NextReport = 0, ReportStep = 0;
+    double Live = 1;
 
-    Repacker(sbr_svo& Scene, bool W) : S(Scene), NB(HookAllocator<Block*>(&Scene.Mem)), Attrs(Scene.AttrStride != 0), Weights(W) {}
+    Repacker(sbr_svo& Scene, bool W, ProgressReporter* P, uint64_t LiveSlots)
+        : S(Scene), NB(HookAllocator<Block*>(&Scene.Mem)), Attrs(Scene.AttrStride != 0), Weights(W), Prog(P),
+          ReportStep(std::max<uint64_t>(1024, LiveSlots / 256)), Live(double(std::max<uint64_t>(1, LiveSlots)))
+    {
+        NextReport = ReportStep;
+    }
     ~Repacker()
     {
         for (Block* B : NB)
@@ -64,6 +74,12 @@ struct Repacker
     }
     NodeRef Alloc(uint32_t K)
     {
+        if (Prog && Placed >= NextReport)
+        {
+            NextReport = Placed + ReportStep;
+            Prog->Report(std::min(0.999, double(Placed) / Live)); // the root comes last: never all placed here
+        }
+        Placed += K;
         if (Cur == kNone || NB[Cur]->NextFreeSlot + K > kEntriesPerBlock)
         {
             NB.reserve(NB.size() + 1);
@@ -138,10 +154,10 @@ void EnsureWeights(sbr_svo& S, EditState& E)
     E.Weights = true;
 }
 
-void CompactScene(sbr_svo& S)
+void CompactScene(sbr_svo& S, ProgressReporter* Prog)
 {
     EditState& E = GetEditState(S);
-    Repacker P(S, E.Weights);
+    Repacker P(S, E.Weights, Prog, E.Used - E.Waste);
     NodeRef Kids{0, 0};
     if (NonLeafMask(S.Node(S.Root))) Kids = P.Children(S.Root);
     NodeRef Root = P.Alloc(1);
@@ -436,6 +452,23 @@ SBR_API sbr_result SBR_CompactScene(sbr_svo* Scene)
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CompactScene: Scene is NULL");
         CompactScene(*Scene);
         return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_CompactSceneWithOptions(sbr_svo* Scene, const sbr_compact_options* Options)
+{
+    return Guard("SBR_CompactSceneWithOptions", [&]() -> sbr_result {
+        if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CompactSceneWithOptions: Scene is NULL");
+        const sbr_compact_options Opt = Options ? *Options : sbr_compact_options{};
+        ProgressReporter Prog{Opt.Progress, Opt.ProgressUserData};
+        const bool NeverEdited = !Scene->Edit;
+        sbr_result R = RunCancellable("SBR_CompactSceneWithOptions", Prog, [&]() {
+            Prog.Report(0.0);
+            CompactScene(*Scene, &Prog);
+        });
+        // A cancel also drops the edit state this call made, so even TotalBytes is as it was.
+        if (R == SBR_ERROR_CANCELLED && NeverEdited) DestroyEditState(*Scene);
+        return R;
     });
 }
 

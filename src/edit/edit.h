@@ -137,7 +137,8 @@ inline uint32_t TakeFarSlot(Block& B)
 
 EditState& GetEditState(sbr_svo& S);       // creates it on first use (may throw)
 void EnsureWeights(sbr_svo& S, EditState& E); // fills Block::Weight for attribute scenes (may throw)
-void CompactScene(sbr_svo& S);             // re-pack every block (all or nothing; may throw)
+// Re-packs every block, all or nothing (may throw; Prog's Cancelled too, leaving the tree as it was).
+void CompactScene(sbr_svo& S, ProgressReporter* Prog = nullptr);
 void MaybeAutoCompact(sbr_svo& S) noexcept;
 uint64_t UsedSlots(const sbr_svo& S);
 uint64_t WastedSlots(const sbr_svo& S);

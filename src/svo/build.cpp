@@ -159,29 +159,6 @@ struct Builder
     void Summarise(const Agg& A, uint32_t& Col, uint32_t& Nrm) const { E.Summarise(A, Col, Nrm); }
 };
 
-// The client's progress callback (sbr_scene_desc.Progress). Only the calling thread (worker 0 of
-// ParallelFor) reports, so calls are serialised and, with the counter only growing, the fractions
-// never decrease. A request to cancel throws Cancelled, which ParallelFor hands back to the caller
-// after the other workers have finished their current task.
-struct Cancelled
-{
-};
-
-struct BuildProgress
-{
-    sbr_progress_fn Fn;
-    void* UserData;
-    double Last = -1;
-
-    // Report Fraction if it is past the last one; throws Cancelled when the client asks to stop.
-    void Report(double Fraction)
-    {
-        if (!Fn || Fraction <= Last) return;
-        Last = Fraction;
-        if (Fn(Fraction, UserData)) throw Cancelled{};
-    }
-};
-
 // Share of the fraction for the sampling tasks; packing the blocks takes the rest.
 constexpr double kTaskShare = 0.9;
 
@@ -272,7 +249,7 @@ struct Top
 };
 
 template <bool Attrs, typename BuilderT>
-void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, BuildProgress& Prog)
+void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, ProgressReporter& Prog)
 {
     const int32_t RootSize = int32_t(1) << Scene.MaxDepth;
     Memory* M = &Scene.Mem;
@@ -358,7 +335,7 @@ extern "C" SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_sv
         sbr_svo* Scene = Own.S;
         uint32_t Words = Scene->AttrStride / 4;
         uint32_t Threads = sbr::ThreadCount(Desc->Threads);
-        sbr::BuildProgress Prog{Desc->Progress, Desc->ProgressUserData};
+        sbr::ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
         auto Run = [&](auto KernelTag) {
             constexpr sbr::Kernel K = decltype(KernelTag)::value;
             sbr::Builder<K> B{Scene, Desc->Shape, Desc->Colour, Desc->Normal, Desc->MaxDepth, Words,
@@ -369,8 +346,7 @@ extern "C" SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_sv
                 sbr::BuildAll<false>(*Scene, B, Threads, Prog);
         };
         const auto* Sphere = static_cast<const sbr_sphere_params*>(Desc->Shape.UserData);
-        try
-        {
+        sbr_result R = sbr::RunCancellable("SBR_CreateScene", Prog, [&]() {
             Prog.Report(0.0);
             if (Desc->Shape.ChildrenFn == sbr::ShellChildrenFn && Sphere && Sphere->Thickness <= 0)
                 Run(std::integral_constant<sbr::Kernel, sbr::Kernel::ThinShell>{});
@@ -378,13 +354,8 @@ extern "C" SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_sv
                 Run(std::integral_constant<sbr::Kernel, sbr::Kernel::SolidSphere>{});
             else
                 Run(std::integral_constant<sbr::Kernel, sbr::Kernel::Generic>{});
-        }
-        catch (const sbr::Cancelled&)
-        {
-            return sbr::Fail(SBR_ERROR_CANCELLED, "SBR_CreateScene: cancelled by the progress callback at %.3f",
-                             Prog.Last);
-        }
-        if (Desc->Progress) Desc->Progress(1.0, Desc->ProgressUserData); // done: too late to cancel
+        });
+        if (R) return R;
         *OutScene = Own.Release();
         return SBR_OK;
     });

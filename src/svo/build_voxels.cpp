@@ -159,10 +159,16 @@ struct VoxelBuilder
     }
 };
 
+// Progress (sbr_voxel_list_desc.Progress): checking and sorting the list take the fraction up to
+// kListDone, the parallel tasks up to kTasksDone, packing the blocks the rest.
+constexpr double kListDone = 0.1, kTasksDone = 0.9;
+
 // Tasks (boxes at one level, in code order) are produced and built in parallel into the
-// workers' streams; the levels above them are assembled on this thread.
+// workers' streams; the levels above them are assembled on this thread. The calling thread
+// reports the fraction of tasks finished, from Prog's last fraction up to kTasksDone.
 template <bool Attrs>
-void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, const Emitter& E, uint32_t Threads)
+void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, const Emitter& E, uint32_t Threads,
+                     ProgressReporter& Prog)
 {
     Memory* M = &Scene.Mem;
     using B = VoxelBuilder<Attrs>;
@@ -184,6 +190,8 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
     Tasks.resize(Src.Tasks);
     uint32_t Workers = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Src.Tasks)));
     for (uint32_t I = 0; I < Workers; ++I) Set.New();
+    const double From = std::max(0.0, Prog.Last), PerTask = (kTasksDone - From) / double(std::max<size_t>(1, Src.Tasks));
+    std::atomic<size_t> Finished{0};
     ParallelFor(Src.Tasks, Workers, [&](size_t I, uint32_t W) {
         Range& T = Tasks[I];
         Stream& St = *Set.Streams[W];
@@ -197,17 +205,24 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
         T.AttrBegin = St.Attrs.Size;
         T.Empty = Sp.Count == 0;
         T.IsCell = Sp.Count == 1 && Sp.Levels && Sp.Levels[0] == TaskLevel;
-        if (T.Empty) return;
         const B Bd{Sp.Codes, Sp.Colours, Sp.Normals, Sp.Levels, MaxDepth, E};
         if (T.IsCell)
         {
             if constexpr (Attrs) Bd.CellAttr(0, TaskLevel, T.Cell.Col[0], T.Cell.Nrm[0], T.Cell.A);
-            return;
         }
-        Bd.Build(St, 0, Sp.Count, TaskLevel, T.Out);
-        T.NodeEnd = St.Masks.Size;
-        T.ArrEnd = St.ArraySizes.Size;
+        else if (!T.Empty)
+        {
+            Bd.Build(St, 0, Sp.Count, TaskLevel, T.Out);
+            T.NodeEnd = St.Masks.Size;
+            T.ArrEnd = St.ArraySizes.Size;
+        }
+        if (Prog.Fn)
+        {
+            const size_t Done = Finished.fetch_add(1, std::memory_order_relaxed) + 1;
+            if (W == 0) Prog.Report(From + PerTask * double(Done)); // the calling thread only
+        }
     });
+    Prog.Report(kTasksDone);
     // Drop the empty tasks.
     size_t NT = 0;
     for (size_t I = 0; I < Tasks.size(); ++I)
@@ -274,7 +289,7 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
 }
 
 template <bool Attrs>
-void BuildFromVoxels(sbr_svo& Scene, const VoxelBuilder<Attrs>& B, size_t Count, uint32_t Threads)
+void BuildFromVoxels(sbr_svo& Scene, const VoxelBuilder<Attrs>& B, size_t Count, uint32_t Threads, ProgressReporter& Prog)
 {
     Memory* M = &Scene.Mem;
     const uint32_t D = Scene.MaxDepth;
@@ -305,13 +320,14 @@ void BuildFromVoxels(sbr_svo& Scene, const VoxelBuilder<Attrs>& B, size_t Count,
             Sp.Levels = B.Levels ? B.Levels + Lo : nullptr;
             Sp.Count = Starts[I + 1] - Lo;
         };
-        BuildFromSource<Attrs>(Scene, Src, D, B.E, Threads);
+        BuildFromSource<Attrs>(Scene, Src, D, B.E, Threads, Prog);
         return;
     }
     NodeOut<Attrs> Root{};
     StreamSet Set(M);
     Vec<Region> Regions{HookAllocator<Region>(M)};
     if (Count > 0) B.Build(*Set.New(), 0, Count, 0, Root);
+    Prog.Report(kTasksDone);
     PackScene<Attrs>(Scene, Set.Streams, Regions, Root, Count > 0, B.E, Scene.AttrStride / 4, Threads);
 }
 
@@ -408,36 +424,42 @@ sbr_result CreateSceneFromCells(const char* Fn, const sbr_voxel_list_desc* Desc,
                     return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Sorted is set but code %zu is not greater than code %zu",
                                      Fn, I, I - 1);
         }
-        else if (Count)
-        {
-            sbr::Vec<size_t> Order{sbr::HookAllocator<size_t>(M)};
-            Order.resize(Count);
-            for (size_t I = 0; I < Count; ++I) Order[I] = I;
-            std::stable_sort(Order.begin(), Order.end(), [&](size_t A, size_t B) { return Codes[A] < Codes[B]; });
-            SortedCodes.reserve(Count);
-            if (Cols) SortedCols.reserve(Count);
-            if (Nrms) SortedNrms.reserve(Count);
-            for (size_t K = 0; K < Count; ++K)
+        sbr::ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
+        sbr_result R = sbr::RunCancellable(Fn, Prog, [&]() {
+            Prog.Report(0.0);
+            if (!Levels && !Desc->Sorted && Count)
             {
-                size_t I = Order[K];
-                if (K && Codes[I] == SortedCodes.back()) continue; // keep the first of duplicates
-                SortedCodes.push_back(Codes[I]);
-                if (Cols) SortedCols.push_back(Cols[I]);
-                if (Nrms) SortedNrms.push_back(Nrms[I]);
+                sbr::Vec<size_t> Order{sbr::HookAllocator<size_t>(M)};
+                Order.resize(Count);
+                for (size_t I = 0; I < Count; ++I) Order[I] = I;
+                std::stable_sort(Order.begin(), Order.end(), [&](size_t A, size_t B) { return Codes[A] < Codes[B]; });
+                SortedCodes.reserve(Count);
+                if (Cols) SortedCols.reserve(Count);
+                if (Nrms) SortedNrms.reserve(Count);
+                for (size_t K = 0; K < Count; ++K)
+                {
+                    size_t I = Order[K];
+                    if (K && Codes[I] == SortedCodes.back()) continue; // keep the first of duplicates
+                    SortedCodes.push_back(Codes[I]);
+                    if (Cols) SortedCols.push_back(Cols[I]);
+                    if (Nrms) SortedNrms.push_back(Nrms[I]);
+                }
+                Codes = SortedCodes.data();
+                Count = SortedCodes.size();
+                if (Cols) Cols = SortedCols.data();
+                if (Nrms) Nrms = SortedNrms.data();
             }
-            Codes = SortedCodes.data();
-            Count = SortedCodes.size();
-            if (Cols) Cols = SortedCols.data();
-            if (Nrms) Nrms = SortedNrms.data();
-        }
-        uint32_t Threads = sbr::ThreadCount(Desc->Threads);
-        sbr::build::Emitter E{Scene->HasColour, Scene->HasNormal};
-        if (Scene->AttrStride)
-            sbr::BuildFromVoxels<true>(*Scene, sbr::VoxelBuilder<true>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E}, Count,
-                                       Threads);
-        else
-            sbr::BuildFromVoxels<false>(*Scene, sbr::VoxelBuilder<false>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E},
-                                        Count, Threads);
+            Prog.Report(sbr::kListDone);
+            uint32_t Threads = sbr::ThreadCount(Desc->Threads);
+            sbr::build::Emitter E{Scene->HasColour, Scene->HasNormal};
+            if (Scene->AttrStride)
+                sbr::BuildFromVoxels<true>(*Scene, sbr::VoxelBuilder<true>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E},
+                                           Count, Threads, Prog);
+            else
+                sbr::BuildFromVoxels<false>(*Scene, sbr::VoxelBuilder<false>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E},
+                                            Count, Threads, Prog);
+        });
+        if (R) return R;
         *OutScene = Own.Release();
         return SBR_OK;
     }
@@ -457,10 +479,15 @@ sbr_result CreateSceneFromCellSource(const char* Fn, const sbr_voxel_list_desc* 
     sbr_svo* Scene = Own.S;
     const uint32_t Threads = sbr::ThreadCount(Desc->Threads);
     sbr::build::Emitter E{Scene->HasColour, Scene->HasNormal};
-    if (Scene->AttrStride)
-        sbr::BuildFromSource<true>(*Scene, Src, Desc->MaxDepth, E, Threads);
-    else
-        sbr::BuildFromSource<false>(*Scene, Src, Desc->MaxDepth, E, Threads);
+    sbr::ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
+    sbr_result R = sbr::RunCancellable(Fn, Prog, [&]() {
+        Prog.Report(0.0);
+        if (Scene->AttrStride)
+            sbr::BuildFromSource<true>(*Scene, Src, Desc->MaxDepth, E, Threads, Prog);
+        else
+            sbr::BuildFromSource<false>(*Scene, Src, Desc->MaxDepth, E, Threads, Prog);
+    });
+    if (R) return R;
     *OutScene = Own.Release();
     return SBR_OK;
 }

@@ -48,6 +48,48 @@ sbr_result Guard(const char* Function, F&& Fn) noexcept
     }
 }
 
+// ---- progress -----------------------------------------------------------------------------
+// A client's progress callback (sbr_progress_fn) for one long call. Only the calling thread
+// reports (worker 0 of ParallelFor), so calls are serialised and, with Report skipping anything
+// not past the last fraction, never decrease. A request to stop throws Cancelled, which
+// ParallelFor hands back to the caller after the other workers finish their current task, and
+// RunCancellable turns into SBR_ERROR_CANCELLED.
+struct Cancelled
+{
+};
+
+struct ProgressReporter
+{
+    sbr_progress_fn Fn = nullptr;
+    void* UserData = nullptr;
+    double Last = -1;
+
+    // Report Fraction if it is past the last one; throws Cancelled when the client asks to stop.
+    void Report(double Fraction)
+    {
+        if (!Fn || Fraction <= Last) return;
+        Last = Fraction;
+        if (Fn(Fraction, UserData)) throw Cancelled{};
+    }
+};
+
+// Runs Body (which reports through P, and must leave nothing behind when Cancelled unwinds it),
+// then reports 1.0, whose answer is ignored: the work is done, too late to cancel.
+template <typename F>
+sbr_result RunCancellable(const char* Function, ProgressReporter& P, F&& Body)
+{
+    try
+    {
+        Body();
+    }
+    catch (const Cancelled&)
+    {
+        return Fail(SBR_ERROR_CANCELLED, "%s: cancelled by the progress callback at %.3f", Function, P.Last);
+    }
+    if (P.Fn) P.Fn(1.0, P.UserData);
+    return SBR_OK;
+}
+
 // ---- memory -------------------------------------------------------------------------------
 // The scene's allocator hooks (malloc/free when the user gave none). Throws std::bad_alloc.
 struct Memory
@@ -235,8 +277,9 @@ sbr_result CreateSceneFromCells(const char* Function, const sbr_voxel_list_desc*
 // Morton code of task i's first voxel, increasing), each produced by Produce(i, Worker, Span) on
 // one of Desc->Threads workers into storage that stays valid until that worker's next call; a
 // span holds task i's entries, sorted (possibly none; one cell at TaskLevel: the whole box).
-// Desc gives the scene (depth, transform, allocator, Threads); its Codes, Count, Colours and
-// Normals are not read (the source's Colours/Normals say which attributes the spans carry).
+// Desc gives the scene (depth, transform, allocator, Threads) and Progress (the tasks take the
+// fraction to 0.9); its Codes, Count, Colours and Normals are not read (the source's
+// Colours/Normals say which attributes the spans carry).
 // Exceptions from Produce propagate (after the workers stop).
 struct CellSpan
 {
