@@ -2,6 +2,7 @@
 // textures, every shared mesh against SOURCES.md, and bad input.
 #include "import/import.h"
 #include "sabre/sabre.h"
+#include "test_scenes.h"
 
 #include <gtest/gtest.h>
 
@@ -285,11 +286,10 @@ TEST(ImportVoxels, TriangleBoxOverlapAgreesWithReference)
 
 // ---- attributes ------------------------------------------------------------------------------
 namespace {
-struct Imported
+// An imported scene (owned) and its info.
+struct Imported : sbr_test::SceneHandle
 {
-    sbr_svo* S = nullptr;
     sbr_scene_info Info{};
-    ~Imported() { SBR_DestroyScene(S); }
 };
 // Closest point of triangle ABC to P, as barycentric weights (Ericson, Real-Time Collision
 // Detection 5.1.5, written out here).

@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_scenes.h"
+
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -28,15 +30,7 @@
 
 namespace {
 
-struct Scene
-{
-    sbr_svo* S = nullptr;
-    Scene() = default;
-    explicit Scene(sbr_svo* P) : S(P) {}
-    Scene(const Scene&) = delete;
-    Scene& operator=(const Scene&) = delete;
-    ~Scene() { SBR_DestroyScene(S); }
-};
+using Scene = sbr_test::SceneHandle;
 
 std::string OutDir()
 {

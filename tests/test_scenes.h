@@ -17,6 +17,7 @@ struct SceneHandle
 {
     sbr_svo* S = nullptr;
     SceneHandle() = default;
+    explicit SceneHandle(sbr_svo* P) : S(P) {}
     SceneHandle(const SceneHandle&) = delete;
     SceneHandle& operator=(const SceneHandle&) = delete;
     ~SceneHandle() { SBR_DestroyScene(S); }

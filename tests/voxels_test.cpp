@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_scenes.h"
+
 #include <algorithm>
 #include <cstdint>
 #include <random>
@@ -12,11 +14,7 @@
 
 namespace {
 
-struct Scene
-{
-    sbr_svo* S = nullptr;
-    ~Scene() { SBR_DestroyScene(S); }
-};
+using Scene = sbr_test::SceneHandle;
 
 struct Voxel
 {
