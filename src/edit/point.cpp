@@ -558,44 +558,62 @@ struct Point
             uint32_t Blk, Far, Slot, Len; // Far == kNone: the root
         };
         Vec<Entry> Entries(HookAllocator<Entry>(&S.Mem));
-        Vec<uint8_t> Free(HookAllocator<uint8_t>(&S.Mem));
+        Vec<uint8_t> Mark(HookAllocator<uint8_t>(&S.Mem));
         Vec<uint32_t> NewSlot(HookAllocator<uint32_t>(&S.Mem)), Order(HookAllocator<uint32_t>(&S.Mem));
         if (S.Root.Blk == Ba) Entries.push_back(Entry{Ba, kNone, S.Root.Slot, 1});
-        // Far pointers into Ba, and the length of the array each one points to (from its owner).
+        // Far pointers into Ba, from the far pointer tables alone: the length of the array one
+        // points to follows from where the next array or free run of Ba starts (every slot below
+        // NextFreeSlot is in exactly one of them), so no block is scanned for the owner nodes.
         for (uint32_t Src = 0; Src < S.Blocks.size(); ++Src)
         {
-            const Block* SB = S.Blocks[Src];
-            bool Any = false;
-            for (const FarPtr& F : SB->FarPtrs) Any = Any || F.BlkIndex == Ba;
-            if (!Any) continue;
-            Free.assign(SB->NextFreeSlot, 0);
-            for (uint32_t M = 1; M <= 8; ++M)
-                for (uint32_t H = SB->Edit.FreeNodes[M]; H != kNone; H = SB->Entries[H])
-                    for (uint32_t I = 0; I < M; ++I) Free[H + I] = 1;
-            for (uint32_t I = 0; I < SB->NextFreeSlot; ++I)
+            const Vec<FarPtr>& T = S.Blocks[Src]->FarPtrs;
+            for (uint32_t I = 0; I < T.size(); ++I)
+                if (T[I].BlkIndex == Ba) Entries.push_back(Entry{Src, I, T[I].NodeOffset, 0});
+        }
+        enum : uint8_t { kInRun = 1, kRunStart = 2, kArrayStart = 3 };
+        Mark.assign(size_t(Used) + 1, 0);
+        for (uint32_t M = 1; M <= 8; ++M)
+            for (uint32_t H = B->Edit.FreeNodes[M]; H != kNone; H = B->Entries[H])
             {
-                const uint32_t W = SB->Entries[I];
-                if (Free[I] || !IsFar(W) || !NonLeafMask(W)) continue;
-                const FarPtr& F = SB->FarPtrs[ChildPtr(W)];
-                if (F.BlkIndex == Ba) Entries.push_back(Entry{Src, ChildPtr(W), F.NodeOffset, PopCount(NonLeafMask(W))});
+                if (H + M > Used || Mark[H]) return false;
+                Mark[H] = kRunStart;
+                for (uint32_t I = 1; I < M; ++I) Mark[H + I] = kInRun;
             }
+        for (uint32_t I = 0; I < Used; ++I)
+        {
+            if (Mark[I] == kInRun || Mark[I] == kRunStart) continue;
+            const uint32_t W = B->Entries[I];
+            if (!NonLeafMask(W) || IsFar(W)) continue;
+            if (ChildPtr(W) >= Used) return false;
+            Mark[ChildPtr(W)] = kArrayStart;
+        }
+        for (const Entry& En : Entries)
+        {
+            if (En.Slot >= Used) return false;
+            Mark[En.Slot] = kArrayStart;
+        }
+        Mark[Used] = kArrayStart;
+        for (Entry& En : Entries)
+        {
+            if (En.Len) continue;
+            En.Len = 1;
+            while (En.Len < 8 && !Mark[En.Slot + En.Len]) ++En.Len;
+            if (!Mark[En.Slot + En.Len]) return false; // longer than an array can be
         }
         NewSlot.assign(Used, kNone);
-        Order.reserve(size_t(2) * Used + 2); // a stack of (slot, length): each slot is expanded once
+        Order.resize(size_t(2) * (Used + Entries.size())); // a stack of (slot, length): each slot is expanded once
         // New places, arrays in depth-first pre-order (each array contiguous, as before), so that
         // an array's first child array follows it and a small subtree shares a few cache lines:
         // the deep levels of a descent then cost one miss, not one per level.
         uint32_t Next = 0;
+        size_t Depth = 0;
         for (const Entry& En : Entries)
         {
-            Order.push_back(En.Slot);
-            Order.push_back(En.Len);
-            while (!Order.empty())
+            Order[Depth++] = En.Slot;
+            Order[Depth++] = En.Len;
+            while (Depth)
             {
-                const uint32_t K = Order.back();
-                Order.pop_back();
-                const uint32_t A = Order.back();
-                Order.pop_back();
+                const uint32_t K = Order[--Depth], A = Order[--Depth];
                 if (A + K > Used) return false;
                 for (uint32_t I = 0; I < K; ++I)
                 {
@@ -605,7 +623,11 @@ struct Point
                 for (uint32_t I = K; I-- > 0;) // pushed last first: the first child's array comes next
                 {
                     const uint32_t W = B->Entries[A + I];
-                    if (NonLeafMask(W) && !IsFar(W)) { Order.push_back(ChildPtr(W)); Order.push_back(PopCount(NonLeafMask(W))); }
+                    if (NonLeafMask(W) && !IsFar(W))
+                    {
+                        Order[Depth++] = ChildPtr(W);
+                        Order[Depth++] = PopCount(NonLeafMask(W));
+                    }
                 }
             }
         }
