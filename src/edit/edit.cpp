@@ -15,6 +15,13 @@
 #include <cstring>
 #include <stdexcept>
 
+// The engine's small per-node helpers, which the compiler leaves out of line in this file.
+#if defined(__GNUC__)
+#define SBR_EDIT_INLINE inline __attribute__((always_inline))
+#else
+#define SBR_EDIT_INLINE inline
+#endif
+
 namespace sbr {
 
 void Sum::Add(const sbr_svo& S, double Weight, Val V)
@@ -108,10 +115,14 @@ struct Txn
         E.SnapWaste = E.Waste;
     }
 
-    void Touch(uint32_t Blk)
+    // Snapshots a block the first time the edit touches it (the check inline: it precedes every write).
+    SBR_EDIT_INLINE void Touch(uint32_t Blk)
+    {
+        if (S.Blocks[Blk]->Edit.Epoch != E.Epoch) Snapshot(Blk);
+    }
+    void Snapshot(uint32_t Blk)
     {
         Block* B = S.Blocks[Blk];
-        if (B->Edit.Epoch == E.Epoch) return;
         E.Snaps.push_back(EditState::Snap{Blk, B->NextFreeSlot, B->Edit, B->FarPtrs.size(), B->AttrBase.size(),
                                           B->Weight.size(), B->AttrRecords.size()});
         B->Edit.Epoch = E.Epoch;
@@ -257,7 +268,7 @@ struct Txn
     }
     // The block for a new branch of about Need slots: one that can take all of it, so that its
     // sibling arrays point to each other with near pointers.
-    uint32_t BranchBlock(uint32_t Hint, uint32_t Need)
+    SBR_EDIT_INLINE uint32_t BranchBlock(uint32_t Hint, uint32_t Need)
     {
         if (Hint != kNone && S.Blocks[Hint]->NextFreeSlot + Need <= kEntriesPerBlock) return Hint;
         if (E.AllocBlock != kNone && S.Blocks[E.AllocBlock]->NextFreeSlot + Need <= kEntriesPerBlock) return E.AllocBlock;
@@ -509,7 +520,7 @@ struct SphereShape
         if (Exact) Q4 = int64_t(std::floor(4 * RR));
     }
     uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return OctMask(Lo, Hi, NX, NY, NZ, H); }
-    static uint32_t OctMask(const int32_t* Lo, const int32_t* Hi, int32_t NX, int32_t NY, int32_t NZ, int32_t H)
+    SBR_EDIT_INLINE static uint32_t OctMask(const int32_t* Lo, const int32_t* Hi, int32_t NX, int32_t NY, int32_t NZ, int32_t H)
     {
         // Per axis, the octants on its low half (bit I of the mask: octant I) and on its high half
         // that the bounds reach; an octant is a candidate when all three axes reach it (no
@@ -775,7 +786,7 @@ struct Engine
     };
     // Fresh for a node whose octants are voxels, [X, X + 2)^3: each is covered or outside, and
     // nothing below it is stored.
-    void FreshVoxels(int32_t X, int32_t Y, int32_t Z, bool Full, Built& Out)
+    SBR_EDIT_INLINE void FreshVoxels(int32_t X, int32_t Y, int32_t Z, bool Full, Built& Out)
     {
         const uint32_t Cover = Sh.Split(X, Y, Z, 1, Sh.Octants(X, Y, Z, 1)).Cover;
         Changed += PopCount(Cover);
