@@ -730,18 +730,25 @@ struct Engine
     }
 
     // Moves the stored node at From (its word and run already current) to To.
+    // The word of the stored node at From once it moves to block ToBlk (re-encoded for a new block).
+    uint32_t MovedWord(NodeRef From, uint32_t ToBlk)
+    {
+        const uint32_t W = T.S.Blocks[From.Blk]->Entries[From.Slot];
+        if (!NonLeafMask(W) || ToBlk == From.Blk) return W;
+        NodeRef C = T.Target(From, W);
+        if (IsFar(W)) T.FreeLater(kFreeFar, From.Blk, ChildPtr(W), 1);
+        return T.Encode(ToBlk, LeafMask(W), OccupiedMask(W), C, kNone);
+    }
+    // The word of a created node placed in block Blk.
+    uint32_t PlacedWord(const Result& R, uint32_t Blk)
+    {
+        return R.Occ & ~R.Leaf & 0xFFu ? T.Encode(Blk, R.Leaf, R.Occ, R.Kids, kNone) : MakeNode(R.Leaf, R.Occ, 0, false);
+    }
     void Move(NodeRef From, NodeRef To)
     {
         Block* FB = T.S.Blocks[From.Blk];
         uint32_t W = FB->Entries[From.Slot];
-        uint32_t Word = W;
-        if (NonLeafMask(W) && To.Blk != From.Blk)
-        {
-            NodeRef C = T.Target(From, W);
-            if (IsFar(W)) T.FreeLater(kFreeFar, From.Blk, ChildPtr(W), 1);
-            Word = T.Encode(To.Blk, LeafMask(W), OccupiedMask(W), C, kNone);
-        }
-        T.SetNode(To, Word);
+        T.SetNode(To, MovedWord(From, To.Blk));
         if (T.Attrs)
         {
             uint32_t Base = FB->AttrBase[From.Slot];
@@ -760,9 +767,7 @@ struct Engine
     }
     void Place(const Result& R, NodeRef To)
     {
-        uint32_t Word = MakeNode(R.Leaf, R.Occ, 0, false);
-        if (R.Occ & ~R.Leaf & 0xFFu) Word = T.Encode(To.Blk, R.Leaf, R.Occ, R.Kids, kNone);
-        T.SetNode(To, Word);
+        T.SetNode(To, PlacedWord(R, To.Blk));
         if (T.Attrs)
         {
             uint32_t K = PopCount(R.Occ);
@@ -1037,13 +1042,24 @@ struct Engine
             uint32_t K = PopCount(NL);
             Arr = T.AllocNodes(ChildHint, K);
             uint32_t Rank = 0;
-            for (uint32_t M = NL; M; M &= M - 1)
+            if (!T.Attrs) // geometry: the run's words, then one write of the run
             {
-                uint32_t I = uint32_t(__builtin_ctz(M));
-                NodeRef To{Arr.Blk, Arr.Slot + Rank++};
-                if (Virt >> I & 1u) Place(Kid[I], To);
-                else Move(ChildOf(W, I), To);
+                uint32_t Words[8];
+                for (uint32_t M = NL; M; M &= M - 1)
+                {
+                    const uint32_t I = uint32_t(__builtin_ctz(M));
+                    Words[Rank++] = Virt >> I & 1u ? PlacedWord(Kid[I], Arr.Blk) : MovedWord(ChildOf(W, I), Arr.Blk);
+                }
+                T.SetNodes(Arr, Words, K);
             }
+            else
+                for (uint32_t M = NL; M; M &= M - 1)
+                {
+                    uint32_t I = uint32_t(__builtin_ctz(M));
+                    NodeRef To{Arr.Blk, Arr.Slot + Rank++};
+                    if (Virt >> I & 1u) Place(Kid[I], To);
+                    else Move(ChildOf(W, I), To);
+                }
         }
         if (Realloc && OldNL) T.FreeLater(kFreeNodes, W.First.Blk, W.First.Slot, PopCount(OldNL));
         // Weight and summary.
