@@ -739,11 +739,12 @@ struct Engine
         if (IsFar(W)) T.FreeLater(kFreeFar, From.Blk, ChildPtr(W), 1);
         return T.Encode(ToBlk, LeafMask(W), OccupiedMask(W), C, kNone);
     }
-    // The word of a created node placed in block Blk.
-    uint32_t PlacedWord(const Result& R, uint32_t Blk)
+    // The word of a created node placed in block Blk (Kids: its run, when it has stored children).
+    uint32_t CreatedWord(uint32_t Blk, uint32_t Leaf, uint32_t Occ, NodeRef Kids)
     {
-        return R.Occ & ~R.Leaf & 0xFFu ? T.Encode(Blk, R.Leaf, R.Occ, R.Kids, kNone) : MakeNode(R.Leaf, R.Occ, 0, false);
+        return Occ & ~Leaf & 0xFFu ? T.Encode(Blk, Leaf, Occ, Kids, kNone) : MakeNode(Leaf, Occ, 0, false);
     }
+    uint32_t PlacedWord(const Result& R, uint32_t Blk) { return CreatedWord(Blk, R.Leaf, R.Occ, R.Kids); }
     void Move(NodeRef From, NodeRef To)
     {
         Block* FB = T.S.Blocks[From.Blk];
@@ -862,7 +863,7 @@ struct Engine
         for (uint32_t M = NL; M; M &= M - 1)
         {
             const Built& C = Kid[__builtin_ctz(M)];
-            Words[Rank++] = C.Occ & ~C.Leaf & 0xFFu ? T.Encode(Arr.Blk, C.Leaf, C.Occ, C.Kids, kNone) : MakeNode(C.Leaf, C.Occ, 0, false);
+            Words[Rank++] = CreatedWord(Arr.Blk, C.Leaf, C.Occ, C.Kids);
         }
         T.SetNodes(Arr, Words, K);
         Out.Kids = Arr;
