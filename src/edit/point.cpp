@@ -23,6 +23,17 @@ namespace {
 
 inline float VolOf(uint32_t H) { return std::ldexp(1.0f, int(3 * H)); }
 
+inline uint32_t LowestBit(uint32_t X) // X != 0
+{
+#if defined(__GNUC__)
+    return uint32_t(__builtin_ctz(X));
+#else
+    uint32_t I = 0;
+    while (!(X >> I & 1u)) ++I;
+    return I;
+#endif
+}
+
 inline uint32_t OctantAt(int32_t X, int32_t Y, int32_t Z, uint32_t Bit)
 {
     return (uint32_t(X) >> Bit & 1u) | (uint32_t(Y) >> Bit & 1u) << 1 | (uint32_t(Z) >> Bit & 1u) << 2;
@@ -184,19 +195,26 @@ struct Point
     // AllocSlots (smallest free run that fits, split; else the tail).
     static uint32_t TailUse(const Block* B, const uint8_t* Seq, size_t N)
     {
-        uint32_t Cnt[9], T = 0;
-        for (uint32_t K = 0; K <= 8; ++K) Cnt[K] = B->Edit.FreeRuns[K];
+        uint32_t Cnt[9], T = 0, Has = 0; // Has: bit M set while runs of length M are left
+        for (uint32_t K = 0; K <= 8; ++K)
+        {
+            Cnt[K] = B->Edit.FreeRuns[K];
+            Has |= uint32_t(Cnt[K] != 0) << K;
+        }
         for (size_t I = 0; I < N; ++I)
         {
-            const uint32_t K = Seq[I];
-            uint32_t M = K;
-            while (M <= 8 && !Cnt[M]) ++M;
-            if (M > 8)
-                T += K;
-            else
+            const uint32_t K = Seq[I], Fit = Has >> K << K & 0x1FEu;
+            if (!Fit)
             {
-                Cnt[M] -= 1;
-                Cnt[M - K] += M > K;
+                T += K;
+                continue;
+            }
+            const uint32_t M = LowestBit(Fit);
+            if (!--Cnt[M]) Has &= ~(1u << M);
+            if (M > K)
+            {
+                Cnt[M - K] += 1;
+                Has |= 1u << (M - K);
             }
         }
         return T;
@@ -392,7 +410,7 @@ struct Point
     // ---- evict: move a subtree out of a full block ----
     struct Count
     {
-        uint32_t Slots = 0, Recs = 0, Far = 0;
+        uint32_t Slots = 0, Recs = 0, Far = 0, Listed = 0; // Listed: runs written to E.Runs
         uint32_t Runs[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}; // arrays by length
     };
     // Counts the run of K nodes at A and what is below it in the same block (near pointers).
@@ -401,7 +419,7 @@ struct Point
         C.Slots += K;
         C.Runs[K] += 1;
         if (C.Slots > Limit) return false;
-        E.Runs.push_back(uint8_t(K)); // capacity: Limit
+        E.Runs[C.Listed++] = uint8_t(K); // sized Limit + 1 (Evict)
         const Block* B = S.Blocks[A.Blk];
         for (uint32_t I = 0; I < K; ++I)
         {
@@ -489,13 +507,13 @@ struct Point
             const NodeRef A = FirstOf(P.R[Q], W);
             if (A.Blk != Ba) continue;
             Count C;
-            Room(E.Runs, Limit + Need + 8);
-            E.Runs.clear();
+            if (E.Runs.size() < Limit + Need + SBR_MAX_DEPTH + 8) E.Runs.resize(Limit + Need + SBR_MAX_DEPTH + 8);
             if (!Measure(A, PopCount(NonLeafMask(W)), C, Limit)) continue;
             // Then the edit's own array and chain (as the retried insert allocates them).
             uint8_t Seq[SBR_MAX_DEPTH + 2];
             const size_t NS = InsertRuns(Array, Singles + 1, Seq);
-            E.Runs.insert(E.Runs.end(), Seq, Seq + NS);
+            std::memcpy(E.Runs.data() + C.Listed, Seq, NS);
+            const size_t Runs = C.Listed + NS;
             // The block to move it to: the current allocation block when it has room to spare.
             const NodeRef Self = P.R[Q];
             if (!IsFar(W) && !FarRoom(Self.Blk, 1)) return false;
@@ -518,7 +536,7 @@ struct Point
                     const Block* B = S.Blocks[I];
                     const uint32_t Tail = kEntriesPerBlock - B->NextFreeSlot;
                     if (kEntriesPerBlock - B->NextFreeSlot + B->Edit.WasteSlots < C.Slots + Need + kEntriesPerBlock / 16) continue;
-                    if (TailUse(B, E.Runs.data(), E.Runs.size()) > Tail) continue;
+                    if (TailUse(B, E.Runs.data(), Runs) > Tail) continue;
                     Bn = I;
                     break;
                 }
@@ -559,7 +577,7 @@ struct Point
         };
         Vec<Entry> Entries(HookAllocator<Entry>(&S.Mem));
         Vec<uint8_t> Mark(HookAllocator<uint8_t>(&S.Mem));
-        Vec<uint32_t> NewSlot(HookAllocator<uint32_t>(&S.Mem)), Order(HookAllocator<uint32_t>(&S.Mem));
+        Vec<uint32_t> NewSlot(HookAllocator<uint32_t>(&S.Mem));
         if (S.Root.Blk == Ba) Entries.push_back(Entry{Ba, kNone, S.Root.Slot, 1});
         // Far pointers into Ba, from the far pointer tables alone: the length of the array one
         // points to follows from where the next array or free run of Ba starts (every slot below
@@ -601,7 +619,9 @@ struct Point
             if (!Mark[En.Slot + En.Len]) return false; // longer than an array can be
         }
         NewSlot.assign(Used, kNone);
-        Order.resize(size_t(2) * (Used + Entries.size())); // a stack of (slot, length): each slot is expanded once
+        // A stack of (slot, length): an expanded array pushes at most 8 arrays one level down, and
+        // arrays within one block span at most MaxDepth levels.
+        uint32_t Order[2 * (8 * SBR_MAX_DEPTH + 1)];
         // New places, arrays in depth-first pre-order (each array contiguous, as before), so that
         // an array's first child array follows it and a small subtree shares a few cache lines:
         // the deep levels of a descent then cost one miss, not one per level.
@@ -625,6 +645,7 @@ struct Point
                     const uint32_t W = B->Entries[A + I];
                     if (NonLeafMask(W) && !IsFar(W))
                     {
+                        if (Depth + 2 > sizeof(Order) / sizeof(Order[0])) return false; // deeper than a tree can be
                         Order[Depth++] = ChildPtr(W);
                         Order[Depth++] = PopCount(NonLeafMask(W));
                     }
