@@ -553,12 +553,11 @@ struct SphereShape
         if (Max <= R2) return kCovered;
         return kPartial;
     }
-    // Exact: the near and far squared distances per axis of the low and high half, added per octant.
-    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const
+    // Exact: the near and far squared distances (in doubled units) from the centre along each axis
+    // to the voxel centres of the low and high half of the cell (X, Y, Z) of side 2H.
+    void HalfDistances(int32_t X, int32_t Y, int32_t Z, int32_t H, int64_t Near[3][2], int64_t Far[3][2]) const
     {
-        if (!Exact) return ClassifyEach(*this, X, Y, Z, H, M, Out);
         const int32_t P[3] = {X, Y, Z};
-        int64_t Near[3][2], Far[3][2];
         for (int A = 0; A < 3; ++A)
             for (int Half = 0; Half < 2; ++Half)
             {
@@ -567,6 +566,13 @@ struct SphereShape
                 Near[A][Half] = N * N;
                 Far[A][Half] = F * F;
             }
+    }
+    // Exact: HalfDistances added per octant.
+    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const
+    {
+        if (!Exact) return ClassifyEach(*this, X, Y, Z, H, M, Out);
+        int64_t Near[3][2], Far[3][2];
+        HalfDistances(X, Y, Z, H, Near, Far);
         for (; M; M &= M - 1)
         {
             const uint32_t I = uint32_t(__builtin_ctz(M)), I0 = I & 1, I1 = I >> 1 & 1, I2 = I >> 2;
@@ -579,16 +585,8 @@ struct SphereShape
     Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const
     {
         if (!Exact) return MasksOf(*this, X, Y, Z, H, M);
-        const int32_t P[3] = {X, Y, Z};
         int64_t Near[3][2], Far[3][2];
-        for (int A = 0; A < 3; ++A)
-            for (int Half = 0; Half < 2; ++Half)
-            {
-                const int64_t L = 2 * (int64_t(P[A]) + Half * int64_t(H)) + 1 - C2[A], U = L + 2 * int64_t(H) - 2;
-                const int64_t N = L > 0 ? L : (U < 0 ? U : 0), F = -L > U ? L : U;
-                Near[A][Half] = N * N;
-                Far[A][Half] = F * F;
-            }
+        HalfDistances(X, Y, Z, H, Near, Far);
         uint32_t In = 0, Cut = 0;
         for (uint32_t I = 0; I < 8; ++I)
         {
