@@ -1809,6 +1809,47 @@ TEST(Progress, FractionsIncreaseToOneFromTheCallingThread)
     }
 }
 
+// Builds Plain (through Create, with counting allocator hooks and a progress log) cancelling at
+// each call in Points of Calls: the cancel code and a message naming Fn, no scene, no report after
+// the cancel, nothing left allocated. Then a stop asked only at the final 1.0 is too late and
+// ignored: Rebuild gives the scene Ref.
+template <typename Desc, typename CreateFn, typename RebuildFn>
+void ExpectCancelsCleanly(const Desc& Plain, const std::vector<size_t>& Points, const char* Fn, CreateFn Create,
+                          RebuildFn Rebuild, const sbr_svo* Ref, size_t Calls)
+{
+    CountingAllocator CA;
+    ProgressLog Log;
+    Desc D = Plain;
+    D.Allocator = CA.Hooks();
+    D.Progress = ProgressLog::Fn;
+    D.ProgressUserData = &Log;
+    for (size_t At : Points)
+    {
+        SCOPED_TRACE("cancel at call " + std::to_string(At) + " of " + std::to_string(Calls));
+        Log.Fractions.clear();
+        Log.CancelAt = At;
+        sbr_svo* S = reinterpret_cast<sbr_svo*>(uintptr_t(0x1234));
+        EXPECT_EQ(Create(&D, &S), SBR_ERROR_CANCELLED);
+        EXPECT_EQ(S, nullptr);
+        EXPECT_NE(std::strstr(SBR_GetLastError(), Fn), nullptr) << SBR_GetLastError();
+        EXPECT_NE(std::strstr(SBR_GetLastError(), "cancelled"), nullptr) << SBR_GetLastError();
+        EXPECT_EQ(Log.Fractions.size(), At) << "progress was reported after the cancel";
+        EXPECT_EQ(CA.Outstanding, 0u) << "leak after cancelling";
+        EXPECT_EQ(CA.Allocs, CA.Frees);
+        EXPECT_FALSE(CA.Problems) << CA.Problem;
+    }
+    Log.Fractions.clear();
+    Log.CancelAt = 0;
+    Log.CancelAtOne = true;
+    {
+        auto Again = Rebuild(D);
+        ASSERT_TRUE(Again);
+        ExpectIdentical(Ref, Again.get(), std::string(Fn) + ": rebuilt after cancelling");
+        EXPECT_EQ(Log.Fractions.back(), 1.0);
+    }
+    EXPECT_EQ(CA.Outstanding, 0u);
+}
+
 TEST(Progress, CancelLeavesNoSceneAndNoLeakThenRebuildMatches)
 {
     ProgressScenes Sc(8);
@@ -1834,39 +1875,7 @@ TEST(Progress, CancelLeavesNoSceneAndNoLeakThenRebuildMatches)
             // middle and the one before the final 1.0.
             std::vector<size_t> Points{1, 2};
             if (Threads == 1) Points.insert(Points.end(), {Calls / 2, Calls - 1});
-            CountingAllocator CA;
-            ProgressLog Log;
-            sbr_scene_desc D = Plain;
-            D.Allocator = CA.Hooks();
-            D.Progress = ProgressLog::Fn;
-            D.ProgressUserData = &Log;
-            for (size_t At : Points)
-            {
-                SCOPED_TRACE("cancel at call " + std::to_string(At) + " of " + std::to_string(Calls));
-                Log.Fractions.clear();
-                Log.CancelAt = At;
-                sbr_svo* S = reinterpret_cast<sbr_svo*>(uintptr_t(0x1234));
-                EXPECT_EQ(SBR_CreateScene(&D, &S), SBR_ERROR_CANCELLED);
-                EXPECT_EQ(S, nullptr);
-                EXPECT_NE(std::strstr(SBR_GetLastError(), "SBR_CreateScene"), nullptr) << SBR_GetLastError();
-                EXPECT_NE(std::strstr(SBR_GetLastError(), "cancelled"), nullptr) << SBR_GetLastError();
-                EXPECT_EQ(Log.Fractions.size(), At) << "progress was reported after the cancel";
-                EXPECT_EQ(CA.Outstanding, 0u) << "leak after cancelling";
-                EXPECT_EQ(CA.Allocs, CA.Frees);
-                EXPECT_FALSE(CA.Problems) << CA.Problem;
-            }
-            // The same desc, asking to stop only at the final 1.0 (too late: ignored), builds the
-            // same scene as without a callback.
-            Log.Fractions.clear();
-            Log.CancelAt = 0;
-            Log.CancelAtOne = true;
-            {
-                auto Again = Build(D);
-                ASSERT_TRUE(Again);
-                ExpectIdentical(Ref.get(), Again.get(), Name + ": rebuilt after cancelling");
-                EXPECT_EQ(Log.Fractions.back(), 1.0);
-            }
-            EXPECT_EQ(CA.Outstanding, 0u);
+            ExpectCancelsCleanly(Plain, Points, "SBR_CreateScene", SBR_CreateScene, Build, Ref.get(), Calls);
         }
 }
 
@@ -1994,38 +2003,7 @@ TEST(Progress, VoxelListCancelLeavesNoSceneAndNoLeakThenRebuildMatches)
             // same every time) one in the middle and the one before the final 1.0 (before packing).
             std::vector<size_t> Points{1, 2, 3};
             if (Threads == 1) Points.insert(Points.end(), {Calls / 2, Calls - 1});
-            CountingAllocator CA;
-            ProgressLog Log;
-            sbr_voxel_list_desc D = Plain;
-            D.Allocator = CA.Hooks();
-            D.Progress = ProgressLog::Fn;
-            D.ProgressUserData = &Log;
-            for (size_t At : Points)
-            {
-                SCOPED_TRACE("cancel at call " + std::to_string(At) + " of " + std::to_string(Calls));
-                Log.Fractions.clear();
-                Log.CancelAt = At;
-                sbr_svo* S = reinterpret_cast<sbr_svo*>(uintptr_t(0x1234));
-                EXPECT_EQ(SBR_CreateSceneFromVoxels(&D, &S), SBR_ERROR_CANCELLED);
-                EXPECT_EQ(S, nullptr);
-                EXPECT_NE(std::strstr(SBR_GetLastError(), "SBR_CreateSceneFromVoxels"), nullptr) << SBR_GetLastError();
-                EXPECT_NE(std::strstr(SBR_GetLastError(), "cancelled"), nullptr) << SBR_GetLastError();
-                EXPECT_EQ(Log.Fractions.size(), At) << "progress was reported after the cancel";
-                EXPECT_EQ(CA.Outstanding, 0u) << "leak after cancelling";
-                EXPECT_EQ(CA.Allocs, CA.Frees);
-                EXPECT_FALSE(CA.Problems) << CA.Problem;
-            }
-            // Asking to stop only at the final 1.0 is too late: ignored.
-            Log.Fractions.clear();
-            Log.CancelAt = 0;
-            Log.CancelAtOne = true;
-            {
-                auto Again = BuildList(D);
-                ASSERT_TRUE(Again);
-                ExpectIdentical(Ref.get(), Again.get(), Name + ": rebuilt after cancelling");
-                EXPECT_EQ(Log.Fractions.back(), 1.0);
-            }
-            EXPECT_EQ(CA.Outstanding, 0u);
+            ExpectCancelsCleanly(Plain, Points, "SBR_CreateSceneFromVoxels", SBR_CreateSceneFromVoxels, BuildList, Ref.get(), Calls);
         }
     }
 }
