@@ -1016,6 +1016,138 @@ TEST(Construction, PublishedWorkloadCounts)
 
 // ---- 2. structure ---------------------------------------------------------------------------
 
+// ---- change tracking ranges --------------------------------------------------------------
+
+// DirtyRanges against a brute force: a bitmap of every slot written since the last Clear, and the
+// policy scene.h states done the plain way (sort, join what overlaps or touches, then while there
+// are too many ranges join the first pair with the smallest gap).
+struct ReferenceRanges
+{
+    std::vector<std::pair<uint32_t, uint32_t>> V;
+    void Add(uint32_t Lo, uint32_t Hi)
+    {
+        if (Lo >= Hi) return;
+        V.emplace_back(Lo, Hi);
+        std::sort(V.begin(), V.end());
+        std::vector<std::pair<uint32_t, uint32_t>> Out;
+        for (const auto& R : V)
+            if (!Out.empty() && R.first <= Out.back().second) Out.back().second = std::max(Out.back().second, R.second);
+            else Out.push_back(R);
+        while (Out.size() > sbr::DirtyRanges::kMax)
+        {
+            size_t Best = 0;
+            for (size_t K = 1; K + 1 < Out.size(); ++K)
+                if (Out[K + 1].first - Out[K].second < Out[Best + 1].first - Out[Best].second) Best = K;
+            Out[Best].second = Out[Best + 1].second;
+            Out.erase(Out.begin() + std::ptrdiff_t(Best) + 1);
+        }
+        V = Out;
+    }
+};
+
+void CheckRanges(const sbr::DirtyRanges& D, const ReferenceRanges& Ref, const std::vector<uint8_t>& Written, bool Full,
+                 const std::string& Where)
+{
+    ASSERT_LE(D.Count, sbr::DirtyRanges::kMax) << Where;
+    ASSERT_EQ(D.Count, Ref.V.size()) << Where;
+    for (uint32_t K = 0; K < D.Count; ++K)
+    {
+        ASSERT_LT(D.R[K].Lo, D.R[K].Hi) << Where << " range " << K;
+        if (K)
+        {
+            ASSERT_LT(D.R[K - 1].Hi, D.R[K].Lo) << Where << " ranges " << K - 1 << ", " << K << " overlap or touch";
+        }
+        ASSERT_EQ(D.R[K].Lo, Ref.V[K].first) << Where << " range " << K;
+        ASSERT_EQ(D.R[K].Hi, Ref.V[K].second) << Where << " range " << K;
+        // Joined ranges only take in the gaps between writes: both ends are written slots.
+        ASSERT_TRUE(Written[D.R[K].Lo] && Written[D.R[K].Hi - 1]) << Where << " range " << K;
+    }
+    if (!Full) return;
+    uint32_t K = 0;
+    for (uint32_t I = 0; I < Written.size(); ++I)
+    {
+        while (K < D.Count && D.R[K].Hi <= I) ++K;
+        if (Written[I])
+        {
+            ASSERT_TRUE(K < D.Count && D.R[K].Lo <= I) << Where << " slot " << I << " written but not listed";
+        }
+    }
+}
+
+TEST(DirtyRanges, MatchSmallestGapMergeAndCoverEveryWrite)
+{
+    struct Pattern
+    {
+        const char* Name;
+        uint32_t Universe, MaxLen;
+        uint32_t AppendPercent, BigPercent; // runs taken at the end; long ranges that swallow others
+    };
+    const Pattern Patterns[] = {
+        {"single slots, small array (equal gaps)", 64, 1, 0, 0},
+        {"single slots", 4096, 1, 0, 0},
+        {"short runs", 2048, 40, 0, 0},
+        {"in place and appended", 8192, 8, 40, 0},
+        {"with long ranges", 4096, 6, 10, 3},
+    };
+    uint64_t Seed = 0x9E3779B97F4A7C15ull;
+    auto Next = [&](uint32_t M) {
+        Seed ^= Seed << 13;
+        Seed ^= Seed >> 7;
+        Seed ^= Seed << 17;
+        return uint32_t((Seed >> 11) % M);
+    };
+    for (const Pattern& P : Patterns)
+    {
+        sbr::DirtyRanges D;
+        ReferenceRanges Ref;
+        std::vector<uint8_t> Written(P.Universe, 0);
+        uint32_t End = 0; // the end of the "array", where appended runs go
+        for (uint32_t Step = 0; Step < 20000; ++Step)
+        {
+            if (Next(500) == 0) // SBR_TakeChanges
+            {
+                D.Clear();
+                Ref.V.clear();
+                std::fill(Written.begin(), Written.end(), 0);
+            }
+            uint32_t Lo, Len;
+            const uint32_t Kind = Next(100);
+            if (Kind < P.AppendPercent)
+            {
+                Len = 1 + Next(P.MaxLen);
+                if (End + Len > P.Universe) End = 0;
+                Lo = End;
+                End += Len;
+            }
+            else if (Kind < P.AppendPercent + P.BigPercent)
+            {
+                Len = 1 + Next(P.Universe / 4);
+                Lo = Next(P.Universe - Len + 1);
+            }
+            else
+            {
+                Len = 1 + Next(P.MaxLen);
+                Lo = Next(P.Universe - Len + 1);
+            }
+            if (Next(50) == 0) Len = 0; // empty ranges are ignored
+            D.Add(Lo, Lo + Len);
+            Ref.Add(Lo, Lo + Len);
+            for (uint32_t I = Lo; I < Lo + Len; ++I) Written[I] = 1;
+            const std::string Where = std::string(P.Name) + ", step " + std::to_string(Step);
+            CheckRanges(D, Ref, Written, Step % 61 == 0, Where);
+            if (HasFatalFailure()) return;
+            for (uint32_t I = Lo; I < Lo + Len; ++I)
+            {
+                bool Listed = false;
+                for (uint32_t K = 0; K < D.Count; ++K) Listed |= D.R[K].Lo <= I && I < D.R[K].Hi;
+                ASSERT_TRUE(Listed) << Where << ": slot " << I << " just written is not listed";
+            }
+        }
+        CheckRanges(D, Ref, Written, true, std::string(P.Name) + ", end");
+        if (HasFatalFailure()) return;
+    }
+}
+
 TEST(Structure, EntriesPerBlockMatchesLibrary)
 {
     sbr_box_params B{{0, 0, 0}, {3, 3, 3}, {0, 0, 0}};

@@ -168,7 +168,11 @@ constexpr uint32_t kNone = 0xFFFFFFFFu;
 // between the nodes it rewrote in place and the runs it took at the end of the block (whole
 // spans of blocks); a few intervals keep the upload near what the edit wrote. When a new range
 // would make one too many, the two ranges with the smallest gap between them merge (the gap is
-// uploaded too, so the waste stays the smallest possible with kMax ranges).
+// uploaded too; the first such pair on a tie), which keeps the waste small with kMax ranges.
+// Add runs on every write of an edit, and without SBR_TakeChanges every block fills up, so it is
+// kept cheap there: a binary search for the place, moves by plain loops over the few entries
+// (no library calls), and the smallest gap remembered while the ranges are full, so a new range
+// next to an old one usually just widens it without a scan or a move.
 struct DirtyRanges
 {
     static constexpr uint32_t kMax = 16;
@@ -177,22 +181,51 @@ struct DirtyRanges
         uint32_t Lo, Hi;
     };
     uint32_t Count = 0;
-    Range R[kMax + 1];
+    uint32_t MinGap = kNone; // while Count == kMax: the first K whose gap R[K + 1].Lo - R[K].Hi is smallest, or kNone (unknown)
+    Range R[kMax];
 
-    void Clear() { Count = 0; }
+    void Clear()
+    {
+        Count = 0;
+        MinGap = kNone;
+    }
     void Add(uint32_t Lo, uint32_t Hi)
     {
         if (Lo >= Hi) return;
         if (Count && Lo >= R[Count - 1].Lo && Lo <= R[Count - 1].Hi) // in or just past the top range (runs taken at the end)
         {
-            if (Hi > R[Count - 1].Hi) R[Count - 1].Hi = Hi;
+            if (Hi > R[Count - 1].Hi) R[Count - 1].Hi = Hi; // no gap above the top range
             return;
         }
+        Place(Lo, Hi);
+    }
+    // The ranges clipped to [0, Limit) (ranges may reach past the array's end after a rollback).
+    uint32_t CountBelow(uint32_t Limit) const
+    {
+        uint32_t N = 0;
+        while (N < Count && R[N].Lo < Limit) ++N;
+        return N;
+    }
+
+private:
+    void Place(uint32_t Lo, uint32_t Hi)
+    {
+        // The first range that ends at or past Lo (ends rise with the index).
         uint32_t I = 0;
-        while (I < Count && R[I].Hi < Lo) ++I;
+        for (uint32_t N = Count; N > 1;)
+        {
+            const uint32_t Half = N / 2;
+            I = R[I + Half].Hi < Lo ? I + Half : I;
+            N -= Half;
+        }
+        if (Count && R[I].Hi < Lo) ++I;
         if (I < Count && R[I].Lo <= Hi) // overlaps or touches range I (and maybe the next ones)
         {
-            if (Lo < R[I].Lo) R[I].Lo = Lo;
+            if (Lo < R[I].Lo)
+            {
+                R[I].Lo = Lo;
+                if (I) Shrunk(I - 1);
+            }
             if (Hi <= R[I].Hi) return;
             R[I].Hi = Hi;
             uint32_t J = I + 1;
@@ -201,29 +234,87 @@ struct DirtyRanges
                 if (R[J].Hi > R[I].Hi) R[I].Hi = R[J].Hi;
                 ++J;
             }
-            if (J > I + 1)
+            if (J == I + 1)
             {
-                std::memmove(R + I + 1, R + J, sizeof(Range) * (Count - J));
-                Count -= J - I - 1;
+                if (J < Count) Shrunk(I);
+                return;
             }
+            for (uint32_t K = J; K < Count; ++K) R[K - (J - I - 1)] = R[K];
+            Count -= J - I - 1;
+            MinGap = kNone;
             return;
         }
-        std::memmove(R + I + 1, R + I, sizeof(Range) * (Count - I));
-        R[I] = Range{Lo, Hi};
-        if (++Count <= kMax) return;
-        uint32_t Best = 0;
-        for (uint32_t K = 1; K + 1 < Count; ++K)
-            if (R[K + 1].Lo - R[K].Hi < R[Best + 1].Lo - R[Best].Hi) Best = K;
-        R[Best].Hi = R[Best + 1].Hi;
-        std::memmove(R + Best + 1, R + Best + 2, sizeof(Range) * (Count - Best - 2));
-        --Count;
+        const Range New{Lo, Hi};
+        if (Count < kMax)
+        {
+            for (uint32_t K = Count; K > I; --K) R[K] = R[K - 1];
+            R[I] = New;
+            ++Count;
+            MinGap = kNone;
+            return;
+        }
+        // Full: of the kMax + 1 ranges with the new one at I, the pair with the first smallest gap
+        // merges. The old gap I - 1 is split in two smaller ones, so the old smallest gap competes
+        // only when it is another one; the candidates are taken in index order (first wins a tie).
+        if (MinGap == kNone) ScanMinGap();
+        const uint32_t Old = MinGap;
+        const bool OldBelow = I > 0 && Old < I - 1, OldAbove = Old >= I;
+        uint32_t Pick = kNone, PickGap = kNone; // the lower of the pair, indexed among the kMax + 1
+        auto Consider = [&](uint32_t K, uint32_t G) {
+            if (G < PickGap)
+            {
+                Pick = K;
+                PickGap = G;
+            }
+        };
+        if (OldBelow) Consider(Old, Gap(Old));
+        if (I > 0) Consider(I - 1, New.Lo - R[I - 1].Hi);
+        if (I < Count) Consider(I, R[I].Lo - New.Hi);
+        if (OldAbove) Consider(Old + 1, Gap(Old));
+        if (Pick == I - 1) // into the range below: only the gap above it shrinks
+        {
+            R[I - 1].Hi = New.Hi;
+            if (I < Count) Shrunk(I - 1);
+            return;
+        }
+        if (Pick == I) // into the range above
+        {
+            R[I].Lo = New.Lo;
+            if (I) Shrunk(I - 1);
+            return;
+        }
+        if (Pick < I) // old ranges Old and Old + 1 merge below the new range
+        {
+            R[Pick].Hi = R[Pick + 1].Hi;
+            for (uint32_t K = Pick + 1; K + 1 < I; ++K) R[K] = R[K + 1];
+            R[I - 1] = New;
+        }
+        else // old ranges Old and Old + 1 merge above it
+        {
+            R[Pick].Lo = R[Pick - 1].Lo;
+            for (uint32_t K = Pick - 1; K > I; --K) R[K] = R[K - 1];
+            R[I] = New;
+        }
+        MinGap = kNone; // the smallest gap went; found again on the next overflow
     }
-    // The ranges clipped to [0, Limit) (ranges may reach past the array's end after a rollback).
-    uint32_t CountBelow(uint32_t Limit) const
+    uint32_t Gap(uint32_t K) const { return R[K + 1].Lo - R[K].Hi; }
+    // Gap K got smaller and the others stayed: it may now be the smallest.
+    void Shrunk(uint32_t K)
     {
-        uint32_t N = 0;
-        while (N < Count && R[N].Lo < Limit) ++N;
-        return N;
+        if (MinGap == kNone || MinGap == K) return;
+        const uint32_t G = Gap(K), M = Gap(MinGap);
+        if (G < M || (G == M && K < MinGap)) MinGap = K;
+    }
+    void ScanMinGap()
+    {
+        uint32_t Best = 0, BestGap = Gap(0);
+        for (uint32_t K = 1; K + 1 < Count; ++K)
+            if (Gap(K) < BestGap)
+            {
+                Best = K;
+                BestGap = Gap(K);
+            }
+        MinGap = Best;
     }
 };
 
