@@ -169,10 +169,11 @@ constexpr uint32_t kNone = 0xFFFFFFFFu;
 // spans of blocks); a few intervals keep the upload near what the edit wrote. When a new range
 // would make one too many, the two ranges with the smallest gap between them merge (the gap is
 // uploaded too; the first such pair on a tie), which keeps the waste small with kMax ranges.
-// Add runs on every write of an edit, and without SBR_TakeChanges every block fills up, so it is
-// kept cheap there: a binary search for the place, moves by plain loops over the few entries
-// (no library calls), and the smallest gap remembered while the ranges are full, so a new range
-// next to an old one usually just widens it without a scan or a move.
+// Add runs on every write of an edit (several per single-voxel insert), so it is kept cheap: the
+// top range is checked first from a copy (most writes land in or just past it), then a binary
+// search finds the place; moves are plain loops over the few entries (no library calls), and
+// while the ranges are full the smallest gap is remembered, so a new range next to an old one
+// usually just widens it without a scan or a move.
 struct DirtyRanges
 {
     static constexpr uint32_t kMax = 16;
@@ -182,22 +183,27 @@ struct DirtyRanges
     };
     uint32_t Count = 0;
     uint32_t MinGap = kNone; // while Count == kMax: the first K whose gap R[K + 1].Lo - R[K].Hi is smallest, or kNone (unknown)
-    Range R[kMax];
+    uint32_t TopLo = kNone, TopHi = kNone; // R[Count - 1], or kNone, kNone (holding no Lo) when empty
+    uint32_t Last = 0;                     // the range the last placed write fell in (R[0] is {0, 0} when empty)
+    Range R[kMax] = {{0, 0}};
 
     void Clear()
     {
-        Count = 0;
-        MinGap = kNone;
+        Count = Last = 0;
+        MinGap = TopLo = TopHi = kNone;
+        R[0] = Range{0, 0};
     }
     void Add(uint32_t Lo, uint32_t Hi)
     {
         if (Lo >= Hi) return;
-        if (Count && Lo >= R[Count - 1].Lo && Lo <= R[Count - 1].Hi) // in or just past the top range (runs taken at the end)
+        if (Lo - TopLo <= TopHi - TopLo) // in or just past the top range (runs taken at the end, most calls)
         {
-            if (Hi > R[Count - 1].Hi) R[Count - 1].Hi = Hi; // no gap above the top range
+            if (Hi > TopHi) R[Count - 1].Hi = TopHi = Hi; // no gap above the top range
             return;
         }
         Place(Lo, Hi);
+        TopLo = R[Count - 1].Lo;
+        TopHi = R[Count - 1].Hi;
     }
     // The ranges clipped to [0, Limit) (ranges may reach past the array's end after a rollback).
     uint32_t CountBelow(uint32_t Limit) const
@@ -210,6 +216,7 @@ struct DirtyRanges
 private:
     void Place(uint32_t Lo, uint32_t Hi)
     {
+        if (Lo >= R[Last].Lo && Hi <= R[Last].Hi) return; // the nodes of a path often share a range
         // The first range that ends at or past Lo (ends rise with the index).
         uint32_t I = 0;
         for (uint32_t N = Count; N > 1;)
@@ -226,6 +233,7 @@ private:
                 R[I].Lo = Lo;
                 if (I) Shrunk(I - 1);
             }
+            Last = I;
             if (Hi <= R[I].Hi) return;
             R[I].Hi = Hi;
             uint32_t J = I + 1;
@@ -244,7 +252,14 @@ private:
             MinGap = kNone;
             return;
         }
-        const Range New{Lo, Hi};
+        Insert(I, Range{Lo, Hi});
+    }
+    // A range apart from the others, at I (rarer: most writes fall in or next to a listed range).
+#if defined(__GNUC__)
+    __attribute__((noinline))
+#endif
+    void Insert(uint32_t I, const Range New)
+    {
         if (Count < kMax)
         {
             for (uint32_t K = Count; K > I; --K) R[K] = R[K - 1];
