@@ -1941,6 +1941,18 @@ TEST(Progress, FractionsIncreaseToOneFromTheCallingThread)
     }
 }
 
+// How many times Rebuild of Plain with a progress callback calls it (0 if the build fails).
+template <typename Desc, typename RebuildFn>
+size_t ProgressCalls(const Desc& Plain, RebuildFn Rebuild)
+{
+    ProgressLog Count;
+    Desc Counted = Plain;
+    Counted.Progress = ProgressLog::Fn;
+    Counted.ProgressUserData = &Count;
+    EXPECT_TRUE(Rebuild(Counted));
+    return Count.Fractions.size();
+}
+
 // Builds Plain (through Create, with counting allocator hooks and a progress log) cancelling at
 // each call in Points of Calls: the cancel code and a message naming Fn, no scene, no report after
 // the cancel, nothing left allocated. Then a stop asked only at the final 1.0 is too late and
@@ -1995,12 +2007,7 @@ TEST(Progress, CancelLeavesNoSceneAndNoLeakThenRebuildMatches)
             Plain.Threads = Threads;
             auto Ref = Build(Plain);
             ASSERT_TRUE(Ref);
-            ProgressLog Count;
-            sbr_scene_desc Counted = Plain;
-            Counted.Progress = ProgressLog::Fn;
-            Counted.ProgressUserData = &Count;
-            ASSERT_TRUE(Build(Counted));
-            const size_t Calls = Count.Fractions.size();
+            const size_t Calls = ProgressCalls(Plain, Build);
             ASSERT_GE(Calls, 3u);
             // The first call (before sampling), the second (after a task, inside the parallel
             // loop), and with one thread (where the calls are the same every time) one in the
@@ -2123,12 +2130,7 @@ TEST(Progress, VoxelListCancelLeavesNoSceneAndNoLeakThenRebuildMatches)
             const sbr_voxel_list_desc Plain = Case.Desc(Sorted, Threads);
             auto Ref = BuildList(Plain);
             ASSERT_TRUE(Ref);
-            ProgressLog Count;
-            sbr_voxel_list_desc Counted = Plain;
-            Counted.Progress = ProgressLog::Fn;
-            Counted.ProgressUserData = &Count;
-            ASSERT_TRUE(BuildList(Counted));
-            const size_t Calls = Count.Fractions.size();
+            const size_t Calls = ProgressCalls(Plain, BuildList);
             ASSERT_GE(Calls, 4u);
             // The first call (before any sorting), the second (the list ready), the third (after
             // a task, inside the parallel loop), and with one thread (where the calls are the

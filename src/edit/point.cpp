@@ -588,18 +588,17 @@ struct Point
             for (uint32_t I = 0; I < T.size(); ++I)
                 if (T[I].BlkIndex == Ba) Entries.push_back(Entry{Src, I, T[I].NodeOffset, 0});
         }
-        enum : uint8_t { kInRun = 1, kRunStart = 2, kArrayStart = 3 };
+        enum : uint8_t { kFree = 1, kArrayStart = 2 }; // non-zero: an array ends before this slot
         Mark.assign(size_t(Used) + 1, 0);
         for (uint32_t M = 1; M <= 8; ++M)
             for (uint32_t H = B->Edit.FreeNodes[M]; H != kNone; H = B->Entries[H])
             {
                 if (H + M > Used || Mark[H]) return false;
-                Mark[H] = kRunStart;
-                for (uint32_t I = 1; I < M; ++I) Mark[H + I] = kInRun;
+                for (uint32_t I = 0; I < M; ++I) Mark[H + I] = kFree;
             }
         for (uint32_t I = 0; I < Used; ++I)
         {
-            if (Mark[I] == kInRun || Mark[I] == kRunStart) continue;
+            if (Mark[I] == kFree) continue;
             const uint32_t W = B->Entries[I];
             if (!NonLeafMask(W) || IsFar(W)) continue;
             if (ChildPtr(W) >= Used) return false;
