@@ -72,7 +72,7 @@ size_t EditStateBytes(const sbr_svo& S) noexcept
     if (!S.Edit) return 0;
     const EditState& E = *S.Edit;
     return sizeof(EditState) + E.Log.capacity() * sizeof(EditState::LogEntry) + E.Snaps.capacity() * sizeof(EditState::Snap) +
-           E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t) + E.Runs.capacity() +
+           E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t) +
            E.RemovedBoxes.capacity() * sizeof(int32_t) + E.Exposed.capacity() * sizeof(uint64_t) +
            E.Cells.Ref.capacity() * sizeof(uint32_t);
 }

@@ -58,7 +58,6 @@ struct EditState
     Vec<Snap> Snaps;
     Vec<Pending> Frees;
     Vec<uint32_t> Changed; // blocks whose BlockEdit dirty ranges are set
-    Vec<uint8_t> Runs;     // point.cpp: lengths of the arrays of a subtree being moved, in copy order
     Vec<int32_t> RemovedBoxes; // leaf boxes (x, y, z, side) a remove brush emptied (exposed normals)
     Vec<uint64_t> Exposed;     // their face neighbours (packed coordinates)
     CellTable Cells;           // point.cpp's shortcut past the top levels
@@ -79,7 +78,7 @@ struct EditState
 
     explicit EditState(Memory* M)
         : Log(HookAllocator<LogEntry>(M)), Snaps(HookAllocator<Snap>(M)), Frees(HookAllocator<Pending>(M)),
-          Changed(HookAllocator<uint32_t>(M)), Runs(HookAllocator<uint8_t>(M)), RemovedBoxes(HookAllocator<int32_t>(M)),
+          Changed(HookAllocator<uint32_t>(M)), RemovedBoxes(HookAllocator<int32_t>(M)),
           Exposed(HookAllocator<uint64_t>(M)), Cells(M)
     {
     }

@@ -410,65 +410,94 @@ struct Point
     // ---- evict: move a subtree out of a full block ----
     struct Count
     {
-        uint32_t Slots = 0, Recs = 0, Far = 0, Listed = 0; // Listed: runs written to E.Runs
-        uint32_t Runs[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}; // arrays by length
+        uint32_t Slots = 0, Recs = 0, Far = 0;
     };
-    // Counts the run of K nodes at A and what is below it in the same block (near pointers).
-    bool Measure(NodeRef A, uint32_t K, Count& C, uint32_t Limit)
+    // Counts the run of K nodes at A and what is below it in the same block (near pointers), all
+    // but the near descendants of node Skip of the run (counted already); false past Limit slots.
+    bool Measure(NodeRef A, uint32_t K, Count& C, uint32_t Limit, uint32_t Skip = kNone)
     {
-        C.Slots += K;
-        C.Runs[K] += 1;
-        if (C.Slots > Limit) return false;
-        E.Runs[C.Listed++] = uint8_t(K); // sized Limit + 1 (Evict)
         const Block* B = S.Blocks[A.Blk];
-        for (uint32_t I = 0; I < K; ++I)
+        uint32_t Stack[2 * (8 * SBR_MAX_DEPTH + 1)], N = 0; // (slot, length) of arrays to count
+        Stack[N++] = A.Slot;
+        Stack[N++] = K;
+        while (N)
         {
-            const uint32_t W = B->Entries[A.Slot + I];
-            C.Recs += PopCount(OccupiedMask(W));
-            if (!NonLeafMask(W)) continue;
-            if (IsFar(W)) ++C.Far;
-            else if (!Measure(NodeRef{A.Blk, ChildPtr(W)}, PopCount(NonLeafMask(W)), C, Limit)) return false;
+            const uint32_t Len = Stack[--N], First = Stack[--N];
+            C.Slots += Len;
+            if (C.Slots > Limit) return false;
+            for (uint32_t I = 0; I < Len; ++I)
+            {
+                const uint32_t W = B->Entries[First + I];
+                C.Recs += PopCount(OccupiedMask(W));
+                if (!NonLeafMask(W) || First + I == Skip) continue;
+                if (IsFar(W)) ++C.Far;
+                else
+                {
+                    if (N + 2 > sizeof(Stack) / sizeof(Stack[0])) return false; // deeper than a tree can be
+                    Stack[N++] = ChildPtr(W);
+                    Stack[N++] = PopCount(NonLeafMask(W));
+                }
+            }
         }
         return true;
     }
-    // Copies the run of K nodes at A (block Ba) and its near descendants to block Bn: each array
-    // into a free run there (as TailUse planned), else at the tail.
+    // Copies the run of K nodes at A and its near descendants to the tail of block Bn, arrays in
+    // depth-first pre-order (an array's first child array right after it), and frees their old
+    // runs. Returns the new place of the run. The tail has room (Evict), nothing throws.
     uint32_t CopyOut(NodeRef A, uint32_t K, uint32_t Bn)
     {
         Block* BA = S.Blocks[A.Blk];
         Block* BN = S.Blocks[Bn];
-        const uint32_t To = AllocSlots(Bn, K);
-        for (uint32_t I = 0; I < K; ++I)
+        const uint32_t To = BN->NextFreeSlot;
+        uint32_t Next = To;
+        // (source slot, length, slot of the parent's new word or kNone for the top run)
+        uint32_t Stack[3 * (8 * SBR_MAX_DEPTH + 1)], N = 0;
+        Stack[N++] = A.Slot;
+        Stack[N++] = K;
+        Stack[N++] = kNone;
+        while (N)
         {
-            const uint32_t W = BA->Entries[A.Slot + I];
-            uint32_t Word = MakeNode(LeafMask(W), OccupiedMask(W), 0, false);
-            if (NonLeafMask(W))
+            const uint32_t Parent = Stack[--N], Len = Stack[--N], From = Stack[--N], At = Next;
+            Next += Len;
+            if (Parent != kNone) BN->Entries[Parent] |= At << SBR_NODE_CHILD_PTR_SHIFT;
+            if (Attrs) BN->AttrBase.resize(Next);
+            if (Weights) BN->Weight.resize(Next);
+            for (uint32_t I = Len; I-- > 0;) // pushed last first: the first child's array comes next
             {
-                NodeRef C;
-                if (!IsFar(W))
-                    C = NodeRef{Bn, CopyOut(NodeRef{A.Blk, ChildPtr(W)}, PopCount(NonLeafMask(W)), Bn)};
-                else
+                const uint32_t W = BA->Entries[From + I];
+                uint32_t Word = MakeNode(LeafMask(W), OccupiedMask(W), 0, false);
+                if (NonLeafMask(W))
                 {
-                    const FarPtr F = BA->FarPtrs[ChildPtr(W)];
-                    FreeFar(A.Blk, ChildPtr(W));
-                    C = NodeRef{F.BlkIndex, F.NodeOffset};
+                    if (!IsFar(W))
+                    {
+                        Stack[N++] = ChildPtr(W);
+                        Stack[N++] = PopCount(NonLeafMask(W));
+                        Stack[N++] = At + I;
+                    }
+                    else
+                    {
+                        const FarPtr F = BA->FarPtrs[ChildPtr(W)];
+                        FreeFar(A.Blk, ChildPtr(W));
+                        Word = Encode(NodeRef{Bn, At + I}, LeafMask(W), OccupiedMask(W), NodeRef{F.BlkIndex, F.NodeOffset}, kNone);
+                    }
                 }
-                Word = Encode(NodeRef{Bn, To + I}, LeafMask(W), OccupiedMask(W), C, kNone);
+                BN->Entries[At + I] = Word;
+                if (Attrs)
+                {
+                    const uint32_t K2 = PopCount(OccupiedMask(W)), Old = BA->AttrBase[From + I];
+                    const uint32_t New = K2 ? AllocRecs(Bn, K2) : 0;
+                    std::memcpy(Rec(Bn, New), Rec(A.Blk, Old), size_t(K2) * Stride);
+                    FreeRecs(A.Blk, Old, K2);
+                    BN->AttrBase[At + I] = New;
+                    if (K2) DirtyRecs(Bn, New, New + K2);
+                }
+                if (Weights) BN->Weight[At + I] = BA->Weight[From + I];
             }
-            BN->Entries[To + I] = Word;
-            if (Attrs)
-            {
-                const uint32_t K2 = PopCount(OccupiedMask(W)), Old = BA->AttrBase[A.Slot + I];
-                const uint32_t New = K2 ? AllocRecs(Bn, K2) : 0;
-                std::memcpy(Rec(Bn, New), Rec(A.Blk, Old), size_t(K2) * Stride);
-                FreeRecs(A.Blk, Old, K2);
-                BN->AttrBase[To + I] = New;
-                if (K2) DirtyRecs(Bn, New, New + K2);
-            }
-            if (Weights) BN->Weight[To + I] = BA->Weight[A.Slot + I];
+            FreeSlots(A.Blk, From, Len);
         }
-        FreeSlots(A.Blk, A.Slot, K);
-        DirtyNodes(Bn, To, To + K);
+        BN->NextFreeSlot = Next;
+        E.Used += Next - To;
+        DirtyNodes(Bn, To, Next);
         return To;
     }
     // A new block, given back if preparing it fails.
@@ -490,8 +519,10 @@ struct Point
         }
         return Bn;
     }
-    // Moves a subtree holding the array of P.R[Lowest] (in block Ba) to a block with room for it
-    // plus Need more slots. False when no subtree qualifies (nothing changed).
+    // Moves a subtree holding the array of P.R[Lowest] (in block Ba) to the tail of a block with
+    // room for it plus the edit's own runs (Array slots and Singles chain nodes, NeedRecs records).
+    // The subtree is the largest around the path that fits a quarter block, found from the bottom
+    // up (each level's count adds to the one below). False when none qualifies (nothing changed).
     bool Evict(int32_t X, int32_t Y, int32_t Z, const Path& P, uint32_t Lowest, uint32_t Ba, uint32_t Array, uint32_t Singles,
                uint32_t NeedRecs)
     {
@@ -500,67 +531,67 @@ struct Point
         if (Need + Limit > kEntriesPerBlock) return false;
         uint32_t Top = Lowest;
         while (Top > 0 && P.R[Top].Blk == Ba && !IsFar(P.W[Top])) --Top;
-        // Top..Lowest: nodes whose arrays lie in Ba with a near chain down to Lowest's.
-        for (uint32_t Q = Top; Q <= Lowest; ++Q)
+        // Top..Lowest: nodes whose arrays lie in Ba with a near chain down to Lowest's. The array of
+        // P.R[Q] holds P.R[Q + 1], whose near descendants are the subtree of level Q + 1.
+        Count C, Fit;
+        uint32_t Q = kNone;
+        for (uint32_t J = Lowest + 1; J-- > Top;)
         {
-            const uint32_t W = P.W[Q];
-            const NodeRef A = FirstOf(P.R[Q], W);
-            if (A.Blk != Ba) continue;
-            Count C;
-            if (E.Runs.size() < Limit + Need + SBR_MAX_DEPTH + 8) E.Runs.resize(Limit + Need + SBR_MAX_DEPTH + 8);
-            if (!Measure(A, PopCount(NonLeafMask(W)), C, Limit)) continue;
-            // Then the edit's own array and chain (as the retried insert allocates them).
-            uint8_t Seq[SBR_MAX_DEPTH + 2];
-            const size_t NS = InsertRuns(Array, Singles + 1, Seq);
-            std::memcpy(E.Runs.data() + C.Listed, Seq, NS);
-            const size_t Runs = C.Listed + NS;
-            // The block to move it to: the current allocation block when it has room to spare.
-            const NodeRef Self = P.R[Q];
-            if (!IsFar(W) && !FarRoom(Self.Blk, 1)) return false;
-            if (!IsFar(W)) Prepare(Self.Blk, 0, 0, 1);
-            // The block to move it to: the one with most free room (runs and tail), if the move
-            // leaves its tail Need slots and a little more room; else the allocation block; else a new one.
-            uint32_t Bn = kNone;
-            {
-                uint32_t Best = kNone, BestRoom = 0;
-                for (uint32_t I = 0; I < S.Blocks.size(); ++I)
-                {
-                    const Block* B = S.Blocks[I];
-                    const uint32_t Room = kEntriesPerBlock - B->NextFreeSlot + B->Edit.WasteSlots;
-                    if (I != Ba && Room > BestRoom && FarRoom(I, C.Far + 2)) { BestRoom = Room; Best = I; }
-                }
-                const uint32_t Try[2] = {Best, E.AllocBlock};
-                for (uint32_t I : Try)
-                {
-                    if (I == kNone || I == Ba || I >= S.Blocks.size() || !FarRoom(I, C.Far + 2)) continue;
-                    const Block* B = S.Blocks[I];
-                    const uint32_t Tail = kEntriesPerBlock - B->NextFreeSlot;
-                    if (kEntriesPerBlock - B->NextFreeSlot + B->Edit.WasteSlots < C.Slots + Need + kEntriesPerBlock / 16) continue;
-                    if (TailUse(B, E.Runs.data(), Runs) > Tail) continue;
-                    Bn = I;
-                    break;
-                }
-            }
-            if (Bn == kNone)
-                Bn = FreshBlock(C.Slots + Need, C.Recs + NeedRecs, C.Far + 2);
-            else
-            {
-                Prepare(Bn, C.Slots + Need, C.Recs + NeedRecs, C.Far + 2);
-                PrepareChanges();
-            }
-            E.AllocBlock = Bn;
-            // Nothing below throws.
-            const uint32_t To = CopyOut(A, PopCount(NonLeafMask(W)), Bn);
-            const uint32_t Word = Encode(Self, LeafMask(W), OccupiedMask(W), NodeRef{Bn, To}, IsFar(W) ? ChildPtr(W) : kNone);
-            SetNode(Self, Word);
-            if (Q + 1 <= CellTable::kLevel && Tracking()) // nodes of the table's level moved: find them again
-            {
-                const uint32_t Sh = MaxDepth - Q;
-                if (!FillCells(S, E.Cells.Ref.data(), Self, Q, uint32_t(X) >> Sh, uint32_t(Y) >> Sh, uint32_t(Z) >> Sh)) DropCells(E);
-            }
-            return true;
+            const NodeRef A = FirstOf(P.R[J], P.W[J]);
+            if (A.Blk != Ba) break;
+            const uint32_t Skip = J < Lowest ? P.R[J + 1].Slot : kNone;
+            if (!Measure(A, PopCount(NonLeafMask(P.W[J])), C, Limit, Skip)) break;
+            Fit = C;
+            Q = J;
         }
-        return false;
+        if (Q == kNone) return false;
+        C = Fit;
+        const uint32_t W = P.W[Q];
+        const NodeRef A = FirstOf(P.R[Q], W), Self = P.R[Q];
+        if (!IsFar(W) && !FarRoom(Self.Blk, 1)) return false;
+        if (!IsFar(W)) Prepare(Self.Blk, 0, 0, 1);
+        // Then the edit's own array and chain (as the retried insert allocates them).
+        uint8_t Seq[SBR_MAX_DEPTH + 2];
+        const size_t NS = InsertRuns(Array, Singles + 1, Seq);
+        // The block to move it to: the one with most tail room, if the move leaves it the edit's
+        // runs and a little more room; else the allocation block; else a new one.
+        uint32_t Bn = kNone;
+        {
+            uint32_t Best = kNone, BestTail = 0;
+            for (uint32_t I = 0; I < S.Blocks.size(); ++I)
+            {
+                const uint32_t Tail = kEntriesPerBlock - S.Blocks[I]->NextFreeSlot;
+                if (I != Ba && Tail > BestTail && FarRoom(I, C.Far + 2)) { BestTail = Tail; Best = I; }
+            }
+            const uint32_t Try[2] = {Best, E.AllocBlock};
+            for (uint32_t I : Try)
+            {
+                if (I == kNone || I == Ba || I >= S.Blocks.size() || !FarRoom(I, C.Far + 2)) continue;
+                const Block* B = S.Blocks[I];
+                const uint32_t Tail = kEntriesPerBlock - B->NextFreeSlot;
+                if (Tail < C.Slots + kEntriesPerBlock / 16 || TailUse(B, Seq, NS) > Tail - C.Slots) continue;
+                Bn = I;
+                break;
+            }
+        }
+        if (Bn == kNone)
+            Bn = FreshBlock(C.Slots + Need, C.Recs + NeedRecs, C.Far + 2);
+        else
+        {
+            Prepare(Bn, C.Slots + Need, C.Recs + NeedRecs, C.Far + 2);
+            PrepareChanges();
+        }
+        E.AllocBlock = Bn;
+        // Nothing below throws.
+        const uint32_t To = CopyOut(A, PopCount(NonLeafMask(W)), Bn);
+        const uint32_t Word = Encode(Self, LeafMask(W), OccupiedMask(W), NodeRef{Bn, To}, IsFar(W) ? ChildPtr(W) : kNone);
+        SetNode(Self, Word);
+        if (Q + 1 <= CellTable::kLevel && Tracking()) // nodes of the table's level moved: find them again
+        {
+            const uint32_t Sh = MaxDepth - Q;
+            if (!FillCells(S, E.Cells.Ref.data(), Self, Q, uint32_t(X) >> Sh, uint32_t(Y) >> Sh, uint32_t(Z) >> Sh)) DropCells(E);
+        }
+        return true;
     }
 
     // ---- repack: pack one block in place ----
@@ -576,8 +607,6 @@ struct Point
             uint32_t Blk, Far, Slot, Len; // Far == kNone: the root
         };
         Vec<Entry> Entries(HookAllocator<Entry>(&S.Mem));
-        Vec<uint8_t> Mark(HookAllocator<uint8_t>(&S.Mem));
-        Vec<uint32_t> NewSlot(HookAllocator<uint32_t>(&S.Mem));
         if (S.Root.Blk == Ba) Entries.push_back(Entry{Ba, kNone, S.Root.Slot, 1});
         // Far pointers into Ba, from the far pointer tables alone: the length of the array one
         // points to follows from where the next array or free run of Ba starts (every slot below
@@ -588,8 +617,24 @@ struct Point
             for (uint32_t I = 0; I < T.size(); ++I)
                 if (T[I].BlkIndex == Ba) Entries.push_back(Entry{Src, I, T[I].NodeOffset, 0});
         }
-        enum : uint8_t { kFree = 1, kArrayStart = 2 }; // non-zero: an array ends before this slot
-        Mark.assign(size_t(Used) + 1, 0);
+        // Scratch, uninitialised: a mark per slot, the new place of each slot, the new words.
+        struct Scratch
+        {
+            Memory& M;
+            size_t Bytes;
+            char* P;
+            Scratch(Memory& Mem, size_t N) : M(Mem), Bytes(N), P(static_cast<char*>(Mem.Allocate(N, 4))) {}
+            ~Scratch() { M.Release(P, Bytes); }
+        };
+        const size_t N = size_t(Used) + 1;
+        Scratch Buf(S.Mem, N * (4 + sizeof(uint16_t) + 1) + (Attrs ? N * 4 : 0) + (Weights ? N * 4 : 0));
+        uint32_t* Words = reinterpret_cast<uint32_t*>(Buf.P);
+        uint32_t* Base = Words + N;
+        float* Wt = reinterpret_cast<float*>(Base + (Attrs ? N : 0));
+        uint16_t* NewSlot = reinterpret_cast<uint16_t*>(Wt + (Weights ? N : 0));
+        uint8_t* Mark = reinterpret_cast<uint8_t*>(NewSlot + N);
+        enum : uint8_t { kFree = 1, kArrayStart = 2, kSeen = 4 }; // kFree or kArrayStart: an array ends before this slot
+        std::memset(Mark, 0, N);
         for (uint32_t M = 1; M <= 8; ++M)
             for (uint32_t H = B->Edit.FreeNodes[M]; H != kNone; H = B->Entries[H])
             {
@@ -598,9 +643,8 @@ struct Point
             }
         for (uint32_t I = 0; I < Used; ++I)
         {
-            if (Mark[I] == kFree) continue;
             const uint32_t W = B->Entries[I];
-            if (!NonLeafMask(W) || IsFar(W)) continue;
+            if (!NonLeafMask(W) || IsFar(W) || Mark[I] == kFree) continue;
             if (ChildPtr(W) >= Used) return false;
             Mark[ChildPtr(W)] = kArrayStart;
         }
@@ -617,67 +661,58 @@ struct Point
             while (En.Len < 8 && !Mark[En.Slot + En.Len]) ++En.Len;
             if (!Mark[En.Slot + En.Len]) return false; // longer than an array can be
         }
-        NewSlot.assign(Used, kNone);
-        // A stack of (slot, length): an expanded array pushes at most 8 arrays one level down, and
-        // arrays within one block span at most MaxDepth levels.
-        uint32_t Order[2 * (8 * SBR_MAX_DEPTH + 1)];
         // New places, arrays in depth-first pre-order (each array contiguous, as before), so that
         // an array's first child array follows it and a small subtree shares a few cache lines:
-        // the deep levels of a descent then cost one miss, not one per level.
+        // the deep levels of a descent then cost one miss, not one per level. Each new word is
+        // written as its array is placed; its child pointer once the child array is placed.
+        // A stack of (slot, length, new place of the parent word): an expanded array pushes at
+        // most 8 arrays one level down, and arrays within one block span at most MaxDepth levels.
+        uint32_t Order[3 * (8 * SBR_MAX_DEPTH + 1)];
         uint32_t Next = 0;
         size_t Depth = 0;
         for (const Entry& En : Entries)
         {
             Order[Depth++] = En.Slot;
             Order[Depth++] = En.Len;
+            Order[Depth++] = kNone;
             while (Depth)
             {
-                const uint32_t K = Order[--Depth], A = Order[--Depth];
+                const uint32_t Parent = Order[--Depth], K = Order[--Depth], A = Order[--Depth], At = Next;
                 if (A + K > Used) return false;
-                for (uint32_t I = 0; I < K; ++I)
-                {
-                    if (NewSlot[A + I] != kNone) return false; // reached twice: leave it alone
-                    NewSlot[A + I] = Next++;
-                }
+                if (Parent != kNone) Words[Parent] |= At << SBR_NODE_CHILD_PTR_SHIFT;
+                Next += K;
                 for (uint32_t I = K; I-- > 0;) // pushed last first: the first child's array comes next
                 {
-                    const uint32_t W = B->Entries[A + I];
+                    if (Mark[A + I] & (kSeen | kFree)) return false; // reached twice, or free: leave it alone
+                    Mark[A + I] |= kSeen;
+                    NewSlot[A + I] = uint16_t(At + I);
+                    uint32_t W = B->Entries[A + I];
                     if (NonLeafMask(W) && !IsFar(W))
                     {
-                        if (Depth + 2 > sizeof(Order) / sizeof(Order[0])) return false; // deeper than a tree can be
+                        if (Depth + 3 > sizeof(Order) / sizeof(Order[0])) return false; // deeper than a tree can be
                         Order[Depth++] = ChildPtr(W);
                         Order[Depth++] = PopCount(NonLeafMask(W));
+                        Order[Depth++] = At + I;
+                        W &= ~SBR_NODE_CHILD_PTR_MASK;
                     }
+                    Words[At + I] = W;
+                    if (Attrs) Base[At + I] = B->AttrBase[A + I];
+                    if (Weights) Wt[At + I] = B->Weight[A + I];
                 }
             }
         }
         if (Next + B->Edit.WasteSlots != Used) return false; // not every slot accounted for
-        Vec<uint32_t> Words(HookAllocator<uint32_t>(&S.Mem)), Base(HookAllocator<uint32_t>(&S.Mem));
-        Vec<float> Wt(HookAllocator<float>(&S.Mem));
-        Words.resize(Next);
-        if (Attrs) Base.resize(Next);
-        if (Weights) Wt.resize(Next);
         PrepareChanges();
         // Nothing below throws.
-        for (uint32_t I = 0; I < Used; ++I)
-        {
-            const uint32_t To = NewSlot[I];
-            if (To == kNone) continue;
-            uint32_t W = B->Entries[I];
-            if (NonLeafMask(W) && !IsFar(W)) W = MakeNode(LeafMask(W), OccupiedMask(W), NewSlot[ChildPtr(W)], false);
-            Words[To] = W;
-            if (Attrs) Base[To] = B->AttrBase[I];
-            if (Weights) Wt[To] = B->Weight[I];
-        }
-        std::memcpy(B->Entries, Words.data(), size_t(Next) * 4);
+        std::memcpy(B->Entries, Words, size_t(Next) * 4);
         if (Attrs)
         {
-            std::memcpy(B->AttrBase.data(), Base.data(), size_t(Next) * 4);
+            std::memcpy(B->AttrBase.data(), Base, size_t(Next) * 4);
             B->AttrBase.resize(Next);
         }
         if (Weights)
         {
-            std::memcpy(B->Weight.data(), Wt.data(), size_t(Next) * sizeof(float));
+            std::memcpy(B->Weight.data(), Wt, size_t(Next) * sizeof(float));
             B->Weight.resize(Next);
         }
         if (Tracking())
