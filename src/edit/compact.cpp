@@ -323,6 +323,7 @@ struct Checker
                     }
                     Free += L;
                 }
+                if ((B->Edit.FreeMask >> L & 1u) != (Steps != 0)) return Bad("block %u: free run list %u and its bit of the free mask disagree", Bi, L);
                 if (Steps != B->Edit.FreeRuns[L]) return Bad("block %u counts %u free runs of length %u, its list holds more or fewer", Bi, B->Edit.FreeRuns[L], L);
             }
             if (Free != B->Edit.WasteSlots) return Bad("block %u counts %u wasted slots, its free runs hold %u", Bi, B->Edit.WasteSlots, Free);

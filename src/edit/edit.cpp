@@ -243,6 +243,7 @@ struct Txn
             if (Head == kNone) continue;
             Touch(Blk);
             B->Edit.FreeNodes[M] = B->Entries[Head];
+            if (B->Edit.FreeNodes[M] == kNone) B->Edit.FreeMask &= ~(1u << M);
             B->Edit.FreeRuns[M] -= 1;
             B->Edit.WasteSlots -= K;
             E.Waste -= K;
@@ -251,6 +252,7 @@ struct Txn
                 uint32_t Rest = Head + K, R = M - K;
                 SetNode(NodeRef{Blk, Rest}, B->Edit.FreeNodes[R], false);
                 B->Edit.FreeNodes[R] = Rest;
+                B->Edit.FreeMask |= 1u << R;
                 B->Edit.FreeRuns[R] += 1;
             }
             Out = NodeRef{Blk, Head};

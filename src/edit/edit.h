@@ -103,6 +103,7 @@ inline void PushFreeNodes(Block& B, EditState& E, uint32_t Slot, uint32_t K)
 {
     B.Entries[Slot] = B.Edit.FreeNodes[K];
     B.Edit.FreeNodes[K] = Slot;
+    B.Edit.FreeMask |= 1u << K;
     B.Edit.FreeRuns[K] += 1;
     B.Edit.WasteSlots += K;
     E.Waste += K;

@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <type_traits>
 
 namespace sbr {
 namespace {
@@ -34,10 +35,21 @@ inline uint32_t LowestBit(uint32_t X) // X != 0
 #endif
 }
 
-inline uint32_t OctantAt(int32_t X, int32_t Y, int32_t Z, uint32_t Bit)
+// The bits of V (up to 21) spread three apart: with Morton the octant of every level is 3 bits
+// of one word, X, Y and Z interleaved (octants numbered x, then y, then z).
+inline uint64_t Spread3(uint32_t V)
 {
-    return (uint32_t(X) >> Bit & 1u) | (uint32_t(Y) >> Bit & 1u) << 1 | (uint32_t(Z) >> Bit & 1u) << 2;
+    uint64_t X = V & 0x1FFFFFu;
+    X = (X | X << 32) & 0x1F00000000FFFFull;
+    X = (X | X << 16) & 0x1F0000FF0000FFull;
+    X = (X | X << 8) & 0x100F00F00F00F00Full;
+    X = (X | X << 4) & 0x10C30C30C30C30C3ull;
+    X = (X | X << 2) & 0x1249249249249249ull;
+    return X;
 }
+inline uint64_t Morton(int32_t X, int32_t Y, int32_t Z) { return Spread3(uint32_t(X)) | Spread3(uint32_t(Y)) << 1 | Spread3(uint32_t(Z)) << 2; }
+// The octant of bit Bit of the coordinates (Bit = MaxDepth - 1 - level).
+inline uint32_t OctantAt(uint64_t M, uint32_t Bit) { return uint32_t(M >> (3 * Bit)) & 7u; }
 
 struct Path
 {
@@ -45,6 +57,7 @@ struct Path
     uint32_t W[SBR_MAX_DEPTH];
     uint32_t O[SBR_MAX_DEPTH];
     uint32_t Top; // R, W, O are set from this level down (0, or the cell table's level)
+    uint64_t M;   // the voxel's Morton code
 };
 
 // Grows a vector's capacity to at least Need (geometrically, at most Cap entries); may throw.
@@ -139,9 +152,10 @@ struct Point
             }
         }
         P.Top = L;
+        P.M = Morton(X, Y, Z);
         for (;; ++L)
         {
-            const uint32_t W = S.Blocks[R.Blk]->Entries[R.Slot], O = OctantAt(X, Y, Z, MaxDepth - 1 - L), Bit = 1u << O;
+            const uint32_t W = S.Blocks[R.Blk]->Entries[R.Slot], O = OctantAt(P.M, MaxDepth - 1 - L), Bit = 1u << O;
             P.R[L] = R;
             P.W[L] = W;
             P.O[L] = O;
@@ -162,8 +176,7 @@ struct Point
     // The run AllocSlots(K) would pop from the free lists, if any.
     static void PrefetchFree(const Block* B, uint32_t K)
     {
-        for (uint32_t M = K; M <= 8; ++M)
-            if (B->Edit.FreeNodes[M] != kNone) return Prefetch(B, B->Edit.FreeNodes[M]);
+        if (const uint32_t Fit = B->Edit.FreeMask >> K << K & 0x1FEu) Prefetch(B, B->Edit.FreeNodes[LowestBit(Fit)]);
     }
     NodeRef FirstOf(NodeRef R, uint32_t W) const
     {
@@ -195,26 +208,25 @@ struct Point
     // AllocSlots (smallest free run that fits, split; else the tail).
     static uint32_t TailUse(const Block* B, const uint8_t* Seq, size_t N)
     {
-        uint32_t Cnt[9], T = 0, Has = 0; // Has: bit M set while runs of length M are left
-        for (uint32_t K = 0; K <= 8; ++K)
-        {
-            Cnt[K] = B->Edit.FreeRuns[K];
-            Has |= uint32_t(Cnt[K] != 0) << K;
-        }
+        // Has: bit M set while runs of length M are left; Cnt[M] how many, read once bit M of Got is set.
+        uint32_t Cnt[9], T = 0, Has = B->Edit.FreeMask & 0x1FEu, Got = 0;
         for (size_t I = 0; I < N; ++I)
         {
-            const uint32_t K = Seq[I], Fit = Has >> K << K & 0x1FEu;
+            const uint32_t K = Seq[I], Fit = Has >> K << K;
             if (!Fit)
             {
                 T += K;
                 continue;
             }
             const uint32_t M = LowestBit(Fit);
+            if (!(Got >> M & 1u)) { Cnt[M] = B->Edit.FreeRuns[M]; Got |= 1u << M; }
             if (!--Cnt[M]) Has &= ~(1u << M);
             if (M > K)
             {
-                Cnt[M - K] += 1;
-                Has |= 1u << (M - K);
+                const uint32_t R = M - K;
+                if (!(Got >> R & 1u)) { Cnt[R] = B->Edit.FreeRuns[R]; Got |= 1u << R; }
+                Cnt[R] += 1;
+                Has |= 1u << R;
             }
         }
         return T;
@@ -230,11 +242,11 @@ struct Point
     uint32_t AllocSlots(uint32_t Blk, uint32_t K)
     {
         Block* B = S.Blocks[Blk];
-        for (uint32_t M = K; M <= 8; ++M)
+        if (const uint32_t Fit = B->Edit.FreeMask >> K << K & 0x1FEu)
         {
-            const uint32_t Head = B->Edit.FreeNodes[M];
-            if (Head == kNone) continue;
+            const uint32_t M = LowestBit(Fit), Head = B->Edit.FreeNodes[M];
             B->Edit.FreeNodes[M] = B->Entries[Head];
+            if (B->Edit.FreeNodes[M] == kNone) B->Edit.FreeMask &= ~(1u << M);
             B->Edit.FreeRuns[M] -= 1;
             B->Edit.WasteSlots -= K;
             E.Waste -= K;
@@ -243,6 +255,7 @@ struct Point
                 const uint32_t Rest = Head + K, R = M - K;
                 B->Entries[Rest] = B->Edit.FreeNodes[R];
                 B->Edit.FreeNodes[R] = Rest;
+                B->Edit.FreeMask |= 1u << R;
                 B->Edit.FreeRuns[R] += 1;
             }
             return Head;
@@ -670,37 +683,45 @@ struct Point
         uint32_t Order[3 * (8 * SBR_MAX_DEPTH + 1)];
         uint32_t Next = 0;
         size_t Depth = 0;
-        for (const Entry& En : Entries)
-        {
-            Order[Depth++] = En.Slot;
-            Order[Depth++] = En.Len;
-            Order[Depth++] = kNone;
-            while (Depth)
+        // One copy of the loop per kind of scene (no per-node tests of what the scene stores).
+        auto Place = [&](auto HasAttrs, auto HasWeights) {
+            constexpr bool kAttrs = decltype(HasAttrs)::value, kWeights = decltype(HasWeights)::value;
+            for (const Entry& En : Entries)
             {
-                const uint32_t Parent = Order[--Depth], K = Order[--Depth], A = Order[--Depth], At = Next;
-                if (A + K > Used) return false;
-                if (Parent != kNone) Words[Parent] |= At << SBR_NODE_CHILD_PTR_SHIFT;
-                Next += K;
-                for (uint32_t I = K; I-- > 0;) // pushed last first: the first child's array comes next
+                Order[Depth++] = En.Slot;
+                Order[Depth++] = En.Len;
+                Order[Depth++] = kNone;
+                while (Depth)
                 {
-                    if (Mark[A + I] & (kSeen | kFree)) return false; // reached twice, or free: leave it alone
-                    Mark[A + I] |= kSeen;
-                    NewSlot[A + I] = uint16_t(At + I);
-                    uint32_t W = B->Entries[A + I];
-                    if (NonLeafMask(W) && !IsFar(W))
+                    const uint32_t Parent = Order[--Depth], K = Order[--Depth], A = Order[--Depth], At = Next;
+                    if (A + K > Used) return false;
+                    if (Depth + 3 * K > sizeof(Order) / sizeof(Order[0])) return false; // deeper than a tree can be
+                    if (Parent != kNone) Words[Parent] |= At << SBR_NODE_CHILD_PTR_SHIFT;
+                    Next += K;
+                    for (uint32_t I = K; I-- > 0;) // pushed last first: the first child's array comes next
                     {
-                        if (Depth + 3 > sizeof(Order) / sizeof(Order[0])) return false; // deeper than a tree can be
-                        Order[Depth++] = ChildPtr(W);
-                        Order[Depth++] = PopCount(NonLeafMask(W));
-                        Order[Depth++] = At + I;
-                        W &= ~SBR_NODE_CHILD_PTR_MASK;
+                        if (Mark[A + I] & (kSeen | kFree)) return false; // reached twice, or free: leave it alone
+                        Mark[A + I] |= kSeen;
+                        NewSlot[A + I] = uint16_t(At + I);
+                        uint32_t W = B->Entries[A + I];
+                        if (NonLeafMask(W) && !IsFar(W))
+                        {
+                            Order[Depth++] = ChildPtr(W);
+                            Order[Depth++] = PopCount(NonLeafMask(W));
+                            Order[Depth++] = At + I;
+                            W &= ~SBR_NODE_CHILD_PTR_MASK;
+                        }
+                        Words[At + I] = W;
+                        if constexpr (kAttrs) Base[At + I] = B->AttrBase[A + I];
+                        if constexpr (kWeights) Wt[At + I] = B->Weight[A + I];
                     }
-                    Words[At + I] = W;
-                    if (Attrs) Base[At + I] = B->AttrBase[A + I];
-                    if (Weights) Wt[At + I] = B->Weight[A + I];
                 }
             }
-        }
+            return true;
+        };
+        const bool Placed = !Attrs ? Place(std::false_type{}, std::false_type{})
+                            : Weights ? Place(std::true_type{}, std::true_type{}) : Place(std::true_type{}, std::false_type{});
+        if (!Placed) return false;
         if (Next + B->Edit.WasteSlots != Used) return false; // not every slot accounted for
         PrepareChanges();
         // Nothing below throws.
@@ -736,6 +757,7 @@ struct Point
             B->Edit.FreeNodes[M] = kNone;
             B->Edit.FreeRuns[M] = 0;
         }
+        B->Edit.FreeMask = 0;
         E.Waste -= B->Edit.WasteSlots;
         E.Used -= Used - Next;
         B->Edit.WasteSlots = 0;
@@ -848,7 +870,7 @@ struct Point
             for (uint32_t J = L + 2; J < MaxDepth; ++J) Slot[J] = AllocSlots(Ba, 1);
             for (uint32_t J = L + 1; J < MaxDepth; ++J)
             {
-                const uint32_t O = OctantAt(X, Y, Z, MaxDepth - 1 - J), B = 1u << O;
+                const uint32_t O = OctantAt(P.M, MaxDepth - 1 - J), B = 1u << O;
                 P.R[J] = NodeRef{Ba, Slot[J]};
                 P.O[J] = O;
                 BA->Entries[Slot[J]] = J + 1 < MaxDepth ? MakeNode(0, B, Slot[J + 1], false) : MakeNode(B, B, 0, false);

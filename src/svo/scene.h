@@ -339,6 +339,7 @@ struct BlockEdit
     uint32_t FreeRuns[9];     // by run length 1..8: runs in that list
     uint32_t FreeRecs[9];     // by run length 1..8: first record of a free attribute run
     uint32_t FreeFar = kNone; // first free far pointer
+    uint32_t FreeMask = 0;    // bit M set while FreeNodes[M] holds a run
     uint32_t WasteSlots = 0, WasteRecords = 0, WasteFarPtrs = 0;
     DirtyRanges DirtyNodes, DirtyFar, DirtyAttr; // node slots, far pointer entries, record bytes
     uint32_t Listed = 0;      // in the scene's changed-block list
