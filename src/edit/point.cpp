@@ -35,17 +35,21 @@ inline uint32_t LowestBit(uint32_t X) // X != 0
 #endif
 }
 
-// The bits of V (up to 21) spread three apart: with Morton the octant of every level is 3 bits
-// of one word, X, Y and Z interleaved (octants numbered x, then y, then z).
-inline uint64_t Spread3(uint32_t V)
+// Morton codes: X, Y and Z interleaved (octants numbered x, then y, then z), so the octant of
+// every level is 3 bits of one word. kSpread[V]: the 8 bits of V three apart (a 1 KB table).
+struct SpreadTable
 {
-    uint64_t X = V & 0x1FFFFFu;
-    X = (X | X << 32) & 0x1F00000000FFFFull;
-    X = (X | X << 16) & 0x1F0000FF0000FFull;
-    X = (X | X << 8) & 0x100F00F00F00F00Full;
-    X = (X | X << 4) & 0x10C30C30C30C30C3ull;
-    X = (X | X << 2) & 0x1249249249249249ull;
-    return X;
+    uint32_t V[256];
+    constexpr SpreadTable() : V()
+    {
+        for (uint32_t I = 0; I < 256; ++I)
+            for (uint32_t B = 0; B < 8; ++B) V[I] |= (I >> B & 1u) << (3 * B);
+    }
+};
+constexpr SpreadTable kSpread;
+inline uint64_t Spread3(uint32_t V) // up to 21 bits
+{
+    return uint64_t(kSpread.V[V & 0xFFu]) | uint64_t(kSpread.V[V >> 8 & 0xFFu]) << 24 | uint64_t(kSpread.V[V >> 16 & 0x1Fu]) << 48;
 }
 inline uint64_t Morton(int32_t X, int32_t Y, int32_t Z) { return Spread3(uint32_t(X)) | Spread3(uint32_t(Y)) << 1 | Spread3(uint32_t(Z)) << 2; }
 // The octant of bit Bit of the coordinates (Bit = MaxDepth - 1 - level).
