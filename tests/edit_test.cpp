@@ -136,6 +136,45 @@ TEST(Edit, PointEditsKeepTheCellTable)
     EXPECT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
 }
 
+// Single-voxel edits the general engine does (eight voxels merging into a coarse leaf, a coarse
+// leaf split by a delete) keep the cell table: it is refreshed around the voxel, not dropped.
+TEST(Edit, EngineVoxelEditsKeepTheCellTable)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    sbr_empty_scene_desc Desc{};
+    Desc.MaxDepth = D;
+    sbr_svo* Made = nullptr;
+    ASSERT_EQ(SBR_CreateEmptyScene(&Desc, &Made), SBR_OK) << SBR_GetLastError();
+    ScenePtr S(Made);
+    Grid G(N, false, false), Got(N, false, false);
+    auto Insert = [&](int X, int Y, int Z) {
+        ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, nullptr), SBR_OK) << SBR_GetLastError();
+        G.Insert(X, Y, Z, 0, sbrv3{0, 0, 0});
+    };
+    for (int I = 0; I < 300; ++I) Insert((I * 37) % N, (I * 11) % N, (I * 5 + 64) % N); // scattered: the table gets built
+    ASSERT_TRUE(S->Edit->Cells.Valid);
+    // Whole 2x2x2 boxes, the eighth voxel of each merging (the engine), then one voxel of each
+    // deleted again (the coarse leaf splits: the engine).
+    for (int B = 0; B < 40; ++B)
+    {
+        const int X0 = (B * 22) % (N - 2) & ~1, Y0 = (B * 46 + 8) % (N - 2) & ~1, Z0 = (B * 14 + 2) % (N - 2) & ~1;
+        for (int I = 0; I < 8; ++I) Insert(X0 + (I & 1), Y0 + (I >> 1 & 1), Z0 + (I >> 2));
+        EXPECT_TRUE(S->Edit->Cells.Valid) << "box " << B << ": a merge dropped the table";
+        ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "box " << B << ": " << SBR_GetLastError();
+    }
+    for (int B = 0; B < 40; ++B)
+    {
+        const int X0 = (B * 22) % (N - 2) & ~1, Y0 = (B * 46 + 8) % (N - 2) & ~1, Z0 = (B * 14 + 2) % (N - 2) & ~1;
+        ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{X0 + 1, Y0, Z0 + 1}), SBR_OK) << SBR_GetLastError();
+        G.Delete(X0 + 1, Y0, Z0 + 1);
+        EXPECT_TRUE(S->Edit->Cells.Valid) << "box " << B << ": a split dropped the table";
+        ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "box " << B << ": " << SBR_GetLastError(); // compares the table with a fresh walk
+    }
+    ExpandInto(S.get(), Got);
+    EXPECT_EQ(Diff(Got, G), "");
+}
+
 TEST(Edit, InsertBoxEqualsBuildBox)
 {
     const uint32_t D = 6;

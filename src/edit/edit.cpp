@@ -1275,12 +1275,13 @@ void RunBrush(Txn& T, const Shape& Sh, const Painter& P, uint64_t* Changed)
 }
 
 // Runs Fn(Txn&) as one transaction: committed on success, rolled back on any exception.
+// Point: the single voxel a point edit changes (the cell table is refreshed around it), else null.
 template <typename F>
-void Transact(sbr_svo& S, F&& Fn)
+void Transact(sbr_svo& S, F&& Fn, const sbr_ivec3* Point = nullptr)
 {
     EditState& E = GetEditState(S);
     EnsureWeights(S, E);
-    DropCells(E); // the engine moves nodes of any level
+    if (!Point) DropCells(E); // the engine moves nodes of any level
     Txn T(S, E);
     try
     {
@@ -1292,6 +1293,7 @@ void Transact(sbr_svo& S, F&& Fn)
         throw;
     }
     T.Commit();
+    if (Point) RefreshCells(S, E, Point->X, Point->Y, Point->Z);
     MaybeAutoCompact(S);
 }
 
@@ -1354,7 +1356,7 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
         return SBR_OK;
     }
     PointShape Sh{V.X, V.Y, V.Z};
-    Transact(*S, [&](Txn& T) { RunShape(T, Sh, P, nullptr); });
+    Transact(*S, [&](Txn& T) { RunShape(T, Sh, P, nullptr); }, &V);
     return SBR_OK;
 }
 
@@ -1379,7 +1381,7 @@ sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
         // The six face neighbours the delete exposed get normals derived from their neighbours.
         static const int32_t D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
         for (const auto& d : D) RefreshNormal(T, V.X + d[0], V.Y + d[1], V.Z + d[2]);
-    });
+    }, &V);
     return SBR_OK;
 }
 

@@ -160,6 +160,12 @@ bool PointDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool
 void BuildCells(const sbr_svo& S, Vec<uint32_t>& Out);
 bool FillCells(const sbr_svo& S, uint32_t* Out, NodeRef R, uint32_t L, uint32_t X, uint32_t Y, uint32_t Z);
 inline void DropCells(EditState& E) { E.Cells.Valid = false; E.Cells.Without = 0; }
+// After the general engine edited the single voxel (X, Y, Z) (a transaction that committed): the
+// nodes of the table's level it can have made, moved or freed all lie below the voxel's node of
+// level kLevel - 1 (its sibling array is the only one of that level the edit can reallocate), or
+// below the deepest node above it that the edit kept. Those cells are found again; the table
+// stays valid (it drops itself when a node lies past kMaxBlocks).
+void RefreshCells(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z);
 
 // Summaries: count-weighted mean colour, normalised mean normal (as build.cpp's Summarise).
 struct Sum

@@ -1060,6 +1060,30 @@ bool FillCells(const sbr_svo& S, uint32_t* Out, NodeRef R, uint32_t L, uint32_t 
     return true;
 }
 
+void RefreshCells(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z)
+{
+    constexpr uint32_t Level = CellTable::kLevel, Side = CellTable::kSide;
+    if (!E.Cells.Valid) return;
+    // From the root to the voxel's node of level Level - 1, or to the first level whose octant
+    // holds no stored node (a leaf or empty: no cells below it now).
+    const uint32_t Sh = S.MaxDepth - Level;
+    const uint32_t Cx = uint32_t(X) >> Sh, Cy = uint32_t(Y) >> Sh, Cz = uint32_t(Z) >> Sh; // the voxel's cell
+    NodeRef R = S.Root;
+    uint32_t L = 0;
+    for (; L + 1 < Level; ++L)
+    {
+        const uint32_t B = Level - 1 - L, O = (Cx >> B & 1u) | (Cy >> B & 1u) << 1 | (Cz >> B & 1u) << 2;
+        if (!(NonLeafMask(S.Node(R)) >> O & 1u)) break;
+        R = S.Child(R, O);
+    }
+    // Level L's node R stands: its cells (side 2^(Level - L) of them per axis) are written again.
+    const uint32_t B = Level - L, X0 = Cx >> B << B, Y0 = Cy >> B << B, Z0 = Cz >> B << B, N = 1u << B;
+    for (uint32_t Z1 = Z0; Z1 < Z0 + N; ++Z1)
+        for (uint32_t Y1 = Y0; Y1 < Y0 + N; ++Y1)
+            for (uint32_t X1 = X0; X1 < X0 + N; ++X1) E.Cells.Ref[X1 + Side * (Y1 + Side * Z1)] = kNone;
+    if (!FillCells(S, E.Cells.Ref.data(), R, L, Cx >> B, Cy >> B, Cz >> B)) DropCells(E);
+}
+
 void BuildCells(const sbr_svo& S, Vec<uint32_t>& Out)
 {
     constexpr uint32_t Side = CellTable::kSide;
