@@ -3,6 +3,7 @@
 // function; successful calls clear the message. Also: the validator finds corrupted trees.
 #include "sabre/sabre.h"
 #include "svo/scene.h"
+#include "test_scenes.h"
 
 #include <gtest/gtest.h>
 
@@ -575,7 +576,7 @@ TEST(Errors, WritePNG)
 {
     const uint8_t Px[4 * 2 * 2] = {255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 255, 255, 255, 255};
     const char* F = "SBR_WritePNG";
-    const std::string Good = std::string(SABRE_TEST_OUTPUT_DIR) + "/errors_test_2x2.png";
+    const std::string Good = sbr_test::OutputFile("errors_test_2x2.png");
     EXPECT_FAILS(SBR_WritePNG(nullptr, Px, 2, 2), SBR_ERROR_NULL_POINTER, F);
     EXPECT_FAILS(SBR_WritePNG(Good.c_str(), nullptr, 2, 2), SBR_ERROR_NULL_POINTER, F);
     EXPECT_FAILS(SBR_WritePNG("", Px, 2, 2), SBR_ERROR_INVALID_ARGUMENT, F);

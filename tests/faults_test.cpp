@@ -14,6 +14,7 @@
 // SBR_DeleteVoxel, SBR_ApplyBrush (add, remove, paint) and SBR_CompactScene, and once scene files
 // are in (src/io) SBR_LoadScene, SBR_LoadSceneFromMemory and SBR_SaveScene.
 #include "sabre/sabre.h"
+#include "test_scenes.h"
 
 #include <gtest/gtest.h>
 
@@ -603,7 +604,7 @@ TEST(Faults, LoadScene)
     ASSERT_EQ(SBR_SaveSceneToMemory(Src, nullptr, 0, &Size), SBR_OK) << SBR_GetLastError();
     std::vector<uint8_t> File(Size);
     ASSERT_EQ(SBR_SaveSceneToMemory(Src, File.data(), File.size(), &Size), SBR_OK) << SBR_GetLastError();
-    const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/faults_load.svo";
+    const std::string Path = sbr_test::OutputFile("faults_load.svo");
     ASSERT_EQ(SBR_SaveScene(Src, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
     const uint64_t Want = Fingerprint(Src);
     SBR_DestroyScene(Src);
@@ -654,7 +655,7 @@ TEST(Faults, SaveScene)
 {
     // Saving with allocations refused: SBR_OK or out of memory, and the file on disk is then
     // either the new scene or still the previous one, never a broken file.
-    const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/faults_save.svo";
+    const std::string Path = sbr_test::OutputFile("faults_save.svo");
     for (int Edits : {0, 1})
     {
         EveryK_OnScene(Edits ? "save file d=4 edited" : "save file d=4", [&](HookAlloc& A) { return BoxBase(A, Edits); },
@@ -680,7 +681,7 @@ TEST(Faults, VoxFiles)
     // previous one or the new one, never a broken file. (One box colour and three others: the
     // export's palette stays small, so every k runs quickly.)
     auto Setup = [](HookAlloc& A) { return BoxBase(A, 3); };
-    const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/faults.vox";
+    const std::string Path = sbr_test::OutputFile("faults.vox");
     uint64_t Voxels = 0;
     {
         HookAlloc A;

@@ -41,7 +41,7 @@ bool Exists(const std::string& P)
     const std::string Var = MeshDir() + "/" + (Name);                                                         \
     if (!Exists(Var)) GTEST_SKIP() << "shared mesh " << Var << " not found (set SABRE_MESH_DIR); skipped";
 
-std::string TempPath(const std::string& Name) { return std::string(SABRE_TEST_OUTPUT_DIR) + "/" + Name; }
+std::string TempPath(const std::string& Name) { return sbr_test::OutputFile(Name); }
 
 // ---- an independent reference: every triangle against every voxel box near it ----------------
 // Separating axis theorem written out directly: 13 axes, both shapes projected vertex by vertex

@@ -8,10 +8,22 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <thread>
 #include <vector>
 
 namespace sbr_test {
+
+// A file in the tests' output folder. The default and the tiny-block build of a test run side by
+// side under ctest -j: each gets its own name.
+inline std::string OutputFile(const std::string& Name)
+{
+#ifdef SVO_ENTRIES_PER_BLOCK
+    return std::string(SABRE_TEST_OUTPUT_DIR) + "/" + std::to_string(SVO_ENTRIES_PER_BLOCK) + "_" + Name;
+#else
+    return std::string(SABRE_TEST_OUTPUT_DIR) + "/" + Name;
+#endif
+}
 
 struct SceneHandle
 {
