@@ -7,6 +7,7 @@
 #include "render/render_internal.h"
 #include "sabre/sabre.h"
 #include "svo/scene.h"
+#include "test_scenes.h"
 
 #include <gtest/gtest.h>
 
@@ -219,7 +220,7 @@ Compared Compare(const sbr_svo* S, sbr_render_data* Rd, const sbr_view_data& V, 
                 D[2] = Cpu[4 * I + 2] / 4;
                 D[3] = 255;
             }
-        const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/gpu_" + Name + "_diff.png";
+        const std::string Path = sbr_test::OutputFile(std::string("gpu_") + Name + "_diff.png");
         SBR_WritePNG(Path.c_str(), Diff.data(), W * 3, H);
         ADD_FAILURE() << Name << ": cells agree on " << C.CellAgreement * 100 << "% of pixels, colours off on "
                       << C.ColourOff * 100 << "%, worst depth " << C.WorstDepthRel << "; diff image " << Path;

@@ -2,6 +2,7 @@
 // as the library assembles it (svo_layout.h + svo_gpu.glsl + traverse.h + raycast.comp) for each
 // kind of configuration, and the small programs.
 #include "render/shaders.h"
+#include "test_scenes.h"
 
 #include <gtest/gtest.h>
 
@@ -14,7 +15,7 @@ namespace {
 
 void Validate(const std::string& Source, const std::string& Name)
 {
-    const std::string Path = std::string(SABRE_TEST_OUTPUT_DIR) + "/" + Name;
+    const std::string Path = sbr_test::OutputFile(Name); // the tiny-block build runs beside this one
     {
         std::ofstream Out(Path);
         Out << Source;
