@@ -272,6 +272,12 @@ struct Point
         return Slot;
     }
     void FreeSlots(uint32_t Blk, uint32_t Slot, uint32_t K) { PushFreeNodes(*S.Blocks[Blk], E, Slot, K); }
+    // Frees slots [Lo, Hi) of block Blk (none when Lo is kNone) as runs of 8 and the rest.
+    void FreeStretch(uint32_t Blk, uint32_t Lo, uint32_t Hi)
+    {
+        if (Lo == kNone) return;
+        for (; Lo < Hi; Lo += 8) FreeSlots(Blk, Lo, Hi - Lo < 8 ? Hi - Lo : 8);
+    }
     uint32_t* Rec(uint32_t Blk, uint32_t R) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->AttrRecords.data()) + size_t(R) * RecWords; }
     uint32_t AllocRecs(uint32_t Blk, uint32_t K)
     {
@@ -466,7 +472,7 @@ struct Point
         Block* BA = S.Blocks[A.Blk];
         Block* BN = S.Blocks[Bn];
         const uint32_t To = BN->NextFreeSlot;
-        uint32_t Next = To;
+        uint32_t Next = To, GoneLo = kNone, GoneHi = 0;
         // (source slot, length, slot of the parent's new word or kNone for the top run)
         uint32_t Stack[3 * (8 * SBR_MAX_DEPTH + 1)], N = 0;
         Stack[N++] = A.Slot;
@@ -510,8 +516,17 @@ struct Point
                 }
                 if (Weights) BN->Weight[At + I] = BA->Weight[From + I];
             }
-            FreeSlots(A.Blk, From, Len);
+            // The old places: runs that follow each other (a subtree laid out in pre-order before)
+            // are freed as one stretch, cut into runs of 8, so later arrays of any length fit there.
+            if (From == GoneHi && GoneLo != kNone) GoneHi += Len;
+            else
+            {
+                FreeStretch(A.Blk, GoneLo, GoneHi);
+                GoneLo = From;
+                GoneHi = From + Len;
+            }
         }
+        FreeStretch(A.Blk, GoneLo, GoneHi);
         BN->NextFreeSlot = Next;
         E.Used += Next - To;
         DirtyNodes(Bn, To, Next);
