@@ -1280,7 +1280,7 @@ template <typename F>
 void Transact(sbr_svo& S, F&& Fn, const sbr_ivec3* Point = nullptr)
 {
     EditState& E = GetEditState(S);
-    EnsureWeights(S, E);
+    NeedWeights(S, E);
     if (!Point) DropCells(E); // the engine moves nodes of any level
     Txn T(S, E);
     try
@@ -1349,7 +1349,7 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
             P.V.N = SBR_PackNormal(sbrv3{0, 1, 0});
     }
     EditState& E = GetEditState(*S);
-    EnsureWeights(*S, E);
+    NeedWeights(*S, E);
     if (PointInsert(*S, E, V.X, V.Y, V.Z, P.V))
     {
         MaybeAutoCompact(*S);
@@ -1364,7 +1364,7 @@ sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
 {
     if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
     EditState& E = GetEditState(*S);
-    EnsureWeights(*S, E);
+    NeedWeights(*S, E);
     bool Removed = false;
     if (PointDelete(*S, E, V.X, V.Y, V.Z, Removed))
     {

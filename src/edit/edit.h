@@ -137,6 +137,11 @@ inline uint32_t TakeFarSlot(Block& B)
 
 EditState& GetEditState(sbr_svo& S);       // creates it on first use (may throw)
 void EnsureWeights(sbr_svo& S, EditState& E); // fills Block::Weight for attribute scenes (may throw)
+// The same, calling it only when there is something to do (every single-voxel edit asks).
+inline void NeedWeights(sbr_svo& S, EditState& E)
+{
+    if (S.AttrStride && !E.Weights) EnsureWeights(S, E);
+}
 // Re-packs every block, all or nothing (may throw; Prog's Cancelled too, leaving the tree as it was).
 void CompactScene(sbr_svo& S, ProgressReporter* Prog = nullptr);
 void MaybeAutoCompact(sbr_svo& S) noexcept;

@@ -52,6 +52,12 @@ inline uint64_t Spread3(uint32_t V) // up to 21 bits
     return uint64_t(kSpread.V[V & 0xFFu]) | uint64_t(kSpread.V[V >> 8 & 0xFFu]) << 24 | uint64_t(kSpread.V[V >> 16 & 0x1Fu]) << 48;
 }
 inline uint64_t Morton(int32_t X, int32_t Y, int32_t Z) { return Spread3(uint32_t(X)) | Spread3(uint32_t(Y)) << 1 | Spread3(uint32_t(Z)) << 2; }
+// The same for the low 8 bits only (the levels below a cell of the table, in most scenes).
+inline uint64_t Morton8(int32_t X, int32_t Y, int32_t Z)
+{
+    return uint64_t(kSpread.V[uint32_t(X) & 0xFFu]) | uint64_t(kSpread.V[uint32_t(Y) & 0xFFu]) << 1 |
+           uint64_t(kSpread.V[uint32_t(Z) & 0xFFu]) << 2;
+}
 // The octant of bit Bit of the coordinates (Bit = MaxDepth - 1 - level).
 inline uint32_t OctantAt(uint64_t M, uint32_t Bit) { return uint32_t(M >> (3 * Bit)) & 7u; }
 
@@ -61,7 +67,7 @@ struct Path
     uint32_t W[SBR_MAX_DEPTH];
     uint32_t O[SBR_MAX_DEPTH];
     uint32_t Top; // R, W, O are set from this level down (0, or the cell table's level)
-    uint64_t M;   // the voxel's Morton code
+    uint64_t M;   // the voxel's Morton code (the bits of levels Top and below)
 };
 
 // Grows a vector's capacity to at least Need (geometrically, at most Cap entries); may throw.
@@ -156,7 +162,7 @@ struct Point
             }
         }
         P.Top = L;
-        P.M = Morton(X, Y, Z);
+        P.M = MaxDepth - L <= 8 ? Morton8(X, Y, Z) : Morton(X, Y, Z); // the octants of levels L and below
         for (;; ++L)
         {
             const uint32_t W = S.Blocks[R.Blk]->Entries[R.Slot], O = OctantAt(P.M, MaxDepth - 1 - L), Bit = 1u << O;
@@ -439,6 +445,11 @@ struct Point
     // but the near descendants of node Skip of the run (counted already); false past Limit slots.
     bool Measure(NodeRef A, uint32_t K, Count& C, uint32_t Limit, uint32_t Skip = kNone)
     {
+        return Attrs ? MeasureAs<true>(A, K, C, Limit, Skip) : MeasureAs<false>(A, K, C, Limit, Skip);
+    }
+    template <bool kRecs> // whether records are counted (attribute scenes)
+    bool MeasureAs(NodeRef A, uint32_t K, Count& C, uint32_t Limit, uint32_t Skip)
+    {
         const Block* B = S.Blocks[A.Blk];
         uint32_t Stack[2 * (8 * SBR_MAX_DEPTH + 1)], N = 0; // (slot, length) of arrays to count
         Stack[N++] = A.Slot;
@@ -451,7 +462,7 @@ struct Point
             for (uint32_t I = 0; I < Len; ++I)
             {
                 const uint32_t W = B->Entries[First + I];
-                C.Recs += PopCount(OccupiedMask(W));
+                if constexpr (kRecs) C.Recs += PopCount(OccupiedMask(W));
                 if (!NonLeafMask(W) || First + I == Skip) continue;
                 if (IsFar(W)) ++C.Far;
                 else
@@ -469,6 +480,11 @@ struct Point
     // runs. Returns the new place of the run. The tail has room (Evict), nothing throws.
     uint32_t CopyOut(NodeRef A, uint32_t K, uint32_t Bn)
     {
+        return !Attrs ? CopyOutAs<false, false>(A, K, Bn) : Weights ? CopyOutAs<true, true>(A, K, Bn) : CopyOutAs<true, false>(A, K, Bn);
+    }
+    template <bool kAttrs, bool kWeights> // one copy of the loop per kind of scene
+    uint32_t CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn)
+    {
         Block* BA = S.Blocks[A.Blk];
         Block* BN = S.Blocks[Bn];
         const uint32_t To = BN->NextFreeSlot;
@@ -483,8 +499,8 @@ struct Point
             const uint32_t Parent = Stack[--N], Len = Stack[--N], From = Stack[--N], At = Next;
             Next += Len;
             if (Parent != kNone) BN->Entries[Parent] |= At << SBR_NODE_CHILD_PTR_SHIFT;
-            if (Attrs) BN->AttrBase.resize(Next);
-            if (Weights) BN->Weight.resize(Next);
+            if constexpr (kAttrs) BN->AttrBase.resize(Next);
+            if constexpr (kWeights) BN->Weight.resize(Next);
             for (uint32_t I = Len; I-- > 0;) // pushed last first: the first child's array comes next
             {
                 const uint32_t W = BA->Entries[From + I];
@@ -505,7 +521,7 @@ struct Point
                     }
                 }
                 BN->Entries[At + I] = Word;
-                if (Attrs)
+                if constexpr (kAttrs)
                 {
                     const uint32_t K2 = PopCount(OccupiedMask(W)), Old = BA->AttrBase[From + I];
                     const uint32_t New = K2 ? AllocRecs(Bn, K2) : 0;
@@ -514,7 +530,7 @@ struct Point
                     BN->AttrBase[At + I] = New;
                     if (K2) DirtyRecs(Bn, New, New + K2);
                 }
-                if (Weights) BN->Weight[At + I] = BA->Weight[From + I];
+                if constexpr (kWeights) BN->Weight[At + I] = BA->Weight[From + I];
             }
             // The old places: runs that follow each other (a subtree laid out in pre-order before)
             // are freed as one stretch, cut into runs of 8, so later arrays of any length fit there.
