@@ -1333,25 +1333,44 @@ sbr_result ToVoxel(const char* Fn, const sbr_svo* S, sbr_dvec3 P, sbr_ivec3& Out
     return SBR_OK;
 }
 
-// The single-voxel edits the fast paths (point.cpp) leave to the general engine, out of line so
-// that the fast paths' callers stay small.
-#if defined(__GNUC__)
-#define SBR_EDIT_NOINLINE __attribute__((noinline))
-#else
-#define SBR_EDIT_NOINLINE
-#endif
-SBR_EDIT_NOINLINE void InsertByEngine(sbr_svo* S, sbr_ivec3 V, Val Value)
+sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr* A)
 {
+    if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
+    if (A && BadNormal(A->Normal)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the normal is not finite", Fn);
     Painter P{};
     P.Operation = kAdd;
-    P.V = Value;
+    P.V = DefaultVal(*S, A);
     P.HasNormal = S->HasNormal;
+    if (S->HasNormal)
+    {
+        if (A && !ZeroNormal(A->Normal))
+            P.V.N = SBR_PackNormal(A->Normal);
+        else if (!DeriveNormal(*S, V.X, V.Y, V.Z, P.V.N))
+            P.V.N = SBR_PackNormal(sbrv3{0, 1, 0});
+    }
+    EditState& E = GetEditState(*S);
+    NeedWeights(*S, E);
+    if (PointInsert(*S, E, V.X, V.Y, V.Z, P.V))
+    {
+        MaybeAutoCompact(*S);
+        return SBR_OK;
+    }
     PointShape Sh{V.X, V.Y, V.Z};
     Transact(*S, [&](Txn& T) { RunShape(T, Sh, P, nullptr); }, &V);
+    return SBR_OK;
 }
 
-SBR_EDIT_NOINLINE void DeleteByEngine(sbr_svo* S, sbr_ivec3 V)
+sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
 {
+    if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
+    EditState& E = GetEditState(*S);
+    NeedWeights(*S, E);
+    bool Removed = false;
+    if (PointDelete(*S, E, V.X, V.Y, V.Z, Removed))
+    {
+        if (Removed) MaybeAutoCompact(*S);
+        return SBR_OK;
+    }
     Painter P{};
     P.Operation = kRemove;
     PointShape Sh{V.X, V.Y, V.Z};
@@ -1363,39 +1382,6 @@ SBR_EDIT_NOINLINE void DeleteByEngine(sbr_svo* S, sbr_ivec3 V)
         static const int32_t D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
         for (const auto& d : D) RefreshNormal(T, V.X + d[0], V.Y + d[1], V.Z + d[2]);
     }, &V);
-}
-
-sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr* A)
-{
-    if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
-    if (A && BadNormal(A->Normal)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the normal is not finite", Fn);
-    Val Value = DefaultVal(*S, A);
-    if (S->HasNormal)
-    {
-        if (A && !ZeroNormal(A->Normal))
-            Value.N = SBR_PackNormal(A->Normal);
-        else if (!DeriveNormal(*S, V.X, V.Y, V.Z, Value.N))
-            Value.N = SBR_PackNormal(sbrv3{0, 1, 0});
-    }
-    EditState& E = GetEditState(*S);
-    NeedWeights(*S, E);
-    if (PointInsert(*S, E, V.X, V.Y, V.Z, Value))
-        MaybeAutoCompact(*S);
-    else
-        InsertByEngine(S, V, Value);
-    return SBR_OK;
-}
-
-sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
-{
-    if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
-    EditState& E = GetEditState(*S);
-    NeedWeights(*S, E);
-    bool Removed = false;
-    if (!PointDelete(*S, E, V.X, V.Y, V.Z, Removed))
-        DeleteByEngine(S, V);
-    else if (Removed)
-        MaybeAutoCompact(*S);
     return SBR_OK;
 }
 
@@ -1427,7 +1413,7 @@ SBR_API sbr_result SBR_InsertVoxelAt(sbr_svo* Scene, sbr_dvec3 Position, const s
 {
     return Guard("SBR_InsertVoxelAt", [&]() -> sbr_result {
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_InsertVoxelAt: Scene is NULL");
-        sbr_ivec3 V{};
+        sbr_ivec3 V;
         if (sbr_result R = ToVoxel("SBR_InsertVoxelAt", Scene, Position, V)) return R;
         return Insert("SBR_InsertVoxelAt", Scene, V, Attr);
     });
@@ -1437,7 +1423,7 @@ SBR_API sbr_result SBR_DeleteVoxelAt(sbr_svo* Scene, sbr_dvec3 Position)
 {
     return Guard("SBR_DeleteVoxelAt", [&]() -> sbr_result {
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_DeleteVoxelAt: Scene is NULL");
-        sbr_ivec3 V{};
+        sbr_ivec3 V;
         if (sbr_result R = ToVoxel("SBR_DeleteVoxelAt", Scene, Position, V)) return R;
         return Delete("SBR_DeleteVoxelAt", Scene, V);
     });
