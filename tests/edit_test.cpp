@@ -846,6 +846,138 @@ TEST(Edit, CompactWithProgressMatchesPlainCompaction)
     EXPECT_FALSE(Log.OtherThread);
 }
 
+// ---- compaction keeps the tree -----------------------------------------------------------------
+
+// The tree as a sequence, in pre-order: each stored node's leaf and occupied masks and the
+// attribute records of its occupied octants (the voxels' and the summaries of the levels above),
+// then the root's own attributes. Independent of where the nodes lie.
+std::vector<uint32_t> TreeWords(const sbr_svo* S)
+{
+    std::vector<uint32_t> Out;
+    std::function<void(sbr::NodeRef)> Walk = [&](sbr::NodeRef R) {
+        const uint32_t W = S->Node(R);
+        Out.push_back(sbr::LeafMask(W) | sbr::OccupiedMask(W) << 8);
+        for (uint32_t I = 0; I < 8; ++I)
+            if (const uint8_t* A = sbr::OccupiedMask(W) >> I & 1u ? S->Attr(R, I) : nullptr)
+                for (uint32_t B = 0; B < S->AttrStride; B += 4)
+                {
+                    uint32_t V;
+                    std::memcpy(&V, A + B, 4);
+                    Out.push_back(V);
+                }
+        for (uint32_t I = 0; I < 8; ++I)
+            if (sbr::NonLeafMask(W) >> I & 1u) Walk(S->Child(R, I));
+    };
+    Walk(S->Root);
+    Out.push_back(S->RootAttr[0]);
+    Out.push_back(S->RootAttr[1]);
+    return Out;
+}
+
+// Every block's words (nodes, far pointers, attribute offsets and records) and the root: the layout.
+std::vector<uint32_t> LayoutWords(const sbr_svo* S)
+{
+    std::vector<uint32_t> Out{S->Root.Blk, S->Root.Slot};
+    sbr_change_info CI{};
+    EXPECT_EQ(SBR_TakeChanges(const_cast<sbr_svo*>(S), nullptr, 0, &CI), SBR_OK); // counts only
+    for (uint32_t I = 0; I < CI.Blocks; ++I)
+    {
+        sbr_block_data X{};
+        EXPECT_EQ(SBR_GetBlockData(S, I, &X), SBR_OK);
+        Out.push_back(X.NodeCount);
+        Out.insert(Out.end(), X.Nodes, X.Nodes + X.NodeCount);
+        Out.push_back(X.FarPtrCount);
+        Out.insert(Out.end(), X.FarPtrs, X.FarPtrs + 2 * size_t(X.FarPtrCount));
+        if (X.AttrBase) Out.insert(Out.end(), X.AttrBase, X.AttrBase + X.NodeCount);
+        Out.push_back(uint32_t(X.AttrBytes));
+        for (size_t B = 0; B + 4 <= X.AttrBytes; B += 4)
+        {
+            uint32_t V;
+            std::memcpy(&V, X.AttrRecords + B, 4);
+            Out.push_back(V);
+        }
+    }
+    return Out;
+}
+
+// Random single-voxel edits and brushes (automatic compaction off), compacted every Every
+// operations: the compacted tree is the uncompacted one node for node (masks, leaf and summary
+// attributes), holds the grid's voxels, is valid, takes no more memory, no waste, and a second
+// compaction lays it out word for word the same (the layout depends on the tree only). Depths 1
+// to 3 reach the shortest paths of the repacking (no frame, one frame); the edits go on after
+// each compaction.
+void CompactionKeepsTheTree(uint32_t D, bool Attrs, uint32_t Ops, uint32_t Every, uint64_t Seed)
+{
+    SCOPED_TRACE("depth " + std::to_string(D) + (Attrs ? " with attributes" : ""));
+    ScenePtr S = Empty(D, Attrs, Attrs);
+    ASSERT_TRUE(S);
+    sbr_edit_options O{};
+    O.CompactWaste = -1;
+    ASSERT_EQ(SBR_SetEditOptions(S.get(), &O), SBR_OK);
+    const int N = 1 << D;
+    Grid G(N, Attrs, Attrs);
+    uint64_t R = Seed;
+    uint32_t Compactions = 0;
+    for (uint32_t Op = 1; Op <= Ops; ++Op)
+    {
+        const int X = int(Xorshift(R) % N), Y = int(Xorshift(R) % N), Z = int(Xorshift(R) % N);
+        const uint64_t Kind = Xorshift(R) % 10;
+        const uint32_t Col = SBR_PackColour(sbrv3{float(Xorshift(R) % 4) / 3.f, 0.25f, 1.f});
+        if (Kind < 5)
+        {
+            const sbr_voxel_attr A{Col, sbrv3{0, 1, 0}};
+            ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, Attrs ? &A : nullptr), SBR_OK) << SBR_GetLastError();
+            G.Insert(X, Y, Z, Col, A.Normal);
+        }
+        else if (Kind < 9)
+        {
+            ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{X, Y, Z}), SBR_OK) << SBR_GetLastError();
+            G.Delete(X, Y, Z);
+        }
+        else
+        {
+            sbr_brush B{};
+            B.Shape = SBR_BRUSH_SPHERE;
+            B.Op = Xorshift(R) % 2 ? SBR_BRUSH_ADD : SBR_BRUSH_REMOVE;
+            B.Centre = sbr_dvec3{X + 0.5, Y + 0.5, Z + 0.5};
+            B.Radius = 0.5 + double(Xorshift(R) % 4);
+            B.Colour = Col;
+            B.Normal = sbrv3{0, 0, 1};
+            uint64_t Changed = 0;
+            ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, &Changed), SBR_OK) << SBR_GetLastError();
+            ASSERT_EQ(Changed, G.Brush(B)) << "op " << Op;
+        }
+        if (Op % Every && Op != Ops) continue;
+        SCOPED_TRACE("op " + std::to_string(Op));
+        const std::vector<uint32_t> Before = TreeWords(S.get());
+        const uint64_t Bytes = Stats(S.get()).TotalBytes;
+        ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK) << SBR_GetLastError();
+        ++Compactions;
+        ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+        EXPECT_TRUE(TreeWords(S.get()) == Before) << "the compaction changed the tree";
+        EXPECT_EQ(Diff(Expand(S.get()), G), "");
+        EXPECT_LE(Stats(S.get()).TotalBytes, Bytes);
+        const sbr_edit_stats E = EStats(S.get());
+        EXPECT_EQ(E.WastedSlots, 0u);
+        EXPECT_EQ(E.WastedFarPtrs, 0u);
+        EXPECT_EQ(E.WastedRecords, 0u);
+        EXPECT_EQ(E.Compactions, Compactions);
+        const std::vector<uint32_t> Layout = LayoutWords(S.get());
+        ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK) << SBR_GetLastError();
+        ++Compactions;
+        EXPECT_TRUE(LayoutWords(S.get()) == Layout) << "a second compaction moved nodes";
+        if (::testing::Test::HasFailure()) return;
+    }
+}
+
+TEST(Edit, CompactionKeepsTheTreeShallow)
+{
+    for (uint32_t D = 1; D <= 3; ++D)
+        for (bool Attrs : {false, true}) CompactionKeepsTheTree(D, Attrs, 400, 50, 11 + D);
+}
+TEST(Edit, CompactionKeepsTheTreeGeometry) { CompactionKeepsTheTree(6, false, 30000, 3000, 3); }
+TEST(Edit, CompactionKeepsTheTreeAttributes) { CompactionKeepsTheTree(6, true, 20000, 2500, 4); }
+
 // A cancelled compaction leaves the scene exactly as it was (its twin, never compacted), valid,
 // holding the grid's voxels, with every byte of the copy freed; a cancel asked at 1.0 is ignored.
 TEST(Edit, CancelledCompactionLeavesTheSceneAsItWas)

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace sbr {
 
@@ -41,21 +42,57 @@ float FillWeights(sbr_svo& S, NodeRef R, uint32_t Level)
 // block whenever an array does not fit, near pointers within a block, far pointers across.
 // Prog (optional) hears the fraction of the live slots placed, every 1/256 of them (at least
 // 1024 slots apart); its Cancelled unwinds through here, and the destructor frees the copy.
+//
+// Walk keeps its own stack (one frame per level: a sibling array whose children arrays are being
+// placed), the current frame and the fill state of the current block in locals (node writes
+// through a uint32_t pointer would otherwise make every member and frame field be reloaded),
+// and places the arrays of level MaxDepth - 1 (no stored children: the validator's invariant;
+// the most numerous) without a frame. A block's far pointers, attribute offsets, records and
+// weights are gathered in scratch arrays (sized once: the smaller of a block and the live slots)
+// and copied into exactly sized vectors when the block is sealed, instead of growing each vector
+// per node and shrinking it after (the scratch: at most 12 bytes a slot, 2 MiB more with
+// colours and normals). The same layout as the recursive version it replaced; W3 (d = 10
+// shell, one automatic compaction of 2.42M live slots during the deletes): 209M -> 126M
+// instructions (callgrind), SBR_CompactScene after the deletes 7.1 -> 4.1 ms.
 struct Repacker
 {
+    static constexpr uint32_t kMasks = SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK; // a node without its pointer
+
     sbr_svo& S;
     Vec<Block*> NB;
-    uint32_t Cur = kNone;
-    const bool Attrs, Weights;
+    Block* CurB = nullptr;            // the block being filled (NB.back()), null before the first
+    uint32_t Cur = kNone;             // its index in NB
+    uint32_t Next = kEntriesPerBlock; // its next free slot (full before the first block)
+    const uint32_t Stride;            // attribute bytes per record (0: none)
+    const bool Weights;
     ProgressReporter* Prog;
-    uint64_t Placed = 0, NextReport = 0, ReportStep = 0;
+    uint64_t Placed = 0, NextReport = ~uint64_t(0), ReportStep = 0;
     double Live = 1;
+    // the current block's far pointers, attribute offsets (one per slot), records and weights
+    Vec<FarPtr> Far;
+    Vec<uint32_t> Base;
+    Vec<uint8_t> Recs;
+    Vec<float> Wt;
+    uint32_t NFar = 0;
+    size_t RecBytes = 0;
 
     Repacker(sbr_svo& Scene, bool W, ProgressReporter* P, uint64_t LiveSlots)
-        : S(Scene), NB(HookAllocator<Block*>(&Scene.Mem)), Attrs(Scene.AttrStride != 0), Weights(W), Prog(P),
-          ReportStep(std::max<uint64_t>(1024, LiveSlots / 256)), Live(double(std::max<uint64_t>(1, LiveSlots)))
+        : S(Scene), NB(HookAllocator<Block*>(&Scene.Mem)), Stride(Scene.AttrStride), Weights(W && Scene.AttrStride != 0),
+          Prog(P), ReportStep(std::max<uint64_t>(1024, LiveSlots / 256)), Live(double(std::max<uint64_t>(1, LiveSlots))),
+          Far(HookAllocator<FarPtr>(&Scene.Mem)), Base(HookAllocator<uint32_t>(&Scene.Mem)),
+          Recs(HookAllocator<uint8_t>(&Scene.Mem)), Wt(HookAllocator<float>(&Scene.Mem))
     {
-        NextReport = ReportStep;
+        if (Prog) NextReport = ReportStep;
+        // A block holds at most this many of the live slots: one far pointer, attribute offset and
+        // weight each at most, and eight records.
+        const size_t Slots = size_t(std::min<uint64_t>(kEntriesPerBlock, std::max<uint64_t>(1, LiveSlots)));
+        Far.resize(Slots);
+        if (Stride)
+        {
+            Base.resize(Slots);
+            Recs.resize(Slots * 8 * Stride);
+            if (Weights) Wt.resize(Slots);
+        }
     }
     ~Repacker()
     {
@@ -65,74 +102,197 @@ struct Repacker
             S.Mem.Release(B, sizeof(Block));
         }
     }
-    void Seal(Block* B)
+    // Gives the current block its slot count and exactly sized copies of the scratch arrays.
+    void Seal()
     {
-        B->FarPtrs.shrink_to_fit();
-        B->AttrBase.shrink_to_fit();
-        B->AttrRecords.shrink_to_fit();
-        B->Weight.shrink_to_fit();
-    }
-    NodeRef Alloc(uint32_t K)
-    {
-        if (Prog && Placed >= NextReport)
+        Block* B = CurB;
+        B->NextFreeSlot = Next;
+        B->FarPtrs.assign(Far.data(), Far.data() + NFar);
+        if (Stride)
         {
-            NextReport = Placed + ReportStep;
-            Prog->Report(std::min(0.999, double(Placed) / Live)); // the root comes last: never all placed here
+            B->AttrBase.assign(Base.data(), Base.data() + Next);
+            B->AttrRecords.assign(Recs.data(), Recs.data() + RecBytes);
+            if (Weights) B->Weight.assign(Wt.data(), Wt.data() + Next);
         }
+    }
+    void NewBlock()
+    {
+        NB.reserve(NB.size() + 1);
+        void* P = S.Mem.Allocate(sizeof(Block), alignof(Block));
+        Block* B = new (P) Block(&S.Mem);
+        NB.push_back(B);
+        if (CurB) Seal();
+        CurB = B;
+        Cur = uint32_t(NB.size() - 1);
+        Next = 0;
+        NFar = 0;
+        RecBytes = 0;
+    }
+    void Report()
+    {
+        NextReport = Placed + ReportStep;
+        Prog->Report(std::min(0.999, double(Placed) / Live)); // the root comes last: never all placed here
+    }
+    // The first of K consecutive slots in the current block (a new one when they do not fit).
+    uint32_t Alloc(uint32_t K)
+    {
+        if (Placed >= NextReport) Report();
         Placed += K;
-        if (Cur == kNone || NB[Cur]->NextFreeSlot + K > kEntriesPerBlock)
-        {
-            NB.reserve(NB.size() + 1);
-            void* P = S.Mem.Allocate(sizeof(Block), alignof(Block));
-            Block* B = new (P) Block(&S.Mem);
-            NB.push_back(B);
-            if (Cur != kNone) Seal(NB[Cur]);
-            Cur = uint32_t(NB.size() - 1);
-        }
-        Block* B = NB[Cur];
-        NodeRef R{Cur, B->NextFreeSlot};
-        B->NextFreeSlot += K;
-        return R;
+        if (Next + K > kEntriesPerBlock) NewBlock();
+        const uint32_t At = Next;
+        Next += K;
+        return At;
     }
-    void Emit(NodeRef From, NodeRef To, NodeRef Kids)
+    // The attributes (and weight) of the stored node at FB:Slot (word W) go with the new slot At.
+    void CopyAttrs(const Block* FB, uint32_t Slot, uint32_t W, uint32_t At)
     {
-        uint32_t W = S.Node(From);
-        Block* B = NB[To.Blk];
-        uint32_t Word = MakeNode(LeafMask(W), OccupiedMask(W), 0, false);
-        if (NonLeafMask(W))
+        const size_t Bytes = size_t(PopCount(OccupiedMask(W))) * Stride;
+        Base[At] = uint32_t(RecBytes / Stride);
+        if (Bytes) std::memcpy(Recs.data() + RecBytes, FB->AttrRecords.data() + size_t(FB->AttrBase[Slot]) * Stride, Bytes);
+        RecBytes += Bytes;
+        if (Weights) Wt[At] = FB->Weight[Slot];
+    }
+    // The new word, in block Blk (the current one), of the stored node W whose children array (if
+    // any) went to Kids.
+    uint32_t Word(uint32_t W, const NodeRef& Kids, uint32_t Blk) // Kids is read only for a node with children
+    {
+        uint32_t N = W & kMasks;
+        if (!NonLeafMask(W)) return N;
+        if (Kids.Blk == Blk) return N | Kids.Slot << SBR_NODE_CHILD_PTR_SHIFT;
+        Far[NFar] = FarPtr{Kids.Blk, Kids.Slot};
+        return N | NFar++ << SBR_NODE_CHILD_PTR_SHIFT | SBR_NODE_FAR_BIT;
+    }
+    // Places the children of the stored node R (which has some), their subtrees first; returns
+    // where they went. Frame D holds a sibling array of level D + 1, whose children arrays are of
+    // level D + 2.
+    template <bool Attrs>
+    NodeRef Walk(NodeRef R)
+    {
+        struct Frame
         {
-            if (Kids.Blk == To.Blk)
-                Word = MakeNode(LeafMask(W), OccupiedMask(W), Kids.Slot, false);
+            const Block* B; // the sibling array: its block and first slot, size
+            uint32_t Slot, K;
+            uint32_t I;     // the next sibling to look at
+            NodeRef Loc[8]; // where the siblings' children arrays went
+        };
+        Block* const* Blocks = S.Blocks.data();
+        uint32_t* Dst = CurB ? CurB->Entries : nullptr;
+        uint32_t Nx = Next, Cr = Cur;
+        uint64_t Pl = Placed;
+        auto Take = [&](uint32_t K) -> uint32_t {
+            if (Pl >= NextReport) // never without Prog
+            {
+                Placed = Pl;
+                Report();
+            }
+            Pl += K;
+            if (Nx + K > kEntriesPerBlock)
+            {
+                Next = Nx;
+                NewBlock();
+                Dst = CurB->Entries;
+                Cr = Cur;
+                Nx = 0;
+            }
+            const uint32_t At = Nx;
+            Nx += K;
+            return At;
+        };
+        // The K nodes at FB:Slot, none with stored children: copied without their pointers.
+        auto Flat = [&](const Block* FB, uint32_t Slot, uint32_t K) -> NodeRef {
+            const uint32_t At = Take(K);
+            const uint32_t* Src = FB->Entries + Slot;
+            for (uint32_t J = 0; J < K; ++J) Dst[At + J] = Src[J] & kMasks;
+            if (Attrs)
+                for (uint32_t J = 0; J < K; ++J) CopyAttrs(FB, Slot + J, Src[J], At + J);
+            return NodeRef{Cr, At};
+        };
+        // The K nodes at FB:Slot, whose children arrays went to Loc.
+        auto Place = [&](const Block* FB, uint32_t Slot, uint32_t K, const NodeRef* Loc) -> NodeRef {
+            const uint32_t At = Take(K);
+            const uint32_t* Src = FB->Entries + Slot;
+            for (uint32_t J = 0; J < K; ++J)
+            {
+                Dst[At + J] = Word(Src[J], Loc[J], Cr);
+                if (Attrs) CopyAttrs(FB, Slot + J, Src[J], At + J);
+            }
+            return NodeRef{Cr, At};
+        };
+        auto Sync = [&]() {
+            Next = Nx;
+            Placed = Pl;
+        };
+        const NodeRef C0 = S.FirstChild(R);
+        const uint32_t K0 = PopCount(NonLeafMask(S.Node(R)));
+        if (S.MaxDepth <= 2) // R is the root, its children of level 1 (MaxDepth - 1 or deeper)
+        {
+            const NodeRef A = Flat(Blocks[C0.Blk], C0.Slot, K0);
+            Sync();
+            return A;
+        }
+        Frame St[SBR_MAX_DEPTH];
+        const uint32_t FlatFrame = S.MaxDepth - 3; // the frame whose children arrays are of level MaxDepth - 1
+        uint32_t D = 0;
+        const Block* FB = Blocks[C0.Blk]; // the current frame
+        uint32_t FS = C0.Slot, FK = K0, FI = 0;
+        for (;;)
+        {
+            if (D == FlatFrame)
+                for (uint32_t I = 0; I < FK; ++I)
+                {
+                    const uint32_t W = FB->Entries[FS + I];
+                    const uint32_t NL = NonLeafMask(W);
+                    if (!NL) continue;
+                    const Block* CB = FB;
+                    uint32_t CS = ChildPtr(W);
+                    if (IsFar(W))
+                    {
+                        const FarPtr& P = FB->FarPtrs[CS];
+                        CB = Blocks[P.BlkIndex];
+                        CS = P.NodeOffset;
+                    }
+                    St[D].Loc[I] = Flat(CB, CS, PopCount(NL));
+                }
             else
             {
-                B->FarPtrs.push_back(FarPtr{Kids.Blk, Kids.Slot});
-                Word = MakeNode(LeafMask(W), OccupiedMask(W), uint32_t(B->FarPtrs.size() - 1), true);
+                while (FI < FK && !NonLeafMask(FB->Entries[FS + FI])) ++FI;
+                if (FI < FK) // descend into the next sibling with children
+                {
+                    const uint32_t W = FB->Entries[FS + FI];
+                    const Block* CB = FB;
+                    uint32_t CS = ChildPtr(W);
+                    if (IsFar(W))
+                    {
+                        const FarPtr& P = FB->FarPtrs[CS];
+                        CB = Blocks[P.BlkIndex];
+                        CS = P.NodeOffset;
+                    }
+                    Frame& F = St[D++];
+                    F.B = FB;
+                    F.Slot = FS;
+                    F.K = FK;
+                    F.I = FI + 1;
+                    FB = CB;
+                    FS = CS;
+                    FK = PopCount(NonLeafMask(W));
+                    FI = 0;
+                    continue;
+                }
             }
+            // Every child array below the current frame is placed: now its own array.
+            const NodeRef A = Place(FB, FS, FK, St[D].Loc);
+            if (D == 0)
+            {
+                Sync();
+                return A;
+            }
+            const Frame& F = St[--D];
+            FB = F.B;
+            FS = F.Slot;
+            FK = F.K;
+            FI = F.I;
+            St[D].Loc[FI - 1] = A;
         }
-        B->Entries[To.Slot] = Word;
-        if (Attrs)
-        {
-            const Block* FB = S.Blocks[From.Blk];
-            size_t Bytes = size_t(PopCount(OccupiedMask(W))) * S.AttrStride;
-            size_t At = B->AttrRecords.size();
-            B->AttrBase.push_back(uint32_t(At / S.AttrStride));
-            const uint8_t* Src = FB->AttrRecords.data() + size_t(FB->AttrBase[From.Slot]) * S.AttrStride;
-            B->AttrRecords.insert(B->AttrRecords.end(), Src, Src + Bytes);
-            if (Weights) B->Weight.push_back(FB->Weight[From.Slot]);
-        }
-    }
-    // Places the children of the stored node R (which has some); returns where they went.
-    NodeRef Children(NodeRef R)
-    {
-        uint32_t W = S.Node(R);
-        NodeRef C = S.FirstChild(R);
-        uint32_t K = PopCount(NonLeafMask(W));
-        NodeRef Loc[8];
-        for (uint32_t I = 0; I < K; ++I)
-            if (NonLeafMask(S.Node(NodeRef{C.Blk, C.Slot + I}))) Loc[I] = Children(NodeRef{C.Blk, C.Slot + I});
-        NodeRef A = Alloc(K);
-        for (uint32_t I = 0; I < K; ++I) Emit(NodeRef{C.Blk, C.Slot + I}, NodeRef{A.Blk, A.Slot + I}, Loc[I]);
-        return A;
     }
 };
 
@@ -159,13 +319,15 @@ void CompactScene(sbr_svo& S, ProgressReporter* Prog)
     EditState& E = GetEditState(S);
     Repacker P(S, E.Weights, Prog, E.Used - E.Waste);
     NodeRef Kids{0, 0};
-    if (NonLeafMask(S.Node(S.Root))) Kids = P.Children(S.Root);
-    NodeRef Root = P.Alloc(1);
-    P.Emit(S.Root, Root, Kids);
-    P.Seal(P.NB[P.Cur]);
+    if (NonLeafMask(S.Node(S.Root))) Kids = S.AttrStride ? P.Walk<true>(S.Root) : P.Walk<false>(S.Root);
+    const uint32_t RootAt = P.Alloc(1);
+    P.CurB->Entries[RootAt] = P.Word(S.Node(S.Root), Kids, P.Cur);
+    if (S.AttrStride) P.CopyAttrs(S.Blocks[S.Root.Blk], S.Root.Slot, S.Node(S.Root), RootAt);
+    const NodeRef Root{P.Cur, RootAt};
+    P.Seal();
     // Everything is in place: nothing below may fail.
+    E.Changed.reserve(P.NB.size()); // may throw: the old tree (and its change list) is still intact
     E.Changed.clear();
-    E.Changed.reserve(P.NB.size()); // may throw: the old tree is still intact
     Vec<sbr_svo::Arena> NoArenas(HookAllocator<sbr_svo::Arena>(&S.Mem));
     for (Block* B : S.Blocks)
     {
