@@ -363,11 +363,8 @@ void CompactScene(sbr_svo& S, ProgressReporter* Prog)
     ++E.Compactions;
 }
 
-void MaybeAutoCompact(sbr_svo& S) noexcept
+void AutoCompact(sbr_svo& S) noexcept
 {
-    EditState& E = *S.Edit;
-    if (E.CompactWaste < 0) return;
-    if (E.Waste < 4096 || double(E.Waste) <= E.CompactWaste * double(E.Used)) return;
     try
     {
         CompactScene(S);

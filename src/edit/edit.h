@@ -144,7 +144,16 @@ inline void NeedWeights(sbr_svo& S, EditState& E)
 }
 // Re-packs every block, all or nothing (may throw; Prog's Cancelled too, leaving the tree as it was).
 void CompactScene(sbr_svo& S, ProgressReporter* Prog = nullptr);
-void MaybeAutoCompact(sbr_svo& S) noexcept;
+// Compacts when the waste is over E.CompactWaste of the used slots (and at least 4096 slots);
+// without memory for the copy, the tree stays as it is. The counts are below 2^63: converted as
+// signed (one instruction each, where unsigned takes a branchy sequence).
+void AutoCompact(sbr_svo& S) noexcept;
+inline void MaybeAutoCompact(sbr_svo& S) noexcept
+{
+    const EditState& E = *S.Edit;
+    if (E.Waste < 4096 || double(int64_t(E.Waste)) <= E.CompactWaste * double(int64_t(E.Used)) || E.CompactWaste < 0) return;
+    AutoCompact(S);
+}
 uint64_t UsedSlots(const sbr_svo& S);
 uint64_t WastedSlots(const sbr_svo& S);
 
