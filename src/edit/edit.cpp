@@ -1308,13 +1308,16 @@ Val DefaultVal(const sbr_svo& S, const sbr_voxel_attr* A)
 bool BadNormal(const sbrv3& N) { return !std::isfinite(N.X) || !std::isfinite(N.Y) || !std::isfinite(N.Z); }
 bool ZeroNormal(const sbrv3& N) { return N.X == 0 && N.Y == 0 && N.Z == 0; }
 
-sbr_result CheckVoxel(const char* Fn, const sbr_svo* S, sbr_ivec3 V)
+[[gnu::noinline, gnu::cold]] sbr_result VoxelOutside(const char* Fn, const sbr_svo* S, sbr_ivec3 V)
 {
-    const int64_t N = int64_t(1) << S->MaxDepth;
-    if (V.X < 0 || V.Y < 0 || V.Z < 0 || V.X >= N || V.Y >= N || V.Z >= N)
-        return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: voxel (%d, %d, %d) is outside the scene [0, %lld)", Fn, V.X, V.Y, V.Z,
-                    (long long)N);
-    return SBR_OK;
+    return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: voxel (%d, %d, %d) is outside the scene [0, %lld)", Fn, V.X, V.Y, V.Z,
+                (long long)(int64_t(1) << S->MaxDepth));
+}
+// Inside [0, 2^MaxDepth) on every axis: no bit at or above MaxDepth (a negative one has the sign bit).
+inline sbr_result CheckVoxel(const char* Fn, const sbr_svo* S, sbr_ivec3 V)
+{
+    if (((uint32_t(V.X) | uint32_t(V.Y) | uint32_t(V.Z)) >> S->MaxDepth) == 0) return SBR_OK;
+    return VoxelOutside(Fn, S, V);
 }
 
 sbr_result ToVoxel(const char* Fn, const sbr_svo* S, sbr_dvec3 P, sbr_ivec3& Out)
@@ -1332,6 +1335,9 @@ sbr_result ToVoxel(const char* Fn, const sbr_svo* S, sbr_dvec3 P, sbr_ivec3& Out
     Out = sbr_ivec3{int32_t(C[0]), int32_t(C[1]), int32_t(C[2])};
     return SBR_OK;
 }
+
+void EngineInsert(sbr_svo* S, sbr_ivec3 V, const Painter& P);
+void EngineDelete(sbr_svo* S, sbr_ivec3 V);
 
 sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr* A)
 {
@@ -1355,8 +1361,7 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
         MaybeAutoCompact(*S);
         return SBR_OK;
     }
-    PointShape Sh{V.X, V.Y, V.Z};
-    Transact(*S, [&](Txn& T) { RunShape(T, Sh, P, nullptr); }, &V);
+    EngineInsert(S, V, P);
     return SBR_OK;
 }
 
@@ -1371,6 +1376,21 @@ sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
         if (Removed) MaybeAutoCompact(*S);
         return SBR_OK;
     }
+    EngineDelete(S, V);
+    return SBR_OK;
+}
+
+// The general engine's single-voxel edits, where the fast paths decline. Out of line, so that the
+// fast paths above keep a small frame (W3: the inlined engine call cost about 25 instructions
+// of register saves and restores per delete).
+[[gnu::noinline]] void EngineInsert(sbr_svo* S, sbr_ivec3 V, const Painter& P)
+{
+    PointShape Sh{V.X, V.Y, V.Z};
+    Transact(*S, [&](Txn& T) { RunShape(T, Sh, P, nullptr); }, &V);
+}
+
+[[gnu::noinline]] void EngineDelete(sbr_svo* S, sbr_ivec3 V)
+{
     Painter P{};
     P.Operation = kRemove;
     PointShape Sh{V.X, V.Y, V.Z};
@@ -1382,7 +1402,6 @@ sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
         static const int32_t D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
         for (const auto& d : D) RefreshNormal(T, V.X + d[0], V.Y + d[1], V.Z + d[2]);
     }, &V);
-    return SBR_OK;
 }
 
 } // namespace
@@ -1413,7 +1432,7 @@ SBR_API sbr_result SBR_InsertVoxelAt(sbr_svo* Scene, sbr_dvec3 Position, const s
 {
     return Guard("SBR_InsertVoxelAt", [&]() -> sbr_result {
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_InsertVoxelAt: Scene is NULL");
-        sbr_ivec3 V;
+        sbr_ivec3 V{}; // set by ToVoxel when it succeeds (initialised: g++ cannot tell once Insert and Delete inline)
         if (sbr_result R = ToVoxel("SBR_InsertVoxelAt", Scene, Position, V)) return R;
         return Insert("SBR_InsertVoxelAt", Scene, V, Attr);
     });
@@ -1423,7 +1442,7 @@ SBR_API sbr_result SBR_DeleteVoxelAt(sbr_svo* Scene, sbr_dvec3 Position)
 {
     return Guard("SBR_DeleteVoxelAt", [&]() -> sbr_result {
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_DeleteVoxelAt: Scene is NULL");
-        sbr_ivec3 V;
+        sbr_ivec3 V{}; // set by ToVoxel when it succeeds (initialised: g++ cannot tell once Insert and Delete inline)
         if (sbr_result R = ToVoxel("SBR_DeleteVoxelAt", Scene, Position, V)) return R;
         return Delete("SBR_DeleteVoxelAt", Scene, V);
     });
