@@ -22,9 +22,11 @@ struct Val
 // skipping the top levels with their far pointer hops and unpredictable branches. W3, interleaved
 // with the build before it: 621 -> 585 ns per insert, 396 -> 370 per delete (16 KB). Levels 5 and
 // 6 (128 KB, 1 MB) measured no better and worse: their rebuilds cost more than they save. Only
-// point.cpp keeps it exact, where it moves, makes or frees nodes of level <= kLevel; every other
-// change of layout (an engine edit, a compaction) drops it, and it is rebuilt once kRebuildAfter
-// point edits have run without it (a rebuild walks levels 0..kLevel: at most 4,681 nodes).
+// point.cpp keeps it exact, where it moves, makes or frees nodes of level <= kLevel, and so does
+// RefreshCells after the single-voxel edits the engine does; every other change of layout (a
+// brush, a compaction) drops it, and it is rebuilt once kRebuildAfter point edits have run
+// without it (a rebuild walks levels 0..kLevel: at most 4,681 nodes). Level 6 measured slower again
+// on 2026-12-22, with engine edits no longer dropping it (docs/PERFORMANCE.md).
 struct CellTable
 {
     static constexpr uint32_t kLevel = 4, kSide = 1u << kLevel;
