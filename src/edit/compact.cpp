@@ -222,6 +222,15 @@ struct Repacker
             Next = Nx;
             Placed = Pl;
         };
+        // The block and first slot of the children of the node with word W stored in block B.
+        auto ChildrenOf = [&](const Block* B, uint32_t W, const Block*& CB, uint32_t& CS) {
+            CB = B;
+            CS = ChildPtr(W);
+            if (!IsFar(W)) return;
+            const FarPtr& P = B->FarPtrs[CS];
+            CB = Blocks[P.BlkIndex];
+            CS = P.NodeOffset;
+        };
         const NodeRef C0 = S.FirstChild(R);
         const uint32_t K0 = PopCount(NonLeafMask(S.Node(R)));
         if (S.MaxDepth <= 2) // R is the root, its children of level 1 (MaxDepth - 1 or deeper)
@@ -243,14 +252,9 @@ struct Repacker
                     const uint32_t W = FB->Entries[FS + I];
                     const uint32_t NL = NonLeafMask(W);
                     if (!NL) continue;
-                    const Block* CB = FB;
-                    uint32_t CS = ChildPtr(W);
-                    if (IsFar(W))
-                    {
-                        const FarPtr& P = FB->FarPtrs[CS];
-                        CB = Blocks[P.BlkIndex];
-                        CS = P.NodeOffset;
-                    }
+                    const Block* CB;
+                    uint32_t CS;
+                    ChildrenOf(FB, W, CB, CS);
                     St[D].Loc[I] = Flat(CB, CS, PopCount(NL));
                 }
             else
@@ -259,14 +263,9 @@ struct Repacker
                 if (FI < FK) // descend into the next sibling with children
                 {
                     const uint32_t W = FB->Entries[FS + FI];
-                    const Block* CB = FB;
-                    uint32_t CS = ChildPtr(W);
-                    if (IsFar(W))
-                    {
-                        const FarPtr& P = FB->FarPtrs[CS];
-                        CB = Blocks[P.BlkIndex];
-                        CS = P.NodeOffset;
-                    }
+                    const Block* CB;
+                    uint32_t CS;
+                    ChildrenOf(FB, W, CB, CS);
                     Frame& F = St[D++];
                     F.B = FB;
                     F.Slot = FS;
