@@ -239,12 +239,9 @@ struct Txn
         Block* B = S.Blocks[Blk];
         for (uint32_t M = K; M <= 8; ++M)
         {
-            uint32_t Head = B->Edit.FreeNodes[M];
-            if (Head == kNone) continue;
+            if (B->Edit.FreeNodes[M] == kNone) continue;
             Touch(Blk);
-            B->Edit.FreeNodes[M] = B->Entries[Head];
-            if (B->Edit.FreeNodes[M] == kNone) B->Edit.FreeMask &= ~(1u << M);
-            B->Edit.FreeRuns[M] -= 1;
+            const uint32_t Head = PopFreeNodes(*B, M);
             B->Edit.WasteSlots -= K;
             E.Waste -= K;
             if (M > K)

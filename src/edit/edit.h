@@ -110,6 +110,16 @@ inline void PushFreeNodes(Block& B, EditState& E, uint32_t Slot, uint32_t K)
     B.Edit.WasteSlots += K;
     E.Waste += K;
 }
+// Pops the first run of block B's free list of length M (not empty): its first slot. The
+// caller accounts the waste and returns what it does not use.
+inline uint32_t PopFreeNodes(Block& B, uint32_t M)
+{
+    const uint32_t Head = B.Edit.FreeNodes[M];
+    B.Edit.FreeNodes[M] = B.Entries[Head];
+    if (B.Edit.FreeNodes[M] == kNone) B.Edit.FreeMask &= ~(1u << M);
+    B.Edit.FreeRuns[M] -= 1;
+    return Head;
+}
 inline void PushFreeFar(Block& B, uint32_t I)
 {
     B.FarPtrs[I] = FarPtr{kNone, B.Edit.FreeFar};

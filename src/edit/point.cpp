@@ -218,8 +218,8 @@ struct Point
     // AllocSlots (smallest free run that fits, split; else the tail).
     static uint32_t TailUse(const Block* B, const uint8_t* Seq, size_t N)
     {
-        // Has: bit M set while runs of length M are left; Cnt[M] how many, read once bit M of Got is set.
-        uint32_t Cnt[9], T = 0, Has = B->Edit.FreeMask & 0x1FEu, Got = 0;
+        uint32_t Cnt[9], T = 0, Has = B->Edit.FreeMask & 0x1FEu; // Has: bit M set while runs of length M are left
+        std::memcpy(Cnt, B->Edit.FreeRuns, sizeof(Cnt));
         for (size_t I = 0; I < N; ++I)
         {
             const uint32_t K = Seq[I], Fit = Has >> K << K;
@@ -229,12 +229,10 @@ struct Point
                 continue;
             }
             const uint32_t M = LowestBit(Fit);
-            if (!(Got >> M & 1u)) { Cnt[M] = B->Edit.FreeRuns[M]; Got |= 1u << M; }
             if (!--Cnt[M]) Has &= ~(1u << M);
             if (M > K)
             {
                 const uint32_t R = M - K;
-                if (!(Got >> R & 1u)) { Cnt[R] = B->Edit.FreeRuns[R]; Got |= 1u << R; }
                 Cnt[R] += 1;
                 Has |= 1u << R;
             }
@@ -254,10 +252,7 @@ struct Point
         Block* B = S.Blocks[Blk];
         if (const uint32_t Fit = B->Edit.FreeMask >> K << K & 0x1FEu)
         {
-            const uint32_t M = LowestBit(Fit), Head = B->Edit.FreeNodes[M];
-            B->Edit.FreeNodes[M] = B->Entries[Head];
-            if (B->Edit.FreeNodes[M] == kNone) B->Edit.FreeMask &= ~(1u << M);
-            B->Edit.FreeRuns[M] -= 1;
+            const uint32_t M = LowestBit(Fit), Head = PopFreeNodes(*B, M);
             B->Edit.WasteSlots -= K;
             E.Waste -= K;
             if (M > K)
