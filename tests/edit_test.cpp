@@ -175,6 +175,69 @@ TEST(Edit, EngineVoxelEditsKeepTheCellTable)
     EXPECT_EQ(Diff(Got, G), "");
 }
 
+// Single-voxel deletes beside coarse leaves: the node that keeps a child then keeps only leaves
+// (its last stored child goes, with its pointer: far ones too, in the tiny-block build). Boxes of
+// side 2 and 4 merge into coarse leaves (the engine); voxels in the seven other octants hang branches
+// beside each (arrays that grow, and with tiny blocks move to other blocks); deleting them empties
+// one or two levels below the node (geometry-only scenes: point.cpp's lean delete).
+TEST(Edit, DeletesBesideCoarseLeaves)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    sbr_empty_scene_desc Desc{};
+    Desc.MaxDepth = D;
+    sbr_svo* Made = nullptr;
+    ASSERT_EQ(SBR_CreateEmptyScene(&Desc, &Made), SBR_OK) << SBR_GetLastError();
+    ScenePtr S(Made);
+    Grid G(N, false, false), Got(N, false, false);
+    auto Insert = [&](int X, int Y, int Z) {
+        ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, nullptr), SBR_OK) << SBR_GetLastError();
+        G.Insert(X, Y, Z, 0, sbrv3{0, 0, 0});
+    };
+    for (int I = 0; I < 300; ++I) Insert((I * 37) % N, (I * 11) % N, (I * 5 + 64) % N); // scattered: the table gets built
+    ASSERT_TRUE(S->Edit->Cells.Valid);
+    struct Box
+    {
+        int X, Y, Z, Side;
+        // the far corner of octant O of the box's cell (side 2 * Side; the box is octant 0)
+        sbr_ivec3 Corner(int O) const { return sbr_ivec3{X + (O & 1) * Side + Side - 1, Y + (O >> 1 & 1) * Side + Side - 1, Z + (O >> 2) * Side + Side - 1}; }
+    };
+    std::vector<Box> Boxes;
+    // Eight cells side by side in each node of the level above them (their arrays then outgrow a
+    // quarter of a tiny block, so that full blocks move the cells' own arrays, far from them).
+    for (int B = 0; B < 64; ++B) // side 2: eight regions of eight cells of side 4
+        Boxes.push_back(Box{(B & 1) * 4 + B / 8 % 4 * 32, (B >> 1 & 1) * 4 + B / 32 * 32, (B >> 2 & 1) * 4 + 64, 2});
+    for (int B = 0; B < 16; ++B) // side 4: two regions of eight cells of side 8
+        Boxes.push_back(Box{(B & 1) * 8 + B / 8 * 32, (B >> 1 & 1) * 8 + 96, (B >> 2 & 1) * 8 + 16, 4});
+    const int Octants[7] = {1, 2, 3, 4, 5, 6, 7}; // deleted in this order: octant 7's goes last, alone beside the leaf
+    for (const Box& B : Boxes)
+    {
+        for (int Z = 0; Z < B.Side; ++Z)
+            for (int Y = 0; Y < B.Side; ++Y)
+                for (int X = 0; X < B.Side; ++X) Insert(B.X + X, B.Y + Y, B.Z + Z);
+        for (int O : Octants)
+        {
+            const sbr_ivec3 V = B.Corner(O);
+            Insert(V.X, V.Y, V.Z);
+        }
+    }
+    ExpandInto(S.get(), Got);
+    ASSERT_EQ(Diff(Got, G), "");
+    const uint64_t Nodes = Stats(S.get()).Nodes;
+    for (int O : Octants)
+        for (size_t I = 0; I < Boxes.size(); ++I)
+        {
+            const sbr_ivec3 V = Boxes[I].Corner(O);
+            ASSERT_EQ(SBR_DeleteVoxel(S.get(), V), SBR_OK) << SBR_GetLastError();
+            G.Delete(V.X, V.Y, V.Z);
+            EXPECT_TRUE(S->Edit->Cells.Valid) << "box " << I << ", octant " << O;
+            ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "box " << I << ", octant " << O << ": " << SBR_GetLastError();
+        }
+    ExpandInto(S.get(), Got);
+    EXPECT_EQ(Diff(Got, G), "");
+    EXPECT_LT(Stats(S.get()).Nodes, Nodes); // the branches went
+}
+
 TEST(Edit, InsertBoxEqualsBuildBox)
 {
     const uint32_t D = 6;

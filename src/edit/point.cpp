@@ -1044,6 +1044,109 @@ struct Point
     }
 };
 
+// ---- the lean paths of geometry-only scenes ----
+// Scenes without attributes, with a valid cell table: the voxel's descent starts at its cell and
+// records only the words and places of the levels below; nothing is recomputed above. These are
+// every W3 edit but a few (docs/PERFORMANCE.md); whatever they decline (a cell the table lacks, a
+// coarse leaf, nodes of the table's level that empty) goes to Point, before any change.
+struct Lean
+{
+    sbr_svo& S;
+    EditState& E;
+    uint32_t MaxDepth;
+    uint64_t M; // the voxel's Morton code (levels kLevel and below)
+    NodeRef R[SBR_MAX_DEPTH];
+    uint32_t W[SBR_MAX_DEPTH];
+
+    Lean(sbr_svo& Scene, EditState& State) : S(Scene), E(State), MaxDepth(Scene.MaxDepth), M(0) {}
+    static bool Applies(const sbr_svo& S, const EditState& E)
+    {
+        return !S.AttrStride && E.Cells.Valid && S.MaxDepth >= CellTable::kLevel + 2;
+    }
+    uint32_t BitAt(uint32_t L) const { return 1u << OctantAt(M, MaxDepth - 1 - L); }
+    NodeRef FirstOf(NodeRef N, uint32_t Wd) const
+    {
+        if (!IsFar(Wd)) return NodeRef{N.Blk, ChildPtr(Wd)};
+        const FarPtr& F = S.Blocks[N.Blk]->FarPtrs[ChildPtr(Wd)];
+        return NodeRef{F.BlkIndex, F.NodeOffset};
+    }
+    // Descends from the voxel's cell to the level whose octant holds it (empty or a leaf):
+    // kNone when the table has no node for the cell.
+    uint32_t Descend(int32_t X, int32_t Y, int32_t Z)
+    {
+        const uint32_t Sh = MaxDepth - CellTable::kLevel;
+        const uint32_t V = E.Cells.Ref[(uint32_t(X) >> Sh) + CellTable::kSide * ((uint32_t(Y) >> Sh) + CellTable::kSide * (uint32_t(Z) >> Sh))];
+        if (V == kNone) return kNone;
+        M = Sh <= 8 ? Morton8(X, Y, Z) : Morton(X, Y, Z);
+        NodeRef N = CellTable::Unpack(V);
+        for (uint32_t L = CellTable::kLevel;; ++L)
+        {
+            const uint32_t Wd = S.Blocks[N.Blk]->Entries[N.Slot], Bit = BitAt(L);
+            R[L] = N;
+            W[L] = Wd;
+            if (!(NonLeafMask(Wd) & Bit) || L + 1 == MaxDepth) return L;
+            N = FirstOf(N, Wd);
+            N.Slot += PopCount(NonLeafMask(Wd) & (Bit - 1u));
+        }
+    }
+    void Dirty(uint32_t Blk, uint32_t Lo, uint32_t Hi)
+    {
+        ListChanged(S, E, Blk);
+        S.Blocks[Blk]->Edit.DirtyNodes.Add(Lo, Hi);
+    }
+    void Set(NodeRef N, uint32_t Wd)
+    {
+        S.Blocks[N.Blk]->Entries[N.Slot] = Wd;
+        Dirty(N.Blk, N.Slot, N.Slot + 1);
+    }
+
+    // 1: removed, 0: it was empty, -1: declined (nothing changed).
+    int Delete(int32_t X, int32_t Y, int32_t Z)
+    {
+        const uint32_t L = Descend(X, Y, Z);
+        if (L == kNone) return -1;
+        const uint32_t Bit = BitAt(L);
+        if (!(OccupiedMask(W[L]) & Bit)) return 0;
+        if (L + 1 != MaxDepth) return -1; // a coarse leaf to split
+        // J: the deepest node that keeps a child; the ones below it empty and go.
+        uint32_t J = L;
+        while (OccupiedMask(W[J]) == BitAt(J))
+        {
+            if (J == CellTable::kLevel) return -1; // the cell's node empties: the table changes
+            --J;
+        }
+        Room(E.Changed, S.Blocks.size() + 1);
+        // Nothing below throws.
+        for (uint32_t I = J + 2; I <= L; ++I) // the one-node arrays of the emptied nodes
+        {
+            PushFreeNodes(*S.Blocks[R[I].Blk], E, R[I].Slot, 1);
+            if (IsFar(W[I - 1])) PushFreeFar(*S.Blocks[R[I - 1].Blk], ChildPtr(W[I - 1]));
+        }
+        const uint32_t Wj = W[J], B = BitAt(J);
+        uint32_t Word = Wj & ~(B | B << SBR_NODE_OCCUPIED_SHIFT);
+        if (J < L) // node J loses the stored child of octant B
+        {
+            const uint32_t NL = NonLeafMask(Wj), K = PopCount(NL), Rank = PopCount(NL & (B - 1u));
+            const NodeRef A = FirstOf(R[J], Wj);
+            Block* BA = S.Blocks[A.Blk];
+            if (K == 1)
+            {
+                PushFreeNodes(*BA, E, A.Slot, 1);
+                if (IsFar(Wj)) PushFreeFar(*S.Blocks[R[J].Blk], ChildPtr(Wj));
+                Word &= SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK;
+            }
+            else
+            {
+                for (uint32_t I = Rank; I + 1 < K; ++I) BA->Entries[A.Slot + I] = BA->Entries[A.Slot + I + 1];
+                PushFreeNodes(*BA, E, A.Slot + K - 1, 1);
+                Dirty(A.Blk, A.Slot + Rank, A.Slot + K - 1);
+            }
+        }
+        Set(R[J], Word);
+        return 1;
+    }
+};
+
 } // namespace
 
 bool PointInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V)
@@ -1054,6 +1157,15 @@ bool PointInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val 
 
 bool PointDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed)
 {
+    if (Lean::Applies(S, E))
+    {
+        const int R = Lean(S, E).Delete(X, Y, Z);
+        if (R >= 0)
+        {
+            Removed = R > 0;
+            return true;
+        }
+    }
     Point P(S, E);
     return P.Delete(X, Y, Z, Removed);
 }
