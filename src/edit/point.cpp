@@ -61,6 +61,31 @@ inline uint64_t Morton8(int32_t X, int32_t Y, int32_t Z)
 // The octant of bit Bit of the coordinates (Bit = MaxDepth - 1 - level).
 inline uint32_t OctantAt(uint64_t M, uint32_t Bit) { return uint32_t(M >> (3 * Bit)) & 7u; }
 
+// A run of K node slots in block B: the smallest free run that fits (the rest of it stays free),
+// else the tail (the caller makes sure it has room; attribute offsets and weights are its own).
+inline uint32_t TakeNodes(Block& B, EditState& E, uint32_t K)
+{
+    if (const uint32_t Fit = B.Edit.FreeMask >> K << K & 0x1FEu)
+    {
+        const uint32_t M = LowestBit(Fit), Head = PopFreeNodes(B, M);
+        B.Edit.WasteSlots -= K;
+        E.Waste -= K;
+        if (M > K)
+        {
+            const uint32_t Rest = Head + K, R = M - K;
+            B.Entries[Rest] = B.Edit.FreeNodes[R];
+            B.Edit.FreeNodes[R] = Rest;
+            B.Edit.FreeMask |= 1u << R;
+            B.Edit.FreeRuns[R] += 1;
+        }
+        return Head;
+    }
+    const uint32_t Slot = B.NextFreeSlot;
+    B.NextFreeSlot = Slot + K;
+    E.Used += K;
+    return Slot;
+}
+
 struct Path
 {
     NodeRef R[SBR_MAX_DEPTH];
@@ -250,26 +275,12 @@ struct Point
     uint32_t AllocSlots(uint32_t Blk, uint32_t K)
     {
         Block* B = S.Blocks[Blk];
-        if (const uint32_t Fit = B->Edit.FreeMask >> K << K & 0x1FEu)
+        const uint32_t Tail = B->NextFreeSlot, Slot = TakeNodes(*B, E, K);
+        if (B->NextFreeSlot != Tail) // from the tail
         {
-            const uint32_t M = LowestBit(Fit), Head = PopFreeNodes(*B, M);
-            B->Edit.WasteSlots -= K;
-            E.Waste -= K;
-            if (M > K)
-            {
-                const uint32_t Rest = Head + K, R = M - K;
-                B->Entries[Rest] = B->Edit.FreeNodes[R];
-                B->Edit.FreeNodes[R] = Rest;
-                B->Edit.FreeMask |= 1u << R;
-                B->Edit.FreeRuns[R] += 1;
-            }
-            return Head;
+            if (Attrs) B->AttrBase.resize(B->NextFreeSlot);
+            if (Weights) B->Weight.resize(B->NextFreeSlot);
         }
-        const uint32_t Slot = B->NextFreeSlot;
-        B->NextFreeSlot = Slot + K;
-        if (Attrs) B->AttrBase.resize(Slot + K);
-        if (Weights) B->Weight.resize(Slot + K);
-        E.Used += K;
         return Slot;
     }
     void FreeSlots(uint32_t Blk, uint32_t Slot, uint32_t K) { PushFreeNodes(*S.Blocks[Blk], E, Slot, K); }
@@ -1100,6 +1111,85 @@ struct Lean
         Dirty(N.Blk, N.Slot, N.Slot + 1);
     }
 
+    // 1: inserted (or set already), -1: declined (nothing changed): eight leaves to merge, or a
+    // block too full for the new runs (Point packs it or moves a subtree out).
+    int Insert(int32_t X, int32_t Y, int32_t Z)
+    {
+        const uint32_t L = Descend(X, Y, Z);
+        if (L == kNone) return -1;
+        const uint32_t Wd = W[L], Bit = BitAt(L);
+        const NodeRef N = R[L];
+        if (OccupiedMask(Wd) & Bit) return 1; // a leaf already
+        if (L + 1 == MaxDepth) // a voxel bit in the deepest node
+        {
+            if ((LeafMask(Wd) | Bit) == 0xFFu) return -1;
+            Room(E.Changed, S.Blocks.size() + 1);
+            Set(N, Wd | Bit | Bit << SBR_NODE_OCCUPIED_SHIFT);
+            return 1;
+        }
+        // A new branch: N's array grows by one (in its block), with a chain of one-child nodes below.
+        const uint32_t NL = NonLeafMask(Wd), K = PopCount(NL), Chain = MaxDepth - 1 - L;
+        const NodeRef Old = K ? FirstOf(N, Wd) : NodeRef{N.Blk, kNone};
+        const uint32_t Ba = Old.Blk;
+        Block* BA = S.Blocks[Ba];
+        const bool Tail = K && Old.Slot + K == BA->NextFreeSlot && BA->NextFreeSlot < kEntriesPerBlock;
+        if (K) Point::Prefetch(BA, Old.Slot);
+        Point::PrefetchFree(BA, K + 1);
+        if (Chain > 1) Point::PrefetchFree(BA, 1);
+        uint8_t Seq[SBR_MAX_DEPTH + 2];
+        const size_t NS = Point::InsertRuns(Tail ? 0 : K + 1, Chain, Seq);
+        if (Point::TailUse(BA, Seq, NS) + (Tail ? 1u : 0u) > kEntriesPerBlock - BA->NextFreeSlot) return -1;
+        Room(E.Changed, S.Blocks.size() + 1);
+        // Nothing below throws.
+        const uint32_t Rank = PopCount(NL & (Bit - 1u));
+        uint32_t Arr;
+        if (Tail)
+        {
+            Arr = Old.Slot;
+            BA->NextFreeSlot += 1;
+            E.Used += 1;
+            for (uint32_t I = K; I > Rank; --I) BA->Entries[Arr + I] = BA->Entries[Arr + I - 1];
+        }
+        else
+        {
+            Arr = TakeNodes(*BA, E, K + 1);
+            for (uint32_t I = 0; I < Rank; ++I) BA->Entries[Arr + I] = BA->Entries[Old.Slot + I];
+            for (uint32_t I = Rank; I < K; ++I) BA->Entries[Arr + I + 1] = BA->Entries[Old.Slot + I];
+            if (K) PushFreeNodes(*BA, E, Old.Slot, K);
+        }
+        Dirty(Ba, Arr, Arr + K + 1);
+        // The chain: levels L+1 .. MaxDepth-1, the first at Arr + Rank, the others single runs.
+        uint32_t At = Arr + Rank;
+        for (uint32_t J = L + 1;; ++J)
+        {
+            const uint32_t B = BitAt(J);
+            if (J + 1 == MaxDepth)
+            {
+                BA->Entries[At] = MakeNode(B, B, 0, false);
+                if (J > L + 1) Dirty(Ba, At, At + 1);
+                break;
+            }
+            const uint32_t Next = TakeNodes(*BA, E, 1);
+            BA->Entries[At] = MakeNode(0, B, Next, false);
+            if (J > L + 1) Dirty(Ba, At, At + 1);
+            At = Next;
+        }
+        // N itself: a near pointer, or its far pointer (to another block) re-aimed.
+        if (Ba == N.Blk)
+        {
+            if (K && IsFar(Wd)) PushFreeFar(*S.Blocks[N.Blk], ChildPtr(Wd));
+            Set(N, MakeNode(LeafMask(Wd), OccupiedMask(Wd) | Bit, Arr, false));
+        }
+        else
+        {
+            S.Blocks[N.Blk]->FarPtrs[ChildPtr(Wd)] = FarPtr{Ba, Arr};
+            ListChanged(S, E, N.Blk);
+            S.Blocks[N.Blk]->Edit.DirtyFar.Add(ChildPtr(Wd), ChildPtr(Wd) + 1);
+            Set(N, MakeNode(LeafMask(Wd), OccupiedMask(Wd) | Bit, ChildPtr(Wd), true));
+        }
+        return 1;
+    }
+
     // 1: removed, 0: it was empty, -1: declined (nothing changed).
     int Delete(int32_t X, int32_t Y, int32_t Z)
     {
@@ -1151,6 +1241,7 @@ struct Lean
 
 bool PointInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V)
 {
+    if (Lean::Applies(S, E) && Lean(S, E).Insert(X, Y, Z) > 0) return true;
     Point P(S, E);
     return P.Insert(X, Y, Z, V);
 }
