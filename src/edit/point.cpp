@@ -96,14 +96,19 @@ struct Path
 };
 
 // Grows a vector's capacity to at least Need (geometrically, at most Cap entries); may throw.
+// The check inline (every edit asks), the growth out of line.
 template <typename T>
-void Room(Vec<T>& V, size_t Need, size_t Cap = SIZE_MAX)
+[[gnu::noinline]] void Grow(Vec<T>& V, size_t Need, size_t Cap)
 {
-    if (V.capacity() >= Need) return;
     size_t N = V.capacity() + V.capacity() / 2 + 16;
     if (N > Cap) N = Cap;
     if (N < Need) N = Need;
     V.reserve(N);
+}
+template <typename T>
+inline void Room(Vec<T>& V, size_t Need, size_t Cap = SIZE_MAX)
+{
+    if (V.capacity() < Need) Grow(V, Need, Cap);
 }
 
 struct Point
