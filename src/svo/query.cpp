@@ -40,26 +40,24 @@ SBR_API sbr_result SBR_QueryVoxel(const sbr_svo* Scene, sbr_ivec3 V, sbr_voxel_i
         sbr::NodeRef R = Scene->Root;
         for (uint32_t Level = 0; Level < Scene->MaxDepth; ++Level)
         {
-            uint32_t Bit = Scene->MaxDepth - Level - 1;
-            uint32_t Oct = (uint32_t(V.X) >> Bit & 1u) | (uint32_t(V.Y) >> Bit & 1u) << 1 | (uint32_t(V.Z) >> Bit & 1u) << 2;
-            uint32_t Node = Scene->Node(R);
-            int32_t Size = int32_t(1) << Bit;
-            sbr_box Cell{{V.X & ~(Size - 1), V.Y & ~(Size - 1), V.Z & ~(Size - 1)}, Size};
-            if (!(sbr::OccupiedMask(Node) >> Oct & 1u))
+            const uint32_t Bit = Scene->MaxDepth - Level - 1;
+            const uint32_t Oct = (uint32_t(V.X) >> Bit & 1u) | (uint32_t(V.Y) >> Bit & 1u) << 1 | (uint32_t(V.Z) >> Bit & 1u) << 2;
+            const uint32_t Node = Scene->Node(R);
+            if (sbr::NonLeafMask(Node) >> Oct & 1u)
             {
-                Out->Depth = Level + 1;
-                Out->Leaf = Cell; // the empty cell
-                return SBR_OK;
+                R = Scene->Child(R, Oct);
+                continue;
             }
-            if (sbr::LeafMask(Node) >> Oct & 1u)
+            // Empty, or a leaf: the cell of this level holding the voxel.
+            const int32_t Size = int32_t(1) << Bit;
+            Out->Depth = Level + 1;
+            Out->Leaf = sbr_box{{V.X & ~(Size - 1), V.Y & ~(Size - 1), V.Z & ~(Size - 1)}, Size};
+            if (sbr::OccupiedMask(Node) >> Oct & 1u)
             {
                 Out->Occupied = 1;
-                Out->Depth = Level + 1;
-                Out->Leaf = Cell;
                 sbr::ReadAttr(*Scene, R, Oct, Out->Colour, Out->Normal);
-                return SBR_OK;
             }
-            R = Scene->Child(R, Oct);
+            return SBR_OK;
         }
         return sbr::Fail(SBR_ERROR_INTERNAL, "SBR_QueryVoxel: tree deeper than MaxDepth");
     });
