@@ -12,6 +12,10 @@
 // with room (evict): a change of layout only, never of what the tree represents, complete before
 // the edit starts. Cases these paths do not handle (merging eight leaves, splitting a coarse leaf,
 // no subtree small enough to move) return false before any change and go to the engine.
+//
+// Geometry-only scenes try the lean paths first (Lean, at the end): the same edits for the common
+// cases, from the cell table down, without the path bookkeeping attributes need; whatever they
+// decline goes to Point unchanged.
 #include "edit/edit.h"
 
 #include <algorithm>
