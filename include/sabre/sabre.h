@@ -384,7 +384,11 @@ SBR_API sbr_result SBR_ApplyBrush(sbr_svo* Scene, const sbr_brush* Brush, uint64
 typedef struct sbr_edit_options
 {
     /* Compact automatically after an edit once the slots orphaned by reallocation exceed this
-     * fraction of the used slots (and 4096 slots). 0: 0.5; negative: never. */
+     * fraction of the used slots (orphaned ones included; and 4096 slots). 0: 0.5; negative, or
+     * 1 and more (the orphaned slots never exceed the used ones): never. The compaction runs
+     * inside the edit that crosses the threshold and takes time in proportion to the live nodes
+     * (2.4M of them: 20-55 ms on the machine of docs/PERFORMANCE.md); editors that cannot afford
+     * that pause in a frame can turn it off and call SBR_CompactScene when they choose. */
     double CompactWaste;
     /* 1: deletes and remove brushes leave the normals of the neighbours they expose alone.
      * 0: re-derive them. */
