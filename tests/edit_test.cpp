@@ -136,24 +136,41 @@ TEST(Edit, PointEditsKeepTheCellTable)
     EXPECT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
 }
 
+// An empty geometry scene of depth 7, its dense grid beside it, and 300 scattered voxels inserted
+// one by one (so that point.cpp's cell table gets built).
+struct TabledScene
+{
+    static constexpr uint32_t D = 7;
+    static constexpr int N = 1 << D;
+    ScenePtr S;
+    Grid G{N, false, false};
+    TabledScene()
+    {
+        sbr_empty_scene_desc Desc{};
+        Desc.MaxDepth = D;
+        sbr_svo* Made = nullptr;
+        EXPECT_EQ(SBR_CreateEmptyScene(&Desc, &Made), SBR_OK) << SBR_GetLastError();
+        S.reset(Made);
+        for (int I = 0; I < 300 && S; ++I) Insert((I * 37) % N, (I * 11) % N, (I * 5 + 64) % N);
+    }
+    void Insert(int X, int Y, int Z)
+    {
+        ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, nullptr), SBR_OK) << SBR_GetLastError();
+        G.Insert(X, Y, Z, 0, sbrv3{0, 0, 0});
+    }
+};
+
 // Single-voxel edits the general engine does (eight voxels merging into a coarse leaf, a coarse
 // leaf split by a delete) keep the cell table: it is refreshed around the voxel, not dropped.
 TEST(Edit, EngineVoxelEditsKeepTheCellTable)
 {
-    const uint32_t D = 7;
-    const int N = 1 << D;
-    sbr_empty_scene_desc Desc{};
-    Desc.MaxDepth = D;
-    sbr_svo* Made = nullptr;
-    ASSERT_EQ(SBR_CreateEmptyScene(&Desc, &Made), SBR_OK) << SBR_GetLastError();
-    ScenePtr S(Made);
-    Grid G(N, false, false), Got(N, false, false);
-    auto Insert = [&](int X, int Y, int Z) {
-        ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, nullptr), SBR_OK) << SBR_GetLastError();
-        G.Insert(X, Y, Z, 0, sbrv3{0, 0, 0});
-    };
-    for (int I = 0; I < 300; ++I) Insert((I * 37) % N, (I * 11) % N, (I * 5 + 64) % N); // scattered: the table gets built
-    ASSERT_TRUE(S->Edit->Cells.Valid);
+    TabledScene T;
+    ASSERT_TRUE(T.S && T.S->Edit && T.S->Edit->Cells.Valid);
+    const int N = TabledScene::N;
+    ScenePtr& S = T.S;
+    Grid& G = T.G;
+    Grid Got(N, false, false);
+    auto Insert = [&](int X, int Y, int Z) { T.Insert(X, Y, Z); };
     // Whole 2x2x2 boxes, the eighth voxel of each merging (the engine), then one voxel of each
     // deleted again (the coarse leaf splits: the engine).
     for (int B = 0; B < 40; ++B)
@@ -182,20 +199,13 @@ TEST(Edit, EngineVoxelEditsKeepTheCellTable)
 // one or two levels below the node (geometry-only scenes: point.cpp's lean delete).
 TEST(Edit, DeletesBesideCoarseLeaves)
 {
-    const uint32_t D = 7;
-    const int N = 1 << D;
-    sbr_empty_scene_desc Desc{};
-    Desc.MaxDepth = D;
-    sbr_svo* Made = nullptr;
-    ASSERT_EQ(SBR_CreateEmptyScene(&Desc, &Made), SBR_OK) << SBR_GetLastError();
-    ScenePtr S(Made);
-    Grid G(N, false, false), Got(N, false, false);
-    auto Insert = [&](int X, int Y, int Z) {
-        ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, nullptr), SBR_OK) << SBR_GetLastError();
-        G.Insert(X, Y, Z, 0, sbrv3{0, 0, 0});
-    };
-    for (int I = 0; I < 300; ++I) Insert((I * 37) % N, (I * 11) % N, (I * 5 + 64) % N); // scattered: the table gets built
-    ASSERT_TRUE(S->Edit->Cells.Valid);
+    TabledScene T;
+    ASSERT_TRUE(T.S && T.S->Edit && T.S->Edit->Cells.Valid);
+    const int N = TabledScene::N;
+    ScenePtr& S = T.S;
+    Grid& G = T.G;
+    Grid Got(N, false, false);
+    auto Insert = [&](int X, int Y, int Z) { T.Insert(X, Y, Z); };
     struct Box
     {
         int X, Y, Z, Side;
