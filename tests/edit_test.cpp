@@ -143,7 +143,7 @@ struct TabledScene
     static constexpr uint32_t D = 7;
     static constexpr int N = 1 << D;
     ScenePtr S;
-    Grid G{N, false, false};
+    Grid G{N, false, false}, Got{N, false, false}; // the reference, and the scene expanded
     TabledScene()
     {
         sbr_empty_scene_desc Desc{};
@@ -158,6 +158,7 @@ struct TabledScene
         ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, nullptr), SBR_OK) << SBR_GetLastError();
         G.Insert(X, Y, Z, 0, sbrv3{0, 0, 0});
     }
+    bool Tabled() const { return S && S->Edit && S->Edit->Cells.Valid; }
 };
 
 // Single-voxel edits the general engine does (eight voxels merging into a coarse leaf, a coarse
@@ -165,31 +166,26 @@ struct TabledScene
 TEST(Edit, EngineVoxelEditsKeepTheCellTable)
 {
     TabledScene T;
-    ASSERT_TRUE(T.S && T.S->Edit && T.S->Edit->Cells.Valid);
-    const int N = TabledScene::N;
-    ScenePtr& S = T.S;
-    Grid& G = T.G;
-    Grid Got(N, false, false);
-    auto Insert = [&](int X, int Y, int Z) { T.Insert(X, Y, Z); };
+    ASSERT_TRUE(T.Tabled());
     // Whole 2x2x2 boxes, the eighth voxel of each merging (the engine), then one voxel of each
     // deleted again (the coarse leaf splits: the engine).
     for (int B = 0; B < 40; ++B)
     {
-        const int X0 = (B * 22) % (N - 2) & ~1, Y0 = (B * 46 + 8) % (N - 2) & ~1, Z0 = (B * 14 + 2) % (N - 2) & ~1;
-        for (int I = 0; I < 8; ++I) Insert(X0 + (I & 1), Y0 + (I >> 1 & 1), Z0 + (I >> 2));
-        EXPECT_TRUE(S->Edit->Cells.Valid) << "box " << B << ": a merge dropped the table";
-        ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "box " << B << ": " << SBR_GetLastError();
+        const int X0 = (B * 22) % (T.N - 2) & ~1, Y0 = (B * 46 + 8) % (T.N - 2) & ~1, Z0 = (B * 14 + 2) % (T.N - 2) & ~1;
+        for (int I = 0; I < 8; ++I) T.Insert(X0 + (I & 1), Y0 + (I >> 1 & 1), Z0 + (I >> 2));
+        EXPECT_TRUE(T.S->Edit->Cells.Valid) << "box " << B << ": a merge dropped the table";
+        ASSERT_EQ(SBR_ValidateScene(T.S.get()), SBR_OK) << "box " << B << ": " << SBR_GetLastError();
     }
     for (int B = 0; B < 40; ++B)
     {
-        const int X0 = (B * 22) % (N - 2) & ~1, Y0 = (B * 46 + 8) % (N - 2) & ~1, Z0 = (B * 14 + 2) % (N - 2) & ~1;
-        ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{X0 + 1, Y0, Z0 + 1}), SBR_OK) << SBR_GetLastError();
-        G.Delete(X0 + 1, Y0, Z0 + 1);
-        EXPECT_TRUE(S->Edit->Cells.Valid) << "box " << B << ": a split dropped the table";
-        ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "box " << B << ": " << SBR_GetLastError(); // compares the table with a fresh walk
+        const int X0 = (B * 22) % (T.N - 2) & ~1, Y0 = (B * 46 + 8) % (T.N - 2) & ~1, Z0 = (B * 14 + 2) % (T.N - 2) & ~1;
+        ASSERT_EQ(SBR_DeleteVoxel(T.S.get(), sbr_ivec3{X0 + 1, Y0, Z0 + 1}), SBR_OK) << SBR_GetLastError();
+        T.G.Delete(X0 + 1, Y0, Z0 + 1);
+        EXPECT_TRUE(T.S->Edit->Cells.Valid) << "box " << B << ": a split dropped the table";
+        ASSERT_EQ(SBR_ValidateScene(T.S.get()), SBR_OK) << "box " << B << ": " << SBR_GetLastError(); // compares the table with a fresh walk
     }
-    ExpandInto(S.get(), Got);
-    EXPECT_EQ(Diff(Got, G), "");
+    ExpandInto(T.S.get(), T.Got);
+    EXPECT_EQ(Diff(T.Got, T.G), "");
 }
 
 // Single-voxel deletes beside coarse leaves: the node that keeps a child then keeps only leaves
@@ -200,17 +196,15 @@ TEST(Edit, EngineVoxelEditsKeepTheCellTable)
 TEST(Edit, DeletesBesideCoarseLeaves)
 {
     TabledScene T;
-    ASSERT_TRUE(T.S && T.S->Edit && T.S->Edit->Cells.Valid);
-    const int N = TabledScene::N;
-    ScenePtr& S = T.S;
-    Grid& G = T.G;
-    Grid Got(N, false, false);
-    auto Insert = [&](int X, int Y, int Z) { T.Insert(X, Y, Z); };
+    ASSERT_TRUE(T.Tabled());
     struct Box
     {
         int X, Y, Z, Side;
         // the far corner of octant O of the box's cell (side 2 * Side; the box is octant 0)
-        sbr_ivec3 Corner(int O) const { return sbr_ivec3{X + (O & 1) * Side + Side - 1, Y + (O >> 1 & 1) * Side + Side - 1, Z + (O >> 2) * Side + Side - 1}; }
+        sbr_ivec3 Corner(int O) const
+        {
+            return sbr_ivec3{X + (O & 1) * Side + Side - 1, Y + (O >> 1 & 1) * Side + Side - 1, Z + (O >> 2) * Side + Side - 1};
+        }
     };
     std::vector<Box> Boxes;
     // Eight cells side by side in each node of the level above them (their arrays then outgrow a
@@ -224,28 +218,28 @@ TEST(Edit, DeletesBesideCoarseLeaves)
     {
         for (int Z = 0; Z < B.Side; ++Z)
             for (int Y = 0; Y < B.Side; ++Y)
-                for (int X = 0; X < B.Side; ++X) Insert(B.X + X, B.Y + Y, B.Z + Z);
+                for (int X = 0; X < B.Side; ++X) T.Insert(B.X + X, B.Y + Y, B.Z + Z);
         for (int O : Octants)
         {
             const sbr_ivec3 V = B.Corner(O);
-            Insert(V.X, V.Y, V.Z);
+            T.Insert(V.X, V.Y, V.Z);
         }
     }
-    ExpandInto(S.get(), Got);
-    ASSERT_EQ(Diff(Got, G), "");
-    const uint64_t Nodes = Stats(S.get()).Nodes;
+    ExpandInto(T.S.get(), T.Got);
+    ASSERT_EQ(Diff(T.Got, T.G), "");
+    const uint64_t Nodes = Stats(T.S.get()).Nodes;
     for (int O : Octants)
         for (size_t I = 0; I < Boxes.size(); ++I)
         {
             const sbr_ivec3 V = Boxes[I].Corner(O);
-            ASSERT_EQ(SBR_DeleteVoxel(S.get(), V), SBR_OK) << SBR_GetLastError();
-            G.Delete(V.X, V.Y, V.Z);
-            EXPECT_TRUE(S->Edit->Cells.Valid) << "box " << I << ", octant " << O;
-            ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "box " << I << ", octant " << O << ": " << SBR_GetLastError();
+            ASSERT_EQ(SBR_DeleteVoxel(T.S.get(), V), SBR_OK) << SBR_GetLastError();
+            T.G.Delete(V.X, V.Y, V.Z);
+            EXPECT_TRUE(T.S->Edit->Cells.Valid) << "box " << I << ", octant " << O;
+            ASSERT_EQ(SBR_ValidateScene(T.S.get()), SBR_OK) << "box " << I << ", octant " << O << ": " << SBR_GetLastError();
         }
-    ExpandInto(S.get(), Got);
-    EXPECT_EQ(Diff(Got, G), "");
-    EXPECT_LT(Stats(S.get()).Nodes, Nodes); // the branches went
+    ExpandInto(T.S.get(), T.Got);
+    EXPECT_EQ(Diff(T.Got, T.G), "");
+    EXPECT_LT(Stats(T.S.get()).Nodes, Nodes); // the branches went
 }
 
 TEST(Edit, InsertBoxEqualsBuildBox)
