@@ -1077,6 +1077,7 @@ struct Lean
     uint64_t M; // the voxel's Morton code (levels kLevel and below)
     NodeRef R[SBR_MAX_DEPTH];
     uint32_t W[SBR_MAX_DEPTH];
+    uint8_t Bits[SBR_MAX_DEPTH]; // the voxel's octant bit at each level of the descent
 
     Lean(sbr_svo& Scene, EditState& State) : S(Scene), E(State), MaxDepth(Scene.MaxDepth), M(0) {}
     static bool Applies(const sbr_svo& S, const EditState& E)
@@ -1104,6 +1105,7 @@ struct Lean
             const uint32_t Wd = S.Blocks[N.Blk]->Entries[N.Slot], Bit = BitAt(L);
             R[L] = N;
             W[L] = Wd;
+            Bits[L] = uint8_t(Bit);
             if (!(NonLeafMask(Wd) & Bit) || L + 1 == MaxDepth) return L;
             N = FirstOf(N, Wd);
             N.Slot += PopCount(NonLeafMask(Wd) & (Bit - 1u));
@@ -1126,7 +1128,7 @@ struct Lean
     {
         const uint32_t L = Descend(X, Y, Z);
         if (L == kNone) return -1;
-        const uint32_t Wd = W[L], Bit = BitAt(L);
+        const uint32_t Wd = W[L], Bit = Bits[L];
         const NodeRef N = R[L];
         if (OccupiedMask(Wd) & Bit) return 1; // a leaf already
         if (L + 1 == MaxDepth) // a voxel bit in the deepest node
@@ -1204,12 +1206,11 @@ struct Lean
     {
         const uint32_t L = Descend(X, Y, Z);
         if (L == kNone) return -1;
-        const uint32_t Bit = BitAt(L);
-        if (!(OccupiedMask(W[L]) & Bit)) return 0;
+        if (!(OccupiedMask(W[L]) & Bits[L])) return 0;
         if (L + 1 != MaxDepth) return -1; // a coarse leaf to split
         // J: the deepest node that keeps a child; the ones below it empty and go.
         uint32_t J = L;
-        while (OccupiedMask(W[J]) == BitAt(J))
+        while (OccupiedMask(W[J]) == Bits[J])
         {
             if (J == CellTable::kLevel) return -1; // the cell's node empties: the table changes
             --J;
@@ -1221,7 +1222,7 @@ struct Lean
             PushFreeNodes(*S.Blocks[R[I].Blk], E, R[I].Slot, 1);
             if (IsFar(W[I - 1])) PushFreeFar(*S.Blocks[R[I - 1].Blk], ChildPtr(W[I - 1]));
         }
-        const uint32_t Wj = W[J], B = BitAt(J);
+        const uint32_t Wj = W[J], B = Bits[J];
         uint32_t Word = Wj & ~(B | B << SBR_NODE_OCCUPIED_SHIFT);
         if (J < L) // node J loses the stored child of octant B
         {
