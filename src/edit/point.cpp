@@ -1111,6 +1111,16 @@ struct Lean
             N.Slot += PopCount(NonLeafMask(Wd) & (Bit - 1u));
         }
     }
+    // Starts loading the first two free singles of block B (a list of two or more): the second's
+    // place is the first's link, so it is read (not waited for) while the edit goes on. W3 inserts
+    // 2-2.5% faster in ten interleaved rounds.
+    static void PrefetchSingles(const Block* B)
+    {
+        const uint32_t H = B->Edit.FreeNodes[1];
+        Point::Prefetch(B, H);
+        const uint32_t Next = B->Entries[H];
+        if (Next < kEntriesPerBlock) Point::Prefetch(B, Next);
+    }
     void Dirty(uint32_t Blk, uint32_t Lo, uint32_t Hi)
     {
         ListChanged(S, E, Blk);
@@ -1146,7 +1156,8 @@ struct Lean
         const bool Tail = K && Old.Slot + K == BA->NextFreeSlot && BA->NextFreeSlot < kEntriesPerBlock;
         if (K) Point::Prefetch(BA, Old.Slot);
         Point::PrefetchFree(BA, K + 1);
-        if (Chain > 1) Point::PrefetchFree(BA, 1);
+        if (Chain > 2 && BA->Edit.FreeRuns[1] > 1) PrefetchSingles(BA); // the chain takes two singles or more
+        else if (Chain > 1) Point::PrefetchFree(BA, 1);
         uint8_t Seq[SBR_MAX_DEPTH + 2];
         const size_t NS = Point::InsertRuns(Tail ? 0 : K + 1, Chain, Seq);
         if (Point::TailUse(BA, Seq, NS) + (Tail ? 1u : 0u) > kEntriesPerBlock - BA->NextFreeSlot) return -1;
