@@ -319,12 +319,6 @@ struct Txn
     }
 
     // -- node words --
-    NodeRef Target(NodeRef R, uint32_t W) const
-    {
-        if (!IsFar(W)) return NodeRef{R.Blk, ChildPtr(W)};
-        const FarPtr& F = S.Blocks[R.Blk]->FarPtrs[ChildPtr(W)];
-        return NodeRef{F.BlkIndex, F.NodeOffset};
-    }
     // The word for a node in block Blk with children at C (OldFar: a far slot of Blk it may reuse).
     uint32_t Encode(uint32_t Blk, uint32_t Leaf, uint32_t Occ, NodeRef C, uint32_t OldFar)
     {
@@ -666,7 +660,7 @@ struct Engine
         W.Word = T.S.Node(R);
         W.Leaf = LeafMask(W.Word);
         W.Occ = OccupiedMask(W.Word);
-        W.First = NonLeafMask(W.Word) ? T.Target(R, W.Word) : NodeRef{0, 0};
+        W.First = NonLeafMask(W.Word) ? T.S.FirstChildOf(R, W.Word) : NodeRef{0, 0};
         if (T.Attrs)
         {
             uint32_t Base = T.S.Blocks[R.Blk]->AttrBase[R.Slot], Rank = 0;
@@ -704,7 +698,7 @@ struct Engine
         uint32_t NL = NonLeafMask(W);
         if (NL)
         {
-            NodeRef C = T.Target(R, W);
+            NodeRef C = T.S.FirstChildOf(R, W);
             uint32_t K = PopCount(NL);
             for (uint32_t I = 0, M = NL; I < K; ++I, M &= M - 1)
             {
@@ -732,7 +726,7 @@ struct Engine
     {
         const uint32_t W = T.S.Blocks[From.Blk]->Entries[From.Slot];
         if (!NonLeafMask(W) || ToBlk == From.Blk) return W;
-        NodeRef C = T.Target(From, W);
+        NodeRef C = T.S.FirstChildOf(From, W);
         if (IsFar(W)) T.FreeLater(kFreeFar, From.Blk, ChildPtr(W), 1);
         return T.Encode(ToBlk, LeafMask(W), OccupiedMask(W), C, kNone);
     }

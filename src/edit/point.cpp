@@ -204,7 +204,7 @@ struct Point
             P.W[L] = W;
             P.O[L] = O;
             if (!(OccupiedMask(W) & Bit) || (LeafMask(W) & Bit) || L + 1 >= MaxDepth) return L;
-            NodeRef C = FirstOf(R, W);
+            NodeRef C = S.FirstChildOf(R, W);
             C.Slot += PopCount(NonLeafMask(W) & (Bit - 1u));
             R = C;
         }
@@ -221,12 +221,6 @@ struct Point
     static void PrefetchFree(const Block* B, uint32_t K)
     {
         if (const uint32_t Fit = B->Edit.FreeMask >> K << K & 0x1FEu) Prefetch(B, B->Edit.FreeNodes[LowestBit(Fit)]);
-    }
-    NodeRef FirstOf(NodeRef R, uint32_t W) const
-    {
-        if (!IsFar(W)) return NodeRef{R.Blk, ChildPtr(W)};
-        const FarPtr& F = S.Blocks[R.Blk]->FarPtrs[ChildPtr(W)];
-        return NodeRef{F.BlkIndex, F.NodeOffset};
     }
 
     // ---- change tracking (E.Changed has room for every block: see Prepare) ----
@@ -380,7 +374,7 @@ struct Point
     {
         const Block* B = S.Blocks[R.Blk];
         const uint32_t W = B->Entries[R.Slot], H = MaxDepth - Level - 1;
-        const NodeRef C = NonLeafMask(W) ? FirstOf(R, W) : NodeRef{0, 0};
+        const NodeRef C = NonLeafMask(W) ? S.FirstChildOf(R, W) : NodeRef{0, 0};
         uint32_t Base = B->AttrBase[R.Slot], Kid = 0;
         Sum A;
         Weight = 0;
@@ -600,7 +594,7 @@ struct Point
         uint32_t Q = kNone;
         for (uint32_t J = Lowest + 1; J-- > Top;)
         {
-            const NodeRef A = FirstOf(P.R[J], P.W[J]);
+            const NodeRef A = S.FirstChildOf(P.R[J], P.W[J]);
             if (A.Blk != Ba) break;
             const uint32_t Skip = J < Lowest ? P.R[J + 1].Slot : kNone;
             if (!Measure(A, PopCount(NonLeafMask(P.W[J])), C, Limit, Skip)) break;
@@ -610,7 +604,7 @@ struct Point
         if (Q == kNone) return false;
         C = Fit;
         const uint32_t W = P.W[Q];
-        const NodeRef A = FirstOf(P.R[Q], W), Self = P.R[Q];
+        const NodeRef A = S.FirstChildOf(P.R[Q], W), Self = P.R[Q];
         if (!IsFar(W) && !FarRoom(Self.Blk, 1)) return false;
         if (!IsFar(W)) Prepare(Self.Blk, 0, 0, 1);
         // Then the edit's own array and chain (as the retried insert allocates them).
@@ -855,7 +849,7 @@ struct Point
             }
             // A new branch: N's array grows by one, with a chain of one-child nodes below.
             const uint32_t K = PopCount(NL), Chain = MaxDepth - 1 - L;
-            const NodeRef Old = K ? FirstOf(N, W) : NodeRef{N.Blk, kNone};
+            const NodeRef Old = K ? S.FirstChildOf(N, W) : NodeRef{N.Blk, kNone};
             const uint32_t Ba = Old.Blk;
             Block* BA = S.Blocks[Ba];
             const bool Tail = K && Old.Slot + K == BA->NextFreeSlot && BA->NextFreeSlot < kEntriesPerBlock;
@@ -963,7 +957,7 @@ struct Point
                 // N empties: free its array (its one stored child), far slot and record.
                 if (ChildGone)
                 {
-                    const NodeRef A = FirstOf(N, W);
+                    const NodeRef A = S.FirstChildOf(N, W);
                     FreeSlots(A.Blk, A.Slot, 1);
                     if (IsFar(W)) FreeFar(N.Blk, ChildPtr(W));
                 }
@@ -976,7 +970,7 @@ struct Point
             if (ChildGone)
             {
                 const uint32_t NL = NonLeafMask(W), K = PopCount(NL), Rank = PopCount(NL & (Bit - 1u));
-                const NodeRef A = FirstOf(N, W);
+                const NodeRef A = S.FirstChildOf(N, W);
                 if (K == 1)
                 {
                     FreeSlots(A.Blk, A.Slot, 1);
@@ -1085,12 +1079,6 @@ struct Lean
         return !S.AttrStride && E.Cells.Valid && S.MaxDepth >= CellTable::kLevel + 2;
     }
     uint32_t BitAt(uint32_t L) const { return 1u << OctantAt(M, MaxDepth - 1 - L); }
-    NodeRef FirstOf(NodeRef N, uint32_t Wd) const
-    {
-        if (!IsFar(Wd)) return NodeRef{N.Blk, ChildPtr(Wd)};
-        const FarPtr& F = S.Blocks[N.Blk]->FarPtrs[ChildPtr(Wd)];
-        return NodeRef{F.BlkIndex, F.NodeOffset};
-    }
     // Descends from the voxel's cell to the level whose octant holds it (empty or a leaf):
     // kNone when the table has no node for the cell.
     uint32_t Descend(int32_t X, int32_t Y, int32_t Z)
@@ -1107,7 +1095,7 @@ struct Lean
             W[L] = Wd;
             Bits[L] = uint8_t(Bit);
             if (!(NonLeafMask(Wd) & Bit) || L + 1 == MaxDepth) return L;
-            N = FirstOf(N, Wd);
+            N = S.FirstChildOf(N, Wd);
             N.Slot += PopCount(NonLeafMask(Wd) & (Bit - 1u));
         }
     }
@@ -1150,7 +1138,7 @@ struct Lean
         }
         // A new branch: N's array grows by one (in its block), with a chain of one-child nodes below.
         const uint32_t NL = NonLeafMask(Wd), K = PopCount(NL), Chain = MaxDepth - 1 - L;
-        const NodeRef Old = K ? FirstOf(N, Wd) : NodeRef{N.Blk, kNone};
+        const NodeRef Old = K ? S.FirstChildOf(N, Wd) : NodeRef{N.Blk, kNone};
         const uint32_t Ba = Old.Blk;
         Block* BA = S.Blocks[Ba];
         const bool Tail = K && Old.Slot + K == BA->NextFreeSlot && BA->NextFreeSlot < kEntriesPerBlock;
@@ -1238,7 +1226,7 @@ struct Lean
         if (J < L) // node J loses the stored child of octant B
         {
             const uint32_t NL = NonLeafMask(Wj), K = PopCount(NL), Rank = PopCount(NL & (B - 1u));
-            const NodeRef A = FirstOf(R[J], Wj);
+            const NodeRef A = S.FirstChildOf(R[J], Wj);
             Block* BA = S.Blocks[A.Blk];
             if (K == 1)
             {

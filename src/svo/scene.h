@@ -453,9 +453,10 @@ struct sbr_svo
 
     uint32_t Node(sbr::NodeRef R) const { return Blocks[R.Blk]->Entries[R.Slot]; }
     // Location of the first stored child of the node at R.
-    sbr::NodeRef FirstChild(sbr::NodeRef R) const
+    sbr::NodeRef FirstChild(sbr::NodeRef R) const { return FirstChildOf(R, Node(R)); }
+    // The same, given the node's word N (read already).
+    sbr::NodeRef FirstChildOf(sbr::NodeRef R, uint32_t N) const
     {
-        uint32_t N = Node(R);
         if (!sbr::IsFar(N)) return {R.Blk, sbr::ChildPtr(N)};
         const sbr::FarPtr& F = Blocks[R.Blk]->FarPtrs[sbr::ChildPtr(N)];
         return {F.BlkIndex, F.NodeOffset};
