@@ -28,7 +28,7 @@ float FillWeights(sbr_svo& S, NodeRef R, uint32_t Level)
 {
     uint32_t W = S.Node(R);
     uint32_t H = S.MaxDepth - Level - 1;
-    float Sum = float(PopCount(LeafMask(W))) * std::ldexp(1.0f, int(3 * H));
+    float Sum = float(PopCount(LeafMask(W))) * OctantVoxels(H);
     if (NonLeafMask(W))
     {
         NodeRef C = S.FirstChild(R);

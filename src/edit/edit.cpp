@@ -73,7 +73,7 @@ size_t EditStateBytes(const sbr_svo& S) noexcept
     const EditState& E = *S.Edit;
     return sizeof(EditState) + E.Log.capacity() * sizeof(EditState::LogEntry) + E.Snaps.capacity() * sizeof(EditState::Snap) +
            E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t) +
-           E.RemovedBoxes.capacity() * sizeof(int32_t) + E.Exposed.capacity() * sizeof(uint64_t) +
+           E.RemovedBoxes.capacity() * sizeof(int32_t) +
            E.Cells.Ref.capacity() * sizeof(uint32_t);
 }
 
@@ -82,7 +82,6 @@ namespace {
 enum : uint32_t { kLogNode, kLogFarBlk, kLogFarOff, kLogBase, kLogRec, kLogWeight };
 enum : uint32_t { kFreeNodes, kFreeFar, kFreeRecs };
 
-inline float Vol(uint32_t H) { return std::ldexp(1.0f, int(3 * H)); } // voxels in an octant of side 2^H
 
 // ---- the transaction ----------------------------------------------------------------------
 struct Txn
@@ -403,6 +402,14 @@ struct Txn
 enum Cls : uint32_t { kOutside = 0, kPartial = 1, kCovered = 2 };
 enum Op : uint32_t { kAdd = 0, kRemove = 1, kPaint = 2 };
 
+// A normal for each voxel of a set, by Morton code (sorted, one entry per voxel).
+struct KeyedNormal
+{
+    uint64_t Key;
+    uint32_t N;
+    bool operator<(uint64_t K) const { return Key < K; }
+};
+
 // What a shape does to a leaf box: the value it stores (Add) or paints over Old (Paint).
 struct Painter
 {
@@ -413,11 +420,18 @@ struct Painter
     uint32_t NormalKind = 0;   // 0: V.N; 1: radial from Centre; 2: box face
     double Cx = 0, Cy = 0, Cz = 0, Hx = 0, Hy = 0, Hz = 0;
     bool HasNormal = false;
+    const KeyedNormal *Normals = nullptr, *NormalsEnd = nullptr; // per voxel (VoxelSetShape's voxels)
     Val Apply(Val Old, int32_t X, int32_t Y, int32_t Z, int32_t H) const
     {
         Val R = Old;
         if (SetC) R.C = V.C;
-        if (SetN)
+        if (Normals) // H is 1: the set's shape covers single voxels only
+        {
+            const uint64_t K = Morton(X, Y, Z);
+            const KeyedNormal* It = std::lower_bound(Normals, NormalsEnd, K);
+            if (It != NormalsEnd && It->Key == K) R.N = It->N;
+        }
+        else if (SetN)
         {
             R.N = V.N;
             if (NormalKind && HasNormal)
@@ -484,6 +498,31 @@ struct PointShape
     }
     Cls Classify(int32_t, int32_t, int32_t, int32_t H) const { return H == 1 ? kCovered : kPartial; }
     void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
+    Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
+};
+
+// The voxels of a set (Morton codes, sorted): an aligned box of side H holds the codes
+// [Morton(corner), Morton(corner) + H^3), so each octant is one search in the sorted codes.
+struct VoxelSetShape
+{
+    const KeyedNormal *Begin, *End;
+    uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const
+    {
+        const uint64_t Lo = Morton(NX, NY, NZ), Span = uint64_t(H) * uint64_t(H) * uint64_t(H);
+        uint32_t M = 0;
+        for (const KeyedNormal* It = std::lower_bound(Begin, End, Lo); It != End && It->Key - Lo < 8 * Span;)
+        {
+            const uint64_t I = (It->Key - Lo) / Span; // the octant of the next voxel of the set
+            M |= 1u << I;
+            It = std::lower_bound(It, End, Lo + (I + 1) * Span);
+        }
+        return M;
+    }
+    // Only for octants Octants returned (each holds a voxel of the set).
+    void Children(int32_t, int32_t, int32_t, int32_t H, uint32_t M, Cls* Out) const
+    {
+        for (; M; M &= M - 1) Out[__builtin_ctz(M)] = H == 1 ? kCovered : kPartial;
+    }
     Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
 };
 
@@ -1064,7 +1103,7 @@ struct Engine
             {
                 if (!(NewOcc >> I & 1u)) continue;
                 float Wi;
-                if (NewLeaf >> I & 1u) Wi = Vol(HLog);
+                if (NewLeaf >> I & 1u) Wi = OctantVoxels(HLog);
                 else if (Touched >> I & 1u) Wi = KidW[I];
                 else Wi = WeightOf(ChildOf(W, I));
                 Weight += Wi;
@@ -1174,6 +1213,16 @@ bool Lookup(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, Val* V)
     return false;
 }
 
+// The packed normal (Sx, Sy, Sz) normalised: the sum of the offsets away from the occupied
+// neighbours. False when it is zero (they cancel).
+bool PackDerived(int32_t Sx, int32_t Sy, int32_t Sz, uint32_t& Packed)
+{
+    if (!(Sx | Sy | Sz)) return false;
+    double L = std::sqrt(double(Sx * Sx + Sy * Sy + Sz * Sz));
+    Packed = SBR_PackNormal(sbrv3{float(Sx / L), float(Sy / L), float(Sz / L)});
+    return true;
+}
+
 // The normal of a voxel from its 26 neighbours: away from the occupied ones. False when they cancel.
 bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& Packed)
 {
@@ -1187,10 +1236,7 @@ bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& P
                     Sy -= Dy;
                     Sz -= Dz;
                 }
-    if (!(Sx | Sy | Sz)) return false;
-    double L = std::sqrt(double(Sx * Sx + Sy * Sy + Sz * Sz));
-    Packed = SBR_PackNormal(sbrv3{float(Sx / L), float(Sy / L), float(Sz / L)});
-    return true;
+    return PackDerived(Sx, Sy, Sz, Packed);
 }
 
 namespace {
@@ -1217,40 +1263,165 @@ void RefreshNormal(Txn& T, int32_t X, int32_t Y, int32_t Z)
     RunShape(T, PointShape{X, Y, Z}, Q, nullptr);
 }
 
-// After a remove brush: the face neighbours of every removed leaf box (E.RemovedBoxes) that are
-// still occupied get derived normals, as after a single delete.
-void RefreshExposed(Txn& T)
+// Voxels [X0, X0 + kRim)^3, a tile of kSide^3 and the one-voxel rim around it, as one 64-bit
+// row of X bits for each Y and Z: bit X of Row[Y + kRim * Z] is voxel (X0 + X, Y0 + Y, Z0 + Z).
+struct TileRows
 {
-    const int32_t N = int32_t(1) << T.S.MaxDepth;
-    Vec<uint64_t>& Q = T.E.Exposed;
-    Q.clear();
-    const Vec<int32_t>& B = T.E.RemovedBoxes;
-    for (size_t I = 0; I + 3 < B.size(); I += 4)
+    static constexpr int32_t kSide = 32, kRim = kSide + 2;
+    uint64_t Row[kRim * kRim];
+    uint64_t& At(int32_t Y, int32_t Z) { return Row[Y + kRim * Z]; }
+    uint64_t At(int32_t Y, int32_t Z) const { return Row[Y + kRim * Z]; }
+    // Sets the voxels of [A, B) (tile coordinates, inside [0, kRim) on every axis).
+    void SetBox(const int32_t* A, const int32_t* B)
     {
-        const int32_t P[3] = {B[I], B[I + 1], B[I + 2]}, H = B[I + 3];
-        for (int A = 0; A < 3; ++A)
+        const uint64_t Bits = ((uint64_t(1) << (B[0] - A[0])) - 1) << A[0];
+        for (int32_t Z = A[2]; Z < B[2]; ++Z)
+            for (int32_t Y = A[1]; Y < B[1]; ++Y) At(Y, Z) |= Bits;
+    }
+};
+
+// The part [A, B) of the box [C, C + H)^3 inside the tile rows at Lo (tile coordinates); false
+// when they do not meet.
+inline bool ClipToTile(const int32_t* C, int32_t H, const int32_t* Lo, int32_t* A, int32_t* B)
+{
+    bool Meets = true;
+    for (int K = 0; K < 3; ++K)
+    {
+        A[K] = std::max(C[K], Lo[K]) - Lo[K];
+        B[K] = std::min(C[K] + H, Lo[K] + TileRows::kRim) - Lo[K];
+        Meets = Meets && A[K] < B[K];
+    }
+    return Meets;
+}
+
+// The occupied voxels of the tile rows at Lo, from one walk of the nodes that meet them.
+void FillOccupancy(const sbr_svo& S, const int32_t* Lo, TileRows& Out)
+{
+    std::memset(Out.Row, 0, sizeof Out.Row);
+    struct Item
+    {
+        NodeRef R;
+        int32_t X, Y, Z;
+        uint32_t Level;
+    };
+    Item St[7 * SBR_MAX_DEPTH + 1]; // depth first: at most seven siblings wait per level
+    uint32_t N = 0;
+    St[N++] = Item{S.Root, 0, 0, 0, 0};
+    while (N)
+    {
+        const Item It = St[--N];
+        const uint32_t W = S.Node(It.R);
+        const int32_t H = int32_t(1) << (S.MaxDepth - It.Level - 1);
+        for (uint32_t M = OccupiedMask(W); M; M &= M - 1)
         {
-            const int U = (A + 1) % 3, W = (A + 2) % 3;
-            for (int Side = 0; Side < 2; ++Side)
-            {
-                const int32_t C = Side ? P[A] + H : P[A] - 1;
-                if (C < 0 || C >= N) continue;
-                int32_t Q3[3];
-                Q3[A] = C;
-                for (int32_t J = 0; J < H; ++J)
-                    for (int32_t K = 0; K < H; ++K)
-                    {
-                        Q3[U] = P[U] + J;
-                        Q3[W] = P[W] + K;
-                        Q.push_back(uint64_t(uint32_t(Q3[0])) | uint64_t(uint32_t(Q3[1])) << 21 | uint64_t(uint32_t(Q3[2])) << 42);
-                    }
-            }
+            const uint32_t O = uint32_t(__builtin_ctz(M));
+            const int32_t C[3] = {It.X + int32_t(O & 1) * H, It.Y + int32_t(O >> 1 & 1) * H, It.Z + int32_t(O >> 2) * H};
+            int32_t A[3], B[3];
+            if (!ClipToTile(C, H, Lo, A, B)) continue;
+            if (LeafMask(W) >> O & 1u) Out.SetBox(A, B);
+            else St[N++] = Item{S.Child(It.R, O), C[0], C[1], C[2], It.Level + 1};
         }
     }
-    std::sort(Q.begin(), Q.end());
-    Q.erase(std::unique(Q.begin(), Q.end()), Q.end());
-    for (const uint64_t C : Q)
-        RefreshNormal(T, int32_t(C & 0x1FFFFF), int32_t(C >> 21 & 0x1FFFFF), int32_t(C >> 42 & 0x1FFFFF));
+}
+
+// The normal of the occupied voxel at tile coordinates (X, Y, Z) (not on the rim) from its 26
+// neighbours, as DeriveNormal computes it: false when they cancel.
+bool TileNormal(const TileRows& Occ, int32_t X, int32_t Y, int32_t Z, uint32_t& Packed)
+{
+    int32_t Sx = 0, Sy = 0, Sz = 0;
+    for (int32_t Dz = -1; Dz <= 1; ++Dz)
+        for (int32_t Dy = -1; Dy <= 1; ++Dy)
+        {
+            const uint64_t R = Occ.At(Y + Dy, Z + Dz) >> (X - 1) & 7u; // Dx = -1, 0, 1
+            const int32_t K = PopCount(uint32_t(R)); // the voxel itself adds nothing (Dx = Dy = Dz = 0)
+            Sx += int32_t(R & 1u) - int32_t(R >> 2 & 1u);
+            Sy -= Dy * K;
+            Sz -= Dz * K;
+        }
+    return PackDerived(Sx, Sy, Sz, Packed);
+}
+
+// After a remove brush: every occupied voxel with a face neighbour in a removed leaf box
+// (E.RemovedBoxes) gets a normal derived from its neighbours, as after a single delete. Tile by
+// tile (32^3 voxels, those holding a face neighbour of some removed box): one walk gives the
+// tile's occupancy, the boxes its removed voxels, and the exposed ones are whole rows of bits
+// (occupied and next to a removed voxel); one paint pass of the engine then sets every normal.
+// Before, each face neighbour of each box took 27 point lookups and an engine pass of its own: a
+// radius-20 remove brush on a coloured d = 10 scene with normals took 16 ms.
+void RefreshExposed(Txn& T)
+{
+    constexpr int32_t kSide = TileRows::kSide;
+    const int32_t N = int32_t(1) << T.S.MaxDepth;
+    const Vec<int32_t>& B = T.E.RemovedBoxes;
+    struct TileBox
+    {
+        uint64_t Tile; // tile X | Y << 15 | Z << 30 (below 2^15 each: coordinates below 2^20)
+        uint32_t Box;  // index into B / 4
+        bool operator<(const TileBox& O) const { return Tile < O.Tile; }
+    };
+    Vec<TileBox> Pairs(HookAllocator<TileBox>(&T.S.Mem));
+    for (size_t I = 0; I + 3 < B.size(); I += 4)
+    {
+        const int32_t H = B[I + 3];
+        int32_t Lo[3], Hi[3]; // the tiles meeting the box grown by one voxel (its face neighbours)
+        for (int K = 0; K < 3; ++K)
+        {
+            Lo[K] = std::max(B[I + K] - 1, 0) / kSide;
+            Hi[K] = std::min(B[I + K] + H, N - 1) / kSide;
+        }
+        for (int32_t Z = Lo[2]; Z <= Hi[2]; ++Z)
+            for (int32_t Y = Lo[1]; Y <= Hi[1]; ++Y)
+                for (int32_t X = Lo[0]; X <= Hi[0]; ++X)
+                {
+                    // A tile inside the box holds none of its face neighbours.
+                    const int32_t P[3] = {X * kSide, Y * kSide, Z * kSide};
+                    bool Inside = true;
+                    for (int K = 0; K < 3; ++K) Inside = Inside && P[K] >= B[I + K] && P[K] + kSide <= B[I + K] + H;
+                    if (!Inside) Pairs.push_back(TileBox{uint64_t(X) | uint64_t(Y) << 15 | uint64_t(Z) << 30, uint32_t(I / 4)});
+                }
+    }
+    std::sort(Pairs.begin(), Pairs.end());
+    Vec<KeyedNormal> Set(HookAllocator<KeyedNormal>(&T.S.Mem));
+    TileRows Occ, Rem;
+    for (size_t I = 0; I < Pairs.size();)
+    {
+        const uint64_t Tk = Pairs[I].Tile;
+        const int32_t Org[3] = {int32_t(Tk & 0x7FFF) * kSide, int32_t(Tk >> 15 & 0x7FFF) * kSide, int32_t(Tk >> 30) * kSide};
+        const int32_t Lo[3] = {Org[0] - 1, Org[1] - 1, Org[2] - 1};
+        FillOccupancy(T.S, Lo, Occ);
+        std::memset(Rem.Row, 0, sizeof Rem.Row);
+        for (; I < Pairs.size() && Pairs[I].Tile == Tk; ++I)
+        {
+            const int32_t* Bx = &B[size_t(Pairs[I].Box) * 4];
+            int32_t A[3], Bd[3];
+            if (ClipToTile(Bx, Bx[3], Lo, A, Bd)) Rem.SetBox(A, Bd);
+        }
+        constexpr uint64_t kInner = ((uint64_t(1) << kSide) - 1) << 1; // X = 1 .. kSide: the tile, not the rim
+        for (int32_t Z = 1; Z <= kSide; ++Z)
+            for (int32_t Y = 1; Y <= kSide; ++Y)
+            {
+                const uint64_t R = Rem.At(Y, Z);
+                uint64_t E = Occ.At(Y, Z) & kInner &
+                             (R << 1 | R >> 1 | Rem.At(Y - 1, Z) | Rem.At(Y + 1, Z) | Rem.At(Y, Z - 1) | Rem.At(Y, Z + 1));
+                for (; E; E &= E - 1)
+                {
+                    const int32_t X = __builtin_ctzll(E);
+                    uint32_t Nm;
+                    if (TileNormal(Occ, X, Y, Z, Nm))
+                        Set.push_back(KeyedNormal{Morton(Lo[0] + X, Lo[1] + Y, Lo[2] + Z), Nm});
+                }
+            }
+    }
+    if (Set.empty()) return;
+    std::sort(Set.begin(), Set.end(), [](const KeyedNormal& A, const KeyedNormal& C) { return A.Key < C.Key; });
+    Painter P{};
+    P.Operation = kPaint;
+    P.SetC = false;
+    P.HasNormal = true;
+    P.Uniform = false;
+    P.Normals = Set.data();
+    P.NormalsEnd = Set.data() + Set.size();
+    RunShape(T, VoxelSetShape{P.Normals, P.NormalsEnd}, P, nullptr);
 }
 
 // A brush; a remove brush then refreshes the normals of the neighbours it exposed.

@@ -17,6 +17,36 @@ struct Val
     bool operator!=(const Val& O) const { return !(*this == O); }
 };
 
+// Morton codes: X, Y and Z interleaved (octants numbered x, then y, then z), so the octant of
+// every level is 3 bits of one word. kSpread[V]: the 8 bits of V three apart (a 1 KB table).
+struct SpreadTable
+{
+    uint32_t V[256];
+    constexpr SpreadTable() : V()
+    {
+        for (uint32_t I = 0; I < 256; ++I)
+            for (uint32_t B = 0; B < 8; ++B) V[I] |= (I >> B & 1u) << (3 * B);
+    }
+};
+inline constexpr SpreadTable kSpread;
+inline uint64_t Spread3(uint32_t V) // up to 21 bits
+{
+    return uint64_t(kSpread.V[V & 0xFFu]) | uint64_t(kSpread.V[V >> 8 & 0xFFu]) << 24 | uint64_t(kSpread.V[V >> 16 & 0x1Fu]) << 48;
+}
+inline uint64_t Morton(int32_t X, int32_t Y, int32_t Z) { return Spread3(uint32_t(X)) | Spread3(uint32_t(Y)) << 1 | Spread3(uint32_t(Z)) << 2; }
+// The same for the low 8 bits only (the levels below a cell of the table, in most scenes).
+inline uint64_t Morton8(int32_t X, int32_t Y, int32_t Z)
+{
+    return uint64_t(kSpread.V[uint32_t(X) & 0xFFu]) | uint64_t(kSpread.V[uint32_t(Y) & 0xFFu]) << 1 |
+           uint64_t(kSpread.V[uint32_t(Z) & 0xFFu]) << 2;
+}
+// The octant of bit Bit of the coordinates (Bit = MaxDepth - 1 - level).
+inline uint32_t OctantAt(uint64_t M, uint32_t Bit) { return uint32_t(M >> (3 * Bit)) & 7u; }
+
+// Voxels in an octant of side 2^H (H < 21), as the float weights count them: a power of two,
+// converted exactly (std::ldexp was a tenth of the first attribute edit's weight fill).
+inline float OctantVoxels(uint32_t H) { return float(uint64_t(1) << (3 * H)); }
+
 // The node of level kLevel of every cell (side 2^(MaxDepth - kLevel)) of a scene, for the
 // single-voxel paths (point.cpp) of scenes without attributes: their descent starts there,
 // skipping the top levels with their far pointer hops and unpredictable branches. W3, interleaved
@@ -61,7 +91,6 @@ struct EditState
     Vec<Pending> Frees;
     Vec<uint32_t> Changed; // blocks whose BlockEdit dirty ranges are set
     Vec<int32_t> RemovedBoxes; // leaf boxes (x, y, z, side) a remove brush emptied (exposed normals)
-    Vec<uint64_t> Exposed;     // their face neighbours (packed coordinates)
     CellTable Cells;           // point.cpp's shortcut past the top levels
     uint32_t Epoch = 0;
     uint32_t AllocBlock = kNone; // block new runs go to when the preferred one is full
@@ -80,8 +109,7 @@ struct EditState
 
     explicit EditState(Memory* M)
         : Log(HookAllocator<LogEntry>(M)), Snaps(HookAllocator<Snap>(M)), Frees(HookAllocator<Pending>(M)),
-          Changed(HookAllocator<uint32_t>(M)), RemovedBoxes(HookAllocator<int32_t>(M)),
-          Exposed(HookAllocator<uint64_t>(M)), Cells(M)
+          Changed(HookAllocator<uint32_t>(M)), RemovedBoxes(HookAllocator<int32_t>(M)), Cells(M)
     {
     }
 };

@@ -26,8 +26,6 @@
 namespace sbr {
 namespace {
 
-inline float VolOf(uint32_t H) { return std::ldexp(1.0f, int(3 * H)); }
-
 inline uint32_t LowestBit(uint32_t X) // X != 0
 {
 #if defined(__GNUC__)
@@ -38,32 +36,6 @@ inline uint32_t LowestBit(uint32_t X) // X != 0
     return I;
 #endif
 }
-
-// Morton codes: X, Y and Z interleaved (octants numbered x, then y, then z), so the octant of
-// every level is 3 bits of one word. kSpread[V]: the 8 bits of V three apart (a 1 KB table).
-struct SpreadTable
-{
-    uint32_t V[256];
-    constexpr SpreadTable() : V()
-    {
-        for (uint32_t I = 0; I < 256; ++I)
-            for (uint32_t B = 0; B < 8; ++B) V[I] |= (I >> B & 1u) << (3 * B);
-    }
-};
-constexpr SpreadTable kSpread;
-inline uint64_t Spread3(uint32_t V) // up to 21 bits
-{
-    return uint64_t(kSpread.V[V & 0xFFu]) | uint64_t(kSpread.V[V >> 8 & 0xFFu]) << 24 | uint64_t(kSpread.V[V >> 16 & 0x1Fu]) << 48;
-}
-inline uint64_t Morton(int32_t X, int32_t Y, int32_t Z) { return Spread3(uint32_t(X)) | Spread3(uint32_t(Y)) << 1 | Spread3(uint32_t(Z)) << 2; }
-// The same for the low 8 bits only (the levels below a cell of the table, in most scenes).
-inline uint64_t Morton8(int32_t X, int32_t Y, int32_t Z)
-{
-    return uint64_t(kSpread.V[uint32_t(X) & 0xFFu]) | uint64_t(kSpread.V[uint32_t(Y) & 0xFFu]) << 1 |
-           uint64_t(kSpread.V[uint32_t(Z) & 0xFFu]) << 2;
-}
-// The octant of bit Bit of the coordinates (Bit = MaxDepth - 1 - level).
-inline uint32_t OctantAt(uint64_t M, uint32_t Bit) { return uint32_t(M >> (3 * Bit)) & 7u; }
 
 // A run of K node slots in block B: the smallest free run that fits (the rest of it stays free),
 // else the tail (the caller makes sure it has room; attribute offsets and weights are its own).
@@ -383,7 +355,7 @@ struct Point
             if (!(OccupiedMask(W) >> I & 1u)) continue;
             float Wi;
             if (LeafMask(W) >> I & 1u)
-                Wi = VolOf(H);
+                Wi = OctantVoxels(H);
             else
                 Wi = Weights ? S.Blocks[C.Blk]->Weight[C.Slot + Kid++] : 0.f;
             Weight += Wi;
