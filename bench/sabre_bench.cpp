@@ -404,13 +404,19 @@ sbr_sphere_params SphereParams(uint32_t D)
     return P;
 }
 
-// Builds the W1/W2 scene; returns the build time in ms (SBR_CreateScene only).
-double Build(Shape K, uint32_t D, uint32_t Threads, const sbr_sphere_params& P, SceneHolder& Out)
+// Builds the W1/W2 scene (Attrs: with the sphere's colours and normals); returns the build time
+// in ms (SBR_CreateScene only).
+double Build(Shape K, uint32_t D, uint32_t Threads, const sbr_sphere_params& P, SceneHolder& Out, bool Attrs = false)
 {
     sbr_scene_desc Desc{};
     Desc.ScaleExponent = 0; // the unit cube, as the peer's world
     Desc.MaxDepth = D;
     Desc.Shape = K == Shape::Solid ? SBR_SolidSphereSampler(&P) : SBR_SphereShellSampler(&P);
+    if (Attrs)
+    {
+        Desc.Colour = SBR_SphereColourSampler(&P);
+        Desc.Normal = SBR_SphereNormalSampler(&P);
+    }
     Desc.Threads = Threads;
     Out.Reset();
     sbr_svo* S = nullptr;
@@ -953,6 +959,58 @@ void RunW5(const Options& O)
     }
 }
 
+// W7's brushes on the shell with colours and normals (not a workload of WORKLOADS.md: the same
+// brushes where every changed leaf carries attributes and every remove re-derives the normals
+// it exposes). The add and remove brushes are timed apart; the counts are checked as W7's.
+void RunW7Attributes(const Options& O, const std::vector<sbr_ivec3>& C, uint32_t D)
+{
+    const uint32_t N = 1u << D, Brushes = uint32_t(C.size() * 2);
+    const sbr_sphere_params P = SphereParams(D);
+    std::vector<double> Rates, AddMs, RemoveMs;
+    uint64_t Changed = 0, Expected = 0;
+    for (int Rep = 0; Rep < O.Reps; ++Rep)
+    {
+        SceneHolder S;
+        Build(Shape::Shell, D, 0, P, S, true);
+        // The first edit of an attribute scene fills the per-node weights (once): not a brush's cost.
+        sbr_brush Warm{};
+        Warm.Shape = SBR_BRUSH_BOX;
+        Warm.Op = SBR_BRUSH_PAINT;
+        Warm.Centre = sbr_dvec3{0.5, 0.5, 0.5};
+        Warm.HalfExtent = sbr_dvec3{0.5, 0.5, 0.5};
+        Check(SBR_ApplyBrush(S.S, &Warm, nullptr), "SBR_ApplyBrush");
+        double TA = 0, TR = 0;
+        Changed = 0;
+        for (uint32_t B = 0; B < Brushes; ++B)
+        {
+            const sbr_ivec3& V = C[B / 2];
+            sbr_brush Br{};
+            Br.Shape = SBR_BRUSH_SPHERE;
+            Br.Op = B % 2 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
+            Br.Centre = sbr_dvec3{V.X + 0.5, V.Y + 0.5, V.Z + 0.5};
+            Br.Radius = B % 2 ? 5 : 8;
+            Br.Colour = 0xFF3080C0u;
+            if (Rep == 0) Expected += PredictSphere(S.S, Br.Centre.X, Br.Centre.Y, Br.Centre.Z, Br.Radius, !(B % 2), int32_t(N));
+            uint64_t K = 0;
+            auto T0 = Clock::now();
+            Check(SBR_ApplyBrush(S.S, &Br, &K), "SBR_ApplyBrush");
+            (B % 2 ? TR : TA) += MsSince(T0);
+            Changed += K;
+        }
+        AddMs.push_back(TA / (Brushes / 2));
+        RemoveMs.push_back(TR / (Brushes / 2));
+        Rates.push_back(double(Changed) / ((TA + TR) / 1000.0));
+        Check(SBR_ValidateScene(S.S), "SBR_ValidateScene");
+    }
+    JsonLine J;
+    J.Add("workload", "W7_brush_edits").Add("variant", "colour+normal").Add("d", D).Add("N", N)
+        .Add("start", "W2_sphere_shell with SBR_SphereColourSampler and SBR_SphereNormalSampler").Add("brushes", Brushes)
+        .Add("seed", 44).Add("reps", O.Reps).Add("voxels_changed", Changed).Add("expected_voxels_changed", Expected)
+        .Add("count_ok", Changed == Expected).Add("voxels_changed_per_s", Median(Rates))
+        .Add("add_ms_per_brush", Median(AddMs)).Add("remove_ms_per_brush", Median(RemoveMs));
+    J.Print();
+}
+
 void RunW7(const Options& O)
 {
     const uint32_t D = 10, N = 1u << D, Brushes = 1000;
@@ -1059,6 +1117,7 @@ void RunW7(const Options& O)
         .Add("edit_plus_upload_ms", EditMs + UploadMs).Add("target_ms", 2.0)
         .Add("changed_blocks", Info.ChangedBlocks);
     J.Print();
+    RunW7Attributes(O, C, D);
 }
 
 // ---- IO: scene files ----------------------------------------------------------------------------

@@ -1280,24 +1280,26 @@ struct TileRows
     }
 };
 
-// The part [A, B) of the box [C, C + H)^3 inside the tile rows at Lo (tile coordinates); false
-// when they do not meet.
-inline bool ClipToTile(const int32_t* C, int32_t H, const int32_t* Lo, int32_t* A, int32_t* B)
+// The part [A, B) of the box [C, C + H)^3 inside the window [Lo + WA, Lo + WB) of the tile rows
+// at Lo, in tile coordinates; false when they do not meet.
+inline bool ClipToTile(const int32_t* C, int32_t H, const int32_t* Lo, const int32_t* WA, const int32_t* WB, int32_t* A, int32_t* B)
 {
     bool Meets = true;
     for (int K = 0; K < 3; ++K)
     {
-        A[K] = std::max(C[K], Lo[K]) - Lo[K];
-        B[K] = std::min(C[K] + H, Lo[K] + TileRows::kRim) - Lo[K];
+        A[K] = std::max(C[K] - Lo[K], WA[K]);
+        B[K] = std::min(C[K] + H - Lo[K], WB[K]);
         Meets = Meets && A[K] < B[K];
     }
     return Meets;
 }
 
-// The occupied voxels of the tile rows at Lo, from one walk of the nodes that meet them.
-void FillOccupancy(const sbr_svo& S, const int32_t* Lo, TileRows& Out)
+// The occupied voxels of the window [WA, WB) of the tile rows at Lo (its rows cleared first),
+// from one walk of the nodes that meet it.
+void FillOccupancy(const sbr_svo& S, const int32_t* Lo, const int32_t* WA, const int32_t* WB, TileRows& Out)
 {
-    std::memset(Out.Row, 0, sizeof Out.Row);
+    for (int32_t Z = WA[2]; Z < WB[2]; ++Z)
+        for (int32_t Y = WA[1]; Y < WB[1]; ++Y) Out.At(Y, Z) = 0;
     struct Item
     {
         NodeRef R;
@@ -1317,7 +1319,7 @@ void FillOccupancy(const sbr_svo& S, const int32_t* Lo, TileRows& Out)
             const uint32_t O = uint32_t(__builtin_ctz(M));
             const int32_t C[3] = {It.X + int32_t(O & 1) * H, It.Y + int32_t(O >> 1 & 1) * H, It.Z + int32_t(O >> 2) * H};
             int32_t A[3], B[3];
-            if (!ClipToTile(C, H, Lo, A, B)) continue;
+            if (!ClipToTile(C, H, Lo, WA, WB, A, B)) continue;
             if (LeafMask(W) >> O & 1u) Out.SetBox(A, B);
             else St[N++] = Item{S.Child(It.R, O), C[0], C[1], C[2], It.Level + 1};
         }
@@ -1383,25 +1385,57 @@ void RefreshExposed(Txn& T)
     std::sort(Pairs.begin(), Pairs.end());
     Vec<KeyedNormal> Set(HookAllocator<KeyedNormal>(&T.S.Mem));
     TileRows Occ, Rem;
+    const int32_t Full[2][3] = {{0, 0, 0}, {TileRows::kRim, TileRows::kRim, TileRows::kRim}};
     for (size_t I = 0; I < Pairs.size();)
     {
         const uint64_t Tk = Pairs[I].Tile;
         const int32_t Org[3] = {int32_t(Tk & 0x7FFF) * kSide, int32_t(Tk >> 15 & 0x7FFF) * kSide, int32_t(Tk >> 30) * kSide};
         const int32_t Lo[3] = {Org[0] - 1, Org[1] - 1, Org[2] - 1};
-        FillOccupancy(T.S, Lo, Occ);
-        std::memset(Rem.Row, 0, sizeof Rem.Row);
-        for (; I < Pairs.size() && Pairs[I].Tile == Tk; ++I)
+        // The tile's removed voxels, and their extent [RA, RB): the exposed ones lie within one
+        // voxel of it, and their normals read one voxel further.
+        int32_t RA[3] = {TileRows::kRim, TileRows::kRim, TileRows::kRim}, RB[3] = {0, 0, 0};
+        size_t J = I;
+        for (; J < Pairs.size() && Pairs[J].Tile == Tk; ++J)
+        {
+            const int32_t* Bx = &B[size_t(Pairs[J].Box) * 4];
+            int32_t A[3], Bd[3];
+            if (!ClipToTile(Bx, Bx[3], Lo, Full[0], Full[1], A, Bd)) continue;
+            for (int K = 0; K < 3; ++K)
+            {
+                RA[K] = std::min(RA[K], A[K]);
+                RB[K] = std::max(RB[K], Bd[K]);
+            }
+        }
+        int32_t EA[3], EB[3], WA[3], WB[3]; // exposed candidates (inside the tile), window read
+        bool Any = true;
+        for (int K = 0; K < 3; ++K)
+        {
+            EA[K] = std::max(RA[K] - 1, 1);
+            EB[K] = std::min(RB[K] + 1, kSide + 1);
+            WA[K] = std::max(RA[K] - 2, 0);
+            WB[K] = std::min(RB[K] + 2, TileRows::kRim);
+            Any = Any && EA[K] < EB[K];
+        }
+        if (!Any)
+        {
+            I = J;
+            continue;
+        }
+        FillOccupancy(T.S, Lo, WA, WB, Occ);
+        for (int32_t Z = WA[2]; Z < WB[2]; ++Z)
+            for (int32_t Y = WA[1]; Y < WB[1]; ++Y) Rem.At(Y, Z) = 0;
+        for (; I < J; ++I)
         {
             const int32_t* Bx = &B[size_t(Pairs[I].Box) * 4];
             int32_t A[3], Bd[3];
-            if (ClipToTile(Bx, Bx[3], Lo, A, Bd)) Rem.SetBox(A, Bd);
+            if (ClipToTile(Bx, Bx[3], Lo, WA, WB, A, Bd)) Rem.SetBox(A, Bd);
         }
-        constexpr uint64_t kInner = ((uint64_t(1) << kSide) - 1) << 1; // X = 1 .. kSide: the tile, not the rim
-        for (int32_t Z = 1; Z <= kSide; ++Z)
-            for (int32_t Y = 1; Y <= kSide; ++Y)
+        const uint64_t Inner = ((uint64_t(1) << (EB[0] - EA[0])) - 1) << EA[0]; // candidates' X bits
+        for (int32_t Z = EA[2]; Z < EB[2]; ++Z)
+            for (int32_t Y = EA[1]; Y < EB[1]; ++Y)
             {
                 const uint64_t R = Rem.At(Y, Z);
-                uint64_t E = Occ.At(Y, Z) & kInner &
+                uint64_t E = Occ.At(Y, Z) & Inner &
                              (R << 1 | R >> 1 | Rem.At(Y - 1, Z) | Rem.At(Y + 1, Z) | Rem.At(Y, Z - 1) | Rem.At(Y, Z + 1));
                 for (; E; E &= E - 1)
                 {
