@@ -4,6 +4,7 @@
 #pragma once
 
 #include "sabre/sabre.h"
+#include "edit/edit.h" // EditState::Weights (CheckSummaries)
 #include "svo/scene.h"
 
 #include <gtest/gtest.h>
@@ -12,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -235,6 +237,89 @@ inline uint64_t Xorshift(uint64_t& S)
     return S;
 }
 
+// The level of detail the edits keep: every interior octant's record (and the root's attributes)
+// summarises the records below it, as the report's LOD does: the voxel-count-weighted mean colour
+// and the normalised weighted mean normal of the octants of the node it stands for, within the
+// packing's rounding (a cancelling mix of normals only has to be a unit vector). With weights
+// kept (after the first attribute edit), each stored node's weight is the voxel count below it.
+// Recomputed here from the stored records and masks only. "" or the first mismatch.
+inline std::string CheckSummaries(const sbr_svo* S)
+{
+    struct Agg
+    {
+        double W = 0, C[3] = {0, 0, 0}, N[3] = {0, 0, 0};
+    };
+    std::string Err;
+    auto Fail = [&](const std::string& M) {
+        if (Err.empty()) Err = M;
+    };
+    auto Compare = [&](const Agg& A, uint32_t Col, uint32_t Nrm, const std::string& What) {
+        if (S->HasColour)
+        {
+            const sbrv3 G = SBR_UnpackColour(Col);
+            const double Got[3] = {G.X, G.Y, G.Z};
+            for (int K = 0; K < 3; ++K)
+                if (std::fabs(Got[K] - A.C[K] / A.W) > 0.5 / 255.0 + 1e-4)
+                    Fail(What + ": colour channel " + std::to_string(K) + " is " + std::to_string(Got[K]) +
+                         ", the weighted mean below is " + std::to_string(A.C[K] / A.W));
+        }
+        if (S->HasNormal)
+        {
+            const sbrv3 G = SBR_UnpackNormal(Nrm);
+            const double Got[3] = {G.X, G.Y, G.Z};
+            const double L = std::sqrt(A.N[0] * A.N[0] + A.N[1] * A.N[1] + A.N[2] * A.N[2]);
+            if (std::fabs(std::sqrt(Got[0] * Got[0] + Got[1] * Got[1] + Got[2] * Got[2]) - 1) > 1e-4)
+                Fail(What + ": the normal is not a unit vector");
+            if (L > 2e-3 * A.W)
+                for (int K = 0; K < 3; ++K)
+                    if (std::fabs(Got[K] - A.N[K] / L) > 1e-3)
+                        Fail(What + ": normal component " + std::to_string(K) + " is " + std::to_string(Got[K]) +
+                             ", the normalised weighted mean below is " + std::to_string(A.N[K] / L));
+        }
+    };
+    auto Read = [&](const uint8_t* Rec, uint32_t& Col, uint32_t& Nrm) {
+        Col = Nrm = 0;
+        if (S->HasColour) std::memcpy(&Col, Rec + S->ColourOffset, 4);
+        if (S->HasNormal) std::memcpy(&Nrm, Rec + S->NormalOffset, 4);
+    };
+    const bool Weights = S->Edit && S->Edit->Weights;
+    std::function<Agg(sbr::NodeRef, uint32_t, int32_t, int32_t, int32_t)> Walk = [&](sbr::NodeRef R, uint32_t Level, int32_t X,
+                                                                                      int32_t Y, int32_t Z) -> Agg {
+        const uint32_t W = S->Node(R);
+        const int32_t H = int32_t(1) << (S->MaxDepth - Level - 1);
+        Agg Out;
+        for (uint32_t I = 0; I < 8 && Err.empty(); ++I)
+        {
+            if (!(sbr::OccupiedMask(W) >> I & 1u)) continue;
+            const int32_t Cx = X + int32_t(I & 1) * H, Cy = Y + int32_t(I >> 1 & 1) * H, Cz = Z + int32_t(I >> 2) * H;
+            uint32_t Col, Nrm;
+            Read(S->Attr(R, I), Col, Nrm);
+            double Wt = double(H) * H * H;
+            if (!(sbr::LeafMask(W) >> I & 1u))
+            {
+                const Agg Child = Walk(S->Child(R, I), Level + 1, Cx, Cy, Cz);
+                Compare(Child, Col, Nrm,
+                        "the octant of side " + std::to_string(H) + " at " + std::to_string(Cx) + "," + std::to_string(Cy) + "," +
+                            std::to_string(Cz));
+                Wt = Child.W;
+            }
+            const sbrv3 C = SBR_UnpackColour(Col), N = SBR_UnpackNormal(Nrm);
+            Out.W += Wt;
+            Out.C[0] += Wt * C.X, Out.C[1] += Wt * C.Y, Out.C[2] += Wt * C.Z;
+            Out.N[0] += Wt * N.X, Out.N[1] += Wt * N.Y, Out.N[2] += Wt * N.Z;
+        }
+        if (Weights && Err.empty() && std::fabs(S->Blocks[R.Blk]->Weight[R.Slot] - Out.W) > 1e-6 * Out.W)
+            Fail("the node of side " + std::to_string(2 * H) + " at " + std::to_string(X) + "," + std::to_string(Y) + "," +
+                 std::to_string(Z) + " weighs " + std::to_string(S->Blocks[R.Blk]->Weight[R.Slot]) + ", its voxels are " +
+                 std::to_string(Out.W));
+        return Out;
+    };
+    if (!S->AttrStride) return "";
+    const Agg Root = Walk(S->Root, 0, 0, 0, 0);
+    if (Err.empty() && Root.W > 0) Compare(Root, S->RootAttr[0], S->RootAttr[1], "the root");
+    return Err;
+}
+
 // Random inserts, deletes and brushes on a scene and the grid; checks all every CheckEvery ops.
 inline void PropertyRun(uint32_t D, bool Colour, bool Normal, uint32_t Ops, uint32_t CheckEvery, uint64_t Seed, double CompactWaste)
 {
@@ -290,6 +375,7 @@ inline void PropertyRun(uint32_t D, bool Colour, bool Normal, uint32_t Ops, uint
             ExpandInto(S.get(), Got);
             std::string Dd = Diff(Got, G);
             ASSERT_EQ(Dd, "") << "op " << Op << " kind " << Kind << " at " << Cx << "," << Cy << "," << Cz;
+            ASSERT_EQ(CheckSummaries(S.get()), "") << "op " << Op;
         }
     }
 }

@@ -363,11 +363,13 @@ struct Point
         }
         return Summarise(S, A);
     }
-    // Recomputes weights and summaries from level From up to the root (P.R[0..From] current).
-    void UpdatePath(const Path& P, uint32_t From)
+    // Recomputes weights and summaries from level From up to the root (P.R[0..From] current), or
+    // with Stop > 0 only those of levels From..Stop + 1: their summaries reach the records of the
+    // node of level Stop, which the caller recomputes with a path of its own.
+    void UpdatePath(const Path& P, uint32_t From, uint32_t Stop = 0)
     {
         if (!Attrs) return;
-        for (uint32_t J = From;; --J)
+        for (uint32_t J = From; J > Stop || J == 0; --J)
         {
             float Wt;
             const Val V = Summary(P.R[J], J, Wt);
@@ -914,7 +916,9 @@ struct Point
 
     // ---- delete ----
     // Removes voxel (X, Y, Z), a leaf at level L (the deepest); nodes that empty disappear.
-    void RemoveAt(int32_t X, int32_t Y, int32_t Z, Path& P, uint32_t L)
+    // Returns the level of the deepest node left on the voxel's path; Update false: its path is
+    // left for the caller to recompute (UpdatePath(P, level)).
+    uint32_t RemoveAt(int32_t X, int32_t Y, int32_t Z, Path& P, uint32_t L, bool Update = true)
     {
         uint32_t J = L;
         bool ChildGone = false; // octant O[J] of R[J] held a stored node that just disappeared
@@ -965,8 +969,8 @@ struct Point
             }
             SetNode(N, Word);
             if (Attrs) ShrinkRecs(N, PopCount(OccupiedMask(W)), PopCount(OccupiedMask(W) & (Bit - 1u)));
-            UpdatePath(P, J);
-            return;
+            if (Update) UpdatePath(P, J);
+            return J;
         }
     }
 
@@ -1003,12 +1007,20 @@ struct Point
             }
         PrepareChanges();
         // Nothing below throws.
-        RemoveAt(X, Y, Z, P, L);
+        const uint32_t J = RemoveAt(X, Y, Z, P, L, !Normals);
         Removed = true;
-        if (Normals) RefreshNeighbours(X, Y, Z, D);
+        if (Normals)
+        {
+            RefreshNeighbours(X, Y, Z, D);
+            UpdatePath(P, J); // once for the voxel's path and the neighbours' records on it
+        }
         return true;
     }
-    // The six face neighbours of a removed voxel get normals derived from their neighbours.
+    // The six face neighbours of a removed voxel get normals derived from their neighbours. Each
+    // one's summaries are recomputed only below the deepest node it shares with the removed
+    // voxel (a node on the voxel's path, which survives: it holds the neighbour), as any node
+    // holding two face neighbours holds the voxel too; the caller then recomputes the voxel's
+    // path once (before: six paths to the root more, most of a delete with normals).
     void RefreshNeighbours(int32_t X, int32_t Y, int32_t Z, const int32_t (*D)[3])
     {
         for (int I = 0; I < 6; ++I)
@@ -1025,7 +1037,10 @@ struct Point
             if (V.N == Nm) continue;
             V.N = Nm;
             PutVal(N.Blk, R, V);
-            UpdatePath(Q, uint32_t(Lv));
+            // The deepest level whose node holds both voxels: below the highest differing bit.
+            const uint32_t Diff = uint32_t(X ^ Qx) | uint32_t(Y ^ Qy) | uint32_t(Z ^ Qz);
+            const uint32_t Shared = MaxDepth - 1 - (31 - uint32_t(__builtin_clz(Diff)));
+            if (uint32_t(Lv) > Shared) UpdatePath(Q, uint32_t(Lv), Shared);
         }
     }
 };
