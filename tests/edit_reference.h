@@ -239,8 +239,9 @@ inline uint64_t Xorshift(uint64_t& S)
 
 // The level of detail the edits keep: every interior octant's record (and the root's attributes)
 // summarises the records below it, as the report's LOD does: the voxel-count-weighted mean colour
-// and the normalised weighted mean normal of the octants of the node it stands for, within the
-// packing's rounding (a cancelling mix of normals only has to be a unit vector). With weights
+// and the normalised weighted mean normal of the octants of the node it stands for, within two
+// roundings of the packing (a build averages the sampled values before they are rounded, an edit
+// the stored records; a cancelling mix of normals only has to be a unit vector). With weights
 // kept (after the first attribute edit), each stored node's weight is the voxel count below it.
 // Recomputed here from the stored records and masks only. "" or the first mismatch.
 inline std::string CheckSummaries(const sbr_svo* S)
@@ -259,7 +260,7 @@ inline std::string CheckSummaries(const sbr_svo* S)
             const sbrv3 G = SBR_UnpackColour(Col);
             const double Got[3] = {G.X, G.Y, G.Z};
             for (int K = 0; K < 3; ++K)
-                if (std::fabs(Got[K] - A.C[K] / A.W) > 0.5 / 255.0 + 1e-4)
+                if (std::fabs(Got[K] - A.C[K] / A.W) > 1.0 / 255.0 + 1e-4)
                     Fail(What + ": colour channel " + std::to_string(K) + " is " + std::to_string(Got[K]) +
                          ", the weighted mean below is " + std::to_string(A.C[K] / A.W));
         }
@@ -272,7 +273,7 @@ inline std::string CheckSummaries(const sbr_svo* S)
                 Fail(What + ": the normal is not a unit vector");
             if (L > 2e-3 * A.W)
                 for (int K = 0; K < 3; ++K)
-                    if (std::fabs(Got[K] - A.N[K] / L) > 1e-3)
+                    if (std::fabs(Got[K] - A.N[K] / L) > 2e-3)
                         Fail(What + ": normal component " + std::to_string(K) + " is " + std::to_string(Got[K]) +
                              ", the normalised weighted mean below is " + std::to_string(A.N[K] / L));
         }

@@ -369,6 +369,39 @@ TEST(Edit, RemoveBrushRefreshesExposedNormals)
         if (H.Occ[I]) { ASSERT_EQ(H.Nrm[I], Up); }
 }
 
+// The first attribute edit of a built scene fills every node's weight (on worker threads when the
+// tree is large: a d = 9 shell has about 330,000 nodes); the weights and every interior record
+// then agree with the voxels below them, and go on agreeing through single edits and brushes.
+TEST(Edit, FirstEditWeighsTheBuiltTree)
+{
+    const double N = 512;
+    sbr_sphere_params P{};
+    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = 9;
+    Desc.Shape = SBR_SphereShellSampler(&P);
+    Desc.Colour = SBR_SphereColourSampler(&P);
+    Desc.Normal = SBR_SphereNormalSampler(&P);
+    sbr_svo* Raw = nullptr;
+    ASSERT_EQ(SBR_CreateScene(&Desc, &Raw), SBR_OK) << SBR_GetLastError();
+    ScenePtr S(Raw);
+    ASSERT_GT(Stats(S.get()).Nodes, 300000u); // past the size that goes to worker threads
+    ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{256, 256, 26}), SBR_OK) << SBR_GetLastError();
+    ASSERT_TRUE(S->Edit && S->Edit->Weights);
+    ASSERT_EQ(CheckSummaries(S.get()), "");
+    sbr_brush B{};
+    B.Shape = SBR_BRUSH_SPHERE;
+    B.Op = SBR_BRUSH_REMOVE;
+    B.Centre = sbr_dvec3{256, 40, 256};
+    B.Radius = 9;
+    ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, nullptr), SBR_OK) << SBR_GetLastError();
+    const sbr_voxel_attr A{0xFF2040A0u, sbrv3{0, 0, 0}};
+    for (int K = 0; K < 50; ++K) ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{250 + K, 45, 250}, &A), SBR_OK);
+    ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(CheckSummaries(S.get()), "");
+}
+
 TEST(Edit, CoarseBrushes)
 {
     ScenePtr S = Empty(9, true, false);

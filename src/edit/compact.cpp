@@ -1,6 +1,7 @@
 // Compaction (report 8.1.3), attribute weights, the edit invariants of the validator, change
 // tracking for GPU uploads, edit options and empty scenes.
 #include "edit/edit.h"
+#include "svo/build_internal.h" // ParallelFor
 
 #include <algorithm>
 #include <cmath>
@@ -24,18 +25,36 @@ uint64_t WastedSlots(const sbr_svo& S)
 
 namespace {
 
-float FillWeights(sbr_svo& S, NodeRef R, uint32_t Level)
+// Fills the weights of the subtree at R (of level Level); with Split > Level, the nodes of level
+// Split already have theirs (only the levels above them are summed).
+float FillWeights(sbr_svo& S, NodeRef R, uint32_t Level, uint32_t Split = ~0u)
 {
+    if (Level == Split) return S.Blocks[R.Blk]->Weight[R.Slot];
     uint32_t W = S.Node(R);
     uint32_t H = S.MaxDepth - Level - 1;
     float Sum = float(PopCount(LeafMask(W))) * OctantVoxels(H);
     if (NonLeafMask(W))
     {
         NodeRef C = S.FirstChild(R);
-        for (uint32_t I = 0, K = PopCount(NonLeafMask(W)); I < K; ++I) Sum += FillWeights(S, NodeRef{C.Blk, C.Slot + I}, Level + 1);
+        for (uint32_t I = 0, K = PopCount(NonLeafMask(W)); I < K; ++I)
+            Sum += FillWeights(S, NodeRef{C.Blk, C.Slot + I}, Level + 1, Split);
     }
     S.Blocks[R.Blk]->Weight[R.Slot] = Sum;
     return Sum;
+}
+
+// The stored nodes of level L below R (of level Level) into Out (room for 8^(L - Level)).
+void NodesAt(const sbr_svo& S, NodeRef R, uint32_t Level, uint32_t L, NodeRef* Out, size_t& N)
+{
+    if (Level == L)
+    {
+        Out[N++] = R;
+        return;
+    }
+    const uint32_t W = S.Node(R);
+    if (!NonLeafMask(W)) return;
+    const NodeRef C = S.FirstChild(R);
+    for (uint32_t I = 0, K = PopCount(NonLeafMask(W)); I < K; ++I) NodesAt(S, NodeRef{C.Blk, C.Slot + I}, Level + 1, L, Out, N);
 }
 
 // Re-packs the tree into fresh blocks in the build's order: post-order sibling arrays, a new
@@ -309,7 +328,21 @@ void EnsureWeights(sbr_svo& S, EditState& E)
         for (Block* B : S.Blocks) Vec<float>(HookAllocator<float>(&S.Mem)).swap(B->Weight);
         throw;
     }
-    FillWeights(S, S.Root, 0);
+    // The first attribute edit of a scene waits for this: the subtrees of level 3 (up to 512) go to
+    // worker threads when the tree is large (d = 11 shell with colours and normals, 5.3M nodes: a
+    // 62 ms first edit on one thread).
+    constexpr uint32_t kSplit = 3;
+    const uint32_t Threads = ThreadCount(0);
+    if (Threads > 1 && S.MaxDepth > kSplit + 1 && E.Used > (uint64_t(1) << 18))
+    {
+        NodeRef Tasks[1u << (3 * kSplit)];
+        size_t N = 0;
+        NodesAt(S, S.Root, 0, kSplit, Tasks, N);
+        build::ParallelFor(N, Threads, [&](size_t I, uint32_t) { FillWeights(S, Tasks[I], kSplit); });
+        FillWeights(S, S.Root, 0, kSplit);
+    }
+    else
+        FillWeights(S, S.Root, 0);
     E.Weights = true;
 }
 
