@@ -959,6 +959,17 @@ void RunW5(const Options& O)
     }
 }
 
+// W7's brush B: an add of radius 8 (even B) or a remove of radius 5 (odd B) at centre V.
+sbr_brush W7Brush(const sbr_ivec3& V, uint32_t B)
+{
+    sbr_brush Br{};
+    Br.Shape = SBR_BRUSH_SPHERE;
+    Br.Op = B % 2 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
+    Br.Centre = sbr_dvec3{V.X + 0.5, V.Y + 0.5, V.Z + 0.5};
+    Br.Radius = B % 2 ? 5 : 8;
+    return Br;
+}
+
 // W7's brushes on the shell with colours and normals (not a workload of WORKLOADS.md: the same
 // brushes where every changed leaf carries attributes and every remove re-derives the normals
 // it exposes). The add and remove brushes are timed apart; the counts are checked as W7's.
@@ -983,12 +994,7 @@ void RunW7Attributes(const Options& O, const std::vector<sbr_ivec3>& C, uint32_t
         Changed = 0;
         for (uint32_t B = 0; B < Brushes; ++B)
         {
-            const sbr_ivec3& V = C[B / 2];
-            sbr_brush Br{};
-            Br.Shape = SBR_BRUSH_SPHERE;
-            Br.Op = B % 2 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
-            Br.Centre = sbr_dvec3{V.X + 0.5, V.Y + 0.5, V.Z + 0.5};
-            Br.Radius = B % 2 ? 5 : 8;
+            sbr_brush Br = W7Brush(C[B / 2], B);
             Br.Colour = 0xFF3080C0u;
             if (Rep == 0) Expected += PredictSphere(S.S, Br.Centre.X, Br.Centre.Y, Br.Centre.Z, Br.Radius, !(B % 2), int32_t(N));
             uint64_t K = 0;
@@ -1028,12 +1034,7 @@ void RunW7(const Options& O)
         Changed = 0;
         for (uint32_t B = 0; B < Brushes; ++B)
         {
-            const sbr_ivec3& V = C[B / 2];
-            sbr_brush Br{};
-            Br.Shape = SBR_BRUSH_SPHERE;
-            Br.Op = B % 2 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
-            Br.Centre = sbr_dvec3{V.X + 0.5, V.Y + 0.5, V.Z + 0.5};
-            Br.Radius = B % 2 ? 5 : 8;
+            const sbr_brush Br = W7Brush(C[B / 2], B);
             if (Rep == 0) Expected += PredictSphere(S.S, Br.Centre.X, Br.Centre.Y, Br.Centre.Z, Br.Radius, !(B % 2), int32_t(N));
             uint64_t K = 0;
             auto T0 = Clock::now();
@@ -1069,11 +1070,7 @@ void RunW7(const Options& O)
     else Target = std::string("host mirror of the changed ranges (no GPU context: ") + SBR_GetLastError() + ")";
     std::vector<std::vector<uint8_t>> Mirror;
     if (!Rd) Mirror.assign(Info.Blocks + 8, std::vector<uint8_t>(size_t(1) << 20));
-    sbr_brush Br{};
-    Br.Shape = SBR_BRUSH_SPHERE;
-    Br.Op = SBR_BRUSH_ADD;
-    Br.Centre = sbr_dvec3{C[0].X + 0.5, C[0].Y + 0.5, C[0].Z + 0.5};
-    Br.Radius = 8;
+    const sbr_brush Br = W7Brush(C[0], 0);
     auto T0 = Clock::now();
     Check(SBR_ApplyBrush(S.S, &Br, nullptr), "SBR_ApplyBrush");
     const double EditMs = MsSince(T0);

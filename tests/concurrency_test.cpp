@@ -272,17 +272,9 @@ TEST(Concurrency, FirstAttributeEditWeighsOnWorkerThreads)
 {
     // The first edit of a large attribute scene fills the node weights on worker threads (each
     // subtree its own nodes); under ThreadSanitizer any shared write there is reported.
-    const double N = 512;
-    sbr_sphere_params P{};
-    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
-    P.Radius = 0.45 * N;
-    sbr_scene_desc D{};
-    D.MaxDepth = 9;
-    D.Shape = SBR_SphereShellSampler(&P);
-    D.Colour = SBR_SphereColourSampler(&P);
-    D.Normal = SBR_SphereNormalSampler(&P);
+    sbr_sphere_params P;
     Scene S;
-    ASSERT_EQ(SBR_CreateScene(&D, &S.S), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(sbr_test::CreateShell(9, true, P, &S.S), SBR_OK) << SBR_GetLastError();
     const sbr_voxel_attr A{0xFF10E040u, sbrv3{0, 0, 0}};
     ASSERT_EQ(SBR_InsertVoxel(S.S, sbr_ivec3{256, 256, 256}, &A), SBR_OK) << SBR_GetLastError();
     sbr_voxel_info I{};

@@ -374,17 +374,9 @@ TEST(Edit, RemoveBrushRefreshesExposedNormals)
 // then agree with the voxels below them, and go on agreeing through single edits and brushes.
 TEST(Edit, FirstEditWeighsTheBuiltTree)
 {
-    const double N = 512;
-    sbr_sphere_params P{};
-    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
-    P.Radius = 0.45 * N;
-    sbr_scene_desc Desc{};
-    Desc.MaxDepth = 9;
-    Desc.Shape = SBR_SphereShellSampler(&P);
-    Desc.Colour = SBR_SphereColourSampler(&P);
-    Desc.Normal = SBR_SphereNormalSampler(&P);
+    sbr_sphere_params P;
     sbr_svo* Raw = nullptr;
-    ASSERT_EQ(SBR_CreateScene(&Desc, &Raw), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(sbr_test::CreateShell(9, true, P, &Raw), SBR_OK) << SBR_GetLastError();
     ScenePtr S(Raw);
     ASSERT_GT(Stats(S.get()).Nodes, 300000u); // past the size that goes to worker threads
     ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{256, 256, 26}), SBR_OK) << SBR_GetLastError();

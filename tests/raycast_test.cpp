@@ -661,15 +661,9 @@ TEST(Render, DepthImageEqualsPerPixelCastRay)
 
 TEST(Render, W4FarCameraOnShellD8)
 {
-    const double N = 256;
-    sbr_sphere_params P{};
-    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
-    P.Radius = 0.45 * N;
-    sbr_scene_desc D{};
-    D.MaxDepth = 8;
-    D.Shape = SBR_SphereShellSampler(&P);
+    sbr_sphere_params P;
     SceneHandle H;
-    ASSERT_EQ(SBR_CreateScene(&D, &H.S), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(sbr_test::CreateShell(8, false, P, &H.S), SBR_OK) << SBR_GetLastError();
     sbr_view_data V{};
     V.Width = 1280;
     V.Height = 720;

@@ -35,6 +35,25 @@ struct SceneHandle
     ~SceneHandle() { SBR_DestroyScene(S); }
 };
 
+// The workloads' sphere shell at depth D (centre N/2, radius 0.45 N, N = 2^D), with the sphere's
+// colours and normals when Attrs. P holds the sampler parameters (the caller keeps it).
+inline sbr_result CreateShell(uint32_t D, bool Attrs, sbr_sphere_params& P, sbr_svo** Out)
+{
+    const double N = std::ldexp(1.0, int(D));
+    P = sbr_sphere_params{};
+    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = D;
+    Desc.Shape = SBR_SphereShellSampler(&P);
+    if (Attrs)
+    {
+        Desc.Colour = SBR_SphereColourSampler(&P);
+        Desc.Normal = SBR_SphereNormalSampler(&P);
+    }
+    return SBR_CreateScene(&Desc, Out);
+}
+
 // Records every call of a progress callback (sbr_progress_fn); asks to cancel at call number
 // CancelAt (1-based; 0: never).
 struct ProgressLog
