@@ -642,6 +642,7 @@ TEST(Edit, AllocationFailureIsAllOrNothing)
                 sbr_result Res = Apply();
                 FA.Countdown = -1;
                 ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "op " << Op << " fail at " << K << ": " << SBR_GetLastError();
+                ASSERT_EQ(CheckSummaries(S.get()), "") << "op " << Op << " fail at " << K; // interior records rolled back too
                 if (Res == SBR_OK) break;
                 ASSERT_EQ(Res, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
                 ExpandInto(S.get(), Got);
