@@ -82,7 +82,6 @@ namespace {
 enum : uint32_t { kLogNode, kLogFarBlk, kLogFarOff, kLogBase, kLogRec, kLogWeight };
 enum : uint32_t { kFreeNodes, kFreeFar, kFreeRecs };
 
-
 // ---- the transaction ----------------------------------------------------------------------
 struct Txn
 {
