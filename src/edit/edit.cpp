@@ -1364,22 +1364,32 @@ void RefreshExposed(Txn& T)
     for (size_t I = 0; I + 3 < B.size(); I += 4)
     {
         const int32_t H = B[I + 3];
-        int32_t Lo[3], Hi[3]; // the tiles meeting the box grown by one voxel (its face neighbours)
+        // The tiles meeting the box grown by one voxel (its face neighbours), [Lo, Hi], less those
+        // inside the box, [In, InHi] (they hold none of them): a shell one tile thick, visited
+        // row by row, so that a large box costs its surface, not its volume.
+        int32_t Lo[3], Hi[3], In[3], InHi[3];
         for (int K = 0; K < 3; ++K)
         {
             Lo[K] = std::max(B[I + K] - 1, 0) / kSide;
             Hi[K] = std::min(B[I + K] + H, N - 1) / kSide;
+            In[K] = (B[I + K] + kSide - 1) / kSide;
+            InHi[K] = (B[I + K] + H) / kSide - 1;
         }
+        const uint32_t Box = uint32_t(I / 4);
+        auto Add = [&](int32_t X, int32_t Y, int32_t Z) {
+            Pairs.push_back(TileBox{uint64_t(X) | uint64_t(Y) << 15 | uint64_t(Z) << 30, Box});
+        };
         for (int32_t Z = Lo[2]; Z <= Hi[2]; ++Z)
             for (int32_t Y = Lo[1]; Y <= Hi[1]; ++Y)
-                for (int32_t X = Lo[0]; X <= Hi[0]; ++X)
+            {
+                if (Y < In[1] || Y > InHi[1] || Z < In[2] || Z > InHi[2] || In[0] > InHi[0])
+                    for (int32_t X = Lo[0]; X <= Hi[0]; ++X) Add(X, Y, Z);
+                else // the row crosses the box's inside: only its ends
                 {
-                    // A tile inside the box holds none of its face neighbours.
-                    const int32_t P[3] = {X * kSide, Y * kSide, Z * kSide};
-                    bool Inside = true;
-                    for (int K = 0; K < 3; ++K) Inside = Inside && P[K] >= B[I + K] && P[K] + kSide <= B[I + K] + H;
-                    if (!Inside) Pairs.push_back(TileBox{uint64_t(X) | uint64_t(Y) << 15 | uint64_t(Z) << 30, uint32_t(I / 4)});
+                    for (int32_t X = Lo[0]; X < In[0]; ++X) Add(X, Y, Z);
+                    for (int32_t X = InHi[0] + 1; X <= Hi[0]; ++X) Add(X, Y, Z);
                 }
+            }
     }
     std::sort(Pairs.begin(), Pairs.end());
     Vec<KeyedNormal> Set(HookAllocator<KeyedNormal>(&T.S.Mem));
