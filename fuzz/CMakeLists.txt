@@ -40,3 +40,11 @@ target_compile_options(fuzz_vox PRIVATE -fsanitize=fuzzer,address,undefined -g)
 target_link_options(fuzz_vox PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(fuzz_vox PRIVATE sabre_fuzz)
 target_compile_features(fuzz_vox PRIVATE cxx_std_17)
+
+# Edits: single voxels, brushes, compaction and the nearest-slot edits on an empty scene
+# (fuzz_edits.cpp: validator and voxel counts after every call).
+add_executable(fuzz_edits fuzz_edits.cpp)
+target_compile_options(fuzz_edits PRIVATE -fsanitize=fuzzer,address,undefined -g)
+target_link_options(fuzz_edits PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(fuzz_edits PRIVATE sabre_fuzz)
+target_compile_features(fuzz_edits PRIVATE cxx_std_17)

@@ -1,0 +1,205 @@
+// libFuzzer target for the edits (docs/RELIABILITY.md): the input bytes choose an empty scene
+// (depth 1..7, colours, normals, the compaction threshold, whether exposed normals are kept) and
+// then a sequence of edits: single-voxel inserts and deletes (in range or not, by voxel or by
+// world position, NaN included), sphere and box brushes of any op and size (zero, negative,
+// non-finite, huge, partly outside), compactions, and the nearest leaf / free slot along a ray
+// followed by the edit the viewer makes there. Whatever the input, every call must return a
+// documented result, the scene must pass the validator after each one (edits are all or
+// nothing), and the voxel count must move exactly as the edit reports: +1 / -1 for an insert into
+// an empty voxel / a delete of an occupied one (as SBR_QueryVoxel saw it), +changed / -changed
+// for an add / remove brush, nothing for a paint or a compaction.
+// Build: scripts/ci_fuzz.sh (clang, -fsanitize=fuzzer,address,undefined).
+#include "sabre/sabre.h"
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+
+namespace {
+
+struct Reader
+{
+    const uint8_t* P;
+    size_t N;
+    template <typename T> T Get()
+    {
+        T V{};
+        size_t K = N < sizeof(T) ? N : sizeof(T);
+        std::memcpy(&V, P, K);
+        P += K;
+        N -= K;
+        return V;
+    }
+};
+
+[[noreturn]] void Die(const char* What, int Step)
+{
+    std::fprintf(stderr, "fuzz_edits: %s at step %d (%s)\n", What, Step, SBR_GetLastError());
+    std::abort();
+}
+
+bool Documented(sbr_result R)
+{
+    return R == SBR_OK || R == SBR_ERROR_INVALID_ARGUMENT || R == SBR_ERROR_OUT_OF_RANGE || R == SBR_ERROR_OUT_OF_MEMORY;
+}
+
+uint64_t Voxels(const sbr_svo* S, int Step)
+{
+    sbr_scene_stats St{};
+    if (SBR_GetSceneStats(S, &St) != SBR_OK) Die("SBR_GetSceneStats failed", Step);
+    return St.Voxels;
+}
+
+// A coordinate near the scene: mostly inside [0, N), sometimes just outside or anywhere.
+int32_t Coord(Reader& R, int32_t N)
+{
+    const uint8_t B = R.Get<uint8_t>();
+    if (B < 240) return int32_t(B) % (N + 2) - 1;
+    return R.Get<int32_t>();
+}
+
+// A size for a brush: small mostly, sometimes zero, negative, huge or not finite.
+double BrushSize(Reader& R, int32_t N)
+{
+    const uint8_t B = R.Get<uint8_t>();
+    switch (B % 16)
+    {
+    case 0: return 0;
+    case 1: return -1.5;
+    case 2: return std::numeric_limits<double>::quiet_NaN();
+    case 3: return std::numeric_limits<double>::infinity();
+    case 4: return 4.0 * N;
+    default: return 0.25 * (1 + B / 16) + double(B % 4) * 0.5;
+    }
+}
+
+double Centre(Reader& R, int32_t N)
+{
+    const uint8_t B = R.Get<uint8_t>();
+    if (B == 255) return std::numeric_limits<double>::quiet_NaN();
+    return double(int32_t(B) % (N + 4) - 2) + 0.25 * double(B % 4);
+}
+
+} // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
+{
+    Reader R{Data, Size};
+    const uint8_t Flags = R.Get<uint8_t>();
+    sbr_empty_scene_desc E{};
+    E.MaxDepth = 1u + R.Get<uint8_t>() % 7u;
+    E.HasColour = Flags & 1u;
+    E.HasNormal = (Flags >> 1) & 1u;
+    sbr_svo* S = nullptr;
+    if (SBR_CreateEmptyScene(&E, &S) != SBR_OK || !S) Die("SBR_CreateEmptyScene failed", -1);
+    const int32_t N = int32_t(1) << E.MaxDepth;
+    sbr_edit_options O{};
+    static const double kWaste[4] = {0, 0.05, -1, 0.5};
+    O.CompactWaste = kWaste[(Flags >> 2) & 3u];
+    O.KeepNeighbourNormals = (Flags >> 4) & 1u;
+    if (SBR_SetEditOptions(S, &O) != SBR_OK) Die("SBR_SetEditOptions failed", -1);
+
+    uint64_t Count = 0;
+    for (int Step = 0; Step < 256 && R.N > 0; ++Step)
+    {
+        const uint8_t Kind = R.Get<uint8_t>();
+        sbr_result Res = SBR_OK;
+        int64_t Expect = 0; // the change of the voxel count when the call succeeds
+        switch (Kind % 8)
+        {
+        case 0:
+        case 1:
+        case 2: // a single voxel, inserted or deleted
+        {
+            const sbr_ivec3 V{Coord(R, N), Coord(R, N), Coord(R, N)};
+            sbr_voxel_info I{};
+            const bool Inside = V.X >= 0 && V.Y >= 0 && V.Z >= 0 && V.X < N && V.Y < N && V.Z < N;
+            if (Inside && SBR_QueryVoxel(S, V, &I) != SBR_OK) Die("SBR_QueryVoxel failed inside the scene", Step);
+            if (Kind % 8 == 2)
+            {
+                Res = SBR_DeleteVoxel(S, V);
+                Expect = I.Occupied ? -1 : 0;
+            }
+            else
+            {
+                sbr_voxel_attr A{};
+                A.Colour = R.Get<uint32_t>();
+                const uint8_t Nb = R.Get<uint8_t>();
+                A.Normal = Nb < 200 ? sbrv3{0, 0, 0} : Nb < 250 ? sbrv3{float(Nb % 3) - 1, 1, 0} : sbrv3{NAN, 0, 0};
+                Res = SBR_InsertVoxel(S, V, Kind % 8 == 0 ? &A : nullptr);
+                Expect = I.Occupied ? 0 : 1;
+            }
+            if (!Inside && Res == SBR_OK) Die("an edit outside the scene succeeded", Step);
+            break;
+        }
+        case 3: // a single voxel by world position (the unit cube scene: voxel size 1 / N)
+        {
+            const sbr_dvec3 P{Centre(R, N) / N, Centre(R, N) / N, Centre(R, N) / N};
+            sbr_ivec3 V{};
+            const bool Known = SBR_WorldToVoxel(S, P, &V) == SBR_OK;
+            sbr_voxel_info I{};
+            if (Known && SBR_QueryVoxel(S, V, &I) != SBR_OK) Die("SBR_QueryVoxel failed on SBR_WorldToVoxel's voxel", Step);
+            if (R.Get<uint8_t>() & 1u)
+            {
+                Res = SBR_InsertVoxelAt(S, P, nullptr);
+                Expect = I.Occupied ? 0 : 1;
+            }
+            else
+            {
+                Res = SBR_DeleteVoxelAt(S, P);
+                Expect = I.Occupied ? -1 : 0;
+            }
+            if (!Known && Res == SBR_OK) Die("an edit at a position SBR_WorldToVoxel refuses succeeded", Step);
+            break;
+        }
+        case 4:
+        case 5: // a brush
+        {
+            sbr_brush B{};
+            const uint8_t Bb = R.Get<uint8_t>();
+            B.Shape = Bb & 1u ? SBR_BRUSH_BOX : SBR_BRUSH_SPHERE;
+            B.Op = sbr_brush_op(Bb / 2 % 3);
+            B.Centre = sbr_dvec3{Centre(R, N), Centre(R, N), Centre(R, N)};
+            B.Radius = BrushSize(R, N);
+            B.HalfExtent = sbr_dvec3{BrushSize(R, N), BrushSize(R, N), BrushSize(R, N)};
+            B.Colour = R.Get<uint32_t>();
+            if (Bb & 64u) B.Normal = sbrv3{0, 0, 1};
+            uint64_t Changed = 0;
+            Res = SBR_ApplyBrush(S, &B, &Changed);
+            if (Res == SBR_OK) Expect = B.Op == SBR_BRUSH_ADD ? int64_t(Changed) : B.Op == SBR_BRUSH_REMOVE ? -int64_t(Changed) : 0;
+            break;
+        }
+        case 6: // compaction
+            Res = SBR_CompactScene(S);
+            break;
+        default: // the viewer's place / destroy: the slot a ray picks, then the edit there
+        {
+            const sbr_dvec3 Org{Centre(R, N) / N, Centre(R, N) / N, -0.5};
+            const sbr_dvec3 Dir{double(int8_t(R.Get<uint8_t>())) / 128.0, double(int8_t(R.Get<uint8_t>())) / 128.0, 1.0};
+            uint32_t Found = 0;
+            sbr_ivec3 V{};
+            const bool Place = Kind & 8u;
+            Res = Place ? SBR_GetNearestFreeSlot(S, Org, Dir, &Found, &V) : SBR_GetNearestLeafSlot(S, Org, Dir, &Found, &V);
+            if (!Documented(Res)) Die("a nearest-slot query returned an undocumented result", Step);
+            if (Res != SBR_OK || !Found) continue;
+            sbr_voxel_info I{};
+            if (SBR_QueryVoxel(S, V, &I) != SBR_OK) Die("the slot a ray found is outside the scene", Step);
+            if (Place == bool(I.Occupied)) Die("the nearest free slot is occupied, or the nearest leaf empty", Step);
+            Res = Place ? SBR_InsertVoxel(S, V, nullptr) : SBR_DeleteVoxel(S, V);
+            Expect = Place ? 1 : -1;
+            break;
+        }
+        }
+        if (!Documented(Res)) Die("an edit returned an undocumented result", Step);
+        if (SBR_ValidateScene(S) != SBR_OK) Die("the scene fails the validator", Step);
+        const uint64_t Now = Voxels(S, Step);
+        if (Res == SBR_OK && int64_t(Now) - int64_t(Count) != Expect) Die("the voxel count moved otherwise than the edit says", Step);
+        if (Res != SBR_OK && Now != Count) Die("a failed edit changed the voxel count", Step);
+        Count = Now;
+    }
+    SBR_DestroyScene(S);
+    return 0;
+}
