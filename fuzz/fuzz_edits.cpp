@@ -7,16 +7,20 @@
 // documented result, the scene must pass the validator after each one (edits are all or
 // nothing), and the voxel count must move exactly as the edit reports: +1 / -1 for an insert into
 // an empty voxel / a delete of an occupied one (as SBR_QueryVoxel saw it), +changed / -changed
-// for an add / remove brush, nothing for a paint or a compaction.
+// for an add / remove brush, nothing for a paint or a compaction. Scenes of depth 4 or less also
+// keep a dense occupancy grid, updated from the definitions in sabre.h, that the tree must equal
+// voxel for voxel at the end.
 // Build: scripts/ci_fuzz.sh (clang, -fsanitize=fuzzer,address,undefined).
 #include "sabre/sabre.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 namespace {
 
@@ -83,6 +87,43 @@ double Centre(Reader& R, int32_t N)
     return double(int32_t(B) % (N + 4) - 2) + 0.25 * double(B % 4);
 }
 
+// Occupancy by the definitions of sabre.h: voxel (x, y, z) has its centre at (x, y, z) + 0.5.
+struct Grid
+{
+    int32_t N = 0;
+    std::vector<uint8_t> Occ; // empty: not kept (deeper scenes)
+    bool Inside(int32_t X, int32_t Y, int32_t Z) const { return X >= 0 && Y >= 0 && Z >= 0 && X < N && Y < N && Z < N; }
+    void Set(sbr_ivec3 V, bool On)
+    {
+        if (!Occ.empty() && Inside(V.X, V.Y, V.Z)) Occ[size_t(V.X) + size_t(N) * (size_t(V.Y) + size_t(N) * size_t(V.Z))] = On;
+    }
+    void Brush(const sbr_brush& B)
+    {
+        if (Occ.empty() || B.Op == SBR_BRUSH_PAINT) return;
+        const double C[3] = {B.Centre.X, B.Centre.Y, B.Centre.Z};
+        const double Reach[3] = {B.Shape == SBR_BRUSH_SPHERE ? B.Radius : B.HalfExtent.X,
+                                 B.Shape == SBR_BRUSH_SPHERE ? B.Radius : B.HalfExtent.Y,
+                                 B.Shape == SBR_BRUSH_SPHERE ? B.Radius : B.HalfExtent.Z};
+        int32_t Lo[3], Hi[3]; // the voxels whose centres can be inside, within the scene
+        for (int K = 0; K < 3; ++K)
+        {
+            Lo[K] = int32_t(std::max(0.0, std::floor(C[K] - Reach[K] - 1)));
+            Hi[K] = int32_t(std::min(double(N - 1), std::ceil(C[K] + Reach[K] + 1)));
+        }
+        for (int32_t Z = Lo[2]; Z <= Hi[2]; ++Z)
+            for (int32_t Y = Lo[1]; Y <= Hi[1]; ++Y)
+                for (int32_t X = Lo[0]; X <= Hi[0]; ++X)
+                {
+                    const double D[3] = {X + 0.5 - B.Centre.X, Y + 0.5 - B.Centre.Y, Z + 0.5 - B.Centre.Z};
+                    const bool In = B.Shape == SBR_BRUSH_SPHERE
+                                        ? D[0] * D[0] + D[1] * D[1] + D[2] * D[2] <= B.Radius * B.Radius
+                                        : std::fabs(D[0]) <= B.HalfExtent.X && std::fabs(D[1]) <= B.HalfExtent.Y &&
+                                              std::fabs(D[2]) <= B.HalfExtent.Z;
+                    if (In) Set(sbr_ivec3{X, Y, Z}, B.Op == SBR_BRUSH_ADD);
+                }
+    }
+};
+
 } // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
@@ -102,6 +143,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
     O.KeepNeighbourNormals = (Flags >> 4) & 1u;
     if (SBR_SetEditOptions(S, &O) != SBR_OK) Die("SBR_SetEditOptions failed", -1);
 
+    Grid G;
+    G.N = N;
+    if (E.MaxDepth <= 4) G.Occ.assign(size_t(N) * N * N, 0);
     uint64_t Count = 0;
     for (int Step = 0; Step < 256 && R.N > 0; ++Step)
     {
@@ -122,6 +166,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             {
                 Res = SBR_DeleteVoxel(S, V);
                 Expect = I.Occupied ? -1 : 0;
+                if (Res == SBR_OK) G.Set(V, false);
             }
             else
             {
@@ -131,6 +176,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
                 A.Normal = Nb < 200 ? sbrv3{0, 0, 0} : Nb < 250 ? sbrv3{float(Nb % 3) - 1, 1, 0} : sbrv3{NAN, 0, 0};
                 Res = SBR_InsertVoxel(S, V, Kind % 8 == 0 ? &A : nullptr);
                 Expect = I.Occupied ? 0 : 1;
+                if (Res == SBR_OK) G.Set(V, true);
             }
             if (!Inside && Res == SBR_OK) Die("an edit outside the scene succeeded", Step);
             break;
@@ -142,7 +188,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             const bool Known = SBR_WorldToVoxel(S, P, &V) == SBR_OK;
             sbr_voxel_info I{};
             if (Known && SBR_QueryVoxel(S, V, &I) != SBR_OK) Die("SBR_QueryVoxel failed on SBR_WorldToVoxel's voxel", Step);
-            if (R.Get<uint8_t>() & 1u)
+            const bool Ins = R.Get<uint8_t>() & 1u;
+            if (Ins)
             {
                 Res = SBR_InsertVoxelAt(S, P, nullptr);
                 Expect = I.Occupied ? 0 : 1;
@@ -152,6 +199,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
                 Res = SBR_DeleteVoxelAt(S, P);
                 Expect = I.Occupied ? -1 : 0;
             }
+            if (Res == SBR_OK) G.Set(V, Ins);
             if (!Known && Res == SBR_OK) Die("an edit at a position SBR_WorldToVoxel refuses succeeded", Step);
             break;
         }
@@ -169,7 +217,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             if (Bb & 64u) B.Normal = sbrv3{0, 0, 1};
             uint64_t Changed = 0;
             Res = SBR_ApplyBrush(S, &B, &Changed);
-            if (Res == SBR_OK) Expect = B.Op == SBR_BRUSH_ADD ? int64_t(Changed) : B.Op == SBR_BRUSH_REMOVE ? -int64_t(Changed) : 0;
+            if (Res == SBR_OK)
+            {
+                Expect = B.Op == SBR_BRUSH_ADD ? int64_t(Changed) : B.Op == SBR_BRUSH_REMOVE ? -int64_t(Changed) : 0;
+                G.Brush(B);
+            }
             break;
         }
         case 6: // compaction
@@ -190,6 +242,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             if (Place == bool(I.Occupied)) Die("the nearest free slot is occupied, or the nearest leaf empty", Step);
             Res = Place ? SBR_InsertVoxel(S, V, nullptr) : SBR_DeleteVoxel(S, V);
             Expect = Place ? 1 : -1;
+            if (Res == SBR_OK) G.Set(V, Place);
             break;
         }
         }
@@ -200,6 +253,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
         if (Res != SBR_OK && Now != Count) Die("a failed edit changed the voxel count", Step);
         Count = Now;
     }
+    if (!G.Occ.empty())
+        for (int32_t Z = 0; Z < N; ++Z)
+            for (int32_t Y = 0; Y < N; ++Y)
+                for (int32_t X = 0; X < N; ++X)
+                {
+                    sbr_voxel_info I{};
+                    if (SBR_QueryVoxel(S, sbr_ivec3{X, Y, Z}, &I) != SBR_OK) Die("SBR_QueryVoxel failed inside the scene", -2);
+                    if (bool(I.Occupied) != bool(G.Occ[size_t(X) + size_t(N) * (size_t(Y) + size_t(N) * size_t(Z))]))
+                        Die("the tree and the dense reference differ", -2);
+                }
     SBR_DestroyScene(S);
     return 0;
 }
