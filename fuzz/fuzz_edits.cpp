@@ -13,6 +13,8 @@
 // Build: scripts/ci_fuzz.sh (clang, -fsanitize=fuzzer,address,undefined).
 #include "sabre/sabre.h"
 
+#include "fuzz_reader.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -24,20 +26,7 @@
 
 namespace {
 
-struct Reader
-{
-    const uint8_t* P;
-    size_t N;
-    template <typename T> T Get()
-    {
-        T V{};
-        size_t K = N < sizeof(T) ? N : sizeof(T);
-        std::memcpy(&V, P, K);
-        P += K;
-        N -= K;
-        return V;
-    }
-};
+using fuzz::Reader;
 
 [[noreturn]] void Die(const char* What, int Step)
 {

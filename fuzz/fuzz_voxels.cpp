@@ -6,6 +6,8 @@
 // Build: cmake -DSABRE_BUILD_FUZZERS=ON with clang (scripts/ci_fuzz.sh does it).
 #include "sabre/sabre.h"
 
+#include "fuzz_reader.h"
+
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -14,20 +16,7 @@
 
 namespace {
 
-struct Reader
-{
-    const uint8_t* P;
-    size_t N;
-    template <typename T> T Get()
-    {
-        T V{};
-        size_t K = N < sizeof(T) ? N : sizeof(T);
-        std::memcpy(&V, P, K);
-        P += K;
-        N -= K;
-        return V;
-    }
-};
+using fuzz::Reader;
 
 [[noreturn]] void Die(const char* What)
 {
