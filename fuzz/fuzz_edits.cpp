@@ -3,7 +3,7 @@
 // then a sequence of edits: single-voxel inserts and deletes (in range or not, by voxel or by
 // world position, NaN included), sphere and box brushes of any op and size (zero, negative,
 // non-finite, huge, partly outside), compactions, and the nearest leaf / free slot along a ray
-// followed by the edit the viewer makes there. Whatever the input, every call must return a
+// followed by the edit the viewer makes there (at most 48 brushes an input, the rest skipped). Whatever the input, every call must return a
 // documented result, the scene must pass the validator after each one (edits are all or
 // nothing), and the voxel count must move exactly as the edit reports: +1 / -1 for an insert into
 // an empty voxel / a delete of an occupied one (as SBR_QueryVoxel saw it), +changed / -changed
@@ -136,6 +136,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
     G.N = N;
     if (E.MaxDepth <= 4) G.Occ.assign(size_t(N) * N * N, 0);
     uint64_t Count = 0;
+    int Brushes = 0;
     for (int Step = 0; Step < 256 && R.N > 0; ++Step)
     {
         const uint8_t Kind = R.Get<uint8_t>();
@@ -204,6 +205,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             B.HalfExtent = sbr_dvec3{BrushSize(R, N), BrushSize(R, N), BrushSize(R, N)};
             B.Colour = R.Get<uint32_t>();
             if (Bb & 64u) B.Normal = sbrv3{0, 0, 1};
+            // At most 48 brushes an input: a large remove with normals at depth 7 takes up to
+            // 0.2 s under the sanitizers, and an input must stay well inside the 20 s timeout.
+            if (++Brushes > 48) continue;
             uint64_t Changed = 0;
             Res = SBR_ApplyBrush(S, &B, &Changed);
             if (Res == SBR_OK)
