@@ -1249,19 +1249,6 @@ void RunShape(Txn& T, const Shape& Sh, const Painter& P, uint64_t* Changed, Vec<
     if (Changed) *Changed += En.Changed;
 }
 
-// An occupied voxel next to removed ones gets a normal derived from its neighbours (kept when
-// they cancel).
-void RefreshNormal(Txn& T, int32_t X, int32_t Y, int32_t Z)
-{
-    if (!Lookup(T.S, X, Y, Z, nullptr)) return;
-    Painter Q{};
-    Q.Operation = kPaint;
-    Q.SetC = false;
-    Q.HasNormal = true;
-    if (!DeriveNormal(T.S, X, Y, Z, Q.V.N)) return;
-    RunShape(T, PointShape{X, Y, Z}, Q, nullptr);
-}
-
 // Voxels [X0, X0 + kRim)^3, a tile of kSide^3 and the one-voxel rim around it, as one 64-bit
 // row of X bits for each Y and Z: bit X of Row[Y + kRim * Z] is voxel (X0 + X, Y0 + Y, Z0 + Z).
 struct TileRows
@@ -1599,13 +1586,10 @@ sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
     Painter P{};
     P.Operation = kRemove;
     PointShape Sh{V.X, V.Y, V.Z};
+    // A one-voxel remove brush: the face neighbours it exposes get derived normals as a brush's do.
     Transact(*S, [&](Txn& T) {
         uint64_t Changed = 0;
-        RunShape(T, Sh, P, &Changed);
-        if (!Changed || !S->HasNormal || !T.E.NeighbourNormals) return;
-        // The six face neighbours the delete exposed get normals derived from their neighbours.
-        static const int32_t D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
-        for (const auto& d : D) RefreshNormal(T, V.X + d[0], V.Y + d[1], V.Z + d[2]);
+        RunBrush(T, Sh, P, &Changed);
     }, &V);
 }
 
