@@ -13,16 +13,16 @@
 // Build: scripts/ci_fuzz.sh (clang, -fsanitize=fuzzer,address,undefined).
 #include "sabre/sabre.h"
 
+#include "../tests/dense_grid.h" // the edit tests' dense reference (occupancy from sabre.h's definitions)
 #include "fuzz_reader.h"
 
-#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
-#include <vector>
+#include <memory>
 
 namespace {
 
@@ -76,43 +76,6 @@ double Centre(Reader& R, int32_t N)
     return double(int32_t(B) % (N + 4) - 2) + 0.25 * double(B % 4);
 }
 
-// Occupancy by the definitions of sabre.h: voxel (x, y, z) has its centre at (x, y, z) + 0.5.
-struct Grid
-{
-    int32_t N = 0;
-    std::vector<uint8_t> Occ; // empty: not kept (deeper scenes)
-    bool Inside(int32_t X, int32_t Y, int32_t Z) const { return X >= 0 && Y >= 0 && Z >= 0 && X < N && Y < N && Z < N; }
-    void Set(sbr_ivec3 V, bool On)
-    {
-        if (!Occ.empty() && Inside(V.X, V.Y, V.Z)) Occ[size_t(V.X) + size_t(N) * (size_t(V.Y) + size_t(N) * size_t(V.Z))] = On;
-    }
-    void Brush(const sbr_brush& B)
-    {
-        if (Occ.empty() || B.Op == SBR_BRUSH_PAINT) return;
-        const double C[3] = {B.Centre.X, B.Centre.Y, B.Centre.Z};
-        const double Reach[3] = {B.Shape == SBR_BRUSH_SPHERE ? B.Radius : B.HalfExtent.X,
-                                 B.Shape == SBR_BRUSH_SPHERE ? B.Radius : B.HalfExtent.Y,
-                                 B.Shape == SBR_BRUSH_SPHERE ? B.Radius : B.HalfExtent.Z};
-        int32_t Lo[3], Hi[3]; // the voxels whose centres can be inside, within the scene
-        for (int K = 0; K < 3; ++K)
-        {
-            Lo[K] = int32_t(std::max(0.0, std::floor(C[K] - Reach[K] - 1)));
-            Hi[K] = int32_t(std::min(double(N - 1), std::ceil(C[K] + Reach[K] + 1)));
-        }
-        for (int32_t Z = Lo[2]; Z <= Hi[2]; ++Z)
-            for (int32_t Y = Lo[1]; Y <= Hi[1]; ++Y)
-                for (int32_t X = Lo[0]; X <= Hi[0]; ++X)
-                {
-                    const double D[3] = {X + 0.5 - B.Centre.X, Y + 0.5 - B.Centre.Y, Z + 0.5 - B.Centre.Z};
-                    const bool In = B.Shape == SBR_BRUSH_SPHERE
-                                        ? D[0] * D[0] + D[1] * D[1] + D[2] * D[2] <= B.Radius * B.Radius
-                                        : std::fabs(D[0]) <= B.HalfExtent.X && std::fabs(D[1]) <= B.HalfExtent.Y &&
-                                              std::fabs(D[2]) <= B.HalfExtent.Z;
-                    if (In) Set(sbr_ivec3{X, Y, Z}, B.Op == SBR_BRUSH_ADD);
-                }
-    }
-};
-
 } // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
@@ -132,9 +95,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
     O.KeepNeighbourNormals = (Flags >> 4) & 1u;
     if (SBR_SetEditOptions(S, &O) != SBR_OK) Die("SBR_SetEditOptions failed", -1);
 
-    Grid G;
-    G.N = N;
-    if (E.MaxDepth <= 4) G.Occ.assign(size_t(N) * N * N, 0);
+    std::unique_ptr<edit_test::Grid> G; // occupancy only (its attributes are checked by the tests)
+    if (E.MaxDepth <= 4) G = std::make_unique<edit_test::Grid>(N, false, false);
+    auto Put = [&](sbr_ivec3 V, bool On) {
+        if (G && G->In(V.X, V.Y, V.Z)) On ? G->Set(V.X, V.Y, V.Z, 0, 0) : G->Clear(V.X, V.Y, V.Z);
+    };
     uint64_t Count = 0;
     int Brushes = 0;
     for (int Step = 0; Step < 256 && R.N > 0; ++Step)
@@ -156,7 +121,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             {
                 Res = SBR_DeleteVoxel(S, V);
                 Expect = I.Occupied ? -1 : 0;
-                if (Res == SBR_OK) G.Set(V, false);
+                if (Res == SBR_OK) Put(V, false);
             }
             else
             {
@@ -166,7 +131,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
                 A.Normal = Nb < 200 ? sbrv3{0, 0, 0} : Nb < 250 ? sbrv3{float(Nb % 3) - 1, 1, 0} : sbrv3{NAN, 0, 0};
                 Res = SBR_InsertVoxel(S, V, Kind % 8 == 0 ? &A : nullptr);
                 Expect = I.Occupied ? 0 : 1;
-                if (Res == SBR_OK) G.Set(V, true);
+                if (Res == SBR_OK) Put(V, true);
             }
             if (!Inside && Res == SBR_OK) Die("an edit outside the scene succeeded", Step);
             break;
@@ -189,7 +154,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
                 Res = SBR_DeleteVoxelAt(S, P);
                 Expect = I.Occupied ? -1 : 0;
             }
-            if (Res == SBR_OK) G.Set(V, Ins);
+            if (Res == SBR_OK) Put(V, Ins);
             if (!Known && Res == SBR_OK) Die("an edit at a position SBR_WorldToVoxel refuses succeeded", Step);
             break;
         }
@@ -213,7 +178,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             if (Res == SBR_OK)
             {
                 Expect = B.Op == SBR_BRUSH_ADD ? int64_t(Changed) : B.Op == SBR_BRUSH_REMOVE ? -int64_t(Changed) : 0;
-                G.Brush(B);
+                if (G) G->Brush(B);
             }
             break;
         }
@@ -235,7 +200,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             if (Place == bool(I.Occupied)) Die("the nearest free slot is occupied, or the nearest leaf empty", Step);
             Res = Place ? SBR_InsertVoxel(S, V, nullptr) : SBR_DeleteVoxel(S, V);
             Expect = Place ? 1 : -1;
-            if (Res == SBR_OK) G.Set(V, Place);
+            if (Res == SBR_OK) Put(V, Place);
             break;
         }
         }
@@ -246,14 +211,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
         if (Res != SBR_OK && Now != Count) Die("a failed edit changed the voxel count", Step);
         Count = Now;
     }
-    if (!G.Occ.empty())
+    if (G)
         for (int32_t Z = 0; Z < N; ++Z)
             for (int32_t Y = 0; Y < N; ++Y)
                 for (int32_t X = 0; X < N; ++X)
                 {
                     sbr_voxel_info I{};
                     if (SBR_QueryVoxel(S, sbr_ivec3{X, Y, Z}, &I) != SBR_OK) Die("SBR_QueryVoxel failed inside the scene", -2);
-                    if (bool(I.Occupied) != bool(G.Occ[size_t(X) + size_t(N) * (size_t(Y) + size_t(N) * size_t(Z))]))
+                    if (bool(I.Occupied) != G->Get(X, Y, Z))
                         Die("the tree and the dense reference differ", -2);
                 }
     SBR_DestroyScene(S);
