@@ -124,6 +124,18 @@ inline void ListChanged(sbr_svo& S, EditState& E, uint32_t Blk)
     B->Edit.Listed = 1;
 }
 inline void WidenRange(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { R.Add(Lo, Hi); }
+// A write the single-voxel paths make without undo (their changes are all prepared first): nodes
+// [Lo, Hi) of block Blk join its dirty ranges; WriteNode stores one word and marks it.
+inline void MarkNodes(sbr_svo& S, EditState& E, uint32_t Blk, uint32_t Lo, uint32_t Hi)
+{
+    ListChanged(S, E, Blk);
+    WidenRange(S.Blocks[Blk]->Edit.DirtyNodes, Lo, Hi);
+}
+inline void WriteNode(sbr_svo& S, EditState& E, NodeRef N, uint32_t W)
+{
+    S.Blocks[N.Blk]->Entries[N.Slot] = W;
+    MarkNodes(S, E, N.Blk, N.Slot, N.Slot + 1);
+}
 
 // Per-block free lists: one per run length 1..8 of node slots and of attribute records, and one
 // of far pointer slots, each linked through the first word of its free places. Returning places

@@ -198,7 +198,7 @@ struct Point
     // ---- change tracking (E.Changed has room for every block: see Prepare) ----
     void Mark(uint32_t Blk) { ListChanged(S, E, Blk); }
     static void Widen(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { WidenRange(R, Lo, Hi); }
-    void DirtyNodes(uint32_t Blk, uint32_t Lo, uint32_t Hi) { Mark(Blk); Widen(S.Blocks[Blk]->Edit.DirtyNodes, Lo, Hi); }
+    void DirtyNodes(uint32_t Blk, uint32_t Lo, uint32_t Hi) { MarkNodes(S, E, Blk, Lo, Hi); }
     void DirtyFar(uint32_t Blk, uint32_t I) { Mark(Blk); Widen(S.Blocks[Blk]->Edit.DirtyFar, I, I + 1); }
     void DirtyRecs(uint32_t Blk, uint32_t Lo, uint32_t Hi) { Mark(Blk); Widen(S.Blocks[Blk]->Edit.DirtyAttr, Lo * Stride, Hi * Stride); }
 
@@ -308,11 +308,7 @@ struct Point
         DirtyFar(Self.Blk, I);
         return MakeNode(Leaf, Occ, I, true);
     }
-    void SetNode(NodeRef R, uint32_t W)
-    {
-        S.Blocks[R.Blk]->Entries[R.Slot] = W;
-        DirtyNodes(R.Blk, R.Slot, R.Slot + 1);
-    }
+    void SetNode(NodeRef R, uint32_t W) { WriteNode(S, E, R, W); }
     // Moves the node at slot From to slot To of the same block (word, attribute offset, weight).
     void Shift(Block* B, uint32_t From, uint32_t To)
     {
@@ -1096,16 +1092,6 @@ struct Lean
         const uint32_t Next = B->Entries[H];
         if (Next < kEntriesPerBlock) Point::Prefetch(B, Next);
     }
-    void Dirty(uint32_t Blk, uint32_t Lo, uint32_t Hi)
-    {
-        ListChanged(S, E, Blk);
-        S.Blocks[Blk]->Edit.DirtyNodes.Add(Lo, Hi);
-    }
-    void Set(NodeRef N, uint32_t Wd)
-    {
-        S.Blocks[N.Blk]->Entries[N.Slot] = Wd;
-        Dirty(N.Blk, N.Slot, N.Slot + 1);
-    }
 
     // 1: inserted (or set already), -1: declined (nothing changed): eight leaves to merge, or a
     // block too full for the new runs (Point packs it or moves a subtree out).
@@ -1120,7 +1106,7 @@ struct Lean
         {
             if ((LeafMask(Wd) | Bit) == 0xFFu) return -1;
             Room(E.Changed, S.Blocks.size() + 1);
-            Set(N, Wd | Bit | Bit << SBR_NODE_OCCUPIED_SHIFT);
+            WriteNode(S, E, N, Wd | Bit | Bit << SBR_NODE_OCCUPIED_SHIFT);
             return 1;
         }
         // A new branch: N's array grows by one (in its block), with a chain of one-child nodes below.
@@ -1154,7 +1140,7 @@ struct Lean
             for (uint32_t I = Rank; I < K; ++I) BA->Entries[Arr + I + 1] = BA->Entries[Old.Slot + I];
             if (K) PushFreeNodes(*BA, E, Old.Slot, K);
         }
-        Dirty(Ba, Arr, Arr + K + 1);
+        MarkNodes(S, E, Ba, Arr, Arr + K + 1);
         // The chain: levels L+1 .. MaxDepth-1, the first at Arr + Rank, the others single runs.
         uint32_t At = Arr + Rank;
         for (uint32_t J = L + 1;; ++J)
@@ -1163,26 +1149,26 @@ struct Lean
             if (J + 1 == MaxDepth)
             {
                 BA->Entries[At] = MakeNode(B, B, 0, false);
-                if (J > L + 1) Dirty(Ba, At, At + 1);
+                if (J > L + 1) MarkNodes(S, E, Ba, At, At + 1);
                 break;
             }
             const uint32_t Next = TakeNodes(*BA, E, 1);
             BA->Entries[At] = MakeNode(0, B, Next, false);
-            if (J > L + 1) Dirty(Ba, At, At + 1);
+            if (J > L + 1) MarkNodes(S, E, Ba, At, At + 1);
             At = Next;
         }
         // N itself: a near pointer, or its far pointer (to another block) re-aimed.
         if (Ba == N.Blk)
         {
             if (K && IsFar(Wd)) PushFreeFar(*S.Blocks[N.Blk], ChildPtr(Wd));
-            Set(N, MakeNode(LeafMask(Wd), OccupiedMask(Wd) | Bit, Arr, false));
+            WriteNode(S, E, N, MakeNode(LeafMask(Wd), OccupiedMask(Wd) | Bit, Arr, false));
         }
         else
         {
             S.Blocks[N.Blk]->FarPtrs[ChildPtr(Wd)] = FarPtr{Ba, Arr};
             ListChanged(S, E, N.Blk);
             S.Blocks[N.Blk]->Edit.DirtyFar.Add(ChildPtr(Wd), ChildPtr(Wd) + 1);
-            Set(N, MakeNode(LeafMask(Wd), OccupiedMask(Wd) | Bit, ChildPtr(Wd), true));
+            WriteNode(S, E, N, MakeNode(LeafMask(Wd), OccupiedMask(Wd) | Bit, ChildPtr(Wd), true));
         }
         return 1;
     }
@@ -1225,10 +1211,10 @@ struct Lean
             {
                 for (uint32_t I = Rank; I + 1 < K; ++I) BA->Entries[A.Slot + I] = BA->Entries[A.Slot + I + 1];
                 PushFreeNodes(*BA, E, A.Slot + K - 1, 1);
-                Dirty(A.Blk, A.Slot + Rank, A.Slot + K - 1);
+                MarkNodes(S, E, A.Blk, A.Slot + Rank, A.Slot + K - 1);
             }
         }
-        Set(R[J], Word);
+        WriteNode(S, E, R[J], Word);
         return 1;
     }
 };
