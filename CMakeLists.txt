@@ -66,14 +66,14 @@ endif()
 
 # ---- the library ------------------------------------------------------------------------
 file(GLOB SABRE_SOURCES CONFIGURE_DEPENDS
-  "${CMAKE_CURRENT_SOURCE_DIR}/src/common/*.cpp"
-  "${CMAKE_CURRENT_SOURCE_DIR}/src/svo/*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/build/*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/trace/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/edit/*.cpp"
-  "${CMAKE_CURRENT_SOURCE_DIR}/src/image/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/import/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/io/*.cpp")
 if(NOT SABRE_SOURCES)
-  message(FATAL_ERROR "No library sources found under src/common, src/svo, src/image.")
+  message(FATAL_ERROR "No library sources found under src/.")
 endif()
 
 # The GPU renderer (src/render, shaders/): OpenGL 4.5 compute shaders, headless through EGL. Only

@@ -6,8 +6,8 @@
 function(sabre_embed_shaders out_var)
   set(_root "${PROJECT_SOURCE_DIR}")
   set(_files
-    "${_root}/src/svo/svo_layout.h"
-    "${_root}/src/svo/traverse.h"
+    "${_root}/src/core/svo_layout.h"
+    "${_root}/src/trace/traverse.h"
     "${_root}/shaders/svo_gpu.glsl"
     "${_root}/shaders/raycast.comp"
     "${_root}/shaders/beam.comp"

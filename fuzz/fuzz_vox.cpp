@@ -2,6 +2,7 @@
 // SBR_ImportVoxFile runs on the file's bytes): any input must be refused with a message or give a
 // scene that passes SBR_ValidateScene; nothing may crash, leak or read out of bounds. Seeds:
 // .vox files written by SBR_ExportVoxFile (fuzz/make_corpus.cpp). Run by scripts/ci_fuzz.sh.
+#include "core/error.h"
 #include "io/io_internal.h"
 
 #include <cstdint>

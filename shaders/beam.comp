@@ -1,5 +1,5 @@
 // Beam start per 8x8-pixel tile, before raycast.comp (Laine & Karras 2010, section 5.2, made
-// conservative as the CPU renderer's BeamBound in src/svo/render_cpu.cpp): one invocation per tile
+// conservative as the CPU renderer's BeamBound in src/trace/render_cpu.cpp): one invocation per tile
 // searches the octree for the nearest occupied leaf cell that touches the tile's pyramid (the eye
 // and the rays of its four corner pixels; every pixel ray of the tile lies inside it) and appends
 // the tile with a t just below that cell's distance from the eye to the tile list; a tile no cell
@@ -10,7 +10,7 @@
 // mask.) Only tiles inside uTileRect run here: the library's bound of the root cube's projection.
 // raycast.comp starts each ray there (sbr_tr_ray::TStart): the traversal
 // then skips the empty space in front of the surface and, because no occupied cell a ray can stop
-// at lies nearer, finds the same first hit as from the eye (src/svo/traverse.h).
+// at lies nearer, finds the same first hit as from the eye (src/trace/traverse.h).
 //
 // The search is depth first with an explicit stack (no heap on a GPU), children in front-to-back
 // order from the eye, pruned by the nearest leaf found so far. An occupied cell small against the

@@ -1,6 +1,6 @@
-// Sabre's GPU ray caster: one invocation per pixel, the traversal of src/svo/traverse.h (Laine &
+// Sabre's GPU ray caster: one invocation per pixel, the traversal of src/trace/traverse.h (Laine &
 // Karras 2010, report section 6.3) over the scene in storage buffers (svo_gpu.glsl), shaded as the
-// CPU renderer (src/svo/render_cpu.cpp) shades: colour x (ambient + Lambert) with an optional
+// CPU renderer (src/trace/render_cpu.cpp) shades: colour x (ambient + Lambert) with an optional
 // shadow ray, sky colour on a miss; depth; or normals as RGB.
 //
 // Outputs: SbrColour (r32ui, RGBA8 packed with R in the low byte, row 0 = top of the image) and

@@ -1,4 +1,4 @@
-// The GLSL side of src/svo/traverse.h: the names its shared part needs (types, parameter modes,
+// The GLSL side of src/trace/traverse.h: the names its shared part needs (types, parameter modes,
 // bit functions) and the node fetches, reading the scene from shader storage buffers.
 //
 // The library pastes, in this order: #version 450, its configuration #defines (below), svo_layout.h,

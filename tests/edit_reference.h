@@ -3,10 +3,11 @@
 // through its layout (svo_layout.h) into the same form.
 #pragma once
 
+#include "core/error.h"
 #include "sabre/sabre.h"
 #include "dense_grid.h"
 #include "edit/edit.h" // EditState::Weights (CheckSummaries)
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #include <gtest/gtest.h>
 

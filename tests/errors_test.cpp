@@ -2,7 +2,7 @@
 // outside their documented ranges returns the documented code and leaves a message naming the
 // function; successful calls clear the message. Also: the validator finds corrupted trees.
 #include "sabre/sabre.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 #include "test_scenes.h"
 
 #include <gtest/gtest.h>

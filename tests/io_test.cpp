@@ -3,7 +3,7 @@
 // valid checksums), wrong magic, newer versions, empty files, directories, unwritable paths.
 // MagicaVoxel .vox round trips, and the `sabre` command line run as a real process.
 #include "sabre/sabre.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #define XXH_INLINE_ALL
 #include <xxhash.h>

@@ -6,7 +6,7 @@
 // the error count. Images are small: llvmpipe is a CPU.
 #include "render/render_internal.h"
 #include "sabre/sabre.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 #include "test_scenes.h"
 
 #include <gtest/gtest.h>

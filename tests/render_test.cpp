@@ -9,7 +9,7 @@
 // Step counts of this file's copy of the traversal (traverse.h's hook): 0 push, 3 start descent.
 static uint64_t gTrSteps[4];
 #define SBR_TR_STEP(K) { ++gTrSteps[K]; }
-#include "svo/render_cpu.h"
+#include "trace/render_cpu.h"
 
 #include <gtest/gtest.h>
 

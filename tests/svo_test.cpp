@@ -4,8 +4,9 @@
 //
 // Everything expected here is computed by this file's own code (dense grids, mip pyramids, a
 // reference octree count); the only literal results are the published W1/W2 voxel counts.
+#include "core/error.h"
 #include "sabre/sabre.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 #include "test_scenes.h"
 
 #include <gtest/gtest.h>

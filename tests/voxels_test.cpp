@@ -1,7 +1,7 @@
 // SBR_CreateSceneFromVoxels: the scene holds exactly the listed voxels (checked against a dense
 // reference set), with their attributes, and matches the sampler build of the same shape.
 #include "sabre/sabre.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #include <gtest/gtest.h>
 

@@ -679,7 +679,7 @@ SBR_API sbr_result SBR_ExportVoxFile(const sbr_svo* Scene, const char* Path, con
  * context that the library creates (no window system, no DISPLAY: Mesa llvmpipe in CI, NVIDIA's
  * EGL on a server). With the caller's context every call must be made with that context current;
  * a headless one is made current by the calls themselves (and the EGL binding before is restored).
- * The kernel runs the CPU ray caster's traversal (src/svo/traverse.h) and shading, so the images
+ * The kernel runs the CPU ray caster's traversal (src/trace/traverse.h) and shading, so the images
  * agree. Calls on one render data are not thread safe. A build without OpenGL (CMake
  * SABRE_WITH_GL=OFF) has these functions, failing with SBR_ERROR_UNSUPPORTED.
  * Failures name their cause: no current context, OpenGL below 4.5 or without compute shaders, a

@@ -1,7 +1,7 @@
 // Compaction (report 8.1.3), attribute weights, the edit invariants of the validator, change
 // tracking for GPU uploads, edit options and empty scenes.
 #include "edit/edit.h"
-#include "svo/build_internal.h" // ParallelFor
+#include "core/parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -338,7 +338,7 @@ void EnsureWeights(sbr_svo& S, EditState& E)
         NodeRef Tasks[1u << (3 * kSplit)];
         size_t N = 0;
         NodesAt(S, S.Root, 0, kSplit, Tasks, N);
-        build::ParallelFor(N, Threads, [&](size_t I, uint32_t) { FillWeights(S, Tasks[I], kSplit); });
+        ParallelFor(N, Threads, [&](size_t I, uint32_t) { FillWeights(S, Tasks[I], kSplit); });
         FillWeights(S, S.Root, 0, kSplit);
     }
     else

@@ -8,6 +8,7 @@
 // 4.4): in its own block when a run is free there, else in another block behind a far pointer;
 // every moved child is re-encoded for its new place (near only when its own children share the
 // new block) and its attribute run moves with it. Orphaned runs go to per-block free lists.
+#include "core/bits.h"
 #include "edit/edit.h"
 
 #include <algorithm>
@@ -17,7 +18,7 @@
 
 // The engine's small per-node helpers, which the compiler leaves out of line in this file.
 #if defined(__GNUC__)
-#define SBR_EDIT_INLINE inline __attribute__((always_inline))
+#define SBR_EDIT_INLINE SBR_ALWAYS_INLINE
 #else
 #define SBR_EDIT_INLINE inline
 #endif
@@ -463,7 +464,7 @@ void ClassifyEach(const Shape& Sh, int32_t X, int32_t Y, int32_t Z, int32_t H, u
 {
     for (; M; M &= M - 1)
     {
-        const uint32_t I = uint32_t(__builtin_ctz(M));
+        const uint32_t I = LowBit32(M);
         Out[I] = Sh.Classify(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H);
     }
 }
@@ -481,7 +482,7 @@ Masks MasksOf(const Shape& Sh, int32_t X, int32_t Y, int32_t Z, int32_t H, uint3
     Masks R;
     for (; M; M &= M - 1)
     {
-        const uint32_t I = uint32_t(__builtin_ctz(M));
+        const uint32_t I = LowBit32(M);
         R.Cover |= uint32_t(C[I] == kCovered) << I;
         R.Part |= uint32_t(C[I] == kPartial) << I;
     }
@@ -520,7 +521,7 @@ struct VoxelSetShape
     // Only for octants Octants returned (each holds a voxel of the set).
     void Children(int32_t, int32_t, int32_t, int32_t H, uint32_t M, Cls* Out) const
     {
-        for (; M; M &= M - 1) Out[__builtin_ctz(M)] = H == 1 ? kCovered : kPartial;
+        for (; M; M &= M - 1) Out[LowBit32(M)] = H == 1 ? kCovered : kPartial;
     }
     Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
 };
@@ -606,7 +607,7 @@ struct SphereShape
         HalfDistances(X, Y, Z, H, Near, Far);
         for (; M; M &= M - 1)
         {
-            const uint32_t I = uint32_t(__builtin_ctz(M)), I0 = I & 1, I1 = I >> 1 & 1, I2 = I >> 2;
+            const uint32_t I = LowBit32(M), I0 = I & 1, I1 = I >> 1 & 1, I2 = I >> 2;
             const int64_t Min = Near[0][I0] + Near[1][I1] + Near[2][I2], Max = Far[0][I0] + Far[1][I1] + Far[2][I2];
             Out[I] = Min > Q4 ? kOutside : Max <= Q4 ? kCovered : kPartial;
         }
@@ -730,7 +731,7 @@ struct Engine
         if (Remove && RemovedBoxes)
             for (uint32_t M = LeafMask(W); M; M &= M - 1)
             {
-                const uint32_t I = uint32_t(__builtin_ctz(M));
+                const uint32_t I = LowBit32(M);
                 Removed(X + int32_t(I & 1) * Side, Y + int32_t(I >> 1 & 1) * Side, Z + int32_t(I >> 2) * Side, Side);
             }
         uint32_t NL = NonLeafMask(W);
@@ -740,7 +741,7 @@ struct Engine
             uint32_t K = PopCount(NL);
             for (uint32_t I = 0, M = NL; I < K; ++I, M &= M - 1)
             {
-                const uint32_t O = uint32_t(__builtin_ctz(M));
+                const uint32_t O = LowBit32(M);
                 Count += FreeSubtree(NodeRef{C.Blk, C.Slot + I}, Level + 1, Remove, X + int32_t(O & 1) * Side,
                                      Y + int32_t(O >> 1 & 1) * Side, Z + int32_t(O >> 2) * Side);
             }
@@ -829,7 +830,7 @@ struct Engine
         if (Full && RemovedBoxes)
             for (uint32_t M = Cover; M; M &= M - 1)
             {
-                const uint32_t I = uint32_t(__builtin_ctz(M));
+                const uint32_t I = LowBit32(M);
                 Removed(X + int32_t(I & 1), Y + int32_t(I >> 1 & 1), Z + int32_t(I >> 2), 1);
             }
         Out.Leaf = Out.Occ = Full ? 0xFFu & ~Cover : Cover;
@@ -850,7 +851,7 @@ struct Engine
             if (RemovedBoxes)
                 for (uint32_t M = Cl.Cover; M; M &= M - 1)
                 {
-                    const uint32_t I = uint32_t(__builtin_ctz(M));
+                    const uint32_t I = LowBit32(M);
                     Removed(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H);
                 }
         }
@@ -865,7 +866,7 @@ struct Engine
             const uint32_t Need = std::min<uint32_t>(8 * HLog, kEntriesPerBlock / 2);
             for (uint32_t M = Cl.Part; M; M &= M - 1)
             {
-                const uint32_t I = uint32_t(__builtin_ctz(M)), Bit = 1u << I;
+                const uint32_t I = LowBit32(M), Bit = 1u << I;
                 const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
                 Built& K = Kid[I];
                 if (HLog == 1) FreshVoxels(CX, CY, CZ, Full, K); // most created nodes: no call, no block
@@ -891,7 +892,7 @@ struct Engine
         uint32_t Words[8], Rank = 0;
         for (uint32_t M = NL; M; M &= M - 1)
         {
-            const Built& C = Kid[__builtin_ctz(M)];
+            const Built& C = Kid[LowBit32(M)];
             Words[Rank++] = CreatedWord(Arr.Blk, C.Leaf, C.Occ, C.Kids);
         }
         T.SetNodes(Arr, Words, K);
@@ -923,7 +924,7 @@ struct Engine
         Sh.Children(X, Y, Z, H, Candidates, Class);
         for (uint32_t M = Candidates; M; M &= M - 1)
         {
-            const uint32_t I = uint32_t(__builtin_ctz(M)), Bit = 1u << I;
+            const uint32_t I = LowBit32(M), Bit = 1u << I;
             const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
             const Cls C = Class[I];
             if (C == kOutside) continue;
@@ -1077,7 +1078,7 @@ struct Engine
                 uint32_t Words[8];
                 for (uint32_t M = NL; M; M &= M - 1)
                 {
-                    const uint32_t I = uint32_t(__builtin_ctz(M));
+                    const uint32_t I = LowBit32(M);
                     Words[Rank++] = Virt >> I & 1u ? PlacedWord(Kid[I], Arr.Blk) : MovedWord(ChildOf(W, I), Arr.Blk);
                 }
                 T.SetNodes(Arr, Words, K);
@@ -1085,7 +1086,7 @@ struct Engine
             else
                 for (uint32_t M = NL; M; M &= M - 1)
                 {
-                    uint32_t I = uint32_t(__builtin_ctz(M));
+                    uint32_t I = LowBit32(M);
                     NodeRef To{Arr.Blk, Arr.Slot + Rank++};
                     if (Virt >> I & 1u) Place(Kid[I], To);
                     else Move(ChildOf(W, I), To);
@@ -1302,7 +1303,7 @@ void FillOccupancy(const sbr_svo& S, const int32_t* Lo, const int32_t* WA, const
         const int32_t H = int32_t(1) << (S.MaxDepth - It.Level - 1);
         for (uint32_t M = OccupiedMask(W); M; M &= M - 1)
         {
-            const uint32_t O = uint32_t(__builtin_ctz(M));
+            const uint32_t O = LowBit32(M);
             const int32_t C[3] = {It.X + int32_t(O & 1) * H, It.Y + int32_t(O >> 1 & 1) * H, It.Z + int32_t(O >> 2) * H};
             int32_t A[3], B[3];
             if (!ClipToTile(C, H, Lo, WA, WB, A, B)) continue;
@@ -1435,7 +1436,7 @@ void RefreshExposed(Txn& T)
                              (R << 1 | R >> 1 | Rem.At(Y - 1, Z) | Rem.At(Y + 1, Z) | Rem.At(Y, Z - 1) | Rem.At(Y, Z + 1));
                 for (; E; E &= E - 1)
                 {
-                    const int32_t X = __builtin_ctzll(E);
+                    const int32_t X = int32_t(LowBit64(E));
                     uint32_t Nm;
                     if (TileNormal(Occ, X, Y, Z, Nm))
                         Set.push_back(KeyedNormal{Morton(Lo[0] + X, Lo[1] + Y, Lo[2] + Z), Nm});
@@ -1500,7 +1501,7 @@ Val DefaultVal(const sbr_svo& S, const sbr_voxel_attr* A)
 bool BadNormal(const sbrv3& N) { return !std::isfinite(N.X) || !std::isfinite(N.Y) || !std::isfinite(N.Z); }
 bool ZeroNormal(const sbrv3& N) { return N.X == 0 && N.Y == 0 && N.Z == 0; }
 
-[[gnu::noinline, gnu::cold]] sbr_result VoxelOutside(const char* Fn, const sbr_svo* S, sbr_ivec3 V)
+SBR_COLD sbr_result VoxelOutside(const char* Fn, const sbr_svo* S, sbr_ivec3 V)
 {
     return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: voxel (%d, %d, %d) is outside the scene [0, %lld)", Fn, V.X, V.Y, V.Z,
                 (long long)(int64_t(1) << S->MaxDepth));
@@ -1575,13 +1576,13 @@ sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
 // The general engine's single-voxel edits, where the fast paths decline. Out of line, so that the
 // fast paths above keep a small frame (W3: the inlined engine call cost about 25 instructions
 // of register saves and restores per delete).
-[[gnu::noinline]] void EngineInsert(sbr_svo* S, sbr_ivec3 V, const Painter& P)
+SBR_NOINLINE void EngineInsert(sbr_svo* S, sbr_ivec3 V, const Painter& P)
 {
     PointShape Sh{V.X, V.Y, V.Z};
     Transact(*S, [&](Txn& T) { RunShape(T, Sh, P, nullptr); }, &V);
 }
 
-[[gnu::noinline]] void EngineDelete(sbr_svo* S, sbr_ivec3 V)
+SBR_NOINLINE void EngineDelete(sbr_svo* S, sbr_ivec3 V)
 {
     Painter P{};
     P.Operation = kRemove;

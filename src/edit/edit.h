@@ -6,7 +6,9 @@
 // freed only when it commits, so an edit never reuses storage it may have to restore.
 #pragma once
 
-#include "svo/scene.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/scene.h"
 
 namespace sbr {
 

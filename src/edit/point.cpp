@@ -16,6 +16,7 @@
 // Geometry-only scenes try the lean paths first (Lean, at the end): the same edits for the common
 // cases, from the cell table down, without the path bookkeeping attributes need; whatever they
 // decline goes to Point unchanged.
+#include "core/bits.h"
 #include "edit/edit.h"
 
 #include <algorithm>
@@ -29,7 +30,7 @@ namespace {
 inline uint32_t LowestBit(uint32_t X) // X != 0
 {
 #if defined(__GNUC__)
-    return uint32_t(__builtin_ctz(X));
+    return LowBit32(X);
 #else
     uint32_t I = 0;
     while (!(X >> I & 1u)) ++I;
@@ -74,7 +75,7 @@ struct Path
 // Grows a vector's capacity to at least Need (geometrically, at most Cap entries); may throw.
 // The check inline (every edit asks), the growth out of line.
 template <typename T>
-[[gnu::noinline]] void Grow(Vec<T>& V, size_t Need, size_t Cap)
+SBR_NOINLINE void Grow(Vec<T>& V, size_t Need, size_t Cap)
 {
     size_t N = V.capacity() + V.capacity() / 2 + 16;
     if (N > Cap) N = Cap;
@@ -184,7 +185,7 @@ struct Point
     static void Prefetch(const Block* B, uint32_t Slot)
     {
 #if defined(__GNUC__)
-        __builtin_prefetch(&B->Entries[Slot]);
+        SBR_PREFETCH(&B->Entries[Slot]);
 #else
         (void)B, (void)Slot;
 #endif
@@ -1035,7 +1036,7 @@ struct Point
             PutVal(N.Blk, R, V);
             // The deepest level whose node holds both voxels: below the highest differing bit.
             const uint32_t Diff = uint32_t(X ^ Qx) | uint32_t(Y ^ Qy) | uint32_t(Z ^ Qz);
-            const uint32_t Shared = MaxDepth - 1 - (31 - uint32_t(__builtin_clz(Diff)));
+            const uint32_t Shared = MaxDepth - 1 - HighBit32(Diff);
             if (uint32_t(Lv) > Shared) UpdatePath(Q, uint32_t(Lv), Shared);
         }
     }

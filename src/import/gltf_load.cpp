@@ -2,8 +2,9 @@
 // checked here before a byte is read (accessor and buffer view bounds, strides, indices, node
 // graph, counts), sparse accessors are applied here (tinygltf only parses them), and every
 // accessor component type the specification (and KHR_mesh_quantization) allows is decoded.
+#include "core/error.h"
 #include "import/import.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #include "import/tinygltf.h"
 

@@ -1,7 +1,9 @@
 // SBR_ImportGLBFile: load (gltf_load.cpp), voxelise (voxelise.cpp), build bottom-up from the
 // sorted voxel list (SBR_CreateSceneFromVoxels).
+#include "core/error.h"
+#include "build/cell_source.h"
 #include "import/import.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #include <algorithm>
 #include <chrono>

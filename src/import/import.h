@@ -3,7 +3,7 @@
 #pragma once
 
 #include "sabre/sabre.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #include <cstdint>
 #include <string>

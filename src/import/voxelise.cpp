@@ -19,8 +19,11 @@
 // whose occupancy bit mask, read in order, yields the brick's voxels already sorted. Bricks in
 // Morton order concatenate to the sorted list. Triangles of a brick are visited in triangle order
 // by one thread, so the float sums (and so the result) do not depend on the thread count.
+#include "core/bits.h"
+#include "core/error.h"
+#include "build/cell_source.h"
 #include "import/import.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #include <algorithm>
 #include <atomic>
@@ -1006,7 +1009,7 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
         for (size_t Wi = 0; Wi < Ws.Mask.size(); ++Wi)
         {
             const uint64_t Wd = Ws.Mask[Wi];
-            const size_t Pc = size_t(__builtin_popcountll(Wd));
+            const size_t Pc = size_t(BitCount64(Wd));
             Voxels += Pc;
             bool Cell = false;
             if (Merge4 && Wd == ~uint64_t(0))
@@ -1038,7 +1041,7 @@ sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const
             }
             while (Bits)
             {
-                const uint32_t L = uint32_t(Wi * 64) + uint32_t(__builtin_ctzll(Bits));
+                const uint32_t L = uint32_t(Wi * 64) + LowBit64(Bits);
                 Bits &= Bits - 1;
                 const Acc& A = Ws.Scratch[L];
                 *OC++ = Prefix | L;

@@ -1,4 +1,5 @@
 // Atomic output files and checked input files (io_internal.h).
+#include "core/error.h"
 #include "io/io_internal.h"
 
 #include <cerrno>

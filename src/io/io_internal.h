@@ -2,7 +2,8 @@
 // and little-endian encoding. POSIX only (open, fsync, rename).
 #pragma once
 
-#include "svo/scene.h"
+#include "core/bits.h"
+#include "core/scene.h"
 
 #include <cstdint>
 #include <cstring>
@@ -50,7 +51,7 @@ inline void SwapWords(void* Data, size_t Words)
     if constexpr (kBigEndian)
     {
         uint32_t* W = static_cast<uint32_t*>(Data);
-        for (size_t I = 0; I < Words; ++I) W[I] = __builtin_bswap32(W[I]);
+        for (size_t I = 0; I < Words; ++I) W[I] = ByteSwap32(W[I]);
     }
     else
     {

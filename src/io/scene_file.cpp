@@ -1,8 +1,9 @@
 // Scene files (docs/FORMAT.md): the tree re-packed in the canonical block layout of a fresh
 // build, written in one sequential pass with a checksum per section, and read back in one pass
 // straight into the blocks (one arena, no per-node allocation), checked before it is trusted.
+#include "core/error.h"
 #include "io/io_internal.h"
-#include "svo/build_internal.h" // ParallelFor
+#include "core/parallel.h"
 
 #define XXH_INLINE_ALL
 #include <xxhash.h>
@@ -252,7 +253,7 @@ bool CheckCanonical(const sbr_svo& S, char* Why, size_t WhySize, uint32_t Thread
         std::snprintf(M, sizeof M, Fmt, A, B);
         Out[Bi].Problem = M;
     };
-    build::ParallelFor(Count, Threads, [&](size_t Index, uint32_t W) {
+    ParallelFor(Count, Threads, [&](size_t Index, uint32_t W) {
         const uint32_t Bi = uint32_t(Index);
         const Block& B = *S.Blocks[Bi];
         BlockOut& O = Out[Bi];
@@ -331,7 +332,7 @@ bool CheckCanonical(const sbr_svo& S, char* Why, size_t WhySize, uint32_t Thread
     if (SumKids != Nodes - 1)
         return Bad("the child counts add up to %u for %u nodes below the root (shared or missing children)",
                    uint32_t(std::min<uint64_t>(SumKids, UINT32_MAX)), uint32_t(Nodes - 1));
-    build::ParallelFor(Count, Threads, [&](size_t Index, uint32_t) {
+    ParallelFor(Count, Threads, [&](size_t Index, uint32_t) {
         const uint32_t Bi = uint32_t(Index);
         const uint32_t End = S.Blocks[Bi]->NextFreeSlot - (Bi + 1 == Count ? 1 : 0);
         const uint8_t* C = Claim.data() + Off[Bi];

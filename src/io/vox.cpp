@@ -1,6 +1,7 @@
 // MagicaVoxel .vox import and export (the chunk format of MagicaVoxel 0.99: SIZE/XYZI models, an
 // RGBA palette, and the nTRN/nGRP/nSHP scene graph placing the models). Import goes through
 // SBR_CreateSceneFromVoxels; export walks the tree and writes 256^3 tiles.
+#include "core/error.h"
 #include "io/io_internal.h"
 
 #include <algorithm>

@@ -1,7 +1,8 @@
 // Headless EGL contexts (see egl_context.h).
+#include "core/error.h"
 #include "render/egl_context.h"
 
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #include <cstring>
 

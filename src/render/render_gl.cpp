@@ -1,6 +1,6 @@
 // GPU rendering with OpenGL 4.5 compute shaders (report chapter 6; Laine & Karras, "Efficient
 // Sparse Voxel Octrees", I3D 2010): the scene's blocks in shader storage buffers, one kernel
-// invocation per pixel running src/svo/traverse.h, timer queries, read back or presentation.
+// invocation per pixel running src/trace/traverse.h, timer queries, read back or presentation.
 //
 // A frame: the beam pass (shaders/beam.comp, one invocation per 8x8 tile: a lower bound on the
 // first hit of the tile's rays, or "all miss"), then the ray-casting pass (shaders/raycast.comp,
@@ -25,10 +25,11 @@
 // (glFenceSync), and the CPU writes into a slot again only after its fence has signalled
 // (glClientWaitSync), so memory the GPU may still be copying from is never overwritten.
 // SBR_UpdateRenderDataRanges sends only the byte ranges the edits changed (sbr_block_change).
+#include "core/error.h"
 #include "render/egl_context.h"
 #include "render/gl_api.h"
 #include "render/shaders.h"
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #include <algorithm>
 #include <chrono>

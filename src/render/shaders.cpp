@@ -61,8 +61,8 @@ std::string BeamSource(const KernelConfig& C) { return KernelSource(C, KernelVar
 
 const char* RaycastSourceName(int Number)
 {
-    static const char* const kNames[] = {"(configuration)", "src/svo/svo_layout.h", "shaders/svo_gpu.glsl",
-                                         "src/svo/traverse.h", "shaders/raycast.comp or beam.comp"};
+    static const char* const kNames[] = {"(configuration)", "src/core/svo_layout.h", "shaders/svo_gpu.glsl",
+                                         "src/trace/traverse.h", "shaders/raycast.comp or beam.comp"};
     return Number >= 0 && Number <= 4 ? kNames[Number] : "(unknown)";
 }
 

@@ -8,8 +8,8 @@
 namespace sbr {
 namespace gl {
 
-extern const char* const kSvoLayoutH;   // src/svo/svo_layout.h
-extern const char* const kTraverseH;    // src/svo/traverse.h
+extern const char* const kSvoLayoutH;   // src/core/svo_layout.h
+extern const char* const kTraverseH;    // src/trace/traverse.h
 extern const char* const kSvoGpuGlsl;   // shaders/svo_gpu.glsl
 extern const char* const kRaycastComp;  // shaders/raycast.comp
 extern const char* const kBeamComp;     // shaders/beam.comp

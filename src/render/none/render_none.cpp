@@ -1,6 +1,7 @@
 // The GPU rendering API in a build without OpenGL (CMake SABRE_WITH_GL=OFF): every call fails
 // with SBR_ERROR_UNSUPPORTED, so programs link and run the same either way.
-#include "svo/scene.h"
+#include "core/error.h"
+#include "core/scene.h"
 
 namespace {
 sbr_result NoGl(const char* Function)

@@ -1,5 +1,5 @@
 // Allocation through the user's hooks (malloc/free by default).
-#include "svo/scene.h"
+#include "core/scene.h"
 
 #include <cstdlib>
 #if defined(__linux__)

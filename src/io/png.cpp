@@ -1,5 +1,6 @@
 // PNG output through stb_image_write (Debian libstb-dev).
-#include "svo/scene.h"
+#include "core/error.h"
+#include "core/scene.h"
 
 #include <cstdio>
 

@@ -1,8 +1,8 @@
 // Built-in samplers (sphere, sphere shell, box, terrain) and attribute packing.
 // All arithmetic is in voxel units with doubles: box corners and voxel centres are exact there,
 // so the classifications are exact for the integer workloads of bench/WORKLOADS.md.
-#include "svo/scene.h"
-#include "svo/sampler_kernels.h"
+#include "core/scene.h"
+#include "build/sampler_kernels.h"
 
 #include <algorithm>
 #include <cmath>

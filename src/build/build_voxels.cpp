@@ -3,7 +3,10 @@
 // splitting ranges on their octant digits, the same post-order emission as the sampler build,
 // with subtrees three levels down built in parallel. Out-of-core SVO builders sort voxels in
 // Morton order for the same reason (Baert, Lagae and Dutre 2013).
-#include "svo/build_internal.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "build/cell_source.h"
+#include "build/build_internal.h"
 
 namespace sbr {
 namespace {

@@ -3,7 +3,8 @@
 // that lays them out in blocks with near or far child pointers.
 #pragma once
 
-#include "svo/scene.h"
+#include "core/parallel.h"
+#include "core/scene.h"
 
 #include <algorithm>
 #include <atomic>
@@ -308,38 +309,6 @@ struct Packer
     }
 };
 
-template <typename F>
-void ParallelFor(size_t Count, uint32_t Threads, F&& Fn)
-{
-    std::atomic<size_t> Next{0};
-    std::exception_ptr Error;
-    std::mutex ErrorLock;
-    auto Work = [&](uint32_t Worker) {
-        try
-        {
-            for (size_t I; (I = Next.fetch_add(1)) < Count;) Fn(I, Worker);
-        }
-        catch (...)
-        {
-            std::lock_guard<std::mutex> L(ErrorLock);
-            if (!Error) Error = std::current_exception();
-            Next = Count;
-        }
-    };
-    uint32_t N = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Count)));
-    std::vector<std::thread> Pool;
-    try
-    {
-        for (uint32_t I = 1; I < N; ++I) Pool.emplace_back(Work, I);
-    }
-    catch (...)
-    {
-        // No more threads: the ones we have (at least this one) finish the work.
-    }
-    Work(0);
-    for (auto& Th : Pool) Th.join();
-    if (Error) std::rethrow_exception(Error);
-}
 
 
 // Lays out the streams of a finished build (Regions in global order; the last stream holds

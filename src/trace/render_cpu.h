@@ -3,7 +3,7 @@
 #ifndef SBR_SVO_RENDER_CPU_H
 #define SBR_SVO_RENDER_CPU_H
 
-#include "svo/traverse.h"
+#include "trace/traverse.h"
 
 namespace sbr {
 

@@ -1,5 +1,7 @@
 // Point queries: occupancy, leaf depth and attributes of one voxel.
-#include "svo/scene.h"
+#include "core/error.h"
+#include <cstring>
+#include "core/scene.h"
 
 #include <cmath>
 

@@ -1,6 +1,8 @@
 // Scene lifetime, information, statistics and the structural validator.
-#include "svo/scene.h"
+#include "core/error.h"
+#include "core/scene.h"
 
+#include <cstdio>
 #include <algorithm>
 #include <cmath>
 #include <thread>
@@ -199,11 +201,6 @@ void SummariseAttributes(double Weight, const double C[3], const double N[3], bo
     Normal = SBR_PackNormal(F);
 }
 
-uint32_t ThreadCount(uint32_t Requested)
-{
-    if (Requested) return std::min<uint32_t>(Requested, SBR_MAX_THREADS);
-    return std::max(1u, std::min<uint32_t>(std::thread::hardware_concurrency(), SBR_MAX_THREADS));
-}
 
 } // namespace sbr
 

@@ -1,4 +1,4 @@
-// CPU image rendering: one primary ray per pixel through svo/traverse.h, 8x8-pixel tiles handed
+// CPU image rendering: one primary ray per pixel through trace/traverse.h, 8x8-pixel tiles handed
 // out to std::threads, simple shading (colour x (ambient + Lambert), optional shadow rays).
 //
 // Beam start (Laine & Karras 2010, section 5.2, made exact): before tracing a tile, a best-first
@@ -15,7 +15,8 @@
 // each ray against that node's cell with its own plane t and descends from the root where it
 // falls outside, so every ray still takes exactly the path of SBR_CastRay. The rays' square
 // roots and divisions are done two at a time (SSE2; correctly rounded, the same bits).
-#include "svo/render_cpu.h"
+#include "core/error.h"
+#include "trace/render_cpu.h"
 
 #include <algorithm>
 #include <atomic>

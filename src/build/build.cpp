@@ -6,8 +6,11 @@
 // The result is a depth-first (post-order) stream of sibling arrays. Subtrees below a fixed
 // level are built in parallel into private streams, which are then packed into fixed-size
 // blocks (a sibling array never straddles two blocks) with near or far child pointers.
-#include "svo/build_internal.h"
-#include "svo/sampler_kernels.h"
+#include "core/bits.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "build/build_internal.h"
+#include "build/sampler_kernels.h"
 
 #include <atomic>
 #include <type_traits>
@@ -113,7 +116,7 @@ struct Builder
             // (three quarters of all nodes are at this level).
             for (uint32_t M = NonLeaf; M; M &= M - 1)
             {
-                uint32_t I = uint32_t(__builtin_ctz(M));
+                uint32_t I = LowBit32(M);
                 uint8_t VOcc, VFull;
                 Classify8(X + int32_t(I & 1) * 2, Y + int32_t(I >> 1 & 1) * 2, Z + int32_t(I >> 2) * 2, 2, VOcc, VFull);
                 if (VOcc)
@@ -133,7 +136,7 @@ struct Builder
         }
         for (uint32_t M = NonLeaf; M; M &= M - 1)
         {
-            uint32_t I = uint32_t(__builtin_ctz(M));
+            uint32_t I = LowBit32(M);
             if (Build<Attrs>(St, X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H,
                              Kids[NK]))
                 KidOct[NK++] = I;
@@ -195,7 +198,7 @@ struct Top
         uint32_t Leaf = (H == 1) ? Occ : Full;
         for (uint32_t M = Occ & ~Leaf & 0xFFu; M; M &= M - 1)
         {
-            uint32_t I = uint32_t(__builtin_ctz(M));
+            uint32_t I = LowBit32(M);
             int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
             if (H == TaskSize)
             {
@@ -222,7 +225,7 @@ struct Top
         uint32_t NK = 0;
         for (uint32_t M = Occ & ~Leaf & 0xFFu; M; M &= M - 1)
         {
-            uint32_t I = uint32_t(__builtin_ctz(M));
+            uint32_t I = LowBit32(M);
             int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
             bool Got;
             if (H == TaskSize)

@@ -1,5 +1,6 @@
 // Thread-local error messages and result names.
-#include "svo/scene.h"
+#include "core/error.h"
+#include "core/scene.h"
 
 #include <cstdarg>
 #include <cstdio>

@@ -35,8 +35,11 @@
 #define SBR_SVO_TRAVERSE_H
 
 #ifdef __cplusplus
-#include "svo/scene.h"
-#include "svo/svo_layout.h"
+#include "core/bits.h"
+#include "core/scene.h"
+#include "core/svo_layout.h"
+
+#include <cstring>
 
 #include <cmath>
 #include <cstdint>
@@ -48,25 +51,10 @@ typedef int32_t sbr_int;
 #define SBR_INOUT(T) T&
 #define SBR_OUT(T) T&
 #define SBR_TR_BIG 1e300
-#if defined(__POPCNT__)
-static inline sbr_int sbr_bitcount(sbr_uint X) { return __builtin_popcount(X); }
-#else
-/* Without -mpopcnt, __builtin_popcount is a library call; the traversal only counts 8-bit masks,
- * and a table lookup has the shortest latency on the push's dependency chain. */
-struct sbr_tr_pop8
-{
-    uint8_t V[256];
-    constexpr sbr_tr_pop8() : V()
-    {
-        for (int I = 0; I < 256; ++I) V[I] = uint8_t((I & 1) + (I >> 1 & 1) + (I >> 2 & 1) + (I >> 3 & 1) + (I >> 4 & 1) +
-                                                     (I >> 5 & 1) + (I >> 6 & 1) + (I >> 7 & 1));
-    }
-};
-inline constexpr sbr_tr_pop8 kSbrTrPop8{};
-static inline sbr_int sbr_bitcount(sbr_uint X) { return kSbrTrPop8.V[X & 0xFFu]; } /* X < 256 here */
-#endif
+/* The traversal only counts 8-bit masks: the core's table (no POPCNT instruction needed). */
+static inline sbr_int sbr_bitcount(sbr_uint X) { return sbr_int(sbr::PopCount(X)); }
 /* findMSB; X is never 0 in the traversal (clz(0) is undefined, hence the | 1). */
-static inline sbr_int sbr_findmsb(sbr_uint X) { return 31 - __builtin_clz(X | 1u); }
+static inline sbr_int sbr_findmsb(sbr_uint X) { return sbr_int(sbr::HighBit32(X | 1u)); }
 static inline sbr_real sbr_floor(sbr_real X) { return std::floor(X); }
 static inline sbr_real sbr_min(sbr_real A, sbr_real B) { return A < B ? A : B; }
 static inline sbr_real sbr_max(sbr_real A, sbr_real B) { return A > B ? A : B; }

@@ -1,6 +1,7 @@
 // Single rays through the SVO: SBR_CastRay and the report's nearest leaf / free slot queries
-// (section 4.1). The traversal itself is svo/traverse.h (Laine & Karras 2010).
-#include "svo/traverse.h"
+// (section 4.1). The traversal itself is trace/traverse.h (Laine & Karras 2010).
+#include "core/error.h"
+#include "trace/traverse.h"
 
 #include <cmath>
 

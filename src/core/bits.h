@@ -1,0 +1,84 @@
+// Portable bit operations and code-placement hints. GCC and Clang use their builtins; other
+// compilers get plain C++ with the same results, so no other file names a compiler builtin.
+#pragma once
+
+#include <cstdint>
+
+#if defined(__GNUC__) || defined(__clang__)
+#define SBR_NOINLINE __attribute__((noinline))
+#define SBR_COLD __attribute__((noinline, cold))
+#define SBR_ALWAYS_INLINE inline __attribute__((always_inline))
+#define SBR_PREFETCH(P) __builtin_prefetch(P)
+#elif defined(_MSC_VER)
+#define SBR_NOINLINE __declspec(noinline)
+#define SBR_COLD __declspec(noinline)
+#define SBR_ALWAYS_INLINE __forceinline
+#define SBR_PREFETCH(P) ((void)(P))
+#else
+#define SBR_NOINLINE
+#define SBR_COLD
+#define SBR_ALWAYS_INLINE inline
+#define SBR_PREFETCH(P) ((void)(P))
+#endif
+
+namespace sbr {
+
+// Index of the lowest set bit; X must not be 0.
+inline uint32_t LowBit32(uint32_t X)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return uint32_t(__builtin_ctz(X));
+#else
+    uint32_t N = 0;
+    while (!(X & 1u)) X >>= 1, ++N;
+    return N;
+#endif
+}
+
+// Index of the lowest set bit; X must not be 0.
+inline uint32_t LowBit64(uint64_t X)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return uint32_t(__builtin_ctzll(X));
+#else
+    uint32_t N = 0;
+    while (!(X & 1u)) X >>= 1, ++N;
+    return N;
+#endif
+}
+
+// Index of the highest set bit; X must not be 0.
+inline uint32_t HighBit32(uint32_t X)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return 31u - uint32_t(__builtin_clz(X));
+#else
+    uint32_t N = 0;
+    while (X >>= 1) ++N;
+    return N;
+#endif
+}
+
+// Number of set bits.
+inline uint32_t BitCount64(uint64_t X)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return uint32_t(__builtin_popcountll(X));
+#else
+    uint32_t N = 0;
+    for (; X; X &= X - 1) ++N;
+    return N;
+#endif
+}
+
+// The four bytes of X in the opposite order.
+inline uint32_t ByteSwap32(uint32_t X)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return __builtin_bswap32(X);
+#else
+    return (X >> 24) | (X >> 8 & 0xFF00u) | (X << 8 & 0xFF0000u) | (X << 24);
+#endif
+}
+
+} // namespace sbr
