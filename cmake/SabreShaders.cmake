@@ -1,6 +1,6 @@
 # The GLSL sources become C++ strings at build time (cmake/EmbedShaders.cmake); the generated file
-# lives in the build folder and is never committed. The node layout and the traversal are C++
-# headers that the kernel pastes in, so they are embedded too.
+# lives in the build folder and is never committed. The node layout, the traversal and the shading
+# are C++ headers that the kernels paste in, so they are embedded too.
 #   sabre_embed_shaders(<out-var>)  sets <out-var> to the generated .cpp and defines the target
 #                                   sabre_shaders that produces it.
 function(sabre_embed_shaders out_var)
@@ -8,13 +8,14 @@ function(sabre_embed_shaders out_var)
   set(_files
     "${_root}/src/core/svo_layout.h"
     "${_root}/src/trace/traverse.h"
+    "${_root}/src/trace/shading.h"
     "${_root}/shaders/svo_gpu.glsl"
     "${_root}/shaders/raycast.comp"
     "${_root}/shaders/beam.comp"
     "${_root}/shaders/depth_grey.comp"
     "${_root}/shaders/present.vert"
     "${_root}/shaders/present.frag")
-  set(_symbols kSvoLayoutH kTraverseH kSvoGpuGlsl kRaycastComp kBeamComp kDepthGreyComp kPresentVert kPresentFrag)
+  set(_symbols kSvoLayoutH kTraverseH kShadingH kSvoGpuGlsl kRaycastComp kBeamComp kDepthGreyComp kPresentVert kPresentFrag)
   set(_out "${PROJECT_BINARY_DIR}/generated/sabre_shaders.cpp")
   # Lists travel to the script with '|' separators (a ';' would split the command line).
   string(JOIN "|" _files_arg ${_files})

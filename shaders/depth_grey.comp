@@ -1,5 +1,6 @@
-// Depth shading, after raycast.comp: grey levels over the image's depth range, as the CPU renderer
-// (near 255, far 51, misses black). Pass 0: one invocation per row finds the row's range and folds
+// Depth shading, after raycast.comp: grey levels over the image's depth range by shading.h's rule,
+// as the CPU renderer (near 255, far 51, misses black); the library pastes shading.h before this
+// file. Pass 0: one invocation per row finds the row's range and folds
 // it into SbrStats (positive floats order as their bits). Pass 1: one invocation per pixel.
 
 layout(local_size_x = 64) in;
@@ -41,7 +42,7 @@ void main()
         float Lo = uintBitsToFloat(SbrDepthMinBits), Hi = uintBitsToFloat(SbrDepthMaxBits);
         float Range = Hi - Lo;
         float X = Range > 0.0 ? (D - Lo) / Range : 0.0;
-        V = uint(floor(clamp(1.0 - 0.8 * clamp(X, 0.0, 1.0), 0.0, 1.0) * 255.0 + 0.5));
+        V = sbr_shade_byte(float(SBR_SHADE_GREY(X)));
     }
     imageStore(SbrColour, Px, uvec4(V | (V << 8u) | (V << 16u) | 0xFF000000u));
 }

@@ -53,28 +53,6 @@ layout(std430, binding = SBR_BIND_TILES) readonly restrict buffer SbrTilesBuf
 };
 #endif
 
-const float kAmbient = 0.25;
-
-float ToUnit(float V) { return floor(clamp(V, 0.0, 1.0) * 255.0 + 0.5); }
-uint PackRgb(vec3 C) { return uint(ToUnit(C.x)) | (uint(ToUnit(C.y)) << 8u) | (uint(ToUnit(C.z)) << 16u) | 0xFF000000u; }
-
-// SBR_UnpackNormal.
-sbr_vec3 UnpackNormal(uint P)
-{
-    sbr_real X = max(sbr_real(-1), sbr_real(int(P << 16u) >> 16) / sbr_real(32767));
-    sbr_real Y = max(sbr_real(-1), sbr_real(int(P) >> 16) / sbr_real(32767));
-    sbr_real Z = sbr_real(1) - abs(X) - abs(Y);
-    if (Z < sbr_real(0))
-    {
-        sbr_real Ox = (sbr_real(1) - abs(Y)) * (X >= sbr_real(0) ? sbr_real(1) : sbr_real(-1));
-        sbr_real Oy = (sbr_real(1) - abs(X)) * (Y >= sbr_real(0) ? sbr_real(1) : sbr_real(-1));
-        X = Ox;
-        Y = Oy;
-    }
-    sbr_real L = sqrt(X * X + Y * Y + Z * Z);
-    return sbr_vec3(X / L, Y / L, Z / L);
-}
-
 void main()
 {
     // llvmpipe runs 8 invocations of a work group at once, consecutive in x (a row of the 8x8
@@ -166,7 +144,7 @@ void main()
 
                 vec3 N;
 #if SBR_NORMAL_WORD >= 0
-                N = vec3(UnpackNormal(HitNormal));
+                N = vec3(sbr_unpack_normal(HitNormal));
 #else
                 N = vec3(0.0);
                 if (Hit.EntryMask != 0u)
@@ -185,30 +163,28 @@ void main()
                 else N = -vec3(D);
 #endif
 #if SBR_SHADING == 2
-                Rgb = N * 0.5 + 0.5;
+                Rgb = vec3(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
 #else
                 {
-                    vec3 Base = vec3(0.8);
+                    vec3 Base = vec3(SBR_SHADE_BASE);
 #if SBR_COLOUR_WORD >= 0
-                    Base = vec3(float(HitColour & 0xFFu), float((HitColour >> 8u) & 0xFFu), float((HitColour >> 16u) & 0xFFu)) / 255.0;
+                    Base = sbr_unpack_colour(HitColour);
 #endif
-                    float Lambert = max(0.0, N.x * uLight.x + N.y * uLight.y + N.z * uLight.z);
+                    float Lambert = sbr_shade_lambert(N.x, N.y, N.z, uLight.x, uLight.y, uLight.z);
 #if SBR_SHADOWS
-                    if (Lambert > 0.0 && Hit.EntryMask != 0u)
+                    if (sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
                     {
-                        // Start exactly on the voxel planes crossed at the entry point, as the CPU does.
-                        sbr_vec3 P = sbr_vec3(R.OX + Hit.T * R.DX, R.OY + Hit.T * R.DY, R.OZ + Hit.T * R.DZ);
-                        for (int K = 0; K < 3; ++K)
-                            if (Crossed[K]) P[K] = sbr_real(((R.Mirror >> uint(K)) & 1u) != 0u ? V[K] + 1 : V[K]);
-                        sbr_tr_ray S = sbr_tr_setup(uMaxDepth, P.x, P.y, P.z, sbr_real(uLight.x), sbr_real(uLight.y),
+                        sbr_real PX = sbr_tr_entry_coord(R.OX, R.DX, Hit.T, CX, (R.Mirror & 1u) != 0u, VX);
+                        sbr_real PY = sbr_tr_entry_coord(R.OY, R.DY, Hit.T, CY, (R.Mirror & 2u) != 0u, VY);
+                        sbr_real PZ = sbr_tr_entry_coord(R.OZ, R.DZ, Hit.T, CZ, (R.Mirror & 4u) != 0u, VZ);
+                        sbr_tr_ray S = sbr_tr_setup(uMaxDepth, PX, PY, PZ, sbr_real(uLight.x), sbr_real(uLight.y),
                                                     sbr_real(uLight.z), SBR_TR_BIG, sbr_real(0));
                         sbr_tr_hit SH;
                         sbr_tr_cast(0u, Sc, S, SH);
                         if (SH.Hit) Lambert = 0.0;
                     }
 #endif
-                    float Shade = kAmbient + (1.0 - kAmbient) * Lambert;
-                    Rgb = Base * Shade;
+                    Rgb = Base * sbr_shade_level(Lambert);
                 }
 #endif
             }
@@ -218,7 +194,7 @@ void main()
         imageStore(SbrCells, Px, Hit.Hit ? ivec4(Hit.CX, Hit.CY, Hit.CZ, Hit.Scale) : ivec4(-1));
 #endif
 #if SBR_SHADING != 1
-        Colour = PackRgb(Rgb);
+        Colour = sbr_shade_pack(Rgb.x, Rgb.y, Rgb.z);
         imageStore(SbrColour, Px, uvec4(Colour)); // depth shading: depth_grey.comp writes the colours
 #endif
         imageStore(SbrDepth, Px, vec4(Depth));

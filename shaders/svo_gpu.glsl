@@ -1,8 +1,9 @@
 // The GLSL side of src/trace/traverse.h: the names its shared part needs (types, parameter modes,
-// bit functions) and the node fetches, reading the scene from shader storage buffers.
+// bit functions) and the node fetches, reading the scene from shader storage buffers; and the
+// decoding of a hit's attribute record (colour, normal).
 //
 // The library pastes, in this order: #version 450, its configuration #defines (below), svo_layout.h,
-// this file, traverse.h, then the kernel (raycast.comp). Configuration:
+// this file, traverse.h, shading.h, then the kernel (raycast.comp or beam.comp). Configuration:
 //   SBR_FP64                1: the traversal runs in double (GLSL 4.00 core), 0: in float
 //   SBR_BLOCK_WORDS         words per block in the block heap: SVO_ENTRIES_PER_BLOCK nodes, then
 //                           (with attributes) SVO_ENTRIES_PER_BLOCK first-record offsets (AttrBase)
@@ -173,3 +174,27 @@ uint sbr_attr_record(uint Blk, uint Slot, uint Oct)
     return Rec * uint(SBR_REC_WORDS);
 }
 #endif
+
+// A record's colour word as RGB in [0, 1]: SBR_UnpackColour's steps.
+vec3 sbr_unpack_colour(uint C)
+{
+    return vec3(float(C & 0xFFu), float((C >> 8u) & 0xFFu), float((C >> 16u) & 0xFFu)) / 255.0;
+}
+
+// A record's packed normal as a unit vector: SBR_UnpackNormal's steps, in the traversal's
+// precision.
+sbr_vec3 sbr_unpack_normal(uint P)
+{
+    sbr_real X = max(sbr_real(-1), sbr_real(int(P << 16u) >> 16) / sbr_real(32767));
+    sbr_real Y = max(sbr_real(-1), sbr_real(int(P) >> 16) / sbr_real(32767));
+    sbr_real Z = sbr_real(1) - abs(X) - abs(Y);
+    if (Z < sbr_real(0))
+    {
+        sbr_real Ox = (sbr_real(1) - abs(Y)) * (X >= sbr_real(0) ? sbr_real(1) : sbr_real(-1));
+        sbr_real Oy = (sbr_real(1) - abs(X)) * (Y >= sbr_real(0) ? sbr_real(1) : sbr_real(-1));
+        X = Ox;
+        Y = Oy;
+    }
+    sbr_real L = sqrt(X * X + Y * Y + Z * Z);
+    return sbr_vec3(X / L, Y / L, Z / L);
+}

@@ -1,6 +1,6 @@
 // The GLSL sources, checked offline with glslangValidator (no GPU needed): the ray-casting kernel
-// as the library assembles it (svo_layout.h + svo_gpu.glsl + traverse.h + raycast.comp) for each
-// kind of configuration, and the small programs.
+// as the library assembles it (svo_layout.h + svo_gpu.glsl + traverse.h + shading.h + raycast.comp)
+// for each kind of configuration, and the small programs.
 #include "render/shaders.h"
 #include "test_scenes.h"
 
@@ -81,7 +81,7 @@ TEST(Shaders, KernelConfigurationsValidate)
 
 TEST(Shaders, SmallProgramsValidate)
 {
-    Validate(sbr::gl::SimpleSource(sbr::gl::kDepthGreyComp), "depth_grey.comp");
+    Validate(sbr::gl::DepthGreySource(), "depth_grey.comp");
     Validate(sbr::gl::SimpleSource(sbr::gl::kPresentVert), "present.vert");
     Validate(sbr::gl::SimpleSource(sbr::gl::kPresentFrag), "present.frag");
 }

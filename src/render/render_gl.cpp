@@ -30,6 +30,7 @@
 #include "render/gl_api.h"
 #include "render/shaders.h"
 #include "core/scene.h"
+#include "trace/shading.h"
 
 #include <algorithm>
 #include <chrono>
@@ -178,10 +179,10 @@ std::string ExplainLog(const std::string& Log)
 {
     std::string Out = Log;
     Out += "\n(source strings: ";
-    for (int I = 0; I <= 4; ++I)
+    for (int I = 0; I < kKernelSourceStrings; ++I)
     {
         Out += std::to_string(I) + " = " + RaycastSourceName(I);
-        Out += I < 4 ? ", " : ")";
+        Out += I + 1 < kKernelSourceStrings ? ", " : ")";
     }
     return Out;
 }
@@ -734,7 +735,7 @@ sbr_result CreateObjects(sbr_render_data& Rd, const char* Function, uint64_t Sta
 {
     const Api& G = *Rd.G;
     if (sbr_result E = CompileProgram(Rd, Function, "depth shading compute",
-                                      {{GL_COMPUTE_SHADER, SimpleSource(kDepthGreyComp)}}, false, Rd.DepthGrey))
+                                      {{GL_COMPUTE_SHADER, DepthGreySource()}}, false, Rd.DepthGrey))
         return E;
     if (sbr_result E = CompileProgram(Rd, Function, "present",
                                       {{GL_VERTEX_SHADER, SimpleSource(kPresentVert)},
@@ -891,14 +892,6 @@ TileRect RootTiles(const sbr_view_data& View, const double Eye[3], double N, dou
 // distance bounds the tile's first hits as a leaf would (see Draw).
 constexpr double kBeamCut = 0.5;
 
-// The packed colour raycast.comp writes for RGB (its PackRgb).
-uint32_t PackRgb(const float C[3])
-{
-    uint32_t V = 0xFF000000u;
-    for (int K = 0; K < 3; ++K) V |= uint32_t(std::floor(std::min(1.0f, std::max(0.0f, C[K])) * 255.0f + 0.5f)) << (8 * K);
-    return V;
-}
-
 sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
                 const sbr_gpu_target& T, sbr_gpu_frame_stats& St)
 {
@@ -913,12 +906,8 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     const double Fov = View->FovY == 0 ? kPi / 3 : View->FovY;
     const double TanHalf = std::tan(Fov / 2);
     const double Lod = Opt.LodPixels * 2 * TanHalf / H;
-    sbrv3 L = Opt.LightDir;
-    if (L.X == 0 && L.Y == 0 && L.Z == 0) L = sbrv3{0.35f, 1.0f, 0.25f};
-    const float LL = std::sqrt(L.X * L.X + L.Y * L.Y + L.Z * L.Z);
-    const float Light[3] = {L.X / LL, L.Y / LL, L.Z / LL};
-    sbrv3 Sky = Opt.SkyColour;
-    if (Sky.X == 0 && Sky.Y == 0 && Sky.Z == 0) Sky = sbrv3{0.53f, 0.72f, 0.92f};
+    float Light[3], Sky[3];
+    sbr::ShadingLight(Opt, Light, Sky);
     const double VS = Rd.VoxelSize;
     const double Eye[3] = {(View->Position.X - Rd.Origin.X) / VS, (View->Position.Y - Rd.Origin.Y) / VS,
                            (View->Position.Z - Rd.Origin.Z) / VS};
@@ -980,7 +969,7 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     Real("uVoxelSize", VS);
     G.glProgramUniform2ui(P, Loc("uRootAttr"), Rd.RootAttr[0], Rd.RootAttr[1]);
     G.glProgramUniform3f(P, Loc("uLight"), Light[0], Light[1], Light[2]);
-    G.glProgramUniform3f(P, Loc("uSky"), Sky.X, Sky.Y, Sky.Z);
+    G.glProgramUniform3f(P, Loc("uSky"), Sky[0], Sky[1], Sky[2]);
     if (T.Cells && (!Rd.CellTex || Rd.CellW != W || Rd.CellH != H))
     {
         if (Rd.CellTex) G.glDeleteTextures(1, &Rd.CellTex);
@@ -1022,8 +1011,7 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
         G.glClearTexImage(Rd.DepthTex, 0, GL_RED, GL_FLOAT, &Inf);
         if (Opt.Shading != SBR_SHADING_DEPTH)
         {
-            const float SkyRgb[3] = {Sky.X, Sky.Y, Sky.Z}, Black[3] = {0, 0, 0};
-            const uint32_t Miss = PackRgb(Opt.Shading == SBR_SHADING_FULL ? SkyRgb : Black);
+            const uint32_t Miss = Opt.Shading == SBR_SHADING_FULL ? sbr_shade_pack(Sky[0], Sky[1], Sky[2]) : sbr_shade_pack(0, 0, 0);
             G.glClearTexImage(Rd.ColourTex, 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &Miss);
         }
         if (T.Cells)

@@ -44,8 +44,8 @@ std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const ch
                   C.RecChunkLog2, C.RecChunks, C.ColourWord, C.NormalWord, C.BindMeta(), C.BindRec(), C.BindTiles(),
                   kWorkGroupX, kWorkGroupY, V.Shading, V.Shadows ? 1 : 0, V.Cells ? 1 : 0, V.Beam ? 1 : 0);
     std::string S = Defs;
-    const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, Body};
-    for (int I = 0; I < 4; ++I)
+    const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, kShadingH, Body};
+    for (int I = 0; I < 5; ++I)
     {
         S += "#line 1 " + std::to_string(I + 1) + "\n";
         S += Parts[I];
@@ -61,9 +61,15 @@ std::string BeamSource(const KernelConfig& C) { return KernelSource(C, KernelVar
 
 const char* RaycastSourceName(int Number)
 {
-    static const char* const kNames[] = {"(configuration)", "src/core/svo_layout.h", "shaders/svo_gpu.glsl",
-                                         "src/trace/traverse.h", "shaders/raycast.comp or beam.comp"};
-    return Number >= 0 && Number <= 4 ? kNames[Number] : "(unknown)";
+    static const char* const kNames[] = {"(configuration)",      "src/core/svo_layout.h", "shaders/svo_gpu.glsl",
+                                         "src/trace/traverse.h", "src/trace/shading.h",   "shaders/raycast.comp or beam.comp"};
+    static_assert(sizeof kNames / sizeof kNames[0] == kKernelSourceStrings, "one name per source string");
+    return Number >= 0 && Number < kKernelSourceStrings ? kNames[Number] : "(unknown)";
+}
+
+std::string DepthGreySource()
+{
+    return std::string("#version 450\n#line 1 1\n") + kShadingH + "\n#line 1 2\n" + kDepthGreyComp;
 }
 
 std::string SimpleSource(const char* Body) { return std::string("#version 450\n#line 1 1\n") + Body; }

@@ -10,6 +10,7 @@ namespace gl {
 
 extern const char* const kSvoLayoutH;   // src/core/svo_layout.h
 extern const char* const kTraverseH;    // src/trace/traverse.h
+extern const char* const kShadingH;     // src/trace/shading.h
 extern const char* const kSvoGpuGlsl;   // shaders/svo_gpu.glsl
 extern const char* const kRaycastComp;  // shaders/raycast.comp
 extern const char* const kBeamComp;     // shaders/beam.comp
@@ -54,14 +55,19 @@ constexpr int kKernelVariants = 32; // Key() < kKernelVariants
 // SIMD batches of its lanes.
 constexpr uint32_t kWorkGroupX = 8, kWorkGroupY = 8;
 
+// Source strings of RaycastSource and BeamSource (#line numbers 0 to kKernelSourceStrings - 1).
+constexpr int kKernelSourceStrings = 6;
+
 // The ray-casting kernel's full source: #version, the configuration, svo_layout.h, svo_gpu.glsl,
-// traverse.h and raycast.comp, each after a #line directive naming its source-string number
-// (1 to 4 in that order; 0 is the configuration).
+// traverse.h, shading.h and raycast.comp, each after a #line directive naming its source-string
+// number (1 to 5 in that order; 0 is the configuration).
 std::string RaycastSource(const KernelConfig& C, const KernelVariant& V);
 // The beam pre-pass (beam.comp in place of raycast.comp, same numbering).
 std::string BeamSource(const KernelConfig& C);
-// Which file a source-string number of RaycastSource stands for (4: the kernel's body).
+// Which file a source-string number of RaycastSource stands for (5: the kernel's body).
 const char* RaycastSourceName(int Number);
+// The depth shading pass: "#version 450", shading.h (source string 1), depth_grey.comp (2).
+std::string DepthGreySource();
 // The other programs: "#version 450" plus the file.
 std::string SimpleSource(const char* Body);
 

@@ -17,6 +17,7 @@
 // roots and divisions are done two at a time (SSE2; correctly rounded, the same bits).
 #include "core/error.h"
 #include "trace/render_cpu.h"
+#include "trace/shading.h"
 
 #include <algorithm>
 #include <atomic>
@@ -34,7 +35,6 @@
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr float kAmbient = 0.25f;
 
 bool Finite(const sbr_dvec3& V) { return std::isfinite(V.X) && std::isfinite(V.Y) && std::isfinite(V.Z); }
 double Dot(const sbr_dvec3& A, const sbr_dvec3& B) { return A.X * B.X + A.Y * B.Y + A.Z * B.Z; }
@@ -42,7 +42,7 @@ sbr_dvec3 Cross(const sbr_dvec3& A, const sbr_dvec3& B)
 {
     return sbr_dvec3{A.Y * B.Z - A.Z * B.Y, A.Z * B.X - A.X * B.Z, A.X * B.Y - A.Y * B.X};
 }
-uint8_t ToByte(float V) { return uint8_t(std::min(1.0f, std::max(0.0f, V)) * 255.0f + 0.5f); }
+uint8_t ToByte(float V) { return uint8_t(sbr_shade_byte(V)); }
 
 struct RowStats
 {
@@ -127,11 +127,10 @@ struct Renderer
         // Start exactly on the voxel planes crossed at the entry point, so that the shadow ray
         // cannot see the cell it leaves.
         const sbr::HitEntry E = sbr::EntryOf(*Scene, Ray, Hit);
-        double P[3] = {Ray.OX + Hit.T * Ray.DX, Ray.OY + Hit.T * Ray.DY, Ray.OZ + Hit.T * Ray.DZ};
-        const int32_t V[3] = {E.Voxel.X, E.Voxel.Y, E.Voxel.Z};
-        for (uint32_t K = 0; K < 3; ++K)
-            if (E.Crossed >> K & 1u) P[K] = double((Ray.Mirror >> K & 1u) ? V[K] + 1 : V[K]);
-        sbr_tr_ray S = sbr_tr_setup(Sc.MaxDepth, P[0], P[1], P[2], Light[0], Light[1], Light[2], SBR_TR_BIG, 0.0);
+        const double PX = sbr_tr_entry_coord(Ray.OX, Ray.DX, Hit.T, (E.Crossed & 1u) != 0, (Ray.Mirror & 1u) != 0, E.Voxel.X);
+        const double PY = sbr_tr_entry_coord(Ray.OY, Ray.DY, Hit.T, (E.Crossed & 2u) != 0, (Ray.Mirror & 2u) != 0, E.Voxel.Y);
+        const double PZ = sbr_tr_entry_coord(Ray.OZ, Ray.DZ, Hit.T, (E.Crossed & 4u) != 0, (Ray.Mirror & 4u) != 0, E.Voxel.Z);
+        sbr_tr_ray S = sbr_tr_setup(Sc.MaxDepth, PX, PY, PZ, Light[0], Light[1], Light[2], SBR_TR_BIG, 0.0);
         sbr_tr_hit SH;
         sbr_tr_cast(Buf, Sc, S, SH);
         return SH.Hit;
@@ -273,23 +272,23 @@ struct Renderer
                     }
                     if (Shading == SBR_SHADING_NORMALS)
                     {
-                        for (int K = 0; K < 3; ++K) Rgb[K] = N[K] * 0.5f + 0.5f;
+                        for (int K = 0; K < 3; ++K) Rgb[K] = sbr_shade_normal_channel(N[K]);
                     }
                     else
                     {
-                        float Base[3] = {0.8f, 0.8f, 0.8f};
+                        float Base[3] = {SBR_SHADE_BASE, SBR_SHADE_BASE, SBR_SHADE_BASE};
                         if (Scene->HasColour)
                         {
                             sbrv3 C = SBR_UnpackColour(Colour);
                             Base[0] = C.X; Base[1] = C.Y; Base[2] = C.Z;
                         }
-                        float Lambert = std::max(0.0f, N[0] * Light[0] + N[1] * Light[1] + N[2] * Light[2]);
-                        if (Shadows && Lambert > 0 && Hit.EntryMask)
+                        float Lambert = sbr_shade_lambert(N[0], N[1], N[2], Light[0], Light[1], Light[2]);
+                        if (Shadows && sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
                         {
                             ++St.Rays;
                             if (InShadow(Ray, Hit)) Lambert = 0;
                         }
-                        float Shade = kAmbient + (1.0f - kAmbient) * Lambert;
+                        const float Shade = sbr_shade_level(Lambert);
                         for (int K = 0; K < 3; ++K) Rgb[K] = Base[K] * Shade;
                     }
                 }
@@ -548,13 +547,7 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
         Rd.Lod = Opt.LodPixels * 2 * Rd.TanHalf / View->Height; // the angle of LodPixels pixels
         Rd.Shading = Opt.Shading;
         Rd.Shadows = Opt.Shadows != 0;
-        sbrv3 L = Opt.LightDir;
-        if (L.X == 0 && L.Y == 0 && L.Z == 0) L = sbrv3{0.35f, 1.0f, 0.25f};
-        float LL = std::sqrt(L.X * L.X + L.Y * L.Y + L.Z * L.Z);
-        Rd.Light[0] = L.X / LL; Rd.Light[1] = L.Y / LL; Rd.Light[2] = L.Z / LL;
-        sbrv3 Sky = Opt.SkyColour;
-        if (Sky.X == 0 && Sky.Y == 0 && Sky.Z == 0) Sky = sbrv3{0.53f, 0.72f, 0.92f};
-        Rd.Sky[0] = Sky.X; Rd.Sky[1] = Sky.Y; Rd.Sky[2] = Sky.Z;
+        sbr::ShadingLight(Opt, Rd.Light, Rd.Sky);
         Rd.RGBA = OutRGBA;
         std::vector<float> DepthTmp;
         if (!OutDepth) DepthTmp.resize(size_t(Rd.W) * Rd.H);
@@ -610,7 +603,7 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
                 if (std::isfinite(D))
                 {
                     double X = Range > 0 ? (double(D) - St.DepthMin) / Range : 0.0;
-                    V = ToByte(float(1.0 - 0.8 * std::min(1.0, std::max(0.0, X))));
+                    V = ToByte(float(SBR_SHADE_GREY(X)));
                 }
                 OutRGBA[4 * I + 0] = OutRGBA[4 * I + 1] = OutRGBA[4 * I + 2] = V;
                 OutRGBA[4 * I + 3] = 255;

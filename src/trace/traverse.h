@@ -449,6 +449,15 @@ SBR_TR_FN sbr_int sbr_tr_entry_voxel(sbr_int MaxDepth, sbr_real O, sbr_real D, s
     return S < 0 ? N - 1 - E : E;
 }
 
+/* A hit's entry point on one axis, put exactly on the voxel plane the ray crosses there when
+ * Crossed (sbr_tr_entry_voxel's; V is its entry voxel, Mirrored says the axis is mirrored): a ray
+ * started from this point (a shadow ray) cannot see the cell it leaves. */
+SBR_TR_FN sbr_real sbr_tr_entry_coord(sbr_real O, sbr_real D, sbr_real T, bool Crossed, bool Mirrored, sbr_int V)
+{
+    if (Crossed) return sbr_real(Mirrored ? V + 1 : V);
+    return O + T * D;
+}
+
 #ifdef __cplusplus
 /* ---- C++ helpers over the shared part --------------------------------------------------------- */
 namespace sbr {
