@@ -1,5 +1,6 @@
 // CPU image rendering: one primary ray per pixel through trace/traverse.h, 8x8-pixel tiles handed
-// out to std::threads, simple shading (colour x (ambient + Lambert), optional shadow rays).
+// out to the library's workers (core/parallel.h), shaded by trace/shading.h's rules (colour x
+// (ambient + Lambert), optional shadow rays), as the GPU kernel shades.
 //
 // Beam start (Laine & Karras 2010, section 5.2, made exact): before tracing a tile, a best-first
 // search of the octree with the tile's pyramid (the eye and the four corner pixels' rays; every
@@ -16,20 +17,18 @@
 // falls outside, so every ray still takes exactly the path of SBR_CastRay. The rays' square
 // roots and divisions are done two at a time (SSE2; correctly rounded, the same bits).
 #include "core/error.h"
+#include "core/parallel.h"
 #include "trace/render_cpu.h"
 #include "trace/shading.h"
 
 #include <algorithm>
-#include <atomic>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
-#include <new>
-#include <system_error>
-#include <thread>
 #include <vector>
 
 namespace {
@@ -110,7 +109,6 @@ struct Renderer
     uint32_t TilesX, TilesY;
     bool Beam;
     double EyeV[3]; // the eye in voxel units, as PrepareRay computes the ray origin
-    std::atomic<uint32_t> NextTile{0};
     static constexpr uint32_t kTile = 8;
 
     // Camera ray of pixel (Px, Py) exactly as SBR_LookAt documents (not yet normalised).
@@ -425,28 +423,6 @@ struct Renderer
             }
         Tiles[Tile] = St;
     }
-
-    // Never throws (it runs on worker threads): an allocation failure stops every worker and is
-    // reported through OutOfMemory once they are joined.
-    std::atomic<bool> OutOfMemory{false};
-    void Work() noexcept
-    {
-        try
-        {
-            std::vector<BeamNode> Heap;
-            for (;;)
-            {
-                uint32_t Tile = NextTile.fetch_add(1, std::memory_order_relaxed);
-                if (Tile >= TilesX * TilesY) return;
-                RenderTile(Tile, Heap);
-            }
-        }
-        catch (...)
-        {
-            OutOfMemory.store(true);
-            NextTile.store(TilesX * TilesY); // the other workers stop after their current tile
-        }
-    }
 };
 
 sbr_result CheckUnit(const char* Name, const sbr_dvec3& V)
@@ -562,18 +538,13 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
         Rd.HitsOut = OutHits;
         Rd.Beam = Beam && std::isfinite(Rd.EyeV[0]) && std::isfinite(Rd.EyeV[1]) && std::isfinite(Rd.EyeV[2]);
 
-        uint32_t Threads = Opt.Threads ? Opt.Threads : std::max(1u, std::thread::hardware_concurrency());
-        Threads = std::min(Threads, Rd.TilesX * Rd.TilesY);
-        std::vector<std::thread> Pool;
-        Pool.reserve(Threads - 1);
-        for (uint32_t I = 1; I < Threads; ++I)
-        {
-            try { Pool.emplace_back([&Rd] { Rd.Work(); }); }
-            catch (...) { break; } // no thread (system_error) or no memory for one (bad_alloc): fewer threads still render the image
-        }
-        Rd.Work();
-        for (std::thread& T : Pool) T.join();
-        if (Rd.OutOfMemory.load()) throw std::bad_alloc();
+        // Tiles go to the workers one at a time; each worker keeps its own search heap. A tile's
+        // pixels and statistics do not depend on which worker renders it.
+        const size_t TileCount = size_t(Rd.TilesX) * Rd.TilesY;
+        const uint32_t Threads = uint32_t(std::min<size_t>(sbr::ThreadCount(Opt.Threads), TileCount));
+        std::vector<std::vector<BeamNode>> Heaps(Threads);
+        sbr::ParallelFor(TileCount, Threads,
+                         [&](size_t Tile, uint32_t Worker) { Rd.RenderTile(uint32_t(Tile), Heaps[Worker]); });
 
         // Statistics in tile order, so they do not depend on the thread count.
         sbr_render_stats St{};
