@@ -1,0 +1,166 @@
+// The GPU renderer's state (sbr_render_data) and the functions its files share. The renderer is
+// OpenGL 4.5 compute shaders (Laine & Karras, "Efficient Sparse Voxel Octrees", I3D 2010): the
+// scene's blocks live in shader storage buffers and one kernel invocation per pixel runs
+// src/trace/traverse.h over them. Its files, one job each:
+//   render_gl.cpp         the C API (create, update, draw, info, destroy, one-shot render)
+//   render_context.cpp    the context: limits, debug output, GL error checks, the programs
+//   render_residency.cpp  the scene in GPU buffers: layout, growth, the staging ring, uploads of
+//                         whole blocks or of an edit's changed ranges
+//   render_frame.cpp      a frame: beam pass, ray casting, depth grey levels, present, read back
+//
+// GPU layout (shaders/svo_gpu.glsl reads it):
+//   block heap   per block SVO_ENTRIES_PER_BLOCK node words, then (with attributes) as many
+//                first-record offsets (the CPU's AttrBase), at block index x block words, split
+//                over up to kMaxChunks buffers of whole blocks, each within the storage buffer limit
+//   record heap  the attribute records (1 or 2 words), each block's run at its RecBase, split over
+//                up to kMaxChunks buffers of 2^k words
+//   meta         per block {far table word, RecBase} (the directory), then the far pointer tables
+// A record lookup is constant time (RecBase + AttrBase + rank within the node), and the GPU copy
+// costs the records plus 4 bytes a node.
+#pragma once
+
+#include "core/scene.h"
+#include "render/egl_context.h"
+#include "render/gl_api.h"
+#include "render/shaders.h"
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace sbr {
+namespace gl {
+
+// Buffers of each heap (the kernels' switch over bindings has this many cases).
+constexpr uint32_t kMaxChunks = 8;
+// Slots of the staging ring.
+constexpr uint32_t kRingSlots = 4;
+
+using Clock = std::chrono::steady_clock;
+inline double MsSince(Clock::time_point T0) { return std::chrono::duration<double, std::milli>(Clock::now() - T0).count(); }
+
+struct GpuBuffer
+{
+    GLuint Id = 0;
+    uint64_t Bytes = 0; // capacity
+};
+
+// Where a block's tables sit in their heaps, with room to grow in place.
+struct BlockPlace
+{
+    uint32_t RecBase = 0, RecCap = 0; // records
+    uint32_t FarBase = 0, FarCap = 0; // far table: first word in meta, capacity in far pointers
+};
+
+} // namespace gl
+} // namespace sbr
+
+struct sbr_render_data
+{
+    using GpuBuffer = sbr::gl::GpuBuffer;
+
+    const sbr::gl::Api* G = nullptr;
+    sbr::gl::EglContext Egl; // headless only
+    bool Debug = false;
+    std::vector<std::string> DebugErrors;
+    uint64_t GLErrors = 0;
+    std::string Renderer, Version, Platform;
+    uint64_t MaxSsbo = 0, Limit = 0;
+    GLint MaxComputeBlocks = 0;
+    bool TimeElapsedCoversCompute = true; // learnt from the first frame
+
+    // Scene parameters.
+    uint32_t MaxDepth = 0;
+    double VoxelSize = 1;
+    sbr_dvec3 Origin{0, 0, 0};
+    sbr::NodeRef Root{0, 0};
+    uint32_t RootAttr[2] = {0, 0};
+    bool HasColour = false, HasNormal = false;
+    uint32_t AttrStride = 0;
+
+    sbr::gl::KernelConfig Config;
+    GLuint Raycast = 0; // the default variant (full shading, beam), compiled with the configuration
+    GLuint Variants[sbr::gl::kKernelVariants] = {}; // raycast.comp's variants, compiled on first use (Variants[Key])
+    GLuint Beam = 0, DepthGrey = 0, Present = 0;
+    bool BeamOn = true;                 // the beam pre-pass (Options.NoBeam = 0)
+    GLuint Vao = 0;
+    GLuint ColourTex = 0, DepthTex = 0, CellTex = 0, NoCellTex = 0;
+    uint32_t TexW = 0, TexH = 0, CellW = 0, CellH = 0;
+    // Timestamp before, time elapsed, timestamp after, timestamps after the beam pass and after
+    // the ray-casting pass.
+    GLuint Queries[5] = {0, 0, 0, 0, 0};
+    GpuBuffer Stats;                    // depth_grey.comp's depth range; also bound to unused bindings
+    GpuBuffer Tiles;                    // the beam pass's tile list (beam.comp): group counts, entries
+
+    std::vector<GpuBuffer> BlockChunks; // capacity in whole blocks
+    std::vector<GpuBuffer> RecChunks;   // capacity in words (a power of two)
+    GpuBuffer Meta;
+    uint32_t BlockCount = 0;            // blocks uploaded
+    uint64_t RecUsed = 0;               // records allocated in the record heap
+    uint32_t MetaDirCap = 0;            // blocks the meta directory has room for
+    uint64_t MetaUsed = 0;              // words used in meta
+    std::vector<sbr::gl::BlockPlace> Places;
+    uint64_t RawRecordBytes = 0, BaseBytes = 0;
+
+    // The staging ring (render_residency.cpp).
+    GLuint Ring = 0;
+    uint8_t* RingMap = nullptr;
+    uint64_t SlotBytes = 0;
+    uint32_t Slot = 0;          // the slot being filled
+    uint64_t SlotUsed = 0;      // bytes written into it
+    GLsync Fences[sbr::gl::kRingSlots] = {};
+
+    ~sbr_render_data();
+};
+
+namespace sbr {
+namespace gl {
+
+// ---- render_context.cpp ----
+
+// SBR_OK, or a failure naming the GL errors raised since the last check (glGetError and the
+// KHR_debug messages).
+sbr_result CheckGl(sbr_render_data& Rd, const char* Function, const char* What);
+// Compiles and links a program from its stages; Explain: the log names the kernel's source strings.
+sbr_result CompileProgram(sbr_render_data& Rd, const char* Function, const char* Name,
+                          const std::vector<std::pair<GLenum, std::string>>& Stages, bool Explain, GLuint& Out);
+// (Re)builds the kernel and the beam pass when the configuration changed (Recompiled = 1).
+sbr_result EnsureKernel(sbr_render_data& Rd, const char* Function, bool Fp64, uint32_t& Recompiled);
+// The ray-casting program of variant V (compiled on first use).
+sbr_result VariantProgram(sbr_render_data& Rd, const char* Function, const KernelVariant& V, GLuint& Out);
+// Whether the kernels run in double for these options and this depth.
+bool WantDouble(const sbr_render_data_options& O, uint32_t MaxDepth);
+// Checks the context and reads the limits.
+sbr_result InitContext(sbr_render_data& Rd, const char* Function, const sbr_render_data_options& O);
+// The small programs, queries, frame buffers and the staging ring.
+sbr_result CreateObjects(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes);
+
+// ---- render_residency.cpp ----
+
+// floor(log2(V)), V > 0.
+uint32_t Log2Floor(uint64_t V);
+// Words of one block in the block heap.
+uint32_t BlockWords(const sbr_render_data& Rd);
+// Ensures buffer B holds at least Need bytes (capacity a power of two, at most Max): a new buffer,
+// the first Keep bytes copied on the GPU. Grown counts reallocations of an existing buffer.
+sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint64_t Need, uint64_t Max, uint64_t Keep,
+                   uint32_t& Grown);
+void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S);
+// Uploads the listed blocks (all with Blocks and Changes null, laid out afresh): whole, or with
+// Changes only their changed ranges.
+sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks,
+                  const sbr_block_change* Changes, size_t Count, sbr_gpu_update_stats& St);
+// The staging ring of StagingBytes (0: a default), in kRingSlots slots.
+sbr_result CreateStagingRing(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes);
+// Waits until the GPU has copied every upload out of the staging ring and finished any growth.
+sbr_result WaitForUploads(sbr_render_data& Rd, const char* Function);
+
+// ---- render_frame.cpp ----
+
+// One frame of View into the target (SBR_DrawRenderData after its argument checks).
+sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
+                const sbr_gpu_target& T, sbr_gpu_frame_stats& St);
+
+} // namespace gl
+} // namespace sbr

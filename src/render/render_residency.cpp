@@ -1,0 +1,425 @@
+// The scene in GPU buffers (the layout is in render_data.h): where each block's nodes, records and
+// far pointers go, how the buffers grow, and the uploads.
+//
+// Buffers grow by doubling with a GPU-side copy (glCopyNamedBufferSubData). Uploads go through a
+// staging ring: a persistently mapped buffer in kRingSlots slots; the bytes are written into the
+// current slot and copied on the GPU (glCopyNamedBufferSubData, which GL orders after the frames
+// already submitted, so no frame in flight sees a half-written block); a full slot gets a fence
+// (glFenceSync), and the CPU writes into a slot again only after its fence has signalled
+// (glClientWaitSync), so memory the GPU may still be copying from is never overwritten.
+//
+// A block's records and far pointers get room to grow in place when laid out, so an edit's change
+// list (sbr_block_change: the changed node, record and far pointer ranges of each block) becomes
+// range-exact copies; a table that outgrew its place moves to the end of its heap and is sent
+// whole, and the block's directory entry follows it. Blocks the scene gained are sent whole.
+#include "core/error.h"
+#include "render/render_data.h"
+
+#include <algorithm>
+#include <cstring>
+#include <vector>
+
+namespace sbr {
+namespace gl {
+
+namespace {
+
+uint64_t NextPow2(uint64_t V)
+{
+    uint64_t P = 1;
+    while (P < V) P <<= 1;
+    return P;
+}
+
+// Ensures buffer B holds at least Need bytes (capacity NextPow2, at most Max): a new buffer, the
+
+// Ends the slot being filled: a fence after the copies out of it, and on to the next slot.
+void CloseSlot(sbr_render_data& Rd)
+{
+    if (!Rd.SlotUsed) return;
+    Rd.Fences[Rd.Slot] = Rd.G->glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+    Rd.G->glFlush();
+    Rd.Slot = (Rd.Slot + 1) % kRingSlots;
+    Rd.SlotUsed = 0;
+}
+
+// Waits until the GPU has finished copying out of the current slot (its fence from the last round).
+// Waits counts the waits that found the fence unsignalled.
+sbr_result WaitSlot(sbr_render_data& Rd, const char* Function, uint32_t& Waits)
+{
+    GLsync& F = Rd.Fences[Rd.Slot];
+    if (!F) return SBR_OK;
+    GLenum R = Rd.G->glClientWaitSync(F, 0, 0);
+    if (R == GL_TIMEOUT_EXPIRED)
+    {
+        ++Waits;
+        R = Rd.G->glClientWaitSync(F, GL_SYNC_FLUSH_COMMANDS_BIT, 10'000'000'000ull);
+    }
+    Rd.G->glDeleteSync(F);
+    F = nullptr;
+    if (R != GL_ALREADY_SIGNALED && R != GL_CONDITION_SATISFIED)
+        return sbr::Fail(SBR_ERROR_INTERNAL, "%s: the GPU did not release the staging buffer (glClientWaitSync: %s)",
+                         Function, R == GL_TIMEOUT_EXPIRED ? "10 s timeout" : "wait failed");
+    return SBR_OK;
+}
+
+struct Uploader
+{
+    sbr_render_data& Rd;
+    const char* Function;
+    uint64_t Bytes = 0;
+    uint32_t Grown = 0;
+    uint32_t Waits = 0;
+    uint32_t Moved = 0;
+    sbr_result Error = SBR_OK;
+
+    // Copies Size bytes to B at Offset through the staging ring.
+    void Put(const GpuBuffer& B, uint64_t Offset, const void* Data, uint64_t Size)
+    {
+        const uint8_t* Src = static_cast<const uint8_t*>(Data);
+        while (Size && !Error)
+        {
+            if (Rd.SlotUsed == 0 && (Error = WaitSlot(Rd, Function, Waits))) return;
+            const uint64_t N = std::min(Size, Rd.SlotBytes - Rd.SlotUsed);
+            const uint64_t At = uint64_t(Rd.Slot) * Rd.SlotBytes + Rd.SlotUsed;
+            std::memcpy(Rd.RingMap + At, Src, N);
+            Rd.G->glCopyNamedBufferSubData(Rd.Ring, B.Id, GLintptr(At), GLintptr(Offset), GLsizeiptr(N));
+            Rd.SlotUsed += N;
+            if (Rd.SlotUsed == Rd.SlotBytes) CloseSlot(Rd);
+            Src += N;
+            Offset += N;
+            Size -= N;
+            Bytes += N;
+        }
+    }
+};
+
+
+uint64_t RecChunkWords(const sbr_render_data& Rd) { return uint64_t(1) << Log2Floor(std::max<uint64_t>(Rd.Limit / 4, 1)); }
+
+// Copies words [W0, W0 + Words) of block Blk's records to their place, split where they straddle
+// a record-heap buffer boundary.
+void PutRecords(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk, uint64_t W0, uint64_t Words, Uploader& Up)
+{
+    const uint64_t ChunkWords = RecChunkWords(Rd);
+    uint64_t W = uint64_t(Pl.RecBase) * (Rd.AttrStride / 4) + W0;
+    const uint8_t* Src = Blk.AttrRecords.data() + W0 * 4;
+    while (Words)
+    {
+        const uint64_t C = W / ChunkWords, Off = W - C * ChunkWords;
+        const uint64_t N = std::min(Words, ChunkWords - Off);
+        Up.Put(Rd.RecChunks[C], Off * 4, Src, N * 4);
+        Src += N * 4;
+        W += N;
+        Words -= N;
+    }
+}
+
+// Room for growth given to a block's records and far pointers when they are laid out afresh, so
+// that edits can add to them in place (and uploads stay range-exact) for a while: 1/8 more.
+uint32_t WithSlack(uint64_t N) { return uint32_t(N + N / 8 + (N ? 4 : 0)); }
+
+// Places block B's attribute records (afresh, or at the end of the record heap when they outgrew
+// their place) and sends them all.
+sbr_result PlaceRecords(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
+{
+    const uint64_t Recs = Blk.AttrRecords.size() / Rd.AttrStride;
+    if (Fresh || Recs > Pl.RecCap)
+    {
+        Pl.RecBase = uint32_t(Rd.RecUsed);
+        Pl.RecCap = Fresh ? WithSlack(Recs) : uint32_t(Recs * 2);
+        Rd.RecUsed += Pl.RecCap;
+    }
+    const uint32_t RW = Rd.AttrStride / 4;
+    const uint64_t ChunkWords = RecChunkWords(Rd);
+    const uint64_t EndWord = Rd.RecUsed * RW;
+    if (EndWord > ChunkWords * kMaxChunks)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: the scene is too large for the GPU: %llu bytes of attributes need more than %u "
+                         "buffers of %llu bytes (GL_MAX_SHADER_STORAGE_BLOCK_SIZE or MaxBufferBytes)",
+                         Up.Function, (unsigned long long)(EndWord * 4), kMaxChunks, (unsigned long long)(ChunkWords * 4));
+    // Make room up to EndWord: full chunks before the last, the last by doubling.
+    const uint32_t Chunks = uint32_t((EndWord + ChunkWords - 1) / ChunkWords);
+    if (Rd.RecChunks.size() < Chunks) Rd.RecChunks.resize(Chunks);
+    for (uint32_t C = 0; C < Chunks; ++C)
+    {
+        const uint64_t Need = C + 1 < Chunks ? ChunkWords : EndWord - uint64_t(C) * ChunkWords;
+        if (sbr_result E = Reserve(Rd, Up.Function, Rd.RecChunks[C], Need * 4, ChunkWords * 4, Rd.RecChunks[C].Bytes, Up.Grown))
+            return E;
+    }
+    PutRecords(Rd, Pl, Blk, 0, Recs * RW, Up);
+    return SBR_OK;
+}
+
+// Places block B's far pointer table in meta (afresh, or at the end when it outgrew its place)
+// and sends it all.
+sbr_result PlaceFarTable(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
+{
+    const uint32_t Far = uint32_t(Blk.FarPtrs.size());
+    if (Fresh || Far > Pl.FarCap)
+    {
+        Pl.FarBase = uint32_t(Rd.MetaUsed);
+        Pl.FarCap = Fresh ? WithSlack(Far) : std::max<uint32_t>(Far * 2, 8);
+        Rd.MetaUsed += uint64_t(Pl.FarCap) * 2;
+    }
+    if (Rd.MetaUsed * 4 > Rd.Limit)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: the scene is too large for the GPU: its block directory and far pointer tables (%llu bytes) "
+                         "exceed the storage buffer limit of %llu bytes",
+                         Up.Function, (unsigned long long)(Rd.MetaUsed * 4), (unsigned long long)Rd.Limit);
+    if (sbr_result E = Reserve(Rd, Up.Function, Rd.Meta, Rd.MetaUsed * 4, Rd.Limit, Rd.Meta.Bytes, Up.Grown)) return E;
+    Up.Put(Rd.Meta, uint64_t(Pl.FarBase) * 4, Blk.FarPtrs.data(), uint64_t(Far) * 8);
+    return SBR_OK;
+}
+
+// Block B's directory entry: where its far table and records are.
+void PutDirectory(sbr_render_data& Rd, uint32_t B, const BlockPlace& Pl, Uploader& Up)
+{
+    const uint32_t Dir[2] = {Pl.FarBase, Pl.RecBase};
+    Up.Put(Rd.Meta, uint64_t(B) * 8, Dir, 8);
+}
+
+// Uploads block B of S (nodes, offsets, records, far table), moving its records or far table to
+// the end of their heap when they outgrew their place.
+sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool Fresh, Uploader& Up)
+{
+    const char* Function = Up.Function;
+    const sbr::Block& Blk = *S.Blocks[B];
+    const uint32_t BW = BlockWords(Rd);
+    const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
+    const uint32_t Chunk = B / PerChunk, InChunk = B - Chunk * PerChunk;
+    if (Chunk >= kMaxChunks)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: the scene is too large for the GPU: %u blocks of %u bytes need more than %u buffers of "
+                         "%llu bytes (GL_MAX_SHADER_STORAGE_BLOCK_SIZE or MaxBufferBytes)",
+                         Function, uint32_t(S.Blocks.size()), BW * 4, kMaxChunks, (unsigned long long)Rd.Limit);
+    if (Rd.BlockChunks.size() <= Chunk) Rd.BlockChunks.resize(Chunk + 1);
+    GpuBuffer& CB = Rd.BlockChunks[Chunk];
+    // A chunk that is not the last holds exactly PerChunk blocks; the last grows by doubling.
+    const uint64_t NeedBlocks = InChunk + 1;
+    if (sbr_result E = Reserve(Rd, Function, CB, NeedBlocks * BW * 4, uint64_t(PerChunk) * BW * 4, CB.Bytes, Up.Grown))
+        return E;
+    const uint64_t Base = uint64_t(InChunk) * BW * 4;
+    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
+    Up.Put(CB, Base, Blk.Entries, uint64_t(Used) * 4);
+
+    if (Rd.Places.size() <= B) Rd.Places.resize(B + 1);
+    BlockPlace& Pl = Rd.Places[B];
+    if (Rd.AttrStride)
+    {
+        const uint32_t Bases = std::min<uint32_t>(uint32_t(Blk.AttrBase.size()), sbr::kEntriesPerBlock);
+        Up.Put(CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk.AttrBase.data(), uint64_t(Bases) * 4);
+        if (sbr_result E = PlaceRecords(Rd, Blk, Pl, Fresh, Up)) return E;
+    }
+    if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, Fresh, Up)) return E;
+    PutDirectory(Rd, B, Pl, Up);
+    return SBR_OK;
+}
+
+// What of a block an update has sent so far (a block may be listed once per changed range).
+enum : uint8_t { kSentRanges = 1, kSentRecords = 2, kSentFarTable = 4, kSentWhole = 8 };
+
+// Uploads one changed range entry of an already uploaded block (nodes and their offsets, records,
+// far pointers). Where the block's records or far pointers outgrew their place, that table alone
+// moves and is sent whole (once: Sent remembers), and the directory entry follows it.
+sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_change& C, Uploader& Up, uint8_t& Sent)
+{
+    const uint32_t B = C.Block;
+    const sbr::Block& Blk = *S.Blocks[B];
+    BlockPlace& Pl = Rd.Places[B];
+    const uint64_t Recs = Rd.AttrStride ? Blk.AttrRecords.size() / Rd.AttrStride : 0;
+    const bool MoveRecs = Rd.AttrStride && !(Sent & kSentRecords) && Recs > Pl.RecCap;
+    const bool MoveFar = !(Sent & kSentFarTable) && Blk.FarPtrs.size() > Pl.FarCap;
+    if (MoveRecs || MoveFar) ++Up.Moved;
+    if (MoveRecs)
+    {
+        if (sbr_result E = PlaceRecords(Rd, Blk, Pl, false, Up)) return E;
+        Sent |= kSentRecords;
+    }
+    if (MoveFar)
+    {
+        if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, false, Up)) return E;
+        Sent |= kSentFarTable;
+    }
+    if (MoveRecs || MoveFar) PutDirectory(Rd, B, Pl, Up);
+    Sent |= kSentRanges;
+    const uint32_t BW = BlockWords(Rd);
+    const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
+    GpuBuffer& CB = Rd.BlockChunks[B / PerChunk];
+    const uint64_t Base = uint64_t(B % PerChunk) * BW * 4;
+    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
+    const uint32_t N0 = std::min(C.NodeBegin, Used), N1 = std::min(std::max(C.NodeEnd, N0), Used);
+    Up.Put(CB, Base + uint64_t(N0) * 4, Blk.Entries + N0, uint64_t(N1 - N0) * 4);
+    if (Rd.AttrStride)
+    {
+        const uint32_t Bases = std::min<uint32_t>(uint32_t(Blk.AttrBase.size()), sbr::kEntriesPerBlock);
+        const uint32_t A0 = std::min(N0, Bases), A1 = std::min(N1, Bases);
+        Up.Put(CB, Base + uint64_t(sbr::kEntriesPerBlock + A0) * 4, Blk.AttrBase.data() + A0, uint64_t(A1 - A0) * 4);
+        // Record bytes, widened to whole words.
+        const uint64_t Bytes = Blk.AttrRecords.size();
+        const uint64_t R0 = std::min<uint64_t>(C.AttrBegin, Bytes) / 4;
+        const uint64_t R1 = (std::min<uint64_t>(std::max(C.AttrEnd, C.AttrBegin), Bytes) + 3) / 4;
+        if (!(Sent & kSentRecords)) PutRecords(Rd, Pl, Blk, R0, R1 - R0, Up);
+    }
+    const uint32_t Far = uint32_t(Blk.FarPtrs.size());
+    const uint32_t F0 = std::min(C.FarPtrBegin, Far), F1 = std::min(std::max(C.FarPtrEnd, F0), Far);
+    if (!(Sent & kSentFarTable))
+        Up.Put(Rd.Meta, (uint64_t(Pl.FarBase) + uint64_t(F0) * 2) * 4, Blk.FarPtrs.data() + F0, uint64_t(F1 - F0) * 8);
+    return SBR_OK;
+}
+
+} // namespace
+
+uint32_t Log2Floor(uint64_t V)
+{
+    uint32_t L = 0;
+    while ((V >> (L + 1)) != 0) ++L;
+    return L;
+}
+
+
+uint32_t BlockWords(const sbr_render_data& Rd) { return sbr::kEntriesPerBlock * (Rd.AttrStride ? 2u : 1u); }
+
+void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S)
+{
+    Rd.MaxDepth = S.MaxDepth;
+    Rd.VoxelSize = S.VoxelSize;
+    Rd.Origin = S.Origin;
+    Rd.Root = S.Root;
+    Rd.RootAttr[0] = S.HasColour ? S.RootAttr[0] : 0;
+    Rd.RootAttr[1] = S.HasNormal ? S.RootAttr[1] : 0;
+    Rd.HasColour = S.HasColour;
+    Rd.HasNormal = S.HasNormal;
+    Rd.AttrStride = S.AttrStride;
+}
+
+
+sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint64_t Need, uint64_t Max, uint64_t Keep,
+                   uint32_t& Grown)
+{
+    if (B.Id && B.Bytes >= Need) return SBR_OK;
+    const Api& G = *Rd.G;
+    uint64_t Cap = std::min(Max, std::max<uint64_t>(NextPow2(std::max<uint64_t>(Need, 256)), B.Bytes * 2));
+    if (Cap < Need) Cap = Need;
+    GLuint Id = 0;
+    G.glCreateBuffers(1, &Id);
+    G.glNamedBufferStorage(Id, GLsizeiptr(Cap), nullptr, GL_DYNAMIC_STORAGE_BIT);
+    if (sbr_result E = CheckGl(Rd, Function, "allocating a storage buffer"))
+    {
+        G.glDeleteBuffers(1, &Id);
+        return E;
+    }
+    if (B.Id)
+    {
+        if (Keep) G.glCopyNamedBufferSubData(B.Id, Id, 0, 0, GLsizeiptr(std::min(Keep, B.Bytes)));
+        G.glDeleteBuffers(1, &B.Id);
+        ++Grown;
+    }
+    B.Id = Id;
+    B.Bytes = Cap;
+    return CheckGl(Rd, Function, "growing a storage buffer");
+}
+
+sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks,
+                  const sbr_block_change* Changes, size_t Count, sbr_gpu_update_stats& St)
+{
+    const auto T0 = Clock::now();
+    Uploader Up{Rd, Function};
+    const uint32_t NB = uint32_t(S.Blocks.size());
+    const bool All = Blocks == nullptr && Changes == nullptr;
+    auto BlockOf = [&](size_t I) { return Changes ? Changes[I].Block : Blocks[I]; };
+    if (All || NB > Rd.MetaDirCap)
+    {
+        // A fresh layout: the directory first (room for growth), then everything packed.
+        Rd.MetaDirCap = std::max<uint32_t>(64, uint32_t(NextPow2(NB) * (All ? 1 : 2)));
+        Rd.MetaUsed = uint64_t(Rd.MetaDirCap) * 2;
+        Rd.RecUsed = 0;
+        Rd.Places.assign(NB, BlockPlace{});
+        for (uint32_t B = 0; B < NB; ++B)
+        {
+            if (sbr_result E = UploadBlock(Rd, S, B, true, Up)) return E;
+            ++St.BlocksUploaded;
+        }
+    }
+    else
+    {
+        for (size_t I = 0; I < Count; ++I)
+            if (BlockOf(I) >= NB)
+                return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s[%zu] = %u, but the scene has %u blocks", Function,
+                                 Changes ? "Changes" : "Blocks", I, BlockOf(I), NB);
+        // Blocks the scene gained since the last upload, listed or not, then the listed old ones.
+        for (uint32_t B = Rd.BlockCount; B < NB; ++B)
+        {
+            if (sbr_result E = UploadBlock(Rd, S, B, true, Up)) return E;
+            ++St.BlocksUploaded;
+        }
+        // A block may be listed several times (SBR_TakeChanges lists it once per changed range):
+        // each range is sent; a block sent whole is not sent again.
+        std::vector<uint8_t> Sent(Rd.BlockCount, 0);
+        for (size_t I = 0; I < Count; ++I)
+        {
+            const uint32_t B = BlockOf(I);
+            if (B >= Rd.BlockCount || (Sent[B] & kSentWhole)) continue;
+            if (!Sent[B]) ++St.BlocksUploaded;
+            if (Changes)
+            {
+                if (sbr_result E = UploadRanges(Rd, S, Changes[I], Up, Sent[B])) return E;
+            }
+            else
+            {
+                if (sbr_result E = UploadBlock(Rd, S, B, false, Up)) return E;
+                Sent[B] = kSentWhole;
+            }
+        }
+    }
+    Rd.BlockCount = All ? NB : std::max(Rd.BlockCount, NB);
+    CopySceneParams(Rd, S);
+    Rd.RawRecordBytes = 0;
+    Rd.BaseBytes = 0;
+    for (const sbr::Block* B : S.Blocks)
+    {
+        Rd.RawRecordBytes += B->AttrRecords.size();
+        Rd.BaseBytes += B->AttrBase.size() * 4;
+    }
+    CloseSlot(Rd);
+    if (Up.Error) return Up.Error;
+    St.BytesUploaded += Up.Bytes;
+    St.BuffersGrown += Up.Grown;
+    St.FenceWaits += Up.Waits;
+    St.BlocksMoved += Up.Moved;
+    St.WallMs += MsSince(T0);
+    return CheckGl(Rd, Function, "uploading the scene");
+}
+
+sbr_result CreateStagingRing(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes)
+{
+    const Api& G = *Rd.G;
+    // Persistently mapped, coherent, written by the CPU only.
+    Rd.SlotBytes = std::max<uint64_t>(4096, (StagingBytes ? StagingBytes : (uint64_t(16) << 20)) / kRingSlots);
+    G.glCreateBuffers(1, &Rd.Ring);
+    const GLbitfield Flags = GL_MAP_WRITE_BIT | GL_MAP_PERSISTENT_BIT | GL_MAP_COHERENT_BIT;
+    G.glNamedBufferStorage(Rd.Ring, GLsizeiptr(Rd.SlotBytes * kRingSlots), nullptr, Flags);
+    Rd.RingMap = static_cast<uint8_t*>(G.glMapNamedBufferRange(Rd.Ring, 0, GLsizeiptr(Rd.SlotBytes * kRingSlots), Flags));
+    if (!Rd.RingMap)
+    {
+        if (sbr_result E = CheckGl(Rd, Function, "mapping the staging buffer")) return E;
+        return sbr::Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: the staging buffer (%llu bytes) cannot be mapped", Function,
+                         (unsigned long long)(Rd.SlotBytes * kRingSlots));
+    }
+    return SBR_OK;
+}
+
+sbr_result WaitForUploads(sbr_render_data& Rd, const char* Function)
+{
+    // The slot closed last holds the last copies (GL runs the copies in order).
+    Rd.Slot = (Rd.Slot + kRingSlots - 1) % kRingSlots;
+    uint32_t Waits = 0;
+    sbr_result E = WaitSlot(Rd, Function, Waits);
+    Rd.Slot = (Rd.Slot + 1) % kRingSlots;
+    if (E) return E;
+    Rd.G->glFinish(); // and any buffer growth copies
+    return SBR_OK;
+}
+
+} // namespace gl
+} // namespace sbr
