@@ -1,7 +1,7 @@
 // Sabre's GPU ray caster: one invocation per pixel, the traversal of src/trace/traverse.h (Laine &
-// Karras 2010, report section 6.3) over the scene in storage buffers (svo_gpu.glsl), shaded as the
-// CPU renderer (src/trace/render_cpu.cpp) shades: colour x (ambient + Lambert) with an optional
-// shadow ray, sky colour on a miss; depth; or normals as RGB.
+// Karras 2010) over the scene in storage buffers (svo_gpu.glsl), shaded by the rules of
+// src/trace/shading.h that the CPU renderer (src/trace/render_cpu.cpp) shares: colour x (ambient +
+// Lambert) with an optional shadow ray, sky colour on a miss; depth; or normals as RGB.
 //
 // Outputs: SbrColour (r32ui, RGBA8 packed with R in the low byte, row 0 = top of the image) and
 // SbrDepth (r32f, world distance, +infinity on a miss), and on request SbrCells (the hit cell). In
@@ -53,6 +53,105 @@ layout(std430, binding = SBR_BIND_TILES) readonly restrict buffer SbrTilesBuf
 };
 #endif
 
+// The unit camera ray of pixel Px exactly as SBR_LookAt documents it, in the CPU renderer's order.
+sbr_vec3 CameraRay(ivec2 Px)
+{
+    sbr_real W = sbr_real(uSize.x), H = sbr_real(uSize.y);
+    sbr_real Sx = (sbr_real(2) * (sbr_real(Px.x) + sbr_real(0.5)) / W - sbr_real(1)) * uTanHalf * W / H;
+    sbr_real Sy = (sbr_real(1) - sbr_real(2) * (sbr_real(Px.y) + sbr_real(0.5)) / H) * uTanHalf;
+    sbr_vec3 D = sbr_vec3(uForward.x + Sx * uRight.x + Sy * uUp.x, uForward.y + Sx * uRight.y + Sy * uUp.y,
+                          uForward.z + Sx * uRight.z + Sy * uUp.z);
+    sbr_real Len = sqrt(D.x * D.x + D.y * D.y + D.z * D.z);
+    return sbr_vec3(D.x / Len, D.y / Len, D.z / Len);
+}
+
+#if SBR_SHADING != 1
+// The hit cell's colour and packed normal words (zero where the scene has no such attribute).
+uvec2 HitAttributes(sbr_tr_hit Hit)
+{
+    uint HitColour = 0u, HitNormal = 0u;
+#if SBR_REC_CHUNKS > 0
+    if (Hit.Scale >= uMaxDepth)
+    {
+        HitColour = uRootAttr.x;
+        HitNormal = uRootAttr.y;
+    }
+    else
+    {
+        uint A = sbr_attr_record(Hit.ParentBlk, Hit.ParentSlot, Hit.Oct);
+#if SBR_COLOUR_WORD >= 0
+        HitColour = sbr_rec_word(A + uint(SBR_COLOUR_WORD));
+#endif
+#if SBR_NORMAL_WORD >= 0
+        HitNormal = sbr_rec_word(A + uint(SBR_NORMAL_WORD));
+#endif
+    }
+#endif
+    return uvec2(HitColour, HitNormal);
+}
+
+// The colour of hit Hit of ray R by shading.h's rules: normal shading, or full shading with its
+// optional shadow ray.
+vec3 ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
+{
+    uvec2 Attr = HitAttributes(Hit);
+    // Where the ray enters the cell (sbr::EntryOf): the entry voxel and crossed planes.
+    int Size = 1 << Hit.Scale;
+    bool CX, CY, CZ;
+    int VX = sbr_tr_entry_voxel(uMaxDepth, R.OX, R.DX, R.IX, R.BX, R.SX, Hit.T, Hit.CX, Size, CX);
+    int VY = sbr_tr_entry_voxel(uMaxDepth, R.OY, R.DY, R.IY, R.BY, R.SY, Hit.T, Hit.CY, Size, CY);
+    int VZ = sbr_tr_entry_voxel(uMaxDepth, R.OZ, R.DZ, R.IZ, R.BZ, R.SZ, Hit.T, Hit.CZ, Size, CZ);
+    bvec3 Crossed = bvec3(CX, CY, CZ);
+    ivec3 V = ivec3(VX, VY, VZ);
+    ivec3 Cell = ivec3(Hit.CX, Hit.CY, Hit.CZ);
+
+    vec3 N;
+#if SBR_NORMAL_WORD >= 0
+    N = vec3(sbr_unpack_normal(Attr.y));
+#else
+    // The entered face (sbr::EntryOf's Face), or towards the eye where the ray starts in the cell.
+    N = vec3(0.0);
+    if (Hit.EntryMask != 0u)
+    {
+        for (int K = 0; K < 3; ++K)
+        {
+            if (!Crossed[K]) continue;
+            bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
+            if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
+            {
+                N[K] = Mirrored ? 1.0 : -1.0;
+                break;
+            }
+        }
+    }
+    else N = -vec3(R.DX, R.DY, R.DZ);
+#endif
+#if SBR_SHADING == 2
+    return vec3(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
+#else
+    vec3 Base = vec3(SBR_SHADE_BASE);
+#if SBR_COLOUR_WORD >= 0
+    Base = sbr_unpack_colour(Attr.x);
+#endif
+    float Lambert = sbr_shade_lambert(N.x, N.y, N.z, uLight.x, uLight.y, uLight.z);
+#if SBR_SHADOWS
+    if (sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
+    {
+        sbr_real PX = sbr_tr_entry_coord(R.OX, R.DX, Hit.T, CX, (R.Mirror & 1u) != 0u, VX);
+        sbr_real PY = sbr_tr_entry_coord(R.OY, R.DY, Hit.T, CY, (R.Mirror & 2u) != 0u, VY);
+        sbr_real PZ = sbr_tr_entry_coord(R.OZ, R.DZ, Hit.T, CZ, (R.Mirror & 4u) != 0u, VZ);
+        sbr_tr_ray S = sbr_tr_setup(uMaxDepth, PX, PY, PZ, sbr_real(uLight.x), sbr_real(uLight.y), sbr_real(uLight.z),
+                                    SBR_TR_BIG, sbr_real(0));
+        sbr_tr_hit SH;
+        sbr_tr_cast(0u, Sc, S, SH);
+        if (SH.Hit) Lambert = 0.0;
+    }
+#endif
+    return Base * sbr_shade_level(Lambert);
+#endif
+}
+#endif
+
 void main()
 {
     // llvmpipe runs 8 invocations of a work group at once, consecutive in x (a row of the 8x8
@@ -75,15 +174,7 @@ void main()
     float Depth = uintBitsToFloat(0x7F800000u); // +infinity
     if (Inside)
     {
-        // The camera ray exactly as SBR_LookAt documents it, in the CPU renderer's order.
-        sbr_real W = sbr_real(uSize.x), H = sbr_real(uSize.y);
-        sbr_real Sx = (sbr_real(2) * (sbr_real(Px.x) + sbr_real(0.5)) / W - sbr_real(1)) * uTanHalf * W / H;
-        sbr_real Sy = (sbr_real(1) - sbr_real(2) * (sbr_real(Px.y) + sbr_real(0.5)) / H) * uTanHalf;
-        sbr_vec3 D = sbr_vec3(uForward.x + Sx * uRight.x + Sy * uUp.x, uForward.y + Sx * uRight.y + Sy * uUp.y,
-                              uForward.z + Sx * uRight.z + Sy * uUp.z);
-        sbr_real Len = sqrt(D.x * D.x + D.y * D.y + D.z * D.z);
-        D = sbr_vec3(D.x / Len, D.y / Len, D.z / Len);
-
+        sbr_vec3 D = CameraRay(Px);
         sbr_tr_scene Sc;
         Sc.MaxDepth = uMaxDepth;
         Sc.RootBlk = uRoot.x;
@@ -97,10 +188,8 @@ void main()
         Hit.ParentBlk = 0u; Hit.ParentSlot = 0u; Hit.Oct = 0u; Hit.EntryMask = 0u;
 #if SBR_BEAM
         R.TStart = SbrTileList[gl_WorkGroupID.x].Start;
-        sbr_tr_cast(0u, Sc, R, Hit);
-#else
-        sbr_tr_cast(0u, Sc, R, Hit);
 #endif
+        sbr_tr_cast(0u, Sc, R, Hit);
 
         vec3 Rgb = vec3(0.0);
         if (!Hit.Hit)
@@ -113,81 +202,7 @@ void main()
         {
             Depth = float(Hit.T * uVoxelSize);
 #if SBR_SHADING != 1
-            {
-                uint HitColour = 0u, HitNormal = 0u;
-#if SBR_REC_CHUNKS > 0
-                if (Hit.Scale >= uMaxDepth)
-                {
-                    HitColour = uRootAttr.x;
-                    HitNormal = uRootAttr.y;
-                }
-                else
-                {
-                    uint A = sbr_attr_record(Hit.ParentBlk, Hit.ParentSlot, Hit.Oct);
-#if SBR_COLOUR_WORD >= 0
-                    HitColour = sbr_rec_word(A + uint(SBR_COLOUR_WORD));
-#endif
-#if SBR_NORMAL_WORD >= 0
-                    HitNormal = sbr_rec_word(A + uint(SBR_NORMAL_WORD));
-#endif
-                }
-#endif
-                // Where the ray enters the cell (sbr::EntryOf): the entry voxel and crossed planes.
-                int Size = 1 << Hit.Scale;
-                bool CX, CY, CZ;
-                int VX = sbr_tr_entry_voxel(uMaxDepth, R.OX, R.DX, R.IX, R.BX, R.SX, Hit.T, Hit.CX, Size, CX);
-                int VY = sbr_tr_entry_voxel(uMaxDepth, R.OY, R.DY, R.IY, R.BY, R.SY, Hit.T, Hit.CY, Size, CY);
-                int VZ = sbr_tr_entry_voxel(uMaxDepth, R.OZ, R.DZ, R.IZ, R.BZ, R.SZ, Hit.T, Hit.CZ, Size, CZ);
-                bvec3 Crossed = bvec3(CX, CY, CZ);
-                ivec3 V = ivec3(VX, VY, VZ);
-                ivec3 Cell = ivec3(Hit.CX, Hit.CY, Hit.CZ);
-
-                vec3 N;
-#if SBR_NORMAL_WORD >= 0
-                N = vec3(sbr_unpack_normal(HitNormal));
-#else
-                N = vec3(0.0);
-                if (Hit.EntryMask != 0u)
-                {
-                    for (int K = 0; K < 3; ++K)
-                    {
-                        if (!Crossed[K]) continue;
-                        bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
-                        if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
-                        {
-                            N[K] = Mirrored ? 1.0 : -1.0;
-                            break;
-                        }
-                    }
-                }
-                else N = -vec3(D);
-#endif
-#if SBR_SHADING == 2
-                Rgb = vec3(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
-#else
-                {
-                    vec3 Base = vec3(SBR_SHADE_BASE);
-#if SBR_COLOUR_WORD >= 0
-                    Base = sbr_unpack_colour(HitColour);
-#endif
-                    float Lambert = sbr_shade_lambert(N.x, N.y, N.z, uLight.x, uLight.y, uLight.z);
-#if SBR_SHADOWS
-                    if (sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
-                    {
-                        sbr_real PX = sbr_tr_entry_coord(R.OX, R.DX, Hit.T, CX, (R.Mirror & 1u) != 0u, VX);
-                        sbr_real PY = sbr_tr_entry_coord(R.OY, R.DY, Hit.T, CY, (R.Mirror & 2u) != 0u, VY);
-                        sbr_real PZ = sbr_tr_entry_coord(R.OZ, R.DZ, Hit.T, CZ, (R.Mirror & 4u) != 0u, VZ);
-                        sbr_tr_ray S = sbr_tr_setup(uMaxDepth, PX, PY, PZ, sbr_real(uLight.x), sbr_real(uLight.y),
-                                                    sbr_real(uLight.z), SBR_TR_BIG, sbr_real(0));
-                        sbr_tr_hit SH;
-                        sbr_tr_cast(0u, Sc, S, SH);
-                        if (SH.Hit) Lambert = 0.0;
-                    }
-#endif
-                    Rgb = Base * sbr_shade_level(Lambert);
-                }
-#endif
-            }
+            Rgb = ShadeHit(Sc, R, Hit);
 #endif
         }
 #if SBR_CELLS

@@ -349,7 +349,7 @@ void ReadTimers(sbr_render_data& Rd, bool Beam, sbr_gpu_frame_stats& St)
     St.RaycastMs = TsCast > TsBeam ? double(TsCast - TsBeam) * 1e-6 : 0.0;
     St.ElapsedMs = double(Elapsed) * 1e-6;
     St.TimestampMs = Ts1 > Ts0 ? double(Ts1 - Ts0) * 1e-6 : 0.0;
-    // llvmpipe's GL_TIME_ELAPSED does not cover compute work (it reports about 1 ns); the
+    // llvmpipe's GL_TIME_ELAPSED does not cover compute work (it reports next to nothing); the
     // timestamp pair does.
     if (St.ElapsedMs < 0.01 * St.TimestampMs) Rd.TimeElapsedCoversCompute = false;
     St.GpuTimer = Rd.TimeElapsedCoversCompute ? "GL_TIME_ELAPSED" : "GL_TIMESTAMP pair";

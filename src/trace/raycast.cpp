@@ -1,5 +1,6 @@
-// Single rays through the SVO: SBR_CastRay and the report's nearest leaf / free slot queries
-// (section 4.1). The traversal itself is trace/traverse.h (Laine & Karras 2010).
+// Single rays through the SVO: SBR_CastRay and the nearest leaf / free slot queries
+// (SBR_GetNearestLeafSlot, SBR_GetNearestFreeSlot). The traversal itself is trace/traverse.h
+// (Laine & Karras 2010).
 #include "core/error.h"
 #include "trace/traverse.h"
 

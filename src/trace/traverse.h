@@ -1,8 +1,8 @@
 /*
- * SVO ray traversal after Laine & Karras, "Efficient Sparse Voxel Octrees" (I3D 2010), and report
- * section 6.3: push (enter a child), advance (flip the octant bits of the axes the ray leaves
- * through), pop (the highest differing bit of the integer cell coordinates names the level to
- * resume at; its node comes back from the stack).
+ * SVO ray traversal after Laine & Karras, "Efficient Sparse Voxel Octrees" (I3D 2010): push (enter
+ * a child), advance (flip the octant bits of the axes the ray leaves through), pop (the highest
+ * differing bit of the integer cell coordinates names the level to resume at; its node comes back
+ * from the stack).
  *
  * One source for C++ and GLSL (as PNanoVDB.h serves C and GLSL): the shared part below uses only
  * #defines, structs and functions over scalar components, no templates, pointers or references.
