@@ -43,10 +43,11 @@ sbr_dvec3 Cross(const sbr_dvec3& A, const sbr_dvec3& B)
 }
 uint8_t ToByte(float V) { return uint8_t(sbr_shade_byte(V)); }
 
-struct RowStats
+// One tile's statistics (summed in tile order, so that they do not depend on the thread count).
+struct TileStats
 {
     uint64_t Hits = 0, Rays = 0;
-    double Sum = 0;
+    double DepthSum = 0;
     double Min = std::numeric_limits<double>::infinity();
     double Max = -std::numeric_limits<double>::infinity();
 };
@@ -60,24 +61,24 @@ struct BeamPlane
 // Squared distance from E to the box [Lo, Lo + Size)^3, and to its farthest corner.
 inline double BoxNear2(const double E[3], const int32_t Lo[3], int32_t Size)
 {
-    double Sum = 0;
+    double D2 = 0;
     for (int K = 0; K < 3; ++K)
     {
         const double A = double(Lo[K]) - E[K], B = double(Lo[K]) + double(Size) - E[K];
         const double N = A > 0 ? A : (B < 0 ? -B : 0.0);
-        Sum += N * N;
+        D2 += N * N;
     }
-    return Sum;
+    return D2;
 }
 inline double BoxFar2(const double E[3], const int32_t Lo[3], int32_t Size)
 {
-    double Sum = 0;
+    double D2 = 0;
     for (int K = 0; K < 3; ++K)
     {
         const double F = std::max(std::fabs(double(Lo[K]) - E[K]), std::fabs(double(Lo[K]) + double(Size) - E[K]));
-        Sum += F * F;
+        D2 += F * F;
     }
-    return Sum;
+    return D2;
 }
 
 struct BeamNode
@@ -105,7 +106,7 @@ struct Renderer
     uint8_t* RGBA;
     float* Depth;
     sbr_tr_hit* HitsOut; // optional, per pixel
-    RowStats* Tiles;
+    TileStats* Tiles;
     uint32_t TilesX, TilesY;
     bool Beam;
     double EyeV[3]; // the eye in voxel units, as PrepareRay computes the ray origin
@@ -227,75 +228,75 @@ struct Renderer
         St.LX = L[0]; St.LY = L[1]; St.LZ = L[2];
     }
 
+    // The colour of hit Hit of ray Ray by shading.h's rules (normal shading, or full shading with
+    // its optional shadow ray, which St counts), as raycast.comp's ShadeHit.
+    void ShadeHit(const sbr_tr_ray& Ray, const sbr_tr_hit& Hit, TileStats& St, float Rgb[3]) const
+    {
+        uint32_t Colour, Packed;
+        sbr::HitAttributes(*Scene, Hit, Colour, Packed);
+        float N[3];
+        if (Scene->HasNormal)
+        {
+            sbrv3 V = SBR_UnpackNormal(Packed);
+            N[0] = V.X; N[1] = V.Y; N[2] = V.Z;
+        }
+        else
+        {
+            // The entered face, or towards the eye where the ray starts in the cell.
+            sbr_ivec3 Face = sbr::EntryOf(*Scene, Ray, Hit).Face;
+            N[0] = float(Face.X); N[1] = float(Face.Y); N[2] = float(Face.Z);
+            if (!Hit.EntryMask) { N[0] = -float(Ray.DX); N[1] = -float(Ray.DY); N[2] = -float(Ray.DZ); }
+        }
+        if (Shading == SBR_SHADING_NORMALS)
+        {
+            for (int K = 0; K < 3; ++K) Rgb[K] = sbr_shade_normal_channel(N[K]);
+            return;
+        }
+        float Base[3] = {SBR_SHADE_BASE, SBR_SHADE_BASE, SBR_SHADE_BASE};
+        if (Scene->HasColour)
+        {
+            sbrv3 C = SBR_UnpackColour(Colour);
+            Base[0] = C.X; Base[1] = C.Y; Base[2] = C.Z;
+        }
+        float Lambert = sbr_shade_lambert(N[0], N[1], N[2], Light[0], Light[1], Light[2]);
+        if (Shadows && sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
+        {
+            ++St.Rays;
+            if (InShadow(Ray, Hit)) Lambert = 0;
+        }
+        const float Shade = sbr_shade_level(Lambert);
+        for (int K = 0; K < 3; ++K) Rgb[K] = Base[K] * Shade;
+    }
+
     // One pixel; Ray.TStart < 0: the tile's beam found nothing, the ray misses.
-    void RenderPixel(uint32_t Px, uint32_t Py, const sbr_tr_ray& Ray, sbr_tr_start& Start, RowStats& St)
+    void RenderPixel(uint32_t Px, uint32_t Py, const sbr_tr_ray& Ray, sbr_tr_start& Start, TileStats& St)
     {
         uint8_t* Out = RGBA + size_t(Py) * W * 4;
         float* DOut = Depth + size_t(Py) * W;
+        sbr_tr_hit Hit{};
+        if (Ray.TStart >= 0) sbr_tr_cast_from(Buf, Sc, Ray, Start, Hit);
+        ++St.Rays;
+        if (HitsOut) HitsOut[size_t(Py) * W + Px] = Hit;
+        float Rgb[3] = {0, 0, 0};
+        if (!Hit.Hit)
         {
-            const sbr_dvec3 Dir{Ray.DX, Ray.DY, Ray.DZ};
-            sbr_tr_hit Hit{};
-            if (Ray.TStart >= 0) sbr_tr_cast_from(Buf, Sc, Ray, Start, Hit);
-            ++St.Rays;
-            if (HitsOut) HitsOut[size_t(Py) * W + Px] = Hit;
-            float Rgb[3] = {0, 0, 0};
-            if (!Hit.Hit)
-            {
-                DOut[Px] = std::numeric_limits<float>::infinity();
-                if (Shading == SBR_SHADING_FULL) { Rgb[0] = Sky[0]; Rgb[1] = Sky[1]; Rgb[2] = Sky[2]; }
-            }
-            else
-            {
-                double Dist = Hit.T * Scene->VoxelSize;
-                DOut[Px] = float(Dist);
-                ++St.Hits;
-                St.Sum += Dist;
-                St.Min = std::min(St.Min, Dist);
-                St.Max = std::max(St.Max, Dist);
-                if (Shading != SBR_SHADING_DEPTH)
-                {
-                    uint32_t Colour, Packed;
-                    sbr::HitAttributes(*Scene, Hit, Colour, Packed);
-                    float N[3];
-                    if (Scene->HasNormal)
-                    {
-                        sbrv3 V = SBR_UnpackNormal(Packed);
-                        N[0] = V.X; N[1] = V.Y; N[2] = V.Z;
-                    }
-                    else
-                    {
-                        sbr_ivec3 Face = sbr::EntryOf(*Scene, Ray, Hit).Face;
-                        N[0] = float(Face.X); N[1] = float(Face.Y); N[2] = float(Face.Z);
-                        if (!Hit.EntryMask) { N[0] = -float(Dir.X); N[1] = -float(Dir.Y); N[2] = -float(Dir.Z); }
-                    }
-                    if (Shading == SBR_SHADING_NORMALS)
-                    {
-                        for (int K = 0; K < 3; ++K) Rgb[K] = sbr_shade_normal_channel(N[K]);
-                    }
-                    else
-                    {
-                        float Base[3] = {SBR_SHADE_BASE, SBR_SHADE_BASE, SBR_SHADE_BASE};
-                        if (Scene->HasColour)
-                        {
-                            sbrv3 C = SBR_UnpackColour(Colour);
-                            Base[0] = C.X; Base[1] = C.Y; Base[2] = C.Z;
-                        }
-                        float Lambert = sbr_shade_lambert(N[0], N[1], N[2], Light[0], Light[1], Light[2]);
-                        if (Shadows && sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
-                        {
-                            ++St.Rays;
-                            if (InShadow(Ray, Hit)) Lambert = 0;
-                        }
-                        const float Shade = sbr_shade_level(Lambert);
-                        for (int K = 0; K < 3; ++K) Rgb[K] = Base[K] * Shade;
-                    }
-                }
-            }
-            Out[4 * Px + 0] = ToByte(Rgb[0]);
-            Out[4 * Px + 1] = ToByte(Rgb[1]);
-            Out[4 * Px + 2] = ToByte(Rgb[2]);
-            Out[4 * Px + 3] = 255;
+            DOut[Px] = std::numeric_limits<float>::infinity();
+            if (Shading == SBR_SHADING_FULL) { Rgb[0] = Sky[0]; Rgb[1] = Sky[1]; Rgb[2] = Sky[2]; }
         }
+        else
+        {
+            double Dist = Hit.T * Scene->VoxelSize;
+            DOut[Px] = float(Dist);
+            ++St.Hits;
+            St.DepthSum += Dist;
+            St.Min = std::min(St.Min, Dist);
+            St.Max = std::max(St.Max, Dist);
+            if (Shading != SBR_SHADING_DEPTH) ShadeHit(Ray, Hit, St, Rgb);
+        }
+        Out[4 * Px + 0] = ToByte(Rgb[0]);
+        Out[4 * Px + 1] = ToByte(Rgb[1]);
+        Out[4 * Px + 2] = ToByte(Rgb[2]);
+        Out[4 * Px + 3] = 255;
     }
 
     // The beam's lower bound on the distance (voxel units) of any occupied cell a ray of the tile
@@ -391,7 +392,7 @@ struct Renderer
     // summation order).
     void RenderTile(uint32_t Tile, std::vector<BeamNode>& Heap)
     {
-        RowStats St;
+        TileStats St;
         const uint32_t X0 = Tile % TilesX * kTile, Y0 = Tile / TilesX * kTile;
         const uint32_t X1 = std::min(W, X0 + kTile) - 1, Y1 = std::min(H, Y0 + kTile) - 1;
         const uint32_t XS = X0 + (X1 - X0 + 2) / 2, YS = Y0 + (Y1 - Y0 + 2) / 2; // first column / row of the second half
@@ -432,6 +433,74 @@ sbr_result CheckUnit(const char* Name, const sbr_dvec3& V)
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: View->%s (%g, %g, %g) is not a unit vector", Name,
                          V.X, V.Y, V.Z);
     return SBR_OK;
+}
+
+// The view and options SBR_RenderImageCPU accepts.
+sbr_result CheckArguments(const sbr_view_data& View, const sbr_render_options& Opt)
+{
+    if (View.Width == 0 || View.Height == 0)
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: image size %ux%u is empty", View.Width, View.Height);
+    if (uint64_t(View.Width) * View.Height > (uint64_t(1) << 31))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: image size %ux%u is too large", View.Width,
+                         View.Height);
+    if (!Finite(View.Position)) return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: View->Position is not finite");
+    if (sbr_result E = CheckUnit("Forward", View.Forward)) return E;
+    if (sbr_result E = CheckUnit("Right", View.Right)) return E;
+    if (sbr_result E = CheckUnit("Up", View.Up)) return E;
+    const double Fov = View.FovY == 0 ? kPi / 3 : View.FovY;
+    if (!(Fov > 0 && Fov < kPi))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: FovY %g must be in (0, pi) radians", View.FovY);
+    // Read the mode as an integer: a C caller may pass any value, and loading an out-of-range
+    // value through the enum type is undefined in C++.
+    static_assert(sizeof(sbr_shading) == sizeof(int), "sbr_shading is an int-sized enum");
+    int ShadingValue;
+    std::memcpy(&ShadingValue, &Opt.Shading, sizeof ShadingValue);
+    if (ShadingValue != SBR_SHADING_FULL && ShadingValue != SBR_SHADING_DEPTH && ShadingValue != SBR_SHADING_NORMALS)
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: unknown shading mode %d", ShadingValue);
+    if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: LodPixels %g must be finite and >= 0", Opt.LodPixels);
+    if (!std::isfinite(Opt.LightDir.X) || !std::isfinite(Opt.LightDir.Y) || !std::isfinite(Opt.LightDir.Z))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: LightDir is not finite");
+    return SBR_OK;
+}
+
+// The image's statistics from its tiles', in tile order.
+sbr_render_stats SumTiles(const std::vector<TileStats>& Tiles)
+{
+    sbr_render_stats St{};
+    St.DepthMin = std::numeric_limits<double>::infinity();
+    St.DepthMax = -std::numeric_limits<double>::infinity();
+    double DepthSum = 0;
+    for (const TileStats& T : Tiles)
+    {
+        St.Rays += T.Rays;
+        St.Hits += T.Hits;
+        DepthSum += T.DepthSum;
+        St.DepthMin = std::min(St.DepthMin, T.Min);
+        St.DepthMax = std::max(St.DepthMax, T.Max);
+    }
+    if (St.Hits) St.DepthMean = DepthSum / double(St.Hits);
+    else St.DepthMin = St.DepthMax = 0;
+    return St;
+}
+
+// Depth shading's grey levels over the image's depth range [St.DepthMin, St.DepthMax]
+// (shading.h); misses black.
+void ShadeDepth(const float* Depth, size_t Count, const sbr_render_stats& St, uint8_t* OutRGBA)
+{
+    const double Range = St.DepthMax - St.DepthMin;
+    for (size_t I = 0; I < Count; ++I)
+    {
+        const float D = Depth[I];
+        uint8_t V = 0;
+        if (std::isfinite(D))
+        {
+            const double X = Range > 0 ? (double(D) - St.DepthMin) / Range : 0.0;
+            V = ToByte(float(SBR_SHADE_GREY(X)));
+        }
+        OutRGBA[4 * I + 0] = OutRGBA[4 * I + 1] = OutRGBA[4 * I + 2] = V;
+        OutRGBA[4 * I + 3] = 255;
+    }
 }
 
 } // namespace
@@ -482,32 +551,8 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
         if (OutStats) *OutStats = sbr_render_stats{};
         sbr_render_options Opt{};
         if (Options) Opt = *Options;
-        if (View->Width == 0 || View->Height == 0)
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: image size %ux%u is empty", View->Width,
-                             View->Height);
-        if (uint64_t(View->Width) * View->Height > (uint64_t(1) << 31))
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: image size %ux%u is too large", View->Width,
-                             View->Height);
-        if (!Finite(View->Position))
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: View->Position is not finite");
-        if (sbr_result E = CheckUnit("Forward", View->Forward)) return E;
-        if (sbr_result E = CheckUnit("Right", View->Right)) return E;
-        if (sbr_result E = CheckUnit("Up", View->Up)) return E;
-        double Fov = View->FovY == 0 ? kPi / 3 : View->FovY;
-        if (!(Fov > 0 && Fov < kPi))
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: FovY %g must be in (0, pi) radians", View->FovY);
-        // Read the mode as an integer: a C caller may pass any value, and loading an out-of-range
-        // value through the enum type is undefined in C++.
-        static_assert(sizeof(sbr_shading) == sizeof(int), "sbr_shading is an int-sized enum");
-        int ShadingValue;
-        std::memcpy(&ShadingValue, &Opt.Shading, sizeof ShadingValue);
-        if (ShadingValue != SBR_SHADING_FULL && ShadingValue != SBR_SHADING_DEPTH && ShadingValue != SBR_SHADING_NORMALS)
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: unknown shading mode %d", ShadingValue);
-        if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: LodPixels %g must be finite and >= 0",
-                             Opt.LodPixels);
-        if (!std::isfinite(Opt.LightDir.X) || !std::isfinite(Opt.LightDir.Y) || !std::isfinite(Opt.LightDir.Z))
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: LightDir is not finite");
+        if (sbr_result E = CheckArguments(*View, Opt)) return E;
+        const double Fov = View->FovY == 0 ? kPi / 3 : View->FovY;
 
         Renderer Rd;
         Rd.Scene = Scene;
@@ -530,7 +575,7 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
         Rd.Depth = OutDepth ? OutDepth : DepthTmp.data();
         Rd.TilesX = (Rd.W + Renderer::kTile - 1) / Renderer::kTile;
         Rd.TilesY = (Rd.H + Renderer::kTile - 1) / Renderer::kTile;
-        std::vector<RowStats> Tiles(size_t(Rd.TilesX) * Rd.TilesY);
+        std::vector<TileStats> Tiles(size_t(Rd.TilesX) * Rd.TilesY);
         Rd.Tiles = Tiles.data();
         Rd.EyeV[0] = (Rd.Eye.X - Scene->Origin.X) / Scene->VoxelSize;
         Rd.EyeV[1] = (Rd.Eye.Y - Scene->Origin.Y) / Scene->VoxelSize;
@@ -546,40 +591,8 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
         sbr::ParallelFor(TileCount, Threads,
                          [&](size_t Tile, uint32_t Worker) { Rd.RenderTile(uint32_t(Tile), Heaps[Worker]); });
 
-        // Statistics in tile order, so they do not depend on the thread count.
-        sbr_render_stats St{};
-        St.DepthMin = std::numeric_limits<double>::infinity();
-        St.DepthMax = -std::numeric_limits<double>::infinity();
-        double Sum = 0;
-        for (const RowStats& R : Tiles)
-        {
-            St.Rays += R.Rays;
-            St.Hits += R.Hits;
-            Sum += R.Sum;
-            St.DepthMin = std::min(St.DepthMin, R.Min);
-            St.DepthMax = std::max(St.DepthMax, R.Max);
-        }
-        if (St.Hits) St.DepthMean = Sum / double(St.Hits);
-        else St.DepthMin = St.DepthMax = 0;
-
-        if (Opt.Shading == SBR_SHADING_DEPTH)
-        {
-            // Near bright (255), far dark (51), misses black, over this image's depth range.
-            const double Range = St.DepthMax - St.DepthMin;
-            const size_t Count = size_t(Rd.W) * Rd.H;
-            for (size_t I = 0; I < Count; ++I)
-            {
-                float D = Rd.Depth[I];
-                uint8_t V = 0;
-                if (std::isfinite(D))
-                {
-                    double X = Range > 0 ? (double(D) - St.DepthMin) / Range : 0.0;
-                    V = ToByte(float(SBR_SHADE_GREY(X)));
-                }
-                OutRGBA[4 * I + 0] = OutRGBA[4 * I + 1] = OutRGBA[4 * I + 2] = V;
-                OutRGBA[4 * I + 3] = 255;
-            }
-        }
+        sbr_render_stats St = SumTiles(Tiles);
+        if (Opt.Shading == SBR_SHADING_DEPTH) ShadeDepth(Rd.Depth, size_t(Rd.W) * Rd.H, St, OutRGBA);
         St.WallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - Start).count();
         if (OutStats) *OutStats = St;
         return SBR_OK;
