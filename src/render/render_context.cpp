@@ -52,6 +52,26 @@ std::string ExplainLog(const std::string& Log)
     return Out;
 }
 
+// The info log of a shader, or of a program.
+std::string InfoLog(const Api& G, GLuint Object, bool Program)
+{
+    GLint Len = 0;
+    if (Program) G.glGetProgramiv(Object, GL_INFO_LOG_LENGTH, &Len);
+    else G.glGetShaderiv(Object, GL_INFO_LOG_LENGTH, &Len);
+    std::string Log(size_t(std::max(Len, 1)), '\0');
+    if (Program) G.glGetProgramInfoLog(Object, Len, nullptr, &Log[0]);
+    else G.glGetShaderInfoLog(Object, Len, nullptr, &Log[0]);
+    Log.resize(std::strlen(Log.c_str()));
+    return Log;
+}
+
+// Forgets the GL errors a failed compile or link raised: the failure itself is the error reported.
+void DropErrors(sbr_render_data& Rd)
+{
+    Rd.DebugErrors.clear();
+    while (Rd.G->glGetError() != GL_NO_ERROR) {}
+}
+
 } // namespace
 
 sbr_result CheckGl(sbr_render_data& Rd, const char* Function, const char* What)
@@ -97,15 +117,10 @@ sbr_result CompileProgram(sbr_render_data& Rd, const char* Function, const char*
         G.glGetShaderiv(S, GL_COMPILE_STATUS, &Ok);
         if (!Ok)
         {
-            GLint Len = 0;
-            G.glGetShaderiv(S, GL_INFO_LOG_LENGTH, &Len);
-            std::string Log(size_t(std::max(Len, 1)), '\0');
-            G.glGetShaderInfoLog(S, Len, nullptr, &Log[0]);
-            Log.resize(std::strlen(Log.c_str()));
+            const std::string Log = InfoLog(G, S, false);
             Cleanup();
             G.glDeleteProgram(P);
-            Rd.DebugErrors.clear(); // the compile failure is the error reported
-            while (G.glGetError() != GL_NO_ERROR) {}
+            DropErrors(Rd);
             return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: the %s shader does not compile on %s: %s", Function, Name,
                              Rd.Renderer.c_str(), (Explain ? ExplainLog(Log) : Log).c_str());
         }
@@ -117,14 +132,9 @@ sbr_result CompileProgram(sbr_render_data& Rd, const char* Function, const char*
     Cleanup();
     if (!Ok)
     {
-        GLint Len = 0;
-        G.glGetProgramiv(P, GL_INFO_LOG_LENGTH, &Len);
-        std::string Log(size_t(std::max(Len, 1)), '\0');
-        G.glGetProgramInfoLog(P, Len, nullptr, &Log[0]);
-        Log.resize(std::strlen(Log.c_str()));
+        const std::string Log = InfoLog(G, P, true);
         G.glDeleteProgram(P);
-        Rd.DebugErrors.clear();
-        while (G.glGetError() != GL_NO_ERROR) {}
+        DropErrors(Rd);
         return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: the %s program does not link on %s: %s", Function, Name,
                          Rd.Renderer.c_str(), Log.c_str());
     }
