@@ -1,0 +1,232 @@
+// Loading scenes (docs/FORMAT.md): a file or an image in memory read in one pass straight into the
+// blocks (one arena, no per-node allocation), every section's checksum and the canonical layout
+// checked before the scene is trusted.
+#include "core/error.h"
+#include "io/scene_format.h"
+
+#define XXH_INLINE_ALL
+#include <xxhash.h>
+
+#include <algorithm>
+#include <vector>
+
+namespace sbr {
+namespace io {
+namespace {
+
+struct Source
+{
+    virtual ~Source() = default;
+    virtual sbr_result Read(void* Dst, size_t Bytes) = 0;
+};
+
+struct FileSource final : Source
+{
+    InputFile F;
+    sbr_result Read(void* D, size_t B) override { return F.Read(D, B); }
+};
+
+struct MemorySource final : Source
+{
+    const uint8_t* P;
+    size_t Size, Pos = 0;
+    MemorySource(const void* D, size_t S) : P(static_cast<const uint8_t*>(D)), Size(S) {}
+    sbr_result Read(void* D, size_t B) override
+    {
+        if (B > Size - Pos) return Fail(SBR_ERROR_CORRUPT, "SBR_LoadSceneFromMemory: the data ends early");
+        if (B) std::memcpy(D, P + Pos, B);
+        Pos += B;
+        return SBR_OK;
+    }
+};
+
+// Reads one section into consecutive destinations, hashing it, and checks its checksum.
+class SectionReader
+{
+public:
+    SectionReader(const char* Fn, const char* Name, Source& Src, const SceneHeader::Sec& Sec, uint32_t Index)
+        : Fn_(Fn), Name_(Name), Src_(Src), Sec_(Sec), Index_(Index)
+    {
+        XXH3_64bits_reset(&State_);
+    }
+    sbr_result Read(void* Dst, size_t Bytes)
+    {
+        if (!Bytes) return SBR_OK;
+        if (sbr_result R = Src_.Read(Dst, Bytes)) return R;
+        XXH3_64bits_update(&State_, Dst, Bytes);
+        SwapWords(Dst, Bytes / 4);
+        return SBR_OK;
+    }
+    sbr_result Finish()
+    {
+        if (XXH3_64bits_digest(&State_) != Sec_.Hash)
+            return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s section checksum mismatch", Fn_, Name_, kSectionNames[Index_]);
+        return SBR_OK;
+    }
+
+private:
+    const char *Fn_, *Name_;
+    Source& Src_;
+    const SceneHeader::Sec& Sec_;
+    uint32_t Index_;
+    XXH3_state_t State_;
+};
+
+sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t FileSize, const sbr_load_options* Opt,
+                    sbr_svo** Out)
+{
+    uint8_t Head[kHeaderBytes];
+    size_t Avail = size_t(std::min<uint64_t>(FileSize, kHeaderBytes));
+    if (sbr_result R = Src.Read(Head, Avail)) return R;
+    SceneHeader H;
+    if (sbr_result R = CheckSceneHeader(Fn, Name, Head, Avail, FileSize, H)) return R;
+    auto Corrupt = [&](const char* Why, uint32_t Blk) {
+        return Fail(SBR_ERROR_CORRUPT, "%s: %s: block %u: %s", Fn, Name, Blk, Why);
+    };
+
+    // The block table: per block, its node, far pointer and record counts.
+    std::vector<uint32_t> Table(size_t(H.BlockCount) * 4);
+    {
+        SectionReader R(Fn, Name, Src, H.Secs[kSecBlocks], kSecBlocks);
+        if (sbr_result E = R.Read(Table.data(), Table.size() * 4)) return E;
+        if (sbr_result E = R.Finish()) return E;
+    }
+    uint64_t SumNodes = 0, SumFar = 0, SumRec = 0;
+    for (uint32_t B = 0; B < H.BlockCount; ++B)
+    {
+        uint32_t N = Table[4 * B], F = Table[4 * B + 1], Rc = Table[4 * B + 2];
+        if (N == 0 || N > kEntriesPerBlock) return Corrupt("node count out of range", B);
+        // Canonical packing: a block was closed only when the next sibling array (<= 8) did not fit.
+        if (B + 1 < H.BlockCount && N + 8 <= kEntriesPerBlock) return Corrupt("block is not full", B);
+        if (F > N || Rc > 8 * uint64_t(N) || Table[4 * B + 3] != 0) return Corrupt("bad counts", B);
+        SumNodes += N;
+        SumFar += F;
+        SumRec += Rc;
+    }
+    if (SumNodes != H.Nodes || SumFar != H.FarPtrs || (H.AttrStride ? SumRec : 0) != H.Records ||
+        (!H.AttrStride && SumRec != 0))
+        return Fail(SBR_ERROR_CORRUPT, "%s: %s: block table totals do not match the header", Fn, Name);
+    if (H.RootSlot >= Table[4 * H.RootBlock]) return Fail(SBR_ERROR_CORRUPT, "%s: %s: root slot out of range", Fn, Name);
+
+    SceneParams SP{};
+    SP.MaxDepth = H.MaxDepth;
+    SP.ScaleExponent = H.ScaleExponent;
+    SP.Origin = sbr_dvec3{H.Origin[0], H.Origin[1], H.Origin[2]};
+    SP.VoxelSize = H.VoxelSize;
+    SP.Allocator = Opt ? Opt->Allocator : sbr_allocator{};
+    SP.HasColour = (H.Flags & kFlagColour) != 0;
+    SP.HasNormal = (H.Flags & kFlagNormal) != 0;
+    if (sbr_result R = CheckSceneParams(Fn, SP)) return R;
+    SceneOwner Own(NewScene(SP));
+    sbr_svo& S = *Own.S;
+    S.Root = NodeRef{H.RootBlock, H.RootSlot};
+    S.RootAttr[0] = H.RootAttr[0];
+    S.RootAttr[1] = H.RootAttr[1];
+    S.NewBlocks(H.BlockCount);
+    for (uint32_t B = 0; B < H.BlockCount; ++B)
+    {
+        Block& Blk = *S.Blocks[B];
+        Blk.NextFreeSlot = Table[4 * B];
+        Blk.FarPtrs.resize(Table[4 * B + 1]);
+        if (S.AttrStride)
+        {
+            Blk.AttrBase.resize(Table[4 * B]);
+            Blk.AttrRecords.resize(size_t(Table[4 * B + 2]) * S.AttrStride);
+        }
+    }
+    // The sections, in file order, straight into the blocks.
+    {
+        SectionReader R(Fn, Name, Src, H.Secs[kSecNodes], kSecNodes);
+        for (Block* B : S.Blocks)
+            if (sbr_result E = R.Read(B->Entries, size_t(B->NextFreeSlot) * 4)) return E;
+        if (sbr_result E = R.Finish()) return E;
+    }
+    {
+        SectionReader R(Fn, Name, Src, H.Secs[kSecFar], kSecFar);
+        for (Block* B : S.Blocks)
+            if (sbr_result E = R.Read(B->FarPtrs.data(), B->FarPtrs.size() * sizeof(FarPtr))) return E;
+        if (sbr_result E = R.Finish()) return E;
+    }
+    if (S.AttrStride)
+    {
+        SectionReader R(Fn, Name, Src, H.Secs[kSecAttrBase], kSecAttrBase);
+        for (Block* B : S.Blocks)
+            if (sbr_result E = R.Read(B->AttrBase.data(), B->AttrBase.size() * 4)) return E;
+        if (sbr_result E = R.Finish()) return E;
+        SectionReader RR(Fn, Name, Src, H.Secs[kSecRecords], kSecRecords);
+        for (Block* B : S.Blocks)
+            if (sbr_result E = RR.Read(B->AttrRecords.data(), B->AttrRecords.size())) return E;
+        if (sbr_result E = RR.Finish()) return E;
+    }
+
+    char Why[256];
+    if (!CheckCanonical(S, Why, sizeof Why, Opt ? Opt->Threads : 0)) return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, Name, Why);
+    if (Opt && Opt->FullValidation)
+        if (sbr_result R = CheckSceneValid(Fn, &S, Name)) return R;
+    *Out = Own.Release();
+    return SBR_OK;
+}
+
+} // namespace
+} // namespace io
+} // namespace sbr
+
+extern "C" {
+
+SBR_API sbr_result SBR_LoadScene(const char* Path, const sbr_load_options* Options, sbr_svo** OutScene)
+{
+    const char* Fn = "SBR_LoadScene";
+    if (OutScene) *OutScene = nullptr;
+    return sbr::Guard(Fn, [&]() -> sbr_result {
+        if (!Path || !OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !Path ? "Path" : "OutScene");
+        sbr::io::FileSource Src;
+        if (sbr_result R = Src.F.Open(Fn, Path)) return R;
+        return sbr::io::LoadFrom(Fn, Path, Src, Src.F.Size(), Options, OutScene);
+    });
+}
+
+SBR_API sbr_result SBR_LoadSceneFromMemory(const void* Data, size_t Size, const sbr_load_options* Options,
+                                           sbr_svo** OutScene)
+{
+    const char* Fn = "SBR_LoadSceneFromMemory";
+    if (OutScene) *OutScene = nullptr;
+    return sbr::Guard(Fn, [&]() -> sbr_result {
+        if ((!Data && Size) || !OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !OutScene ? "OutScene" : "Data");
+        sbr::io::MemorySource Src(Data, Size);
+        return sbr::io::LoadFrom(Fn, "scene image", Src, Size, Options, OutScene);
+    });
+}
+
+SBR_API sbr_result SBR_ReadSceneFileInfo(const char* Path, sbr_scene_file_info* Info)
+{
+    const char* Fn = "SBR_ReadSceneFileInfo";
+    return sbr::Guard(Fn, [&]() -> sbr_result {
+        if (!Path || !Info) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !Path ? "Path" : "OutInfo");
+        sbr::io::InputFile F;
+        if (sbr_result R = F.Open(Fn, Path)) return R;
+        uint8_t Head[sbr::io::kHeaderBytes];
+        size_t Avail = size_t(std::min<uint64_t>(F.Size(), sbr::io::kHeaderBytes));
+        if (sbr_result R = F.Read(Head, Avail)) return R;
+        sbr::io::SceneHeader H;
+        // A file from a build with another block size is still described (it cannot be loaded).
+        if (sbr_result R = sbr::io::CheckSceneHeader(Fn, Path, Head, Avail, F.Size(), H))
+            if (R != SBR_ERROR_UNSUPPORTED || H.EntriesPerBlock == sbr::kEntriesPerBlock) return R;
+        *Info = sbr_scene_file_info{};
+        Info->FormatVersion = H.Version;
+        Info->EntriesPerBlock = H.EntriesPerBlock;
+        Info->MaxDepth = H.MaxDepth;
+        Info->ScaleExponent = H.ScaleExponent;
+        Info->Origin = sbr_dvec3{H.Origin[0], H.Origin[1], H.Origin[2]};
+        Info->VoxelSize = H.VoxelSize;
+        Info->HasColour = (H.Flags & sbr::io::kFlagColour) != 0;
+        Info->HasNormal = (H.Flags & sbr::io::kFlagNormal) != 0;
+        Info->Blocks = H.BlockCount;
+        Info->Nodes = H.Nodes;
+        Info->FarPtrs = H.FarPtrs;
+        Info->AttrRecords = H.Records;
+        Info->FileBytes = F.Size();
+        return SBR_OK;
+    });
+}
+
+} // extern "C"
