@@ -113,6 +113,8 @@ sbr_result CheckSceneValid(const char* Fn, const sbr_svo* S, const char* What);
 
 // Imports a MagicaVoxel .vox image (SBR_ImportVoxFile after reading the file; the fuzz target).
 // Name is the file's name in messages.
+constexpr int32_t kVoxMaxModelSide = 256; // the largest model MagicaVoxel reads, voxels a side
+
 sbr_result ImportVoxData(const char* Fn, const char* Name, const std::vector<uint8_t>& Data,
                          const sbr_vox_options* Opt, sbr_svo** Out);
 

@@ -1,22 +1,19 @@
-// MagicaVoxel .vox import and export (the chunk format of MagicaVoxel 0.99: SIZE/XYZI models, an
-// RGBA palette, and the nTRN/nGRP/nSHP scene graph placing the models). Import goes through
-// SBR_CreateSceneFromVoxels; export walks the tree and writes 256^3 tiles.
+// MagicaVoxel .vox import (the chunk format of MagicaVoxel 0.99: SIZE/XYZI models, an RGBA
+// palette, and the nTRN/nGRP/nSHP scene graph placing the models), through
+// SBR_CreateSceneFromVoxels.
 #include "core/error.h"
 #include "io/io_internal.h"
 
 #include <algorithm>
 #include <array>
-#include <cmath>
+#include <cstdlib>
 #include <map>
 #include <string>
 #include <vector>
 
 namespace sbr {
+namespace io {
 namespace {
-
-using namespace io;
-
-constexpr int32_t kMaxModelSide = 256;
 
 // The default palette of MagicaVoxel, used when a file has no RGBA chunk: a 6x6x6 colour cube
 // (each channel ff, cc, 99, 66, 33, 00; blue fastest), black left out, then ten-step ramps of
@@ -38,7 +35,6 @@ std::array<uint32_t, 256> DefaultPalette()
     return P;
 }
 
-// ---- reading --------------------------------------------------------------------------------
 struct Reader
 {
     const uint8_t* P;
@@ -153,16 +149,26 @@ bool FrameTransform(const std::map<std::string, std::string>& D, Xform& X)
     return true;
 }
 
-} // namespace
 
-namespace io {
-sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uint8_t>& Data, const sbr_vox_options* Opt,
-                         sbr_svo** Out)
+// "Fn: Path: Why" as SBR_ERROR_CORRUPT.
+struct CorruptFile
 {
-    auto Corrupt = [&](const char* Why) { return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, Path, Why); };
+    const char *Fn, *Path;
+    sbr_result operator()(const char* Why) const { return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, Path, Why); }
+};
+
+// What the chunks hold: the models, the palette and the scene graph's nodes by id.
+struct VoxChunks
+{
+    std::vector<Model> Models;
+    std::array<uint32_t, 256> Palette = DefaultPalette();
+    std::map<int32_t, Node> Nodes;
+};
+
+sbr_result ReadChunks(const std::vector<uint8_t>& Data, const CorruptFile& Corrupt, VoxChunks& F)
+{
     if (Data.empty()) return Corrupt("the file is empty");
     if (Data.size() < 8 || std::memcmp(Data.data(), "VOX ", 4) != 0) return Corrupt("not a MagicaVoxel file (wrong magic)");
-    Reader Top{Data.data(), Data.size(), 8};
     // MAIN, whose children are the other chunks.
     if (Data.size() < 20 || std::memcmp(Data.data() + 8, "MAIN", 4) != 0) return Corrupt("no MAIN chunk");
     uint32_t MainContent = Get32(Data.data() + 12), MainChildren = Get32(Data.data() + 16);
@@ -171,11 +177,10 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
     Pos += MainContent;
     size_t End = Pos + std::min<size_t>(MainChildren, Data.size() - Pos);
     if (uint64_t(Pos) + MainChildren > Data.size()) return Corrupt("truncated (MAIN children run past the end)");
-    (void)Top;
 
-    std::vector<Model> Models;
-    std::array<uint32_t, 256> Palette = DefaultPalette();
-    std::map<int32_t, Node> Nodes;
+    std::vector<Model>& Models = F.Models;
+    std::array<uint32_t, 256>& Palette = F.Palette;
+    std::map<int32_t, Node>& Nodes = F.Nodes;
     int32_t PendingSize[3] = {0, 0, 0};
     bool HaveSize = false;
     while (Pos < End)
@@ -192,7 +197,7 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
             for (int I = 0; I < 3; ++I) PendingSize[I] = R.I32();
             if (!R.Ok) return Corrupt("short SIZE chunk");
             for (int I = 0; I < 3; ++I)
-                if (PendingSize[I] < 1 || PendingSize[I] > kMaxModelSide) return Corrupt("model size outside 1..256");
+                if (PendingSize[I] < 1 || PendingSize[I] > kVoxMaxModelSide) return Corrupt("model size outside 1..256");
             HaveSize = true;
         }
         else if (Id == "XYZI")
@@ -257,9 +262,14 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
         Pos += Content + Children; // unknown chunks (MATL, LAYR, rOBJ, ...) are skipped
     }
     if (Models.empty()) return Corrupt("no models");
+    return SBR_OK;
+}
 
-    // Place the models: the scene graph from node 0, or every model untransformed.
-    std::vector<Placed> Place;
+// Places the models: the scene graph from node 0, or every model untransformed.
+sbr_result PlaceModels(const VoxChunks& F, const CorruptFile& Corrupt, std::vector<Placed>& Place)
+{
+    const std::vector<Model>& Models = F.Models;
+    const std::map<int32_t, Node>& Nodes = F.Nodes;
     if (Nodes.count(0))
     {
         struct Item
@@ -299,6 +309,21 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
             Place.push_back({M, X});
         }
     }
+    return SBR_OK;
+}
+
+} // namespace
+
+sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uint8_t>& Data, const sbr_vox_options* Opt,
+                         sbr_svo** Out)
+{
+    const CorruptFile Corrupt{Fn, Path};
+    VoxChunks F;
+    if (sbr_result R = ReadChunks(Data, Corrupt, F)) return R;
+    std::vector<Placed> Place;
+    if (sbr_result R = PlaceModels(F, Corrupt, Place)) return R;
+    const std::vector<Model>& Models = F.Models;
+    const std::array<uint32_t, 256>& Palette = F.Palette;
 
     // World voxel of model voxel v: T + (R q - 1) / 2 on even sides, T + R q / 2 on odd ones, with
     // q = 2v + 1 - size (centred, doubled). MagicaVoxel (x, y, z) is Sabre (x, z, -1 - y).
@@ -383,7 +408,6 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
     }
     return SBR_OK;
 }
-} // namespace io
 
 namespace {
 
@@ -397,192 +421,8 @@ sbr_result ImportVox(const char* Fn, const char* Path, const sbr_vox_options* Op
     return ImportVoxData(Fn, Path, Data, Opt, Out);
 }
 
-
-// ---- writing --------------------------------------------------------------------------------
-struct VoxOut
-{
-    std::vector<uint8_t> B;
-    void U32(uint32_t V)
-    {
-        uint8_t T[4];
-        Put32(T, V);
-        B.insert(B.end(), T, T + 4);
-    }
-    void Str(const std::string& S)
-    {
-        U32(uint32_t(S.size()));
-        B.insert(B.end(), S.begin(), S.end());
-    }
-    size_t Begin(const char* Id)
-    {
-        B.insert(B.end(), Id, Id + 4);
-        size_t At = B.size();
-        U32(0);
-        U32(0);
-        return At;
-    }
-    void End(size_t At) { Put32(B.data() + At, uint32_t(B.size() - At - 8)); }
-};
-
-sbr_result ExportVox(const char* Fn, const sbr_svo& S, const char* Path)
-{
-    if (S.MaxDepth > 11)
-        return Fail(SBR_ERROR_UNSUPPORTED, "%s: depth %u is above 11 (MagicaVoxel scenes span at most 2048 voxels)", Fn,
-                    S.MaxDepth);
-    if (sbr_result R = CheckSceneValid(Fn, &S, "the scene is invalid, nothing written")) return R;
-    const int32_t N = 1 << S.MaxDepth;
-    const int32_t Side = std::min(N, kMaxModelSide);
-    const int32_t Tiles = N / Side;
-    // Every finest voxel, by tile: packed local x, y, z (MagicaVoxel axes) and its colour.
-    struct Vox
-    {
-        uint32_t Local, Colour;
-    };
-    std::vector<std::vector<Vox>> ByTile(size_t(Tiles) * Tiles * Tiles);
-    struct Item
-    {
-        NodeRef R;
-        int32_t X, Y, Z, Size;
-    };
-    std::vector<Item> Stack{{S.Root, 0, 0, 0, N}};
-    while (!Stack.empty())
-    {
-        Item It = Stack.back();
-        Stack.pop_back();
-        uint32_t Word = S.Node(It.R);
-        int32_t H = It.Size / 2;
-        for (uint32_t Oct = 0; Oct < 8; ++Oct)
-        {
-            if (!(OccupiedMask(Word) >> Oct & 1)) continue;
-            int32_t X = It.X + int32_t(Oct & 1) * H, Y = It.Y + int32_t(Oct >> 1 & 1) * H, Z = It.Z + int32_t(Oct >> 2) * H;
-            if (!(LeafMask(Word) >> Oct & 1))
-            {
-                Stack.push_back({S.Child(It.R, Oct), X, Y, Z, H});
-                continue;
-            }
-            uint32_t Colour = 0xFFFFFFFFu;
-            sbrv3 Nrm;
-            if (S.HasColour) ReadAttr(S, It.R, Oct, Colour, Nrm);
-            for (int32_t K = Z; K < Z + H; ++K)
-                for (int32_t J = Y; J < Y + H; ++J)
-                    for (int32_t I = X; I < X + H; ++I)
-                    {
-                        // Sabre (x, y, z) is MagicaVoxel (x, N - 1 - z, y) over the whole grid.
-                        int32_t Mx = I, My = N - 1 - K, Mz = J;
-                        size_t T = (size_t(Mz / Side) * Tiles + size_t(My / Side)) * Tiles + size_t(Mx / Side);
-                        uint32_t L = uint32_t(Mx % Side) | uint32_t(My % Side) << 8 | uint32_t(Mz % Side) << 16;
-                        ByTile[T].push_back({L, Colour | 0xFF000000u});
-                    }
-        }
-    }
-    // Palette: exact for up to 255 colours, else the mean of buckets of ever coarser colours.
-    std::map<uint32_t, uint32_t> Index; // colour (or bucket) -> palette index 1..255
-    std::array<uint32_t, 256> Palette{};
-    uint32_t Shift = 0;
-    for (;; ++Shift)
-    {
-        Index.clear();
-        uint32_t Mask = (0xFFu << Shift) & 0xFFu;
-        uint32_t M = Mask | Mask << 8 | Mask << 16;
-        bool Fits = true;
-        for (const auto& T : ByTile)
-        {
-            for (const Vox& V : T)
-                if (Index.emplace(V.Colour & M, 0).second && Index.size() > 255) { Fits = false; break; }
-            if (!Fits) break;
-        }
-        if (Fits) break;
-    }
-    {
-        uint32_t Mask = (0xFFu << Shift) & 0xFFu;
-        uint32_t M = Mask | Mask << 8 | Mask << 16;
-        std::vector<std::array<uint64_t, 4>> Sum(Index.size() + 1, std::array<uint64_t, 4>{0, 0, 0, 0});
-        uint32_t Next = 1;
-        for (auto& KV : Index) KV.second = Next++;
-        for (auto& T : ByTile)
-            for (Vox& V : T)
-            {
-                uint32_t I = Index[V.Colour & M];
-                for (int C = 0; C < 3; ++C) Sum[I][C] += V.Colour >> (8 * C) & 0xFF;
-                ++Sum[I][3];
-                V.Colour = I;
-            }
-        for (size_t I = 1; I < Sum.size(); ++I)
-        {
-            uint32_t C = 0xFF000000u;
-            for (int K = 0; K < 3; ++K) C |= uint32_t((Sum[I][K] + Sum[I][3] / 2) / Sum[I][3]) << (8 * K);
-            Palette[I - 1] = C;
-        }
-    }
-
-    VoxOut O;
-    O.B.insert(O.B.end(), {'V', 'O', 'X', ' '});
-    O.U32(200);
-    size_t Main = O.Begin("MAIN");
-    size_t MainStart = O.B.size();
-    for (const auto& T : ByTile)
-    {
-        size_t C = O.Begin("SIZE");
-        for (int A = 0; A < 3; ++A) O.U32(uint32_t(Side));
-        O.End(C);
-        C = O.Begin("XYZI");
-        O.U32(uint32_t(T.size()));
-        for (const Vox& V : T)
-        {
-            O.B.push_back(uint8_t(V.Local));
-            O.B.push_back(uint8_t(V.Local >> 8));
-            O.B.push_back(uint8_t(V.Local >> 16));
-            O.B.push_back(uint8_t(V.Colour));
-        }
-        O.End(C);
-    }
-    // Scene graph: node 0 (transform) -> 1 (group) -> per tile a transform and a shape.
-    const uint32_t Count = uint32_t(ByTile.size());
-    size_t C = O.Begin("nTRN");
-    for (uint32_t V : {0u, 0u, 1u, 0xFFFFFFFFu, 0xFFFFFFFFu, 1u, 0u}) O.U32(V);
-    O.End(C);
-    C = O.Begin("nGRP");
-    O.U32(1);
-    O.U32(0);
-    O.U32(Count);
-    for (uint32_t I = 0; I < Count; ++I) O.U32(2 + 2 * I);
-    O.End(C);
-    for (uint32_t I = 0; I < Count; ++I)
-    {
-        int32_t Tx = int32_t(I % uint32_t(Tiles)), Ty = int32_t(I / uint32_t(Tiles) % uint32_t(Tiles)),
-                Tz = int32_t(I / uint32_t(Tiles * Tiles));
-        // Tile origin in MagicaVoxel coordinates: the grid spans x, z in [0, N), y in [-N, 0).
-        int32_t T[3] = {Tx * Side + Side / 2, Ty * Side - N + Side / 2, Tz * Side + Side / 2};
-        C = O.Begin("nTRN");
-        O.U32(2 + 2 * I);
-        O.U32(0);
-        O.U32(3 + 2 * I);
-        O.U32(0xFFFFFFFFu);
-        O.U32(0);
-        O.U32(1);
-        O.U32(1);
-        O.Str("_t");
-        O.Str(std::to_string(T[0]) + " " + std::to_string(T[1]) + " " + std::to_string(T[2]));
-        O.End(C);
-        C = O.Begin("nSHP");
-        O.U32(3 + 2 * I);
-        O.U32(0);
-        O.U32(1);
-        O.U32(I);
-        O.U32(0);
-        O.End(C);
-    }
-    C = O.Begin("RGBA");
-    for (uint32_t V : Palette) O.U32(V);
-    O.End(C);
-    Put32(O.B.data() + Main + 4, uint32_t(O.B.size() - MainStart)); // MAIN: no content, children
-    AtomicFile F;
-    if (sbr_result R = F.Open(Fn, Path)) return R;
-    if (sbr_result R = F.Write(O.B.data(), O.B.size())) return R;
-    return F.Commit(true);
-}
-
 } // namespace
+} // namespace io
 } // namespace sbr
 
 extern "C" {
@@ -593,17 +433,7 @@ SBR_API sbr_result SBR_ImportVoxFile(const char* Path, const sbr_vox_options* Op
     if (OutScene) *OutScene = nullptr;
     return sbr::Guard(Fn, [&]() -> sbr_result {
         if (!Path || !OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !Path ? "Path" : "OutScene");
-        return sbr::ImportVox(Fn, Path, Options, OutScene);
-    });
-}
-
-SBR_API sbr_result SBR_ExportVoxFile(const sbr_svo* Scene, const char* Path, const sbr_vox_options* Options)
-{
-    const char* Fn = "SBR_ExportVoxFile";
-    (void)Options;
-    return sbr::Guard(Fn, [&]() -> sbr_result {
-        if (!Scene || !Path) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !Scene ? "Scene" : "Path");
-        return sbr::ExportVox(Fn, *Scene, Path);
+        return sbr::io::ImportVox(Fn, Path, Options, OutScene);
     });
 }
 
