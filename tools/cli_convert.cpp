@@ -1,0 +1,119 @@
+// `sabre voxelize` (a mesh voxelised or a scene converted into .svo or .vox) and `sabre info` (a
+// scene file's header, statistics and validation, or a built-in scene's statistics).
+#include "cli.h"
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+
+namespace cli {
+
+CLI::App* AddVoxelizeCommand(CLI::App& App, VoxelizeOptions& VO)
+{
+    CLI::App* VoxCmd = App.add_subcommand(
+        "voxelize", "Voxelise a mesh (.glb, .gltf) or convert a scene (.vox, .svo) into OUT.svo or OUT.vox");
+    VoxCmd->add_option("in", VO.In, "Input: .glb, .gltf, .vox or .svo")->required();
+    VoxCmd->add_option("out", VO.Out, "Output: .svo or .vox")->required();
+    VoxCmd->add_option("--depth", VO.Depth, "Meshes: 2^D voxels along the longest side")
+        ->check(CLI::Range(1u, static_cast<unsigned>(SBR_MAX_DEPTH)));
+    VoxCmd->add_flag("--solid", VO.Solid, "Meshes: also fill the inside of closed meshes");
+    VoxCmd->add_option("--threads", VO.Threads, "Worker threads (0: all)")->capture_default_str();
+    return VoxCmd;
+}
+
+int Voxelize(const VoxelizeOptions& VO)
+{
+    OwnedScene S;
+    LoadScene(VO.In, VO.Depth, VO.Solid, VO.Threads, true, S);
+    auto Start = std::chrono::steady_clock::now();
+    SaveScene(S.Scene, VO.Out);
+    const double SaveMs = MsSince(Start);
+    const sbr_scene_stats St = Stats(S.Scene);
+    sbr_scene_info I{};
+    Check(SBR_GetSceneInfo(S.Scene, &I), "SBR_GetSceneInfo");
+    std::printf("wrote %s: depth %u, %llu voxels, %llu nodes, %s in memory, %s on disk\n", VO.Out.c_str(), I.MaxDepth,
+                static_cast<unsigned long long>(St.Voxels), static_cast<unsigned long long>(St.Nodes),
+                FormatBytes(St.TotalBytes).c_str(), FormatBytes(FileBytes(VO.Out)).c_str());
+    std::printf("time: read and voxelise %.1f ms, save %.1f ms\n", S.Ms, SaveMs);
+    return 0;
+}
+
+CLI::App* AddInfoCommand(CLI::App& App, SceneOptions& SO, std::string& In)
+{
+    CLI::App* InfoCmd = App.add_subcommand(
+        "info", "Print a scene file's header, statistics and validation result (sabre info IN.svo),\n"
+                "or a built-in scene's statistics (sabre info --scene sphere)");
+    InfoCmd->add_option("in", In, "Scene file (.svo, .vox)");
+    AddSceneOptions(InfoCmd, SO);
+    return InfoCmd;
+}
+
+int InfoFile(const std::string& Path, uint32_t Threads)
+{
+    const auto U = [](uint64_t V) { return static_cast<unsigned long long>(V); };
+    std::printf("file             %s\n", Path.c_str());
+    if (Extension(Path) == ".svo")
+    {
+        sbr_scene_file_info F{};
+        Check(SBR_ReadSceneFileInfo(Path.c_str(), &F), "header");
+        std::printf("format version   %u\n", F.FormatVersion);
+        std::printf("file bytes       %llu (%s)\n", U(F.FileBytes), FormatBytes(F.FileBytes).c_str());
+        std::printf("entries/block    %u\n", F.EntriesPerBlock);
+        std::printf("depth            %u (%u voxels per axis)\n", F.MaxDepth, 1u << F.MaxDepth);
+        std::printf("scale exponent   %d\n", F.ScaleExponent);
+        std::printf("origin           %g, %g, %g\n", F.Origin.X, F.Origin.Y, F.Origin.Z);
+        std::printf("voxel size       %g\n", F.VoxelSize);
+        std::printf("attributes       %s%s\n", F.HasColour ? "colour " : "", F.HasNormal ? "normal" : "");
+        std::printf("blocks           %u\n", F.Blocks);
+        std::printf("nodes            %llu\n", U(F.Nodes));
+        std::printf("far pointers     %llu\n", U(F.FarPtrs));
+        std::printf("attr records     %llu\n", U(F.AttrRecords));
+    }
+    OwnedScene S;
+    try
+    {
+        LoadScene(Path, 0, false, Threads, false, S);
+    }
+    catch (const CliError&)
+    {
+        std::printf("validation       FAILED\n");
+        throw;
+    }
+    const sbr_scene_stats St = Stats(S.Scene);
+    std::printf("voxels           %llu\n", U(St.Voxels));
+    std::printf("leaves           %llu\n", U(St.Leaves));
+    std::printf("memory bytes     %llu (%s)\n", U(St.TotalBytes), FormatBytes(St.TotalBytes).c_str());
+    if (St.Voxels) std::printf("bytes per voxel  %.3f (in memory)\n", double(St.TotalBytes) / double(St.Voxels));
+    std::printf("load ms          %.1f\n", S.Ms);
+    Check(SBR_ValidateScene(S.Scene), "validation");
+    std::printf("validation       ok (checksums, sizes, structure)\n");
+    return 0;
+}
+
+int Info(const SceneOptions& SO)
+{
+    BuiltScene Scene;
+    BuildScene(SO, Scene);
+    sbr_scene_info I{};
+    Check(SBR_GetSceneInfo(Scene.Scene, &I), "SBR_GetSceneInfo");
+    const sbr_scene_stats S = Stats(Scene.Scene);
+    const auto U = [](uint64_t V) { return static_cast<unsigned long long>(V); };
+    std::printf("scene            %s\n", SO.Name.c_str());
+    std::printf("depth            %u (%u voxels per axis)\n", I.MaxDepth, 1u << I.MaxDepth);
+    std::printf("voxel size       %g\n", I.VoxelSize);
+    std::printf("attributes       %s%s\n", I.HasColour ? "colour " : "", I.HasNormal ? "normal" : "");
+    std::printf("entries/block    %u\n", I.EntriesPerBlock);
+    std::printf("voxels           %llu\n", U(S.Voxels));
+    std::printf("leaves           %llu\n", U(S.Leaves));
+    std::printf("nodes            %llu\n", U(S.Nodes));
+    std::printf("blocks           %llu\n", U(S.Blocks));
+    std::printf("far pointers     %llu\n", U(S.FarPtrs));
+    std::printf("geometry bytes   %llu (%s)\n", U(S.GeometryBytes), FormatBytes(S.GeometryBytes).c_str());
+    std::printf("attribute bytes  %llu (%s)\n", U(S.AttributeBytes), FormatBytes(S.AttributeBytes).c_str());
+    std::printf("total bytes      %llu (%s)\n", U(S.TotalBytes), FormatBytes(S.TotalBytes).c_str());
+    if (S.Voxels) std::printf("bytes per voxel  %.3f\n", double(S.TotalBytes) / double(S.Voxels));
+    std::printf("build ms         %.1f\n", Scene.Ms);
+    return 0;
+}
+
+} // namespace cli

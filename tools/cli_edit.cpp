@@ -1,0 +1,105 @@
+// `sabre edit`: one brush applied to a scene file.
+#include "cli.h"
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+
+namespace cli {
+namespace {
+
+// "RRGGBB" (hex, an optional leading '#') to RGBA8 with R in the low byte and alpha 255.
+uint32_t ParseColour(const std::string& Text)
+{
+    std::string H = !Text.empty() && Text[0] == '#' ? Text.substr(1) : Text;
+    if (H.size() != 6 || !std::all_of(H.begin(), H.end(), [](char C) { return std::isxdigit(static_cast<unsigned char>(C)) != 0; }))
+        throw CliError("--colour: expected RRGGBB in hexadecimal, got '" + Text + "'");
+    const uint32_t V = static_cast<uint32_t>(std::stoul(H, nullptr, 16));
+    return ((V >> 16) & 0xFFu) | (V & 0xFF00u) | ((V & 0xFFu) << 16) | 0xFF000000u;
+}
+
+} // namespace
+
+CLI::App* AddEditCommand(CLI::App& App, EditOptions& EO)
+{
+    CLI::App* EditCmd = App.add_subcommand(
+        "edit", "Apply a brush to a scene file (voxel coordinates; voxel (i,j,k) spans [i,i+1) x [j,j+1) x [k,k+1)):\n"
+                "  sabre edit IN.svo OUT.svo --brush sphere --op add --center 64,64,64 --radius 10 --colour ff8000\n"
+                "  sabre edit IN.svo OUT.svo --brush box --op remove --min 0,0,0 --max 31,31,31\n"
+                "OUT (.svo or .vox) is written atomically; it may be IN.");
+    EditCmd->add_option("in", EO.In, "Input scene: .svo or .vox")->required();
+    EditCmd->add_option("out", EO.Out, "Output scene: .svo or .vox")->required();
+    EditCmd->add_option("--brush", EO.Brush, "Brush shape")->check(CLI::IsMember({"sphere", "box"}))->capture_default_str();
+    EditCmd->add_option("--op", EO.Op, "add: fill, remove: carve, paint: recolour occupied voxels")
+        ->check(CLI::IsMember({"add", "remove", "paint"}))
+        ->capture_default_str();
+    EditCmd->add_option("--center,--centre", EO.Centre, "Sphere: centre x,y,z in voxel units (a voxel's centre is i+0.5)");
+    EditCmd->add_option("--radius", EO.Radius, "Sphere: radius in voxels (voxels whose centre lies within it)");
+    EditCmd->add_option("--min", EO.Min, "Box: first voxel x,y,z (inclusive)");
+    EditCmd->add_option("--max", EO.Max, "Box: last voxel x,y,z (inclusive)");
+    EditCmd->add_option("--colour,--color", EO.Colour, "Add or paint: colour RRGGBB (hex; add default: white)");
+    EditCmd->add_option("--threads", EO.Threads, "Worker threads for loading (0: all)")->capture_default_str();
+    return EditCmd;
+}
+
+int Edit(const EditOptions& EO)
+{
+    sbr_brush B{};
+    B.Op = EO.Op == "add" ? SBR_BRUSH_ADD : EO.Op == "remove" ? SBR_BRUSH_REMOVE : SBR_BRUSH_PAINT;
+    if (EO.Brush == "sphere")
+    {
+        if (EO.Centre.empty() || !(EO.Radius > 0)) throw CliError("--brush sphere needs --center x,y,z and --radius R > 0");
+        if (!EO.Min.empty() || !EO.Max.empty()) throw CliError("--min/--max are for --brush box");
+        const std::vector<double> C = ParseList(EO.Centre, ',', 3, "--center");
+        B.Shape = SBR_BRUSH_SPHERE;
+        B.Centre = {C[0], C[1], C[2]};
+        B.Radius = EO.Radius;
+    }
+    else
+    {
+        if (EO.Min.empty() || EO.Max.empty()) throw CliError("--brush box needs --min x,y,z and --max x,y,z");
+        if (!EO.Centre.empty() || EO.Radius != 0) throw CliError("--center/--radius are for --brush sphere");
+        const std::vector<double> Lo = ParseList(EO.Min, ',', 3, "--min"), Hi = ParseList(EO.Max, ',', 3, "--max");
+        double C[3], H[3];
+        for (int K = 0; K < 3; ++K)
+        {
+            if (Lo[K] != std::floor(Lo[K]) || Hi[K] != std::floor(Hi[K]) || Hi[K] < Lo[K])
+                throw CliError("--min/--max: whole voxel coordinates with min <= max on every axis, got '" + EO.Min +
+                               "' and '" + EO.Max + "'");
+            // Voxels Lo..Hi inclusive: their centres lie within Hi - Lo + 1 over 2 of the box centre.
+            C[K] = (Lo[K] + Hi[K] + 1) / 2;
+            H[K] = (Hi[K] - Lo[K] + 1) / 2;
+        }
+        B.Shape = SBR_BRUSH_BOX;
+        B.Centre = {C[0], C[1], C[2]};
+        B.HalfExtent = {H[0], H[1], H[2]};
+    }
+    if (!EO.Colour.empty())
+    {
+        if (B.Op == SBR_BRUSH_REMOVE) throw CliError("--colour is for --op add or paint");
+        B.Colour = ParseColour(EO.Colour);
+    }
+    else if (B.Op == SBR_BRUSH_PAINT)
+        throw CliError("--op paint needs --colour RRGGBB");
+    const std::string E = Extension(EO.In);
+    if (E != ".svo" && E != ".vox") throw CliError(EO.In + ": edit reads .svo or .vox scenes");
+    OwnedScene S;
+    LoadScene(EO.In, 0, false, EO.Threads, false, S);
+    uint64_t Changed = 0;
+    auto Start = std::chrono::steady_clock::now();
+    Check(SBR_ApplyBrush(S.Scene, &B, &Changed), "SBR_ApplyBrush");
+    const double EditMs = MsSince(Start);
+    Start = std::chrono::steady_clock::now();
+    SaveScene(S.Scene, EO.Out);
+    const double SaveMs = MsSince(Start);
+    const sbr_scene_stats St = Stats(S.Scene);
+    std::printf("%s %s: %llu voxels changed; wrote %s: %llu voxels\n", EO.Brush.c_str(), EO.Op.c_str(),
+                static_cast<unsigned long long>(Changed), EO.Out.c_str(), static_cast<unsigned long long>(St.Voxels));
+    std::printf("time: load %.1f ms, edit %.1f ms, save %.1f ms\n", S.Ms, EditMs, SaveMs);
+    return 0;
+}
+
+} // namespace cli

@@ -1,0 +1,225 @@
+// The built-in scenes, reading and writing scene files, and the small parsers the commands share.
+#include "cli.h"
+
+#include <CLI/CLI.hpp>
+
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <sstream>
+
+#include <unistd.h>
+
+namespace cli {
+namespace {
+
+enum class SceneKind { Terrain, Sphere, Shell, Box };
+
+const std::map<std::string, SceneKind> kScenes = {
+    {"terrain", SceneKind::Terrain}, {"sphere", SceneKind::Sphere}, {"shell", SceneKind::Shell}, {"box", SceneKind::Box}};
+
+} // namespace
+
+void Check(sbr_result Result, const char* Call)
+{
+    if (Result == SBR_OK) return;
+    std::string Message = SBR_GetLastError();
+    if (Message.empty()) Message = SBR_ResultString(Result);
+    throw CliError(std::string(Call) + ": " + Message);
+}
+
+void BuildScene(const SceneOptions& O, BuiltScene& Out)
+{
+    const double N = std::ldexp(1.0, static_cast<int>(O.Depth));
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = O.Depth;
+    Desc.Threads = O.Threads;
+    switch (kScenes.at(O.Name))
+    {
+    case SceneKind::Terrain:
+        Out.Terrain.Seed = O.Seed;
+        Out.Terrain.SceneSize = static_cast<uint32_t>(N);
+        Desc.Shape = SBR_TerrainSampler(&Out.Terrain);
+        Desc.Colour = SBR_TerrainColourSampler(&Out.Terrain);
+        Desc.Normal = SBR_TerrainNormalSampler(&Out.Terrain);
+        break;
+    case SceneKind::Sphere:
+    case SceneKind::Shell:
+        Out.Sphere.Centre = {N / 2, N / 2, N / 2};
+        Out.Sphere.Radius = 0.45 * N;
+        Desc.Shape = O.Name == "sphere" ? SBR_SolidSphereSampler(&Out.Sphere) : SBR_SphereShellSampler(&Out.Sphere);
+        Desc.Colour = SBR_SphereColourSampler(&Out.Sphere);
+        Desc.Normal = SBR_SphereNormalSampler(&Out.Sphere);
+        break;
+    case SceneKind::Box:
+    {
+        const int32_t Q = static_cast<int32_t>(N / 4);
+        Out.Box.Min = {Q, Q, Q};
+        Out.Box.Max = {3 * Q, 3 * Q, 3 * Q};
+        if (Q == 0) Out.Box.Max = {1, 1, 1}; // depth 1: a single voxel
+        Out.Box.Colour = {0.85f, 0.55f, 0.3f};
+        Desc.Shape = SBR_BoxSampler(&Out.Box);
+        Desc.Colour = SBR_BoxColourSampler(&Out.Box);
+        Desc.Normal = SBR_BoxNormalSampler(&Out.Box);
+        break;
+    }
+    }
+    auto Start = std::chrono::steady_clock::now();
+    Check(SBR_CreateScene(&Desc, &Out.Scene), "SBR_CreateScene");
+    Out.Ms = MsSince(Start);
+}
+
+// Parses exactly Count numbers separated by Sep ("1.5,2,3" or "640x360").
+std::vector<double> ParseList(const std::string& Text, char Sep, size_t Count, const char* What)
+{
+    std::vector<double> Values;
+    std::stringstream In(Text);
+    std::string Item;
+    while (std::getline(In, Item, Sep))
+    {
+        size_t Used = 0;
+        double V = 0;
+        try
+        {
+            V = std::stod(Item, &Used);
+        }
+        catch (const std::exception&)
+        {
+            Used = 0;
+        }
+        if (Used == 0 || Used != Item.size() || !std::isfinite(V))
+            throw CliError(std::string(What) + ": '" + Item + "' is not a number");
+        Values.push_back(V);
+    }
+    if (Values.size() != Count || (!Text.empty() && Text.back() == Sep))
+        throw CliError(std::string(What) + ": expected " + std::to_string(Count) + " values separated by '" + Sep +
+                       "', got '" + Text + "'");
+    return Values;
+}
+
+std::string FormatBytes(uint64_t Bytes)
+{
+    char Buf[64];
+    if (Bytes < 10 * 1024) std::snprintf(Buf, sizeof Buf, "%llu B", static_cast<unsigned long long>(Bytes));
+    else if (Bytes < 10 * 1024 * 1024) std::snprintf(Buf, sizeof Buf, "%.1f KiB", Bytes / 1024.0);
+    else std::snprintf(Buf, sizeof Buf, "%.1f MiB", Bytes / (1024.0 * 1024.0));
+    return Buf;
+}
+
+sbr_scene_stats Stats(const sbr_svo* Scene)
+{
+    sbr_scene_stats S{};
+    Check(SBR_GetSceneStats(Scene, &S), "SBR_GetSceneStats");
+    return S;
+}
+
+std::string Extension(const std::string& Path)
+{
+    std::string E = std::filesystem::path(Path).extension().string();
+    for (char& C : E) C = char(std::tolower(static_cast<unsigned char>(C)));
+    return E;
+}
+
+namespace {
+
+#if defined(SABRE_HAVE_GLB_IMPORT)
+// A progress bar on stderr when it is a terminal.
+int Progress(double Fraction, void* UserData)
+{
+    int& Last = *static_cast<int*>(UserData);
+    int Pct = static_cast<int>(Fraction * 100.0);
+    if (Pct == Last) return 0;
+    Last = Pct;
+    const int Width = 40, Fill = Pct * Width / 100;
+    std::fprintf(stderr, "\r[%s%s] %3d%%", std::string(size_t(Fill), '#').c_str(), std::string(size_t(Width - Fill), ' ').c_str(), Pct);
+    if (Pct >= 100) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+    return 0;
+}
+#endif
+
+} // namespace
+
+void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out)
+{
+    const std::string E = Extension(Path);
+    std::error_code Ec;
+    if (std::filesystem::is_directory(Path, Ec)) throw CliError(Path + ": is a directory, not a scene file");
+    auto Start = std::chrono::steady_clock::now();
+    if (E == ".svo")
+        Check(SBR_LoadScene(Path.c_str(), nullptr, &Out.Scene), "load");
+    else if (E == ".vox")
+    {
+        sbr_vox_options O{};
+        O.Threads = Threads;
+        Check(SBR_ImportVoxFile(Path.c_str(), &O, &Out.Scene), "import");
+    }
+    else if (E == ".glb" || E == ".gltf")
+    {
+#if defined(SABRE_HAVE_GLB_IMPORT)
+        if (!Depth) throw CliError(Path + ": meshes need --depth D (2^D voxels along the longest side)");
+        sbr_import_options O{};
+        O.Flags = Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u;
+        O.Threads = Threads;
+        int Last = -1;
+        if (ShowProgress && ::isatty(2))
+        {
+            O.Progress = Progress;
+            O.ProgressUserData = &Last;
+        }
+        Check(SBR_ImportGLBFile(Path.c_str(), Depth, &O, &Out.Scene), "import");
+#else
+        (void)Depth;
+        (void)Solid;
+        (void)ShowProgress;
+        throw CliError(Path + ": mesh import (.glb, .gltf) is not available in this build of Sabre");
+#endif
+    }
+    else
+        throw CliError(Path + ": unknown input type '" + E + "' (expected .svo, .vox, .glb or .gltf)");
+    Out.Ms = MsSince(Start);
+}
+
+void EnsureParent(const std::string& Out)
+{
+    std::filesystem::path Path(Out);
+    if (!Path.has_parent_path()) return;
+    std::error_code Ec;
+    std::filesystem::create_directories(Path.parent_path(), Ec);
+    if (Ec) throw CliError("cannot create " + Path.parent_path().string() + ": " + Ec.message());
+}
+
+void SaveScene(const sbr_svo* Scene, const std::string& Path)
+{
+    const std::string E = Extension(Path);
+    if (E != ".svo" && E != ".vox")
+        throw CliError(Path + ": unknown output type '" + E + "' (expected .svo or .vox)");
+    EnsureParent(Path);
+    if (E == ".svo") Check(SBR_SaveScene(Scene, Path.c_str(), nullptr), "save");
+    else Check(SBR_ExportVoxFile(Scene, Path.c_str(), nullptr), "export");
+}
+
+uint64_t FileBytes(const std::string& Path)
+{
+    std::error_code Ec;
+    uint64_t N = std::filesystem::file_size(Path, Ec);
+    return Ec ? 0 : N;
+}
+
+void AddSceneOptions(CLI::App* Cmd, SceneOptions& O)
+{
+    std::vector<std::string> Names;
+    for (const auto& Kv : kScenes) Names.push_back(Kv.first);
+    Cmd->add_option("--scene", O.Name, "Built-in scene")->check(CLI::IsMember(Names))->capture_default_str();
+    Cmd->add_option_function<uint32_t>(
+           "--depth", [&O](const uint32_t& D) { O.Depth = D; O.DepthGiven = true; },
+           "Tree depth: 2^D voxels per axis (built-in scenes, default 9; meshes: required)")
+        ->check(CLI::Range(1u, static_cast<unsigned>(SBR_MAX_DEPTH)));
+    Cmd->add_option("--seed", O.Seed, "Terrain seed")->capture_default_str();
+    Cmd->add_option("--threads", O.Threads, "Worker threads for building and rendering (0: all)")
+        ->capture_default_str();
+}
+
+} // namespace cli
