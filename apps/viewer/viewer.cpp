@@ -1,0 +1,235 @@
+// The viewer's scenes (requests to the loader, the upload of a loaded scene, its default camera)
+// and the frame loop.
+#include "viewer.h"
+
+#include <imgui.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+namespace viewer {
+
+void Viewer::Fail(const std::string& Message)
+{
+    Error_ = Message;
+    std::fprintf(stderr, "sabre_viewer: error: %s\n", Message.c_str());
+}
+
+void Viewer::Note(const std::string& Message)
+{
+    Status_ = Message;
+    std::printf("sabre_viewer: %s\n", Message.c_str());
+    std::fflush(stdout);
+}
+
+uint32_t Viewer::MaxDepth() const
+{
+    // Surface voxels grow 4x a level: at depth 12 a mesh such as the bunny fills llvmpipe's
+    // storage buffers. GPUs with storage buffers of 4 GiB and more go two levels deeper.
+    const bool Big = RdInfo_.MaxStorageBlockBytes >= (uint64_t(4) << 30);
+    return Big ? 14 : 12;
+}
+
+void Viewer::Request(const std::string& Name, uint32_t Depth)
+{
+    viewer::SceneRequest R;
+    R.Name = Name;
+    R.Depth = Depth ? Depth : 10;
+    Loader_.Start(R);
+    Note("loading " + Name + (viewer::HasDepth(Name) ? " at depth " + std::to_string(R.Depth) : ""));
+}
+
+void Viewer::DefaultCamera()
+{
+    const std::string& Name = Scene_->Request.Name;
+    if (Name == "sphere")
+    {
+        Cam_.Eye = {1.25, 0.95, -0.45};
+        Cam_.Target = {0.5, 0.5, 0.5};
+        return;
+    }
+    if (Name == "terrain")
+    {
+        Cam_.Eye = {-0.38, 0.82, -0.48};
+        Cam_.Target = {0.5, 0.14, 0.5};
+        return;
+    }
+    // A file: look at the centre of its cube from the front left, above.
+    sbr_scene_info I{};
+    SBR_GetSceneInfo(Scene_->Scene, &I);
+    const double Side = I.VoxelSize * std::ldexp(1.0, int(I.MaxDepth));
+    const sbr_dvec3 C = {I.Origin.X + Side / 2, I.Origin.Y + Side / 2, I.Origin.Z + Side / 2};
+    Cam_.Target = C;
+    Cam_.Eye = Add(C, Mul(sbr_dvec3{0.75, 0.35, -0.95}, Side));
+}
+
+void Viewer::PollLoader()
+{
+    std::unique_ptr<viewer::LoadedScene> S;
+    std::string Error;
+    if (!Loader_.Take(S, Error)) return;
+    WaitLoad_ = false;
+    if (!S)
+    {
+        Fail(Error + (Scene_ ? " (the current scene is kept)" : ""));
+        return;
+    }
+    sbr_render_data* Rd = nullptr;
+    sbr_render_data_options O{};
+    O.Context = SBR_GL_CONTEXT_CURRENT;
+    if (sbr_result E = SBR_CreateRenderData(S->Scene, &O, &Rd))
+    {
+        if (E == SBR_ERROR_UNSUPPORTED && !Rd_)
+        {
+            // No usable OpenGL 4.5 with compute shaders: nothing can be shown.
+            std::fprintf(stderr, "sabre_viewer: %s\n", SBR_GetLastError());
+            ExitCode_ = kExitNoGl;
+            Quit_ = true;
+            return;
+        }
+        Fail(std::string("upload of ") + S->Request.Name + ": " + SBR_GetLastError() +
+             (Scene_ ? " (the current scene is kept)" : ""));
+        return;
+    }
+    const bool SameScene = Scene_ && Scene_->Request.Name == S->Request.Name;
+    SBR_DestroyRenderData(Rd_);
+    Rd_ = Rd;
+    SBR_GetRenderDataInfo(Rd_, &RdInfo_);
+    Scene_ = std::move(S);
+    // The upload took the scene as it is; changes recorded until now are already on the GPU.
+    sbr_change_info Ci{};
+    if (SBR_TakeChanges(Scene_->Scene, nullptr, 0, &Ci) == SBR_OK && Ci.ChangedBlocks)
+    {
+        std::vector<sbr_block_change> All(Ci.ChangedBlocks);
+        SBR_TakeChanges(Scene_->Scene, All.data(), All.size(), &Ci);
+    }
+    History_.Clear();
+    Error_.clear();
+    UiDepth_ = int(Scene_->Request.Depth);
+    if (!SameScene) DefaultCamera();
+    RefreshStats();
+    Note("scene " + Scene_->Request.Name + " depth " + std::to_string(Scene_->Request.Depth) + ": " +
+         std::to_string(Stats_.Voxels) + " voxels, built in " + std::to_string(int(Scene_->BuildMs)) + " ms");
+}
+
+void Viewer::RefreshStats()
+{
+    if (Scene_) SBR_GetSceneStats(Scene_->Scene, &Stats_);
+    if (Rd_) SBR_GetRenderDataInfo(Rd_, &RdInfo_);
+}
+
+// Counts a frame of a running bench (after the warm-up), and at the end prints the report.
+bool Viewer::BenchStep(double FrameMs)
+{
+    if (!Benching_ || WaitLoad_ || !Scene_ || Loader_.Busy()) return false;
+    if (BenchSkipped_++ >= BenchWarmup_)
+    {
+        BenchWall_.push_back(FrameMs);
+        BenchGpu_.push_back(Frame_.GpuMs);
+        BenchDraw_.push_back(Frame_.WallMs);
+    }
+    if (BenchWall_.size() >= BenchFrames_)
+    {
+        auto Report = [](std::vector<double> V, const char* What) {
+            std::sort(V.begin(), V.end());
+            double Sum = 0;
+            for (double X : V) Sum += X;
+            std::printf("bench %s ms: mean %.2f median %.2f min %.2f max %.2f (%zu frames)\n", What,
+                        Sum / double(V.size()), V[V.size() / 2], V.front(), V.back(), V.size());
+        };
+        std::printf("bench %s depth %u %dx%d, %s\n", Scene_->Request.Name.c_str(), Scene_->Request.Depth, Fbw_,
+                    Fbh_, RdInfo_.Renderer);
+        Report(BenchWall_, "frame");
+        Report(BenchGpu_, "gpu");
+        Report(BenchDraw_, "draw call");
+        std::printf("gpu timer %s: elapsed %.3f ms, timestamps %.3f ms (last frame)\n",
+                    Frame_.GpuTimer ? Frame_.GpuTimer : "-", Frame_.ElapsedMs, Frame_.TimestampMs);
+        std::fflush(stdout);
+        Benching_ = false;
+        if (Opt_.BenchFrames && Script_.empty()) return true;
+    }
+    return false;
+}
+
+int Viewer::Run()
+{
+    if (!Opt_.Script.empty())
+    {
+        std::string Error;
+        if (!viewer::ReadScript(Opt_.Script, Script_, Error))
+        {
+            std::fprintf(stderr, "sabre_viewer: %s\n", Error.c_str());
+            return kExitFailure;
+        }
+    }
+    // The first scene, unless the script starts with one of its own.
+    if (Script_.empty() || Script_[0].Words[0] != "scene")
+    {
+        Request(Opt_.Scene, Opt_.Depth);
+        WaitLoad_ = true; // the script runs on the loaded scene
+    }
+    if (Opt_.BenchFrames)
+    {
+        BenchFrames_ = Opt_.BenchFrames;
+        BenchWarmup_ = Opt_.BenchWarmup;
+        Benching_ = true;
+        WaitLoad_ = true;
+    }
+    UiDepth_ = int(Opt_.Depth ? Opt_.Depth : 10);
+    auto Last = std::chrono::steady_clock::now();
+    int Code = 0;
+    while (!glfwWindowShouldClose(Window_) && !Quit_)
+    {
+        glfwPollEvents();
+        const auto Now = std::chrono::steady_clock::now();
+        const double Dt = std::chrono::duration<double>(Now - Last).count();
+        const double FrameMs = Dt * 1000.0;
+        Last = Now;
+        FrameMs_[FrameAt_] = float(FrameMs);
+        FrameAt_ = (FrameAt_ + 1) % FrameMs_.size();
+        if (BenchStep(FrameMs)) break;
+
+        glfwGetFramebufferSize(Window_, &Fbw_, &Fbh_);
+        PollLoader();
+        if (!Script_.empty())
+        {
+            if (!StepScript())
+            {
+                Code = kExitFailure;
+                break;
+            }
+            if (ScriptAt_ >= Script_.size() && !WaitLoad_ && !WaitFrames_ && !Benching_ && PendingShot_.empty()) Quit_ = true;
+        }
+        Input(Dt);
+
+        ImGui_ImplOpenGL3_NewFrame();
+        ImGui_ImplGlfw_NewFrame();
+        ImGui::NewFrame();
+        if (Fbw_ > 0 && Fbh_ > 0)
+        {
+            DrawScene();
+            if (UiVisible_)
+            {
+                DrawOverlay();
+                DrawUi();
+            }
+        }
+        ImGui::Render();
+        ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+        if (!PendingShot_.empty())
+        {
+            if (!Screenshot(PendingShot_) && !Script_.empty()) Code = kExitFailure;
+            PendingShot_.clear();
+        }
+        glfwSwapBuffers(Window_);
+        ++Frames_;
+        if (Opt_.ExitAfter && Frames_ >= Opt_.ExitAfter) break;
+    }
+    return ExitCode_ ? ExitCode_ : Code;
+}
+
+} // namespace viewer

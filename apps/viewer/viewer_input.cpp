@@ -1,0 +1,194 @@
+// The viewer's input: keys, mouse buttons and movement, and the edits they make (a voxel or a
+// brush at the picked slot, undo), each followed by the incremental GPU update.
+#include "viewer.h"
+
+#include <imgui.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+
+namespace viewer {
+namespace {
+
+uint32_t PackColour(const float C[3]) { return SBR_PackColour({C[0], C[1], C[2]}); }
+
+} // namespace
+
+bool Viewer::PickAt(double X, double Y, bool Free, sbr_ivec3& Out)
+{
+    if (!Scene_) return false;
+    uint32_t Found = 0;
+    const sbr_dvec3 D = RayThrough(View_, X, Y);
+    const sbr_result R = Free ? SBR_GetNearestFreeSlot(Scene_->Scene, View_.Position, D, &Found, &Out)
+                              : SBR_GetNearestLeafSlot(Scene_->Scene, View_.Position, D, &Found, &Out);
+    return R == SBR_OK && Found;
+}
+
+void Viewer::EditVoxel(sbr_ivec3 V, bool Place)
+{
+    std::string Error;
+    const sbr_result R = Place ? History_.Insert(Scene_->Scene, V, PackColour(Colour_), Error)
+                               : History_.Delete(Scene_->Scene, V, Error);
+    if (R != SBR_OK) return Fail(Error);
+    ++Edits_;
+    char Buf[96];
+    std::snprintf(Buf, sizeof Buf, "%s voxel %d %d %d", Place ? "placed" : "destroyed", V.X, V.Y, V.Z);
+    Note(Buf);
+    SyncGpu();
+}
+
+void Viewer::BrushAt(sbr_ivec3 V)
+{
+    sbr_brush B{};
+    B.Shape = sbr_brush_shape(BrushShape_);
+    B.Op = sbr_brush_op(BrushOp_);
+    B.Centre = {V.X + 0.5, V.Y + 0.5, V.Z + 0.5};
+    B.Radius = BrushRadius_;
+    B.HalfExtent = {BrushRadius_, BrushRadius_, BrushRadius_};
+    B.Colour = PackColour(Colour_);
+    uint64_t Changed = 0;
+    std::string Error;
+    if (History_.Brush(Scene_->Scene, B, &Changed, Error) != SBR_OK) return Fail(Error);
+    ++Edits_;
+    static const char* kOps[] = {"add", "remove", "paint"};
+    char Buf[128];
+    std::snprintf(Buf, sizeof Buf, "brush %s at voxel %d %d %d radius %g: %llu voxels changed", kOps[BrushOp_ % 3],
+                  V.X, V.Y, V.Z, double(BrushRadius_), static_cast<unsigned long long>(Changed));
+    Note(Buf);
+    SyncGpu();
+}
+
+void Viewer::EditAt(double X, double Y, bool Place)
+{
+    if (!Scene_) return;
+    // Voxel tool: place at the free slot, destroy the leaf. Brush: add at the free slot, remove
+    // and paint around the leaf hit.
+    const bool Free = Tool_ == Tool::Voxel ? Place : BrushOp_ == SBR_BRUSH_ADD;
+    sbr_ivec3 V{};
+    if (!PickAt(X, Y, Free, V))
+    {
+        Note("nothing under the cursor to edit");
+        return;
+    }
+    if (Tool_ == Tool::Voxel) EditVoxel(V, Place);
+    else BrushAt(V);
+}
+
+void Viewer::Undo()
+{
+    if (!Scene_) return;
+    std::string Error;
+    const std::string What = History_.Size() ? History_.Records().back().What : "";
+    if (!History_.Undo(Scene_->Scene, Error)) return Note("nothing to undo");
+    if (!Error.empty()) Fail(Error);
+    else Note("undid " + What);
+    SyncGpu();
+}
+
+// Edits reach the GPU incrementally: only the blocks the edits wrote are uploaded.
+void Viewer::SyncGpu()
+{
+    if (!Scene_ || !Rd_) return;
+    sbr_change_info Ci{};
+    if (SBR_TakeChanges(Scene_->Scene, nullptr, 0, &Ci) != SBR_OK) return Fail(SBR_GetLastError());
+    std::vector<sbr_block_change> Changes(Ci.ChangedBlocks);
+    if (SBR_TakeChanges(Scene_->Scene, Changes.data(), Changes.size(), &Ci) != SBR_OK) return Fail(SBR_GetLastError());
+    std::vector<uint32_t> Blocks;
+    for (const auto& C : Changes) Blocks.push_back(C.Block);
+    const bool All = Ci.Relaid != 0;
+    if (!All && Blocks.empty() && !Ci.RootChanged) return;
+    if (SBR_UpdateRenderData(Rd_, Scene_->Scene, All ? nullptr : Blocks.data(), All ? 0 : Blocks.size(),
+                             &LastUpdate_) != SBR_OK)
+        return Fail(std::string("GPU update: ") + SBR_GetLastError());
+    RefreshStats();
+}
+
+void Viewer::OnKey(int Key, int Action, int Mods)
+{
+    if (Action != GLFW_PRESS) return;
+    if (ImGui::GetIO().WantCaptureKeyboard && !Captured_) return;
+    if (Key == GLFW_KEY_TAB || (Key == GLFW_KEY_ESCAPE && Captured_))
+    {
+        Captured_ = Key == GLFW_KEY_TAB ? !Captured_ : false;
+        glfwSetInputMode(Window_, GLFW_CURSOR, Captured_ ? GLFW_CURSOR_DISABLED : GLFW_CURSOR_NORMAL);
+        glfwGetCursorPos(Window_, &LastX_, &LastY_);
+    }
+    else if ((Key == GLFW_KEY_Z && (Mods & GLFW_MOD_CONTROL)) || Key == GLFW_KEY_U) Undo();
+    else if (Key == GLFW_KEY_F12 || Key == GLFW_KEY_P)
+    {
+        char Name[64];
+        const std::time_t T = std::time(nullptr);
+        std::strftime(Name, sizeof Name, "sabre_%Y%m%d_%H%M%S.png", std::localtime(&T));
+        PendingShot_ = Name;
+    }
+    else if (Key == GLFW_KEY_H) UiVisible_ = !UiVisible_;
+    else if (Key == GLFW_KEY_B) Tool_ = Tool_ == Tool::Voxel ? Tool::Brush : Tool::Voxel;
+    else if (Key >= GLFW_KEY_1 && Key <= GLFW_KEY_3)
+    {
+        Tool_ = Tool::Brush;
+        BrushOp_ = Key - GLFW_KEY_1;
+    }
+    else if (Key == GLFW_KEY_LEFT_BRACKET) BrushRadius_ = std::max(1.0f, BrushRadius_ - 1);
+    else if (Key == GLFW_KEY_RIGHT_BRACKET) BrushRadius_ = std::min(float(viewer::EditHistory::kMaxBrushRadius), BrushRadius_ + 1);
+}
+
+void Viewer::OnMouseButton(int Button, int Action)
+{
+    if (Action != GLFW_PRESS || !Scene_) return;
+    if (!Captured_ && ImGui::GetIO().WantCaptureMouse) return;
+    if (Button != GLFW_MOUSE_BUTTON_LEFT && Button != GLFW_MOUSE_BUTTON_RIGHT) return;
+    double X = Fbw_ / 2.0, Y = Fbh_ / 2.0; // the crosshair while looking around
+    if (!Captured_)
+    {
+        int Ww = 1, Wh = 1;
+        glfwGetCursorPos(Window_, &X, &Y);
+        glfwGetWindowSize(Window_, &Ww, &Wh);
+        X *= double(Fbw_) / std::max(Ww, 1);
+        Y *= double(Fbh_) / std::max(Wh, 1);
+    }
+    EditAt(X, Y, Button == GLFW_MOUSE_BUTTON_RIGHT);
+}
+
+void Viewer::Input(double Dt)
+{
+    // Mouse look: while captured (Tab), or while the middle button is held.
+    double X = 0, Y = 0;
+    glfwGetCursorPos(Window_, &X, &Y);
+    const bool Middle = glfwGetMouseButton(Window_, GLFW_MOUSE_BUTTON_MIDDLE) == GLFW_PRESS;
+    if (Captured_ || (Middle && !ImGui::GetIO().WantCaptureMouse))
+    {
+        double Yaw = 0, Pitch = 0;
+        Cam_.Angles(Yaw, Pitch);
+        const double K = 0.0025;
+        Cam_.SetAngles(Yaw - (X - LastX_) * K, Pitch - (Y - LastY_) * K);
+    }
+    LastX_ = X;
+    LastY_ = Y;
+    if (ImGui::GetIO().WantCaptureKeyboard && !Captured_) return;
+    // W A S D along the view (flattened), Space up, Left Shift down; speed by the scene's size.
+    double Side = 1;
+    if (Scene_)
+    {
+        sbr_scene_info I{};
+        SBR_GetSceneInfo(Scene_->Scene, &I);
+        Side = I.VoxelSize * std::ldexp(1.0, int(I.MaxDepth));
+    }
+    double Speed = 0.35 * Side * Dt;
+    if (glfwGetKey(Window_, GLFW_KEY_LEFT_CONTROL) == GLFW_PRESS) Speed *= 4;
+    double Yaw = 0, Pitch = 0;
+    Cam_.Angles(Yaw, Pitch);
+    const sbr_dvec3 F = {std::sin(Yaw), 0, std::cos(Yaw)}, R = {-std::cos(Yaw), 0, std::sin(Yaw)};
+    sbr_dvec3 D{0, 0, 0};
+    auto Key = [&](int K) { return glfwGetKey(Window_, K) == GLFW_PRESS; };
+    if (Key(GLFW_KEY_W)) D = Add(D, F);
+    if (Key(GLFW_KEY_S)) D = Sub(D, F);
+    if (Key(GLFW_KEY_D)) D = Add(D, R);
+    if (Key(GLFW_KEY_A)) D = Sub(D, R);
+    if (Key(GLFW_KEY_SPACE)) D.Y += 1;
+    if (Key(GLFW_KEY_LEFT_SHIFT)) D.Y -= 1;
+    if (D.X != 0 || D.Y != 0 || D.Z != 0) Cam_.Move(Mul(D, Speed / std::sqrt(Dot(D, D))));
+}
+
+} // namespace viewer
