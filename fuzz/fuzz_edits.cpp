@@ -170,8 +170,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             B.HalfExtent = sbr_dvec3{BrushSize(R, N), BrushSize(R, N), BrushSize(R, N)};
             B.Colour = R.Get<uint32_t>();
             if (Bb & 64u) B.Normal = sbrv3{0, 0, 1};
-            // At most 48 brushes an input: a large remove with normals at depth 7 takes up to
-            // 0.2 s under the sanitizers, and an input must stay well inside the 20 s timeout.
+            // At most 48 brushes an input: large removes with normals at depth 7 are slow under the
+            // sanitizers, and 48 of them keep an input well inside the fuzzer's 20 s timeout.
             if (++Brushes > 48) continue;
             uint64_t Changed = 0;
             Res = SBR_ApplyBrush(S, &B, &Changed);
