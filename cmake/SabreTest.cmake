@@ -7,8 +7,8 @@
 # and named <name>.<Suite>.<Test> / <name>_tiny.<Suite>.<Test>; every one gets LABELS
 # (default: unit).
 #
-# A source that does not exist yet is skipped (the module is skipped when none exists); the
-# glob below makes CMake re-run when one appears, so nothing needs touching once it is written.
+# Every source must exist: a missing one is a configure error naming it, so a test cannot drop
+# out of ctest unnoticed when its file is renamed or moved.
 include(GoogleTest)
 
 function(sabre_add_test name)
@@ -16,22 +16,17 @@ function(sabre_add_test name)
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
   endif()
-  set(_present "")
+  if(NOT ARG_SOURCES)
+    message(FATAL_ERROR "sabre_add_test(${name}): no SOURCES given")
+  endif()
+  set(_sources "")
   foreach(_src IN LISTS ARG_SOURCES)
     cmake_path(ABSOLUTE_PATH _src BASE_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}" OUTPUT_VARIABLE _abs)
-    cmake_path(GET _abs PARENT_PATH _dir)
-    cmake_path(GET _abs EXTENSION LAST_ONLY _ext)
-    # Re-run CMake when a file with this extension is added to or removed from the folder.
-    file(GLOB _watch CONFIGURE_DEPENDS "${_dir}/*${_ext}")
-    if(EXISTS "${_abs}")
-      list(APPEND _present "${_abs}")
-    else()
-      message(STATUS "sabre: test ${name}: ${_src} does not exist yet, skipped")
+    if(NOT EXISTS "${_abs}")
+      message(FATAL_ERROR "sabre_add_test(${name}): test source ${_abs} does not exist")
     endif()
+    list(APPEND _sources "${_abs}")
   endforeach()
-  if(NOT _present)
-    return()
-  endif()
 
   # The internal definitions of the production build, for white-box tests on sabre_static.
   set(_variants "${name}" "${name}_tiny")
@@ -40,7 +35,7 @@ function(sabre_add_test name)
   set(_libs_${name}_tiny sabre_tiny)
   set(_defs_${name}_tiny "")
   foreach(_exe IN LISTS _variants)
-    add_executable(${_exe} ${_present})
+    add_executable(${_exe} ${_sources})
     sabre_target_defaults(${_exe})
     target_compile_features(${_exe} PRIVATE cxx_std_17)
     set_target_properties(${_exe} PROPERTIES CXX_EXTENSIONS OFF)
