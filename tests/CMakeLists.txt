@@ -79,6 +79,16 @@ target_link_libraries(c99_version PRIVATE sabre)
 add_test(NAME c99_version COMMAND c99_version)
 set_tests_properties(c99_headers c99_version PROPERTIES LABELS unit)
 
+# ---- the source rules (docs/ARCHITECTURE.md): which module includes which, and compiler builtins
+# only in src/core/bits.h; the self-test proves the check reports each kind of break ------------
+add_test(NAME source_rules
+  COMMAND ${CMAKE_COMMAND} -D SABRE_SOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/CheckSourceRules.cmake)
+add_test(NAME source_rules_selftest
+  COMMAND ${CMAKE_COMMAND} -D SABRE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/source_rules_selftest
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/source_rules_selftest.cmake)
+set_tests_properties(source_rules source_rules_selftest PROPERTIES LABELS unit)
+
 # ---- a downstream project, via find_package after install and via add_subdirectory --------
 foreach(_mode install subdirectory)
   add_test(NAME consumer_${_mode}
