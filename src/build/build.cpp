@@ -1,4 +1,4 @@
-// SVO construction from client samplers (report section 3.3).
+// SVO construction from client samplers (sbr_shape_sampler, sbr_data_sampler).
 //
 // The tree is built top-down by classifying the 8 children of each partial box, but emitted
 // bottom-up: a node's sibling array is written after its children's subtrees, so a box the
@@ -12,7 +12,6 @@
 #include "build/build_internal.h"
 #include "build/sampler_kernels.h"
 
-#include <atomic>
 #include <type_traits>
 
 namespace sbr {
@@ -73,10 +72,10 @@ struct Builder
     }
 
     // Attributes of a leaf box; also its aggregate contribution.
-    void SampleLeaf(const sbr_box& B, uint32_t& Col, uint32_t& Nrm, Agg& A) const
+    void SampleLeaf(const sbr_box& B, uint32_t& Col, uint32_t& Nrm, Aggregate& A) const
     {
         double W = double(B.Size) * double(B.Size) * double(B.Size);
-        A = Agg::Zero();
+        A = Aggregate::Zero();
         A.W = W;
         if (Colour.SamplerFn)
         {
@@ -94,10 +93,9 @@ struct Builder
         }
     }
 
-    // Build the node covering box (X, Y, Z, S), S >= 2. Returns false when nothing inside is
-    // occupied. The node's children (if any) are appended to Out stream; the node itself is
-    // returned in Out for its parent to store. Pre is for the top levels: when non-null and
-    // S == *PreSize, the child subtrees come from already built task results instead.
+    // Builds the node covering box (X, Y, Z, S), S >= 2. Returns false when nothing inside is
+    // occupied. The node's children (if any) are appended to St; the node itself is returned in
+    // Out for its parent to store.
     template <bool Attrs>
     bool Build(Stream& St, int32_t X, int32_t Y, int32_t Z, int32_t S, NodeOut<Attrs>& Out) const
     {
@@ -113,7 +111,7 @@ struct Builder
         if (!Attrs && H == 2)
         {
             // Children just above the voxels: classify their voxels here instead of recursing
-            // (three quarters of all nodes are at this level).
+            // (most nodes of a tree are at this level).
             for (uint32_t M = NonLeaf; M; M &= M - 1)
             {
                 uint32_t I = LowBit32(M);
@@ -154,12 +152,12 @@ struct Builder
     {
         int32_t H = S / 2;
         E.template Finish<Attrs>(St, Leaf, Occ, Kids, KidOct, NK, Out,
-                                 [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Agg& A) {
+                                 [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
                                      sbr_box B{{X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H}, H};
                                      SampleLeaf(B, Col, Nrm, A);
                                  });
     }
-    void Summarise(const Agg& A, uint32_t& Col, uint32_t& Nrm) const { E.Summarise(A, Col, Nrm); }
+    void Summarise(const Aggregate& A, uint32_t& Col, uint32_t& Nrm) const { E.Summarise(A, Col, Nrm); }
 };
 
 // Share of the fraction for the sampling tasks; packing the blocks takes the rest.
@@ -172,12 +170,7 @@ struct Task
     sbr_box Box;
     bool NonEmpty = false;
     NodeOut<Attrs> Out;
-    uint32_t Worker = 0;
-    size_t NodeBegin = 0, NodeEnd = 0;   // range in the worker's stream
-    size_t ChildBegin = 0;
-    size_t ArrBegin = 0, ArrEnd = 0;
-    size_t AttrBegin = 0;
-    uint64_t Base = 0;                   // global index of NodeBegin
+    TaskSpan Span;
 };
 
 // Top levels: the same recursion as Builder::Build, but boxes at TaskSize are either collected
@@ -235,7 +228,7 @@ struct Top
                 if (Got)
                 {
                     Kids[NK] = T.Out;
-                    Kids[NK].Child = uint32_t(T.Base + (T.Out.Child - T.NodeBegin)); // global
+                    Kids[NK].Child = T.Span.GlobalChild(T.Out.Child);
                 }
             }
             else
@@ -260,7 +253,8 @@ void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, ProgressRepor
     bool RootNonEmpty = false;
     StreamSet Set(M); // one stream per worker, plus the top levels' (last)
 
-    // Tasks are subtrees three levels below the root: up to 512 of them.
+    // Tasks are the subtrees three levels below the root (at most 512), built in parallel; the
+    // levels above them are assembled on this thread from the finished tasks.
     uint32_t TaskLevel = Scene.MaxDepth >= 5 ? 3u : 0u;
     Vec<Task<Attrs>> Tasks{HookAllocator<Task<Attrs>>(M)};
     Vec<Region> Regions{HookAllocator<Region>(M)};
@@ -273,41 +267,19 @@ void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, ProgressRepor
         T.Collect(0, 0, 0, RootSize);
         uint32_t Workers = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Tasks.size())));
         for (uint32_t I = 0; I < Workers; ++I) Set.New();
-        std::atomic<size_t> Finished{0};
-        const double PerTask = kTaskShare / double(std::max<size_t>(1, Tasks.size()));
+        TaskProgress Done(Prog, 0.0, kTaskShare, Tasks.size());
         ParallelFor(Tasks.size(), Workers, [&](size_t I, uint32_t W) {
             Task<Attrs>& Tk = Tasks[I];
             Stream& St = *Set.Streams[W];
-            Tk.Worker = W;
-            Tk.NodeBegin = St.Masks.Size;
-            Tk.ChildBegin = St.Children.Size;
-            Tk.ArrBegin = St.ArraySizes.Size;
-            Tk.AttrBegin = St.Attrs.Size;
+            Tk.Span.Open(St, W);
             Tk.NonEmpty = B.template Build<Attrs>(St, Tk.Box.Min.X, Tk.Box.Min.Y, Tk.Box.Min.Z, Tk.Box.Size, Tk.Out);
-            Tk.NodeEnd = St.Masks.Size;
-            Tk.ArrEnd = St.ArraySizes.Size;
-            if (Prog.Fn)
-            {
-                const size_t Done = Finished.fetch_add(1, std::memory_order_relaxed) + 1;
-                if (W == 0) Prog.Report(PerTask * double(Done)); // the calling thread only
-            }
+            Tk.Span.Close(St);
+            Done.TaskDone(W);
         });
         Prog.Report(kTaskShare);
-        uint64_t Base = 0;
-        for (Task<Attrs>& Tk : Tasks)
-        {
-            Tk.Base = Base;
-            if (Tk.NodeEnd > Tk.NodeBegin)
-            {
-                Regions.push_back(Region{Base, Base + (Tk.NodeEnd - Tk.NodeBegin), Set.Streams[Tk.Worker], Tk.NodeBegin,
-                                         Tk.ChildBegin, Tk.ArrBegin, Tk.ArrEnd, Tk.AttrBegin,
-                                         uint32_t(Base - Tk.NodeBegin)});
-            }
-            Base += Tk.NodeEnd - Tk.NodeBegin;
-        }
-        if (Base >= 0xFFFFFFF0ull) throw std::bad_alloc(); // node indices are 32-bit
+        const uint64_t Placed = PlaceTasks(Tasks, Set.Streams, Regions);
         Stream* TopSt = Set.New();
-        TopSt->Bias = Base;
+        TopSt->Bias = Placed;
         RootNonEmpty = T.Assemble(*TopSt, 0, 0, 0, RootSize, Root);
     }
     else if (RootClass != SBR_SHAPE_EMPTY)

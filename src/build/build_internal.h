@@ -4,6 +4,7 @@
 #pragma once
 
 #include "core/parallel.h"
+#include "core/progress.h"
 #include "core/scene.h"
 
 #include <algorithm>
@@ -17,12 +18,13 @@
 namespace sbr {
 namespace build {
 
-struct Agg
+// The attribute sums of a subtree, from which an interior node's attributes are averaged.
+struct Aggregate
 {
     double W;    // voxels represented
     double C[3]; // sum of W * colour
     double N[3]; // sum of W * normal
-    static Agg Zero() { return Agg{0, {0, 0, 0}, {0, 0, 0}}; }
+    static Aggregate Zero() { return Aggregate{0, {0, 0, 0}, {0, 0, 0}}; }
 };
 
 // An append-only array in fixed-size chunks: no copying on growth, and chunks of 2 MiB of
@@ -87,7 +89,7 @@ struct NodeOut<true>
 {
     uint32_t Masks;
     uint32_t Child;
-    Agg A;
+    Aggregate A;
     uint32_t Col[8];
     uint32_t Nrm[8];
 };
@@ -100,7 +102,7 @@ struct Emitter
     bool HasNormal = false;
 
     // Store the sibling array of the NK stored children and fill Out for the node.
-    // LeafAttr(Octant, Col, Nrm, Agg) gives the attributes of a leaf child.
+    // LeafAttr(Octant, Col, Nrm, Aggregate) gives the attributes of a leaf child.
     template <bool Attrs, typename LeafFn>
     void Finish(Stream& St, uint32_t Leaf, uint32_t Occ, NodeOut<Attrs>* Kids, const uint32_t* KidOct, uint32_t NK,
                 NodeOut<Attrs>& Out, LeafFn&& LeafAttr) const
@@ -140,30 +142,30 @@ struct Emitter
         }
         if constexpr (Attrs)
         {
-        Agg Total = Agg::Zero();
-        uint32_t Rank = 0, K = 0;
-        for (uint32_t I = 0; I < 8; ++I)
-        {
-            if (!(Occ >> I & 1u)) continue;
-            Agg A = Agg::Zero();
-            uint32_t Col = 0, Nrm = 0;
-            if (Leaf >> I & 1u)
+            Aggregate Total = Aggregate::Zero();
+            uint32_t Rank = 0, K = 0;
+            for (uint32_t I = 0; I < 8; ++I)
             {
-                LeafAttr(I, Col, Nrm, A);
+                if (!(Occ >> I & 1u)) continue;
+                Aggregate A = Aggregate::Zero();
+                uint32_t Col = 0, Nrm = 0;
+                if (Leaf >> I & 1u)
+                {
+                    LeafAttr(I, Col, Nrm, A);
+                }
+                else
+                {
+                    while (KidOct[K] != I) ++K;
+                    A = Kids[K].A;
+                    Summarise(A, Col, Nrm);
+                }
+                Out.Col[Rank] = Col;
+                Out.Nrm[Rank] = Nrm;
+                ++Rank;
+                Total.W += A.W;
+                for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
             }
-            else
-            {
-                while (KidOct[K] != I) ++K;
-                A = Kids[K].A;
-                Summarise(A, Col, Nrm);
-            }
-            Out.Col[Rank] = Col;
-            Out.Nrm[Rank] = Nrm;
-            ++Rank;
-            Total.W += A.W;
-            for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
-        }
-        Out.A = Total;
+            Out.A = Total;
         }
         else
         {
@@ -173,11 +175,10 @@ struct Emitter
     }
 
     // Interior attribute: count-weighted mean colour, normalised mean normal.
-    void Summarise(const Agg& A, uint32_t& Col, uint32_t& Nrm) const
+    void Summarise(const Aggregate& A, uint32_t& Col, uint32_t& Nrm) const
     {
         SummariseAttributes(A.W, A.C, A.N, HasColour, HasNormal, Col, Nrm);
     }
-
 };
 
 // A run of consecutive global node indices that lives in one stream.
@@ -309,8 +310,6 @@ struct Packer
     }
 };
 
-
-
 // Lays out the streams of a finished build (Regions in global order; the last stream holds
 // the top levels) in blocks, appends the root as the final sibling array and sets the scene's
 // root and root attribute.
@@ -379,6 +378,75 @@ struct StreamSet
         void* P = M->Allocate(sizeof(Stream), alignof(Stream));
         Streams.push_back(new (P) Stream(M));
         return Streams.back();
+    }
+};
+
+// Where one parallel task's subtree lies in its worker's stream, and (once placed) the global
+// index of its first node.
+struct TaskSpan
+{
+    uint32_t Worker = 0;
+    size_t NodeBegin = 0, NodeEnd = 0;
+    size_t ChildBegin = 0;
+    size_t ArrBegin = 0, ArrEnd = 0;
+    size_t AttrBegin = 0;
+    uint64_t Base = 0;
+
+    // Marks the stream's end as the task's (still empty) span, before the task builds into it.
+    void Open(const Stream& St, uint32_t W)
+    {
+        Worker = W;
+        NodeBegin = NodeEnd = St.Masks.Size;
+        ChildBegin = St.Children.Size;
+        ArrBegin = ArrEnd = St.ArraySizes.Size;
+        AttrBegin = St.Attrs.Size;
+    }
+    // Extends the span over what the task appended.
+    void Close(const Stream& St)
+    {
+        NodeEnd = St.Masks.Size;
+        ArrEnd = St.ArraySizes.Size;
+    }
+    // The global index of a child index the task's build returned (a position in its stream).
+    uint32_t GlobalChild(uint32_t Child) const { return uint32_t(Base + (Child - NodeBegin)); }
+};
+
+// Gives the tasks (each with a Span member), in order, consecutive global node indices and appends
+// a region for each non-empty one. Returns the number of nodes placed, the top stream's Bias.
+template <typename TaskT>
+uint64_t PlaceTasks(Vec<TaskT>& Tasks, const Vec<Stream*>& Streams, Vec<Region>& Regions)
+{
+    uint64_t Base = 0;
+    for (TaskT& T : Tasks)
+    {
+        TaskSpan& S = T.Span;
+        S.Base = Base;
+        if (S.NodeEnd > S.NodeBegin)
+            Regions.push_back(Region{Base, Base + (S.NodeEnd - S.NodeBegin), Streams[S.Worker], S.NodeBegin,
+                                     S.ChildBegin, S.ArrBegin, S.ArrEnd, S.AttrBegin, uint32_t(Base - S.NodeBegin)});
+        Base += S.NodeEnd - S.NodeBegin;
+    }
+    if (Base >= 0xFFFFFFF0ull) throw std::bad_alloc(); // node indices are 32-bit
+    return Base;
+}
+
+// Progress over the parallel tasks of a build: the fraction goes from From to To as tasks finish,
+// reported by worker 0 (the calling thread) only.
+struct TaskProgress
+{
+    ProgressReporter& Prog;
+    double From, PerTask;
+    std::atomic<size_t> Finished{0};
+
+    TaskProgress(ProgressReporter& P, double FromFraction, double ToFraction, size_t Tasks)
+        : Prog(P), From(FromFraction), PerTask((ToFraction - FromFraction) / double(std::max<size_t>(1, Tasks)))
+    {
+    }
+    void TaskDone(uint32_t Worker)
+    {
+        if (!Prog.Fn) return;
+        const size_t Done = Finished.fetch_add(1, std::memory_order_relaxed) + 1;
+        if (Worker == 0) Prog.Report(From + PerTask * double(Done));
     }
 };
 

@@ -28,9 +28,9 @@ struct VoxelBuilder
         return size_t(std::lower_bound(Codes + Lo, Codes + Hi, Key) - Codes);
     }
 
-    void VoxelAttr(size_t I, uint32_t& Col, uint32_t& Nrm, Agg& A) const
+    void VoxelAttr(size_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) const
     {
-        A = Agg::Zero();
+        A = Aggregate::Zero();
         A.W = 1;
         if (Cols)
         {
@@ -50,7 +50,7 @@ struct VoxelBuilder
     bool IsCell(size_t I, uint32_t Level) const { return Levels && Levels[I] == Level; }
 
     // The leaf record of a coarse cell: its attributes, weighted by the voxels it stands for.
-    void CellAttr(size_t I, uint32_t Level, uint32_t& Col, uint32_t& Nrm, Agg& A) const
+    void CellAttr(size_t I, uint32_t Level, uint32_t& Col, uint32_t& Nrm, Aggregate& A) const
     {
         VoxelAttr(I, Col, Nrm, A);
         const double W = std::ldexp(1.0, int(3 * (MaxDepth - Level)));
@@ -109,7 +109,7 @@ struct VoxelBuilder
     void Finish(Stream& St, Kids& Ks, NodeOut<Attrs>& Out) const
     {
         E.template Finish<Attrs>(St, Ks.Leaf, Ks.Occ, Ks.K, Ks.Oct, Ks.N, Out,
-                                 [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Agg& A) {
+                                 [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
                                      if constexpr (Attrs)
                                      {
                                          Col = Ks.Merged[I].Col[0];
@@ -135,7 +135,7 @@ struct VoxelBuilder
                 Index[Oct] = I;
             }
             E.template Finish<Attrs>(St, Occ, Occ, static_cast<NodeOut<Attrs>*>(nullptr), nullptr, 0, Out,
-                                     [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Agg& A) {
+                                     [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
                                          VoxelAttr(Index[I], Col, Nrm, A);
                                      });
             return;
@@ -180,32 +180,26 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
     StreamSet Set(M);
     Vec<Region> Regions{HookAllocator<Region>(M)};
     const uint32_t TaskLevel = Src.TaskLevel;
-    struct Range
+    struct VoxelTask
     {
         NodeOut<Attrs> Out;
         NodeOut<Attrs> Cell; // a task that is one coarse cell: its record (slot 0)
-        uint32_t Worker;
-        size_t NodeBegin, NodeEnd, ChildBegin, ArrBegin, ArrEnd, AttrBegin;
-        uint64_t Base, Code;
+        TaskSpan Span;
+        uint64_t Code;
         bool Empty, IsCell;
     };
-    Vec<Range> Tasks{HookAllocator<Range>(M)};
+    Vec<VoxelTask> Tasks{HookAllocator<VoxelTask>(M)};
     Tasks.resize(Src.Tasks);
     uint32_t Workers = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Src.Tasks)));
     for (uint32_t I = 0; I < Workers; ++I) Set.New();
-    const double From = std::max(0.0, Prog.Last), PerTask = (kTasksDone - From) / double(std::max<size_t>(1, Src.Tasks));
-    std::atomic<size_t> Finished{0};
+    TaskProgress Done(Prog, std::max(0.0, Prog.Last), kTasksDone, Src.Tasks);
     ParallelFor(Src.Tasks, Workers, [&](size_t I, uint32_t W) {
-        Range& T = Tasks[I];
+        VoxelTask& T = Tasks[I];
         Stream& St = *Set.Streams[W];
         CellSpan Sp{};
         Src.Produce(I, W, Sp);
         T.Code = Src.TaskCodes[I];
-        T.Worker = W;
-        T.NodeBegin = T.NodeEnd = St.Masks.Size;
-        T.ChildBegin = St.Children.Size;
-        T.ArrBegin = T.ArrEnd = St.ArraySizes.Size;
-        T.AttrBegin = St.Attrs.Size;
+        T.Span.Open(St, W);
         T.Empty = Sp.Count == 0;
         T.IsCell = Sp.Count == 1 && Sp.Levels && Sp.Levels[0] == TaskLevel;
         const B Bd{Sp.Codes, Sp.Colours, Sp.Normals, Sp.Levels, MaxDepth, E};
@@ -216,14 +210,9 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
         else if (!T.Empty)
         {
             Bd.Build(St, 0, Sp.Count, TaskLevel, T.Out);
-            T.NodeEnd = St.Masks.Size;
-            T.ArrEnd = St.ArraySizes.Size;
+            T.Span.Close(St);
         }
-        if (Prog.Fn)
-        {
-            const size_t Done = Finished.fetch_add(1, std::memory_order_relaxed) + 1;
-            if (W == 0) Prog.Report(From + PerTask * double(Done)); // the calling thread only
-        }
+        Done.TaskDone(W);
     });
     Prog.Report(kTasksDone);
     // Drop the empty tasks.
@@ -232,18 +221,9 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
         if (!Tasks[I].Empty) Tasks[NT++] = Tasks[I];
     Tasks.resize(NT);
     const bool RootNonEmpty = NT > 0;
-    uint64_t Base = 0;
-    for (Range& T : Tasks)
-    {
-        T.Base = Base;
-        if (T.NodeEnd > T.NodeBegin)
-            Regions.push_back(Region{Base, Base + (T.NodeEnd - T.NodeBegin), Set.Streams[T.Worker], T.NodeBegin,
-                                     T.ChildBegin, T.ArrBegin, T.ArrEnd, T.AttrBegin, uint32_t(Base - T.NodeBegin)});
-        Base += T.NodeEnd - T.NodeBegin;
-    }
-    if (Base >= 0xFFFFFFF0ull) throw std::bad_alloc(); // node indices are 32-bit
+    const uint64_t Placed = PlaceTasks(Tasks, Set.Streams, Regions);
     Stream* TopSt = Set.New();
-    TopSt->Bias = Base;
+    TopSt->Bias = Placed;
     if (RootNonEmpty)
     {
         // Levels 0 .. TaskLevel - 1 over the task results, in the same order.
@@ -251,7 +231,7 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
         struct Assembler
         {
             const B& Bd;
-            Vec<Range>& Tasks;
+            Vec<VoxelTask>& Tasks;
             size_t& Next;
             Stream& St;
             uint32_t TaskLevel;
@@ -266,7 +246,7 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
                     NodeOut<Attrs>& C = Ks.K[Ks.N];
                     if (Level + 1 == TaskLevel)
                     {
-                        Range& T = Tasks[Next++];
+                        VoxelTask& T = Tasks[Next++];
                         if (T.IsCell)
                         {
                             Ks.Occ |= 1u << Oct;
@@ -275,7 +255,7 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
                             continue;
                         }
                         C = T.Out;
-                        C.Child = uint32_t(T.Base + (T.Out.Child - T.NodeBegin)); // global
+                        C.Child = T.Span.GlobalChild(T.Out.Child);
                     }
                     else
                     {
@@ -377,95 +357,121 @@ SBR_API sbr_result SBR_CreateSceneFromVoxels(const sbr_voxel_list_desc* Desc, sb
 
 namespace sbr {
 
+namespace {
+
+// Checks the entries of Desc: codes inside the scene; cells (Levels non-null) sorted, aligned,
+// disjoint and at levels the parallel build takes whole; voxels increasing when Sorted is set.
+sbr_result CheckEntries(const char* Fn, const sbr_voxel_list_desc* Desc, const uint8_t* Levels)
+{
+    const uint64_t Limit = uint64_t(1) << (3 * Desc->MaxDepth);
+    const uint64_t* Codes = Desc->Codes;
+    const size_t Count = Desc->Count;
+    for (size_t I = 0; I < Count; ++I)
+        if (Codes[I] >= Limit)
+            return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: code %zu (%llu) is outside a depth-%u scene", Fn, I,
+                        (unsigned long long)Codes[I], Desc->MaxDepth);
+    if (Levels)
+    {
+        const uint32_t MinLevel = std::min<uint32_t>(Desc->MaxDepth, 4);
+        if (!Desc->Sorted) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cells must be sorted", Fn);
+        uint64_t End = 0;
+        for (size_t I = 0; I < Count; ++I)
+        {
+            if (Levels[I] < MinLevel || Levels[I] > Desc->MaxDepth)
+                return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cell %zu has level %u outside %u..%u", Fn, I,
+                            unsigned(Levels[I]), MinLevel, Desc->MaxDepth);
+            const uint64_t Size = uint64_t(1) << (3 * (Desc->MaxDepth - Levels[I]));
+            if ((Codes[I] & (Size - 1)) || (I && Codes[I] < End))
+                return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cell %zu is unaligned or overlaps cell %zu", Fn, I, I - 1);
+            End = Codes[I] + Size;
+        }
+    }
+    else if (Desc->Sorted)
+    {
+        for (size_t I = 1; I < Count; ++I)
+            if (Codes[I] <= Codes[I - 1])
+                return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Sorted is set but code %zu is not greater than code %zu", Fn,
+                            I, I - 1);
+    }
+    return SBR_OK;
+}
+
+// An unsorted voxel list in code order, in storage of its own: a stable sort keeps the first of
+// each duplicate code.
+struct SortedVoxels
+{
+    Vec<uint64_t> Codes;
+    Vec<uint32_t> Cols, Nrms;
+    explicit SortedVoxels(Memory* M)
+        : Codes(HookAllocator<uint64_t>(M)), Cols(HookAllocator<uint32_t>(M)), Nrms(HookAllocator<uint32_t>(M))
+    {
+    }
+
+    void Sort(Memory* M, const uint64_t* InCodes, const uint32_t* InCols, const uint32_t* InNrms, size_t Count)
+    {
+        Vec<size_t> Order{HookAllocator<size_t>(M)};
+        Order.resize(Count);
+        for (size_t I = 0; I < Count; ++I) Order[I] = I;
+        std::stable_sort(Order.begin(), Order.end(), [&](size_t A, size_t B) { return InCodes[A] < InCodes[B]; });
+        Codes.reserve(Count);
+        if (InCols) Cols.reserve(Count);
+        if (InNrms) Nrms.reserve(Count);
+        for (size_t K = 0; K < Count; ++K)
+        {
+            size_t I = Order[K];
+            if (K && InCodes[I] == Codes.back()) continue; // keep the first of duplicates
+            Codes.push_back(InCodes[I]);
+            if (InCols) Cols.push_back(InCols[I]);
+            if (InNrms) Nrms.push_back(InNrms[I]);
+        }
+    }
+};
+
+} // namespace
+
 sbr_result CreateSceneFromCells(const char* Fn, const sbr_voxel_list_desc* Desc, const uint8_t* Levels, sbr_svo** OutScene)
 {
-    {
-        if (!OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
-        *OutScene = nullptr;
-        if (!Desc) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Desc is NULL", Fn);
-        sbr::SceneParams P{Desc->MaxDepth, Desc->ScaleExponent, Desc->Origin, Desc->VoxelSize, Desc->Allocator,
-                           Desc->Colours != nullptr, Desc->Normals != nullptr};
-        if (sbr_result R = sbr::CheckSceneParams(Fn, P)) return R;
-        if (Desc->Count && !Desc->Codes) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Codes is NULL", Fn);
-        const uint64_t Limit = uint64_t(1) << (3 * Desc->MaxDepth);
+    if (!OutScene) return Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
+    *OutScene = nullptr;
+    if (!Desc) return Fail(SBR_ERROR_NULL_POINTER, "%s: Desc is NULL", Fn);
+    SceneParams P{Desc->MaxDepth, Desc->ScaleExponent, Desc->Origin, Desc->VoxelSize, Desc->Allocator,
+                  Desc->Colours != nullptr, Desc->Normals != nullptr};
+    if (sbr_result R = CheckSceneParams(Fn, P)) return R;
+    if (Desc->Count && !Desc->Codes) return Fail(SBR_ERROR_NULL_POINTER, "%s: Codes is NULL", Fn);
 
-        sbr::SceneOwner Own(sbr::NewScene(P));
-        sbr_svo* Scene = Own.S;
-        sbr::Memory* M = &Scene->Mem;
-        const uint64_t* Codes = Desc->Codes;
-        const uint32_t* Cols = Desc->Colours;
-        const uint32_t* Nrms = Desc->Normals;
-        size_t Count = Desc->Count;
-        sbr::Vec<uint64_t> SortedCodes{sbr::HookAllocator<uint64_t>(M)};
-        sbr::Vec<uint32_t> SortedCols{sbr::HookAllocator<uint32_t>(M)}, SortedNrms{sbr::HookAllocator<uint32_t>(M)};
-        for (size_t I = 0; I < Count; ++I)
-            if (Codes[I] >= Limit)
-                return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "%s: code %zu (%llu) is outside a depth-%u scene", Fn, I,
-                                 (unsigned long long)Codes[I], Desc->MaxDepth);
-        if (Levels)
+    SceneOwner Own(NewScene(P));
+    sbr_svo* Scene = Own.S;
+    Memory* M = &Scene->Mem;
+    const uint64_t* Codes = Desc->Codes;
+    const uint32_t* Cols = Desc->Colours;
+    const uint32_t* Nrms = Desc->Normals;
+    size_t Count = Desc->Count;
+    SortedVoxels Sorted(M);
+    if (sbr_result R = CheckEntries(Fn, Desc, Levels)) return R;
+    ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
+    sbr_result R = RunCancellable(Fn, Prog, [&]() {
+        Prog.Report(0.0);
+        if (!Levels && !Desc->Sorted && Count)
         {
-            // Cells: sorted, aligned, disjoint, at levels the parallel build can take whole.
-            const uint32_t MinLevel = std::min<uint32_t>(Desc->MaxDepth, 4);
-            if (!Desc->Sorted) return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cells must be sorted", Fn);
-            uint64_t End = 0;
-            for (size_t I = 0; I < Count; ++I)
-            {
-                if (Levels[I] < MinLevel || Levels[I] > Desc->MaxDepth)
-                    return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cell %zu has level %u outside %u..%u", Fn, I,
-                                     unsigned(Levels[I]), MinLevel, Desc->MaxDepth);
-                const uint64_t Size = uint64_t(1) << (3 * (Desc->MaxDepth - Levels[I]));
-                if ((Codes[I] & (Size - 1)) || (I && Codes[I] < End))
-                    return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cell %zu is unaligned or overlaps cell %zu", Fn, I,
-                                     I - 1);
-                End = Codes[I] + Size;
-            }
+            Sorted.Sort(M, Codes, Cols, Nrms, Count);
+            Codes = Sorted.Codes.data();
+            Count = Sorted.Codes.size();
+            if (Cols) Cols = Sorted.Cols.data();
+            if (Nrms) Nrms = Sorted.Nrms.data();
         }
-        else if (Desc->Sorted)
-        {
-            for (size_t I = 1; I < Count; ++I)
-                if (Codes[I] <= Codes[I - 1])
-                    return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Sorted is set but code %zu is not greater than code %zu",
-                                     Fn, I, I - 1);
-        }
-        sbr::ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
-        sbr_result R = sbr::RunCancellable(Fn, Prog, [&]() {
-            Prog.Report(0.0);
-            if (!Levels && !Desc->Sorted && Count)
-            {
-                sbr::Vec<size_t> Order{sbr::HookAllocator<size_t>(M)};
-                Order.resize(Count);
-                for (size_t I = 0; I < Count; ++I) Order[I] = I;
-                std::stable_sort(Order.begin(), Order.end(), [&](size_t A, size_t B) { return Codes[A] < Codes[B]; });
-                SortedCodes.reserve(Count);
-                if (Cols) SortedCols.reserve(Count);
-                if (Nrms) SortedNrms.reserve(Count);
-                for (size_t K = 0; K < Count; ++K)
-                {
-                    size_t I = Order[K];
-                    if (K && Codes[I] == SortedCodes.back()) continue; // keep the first of duplicates
-                    SortedCodes.push_back(Codes[I]);
-                    if (Cols) SortedCols.push_back(Cols[I]);
-                    if (Nrms) SortedNrms.push_back(Nrms[I]);
-                }
-                Codes = SortedCodes.data();
-                Count = SortedCodes.size();
-                if (Cols) Cols = SortedCols.data();
-                if (Nrms) Nrms = SortedNrms.data();
-            }
-            Prog.Report(sbr::kListDone);
-            uint32_t Threads = sbr::ThreadCount(Desc->Threads);
-            sbr::build::Emitter E{Scene->HasColour, Scene->HasNormal};
-            if (Scene->AttrStride)
-                sbr::BuildFromVoxels<true>(*Scene, sbr::VoxelBuilder<true>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E},
-                                           Count, Threads, Prog);
-            else
-                sbr::BuildFromVoxels<false>(*Scene, sbr::VoxelBuilder<false>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E},
-                                            Count, Threads, Prog);
-        });
-        if (R) return R;
-        *OutScene = Own.Release();
-        return SBR_OK;
-    }
+        Prog.Report(kListDone);
+        uint32_t Threads = ThreadCount(Desc->Threads);
+        build::Emitter E{Scene->HasColour, Scene->HasNormal};
+        if (Scene->AttrStride)
+            BuildFromVoxels<true>(*Scene, VoxelBuilder<true>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E}, Count,
+                                  Threads, Prog);
+        else
+            BuildFromVoxels<false>(*Scene, VoxelBuilder<false>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E}, Count,
+                                   Threads, Prog);
+    });
+    if (R) return R;
+    *OutScene = Own.Release();
+    return SBR_OK;
 }
 
 sbr_result CreateSceneFromCellSource(const char* Fn, const sbr_voxel_list_desc* Desc, const CellSource& Src,

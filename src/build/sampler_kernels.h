@@ -46,7 +46,7 @@ inline void ChildDistances(const sbr_box& B, const sbr_dvec3& C, double Inset, d
     Sums8(Mx[0], Mx[1], Mx[2], MaxD);
 }
 
-// Sphere shell of zero thickness (W2): occupied iff minDist^2 <= R^2 < maxDist^2; never full.
+// Sphere shell of zero thickness: occupied iff minDist^2 <= R^2 < maxDist^2; never full.
 inline void ThinShellChildren(const sbr_sphere_params& P, const sbr_box& B, uint8_t& Occ, uint8_t& Full)
 {
     double MinD[8], MaxD[8];
@@ -58,7 +58,7 @@ inline void ThinShellChildren(const sbr_sphere_params& P, const sbr_box& B, uint
     Full = 0;
 }
 
-// Solid sphere (W1): voxel centres within the radius.
+// Solid sphere: voxel centres within the radius.
 inline void SolidSphereChildren(const sbr_sphere_params& P, const sbr_box& B, uint8_t& Occ, uint8_t& Full)
 {
     double MinD[8], MaxD[8];

@@ -1,6 +1,7 @@
 // Built-in samplers (sphere, sphere shell, box, terrain) and attribute packing.
 // All arithmetic is in voxel units with doubles: box corners and voxel centres are exact there,
-// so the classifications are exact for the integer workloads of bench/WORKLOADS.md.
+// so a sphere or box with integer parameters is classified exactly. The sphere distance kernels
+// are shared with the builder (sampler_kernels.h).
 #include "core/scene.h"
 #include "build/sampler_kernels.h"
 
@@ -9,44 +10,14 @@
 
 namespace {
 
-using sbr_box_t = sbr_box;
-
-// Squared distance from C to the nearest and farthest point of [Lo, Hi] on one axis.
-inline void AxisRange(double C, double Lo, double Hi, double& Min2, double& Max2)
-{
-    double DMin = C < Lo ? Lo - C : (C > Hi ? C - Hi : 0.0);
-    double DMax = std::max(std::fabs(Lo - C), std::fabs(Hi - C));
-    Min2 = DMin * DMin;
-    Max2 = DMax * DMax;
-}
-
-// Per axis and half (0, 1) of the parent: the squared distance ranges of the child intervals.
-// Inset = 0.5 measures voxel centres, 0 measures box corners.
-struct ChildRanges
-{
-    double Min2[3][2], Max2[3][2];
-    ChildRanges(const sbr_box_t& P, const sbr_dvec3& C, double Inset)
-    {
-        double H = P.Size / 2;
-        const int32_t M[3] = {P.Min.X, P.Min.Y, P.Min.Z};
-        const double Cc[3] = {C.X, C.Y, C.Z};
-        for (int A = 0; A < 3; ++A)
-            for (int Hf = 0; Hf < 2; ++Hf)
-            {
-                double Lo = M[A] + Hf * H + Inset, Hi = M[A] + Hf * H + H - Inset;
-                AxisRange(Cc[A], Lo, Hi, Min2[A][Hf], Max2[A][Hf]);
-            }
-    }
-    double MinD(uint32_t I) const { return Min2[0][I & 1] + Min2[1][I >> 1 & 1] + Min2[2][I >> 2]; }
-    double MaxD(uint32_t I) const { return Max2[0][I & 1] + Max2[1][I >> 1 & 1] + Max2[2][I >> 2]; }
-};
-
-void BoxRange(const sbr_box_t& B, const sbr_dvec3& C, double Inset, double& MinD, double& MaxD)
+// Squared distance from C to the nearest and farthest point of box B; Inset 0.5 measures voxel
+// centres, 0 corners.
+void BoxRange(const sbr_box& B, const sbr_dvec3& C, double Inset, double& MinD, double& MaxD)
 {
     double Mn[3], Mx[3];
     const int32_t M[3] = {B.Min.X, B.Min.Y, B.Min.Z};
     const double Cc[3] = {C.X, C.Y, C.Z};
-    for (int A = 0; A < 3; ++A) AxisRange(Cc[A], M[A] + Inset, M[A] + B.Size - Inset, Mn[A], Mx[A]);
+    for (int A = 0; A < 3; ++A) sbr::kernels::AxisHalf(M[A] + Inset, M[A] + B.Size - Inset, Cc[A], Mn[A], Mx[A]);
     MinD = Mn[0] + Mn[1] + Mn[2];
     MaxD = Mx[0] + Mx[1] + Mx[2];
 }
@@ -88,7 +59,7 @@ sbr_shape_class ShellFn(sbr_box B, const sbr_svo*, const void* U)
     return ShellClass(MinD, MaxD, P);
 }
 
-sbr_dvec3 BoxCentre(const sbr_box_t& B)
+sbr_dvec3 BoxCentre(const sbr_box& B)
 {
     double H = B.Size * 0.5;
     return sbr_dvec3{B.Min.X + H, B.Min.Y + H, B.Min.Z + H};
@@ -331,11 +302,12 @@ void ShellChildrenFn(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uin
         kernels::ThinShellChildren(*P, B, *Occ, *Full);
         return;
     }
-    ChildRanges R(B, P->Centre, 0.0);
+    double MinD[8], MaxD[8];
+    kernels::ChildDistances(B, P->Centre, 0.0, MinD, MaxD);
     uint32_t O = 0, F = 0;
     for (uint32_t I = 0; I < 8; ++I)
     {
-        sbr_shape_class C = ShellClass(R.MinD(I), R.MaxD(I), P);
+        sbr_shape_class C = ShellClass(MinD[I], MaxD[I], P);
         O |= uint32_t(C != SBR_SHAPE_EMPTY) << I;
         F |= uint32_t(C == SBR_SHAPE_FULL) << I;
     }

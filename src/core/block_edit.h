@@ -13,9 +13,9 @@
 namespace sbr {
 
 // The parts of one array of a block written since the last SBR_TakeChanges: up to kMax disjoint,
-// sorted, non-touching ranges [Lo, Hi). One interval per block made a brush upload everything
-// between the nodes it rewrote in place and the runs it took at the end of the block (whole
-// spans of blocks); a few intervals keep the upload near what the edit wrote. When a new range
+// sorted, non-touching ranges [Lo, Hi). A single interval per block would make a brush upload
+// everything between the nodes it rewrites in place and the runs it takes at the end of the block
+// (whole spans of blocks); a few intervals keep the upload near what the edit wrote. When a new range
 // would make one too many, the two ranges with the smallest gap between them merge (the gap is
 // uploaded too; the first such pair on a tie), which keeps the waste small with kMax ranges.
 // Add runs on every write of an edit (several per single-voxel insert), so it is kept cheap: the

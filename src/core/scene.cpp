@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
 sbr_svo::~sbr_svo()
 {
@@ -52,8 +51,8 @@ struct Walk
     uint64_t Nodes = 0, Leaves = 0, Voxels = 0;
 };
 
-// Visits every stored node once from the root; checks structural invariants on the way.
-// Returns an empty string when the tree is valid, else the first problem found.
+// Visits every stored node once from the root, checking the structural invariants on the way
+// (see SBR_ValidateScene). Returns false at the first problem, described in Problem.
 bool WalkTree(const sbr_svo& S, Walk& W, char* Problem, size_t ProblemSize)
 {
     struct Frame
@@ -200,7 +199,6 @@ void SummariseAttributes(double Weight, const double C[3], const double N[3], bo
     }
     Normal = SBR_PackNormal(F);
 }
-
 
 } // namespace sbr
 

@@ -3,7 +3,8 @@
  * pasted in front of the shaders at build time, by GLSL; it therefore holds only comments and
  * #defines (plus C++ static asserts, hidden from GLSL).
  *
- * A node is one 32-bit word (report section 3.2.2, after Laine & Karras 2010):
+ * A node is one 32-bit word, the node of the design report ("Sabre: A reusable GPU Voxel
+ * Renderer", after Laine and Karras 2010); this file defines it completely:
  *
  *   bit  31  30                      16 15            8 7             0
  *       +---+--------------------------+---------------+---------------+
