@@ -7,7 +7,8 @@
 # include/; anything else is a system or third-party header and is not checked). The header it
 # names belongs to a library module (the folder under src/), to the public API (include/), or to
 # another top-level folder. A library module may include itself, the public API and the modules
-# of its row below (docs/ARCHITECTURE.md has the same table). apps/, tools/ and bench/ are clients:
+# of its row below (docs/ARCHITECTURE.md has the same table); a folder of src/ without a row is an
+# error, so a new module gets one. apps/, tools/ and bench/ are clients:
 # they include the public API and their own folder's files, nothing of src/.
 #
 # Rule 2, compiler extensions. Compiler builtins and attributes live in src/core/bits.h (with a
@@ -46,7 +47,11 @@ function(report rel line text)
   string(REPLACE "<RB>" "]" text "${text}")
   string(REPLACE "<SC>" ";" text "${text}")
   string(STRIP "${text}" text)
-  message(NOTICE "${rel}:${line}: ${ARGN}: ${text}")
+  if(text STREQUAL "")
+    message(NOTICE "${rel}:${line}: ${ARGN}")
+  else()
+    message(NOTICE "${rel}:${line}: ${ARGN}: ${text}")
+  endif()
   math(EXPR _n "${_errors} + 1")
   set(_errors ${_n} PARENT_SCOPE)
 endfunction()
@@ -102,6 +107,12 @@ foreach(_file IN LISTS _files)
     set(_may ${_self} public ${_may_${_self}})
   elseif(_self IN_LIST _clients)
     set(_may ${_self} public)
+  elseif(_rel MATCHES "^src/[^/]+/")
+    report("${_rel}" 1 "" "src/${_self}/ is not in the dependency table of cmake/CheckSourceRules.cmake (add its row)")
+    continue()
+  elseif(_rel MATCHES "^src/")
+    report("${_rel}" 1 "" "a file directly in src/ belongs to no module (put it in a module's folder)")
+    continue()
   else()
     continue()
   endif()

@@ -44,13 +44,15 @@ put(apps/tool/main.cpp
   "#include <core/bits.h>"                             # line 4: the same through -I src
   "#include <vector>")
 put(apps/tool/helper.h "#pragma once")
+put(src/extra/extra.h "#pragma once")                  # a folder of src/ without a row in the table
 
 check(fail _out)
 foreach(_expect
     "src/core/scene.cpp:4: module core may include only core and the public API, not build"
     "src/core/scene.cpp:5: compiler extension"
     "apps/tool/main.cpp:3: apps/ may include only the public API"
-    "apps/tool/main.cpp:4: apps/ may include only the public API")
+    "apps/tool/main.cpp:4: apps/ may include only the public API"
+    "src/extra/extra.h:1: src/extra/ is not in the dependency table")
   string(FIND "${_out}" "${_expect}" _at)
   if(_at EQUAL -1)
     message(FATAL_ERROR "selftest: the check did not report '${_expect}'")
@@ -58,12 +60,13 @@ foreach(_expect
 endforeach()
 string(REGEX MATCHALL "\n[^\n]*:[0-9]+: " _reports "\n${_out}")
 list(LENGTH _reports _count)
-if(NOT _count EQUAL 4)
-  message(FATAL_ERROR "selftest: expected 4 reports, got ${_count}")
+if(NOT _count EQUAL 5)
+  message(FATAL_ERROR "selftest: expected 5 reports, got ${_count}")
 endif()
 
 # The same tree without the breaks passes.
 put(src/core/scene.cpp "#include \"core/error.h\"" "#include \"sabre/sabre.h\"" "// [[gnu::cold]] in a comment is allowed")
 put(apps/tool/main.cpp "#include <sabre/sabre.h>" "#include \"helper.h\"" "#include <vector>")
+file(REMOVE_RECURSE "${_tree}/src/extra")
 check(pass _out)
 message(STATUS "selftest: the source-rule check reports each break and passes the tree without them")
