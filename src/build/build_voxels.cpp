@@ -3,6 +3,7 @@
 // splitting ranges on their octant digits, the same post-order emission as the sampler build,
 // with subtrees three levels down built in parallel. Out-of-core SVO builders sort voxels in
 // Morton order for the same reason (Baert, Lagae and Dutre 2013).
+#include "core/bits.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "build/cell_source.h"
@@ -321,30 +322,12 @@ extern "C" {
 
 SBR_API uint64_t SBR_MortonEncode(sbr_ivec3 V)
 {
-    auto Spread = [](uint64_t X) {
-        X &= 0x1FFFFFull;
-        X = (X | X << 32) & 0x1F00000000FFFFull;
-        X = (X | X << 16) & 0x1F0000FF0000FFull;
-        X = (X | X << 8) & 0x100F00F00F00F00Full;
-        X = (X | X << 4) & 0x10C30C30C30C30C3ull;
-        X = (X | X << 2) & 0x1249249249249249ull;
-        return X;
-    };
-    return Spread(uint32_t(V.X)) | Spread(uint32_t(V.Y)) << 1 | Spread(uint32_t(V.Z)) << 2;
+    return sbr::SpreadBits3(uint32_t(V.X)) | sbr::SpreadBits3(uint32_t(V.Y)) << 1 | sbr::SpreadBits3(uint32_t(V.Z)) << 2;
 }
 
 SBR_API sbr_ivec3 SBR_MortonDecode(uint64_t C)
 {
-    auto Compact = [](uint64_t X) {
-        X &= 0x1249249249249249ull;
-        X = (X ^ (X >> 2)) & 0x10C30C30C30C30C3ull;
-        X = (X ^ (X >> 4)) & 0x100F00F00F00F00Full;
-        X = (X ^ (X >> 8)) & 0x1F0000FF0000FFull;
-        X = (X ^ (X >> 16)) & 0x1F00000000FFFFull;
-        X = (X ^ (X >> 32)) & 0x1FFFFFull;
-        return int32_t(X);
-    };
-    return sbr_ivec3{Compact(C), Compact(C >> 1), Compact(C >> 2)};
+    return sbr_ivec3{int32_t(sbr::CompactBits3(C)), int32_t(sbr::CompactBits3(C >> 1)), int32_t(sbr::CompactBits3(C >> 2))};
 }
 
 SBR_API sbr_result SBR_CreateSceneFromVoxels(const sbr_voxel_list_desc* Desc, sbr_svo** OutScene)

@@ -81,4 +81,27 @@ inline uint32_t ByteSwap32(uint32_t X)
 #endif
 }
 
+// Morton codes interleave the bits of X, Y and Z (X in bit 0, 21 bits each). SpreadBits3 puts the
+// low 21 bits of V three apart; CompactBits3 is its inverse (it reads bits 0, 3, 6, ... of C).
+inline uint64_t SpreadBits3(uint64_t V)
+{
+    V &= 0x1FFFFFull;
+    V = (V | V << 32) & 0x1F00000000FFFFull;
+    V = (V | V << 16) & 0x1F0000FF0000FFull;
+    V = (V | V << 8) & 0x100F00F00F00F00Full;
+    V = (V | V << 4) & 0x10C30C30C30C30C3ull;
+    V = (V | V << 2) & 0x1249249249249249ull;
+    return V;
+}
+inline uint32_t CompactBits3(uint64_t C)
+{
+    C &= 0x1249249249249249ull;
+    C = (C ^ (C >> 2)) & 0x10C30C30C30C30C3ull;
+    C = (C ^ (C >> 4)) & 0x100F00F00F00F00Full;
+    C = (C ^ (C >> 8)) & 0x1F0000FF0000FFull;
+    C = (C ^ (C >> 16)) & 0x1F00000000FFFFull;
+    C = (C ^ (C >> 32)) & 0x1FFFFFull;
+    return uint32_t(C);
+}
+
 } // namespace sbr
