@@ -11,16 +11,14 @@ sabre_add_test(errors SOURCES errors_test.cpp LABELS unit)
 sabre_add_test(import SOURCES import_test.cpp LABELS unit)
 # The shared test meshes (../shared/data/meshes next to the repository; tests skip without them).
 foreach(_t import import_tiny)
-  if(TARGET ${_t})
-    target_compile_definitions(${_t} PRIVATE SABRE_MESH_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")
-  endif()
+  target_compile_definitions(${_t} PRIVATE SABRE_MESH_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")
 endforeach()
 sabre_add_test(edit SOURCES edit_test.cpp LABELS unit)
 sabre_add_test(edit_slow SOURCES edit_slow_test.cpp LABELS slow)
 sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
 sabre_add_test(io SOURCES io_test.cpp LABELS unit)
 set(SABRE_MESH_DIR "${PROJECT_SOURCE_DIR}/../shared/data/meshes" CACHE PATH "The shared test meshes (bunny_lowres.glb, ...)")
-if(TARGET io AND SABRE_BUILD_TOOLS)
+if(SABRE_BUILD_TOOLS)
   # The command-line tests run the real `sabre` binary (only in the default build, not io_tiny).
   target_compile_definitions(io PRIVATE "SABRE_CLI=\"$<TARGET_FILE:sabre_cli>\""
     "SABRE_MESH_DIR=\"${SABRE_MESH_DIR}\"")
@@ -36,20 +34,14 @@ sabre_add_test(soak_long SOURCES soak_test.cpp LABELS slow)      # 10 million ed
 if(SABRE_WITH_GL)
   sabre_add_test(faults_gpu SOURCES faults_test.cpp LABELS gpu)
   foreach(_t faults_gpu faults_gpu_tiny)
-    if(TARGET ${_t})
-      target_compile_definitions(${_t} PRIVATE SABRE_FAULTS_GPU=1)
-    endif()
+    target_compile_definitions(${_t} PRIVATE SABRE_FAULTS_GPU=1)
   endforeach()
 endif()
 foreach(_t faults faults_tiny)
-  if(TARGET ${_t})
-    target_compile_definitions(${_t} PRIVATE SABRE_FAULTS_MESH_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")
-  endif()
+  target_compile_definitions(${_t} PRIVATE SABRE_FAULTS_MESH_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")
 endforeach()
 foreach(_t soak_long soak_long_tiny)
-  if(TARGET ${_t})
-    target_compile_definitions(${_t} PRIVATE SABRE_SOAK_EDITS=10000000)
-  endif()
+  target_compile_definitions(${_t} PRIVATE SABRE_SOAK_EDITS=10000000)
 endforeach()
 
 # Every fuzz target's saved crashes (fuzz/regressions/<target>/) replayed by an ordinary program,
@@ -86,6 +78,16 @@ set_target_properties(c99_version PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED O
 target_link_libraries(c99_version PRIVATE sabre)
 add_test(NAME c99_version COMMAND c99_version)
 set_tests_properties(c99_headers c99_version PROPERTIES LABELS unit)
+
+# ---- the source rules (docs/ARCHITECTURE.md): which module includes which, and compiler builtins
+# only in src/core/bits.h; the self-test proves the check reports each kind of break ------------
+add_test(NAME source_rules
+  COMMAND ${CMAKE_COMMAND} -D SABRE_SOURCE_DIR=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/CheckSourceRules.cmake)
+add_test(NAME source_rules_selftest
+  COMMAND ${CMAKE_COMMAND} -D SABRE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -D WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/source_rules_selftest
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/source_rules_selftest.cmake)
+set_tests_properties(source_rules source_rules_selftest PROPERTIES LABELS unit)
 
 # ---- a downstream project, via find_package after install and via add_subdirectory --------
 foreach(_mode install subdirectory)
