@@ -1,61 +1,14 @@
-// Compaction (report 8.1.3), attribute weights, the edit invariants of the validator, change
-// tracking for GPU uploads, edit options and empty scenes.
+// Compaction: re-packing the tree into fresh blocks in the build's order, which gives back the
+// slots, far pointers and records the edits left on free lists. SBR_CompactScene does it on
+// request; AutoCompact after an edit when the waste is over the scene's limit (edit.h).
 #include "edit/edit.h"
-#include "core/parallel.h"
 
 #include <algorithm>
-#include <cmath>
 #include <cstring>
 
 namespace sbr {
 
-uint64_t UsedSlots(const sbr_svo& S)
-{
-    uint64_t N = 0;
-    for (const Block* B : S.Blocks) N += B->NextFreeSlot;
-    return N;
-}
-
-uint64_t WastedSlots(const sbr_svo& S)
-{
-    uint64_t N = 0;
-    for (const Block* B : S.Blocks) N += B->Edit.WasteSlots;
-    return N;
-}
-
 namespace {
-
-// Fills the weights of the subtree at R (of level Level); with Split > Level, the nodes of level
-// Split already have theirs (only the levels above them are summed).
-float FillWeights(sbr_svo& S, NodeRef R, uint32_t Level, uint32_t Split = ~0u)
-{
-    if (Level == Split) return S.Blocks[R.Blk]->Weight[R.Slot];
-    uint32_t W = S.Node(R);
-    uint32_t H = S.MaxDepth - Level - 1;
-    float Sum = float(PopCount(LeafMask(W))) * OctantVoxels(H);
-    if (NonLeafMask(W))
-    {
-        NodeRef C = S.FirstChild(R);
-        for (uint32_t I = 0, K = PopCount(NonLeafMask(W)); I < K; ++I)
-            Sum += FillWeights(S, NodeRef{C.Blk, C.Slot + I}, Level + 1, Split);
-    }
-    S.Blocks[R.Blk]->Weight[R.Slot] = Sum;
-    return Sum;
-}
-
-// The stored nodes of level L below R (of level Level) into Out (room for 8^(L - Level)).
-void NodesAt(const sbr_svo& S, NodeRef R, uint32_t Level, uint32_t L, NodeRef* Out, size_t& N)
-{
-    if (Level == L)
-    {
-        Out[N++] = R;
-        return;
-    }
-    const uint32_t W = S.Node(R);
-    if (!NonLeafMask(W)) return;
-    const NodeRef C = S.FirstChild(R);
-    for (uint32_t I = 0, K = PopCount(NonLeafMask(W)); I < K; ++I) NodesAt(S, NodeRef{C.Blk, C.Slot + I}, Level + 1, L, Out, N);
-}
 
 // Re-packs the tree into fresh blocks in the build's order: post-order sibling arrays, a new
 // block whenever an array does not fit, near pointers within a block, far pointers across.
@@ -70,9 +23,8 @@ void NodesAt(const sbr_svo& S, NodeRef R, uint32_t Level, uint32_t L, NodeRef* O
 // weights are gathered in scratch arrays (sized once: the smaller of a block and the live slots)
 // and copied into exactly sized vectors when the block is sealed, instead of growing each vector
 // per node and shrinking it after (the scratch: at most 12 bytes a slot, 2 MiB more with
-// colours and normals). The same layout as the recursive version it replaced; W3 (d = 10
-// shell, one automatic compaction of 2.42M live slots during the deletes): 209M -> 126M
-// instructions (callgrind), SBR_CompactScene after the deletes 7.1 -> 4.1 ms.
+// per node and shrinking it after (the scratch: at most 12 bytes a slot, 2 MiB more with
+// colours and normals).
 struct Repacker
 {
     static constexpr uint32_t kMasks = SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK; // a node without its pointer
@@ -316,36 +268,6 @@ struct Repacker
 
 } // namespace
 
-void EnsureWeights(sbr_svo& S, EditState& E)
-{
-    if (!S.AttrStride || E.Weights) return;
-    try
-    {
-        for (Block* B : S.Blocks) B->Weight.resize(B->NextFreeSlot);
-    }
-    catch (...)
-    {
-        for (Block* B : S.Blocks) Vec<float>(HookAllocator<float>(&S.Mem)).swap(B->Weight);
-        throw;
-    }
-    // The first attribute edit of a scene waits for this: the subtrees of level 3 (up to 512) go to
-    // worker threads when the tree is large (d = 11 shell with colours and normals, 5.3M nodes: a
-    // 62 ms first edit on one thread).
-    constexpr uint32_t kSplit = 3;
-    const uint32_t Threads = ThreadCount(0);
-    if (Threads > 1 && S.MaxDepth > kSplit + 1 && E.Used > (uint64_t(1) << 18))
-    {
-        NodeRef Tasks[1u << (3 * kSplit)];
-        size_t N = 0;
-        NodesAt(S, S.Root, 0, kSplit, Tasks, N);
-        ParallelFor(N, Threads, [&](size_t I, uint32_t) { FillWeights(S, Tasks[I], kSplit); });
-        FillWeights(S, S.Root, 0, kSplit);
-    }
-    else
-        FillWeights(S, S.Root, 0);
-    E.Weights = true;
-}
-
 void CompactScene(sbr_svo& S, ProgressReporter* Prog)
 {
     EditState& E = GetEditState(S);
@@ -407,236 +329,11 @@ void AutoCompact(sbr_svo& S) noexcept
     }
 }
 
-// ---- validator: the invariants edits add ----------------------------------------------------
-namespace {
-
-struct Checker
-{
-    const sbr_svo& S;
-    char* Problem;
-    size_t Size;
-    Vec<uint8_t> SlotMark, FarMark, RecMark;
-    Vec<size_t> SlotAt, FarAt, RecAt; // per block: offset of its marks
-    bool Weights;
-    Checker(const sbr_svo& Sc, char* P, size_t N, Memory* M)
-        : S(Sc), Problem(P), Size(N), SlotMark(HookAllocator<uint8_t>(M)), FarMark(HookAllocator<uint8_t>(M)),
-          RecMark(HookAllocator<uint8_t>(M)), SlotAt(HookAllocator<size_t>(M)), FarAt(HookAllocator<size_t>(M)),
-          RecAt(HookAllocator<size_t>(M)), Weights(Sc.Edit && Sc.Edit->Weights)
-    {
-    }
-    bool Bad(const char* Fmt, uint32_t A, uint32_t B, uint32_t C = 0)
-    {
-        std::snprintf(Problem, Size, Fmt, A, B, C);
-        return false;
-    }
-    bool Walk(NodeRef R, uint32_t Level, double& Voxels)
-    {
-        const Block* B = S.Blocks[R.Blk];
-        uint8_t& M = SlotMark[SlotAt[R.Blk] + R.Slot];
-        if (M) return Bad("node %u:%u is reached twice", R.Blk, R.Slot);
-        M = 1;
-        uint32_t W = B->Entries[R.Slot];
-        uint32_t H = S.MaxDepth - Level - 1;
-        Voxels = double(PopCount(LeafMask(W))) * std::ldexp(1.0, int(3 * H));
-        if (S.AttrStride)
-        {
-            uint32_t Base = B->AttrBase[R.Slot];
-            for (uint32_t I = 0, K = PopCount(OccupiedMask(W)); I < K; ++I)
-            {
-                uint8_t& RM = RecMark[RecAt[R.Blk] + Base + I];
-                if (RM) return Bad("node %u:%u shares attribute record %u with another node", R.Blk, R.Slot, Base + I);
-                RM = 1;
-            }
-        }
-        if (NonLeafMask(W))
-        {
-            if (IsFar(W))
-            {
-                uint8_t& FM = FarMark[FarAt[R.Blk] + ChildPtr(W)];
-                if (FM) return Bad("far pointer %u of block %u is used twice (node slot %u)", ChildPtr(W), R.Blk, R.Slot);
-                FM = 1;
-            }
-            NodeRef C = S.FirstChild(R);
-            for (uint32_t I = 0, K = PopCount(NonLeafMask(W)); I < K; ++I)
-            {
-                double V;
-                if (!Walk(NodeRef{C.Blk, C.Slot + I}, Level + 1, V)) return false;
-                Voxels += V;
-            }
-        }
-        if (Weights)
-        {
-            double Wt = B->Weight[R.Slot];
-            if (std::fabs(Wt - Voxels) > 1e-4 * Voxels + 0.5)
-                return Bad("node %u:%u weight %u differs from the voxels below it", R.Blk, R.Slot, uint32_t(Wt));
-        }
-        return true;
-    }
-    bool Run()
-    {
-        size_t NS = 0, NF = 0, NR = 0;
-        for (const Block* B : S.Blocks)
-        {
-            SlotAt.push_back(NS);
-            FarAt.push_back(NF);
-            RecAt.push_back(NR);
-            NS += B->NextFreeSlot;
-            NF += B->FarPtrs.size();
-            NR += S.AttrStride ? B->AttrRecords.size() / S.AttrStride : 0;
-        }
-        SlotMark.assign(NS, 0);
-        FarMark.assign(NF, 0);
-        RecMark.assign(NR, 0);
-        for (uint32_t Bi = 0; Bi < S.Blocks.size(); ++Bi)
-        {
-            const Block* B = S.Blocks[Bi];
-            if (S.AttrStride && B->AttrBase.size() < B->NextFreeSlot) return Bad("block %u has %u attribute offsets for more slots", Bi, uint32_t(B->AttrBase.size()));
-            if (Weights && B->Weight.size() < B->NextFreeSlot) return Bad("block %u has %u weights for more slots", Bi, uint32_t(B->Weight.size()));
-        }
-        double V;
-        if (!Walk(S.Root, 0, V)) return false;
-        uint64_t Waste = 0;
-        for (uint32_t Bi = 0; Bi < S.Blocks.size(); ++Bi)
-        {
-            const Block* B = S.Blocks[Bi];
-            uint32_t Free = 0;
-            for (uint32_t L = 1; L <= 8; ++L)
-            {
-                uint32_t Steps = 0;
-                for (uint32_t P = B->Edit.FreeNodes[L]; P != kNone; P = B->Entries[P])
-                {
-                    if (++Steps > B->NextFreeSlot || P + L > B->NextFreeSlot) return Bad("block %u free run list %u is broken at %u", Bi, L, P);
-                    for (uint32_t K = 0; K < L; ++K)
-                    {
-                        uint8_t& M = SlotMark[SlotAt[Bi] + P + K];
-                        if (M) return Bad("block %u slot %u is both free and in use (or free twice)", Bi, P + K);
-                        M = 1;
-                    }
-                    Free += L;
-                }
-                if ((B->Edit.FreeMask >> L & 1u) != (Steps != 0)) return Bad("block %u: free run list %u and its bit of the free mask disagree", Bi, L);
-                if (Steps != B->Edit.FreeRuns[L]) return Bad("block %u counts %u free runs of length %u, its list holds more or fewer", Bi, B->Edit.FreeRuns[L], L);
-            }
-            if (Free != B->Edit.WasteSlots) return Bad("block %u counts %u wasted slots, its free runs hold %u", Bi, B->Edit.WasteSlots, Free);
-            Waste += Free;
-            for (uint32_t K = 0; K < B->NextFreeSlot; ++K)
-                if (!SlotMark[SlotAt[Bi] + K]) return Bad("block %u slot %u is neither reachable nor free (leaked)", Bi, K);
-            uint32_t FreeFar = 0, Steps = 0;
-            for (uint32_t P = B->Edit.FreeFar; P != kNone; P = B->FarPtrs[P].NodeOffset)
-            {
-                if (++Steps > B->FarPtrs.size() || P >= B->FarPtrs.size() || B->FarPtrs[P].BlkIndex != kNone)
-                    return Bad("block %u far pointer free list is broken at %u%c", Bi, P, ' ');
-                uint8_t& M = FarMark[FarAt[Bi] + P];
-                if (M) return Bad("block %u far pointer %u is both free and in use", Bi, P);
-                M = 1;
-                ++FreeFar;
-            }
-            if (FreeFar != B->Edit.WasteFarPtrs) return Bad("block %u counts %u wasted far pointers, its free list holds %u", Bi, B->Edit.WasteFarPtrs, FreeFar);
-            for (uint32_t K = 0; K < B->FarPtrs.size(); ++K)
-                if (!FarMark[FarAt[Bi] + K]) return Bad("block %u far pointer %u is neither used nor free (leaked)", Bi, K);
-            if (S.AttrStride)
-            {
-                uint32_t Recs = uint32_t(B->AttrRecords.size() / S.AttrStride), FreeRecs = 0;
-                for (uint32_t L = 1; L <= 8; ++L)
-                {
-                    uint32_t St = 0;
-                    for (uint32_t P = B->Edit.FreeRecs[L]; P != kNone;
-                         P = reinterpret_cast<const uint32_t*>(B->AttrRecords.data())[size_t(P) * (S.AttrStride / 4)])
-                    {
-                        if (++St > Recs || P + L > Recs) return Bad("block %u free record list %u is broken at %u", Bi, L, P);
-                        for (uint32_t K = 0; K < L; ++K)
-                        {
-                            uint8_t& M = RecMark[RecAt[Bi] + P + K];
-                            if (M) return Bad("block %u record %u is both free and in use", Bi, P + K);
-                            M = 1;
-                        }
-                        FreeRecs += L;
-                    }
-                }
-                if (FreeRecs != B->Edit.WasteRecords) return Bad("block %u counts %u wasted records, its free runs hold %u", Bi, B->Edit.WasteRecords, FreeRecs);
-                for (uint32_t K = 0; K < Recs; ++K)
-                    if (!RecMark[RecAt[Bi] + K]) return Bad("block %u attribute record %u is neither used nor free (leaked)", Bi, K);
-            }
-        }
-        const EditState& E = *S.Edit;
-        if (E.Waste != Waste) return Bad("the scene counts %u wasted slots, the blocks %u%c", uint32_t(E.Waste), uint32_t(Waste), ' ');
-        if (E.Used != UsedSlots(S)) return Bad("the scene counts %u used slots, the blocks %u%c", uint32_t(E.Used), uint32_t(UsedSlots(S)), ' ');
-        uint32_t Listed = 0;
-        for (const Block* B : S.Blocks) Listed += B->Edit.Listed;
-        if (Listed != E.Changed.size()) return Bad("%u blocks are marked changed, %u listed%c", Listed, uint32_t(E.Changed.size()), ' ');
-        for (uint32_t Bi : E.Changed)
-            if (Bi >= S.Blocks.size() || !S.Blocks[Bi]->Edit.Listed) return Bad("changed block %u is not marked%c%c", Bi, ' ', ' ');
-        if (E.Cells.Valid)
-        {
-            Vec<uint32_t> Fresh(HookAllocator<uint32_t>(const_cast<Memory*>(&S.Mem)));
-            BuildCells(S, Fresh);
-            for (uint32_t I = 0; I < Fresh.size(); ++I)
-                if (I >= E.Cells.Ref.size() || Fresh[I] != E.Cells.Ref[I])
-                    return Bad("cell table entry %u holds %u, the tree %u", I, I < E.Cells.Ref.size() ? E.Cells.Ref[I] : kNone, Fresh[I]);
-        }
-        return true;
-    }
-};
-
-} // namespace
-
-bool ValidateEdits(const sbr_svo& S, char* Problem, size_t ProblemSize)
-{
-    if (!S.Edit) return true; // as built: packed exactly, nothing orphaned
-    Checker C(S, Problem, ProblemSize, const_cast<Memory*>(&S.Mem));
-    return C.Run();
-}
-
 } // namespace sbr
 
 using namespace sbr;
 
 extern "C" {
-
-SBR_API sbr_result SBR_CreateEmptyScene(const sbr_empty_scene_desc* Desc, sbr_svo** OutScene)
-{
-    return Guard("SBR_CreateEmptyScene", [&]() -> sbr_result {
-        if (!OutScene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CreateEmptyScene: OutScene is NULL");
-        *OutScene = nullptr;
-        if (!Desc) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CreateEmptyScene: Desc is NULL");
-        if (Desc->MaxDepth < 1 || Desc->MaxDepth > SBR_MAX_DEPTH)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: MaxDepth %u is outside 1..%d", Desc->MaxDepth, SBR_MAX_DEPTH);
-        if (Desc->ScaleExponent < SBR_MIN_SCALE_EXPONENT || Desc->ScaleExponent > SBR_MAX_SCALE_EXPONENT)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: ScaleExponent %d is outside %d..%d", Desc->ScaleExponent,
-                        SBR_MIN_SCALE_EXPONENT, SBR_MAX_SCALE_EXPONENT);
-        if (!(Desc->VoxelSize >= 0) || std::isinf(Desc->VoxelSize))
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: VoxelSize must be finite and >= 0");
-        if (!std::isfinite(Desc->Origin.X) || !std::isfinite(Desc->Origin.Y) || !std::isfinite(Desc->Origin.Z))
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: Origin must be finite");
-        if ((Desc->Allocator.Alloc == nullptr) != (Desc->Allocator.Free == nullptr))
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_CreateEmptyScene: give both Allocator.Alloc and Allocator.Free, or neither");
-        Memory Mem;
-        Mem.Hooks = Desc->Allocator;
-        sbr_svo* S = new (Mem.Allocate(sizeof(sbr_svo), alignof(sbr_svo))) sbr_svo(Desc->Allocator);
-        struct Owner
-        {
-            sbr_svo* S;
-            ~Owner() { if (S) SBR_DestroyScene(S); }
-        } Own{S};
-        S->MaxDepth = Desc->MaxDepth;
-        S->ScaleExponent = Desc->ScaleExponent;
-        S->Origin = Desc->Origin;
-        S->VoxelSize = Desc->VoxelSize > 0 ? Desc->VoxelSize : std::ldexp(1.0, Desc->ScaleExponent - int32_t(Desc->MaxDepth));
-        S->HasColour = Desc->HasColour != 0;
-        S->HasNormal = Desc->HasNormal != 0;
-        S->AttrStride = 4 * (uint32_t(S->HasColour) + uint32_t(S->HasNormal));
-        S->ColourOffset = 0;
-        S->NormalOffset = S->HasColour ? 4 : 0;
-        uint32_t B = S->NewBlock();
-        S->Blocks[B]->NextFreeSlot = 1;
-        S->Blocks[B]->Entries[0] = 0;
-        if (S->AttrStride) S->Blocks[B]->AttrBase.push_back(0);
-        S->Root = NodeRef{B, 0};
-        *OutScene = S;
-        Own.S = nullptr;
-        return SBR_OK;
-    });
-}
 
 SBR_API sbr_result SBR_CompactScene(sbr_svo* Scene)
 {
@@ -661,120 +358,6 @@ SBR_API sbr_result SBR_CompactSceneWithOptions(sbr_svo* Scene, const sbr_compact
         // A cancel also drops the edit state this call made, so even TotalBytes is as it was.
         if (R == SBR_ERROR_CANCELLED && NeverEdited) DestroyEditState(*Scene);
         return R;
-    });
-}
-
-SBR_API sbr_result SBR_SetEditOptions(sbr_svo* Scene, const sbr_edit_options* Options)
-{
-    return Guard("SBR_SetEditOptions", [&]() -> sbr_result {
-        if (!Scene || !Options) return Fail(SBR_ERROR_NULL_POINTER, "SBR_SetEditOptions: %s is NULL", !Scene ? "Scene" : "Options");
-        if (std::isnan(Options->CompactWaste)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_SetEditOptions: CompactWaste is NaN");
-        EditState& E = GetEditState(*Scene);
-        E.CompactWaste = Options->CompactWaste == 0 ? 0.5 : Options->CompactWaste;
-        E.NeighbourNormals = Options->KeepNeighbourNormals == 0;
-        return SBR_OK;
-    });
-}
-
-SBR_API sbr_result SBR_GetEditStats(const sbr_svo* Scene, sbr_edit_stats* Out)
-{
-    return Guard("SBR_GetEditStats", [&]() -> sbr_result {
-        if (!Scene || !Out) return Fail(SBR_ERROR_NULL_POINTER, "SBR_GetEditStats: %s is NULL", !Scene ? "Scene" : "OutStats");
-        *Out = sbr_edit_stats{};
-        for (const Block* B : Scene->Blocks)
-        {
-            Out->UsedSlots += B->NextFreeSlot;
-            Out->WastedSlots += B->Edit.WasteSlots;
-            Out->WastedFarPtrs += B->Edit.WasteFarPtrs;
-            Out->WastedRecords += B->Edit.WasteRecords;
-        }
-        if (Scene->Edit)
-        {
-            Out->Compactions = Scene->Edit->Compactions;
-            Out->ChangedBlocks = Scene->Edit->Changed.size();
-        }
-        return SBR_OK;
-    });
-}
-
-SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t Capacity, sbr_change_info* Info)
-{
-    return Guard("SBR_TakeChanges", [&]() -> sbr_result {
-        if (!Scene || !Info) return Fail(SBR_ERROR_NULL_POINTER, "SBR_TakeChanges: %s is NULL", !Scene ? "Scene" : "OutInfo");
-        *Info = sbr_change_info{};
-        Info->Blocks = uint32_t(Scene->Blocks.size());
-        Info->RootBlock = Scene->Root.Blk;
-        Info->RootSlot = Scene->Root.Slot;
-        if (!Scene->Edit) return SBR_OK;
-        EditState& E = *Scene->Edit;
-        Info->RootChanged = E.RootChanged;
-        Info->Relaid = E.Relaid;
-        // A block has one entry per dirty range, the i-th entry holding its i-th node, far pointer
-        // and record range (empty where that array has fewer); at least one entry per block.
-        auto Entries = [&](const Block* B) {
-            return std::max<uint32_t>({1u, B->Edit.DirtyNodes.CountBelow(B->NextFreeSlot),
-                                       B->Edit.DirtyFar.CountBelow(uint32_t(B->FarPtrs.size())),
-                                       B->Edit.DirtyAttr.CountBelow(uint32_t(B->AttrRecords.size()))});
-        };
-        uint64_t Total = 0;
-        for (uint32_t Bi : E.Changed) Total += Entries(Scene->Blocks[Bi]);
-        Info->ChangedBlocks = Total;
-        if (!Out) return SBR_OK; // count only
-        if (Capacity < Total)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_TakeChanges: %llu change entries do not fit %zu entries",
-                        (unsigned long long)Total, Capacity);
-        const uint64_t NodeBytes = 4 + (Scene->AttrStride ? 4 : 0);
-        size_t N = 0;
-        for (uint32_t Bi : E.Changed)
-        {
-            Block* B = Scene->Blocks[Bi];
-            auto Range = [](const DirtyRanges& R, uint32_t I, uint32_t Limit, uint32_t& Lo, uint32_t& Hi) {
-                Lo = Hi = 0;
-                if (I < R.CountBelow(Limit))
-                {
-                    Lo = R.R[I].Lo;
-                    Hi = std::min(R.R[I].Hi, Limit);
-                }
-            };
-            for (uint32_t I = 0, K = Entries(B); I < K; ++I)
-            {
-                sbr_block_change C{};
-                C.Block = Bi;
-                Range(B->Edit.DirtyNodes, I, B->NextFreeSlot, C.NodeBegin, C.NodeEnd);
-                Range(B->Edit.DirtyFar, I, uint32_t(B->FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
-                Range(B->Edit.DirtyAttr, I, uint32_t(B->AttrRecords.size()), C.AttrBegin, C.AttrEnd);
-                Info->Bytes += (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
-                               (C.AttrEnd - C.AttrBegin);
-                Out[N++] = C;
-            }
-            B->Edit.DirtyNodes.Clear();
-            B->Edit.DirtyFar.Clear();
-            B->Edit.DirtyAttr.Clear();
-            B->Edit.Listed = 0;
-        }
-        E.Changed.clear();
-        E.RootChanged = 0;
-        E.Relaid = 0;
-        return SBR_OK;
-    });
-}
-
-SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_block_data* Out)
-{
-    return Guard("SBR_GetBlockData", [&]() -> sbr_result {
-        if (!Scene || !Out) return Fail(SBR_ERROR_NULL_POINTER, "SBR_GetBlockData: %s is NULL", !Scene ? "Scene" : "OutData");
-        if (Block >= Scene->Blocks.size())
-            return Fail(SBR_ERROR_OUT_OF_RANGE, "SBR_GetBlockData: block %u of %zu", Block, Scene->Blocks.size());
-        const sbr::Block* B = Scene->Blocks[Block];
-        *Out = sbr_block_data{};
-        Out->Nodes = B->Entries;
-        Out->NodeCount = B->NextFreeSlot;
-        Out->FarPtrs = reinterpret_cast<const uint32_t*>(B->FarPtrs.data());
-        Out->FarPtrCount = uint32_t(B->FarPtrs.size());
-        Out->AttrBase = Scene->AttrStride ? B->AttrBase.data() : nullptr;
-        Out->AttrRecords = B->AttrRecords.data();
-        Out->AttrBytes = B->AttrRecords.size();
-        return SBR_OK;
     });
 }
 

@@ -189,7 +189,9 @@ inline uint32_t TakeFarSlot(Block& B)
     return uint32_t(B.FarPtrs.size() - 1);
 }
 
-EditState& GetEditState(sbr_svo& S);       // creates it on first use (may throw)
+EditState& CreateEditState(sbr_svo& S); // S.Edit, made and counted (may throw; edit_state.cpp)
+// The scene's edit state, created on first use (may throw); inline, as every edit asks for it.
+inline EditState& GetEditState(sbr_svo& S) { return S.Edit ? *S.Edit : CreateEditState(S); }
 void EnsureWeights(sbr_svo& S, EditState& E); // fills Block::Weight for attribute scenes (may throw)
 // The same, calling it only when there is something to do (every single-voxel edit asks).
 inline void NeedWeights(sbr_svo& S, EditState& E)

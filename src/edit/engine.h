@@ -1,0 +1,115 @@
+// The general edit engine's shared vocabulary (private to src/edit): what an edit does to the
+// voxels it reaches (Painter), and the entry points of the engine (engine.cpp) and of the
+// exposed-normal refresh (exposed_normals.cpp). The shapes are in shapes.h, the transaction every
+// engine edit runs in is in transaction.h.
+//
+// The engine: one recursive pass serves every edit. It visits only the octants a shape touches;
+// an octant the shape covers becomes a (coarse) leaf or empty at once, one it cuts is descended
+// into, splitting a coarse leaf into eight when needed. On the way back up, a node whose eight
+// children are leaves with the same attributes merges into a leaf of its parent, and an empty node
+// disappears. A node whose set of stored children changes gets a new sibling array: in its own
+// block when a run is free there, else in another block behind a far pointer; every moved child is
+// re-encoded for its new place (near only when its own children share the new block) and its
+// attribute run moves with it. Orphaned runs go to per-block free lists when the edit commits.
+#pragma once
+
+#include "core/bits.h"
+#include "edit/edit.h"
+
+#include <algorithm>
+#include <cmath>
+
+// The engine's small per-node helpers, which the compiler would leave out of line: forced inline
+// so that the recursive pass keeps them in its body.
+#if defined(__GNUC__)
+#define SBR_EDIT_INLINE SBR_ALWAYS_INLINE
+#else
+#define SBR_EDIT_INLINE inline
+#endif
+
+namespace sbr {
+
+struct Transaction;
+
+enum Op : uint32_t { kAdd = 0, kRemove = 1, kPaint = 2 };
+
+// A normal for each voxel of a set, by Morton code (sorted, one entry per voxel).
+struct KeyedNormal
+{
+    uint64_t Key;
+    uint32_t N;
+    bool operator<(uint64_t K) const { return Key < K; }
+};
+
+// What a shape does to a leaf box: the value it stores (Add) or paints over Old (Paint).
+struct Painter
+{
+    Op Operation;
+    Val V;
+    bool SetC = true, SetN = true;
+    bool Uniform = true;       // value independent of the box
+    uint32_t NormalKind = 0;   // 0: V.N; 1: radial from Centre; 2: box face
+    double Cx = 0, Cy = 0, Cz = 0, Hx = 0, Hy = 0, Hz = 0;
+    bool HasNormal = false;
+    const KeyedNormal *Normals = nullptr, *NormalsEnd = nullptr; // per voxel (VoxelSetShape's voxels)
+    Val Apply(Val Old, int32_t X, int32_t Y, int32_t Z, int32_t H) const
+    {
+        Val R = Old;
+        if (SetC) R.C = V.C;
+        if (Normals) // H is 1: the set's shape covers single voxels only
+        {
+            const uint64_t K = Morton(X, Y, Z);
+            const KeyedNormal* It = std::lower_bound(Normals, NormalsEnd, K);
+            if (It != NormalsEnd && It->Key == K) R.N = It->N;
+        }
+        else if (SetN)
+        {
+            R.N = V.N;
+            if (NormalKind && HasNormal)
+            {
+                double Px = X + H * 0.5 - Cx, Py = Y + H * 0.5 - Cy, Pz = Z + H * 0.5 - Cz;
+                sbrv3 N{0, 1, 0};
+                if (NormalKind == 1)
+                {
+                    double L = std::sqrt(Px * Px + Py * Py + Pz * Pz);
+                    if (L > 0) N = sbrv3{float(Px / L), float(Py / L), float(Pz / L)};
+                }
+                else
+                {
+                    double Dx = Hx - std::fabs(Px), Dy = Hy - std::fabs(Py), Dz = Hz - std::fabs(Pz);
+                    if (Dx <= Dy && Dx <= Dz) N = sbrv3{Px >= 0 ? 1.f : -1.f, 0, 0};
+                    else if (Dy <= Dz) N = sbrv3{0, Py >= 0 ? 1.f : -1.f, 0};
+                    else N = sbrv3{0, 0, Pz >= 0 ? 1.f : -1.f};
+                }
+                R.N = SBR_PackNormal(N);
+            }
+        }
+        return R;
+    }
+};
+
+// One pass of the engine over the octants Sh touches, inside transaction T; Changed (optional)
+// grows by the voxels it changed; RemovedBoxes (optional) receives every leaf box (x, y, z, side)
+// a remove emptied. Instantiated in engine.cpp for PointShape, VoxelSetShape, SphereShape and
+// BoxShape (shapes.h).
+template <typename Shape>
+void RunShape(Transaction& T, const Shape& Sh, const Painter& P, uint64_t* Changed, Vec<int32_t>* RemovedBoxes = nullptr);
+// A brush: RunShape, then, for a remove in a scene with normals (unless the options keep them),
+// RefreshExposed for the voxels it exposed. Instantiated for PointShape, SphereShape and BoxShape.
+template <typename Shape>
+void RunBrush(Transaction& T, const Shape& Sh, const Painter& P, uint64_t* Changed);
+// Every occupied voxel with a face neighbour in a box of T.E.RemovedBoxes gets a normal derived
+// from its neighbours, as after a single delete (exposed_normals.cpp).
+void RefreshExposed(Transaction& T);
+
+// The packed normal (Sx, Sy, Sz) normalised: the sum of the offsets away from the occupied
+// neighbours. False when it is zero (they cancel). One rule for DeriveNormal and the refresh.
+inline bool PackDerived(int32_t Sx, int32_t Sy, int32_t Sz, uint32_t& Packed)
+{
+    if (!(Sx | Sy | Sz)) return false;
+    double L = std::sqrt(double(Sx * Sx + Sy * Sy + Sz * Sz));
+    Packed = SBR_PackNormal(sbrv3{float(Sx / L), float(Sy / L), float(Sz / L)});
+    return true;
+}
+
+} // namespace sbr

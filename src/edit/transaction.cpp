@@ -1,0 +1,109 @@
+// The transaction's out-of-line parts: its start, the block snapshot, commit and rollback
+// (transaction.h describes the undo log).
+#include "edit/transaction.h"
+
+namespace sbr {
+
+Transaction::Transaction(sbr_svo& Scene, EditState& State)
+    : S(Scene), E(State), Attrs(Scene.AttrStride != 0), RecWords(Scene.AttrStride / 4)
+{
+    ++E.Epoch;
+    if (E.Epoch == 0) // wrapped: no block may look touched
+    {
+        for (Block* B : S.Blocks) B->Edit.Epoch = 0;
+        E.Epoch = 1;
+    }
+    E.Log.clear();
+    E.Snaps.clear();
+    E.Frees.clear();
+    E.SnapBlocks = S.Blocks.size();
+    E.SnapChanged = E.Changed.size();
+    E.SnapRoot = S.Root;
+    E.SnapRootAttr[0] = S.RootAttr[0];
+    E.SnapRootAttr[1] = S.RootAttr[1];
+    E.SnapAllocBlock = E.AllocBlock;
+    E.SnapRootChanged = E.RootChanged;
+    E.SnapUsed = E.Used;
+    E.SnapWaste = E.Waste;
+}
+
+void Transaction::Snapshot(uint32_t Blk)
+{
+    Block* B = S.Blocks[Blk];
+    E.Snaps.push_back(EditState::Snap{Blk, B->NextFreeSlot, B->Edit, B->FarPtrs.size(), B->AttrBase.size(),
+                                      B->Weight.size(), B->AttrRecords.size()});
+    B->Edit.Epoch = E.Epoch;
+    B->Edit.SnapSlots = B->NextFreeSlot;
+    B->Edit.SnapFar = uint32_t(B->FarPtrs.size());
+    B->Edit.SnapRecs = uint32_t(B->AttrRecords.size());
+}
+
+void Transaction::Commit()
+{
+    for (const EditState::Pending& P : E.Frees)
+    {
+        Block* B = S.Blocks[P.Blk];
+        if (P.Kind == kFreeNodes) PushFreeNodes(*B, E, P.Index, P.Size);
+        else if (P.Kind == kFreeFar) PushFreeFar(*B, P.Index);
+        else PushFreeRecs(*B, RecWords, P.Index, P.Size);
+    }
+    Clear();
+}
+
+void Transaction::Clear()
+{
+    E.Log.clear();
+    E.Snaps.clear();
+    E.Frees.clear();
+    if (E.Log.capacity() > (size_t(1) << 16)) Vec<EditState::LogEntry>(HookAllocator<EditState::LogEntry>(&S.Mem)).swap(E.Log);
+    if (E.Frees.capacity() > (size_t(1) << 16)) Vec<EditState::Pending>(HookAllocator<EditState::Pending>(&S.Mem)).swap(E.Frees);
+}
+
+void Transaction::Rollback() noexcept
+{
+    for (size_t I = E.Log.size(); I-- > 0;)
+    {
+        const EditState::LogEntry& L = E.Log[I];
+        Block* B = S.Blocks[L.Blk];
+        switch (L.Kind)
+        {
+        case kLogNode: B->Entries[L.Index] = L.Old; break;
+        case kLogFarBlk: B->FarPtrs[L.Index].BlkIndex = L.Old; break;
+        case kLogFarOff: B->FarPtrs[L.Index].NodeOffset = L.Old; break;
+        case kLogBase: B->AttrBase[L.Index] = L.Old; break;
+        case kLogRec: *RecWord(L.Blk, L.Index) = L.Old; break;
+        case kLogWeight: std::memcpy(&B->Weight[L.Index], &L.Old, 4); break;
+        }
+    }
+    for (size_t I = E.Snaps.size(); I-- > 0;)
+    {
+        const EditState::Snap& Sn = E.Snaps[I];
+        Block* B = S.Blocks[Sn.Blk];
+        B->NextFreeSlot = Sn.NextFreeSlot;
+        B->Edit = Sn.Edit;
+        B->FarPtrs.resize(Sn.Far);
+        B->AttrBase.resize(Sn.Base);
+        B->Weight.resize(Sn.Weight);
+        B->AttrRecords.resize(Sn.Recs);
+    }
+    while (S.Blocks.size() > E.SnapBlocks)
+    {
+        Block* B = S.Blocks.back();
+        S.Blocks.pop_back();
+        B->~Block();
+        S.Mem.Release(B, sizeof(Block));
+    }
+    E.Changed.resize(E.SnapChanged);
+    S.Root = E.SnapRoot;
+    S.RootAttr[0] = E.SnapRootAttr[0];
+    S.RootAttr[1] = E.SnapRootAttr[1];
+    E.AllocBlock = E.SnapAllocBlock;
+    E.RootChanged = E.SnapRootChanged;
+    E.Used = E.SnapUsed;
+    E.Waste = E.SnapWaste;
+    E.Log.clear();
+    E.Snaps.clear();
+    E.Frees.clear();
+}
+
+} // namespace sbr

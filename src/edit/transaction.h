@@ -1,0 +1,273 @@
+// The transaction every engine edit runs in (private to src/edit), with its undo log.
+//
+// Writes to storage that existed before the edit are logged (kind, block, index, old word) and
+// each touched block's header is snapshotted once (Touch), so that an exception (an allocation
+// failure) rolls the scene back exactly (Rollback). Runs the edit orphans are only queued
+// (FreeLater) and join the free lists when it commits, so an edit never reuses storage it may have
+// to restore. The setters and allocators are inline: the engine calls them for every node it
+// writes. Commit, Rollback and the block snapshot are in transaction.cpp.
+#pragma once
+
+#include "edit/engine.h"
+
+#include <cstring>
+#include <stdexcept>
+
+namespace sbr {
+
+// What an undo log entry restores, and what a queued free returns.
+enum : uint32_t { kLogNode, kLogFarBlk, kLogFarOff, kLogBase, kLogRec, kLogWeight };
+enum : uint32_t { kFreeNodes, kFreeFar, kFreeRecs };
+
+struct Transaction
+{
+    sbr_svo& S;
+    EditState& E;
+    const bool Attrs;
+    const uint32_t RecWords; // 32-bit words per attribute record
+
+    // Starts the edit: a fresh epoch (no block looks touched), empty logs, the scene-level snapshot.
+    Transaction(sbr_svo& Scene, EditState& State);
+
+    // Snapshots a block the first time the edit touches it (the check inline: it precedes every write).
+    SBR_EDIT_INLINE void Touch(uint32_t Blk)
+    {
+        if (S.Blocks[Blk]->Edit.Epoch != E.Epoch) Snapshot(Blk);
+    }
+    void Snapshot(uint32_t Blk);
+    void List(uint32_t Blk) { ListChanged(S, E, Blk); }
+    static void Widen(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { WidenRange(R, Lo, Hi); }
+    void Log(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Old) { E.Log.push_back(EditState::LogEntry{Kind, Blk, Index, Old}); }
+
+    void SetNode(NodeRef R, uint32_t V, bool Dirty = true)
+    {
+        Touch(R.Blk);
+        Block* B = S.Blocks[R.Blk];
+        if (Dirty)
+        {
+            List(R.Blk);
+            Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + 1);
+        }
+        if (R.Slot < B->Edit.SnapSlots) Log(kLogNode, R.Blk, R.Slot, B->Entries[R.Slot]);
+        B->Entries[R.Slot] = V;
+    }
+    // K consecutive node words at R (a run just taken): one snapshot, change-list and range
+    // update for the run, undo entries only for the slots that existed before the edit.
+    void SetNodes(NodeRef R, const uint32_t* V, uint32_t K)
+    {
+        Touch(R.Blk);
+        Block* B = S.Blocks[R.Blk];
+        List(R.Blk);
+        Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + K);
+        for (uint32_t I = 0; I < K; ++I)
+        {
+            if (R.Slot + I < B->Edit.SnapSlots) Log(kLogNode, R.Blk, R.Slot + I, B->Entries[R.Slot + I]);
+            B->Entries[R.Slot + I] = V[I];
+        }
+    }
+    void SetFar(uint32_t Blk, uint32_t I, FarPtr F, bool Dirty = true)
+    {
+        Touch(Blk);
+        Block* B = S.Blocks[Blk];
+        if (Dirty)
+        {
+            List(Blk);
+            Widen(B->Edit.DirtyFar, I, I + 1);
+        }
+        if (I < B->Edit.SnapFar) // existed before the edit
+        {
+            Log(kLogFarBlk, Blk, I, B->FarPtrs[I].BlkIndex);
+            Log(kLogFarOff, Blk, I, B->FarPtrs[I].NodeOffset);
+        }
+        B->FarPtrs[I] = F;
+    }
+    void SetBase(NodeRef R, uint32_t V)
+    {
+        Touch(R.Blk);
+        Block* B = S.Blocks[R.Blk];
+        List(R.Blk);
+        Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + 1);
+        if (R.Slot < B->Edit.SnapSlots) Log(kLogBase, R.Blk, R.Slot, B->AttrBase[R.Slot]);
+        B->AttrBase[R.Slot] = V;
+    }
+    void SetWeight(NodeRef R, float W)
+    {
+        if (!E.Weights) return;
+        Block* B = S.Blocks[R.Blk];
+        Touch(R.Blk);
+        uint32_t Old;
+        std::memcpy(&Old, &B->Weight[R.Slot], 4);
+        if (R.Slot < B->Edit.SnapSlots) Log(kLogWeight, R.Blk, R.Slot, Old);
+        B->Weight[R.Slot] = W;
+    }
+    uint32_t* RecWord(uint32_t Blk, uint32_t Word) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->AttrRecords.data()) + Word; }
+    void SetRecWord(uint32_t Blk, uint32_t Word, uint32_t V, bool Dirty = true)
+    {
+        Touch(Blk);
+        Block* B = S.Blocks[Blk];
+        if (Dirty)
+        {
+            List(Blk);
+            Widen(B->Edit.DirtyAttr, Word * 4, Word * 4 + 4);
+        }
+        if (size_t(Word) * 4 < B->Edit.SnapRecs) Log(kLogRec, Blk, Word, *RecWord(Blk, Word));
+        *RecWord(Blk, Word) = V;
+    }
+    void SetRec(uint32_t Blk, uint32_t Rec, Val V)
+    {
+        uint32_t W0 = Rec * RecWords;
+        if (S.HasColour) SetRecWord(Blk, W0 + S.ColourOffset / 4, V.C);
+        if (S.HasNormal) SetRecWord(Blk, W0 + S.NormalOffset / 4, V.N);
+    }
+    Val GetRec(uint32_t Blk, uint32_t Rec)
+    {
+        Val V;
+        const uint32_t* W = RecWord(Blk, Rec * RecWords);
+        if (S.HasColour) V.C = W[S.ColourOffset / 4];
+        if (S.HasNormal) V.N = W[S.NormalOffset / 4];
+        return V;
+    }
+
+    // -- allocation (runs freed by this edit are not reused until it commits) --
+    uint32_t NewBlock()
+    {
+        uint32_t B = S.NewBlock();
+        S.Blocks[B]->Edit.Epoch = E.Epoch;
+        S.Blocks[B]->Edit.SnapSlots = 0;
+        S.Blocks[B]->Edit.SnapFar = 0;
+        S.Blocks[B]->Edit.SnapRecs = 0;
+        E.AllocBlock = B;
+        return B;
+    }
+    bool TryNodes(uint32_t Blk, uint32_t K, NodeRef& Out)
+    {
+        Block* B = S.Blocks[Blk];
+        for (uint32_t M = K; M <= 8; ++M)
+        {
+            if (B->Edit.FreeNodes[M] == kNone) continue;
+            Touch(Blk);
+            const uint32_t Head = PopFreeNodes(*B, M);
+            B->Edit.WasteSlots -= K;
+            E.Waste -= K;
+            if (M > K)
+            {
+                uint32_t Rest = Head + K, R = M - K;
+                SetNode(NodeRef{Blk, Rest}, B->Edit.FreeNodes[R], false);
+                B->Edit.FreeNodes[R] = Rest;
+                B->Edit.FreeMask |= 1u << R;
+                B->Edit.FreeRuns[R] += 1;
+            }
+            Out = NodeRef{Blk, Head};
+            return true;
+        }
+        if (B->NextFreeSlot + K > kEntriesPerBlock) return false;
+        Touch(Blk);
+        uint32_t Slot = B->NextFreeSlot;
+        if (Attrs) B->AttrBase.resize(Slot + K);
+        if (E.Weights) B->Weight.resize(Slot + K);
+        B->NextFreeSlot = Slot + K;
+        E.Used += K;
+        Out = NodeRef{Blk, Slot};
+        return true;
+    }
+    // The block for a new branch of about Need slots: one that can take all of it, so that its
+    // sibling arrays point to each other with near pointers.
+    SBR_EDIT_INLINE uint32_t BranchBlock(uint32_t Hint, uint32_t Need)
+    {
+        if (Hint != kNone && S.Blocks[Hint]->NextFreeSlot + Need <= kEntriesPerBlock) return Hint;
+        if (E.AllocBlock != kNone && S.Blocks[E.AllocBlock]->NextFreeSlot + Need <= kEntriesPerBlock) return E.AllocBlock;
+        return NewBlock();
+    }
+    NodeRef AllocNodes(uint32_t Hint, uint32_t K)
+    {
+        NodeRef R;
+        if (Hint != kNone && TryNodes(Hint, K, R)) return R;
+        if (E.AllocBlock != kNone && E.AllocBlock != Hint && TryNodes(E.AllocBlock, K, R)) return R;
+        uint32_t B = NewBlock();
+        TryNodes(B, K, R);
+        return R;
+    }
+    uint32_t AllocFar(uint32_t Blk)
+    {
+        Touch(Blk);
+        Block* B = S.Blocks[Blk];
+        if (B->Edit.FreeFar == kNone && B->FarPtrs.size() > SBR_NODE_MAX_CHILD_PTR)
+            throw std::length_error("far pointer table of a block is full");
+        return TakeFarSlot(*B);
+    }
+    uint32_t AllocRecs(uint32_t Blk, uint32_t K)
+    {
+        Touch(Blk);
+        Block* B = S.Blocks[Blk];
+        for (uint32_t M = K; M <= 8; ++M)
+        {
+            uint32_t Head = B->Edit.FreeRecs[M];
+            if (Head == kNone) continue;
+            B->Edit.FreeRecs[M] = *RecWord(Blk, Head * RecWords);
+            B->Edit.WasteRecords -= K;
+            if (M > K)
+            {
+                uint32_t Rest = Head + K, R = M - K;
+                SetRecWord(Blk, Rest * RecWords, B->Edit.FreeRecs[R], false);
+                B->Edit.FreeRecs[R] = Rest;
+            }
+            return Head;
+        }
+        size_t Recs = B->AttrRecords.size() / S.AttrStride;
+        if (Recs + K > 0xFFFFFFF0u) throw std::length_error("attribute records of a block are full");
+        B->AttrRecords.resize((Recs + K) * S.AttrStride);
+        return uint32_t(Recs);
+    }
+    void FreeLater(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
+    {
+        if (Size) E.Frees.push_back(EditState::Pending{Kind, Blk, Index, Size});
+    }
+
+    // -- node words --
+    // The word for a node in block Blk with children at C (OldFar: a far slot of Blk it may reuse).
+    uint32_t Encode(uint32_t Blk, uint32_t Leaf, uint32_t Occ, NodeRef C, uint32_t OldFar)
+    {
+        if (C.Blk == Blk)
+        {
+            if (OldFar != kNone) FreeLater(kFreeFar, Blk, OldFar, 1);
+            return MakeNode(Leaf, Occ, C.Slot, false);
+        }
+        uint32_t I = OldFar != kNone ? OldFar : AllocFar(Blk);
+        SetFar(Blk, I, FarPtr{C.Blk, C.Slot});
+        return MakeNode(Leaf, Occ, I, true);
+    }
+
+    // Returns the queued runs to the free lists and empties the logs.
+    void Commit();
+    // Empties the logs, giving back their memory when an edit made them large.
+    void Clear();
+    // Restores every logged word and snapshotted block, drops the blocks the edit made.
+    void Rollback() noexcept;
+};
+
+// Runs Fn(Transaction&) as one transaction: committed on success, rolled back on any exception.
+// Voxel: the single voxel a single-voxel edit changes (the cell table is refreshed around it);
+// null for a brush (the engine may move nodes of any level: the cell table is dropped). An
+// automatic compaction may follow.
+template <typename F>
+void Transact(sbr_svo& S, F&& Fn, const sbr_ivec3* Voxel = nullptr)
+{
+    EditState& E = GetEditState(S);
+    NeedWeights(S, E);
+    if (!Voxel) DropCells(E);
+    Transaction T(S, E);
+    try
+    {
+        Fn(T);
+    }
+    catch (...)
+    {
+        T.Rollback();
+        throw;
+    }
+    T.Commit();
+    if (Voxel) RefreshCells(S, E, Voxel->X, Voxel->Y, Voxel->Z);
+    MaybeAutoCompact(S);
+}
+
+} // namespace sbr
