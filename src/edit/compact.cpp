@@ -21,10 +21,8 @@ namespace {
 // and places the arrays of level MaxDepth - 1 (no stored children: the validator's invariant;
 // the most numerous) without a frame. A block's far pointers, attribute offsets, records and
 // weights are gathered in scratch arrays (sized once: the smaller of a block and the live slots)
-// and copied into exactly sized vectors when the block is sealed, instead of growing each vector
-// per node and shrinking it after (the scratch: at most 12 bytes a slot, 2 MiB more with
-// per node and shrinking it after (the scratch: at most 12 bytes a slot, 2 MiB more with
-// colours and normals).
+// and copied into exactly sized vectors when the block is sealed, so that no vector grows per
+// node (the scratch: at most 12 bytes a slot, 2 MiB more with colours and normals).
 struct Repacker
 {
     static constexpr uint32_t kMasks = SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK; // a node without its pointer

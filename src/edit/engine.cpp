@@ -81,12 +81,13 @@ struct Engine
     const Shape& Sh;
     const Painter& P;
     const uint32_t MaxDepth;
-    uint64_t Changed = 0;
-    int64_t Delta = 0;
+    uint64_t Changed = 0; // voxels whose state or attributes changed
+    int64_t Delta = 0;    // occupied voxels gained (less those lost)
     Vec<int32_t>* RemovedBoxes = nullptr; // removed leaf boxes (X, Y, Z, side), when wanted
 
     Engine(Transaction& Tx, const Shape& S, const Painter& Pa) : T(Tx), Sh(S), P(Pa), MaxDepth(Tx.S.MaxDepth) {}
 
+    // W: the stored node R as Visit edits it (its masks, first child and records by octant).
     void Load(NodeRef R, EditedNode& W)
     {
         W.Exists = true;
@@ -154,7 +155,6 @@ struct Engine
         if (T.Attrs) T.FreeLater(kFreeRecs, W.Self.Blk, T.S.Blocks[W.Self.Blk]->AttrBase[W.Self.Slot], PopCount(W.Occ));
     }
 
-    // Moves the stored node at From (its word and run already current) to To.
     // The word of the stored node at From once it moves to block ToBlk (re-encoded for a new block).
     uint32_t MovedWord(NodeRef From, uint32_t ToBlk)
     {
@@ -170,6 +170,8 @@ struct Engine
         return Occ & ~Leaf & 0xFFu ? T.Encode(Blk, Leaf, Occ, Kids, kNone) : MakeNode(Leaf, Occ, 0, false);
     }
     uint32_t PlacedWord(const NodeOutcome& R, uint32_t Blk) { return CreatedWord(Blk, R.Leaf, R.Occ, R.Kids); }
+    // Moves the stored node at From (its word and run already current) to To, with its
+    // attribute records (copied when it changes block) and weight.
     void Move(NodeRef From, NodeRef To)
     {
         Block* FB = T.S.Blocks[From.Blk];
@@ -191,6 +193,7 @@ struct Engine
             T.SetWeight(To, WeightOf(From));
         }
     }
+    // Stores the created node R at To, with new attribute records and its weight.
     void Place(const NodeOutcome& R, NodeRef To)
     {
         T.SetNode(To, PlacedWord(R, To.Blk));
@@ -592,6 +595,7 @@ struct Engine
         T.SetWeight(W.Self, Weight);
     }
 
+    // One pass from the root; the root's own attributes follow its summary.
     void Run()
     {
         EditedNode W;
