@@ -61,6 +61,7 @@ sbr_result ToVoxel(const char* Fn, const sbr_svo* S, sbr_dvec3 P, sbr_ivec3& Out
 void EngineInsert(sbr_svo* S, sbr_ivec3 V, const Painter& P);
 void EngineDelete(sbr_svo* S, sbr_ivec3 V);
 
+// A single-voxel insert: the fast path, else the general engine; then the automatic compaction.
 sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr* A)
 {
     if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
@@ -87,6 +88,8 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
     return SBR_OK;
 }
 
+// A single-voxel delete: the fast path, else the general engine; then the automatic compaction
+// (when a voxel went: otherwise nothing changed).
 sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
 {
     if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
@@ -121,6 +124,111 @@ SBR_NOINLINE void EngineDelete(sbr_svo* S, sbr_ivec3 V)
         uint64_t Changed = 0;
         RunBrush(T, Sh, P, &Changed);
     }, &V);
+}
+
+// A brush in voxel units: its centre, its half extent on each axis, and the voxels [Lo, Hi]
+// (inclusive, clamped to the scene) whose centres may lie inside it.
+struct BrushVoxels
+{
+    double C[3], Ext[3];
+    int32_t Lo[3], Hi[3];
+};
+
+// Checks the brush's fields (a Fail for the first bad one) and gives it in voxel units; Empty:
+// it meets no voxel of the scene.
+sbr_result ToBrushVoxels(const sbr_svo& S, const sbr_brush& B, BrushVoxels& Out, bool& Empty)
+{
+    // Shape and Op read as integers: a C caller may pass any value, and loading an
+    // out-of-range value through the enum type is undefined in C++ (UBSan's enum check).
+    static_assert(sizeof(sbr_brush_shape) == sizeof(int) && sizeof(sbr_brush_op) == sizeof(int), "int-sized enums");
+    int ShapeValue, OpValue;
+    std::memcpy(&ShapeValue, &B.Shape, sizeof ShapeValue);
+    std::memcpy(&OpValue, &B.Op, sizeof OpValue);
+    if (ShapeValue != SBR_BRUSH_SPHERE && ShapeValue != SBR_BRUSH_BOX)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown shape %d", ShapeValue);
+    if (OpValue != SBR_BRUSH_ADD && OpValue != SBR_BRUSH_REMOVE && OpValue != SBR_BRUSH_PAINT)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown operation %d", OpValue);
+    if (!std::isfinite(B.Centre.X) || !std::isfinite(B.Centre.Y) || !std::isfinite(B.Centre.Z))
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: centre is not finite");
+    if (BadNormal(B.Normal)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: the normal is not finite");
+    const double Scale = B.World ? 1.0 / S.VoxelSize : 1.0;
+    double* C = Out.C;
+    C[0] = B.Centre.X;
+    C[1] = B.Centre.Y;
+    C[2] = B.Centre.Z;
+    if (B.World)
+    {
+        C[0] = (C[0] - S.Origin.X) * Scale;
+        C[1] = (C[1] - S.Origin.Y) * Scale;
+        C[2] = (C[2] - S.Origin.Z) * Scale;
+    }
+    double* Ext = Out.Ext;
+    if (B.Shape == SBR_BRUSH_SPHERE)
+    {
+        if (!(B.Radius > 0) || !std::isfinite(B.Radius))
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: sphere radius %g must be finite and > 0", B.Radius);
+        Ext[0] = Ext[1] = Ext[2] = B.Radius * Scale;
+    }
+    else
+    {
+        const double H[3] = {B.HalfExtent.X, B.HalfExtent.Y, B.HalfExtent.Z};
+        for (int A = 0; A < 3; ++A)
+        {
+            if (!(H[A] > 0) || !std::isfinite(H[A]))
+                return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: box half extents must be finite and > 0");
+            Ext[A] = H[A] * Scale;
+        }
+    }
+    const double N = std::ldexp(1.0, int(S.MaxDepth));
+    for (int A = 0; A < 3; ++A)
+    {
+        double L = std::ceil(C[A] - Ext[A] - 0.5), U = std::floor(C[A] + Ext[A] - 0.5);
+        if (!(U >= 0) || !(L < N) || L > U)
+        {
+            Empty = true;
+            return SBR_OK;
+        }
+        Out.Lo[A] = int32_t(std::max(0.0, L));
+        Out.Hi[A] = int32_t(std::min(N - 1, U));
+    }
+    return SBR_OK;
+}
+
+// Runs the checked brush B (V: in voxel units) as one transaction; returns the voxels it changed.
+uint64_t ApplyBrush(sbr_svo& S, const sbr_brush& B, const BrushVoxels& V)
+{
+    const double *C = V.C, *Ext = V.Ext;
+    Painter P{};
+    P.Operation = B.Op == SBR_BRUSH_ADD ? kAdd : B.Op == SBR_BRUSH_REMOVE ? kRemove : kPaint;
+    sbr_voxel_attr A{B.Colour, B.Normal};
+    P.V = DefaultVal(S, &A);
+    P.HasNormal = S.HasNormal;
+    if (P.Operation == kPaint) P.SetN = false;
+    if (S.HasNormal && P.Operation == kAdd)
+    {
+        if (!ZeroNormal(B.Normal))
+            P.V.N = SBR_PackNormal(B.Normal);
+        else // radial (sphere) or the nearest face's (box)
+        {
+            P.Uniform = false;
+            P.NormalKind = B.Shape == SBR_BRUSH_SPHERE ? 1 : 2;
+            P.Cx = C[0]; P.Cy = C[1]; P.Cz = C[2];
+            P.Hx = Ext[0]; P.Hy = Ext[1]; P.Hz = Ext[2];
+        }
+    }
+    uint64_t Changed = 0;
+    if (B.Shape == SBR_BRUSH_SPHERE)
+    {
+        const SphereShape Sh(C[0], C[1], C[2], Ext[0] * Ext[0], V.Lo, V.Hi);
+        Transact(S, [&](Transaction& T) { RunBrush(T, Sh, P, &Changed); });
+    }
+    else
+    {
+        BoxShape Sh{{C[0] - Ext[0], C[1] - Ext[1], C[2] - Ext[2]}, {C[0] + Ext[0], C[1] + Ext[1], C[2] + Ext[2]},
+                    {V.Lo[0], V.Lo[1], V.Lo[2]}, {V.Hi[0], V.Hi[1], V.Hi[2]}};
+        Transact(S, [&](Transaction& T) { RunBrush(T, Sh, P, &Changed); });
+    }
+    return Changed;
 }
 
 } // namespace
@@ -172,87 +280,12 @@ SBR_API sbr_result SBR_ApplyBrush(sbr_svo* Scene, const sbr_brush* Brush, uint64
     return Guard("SBR_ApplyBrush", [&]() -> sbr_result {
         if (OutVoxelsChanged) *OutVoxelsChanged = 0;
         if (!Scene || !Brush) return Fail(SBR_ERROR_NULL_POINTER, "SBR_ApplyBrush: %s is NULL", !Scene ? "Scene" : "Brush");
-        const sbr_brush& B = *Brush;
-        // Shape and Op read as integers: a C caller may pass any value, and loading an
-        // out-of-range value through the enum type is undefined in C++ (UBSan's enum check).
-        static_assert(sizeof(sbr_brush_shape) == sizeof(int) && sizeof(sbr_brush_op) == sizeof(int), "int-sized enums");
-        int ShapeValue, OpValue;
-        std::memcpy(&ShapeValue, &B.Shape, sizeof ShapeValue);
-        std::memcpy(&OpValue, &B.Op, sizeof OpValue);
-        if (ShapeValue != SBR_BRUSH_SPHERE && ShapeValue != SBR_BRUSH_BOX)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown shape %d", ShapeValue);
-        if (OpValue != SBR_BRUSH_ADD && OpValue != SBR_BRUSH_REMOVE && OpValue != SBR_BRUSH_PAINT)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: unknown operation %d", OpValue);
-        if (!std::isfinite(B.Centre.X) || !std::isfinite(B.Centre.Y) || !std::isfinite(B.Centre.Z))
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: centre is not finite");
-        if (BadNormal(B.Normal)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: the normal is not finite");
-        // Voxel units.
-        const double Scale = B.World ? 1.0 / Scene->VoxelSize : 1.0;
-        double C[3] = {B.Centre.X, B.Centre.Y, B.Centre.Z};
-        if (B.World)
-        {
-            C[0] = (C[0] - Scene->Origin.X) * Scale;
-            C[1] = (C[1] - Scene->Origin.Y) * Scale;
-            C[2] = (C[2] - Scene->Origin.Z) * Scale;
-        }
-        double Ext[3];
-        if (B.Shape == SBR_BRUSH_SPHERE)
-        {
-            if (!(B.Radius > 0) || !std::isfinite(B.Radius))
-                return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: sphere radius %g must be finite and > 0", B.Radius);
-            Ext[0] = Ext[1] = Ext[2] = B.Radius * Scale;
-        }
-        else
-        {
-            const double H[3] = {B.HalfExtent.X, B.HalfExtent.Y, B.HalfExtent.Z};
-            for (int A = 0; A < 3; ++A)
-            {
-                if (!(H[A] > 0) || !std::isfinite(H[A]))
-                    return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_ApplyBrush: box half extents must be finite and > 0");
-                Ext[A] = H[A] * Scale;
-            }
-        }
-        // Voxels whose centre may be inside, clamped to the scene (none: nothing to do).
-        const double N = std::ldexp(1.0, int(Scene->MaxDepth));
-        int32_t Lo[3], Hi[3];
-        for (int A = 0; A < 3; ++A)
-        {
-            double L = std::ceil(C[A] - Ext[A] - 0.5), U = std::floor(C[A] + Ext[A] - 0.5);
-            if (!(U >= 0) || !(L < N) || L > U) return SBR_OK;
-            Lo[A] = int32_t(std::max(0.0, L));
-            Hi[A] = int32_t(std::min(N - 1, U));
-        }
-        if (B.Op == SBR_BRUSH_PAINT && !Scene->AttrStride) return SBR_OK; // nothing to paint
-        Painter P{};
-        P.Operation = B.Op == SBR_BRUSH_ADD ? kAdd : B.Op == SBR_BRUSH_REMOVE ? kRemove : kPaint;
-        sbr_voxel_attr A{B.Colour, B.Normal};
-        P.V = DefaultVal(*Scene, &A);
-        P.HasNormal = Scene->HasNormal;
-        if (P.Operation == kPaint) P.SetN = false;
-        if (Scene->HasNormal && P.Operation == kAdd)
-        {
-            if (!ZeroNormal(B.Normal))
-                P.V.N = SBR_PackNormal(B.Normal);
-            else
-            {
-                P.Uniform = false;
-                P.NormalKind = B.Shape == SBR_BRUSH_SPHERE ? 1 : 2;
-                P.Cx = C[0]; P.Cy = C[1]; P.Cz = C[2];
-                P.Hx = Ext[0]; P.Hy = Ext[1]; P.Hz = Ext[2];
-            }
-        }
-        uint64_t Changed = 0;
-        if (B.Shape == SBR_BRUSH_SPHERE)
-        {
-            const SphereShape Sh(C[0], C[1], C[2], Ext[0] * Ext[0], Lo, Hi);
-            Transact(*Scene, [&](Transaction& T) { RunBrush(T, Sh, P, &Changed); });
-        }
-        else
-        {
-            BoxShape Sh{{C[0] - Ext[0], C[1] - Ext[1], C[2] - Ext[2]}, {C[0] + Ext[0], C[1] + Ext[1], C[2] + Ext[2]},
-                        {Lo[0], Lo[1], Lo[2]}, {Hi[0], Hi[1], Hi[2]}};
-            Transact(*Scene, [&](Transaction& T) { RunBrush(T, Sh, P, &Changed); });
-        }
+        BrushVoxels V;
+        bool Empty = false;
+        if (sbr_result R = ToBrushVoxels(*Scene, *Brush, V, Empty)) return R;
+        if (Empty) return SBR_OK;
+        if (Brush->Op == SBR_BRUSH_PAINT && !Scene->AttrStride) return SBR_OK; // nothing to paint
+        const uint64_t Changed = ApplyBrush(*Scene, *Brush, V);
         if (OutVoxelsChanged) *OutVoxelsChanged = Changed;
         return SBR_OK;
     });

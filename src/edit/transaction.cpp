@@ -4,6 +4,24 @@
 
 namespace sbr {
 
+namespace {
+
+// The scene-level fields an edit may change, each with its saved copy in E: Fn(Saved, Live) for
+// every pair (one list for the snapshot and the rollback).
+template <typename F>
+void SceneFields(sbr_svo& S, EditState& E, F&& Fn)
+{
+    Fn(E.SnapRoot, S.Root);
+    Fn(E.SnapRootAttr[0], S.RootAttr[0]);
+    Fn(E.SnapRootAttr[1], S.RootAttr[1]);
+    Fn(E.SnapAllocBlock, E.AllocBlock);
+    Fn(E.SnapRootChanged, E.RootChanged);
+    Fn(E.SnapUsed, E.Used);
+    Fn(E.SnapWaste, E.Waste);
+}
+
+} // namespace
+
 Transaction::Transaction(sbr_svo& Scene, EditState& State)
     : S(Scene), E(State), Attrs(Scene.AttrStride != 0), RecWords(Scene.AttrStride / 4)
 {
@@ -18,13 +36,7 @@ Transaction::Transaction(sbr_svo& Scene, EditState& State)
     E.Frees.clear();
     E.SnapBlocks = S.Blocks.size();
     E.SnapChanged = E.Changed.size();
-    E.SnapRoot = S.Root;
-    E.SnapRootAttr[0] = S.RootAttr[0];
-    E.SnapRootAttr[1] = S.RootAttr[1];
-    E.SnapAllocBlock = E.AllocBlock;
-    E.SnapRootChanged = E.RootChanged;
-    E.SnapUsed = E.Used;
-    E.SnapWaste = E.Waste;
+    SceneFields(S, E, [](auto& Saved, auto& Live) { Saved = Live; });
 }
 
 void Transaction::Snapshot(uint32_t Blk)
@@ -94,13 +106,7 @@ void Transaction::Rollback() noexcept
         S.Mem.Release(B, sizeof(Block));
     }
     E.Changed.resize(E.SnapChanged);
-    S.Root = E.SnapRoot;
-    S.RootAttr[0] = E.SnapRootAttr[0];
-    S.RootAttr[1] = E.SnapRootAttr[1];
-    E.AllocBlock = E.SnapAllocBlock;
-    E.RootChanged = E.SnapRootChanged;
-    E.Used = E.SnapUsed;
-    E.Waste = E.SnapWaste;
+    SceneFields(S, E, [](auto& Saved, auto& Live) { Live = Saved; });
     E.Log.clear();
     E.Snaps.clear();
     E.Frees.clear();
