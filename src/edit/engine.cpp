@@ -23,12 +23,19 @@ void Sum::Add(const sbr_svo& S, double Weight, Val V)
     }
 }
 
-Val Summarise(const sbr_svo& S, const Sum& A)
+namespace {
+
+// Summarise, inline in the engine's pass.
+SBR_EDIT_INLINE Val SummaryOf(const sbr_svo& S, const Sum& A)
 {
     Val V;
     SummariseAttributes(A.W, A.C, A.N, S.HasColour, S.HasNormal, V.C, V.N);
     return V;
 }
+
+} // namespace
+
+Val Summarise(const sbr_svo& S, const Sum& A) { return SummaryOf(S, A); }
 
 namespace {
 
@@ -88,7 +95,7 @@ struct Engine
     Engine(Transaction& Tx, const Shape& S, const Painter& Pa) : T(Tx), Sh(S), P(Pa), MaxDepth(Tx.S.MaxDepth) {}
 
     // W: the stored node R as Visit edits it (its masks, first child and records by octant).
-    void Load(NodeRef R, EditedNode& W)
+    SBR_EDIT_INLINE void Load(NodeRef R, EditedNode& W)
     {
         W.Exists = true;
         W.Self = R;
@@ -110,11 +117,15 @@ struct Engine
     float WeightOf(NodeRef R) const { return T.E.Weights ? T.S.Blocks[R.Blk]->Weight[R.Slot] : 0.f; }
 
     // Records a removed leaf box (for the normals of the neighbours it exposes).
+    // (Four appends: their growth is the only out-of-line part.)
     void Removed(int32_t X, int32_t Y, int32_t Z, int32_t H)
     {
         if (!RemovedBoxes) return;
-        const int32_t B[4] = {X, Y, Z, H};
-        RemovedBoxes->insert(RemovedBoxes->end(), B, B + 4);
+        Vec<int32_t>& B = *RemovedBoxes;
+        B.push_back(X);
+        B.push_back(Y);
+        B.push_back(Z);
+        B.push_back(H);
     }
     // Frees everything below the stored node R (not R's own slot) and counts its voxels; Remove:
     // the node's box at (X, Y, Z) is being emptied (its leaves are recorded).
@@ -547,7 +558,7 @@ struct Engine
             Weight += Wi;
             A.Add(T.S, Wi, N.Rec[I]);
         }
-        V = Summarise(T.S, A);
+        V = SummaryOf(T.S, A);
         return Weight;
     }
 

@@ -46,13 +46,13 @@ Masks MasksOf(const Shape& Sh, int32_t X, int32_t Y, int32_t Z, int32_t H, uint3
 struct PointShape
 {
     int32_t X, Y, Z;
-    uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const
+    SBR_EDIT_INLINE uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const
     {
         return 1u << (uint32_t(X - NX >= H) | uint32_t(Y - NY >= H) << 1 | uint32_t(Z - NZ >= H) << 2);
     }
     Cls Classify(int32_t, int32_t, int32_t, int32_t H) const { return H == 1 ? kCovered : kPartial; }
-    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
-    Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
+    SBR_EDIT_INLINE void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
+    SBR_EDIT_INLINE Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
 };
 
 // The voxels of a set (Morton codes, sorted): an aligned box of side H holds the codes
@@ -60,7 +60,7 @@ struct PointShape
 struct VoxelSetShape
 {
     const KeyedNormal *Begin, *End;
-    uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const
+    SBR_EDIT_INLINE uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const
     {
         const uint64_t Lo = Morton(NX, NY, NZ), Span = uint64_t(H) * uint64_t(H) * uint64_t(H);
         uint32_t M = 0;
@@ -73,11 +73,11 @@ struct VoxelSetShape
         return M;
     }
     // Only for octants Octants returned (each holds a voxel of the set).
-    void Children(int32_t, int32_t, int32_t, int32_t H, uint32_t M, Cls* Out) const
+    SBR_EDIT_INLINE void Children(int32_t, int32_t, int32_t, int32_t H, uint32_t M, Cls* Out) const
     {
         for (; M; M &= M - 1) Out[LowBit32(M)] = H == 1 ? kCovered : kPartial;
     }
-    Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
+    SBR_EDIT_INLINE Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
 };
 
 // Voxels whose centres lie in the sphere (|c - Centre| <= R) or in the box (|c - Centre| <= Half per axis).
@@ -105,7 +105,7 @@ struct SphereShape
         }
         if (Exact) Q4 = int64_t(std::floor(4 * RR));
     }
-    uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return OctMask(Lo, Hi, NX, NY, NZ, H); }
+    SBR_EDIT_INLINE uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return OctMask(Lo, Hi, NX, NY, NZ, H); }
     SBR_EDIT_INLINE static uint32_t OctMask(const int32_t* Lo, const int32_t* Hi, int32_t NX, int32_t NY, int32_t NZ, int32_t H)
     {
         // Per axis, the octants on its low half (bit I of the mask: octant I) and on its high half
@@ -141,7 +141,7 @@ struct SphereShape
     }
     // Exact: the near and far squared distances (in doubled units) from the centre along each axis
     // to the voxel centres of the low and high half of the cell (X, Y, Z) of side 2H.
-    void HalfDistances(int32_t X, int32_t Y, int32_t Z, int32_t H, int64_t Near[3][2], int64_t Far[3][2]) const
+    SBR_EDIT_INLINE void HalfDistances(int32_t X, int32_t Y, int32_t Z, int32_t H, int64_t Near[3][2], int64_t Far[3][2]) const
     {
         const int32_t P[3] = {X, Y, Z};
         for (int A = 0; A < 3; ++A)
@@ -154,7 +154,7 @@ struct SphereShape
             }
     }
     // Exact: HalfDistances added per octant.
-    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const
+    SBR_EDIT_INLINE void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const
     {
         if (!Exact) return ClassifyEach(*this, X, Y, Z, H, M, Out);
         int64_t Near[3][2], Far[3][2];
@@ -168,7 +168,7 @@ struct SphereShape
     }
     // Children as masks, without branches on the classes (the fresh-node builder's test: which
     // octants it covers and which it cuts, hard to predict on a sphere's surface).
-    Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const
+    SBR_EDIT_INLINE Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const
     {
         if (!Exact) return MasksOf(*this, X, Y, Z, H, M);
         int64_t Near[3][2], Far[3][2];
@@ -192,7 +192,7 @@ struct BoxShape
 {
     double Lo[3], Hi[3]; // voxel centres c with Lo <= c <= Hi
     int32_t ILo[3], IHi[3];
-    uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return SphereShape::OctMask(ILo, IHi, NX, NY, NZ, H); }
+    SBR_EDIT_INLINE uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return SphereShape::OctMask(ILo, IHi, NX, NY, NZ, H); }
     Cls Classify(int32_t X, int32_t Y, int32_t Z, int32_t H) const
     {
         const int32_t P[3] = {X, Y, Z};
@@ -205,8 +205,8 @@ struct BoxShape
         }
         return Cover ? kCovered : kPartial;
     }
-    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
-    Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
+    SBR_EDIT_INLINE void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
+    SBR_EDIT_INLINE Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
 };
 
 } // namespace sbr

@@ -39,6 +39,8 @@ struct Transaction
     static void Widen(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { WidenRange(R, Lo, Hi); }
     void Log(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Old) { E.Log.push_back(EditState::LogEntry{Kind, Blk, Index, Old}); }
 
+    // -- writes: each touches its block, logs the old word when it existed before the edit, and
+    // (Dirty) marks the change for the GPU upload (a free list's link is not uploaded) --
     void SetNode(NodeRef R, uint32_t V, bool Dirty = true)
     {
         Touch(R.Blk);
@@ -101,7 +103,7 @@ struct Transaction
         B->Weight[R.Slot] = W;
     }
     uint32_t* RecWord(uint32_t Blk, uint32_t Word) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->AttrRecords.data()) + Word; }
-    void SetRecWord(uint32_t Blk, uint32_t Word, uint32_t V, bool Dirty = true)
+    SBR_EDIT_INLINE void SetRecWord(uint32_t Blk, uint32_t Word, uint32_t V, bool Dirty = true)
     {
         Touch(Blk);
         Block* B = S.Blocks[Blk];
@@ -129,6 +131,7 @@ struct Transaction
     }
 
     // -- allocation (runs freed by this edit are not reused until it commits) --
+    // A new block, touched from the start (a rollback drops it whole); new runs go there next.
     uint32_t NewBlock()
     {
         uint32_t B = S.NewBlock();
@@ -139,6 +142,8 @@ struct Transaction
         E.AllocBlock = B;
         return B;
     }
+    // K consecutive node slots in block Blk: the shortest free run of at least K (the rest of it
+    // goes back to its list), else the block's end; false when neither has room.
     bool TryNodes(uint32_t Blk, uint32_t K, NodeRef& Out)
     {
         Block* B = S.Blocks[Blk];
@@ -178,6 +183,8 @@ struct Transaction
         if (E.AllocBlock != kNone && S.Blocks[E.AllocBlock]->NextFreeSlot + Need <= kEntriesPerBlock) return E.AllocBlock;
         return NewBlock();
     }
+    // K consecutive node slots: in block Hint if it has room, else in the block new runs go to,
+    // else in a new block.
     NodeRef AllocNodes(uint32_t Hint, uint32_t K)
     {
         NodeRef R;
@@ -187,6 +194,7 @@ struct Transaction
         TryNodes(B, K, R);
         return R;
     }
+    // A far pointer slot of block Blk (throws when its 15-bit table is full).
     uint32_t AllocFar(uint32_t Blk)
     {
         Touch(Blk);
@@ -195,6 +203,8 @@ struct Transaction
             throw std::length_error("far pointer table of a block is full");
         return TakeFarSlot(*B);
     }
+    // K consecutive attribute records of block Blk: the shortest free run of at least K, else
+    // the end of its records.
     uint32_t AllocRecs(uint32_t Blk, uint32_t K)
     {
         Touch(Blk);
@@ -218,6 +228,7 @@ struct Transaction
         B->AttrRecords.resize((Recs + K) * S.AttrStride);
         return uint32_t(Recs);
     }
+    // Queues a run the edit orphans (kFreeNodes, kFreeFar or kFreeRecs) for the commit.
     void FreeLater(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
     {
         if (Size) E.Frees.push_back(EditState::Pending{Kind, Blk, Index, Size});
