@@ -1,12 +1,10 @@
-// glTF 2.0 loading: tinygltf parses the JSON and GLB container; everything it does not check is
-// checked here before a byte is read (accessor and buffer view bounds, strides, indices, node
-// graph, counts), sparse accessors are applied here (tinygltf only parses them), and every
-// accessor component type the specification (and KHR_mesh_quantization) allows is decoded.
+// glTF 2.0 loading: tinygltf parses the JSON and GLB container; the scene walk here checks the
+// node graph and the primitives (modes, indices, attribute counts, the triangle limit) and
+// flattens every primitive instance into world-space vertices and triangles. Accessors are
+// decoded and checked in gltf_accessor.cpp, materials and textures made in gltf_material.cpp.
 #include "core/error.h"
-#include "import/import.h"
+#include "import/gltf_internal.h"
 #include "core/scene.h"
-
-#include "import/tinygltf.h"
 
 #include <sys/stat.h>
 
@@ -23,206 +21,15 @@ namespace sbr {
 namespace import {
 namespace {
 
+using gltf::Decoded;
+using gltf::LoadError;
+using gltf::Throw;
+
 constexpr uint64_t kMaxFileBytes = uint64_t(INT32_MAX); // tinygltf takes sizes as unsigned int
-constexpr uint64_t kMaxZeroAccessor = uint64_t(1) << 24; // elements of an accessor with no data
 constexpr size_t kMaxNodeDepth = 1024;
 
-// A failure inside the loader: code and cause (the file name is added by LoadGLTF).
-struct LoadError
-{
-    sbr_result Code;
-    std::string Why;
-};
-[[noreturn]] void Throw(sbr_result Code, std::string Why) { throw LoadError{Code, std::move(Why)}; }
 bool SupportedExtension(const std::string& E);
 std::string ExtensionRefusal(const std::string& E);
-
-int ComponentBytes(int Type)
-{
-    switch (Type)
-    {
-    case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
-    case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    default: return 0; // INT and DOUBLE are not glTF 2.0 accessor types
-    }
-}
-
-int TypeComponents(int Type)
-{
-    switch (Type)
-    {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    default: return 0; // matrices are not vertex attributes
-    }
-}
-
-// One component, normalised as the specification says when Normalized.
-double ReadComponent(const uint8_t* P, int Type, bool Normalized)
-{
-    switch (Type)
-    {
-    case TINYGLTF_COMPONENT_TYPE_BYTE:
-    {
-        int8_t V;
-        std::memcpy(&V, P, 1);
-        return Normalized ? std::max(double(V) / 127.0, -1.0) : double(V);
-    }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
-    {
-        uint8_t V;
-        std::memcpy(&V, P, 1);
-        return Normalized ? double(V) / 255.0 : double(V);
-    }
-    case TINYGLTF_COMPONENT_TYPE_SHORT:
-    {
-        int16_t V;
-        std::memcpy(&V, P, 2);
-        return Normalized ? std::max(double(V) / 32767.0, -1.0) : double(V);
-    }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
-    {
-        uint16_t V;
-        std::memcpy(&V, P, 2);
-        return Normalized ? double(V) / 65535.0 : double(V);
-    }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    {
-        uint32_t V;
-        std::memcpy(&V, P, 4);
-        return Normalized ? double(V) / 4294967295.0 : double(V);
-    }
-    default:
-    {
-        float V;
-        std::memcpy(&V, P, 4);
-        return double(V);
-    }
-    }
-}
-
-// A byte range of a buffer view, checked: View's bytes [Offset, Offset + Stride*(Count-1) + Elem).
-const uint8_t* ViewBytes(const tinygltf::Model& M, int ViewIndex, uint64_t Offset, uint64_t Count, uint64_t Elem,
-                         uint64_t& Stride, const std::string& What)
-{
-    if (ViewIndex < 0 || size_t(ViewIndex) >= M.bufferViews.size())
-        Throw(SBR_ERROR_CORRUPT, What + ": buffer view " + std::to_string(ViewIndex) + " does not exist");
-    const tinygltf::BufferView& V = M.bufferViews[size_t(ViewIndex)];
-    if (V.buffer < 0 || size_t(V.buffer) >= M.buffers.size())
-        Throw(SBR_ERROR_CORRUPT, What + ": buffer " + std::to_string(V.buffer) + " does not exist");
-    const tinygltf::Buffer& B = M.buffers[size_t(V.buffer)];
-    uint64_t ViewOff = uint64_t(V.byteOffset), ViewLen = uint64_t(V.byteLength);
-    if (ViewOff > B.data.size() || ViewLen > B.data.size() - ViewOff)
-        Throw(SBR_ERROR_CORRUPT, What + ": buffer view " + std::to_string(ViewIndex) + " (bytes " +
-                                     std::to_string(ViewOff) + " + " + std::to_string(ViewLen) +
-                                     ") lies outside its buffer of " + std::to_string(B.data.size()) + " bytes");
-    if (Stride == 0) Stride = V.byteStride ? uint64_t(V.byteStride) : Elem;
-    if (Stride < Elem)
-        Throw(SBR_ERROR_CORRUPT, What + ": byte stride " + std::to_string(Stride) + " is smaller than the element (" +
-                                     std::to_string(Elem) + " bytes)");
-    if (Count > 0)
-    {
-        // Count <= 2^32 and Stride <= 2^32 (tinygltf ints), so this cannot overflow 64 bits.
-        uint64_t End = Offset + Stride * (Count - 1) + Elem;
-        if (Offset > ViewLen || End > ViewLen)
-            Throw(SBR_ERROR_CORRUPT, What + ": " + std::to_string(Count) + " elements at offset " +
-                                         std::to_string(Offset) + " need " + std::to_string(End) +
-                                         " bytes, buffer view " + std::to_string(ViewIndex) + " has " +
-                                         std::to_string(ViewLen));
-    }
-    return B.data.data() + ViewOff + Offset;
-}
-
-// A decoded accessor: Count x Comps doubles, sparse substitution applied.
-struct Decoded
-{
-    uint64_t Count = 0;
-    int Comps = 0;
-    std::vector<double> V;
-};
-
-void DecodeAccessor(const tinygltf::Model& M, int Index, Decoded& Out, const std::string& What)
-{
-    if (Index < 0 || size_t(Index) >= M.accessors.size())
-        Throw(SBR_ERROR_CORRUPT, What + ": accessor " + std::to_string(Index) + " does not exist");
-    const tinygltf::Accessor& A = M.accessors[size_t(Index)];
-    const std::string Name = What + " (accessor " + std::to_string(Index) + ")";
-    const int CB = ComponentBytes(A.componentType), NC = TypeComponents(A.type);
-    if (!CB) Throw(SBR_ERROR_CORRUPT, Name + ": invalid component type " + std::to_string(A.componentType));
-    if (!NC) Throw(SBR_ERROR_CORRUPT, Name + ": invalid or non-vector type " + std::to_string(A.type));
-    const uint64_t Count = uint64_t(A.count);
-    if (Count > uint64_t(UINT32_MAX)) Throw(SBR_ERROR_CORRUPT, Name + ": count " + std::to_string(Count) + " is too large");
-    const uint64_t Elem = uint64_t(CB) * uint64_t(NC);
-    Out.Count = Count;
-    Out.Comps = NC;
-    if (A.bufferView < 0)
-    {
-        // No data: zeros (then sparse values). Without a view nothing bounds the count: cap it.
-        if (Count > kMaxZeroAccessor)
-            Throw(SBR_ERROR_CORRUPT, Name + ": " + std::to_string(Count) + " elements without a buffer view");
-        Out.V.assign(size_t(Count) * size_t(NC), 0.0);
-    }
-    else
-    {
-        uint64_t Stride = 0;
-        const uint8_t* P = ViewBytes(M, A.bufferView, uint64_t(A.byteOffset), Count, Elem, Stride, Name);
-        Out.V.resize(size_t(Count) * size_t(NC));
-        double* D = Out.V.data();
-        if (A.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT)
-        {
-            for (uint64_t I = 0; I < Count; ++I, P += Stride)
-                for (int C = 0; C < NC; ++C)
-                {
-                    float F;
-                    std::memcpy(&F, P + 4 * C, 4);
-                    *D++ = double(F);
-                }
-        }
-        else
-        {
-            for (uint64_t I = 0; I < Count; ++I, P += Stride)
-                for (int C = 0; C < NC; ++C) *D++ = ReadComponent(P + CB * C, A.componentType, A.normalized);
-        }
-    }
-    if (A.sparse.isSparse)
-    {
-        const auto& S = A.sparse;
-        if (S.count < 1 || uint64_t(S.count) > Count)
-            Throw(SBR_ERROR_CORRUPT, Name + ": sparse count " + std::to_string(S.count) + " outside 1.." +
-                                         std::to_string(Count));
-        const int IT = S.indices.componentType;
-        if (IT != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && IT != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-            IT != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
-            Throw(SBR_ERROR_CORRUPT, Name + ": invalid sparse index component type " + std::to_string(IT));
-        if (S.indices.byteOffset < 0 || S.values.byteOffset < 0)
-            Throw(SBR_ERROR_CORRUPT, Name + ": negative sparse byte offset");
-        uint64_t IStride = 0, VStride = 0;
-        const uint64_t N = uint64_t(S.count);
-        const uint8_t* IP = ViewBytes(M, S.indices.bufferView, uint64_t(S.indices.byteOffset), N,
-                                      uint64_t(ComponentBytes(IT)), IStride, Name + " sparse indices");
-        const uint8_t* VP =
-            ViewBytes(M, S.values.bufferView, uint64_t(S.values.byteOffset), N, Elem, VStride, Name + " sparse values");
-        // Sparse index and value views are tightly packed (no byteStride allowed there).
-        IStride = uint64_t(ComponentBytes(IT));
-        VStride = Elem;
-        for (uint64_t I = 0; I < N; ++I)
-        {
-            uint64_t Target = uint64_t(ReadComponent(IP + IStride * I, IT, false));
-            if (Target >= Count)
-                Throw(SBR_ERROR_CORRUPT, Name + ": sparse index " + std::to_string(Target) + " out of range (count " +
-                                             std::to_string(Count) + ")");
-            for (int C = 0; C < NC; ++C)
-                Out.V[size_t(Target) * size_t(NC) + size_t(C)] =
-                    ReadComponent(VP + VStride * I + uint64_t(CB) * uint64_t(C), A.componentType, A.normalized);
-        }
-    }
-}
 
 using Mat4 = std::array<double, 16>; // column-major, as glTF
 
@@ -275,138 +82,143 @@ Mat4 NodeMatrix(const tinygltf::Node& N, int Index)
     return R;
 }
 
+// The scene walk: every primitive of every node of the default scene, in world space.
 struct Loader
 {
     const tinygltf::Model& G;
     const LoadLimits& Lim;
     Mesh& Out;
+    gltf::MaterialTable Materials;
     std::map<int, std::shared_ptr<Decoded>> Cache;
-    std::map<int, uint32_t> MaterialOf; // glTF material -> Out.Materials
-    std::map<int, int> TextureOf;       // glTF image -> Out.Textures (-1: none)
-    std::vector<int> MaterialTexCoord;  // per Out.Materials entry
-    // Per Out.Materials entry: the base colour texture's KHR_texture_transform as the affine map
-    // uv' = (M[0] u + M[1] v + M[2], M[3] u + M[4] v + M[5]) (identity without one).
-    std::vector<std::array<double, 6>> MaterialUVMap;
+
+    Loader(const tinygltf::Model& G, const LoadLimits& Lim, Mesh& Out) : G(G), Lim(Lim), Out(Out), Materials(G, Lim, Out)
+    {
+    }
 
     std::shared_ptr<Decoded> Get(int Index, const std::string& What)
     {
         auto It = Cache.find(Index);
         if (It != Cache.end()) return It->second;
         auto D = std::make_shared<Decoded>();
-        DecodeAccessor(G, Index, *D, What);
+        gltf::DecodeAccessor(G, Index, *D, What);
         Cache.emplace(Index, D);
         return D;
     }
 
-    int ImageTexture(int TexIndex, const std::string& What)
+    // The primitive's vertex indices (checked against its NV vertices); without indices 0..NV-1.
+    void Indices(const tinygltf::Primitive& P, uint64_t NV, const std::string& What, std::vector<uint32_t>& Idx)
     {
-        if (TexIndex < 0 || size_t(TexIndex) >= G.textures.size())
-            Throw(SBR_ERROR_CORRUPT, What + ": texture " + std::to_string(TexIndex) + " does not exist");
-        const tinygltf::Texture& T = G.textures[size_t(TexIndex)];
-        if (T.source < 0)
+        if (P.indices < 0)
         {
-            // Only an extension (KTX2, WebP, ...) names the image: nothing core we could decode.
-            Throw(SBR_ERROR_UNSUPPORTED, What + ": texture " + std::to_string(TexIndex) + " has no PNG/JPEG source");
+            Idx.resize(size_t(NV));
+            for (size_t I = 0; I < Idx.size(); ++I) Idx[I] = uint32_t(I);
+            return;
         }
-        if (size_t(T.source) >= G.images.size())
-            Throw(SBR_ERROR_CORRUPT, What + ": image " + std::to_string(T.source) + " does not exist");
-        auto Key = TexIndex;
-        auto It = TextureOf.find(Key);
-        if (It != TextureOf.end()) return It->second;
-        const tinygltf::Image& Img = G.images[size_t(T.source)];
-        Texture Tx;
-        std::string Err;
-        const std::string IName = What + ": image " + std::to_string(T.source);
-        bool Ok;
-        if (Img.bufferView >= 0)
+        if (size_t(P.indices) < G.accessors.size())
         {
-            uint64_t Stride = 0;
-            if (size_t(Img.bufferView) >= G.bufferViews.size())
-                Throw(SBR_ERROR_CORRUPT, IName + ": buffer view does not exist");
-            uint64_t Len = uint64_t(G.bufferViews[size_t(Img.bufferView)].byteLength);
-            const uint8_t* P = ViewBytes(G, Img.bufferView, 0, Len ? 1 : 0, Len, Stride, IName);
-            Ok = DecodeImage(P, size_t(Len), Lim.MaxImageSide, Lim.MaxImagePixels, Tx, Err);
+            const auto& IA = G.accessors[size_t(P.indices)];
+            if (IA.type != TINYGLTF_TYPE_SCALAR ||
+                (IA.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+                 IA.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+                 IA.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT))
+                Throw(SBR_ERROR_CORRUPT, What + " indices: not an unsigned integer SCALAR accessor");
         }
-        else
-            Ok = DecodeImage(Img.image.data(), Img.image.size(), Lim.MaxImageSide, Lim.MaxImagePixels, Tx, Err);
-        if (!Ok) Throw(SBR_ERROR_UNSUPPORTED, IName + (Img.uri.empty() ? "" : " (" + Img.uri.substr(0, 64) + ")") + ": " + Err);
-        if (T.sampler >= 0)
+        auto ID = Get(P.indices, What + " indices");
+        Idx.resize(size_t(ID->Count));
+        for (size_t I = 0; I < Idx.size(); ++I)
         {
-            if (size_t(T.sampler) >= G.samplers.size())
-                Throw(SBR_ERROR_CORRUPT, What + ": sampler " + std::to_string(T.sampler) + " does not exist");
-            const tinygltf::Sampler& S = G.samplers[size_t(T.sampler)];
-            Tx.WrapS = S.wrapS;
-            Tx.WrapT = S.wrapT;
-            Tx.Nearest = S.magFilter == TINYGLTF_TEXTURE_FILTER_NEAREST;
-        }
-        Out.Textures.push_back(std::move(Tx));
-        int R = int(Out.Textures.size() - 1);
-        TextureOf.emplace(Key, R);
-        return R;
-    }
-
-    // KHR_texture_transform: uv' = T(offset) R(rotation) S(scale) uv, and texCoord overriding
-    // the set. Malformed members are ignored (the identity, as without the extension).
-    static void TextureTransform(const tinygltf::Value& V, int& TexCoord, std::array<double, 6>& M)
-    {
-        if (!V.IsObject()) return;
-        auto Num = [](const tinygltf::Value& X, double Def) {
-            if (!X.IsNumber() && !X.IsInt()) return Def;
-            const double D = X.GetNumberAsDouble();
-            return std::isfinite(D) ? D : Def;
-        };
-        auto Pair = [&](const char* Key, double Def, double Out[2]) {
-            Out[0] = Out[1] = Def;
-            if (!V.Has(Key)) return;
-            const tinygltf::Value& A = V.Get(Key);
-            if (A.IsArray() && A.ArrayLen() == 2) Out[0] = Num(A.Get(0), Def), Out[1] = Num(A.Get(1), Def);
-        };
-        double Off[2], Sc[2];
-        Pair("offset", 0, Off);
-        Pair("scale", 1, Sc);
-        const double Rot = V.Has("rotation") ? Num(V.Get("rotation"), 0) : 0;
-        const double C = std::cos(Rot), S = std::sin(Rot);
-        M = {C * Sc[0], S * Sc[1], Off[0], -S * Sc[0], C * Sc[1], Off[1]};
-        if (V.Has("texCoord") && V.Get("texCoord").IsInt())
-        {
-            const int T = V.Get("texCoord").GetNumberAsInt();
-            if (T >= 0 && T < 64) TexCoord = T;
+            double V = ID->V[I];
+            if (!(V >= 0) || V >= double(NV))
+                Throw(SBR_ERROR_CORRUPT, What + " indices (accessor " + std::to_string(P.indices) + "): index " +
+                                             std::to_string(uint64_t(V)) + " at " + std::to_string(I) +
+                                             " out of range (" + std::to_string(NV) + " vertices)");
+            Idx[I] = uint32_t(V);
         }
     }
 
-    uint32_t MaterialIndex(int Mat)
+    // The decoded attributes of one primitive (null: absent or not wanted).
+    struct Attributes
     {
-        auto It = MaterialOf.find(Mat);
-        if (It != MaterialOf.end()) return It->second;
-        Material Mt;
-        int TexCoord = -1;
-        std::array<double, 6> UVMap = {1, 0, 0, 0, 1, 0};
-        if (Mat >= 0)
+        std::shared_ptr<Decoded> Pos, Nrm, Col, UV;
+        std::array<double, 6> UVMap;
+    };
+
+    // Appends the primitive's vertices transformed by W (normals by its inverse transpose);
+    // returns the first one's index.
+    uint32_t AppendVertices(const Attributes& A, const Mat4& W, double Det)
+    {
+        const uint64_t NV = A.Pos->Count;
+        // Normal matrix: the inverse transpose of the upper 3x3 = cofactor matrix / determinant
+        // (only its direction matters: cofactors times the determinant's sign).
+        auto Mc = [&](int R, int C) { return W[size_t(C * 4 + R)]; };
+        double NM[9];
+        for (int R = 0; R < 3; ++R)
+            for (int C = 0; C < 3; ++C)
+                NM[R * 3 + C] = (Mc((R + 1) % 3, (C + 1) % 3) * Mc((R + 2) % 3, (C + 2) % 3) -
+                                 Mc((R + 1) % 3, (C + 2) % 3) * Mc((R + 2) % 3, (C + 1) % 3)) *
+                                (Det < 0 ? -1.0 : 1.0);
+        const uint32_t Base = uint32_t(Out.Verts.size());
+        Out.Verts.resize(Out.Verts.size() + size_t(NV));
+        for (uint64_t I = 0; I < NV; ++I)
         {
-            if (size_t(Mat) >= G.materials.size())
-                Throw(SBR_ERROR_CORRUPT, "material " + std::to_string(Mat) + " does not exist");
-            const tinygltf::Material& GM = G.materials[size_t(Mat)];
-            const auto& PBR = GM.pbrMetallicRoughness;
-            if (PBR.baseColorFactor.size() == 4)
-                for (int I = 0; I < 4; ++I)
-                {
-                    double F = PBR.baseColorFactor[size_t(I)];
-                    Mt.Factor[I] = std::isfinite(F) ? float(std::min(std::max(F, 0.0), 1.0)) : 1.0f;
-                }
-            if (Lim.WantColour && PBR.baseColorTexture.index >= 0)
+            Vertex& V = Out.Verts[Base + size_t(I)];
+            const double* S = &A.Pos->V[size_t(I) * 3];
+            for (int R = 0; R < 3; ++R) V.P[R] = W[size_t(R)] * S[0] + W[size_t(4 + R)] * S[1] + W[size_t(8 + R)] * S[2] + W[size_t(12 + R)];
+            V.N[0] = V.N[1] = V.N[2] = 0;
+            if (A.Nrm)
             {
-                Mt.Texture = ImageTexture(PBR.baseColorTexture.index, "material " + std::to_string(Mat));
-                TexCoord = PBR.baseColorTexture.texCoord;
-                auto X = PBR.baseColorTexture.extensions.find("KHR_texture_transform");
-                if (X != PBR.baseColorTexture.extensions.end()) TextureTransform(X->second, TexCoord, UVMap);
+                const double* N = &A.Nrm->V[size_t(I) * 3];
+                double T[3];
+                for (int R = 0; R < 3; ++R) T[R] = NM[R * 3 + 0] * N[0] + NM[R * 3 + 1] * N[1] + NM[R * 3 + 2] * N[2];
+                double L = std::sqrt(T[0] * T[0] + T[1] * T[1] + T[2] * T[2]);
+                if (L > 0 && std::isfinite(L))
+                    for (int R = 0; R < 3; ++R) V.N[R] = float(T[R] / L);
             }
+            V.UV[0] = V.UV[1] = 0;
+            if (A.UV)
+            {
+                double T[2];
+                for (int R = 0; R < 2; ++R)
+                {
+                    const double U = A.UV->V[size_t(I) * 2 + size_t(R)];
+                    T[R] = std::isfinite(U) ? U : 0.0;
+                }
+                for (int R = 0; R < 2; ++R)
+                {
+                    const double U = A.UVMap[size_t(R) * 3] * T[0] + A.UVMap[size_t(R) * 3 + 1] * T[1] + A.UVMap[size_t(R) * 3 + 2];
+                    V.UV[R] = std::isfinite(U) ? float(U) : 0.0f;
+                }
+            }
+            V.C[0] = V.C[1] = V.C[2] = V.C[3] = 1;
+            if (A.Col)
+                for (int R = 0; R < A.Col->Comps; ++R)
+                {
+                    double C = A.Col->V[size_t(I) * size_t(A.Col->Comps) + size_t(R)];
+                    V.C[R] = std::isfinite(C) ? float(std::min(std::max(C, 0.0), 1.0)) : 1.0f;
+                }
         }
-        Out.Materials.push_back(Mt);
-        MaterialTexCoord.push_back(TexCoord);
-        MaterialUVMap.push_back(UVMap);
-        uint32_t R = uint32_t(Out.Materials.size() - 1);
-        MaterialOf.emplace(Mat, R);
-        return R;
+        return Base;
+    }
+
+    // Appends the NT triangles of a list, strip or fan, reversed where the transform mirrors.
+    void AppendTriangles(const std::vector<uint32_t>& Idx, int Mode, uint64_t NT, uint32_t Base, uint32_t PrIdx, bool Flip)
+    {
+        Out.Tris.reserve(Out.Tris.size() + size_t(NT));
+        for (uint64_t T = 0; T < NT; ++T)
+        {
+            uint32_t A, B, C;
+            if (Mode == TINYGLTF_MODE_TRIANGLES)
+                A = Idx[size_t(3 * T)], B = Idx[size_t(3 * T + 1)], C = Idx[size_t(3 * T + 2)];
+            else if (Mode == TINYGLTF_MODE_TRIANGLE_STRIP)
+            {
+                // Specification 3.7.2.1: p_i = {v_i, v_{i+(1+i%2)}, v_{i+(2-i%2)}}.
+                A = Idx[size_t(T)], B = Idx[size_t(T + 1 + (T % 2))], C = Idx[size_t(T + 2 - (T % 2))];
+            }
+            else
+                A = Idx[size_t(T + 1)], B = Idx[size_t(T + 2)], C = Idx[0];
+            if (Flip) std::swap(B, C);
+            Out.Tris.push_back(Tri{{Base + A, Base + B, Base + C}, PrIdx});
+        }
     }
 
     void Primitive(const tinygltf::Primitive& P, const Mat4& W, const std::string& What)
@@ -422,17 +234,18 @@ struct Loader
             Throw(SBR_ERROR_UNSUPPORTED, What + ": Draco-compressed primitive (KHR_draco_mesh_compression)");
         auto PosIt = P.attributes.find("POSITION");
         if (PosIt == P.attributes.end()) Throw(SBR_ERROR_CORRUPT, What + ": no POSITION attribute");
-        auto Pos = Get(PosIt->second, What + " POSITION");
-        if (Pos->Comps != 3) Throw(SBR_ERROR_CORRUPT, What + " POSITION: not a VEC3 accessor");
-        const uint64_t NV = Pos->Count;
-        for (size_t I = 0; I < Pos->V.size(); ++I)
-            if (!std::isfinite(Pos->V[I]))
+        Attributes At;
+        At.Pos = Get(PosIt->second, What + " POSITION");
+        if (At.Pos->Comps != 3) Throw(SBR_ERROR_CORRUPT, What + " POSITION: not a VEC3 accessor");
+        const uint64_t NV = At.Pos->Count;
+        for (size_t I = 0; I < At.Pos->V.size(); ++I)
+            if (!std::isfinite(At.Pos->V[I]))
                 Throw(SBR_ERROR_CORRUPT, What + " POSITION (accessor " + std::to_string(PosIt->second) +
                                              "): non-finite coordinate at vertex " + std::to_string(I / 3));
 
-        const uint32_t MatIdx = MaterialIndex(P.material);
-        const int TexCoord = MaterialTexCoord[MatIdx];
-        const std::array<double, 6> UVMap = MaterialUVMap[MatIdx];
+        const uint32_t MatIdx = Materials.Index(P.material);
+        const int TexCoord = Materials.TexCoord(MatIdx);
+        At.UVMap = Materials.UVMap(MatIdx);
 
         auto Attr = [&](const std::string& Key, int MinComps, int MaxComps) -> std::shared_ptr<Decoded> {
             auto It = P.attributes.find(Key);
@@ -446,41 +259,12 @@ struct Loader
                                              std::to_string(NV) + " vertices");
             return D;
         };
-        auto Nrm = Lim.WantNormal ? Attr("NORMAL", 3, 3) : nullptr;
-        auto Col = Lim.WantColour ? Attr("COLOR_0", 3, 4) : nullptr;
-        std::shared_ptr<Decoded> UV;
-        if (Lim.WantColour && TexCoord >= 0) UV = Attr("TEXCOORD_" + std::to_string(TexCoord), 2, 2);
+        At.Nrm = Lim.WantNormal ? Attr("NORMAL", 3, 3) : nullptr;
+        At.Col = Lim.WantColour ? Attr("COLOR_0", 3, 4) : nullptr;
+        if (Lim.WantColour && TexCoord >= 0) At.UV = Attr("TEXCOORD_" + std::to_string(TexCoord), 2, 2);
 
-        // Indices, then the triangle list.
         std::vector<uint32_t> Idx;
-        if (P.indices >= 0)
-        {
-            if (size_t(P.indices) < G.accessors.size())
-            {
-                const auto& IA = G.accessors[size_t(P.indices)];
-                if (IA.type != TINYGLTF_TYPE_SCALAR ||
-                    (IA.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
-                     IA.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-                     IA.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT))
-                    Throw(SBR_ERROR_CORRUPT, What + " indices: not an unsigned integer SCALAR accessor");
-            }
-            auto ID = Get(P.indices, What + " indices");
-            Idx.resize(size_t(ID->Count));
-            for (size_t I = 0; I < Idx.size(); ++I)
-            {
-                double V = ID->V[I];
-                if (!(V >= 0) || V >= double(NV))
-                    Throw(SBR_ERROR_CORRUPT, What + " indices (accessor " + std::to_string(P.indices) + "): index " +
-                                                 std::to_string(uint64_t(V)) + " at " + std::to_string(I) +
-                                                 " out of range (" + std::to_string(NV) + " vertices)");
-                Idx[I] = uint32_t(V);
-            }
-        }
-        else
-        {
-            Idx.resize(size_t(NV));
-            for (size_t I = 0; I < Idx.size(); ++I) Idx[I] = uint32_t(I);
-        }
+        Indices(P, NV, What, Idx);
         const size_t NI = Idx.size();
         const uint64_t NT = Mode == TINYGLTF_MODE_TRIANGLES ? NI / 3 : (NI >= 3 ? NI - 2 : 0);
         if (uint64_t(Out.Tris.size()) + NT > Lim.MaxTriangles || uint64_t(Out.Verts.size()) + NV > Lim.MaxTriangles * 3)
@@ -488,82 +272,18 @@ struct Loader
                                                " triangles in the scene (sbr_import_options.MaxTriangles)");
         if (NT == 0) return;
 
-        // Vertices of this instance, in world space.
         const double Det = W[0] * (W[5] * W[10] - W[9] * W[6]) - W[4] * (W[1] * W[10] - W[9] * W[2]) +
                            W[8] * (W[1] * W[6] - W[5] * W[2]);
-        // Normal matrix: the inverse transpose of the upper 3x3 = cofactor matrix / determinant
-        // (only its direction matters: cofactors times the determinant's sign).
-        auto Mc = [&](int R, int C) { return W[size_t(C * 4 + R)]; };
-        double NM[9];
-        for (int R = 0; R < 3; ++R)
-            for (int C = 0; C < 3; ++C)
-                NM[R * 3 + C] = (Mc((R + 1) % 3, (C + 1) % 3) * Mc((R + 2) % 3, (C + 2) % 3) -
-                                 Mc((R + 1) % 3, (C + 2) % 3) * Mc((R + 2) % 3, (C + 1) % 3)) *
-                                (Det < 0 ? -1.0 : 1.0);
-        const uint32_t Base = uint32_t(Out.Verts.size());
-        Out.Verts.resize(Out.Verts.size() + size_t(NV));
-        for (uint64_t I = 0; I < NV; ++I)
-        {
-            Vertex& V = Out.Verts[Base + size_t(I)];
-            const double* S = &Pos->V[size_t(I) * 3];
-            for (int R = 0; R < 3; ++R) V.P[R] = W[size_t(R)] * S[0] + W[size_t(4 + R)] * S[1] + W[size_t(8 + R)] * S[2] + W[size_t(12 + R)];
-            V.N[0] = V.N[1] = V.N[2] = 0;
-            if (Nrm)
-            {
-                const double* N = &Nrm->V[size_t(I) * 3];
-                double T[3];
-                for (int R = 0; R < 3; ++R) T[R] = NM[R * 3 + 0] * N[0] + NM[R * 3 + 1] * N[1] + NM[R * 3 + 2] * N[2];
-                double L = std::sqrt(T[0] * T[0] + T[1] * T[1] + T[2] * T[2]);
-                if (L > 0 && std::isfinite(L))
-                    for (int R = 0; R < 3; ++R) V.N[R] = float(T[R] / L);
-            }
-            V.UV[0] = V.UV[1] = 0;
-            if (UV)
-            {
-                double T[2];
-                for (int R = 0; R < 2; ++R)
-                {
-                    const double U = UV->V[size_t(I) * 2 + size_t(R)];
-                    T[R] = std::isfinite(U) ? U : 0.0;
-                }
-                for (int R = 0; R < 2; ++R)
-                {
-                    const double U = UVMap[size_t(R) * 3] * T[0] + UVMap[size_t(R) * 3 + 1] * T[1] + UVMap[size_t(R) * 3 + 2];
-                    V.UV[R] = std::isfinite(U) ? float(U) : 0.0f;
-                }
-            }
-            V.C[0] = V.C[1] = V.C[2] = V.C[3] = 1;
-            if (Col)
-                for (int R = 0; R < Col->Comps; ++R)
-                {
-                    double C = Col->V[size_t(I) * size_t(Col->Comps) + size_t(R)];
-                    V.C[R] = std::isfinite(C) ? float(std::min(std::max(C, 0.0), 1.0)) : 1.0f;
-                }
-        }
+        const uint32_t Base = AppendVertices(At, W, Det);
         Prim Pr;
         Pr.Material = MatIdx;
-        Pr.HasNormal = Nrm != nullptr;
-        Pr.HasColour = Col != nullptr;
-        Pr.HasUV = UV != nullptr && Out.Materials[MatIdx].Texture >= 0;
+        Pr.HasNormal = At.Nrm != nullptr;
+        Pr.HasColour = At.Col != nullptr;
+        Pr.HasUV = At.UV != nullptr && Out.Materials[MatIdx].Texture >= 0;
         Pr.Flip = Det < 0;
         const uint32_t PrIdx = uint32_t(Out.Prims.size());
         Out.Prims.push_back(Pr);
-        Out.Tris.reserve(Out.Tris.size() + size_t(NT));
-        for (uint64_t T = 0; T < NT; ++T)
-        {
-            uint32_t A, B, C;
-            if (Mode == TINYGLTF_MODE_TRIANGLES)
-                A = Idx[size_t(3 * T)], B = Idx[size_t(3 * T + 1)], C = Idx[size_t(3 * T + 2)];
-            else if (Mode == TINYGLTF_MODE_TRIANGLE_STRIP)
-            {
-                // Specification 3.7.2.1: p_i = {v_i, v_{i+(1+i%2)}, v_{i+(2-i%2)}}.
-                A = Idx[size_t(T)], B = Idx[size_t(T + 1 + (T % 2))], C = Idx[size_t(T + 2 - (T % 2))];
-            }
-            else
-                A = Idx[size_t(T + 1)], B = Idx[size_t(T + 2)], C = Idx[0];
-            if (Pr.Flip) std::swap(B, C);
-            Out.Tris.push_back(Tri{{Base + A, Base + B, Base + C}, PrIdx});
-        }
+        AppendTriangles(Idx, Mode, NT, Base, PrIdx, Pr.Flip);
     }
 
     void Run()
@@ -763,7 +483,7 @@ sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<un
     Bytes.shrink_to_fit();
     try
     {
-        Loader L{Model, Limits, Out, {}, {}, {}, {}, {}};
+        Loader L(Model, Limits, Out);
         L.Run();
     }
     catch (const LoadError& E)
