@@ -1,5 +1,6 @@
-// SBR_ImportGLBFile: load (gltf_load.cpp), voxelise (voxelise.cpp), build bottom-up from the
-// sorted voxel list (SBR_CreateSceneFromVoxels).
+// SBR_ImportGLBFile: load (gltf_load.cpp), voxelise (voxelise.cpp) and build bottom-up: from
+// depth 6 the voxeliser streams its bricks into the builder, below that the sorted list goes to
+// CreateSceneFromCells.
 #include "core/error.h"
 #include "build/cell_source.h"
 #include "import/import.h"
@@ -14,149 +15,173 @@ double MsSince(std::chrono::steady_clock::time_point T0)
 {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - T0).count();
 }
-} // namespace
 
-namespace {
 const char* const Fn = "SBR_ImportGLBFile";
+
+// The arguments and options, checked; Opt receives the options (defaults without them).
+sbr_result CheckArguments(const char* Path, uint32_t MaxDepth, const sbr_import_options* Options, sbr_svo** OutScene,
+                          sbr_import_options& Opt)
+{
+    if (!OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
+    *OutScene = nullptr;
+    if (!Path) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Path is NULL", Fn);
+    if (MaxDepth < 1 || MaxDepth > SBR_MAX_DEPTH)
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: MaxDepth %u outside 1..%d", Fn, MaxDepth, SBR_MAX_DEPTH);
+    if (Options) Opt = *Options;
+    if (Opt.Flags & ~uint32_t(SBR_IMPORT_SOLID | SBR_IMPORT_NO_COLOUR | SBR_IMPORT_NO_NORMAL | SBR_IMPORT_BOUNDS))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown flags 0x%x", Fn, Opt.Flags);
+    if (Opt.Flags & SBR_IMPORT_BOUNDS)
+    {
+        const double B[6] = {Opt.BoundsMin.X, Opt.BoundsMin.Y, Opt.BoundsMin.Z,
+                             Opt.BoundsMax.X, Opt.BoundsMax.Y, Opt.BoundsMax.Z};
+        for (double V : B)
+            if (!std::isfinite(V)) return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: non-finite bounds", Fn);
+        if (!(Opt.BoundsMax.X >= Opt.BoundsMin.X && Opt.BoundsMax.Y >= Opt.BoundsMin.Y &&
+              Opt.BoundsMax.Z >= Opt.BoundsMin.Z) ||
+            std::max({Opt.BoundsMax.X - Opt.BoundsMin.X, Opt.BoundsMax.Y - Opt.BoundsMin.Y,
+                      Opt.BoundsMax.Z - Opt.BoundsMin.Z}) <= 0)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: BoundsMax must exceed BoundsMin", Fn);
+    }
+    return SBR_OK;
+}
+
+// Bounds of the triangles (vertices that no triangle uses do not count).
+void TriangleBounds(const sbr::import::Mesh& Mesh, double Mn[3], double Mx[3])
+{
+    for (int K = 0; K < 3; ++K) Mn[K] = HUGE_VAL, Mx[K] = -HUGE_VAL;
+    for (const auto& T : Mesh.Tris)
+        for (uint32_t V : T.V)
+            for (int K = 0; K < 3; ++K)
+            {
+                Mn[K] = std::min(Mn[K], Mesh.Verts[V].P[K]);
+                Mx[K] = std::max(Mx[K], Mesh.Verts[V].P[K]);
+            }
+}
+
+// The voxeliser's grid and options: the bounding cube of the bounds option, or of the triangles.
+sbr_result VoxeliseParamsFor(const char* Path, uint32_t MaxDepth, const sbr_import_options& Opt, const double Mn[3],
+                             const double Mx[3], sbr::import::VoxeliseParams& VP)
+{
+    if (Opt.Flags & SBR_IMPORT_BOUNDS)
+    {
+        const double BMn[3] = {Opt.BoundsMin.X, Opt.BoundsMin.Y, Opt.BoundsMin.Z};
+        const double BMx[3] = {Opt.BoundsMax.X, Opt.BoundsMax.Y, Opt.BoundsMax.Z};
+        VP.G = sbr::import::BoundingCubeGrid(BMn, BMx, MaxDepth);
+    }
+    else
+        VP.G = sbr::import::BoundingCubeGrid(Mn, Mx, MaxDepth);
+    if (!std::isfinite(VP.G.VoxelSize) || !(VP.G.VoxelSize > 0) || !std::isfinite(VP.G.Origin[0]) ||
+        !std::isfinite(VP.G.Origin[1]) || !std::isfinite(VP.G.Origin[2]))
+        return sbr::Fail(SBR_ERROR_CORRUPT, "%s: %s: the mesh's extent is not representable", Fn, Path);
+    VP.Colour = !(Opt.Flags & SBR_IMPORT_NO_COLOUR);
+    VP.Normal = !(Opt.Flags & SBR_IMPORT_NO_NORMAL);
+    VP.Solid = (Opt.Flags & SBR_IMPORT_SOLID) != 0;
+    VP.Threads = Opt.Threads;
+    if (Opt.MaxVoxels) VP.MaxVoxels = Opt.MaxVoxels;
+    VP.Progress = Opt.Progress;
+    VP.ProgressUserData = Opt.ProgressUserData;
+    VP.ProgressBase = 0.1;
+    VP.ProgressSpan = 0.8;
+    return SBR_OK;
+}
+
+// The scene the voxel list builds: the grid's exact transform, the options' threads and allocator.
+sbr_voxel_list_desc SceneDesc(uint32_t MaxDepth, const sbr_import_options& Opt, const sbr::import::Grid& G)
+{
+    sbr_voxel_list_desc D{};
+    D.MaxDepth = MaxDepth;
+    // Root side = the next power of two above the cube, for information; Origin and VoxelSize
+    // carry the exact transform.
+    const double Side = G.VoxelSize * std::ldexp(1.0, int(MaxDepth));
+    D.ScaleExponent = std::min(SBR_MAX_SCALE_EXPONENT, std::max(SBR_MIN_SCALE_EXPONENT, int(std::ceil(std::log2(Side)))));
+    D.Origin = sbr_dvec3{G.Origin[0], G.Origin[1], G.Origin[2]};
+    D.VoxelSize = G.VoxelSize;
+    D.Threads = Opt.Threads;
+    D.Allocator = Opt.Allocator;
+    D.Sorted = 1;
+    return D;
+}
 
 sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options* Options, sbr_svo** OutScene)
 {
+    sbr_import_options Opt{};
+    if (sbr_result R = CheckArguments(Path, MaxDepth, Options, OutScene, Opt)) return R;
+    const bool WantC = !(Opt.Flags & SBR_IMPORT_NO_COLOUR), WantN = !(Opt.Flags & SBR_IMPORT_NO_NORMAL);
+
+    auto T0 = std::chrono::steady_clock::now();
+    if (Opt.Progress && Opt.Progress(0.0, Opt.ProgressUserData))
+        return sbr::Fail(SBR_ERROR_CANCELLED, "%s: %s: cancelled by the progress callback", Fn, Path);
+    sbr::import::LoadLimits Lim;
+    if (Opt.MaxTriangles) Lim.MaxTriangles = Opt.MaxTriangles;
+    if (Opt.MaxImageSide) Lim.MaxImageSide = Opt.MaxImageSide;
+    Lim.WantColour = WantC;
+    Lim.WantNormal = WantN;
+    sbr::import::Mesh Mesh;
+    sbr_result R = sbr::import::LoadGLTF(Fn, Path, Lim, Mesh);
+    if (R != SBR_OK) return R;
+    const double LoadMs = MsSince(T0);
+    if (Opt.Progress && Opt.Progress(0.1, Opt.ProgressUserData))
+        return sbr::Fail(SBR_ERROR_CANCELLED, "%s: %s: cancelled by the progress callback", Fn, Path);
+
+    double Mn[3], Mx[3];
+    TriangleBounds(Mesh, Mn, Mx);
+    sbr::import::VoxeliseParams VP;
+    if ((R = VoxeliseParamsFor(Path, MaxDepth, Opt, Mn, Mx, VP))) return R;
+    sbr_voxel_list_desc D = SceneDesc(MaxDepth, Opt, VP.G);
+    // From depth 6 (bricks below the root) the voxeliser streams bricks into the builder.
+    sbr_svo* Scene = nullptr;
+    sbr::SceneOwner Own(nullptr);
+    const bool Streamed = MaxDepth >= 6;
+    if (Streamed)
     {
-        if (!OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
-        *OutScene = nullptr;
-        if (!Path) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Path is NULL", Fn);
-        if (MaxDepth < 1 || MaxDepth > SBR_MAX_DEPTH)
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: MaxDepth %u outside 1..%d", Fn, MaxDepth, SBR_MAX_DEPTH);
-        sbr_import_options Opt{};
-        if (Options) Opt = *Options;
-        if (Opt.Flags & ~uint32_t(SBR_IMPORT_SOLID | SBR_IMPORT_NO_COLOUR | SBR_IMPORT_NO_NORMAL | SBR_IMPORT_BOUNDS))
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown flags 0x%x", Fn, Opt.Flags);
-        if (Opt.Flags & SBR_IMPORT_BOUNDS)
-        {
-            const double B[6] = {Opt.BoundsMin.X, Opt.BoundsMin.Y, Opt.BoundsMin.Z,
-                                 Opt.BoundsMax.X, Opt.BoundsMax.Y, Opt.BoundsMax.Z};
-            for (double V : B)
-                if (!std::isfinite(V)) return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: non-finite bounds", Fn);
-            if (!(Opt.BoundsMax.X >= Opt.BoundsMin.X && Opt.BoundsMax.Y >= Opt.BoundsMin.Y &&
-                  Opt.BoundsMax.Z >= Opt.BoundsMin.Z) ||
-                std::max({Opt.BoundsMax.X - Opt.BoundsMin.X, Opt.BoundsMax.Y - Opt.BoundsMin.Y,
-                          Opt.BoundsMax.Z - Opt.BoundsMin.Z}) <= 0)
-                return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: BoundsMax must exceed BoundsMin", Fn);
-        }
-        const bool WantC = !(Opt.Flags & SBR_IMPORT_NO_COLOUR), WantN = !(Opt.Flags & SBR_IMPORT_NO_NORMAL);
-
-        auto T0 = std::chrono::steady_clock::now();
-        if (Opt.Progress && Opt.Progress(0.0, Opt.ProgressUserData))
-            return sbr::Fail(SBR_ERROR_CANCELLED, "%s: %s: cancelled by the progress callback", Fn, Path);
-        sbr::import::LoadLimits Lim;
-        if (Opt.MaxTriangles) Lim.MaxTriangles = Opt.MaxTriangles;
-        if (Opt.MaxImageSide) Lim.MaxImageSide = Opt.MaxImageSide;
-        Lim.WantColour = WantC;
-        Lim.WantNormal = WantN;
-        sbr::import::Mesh Mesh;
-        sbr_result R = sbr::import::LoadGLTF(Fn, Path, Lim, Mesh);
-        if (R != SBR_OK) return R;
-        const double LoadMs = MsSince(T0);
-        if (Opt.Progress && Opt.Progress(0.1, Opt.ProgressUserData))
-            return sbr::Fail(SBR_ERROR_CANCELLED, "%s: %s: cancelled by the progress callback", Fn, Path);
-
-        // Bounds of the triangles (vertices that no triangle uses do not count).
-        double Mn[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, Mx[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-        for (const auto& T : Mesh.Tris)
-            for (uint32_t V : T.V)
-                for (int K = 0; K < 3; ++K)
-                {
-                    Mn[K] = std::min(Mn[K], Mesh.Verts[V].P[K]);
-                    Mx[K] = std::max(Mx[K], Mesh.Verts[V].P[K]);
-                }
-        sbr::import::VoxeliseParams VP;
-        if (Opt.Flags & SBR_IMPORT_BOUNDS)
-        {
-            const double BMn[3] = {Opt.BoundsMin.X, Opt.BoundsMin.Y, Opt.BoundsMin.Z};
-            const double BMx[3] = {Opt.BoundsMax.X, Opt.BoundsMax.Y, Opt.BoundsMax.Z};
-            VP.G = sbr::import::BoundingCubeGrid(BMn, BMx, MaxDepth);
-        }
-        else
-            VP.G = sbr::import::BoundingCubeGrid(Mn, Mx, MaxDepth);
-        if (!std::isfinite(VP.G.VoxelSize) || !(VP.G.VoxelSize > 0) || !std::isfinite(VP.G.Origin[0]) ||
-            !std::isfinite(VP.G.Origin[1]) || !std::isfinite(VP.G.Origin[2]))
-            return sbr::Fail(SBR_ERROR_CORRUPT, "%s: %s: the mesh's extent is not representable", Fn, Path);
-        VP.Colour = WantC;
-        VP.Normal = WantN;
-        VP.Solid = (Opt.Flags & SBR_IMPORT_SOLID) != 0;
-        VP.Threads = Opt.Threads;
-        if (Opt.MaxVoxels) VP.MaxVoxels = Opt.MaxVoxels;
-        VP.Progress = Opt.Progress;
-        VP.ProgressUserData = Opt.ProgressUserData;
-        VP.ProgressBase = 0.1;
-        VP.ProgressSpan = 0.8;
-        sbr_voxel_list_desc D{};
-        D.MaxDepth = MaxDepth;
-        // Root side = the next power of two above the cube (the report's scale), for information;
-        // Origin and VoxelSize carry the exact transform.
-        const double Side = VP.G.VoxelSize * std::ldexp(1.0, int(MaxDepth));
-        D.ScaleExponent = std::min(SBR_MAX_SCALE_EXPONENT, std::max(SBR_MIN_SCALE_EXPONENT, int(std::ceil(std::log2(Side)))));
-        D.Origin = sbr_dvec3{VP.G.Origin[0], VP.G.Origin[1], VP.G.Origin[2]};
-        D.VoxelSize = VP.G.VoxelSize;
-        D.Threads = Opt.Threads;
-        D.Allocator = Opt.Allocator;
-        D.Sorted = 1;
-        // From depth 6 (bricks below the root) the voxeliser streams bricks into the builder.
-        sbr_svo* Scene = nullptr;
-        sbr::SceneOwner Own(nullptr);
-        const bool Streamed = MaxDepth >= 6;
-        if (Streamed)
-        {
-            VP.Build = &D;
-            VP.OutScene = &Scene;
-        }
-        auto T1 = std::chrono::steady_clock::now();
-        sbr::import::VoxelList List;
-        R = sbr::import::Voxelise(Fn, Path, Mesh, VP, List);
-        Own.S = Scene;
-        if (R != SBR_OK) return R;
-        const double VoxMs = MsSince(T1);
-        if (List.Count == 0)
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s: no surface inside the bounds", Fn, Path);
-        const size_t NTris = Mesh.Tris.size(), NVerts = Mesh.Verts.size();
-        auto T2 = std::chrono::steady_clock::now();
-        if (!Streamed)
-        {
-            { sbr::import::Mesh Drop; std::swap(Drop, Mesh); } // free the mesh before the build
-            D.Codes = List.Codes.P;
-            D.Count = List.Count;
-            D.Colours = WantC ? List.Colours.P : nullptr;
-            D.Normals = WantN ? List.Normals.P : nullptr;
-            R = sbr::CreateSceneFromCells(Fn, &D, VP.Solid ? List.Levels.P : nullptr, &Scene);
-            if (R != SBR_OK)
-            {
-                // Keep the builder's message, naming the file.
-                std::string Msg = SBR_GetLastError();
-                return sbr::Fail(R, "%s: %s: %s", Fn, Path, Msg.c_str());
-            }
-            Own.S = Scene;
-        }
-        if (Opt.Progress) Opt.Progress(1.0, Opt.ProgressUserData); // done: too late to cancel
-        if (Opt.OutStats)
-        {
-            sbr_import_stats& S = *Opt.OutStats;
-            S = sbr_import_stats{};
-            S.Triangles = NTris;
-            S.DegenerateTriangles = List.Degenerate;
-            S.Vertices = NVerts;
-            S.Pairs = List.Pairs;
-            S.Voxels = List.Represented;
-            S.Entries = List.Count;
-            S.OpenColumns = List.OpenColumns;
-            S.BoundsMin = sbr_dvec3{Mn[0], Mn[1], Mn[2]};
-            S.BoundsMax = sbr_dvec3{Mx[0], Mx[1], Mx[2]};
-            S.LoadMs = LoadMs;
-            S.VoxeliseMs = VoxMs; // streamed: voxelisation and SVO build together
-            S.BuildMs = MsSince(T2);
-        }
-        *OutScene = Own.Release();
-        return SBR_OK;
+        VP.Build = &D;
+        VP.OutScene = &Scene;
     }
+    auto T1 = std::chrono::steady_clock::now();
+    sbr::import::VoxelList List;
+    R = sbr::import::Voxelise(Fn, Path, Mesh, VP, List);
+    Own.S = Scene;
+    if (R != SBR_OK) return R;
+    const double VoxMs = MsSince(T1);
+    if (List.Count == 0) return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s: no surface inside the bounds", Fn, Path);
+    const size_t NTris = Mesh.Tris.size(), NVerts = Mesh.Verts.size();
+    auto T2 = std::chrono::steady_clock::now();
+    if (!Streamed)
+    {
+        { sbr::import::Mesh Drop; std::swap(Drop, Mesh); } // free the mesh before the build
+        D.Codes = List.Codes.P;
+        D.Count = List.Count;
+        D.Colours = WantC ? List.Colours.P : nullptr;
+        D.Normals = WantN ? List.Normals.P : nullptr;
+        R = sbr::CreateSceneFromCells(Fn, &D, VP.Solid ? List.Levels.P : nullptr, &Scene);
+        if (R != SBR_OK)
+        {
+            // Keep the builder's message, naming the file.
+            std::string Msg = SBR_GetLastError();
+            return sbr::Fail(R, "%s: %s: %s", Fn, Path, Msg.c_str());
+        }
+        Own.S = Scene;
+    }
+    if (Opt.Progress) Opt.Progress(1.0, Opt.ProgressUserData); // done: too late to cancel
+    if (Opt.OutStats)
+    {
+        sbr_import_stats& S = *Opt.OutStats;
+        S = sbr_import_stats{};
+        S.Triangles = NTris;
+        S.DegenerateTriangles = List.Degenerate;
+        S.Vertices = NVerts;
+        S.Pairs = List.Pairs;
+        S.Voxels = List.Represented;
+        S.Entries = List.Count;
+        S.OpenColumns = List.OpenColumns;
+        S.BoundsMin = sbr_dvec3{Mn[0], Mn[1], Mn[2]};
+        S.BoundsMax = sbr_dvec3{Mx[0], Mx[1], Mx[2]};
+        S.LoadMs = LoadMs;
+        S.VoxeliseMs = VoxMs; // streamed: voxelisation and SVO build together
+        S.BuildMs = MsSince(T2);
+    }
+    *OutScene = Own.Release();
+    return SBR_OK;
 }
 } // namespace
 

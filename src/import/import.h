@@ -1,4 +1,4 @@
-// Mesh import (report chapter 5): glTF loading into a flat triangle list, and the voxeliser.
+// Mesh import: glTF loading into a flat triangle list, and the voxeliser.
 // Internal to the library; the C entry point is SBR_ImportGLBFile (import.cpp).
 #pragma once
 
