@@ -81,4 +81,28 @@ inline uint32_t ByteSwap32(uint32_t X)
 #endif
 }
 
+// The low 21 bits of V moved to every third bit (bit i to bit 3i): one axis of a Morton code.
+inline uint64_t SpreadBits3(uint64_t V)
+{
+    V &= 0x1FFFFF;
+    V = (V | V << 32) & 0x1F00000000FFFFull;
+    V = (V | V << 16) & 0x1F0000FF0000FFull;
+    V = (V | V << 8) & 0x100F00F00F00F00Full;
+    V = (V | V << 4) & 0x10C30C30C30C30C3ull;
+    V = (V | V << 2) & 0x1249249249249249ull;
+    return V;
+}
+
+// The inverse of SpreadBits3: every third bit of V (bit 3i to bit i).
+inline uint32_t CompactBits3(uint64_t V)
+{
+    V &= 0x1249249249249249ull;
+    V = (V ^ (V >> 2)) & 0x10C30C30C30C30C3ull;
+    V = (V ^ (V >> 4)) & 0x100F00F00F00F00Full;
+    V = (V ^ (V >> 8)) & 0x1F0000FF0000FFull;
+    V = (V ^ (V >> 16)) & 0x1F00000000FFFFull;
+    V = (V ^ (V >> 32)) & 0x1FFFFF;
+    return uint32_t(V);
+}
+
 } // namespace sbr

@@ -4,8 +4,11 @@
 // (and KHR_mesh_quantization) allows is decoded.
 #include "import/gltf_internal.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <type_traits>
 
 namespace sbr {
 namespace import {
@@ -40,47 +43,34 @@ int TypeComponents(int Type)
     }
 }
 
+template <typename T>
+T Load(const uint8_t* P)
+{
+    T V;
+    std::memcpy(&V, P, sizeof V);
+    return V;
+}
+
+// An integer component, normalised to [0, 1] (unsigned) or [-1, 1] (signed) when Normalized.
+template <typename T>
+double Integer(const uint8_t* P, bool Normalized)
+{
+    const double V = double(Load<T>(P)), Max = double(std::numeric_limits<T>::max());
+    if (!Normalized) return V;
+    return std::is_signed<T>::value ? std::max(V / Max, -1.0) : V / Max;
+}
+
 // One component, normalised as the specification says when Normalized.
 double ReadComponent(const uint8_t* P, int Type, bool Normalized)
 {
     switch (Type)
     {
-    case TINYGLTF_COMPONENT_TYPE_BYTE:
-    {
-        int8_t V;
-        std::memcpy(&V, P, 1);
-        return Normalized ? std::max(double(V) / 127.0, -1.0) : double(V);
-    }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
-    {
-        uint8_t V;
-        std::memcpy(&V, P, 1);
-        return Normalized ? double(V) / 255.0 : double(V);
-    }
-    case TINYGLTF_COMPONENT_TYPE_SHORT:
-    {
-        int16_t V;
-        std::memcpy(&V, P, 2);
-        return Normalized ? std::max(double(V) / 32767.0, -1.0) : double(V);
-    }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
-    {
-        uint16_t V;
-        std::memcpy(&V, P, 2);
-        return Normalized ? double(V) / 65535.0 : double(V);
-    }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    {
-        uint32_t V;
-        std::memcpy(&V, P, 4);
-        return Normalized ? double(V) / 4294967295.0 : double(V);
-    }
-    default:
-    {
-        float V;
-        std::memcpy(&V, P, 4);
-        return double(V);
-    }
+    case TINYGLTF_COMPONENT_TYPE_BYTE: return Integer<int8_t>(P, Normalized);
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return Integer<uint8_t>(P, Normalized);
+    case TINYGLTF_COMPONENT_TYPE_SHORT: return Integer<int16_t>(P, Normalized);
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return Integer<uint16_t>(P, Normalized);
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return Integer<uint32_t>(P, Normalized);
+    default: return double(Load<float>(P));
     }
 }
 

@@ -328,7 +328,7 @@ size_t VoxeliseBrick(const BrickContext& C, size_t Task, BrickScratch& Ws, Brick
     const uint64_t Prefix = Code << C.LocalBits;
     const int SBits = C.SBits;
     size_t CB = 0, CE = 0; // the brick column's crossings
-    const uint64_t Bx = Compact3(Code), By = Compact3(Code >> 1), Bz = Compact3(Code >> 2);
+    const uint64_t Bx = CompactBits3(Code), By = CompactBits3(Code >> 1), Bz = CompactBits3(Code >> 2);
     if (C.Solid) C.Cols->Range(By * C.Bricks1 + Bx, CB, CE);
     if (It.Full) return FillFullBrick(C, Prefix, Bz, CB, CE, Ws, Out);
     const int64_t BrickSide = int64_t(1) << SBits;

@@ -21,28 +21,6 @@ namespace import {
 
 constexpr double kEps = 1e-6; // widening of candidate ranges (voxel units); the exact test decides
 
-inline uint64_t Spread3(uint64_t V)
-{
-    V &= 0x1FFFFF;
-    V = (V | V << 32) & 0x1F00000000FFFFull;
-    V = (V | V << 16) & 0x1F0000FF0000FFull;
-    V = (V | V << 8) & 0x100F00F00F00F00Full;
-    V = (V | V << 4) & 0x10C30C30C30C30C3ull;
-    V = (V | V << 2) & 0x1249249249249249ull;
-    return V;
-}
-inline uint64_t Morton(uint64_t X, uint64_t Y, uint64_t Z) { return Spread3(X) | Spread3(Y) << 1 | Spread3(Z) << 2; }
-inline uint32_t Compact3(uint64_t V)
-{
-    V &= 0x1249249249249249ull;
-    V = (V ^ (V >> 2)) & 0x10C30C30C30C30C3ull;
-    V = (V ^ (V >> 4)) & 0x100F00F00F00F00Full;
-    V = (V ^ (V >> 8)) & 0x1F0000FF0000FFull;
-    V = (V ^ (V >> 16)) & 0x1F00000000FFFFull;
-    V = (V ^ (V >> 32)) & 0x1FFFFF;
-    return uint32_t(V);
-}
-
 // Per-triangle quantities of the separating axis test.
 struct TriangleSetup
 {

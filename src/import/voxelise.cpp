@@ -381,7 +381,7 @@ sbr_result VoxeliseAll(const char* Function, const char* Path, const Mesh& M, co
     C.CellLevel = std::max(uint32_t(CBits), std::min<uint32_t>(D, 4));
     C.CellsPerBrick = 1u << (3 * (C.CellLevel - uint32_t(CBits)));
     C.InteriorNormal = SBR_PackNormal(sbrv3{0, 1, 0});
-    for (uint32_t I = 0; I < 32; ++I) C.Spread5[I] = uint32_t(Spread3(I));
+    for (uint32_t I = 0; I < 32; ++I) C.Spread5[I] = uint32_t(SpreadBits3(I));
     C.Pairs = Pairs.Pairs.data();
     C.Tasks = Tasks.data();
     C.Cols = &Cols;

@@ -4,6 +4,7 @@
 // The grid is cut into bricks of 32^3 voxels; a brick's Morton code is the prefix of its voxels'.
 #pragma once
 
+#include "core/bits.h"
 #include "import/import.h"
 #include "import/triangle_box.h"
 
@@ -16,6 +17,11 @@ namespace sbr {
 namespace import {
 
 constexpr int kBrickBits = 5; // 32 voxels per brick side
+
+inline uint64_t Morton(uint64_t X, uint64_t Y, uint64_t Z)
+{
+    return SpreadBits3(X) | SpreadBits3(Y) << 1 | SpreadBits3(Z) << 2;
+}
 
 // ---- surface pass 1: which triangles meet which bricks -------------------------------------------
 struct BrickPair
@@ -182,7 +188,7 @@ struct BrickContext
     uint32_t CellLevel = 0;     // level of the coarse cells of a full brick
     uint32_t CellsPerBrick = 0; // coarse cells in a full brick
     uint32_t InteriorNormal = 0;
-    uint32_t Spread5[32] = {};  // Spread3 of a local coordinate
+    uint32_t Spread5[32] = {};  // SpreadBits3 of a local coordinate
     const BrickPair* Pairs = nullptr;
     const BrickTask* Tasks = nullptr;
     const SolidColumns* Cols = nullptr;
