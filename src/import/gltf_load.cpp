@@ -310,17 +310,17 @@ struct Loader
         // Depth-first, iteratively; a node may appear once (glTF node graphs are forests), which
         // also rules out cycles.
         std::vector<char> Seen(G.nodes.size(), 0);
-        struct Item
+        struct PendingNode
         {
             int Node;
             Mat4 Parent;
             size_t Depth;
         };
-        std::vector<Item> Stack;
+        std::vector<PendingNode> Stack;
         for (auto It = Roots.rbegin(); It != Roots.rend(); ++It) Stack.push_back({*It, Identity(), 0});
         while (!Stack.empty())
         {
-            Item I = Stack.back();
+            PendingNode I = Stack.back();
             Stack.pop_back();
             if (I.Node < 0 || size_t(I.Node) >= G.nodes.size())
                 Throw(SBR_ERROR_CORRUPT, "node " + std::to_string(I.Node) + " does not exist");
