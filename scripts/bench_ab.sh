@@ -50,6 +50,22 @@ done
 for b in "$old_bin" "$new_bin"; do
   [ -x "$b" ] || { echo "bench_ab.sh: $b is not an executable" >&2; exit 2; }
 done
+# Each binary must load its own library (the build folder's RUNPATH; LD_LIBRARY_PATH would override it).
+unset LD_LIBRARY_PATH
+lib_of() { ldd "$1" 2>/dev/null | awk '/libsabre/ {print $3}' | xargs -r readlink -f; }
+old_lib=$(lib_of "$old_bin")
+new_lib=$(lib_of "$new_bin")
+if [ -n "$old_lib" ] && [ "$old_lib" = "$new_lib" ]; then
+  echo "bench_ab.sh: both binaries load $old_lib: nothing to compare" >&2
+  exit 2
+fi
+src_of() {   # the source tree and commit a build folder was configured from (best effort)
+  local c src
+  c=$(dirname "$1")/CMakeCache.txt
+  [ -f "$c" ] || { echo "?"; return; }
+  src=$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$c")
+  echo "$src at $(git -C "$src" log -1 --format=%h 2>/dev/null || echo '?')$(git -C "$src" diff --quiet HEAD 2>/dev/null || echo ' plus uncommitted changes')"
+}
 mesh=${SABRE_BENCH_MESH:-$root/../shared/data/meshes/bunny.glb}
 [ -f "$mesh" ] || { echo "bench_ab.sh: no mesh at $mesh (set SABRE_BENCH_MESH)" >&2; exit 2; }
 mesh=$(readlink -f "$mesh")
@@ -69,8 +85,9 @@ args_for() {
 
 {
   echo "date_utc: $(date -u +%Y-%m-%dT%H:%M:%SZ)"
-  echo "old: $old_bin ($(date -u -r "$old_bin" +%Y-%m-%dT%H:%MZ))"
-  echo "new: $new_bin ($(date -u -r "$new_bin" +%Y-%m-%dT%H:%MZ))"
+  echo "old: $old_bin (built $(date -u -r "$old_bin" +%Y-%m-%dT%H:%MZ) from $(src_of "$old_bin"))"
+  echo "new: $new_bin (built $(date -u -r "$new_bin" +%Y-%m-%dT%H:%MZ) from $(src_of "$new_bin"))"
+  echo "libraries: old ${old_lib:-static}, new ${new_lib:-static}"
   echo "host: $(uname -n), nproc $(nproc), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
   echo "uptime at start: $(uptime)"
   echo "protocol: rounds=$rounds reps=$reps, W1/W2 d 10,12, W4 d 12, W6 d 10 1280x720, W7; order old-new then new-old"
