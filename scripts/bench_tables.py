@@ -135,6 +135,20 @@ def skipped(lines):
     return [j for j in lines if j.get("skipped")]
 
 
+def depth_threads(sab, workload):
+    """(d, threads) of every line of one build workload, in order."""
+    for d in sorted({k[1] for k in sab if k[0] == workload}):
+        for t in sorted({k[2] for k in sab if k[0] == workload and k[1] == d}):
+            yield d, t
+
+
+def target(d, missing, met):
+    """The target column of W1 and W2: judged at TARGET_D only, met() when both sides are there."""
+    if d != TARGET_D:
+        return f"(d = {TARGET_D} only)"
+    return "n/a (no OpenVDB line)" if missing else met()
+
+
 def header(path):
     """One line from bench_compare.sh's machine.txt: date, commit, load before and after."""
     kv = {}
@@ -304,24 +318,18 @@ def main():
         p("| d | threads | Sabre build ms | OpenVDB tile build ms | OpenVDB LS build ms | Sabre / tile build | "
           "Sabre mem bytes | Sabre B/voxel | OpenVDB tile mem bytes | Sabre / tile mem | counts ok | target met |")
         p("|---|---|---|---|---|---|---|---|---|---|---|---|")
-        ds = sorted({k[1] for k in sab if k[0] == "W1_solid_sphere"})
-        for d in ds:
-            for t in sorted({k[2] for k in sab if k[0] == "W1_solid_sphere" and k[1] == d}):
-                s = sab.get(("W1_solid_sphere", d, t, None))
-                vt = vdb_tile.get(("W1_solid_sphere", d, 1, None))
-                vl = vdb_ls.get(("W1_solid_sphere", d, t, None))
-                rb = ratio(s.med("build_ms"), vt.med("build_ms") if vt else None)
-                rm = ratio(s.med("mem_bytes"), vt.med("mem_bytes") if vt else None)
-                ok = s.all_true("count_ok") and (vt is None or vt.all_true("count_ok"))
-                if d != TARGET_D:
-                    tgt = "(d = 12 only)"
-                elif rb is None or rm is None:
-                    tgt = "n/a (no OpenVDB line)"
-                else:
-                    tgt = f"{yes(rm <= 0.3 and rb <= 1.5)} (mem {yes(rm <= 0.3)}, build {yes(rb <= 1.5)})"
-                p(f"| {d} | {t} | {cell(s, 'build_ms')} | {cell(vt, 'build_ms')} | {cell(vl, 'build_ms')} | {fr(rb)} | "
-                  f"{cell(s, 'mem_bytes')} | {cell(s, 'bytes_per_voxel', 4)} | {cell(vt, 'mem_bytes')} | {fr(rm, 3)} | "
-                  f"{'yes' if ok else 'NO'} | {tgt} |")
+        for d, t in depth_threads(sab, "W1_solid_sphere"):
+            s = sab.get(("W1_solid_sphere", d, t, None))
+            vt = vdb_tile.get(("W1_solid_sphere", d, 1, None))
+            vl = vdb_ls.get(("W1_solid_sphere", d, t, None))
+            rb = ratio(s.med("build_ms"), vt.med("build_ms") if vt else None)
+            rm = ratio(s.med("mem_bytes"), vt.med("mem_bytes") if vt else None)
+            ok = s.all_true("count_ok") and (vt is None or vt.all_true("count_ok"))
+            tgt = target(d, None in (rb, rm),
+                         lambda: f"{yes(rm <= 0.3 and rb <= 1.5)} (mem {yes(rm <= 0.3)}, build {yes(rb <= 1.5)})")
+            p(f"| {d} | {t} | {cell(s, 'build_ms')} | {cell(vt, 'build_ms')} | {cell(vl, 'build_ms')} | {fr(rb)} | "
+              f"{cell(s, 'mem_bytes')} | {cell(s, 'bytes_per_voxel', 4)} | {cell(vt, 'mem_bytes')} | {fr(rm, 3)} | "
+              f"{'yes' if ok else 'NO'} | {tgt} |")
         p("")
 
     # ---- W2 ---------------------------------------------------------------------------------
@@ -333,23 +341,17 @@ def main():
         p("| d | threads | Sabre build ms | OpenVDB build ms | Sabre / OpenVDB build | Sabre ns/voxel | "
           "Sabre mem bytes | Sabre B/voxel | OpenVDB mem bytes | OpenVDB B/voxel | counts ok | target met |")
         p("|---|---|---|---|---|---|---|---|---|---|---|---|")
-        ds = sorted({k[1] for k in sab if k[0] == "W2_sphere_shell"})
-        for d in ds:
-            for t in sorted({k[2] for k in sab if k[0] == "W2_sphere_shell" and k[1] == d}):
-                s = sab.get(("W2_sphere_shell", d, t, None))
-                v = vdb_w2.get(("W2_sphere_shell", d, t, None))
-                rb = ratio(s.med("build_ms"), v.med("build_ms") if v else None)
-                bpv = s.med("bytes_per_voxel")
-                ok = s.all_true("count_ok") and (v is None or v.all_true("count_ok"))
-                if d != TARGET_D:
-                    tgt = "(d = 12 only)"
-                elif rb is None:
-                    tgt = "n/a (no OpenVDB line)"
-                else:
-                    tgt = f"{yes(bpv <= 1.5 and rb <= 1.0)} (B/voxel {yes(bpv <= 1.5)}, build {yes(rb <= 1.0)})"
-                p(f"| {d} | {t} | {cell(s, 'build_ms')} | {cell(v, 'build_ms')} | {fr(rb)} | {cell(s, 'ns_per_voxel', 2)} | "
-                  f"{cell(s, 'mem_bytes')} | {cell(s, 'bytes_per_voxel', 4)} | {cell(v, 'mem_bytes')} | "
-                  f"{cell(v, 'bytes_per_voxel', 4)} | {'yes' if ok else 'NO'} | {tgt} |")
+        for d, t in depth_threads(sab, "W2_sphere_shell"):
+            s = sab.get(("W2_sphere_shell", d, t, None))
+            v = vdb_w2.get(("W2_sphere_shell", d, t, None))
+            rb = ratio(s.med("build_ms"), v.med("build_ms") if v else None)
+            bpv = s.med("bytes_per_voxel")
+            ok = s.all_true("count_ok") and (v is None or v.all_true("count_ok"))
+            tgt = target(d, rb is None,
+                         lambda: f"{yes(bpv <= 1.5 and rb <= 1.0)} (B/voxel {yes(bpv <= 1.5)}, build {yes(rb <= 1.0)})")
+            p(f"| {d} | {t} | {cell(s, 'build_ms')} | {cell(v, 'build_ms')} | {fr(rb)} | {cell(s, 'ns_per_voxel', 2)} | "
+              f"{cell(s, 'mem_bytes')} | {cell(s, 'bytes_per_voxel', 4)} | {cell(v, 'mem_bytes')} | "
+              f"{cell(v, 'bytes_per_voxel', 4)} | {'yes' if ok else 'NO'} | {tgt} |")
         p("")
 
     w3_table(p, sab_lines, vdb_lines)
