@@ -24,6 +24,8 @@ import statistics
 import sys
 from collections import defaultdict
 
+from bench_tables import load   # JSON lines of one sabre_bench process
+
 WALL_LIMIT = 5.0      # percent either way
 INSTR_LIMIT = 2.0     # percent more instructions at most
 REFERENCE = {"insert": 1258, "delete": 684}   # 0602e54 as recorded in its commit message
@@ -39,19 +41,6 @@ METRICS = {
     "W3_edits": ([], ["active_after_insert", "active_after_delete", "mem_bytes_after_insert",
                       "mem_bytes_after_delete", "mem_bytes_after_compact", "count_ok"]),
 }
-
-
-def load(path):
-    out = []
-    with open(path) as f:
-        for raw in f:
-            raw = raw.strip()
-            if raw.startswith("{"):
-                try:
-                    out.append(json.loads(raw))
-                except json.JSONDecodeError:
-                    pass
-    return out
 
 
 def config(j):
