@@ -16,8 +16,9 @@
 #        W4  --d 12 --threads 1,2 --reps R             (far and close cameras)
 #        W6  --w6-d 10, 1280x720, depth and full shading (full adds the W5 bunny), 5 + 20 frames
 #        W7  --reps R                                  (geometry, and colour+normal)
-#      R = --reps (default 5). About 50 s per round on 2 cores, so 3 rounds take about 3 minutes
-#      with the callgrind runs, 5 rounds about 5.
+#      R = --reps (default 5). On 2 quiet cores about 45 s a round plus 20 s of callgrind:
+#      3 rounds about 2.5 min, 5 about 4, 8 about 6.5 (at load average 8, one round and the
+#      callgrind runs took 172 s).
 #   3. writes to DIR (default out/bench-ab-<UTC time>/): one .jsonl and .stderr per process,
 #      the callgrind outputs (cg_*.out), machine.txt (date, binaries, load before and after) and
 #      ab.md, scripts/bench_ab.py's tables (also printed). Exit status 1 when a process failed.
@@ -27,7 +28,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 
-usage() { sed -n '2,27p' "${BASH_SOURCE[0]}"; }
+usage() { awk 'NR > 1 && !/^#/ {exit} NR > 1' "${BASH_SOURCE[0]}"; }
 [ $# -ge 1 ] && { [ "$1" = -h ] || [ "$1" = --help ]; } && { usage; exit 0; }
 [ $# -ge 2 ] || { usage >&2; exit 2; }
 old_bin=$(readlink -f "$1")

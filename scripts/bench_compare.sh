@@ -18,6 +18,7 @@
 #
 # Options: --runs N (rounds), --reps N (per process; the peer's W3 takes it as --w3-reps),
 #   --peer-w1-reps N (OpenVDB's W1, whose level-set build dominates: default --reps),
+#   --no-w1-threads1 (OpenVDB's W1 level-set build at 2 threads only; its tile fill still runs),
 #   --w1-d MIN:MAX, --w2-d MIN:MAX (the peer takes ranges only), --w4-d LIST, --w5-d LIST (Sabre;
 #   the peer voxelises at 1024 = d 10 only), --w6-d LIST, --w6-sizes WxH,..., --w6-warmup N,
 #   --w6-frames N, --out DIR, --install-deps (apt-get the peers' packages; root).
@@ -44,6 +45,7 @@ cd "$root"
 runs=1
 reps=3
 peer_w1_reps=""
+peer_w1_args=()
 out=""
 quick=0
 install_deps=0
@@ -63,6 +65,7 @@ while [ $# -gt 0 ]; do
     --runs) runs=$2; shift 2 ;;
     --reps) reps=$2; shift 2 ;;
     --peer-w1-reps) peer_w1_reps=$2; shift 2 ;;
+    --no-w1-threads1) peer_w1_args=(--no-w1-threads1); shift ;;
     --out) out=$2; shift 2 ;;
     --quick) quick=1; shift ;;
     --install-deps) install_deps=1; shift ;;
@@ -77,7 +80,7 @@ while [ $# -gt 0 ]; do
     --w6-sizes) w6_sizes=$2; shift 2 ;;
     --w6-warmup) w6_warmup=$2; shift 2 ;;
     --w6-frames) w6_frames=$2; shift 2 ;;
-    -h|--help) sed -n '2,41p' "${BASH_SOURCE[0]}"; exit 0 ;;
+    -h|--help) awk 'NR > 1 && !/^#/ {exit} NR > 1' "${BASH_SOURCE[0]}"; exit 0 ;;
     *) echo "bench_compare.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -160,7 +163,7 @@ fi
   echo "nproc: $(nproc)"
   grep -m1 'model name' /proc/cpuinfo || true
   echo "uptime at start: $(uptime)"
-  echo "protocol: workloads=$workloads runs=$runs reps=$reps peer_w1_reps=$peer_w1_reps w1_d=$w1_d w2_d=$w2_d" \
+  echo "protocol: workloads=$workloads runs=$runs reps=$reps peer_w1_reps=$peer_w1_reps ${peer_w1_args[*]} w1_d=$w1_d w2_d=$w2_d" \
        "w4_d=$w4_d w5_d=$w5_d w6_d=$w6_d w6_sizes=$w6_sizes w6_frames=$w6_warmup+$w6_frames threads=1,2"
 } >"$out/machine.txt"
 cat "$out/machine.txt" >&2
@@ -181,7 +184,7 @@ for r in $(seq 1 "$runs"); do
     tag="round $r/$runs: $w"
     case $w in
       W1) run "$tag sabre" "sabre_W1_r$r" "$sabre_bin" --only W1 --d "$w1_d" --reps "$reps" --threads 1,2
-          run "$tag openvdb" "openvdb_W1_r$r" "$vdb_bin" --only W1 --w1-d "$w1_d" --reps "$peer_w1_reps" ;;
+          run "$tag openvdb" "openvdb_W1_r$r" "$vdb_bin" --only W1 --w1-d "$w1_d" --reps "$peer_w1_reps" "${peer_w1_args[@]}" ;;
       W2) run "$tag sabre" "sabre_W2_r$r" "$sabre_bin" --only W2 --d "$w2_d" --reps "$reps" --threads 1,2
           run "$tag openvdb" "openvdb_W2_r$r" "$vdb_bin" --only W2 --w2-d "$w2_d" --reps "$reps" ;;
       W3) run "$tag sabre" "sabre_W3_r$r" "$sabre_bin" --only W3 --reps "$reps"
