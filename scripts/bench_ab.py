@@ -186,6 +186,7 @@ def main():
     p("")
     p("| function | old Ir / calls | new Ir / calls | old per call | new per call | change | within +2%? |")
     p("|---|---|---|---|---|---|---|")
+    notes = []
     for op, fn in (("insert", "SBR_InsertVoxel"), ("delete", "SBR_DeleteVoxel")):
         (oi, oc), (ni, nc) = (callgrind(os.path.join(out_dir, f"cg_{s}_{op}.out"), fn) for s in ("old", "new"))
         if None in (oi, oc, ni, nc):
@@ -195,7 +196,12 @@ def main():
         ch = (pn / po - 1.0) * 100.0
         ok = "yes" if ch <= INSTR_LIMIT else "**no**"
         p(f"| {fn} | {oi:,} / {oc:,} | {ni:,} / {nc:,} | {po:,.1f} | {pn:,.1f} | {ch:+.2f}% | {ok} |")
+        if abs(po / REFERENCE[op] - 1.0) > 0.005:
+            notes.append(f"the old build gives {po:,.1f} per {op} here against the {REFERENCE[op]:,} recorded")
     p("")
+    if notes:
+        p("Note: " + "; ".join(notes) + " (another host or build: the same run's old and new are what compare).")
+        p("")
     w3 = [(w, c) for (w, c) in fixed if w == "W3_edits"]
     for w, c in w3:
         p(f"W3 results (counts, memory after inserts, deletes, compaction) old against new: {same_results(w, c)}.")
