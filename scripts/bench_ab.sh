@@ -16,9 +16,10 @@
 #        W4  --d 12 --threads 1,2 --reps R             (far and close cameras)
 #        W6  --w6-d 10, 1280x720, depth and full shading (full adds the W5 bunny), 5 + 20 frames
 #        W7  --reps R                                  (geometry, and colour+normal)
-#      R = --reps (default 5). On 2 quiet cores about 45 s a round plus 20 s of callgrind:
-#      3 rounds about 2.5 min, 5 about 4, 8 about 6.5 (at load average 8, one round and the
-#      callgrind runs took 172 s).
+#      R = --reps (default 5). On 2 quiet cores about 40 s a round plus 20 s of callgrind:
+#      3 rounds about 2.5 min, 7 about 5 (at load average 6-13, 2 rounds and the callgrind runs
+#      took 214 s). More rounds steady the medians: llvmpipe's frames (W6) and the short W1 d = 10
+#      and W7 timings are the noisiest rows.
 #   3. writes to DIR (default out/bench-ab-<UTC time>/): one .jsonl and .stderr per process,
 #      the callgrind outputs (cg_*.out), machine.txt (date, binaries, load before and after) and
 #      ab.md, scripts/bench_ab.py's tables (also printed). Exit status 1 when a process failed.
