@@ -9,6 +9,7 @@
 // every moved child is re-encoded for its new place (near only when its own children share the
 // new block) and its attribute run moves with it. Orphaned runs go to per-block free lists.
 #include "core/bits.h"
+#include "edit/allocator.h"
 #include "edit/edit.h"
 
 #include <algorithm>
@@ -233,36 +234,21 @@ struct Txn
         E.AllocBlock = B;
         return B;
     }
+    // The allocator's hook (allocator.h): blocks are snapshotted before their first change and
+    // the free-run links it overwrites are logged; limits are checked (full: kNone or a throw).
+    struct UndoWrites
+    {
+        Txn& T;
+        static constexpr bool kChecked = true;
+        void Touch(uint32_t Blk) { T.Touch(Blk); }
+        void NodeLink(Block&, uint32_t Blk, uint32_t Slot, uint32_t Word) { T.SetNode(NodeRef{Blk, Slot}, Word, false); }
+        void RecordLink(Block&, uint32_t Blk, uint32_t Word, uint32_t V) { T.SetRecWord(Blk, Word, V, false); }
+    };
     bool TryNodes(uint32_t Blk, uint32_t K, NodeRef& Out)
     {
-        Block* B = S.Blocks[Blk];
-        for (uint32_t M = K; M <= 8; ++M)
-        {
-            if (B->Edit.FreeNodes[M] == kNone) continue;
-            Touch(Blk);
-            const uint32_t Head = PopFreeNodes(*B, M);
-            B->Edit.WasteSlots -= K;
-            E.Waste -= K;
-            if (M > K)
-            {
-                uint32_t Rest = Head + K, R = M - K;
-                SetNode(NodeRef{Blk, Rest}, B->Edit.FreeNodes[R], false);
-                B->Edit.FreeNodes[R] = Rest;
-                B->Edit.FreeMask |= 1u << R;
-                B->Edit.FreeRuns[R] += 1;
-            }
-            Out = NodeRef{Blk, Head};
-            return true;
-        }
-        if (B->NextFreeSlot + K > kEntriesPerBlock) return false;
-        Touch(Blk);
-        uint32_t Slot = B->NextFreeSlot;
-        if (Attrs) B->AttrBase.resize(Slot + K);
-        if (E.Weights) B->Weight.resize(Slot + K);
-        B->NextFreeSlot = Slot + K;
-        E.Used += K;
+        const uint32_t Slot = TakeNodes(*S.Blocks[Blk], Blk, E, K, Attrs, E.Weights, UndoWrites{*this});
         Out = NodeRef{Blk, Slot};
-        return true;
+        return Slot != kNone;
     }
     // The block for a new branch of about Need slots: one that can take all of it, so that its
     // sibling arrays point to each other with near pointers.
@@ -281,37 +267,8 @@ struct Txn
         TryNodes(B, K, R);
         return R;
     }
-    uint32_t AllocFar(uint32_t Blk)
-    {
-        Touch(Blk);
-        Block* B = S.Blocks[Blk];
-        if (B->Edit.FreeFar == kNone && B->FarPtrs.size() > SBR_NODE_MAX_CHILD_PTR)
-            throw std::length_error("far pointer table of a block is full");
-        return TakeFarSlot(*B);
-    }
-    uint32_t AllocRecs(uint32_t Blk, uint32_t K)
-    {
-        Touch(Blk);
-        Block* B = S.Blocks[Blk];
-        for (uint32_t M = K; M <= 8; ++M)
-        {
-            uint32_t Head = B->Edit.FreeRecs[M];
-            if (Head == kNone) continue;
-            B->Edit.FreeRecs[M] = *RecWord(Blk, Head * RecWords);
-            B->Edit.WasteRecords -= K;
-            if (M > K)
-            {
-                uint32_t Rest = Head + K, R = M - K;
-                SetRecWord(Blk, Rest * RecWords, B->Edit.FreeRecs[R], false);
-                B->Edit.FreeRecs[R] = Rest;
-            }
-            return Head;
-        }
-        size_t Recs = B->AttrRecords.size() / S.AttrStride;
-        if (Recs + K > 0xFFFFFFF0u) throw std::length_error("attribute records of a block are full");
-        B->AttrRecords.resize((Recs + K) * S.AttrStride);
-        return uint32_t(Recs);
-    }
+    uint32_t AllocFar(uint32_t Blk) { return TakeFarSlot(*S.Blocks[Blk], Blk, UndoWrites{*this}); }
+    uint32_t AllocRecs(uint32_t Blk, uint32_t K) { return TakeRecords(*S.Blocks[Blk], Blk, RecWords, K, UndoWrites{*this}); }
     void FreeLater(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
     {
         if (Size) E.Frees.push_back(EditState::Pending{Kind, Blk, Index, Size});
@@ -1549,7 +1506,8 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
     }
     EditState& E = GetEditState(*S);
     NeedWeights(*S, E);
-    if (PointInsert(*S, E, V.X, V.Y, V.Z, P.V))
+    // The fast path first (fast_path.cpp); where it declines, nothing changed and the engine does it.
+    if (FastInsert(*S, E, V.X, V.Y, V.Z, P.V))
     {
         MaybeAutoCompact(*S);
         return SBR_OK;
@@ -1564,7 +1522,8 @@ sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
     EditState& E = GetEditState(*S);
     NeedWeights(*S, E);
     bool Removed = false;
-    if (PointDelete(*S, E, V.X, V.Y, V.Z, Removed))
+    // The fast path first (fast_path.cpp); where it declines, nothing changed and the engine does it.
+    if (FastDelete(*S, E, V.X, V.Y, V.Z, Removed))
     {
         if (Removed) MaybeAutoCompact(*S);
         return SBR_OK;

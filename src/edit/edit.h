@@ -1,14 +1,18 @@
 // Dynamic edits (report chapter 4): internal state shared by the edit module's files.
 //
-// Every edit runs as a transaction: writes to storage that existed before the edit are logged
-// (kind, block, index, old word) and each touched block's header is snapshotted once, so that an
-// exception (an allocation failure) rolls the scene back exactly. Runs orphaned by the edit are
-// freed only when it commits, so an edit never reuses storage it may have to restore.
+// Every edit is all or nothing. The general engine (edit.cpp) runs as a transaction: writes to
+// storage that existed before the edit are logged (kind, block, index, old word) and each touched
+// block's header is snapshotted once, so that an exception (an allocation failure) rolls the
+// scene back exactly; runs orphaned by the edit are freed only when it commits, so an edit never
+// reuses storage it may have to restore. The single-voxel fast path (fast_path.h) needs no log:
+// it reserves everything it can need before its first write. Both take storage from the one
+// allocator (allocator.h).
 #pragma once
 
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/scene.h"
+#include "edit/cell_table.h"
 
 namespace sbr {
 
@@ -46,31 +50,9 @@ inline uint64_t Morton8(int32_t X, int32_t Y, int32_t Z)
 inline uint32_t OctantAt(uint64_t M, uint32_t Bit) { return uint32_t(M >> (3 * Bit)) & 7u; }
 
 // Voxels in an octant of side 2^H (H < 21), as the float weights count them: a power of two,
-// converted exactly (std::ldexp was a tenth of the first attribute edit's weight fill).
+// converted exactly with a shift (std::ldexp costs far more, and the first attribute edit calls
+// this for every node).
 inline float OctantVoxels(uint32_t H) { return float(uint64_t(1) << (3 * H)); }
-
-// The node of level kLevel of every cell (side 2^(MaxDepth - kLevel)) of a scene, for the
-// single-voxel paths (point.cpp) of scenes without attributes: their descent starts there,
-// skipping the top levels with their far pointer hops and unpredictable branches. W3, interleaved
-// with the build before it: 621 -> 585 ns per insert, 396 -> 370 per delete (16 KB). Levels 5 and
-// 6 (128 KB, 1 MB) measured no better and worse: their rebuilds cost more than they save. Only
-// point.cpp keeps it exact, where it moves, makes or frees nodes of level <= kLevel, and so does
-// RefreshCells after the single-voxel edits the engine does; every other change of layout (a
-// brush, a compaction) drops it, and it is rebuilt once kRebuildAfter point edits have run
-// without it (a rebuild walks levels 0..kLevel: at most 4,681 nodes). Level 6 measured slower again
-// on 2026-12-22, with engine edits no longer dropping it (docs/PERFORMANCE.md).
-struct CellTable
-{
-    static constexpr uint32_t kLevel = 4, kSide = 1u << kLevel;
-    static constexpr uint32_t kRebuildAfter = 128;
-    static constexpr uint32_t kMaxBlocks = 1u << 17; // block << 15 | slot in 32 bits
-    Vec<uint32_t> Ref;                                // kSide^3 cells, x fastest: block << 15 | slot, or kNone
-    bool Valid = false;                               // Ref describes the tree
-    uint32_t Without = 0;                             // point edits since it was dropped
-    explicit CellTable(Memory* M) : Ref(HookAllocator<uint32_t>(M)) {}
-    static uint32_t Pack(NodeRef R) { return R.Blk << 15 | R.Slot; }
-    static NodeRef Unpack(uint32_t V) { return NodeRef{V >> 15, V & 0x7FFFu}; }
-};
 
 struct EditState
 {
@@ -93,7 +75,7 @@ struct EditState
     Vec<Pending> Frees;
     Vec<uint32_t> Changed; // blocks whose BlockEdit dirty ranges are set
     Vec<int32_t> RemovedBoxes; // leaf boxes (x, y, z, side) a remove brush emptied (exposed normals)
-    CellTable Cells;           // point.cpp's shortcut past the top levels
+    CellTable Cells;           // the fast path's shortcut past the top levels (cell_table.h)
     uint32_t Epoch = 0;
     uint32_t AllocBlock = kNone; // block new runs go to when the preferred one is full
     uint32_t RootChanged = 0, Relaid = 0;
@@ -126,8 +108,8 @@ inline void ListChanged(sbr_svo& S, EditState& E, uint32_t Blk)
     B->Edit.Listed = 1;
 }
 inline void WidenRange(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { R.Add(Lo, Hi); }
-// A write the single-voxel paths make without undo (their changes are all prepared first): nodes
-// [Lo, Hi) of block Blk join its dirty ranges; WriteNode stores one word and marks it.
+// A write the fast path makes without undo (its changes are all prepared first): nodes [Lo, Hi)
+// of block Blk join its dirty ranges; WriteNode stores one word and marks it.
 inline void MarkNodes(sbr_svo& S, EditState& E, uint32_t Blk, uint32_t Lo, uint32_t Hi)
 {
     ListChanged(S, E, Blk);
@@ -137,56 +119,6 @@ inline void WriteNode(sbr_svo& S, EditState& E, NodeRef N, uint32_t W)
 {
     S.Blocks[N.Blk]->Entries[N.Slot] = W;
     MarkNodes(S, E, N.Blk, N.Slot, N.Slot + 1);
-}
-
-// Per-block free lists: one per run length 1..8 of node slots and of attribute records, and one
-// of far pointer slots, each linked through the first word of its free places. Returning places
-// (the engine at commit, the single-voxel path at once) and taking a far pointer slot are the same
-// for both; taking runs differs (the engine logs its writes for undo).
-inline void PushFreeNodes(Block& B, EditState& E, uint32_t Slot, uint32_t K)
-{
-    B.Entries[Slot] = B.Edit.FreeNodes[K];
-    B.Edit.FreeNodes[K] = Slot;
-    B.Edit.FreeMask |= 1u << K;
-    B.Edit.FreeRuns[K] += 1;
-    B.Edit.WasteSlots += K;
-    E.Waste += K;
-}
-// Pops the first run of block B's free list of length M (not empty): its first slot. The
-// caller accounts the waste and returns what it does not use.
-inline uint32_t PopFreeNodes(Block& B, uint32_t M)
-{
-    const uint32_t Head = B.Edit.FreeNodes[M];
-    B.Edit.FreeNodes[M] = B.Entries[Head];
-    if (B.Edit.FreeNodes[M] == kNone) B.Edit.FreeMask &= ~(1u << M);
-    B.Edit.FreeRuns[M] -= 1;
-    return Head;
-}
-inline void PushFreeFar(Block& B, uint32_t I)
-{
-    B.FarPtrs[I] = FarPtr{kNone, B.Edit.FreeFar};
-    B.Edit.FreeFar = I;
-    B.Edit.WasteFarPtrs += 1;
-}
-inline void PushFreeRecs(Block& B, uint32_t RecWords, uint32_t First, uint32_t K)
-{
-    reinterpret_cast<uint32_t*>(B.AttrRecords.data())[size_t(First) * RecWords] = B.Edit.FreeRecs[K];
-    B.Edit.FreeRecs[K] = First;
-    B.Edit.WasteRecords += K;
-}
-// A far pointer slot: the head of the free list, else a new entry at the end of the table (the
-// caller makes sure the table may grow: 15-bit indices, and capacity where it must not throw).
-inline uint32_t TakeFarSlot(Block& B)
-{
-    const uint32_t I = B.Edit.FreeFar;
-    if (I != kNone)
-    {
-        B.Edit.FreeFar = B.FarPtrs[I].NodeOffset;
-        B.Edit.WasteFarPtrs -= 1;
-        return I;
-    }
-    B.FarPtrs.push_back(FarPtr{kNone, kNone});
-    return uint32_t(B.FarPtrs.size() - 1);
 }
 
 EditState& GetEditState(sbr_svo& S);       // creates it on first use (may throw)
@@ -216,24 +148,16 @@ uint64_t WastedSlots(const sbr_svo& S);
 bool Lookup(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, Val* V);
 bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& Packed);
 
-// Single-voxel fast paths (point.cpp). False: the general engine must do the edit, and nothing
-// changed. They change nothing until every allocation they need has succeeded (all or nothing
-// without an undo log). Delete sets Removed when the voxel was occupied, and re-derives the
-// normals of the neighbours it exposes (as the engine path does).
-bool PointInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V);
-bool PointDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed);
-// The cell table as a fresh walk of the tree gives it (Out: kSide^3 entries; may throw; the
-// scene has at most CellTable::kMaxBlocks blocks). FillCells writes the cells below node R of
-// level L (cell X, Y, Z of that level) into Out; false when one lies past kMaxBlocks.
-void BuildCells(const sbr_svo& S, Vec<uint32_t>& Out);
-bool FillCells(const sbr_svo& S, uint32_t* Out, NodeRef R, uint32_t L, uint32_t X, uint32_t Y, uint32_t Z);
+// Single-voxel edits try two paths, in this order: the fast path (fast_path.cpp), which edits
+// in place after one descent; when it declines (false: nothing changed), the general engine
+// (edit.cpp) as a one-voxel brush in a transaction. The fast path is all or nothing without an
+// undo log: it changes nothing until every allocation it needs has succeeded. It declines merging
+// eight leaves, splitting a coarse leaf, a block too full for its runs with no subtree small
+// enough to move out, and deletes in scenes that keep exposed normals (the engine's remove brush
+// re-derives them: one mechanism). FastDelete sets Removed when the voxel was occupied.
+bool FastInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V);
+bool FastDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed);
 inline void DropCells(EditState& E) { E.Cells.Valid = false; E.Cells.Without = 0; }
-// After the general engine edited the single voxel (X, Y, Z) (a transaction that committed): the
-// nodes of the table's level it can have made, moved or freed all lie below the voxel's node of
-// level kLevel - 1 (its sibling array is the only one of that level the edit can reallocate), or
-// below the deepest node above it that the edit kept. Those cells are found again; the table
-// stays valid (it drops itself when a node lies past kMaxBlocks).
-void RefreshCells(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z);
 
 // Summaries: count-weighted mean colour, normalised mean normal (as build.cpp's Summarise).
 struct Sum

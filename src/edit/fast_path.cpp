@@ -1,0 +1,349 @@
+// The single-voxel fast path's insert and delete (fast_path.h), their attribute bookkeeping, and
+// the entry points FastInsert and FastDelete (edit.h) that choose the instantiation.
+#include "edit/fast_path.h"
+
+namespace sbr {
+
+// ---- attributes along the path (kAttrs) ----
+
+// Summary and weight of the stored node at R on level Level, from its records (as the engine).
+template <bool kAttrs>
+Val FastPath<kAttrs>::Summary(NodeRef R, uint32_t Level, float& Weight)
+{
+    const Block* B = S.Blocks[R.Blk];
+    const uint32_t W = B->Entries[R.Slot], H = MaxDepth - Level - 1;
+    const NodeRef C = NonLeafMask(W) ? S.FirstChildOf(R, W) : NodeRef{0, 0};
+    uint32_t Base = B->AttrBase[R.Slot], Kid = 0;
+    Sum A;
+    Weight = 0;
+    for (uint32_t I = 0; I < 8; ++I)
+    {
+        if (!(OccupiedMask(W) >> I & 1u)) continue;
+        float Wi;
+        if (LeafMask(W) >> I & 1u)
+            Wi = OctantVoxels(H);
+        else
+            Wi = Weights ? S.Blocks[C.Blk]->Weight[C.Slot + Kid++] : 0.f;
+        Weight += Wi;
+        A.Add(S, Wi, GetVal(R.Blk, Base++));
+    }
+    return Summarise(S, A);
+}
+
+// Recomputes the weights and summaries of levels From up to the root (P.R[0..From] current).
+template <bool kAttrs>
+void FastPath<kAttrs>::UpdatePath(const DescentPath& P, uint32_t From)
+{
+    for (uint32_t J = From;; --J)
+    {
+        float Wt;
+        const Val V = Summary(P.R[J], J, Wt);
+        if (Weights) S.Blocks[P.R[J].Blk]->Weight[P.R[J].Slot] = Wt;
+        if (J == 0)
+        {
+            if (S.HasColour) S.RootAttr[0] = V.C;
+            if (S.HasNormal) S.RootAttr[1] = V.N;
+            E.RootChanged = 1;
+            return;
+        }
+        const NodeRef Up = P.R[J - 1];
+        PutVal(Up.Blk, RecOf(Up, S.Blocks[Up.Blk]->Entries[Up.Slot], P.Bit[J - 1]), V);
+    }
+}
+
+// Inserts a record (zeroed) at rank Rank into the K records of the node at R: in place when they
+// end the block's records, else as a new run of K + 1 (the old run freed).
+template <bool kAttrs>
+void FastPath<kAttrs>::GrowRecs(NodeRef R, uint32_t K, uint32_t Rank)
+{
+    Block* B = S.Blocks[R.Blk];
+    const uint32_t Old = B->AttrBase[R.Slot];
+    const bool AtTail = K && size_t(Old + K) * Stride == B->AttrRecords.size();
+    uint32_t New;
+    if (AtTail)
+    {
+        B->AttrRecords.resize(B->AttrRecords.size() + Stride);
+        New = Old;
+        std::memmove(Rec(R.Blk, New + Rank + 1), Rec(R.Blk, New + Rank), size_t(K - Rank) * Stride);
+    }
+    else
+    {
+        New = AllocRecs(R.Blk, K + 1);
+        std::memcpy(Rec(R.Blk, New), Rec(R.Blk, Old), size_t(Rank) * Stride);
+        std::memcpy(Rec(R.Blk, New + Rank + 1), Rec(R.Blk, Old + Rank), size_t(K - Rank) * Stride);
+        FreeRecs(R.Blk, Old, K);
+        B->AttrBase[R.Slot] = New;
+    }
+    std::memset(Rec(R.Blk, New + Rank), 0, Stride);
+    DirtyRecs(R.Blk, New, New + K + 1);
+    DirtyNodes(R.Blk, R.Slot, R.Slot + 1);
+}
+
+// Removes the record of rank Rank from the K records of the node at R (the last one freed).
+template <bool kAttrs>
+void FastPath<kAttrs>::ShrinkRecs(NodeRef R, uint32_t K, uint32_t Rank)
+{
+    const uint32_t Base = S.Blocks[R.Blk]->AttrBase[R.Slot];
+    std::memmove(Rec(R.Blk, Base + Rank), Rec(R.Blk, Base + Rank + 1), size_t(K - 1 - Rank) * Stride);
+    FreeRecs(R.Blk, Base + K - 1, 1);
+    if (K > 1) DirtyRecs(R.Blk, Base + Rank, Base + K - 1);
+}
+
+// ---- insert ----
+
+// The voxel lies in a leaf already (attribute scenes): same attributes, or a voxel to repaint.
+template <bool kAttrs>
+bool FastPath<kAttrs>::Repaint(DescentPath& P, uint32_t L, Val V)
+{
+    const NodeRef N = P.R[L];
+    const uint32_t R = RecOf(N, P.W[L], P.Bit[L]);
+    if (GetVal(N.Blk, R) == V) return true;
+    if (L + 1 != MaxDepth) return false; // a coarse leaf to split
+    ReserveChanges();
+    PutVal(N.Blk, R, V);
+    UpdatePath(P, L);
+    return true;
+}
+
+// The voxel's octant of the deepest node P.R[L] is empty: it becomes a leaf.
+template <bool kAttrs>
+bool FastPath<kAttrs>::SetVoxelBit(DescentPath& P, uint32_t L, Val V)
+{
+    const NodeRef N = P.R[L];
+    const uint32_t W = P.W[L], Bit = P.Bit[L], Occ = OccupiedMask(W);
+    if ((LeafMask(W) | Bit) == 0xFFu && L > 0) return false; // eight leaves: the engine merges them
+    if constexpr (kAttrs) Reserve(N.Blk, 0, PopCount(Occ) + 1, 0);
+    ReserveChanges();
+    // Nothing below throws.
+    const uint32_t Word = W | Bit | Bit << SBR_NODE_OCCUPIED_SHIFT;
+    SetNode(N, Word);
+    if constexpr (kAttrs)
+    {
+        GrowRecs(N, PopCount(Occ), PopCount(Occ & (Bit - 1u)));
+        PutVal(N.Blk, RecOf(N, Word, Bit), V);
+        UpdatePath(P, L);
+    }
+    return true;
+}
+
+// The chain below a new branch in block Ba: one-child nodes of levels L+1 .. MaxDepth-1, the
+// first at slot At (in the grown array, marked with it), the others single runs; the last holds
+// the voxel as a leaf (with attributes V). Attribute scenes record the chain in P.
+template <bool kAttrs>
+SBR_ALWAYS_INLINE void FastPath<kAttrs>::HangChain(DescentPath& P, uint32_t L, Block* BA, uint32_t Ba, uint32_t At, Val V)
+{
+    auto Records = [&](uint32_t J, uint32_t B, bool Last) {
+        P.R[J] = NodeRef{Ba, At};
+        P.Bit[J] = uint8_t(B);
+        const uint32_t R = AllocRecs(Ba, 1);
+        BA->AttrBase[At] = R;
+        std::memset(Rec(Ba, R), 0, Stride);
+        if (Last) PutVal(Ba, R, V);
+        else DirtyRecs(Ba, R, R + 1);
+        if (Weights) BA->Weight[At] = 1.f;
+    };
+    for (uint32_t J = L + 1;; ++J)
+    {
+        const uint32_t B = 1u << OctantAt(P.M, MaxDepth - 1 - J);
+        if (J + 1 == MaxDepth)
+        {
+            BA->Entries[At] = MakeNode(B, B, 0, false);
+            if (J > L + 1) DirtyNodes(Ba, At, At + 1);
+            if constexpr (kAttrs) Records(J, B, true);
+            return;
+        }
+        const uint32_t Next = AllocSlots(BA, Ba, 1);
+        BA->Entries[At] = MakeNode(0, B, Next, false);
+        if (J > L + 1) DirtyNodes(Ba, At, At + 1);
+        if constexpr (kAttrs) Records(J, B, false);
+        At = Next;
+    }
+}
+
+template <bool kAttrs>
+template <bool kFromCell>
+SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Insert(int32_t X, int32_t Y, int32_t Z, Val V)
+{
+    RoomTried Tried;
+    for (;;)
+    {
+        DescentPath P;
+        const uint32_t L = Descend<kFromCell>(X, Y, Z, P);
+        if (kFromCell && L == kNone) return InsertFromRoot(S, E, X, Y, Z, V);
+        const uint32_t W = P.W[L], Bit = P.Bit[L];
+        const NodeRef N = P.R[L];
+        if (OccupiedMask(W) & Bit) // a leaf already
+        {
+            if constexpr (kAttrs) return Repaint(P, L, V);
+            else return true;
+        }
+        if (L + 1 == MaxDepth) return SetVoxelBit(P, L, V);
+        // A new branch: N's array grows by one (in its block), with a chain of one-child nodes
+        // below. (A near pointer means the same block: N.Blk != Ba only behind N's far pointer.)
+        const uint32_t NL = NonLeafMask(W), K = PopCount(NL), Chain = MaxDepth - 1 - L;
+        const NodeRef Old = K ? S.FirstChildOf(N, W) : NodeRef{N.Blk, kNone};
+        const uint32_t Ba = Old.Blk;
+        Block* BA = S.Blocks[Ba];
+        const bool Tail = K && Old.Slot + K == BA->NextFreeSlot && BA->NextFreeSlot < kEntriesPerBlock;
+        if (K) Prefetch(BA, Old.Slot);
+        PrefetchFree(BA, K + 1);
+        if (Chain > 2 && BA->Edit.FreeRuns[1] > 1) PrefetchSingles(BA); // the chain takes two singles or more
+        else if (Chain > 1) PrefetchFree(BA, 1);
+        uint8_t Seq[SBR_MAX_DEPTH + 2];
+        const size_t NS = InsertRuns(Tail ? 0 : K + 1, Chain, Seq);
+        if (TailUse(BA, Seq, NS) + (Tail ? 1u : 0u) > kEntriesPerBlock - BA->NextFreeSlot)
+        {
+            if constexpr (kFromCell) return InsertFromRoot(S, E, X, Y, Z, V); // making room needs the path from the root
+            if (!MakeRoom(X, Y, Z, P, L, Tried)) return false;
+            continue; // the path moved: descend again
+        }
+        if constexpr (kAttrs)
+        {
+            const uint32_t Occ = OccupiedMask(W);
+            if (N.Blk == Ba)
+                Reserve(Ba, K + Chain, Chain + PopCount(Occ) + 1, 0);
+            else
+            {
+                Reserve(Ba, K + Chain, Chain, 0);
+                Reserve(N.Blk, 0, PopCount(Occ) + 1, 0);
+            }
+        }
+        ReserveChanges();
+        // Nothing below throws.
+        const uint32_t Rank = PopCount(NL & (Bit - 1u));
+        uint32_t Arr;
+        if (Tail)
+        {
+            Arr = Old.Slot;
+            ExtendTail(*BA, E, 1, kAttrs, kAttrs && Weights);
+            for (uint32_t I = K; I > Rank; --I) Shift(BA, Arr + I - 1, Arr + I);
+        }
+        else
+        {
+            Arr = AllocSlots(BA, Ba, K + 1);
+            for (uint32_t I = 0; I < Rank; ++I) Shift(BA, Old.Slot + I, Arr + I);
+            for (uint32_t I = Rank; I < K; ++I) Shift(BA, Old.Slot + I, Arr + I + 1);
+            if (K) FreeSlots(Ba, Old.Slot, K);
+        }
+        DirtyNodes(Ba, Arr, Arr + K + 1);
+        HangChain(P, L, BA, Ba, Arr + Rank, V);
+        // N itself: a near pointer, or its far pointer (to another block) re-aimed.
+        const uint32_t OldFar = K && IsFar(W) ? ChildPtr(W) : kNone;
+        SetNode(N, Encode(N, LeafMask(W), OccupiedMask(W) | Bit, NodeRef{Ba, Arr}, OldFar));
+        // Nodes of the table's level moved or appeared (never below a cell: L >= kLevel there).
+        if (!kFromCell && L + 1 <= CellTable::kLevel && Tracking())
+        {
+            if (L + 1 == CellTable::kLevel) PutSiblings(X, Y, Z, NL | Bit, NodeRef{Ba, Arr}); // the array moved
+            else // a new cell: the chain's node of the table's level
+            {
+                uint32_t C = Arr + Rank;
+                for (uint32_t J = L + 1; J < CellTable::kLevel; ++J) C = ChildPtr(BA->Entries[C]);
+                PutCell(CellOf(X, Y, Z), NodeRef{Ba, C});
+            }
+        }
+        if constexpr (kAttrs)
+        {
+            const uint32_t Occ = OccupiedMask(W);
+            GrowRecs(N, PopCount(Occ), PopCount(Occ & (Bit - 1u)));
+            UpdatePath(P, MaxDepth - 1);
+        }
+        return true;
+    }
+}
+
+// ---- delete ----
+
+template <bool kAttrs>
+template <bool kFromCell>
+SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Delete(int32_t X, int32_t Y, int32_t Z, bool& Removed)
+{
+    DescentPath P;
+    const uint32_t L = Descend<kFromCell>(X, Y, Z, P);
+    if (kFromCell && L == kNone) return DeleteFromRoot(S, E, X, Y, Z, Removed);
+    if (!(OccupiedMask(P.W[L]) & P.Bit[L])) return true;   // empty already
+    if (L + 1 != MaxDepth) return false;                    // a coarse leaf to split
+    // J: the deepest node that keeps a child; the ones below it empty and go (the root stays).
+    uint32_t J = L;
+    while (OccupiedMask(P.W[J]) == P.Bit[J])
+    {
+        if (J == P.Top)
+        {
+            if constexpr (kFromCell) return DeleteFromRoot(S, E, X, Y, Z, Removed); // the cell's node empties: the table changes
+            break;
+        }
+        --J;
+    }
+    ReserveChanges();
+    // Nothing below throws.
+    for (uint32_t I = J + 2; I <= L; ++I) // the one-node arrays of the emptied nodes, and their far pointers
+    {
+        FreeSlots(P.R[I].Blk, P.R[I].Slot, 1);
+        if (IsFar(P.W[I - 1])) FreeFar(P.R[I - 1].Blk, ChildPtr(P.W[I - 1]));
+    }
+    if constexpr (kAttrs)
+        for (uint32_t I = L; I > J; --I) FreeRecs(P.R[I].Blk, S.Blocks[P.R[I].Blk]->AttrBase[P.R[I].Slot], 1);
+    const uint32_t Wj = P.W[J], B = P.Bit[J];
+    uint32_t Word = Wj & ~(B | B << SBR_NODE_OCCUPIED_SHIFT);
+    if (J < L) // node J loses the stored child of octant B
+    {
+        const uint32_t NL = NonLeafMask(Wj), K = PopCount(NL), Rank = PopCount(NL & (B - 1u));
+        const NodeRef A = S.FirstChildOf(P.R[J], Wj);
+        Block* BA = S.Blocks[A.Blk];
+        if (K == 1)
+        {
+            FreeSlots(A.Blk, A.Slot, 1);
+            if (IsFar(Wj)) FreeFar(P.R[J].Blk, ChildPtr(Wj));
+            Word &= SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK;
+        }
+        else
+        {
+            for (uint32_t I = Rank; I + 1 < K; ++I) Shift(BA, A.Slot + I + 1, A.Slot + I);
+            FreeSlots(A.Blk, A.Slot + K - 1, 1);
+            DirtyNodes(A.Blk, A.Slot + Rank, A.Slot + K - 1);
+        }
+        // The nodes of levels J+1..L went: the table's cell may have gone, its siblings moved
+        // (never below a cell: J >= kLevel there).
+        if (!kFromCell && J + 1 <= CellTable::kLevel && Tracking())
+        {
+            E.Cells.Ref[CellOf(X, Y, Z)] = kNone;
+            if (J + 1 == CellTable::kLevel && K > 1) PutSiblings(X, Y, Z, NL & ~B, A);
+        }
+    }
+    SetNode(P.R[J], Word);
+    if constexpr (kAttrs)
+    {
+        ShrinkRecs(P.R[J], PopCount(OccupiedMask(Wj)), PopCount(OccupiedMask(Wj) & (B - 1u)));
+        UpdatePath(P, J);
+    }
+    Removed = true;
+    return true;
+}
+
+template <bool kAttrs>
+SBR_NOINLINE bool FastPath<kAttrs>::InsertFromRoot(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V)
+{
+    return FastPath(S, E).Insert<false>(X, Y, Z, V);
+}
+template <bool kAttrs>
+SBR_NOINLINE bool FastPath<kAttrs>::DeleteFromRoot(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed)
+{
+    return FastPath(S, E).Delete<false>(X, Y, Z, Removed);
+}
+
+// ---- entry points (edit.h) ----
+
+bool FastInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V)
+{
+    if (!S.AttrStride) return FastPath<false>(S, E).Insert<true>(X, Y, Z, V);
+    return FastPath<true>(S, E).Insert<false>(X, Y, Z, V);
+}
+
+bool FastDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed)
+{
+    if (!S.AttrStride) return FastPath<false>(S, E).Delete<true>(X, Y, Z, Removed);
+    // The exposed neighbours' normals: the engine's one-voxel remove brush re-derives them.
+    if (S.HasNormal && E.NeighbourNormals) return false;
+    return FastPath<true>(S, E).Delete<false>(X, Y, Z, Removed);
+}
+
+} // namespace sbr
