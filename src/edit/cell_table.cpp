@@ -37,7 +37,7 @@ void RefreshCells(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z)
     constexpr uint32_t Level = CellTable::kLevel, Side = CellTable::kSide;
     if (!E.Cells.Valid) return;
     // From the root to the voxel's node of level Level - 1, or to the first level whose octant
-    // holds no stored node (a leaf or empty: no cells below it now).
+    // holds no stored node (a leaf or empty: no cells below it after the edit).
     const uint32_t Sh = S.MaxDepth - Level;
     const uint32_t Cx = uint32_t(X) >> Sh, Cy = uint32_t(Y) >> Sh, Cz = uint32_t(Z) >> Sh; // the voxel's cell
     NodeRef R = S.Root;

@@ -7,7 +7,7 @@
 // of level <= kLevel, and RefreshCells does after a single-voxel edit of the engine; every other
 // change of layout (a brush, a compaction) drops it. It is rebuilt once kRebuildAfter fast-path
 // edits have run without it (a rebuild walks levels 0..kLevel: at most 4,681 nodes), so a burst
-// of brushes does not pay a rebuild after each. Level 4 (16 KB) is the measured best: a deeper
+// of brushes does not pay a rebuild after each. Level 4 (16 KB) is the best trade: a deeper
 // table costs more in rebuilds than it saves in descents (docs/PERFORMANCE.md).
 #pragma once
 
