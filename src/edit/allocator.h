@@ -18,6 +18,7 @@
 #include "core/bits.h"
 #include "edit/edit.h"
 
+#include <cstring>
 #include <stdexcept>
 #include <type_traits>
 
@@ -94,6 +95,33 @@ inline uint32_t TakeNodes(Block& B, uint32_t Blk, EditState& E, uint32_t K, bool
     if (std::decay_t<Writes>::kChecked && B.NextFreeSlot + K > kEntriesPerBlock) return kNone;
     W.Touch(Blk);
     return ExtendTail(B, E, K, Attrs, Weights);
+}
+
+// The tail slots that runs of the lengths Seq[0..N), taken in that order by TakeNodes, take in
+// block B: the same choices, made on the counts of free runs alone (nothing changes), so that a
+// caller knows beforehand whether the block has room.
+inline uint32_t TailUse(const Block& B, const uint8_t* Seq, size_t N)
+{
+    uint32_t Cnt[9], T = 0, Has = B.Edit.FreeMask & 0x1FEu; // Has: bit M set while runs of length M are left
+    std::memcpy(Cnt, B.Edit.FreeRuns, sizeof(Cnt));
+    for (size_t I = 0; I < N; ++I)
+    {
+        const uint32_t K = Seq[I], Fit = Has >> K << K;
+        if (!Fit)
+        {
+            T += K;
+            continue;
+        }
+        const uint32_t M = LowBit32(Fit);
+        if (!--Cnt[M]) Has &= ~(1u << M);
+        if (M > K)
+        {
+            const uint32_t R = M - K;
+            Cnt[R] += 1;
+            Has |= 1u << R;
+        }
+    }
+    return T;
 }
 
 // ---- attribute record runs (RecWords 32-bit words each) ----

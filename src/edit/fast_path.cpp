@@ -191,7 +191,7 @@ SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Insert(int32_t X, int32_t Y, int32_t Z,
         else if (Chain > 1) PrefetchFree(BA, 1);
         uint8_t Seq[SBR_MAX_DEPTH + 2];
         const size_t NS = InsertRuns(Tail ? 0 : K + 1, Chain, Seq);
-        if (TailUse(BA, Seq, NS) + (Tail ? 1u : 0u) > kEntriesPerBlock - BA->NextFreeSlot)
+        if (TailUse(*BA, Seq, NS) + (Tail ? 1u : 0u) > kEntriesPerBlock - BA->NextFreeSlot)
         {
             if constexpr (kFromCell) return InsertFromRoot(S, E, X, Y, Z, V); // making room needs the path from the root
             if (!MakeRoom(X, Y, Z, P, L, Tried)) return false;

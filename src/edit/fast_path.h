@@ -213,31 +213,6 @@ struct FastPath
     void ReserveChanges() { Room(E.Changed, S.Blocks.size() + 1); }
 
     // ---- runs of slots, records and far pointers (allocator.h; never throw once reserved) ----
-    // Tail slots that runs of the lengths Seq[0..N) take in block B, taken in that order by
-    // TakeNodes (smallest free run that fits, split; else the tail).
-    static uint32_t TailUse(const Block* B, const uint8_t* Seq, size_t N)
-    {
-        uint32_t Cnt[9], T = 0, Has = B->Edit.FreeMask & 0x1FEu; // Has: bit M set while runs of length M are left
-        std::memcpy(Cnt, B->Edit.FreeRuns, sizeof(Cnt));
-        for (size_t I = 0; I < N; ++I)
-        {
-            const uint32_t K = Seq[I], Fit = Has >> K << K;
-            if (!Fit)
-            {
-                T += K;
-                continue;
-            }
-            const uint32_t M = LowBit32(Fit);
-            if (!--Cnt[M]) Has &= ~(1u << M);
-            if (M > K)
-            {
-                const uint32_t R = M - K;
-                Cnt[R] += 1;
-                Has |= 1u << R;
-            }
-        }
-        return T;
-    }
     // The runs an insert takes: its array (Array slots, 0: grown in place) and its chain.
     static size_t InsertRuns(uint32_t Array, uint32_t Chain, uint8_t* Seq)
     {

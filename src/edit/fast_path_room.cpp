@@ -213,7 +213,7 @@ bool FastPath<kAttrs>::Evict(int32_t X, int32_t Y, int32_t Z, const DescentPath&
             if (I == kNone || I == Ba || I >= S.Blocks.size() || !FarRoom(I, C.Far + 2)) continue;
             const Block* B = S.Blocks[I];
             const uint32_t Tail = kEntriesPerBlock - B->NextFreeSlot;
-            if (Tail < C.Slots + kEntriesPerBlock / 16 || TailUse(B, Seq, NS) > Tail - C.Slots) continue;
+            if (Tail < C.Slots + kEntriesPerBlock / 16 || TailUse(*B, Seq, NS) > Tail - C.Slots) continue;
             Bn = I;
             break;
         }
