@@ -65,6 +65,8 @@ struct SubtreeSize
     uint32_t Slots = 0, Recs = 0, Far = 0;
 };
 
+// One single-voxel edit of a scene with (kAttrs) or without attribute records: made for one
+// Insert or Delete call (FastInsert, FastDelete).
 template <bool kAttrs>
 struct FastPath
 {
