@@ -74,7 +74,7 @@ TEST(Edit, PropertyGeometry) { PropertyRun(7, false, false, 200000, 1000, 42, 0)
 TEST(Edit, PropertyAttributes) { PropertyRun(7, true, true, 60000, 1000, 7, 0); }
 TEST(Edit, PropertyNoAutoCompaction) { PropertyRun(6, true, false, 20000, 500, 9, -1); }
 
-// Single-voxel edits only (no brush, so the cell table of point.cpp stays in use): a sphere shell,
+// Single-voxel edits only (no brush, so the fast path's cell table stays in use): a sphere shell,
 // then random inserts and deletes, uniform and clustered (so arrays at the table's level grow,
 // shrink and empty, and full blocks make the edits move subtrees). The validator compares the
 // table with a fresh walk whenever it is in use; the grid checks what the edits did.
@@ -137,7 +137,7 @@ TEST(Edit, PointEditsKeepTheCellTable)
 }
 
 // An empty geometry scene of depth 7, its dense grid beside it, and 300 scattered voxels inserted
-// one by one (so that point.cpp's cell table gets built).
+// one by one (so that the fast path's cell table gets built).
 struct TabledScene
 {
     static constexpr uint32_t D = 7;
@@ -192,7 +192,7 @@ TEST(Edit, EngineVoxelEditsKeepTheCellTable)
 // (its last stored child goes, with its pointer: far ones too, in the tiny-block build). Boxes of
 // side 2 and 4 merge into coarse leaves (the engine); voxels in the seven other octants hang branches
 // beside each (arrays that grow, and with tiny blocks move to other blocks); deleting them empties
-// one or two levels below the node (geometry-only scenes: point.cpp's lean delete).
+// one or two levels below the node (geometry-only scenes: the fast path's delete from the cell table).
 TEST(Edit, DeletesBesideCoarseLeaves)
 {
     TabledScene T;

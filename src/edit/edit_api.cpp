@@ -3,9 +3,10 @@
 // a check fails.
 //
 // The paths an edit takes, in order:
-//  - a single voxel: the fast path of point.cpp (PointInsert / PointDelete) when it applies (it
-//    changes nothing when it declines), else the general engine (engine.cpp) in a transaction,
-//    as a one-voxel shape; a delete there refreshes the normals it exposes as a remove brush does;
+//  - a single voxel: the fast path (fast_path.cpp: FastInsert / FastDelete) when it applies (it
+//    changes nothing when it declines; it declines deletes that expose normals), else the general
+//    engine (engine.cpp) in a transaction, as a one-voxel shape; a delete there refreshes the
+//    normals it exposes as a remove brush does;
 //  - a brush: the general engine in a transaction (RunBrush), then, for a remove in a scene with
 //    normals, the exposed-normal refresh (exposed_normals.cpp) in the same transaction;
 //  - after either, an automatic compaction when the waste is over the scene's limit (compact.cpp).
@@ -79,7 +80,8 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
     }
     EditState& E = GetEditState(*S);
     NeedWeights(*S, E);
-    if (PointInsert(*S, E, V.X, V.Y, V.Z, P.V))
+    // The fast path first (fast_path.cpp); where it declines, nothing changed and the engine does it.
+    if (FastInsert(*S, E, V.X, V.Y, V.Z, P.V))
     {
         MaybeAutoCompact(*S);
         return SBR_OK;
@@ -96,7 +98,8 @@ sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
     EditState& E = GetEditState(*S);
     NeedWeights(*S, E);
     bool Removed = false;
-    if (PointDelete(*S, E, V.X, V.Y, V.Z, Removed))
+    // The fast path first (fast_path.cpp); where it declines, nothing changed and the engine does it.
+    if (FastDelete(*S, E, V.X, V.Y, V.Z, Removed))
     {
         if (Removed) MaybeAutoCompact(*S);
         return SBR_OK;

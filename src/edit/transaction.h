@@ -8,6 +8,7 @@
 // writes. Commit, Rollback and the block snapshot are in transaction.cpp.
 #pragma once
 
+#include "edit/allocator.h"
 #include "edit/engine.h"
 
 #include <cstring>
@@ -142,38 +143,22 @@ struct Transaction
         E.AllocBlock = B;
         return B;
     }
-    // K consecutive node slots in block Blk: the shortest free run of at least K (the rest of it
-    // goes back to its list), else the block's end; false when neither has room.
+    // The allocator's hook (allocator.h): blocks are snapshotted before their first change and
+    // the free-run links it overwrites are logged; limits are checked (full: kNone or a throw).
+    struct UndoWrites
+    {
+        Transaction& T;
+        static constexpr bool kChecked = true;
+        void Touch(uint32_t Blk) { T.Touch(Blk); }
+        void NodeLink(Block&, uint32_t Blk, uint32_t Slot, uint32_t Word) { T.SetNode(NodeRef{Blk, Slot}, Word, false); }
+        void RecordLink(Block&, uint32_t Blk, uint32_t Word, uint32_t V) { T.SetRecWord(Blk, Word, V, false); }
+    };
+    // K consecutive node slots in block Blk (allocator.h's TakeNodes); false when it has no room.
     bool TryNodes(uint32_t Blk, uint32_t K, NodeRef& Out)
     {
-        Block* B = S.Blocks[Blk];
-        for (uint32_t M = K; M <= 8; ++M)
-        {
-            if (B->Edit.FreeNodes[M] == kNone) continue;
-            Touch(Blk);
-            const uint32_t Head = PopFreeNodes(*B, M);
-            B->Edit.WasteSlots -= K;
-            E.Waste -= K;
-            if (M > K)
-            {
-                uint32_t Rest = Head + K, R = M - K;
-                SetNode(NodeRef{Blk, Rest}, B->Edit.FreeNodes[R], false);
-                B->Edit.FreeNodes[R] = Rest;
-                B->Edit.FreeMask |= 1u << R;
-                B->Edit.FreeRuns[R] += 1;
-            }
-            Out = NodeRef{Blk, Head};
-            return true;
-        }
-        if (B->NextFreeSlot + K > kEntriesPerBlock) return false;
-        Touch(Blk);
-        uint32_t Slot = B->NextFreeSlot;
-        if (Attrs) B->AttrBase.resize(Slot + K);
-        if (E.Weights) B->Weight.resize(Slot + K);
-        B->NextFreeSlot = Slot + K;
-        E.Used += K;
+        const uint32_t Slot = TakeNodes(*S.Blocks[Blk], Blk, E, K, Attrs, E.Weights, UndoWrites{*this});
         Out = NodeRef{Blk, Slot};
-        return true;
+        return Slot != kNone;
     }
     // The block for a new branch of about Need slots: one that can take all of it, so that its
     // sibling arrays point to each other with near pointers.
@@ -195,39 +180,9 @@ struct Transaction
         return R;
     }
     // A far pointer slot of block Blk (throws when its 15-bit table is full).
-    uint32_t AllocFar(uint32_t Blk)
-    {
-        Touch(Blk);
-        Block* B = S.Blocks[Blk];
-        if (B->Edit.FreeFar == kNone && B->FarPtrs.size() > SBR_NODE_MAX_CHILD_PTR)
-            throw std::length_error("far pointer table of a block is full");
-        return TakeFarSlot(*B);
-    }
-    // K consecutive attribute records of block Blk: the shortest free run of at least K, else
-    // the end of its records.
-    uint32_t AllocRecs(uint32_t Blk, uint32_t K)
-    {
-        Touch(Blk);
-        Block* B = S.Blocks[Blk];
-        for (uint32_t M = K; M <= 8; ++M)
-        {
-            uint32_t Head = B->Edit.FreeRecs[M];
-            if (Head == kNone) continue;
-            B->Edit.FreeRecs[M] = *RecWord(Blk, Head * RecWords);
-            B->Edit.WasteRecords -= K;
-            if (M > K)
-            {
-                uint32_t Rest = Head + K, R = M - K;
-                SetRecWord(Blk, Rest * RecWords, B->Edit.FreeRecs[R], false);
-                B->Edit.FreeRecs[R] = Rest;
-            }
-            return Head;
-        }
-        size_t Recs = B->AttrRecords.size() / S.AttrStride;
-        if (Recs + K > 0xFFFFFFF0u) throw std::length_error("attribute records of a block are full");
-        B->AttrRecords.resize((Recs + K) * S.AttrStride);
-        return uint32_t(Recs);
-    }
+    uint32_t AllocFar(uint32_t Blk) { return TakeFarSlot(*S.Blocks[Blk], Blk, UndoWrites{*this}); }
+    // K consecutive attribute records of block Blk (throws when its records are full).
+    uint32_t AllocRecs(uint32_t Blk, uint32_t K) { return TakeRecords(*S.Blocks[Blk], Blk, RecWords, K, UndoWrites{*this}); }
     // Queues a run the edit orphans (kFreeNodes, kFreeFar or kFreeRecs) for the commit.
     void FreeLater(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
     {
