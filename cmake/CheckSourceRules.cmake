@@ -16,6 +16,10 @@
 # file of src/, apps/, tools/ or bench/ names __builtin_*, __attribute__, [[gnu::...]],
 # __declspec or __forceinline outside a // comment. The one exception is the printf-format
 # attribute of Fail in src/core/error.h, which is behind #if defined(__GNUC__).
+#
+# Rule 3, size. A source of src/, apps/, tools/, bench/ or shaders/ has at most 700 lines, unless
+# one of its lines says why it is longer: "size-limit: <reason>". Past that, a file is usually two
+# jobs (the public header and the tests are not checked).
 cmake_minimum_required(VERSION 3.25)
 
 if(NOT SABRE_SOURCE_DIR)
@@ -94,6 +98,21 @@ foreach(_top src apps tools bench)
   endforeach()
 endforeach()
 file(GLOB_RECURSE _files ${_globs})
+file(GLOB_RECURSE _shader_files "${_root}/shaders/*.comp" "${_root}/shaders/*.glsl" "${_root}/shaders/*.vert"
+     "${_root}/shaders/*.frag")
+set(_max_lines 700)
+foreach(_file IN LISTS _files _shader_files)
+  file(RELATIVE_PATH _rel "${_root}" "${_file}")
+  file(READ "${_file}" _all)
+  string(REGEX REPLACE "[^\n]" "" _newlines "${_all}")
+  string(LENGTH "${_newlines}" _lines_in_file)
+  if(_lines_in_file GREATER _max_lines)
+    string(FIND "${_all}" "size-limit: " _why)
+    if(_why EQUAL -1)
+      report("${_rel}" ${_lines_in_file} "" "${_lines_in_file} lines, over ${_max_lines} with no \"size-limit: <reason>\" line (split it by job)")
+    endif()
+  endif()
+endforeach()
 list(SORT _files)
 if(NOT _files)
   message(FATAL_ERROR "CheckSourceRules: no sources found under ${_root}")
@@ -165,4 +184,4 @@ list(LENGTH _files _count)
 if(_errors GREATER 0)
   message(FATAL_ERROR "CheckSourceRules: ${_errors} break(s) of the source rules in ${_count} files (see above)")
 endif()
-message(STATUS "CheckSourceRules: ${_count} files follow the include and compiler-extension rules")
+message(STATUS "CheckSourceRules: ${_count} files follow the include, compiler-extension and size rules")

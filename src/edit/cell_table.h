@@ -24,7 +24,7 @@ struct CellTable
     static constexpr uint32_t kMaxBlocks = 1u << 17; // block << 15 | slot in 32 bits
     Vec<uint32_t> Ref;                                // kSide^3 cells, x fastest: block << 15 | slot, or kNone
     bool Valid = false;                               // Ref describes the tree
-    uint32_t Without = 0;                             // fast-path edits since it was dropped
+    uint32_t EditsSinceDrop = 0;                      // fast-path edits since it was dropped
     explicit CellTable(Memory* M) : Ref(HookAllocator<uint32_t>(M)) {}
     static uint32_t Pack(NodeRef R) { return R.Blk << 15 | R.Slot; }
     static NodeRef Unpack(uint32_t V) { return NodeRef{V >> 15, V & 0x7FFFu}; }

@@ -1,6 +1,6 @@
-// Dynamic edits (report chapter 4): internal state shared by the edit module's files.
+// Dynamic edits: internal state shared by the edit module's files.
 //
-// Every edit is all or nothing. The general engine (edit.cpp) runs as a transaction: writes to
+// Every edit is all or nothing. The general engine (engine.cpp) runs as a transaction: writes to
 // storage that existed before the edit are logged (kind, block, index, old word) and each touched
 // block's header is snapshotted once, so that an exception (an allocation failure) rolls the
 // scene back exactly; runs orphaned by the edit are freed only when it commits, so an edit never
@@ -16,11 +16,12 @@
 
 namespace sbr {
 
-struct Val
+// The stored attributes of one voxel or octant, packed as in its record.
+struct VoxelAttrs
 {
     uint32_t C = 0, N = 0; // packed colour and normal (0 for channels the scene lacks)
-    bool operator==(const Val& O) const { return C == O.C && N == O.N; }
-    bool operator!=(const Val& O) const { return !(*this == O); }
+    bool operator==(const VoxelAttrs& O) const { return C == O.C && N == O.N; }
+    bool operator!=(const VoxelAttrs& O) const { return !(*this == O); }
 };
 
 // Morton codes: X, Y and Z interleaved (octants numbered x, then y, then z), so the octant of
@@ -147,7 +148,7 @@ uint64_t WastedSlots(const sbr_svo& S);
 
 // Point queries: whether voxel (X, Y, Z) is occupied (and its attributes); the normal of a voxel
 // from its 26 neighbours (away from the occupied ones), false when they cancel.
-bool Lookup(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, Val* V);
+bool Lookup(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, VoxelAttrs* V);
 bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& Packed);
 
 // Single-voxel edits try two paths, in this order: the fast path (fast_path.cpp), which edits
@@ -157,16 +158,18 @@ bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& P
 // eight leaves, splitting a coarse leaf, a block too full for its runs with no subtree small
 // enough to move out, and deletes in scenes that keep exposed normals (the engine's remove brush
 // re-derives them: one mechanism). FastDelete sets Removed when the voxel was occupied.
-bool FastInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V);
+bool FastInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, VoxelAttrs V);
 bool FastDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed);
-inline void DropCells(EditState& E) { E.Cells.Valid = false; E.Cells.Without = 0; }
+inline void DropCells(EditState& E) { E.Cells.Valid = false; E.Cells.EditsSinceDrop = 0; }
 
-// Summaries: count-weighted mean colour, normalised mean normal (as build.cpp's Summarise).
-struct Sum
+// The running sums behind an interior record: W voxels, and the sums of W * colour and W *
+// normal; Summarise turns them into the count-weighted mean colour and normalised mean normal
+// (core's SummariseAttributes, as the build computes them).
+struct AttrSum
 {
     double W = 0, C[3] = {0, 0, 0}, N[3] = {0, 0, 0};
-    void Add(const sbr_svo& S, double Weight, Val V);
+    void Add(const sbr_svo& S, double Weight, VoxelAttrs V);
 };
-Val Summarise(const sbr_svo& S, const Sum& A);
+VoxelAttrs Summarise(const sbr_svo& S, const AttrSum& A);
 
 } // namespace sbr

@@ -20,9 +20,9 @@ namespace sbr {
 
 namespace {
 
-Val DefaultVal(const sbr_svo& S, const sbr_voxel_attr* A)
+VoxelAttrs DefaultVal(const sbr_svo& S, const sbr_voxel_attr* A)
 {
-    Val V;
+    VoxelAttrs V;
     uint32_t C = A ? A->Colour : 0u;
     if (S.HasColour) V.C = C ? C : 0xFFFFFFFFu;
     return V;

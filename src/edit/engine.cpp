@@ -8,7 +8,7 @@
 
 namespace sbr {
 
-void Sum::Add(const sbr_svo& S, double Weight, Val V)
+void AttrSum::Add(const sbr_svo& S, double Weight, VoxelAttrs V)
 {
     W += Weight;
     if (S.HasColour)
@@ -26,16 +26,16 @@ void Sum::Add(const sbr_svo& S, double Weight, Val V)
 namespace {
 
 // Summarise, inline in the engine's pass.
-SBR_EDIT_INLINE Val SummaryOf(const sbr_svo& S, const Sum& A)
+SBR_EDIT_INLINE VoxelAttrs SummaryOf(const sbr_svo& S, const AttrSum& A)
 {
-    Val V;
+    VoxelAttrs V;
     SummariseAttributes(A.W, A.C, A.N, S.HasColour, S.HasNormal, V.C, V.N);
     return V;
 }
 
 } // namespace
 
-Val Summarise(const sbr_svo& S, const Sum& A) { return SummaryOf(S, A); }
+VoxelAttrs Summarise(const sbr_svo& S, const AttrSum& A) { return SummaryOf(S, A); }
 
 namespace {
 
@@ -52,11 +52,11 @@ enum Outcome : uint8_t
 struct NodeOutcome
 {
     Outcome K;
-    Val V;              // kLeaf: the leaf's value; kInPlace / kCreated: the summary for the parent
+    VoxelAttrs V;              // kLeaf: the leaf's value; kInPlace / kCreated: the summary for the parent
     float Weight;       // kInPlace / kCreated: voxels below
     uint32_t Leaf, Occ; // kCreated
     NodeRef Kids;       // kCreated with stored children
-    Val Recs[8];        // kCreated: by rank
+    VoxelAttrs Recs[8];        // kCreated: by rank
 };
 
 // A node being edited: a stored one (Exists) or one being created (below an empty octant or from
@@ -68,7 +68,7 @@ struct EditedNode
     uint32_t Word;
     uint32_t Leaf, Occ;
     NodeRef First; // first stored child (Exists and NonLeaf)
-    Val Rec[8];    // by octant (attribute scenes)
+    VoxelAttrs Rec[8];    // by octant (attribute scenes)
 };
 
 // The new state of the node Visit edits, gathered octant by octant.
@@ -77,7 +77,7 @@ struct NewState
     uint32_t Leaf, Occ;
     uint32_t Touched; // octants whose value or state changed
     uint32_t Created; // octants now holding a created node (its NodeOutcome says what it is)
-    Val Rec[8];       // by octant (attribute scenes)
+    VoxelAttrs Rec[8];       // by octant (attribute scenes)
     float KidW[8];    // weights of the octants whose nodes Visit edited
 };
 
@@ -353,7 +353,7 @@ struct Engine
         NodeRef Arr = W.Exists ? W.First : NodeRef{0, 0};
         if (Realloc && NL) Arr = StoreChildren(W, N, Kid, NL, ChildHint);
         if (Realloc && OldNL) T.FreeLater(kFreeNodes, W.First.Blk, W.First.Slot, PopCount(OldNL));
-        Out.V = Val{};
+        Out.V = VoxelAttrs{};
         Out.Weight = T.Attrs ? Summary(W, N, HLog, Out.V) : 0.f;
         if (!W.Exists)
         {
@@ -381,10 +381,10 @@ struct Engine
         const uint32_t Bit = 1u << I;
         const bool Occ = W.Occ & Bit, Leaf = W.Leaf & Bit;
         const uint64_t V = uint64_t(1) << (3 * (MaxDepth - Level - 1));
-        const Val Old = T.Attrs && Occ ? W.Rec[I] : Val{};
+        const VoxelAttrs Old = T.Attrs && Occ ? W.Rec[I] : VoxelAttrs{};
         if (P.Operation == kAdd)
         {
-            const Val NV = T.Attrs ? P.Apply(Old, CX, CY, CZ, H) : Val{};
+            const VoxelAttrs NV = T.Attrs ? P.Apply(Old, CX, CY, CZ, H) : VoxelAttrs{};
             if (Occ && Leaf && NV == Old) return;
             const uint64_t Had = !Occ ? 0 : Leaf ? V : FreeSubtree(ChildOf(W, I), Level + 1);
             Changed += V - Had;
@@ -406,7 +406,7 @@ struct Engine
         else // paint: a leaf (or nothing)
         {
             if (!Occ || !T.Attrs) return;
-            const Val NV = P.Apply(Old, CX, CY, CZ, H);
+            const VoxelAttrs NV = P.Apply(Old, CX, CY, CZ, H);
             if (NV == Old) return;
             N.Rec[I] = NV;
             Changed += V;
@@ -423,7 +423,7 @@ struct Engine
     {
         const uint32_t Bit = 1u << I, HLog = MaxDepth - Level - 1;
         const bool Occ = W.Occ & Bit, Leaf = W.Leaf & Bit;
-        const Val Old = T.Attrs && Occ ? W.Rec[I] : Val{};
+        const VoxelAttrs Old = T.Attrs && Occ ? W.Rec[I] : VoxelAttrs{};
         const uint32_t Need = std::min<uint32_t>(8 * HLog, kEntriesPerBlock / 2);
         union CWork
         {
@@ -444,7 +444,7 @@ struct Engine
                 FreshNode B;
                 Fresh(Level + 1, CX, CY, CZ, H / 2, T.BranchBlock(ChildHint, Need), Occ, B);
                 R.K = B.K;
-                R.V = Val{};
+                R.V = VoxelAttrs{};
                 R.Weight = 0;
                 R.Leaf = B.Leaf;
                 R.Occ = B.Occ;
@@ -544,10 +544,10 @@ struct Engine
 
     // Attribute scenes: the node's weight (voxels below it), returned, and its summary V for the
     // parent's record.
-    SBR_EDIT_INLINE float Summary(const EditedNode& W, const NewState& N, uint32_t HLog, Val& V)
+    SBR_EDIT_INLINE float Summary(const EditedNode& W, const NewState& N, uint32_t HLog, VoxelAttrs& V)
     {
         float Weight = 0;
-        Sum A;
+        AttrSum A;
         for (uint32_t I = 0; I < 8; ++I)
         {
             if (!(N.Occ >> I & 1u)) continue;

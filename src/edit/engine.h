@@ -45,16 +45,16 @@ struct KeyedNormal
 struct Painter
 {
     Op Operation;
-    Val V;
+    VoxelAttrs V;
     bool SetC = true, SetN = true;
     bool Uniform = true;       // value independent of the box
     uint32_t NormalKind = 0;   // 0: V.N; 1: radial from Centre; 2: box face
     double Cx = 0, Cy = 0, Cz = 0, Hx = 0, Hy = 0, Hz = 0;
     bool HasNormal = false;
     const KeyedNormal *Normals = nullptr, *NormalsEnd = nullptr; // per voxel (VoxelSetShape's voxels)
-    Val Apply(Val Old, int32_t X, int32_t Y, int32_t Z, int32_t H) const
+    VoxelAttrs Apply(VoxelAttrs Old, int32_t X, int32_t Y, int32_t Z, int32_t H) const
     {
-        Val R = Old;
+        VoxelAttrs R = Old;
         if (SetC) R.C = V.C;
         if (Normals) // H is 1: the set's shape covers single voxels only
         {

@@ -8,13 +8,13 @@ namespace sbr {
 
 // Summary and weight of the stored node at R on level Level, from its records (as the engine).
 template <bool kAttrs>
-Val FastPath<kAttrs>::Summary(NodeRef R, uint32_t Level, float& Weight)
+VoxelAttrs FastPath<kAttrs>::Summary(NodeRef R, uint32_t Level, float& Weight)
 {
     const Block* B = S.Blocks[R.Blk];
     const uint32_t W = B->Entries[R.Slot], H = MaxDepth - Level - 1;
     const NodeRef C = NonLeafMask(W) ? S.FirstChildOf(R, W) : NodeRef{0, 0};
     uint32_t Base = B->AttrBase[R.Slot], Kid = 0;
-    Sum A;
+    AttrSum A;
     Weight = 0;
     for (uint32_t I = 0; I < 8; ++I)
     {
@@ -37,7 +37,7 @@ void FastPath<kAttrs>::UpdatePath(const DescentPath& P, uint32_t From)
     for (uint32_t J = From;; --J)
     {
         float Wt;
-        const Val V = Summary(P.R[J], J, Wt);
+        const VoxelAttrs V = Summary(P.R[J], J, Wt);
         if (Weights) S.Blocks[P.R[J].Blk]->Weight[P.R[J].Slot] = Wt;
         if (J == 0)
         {
@@ -93,7 +93,7 @@ void FastPath<kAttrs>::ShrinkRecs(NodeRef R, uint32_t K, uint32_t Rank)
 
 // The voxel lies in a leaf already (attribute scenes): same attributes, or a voxel to repaint.
 template <bool kAttrs>
-bool FastPath<kAttrs>::Repaint(DescentPath& P, uint32_t L, Val V)
+bool FastPath<kAttrs>::Repaint(DescentPath& P, uint32_t L, VoxelAttrs V)
 {
     const NodeRef N = P.R[L];
     const uint32_t R = RecOf(N, P.W[L], P.Bit[L]);
@@ -107,7 +107,7 @@ bool FastPath<kAttrs>::Repaint(DescentPath& P, uint32_t L, Val V)
 
 // The voxel's octant of the deepest node P.R[L] is empty: it becomes a leaf.
 template <bool kAttrs>
-bool FastPath<kAttrs>::SetVoxelBit(DescentPath& P, uint32_t L, Val V)
+bool FastPath<kAttrs>::SetVoxelBit(DescentPath& P, uint32_t L, VoxelAttrs V)
 {
     const NodeRef N = P.R[L];
     const uint32_t W = P.W[L], Bit = P.Bit[L], Occ = OccupiedMask(W);
@@ -130,7 +130,7 @@ bool FastPath<kAttrs>::SetVoxelBit(DescentPath& P, uint32_t L, Val V)
 // first at slot At (in the grown array, marked with it), the others single runs; the last holds
 // the voxel as a leaf (with attributes V). Attribute scenes record the chain in P.
 template <bool kAttrs>
-SBR_ALWAYS_INLINE void FastPath<kAttrs>::HangChain(DescentPath& P, uint32_t L, Block* BA, uint32_t Ba, uint32_t At, Val V)
+SBR_ALWAYS_INLINE void FastPath<kAttrs>::HangChain(DescentPath& P, uint32_t L, Block* BA, uint32_t Ba, uint32_t At, VoxelAttrs V)
 {
     auto Records = [&](uint32_t J, uint32_t B, bool Last) {
         P.R[J] = NodeRef{Ba, At};
@@ -162,7 +162,7 @@ SBR_ALWAYS_INLINE void FastPath<kAttrs>::HangChain(DescentPath& P, uint32_t L, B
 
 template <bool kAttrs>
 template <bool kFromCell>
-SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Insert(int32_t X, int32_t Y, int32_t Z, Val V)
+SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Insert(int32_t X, int32_t Y, int32_t Z, VoxelAttrs V)
 {
     RoomTried Tried;
     for (;;)
@@ -320,7 +320,7 @@ SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Delete(int32_t X, int32_t Y, int32_t Z,
 }
 
 template <bool kAttrs>
-SBR_NOINLINE bool FastPath<kAttrs>::InsertFromRoot(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V)
+SBR_NOINLINE bool FastPath<kAttrs>::InsertFromRoot(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, VoxelAttrs V)
 {
     return FastPath(S, E).Insert<false>(X, Y, Z, V);
 }
@@ -332,7 +332,7 @@ SBR_NOINLINE bool FastPath<kAttrs>::DeleteFromRoot(sbr_svo& S, EditState& E, int
 
 // ---- entry points (edit.h) ----
 
-bool FastInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V)
+bool FastInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, VoxelAttrs V)
 {
     if (!S.AttrStride) return FastPath<false>(S, E).Insert<true>(X, Y, Z, V);
     return FastPath<true>(S, E).Insert<false>(X, Y, Z, V);

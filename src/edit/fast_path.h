@@ -90,11 +90,11 @@ struct FastPath
     // table lacks, a node of the table's level that empties, making room in a full block)
     // restarts the edit from the root, before any change. fast_path.cpp.
     template <bool kFromCell>
-    bool Insert(int32_t X, int32_t Y, int32_t Z, Val V);
+    bool Insert(int32_t X, int32_t Y, int32_t Z, VoxelAttrs V);
     template <bool kFromCell>
     bool Delete(int32_t X, int32_t Y, int32_t Z, bool& Removed);
     // The same from the root, out of line: the common edit from the cell keeps a small frame.
-    static bool InsertFromRoot(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, Val V);
+    static bool InsertFromRoot(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, VoxelAttrs V);
     static bool DeleteFromRoot(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed);
 
     // ---- descent and the cell table ----
@@ -105,14 +105,14 @@ struct FastPath
         if (!UseCells) return false;
         CellTable& T = E.Cells;
         if (T.Valid) return true;
-        if (++T.Without < CellTable::kRebuildAfter || S.Blocks.size() > CellTable::kMaxBlocks) return false;
+        if (++T.EditsSinceDrop < CellTable::kRebuildAfter || S.Blocks.size() > CellTable::kMaxBlocks) return false;
         try
         {
             BuildCells(S, T.Ref);
         }
         catch (const std::bad_alloc&)
         {
-            T.Without = 0;
+            T.EditsSinceDrop = 0;
             return false;
         }
         T.Valid = true;
@@ -267,15 +267,15 @@ struct FastPath
     }
 
     // ---- attributes along the path (kAttrs) ----
-    Val GetVal(uint32_t Blk, uint32_t R)
+    VoxelAttrs GetVal(uint32_t Blk, uint32_t R)
     {
-        Val V;
+        VoxelAttrs V;
         const uint32_t* W = Rec(Blk, R);
         if (S.HasColour) V.C = W[S.ColourOffset / 4];
         if (S.HasNormal) V.N = W[S.NormalOffset / 4];
         return V;
     }
-    void PutVal(uint32_t Blk, uint32_t R, Val V)
+    void PutVal(uint32_t Blk, uint32_t R, VoxelAttrs V)
     {
         uint32_t* W = Rec(Blk, R);
         if (S.HasColour) W[S.ColourOffset / 4] = V.C;
@@ -287,15 +287,15 @@ struct FastPath
     {
         return S.Blocks[R.Blk]->AttrBase[R.Slot] + PopCount(OccupiedMask(W) & (Bit - 1u));
     }
-    Val Summary(NodeRef R, uint32_t Level, float& Weight);
+    VoxelAttrs Summary(NodeRef R, uint32_t Level, float& Weight);
     void UpdatePath(const DescentPath& P, uint32_t From);
     void GrowRecs(NodeRef R, uint32_t K, uint32_t Rank);
     void ShrinkRecs(NodeRef R, uint32_t K, uint32_t Rank);
 
     // ---- the insert's pieces (fast_path.cpp) ----
-    bool Repaint(DescentPath& P, uint32_t L, Val V);
-    bool SetVoxelBit(DescentPath& P, uint32_t L, Val V);
-    void HangChain(DescentPath& P, uint32_t L, Block* BA, uint32_t Ba, uint32_t At, Val V);
+    bool Repaint(DescentPath& P, uint32_t L, VoxelAttrs V);
+    bool SetVoxelBit(DescentPath& P, uint32_t L, VoxelAttrs V);
+    void HangChain(DescentPath& P, uint32_t L, Block* BA, uint32_t Ba, uint32_t At, VoxelAttrs V);
 
     // ---- making room (fast_path_room.cpp) ----
     bool MakeRoom(int32_t X, int32_t Y, int32_t Z, const DescentPath& P, uint32_t L, RoomTried& Tried);

@@ -116,15 +116,15 @@ struct Transaction
         if (size_t(Word) * 4 < B->Edit.SnapRecs) Log(kLogRec, Blk, Word, *RecWord(Blk, Word));
         *RecWord(Blk, Word) = V;
     }
-    void SetRec(uint32_t Blk, uint32_t Rec, Val V)
+    void SetRec(uint32_t Blk, uint32_t Rec, VoxelAttrs V)
     {
         uint32_t W0 = Rec * RecWords;
         if (S.HasColour) SetRecWord(Blk, W0 + S.ColourOffset / 4, V.C);
         if (S.HasNormal) SetRecWord(Blk, W0 + S.NormalOffset / 4, V.N);
     }
-    Val GetRec(uint32_t Blk, uint32_t Rec)
+    VoxelAttrs GetRec(uint32_t Blk, uint32_t Rec)
     {
-        Val V;
+        VoxelAttrs V;
         const uint32_t* W = RecWord(Blk, Rec * RecWords);
         if (S.HasColour) V.C = W[S.ColourOffset / 4];
         if (S.HasNormal) V.N = W[S.NormalOffset / 4];

@@ -6,7 +6,7 @@
 
 namespace sbr {
 
-bool Lookup(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, Val* V)
+bool Lookup(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, VoxelAttrs* V)
 {
     const int32_t N = int32_t(1) << S.MaxDepth;
     if (X < 0 || Y < 0 || Z < 0 || X >= N || Y >= N || Z >= N) return false;
