@@ -8,7 +8,7 @@
 //   DirectWrites  the single-voxel fast path (fast_path.cpp): it reserves every capacity and
 //                 checks every limit before its first write, so the allocator writes straight
 //                 into the block and checks nothing;
-//   the engine's  (edit.cpp, the transaction): snapshots a block before its first change, logs
+//   the engine's  (transaction.h): snapshots a block before its first change, logs
 //   undo hook     each link word it overwrites so that a failing edit rolls back exactly, and
 //                 asks for checked limits (kChecked).
 // Returning places to the lists needs no hook: the fast path returns them at once (after its

@@ -153,7 +153,7 @@ bool DeriveNormal(const sbr_svo& S, int32_t X, int32_t Y, int32_t Z, uint32_t& P
 
 // Single-voxel edits try two paths, in this order: the fast path (fast_path.cpp), which edits
 // in place after one descent; when it declines (false: nothing changed), the general engine
-// (edit.cpp) as a one-voxel brush in a transaction. The fast path is all or nothing without an
+// (engine.cpp) as a one-voxel brush in a transaction. The fast path is all or nothing without an
 // undo log: it changes nothing until every allocation it needs has succeeded. It declines merging
 // eight leaves, splitting a coarse leaf, a block too full for its runs with no subtree small
 // enough to move out, and deletes in scenes that keep exposed normals (the engine's remove brush
