@@ -25,6 +25,13 @@ if(SABRE_BUILD_TOOLS)
   add_dependencies(io sabre_cli)
 endif()
 
+# Framing: occupied bounds, SBR_FrameView, and `sabre render`'s default camera (default build only).
+sabre_add_test(frame SOURCES frame_test.cpp LABELS unit)
+if(SABRE_BUILD_TOOLS)
+  target_compile_definitions(frame PRIVATE "SABRE_CLI=\"$<TARGET_FILE:sabre_cli>\"")
+  add_dependencies(frame sabre_cli)
+endif()
+
 # ---- reliability (docs/RELIABILITY.md): fault injection, threads, soak -----------------------
 sabre_add_test(faults SOURCES faults_test.cpp LABELS unit)
 sabre_add_test(concurrency SOURCES concurrency_test.cpp LABELS unit)

@@ -92,7 +92,9 @@ struct RenderOptions
     std::string Out;
     bool Solid = false;
     std::string Size = "640x360";
-    std::string Camera; // empty: the scene's default
+    std::string Camera; // empty: the occupied bounds framed from View
+    std::string View = "iso";
+    std::string UpAxis = "y";
     double FovDeg = 60;
     std::string Shading = "full";
     double LodPixels = 0;

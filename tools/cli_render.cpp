@@ -16,13 +16,26 @@ const std::map<std::string, sbr_shading> kShadings = {
     {"full", SBR_SHADING_FULL}, {"depth", SBR_SHADING_DEPTH}, {"normals", SBR_SHADING_NORMALS}};
 
 
-// A camera that frames each built-in scene well (world units: the scene is the unit cube).
-void DefaultCamera(const std::string& Scene, double Out[6])
+// A named view as a direction to look along and an up vector, for a model whose up axis is +y
+// (glTF's convention: the front faces +z) or +z (the front faces -y).
+void NamedView(const std::string& Name, bool ZUp, sbr_dvec3& Direction, sbr_dvec3& Up)
 {
-    static const double kTerrain[6] = {-0.38, 0.82, -0.48, 0.5, 0.14, 0.5};
-    static const double kObject[6] = {1.25, 0.95, -0.45, 0.5, 0.5, 0.5};
-    const double* C = Scene == "terrain" ? kTerrain : kObject;
-    for (int I = 0; I < 6; ++I) Out[I] = C[I];
+    const sbr_dvec3 R = {1, 0, 0}, U = ZUp ? sbr_dvec3{0, 0, 1} : sbr_dvec3{0, 1, 0},
+                    F = ZUp ? sbr_dvec3{0, -1, 0} : sbr_dvec3{0, 0, 1}; // right, up, front
+    auto Comb = [&](double A, double B, double C) {
+        return sbr_dvec3{A * R.X + B * U.X + C * F.X, A * R.Y + B * U.Y + C * F.Y, A * R.Z + B * U.Z + C * F.Z};
+    };
+    Up = U;
+    if (Name == "front") Direction = Comb(0, 0, -1);
+    else if (Name == "back") Direction = Comb(0, 0, 1);
+    else if (Name == "left") Direction = Comb(1, 0, 0);
+    else if (Name == "right") Direction = Comb(-1, 0, 0);
+    else if (Name == "top")
+    {
+        Direction = Comb(0, -1, 0);
+        Up = Comb(0, 0, -1); // the model's front at the bottom of the image
+    }
+    else Direction = Comb(-0.5, -0.5, -0.71); // iso: from the front right, 30 degrees above
 }
 
 // Renders on the GPU through a headless EGL context. False (and Why set) when there is no usable
@@ -75,7 +88,14 @@ CLI::App* AddRenderCommand(CLI::App& App, SceneOptions& SO, RenderOptions& RO)
     AddSceneOptions(RenderCmd, SO);
     RenderCmd->add_option("--size", RO.Size, "Image size WxH")->capture_default_str();
     RenderCmd->add_option("--camera", RO.Camera,
-                          "Eye, target and optional up: ex,ey,ez,tx,ty,tz[,ux,uy,uz] (default: per scene)");
+                          "Eye, target and optional up: ex,ey,ez,tx,ty,tz[,ux,uy,uz] (default: the scene framed "
+                          "from --view; the camera used is printed in this form)");
+    RenderCmd->add_option("--view", RO.View, "The side the default camera frames the scene from (iso: three-quarter)")
+        ->check(CLI::IsMember({"front", "back", "left", "right", "top", "iso"}))
+        ->capture_default_str();
+    RenderCmd->add_option("--up", RO.UpAxis, "The model's up axis (glTF: y; z for z-up assets)")
+        ->check(CLI::IsMember({"y", "z"}))
+        ->capture_default_str();
     RenderCmd->add_option("--fov", RO.FovDeg, "Vertical field of view in degrees")
         ->check(CLI::Range(1.0, 179.0))
         ->capture_default_str();
@@ -117,36 +137,41 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
         Scene = Built.Scene;
         SceneMs = Built.Ms;
     }
+    sbr_view_data View{};
+    View.Width = W;
+    View.Height = H;
+    View.FovY = RO.FovDeg * 3.14159265358979323846 / 180.0;
     if (RO.Camera.empty())
     {
-        if (FromFile)
+        // Frame the occupied voxels (the whole scene cube when there are none).
+        sbr_occupied_bounds B{};
+        Check(SBR_GetOccupiedBounds(Scene, &B), "SBR_GetOccupiedBounds");
+        if (B.Empty)
         {
-            // Look at the scene's cube from above, front left (as the built-in objects).
             sbr_scene_info I{};
             Check(SBR_GetSceneInfo(Scene, &I), "SBR_GetSceneInfo");
             const double Side = I.VoxelSize * std::ldexp(1.0, static_cast<int>(I.MaxDepth));
-            const double C[3] = {I.Origin.X + Side / 2, I.Origin.Y + Side / 2, I.Origin.Z + Side / 2};
-            const double D[3] = {0.75, 0.45, -0.95};
-            for (int K = 0; K < 3; ++K)
-            {
-                Cam[K] = C[K] + D[K] * Side;
-                Cam[3 + K] = C[K];
-            }
+            B.Min = I.Origin;
+            B.Max = {I.Origin.X + Side, I.Origin.Y + Side, I.Origin.Z + Side};
         }
-        else DefaultCamera(SO.Name, Cam);
+        sbr_dvec3 Dir{}, Up{};
+        NamedView(RO.View, RO.UpAxis == "z", Dir, Up);
+        Check(SBR_FrameView(&View, B.Min, B.Max, Dir, Up, 0), "SBR_FrameView");
     }
     else
     {
         const size_t Count = std::count(RO.Camera.begin(), RO.Camera.end(), ',') == 8 ? 9 : 6;
         std::vector<double> C = ParseList(RO.Camera, ',', Count, "--camera");
         for (size_t I = 0; I < Count; ++I) Cam[I] = C[I];
+        Check(SBR_LookAt(&View, {Cam[0], Cam[1], Cam[2]}, {Cam[3], Cam[4], Cam[5]}, {Cam[6], Cam[7], Cam[8]}),
+              "--camera");
     }
-
-    sbr_view_data View{};
-    View.Width = W;
-    View.Height = H;
-    View.FovY = RO.FovDeg * 3.14159265358979323846 / 180.0;
-    Check(SBR_LookAt(&View, {Cam[0], Cam[1], Cam[2]}, {Cam[3], Cam[4], Cam[5]}, {Cam[6], Cam[7], Cam[8]}), "--camera");
+    {
+        // The camera in --camera's form: the eye, a target one unit ahead, and the up vector.
+        const sbr_dvec3 E = View.Position, F = View.Forward, U = View.Up;
+        std::printf("camera: %.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", E.X, E.Y, E.Z, E.X + F.X,
+                    E.Y + F.Y, E.Z + F.Z, U.X, U.Y, U.Z);
+    }
 
     sbr_render_options Options{};
     Options.Shading = kShadings.at(RO.Shading);

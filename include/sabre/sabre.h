@@ -14,15 +14,15 @@
  * Thread safety (tests/concurrency_test.cpp, run under ThreadSanitizer in CI)
  * - Any thread, any time (no scene state): SBR_GetLastError (per thread: a failure on one thread
  *   never shows on another), SBR_ResultString, SBR_GetVersion, SBR_MortonEncode/Decode,
- *   SBR_LookAt, SBR_WritePNG (distinct paths), SBR_PackColour/Normal, SBR_UnpackColour/Normal,
- *   SBR_TerrainHeight and the built-in sampler constructors.
+ *   SBR_LookAt, SBR_FrameView, SBR_WritePNG (distinct paths), SBR_PackColour/Normal,
+ *   SBR_UnpackColour/Normal, SBR_TerrainHeight and the built-in sampler constructors.
  * - Creating scenes: SBR_CreateScene, SBR_CreateSceneFromVoxels, SBR_CreateEmptyScene and
  *   SBR_ImportGLBFile may run concurrently from any number of threads (each builds its own
  *   scene). Different scenes may then be used from different threads freely.
  * - Readers of one scene may run concurrently with each other, from any number of threads, while
  *   no writer of that scene runs: SBR_GetSceneInfo, SBR_GetSceneStats, SBR_ValidateScene,
- *   SBR_QueryVoxel, SBR_WorldToVoxel, SBR_CastRay, SBR_GetNearestLeafSlot, SBR_GetNearestFreeSlot,
- *   SBR_RenderImageCPU, SBR_GetEditStats and SBR_GetBlockData.
+ *   SBR_QueryVoxel, SBR_WorldToVoxel, SBR_GetOccupiedBounds, SBR_CastRay, SBR_GetNearestLeafSlot,
+ *   SBR_GetNearestFreeSlot, SBR_RenderImageCPU, SBR_GetEditStats and SBR_GetBlockData.
  * - Writers of one scene need it to themselves (no other call on that scene at the same time):
  *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_ApplyBrush, SBR_SetEditOptions,
  *   SBR_CompactScene(WithOptions), SBR_TakeChanges and SBR_DestroyScene.
@@ -486,6 +486,27 @@ typedef struct sbr_view_data
  * normalize(f + sx r + sy u) with sx = (2(px+0.5)/W - 1) tan(FovY/2) W/H and
  * sy = (1 - 2(py+0.5)/H) tan(FovY/2). */
 SBR_API sbr_result SBR_LookAt(sbr_view_data* View, sbr_dvec3 Eye, sbr_dvec3 Target, sbr_dvec3 Up);
+
+/* The tight box of the occupied voxels: each end along each axis is the outermost occupied
+ * voxel there (coarse leaves count with all their voxels). The walk follows the extreme octants
+ * of the tree, so it costs far less than visiting every leaf. */
+typedef struct sbr_occupied_bounds
+{
+    uint32_t Empty;     /* 1: no voxel is occupied (the other fields are zero) */
+    sbr_ivec3 VoxelMin; /* the lowest occupied voxel coordinate along each axis */
+    sbr_ivec3 VoxelMax; /* the highest, inclusive */
+    sbr_dvec3 Min, Max; /* world: Origin + VoxelMin * VoxelSize and Origin + (VoxelMax + 1) * VoxelSize */
+} sbr_occupied_bounds;
+SBR_API sbr_result SBR_GetOccupiedBounds(const sbr_svo* Scene, sbr_occupied_bounds* OutBounds);
+
+/* Place a view's camera so that the world box [Min, Max] fills it: the view looks along Direction
+ * (need not be normalised) with Up as SBR_LookAt's up vector, and the eye is the nearest point
+ * from which all eight corners of the box project inside the centre Fill of the image's width and
+ * height (Fill in (0, 1]; 0: 0.9). The box then spans exactly Fill of the width or the height
+ * (whichever binds) and is centred along both. View's Width, Height and FovY (0: 60 degrees) are
+ * read; Position, Forward, Right and Up are set. On failure View is unchanged. */
+SBR_API sbr_result SBR_FrameView(sbr_view_data* View, sbr_dvec3 Min, sbr_dvec3 Max, sbr_dvec3 Direction,
+                                 sbr_dvec3 Up, double Fill);
 
 typedef enum sbr_shading
 {
