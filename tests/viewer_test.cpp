@@ -435,6 +435,53 @@ save )" + kOut + R"(undo_final.svo
     ExpectSameVoxels(Saved.get(), Ref.get());
 }
 
+// The viewer frames a loaded scene from the three-quarter view, `frame VIEW` from a side and
+// `frame` (the F key) along the current direction: the screenshots match the CPU ray caster with
+// SBR_FrameView's camera, and the sphere fills at least 60% of the window's width or height.
+TEST(Viewer, FramesTheScene)
+{
+    const RunResult R = RunScript("frame", "scene sphere 6\nui off\nwait 2\nscreenshot " + kOut +
+                                               "frame_iso.png\nframe front\nwait 2\nscreenshot " + kOut +
+                                               "frame_front.png\ncamera 3 0.5 0.5 2 0.5 0.5\nframe\nwait 2\nscreenshot " +
+                                               kOut + "frame_along.png\n");
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    Scene Ref;
+    BuildSphere(6, Ref);
+    sbr_occupied_bounds B{};
+    ASSERT_EQ(SBR_GetOccupiedBounds(Ref.get(), &B), SBR_OK);
+    const struct
+    {
+        const char* Shot;
+        sbr_dvec3 Dir;
+    } kCases[] = {{"frame_iso.png", {-0.5, -0.5, -0.71}}, {"frame_front.png", {0, 0, -1}}, {"frame_along.png", {-1, 0, 0}}};
+    for (const auto& C : kCases)
+    {
+        SCOPED_TRACE(C.Shot);
+        sbr_view_data V{};
+        V.Width = kW;
+        V.Height = kH;
+        V.FovY = 60 * 3.14159265358979323846 / 180;
+        ASSERT_EQ(SBR_FrameView(&V, B.Min, B.Max, C.Dir, {0, 1, 0}, 0), SBR_OK) << SBR_GetLastError();
+        ExpectScreenshot(C.Shot, Ref.get(), V);
+        std::vector<uint8_t> Px(size_t(kW) * kH * 4);
+        std::vector<float> Depth(size_t(kW) * kH);
+        ASSERT_EQ(SBR_RenderImageCPU(Ref.get(), &V, nullptr, Px.data(), Depth.data(), nullptr), SBR_OK);
+        uint32_t X0 = kW, X1 = 0, Y0 = kH, Y1 = 0;
+        for (uint32_t Y = 0; Y < kH; ++Y)
+            for (uint32_t X = 0; X < kW; ++X)
+                if (std::isfinite(Depth[size_t(Y) * kW + X]))
+                {
+                    X0 = std::min(X0, X), X1 = std::max(X1, X);
+                    Y0 = std::min(Y0, Y), Y1 = std::max(Y1, Y);
+                }
+        ASSERT_LE(X0, X1);
+        EXPECT_GE(std::max(double(X1 - X0 + 1) / kW, double(Y1 - Y0 + 1) / kH), 0.6);
+    }
+    const RunResult Bad = RunScript("frame_bad", "scene sphere 4\nframe sideways\n");
+    EXPECT_EQ(Bad.Code, 1) << Bad.Output;
+    EXPECT_NE(Bad.Output.find("frame: expected front"), std::string::npos) << Bad.Output;
+}
+
 TEST(Viewer, OpensTheBundledBunnyByDefault)
 {
     const RunResult R = RunScript("bunny", "wait 1\nsave " + kOut + "bunny.svo\n");

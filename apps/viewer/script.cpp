@@ -14,6 +14,7 @@ const std::map<std::string, std::pair<int, int>> kCommands = {
     {"scene", {1, 2}},      // scene NAME|PATH [DEPTH]
     {"depth", {1, 1}},      // depth D: rebuild the current scene
     {"camera", {6, 6}},     // camera EX EY EZ TX TY TZ
+    {"frame", {0, 1}},      // frame [front|back|left|right|top|iso]
     {"move", {3, 3}},       // move DX DY DZ (world)
     {"turn", {2, 2}},       // turn DYAW DPITCH (degrees)
     {"place", {2, 4}},      // place X Y (screen pixel) | place voxel X Y Z

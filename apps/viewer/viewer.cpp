@@ -1,4 +1,4 @@
-// The viewer's scenes (requests to the loader, the upload of a loaded scene, its default camera)
+// The viewer's scenes (requests to the loader, the upload of a loaded scene, its framing)
 // and the frame loop.
 #include "viewer.h"
 
@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 
 namespace viewer {
 
@@ -45,26 +46,57 @@ void Viewer::Request(const std::string& Name, uint32_t Depth)
 
 void Viewer::DefaultCamera()
 {
-    const std::string& Name = Scene_->Request.Name;
-    if (Name == "sphere")
+    std::string Why;
+    FrameScene("iso", Why);
+}
+
+bool Viewer::FrameScene(const std::string& View, std::string& Why)
+{
+    // The sides of a y-up model whose front faces +z (glTF's convention), as directions to look
+    // along; top is tilted by a degree, as far as the camera's pitch goes.
+    static const struct
     {
-        Cam_.Eye = {1.25, 0.95, -0.45};
-        Cam_.Target = {0.5, 0.5, 0.5};
-        return;
-    }
-    if (Name == "terrain")
+        const char* Name;
+        sbr_dvec3 Dir;
+    } kViews[] = {{"front", {0, 0, -1}}, {"back", {0, 0, 1}},          {"left", {1, 0, 0}},
+                  {"right", {-1, 0, 0}}, {"top", {0, -57.29, -1}}, {"iso", {-0.5, -0.5, -0.71}}};
+    sbr_dvec3 Dir = Cam_.Forward();
+    if (!View.empty())
     {
-        Cam_.Eye = {-0.38, 0.82, -0.48};
-        Cam_.Target = {0.5, 0.14, 0.5};
-        return;
+        const auto* It = std::find_if(std::begin(kViews), std::end(kViews), [&](const auto& V) { return View == V.Name; });
+        if (It == std::end(kViews))
+        {
+            Why = "expected front, back, left, right, top or iso, got " + View;
+            return false;
+        }
+        Dir = It->Dir;
     }
-    // A file: look at the centre of its cube from the front left, above.
-    sbr_scene_info I{};
-    SBR_GetSceneInfo(Scene_->Scene, &I);
-    const double Side = I.VoxelSize * std::ldexp(1.0, int(I.MaxDepth));
-    const sbr_dvec3 C = {I.Origin.X + Side / 2, I.Origin.Y + Side / 2, I.Origin.Z + Side / 2};
-    Cam_.Target = C;
-    Cam_.Eye = Add(C, Mul(sbr_dvec3{0.75, 0.35, -0.95}, Side));
+    if (!Scene_) return true;
+    // The occupied voxels, or the scene's cube when there are none.
+    sbr_occupied_bounds B{};
+    SBR_GetOccupiedBounds(Scene_->Scene, &B);
+    if (B.Empty)
+    {
+        sbr_scene_info I{};
+        SBR_GetSceneInfo(Scene_->Scene, &I);
+        const double Side = I.VoxelSize * std::ldexp(1.0, int(I.MaxDepth));
+        B.Min = I.Origin;
+        B.Max = Add(I.Origin, sbr_dvec3{Side, Side, Side});
+    }
+    sbr_view_data V{};
+    V.Width = uint32_t(std::max(Fbw_, 1));
+    V.Height = uint32_t(std::max(Fbh_, 1));
+    V.FovY = Cam_.FovDeg * kPi / 180;
+    if (SBR_FrameView(&V, B.Min, B.Max, Dir, {0, 1, 0}, 0) != SBR_OK)
+    {
+        Why = SBR_GetLastError();
+        return false;
+    }
+    // The target: the point of the view axis level with the box's centre.
+    const sbr_dvec3 Mid = Mul(Add(B.Min, B.Max), 0.5);
+    Cam_.Eye = V.Position;
+    Cam_.Target = Add(V.Position, Mul(V.Forward, std::max(Dot(Sub(Mid, V.Position), V.Forward), 1e-6)));
+    return true;
 }
 
 void Viewer::PollLoader()

@@ -83,6 +83,9 @@ private:
     void Request(const std::string& Name, uint32_t Depth);
     void PollLoader();
     void DefaultCamera();
+    // Frames the scene's occupied voxels: along the current view direction (View empty) or from
+    // a named side (front, back, left, right, top, iso). False (and Why set) for another name.
+    bool FrameScene(const std::string& View, std::string& Why);
     uint32_t MaxDepth() const; // the deepest detail level the UI offers
     // Edits
     bool PickAt(double X, double Y, bool Free, sbr_ivec3& Out);

@@ -124,6 +124,11 @@ void Viewer::OnKey(int Key, int Action, int Mods)
         PendingShot_ = Name;
     }
     else if (Key == GLFW_KEY_H) UiVisible_ = !UiVisible_;
+    else if (Key == GLFW_KEY_F)
+    {
+        std::string Why;
+        if (!FrameScene("", Why)) Fail("frame: " + Why);
+    }
     else if (Key == GLFW_KEY_B) Tool_ = Tool_ == Tool::Voxel ? Tool::Brush : Tool::Voxel;
     else if (Key >= GLFW_KEY_1 && Key <= GLFW_KEY_3)
     {

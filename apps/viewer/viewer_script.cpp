@@ -32,7 +32,7 @@ bool Viewer::ScriptNeedsScene(const viewer::ScriptCommand& C)
     return false;
 }
 
-// scene, depth, camera, move and turn here; place, destroy and brush in RunEditCommand; the
+// scene, depth, camera, frame, move and turn here; place, destroy and brush in RunEditCommand; the
 // settings and the rest in RunSettingCommand.
 bool Viewer::RunCommand(const viewer::ScriptCommand& C, bool& Yield)
 {
@@ -63,6 +63,12 @@ bool Viewer::RunCommand(const viewer::ScriptCommand& C, bool& Yield)
         if (!Numbers(1)) return false;
         Cam_.Eye = {N[0], N[1], N[2]};
         Cam_.Target = {N[3], N[4], N[5]};
+    }
+    else if (Cmd == "frame")
+    {
+        std::string Why;
+        if (!FrameScene(W.size() > 1 ? W[1] : "", Why))
+            return Fail(Opt_.Script + ":" + std::to_string(C.Line) + ": frame: " + Why), false;
     }
     else if (Cmd == "move")
     {
