@@ -55,8 +55,8 @@ sbr_result BuildTerrain(const sbr_terrain_params& T, uint32_t Depth, uint32_t Th
     return SBR_CreateScene(&D, Out);
 }
 
-// What one reader computes: a hash over voxel queries, stats, info, ray casts, slot queries and
-// world-to-voxel conversions. Deterministic, so every thread must get the same value.
+// What one reader computes: a hash over voxel queries, stats, info, occupied bounds, ray casts,
+// slot queries and world-to-voxel conversions. Deterministic, so every thread must get the same value.
 uint64_t ReadEverything(const sbr_svo* S, uint32_t Depth, uint32_t Seed)
 {
     uint64_t H = 1469598103934665603ull;
@@ -71,6 +71,9 @@ uint64_t ReadEverything(const sbr_svo* S, uint32_t Depth, uint32_t Seed)
     sbr_scene_stats St{};
     Mix(SBR_GetSceneStats(S, &St));
     Mix(St.Voxels ^ St.Nodes << 1 ^ St.TotalBytes << 2);
+    sbr_occupied_bounds B{};
+    Mix(SBR_GetOccupiedBounds(S, &B));
+    Mix(uint64_t(uint32_t(B.VoxelMin.X)) ^ uint64_t(uint32_t(B.VoxelMax.Y)) << 21 ^ uint64_t(uint32_t(B.VoxelMax.Z)) << 42);
     uint32_t X = Seed * 2654435761u + 1;
     auto Next = [&X] {
         X ^= X << 13;

@@ -227,11 +227,18 @@ void CheckFramed(const sbr_svo* S, sbr_dvec3 Dir, sbr_dvec3 Up, uint32_t W, uint
         ASSERT_TRUE(Project(V, P, X, Y)) << "corner " << I << " behind the eye";
         Proj.Add(X, Y);
     }
-    // The projected box is inside the image and spans at least 60% of its width or height.
+    // The projected box is inside the image.
     EXPECT_GE(Proj.X0, -0.5);
     EXPECT_GE(Proj.Y0, -0.5);
     EXPECT_LE(Proj.X1, W - 0.5);
     EXPECT_LE(Proj.Y1, H - 0.5);
+    // Centred on the image's centre ((W - 1) / 2 in pixel centres), spanning Fill (0.9) of the
+    // width or the height and no more of the other.
+    EXPECT_NEAR(Proj.X0 + Proj.X1, W - 1.0, 1e-6 * W);
+    EXPECT_NEAR(Proj.Y0 + Proj.Y1, H - 1.0, 1e-6 * H);
+    const double SpanX = (Proj.X1 - Proj.X0) / W, SpanY = (Proj.Y1 - Proj.Y0) / H;
+    EXPECT_NEAR(std::max(SpanX, SpanY), 0.9, 1e-6);
+    EXPECT_LE(std::min(SpanX, SpanY), 0.9 + 1e-6);
 
     sbr_render_options O{};
     O.Shading = SBR_SHADING_DEPTH;

@@ -165,7 +165,8 @@ void Viewer::DrawUi()
     if (ImGui::CollapsingHeader("Controls"))
         ImGui::TextWrapped("W A S D move, Space up, Left Shift down, Ctrl faster. Tab: mouse look (or hold the "
                            "middle button). Right mouse: place (brush: apply), left mouse: destroy. B: voxel/brush, "
-                           "1 2 3: add/remove/paint, [ ]: size. Ctrl+Z or U: undo. F: frame the scene. P or F12: screenshot. H: hide UI.");
+                           "1 2 3: add/remove/paint, [ ]: size. Ctrl+Z or U: undo. F: frame the scene. P or F12: "
+                           "screenshot. H: hide UI.");
     if (!Status_.empty()) ImGui::TextWrapped("%s", Status_.c_str());
     ImGui::End();
 }

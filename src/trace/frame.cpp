@@ -104,26 +104,46 @@ SBR_API sbr_result SBR_FrameView(sbr_view_data* View, sbr_dvec3 Min, sbr_dvec3 M
         // A corner p lies inside the view when |(p - E).r| <= Kx (p - E).f and |(p - E).u| <= Ky
         // (p - E).f. In camera coordinates (a, b, c) = (E.r, E.u, E.f) each pair of side planes
         // bounds a - Kx c from below and a + Kx c from above; the eye nearest the box that meets
-        // all of them touches both planes of one pair and sits midway between the other two.
+        // all of them touches both planes of one pair; the other pair leaves it room, in which it
+        // is placed so that the box is centred.
         const double Ky = std::tan(Fov / 2) * Fill, Kx = Ky * double(V.Width) / double(V.Height);
         const double Inf = std::numeric_limits<double>::infinity();
         double A1 = -Inf, A2 = Inf, B1 = -Inf, B2 = Inf, NearF = Inf;
+        sbr_dvec3 Cam[8]; // the corners in camera coordinates (r, u, f)
         for (int I = 0; I < 8; ++I)
         {
             const sbr_dvec3 P = {I & 1 ? Max.X : Min.X, I & 2 ? Max.Y : Min.Y, I & 4 ? Max.Z : Min.Z};
-            const double Pr = Dot(P, V.Right), Pu = Dot(P, V.Up), Pf = Dot(P, V.Forward);
-            A1 = std::max(A1, Pr - Kx * Pf);
-            A2 = std::min(A2, Pr + Kx * Pf);
-            B1 = std::max(B1, Pu - Ky * Pf);
-            B2 = std::min(B2, Pu + Ky * Pf);
-            NearF = std::min(NearF, Pf);
+            Cam[I] = sbr_dvec3{Dot(P, V.Right), Dot(P, V.Up), Dot(P, V.Forward)};
+            A1 = std::max(A1, Cam[I].X - Kx * Cam[I].Z);
+            A2 = std::min(A2, Cam[I].X + Kx * Cam[I].Z);
+            B1 = std::max(B1, Cam[I].Y - Ky * Cam[I].Z);
+            B2 = std::min(B2, Cam[I].Y + Ky * Cam[I].Z);
+            NearF = std::min(NearF, Cam[I].Z);
         }
         const double Extent = std::max({Max.X - Min.X, Max.Y - Min.Y, Max.Z - Min.Z});
         // The eye stays in front of the box's nearest corner (a box of zero size is seen from one
         // unit away).
         double C = std::min((A2 - A1) / (2 * Kx), (B2 - B1) / (2 * Ky));
         C = std::min(C, NearF - (Extent > 0 ? 1e-6 * Extent : 1.0));
-        const double A = (A1 + A2) / 2, B = (B1 + B2) / 2;
+        // Along each image axis, the eye where the box's projection reaches as far to one side as
+        // to the other (the extents change monotonically with the eye's position: bisection). On
+        // the axis that binds, that is the midpoint of the planes' bounds.
+        auto Centre = [&](double Lo, double Hi, bool AlongUp) {
+            for (int It = 0; It < 100 && Hi - Lo > 1e-12 * (1 + std::fabs(Lo) + std::fabs(Hi)); ++It)
+            {
+                const double M = (Lo + Hi) / 2;
+                double Plus = -Inf, Minus = -Inf;
+                for (const sbr_dvec3& P : Cam)
+                {
+                    const double S = ((AlongUp ? P.Y : P.X) - M) / (P.Z - C);
+                    Plus = std::max(Plus, S);
+                    Minus = std::max(Minus, -S);
+                }
+                (Plus > Minus ? Lo : Hi) = M;
+            }
+            return (Lo + Hi) / 2;
+        };
+        const double A = Centre(A1 + Kx * C, A2 - Kx * C, false), B = Centre(B1 + Ky * C, B2 - Ky * C, true);
         const sbr_dvec3 Eye = {A * V.Right.X + B * V.Up.X + C * V.Forward.X, A * V.Right.Y + B * V.Up.Y + C * V.Forward.Y,
                                A * V.Right.Z + B * V.Up.Z + C * V.Forward.Z};
         V.Position = Eye;
