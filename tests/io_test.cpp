@@ -861,11 +861,12 @@ struct CliRun
     std::string Out, Err;
 };
 
-CliRun Sabre(const std::string& Args)
+// Runs `sabre Args` through the shell, after the shell commands Before (e.g. a ulimit).
+CliRun Sabre(const std::string& Args, const std::string& Before = "")
 {
     // Per test: ctest runs the Cli tests of one executable as parallel processes.
     const std::string Base = OutDir() + "/cli_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    const std::string Cmd = std::string("'") + SABRE_CLI + "' " + Args + " >'" + Base + ".out' 2>'" + Base + ".err'";
+    const std::string Cmd = Before + "'" + SABRE_CLI + "' " + Args + " >'" + Base + ".out' 2>'" + Base + ".err'";
     int Status = std::system(Cmd.c_str());
     CliRun R;
     R.Code = WIFEXITED(Status) ? WEXITSTATUS(Status) : -1;
@@ -980,6 +981,111 @@ TEST(Cli, VoxelizeSharedMesh)
     EXPECT_EQ(R.Code, 0) << R.Err;
     R = Sabre("render '" + Mesh + "' '" + D + "/bunny.png'");
     EXPECT_NE(R.Code, 0) << "a mesh needs --depth";
+#endif
+}
+
+// `sabre info MESH --depth D` voxelises the mesh at D: the same voxel count as the library's import.
+TEST(Cli, InfoOfAMeshUsesItsDepth)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    const std::string Mesh = std::string(SABRE_MESH_DIR) + "/bunny_lowres.glb";
+    if (!std::ifstream(Mesh)) GTEST_SKIP() << Mesh << " is not there";
+    Scene Ref;
+    if (SBR_ImportGLBFile(Mesh.c_str(), 6, nullptr, &Ref.S) == SBR_ERROR_UNSUPPORTED) GTEST_SKIP() << SBR_GetLastError();
+    ASSERT_NE(Ref.S, nullptr) << SBR_GetLastError();
+    sbr_scene_stats St;
+    ASSERT_EQ(SBR_GetSceneStats(Ref.S, &St), SBR_OK);
+    CliRun R = Sabre("info '" + Mesh + "' --depth 6");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    EXPECT_NE(R.Out.find("voxels           " + std::to_string(St.Voxels) + "\n"), std::string::npos) << R.Out;
+    EXPECT_NE(R.Out.find("validation       ok"), std::string::npos) << R.Out;
+    R = Sabre("info '" + Mesh + "'");
+    EXPECT_NE(R.Code, 0);
+    EXPECT_NE(R.Err.find("--depth"), std::string::npos) << R.Err;
+
+    // --max-voxels reaches sbr_import_options.MaxVoxels, and the refusal names the flag.
+    const std::string D = OutDir() + "/cli_max_voxels";
+    std::system(("rm -rf '" + D + "' && mkdir -p '" + D + "'").c_str());
+    R = Sabre("voxelize '" + Mesh + "' '" + D + "/a.svo' --depth 6 --max-voxels 100");
+    EXPECT_NE(R.Code, 0);
+    EXPECT_EQ(Lines(R.Err), 1u) << R.Err;
+    EXPECT_NE(R.Err.find("MaxVoxels"), std::string::npos) << R.Err;
+    EXPECT_NE(R.Err.find("--max-voxels"), std::string::npos) << R.Err;
+    EXPECT_FALSE(std::ifstream(D + "/a.svo"));
+    R = Sabre("info '" + Mesh + "' --depth 6 --max-voxels 100");
+    EXPECT_NE(R.Code, 0);
+    EXPECT_NE(R.Err.find("--max-voxels"), std::string::npos) << R.Err;
+    R = Sabre("voxelize '" + Mesh + "' '" + D + "/a.svo' --depth 6 --max-voxels " + std::to_string(St.Voxels * 4));
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    R = Sabre("voxelize '" + Mesh + "' '" + D + "/b.svo' --depth 6 --max-voxels 1e6");
+    EXPECT_NE(R.Code, 0);
+    EXPECT_NE(R.Err.find("'1e6' is not a whole number"), std::string::npos) << R.Err;
+#endif
+}
+
+// Errors that say what is wrong: the unknown command, the bad number, the missing folder.
+TEST(Cli, ErrorsNameTheProblem)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    const std::string D = OutDir() + "/cli_errors";
+    std::system(("rm -rf '" + D + "' && mkdir -p '" + D + "'").c_str());
+    Scene A(Shell(5));
+    const std::string Svo = D + "/in.svo";
+    ASSERT_EQ(SBR_SaveScene(A.S, Svo.c_str(), nullptr), SBR_OK);
+    struct Case
+    {
+        std::string Args, Says, MustNotSay;
+    };
+    const Case Cases[] = {
+        {"nosuchcommand", "unknown command 'nosuchcommand'", ""},
+        {"nosuchcommand --depth 3", "unknown command 'nosuchcommand'", ""},
+        {"info --scene box --depth abc", "'abc' is not a whole number", "range"},
+        {"render " + D + "/x.png --depth 4.5", "'4.5' is not a whole number", "range"},
+        {"voxelize '" + Svo + "' " + D + "/x.svo --depth abc", "'abc' is not a whole number", "range"},
+        {"info --scene box --depth 21", "21 is not in 1..20", ""},
+        {"info --scene box --depth 0", "0 is not in 1..20", ""},
+        {"voxelize '" + Svo + "' '" + D + "/missing/sub/out.svo'", D + "/missing/sub does not exist", ""},
+        {"voxelize '" + Svo + "' '" + D + "/missing/out.vox'", D + "/missing does not exist", ""},
+        {"edit '" + Svo + "' '" + D + "/missing/out.svo' --center 8,8,8 --radius 3", D + "/missing does not exist", ""},
+        {"render --scene box --depth 4 '" + D + "/missing/x.png' --cpu", D + "/missing does not exist", ""},
+        {"voxelize '" + Svo + "' '" + Svo + "/out.svo'", Svo + " is not a folder", ""},
+    };
+    for (const Case& C : Cases)
+    {
+        CliRun R = Sabre(C.Args);
+        EXPECT_NE(R.Code, 0) << C.Args;
+        EXPECT_EQ(Lines(R.Err), 1u) << C.Args << ": " << R.Err;
+        EXPECT_NE(R.Err.find(C.Says), std::string::npos) << C.Args << ": " << R.Err;
+        if (!C.MustNotSay.empty())
+        {
+            EXPECT_EQ(R.Err.find(C.MustNotSay), std::string::npos) << C.Args << ": " << R.Err;
+        }
+    }
+    // No folder was created, as the library's own SBR_SaveScene refuses a missing folder.
+    struct stat St;
+    EXPECT_NE(::stat((D + "/missing").c_str(), &St), 0) << "the CLI created " << D << "/missing";
+    EXPECT_EQ(SBR_SaveScene(A.S, (D + "/missing/out.svo").c_str(), nullptr), SBR_ERROR_IO);
+    EXPECT_NE(std::strstr(SBR_GetLastError(), (D + "/missing").c_str()), nullptr) << SBR_GetLastError();
+    EXPECT_NE(::stat((D + "/missing").c_str(), &St), 0) << "SBR_SaveScene created " << D << "/missing";
+#endif
+}
+
+// A library failure is reported with the function's name once ("SBR_CreateScene: out of memory"):
+// the build runs out of memory under an address-space limit far below what a depth-12 sphere needs.
+TEST(Cli, LibraryErrorsNameTheFunctionOnce)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#elif defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+    GTEST_SKIP() << "sanitizers reserve more address space than the limit allows";
+#else
+    CliRun R = Sabre("info --scene sphere --depth 12 --threads 1", "ulimit -v 200000; ");
+    EXPECT_EQ(R.Code, 1) << R.Out;
+    EXPECT_EQ(R.Err, "sabre: SBR_CreateScene: out of memory\n");
 #endif
 }
 

@@ -13,6 +13,7 @@
 
 namespace CLI {
 class App;
+class Validator;
 }
 
 namespace cli {
@@ -23,7 +24,11 @@ struct CliError : std::runtime_error
     using std::runtime_error::runtime_error;
 };
 
-// Throws CliError("Call: <the library's message>") unless Result is SBR_OK.
+// "Call: Message", or Message as it is when it already starts with "Call: " (the library's
+// messages start with the name of the function that failed).
+std::string Prefixed(const char* Call, const std::string& Message);
+
+// Throws CliError(Prefixed(Call, <the library's message>)) unless Result is SBR_OK.
 void Check(sbr_result Result, const char* Call);
 
 inline double MsSince(std::chrono::steady_clock::time_point Start)
@@ -39,6 +44,7 @@ struct SceneOptions
     uint32_t Seed = 1;
     uint32_t Threads = 0;
     bool DepthGiven = false;
+    uint64_t MaxVoxels = 0; // meshes: sbr_import_options.MaxVoxels (0: the library's default)
 };
 
 // Owns a scene (built, read or imported) and how long making it took.
@@ -63,13 +69,16 @@ struct BuiltScene : OwnedScene
 // Builds the built-in scene O.Name at O.Depth (timed: Out.Ms).
 void BuildScene(const SceneOptions& O, BuiltScene& Out);
 
-// Reads a scene: .svo (SBR_LoadScene), .vox (MagicaVoxel) or .glb/.gltf (voxelised at Depth).
-void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out);
+// Reads a scene: .svo (SBR_LoadScene), .vox (MagicaVoxel) or .glb/.gltf (voxelised at Depth, at
+// most MaxVoxels voxels; 0: the library's default).
+void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out,
+               uint64_t MaxVoxels = 0);
 
-// Writes a scene: .svo (SBR_SaveScene, atomic) or .vox (MagicaVoxel), creating its folder.
+// Writes a scene: .svo (SBR_SaveScene, atomic) or .vox (MagicaVoxel) into an existing folder.
 void SaveScene(const sbr_svo* Scene, const std::string& Path);
 
-// Creates the folder of the output path Out.
+// Throws CliError naming the folder unless the folder of the output path Out exists (folders are
+// never created: a mistyped path is an error, not a new directory tree).
 void EnsureParent(const std::string& Out);
 
 // ---- small helpers --------------------------------------------------------------------------
@@ -82,7 +91,14 @@ std::string Extension(const std::string& Path);
 // The file's size in bytes, 0 when it cannot be read.
 uint64_t FileBytes(const std::string& Path);
 
-// --scene, --depth, --seed and --threads on a command.
+// Text of decimal digits only, at most 19 of them, into Out.
+bool ParseWhole(const std::string& Text, unsigned long long& Out);
+// An option check: a whole number in Min..Max ("'abc' is not a whole number", "25 is not in 1..20").
+CLI::Validator WholeNumber(unsigned long long Min, unsigned long long Max);
+// --max-voxels N (mesh imports).
+void AddMaxVoxelsOption(CLI::App* Cmd, uint64_t& MaxVoxels);
+
+// --scene, --depth, --seed, --threads and --max-voxels on a command.
 void AddSceneOptions(CLI::App* Cmd, SceneOptions& O);
 
 // ---- commands -------------------------------------------------------------------------------
@@ -122,14 +138,16 @@ struct VoxelizeOptions
     uint32_t Depth = 0;
     bool Solid = false;
     uint32_t Threads = 0;
+    uint64_t MaxVoxels = 0; // meshes: sbr_import_options.MaxVoxels (0: the library's default)
 };
 
 CLI::App* AddVoxelizeCommand(CLI::App& App, VoxelizeOptions& VO);
 int Voxelize(const VoxelizeOptions& VO);
 
 CLI::App* AddInfoCommand(CLI::App& App, SceneOptions& SO, std::string& In);
-// Header, statistics and validation of a scene file (or any readable scene).
-int InfoFile(const std::string& Path, uint32_t Threads);
+// Header, statistics and validation of a scene file (or any readable scene; meshes are voxelised
+// at SO.Depth, which they need).
+int InfoFile(const std::string& Path, const SceneOptions& SO);
 // Statistics of a built-in scene.
 int Info(const SceneOptions& SO);
 

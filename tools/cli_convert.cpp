@@ -15,16 +15,18 @@ CLI::App* AddVoxelizeCommand(CLI::App& App, VoxelizeOptions& VO)
     VoxCmd->add_option("in", VO.In, "Input: .glb, .gltf, .vox or .svo")->required();
     VoxCmd->add_option("out", VO.Out, "Output: .svo or .vox")->required();
     VoxCmd->add_option("--depth", VO.Depth, "Meshes: 2^D voxels along the longest side")
-        ->check(CLI::Range(1u, static_cast<unsigned>(SBR_MAX_DEPTH)));
+        ->check(WholeNumber(1, SBR_MAX_DEPTH));
     VoxCmd->add_flag("--solid", VO.Solid, "Meshes: also fill the inside of closed meshes");
     VoxCmd->add_option("--threads", VO.Threads, "Worker threads (0: all)")->capture_default_str();
+    AddMaxVoxelsOption(VoxCmd, VO.MaxVoxels);
     return VoxCmd;
 }
 
 int Voxelize(const VoxelizeOptions& VO)
 {
+    EnsureParent(VO.Out); // before the import: a missing folder fails at once
     OwnedScene S;
-    LoadScene(VO.In, VO.Depth, VO.Solid, VO.Threads, true, S);
+    LoadScene(VO.In, VO.Depth, VO.Solid, VO.Threads, true, S, VO.MaxVoxels);
     auto Start = std::chrono::steady_clock::now();
     SaveScene(S.Scene, VO.Out);
     const double SaveMs = MsSince(Start);
@@ -43,12 +45,12 @@ CLI::App* AddInfoCommand(CLI::App& App, SceneOptions& SO, std::string& In)
     CLI::App* InfoCmd = App.add_subcommand(
         "info", "Print a scene file's header, statistics and validation result (sabre info IN.svo),\n"
                 "or a built-in scene's statistics (sabre info --scene sphere)");
-    InfoCmd->add_option("in", In, "Scene file (.svo, .vox)");
+    InfoCmd->add_option("in", In, "Scene file (.svo, .vox; .glb, .gltf with --depth D)");
     AddSceneOptions(InfoCmd, SO);
     return InfoCmd;
 }
 
-int InfoFile(const std::string& Path, uint32_t Threads)
+int InfoFile(const std::string& Path, const SceneOptions& SO)
 {
     const auto U = [](uint64_t V) { return static_cast<unsigned long long>(V); };
     std::printf("file             %s\n", Path.c_str());
@@ -72,7 +74,7 @@ int InfoFile(const std::string& Path, uint32_t Threads)
     OwnedScene S;
     try
     {
-        LoadScene(Path, 0, false, Threads, false, S);
+        LoadScene(Path, SO.DepthGiven ? SO.Depth : 0, false, SO.Threads, false, S, SO.MaxVoxels);
     }
     catch (const CliError&)
     {

@@ -51,7 +51,7 @@ bool RenderGpu(const sbr_svo* Scene, const sbr_view_data& View, const sbr_render
     sbr_gpu_frame_stats St2{};
     if (R == SBR_OK) SBR_DrawRenderData(Rd, &View, &Options, nullptr, &St2);
     SBR_DestroyRenderData(Rd);
-    if (R != SBR_OK) throw CliError("SBR_DrawRenderData: " + Error);
+    if (R != SBR_OK) throw CliError(Prefixed("SBR_DrawRenderData", Error));
     std::printf("gpu: %s, %s, %s (%s)\n", Info.Renderer, Info.Version, Info.Platform, Info.Double ? "fp64" : "fp32");
     std::printf("gpu time per frame: %.2f ms (first frame %.2f ms; %s), %.2f Mrays/s\n", St2.GpuMs, St.GpuMs,
                 St2.GpuTimer ? St2.GpuTimer : St.GpuTimer,
@@ -100,6 +100,7 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
     const bool FromFile = RO.Files.size() == 2;
     const std::string Out = RO.Files.back();
     if (Extension(Out) != ".png") throw CliError(Out + ": the output must be a .png file");
+    EnsureParent(Out);
     double Cam[9] = {0, 0, 0, 0, 0, 0, 0, 1, 0};
     BuiltScene Built;
     OwnedScene Loaded;
@@ -107,7 +108,7 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
     double SceneMs = 0;
     if (FromFile)
     {
-        LoadScene(RO.Files[0], SO.DepthGiven ? SO.Depth : 0, RO.Solid, SO.Threads, true, Loaded);
+        LoadScene(RO.Files[0], SO.DepthGiven ? SO.Depth : 0, RO.Solid, SO.Threads, true, Loaded, SO.MaxVoxels);
         Scene = Loaded.Scene;
         SceneMs = Loaded.Ms;
     }
@@ -170,7 +171,6 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
         RenderMs = MsSince(Start);
     }
 
-    EnsureParent(Out);
     Check(SBR_WritePNG(Out.c_str(), Pixels.data(), W, H), "SBR_WritePNG");
 
     const sbr_scene_stats S = Stats(Scene);

@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <sstream>
@@ -22,12 +23,19 @@ const std::map<std::string, SceneKind> kScenes = {
 
 } // namespace
 
+std::string Prefixed(const char* Call, const std::string& Message)
+{
+    const std::string Prefix = std::string(Call) + ": ";
+    if (Message.compare(0, Prefix.size(), Prefix) == 0) return Message;
+    return Prefix + Message;
+}
+
 void Check(sbr_result Result, const char* Call)
 {
     if (Result == SBR_OK) return;
     std::string Message = SBR_GetLastError();
     if (Message.empty()) Message = SBR_ResultString(Result);
-    throw CliError(std::string(Call) + ": " + Message);
+    throw CliError(Prefixed(Call, Message));
 }
 
 void BuildScene(const SceneOptions& O, BuiltScene& Out)
@@ -142,7 +150,8 @@ int Progress(double Fraction, void* UserData)
 
 } // namespace
 
-void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out)
+void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out,
+               uint64_t MaxVoxels)
 {
     const std::string E = Extension(Path);
     std::error_code Ec;
@@ -163,15 +172,20 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
         sbr_import_options O{};
         O.Flags = Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u;
         O.Threads = Threads;
+        O.MaxVoxels = MaxVoxels;
         int Last = -1;
         if (ShowProgress && ::isatty(2))
         {
             O.Progress = Progress;
             O.ProgressUserData = &Last;
         }
-        Check(SBR_ImportGLBFile(Path.c_str(), Depth, &O, &Out.Scene), "import");
+        const sbr_result R = SBR_ImportGLBFile(Path.c_str(), Depth, &O, &Out.Scene);
+        if (R != SBR_OK && std::strstr(SBR_GetLastError(), "sbr_import_options.MaxVoxels"))
+            throw CliError(Prefixed("import", SBR_GetLastError()) + "; raise the limit with --max-voxels N");
+        Check(R, "import");
 #else
         (void)Depth;
+        (void)MaxVoxels;
         (void)Solid;
         (void)ShowProgress;
         throw CliError(Path + ": mesh import (.glb, .gltf) is not available in this build of Sabre");
@@ -186,9 +200,13 @@ void EnsureParent(const std::string& Out)
 {
     std::filesystem::path Path(Out);
     if (!Path.has_parent_path()) return;
+    const std::filesystem::path Dir = Path.parent_path();
     std::error_code Ec;
-    std::filesystem::create_directories(Path.parent_path(), Ec);
-    if (Ec) throw CliError("cannot create " + Path.parent_path().string() + ": " + Ec.message());
+    const std::filesystem::file_status St = std::filesystem::status(Dir, Ec);
+    if (St.type() == std::filesystem::file_type::not_found)
+        throw CliError(Out + ": the folder " + Dir.string() + " does not exist (create it first)");
+    if (Ec) throw CliError(Out + ": cannot use the folder " + Dir.string() + ": " + Ec.message());
+    if (!std::filesystem::is_directory(St)) throw CliError(Out + ": " + Dir.string() + " is not a folder");
 }
 
 void SaveScene(const sbr_svo* Scene, const std::string& Path)
@@ -208,6 +226,39 @@ uint64_t FileBytes(const std::string& Path)
     return Ec ? 0 : N;
 }
 
+bool ParseWhole(const std::string& Text, unsigned long long& Out)
+{
+    if (Text.empty() || Text.size() > 19) return false; // 19 digits always fit in 64 bits
+    unsigned long long V = 0;
+    for (char C : Text)
+    {
+        if (C < '0' || C > '9') return false;
+        V = V * 10 + unsigned(C - '0');
+    }
+    Out = V;
+    return true;
+}
+
+CLI::Validator WholeNumber(unsigned long long Min, unsigned long long Max)
+{
+    const std::string Range = std::to_string(Min) + ".." + std::to_string(Max);
+    return CLI::Validator(
+        [Min, Max, Range](std::string& Text) -> std::string {
+            unsigned long long V = 0;
+            if (!ParseWhole(Text, V)) return "'" + Text + "' is not a whole number (expected " + Range + ")";
+            if (V < Min || V > Max) return Text + " is not in " + Range;
+            return std::string();
+        },
+        Range);
+}
+
+void AddMaxVoxelsOption(CLI::App* Cmd, uint64_t& MaxVoxels)
+{
+    Cmd->add_option("--max-voxels", MaxVoxels,
+                    "Meshes: refuse an import of more voxels than this (sbr_import_options.MaxVoxels; default 2^28)")
+        ->check(WholeNumber(1, UINT64_MAX));
+}
+
 void AddSceneOptions(CLI::App* Cmd, SceneOptions& O)
 {
     std::vector<std::string> Names;
@@ -216,7 +267,8 @@ void AddSceneOptions(CLI::App* Cmd, SceneOptions& O)
     Cmd->add_option_function<uint32_t>(
            "--depth", [&O](const uint32_t& D) { O.Depth = D; O.DepthGiven = true; },
            "Tree depth: 2^D voxels per axis (built-in scenes, default 9; meshes: required)")
-        ->check(CLI::Range(1u, static_cast<unsigned>(SBR_MAX_DEPTH)));
+        ->check(WholeNumber(1, SBR_MAX_DEPTH));
+    AddMaxVoxelsOption(Cmd, O.MaxVoxels);
     Cmd->add_option("--seed", O.Seed, "Terrain seed")->capture_default_str();
     Cmd->add_option("--threads", O.Threads, "Worker threads for building and rendering (0: all)")
         ->capture_default_str();

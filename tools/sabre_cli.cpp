@@ -45,6 +45,24 @@ int main(int Argc, char** Argv)
     BenchCmd->add_option("args", BenchArgs, "Arguments for sabre_bench (after --)");
     BenchCmd->allow_extras();
 
+    // A first word that is no option and no command: name it (CLI11 would only say that a command
+    // is required).
+    if (Argc > 1 && Argv[1][0] != '-')
+    {
+        std::string Names;
+        bool Known = false;
+        for (const CLI::App* Sub : App.get_subcommands([](CLI::App*) { return true; }))
+        {
+            Known = Known || Sub->get_name() == Argv[1];
+            Names += (Names.empty() ? "" : ", ") + Sub->get_name();
+        }
+        if (!Known)
+        {
+            std::fprintf(stderr, "sabre: unknown command '%s' (commands: %s; see sabre --help)\n", Argv[1], Names.c_str());
+            return 2;
+        }
+    }
+
     try
     {
         App.parse(Argc, Argv);
@@ -78,7 +96,7 @@ int main(int Argc, char** Argv)
             ::execv(Bench.c_str(), Args.data());
             throw CliError("cannot run " + Bench + ": " + std::strerror(errno));
         }
-        if (!InfoIn.empty()) return InfoFile(InfoIn, InfoScene.Threads);
+        if (!InfoIn.empty()) return InfoFile(InfoIn, InfoScene);
         return Info(InfoScene);
     }
     catch (const std::bad_alloc&)
