@@ -15,7 +15,8 @@ void Check(sbr_result R, const char* Call)
     if (R == SBR_OK) return;
     std::string M = SBR_GetLastError();
     if (M.empty()) M = SBR_ResultString(R);
-    throw BenchError(std::string(Call) + ": " + M);
+    const std::string Prefix = std::string(Call) + ": "; // library messages often name Call already
+    throw BenchError(M.compare(0, Prefix.size(), Prefix) == 0 ? M : Prefix + M);
 }
 
 double Median(std::vector<double> V)

@@ -2,6 +2,7 @@
 // outside their documented ranges returns the documented code and leaves a message naming the
 // function; successful calls clear the message. Also: the validator finds corrupted trees.
 #include "sabre/sabre.h"
+#include "core/error.h"
 #include "core/scene.h"
 #include "test_scenes.h"
 
@@ -106,6 +107,21 @@ TEST(Errors, ResultStrings)
         for (const auto& C : Codes) EXPECT_STRNE(S, C.Name) << V;
     }
     EXPECT_EQ(SBR_GetVersion(), uint32_t(SABRE_VERSION));
+}
+
+// A message wrapped by a caller that names the same function keeps the name once.
+TEST(Errors, WrappedMessagesNameTheFunctionOnce)
+{
+    EXPECT_STREQ(sbr::WithoutPrefix("SBR_CreateScene: out of memory", "SBR_CreateScene"), "out of memory");
+    EXPECT_STREQ(sbr::WithoutPrefix("SBR_CreateSceneFromVoxels: x", "SBR_CreateScene"), "SBR_CreateSceneFromVoxels: x");
+    EXPECT_STREQ(sbr::WithoutPrefix("SBR_CreateScene", "SBR_CreateScene"), "SBR_CreateScene");
+    EXPECT_STREQ(sbr::WithoutPrefix("SBR_CreateScene:x", "SBR_CreateScene"), "SBR_CreateScene:x");
+    EXPECT_STREQ(sbr::WithoutPrefix("", "SBR_CreateScene"), "");
+    sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: cell 3 overlaps cell 2", "SBR_ImportGLBFile");
+    const std::string Inner = sbr::WithoutPrefix(SBR_GetLastError(), "SBR_ImportGLBFile");
+    sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s: %s", "SBR_ImportGLBFile", "a.glb", Inner.c_str());
+    EXPECT_STREQ(SBR_GetLastError(), "SBR_ImportGLBFile: a.glb: cell 3 overlaps cell 2");
+    sbr::ClearError();
 }
 
 TEST(Errors, LastErrorIsPerThread)

@@ -23,6 +23,13 @@ sbr_result Fail(sbr_result Code, const char* Fmt, ...)
 
 void ClearError() { gLastError[0] = '\0'; }
 
+const char* WithoutPrefix(const char* Message, const char* Function)
+{
+    const size_t N = std::strlen(Function);
+    if (std::strncmp(Message, Function, N) == 0 && Message[N] == ':' && Message[N + 1] == ' ') return Message + N + 2;
+    return Message;
+}
+
 } // namespace sbr
 
 extern "C" {

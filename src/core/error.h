@@ -17,6 +17,10 @@ sbr_result Fail(sbr_result Code, const char* Fmt, ...)
     ;
 void ClearError();
 
+// Message without a leading "Function: ", for wrapping a message in one that names Function already
+// (the library's messages start with the name of the entry point that failed).
+const char* WithoutPrefix(const char* Message, const char* Function);
+
 // Runs Fn (returning sbr_result), mapping exceptions to result codes. Every C entry point uses it.
 template <typename F>
 sbr_result Guard(const char* Function, F&& Fn) noexcept

@@ -156,8 +156,8 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
         R = sbr::CreateSceneFromCells(Fn, &D, VP.Solid ? List.Levels.P : nullptr, &Scene);
         if (R != SBR_OK)
         {
-            // Keep the builder's message, naming the file.
-            std::string Msg = SBR_GetLastError();
+            // Keep the builder's message (which names Fn too), naming the file.
+            std::string Msg = sbr::WithoutPrefix(SBR_GetLastError(), Fn);
             return sbr::Fail(R, "%s: %s: %s", Fn, Path, Msg.c_str());
         }
         Own.S = Scene;
