@@ -1074,6 +1074,72 @@ TEST(Cli, ErrorsNameTheProblem)
 #endif
 }
 
+// Built-in scenes too large for the memory are refused before the build, with the estimate, the
+// limit and a depth that fits. The estimate lies between the finished scene's size (from the
+// library's statistics) and eight times that plus a base of 64 MiB.
+TEST(Cli, BuiltInScenesThatCannotFitAreRefused)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    // An address-space limit, so that a build that is not refused fails fast instead of filling
+    // the machine (not under the sanitizers, which reserve more than that).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+    const std::string Guard;
+#else
+    const std::string Guard = "ulimit -v 2000000; ";
+#endif
+    for (const char* Name : {"sphere", "shell", "terrain"})
+    {
+        CliRun R = Sabre(std::string("info --scene ") + Name + " --depth 20", Guard);
+        EXPECT_EQ(R.Code, 1) << Name;
+        EXPECT_EQ(Lines(R.Err), 1u) << Name << ": " << R.Err;
+        for (const char* Says : {"needs about", "TiB", "available", "--max-memory", "use --depth "})
+            EXPECT_NE(R.Err.find(Says), std::string::npos) << Name << ": " << R.Err;
+        R = Sabre(std::string("render x.png --scene ") + Name + " --depth 20", Guard);
+        EXPECT_EQ(R.Code, 1) << Name;
+        EXPECT_NE(R.Err.find("--max-memory"), std::string::npos) << Name << ": " << R.Err;
+    }
+    const std::string Names[] = {"sphere", "shell", "terrain"};
+    for (const std::string& Name : Names)
+        for (uint32_t D : {7u, 9u})
+        {
+            Scene S(Name == "shell" ? Shell(D) : nullptr);
+            if (!S.S)
+            {
+                sbr_sphere_params P{};
+                sbr_terrain_params T{};
+                const double N = std::ldexp(1.0, int(D));
+                P.Centre = {N / 2, N / 2, N / 2};
+                P.Radius = 0.45 * N;
+                T.Seed = 1;
+                T.SceneSize = uint32_t(N);
+                sbr_scene_desc Desc{};
+                Desc.MaxDepth = D;
+                Desc.Shape = Name == "sphere" ? SBR_SolidSphereSampler(&P) : SBR_TerrainSampler(&T);
+                Desc.Colour = Name == "sphere" ? SBR_SphereColourSampler(&P) : SBR_TerrainColourSampler(&T);
+                Desc.Normal = Name == "sphere" ? SBR_SphereNormalSampler(&P) : SBR_TerrainNormalSampler(&T);
+                ASSERT_EQ(SBR_CreateScene(&Desc, &S.S), SBR_OK) << SBR_GetLastError();
+            }
+            sbr_scene_stats St;
+            ASSERT_EQ(SBR_GetSceneStats(S.S, &St), SBR_OK);
+            const std::string Args = "info --scene " + Name + " --depth " + std::to_string(D) + " --max-memory ";
+            CliRun R = Sabre(Args + std::to_string(St.TotalBytes));
+            EXPECT_EQ(R.Code, 1) << Args << St.TotalBytes << ": the estimate is below the scene's size";
+            EXPECT_NE(R.Err.find("allowed by --max-memory"), std::string::npos) << R.Err;
+            R = Sabre(Args + std::to_string(8 * St.TotalBytes + (uint64_t(64) << 20)));
+            EXPECT_EQ(R.Code, 0) << Args << ": " << R.Err;
+            EXPECT_NE(R.Out.find("total bytes      " + std::to_string(St.TotalBytes) + " "), std::string::npos)
+                << R.Out;
+        }
+    // The box's faces merge: any depth fits.
+    CliRun R = Sabre("info --scene box --depth 20 --max-memory 100000000", Guard);
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    R = Sabre("info --scene box --depth 5 --max-memory abc");
+    EXPECT_NE(R.Err.find("'abc' is not a whole number"), std::string::npos) << R.Err;
+#endif
+}
+
 // A library failure is reported with the function's name once ("SBR_CreateScene: out of memory"):
 // the build runs out of memory under an address-space limit far below what a depth-12 sphere needs.
 TEST(Cli, LibraryErrorsNameTheFunctionOnce)
@@ -1083,7 +1149,7 @@ TEST(Cli, LibraryErrorsNameTheFunctionOnce)
 #elif defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
     GTEST_SKIP() << "sanitizers reserve more address space than the limit allows";
 #else
-    CliRun R = Sabre("info --scene sphere --depth 12 --threads 1", "ulimit -v 200000; ");
+    CliRun R = Sabre("info --scene sphere --depth 12 --threads 1 --max-memory 1000000000000", "ulimit -v 200000; ");
     EXPECT_EQ(R.Code, 1) << R.Out;
     EXPECT_EQ(R.Err, "sabre: SBR_CreateScene: out of memory\n");
 #endif

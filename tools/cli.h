@@ -45,6 +45,7 @@ struct SceneOptions
     uint32_t Threads = 0;
     bool DepthGiven = false;
     uint64_t MaxVoxels = 0; // meshes: sbr_import_options.MaxVoxels (0: the library's default)
+    uint64_t MaxMemory = 0; // built-in scenes: the byte budget of the build (0: the memory available)
 };
 
 // Owns a scene (built, read or imported) and how long making it took.
@@ -66,7 +67,14 @@ struct BuiltScene : OwnedScene
     sbr_terrain_params Terrain{};
 };
 
-// Builds the built-in scene O.Name at O.Depth (timed: Out.Ms).
+// The peak bytes the build of the built-in scene Name at Depth takes (a conservative estimate).
+double EstimateBuildBytes(const std::string& Name, uint32_t Depth);
+// The memory available to this process in bytes (MemAvailable, a cgroup's limit; 0: unknown).
+uint64_t AvailableMemory();
+
+// Builds the built-in scene O.Name at O.Depth (timed: Out.Ms). First refuses, with the estimate, the
+// limit and a depth that fits, a build estimated to need more than O.MaxMemory bytes (0: the memory
+// available).
 void BuildScene(const SceneOptions& O, BuiltScene& Out);
 
 // Reads a scene: .svo (SBR_LoadScene), .vox (MagicaVoxel) or .glb/.gltf (voxelised at Depth, at
@@ -98,7 +106,7 @@ CLI::Validator WholeNumber(unsigned long long Min, unsigned long long Max);
 // --max-voxels N (mesh imports).
 void AddMaxVoxelsOption(CLI::App* Cmd, uint64_t& MaxVoxels);
 
-// --scene, --depth, --seed, --threads and --max-voxels on a command.
+// --scene, --depth, --seed, --threads, --max-voxels and --max-memory on a command.
 void AddSceneOptions(CLI::App* Cmd, SceneOptions& O);
 
 // ---- commands -------------------------------------------------------------------------------

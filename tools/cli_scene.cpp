@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -38,8 +39,71 @@ void Check(sbr_result Result, const char* Call)
     throw CliError(Prefixed(Call, Message));
 }
 
+// Peak bytes a build of a built-in scene takes: the surface scenes hold about K * 4^D bytes at their
+// peak (the build's working set and the finished scene), measured at depths 8 to 11 (sphere 113,
+// shell 163, terrain 217 bytes per 4^D at depth 11) and rounded up by about a tenth; the box's faces
+// merge into coarse leaves, so its size does not grow with the depth. Plus the process's own base.
+double EstimateBuildBytes(const std::string& Name, uint32_t Depth)
+{
+    double K = 0;
+    switch (kScenes.at(Name))
+    {
+    case SceneKind::Sphere: K = 125; break;
+    case SceneKind::Shell: K = 180; break;
+    case SceneKind::Terrain: K = 240; break;
+    case SceneKind::Box: K = 0; break;
+    }
+    return K * std::ldexp(1.0, 2 * int(Depth)) + 32.0 * 1024 * 1024;
+}
+
+uint64_t AvailableMemory()
+{
+    uint64_t Avail = 0;
+    if (FILE* F = std::fopen("/proc/meminfo", "r"))
+    {
+        char Line[256];
+        unsigned long long Kb = 0;
+        while (std::fgets(Line, sizeof Line, F))
+            if (std::sscanf(Line, "MemAvailable: %llu kB", &Kb) == 1)
+            {
+                Avail = uint64_t(Kb) * 1024;
+                break;
+            }
+        std::fclose(F);
+    }
+    if (!Avail)
+    {
+        const long Pages = ::sysconf(_SC_AVPHYS_PAGES), Page = ::sysconf(_SC_PAGESIZE);
+        if (Pages > 0 && Page > 0) Avail = uint64_t(Pages) * uint64_t(Page);
+    }
+    // A cgroup (v2) limit, as in a container: what is left below it.
+    unsigned long long Max = 0, Cur = 0;
+    FILE* M = std::fopen("/sys/fs/cgroup/memory.max", "r");
+    FILE* C = std::fopen("/sys/fs/cgroup/memory.current", "r");
+    if (M && C && std::fscanf(M, "%llu", &Max) == 1 && std::fscanf(C, "%llu", &Cur) == 1 && Max > Cur)
+        Avail = Avail ? std::min<uint64_t>(Avail, Max - Cur) : Max - Cur;
+    if (M) std::fclose(M);
+    if (C) std::fclose(C);
+    return Avail;
+}
+
 void BuildScene(const SceneOptions& O, BuiltScene& Out)
 {
+    const uint64_t Limit = O.MaxMemory ? O.MaxMemory : AvailableMemory();
+    const double Need = EstimateBuildBytes(O.Name, O.Depth);
+    if (Limit && Need > double(Limit))
+    {
+        uint32_t Fits = O.Depth;
+        while (Fits > 1 && EstimateBuildBytes(O.Name, Fits) > double(Limit)) --Fits;
+        const std::string Smaller = EstimateBuildBytes(O.Name, Fits) <= double(Limit)
+                                        ? "use --depth " + std::to_string(Fits) + " or less"
+                                        : "even --depth 1 needs about " +
+                                              FormatBytes(uint64_t(EstimateBuildBytes(O.Name, 1)));
+        throw CliError("--scene " + O.Name + " --depth " + std::to_string(O.Depth) + " needs about " +
+                       FormatBytes(uint64_t(std::min(Need, 1.8e19))) + " (an estimate), more than the " +
+                       FormatBytes(Limit) + (O.MaxMemory ? " allowed by --max-memory" : " of memory available") +
+                       ": " + Smaller + ", or raise the limit with --max-memory BYTES");
+    }
     const double N = std::ldexp(1.0, static_cast<int>(O.Depth));
     sbr_scene_desc Desc{};
     Desc.MaxDepth = O.Depth;
@@ -112,7 +176,9 @@ std::string FormatBytes(uint64_t Bytes)
     char Buf[64];
     if (Bytes < 10 * 1024) std::snprintf(Buf, sizeof Buf, "%llu B", static_cast<unsigned long long>(Bytes));
     else if (Bytes < 10 * 1024 * 1024) std::snprintf(Buf, sizeof Buf, "%.1f KiB", Bytes / 1024.0);
-    else std::snprintf(Buf, sizeof Buf, "%.1f MiB", Bytes / (1024.0 * 1024.0));
+    else if (Bytes < (uint64_t(10) << 30)) std::snprintf(Buf, sizeof Buf, "%.1f MiB", Bytes / (1024.0 * 1024.0));
+    else if (Bytes < (uint64_t(10) << 40)) std::snprintf(Buf, sizeof Buf, "%.1f GiB", Bytes / 1073741824.0);
+    else std::snprintf(Buf, sizeof Buf, "%.1f TiB", Bytes / 1099511627776.0);
     return Buf;
 }
 
@@ -269,6 +335,10 @@ void AddSceneOptions(CLI::App* Cmd, SceneOptions& O)
            "Tree depth: 2^D voxels per axis (built-in scenes, default 9; meshes: required)")
         ->check(WholeNumber(1, SBR_MAX_DEPTH));
     AddMaxVoxelsOption(Cmd, O.MaxVoxels);
+    Cmd->add_option("--max-memory", O.MaxMemory,
+                    "Built-in scenes: refuse a build estimated to need more bytes than this (default: the "
+                    "memory available)")
+        ->check(WholeNumber(1, UINT64_MAX));
     Cmd->add_option("--seed", O.Seed, "Terrain seed")->capture_default_str();
     Cmd->add_option("--threads", O.Threads, "Worker threads for building and rendering (0: all)")
         ->capture_default_str();
