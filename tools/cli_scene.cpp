@@ -307,7 +307,7 @@ bool ParseWhole(const std::string& Text, unsigned long long& Out)
 
 CLI::Validator WholeNumber(unsigned long long Min, unsigned long long Max)
 {
-    const std::string Range = std::to_string(Min) + ".." + std::to_string(Max);
+    const std::string Range = Max == ~0ull ? std::to_string(Min) + " or more" : std::to_string(Min) + ".." + std::to_string(Max);
     return CLI::Validator(
         [Min, Max, Range](std::string& Text) -> std::string {
             unsigned long long V = 0;
