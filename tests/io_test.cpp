@@ -854,6 +854,15 @@ TEST(Vox, SceneGraphTransformsAndBadFiles)
 }
 
 // ---- the sabre command line ---------------------------------------------------------------
+// Whether the build runs under a sanitizer that reserves far more address space than a ulimit -v
+// of a few hundred MiB allows.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define SABRE_TEST_BIG_SHADOW 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define SABRE_TEST_BIG_SHADOW 1
+#endif
+#endif
 #if defined(SABRE_CLI)
 struct CliRun
 {
@@ -1084,7 +1093,7 @@ TEST(Cli, BuiltInScenesThatCannotFitAreRefused)
 #else
     // An address-space limit, so that a build that is not refused fails fast instead of filling
     // the machine (not under the sanitizers, which reserve more than that).
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if defined(SABRE_TEST_BIG_SHADOW)
     const std::string Guard;
 #else
     const std::string Guard = "ulimit -v 2000000; ";
@@ -1146,7 +1155,7 @@ TEST(Cli, LibraryErrorsNameTheFunctionOnce)
 {
 #if !defined(SABRE_CLI)
     GTEST_SKIP() << "the command-line tests run in the default build only";
-#elif defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#elif defined(SABRE_TEST_BIG_SHADOW)
     GTEST_SKIP() << "sanitizers reserve more address space than the limit allows";
 #else
     CliRun R = Sabre("info --scene sphere --depth 12 --threads 1 --max-memory 1000000000000", "ulimit -v 200000; ");
