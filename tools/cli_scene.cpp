@@ -3,9 +3,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <sstream>
@@ -22,16 +24,86 @@ const std::map<std::string, SceneKind> kScenes = {
 
 } // namespace
 
+std::string Prefixed(const char* Call, const std::string& Message)
+{
+    const std::string Prefix = std::string(Call) + ": ";
+    if (Message.compare(0, Prefix.size(), Prefix) == 0) return Message;
+    return Prefix + Message;
+}
+
 void Check(sbr_result Result, const char* Call)
 {
     if (Result == SBR_OK) return;
     std::string Message = SBR_GetLastError();
     if (Message.empty()) Message = SBR_ResultString(Result);
-    throw CliError(std::string(Call) + ": " + Message);
+    throw CliError(Prefixed(Call, Message));
+}
+
+// Peak bytes a build of a built-in scene takes: the surface scenes hold about K * 4^D bytes at their
+// peak (the build's working set and the finished scene), measured at depths 8 to 11 (sphere 113,
+// shell 163, terrain 217 bytes per 4^D at depth 11) and rounded up by about a tenth; the box's faces
+// merge into coarse leaves, so its size does not grow with the depth. Plus the process's own base.
+double EstimateBuildBytes(const std::string& Name, uint32_t Depth)
+{
+    double K = 0;
+    switch (kScenes.at(Name))
+    {
+    case SceneKind::Sphere: K = 125; break;
+    case SceneKind::Shell: K = 180; break;
+    case SceneKind::Terrain: K = 240; break;
+    case SceneKind::Box: K = 0; break;
+    }
+    return K * std::ldexp(1.0, 2 * int(Depth)) + 32.0 * 1024 * 1024;
+}
+
+uint64_t AvailableMemory()
+{
+    uint64_t Avail = 0;
+    if (FILE* F = std::fopen("/proc/meminfo", "r"))
+    {
+        char Line[256];
+        unsigned long long Kb = 0;
+        while (std::fgets(Line, sizeof Line, F))
+            if (std::sscanf(Line, "MemAvailable: %llu kB", &Kb) == 1)
+            {
+                Avail = uint64_t(Kb) * 1024;
+                break;
+            }
+        std::fclose(F);
+    }
+    if (!Avail)
+    {
+        const long Pages = ::sysconf(_SC_AVPHYS_PAGES), Page = ::sysconf(_SC_PAGESIZE);
+        if (Pages > 0 && Page > 0) Avail = uint64_t(Pages) * uint64_t(Page);
+    }
+    // A cgroup (v2) limit, as in a container: what is left below it.
+    unsigned long long Max = 0, Cur = 0;
+    FILE* M = std::fopen("/sys/fs/cgroup/memory.max", "r");
+    FILE* C = std::fopen("/sys/fs/cgroup/memory.current", "r");
+    if (M && C && std::fscanf(M, "%llu", &Max) == 1 && std::fscanf(C, "%llu", &Cur) == 1 && Max > Cur)
+        Avail = Avail ? std::min<uint64_t>(Avail, Max - Cur) : Max - Cur;
+    if (M) std::fclose(M);
+    if (C) std::fclose(C);
+    return Avail;
 }
 
 void BuildScene(const SceneOptions& O, BuiltScene& Out)
 {
+    const uint64_t Limit = O.MaxMemory ? O.MaxMemory : AvailableMemory();
+    const double Need = EstimateBuildBytes(O.Name, O.Depth);
+    if (Limit && Need > double(Limit))
+    {
+        uint32_t Fits = O.Depth;
+        while (Fits > 1 && EstimateBuildBytes(O.Name, Fits) > double(Limit)) --Fits;
+        const std::string Smaller = EstimateBuildBytes(O.Name, Fits) <= double(Limit)
+                                        ? "use --depth " + std::to_string(Fits) + " or less"
+                                        : "even --depth 1 needs about " +
+                                              FormatBytes(uint64_t(EstimateBuildBytes(O.Name, 1)));
+        throw CliError("--scene " + O.Name + " --depth " + std::to_string(O.Depth) + " needs about " +
+                       FormatBytes(uint64_t(std::min(Need, 1.8e19))) + " (an estimate), more than the " +
+                       FormatBytes(Limit) + (O.MaxMemory ? " allowed by --max-memory" : " of memory available") +
+                       ": " + Smaller + ", or raise the limit with --max-memory BYTES");
+    }
     const double N = std::ldexp(1.0, static_cast<int>(O.Depth));
     sbr_scene_desc Desc{};
     Desc.MaxDepth = O.Depth;
@@ -104,7 +176,9 @@ std::string FormatBytes(uint64_t Bytes)
     char Buf[64];
     if (Bytes < 10 * 1024) std::snprintf(Buf, sizeof Buf, "%llu B", static_cast<unsigned long long>(Bytes));
     else if (Bytes < 10 * 1024 * 1024) std::snprintf(Buf, sizeof Buf, "%.1f KiB", Bytes / 1024.0);
-    else std::snprintf(Buf, sizeof Buf, "%.1f MiB", Bytes / (1024.0 * 1024.0));
+    else if (Bytes < (uint64_t(10) << 30)) std::snprintf(Buf, sizeof Buf, "%.1f MiB", Bytes / (1024.0 * 1024.0));
+    else if (Bytes < (uint64_t(10) << 40)) std::snprintf(Buf, sizeof Buf, "%.1f GiB", Bytes / 1073741824.0);
+    else std::snprintf(Buf, sizeof Buf, "%.1f TiB", Bytes / 1099511627776.0);
     return Buf;
 }
 
@@ -142,7 +216,8 @@ int Progress(double Fraction, void* UserData)
 
 } // namespace
 
-void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out)
+void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out,
+               uint64_t MaxVoxels)
 {
     const std::string E = Extension(Path);
     std::error_code Ec;
@@ -163,15 +238,20 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
         sbr_import_options O{};
         O.Flags = Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u;
         O.Threads = Threads;
+        O.MaxVoxels = MaxVoxels;
         int Last = -1;
         if (ShowProgress && ::isatty(2))
         {
             O.Progress = Progress;
             O.ProgressUserData = &Last;
         }
-        Check(SBR_ImportGLBFile(Path.c_str(), Depth, &O, &Out.Scene), "import");
+        const sbr_result R = SBR_ImportGLBFile(Path.c_str(), Depth, &O, &Out.Scene);
+        if (R != SBR_OK && std::strstr(SBR_GetLastError(), "sbr_import_options.MaxVoxels"))
+            throw CliError(Prefixed("import", SBR_GetLastError()) + "; raise the limit with --max-voxels N");
+        Check(R, "import");
 #else
         (void)Depth;
+        (void)MaxVoxels;
         (void)Solid;
         (void)ShowProgress;
         throw CliError(Path + ": mesh import (.glb, .gltf) is not available in this build of Sabre");
@@ -186,9 +266,13 @@ void EnsureParent(const std::string& Out)
 {
     std::filesystem::path Path(Out);
     if (!Path.has_parent_path()) return;
+    const std::filesystem::path Dir = Path.parent_path();
     std::error_code Ec;
-    std::filesystem::create_directories(Path.parent_path(), Ec);
-    if (Ec) throw CliError("cannot create " + Path.parent_path().string() + ": " + Ec.message());
+    const std::filesystem::file_status St = std::filesystem::status(Dir, Ec);
+    if (St.type() == std::filesystem::file_type::not_found)
+        throw CliError(Out + ": the folder " + Dir.string() + " does not exist (create it first)");
+    if (Ec) throw CliError(Out + ": cannot use the folder " + Dir.string() + ": " + Ec.message());
+    if (!std::filesystem::is_directory(St)) throw CliError(Out + ": " + Dir.string() + " is not a folder");
 }
 
 void SaveScene(const sbr_svo* Scene, const std::string& Path)
@@ -208,6 +292,39 @@ uint64_t FileBytes(const std::string& Path)
     return Ec ? 0 : N;
 }
 
+bool ParseWhole(const std::string& Text, unsigned long long& Out)
+{
+    if (Text.empty() || Text.size() > 19) return false; // 19 digits always fit in 64 bits
+    unsigned long long V = 0;
+    for (char C : Text)
+    {
+        if (C < '0' || C > '9') return false;
+        V = V * 10 + unsigned(C - '0');
+    }
+    Out = V;
+    return true;
+}
+
+CLI::Validator WholeNumber(unsigned long long Min, unsigned long long Max)
+{
+    const std::string Range = Max == ~0ull ? std::to_string(Min) + " or more" : std::to_string(Min) + ".." + std::to_string(Max);
+    return CLI::Validator(
+        [Min, Max, Range](std::string& Text) -> std::string {
+            unsigned long long V = 0;
+            if (!ParseWhole(Text, V)) return "'" + Text + "' is not a whole number (expected " + Range + ")";
+            if (V < Min || V > Max) return Text + " is not in " + Range;
+            return std::string();
+        },
+        Range);
+}
+
+void AddMaxVoxelsOption(CLI::App* Cmd, uint64_t& MaxVoxels)
+{
+    Cmd->add_option("--max-voxels", MaxVoxels,
+                    "Meshes: refuse an import of more voxels than this (sbr_import_options.MaxVoxels; default 2^28)")
+        ->check(WholeNumber(1, UINT64_MAX));
+}
+
 void AddSceneOptions(CLI::App* Cmd, SceneOptions& O)
 {
     std::vector<std::string> Names;
@@ -216,7 +333,12 @@ void AddSceneOptions(CLI::App* Cmd, SceneOptions& O)
     Cmd->add_option_function<uint32_t>(
            "--depth", [&O](const uint32_t& D) { O.Depth = D; O.DepthGiven = true; },
            "Tree depth: 2^D voxels per axis (built-in scenes, default 9; meshes: required)")
-        ->check(CLI::Range(1u, static_cast<unsigned>(SBR_MAX_DEPTH)));
+        ->check(WholeNumber(1, SBR_MAX_DEPTH));
+    AddMaxVoxelsOption(Cmd, O.MaxVoxels);
+    Cmd->add_option("--max-memory", O.MaxMemory,
+                    "Built-in scenes: refuse a build estimated to need more bytes than this (default: the "
+                    "memory available)")
+        ->check(WholeNumber(1, UINT64_MAX));
     Cmd->add_option("--seed", O.Seed, "Terrain seed")->capture_default_str();
     Cmd->add_option("--threads", O.Threads, "Worker threads for building and rendering (0: all)")
         ->capture_default_str();
