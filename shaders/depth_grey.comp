@@ -1,5 +1,5 @@
 // Depth shading, after raycast.comp: grey levels over the image's depth range by shading.h's rule,
-// as the CPU renderer (near 255, far 51, misses black); the library pastes shading.h before this
+// as the CPU renderer (near 255, far 51, misses the options' miss colour); the library pastes shading.h before this
 // file. Pass 0: one invocation per row finds the row's range and folds
 // it into SbrStats (positive floats order as their bits). Pass 1: one invocation per pixel.
 
@@ -11,6 +11,7 @@ layout(std430, binding = 0) restrict buffer SbrStatsBuf { uint SbrDepthMinBits; 
 
 uniform ivec2 uSize;
 uniform int uPass;
+uniform uint uMiss; // packed colour of a miss (sbr::ShadingSetup)
 
 void main()
 {
@@ -36,13 +37,14 @@ void main()
     if (I >= uint(uSize.x) * uint(uSize.y)) return;
     ivec2 Px = ivec2(int(I % uint(uSize.x)), int(I / uint(uSize.x)));
     float D = imageLoad(SbrDepth, Px).x;
-    uint V = 0u;
+    uint C = uMiss;
     if (!isinf(D))
     {
         float Lo = uintBitsToFloat(SbrDepthMinBits), Hi = uintBitsToFloat(SbrDepthMaxBits);
         float Range = Hi - Lo;
         float X = Range > 0.0 ? (D - Lo) / Range : 0.0;
-        V = sbr_shade_byte(float(SBR_SHADE_GREY(X)));
+        uint V = sbr_shade_byte(float(SBR_SHADE_GREY(X)));
+        C = V | (V << 8u) | (V << 16u) | 0xFF000000u;
     }
-    imageStore(SbrColour, Px, uvec4(V | (V << 8u) | (V << 16u) | 0xFF000000u));
+    imageStore(SbrColour, Px, uvec4(C));
 }

@@ -1,7 +1,8 @@
 // Sabre's GPU ray caster: one invocation per pixel, the traversal of src/trace/traverse.h (Laine &
 // Karras 2010) over the scene in storage buffers (svo_gpu.glsl), shaded by the rules of
-// src/trace/shading.h that the CPU renderer (src/trace/render_cpu.cpp) shares: colour x (ambient +
-// Lambert) with an optional shadow ray, sky colour on a miss; depth; or normals as RGB.
+// src/trace/shading.h that the CPU renderer (src/trace/render_cpu.cpp) shares: colour x (hemisphere
+// ambient + key light) with an optional shadow ray, or the unlit colour, encoded to sRGB; depth; or
+// normals as RGB; the options' miss colour on a miss.
 //
 // Outputs: SbrColour (r32ui, RGBA8 packed with R in the low byte, row 0 = top of the image) and
 // SbrDepth (r32f, world distance, +infinity on a miss), and on request SbrCells (the hit cell). In
@@ -9,7 +10,7 @@
 // the colours. (No barrier or shared memory here: on llvmpipe a barrier splits the kernel into
 // coroutines.)
 //
-// Variants, compiled on demand (the library's #defines): SBR_SHADING (0 full, 1 depth, 2 normals),
+// Variants, compiled on demand (the library's #defines): SBR_SHADING (0 full, 1 depth, 2 normals, 3 albedo),
 // SBR_SHADOWS (0/1), SBR_CELLS (0/1: write SbrCells), SBR_BEAM (0/1: start each ray at its tile's
 // bound from beam.comp). They are compile-time rather than uniform branches because llvmpipe runs
 // both sides of every branch under a lane mask (only loops end early): code a mode does not use
@@ -35,7 +36,7 @@ uniform int uMaxDepth;
 uniform uvec2 uRoot;       // root block, slot
 uniform uvec2 uRootAttr;   // colour and packed normal of the whole scene
 uniform vec3 uLight;       // unit, towards the light
-uniform vec3 uSky;
+uniform uint uMiss;        // packed colour of a miss (sbr::ShadingSetup)
 #if SBR_BEAM
 uniform int uTilesX;       // tiles across (8x8 pixels)
 
@@ -90,9 +91,9 @@ uvec2 HitAttributes(sbr_tr_hit Hit)
     return uvec2(HitColour, HitNormal);
 }
 
-// The colour of hit Hit of ray R by shading.h's rules: normal shading, or full shading with its
-// optional shadow ray.
-vec3 ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
+// The packed colour of hit Hit of ray R by shading.h's rules: normal shading, albedo, or full
+// shading with its optional shadow ray.
+uint ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
 {
     uvec2 Attr = HitAttributes(Hit);
     // Where the ray enters the cell (sbr::EntryOf): the entry voxel and crossed planes.
@@ -127,12 +128,15 @@ vec3 ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
     else N = -vec3(R.DX, R.DY, R.DZ);
 #endif
 #if SBR_SHADING == 2
-    return vec3(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
+    return sbr_shade_pack(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
 #else
     vec3 Base = vec3(SBR_SHADE_BASE);
 #if SBR_COLOUR_WORD >= 0
     Base = sbr_unpack_colour(Attr.x);
 #endif
+#if SBR_SHADING == 3
+    return sbr_shade_pack_colour(Base.x, Base.y, Base.z);
+#else
     float Lambert = sbr_shade_lambert(N.x, N.y, N.z, uLight.x, uLight.y, uLight.z);
 #if SBR_SHADOWS
     if (sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
@@ -147,7 +151,9 @@ vec3 ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
         if (SH.Hit) Lambert = 0.0;
     }
 #endif
-    return Base * sbr_shade_level(Lambert);
+    float Shade = sbr_shade_level(N.y, Lambert);
+    return sbr_shade_pack_colour(Base.x * Shade, Base.y * Shade, Base.z * Shade);
+#endif
 #endif
 }
 #endif
@@ -191,25 +197,18 @@ void main()
 #endif
         sbr_tr_cast(0u, Sc, R, Hit);
 
-        vec3 Rgb = vec3(0.0);
-        if (!Hit.Hit)
-        {
-#if SBR_SHADING == 0
-            Rgb = uSky;
-#endif
-        }
-        else
+        Colour = uMiss;
+        if (Hit.Hit)
         {
             Depth = float(Hit.T * uVoxelSize);
 #if SBR_SHADING != 1
-            Rgb = ShadeHit(Sc, R, Hit);
+            Colour = ShadeHit(Sc, R, Hit);
 #endif
         }
 #if SBR_CELLS
         imageStore(SbrCells, Px, Hit.Hit ? ivec4(Hit.CX, Hit.CY, Hit.CZ, Hit.Scale) : ivec4(-1));
 #endif
 #if SBR_SHADING != 1
-        Colour = sbr_shade_pack(Rgb.x, Rgb.y, Rgb.z);
         imageStore(SbrColour, Px, uvec4(Colour)); // depth shading: depth_grey.comp writes the colours
 #endif
         imageStore(SbrDepth, Px, vec4(Depth));

@@ -25,6 +25,14 @@ if(SABRE_BUILD_TOOLS)
   add_dependencies(io sabre_cli)
 endif()
 
+# The colour convention end to end: the library's renders and the `sabre` tool (colour_tiny: the
+# library part only).
+sabre_add_test(colour SOURCES colour_test.cpp LABELS unit)
+if(SABRE_BUILD_TOOLS)
+  target_compile_definitions(colour PRIVATE "SABRE_CLI=\"$<TARGET_FILE:sabre_cli>\"")
+  add_dependencies(colour sabre_cli)
+endif()
+
 # ---- reliability (docs/RELIABILITY.md): fault injection, threads, soak -----------------------
 sabre_add_test(faults SOURCES faults_test.cpp LABELS unit)
 sabre_add_test(concurrency SOURCES concurrency_test.cpp LABELS unit)

@@ -688,6 +688,14 @@ TEST(SceneFile, LoadUsesTheAllocatorAndSurvivesAllocationFailures)
 }
 
 // ---- MagicaVoxel .vox ---------------------------------------------------------------------
+// The linear byte of sRGB byte S by the transfer function of IEC 61966-2-1, in double.
+uint32_t SrgbToLinearByte(uint32_t S)
+{
+    const double V = S / 255.0;
+    const double L = V <= 0.04045 ? V / 12.92 : std::pow((V + 0.055) / 1.055, 2.4);
+    return uint32_t(std::lround(L * 255.0));
+}
+
 TEST(Vox, ExportImportKeepsVoxelsAndColours)
 {
     for (uint32_t Depth : {5u, 9u})
@@ -731,7 +739,10 @@ TEST(Vox, ExportImportKeepsVoxelsAndColours)
             ASSERT_EQ(SBR_QueryVoxel(A.S, V, &VA), SBR_OK);
             ASSERT_EQ(SBR_QueryVoxel(B.S, V, &VB), SBR_OK);
             ASSERT_EQ(VB.Occupied, 1u);
-            EXPECT_EQ(VB.Colour, VA.Colour);
+            // Through the sRGB palette: an 8-bit linear channel comes back within 1.
+            EXPECT_EQ(VB.Colour >> 24, VA.Colour >> 24);
+            for (int C = 0; C < 3; ++C)
+                EXPECT_LE(std::abs(int(VA.Colour >> (8 * C) & 0xFF) - int(VB.Colour >> (8 * C) & 0xFF)), 1);
         }
         sbr_scene_stats SA, SB;
         ASSERT_EQ(SBR_GetSceneStats(A.S, &SA), SBR_OK);
@@ -796,7 +807,7 @@ TEST(Vox, SceneGraphTransformsAndBadFiles)
     Begin("nTRN"); U32(4); U32(0); U32(5); U32(0xFFFFFFFF); U32(0); U32(1); U32(1); Str("_t"); Str("0 0 5"); End();
     Begin("nSHP"); U32(5); U32(0); U32(1); U32(1); U32(0); End();
     Begin("RGBA");
-    for (uint32_t I = 0; I < 256; ++I) U32(0xFF000000u | (I + 1) * 0x010101u); // index i: grey i
+    for (uint32_t I = 0; I < 256; ++I) U32(0xFF000000u | ((I + 1) * 64 & 0xFF) * 0x010101u); // index i: grey 64 i
     End();
     Put32(F, MainKids, uint32_t(F.size() - MainKids - 4));
     const std::string Path = OutDir() + "/graph.vox";
@@ -814,7 +825,7 @@ TEST(Vox, SceneGraphTransformsAndBadFiles)
     EXPECT_EQ(I.Origin.X, 0.0);
     EXPECT_EQ(I.Origin.Y, 0.0);
     EXPECT_EQ(I.Origin.Z, -1.0);
-    struct Want { sbr_dvec3 W; uint32_t Grey; } Wants[] = {{{10.5, 0.5, 0.5}, 1}, {{10.5, 0.5, -0.5}, 2}, {{0.5, 5.5, -0.5}, 3}};
+    struct Want { sbr_dvec3 W; uint32_t Grey; } Wants[] = {{{10.5, 0.5, 0.5}, 64}, {{10.5, 0.5, -0.5}, 128}, {{0.5, 5.5, -0.5}, 192}};
     for (const Want& W : Wants)
     {
         sbr_ivec3 V;
@@ -822,7 +833,8 @@ TEST(Vox, SceneGraphTransformsAndBadFiles)
         sbr_voxel_info VI;
         ASSERT_EQ(SBR_QueryVoxel(S.S, V, &VI), SBR_OK);
         EXPECT_EQ(VI.Occupied, 1u) << W.W.X << "," << W.W.Y << "," << W.W.Z;
-        EXPECT_EQ(VI.Colour, 0xFF000000u | W.Grey * 0x010101u);
+        // The palette is sRGB: grey level g is stored as the linear byte of g (IEC 61966-2-1).
+        EXPECT_EQ(VI.Colour, 0xFF000000u | SrgbToLinearByte(W.Grey) * 0x010101u) << W.Grey;
     }
     // Truncations, flips and garbage: refused or a valid scene, never a crash.
     std::mt19937 Rng(3);
@@ -1018,11 +1030,15 @@ TEST(Cli, EditBrushesAgainstDenseReference)
         int Op; // 0 add, 1 remove, 2 paint
         uint32_t Colour;
     };
-    // Colour ff8000 is RGBA8 0xff0080ff (R in the low byte); 20a0c0 is 0xffc0a020.
+    // Hex colours are sRGB, stored linear: ff8000 is RGBA8 0xff00XXff (R in the low byte, XX the
+    // linear byte of 0x80); 20a0c0 likewise channel by channel.
+    auto Linear = [](uint32_t R, uint32_t G, uint32_t B) {
+        return 0xff000000u | SrgbToLinearByte(B) << 16 | SrgbToLinearByte(G) << 8 | SrgbToLinearByte(R);
+    };
     const Case Cases[] = {
-        {"--brush sphere --op add --center 20.5,30,32 --radius 9.5 --colour ff8000", true, {20.5, 30, 32}, 9.5, {}, 0, 0xff0080ffu},
+        {"--brush sphere --op add --center 20.5,30,32 --radius 9.5 --colour ff8000", true, {20.5, 30, 32}, 9.5, {}, 0, Linear(0xff, 0x80, 0)},
         {"--brush sphere --op remove --center 32,32,10 --radius 12", true, {32, 32, 10}, 12, {}, 1, 0},
-        {"--brush box --op paint --min 0,20,0 --max 63,40,63 --colour 20a0c0", false, {32, 30.5, 32}, 0, {32, 10.5, 32}, 2, 0xffc0a020u},
+        {"--brush box --op paint --min 0,20,0 --max 63,40,63 --colour 20a0c0", false, {32, 30.5, 32}, 0, {32, 10.5, 32}, 2, Linear(0x20, 0xa0, 0xc0)},
         {"--brush box --op remove --min 5,6,7 --max 40,41,42", false, {23, 24, 25}, 0, {18, 18, 18}, 1, 0},
         {"--brush box --op add --min 60,0,0 --max 63,3,1", false, {62, 2, 1}, 0, {2, 2, 1}, 0, 0xffffffffu},
     };

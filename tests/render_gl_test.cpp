@@ -269,6 +269,16 @@ TEST(RenderGL, BuiltInShapesMatchCpu)
         Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL, 1), (Name + "_full").c_str());
         Compare(S.S, R.Rd, V, Shading(SBR_SHADING_NORMALS), (Name + "_normals").c_str());
         Compare(S.S, R.Rd, V, Shading(SBR_SHADING_DEPTH), (Name + "_depth").c_str());
+        Compare(S.S, R.Rd, V, Shading(SBR_SHADING_ALBEDO), (Name + "_albedo").c_str());
+        // A flat background in every mode, and a light from the side.
+        for (sbr_shading Mode : {SBR_SHADING_FULL, SBR_SHADING_ALBEDO, SBR_SHADING_DEPTH, SBR_SHADING_NORMALS})
+        {
+            sbr_render_options O = Shading(Mode, Mode == SBR_SHADING_FULL);
+            O.HasBackground = 1;
+            O.Background = sbrv3{0.1f, 0.6f, 0.3f};
+            O.LightDir = sbrv3{-1.0f, 0.2f, -0.5f};
+            Compare(S.S, R.Rd, V, O, (Name + "_background" + std::to_string(int(Mode))).c_str());
+        }
         EXPECT_EQ(R.GLErrors(), 0u);
     }
 }

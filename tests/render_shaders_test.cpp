@@ -72,7 +72,7 @@ TEST(Shaders, KernelConfigurationsValidate)
             V.Shadows = (Key & 4) != 0;
             V.Cells = (Key & 8) != 0;
             V.Beam = (Key & 16) != 0;
-            if (V.Shading > 2 || V.Key() != Key) continue;
+            if (V.Key() != Key) continue;
             Validate(sbr::gl::RaycastSource(K, V), std::to_string(Key) + "_" + C.Name);
         }
         Validate(sbr::gl::BeamSource(K), (std::string("beam_") + C.Name).c_str());

@@ -75,6 +75,9 @@ void EnsureParent(const std::string& Out);
 // ---- small helpers --------------------------------------------------------------------------
 // Parses exactly Count numbers separated by Sep ("1.5,2,3" or "640x360").
 std::vector<double> ParseList(const std::string& Text, char Sep, size_t Count, const char* What);
+// "RRGGBB" (hexadecimal sRGB, an optional leading '#') as the linear colour the library stores;
+// What names the option in the error.
+sbrv3 ParseHexColour(const std::string& Text, const char* What);
 std::string FormatBytes(uint64_t Bytes);
 sbr_scene_stats Stats(const sbr_svo* Scene);
 // The path's extension in lower case, with its dot (".svo").
@@ -95,6 +98,8 @@ struct RenderOptions
     std::string Camera; // empty: the scene's default
     double FovDeg = 60;
     std::string Shading = "full";
+    std::string Background; // RRGGBB (sRGB); empty: the shading's default
+    std::string Light;      // x,y,z towards the key light; empty: the default
     double LodPixels = 0;
     bool Gpu = false, Cpu = false; // neither: the GPU when it works, else the CPU
 };

@@ -9,19 +9,16 @@
 #include <cstdio>
 
 namespace cli {
-namespace {
-
-// "RRGGBB" (hex, an optional leading '#') to RGBA8 with R in the low byte and alpha 255.
-uint32_t ParseColour(const std::string& Text)
+sbrv3 ParseHexColour(const std::string& Text, const char* What)
 {
     std::string H = !Text.empty() && Text[0] == '#' ? Text.substr(1) : Text;
     if (H.size() != 6 || !std::all_of(H.begin(), H.end(), [](char C) { return std::isxdigit(static_cast<unsigned char>(C)) != 0; }))
-        throw CliError("--colour: expected RRGGBB in hexadecimal, got '" + Text + "'");
+        throw CliError(std::string(What) + ": expected RRGGBB in hexadecimal, got '" + Text + "'");
     const uint32_t V = static_cast<uint32_t>(std::stoul(H, nullptr, 16));
-    return ((V >> 16) & 0xFFu) | (V & 0xFF00u) | ((V & 0xFFu) << 16) | 0xFF000000u;
+    // Hex codes are sRGB, as in every colour picker; the scene stores linear colours.
+    return SBR_ColourFromSRGB(sbrv3{float((V >> 16) & 0xFFu) / 255.0f, float((V >> 8) & 0xFFu) / 255.0f,
+                                    float(V & 0xFFu) / 255.0f});
 }
-
-} // namespace
 
 CLI::App* AddEditCommand(CLI::App& App, EditOptions& EO)
 {
@@ -40,7 +37,7 @@ CLI::App* AddEditCommand(CLI::App& App, EditOptions& EO)
     EditCmd->add_option("--radius", EO.Radius, "Sphere: radius in voxels (voxels whose centre lies within it)");
     EditCmd->add_option("--min", EO.Min, "Box: first voxel x,y,z (inclusive)");
     EditCmd->add_option("--max", EO.Max, "Box: last voxel x,y,z (inclusive)");
-    EditCmd->add_option("--colour,--color", EO.Colour, "Add or paint: colour RRGGBB (hex; add default: white)");
+    EditCmd->add_option("--colour,--color", EO.Colour, "Add or paint: colour RRGGBB (sRGB hex, as colour pickers give it; add default: white)");
     EditCmd->add_option("--threads", EO.Threads, "Worker threads for loading (0: all)")->capture_default_str();
     return EditCmd;
 }
@@ -80,7 +77,7 @@ int Edit(const EditOptions& EO)
     if (!EO.Colour.empty())
     {
         if (B.Op == SBR_BRUSH_REMOVE) throw CliError("--colour is for --op add or paint");
-        B.Colour = ParseColour(EO.Colour);
+        B.Colour = SBR_PackColour(ParseHexColour(EO.Colour, "--colour"));
     }
     else if (B.Op == SBR_BRUSH_PAINT)
         throw CliError("--op paint needs --colour RRGGBB");

@@ -13,7 +13,8 @@ namespace cli {
 namespace {
 
 const std::map<std::string, sbr_shading> kShadings = {
-    {"full", SBR_SHADING_FULL}, {"depth", SBR_SHADING_DEPTH}, {"normals", SBR_SHADING_NORMALS}};
+    {"full", SBR_SHADING_FULL}, {"depth", SBR_SHADING_DEPTH}, {"normals", SBR_SHADING_NORMALS},
+    {"albedo", SBR_SHADING_ALBEDO}};
 
 
 // A camera that frames each built-in scene well (world units: the scene is the unit cube).
@@ -79,9 +80,13 @@ CLI::App* AddRenderCommand(CLI::App& App, SceneOptions& SO, RenderOptions& RO)
     RenderCmd->add_option("--fov", RO.FovDeg, "Vertical field of view in degrees")
         ->check(CLI::Range(1.0, 179.0))
         ->capture_default_str();
-    RenderCmd->add_option("--shading", RO.Shading, "Shading mode")
-        ->check(CLI::IsMember({"full", "depth", "normals"}))
+    RenderCmd->add_option("--shading", RO.Shading,
+                          "Shading mode: full (lit), albedo (the stored colour, unlit), depth or normals")
+        ->check(CLI::IsMember({"full", "albedo", "depth", "normals"}))
         ->capture_default_str();
+    RenderCmd->add_option("--background", RO.Background,
+                          "Flat background colour RRGGBB (sRGB hex; default: sky blue, black for depth and normals)");
+    RenderCmd->add_option("--light", RO.Light, "Direction towards the key light x,y,z (world axes; default 0.35,1,0.25)");
     CLI::Option* GpuFlag = RenderCmd->add_flag("--gpu", RO.Gpu, "Render on the GPU (OpenGL 4.5 compute, headless EGL); fail if unavailable");
     RenderCmd->add_flag("--cpu", RO.Cpu, "Render with the CPU ray caster")->excludes(GpuFlag);
     RenderCmd->add_option("--lod", RO.LodPixels, "Level of detail: stop at cells below this many pixels (0: off)")
@@ -152,6 +157,17 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
     Options.Shading = kShadings.at(RO.Shading);
     Options.LodPixels = RO.LodPixels;
     Options.Threads = SO.Threads;
+    if (!RO.Background.empty())
+    {
+        Options.HasBackground = 1;
+        Options.Background = ParseHexColour(RO.Background, "--background");
+    }
+    if (!RO.Light.empty())
+    {
+        const std::vector<double> L = ParseList(RO.Light, ',', 3, "--light");
+        if (L[0] == 0 && L[1] == 0 && L[2] == 0) throw CliError("--light: the direction must not be zero, got '" + RO.Light + "'");
+        Options.LightDir = sbrv3{float(L[0]), float(L[1]), float(L[2])};
+    }
     std::vector<uint8_t> Pixels(size_t(W) * H * 4);
     bool OnGpu = false;
     if (!RO.Cpu)

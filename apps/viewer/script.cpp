@@ -22,7 +22,7 @@ const std::map<std::string, std::pair<int, int>> kCommands = {
     {"mode", {1, 1}},       // mode add|remove|paint
     {"shape", {1, 1}},      // shape sphere|box
     {"size", {1, 1}},       // size R (voxels)
-    {"colour", {3, 3}},     // colour R G B (0..255)
+    {"colour", {3, 3}},     // colour R G B (0..255, sRGB)
     {"undo", {0, 1}},       // undo [N]
     {"wait", {1, 1}},       // wait N (frames)
     {"screenshot", {1, 1}}, // screenshot PATH.png

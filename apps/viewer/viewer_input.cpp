@@ -12,7 +12,9 @@
 namespace viewer {
 namespace {
 
-uint32_t PackColour(const float C[3]) { return SBR_PackColour({C[0], C[1], C[2]}); }
+// The brush colour is sRGB, as the colour picker and the script's `colour R G B` give it; the
+// scene stores linear colours.
+uint32_t PackColour(const float C[3]) { return SBR_PackColour(SBR_ColourFromSRGB({C[0], C[1], C[2]})); }
 
 } // namespace
 

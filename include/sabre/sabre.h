@@ -10,12 +10,17 @@
  * - Voxel coordinates are integers in [0, 2^MaxDepth) along each axis. World positions are
  *   doubles: World = Origin + Voxel * VoxelSize.
  * - Octants are numbered x = bit 0, y = bit 1, z = bit 2 (0..7, increasing in X, then Y, then Z).
+ * - Colours are linear RGB, in every struct and every stored attribute (sbrv3 0..1, or RGBA8 by
+ *   SBR_PackColour), as glTF's vertex colours and material factors are. Where a person or a file
+ *   speaks sRGB, the library and its tools convert at the edge (SBR_ColourFromSRGB,
+ *   SBR_ColourToSRGB): image textures on import, .vox palettes both ways, hex colours and colour
+ *   pickers in the CLI and the viewer, and rendered images, whose colours are encoded to sRGB.
  *
  * Thread safety (tests/concurrency_test.cpp, run under ThreadSanitizer in CI)
  * - Any thread, any time (no scene state): SBR_GetLastError (per thread: a failure on one thread
  *   never shows on another), SBR_ResultString, SBR_GetVersion, SBR_MortonEncode/Decode,
  *   SBR_LookAt, SBR_WritePNG (distinct paths), SBR_PackColour/Normal, SBR_UnpackColour/Normal,
- *   SBR_TerrainHeight and the built-in sampler constructors.
+ *   SBR_ColourFromSRGB/ToSRGB, SBR_TerrainHeight and the built-in sampler constructors.
  * - Creating scenes: SBR_CreateScene, SBR_CreateSceneFromVoxels, SBR_CreateEmptyScene and
  *   SBR_ImportGLBFile may run concurrently from any number of threads (each builds its own
  *   scene). Different scenes may then be used from different threads freely.
@@ -489,9 +494,11 @@ SBR_API sbr_result SBR_LookAt(sbr_view_data* View, sbr_dvec3 Eye, sbr_dvec3 Targ
 
 typedef enum sbr_shading
 {
-    SBR_SHADING_FULL = 0,   /* colour x (ambient + Lambert), sky colour on a miss */
-    SBR_SHADING_DEPTH = 1,  /* grey by distance: near bright, far dark, misses black */
-    SBR_SHADING_NORMALS = 2 /* the stored (or face) normal as RGB */
+    SBR_SHADING_FULL = 0,    /* colour x (sky/ground hemisphere ambient + key light x Lambert),
+                                encoded to sRGB; sky colour on a miss */
+    SBR_SHADING_DEPTH = 1,   /* grey by distance: near bright, far dark, misses black */
+    SBR_SHADING_NORMALS = 2, /* the stored (or face) normal as RGB (N x 0.5 + 0.5, not encoded) */
+    SBR_SHADING_ALBEDO = 3   /* the stored colour, unlit, encoded to sRGB; sky colour on a miss */
 } sbr_shading;
 
 typedef struct sbr_render_options
@@ -499,9 +506,15 @@ typedef struct sbr_render_options
     sbr_shading Shading;
     double LodPixels;    /* stop at cells smaller than this many pixels (0: off) */
     uint32_t Threads;    /* 0: all hardware threads */
-    sbrv3 LightDir;      /* direction towards the light (zero: a default from above) */
-    sbrv3 SkyColour;     /* miss colour for full shading (zero: a default sky blue) */
+    sbrv3 LightDir;      /* direction towards the key light, world axes, any length (zero: a
+                            default from above, (0.35, 1, 0.25)) */
+    sbrv3 SkyColour;     /* miss colour for full and albedo shading, linear RGB (zero: a default
+                            sky blue, sRGB (0.53, 0.72, 0.92)) */
     uint32_t Shadows;    /* 1: cast a shadow ray per hit */
+    uint32_t HasBackground; /* 1: every miss, in every shading mode, shows Background instead of
+                               the sky or black (0: as without) */
+    sbrv3 Background;    /* linear RGB 0..1 (SBR_ColourFromSRGB of a colour given in sRGB), with
+                            HasBackground; finite */
 } sbr_render_options;
 
 typedef struct sbr_render_stats
@@ -659,15 +672,16 @@ typedef struct sbr_vox_options
 
 /* Import a MagicaVoxel .vox file (versions 150 and 200): every model of the scene graph placed by
  * its transforms (translation and axis rotation; the first frame), or every model at the origin
- * without a scene graph; colours from the file's palette (or the default palette). MagicaVoxel is
- * z-up: its (x, y, z) becomes Sabre's (x, z, -y). The grid is the bounding box of the placed
+ * without a scene graph; colours from the file's palette (or the default palette), decoded from
+ * sRGB to linear. MagicaVoxel is z-up: its (x, y, z) becomes Sabre's (x, z, -y). The grid is the bounding box of the placed
  * models, 2^MaxDepth >= its largest side, with VoxelSize 1 and Origin its minimum corner, so
  * world coordinates are MagicaVoxel's. The scene has colours and no normals. */
 SBR_API sbr_result SBR_ImportVoxFile(const char* Path, const sbr_vox_options* Options, sbr_svo** OutScene);
 /* Export the finest voxels of a scene of depth <= 11 (2048^3) as 256^3 models (one for depth
  * <= 8), each placed by a translation under one group, atomically as SBR_SaveScene. Colours are
  * mapped to a palette of at most 255 entries (exact when the scene has at most 255 distinct
- * colours; otherwise bucket means); a scene without colours exports white. SBR_ERROR_UNSUPPORTED
+ * colours; otherwise bucket means), encoded to sRGB (an 8-bit linear colour comes back from
+ * import within 1 of each channel); a scene without colours exports white. SBR_ERROR_UNSUPPORTED
  * above depth 11. */
 SBR_API sbr_result SBR_ExportVoxFile(const sbr_svo* Scene, const char* Path, const sbr_vox_options* Options);
 
@@ -879,6 +893,11 @@ SBR_API double SBR_TerrainHeight(const sbr_terrain_params* Params, double X, dou
 
 /* Pack helpers for attribute values. */
 SBR_API uint32_t SBR_PackColour(sbrv3 Colour);   /* RGB 0..1 to RGBA8, alpha 255 */
+/* The sRGB transfer function (IEC 61966-2-1) per channel, clamped to 0..1: a colour as people
+ * and files speak it (hex codes, colour pickers, .vox palettes, PNG) to the linear colour the
+ * library stores, and back. */
+SBR_API sbrv3 SBR_ColourFromSRGB(sbrv3 SRGB);
+SBR_API sbrv3 SBR_ColourToSRGB(sbrv3 Linear);
 SBR_API sbrv3 SBR_UnpackColour(uint32_t Colour);
 SBR_API uint32_t SBR_PackNormal(sbrv3 Normal);   /* octahedral, 16 + 16 bits */
 SBR_API sbrv3 SBR_UnpackNormal(uint32_t Packed);

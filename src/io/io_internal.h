@@ -118,5 +118,18 @@ constexpr int32_t kVoxMaxModelSide = 256; // the largest model MagicaVoxel reads
 sbr_result ImportVoxData(const char* Fn, const char* Name, const std::vector<uint8_t>& Data,
                          const sbr_vox_options* Opt, sbr_svo** Out);
 
+// A .vox palette entry (RGBA8, sRGB as MagicaVoxel shows it) as the linear RGBA8 colour a
+// scene stores, and back; alpha is kept.
+inline uint32_t PaletteToLinear(uint32_t C)
+{
+    const sbrv3 L = SBR_ColourFromSRGB(SBR_UnpackColour(C));
+    return (SBR_PackColour(L) & 0x00FFFFFFu) | (C & 0xFF000000u);
+}
+inline uint32_t LinearToPalette(uint32_t C)
+{
+    const sbrv3 S = SBR_ColourToSRGB(SBR_UnpackColour(C));
+    return (SBR_PackColour(S) & 0x00FFFFFFu) | (C & 0xFF000000u);
+}
+
 } // namespace io
 } // namespace sbr

@@ -323,7 +323,9 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
     std::vector<Placed> Place;
     if (sbr_result R = PlaceModels(F, Corrupt, Place)) return R;
     const std::vector<Model>& Models = F.Models;
-    const std::array<uint32_t, 256>& Palette = F.Palette;
+    // The palette is sRGB; the scene stores linear colours.
+    std::array<uint32_t, 256> Palette;
+    for (size_t I = 0; I < Palette.size(); ++I) Palette[I] = PaletteToLinear(F.Palette[I]);
 
     // World voxel of model voxel v: T + (R q - 1) / 2 on even sides, T + R q / 2 on odd ones, with
     // q = 2v + 1 - size (centred, doubled). MagicaVoxel (x, y, z) is Sabre (x, z, -1 - y).

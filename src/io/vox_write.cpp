@@ -95,8 +95,9 @@ std::vector<std::vector<Vox>> CollectTiles(const sbr_svo& S, const Tiling& G)
     return ByTile;
 }
 
-// Palette: exact for up to 255 colours, else the mean of buckets of ever coarser colours. Replaces
-// each voxel's colour by its palette index.
+// Palette: exact for up to 255 colours, else the mean of buckets of ever coarser colours, taken
+// over the linear colours and then encoded to sRGB, as MagicaVoxel shows palettes. Replaces each
+// voxel's colour by its palette index.
 std::array<uint32_t, 256> BuildPalette(std::vector<std::vector<Vox>>& ByTile)
 {
     std::map<uint32_t, uint32_t> Index; // colour (or bucket) -> palette index 1..255
@@ -134,7 +135,7 @@ std::array<uint32_t, 256> BuildPalette(std::vector<std::vector<Vox>>& ByTile)
         {
             uint32_t C = 0xFF000000u;
             for (int K = 0; K < 3; ++K) C |= uint32_t((Sum[I][K] + Sum[I][3] / 2) / Sum[I][3]) << (8 * K);
-            Palette[I - 1] = C;
+            Palette[I - 1] = LinearToPalette(C);
         }
     }
     return Palette;

@@ -43,6 +43,7 @@ namespace gl {
     X(PFNGLGETUNIFORMLOCATIONPROC, glGetUniformLocation)                                           \
     X(PFNGLPROGRAMUNIFORM1IPROC, glProgramUniform1i)                                               \
     X(PFNGLPROGRAMUNIFORM2IPROC, glProgramUniform2i)                                               \
+    X(PFNGLPROGRAMUNIFORM1UIPROC, glProgramUniform1ui)                                             \
     X(PFNGLPROGRAMUNIFORM2UIPROC, glProgramUniform2ui)                                             \
     X(PFNGLPROGRAMUNIFORM4IPROC, glProgramUniform4i)                                               \
     X(PFNGLPROGRAMUNIFORM1FPROC, glProgramUniform1f)                                               \

@@ -41,12 +41,16 @@ sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_
     const double Fov = View->FovY == 0 ? kPi / 3 : View->FovY;
     if (!(Fov > 0 && Fov < kPi))
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: FovY %g must be in (0, pi) radians", Function, View->FovY);
-    if (Opt.Shading != SBR_SHADING_FULL && Opt.Shading != SBR_SHADING_DEPTH && Opt.Shading != SBR_SHADING_NORMALS)
+    if (Opt.Shading != SBR_SHADING_FULL && Opt.Shading != SBR_SHADING_DEPTH && Opt.Shading != SBR_SHADING_NORMALS &&
+        Opt.Shading != SBR_SHADING_ALBEDO)
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown shading mode %d", Function, int(Opt.Shading));
     if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: LodPixels %g must be finite and >= 0", Function, Opt.LodPixels);
     if (!std::isfinite(Opt.LightDir.X) || !std::isfinite(Opt.LightDir.Y) || !std::isfinite(Opt.LightDir.Z))
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: LightDir is not finite", Function);
+    if (Opt.HasBackground &&
+        (!std::isfinite(Opt.Background.X) || !std::isfinite(Opt.Background.Y) || !std::isfinite(Opt.Background.Z)))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Background is not finite", Function);
     return SBR_OK;
 }
 
@@ -154,7 +158,8 @@ struct FramePlan
 {
     uint32_t W, H;
     double TanHalf, Lod;
-    float Light[3], Sky[3];
+    float Light[3];
+    uint32_t Miss;      // packed colour of a miss (sbr::ShadingSetup)
     double Eye[3];      // voxel units
     bool Beam;          // the beam pass runs
     uint32_t TilesX, TilesY;
@@ -172,7 +177,7 @@ FramePlan PlanFrame(const sbr_render_data& Rd, const sbr_view_data& View, const 
     const double Fov = View.FovY == 0 ? kPi / 3 : View.FovY;
     F.TanHalf = std::tan(Fov / 2);
     F.Lod = Opt.LodPixels * 2 * F.TanHalf / F.H;
-    sbr::ShadingLight(Opt, F.Light, F.Sky);
+    sbr::ShadingSetup(Opt, F.Light, F.Miss);
     const double VS = Rd.VoxelSize;
     F.Eye[0] = (View.Position.X - Rd.Origin.X) / VS;
     F.Eye[1] = (View.Position.Y - Rd.Origin.Y) / VS;
@@ -241,7 +246,7 @@ void SetUniforms(const sbr_render_data& Rd, const FramePlan& F, const sbr_view_d
     K.Real("uVoxelSize", Rd.VoxelSize);
     G.glProgramUniform2ui(Kernel, K.Loc("uRootAttr"), Rd.RootAttr[0], Rd.RootAttr[1]);
     G.glProgramUniform3f(Kernel, K.Loc("uLight"), F.Light[0], F.Light[1], F.Light[2]);
-    G.glProgramUniform3f(Kernel, K.Loc("uSky"), F.Sky[0], F.Sky[1], F.Sky[2]);
+    G.glProgramUniform1ui(Kernel, K.Loc("uMiss"), F.Miss);
 }
 
 // The hit-cell image when the target asks for cells, and the 1x1 stand-in bound otherwise.
@@ -264,8 +269,7 @@ void EnsureCellImages(sbr_render_data& Rd, uint32_t W, uint32_t H, bool Cells)
 }
 
 // The beam pass. The kernel then runs only over the tiles it lists: every other pixel keeps the
-// miss result cleared here (full shading: the sky; normals: black; depth shading's colours come
-// from depth_grey.comp).
+// miss colour cleared here (sbr::ShadingSetup; depth shading's colours come from depth_grey.comp).
 void RunBeamPass(const sbr_render_data& Rd, const FramePlan& F, const sbr_render_options& Opt, bool Cells)
 {
     const Api& G = *Rd.G;
@@ -273,8 +277,7 @@ void RunBeamPass(const sbr_render_data& Rd, const FramePlan& F, const sbr_render
     G.glClearTexImage(Rd.DepthTex, 0, GL_RED, GL_FLOAT, &Inf);
     if (Opt.Shading != SBR_SHADING_DEPTH)
     {
-        const uint32_t Miss = Opt.Shading == SBR_SHADING_FULL ? sbr_shade_pack(F.Sky[0], F.Sky[1], F.Sky[2]) : sbr_shade_pack(0, 0, 0);
-        G.glClearTexImage(Rd.ColourTex, 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &Miss);
+        G.glClearTexImage(Rd.ColourTex, 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &F.Miss);
     }
     if (Cells)
     {
@@ -433,6 +436,7 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     SetUniforms(Rd, F, *View, Kernel);
     EnsureCellImages(Rd, F.W, F.H, T.Cells != nullptr);
     G.glProgramUniform2i(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uSize"), GLint(F.W), GLint(F.H));
+    G.glProgramUniform1ui(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uMiss"), F.Miss);
     if (F.DepthMode)
     {
         const uint32_t Reset[2] = {0xFFFFFFFFu, 0u};

@@ -1,6 +1,6 @@
 // CPU image rendering: one primary ray per pixel through trace/traverse.h, 8x8-pixel tiles handed
 // out to the library's workers (core/parallel.h), shaded by trace/shading.h's rules (colour x
-// (ambient + Lambert), optional shadow rays), as the GPU kernel shades.
+// (hemisphere ambient + key light), optional shadow rays, sRGB output), as the GPU kernel shades.
 //
 // Beam start (Laine & Karras 2010, section 5.2, made exact): before tracing a tile, a best-first
 // search of the octree with the tile's pyramid (the eye and the four corner pixels' rays; every
@@ -102,7 +102,7 @@ struct Renderer
     sbr_shading Shading;
     bool Shadows;
     float Light[3];
-    float Sky[3];
+    uint32_t Miss; // packed (sbr::ShadingSetup)
     uint8_t* RGBA;
     float* Depth;
     sbr_tr_hit* HitsOut; // optional, per pixel
@@ -228,9 +228,9 @@ struct Renderer
         St.LX = L[0]; St.LY = L[1]; St.LZ = L[2];
     }
 
-    // The colour of hit Hit of ray Ray by shading.h's rules (normal shading, or full shading with
-    // its optional shadow ray, which St counts), as raycast.comp's ShadeHit.
-    void ShadeHit(const sbr_tr_ray& Ray, const sbr_tr_hit& Hit, TileStats& St, float Rgb[3]) const
+    // The packed colour of hit Hit of ray Ray by shading.h's rules (normal shading, albedo, or
+    // full shading with its optional shadow ray, which St counts), as raycast.comp's ShadeHit.
+    uint32_t ShadeHit(const sbr_tr_ray& Ray, const sbr_tr_hit& Hit, TileStats& St) const
     {
         uint32_t Colour, Packed;
         sbr::HitAttributes(*Scene, Hit, Colour, Packed);
@@ -248,24 +248,23 @@ struct Renderer
             if (!Hit.EntryMask) { N[0] = -float(Ray.DX); N[1] = -float(Ray.DY); N[2] = -float(Ray.DZ); }
         }
         if (Shading == SBR_SHADING_NORMALS)
-        {
-            for (int K = 0; K < 3; ++K) Rgb[K] = sbr_shade_normal_channel(N[K]);
-            return;
-        }
+            return sbr_shade_pack(sbr_shade_normal_channel(N[0]), sbr_shade_normal_channel(N[1]),
+                                  sbr_shade_normal_channel(N[2]));
         float Base[3] = {SBR_SHADE_BASE, SBR_SHADE_BASE, SBR_SHADE_BASE};
         if (Scene->HasColour)
         {
             sbrv3 C = SBR_UnpackColour(Colour);
             Base[0] = C.X; Base[1] = C.Y; Base[2] = C.Z;
         }
+        if (Shading == SBR_SHADING_ALBEDO) return sbr_shade_pack_colour(Base[0], Base[1], Base[2]);
         float Lambert = sbr_shade_lambert(N[0], N[1], N[2], Light[0], Light[1], Light[2]);
         if (Shadows && sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
         {
             ++St.Rays;
             if (InShadow(Ray, Hit)) Lambert = 0;
         }
-        const float Shade = sbr_shade_level(Lambert);
-        for (int K = 0; K < 3; ++K) Rgb[K] = Base[K] * Shade;
+        const float Shade = sbr_shade_level(N[1], Lambert);
+        return sbr_shade_pack_colour(Base[0] * Shade, Base[1] * Shade, Base[2] * Shade);
     }
 
     // One pixel; Ray.TStart < 0: the tile's beam found nothing, the ray misses.
@@ -277,12 +276,8 @@ struct Renderer
         if (Ray.TStart >= 0) sbr_tr_cast_from(Buf, Sc, Ray, Start, Hit);
         ++St.Rays;
         if (HitsOut) HitsOut[size_t(Py) * W + Px] = Hit;
-        float Rgb[3] = {0, 0, 0};
-        if (!Hit.Hit)
-        {
-            DOut[Px] = std::numeric_limits<float>::infinity();
-            if (Shading == SBR_SHADING_FULL) { Rgb[0] = Sky[0]; Rgb[1] = Sky[1]; Rgb[2] = Sky[2]; }
-        }
+        uint32_t Colour = Miss;
+        if (!Hit.Hit) DOut[Px] = std::numeric_limits<float>::infinity();
         else
         {
             double Dist = Hit.T * Scene->VoxelSize;
@@ -291,12 +286,9 @@ struct Renderer
             St.DepthSum += Dist;
             St.Min = std::min(St.Min, Dist);
             St.Max = std::max(St.Max, Dist);
-            if (Shading != SBR_SHADING_DEPTH) ShadeHit(Ray, Hit, St, Rgb);
+            if (Shading != SBR_SHADING_DEPTH) Colour = ShadeHit(Ray, Hit, St);
         }
-        Out[4 * Px + 0] = ToByte(Rgb[0]);
-        Out[4 * Px + 1] = ToByte(Rgb[1]);
-        Out[4 * Px + 2] = ToByte(Rgb[2]);
-        Out[4 * Px + 3] = 255;
+        for (int K = 0; K < 4; ++K) Out[4 * Px + K] = uint8_t(Colour >> (8 * K));
     }
 
     // The beam's lower bound on the distance (voxel units) of any occupied cell a ray of the tile
@@ -455,12 +447,16 @@ sbr_result CheckArguments(const sbr_view_data& View, const sbr_render_options& O
     static_assert(sizeof(sbr_shading) == sizeof(int), "sbr_shading is an int-sized enum");
     int ShadingValue;
     std::memcpy(&ShadingValue, &Opt.Shading, sizeof ShadingValue);
-    if (ShadingValue != SBR_SHADING_FULL && ShadingValue != SBR_SHADING_DEPTH && ShadingValue != SBR_SHADING_NORMALS)
+    if (ShadingValue != SBR_SHADING_FULL && ShadingValue != SBR_SHADING_DEPTH && ShadingValue != SBR_SHADING_NORMALS &&
+        ShadingValue != SBR_SHADING_ALBEDO)
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: unknown shading mode %d", ShadingValue);
     if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: LodPixels %g must be finite and >= 0", Opt.LodPixels);
     if (!std::isfinite(Opt.LightDir.X) || !std::isfinite(Opt.LightDir.Y) || !std::isfinite(Opt.LightDir.Z))
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: LightDir is not finite");
+    if (Opt.HasBackground &&
+        (!std::isfinite(Opt.Background.X) || !std::isfinite(Opt.Background.Y) || !std::isfinite(Opt.Background.Z)))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: Background is not finite");
     return SBR_OK;
 }
 
@@ -485,21 +481,21 @@ sbr_render_stats SumTiles(const std::vector<TileStats>& Tiles)
 }
 
 // Depth shading's grey levels over the image's depth range [St.DepthMin, St.DepthMax]
-// (shading.h); misses black.
-void ShadeDepth(const float* Depth, size_t Count, const sbr_render_stats& St, uint8_t* OutRGBA)
+// (shading.h); misses the packed miss colour.
+void ShadeDepth(const float* Depth, size_t Count, const sbr_render_stats& St, uint32_t Miss, uint8_t* OutRGBA)
 {
     const double Range = St.DepthMax - St.DepthMin;
     for (size_t I = 0; I < Count; ++I)
     {
         const float D = Depth[I];
-        uint8_t V = 0;
+        uint32_t C = Miss;
         if (std::isfinite(D))
         {
             const double X = Range > 0 ? (double(D) - St.DepthMin) / Range : 0.0;
-            V = ToByte(float(SBR_SHADE_GREY(X)));
+            const uint32_t V = ToByte(float(SBR_SHADE_GREY(X)));
+            C = V | V << 8 | V << 16 | 0xFF000000u;
         }
-        OutRGBA[4 * I + 0] = OutRGBA[4 * I + 1] = OutRGBA[4 * I + 2] = V;
-        OutRGBA[4 * I + 3] = 255;
+        for (int K = 0; K < 4; ++K) OutRGBA[4 * I + K] = uint8_t(C >> (8 * K));
     }
 }
 
@@ -538,6 +534,18 @@ SBR_API sbr_result SBR_RenderImageCPU(const sbr_svo* Scene, const sbr_view_data*
     return sbr::RenderImageCPU(Scene, View, Options, OutRGBA, OutDepth, OutStats, true, nullptr);
 }
 
+// The renderers' own transfer function (shading.h), so that a colour converted here shows as
+// given in a rendered image.
+SBR_API sbrv3 SBR_ColourFromSRGB(sbrv3 C)
+{
+    return sbrv3{sbr_shade_from_srgb(C.X), sbr_shade_from_srgb(C.Y), sbr_shade_from_srgb(C.Z)};
+}
+
+SBR_API sbrv3 SBR_ColourToSRGB(sbrv3 C)
+{
+    return sbrv3{sbr_shade_to_srgb(C.X), sbr_shade_to_srgb(C.Y), sbr_shade_to_srgb(C.Z)};
+}
+
 } // extern "C"
 
 sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, const sbr_render_options* Options,
@@ -568,7 +576,7 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
         Rd.Lod = Opt.LodPixels * 2 * Rd.TanHalf / View->Height; // the angle of LodPixels pixels
         Rd.Shading = Opt.Shading;
         Rd.Shadows = Opt.Shadows != 0;
-        sbr::ShadingLight(Opt, Rd.Light, Rd.Sky);
+        sbr::ShadingSetup(Opt, Rd.Light, Rd.Miss);
         Rd.RGBA = OutRGBA;
         std::vector<float> DepthTmp;
         if (!OutDepth) DepthTmp.resize(size_t(Rd.W) * Rd.H);
@@ -592,7 +600,7 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
                          [&](size_t Tile, uint32_t Worker) { Rd.RenderTile(uint32_t(Tile), Heaps[Worker]); });
 
         sbr_render_stats St = SumTiles(Tiles);
-        if (Opt.Shading == SBR_SHADING_DEPTH) ShadeDepth(Rd.Depth, size_t(Rd.W) * Rd.H, St, OutRGBA);
+        if (Opt.Shading == SBR_SHADING_DEPTH) ShadeDepth(Rd.Depth, size_t(Rd.W) * Rd.H, St, Rd.Miss, OutRGBA);
         St.WallMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - Start).count();
         if (OutStats) *OutStats = St;
         return SBR_OK;
