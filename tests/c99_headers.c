@@ -9,7 +9,7 @@ int main(void)
     sbr_scene_desc desc = {0};
     sbr_box box = {{0, 0, 0}, 8};
     sbr_ray ray = {{0, 0, 0}, {1, 0, 0}, 0.0, 0.0};
-    sbr_render_options options = {SBR_SHADING_DEPTH, 0.0, 1, {0, 0, 0}, {0, 0, 0}, 0};
+    sbr_render_options options = {SBR_SHADING_ALBEDO, 0.0, 1, {0, 0, 0}, {0, 0, 0}, 0, 1, {0.5f, 0.5f, 0.5f}};
     sbr_result result = SBR_OK;
     uint32_t version = SBR_GetVersion();
 

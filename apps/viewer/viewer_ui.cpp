@@ -156,7 +156,7 @@ void Viewer::DrawUi()
     }
     if (ImGui::CollapsingHeader("Render"))
     {
-        ImGui::Combo("shading", &Shading_, "full\0depth\0normals\0");
+        ImGui::Combo("shading", &Shading_, "full\0depth\0normals\0albedo\0"); // sbr_shading order
         float Lod = float(Render_.LodPixels);
         if (ImGui::SliderFloat("lod pixels", &Lod, 0, 8)) Render_.LodPixels = Lod;
         bool Shadows = Render_.Shadows != 0;
