@@ -58,8 +58,8 @@ static inline float sbr_shade_pow(float X, float Y) { return std::pow(X, Y); }
 #define SBR_SHADE_GROUND_LIGHT 0.3f
 /* The key light's share at normal incidence. */
 #define SBR_SHADE_KEY 0.45f
-/* The base colour (each channel, linear) of a scene without colours. */
-#define SBR_SHADE_BASE 0.8f
+/* The base colour (each channel, linear; sRGB about 0.8) of a scene without colours. */
+#define SBR_SHADE_BASE 0.6f
 /* The light direction (towards the light, not unit length) and the sky colour (linear; sRGB
  * (0.53, 0.72, 0.92)) when the render options leave them zero. */
 #define SBR_SHADE_LIGHT_X 0.35f
