@@ -340,7 +340,7 @@ screenshot )" + kOut + R"(edits_0.png
 move 0.05 -0.1 0.1
 wait 1
 screenshot )" + kOut + R"(edits_1.png
-colour 255 0 0
+colour 255 128 0
 mode remove
 size 9
 brush 160 120
@@ -370,7 +370,10 @@ save )" + kOut + R"(edits_final.svo
     ExpectScreenshot("edits_1.png", Ref.get(), V);
 
     // The same edits: picks by the documented pixel rays, then the public edit calls.
-    const uint32_t Red = SBR_PackColour({1, 0, 0}), Blue = SBR_PackColour({0, 0, 1});
+    // The script's colours are sRGB; the scene stores them linear (IEC 61966-2-1: sRGB 128 is
+    // linear 0.2159).
+    const float Half = float(std::pow((128 / 255.0 + 0.055) / 1.055, 2.4));
+    const uint32_t Red = SBR_PackColour({1, Half, 0}), Blue = SBR_PackColour({0, 0, 1});
     const sbr_ivec3 Carve = Pick(Ref.get(), V, 160, 120, false);
     sbr_brush B = Brush(SBR_BRUSH_REMOVE, Carve, 9, Red);
     ASSERT_EQ(SBR_ApplyBrush(Ref.get(), &B, nullptr), SBR_OK) << SBR_GetLastError();
