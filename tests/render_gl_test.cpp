@@ -278,6 +278,11 @@ TEST(RenderGL, BuiltInShapesMatchCpu)
             O.Background = sbrv3{0.1f, 0.6f, 0.3f};
             O.LightDir = sbrv3{-1.0f, 0.2f, -0.5f};
             Compare(S.S, R.Rd, V, O, (Name + "_background" + std::to_string(int(Mode))).c_str());
+            O.Background.Y = NAN;
+            std::vector<uint8_t> Px(size_t(V.Width) * V.Height * 4);
+            sbr_gpu_target T{};
+            T.RGBA = Px.data();
+            EXPECT_EQ(SBR_DrawRenderData(R.Rd, &V, &O, &T, nullptr), SBR_ERROR_INVALID_ARGUMENT);
         }
         EXPECT_EQ(R.GLErrors(), 0u);
     }
