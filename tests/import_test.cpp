@@ -1142,3 +1142,248 @@ TEST(ImportAttributes, TextureTransform)
         EXPECT_EQ(Bad, 0) << C.Ext;
     }
 }
+
+// ---- which files a .gltf may read, and the import's messages --------------------------------
+namespace {
+
+// The buffer TriangleGltf embeds for kQuad and two triangles, as bytes.
+std::string QuadBuffer()
+{
+    std::vector<uint8_t> Buf;
+    Append(Buf, kQuad);
+    Append(Buf, std::vector<uint16_t>{0, 1, 2, 0, 2, 3});
+    return std::string(Buf.begin(), Buf.end());
+}
+
+// The two-triangle quad with its buffer at Uri instead of a data URI.
+std::string QuadWithBufferUri(const std::string& Uri)
+{
+    std::string J = TriangleGltf(kQuad, {0, 1, 2, 0, 2, 3});
+    const size_t U = J.find("data:application");
+    J.replace(U, J.find('"', U) - U, Uri);
+    return J;
+}
+
+// The quad textured by the image at Uri (TEXCOORD_0 reads the position bytes).
+std::string QuadWithImageUri(const std::string& Uri)
+{
+    std::string J = TriangleGltf(kQuad, {0, 1, 2, 0, 2, 3});
+    const std::string Attr = "\"attributes\":{\"POSITION\":0}";
+    J.replace(J.find(Attr), Attr.size(), "\"attributes\":{\"POSITION\":0,\"TEXCOORD_0\":2},\"material\":0");
+    const size_t A = J.find("\"accessors\":[");
+    J.insert(J.find(']', A), ",{\"bufferView\":0,\"componentType\":5126,\"type\":\"VEC2\",\"count\":4}");
+    J.insert(J.size() - 1, ",\"materials\":[{\"pbrMetallicRoughness\":{\"baseColorTexture\":{\"index\":0}}}],"
+                           "\"textures\":[{\"source\":0}],\"images\":[{\"uri\":\"" + Uri + "\"}]");
+    return J;
+}
+
+// A 1 x 1 PNG (stored zlib block), made here from the format's definition.
+std::string TinyPng()
+{
+    auto Crc = [](const std::string& S) {
+        uint32_t C = 0xFFFFFFFFu;
+        for (unsigned char B : S)
+        {
+            C ^= B;
+            for (int K = 0; K < 8; ++K) C = (C >> 1) ^ (0xEDB88320u & (0u - (C & 1u)));
+        }
+        return ~C;
+    };
+    auto Be = [](uint32_t V) { return std::string{char(V >> 24), char(V >> 16), char(V >> 8), char(V)}; };
+    auto Chunk = [&](const std::string& Type, const std::string& Data) {
+        return Be(uint32_t(Data.size())) + Type + Data + Be(Crc(Type + Data));
+    };
+    const std::string Raw = std::string("\0\xC0\xC0\xC0\xFF", 5); // filter 0, one RGBA pixel
+    uint32_t A = 1, B = 0;
+    for (unsigned char C : Raw) A = (A + C) % 65521, B = (B + A) % 65521;
+    std::string Z = std::string("\x78\x01\x01", 3) + char(Raw.size()) + char(0) + char(~Raw.size()) + char(0xFF) + Raw +
+                    Be(B << 16 | A);
+    return std::string("\x89PNG\r\n\x1a\n", 8) + Chunk("IHDR", Be(1) + Be(1) + std::string("\x08\x06\0\0\0", 5)) +
+           Chunk("IDAT", Z) + Chunk("IEND", "");
+}
+
+sbr_result ImportAt(const std::string& Path, uint32_t Allow, std::string& Msg)
+{
+    sbr_import_options O{};
+    O.AllowOutsideURIs = Allow;
+    sbr_svo* S = nullptr;
+    sbr_result R = SBR_ImportGLBFile(Path.c_str(), 4, &O, &S);
+    Msg = R == SBR_OK ? "" : SBR_GetLastError();
+    EXPECT_EQ(R == SBR_OK, S != nullptr);
+    SBR_DestroyScene(S);
+    return R;
+}
+
+} // namespace
+
+TEST(ImportFilesAccess, UrisOutsideTheAssetFolderAreRefusedUnlessAllowed)
+{
+    // root/outside.bin, root/outside.png; root/asset/ holds the .gltf files, inside.bin, inside.png
+    // and links to both sides.
+    const std::string Root = TempPath("uri_root"), Asset = Root + "/asset";
+    ::mkdir(Root.c_str(), 0755);
+    ::mkdir(Asset.c_str(), 0755);
+    WriteFile(Root + "/outside.bin", QuadBuffer());
+    WriteFile(Asset + "/inside.bin", QuadBuffer());
+    WriteFile(Root + "/outside.png", TinyPng());
+    WriteFile(Asset + "/inside.png", TinyPng());
+    for (const char* L : {"/link_out.bin", "/link_in.bin", "/link_out.png"}) ::unlink((Asset + L).c_str());
+    ASSERT_EQ(::symlink("../outside.bin", (Asset + "/link_out.bin").c_str()), 0);
+    ASSERT_EQ(::symlink("inside.bin", (Asset + "/link_in.bin").c_str()), 0);
+    ASSERT_EQ(::symlink((Root + "/outside.png").c_str(), (Asset + "/link_out.png").c_str()), 0);
+    char* Real = ::realpath((Root + "/outside.bin").c_str(), nullptr);
+    ASSERT_NE(Real, nullptr);
+    const std::string AbsOutside = Real;
+    std::free(Real);
+
+    struct Case
+    {
+        const char* Name;
+        std::string Json;
+        bool Outside;
+    };
+    const std::vector<Case> Cases = {
+        {"inside.gltf", QuadWithBufferUri("inside.bin"), false},
+        {"inside_dotdot.gltf", QuadWithBufferUri("../asset/inside.bin"), false},
+        {"inside_link.gltf", QuadWithBufferUri("link_in.bin"), false},
+        {"inside_png.gltf", QuadWithImageUri("inside.png"), false},
+        {"data_uri.gltf", TriangleGltf(kQuad, {0, 1, 2, 0, 2, 3}), false},
+        {"absolute.gltf", QuadWithBufferUri(AbsOutside), true},
+        {"dotdot.gltf", QuadWithBufferUri("../outside.bin"), true},
+        {"dotdot_encoded.gltf", QuadWithBufferUri("%2e%2e/outside.bin"), true},
+        {"link_out.gltf", QuadWithBufferUri("link_out.bin"), true},
+        {"dotdot_png.gltf", QuadWithImageUri("../outside.png"), true},
+        {"link_out_png.gltf", QuadWithImageUri("link_out.png"), true},
+    };
+    for (const Case& C : Cases)
+    {
+        const std::string P = Asset + "/" + C.Name;
+        WriteFile(P, C.Json);
+        std::string M;
+        const sbr_result R = ImportAt(P, 0, M);
+        if (C.Outside)
+        {
+            EXPECT_EQ(R, SBR_ERROR_IO) << C.Name << ": " << M;
+            EXPECT_NE(M.find("lies outside the asset's folder"), std::string::npos) << C.Name << ": " << M;
+            EXPECT_NE(M.find(C.Name), std::string::npos) << M;
+            EXPECT_NE(M.find("AllowOutsideURIs"), std::string::npos) << M;
+        }
+        else
+            EXPECT_EQ(R, SBR_OK) << C.Name << ": " << M;
+        // Allowed: every case reads its file.
+        EXPECT_EQ(ImportAt(P, 1, M), SBR_OK) << C.Name << " (allowed): " << M;
+    }
+    // A file outside that does not exist is refused for where it points, not as missing.
+    WriteFile(Asset + "/dotdot_missing.gltf", QuadWithBufferUri("../../nope.bin"));
+    std::string M;
+    EXPECT_EQ(ImportAt(Asset + "/dotdot_missing.gltf", 0, M), SBR_ERROR_IO);
+    EXPECT_NE(M.find("lies outside the asset's folder"), std::string::npos) << M;
+}
+
+TEST(ImportErrors, MissingTextureSaysItCannotOpenTheFile)
+{
+    std::string M;
+    EXPECT_EQ(ImportText("missing_tex.gltf", QuadWithImageUri("no_such_texture.png"), 5, &M), SBR_ERROR_IO);
+    EXPECT_NE(M.find("cannot open the file"), std::string::npos) << M;
+    EXPECT_NE(M.find("no_such_texture.png"), std::string::npos) << M;
+    EXPECT_EQ(M.find("empty image"), std::string::npos) << M;
+}
+
+namespace {
+// The quad as a GLB: header, JSON chunk (padded with spaces), BIN chunk.
+std::string QuadGlb(uint32_t Version = 2)
+{
+    std::string J = QuadWithBufferUri("x");
+    const size_t U = J.find(",\"uri\":\"x\"");
+    J.erase(U, std::strlen(",\"uri\":\"x\""));
+    while (J.size() % 4) J += ' ';
+    const std::string Bin = QuadBuffer();
+    auto Le = [](uint32_t V) { return std::string{char(V), char(V >> 8), char(V >> 16), char(V >> 24)}; };
+    const uint32_t Total = uint32_t(12 + 8 + J.size() + 8 + Bin.size());
+    return "glTF" + Le(Version) + Le(Total) + Le(uint32_t(J.size())) + "JSON" + J + Le(uint32_t(Bin.size())) +
+           std::string("BIN\0", 4) + Bin;
+}
+} // namespace
+
+TEST(ImportErrors, GlbContainerMessages)
+{
+    const std::string G = QuadGlb();
+    std::string M;
+    ASSERT_EQ(ImportText("quad.glb", G, 5, &M), SBR_OK) << M;
+    // Truncated: the header's length against the bytes there are.
+    for (size_t Cut : {size_t(20), size_t(100), G.size() - 1})
+    {
+        EXPECT_EQ(ImportText("cut.glb", G.substr(0, Cut), 5, &M), SBR_ERROR_CORRUPT);
+        EXPECT_NE(M.find("truncated: expected " + std::to_string(G.size()) + " bytes"), std::string::npos) << M;
+        EXPECT_NE(M.find("got " + std::to_string(Cut)), std::string::npos) << M;
+    }
+    EXPECT_EQ(ImportText("cut.glb", G.substr(0, 7), 5, &M), SBR_ERROR_CORRUPT);
+    EXPECT_NE(M.find("truncated"), std::string::npos) << M;
+    // A flipped magic byte: not a GLB, whatever the JSON parser would say.
+    for (size_t At = 0; At < 4; ++At)
+    {
+        std::string B = G;
+        B[At] = char(B[At] ^ 0x20);
+        EXPECT_EQ(ImportText("flipped.glb", B, 5, &M), SBR_ERROR_CORRUPT);
+        EXPECT_NE(M.find("not a GLB file"), std::string::npos) << M;
+        EXPECT_EQ(M.find("json"), std::string::npos) << M;
+    }
+    // The version field: only 2.
+    for (uint32_t V : {0u, 1u, 3u, 0x04000002u})
+    {
+        EXPECT_EQ(ImportText("version.glb", QuadGlb(V), 5, &M), SBR_ERROR_UNSUPPORTED) << V;
+        EXPECT_NE(M.find("version " + std::to_string(V)), std::string::npos) << M;
+        EXPECT_NE(M.find("only version 2"), std::string::npos) << M;
+    }
+}
+
+TEST(ImportOptions, OutlierVertexWarnsAndTheBoundsClipIt)
+{
+    // A 20 x 20 grid of quads over [0,1]^2 and one triangle reaching out to x = 1e6.
+    std::vector<float> Pos;
+    std::vector<uint16_t> Idx;
+    const int N = 20;
+    for (int Y = 0; Y <= N; ++Y)
+        for (int X = 0; X <= N; ++X) Pos.insert(Pos.end(), {float(X) / N, float(Y) / N, 0.5f});
+    for (int Y = 0; Y < N; ++Y)
+        for (int X = 0; X < N; ++X)
+        {
+            const uint16_t A = uint16_t(Y * (N + 1) + X), B = uint16_t(A + 1), C = uint16_t(A + N + 1), D = uint16_t(C + 1);
+            Idx.insert(Idx.end(), {A, B, D, A, D, C});
+        }
+    std::vector<float> Far = Pos;
+    Far.insert(Far.end(), {1e6f, 0.5f, 0.5f});
+    std::vector<uint16_t> FarIdx = Idx;
+    FarIdx.insert(FarIdx.end(), {0, 1, uint16_t(Far.size() / 3 - 1)});
+
+    sbr_import_stats St{};
+    ASSERT_EQ(ImportText("grid.gltf", TriangleGltf(Pos, Idx), 6, nullptr, &St), SBR_OK);
+    EXPECT_EQ(St.Warnings, 0u);
+    EXPECT_STREQ(St.WarningText, "");
+    const uint64_t GridVoxels = St.Voxels;
+
+    ASSERT_EQ(ImportText("outlier.gltf", TriangleGltf(Far, FarIdx), 6, nullptr, &St), SBR_OK);
+    EXPECT_EQ(St.Warnings, uint32_t(SBR_IMPORT_OUTLIERS));
+    const std::string W = St.WarningText;
+    EXPECT_NE(W.find("1e+06"), std::string::npos) << W;       // the bounds
+    EXPECT_NE(W.find("SBR_IMPORT_BOUNDS"), std::string::npos) << W; // the option that clips
+    // The core box is the grid's.
+    EXPECT_DOUBLE_EQ(St.CoreMin.X, 0.0);
+    EXPECT_DOUBLE_EQ(St.CoreMax.X, 1.0);
+    EXPECT_DOUBLE_EQ(St.CoreMax.Y, 1.0);
+    EXPECT_LT(St.Voxels, GridVoxels / 100);
+
+    // Importing again within the core box gives the grid back (the far triangle clipped).
+    const std::string P = TempPath("outlier.gltf");
+    sbr_import_options O{};
+    O.Flags = SBR_IMPORT_BOUNDS;
+    O.BoundsMin = St.CoreMin;
+    O.BoundsMax = St.CoreMax;
+    sbr_import_stats S2{};
+    O.OutStats = &S2;
+    sbr_svo* S = nullptr;
+    ASSERT_EQ(SBR_ImportGLBFile(P.c_str(), 6, &O, &S), SBR_OK) << SBR_GetLastError();
+    SBR_DestroyScene(S);
+    EXPECT_EQ(S2.Warnings, 0u);
+    EXPECT_GE(S2.Voxels, GridVoxels);
+}

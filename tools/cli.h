@@ -66,6 +66,17 @@ void BuildScene(const SceneOptions& O, BuiltScene& Out);
 // Reads a scene: .svo (SBR_LoadScene), .vox (MagicaVoxel) or .glb/.gltf (voxelised at Depth).
 void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out);
 
+// How this run imports meshes (.glb, .gltf), set by the options AddImportOptions adds to a
+// command; LoadScene applies them to every mesh it imports.
+struct ImportSettings
+{
+    bool AllowOutsideURIs = false; // --allow-outside-uris
+    std::string Bounds;            // --bounds x0,y0,z0,x1,y1,z1 (empty: the mesh's own bounds)
+};
+ImportSettings& MeshImport();
+// --allow-outside-uris and --bounds on a command that imports meshes.
+void AddImportOptions(CLI::App* Cmd);
+
 // Writes a scene: .svo (SBR_SaveScene, atomic) or .vox (MagicaVoxel), creating its folder.
 void SaveScene(const sbr_svo* Scene, const std::string& Path);
 

@@ -17,6 +17,7 @@ CLI::App* AddVoxelizeCommand(CLI::App& App, VoxelizeOptions& VO)
     VoxCmd->add_option("--depth", VO.Depth, "Meshes: 2^D voxels along the longest side")
         ->check(CLI::Range(1u, static_cast<unsigned>(SBR_MAX_DEPTH)));
     VoxCmd->add_flag("--solid", VO.Solid, "Meshes: also fill the inside of closed meshes");
+    AddImportOptions(VoxCmd);
     VoxCmd->add_option("--threads", VO.Threads, "Worker threads (0: all)")->capture_default_str();
     return VoxCmd;
 }
@@ -45,6 +46,7 @@ CLI::App* AddInfoCommand(CLI::App& App, SceneOptions& SO, std::string& In)
                 "or a built-in scene's statistics (sabre info --scene sphere)");
     InfoCmd->add_option("in", In, "Scene file (.svo, .vox)");
     AddSceneOptions(InfoCmd, SO);
+    AddImportOptions(InfoCmd);
     return InfoCmd;
 }
 

@@ -72,6 +72,7 @@ CLI::App* AddRenderCommand(CLI::App& App, SceneOptions& SO, RenderOptions& RO)
                   "  sabre render IN.svo OUT.png   or   sabre render OUT.png --scene terrain");
     RenderCmd->add_option("files", RO.Files, "[IN.(svo|vox|glb)] OUT.png")->required()->expected(1, 2);
     RenderCmd->add_flag("--solid", RO.Solid, "Meshes: fill closed meshes");
+    AddImportOptions(RenderCmd);
     AddSceneOptions(RenderCmd, SO);
     RenderCmd->add_option("--size", RO.Size, "Image size WxH")->capture_default_str();
     RenderCmd->add_option("--camera", RO.Camera,

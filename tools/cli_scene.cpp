@@ -163,6 +163,16 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
         sbr_import_options O{};
         O.Flags = Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u;
         O.Threads = Threads;
+        O.AllowOutsideURIs = MeshImport().AllowOutsideURIs ? 1u : 0u;
+        if (!MeshImport().Bounds.empty())
+        {
+            const std::vector<double> B = ParseList(MeshImport().Bounds, ',', 6, "--bounds");
+            O.Flags |= uint32_t(SBR_IMPORT_BOUNDS);
+            O.BoundsMin = sbr_dvec3{B[0], B[1], B[2]};
+            O.BoundsMax = sbr_dvec3{B[3], B[4], B[5]};
+        }
+        sbr_import_stats Stats{};
+        O.OutStats = &Stats;
         int Last = -1;
         if (ShowProgress && ::isatty(2))
         {
@@ -170,6 +180,19 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
             O.ProgressUserData = &Last;
         }
         Check(SBR_ImportGLBFile(Path.c_str(), Depth, &O, &Out.Scene), "import");
+        if (Stats.Warnings)
+        {
+            std::string W = Stats.WarningText;
+            const std::string Api = "SBR_IMPORT_BOUNDS and BoundsMin/BoundsMax around the part wanted (sabre: --bounds)";
+            if (size_t At = W.find(Api); At != std::string::npos)
+            {
+                char Box[200];
+                std::snprintf(Box, sizeof Box, "--bounds %g,%g,%g,%g,%g,%g", Stats.CoreMin.X, Stats.CoreMin.Y,
+                              Stats.CoreMin.Z, Stats.CoreMax.X, Stats.CoreMax.Y, Stats.CoreMax.Z);
+                W.replace(At, Api.size(), std::string(Box) + " (or another box around the part wanted)");
+            }
+            std::fprintf(stderr, "warning: %s: %s\n", Path.c_str(), W.c_str());
+        }
 #else
         (void)Depth;
         (void)Solid;
@@ -180,6 +203,20 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
     else
         throw CliError(Path + ": unknown input type '" + E + "' (expected .svo, .vox, .glb or .gltf)");
     Out.Ms = MsSince(Start);
+}
+
+ImportSettings& MeshImport()
+{
+    static ImportSettings S;
+    return S;
+}
+
+void AddImportOptions(CLI::App* Cmd)
+{
+    Cmd->add_flag("--allow-outside-uris", MeshImport().AllowOutsideURIs,
+                  "Meshes: let a .gltf read buffers and images outside its own folder (absolute paths, '..', links)");
+    Cmd->add_option("--bounds", MeshImport().Bounds,
+                    "Meshes: voxelise only the box x0,y0,z0,x1,y1,z1 (world units; clips far outlier vertices)");
 }
 
 void EnsureParent(const std::string& Out)

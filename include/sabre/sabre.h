@@ -553,7 +553,22 @@ typedef struct sbr_import_stats
     uint64_t Entries;             /* voxel-list entries built from (solid: a coarse cell is one) */
     uint64_t OpenColumns;         /* solid: voxel columns crossed an odd number of times (holes),
                                      left hollow; 0 for a closed mesh */
+    uint32_t Warnings;            /* sbr_import_warning bits: the import succeeded, but the result
+                                     is probably not what was meant (WarningText says why) */
+    sbr_dvec3 CoreMin, CoreMax;   /* the box of the central 99% of the triangle corners along each
+                                     axis (the 0.5% nearest each end left out; zero with
+                                     SBR_IMPORT_BOUNDS); with SBR_IMPORT_OUTLIERS set, a bounds
+                                     box that clips the few far vertices (SBR_IMPORT_BOUNDS) */
+    char WarningText[512];        /* the warnings as one NUL-terminated line ("" without any) */
 } sbr_import_stats;
+
+typedef enum sbr_import_warning
+{
+    SBR_IMPORT_OUTLIERS = 1 /* the mesh's bounds are over 16 times the largest side of CoreMin..
+                               CoreMax: a few far vertices shrink the rest of the model in the
+                               grid. Importing again with SBR_IMPORT_BOUNDS and BoundsMin/BoundsMax
+                               around the part wanted (e.g. CoreMin..CoreMax) clips them */
+} sbr_import_warning;
 
 typedef struct sbr_import_options
 {
@@ -568,6 +583,11 @@ typedef struct sbr_import_options
     void* ProgressUserData;
     sbr_allocator Allocator;        /* for the scene (zero: malloc/free) */
     sbr_import_stats* OutStats;     /* optional: filled on success */
+    uint32_t AllowOutsideURIs;      /* 0: a .gltf may read only files inside its own folder (buffer
+                                       and image URIs that are absolute, escape with "..", or are
+                                       symbolic links resolving outside are refused with
+                                       SBR_ERROR_IO; data: URIs are always allowed). Nonzero: any
+                                       path the process can read, relative ones from the folder */
 } sbr_import_options;
 
 /* Voxelise a glTF 2.0 file (.glb, or .gltf with external or data-URI buffers and images): every
@@ -579,9 +599,13 @@ typedef struct sbr_import_options
  * decoded); normal = interpolated vertex normal, or the face normal. Where several triangles touch
  * a voxel their attributes are averaged, weighted by triangle area. With SBR_IMPORT_SOLID the inside is filled too (see the
  * flag). Options may be NULL (all defaults).
- * Fails with SBR_ERROR_IO (missing or unreadable file), SBR_ERROR_CORRUPT (malformed file, index
+ * External files are read from the .gltf's folder only, unless AllowOutsideURIs; a warning in
+ * OutStats (Warnings, WarningText) reports a result that is probably not what was meant.
+ * Fails with SBR_ERROR_IO (missing or unreadable file, a URI outside the asset's folder),
+ * SBR_ERROR_CORRUPT (malformed or truncated file, not a GLB, index
  * or accessor out of range, non-finite vertex, no triangles), SBR_ERROR_UNSUPPORTED (a required
- * extension such as Draco or meshopt compression, an undecodable texture), SBR_ERROR_OUT_OF_MEMORY
+ * extension such as Draco or meshopt compression, a GLB version other than 2, an undecodable
+ * texture), SBR_ERROR_OUT_OF_MEMORY
  * (over a limit of the options) or SBR_ERROR_CANCELLED, with a message naming the file and cause. */
 SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDepth, const sbr_import_options* Options,
                                      sbr_svo** OutScene);

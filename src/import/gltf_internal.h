@@ -59,6 +59,10 @@ public:
     // M[5]) (identity without one).
     const std::array<double, 6>& UVMap(uint32_t I) const { return MaterialUVMap[I]; }
 
+    // Why an external image has no bytes (glTF image index -> "cannot open the file ..."): a
+    // texture that uses it fails with SBR_ERROR_IO and this cause.
+    std::map<int, std::string> ImageFailures;
+
 private:
     const tinygltf::Model& G;
     const LoadLimits& Lim;

@@ -3,6 +3,7 @@
 // flattens every primitive instance into world-space vertices and triangles. Accessors are
 // decoded and checked in gltf_accessor.cpp, materials and textures made in gltf_material.cpp.
 #include "core/error.h"
+#include "import/gltf_files.h"
 #include "import/gltf_internal.h"
 #include "core/scene.h"
 
@@ -10,6 +11,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -409,6 +411,71 @@ std::string ExtensionRefusal(const std::string& E)
     return "requires the unsupported extension " + E + Hint;
 }
 
+bool EndsWithGlb(const char* Path)
+{
+    const size_t N = std::strlen(Path);
+    if (N < 4) return false;
+    std::string E(Path + N - 4);
+    for (char& C : E) C = char(std::tolower(static_cast<unsigned char>(C)));
+    return E == ".glb";
+}
+
+uint32_t ReadU32(const std::vector<unsigned char>& B, size_t At)
+{
+    return uint32_t(B[At]) | uint32_t(B[At + 1]) << 8 | uint32_t(B[At + 2]) << 16 | uint32_t(B[At + 3]) << 24;
+}
+
+// The container, before tinygltf sees it: a GLB (magic "glTF") with version 2, whose header
+// length and JSON chunk fit the bytes there are, or JSON text (a '{' first, after white space and
+// a UTF-8 byte order mark). Why receives the refusal.
+sbr_result CheckContainer(const char* Path, const std::vector<unsigned char>& B, std::string& Why)
+{
+    const size_t N = B.size();
+    static const char kMagic[4] = {'g', 'l', 'T', 'F'};
+    const bool MagicPrefix = std::memcmp(B.data(), kMagic, std::min<size_t>(N, 4)) == 0;
+    if (MagicPrefix && N < 12)
+    {
+        Why = "truncated: expected at least 12 bytes (the GLB header), got " + std::to_string(N);
+        return SBR_ERROR_CORRUPT;
+    }
+    if (!MagicPrefix)
+    {
+        size_t I = N >= 3 && B[0] == 0xEF && B[1] == 0xBB && B[2] == 0xBF ? 3 : 0;
+        while (I < N && (B[I] == ' ' || B[I] == '\t' || B[I] == '\n' || B[I] == '\r')) ++I;
+        if (I < N && B[I] == '{') return SBR_OK;
+        char Hex[40];
+        std::snprintf(Hex, sizeof Hex, "%02x %02x %02x %02x", N > 0 ? B[0] : 0, N > 1 ? B[1] : 0, N > 2 ? B[2] : 0,
+                      N > 3 ? B[3] : 0);
+        Why = EndsWithGlb(Path) ? std::string("not a GLB file: it starts with ") + Hex + ", not the magic \"glTF\""
+                                : std::string("not a glTF file: neither a GLB (magic \"glTF\") nor JSON text (it starts "
+                                              "with ") + Hex + ")";
+        return SBR_ERROR_CORRUPT;
+    }
+    const uint32_t Version = ReadU32(B, 4), Length = ReadU32(B, 8);
+    if (Version != 2)
+    {
+        Why = "GLB container version " + std::to_string(Version) + " is not supported (only version 2, glTF 2.0)";
+        return SBR_ERROR_UNSUPPORTED;
+    }
+    if (Length > N)
+    {
+        Why = "truncated: expected " + std::to_string(Length) + " bytes (the GLB header's length), got " + std::to_string(N);
+        return SBR_ERROR_CORRUPT;
+    }
+    if (Length < 20 || N < 20)
+    {
+        Why = "GLB of " + std::to_string(Length) + " bytes has no room for its JSON chunk";
+        return SBR_ERROR_CORRUPT;
+    }
+    const uint64_t JsonEnd = 20 + uint64_t(ReadU32(B, 12));
+    if (JsonEnd > Length)
+    {
+        Why = "truncated: the JSON chunk needs " + std::to_string(JsonEnd) + " bytes, the GLB has " + std::to_string(Length);
+        return SBR_ERROR_CORRUPT;
+    }
+    return SBR_OK;
+}
+
 } // namespace
 
 sbr_result LoadGLTF(const char* Function, const char* Path, const LoadLimits& Limits, Mesh& Out)
@@ -442,11 +509,18 @@ sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<un
     if (uint64_t(Bytes.size()) > kMaxFileBytes)
         return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s: over the 2 GiB limit", Function, Path);
 
+    std::string Why;
+    const sbr_result Kind = CheckContainer(Path, Bytes, Why);
+    if (Kind != SBR_OK) return Fail(Kind, "%s: %s: %s", Function, Path, Why.c_str());
+    const bool Glb = Bytes.size() >= 4 && std::memcmp(Bytes.data(), "glTF", 4) == 0;
+
     tinygltf::Model Model;
     tinygltf::TinyGLTF Parser;
     Parser.SetImageLoader(KeepImageBytes, nullptr);
+    gltf::FileAccess Files;
+    Files.Init(Dir, Limits.AllowOutsideURIs);
+    Parser.SetFsCallbacks(Files.Callbacks());
     std::string Err, Warn;
-    bool Glb = Bytes.size() >= 4 && std::memcmp(Bytes.data(), "glTF", 4) == 0;
     {
         const char* J = reinterpret_cast<const char*>(Bytes.data());
         size_t JN = Bytes.size();
@@ -463,10 +537,11 @@ sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<un
     }
     bool Ok;
     if (Glb)
-        Ok = Parser.LoadBinaryFromMemory(&Model, &Err, &Warn, Bytes.data(), unsigned(Bytes.size()), Dir);
+        Ok = Parser.LoadBinaryFromMemory(&Model, &Err, &Warn, Bytes.data(), unsigned(Bytes.size()), Files.Folder());
     else
         Ok = Parser.LoadASCIIFromString(&Model, &Err, &Warn, reinterpret_cast<const char*>(Bytes.data()),
-                                        unsigned(Bytes.size()), Dir);
+                                        unsigned(Bytes.size()), Files.Folder());
+    if (!Files.Refused().empty()) return Fail(SBR_ERROR_IO, "%s: %s: %s", Function, Path, Files.Refused().c_str());
     if (!Ok)
     {
         // tinygltf catches every std::exception of its JSON parse and returns what() as the
@@ -474,7 +549,7 @@ sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<un
         // own parse errors read "[json.exception...]").
         if (Err.find("std::bad_alloc") != std::string::npos)
             return Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: %s: out of memory while parsing the glTF JSON", Function, Path);
-        std::string Why = Trim(Err.empty() ? std::string("unknown parse error") : Err);
+        Why = Trim(Err.empty() ? std::string("unknown parse error") : Err);
         bool Missing = Why.find("File not found") != std::string::npos || Why.find("Failed to load external") != std::string::npos;
         return Fail(Missing ? SBR_ERROR_IO : SBR_ERROR_CORRUPT, "%s: %s: %s%s", Function, Path,
                     Glb ? "invalid glTF binary: " : "invalid glTF: ", Why.c_str());
@@ -484,6 +559,12 @@ sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<un
     try
     {
         Loader L(Model, Limits, Out);
+        for (size_t I = 0; I < Model.images.size(); ++I)
+        {
+            const tinygltf::Image& Img = Model.images[I];
+            if (Img.bufferView < 0 && Img.image.empty() && !Img.uri.empty() && Img.uri.compare(0, 5, "data:") != 0)
+                L.Materials.ImageFailures[int(I)] = Files.ImageFailure(Img.uri);
+        }
         L.Run();
     }
     catch (const LoadError& E)

@@ -74,7 +74,12 @@ int MaterialTable::ImageTexture(int TexIndex, const std::string& What)
         Ok = DecodeImage(P, size_t(Len), Lim.MaxImageSide, Lim.MaxImagePixels, Tx, Err);
     }
     else
+    {
+        auto F = ImageFailures.find(T.source);
+        if (Img.image.empty() && F != ImageFailures.end())
+            Throw(SBR_ERROR_IO, IName + " (" + Img.uri.substr(0, 200) + "): " + F->second);
         Ok = DecodeImage(Img.image.data(), Img.image.size(), Lim.MaxImageSide, Lim.MaxImagePixels, Tx, Err);
+    }
     if (!Ok) Throw(SBR_ERROR_UNSUPPORTED, IName + (Img.uri.empty() ? "" : " (" + Img.uri.substr(0, 64) + ")") + ": " + Err);
     if (T.sampler >= 0)
     {

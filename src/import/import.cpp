@@ -9,6 +9,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <vector>
 
 namespace {
 double MsSince(std::chrono::steady_clock::time_point T0)
@@ -56,6 +59,45 @@ void TriangleBounds(const sbr::import::Mesh& Mesh, double Mn[3], double Mx[3])
                 Mn[K] = std::min(Mn[K], Mesh.Verts[V].P[K]);
                 Mx[K] = std::max(Mx[K], Mesh.Verts[V].P[K]);
             }
+}
+
+// The box of the central 99% of the triangle corners along each axis (a sample of at most about
+// a million corners; with fewer than 200 the bounds themselves), and the outlier warning when the
+// bounds are over 16 times its largest side.
+void CoreBounds(const sbr::import::Mesh& Mesh, const double Mn[3], const double Mx[3], uint32_t MaxDepth,
+                sbr_import_stats& S)
+{
+    double CMn[3] = {Mn[0], Mn[1], Mn[2]}, CMx[3] = {Mx[0], Mx[1], Mx[2]};
+    const size_t Corners = Mesh.Tris.size() * 3, Step = std::max<size_t>(1, Corners / (size_t(1) << 20));
+    std::vector<double> A;
+    A.reserve(Corners / Step + 1);
+    const size_t Keep = (Corners / Step) / 200;
+    if (Keep > 0)
+        for (int K = 0; K < 3; ++K)
+        {
+            A.clear();
+            for (size_t C = 0; C < Corners; C += Step) A.push_back(Mesh.Verts[Mesh.Tris[C / 3].V[C % 3]].P[K]);
+            std::nth_element(A.begin(), A.begin() + ptrdiff_t(Keep), A.end());
+            CMn[K] = A[Keep];
+            std::nth_element(A.begin(), A.end() - 1 - ptrdiff_t(Keep), A.end());
+            CMx[K] = A[A.size() - 1 - Keep];
+        }
+    S.CoreMin = sbr_dvec3{CMn[0], CMn[1], CMn[2]};
+    S.CoreMax = sbr_dvec3{CMx[0], CMx[1], CMx[2]};
+    const double Side = std::max({Mx[0] - Mn[0], Mx[1] - Mn[1], Mx[2] - Mn[2]});
+    const double Core = std::max({CMx[0] - CMn[0], CMx[1] - CMn[1], CMx[2] - CMn[2]});
+    if (!(Core > 0) || !(Side > 16 * Core)) return;
+    S.Warnings |= SBR_IMPORT_OUTLIERS;
+    const double Across = std::ldexp(Core / Side, int(MaxDepth));
+    char Size[64];
+    if (Across < 1) std::snprintf(Size, sizeof Size, "less than one voxel");
+    else std::snprintf(Size, sizeof Size, "about %.0f voxels", Across);
+    std::snprintf(S.WarningText, sizeof S.WarningText,
+                  "the mesh's bounds (%g, %g, %g)..(%g, %g, %g) are %.0f times the size of the box of 99%% of its "
+                  "vertices, (%g, %g, %g)..(%g, %g, %g): a few far vertices shrink the model to %s "
+                  "across; to clip them, import with SBR_IMPORT_BOUNDS and BoundsMin/BoundsMax around the part "
+                  "wanted (sabre: --bounds)",
+                  Mn[0], Mn[1], Mn[2], Mx[0], Mx[1], Mx[2], Side / Core, CMn[0], CMn[1], CMn[2], CMx[0], CMx[1], CMx[2], Size);
 }
 
 // The voxeliser's grid and options: the bounding cube of the bounds option, or of the triangles.
@@ -116,6 +158,7 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
     if (Opt.MaxImageSide) Lim.MaxImageSide = Opt.MaxImageSide;
     Lim.WantColour = WantC;
     Lim.WantNormal = WantN;
+    Lim.AllowOutsideURIs = Opt.AllowOutsideURIs != 0;
     sbr::import::Mesh Mesh;
     sbr_result R = sbr::import::LoadGLTF(Fn, Path, Lim, Mesh);
     if (R != SBR_OK) return R;
@@ -143,6 +186,8 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
     Own.S = Scene;
     if (R != SBR_OK) return R;
     const double VoxMs = MsSince(T1);
+    sbr_import_stats Warn{};
+    if (Opt.OutStats && !(Opt.Flags & SBR_IMPORT_BOUNDS)) CoreBounds(Mesh, Mn, Mx, MaxDepth, Warn);
     if (List.Count == 0) return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s: no surface inside the bounds", Fn, Path);
     const size_t NTris = Mesh.Tris.size(), NVerts = Mesh.Verts.size();
     auto T2 = std::chrono::steady_clock::now();
@@ -174,6 +219,10 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
         S.Voxels = List.Represented;
         S.Entries = List.Count;
         S.OpenColumns = List.OpenColumns;
+        S.Warnings = Warn.Warnings;
+        S.CoreMin = Warn.CoreMin;
+        S.CoreMax = Warn.CoreMax;
+        std::memcpy(S.WarningText, Warn.WarningText, sizeof S.WarningText);
         S.BoundsMin = sbr_dvec3{Mn[0], Mn[1], Mn[2]};
         S.BoundsMax = sbr_dvec3{Mx[0], Mx[1], Mx[2]};
         S.LoadMs = LoadMs;

@@ -68,14 +68,15 @@ struct LoadLimits
     uint64_t MaxImagePixels = uint64_t(1) << 26;
     bool WantColour = true; // decode textures and read COLOR_0 / TEXCOORD
     bool WantNormal = true;
+    bool AllowOutsideURIs = false; // external files outside the asset's folder may be read
 };
 
 // Reads a .glb or .gltf (external .bin and images, data URIs). On failure returns the code and
 // leaves a message naming Path and the cause (sbr::Fail); Function prefixes it.
 sbr_result LoadGLTF(const char* Function, const char* Path, const LoadLimits& Limits, Mesh& Out);
 
-// The same from bytes in memory (a .glb, or .gltf text); external files are looked up in Dir.
-// Bytes may be modified.
+// The same from bytes in memory (a .glb, or .gltf text); external files are looked up in Dir and,
+// unless Limits.AllowOutsideURIs, must lie inside it. Bytes may be modified.
 sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<unsigned char>& Bytes,
                           const std::string& Dir, const LoadLimits& Limits, Mesh& Out);
 
