@@ -41,20 +41,6 @@ std::vector<uint8_t> ReadBytes(const std::string& Path)
 
 void WriteBytes(const std::string& Path, const std::string& S) { std::ofstream(Path, std::ios::binary) << S; }
 
-std::string Base64(const std::vector<uint8_t>& B)
-{
-    static const char* T = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string O;
-    for (size_t I = 0; I < B.size(); I += 3)
-    {
-        uint32_t V = uint32_t(B[I]) << 16 | (I + 1 < B.size() ? uint32_t(B[I + 1]) << 8 : 0) | (I + 2 < B.size() ? B[I + 2] : 0);
-        O += T[V >> 18 & 63];
-        O += T[V >> 12 & 63];
-        O += I + 1 < B.size() ? T[V >> 6 & 63] : '=';
-        O += I + 2 < B.size() ? T[V & 63] : '=';
-    }
-    return O;
-}
 
 struct Scene
 {
@@ -82,10 +68,10 @@ std::string TexturedQuad(const std::string& D, uint8_t Texel)
         "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0,\"TEXCOORD_0\":1},\"indices\":2,\"material\":0}]}],"
         "\"materials\":[{\"pbrMetallicRoughness\":{\"baseColorTexture\":{\"index\":0}}}],"
         "\"textures\":[{\"source\":0}],\"images\":[{\"uri\":\"data:image/png;base64," +
-        Base64(ReadBytes(PngPath)) +
+        sbr_test::Base64(ReadBytes(PngPath)) +
         "\"}],"
         "\"buffers\":[{\"byteLength\":" + std::to_string(Buf.size()) + ",\"uri\":\"data:application/octet-stream;base64," +
-        Base64(Buf) +
+        sbr_test::Base64(Buf) +
         "\"}],"
         "\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":48},{\"buffer\":0,\"byteOffset\":48,\"byteLength\":32},"
         "{\"buffer\":0,\"byteOffset\":80,\"byteLength\":12}],"

@@ -572,20 +572,6 @@ TEST(ImportFiles, EverySharedMeshImportsOrIsRefused)
 
 // ---- crafted and broken files ------------------------------------------------------------------
 namespace {
-std::string Base64(const std::vector<uint8_t>& B)
-{
-    static const char* T = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::string O;
-    for (size_t I = 0; I < B.size(); I += 3)
-    {
-        uint32_t V = uint32_t(B[I]) << 16 | (I + 1 < B.size() ? uint32_t(B[I + 1]) << 8 : 0) | (I + 2 < B.size() ? B[I + 2] : 0);
-        O += T[V >> 18 & 63];
-        O += T[V >> 12 & 63];
-        O += I + 1 < B.size() ? T[V >> 6 & 63] : '=';
-        O += I + 2 < B.size() ? T[V & 63] : '=';
-    }
-    return O;
-}
 template <typename T>
 void Append(std::vector<uint8_t>& B, const std::vector<T>& V)
 {
@@ -607,7 +593,7 @@ std::string TriangleGltf(const std::vector<float>& Pos, const std::vector<uint16
     J += "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0}" + std::string(Idx.empty() ? "" : ",\"indices\":1") +
          ",\"mode\":" + std::to_string(Mode) + "}]}],";
     J += "\"buffers\":[{\"byteLength\":" + std::to_string(Buf.size()) + ",\"uri\":\"data:application/octet-stream;base64," +
-         Base64(Buf) + "\"}],";
+         sbr_test::Base64(Buf) + "\"}],";
     J += "\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":" + std::to_string(PosBytes) + "}";
     if (!Idx.empty())
         J += ",{\"buffer\":0,\"byteOffset\":" + std::to_string(PosBytes) + ",\"byteLength\":" + std::to_string(Idx.size() * 2) + "}";
@@ -745,7 +731,7 @@ TEST(ImportErrors, HugeTextureIsRefusedBeforeDecoding)
     J.insert(End, ",{\"bufferView\":0,\"componentType\":5126,\"type\":\"VEC2\",\"count\":4}");
     J.insert(J.size() - 1, ",\"materials\":[{\"pbrMetallicRoughness\":{\"baseColorTexture\":{\"index\":0}}}],"
                            "\"textures\":[{\"source\":0}],\"images\":[{\"uri\":\"data:image/png;base64," +
-                               Base64(Png) + "\"}]");
+                               sbr_test::Base64(Png) + "\"}]");
     std::string M;
     EXPECT_EQ(ImportText("hugepng.gltf", J, 5, &M), SBR_ERROR_UNSUPPORTED);
     EXPECT_NE(M.find("60000"), std::string::npos) << M;
@@ -1108,7 +1094,7 @@ TEST(ImportAttributes, TextureTransform)
                                "\"materials\":[{\"pbrMetallicRoughness\":{\"baseColorTexture\":" + Tex + "}}],"
                                "\"samplers\":[{\"magFilter\":9728,\"minFilter\":9728}],"
                                "\"textures\":[{\"source\":0,\"sampler\":0}],\"images\":[{\"uri\":\"data:image/png;base64," +
-                                   Base64(PngBytes) + "\"}]");
+                                   sbr_test::Base64(PngBytes) + "\"}]");
         const std::string P = TempPath("texture_transform.gltf");
         WriteFile(P, J);
         Imported I;

@@ -14,6 +14,22 @@
 
 namespace sbr_test {
 
+// Standard base64 (RFC 4648, padded) of B: the data: URIs of the glTF files tests write.
+inline std::string Base64(const std::vector<uint8_t>& B)
+{
+    static const char* T = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string O;
+    for (size_t I = 0; I < B.size(); I += 3)
+    {
+        uint32_t V = uint32_t(B[I]) << 16 | (I + 1 < B.size() ? uint32_t(B[I + 1]) << 8 : 0) | (I + 2 < B.size() ? B[I + 2] : 0);
+        O += T[V >> 18 & 63];
+        O += T[V >> 12 & 63];
+        O += I + 1 < B.size() ? T[V >> 6 & 63] : '=';
+        O += I + 2 < B.size() ? T[V & 63] : '=';
+    }
+    return O;
+}
+
 // A file in the tests' output folder. The default and the tiny-block build of a test run side by
 // side under ctest -j: each gets its own name.
 inline std::string OutputFile(const std::string& Name)
