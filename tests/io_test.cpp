@@ -728,8 +728,10 @@ TEST(Vox, ExportImportKeepsVoxelsAndColours)
         ASSERT_EQ(SBR_ValidateScene(B.S), SBR_OK);
         sbr_scene_info I;
         ASSERT_EQ(SBR_GetSceneInfo(B.S, &I), SBR_OK);
+        sbr_scene_info IA;
+        ASSERT_EQ(SBR_GetSceneInfo(A.S, &IA), SBR_OK);
         EXPECT_EQ(I.MaxDepth, Depth);
-        EXPECT_EQ(I.VoxelSize, 1.0);
+        EXPECT_EQ(I.VoxelSize, IA.VoxelSize); // kept by the SBRG chunk
         EXPECT_EQ(I.HasColour, 1u);
         EXPECT_EQ(I.HasNormal, 0u);
         for (size_t K = 0; K < Codes.size(); ++K)
@@ -774,6 +776,108 @@ TEST(Vox, ExportImportKeepsVoxelsAndColours)
             }
     Scene Deep(Shell(12, false, false));
     EXPECT_EQ(SBR_ExportVoxFile(Deep.S, Path.c_str(), nullptr), SBR_ERROR_UNSUPPORTED);
+}
+
+// The offset of the first child chunk of MAIN with id Id in a .vox image, or the size when none.
+size_t FindVoxChunk(const std::vector<uint8_t>& F, const char* Id)
+{
+    size_t Pos = 20;
+    while (Pos + 12 <= F.size())
+    {
+        if (std::memcmp(F.data() + Pos, Id, 4) == 0) return Pos;
+        uint32_t Content, Children;
+        std::memcpy(&Content, F.data() + Pos + 4, 4);
+        std::memcpy(&Children, F.data() + Pos + 8, 4);
+        Pos += 12 + size_t(Content) + Children;
+    }
+    return F.size();
+}
+
+// The world origin and voxel size travel in an SBRG chunk; a file without it imports as before
+// (MagicaVoxel's coordinates, voxel size 1); a malformed one is refused.
+TEST(Vox, ExportImportKeepsOriginAndVoxelSize)
+{
+    const uint32_t Depth = 5;
+    const int32_t N = 1 << Depth;
+    std::vector<uint64_t> Codes;
+    std::mt19937 Rng(11);
+    for (int I = 0; I < 500; ++I)
+        Codes.push_back(SBR_MortonEncode({int32_t(Rng() % N), int32_t(Rng() % N), int32_t(Rng() % N)}));
+    sbr_voxel_list_desc D{};
+    D.MaxDepth = Depth;
+    D.Origin = sbr_dvec3{-3.5, 10.25, 7.0};
+    D.VoxelSize = 0.125;
+    D.Codes = Codes.data();
+    D.Count = Codes.size();
+    Scene A;
+    ASSERT_EQ(SBR_CreateSceneFromVoxels(&D, &A.S), SBR_OK) << SBR_GetLastError();
+    const std::string Path = OutDir() + "/grid.vox";
+    ASSERT_EQ(SBR_ExportVoxFile(A.S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+    auto ExpectSameVoxelsAt = [&](const sbr_svo* B) {
+        for (uint64_t C : Codes)
+        {
+            sbr_voxel_info VB;
+            ASSERT_EQ(SBR_QueryVoxel(B, SBR_MortonDecode(C), &VB), SBR_OK);
+            ASSERT_EQ(VB.Occupied, 1u);
+        }
+        sbr_scene_stats SA, SB;
+        ASSERT_EQ(SBR_GetSceneStats(A.S, &SA), SBR_OK);
+        ASSERT_EQ(SBR_GetSceneStats(B, &SB), SBR_OK);
+        EXPECT_EQ(SA.Voxels, SB.Voxels);
+    };
+    {
+        Scene B;
+        ASSERT_EQ(SBR_ImportVoxFile(Path.c_str(), nullptr, &B.S), SBR_OK) << SBR_GetLastError();
+        sbr_scene_info I;
+        ASSERT_EQ(SBR_GetSceneInfo(B.S, &I), SBR_OK);
+        EXPECT_EQ(I.MaxDepth, Depth);
+        EXPECT_EQ(I.Origin.X, -3.5);
+        EXPECT_EQ(I.Origin.Y, 10.25);
+        EXPECT_EQ(I.Origin.Z, 7.0);
+        EXPECT_EQ(I.VoxelSize, 0.125);
+        ExpectSameVoxelsAt(B.S);
+    }
+    // The chunk as docs/FORMAT.md gives it: "SBRG", 32 content bytes, no children, four f64.
+    const std::vector<uint8_t> F = ReadFile(Path);
+    const size_t At = FindVoxChunk(F, "SBRG");
+    ASSERT_LE(At + 44, F.size());
+    std::vector<uint8_t> Want(44, 0);
+    std::memcpy(Want.data(), "SBRG", 4);
+    Want[4] = 32;
+    const double Fields[4] = {-3.5, 10.25, 7.0, 0.125};
+    std::memcpy(Want.data() + 12, Fields, sizeof Fields); // little-endian host, as the file
+    EXPECT_EQ(std::vector<uint8_t>(F.begin() + std::ptrdiff_t(At), F.begin() + std::ptrdiff_t(At + 44)), Want);
+    // Without the chunk (as MagicaVoxel saves the file): origin 0, voxel size 1, the same voxels.
+    {
+        std::vector<uint8_t> G = F;
+        G.erase(G.begin() + std::ptrdiff_t(At), G.begin() + std::ptrdiff_t(At + 44));
+        uint32_t MainChildren;
+        std::memcpy(&MainChildren, G.data() + 16, 4);
+        MainChildren -= 44;
+        std::memcpy(G.data() + 16, &MainChildren, 4);
+        WriteFile(Path, G);
+        Scene B;
+        ASSERT_EQ(SBR_ImportVoxFile(Path.c_str(), nullptr, &B.S), SBR_OK) << SBR_GetLastError();
+        sbr_scene_info I;
+        ASSERT_EQ(SBR_GetSceneInfo(B.S, &I), SBR_OK);
+        EXPECT_EQ(I.Origin.X, 0.0);
+        EXPECT_EQ(I.Origin.Y, 0.0);
+        EXPECT_EQ(I.Origin.Z, 0.0);
+        EXPECT_EQ(I.VoxelSize, 1.0);
+        ExpectSameVoxelsAt(B.S);
+    }
+    // Malformed: a zero or NaN voxel size, an infinite origin: SBR_ERROR_CORRUPT naming the chunk.
+    for (int Field : {3, 0})
+        for (double Bad : {0.0, std::nan(""), -1.0, HUGE_VAL})
+        {
+            if (Field == 0 && Bad != HUGE_VAL) continue;
+            std::vector<uint8_t> G = F;
+            std::memcpy(G.data() + At + 12 + 8 * size_t(Field), &Bad, 8);
+            WriteFile(Path, G);
+            Scene B;
+            EXPECT_EQ(SBR_ImportVoxFile(Path.c_str(), nullptr, &B.S), SBR_ERROR_CORRUPT) << Field << " " << Bad;
+            EXPECT_NE(std::string(SBR_GetLastError()).find("SBRG"), std::string::npos) << SBR_GetLastError();
+        }
 }
 
 // A hand-written file: two models, one rotated and translated by the scene graph, palette colours.

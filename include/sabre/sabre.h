@@ -721,15 +721,20 @@ typedef struct sbr_vox_options
  * its transforms (translation and axis rotation; the first frame), or every model at the origin
  * without a scene graph; colours from the file's palette (or the default palette), decoded from
  * sRGB to linear. MagicaVoxel is z-up: its (x, y, z) becomes Sabre's (x, z, -y). The grid is the bounding box of the placed
- * models, 2^MaxDepth >= its largest side, with VoxelSize 1 and Origin its minimum corner, so
- * world coordinates are MagicaVoxel's. The scene has colours and no normals. */
+ * models, 2^MaxDepth >= its largest side, with Origin its minimum corner. A file from
+ * SBR_ExportVoxFile keeps the exported scene's Origin and VoxelSize in an SBRG chunk
+ * (docs/FORMAT.md), and the scene gets them back; without that chunk VoxelSize is 1, so world
+ * coordinates are MagicaVoxel's. A malformed SBRG chunk is SBR_ERROR_CORRUPT. The scene has
+ * colours and no normals (.vox stores none; normals of an exported scene are not restored): it is
+ * shaded as any scene without normals, by the voxel face a ray enters. */
 SBR_API sbr_result SBR_ImportVoxFile(const char* Path, const sbr_vox_options* Options, sbr_svo** OutScene);
 /* Export the finest voxels of a scene of depth <= 11 (2048^3) as 256^3 models (one for depth
  * <= 8), each placed by a translation under one group, atomically as SBR_SaveScene. Colours are
  * mapped to a palette of at most 255 entries (exact when the scene has at most 255 distinct
  * colours; otherwise bucket means), encoded to sRGB (an 8-bit linear colour comes back from
- * import within 1 of each channel); a scene without colours exports white. SBR_ERROR_UNSUPPORTED
- * above depth 11. */
+ * import within 1 of each channel); a scene without colours exports white. The scene's Origin and
+ * VoxelSize go into an SBRG chunk, which MagicaVoxel skips; normals are not written.
+ * SBR_ERROR_UNSUPPORTED above depth 11. */
 SBR_API sbr_result SBR_ExportVoxFile(const sbr_svo* Scene, const char* Path, const sbr_vox_options* Options);
 
 /* ---------------------------------------------------------------------------------------------

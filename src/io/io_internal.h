@@ -114,6 +114,9 @@ sbr_result CheckSceneValid(const char* Fn, const sbr_svo* S, const char* What);
 // Imports a MagicaVoxel .vox image (SBR_ImportVoxFile after reading the file; the fuzz target).
 // Name is the file's name in messages.
 constexpr int32_t kVoxMaxModelSide = 256; // the largest model MagicaVoxel reads, voxels a side
+// Sabre's own .vox chunk (docs/FORMAT.md): the world origin and voxel size, four f64.
+constexpr const char* kVoxGridChunk = "SBRG";
+constexpr uint32_t kVoxGridChunkBytes = 32;
 
 sbr_result ImportVoxData(const char* Fn, const char* Name, const std::vector<uint8_t>& Data,
                          const sbr_vox_options* Opt, sbr_svo** Out);

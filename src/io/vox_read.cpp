@@ -1,11 +1,12 @@
 // MagicaVoxel .vox import (the chunk format of MagicaVoxel 0.99: SIZE/XYZI models, an RGBA
-// palette, and the nTRN/nGRP/nSHP scene graph placing the models), through
-// SBR_CreateSceneFromVoxels.
+// palette, and the nTRN/nGRP/nSHP scene graph placing the models; Sabre's SBRG chunk with the
+// world origin and voxel size), through SBR_CreateSceneFromVoxels.
 #include "core/error.h"
 #include "io/io_internal.h"
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdlib>
 #include <map>
 #include <string>
@@ -163,6 +164,9 @@ struct VoxChunks
     std::vector<Model> Models;
     std::array<uint32_t, 256> Palette = DefaultPalette();
     std::map<int32_t, Node> Nodes;
+    bool HaveGrid = false;       // an SBRG chunk: world = GridOrigin + v * GridVoxelSize
+    double GridOrigin[3] = {0, 0, 0};
+    double GridVoxelSize = 1;
 };
 
 sbr_result ReadChunks(const std::vector<uint8_t>& Data, const CorruptFile& Corrupt, VoxChunks& F)
@@ -218,6 +222,18 @@ sbr_result ReadChunks(const std::vector<uint8_t>& Data, const CorruptFile& Corru
         {
             if (Content < 1024) return Corrupt("short RGBA chunk");
             for (int I = 0; I < 256; ++I) Palette[I] = Get32(Data.data() + Pos + 4 * I);
+        }
+        else if (Id == kVoxGridChunk)
+        {
+            if (F.HaveGrid) return Corrupt("more than one SBRG chunk");
+            if (Content != kVoxGridChunkBytes) return Corrupt("SBRG chunk is not 32 bytes (origin x, y, z and voxel size, f64)");
+            for (int A = 0; A < 3; ++A) F.GridOrigin[A] = GetF64(Data.data() + Pos + 8 * A);
+            F.GridVoxelSize = GetF64(Data.data() + Pos + 24);
+            for (double V : F.GridOrigin)
+                if (!std::isfinite(V)) return Corrupt("SBRG chunk: the origin is not finite");
+            if (!std::isfinite(F.GridVoxelSize) || !(F.GridVoxelSize > 0))
+                return Corrupt("SBRG chunk: the voxel size is not finite and positive");
+            F.HaveGrid = true;
         }
         else if (Id == "nTRN" || Id == "nGRP" || Id == "nSHP")
         {
@@ -393,8 +409,14 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
     }
     sbr_voxel_list_desc D{};
     D.MaxDepth = Depth;
-    D.Origin = sbr_dvec3{double(Lo[0]), double(Lo[1]), double(Lo[2])};
-    D.VoxelSize = 1;
+    // Without SBRG, world coordinates are MagicaVoxel's; with it, Sabre voxel v (before the shift
+    // by Lo) lies at GridOrigin + v * GridVoxelSize.
+    double Org[3];
+    for (int A = 0; A < 3; ++A) Org[A] = F.GridOrigin[A] + double(Lo[A]) * F.GridVoxelSize;
+    for (double V : Org)
+        if (!std::isfinite(V)) return Corrupt("SBRG chunk: the origin of the placed models is not finite");
+    D.Origin = sbr_dvec3{Org[0], Org[1], Org[2]};
+    D.VoxelSize = F.GridVoxelSize;
     D.ScaleExponent = int32_t(Depth);
     D.Threads = Opt ? Opt->Threads : 0;
     if (Opt) D.Allocator = Opt->Allocator;

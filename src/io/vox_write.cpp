@@ -1,5 +1,6 @@
 // MagicaVoxel .vox export: the tree's finest voxels in 256^3 tiles, one model per tile placed by
-// the nTRN/nGRP/nSHP scene graph, and a palette of at most 255 colours.
+// the nTRN/nGRP/nSHP scene graph, a palette of at most 255 colours, and the scene's world origin
+// and voxel size in an SBRG chunk (which MagicaVoxel skips as an unknown chunk).
 #include "core/error.h"
 #include "io/io_internal.h"
 
@@ -143,7 +144,7 @@ std::array<uint32_t, 256> BuildPalette(std::vector<std::vector<Vox>>& ByTile)
 
 // The file image: a SIZE and XYZI model per tile, the scene graph placing them, the palette.
 std::vector<uint8_t> EncodeVox(const std::vector<std::vector<Vox>>& ByTile, const std::array<uint32_t, 256>& Palette,
-                               const Tiling& G)
+                               const Tiling& G, const sbr_svo& S)
 {
     const int32_t N = G.N, Side = G.Side, Tiles = G.Tiles;
     VoxOut O;
@@ -206,6 +207,16 @@ std::vector<uint8_t> EncodeVox(const std::vector<std::vector<Vox>>& ByTile, cons
     C = O.Begin("RGBA");
     for (uint32_t V : Palette) O.U32(V);
     O.End(C);
+    // SBRG: world = Origin + v * VoxelSize for the Sabre voxel v that MagicaVoxel voxel space maps
+    // to (import's axis mapping), which for this file is the scene's own voxel coordinate.
+    C = O.Begin(kVoxGridChunk);
+    for (double V : {S.Origin.X, S.Origin.Y, S.Origin.Z, S.VoxelSize})
+    {
+        uint8_t T[8];
+        PutF64(T, V);
+        O.B.insert(O.B.end(), T, T + 8);
+    }
+    O.End(C);
     Put32(O.B.data() + Main + 4, uint32_t(O.B.size() - MainStart)); // MAIN: no content, children
     return std::move(O.B);
 }
@@ -222,7 +233,7 @@ sbr_result ExportVox(const char* Fn, const sbr_svo& S, const char* Path)
     G.Tiles = G.N / G.Side;
     std::vector<std::vector<Vox>> ByTile = CollectTiles(S, G);
     const std::array<uint32_t, 256> Palette = BuildPalette(ByTile);
-    const std::vector<uint8_t> Image = EncodeVox(ByTile, Palette, G);
+    const std::vector<uint8_t> Image = EncodeVox(ByTile, Palette, G, S);
     AtomicFile F;
     if (sbr_result R = F.Open(Fn, Path)) return R;
     if (sbr_result R = F.Write(Image.data(), Image.size())) return R;
