@@ -22,6 +22,7 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -140,7 +141,9 @@ RunResult RunViewer(const std::vector<std::string>& Args, const std::vector<std:
     return R;
 }
 
-RunResult RunScript(const std::string& Name, const std::string& Script, std::vector<std::string> Env = {})
+// Runs Script at kW x kH under a fresh Xvfb; Args go before the script's options.
+RunResult RunScript(const std::string& Name, const std::string& Script, std::vector<std::string> Env = {},
+                    std::vector<std::string> Args = {})
 {
     const std::string Path = kOut + Name + ".txt";
     std::ofstream(Path) << Script;
@@ -154,8 +157,10 @@ RunResult RunScript(const std::string& Name, const std::string& Script, std::vec
     Env.push_back("DISPLAY=" + X.Display);
     Env.push_back("LIBGL_ALWAYS_SOFTWARE=1");
     Env.push_back("WAYLAND_DISPLAY");
-    return RunViewer({"--size", std::to_string(kW) + "x" + std::to_string(kH), "--script", Path}, Env,
-                     kOut + Name + ".log");
+    for (const std::string& A : {std::string("--size"), std::to_string(kW) + "x" + std::to_string(kH),
+                                 std::string("--script"), Path})
+        Args.push_back(A);
+    return RunViewer(Args, Env, kOut + Name + ".log");
 }
 
 // ---- the reference: the same scene and edits through the public API --------------------------
@@ -500,31 +505,113 @@ TEST(Viewer, OpensTheBundledBunnyByDefault)
     EXPECT_GT(A.Voxels, 10000u);
 }
 
-TEST(Viewer, FilesThatFailToLoadKeepTheCurrentScene)
+TEST(Viewer, AScriptLineThatFailsToLoadFailsTheScript)
 {
     const std::string Corrupt = kOut + "corrupt.glb", Svo = kOut + "corrupt.svo";
     std::ofstream(Corrupt) << "glTF this is not a binary glTF file";
     std::ofstream(Svo) << "not a scene";
-    // A good file to open after the failures (a command-line path works the same way).
+    // Each bad file fails the script at its line (status 1, README) and nothing after it runs.
+    int Run = 0;
+    for (const std::string& Bad : {std::string("/no/such.glb"), kOut + "missing.glb", Corrupt, Svo, kOut + "notes.txt"})
+    {
+        const std::string Name = "badfile" + std::to_string(Run++), After = kOut + Name + ".svo";
+        std::remove(After.c_str());
+        const RunResult R = RunScript(Name, "scene sphere 4\n# a comment\nscene " + Bad + "\nsave " + After + "\n");
+        EXPECT_EQ(R.Code, 1) << Bad << ":\n" << R.Output;
+        EXPECT_NE(R.Output.find(Name + ".txt:3: scene " + Bad + ": "), std::string::npos) << R.Output;
+        EXPECT_NE(R.Output.find(Bad), std::string::npos) << R.Output;
+        EXPECT_FALSE(std::ifstream(After).good()) << "the script went on after " << Bad;
+    }
+    // depth fails the same way when the rebuild does.
+    RunResult R = RunScript("baddepth", "scene sphere 4\ndepth 99\n");
+    EXPECT_EQ(R.Code, 1) << R.Output;
+    EXPECT_NE(R.Output.find("baddepth.txt:2: depth 99: "), std::string::npos) << R.Output;
+    // A script whose lines all load exits 0 and saves the scene it loaded.
     Scene Good;
     BuildSphere(4, Good);
     ASSERT_EQ(SBR_SaveScene(Good.get(), (kOut + "good.svo").c_str(), nullptr), SBR_OK) << SBR_GetLastError();
-    const RunResult R = RunScript("badfile", "scene sphere 5\nscene " + kOut + "missing.glb\nscene " + Corrupt +
-                                                 "\nscene " + Svo + "\nscene " + kOut + "notes.txt\nui on\nwait 2\n"
-                                                 "screenshot " + kOut + "badfile.png\nsave " + kOut +
-                                                 "badfile.svo\nscene " + kOut + "good.svo\nsave " + kOut +
-                                                 "reloaded.svo\n");
+    R = RunScript("goodfile", "scene sphere 5\nscene " + kOut + "good.svo\nsave " + kOut + "reloaded.svo\n");
     ASSERT_EQ(R.Code, 0) << R.Output;
-    for (const char* Name : {"missing.glb", "corrupt.glb", "corrupt.svo", "notes.txt"})
-        EXPECT_NE(R.Output.find(std::string(Name)), std::string::npos) << Name << ":\n" << R.Output;
-    EXPECT_NE(R.Output.find("the current scene is kept"), std::string::npos) << R.Output;
-    Scene Saved, Ref;
-    ASSERT_EQ(SBR_LoadScene((kOut + "badfile.svo").c_str(), nullptr, Into(Saved)), SBR_OK) << SBR_GetLastError();
-    BuildSphere(5, Ref);
-    ExpectSameVoxels(Saved.get(), Ref.get());
     Scene Reloaded;
     ASSERT_EQ(SBR_LoadScene((kOut + "reloaded.svo").c_str(), nullptr, Into(Reloaded)), SBR_OK) << SBR_GetLastError();
     ExpectSameVoxels(Reloaded.get(), Good.get());
+}
+
+// The pixel at (X, Y) of an RGBA image kW wide.
+const uint8_t* Px(const std::vector<uint8_t>& I, uint32_t X, uint32_t Y) { return &I[(size_t(Y) * kW + X) * 4]; }
+
+TEST(Viewer, AMissingStartFileShowsItsErrorAndTheControlsStayInView)
+{
+    // The command-line scene is not a script line: the script runs on, without a scene.
+    const std::string Shot = kOut + "missingstart.png";
+    const RunResult R = RunScript("missingstart", "ui on\nwait 3\nscreenshot " + Shot + "\n", {}, {"/no/such.glb"});
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    EXPECT_NE(R.Output.find("/no/such.glb"), std::string::npos) << R.Output;
+    // The status line (printed as the overlay shows it) is no longer "loading ...".
+    const size_t Last = R.Output.rfind("sabre_viewer: ");
+    const size_t Loading = R.Output.rfind("sabre_viewer: loading");
+    const size_t NoScene = R.Output.rfind("sabre_viewer: no scene loaded");
+    ASSERT_NE(NoScene, std::string::npos) << R.Output;
+    EXPECT_TRUE(Loading == std::string::npos || Loading < NoScene) << R.Output;
+    EXPECT_LE(NoScene, Last);
+    const std::vector<uint8_t> I = ReadPng(Shot);
+    ASSERT_EQ(I.size(), size_t(kW) * kH * 4);
+    // The overlay shows the error in its red (255, 110, 110).
+    size_t Red = 0;
+    for (size_t K = 0; K < I.size(); K += 4)
+        Red += I[K] > 200 && I[K + 1] > 70 && I[K + 1] < 150 && I[K + 2] > 70 && I[K + 2] < 150;
+    EXPECT_GT(Red, 20u);
+    // With no scene the window is the clear colour wherever the overlay is not. The overlay,
+    // however long its content, keeps within the window (10 pixels of margin on the right
+    // and at the bottom), so its controls scroll inside it rather than leave the screen.
+    const uint8_t* Clear = Px(I, kW - 1, kH - 1);
+    size_t Covered = 0;
+    for (uint32_t Y = 0; Y < kH; ++Y)
+        for (uint32_t X = 0; X < kW; ++X)
+            if ((X >= kW - 8 || Y >= kH - 8) && std::memcmp(Px(I, X, Y), Clear, 3) != 0) ++Covered;
+    EXPECT_EQ(Covered, 0u);
+    // And the overlay is there: its window's background covers the top left.
+    EXPECT_NE(std::memcmp(Px(I, 20, 20), Clear, 3), 0);
+}
+
+// A .gltf in Dir/asset whose buffer lies in Dir, one level up: a triangle.
+std::string GltfWithBufferOutside(const std::string& Dir)
+{
+    ::mkdir(Dir.c_str(), 0755);
+    ::mkdir((Dir + "/asset").c_str(), 0755);
+    const float P[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    std::ofstream(Dir + "/tri.bin", std::ios::binary).write(reinterpret_cast<const char*>(P), sizeof P);
+    const std::string Gltf = Dir + "/asset/tri.gltf";
+    std::ofstream(Gltf) << R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],)"
+                           R"("meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],)"
+                           R"("accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3",)"
+                           R"("min":[0,0,0],"max":[1,1,0]}],"bufferViews":[{"buffer":0,"byteLength":36}],)"
+                           R"("buffers":[{"uri":"../tri.bin","byteLength":36}]})";
+    return Gltf;
+}
+
+TEST(Viewer, AllowOutsideUrisReachesTheImport)
+{
+    const std::string Gltf = GltfWithBufferOutside(kOut + "outside");
+    const std::string Saved = kOut + "outside.svo";
+    std::remove(Saved.c_str());
+    // Refused by default (the import's rule), the script fails at the line.
+    RunResult R = RunScript("outside_refused", "scene " + Gltf + " 4\nsave " + Saved + "\n");
+    EXPECT_EQ(R.Code, 1) << R.Output;
+    EXPECT_NE(R.Output.find("outside"), std::string::npos) << R.Output;
+    EXPECT_FALSE(std::ifstream(Saved).good());
+    // Allowed, the viewer's scene is the one the API imports with AllowOutsideURIs.
+    R = RunScript("outside_allowed", "scene " + Gltf + " 4\nsave " + Saved + "\n", {}, {"--allow-outside-uris"});
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    sbr_import_options O{};
+    O.AllowOutsideURIs = 1;
+    Scene Ref, Got;
+    ASSERT_EQ(SBR_ImportGLBFile(Gltf.c_str(), 4, &O, Into(Ref)), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_LoadScene(Saved.c_str(), nullptr, Into(Got)), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats A{};
+    SBR_GetSceneStats(Ref.get(), &A);
+    EXPECT_GT(A.Voxels, 0u);
+    ExpectSameVoxels(Got.get(), Ref.get());
 }
 
 TEST(Viewer, ExitAfterClosesTheWindow)

@@ -50,6 +50,8 @@ int main(int Argc, char** Argv)
     App.add_option("--bench", O.BenchFrames, "Print frame and GPU times over N frames after the warm-up, then exit");
     App.add_option("--bench-warmup", O.BenchWarmup, "Frames skipped before --bench measures")->capture_default_str();
     App.add_flag("--vsync", O.Vsync, "Wait for vertical sync");
+    App.add_flag("--allow-outside-uris", O.AllowOutsideUris,
+                 "Let a .gltf read files outside its own folder (absolute paths, .. escapes, links)");
     try
     {
         App.parse(Argc, Argv);

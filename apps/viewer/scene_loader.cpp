@@ -140,6 +140,7 @@ std::unique_ptr<LoadedScene> BuildScene(const SceneRequest& R, sbr_progress_fn P
             sbr_import_options O{};
             O.Progress = Progress;
             O.ProgressUserData = ProgressUserData;
+            O.AllowOutsideURIs = R.AllowOutsideURIs ? 1u : 0u;
             Result = SBR_ImportGLBFile(Path.c_str(), R.Depth, &O, &S->Scene);
         }
         else

@@ -18,6 +18,7 @@ struct SceneRequest
 {
     std::string Name = "bunny";
     uint32_t Depth = 10; // MaxDepth (meshes: 2^Depth voxels along the longest side); .svo/.vox ignore it
+    bool AllowOutsideURIs = false; // a .gltf may read files outside its folder
 };
 
 // True for the built-in names (everything else is a path).

@@ -40,6 +40,7 @@ void Viewer::Request(const std::string& Name, uint32_t Depth)
     viewer::SceneRequest R;
     R.Name = Name;
     R.Depth = Depth ? Depth : 10;
+    R.AllowOutsideURIs = Opt_.AllowOutsideUris;
     Loader_.Start(R);
     Note("loading " + Name + (viewer::HasDepth(Name) ? " at depth " + std::to_string(R.Depth) : ""));
 }
@@ -99,6 +100,23 @@ bool Viewer::FrameScene(const std::string& View, std::string& Why)
     return true;
 }
 
+void Viewer::LoadFailed(const std::string& Error)
+{
+    if (ScriptLoadLine_)
+    {
+        // A script's line that does not load fails the script: what follows expects its scene.
+        std::string Line;
+        if (ScriptAt_ > 0)
+            for (const std::string& W : Script_[ScriptAt_ - 1].Words) Line += (Line.empty() ? "" : " ") + W;
+        Fail(Opt_.Script + ":" + std::to_string(ScriptLoadLine_) + ": " + Line + ": " + Error);
+        ScriptFailed_ = true;
+        ScriptLoadLine_ = 0;
+    }
+    else Fail(Error + (Scene_ ? " (the current scene is kept)" : ""));
+    // The status line says what is shown now, not the load that failed.
+    Note(Scene_ ? "showing " + Scene_->Request.Name : "no scene loaded");
+}
+
 void Viewer::PollLoader()
 {
     std::unique_ptr<viewer::LoadedScene> S;
@@ -107,7 +125,7 @@ void Viewer::PollLoader()
     WaitLoad_ = false;
     if (!S)
     {
-        Fail(Error + (Scene_ ? " (the current scene is kept)" : ""));
+        LoadFailed(Error);
         return;
     }
     sbr_render_data* Rd = nullptr;
@@ -123,8 +141,7 @@ void Viewer::PollLoader()
             Quit_ = true;
             return;
         }
-        Fail(std::string("upload of ") + S->Request.Name + ": " + SBR_GetLastError() +
-             (Scene_ ? " (the current scene is kept)" : ""));
+        LoadFailed(std::string("upload of ") + S->Request.Name + ": " + SBR_GetLastError());
         return;
     }
     const bool SameScene = Scene_ && Scene_->Request.Name == S->Request.Name;
@@ -132,6 +149,7 @@ void Viewer::PollLoader()
     Rd_ = Rd;
     SBR_GetRenderDataInfo(Rd_, &RdInfo_);
     Scene_ = std::move(S);
+    ScriptLoadLine_ = 0;
     // The upload took the scene as it is; changes recorded until now are already on the GPU.
     sbr_change_info Ci{};
     if (SBR_TakeChanges(Scene_->Scene, nullptr, 0, &Ci) == SBR_OK && Ci.ChangedBlocks)

@@ -60,6 +60,7 @@ struct Options
     bool NoUi = false;
     uint64_t BenchFrames = 0, BenchWarmup = 30;
     bool Vsync = false;
+    bool AllowOutsideUris = false; // sbr_import_options.AllowOutsideURIs for .gltf files
 };
 
 enum class Tool { Voxel = 0, Brush = 1 };
@@ -82,6 +83,8 @@ private:
     // Scenes
     void Request(const std::string& Name, uint32_t Depth);
     void PollLoader();
+    // A load that failed: the error in the overlay (and, for a script's line, the script fails).
+    void LoadFailed(const std::string& Error);
     void DefaultCamera();
     // Frames the scene's occupied voxels: along the current view direction (View empty) or from
     // a named side (front, back, left, right, top, iso). False (and Why set) for another name.
@@ -151,6 +154,8 @@ private:
     size_t ScriptAt_ = 0;
     uint64_t WaitFrames_ = 0;
     bool WaitLoad_ = false;
+    size_t ScriptLoadLine_ = 0; // the script line whose load runs (0: none)
+    bool ScriptFailed_ = false;
     bool Quit_ = false;
     int ExitCode_ = 0;
     // Bench

@@ -50,12 +50,14 @@ bool Viewer::RunCommand(const viewer::ScriptCommand& C, bool& Yield)
             D = uint32_t(N[0]);
         }
         Request(W[1], D);
+        ScriptLoadLine_ = C.Line;
         WaitLoad_ = Yield = true;
     }
     else if (Cmd == "depth")
     {
         if (!NeedScene() || !Numbers(1)) return false;
         Request(Scene_->Request.Name, uint32_t(N[0]));
+        ScriptLoadLine_ = C.Line;
         WaitLoad_ = Yield = true;
     }
     else if (Cmd == "camera")
@@ -197,6 +199,7 @@ bool Viewer::RunSettingCommand(const viewer::ScriptCommand& C, bool& Yield)
 
 bool Viewer::StepScript()
 {
+    if (ScriptFailed_) return false;
     if (WaitLoad_ || Benching_) return true;
     if (WaitFrames_ > 0)
     {

@@ -21,6 +21,12 @@ std::string FormatBytes(uint64_t B)
     return Buf;
 }
 
+// Text cut from the left to at most Max characters, with "..." in front: a path keeps its file name.
+std::string ShortenLeft(const std::string& Text, size_t Max)
+{
+    return Text.size() <= Max || Max < 4 ? Text : "..." + Text.substr(Text.size() - (Max - 3));
+}
+
 } // namespace
 
 void Viewer::DrawScene()
@@ -75,9 +81,13 @@ void Viewer::DrawOverlay()
 void Viewer::DrawUi()
 {
     ImGui::SetNextWindowPos({10, 10}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({330, 0}, ImGuiCond_FirstUseEver);
+    // The window fits its content, 330 pixels wide, but never grows past the display: what does
+    // not fit scrolls inside it.
+    const ImVec2 Display = ImGui::GetIO().DisplaySize;
+    const float Width = std::max(std::min(330.0f, Display.x - 20), 1.0f);
+    ImGui::SetNextWindowSizeConstraints({Width, 0}, {Width, std::max(Display.y - 20, 1.0f)});
     ImGui::SetNextWindowBgAlpha(0.8f);
-    ImGui::Begin("Sabre");
+    ImGui::Begin("Sabre", nullptr, ImGuiWindowFlags_AlwaysAutoResize);
     // Frame time graph and the renderer's figures
     // The graph scales to the median of the last 240 frames (a scene upload's long frame would
     // flatten the rest), so frames up to 3x the median fit.
@@ -95,7 +105,7 @@ void Viewer::DrawUi()
     ImGui::TextWrapped("%s", RdInfo_.Renderer[0] ? RdInfo_.Renderer : "(no renderer yet)");
     if (Scene_)
     {
-        ImGui::Text("%s, depth %u", Scene_->Request.Name.c_str(), Scene_->Request.Depth);
+        ImGui::TextWrapped("%s, depth %u", Scene_->Request.Name.c_str(), Scene_->Request.Depth);
         ImGui::Text("%llu voxels, %llu nodes", static_cast<unsigned long long>(Stats_.Voxels),
                     static_cast<unsigned long long>(Stats_.Nodes));
         ImGui::Text("memory %s, GPU %s", FormatBytes(Stats_.TotalBytes).c_str(), FormatBytes(RdInfo_.GpuBytes).c_str());
@@ -104,9 +114,15 @@ void Viewer::DrawUi()
     }
     if (!Error_.empty())
     {
+        // At most five lines high (a long message scrolls), so the controls below stay in view.
+        const ImGuiStyle& St = ImGui::GetStyle();
+        const float Wrap = ImGui::GetContentRegionAvail().x - 2 * St.WindowPadding.x - St.ScrollbarSize;
+        const float TextH = ImGui::CalcTextSize(Error_.c_str(), nullptr, false, std::max(Wrap, 1.0f)).y;
+        ImGui::BeginChild("##error", {0, std::min(TextH, 5 * ImGui::GetTextLineHeight()) + 2 * St.WindowPadding.y}, true);
         ImGui::PushStyleColor(ImGuiCol_Text, IM_COL32(255, 110, 110, 255));
         ImGui::TextWrapped("%s", Error_.c_str());
         ImGui::PopStyleColor();
+        ImGui::EndChild();
         if (ImGui::SmallButton("dismiss")) Error_.clear();
     }
     if (ImGui::CollapsingHeader("Scene", ImGuiTreeNodeFlags_DefaultOpen))
@@ -128,7 +144,7 @@ void Viewer::DrawUi()
             const double P = Loader_.Progress();
             const viewer::SceneRequest R = Loader_.Pending();
             char Label[128];
-            std::snprintf(Label, sizeof Label, "building %s (depth %u)", R.Name.c_str(), R.Depth);
+            std::snprintf(Label, sizeof Label, "building %s (depth %u)", ShortenLeft(R.Name, 40).c_str(), R.Depth);
             // Sampler builds report no progress: an animated bar.
             ImGui::ProgressBar(P >= 0 ? float(P) : float(std::fmod(glfwGetTime() * 0.5, 1.0)), {-1, 0}, Label);
         }
@@ -162,7 +178,7 @@ void Viewer::DrawUi()
         bool Shadows = Render_.Shadows != 0;
         if (ImGui::Checkbox("shadows", &Shadows)) Render_.Shadows = Shadows;
     }
-    if (ImGui::CollapsingHeader("Controls"))
+    if (ImGui::CollapsingHeader("Controls", ImGuiTreeNodeFlags_DefaultOpen))
         ImGui::TextWrapped("W A S D move, Space up, Left Shift down, Ctrl faster. Tab: mouse look (or hold the "
                            "middle button). Right mouse: place (brush: apply), left mouse: destroy. B: voxel/brush, "
                            "1 2 3: add/remove/paint, [ ]: size. Ctrl+Z or U: undo. F: frame the scene. P or F12: "
