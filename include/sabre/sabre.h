@@ -402,6 +402,102 @@ typedef struct sbr_edit_options
 } sbr_edit_options;
 SBR_API sbr_result SBR_SetEditOptions(sbr_svo* Scene, const sbr_edit_options* Options);
 
+/* ---------------------------------------------------------------------------------------------
+ * Batch edits: many voxels in one call
+ *
+ * The library sorts and groups the entries and shares the descents between them, so a batch is
+ * far cheaper per voxel than the same single-voxel calls. The result is exactly what those single
+ * calls made in array order would leave: for a coordinate given more than once the last entry
+ * wins, and derived normals (where the caller gives none) come from the final occupancy. Each
+ * call is all or nothing: an entry outside the scene (unless SkipOutOfRange), a NULL array with a
+ * nonzero Count, or a failed allocation leaves the scene exactly as it was. Changes are tracked
+ * for the GPU copy like any other edit (SBR_TakeChanges). Not thread safe, like every edit.
+ * ------------------------------------------------------------------------------------------- */
+
+/* Per-entry attributes for a batch: parallel arrays of Count entries each, any of them NULL.
+ * Zero-initialise it: later versions add arrays (user channels) whose NULL means "none given". */
+typedef struct sbr_voxel_values
+{
+    const uint32_t* Colours; /* RGBA8 (SBR_PackColour); NULL: insert gives opaque white, paint
+                                leaves colours as they are */
+    const sbrv3* Normals;    /* NULL, or a zero normal in it: derived as for SBR_InsertVoxel
+                                (insert); left as they are (paint) */
+} sbr_voxel_values;
+
+typedef struct sbr_batch_options
+{
+    uint32_t Threads;        /* worker threads (0: all hardware threads; at most SBR_MAX_THREADS) */
+    uint32_t SkipOutOfRange; /* 1: entries outside the scene are skipped and counted instead of
+                                failing the call */
+} sbr_batch_options;
+
+typedef struct sbr_batch_result
+{
+    uint64_t VoxelsChanged;  /* distinct voxels whose occupancy changed (insert, delete) or whose
+                                attributes were rewritten (paint) */
+    uint64_t EntriesSkipped; /* entries skipped under SkipOutOfRange */
+} sbr_batch_result;
+
+/* Insert Count voxels (or overwrite their attributes). Values and Options may be NULL; OutResult
+ * is optional. On failure the message names the index of the first bad entry. */
+SBR_API sbr_result SBR_InsertVoxels(sbr_svo* Scene, const sbr_ivec3* Voxels, size_t Count,
+                                    const sbr_voxel_values* Values, const sbr_batch_options* Options,
+                                    sbr_batch_result* OutResult);
+/* Delete Count voxels (empty ones are not an error), exposing neighbours as SBR_DeleteVoxel. */
+SBR_API sbr_result SBR_DeleteVoxels(sbr_svo* Scene, const sbr_ivec3* Voxels, size_t Count,
+                                    const sbr_batch_options* Options, sbr_batch_result* OutResult);
+/* Rewrite the given attributes of the occupied voxels among Count entries (empty ones are left
+ * empty and not counted); arrays that are NULL leave that attribute alone. */
+SBR_API sbr_result SBR_PaintVoxels(sbr_svo* Scene, const sbr_ivec3* Voxels, size_t Count,
+                                   const sbr_voxel_values* Values, const sbr_batch_options* Options,
+                                   sbr_batch_result* OutResult);
+
+/* Outputs of SBR_QueryVoxels: arrays of Count entries each, any of them NULL (not wanted). */
+typedef struct sbr_voxel_query_arrays
+{
+    uint8_t* Occupied; /* 1 when the voxel lies in a leaf */
+    uint32_t* Colours; /* RGBA8 as SBR_QueryVoxel (0 when empty or without colours) */
+    sbrv3* Normals;    /* as SBR_QueryVoxel (zero when empty or without normals) */
+    uint8_t* Depths;   /* depth of the leaf holding the voxel (0 when empty) */
+} sbr_voxel_query_arrays;
+/* SBR_QueryVoxel for Count coordinates at once. An entry outside the scene fails the call (nothing
+ * written), or with SkipOutOfRange reads as empty and is counted. Safe to call from several
+ * threads at once on a scene no edit is changing. */
+SBR_API sbr_result SBR_QueryVoxels(const sbr_svo* Scene, const sbr_ivec3* Voxels, size_t Count,
+                                   const sbr_voxel_query_arrays* Out, const sbr_batch_options* Options,
+                                   sbr_batch_result* OutResult);
+
+/* ---------------------------------------------------------------------------------------------
+ * Regions: copy a box of voxels into a scene of its own, paste a scene into another
+ * ------------------------------------------------------------------------------------------- */
+/* A new scene holding the voxels and attributes of the box [Min, Max] (inclusive voxel
+ * coordinates of Scene, any size and position inside it, clipped to the scene): voxel Min of
+ * Scene is voxel (0,0,0) of *OutRegion, whose depth is the least that holds the box, whose voxel
+ * size and attribute set are Scene's, and which remembers the box's extent (the region a
+ * replace-paste overwrites). Aligned octants are copied as whole subtrees. */
+SBR_API sbr_result SBR_CopyRegion(const sbr_svo* Scene, sbr_ivec3 Min, sbr_ivec3 Max, sbr_svo** OutRegion);
+
+typedef enum sbr_paste_mode
+{
+    SBR_PASTE_REPLACE = 0,  /* every voxel of the source's extent takes the source's state (empty
+                               ones included) */
+    SBR_PASTE_UNION = 1,    /* the source's occupied voxels are inserted, with their attributes */
+    SBR_PASTE_SUBTRACT = 2  /* the source's occupied voxels are deleted from the destination */
+} sbr_paste_mode;
+
+typedef struct sbr_paste_result
+{
+    uint64_t VoxelsChanged; /* voxels whose occupancy or attributes changed */
+    uint32_t Clipped;       /* 1: part of the source fell outside the destination and was dropped */
+} sbr_paste_result;
+
+/* Paste Source into Scene with Source's voxel (0,0,0) at Scene's voxel Offset (any integer
+ * offset; what falls outside Scene is clipped). Source's extent is the one SBR_CopyRegion gave it
+ * (a scene not made by it: its whole cube). Attributes Source lacks get Scene's defaults; those
+ * Scene lacks are dropped. All or nothing, changes tracked. OutResult is optional. */
+SBR_API sbr_result SBR_PasteRegion(sbr_svo* Scene, const sbr_svo* Source, sbr_ivec3 Offset,
+                                   sbr_paste_mode Mode, sbr_paste_result* OutResult);
+
 /* Re-pack the tree into as few blocks as a fresh build of the same voxels uses, dropping every
  * orphaned slot; what the tree represents is unchanged. Every block counts as changed after.
  * All or nothing: on failure (out of memory) the scene is exactly as it was. */
