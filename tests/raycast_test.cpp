@@ -15,6 +15,7 @@
 #include <random>
 #include <string>
 #include <vector>
+#include <unistd.h>
 
 namespace {
 
@@ -682,7 +683,7 @@ TEST(Render, W4FarCameraOnShellD8)
     EXPECT_NEAR(St.DepthMax, 1.88, 0.03); // grazing hits on the coarser shell
     EXPECT_NEAR(St.DepthMean, 1.5893, 0.005);
 
-    const std::string Path = (std::filesystem::temp_directory_path() / "sabre_raycast_w4.png").string();
+    const std::string Path = (std::filesystem::temp_directory_path() / ("sabre_raycast_w4_" + std::to_string(::getpid()) + ".png")).string();
     ASSERT_EQ(SBR_WritePNG(Path.c_str(), Rgba.data(), V.Width, V.Height), SBR_OK) << SBR_GetLastError();
     std::FILE* F = std::fopen(Path.c_str(), "rb");
     ASSERT_NE(F, nullptr);
@@ -774,7 +775,7 @@ TEST(RayCastErrors, EveryPathReturnsItsCodeAndAMessage)
     BadO.LodPixels = -1;
     ExpectError(SBR_RenderImageCPU(H.S, &View, &BadO, Px.data(), nullptr, nullptr), SBR_ERROR_INVALID_ARGUMENT);
 
-    const std::string Path = (std::filesystem::temp_directory_path() / "sabre_raycast_err.png").string();
+    const std::string Path = (std::filesystem::temp_directory_path() / ("sabre_raycast_err_" + std::to_string(::getpid()) + ".png")).string();
     ExpectError(SBR_WritePNG(nullptr, Px.data(), 16, 8), SBR_ERROR_NULL_POINTER);
     ExpectError(SBR_WritePNG(Path.c_str(), nullptr, 16, 8), SBR_ERROR_NULL_POINTER);
     ExpectError(SBR_WritePNG(Path.c_str(), Px.data(), 0, 8), SBR_ERROR_INVALID_ARGUMENT);
