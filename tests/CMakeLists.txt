@@ -25,6 +25,9 @@ if(SABRE_BUILD_TOOLS)
   add_dependencies(io sabre_cli)
 endif()
 
+# Channel tables (docs/design/attributes.md, 2.1): declaration checks, reductions, binary16.
+sabre_add_test(channel SOURCES channel_test.cpp LABELS unit)
+
 # Framing: occupied bounds, SBR_FrameView, and `sabre render`'s default camera (default build only).
 sabre_add_test(frame SOURCES frame_test.cpp LABELS unit)
 if(SABRE_BUILD_TOOLS)
