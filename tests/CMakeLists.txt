@@ -27,6 +27,17 @@ endif()
 
 # Channel tables (docs/design/attributes.md, 2.1): declaration checks, reductions, binary16.
 sabre_add_test(channel SOURCES channel_test.cpp LABELS unit)
+# Old files load: the committed version 1 files in tests/data (v1_fixtures.h) against today's build.
+# make_v1_fixtures[_tiny] DIR is the program that wrote them (run it only to add a fixture).
+sabre_add_test(v1_files SOURCES v1_files_test.cpp LABELS unit)
+foreach(_v "" _tiny)
+  add_executable(make_v1_fixtures${_v} make_v1_fixtures.cpp)
+  sabre_target_defaults(make_v1_fixtures${_v})
+  target_compile_features(make_v1_fixtures${_v} PRIVATE cxx_std_17)
+  target_compile_definitions(make_v1_fixtures${_v} PRIVATE "SABRE_FIXTURE_SUFFIX=\"${_v}\"")
+endforeach()
+target_link_libraries(make_v1_fixtures PRIVATE sabre_static)
+target_link_libraries(make_v1_fixtures_tiny PRIVATE sabre_tiny)
 
 # Framing: occupied bounds, SBR_FrameView, and `sabre render`'s default camera (default build only).
 sabre_add_test(frame SOURCES frame_test.cpp LABELS unit)
