@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "scene_compare.h"
 #include "test_scenes.h"
 
 #include <sys/stat.h>
@@ -98,41 +99,7 @@ void WriteFile(const std::string& Path, const std::vector<uint8_t>& Data)
     F.write(reinterpret_cast<const char*>(Data.data()), std::streamsize(Data.size()));
 }
 
-// Every voxel of A and B: occupancy, leaf box, colour and normal.
-void ExpectSameVoxels(const sbr_svo* A, const sbr_svo* B)
-{
-    sbr_scene_info IA, IB;
-    ASSERT_EQ(SBR_GetSceneInfo(A, &IA), SBR_OK);
-    ASSERT_EQ(SBR_GetSceneInfo(B, &IB), SBR_OK);
-    ASSERT_EQ(IA.MaxDepth, IB.MaxDepth);
-    EXPECT_EQ(IA.ScaleExponent, IB.ScaleExponent);
-    EXPECT_EQ(IA.VoxelSize, IB.VoxelSize);
-    EXPECT_EQ(IA.Origin.X, IB.Origin.X);
-    EXPECT_EQ(IA.Origin.Y, IB.Origin.Y);
-    EXPECT_EQ(IA.Origin.Z, IB.Origin.Z);
-    EXPECT_EQ(IA.HasColour, IB.HasColour);
-    EXPECT_EQ(IA.HasNormal, IB.HasNormal);
-    const int32_t N = 1 << IA.MaxDepth;
-    uint64_t Diff = 0;
-    for (int32_t Z = 0; Z < N; ++Z)
-        for (int32_t Y = 0; Y < N; ++Y)
-            for (int32_t X = 0; X < N; ++X)
-            {
-                sbr_voxel_info VA, VB;
-                ASSERT_EQ(SBR_QueryVoxel(A, {X, Y, Z}, &VA), SBR_OK);
-                ASSERT_EQ(SBR_QueryVoxel(B, {X, Y, Z}, &VB), SBR_OK);
-                Diff += VA.Occupied != VB.Occupied || VA.Depth != VB.Depth || VA.Colour != VB.Colour ||
-                        std::memcmp(&VA.Normal, &VB.Normal, sizeof(sbrv3)) != 0 ||
-                        std::memcmp(&VA.Leaf, &VB.Leaf, sizeof(sbr_box)) != 0;
-            }
-    EXPECT_EQ(Diff, 0u);
-    sbr_scene_stats SA, SB;
-    ASSERT_EQ(SBR_GetSceneStats(A, &SA), SBR_OK);
-    ASSERT_EQ(SBR_GetSceneStats(B, &SB), SBR_OK);
-    EXPECT_EQ(SA.Voxels, SB.Voxels);
-    EXPECT_EQ(SA.Leaves, SB.Leaves);
-    EXPECT_EQ(SA.Nodes, SB.Nodes);
-}
+using sbr_test::ExpectSameVoxels;
 
 std::vector<uint8_t> Render(const sbr_svo* S, sbr_shading Shading)
 {

@@ -1,24 +1,22 @@
 // Old files load: the version 1 scene files in tests/data (tests/v1_fixtures.h) load to the scene
-// today's library builds from the same description, voxel for voxel and pixel for pixel (CPU
-// renders with and without level of detail, so interior records are compared too).
+// today's library builds from the same description, voxel for voxel (info, occupancy, leaf, colour
+// and normal bit for bit; tests/scene_compare.h) and pixel for pixel (CPU renders with and without
+// level of detail, so interior records are compared too).
 #include "v1_fixtures.h"
 
 #include "core/node.h"
+#include "scene_compare.h"
+#include "test_scenes.h"
 
 #include <gtest/gtest.h>
 
-#include <cstring>
-#include <memory>
 #include <string>
 #include <vector>
 
 namespace {
 
-struct SceneDeleter
-{
-    void operator()(sbr_svo* S) const { SBR_DestroyScene(S); }
-};
-using ScenePtr = std::unique_ptr<sbr_svo, SceneDeleter>;
+using sbr_test::ExpectSameVoxels;
+using Scene = sbr_test::SceneHandle;
 
 std::string FixturePath(int K)
 {
@@ -64,46 +62,20 @@ TEST_P(V1Files, LoadsToTheSceneTodaysLibraryBuilds)
     sbr_load_options LO{};
     LO.FullValidation = 1;
     ASSERT_EQ(SBR_LoadScene(Path.c_str(), &LO, &Raw), SBR_OK) << SBR_GetLastError();
-    ScenePtr Loaded(Raw);
+    const Scene Loaded(Raw);
     ASSERT_EQ(v1fixture::Build(K, &Raw), SBR_OK) << SBR_GetLastError();
-    ScenePtr Fresh(Raw);
-    ASSERT_EQ(SBR_ValidateScene(Loaded.get()), SBR_OK) << SBR_GetLastError();
+    const Scene Fresh(Raw);
+    ASSERT_EQ(SBR_ValidateScene(Loaded.S), SBR_OK) << SBR_GetLastError();
 
-    sbr_scene_info A{}, B{};
-    ASSERT_EQ(SBR_GetSceneInfo(Loaded.get(), &A), SBR_OK);
-    ASSERT_EQ(SBR_GetSceneInfo(Fresh.get(), &B), SBR_OK);
-    EXPECT_EQ(A.MaxDepth, B.MaxDepth);
-    EXPECT_EQ(A.ScaleExponent, B.ScaleExponent);
-    EXPECT_EQ(A.Origin.X, B.Origin.X);
-    EXPECT_EQ(A.Origin.Y, B.Origin.Y);
-    EXPECT_EQ(A.Origin.Z, B.Origin.Z);
-    EXPECT_EQ(A.VoxelSize, B.VoxelSize);
-    EXPECT_EQ(A.HasColour, B.HasColour);
-    EXPECT_EQ(A.HasNormal, B.HasNormal);
-
-    // Every voxel: occupancy, leaf, colour and normal, exactly.
-    const int32_t N = 1 << v1fixture::kDepth;
-    uint64_t Occupied = 0, Mismatches = 0;
-    for (int32_t Z = 0; Z < N; ++Z)
-        for (int32_t Y = 0; Y < N; ++Y)
-            for (int32_t X = 0; X < N; ++X)
-            {
-                sbr_voxel_info P{}, Q{};
-                ASSERT_EQ(SBR_QueryVoxel(Loaded.get(), {X, Y, Z}, &P), SBR_OK);
-                ASSERT_EQ(SBR_QueryVoxel(Fresh.get(), {X, Y, Z}, &Q), SBR_OK);
-                Occupied += P.Occupied;
-                const bool Same = P.Occupied == Q.Occupied && P.Depth == Q.Depth &&
-                                  std::memcmp(&P.Leaf, &Q.Leaf, sizeof(P.Leaf)) == 0 && P.Colour == Q.Colour &&
-                                  std::memcmp(&P.Normal, &Q.Normal, sizeof(P.Normal)) == 0;
-                if (!Same && Mismatches++ < 5) ADD_FAILURE() << "voxel (" << X << ", " << Y << ", " << Z << ") differs";
-            }
-    EXPECT_EQ(Mismatches, 0u);
-    EXPECT_GT(Occupied, 1000u);
+    ExpectSameVoxels(Loaded.S, Fresh.S);
+    sbr_scene_stats Stats{};
+    ASSERT_EQ(SBR_GetSceneStats(Loaded.S, &Stats), SBR_OK);
+    EXPECT_GT(Stats.Voxels, 1000u);
 
     // Renders through the interior records (level of detail) and to the leaves.
     for (double Lod : {0.0, 3.0})
         for (sbr_shading Sh : {SBR_SHADING_ALBEDO, SBR_SHADING_NORMALS, SBR_SHADING_FULL})
-            EXPECT_TRUE(Render(Loaded.get(), Sh, Lod) == Render(Fresh.get(), Sh, Lod))
+            EXPECT_TRUE(Render(Loaded.S, Sh, Lod) == Render(Fresh.S, Sh, Lod))
                 << "shading " << int(Sh) << ", lod " << Lod;
 }
 
