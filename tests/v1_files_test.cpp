@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -71,6 +73,17 @@ TEST_P(V1Files, LoadsToTheSceneTodaysLibraryBuilds)
     sbr_scene_stats Stats{};
     ASSERT_EQ(SBR_GetSceneStats(Loaded.S, &Stats), SBR_OK);
     EXPECT_GT(Stats.Voxels, 1000u);
+
+    // The writer still writes exactly these bytes for these scenes. Once the default format is
+    // version 2 (design step 4), this asks for sbr_save_options.Version = 1.
+    size_t Size = 0;
+    ASSERT_EQ(SBR_SaveSceneToMemory(Fresh.S, nullptr, 0, &Size), SBR_OK);
+    std::vector<uint8_t> Written(Size);
+    ASSERT_EQ(SBR_SaveSceneToMemory(Fresh.S, Written.data(), Size, &Size), SBR_OK) << SBR_GetLastError();
+    std::ifstream F(Path, std::ios::binary);
+    const std::vector<uint8_t> File((std::istreambuf_iterator<char>(F)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(File.size(), FI.FileBytes);
+    EXPECT_TRUE(Written == File) << "today's writer no longer writes " << Path;
 
     // Renders through the interior records (level of detail) and to the leaves.
     for (double Lod : {0.0, 3.0})
