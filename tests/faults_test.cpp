@@ -11,8 +11,9 @@
 // SBR_CreateSceneFromVoxels (sorted, unsorted with duplicates, attributes), SBR_RenderImageCPU,
 // SBR_ImportGLBFile (a small mesh from ../shared/data/meshes, skipped without it) and, once the
 // edit module is in the tree (src/edit/edit.h), SBR_CreateEmptyScene, SBR_InsertVoxel,
-// SBR_DeleteVoxel, SBR_ApplyBrush (add, remove, paint) and SBR_CompactScene, and once scene files
-// are in (src/io) SBR_LoadScene, SBR_LoadSceneFromMemory and SBR_SaveScene.
+// SBR_DeleteVoxel, SBR_ApplyBrush (add, remove, paint), the batch edits (insert, delete, paint)
+// and SBR_CompactScene, and once scene files are in (src/io) SBR_LoadScene,
+// SBR_LoadSceneFromMemory and SBR_SaveScene.
 #include "sabre/sabre.h"
 #include "test_scenes.h"
 
@@ -834,6 +835,18 @@ TEST(Faults, Edits)
         EveryK_OnScene("brush paint sphere" + Tag, Setup, [&](sbr_svo* S) { return SBR_ApplyBrush(S, &Paint, nullptr); },
                        true);
         EveryK_OnScene("compact" + Tag, Setup, [&](sbr_svo* S) { return SBR_CompactScene(S); }, true);
+        // Batches: new voxels, duplicates, a merge and a split, exposed normals.
+        std::vector<sbr_ivec3> Vs{{14, 1, 9}, {9, 11, 13}, {3, 3, 3}, {14, 1, 9}, {0, 15, 2}, {5, 6, 7}, {6, 6, 7}, {12, 2, 2}};
+        std::vector<uint32_t> Cs(Vs.size(), 0xFF123456u);
+        Cs[3] = 0xFF654321u;
+        sbr_voxel_values Vals{};
+        Vals.Colours = Cs.data();
+        EveryK_OnScene("batch insert" + Tag, Setup,
+                       [&](sbr_svo* S) { return SBR_InsertVoxels(S, Vs.data(), Vs.size(), &Vals, nullptr, nullptr); }, true);
+        EveryK_OnScene("batch delete" + Tag, Setup,
+                       [&](sbr_svo* S) { return SBR_DeleteVoxels(S, Vs.data(), Vs.size(), nullptr, nullptr); }, true);
+        EveryK_OnScene("batch paint" + Tag, Setup,
+                       [&](sbr_svo* S) { return SBR_PaintVoxels(S, Vs.data(), Vs.size(), &Vals, nullptr, nullptr); }, true);
         // Options first (on a fresh scene this allocates the edit state), then a delete inside the
         // box whose exposed neighbours keep their normals: the result must show both took effect.
         EveryK_OnScene("set edit options, then delete" + Tag, Setup, [&](sbr_svo* S) {

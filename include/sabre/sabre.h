@@ -27,11 +27,13 @@
  *   scene). Different scenes may then be used from different threads freely.
  * - Readers of one scene may run concurrently with each other, from any number of threads, while
  *   no writer of that scene runs: SBR_GetSceneInfo, SBR_GetSceneStats, SBR_ValidateScene,
- *   SBR_QueryVoxel, SBR_WorldToVoxel, SBR_GetOccupiedBounds, SBR_CastRay, SBR_GetNearestLeafSlot,
- *   SBR_GetNearestFreeSlot, SBR_RenderImageCPU, SBR_GetEditStats and SBR_GetBlockData.
+ *   SBR_QueryVoxel, SBR_QueryVoxels, SBR_WorldToVoxel, SBR_GetOccupiedBounds, SBR_CastRay,
+ *   SBR_GetNearestLeafSlot, SBR_GetNearestFreeSlot, SBR_RenderImageCPU, SBR_GetEditStats and
+ *   SBR_GetBlockData.
  * - Writers of one scene need it to themselves (no other call on that scene at the same time):
- *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_ApplyBrush, SBR_SetEditOptions,
- *   SBR_CompactScene(WithOptions), SBR_TakeChanges and SBR_DestroyScene.
+ *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_InsertVoxels, SBR_DeleteVoxels, SBR_PaintVoxels,
+ *   SBR_ApplyBrush, SBR_SetEditOptions, SBR_CompactScene(WithOptions), SBR_TakeChanges and
+ *   SBR_DestroyScene.
  * - Samplers passed to SBR_CreateScene may be called from several threads at once (set
  *   sbr_scene_desc.Threads = 1 to avoid that); they must not modify shared state unsynchronised.
  *   Allocator hooks may likewise be called from the library's worker threads at once.

@@ -650,6 +650,7 @@ template void RunShape(Transaction&, const VoxelSetShape&, const Painter&, uint6
 template void RunShape(Transaction&, const SphereShape&, const Painter&, uint64_t*, Vec<int32_t>*);
 template void RunShape(Transaction&, const BoxShape&, const Painter&, uint64_t*, Vec<int32_t>*);
 template void RunBrush(Transaction&, const PointShape&, const Painter&, uint64_t*);
+template void RunBrush(Transaction&, const VoxelSetShape&, const Painter&, uint64_t*);
 template void RunBrush(Transaction&, const SphereShape&, const Painter&, uint64_t*);
 template void RunBrush(Transaction&, const BoxShape&, const Painter&, uint64_t*);
 

@@ -33,11 +33,12 @@ struct Transaction;
 
 enum Op : uint32_t { kAdd = 0, kRemove = 1, kPaint = 2 };
 
-// A normal for each voxel of a set, by Morton code (sorted, one entry per voxel).
-struct KeyedNormal
+// The attributes of each voxel of a set, by Morton code (sorted, one entry per voxel): packed
+// colour and normal (Painter::SetC and SetN say which of them an edit stores).
+struct KeyedAttrs
 {
     uint64_t Key;
-    uint32_t N;
+    uint32_t C, N;
     bool operator<(uint64_t K) const { return Key < K; }
 };
 
@@ -51,18 +52,23 @@ struct Painter
     uint32_t NormalKind = 0;   // 0: V.N; 1: radial from Centre; 2: box face
     double Cx = 0, Cy = 0, Cz = 0, Hx = 0, Hy = 0, Hz = 0;
     bool HasNormal = false;
-    const KeyedNormal *Normals = nullptr, *NormalsEnd = nullptr; // per voxel (VoxelSetShape's voxels)
+    const KeyedAttrs *Keyed = nullptr, *KeyedEnd = nullptr; // per voxel (VoxelSetShape's voxels)
     VoxelAttrs Apply(VoxelAttrs Old, int32_t X, int32_t Y, int32_t Z, int32_t H) const
     {
         VoxelAttrs R = Old;
-        if (SetC) R.C = V.C;
-        if (Normals) // H is 1: the set's shape covers single voxels only
+        if (Keyed) // H is 1: the set's shape covers single voxels only
         {
             const uint64_t K = Morton(X, Y, Z);
-            const KeyedNormal* It = std::lower_bound(Normals, NormalsEnd, K);
-            if (It != NormalsEnd && It->Key == K) R.N = It->N;
+            const KeyedAttrs* It = std::lower_bound(Keyed, KeyedEnd, K);
+            if (It != KeyedEnd && It->Key == K)
+            {
+                if (SetC) R.C = It->C;
+                if (SetN) R.N = It->N;
+            }
+            return R;
         }
-        else if (SetN)
+        if (SetC) R.C = V.C;
+        if (SetN)
         {
             R.N = V.N;
             if (NormalKind && HasNormal)
@@ -95,7 +101,7 @@ struct Painter
 template <typename Shape>
 void RunShape(Transaction& T, const Shape& Sh, const Painter& P, uint64_t* Changed, Vec<int32_t>* RemovedBoxes = nullptr);
 // A brush: RunShape, then, for a remove in a scene with normals (unless the options keep them),
-// RefreshExposed for the voxels it exposed. Instantiated for PointShape, SphereShape and BoxShape.
+// RefreshExposed for the voxels it exposed. Instantiated for PointShape, VoxelSetShape, SphereShape and BoxShape.
 template <typename Shape>
 void RunBrush(Transaction& T, const Shape& Sh, const Painter& P, uint64_t* Changed);
 // Every occupied voxel with a face neighbour in a box of T.E.RemovedBoxes gets a normal derived

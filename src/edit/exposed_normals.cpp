@@ -137,7 +137,7 @@ void RefreshExposed(Transaction& T)
             }
     }
     std::sort(Pairs.begin(), Pairs.end());
-    Vec<KeyedNormal> Set(HookAllocator<KeyedNormal>(&T.S.Mem));
+    Vec<KeyedAttrs> Set(HookAllocator<KeyedAttrs>(&T.S.Mem));
     TileRows Occ, Rem;
     const int32_t Full[2][3] = {{0, 0, 0}, {TileRows::kRim, TileRows::kRim, TileRows::kRim}};
     for (size_t I = 0; I < Pairs.size();)
@@ -196,20 +196,20 @@ void RefreshExposed(Transaction& T)
                     const int32_t X = int32_t(LowBit64(E));
                     uint32_t Nm;
                     if (TileNormal(Occ, X, Y, Z, Nm))
-                        Set.push_back(KeyedNormal{Morton(Lo[0] + X, Lo[1] + Y, Lo[2] + Z), Nm});
+                        Set.push_back(KeyedAttrs{Morton(Lo[0] + X, Lo[1] + Y, Lo[2] + Z), 0, Nm});
                 }
             }
     }
     if (Set.empty()) return;
-    std::sort(Set.begin(), Set.end(), [](const KeyedNormal& A, const KeyedNormal& C) { return A.Key < C.Key; });
+    std::sort(Set.begin(), Set.end(), [](const KeyedAttrs& A, const KeyedAttrs& C) { return A.Key < C.Key; });
     Painter P{};
     P.Operation = kPaint;
     P.SetC = false;
     P.HasNormal = true;
     P.Uniform = false;
-    P.Normals = Set.data();
-    P.NormalsEnd = Set.data() + Set.size();
-    RunShape(T, VoxelSetShape{P.Normals, P.NormalsEnd}, P, nullptr);
+    P.Keyed = Set.data();
+    P.KeyedEnd = Set.data() + Set.size();
+    RunShape(T, VoxelSetShape{P.Keyed, P.KeyedEnd}, P, nullptr);
 }
 
 

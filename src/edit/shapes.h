@@ -59,12 +59,12 @@ struct PointShape
 // [Morton(corner), Morton(corner) + H^3), so each octant is one search in the sorted codes.
 struct VoxelSetShape
 {
-    const KeyedNormal *Begin, *End;
+    const KeyedAttrs *Begin, *End;
     SBR_EDIT_INLINE uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const
     {
         const uint64_t Lo = Morton(NX, NY, NZ), Span = uint64_t(H) * uint64_t(H) * uint64_t(H);
         uint32_t M = 0;
-        for (const KeyedNormal* It = std::lower_bound(Begin, End, Lo); It != End && It->Key - Lo < 8 * Span;)
+        for (const KeyedAttrs* It = std::lower_bound(Begin, End, Lo); It != End && It->Key - Lo < 8 * Span;)
         {
             const uint64_t I = (It->Key - Lo) / Span; // the octant of the next voxel of the set
             M |= 1u << I;

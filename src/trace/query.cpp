@@ -1,9 +1,13 @@
-// Point queries: occupancy, leaf depth and attributes of one voxel.
+// Point queries: occupancy, leaf depth and attributes of one voxel (SBR_QueryVoxel) or of an
+// array of voxels (SBR_QueryVoxels, the same descent per entry, spread over the workers).
 #include "core/error.h"
-#include <cstring>
+#include "core/parallel.h"
 #include "core/scene.h"
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstring>
 
 namespace sbr {
 
@@ -26,6 +30,39 @@ void ReadAttr(const sbr_svo& S, NodeRef R, uint32_t Oct, uint32_t& Colour, sbrv3
     }
 }
 
+// The voxel V (inside the scene) as SBR_QueryVoxel reports it; false when the tree is deeper than
+// MaxDepth (a corrupt scene).
+bool QueryOne(const sbr_svo& S, sbr_ivec3 V, sbr_voxel_info& Out)
+{
+    Out = sbr_voxel_info{};
+    NodeRef R = S.Root;
+    for (uint32_t Level = 0; Level < S.MaxDepth; ++Level)
+    {
+        const uint32_t Bit = S.MaxDepth - Level - 1;
+        const uint32_t Oct = (uint32_t(V.X) >> Bit & 1u) | (uint32_t(V.Y) >> Bit & 1u) << 1 | (uint32_t(V.Z) >> Bit & 1u) << 2;
+        const uint32_t Node = S.Node(R);
+        if (NonLeafMask(Node) >> Oct & 1u)
+        {
+            R = S.Child(R, Oct);
+            continue;
+        }
+        // Empty, or a leaf: the cell of this level holding the voxel.
+        const int32_t Size = int32_t(1) << Bit;
+        Out.Depth = Level + 1;
+        Out.Leaf = sbr_box{{V.X & ~(Size - 1), V.Y & ~(Size - 1), V.Z & ~(Size - 1)}, Size};
+        if (OccupiedMask(Node) >> Oct & 1u)
+        {
+            Out.Occupied = 1;
+            ReadAttr(S, R, Oct, Out.Colour, Out.Normal);
+        }
+        return true;
+    }
+    return false;
+}
+
+// Inside [0, 2^MaxDepth) on every axis: no bit at or above MaxDepth (a negative one has the sign bit).
+inline bool Inside(const sbr_svo& S, sbr_ivec3 V) { return ((uint32_t(V.X) | uint32_t(V.Y) | uint32_t(V.Z)) >> S.MaxDepth) == 0; }
+
 } // namespace sbr
 
 extern "C" {
@@ -38,30 +75,52 @@ SBR_API sbr_result SBR_QueryVoxel(const sbr_svo* Scene, sbr_ivec3 V, sbr_voxel_i
         if (V.X < 0 || V.Y < 0 || V.Z < 0 || V.X >= N || V.Y >= N || V.Z >= N)
             return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "SBR_QueryVoxel: voxel (%d, %d, %d) is outside the scene [0, %lld)",
                              V.X, V.Y, V.Z, (long long)N);
-        *Out = sbr_voxel_info{};
-        sbr::NodeRef R = Scene->Root;
-        for (uint32_t Level = 0; Level < Scene->MaxDepth; ++Level)
+        if (!sbr::QueryOne(*Scene, V, *Out)) return sbr::Fail(SBR_ERROR_INTERNAL, "SBR_QueryVoxel: tree deeper than MaxDepth");
+        return SBR_OK;
+    });
+}
+
+// Every entry is checked first (nothing is written when one is bad); then the entries are read in
+// chunks, on up to Options->Threads workers.
+SBR_API sbr_result SBR_QueryVoxels(const sbr_svo* Scene, const sbr_ivec3* Voxels, size_t Count, const sbr_voxel_query_arrays* Out,
+                                   const sbr_batch_options* Options, sbr_batch_result* OutResult)
+{
+    return sbr::Guard("SBR_QueryVoxels", [&]() -> sbr_result {
+        if (OutResult) *OutResult = sbr_batch_result{};
+        if (!Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_QueryVoxels: Scene is NULL");
+        if (Options && Options->Threads > SBR_MAX_THREADS)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_QueryVoxels: Threads %u is over SBR_MAX_THREADS (%u)", Options->Threads,
+                             SBR_MAX_THREADS);
+        if (!Count) return SBR_OK;
+        if (!Voxels) return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_QueryVoxels: Voxels is NULL with Count %zu", Count);
+        const bool Skip = Options && Options->SkipOutOfRange;
+        uint64_t Skipped = 0;
+        for (size_t I = 0; I < Count; ++I)
         {
-            const uint32_t Bit = Scene->MaxDepth - Level - 1;
-            const uint32_t Oct = (uint32_t(V.X) >> Bit & 1u) | (uint32_t(V.Y) >> Bit & 1u) << 1 | (uint32_t(V.Z) >> Bit & 1u) << 2;
-            const uint32_t Node = Scene->Node(R);
-            if (sbr::NonLeafMask(Node) >> Oct & 1u)
-            {
-                R = Scene->Child(R, Oct);
-                continue;
-            }
-            // Empty, or a leaf: the cell of this level holding the voxel.
-            const int32_t Size = int32_t(1) << Bit;
-            Out->Depth = Level + 1;
-            Out->Leaf = sbr_box{{V.X & ~(Size - 1), V.Y & ~(Size - 1), V.Z & ~(Size - 1)}, Size};
-            if (sbr::OccupiedMask(Node) >> Oct & 1u)
-            {
-                Out->Occupied = 1;
-                sbr::ReadAttr(*Scene, R, Oct, Out->Colour, Out->Normal);
-            }
-            return SBR_OK;
+            if (sbr::Inside(*Scene, Voxels[I])) continue;
+            if (!Skip)
+                return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "SBR_QueryVoxels: entry %zu: voxel (%d, %d, %d) is outside the scene [0, %lld)", I,
+                                 Voxels[I].X, Voxels[I].Y, Voxels[I].Z, (long long)(int64_t(1) << Scene->MaxDepth));
+            ++Skipped;
         }
-        return sbr::Fail(SBR_ERROR_INTERNAL, "SBR_QueryVoxel: tree deeper than MaxDepth");
+        const sbr_voxel_query_arrays A = Out ? *Out : sbr_voxel_query_arrays{};
+        constexpr size_t kChunk = 4096;
+        std::atomic<bool> Corrupt{false};
+        sbr::ParallelFor((Count + kChunk - 1) / kChunk, sbr::ThreadCount(Options ? Options->Threads : 0), [&](size_t C, uint32_t) {
+            const size_t End = std::min(Count, (C + 1) * kChunk);
+            for (size_t I = C * kChunk; I < End; ++I)
+            {
+                sbr_voxel_info V{};
+                if (sbr::Inside(*Scene, Voxels[I]) && !sbr::QueryOne(*Scene, Voxels[I], V)) Corrupt = true;
+                if (A.Occupied) A.Occupied[I] = uint8_t(V.Occupied);
+                if (A.Colours) A.Colours[I] = V.Occupied ? V.Colour : 0u;
+                if (A.Normals) A.Normals[I] = V.Occupied ? V.Normal : sbrv3{0, 0, 0};
+                if (A.Depths) A.Depths[I] = V.Occupied ? uint8_t(V.Depth) : uint8_t(0);
+            }
+        });
+        if (Corrupt) return sbr::Fail(SBR_ERROR_INTERNAL, "SBR_QueryVoxels: tree deeper than MaxDepth");
+        if (OutResult) OutResult->EntriesSkipped = Skipped;
+        return SBR_OK;
     });
 }
 

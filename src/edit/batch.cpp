@@ -1,0 +1,226 @@
+// Batch edits: SBR_InsertVoxels, SBR_DeleteVoxels and SBR_PaintVoxels (sabre.h, "Batch edits").
+//
+// Every call runs in three steps:
+//  1. Check: every entry is checked before anything else (the message names the first bad one);
+//     under SkipOutOfRange the entries outside the scene are counted and left out.
+//  2. Sort: the entries' Morton codes, sorted with their array index as the tie-break, so that
+//     the last entry given for a voxel is the one kept (array order: the last single call wins).
+//  3. Apply: one engine pass over the sorted set (VoxelSetShape, per-voxel values in the Painter)
+//     inside ONE transaction, so an allocation failure anywhere leaves the scene as it was.
+//     Derived normals come from the final occupancy: an insert derives them before its pass from
+//     the scene plus the batch, a delete refreshes the neighbours it exposes after its pass (the
+//     remove brush's refresh).
+#include "edit/batch.h"
+#include "edit/shapes.h"
+#include "edit/transaction.h"
+
+#include <cmath>
+
+namespace sbr {
+
+namespace {
+
+bool ZeroNormal(const sbrv3& N) { return N.X == 0 && N.Y == 0 && N.Z == 0; }
+
+// The colour an insert or paint stores for the given RGBA8 (0 reads as opaque white, as for
+// SBR_InsertVoxel).
+inline uint32_t StoredColour(uint32_t C) { return C ? C : 0xFFFFFFFFu; }
+
+// The batch's voxels: insert values, then the derived normals from the final occupancy (scene plus
+// batch). Set is sorted by key, one entry per voxel.
+void InsertValues(const sbr_svo& S, const sbr_ivec3* Voxels, const sbr_voxel_values* Values, const Vec<BatchEntry>& Sorted,
+                  Vec<KeyedAttrs>& Set)
+{
+    const uint32_t* Colours = Values ? Values->Colours : nullptr;
+    const sbrv3* Normals = Values ? Values->Normals : nullptr;
+    Set.resize(Sorted.size());
+    for (size_t I = 0; I < Sorted.size(); ++I)
+    {
+        const uint64_t Ix = Sorted[I].Index;
+        KeyedAttrs& A = Set[I];
+        A.Key = Sorted[I].Key;
+        A.C = S.HasColour ? StoredColour(Colours ? Colours[Ix] : 0u) : 0u;
+        A.N = S.HasNormal && Normals && !ZeroNormal(Normals[Ix]) ? SBR_PackNormal(Normals[Ix]) : 0u;
+    }
+    if (!S.HasNormal) return;
+    const int32_t N = int32_t(1) << S.MaxDepth;
+    auto Occupied = [&](int32_t X, int32_t Y, int32_t Z) {
+        if (X < 0 || Y < 0 || Z < 0 || X >= N || Y >= N || Z >= N) return false;
+        const uint64_t K = Morton(X, Y, Z);
+        const KeyedAttrs* It = std::lower_bound(Set.data(), Set.data() + Set.size(), K);
+        if (It != Set.data() + Set.size() && It->Key == K) return true;
+        return Lookup(S, X, Y, Z, nullptr);
+    };
+    for (size_t I = 0; I < Sorted.size(); ++I)
+    {
+        const uint64_t Ix = Sorted[I].Index;
+        if (Normals && !ZeroNormal(Normals[Ix])) continue;
+        const sbr_ivec3 V = Voxels[Ix];
+        int32_t Sx = 0, Sy = 0, Sz = 0;
+        for (int32_t Dz = -1; Dz <= 1; ++Dz)
+            for (int32_t Dy = -1; Dy <= 1; ++Dy)
+                for (int32_t Dx = -1; Dx <= 1; ++Dx)
+                    if ((Dx | Dy | Dz) && Occupied(V.X + Dx, V.Y + Dy, V.Z + Dz))
+                    {
+                        Sx -= Dx;
+                        Sy -= Dy;
+                        Sz -= Dz;
+                    }
+        if (!PackDerived(Sx, Sy, Sz, Set[I].N)) Set[I].N = SBR_PackNormal(sbrv3{0, 1, 0});
+    }
+}
+
+// The paint values of the occupied voxels of the batch (the empty ones are dropped): the given
+// attributes, the stored ones where an array is NULL or a normal is zero.
+void PaintValues(const sbr_svo& S, const sbr_ivec3* Voxels, const sbr_voxel_values& Values, const Vec<BatchEntry>& Sorted,
+                 Vec<KeyedAttrs>& Set)
+{
+    Set.reserve(Sorted.size());
+    for (const BatchEntry& E : Sorted)
+    {
+        const sbr_ivec3 V = Voxels[E.Index];
+        VoxelAttrs Old;
+        if (!Lookup(S, V.X, V.Y, V.Z, &Old)) continue;
+        KeyedAttrs A{E.Key, Old.C, Old.N};
+        if (S.HasColour && Values.Colours) A.C = StoredColour(Values.Colours[E.Index]);
+        if (S.HasNormal && Values.Normals && !ZeroNormal(Values.Normals[E.Index])) A.N = SBR_PackNormal(Values.Normals[E.Index]);
+        Set.push_back(A);
+    }
+}
+
+// One engine pass over Set (sorted, one entry per voxel) in one transaction; returns the voxels it
+// changed. A remove refreshes the normals it exposes (RunBrush).
+uint64_t ApplySet(sbr_svo& S, Op Operation, const Vec<KeyedAttrs>& Set)
+{
+    if (Set.empty()) return 0;
+    Painter P{};
+    P.Operation = Operation;
+    P.Uniform = false;
+    P.HasNormal = S.HasNormal;
+    P.Keyed = Set.data();
+    P.KeyedEnd = Set.data() + Set.size();
+    const VoxelSetShape Sh{P.Keyed, P.KeyedEnd};
+    uint64_t Changed = 0;
+    Transact(S, [&](Transaction& T) {
+        if (Operation == kRemove) RunBrush(T, Sh, P, &Changed);
+        else RunShape(T, Sh, P, &Changed);
+    });
+    return Changed;
+}
+
+sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* Voxels, size_t Count, const sbr_voxel_values* Values,
+                    const sbr_batch_options* Options, sbr_batch_result* Out)
+{
+    if (Out) *Out = sbr_batch_result{};
+    if (!S) return Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", Fn);
+    uint64_t Skipped = 0;
+    if (sbr_result R = CheckBatch(Fn, *S, Voxels, Count, Values, Options, Skipped)) return R;
+    Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
+    SortBatch(*S, Voxels, Count, Sorted);
+    Vec<KeyedAttrs> Set(HookAllocator<KeyedAttrs>(&S->Mem));
+    uint64_t Changed = 0;
+    if (Operation == kAdd)
+    {
+        InsertValues(*S, Voxels, Values, Sorted, Set);
+        Changed = ApplySet(*S, kAdd, Set);
+    }
+    else if (Operation == kRemove)
+    {
+        Set.resize(Sorted.size());
+        for (size_t I = 0; I < Sorted.size(); ++I) Set[I] = KeyedAttrs{Sorted[I].Key, 0, 0};
+        Changed = ApplySet(*S, kRemove, Set);
+    }
+    else if (S->AttrStride && Values && ((S->HasColour && Values->Colours) || (S->HasNormal && Values->Normals)))
+    {
+        PaintValues(*S, Voxels, *Values, Sorted, Set);
+        ApplySet(*S, kPaint, Set);
+        Changed = Set.size();
+    }
+    if (Out)
+    {
+        Out->VoxelsChanged = Changed;
+        Out->EntriesSkipped = Skipped;
+    }
+    return SBR_OK;
+}
+
+} // namespace
+
+sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, const sbr_voxel_values* Values,
+                      const sbr_batch_options* Options, uint64_t& Skipped)
+{
+    Skipped = 0;
+    if (Options && Options->Threads > SBR_MAX_THREADS)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Threads %u is over SBR_MAX_THREADS (%u)", Fn, Options->Threads, SBR_MAX_THREADS);
+    if (!Count) return SBR_OK;
+    if (!Voxels) return Fail(SBR_ERROR_NULL_POINTER, "%s: Voxels is NULL with Count %zu", Fn, Count);
+    const bool Skip = Options && Options->SkipOutOfRange;
+    const sbrv3* Normals = Values ? Values->Normals : nullptr;
+    for (size_t I = 0; I < Count; ++I)
+    {
+        const sbr_ivec3 V = Voxels[I];
+        if ((uint32_t(V.X) | uint32_t(V.Y) | uint32_t(V.Z)) >> S.MaxDepth)
+        {
+            if (Skip)
+            {
+                ++Skipped;
+                continue;
+            }
+            return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: entry %zu: voxel (%d, %d, %d) is outside the scene [0, %lld)", Fn, I, V.X, V.Y, V.Z,
+                        (long long)(int64_t(1) << S.MaxDepth));
+        }
+        if (Normals && (!std::isfinite(Normals[I].X) || !std::isfinite(Normals[I].Y) || !std::isfinite(Normals[I].Z)))
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: entry %zu: the normal is not finite", Fn, I);
+    }
+    return SBR_OK;
+}
+
+void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out)
+{
+    Out.clear();
+    Out.reserve(Count);
+    for (size_t I = 0; I < Count; ++I)
+    {
+        const sbr_ivec3 V = Voxels[I];
+        if ((uint32_t(V.X) | uint32_t(V.Y) | uint32_t(V.Z)) >> S.MaxDepth) continue; // skipped (CheckBatch)
+        Out.push_back(BatchEntry{Morton(V.X, V.Y, V.Z), uint64_t(I)});
+    }
+    std::sort(Out.begin(), Out.end(),
+              [](const BatchEntry& A, const BatchEntry& B) { return A.Key < B.Key || (A.Key == B.Key && A.Index < B.Index); });
+    size_t K = 0; // the last entry of each run of equal keys
+    for (size_t I = 0; I < Out.size(); ++I)
+        if (I + 1 == Out.size() || Out[I + 1].Key != Out[I].Key) Out[K++] = Out[I];
+    Out.resize(K);
+}
+
+} // namespace sbr
+
+using namespace sbr;
+
+extern "C" {
+
+SBR_API sbr_result SBR_InsertVoxels(sbr_svo* Scene, const sbr_ivec3* Voxels, size_t Count, const sbr_voxel_values* Values,
+                                    const sbr_batch_options* Options, sbr_batch_result* OutResult)
+{
+    return Guard("SBR_InsertVoxels", [&]() {
+        return RunBatch("SBR_InsertVoxels", Scene, kAdd, Voxels, Count, Values, Options, OutResult);
+    });
+}
+
+SBR_API sbr_result SBR_DeleteVoxels(sbr_svo* Scene, const sbr_ivec3* Voxels, size_t Count, const sbr_batch_options* Options,
+                                    sbr_batch_result* OutResult)
+{
+    return Guard("SBR_DeleteVoxels", [&]() {
+        return RunBatch("SBR_DeleteVoxels", Scene, kRemove, Voxels, Count, nullptr, Options, OutResult);
+    });
+}
+
+SBR_API sbr_result SBR_PaintVoxels(sbr_svo* Scene, const sbr_ivec3* Voxels, size_t Count, const sbr_voxel_values* Values,
+                                   const sbr_batch_options* Options, sbr_batch_result* OutResult)
+{
+    return Guard("SBR_PaintVoxels", [&]() {
+        return RunBatch("SBR_PaintVoxels", Scene, kPaint, Voxels, Count, Values, Options, OutResult);
+    });
+}
+
+} // extern "C"

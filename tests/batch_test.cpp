@@ -1,0 +1,551 @@
+// Batch edit tests (SBR_InsertVoxels, SBR_DeleteVoxels, SBR_PaintVoxels, SBR_QueryVoxels): random
+// batches with duplicates against a dense grid updated from sabre.h's batch rules (edit_test's
+// Grid, plus the batch's own normal rule: derived from the final occupancy) and against the same
+// single-voxel calls; bad entries; allocation failure at every k-th allocation; the change list
+// replayed onto a mirror of the blocks; queries against SBR_QueryVoxel.
+#include "edit_reference.h"
+
+#include <algorithm>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+using namespace edit_test;
+
+namespace {
+
+struct Batch
+{
+    std::vector<sbr_ivec3> V;
+    std::vector<uint32_t> C;
+    std::vector<sbrv3> N;
+};
+
+// Count random voxels in [Lo, Lo + Span)^3, with duplicates (every fourth entry repeats an
+// earlier voxel); colours and normals per entry (a quarter of the normals zero: derived).
+Batch RandomBatch(uint64_t& R, size_t Count, int Lo, int Span)
+{
+    Batch B;
+    for (size_t I = 0; I < Count; ++I)
+    {
+        if (I >= 4 && Xorshift(R) % 4 == 0)
+            B.V.push_back(B.V[Xorshift(R) % B.V.size()]);
+        else
+            B.V.push_back(sbr_ivec3{Lo + int(Xorshift(R) % Span), Lo + int(Xorshift(R) % Span), Lo + int(Xorshift(R) % Span)});
+        B.C.push_back(Xorshift(R) % 5 == 0 ? 0u : uint32_t(Xorshift(R)) | 0xFF000000u);
+        const int K = int(Xorshift(R) % 4);
+        B.N.push_back(K == 0 ? sbrv3{0, 0, 0} : K == 1 ? sbrv3{1, 0, 0} : K == 2 ? sbrv3{0, -1, 0} : sbrv3{0.6f, 0, 0.8f});
+    }
+    return B;
+}
+
+// The last entry per voxel, in array order of those last entries.
+std::vector<size_t> LastEntries(const Batch& B, const Grid& G)
+{
+    std::map<size_t, size_t> Last;
+    for (size_t I = 0; I < B.V.size(); ++I) Last[G.At(B.V[I].X, B.V[I].Y, B.V[I].Z)] = I;
+    std::vector<size_t> Out;
+    for (const auto& KV : Last) Out.push_back(KV.second);
+    return Out;
+}
+
+// sabre.h's batch rules on the grid. Returns the expected VoxelsChanged.
+uint64_t RefInsert(Grid& G, const Batch& B, bool Colours, bool Normals)
+{
+    uint64_t Changed = 0;
+    std::vector<size_t> Derive;
+    for (size_t I : LastEntries(B, G))
+    {
+        const sbr_ivec3 V = B.V[I];
+        if (!G.Get(V.X, V.Y, V.Z)) ++Changed;
+        const uint32_t Col = Colours && B.C[I] ? B.C[I] : 0xFFFFFFFFu;
+        const sbrv3 N = Normals ? B.N[I] : sbrv3{0, 0, 0};
+        G.Set(V.X, V.Y, V.Z, Col, N.X != 0 || N.Y != 0 || N.Z != 0 ? SBR_PackNormal(N) : 0u);
+        if (N.X == 0 && N.Y == 0 && N.Z == 0) Derive.push_back(I);
+    }
+    if (G.Normal) // from the final occupancy
+        for (size_t I : Derive)
+        {
+            const sbr_ivec3 V = B.V[I];
+            uint32_t P;
+            if (!G.Derive(V.X, V.Y, V.Z, P)) P = SBR_PackNormal(sbrv3{0, 1, 0});
+            G.Nrm[G.At(V.X, V.Y, V.Z)] = P;
+        }
+    return Changed;
+}
+
+uint64_t RefDelete(Grid& G, const Batch& B)
+{
+    std::vector<sbr_ivec3> Gone;
+    for (size_t I : LastEntries(B, G))
+    {
+        const sbr_ivec3 V = B.V[I];
+        if (!G.Get(V.X, V.Y, V.Z)) continue;
+        G.Clear(V.X, V.Y, V.Z);
+        Gone.push_back(V);
+    }
+    static const int D[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
+    if (G.Normal) // the exposed face neighbours, from the final occupancy
+        for (const sbr_ivec3& V : Gone)
+            for (const auto& d : D)
+            {
+                const int X = V.X + d[0], Y = V.Y + d[1], Z = V.Z + d[2];
+                uint32_t P;
+                if (G.Get(X, Y, Z) && G.Derive(X, Y, Z, P)) G.Nrm[G.At(X, Y, Z)] = P;
+            }
+    return Gone.size();
+}
+
+uint64_t RefPaint(Grid& G, const Batch& B, bool Colours, bool Normals)
+{
+    if ((!Colours || !G.Colour) && (!Normals || !G.Normal)) return 0;
+    uint64_t Changed = 0;
+    for (size_t I : LastEntries(B, G))
+    {
+        const sbr_ivec3 V = B.V[I];
+        if (!G.Get(V.X, V.Y, V.Z)) continue;
+        ++Changed;
+        const size_t A = G.At(V.X, V.Y, V.Z);
+        if (Colours && G.Colour) G.C[A] = B.C[I] ? B.C[I] : 0xFFFFFFFFu;
+        const sbrv3 N = B.N[I];
+        if (Normals && G.Normal && (N.X != 0 || N.Y != 0 || N.Z != 0)) G.Nrm[A] = SBR_PackNormal(N);
+    }
+    return Changed;
+}
+
+sbr_voxel_values ValuesOf(const Batch& B, bool Colours, bool Normals)
+{
+    sbr_voxel_values V{};
+    V.Colours = Colours ? B.C.data() : nullptr;
+    V.Normals = Normals ? B.N.data() : nullptr;
+    return V;
+}
+
+void ExpectValid(const sbr_svo* S, const std::string& What)
+{
+    ASSERT_EQ(SBR_ValidateScene(S), SBR_OK) << What << ": " << SBR_GetLastError();
+    ASSERT_EQ(CheckSummaries(S), "") << What;
+}
+
+// Random batches of every kind on a scene with the given attributes, against the grid.
+void RandomRun(uint32_t D, bool Colour, bool Normal, int Rounds, uint64_t Seed)
+{
+    ScenePtr S = Empty(D, Colour, Normal);
+    ASSERT_TRUE(S);
+    const int N = 1 << D;
+    Grid G(N, Colour, Normal);
+    uint64_t R = Seed;
+    // A solid start, so that batches split and merge coarse leaves.
+    sbr_brush Box{};
+    Box.Shape = SBR_BRUSH_BOX;
+    Box.Op = SBR_BRUSH_ADD;
+    Box.Centre = sbr_dvec3{N / 2.0, N / 2.0, N / 2.0};
+    Box.HalfExtent = sbr_dvec3{N / 4.0, N / 4.0, N / 4.0};
+    Box.Colour = 0xFF00FF00u;
+    Box.Normal = sbrv3{0, 1, 0};
+    ASSERT_EQ(SBR_ApplyBrush(S.get(), &Box, nullptr), SBR_OK);
+    G.Brush(Box);
+    for (int Round = 0; Round < Rounds; ++Round)
+    {
+        const size_t Count = 1 + Xorshift(R) % 600;
+        const int Span = Round % 3 == 0 ? N : N / 2 + 2;
+        const Batch B = RandomBatch(R, Count, Round % 3 == 0 ? 0 : N / 4 - 1, Span);
+        const bool WithC = Xorshift(R) % 2, WithN = Xorshift(R) % 2;
+        const sbr_voxel_values Vals = ValuesOf(B, WithC, WithN);
+        sbr_batch_result Res{};
+        uint64_t Expect = 0;
+        const int Kind = Round % 4; // insert, delete, paint, insert
+        const std::string What = "round " + std::to_string(Round) + " kind " + std::to_string(Kind) + " colours " +
+                                 std::to_string(WithC) + " normals " + std::to_string(WithN);
+        if (Kind == 1)
+        {
+            ASSERT_EQ(SBR_DeleteVoxels(S.get(), B.V.data(), B.V.size(), nullptr, &Res), SBR_OK) << SBR_GetLastError();
+            Expect = RefDelete(G, B);
+        }
+        else if (Kind == 2)
+        {
+            ASSERT_EQ(SBR_PaintVoxels(S.get(), B.V.data(), B.V.size(), &Vals, nullptr, &Res), SBR_OK) << SBR_GetLastError();
+            Expect = RefPaint(G, B, WithC, WithN);
+        }
+        else
+        {
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), Kind == 3 ? nullptr : &Vals, nullptr, &Res), SBR_OK)
+                << SBR_GetLastError();
+            Expect = Kind == 3 ? RefInsert(G, B, false, false) : RefInsert(G, B, WithC, WithN);
+        }
+        EXPECT_EQ(Res.VoxelsChanged, Expect) << What;
+        EXPECT_EQ(Res.EntriesSkipped, 0u) << What;
+        ExpectValid(S.get(), What);
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << What;
+    }
+}
+
+TEST(Batch, RandomGeometry) { RandomRun(6, false, false, 40, 5); }
+TEST(Batch, RandomColours) { RandomRun(6, true, false, 40, 6); }
+TEST(Batch, RandomAttributes) { RandomRun(6, true, true, 40, 7); }
+TEST(Batch, RandomDeepScene) { RandomRun(7, true, true, 12, 8); }
+
+// Where the batch rules and the single calls agree (no derived normals), the batch leaves what
+// the same single-voxel calls in array order leave, structure statistics included.
+TEST(Batch, EqualsTheSingleCalls)
+{
+    for (int Attrs = 0; Attrs < 3; ++Attrs)
+    {
+        const bool Colour = Attrs >= 1, Normal = Attrs == 2;
+        ScenePtr A = Empty(6, Colour, Normal), B = Empty(6, Colour, Normal);
+        if (Normal)
+            for (sbr_svo* S : {A.get(), B.get()})
+            {
+                sbr_edit_options O{};
+                O.KeepNeighbourNormals = 1; // a delete leaves the neighbours' normals alone
+                ASSERT_EQ(SBR_SetEditOptions(S, &O), SBR_OK);
+            }
+        uint64_t R = 31 + Attrs;
+        for (int Round = 0; Round < 16; ++Round)
+        {
+            Batch Bt = RandomBatch(R, 1 + Xorshift(R) % 2000, Round % 2 ? 8 : 0, Round % 2 ? 24 : 64);
+            for (sbrv3& Nm : Bt.N)
+                if (Nm.X == 0 && Nm.Y == 0 && Nm.Z == 0) Nm = sbrv3{0, 0, 1};
+            const bool Insert = Round % 3 != 2;
+            sbr_batch_result Res{};
+            const sbr_voxel_values Vals = ValuesOf(Bt, true, true);
+            if (Insert)
+                ASSERT_EQ(SBR_InsertVoxels(A.get(), Bt.V.data(), Bt.V.size(), &Vals, nullptr, &Res), SBR_OK) << SBR_GetLastError();
+            else
+                ASSERT_EQ(SBR_DeleteVoxels(A.get(), Bt.V.data(), Bt.V.size(), nullptr, &Res), SBR_OK) << SBR_GetLastError();
+            uint64_t Before = 0, After = 0;
+            sbr_scene_stats St{};
+            ASSERT_EQ(SBR_GetSceneStats(B.get(), &St), SBR_OK);
+            Before = St.Voxels;
+            for (size_t I = 0; I < Bt.V.size(); ++I)
+            {
+                sbr_voxel_attr VA{Bt.C[I], Bt.N[I]};
+                if (Insert) ASSERT_EQ(SBR_InsertVoxel(B.get(), Bt.V[I], &VA), SBR_OK);
+                else ASSERT_EQ(SBR_DeleteVoxel(B.get(), Bt.V[I]), SBR_OK);
+            }
+            ASSERT_EQ(SBR_GetSceneStats(B.get(), &St), SBR_OK);
+            After = St.Voxels;
+            EXPECT_EQ(Res.VoxelsChanged, Insert ? After - Before : Before - After) << "round " << Round;
+            ExpectValid(A.get(), "batch");
+            ASSERT_EQ(Diff(Expand(A.get()), Expand(B.get())), "") << "round " << Round << " attrs " << Attrs;
+            sbr_scene_stats SA{}, SB{};
+            ASSERT_EQ(SBR_GetSceneStats(A.get(), &SA), SBR_OK);
+            ASSERT_EQ(SBR_GetSceneStats(B.get(), &SB), SBR_OK);
+            EXPECT_EQ(SA.Leaves, SB.Leaves) << "round " << Round << ": coarse leaves merge as after the single calls";
+        }
+    }
+}
+
+// Eight voxels of one octant in one batch, equal attributes: they merge into a coarse leaf, as
+// the eighth single insert merges them; deleting one splits it again.
+TEST(Batch, MergesAndSplitsCoarseLeaves)
+{
+    for (int Attrs = 0; Attrs < 2; ++Attrs)
+    {
+        ScenePtr S = Empty(4, Attrs, false);
+        std::vector<sbr_ivec3> V;
+        for (int I = 0; I < 8; ++I) V.push_back(sbr_ivec3{2 + (I & 1), 4 + (I >> 1 & 1), 6 + (I >> 2)});
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), V.data(), V.size(), nullptr, nullptr, &Res), SBR_OK);
+        EXPECT_EQ(Res.VoxelsChanged, 8u);
+        sbr_voxel_info Info{};
+        ASSERT_EQ(SBR_QueryVoxel(S.get(), V[3], &Info), SBR_OK);
+        EXPECT_EQ(Info.Depth, 3u) << "the eight voxels are one coarse leaf";
+        ASSERT_EQ(SBR_DeleteVoxels(S.get(), &V[5], 1, nullptr, &Res), SBR_OK);
+        EXPECT_EQ(Res.VoxelsChanged, 1u);
+        ASSERT_EQ(SBR_QueryVoxel(S.get(), V[3], &Info), SBR_OK);
+        EXPECT_EQ(Info.Depth, 4u);
+        ExpectValid(S.get(), "split");
+    }
+}
+
+TEST(Batch, BadEntries)
+{
+    ScenePtr S = Empty(5, true, true);
+    uint64_t R = 3;
+    Batch B = RandomBatch(R, 50, 0, 32);
+    ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+    const Grid Before = Expand(S.get());
+    std::vector<sbr_block_change> Ch(1 << 12);
+    sbr_change_info Ci{};
+    ASSERT_EQ(SBR_TakeChanges(S.get(), Ch.data(), Ch.size(), &Ci), SBR_OK);
+    Batch Bad = RandomBatch(R, 40, 0, 32);
+    Bad.V[17] = sbr_ivec3{32, 0, 0};
+    Bad.V[23] = sbr_ivec3{-1, 3, 3};
+    Bad.V[30] = sbr_ivec3{0, 0, INT32_MIN};
+    const sbr_voxel_values Vals = ValuesOf(Bad, true, true);
+    sbr_batch_result Res{};
+    auto Unchanged = [&](const char* What) {
+        ASSERT_EQ(Diff(Expand(S.get()), Before), "") << What;
+        ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
+        sbr_change_info C{};
+        ASSERT_EQ(SBR_TakeChanges(S.get(), Ch.data(), Ch.size(), &C), SBR_OK);
+        EXPECT_EQ(C.ChangedBlocks, 0u) << What;
+    };
+    for (int Op = 0; Op < 3; ++Op)
+    {
+        sbr_result Rc = Op == 0   ? SBR_InsertVoxels(S.get(), Bad.V.data(), Bad.V.size(), &Vals, nullptr, &Res)
+                        : Op == 1 ? SBR_DeleteVoxels(S.get(), Bad.V.data(), Bad.V.size(), nullptr, &Res)
+                                  : SBR_PaintVoxels(S.get(), Bad.V.data(), Bad.V.size(), &Vals, nullptr, &Res);
+        EXPECT_EQ(Rc, SBR_ERROR_OUT_OF_RANGE);
+        EXPECT_NE(std::string(SBR_GetLastError()).find("entry 17"), std::string::npos) << SBR_GetLastError();
+        Unchanged("out of range");
+    }
+    // NULL arrays with a nonzero count; a zero count with NULL is nothing to do.
+    EXPECT_EQ(SBR_InsertVoxels(S.get(), nullptr, 3, nullptr, nullptr, &Res), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(SBR_DeleteVoxels(S.get(), nullptr, 3, nullptr, &Res), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(SBR_PaintVoxels(S.get(), nullptr, 3, &Vals, nullptr, &Res), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(SBR_InsertVoxels(nullptr, B.V.data(), 3, nullptr, nullptr, &Res), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(SBR_InsertVoxels(S.get(), nullptr, 0, nullptr, nullptr, &Res), SBR_OK);
+    EXPECT_EQ(Res.VoxelsChanged, 0u);
+    Unchanged("null arrays");
+    // A normal that is not finite names its entry.
+    Batch Nan = RandomBatch(R, 10, 0, 32);
+    Nan.N[6] = sbrv3{NAN, 0, 0};
+    const sbr_voxel_values NV = ValuesOf(Nan, true, true);
+    EXPECT_EQ(SBR_InsertVoxels(S.get(), Nan.V.data(), Nan.V.size(), &NV, nullptr, &Res), SBR_ERROR_INVALID_ARGUMENT);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("entry 6"), std::string::npos) << SBR_GetLastError();
+    sbr_batch_options TooMany{};
+    TooMany.Threads = SBR_MAX_THREADS + 1;
+    EXPECT_EQ(SBR_DeleteVoxels(S.get(), B.V.data(), 3, &TooMany, &Res), SBR_ERROR_INVALID_ARGUMENT);
+    Unchanged("bad normal, threads");
+    // SkipOutOfRange: the three are counted, the rest applied.
+    sbr_batch_options Skip{};
+    Skip.SkipOutOfRange = 1;
+    Grid G = Before;
+    Batch Good = Bad;
+    Good.V.erase(Good.V.begin() + 30);
+    Good.C.erase(Good.C.begin() + 30);
+    Good.N.erase(Good.N.begin() + 30);
+    for (size_t I : {23u, 17u})
+    {
+        Good.V.erase(Good.V.begin() + I);
+        Good.C.erase(Good.C.begin() + I);
+        Good.N.erase(Good.N.begin() + I);
+    }
+    ASSERT_EQ(SBR_InsertVoxels(S.get(), Bad.V.data(), Bad.V.size(), &Vals, &Skip, &Res), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Res.EntriesSkipped, 3u);
+    EXPECT_EQ(Res.VoxelsChanged, RefInsert(G, Good, true, true));
+    ASSERT_EQ(Diff(Expand(S.get()), G), "");
+    ASSERT_EQ(SBR_DeleteVoxels(S.get(), Bad.V.data(), Bad.V.size(), &Skip, &Res), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Res.EntriesSkipped, 3u);
+    EXPECT_EQ(Res.VoxelsChanged, RefDelete(G, Good));
+    ASSERT_EQ(Diff(Expand(S.get()), G), "");
+    ExpectValid(S.get(), "skip");
+}
+
+struct FailingAllocator
+{
+    long Countdown = -1; // allocations left before failing (-1: never fail)
+    long Live = 0;
+    static void* Alloc(size_t Size, size_t Align, void* U)
+    {
+        auto* A = static_cast<FailingAllocator*>(U);
+        if (A->Countdown == 0) return nullptr;
+        if (A->Countdown > 0) --A->Countdown;
+        ++A->Live;
+        size_t Rounded = (Size + Align - 1) / Align * Align;
+        return Align <= alignof(std::max_align_t) ? std::malloc(Size) : std::aligned_alloc(Align, Rounded);
+    }
+    static void Free(void* P, size_t, void* U)
+    {
+        --static_cast<FailingAllocator*>(U)->Live;
+        std::free(P);
+    }
+};
+
+// Allocation k of a batch refused, for every k until one succeeds: all or nothing, valid.
+TEST(Batch, AllocationFailureIsAllOrNothing)
+{
+    FailingAllocator FA;
+    const sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
+    for (int Attrs = 0; Attrs < 2; ++Attrs)
+    {
+        ScenePtr S = Empty(6, Attrs, Attrs, A);
+        ASSERT_TRUE(S);
+        Grid G(64, Attrs, Attrs), Pre(64, Attrs, Attrs), Got(64, Attrs, Attrs);
+        uint64_t R = 19;
+        int Failures = 0;
+        for (int Op = 0; Op < 12; ++Op)
+        {
+            const Batch B = RandomBatch(R, 300 + Xorshift(R) % 700, Op % 2 ? 0 : 16, Op % 2 ? 64 : 24);
+            const sbr_voxel_values Vals = ValuesOf(B, true, true);
+            const int Kind = Op % 4 == 3 ? 1 : Op % 4 == 2 ? 2 : 0;
+            auto Apply = [&]() -> sbr_result {
+                sbr_batch_result Res{};
+                if (Kind == 0) return SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), &Vals, nullptr, &Res);
+                if (Kind == 1) return SBR_DeleteVoxels(S.get(), B.V.data(), B.V.size(), nullptr, &Res);
+                return SBR_PaintVoxels(S.get(), B.V.data(), B.V.size(), &Vals, nullptr, &Res);
+            };
+            for (long K = 0;; ++K)
+            {
+                ExpandInto(S.get(), Pre);
+                FA.Countdown = K;
+                const sbr_result Res = Apply();
+                FA.Countdown = -1;
+                ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "op " << Op << " fail at " << K << ": " << SBR_GetLastError();
+                ASSERT_EQ(CheckSummaries(S.get()), "") << "op " << Op << " fail at " << K;
+                if (Res == SBR_OK) break;
+                ASSERT_EQ(Res, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+                ExpandInto(S.get(), Got);
+                ASSERT_EQ(Diff(Got, Pre), "") << "op " << Op << " fail at " << K;
+                ++Failures;
+            }
+            if (Kind == 0) RefInsert(G, B, true, true);
+            else if (Kind == 1) RefDelete(G, B);
+            else RefPaint(G, B, true, true);
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << "op " << Op;
+        }
+        EXPECT_GT(Failures, 10);
+    }
+    EXPECT_EQ(FA.Live, 0);
+}
+
+// The change list after a batch: each listed block has words that changed (or is new), and the
+// listed ranges copied onto a mirror of the blocks give the scene again.
+TEST(Batch, ChangeListNamesTheChangedBlocks)
+{
+    for (int Attrs = 0; Attrs < 2; ++Attrs)
+    {
+        ScenePtr S = Empty(6, Attrs, Attrs);
+        struct Mirror
+        {
+            std::vector<uint32_t> Nodes, Far, Base;
+            std::vector<uint8_t> Recs;
+        };
+        std::vector<Mirror> M;
+        sbr_change_info Info{};
+        std::vector<sbr_block_change> Ch(1 << 16);
+        // Takes the changes onto M; returns the blocks listed whose words did not change.
+        auto Sync = [&]() -> int {
+            EXPECT_EQ(SBR_TakeChanges(S.get(), Ch.data(), Ch.size(), &Info), SBR_OK) << SBR_GetLastError();
+            const size_t Old = M.size();
+            M.resize(Info.Blocks);
+            std::map<uint32_t, bool> Changed;
+            for (uint64_t I = 0; I < Info.ChangedBlocks; ++I)
+            {
+                const sbr_block_change& C = Ch[I];
+                sbr_block_data D{};
+                EXPECT_EQ(SBR_GetBlockData(S.get(), C.Block, &D), SBR_OK);
+                Mirror& B = M[C.Block];
+                B.Nodes.resize(std::max<size_t>(B.Nodes.size(), D.NodeCount));
+                B.Base.resize(std::max<size_t>(B.Base.size(), D.NodeCount));
+                B.Far.resize(std::max<size_t>(B.Far.size(), 2 * size_t(D.FarPtrCount)));
+                B.Recs.resize(std::max<size_t>(B.Recs.size(), D.AttrBytes));
+                bool& Diffs = Changed[C.Block];
+                Diffs = Diffs || C.Block >= Old;
+                auto Copy = [&Diffs](auto& Dst, size_t K, auto V) {
+                    Diffs = Diffs || Dst[K] != V;
+                    Dst[K] = V;
+                };
+                for (uint32_t K = C.NodeBegin; K < C.NodeEnd; ++K)
+                {
+                    Copy(B.Nodes, K, D.Nodes[K]);
+                    Copy(B.Base, K, Attrs ? D.AttrBase[K] : 0u);
+                }
+                for (uint32_t K = 2 * C.FarPtrBegin; K < 2 * C.FarPtrEnd; ++K) Copy(B.Far, K, D.FarPtrs[K]);
+                for (uint32_t K = C.AttrBegin; K < C.AttrEnd; ++K) Copy(B.Recs, K, D.AttrRecords[K]);
+            }
+            int Idle = 0;
+            for (const auto& KV : Changed) Idle += !KV.second;
+            return Idle;
+        };
+        std::function<void(uint32_t, uint32_t, int, int, int, int, Grid&)> Walk = [&](uint32_t Bk, uint32_t Sl, int X, int Y, int Z,
+                                                                                      int Size, Grid& G) {
+            const Mirror& B = M[Bk];
+            const uint32_t W = B.Nodes[Sl];
+            uint32_t CB = Bk, CS = sbr::ChildPtr(W);
+            if (sbr::IsFar(W)) { CB = B.Far[2 * CS]; CS = B.Far[2 * CS + 1]; }
+            int H = Size / 2, Rank = 0, Kid = 0;
+            for (uint32_t I = 0; I < 8; ++I)
+            {
+                if (!(sbr::OccupiedMask(W) >> I & 1u)) continue;
+                int CX = X + int(I & 1) * H, CY = Y + int(I >> 1 & 1) * H, CZ = Z + int(I >> 2) * H;
+                const uint32_t* Rec = Attrs ? reinterpret_cast<const uint32_t*>(B.Recs.data()) + size_t(B.Base[Sl] + Rank++) * 2 : nullptr;
+                if (sbr::LeafMask(W) >> I & 1u)
+                {
+                    for (int z = CZ; z < CZ + H; ++z)
+                        for (int y = CY; y < CY + H; ++y)
+                            for (int x = CX; x < CX + H; ++x) G.Set(x, y, z, Rec ? Rec[0] : 0u, Rec ? Rec[1] : 0u);
+                }
+                else
+                    Walk(CB, CS + Kid++, CX, CY, CZ, H, G);
+            }
+        };
+        Sync();
+        uint64_t R = 41;
+        for (int Round = 0; Round < 12; ++Round)
+        {
+            const Batch B = RandomBatch(R, 50 + Xorshift(R) % 1500, Round % 2 ? 0 : 8, Round % 2 ? 64 : 40);
+            const sbr_voxel_values Vals = ValuesOf(B, true, Round % 3 != 0);
+            sbr_batch_result Res{};
+            if (Round % 3 == 2) ASSERT_EQ(SBR_DeleteVoxels(S.get(), B.V.data(), B.V.size(), nullptr, &Res), SBR_OK);
+            else if (Round % 4 == 1) ASSERT_EQ(SBR_PaintVoxels(S.get(), B.V.data(), B.V.size(), &Vals, nullptr, &Res), SBR_OK);
+            else ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), &Vals, nullptr, &Res), SBR_OK);
+            EXPECT_EQ(Sync(), 0) << "round " << Round << ": blocks listed whose words did not change";
+            Grid G(64, Attrs, Attrs);
+            Walk(Info.RootBlock, Info.RootSlot, 0, 0, 0, 64, G);
+            ASSERT_EQ(Diff(G, Expand(S.get())), "") << "round " << Round;
+        }
+    }
+}
+
+TEST(Batch, QueryEqualsTheSingleQuery)
+{
+    ScenePtr S = Empty(6, true, true);
+    uint64_t R = 12;
+    const Batch B = RandomBatch(R, 3000, 0, 64);
+    const sbr_voxel_values Vals = ValuesOf(B, true, true);
+    ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), &Vals, nullptr, nullptr), SBR_OK);
+    sbr_brush Box{};
+    Box.Shape = SBR_BRUSH_BOX;
+    Box.Op = SBR_BRUSH_ADD;
+    Box.Centre = sbr_dvec3{16, 16, 16};
+    Box.HalfExtent = sbr_dvec3{8, 8, 8};
+    ASSERT_EQ(SBR_ApplyBrush(S.get(), &Box, nullptr), SBR_OK);
+    std::vector<sbr_ivec3> Q = RandomBatch(R, 20000, 0, 64).V;
+    Q[100] = sbr_ivec3{64, 1, 1};
+    std::vector<uint8_t> Occ(Q.size(), 7), Dep(Q.size(), 7);
+    std::vector<uint32_t> Col(Q.size(), 7);
+    std::vector<sbrv3> Nrm(Q.size(), sbrv3{7, 7, 7});
+    const sbr_voxel_query_arrays Out{Occ.data(), Col.data(), Nrm.data(), Dep.data()};
+    sbr_batch_result Res{};
+    EXPECT_EQ(SBR_QueryVoxels(S.get(), Q.data(), Q.size(), &Out, nullptr, &Res), SBR_ERROR_OUT_OF_RANGE);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("entry 100"), std::string::npos) << SBR_GetLastError();
+    EXPECT_EQ(Occ[0], 7) << "nothing written";
+    EXPECT_EQ(SBR_QueryVoxels(S.get(), nullptr, 5, &Out, nullptr, &Res), SBR_ERROR_NULL_POINTER);
+    for (uint32_t Threads : {1u, 2u})
+    {
+        sbr_batch_options O{};
+        O.SkipOutOfRange = 1;
+        O.Threads = Threads;
+        ASSERT_EQ(SBR_QueryVoxels(S.get(), Q.data(), Q.size(), &Out, &O, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.EntriesSkipped, 1u);
+        for (size_t I = 0; I < Q.size(); ++I)
+        {
+            sbr_voxel_info V{};
+            if (I == 100)
+            {
+                EXPECT_EQ(Occ[I], 0);
+                EXPECT_EQ(Dep[I], 0);
+                continue;
+            }
+            ASSERT_EQ(SBR_QueryVoxel(S.get(), Q[I], &V), SBR_OK);
+            ASSERT_EQ(Occ[I], V.Occupied) << I;
+            ASSERT_EQ(Dep[I], V.Occupied ? V.Depth : 0u) << I;
+            ASSERT_EQ(Col[I], V.Occupied ? V.Colour : 0u) << I;
+            ASSERT_EQ(std::memcmp(&Nrm[I], &V.Normal, sizeof(sbrv3)), 0) << I;
+        }
+    }
+    // Only some outputs wanted.
+    std::vector<uint8_t> Occ2(Q.size());
+    const sbr_voxel_query_arrays Some{Occ2.data(), nullptr, nullptr, nullptr};
+    sbr_batch_options O{};
+    O.SkipOutOfRange = 1;
+    ASSERT_EQ(SBR_QueryVoxels(S.get(), Q.data(), Q.size(), &Some, &O, &Res), SBR_OK);
+    EXPECT_EQ(Occ2, Occ);
+}
+
+} // namespace
