@@ -152,6 +152,28 @@ void AddStats(JsonLine& J, const sbr_svo* S, uint64_t Expected);
 uint64_t TotalBytes(const sbr_svo* S);
 uint64_t ActiveVoxels(const sbr_svo* S);
 
+// WORKLOADS.md's xorshift64 coordinate generator: x, then y, then z, each (s >> 11) % N.
+struct EditGen
+{
+    uint64_t S;
+    uint32_t N;
+    int32_t Next()
+    {
+        S ^= S << 13;
+        S ^= S >> 7;
+        S ^= S << 17;
+        return int32_t((S >> 11) % N);
+    }
+    sbr_ivec3 Voxel()
+    {
+        sbr_ivec3 V;
+        V.X = Next();
+        V.Y = Next();
+        V.Z = Next();
+        return V;
+    }
+};
+
 // ---- cameras and references (W4, W6) ---------------------------------------------------------
 struct Camera
 {
@@ -176,6 +198,8 @@ bool Close(double A, double B, double Rel);
 // ---- the workloads ----------------------------------------------------------------------------
 void RunBuildWorkload(const Options& O, Shape K); // W1 (Shape::Solid), W2 (Shape::Shell)
 void RunW3(const Options& O);
+void RunW3B(const Options& O);  // W3B (batch edits of W3's coordinates)
+void RunW3BL(const Options& O); // W3B-L (the same at d = 12)
 void RunW4(const Options& O);
 void RunW5(const Options& O);
 void RunW6(const Options& O);

@@ -7,28 +7,6 @@
 namespace bench {
 namespace {
 
-// WORKLOADS.md's xorshift64 coordinate generator: x, then y, then z, each (s >> 11) % N.
-struct EditGen
-{
-    uint64_t S;
-    uint32_t N;
-    int32_t Next()
-    {
-        S ^= S << 13;
-        S ^= S >> 7;
-        S ^= S << 17;
-        return int32_t((S >> 11) % N);
-    }
-    sbr_ivec3 Voxel()
-    {
-        sbr_ivec3 V;
-        V.X = Next();
-        V.Y = Next();
-        V.Z = Next();
-        return V;
-    }
-};
-
 // Voxels a sphere brush (centre c, radius r, voxel centres) would change, from point queries.
 uint64_t PredictSphere(const sbr_svo* S, double Cx, double Cy, double Cz, double R, bool Add, int32_t N)
 {

@@ -56,7 +56,7 @@ void Usage(FILE* F)
                  "                   [--io-d LIST] [--io-mesh-d D] [--io-dir DIR]\n"
                  "                   [--w6-nobeam] [--w6-egl auto|surfaceless|device]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
-                 "  --only       workloads to run (W1..W7, IO; default: all; unimplemented ones print \"skipped\")\n"
+                 "  --only       workloads to run (W1..W7, W3B, W3BL, IO; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
                  "  --reps       repetitions per configuration; the median is reported, plus *_all (3)\n"
                  "  --threads    CPU thread counts (1,2)\n"
@@ -88,7 +88,7 @@ Options ParseArgs(int Argc, char** Argv)
             for (std::string W : Split(Next()))
             {
                 for (char& C : W) C = char(std::toupper(static_cast<unsigned char>(C)));
-                if (W == "IO") { O.Only.insert(W); continue; }
+                if (W == "IO" || W == "W3B" || W == "W3BL") { O.Only.insert(W); continue; }
                 if (W.size() < 2 || W[0] != 'W' || W[1] < '1' || W[1] > '7') throw BenchError("unknown workload '" + W + "'");
                 O.Only.insert(W.substr(0, 2));
             }
@@ -208,6 +208,8 @@ int main(int Argc, char** Argv)
         if (O.Has("W1")) RunBuildWorkload(O, Shape::Solid);
         if (O.Has("W2")) RunBuildWorkload(O, Shape::Shell);
         if (O.Has("W3")) RunW3(O);
+        if (O.Has("W3B")) RunW3B(O);
+        if (O.Has("W3BL")) RunW3BL(O);
         if (O.Has("W4")) RunW4(O);
         if (O.Has("W5")) RunW5(O);
         if (O.Has("W6")) RunW6(O);

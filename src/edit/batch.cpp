@@ -88,6 +88,21 @@ void PaintValues(const sbr_svo& S, const sbr_ivec3* Voxels, const sbr_voxel_valu
     }
 }
 
+// Scenes without attributes: one walk of the tree over the sorted codes (batch_tree.cpp) in one
+// transaction; returns the voxels it changed.
+uint64_t ApplyGeometry(sbr_svo& S, Op Operation, Vec<BatchEntry>& Sorted)
+{
+    if (Sorted.empty()) return 0;
+    Vec<uint64_t> Keys(Sorted.size(), 0u, HookAllocator<uint64_t>(&S.Mem));
+    for (size_t I = 0; I < Sorted.size(); ++I) Keys[I] = Sorted[I].Key;
+    Vec<BatchEntry>(HookAllocator<BatchEntry>(&S.Mem)).swap(Sorted);
+    uint64_t Changed = 0;
+    Transact(S, [&](Transaction& T) {
+        Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());
+    });
+    return Changed;
+}
+
 // One engine pass over Set (sorted, one entry per voxel) in one transaction; returns the voxels it
 // changed. A remove refreshes the normals it exposes (RunBrush).
 uint64_t ApplySet(sbr_svo& S, Op Operation, const Vec<KeyedAttrs>& Set)
@@ -97,15 +112,36 @@ uint64_t ApplySet(sbr_svo& S, Op Operation, const Vec<KeyedAttrs>& Set)
     P.Operation = Operation;
     P.Uniform = false;
     P.HasNormal = S.HasNormal;
-    P.Keyed = Set.data();
-    P.KeyedEnd = Set.data() + Set.size();
-    const VoxelSetShape Sh{P.Keyed, P.KeyedEnd};
+    P.Keyed = KeyCursor(Set.data(), Set.data() + Set.size());
+    const VoxelSetShape Sh(Set.data(), Set.data() + Set.size());
     uint64_t Changed = 0;
     Transact(S, [&](Transaction& T) {
         if (Operation == kRemove) RunBrush(T, Sh, P, &Changed);
         else RunShape(T, Sh, P, &Changed);
     });
     return Changed;
+}
+
+// Scenes with attributes: the per-voxel values, then one engine pass (ApplySet); returns the
+// voxels changed (paint: the occupied ones it rewrote).
+uint64_t ApplyWithAttributes(sbr_svo& S, Op Operation, const sbr_ivec3* Voxels, const sbr_voxel_values* Values,
+                             const Vec<BatchEntry>& Sorted)
+{
+    Vec<KeyedAttrs> Set(HookAllocator<KeyedAttrs>(&S.Mem));
+    if (Operation == kAdd)
+    {
+        InsertValues(S, Voxels, Values, Sorted, Set);
+        return ApplySet(S, kAdd, Set);
+    }
+    if (Operation == kRemove)
+    {
+        Set.resize(Sorted.size());
+        for (size_t I = 0; I < Sorted.size(); ++I) Set[I] = KeyedAttrs{Sorted[I].Key, 0, 0};
+        return ApplySet(S, kRemove, Set);
+    }
+    PaintValues(S, Voxels, *Values, Sorted, Set);
+    ApplySet(S, kPaint, Set);
+    return Set.size();
 }
 
 sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* Voxels, size_t Count, const sbr_voxel_values* Values,
@@ -115,26 +151,13 @@ sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* V
     if (!S) return Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", Fn);
     uint64_t Skipped = 0;
     if (sbr_result R = CheckBatch(Fn, *S, Voxels, Count, Values, Options, Skipped)) return R;
-    Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
-    SortBatch(*S, Voxels, Count, Sorted);
-    Vec<KeyedAttrs> Set(HookAllocator<KeyedAttrs>(&S->Mem));
+    const bool Paints = S->AttrStride && Values && ((S->HasColour && Values->Colours) || (S->HasNormal && Values->Normals));
     uint64_t Changed = 0;
-    if (Operation == kAdd)
+    if (Operation != kPaint || Paints)
     {
-        InsertValues(*S, Voxels, Values, Sorted, Set);
-        Changed = ApplySet(*S, kAdd, Set);
-    }
-    else if (Operation == kRemove)
-    {
-        Set.resize(Sorted.size());
-        for (size_t I = 0; I < Sorted.size(); ++I) Set[I] = KeyedAttrs{Sorted[I].Key, 0, 0};
-        Changed = ApplySet(*S, kRemove, Set);
-    }
-    else if (S->AttrStride && Values && ((S->HasColour && Values->Colours) || (S->HasNormal && Values->Normals)))
-    {
-        PaintValues(*S, Voxels, *Values, Sorted, Set);
-        ApplySet(*S, kPaint, Set);
-        Changed = Set.size();
+        Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
+        SortBatch(*S, Voxels, Count, Sorted);
+        Changed = S->AttrStride ? ApplyWithAttributes(*S, Operation, Voxels, Values, Sorted) : ApplyGeometry(*S, Operation, Sorted);
     }
     if (Out)
     {
@@ -175,6 +198,8 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
     return SBR_OK;
 }
 
+// Stable LSD radix sort on the code bits (11 a pass): the entries start in array order, so equal
+// codes stay in it and the last of each run is the last one given. Small batches use std::sort.
 void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out)
 {
     Out.clear();
@@ -185,11 +210,36 @@ void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<Batc
         if ((uint32_t(V.X) | uint32_t(V.Y) | uint32_t(V.Z)) >> S.MaxDepth) continue; // skipped (CheckBatch)
         Out.push_back(BatchEntry{Morton(V.X, V.Y, V.Z), uint64_t(I)});
     }
-    std::sort(Out.begin(), Out.end(),
-              [](const BatchEntry& A, const BatchEntry& B) { return A.Key < B.Key || (A.Key == B.Key && A.Index < B.Index); });
+    const size_t N = Out.size();
+    if (N < 256)
+        std::sort(Out.begin(), Out.end(),
+                  [](const BatchEntry& A, const BatchEntry& B) { return A.Key < B.Key || (A.Key == B.Key && A.Index < B.Index); });
+    else
+    {
+        constexpr uint32_t kBits = 11, kBuckets = 1u << kBits;
+        const uint32_t Passes = (3 * S.MaxDepth + kBits - 1) / kBits;
+        Vec<uint32_t> Hist(size_t(Passes) * kBuckets, 0u, HookAllocator<uint32_t>(Out.get_allocator()));
+        for (const BatchEntry& E : Out)
+            for (uint32_t P = 0; P < Passes; ++P) ++Hist[P * kBuckets + (uint32_t(E.Key >> (P * kBits)) & (kBuckets - 1))];
+        Vec<BatchEntry> Tmp(N, BatchEntry{0, 0}, Out.get_allocator());
+        for (uint32_t P = 0; P < Passes; ++P)
+        {
+            uint32_t* H = &Hist[P * kBuckets];
+            if (H[uint32_t(Out[0].Key >> (P * kBits)) & (kBuckets - 1)] == N) continue; // one digit everywhere: in order already
+            uint32_t Sum = 0;
+            for (uint32_t B = 0; B < kBuckets; ++B)
+            {
+                const uint32_t C = H[B];
+                H[B] = Sum;
+                Sum += C;
+            }
+            for (const BatchEntry& E : Out) Tmp[H[uint32_t(E.Key >> (P * kBits)) & (kBuckets - 1)]++] = E;
+            Out.swap(Tmp);
+        }
+    }
     size_t K = 0; // the last entry of each run of equal keys
-    for (size_t I = 0; I < Out.size(); ++I)
-        if (I + 1 == Out.size() || Out[I + 1].Key != Out[I].Key) Out[K++] = Out[I];
+    for (size_t I = 0; I < N; ++I)
+        if (I + 1 == N || Out[I + 1].Key != Out[I].Key) Out[K++] = Out[I];
     Out.resize(K);
 }
 

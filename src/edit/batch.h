@@ -1,4 +1,5 @@
-// Batch edits (private to src/edit): the checked, sorted entries of a batch call (batch.cpp).
+// Batch edits (private to src/edit): the checked, sorted entries of a batch call (batch.cpp) and
+// the walk that applies a batch to a scene without attributes (batch_tree.cpp).
 #pragma once
 
 #include "edit/edit.h"
@@ -20,5 +21,12 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
 // The checked entries inside the scene, sorted by Morton code, one per voxel: the last entry the
 // array gives for it (array order, as the single-voxel calls would leave it). May throw.
 void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out);
+
+struct Transaction;
+// Scenes without attributes: inserts (deletes) the voxels of the sorted, distinct Morton codes
+// Keys[0, N) in transaction T, in one walk of the tree; returns the voxels that were empty
+// (occupied). May throw (T rolls back).
+uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N);
+uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N);
 
 } // namespace sbr

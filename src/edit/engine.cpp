@@ -166,15 +166,7 @@ struct Engine
         if (T.Attrs) T.FreeLater(kFreeRecs, W.Self.Blk, T.S.Blocks[W.Self.Blk]->AttrBase[W.Self.Slot], PopCount(W.Occ));
     }
 
-    // The word of the stored node at From once it moves to block ToBlk (re-encoded for a new block).
-    uint32_t MovedWord(NodeRef From, uint32_t ToBlk)
-    {
-        const uint32_t W = T.S.Blocks[From.Blk]->Entries[From.Slot];
-        if (!NonLeafMask(W) || ToBlk == From.Blk) return W;
-        NodeRef C = T.S.FirstChildOf(From, W);
-        if (IsFar(W)) T.FreeLater(kFreeFar, From.Blk, ChildPtr(W), 1);
-        return T.Encode(ToBlk, LeafMask(W), OccupiedMask(W), C, kNone);
-    }
+    uint32_t MovedWord(NodeRef From, uint32_t ToBlk) { return T.MovedWord(From, ToBlk); }
     // The word of a created node placed in block Blk (Kids: its run, when it has stored children).
     uint32_t CreatedWord(uint32_t Blk, uint32_t Leaf, uint32_t Occ, NodeRef Kids)
     {

@@ -42,6 +42,39 @@ struct KeyedAttrs
     bool operator<(uint64_t K) const { return Key < K; }
 };
 
+// The first entry of [Begin, End) whose key is not below K, by galloping from From (entries
+// before From are all below K): cheap when K lies a few entries on, as in a walk in key order.
+inline const KeyedAttrs* GallopTo(const KeyedAttrs* From, const KeyedAttrs* End, uint64_t K)
+{
+    size_t Step = 1;
+    const KeyedAttrs* Lo = From;
+    while (size_t(End - Lo) > Step && Lo[Step].Key < K)
+    {
+        Lo += Step;
+        Step *= 2;
+    }
+    const KeyedAttrs* Hi = size_t(End - Lo) > Step ? Lo + Step + 1 : End;
+    return std::lower_bound(Lo, Hi, K);
+}
+
+// Searches of sorted keys that mostly come in increasing order (the engine visits octants in
+// Morton order): each search gallops on from the previous answer, or starts over when its key
+// is below the previous one, so any order gives the right answer.
+struct KeyCursor
+{
+    const KeyedAttrs *Begin = nullptr, *End = nullptr;
+    mutable const KeyedAttrs* At = nullptr;
+    mutable uint64_t Last = 0;
+    KeyCursor() = default;
+    KeyCursor(const KeyedAttrs* B, const KeyedAttrs* E) : Begin(B), End(E), At(B) {}
+    const KeyedAttrs* Seek(uint64_t K) const
+    {
+        At = K < Last ? std::lower_bound(Begin, End, K) : GallopTo(At, End, K);
+        Last = K;
+        return At;
+    }
+};
+
 // What a shape does to a leaf box: the value it stores (Add) or paints over Old (Paint).
 struct Painter
 {
@@ -52,15 +85,15 @@ struct Painter
     uint32_t NormalKind = 0;   // 0: V.N; 1: radial from Centre; 2: box face
     double Cx = 0, Cy = 0, Cz = 0, Hx = 0, Hy = 0, Hz = 0;
     bool HasNormal = false;
-    const KeyedAttrs *Keyed = nullptr, *KeyedEnd = nullptr; // per voxel (VoxelSetShape's voxels)
+    KeyCursor Keyed; // per voxel (VoxelSetShape's voxels), when Keyed.Begin is set
     VoxelAttrs Apply(VoxelAttrs Old, int32_t X, int32_t Y, int32_t Z, int32_t H) const
     {
         VoxelAttrs R = Old;
-        if (Keyed) // H is 1: the set's shape covers single voxels only
+        if (Keyed.Begin) // H is 1: the set's shape covers single voxels only
         {
             const uint64_t K = Morton(X, Y, Z);
-            const KeyedAttrs* It = std::lower_bound(Keyed, KeyedEnd, K);
-            if (It != KeyedEnd && It->Key == K)
+            const KeyedAttrs* It = Keyed.Seek(K);
+            if (It != Keyed.End && It->Key == K)
             {
                 if (SetC) R.C = It->C;
                 if (SetN) R.N = It->N;

@@ -207,9 +207,8 @@ void RefreshExposed(Transaction& T)
     P.SetC = false;
     P.HasNormal = true;
     P.Uniform = false;
-    P.Keyed = Set.data();
-    P.KeyedEnd = Set.data() + Set.size();
-    RunShape(T, VoxelSetShape{P.Keyed, P.KeyedEnd}, P, nullptr);
+    P.Keyed = KeyCursor(Set.data(), Set.data() + Set.size());
+    RunShape(T, VoxelSetShape(Set.data(), Set.data() + Set.size()), P, nullptr);
 }
 
 

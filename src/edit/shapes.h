@@ -56,19 +56,23 @@ struct PointShape
 };
 
 // The voxels of a set (Morton codes, sorted): an aligned box of side H holds the codes
-// [Morton(corner), Morton(corner) + H^3), so each octant is one search in the sorted codes.
+// [Morton(corner), Morton(corner) + H^3), so each octant is one search in the sorted codes. The
+// engine asks about nodes in Morton order of their corners, so the search for a node's first
+// code gallops on from the previous node's (KeyCursor) and its octants from there.
 struct VoxelSetShape
 {
-    const KeyedAttrs *Begin, *End;
+    KeyCursor Cur;
+    VoxelSetShape(const KeyedAttrs* Begin, const KeyedAttrs* End) : Cur(Begin, End) {}
     SBR_EDIT_INLINE uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const
     {
         const uint64_t Lo = Morton(NX, NY, NZ), Span = uint64_t(H) * uint64_t(H) * uint64_t(H);
         uint32_t M = 0;
-        for (const KeyedAttrs* It = std::lower_bound(Begin, End, Lo); It != End && It->Key - Lo < 8 * Span;)
+        for (const KeyedAttrs* It = Cur.Seek(Lo); It != Cur.End && It->Key - Lo < 8 * Span;)
         {
             const uint64_t I = (It->Key - Lo) / Span; // the octant of the next voxel of the set
             M |= 1u << I;
-            It = std::lower_bound(It, End, Lo + (I + 1) * Span);
+            if (I == 7) break;
+            It = GallopTo(It, Cur.End, Lo + (I + 1) * Span);
         }
         return M;
     }

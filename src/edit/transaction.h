@@ -203,6 +203,17 @@ struct Transaction
         return MakeNode(Leaf, Occ, I, true);
     }
 
+    // The word of the stored node at From once it moves to block ToBlk (re-encoded for a new
+    // block: its far slot, if any, is queued for freeing and the word points anew from ToBlk).
+    uint32_t MovedWord(NodeRef From, uint32_t ToBlk)
+    {
+        const uint32_t W = S.Blocks[From.Blk]->Entries[From.Slot];
+        if (!NonLeafMask(W) || ToBlk == From.Blk) return W;
+        const NodeRef C = S.FirstChildOf(From, W);
+        if (IsFar(W)) FreeLater(kFreeFar, From.Blk, ChildPtr(W), 1);
+        return Encode(ToBlk, LeafMask(W), OccupiedMask(W), C, kNone);
+    }
+
     // Returns the queued runs to the free lists and empties the logs.
     void Commit();
     // Empties the logs, giving back their memory when an edit made them large.
