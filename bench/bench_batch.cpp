@@ -88,7 +88,7 @@ void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V
             const float A = float(I % 360) * 0.0174533f;
             Normals.push_back(sbrv3{std::cos(A), 0.6f, std::sin(A)});
         }
-    std::vector<double> InsNs, DelNs;
+    std::vector<double> InsNs, DelNs, InsCpuNs, DelCpuNs;
     uint64_t Before = 0, AfterIns = 0, AfterDel = 0, MemBefore = 0, MemIns = 0, MemDel = 0, Upload = 0, Touched = 0, ChangedIns = 0, ChangedDel = 0;
     for (int Rep = 0; Rep < O.Reps; ++Rep)
     {
@@ -103,6 +103,7 @@ void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V
         const size_t Step = C.Chunk ? C.Chunk : Count;
         ChangedIns = ChangedDel = 0;
         auto T0 = Clock::now();
+        double C0 = CpuSeconds();
         for (size_t I = 0; I < Count; I += Step)
         {
             sbr_voxel_values Vals{};
@@ -116,6 +117,7 @@ void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V
             ChangedIns += R.VoxelsChanged;
         }
         InsNs.push_back(MsSince(T0) * 1e6 / double(Count));
+        InsCpuNs.push_back((CpuSeconds() - C0) * 1e9 / double(Count));
         AfterIns = ActiveVoxels(S.S);
         MemIns = TotalBytes(S.S);
         if (Rep == 0)
@@ -124,6 +126,7 @@ void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V
             Upload = UploadBlocks(S.S);
         }
         T0 = Clock::now();
+        C0 = CpuSeconds();
         for (size_t I = 0; I < Count; I += Step)
         {
             sbr_batch_result R{};
@@ -131,6 +134,7 @@ void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V
             ChangedDel += R.VoxelsChanged;
         }
         DelNs.push_back(MsSince(T0) * 1e6 / double(Count));
+        DelCpuNs.push_back((CpuSeconds() - C0) * 1e9 / double(Count));
         AfterDel = ActiveVoxels(S.S);
         MemDel = TotalBytes(S.S);
         if (Rep == 0) Check(SBR_ValidateScene(S.S), "SBR_ValidateScene");
@@ -142,6 +146,7 @@ void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V
         .Add("entries", uint64_t(Count)).Add("entries_per_call", uint64_t(C.Chunk ? C.Chunk : Count)).Add("seed", 42)
         .Add("reps", O.Reps).Add("ns_per_insert", Median(InsNs)).Add("ns_per_insert_all", InsNs)
         .Add("ns_per_delete", Median(DelNs)).Add("ns_per_delete_all", DelNs)
+        .Add("cpu_ns_per_insert", Median(InsCpuNs)).Add("cpu_ns_per_delete", Median(DelCpuNs))
         .Add("active_after_insert", AfterIns).Add("active_after_delete", AfterDel)
         .Add("expected_after_insert", C.ExpectIns).Add("expected_after_delete", C.ExpectDel)
         .Add("voxels_changed_insert", ChangedIns).Add("voxels_changed_delete", ChangedDel)

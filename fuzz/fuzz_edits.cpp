@@ -3,11 +3,14 @@
 // then a sequence of edits: single-voxel inserts and deletes (in range or not, by voxel or by
 // world position, NaN included), sphere and box brushes of any op and size (zero, negative,
 // non-finite, huge, partly outside), compactions, and the nearest leaf / free slot along a ray
-// followed by the edit the viewer makes there (at most 48 brushes an input, the rest skipped). Whatever the input, every call must return a
+// followed by the edit the viewer makes there (at most 48 brushes an input, the rest skipped),
+// and batch calls (SBR_InsertVoxels, SBR_DeleteVoxels, SBR_PaintVoxels, SBR_QueryVoxels: up to 64
+// entries with duplicates, some outside the scene). Whatever the input, every call must return a
 // documented result, the scene must pass the validator after each one (edits are all or
 // nothing), and the voxel count must move exactly as the edit reports: +1 / -1 for an insert into
 // an empty voxel / a delete of an occupied one (as SBR_QueryVoxel saw it), +changed / -changed
-// for an add / remove brush, nothing for a paint or a compaction. Scenes of depth 4 or less also
+// for an add / remove brush, +empty / -occupied distinct voxels for a batch insert / delete,
+// nothing for a paint or a compaction. Scenes of depth 4 or less also
 // keep a dense occupancy grid, updated from the definitions in sabre.h, that the tree must equal
 // voxel for voxel at the end.
 // Build: scripts/ci_fuzz.sh (clang, -fsanitize=fuzzer,address,undefined).
@@ -23,6 +26,8 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <set>
+#include <vector>
 
 namespace {
 
@@ -74,6 +79,97 @@ double Centre(Reader& R, int32_t N)
     const uint8_t B = R.Get<uint8_t>();
     if (B == 255) return std::numeric_limits<double>::quiet_NaN();
     return double(int32_t(B) % (N + 4) - 2) + 0.25 * double(B % 4);
+}
+
+// A batch call (insert with or without values, delete, paint or query) of up to 64 entries with
+// duplicates, some outside the scene (skipped or refused), sometimes a normal that is not finite
+// or a NULL array. The voxel count must move by the distinct empty (occupied) voxels an insert
+// (delete) names, as SBR_QueryVoxel saw them, and the result must say so; a query must agree with
+// SBR_QueryVoxel entry by entry. False: nothing for the caller to check (a refused NULL array).
+bool Batch(Reader& R, sbr_svo* S, int32_t N, int Step, sbr_result& Res, int64_t& Expect, edit_test::Grid* G)
+{
+    const uint8_t Op = R.Get<uint8_t>();
+    const size_t Count = 1 + R.Get<uint8_t>() % 64;
+    std::vector<sbr_ivec3> V(Count);
+    std::vector<uint32_t> C(Count);
+    std::vector<sbrv3> Nm(Count);
+    for (size_t I = 0; I < Count; ++I)
+    {
+        V[I] = I && R.Get<uint8_t>() < 64 ? V[R.Get<uint8_t>() % I] : sbr_ivec3{Coord(R, N), Coord(R, N), Coord(R, N)};
+        C[I] = R.Get<uint32_t>();
+        const uint8_t Nb = R.Get<uint8_t>();
+        Nm[I] = Nb < 128 ? sbrv3{0, 0, 0} : Nb < 254 ? sbrv3{float(Nb % 3) - 1, 1, 0} : sbrv3{NAN, 0, 0};
+    }
+    sbr_batch_options O{};
+    O.SkipOutOfRange = Op >> 3 & 1u;
+    O.Threads = Op >> 4 & 3u;
+    sbr_voxel_values Vals{};
+    Vals.Colours = Op & 64u ? C.data() : nullptr;
+    Vals.Normals = Op & 128u ? Nm.data() : nullptr;
+    const bool Values = Op % 8 == 1 || Op % 8 == 4; // the call takes Vals
+    sbr_result Refusal = SBR_OK; // sabre.h: the first bad entry decides
+    std::set<uint64_t> Empty, Full; // distinct voxels inside, by state before the call
+    for (size_t I = 0; I < Count; ++I)
+    {
+        const sbr_ivec3 P = V[I];
+        if (P.X < 0 || P.Y < 0 || P.Z < 0 || P.X >= N || P.Y >= N || P.Z >= N)
+        {
+            if (!O.SkipOutOfRange && Refusal == SBR_OK) Refusal = SBR_ERROR_OUT_OF_RANGE;
+            continue;
+        }
+        if (Values && Vals.Normals && std::isnan(Nm[I].X) && Refusal == SBR_OK) Refusal = SBR_ERROR_INVALID_ARGUMENT;
+        sbr_voxel_info In{};
+        if (SBR_QueryVoxel(S, P, &In) != SBR_OK) Die("SBR_QueryVoxel failed inside the scene", Step);
+        (In.Occupied ? Full : Empty).insert(uint64_t(P.X) | uint64_t(P.Y) << 21 | uint64_t(P.Z) << 42);
+    }
+    sbr_batch_result Out{};
+    if (Op % 8 == 7) // a NULL array with a nonzero count
+    {
+        if (SBR_DeleteVoxels(S, nullptr, Count, &O, &Out) != SBR_ERROR_NULL_POINTER) Die("a NULL batch was not refused", Step);
+        return false;
+    }
+    switch (Op % 8)
+    {
+    case 0:
+    case 1: Res = SBR_InsertVoxels(S, V.data(), Count, Op % 8 ? &Vals : nullptr, &O, &Out); break;
+    case 2:
+    case 3: Res = SBR_DeleteVoxels(S, V.data(), Count, &O, &Out); break;
+    case 4: Res = SBR_PaintVoxels(S, V.data(), Count, &Vals, &O, &Out); break;
+    default:
+    {
+        std::vector<uint8_t> Occ(Count), Dep(Count);
+        std::vector<uint32_t> Col(Count);
+        std::vector<sbrv3> Nrm(Count);
+        const sbr_voxel_query_arrays Q{Occ.data(), Col.data(), Nrm.data(), Dep.data()};
+        Res = SBR_QueryVoxels(S, V.data(), Count, &Q, &O, &Out);
+        if (Res != (Refusal == SBR_ERROR_OUT_OF_RANGE ? Refusal : SBR_OK)) Die("SBR_QueryVoxels: an unexpected result", Step);
+        if (Res == SBR_OK)
+            for (size_t I = 0; I < Count; ++I)
+            {
+                sbr_voxel_info In{};
+                if (SBR_QueryVoxel(S, V[I], &In) != SBR_OK) In = sbr_voxel_info{};
+                if (Occ[I] != In.Occupied || (In.Occupied && (Dep[I] != In.Depth || Col[I] != In.Colour)))
+                    Die("SBR_QueryVoxels differs from SBR_QueryVoxel", Step);
+            }
+        Expect = 0;
+        return true;
+    }
+    }
+    if (Res != Refusal && Res != SBR_ERROR_OUT_OF_MEMORY) Die("a batch was refused otherwise than its first bad entry says", Step);
+    if (Res != SBR_OK) return true;
+    const bool Ins = Op % 8 < 2;
+    const bool Del = Op % 8 == 2 || Op % 8 == 3;
+    Expect = Ins ? int64_t(Empty.size()) : Del ? -int64_t(Full.size()) : 0;
+    if ((Ins || Del) && Out.VoxelsChanged != uint64_t(Ins ? Empty.size() : Full.size()))
+        Die("a batch reported another count than it changed", Step);
+    if (G && (Ins || Del))
+        for (const std::set<uint64_t>* Set : {&Empty, &Full})
+            for (uint64_t K : *Set)
+            {
+                const int32_t X = int32_t(K & 0x1FFFFF), Y = int32_t(K >> 21 & 0x1FFFFF), Z = int32_t(K >> 42);
+                Ins ? G->Set(X, Y, Z, 0, 0) : G->Clear(X, Y, Z);
+            }
+    return true;
 }
 
 } // namespace
@@ -182,7 +278,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
             }
             break;
         }
-        case 6: // compaction
+        case 6: // compaction, or a batch
+            if (Kind & 16u)
+            {
+                if (!Batch(R, S, N, Step, Res, Expect, G.get())) continue;
+                break;
+            }
             Res = SBR_CompactScene(S);
             break;
         default: // the viewer's place / destroy: the slot a ray picks, then the edit there

@@ -111,6 +111,20 @@ struct GeometryWalk
         return true;
     }
 
+    // The stored children of octants Visit (a sibling array at First, stored octants NL) are about
+    // to be walked one after the other: their own sibling arrays are fetched now, so that their
+    // cache misses overlap instead of following one another.
+    void PrefetchBelow(NodeRef First, uint32_t NL, uint32_t Visit) const
+    {
+        if (!(Visit & (Visit - 1))) return; // one child: nothing to overlap
+        const Block* B = T.S.Blocks[First.Blk];
+        for (uint32_t M = Visit; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M), W = B->Entries[First.Slot + PopCount(NL & ((1u << I) - 1u))];
+            if (NonLeafMask(W) && !IsFar(W)) SBR_PREFETCH(&B->Entries[ChildPtr(W)]);
+        }
+    }
+
     // Queues the storage of the stored node R (word W) below its own slot: its sibling array
     // (whose nodes' storage the walk freed already) and its far pointer.
     void FreeBelow(NodeRef R, uint32_t W, NodeRef First)
@@ -168,6 +182,7 @@ struct GeometryWalk
         SplitByOctant(K, B, E, 3 * (H - 1), Sp);
         uint32_t NLeaf = Leaf, NOcc = Occ, Created = 0;
         Made Kid[8];
+        if (OldNL) PrefetchBelow(First, OldNL, Sp.Mask & OldNL);
         for (uint32_t M = Sp.Mask & ~Leaf; M; M &= M - 1)
         {
             const uint32_t I = LowBit32(M), Bit = 1u << I;
@@ -203,6 +218,7 @@ struct GeometryWalk
         SplitByOctant(K, B, E, 3 * (H - 1), Sp);
         uint32_t NLeaf = Leaf, NOcc = Occ, Created = 0;
         Made Kid[8];
+        if (OldNL) PrefetchBelow(First, OldNL, Sp.Mask & OldNL);
         for (uint32_t M = Sp.Mask & Occ; M; M &= M - 1)
         {
             const uint32_t I = LowBit32(M), Bit = 1u << I;
