@@ -97,6 +97,24 @@ inline uint32_t TakeNodes(Block& B, uint32_t Blk, EditState& E, uint32_t K, bool
     return ExtendTail(B, E, K, Attrs, Weights);
 }
 
+// A region of K consecutive slots at the end of block B (any K that fits: a new subtree whose
+// sibling arrays the caller lays out itself), or kNone when the tail has no room for it.
+// GiveBackTail returns the unused end of the last region taken (nothing taken after it).
+template <typename Writes>
+inline uint32_t TakeTail(Block& B, uint32_t Blk, EditState& E, uint32_t K, bool Attrs, bool Weights, Writes&& W)
+{
+    if (B.NextFreeSlot + K > kEntriesPerBlock) return kNone;
+    W.Touch(Blk);
+    return ExtendTail(B, E, K, Attrs, Weights);
+}
+inline void GiveBackTail(Block& B, EditState& E, uint32_t K, bool Attrs, bool Weights)
+{
+    B.NextFreeSlot -= K;
+    E.Used -= K;
+    if (Attrs) B.AttrBase.resize(B.NextFreeSlot);
+    if (Weights) B.Weight.resize(B.NextFreeSlot);
+}
+
 // The tail slots that runs of the lengths Seq[0..N), taken in that order by TakeNodes, take in
 // block B: the same choices, made on the counts of free runs alone (nothing changes), so that a
 // caller knows beforehand whether the block has room.

@@ -4,14 +4,16 @@
 // At each stored node the sorted codes split by their octant digit, so every stored node on the
 // way is read once however many entries pass through it. An octant the batch reaches where
 // nothing is stored (an insert) or where a coarse leaf is (a delete: the leaf minus the batch's
-// voxels) gets its whole new subtree built bottom-up from the codes, as the voxel-list build
-// does: the sibling arrays are taken from the allocator (allocator.h, through the transaction)
-// after the children below them are made, and a box the codes fill is a leaf at once (insert) or
-// nothing (delete). On the way back up a node whose eight octants are leaves becomes a leaf of its
-// parent and an emptied node disappears, as after the single-voxel calls; a node whose set of
-// stored children changes gets a new sibling array (moved children re-encoded for its block) and
-// the old one is queued for freeing. Every write goes through the transaction, so a failure
-// anywhere rolls the whole batch back.
+// voxels) gets its whole new subtree made from the codes, as the voxel-list build does: a box the
+// codes fill is a leaf at once (insert) or nothing (delete), and a subtree that fits in half a
+// block is laid out in one region at a block's end, in pre-order (its slots are new to the edit:
+// written directly, no undo entries needed); a larger one takes a sibling array per node from the
+// allocator (allocator.h, through the transaction). On the way back up a node whose eight octants
+// are leaves becomes a leaf of its parent and an emptied node disappears, as after the
+// single-voxel calls; a node whose set of stored children changes gets a new sibling array (moved
+// children re-encoded for its block) and the old one is queued for freeing. Every write to storage
+// that existed before goes through the transaction, so a failure anywhere rolls the whole batch
+// back.
 #include "edit/batch.h"
 #include "edit/transaction.h"
 
@@ -21,36 +23,41 @@ namespace sbr {
 
 namespace {
 
-// The octant ranges of the sorted codes [B, E) of one node: octant I holds [Start[I], Start[I + 1]),
-// its digit being bits [Shift, Shift + 3); Mask: the octants with codes. Small ranges by a scan,
-// large ones by binary search for each digit.
+// The octant ranges of the sorted codes [B, E) of one node: octant I holds [Lo[I], Hi[I]) (set
+// for the octants of Mask only), its digit being bits [Shift, Shift + 3). Small ranges by a scan
+// (one code, the common case deep in the tree, at once), large ones by binary search per digit.
 struct Octants8
 {
-    size_t Start[9];
+    size_t Lo[8], Hi[8];
     uint32_t Mask;
 };
 
 SBR_EDIT_INLINE void SplitByOctant(const uint64_t* K, size_t B, size_t E, uint32_t Shift, Octants8& Out)
 {
-    Out.Mask = 0;
-    if (E - B <= 24)
+    if (E - B <= 32)
     {
-        size_t I = B;
-        for (uint32_t D = 0; D < 8; ++D)
+        uint32_t Mask = 0;
+        for (size_t I = B; I < E; ++I)
         {
-            Out.Start[D] = I;
-            while (I < E && (uint32_t(K[I] >> Shift) & 7u) == D) ++I;
-            Out.Mask |= uint32_t(I > Out.Start[D]) << D;
+            const uint32_t D = uint32_t(K[I] >> Shift) & 7u;
+            if (!(Mask >> D & 1u)) Out.Lo[D] = I;
+            Mask |= 1u << D;
+            Out.Hi[D] = I + 1;
         }
-        Out.Start[8] = E;
+        Out.Mask = Mask;
         return;
     }
     const uint64_t Base = K[B] >> Shift >> 3 << 3 << Shift; // the node's corner (codes share the bits above)
-    Out.Start[0] = B;
-    for (uint32_t D = 1; D < 8; ++D)
-        Out.Start[D] = size_t(std::lower_bound(K + Out.Start[D - 1], K + E, Base | uint64_t(D) << Shift) - K);
-    Out.Start[8] = E;
-    for (uint32_t D = 0; D < 8; ++D) Out.Mask |= uint32_t(Out.Start[D + 1] > Out.Start[D]) << D;
+    size_t Start = B;
+    Out.Mask = 0;
+    for (uint32_t D = 0; D < 8; ++D)
+    {
+        const size_t End = D == 7 ? E : size_t(std::lower_bound(K + Start, K + E, Base | uint64_t(D + 1) << Shift) - K);
+        Out.Lo[D] = Start;
+        Out.Hi[D] = End;
+        Out.Mask |= uint32_t(End > Start) << D;
+        Start = End;
+    }
 }
 
 // A node the batch makes, not stored yet: its masks and, when it has stored children, their run.
@@ -82,24 +89,32 @@ struct GeometryWalk
     // The node at level L (box side 2^(D - L)) that holds exactly the codes [B, E) (Minus false:
     // below an empty octant an insert reaches) or exactly its box less them (Minus true: a coarse
     // leaf a delete cuts). False when the codes fill the box: the parent stores a leaf (insert)
-    // or nothing (delete). Its sibling arrays go to block Blk where they fit.
-    bool Build(uint32_t L, size_t B, size_t E, uint32_t Blk, bool Minus, Made& Out)
+    // or nothing (delete). A subtree that fits in half a block is laid out in one region of a
+    // block (Lay); a larger one takes a sibling array per node, near Hint.
+    bool Build(uint32_t L, size_t B, size_t E, uint32_t Hint, bool Minus, Made& Out)
     {
         const uint32_t H = D - L;
         if (E - B == Volume(H)) return false;
+        const uint64_t Bound = uint64_t(E - B) * (H - 1); // stored nodes below: at most one a code a level
+        if (Bound <= kEntriesPerBlock / 2)
+        {
+            const NodeRef Reg = T.TakeRegion(Hint, uint32_t(Bound));
+            uint32_t Cursor = Reg.Slot;
+            Lay(L, B, E, Minus, Reg.Blk, T.S.Blocks[Reg.Blk]->Entries, Cursor, Out);
+            T.EndRegion(Reg, uint32_t(Bound), Cursor - Reg.Slot);
+            return true;
+        }
+        const uint32_t Blk = T.BranchBlock(Hint, Need(E - B, H));
         Octants8 Sp;
         SplitByOctant(K, B, E, 3 * (H - 1), Sp);
         Made Kid[8];
-        uint32_t Done = Sp.Mask; // octants the codes fill (every one at the voxel level)
-        if (H > 1)
-            for (uint32_t M = Sp.Mask; M; M &= M - 1)
-            {
-                const uint32_t I = LowBit32(M);
-                if (Build(L + 1, Sp.Start[I], Sp.Start[I + 1], Blk, Minus, Kid[I])) Done &= ~(1u << I);
-            }
-        Out.Occ = Minus ? 0xFFu & ~Done : Sp.Mask;
-        Out.Leaf = Minus ? 0xFFu & ~Sp.Mask : Done;
-        Out.Kids = NodeRef{0, 0};
+        uint32_t Done = Sp.Mask; // octants the codes fill
+        for (uint32_t M = Sp.Mask; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            if (Build(L + 1, Sp.Lo[I], Sp.Hi[I], Blk, Minus, Kid[I])) Done &= ~(1u << I);
+        }
+        Masks(Sp.Mask, Done, Minus, Out);
         const uint32_t NL = Sp.Mask & ~Done; // made children
         if (!NL) return true;
         const uint32_t N = PopCount(NL);
@@ -109,6 +124,64 @@ struct GeometryWalk
         T.SetNodes(Arr, Words, N);
         Out.Kids = Arr;
         return true;
+    }
+    // A made node's masks: Mask, the octants with codes; Done, those the codes fill.
+    static void Masks(uint32_t Mask, uint32_t Done, bool Minus, Made& Out)
+    {
+        Out.Occ = Minus ? 0xFFu & ~Done : Mask;
+        Out.Leaf = Minus ? 0xFFu & ~Mask : Done;
+        Out.Kids = NodeRef{0, 0};
+    }
+    // Lay for one code below a node of side 2^H: a chain of nodes with one stored child each,
+    // the voxel a leaf of the last (Minus: the box less that voxel, seven leaves a level).
+    void LayOne(uint32_t H, uint64_t Code, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t& Cursor, Made& Out)
+    {
+        // A chain node's masks, given the octant that continues the chain (or holds the voxel).
+        auto MasksOf = [Minus](uint32_t Bit, bool Last, uint32_t& Leaf, uint32_t& Occ) {
+            Occ = Minus && Last ? 0xFFu & ~Bit : Minus ? 0xFFu : Bit;
+            Leaf = Minus ? 0xFFu & ~Bit : Last ? Bit : 0u;
+        };
+        MasksOf(1u << (uint32_t(Code >> (3 * (H - 1))) & 7u), H == 1, Out.Leaf, Out.Occ);
+        Out.Kids = NodeRef{Blk, Cursor};
+        for (uint32_t Level = H - 1; Level >= 1; --Level) // the node below, of side 2^Level, at slot Cursor
+        {
+            uint32_t Leaf, Occ;
+            MasksOf(1u << (uint32_t(Code >> (3 * (Level - 1))) & 7u), Level == 1, Leaf, Occ);
+            const uint32_t Slot = Cursor++;
+            Words[Slot] = MakeNode(Leaf, Occ, Level > 1 ? Cursor : 0u, false);
+        }
+    }
+
+    // Build's node (whose box the codes do not fill) with its subtree laid out in block Blk from
+    // slot Cursor on, in pre-order: each node's sibling array, then its children's subtrees in
+    // octant order (so a later walk down the subtree reads forward). Cursor ends past the last.
+    void Lay(uint32_t L, size_t B, size_t E, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t& Cursor, Made& Out)
+    {
+        const uint32_t H = D - L;
+        if (E - B == 1) return LayOne(H, K[B], Minus, Blk, Words, Cursor, Out);
+        Octants8 Sp;
+        SplitByOctant(K, B, E, 3 * (H - 1), Sp);
+        uint32_t Done = Sp.Mask;
+        if (H > 1)
+            for (uint32_t M = Sp.Mask; M; M &= M - 1)
+            {
+                const uint32_t I = LowBit32(M);
+                if (Sp.Hi[I] - Sp.Lo[I] != Volume(H - 1)) Done &= ~(1u << I);
+            }
+        Masks(Sp.Mask, Done, Minus, Out);
+        const uint32_t NL = Sp.Mask & ~Done;
+        if (!NL) return;
+        const uint32_t Arr = Cursor;
+        Cursor += PopCount(NL);
+        Out.Kids = NodeRef{Blk, Arr};
+        uint32_t Rank = 0;
+        for (uint32_t M = NL; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            Made C;
+            Lay(L + 1, Sp.Lo[I], Sp.Hi[I], Minus, Blk, Words, Cursor, C);
+            Words[Arr + Rank++] = MakeNode(C.Leaf, C.Occ, C.Occ & ~C.Leaf & 0xFFu ? C.Kids.Slot : 0u, false);
+        }
     }
 
     // The stored children of octants Visit (a sibling array at First, stored octants NL) are about
@@ -186,7 +259,7 @@ struct GeometryWalk
         for (uint32_t M = Sp.Mask & ~Leaf; M; M &= M - 1)
         {
             const uint32_t I = LowBit32(M), Bit = 1u << I;
-            const size_t Lo = Sp.Start[I], Hi = Sp.Start[I + 1];
+            const size_t Lo = Sp.Lo[I], Hi = Sp.Hi[I];
             if (Occ & Bit)
             {
                 if (Insert(NodeRef{First.Blk, First.Slot + PopCount(OldNL & (Bit - 1u))}, L + 1, Lo, Hi, false)) NLeaf |= Bit;
@@ -194,7 +267,7 @@ struct GeometryWalk
             }
             Changed += Hi - Lo;
             NOcc |= Bit;
-            if (H == 1 || !Build(L + 1, Lo, Hi, T.BranchBlock(R.Blk, Need(Hi - Lo, H - 1)), false, Kid[I])) NLeaf |= Bit;
+            if (H == 1 || !Build(L + 1, Lo, Hi, R.Blk, false, Kid[I])) NLeaf |= Bit;
             else Created |= Bit;
         }
         if (NLeaf == Leaf && NOcc == Occ) return false;
@@ -205,6 +278,49 @@ struct GeometryWalk
         }
         Update(R, W, First, NLeaf, NOcc, Created, Kid);
         return false;
+    }
+
+    // Delete for the one code K[B] below the stored node R (not the root) at level L, without the
+    // split per node: down the stored nodes to the leaf that holds the voxel, then up, freeing
+    // the nodes it empties, to the lowest one that keeps something, which alone is rewritten. A
+    // coarse leaf on the way (a split) goes to Delete.
+    bool DeleteOne(NodeRef R, uint32_t L, size_t B)
+    {
+        const uint64_t Code = K[B];
+        struct Step
+        {
+            NodeRef Ref, First;
+            uint32_t Word, Bit;
+        } Path[SBR_MAX_DEPTH];
+        uint32_t N = 0;
+        for (NodeRef Cur = R;;)
+        {
+            const uint32_t W = T.S.Node(Cur), H = D - L - N, Bit = 1u << (uint32_t(Code >> (3 * (H - 1))) & 7u);
+            if (!(OccupiedMask(W) & Bit)) return false; // empty already
+            const bool Leaf = LeafMask(W) & Bit;
+            if (Leaf && H > 1) return Delete(R, L, B, B + 1, false);
+            const uint32_t NL = NonLeafMask(W);
+            const NodeRef First = NL ? T.S.FirstChildOf(Cur, W) : NodeRef{0, 0};
+            Path[N++] = Step{Cur, First, W, Bit};
+            if (Leaf) break;
+            Cur = NodeRef{First.Blk, First.Slot + PopCount(NL & (Bit - 1u))};
+        }
+        Changed += 1;
+        // Up from the node whose voxel goes: a node left empty is freed and leaves its parent's
+        // octant empty; the first that keeps something is rewritten.
+        for (uint32_t I = N; I-- > 0;)
+        {
+            const Step& P = Path[I];
+            const uint32_t Occ = OccupiedMask(P.Word) & ~P.Bit;
+            if (!Occ)
+            {
+                FreeBelow(P.Ref, P.Word, P.First);
+                continue;
+            }
+            Update(P.Ref, P.Word, P.First, LeafMask(P.Word) & ~P.Bit, Occ, 0, nullptr);
+            return false;
+        }
+        return true; // R itself is empty
     }
 
     // Deletes the codes [B, E) below the stored node R at level L; true when R is now empty (not
@@ -222,15 +338,16 @@ struct GeometryWalk
         for (uint32_t M = Sp.Mask & Occ; M; M &= M - 1)
         {
             const uint32_t I = LowBit32(M), Bit = 1u << I;
-            const size_t Lo = Sp.Start[I], Hi = Sp.Start[I + 1];
+            const size_t Lo = Sp.Lo[I], Hi = Sp.Hi[I];
             if (!(Leaf & Bit))
             {
-                if (Delete(NodeRef{First.Blk, First.Slot + PopCount(OldNL & (Bit - 1u))}, L + 1, Lo, Hi, false)) NOcc &= ~Bit;
+                const NodeRef C{First.Blk, First.Slot + PopCount(OldNL & (Bit - 1u))};
+                if (Hi - Lo == 1 ? DeleteOne(C, L + 1, Lo) : Delete(C, L + 1, Lo, Hi, false)) NOcc &= ~Bit;
                 continue;
             }
             Changed += Hi - Lo; // a leaf holds every voxel of its box
             NLeaf &= ~Bit;
-            if (H == 1 || !Build(L + 1, Lo, Hi, T.BranchBlock(R.Blk, Need(Hi - Lo, H - 1)), true, Kid[I])) NOcc &= ~Bit;
+            if (H == 1 || !Build(L + 1, Lo, Hi, R.Blk, true, Kid[I])) NOcc &= ~Bit;
             else Created |= Bit;
         }
         if (NLeaf == Leaf && NOcc == Occ) return false;

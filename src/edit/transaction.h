@@ -179,14 +179,45 @@ struct Transaction
         TryNodes(B, K, R);
         return R;
     }
+    // A region of K node slots (up to half a block) at the end of one block, for a new subtree
+    // the caller lays out itself: in block Hint if its tail has room, else in the block new runs
+    // go to, else in a new block. Its slots are new to the edit (past the block's snapshot), so
+    // the caller writes them directly, without undo entries; EndRegion gives back the unused end
+    // and marks the Used slots written.
+    NodeRef TakeRegion(uint32_t Hint, uint32_t K)
+    {
+        const uint32_t B = BranchBlock(Hint, K);
+        return NodeRef{B, TakeTail(*S.Blocks[B], B, E, K, Attrs, E.Weights, UndoWrites{*this})};
+    }
+    void EndRegion(NodeRef R, uint32_t Taken, uint32_t Used)
+    {
+        Block* B = S.Blocks[R.Blk];
+        GiveBackTail(*B, E, Taken - Used, Attrs, E.Weights);
+        if (!Used) return;
+        List(R.Blk);
+        Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + Used);
+    }
     // A far pointer slot of block Blk (throws when its 15-bit table is full).
     uint32_t AllocFar(uint32_t Blk) { return TakeFarSlot(*S.Blocks[Blk], Blk, UndoWrites{*this}); }
     // K consecutive attribute records of block Blk (throws when its records are full).
     uint32_t AllocRecs(uint32_t Blk, uint32_t K) { return TakeRecords(*S.Blocks[Blk], Blk, RecWords, K, UndoWrites{*this}); }
     // Queues a run the edit orphans (kFreeNodes, kFreeFar or kFreeRecs) for the commit.
+    // A node run that ends where the last queued one starts (a chain of one-child nodes freed from
+    // the bottom up) joins it, up to the longest run a free list holds (8 slots).
     void FreeLater(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
     {
-        if (Size) E.Frees.push_back(EditState::Pending{Kind, Blk, Index, Size});
+        if (!Size) return;
+        if (Kind == kFreeNodes && !E.Frees.empty())
+        {
+            EditState::Pending& P = E.Frees.back();
+            if (P.Kind == kFreeNodes && P.Blk == Blk && Index + Size == P.Index && P.Size + Size <= 8)
+            {
+                P.Index = Index;
+                P.Size += Size;
+                return;
+            }
+        }
+        E.Frees.push_back(EditState::Pending{Kind, Blk, Index, Size});
     }
 
     // -- node words --
