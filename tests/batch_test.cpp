@@ -336,25 +336,6 @@ TEST(Batch, BadEntries)
     ExpectValid(S.get(), "skip");
 }
 
-struct FailingAllocator
-{
-    long Countdown = -1; // allocations left before failing (-1: never fail)
-    long Live = 0;
-    static void* Alloc(size_t Size, size_t Align, void* U)
-    {
-        auto* A = static_cast<FailingAllocator*>(U);
-        if (A->Countdown == 0) return nullptr;
-        if (A->Countdown > 0) --A->Countdown;
-        ++A->Live;
-        size_t Rounded = (Size + Align - 1) / Align * Align;
-        return Align <= alignof(std::max_align_t) ? std::malloc(Size) : std::aligned_alloc(Align, Rounded);
-    }
-    static void Free(void* P, size_t, void* U)
-    {
-        --static_cast<FailingAllocator*>(U)->Live;
-        std::free(P);
-    }
-};
 
 // Allocation k of a batch refused, for every k until one succeeds: all or nothing, valid.
 TEST(Batch, AllocationFailureIsAllOrNothing)
@@ -410,70 +391,8 @@ TEST(Batch, ChangeListNamesTheChangedBlocks)
     for (int Attrs = 0; Attrs < 2; ++Attrs)
     {
         ScenePtr S = Empty(6, Attrs, Attrs);
-        struct Mirror
-        {
-            std::vector<uint32_t> Nodes, Far, Base;
-            std::vector<uint8_t> Recs;
-        };
-        std::vector<Mirror> M;
-        sbr_change_info Info{};
-        std::vector<sbr_block_change> Ch(1 << 16);
-        // Takes the changes onto M; returns the blocks listed whose words did not change.
-        auto Sync = [&]() -> int {
-            EXPECT_EQ(SBR_TakeChanges(S.get(), Ch.data(), Ch.size(), &Info), SBR_OK) << SBR_GetLastError();
-            const size_t Old = M.size();
-            M.resize(Info.Blocks);
-            std::map<uint32_t, bool> Changed;
-            for (uint64_t I = 0; I < Info.ChangedBlocks; ++I)
-            {
-                const sbr_block_change& C = Ch[I];
-                sbr_block_data D{};
-                EXPECT_EQ(SBR_GetBlockData(S.get(), C.Block, &D), SBR_OK);
-                Mirror& B = M[C.Block];
-                B.Nodes.resize(std::max<size_t>(B.Nodes.size(), D.NodeCount));
-                B.Base.resize(std::max<size_t>(B.Base.size(), D.NodeCount));
-                B.Far.resize(std::max<size_t>(B.Far.size(), 2 * size_t(D.FarPtrCount)));
-                B.Recs.resize(std::max<size_t>(B.Recs.size(), D.AttrBytes));
-                bool& Diffs = Changed[C.Block];
-                Diffs = Diffs || C.Block >= Old;
-                auto Copy = [&Diffs](auto& Dst, size_t K, auto V) {
-                    Diffs = Diffs || Dst[K] != V;
-                    Dst[K] = V;
-                };
-                for (uint32_t K = C.NodeBegin; K < C.NodeEnd; ++K)
-                {
-                    Copy(B.Nodes, K, D.Nodes[K]);
-                    Copy(B.Base, K, Attrs ? D.AttrBase[K] : 0u);
-                }
-                for (uint32_t K = 2 * C.FarPtrBegin; K < 2 * C.FarPtrEnd; ++K) Copy(B.Far, K, D.FarPtrs[K]);
-                for (uint32_t K = C.AttrBegin; K < C.AttrEnd; ++K) Copy(B.Recs, K, D.AttrRecords[K]);
-            }
-            int Idle = 0;
-            for (const auto& KV : Changed) Idle += !KV.second;
-            return Idle;
-        };
-        std::function<void(uint32_t, uint32_t, int, int, int, int, Grid&)> Walk = [&](uint32_t Bk, uint32_t Sl, int X, int Y, int Z,
-                                                                                      int Size, Grid& G) {
-            const Mirror& B = M[Bk];
-            const uint32_t W = B.Nodes[Sl];
-            uint32_t CB = Bk, CS = sbr::ChildPtr(W);
-            if (sbr::IsFar(W)) { CB = B.Far[2 * CS]; CS = B.Far[2 * CS + 1]; }
-            int H = Size / 2, Rank = 0, Kid = 0;
-            for (uint32_t I = 0; I < 8; ++I)
-            {
-                if (!(sbr::OccupiedMask(W) >> I & 1u)) continue;
-                int CX = X + int(I & 1) * H, CY = Y + int(I >> 1 & 1) * H, CZ = Z + int(I >> 2) * H;
-                const uint32_t* Rec = Attrs ? reinterpret_cast<const uint32_t*>(B.Recs.data()) + size_t(B.Base[Sl] + Rank++) * 2 : nullptr;
-                if (sbr::LeafMask(W) >> I & 1u)
-                {
-                    for (int z = CZ; z < CZ + H; ++z)
-                        for (int y = CY; y < CY + H; ++y)
-                            for (int x = CX; x < CX + H; ++x) G.Set(x, y, z, Rec ? Rec[0] : 0u, Rec ? Rec[1] : 0u);
-                }
-                else
-                    Walk(CB, CS + Kid++, CX, CY, CZ, H, G);
-            }
-        };
+        ChangeMirror Mirror(Attrs);
+        auto Sync = [&]() { return Mirror.Sync(S.get()); };
         Sync();
         uint64_t R = 41;
         for (int Round = 0; Round < 12; ++Round)
@@ -486,7 +405,7 @@ TEST(Batch, ChangeListNamesTheChangedBlocks)
             else ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), &Vals, nullptr, &Res), SBR_OK);
             EXPECT_EQ(Sync(), 0) << "round " << Round << ": blocks listed whose words did not change";
             Grid G(64, Attrs, Attrs);
-            Walk(Info.RootBlock, Info.RootSlot, 0, 0, 0, 64, G);
+            Mirror.Expand(G);
             ASSERT_EQ(Diff(G, Expand(S.get())), "") << "round " << Round;
         }
     }

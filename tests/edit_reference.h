@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <memory>
@@ -100,6 +101,113 @@ inline std::string Diff(const Grid& A, const Grid& B)
             }
     return "";
 }
+
+// An allocator that fails on request (Countdown allocations from now; -1: never) and counts the
+// blocks it has out.
+struct FailingAllocator
+{
+    long Countdown = -1; // allocations left before failing (-1: never fail)
+    long Live = 0;
+    static void* Alloc(size_t Size, size_t Align, void* U)
+    {
+        auto* A = static_cast<FailingAllocator*>(U);
+        if (A->Countdown == 0) return nullptr;
+        if (A->Countdown > 0) --A->Countdown;
+        ++A->Live;
+        size_t Rounded = (Size + Align - 1) / Align * Align;
+        return Align <= alignof(std::max_align_t) ? std::malloc(Size) : std::aligned_alloc(Align, Rounded);
+    }
+    static void Free(void* P, size_t, void* U)
+    {
+        --static_cast<FailingAllocator*>(U)->Live;
+        std::free(P);
+    }
+};
+
+// A copy of a scene's blocks kept current from the change list alone (SBR_TakeChanges, then
+// SBR_GetBlockData for the listed ranges), as a GPU copy is; Expand reads the tree from the copy
+// through the node layout.
+struct ChangeMirror
+{
+    struct Block
+    {
+        std::vector<uint32_t> Nodes, Far, Base;
+        std::vector<uint8_t> Recs;
+    };
+    bool Attrs;
+    std::vector<Block> M;
+    sbr_change_info Info{};
+    std::vector<sbr_block_change> Ch = std::vector<sbr_block_change>(1 << 16);
+    explicit ChangeMirror(bool A) : Attrs(A) {}
+
+    // Takes the changes onto the copy; returns the listed blocks none of whose listed words
+    // changed (a block new since the last take counts as changed).
+    int Sync(sbr_svo* S)
+    {
+        EXPECT_EQ(SBR_TakeChanges(S, Ch.data(), Ch.size(), &Info), SBR_OK) << SBR_GetLastError();
+        const size_t Old = M.size();
+        M.resize(Info.Blocks);
+        std::vector<uint8_t> Changed(Info.Blocks, 0), Listed(Info.Blocks, 0);
+        for (uint64_t I = 0; I < Info.ChangedBlocks; ++I)
+        {
+            const sbr_block_change& C = Ch[I];
+            sbr_block_data D{};
+            EXPECT_EQ(SBR_GetBlockData(S, C.Block, &D), SBR_OK);
+            Block& B = M[C.Block];
+            B.Nodes.resize(std::max<size_t>(B.Nodes.size(), D.NodeCount));
+            B.Base.resize(std::max<size_t>(B.Base.size(), D.NodeCount));
+            B.Far.resize(std::max<size_t>(B.Far.size(), 2 * size_t(D.FarPtrCount)));
+            B.Recs.resize(std::max<size_t>(B.Recs.size(), D.AttrBytes));
+            Listed[C.Block] = 1;
+            bool Diffs = C.Block >= Old;
+            auto Copy = [&Diffs](auto& Dst, size_t K, auto V) {
+                Diffs = Diffs || Dst[K] != V;
+                Dst[K] = V;
+            };
+            for (uint32_t K = C.NodeBegin; K < C.NodeEnd; ++K)
+            {
+                Copy(B.Nodes, K, D.Nodes[K]);
+                Copy(B.Base, K, Attrs ? D.AttrBase[K] : 0u);
+            }
+            for (uint32_t K = 2 * C.FarPtrBegin; K < 2 * C.FarPtrEnd; ++K) Copy(B.Far, K, D.FarPtrs[K]);
+            for (uint32_t K = C.AttrBegin; K < C.AttrEnd; ++K) Copy(B.Recs, K, D.AttrRecords[K]);
+            Changed[C.Block] = Changed[C.Block] || Diffs;
+        }
+        int Idle = 0;
+        for (uint32_t K = 0; K < Info.Blocks; ++K) Idle += Listed[K] && !Changed[K];
+        return Idle;
+    }
+    // The tree of the copy (from the root the last Sync gave) into G.
+    void Expand(Grid& G) const { Walk(Info.RootBlock, Info.RootSlot, 0, 0, 0, G.N, G); }
+
+private:
+    void Walk(uint32_t Bk, uint32_t Sl, int X, int Y, int Z, int Size, Grid& G) const
+    {
+        const Block& B = M[Bk];
+        const uint32_t W = B.Nodes[Sl];
+        uint32_t CB = Bk, CS = sbr::ChildPtr(W);
+        if (sbr::IsFar(W))
+        {
+            CB = B.Far[2 * CS];
+            CS = B.Far[2 * CS + 1];
+        }
+        int H = Size / 2, Rank = 0, Kid = 0;
+        for (uint32_t I = 0; I < 8; ++I)
+        {
+            if (!(sbr::OccupiedMask(W) >> I & 1u)) continue;
+            int CX = X + int(I & 1) * H, CY = Y + int(I >> 1 & 1) * H, CZ = Z + int(I >> 2) * H;
+            const uint32_t* Rec = Attrs ? reinterpret_cast<const uint32_t*>(B.Recs.data()) + size_t(B.Base[Sl] + Rank++) * 2 : nullptr;
+            if (sbr::LeafMask(W) >> I & 1u)
+            {
+                for (int z = CZ; z < CZ + H; ++z)
+                    for (int y = CY; y < CY + H; ++y)
+                        for (int x = CX; x < CX + H; ++x) G.Set(x, y, z, Rec ? Rec[0] : 0u, Rec ? Rec[1] : 0u);
+            }
+            else
+                Walk(CB, CS + Kid++, CX, CY, CZ, H, G);
+        }
+    }
+};
 
 inline uint64_t Xorshift(uint64_t& S)
 {

@@ -584,25 +584,6 @@ TEST(Edit, BadInput)
     Before.ExpectSame(S.get(), "brush outside");
 }
 
-struct FailingAllocator
-{
-    long Countdown = -1; // allocations left before failing (-1: never fail)
-    long Live = 0;
-    static void* Alloc(size_t Size, size_t Align, void* U)
-    {
-        auto* A = static_cast<FailingAllocator*>(U);
-        if (A->Countdown == 0) return nullptr;
-        if (A->Countdown > 0) --A->Countdown;
-        ++A->Live;
-        size_t Rounded = (Size + Align - 1) / Align * Align;
-        return Align <= alignof(std::max_align_t) ? std::malloc(Size) : std::aligned_alloc(Align, Rounded);
-    }
-    static void Free(void* P, size_t, void* U)
-    {
-        --static_cast<FailingAllocator*>(U)->Live;
-        std::free(P);
-    }
-};
 
 TEST(Edit, AllocationFailureIsAllOrNothing)
 {
@@ -678,55 +659,9 @@ TEST(Edit, AllocationFailureIsAllOrNothing)
 void ChangeTrackingRun(bool Attrs)
 {
     ScenePtr S = Empty(6, Attrs, Attrs);
-    struct MirrorBlock
-    {
-        std::vector<uint32_t> Nodes, Far, Base;
-        std::vector<uint8_t> Recs;
-    };
-    std::vector<MirrorBlock> M;
-    sbr_change_info Info{};
-    std::vector<sbr_block_change> Ch(1 << 16);
-    auto Sync = [&]() {
-        ASSERT_EQ(SBR_TakeChanges(S.get(), Ch.data(), Ch.size(), &Info), SBR_OK) << SBR_GetLastError();
-        M.resize(Info.Blocks);
-        for (uint64_t I = 0; I < Info.ChangedBlocks; ++I)
-        {
-            const sbr_block_change& C = Ch[I];
-            sbr_block_data D{};
-            ASSERT_EQ(SBR_GetBlockData(S.get(), C.Block, &D), SBR_OK);
-            MirrorBlock& B = M[C.Block];
-            B.Nodes.resize(std::max<size_t>(B.Nodes.size(), D.NodeCount));
-            B.Base.resize(std::max<size_t>(B.Base.size(), D.NodeCount));
-            B.Far.resize(std::max<size_t>(B.Far.size(), 2 * size_t(D.FarPtrCount)));
-            B.Recs.resize(std::max<size_t>(B.Recs.size(), D.AttrBytes));
-            for (uint32_t K = C.NodeBegin; K < C.NodeEnd; ++K) { B.Nodes[K] = D.Nodes[K]; B.Base[K] = Attrs ? D.AttrBase[K] : 0; }
-            for (uint32_t K = C.FarPtrBegin; K < C.FarPtrEnd; ++K) { B.Far[2 * K] = D.FarPtrs[2 * K]; B.Far[2 * K + 1] = D.FarPtrs[2 * K + 1]; }
-            for (uint32_t K = C.AttrBegin; K < C.AttrEnd; ++K) B.Recs[K] = D.AttrRecords[K];
-        }
-    };
-    // Expand the mirror through the layout.
-    std::function<void(uint32_t, uint32_t, int, int, int, int, Grid&)> Walk = [&](uint32_t Bk, uint32_t Sl, int X, int Y, int Z, int Size, Grid& G) {
-        const MirrorBlock& B = M[Bk];
-        uint32_t W = B.Nodes[Sl];
-        uint32_t Occ = sbr::OccupiedMask(W), Leaf = sbr::LeafMask(W);
-        uint32_t CB = Bk, CS = sbr::ChildPtr(W);
-        if (sbr::IsFar(W)) { CB = B.Far[2 * CS]; CS = B.Far[2 * CS + 1]; }
-        int H = Size / 2, Rank = 0, Kid = 0;
-        for (uint32_t I = 0; I < 8; ++I)
-        {
-            if (!(Occ >> I & 1u)) continue;
-            int CX = X + int(I & 1) * H, CY = Y + int(I >> 1 & 1) * H, CZ = Z + int(I >> 2) * H;
-            const uint32_t* Rec = Attrs ? reinterpret_cast<const uint32_t*>(B.Recs.data()) + size_t(B.Base[Sl] + Rank++) * 2 : nullptr;
-            if (Leaf >> I & 1u)
-            {
-                for (int z = CZ; z < CZ + H; ++z)
-                    for (int y = CY; y < CY + H; ++y)
-                        for (int x = CX; x < CX + H; ++x) G.Set(x, y, z, Rec ? Rec[0] : 0u, Rec ? Rec[1] : 0u);
-            }
-            else
-                Walk(CB, CS + Kid++, CX, CY, CZ, H, G);
-        }
-    };
+    ChangeMirror Mirror(Attrs);
+    const sbr_change_info& Info = Mirror.Info;
+    auto Sync = [&]() { Mirror.Sync(S.get()); };
     Sync();
     uint64_t R = 77;
     for (int Round = 0; Round < 24; ++Round)
@@ -756,11 +691,12 @@ void ChangeTrackingRun(bool Attrs)
         Sync();
         ASSERT_EQ(Info.ChangedBlocks > 0, true);
         Grid G(64, Attrs, Attrs);
-        Walk(Info.RootBlock, Info.RootSlot, 0, 0, 0, 64, G);
+        Mirror.Expand(G);
         ASSERT_EQ(Diff(G, Expand(S.get())), "") << "round " << Round;
         // Nothing left to take.
-        ASSERT_EQ(SBR_TakeChanges(S.get(), nullptr, 0, &Info), SBR_OK);
-        EXPECT_EQ(Info.ChangedBlocks, 0u);
+        sbr_change_info Left{};
+        ASSERT_EQ(SBR_TakeChanges(S.get(), nullptr, 0, &Left), SBR_OK);
+        EXPECT_EQ(Left.ChangedBlocks, 0u);
     }
 }
 

@@ -5,11 +5,12 @@
 //     under SkipOutOfRange the entries outside the scene are counted and left out.
 //  2. Sort: the entries' Morton codes, sorted with their array index as the tie-break, so that
 //     the last entry given for a voxel is the one kept (array order: the last single call wins).
-//  3. Apply: one engine pass over the sorted set (VoxelSetShape, per-voxel values in the Painter)
-//     inside ONE transaction, so an allocation failure anywhere leaves the scene as it was.
-//     Derived normals come from the final occupancy: an insert derives them before its pass from
-//     the scene plus the batch, a delete refreshes the neighbours it exposes after its pass (the
-//     remove brush's refresh).
+//  3. Apply, inside ONE transaction, so that an allocation failure anywhere leaves the scene as it
+//     was: in a scene without attributes, one walk of the tree over the sorted codes
+//     (batch_tree.cpp); with attributes, one engine pass over the sorted set (VoxelSetShape,
+//     per-voxel values in the Painter). Derived normals come from the final occupancy: an insert
+//     derives them before its pass from the scene plus the batch, a delete refreshes the
+//     neighbours it exposes after its pass (the remove brush's refresh).
 #include "edit/batch.h"
 #include "edit/shapes.h"
 #include "edit/transaction.h"
@@ -100,6 +101,17 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, Vec<BatchEntry>& Sorted)
     Transact(S, [&](Transaction& T) {
         Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());
     });
+    // A large batch grows far pointer tables by doubling: the changed blocks' tables give back
+    // their spare capacity (where that fails for want of memory, they keep it).
+    if (S.Edit && Keys.size() >= 4096)
+        for (uint32_t Blk : S.Edit->Changed)
+            try
+            {
+                S.Blocks[Blk]->FarPtrs.shrink_to_fit();
+            }
+            catch (const std::bad_alloc&)
+            {
+            }
     return Changed;
 }
 

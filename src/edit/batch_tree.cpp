@@ -5,8 +5,8 @@
 // way is read once however many entries pass through it. An octant the batch reaches where
 // nothing is stored (an insert) or where a coarse leaf is (a delete: the leaf minus the batch's
 // voxels) gets its whole new subtree made from the codes, as the voxel-list build does: a box the
-// codes fill is a leaf at once (insert) or nothing (delete), and a subtree that fits in half a
-// block is laid out in one region at a block's end, in pre-order (its slots are new to the edit:
+// codes fill is a leaf at once (insert) or nothing (delete), and a small subtree is laid out in
+// one region at a block's end, in pre-order (its slots are new to the edit:
 // written directly, no undo entries needed); a larger one takes a sibling array per node from the
 // allocator (allocator.h, through the transaction). On the way back up a node whose eight octants
 // are leaves becomes a leaf of its parent and an emptied node disappears, as after the
@@ -76,9 +76,13 @@ struct GeometryWalk
 
     // Voxels in a box of side 2^H.
     static uint64_t Volume(uint32_t H) { return uint64_t(1) << (3 * H); }
-    // Slots a new subtree of N codes below side 2^H may take (a block with that much room keeps
-    // its sibling arrays on near pointers).
-    static uint32_t Need(size_t N, uint32_t H) { return uint32_t(std::min<uint64_t>(uint64_t(N) * H, kEntriesPerBlock / 2)); }
+    // The largest region a new subtree is laid out in, and the room asked of a block for a larger
+    // subtree's first arrays: small against a block, because a block whose tail cannot take it is
+    // left for a new one (its tail unused until a later edit frees and reuses storage there).
+    static constexpr uint32_t kRegionMax = kEntriesPerBlock / 32 > 16 ? kEntriesPerBlock / 32 : 16;
+    // Slots a new subtree of N codes below side 2^H may take, at most kRegionMax (a block with
+    // that much room keeps its first sibling arrays on near pointers).
+    static uint32_t Need(size_t N, uint32_t H) { return uint32_t(std::min<uint64_t>(uint64_t(N) * H, kRegionMax)); }
 
     // The word of a made node placed in block Blk.
     uint32_t WordOf(uint32_t Blk, const Made& M)
@@ -89,14 +93,14 @@ struct GeometryWalk
     // The node at level L (box side 2^(D - L)) that holds exactly the codes [B, E) (Minus false:
     // below an empty octant an insert reaches) or exactly its box less them (Minus true: a coarse
     // leaf a delete cuts). False when the codes fill the box: the parent stores a leaf (insert)
-    // or nothing (delete). A subtree that fits in half a block is laid out in one region of a
+    // or nothing (delete). A subtree of at most kRegionMax slots is laid out in one region of a
     // block (Lay); a larger one takes a sibling array per node, near Hint.
     bool Build(uint32_t L, size_t B, size_t E, uint32_t Hint, bool Minus, Made& Out)
     {
         const uint32_t H = D - L;
         if (E - B == Volume(H)) return false;
         const uint64_t Bound = uint64_t(E - B) * (H - 1); // stored nodes below: at most one a code a level
-        if (Bound <= kEntriesPerBlock / 2)
+        if (Bound <= kRegionMax)
         {
             const NodeRef Reg = T.TakeRegion(Hint, uint32_t(Bound));
             uint32_t Cursor = Reg.Slot;
@@ -244,40 +248,68 @@ struct GeometryWalk
         if (Word != W) T.SetNode(R, Word);
     }
 
+    // A stored node being edited: its word and masks as they were, its codes split by octant,
+    // and the masks and made children it ends with.
+    struct Visit
+    {
+        NodeRef R;
+        uint32_t W, H, Leaf, Occ, OldNL;
+        NodeRef First;
+        Octants8 Sp;
+        uint32_t NLeaf, NOcc, Created;
+        Made Kid[8];
+        NodeRef ChildAt(uint32_t Bit) const { return NodeRef{First.Blk, First.Slot + PopCount(OldNL & (Bit - 1u))}; }
+    };
+    // Starts editing the stored node R at level L with the codes [B, E).
+    SBR_EDIT_INLINE void Open(NodeRef R, uint32_t L, size_t B, size_t E, Visit& V)
+    {
+        V.R = R;
+        V.W = T.S.Node(R);
+        V.H = D - L;
+        V.Leaf = V.NLeaf = LeafMask(V.W);
+        V.Occ = V.NOcc = OccupiedMask(V.W);
+        V.OldNL = NonLeafMask(V.W);
+        V.First = V.OldNL ? T.S.FirstChildOf(R, V.W) : NodeRef{0, 0};
+        V.Created = 0;
+        SplitByOctant(K, B, E, 3 * (V.H - 1), V.Sp);
+        if (V.OldNL) PrefetchBelow(V.First, V.OldNL, V.Sp.Mask & V.OldNL);
+    }
+    // Ends the edit of V: Gone (all leaves after an insert, empty after a delete) and not the
+    // root, its storage is queued for freeing and the parent takes it over (true); else it takes
+    // its new state where it is.
+    bool Close(const Visit& V, bool Gone, bool Root)
+    {
+        if (V.NLeaf == V.Leaf && V.NOcc == V.Occ) return false;
+        if (Gone && !Root)
+        {
+            FreeBelow(V.R, V.W, V.First);
+            return true;
+        }
+        Update(V.R, V.W, V.First, V.NLeaf, V.NOcc, V.Created, V.Kid);
+        return false;
+    }
+
     // Inserts the codes [B, E) below the stored node R at level L; true when R's eight octants are
     // now leaves (not the root): the parent stores a leaf and R's storage is queued for freeing.
     bool Insert(NodeRef R, uint32_t L, size_t B, size_t E, bool Root)
     {
-        const uint32_t W = T.S.Node(R), H = D - L;
-        const uint32_t Leaf = LeafMask(W), Occ = OccupiedMask(W), OldNL = NonLeafMask(W);
-        const NodeRef First = OldNL ? T.S.FirstChildOf(R, W) : NodeRef{0, 0};
-        Octants8 Sp;
-        SplitByOctant(K, B, E, 3 * (H - 1), Sp);
-        uint32_t NLeaf = Leaf, NOcc = Occ, Created = 0;
-        Made Kid[8];
-        if (OldNL) PrefetchBelow(First, OldNL, Sp.Mask & OldNL);
-        for (uint32_t M = Sp.Mask & ~Leaf; M; M &= M - 1)
+        Visit V;
+        Open(R, L, B, E, V);
+        for (uint32_t M = V.Sp.Mask & ~V.Leaf; M; M &= M - 1)
         {
             const uint32_t I = LowBit32(M), Bit = 1u << I;
-            const size_t Lo = Sp.Lo[I], Hi = Sp.Hi[I];
-            if (Occ & Bit)
+            const size_t Lo = V.Sp.Lo[I], Hi = V.Sp.Hi[I];
+            if (V.Occ & Bit)
             {
-                if (Insert(NodeRef{First.Blk, First.Slot + PopCount(OldNL & (Bit - 1u))}, L + 1, Lo, Hi, false)) NLeaf |= Bit;
+                if (Insert(V.ChildAt(Bit), L + 1, Lo, Hi, false)) V.NLeaf |= Bit;
                 continue;
             }
             Changed += Hi - Lo;
-            NOcc |= Bit;
-            if (H == 1 || !Build(L + 1, Lo, Hi, R.Blk, false, Kid[I])) NLeaf |= Bit;
-            else Created |= Bit;
+            V.NOcc |= Bit;
+            if (V.H == 1 || !Build(L + 1, Lo, Hi, R.Blk, false, V.Kid[I])) V.NLeaf |= Bit;
+            else V.Created |= Bit;
         }
-        if (NLeaf == Leaf && NOcc == Occ) return false;
-        if (!Root && NLeaf == 0xFFu)
-        {
-            FreeBelow(R, W, First);
-            return true;
-        }
-        Update(R, W, First, NLeaf, NOcc, Created, Kid);
-        return false;
+        return Close(V, V.NLeaf == 0xFFu, Root);
     }
 
     // Delete for the one code K[B] below the stored node R (not the root) at level L, without the
@@ -327,37 +359,23 @@ struct GeometryWalk
     // the root): the parent clears the octant and R's storage is queued for freeing.
     bool Delete(NodeRef R, uint32_t L, size_t B, size_t E, bool Root)
     {
-        const uint32_t W = T.S.Node(R), H = D - L;
-        const uint32_t Leaf = LeafMask(W), Occ = OccupiedMask(W), OldNL = NonLeafMask(W);
-        const NodeRef First = OldNL ? T.S.FirstChildOf(R, W) : NodeRef{0, 0};
-        Octants8 Sp;
-        SplitByOctant(K, B, E, 3 * (H - 1), Sp);
-        uint32_t NLeaf = Leaf, NOcc = Occ, Created = 0;
-        Made Kid[8];
-        if (OldNL) PrefetchBelow(First, OldNL, Sp.Mask & OldNL);
-        for (uint32_t M = Sp.Mask & Occ; M; M &= M - 1)
+        Visit V;
+        Open(R, L, B, E, V);
+        for (uint32_t M = V.Sp.Mask & V.Occ; M; M &= M - 1)
         {
             const uint32_t I = LowBit32(M), Bit = 1u << I;
-            const size_t Lo = Sp.Lo[I], Hi = Sp.Hi[I];
-            if (!(Leaf & Bit))
+            const size_t Lo = V.Sp.Lo[I], Hi = V.Sp.Hi[I];
+            if (!(V.Leaf & Bit))
             {
-                const NodeRef C{First.Blk, First.Slot + PopCount(OldNL & (Bit - 1u))};
-                if (Hi - Lo == 1 ? DeleteOne(C, L + 1, Lo) : Delete(C, L + 1, Lo, Hi, false)) NOcc &= ~Bit;
+                if (Hi - Lo == 1 ? DeleteOne(V.ChildAt(Bit), L + 1, Lo) : Delete(V.ChildAt(Bit), L + 1, Lo, Hi, false)) V.NOcc &= ~Bit;
                 continue;
             }
             Changed += Hi - Lo; // a leaf holds every voxel of its box
-            NLeaf &= ~Bit;
-            if (H == 1 || !Build(L + 1, Lo, Hi, R.Blk, true, Kid[I])) NOcc &= ~Bit;
-            else Created |= Bit;
+            V.NLeaf &= ~Bit;
+            if (V.H == 1 || !Build(L + 1, Lo, Hi, R.Blk, true, V.Kid[I])) V.NOcc &= ~Bit;
+            else V.Created |= Bit;
         }
-        if (NLeaf == Leaf && NOcc == Occ) return false;
-        if (!Root && !NOcc)
-        {
-            FreeBelow(R, W, First);
-            return true;
-        }
-        Update(R, W, First, NLeaf, NOcc, Created, Kid);
-        return false;
+        return Close(V, !V.NOcc, Root);
     }
 };
 

@@ -67,8 +67,8 @@ void Transaction::Clear()
     E.Log.clear();
     E.Snaps.clear();
     E.Frees.clear();
-    if (E.Log.capacity() > (size_t(1) << 16)) Vec<EditState::LogEntry>(HookAllocator<EditState::LogEntry>(&S.Mem)).swap(E.Log);
-    if (E.Frees.capacity() > (size_t(1) << 16)) Vec<EditState::Pending>(HookAllocator<EditState::Pending>(&S.Mem)).swap(E.Frees);
+    if (E.Log.capacity() > (size_t(1) << 12)) Vec<EditState::LogEntry>(HookAllocator<EditState::LogEntry>(&S.Mem)).swap(E.Log);
+    if (E.Frees.capacity() > (size_t(1) << 12)) Vec<EditState::Pending>(HookAllocator<EditState::Pending>(&S.Mem)).swap(E.Frees);
 }
 
 void Transaction::Rollback() noexcept

@@ -179,7 +179,7 @@ struct Transaction
         TryNodes(B, K, R);
         return R;
     }
-    // A region of K node slots (up to half a block) at the end of one block, for a new subtree
+    // A region of K node slots (a small part of a block) at the end of one block, for a new subtree
     // the caller lays out itself: in block Hint if its tail has room, else in the block new runs
     // go to, else in a new block. Its slots are new to the edit (past the block's snapshot), so
     // the caller writes them directly, without undo entries; EndRegion gives back the unused end
