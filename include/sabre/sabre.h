@@ -420,15 +420,18 @@ SBR_API sbr_result SBR_SetEditOptions(sbr_svo* Scene, const sbr_edit_options* Op
  * Zero-initialise it: later versions add arrays (user channels) whose NULL means "none given". */
 typedef struct sbr_voxel_values
 {
-    const uint32_t* Colours; /* RGBA8 (SBR_PackColour); NULL: insert gives opaque white, paint
-                                leaves colours as they are */
+    const uint32_t* Colours; /* RGBA8 (SBR_PackColour; 0 reads as opaque white, as for
+                                SBR_InsertVoxel); NULL: insert gives opaque white, paint leaves
+                                colours as they are */
     const sbrv3* Normals;    /* NULL, or a zero normal in it: derived as for SBR_InsertVoxel
                                 (insert); left as they are (paint) */
 } sbr_voxel_values;
 
 typedef struct sbr_batch_options
 {
-    uint32_t Threads;        /* worker threads (0: all hardware threads; at most SBR_MAX_THREADS) */
+    uint32_t Threads;        /* worker threads (0: all hardware threads; at most SBR_MAX_THREADS):
+                                SBR_QueryVoxels spreads its entries over them; the edits run on
+                                the calling thread */
     uint32_t SkipOutOfRange; /* 1: entries outside the scene are skipped and counted instead of
                                 failing the call */
 } sbr_batch_options;
@@ -436,7 +439,8 @@ typedef struct sbr_batch_options
 typedef struct sbr_batch_result
 {
     uint64_t VoxelsChanged;  /* distinct voxels whose occupancy changed (insert, delete) or whose
-                                attributes were rewritten (paint) */
+                                attributes were rewritten (paint: the occupied ones among the
+                                entries, when the scene has an attribute the call gives) */
     uint64_t EntriesSkipped; /* entries skipped under SkipOutOfRange */
 } sbr_batch_result;
 
