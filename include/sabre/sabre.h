@@ -27,11 +27,13 @@
  *   scene). Different scenes may then be used from different threads freely.
  * - Readers of one scene may run concurrently with each other, from any number of threads, while
  *   no writer of that scene runs: SBR_GetSceneInfo, SBR_GetSceneStats, SBR_ValidateScene,
- *   SBR_QueryVoxel, SBR_WorldToVoxel, SBR_GetOccupiedBounds, SBR_CastRay, SBR_GetNearestLeafSlot,
- *   SBR_GetNearestFreeSlot, SBR_RenderImageCPU, SBR_GetEditStats and SBR_GetBlockData.
+ *   SBR_QueryVoxel, SBR_QueryVoxels, SBR_WorldToVoxel, SBR_GetOccupiedBounds, SBR_CastRay,
+ *   SBR_GetNearestLeafSlot, SBR_GetNearestFreeSlot, SBR_RenderImageCPU, SBR_GetEditStats and
+ *   SBR_GetBlockData.
  * - Writers of one scene need it to themselves (no other call on that scene at the same time):
- *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_ApplyBrush, SBR_SetEditOptions,
- *   SBR_CompactScene(WithOptions), SBR_TakeChanges and SBR_DestroyScene.
+ *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_InsertVoxels, SBR_DeleteVoxels, SBR_PaintVoxels,
+ *   SBR_ApplyBrush, SBR_SetEditOptions, SBR_CompactScene(WithOptions), SBR_TakeChanges and
+ *   SBR_DestroyScene.
  * - Samplers passed to SBR_CreateScene may be called from several threads at once (set
  *   sbr_scene_desc.Threads = 1 to avoid that); they must not modify shared state unsynchronised.
  *   Allocator hooks may likewise be called from the library's worker threads at once.
@@ -418,15 +420,18 @@ SBR_API sbr_result SBR_SetEditOptions(sbr_svo* Scene, const sbr_edit_options* Op
  * Zero-initialise it: later versions add arrays (user channels) whose NULL means "none given". */
 typedef struct sbr_voxel_values
 {
-    const uint32_t* Colours; /* RGBA8 (SBR_PackColour); NULL: insert gives opaque white, paint
-                                leaves colours as they are */
+    const uint32_t* Colours; /* RGBA8 (SBR_PackColour; 0 reads as opaque white, as for
+                                SBR_InsertVoxel); NULL: insert gives opaque white, paint leaves
+                                colours as they are */
     const sbrv3* Normals;    /* NULL, or a zero normal in it: derived as for SBR_InsertVoxel
                                 (insert); left as they are (paint) */
 } sbr_voxel_values;
 
 typedef struct sbr_batch_options
 {
-    uint32_t Threads;        /* worker threads (0: all hardware threads; at most SBR_MAX_THREADS) */
+    uint32_t Threads;        /* worker threads (0: all hardware threads; at most SBR_MAX_THREADS):
+                                SBR_QueryVoxels spreads its entries over them; the edits run on
+                                the calling thread */
     uint32_t SkipOutOfRange; /* 1: entries outside the scene are skipped and counted instead of
                                 failing the call */
 } sbr_batch_options;
@@ -434,7 +439,8 @@ typedef struct sbr_batch_options
 typedef struct sbr_batch_result
 {
     uint64_t VoxelsChanged;  /* distinct voxels whose occupancy changed (insert, delete) or whose
-                                attributes were rewritten (paint) */
+                                attributes were rewritten (paint: the occupied ones among the
+                                entries, when the scene has an attribute the call gives) */
     uint64_t EntriesSkipped; /* entries skipped under SkipOutOfRange */
 } sbr_batch_result;
 

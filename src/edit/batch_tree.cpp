@@ -1,0 +1,400 @@
+// Batch inserts and deletes in scenes without attributes: one walk of the tree over the batch's
+// sorted Morton codes, inside the caller's transaction (batch.h).
+//
+// At each stored node the sorted codes split by their octant digit, so every stored node on the
+// way is read once however many entries pass through it. An octant the batch reaches where
+// nothing is stored (an insert) or where a coarse leaf is (a delete: the leaf minus the batch's
+// voxels) gets its whole new subtree made from the codes, as the voxel-list build does: a box the
+// codes fill is a leaf at once (insert) or nothing (delete), and a small subtree is laid out in
+// one region at a block's end, in pre-order (its slots are new to the edit:
+// written directly, no undo entries needed); a larger one takes a sibling array per node from the
+// allocator (allocator.h, through the transaction). On the way back up a node whose eight octants
+// are leaves becomes a leaf of its parent and an emptied node disappears, as after the
+// single-voxel calls; a node whose set of stored children changes gets a new sibling array (moved
+// children re-encoded for its block) and the old one is queued for freeing. Every write to storage
+// that existed before goes through the transaction, so a failure anywhere rolls the whole batch
+// back.
+#include "edit/batch.h"
+#include "edit/transaction.h"
+
+#include <algorithm>
+
+namespace sbr {
+
+namespace {
+
+// The octant ranges of the sorted codes [B, E) of one node: octant I holds [Lo[I], Hi[I]) (set
+// for the octants of Mask only), its digit being bits [Shift, Shift + 3). Small ranges by a scan
+// (one code, the common case deep in the tree, at once), large ones by binary search per digit.
+struct Octants8
+{
+    size_t Lo[8], Hi[8];
+    uint32_t Mask;
+};
+
+SBR_EDIT_INLINE void SplitByOctant(const uint64_t* K, size_t B, size_t E, uint32_t Shift, Octants8& Out)
+{
+    if (E - B <= 32)
+    {
+        uint32_t Mask = 0;
+        for (size_t I = B; I < E; ++I)
+        {
+            const uint32_t D = uint32_t(K[I] >> Shift) & 7u;
+            if (!(Mask >> D & 1u)) Out.Lo[D] = I;
+            Mask |= 1u << D;
+            Out.Hi[D] = I + 1;
+        }
+        Out.Mask = Mask;
+        return;
+    }
+    const uint64_t Base = K[B] >> Shift >> 3 << 3 << Shift; // the node's corner (codes share the bits above)
+    size_t Start = B;
+    Out.Mask = 0;
+    for (uint32_t D = 0; D < 8; ++D)
+    {
+        const size_t End = D == 7 ? E : size_t(std::lower_bound(K + Start, K + E, Base | uint64_t(D + 1) << Shift) - K);
+        Out.Lo[D] = Start;
+        Out.Hi[D] = End;
+        Out.Mask |= uint32_t(End > Start) << D;
+        Start = End;
+    }
+}
+
+// A node the batch makes, not stored yet: its masks and, when it has stored children, their run.
+struct Made
+{
+    uint32_t Leaf, Occ;
+    NodeRef Kids;
+};
+
+struct GeometryWalk
+{
+    Transaction& T;
+    const uint64_t* K;
+    const uint32_t D; // MaxDepth
+    uint64_t Changed = 0;
+
+    // Voxels in a box of side 2^H.
+    static uint64_t Volume(uint32_t H) { return uint64_t(1) << (3 * H); }
+    // The largest region a new subtree is laid out in, and the room asked of a block for a larger
+    // subtree's first arrays: small against a block, because a block whose tail cannot take it is
+    // left for a new one (its tail unused until a later edit frees and reuses storage there).
+    static constexpr uint32_t kRegionMax = kEntriesPerBlock / 32 > 16 ? kEntriesPerBlock / 32 : 16;
+    // Slots a new subtree of N codes below side 2^H may take, at most kRegionMax (a block with
+    // that much room keeps its first sibling arrays on near pointers).
+    static uint32_t Need(size_t N, uint32_t H) { return uint32_t(std::min<uint64_t>(uint64_t(N) * H, kRegionMax)); }
+
+    // The word of a made node placed in block Blk.
+    uint32_t WordOf(uint32_t Blk, const Made& M)
+    {
+        return M.Occ & ~M.Leaf & 0xFFu ? T.Encode(Blk, M.Leaf, M.Occ, M.Kids, kNone) : MakeNode(M.Leaf, M.Occ, 0, false);
+    }
+
+    // The node at level L (box side 2^(D - L)) that holds exactly the codes [B, E) (Minus false:
+    // below an empty octant an insert reaches) or exactly its box less them (Minus true: a coarse
+    // leaf a delete cuts). False when the codes fill the box: the parent stores a leaf (insert)
+    // or nothing (delete). A subtree of at most kRegionMax slots is laid out in one region of a
+    // block (Lay); a larger one takes a sibling array per node, near Hint.
+    bool Build(uint32_t L, size_t B, size_t E, uint32_t Hint, bool Minus, Made& Out)
+    {
+        const uint32_t H = D - L;
+        if (E - B == Volume(H)) return false;
+        const uint64_t Bound = uint64_t(E - B) * (H - 1); // stored nodes below: at most one a code a level
+        if (Bound <= kRegionMax)
+        {
+            const NodeRef Reg = T.TakeRegion(Hint, uint32_t(Bound));
+            uint32_t Cursor = Reg.Slot;
+            Lay(L, B, E, Minus, Reg.Blk, T.S.Blocks[Reg.Blk]->Entries, Cursor, Out);
+            T.EndRegion(Reg, uint32_t(Bound), Cursor - Reg.Slot);
+            return true;
+        }
+        const uint32_t Blk = T.BranchBlock(Hint, Need(E - B, H));
+        Octants8 Sp;
+        SplitByOctant(K, B, E, 3 * (H - 1), Sp);
+        Made Kid[8];
+        uint32_t Done = Sp.Mask; // octants the codes fill
+        for (uint32_t M = Sp.Mask; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            if (Build(L + 1, Sp.Lo[I], Sp.Hi[I], Blk, Minus, Kid[I])) Done &= ~(1u << I);
+        }
+        Masks(Sp.Mask, Done, Minus, Out);
+        const uint32_t NL = Sp.Mask & ~Done; // made children
+        if (!NL) return true;
+        const uint32_t N = PopCount(NL);
+        const NodeRef Arr = T.AllocNodes(Blk, N);
+        uint32_t Words[8], Rank = 0;
+        for (uint32_t M = NL; M; M &= M - 1) Words[Rank++] = WordOf(Arr.Blk, Kid[LowBit32(M)]);
+        T.SetNodes(Arr, Words, N);
+        Out.Kids = Arr;
+        return true;
+    }
+    // A made node's masks: Mask, the octants with codes; Done, those the codes fill.
+    static void Masks(uint32_t Mask, uint32_t Done, bool Minus, Made& Out)
+    {
+        Out.Occ = Minus ? 0xFFu & ~Done : Mask;
+        Out.Leaf = Minus ? 0xFFu & ~Mask : Done;
+        Out.Kids = NodeRef{0, 0};
+    }
+    // Lay for one code below a node of side 2^H: a chain of nodes with one stored child each,
+    // the voxel a leaf of the last (Minus: the box less that voxel, seven leaves a level).
+    void LayOne(uint32_t H, uint64_t Code, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t& Cursor, Made& Out)
+    {
+        // A chain node's masks, given the octant that continues the chain (or holds the voxel).
+        auto MasksOf = [Minus](uint32_t Bit, bool Last, uint32_t& Leaf, uint32_t& Occ) {
+            Occ = Minus && Last ? 0xFFu & ~Bit : Minus ? 0xFFu : Bit;
+            Leaf = Minus ? 0xFFu & ~Bit : Last ? Bit : 0u;
+        };
+        MasksOf(1u << (uint32_t(Code >> (3 * (H - 1))) & 7u), H == 1, Out.Leaf, Out.Occ);
+        Out.Kids = NodeRef{Blk, Cursor};
+        for (uint32_t Level = H - 1; Level >= 1; --Level) // the node below, of side 2^Level, at slot Cursor
+        {
+            uint32_t Leaf, Occ;
+            MasksOf(1u << (uint32_t(Code >> (3 * (Level - 1))) & 7u), Level == 1, Leaf, Occ);
+            const uint32_t Slot = Cursor++;
+            Words[Slot] = MakeNode(Leaf, Occ, Level > 1 ? Cursor : 0u, false);
+        }
+    }
+
+    // Build's node (whose box the codes do not fill) with its subtree laid out in block Blk from
+    // slot Cursor on, in pre-order: each node's sibling array, then its children's subtrees in
+    // octant order (so a later walk down the subtree reads forward). Cursor ends past the last.
+    void Lay(uint32_t L, size_t B, size_t E, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t& Cursor, Made& Out)
+    {
+        const uint32_t H = D - L;
+        if (E - B == 1) return LayOne(H, K[B], Minus, Blk, Words, Cursor, Out);
+        Octants8 Sp;
+        SplitByOctant(K, B, E, 3 * (H - 1), Sp);
+        uint32_t Done = Sp.Mask;
+        if (H > 1)
+            for (uint32_t M = Sp.Mask; M; M &= M - 1)
+            {
+                const uint32_t I = LowBit32(M);
+                if (Sp.Hi[I] - Sp.Lo[I] != Volume(H - 1)) Done &= ~(1u << I);
+            }
+        Masks(Sp.Mask, Done, Minus, Out);
+        const uint32_t NL = Sp.Mask & ~Done;
+        if (!NL) return;
+        const uint32_t Arr = Cursor;
+        Cursor += PopCount(NL);
+        Out.Kids = NodeRef{Blk, Arr};
+        uint32_t Rank = 0;
+        for (uint32_t M = NL; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            Made C;
+            Lay(L + 1, Sp.Lo[I], Sp.Hi[I], Minus, Blk, Words, Cursor, C);
+            Words[Arr + Rank++] = MakeNode(C.Leaf, C.Occ, C.Occ & ~C.Leaf & 0xFFu ? C.Kids.Slot : 0u, false);
+        }
+    }
+
+    // The stored children of octants Visit (a sibling array at First, stored octants NL) are about
+    // to be walked one after the other: their own sibling arrays are fetched now, so that their
+    // cache misses overlap instead of following one another.
+    void PrefetchBelow(NodeRef First, uint32_t NL, uint32_t Visit) const
+    {
+        if (!(Visit & (Visit - 1))) return; // one child: nothing to overlap
+        const Block* B = T.S.Blocks[First.Blk];
+        for (uint32_t M = Visit; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M), W = B->Entries[First.Slot + PopCount(NL & ((1u << I) - 1u))];
+            if (NonLeafMask(W) && !IsFar(W)) SBR_PREFETCH(&B->Entries[ChildPtr(W)]);
+        }
+    }
+
+    // Queues the storage of the stored node R (word W) below its own slot: its sibling array
+    // (whose nodes' storage the walk freed already) and its far pointer.
+    void FreeBelow(NodeRef R, uint32_t W, NodeRef First)
+    {
+        const uint32_t NL = NonLeafMask(W);
+        if (!NL) return;
+        T.FreeLater(kFreeNodes, First.Blk, First.Slot, PopCount(NL));
+        if (IsFar(W)) T.FreeLater(kFreeFar, R.Blk, ChildPtr(W), 1);
+    }
+
+    // The stored node R (word W, first child First) takes its new masks; NL's children are its
+    // stored ones kept (moved when the array moves) and the made ones (Created, Kid).
+    void Update(NodeRef R, uint32_t W, NodeRef First, uint32_t NLeaf, uint32_t NOcc, uint32_t Created, const Made* Kid)
+    {
+        const uint32_t OldNL = NonLeafMask(W), NL = NOcc & ~NLeaf & 0xFFu;
+        uint32_t Word;
+        if (NL == OldNL) // same stored children, same run
+            Word = (W & ~uint32_t(SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK)) | MakeNode(NLeaf, NOcc, 0, false);
+        else
+        {
+            const uint32_t OldFar = IsFar(W) && OldNL ? ChildPtr(W) : kNone;
+            NodeRef Arr{0, 0};
+            if (NL)
+            {
+                const uint32_t N = PopCount(NL);
+                Arr = T.AllocNodes(R.Blk, N);
+                uint32_t Words[8], Rank = 0;
+                for (uint32_t M = NL; M; M &= M - 1)
+                {
+                    const uint32_t I = LowBit32(M);
+                    Words[Rank++] = Created >> I & 1u ? WordOf(Arr.Blk, Kid[I])
+                                                      : T.MovedWord(NodeRef{First.Blk, First.Slot + PopCount(OldNL & ((1u << I) - 1u))}, Arr.Blk);
+                }
+                T.SetNodes(Arr, Words, N);
+            }
+            if (OldNL) T.FreeLater(kFreeNodes, First.Blk, First.Slot, PopCount(OldNL));
+            if (NL) Word = T.Encode(R.Blk, NLeaf, NOcc, Arr, OldFar);
+            else
+            {
+                if (OldFar != kNone) T.FreeLater(kFreeFar, R.Blk, OldFar, 1);
+                Word = MakeNode(NLeaf, NOcc, 0, false);
+            }
+        }
+        if (Word != W) T.SetNode(R, Word);
+    }
+
+    // A stored node being edited: its word and masks as they were, its codes split by octant,
+    // and the masks and made children it ends with.
+    struct Visit
+    {
+        NodeRef R;
+        uint32_t W, H, Leaf, Occ, OldNL;
+        NodeRef First;
+        Octants8 Sp;
+        uint32_t NLeaf, NOcc, Created;
+        Made Kid[8];
+        NodeRef ChildAt(uint32_t Bit) const { return NodeRef{First.Blk, First.Slot + PopCount(OldNL & (Bit - 1u))}; }
+    };
+    // Starts editing the stored node R at level L with the codes [B, E).
+    SBR_EDIT_INLINE void Open(NodeRef R, uint32_t L, size_t B, size_t E, Visit& V)
+    {
+        V.R = R;
+        V.W = T.S.Node(R);
+        V.H = D - L;
+        V.Leaf = V.NLeaf = LeafMask(V.W);
+        V.Occ = V.NOcc = OccupiedMask(V.W);
+        V.OldNL = NonLeafMask(V.W);
+        V.First = V.OldNL ? T.S.FirstChildOf(R, V.W) : NodeRef{0, 0};
+        V.Created = 0;
+        SplitByOctant(K, B, E, 3 * (V.H - 1), V.Sp);
+        if (V.OldNL) PrefetchBelow(V.First, V.OldNL, V.Sp.Mask & V.OldNL);
+    }
+    // Ends the edit of V: Gone (all leaves after an insert, empty after a delete) and not the
+    // root, its storage is queued for freeing and the parent takes it over (true); else it takes
+    // its new state where it is.
+    bool Close(const Visit& V, bool Gone, bool Root)
+    {
+        if (V.NLeaf == V.Leaf && V.NOcc == V.Occ) return false;
+        if (Gone && !Root)
+        {
+            FreeBelow(V.R, V.W, V.First);
+            return true;
+        }
+        Update(V.R, V.W, V.First, V.NLeaf, V.NOcc, V.Created, V.Kid);
+        return false;
+    }
+
+    // Inserts the codes [B, E) below the stored node R at level L; true when R's eight octants are
+    // now leaves (not the root): the parent stores a leaf and R's storage is queued for freeing.
+    bool Insert(NodeRef R, uint32_t L, size_t B, size_t E, bool Root)
+    {
+        Visit V;
+        Open(R, L, B, E, V);
+        for (uint32_t M = V.Sp.Mask & ~V.Leaf; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M), Bit = 1u << I;
+            const size_t Lo = V.Sp.Lo[I], Hi = V.Sp.Hi[I];
+            if (V.Occ & Bit)
+            {
+                if (Insert(V.ChildAt(Bit), L + 1, Lo, Hi, false)) V.NLeaf |= Bit;
+                continue;
+            }
+            Changed += Hi - Lo;
+            V.NOcc |= Bit;
+            if (V.H == 1 || !Build(L + 1, Lo, Hi, R.Blk, false, V.Kid[I])) V.NLeaf |= Bit;
+            else V.Created |= Bit;
+        }
+        return Close(V, V.NLeaf == 0xFFu, Root);
+    }
+
+    // Delete for the one code K[B] below the stored node R (not the root) at level L, without the
+    // split per node: down the stored nodes to the leaf that holds the voxel, then up, freeing
+    // the nodes it empties, to the lowest one that keeps something, which alone is rewritten. A
+    // coarse leaf on the way (a split) goes to Delete.
+    bool DeleteOne(NodeRef R, uint32_t L, size_t B)
+    {
+        const uint64_t Code = K[B];
+        struct Step
+        {
+            NodeRef Ref, First;
+            uint32_t Word, Bit;
+        } Path[SBR_MAX_DEPTH];
+        uint32_t N = 0;
+        for (NodeRef Cur = R;;)
+        {
+            const uint32_t W = T.S.Node(Cur), H = D - L - N, Bit = 1u << (uint32_t(Code >> (3 * (H - 1))) & 7u);
+            if (!(OccupiedMask(W) & Bit)) return false; // empty already
+            const bool Leaf = LeafMask(W) & Bit;
+            if (Leaf && H > 1) return Delete(R, L, B, B + 1, false);
+            const uint32_t NL = NonLeafMask(W);
+            const NodeRef First = NL ? T.S.FirstChildOf(Cur, W) : NodeRef{0, 0};
+            Path[N++] = Step{Cur, First, W, Bit};
+            if (Leaf) break;
+            Cur = NodeRef{First.Blk, First.Slot + PopCount(NL & (Bit - 1u))};
+        }
+        Changed += 1;
+        // Up from the node whose voxel goes: a node left empty is freed and leaves its parent's
+        // octant empty; the first that keeps something is rewritten.
+        for (uint32_t I = N; I-- > 0;)
+        {
+            const Step& P = Path[I];
+            const uint32_t Occ = OccupiedMask(P.Word) & ~P.Bit;
+            if (!Occ)
+            {
+                FreeBelow(P.Ref, P.Word, P.First);
+                continue;
+            }
+            Update(P.Ref, P.Word, P.First, LeafMask(P.Word) & ~P.Bit, Occ, 0, nullptr);
+            return false;
+        }
+        return true; // R itself is empty
+    }
+
+    // Deletes the codes [B, E) below the stored node R at level L; true when R is now empty (not
+    // the root): the parent clears the octant and R's storage is queued for freeing.
+    bool Delete(NodeRef R, uint32_t L, size_t B, size_t E, bool Root)
+    {
+        Visit V;
+        Open(R, L, B, E, V);
+        for (uint32_t M = V.Sp.Mask & V.Occ; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M), Bit = 1u << I;
+            const size_t Lo = V.Sp.Lo[I], Hi = V.Sp.Hi[I];
+            if (!(V.Leaf & Bit))
+            {
+                if (Hi - Lo == 1 ? DeleteOne(V.ChildAt(Bit), L + 1, Lo) : Delete(V.ChildAt(Bit), L + 1, Lo, Hi, false)) V.NOcc &= ~Bit;
+                continue;
+            }
+            Changed += Hi - Lo; // a leaf holds every voxel of its box
+            V.NLeaf &= ~Bit;
+            if (V.H == 1 || !Build(L + 1, Lo, Hi, R.Blk, true, V.Kid[I])) V.NOcc &= ~Bit;
+            else V.Created |= Bit;
+        }
+        return Close(V, !V.NOcc, Root);
+    }
+};
+
+} // namespace
+
+uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N)
+{
+    if (!N) return 0;
+    GeometryWalk Wk{T, Keys, T.S.MaxDepth};
+    Wk.Insert(T.S.Root, 0, 0, N, true);
+    return Wk.Changed;
+}
+
+uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N)
+{
+    if (!N) return 0;
+    GeometryWalk Wk{T, Keys, T.S.MaxDepth};
+    Wk.Delete(T.S.Root, 0, 0, N, true);
+    return Wk.Changed;
+}
+
+} // namespace sbr
