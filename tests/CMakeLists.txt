@@ -14,6 +14,7 @@ foreach(_t import import_tiny)
   target_compile_definitions(${_t} PRIVATE SABRE_MESH_DIR="${PROJECT_SOURCE_DIR}/../shared/data/meshes")
 endforeach()
 sabre_add_test(edit SOURCES edit_test.cpp LABELS unit)
+sabre_add_test(region SOURCES region_test.cpp LABELS unit) # SBR_CopyRegion, SBR_PasteRegion
 sabre_add_test(edit_slow SOURCES edit_slow_test.cpp LABELS slow)
 sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
 sabre_add_test(io SOURCES io_test.cpp LABELS unit)

@@ -28,9 +28,10 @@
  * - Readers of one scene may run concurrently with each other, from any number of threads, while
  *   no writer of that scene runs: SBR_GetSceneInfo, SBR_GetSceneStats, SBR_ValidateScene,
  *   SBR_QueryVoxel, SBR_WorldToVoxel, SBR_GetOccupiedBounds, SBR_CastRay, SBR_GetNearestLeafSlot,
- *   SBR_GetNearestFreeSlot, SBR_RenderImageCPU, SBR_GetEditStats and SBR_GetBlockData.
+ *   SBR_GetNearestFreeSlot, SBR_RenderImageCPU, SBR_GetEditStats, SBR_GetBlockData and
+ *   SBR_CopyRegion (and SBR_PasteRegion of its Source).
  * - Writers of one scene need it to themselves (no other call on that scene at the same time):
- *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_ApplyBrush, SBR_SetEditOptions,
+ *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_ApplyBrush, SBR_PasteRegion, SBR_SetEditOptions,
  *   SBR_CompactScene(WithOptions), SBR_TakeChanges and SBR_DestroyScene.
  * - Samplers passed to SBR_CreateScene may be called from several threads at once (set
  *   sbr_scene_desc.Threads = 1 to avoid that); they must not modify shared state unsynchronised.
@@ -471,10 +472,14 @@ SBR_API sbr_result SBR_QueryVoxels(const sbr_svo* Scene, const sbr_ivec3* Voxels
  * Regions: copy a box of voxels into a scene of its own, paste a scene into another
  * ------------------------------------------------------------------------------------------- */
 /* A new scene holding the voxels and attributes of the box [Min, Max] (inclusive voxel
- * coordinates of Scene, any size and position inside it, clipped to the scene): voxel Min of
- * Scene is voxel (0,0,0) of *OutRegion, whose depth is the least that holds the box, whose voxel
- * size and attribute set are Scene's, and which remembers the box's extent (the region a
- * replace-paste overwrites). Aligned octants are copied as whole subtrees. */
+ * coordinates of Scene, any size and position, clipped to the scene): voxel Min of Scene (once
+ * clipped) is voxel (0,0,0) of *OutRegion, whose depth is the least that holds the box, whose
+ * voxel size, attribute set and allocator are Scene's, whose origin is where Min lies in Scene's
+ * world, and which remembers the box's extent (the region a replace-paste overwrites; kept by
+ * edits and compaction, not by scene files: a saved region loads as its whole cube). Octants
+ * that line up with Scene's are copied as whole subtrees. SBR_ERROR_INVALID_ARGUMENT when Min
+ * is above Max on an axis, SBR_ERROR_OUT_OF_RANGE when the box meets no voxel of Scene. Scene
+ * is only read. */
 SBR_API sbr_result SBR_CopyRegion(const sbr_svo* Scene, sbr_ivec3 Min, sbr_ivec3 Max, sbr_svo** OutRegion);
 
 typedef enum sbr_paste_mode
@@ -492,9 +497,15 @@ typedef struct sbr_paste_result
 } sbr_paste_result;
 
 /* Paste Source into Scene with Source's voxel (0,0,0) at Scene's voxel Offset (any integer
- * offset; what falls outside Scene is clipped). Source's extent is the one SBR_CopyRegion gave it
- * (a scene not made by it: its whole cube). Attributes Source lacks get Scene's defaults; those
- * Scene lacks are dropped. All or nothing, changes tracked. OutResult is optional. */
+ * offset, in voxels: the two scenes' voxel sizes and origins are not consulted; what falls
+ * outside Scene is clipped). Source's extent is the one SBR_CopyRegion gave it (a scene not made
+ * by it: its whole cube). Attributes Source lacks get Scene's defaults (colour white, as
+ * SBR_InsertVoxel gives without one; normal +Y); those Scene lacks are dropped. Octants that line
+ * up are compared and, where they differ, copied as whole subtrees. Where the paste removes
+ * voxels (replace, subtract) in a scene that keeps exposed normals (sbr_edit_options), their
+ * occupied face neighbours get derived normals as after a remove brush, except, for a replace,
+ * those inside the pasted extent (they take Source's). Coarse leaves merge as after single
+ * edits. All or nothing, changes tracked. Source must not be Scene. OutResult is optional. */
 SBR_API sbr_result SBR_PasteRegion(sbr_svo* Scene, const sbr_svo* Source, sbr_ivec3 Offset,
                                    sbr_paste_mode Mode, sbr_paste_result* OutResult);
 

@@ -51,6 +51,9 @@ struct sbr_svo
     uint32_t NormalOffset = 0;  // byte offset of the normal channel in a record
     sbr::NodeRef Root{0, 0};
     uint32_t RootAttr[2] = {0, 0}; // colour and normal of the whole scene (LOD at the root)
+    // The voxels [0, Extent) a region made by SBR_CopyRegion holds (the part a replace-paste of it
+    // overwrites); 0 on every axis: the whole cube. Edits and compaction keep it; files do not.
+    uint32_t Extent[3] = {0, 0, 0};
     sbr::Vec<sbr::Block*> Blocks;
     struct Arena
     {

@@ -3,6 +3,9 @@
 // template over the shape so that the shape's per-node questions and the transaction's setters
 // compile into the recursion; RunShape and RunBrush are its only entry points, instantiated here
 // for each shape.
+// size-limit: one class template, the engine's recursive pass; its steps (covered, cut and
+// copied octants, collapse, storage) share the pass's state and inline into the recursion.
+#include "edit/region.h"
 #include "edit/shapes.h"
 #include "edit/transaction.h"
 
@@ -336,6 +339,12 @@ struct Engine
             const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
             const Cls C = Class[I];
             if (C == kOutside) continue;
+            if constexpr (CopiesSubtrees<Shape>)
+                if (C == kCopy && (Sh.CopyOver || !(W.Occ >> I & 1u)))
+                {
+                    EditCopied(W, N, Kid[I], I, Level, CX, CY, CZ, H, ChildHint);
+                    continue;
+                } // else cut: descended into below
             if (C == kCovered && (P.Operation != kPaint || (W.Leaf >> I & 1u) || !(W.Occ >> I & 1u)))
                 EditCovered(W, N, I, Level, CX, CY, CZ, H);
             else // cut, or a stored node a paint covers
@@ -386,6 +395,7 @@ struct Engine
         {
             const VoxelAttrs NV = T.Attrs ? P.Apply(Old, CX, CY, CZ, H) : VoxelAttrs{};
             if (Occ && Leaf && NV == Old) return;
+            if (P.ExactCount && Occ && T.Attrs) Changed += Leaf ? V : Differing(ChildOf(W, I), Level + 1, NV);
             const uint64_t Had = !Occ ? 0 : Leaf ? V : FreeSubtree(ChildOf(W, I), Level + 1);
             Changed += V - Had;
             Delta += int64_t(V - Had);
@@ -439,7 +449,7 @@ struct Engine
         {
             if (!Occ && P.Operation != kAdd) return;
             if (Occ && P.Operation != kRemove && P.Uniform && (!T.Attrs || P.Apply(Old, CX, CY, CZ, H) == Old)) return;
-            if (!T.Attrs && P.Operation == (Occ ? kRemove : kAdd)) // geometry: the builder makes the created node
+            if (!CopiesSubtrees<Shape> && !T.Attrs && P.Operation == (Occ ? kRemove : kAdd)) // geometry: the builder makes the created node
             {
                 FreshNode B;
                 Fresh(Level + 1, CX, CY, CZ, H / 2, T.BranchBlock(ChildHint, Need), Occ, B);
@@ -492,6 +502,135 @@ struct Engine
             N.Touched |= Bit;
             break;
         }
+    }
+
+    // The voxels below the stored node R (of depth Level) whose attributes differ from V.
+    uint64_t Differing(NodeRef R, uint32_t Level, VoxelAttrs V)
+    {
+        const uint32_t Wd = T.S.Node(R), H = MaxDepth - Level - 1;
+        const uint32_t Base = T.S.Blocks[R.Blk]->AttrBase[R.Slot];
+        uint64_t Count = 0;
+        uint32_t Rank = 0;
+        for (uint32_t I = 0; I < 8; ++I)
+        {
+            if (!(OccupiedMask(Wd) >> I & 1u)) continue;
+            if (LeafMask(Wd) >> I & 1u)
+            {
+                if (T.GetRec(R.Blk, Base + Rank) != V) Count += uint64_t(1) << (3 * H);
+            }
+            else
+                Count += Differing(T.S.Child(R, I), Level + 1, V);
+            ++Rank;
+        }
+        return Count;
+    }
+
+    // Octant I (at CX, CY, CZ, side H) of W lines up with a stored node of the pasted scene: when
+    // they differ, what W held there is freed and the node's subtree is copied (R says what it is).
+    void EditCopied(const EditedNode& W, NewState& N, NodeOutcome& R, uint32_t I, uint32_t Level, int32_t CX, int32_t CY, int32_t CZ,
+                    int32_t H, uint32_t ChildHint)
+    {
+        if constexpr (CopiesSubtrees<Shape>)
+        {
+            const uint32_t Bit = 1u << I;
+            const bool Occ = W.Occ & Bit, Leaf = W.Leaf & Bit;
+            const NodeRef From = Sh.SourceNode(CX, CY, CZ, H);
+            RegionSide Old;
+            Old.K = !Occ ? RegionSide::kEmpty : Leaf ? RegionSide::kLeaf : RegionSide::kNode;
+            if (T.Attrs && Occ) Old.V = W.Rec[I];
+            if (Occ && !Leaf) Old.R = ChildOf(W, I);
+            const uint64_t D = DiffRegion(T.S, Old, *Sh.R, From, CX, CY, CZ, H, T.Attrs, RemovedBoxes);
+            if (!D) return;
+            Changed += D;
+            if (Occ && !Leaf) FreeSubtree(Old.R, Level + 1);
+            CopyNode(From, MaxDepth - Level - 2, T.BranchBlock(ChildHint, kEntriesPerBlock / 2), R);
+            N.Touched |= Bit;
+            N.Occ |= Bit;
+            N.Rec[I] = R.V;
+            if (R.K == kLeaf)
+            {
+                N.Leaf |= Bit;
+                return;
+            }
+            N.Leaf &= ~Bit;
+            N.KidW[I] = R.Weight;
+            N.Created |= Bit;
+        }
+    }
+
+    // A created copy of the pasted scene's stored node From, whose octants have side 2^HLog: its
+    // children's subtrees are copied first (their runs taken near Hint), then its own run; Out is
+    // kCreated, or kLeaf where the destination's attributes make eight equal leaves.
+    void CopyNode(NodeRef From, uint32_t HLog, uint32_t Hint, NodeOutcome& Out)
+    {
+        const RegionSource& Rs = *Sh.R;
+        const sbr_svo& Src = *Rs.Src;
+        const uint32_t Wd = Src.Node(From);
+        uint32_t Leaf = LeafMask(Wd);
+        const uint32_t Occ = OccupiedMask(Wd);
+        union Kids
+        {
+            NodeOutcome R[8];
+            Kids() {}
+        } KidStore;
+        NodeOutcome* const Kid = KidStore.R;
+        VoxelAttrs Rec[8];
+        const NodeRef First = NonLeafMask(Wd) ? Src.FirstChildOf(From, Wd) : NodeRef{0, 0};
+        uint32_t Rank = 0;
+        for (uint32_t M = Occ; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            if (Leaf >> I & 1u)
+            {
+                if (T.Attrs) Rec[I] = Rs.Map(Src.Attr(From, I));
+                continue;
+            }
+            CopyNode(NodeRef{First.Blk, First.Slot + Rank++}, HLog - 1, Hint, Kid[I]);
+            Rec[I] = Kid[I].V;
+            if (Kid[I].K == kLeaf) Leaf |= 1u << I;
+        }
+        bool Same = Leaf == 0xFFu;
+        for (uint32_t I = 1; Same && T.Attrs && I < 8; ++I) Same = Rec[I] == Rec[0];
+        if (Same)
+        {
+            Out.K = kLeaf;
+            Out.V = Rec[0];
+            return;
+        }
+        const uint32_t NL = Occ & ~Leaf & 0xFFu;
+        Out.K = kCreated;
+        Out.Leaf = Leaf;
+        Out.Occ = Occ;
+        Out.Kids = NodeRef{0, 0};
+        uint32_t J = 0;
+        if (NL)
+        {
+            const uint32_t K = PopCount(NL);
+            const NodeRef Arr = T.AllocNodes(Hint, K);
+            uint32_t Words[8];
+            for (uint32_t M = NL; M; M &= M - 1, ++J)
+            {
+                const uint32_t I = LowBit32(M);
+                if (T.Attrs) Place(Kid[I], NodeRef{Arr.Blk, Arr.Slot + J});
+                else Words[J] = PlacedWord(Kid[I], Arr.Blk);
+            }
+            if (!T.Attrs) T.SetNodes(Arr, Words, K);
+            Out.Kids = Arr;
+        }
+        Out.V = VoxelAttrs{};
+        Out.Weight = 0;
+        if (!T.Attrs) return;
+        AttrSum A;
+        J = 0;
+        for (uint32_t M = Occ; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            const float Wi = Leaf >> I & 1u ? OctantVoxels(HLog) : Kid[I].Weight;
+            Out.Weight += Wi;
+            A.Add(T.S, Wi, Rec[I]);
+            Out.Recs[J++] = Rec[I];
+        }
+        Out.V = SummaryOf(T.S, A);
     }
 
     // A node (not the root) left empty, or with eight leaves of equal attributes, becomes its
@@ -649,6 +788,7 @@ template void RunShape(Transaction&, const PointShape&, const Painter&, uint64_t
 template void RunShape(Transaction&, const VoxelSetShape&, const Painter&, uint64_t*, Vec<int32_t>*);
 template void RunShape(Transaction&, const SphereShape&, const Painter&, uint64_t*, Vec<int32_t>*);
 template void RunShape(Transaction&, const BoxShape&, const Painter&, uint64_t*, Vec<int32_t>*);
+template void RunShape(Transaction&, const SourceShape&, const Painter&, uint64_t*, Vec<int32_t>*);
 template void RunBrush(Transaction&, const PointShape&, const Painter&, uint64_t*);
 template void RunBrush(Transaction&, const SphereShape&, const Painter&, uint64_t*);
 template void RunBrush(Transaction&, const BoxShape&, const Painter&, uint64_t*);

@@ -30,6 +30,7 @@
 namespace sbr {
 
 struct Transaction;
+struct RegionSource;
 
 enum Op : uint32_t { kAdd = 0, kRemove = 1, kPaint = 2 };
 
@@ -40,6 +41,10 @@ struct KeyedNormal
     uint32_t N;
     bool operator<(uint64_t K) const { return Key < K; }
 };
+
+// The destination attributes of the box [X, X + H)^3 of a paste, which the pasted scene fills
+// with one value (region.cpp).
+VoxelAttrs SourceValue(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H);
 
 // What a shape does to a leaf box: the value it stores (Add) or paints over Old (Paint).
 struct Painter
@@ -52,8 +57,13 @@ struct Painter
     double Cx = 0, Cy = 0, Cz = 0, Hx = 0, Hy = 0, Hz = 0;
     bool HasNormal = false;
     const KeyedNormal *Normals = nullptr, *NormalsEnd = nullptr; // per voxel (VoxelSetShape's voxels)
+    const RegionSource* Source = nullptr; // a paste: the value comes from the pasted scene
+    // Changed counts voxels whose attributes alone changed too (a paste; a brush counts only
+    // the voxels it adds or removes, and the ones it paints).
+    bool ExactCount = false;
     VoxelAttrs Apply(VoxelAttrs Old, int32_t X, int32_t Y, int32_t Z, int32_t H) const
     {
+        if (Source) return SourceValue(*Source, X, Y, Z, H);
         VoxelAttrs R = Old;
         if (SetC) R.C = V.C;
         if (Normals) // H is 1: the set's shape covers single voxels only
@@ -99,8 +109,10 @@ void RunShape(Transaction& T, const Shape& Sh, const Painter& P, uint64_t* Chang
 template <typename Shape>
 void RunBrush(Transaction& T, const Shape& Sh, const Painter& P, uint64_t* Changed);
 // Every occupied voxel with a face neighbour in a box of T.E.RemovedBoxes gets a normal derived
-// from its neighbours, as after a single delete (exposed_normals.cpp).
-void RefreshExposed(Transaction& T);
+// from its neighbours, as after a single delete (exposed_normals.cpp); with Keep (inclusive
+// voxel bounds Keep[0..2], Keep[3..5]), the voxels inside that box keep theirs (a replace-paste
+// sets them from the pasted scene).
+void RefreshExposed(Transaction& T, const int32_t* Keep = nullptr);
 
 // The packed normal (Sx, Sy, Sz) normalised: the sum of the offsets away from the occupied
 // neighbours. False when it is zero (they cancel). One rule for DeriveNormal and the refresh.

@@ -94,7 +94,7 @@ bool TileNormal(const TileRows& Occ, int32_t X, int32_t Y, int32_t Z, uint32_t& 
 // the tile's occupancy, the boxes its removed voxels, and the exposed ones are whole rows of bits
 // (occupied and next to a removed voxel); one paint pass of the engine then sets every normal.
 // A large box costs its surface, not its volume.
-void RefreshExposed(Transaction& T)
+void RefreshExposed(Transaction& T, const int32_t* Keep)
 {
     constexpr int32_t kSide = TileRows::kSide;
     const int32_t N = int32_t(1) << T.S.MaxDepth;
@@ -185,12 +185,19 @@ void RefreshExposed(Transaction& T)
             if (ClipToTile(Bx, Bx[3], Lo, WA, WB, A, Bd)) Rem.SetBox(A, Bd);
         }
         const uint64_t Inner = ((uint64_t(1) << (EB[0] - EA[0])) - 1) << EA[0]; // candidates' X bits
+        uint64_t KeepX = 0; // the X bits of the kept box, on its rows
+        if (Keep)
+        {
+            const int32_t A = std::max(Keep[0] - Lo[0], 0), B = std::min(Keep[3] - Lo[0], 63);
+            if (A <= B) KeepX = (B - A == 63 ? ~uint64_t(0) : ((uint64_t(1) << (B - A + 1)) - 1)) << A;
+        }
         for (int32_t Z = EA[2]; Z < EB[2]; ++Z)
             for (int32_t Y = EA[1]; Y < EB[1]; ++Y)
             {
                 const uint64_t R = Rem.At(Y, Z);
                 uint64_t E = Occ.At(Y, Z) & Inner &
                              (R << 1 | R >> 1 | Rem.At(Y - 1, Z) | Rem.At(Y + 1, Z) | Rem.At(Y, Z - 1) | Rem.At(Y, Z + 1));
+                if (KeepX && Lo[1] + Y >= Keep[1] && Lo[1] + Y <= Keep[4] && Lo[2] + Z >= Keep[2] && Lo[2] + Z <= Keep[5]) E &= ~KeepX;
                 for (; E; E &= E - 1)
                 {
                     const int32_t X = int32_t(LowBit64(E));

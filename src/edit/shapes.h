@@ -9,7 +9,13 @@
 
 namespace sbr {
 
-enum Cls : uint32_t { kOutside = 0, kPartial = 1, kCovered = 2 };
+// kCopy: the octant lines up with a stored node of a pasted scene (region.h), which the engine
+// copies whole; only shapes with CopiesSubtrees set report it.
+enum Cls : uint32_t { kOutside = 0, kPartial = 1, kCovered = 2, kCopy = 3 };
+
+// Whether a shape may report kCopy (the engine's copy step is compiled only for those).
+template <typename Shape>
+inline constexpr bool CopiesSubtrees = false;
 
 // The class of each octant in M of the node at (X, Y, Z) whose octants have side H (one Classify
 // per octant; the sphere shares its per-axis work between the octants).
