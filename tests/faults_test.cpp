@@ -11,7 +11,8 @@
 // SBR_CreateSceneFromVoxels (sorted, unsorted with duplicates, attributes), SBR_RenderImageCPU,
 // SBR_ImportGLBFile (a small mesh from ../shared/data/meshes, skipped without it) and, once the
 // edit module is in the tree (src/edit/edit.h), SBR_CreateEmptyScene, SBR_InsertVoxel,
-// SBR_DeleteVoxel, SBR_ApplyBrush (add, remove, paint) and SBR_CompactScene, and once scene files
+// SBR_DeleteVoxel, SBR_ApplyBrush (add, remove, paint), SBR_CompactScene, SBR_CopyRegion and
+// SBR_PasteRegion (every mode), and once scene files
 // are in (src/io) SBR_LoadScene, SBR_LoadSceneFromMemory and SBR_SaveScene.
 #include "sabre/sabre.h"
 #include "test_scenes.h"
@@ -844,6 +845,72 @@ TEST(Faults, Edits)
             return R != SBR_OK ? R : SBR_DeleteVoxel(S, sbr_ivec3{3, 3, 3});
         }, true);
     }
+}
+
+// Region copy and paste: a copy leaves its scene unchanged and frees all it made on failure; a
+// paste (every mode, aligned offsets that copy whole subtrees and unaligned ones, a source with
+// another attribute set) is all or nothing.
+void ValidateUnarmed(sbr_result R, sbr_svo* Copy) // the copy is checked, then destroyed, with nothing refused
+{
+    const bool Armed = gInj.Armed.exchange(false);
+    if (R == SBR_OK && SBR_ValidateScene(Copy) != SBR_OK) ADD_FAILURE() << SBR_GetLastError();
+    gInj.Armed = Armed;
+    SBR_DestroyScene(Copy);
+}
+
+TEST(Faults, Regions)
+{
+    HookAlloc SrcAlloc;
+    sbr_svo* Src[2] = {EditBase(SrcAlloc, true), EditBase(SrcAlloc, false)};
+    ASSERT_TRUE(Src[0] && Src[1]);
+    sbr_svo* Parts[3] = {nullptr, nullptr, nullptr};
+    ASSERT_EQ(SBR_CopyRegion(Src[0], sbr_ivec3{0, 0, 8}, sbr_ivec3{7, 7, 15}, &Parts[0]), SBR_OK); // aligned
+    ASSERT_EQ(SBR_CopyRegion(Src[0], sbr_ivec3{3, 2, 5}, sbr_ivec3{12, 9, 14}, &Parts[1]), SBR_OK); // unaligned
+    ASSERT_EQ(SBR_CopyRegion(Src[1], sbr_ivec3{1, 2, 3}, sbr_ivec3{9, 9, 9}, &Parts[2]), SBR_OK);  // no attributes
+    for (int Variant = 0; Variant < 2; ++Variant)
+    {
+        const bool Attrs = Variant == 0;
+        const std::string Tag = Attrs ? " attrs" : "";
+        auto Setup = [&](HookAlloc& A) { return EditBase(A, Attrs); };
+        EveryK_OnScene("copy region aligned" + Tag, Setup, [&](sbr_svo* S) {
+            sbr_svo* Out = nullptr;
+            const sbr_result R = SBR_CopyRegion(S, sbr_ivec3{8, 8, 8}, sbr_ivec3{15, 15, 15}, &Out);
+            ValidateUnarmed(R, Out);
+            return R;
+        }, true);
+        EveryK_OnScene("copy region unaligned" + Tag, Setup, [&](sbr_svo* S) {
+            sbr_svo* Out = nullptr;
+            const sbr_result R = SBR_CopyRegion(S, sbr_ivec3{1, 3, 2}, sbr_ivec3{14, 9, 12}, &Out);
+            ValidateUnarmed(R, Out);
+            return R;
+        }, true);
+        struct Case
+        {
+            const char* Name;
+            int Part;
+            sbr_ivec3 Offset;
+            sbr_paste_mode Mode;
+        };
+        const Case Cases[] = {{"paste replace aligned", 0, {8, 8, 0}, SBR_PASTE_REPLACE},
+                              {"paste replace unaligned", 1, {5, -2, 7}, SBR_PASTE_REPLACE},
+                              {"paste union aligned", 0, {0, 8, 8}, SBR_PASTE_UNION},
+                              {"paste union unaligned", 1, {2, 3, 1}, SBR_PASTE_UNION},
+                              {"paste subtract", 1, {3, 2, 4}, SBR_PASTE_SUBTRACT},
+                              {"paste replace, other attributes", 2, {4, 5, 6}, SBR_PASTE_REPLACE}};
+        for (const Case& C : Cases)
+        {
+            HookAlloc A; // each case changes voxels (it is a real test of all or nothing)
+            sbr_svo* S = Setup(A);
+            sbr_paste_result PR{};
+            ASSERT_EQ(SBR_PasteRegion(S, Parts[C.Part], C.Offset, C.Mode, &PR), SBR_OK) << SBR_GetLastError();
+            EXPECT_GT(PR.VoxelsChanged, 0u) << C.Name;
+            SBR_DestroyScene(S);
+            EveryK_OnScene(C.Name + Tag, Setup,
+                           [&](sbr_svo* S) { return SBR_PasteRegion(S, Parts[C.Part], C.Offset, C.Mode, nullptr); }, true);
+        }
+    }
+    for (sbr_svo* P : Parts) SBR_DestroyScene(P);
+    for (sbr_svo* S : Src) SBR_DestroyScene(S);
 }
 
 TEST(Faults, TakeChanges)
