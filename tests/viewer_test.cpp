@@ -443,6 +443,101 @@ save )" + kOut + R"(undo_final.svo
     ExpectSameVoxels(Saved.get(), Ref.get());
 }
 
+TEST(Viewer, UndoAndRedoOfLargeBrushes)
+{
+    // Brushes up to the largest radius, undone (the sphere again, voxel for voxel) and redone
+    // (the brushed scene again); a new edit then drops what could be redone.
+    const RunResult R = RunScript("redo", R"(scene sphere 7
+ui off
+colour 20 200 90
+mode add
+size 32
+brush voxel 30 90 64
+mode remove
+shape box
+size 20
+brush voxel 64 64 110
+mode paint
+shape sphere
+size 27
+brush voxel 80 40 40
+save )" + kOut + R"(redo_brushed.svo
+undo 3
+save )" + kOut + R"(redo_undone.svo
+redo 3
+save )" + kOut + R"(redo_redone.svo
+undo
+place voxel 1 1 1
+redo
+)");
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    EXPECT_NE(R.Output.find("redid brush paint"), std::string::npos) << R.Output;
+    EXPECT_NE(R.Output.find("nothing to redo"), std::string::npos) << R.Output;
+    Scene Ref, Brushed, Undone, Redone;
+    BuildSphere(7, Ref);
+    ASSERT_EQ(SBR_LoadScene((kOut + "redo_brushed.svo").c_str(), nullptr, Into(Brushed)), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_LoadScene((kOut + "redo_undone.svo").c_str(), nullptr, Into(Undone)), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_LoadScene((kOut + "redo_redone.svo").c_str(), nullptr, Into(Redone)), SBR_OK) << SBR_GetLastError();
+    EXPECT_FALSE(Query(Brushed.get(), {64, 64, 110}).Occupied) << "the remove brush took effect";
+    ExpectSameVoxels(Undone.get(), Ref.get());
+    ExpectSameVoxels(Redone.get(), Brushed.get());
+}
+
+TEST(Viewer, CopyAndPasteABox)
+{
+    // A box of the sphere copied, pasted (union, then replace hanging over the scene's edge),
+    // then both pastes undone. Expected from voxel queries of the sphere itself.
+    const RunResult R = RunScript("paste", R"(scene sphere 6
+ui off
+select 10 12 14 40 35 30
+copy
+paste 25 3 20 union
+save )" + kOut + R"(paste_union.svo
+paste 40 44 2 replace
+save )" + kOut + R"(paste_replace.svo
+undo 2
+save )" + kOut + R"(paste_undone.svo
+)");
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    EXPECT_NE(R.Output.find("copied 31 x 24 x 17 voxels"), std::string::npos) << R.Output;
+    EXPECT_NE(R.Output.find(", clipped"), std::string::npos) << R.Output;
+    Scene Ref, Union, Replace, Undone;
+    BuildSphere(6, Ref);
+    ASSERT_EQ(SBR_LoadScene((kOut + "paste_union.svo").c_str(), nullptr, Into(Union)), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_LoadScene((kOut + "paste_replace.svo").c_str(), nullptr, Into(Replace)), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_LoadScene((kOut + "paste_undone.svo").c_str(), nullptr, Into(Undone)), SBR_OK) << SBR_GetLastError();
+    const sbr_ivec3 Lo{10, 12, 14}, Size{31, 24, 17}, AtU{25, 3, 20}, AtR{40, 44, 2};
+    auto InBox = [&](sbr_ivec3 V, sbr_ivec3 At) {
+        return V.X >= At.X && V.Y >= At.Y && V.Z >= At.Z && V.X < At.X + Size.X && V.Y < At.Y + Size.Y && V.Z < At.Z + Size.Z;
+    };
+    auto Source = [&](sbr_ivec3 V, sbr_ivec3 At) { return Query(Ref.get(), {Lo.X + V.X - At.X, Lo.Y + V.Y - At.Y, Lo.Z + V.Z - At.Z}); };
+    auto Same = [](const sbr_voxel_info& A, const sbr_voxel_info& B, bool Normals) {
+        return A.Occupied == B.Occupied &&
+               (!A.Occupied || (A.Colour == B.Colour && (!Normals || (std::fabs(A.Normal.X - B.Normal.X) < 1e-3f &&
+                                                                      std::fabs(A.Normal.Y - B.Normal.Y) < 1e-3f &&
+                                                                      std::fabs(A.Normal.Z - B.Normal.Z) < 1e-3f))));
+    };
+    uint64_t Wrong = 0;
+    for (int32_t Z = 0; Z < 64; ++Z)
+        for (int32_t Y = 0; Y < 64; ++Y)
+            for (int32_t X = 0; X < 64; ++X)
+            {
+                const sbr_ivec3 V{X, Y, Z};
+                // Union: the source's occupied voxels, the scene elsewhere.
+                sbr_voxel_info WantU = Query(Ref.get(), V);
+                if (InBox(V, AtU) && Source(V, AtU).Occupied) WantU = Source(V, AtU);
+                const bool OkU = Same(Query(Union.get(), V), WantU, true);
+                // Replace: the source's box exactly (normals too); outside it the union's scene,
+                // whose normals next to removed voxels are derived again.
+                const bool Inside = InBox(V, AtR);
+                const sbr_voxel_info WantR = Inside ? Source(V, AtR) : Query(Union.get(), V);
+                const bool OkR = Same(Query(Replace.get(), V), WantR, Inside);
+                if ((!OkU || !OkR) && Wrong++ < 5) ADD_FAILURE() << "voxel " << X << "," << Y << "," << Z << (OkU ? " (replace)" : " (union)");
+            }
+    EXPECT_EQ(Wrong, 0u);
+    ExpectSameVoxels(Undone.get(), Ref.get());
+}
+
 // The viewer frames a loaded scene from the three-quarter view, `frame VIEW` from a side and
 // `frame` (the F key) along the current direction: the screenshots match the CPU ray caster with
 // SBR_FrameView's camera, and the sphere fills at least 60% of the window's width or height.

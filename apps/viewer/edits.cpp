@@ -12,11 +12,6 @@ std::string Message(const char* What, sbr_result R)
     return std::string(What) + ": " + (M.empty() ? SBR_ResultString(R) : M);
 }
 
-bool SameNormal(const sbrv3& A, const sbrv3& B)
-{
-    return std::fabs(A.X - B.X) < 1e-4f && std::fabs(A.Y - B.Y) < 1e-4f && std::fabs(A.Z - B.Z) < 1e-4f;
-}
-
 EditBox Around(sbr_ivec3 V, int32_t R)
 {
     EditBox B;
@@ -25,10 +20,20 @@ EditBox Around(sbr_ivec3 V, int32_t R)
     return B;
 }
 
+// V rounded down (Up: up) to a multiple of A (a power of two).
+int32_t Align(int32_t V, int32_t A, bool Up) { return Up ? int32_t((int64_t(V) + A - 1) & ~int64_t(A - 1)) : V & ~(A - 1); }
+
 } // namespace
 
-bool EditHistory::Record(const sbr_svo* Scene, EditBox Box, const std::string& What, UndoRecord& Out,
-                         std::string& Error)
+uint64_t EditHistory::Bytes() const
+{
+    uint64_t N = 0;
+    for (const UndoRecord& R : Records_) N += R.Bytes;
+    for (const UndoRecord& R : Redo_) N += R.Bytes;
+    return N;
+}
+
+bool EditHistory::Record(const sbr_svo* Scene, EditBox Box, const std::string& What, UndoRecord& Out, std::string& Error)
 {
     sbr_scene_info I{};
     if (sbr_result E = SBR_GetSceneInfo(Scene, &I))
@@ -37,30 +42,33 @@ bool EditHistory::Record(const sbr_svo* Scene, EditBox Box, const std::string& W
         return false;
     }
     const int32_t N = int32_t(1) << I.MaxDepth;
-    Box.Min = {std::max(Box.Min.X, 0), std::max(Box.Min.Y, 0), std::max(Box.Min.Z, 0)};
-    Box.Max = {std::min(Box.Max.X, N), std::min(Box.Max.Y, N), std::min(Box.Max.Z, N)};
+    Box.Min = {std::max(Align(Box.Min.X, kAlign, false), 0), std::max(Align(Box.Min.Y, kAlign, false), 0),
+               std::max(Align(Box.Min.Z, kAlign, false), 0)};
+    Box.Max = {std::min(Align(Box.Max.X, kAlign, true), N), std::min(Align(Box.Max.Y, kAlign, true), N),
+               std::min(Align(Box.Max.Z, kAlign, true), N)};
+    if (Box.Min.X >= Box.Max.X || Box.Min.Y >= Box.Max.Y || Box.Min.Z >= Box.Max.Z)
+    {
+        Error = What + ": outside the scene";
+        return false;
+    }
     Out = UndoRecord{};
     Out.What = What;
     Out.Box = Box;
-    for (int32_t Z = Box.Min.Z; Z < Box.Max.Z; ++Z)
-        for (int32_t Y = Box.Min.Y; Y < Box.Max.Y; ++Y)
-            for (int32_t X = Box.Min.X; X < Box.Max.X; ++X)
-            {
-                sbr_voxel_info V{};
-                if (sbr_result E = SBR_QueryVoxel(Scene, {X, Y, Z}, &V))
-                {
-                    Error = Message("query", E);
-                    return false;
-                }
-                if (!V.Occupied) continue;
-                Out.Voxels.push_back({X, Y, Z});
-                Out.Infos.push_back(V);
-            }
+    sbr_svo* Copy = nullptr;
+    if (sbr_result E = SBR_CopyRegion(Scene, Box.Min, {Box.Max.X - 1, Box.Max.Y - 1, Box.Max.Z - 1}, &Copy))
+    {
+        Error = Message("copy for undo", E);
+        return false;
+    }
+    Out.Region.reset(Copy);
+    sbr_scene_stats St{};
+    if (SBR_GetSceneStats(Copy, &St) == SBR_OK) Out.Bytes = St.TotalBytes;
     return true;
 }
 
 void EditHistory::Push(UndoRecord&& R)
 {
+    Redo_.clear();
     Records_.push_back(std::move(R));
     while (Records_.size() > kMaxRecords) Records_.pop_front();
 }
@@ -118,50 +126,56 @@ sbr_result EditHistory::Brush(sbr_svo* Scene, const sbr_brush& B, uint64_t* OutC
     return SBR_OK;
 }
 
+sbr_result EditHistory::Paste(sbr_svo* Scene, const sbr_svo* Region, sbr_ivec3 Size, sbr_ivec3 At, sbr_paste_mode Mode,
+                              sbr_paste_result* OutResult, std::string& Error)
+{
+    if (!Region || Size.X <= 0 || Size.Y <= 0 || Size.Z <= 0 || Size.X > kMaxPaste || Size.Y > kMaxPaste || Size.Z > kMaxPaste)
+    {
+        Error = "paste: nothing copied, or a box over " + std::to_string(kMaxPaste) + " voxels on a side";
+        return SBR_ERROR_INVALID_ARGUMENT;
+    }
+    // A paste near the scene's edge clips; a box outside it changes nothing and records nothing.
+    EditBox Box;
+    Box.Min = At;
+    Box.Max = {At.X + Size.X, At.Y + Size.Y, At.Z + Size.Z};
+    UndoRecord Rec;
+    if (!Record(Scene, Box, "paste", Rec, Error)) return SBR_ERROR_OUT_OF_RANGE;
+    if (sbr_result E = SBR_PasteRegion(Scene, Region, At, Mode, OutResult))
+    {
+        Error = Message("paste", E);
+        return E;
+    }
+    Push(std::move(Rec));
+    return SBR_OK;
+}
+
+bool EditHistory::Restore(sbr_svo* Scene, std::deque<UndoRecord>& From, std::deque<UndoRecord>& To, std::string& Error)
+{
+    UndoRecord& R = From.back();
+    UndoRecord Now;
+    if (!Record(Scene, R.Box, R.What, Now, Error)) return false;
+    if (sbr_result E = SBR_PasteRegion(Scene, R.Region.get(), R.Box.Min, SBR_PASTE_REPLACE, nullptr))
+    {
+        Error = Message(&From == &Records_ ? "undo" : "redo", E);
+        return false;
+    }
+    From.pop_back();
+    To.push_back(std::move(Now));
+    while (To.size() > kMaxRecords) To.pop_front();
+    return true;
+}
+
 bool EditHistory::Undo(sbr_svo* Scene, std::string& Error)
 {
     if (Records_.empty()) return false;
-    UndoRecord R = std::move(Records_.back());
-    Records_.pop_back();
-    // 1. Empty what was empty before (records are sorted by z, y, x as they were gathered).
-    size_t K = 0;
-    const EditBox& B = R.Box;
-    for (int32_t Z = B.Min.Z; Z < B.Max.Z; ++Z)
-        for (int32_t Y = B.Min.Y; Y < B.Max.Y; ++Y)
-            for (int32_t X = B.Min.X; X < B.Max.X; ++X)
-            {
-                const bool WasOccupied = K < R.Voxels.size() && R.Voxels[K].X == X && R.Voxels[K].Y == Y &&
-                                         R.Voxels[K].Z == Z;
-                if (WasOccupied)
-                {
-                    ++K;
-                    continue;
-                }
-                sbr_voxel_info Now{};
-                if (SBR_QueryVoxel(Scene, {X, Y, Z}, &Now) == SBR_OK && Now.Occupied)
-                    if (sbr_result E = SBR_DeleteVoxel(Scene, {X, Y, Z}))
-                    {
-                        Error = Message("undo", E);
-                        return true;
-                    }
-            }
-    // 2. Then put back every voxel that was occupied, where it differs (the deletes above may have
-    // re-derived the normals of their neighbours).
-    for (size_t I = 0; I < R.Voxels.size(); ++I)
-    {
-        const sbr_voxel_info& Was = R.Infos[I];
-        sbr_voxel_info Now{};
-        if (SBR_QueryVoxel(Scene, R.Voxels[I], &Now) != SBR_OK) continue;
-        if (Now.Occupied && Now.Colour == Was.Colour && SameNormal(Now.Normal, Was.Normal)) continue;
-        sbr_voxel_attr A{};
-        A.Colour = Was.Colour;
-        A.Normal = Was.Normal;
-        if (sbr_result E = SBR_InsertVoxel(Scene, R.Voxels[I], &A))
-        {
-            Error = Message("undo", E);
-            return true;
-        }
-    }
+    Restore(Scene, Records_, Redo_, Error);
+    return true;
+}
+
+bool EditHistory::Redo(sbr_svo* Scene, std::string& Error)
+{
+    if (Redo_.empty()) return false;
+    Restore(Scene, Redo_, Records_, Error);
     return true;
 }
 

@@ -25,6 +25,10 @@ const std::map<std::string, std::pair<int, int>> kCommands = {
     {"size", {1, 1}},       // size R (voxels)
     {"colour", {3, 3}},     // colour R G B (0..255, sRGB)
     {"undo", {0, 1}},       // undo [N]
+    {"redo", {0, 1}},       // redo [N]
+    {"select", {6, 6}},     // select X0 Y0 Z0 X1 Y1 Z1 (voxels, the box's corners)
+    {"copy", {0, 0}},       // copy: the selected box to the clipboard
+    {"paste", {3, 4}},      // paste X Y Z [replace|union|subtract] (the clipboard's low corner at voxel X Y Z)
     {"wait", {1, 1}},       // wait N (frames)
     {"screenshot", {1, 1}}, // screenshot PATH.png
     {"save", {1, 1}},       // save PATH.svo

@@ -96,6 +96,13 @@ private:
     void EditVoxel(sbr_ivec3 V, bool Place);
     void BrushAt(sbr_ivec3 V);
     void Undo();
+    void Redo();
+    // Copy and paste of a box: Select takes a corner (Which 0 or 1; -1: the next one), Copy copies
+    // the box between the two corners to the clipboard, Paste puts it with its low corner at V.
+    void Select(sbr_ivec3 V, int Which);
+    bool CopySelection();                        // false: failed (the error shown)
+    bool PasteAt(sbr_ivec3 V, sbr_paste_mode Mode); // false: failed (the error shown)
+    bool CursorPixel(double& X, double& Y); // the pixel clicks and keys act at (false: no scene)
     void SyncGpu();
     void RefreshStats();
     // Frame
@@ -126,6 +133,11 @@ private:
     sbr_render_data_info RdInfo_{};
     sbr_scene_stats Stats_{};
     viewer::EditHistory History_;
+    viewer::RegionPtr Clipboard_; // the last copied box (SBR_CopyRegion)
+    sbr_ivec3 ClipSize_{0, 0, 0};
+    sbr_ivec3 Sel_[2]{};          // the selection's corners (inclusive)
+    int SelCorners_ = 0;          // corners set (0..2); the next one set
+    int SelNext_ = 0;
     Camera Cam_;
     sbr_view_data View_{};
     sbr_render_options Render_{};

@@ -1,5 +1,6 @@
 // The viewer's input: keys, mouse buttons and movement, and the edits they make (a voxel or a
-// brush at the picked slot, undo), each followed by the incremental GPU update.
+// brush at the picked slot, copy and paste of a box, undo and redo), each followed by the
+// incremental GPU update.
 #include "viewer.h"
 
 #include <imgui.h>
@@ -89,6 +90,97 @@ void Viewer::Undo()
     SyncGpu();
 }
 
+void Viewer::Redo()
+{
+    if (!Scene_) return;
+    std::string Error;
+    const std::string What = History_.RedoSize() ? History_.RedoRecords().back().What : "";
+    if (!History_.Redo(Scene_->Scene, Error)) return Note("nothing to redo");
+    if (!Error.empty()) Fail(Error);
+    else Note("redid " + What);
+    SyncGpu();
+}
+
+void Viewer::Select(sbr_ivec3 V, int Which)
+{
+    const int I = Which >= 0 ? Which : SelNext_;
+    Sel_[I] = V;
+    SelNext_ = 1 - I;
+    SelCorners_ = std::max(SelCorners_, I + 1);
+    char Buf[96];
+    std::snprintf(Buf, sizeof Buf, "selection corner %d at voxel %d %d %d", I + 1, V.X, V.Y, V.Z);
+    Note(Buf);
+}
+
+bool Viewer::CopySelection()
+{
+    if (!Scene_ || SelCorners_ < 2)
+    {
+        Note("copy: select a box first (X at two corners)");
+        return false;
+    }
+    const sbr_ivec3 Lo = {std::min(Sel_[0].X, Sel_[1].X), std::min(Sel_[0].Y, Sel_[1].Y), std::min(Sel_[0].Z, Sel_[1].Z)};
+    const sbr_ivec3 Hi = {std::max(Sel_[0].X, Sel_[1].X), std::max(Sel_[0].Y, Sel_[1].Y), std::max(Sel_[0].Z, Sel_[1].Z)};
+    const sbr_ivec3 Size = {Hi.X - Lo.X + 1, Hi.Y - Lo.Y + 1, Hi.Z - Lo.Z + 1};
+    if (Size.X > viewer::EditHistory::kMaxPaste || Size.Y > viewer::EditHistory::kMaxPaste || Size.Z > viewer::EditHistory::kMaxPaste)
+    {
+        Fail("copy: the box is over " + std::to_string(viewer::EditHistory::kMaxPaste) + " voxels on a side");
+        return false;
+    }
+    sbr_svo* Copy = nullptr;
+    if (SBR_CopyRegion(Scene_->Scene, Lo, Hi, &Copy) != SBR_OK)
+    {
+        Fail(std::string("copy: ") + SBR_GetLastError());
+        return false;
+    }
+    Clipboard_.reset(Copy);
+    ClipSize_ = Size;
+    char Buf[128];
+    std::snprintf(Buf, sizeof Buf, "copied %d x %d x %d voxels at %d %d %d", Size.X, Size.Y, Size.Z, Lo.X, Lo.Y, Lo.Z);
+    Note(Buf);
+    return true;
+}
+
+bool Viewer::PasteAt(sbr_ivec3 V, sbr_paste_mode Mode)
+{
+    if (!Scene_) return false;
+    if (!Clipboard_)
+    {
+        Note("paste: nothing copied (C copies the selection)");
+        return false;
+    }
+    std::string Error;
+    sbr_paste_result R{};
+    if (History_.Paste(Scene_->Scene, Clipboard_.get(), ClipSize_, V, Mode, &R, Error) != SBR_OK)
+    {
+        Fail(Error);
+        return false;
+    }
+    ++Edits_;
+    static const char* kModes[] = {"replace", "union", "subtract"};
+    char Buf[128];
+    std::snprintf(Buf, sizeof Buf, "pasted (%s) at voxel %d %d %d: %llu voxels changed%s", kModes[int(Mode) % 3], V.X, V.Y, V.Z,
+                  static_cast<unsigned long long>(R.VoxelsChanged), R.Clipped ? ", clipped" : "");
+    Note(Buf);
+    SyncGpu();
+    return true;
+}
+
+bool Viewer::CursorPixel(double& X, double& Y)
+{
+    if (!Scene_) return false;
+    X = Fbw_ / 2.0, Y = Fbh_ / 2.0; // the crosshair while looking around
+    if (!Captured_)
+    {
+        int Ww = 1, Wh = 1;
+        glfwGetCursorPos(Window_, &X, &Y);
+        glfwGetWindowSize(Window_, &Ww, &Wh);
+        X *= double(Fbw_) / std::max(Ww, 1);
+        Y *= double(Fbh_) / std::max(Wh, 1);
+    }
+    return true;
+}
+
 // Edits reach the GPU incrementally: only the blocks the edits wrote are uploaded.
 void Viewer::SyncGpu()
 {
@@ -117,7 +209,19 @@ void Viewer::OnKey(int Key, int Action, int Mods)
         glfwSetInputMode(Window_, GLFW_CURSOR, Captured_ ? GLFW_CURSOR_DISABLED : GLFW_CURSOR_NORMAL);
         glfwGetCursorPos(Window_, &LastX_, &LastY_);
     }
+    else if ((Key == GLFW_KEY_Z && (Mods & GLFW_MOD_CONTROL) && (Mods & GLFW_MOD_SHIFT)) || (Key == GLFW_KEY_Y && (Mods & GLFW_MOD_CONTROL)) ||
+             Key == GLFW_KEY_R)
+        Redo();
     else if ((Key == GLFW_KEY_Z && (Mods & GLFW_MOD_CONTROL)) || Key == GLFW_KEY_U) Undo();
+    else if (Key == GLFW_KEY_X || Key == GLFW_KEY_V) // a selection corner at the leaf, a paste at the free slot
+    {
+        double X = 0, Y = 0;
+        sbr_ivec3 V{};
+        if (!CursorPixel(X, Y) || !PickAt(X, Y, Key == GLFW_KEY_V, V)) return Note("nothing under the cursor");
+        if (Key == GLFW_KEY_X) Select(V, -1);
+        else PasteAt(V, SBR_PASTE_UNION);
+    }
+    else if (Key == GLFW_KEY_C) CopySelection();
     else if (Key == GLFW_KEY_F12 || Key == GLFW_KEY_P)
     {
         char Name[64];
@@ -146,16 +250,8 @@ void Viewer::OnMouseButton(int Button, int Action)
     if (Action != GLFW_PRESS || !Scene_) return;
     if (!Captured_ && ImGui::GetIO().WantCaptureMouse) return;
     if (Button != GLFW_MOUSE_BUTTON_LEFT && Button != GLFW_MOUSE_BUTTON_RIGHT) return;
-    double X = Fbw_ / 2.0, Y = Fbh_ / 2.0; // the crosshair while looking around
-    if (!Captured_)
-    {
-        int Ww = 1, Wh = 1;
-        glfwGetCursorPos(Window_, &X, &Y);
-        glfwGetWindowSize(Window_, &Ww, &Wh);
-        X *= double(Fbw_) / std::max(Ww, 1);
-        Y *= double(Fbh_) / std::max(Wh, 1);
-    }
-    EditAt(X, Y, Button == GLFW_MOUSE_BUTTON_RIGHT);
+    double X = 0, Y = 0;
+    if (CursorPixel(X, Y)) EditAt(X, Y, Button == GLFW_MOUSE_BUTTON_RIGHT);
 }
 
 void Viewer::Input(double Dt)

@@ -84,7 +84,8 @@ bool Viewer::RunCommand(const viewer::ScriptCommand& C, bool& Yield)
         Cam_.Angles(Yaw, Pitch);
         Cam_.SetAngles(Yaw + N[0] * kPi / 180, Pitch + N[1] * kPi / 180);
     }
-    else if (Cmd == "place" || Cmd == "destroy" || Cmd == "brush") return RunEditCommand(C);
+    else if (Cmd == "place" || Cmd == "destroy" || Cmd == "brush" || Cmd == "select" || Cmd == "copy" || Cmd == "paste")
+        return RunEditCommand(C);
     else return RunSettingCommand(C, Yield);
     return true;
 }
@@ -96,6 +97,35 @@ bool Viewer::RunEditCommand(const viewer::ScriptCommand& C)
     std::vector<double> N;
     auto Numbers = [&](size_t From) { return ScriptNumbers(C, From, N); };
     if (!ScriptNeedsScene(C)) return false;
+    const std::string Where = Opt_.Script + ":" + std::to_string(C.Line) + ": ";
+    if (Cmd == "select")
+    {
+        if (!Numbers(1)) return false;
+        Select({int32_t(N[0]), int32_t(N[1]), int32_t(N[2])}, 0);
+        Select({int32_t(N[3]), int32_t(N[4]), int32_t(N[5])}, 1);
+        return true;
+    }
+    if (Cmd == "copy")
+    {
+        if (SelCorners_ < 2) return Fail(Where + "copy: select a box first"), false;
+        return CopySelection();
+    }
+    if (Cmd == "paste")
+    {
+        double P[3];
+        for (int I = 0; I < 3; ++I)
+            if (!viewer::ParseNumber(W[size_t(I) + 1], P[I])) return Fail(Where + "'" + W[size_t(I) + 1] + "' is not a number"), false;
+        static const char* kModes[] = {"replace", "union", "subtract"};
+        int Mode = SBR_PASTE_UNION;
+        if (W.size() == 5)
+        {
+            const auto* It = std::find_if(std::begin(kModes), std::end(kModes), [&](const char* S) { return W[4] == S; });
+            if (It == std::end(kModes)) return Fail(Where + "paste: expected replace, union or subtract, got " + W[4]), false;
+            Mode = int(It - std::begin(kModes));
+        }
+        if (!Clipboard_) return Fail(Where + "paste: nothing copied"), false;
+        return PasteAt({int32_t(P[0]), int32_t(P[1]), int32_t(P[2])}, sbr_paste_mode(Mode));
+    }
     // The view of the frame about to be drawn.
     Cam_.View(uint32_t(Fbw_), uint32_t(Fbh_), View_);
     const Tool Saved = Tool_;
@@ -156,6 +186,16 @@ bool Viewer::RunSettingCommand(const viewer::ScriptCommand& C, bool& Yield)
             Count = N[0];
         }
         for (int I = 0; I < int(Count); ++I) Undo();
+    }
+    else if (Cmd == "redo")
+    {
+        double Count = 1;
+        if (W.size() == 2)
+        {
+            if (!Numbers(1)) return false;
+            Count = N[0];
+        }
+        for (int I = 0; I < int(Count); ++I) Redo();
     }
     else if (Cmd == "wait")
     {

@@ -169,6 +169,14 @@ void Viewer::DrawUi()
         char Label[48];
         std::snprintf(Label, sizeof Label, "Undo (%zu)", History_.Size());
         if (ImGui::Button(Label)) Undo();
+        ImGui::SameLine();
+        std::snprintf(Label, sizeof Label, "Redo (%zu)", History_.RedoSize());
+        if (ImGui::Button(Label)) Redo();
+        ImGui::SameLine();
+        ImGui::Text("%.1f MiB", double(History_.Bytes()) / (1 << 20));
+        if (SelCorners_ == 2)
+            ImGui::Text("selection %d %d %d .. %d %d %d", Sel_[0].X, Sel_[0].Y, Sel_[0].Z, Sel_[1].X, Sel_[1].Y, Sel_[1].Z);
+        if (Clipboard_) ImGui::Text("clipboard %d x %d x %d voxels", ClipSize_.X, ClipSize_.Y, ClipSize_.Z);
     }
     if (ImGui::CollapsingHeader("Render"))
     {
@@ -181,7 +189,8 @@ void Viewer::DrawUi()
     if (ImGui::CollapsingHeader("Controls", ImGuiTreeNodeFlags_DefaultOpen))
         ImGui::TextWrapped("W A S D move, Space up, Left Shift down, Ctrl faster. Tab: mouse look (or hold the "
                            "middle button). Right mouse: place (brush: apply), left mouse: destroy. B: voxel/brush, "
-                           "1 2 3: add/remove/paint, [ ]: size. Ctrl+Z or U: undo. F: frame the scene. P or F12: "
+                           "1 2 3: add/remove/paint, [ ]: size. Ctrl+Z or U: undo; Ctrl+Y or R: redo. X: a "
+                           "selection corner, C: copy it, V: paste at the cursor. F: frame the scene. P or F12: "
                            "screenshot. H: hide UI.");
     if (!Status_.empty()) ImGui::TextWrapped("%s", Status_.c_str());
     ImGui::End();
