@@ -181,5 +181,6 @@ void RunW5(const Options& O);
 void RunW6(const Options& O);
 void RunW7(const Options& O);
 void RunIO(const Options& O);
+void RunRegion(const Options& O); // SBR_CopyRegion / SBR_PasteRegion on the W5 bunny; the viewer's undo
 
 } // namespace bench

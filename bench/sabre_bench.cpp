@@ -56,7 +56,7 @@ void Usage(FILE* F)
                  "                   [--io-d LIST] [--io-mesh-d D] [--io-dir DIR]\n"
                  "                   [--w6-nobeam] [--w6-egl auto|surfaceless|device]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
-                 "  --only       workloads to run (W1..W7, IO; default: all; unimplemented ones print \"skipped\")\n"
+                 "  --only       workloads to run (W1..W7, IO, REGION; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
                  "  --reps       repetitions per configuration; the median is reported, plus *_all (3)\n"
                  "  --threads    CPU thread counts (1,2)\n"
@@ -89,6 +89,7 @@ Options ParseArgs(int Argc, char** Argv)
             {
                 for (char& C : W) C = char(std::toupper(static_cast<unsigned char>(C)));
                 if (W == "IO") { O.Only.insert(W); continue; }
+                if (W == "REGION") { O.Only.insert(W); continue; } // region copy, paste and undo (bench_region.cpp)
                 if (W.size() < 2 || W[0] != 'W' || W[1] < '1' || W[1] > '7') throw BenchError("unknown workload '" + W + "'");
                 O.Only.insert(W.substr(0, 2));
             }
@@ -213,6 +214,7 @@ int main(int Argc, char** Argv)
         if (O.Has("W6")) RunW6(O);
         if (O.Has("W7")) RunW7(O);
         if (O.Has("IO")) RunIO(O);
+        if (O.Has("REGION")) RunRegion(O);
         JsonLine().Add("workload", "done").Add("total_s", MsSince(TStart) / 1000.0).Add("max_rss_mib", MaxRssMiB()).Print();
         return 0;
     }

@@ -543,7 +543,7 @@ struct Engine
             if (!D) return;
             Changed += D;
             if (Occ && !Leaf) FreeSubtree(Old.R, Level + 1);
-            CopyNode(From, MaxDepth - Level - 2, T.BranchBlock(ChildHint, kEntriesPerBlock / 2), R);
+            CopyNode(From, MaxDepth - Level - 2, ChildHint, R);
             N.Touched |= Bit;
             N.Occ |= Bit;
             N.Rec[I] = R.V;

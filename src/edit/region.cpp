@@ -294,12 +294,52 @@ uint64_t RunPaste(Transaction& T, const PastePlan& Pl, sbr_paste_mode Mode)
         RunShape(T, ShapeFor(Pl, T.S, kPassAdd, false), Add, &Changed, nullptr);
     else
         RunShape(T, ShapeFor(Pl, T.S, kPassSubtract, false), Remove, &Changed, Removed);
+    if (Removed && Mode == SBR_PASTE_REPLACE) // only removed boxes on the extent's faces expose voxels outside it
+    {
+        Vec<int32_t>& B = *Removed;
+        size_t Kept = 0;
+        for (size_t I = 0; I + 3 < B.size(); I += 4)
+        {
+            bool Face = false;
+            for (int A = 0; A < 3; ++A) Face = Face || B[I + A] <= Pl.ILo[A] || B[I + A] + B[I + 3] - 1 >= Pl.IHi[A];
+            if (!Face) continue;
+            for (int K = 0; K < 4; ++K) B[Kept + K] = B[I + K];
+            Kept += 4;
+        }
+        B.resize(Kept);
+    }
     if (Removed && !Removed->empty())
     {
         const int32_t Keep[6] = {Pl.ILo[0], Pl.ILo[1], Pl.ILo[2], Pl.IHi[0], Pl.IHi[1], Pl.IHi[2]};
         RefreshExposed(T, Mode == SBR_PASTE_REPLACE ? Keep : nullptr);
     }
     return Changed;
+}
+
+// A finished copy becomes a scene as if built: without edit state (undo logs, change list,
+// weights; the next edit makes them again) and with no spare capacity in its arrays, so that it
+// costs what it holds. Only when the copy orphaned nothing (it never does: it only adds to an
+// empty scene), so that no free list is lost.
+void Settle(sbr_svo& S) noexcept
+{
+    if (!S.Edit || S.Edit->Waste) return;
+    for (const Block* B : S.Blocks)
+        if (B->Edit.WasteRecords || B->Edit.WasteFarPtrs || B->Edit.WasteSlots) return;
+    DestroyEditState(S);
+    for (Block* B : S.Blocks)
+    {
+        B->Edit = BlockEdit();
+        Vec<float>(HookAllocator<float>(&S.Mem)).swap(B->Weight);
+        try
+        {
+            B->AttrRecords.shrink_to_fit();
+            B->AttrBase.shrink_to_fit();
+            B->FarPtrs.shrink_to_fit();
+        }
+        catch (...) // out of memory: the spare capacity stays
+        {
+        }
+    }
 }
 
 } // namespace
@@ -351,6 +391,7 @@ SBR_API sbr_result SBR_CopyRegion(const sbr_svo* Scene, sbr_ivec3 Min, sbr_ivec3
         PastePlan Pl;
         Plan(*New, *Scene, Off, Lo, Hi, Pl);
         Transact(*New, [&](Transaction& T) { RunPaste(T, Pl, SBR_PASTE_UNION); });
+        Settle(*New);
         *OutRegion = Own.Release();
         return SBR_OK;
     });
