@@ -3,7 +3,9 @@
 // then a sequence of edits: single-voxel inserts and deletes (in range or not, by voxel or by
 // world position, NaN included), sphere and box brushes of any op and size (zero, negative,
 // non-finite, huge, partly outside), compactions, and the nearest leaf / free slot along a ray
-// followed by the edit the viewer makes there (at most 48 brushes an input, the rest skipped). Whatever the input, every call must return a
+// followed by the edit the viewer makes there (at most 48 brushes an input, the rest skipped), and
+// (RegionStep) a copy of any box pasted back at any offset in any mode, or a bad mode, or the
+// scene into itself. Whatever the input, every call must return a
 // documented result, the scene must pass the validator after each one (edits are all or
 // nothing), and the voxel count must move exactly as the edit reports: +1 / -1 for an insert into
 // an empty voxel / a delete of an occupied one (as SBR_QueryVoxel saw it), +changed / -changed
@@ -76,6 +78,64 @@ double Centre(Reader& R, int32_t N)
     return double(int32_t(B) % (N + 4) - 2) + 0.25 * double(B % 4);
 }
 
+// A region step (scenes with the dense grid G only, so that the voxel count can be predicted): a
+// copy of a box of any corners, checked against G, then pasted into S at any offset in any mode
+// (or refused: an unknown mode, S pasted into itself). Sets Expect (the change of the voxel count
+// when the paste succeeds) and updates G.
+sbr_result RegionStep(Reader& R, sbr_svo* S, int32_t N, edit_test::Grid& G, int64_t& Expect, int Step)
+{
+    const sbr_ivec3 Min{Coord(R, N), Coord(R, N), Coord(R, N)}, Max{Coord(R, N), Coord(R, N), Coord(R, N)};
+    sbr_svo* C = nullptr;
+    const sbr_result Cr = SBR_CopyRegion(S, Min, Max, &C);
+    if (!Documented(Cr)) Die("SBR_CopyRegion returned an undocumented result", Step);
+    const int32_t Lo[3] = {std::max(Min.X, 0), std::max(Min.Y, 0), std::max(Min.Z, 0)};
+    const int32_t Hi[3] = {std::min(Max.X, N - 1), std::min(Max.Y, N - 1), std::min(Max.Z, N - 1)};
+    const bool Meets = Min.X <= Max.X && Min.Y <= Max.Y && Min.Z <= Max.Z && Lo[0] <= Hi[0] && Lo[1] <= Hi[1] && Lo[2] <= Hi[2];
+    if ((Cr == SBR_OK) != Meets) Die("SBR_CopyRegion succeeded on a box outside the scene, or failed on one inside", Step);
+    if (Cr != SBR_OK) return SBR_OK;
+    if (SBR_ValidateScene(C) != SBR_OK) Die("the copy fails the validator", Step);
+    // The copied box, by the grid: it must be what the copy holds.
+    const int32_t Ext[3] = {Hi[0] - Lo[0] + 1, Hi[1] - Lo[1] + 1, Hi[2] - Lo[2] + 1};
+    edit_test::Grid Box(std::max({Ext[0], Ext[1], Ext[2]}), false, false);
+    for (int32_t Z = 0; Z < Ext[2]; ++Z)
+        for (int32_t Y = 0; Y < Ext[1]; ++Y)
+            for (int32_t X = 0; X < Ext[0]; ++X)
+                if (G.Get(Lo[0] + X, Lo[1] + Y, Lo[2] + Z)) Box.Set(X, Y, Z, 0, 0);
+    if (Voxels(C, Step) != Box.Count()) Die("the copy holds another number of voxels than its box", Step);
+    const uint8_t How = R.Get<uint8_t>();
+    const sbr_ivec3 At{Coord(R, N) - N / 2, Coord(R, N), Coord(R, N) + (How & 16u ? 0 : N / 3)};
+    // 3 is no mode (and inside the enum's range of values, so a sanitizer may load it).
+    const sbr_paste_mode Mode = sbr_paste_mode(How % 16 == 15 ? 3 : How % 3);
+    sbr_paste_result PR{};
+    const bool Self = How >= 248;
+    const sbr_result Res = SBR_PasteRegion(S, Self ? S : C, At, Mode, &PR);
+    SBR_DestroyScene(C);
+    if ((How % 16 == 15 || Self) && Res != SBR_ERROR_INVALID_ARGUMENT) Die("a bad paste was not refused", Step);
+    if (Res != SBR_OK) return Res;
+    const uint64_t Before = G.Count();
+    bool Clipped = false;
+    for (int32_t Z = 0; Z < Ext[2]; ++Z)
+        for (int32_t Y = 0; Y < Ext[1]; ++Y)
+            for (int32_t X = 0; X < Ext[0]; ++X)
+            {
+                const int64_t D[3] = {int64_t(At.X) + X, int64_t(At.Y) + Y, int64_t(At.Z) + Z};
+                if (D[0] < 0 || D[1] < 0 || D[2] < 0 || D[0] >= N || D[1] >= N || D[2] >= N)
+                {
+                    Clipped = true;
+                    continue;
+                }
+                const bool On = Box.Get(X, Y, Z);
+                if (Mode == SBR_PASTE_REPLACE || On) // replace: every voxel; union, subtract: the occupied ones
+                {
+                    if (On && Mode != SBR_PASTE_SUBTRACT) G.Set(int(D[0]), int(D[1]), int(D[2]), 0, 0);
+                    else G.Clear(int(D[0]), int(D[1]), int(D[2]));
+                }
+            }
+    if (bool(PR.Clipped) != Clipped) Die("SBR_PasteRegion's Clipped is wrong", Step);
+    Expect = int64_t(G.Count()) - int64_t(Before);
+    return Res;
+}
+
 } // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
@@ -107,7 +167,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
         const uint8_t Kind = R.Get<uint8_t>();
         sbr_result Res = SBR_OK;
         int64_t Expect = 0; // the change of the voxel count when the call succeeds
-        switch (Kind % 8)
+        if (Kind >= 240 && G) Res = RegionStep(R, S, N, *G, Expect, Step); // copy and paste
+        else switch (Kind % 8)
         {
         case 0:
         case 1:

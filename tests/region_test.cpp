@@ -367,9 +367,7 @@ TEST(Region, BadArguments)
     EXPECT_EQ(SBR_PasteRegion(nullptr, C.get(), {0, 0, 0}, SBR_PASTE_UNION, nullptr), SBR_ERROR_NULL_POINTER);
     EXPECT_EQ(SBR_PasteRegion(S.get(), nullptr, {0, 0, 0}, SBR_PASTE_UNION, nullptr), SBR_ERROR_NULL_POINTER);
     EXPECT_EQ(SBR_PasteRegion(S.get(), S.get(), {0, 0, 0}, SBR_PASTE_UNION, nullptr), SBR_ERROR_INVALID_ARGUMENT);
-    sbr_paste_mode Bad;
-    const int Seven = 7;
-    std::memcpy(&Bad, &Seven, sizeof Bad);
+    const sbr_paste_mode Bad = sbr_paste_mode(3); // no mode (inside the enum's range of values)
     EXPECT_EQ(SBR_PasteRegion(S.get(), C.get(), {0, 0, 0}, Bad, nullptr), SBR_ERROR_INVALID_ARGUMENT);
     // Entirely outside: nothing changes, and the result says it was clipped.
     sbr_paste_result PR{};
