@@ -3,6 +3,8 @@
 // brush on the coloured W2 shell at d = 10 (copy of the brush's box, the brush, paste-replace of
 // the copy), against the undo it replaces (every voxel of the box recorded with SBR_QueryVoxel and
 // restored with single-voxel calls). Counts are checked: an undone scene holds the voxels it held.
+// The undo also reports its CPU time (one thread): on a loaded machine the wall time of a call of a
+// millisecond or two includes the waits for a core.
 #include "bench.h"
 
 #include <algorithm>
@@ -140,7 +142,7 @@ void RegionUndo()
     const uint64_t Before = Checksum(S.S);
     // Brush centres on the shell (radius 0.45 N), alternately add and remove.
     const int Brushes = 16;
-    std::vector<double> RecordMs, BrushMs, UndoMs, Bytes;
+    std::vector<double> RecordMs, BrushMs, UndoMs, UndoCpuMs, Bytes;
     for (int I = 0; I < Brushes; ++I)
     {
         const double A = 0.7 * I, Bt = 0.3 + 0.17 * I;
@@ -162,14 +164,17 @@ void RegionUndo()
         T0 = Clock::now();
         Check(SBR_ApplyBrush(S.S, &B, nullptr), "SBR_ApplyBrush");
         BrushMs.push_back(MsSince(T0));
+        const double C0 = CpuSeconds();
         T0 = Clock::now();
         Check(SBR_PasteRegion(S.S, Copy.S, Lo, SBR_PASTE_REPLACE, nullptr), "SBR_PasteRegion");
         UndoMs.push_back(MsSince(T0));
+        UndoCpuMs.push_back((CpuSeconds() - C0) * 1000);
         if (Checksum(S.S) != Before) throw BenchError("region undo: the shell differs after an undo");
     }
     JsonLine().Add("workload", "region_undo").Add("target", "W2_sphere_shell colour+normal").Add("d", D).Add("radius", Radius)
         .Add("variant", "copy_paste").Add("brushes", Brushes).Add("record_ms", Median(RecordMs)).Add("brush_ms", Median(BrushMs))
         .Add("undo_ms", Median(UndoMs)).Add("undo_ms_max", *std::max_element(UndoMs.begin(), UndoMs.end()))
+        .Add("undo_cpu_ms", Median(UndoCpuMs)).Add("undo_cpu_ms_max", *std::max_element(UndoCpuMs.begin(), UndoCpuMs.end()))
         .Add("step_bytes", Median(Bytes)).Add("step_bytes_max", *std::max_element(Bytes.begin(), Bytes.end()))
         .Add("counts_ok", true).Print();
     // The voxel-by-voxel undo, on two of the same brushes (it takes about a second each).

@@ -43,7 +43,7 @@ struct KeyedNormal
 };
 
 // The destination attributes of the box [X, X + H)^3 of a paste, which the pasted scene fills
-// with one value (region.cpp).
+// with one value: the value the shape's classification of that octant found (region.h).
 VoxelAttrs SourceValue(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H);
 
 // What a shape does to a leaf box: the value it stores (Add) or paints over Old (Paint).

@@ -153,69 +153,131 @@ VoxelAttrs RegionSource::Map(const uint8_t* Rec) const
     return V;
 }
 
-ProbeResult Probe(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H, bool Attrs)
+namespace {
+
+// The destination box [X, X + H)^3 in source voxels, clipped to the pasted ones: Lo, Hi; false
+// when nothing is left. InExt: nothing was clipped.
+bool ClipBox(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H, int32_t* Lo, int32_t* Hi, bool& InExt)
 {
-    ProbeResult Out;
-    RegionScan Sc{R, Attrs, {0, 0, 0}, {0, 0, 0}, false, false, false, VoxelAttrs{}};
     const int32_t P[3] = {X, Y, Z};
-    Out.InExt = true;
+    InExt = true;
     for (int A = 0; A < 3; ++A)
     {
         int64_t L = int64_t(P[A]) - R.Off[A], U = L + H;
-        if (L < R.Lo[A]) L = R.Lo[A], Out.InExt = false;
-        if (U > R.Hi[A]) U = R.Hi[A], Out.InExt = false;
-        if (L >= U) return Out;
-        Sc.Lo[A] = int32_t(L);
-        Sc.Hi[A] = int32_t(U);
+        if (L < R.Lo[A]) L = R.Lo[A], InExt = false;
+        if (U > R.Hi[A]) U = R.Hi[A], InExt = false;
+        if (L >= U) return false;
+        Lo[A] = int32_t(L);
+        Hi[A] = int32_t(U);
     }
+    return true;
+}
+
+// The octant of node N (box [O, O + Side)^3) holding all of [Lo, Hi), or 8 when none does.
+uint32_t OctantHolding(const int32_t* O, int32_t Side, const int32_t* Lo, const int32_t* Hi)
+{
+    const int32_t Half = Side / 2;
+    uint32_t I = 0;
+    for (int A = 0; A < 3; ++A)
+    {
+        const bool Upper = Lo[A] - O[A] >= Half;
+        if (!Upper && Hi[A] - O[A] > Half) return 8;
+        I |= uint32_t(Upper) << A;
+    }
+    return I;
+}
+
+} // namespace
+
+ProbeStart Locate(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H)
+{
+    const sbr_svo& S = *R.Src;
+    ProbeStart P;
+    P.N = S.Root;
+    P.Side = int32_t(1) << S.MaxDepth;
+    int32_t Lo[3], Hi[3];
+    bool InExt;
+    if (!ClipBox(R, X, Y, Z, H, Lo, Hi, InExt)) return P;
+    for (;;)
+    {
+        const uint32_t I = OctantHolding(P.O, P.Side, Lo, Hi);
+        if (I == 8) return P;
+        const uint32_t W = S.Node(P.N);
+        if (!(OccupiedMask(W) >> I & 1u))
+        {
+            P.Stop = ProbeStart::kEmpty;
+            return P;
+        }
+        if (LeafMask(W) >> I & 1u)
+        {
+            P.Stop = ProbeStart::kLeaf;
+            P.V = R.Map(S.Attr(P.N, I));
+            return P;
+        }
+        const int32_t Half = P.Side / 2;
+        P.N = S.Child(P.N, I);
+        for (int A = 0; A < 3; ++A) P.O[A] += int32_t(I >> A & 1u) * Half;
+        P.Side = Half;
+    }
+}
+
+ProbeResult Probe(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H, bool Attrs, const ProbeStart* From)
+{
+    ProbeResult Out;
+    RegionScan Sc{R, Attrs, {0, 0, 0}, {0, 0, 0}, false, false, false, VoxelAttrs{}};
+    if (!ClipBox(R, X, Y, Z, H, Sc.Lo, Sc.Hi, Out.InExt)) return Out;
     Out.Meets = true;
     const sbr_svo& S = *R.Src;
-    NodeRef N = S.Root;
-    int32_t O[3] = {0, 0, 0}, Side = int32_t(1) << S.MaxDepth;
-    if (Out.InExt && H == Side) // the source's whole cube
+    ProbeStart P;
+    if (From) P = *From;
+    else
     {
-        Out.K = OccupiedMask(S.Node(N)) ? ProbeResult::kNode : ProbeResult::kEmpty;
-        Out.Node = N;
+        P.N = S.Root;
+        P.Side = int32_t(1) << S.MaxDepth;
+    }
+    if (P.Stop != ProbeStart::kNode) // the box lies in an empty octant or a leaf of the source
+    {
+        Out.K = P.Stop == ProbeStart::kEmpty ? ProbeResult::kEmpty : ProbeResult::kFull;
+        Out.V = P.V;
+        return Out;
+    }
+    if (Out.InExt && H == P.Side) // the start node's own box (the source's whole cube, say)
+    {
+        Out.K = OccupiedMask(S.Node(P.N)) ? ProbeResult::kNode : ProbeResult::kEmpty;
+        Out.Node = P.N;
         return Out;
     }
     // Down the octants that hold the whole region; then a scan of the node where it splits.
     for (;;)
     {
-        const int32_t Half = Side / 2;
-        uint32_t I = 0;
-        bool One = true;
-        for (int A = 0; A < 3; ++A)
-        {
-            const bool Upper = Sc.Lo[A] - O[A] >= Half;
-            One = One && (Upper || Sc.Hi[A] - O[A] <= Half);
-            I |= uint32_t(Upper) << A;
-        }
-        if (!One) break;
-        const uint32_t W = S.Node(N);
+        const uint32_t I = OctantHolding(P.O, P.Side, Sc.Lo, Sc.Hi);
+        if (I == 8) break;
+        const uint32_t W = S.Node(P.N);
         if (!(OccupiedMask(W) >> I & 1u)) return Out; // kEmpty
         if (LeafMask(W) >> I & 1u)
         {
             Out.K = ProbeResult::kFull;
-            Out.V = R.Map(S.Attr(N, I));
+            Out.V = R.Map(S.Attr(P.N, I));
             return Out;
         }
-        N = S.Child(N, I);
-        for (int A = 0; A < 3; ++A) O[A] += int32_t(I >> A & 1u) * Half;
-        Side = Half;
+        const int32_t Half = P.Side / 2;
+        P.N = S.Child(P.N, I);
+        for (int A = 0; A < 3; ++A) P.O[A] += int32_t(I >> A & 1u) * Half;
+        P.Side = Half;
         if (Out.InExt && Half == H)
         {
             Out.K = ProbeResult::kNode;
-            Out.Node = N;
+            Out.Node = P.N;
             return Out;
         }
     }
-    Sc.Node(N, O, Side);
+    Sc.Node(P.N, P.O, P.Side);
     Out.K = Sc.Mixed ? ProbeResult::kMixed : !Sc.Occ ? ProbeResult::kEmpty : Sc.Hole ? ProbeResult::kMixed : ProbeResult::kFull;
     Out.V = Sc.V;
     return Out;
 }
 
-VoxelAttrs SourceValue(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H) { return Probe(R, X, Y, Z, H, true).V; }
+VoxelAttrs SourceValue(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H) { return R.Found[Log2(H)][Octant(X, Y, Z, H)]; }
 
 uint64_t DiffRegion(const sbr_svo& D, const RegionSide& Dst, const RegionSource& R, NodeRef From, int32_t X, int32_t Y, int32_t Z,
                     int32_t H, bool Attrs, Vec<int32_t>* Removed)

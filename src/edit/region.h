@@ -32,6 +32,10 @@ struct RegionSource
     uint32_t DefColour, DefNormal; // what the destination gets for a channel the source lacks
     // The destination's attributes for a source record (Rec null: a source without attributes).
     VoxelAttrs Map(const uint8_t* Rec) const;
+    // The values the last classification of each octant side (log2) found, by octant: the engine
+    // asks for a covered octant's value (SourceValue) right after it classified the octants of
+    // its node, and its descents in between only classify smaller ones.
+    mutable VoxelAttrs Found[SBR_MAX_DEPTH + 1][8];
 };
 
 // What the source holds in a destination box.
@@ -43,9 +47,22 @@ struct ProbeResult
     VoxelAttrs V;       // kFull: the value (mapped)
     NodeRef Node{0, 0}; // kNode: the source node whose box is the destination box
 };
-// The source's content in the destination box [X, X + H)^3; Attrs: kFull needs one value (not
-// only full occupancy).
-ProbeResult Probe(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H, bool Attrs);
+// Where a probe starts: the source node N whose box [O, O + Side)^3 holds the probed box (kNode),
+// or the empty octant or leaf of value V that does.
+struct ProbeStart
+{
+    enum Kind : uint8_t { kNode, kEmpty, kLeaf } Stop = kNode;
+    NodeRef N{0, 0};
+    int32_t O[3] = {0, 0, 0};
+    int32_t Side = 0;
+    VoxelAttrs V;
+};
+// The deepest start for every box inside the destination box [X, X + H)^3 (the octants of a node
+// the engine visits share one descent).
+ProbeStart Locate(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H);
+// The source's content in the destination box [X, X + H)^3, from From (null: the root); Attrs:
+// kFull needs one value (not only full occupancy).
+ProbeResult Probe(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H, bool Attrs, const ProbeStart* From);
 
 // The engine passes of a paste.
 enum RegionPass : uint32_t
@@ -54,6 +71,14 @@ enum RegionPass : uint32_t
     kPassRemoveEmpty, // the source's empty voxels inside the extent are removed (replace)
     kPassSubtract,    // the source's occupied voxels are removed (subtract)
 };
+
+// log2 of a power of two H; the octant of its parent that the box of side H at (X, Y, Z) is.
+inline uint32_t Log2(int32_t H) { return LowBit32(uint32_t(H)); }
+inline uint32_t Octant(int32_t X, int32_t Y, int32_t Z, int32_t H)
+{
+    const uint32_t L = Log2(H);
+    return (uint32_t(X) >> L & 1u) | (uint32_t(Y) >> L & 1u) << 1 | (uint32_t(Z) >> L & 1u) << 2;
+}
 
 struct SourceShape
 {
@@ -64,10 +89,11 @@ struct SourceShape
     bool Attrs;             // the destination keeps attributes (an add compares values)
 
     uint32_t Octants(int32_t NX, int32_t NY, int32_t NZ, int32_t H) const { return SphereShape::OctMask(ILo, IHi, NX, NY, NZ, H); }
-    Cls Classify(int32_t X, int32_t Y, int32_t Z, int32_t H) const
+    Cls Classify(int32_t X, int32_t Y, int32_t Z, int32_t H, const ProbeStart* From = nullptr) const
     {
-        const ProbeResult P = Probe(*R, X, Y, Z, H, Attrs && Pass == kPassAdd);
+        const ProbeResult P = Probe(*R, X, Y, Z, H, Attrs && Pass == kPassAdd, From);
         if (!P.Meets) return kOutside;
+        if (P.K == ProbeResult::kFull) R->Found[Log2(H)][Octant(X, Y, Z, H)] = P.V;
         switch (Pass)
         {
         case kPassAdd:
@@ -82,10 +108,19 @@ struct SourceShape
             return P.K == ProbeResult::kFull && P.InExt ? kCovered : kPartial;
         }
     }
-    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const { ClassifyEach(*this, X, Y, Z, H, M, Out); }
+    // The octants M of the node at (X, Y, Z) (octant side H), probed from one descent.
+    void Children(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M, Cls* Out) const
+    {
+        const ProbeStart From = Locate(*R, X, Y, Z, 2 * H);
+        for (; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            Out[I] = Classify(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H, &From);
+        }
+    }
     Masks Split(int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t M) const { return MasksOf(*this, X, Y, Z, H, M); }
     // The source node a kCopy octant lines up with.
-    NodeRef SourceNode(int32_t X, int32_t Y, int32_t Z, int32_t H) const { return Probe(*R, X, Y, Z, H, false).Node; }
+    NodeRef SourceNode(int32_t X, int32_t Y, int32_t Z, int32_t H) const { return Probe(*R, X, Y, Z, H, false, nullptr).Node; }
 };
 template <>
 inline constexpr bool CopiesSubtrees<SourceShape> = true;
