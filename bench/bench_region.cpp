@@ -3,8 +3,8 @@
 // brush on the coloured W2 shell at d = 10 (copy of the brush's box, the brush, paste-replace of
 // the copy), against the undo it replaces (every voxel of the box recorded with SBR_QueryVoxel and
 // restored with single-voxel calls). Counts are checked: an undone scene holds the voxels it held.
-// The undo also reports its CPU time (one thread): on a loaded machine the wall time of a call of a
-// millisecond or two includes the waits for a core.
+// Every call also reports its CPU time (one thread): on a loaded machine its wall time includes
+// the waits for a core.
 #include "bench.h"
 
 #include <algorithm>
@@ -36,29 +36,35 @@ void RegionCopyPaste(const Options& O, sbr_svo* S, const char* Variant, sbr_ivec
 {
     const int32_t Side = 256;
     const sbr_ivec3 Max = {Min.X + Side - 1, Min.Y + Side - 1, Min.Z + Side - 1};
-    std::vector<double> CopyMs, BackMs, ReplaceMs, UnionMs;
+    std::vector<double> CopyMs, BackMs, ReplaceMs, UnionMs, CopyCpu, BackCpu, ReplaceCpu, UnionCpu;
     uint64_t CopyBytes = 0, CopyVoxels = 0, Changed = 0, BackChanged = 0;
     const uint64_t Before = Checksum(S);
     for (int R = 0; R < O.Reps; ++R)
     {
         Region C;
+        double C0 = CpuSeconds();
         auto T0 = Clock::now();
         Check(SBR_CopyRegion(S, Min, Max, &C.S), "SBR_CopyRegion");
         CopyMs.push_back(MsSince(T0));
+        CopyCpu.push_back((CpuSeconds() - C0) * 1000);
         CopyBytes = TotalBytes(C.S);
         CopyVoxels = ActiveVoxels(C.S);
         sbr_paste_result PR{};
+        C0 = CpuSeconds();
         T0 = Clock::now();
         Check(SBR_PasteRegion(S, C.S, Min, SBR_PASTE_REPLACE, &PR), "SBR_PasteRegion"); // where it came from
         BackMs.push_back(MsSince(T0));
+        BackCpu.push_back((CpuSeconds() - C0) * 1000);
         BackChanged = PR.VoxelsChanged;
         for (const sbr_paste_mode M : {SBR_PASTE_REPLACE, SBR_PASTE_UNION})
         {
             Region Keep;
             Check(SBR_CopyRegion(S, To, {To.X + Side - 1, To.Y + Side - 1, To.Z + Side - 1}, &Keep.S), "SBR_CopyRegion");
+            C0 = CpuSeconds();
             T0 = Clock::now();
             Check(SBR_PasteRegion(S, C.S, To, M, &PR), "SBR_PasteRegion");
             (M == SBR_PASTE_REPLACE ? ReplaceMs : UnionMs).push_back(MsSince(T0));
+            (M == SBR_PASTE_REPLACE ? ReplaceCpu : UnionCpu).push_back((CpuSeconds() - C0) * 1000);
             if (M == SBR_PASTE_REPLACE) Changed = PR.VoxelsChanged;
             Check(SBR_PasteRegion(S, Keep.S, To, SBR_PASTE_REPLACE, nullptr), "SBR_PasteRegion");
         }
@@ -70,6 +76,8 @@ void RegionCopyPaste(const Options& O, sbr_svo* S, const char* Variant, sbr_ivec
         .Add("variant", Variant).Add("min", std::to_string(Min.X) + "," + std::to_string(Min.Y) + "," + std::to_string(Min.Z))
         .Add("to", std::to_string(To.X) + "," + std::to_string(To.Y) + "," + std::to_string(To.Z)).Add("reps", O.Reps)
         .Add("copy_ms", Median(CopyMs)).Add("copy_ms_min", *std::min_element(CopyMs.begin(), CopyMs.end()))
+        .Add("copy_cpu_ms", Median(CopyCpu)).Add("paste_back_cpu_ms", Median(BackCpu)).Add("paste_replace_cpu_ms", Median(ReplaceCpu))
+        .Add("paste_union_cpu_ms", Median(UnionCpu))
         .Add("copy_bytes", CopyBytes).Add("copy_voxels", CopyVoxels)
         .Add("paste_back_ms", Median(BackMs)).Add("paste_back_changed", BackChanged)
         .Add("paste_replace_ms", Median(ReplaceMs)).Add("paste_replace_changed", Changed)
