@@ -140,6 +140,22 @@ double QueryUndo(sbr_svo* S, const sbr_brush& B, sbr_ivec3 Lo, sbr_ivec3 Hi, uin
     return MsSince(T0);
 }
 
+// Brush I of the undo figures: radius R at a point of the shell (radius 0.45 N), alternately
+// an add and a remove; C is its centre voxel.
+sbr_brush ShellBrush(int I, int32_t N, int32_t R, sbr_ivec3& C)
+{
+    const double A = 0.7 * I, Bt = 0.3 + 0.17 * I;
+    C = {int32_t(N / 2 + 0.45 * N * std::cos(A) * std::cos(Bt)), int32_t(N / 2 + 0.45 * N * std::sin(Bt)),
+         int32_t(N / 2 + 0.45 * N * std::sin(A) * std::cos(Bt))};
+    sbr_brush B{};
+    B.Shape = SBR_BRUSH_SPHERE;
+    B.Op = I % 2 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
+    B.Centre = {C.X + 0.5, C.Y + 0.5, C.Z + 0.5};
+    B.Radius = R;
+    B.Colour = 0xFF20C040u;
+    return B;
+}
+
 void RegionUndo()
 {
     const uint32_t D = 10;
@@ -153,15 +169,8 @@ void RegionUndo()
     std::vector<double> RecordMs, BrushMs, UndoMs, UndoCpuMs, Bytes;
     for (int I = 0; I < Brushes; ++I)
     {
-        const double A = 0.7 * I, Bt = 0.3 + 0.17 * I;
-        const sbr_ivec3 C = {int32_t(N / 2 + 0.45 * N * std::cos(A) * std::cos(Bt)), int32_t(N / 2 + 0.45 * N * std::sin(Bt)),
-                             int32_t(N / 2 + 0.45 * N * std::sin(A) * std::cos(Bt))};
-        sbr_brush B{};
-        B.Shape = SBR_BRUSH_SPHERE;
-        B.Op = I % 2 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
-        B.Centre = {C.X + 0.5, C.Y + 0.5, C.Z + 0.5};
-        B.Radius = Radius;
-        B.Colour = 0xFF20C040u;
+        sbr_ivec3 C;
+        const sbr_brush B = ShellBrush(I, N, Radius, C);
         sbr_ivec3 Lo, Hi;
         UndoBox(C, Radius, N, Lo, Hi);
         Region Copy;
@@ -189,15 +198,8 @@ void RegionUndo()
     std::vector<double> QRecord, QUndo, QBytes;
     for (int I = 0; I < 2; ++I)
     {
-        const double A = 0.7 * I, Bt = 0.3 + 0.17 * I;
-        const sbr_ivec3 C = {int32_t(N / 2 + 0.45 * N * std::cos(A) * std::cos(Bt)), int32_t(N / 2 + 0.45 * N * std::sin(Bt)),
-                             int32_t(N / 2 + 0.45 * N * std::sin(A) * std::cos(Bt))};
-        sbr_brush B{};
-        B.Shape = SBR_BRUSH_SPHERE;
-        B.Op = I % 2 ? SBR_BRUSH_REMOVE : SBR_BRUSH_ADD;
-        B.Centre = {C.X + 0.5, C.Y + 0.5, C.Z + 0.5};
-        B.Radius = Radius;
-        B.Colour = 0xFF20C040u;
+        sbr_ivec3 C;
+        const sbr_brush B = ShellBrush(I, N, Radius, C);
         const sbr_ivec3 Lo = {C.X - Radius - 1, C.Y - Radius - 1, C.Z - Radius - 1}, Hi = {C.X + Radius + 1, C.Y + Radius + 1, C.Z + Radius + 1};
         uint64_t Bt64 = 0;
         double Rec = 0;

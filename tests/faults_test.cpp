@@ -872,18 +872,14 @@ TEST(Faults, Regions)
         const bool Attrs = Variant == 0;
         const std::string Tag = Attrs ? " attrs" : "";
         auto Setup = [&](HookAlloc& A) { return EditBase(A, Attrs); };
-        EveryK_OnScene("copy region aligned" + Tag, Setup, [&](sbr_svo* S) {
-            sbr_svo* Out = nullptr;
-            const sbr_result R = SBR_CopyRegion(S, sbr_ivec3{8, 8, 8}, sbr_ivec3{15, 15, 15}, &Out);
-            ValidateUnarmed(R, Out);
-            return R;
-        }, true);
-        EveryK_OnScene("copy region unaligned" + Tag, Setup, [&](sbr_svo* S) {
-            sbr_svo* Out = nullptr;
-            const sbr_result R = SBR_CopyRegion(S, sbr_ivec3{1, 3, 2}, sbr_ivec3{14, 9, 12}, &Out);
-            ValidateUnarmed(R, Out);
-            return R;
-        }, true);
+        const sbr_ivec3 Boxes[2][2] = {{{8, 8, 8}, {15, 15, 15}}, {{1, 3, 2}, {14, 9, 12}}};
+        for (int K = 0; K < 2; ++K)
+            EveryK_OnScene(std::string(K ? "copy region unaligned" : "copy region aligned") + Tag, Setup, [&](sbr_svo* S) {
+                sbr_svo* Out = nullptr;
+                const sbr_result R = SBR_CopyRegion(S, Boxes[K][0], Boxes[K][1], &Out);
+                ValidateUnarmed(R, Out);
+                return R;
+            }, true);
         struct Case
         {
             const char* Name;

@@ -97,6 +97,7 @@ private:
     void BrushAt(sbr_ivec3 V);
     void Undo();
     void Redo();
+    void Restore(bool Redo); // Undo (false) or Redo (true), its note and the GPU update
     // Copy and paste of a box: Select takes a corner (Which 0 or 1; -1: the next one), Copy copies
     // the box between the two corners to the clipboard, Paste puts it with its low corner at V.
     void Select(sbr_ivec3 V, int Which);

@@ -79,25 +79,19 @@ void Viewer::EditAt(double X, double Y, bool Place)
     else BrushAt(V);
 }
 
-void Viewer::Undo()
-{
-    if (!Scene_) return;
-    std::string Error;
-    const std::string What = History_.Size() ? History_.Records().back().What : "";
-    if (!History_.Undo(Scene_->Scene, Error)) return Note("nothing to undo");
-    if (!Error.empty()) Fail(Error);
-    else Note("undid " + What);
-    SyncGpu();
-}
+void Viewer::Undo() { Restore(false); }
+void Viewer::Redo() { Restore(true); }
 
-void Viewer::Redo()
+void Viewer::Restore(bool Redo)
 {
     if (!Scene_) return;
     std::string Error;
-    const std::string What = History_.RedoSize() ? History_.RedoRecords().back().What : "";
-    if (!History_.Redo(Scene_->Scene, Error)) return Note("nothing to redo");
+    const auto& Records = Redo ? History_.RedoRecords() : History_.Records();
+    const std::string What = Records.empty() ? "" : Records.back().What;
+    if (!(Redo ? History_.Redo(Scene_->Scene, Error) : History_.Undo(Scene_->Scene, Error)))
+        return Note(Redo ? "nothing to redo" : "nothing to undo");
     if (!Error.empty()) Fail(Error);
-    else Note("redid " + What);
+    else Note((Redo ? "redid " : "undid ") + What);
     SyncGpu();
 }
 

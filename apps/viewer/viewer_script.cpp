@@ -177,7 +177,7 @@ bool Viewer::RunSettingCommand(const viewer::ScriptCommand& C, bool& Yield)
         if (!Numbers(1)) return false;
         for (int I = 0; I < 3; ++I) Colour_[I] = float(std::clamp(N[size_t(I)], 0.0, 255.0) / 255.0);
     }
-    else if (Cmd == "undo")
+    else if (Cmd == "undo" || Cmd == "redo")
     {
         double Count = 1;
         if (W.size() == 2)
@@ -185,17 +185,7 @@ bool Viewer::RunSettingCommand(const viewer::ScriptCommand& C, bool& Yield)
             if (!Numbers(1)) return false;
             Count = N[0];
         }
-        for (int I = 0; I < int(Count); ++I) Undo();
-    }
-    else if (Cmd == "redo")
-    {
-        double Count = 1;
-        if (W.size() == 2)
-        {
-            if (!Numbers(1)) return false;
-            Count = N[0];
-        }
-        for (int I = 0; I < int(Count); ++I) Redo();
+        for (int I = 0; I < int(Count); ++I) Restore(Cmd == "redo");
     }
     else if (Cmd == "wait")
     {

@@ -187,38 +187,51 @@ uint32_t OctantHolding(const int32_t* O, int32_t Side, const int32_t* Lo, const 
     return I;
 }
 
+// One step of a descent: P moves to its octant holding all of [Lo, Hi) (true), or stops (false):
+// the region splits there, or the octant is empty or a leaf (P.Stop, P.V say which).
+bool Descend(const RegionSource& R, ProbeStart& P, const int32_t* Lo, const int32_t* Hi)
+{
+    if (P.Stop != ProbeStart::kNode) return false;
+    const uint32_t I = OctantHolding(P.O, P.Side, Lo, Hi);
+    if (I == 8) return false;
+    const sbr_svo& S = *R.Src;
+    const uint32_t W = S.Node(P.N);
+    if (!(OccupiedMask(W) >> I & 1u))
+    {
+        P.Stop = ProbeStart::kEmpty;
+        return false;
+    }
+    if (LeafMask(W) >> I & 1u)
+    {
+        P.Stop = ProbeStart::kLeaf;
+        P.V = R.Map(S.Attr(P.N, I));
+        return false;
+    }
+    const int32_t Half = P.Side / 2;
+    P.N = S.Child(P.N, I);
+    for (int A = 0; A < 3; ++A) P.O[A] += int32_t(I >> A & 1u) * Half;
+    P.Side = Half;
+    return true;
+}
+
+ProbeStart Root(const sbr_svo& S)
+{
+    ProbeStart P;
+    P.N = S.Root;
+    P.Side = int32_t(1) << S.MaxDepth;
+    return P;
+}
+
 } // namespace
 
 ProbeStart Locate(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H)
 {
-    const sbr_svo& S = *R.Src;
-    ProbeStart P;
-    P.N = S.Root;
-    P.Side = int32_t(1) << S.MaxDepth;
+    ProbeStart P = Root(*R.Src);
     int32_t Lo[3], Hi[3];
     bool InExt;
-    if (!ClipBox(R, X, Y, Z, H, Lo, Hi, InExt)) return P;
-    for (;;)
-    {
-        const uint32_t I = OctantHolding(P.O, P.Side, Lo, Hi);
-        if (I == 8) return P;
-        const uint32_t W = S.Node(P.N);
-        if (!(OccupiedMask(W) >> I & 1u))
-        {
-            P.Stop = ProbeStart::kEmpty;
-            return P;
-        }
-        if (LeafMask(W) >> I & 1u)
-        {
-            P.Stop = ProbeStart::kLeaf;
-            P.V = R.Map(S.Attr(P.N, I));
-            return P;
-        }
-        const int32_t Half = P.Side / 2;
-        P.N = S.Child(P.N, I);
-        for (int A = 0; A < 3; ++A) P.O[A] += int32_t(I >> A & 1u) * Half;
-        P.Side = Half;
-    }
+    if (ClipBox(R, X, Y, Z, H, Lo, Hi, InExt))
+        while (Descend(R, P, Lo, Hi)) {}
+    return P;
 }
 
 ProbeResult Probe(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_t H, bool Attrs, const ProbeStart* From)
@@ -227,49 +240,26 @@ ProbeResult Probe(const RegionSource& R, int32_t X, int32_t Y, int32_t Z, int32_
     RegionScan Sc{R, Attrs, {0, 0, 0}, {0, 0, 0}, false, false, false, VoxelAttrs{}};
     if (!ClipBox(R, X, Y, Z, H, Sc.Lo, Sc.Hi, Out.InExt)) return Out;
     Out.Meets = true;
-    const sbr_svo& S = *R.Src;
-    ProbeStart P;
-    if (From) P = *From;
-    else
+    ProbeStart P = From ? *From : Root(*R.Src);
+    if (P.Stop == ProbeStart::kNode && Out.InExt && H == P.Side) // the start node's own box (the source's whole cube, say)
     {
-        P.N = S.Root;
-        P.Side = int32_t(1) << S.MaxDepth;
-    }
-    if (P.Stop != ProbeStart::kNode) // the box lies in an empty octant or a leaf of the source
-    {
-        Out.K = P.Stop == ProbeStart::kEmpty ? ProbeResult::kEmpty : ProbeResult::kFull;
-        Out.V = P.V;
-        return Out;
-    }
-    if (Out.InExt && H == P.Side) // the start node's own box (the source's whole cube, say)
-    {
-        Out.K = OccupiedMask(S.Node(P.N)) ? ProbeResult::kNode : ProbeResult::kEmpty;
+        Out.K = OccupiedMask(R.Src->Node(P.N)) ? ProbeResult::kNode : ProbeResult::kEmpty;
         Out.Node = P.N;
         return Out;
     }
     // Down the octants that hold the whole region; then a scan of the node where it splits.
-    for (;;)
-    {
-        const uint32_t I = OctantHolding(P.O, P.Side, Sc.Lo, Sc.Hi);
-        if (I == 8) break;
-        const uint32_t W = S.Node(P.N);
-        if (!(OccupiedMask(W) >> I & 1u)) return Out; // kEmpty
-        if (LeafMask(W) >> I & 1u)
-        {
-            Out.K = ProbeResult::kFull;
-            Out.V = R.Map(S.Attr(P.N, I));
-            return Out;
-        }
-        const int32_t Half = P.Side / 2;
-        P.N = S.Child(P.N, I);
-        for (int A = 0; A < 3; ++A) P.O[A] += int32_t(I >> A & 1u) * Half;
-        P.Side = Half;
-        if (Out.InExt && Half == H)
+    while (Descend(R, P, Sc.Lo, Sc.Hi))
+        if (Out.InExt && P.Side == H)
         {
             Out.K = ProbeResult::kNode;
             Out.Node = P.N;
             return Out;
         }
+    if (P.Stop != ProbeStart::kNode) // the box lies in an empty octant or a leaf of the source
+    {
+        Out.K = P.Stop == ProbeStart::kEmpty ? ProbeResult::kEmpty : ProbeResult::kFull;
+        Out.V = P.V;
+        return Out;
     }
     Sc.Node(P.N, P.O, P.Side);
     Out.K = Sc.Mixed ? ProbeResult::kMixed : !Sc.Occ ? ProbeResult::kEmpty : Sc.Hole ? ProbeResult::kMixed : ProbeResult::kFull;
