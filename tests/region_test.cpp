@@ -232,6 +232,14 @@ TEST(Region, PasteInEveryModeAtAnyOffset)
                     ASSERT_TRUE(Part);
                     Src = Part.get();
                     SrcGrid = SubGrid(SG, Lo, Ext, 1 << Part->MaxDepth);
+                    if (K == 3) // a copy is a scene like any other: edited and compacted, it keeps its extent
+                    {
+                        sbr_voxel_attr At{0xFF3060F0u, sbrv3{0, 0, 1}};
+                        ASSERT_EQ(SBR_InsertVoxel(Part.get(), {0, 0, 0}, &At), SBR_OK) << SBR_GetLastError();
+                        ASSERT_EQ(SBR_CompactScene(Part.get()), SBR_OK) << SBR_GetLastError();
+                        SrcGrid.Insert(0, 0, 0, At.Colour, At.Normal);
+                        ExpectScene(Part.get(), SrcGrid, "the edited copy");
+                    }
                 }
                 // Offsets: aligned, unaligned, and hanging over every side.
                 int Off[3];
