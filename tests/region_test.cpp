@@ -251,6 +251,26 @@ TEST(Region, PasteInEveryModeAtAnyOffset)
                 EXPECT_EQ(PR.Clipped, Clipped ? 1u : 0u);
                 EXPECT_EQ(PR.VoxelsChanged, WantChanged);
                 ExpectScene(Dst.get(), G, "after the paste");
+                // Coarse leaves merge as after single calls: the same voxels inserted one by one
+                // into an empty scene give the same numbers of nodes and leaves (scenes without
+                // normals, whose records the inserts take exactly as stored).
+                if (!Set[0].Normal)
+                {
+                    ScenePtr One = Empty(5, Set[0].Colour, false);
+                    for (int Z = 0; Z < G.N; ++Z)
+                        for (int Y = 0; Y < G.N; ++Y)
+                            for (int X = 0; X < G.N; ++X)
+                                if (G.Get(X, Y, Z))
+                                {
+                                    sbr_voxel_attr At{G.Colour ? G.C[G.At(X, Y, Z)] : 0u, sbrv3{0, 0, 0}};
+                                    ASSERT_EQ(SBR_InsertVoxel(One.get(), {X, Y, Z}, &At), SBR_OK);
+                                }
+                    sbr_scene_stats A{}, B{};
+                    ASSERT_EQ(SBR_GetSceneStats(Dst.get(), &A), SBR_OK);
+                    ASSERT_EQ(SBR_GetSceneStats(One.get(), &B), SBR_OK);
+                    EXPECT_EQ(A.Nodes, B.Nodes) << "nodes";
+                    EXPECT_EQ(A.Leaves, B.Leaves) << "leaves";
+                }
             }
 }
 
