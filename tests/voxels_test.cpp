@@ -295,4 +295,62 @@ TEST(Voxels, BadInput)
     EXPECT_EQ(S, nullptr);
 }
 
+// SBR_GetVoxels lists exactly the occupied voxels of a dense walk of SBR_QueryVoxel, in increasing
+// Morton code, with the attributes the queries give; coarse leaves (a solid box) expand to all
+// their voxels; bad arguments fail without writing.
+TEST(Voxels, GetVoxelsListsEveryOccupiedVoxel)
+{
+    for (int Kind = 0; Kind < 2; ++Kind)
+    {
+        const uint32_t D = 5;
+        const int32_t N = 1 << D;
+        sbr_sphere_params P{};
+        sbr_box_params B{};
+        B.Min = sbr_ivec3{3, 8, 0};
+        B.Max = sbr_ivec3{27, 24, 16}; // aligned 8^3 and 4^3 octants inside: coarse leaves
+        sbr_scene_desc Sd{};
+        Sd.MaxDepth = D;
+        Scene S;
+        if (Kind == 0)
+        {
+            ASSERT_EQ(sbr_test::CreateShell(D, true, P, &S.S), SBR_OK);
+        }
+        else
+        {
+            Sd.Shape = SBR_BoxSampler(&B);
+            Sd.Colour = SBR_BoxColourSampler(&B);
+            ASSERT_EQ(SBR_CreateScene(&Sd, &S.S), SBR_OK);
+        }
+        std::vector<std::pair<uint64_t, sbr_voxel_info>> Ref;
+        for (int32_t Z = 0; Z < N; ++Z)
+            for (int32_t Y = 0; Y < N; ++Y)
+                for (int32_t X = 0; X < N; ++X)
+                {
+                    sbr_voxel_info I{};
+                    ASSERT_EQ(SBR_QueryVoxel(S.S, sbr_ivec3{X, Y, Z}, &I), SBR_OK);
+                    if (I.Occupied) Ref.push_back({SBR_MortonEncode(sbr_ivec3{X, Y, Z}), I});
+                }
+        std::sort(Ref.begin(), Ref.end(), [](const auto& A, const auto& C) { return A.first < C.first; });
+        size_t Count = 0;
+        ASSERT_EQ(SBR_GetVoxels(S.S, nullptr, 0, &Count), SBR_OK);
+        ASSERT_EQ(Count, Ref.size());
+        std::vector<sbr_ivec3> V(Count);
+        std::vector<uint32_t> C(Count);
+        std::vector<sbrv3> Nm(Count);
+        sbr_voxel_list_out Out{V.data(), C.data(), Nm.data()};
+        EXPECT_EQ(SBR_GetVoxels(S.S, &Out, Count - 1, &Count), SBR_ERROR_INVALID_ARGUMENT);
+        ASSERT_EQ(SBR_GetVoxels(S.S, &Out, Count, &Count), SBR_OK);
+        for (size_t I = 0; I < Count; ++I)
+        {
+            ASSERT_EQ(SBR_MortonEncode(V[I]), Ref[I].first) << I;
+            EXPECT_EQ(C[I], Ref[I].second.Colour) << I;
+            EXPECT_EQ(Nm[I].X, Ref[I].second.Normal.X) << I;
+            EXPECT_EQ(Nm[I].Y, Ref[I].second.Normal.Y) << I;
+            EXPECT_EQ(Nm[I].Z, Ref[I].second.Normal.Z) << I;
+        }
+    }
+    size_t Count = 7;
+    EXPECT_EQ(SBR_GetVoxels(nullptr, nullptr, 0, &Count), SBR_ERROR_NULL_POINTER);
+}
+
 } // namespace

@@ -468,6 +468,24 @@ SBR_API sbr_result SBR_QueryVoxels(const sbr_svo* Scene, const sbr_ivec3* Voxels
                                    sbr_batch_result* OutResult);
 
 /* ---------------------------------------------------------------------------------------------
+ * Listing voxels: every occupied finest voxel of a scene, for bindings and exporters
+ * ------------------------------------------------------------------------------------------- */
+/* Outputs of SBR_GetVoxels: arrays of Capacity entries each, any of them NULL (not wanted). */
+typedef struct sbr_voxel_list_out
+{
+    sbr_ivec3* Voxels; /* voxel coordinates */
+    uint32_t* Colours; /* RGBA8 as SBR_QueryVoxel (0 without colours) */
+    sbrv3* Normals;    /* as SBR_QueryVoxel (zero without normals) */
+} sbr_voxel_list_out;
+/* Sets *OutCount to the scene's finest voxels (sbr_scene_stats.Voxels: a coarse leaf counts all
+ * of its voxels) and, unless Out is NULL or all its arrays are, writes them in increasing Morton
+ * code (SBR_MortonEncode) with the attributes SBR_QueryVoxel gives them. Capacity below the count
+ * is SBR_ERROR_INVALID_ARGUMENT (nothing written). Inserting the list into an empty scene with the
+ * same attributes (SBR_InsertVoxels) gives a scene whose list is the same. A reader. */
+SBR_API sbr_result SBR_GetVoxels(const sbr_svo* Scene, const sbr_voxel_list_out* Out, size_t Capacity,
+                                 size_t* OutCount);
+
+/* ---------------------------------------------------------------------------------------------
  * Regions: copy a box of voxels into a scene of its own, paste a scene into another
  * ------------------------------------------------------------------------------------------- */
 /* A new scene holding the voxels and attributes of the box [Min, Max] (inclusive voxel
