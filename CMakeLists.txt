@@ -165,6 +165,39 @@ if(SABRE_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+# ---- the Python binding (python/) ---------------------------------------------------------
+# On when pybind11 and numpy for the Debian interpreter (/usr/bin/python3, named explicitly) are
+# found; off in the sanitizer builds (an instrumented extension cannot load into a plain
+# interpreter). `pip install --no-build-isolation .` (setup.py) drives the same build.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python interpreter of the binding")
+endif()
+set(_sabre_python_default OFF)
+if(NOT SABRE_SANITIZE AND NOT DEFINED SABRE_PYTHON OR SABRE_PYTHON)
+  find_package(Python3 COMPONENTS Interpreter Development.Module NumPy QUIET)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(_sabre_python_default ON)
+  endif()
+endif()
+option(SABRE_PYTHON "Build the Python binding (python/; default: on when pybind11 and numpy are found)" ${_sabre_python_default})
+if(SABRE_PYTHON)
+  if(NOT Python3_FOUND OR NOT pybind11_FOUND)
+    message(FATAL_ERROR "SABRE_PYTHON: pybind11 or numpy for ${Python3_EXECUTABLE} not found: install pybind11-dev, "
+                        "python3-dev and python3-numpy (./scripts/deps.sh), or configure with -DSABRE_PYTHON=OFF.")
+  endif()
+  if(Python3_SITEARCH MATCHES "dist-packages")
+    set(_sabre_py_site dist-packages)
+  else()
+    set(_sabre_py_site site-packages)
+  endif()
+  set(SABRE_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/${_sabre_py_site}"
+      CACHE STRING "Where `cmake --install` puts the sabre package, relative to the prefix (or absolute)")
+  add_subdirectory(python)
+endif()
+
 if(SABRE_BUILD_TOOLS AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/tools/CMakeLists.txt")
   add_subdirectory(tools)
 endif()

@@ -1,0 +1,143 @@
+// Shared parts of the Python extension `sabre._sabre`: the scene object with its reader/writer
+// lock, the translation of library errors into exceptions, the progress and callback bridges and
+// the numpy array checks. The extension uses the public C API only.
+#pragma once
+
+#include "sabre/sabre.h"
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <shared_mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace py = pybind11;
+
+namespace sabre_py {
+
+// A failed library call: the result code and the library's message (SBR_GetLastError, read on the
+// thread that made the call). Translated into sabre.SabreError (sabre.Cancelled for
+// SBR_ERROR_CANCELLED) with the attributes `code` (the sbr_result value) and `name`.
+struct LibraryError
+{
+    sbr_result Code;
+    std::string Message;
+};
+
+// Throws LibraryError for R unless it is SBR_OK. Call on the thread that made the call.
+void Check(sbr_result R);
+
+// The progress bridge: a Python callable called with the fraction done (from the thread that made
+// the call, with the GIL taken for it); a true return value cancels. An exception raised by the
+// callable, or by a Python sampler, cancels the call too and is raised again by Finish.
+struct Callbacks
+{
+    py::object Progress; // None: no reports
+    std::optional<py::error_already_set> Error;
+    std::mutex ErrorMutex; // samplers may fail on several worker threads at once
+    std::atomic<bool> Failed{false};
+    bool UserCancelled = false;
+
+    static int ProgressThunk(double Fraction, void* UserData);
+    // Keeps the first error (with the GIL held) and asks the call to stop.
+    void Fail(py::error_already_set&& E);
+    // With the GIL held, after the call: raises the callback's error if there was one, else checks R.
+    void Finish(sbr_result R);
+};
+
+class Scene;
+using ScenePtr = std::shared_ptr<Scene>;
+
+// One headless render data per thread that renders a scene on the GPU, with the edit generation it
+// was last brought up to.
+struct GpuCopy
+{
+    sbr_render_data* RenderData = nullptr;
+    uint64_t Generation = 0;
+};
+
+// A scene handle. Readers (queries, ray casts, renders, saves) share the lock; writers (edits,
+// compaction, close) hold it alone. Every wait for the lock happens with the GIL released, so a
+// thread blocked on a scene never blocks the interpreter.
+class Scene
+{
+public:
+    explicit Scene(sbr_svo* S) : S_(S) {}
+    ~Scene();
+    Scene(const Scene&) = delete;
+    Scene& operator=(const Scene&) = delete;
+
+    // Call with the GIL released. Throw ValueError once the scene is closed, and RuntimeError when
+    // the calling thread already holds the scene for writing (a callback using the scene it
+    // reports on would wait for itself).
+    std::shared_lock<std::shared_mutex> Read() const;
+    std::unique_lock<std::shared_mutex> Write();
+
+    // The handle, for a caller that holds one of the locks.
+    sbr_svo* Handle() const { return S_; }
+    // Marks the scene edited (call while holding the write lock): GPU copies re-upload.
+    void Edited() { ++Generation_; }
+    // The GPU copy of the calling thread, created (headless) or brought up to date as needed.
+    // Call while holding the read lock.
+    sbr_render_data* GpuForThisThread();
+    // Frees the scene and its GPU copies (with the GIL released); later calls raise ValueError.
+    void Close();
+    bool Closed() const { return S_ == nullptr; }
+
+private:
+    void CheckNotWriter() const;
+    void DestroyAll();
+
+    sbr_svo* S_;
+    mutable std::shared_mutex Lock_;
+    std::atomic<std::thread::id> Writer_{};
+    std::atomic<uint64_t> Generation_{1};
+    std::mutex GpuLock_;
+    std::map<std::thread::id, GpuCopy> Gpu_;
+};
+
+// Wraps a new scene (takes ownership).
+ScenePtr Wrap(sbr_svo* S);
+
+// ---- numpy inputs ---------------------------------------------------------------------------
+// Every array argument is checked here: its dtype kind, its shape, and that it is C-contiguous.
+// An array of exactly the native type that is already contiguous is used in place (no copy);
+// others of an accepted kind are converted to a contiguous copy; anything else raises TypeError
+// (dtype) or ValueError (shape), naming the argument.
+
+// (N, 3) integer coordinates as int32 (sbr_ivec3); values outside int32 raise ValueError.
+py::array_t<int32_t, py::array::c_style> Coords(const py::handle& A, const char* Name);
+// (N, 3) real values as double (sbr_dvec3); NaN or infinity raise ValueError when Finite.
+py::array_t<double, py::array::c_style> Vec3d(const py::handle& A, const char* Name, bool Finite);
+// Colours for N entries: (N, 4) uint8 RGBA or (N,) uint32 packed (R in the low byte).
+py::array_t<uint32_t, py::array::c_style> Colours(const py::handle& A, const char* Name, size_t N);
+// Normals for N entries: (N, 3) real, as float (sbrv3).
+py::array_t<float, py::array::c_style> Normals(const py::handle& A, const char* Name, size_t N);
+
+// A 3-vector argument (a sequence of three numbers), checked finite.
+sbr_dvec3 Vec3Arg(const py::handle& V, const char* Name);
+// A colour argument: a sequence of 3 or 4 integers 0..255 (linear RGB(A)), packed RGBA8.
+uint32_t ColourArg(const py::handle& V, const char* Name);
+
+// Allocates an uninitialised C-contiguous array of the given shape.
+template <typename T>
+py::array_t<T, py::array::c_style> NewArray(std::vector<py::ssize_t> Shape)
+{
+    return py::array_t<T, py::array::c_style>(Shape);
+}
+
+// ---- the parts of the module ------------------------------------------------------------------
+void BindErrors(py::module_& M);
+void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C);
+void BindEdit(py::class_<Scene, ScenePtr>& C);
+void BindRead(py::class_<Scene, ScenePtr>& C);
+void BindRender(py::module_& M, py::class_<Scene, ScenePtr>& C);
+
+} // namespace sabre_py
