@@ -4,7 +4,8 @@
 # SABRE_PYTHON_INSTALL_DIR. Its tests (pytest, label `python`) run from that folder.
 set(_py_out "${PROJECT_BINARY_DIR}/python/sabre")
 
-pybind11_add_module(_sabre MODULE
+# NO_EXTRAS: no link-time optimisation (the library is linked as built) and no strip.
+pybind11_add_module(_sabre MODULE NO_EXTRAS
   src/module.cpp src/build.cpp src/edit.cpp src/read.cpp src/render.cpp)
 sabre_target_defaults(_sabre)
 target_compile_features(_sabre PRIVATE cxx_std_17)

@@ -32,7 +32,8 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
   -DCMAKE_C_FLAGS="-fno-sanitize-recover=all -fsanitize=fuzzer-no-link" \
   -DCMAKE_CXX_FLAGS="-fno-sanitize-recover=all -fsanitize=fuzzer-no-link" \
-  -DSABRE_SANITIZE="$sanitize" -DSABRE_WERROR=ON -DSABRE_BUILD_TOOLS=OFF -DSABRE_BUILD_BENCH=OFF -DSABRE_BUILD_VIEWER=OFF >/dev/null
+  -DSABRE_SANITIZE="$sanitize" -DSABRE_WERROR=ON -DSABRE_BUILD_TOOLS=OFF -DSABRE_BUILD_BENCH=OFF -DSABRE_BUILD_VIEWER=OFF \
+  -DSABRE_PYTHON=OFF >/dev/null # an instrumented extension cannot load into a plain interpreter
 if [ -n "${SABRE_ASAN_BUILD_ONLY:-}" ]; then # scripts/ci_fuzz.sh: just this target, no tests
   cmake --build "$build" --target "$SABRE_ASAN_BUILD_ONLY" --parallel "$jobs"
   exit 0

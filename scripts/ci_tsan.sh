@@ -14,7 +14,7 @@ jobs=${SABRE_JOBS:-2}
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
-  -DSABRE_SANITIZE=thread -DSABRE_BUILD_TOOLS=OFF -DSABRE_BUILD_BENCH=OFF -DSABRE_INSTALL=OFF >/dev/null
+  -DSABRE_SANITIZE=thread -DSABRE_BUILD_TOOLS=OFF -DSABRE_BUILD_BENCH=OFF -DSABRE_INSTALL=OFF -DSABRE_PYTHON=OFF >/dev/null
 cmake --build "$build" --target concurrency --parallel "$jobs"
 export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:history_size=4}
 "$build/tests/concurrency" "$@"

@@ -23,6 +23,10 @@ packages=(
   libimgui-dev  # Dear ImGui 1.86 with its glfw and opengl3 backends (libimgui.a): the viewer's overlay
   xvfb xauth    # a virtual X server: the viewer's tests open a real window without a display
   libglx-mesa0  # Mesa's GLX (llvmpipe in the viewer's window)
+  # The Python binding (python/, for /usr/bin/python3) and its tests
+  python3-dev pybind11-dev python3-numpy # the extension's build
+  python3-pytest                         # its tests (ctest label python)
+  python3-setuptools python3-pip python3-wheel # pip install --no-build-isolation . (setup.py)
 )
 
 missing=()
