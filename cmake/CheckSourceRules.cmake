@@ -8,7 +8,7 @@
 # names belongs to a library module (the folder under src/), to the public API (include/), or to
 # another top-level folder. A library module may include itself, the public API and the modules
 # of its row below (docs/ARCHITECTURE.md has the same table); a folder of src/ without a row is an
-# error, so a new module gets one. apps/, tools/ and bench/ are clients:
+# error, so a new module gets one. apps/, tools/, bench/ and python/ (the binding) are clients:
 # they include the public API and their own folder's files, nothing of src/.
 #
 # Rule 2, compiler extensions. Compiler builtins and attributes live in src/core/bits.h (with a
@@ -36,7 +36,7 @@ set(_may_edit core)
 set(_may_render core trace)
 set(_may_import core build)
 set(_may_io core)
-set(_clients apps tools bench)
+set(_clients apps tools bench python)
 
 # Lines (a regular expression on the file's path relative to the root, and one on the line) that
 # rule 2 lets through.
@@ -92,7 +92,7 @@ function(resolve_include dir kind name out)
 endfunction()
 
 set(_globs "")
-foreach(_top src apps tools bench)
+foreach(_top src apps tools bench python)
   foreach(_ext h hpp c cc cpp inl inc)
     list(APPEND _globs "${_root}/${_top}/*.${_ext}")
   endforeach()
