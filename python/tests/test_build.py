@@ -221,3 +221,37 @@ def test_empty_and_bad_placement():
         sabre.Scene.empty(8, voxel_size=-1.0)
     with pytest.raises(TypeError):
         sabre.Scene.empty(8, origin=(0, 0))
+
+
+def test_constructor_bad_inputs(tmp_path):
+    with pytest.raises(ValueError):
+        sabre.Scene.sphere(5, radius=-1)
+    with pytest.raises(ValueError):
+        sabre.Scene.sphere(5, centre=(1, float("nan"), 1))
+    with pytest.raises(TypeError):
+        sabre.Scene.sphere(5, centre=(1, 2))
+    with pytest.raises(ValueError):
+        sabre.Scene.sphere(5, colour=(1, 2, 300))
+    with pytest.raises(TypeError):
+        sabre.Scene.box(5, (1, 2), (3, 4, 5))
+    with pytest.raises(ValueError):
+        sabre.Scene.terrain(0)
+    with pytest.raises(ValueError):
+        sabre.Scene.import_gltf(str(BUNNY), 0)
+    with pytest.raises(ValueError):
+        sabre.Scene.import_gltf(str(BUNNY), 6, bounds=((0, 0, 0),))
+    with pytest.raises(sabre.Cancelled):
+        sabre.Scene.import_gltf(str(BUNNY), 6, progress=lambda f: True)
+    with pytest.raises(TypeError):
+        sabre.Scene.from_bytes(12345)
+    with pytest.raises(sabre.SabreError) as e:
+        sabre.Scene.from_bytes(b"not a scene file")
+    assert e.value.name == "SBR_ERROR_CORRUPT"
+    not_vox = tmp_path / "x.vox"
+    not_vox.write_bytes(b"VOX garbage")
+    with pytest.raises(sabre.SabreError) as e:
+        sabre.Scene.import_vox(str(not_vox))
+    assert e.value.name == "SBR_ERROR_CORRUPT"
+    with pytest.raises(sabre.SabreError) as e:
+        sabre.Scene.empty(12).export_vox(str(tmp_path / "deep.vox"))
+    assert e.value.name == "SBR_ERROR_UNSUPPORTED"

@@ -123,3 +123,24 @@ def test_write_png(tmp_path):
         sabre.write_png(str(p), np.zeros((5, 7, 3), np.uint8))
     with pytest.raises(sabre.SabreError):
         sabre.write_png(str(tmp_path / "no" / "dir.png"), img)
+
+
+def test_gpu_without_egl_is_a_clear_error(tmp_path):
+    # No EGL vendor library: the lazy context cannot be made, and the error says what is missing.
+    import subprocess
+    import sys
+
+    code = ("import sabre\n"
+            "s = sabre.Scene.sphere(4)\n"
+            "try:\n"
+            "    s.render(sabre.Camera.frame(s, 8, 8), 8, 8, gpu=True)\n"
+            "    print('rendered')\n"
+            "except sabre.SabreError as e:\n"
+            "    print(e.name, e)\n"
+            "print(s.render(sabre.Camera.frame(s, 8, 8), 8, 8).shape)\n")
+    env = dict(os.environ, __EGL_VENDOR_LIBRARY_FILENAMES=str(tmp_path / "none.json"))
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    first, second = r.stdout.splitlines()[:2]
+    assert first.startswith("SBR_ERROR_UNSUPPORTED") and "headless OpenGL 4.5 context through EGL" in first
+    assert second == "(8, 8, 4)"  # the CPU renderer still works
