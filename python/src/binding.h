@@ -78,7 +78,14 @@ public:
     // the calling thread already holds the scene for writing (a callback using the scene it
     // reports on would wait for itself).
     std::shared_lock<std::shared_mutex> Read() const;
-    std::unique_lock<std::shared_mutex> Write();
+    // The write lock, with the holding thread recorded while it is held.
+    struct WriteLock
+    {
+        std::unique_lock<std::shared_mutex> Lock;
+        std::atomic<std::thread::id>* Writer;
+        ~WriteLock() { Writer->store(std::thread::id()); }
+    };
+    WriteLock Write();
 
     // The handle, for a caller that holds one of the locks.
     sbr_svo* Handle() const { return S_; }
@@ -105,6 +112,52 @@ private:
 
 // Wraps a new scene (takes ownership).
 ScenePtr Wrap(sbr_svo* S);
+
+// The three ways a call runs, each with the GIL released while the library works:
+// Reading: with the scene's read lock, Fn(handle)'s result checked;
+template <typename F>
+void Reading(const Scene& S, F&& Fn)
+{
+    py::gil_scoped_release NoGil;
+    auto L = S.Read();
+    Check(Fn(S.Handle()));
+}
+// Writing: with the write lock, the scene marked edited on success; the result is returned (to
+// Check, or to Callbacks::Finish with the GIL back);
+template <typename F>
+sbr_result Writing(Scene& S, F&& Fn)
+{
+    py::gil_scoped_release NoGil;
+    auto L = S.Write();
+    const sbr_result R = Fn(S.Handle());
+    if (R == SBR_OK) S.Edited();
+    return R;
+}
+// Creating: Fn(&scene) makes a new scene, wrapped once the result is checked (through CB when the
+// call has callbacks).
+template <typename F>
+ScenePtr Creating(Callbacks* CB, F&& Fn)
+{
+    sbr_svo* S = nullptr;
+    sbr_result R;
+    {
+        py::gil_scoped_release NoGil;
+        R = Fn(&S);
+    }
+    if (CB) CB->Finish(R);
+    else Check(R);
+    return Wrap(S);
+}
+
+// The optional channel arguments of a batch or a voxel list for N entries, checked.
+struct ChannelArgs
+{
+    std::optional<py::array_t<uint32_t, py::array::c_style>> Colours;
+    std::optional<py::array_t<float, py::array::c_style>> Normals;
+    ChannelArgs(const py::object& Colour, const py::object& Normal, size_t N);
+    const uint32_t* ColourData() const { return Colours ? Colours->data() : nullptr; }
+    const float* NormalData() const { return Normals ? Normals->data() : nullptr; }
+};
 
 // ---- numpy inputs ---------------------------------------------------------------------------
 // Every array argument is checked here: its dtype kind, its shape, and that it is C-contiguous.

@@ -43,14 +43,7 @@ ScenePtr CreateScene(sbr_scene_desc& D, Callbacks& CB)
 {
     D.Progress = &Callbacks::ProgressThunk;
     D.ProgressUserData = &CB;
-    sbr_svo* S = nullptr;
-    sbr_result R;
-    {
-        py::gil_scoped_release NoGil;
-        R = SBR_CreateScene(&D, &S);
-    }
-    CB.Finish(R);
-    return Wrap(S);
+    return Creating(&CB, [&](sbr_svo** Out) { return SBR_CreateScene(&D, Out); });
 }
 
 sbr_scene_desc Desc(uint32_t D, const Placement& P, unsigned Threads)
@@ -162,14 +155,7 @@ ScenePtr FromCodes(uint32_t D, const Placement& P, std::vector<uint64_t>& Codes,
     L.Normals = Normals;
     L.Progress = &Callbacks::ProgressThunk;
     L.ProgressUserData = &CB;
-    sbr_svo* S = nullptr;
-    sbr_result R;
-    {
-        py::gil_scoped_release NoGil;
-        R = SBR_CreateSceneFromVoxels(&L, &S);
-    }
-    CB.Finish(R);
-    return Wrap(S);
+    return Creating(&CB, [&](sbr_svo** Out) { return SBR_CreateSceneFromVoxels(&L, Out); });
 }
 
 ScenePtr FromVoxels(const py::handle& CoordsArg, int DepthArg, const py::object& Colour, const py::object& Normal,
@@ -180,15 +166,12 @@ ScenePtr FromVoxels(const py::handle& CoordsArg, int DepthArg, const py::object&
     const Placement P = Place(Origin, VoxelSize, ScaleExponent);
     auto C = Coords(CoordsArg, "coords");
     const size_t N = size_t(C.shape(0));
-    std::optional<py::array_t<uint32_t, py::array::c_style>> Col;
-    std::optional<py::array_t<float, py::array::c_style>> Nrm;
-    if (!Colour.is_none()) Col = Colours(Colour, "colour", N);
-    if (!Normal.is_none()) Nrm = Normals(Normal, "normal", N);
+    const ChannelArgs Ch(Colour, Normal, N);
     std::vector<uint64_t> Codes(N);
-    std::vector<uint32_t> Packed(Nrm ? N : 0);
+    std::vector<uint32_t> Packed(Ch.Normals ? N : 0);
     {
         const int32_t* V = C.data();
-        const float* F = Nrm ? Nrm->data() : nullptr;
+        const float* F = Ch.NormalData();
         const int64_t Side = int64_t(1) << D;
         py::gil_scoped_release NoGil;
         for (size_t I = 0; I < N; ++I)
@@ -204,7 +187,7 @@ ScenePtr FromVoxels(const py::handle& CoordsArg, int DepthArg, const py::object&
     }
     Callbacks CB;
     CB.Progress = Progress;
-    return FromCodes(D, P, Codes, Col ? Col->data() : nullptr, Nrm ? Packed.data() : nullptr, Threads, CB);
+    return FromCodes(D, P, Codes, Ch.ColourData(), Ch.Normals ? Packed.data() : nullptr, Threads, CB);
 }
 
 ScenePtr FromDense(const py::handle& VolumeArg, const py::object& DepthArg, const py::object& Colour,
@@ -445,14 +428,7 @@ void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C)
             O.Progress = &Callbacks::ProgressThunk;
             O.ProgressUserData = &CB;
             const uint32_t D = Depth(DepthArg);
-            sbr_svo* S = nullptr;
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                R = SBR_ImportGLBFile(Path.c_str(), D, &O, &S);
-            }
-            CB.Finish(R);
-            return Wrap(S);
+            return Creating(&CB, [&](sbr_svo** Out) { return SBR_ImportGLBFile(Path.c_str(), D, &O, Out); });
         },
         "path"_a, "depth"_a, "solid"_a = false, "colour"_a = true, "normals"_a = true, py::kw_only(),
         "bounds"_a = py::none(), "threads"_a = 0, "max_voxels"_a = 0, "allow_outside_uris"_a = false,
@@ -465,14 +441,7 @@ void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C)
         [](const std::string& Path, unsigned Threads) {
             sbr_vox_options O{};
             O.Threads = Threads;
-            sbr_svo* S = nullptr;
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                R = SBR_ImportVoxFile(Path.c_str(), &O, &S);
-            }
-            Check(R);
-            return Wrap(S);
+            return Creating(nullptr, [&](sbr_svo** Out) { return SBR_ImportVoxFile(Path.c_str(), &O, Out); });
         },
         "path"_a, py::kw_only(), "threads"_a = 0,
         "Import a MagicaVoxel .vox file (z up there: its (x, y, z) becomes (x, z, -y)).");
@@ -483,14 +452,7 @@ void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C)
             sbr_load_options O{};
             O.FullValidation = Full;
             O.Threads = Threads;
-            sbr_svo* S = nullptr;
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                R = SBR_LoadScene(Path.c_str(), &O, &S);
-            }
-            Check(R);
-            return Wrap(S);
+            return Creating(nullptr, [&](sbr_svo** Out) { return SBR_LoadScene(Path.c_str(), &O, Out); });
         },
         "path"_a, py::kw_only(), "full_validation"_a = false, "threads"_a = 0,
         "Read a scene file (docs/FORMAT.md); every check fails with SabreError.");
@@ -503,14 +465,7 @@ void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C)
             sbr_load_options O{};
             O.FullValidation = Full;
             O.Threads = Threads;
-            sbr_svo* S = nullptr;
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                R = SBR_LoadSceneFromMemory(B.ptr, size_t(B.size), &O, &S);
-            }
-            Check(R);
-            return Wrap(S);
+            return Creating(nullptr, [&](sbr_svo** Out) { return SBR_LoadSceneFromMemory(B.ptr, size_t(B.size), &O, Out); });
         },
         "data"_a, py::kw_only(), "full_validation"_a = false, "threads"_a = 0,
         "A scene from the bytes of a scene file (Scene.to_bytes()).");

@@ -35,28 +35,21 @@ py::dict RunBatch(Scene& Sc, Batch Kind, const py::handle& CoordsArg, const py::
 {
     auto C = Coords(CoordsArg, "coords");
     const size_t N = size_t(C.shape(0));
-    std::optional<py::array_t<uint32_t, py::array::c_style>> Col;
-    std::optional<py::array_t<float, py::array::c_style>> Nrm;
-    if (!Colour.is_none()) Col = Colours(Colour, "colour", N);
-    if (!Normal.is_none()) Nrm = Normals(Normal, "normal", N);
+    const ChannelArgs Ch(Colour, Normal, N);
     sbr_voxel_values V{};
-    V.Colours = Col ? Col->data() : nullptr;
-    V.Normals = Nrm ? reinterpret_cast<const sbrv3*>(Nrm->data()) : nullptr;
+    V.Colours = Ch.ColourData();
+    V.Normals = reinterpret_cast<const sbrv3*>(Ch.NormalData());
     const sbr_batch_options O = BatchOptions(Threads, Skip);
     const sbr_ivec3* P = reinterpret_cast<const sbr_ivec3*>(C.data());
     sbr_batch_result R{};
-    sbr_result Res;
-    {
-        py::gil_scoped_release NoGil;
-        auto L = Sc.Write();
+    const sbr_result Res = Writing(Sc, [&](sbr_svo* H) {
         switch (Kind)
         {
-        case Batch::Insert: Res = SBR_InsertVoxels(Sc.Handle(), P, N, &V, &O, &R); break;
-        case Batch::Delete: Res = SBR_DeleteVoxels(Sc.Handle(), P, N, &O, &R); break;
-        default: Res = SBR_PaintVoxels(Sc.Handle(), P, N, &V, &O, &R); break;
+        case Batch::Insert: return SBR_InsertVoxels(H, P, N, &V, &O, &R);
+        case Batch::Delete: return SBR_DeleteVoxels(H, P, N, &O, &R);
+        default: return SBR_PaintVoxels(H, P, N, &V, &O, &R);
         }
-        if (Res == SBR_OK) Sc.Edited();
-    }
+    });
     Check(Res);
     return BatchResult(R);
 }
@@ -94,13 +87,7 @@ uint64_t Brush(Scene& Sc, const std::string& Shape, const std::string& Op, const
     }
     B.World = World;
     uint64_t Changed = 0;
-    sbr_result R;
-    {
-        py::gil_scoped_release NoGil;
-        auto L = Sc.Write();
-        R = SBR_ApplyBrush(Sc.Handle(), &B, &Changed);
-        if (R == SBR_OK) Sc.Edited();
-    }
+    const sbr_result R = Writing(Sc, [&](sbr_svo* H) { return SBR_ApplyBrush(H, &B, &Changed); });
     Check(R);
     return Changed;
 }
@@ -151,13 +138,7 @@ void BindEdit(py::class_<Scene, ScenePtr>& C)
             sbr_compact_options O{};
             O.Progress = &Callbacks::ProgressThunk;
             O.ProgressUserData = &CB;
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                auto L = S.Write();
-                R = SBR_CompactSceneWithOptions(S.Handle(), &O);
-                if (R == SBR_OK) S.Edited();
-            }
+            const sbr_result R = Writing(S, [&](sbr_svo* H) { return SBR_CompactSceneWithOptions(H, &O); });
             CB.Finish(R);
         },
         py::kw_only(), "progress"_a = py::none(),
@@ -169,13 +150,7 @@ void BindEdit(py::class_<Scene, ScenePtr>& C)
             sbr_edit_options O{};
             O.CompactWaste = CompactWaste;
             O.KeepNeighbourNormals = KeepNeighbourNormals;
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                auto L = S.Write();
-                R = SBR_SetEditOptions(S.Handle(), &O);
-            }
-            Check(R);
+            Check(Writing(S, [&](sbr_svo* H) { return SBR_SetEditOptions(H, &O); }));
         },
         py::kw_only(), "compact_waste"_a = 0.0, "keep_neighbour_normals"_a = false,
         "sbr_edit_options: the automatic compaction threshold (0: 0.5; negative: never) and whether deletes "

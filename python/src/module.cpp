@@ -86,12 +86,13 @@ std::shared_lock<std::shared_mutex> Scene::Read() const
     return L;
 }
 
-std::unique_lock<std::shared_mutex> Scene::Write()
+Scene::WriteLock Scene::Write()
 {
     CheckNotWriter();
     std::unique_lock<std::shared_mutex> L(Lock_);
     if (!S_) throw py::value_error("sabre: the scene is closed");
-    return L;
+    Writer_.store(std::this_thread::get_id());
+    return WriteLock{std::move(L), &Writer_};
 }
 
 sbr_render_data* Scene::GpuForThisThread()
@@ -272,6 +273,12 @@ py::array_t<float, py::array::c_style> Normals(const py::handle& H, const char* 
         if (!std::isfinite(P[I]))
             throw py::value_error(std::string("sabre: ") + Name + " entry " + std::to_string(I / 3) + " is not finite");
     return F;
+}
+
+ChannelArgs::ChannelArgs(const py::object& Colour, const py::object& Normal, size_t N)
+{
+    if (!Colour.is_none()) Colours = sabre_py::Colours(Colour, "colour", N);
+    if (!Normal.is_none()) Normals = sabre_py::Normals(Normal, "normal", N);
 }
 
 sbr_dvec3 Vec3Arg(const py::handle& V, const char* Name)

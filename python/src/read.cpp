@@ -13,13 +13,7 @@ namespace {
 sbr_scene_info Info(const Scene& S)
 {
     sbr_scene_info I{};
-    sbr_result R;
-    {
-        py::gil_scoped_release NoGil;
-        auto L = S.Read();
-        R = SBR_GetSceneInfo(S.Handle(), &I);
-    }
-    Check(R);
+    Reading(S, [&](const sbr_svo* H) { return SBR_GetSceneInfo(H, &I); });
     return I;
 }
 
@@ -88,13 +82,7 @@ py::dict Query(const Scene& S, const py::handle& CoordsArg, bool Skip, unsigned 
     O.Threads = Threads;
     O.SkipOutOfRange = Skip;
     sbr_batch_result R{};
-    sbr_result Res;
-    {
-        py::gil_scoped_release NoGil;
-        auto L = S.Read();
-        Res = SBR_QueryVoxels(S.Handle(), reinterpret_cast<const sbr_ivec3*>(C.data()), N, &Out, &O, &R);
-    }
-    Check(Res);
+    Reading(S, [&](const sbr_svo* H) { return SBR_QueryVoxels(H, reinterpret_cast<const sbr_ivec3*>(C.data()), N, &Out, &O, &R); });
     py::dict D;
     D["occupied"] = Occ;
     D["colour"] = ColourView(Col);
@@ -232,13 +220,7 @@ void BindRead(py::class_<Scene, ScenePtr>& C)
         "stats",
         [](const Scene& S) {
             sbr_scene_stats St{};
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                auto L = S.Read();
-                R = SBR_GetSceneStats(S.Handle(), &St);
-            }
-            Check(R);
+            Reading(S, [&](const sbr_svo* H) { return SBR_GetSceneStats(H, &St); });
             py::dict D;
             D["nodes"] = St.Nodes;
             D["blocks"] = St.Blocks;
@@ -254,26 +236,14 @@ void BindRead(py::class_<Scene, ScenePtr>& C)
     C.def(
         "validate",
         [](const Scene& S) {
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                auto L = S.Read();
-                R = SBR_ValidateScene(S.Handle());
-            }
-            Check(R);
+            Reading(S, [&](const sbr_svo* H) { return SBR_ValidateScene(H); });
         },
         "Check every structural invariant; raises SabreError naming the first problem.");
     C.def(
         "bounds",
         [](const Scene& S) -> py::object {
             sbr_occupied_bounds B{};
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                auto L = S.Read();
-                R = SBR_GetOccupiedBounds(S.Handle(), &B);
-            }
-            Check(R);
+            Reading(S, [&](const sbr_svo* H) { return SBR_GetOccupiedBounds(H, &B); });
             if (B.Empty) return py::none();
             return py::make_tuple(Tuple3(B.VoxelMin), Tuple3(B.VoxelMax), Tuple3(B.Min), Tuple3(B.Max));
         },
@@ -301,13 +271,7 @@ void BindRead(py::class_<Scene, ScenePtr>& C)
         [](const Scene& S, const std::string& Path, bool Sync) {
             sbr_save_options O{};
             O.NoSync = !Sync;
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                auto L = S.Read();
-                R = SBR_SaveScene(S.Handle(), Path.c_str(), &O);
-            }
-            Check(R);
+            Reading(S, [&](const sbr_svo* H) { return SBR_SaveScene(H, Path.c_str(), &O); });
         },
         "path"_a, py::kw_only(), "sync"_a = true,
         "Write a scene file atomically (the previous file survives any failure); sync=False skips fsync.");
@@ -334,13 +298,7 @@ void BindRead(py::class_<Scene, ScenePtr>& C)
     C.def(
         "export_vox",
         [](const Scene& S, const std::string& Path) {
-            sbr_result R;
-            {
-                py::gil_scoped_release NoGil;
-                auto L = S.Read();
-                R = SBR_ExportVoxFile(S.Handle(), Path.c_str(), nullptr);
-            }
-            Check(R);
+            Reading(S, [&](const sbr_svo* H) { return SBR_ExportVoxFile(H, Path.c_str(), nullptr); });
         },
         "path"_a, "Export as MagicaVoxel .vox (depth <= 11).");
 }

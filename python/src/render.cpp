@@ -154,11 +154,7 @@ void BindRender(py::module_& M, py::class_<Scene, ScenePtr>& C)
         [](const Scene& S, int W, int H, const py::object& Direction, const py::object& Up, double Fill, double FovY) {
             if (W < 1 || H < 1) throw py::value_error("sabre: width and height must be >= 1");
             sbr_occupied_bounds B{};
-            {
-                py::gil_scoped_release NoGil;
-                auto L = S.Read();
-                Check(SBR_GetOccupiedBounds(S.Handle(), &B));
-            }
+            Reading(S, [&](const sbr_svo* H) { return SBR_GetOccupiedBounds(H, &B); });
             if (B.Empty) throw py::value_error("sabre: Camera.frame: the scene is empty");
             sbr_view_data V{};
             V.Width = uint32_t(W);

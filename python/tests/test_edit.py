@@ -198,3 +198,15 @@ def test_closed_scene_raises():
     with sabre.Scene.sphere(4) as t:
         assert t.stats()["voxels"] > 0
     assert t.closed
+
+
+def test_callback_using_its_own_scene_fails_instead_of_deadlocking():
+    s = sabre.Scene.sphere(6)
+    s.set_edit_options(compact_waste=-1)
+    s.brush("sphere", "remove", (32, 32, 32), radius=20)
+    before = dense_of(s)
+    with pytest.raises(RuntimeError, match="already changing the scene"):
+        s.compact(progress=lambda f: s.stats())
+    assert np.array_equal(dense_of(s), before)
+    s.compact()  # the scene is usable again
+    assert np.array_equal(dense_of(s), before)
