@@ -196,6 +196,83 @@ TEST(Colour, VoxPaletteEntryRendersAsItsValue)
     for (int K = 0; K < 3; ++K) EXPECT_EQ(int(F[P + size_t(K)]), 0xC0) << K;
 }
 
+// The built-in samplers' colours are the sRGB colours meant to show (the sphere's position in its
+// bounding cube, the terrain's palette), stored linear: the stored 8-bit value is the linear form of
+// the intended sRGB colour, which the renders then encode back.
+TEST(Colour, BuiltInSamplerColoursShowAsIntended)
+{
+    const uint32_t D = 6, N = 1u << D;
+    auto Channel = [](uint32_t C, int K) { return int(C >> (8 * K) & 0xFFu); };
+    {
+        sbr_sphere_params P{};
+        P.Centre = {N / 2.0, N / 2.0, N / 2.0};
+        P.Radius = 0.45 * N;
+        sbr_scene_desc Desc{};
+        Desc.MaxDepth = D;
+        Desc.Shape = SBR_SolidSphereSampler(&P);
+        Desc.Colour = SBR_SphereColourSampler(&P);
+        Scene S;
+        ASSERT_EQ(SBR_CreateScene(&Desc, &S.S), SBR_OK) << SBR_GetLastError();
+        int Checked = 0;
+        for (uint32_t Z = 0; Z < N; Z += 3)
+            for (uint32_t Y = 0; Y < N; Y += 3)
+                for (uint32_t X = 0; X < N; X += 3)
+                {
+                    sbr_voxel_info I{};
+                    ASSERT_EQ(SBR_QueryVoxel(S.S, {int32_t(X), int32_t(Y), int32_t(Z)}, &I), SBR_OK);
+                    if (!I.Occupied) continue;
+                    const double H = I.Leaf.Size / 2.0;
+                    const double C[3] = {I.Leaf.Min.X + H, I.Leaf.Min.Y + H, I.Leaf.Min.Z + H};
+                    const double Cc[3] = {P.Centre.X, P.Centre.Y, P.Centre.Z};
+                    for (int K = 0; K < 3; ++K)
+                    {
+                        const double Shown = std::clamp((C[K] - Cc[K]) / (2 * P.Radius) + 0.5, 0.0, 1.0);
+                        EXPECT_NEAR(Channel(I.Colour, K), 255 * SrgbToLinear(Shown), 1.0) << X << " " << Y << " " << Z;
+                    }
+                    ++Checked;
+                }
+        EXPECT_GT(Checked, 1000);
+    }
+    {
+        // Every column's top voxel is one of the palette's colours (as shown, sRGB), give or take
+        // the sampler's per-voxel variation of 0.03.
+        const double kPalette[][3] = {{0.16, 0.32, 0.62}, {0.82, 0.76, 0.52}, {0.30, 0.58, 0.22}, {0.48, 0.44, 0.40},
+                                      {0.95, 0.95, 0.97}, {0.36, 0.34, 0.33}, {0.45, 0.32, 0.20}};
+        sbr_terrain_params T{};
+        T.Seed = 3;
+        T.SceneSize = N;
+        sbr_scene_desc Desc{};
+        Desc.MaxDepth = D;
+        Desc.Shape = SBR_TerrainSampler(&T);
+        Desc.Colour = SBR_TerrainColourSampler(&T);
+        Scene S;
+        ASSERT_EQ(SBR_CreateScene(&Desc, &S.S), SBR_OK) << SBR_GetLastError();
+        int Columns = 0;
+        for (uint32_t Z = 0; Z < N; ++Z)
+            for (uint32_t X = 0; X < N; ++X)
+                for (int32_t Y = int32_t(N) - 1; Y >= 0; --Y)
+                {
+                    sbr_voxel_info I{};
+                    ASSERT_EQ(SBR_QueryVoxel(S.S, {int32_t(X), Y, int32_t(Z)}, &I), SBR_OK);
+                    if (!I.Occupied) continue;
+                    double Best = 1e9;
+                    for (const auto& Pal : kPalette)
+                    {
+                        double Worst = 0;
+                        for (int K = 0; K < 3; ++K)
+                            Worst = std::max(Worst, std::fabs(Channel(I.Colour, K) - 255 * SrgbToLinear(Pal[K])) /
+                                                        (255 * (SrgbToLinear(std::min(1.0, Pal[K] + 0.03)) -
+                                                                SrgbToLinear(std::max(0.0, Pal[K] - 0.03))) / 2 + 1));
+                        Best = std::min(Best, Worst);
+                    }
+                    EXPECT_LE(Best, 1.0) << "column " << X << " " << Z << ": colour " << std::hex << I.Colour;
+                    ++Columns;
+                    break;
+                }
+        EXPECT_EQ(Columns, int(N * N));
+    }
+}
+
 // Background and light direction options, on the CPU (render_gl_test compares the GPU).
 TEST(Colour, BackgroundAndLightOptions)
 {

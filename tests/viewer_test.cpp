@@ -445,7 +445,8 @@ save )" + kOut + R"(undo_final.svo
 
 // The viewer frames a loaded scene from the three-quarter view, `frame VIEW` from a side and
 // `frame` (the F key) along the current direction: the screenshots match the CPU ray caster with
-// SBR_FrameView's camera, and the sphere fills at least 60% of the window's width or height.
+// SBR_FrameView's camera, and the sphere fills at least 60% of the window's width or height; with
+// --up z the views and the camera's up follow the z axis.
 TEST(Viewer, FramesTheScene)
 {
     const RunResult R = RunScript("frame", "scene sphere 6\nui off\nwait 2\nscreenshot " + kOut +
@@ -453,6 +454,12 @@ TEST(Viewer, FramesTheScene)
                                                "frame_front.png\ncamera 3 0.5 0.5 2 0.5 0.5\nframe\nwait 2\nscreenshot " +
                                                kOut + "frame_along.png\n");
     ASSERT_EQ(R.Code, 0) << R.Output;
+    // With --up z the model's up axis is +z and its front faces -y: the same views turn with it.
+    const RunResult Z = RunScript("frame_zup", "scene sphere 6\nui off\nwait 2\nscreenshot " + kOut +
+                                                   "frame_zup_iso.png\nframe front\nwait 2\nscreenshot " + kOut +
+                                                   "frame_zup_front.png\n",
+                                  {}, {"--up", "z"});
+    ASSERT_EQ(Z.Code, 0) << Z.Output;
     Scene Ref;
     BuildSphere(6, Ref);
     sbr_occupied_bounds B{};
@@ -460,8 +467,12 @@ TEST(Viewer, FramesTheScene)
     const struct
     {
         const char* Shot;
-        sbr_dvec3 Dir;
-    } kCases[] = {{"frame_iso.png", {-0.5, -0.5, -0.71}}, {"frame_front.png", {0, 0, -1}}, {"frame_along.png", {-1, 0, 0}}};
+        sbr_dvec3 Dir, Up;
+    } kCases[] = {{"frame_iso.png", {-0.5, -0.5, -0.71}, {0, 1, 0}},
+                  {"frame_front.png", {0, 0, -1}, {0, 1, 0}},
+                  {"frame_along.png", {-1, 0, 0}, {0, 1, 0}},
+                  {"frame_zup_iso.png", {-0.5, 0.71, -0.5}, {0, 0, 1}},
+                  {"frame_zup_front.png", {0, 1, 0}, {0, 0, 1}}};
     for (const auto& C : kCases)
     {
         SCOPED_TRACE(C.Shot);
@@ -469,7 +480,7 @@ TEST(Viewer, FramesTheScene)
         V.Width = kW;
         V.Height = kH;
         V.FovY = 60 * 3.14159265358979323846 / 180;
-        ASSERT_EQ(SBR_FrameView(&V, B.Min, B.Max, C.Dir, {0, 1, 0}, 0), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_FrameView(&V, B.Min, B.Max, C.Dir, C.Up, 0), SBR_OK) << SBR_GetLastError();
         ExpectScreenshot(C.Shot, Ref.get(), V);
         std::vector<uint8_t> Px(size_t(kW) * kH * 4);
         std::vector<float> Depth(size_t(kW) * kH);

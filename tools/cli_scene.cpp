@@ -131,7 +131,7 @@ void BuildScene(const SceneOptions& O, BuiltScene& Out)
         Out.Box.Min = {Q, Q, Q};
         Out.Box.Max = {3 * Q, 3 * Q, 3 * Q};
         if (Q == 0) Out.Box.Max = {1, 1, 1}; // depth 1: a single voxel
-        Out.Box.Colour = {0.85f, 0.55f, 0.3f};
+        Out.Box.Colour = SBR_ColourFromSRGB(sbrv3{0.85f, 0.55f, 0.3f}); // orange, as it shows
         Desc.Shape = SBR_BoxSampler(&Out.Box);
         Desc.Colour = SBR_BoxColourSampler(&Out.Box);
         Desc.Normal = SBR_BoxNormalSampler(&Out.Box);

@@ -52,6 +52,9 @@ int main(int Argc, char** Argv)
     App.add_flag("--vsync", O.Vsync, "Wait for vertical sync");
     App.add_flag("--allow-outside-uris", O.AllowOutsideUris,
                  "Let a .gltf read files outside its own folder (absolute paths, .. escapes, links)");
+    App.add_option("--up", O.Up, "The model's up axis (glTF: y; z for z-up assets): framing, mouse look, Space")
+        ->check(CLI::IsMember({"y", "z"}))
+        ->capture_default_str();
     try
     {
         App.parse(Argc, Argv);

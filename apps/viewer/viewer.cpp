@@ -53,8 +53,9 @@ void Viewer::DefaultCamera()
 
 bool Viewer::FrameScene(const std::string& View, std::string& Why)
 {
-    // The sides of a y-up model whose front faces +z (glTF's convention), as directions to look
-    // along; top is tilted by a degree, as far as the camera's pitch goes.
+    // The sides of the model, in its frame (x right, y up, z front; Camera::FromModel turns them to
+    // world directions for --up), as directions to look along; top is tilted by a degree, as far as
+    // the camera's pitch goes.
     static const struct
     {
         const char* Name;
@@ -70,7 +71,7 @@ bool Viewer::FrameScene(const std::string& View, std::string& Why)
             Why = "expected front, back, left, right, top or iso, got " + View;
             return false;
         }
-        Dir = It->Dir;
+        Dir = Cam_.FromModel(It->Dir);
     }
     if (!Scene_) return true;
     // The occupied voxels, or the scene's cube when there are none.
@@ -88,7 +89,7 @@ bool Viewer::FrameScene(const std::string& View, std::string& Why)
     V.Width = uint32_t(std::max(Fbw_, 1));
     V.Height = uint32_t(std::max(Fbh_, 1));
     V.FovY = Cam_.FovDeg * kPi / 180;
-    if (SBR_FrameView(&V, B.Min, B.Max, Dir, {0, 1, 0}, 0) != SBR_OK)
+    if (SBR_FrameView(&V, B.Min, B.Max, Dir, Cam_.Up(), 0) != SBR_OK)
     {
         Why = SBR_GetLastError();
         return false;

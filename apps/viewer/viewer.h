@@ -61,6 +61,7 @@ struct Options
     uint64_t BenchFrames = 0, BenchWarmup = 30;
     bool Vsync = false;
     bool AllowOutsideUris = false; // sbr_import_options.AllowOutsideURIs for .gltf files
+    std::string Up = "y";          // the model's up axis: y (glTF's convention) or z
 };
 
 enum class Tool { Voxel = 0, Brush = 1 };
@@ -68,7 +69,11 @@ enum class Tool { Voxel = 0, Brush = 1 };
 class Viewer
 {
 public:
-    Viewer(GLFWwindow* W, const Gl& G, const Options& O) : Window_(W), G_(G), Opt_(O) { UiVisible_ = !O.NoUi; }
+    Viewer(GLFWwindow* W, const Gl& G, const Options& O) : Window_(W), G_(G), Opt_(O)
+    {
+        UiVisible_ = !O.NoUi;
+        Cam_.ZUp = O.Up == "z";
+    }
     ~Viewer()
     {
         SBR_DestroyRenderData(Rd_);

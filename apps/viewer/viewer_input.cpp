@@ -174,7 +174,7 @@ void Viewer::Input(double Dt)
     LastX_ = X;
     LastY_ = Y;
     if (ImGui::GetIO().WantCaptureKeyboard && !Captured_) return;
-    // W A S D along the view (flattened), Space up, Left Shift down; speed by the scene's size.
+    // W A S D along the view (flattened), Space up (the model's up axis), Left Shift down; speed by the scene's size.
     double Side = 1;
     if (Scene_)
     {
@@ -186,15 +186,16 @@ void Viewer::Input(double Dt)
     if (glfwGetKey(Window_, GLFW_KEY_LEFT_CONTROL) == GLFW_PRESS) Speed *= 4;
     double Yaw = 0, Pitch = 0;
     Cam_.Angles(Yaw, Pitch);
-    const sbr_dvec3 F = {std::sin(Yaw), 0, std::cos(Yaw)}, R = {-std::cos(Yaw), 0, std::sin(Yaw)};
+    const sbr_dvec3 F = Cam_.FromModel({std::sin(Yaw), 0, std::cos(Yaw)}),
+                    R = Cam_.FromModel({-std::cos(Yaw), 0, std::sin(Yaw)});
     sbr_dvec3 D{0, 0, 0};
     auto Key = [&](int K) { return glfwGetKey(Window_, K) == GLFW_PRESS; };
     if (Key(GLFW_KEY_W)) D = Add(D, F);
     if (Key(GLFW_KEY_S)) D = Sub(D, F);
     if (Key(GLFW_KEY_D)) D = Add(D, R);
     if (Key(GLFW_KEY_A)) D = Sub(D, R);
-    if (Key(GLFW_KEY_SPACE)) D.Y += 1;
-    if (Key(GLFW_KEY_LEFT_SHIFT)) D.Y -= 1;
+    if (Key(GLFW_KEY_SPACE)) D = Add(D, Cam_.Up());
+    if (Key(GLFW_KEY_LEFT_SHIFT)) D = Sub(D, Cam_.Up());
     if (D.X != 0 || D.Y != 0 || D.Z != 0) Cam_.Move(Mul(D, Speed / std::sqrt(Dot(D, D))));
 }
 

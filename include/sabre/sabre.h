@@ -1006,8 +1006,9 @@ typedef struct sbr_sphere_params
 SBR_API sbr_shape_sampler SBR_SolidSphereSampler(const sbr_sphere_params* Params);
 /* Sphere shell: a voxel is occupied when its box holds points both inside and outside. */
 SBR_API sbr_shape_sampler SBR_SphereShellSampler(const sbr_sphere_params* Params);
-/* Radial unit normal, and colour (Params->Colour, or zero: (box centre - Centre) / (2 Radius) + 0.5
- * as RGB, i.e. the position in the sphere's bounding cube). */
+/* Radial unit normal, and colour (Params->Colour, linear, or zero: (box centre - Centre) /
+ * (2 Radius) + 0.5 as the sRGB colour shown, i.e. the position in the sphere's bounding cube,
+ * stored as SBR_ColourFromSRGB of it). */
 SBR_API sbr_data_sampler SBR_SphereNormalSampler(const sbr_sphere_params* Params);
 SBR_API sbr_data_sampler SBR_SphereColourSampler(const sbr_sphere_params* Params);
 
@@ -1033,7 +1034,8 @@ typedef struct sbr_terrain_params
 /* Fractal value-noise height field, flat water below BaseHeight - 0.4 Amplitude: voxel (x, y, z)
  * is occupied when y + 0.5 < h(x + 0.5, z + 0.5). */
 SBR_API sbr_shape_sampler SBR_TerrainSampler(const sbr_terrain_params* Params);
-/* Colours by height (water, sand, grass, rock, snow) and the height field's normal. */
+/* Colours by height (water, sand, grass, rock, snow; a palette of sRGB colours, stored linear)
+ * and the height field's normal. */
 SBR_API sbr_data_sampler SBR_TerrainColourSampler(const sbr_terrain_params* Params);
 SBR_API sbr_data_sampler SBR_TerrainNormalSampler(const sbr_terrain_params* Params);
 /* The height h at a column (voxels), for tests and tools. */

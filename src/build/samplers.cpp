@@ -6,9 +6,29 @@
 #include "build/sampler_kernels.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace {
+
+// An sRGB colour (the colour as it shows) as the linear colour a scene stores: the library's
+// transfer function (SBR_ColourFromSRGB) tabulated at 4096 steps and interpolated, since the
+// colour samplers convert once per leaf; the error stays far below an 8-bit step.
+sbrv3 FromSRGB(sbrv3 C)
+{
+    constexpr int kSteps = 4096;
+    static const std::array<float, kSteps + 1> Table = [] {
+        std::array<float, kSteps + 1> T{};
+        for (int I = 0; I <= kSteps; ++I) T[size_t(I)] = SBR_ColourFromSRGB(sbrv3{float(I) / kSteps, 0, 0}).X;
+        return T;
+    }();
+    auto F = [](float V) {
+        const float X = std::min(1.0f, std::max(0.0f, V)) * kSteps;
+        const int I = std::min(int(X), kSteps - 1);
+        return Table[size_t(I)] + (Table[size_t(I) + 1] - Table[size_t(I)]) * (X - float(I));
+    };
+    return sbrv3{F(C.X), F(C.Y), F(C.Z)};
+}
 
 // Squared distance from C to the nearest and farthest point of box B; Inset 0.5 measures voxel
 // centres, 0 corners.
@@ -82,7 +102,8 @@ sbrv3 SphereColourFn(sbr_box B, const sbr_svo*, const void* U)
     sbr_dvec3 C = BoxCentre(B);
     double S = P->Radius > 0 ? 0.5 / P->Radius : 0.0;
     auto F = [&](double V, double Cc) { return float(std::min(1.0, std::max(0.0, (V - Cc) * S + 0.5))); };
-    return sbrv3{F(C.X, P->Centre.X), F(C.Y, P->Centre.Y), F(C.Z, P->Centre.Z)};
+    // The position is the colour as it shows (sRGB); the scene stores it linear.
+    return FromSRGB(sbrv3{F(C.X, P->Centre.X), F(C.Y, P->Centre.Y), F(C.Z, P->Centre.Z)});
 }
 
 // ---- box --------------------------------------------------------------------------------
@@ -260,7 +281,8 @@ sbrv3 TerrainColourFn(sbr_box B, const sbr_svo*, const void* U)
     double Surface = Height(C, B.Min.X + B.Size * 0.5, B.Min.Z + B.Size * 0.5);
     double T = C.Amp != 0 ? (Surface - (C.Base - C.Amp)) / (2 * C.Amp) : 0.5;
     double Below = Surface - Y; // depth of the box centre under the surface, voxels
-    // A little per-voxel variation keeps flat colours from banding.
+    // The palette is the colours as they show (sRGB), converted to the linear colours the scene
+    // stores. A little per-voxel variation keeps flat colours from banding.
     double J = (Hash(B.Min.X, B.Min.Z, 99, C.Seed ^ uint32_t(B.Min.Y)) & 0xFF) / 255.0 * 0.06 - 0.03;
     sbrv3 Col;
     if (Below > 3 + 0.01 * C.Amp) Col = Below > 0.2 * C.Amp ? sbrv3{0.36f, 0.34f, 0.33f}  // stone
@@ -271,7 +293,7 @@ sbrv3 TerrainColourFn(sbr_box B, const sbr_svo*, const void* U)
     else if (T < 0.80) Col = sbrv3{0.48f, 0.44f, 0.40f}; // rock
     else Col = sbrv3{0.95f, 0.95f, 0.97f};               // snow
     auto Cl = [&](float V) { return float(std::min(1.0, std::max(0.0, V + J))); };
-    return sbrv3{Cl(Col.X), Cl(Col.Y), Cl(Col.Z)};
+    return FromSRGB(sbrv3{Cl(Col.X), Cl(Col.Y), Cl(Col.Z)});
 }
 
 sbrv3 TerrainNormalFn(sbr_box B, const sbr_svo*, const void* U)
