@@ -17,6 +17,7 @@
 #include <set>
 #include <string>
 #include <sys/stat.h>
+#include <atomic>
 #include <vector>
 
 using namespace sbr::import;
@@ -1372,4 +1373,77 @@ TEST(ImportOptions, OutlierVertexWarnsAndTheBoundsClipIt)
     SBR_DestroyScene(S);
     EXPECT_EQ(S2.Warnings, 0u);
     EXPECT_GE(S2.Voxels, GridVoxels);
+}
+
+namespace {
+// Counts what the scene holds through the allocator hooks (the voxeliser's own lists do not use
+// them), from any thread.
+struct LiveBytes
+{
+    std::atomic<int64_t> Live{0};
+    static void* Alloc(size_t Size, size_t Align, void* U)
+    {
+        void* P = nullptr;
+        if (posix_memalign(&P, std::max(Align, sizeof(void*)), Size ? Size : 1) != 0) return nullptr;
+        static_cast<LiveBytes*>(U)->Live += int64_t(Size);
+        return P;
+    }
+    static void Free(void* P, size_t Size, void* U)
+    {
+        static_cast<LiveBytes*>(U)->Live -= int64_t(Size);
+        std::free(P);
+    }
+};
+} // namespace
+
+// An import under ever smaller byte budgets (sbr_import_options.MaxMemoryBytes): each either
+// succeeds with a valid scene or fails with SBR_ERROR_OUT_OF_MEMORY, freeing everything, with a
+// message naming the budget and the file; small budgets are refused before the voxelisation by the
+// mesh's area (an estimate), those between that and the real need while building. Both for the
+// streamed build (depth 8) and the listed one (depth 5), surface and solid.
+TEST(ImportOptions, MemoryBudgetHoldsAndIsReported)
+{
+    const std::string P = TempPath("budget_icosphere.gltf");
+    WriteFile(P, Icosphere(3, 0.75));
+    for (uint32_t Depth : {5u, 8u})
+        for (uint32_t Flags : {0u, uint32_t(SBR_IMPORT_SOLID)})
+        {
+            SCOPED_TRACE("depth " + std::to_string(Depth) + (Flags ? " solid" : " surface"));
+            bool Estimated = false, Crossed = false, Fitted = false;
+            for (uint64_t Limit = uint64_t(1) << 32; Limit >= 1024; Limit /= 2)
+            {
+                LiveBytes L;
+                sbr_import_options O{};
+                O.Flags = Flags;
+                O.MaxMemoryBytes = Limit;
+                O.Allocator = {LiveBytes::Alloc, LiveBytes::Free, &L};
+                sbr_svo* S = nullptr;
+                const sbr_result R = SBR_ImportGLBFile(P.c_str(), Depth, &O, &S);
+                if (R == SBR_OK)
+                {
+                    EXPECT_FALSE(Estimated || Crossed) << "fits a budget " << Limit << " below one that failed";
+                    EXPECT_EQ(SBR_ValidateScene(S), SBR_OK) << SBR_GetLastError();
+                    EXPECT_LE(uint64_t(L.Live.load()), Limit);
+                    Fitted = true;
+                    SBR_DestroyScene(S);
+                }
+                else
+                {
+                    ASSERT_EQ(R, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+                    EXPECT_EQ(S, nullptr);
+                    const std::string Msg = SBR_GetLastError();
+                    for (const char* Says : {"SBR_ImportGLBFile: ", "scene from ", "budget_icosphere.gltf", "memory budget of",
+                                             "sbr_import_options.MaxMemoryBytes", "use a smaller MaxDepth"})
+                        EXPECT_NE(Msg.find(Says), std::string::npos) << Says << " in: " << Msg;
+                    const bool E = Msg.find("needs at least about") != std::string::npos;
+                    EXPECT_TRUE(E || Msg.find("went past the memory budget") != std::string::npos) << Msg;
+                    EXPECT_FALSE(Crossed && !E && Estimated) << Msg;
+                    (E ? Estimated : Crossed) = true;
+                }
+                EXPECT_EQ(L.Live.load(), 0) << "leak at budget " << Limit;
+            }
+            EXPECT_TRUE(Fitted);
+            EXPECT_TRUE(Estimated) << "no budget was refused by the estimate";
+            EXPECT_TRUE(Crossed) << "no budget was crossed while building";
+        }
 }

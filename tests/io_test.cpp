@@ -687,6 +687,52 @@ TEST(SceneFile, LoadUsesTheAllocatorAndSurvivesAllocationFailures)
     }
 }
 
+// The header gives the exact size of the scene a load makes: a budget of exactly that loads (and
+// the scene validates); one byte less is refused before anything is allocated, naming the budget.
+TEST(SceneFile, LoadOverTheBudgetIsRefusedFromTheHeader)
+{
+    Scene A(Shell(7));
+    const std::string Path = OutDir() + "/budget.svo";
+    ASSERT_EQ(SBR_SaveScene(A.S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+    Counting Free;
+    sbr_load_options O{};
+    O.Allocator = {CAlloc, CFree, &Free};
+    sbr_svo* S = nullptr;
+    ASSERT_EQ(SBR_LoadScene(Path.c_str(), &O, &S), SBR_OK) << SBR_GetLastError();
+    const uint64_t Holds = uint64_t(Free.Live);
+    SBR_DestroyScene(S);
+    for (const bool FromFile : {true, false})
+    {
+        SCOPED_TRACE(FromFile ? "file" : "memory");
+        const std::vector<uint8_t> F = Image(A.S);
+        auto Load = [&](uint64_t Limit, Counting& C) {
+            sbr_load_options L{};
+            L.Allocator = {CAlloc, CFree, &C};
+            L.MaxMemoryBytes = Limit;
+            L.FullValidation = 1;
+            sbr_svo* Out = nullptr;
+            const sbr_result R = FromFile ? SBR_LoadScene(Path.c_str(), &L, &Out)
+                                          : SBR_LoadSceneFromMemory(F.data(), F.size(), &L, &Out);
+            if (Out) SBR_DestroyScene(Out);
+            return R;
+        };
+        Counting Fits;
+        Fits.FailAt = int64_t(1) << 40; // counts the calls
+        EXPECT_EQ(Load(Holds, Fits), SBR_OK) << SBR_GetLastError();
+        EXPECT_GT(Fits.Calls, 0);
+        Counting Over;
+        Over.FailAt = int64_t(1) << 40;
+        EXPECT_EQ(Load(Holds - 1, Over), SBR_ERROR_OUT_OF_MEMORY);
+        const std::string Msg = SBR_GetLastError();
+        for (const char* Says : {FromFile ? "SBR_LoadScene: " : "SBR_LoadSceneFromMemory: ", "more than the memory budget",
+                                 "sbr_load_options.MaxMemoryBytes", "nothing was built"})
+            EXPECT_NE(Msg.find(Says), std::string::npos) << Says << " in: " << Msg;
+        EXPECT_EQ(Over.Calls, 0) << "allocated before refusing";
+        EXPECT_EQ(Over.Live, 0);
+        EXPECT_EQ(Fits.Live, 0);
+    }
+}
+
 // ---- MagicaVoxel .vox ---------------------------------------------------------------------
 // The linear byte of sRGB byte S by the transfer function of IEC 61966-2-1, in double.
 uint32_t SrgbToLinearByte(uint32_t S)
@@ -795,6 +841,89 @@ size_t FindVoxChunk(const std::vector<uint8_t>& F, const char* Id)
 
 // The world origin and voxel size travel in an SBRG chunk; a file without it imports as before
 // (MagicaVoxel's coordinates, voxel size 1); a malformed one is refused.
+// A .vox of a flat slab whose top is a plane sloped at a few angles, imported with DeriveNormals:
+// every top voxel away from the slab's sides has a normal within a few degrees of the plane's, and
+// a render looking down at the slope shows no stripes (the lit surface varies by at most a few
+// levels). Without DeriveNormals the scene has no normals, and the same render shows the steps.
+TEST(Vox, DerivedNormalsOfASlopedPlaneAreFlat)
+{
+    const int32_t N = 64;
+    const struct
+    {
+        double A, B; // the top is y = 32 + A (x - 32) + B (z - 32)
+    } kSlopes[] = {{0.25, 0.0}, {0.5, 0.2}, {-0.3, 0.6}, {0.8, 0.0}};
+    for (const auto& Sl : kSlopes)
+    {
+        SCOPED_TRACE("slope " + std::to_string(Sl.A) + ", " + std::to_string(Sl.B));
+        auto Height = [&](int X, int Z) { return 32 + Sl.A * (X + 0.5 - 32) + Sl.B * (Z + 0.5 - 32); };
+        std::vector<uint64_t> Codes;
+        for (int Z = 0; Z < N; ++Z)
+            for (int X = 0; X < N; ++X)
+                for (int Y = 0; Y < N && Y + 0.5 < Height(X, Z); ++Y) Codes.push_back(SBR_MortonEncode({X, Y, Z}));
+        std::vector<uint32_t> Cols(Codes.size(), 0xFF808080u);
+        sbr_voxel_list_desc D{};
+        D.MaxDepth = 6;
+        D.Codes = Codes.data();
+        D.Colours = Cols.data();
+        D.Count = Codes.size();
+        Scene Slab;
+        ASSERT_EQ(SBR_CreateSceneFromVoxels(&D, &Slab.S), SBR_OK) << SBR_GetLastError();
+        const std::string Path = OutDir() + "/slope.vox";
+        ASSERT_EQ(SBR_ExportVoxFile(Slab.S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+        sbr_vox_options O{};
+        O.DeriveNormals = 1;
+        Scene S, Flat;
+        ASSERT_EQ(SBR_ImportVoxFile(Path.c_str(), &O, &S.S), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_ImportVoxFile(Path.c_str(), nullptr, &Flat.S), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_ValidateScene(S.S), SBR_OK) << SBR_GetLastError();
+        const double L = std::sqrt(Sl.A * Sl.A + 1 + Sl.B * Sl.B);
+        const double Nx = -Sl.A / L, Ny = 1 / L, Nz = -Sl.B / L;
+        double Worst = 0;
+        int Checked = 0;
+        // Voxels whose neighbourhood (a radius of 6) holds only the plane, not the slab's sides.
+        for (int Z = 7; Z < N - 7; ++Z)
+            for (int X = 7; X < N - 7; ++X)
+            {
+                const int Top = int(std::ceil(Height(X, Z) - 0.5)) - 1; // the column's top voxel
+                if (Top < 7 || Top >= N - 7) continue;
+                sbr_voxel_info I{};
+                ASSERT_EQ(SBR_QueryVoxel(S.S, {X, Top, Z}, &I), SBR_OK);
+                ASSERT_EQ(I.Occupied, 1u) << X << " " << Top << " " << Z;
+                const double Dot = I.Normal.X * Nx + I.Normal.Y * Ny + I.Normal.Z * Nz;
+                Worst = std::max(Worst, std::acos(std::min(1.0, Dot)) * 180 / 3.14159265358979323846);
+                ++Checked;
+            }
+        EXPECT_GT(Checked, 1000);
+        EXPECT_LE(Worst, 3.0) << "degrees off the plane's normal";
+        // Look down at the middle of the slope along its normal, from a little to the side.
+        sbr_scene_info Info{};
+        ASSERT_EQ(SBR_GetSceneInfo(S.S, &Info), SBR_OK);
+        const double H = Info.VoxelSize;
+        const sbr_dvec3 Mid{Info.Origin.X + 32 * H, Info.Origin.Y + 32 * H, Info.Origin.Z + 32 * H};
+        const sbr_dvec3 Eye{Mid.X + 40 * H * (Nx + 0.2), Mid.Y + 40 * H * Ny, Mid.Z + 40 * H * (Nz + 0.1)};
+        sbr_view_data V{};
+        V.Width = V.Height = 96;
+        V.FovY = 0.5;
+        ASSERT_EQ(SBR_LookAt(&V, Eye, Mid, {0, 1, 0}), SBR_OK);
+        auto Range = [&](const sbr_svo* Sc) {
+            std::vector<uint8_t> Px(size_t(V.Width) * V.Height * 4);
+            EXPECT_EQ(SBR_RenderImageCPU(Sc, &V, nullptr, Px.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+            int Lo = 255, Hi = 0;
+            for (uint32_t Y = 24; Y < 72; ++Y)
+                for (uint32_t X = 24; X < 72; ++X)
+                {
+                    const uint8_t* P = &Px[(size_t(Y) * V.Width + X) * 4];
+                    const int G = (P[0] * 299 + P[1] * 587 + P[2] * 114) / 1000;
+                    Lo = std::min(Lo, G), Hi = std::max(Hi, G);
+                }
+            return Hi - Lo;
+        };
+        const int Smooth = Range(S.S), Steps = Range(Flat.S);
+        EXPECT_LE(Smooth, 3) << "stripes on the flat slope";
+        EXPECT_GT(Steps, 3) << "the face normals show no steps: the render does not see the slope";
+    }
+}
+
 TEST(Vox, ExportImportKeepsOriginAndVoxelSize)
 {
     const uint32_t Depth = 5;
@@ -1277,6 +1406,119 @@ TEST(Cli, LibraryErrorsNameTheFunctionOnce)
     CliRun R = Sabre("info --scene sphere --depth 12 --threads 1 --max-memory 1000000000000", "ulimit -v 200000; ");
     EXPECT_EQ(R.Code, 1) << R.Out;
     EXPECT_EQ(R.Err, "sabre: SBR_CreateScene: out of memory\n");
+#endif
+}
+
+#if defined(SABRE_CLI)
+// A 20 x 20 grid of quads over [0,1]^2 at z = 0.5 (and, with Far, one triangle out to x = 1e6) as a
+// .gltf whose buffer is the file Bin (written too), given to the .gltf as the URI BinUri.
+void WriteGridGltf(const std::string& Gltf, const std::string& Bin, const std::string& BinUri, bool Far)
+{
+    std::vector<float> Pos;
+    std::vector<uint16_t> Idx;
+    const int N = 20;
+    for (int Y = 0; Y <= N; ++Y)
+        for (int X = 0; X <= N; ++X) Pos.insert(Pos.end(), {float(X) / N, float(Y) / N, 0.5f});
+    for (int Y = 0; Y < N; ++Y)
+        for (int X = 0; X < N; ++X)
+        {
+            const uint16_t A = uint16_t(Y * (N + 1) + X), B = uint16_t(A + 1), C = uint16_t(A + N + 1), D = uint16_t(C + 1);
+            Idx.insert(Idx.end(), {A, B, D, A, D, C});
+        }
+    if (Far)
+    {
+        Pos.insert(Pos.end(), {1e6f, 0.5f, 0.5f});
+        Idx.insert(Idx.end(), {0, 1, uint16_t(Pos.size() / 3 - 1)});
+    }
+    std::string B(reinterpret_cast<const char*>(Pos.data()), Pos.size() * 4);
+    const size_t PosBytes = B.size();
+    B.append(reinterpret_cast<const char*>(Idx.data()), Idx.size() * 2);
+    while (B.size() % 4) B.push_back('\0');
+    std::ofstream(Bin, std::ios::binary) << B;
+    std::ofstream(Gltf) << "{\"asset\":{\"version\":\"2.0\"},\"scene\":0,\"scenes\":[{\"nodes\":[0]}],\"nodes\":[{\"mesh\":0}],"
+                           "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0},\"indices\":1}]}],"
+                           "\"buffers\":[{\"byteLength\":"
+                        << B.size() << ",\"uri\":\"" << BinUri
+                        << "\"}],\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":" << PosBytes
+                        << "},{\"buffer\":0,\"byteOffset\":" << PosBytes << ",\"byteLength\":" << Idx.size() * 2
+                        << "}],\"accessors\":[{\"bufferView\":0,\"componentType\":5126,\"type\":\"VEC3\",\"count\":"
+                        << Pos.size() / 3 << "},{\"bufferView\":1,\"componentType\":5123,\"type\":\"SCALAR\",\"count\":"
+                        << Idx.size() << "}]}";
+}
+
+// The number after Label ("voxels           N") in `sabre info`'s output, or -1.
+long long InfoNumber(const std::string& Out, const std::string& Label)
+{
+    const size_t At = Out.find("\n" + Label + " ");
+    if (At == std::string::npos) return -1;
+    return std::atoll(Out.c_str() + Out.find_first_not_of(' ', At + 1 + Label.size()));
+}
+
+#endif
+
+// The mesh import options of the tool: a .gltf whose buffer lies outside its folder is refused,
+// naming --allow-outside-uris, and loads with it; a far outlier vertex is warned about with a
+// --bounds box, and that box clips it, giving the grid's voxels back (as the library imports the
+// grid alone); a malformed --bounds is named.
+TEST(Cli, MeshImportOptionsOutsideUrisAndBounds)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    const std::string D = OutDir() + "/cli_mesh_options";
+    std::system(("rm -rf '" + D + "' && mkdir -p '" + D + "/asset'").c_str());
+    WriteGridGltf(D + "/asset/grid.gltf", D + "/grid.bin", "../grid.bin", false);
+    WriteGridGltf(D + "/asset/far.gltf", D + "/asset/far.bin", "far.bin", true);
+    WriteGridGltf(D + "/asset/inside.gltf", D + "/asset/inside.bin", "inside.bin", false);
+
+    CliRun R = Sabre("info '" + D + "/asset/grid.gltf' --depth 6");
+    EXPECT_EQ(R.Code, 1) << R.Out;
+    for (const char* Says : {"../grid.bin", "lies outside the asset's folder", "--allow-outside-uris"})
+        EXPECT_NE(R.Err.find(Says), std::string::npos) << Says << " in: " << R.Err;
+    R = Sabre("info '" + D + "/asset/grid.gltf' --depth 6 --allow-outside-uris");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    // The reference: the library's import of the same grid from inside its folder.
+    sbr_svo* Ref = nullptr;
+    ASSERT_EQ(SBR_ImportGLBFile((D + "/asset/inside.gltf").c_str(), 6, nullptr, &Ref), SBR_OK) << SBR_GetLastError();
+    sbr_scene_stats RefStats{};
+    ASSERT_EQ(SBR_GetSceneStats(Ref, &RefStats), SBR_OK);
+    SBR_DestroyScene(Ref);
+    EXPECT_EQ(InfoNumber(R.Out, "voxels"), (long long)RefStats.Voxels) << R.Out;
+
+    R = Sabre("info '" + D + "/asset/far.gltf' --depth 6");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    EXPECT_LT(InfoNumber(R.Out, "voxels"), (long long)RefStats.Voxels / 100) << R.Out;
+    const size_t At = R.Err.find("--bounds ");
+    ASSERT_NE(At, std::string::npos) << R.Err;
+    EXPECT_NE(R.Err.find("warning: "), std::string::npos) << R.Err;
+    const std::string Box = R.Err.substr(At + 9, R.Err.find(' ', At + 9) - (At + 9));
+    EXPECT_EQ(Box, "0,0,0.5,1,1,0.5") << R.Err;
+    const std::string Out = D + "/clipped.svo";
+    R = Sabre("voxelize '" + D + "/asset/far.gltf' '" + Out + "' --depth 6 --bounds " + Box);
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    EXPECT_EQ(R.Err.find("warning"), std::string::npos) << R.Err;
+    R = Sabre("info '" + Out + "'");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    EXPECT_EQ(InfoNumber(R.Out, "voxels"), (long long)RefStats.Voxels) << R.Out;
+
+    R = Sabre("info '" + D + "/asset/far.gltf' --depth 6 --bounds 1,2,3");
+    EXPECT_EQ(R.Code, 1);
+    EXPECT_NE(R.Err.find("--bounds: expected 6 values"), std::string::npos) << R.Err;
+#endif
+}
+
+// The tool imports .vox files with re-derived normals (sbr_vox_options.DeriveNormals).
+TEST(Cli, VoxImportsDeriveNormals)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    Scene A(Shell(5, true, false));
+    const std::string Path = OutDir() + "/cli_normals.vox";
+    ASSERT_EQ(SBR_ExportVoxFile(A.S, Path.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+    const CliRun R = Sabre("info '" + Path + "'");
+    EXPECT_EQ(R.Code, 0) << R.Err;
+    EXPECT_NE(R.Out.find("attributes       colour normal\n"), std::string::npos) << R.Out;
 #endif
 }
 

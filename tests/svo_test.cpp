@@ -1736,7 +1736,7 @@ struct CountingAllocator
 {
     std::mutex M;
     std::unordered_map<void*, size_t> Live;
-    uint64_t Allocs = 0, Frees = 0, Outstanding = 0, Failed = 0;
+    uint64_t Allocs = 0, Frees = 0, Outstanding = 0, Failed = 0, Peak = 0;
     int64_t FailAt = -1; // index of the allocation to refuse (-1: none)
     bool Problems = false;
     std::string Problem;
@@ -1763,6 +1763,7 @@ struct CountingAllocator
         A->Live[P] = Size;
         ++A->Allocs;
         A->Outstanding += Size;
+        A->Peak = std::max(A->Peak, A->Outstanding);
         return P;
     }
     static void Free(void* P, size_t Size, void* U)
@@ -1815,6 +1816,132 @@ TEST(Allocator, CountingAllocatorSeesEverything)
         EXPECT_EQ(CA.Outstanding, 0u);
         EXPECT_FALSE(CA.Problems) << CA.Problem;
     }
+}
+
+// A build under byte budgets around its real peak (measured by the counting allocator on a build
+// without one; one thread, so that the peak is the same every time): at the peak it succeeds and
+// validates; below it, it either fits (the hooks never saw more than the budget) or fails with
+// SBR_ERROR_OUT_OF_MEMORY, a message naming the budget's field, what was built and how to go
+// smaller, and nothing left allocated. A quarter of the peak never fits.
+template <typename BuildFn>
+void ExpectBudgetHolds(BuildFn&& Build, const char* Field, const char* What, const char* Smaller)
+{
+    CountingAllocator Free;
+    sbr_svo* S = Build(Free.Hooks(), uint64_t(0));
+    ASSERT_NE(S, nullptr) << SBR_GetLastError();
+    SBR_DestroyScene(S);
+    const uint64_t Peak = Free.Peak;
+    ASSERT_GT(Peak, 0u);
+    for (uint64_t Limit : {Peak, Peak - 1, Peak - 64, Peak * 3 / 4, Peak / 2, Peak / 4})
+    {
+        SCOPED_TRACE("budget " + std::to_string(Limit) + " of peak " + std::to_string(Peak));
+        CountingAllocator CA;
+        sbr_svo* T = Build(CA.Hooks(), Limit);
+        if (T)
+        {
+            EXPECT_EQ(SBR_ValidateScene(T), SBR_OK) << SBR_GetLastError();
+            EXPECT_LE(CA.Peak, Limit);
+            EXPECT_GT(Limit, Peak / 4) << "a quarter of the peak cannot hold the build";
+            SBR_DestroyScene(T);
+        }
+        else
+        {
+            EXPECT_NE(Limit, Peak) << "the build fits its own peak: " << SBR_GetLastError();
+            const std::string Msg = SBR_GetLastError();
+            for (const char* Says : {"memory budget of", Field, What, Smaller, "or raise the budget"})
+                EXPECT_NE(Msg.find(Says), std::string::npos) << Says << " in: " << Msg;
+            EXPECT_LE(CA.Peak, Limit) << "held more than the budget before failing";
+        }
+        EXPECT_EQ(CA.Outstanding, 0u) << "leak";
+        EXPECT_EQ(CA.Allocs, CA.Frees);
+        EXPECT_FALSE(CA.Problems) << CA.Problem;
+    }
+}
+
+TEST(Allocator, BudgetHoldsDuringTheBuild)
+{
+    // A sampler build: the thin shell with attributes, below the depth of the estimate.
+    sbr_sphere_params P = Centred(128, 0.45);
+    ExpectBudgetHolds(
+        [&](sbr_allocator A, uint64_t Limit) -> sbr_svo* {
+            sbr_scene_desc D = Desc(7, SBR_SphereShellSampler(&P));
+            D.Colour = SBR_SphereColourSampler(&P);
+            D.Normal = SBR_SphereNormalSampler(&P);
+            D.Threads = 1;
+            D.Allocator = A;
+            D.MaxMemoryBytes = Limit;
+            sbr_svo* S = nullptr;
+            const sbr_result R = SBR_CreateScene(&D, &S);
+            EXPECT_TRUE(R == SBR_OK || R == SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+            EXPECT_EQ(R == SBR_OK, S != nullptr);
+            return S;
+        },
+        "sbr_scene_desc.MaxMemoryBytes", "a depth-7 scene", "smaller MaxDepth");
+    // A voxel list, unsorted (the sorted copy counts too): the voxels of a solid ball.
+    std::vector<uint64_t> Codes;
+    std::vector<uint32_t> Cols;
+    for (int Z = 0; Z < 64; ++Z)
+        for (int Y = 0; Y < 64; ++Y)
+            for (int X = 0; X < 64; ++X)
+                if ((X - 32) * (X - 32) + (Y - 32) * (Y - 32) + (Z - 32) * (Z - 32) < 900)
+                {
+                    Codes.push_back(SBR_MortonEncode({X, Y, Z}));
+                    Cols.push_back(0xFF000000u | uint32_t(X * 4) | uint32_t(Y * 4) << 8);
+                }
+    std::reverse(Codes.begin(), Codes.end());
+    ExpectBudgetHolds(
+        [&](sbr_allocator A, uint64_t Limit) -> sbr_svo* {
+            sbr_voxel_list_desc D{};
+            D.MaxDepth = 6;
+            D.Codes = Codes.data();
+            D.Colours = Cols.data();
+            D.Count = Codes.size();
+            D.Threads = 1;
+            D.Allocator = A;
+            D.MaxMemoryBytes = Limit;
+            sbr_svo* S = nullptr;
+            const sbr_result R = SBR_CreateSceneFromVoxels(&D, &S);
+            EXPECT_TRUE(R == SBR_OK || R == SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+            return S;
+        },
+        "sbr_voxel_list_desc.MaxMemoryBytes", "a depth-6 scene of", "fewer voxels");
+}
+
+// A built-in scene whose estimate exceeds the budget is refused before anything is allocated, with
+// the estimate, the budget (by default the machine's available memory) and a smaller depth.
+TEST(Allocator, BuiltInScenesOverTheBudgetAreRefusedBeforeTheBuild)
+{
+    const uint32_t D = 20;
+    const double N = std::ldexp(1.0, int(D));
+    sbr_sphere_params P{};
+    P.Centre = {N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    sbr_terrain_params T{};
+    T.Seed = 1;
+    T.SceneSize = uint32_t(N);
+    for (sbr_shape_sampler Shape : {SBR_SolidSphereSampler(&P), SBR_SphereShellSampler(&P), SBR_TerrainSampler(&T)})
+        for (uint64_t Limit : {uint64_t(0), uint64_t(1) << 30})
+        {
+            CountingAllocator CA;
+            sbr_scene_desc Dc = Desc(D, Shape);
+            Dc.Colour = SBR_SphereColourSampler(&P);
+            Dc.Allocator = CA.Hooks();
+            Dc.MaxMemoryBytes = Limit;
+            sbr_svo* S = nullptr;
+            ASSERT_EQ(SBR_CreateScene(&Dc, &S), SBR_ERROR_OUT_OF_MEMORY);
+            EXPECT_EQ(S, nullptr);
+            EXPECT_EQ(CA.Allocs, 0u) << "refused after it started";
+            const std::string Msg = SBR_GetLastError();
+            for (const char* Says : {"SBR_CreateScene: a depth-20 scene needs at least about", "(an estimate)",
+                                     "sbr_scene_desc.MaxMemoryBytes", "nothing was built", "use a MaxDepth of "})
+                EXPECT_NE(Msg.find(Says), std::string::npos) << Says << " in: " << Msg;
+            EXPECT_EQ(Msg.find("available memory") != std::string::npos, Limit == 0) << Msg;
+            const size_t At = Msg.find("use a MaxDepth of ");
+            ASSERT_NE(At, std::string::npos);
+            const int Fits = std::atoi(Msg.c_str() + At + std::strlen("use a MaxDepth of "));
+            EXPECT_GE(Fits, 10) << Msg;
+            EXPECT_LT(Fits, int(D)) << Msg;
+        }
 }
 
 void FailEveryAllocation(const sbr_scene_desc& Base, const std::string& Name)

@@ -45,7 +45,7 @@ struct SceneOptions
     uint32_t Threads = 0;
     bool DepthGiven = false;
     uint64_t MaxVoxels = 0; // meshes: sbr_import_options.MaxVoxels (0: the library's default)
-    uint64_t MaxMemory = 0; // built-in scenes: the byte budget of the build (0: the memory available)
+    uint64_t MaxMemory = 0; // the byte budget of the build, import or load (0: the memory available)
 };
 
 // Owns a scene (built, read or imported) and how long making it took.
@@ -78,9 +78,9 @@ uint64_t AvailableMemory();
 void BuildScene(const SceneOptions& O, BuiltScene& Out);
 
 // Reads a scene: .svo (SBR_LoadScene), .vox (MagicaVoxel) or .glb/.gltf (voxelised at Depth, at
-// most MaxVoxels voxels; 0: the library's default).
+// most MaxVoxels voxels; 0: the library's default), within MaxMemory bytes (0: the memory available).
 void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out,
-               uint64_t MaxVoxels = 0);
+               uint64_t MaxVoxels = 0, uint64_t MaxMemory = 0);
 
 // How this run imports meshes (.glb, .gltf), set by the options AddImportOptions adds to a
 // command; LoadScene applies them to every mesh it imports.

@@ -76,12 +76,20 @@ int InfoFile(const std::string& Path, const SceneOptions& SO)
     OwnedScene S;
     try
     {
-        LoadScene(Path, SO.DepthGiven ? SO.Depth : 0, false, SO.Threads, false, S, SO.MaxVoxels);
+        LoadScene(Path, SO.DepthGiven ? SO.Depth : 0, false, SO.Threads, false, S, SO.MaxVoxels, SO.MaxMemory);
     }
     catch (const CliError&)
     {
         std::printf("validation       FAILED\n");
         throw;
+    }
+    if (Extension(Path) != ".svo")
+    {
+        // A mesh or .vox: the scene as imported (a .svo's header said all this above).
+        sbr_scene_info I{};
+        Check(SBR_GetSceneInfo(S.Scene, &I), "SBR_GetSceneInfo");
+        std::printf("depth            %u (%u voxels per axis)\n", I.MaxDepth, 1u << I.MaxDepth);
+        std::printf("attributes       %s%s\n", I.HasColour ? "colour " : "", I.HasNormal ? "normal" : "");
     }
     const sbr_scene_stats St = Stats(S.Scene);
     std::printf("voxels           %llu\n", U(St.Voxels));

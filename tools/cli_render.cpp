@@ -134,7 +134,7 @@ int Render(const SceneOptions& SO, const RenderOptions& RO)
     double SceneMs = 0;
     if (FromFile)
     {
-        LoadScene(RO.Files[0], SO.DepthGiven ? SO.Depth : 0, RO.Solid, SO.Threads, true, Loaded, SO.MaxVoxels);
+        LoadScene(RO.Files[0], SO.DepthGiven ? SO.Depth : 0, RO.Solid, SO.Threads, true, Loaded, SO.MaxVoxels, SO.MaxMemory);
         Scene = Loaded.Scene;
         SceneMs = Loaded.Ms;
     }

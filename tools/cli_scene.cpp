@@ -36,6 +36,8 @@ void Check(sbr_result Result, const char* Call)
     if (Result == SBR_OK) return;
     std::string Message = SBR_GetLastError();
     if (Message.empty()) Message = SBR_ResultString(Result);
+    // The library's memory budget is the tool's --max-memory.
+    if (Message.find(".MaxMemoryBytes") != std::string::npos) Message += " (sabre: --max-memory BYTES)";
     throw CliError(Prefixed(Call, Message));
 }
 
@@ -108,6 +110,7 @@ void BuildScene(const SceneOptions& O, BuiltScene& Out)
     sbr_scene_desc Desc{};
     Desc.MaxDepth = O.Depth;
     Desc.Threads = O.Threads;
+    Desc.MaxMemoryBytes = O.MaxMemory; // the library holds the build to it (0: the memory available)
     switch (kScenes.at(O.Name))
     {
     case SceneKind::Terrain:
@@ -217,18 +220,23 @@ int Progress(double Fraction, void* UserData)
 } // namespace
 
 void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out,
-               uint64_t MaxVoxels)
+               uint64_t MaxVoxels, uint64_t MaxMemory)
 {
     const std::string E = Extension(Path);
     std::error_code Ec;
     if (std::filesystem::is_directory(Path, Ec)) throw CliError(Path + ": is a directory, not a scene file");
     auto Start = std::chrono::steady_clock::now();
     if (E == ".svo")
-        Check(SBR_LoadScene(Path.c_str(), nullptr, &Out.Scene), "load");
+    {
+        sbr_load_options L{};
+        L.MaxMemoryBytes = MaxMemory;
+        Check(SBR_LoadScene(Path.c_str(), &L, &Out.Scene), "load");
+    }
     else if (E == ".vox")
     {
         sbr_vox_options O{};
         O.Threads = Threads;
+        O.DeriveNormals = 1; // flat slopes shade flat, not as stripes
         Check(SBR_ImportVoxFile(Path.c_str(), &O, &Out.Scene), "import");
     }
     else if (E == ".glb" || E == ".gltf")
@@ -239,6 +247,7 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
         O.Flags = Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u;
         O.Threads = Threads;
         O.MaxVoxels = MaxVoxels;
+        O.MaxMemoryBytes = MaxMemory;
         O.AllowOutsideURIs = MeshImport().AllowOutsideURIs ? 1u : 0u;
         if (!MeshImport().Bounds.empty())
         {
@@ -275,6 +284,7 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
 #else
         (void)Depth;
         (void)MaxVoxels;
+        (void)MaxMemory;
         (void)Solid;
         (void)ShowProgress;
         throw CliError(Path + ": mesh import (.glb, .gltf) is not available in this build of Sabre");
@@ -373,8 +383,8 @@ void AddSceneOptions(CLI::App* Cmd, SceneOptions& O)
         ->check(WholeNumber(1, SBR_MAX_DEPTH));
     AddMaxVoxelsOption(Cmd, O.MaxVoxels);
     Cmd->add_option("--max-memory", O.MaxMemory,
-                    "Built-in scenes: refuse a build estimated to need more bytes than this (default: the "
-                    "memory available)")
+                    "The byte budget of building, importing or loading the scene (default: the memory available); "
+                    "built-in scenes estimated to need more are refused before the build")
         ->check(WholeNumber(1, UINT64_MAX));
     Cmd->add_option("--seed", O.Seed, "Terrain seed")->capture_default_str();
     Cmd->add_option("--threads", O.Threads, "Worker threads for building and rendering (0: all)")

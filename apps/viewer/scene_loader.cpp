@@ -132,7 +132,9 @@ std::unique_ptr<LoadedScene> BuildScene(const SceneRequest& R, sbr_progress_fn P
         else if (E == ".vox")
         {
             What = "import";
-            Result = SBR_ImportVoxFile(Path.c_str(), nullptr, &S->Scene);
+            sbr_vox_options O{};
+            O.DeriveNormals = 1; // flat slopes shade flat, not as stripes
+            Result = SBR_ImportVoxFile(Path.c_str(), &O, &S->Scene);
         }
         else if (E == ".glb" || E == ".gltf")
         {

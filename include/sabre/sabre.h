@@ -188,6 +188,12 @@ typedef struct sbr_scene_desc
      * trees of depth < 5 are one task), before packing the blocks, and with 1.0 when done. */
     sbr_progress_fn Progress;
     void* ProgressUserData; /* passed to Progress */
+    /* Byte budget of the build (0: the machine's available memory): everything the build holds
+     * through Allocator (the scene and its working streams) stays within it. A build of a built-in
+     * sampler whose estimate (a lower bound) exceeds it is refused before it starts; any build is
+     * stopped as soon as it would cross it. Either way SBR_ERROR_OUT_OF_MEMORY, with everything
+     * freed and a message naming the budget. The finished scene's later edits are not bounded. */
+    uint64_t MaxMemoryBytes;
 } sbr_scene_desc;
 
 /* Build a scene by sampling. On failure *OutScene is NULL; SBR_ERROR_CANCELLED when Progress
@@ -227,6 +233,10 @@ typedef struct sbr_voxel_list_desc
      * with 1.0 when done. */
     sbr_progress_fn Progress;
     void* ProgressUserData; /* passed to Progress */
+    /* Byte budget of the build, as sbr_scene_desc.MaxMemoryBytes (0: the machine's available
+     * memory); the list's size gives a lower bound checked before the build (the sorted copy when
+     * Sorted = 0, a record per voxel). */
+    uint64_t MaxMemoryBytes;
 } sbr_voxel_list_desc;
 
 /* Build a scene holding exactly the listed voxels, with their attributes. Eight full sibling
@@ -719,6 +729,10 @@ typedef struct sbr_import_options
                                        symbolic links resolving outside are refused with
                                        SBR_ERROR_IO; data: URIs are always allowed). Nonzero: any
                                        path the process can read, relative ones from the folder */
+    uint64_t MaxMemoryBytes;        /* byte budget of the voxel lists and the scene the import builds
+                                       (0: the machine's available memory), as sbr_scene_desc's;
+                                       the mesh's area gives a lower bound checked before the
+                                       voxelisation (the parsed file itself is not counted) */
 } sbr_import_options;
 
 /* Voxelise a glTF 2.0 file (.glb, or .gltf with external or data-URI buffers and images): every
@@ -772,6 +786,10 @@ typedef struct sbr_load_options
     uint32_t FullValidation;
     /* Threads for the structure check (0: all hardware threads; small scenes use one). */
     uint32_t Threads;
+    /* Byte budget of the loaded scene (0: the machine's available memory). The header gives the
+     * exact size, so a file over the budget is refused (SBR_ERROR_OUT_OF_MEMORY) before any section
+     * is read. */
+    uint64_t MaxMemoryBytes;
 } sbr_load_options;
 
 /* Write Scene to Path (options may be NULL). SBR_ERROR_IO with the path and the system's reason
@@ -811,6 +829,11 @@ typedef struct sbr_vox_options
 {
     sbr_allocator Allocator; /* import: for the scene (zero: malloc/free) */
     uint32_t Threads;        /* import: construction threads (0: all hardware threads) */
+    /* import: 1: re-derive normals from the occupancy around each voxel (minus the gradient of the
+     * occupancy smoothed over a ball of radius 6), so that a flat sloped surface shades flat
+     * instead of as a staircase of stripes; a voxel with as much around it on every side (inside,
+     * alone, in a wall one voxel thick) gets +Y. 0: no normals (shaded by the face a ray enters). */
+    uint32_t DeriveNormals;
 } sbr_vox_options;
 
 /* Import a MagicaVoxel .vox file (versions 150 and 200): every model of the scene graph placed by
@@ -821,8 +844,9 @@ typedef struct sbr_vox_options
  * SBR_ExportVoxFile keeps the exported scene's Origin and VoxelSize in an SBRG chunk
  * (docs/FORMAT.md), and the scene gets them back; without that chunk VoxelSize is 1, so world
  * coordinates are MagicaVoxel's. A malformed SBRG chunk is SBR_ERROR_CORRUPT. The scene has
- * colours and no normals (.vox stores none; normals of an exported scene are not restored): it is
- * shaded as any scene without normals, by the voxel face a ray enters. */
+ * colours; .vox stores no normals (an exported scene's are not written), so with DeriveNormals they
+ * are re-derived from the occupancy, and without it the scene has none and is shaded by the voxel
+ * face a ray enters (a sloped surface shows the steps of its voxels). */
 SBR_API sbr_result SBR_ImportVoxFile(const char* Path, const sbr_vox_options* Options, sbr_svo** OutScene);
 /* Export the finest voxels of a scene of depth <= 11 (2048^3) as 256^3 models (one for depth
  * <= 8), each placed by a translation under one group, atomically as SBR_SaveScene. Colours are

@@ -12,6 +12,8 @@
 #include "build/build_internal.h"
 #include "build/sampler_kernels.h"
 
+#include <cmath>
+#include <cstdio>
 #include <type_traits>
 
 namespace sbr {
@@ -290,6 +292,86 @@ void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, ProgressRepor
     PackScene<Attrs>(Scene, Set.Streams, Regions, Root, RootNonEmpty, B.E, B.AttrWords, Threads);
 }
 
+// Levels probed for the memory estimate, and the depth from which a build is probed (shallower
+// builds are small enough to be stopped by the budget as they go).
+constexpr uint32_t kProbeLevel = 7;
+constexpr uint32_t kProbeFromDepth = 12;
+
+// A lower bound on the bytes a build of a built-in (surface) sampler holds, from a probe of its top
+// levels with the sampler's own classification: the P partial boxes at kProbeLevel, of side S
+// voxels, hold a surface of about S^2 each; a surface of area A meets at least A / sqrt(3) voxels,
+// each a leaf record (AttrStride bytes) and an eighth of a node word at least. (Built-in scenes hold
+// two to six times that when finished, more while they are built.)
+template <typename BuilderT>
+double EstimateSurfaceBytes(const BuilderT& B, uint32_t MaxDepth, uint32_t AttrStride)
+{
+    const int32_t RootSize = int32_t(1) << MaxDepth;
+    if (B.Shape.SamplerFn(sbr_box{{0, 0, 0}, RootSize}, B.Scene, B.Shape.UserData) != SBR_SHAPE_PARTIAL) return 0;
+    const int32_t ProbeSize = RootSize >> kProbeLevel;
+    uint64_t Partial = 0;
+    struct Probe
+    {
+        const BuilderT& B;
+        int32_t ProbeSize;
+        uint64_t& Partial;
+        void Run(int32_t X, int32_t Y, int32_t Z, int32_t S)
+        {
+            uint8_t Occ, Full;
+            B.Classify8(X, Y, Z, S, Occ, Full);
+            const int32_t H = S / 2;
+            for (uint32_t M = uint32_t(Occ & ~Full) & 0xFFu; M; M &= M - 1)
+            {
+                const uint32_t I = LowBit32(M);
+                if (H == ProbeSize) ++Partial;
+                else Run(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H);
+            }
+        }
+    } P{B, ProbeSize, Partial};
+    P.Run(0, 0, 0, RootSize);
+    const double Side = double(ProbeSize);
+    return double(Partial) * Side * Side / 1.7320508075688772 * (double(AttrStride) + 0.5);
+}
+
+// SBR_CreateScene once its arguments are checked; throws OverBudget past the budget.
+sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, sbr_svo** OutScene)
+{
+    if (Desc->MaxDepth >= sbr::kProbeFromDepth && sbr::IsBuiltInShape(Desc->Shape))
+    {
+        const uint32_t Stride = 4 * (uint32_t(P.HasColour) + uint32_t(P.HasNormal));
+        sbr::Builder<sbr::Kernel::Generic> Probe{nullptr, Desc->Shape, {}, {}, Desc->MaxDepth, 0, {}};
+        sbr::CheckEstimate(Bud, sbr::EstimateSurfaceBytes(Probe, Desc->MaxDepth, Stride));
+    }
+    sbr::SceneOwner Own(sbr::NewScene(P));
+    sbr_svo* Scene = Own.S;
+    sbr::AttachBudget(*Scene, Bud);
+    uint32_t Words = Scene->AttrStride / 4;
+    uint32_t Threads = sbr::ThreadCount(Desc->Threads);
+    sbr::ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
+    auto Run = [&](auto KernelTag) {
+        constexpr sbr::Kernel K = decltype(KernelTag)::value;
+        sbr::Builder<K> B{Scene, Desc->Shape, Desc->Colour, Desc->Normal, Desc->MaxDepth, Words,
+                          sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}};
+        if (Words)
+            sbr::BuildAll<true>(*Scene, B, Threads, Prog);
+        else
+            sbr::BuildAll<false>(*Scene, B, Threads, Prog);
+    };
+    const auto* Sphere = static_cast<const sbr_sphere_params*>(Desc->Shape.UserData);
+    sbr_result R = sbr::RunCancellable("SBR_CreateScene", Prog, [&]() {
+        Prog.Report(0.0);
+        if (Desc->Shape.ChildrenFn == sbr::ShellChildrenFn && Sphere && Sphere->Thickness <= 0)
+            Run(std::integral_constant<sbr::Kernel, sbr::Kernel::ThinShell>{});
+        else if (Desc->Shape.ChildrenFn == sbr::SolidSphereChildrenFn && Sphere)
+            Run(std::integral_constant<sbr::Kernel, sbr::Kernel::SolidSphere>{});
+        else
+            Run(std::integral_constant<sbr::Kernel, sbr::Kernel::Generic>{});
+    });
+    if (R) return R;
+    sbr::DetachBudget(*Scene);
+    *OutScene = Own.Release();
+    return SBR_OK;
+}
+
 } // namespace
 
 } // namespace sbr
@@ -306,32 +388,26 @@ extern "C" SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_sv
         if (!Desc->Shape.SamplerFn)
             return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_CreateScene: the shape sampler function is NULL");
 
-        sbr::SceneOwner Own(sbr::NewScene(P));
-        sbr_svo* Scene = Own.S;
-        uint32_t Words = Scene->AttrStride / 4;
-        uint32_t Threads = sbr::ThreadCount(Desc->Threads);
-        sbr::ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
-        auto Run = [&](auto KernelTag) {
-            constexpr sbr::Kernel K = decltype(KernelTag)::value;
-            sbr::Builder<K> B{Scene, Desc->Shape, Desc->Colour, Desc->Normal, Desc->MaxDepth, Words,
-                              sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}};
-            if (Words)
-                sbr::BuildAll<true>(*Scene, B, Threads, Prog);
-            else
-                sbr::BuildAll<false>(*Scene, B, Threads, Prog);
-        };
-        const auto* Sphere = static_cast<const sbr_sphere_params*>(Desc->Shape.UserData);
-        sbr_result R = sbr::RunCancellable("SBR_CreateScene", Prog, [&]() {
-            Prog.Report(0.0);
-            if (Desc->Shape.ChildrenFn == sbr::ShellChildrenFn && Sphere && Sphere->Thickness <= 0)
-                Run(std::integral_constant<sbr::Kernel, sbr::Kernel::ThinShell>{});
-            else if (Desc->Shape.ChildrenFn == sbr::SolidSphereChildrenFn && Sphere)
-                Run(std::integral_constant<sbr::Kernel, sbr::Kernel::SolidSphere>{});
-            else
-                Run(std::integral_constant<sbr::Kernel, sbr::Kernel::Generic>{});
-        });
-        if (R) return R;
-        *OutScene = Own.Release();
-        return SBR_OK;
+        sbr::Budget Bud(Desc->MaxMemoryBytes);
+        char What[48];
+        std::snprintf(What, sizeof What, "a depth-%u scene", Desc->MaxDepth);
+        try
+        {
+            return sbr::Build(Desc, P, Bud, OutScene);
+        }
+        catch (const sbr::OverBudget& E)
+        {
+            char Smaller[96];
+            std::snprintf(Smaller, sizeof Smaller, "use a smaller MaxDepth");
+            if (E.Estimate && E.Asked > 0)
+            {
+                // A surface's estimate shrinks four times a level, and a built-in scene peaks at four
+                // to twelve times its estimate while it is built.
+                const double Peak = 8 * E.Asked;
+                const int Fits = int(Desc->MaxDepth) - int(std::ceil(std::log(Peak / double(E.Limit)) / std::log(4.0)));
+                if (Fits >= 1) std::snprintf(Smaller, sizeof Smaller, "use a MaxDepth of %d or less", Fits);
+            }
+            return sbr::BudgetFail("SBR_CreateScene", E, "sbr_scene_desc.MaxMemoryBytes", What, Smaller);
+        }
     });
 }

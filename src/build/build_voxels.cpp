@@ -9,6 +9,8 @@
 #include "build/cell_source.h"
 #include "build/build_internal.h"
 
+#include <cstdio>
+
 namespace sbr {
 namespace {
 using namespace build;
@@ -410,27 +412,63 @@ struct SortedVoxels
     }
 };
 
+// A lower bound on what a build of Count entries holds: the sorted copy (codes, attributes and the
+// sort's order) when the list is unsorted, and a leaf record and an eighth of a node word per entry.
+double EstimateListBytes(const sbr_voxel_list_desc& Desc, bool Copy, uint32_t AttrStride)
+{
+    const double N = double(Desc.Count);
+    const double AttrWords = double(Desc.Colours != nullptr) + double(Desc.Normals != nullptr);
+    const double Sorting = Copy ? N * (8.0 + sizeof(size_t) + 4.0 * AttrWords) : 0.0;
+    return Sorting + N * (double(AttrStride) + 0.5);
+}
+
+sbr_result BuildFromCells(const char* Fn, const sbr_voxel_list_desc* Desc, const uint8_t* Levels, sbr_svo** OutScene,
+                          Budget& Bud);
+
 } // namespace
 
-sbr_result CreateSceneFromCells(const char* Fn, const sbr_voxel_list_desc* Desc, const uint8_t* Levels, sbr_svo** OutScene)
+sbr_result CreateSceneFromCells(const char* Fn, const sbr_voxel_list_desc* Desc, const uint8_t* Levels, sbr_svo** OutScene,
+                                Budget* Shared)
 {
     if (!OutScene) return Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
     *OutScene = nullptr;
     if (!Desc) return Fail(SBR_ERROR_NULL_POINTER, "%s: Desc is NULL", Fn);
+    if (Shared) return BuildFromCells(Fn, Desc, Levels, OutScene, *Shared);
+    Budget Bud(Desc->MaxMemoryBytes);
+    try
+    {
+        return BuildFromCells(Fn, Desc, Levels, OutScene, Bud);
+    }
+    catch (const OverBudget& E)
+    {
+        char What[96];
+        std::snprintf(What, sizeof What, "a depth-%u scene of %zu voxels", Desc->MaxDepth, Desc->Count);
+        return BudgetFail(Fn, E, "sbr_voxel_list_desc.MaxMemoryBytes", What,
+                          "build fewer voxels at a time (a smaller region, or a smaller MaxDepth)");
+    }
+}
+
+namespace {
+
+sbr_result BuildFromCells(const char* Fn, const sbr_voxel_list_desc* Desc, const uint8_t* Levels, sbr_svo** OutScene,
+                          Budget& Bud)
+{
     SceneParams P{Desc->MaxDepth, Desc->ScaleExponent, Desc->Origin, Desc->VoxelSize, Desc->Allocator,
                   Desc->Colours != nullptr, Desc->Normals != nullptr};
     if (sbr_result R = CheckSceneParams(Fn, P)) return R;
     if (Desc->Count && !Desc->Codes) return Fail(SBR_ERROR_NULL_POINTER, "%s: Codes is NULL", Fn);
+    if (sbr_result R = CheckEntries(Fn, Desc, Levels)) return R;
+    CheckEstimate(Bud, EstimateListBytes(*Desc, !Levels && !Desc->Sorted, 4 * (uint32_t(P.HasColour) + uint32_t(P.HasNormal))));
 
     SceneOwner Own(NewScene(P));
     sbr_svo* Scene = Own.S;
+    AttachBudget(*Scene, Bud);
     Memory* M = &Scene->Mem;
     const uint64_t* Codes = Desc->Codes;
     const uint32_t* Cols = Desc->Colours;
     const uint32_t* Nrms = Desc->Normals;
     size_t Count = Desc->Count;
     SortedVoxels Sorted(M);
-    if (sbr_result R = CheckEntries(Fn, Desc, Levels)) return R;
     ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
     sbr_result R = RunCancellable(Fn, Prog, [&]() {
         Prog.Report(0.0);
@@ -453,12 +491,15 @@ sbr_result CreateSceneFromCells(const char* Fn, const sbr_voxel_list_desc* Desc,
                                    Threads, Prog);
     });
     if (R) return R;
+    DetachBudget(*Scene);
     *OutScene = Own.Release();
     return SBR_OK;
 }
 
+} // namespace
+
 sbr_result CreateSceneFromCellSource(const char* Fn, const sbr_voxel_list_desc* Desc, const CellSource& Src,
-                                     sbr_svo** OutScene)
+                                     sbr_svo** OutScene, Budget* Shared)
 {
     if (!OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutScene is NULL", Fn);
     *OutScene = nullptr;
@@ -469,6 +510,7 @@ sbr_result CreateSceneFromCellSource(const char* Fn, const sbr_voxel_list_desc* 
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: task level %u outside 1..%u", Fn, Src.TaskLevel, Desc->MaxDepth);
     sbr::SceneOwner Own(sbr::NewScene(P));
     sbr_svo* Scene = Own.S;
+    if (Shared) AttachBudget(*Scene, *Shared);
     const uint32_t Threads = sbr::ThreadCount(Desc->Threads);
     sbr::build::Emitter E{Scene->HasColour, Scene->HasNormal};
     sbr::ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
@@ -480,6 +522,7 @@ sbr_result CreateSceneFromCellSource(const char* Fn, const sbr_voxel_list_desc* 
             sbr::BuildFromSource<false>(*Scene, Src, Desc->MaxDepth, E, Threads, Prog);
     });
     if (R) return R;
+    DetachBudget(*Scene);
     *OutScene = Own.Release();
     return SBR_OK;
 }

@@ -13,8 +13,10 @@ namespace sbr {
 // entry i's cell, whose Morton code is that of its first voxel; the cells are sorted and
 // disjoint (Desc->Sorted must be set) and each stands for all its voxels, with entry i's
 // attributes (a coarse leaf; uniform siblings merge further up).
+// Shared: the budget of a larger build this one is part of (an import), which then reports the
+// OverBudget this throws; null: the budget of Desc->MaxMemoryBytes, reported here.
 sbr_result CreateSceneFromCells(const char* Function, const sbr_voxel_list_desc* Desc, const uint8_t* Levels,
-                                sbr_svo** OutScene);
+                                sbr_svo** OutScene, Budget* Shared = nullptr);
 
 // The same, streamed: the entries come task by task (boxes at TaskLevel >= 1, TaskCodes[i] = the
 // Morton code of task i's first voxel, increasing), each produced by Produce(i, Worker, Span) on
@@ -40,7 +42,8 @@ struct CellSource
     bool Colours = false, Normals = false;
     std::function<void(size_t Task, uint32_t Worker, CellSpan& Out)> Produce;
 };
+// Shared: the budget the scene counts against (the caller reports an OverBudget), or null: none.
 sbr_result CreateSceneFromCellSource(const char* Function, const sbr_voxel_list_desc* Desc, const CellSource& Src,
-                                     sbr_svo** OutScene);
+                                     sbr_svo** OutScene, Budget* Shared = nullptr);
 
 } // namespace sbr

@@ -79,5 +79,8 @@ inline void SolidSphereChildren(const sbr_sphere_params& P, const sbr_box& B, ui
 // The ChildrenFn of SBR_SphereShellSampler and SBR_SolidSphereSampler (samplers.cpp).
 void ShellChildrenFn(sbr_box B, const sbr_svo* Scene, const void* U, uint8_t* Occ, uint8_t* Full);
 void SolidSphereChildrenFn(sbr_box B, const sbr_svo* Scene, const void* U, uint8_t* Occ, uint8_t* Full);
+// True for the built-in shape samplers (spheres, box, terrain): pure, cheap, and surfaces, so a
+// build may probe them for its memory estimate.
+bool IsBuiltInShape(const sbr_shape_sampler& Shape);
 
 } // namespace sbr

@@ -337,6 +337,12 @@ void ShellChildrenFn(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uin
     *Full = uint8_t(F);
 }
 
+bool IsBuiltInShape(const sbr_shape_sampler& Shape)
+{
+    return Shape.UserData && (Shape.SamplerFn == SolidSphereFn || Shape.SamplerFn == ShellFn ||
+                              Shape.SamplerFn == BoxFn || Shape.SamplerFn == TerrainFn);
+}
+
 } // namespace sbr
 
 extern "C" {

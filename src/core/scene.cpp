@@ -159,6 +159,18 @@ sbr_result CheckSceneParams(const char* Fn, const SceneParams& P)
     return SBR_OK;
 }
 
+void AttachBudget(sbr_svo& S, Budget& B)
+{
+    B.Held.fetch_add(int64_t(sizeof(sbr_svo)), std::memory_order_relaxed);
+    S.Mem.Limit = &B;
+}
+
+void DetachBudget(sbr_svo& S) noexcept
+{
+    if (S.Mem.Limit) S.Mem.Limit->Held.fetch_sub(int64_t(sizeof(sbr_svo)), std::memory_order_relaxed);
+    S.Mem.Limit = nullptr;
+}
+
 sbr_svo* NewScene(const SceneParams& P)
 {
     Memory Mem;

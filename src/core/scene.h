@@ -121,6 +121,11 @@ sbr_result CheckSceneParams(const char* Function, const SceneParams& P);
 // A scene with no blocks yet (throws std::bad_alloc).
 sbr_svo* NewScene(const SceneParams& P);
 
+// Counts a scene under construction (its own object included) against B, which must outlive it
+// or the detach; DetachBudget when the build has succeeded (its later edits are not bounded).
+void AttachBudget(sbr_svo& S, Budget& B);
+void DetachBudget(sbr_svo& S) noexcept;
+
 // Destroys a scene under construction unless released.
 struct SceneOwner
 {

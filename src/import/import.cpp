@@ -127,6 +127,27 @@ sbr_result VoxeliseParamsFor(const char* Path, uint32_t MaxDepth, const sbr_impo
     return SBR_OK;
 }
 
+// A lower bound on what the scene of an import holds, before the voxelisation: a surface of area A
+// (in voxels) meets at least A / sqrt(3) voxels, each a leaf record and an eighth of a node word.
+// Triangles a bounds box clips may lie outside the grid, so there is none with SBR_IMPORT_BOUNDS.
+double EstimateImportBytes(const sbr::import::Mesh& Mesh, const sbr_import_options& Opt, double VoxelSize,
+                           uint32_t AttrStride)
+{
+    if ((Opt.Flags & SBR_IMPORT_BOUNDS) || !(VoxelSize > 0)) return 0;
+    double Area = 0;
+    for (const sbr::import::Tri& T : Mesh.Tris)
+    {
+        const double* A = Mesh.Verts[T.V[0]].P;
+        const double* B = Mesh.Verts[T.V[1]].P;
+        const double* C = Mesh.Verts[T.V[2]].P;
+        const double U[3] = {B[0] - A[0], B[1] - A[1], B[2] - A[2]};
+        const double V[3] = {C[0] - A[0], C[1] - A[1], C[2] - A[2]};
+        const double X = U[1] * V[2] - U[2] * V[1], Y = U[2] * V[0] - U[0] * V[2], Z = U[0] * V[1] - U[1] * V[0];
+        Area += 0.5 * std::sqrt(X * X + Y * Y + Z * Z);
+    }
+    return Area / (VoxelSize * VoxelSize) / 1.7320508075688772 * (double(AttrStride) + 0.5);
+}
+
 // The scene the voxel list builds: the grid's exact transform, the options' threads and allocator.
 sbr_voxel_list_desc SceneDesc(uint32_t MaxDepth, const sbr_import_options& Opt, const sbr::import::Grid& G)
 {
@@ -144,7 +165,8 @@ sbr_voxel_list_desc SceneDesc(uint32_t MaxDepth, const sbr_import_options& Opt, 
     return D;
 }
 
-sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options* Options, sbr_svo** OutScene)
+sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options* Options, sbr_svo** OutScene,
+                  sbr::Budget& Bud)
 {
     sbr_import_options Opt{};
     if (sbr_result R = CheckArguments(Path, MaxDepth, Options, OutScene, Opt)) return R;
@@ -171,6 +193,8 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
     sbr::import::VoxeliseParams VP;
     if ((R = VoxeliseParamsFor(Path, MaxDepth, Opt, Mn, Mx, VP))) return R;
     sbr_voxel_list_desc D = SceneDesc(MaxDepth, Opt, VP.G);
+    sbr::CheckEstimate(Bud, EstimateImportBytes(Mesh, Opt, VP.G.VoxelSize, 4 * (uint32_t(WantC) + uint32_t(WantN))));
+    VP.Budget = &Bud;
     // From depth 6 (bricks below the root) the voxeliser streams bricks into the builder.
     sbr_svo* Scene = nullptr;
     sbr::SceneOwner Own(nullptr);
@@ -198,7 +222,7 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
         D.Count = List.Count;
         D.Colours = WantC ? List.Colours.P : nullptr;
         D.Normals = WantN ? List.Normals.P : nullptr;
-        R = sbr::CreateSceneFromCells(Fn, &D, VP.Solid ? List.Levels.P : nullptr, &Scene);
+        R = sbr::CreateSceneFromCells(Fn, &D, VP.Solid ? List.Levels.P : nullptr, &Scene, &Bud);
         if (R != SBR_OK)
         {
             // Keep the builder's message (which names Fn too), naming the file.
@@ -238,9 +262,16 @@ extern "C" SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDe
                                                 sbr_svo** OutScene)
 {
     return sbr::Guard(Fn, [&]() -> sbr_result {
+        sbr::Budget Bud(Options ? Options->MaxMemoryBytes : 0);
         try
         {
-            return Import(Path, MaxDepth, Options, OutScene);
+            return Import(Path, MaxDepth, Options, OutScene, Bud);
+        }
+        catch (const sbr::OverBudget& E)
+        {
+            char What[600];
+            std::snprintf(What, sizeof What, "a depth-%u scene from %s", MaxDepth, Path ? Path : "(null)");
+            return sbr::BudgetFail(Fn, E, "sbr_import_options.MaxMemoryBytes", What, "use a smaller MaxDepth");
         }
         catch (const std::bad_alloc&)
         {

@@ -152,6 +152,8 @@ struct VoxeliseParams
     // with Build's depth, transform, allocator and threads, and Out receives only the counts.
     const sbr_voxel_list_desc* Build = nullptr;
     sbr_svo** OutScene = nullptr;
+    // The import's byte budget: the voxel lists and the scene count against it (null: none).
+    sbr::Budget* Budget = nullptr;
 };
 
 // Every voxel whose closed box the triangle touches (exact separating-axis test), with

@@ -193,6 +193,8 @@ sbr_result BuildListed(const char* Function, const char* Path, const BrickContex
     const uint32_t Workers = uint32_t(std::min<size_t>(Threads, std::max<size_t>(1, NB / 4)));
     std::vector<BrickPlace> Places(NB);
     sbr::Memory OutMem; // malloc/free, huge pages for the large pages; outlives Pages (declared first)
+    OutMem.Limit = P.Budget;
+    Out.Mem.Limit = P.Budget;
     std::vector<WorkerPages> Pages(Workers);
     std::vector<std::unique_ptr<BrickScratch>> Scratch(Workers);
     std::atomic<size_t> BricksDone{0};
@@ -219,6 +221,11 @@ sbr_result BuildListed(const char* Function, const char* Path, const BrickContex
                     break;
                 }
             }
+        }
+        catch (const OverBudget&)
+        {
+            Error = SBR_ERROR_OUT_OF_MEMORY;
+            throw; // ParallelFor hands it to the import, which reports the budget
         }
         catch (const std::bad_alloc&)
         {
@@ -247,6 +254,7 @@ sbr_result BuildStreamed(const char* Function, const char* Path, const BrickCont
     std::vector<uint64_t> TaskCodes(NB);
     for (size_t I = 0; I < NB; ++I) TaskCodes[I] = C.Tasks[I].Code << C.LocalBits;
     sbr::Memory OutMem; // outlives Bufs (declared first)
+    OutMem.Limit = P.Budget;
     std::vector<std::unique_ptr<WorkerBuffer>> Bufs(ThreadCount(P.Build->Threads));
     std::atomic<size_t> Done{0};
     std::atomic<uint64_t> VoxelCount{0};
@@ -279,7 +287,11 @@ sbr_result BuildStreamed(const char* Function, const char* Path, const BrickCont
     sbr_result R = SBR_OK;
     try
     {
-        R = sbr::CreateSceneFromCellSource(Function, P.Build, Src, P.OutScene);
+        R = sbr::CreateSceneFromCellSource(Function, P.Build, Src, P.OutScene, P.Budget);
+    }
+    catch (const OverBudget&)
+    {
+        throw; // the import reports the budget
     }
     catch (const LimitReached&)
     {

@@ -118,6 +118,10 @@ constexpr int32_t kVoxMaxModelSide = 256; // the largest model MagicaVoxel reads
 constexpr const char* kVoxGridChunk = "SBRG";
 constexpr uint32_t kVoxGridChunkBytes = 32;
 
+// Normals from the occupancy around each voxel (vox_normals.cpp), one per code (Morton codes of
+// the voxels, in any order), for sbr_vox_options.DeriveNormals.
+void DeriveVoxNormals(const std::vector<uint64_t>& Codes, uint32_t Threads, std::vector<uint32_t>& Normals);
+
 sbr_result ImportVoxData(const char* Fn, const char* Name, const std::vector<uint8_t>& Data,
                          const sbr_vox_options* Opt, sbr_svo** Out);
 

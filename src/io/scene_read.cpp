@@ -8,6 +8,7 @@
 #include <xxhash.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <vector>
 
 namespace sbr {
@@ -73,13 +74,19 @@ private:
 };
 
 sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t FileSize, const sbr_load_options* Opt,
-                    sbr_svo** Out)
+                    sbr_svo** Out, Budget& Bud)
 {
     uint8_t Head[kHeaderBytes];
     size_t Avail = size_t(std::min<uint64_t>(FileSize, kHeaderBytes));
     if (sbr_result R = Src.Read(Head, Avail)) return R;
     SceneHeader H;
     if (sbr_result R = CheckSceneHeader(Fn, Name, Head, Avail, FileSize, H)) return R;
+    // What the scene will hold, exactly (as LoadFrom allocates it below), before anything is read.
+    const double Holds = double(sizeof(sbr_svo)) + double(sizeof(sbr_svo::Arena)) +
+                         double(H.BlockCount) * double(sizeof(Block) + sizeof(Block*)) +
+                         double(H.FarPtrs) * double(sizeof(FarPtr)) +
+                         (H.AttrStride ? double(H.Nodes) * 4.0 + double(H.Records) * double(H.AttrStride) : 0.0);
+    CheckEstimate(Bud, Holds, true);
     auto Corrupt = [&](const char* Why, uint32_t Blk) {
         return Fail(SBR_ERROR_CORRUPT, "%s: %s: block %u: %s", Fn, Name, Blk, Why);
     };
@@ -119,6 +126,7 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
     if (sbr_result R = CheckSceneParams(Fn, SP)) return R;
     SceneOwner Own(NewScene(SP));
     sbr_svo& S = *Own.S;
+    AttachBudget(S, Bud);
     S.Root = NodeRef{H.RootBlock, H.RootSlot};
     S.RootAttr[0] = H.RootAttr[0];
     S.RootAttr[1] = H.RootAttr[1];
@@ -163,8 +171,26 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
     if (!CheckCanonical(S, Why, sizeof Why, Opt ? Opt->Threads : 0)) return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, Name, Why);
     if (Opt && Opt->FullValidation)
         if (sbr_result R = CheckSceneValid(Fn, &S, Name)) return R;
+    DetachBudget(S);
     *Out = Own.Release();
     return SBR_OK;
+}
+
+// LoadFrom within the budget of the options.
+sbr_result LoadWithin(const char* Fn, const char* Name, Source& Src, uint64_t FileSize, const sbr_load_options* Opt,
+                      sbr_svo** Out)
+{
+    Budget Bud(Opt ? Opt->MaxMemoryBytes : 0);
+    try
+    {
+        return LoadFrom(Fn, Name, Src, FileSize, Opt, Out, Bud);
+    }
+    catch (const OverBudget& E)
+    {
+        char What[600];
+        std::snprintf(What, sizeof What, "%s", Name);
+        return BudgetFail(Fn, E, "sbr_load_options.MaxMemoryBytes", What, "free memory first or load a smaller scene");
+    }
 }
 
 } // namespace
@@ -181,7 +207,7 @@ SBR_API sbr_result SBR_LoadScene(const char* Path, const sbr_load_options* Optio
         if (!Path || !OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !Path ? "Path" : "OutScene");
         sbr::io::FileSource Src;
         if (sbr_result R = Src.F.Open(Fn, Path)) return R;
-        return sbr::io::LoadFrom(Fn, Path, Src, Src.F.Size(), Options, OutScene);
+        return sbr::io::LoadWithin(Fn, Path, Src, Src.F.Size(), Options, OutScene);
     });
 }
 
@@ -193,7 +219,7 @@ SBR_API sbr_result SBR_LoadSceneFromMemory(const void* Data, size_t Size, const 
     return sbr::Guard(Fn, [&]() -> sbr_result {
         if ((!Data && Size) || !OutScene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !OutScene ? "OutScene" : "Data");
         sbr::io::MemorySource Src(Data, Size);
-        return sbr::io::LoadFrom(Fn, "scene image", Src, Size, Options, OutScene);
+        return sbr::io::LoadWithin(Fn, "scene image", Src, Size, Options, OutScene);
     });
 }
 

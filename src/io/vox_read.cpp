@@ -423,6 +423,12 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
     D.Codes = Codes.data();
     D.Count = Codes.size();
     D.Colours = Cols.data();
+    std::vector<uint32_t> Normals;
+    if (Opt && Opt->DeriveNormals)
+    {
+        DeriveVoxNormals(Codes, D.Threads, Normals);
+        D.Normals = Normals.data();
+    }
     D.Sorted = 0;
     sbr_result R = SBR_CreateSceneFromVoxels(&D, Out);
     if (R != SBR_OK)
