@@ -1329,8 +1329,9 @@ TEST(Cli, ErrorsNameTheProblem)
 }
 
 // Built-in scenes too large for the memory are refused before the build, with the estimate, the
-// limit and a depth that fits. The estimate lies between the finished scene's size (from the
-// library's statistics) and eight times that plus a base of 64 MiB.
+// limit and a depth that fits: by the library's estimate against the machine's available memory,
+// or by the tool's against --max-memory. The tool's estimate lies between the finished scene's size
+// (from the library's statistics) and eight times that plus a base of 64 MiB.
 TEST(Cli, BuiltInScenesThatCannotFitAreRefused)
 {
 #if !defined(SABRE_CLI)
@@ -1348,7 +1349,8 @@ TEST(Cli, BuiltInScenesThatCannotFitAreRefused)
         CliRun R = Sabre(std::string("info --scene ") + Name + " --depth 20", Guard);
         EXPECT_EQ(R.Code, 1) << Name;
         EXPECT_EQ(Lines(R.Err), 1u) << Name << ": " << R.Err;
-        for (const char* Says : {"needs about", "TiB", "available", "--max-memory", "use --depth "})
+        for (const char* Says : {"a depth-20 scene needs at least about", "TiB", "(an estimate)", "available memory",
+                                 "--max-memory", "use --depth "})
             EXPECT_NE(R.Err.find(Says), std::string::npos) << Name << ": " << R.Err;
         R = Sabre(std::string("render x.png --scene ") + Name + " --depth 20", Guard);
         EXPECT_EQ(R.Code, 1) << Name;

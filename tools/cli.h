@@ -69,12 +69,10 @@ struct BuiltScene : OwnedScene
 
 // The peak bytes the build of the built-in scene Name at Depth takes (a conservative estimate).
 double EstimateBuildBytes(const std::string& Name, uint32_t Depth);
-// The memory available to this process in bytes (MemAvailable, a cgroup's limit; 0: unknown).
-uint64_t AvailableMemory();
 
-// Builds the built-in scene O.Name at O.Depth (timed: Out.Ms). First refuses, with the estimate, the
-// limit and a depth that fits, a build estimated to need more than O.MaxMemory bytes (0: the memory
-// available).
+// Builds the built-in scene O.Name at O.Depth (timed: Out.Ms) within O.MaxMemory bytes (0: the memory
+// available, as the library holds it). With O.MaxMemory, first refuses, with the estimate, the limit
+// and a depth that fits, a build estimated to need more.
 void BuildScene(const SceneOptions& O, BuiltScene& Out);
 
 // Reads a scene: .svo (SBR_LoadScene), .vox (MagicaVoxel) or .glb/.gltf (voxelised at Depth, at

@@ -36,8 +36,13 @@ void Check(sbr_result Result, const char* Call)
     if (Result == SBR_OK) return;
     std::string Message = SBR_GetLastError();
     if (Message.empty()) Message = SBR_ResultString(Result);
-    // The library's memory budget is the tool's --max-memory.
-    if (Message.find(".MaxMemoryBytes") != std::string::npos) Message += " (sabre: --max-memory BYTES)";
+    // The library's memory budget is the tool's --max-memory, and its MaxDepth the tool's --depth.
+    if (Message.find(".MaxMemoryBytes") != std::string::npos)
+    {
+        const std::string Depth = "use a MaxDepth of ";
+        if (const size_t At = Message.find(Depth); At != std::string::npos) Message.replace(At, Depth.size(), "use --depth ");
+        Message += " (sabre: --max-memory BYTES)";
+    }
     throw CliError(Prefixed(Call, Message));
 }
 
@@ -58,40 +63,12 @@ double EstimateBuildBytes(const std::string& Name, uint32_t Depth)
     return K * std::ldexp(1.0, 2 * int(Depth)) + 32.0 * 1024 * 1024;
 }
 
-uint64_t AvailableMemory()
-{
-    uint64_t Avail = 0;
-    if (FILE* F = std::fopen("/proc/meminfo", "r"))
-    {
-        char Line[256];
-        unsigned long long Kb = 0;
-        while (std::fgets(Line, sizeof Line, F))
-            if (std::sscanf(Line, "MemAvailable: %llu kB", &Kb) == 1)
-            {
-                Avail = uint64_t(Kb) * 1024;
-                break;
-            }
-        std::fclose(F);
-    }
-    if (!Avail)
-    {
-        const long Pages = ::sysconf(_SC_AVPHYS_PAGES), Page = ::sysconf(_SC_PAGESIZE);
-        if (Pages > 0 && Page > 0) Avail = uint64_t(Pages) * uint64_t(Page);
-    }
-    // A cgroup (v2) limit, as in a container: what is left below it.
-    unsigned long long Max = 0, Cur = 0;
-    FILE* M = std::fopen("/sys/fs/cgroup/memory.max", "r");
-    FILE* C = std::fopen("/sys/fs/cgroup/memory.current", "r");
-    if (M && C && std::fscanf(M, "%llu", &Max) == 1 && std::fscanf(C, "%llu", &Cur) == 1 && Max > Cur)
-        Avail = Avail ? std::min<uint64_t>(Avail, Max - Cur) : Max - Cur;
-    if (M) std::fclose(M);
-    if (C) std::fclose(C);
-    return Avail;
-}
-
 void BuildScene(const SceneOptions& O, BuiltScene& Out)
 {
-    const uint64_t Limit = O.MaxMemory ? O.MaxMemory : AvailableMemory();
+    // With --max-memory, the tool's own estimate of the peak names a depth that fits; without it the
+    // library holds the build to the machine's available memory (its estimate refuses what cannot
+    // fit before the build).
+    const uint64_t Limit = O.MaxMemory;
     const double Need = EstimateBuildBytes(O.Name, O.Depth);
     if (Limit && Need > double(Limit))
     {
@@ -103,8 +80,8 @@ void BuildScene(const SceneOptions& O, BuiltScene& Out)
                                               FormatBytes(uint64_t(EstimateBuildBytes(O.Name, 1)));
         throw CliError("--scene " + O.Name + " --depth " + std::to_string(O.Depth) + " needs about " +
                        FormatBytes(uint64_t(std::min(Need, 1.8e19))) + " (an estimate), more than the " +
-                       FormatBytes(Limit) + (O.MaxMemory ? " allowed by --max-memory" : " of memory available") +
-                       ": " + Smaller + ", or raise the limit with --max-memory BYTES");
+                       FormatBytes(Limit) + " allowed by --max-memory: " + Smaller +
+                       ", or raise the limit with --max-memory BYTES");
     }
     const double N = std::ldexp(1.0, static_cast<int>(O.Depth));
     sbr_scene_desc Desc{};

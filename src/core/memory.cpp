@@ -132,8 +132,8 @@ namespace {
 void Size(char* Out, size_t N, double Bytes)
 {
     const double MiB = 1024.0 * 1024.0;
-    if (Bytes < 10.0 * 1024 * MiB) std::snprintf(Out, N, "%.1f MiB", Bytes / MiB);
-    else if (Bytes < 10.0 * 1024 * 1024 * MiB) std::snprintf(Out, N, "%.1f GiB", Bytes / (1024 * MiB));
+    if (Bytes < 1024 * MiB) std::snprintf(Out, N, "%.1f MiB", Bytes / MiB);
+    else if (Bytes < 1024.0 * 1024 * MiB) std::snprintf(Out, N, "%.1f GiB", Bytes / (1024 * MiB));
     else std::snprintf(Out, N, "%.1f TiB", Bytes / (1024 * 1024 * MiB));
 }
 } // namespace
