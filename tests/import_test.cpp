@@ -1327,21 +1327,10 @@ TEST(ImportErrors, GlbContainerMessages)
 TEST(ImportOptions, OutlierVertexWarnsAndTheBoundsClipIt)
 {
     // A 20 x 20 grid of quads over [0,1]^2 and one triangle reaching out to x = 1e6.
-    std::vector<float> Pos;
-    std::vector<uint16_t> Idx;
-    const int N = 20;
-    for (int Y = 0; Y <= N; ++Y)
-        for (int X = 0; X <= N; ++X) Pos.insert(Pos.end(), {float(X) / N, float(Y) / N, 0.5f});
-    for (int Y = 0; Y < N; ++Y)
-        for (int X = 0; X < N; ++X)
-        {
-            const uint16_t A = uint16_t(Y * (N + 1) + X), B = uint16_t(A + 1), C = uint16_t(A + N + 1), D = uint16_t(C + 1);
-            Idx.insert(Idx.end(), {A, B, D, A, D, C});
-        }
-    std::vector<float> Far = Pos;
-    Far.insert(Far.end(), {1e6f, 0.5f, 0.5f});
-    std::vector<uint16_t> FarIdx = Idx;
-    FarIdx.insert(FarIdx.end(), {0, 1, uint16_t(Far.size() / 3 - 1)});
+    std::vector<float> Pos, Far;
+    std::vector<uint16_t> Idx, FarIdx;
+    sbr_test::OutlierGrid(false, Pos, Idx);
+    sbr_test::OutlierGrid(true, Far, FarIdx);
 
     sbr_import_stats St{};
     ASSERT_EQ(ImportText("grid.gltf", TriangleGltf(Pos, Idx), 6, nullptr, &St), SBR_OK);

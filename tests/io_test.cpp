@@ -1418,20 +1418,7 @@ void WriteGridGltf(const std::string& Gltf, const std::string& Bin, const std::s
 {
     std::vector<float> Pos;
     std::vector<uint16_t> Idx;
-    const int N = 20;
-    for (int Y = 0; Y <= N; ++Y)
-        for (int X = 0; X <= N; ++X) Pos.insert(Pos.end(), {float(X) / N, float(Y) / N, 0.5f});
-    for (int Y = 0; Y < N; ++Y)
-        for (int X = 0; X < N; ++X)
-        {
-            const uint16_t A = uint16_t(Y * (N + 1) + X), B = uint16_t(A + 1), C = uint16_t(A + N + 1), D = uint16_t(C + 1);
-            Idx.insert(Idx.end(), {A, B, D, A, D, C});
-        }
-    if (Far)
-    {
-        Pos.insert(Pos.end(), {1e6f, 0.5f, 0.5f});
-        Idx.insert(Idx.end(), {0, 1, uint16_t(Pos.size() / 3 - 1)});
-    }
+    sbr_test::OutlierGrid(Far, Pos, Idx);
     std::string B(reinterpret_cast<const char*>(Pos.data()), Pos.size() * 4);
     const size_t PosBytes = B.size();
     B.append(reinterpret_cast<const char*>(Idx.data()), Idx.size() * 2);

@@ -30,6 +30,26 @@ inline std::string Base64(const std::vector<uint8_t>& B)
     return O;
 }
 
+// A 20 x 20 grid of quads over [0,1]^2 at z = 0.5 as positions and uint16 triangle indices, and
+// with Far one more triangle reaching out to x = 1e6 (an outlier vertex).
+inline void OutlierGrid(bool Far, std::vector<float>& Pos, std::vector<uint16_t>& Idx)
+{
+    Pos.clear();
+    Idx.clear();
+    const int N = 20;
+    for (int Y = 0; Y <= N; ++Y)
+        for (int X = 0; X <= N; ++X) Pos.insert(Pos.end(), {float(X) / N, float(Y) / N, 0.5f});
+    for (int Y = 0; Y < N; ++Y)
+        for (int X = 0; X < N; ++X)
+        {
+            const uint16_t A = uint16_t(Y * (N + 1) + X), B = uint16_t(A + 1), C = uint16_t(A + N + 1), D = uint16_t(C + 1);
+            Idx.insert(Idx.end(), {A, B, D, A, D, C});
+        }
+    if (!Far) return;
+    Pos.insert(Pos.end(), {1e6f, 0.5f, 0.5f});
+    Idx.insert(Idx.end(), {0, 1, uint16_t(Pos.size() / 3 - 1)});
+}
+
 // A file in the tests' output folder. The default and the tiny-block build of a test run side by
 // side under ctest -j: each gets its own name.
 inline std::string OutputFile(const std::string& Name)
