@@ -36,6 +36,13 @@ void Check(sbr_result Result, const char* Call)
     if (Result == SBR_OK) return;
     std::string Message = SBR_GetLastError();
     if (Message.empty()) Message = SBR_ResultString(Result);
+    // The library's memory budget is the tool's --max-memory, and its MaxDepth the tool's --depth.
+    if (Message.find(".MaxMemoryBytes") != std::string::npos)
+    {
+        const std::string Depth = "use a MaxDepth of ";
+        if (const size_t At = Message.find(Depth); At != std::string::npos) Message.replace(At, Depth.size(), "use --depth ");
+        Message += " (sabre: --max-memory BYTES)";
+    }
     throw CliError(Prefixed(Call, Message));
 }
 
@@ -56,40 +63,12 @@ double EstimateBuildBytes(const std::string& Name, uint32_t Depth)
     return K * std::ldexp(1.0, 2 * int(Depth)) + 32.0 * 1024 * 1024;
 }
 
-uint64_t AvailableMemory()
-{
-    uint64_t Avail = 0;
-    if (FILE* F = std::fopen("/proc/meminfo", "r"))
-    {
-        char Line[256];
-        unsigned long long Kb = 0;
-        while (std::fgets(Line, sizeof Line, F))
-            if (std::sscanf(Line, "MemAvailable: %llu kB", &Kb) == 1)
-            {
-                Avail = uint64_t(Kb) * 1024;
-                break;
-            }
-        std::fclose(F);
-    }
-    if (!Avail)
-    {
-        const long Pages = ::sysconf(_SC_AVPHYS_PAGES), Page = ::sysconf(_SC_PAGESIZE);
-        if (Pages > 0 && Page > 0) Avail = uint64_t(Pages) * uint64_t(Page);
-    }
-    // A cgroup (v2) limit, as in a container: what is left below it.
-    unsigned long long Max = 0, Cur = 0;
-    FILE* M = std::fopen("/sys/fs/cgroup/memory.max", "r");
-    FILE* C = std::fopen("/sys/fs/cgroup/memory.current", "r");
-    if (M && C && std::fscanf(M, "%llu", &Max) == 1 && std::fscanf(C, "%llu", &Cur) == 1 && Max > Cur)
-        Avail = Avail ? std::min<uint64_t>(Avail, Max - Cur) : Max - Cur;
-    if (M) std::fclose(M);
-    if (C) std::fclose(C);
-    return Avail;
-}
-
 void BuildScene(const SceneOptions& O, BuiltScene& Out)
 {
-    const uint64_t Limit = O.MaxMemory ? O.MaxMemory : AvailableMemory();
+    // With --max-memory, the tool's own estimate of the peak names a depth that fits; without it the
+    // library holds the build to the machine's available memory (its estimate refuses what cannot
+    // fit before the build).
+    const uint64_t Limit = O.MaxMemory;
     const double Need = EstimateBuildBytes(O.Name, O.Depth);
     if (Limit && Need > double(Limit))
     {
@@ -101,13 +80,14 @@ void BuildScene(const SceneOptions& O, BuiltScene& Out)
                                               FormatBytes(uint64_t(EstimateBuildBytes(O.Name, 1)));
         throw CliError("--scene " + O.Name + " --depth " + std::to_string(O.Depth) + " needs about " +
                        FormatBytes(uint64_t(std::min(Need, 1.8e19))) + " (an estimate), more than the " +
-                       FormatBytes(Limit) + (O.MaxMemory ? " allowed by --max-memory" : " of memory available") +
-                       ": " + Smaller + ", or raise the limit with --max-memory BYTES");
+                       FormatBytes(Limit) + " allowed by --max-memory: " + Smaller +
+                       ", or raise the limit with --max-memory BYTES");
     }
     const double N = std::ldexp(1.0, static_cast<int>(O.Depth));
     sbr_scene_desc Desc{};
     Desc.MaxDepth = O.Depth;
     Desc.Threads = O.Threads;
+    Desc.MaxMemoryBytes = O.MaxMemory; // the library holds the build to it (0: the memory available)
     switch (kScenes.at(O.Name))
     {
     case SceneKind::Terrain:
@@ -131,7 +111,7 @@ void BuildScene(const SceneOptions& O, BuiltScene& Out)
         Out.Box.Min = {Q, Q, Q};
         Out.Box.Max = {3 * Q, 3 * Q, 3 * Q};
         if (Q == 0) Out.Box.Max = {1, 1, 1}; // depth 1: a single voxel
-        Out.Box.Colour = {0.85f, 0.55f, 0.3f};
+        Out.Box.Colour = SBR_ColourFromSRGB(sbrv3{0.85f, 0.55f, 0.3f}); // orange, as it shows
         Desc.Shape = SBR_BoxSampler(&Out.Box);
         Desc.Colour = SBR_BoxColourSampler(&Out.Box);
         Desc.Normal = SBR_BoxNormalSampler(&Out.Box);
@@ -217,18 +197,23 @@ int Progress(double Fraction, void* UserData)
 } // namespace
 
 void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Threads, bool ShowProgress, OwnedScene& Out,
-               uint64_t MaxVoxels)
+               uint64_t MaxVoxels, uint64_t MaxMemory)
 {
     const std::string E = Extension(Path);
     std::error_code Ec;
     if (std::filesystem::is_directory(Path, Ec)) throw CliError(Path + ": is a directory, not a scene file");
     auto Start = std::chrono::steady_clock::now();
     if (E == ".svo")
-        Check(SBR_LoadScene(Path.c_str(), nullptr, &Out.Scene), "load");
+    {
+        sbr_load_options L{};
+        L.MaxMemoryBytes = MaxMemory;
+        Check(SBR_LoadScene(Path.c_str(), &L, &Out.Scene), "load");
+    }
     else if (E == ".vox")
     {
         sbr_vox_options O{};
         O.Threads = Threads;
+        O.DeriveNormals = 1; // flat slopes shade flat, not as stripes
         Check(SBR_ImportVoxFile(Path.c_str(), &O, &Out.Scene), "import");
     }
     else if (E == ".glb" || E == ".gltf")
@@ -239,6 +224,7 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
         O.Flags = Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u;
         O.Threads = Threads;
         O.MaxVoxels = MaxVoxels;
+        O.MaxMemoryBytes = MaxMemory;
         O.AllowOutsideURIs = MeshImport().AllowOutsideURIs ? 1u : 0u;
         if (!MeshImport().Bounds.empty())
         {
@@ -275,6 +261,7 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
 #else
         (void)Depth;
         (void)MaxVoxels;
+        (void)MaxMemory;
         (void)Solid;
         (void)ShowProgress;
         throw CliError(Path + ": mesh import (.glb, .gltf) is not available in this build of Sabre");
@@ -373,8 +360,8 @@ void AddSceneOptions(CLI::App* Cmd, SceneOptions& O)
         ->check(WholeNumber(1, SBR_MAX_DEPTH));
     AddMaxVoxelsOption(Cmd, O.MaxVoxels);
     Cmd->add_option("--max-memory", O.MaxMemory,
-                    "Built-in scenes: refuse a build estimated to need more bytes than this (default: the "
-                    "memory available)")
+                    "The byte budget of building, importing or loading the scene (default: the memory available); "
+                    "built-in scenes estimated to need more are refused before the build")
         ->check(WholeNumber(1, UINT64_MAX));
     Cmd->add_option("--seed", O.Seed, "Terrain seed")->capture_default_str();
     Cmd->add_option("--threads", O.Threads, "Worker threads for building and rendering (0: all)")
