@@ -1050,6 +1050,306 @@ SBR_API sbrv3 SBR_UnpackColour(uint32_t Colour);
 SBR_API uint32_t SBR_PackNormal(sbrv3 Normal);   /* octahedral, 16 + 16 bits */
 SBR_API sbrv3 SBR_UnpackNormal(uint32_t Packed);
 
+/* ---------------------------------------------------------------------------------------------
+ * Worlds: an unbounded world of tiles, generated on demand, streamed within a memory budget
+ *
+ * A world is a grid of cubic tiles of 2^TileLog2 voxels per side, addressed by 64-bit voxel
+ * coordinates (x and z unbounded; y over TileLayers layers from MinTileY). Each resident tile is
+ * an sbr_svo of its own, built by the sampler build from the world's generator shifted to the
+ * tile, at full resolution (level 0) or at a coarser level k (voxels of 2^k, depth TileLog2 - k).
+ * A coarse level is always the level-of-detail reduction of the full-resolution tile (its tree cut
+ * at that depth, with the full tile's interior attributes), so levels never disagree at tile
+ * borders and distant views show edits. Everything is computed tile-relative and camera-relative,
+ * so a world 2^40 voxels out behaves exactly like one at the origin.
+ *
+ * Positions (camera, ray origins, brush anchors) are a 64-bit voxel plus a fractional offset
+ * (a double at 2^40 resolves only 2^-12). World units are voxels times VoxelSize.
+ *
+ * Residency: SBR_UpdateWorld, called once a frame, never waits for generation. It queues the
+ * tiles the camera needs (nearest and in view first), takes what the workers finished, evicts
+ * tiles beyond the view distance and, near the budget, the least useful ones; a tile's coarser
+ * version stays until its finer one is ready, and every tile within the view distance is
+ * resident at least at the coarsest level the policy keeps (no holes). The memory budget is hard:
+ * every byte the world's tiles and workers hold goes through one counting allocator that refuses
+ * allocations past it (a worker whose tile does not fit retries it later).
+ *
+ * Thread safety
+ * - The world's calls are made from one thread at a time (the "main" thread; any thread may be
+ *   it, one at a time), except SBR_GetWorldStats, which any thread may call at any time.
+ * - The generator's samplers are called from the world's worker threads, several at once, and
+ *   from the calling thread (creation, camera jumps, settling, edits on missing tiles): they must
+ *   be safe to call concurrently and must not modify shared state unsynchronised.
+ * - The error callback is called only from the thread calling SBR_UpdateWorld, SBR_SettleWorld,
+ *   SBR_SaveWorld, SBR_CreateWorld or SBR_DestroyWorld, one call at a time.
+ * - Scenes handed out by SBR_GetWorldTiles are read-only and valid until the next world call
+ *   other than SBR_GetWorldStats, SBR_GetWorldTiles, SBR_WorldCastRay, the slot calls and
+ *   SBR_RenderWorldCPU (the readers, which never change the resident set).
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_lvec3 { int64_t X, Y, Z; } sbr_lvec3; /* 64-bit voxel (or tile) coordinates */
+
+/* A position: the corner of voxel Voxel plus Offset voxels (any finite offset is accepted and
+ * folded into Voxel, so that the stored offset lies in [0, 1)). */
+typedef struct sbr_world_pos
+{
+    sbr_lvec3 Voxel;
+    sbr_dvec3 Offset;
+} sbr_world_pos;
+
+/* A cube of world voxels: [Min, Min + Size) on each axis, Size a power of two. */
+typedef struct sbr_world_box
+{
+    sbr_lvec3 Min;
+    int64_t Size;
+} sbr_world_box;
+
+/* Generator samplers over world boxes (as the scene samplers, sbr_shape_fn and friends, in 64-bit
+ * world voxel coordinates). Called from several threads at once (see Thread safety above). */
+typedef sbr_shape_class (*sbr_world_shape_fn)(sbr_world_box Box, const void* UserData);
+typedef void (*sbr_world_shape8_fn)(sbr_world_box Parent, const void* UserData, uint8_t* OutOccupied,
+                                    uint8_t* OutFull);
+typedef sbrv3 (*sbr_world_data_fn)(sbr_world_box Box, const void* UserData);
+
+typedef struct sbr_world_generator
+{
+    sbr_world_shape_fn Shape;      /* required */
+    sbr_world_shape8_fn Children;  /* optional: the 8 children at once (as sbr_shape8_fn) */
+    sbr_world_data_fn Colour;      /* optional: NULL, tiles store no colours */
+    sbr_world_data_fn Normal;      /* optional: NULL, tiles store no normals */
+    const void* UserData;          /* passed to every sampler; must outlive the world */
+    /* Names written to (and checked against) a store's manifest: the generator and its parameters
+     * as canonical text. NULL: "" (a store then only matches worlds that also give ""). */
+    const char* Name;
+    const char* Parameters;
+} sbr_world_generator;
+
+/* Level-of-detail policy. Level k keeps voxels of 2^k (tile depth TileLog2 - k). A tile is wanted
+ * at the finest level k whose reach covers its nearest point to the eye: level 0 within
+ * FullDetailDistance, level k within FullDetailDistance x 2^k. */
+typedef struct sbr_world_lod
+{
+    /* Voxels (0: the distance at which one voxel covers LodPixels pixels of the camera given to
+     * SBR_CreateWorld, so that ground within view shows detail down to the renderer's cut). */
+    double FullDetailDistance;
+    double LodPixels;  /* for the default FullDetailDistance (0: 1 pixel) */
+    /* The coarsest level kept (0: the level the view distance needs, at most TileLog2). Every tile
+     * within the view distance is resident at least at this level. */
+    uint32_t CoarsestLevel;
+} sbr_world_lod;
+
+/* Called with a failure the world could not report through a return value (a worker's build
+ * failed for a reason other than memory, a store write failed, a stored tile was corrupt).
+ * Tile is the tile concerned. See Thread safety for where it is called from. */
+typedef void (*sbr_world_error_fn)(sbr_result Result, const char* Message, sbr_lvec3 Tile, void* UserData);
+
+/* A camera: the eye as a world position, and a view (sbr_view_data, camera-relative: its Position
+ * is ignored and taken as the eye; Forward, Right, Up, FovY, Width and Height are used). */
+typedef struct sbr_world_camera
+{
+    sbr_world_pos Eye;
+    sbr_view_data View;
+} sbr_world_camera;
+
+typedef struct sbr_world_desc
+{
+    uint32_t TileLog2;   /* tile side 2^TileLog2 voxels, 4..SBR_MAX_DEPTH (0: 9, 512 voxels) */
+    double VoxelSize;    /* world units per voxel (0: 1) */
+    int64_t MinTileY;    /* the lowest tile layer (tile y index; 0: tiles start at y = 0) */
+    uint32_t TileLayers; /* tile layers along y from MinTileY (0: 1) */
+    sbr_world_generator Generator; /* required */
+    uint32_t Workers;    /* generation worker threads (0: hardware threads - 1, at least 1) */
+    uint64_t BudgetBytes;/* hard limit on all the world holds (0: 512 MiB) */
+    double ViewDistance; /* voxels, horizontal and vertical (0: 4096) */
+    sbr_world_lod Lod;
+    /* The camera the world starts at: creation builds the coarsest ring around it. */
+    sbr_world_camera Camera;
+    /* Main-thread work per SBR_UpdateWorld (installing finished tiles, evicting), in thread CPU
+     * milliseconds (0: 1.5). Work past it waits for the next update. */
+    double UpdateBudgetMs;
+    /* Optional store folder (NULL: none). Tiles found there are loaded instead of generated;
+     * edited tiles are written when evicted, on SBR_SaveWorld and on SBR_DestroyWorld. A store
+     * whose manifest (generator name and parameters, tile size, voxel size, channels, format
+     * version) differs from the world's is refused. */
+    const char* StoreFolder;
+    uint32_t CreateStore; /* 1: create the folder and manifest when absent */
+    sbr_world_error_fn ErrorFn; /* optional */
+    void* ErrorUserData;
+    /* Allocation hooks for everything the world holds (zero: malloc/free); the budget is
+     * enforced on top of them. A failed allocation in a worker makes it retry that tile later. */
+    sbr_allocator Allocator;
+} sbr_world_desc;
+
+/* Opaque world handle. */
+typedef struct sbr_world sbr_world;
+
+/* Create a world and build, on the calling thread and the workers, the coarsest level of every
+ * tile within the view distance of Desc->Camera before returning. That takes the generation time
+ * of those tiles at full resolution (coarse levels are cut from it), in proportion to the area of
+ * the view disc, pi ViewDistance^2 columns, spread over the workers and the calling thread. Fails with SBR_ERROR_OUT_OF_MEMORY, naming the bytes needed
+ * and the budget, when even that ring does not fit the budget; SBR_ERROR_INVALID_ARGUMENT for a
+ * bad field (named); the store's errors when its manifest does not match. */
+SBR_API sbr_result SBR_CreateWorld(const sbr_world_desc* Desc, sbr_world** OutWorld);
+/* Write the edited tiles to the store (when there is one), stop the workers and free everything.
+ * A write that fails is reported through the error callback (the data is then lost: call
+ * SBR_SaveWorld first to handle it). NULL is ignored. */
+SBR_API void SBR_DestroyWorld(sbr_world* World);
+
+/* One frame's residency work for Camera (see "Residency" above); never waits for generation.
+ * A camera that jumped farther than the view distance since the last update first builds the
+ * coarsest ring around the new eye, as SBR_CreateWorld does (and takes as long). */
+SBR_API sbr_result SBR_UpdateWorld(sbr_world* World, const sbr_world_camera* Camera);
+/* As SBR_UpdateWorld, then waits until every tile the camera asks for is resident at the level
+ * the policy wants (for tests, screenshots and benchmarks). Takes the generation time of those
+ * tiles. */
+SBR_API sbr_result SBR_SettleWorld(sbr_world* World, const sbr_world_camera* Camera);
+/* Write every edited tile to the store now (SBR_ERROR_UNSUPPORTED without a store). A tile whose
+ * write fails stays resident and dirty; the first failure is returned. */
+SBR_API sbr_result SBR_SaveWorld(sbr_world* World);
+
+typedef struct sbr_world_stats
+{
+    uint64_t ResidentBytes;      /* everything the world holds now (tiles, workers' builds) */
+    uint64_t ResidentBytesMax;   /* the most it held since creation */
+    uint64_t BudgetBytes;
+    uint64_t TilesResident;      /* tiles with at least one level resident */
+    uint64_t TilesPerLevel[21];  /* resident tiles by their finest resident level */
+    uint64_t TilesQueued;        /* tiles waiting for a worker */
+    uint64_t TilesBuilding;      /* tiles a worker is building */
+    uint64_t TilesGenerated;     /* full-resolution tiles built from the generator since creation */
+    uint64_t TilesLoaded;        /* tiles read from the store */
+    uint64_t VoxelsGenerated;    /* voxels of the generated tiles (coarse leaves count all) */
+    uint64_t TilesEvicted;       /* tile levels dropped since creation */
+    uint64_t DirtyTiles;         /* edited tiles not yet written */
+    uint64_t StoreBytes;         /* bytes of tile files in the store */
+    uint64_t StoreErrors;        /* failed store writes and reads since creation */
+    uint64_t CorruptTiles;       /* stored tiles found corrupt (set aside, shown from the generator) */
+    uint64_t BuildRetries;       /* tile builds that failed for memory and were retried */
+    uint64_t Updates;            /* SBR_UpdateWorld calls */
+    double LastUpdateMs;         /* thread CPU time of the last SBR_UpdateWorld */
+    double GenerateMsTotal;      /* worker time spent generating tiles */
+    uint32_t TileLog2;
+    uint32_t CoarsestLevel;      /* the level the policy keeps everywhere within the view distance */
+    double FullDetailDistance;   /* voxels, as resolved from the policy */
+} sbr_world_stats;
+SBR_API sbr_result SBR_GetWorldStats(const sbr_world* World, sbr_world_stats* OutStats);
+
+/* Rays through the world: tile-grid traversal, then each resident tile's octree at its finest
+ * resident level. */
+typedef struct sbr_world_ray
+{
+    sbr_world_pos Origin;
+    sbr_dvec3 Dir;      /* need not be normalised, must not be zero */
+    double MaxDistance; /* world units (0: the view distance) */
+    double LodFactor;   /* as sbr_ray (0: off) */
+} sbr_world_ray;
+
+typedef struct sbr_world_hit
+{
+    uint32_t Hit;         /* 1 when the ray entered an occupied cell */
+    uint32_t Level;       /* resident level of the tile hit (0: full resolution) */
+    double Distance;      /* world units from the origin to the entry point */
+    sbr_lvec3 Tile;       /* the tile hit */
+    sbr_lvec3 CellMin;    /* the cell hit, world voxels */
+    int64_t CellSize;
+    sbr_lvec3 Voxel;      /* the finest voxel at the entry point */
+    sbr_ivec3 FaceNormal; /* the face entered (zero if the origin was inside) */
+    uint32_t Colour;      /* RGBA8 of the cell (0 without colours) */
+    sbrv3 Normal;         /* the stored normal (zero without normals) */
+} sbr_world_hit;
+SBR_API sbr_result SBR_WorldCastRay(const sbr_world* World, const sbr_world_ray* Ray, sbr_world_hit* OutHit);
+/* The world forms of SBR_GetNearestLeafSlot and SBR_GetNearestFreeSlot (place and destroy), up to
+ * the view distance, at the resident levels (full resolution where the eye is near). */
+SBR_API sbr_result SBR_WorldNearestLeafSlot(const sbr_world* World, sbr_world_pos Origin, sbr_dvec3 Dir,
+                                            uint32_t* OutFound, sbr_lvec3* OutVoxel);
+SBR_API sbr_result SBR_WorldNearestFreeSlot(const sbr_world* World, sbr_world_pos Origin, sbr_dvec3 Dir,
+                                            uint32_t* OutFound, sbr_lvec3* OutVoxel);
+
+/* Edits across tiles. Each call is all or nothing across every tile it touches: on any failure
+ * every tile is exactly as before. A touched tile that is not resident at full resolution (or is
+ * still being built) is first brought to full resolution on the calling thread (loaded from the
+ * store or generated): the call then takes up to the generation time of the touched tiles. An
+ * edited tile is dirty: it stays resident (counted in the budget) until it is written to the
+ * store; without a store it is never evicted. Its coarse levels are re-derived from it.
+ * Voxels outside the world's tile layers are SBR_ERROR_OUT_OF_RANGE. */
+SBR_API sbr_result SBR_WorldInsertVoxel(sbr_world* World, sbr_lvec3 Voxel, const sbr_voxel_attr* Attr);
+SBR_API sbr_result SBR_WorldDeleteVoxel(sbr_world* World, sbr_lvec3 Voxel);
+
+/* A brush (sbr_brush) whose Centre is in voxels relative to the corner of voxel Anchor (World = 1:
+ * Centre, Radius and HalfExtent in world units, still relative to Anchor). */
+typedef struct sbr_world_brush
+{
+    sbr_lvec3 Anchor;
+    sbr_brush Brush;
+} sbr_world_brush;
+SBR_API sbr_result SBR_WorldApplyBrush(sbr_world* World, const sbr_world_brush* Brush, uint64_t* OutVoxelsChanged);
+
+/* The batch calls of "Batch edits" over world voxels (the same values, options and results). */
+SBR_API sbr_result SBR_WorldInsertVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
+                                         const sbr_voxel_values* Values, const sbr_batch_options* Options,
+                                         sbr_batch_result* OutResult);
+SBR_API sbr_result SBR_WorldDeleteVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
+                                         const sbr_batch_options* Options, sbr_batch_result* OutResult);
+SBR_API sbr_result SBR_WorldPaintVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
+                                        const sbr_voxel_values* Values, const sbr_batch_options* Options,
+                                        sbr_batch_result* OutResult);
+/* Full-resolution queries (tiles not resident at full resolution are brought there, as for edits). */
+SBR_API sbr_result SBR_WorldQueryVoxel(sbr_world* World, sbr_lvec3 Voxel, sbr_voxel_info* OutInfo);
+SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
+                                        const sbr_voxel_query_arrays* Out, const sbr_batch_options* Options,
+                                        sbr_batch_result* OutResult);
+
+/* Render the resident world on the CPU (as SBR_RenderImageCPU: the same pixel rays, shading modes,
+ * level of detail and options), traversing the tile grid, then each tile's octree, in
+ * camera-relative coordinates. Depths are world distances from the eye. OutDepth and OutStats
+ * are optional. */
+SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_camera* Camera,
+                                      const sbr_render_options* Options, uint8_t* OutRGBA, float* OutDepth,
+                                      sbr_render_stats* OutStats);
+
+/* The resident tiles, for a GPU copy: each with its finest resident level and that level's scene
+ * (voxel (0,0,0) of the scene is the tile's corner Tile x 2^TileLog2; one scene voxel is 2^Level
+ * world voxels). With Out == NULL only *OutCount is set. */
+typedef struct sbr_world_tile
+{
+    sbr_lvec3 Tile;
+    uint32_t Level;
+    uint32_t Dirty;       /* edited, not yet written to the store */
+    const sbr_svo* Scene; /* read-only; see Thread safety */
+} sbr_world_tile;
+SBR_API sbr_result SBR_GetWorldTiles(const sbr_world* World, sbr_world_tile* Out, size_t Capacity, size_t* OutCount);
+
+typedef enum sbr_world_change_kind
+{
+    SBR_WORLD_TILE_ADDED = 0,   /* a tile became resident, or its resident level changed: new scene */
+    SBR_WORLD_TILE_REMOVED = 1, /* a tile was evicted */
+    SBR_WORLD_TILE_EDITED = 2   /* an edit changed Block of the tile's scene (one entry per block;
+                                   the byte ranges come from SBR_TakeChanges-style tracking) */
+} sbr_world_change_kind;
+
+typedef struct sbr_world_change
+{
+    sbr_world_change_kind Kind;
+    sbr_lvec3 Tile;
+    uint32_t Level;
+    uint32_t Block; /* SBR_WORLD_TILE_EDITED: the changed block; otherwise UINT32_MAX */
+} sbr_world_change;
+/* The changes since the last take, oldest first. With Out == NULL only *OutCount is set;
+ * otherwise up to Capacity entries are written and removed (*OutCount: how many). */
+SBR_API sbr_result SBR_TakeWorldChanges(sbr_world* World, sbr_world_change* Out, size_t Capacity, size_t* OutCount);
+
+/* Built-in generators (any thread, any time; UserData static or the caller's parameters). */
+/* The streamed-world benchmark's terrain, exactly: for p = x mod 65536, q = z mod 65536,
+ * h = floor(96 + 40 sin(2 pi p/4096) cos(2 pi q/2048) + 16 sin(2 pi (p+q)/512)
+ * + 6 sin(2 pi p/64) sin(2 pi q/128)); voxel (x, y, z) occupied iff 0 <= y < h; colours by height
+ * (sand, grass, rock); exposed voxels take the height field's gradient normal, enclosed ones +Y.
+ * Name "w8_terrain". */
+SBR_API sbr_world_generator SBR_W8TerrainGenerator(void);
+/* h(x, z) of SBR_W8TerrainGenerator, for tests and checkers. */
+SBR_API int64_t SBR_W8TerrainHeight(int64_t X, int64_t Z);
+/* The fractal terrain of SBR_TerrainSampler, unbounded in x and z (value noise on a 64-bit
+ * lattice, no repetition); Params->SceneSize sets the scale (0: 4096). Params must outlive the
+ * world. Name "terrain". */
+SBR_API sbr_world_generator SBR_TerrainWorldGenerator(const sbr_terrain_params* Params);
+
 #ifdef __cplusplus
 }
 #endif
