@@ -71,7 +71,8 @@ file(GLOB SABRE_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/src/trace/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/edit/*.cpp"
   "${CMAKE_CURRENT_SOURCE_DIR}/src/import/*.cpp"
-  "${CMAKE_CURRENT_SOURCE_DIR}/src/io/*.cpp")
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/io/*.cpp"
+  "${CMAKE_CURRENT_SOURCE_DIR}/src/world/*.cpp")
 if(NOT SABRE_SOURCES)
   message(FATAL_ERROR "No library sources found under src/.")
 endif()

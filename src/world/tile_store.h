@@ -1,0 +1,88 @@
+// The tile store of a world: one scene file per full-resolution tile in a folder, plus a manifest
+// that binds the folder to one generator, its parameters, the tile size, the voxel size, the
+// attribute channels and the scene file format version. Coarse levels are never stored: they are
+// always the reduction of the full tile. Several processes may write disjoint tiles into one store
+// (one file per tile; the manifest is written once, atomically, and must match for every process).
+// Internal C++, not public API.
+#pragma once
+
+#include "sabre/sabre.h"
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+
+namespace sbr {
+
+struct TileCoord
+{
+    int64_t X, Y, Z; // tile indices (tile = 2^T voxels per side)
+};
+
+struct StoreManifest // what a store is bound to
+{
+    std::string Generator;  // e.g. "w8_terrain"
+    std::string Parameters; // the generator's parameters, canonical text
+    uint32_t TileLog2 = 0;  // T
+    double VoxelSize = 1.0;
+    std::string Channels;       // e.g. "colour,normal" (attribute set)
+    uint32_t FormatVersion = 0; // the scene file format version
+};
+
+enum class TileReadStatus
+{
+    kMissing,
+    kLoaded,
+    kCorrupt,
+    // The file could not be read for a reason that is not its content (an I/O error, out of
+    // memory): it is left in place untouched and *Error says why; the caller may retry later.
+    kFailed
+};
+
+// The manifest as text (one "key: value" line per field, values escaped), and back. Parse
+// refuses anything but exactly the fields Encode writes (SBR_ERROR_CORRUPT, *Error says why).
+std::string EncodeManifest(const StoreManifest& M);
+sbr_result ParseManifest(const std::string& Text, StoreManifest* Out, std::string* Error);
+
+class TileStore
+{
+public:
+    // Opens (Create: makes the folder and manifest when absent) a store folder. A manifest that
+    // does not match `Expected` is refused: SBR_ERROR_CORRUPT / SBR_ERROR_INVALID_ARGUMENT with a
+    // message naming the first differing field. Sets *Out on success.
+    static sbr_result Open(const std::string& Folder, const StoreManifest& Expected, bool Create,
+                           std::unique_ptr<TileStore>* Out);
+    // Reads a full-resolution tile. kCorrupt: the file failed its checks; it has been renamed
+    // aside (never overwritten, never deleted) and *Error says why. Thread safe.
+    TileReadStatus Read(TileCoord Tile, sbr_svo** OutScene, std::string* Error);
+    // Writes a tile atomically (temporary file, fsync, rename) in the scene file format (which
+    // is checksummed). Thread safe for distinct tiles. On failure the old file is intact.
+    sbr_result Write(TileCoord Tile, const sbr_svo* Scene);
+    bool Contains(TileCoord Tile) const;
+    uint64_t StoreBytes() const;   // bytes of tile files in the store
+    uint64_t CorruptTiles() const; // tiles set aside since Open
+    // Fault injection for tests: when set, Write calls it first and fails with its result
+    // when it is not SBR_OK (nothing written).
+    void SetWriteFault(std::function<sbr_result(TileCoord)> Fault);
+
+    // The folder's files: the manifest, and a tile's file (relative to the folder).
+    static constexpr const char* kManifestName = "manifest.txt";
+    static std::string TileFileName(TileCoord Tile);
+    const std::string& Folder() const { return Folder_; }
+    const StoreManifest& Manifest() const { return Manifest_; }
+
+private:
+    TileStore() = default;
+    std::string TilePath(TileCoord Tile) const;
+
+    std::string Folder_;
+    StoreManifest Manifest_;
+    std::atomic<uint64_t> Corrupt_{0};
+    mutable std::mutex FaultMutex_;
+    std::function<sbr_result(TileCoord)> Fault_;
+};
+
+} // namespace sbr
