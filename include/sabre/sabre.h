@@ -1116,6 +1116,13 @@ typedef struct sbr_world_generator
     sbr_world_data_fn Colour;      /* optional: NULL, tiles store no colours */
     sbr_world_data_fn Normal;      /* optional: NULL, tiles store no normals */
     const void* UserData;          /* passed to every sampler; must outlive the world */
+    /* Optional per-tile preparation (both or neither): BeginTile is called once before a tile is
+     * sampled, on the thread that builds it, with the tile's box; what it returns (non-NULL) is
+     * passed to that tile's samplers as their UserData instead of UserData (e.g. the tile's height
+     * map), and EndTile frees it after the build. Scratch memory should come from Allocator (the
+     * world's budget); NULL from BeginTile means out of memory (the tile is retried later). */
+    void* (*BeginTile)(sbr_world_box Tile, const void* UserData, const sbr_allocator* Allocator);
+    void (*EndTile)(void* TileData, const void* UserData, const sbr_allocator* Allocator);
     /* Names written to (and checked against) a store's manifest: the generator and its parameters
      * as canonical text. NULL: "" (a store then only matches worlds that also give ""). */
     const char* Name;
@@ -1339,9 +1346,13 @@ SBR_API sbr_result SBR_TakeWorldChanges(sbr_world* World, sbr_world_change* Out,
 /* Built-in generators (any thread, any time; UserData static or the caller's parameters). */
 /* The streamed-world benchmark's terrain, exactly: for p = x mod 65536, q = z mod 65536,
  * h = floor(96 + 40 sin(2 pi p/4096) cos(2 pi q/2048) + 16 sin(2 pi (p+q)/512)
- * + 6 sin(2 pi p/64) sin(2 pi q/128)); voxel (x, y, z) occupied iff 0 <= y < h; colours by height
- * (sand, grass, rock); exposed voxels take the height field's gradient normal, enclosed ones +Y.
- * Name "w8_terrain". */
+ * + 6 sin(2 pi p/64) sin(2 pi q/128)) (evaluated left to right in double, 2 pi as one double);
+ * voxel (x, y, z) occupied iff 0 <= y < h; colours by height: y < 70 sand (0.76, 0.70, 0.50),
+ * y < 120 grass (0.30, 0.55, 0.25), else rock (0.50, 0.48, 0.45); a voxel with an empty face
+ * neighbour (above, or beside it in a lower column; the floor y = 0 has nothing below it and
+ * exposes nothing) takes the normalised gradient (-dh/dx, 1, -dh/dz) of the height field before
+ * the floor at its column, an enclosed voxel +Y, so solid ground merges into coarse leaves.
+ * Name "w8_terrain", parameters "". */
 SBR_API sbr_world_generator SBR_W8TerrainGenerator(void);
 /* h(x, z) of SBR_W8TerrainGenerator, for tests and checkers. */
 SBR_API int64_t SBR_W8TerrainHeight(int64_t X, int64_t Z);
