@@ -1298,7 +1298,8 @@ SBR_API sbr_result SBR_WorldDeleteVoxels(sbr_world* World, const sbr_lvec3* Voxe
 SBR_API sbr_result SBR_WorldPaintVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
                                         const sbr_voxel_values* Values, const sbr_batch_options* Options,
                                         sbr_batch_result* OutResult);
-/* Full-resolution queries (tiles not resident at full resolution are brought there, as for edits). */
+/* Full-resolution queries (tiles not resident at full resolution are brought there, as for edits).
+ * OutInfo->Leaf is in the voxels of the tile holding Voxel, relative to the tile's corner. */
 SBR_API sbr_result SBR_WorldQueryVoxel(sbr_world* World, sbr_lvec3 Voxel, sbr_voxel_info* OutInfo);
 SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
                                         const sbr_voxel_query_arrays* Out, const sbr_batch_options* Options,
@@ -1328,8 +1329,10 @@ typedef enum sbr_world_change_kind
 {
     SBR_WORLD_TILE_ADDED = 0,   /* a tile became resident, or its resident level changed: new scene */
     SBR_WORLD_TILE_REMOVED = 1, /* a tile was evicted */
-    SBR_WORLD_TILE_EDITED = 2   /* an edit changed Block of the tile's scene (one entry per block;
-                                   the byte ranges come from SBR_TakeChanges-style tracking) */
+    SBR_WORLD_TILE_EDITED = 2   /* an edit changed Block of the tile's full-resolution scene (one
+                                   entry per block; Block UINT32_MAX: the root's place or the
+                                   scene-wide attributes). An edit that re-laid the scene (a
+                                   compaction) is reported as SBR_WORLD_TILE_ADDED instead */
 } sbr_world_change_kind;
 
 typedef struct sbr_world_change
@@ -1337,7 +1340,7 @@ typedef struct sbr_world_change
     sbr_world_change_kind Kind;
     sbr_lvec3 Tile;
     uint32_t Level;
-    uint32_t Block; /* SBR_WORLD_TILE_EDITED: the changed block; otherwise UINT32_MAX */
+    uint32_t Block; /* SBR_WORLD_TILE_EDITED: the changed block (UINT32_MAX: the root); otherwise UINT32_MAX */
 } sbr_world_change;
 /* The changes since the last take, oldest first. With Out == NULL only *OutCount is set;
  * otherwise up to Capacity entries are written and removed (*OutCount: how many). */
@@ -1358,7 +1361,8 @@ SBR_API sbr_world_generator SBR_W8TerrainGenerator(void);
 SBR_API int64_t SBR_W8TerrainHeight(int64_t X, int64_t Z);
 /* The fractal terrain of SBR_TerrainSampler, unbounded in x and z (value noise on a 64-bit
  * lattice, no repetition); Params->SceneSize sets the scale (0: 4096). Params must outlive the
- * world. Name "terrain". */
+ * world. Name "terrain"; Parameters is the parameters as canonical text, in a per-thread buffer
+ * valid until this thread's next call (SBR_CreateWorld copies it). */
 SBR_API sbr_world_generator SBR_TerrainWorldGenerator(const sbr_terrain_params* Params);
 
 #ifdef __cplusplus

@@ -4,6 +4,7 @@
 // are shared with the builder (sampler_kernels.h).
 #include "core/scene.h"
 #include "build/sampler_kernels.h"
+#include "build/terrain.h"
 
 #include <algorithm>
 #include <cmath>
@@ -227,25 +228,28 @@ sbr_shape_class TerrainClass(double Y0, double S, double Lo, double Hi)
     return SBR_SHAPE_PARTIAL;
 }
 
-sbr_shape_class TerrainFn(sbr_box B, const sbr_svo*, const void* U)
+// The terrain over a box of voxel coordinates given as 64-bit integers (scenes pass their int32
+// boxes; worlds pass world voxels, so the same field continues without bound).
+sbr_shape_class TerrainBoxClass(const sbr_terrain_params& P, int64_t X0, int64_t Y0, int64_t Z0, int64_t S)
 {
-    TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
+    TerrainCfg C = Config(&P);
     double Lo, Hi;
-    HeightRange(C, B.Min.X, B.Min.Z, B.Size, Lo, Hi);
-    return TerrainClass(B.Min.Y, B.Size, Lo, Hi);
+    HeightRange(C, double(X0), double(Z0), double(S), Lo, Hi);
+    return TerrainClass(double(Y0), double(S), Lo, Hi);
 }
 
-void Terrain8(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
+void TerrainBoxChildren(const sbr_terrain_params& P, int64_t X0, int64_t Y0, int64_t Z0, int64_t S, uint8_t* Occ,
+                        uint8_t* Full)
 {
-    TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
-    double H = B.Size / 2;
+    TerrainCfg C = Config(&P);
+    double H = double(S / 2);
     double Lo[4], Hi[4];
-    for (uint32_t Q = 0; Q < 4; ++Q) HeightRange(C, B.Min.X + (Q & 1) * H, B.Min.Z + (Q >> 1) * H, H, Lo[Q], Hi[Q]);
+    for (uint32_t Q = 0; Q < 4; ++Q) HeightRange(C, double(X0) + (Q & 1) * H, double(Z0) + (Q >> 1) * H, H, Lo[Q], Hi[Q]);
     uint32_t O = 0, F = 0;
     for (uint32_t I = 0; I < 8; ++I)
     {
         uint32_t Q = (I & 1) | (I >> 2) << 1;
-        sbr_shape_class Cl = TerrainClass(B.Min.Y + (I >> 1 & 1) * H, H, Lo[Q], Hi[Q]);
+        sbr_shape_class Cl = TerrainClass(double(Y0) + (I >> 1 & 1) * H, H, Lo[Q], Hi[Q]);
         O |= uint32_t(Cl != SBR_SHAPE_EMPTY) << I;
         F |= uint32_t(Cl == SBR_SHAPE_FULL) << I;
     }
@@ -253,15 +257,15 @@ void Terrain8(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* F
     *Full = uint8_t(F);
 }
 
-sbrv3 TerrainColourFn(sbr_box B, const sbr_svo*, const void* U)
+sbrv3 TerrainBoxColour(const sbr_terrain_params& P, int64_t X0, int64_t Y0, int64_t Z0, int64_t S)
 {
-    TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
-    double Y = B.Min.Y + B.Size * 0.5;
-    double Surface = Height(C, B.Min.X + B.Size * 0.5, B.Min.Z + B.Size * 0.5);
+    TerrainCfg C = Config(&P);
+    double Y = double(Y0) + double(S) * 0.5;
+    double Surface = Height(C, double(X0) + double(S) * 0.5, double(Z0) + double(S) * 0.5);
     double T = C.Amp != 0 ? (Surface - (C.Base - C.Amp)) / (2 * C.Amp) : 0.5;
     double Below = Surface - Y; // depth of the box centre under the surface, voxels
     // A little per-voxel variation keeps flat colours from banding.
-    double J = (Hash(B.Min.X, B.Min.Z, 99, C.Seed ^ uint32_t(B.Min.Y)) & 0xFF) / 255.0 * 0.06 - 0.03;
+    double J = (Hash(X0, Z0, 99, C.Seed ^ uint32_t(Y0)) & 0xFF) / 255.0 * 0.06 - 0.03;
     sbrv3 Col;
     if (Below > 3 + 0.01 * C.Amp) Col = Below > 0.2 * C.Amp ? sbrv3{0.36f, 0.34f, 0.33f}  // stone
                                                             : sbrv3{0.45f, 0.32f, 0.20f}; // soil
@@ -274,13 +278,33 @@ sbrv3 TerrainColourFn(sbr_box B, const sbr_svo*, const void* U)
     return sbrv3{Cl(Col.X), Cl(Col.Y), Cl(Col.Z)};
 }
 
-sbrv3 TerrainNormalFn(sbr_box B, const sbr_svo*, const void* U)
+sbrv3 TerrainBoxNormal(const sbr_terrain_params& P, int64_t X0, int64_t Z0, int64_t S)
 {
-    TerrainCfg C = Config(static_cast<const sbr_terrain_params*>(U));
+    TerrainCfg C = Config(&P);
     double Dx, Dz;
-    Height(C, B.Min.X + B.Size * 0.5, B.Min.Z + B.Size * 0.5, &Dx, &Dz);
+    Height(C, double(X0) + double(S) * 0.5, double(Z0) + double(S) * 0.5, &Dx, &Dz);
     double L = std::sqrt(Dx * Dx + 1 + Dz * Dz);
     return sbrv3{float(-Dx / L), float(1 / L), float(-Dz / L)};
+}
+
+sbr_shape_class TerrainFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    return TerrainBoxClass(*static_cast<const sbr_terrain_params*>(U), B.Min.X, B.Min.Y, B.Min.Z, B.Size);
+}
+
+void Terrain8(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
+{
+    TerrainBoxChildren(*static_cast<const sbr_terrain_params*>(U), B.Min.X, B.Min.Y, B.Min.Z, B.Size, Occ, Full);
+}
+
+sbrv3 TerrainColourFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    return TerrainBoxColour(*static_cast<const sbr_terrain_params*>(U), B.Min.X, B.Min.Y, B.Min.Z, B.Size);
+}
+
+sbrv3 TerrainNormalFn(sbr_box B, const sbr_svo*, const void* U)
+{
+    return TerrainBoxNormal(*static_cast<const sbr_terrain_params*>(U), B.Min.X, B.Min.Z, B.Size);
 }
 
 inline float Clamp01(float V) { return V < 0 ? 0 : (V > 1 ? 1 : V); }
@@ -288,6 +312,26 @@ inline float Clamp01(float V) { return V < 0 ? 0 : (V > 1 ? 1 : V); }
 } // namespace
 
 namespace sbr {
+
+// build/terrain.h: the terrain over 64-bit voxel boxes, for unbounded worlds.
+sbr_shape_class TerrainClassOf(const sbr_terrain_params& P, int64_t X0, int64_t Y0, int64_t Z0, int64_t S)
+{
+    return TerrainBoxClass(P, X0, Y0, Z0, S);
+}
+void TerrainChildrenOf(const sbr_terrain_params& P, int64_t X0, int64_t Y0, int64_t Z0, int64_t S, uint8_t* Occ,
+                       uint8_t* Full)
+{
+    TerrainBoxChildren(P, X0, Y0, Z0, S, Occ, Full);
+}
+sbrv3 TerrainColourOf(const sbr_terrain_params& P, int64_t X0, int64_t Y0, int64_t Z0, int64_t S)
+{
+    return TerrainBoxColour(P, X0, Y0, Z0, S);
+}
+sbrv3 TerrainNormalOf(const sbr_terrain_params& P, int64_t X0, int64_t Z0, int64_t S)
+{
+    return TerrainBoxNormal(P, X0, Z0, S);
+}
+
 
 void SolidSphereChildrenFn(sbr_box B, const sbr_svo*, const void* U, uint8_t* Occ, uint8_t* Full)
 {

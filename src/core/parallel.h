@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <exception>
+#include <functional>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -53,5 +54,44 @@ void ParallelFor(size_t Count, uint32_t Threads, F&& Fn)
     for (auto& Th : Pool) Th.join();
     if (Error) std::rethrow_exception(Error);
 }
+
+// Long-lived workers for work that outlives one call (a streamed world's generation): Start runs
+// Fn(Worker) on up to Count new threads, each until Fn returns; Join waits for all of them. The
+// caller owns the stop condition (Fn returns when told to). Returns the threads started, which is
+// fewer than Count when the system refuses more (ThreadCount bounds Count as for every pass).
+class WorkerThreads
+{
+public:
+    WorkerThreads() = default;
+    WorkerThreads(const WorkerThreads&) = delete;
+    WorkerThreads& operator=(const WorkerThreads&) = delete;
+    ~WorkerThreads() { Join(); }
+    uint32_t Start(uint32_t Count, const std::function<void(uint32_t)>& Fn)
+    {
+        const uint32_t N = ThreadCount(Count);
+        for (uint32_t I = 0; I < N; ++I)
+        {
+            try
+            {
+                Pool_.emplace_back(Fn, I);
+            }
+            catch (...)
+            {
+                break;
+            }
+        }
+        return uint32_t(Pool_.size());
+    }
+    void Join()
+    {
+        for (auto& Th : Pool_)
+            if (Th.joinable()) Th.join();
+        Pool_.clear();
+    }
+    uint32_t Size() const { return uint32_t(Pool_.size()); }
+
+private:
+    std::vector<std::thread> Pool_;
+};
 
 } // namespace sbr

@@ -1,0 +1,368 @@
+// Edits and full-resolution queries across tiles: every touched tile is brought to full
+// resolution first (RequireFull), then the edit runs tile by tile on the tiles' scenes (the edit
+// module's all-or-nothing calls); where an edit spans several tiles or several calls, each touched
+// tile is copied first (into the budget) and every tile is restored from its copy on a failure,
+// so the whole call is all or nothing. Successful edits mark the tiles dirty and list the changed
+// blocks as change events.
+#include "world/world.h"
+
+#include "core/error.h"
+#include "core/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <set>
+#include <tuple>
+#include <vector>
+
+namespace sbr {
+namespace world {
+namespace {
+
+bool Less(const TileCoord& A, const TileCoord& B) { return std::tie(A.X, A.Y, A.Z) < std::tie(B.X, B.Y, B.Z); }
+struct CoordLess
+{
+    bool operator()(const TileCoord& A, const TileCoord& B) const { return Less(A, B); }
+};
+
+bool InLayers(const sbr_world& W, int64_t Y)
+{
+    const int64_t T = FloorDiv(Y, W.Side);
+    return T >= W.Desc.MinTileY && T < W.Desc.MinTileY + int64_t(W.Desc.TileLayers);
+}
+
+TileCoord TileOf(const sbr_world& W, const sbr_lvec3& V)
+{
+    return TileCoord{FloorDiv(V.X, W.Side), FloorDiv(V.Y, W.Side), FloorDiv(V.Z, W.Side)};
+}
+
+sbr_ivec3 LocalOf(const sbr_world& W, const TileCoord& T, const sbr_lvec3& V)
+{
+    return sbr_ivec3{int32_t(V.X - T.X * W.Side), int32_t(V.Y - T.Y * W.Side), int32_t(V.Z - T.Z * W.Side)};
+}
+
+// The edited tiles' change events (their scenes' change lists, taken).
+void Publish(sbr_world& W, TileState& S)
+{
+    sbr_change_info Info{};
+    if (SBR_TakeChanges(S.Scene, nullptr, 0, &Info) != SBR_OK) return;
+    std::vector<sbr_block_change> Ch(size_t(Info.ChangedBlocks));
+    if (SBR_TakeChanges(S.Scene, Ch.data(), Ch.size(), &Info) != SBR_OK) return;
+    if (Info.Relaid)
+    {
+        PushChange(W, SBR_WORLD_TILE_ADDED, S.Key, 0, UINT32_MAX);
+        return;
+    }
+    uint32_t Last = UINT32_MAX;
+    for (const sbr_block_change& C : Ch)
+        if (C.Block != Last) PushChange(W, SBR_WORLD_TILE_EDITED, S.Key, 0, Last = C.Block);
+    if (Info.RootChanged) PushChange(W, SBR_WORLD_TILE_EDITED, S.Key, 0, UINT32_MAX);
+}
+
+// Runs Edit(Scene, Tile) on every tile in Keys at full resolution, all or nothing.
+sbr_result EditTiles(sbr_world& W, const char* Fn, std::vector<TileCoord> Keys,
+                     const std::function<sbr_result(sbr_svo*, const TileCoord&)>& Edit, bool ManyCalls)
+{
+    std::sort(Keys.begin(), Keys.end(), Less);
+    Keys.erase(std::unique(Keys.begin(), Keys.end(), SameTile),
+               Keys.end());
+    std::vector<TileState*> Tiles;
+    struct Unpin
+    {
+        std::vector<TileState*>& T;
+        ~Unpin()
+        {
+            for (TileState* S : T) S->Pinned = false;
+        }
+    } U{Tiles};
+    for (const TileCoord& K : Keys)
+    {
+        TileState* S = nullptr;
+        if (sbr_result R = RequireFull(W, K, &S)) return Fail(R, "%s: %s", Fn, SBR_GetLastError());
+        S->Pinned = true;
+        Tiles.push_back(S);
+    }
+    // Copies for the rollback: every tile when one tile takes several calls, else all but the
+    // last (a single call on one scene is all or nothing by itself).
+    const size_t Copies = ManyCalls ? Tiles.size() : Tiles.size() - (Tiles.empty() ? 0 : 1);
+    std::vector<sbr_svo*> Saved(Tiles.size(), nullptr);
+    auto FreeSaved = [&]() {
+        for (sbr_svo*& P : Saved)
+        {
+            SBR_DestroyScene(P);
+            P = nullptr;
+        }
+    };
+    for (size_t I = 0; I < Copies; ++I)
+        if (sbr_result R = CutTile(W, *Tiles[I]->Scene, 0, &Saved[I]))
+        {
+            FreeSaved();
+            return Fail(R, "%s: no memory to make the edit undoable: %s", Fn, SBR_GetLastError());
+        }
+    for (size_t I = 0; I < Tiles.size(); ++I)
+    {
+        const sbr_result R = Edit(Tiles[I]->Scene, Tiles[I]->Key);
+        if (R == SBR_OK) continue;
+        const std::string Message = SBR_GetLastError();
+        // Restore every tile edited so far (and this one, when it took several calls).
+        for (size_t J = 0; J <= I && J < Copies; ++J)
+        {
+            if (J == I && !ManyCalls) break;
+            SBR_DestroyScene(Tiles[J]->Scene);
+            Tiles[J]->Scene = Saved[J];
+            Saved[J] = nullptr;
+            PushChange(W, SBR_WORLD_TILE_ADDED, Tiles[J]->Key, 0, UINT32_MAX);
+        }
+        FreeSaved();
+        return Fail(R, "%s: %s", Fn, Message.c_str());
+    }
+    FreeSaved();
+    for (TileState* S : Tiles)
+    {
+        S->Dirty = true;
+        S->Epoch = ++W.EpochCounter;
+        Publish(W, *S);
+    }
+    RefreshStats(W);
+    return SBR_OK;
+}
+
+sbr_result CheckVoxel(const sbr_world& W, const char* Fn, const sbr_lvec3& V)
+{
+    if (!InLayers(W, V.Y))
+        return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: voxel y %lld is outside the world's tile layers", Fn, (long long)V.Y);
+    return SBR_OK;
+}
+
+enum class Op { Insert, Delete, Paint };
+
+sbr_result Batch(sbr_world* W, const char* Fn, Op Kind, const sbr_lvec3* Voxels, size_t Count,
+                 const sbr_voxel_values* Values, const sbr_batch_options* Options, sbr_batch_result* OutResult)
+{
+    if (!W) return Fail(SBR_ERROR_NULL_POINTER, "%s: World is NULL", Fn);
+    if (OutResult) *OutResult = sbr_batch_result{};
+    if (Count && !Voxels) return Fail(SBR_ERROR_NULL_POINTER, "%s: Voxels is NULL with Count %zu", Fn, Count);
+    const bool Skip = Options && Options->SkipOutOfRange;
+    sbr_voxel_values Val{};
+    if (Values) Val = *Values;
+    std::map<TileCoord, std::vector<size_t>, CoordLess> ByTile;
+    uint64_t Skipped = 0;
+    for (size_t I = 0; I < Count; ++I)
+    {
+        if (!InLayers(*W, Voxels[I].Y))
+        {
+            if (Skip) { ++Skipped; continue; }
+            return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: entry %zu (y %lld) is outside the world's tile layers", Fn, I,
+                        (long long)Voxels[I].Y);
+        }
+        ByTile[TileOf(*W, Voxels[I])].push_back(I);
+    }
+    std::vector<TileCoord> Keys;
+    for (auto& KV : ByTile) Keys.push_back(KV.first);
+    uint64_t Changed = 0;
+    auto Edit = [&](sbr_svo* Scene, const TileCoord& T) -> sbr_result {
+        std::set<std::tuple<int32_t, int32_t, int32_t>> Touched;
+        for (size_t I : ByTile[T])
+        {
+            const sbr_ivec3 L = LocalOf(*W, T, Voxels[I]);
+            sbr_voxel_info Before{};
+            if (sbr_result R = SBR_QueryVoxel(Scene, L, &Before)) return R;
+            sbr_result R = SBR_OK;
+            if (Kind == Op::Delete)
+            {
+                R = SBR_DeleteVoxel(Scene, L);
+                if (!R && Before.Occupied) Touched.insert({L.X, L.Y, L.Z});
+            }
+            else
+            {
+                if (Kind == Op::Paint && !Before.Occupied) continue;
+                sbr_voxel_attr A{};
+                A.Colour = Val.Colours ? Val.Colours[I] : (Kind == Op::Paint ? Before.Colour : 0);
+                if (Val.Normals) A.Normal = Val.Normals[I];
+                else if (Kind == Op::Paint) A.Normal = Before.Normal;
+                R = SBR_InsertVoxel(Scene, L, &A);
+                if (!R && (Kind == Op::Paint || !Before.Occupied)) Touched.insert({L.X, L.Y, L.Z});
+            }
+            if (R) return R;
+        }
+        Changed += Touched.size();
+        return SBR_OK;
+    };
+    if (sbr_result R = EditTiles(*W, Fn, Keys, Edit, true)) return R;
+    if (OutResult)
+    {
+        OutResult->VoxelsChanged = Changed;
+        OutResult->EntriesSkipped = Skipped;
+    }
+    return SBR_OK;
+}
+
+} // namespace
+} // namespace world
+} // namespace sbr
+
+using namespace sbr;
+using namespace sbr::world;
+
+extern "C" {
+
+SBR_API sbr_result SBR_WorldInsertVoxel(sbr_world* World, sbr_lvec3 Voxel, const sbr_voxel_attr* Attr)
+{
+    return Guard("SBR_WorldInsertVoxel", [&]() -> sbr_result {
+        if (!World) return Fail(SBR_ERROR_NULL_POINTER, "SBR_WorldInsertVoxel: World is NULL");
+        if (sbr_result R = CheckVoxel(*World, "SBR_WorldInsertVoxel", Voxel)) return R;
+        const TileCoord T = TileOf(*World, Voxel);
+        return EditTiles(*World, "SBR_WorldInsertVoxel", {T},
+                         [&](sbr_svo* S, const TileCoord&) { return SBR_InsertVoxel(S, LocalOf(*World, T, Voxel), Attr); },
+                         false);
+    });
+}
+
+SBR_API sbr_result SBR_WorldDeleteVoxel(sbr_world* World, sbr_lvec3 Voxel)
+{
+    return Guard("SBR_WorldDeleteVoxel", [&]() -> sbr_result {
+        if (!World) return Fail(SBR_ERROR_NULL_POINTER, "SBR_WorldDeleteVoxel: World is NULL");
+        if (sbr_result R = CheckVoxel(*World, "SBR_WorldDeleteVoxel", Voxel)) return R;
+        const TileCoord T = TileOf(*World, Voxel);
+        return EditTiles(*World, "SBR_WorldDeleteVoxel", {T},
+                         [&](sbr_svo* S, const TileCoord&) { return SBR_DeleteVoxel(S, LocalOf(*World, T, Voxel)); }, false);
+    });
+}
+
+SBR_API sbr_result SBR_WorldApplyBrush(sbr_world* World, const sbr_world_brush* Brush, uint64_t* OutVoxelsChanged)
+{
+    return Guard("SBR_WorldApplyBrush", [&]() -> sbr_result {
+        const char* Fn = "SBR_WorldApplyBrush";
+        if (!World || !Brush) return Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !World ? "World" : "Brush");
+        if (OutVoxelsChanged) *OutVoxelsChanged = 0;
+        sbr_brush B = Brush->Brush;
+        const double VS = World->Desc.VoxelSize;
+        if (B.World)
+        {
+            B.Centre = sbr_dvec3{B.Centre.X / VS, B.Centre.Y / VS, B.Centre.Z / VS};
+            B.Radius /= VS;
+            B.HalfExtent = sbr_dvec3{B.HalfExtent.X / VS, B.HalfExtent.Y / VS, B.HalfExtent.Z / VS};
+            B.World = 0;
+        }
+        const double C[3] = {B.Centre.X, B.Centre.Y, B.Centre.Z};
+        double Ext[3];
+        if (B.Shape == SBR_BRUSH_SPHERE) Ext[0] = Ext[1] = Ext[2] = B.Radius;
+        else
+        {
+            Ext[0] = B.HalfExtent.X;
+            Ext[1] = B.HalfExtent.Y;
+            Ext[2] = B.HalfExtent.Z;
+        }
+        for (int K = 0; K < 3; ++K)
+            if (!std::isfinite(C[K]) || !std::isfinite(Ext[K]) || !(Ext[K] > 0) || Ext[K] > 1e6 || std::fabs(C[K]) > 1e12)
+                return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the brush's centre or size is not finite, positive or small enough", Fn);
+        // The tiles the brush's box (with a voxel of margin for exposed neighbours) touches.
+        const int64_t A[3] = {Brush->Anchor.X, Brush->Anchor.Y, Brush->Anchor.Z};
+        int64_t Lo[3], Hi[3];
+        for (int K = 0; K < 3; ++K)
+        {
+            Lo[K] = FloorDiv(A[K] + int64_t(std::floor(C[K] - Ext[K])) - 1, World->Side);
+            Hi[K] = FloorDiv(A[K] + int64_t(std::ceil(C[K] + Ext[K])) + 1, World->Side);
+        }
+        Lo[1] = std::max(Lo[1], World->Desc.MinTileY);
+        Hi[1] = std::min(Hi[1], World->Desc.MinTileY + int64_t(World->Desc.TileLayers) - 1);
+        std::vector<TileCoord> Keys;
+        for (int64_t Y = Lo[1]; Y <= Hi[1]; ++Y)
+            for (int64_t Z = Lo[2]; Z <= Hi[2]; ++Z)
+                for (int64_t X = Lo[0]; X <= Hi[0]; ++X) Keys.push_back(TileCoord{X, Y, Z});
+        if (Keys.empty()) return SBR_OK;
+        if (Keys.size() > 4096) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the brush spans %zu tiles (at most 4096)", Fn, Keys.size());
+        uint64_t Changed = 0;
+        auto Edit = [&](sbr_svo* S, const TileCoord& T) -> sbr_result {
+            sbr_brush Local = B;
+            Local.Centre = sbr_dvec3{double(A[0] - T.X * World->Side) + C[0], double(A[1] - T.Y * World->Side) + C[1],
+                                     double(A[2] - T.Z * World->Side) + C[2]};
+            uint64_t N = 0;
+            const sbr_result R = SBR_ApplyBrush(S, &Local, &N);
+            Changed += N;
+            return R;
+        };
+        if (sbr_result R = EditTiles(*World, Fn, Keys, Edit, false)) return R;
+        if (OutVoxelsChanged) *OutVoxelsChanged = Changed;
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_WorldInsertVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
+                                         const sbr_voxel_values* Values, const sbr_batch_options* Options,
+                                         sbr_batch_result* OutResult)
+{
+    return Guard("SBR_WorldInsertVoxels", [&]() {
+        return Batch(World, "SBR_WorldInsertVoxels", Op::Insert, Voxels, Count, Values, Options, OutResult);
+    });
+}
+
+SBR_API sbr_result SBR_WorldDeleteVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
+                                         const sbr_batch_options* Options, sbr_batch_result* OutResult)
+{
+    return Guard("SBR_WorldDeleteVoxels", [&]() {
+        return Batch(World, "SBR_WorldDeleteVoxels", Op::Delete, Voxels, Count, nullptr, Options, OutResult);
+    });
+}
+
+SBR_API sbr_result SBR_WorldPaintVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
+                                        const sbr_voxel_values* Values, const sbr_batch_options* Options,
+                                        sbr_batch_result* OutResult)
+{
+    return Guard("SBR_WorldPaintVoxels", [&]() {
+        return Batch(World, "SBR_WorldPaintVoxels", Op::Paint, Voxels, Count, Values, Options, OutResult);
+    });
+}
+
+SBR_API sbr_result SBR_WorldQueryVoxel(sbr_world* World, sbr_lvec3 Voxel, sbr_voxel_info* OutInfo)
+{
+    return Guard("SBR_WorldQueryVoxel", [&]() -> sbr_result {
+        if (!World || !OutInfo) return Fail(SBR_ERROR_NULL_POINTER, "SBR_WorldQueryVoxel: %s is NULL", !World ? "World" : "OutInfo");
+        *OutInfo = sbr_voxel_info{};
+        if (sbr_result R = CheckVoxel(*World, "SBR_WorldQueryVoxel", Voxel)) return R;
+        const TileCoord T = TileOf(*World, Voxel);
+        TileState* S = nullptr;
+        if (sbr_result R = RequireFull(*World, T, &S)) return Fail(R, "SBR_WorldQueryVoxel: %s", SBR_GetLastError());
+        return SBR_QueryVoxel(S->Scene, LocalOf(*World, T, Voxel), OutInfo);
+    });
+}
+
+SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
+                                        const sbr_voxel_query_arrays* Out, const sbr_batch_options* Options,
+                                        sbr_batch_result* OutResult)
+{
+    return Guard("SBR_WorldQueryVoxels", [&]() -> sbr_result {
+        const char* Fn = "SBR_WorldQueryVoxels";
+        if (!World || !Out) return Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !World ? "World" : "Out");
+        if (OutResult) *OutResult = sbr_batch_result{};
+        if (Count && !Voxels) return Fail(SBR_ERROR_NULL_POINTER, "%s: Voxels is NULL with Count %zu", Fn, Count);
+        const bool Skip = Options && Options->SkipOutOfRange;
+        for (size_t I = 0; I < Count; ++I)
+            if (!InLayers(*World, Voxels[I].Y) && !Skip)
+                return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: entry %zu (y %lld) is outside the world's tile layers", Fn, I,
+                            (long long)Voxels[I].Y);
+        uint64_t Skipped = 0;
+        for (size_t I = 0; I < Count; ++I)
+        {
+            sbr_voxel_info V{};
+            if (InLayers(*World, Voxels[I].Y))
+            {
+                const TileCoord T = TileOf(*World, Voxels[I]);
+                TileState* S = nullptr;
+                if (sbr_result R = RequireFull(*World, T, &S)) return Fail(R, "%s: %s", Fn, SBR_GetLastError());
+                if (sbr_result R = SBR_QueryVoxel(S->Scene, LocalOf(*World, T, Voxels[I]), &V)) return R;
+            }
+            else ++Skipped;
+            if (Out->Occupied) Out->Occupied[I] = uint8_t(V.Occupied);
+            if (Out->Colours) Out->Colours[I] = V.Colour;
+            if (Out->Normals) Out->Normals[I] = V.Normal;
+            if (Out->Depths) Out->Depths[I] = uint8_t(V.Occupied ? V.Depth : 0);
+        }
+        if (OutResult) OutResult->EntriesSkipped = Skipped;
+        return SBR_OK;
+    });
+}
+
+} // extern "C"

@@ -1,0 +1,104 @@
+// Independent references for the world tests: the streamed-world terrain evaluated from its
+// definition in sabre.h (not from the library's code), an octree walk that lists every occupied
+// octant with its record down to a depth (to compare a coarse level with its full tile), and
+// small world descriptions.
+#pragma once
+
+#include "sabre/sabre.h"
+#include "core/scene.h"
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <tuple>
+
+namespace world_test {
+
+constexpr double kTau = 6.283185307179586476925286766559;
+
+inline int64_t Mod(int64_t V) { return ((V % 65536) + 65536) % 65536; }
+
+// h(x, z) as sabre.h defines it, evaluated left to right in double.
+inline int64_t Height(int64_t X, int64_t Z)
+{
+    const double P = double(Mod(X)), Q = double(Mod(Z));
+    return int64_t(std::floor(96.0 + 40.0 * std::sin(kTau * P / 4096.0) * std::cos(kTau * Q / 2048.0) +
+                              16.0 * std::sin(kTau * (P + Q) / 512.0) +
+                              6.0 * std::sin(kTau * P / 64.0) * std::sin(kTau * Q / 128.0)));
+}
+
+inline uint32_t BandColour(int64_t Y)
+{
+    if (Y < 70) return SBR_PackColour(sbrv3{0.76f, 0.70f, 0.50f});
+    if (Y < 120) return SBR_PackColour(sbrv3{0.30f, 0.55f, 0.25f});
+    return SBR_PackColour(sbrv3{0.50f, 0.48f, 0.45f});
+}
+
+// Exposed: some face neighbour is empty (the floor y = 0 has no neighbour below).
+inline bool Exposed(int64_t X, int64_t Y, int64_t Z)
+{
+    auto Occ = [](int64_t A, int64_t B, int64_t C) { return B >= 0 && B < Height(A, C); };
+    return !Occ(X, Y + 1, Z) || !Occ(X - 1, Y, Z) || !Occ(X + 1, Y, Z) || !Occ(X, Y, Z - 1) || !Occ(X, Y, Z + 1);
+}
+
+inline sbrv3 Gradient(int64_t X, int64_t Z)
+{
+    const double P = double(Mod(X)), Q = double(Mod(Z));
+    const double A = kTau * P / 4096.0, B = kTau * Q / 2048.0, E = kTau * (P + Q) / 512.0, C = kTau * P / 64.0,
+                 D = kTau * Q / 128.0;
+    const double Dx = 40 * kTau / 4096 * std::cos(A) * std::cos(B) + 16 * kTau / 512 * std::cos(E) +
+                      6 * kTau / 64 * std::cos(C) * std::sin(D);
+    const double Dz = -40 * kTau / 2048 * std::sin(A) * std::sin(B) + 16 * kTau / 512 * std::cos(E) +
+                      6 * kTau / 128 * std::sin(C) * std::cos(D);
+    const double L = std::sqrt(Dx * Dx + 1 + Dz * Dz);
+    return sbrv3{float(-Dx / L), float(1 / L), float(-Dz / L)};
+}
+
+// Every occupied octant of Scene down to depth MaxDepth (root children have depth 1), keyed by
+// (depth, x, y, z of the cell in units of its size), with (is a leaf here, colour, normal words).
+using Octants = std::map<std::tuple<uint32_t, int64_t, int64_t, int64_t>, std::tuple<bool, uint32_t, uint32_t>>;
+
+inline void Walk(const sbr_svo& S, sbr::NodeRef R, uint32_t Depth, int64_t X, int64_t Y, int64_t Z, uint32_t MaxDepth,
+                 Octants& Out)
+{
+    const uint32_t Word = S.Node(R);
+    const uint32_t Occ = sbr::OccupiedMask(Word), Leaf = sbr::LeafMask(Word);
+    for (uint32_t Oct = 0; Oct < 8; ++Oct)
+    {
+        if (!(Occ >> Oct & 1u)) continue;
+        const int64_t CX = 2 * X + (Oct & 1), CY = 2 * Y + (Oct >> 1 & 1), CZ = 2 * Z + (Oct >> 2 & 1);
+        uint32_t C = 0, N = 0;
+        if (S.AttrStride)
+        {
+            const uint8_t* A = S.Attr(R, Oct);
+            if (S.HasColour) std::memcpy(&C, A + S.ColourOffset, 4);
+            if (S.HasNormal) std::memcpy(&N, A + S.NormalOffset, 4);
+        }
+        const bool IsLeaf = (Leaf >> Oct & 1u) || Depth + 1 == MaxDepth;
+        Out[{Depth + 1, CX, CY, CZ}] = {IsLeaf, C, N};
+        if (!(Leaf >> Oct & 1u) && Depth + 1 < MaxDepth) Walk(S, S.Child(R, Oct), Depth + 1, CX, CY, CZ, MaxDepth, Out);
+    }
+}
+
+inline Octants OctantsOf(const sbr_svo& S, uint32_t MaxDepth)
+{
+    Octants O;
+    if (sbr::OccupiedMask(S.Node(S.Root))) Walk(S, S.Root, 0, 0, 0, 0, MaxDepth, O);
+    return O;
+}
+
+// A camera at Eye looking along Dir (need not be normalised), W x H, 60 degrees.
+inline sbr_world_camera Camera(sbr_lvec3 Eye, sbr_dvec3 Offset, sbr_dvec3 Dir, uint32_t W, uint32_t H)
+{
+    sbr_world_camera C{};
+    C.Eye.Voxel = Eye;
+    C.Eye.Offset = Offset;
+    C.View.Width = W;
+    C.View.Height = H;
+    C.View.FovY = 3.14159265358979323846 / 3;
+    SBR_LookAt(&C.View, sbr_dvec3{0, 0, 0}, Dir, sbr_dvec3{0, 1, 0});
+    return C;
+}
+
+} // namespace world_test

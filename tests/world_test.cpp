@@ -1,0 +1,493 @@
+// Streamed worlds (src/world): tiles against a dense evaluation of the generator's definition,
+// coarse levels against their full tile's tree, a random camera walk against the budget and the
+// no-hole rule, edits across tile borders against a dense reference (before and after eviction),
+// renders 2^40 voxels out against renders at the origin, and allocation failures in the workers.
+#include "world_reference.h"
+#include "world/world.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+using namespace world_test;
+
+namespace {
+
+constexpr uint32_t kT = 6;             // tiles of 64 voxels
+constexpr int64_t kSide = int64_t(1) << kT;
+
+sbr_world_desc SmallDesc(const sbr_world_camera& Cam)
+{
+    sbr_world_desc D{};
+    D.TileLog2 = kT;
+    D.TileLayers = 3; // y in [0, 192): the terrain's heights lie in [34, 159)
+    D.Generator = SBR_W8TerrainGenerator();
+    D.Workers = 2;
+    D.BudgetBytes = uint64_t(256) << 20;
+    D.ViewDistance = 160;
+    D.Lod.FullDetailDistance = 48;
+    D.Camera = Cam;
+    return D;
+}
+
+sbr_world_camera CamAt(int64_t X, int64_t Y, int64_t Z)
+{
+    return Camera(sbr_lvec3{X, Y, Z}, sbr_dvec3{0.25, 0.5, 0.75}, sbr_dvec3{1, -0.35, 0.2}, 96, 64);
+}
+
+std::vector<sbr_world_tile> Tiles(const sbr_world* W)
+{
+    size_t N = 0;
+    EXPECT_EQ(SBR_GetWorldTiles(W, nullptr, 0, &N), SBR_OK);
+    std::vector<sbr_world_tile> T(N);
+    EXPECT_EQ(SBR_GetWorldTiles(W, T.data(), T.size(), &N), SBR_OK);
+    T.resize(N);
+    return T;
+}
+
+// Tiles whose nearest point lies within D voxels of the eye.
+std::vector<sbr_lvec3> TilesWithin(const sbr_world_camera& C, double D, int64_t Layers)
+{
+    std::vector<sbr_lvec3> Out;
+    const double E[3] = {double(C.Eye.Voxel.X) + C.Eye.Offset.X, double(C.Eye.Voxel.Y) + C.Eye.Offset.Y,
+                         double(C.Eye.Voxel.Z) + C.Eye.Offset.Z};
+    const int64_t R = int64_t(D / kSide) + 2;
+    const int64_t TX = int64_t(std::floor(E[0] / kSide)), TZ = int64_t(std::floor(E[2] / kSide));
+    for (int64_t Y = 0; Y < Layers; ++Y)
+        for (int64_t Z = TZ - R; Z <= TZ + R; ++Z)
+            for (int64_t X = TX - R; X <= TX + R; ++X)
+            {
+                const int64_t T[3] = {X, Y, Z};
+                double S = 0;
+                for (int K = 0; K < 3; ++K)
+                {
+                    const double Lo = double(T[K] * kSide) - E[K], Hi = Lo + kSide;
+                    const double G = Lo > 0 ? Lo : (Hi < 0 ? -Hi : 0);
+                    S += G * G;
+                }
+                if (std::sqrt(S) <= D) Out.push_back(sbr_lvec3{X, Y, Z});
+            }
+    return Out;
+}
+
+// Every voxel of a full-resolution tile scene against the terrain's definition.
+void ExpectTileMatchesDefinition(const sbr_svo* S, sbr_lvec3 Tile)
+{
+    const int64_t X0 = Tile.X * kSide, Y0 = Tile.Y * kSide, Z0 = Tile.Z * kSide;
+    std::vector<int64_t> H(size_t(kSide + 2) * size_t(kSide + 2));
+    for (int64_t J = -1; J <= kSide; ++J)
+        for (int64_t I = -1; I <= kSide; ++I) H[size_t(J + 1) * size_t(kSide + 2) + size_t(I + 1)] = Height(X0 + I, Z0 + J);
+    auto HAt = [&](int64_t I, int64_t J) { return H[size_t(J + 1) * size_t(kSide + 2) + size_t(I + 1)]; };
+    uint64_t Bad = 0;
+    for (int64_t K = 0; K < kSide; ++K)
+        for (int64_t J = 0; J < kSide; ++J)
+            for (int64_t I = 0; I < kSide; ++I)
+            {
+                const int64_t Y = Y0 + J;
+                sbr_voxel_info V{};
+                ASSERT_EQ(SBR_QueryVoxel(S, sbr_ivec3{int32_t(I), int32_t(J), int32_t(K)}, &V), SBR_OK);
+                const int64_t Hc = HAt(I, K);
+                const bool Occ = Y >= 0 && Y < Hc;
+                if (bool(V.Occupied) != Occ) { ++Bad; continue; }
+                if (!Occ) continue;
+                if (V.Colour != BandColour(Y)) ++Bad;
+                auto O = [&](int64_t A, int64_t B, int64_t C) { return B >= 0 && B < HAt(A, C); };
+                const bool Exp = !O(I, Y + 1, K) || !O(I - 1, Y, K) || !O(I + 1, Y, K) || !O(I, Y, K - 1) || !O(I, Y, K + 1);
+                const sbrv3 N = Exp ? SBR_UnpackNormal(SBR_PackNormal(Gradient(X0 + I, Z0 + K))) : sbrv3{0, 1, 0};
+                if (std::fabs(N.X - V.Normal.X) > 1e-3f || std::fabs(N.Y - V.Normal.Y) > 1e-3f ||
+                    std::fabs(N.Z - V.Normal.Z) > 1e-3f)
+                    ++Bad;
+            }
+    EXPECT_EQ(Bad, 0u) << "tile " << Tile.X << "," << Tile.Y << "," << Tile.Z;
+}
+
+} // namespace
+
+TEST(World, FullTilesEqualTheTerrainDefinition)
+{
+    const sbr_world_camera C = CamAt(40, 120, 20);
+    sbr_world_desc D = SmallDesc(C);
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+    int Checked = 0;
+    for (const sbr_world_tile& T : Tiles(W))
+        if (T.Level == 0 && Checked < 6)
+        {
+            ExpectTileMatchesDefinition(T.Scene, T.Tile);
+            ++Checked;
+        }
+    EXPECT_GE(Checked, 3);
+    // The public query brings a coarse tile to full resolution and answers by the definition.
+    for (int64_t X : {-300, 5, 700})
+    {
+        const int64_t Z = 2 * X + 3;
+        const int64_t H = Height(X, Z);
+        sbr_voxel_info V{};
+        ASSERT_EQ(SBR_WorldQueryVoxel(W, sbr_lvec3{X, H - 1, Z}, &V), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(V.Occupied, 1u);
+        EXPECT_EQ(V.Colour, BandColour(H - 1));
+        ASSERT_EQ(SBR_WorldQueryVoxel(W, sbr_lvec3{X, H, Z}, &V), SBR_OK);
+        EXPECT_EQ(V.Occupied, 0u);
+    }
+    sbr_voxel_info V{};
+    EXPECT_EQ(SBR_WorldQueryVoxel(W, sbr_lvec3{0, 192, 0}, &V), SBR_ERROR_OUT_OF_RANGE);
+    EXPECT_EQ(SBR_WorldQueryVoxel(W, sbr_lvec3{0, -1, 0}, &V), SBR_ERROR_OUT_OF_RANGE);
+    SBR_DestroyWorld(W);
+}
+
+TEST(World, CoarseLevelsAreTheReductionOfTheirFullTile)
+{
+    const sbr_world_camera C = CamAt(0, 150, 0);
+    sbr_world_desc D = SmallDesc(C);
+    D.Lod.FullDetailDistance = 20; // coarse levels 1..3 within the view distance
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
+    std::set<uint32_t> Levels;
+    int Compared = 0;
+    for (const sbr_world_tile& T : Tiles(W))
+    {
+        if (T.Level == 0) continue;
+        Levels.insert(T.Level);
+        sbr_svo* Full = nullptr;
+        ASSERT_EQ(sbr::world::GenerateTile(*W, sbr::TileCoord{T.Tile.X, T.Tile.Y, T.Tile.Z}, &Full, nullptr), SBR_OK);
+        const uint32_t Depth = kT - T.Level;
+        ASSERT_EQ(T.Scene->MaxDepth, Depth);
+        EXPECT_EQ(T.Scene->VoxelSize, std::ldexp(1.0, int(T.Level)));
+        const Octants A = OctantsOf(*T.Scene, Depth), B = OctantsOf(*Full, Depth);
+        EXPECT_EQ(A.size(), B.size());
+        EXPECT_TRUE(A == B) << "tile " << T.Tile.X << "," << T.Tile.Y << "," << T.Tile.Z << " level " << T.Level;
+        EXPECT_EQ(T.Scene->RootAttr[0], Full->RootAttr[0]);
+        EXPECT_EQ(T.Scene->RootAttr[1], Full->RootAttr[1]);
+        EXPECT_EQ(SBR_ValidateScene(T.Scene), SBR_OK) << SBR_GetLastError();
+        SBR_DestroyScene(Full);
+        ++Compared;
+    }
+    EXPECT_GE(Levels.size(), 2u);
+    EXPECT_GT(Compared, 10);
+    SBR_DestroyWorld(W);
+}
+
+TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
+{
+    sbr_world_camera C = CamAt(0, 150, 0);
+    sbr_world_desc D = SmallDesc(C);
+    D.BudgetBytes = uint64_t(48) << 20;
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    std::mt19937_64 Rng(21);
+    for (int Step = 0; Step < 60; ++Step)
+    {
+        const bool Jump = Rng() % 10 == 0;
+        const int64_t R = Jump ? 2000 : 40;
+        C.Eye.Voxel.X += int64_t(Rng() % uint64_t(2 * R + 1)) - R;
+        C.Eye.Voxel.Z += int64_t(Rng() % uint64_t(2 * R + 1)) - R;
+        C.Eye.Voxel.Y = 100 + int64_t(Rng() % 100);
+        C.Eye.Offset = sbr_dvec3{double(Rng() % 1000) / 1000, 0.5, double(Rng() % 1000) / 1000};
+        ASSERT_EQ(SBR_UpdateWorld(W, &C), SBR_OK) << SBR_GetLastError();
+        sbr_world_stats St{};
+        ASSERT_EQ(SBR_GetWorldStats(W, &St), SBR_OK);
+        ASSERT_LE(St.ResidentBytesMax, D.BudgetBytes);
+        std::set<std::tuple<int64_t, int64_t, int64_t>> Present;
+        for (const sbr_world_tile& T : Tiles(W)) Present.insert({T.Tile.X, T.Tile.Y, T.Tile.Z});
+        for (const sbr_lvec3& T : TilesWithin(C, D.ViewDistance, 3))
+            ASSERT_TRUE(Present.count({T.X, T.Y, T.Z})) << "step " << Step << ": tile " << T.X << "," << T.Y << "," << T.Z
+                                                        << " within the view distance is absent";
+    }
+    sbr_world_stats St{};
+    SBR_GetWorldStats(W, &St);
+    EXPECT_GT(St.TilesEvicted, 0u);
+    EXPECT_LE(St.ResidentBytesMax, D.BudgetBytes);
+    SBR_DestroyWorld(W);
+}
+
+TEST(World, CreationFailsClearlyWhenTheCoarsestRingDoesNotFit)
+{
+    const sbr_world_camera C = CamAt(0, 150, 0);
+    sbr_world_desc D = SmallDesc(C);
+    D.BudgetBytes = 1 << 20;
+    sbr_world* W = nullptr;
+    EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_OUT_OF_MEMORY);
+    EXPECT_EQ(W, nullptr);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("budget"), std::string::npos) << SBR_GetLastError();
+}
+
+TEST(World, BadDescriptionsAreRefused)
+{
+    const sbr_world_camera C = CamAt(0, 150, 0);
+    sbr_world* W = nullptr;
+    EXPECT_EQ(SBR_CreateWorld(nullptr, &W), SBR_ERROR_NULL_POINTER);
+    sbr_world_desc D = SmallDesc(C);
+    EXPECT_EQ(SBR_CreateWorld(&D, nullptr), SBR_ERROR_NULL_POINTER);
+    D.TileLog2 = 3;
+    EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_INVALID_ARGUMENT);
+    D = SmallDesc(C);
+    D.Generator.Shape = nullptr;
+    EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_NULL_POINTER);
+    D = SmallDesc(C);
+    D.ViewDistance = -1;
+    EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_INVALID_ARGUMENT);
+    D = SmallDesc(C);
+    D.Lod.CoarsestLevel = kT;
+    EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_INVALID_ARGUMENT);
+    D = SmallDesc(C);
+    D.Camera.Eye.Offset.X = NAN;
+    EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(W, nullptr);
+    EXPECT_EQ(SBR_UpdateWorld(nullptr, &C), SBR_ERROR_NULL_POINTER);
+}
+
+namespace {
+
+// The dense reference of the edit test: the terrain plus the edits, over a box of voxels.
+struct EditReference
+{
+    int64_t X0, Y0, Z0, N;
+    std::vector<uint8_t> Occ;
+    std::vector<uint32_t> Col;
+    EditReference(int64_t X, int64_t Y, int64_t Z, int64_t Size) : X0(X), Y0(Y), Z0(Z), N(Size)
+    {
+        Occ.resize(size_t(N * N * N));
+        Col.resize(Occ.size());
+        for (int64_t K = 0; K < N; ++K)
+            for (int64_t I = 0; I < N; ++I)
+            {
+                const int64_t H = Height(X0 + I, Z0 + K);
+                for (int64_t J = 0; J < N; ++J)
+                {
+                    const int64_t Y = Y0 + J;
+                    const size_t A = At(I, J, K);
+                    Occ[A] = Y >= 0 && Y < H;
+                    Col[A] = Occ[A] ? BandColour(Y) : 0;
+                }
+            }
+    }
+    size_t At(int64_t I, int64_t J, int64_t K) const { return size_t((K * N + J) * N + I); }
+    void Sphere(double CX, double CY, double CZ, double R, bool Add, uint32_t Colour)
+    {
+        for (int64_t K = 0; K < N; ++K)
+            for (int64_t J = 0; J < N; ++J)
+                for (int64_t I = 0; I < N; ++I)
+                {
+                    const double DX = double(X0 + I) + 0.5 - CX, DY = double(Y0 + J) + 0.5 - CY, DZ = double(Z0 + K) + 0.5 - CZ;
+                    if (DX * DX + DY * DY + DZ * DZ > R * R) continue;
+                    Occ[At(I, J, K)] = Add;
+                    Col[At(I, J, K)] = Add ? Colour : 0;
+                }
+    }
+    void Set(int64_t X, int64_t Y, int64_t Z, bool Add, uint32_t Colour)
+    {
+        Occ[At(X - X0, Y - Y0, Z - Z0)] = Add;
+        Col[At(X - X0, Y - Y0, Z - Z0)] = Add ? Colour : 0;
+    }
+    // Voxels of the box where the world disagrees.
+    uint64_t Mismatches(sbr_world* W) const
+    {
+        std::vector<sbr_lvec3> V;
+        for (int64_t K = 0; K < N; ++K)
+            for (int64_t J = 0; J < N; ++J)
+                for (int64_t I = 0; I < N; ++I) V.push_back(sbr_lvec3{X0 + I, Y0 + J, Z0 + K});
+        std::vector<uint8_t> O(V.size());
+        std::vector<uint32_t> C(V.size());
+        sbr_voxel_query_arrays Q{};
+        Q.Occupied = O.data();
+        Q.Colours = C.data();
+        EXPECT_EQ(SBR_WorldQueryVoxels(W, V.data(), V.size(), &Q, nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+        uint64_t Bad = 0;
+        for (size_t I = 0; I < V.size(); ++I)
+            if (O[I] != Occ[I] || (Occ[I] && C[I] != Col[I])) ++Bad;
+        return Bad;
+    }
+};
+
+} // namespace
+
+TEST(World, EditsAcrossTileBordersMatchADenseReferenceBeforeAndAfterEviction)
+{
+    sbr_world_camera C = CamAt(64, 150, 64);
+    sbr_world_desc D = SmallDesc(C);
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    // A box around the corner where four tiles (and two layers) meet; the ground there is at
+    // about y = 115.
+    EditReference Ref(30, 50, 30, 96);
+    const uint32_t Red = SBR_PackColour(sbrv3{1, 0, 0});
+    // Remove a sphere centred on the tile corner (64, 64, 64), under ground: eight tiles.
+    sbr_world_brush B{};
+    B.Anchor = sbr_lvec3{64, 64, 64};
+    B.Brush.Shape = SBR_BRUSH_SPHERE;
+    B.Brush.Op = SBR_BRUSH_REMOVE;
+    B.Brush.Centre = sbr_dvec3{0.25, 0, -0.5};
+    B.Brush.Radius = 12;
+    uint64_t Changed = 0;
+    ASSERT_EQ(SBR_WorldApplyBrush(W, &B, &Changed), SBR_OK) << SBR_GetLastError();
+    Ref.Sphere(64.25, 64, 63.5, 12, false, 0);
+    EXPECT_GT(Changed, 7000u);
+    // And one at the surface, across four tiles.
+    B.Anchor = sbr_lvec3{64, 115, 64};
+    B.Brush.Centre = sbr_dvec3{0, 0, 0};
+    B.Brush.Radius = 10;
+    ASSERT_EQ(SBR_WorldApplyBrush(W, &B, &Changed), SBR_OK) << SBR_GetLastError();
+    Ref.Sphere(64, 115, 64, 10, false, 0);
+    EXPECT_GT(Changed, 1000u);
+    // Add a red sphere across the same borders, higher up.
+    B.Anchor = sbr_lvec3{60, 140, 62};
+    B.Brush.Op = SBR_BRUSH_ADD;
+    B.Brush.Centre = sbr_dvec3{4.5, 0, 2};
+    B.Brush.Radius = 6;
+    B.Brush.Colour = Red;
+    ASSERT_EQ(SBR_WorldApplyBrush(W, &B, nullptr), SBR_OK) << SBR_GetLastError();
+    Ref.Sphere(64.5, 140, 64, 6, true, Red);
+    // Single voxels on both sides of a border, and a batch across four tiles.
+    const uint32_t Blue = SBR_PackColour(sbrv3{0, 0, 1});
+    sbr_voxel_attr A{Blue, {0, 0, 0}};
+    ASSERT_EQ(SBR_WorldInsertVoxel(W, sbr_lvec3{63, 145, 70}, &A), SBR_OK);
+    ASSERT_EQ(SBR_WorldInsertVoxel(W, sbr_lvec3{64, 145, 70}, &A), SBR_OK);
+    Ref.Set(63, 145, 70, true, Blue);
+    Ref.Set(64, 145, 70, true, Blue);
+    const int64_t HD = Height(66, 50);
+    ASSERT_EQ(SBR_WorldDeleteVoxel(W, sbr_lvec3{66, HD - 1, 50}), SBR_OK);
+    Ref.Set(66, HD - 1, 50, false, 0);
+    std::vector<sbr_lvec3> Batch = {{62, 130, 62}, {65, 130, 62}, {62, 130, 66}, {65, 130, 66}, {62, 130, 62}};
+    std::vector<uint32_t> BatchCol = {Blue, Red, Blue, Red, Red};
+    sbr_voxel_values Val{};
+    Val.Colours = BatchCol.data();
+    sbr_batch_result BR{};
+    ASSERT_EQ(SBR_WorldInsertVoxels(W, Batch.data(), Batch.size(), &Val, nullptr, &BR), SBR_OK) << SBR_GetLastError();
+    for (size_t I = 0; I < Batch.size(); ++I) Ref.Set(Batch[I].X, Batch[I].Y, Batch[I].Z, true, BatchCol[I]);
+    EXPECT_EQ(BR.VoxelsChanged, 4u);
+    // A batch with one bad entry changes nothing.
+    std::vector<sbr_lvec3> Bad = {{50, 130, 50}, {50, 9999, 50}};
+    EXPECT_EQ(SBR_WorldDeleteVoxels(W, Bad.data(), Bad.size(), nullptr, nullptr), SBR_ERROR_OUT_OF_RANGE);
+    EXPECT_EQ(Ref.Mismatches(W), 0u);
+
+    sbr_world_stats St{};
+    SBR_GetWorldStats(W, &St);
+    EXPECT_GE(St.DirtyTiles, 8u);
+    size_t NC = 0;
+    ASSERT_EQ(SBR_TakeWorldChanges(W, nullptr, 0, &NC), SBR_OK);
+    std::vector<sbr_world_change> Ch(NC);
+    ASSERT_EQ(SBR_TakeWorldChanges(W, Ch.data(), Ch.size(), &NC), SBR_OK);
+    size_t Edited = 0;
+    for (const sbr_world_change& E : Ch) Edited += E.Kind == SBR_WORLD_TILE_EDITED;
+    EXPECT_GT(Edited, 0u);
+
+    // Fly far away (the clean tiles go; the edited ones stay, there is no store) and back.
+    sbr_world_camera Far = CamAt(5000, 150, 5000);
+    ASSERT_EQ(SBR_SettleWorld(W, &Far), SBR_OK);
+    SBR_GetWorldStats(W, &St);
+    EXPECT_GT(St.TilesEvicted, 0u);
+    EXPECT_EQ(Ref.Mismatches(W), 0u);
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
+    EXPECT_EQ(Ref.Mismatches(W), 0u);
+    EXPECT_EQ(SBR_SaveWorld(W), SBR_ERROR_UNSUPPORTED);
+    SBR_DestroyWorld(W);
+}
+
+TEST(World, RendersFarOutEqualRendersAtTheOrigin)
+{
+    const int64_t Far = int64_t(1) << 40; // a multiple of the terrain's period
+    std::vector<uint8_t> Img[2];
+    std::vector<float> Dep[2];
+    for (int Run = 0; Run < 2; ++Run)
+    {
+        const int64_t X0 = Run ? Far : 0;
+        sbr_world_camera C = Camera(sbr_lvec3{X0 + 10, 170, X0 - 7}, sbr_dvec3{0.3, 0.25, 0.5}, sbr_dvec3{1, -0.35, 0.2}, 96, 64);
+        sbr_world_desc D = SmallDesc(C);
+        sbr_world* W = nullptr;
+        ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
+        Img[Run].resize(96 * 64 * 4);
+        Dep[Run].resize(96 * 64);
+        sbr_render_options O{};
+        O.LodPixels = 1;
+        sbr_render_stats RS{};
+        ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Img[Run].data(), Dep[Run].data(), &RS), SBR_OK) << SBR_GetLastError();
+        EXPECT_GT(RS.Hits, 96u * 64u / 4);
+        // The world's ray agrees with the frame's centre pixel.
+        sbr_world_ray R{};
+        R.Origin = C.Eye;
+        R.Dir = C.View.Forward;
+        sbr_world_hit H{};
+        ASSERT_EQ(SBR_WorldCastRay(W, &R, &H), SBR_OK);
+        EXPECT_EQ(H.Hit, 1u);
+        EXPECT_GE(H.Voxel.Y, 0);
+        EXPECT_LT(H.Voxel.Y, Height(H.Voxel.X, H.Voxel.Z) + 1);
+        uint32_t Found = 0;
+        sbr_lvec3 Leaf{}, Free{};
+        ASSERT_EQ(SBR_WorldNearestLeafSlot(W, C.Eye, C.View.Forward, &Found, &Leaf), SBR_OK);
+        EXPECT_EQ(Found, 1u);
+        ASSERT_EQ(SBR_WorldNearestFreeSlot(W, C.Eye, C.View.Forward, &Found, &Free), SBR_OK);
+        EXPECT_EQ(Found, 1u);
+        EXPECT_EQ(std::llabs(Free.X - Leaf.X) + std::llabs(Free.Y - Leaf.Y) + std::llabs(Free.Z - Leaf.Z) > 0, true);
+        SBR_DestroyWorld(W);
+    }
+    EXPECT_TRUE(Img[0] == Img[1]);
+    EXPECT_EQ(std::memcmp(Dep[0].data(), Dep[1].data(), Dep[0].size() * sizeof(float)), 0);
+}
+
+namespace {
+
+// An allocator that fails a fraction of allocations while armed (any thread).
+struct Flaky
+{
+    std::atomic<bool> Armed{false};
+    std::atomic<uint64_t> Count{0}, Failed{0};
+    static void* Alloc(size_t Size, size_t Align, void* U)
+    {
+        auto* F = static_cast<Flaky*>(U);
+        const uint64_t N = F->Count.fetch_add(1);
+        if (F->Armed && (N * 0x9E3779B97F4A7C15ull >> 58) == 0) // about one in 64
+        {
+            F->Failed.fetch_add(1);
+            return nullptr;
+        }
+        return Align <= alignof(std::max_align_t) ? std::malloc(Size) : std::aligned_alloc(Align, (Size + Align - 1) / Align * Align);
+    }
+    static void Free(void* P, size_t, void*) { std::free(P); }
+};
+
+} // namespace
+
+TEST(World, AllocationFailuresInWorkersAreRetried)
+{
+    Flaky F;
+    sbr_world_camera C = CamAt(0, 150, 0);
+    sbr_world_desc D = SmallDesc(C);
+    D.Allocator = sbr_allocator{&Flaky::Alloc, &Flaky::Free, &F};
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    F.Armed = true;
+    for (int Step = 0; Step < 30; ++Step)
+    {
+        C.Eye.Voxel.X += 37;
+        C.Eye.Voxel.Z -= 11;
+        const sbr_result R = SBR_UpdateWorld(W, &C);
+        EXPECT_TRUE(R == SBR_OK || R == SBR_ERROR_OUT_OF_MEMORY) << SBR_ResultString(R);
+    }
+    F.Armed = false;
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+    EXPECT_GT(F.Failed.load(), 0u);
+    sbr_world_stats St{};
+    SBR_GetWorldStats(W, &St);
+    EXPECT_GT(St.BuildRetries, 0u);
+    std::set<std::tuple<int64_t, int64_t, int64_t>> Present;
+    const auto All = Tiles(W);
+    for (const sbr_world_tile& T : All) Present.insert({T.Tile.X, T.Tile.Y, T.Tile.Z});
+    for (const sbr_lvec3& T : TilesWithin(C, D.ViewDistance, 3)) EXPECT_TRUE(Present.count({T.X, T.Y, T.Z}));
+    for (const sbr_world_tile& T : All)
+        if (T.Level == 0)
+        {
+            ExpectTileMatchesDefinition(T.Scene, T.Tile);
+            break;
+        }
+    SBR_DestroyWorld(W);
+}
