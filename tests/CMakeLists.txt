@@ -17,6 +17,7 @@ sabre_add_test(edit SOURCES edit_test.cpp LABELS unit)
 sabre_add_test(edit_slow SOURCES edit_slow_test.cpp LABELS slow)
 sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
 sabre_add_test(io SOURCES io_test.cpp LABELS unit)
+sabre_add_test(tile_store SOURCES tile_store_test.cpp LABELS unit)
 set(SABRE_MESH_DIR "${PROJECT_SOURCE_DIR}/../shared/data/meshes" CACHE PATH "The shared test meshes (bunny_lowres.glb, ...)")
 if(SABRE_BUILD_TOOLS)
   # The command-line tests run the real `sabre` binary (only in the default build, not io_tiny).

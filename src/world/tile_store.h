@@ -53,16 +53,30 @@ public:
     // Opens (Create: makes the folder and manifest when absent) a store folder. A manifest that
     // does not match `Expected` is refused: SBR_ERROR_CORRUPT / SBR_ERROR_INVALID_ARGUMENT with a
     // message naming the first differing field. Sets *Out on success.
+    // Expected: Generator non-empty, TileLog2 in 1..SBR_MAX_DEPTH, VoxelSize finite and positive,
+    // FormatVersion 0 (this library's SBR_SCENE_FILE_VERSION) or SBR_SCENE_FILE_VERSION; anything
+    // else is SBR_ERROR_INVALID_ARGUMENT. A mismatch is SBR_ERROR_INVALID_ARGUMENT naming the field
+    // (with both values); an unreadable manifest SBR_ERROR_CORRUPT; a manifest of a newer format
+    // version SBR_ERROR_UNSUPPORTED; no folder or no manifest without Create SBR_ERROR_IO. Create
+    // makes missing parent folders too. Processes racing to create one store agree: the first
+    // manifest written wins (hard link, never replaced) and every other process checks against it.
     static sbr_result Open(const std::string& Folder, const StoreManifest& Expected, bool Create,
                            std::unique_ptr<TileStore>* Out);
     // Reads a full-resolution tile. kCorrupt: the file failed its checks; it has been renamed
     // aside (never overwritten, never deleted) and *Error says why. Thread safe.
+    // A file is corrupt when it fails the scene file's checks (truncated, a checksum, the
+    // structure, a newer format) or holds a scene of another depth (TileLog2) or voxel size than
+    // the manifest's. The aside name is the tile's file name plus ".corrupt-N" (the first N free).
     TileReadStatus Read(TileCoord Tile, sbr_svo** OutScene, std::string* Error);
     // Writes a tile atomically (temporary file, fsync, rename) in the scene file format (which
     // is checksummed). Thread safe for distinct tiles. On failure the old file is intact.
+    // The scene must have MaxDepth == TileLog2 and the manifest's VoxelSize
+    // (SBR_ERROR_INVALID_ARGUMENT otherwise, nothing written).
     sbr_result Write(TileCoord Tile, const sbr_svo* Scene);
     bool Contains(TileCoord Tile) const;
-    uint64_t StoreBytes() const;   // bytes of tile files in the store
+    // Bytes of tile files in the store: counted at Open, then kept up to date by this handle's
+    // writes and set-asides (tiles other processes write later are not seen until reopened).
+    uint64_t StoreBytes() const;
     uint64_t CorruptTiles() const; // tiles set aside since Open
     // Fault injection for tests: when set, Write calls it first and fails with its result
     // when it is not SBR_OK (nothing written).
@@ -77,9 +91,18 @@ public:
 private:
     TileStore() = default;
     std::string TilePath(TileCoord Tile) const;
+    enum class AsideResult
+    {
+        kDone,  // moved to *AsidePath
+        kGone,  // the name no longer holds that file (replaced or removed): nothing moved
+        kError  // errno says why
+    };
+    AsideResult SetAside(const std::string& Path, uint64_t Inode, uint64_t Bytes, std::string* AsidePath);
+    TileReadStatus ReadFile(TileCoord Tile, sbr_svo** OutScene, std::string* Why);
 
     std::string Folder_;
     StoreManifest Manifest_;
+    std::atomic<uint64_t> Bytes_{0};
     std::atomic<uint64_t> Corrupt_{0};
     mutable std::mutex FaultMutex_;
     std::function<sbr_result(TileCoord)> Fault_;
