@@ -48,3 +48,11 @@ target_compile_options(fuzz_edits PRIVATE -fsanitize=fuzzer,address,undefined -g
 target_link_options(fuzz_edits PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_libraries(fuzz_edits PRIVATE sabre_fuzz)
 target_compile_features(fuzz_edits PRIVATE cxx_std_17)
+
+# The world's tile store (fuzz_tile_store.cpp: manifests as text and as files, stored tiles read
+# and set aside), seeded by fuzz/regressions/fuzz_tile_store/.
+add_executable(fuzz_tile_store fuzz_tile_store.cpp)
+target_compile_options(fuzz_tile_store PRIVATE -fsanitize=fuzzer,address,undefined -g)
+target_link_options(fuzz_tile_store PRIVATE -fsanitize=fuzzer,address,undefined)
+target_link_libraries(fuzz_tile_store PRIVATE sabre_fuzz)
+target_compile_features(fuzz_tile_store PRIVATE cxx_std_17)
