@@ -11,3 +11,13 @@ set_target_properties(sabre_bench PROPERTIES
   CXX_EXTENSIONS OFF
   RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")
 
+
+# w8_check: W8's checks independent of the library (holes, detail and terrain_checksum from the
+# formula, over the frames `sabre_bench --w8-dump DIR` writes). Links nothing of Sabre.
+add_executable(w8_check w8_check.cpp)
+sabre_target_defaults(w8_check)
+target_compile_features(w8_check PRIVATE cxx_std_17)
+target_link_libraries(w8_check PRIVATE Threads::Threads)
+set_target_properties(w8_check PROPERTIES
+  CXX_EXTENSIONS OFF
+  RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}")

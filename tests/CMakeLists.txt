@@ -18,6 +18,19 @@ sabre_add_test(edit_slow SOURCES edit_slow_test.cpp LABELS slow)
 sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
 sabre_add_test(io SOURCES io_test.cpp LABELS unit)
 sabre_add_test(tile_store SOURCES tile_store_test.cpp LABELS unit)
+# W8's independent checker (bench/w8_check) on synthetic dumps written from the formula. Neither
+# links the library, so there is no _tiny variant.
+if(SABRE_BUILD_BENCH)
+  add_executable(w8_checker w8_checker_test.cpp)
+  sabre_target_defaults(w8_checker)
+  target_compile_features(w8_checker PRIVATE cxx_std_17)
+  target_compile_definitions(w8_checker PRIVATE "SABRE_W8_CHECK=\"$<TARGET_FILE:w8_check>\""
+    SABRE_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/output")
+  target_link_libraries(w8_checker PRIVATE GTest::gtest GTest::gtest_main)
+  add_dependencies(w8_checker w8_check)
+  gtest_discover_tests(w8_checker TEST_PREFIX "w8_checker." DISCOVERY_MODE PRE_TEST
+    WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}" PROPERTIES LABELS unit)
+endif()
 set(SABRE_MESH_DIR "${PROJECT_SOURCE_DIR}/../shared/data/meshes" CACHE PATH "The shared test meshes (bunny_lowres.glb, ...)")
 if(SABRE_BUILD_TOOLS)
   # The command-line tests run the real `sabre` binary (only in the default build, not io_tiny).

@@ -24,6 +24,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <memory>
@@ -58,17 +59,12 @@ StoreManifest TestManifest()
     return M;
 }
 
-// A fresh, empty folder name under the tests' output folder (removed with its files first).
+// A fresh folder name under the tests' output folder (removed with everything in it first).
 std::string FreshFolder(const std::string& Name)
 {
     const std::string D = sbr_test::OutputFile("tile_store_" + Name);
-    if (DIR* Dir = ::opendir(D.c_str()))
-    {
-        while (const dirent* E = ::readdir(Dir))
-            if (std::strcmp(E->d_name, ".") && std::strcmp(E->d_name, "..")) ::unlink((D + "/" + E->d_name).c_str());
-        ::closedir(Dir);
-        ::rmdir(D.c_str());
-    }
+    std::error_code Ec;
+    std::filesystem::remove_all(D, Ec);
     return D;
 }
 
@@ -270,6 +266,7 @@ TEST(TileStore, RoundTripVoxelForVoxel)
         std::string Why;
         EXPECT_EQ(S->Read(T, &Missing, &Why), TileReadStatus::kMissing);
         EXPECT_EQ(Missing, nullptr);
+        if (Missing) SBR_DestroyScene(Missing);
         const DenseTile Ref = MakeDense(T);
         Scene Orig(SceneOf(Ref));
         ASSERT_EQ(S->Write(T, Orig.S), SBR_OK) << SBR_GetLastError();
