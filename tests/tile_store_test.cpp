@@ -620,3 +620,62 @@ TEST(TileStoreChild, Run)
     else
         FAIL() << "unknown child mode " << Mode;
 }
+
+TEST(TileStore, StoreInfoCountsWhatTheFolderHolds)
+{
+    const std::string D = FreshFolder("info");
+    sbr_world_store_info Info{};
+    EXPECT_EQ(SBR_GetWorldStoreInfo(D.c_str(), 0, 1, &Info), SBR_ERROR_IO); // no folder
+    StoreManifest M = TestManifest();
+    M.Parameters = std::string(2000, 'p'); // longer than the info's field
+    std::unique_ptr<TileStore> S;
+    ASSERT_EQ(TileStore::Open(D, M, true, &S), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_GetWorldStoreInfo(D.c_str(), 1, 2, &Info), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Info.Tiles, 0u);
+    EXPECT_STREQ(Info.Generator, "test_hills");
+    EXPECT_STREQ(Info.Channels, "colour,normal");
+    EXPECT_EQ(Info.Truncated, 1u);
+    EXPECT_EQ(std::string(Info.Parameters), std::string(sizeof Info.Parameters - 1, 'p'));
+    EXPECT_EQ(Info.TileLog2, kT);
+    EXPECT_EQ(Info.VoxelSize, 1.0);
+    EXPECT_EQ(Info.FormatVersion, uint32_t(SBR_SCENE_FILE_VERSION));
+
+    const TileCoord Tiles[] = {{-4, 0, 7}, {2, 1, -9}, {0, 0, 0}, {5, 0, 1}};
+    for (const TileCoord& T : Tiles)
+    {
+        Scene Sc(SceneOf(MakeDense(T)));
+        ASSERT_EQ(S->Write(T, Sc.S), SBR_OK);
+    }
+    // One tile damaged in place (not yet read), one set aside by a read, and a foreign file.
+    const std::string Damaged = D + "/" + TileStore::TileFileName(Tiles[2]);
+    std::vector<uint8_t> B = FileBytes(Damaged);
+    B[B.size() / 2] ^= 0x40;
+    PutFile(Damaged, B);
+    PutFile(D + "/" + TileStore::TileFileName(Tiles[3]), {1, 2, 3});
+    sbr_svo* Got = nullptr;
+    std::string Why;
+    ASSERT_EQ(S->Read(Tiles[3], &Got, &Why), TileReadStatus::kCorrupt);
+    PutFile(D + "/notes.txt", {'h', 'i'});
+    const std::vector<std::string> Before = ListFolder(D);
+    for (uint32_t Verify : {0u, 1u})
+    {
+        ASSERT_EQ(SBR_GetWorldStoreInfo(D.c_str(), Verify, 0, &Info), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Info.Tiles, 3u);
+        EXPECT_EQ(Info.TileBytes, TileFileBytes(D));
+        EXPECT_EQ(Info.TileMin.X, -4);
+        EXPECT_EQ(Info.TileMin.Y, 0);
+        EXPECT_EQ(Info.TileMin.Z, -9);
+        EXPECT_EQ(Info.TileMax.X, 2);
+        EXPECT_EQ(Info.TileMax.Y, 1);
+        EXPECT_EQ(Info.TileMax.Z, 7);
+        EXPECT_EQ(Info.CorruptFiles, 1u);
+        EXPECT_EQ(Info.OtherFiles, 1u);
+        EXPECT_EQ(Info.BadTiles, Verify ? 1u : 0u);
+    }
+    EXPECT_EQ(ListFolder(D), Before); // looking changed nothing
+    EXPECT_EQ(FileBytes(Damaged), B);
+    ::unlink((D + "/" + TileStore::kManifestName).c_str());
+    EXPECT_EQ(SBR_GetWorldStoreInfo(D.c_str(), 0, 1, &Info), SBR_ERROR_IO);
+    EXPECT_EQ(SBR_GetWorldStoreInfo(nullptr, 0, 1, &Info), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(SBR_GetWorldStoreInfo(D.c_str(), 0, 1, nullptr), SBR_ERROR_NULL_POINTER);
+}

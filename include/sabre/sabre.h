@@ -1361,6 +1361,60 @@ SBR_API int64_t SBR_W8TerrainHeight(int64_t X, int64_t Z);
  * world. Name "terrain". */
 SBR_API sbr_world_generator SBR_TerrainWorldGenerator(const sbr_terrain_params* Params);
 
+/* ---------------------------------------------------------------------------------------------
+ * World stores: tiles baked ahead of time, and what a store holds
+ *
+ * A store folder holds manifest.txt (the generator's name and parameters, the tile size, the voxel
+ * size, the attribute channels and the scene file format version, written once) and one scene
+ * file per full-resolution tile, tile_<x>_<y>_<z>.sbr (tile indices), each written atomically.
+ * A stored tile that fails its checks is renamed tile_<x>_<y>_<z>.sbr.corrupt-<n>, never
+ * overwritten or deleted. Several processes may bake disjoint tiles into one store at once.
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_world_bake_result
+{
+    uint64_t Written;   /* tiles generated and written */
+    uint64_t Skipped;   /* tiles the store held already, or edited tiles resident in the world */
+    uint64_t Voxels;    /* voxels of the written tiles (coarse leaves count all their voxels) */
+    double GenerateMs;  /* time spent generating (summed over threads) */
+    double WriteMs;     /* time spent writing */
+} sbr_world_bake_result;
+
+/* Generate each of Tiles at full resolution from World's generator and write it to World's store
+ * (SBR_ERROR_UNSUPPORTED without one), skipping tiles the store already holds (Overwrite = 1:
+ * regenerate and replace them) and tiles resident with unsaved edits (never replaced). Runs on the
+ * calling thread and the world's workers, within the world's budget; the tiles do not become
+ * resident. Tiles outside the world's tile layers are SBR_ERROR_OUT_OF_RANGE (nothing written).
+ * Stops at the first failure (the tiles written before it stay written; OutResult, optional,
+ * counts them). Called from the world's main thread. */
+SBR_API sbr_result SBR_BakeWorldTiles(sbr_world* World, const sbr_lvec3* Tiles, size_t Count, uint32_t Overwrite,
+                                      sbr_world_bake_result* OutResult);
+
+typedef struct sbr_world_store_info
+{
+    char Generator[128];      /* the manifest's fields (text cut to fit, NUL-terminated; Truncated) */
+    char Parameters[1024];
+    char Channels[128];
+    uint32_t Truncated;       /* 1: a text field did not fit */
+    uint32_t TileLog2;
+    double VoxelSize;
+    uint32_t FormatVersion;
+    uint64_t Tiles;           /* tile files */
+    uint64_t TileBytes;       /* their bytes */
+    sbr_lvec3 TileMin, TileMax; /* the tile indices' bounds (inclusive; zero when Tiles = 0) */
+    uint64_t CorruptFiles;    /* tiles set aside as corrupt (*.corrupt-<n>) */
+    uint64_t OtherFiles;      /* anything else (a writer's temporaries, foreign files) */
+    /* With Verify: tile files that fail to load (checksums, structure, another tile size or voxel
+     * size than the manifest's). Verification only reads: nothing is renamed. */
+    uint64_t BadTiles;
+} sbr_world_store_info;
+
+/* Read a store's manifest and count its files; Verify = 1 also loads every tile to check it (on
+ * Threads threads; 0: all hardware threads). SBR_ERROR_IO when Folder is not a store (no folder,
+ * no manifest), SBR_ERROR_CORRUPT for a damaged manifest. Any thread, any time; concurrent bakes
+ * may add tiles meanwhile. */
+SBR_API sbr_result SBR_GetWorldStoreInfo(const char* Folder, uint32_t Verify, uint32_t Threads,
+                                         sbr_world_store_info* OutInfo);
+
 #ifdef __cplusplus
 }
 #endif

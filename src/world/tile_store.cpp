@@ -125,15 +125,6 @@ sbr_result CompareManifests(const char* Fn, const std::string& Folder, const Sto
     return SBR_OK;
 }
 
-// "tile_<x>_<y>_<z>.sbr" exactly as TileFileName writes it.
-bool IsTileFileName(const char* Name)
-{
-    long long X, Y, Z;
-    int End = 0;
-    if (std::sscanf(Name, "tile_%lld_%lld_%lld.sbr%n", &X, &Y, &Z, &End) != 3 || Name[End] != '\0') return false;
-    return TileStore::TileFileName(TileCoord{X, Y, Z}) == Name;
-}
-
 void Subtract(std::atomic<uint64_t>& Counter, uint64_t Bytes)
 {
     uint64_t Old = Counter.load();
@@ -171,11 +162,8 @@ sbr_result TileStore::Open(const std::string& Folder, const StoreManifest& Expec
             if (!Create) return Fail(SBR_ERROR_IO, "%s: %s is not a tile store (it has no %s)", Fn, Folder.c_str(), kManifestName);
             if (sbr_result R = CreateManifestOnce(Fn, Folder, ManPath, EncodeManifest(E))) return R;
         }
-        std::string Text, Why;
-        if (sbr_result R = ReadWhole(Fn, ManPath, &Text)) return R;
         StoreManifest S;
-        if (ParseManifest(Text, &S, &Why) != SBR_OK)
-            return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, ManPath.c_str(), Why.c_str());
+        if (sbr_result R = ReadManifest(Fn, Folder, &S)) return R;
         if (S.FormatVersion > SBR_SCENE_FILE_VERSION)
             return Fail(SBR_ERROR_UNSUPPORTED, "%s: the store %s holds format version %u; this library reads up to %d", Fn,
                         Folder.c_str(), S.FormatVersion, SBR_SCENE_FILE_VERSION);
@@ -187,8 +175,9 @@ sbr_result TileStore::Open(const std::string& Folder, const StoreManifest& Expec
         DIR* D = ::opendir(Folder.c_str());
         if (!D) return Fail(SBR_ERROR_IO, "%s: cannot list %s: %s", Fn, Folder.c_str(), std::strerror(errno));
         uint64_t Bytes = 0;
+        TileCoord Coord;
         while (const dirent* Ent = ::readdir(D))
-            if (IsTileFileName(Ent->d_name) && ::fstatat(::dirfd(D), Ent->d_name, &St, AT_SYMLINK_NOFOLLOW) == 0 &&
+            if (ParseTileFileName(Ent->d_name, &Coord) && ::fstatat(::dirfd(D), Ent->d_name, &St, AT_SYMLINK_NOFOLLOW) == 0 &&
                 S_ISREG(St.st_mode))
                 Bytes += uint64_t(St.st_size);
         ::closedir(D);
@@ -296,22 +285,13 @@ TileReadStatus TileStore::ReadFile(TileCoord Tile, sbr_svo** OutScene, std::stri
         std::string Corrupt;
         if (R == SBR_OK)
         {
-            sbr_scene_info Info{};
-            SBR_GetSceneInfo(Scene, &Info);
-            char B[200] = "";
-            if (Info.MaxDepth != Manifest_.TileLog2)
-                std::snprintf(B, sizeof B, "it holds a scene of depth %u, the store's tiles have depth %u", Info.MaxDepth,
-                              Manifest_.TileLog2);
-            else if (!(Info.VoxelSize == Manifest_.VoxelSize))
-                std::snprintf(B, sizeof B, "it holds a scene of voxel size %.17g, the store's is %.17g", Info.VoxelSize,
-                              Manifest_.VoxelSize);
-            if (!B[0])
+            Corrupt = Misfit(Scene, Manifest_);
+            if (Corrupt.empty())
             {
                 *OutScene = Scene;
                 return TileReadStatus::kLoaded;
             }
             SBR_DestroyScene(Scene);
-            Corrupt = B;
         }
         else if (R == SBR_ERROR_CORRUPT || R == SBR_ERROR_UNSUPPORTED)
             Corrupt = WithoutPrefix(SBR_GetLastError(), "SBR_LoadSceneFromMemory");
@@ -359,12 +339,8 @@ sbr_result TileStore::Write(TileCoord Tile, const sbr_svo* Scene)
             const std::string Msg = SBR_GetLastError();
             return Fail(R, "%s: %s", Name, Msg.c_str());
         }
-        if (Info.MaxDepth != Manifest_.TileLog2)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the scene has depth %u, the store's tiles have depth %u", Name,
-                        Info.MaxDepth, Manifest_.TileLog2);
-        if (!(Info.VoxelSize == Manifest_.VoxelSize))
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the scene has voxel size %.17g, the store's is %.17g", Name,
-                        Info.VoxelSize, Manifest_.VoxelSize);
+        const std::string Why = Misfit(Scene, Manifest_);
+        if (!Why.empty()) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: not written: %s", Name, Why.c_str());
         const std::string Path = TilePath(Tile);
         struct stat St;
         const uint64_t OldBytes = ::stat(Path.c_str(), &St) == 0 && S_ISREG(St.st_mode) ? uint64_t(St.st_size) : 0;
@@ -399,6 +375,47 @@ void TileStore::SetWriteFault(std::function<sbr_result(TileCoord)> Fault)
 std::string TileStore::TileFileName(TileCoord Tile)
 {
     return "tile_" + std::to_string(Tile.X) + "_" + std::to_string(Tile.Y) + "_" + std::to_string(Tile.Z) + ".sbr";
+}
+
+bool TileStore::ParseTileFileName(const char* Name, TileCoord* Out)
+{
+    long long X, Y, Z;
+    int End = 0;
+    if (std::sscanf(Name, "tile_%lld_%lld_%lld.sbr%n", &X, &Y, &Z, &End) != 3 || Name[End] != '\0') return false;
+    const TileCoord T{X, Y, Z};
+    if (TileFileName(T) != Name) return false; // not canonical ("+1", "01", spaces)
+    *Out = T;
+    return true;
+}
+
+sbr_result TileStore::ReadManifest(const char* Fn, const std::string& Folder, StoreManifest* Out)
+{
+    const std::string Path = Folder + "/" + kManifestName;
+    struct stat St;
+    if (::stat(Path.c_str(), &St) != 0)
+    {
+        if (errno == ENOENT)
+            return Fail(SBR_ERROR_IO, "%s: %s is not a tile store (it has no %s)", Fn, Folder.c_str(), kManifestName);
+        return Fail(SBR_ERROR_IO, "%s: cannot read %s: %s", Fn, Path.c_str(), std::strerror(errno));
+    }
+    std::string Text, Why;
+    if (sbr_result R = ReadWhole(Fn, Path, &Text)) return R;
+    if (ParseManifest(Text, Out, &Why) != SBR_OK) return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, Path.c_str(), Why.c_str());
+    return SBR_OK;
+}
+
+std::string TileStore::Misfit(const sbr_svo* Scene, const StoreManifest& M)
+{
+    sbr_scene_info Info{};
+    if (SBR_GetSceneInfo(Scene, &Info) != SBR_OK) return SBR_GetLastError();
+    char B[200] = "";
+    if (Info.MaxDepth != M.TileLog2)
+        std::snprintf(B, sizeof B, "it holds a scene of depth %u, the store's tiles have depth %u", Info.MaxDepth,
+                      M.TileLog2);
+    else if (!(Info.VoxelSize == M.VoxelSize))
+        std::snprintf(B, sizeof B, "it holds a scene of voxel size %.17g, the store's is %.17g", Info.VoxelSize,
+                      M.VoxelSize);
+    return B;
 }
 
 std::string TileStore::TilePath(TileCoord Tile) const { return Folder_ + "/" + TileFileName(Tile); }

@@ -85,6 +85,13 @@ public:
     // The folder's files: the manifest, and a tile's file (relative to the folder).
     static constexpr const char* kManifestName = "manifest.txt";
     static std::string TileFileName(TileCoord Tile);
+    // The tile a file name names (exactly as TileFileName writes it); false for any other name.
+    static bool ParseTileFileName(const char* Name, TileCoord* Out);
+    // Reads and parses Folder's manifest: SBR_ERROR_IO when there is none or it cannot be read,
+    // SBR_ERROR_CORRUPT when it does not parse (the message says why). Fn names the caller.
+    static sbr_result ReadManifest(const char* Fn, const std::string& Folder, StoreManifest* Out);
+    // Why a loaded tile scene does not fit manifest M (another depth or voxel size); "" when it fits.
+    static std::string Misfit(const sbr_svo* Scene, const StoreManifest& M);
     const std::string& Folder() const { return Folder_; }
     const StoreManifest& Manifest() const { return Manifest_; }
 
