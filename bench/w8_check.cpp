@@ -16,7 +16,8 @@
 // the band of heights the formula can reach; in each column it hits either the column's side
 // below the surface or its top face.
 //
-// Usage: w8_check [--dir DIR] [--min-detail F] [--threads N] [--checksum-only] [--write-reference DIR]
+// Usage: w8_check [--dir DIR] [--min-detail F] [--threads N] [--checksum-only] [--write-reference DIR] [--hole-distance D]
+// --hole-distance D replaces 7,680 (for frames of a world with a shorter view distance).
 // --write-reference DIR writes each frame's reference depths as DIR/<frame>.ref (the .depth layout).
 // Exit status: 0 when every frame has 0 holes and detail >= F (default 0.99), 1 otherwise,
 // 2 on bad input (unreadable or malformed files; the message names them).
@@ -38,7 +39,7 @@ namespace {
 
 constexpr double kTau = 2 * 3.14159265358979323846;
 constexpr int64_t kPeriod = 65536;
-constexpr double kHoleDistance = 7680;
+constexpr double kHoleDistance = 7680; // W8's (--hole-distance replaces it)
 constexpr double kMaxDistance = 16384; // the reference march stops here (sky beyond)
 constexpr int kHMax = 96 + 40 + 16 + 6; // h < kHMax everywhere: a ray above it meets nothing
 constexpr int kHMin = 96 - 40 - 16 - 6; // h >= kHMin everywhere: a ray below it is in the ground
@@ -362,7 +363,7 @@ struct Result
     uint64_t Holes = 0, Ground = 0, Close = 0, GroundOff = 0, CloseOff = 0, Silhouette = 0;
 };
 
-Result CheckFrame(const Terrain& Tr, const Frame& F, unsigned Threads, const std::string& RefPath)
+Result CheckFrame(const Terrain& Tr, const Frame& F, unsigned Threads, double HoleDistance, const std::string& RefPath)
 {
     const V3 Fw = Norm({F.Dir[0], F.Dir[1], F.Dir[2]});
     const V3 R = Norm(Cross(Fw, {F.Up[0], F.Up[1], F.Up[2]}));
@@ -433,7 +434,7 @@ Result CheckFrame(const Terrain& Tr, const Frame& F, unsigned Threads, const std
     for (size_t I = 0; I < Ref.size(); ++I)
     {
         const double G = F.Depth[I], H = Ref[I];
-        const bool RefGround = H < kHoleDistance;
+        const bool RefGround = H < HoleDistance;
         Res.Silhouette += Near[I];
         if (std::isinf(G) && RefGround && !Near[I]) ++Res.Holes;
         if (!std::isinf(G) || RefGround)
@@ -475,7 +476,7 @@ uint64_t TerrainChecksum(const Terrain& Tr, uint64_t* Mismatch, uint64_t* Close)
 int main(int Argc, char** Argv)
 {
     std::string Dir, RefDir;
-    double MinDetail = 0.99;
+    double MinDetail = 0.99, HoleDistance = kHoleDistance;
     unsigned Threads = std::max(1u, std::min(16u, std::thread::hardware_concurrency()));
     bool ChecksumOnly = false;
     for (int I = 1; I < Argc; ++I)
@@ -489,11 +490,13 @@ int main(int Argc, char** Argv)
             Threads = unsigned(std::max(1, std::atoi(Argv[++I])));
         else if (A == "--write-reference" && I + 1 < Argc)
             RefDir = Argv[++I];
+        else if (A == "--hole-distance" && I + 1 < Argc)
+            HoleDistance = std::atof(Argv[++I]);
         else if (A == "--checksum-only")
             ChecksumOnly = true;
         else
         {
-            std::fprintf(stderr, "usage: w8_check [--dir DIR] [--min-detail F] [--threads N] [--checksum-only] [--write-reference DIR]\n");
+            std::fprintf(stderr, "usage: w8_check [--dir DIR] [--min-detail F] [--threads N] [--checksum-only] [--write-reference DIR] [--hole-distance D]\n");
             return 2;
         }
     }
@@ -544,7 +547,7 @@ int main(int Argc, char** Argv)
             std::fprintf(stderr, "w8_check: %s\n", Error.c_str());
             return 2;
         }
-        const Result R = CheckFrame(Tr, F, Threads, RefDir.empty() ? std::string() : RefDir + "/" + N + ".ref");
+        const Result R = CheckFrame(Tr, F, Threads, HoleDistance, RefDir.empty() ? std::string() : RefDir + "/" + N + ".ref");
         const double Detail = R.Ground ? double(R.Close) / double(R.Ground) : 1.0;
         const double DetailOff = R.GroundOff ? double(R.CloseOff) / double(R.GroundOff) : 1.0;
         const bool Pass = R.Holes == 0 && Detail >= MinDetail;
