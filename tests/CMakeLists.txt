@@ -18,6 +18,16 @@ sabre_add_test(edit_slow SOURCES edit_slow_test.cpp LABELS slow)
 sabre_add_test(voxels SOURCES voxels_test.cpp LABELS unit)
 sabre_add_test(io SOURCES io_test.cpp LABELS unit)
 sabre_add_test(tile_store SOURCES tile_store_test.cpp LABELS unit)
+# `sabre world` as a real process (default build only; the render's depth frame through w8_check).
+sabre_add_test(world_cli SOURCES world_cli_test.cpp LABELS unit)
+if(SABRE_BUILD_TOOLS)
+  target_compile_definitions(world_cli PRIVATE "SABRE_CLI=\"$<TARGET_FILE:sabre_cli>\"")
+  add_dependencies(world_cli sabre_cli)
+  if(SABRE_BUILD_BENCH)
+    target_compile_definitions(world_cli PRIVATE "SABRE_W8_CHECK=\"$<TARGET_FILE:w8_check>\"")
+    add_dependencies(world_cli w8_check)
+  endif()
+endif()
 # W8's independent checker (bench/w8_check) on synthetic dumps written from the formula. Neither
 # links the library, so there is no _tiny variant.
 if(SABRE_BUILD_BENCH)

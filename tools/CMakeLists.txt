@@ -5,7 +5,7 @@ if(NOT SABRE_CLI11_INCLUDE_DIR)
 endif()
 
 # The `sabre` command line; uses only the public API, through the shared library.
-add_executable(sabre_cli sabre_cli.cpp cli_scene.cpp cli_render.cpp cli_edit.cpp cli_convert.cpp)
+add_executable(sabre_cli sabre_cli.cpp cli_scene.cpp cli_render.cpp cli_edit.cpp cli_convert.cpp cli_world.cpp)
 sabre_target_defaults(sabre_cli)
 target_include_directories(sabre_cli SYSTEM PRIVATE "${SABRE_CLI11_INCLUDE_DIR}")
 target_link_libraries(sabre_cli PRIVATE sabre::sabre)

@@ -177,4 +177,22 @@ int InfoFile(const std::string& Path, const SceneOptions& SO);
 // Statistics of a built-in scene.
 int Info(const SceneOptions& SO);
 
+struct WorldOptions
+{
+    std::string Store, Generator, Region, Out, Camera, DepthDump;
+    std::string Size = "640x360", Shading = "full";
+    uint32_t Jobs = 1, TileLog2 = 0, Layers = 0, Threads = 0, Seed = 1, SceneSize = 0;
+    int32_t Job = -1; // -1: all jobs (this process starts them when Jobs > 1)
+    int64_t MinTileY = 0;
+    uint64_t BudgetMiB = 512;
+    double VoxelSize = 1, FovDeg = 60, ViewDistance = 4096, LodPixels = 1, FullDetailDistance = 0;
+    bool Overwrite = false, Verify = false;
+    CLI::App *BakeCmd = nullptr, *RenderCmd = nullptr, *InfoCmd = nullptr;
+};
+
+// `sabre world bake|render|info` (cli_world.cpp). Argc/Argv: the command line, which bake runs
+// again for each of its jobs.
+CLI::App* AddWorldCommand(CLI::App& App, WorldOptions& O);
+int World(const WorldOptions& O, int Argc, char** Argv);
+
 } // namespace cli

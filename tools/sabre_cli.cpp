@@ -39,6 +39,8 @@ int main(int Argc, char** Argv)
     CLI::App* VoxCmd = AddVoxelizeCommand(App, VO);
     EditOptions EO;
     CLI::App* EditCmd = AddEditCommand(App, EO);
+    WorldOptions WO;
+    CLI::App* WorldCmd = AddWorldCommand(App, WO);
 
     std::vector<std::string> BenchArgs;
     CLI::App* BenchCmd = App.add_subcommand("bench", "Run sabre_bench (bench/WORKLOADS.md) with the given arguments");
@@ -82,6 +84,7 @@ int main(int Argc, char** Argv)
         if (RenderCmd->parsed()) return Render(RenderScene, RO);
         if (VoxCmd->parsed()) return Voxelize(VO);
         if (EditCmd->parsed()) return Edit(EO);
+        if (WorldCmd->parsed()) return World(WO, Argc, Argv);
         if (BenchCmd->parsed())
         {
             // sabre_bench sits next to this executable.
