@@ -12,6 +12,8 @@
 
 #include "test_scenes.h"
 
+#include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -81,6 +83,29 @@ sbr_world_desc StoreDesc(const sbr_world_camera& Cam, const std::string& Store, 
     return D;
 }
 
+// A world on a fresh store at home, its errors collected.
+struct StoreWorld
+{
+    std::string Store;
+    Errors E;
+    sbr_world_desc D;
+    sbr_world* W = nullptr;
+    explicit StoreWorld(const std::string& Name, const sbr_world_camera& Home)
+        : Store(FreshStore(Name)), D(StoreDesc(Home, Store, &E))
+    {
+        EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    }
+    // Destroys the world and opens it again from the store (which must exist now).
+    void Reopen()
+    {
+        SBR_DestroyWorld(W);
+        W = nullptr;
+        D.CreateStore = 0;
+        EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    }
+    ~StoreWorld() { SBR_DestroyWorld(W); }
+};
+
 sbr_world_stats Stats(const sbr_world* W)
 {
     sbr_world_stats S{};
@@ -88,30 +113,36 @@ sbr_world_stats Stats(const sbr_world* W)
     return S;
 }
 
-// Edits across the four tiles meeting at column (64, 64): a surface crater, a red sphere above it,
+// Edits across the four tiles meeting at column (64, 64): a surface crater, a red box above it,
 // single voxels either side of the x border.
 void EditAcrossBorders(sbr_world* W, EditReference& Ref)
 {
     const uint32_t Red = SBR_PackColour(sbrv3{1, 0, 0}), Blue = SBR_PackColour(sbrv3{0, 0, 1});
     sbr_world_brush B{};
-    B.Anchor = sbr_lvec3{64, 115, 64};
+    B.Anchor = sbr_lvec3{64, 112, 64};
     B.Brush.Shape = SBR_BRUSH_SPHERE;
     B.Brush.Op = SBR_BRUSH_REMOVE;
-    B.Brush.Radius = 10;
+    B.Brush.Centre = sbr_dvec3{0.5, 0, -0.25};
+    B.Brush.Radius = 9;
     ASSERT_EQ(SBR_WorldApplyBrush(W, &B, nullptr), SBR_OK) << SBR_GetLastError();
-    Ref.Sphere(64, 115, 64, 10, false, 0);
-    B.Anchor = sbr_lvec3{60, 140, 62};
+    Ref.Sphere(64.5, 112, 63.75, 9, false, 0);
+    // Box [61, 67] x [138, 142] x [61, 67]: the voxels whose centres lie inside.
+    B.Anchor = sbr_lvec3{64, 140, 64};
+    B.Brush.Shape = SBR_BRUSH_BOX;
     B.Brush.Op = SBR_BRUSH_ADD;
-    B.Brush.Centre = sbr_dvec3{4.5, 0, 2};
-    B.Brush.Radius = 6;
+    B.Brush.Centre = sbr_dvec3{0, 0, 0};
+    B.Brush.HalfExtent = sbr_dvec3{3, 2, 3};
     B.Brush.Colour = Red;
     ASSERT_EQ(SBR_WorldApplyBrush(W, &B, nullptr), SBR_OK) << SBR_GetLastError();
-    Ref.Sphere(64.5, 140, 64, 6, true, Red);
+    for (int64_t Z = 61; Z <= 66; ++Z)
+        for (int64_t Y = 138; Y <= 141; ++Y)
+            for (int64_t X = 61; X <= 66; ++X) Ref.Set(X, Y, Z, true, Red);
     sbr_voxel_attr A{Blue, {0, 0, 0}};
-    ASSERT_EQ(SBR_WorldInsertVoxel(W, sbr_lvec3{63, 150, 70}, &A), SBR_OK);
-    ASSERT_EQ(SBR_WorldInsertVoxel(W, sbr_lvec3{64, 150, 70}, &A), SBR_OK);
-    Ref.Set(63, 150, 70, true, Blue);
-    Ref.Set(64, 150, 70, true, Blue);
+    for (int64_t X : {63, 64})
+    {
+        ASSERT_EQ(SBR_WorldInsertVoxel(W, sbr_lvec3{X, 150, 70}, &A), SBR_OK);
+        Ref.Set(X, 150, 70, true, Blue);
+    }
 }
 
 // The tiles those edits touch (x, z in {0, 1}, layers 1 and 2).
@@ -121,213 +152,185 @@ const sbr_lvec3 kEdited[] = {{0, 1, 0}, {1, 1, 0}, {0, 1, 1}, {1, 1, 1}, {0, 2, 
 
 TEST(WorldStore, EditsSurviveEvictionSaveDestroyAndReopening)
 {
-    const std::string Store = FreshStore("edits");
-    Errors E;
     const sbr_world_camera Home = CamAt(64, 150, 64), Far = CamAt(6000, 150, 6000);
-    sbr_world_desc D = StoreDesc(Home, Store, &E);
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    StoreWorld SW("edits", Home);
+    ASSERT_TRUE(SW.W);
     EditReference Ref(40, 100, 40, 56); // x, z in [40, 96), y in [100, 156)
-    EditAcrossBorders(W, Ref);
-    EXPECT_EQ(Ref.Mismatches(W), 0u);
-    EXPECT_GE(Stats(W).DirtyTiles, 4u);
-    for (const sbr_lvec3& T : kEdited) EXPECT_FALSE(std::filesystem::exists(TilePath(Store, T)));
+    EditAcrossBorders(SW.W, Ref);
+    EXPECT_EQ(Ref.Mismatches(SW.W), 0u);
+    EXPECT_GE(Stats(SW.W).DirtyTiles, 4u);
+    for (const sbr_lvec3& T : kEdited) EXPECT_FALSE(std::filesystem::exists(TilePath(SW.Store, T)));
 
-    // Flying away evicts the edited tiles: each is written first.
-    ASSERT_EQ(SBR_SettleWorld(W, &Far), SBR_OK) << SBR_GetLastError();
-    sbr_world_stats S = Stats(W);
+    // Flying away evicts the edited tiles: each is written first, and none stays resident.
+    ASSERT_EQ(SBR_SettleWorld(SW.W, &Far), SBR_OK) << SBR_GetLastError();
+    sbr_world_stats S = Stats(SW.W);
     EXPECT_EQ(S.DirtyTiles, 0u);
     EXPECT_GT(S.TilesEvicted, 0u);
     EXPECT_GT(S.StoreBytes, 0u);
     size_t Written = 0;
-    for (const sbr_lvec3& T : kEdited) Written += std::filesystem::exists(TilePath(Store, T));
+    for (const sbr_lvec3& T : kEdited) Written += std::filesystem::exists(TilePath(SW.Store, T));
     EXPECT_GE(Written, 4u);
-    for (size_t I = 0; I < std::size(kEdited); ++I) // not resident any more
-        for (const sbr_world_tile& T : [&] {
-                 size_t N = 0;
-                 SBR_GetWorldTiles(W, nullptr, 0, &N);
-                 std::vector<sbr_world_tile> V(N);
-                 SBR_GetWorldTiles(W, V.data(), N, &N);
-                 return V;
-             }())
-            EXPECT_FALSE(T.Tile.X == kEdited[I].X && T.Tile.Y == kEdited[I].Y && T.Tile.Z == kEdited[I].Z);
+    size_t N = 0;
+    ASSERT_EQ(SBR_GetWorldTiles(SW.W, nullptr, 0, &N), SBR_OK);
+    std::vector<sbr_world_tile> Resident(N);
+    ASSERT_EQ(SBR_GetWorldTiles(SW.W, Resident.data(), N, &N), SBR_OK);
+    for (const sbr_world_tile& T : Resident)
+        for (const sbr_lvec3& K : kEdited) EXPECT_FALSE(T.Tile.X == K.X && T.Tile.Y == K.Y && T.Tile.Z == K.Z);
 
     // Back home: the edited tiles come from the store.
-    const uint64_t LoadedBefore = S.TilesLoaded;
-    ASSERT_EQ(SBR_SettleWorld(W, &Home), SBR_OK);
-    EXPECT_EQ(Ref.Mismatches(W), 0u);
-    EXPECT_GT(Stats(W).TilesLoaded, LoadedBefore);
+    ASSERT_EQ(SBR_SettleWorld(SW.W, &Home), SBR_OK);
+    EXPECT_EQ(Ref.Mismatches(SW.W), 0u);
+    EXPECT_GT(Stats(SW.W).TilesLoaded, S.TilesLoaded);
 
-    // One more edit, saved explicitly; and another left for SBR_DestroyWorld to write.
+    // One more edit, saved explicitly; and more left for SBR_DestroyWorld to write.
     const uint32_t Green = SBR_PackColour(sbrv3{0, 1, 0});
     sbr_voxel_attr A{Green, {0, 0, 0}};
-    ASSERT_EQ(SBR_WorldInsertVoxel(W, sbr_lvec3{70, 145, 60}, &A), SBR_OK);
+    ASSERT_EQ(SBR_WorldInsertVoxel(SW.W, sbr_lvec3{70, 145, 60}, &A), SBR_OK);
     Ref.Set(70, 145, 60, true, Green);
-    ASSERT_EQ(SBR_SaveWorld(W), SBR_OK) << SBR_GetLastError();
-    EXPECT_EQ(Stats(W).DirtyTiles, 0u);
-    ASSERT_EQ(SBR_WorldDeleteVoxel(W, sbr_lvec3{70, 145, 60}), SBR_OK);
+    ASSERT_EQ(SBR_SaveWorld(SW.W), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Stats(SW.W).DirtyTiles, 0u);
+    ASSERT_EQ(SBR_WorldDeleteVoxel(SW.W, sbr_lvec3{70, 145, 60}), SBR_OK);
     Ref.Set(70, 145, 60, false, 0);
-    ASSERT_EQ(SBR_WorldInsertVoxel(W, sbr_lvec3{50, 146, 50}, &A), SBR_OK);
+    ASSERT_EQ(SBR_WorldInsertVoxel(SW.W, sbr_lvec3{50, 146, 50}, &A), SBR_OK);
     Ref.Set(50, 146, 50, true, Green);
-    EXPECT_GT(Stats(W).DirtyTiles, 0u);
-    SBR_DestroyWorld(W);
-    EXPECT_TRUE(E.Codes.empty());
-
-    // Reopened from the store (it must exist now: CreateStore 0).
-    D.CreateStore = 0;
-    W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
-    EXPECT_EQ(Ref.Mismatches(W), 0u);
-    EXPECT_GT(Stats(W).TilesLoaded, 0u);
-    SBR_DestroyWorld(W);
-    EXPECT_TRUE(E.Codes.empty());
+    EXPECT_GT(Stats(SW.W).DirtyTiles, 0u);
+    SW.Reopen();
+    ASSERT_TRUE(SW.W);
+    EXPECT_EQ(Ref.Mismatches(SW.W), 0u);
+    EXPECT_GT(Stats(SW.W).TilesLoaded, 0u);
+    EXPECT_TRUE(SW.E.Codes.empty());
 }
 
 TEST(WorldStore, FailedWritesKeepEditedTilesResidentAndLoseNothing)
 {
-    const std::string Store = FreshStore("failed_writes");
-    Errors E;
     const sbr_world_camera Home = CamAt(64, 150, 64), Far = CamAt(6000, 150, 6000);
-    sbr_world_desc D = StoreDesc(Home, Store, &E);
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    StoreWorld SW("failed_writes", Home);
+    ASSERT_TRUE(SW.W);
     std::atomic<uint64_t> Faults{0};
-    W->Store->SetWriteFault([&](sbr::TileCoord) {
+    SW.W->Store->SetWriteFault([&](sbr::TileCoord) {
         ++Faults;
         return SBR_ERROR_IO;
     });
-    EditReference Ref(40, 100, 40, 56); // x, z in [40, 96), y in [100, 156)
-    EditAcrossBorders(W, Ref);
-    const uint64_t Dirty = Stats(W).DirtyTiles;
+    EditReference Ref(40, 100, 40, 56);
+    EditAcrossBorders(SW.W, Ref);
+    const uint64_t Dirty = Stats(SW.W).DirtyTiles;
     ASSERT_GE(Dirty, 4u);
 
     // Away and back: nothing could be written, so the edited tiles stayed, dirty, and were reported.
-    ASSERT_EQ(SBR_SettleWorld(W, &Far), SBR_OK) << SBR_GetLastError();
-    sbr_world_stats S = Stats(W);
+    ASSERT_EQ(SBR_SettleWorld(SW.W, &Far), SBR_OK) << SBR_GetLastError();
+    sbr_world_stats S = Stats(SW.W);
     EXPECT_EQ(S.DirtyTiles, Dirty);
     EXPECT_GT(S.StoreErrors, 0u);
     EXPECT_GT(Faults.load(), 0u);
-    EXPECT_GT(E.Count(SBR_ERROR_IO), 0u);
+    EXPECT_GT(SW.E.Count(SBR_ERROR_IO), 0u);
     EXPECT_LE(S.ResidentBytesMax, S.BudgetBytes);
-    for (const sbr_lvec3& T : kEdited) EXPECT_FALSE(std::filesystem::exists(TilePath(Store, T)));
-    EXPECT_EQ(Ref.Mismatches(W), 0u); // the edits are there, far away
-    EXPECT_EQ(SBR_SaveWorld(W), SBR_ERROR_IO);
-    EXPECT_EQ(Stats(W).DirtyTiles, Dirty);
-    ASSERT_EQ(SBR_SettleWorld(W, &Home), SBR_OK);
-    EXPECT_EQ(Ref.Mismatches(W), 0u);
+    for (const sbr_lvec3& T : kEdited) EXPECT_FALSE(std::filesystem::exists(TilePath(SW.Store, T)));
+    EXPECT_EQ(Ref.Mismatches(SW.W), 0u); // the edits are there, far away
+    EXPECT_EQ(SBR_SaveWorld(SW.W), SBR_ERROR_IO);
+    EXPECT_EQ(Stats(SW.W).DirtyTiles, Dirty);
+    ASSERT_EQ(SBR_SettleWorld(SW.W, &Home), SBR_OK);
+    EXPECT_EQ(Ref.Mismatches(SW.W), 0u);
 
     // Writes work again: saving writes every edited tile; reopened, the edits are all there.
-    W->Store->SetWriteFault(nullptr);
-    ASSERT_EQ(SBR_SaveWorld(W), SBR_OK) << SBR_GetLastError();
-    EXPECT_EQ(Stats(W).DirtyTiles, 0u);
-    SBR_DestroyWorld(W);
-    D.CreateStore = 0;
-    W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
-    EXPECT_EQ(Ref.Mismatches(W), 0u);
-    SBR_DestroyWorld(W);
+    SW.W->Store->SetWriteFault(nullptr);
+    ASSERT_EQ(SBR_SaveWorld(SW.W), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Stats(SW.W).DirtyTiles, 0u);
+    SW.Reopen();
+    ASSERT_TRUE(SW.W);
+    EXPECT_EQ(Ref.Mismatches(SW.W), 0u);
 }
 
 TEST(WorldStore, CorruptStoredTileIsReportedSetAsideAndShownFromTheGenerator)
 {
-    const std::string Store = FreshStore("corrupt");
-    Errors E;
     const sbr_world_camera Home = CamAt(64, 150, 64);
-    sbr_world_desc D = StoreDesc(Home, Store, &E);
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    StoreWorld SW("corrupt", Home);
+    ASSERT_TRUE(SW.W);
     // Bake the tiles around home (through the public call), then damage one of them.
     std::vector<sbr_lvec3> Tiles;
     for (int64_t Z = -1; Z <= 2; ++Z)
         for (int64_t X = -1; X <= 2; ++X)
             for (int64_t Y = 0; Y < 3; ++Y) Tiles.push_back(sbr_lvec3{X, Y, Z});
     sbr_world_bake_result B{};
-    ASSERT_EQ(SBR_BakeWorldTiles(W, Tiles.data(), Tiles.size(), 0, &B), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_BakeWorldTiles(SW.W, Tiles.data(), Tiles.size(), 0, &B), SBR_OK) << SBR_GetLastError();
     EXPECT_EQ(B.Written, Tiles.size());
     EXPECT_EQ(B.Skipped, 0u);
     EXPECT_GT(B.Voxels, 0u);
-    ASSERT_EQ(SBR_BakeWorldTiles(W, Tiles.data(), Tiles.size(), 0, &B), SBR_OK);
+    ASSERT_EQ(SBR_BakeWorldTiles(SW.W, Tiles.data(), Tiles.size(), 0, &B), SBR_OK);
     EXPECT_EQ(B.Written, 0u);
     EXPECT_EQ(B.Skipped, Tiles.size());
-    SBR_DestroyWorld(W);
 
     const sbr_lvec3 Victim{1, 1, 0};
-    const std::string Path = TilePath(Store, Victim);
+    const std::string Path = TilePath(SW.Store, Victim);
     std::vector<uint8_t> Damaged = Bytes(Path);
     ASSERT_GT(Damaged.size(), 1000u);
     Damaged[Damaged.size() / 3] ^= 0x08;
-    std::ofstream(Path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(Damaged.data()), std::streamsize(Damaged.size()));
+    std::ofstream(Path, std::ios::binary | std::ios::trunc)
+        .write(reinterpret_cast<const char*>(Damaged.data()), std::streamsize(Damaged.size()));
 
-    W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
-    ASSERT_EQ(SBR_SettleWorld(W, &Home), SBR_OK);
+    SW.Reopen();
+    ASSERT_TRUE(SW.W);
+    ASSERT_EQ(SBR_SettleWorld(SW.W, &Home), SBR_OK);
     // Shown from the generator: every voxel of the tile is the terrain.
     EditReference Ref(Victim.X * kSide, Victim.Y * kSide, Victim.Z * kSide, kSide);
-    EXPECT_EQ(Ref.Mismatches(W), 0u);
-    const sbr_world_stats S = Stats(W);
+    EXPECT_EQ(Ref.Mismatches(SW.W), 0u);
+    const sbr_world_stats S = Stats(SW.W);
     EXPECT_EQ(S.CorruptTiles, 1u);
     EXPECT_GT(S.TilesLoaded, 0u);
-    ASSERT_EQ(E.Count(SBR_ERROR_CORRUPT), 1u);
-    for (size_t I = 0; I < E.Codes.size(); ++I)
-        if (E.Codes[I] == SBR_ERROR_CORRUPT)
+    ASSERT_EQ(SW.E.Count(SBR_ERROR_CORRUPT), 1u);
+    for (size_t I = 0; I < SW.E.Codes.size(); ++I)
+        if (SW.E.Codes[I] == SBR_ERROR_CORRUPT)
         {
-            EXPECT_EQ(E.Tiles[I].X, Victim.X);
-            EXPECT_EQ(E.Tiles[I].Y, Victim.Y);
-            EXPECT_EQ(E.Tiles[I].Z, Victim.Z);
+            EXPECT_EQ(SW.E.Tiles[I].X, Victim.X);
+            EXPECT_EQ(SW.E.Tiles[I].Y, Victim.Y);
+            EXPECT_EQ(SW.E.Tiles[I].Z, Victim.Z);
         }
     EXPECT_FALSE(std::filesystem::exists(Path));
     EXPECT_EQ(Bytes(Path + ".corrupt-1"), Damaged); // set aside whole, never overwritten
-    SBR_DestroyWorld(W);
+    SBR_DestroyWorld(SW.W);
+    SW.W = nullptr;
     EXPECT_EQ(Bytes(Path + ".corrupt-1"), Damaged);
 }
 
 TEST(WorldStore, MismatchedStoresAreRefusedAndBakesNeverReplaceEdits)
 {
-    const std::string Store = FreshStore("mismatch");
-    Errors E;
     const sbr_world_camera Home = CamAt(64, 150, 64);
-    sbr_world_desc D = StoreDesc(Home, Store, &E);
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
-
+    StoreWorld SW("mismatch", Home);
+    ASSERT_TRUE(SW.W);
     // Baking: bad arguments, and an edited tile is skipped even with Overwrite.
     sbr_lvec3 Out{0, 3, 0};
-    EXPECT_EQ(SBR_BakeWorldTiles(W, &Out, 1, 0, nullptr), SBR_ERROR_OUT_OF_RANGE);
-    EXPECT_EQ(SBR_BakeWorldTiles(W, nullptr, 1, 0, nullptr), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(SBR_BakeWorldTiles(SW.W, &Out, 1, 0, nullptr), SBR_ERROR_OUT_OF_RANGE);
+    EXPECT_EQ(SBR_BakeWorldTiles(SW.W, nullptr, 1, 0, nullptr), SBR_ERROR_NULL_POINTER);
     EXPECT_EQ(SBR_BakeWorldTiles(nullptr, &Out, 1, 0, nullptr), SBR_ERROR_NULL_POINTER);
-    EditReference Ref(40, 100, 40, 56); // x, z in [40, 96), y in [100, 156)
-    EditAcrossBorders(W, Ref);
+    EditReference Ref(40, 100, 40, 56);
+    EditAcrossBorders(SW.W, Ref);
     sbr_world_bake_result B{};
-    ASSERT_EQ(SBR_BakeWorldTiles(W, kEdited, std::size(kEdited), 1, &B), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_BakeWorldTiles(SW.W, kEdited, std::size(kEdited), 1, &B), SBR_OK) << SBR_GetLastError();
     EXPECT_EQ(B.Written + B.Skipped, std::size(kEdited));
     EXPECT_GE(B.Skipped, 4u);
-    ASSERT_EQ(SBR_SaveWorld(W), SBR_OK);
-    SBR_DestroyWorld(W);
-    D.CreateStore = 0;
-    W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
-    EXPECT_EQ(Ref.Mismatches(W), 0u);
-    SBR_DestroyWorld(W);
+    ASSERT_EQ(SBR_SaveWorld(SW.W), SBR_OK);
+    SW.Reopen();
+    ASSERT_TRUE(SW.W);
+    EXPECT_EQ(Ref.Mismatches(SW.W), 0u);
 
-    // Another tile size, another generator, no store at all.
-    sbr_world_desc O = D;
+    // Another tile size, another generator, a missing store.
+    sbr_world* W = nullptr;
+    sbr_world_desc O = SW.D;
     O.TileLog2 = kT + 1;
-    W = nullptr;
     EXPECT_EQ(SBR_CreateWorld(&O, &W), SBR_ERROR_INVALID_ARGUMENT);
     EXPECT_EQ(W, nullptr);
     EXPECT_NE(std::string(SBR_GetLastError()).find("tile_log2"), std::string::npos) << SBR_GetLastError();
     sbr_terrain_params P{};
-    O = D;
+    O = SW.D;
     O.Generator = SBR_TerrainWorldGenerator(&P);
     EXPECT_EQ(SBR_CreateWorld(&O, &W), SBR_ERROR_INVALID_ARGUMENT);
     EXPECT_NE(std::string(SBR_GetLastError()).find("generator"), std::string::npos) << SBR_GetLastError();
-    const std::string Absent = Store + "_absent";
-    O = D;
+    const std::string Absent = SW.Store + "_absent";
+    O = SW.D;
     O.StoreFolder = Absent.c_str();
     EXPECT_EQ(SBR_CreateWorld(&O, &W), SBR_ERROR_IO);
     EXPECT_FALSE(std::filesystem::exists(Absent));
     // Without a store there is nothing to bake into.
-    O = D;
+    O = SW.D;
     O.StoreFolder = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&O, &W), SBR_OK);
     EXPECT_EQ(SBR_BakeWorldTiles(W, kEdited, 1, 0, nullptr), SBR_ERROR_UNSUPPORTED);
