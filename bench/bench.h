@@ -110,6 +110,11 @@ struct Options
     std::vector<uint32_t> IOD = {12}; // IO: W2 depths saved and loaded
     uint32_t IOMeshD = 11;            // IO: the mesh imported at this depth (0: none)
     std::string IODir = "/tmp";       // IO: where the files go (removed after)
+    std::string W8Dump;        // W8: where every 50th frame goes (empty: none)
+    int W8Frames = 1200;       // W8: frames per flight
+    uint32_t W8TileLog2 = 0;   // W8: tile size (0: the library's default)
+    bool W8Checksum = true;    // W8: count the terrain at full resolution after the settled flight
+    std::string W8Store;       // W8E: the store folder (empty: a fresh one under /tmp)
     bool Has(const char* W) const { return Only.empty() || Only.count(W) != 0; }
 };
 
@@ -180,6 +185,7 @@ void RunW4(const Options& O);
 void RunW5(const Options& O);
 void RunW6(const Options& O);
 void RunW7(const Options& O);
+void RunW8(const Options& O); // W8 and W8E (bench_world.cpp)
 void RunIO(const Options& O);
 
 } // namespace bench

@@ -55,6 +55,7 @@ void Usage(FILE* F)
                  "                   [--w6-cameras far,close]\n"
                  "                   [--io-d LIST] [--io-mesh-d D] [--io-dir DIR]\n"
                  "                   [--w6-nobeam] [--w6-egl auto|surfaceless|device]\n"
+                 "                   [--w8-dump DIR] [--w8-frames N] [--w8-tile-log2 T] [--w8-no-checksum] [--w8-store DIR]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
                  "  --only       workloads to run (W1..W7, IO; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
@@ -69,7 +70,9 @@ void Usage(FILE* F)
                  "  --w6-*       W6 (GPU frames): depths (10,12), warm-up (10) and timed (30) frames, a per-line\n"
                  "               budget that cuts the frame counts (120 s), shading modes, image sizes and cameras;\n"
                  "               --w6-nobeam traces every ray from the eye (no beam pre-pass); --w6-egl picks the\n"
-                 "               headless EGL platform (auto: surfaceless, then device; device: a GPU's EGL device)\n");
+                 "               headless EGL platform (auto: surfaceless, then device; device: a GPU's EGL device)\n"
+                 "  --w8-*       W8 (streamed world): dump every 50th frame of runs 1 and 2 to DIR (for w8_check),\n"
+                 "               frames per flight (1200), the tile size, no terrain checksum, W8E's store folder\n");
 }
 
 Options ParseArgs(int Argc, char** Argv)
@@ -89,7 +92,7 @@ Options ParseArgs(int Argc, char** Argv)
             {
                 for (char& C : W) C = char(std::toupper(static_cast<unsigned char>(C)));
                 if (W == "IO") { O.Only.insert(W); continue; }
-                if (W.size() < 2 || W[0] != 'W' || W[1] < '1' || W[1] > '7') throw BenchError("unknown workload '" + W + "'");
+                if (W.size() < 2 || W[0] != 'W' || W[1] < '1' || W[1] > '8') throw BenchError("unknown workload '" + W + "'");
                 O.Only.insert(W.substr(0, 2));
             }
         }
@@ -121,6 +124,11 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--io-d") O.IOD = ParseUInts(Next(), "--io-d");
         else if (S == "--io-mesh-d") O.IOMeshD = uint32_t(std::atoi(Next().c_str()));
         else if (S == "--io-dir") O.IODir = Next();
+        else if (S == "--w8-dump") O.W8Dump = Next();
+        else if (S == "--w8-frames") O.W8Frames = std::max(1, std::atoi(Next().c_str()));
+        else if (S == "--w8-tile-log2") O.W8TileLog2 = uint32_t(std::atoi(Next().c_str()));
+        else if (S == "--w8-no-checksum") O.W8Checksum = false;
+        else if (S == "--w8-store") O.W8Store = Next();
         else
         {
             Usage(stderr);
@@ -212,6 +220,7 @@ int main(int Argc, char** Argv)
         if (O.Has("W5")) RunW5(O);
         if (O.Has("W6")) RunW6(O);
         if (O.Has("W7")) RunW7(O);
+        if (O.Has("W8")) RunW8(O);
         if (O.Has("IO")) RunIO(O);
         JsonLine().Add("workload", "done").Add("total_s", MsSince(TStart) / 1000.0).Add("max_rss_mib", MaxRssMiB()).Print();
         return 0;

@@ -20,38 +20,6 @@ using namespace world_test;
 
 namespace {
 
-constexpr uint32_t kT = 6;             // tiles of 64 voxels
-constexpr int64_t kSide = int64_t(1) << kT;
-
-sbr_world_desc SmallDesc(const sbr_world_camera& Cam)
-{
-    sbr_world_desc D{};
-    D.TileLog2 = kT;
-    D.TileLayers = 3; // y in [0, 192): the terrain's heights lie in [34, 159)
-    D.Generator = SBR_W8TerrainGenerator();
-    D.Workers = 2;
-    D.BudgetBytes = uint64_t(256) << 20;
-    D.ViewDistance = 160;
-    D.Lod.FullDetailDistance = 48;
-    D.Camera = Cam;
-    return D;
-}
-
-sbr_world_camera CamAt(int64_t X, int64_t Y, int64_t Z)
-{
-    return Camera(sbr_lvec3{X, Y, Z}, sbr_dvec3{0.25, 0.5, 0.75}, sbr_dvec3{1, -0.35, 0.2}, 96, 64);
-}
-
-std::vector<sbr_world_tile> Tiles(const sbr_world* W)
-{
-    size_t N = 0;
-    EXPECT_EQ(SBR_GetWorldTiles(W, nullptr, 0, &N), SBR_OK);
-    std::vector<sbr_world_tile> T(N);
-    EXPECT_EQ(SBR_GetWorldTiles(W, T.data(), T.size(), &N), SBR_OK);
-    T.resize(N);
-    return T;
-}
-
 // Tiles whose nearest point lies within D voxels of the eye.
 std::vector<sbr_lvec3> TilesWithin(const sbr_world_camera& C, double D, int64_t Layers)
 {
@@ -244,71 +212,6 @@ TEST(World, BadDescriptionsAreRefused)
     EXPECT_EQ(W, nullptr);
     EXPECT_EQ(SBR_UpdateWorld(nullptr, &C), SBR_ERROR_NULL_POINTER);
 }
-
-namespace {
-
-// The dense reference of the edit test: the terrain plus the edits, over a box of voxels.
-struct EditReference
-{
-    int64_t X0, Y0, Z0, N;
-    std::vector<uint8_t> Occ;
-    std::vector<uint32_t> Col;
-    EditReference(int64_t X, int64_t Y, int64_t Z, int64_t Size) : X0(X), Y0(Y), Z0(Z), N(Size)
-    {
-        Occ.resize(size_t(N * N * N));
-        Col.resize(Occ.size());
-        for (int64_t K = 0; K < N; ++K)
-            for (int64_t I = 0; I < N; ++I)
-            {
-                const int64_t H = Height(X0 + I, Z0 + K);
-                for (int64_t J = 0; J < N; ++J)
-                {
-                    const int64_t Y = Y0 + J;
-                    const size_t A = At(I, J, K);
-                    Occ[A] = Y >= 0 && Y < H;
-                    Col[A] = Occ[A] ? BandColour(Y) : 0;
-                }
-            }
-    }
-    size_t At(int64_t I, int64_t J, int64_t K) const { return size_t((K * N + J) * N + I); }
-    void Sphere(double CX, double CY, double CZ, double R, bool Add, uint32_t Colour)
-    {
-        for (int64_t K = 0; K < N; ++K)
-            for (int64_t J = 0; J < N; ++J)
-                for (int64_t I = 0; I < N; ++I)
-                {
-                    const double DX = double(X0 + I) + 0.5 - CX, DY = double(Y0 + J) + 0.5 - CY, DZ = double(Z0 + K) + 0.5 - CZ;
-                    if (DX * DX + DY * DY + DZ * DZ > R * R) continue;
-                    Occ[At(I, J, K)] = Add;
-                    Col[At(I, J, K)] = Add ? Colour : 0;
-                }
-    }
-    void Set(int64_t X, int64_t Y, int64_t Z, bool Add, uint32_t Colour)
-    {
-        Occ[At(X - X0, Y - Y0, Z - Z0)] = Add;
-        Col[At(X - X0, Y - Y0, Z - Z0)] = Add ? Colour : 0;
-    }
-    // Voxels of the box where the world disagrees.
-    uint64_t Mismatches(sbr_world* W) const
-    {
-        std::vector<sbr_lvec3> V;
-        for (int64_t K = 0; K < N; ++K)
-            for (int64_t J = 0; J < N; ++J)
-                for (int64_t I = 0; I < N; ++I) V.push_back(sbr_lvec3{X0 + I, Y0 + J, Z0 + K});
-        std::vector<uint8_t> O(V.size());
-        std::vector<uint32_t> C(V.size());
-        sbr_voxel_query_arrays Q{};
-        Q.Occupied = O.data();
-        Q.Colours = C.data();
-        EXPECT_EQ(SBR_WorldQueryVoxels(W, V.data(), V.size(), &Q, nullptr, nullptr), SBR_OK) << SBR_GetLastError();
-        uint64_t Bad = 0;
-        for (size_t I = 0; I < V.size(); ++I)
-            if (O[I] != Occ[I] || (Occ[I] && C[I] != Col[I])) ++Bad;
-        return Bad;
-    }
-};
-
-} // namespace
 
 TEST(World, EditsAcrossTileBordersMatchADenseReferenceBeforeAndAfterEviction)
 {

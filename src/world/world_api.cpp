@@ -139,7 +139,7 @@ SBR_API sbr_result SBR_CreateWorld(const sbr_world_desc* Desc, sbr_world** OutWo
         if (Desc->StoreFolder)
         {
             if (sbr_result R = TileStore::Open(Desc->StoreFolder, ManifestOf(*W), Desc->CreateStore != 0, &W->Store))
-                return R;
+                return Fail(R, "SBR_CreateWorld: %s", SBR_GetLastError());
         }
         StartWorkers(*W);
         sbr_world* Raw = W.release();

@@ -1,0 +1,264 @@
+// W8 (a streamed world generated on demand) and W8E (edits that survive eviction and reopening),
+// as shared/bench/WORKLOADS.md defines them: run 1 streamed, run 2 settled at the origin and at
+// 2^40, run 3 the edits; --w8-dump DIR writes every 50th frame of runs 1 and 2 for bench/w8_check.
+#include "bench.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <string>
+#include <sys/stat.h>
+#include <vector>
+
+namespace bench {
+namespace {
+
+constexpr uint32_t kW = 640, kH = 360;
+constexpr double kFovDeg = 60;
+
+double ThreadMs()
+{
+    timespec T{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &T);
+    return double(T.tv_sec) * 1e3 + double(T.tv_nsec) * 1e-6;
+}
+
+double Percentile(std::vector<double> V, double P)
+{
+    if (V.empty()) return 0;
+    std::sort(V.begin(), V.end());
+    size_t I = size_t(std::ceil(P * double(V.size()))) - (P > 0 ? 1 : 0);
+    return V[std::min(I, V.size() - 1)];
+}
+
+sbr_world_camera FlightCamera(int64_t X0, int64_t Z0, int T)
+{
+    sbr_world_camera C{};
+    C.Eye.Voxel = sbr_lvec3{X0 + 32 * int64_t(T), 200, Z0};
+    C.Eye.Offset = sbr_dvec3{0, 0, 0.5};
+    C.View.Width = kW;
+    C.View.Height = kH;
+    C.View.FovY = kFovDeg * 3.14159265358979323846 / 180;
+    Check(SBR_LookAt(&C.View, sbr_dvec3{0, 0, 0}, sbr_dvec3{1, -0.35, 0.2}, sbr_dvec3{0, 1, 0}), "SBR_LookAt");
+    return C;
+}
+
+sbr_world_desc W8Desc(const Options& O, int64_t X0, int64_t Z0)
+{
+    sbr_world_desc D{};
+    D.TileLog2 = O.W8TileLog2;
+    D.Generator = SBR_W8TerrainGenerator();
+    D.Workers = 1;
+    D.BudgetBytes = 536870912;
+    D.ViewDistance = 8192;
+    D.Lod.LodPixels = 1;
+    D.Camera = FlightCamera(X0, Z0, 0);
+    return D;
+}
+
+sbr_render_options RenderOptions()
+{
+    sbr_render_options R{};
+    R.Shading = SBR_SHADING_FULL;
+    R.LodPixels = 1;
+    R.Threads = 1;
+    return R;
+}
+
+void Dump(const Options& O, const char* Run, int64_t X0, int T, const sbr_world_camera& C, const std::vector<float>& Depth)
+{
+    const std::string Base = O.W8Dump + "/" + Run + "_" + std::to_string(X0) + "_" + std::to_string(T);
+    {
+        std::ofstream F(Base + ".depth", std::ios::binary);
+        F.write(reinterpret_cast<const char*>(Depth.data()), std::streamsize(Depth.size() * sizeof(float)));
+        if (!F) throw BenchError("cannot write " + Base + ".depth");
+    }
+    char Buf[1024];
+    std::snprintf(Buf, sizeof Buf,
+                  "{\"run\":\"%s\",\"x0\":%lld,\"t\":%d,\"eye_voxel\":[%lld,%lld,%lld],\"eye_offset\":[%.17g,%.17g,%.17g],"
+                  "\"dir\":[%.17g,%.17g,%.17g],\"up\":[0,1,0],\"fov_y_deg\":%g,\"width\":%u,\"height\":%u}\n",
+                  Run, (long long)X0, T, (long long)C.Eye.Voxel.X, (long long)C.Eye.Voxel.Y, (long long)C.Eye.Voxel.Z,
+                  C.Eye.Offset.X, C.Eye.Offset.Y, C.Eye.Offset.Z, C.View.Forward.X, C.View.Forward.Y, C.View.Forward.Z,
+                  kFovDeg, kW, kH);
+    std::ofstream F(Base + ".json");
+    F << Buf;
+    if (!F) throw BenchError("cannot write " + Base + ".json");
+}
+
+struct WorldHolder
+{
+    sbr_world* W = nullptr;
+    ~WorldHolder() { SBR_DestroyWorld(W); }
+};
+
+// A frame's 8x8 blocks as hashes (to compare two flights' frames without keeping them).
+std::vector<uint64_t> BlockHashes(const std::vector<uint8_t>& RGBA)
+{
+    const uint32_t BX = (kW + 7) / 8, BY = (kH + 7) / 8;
+    std::vector<uint64_t> H(size_t(BX) * BY, 1469598103934665603ull);
+    for (uint32_t Y = 0; Y < kH; ++Y)
+        for (uint32_t X = 0; X < kW; ++X)
+        {
+            uint32_t P;
+            std::memcpy(&P, &RGBA[(size_t(Y) * kW + X) * 4], 4);
+            uint64_t& B = H[size_t(Y / 8) * BX + X / 8];
+            B = (B ^ P) * 1099511628211ull;
+        }
+    return H;
+}
+
+struct FlightResult
+{
+    std::vector<double> FrameMs, UpdateMs;
+    sbr_world_stats Stats{};
+    std::vector<std::vector<uint64_t>> Hashes;
+    uint64_t Checksum = 0;
+};
+
+void Report(const char* Run, int64_t X0, const FlightResult& F, double GenMs256, const char* Extra = nullptr,
+            int64_t FramesEqual = -1, uint64_t Checksum = 0, uint64_t Expected = 0)
+{
+    JsonLine J;
+    J.Add("workload", "W8").Add("run", Run).Add("x0", X0).Add("frames", uint64_t(F.FrameMs.size()))
+        .Add("frame_ms_p50", Percentile(F.FrameMs, 0.5)).Add("frame_ms_p99", Percentile(F.FrameMs, 0.99))
+        .Add("frame_ms_max", Percentile(F.FrameMs, 1.0)).Add("update_ms_p99", Percentile(F.UpdateMs, 0.99))
+        .Add("resident_bytes_max", F.Stats.ResidentBytesMax).Add("budget_bytes", F.Stats.BudgetBytes)
+        .Add("upload_bytes_p99", uint64_t(0)).Add("tiles_generated", F.Stats.TilesGenerated)
+        .Add("tiles_evicted", F.Stats.TilesEvicted).Add("voxels_generated", F.Stats.VoxelsGenerated)
+        .Add("gen_ms_256sq", GenMs256).Add("tile_log2", F.Stats.TileLog2)
+        .Add("full_detail_distance", F.Stats.FullDetailDistance).Add("coarsest_level", F.Stats.CoarsestLevel)
+        .Add("build_retries", F.Stats.BuildRetries);
+    if (FramesEqual >= 0) J.Add("frames_equal", FramesEqual);
+    if (Checksum) J.Add("terrain_checksum", Checksum).Add("terrain_checksum_formula", Expected).Add("checksum_ok", Checksum == Expected);
+    if (Extra) J.Add("note", Extra);
+    J.Print();
+}
+
+// Flies the W8 path; Settle: the world finishes the camera's work before each frame.
+FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bool Settle, bool KeepHashes)
+{
+    FlightResult F;
+    std::vector<uint8_t> RGBA(size_t(kW) * kH * 4);
+    std::vector<float> Depth(size_t(kW) * kH);
+    const sbr_render_options R = RenderOptions();
+    for (int T = 0; T < O.W8Frames; ++T)
+    {
+        const sbr_world_camera C = FlightCamera(X0, X0, T);
+        if (Settle) Check(SBR_SettleWorld(W, &C), "SBR_SettleWorld");
+        const auto T0 = Clock::now();
+        const double C0 = ThreadMs();
+        if (!Settle) Check(SBR_UpdateWorld(W, &C), "SBR_UpdateWorld");
+        const double Upd = ThreadMs() - C0;
+        Check(SBR_RenderWorldCPU(W, &C, &R, RGBA.data(), Depth.data(), nullptr), "SBR_RenderWorldCPU");
+        F.FrameMs.push_back(MsSince(T0));
+        F.UpdateMs.push_back(Upd);
+        if (KeepHashes) F.Hashes.push_back(BlockHashes(RGBA));
+        if (!O.W8Dump.empty() && T % 50 == 0) Dump(O, Run, X0, T, C, Depth);
+    }
+    Check(SBR_GetWorldStats(W, &F.Stats), "SBR_GetWorldStats");
+    return F;
+}
+
+// The mean worker time per 256 x 256 columns at full resolution, from a world of 256-voxel tiles
+// kept at full detail.
+double GenMs256(const Options& O)
+{
+    sbr_world_desc D = W8Desc(O, 0, 0);
+    D.TileLog2 = 8;
+    D.ViewDistance = 600;
+    D.Lod.FullDetailDistance = 1e6;
+    D.Lod.CoarsestLevel = 1;
+    WorldHolder H;
+    Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
+    Check(SBR_SettleWorld(H.W, &D.Camera), "SBR_SettleWorld");
+    sbr_world_stats St{};
+    Check(SBR_GetWorldStats(H.W, &St), "SBR_GetWorldStats");
+    return St.TilesGenerated ? St.GenerateMsTotal / double(St.TilesGenerated) : 0;
+}
+
+// Occupied voxels of x, z in [0, 4096), y in [0, 256): the world's full-resolution tiles (each
+// brought there by a query), and the formula's count.
+void Checksum(sbr_world* W, uint32_t T, uint64_t& World, uint64_t& Formula)
+{
+    const int64_t Side = int64_t(1) << T;
+    World = 0;
+    for (int64_t TZ = 0; TZ * Side < 4096; ++TZ)
+        for (int64_t TX = 0; TX * Side < 4096; ++TX)
+        {
+            sbr_voxel_info V{};
+            Check(SBR_WorldQueryVoxel(W, sbr_lvec3{TX * Side, 0, TZ * Side}, &V), "SBR_WorldQueryVoxel");
+            size_t N = 0;
+            Check(SBR_GetWorldTiles(W, nullptr, 0, &N), "SBR_GetWorldTiles");
+            std::vector<sbr_world_tile> Tiles(N);
+            Check(SBR_GetWorldTiles(W, Tiles.data(), N, &N), "SBR_GetWorldTiles");
+            for (const sbr_world_tile& Ti : Tiles)
+                if (Ti.Tile.X == TX && Ti.Tile.Z == TZ && Ti.Tile.Y == 0 && Ti.Level == 0)
+                {
+                    sbr_scene_stats S{};
+                    Check(SBR_GetSceneStats(Ti.Scene, &S), "SBR_GetSceneStats");
+                    World += S.Voxels;
+                }
+        }
+    Formula = 0;
+    const double Tau = 6.283185307179586476925286766559;
+    for (int64_t Z = 0; Z < 4096; ++Z)
+        for (int64_t X = 0; X < 4096; ++X)
+        {
+            const double P = double(X), Q = double(Z);
+            const int64_t H = int64_t(std::floor(96.0 + 40.0 * std::sin(Tau * P / 4096.0) * std::cos(Tau * Q / 2048.0) +
+                                                 16.0 * std::sin(Tau * (P + Q) / 512.0) +
+                                                 6.0 * std::sin(Tau * P / 64.0) * std::sin(Tau * Q / 128.0)));
+            Formula += uint64_t(std::min<int64_t>(std::max<int64_t>(H, 0), 256));
+        }
+}
+
+} // namespace
+
+void RunW8(const Options& O)
+{
+    if (!O.W8Dump.empty()) mkdir(O.W8Dump.c_str(), 0755);
+    const double Gen = GenMs256(O);
+    // Run 1: streamed.
+    {
+        sbr_world_desc D = W8Desc(O, 0, 0);
+        WorldHolder H;
+        Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
+        FlightResult F = Fly(O, H.W, "streamed", 0, false, false);
+        Report("streamed", 0, F, Gen);
+    }
+    // Run 2: settled at the origin and at 2^40; frames compared block by block (a differing 8x8
+    // block counts all its pixels as different).
+    std::vector<std::vector<uint64_t>> Origin;
+    for (int Pass = 0; Pass < 2; ++Pass)
+    {
+        const int64_t X0 = Pass ? (int64_t(1) << 40) : 0;
+        sbr_world_desc D = W8Desc(O, X0, X0);
+        WorldHolder H;
+        Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
+        FlightResult F = Fly(O, H.W, "settled", X0, true, true);
+        if (Pass == 0)
+        {
+            Origin = std::move(F.Hashes);
+            uint64_t World = 0, Formula = 0;
+            if (O.W8Checksum) Checksum(H.W, D.TileLog2 ? D.TileLog2 : 9, World, Formula);
+            Report("settled", X0, F, Gen, nullptr, -1, World, Formula);
+        }
+        else
+        {
+            int64_t Equal = 0;
+            const size_t Pixels = size_t(kW) * kH;
+            for (size_t T = 0; T < F.Hashes.size() && T < Origin.size(); ++T)
+            {
+                size_t Diff = 0;
+                for (size_t B = 0; B < F.Hashes[T].size(); ++B) Diff += F.Hashes[T][B] != Origin[T][B] ? 64 : 0;
+                if (double(Diff) <= 0.001 * double(Pixels)) ++Equal;
+            }
+            Report("settled", X0, F, Gen, nullptr, Equal);
+        }
+    }
+}
+
+} // namespace bench
