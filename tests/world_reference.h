@@ -1,7 +1,7 @@
 // Independent references for the world tests: the streamed-world terrain evaluated from its
 // definition in sabre.h (not from the library's code), an octree walk that lists every occupied
 // octant with its record down to a depth (to compare a coarse level with its full tile), and
-// small world descriptions, and the dense reference of edits over a box of the terrain.
+// small world descriptions.
 #pragma once
 
 #include "sabre/sabre.h"
@@ -89,7 +89,53 @@ inline Octants OctantsOf(const sbr_svo& S, uint32_t MaxDepth)
     return O;
 }
 
-// The dense reference of the edit test: the terrain plus the edits, over a box of voxels.
+// A camera at Eye looking along Dir (need not be normalised), W x H, 60 degrees.
+inline sbr_world_camera Camera(sbr_lvec3 Eye, sbr_dvec3 Offset, sbr_dvec3 Dir, uint32_t W, uint32_t H)
+{
+    sbr_world_camera C{};
+    C.Eye.Voxel = Eye;
+    C.Eye.Offset = Offset;
+    C.View.Width = W;
+    C.View.Height = H;
+    C.View.FovY = 3.14159265358979323846 / 3;
+    SBR_LookAt(&C.View, sbr_dvec3{0, 0, 0}, Dir, sbr_dvec3{0, 1, 0});
+    return C;
+}
+
+// Small worlds of 64-voxel tiles over three layers (y in [0, 192)).
+constexpr uint32_t kT = 6;             // tiles of 64 voxels
+constexpr int64_t kSide = int64_t(1) << kT;
+
+inline sbr_world_desc SmallDesc(const sbr_world_camera& Cam)
+{
+    sbr_world_desc D{};
+    D.TileLog2 = kT;
+    D.TileLayers = 3; // y in [0, 192): the terrain's heights lie in [34, 159)
+    D.Generator = SBR_W8TerrainGenerator();
+    D.Workers = 2;
+    D.BudgetBytes = uint64_t(256) << 20;
+    D.ViewDistance = 160;
+    D.Lod.FullDetailDistance = 48;
+    D.Camera = Cam;
+    return D;
+}
+
+inline sbr_world_camera CamAt(int64_t X, int64_t Y, int64_t Z)
+{
+    return Camera(sbr_lvec3{X, Y, Z}, sbr_dvec3{0.25, 0.5, 0.75}, sbr_dvec3{1, -0.35, 0.2}, 96, 64);
+}
+
+inline std::vector<sbr_world_tile> Tiles(const sbr_world* W)
+{
+    size_t N = 0;
+    SBR_GetWorldTiles(W, nullptr, 0, &N);
+    std::vector<sbr_world_tile> T(N);
+    SBR_GetWorldTiles(W, T.data(), T.size(), &N);
+    T.resize(N);
+    return T;
+}
+
+// The dense reference of the edit tests: the terrain plus the edits, over a cube of voxels.
 struct EditReference
 {
     int64_t X0, Y0, Z0, N;
@@ -130,7 +176,7 @@ struct EditReference
         Occ[At(X - X0, Y - Y0, Z - Z0)] = Add;
         Col[At(X - X0, Y - Y0, Z - Z0)] = Add ? Colour : 0;
     }
-    // Voxels of the box where the world disagrees (UINT64_MAX when the query fails).
+    // Voxels of the box where the world disagrees (all ones when the query fails).
     uint64_t Mismatches(sbr_world* W) const
     {
         std::vector<sbr_lvec3> V;
@@ -142,7 +188,7 @@ struct EditReference
         sbr_voxel_query_arrays Q{};
         Q.Occupied = O.data();
         Q.Colours = C.data();
-        if (SBR_WorldQueryVoxels(W, V.data(), V.size(), &Q, nullptr, nullptr) != SBR_OK) return UINT64_MAX;
+        if (SBR_WorldQueryVoxels(W, V.data(), V.size(), &Q, nullptr, nullptr) != SBR_OK) return ~uint64_t(0);
         uint64_t Bad = 0;
         for (size_t I = 0; I < V.size(); ++I)
             if (O[I] != Occ[I] || (Occ[I] && C[I] != Col[I])) ++Bad;
@@ -150,17 +196,5 @@ struct EditReference
     }
 };
 
-// A camera at Eye looking along Dir (need not be normalised), W x H, 60 degrees.
-inline sbr_world_camera Camera(sbr_lvec3 Eye, sbr_dvec3 Offset, sbr_dvec3 Dir, uint32_t W, uint32_t H)
-{
-    sbr_world_camera C{};
-    C.Eye.Voxel = Eye;
-    C.Eye.Offset = Offset;
-    C.View.Width = W;
-    C.View.Height = H;
-    C.View.FovY = 3.14159265358979323846 / 3;
-    SBR_LookAt(&C.View, sbr_dvec3{0, 0, 0}, Dir, sbr_dvec3{0, 1, 0});
-    return C;
-}
 
 } // namespace world_test

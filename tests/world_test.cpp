@@ -20,38 +20,6 @@ using namespace world_test;
 
 namespace {
 
-constexpr uint32_t kT = 6;             // tiles of 64 voxels
-constexpr int64_t kSide = int64_t(1) << kT;
-
-sbr_world_desc SmallDesc(const sbr_world_camera& Cam)
-{
-    sbr_world_desc D{};
-    D.TileLog2 = kT;
-    D.TileLayers = 3; // y in [0, 192): the terrain's heights lie in [34, 159)
-    D.Generator = SBR_W8TerrainGenerator();
-    D.Workers = 2;
-    D.BudgetBytes = uint64_t(256) << 20;
-    D.ViewDistance = 160;
-    D.Lod.FullDetailDistance = 48;
-    D.Camera = Cam;
-    return D;
-}
-
-sbr_world_camera CamAt(int64_t X, int64_t Y, int64_t Z)
-{
-    return Camera(sbr_lvec3{X, Y, Z}, sbr_dvec3{0.25, 0.5, 0.75}, sbr_dvec3{1, -0.35, 0.2}, 96, 64);
-}
-
-std::vector<sbr_world_tile> Tiles(const sbr_world* W)
-{
-    size_t N = 0;
-    EXPECT_EQ(SBR_GetWorldTiles(W, nullptr, 0, &N), SBR_OK);
-    std::vector<sbr_world_tile> T(N);
-    EXPECT_EQ(SBR_GetWorldTiles(W, T.data(), T.size(), &N), SBR_OK);
-    T.resize(N);
-    return T;
-}
-
 // Tiles whose nearest point lies within D voxels of the eye.
 std::vector<sbr_lvec3> TilesWithin(const sbr_world_camera& C, double D, int64_t Layers)
 {
@@ -244,11 +212,6 @@ TEST(World, BadDescriptionsAreRefused)
     EXPECT_EQ(W, nullptr);
     EXPECT_EQ(SBR_UpdateWorld(nullptr, &C), SBR_ERROR_NULL_POINTER);
 }
-
-namespace {
-
-
-} // namespace
 
 TEST(World, EditsAcrossTileBordersMatchADenseReferenceBeforeAndAfterEviction)
 {

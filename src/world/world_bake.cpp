@@ -106,6 +106,7 @@ extern "C" SBR_API sbr_result SBR_BakeWorldTiles(sbr_world* World, const sbr_lve
         sbr::ParallelFor(Todo.size(), Threads, [&](size_t I, uint32_t) { sbr::world::BakeOne(*World, Todo[I], true, B); });
         for (const sbr::TileCoord& T : std::vector<sbr::TileCoord>(B.Retry)) sbr::world::BakeOne(*World, T, false, B);
         if (OutResult) *OutResult = B.Result;
+        sbr::world::RefreshStats(*World);
         if (B.Code != SBR_OK) return sbr::Fail(B.Code, "%s: %s", Fn, sbr::WithoutPrefix(B.Message.c_str(), Fn));
         return SBR_OK;
     });
