@@ -11,6 +11,7 @@
 #include <fstream>
 #include <string>
 #include <sys/stat.h>
+#include <unistd.h>
 #include <vector>
 
 namespace bench {
@@ -215,6 +216,128 @@ void Checksum(sbr_world* W, uint32_t T, uint64_t& World, uint64_t& Formula)
         }
 }
 
+// W8E's edits: a removed sphere (radius 12) where the centre pixel's ray meets the ground, and a
+// red sphere (radius 6) 40 voxels above it.
+struct SphereEdit
+{
+    double C[3];
+    double R;
+    bool Add;
+};
+
+// What the edits leave at voxel (X, Y, Z): the formula's ground, then every edit in order.
+bool Expected(const std::vector<SphereEdit>& E, int64_t X, int64_t Y, int64_t Z, uint32_t& Colour)
+{
+    const double Tau = 6.283185307179586476925286766559;
+    const double P = double(((X % 65536) + 65536) % 65536), Q = double(((Z % 65536) + 65536) % 65536);
+    const int64_t H = int64_t(std::floor(96.0 + 40.0 * std::sin(Tau * P / 4096.0) * std::cos(Tau * Q / 2048.0) +
+                                         16.0 * std::sin(Tau * (P + Q) / 512.0) +
+                                         6.0 * std::sin(Tau * P / 64.0) * std::sin(Tau * Q / 128.0)));
+    bool Occ = Y >= 0 && Y < H;
+    Colour = Y < 70 ? SBR_PackColour(sbrv3{0.76f, 0.70f, 0.50f})
+                    : Y < 120 ? SBR_PackColour(sbrv3{0.30f, 0.55f, 0.25f}) : SBR_PackColour(sbrv3{0.50f, 0.48f, 0.45f});
+    for (const SphereEdit& S : E)
+    {
+        const double DX = double(X) + 0.5 - S.C[0], DY = double(Y) + 0.5 - S.C[1], DZ = double(Z) + 0.5 - S.C[2];
+        if (DX * DX + DY * DY + DZ * DZ > S.R * S.R) continue;
+        Occ = S.Add;
+        if (S.Add) Colour = SBR_PackColour(sbrv3{1, 0, 0});
+    }
+    return Occ;
+}
+
+// Edits (pairs of spheres) whose bounding boxes hold exactly what the edits should have left.
+uint64_t IntactEdits(sbr_world* W, const std::vector<SphereEdit>& E)
+{
+    uint64_t Intact = 0;
+    for (size_t I = 0; I + 1 < E.size(); I += 2)
+    {
+        bool Ok = true;
+        for (size_t K = I; K < I + 2 && Ok; ++K)
+        {
+            const SphereEdit& S = E[K];
+            std::vector<sbr_lvec3> V;
+            for (int64_t Z = int64_t(std::floor(S.C[2] - S.R)) - 1; Z <= int64_t(std::ceil(S.C[2] + S.R)); ++Z)
+                for (int64_t Y = int64_t(std::floor(S.C[1] - S.R)) - 1; Y <= int64_t(std::ceil(S.C[1] + S.R)); ++Y)
+                    for (int64_t X = int64_t(std::floor(S.C[0] - S.R)) - 1; X <= int64_t(std::ceil(S.C[0] + S.R)); ++X)
+                        if (Y >= 0 && Y < 512) V.push_back(sbr_lvec3{X, Y, Z});
+            std::vector<uint8_t> Occ(V.size());
+            std::vector<uint32_t> Col(V.size());
+            sbr_voxel_query_arrays Q{};
+            Q.Occupied = Occ.data();
+            Q.Colours = Col.data();
+            Check(SBR_WorldQueryVoxels(W, V.data(), V.size(), &Q, nullptr, nullptr), "SBR_WorldQueryVoxels");
+            for (size_t J = 0; J < V.size() && Ok; ++J)
+            {
+                uint32_t C = 0;
+                const bool X = Expected(E, V[J].X, V[J].Y, V[J].Z, C);
+                Ok = bool(Occ[J]) == X && (!X || Col[J] == C);
+            }
+        }
+        Intact += Ok ? 1 : 0;
+    }
+    return Intact;
+}
+
+void RunW8E(const Options& O)
+{
+    const std::string Store = O.W8Store.empty() ? "/tmp/sabre_w8e_store_" + std::to_string(getpid()) : O.W8Store;
+    const std::string Clear = "rm -rf '" + Store + "'";
+    if (std::system(Clear.c_str()) != 0) throw BenchError("cannot clear " + Store);
+    sbr_world_desc D = W8Desc(O, 0, 0);
+    D.StoreFolder = Store.c_str();
+    D.CreateStore = 1;
+    std::vector<SphereEdit> E;
+    uint64_t AfterEviction = 0, AfterReopen = 0, StoreBytes = 0;
+    {
+        WorldHolder H;
+        Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
+        for (int T = 0; T < O.W8Frames; ++T)
+        {
+            const sbr_world_camera C = FlightCamera(0, 0, T);
+            Check(SBR_UpdateWorld(H.W, &C), "SBR_UpdateWorld");
+            if (T == 0 || T % 100 != 0 || T > 1100) continue;
+            sbr_world_ray R{};
+            R.Origin = C.Eye;
+            R.Dir = C.View.Forward;
+            sbr_world_hit Hit{};
+            Check(SBR_WorldCastRay(H.W, &R, &Hit), "SBR_WorldCastRay");
+            if (!Hit.Hit) continue;
+            const double P[3] = {double(Hit.Voxel.X) + 0.5, double(Hit.Voxel.Y) + 0.5, double(Hit.Voxel.Z) + 0.5};
+            for (int K = 0; K < 2; ++K)
+            {
+                sbr_world_brush B{};
+                B.Anchor = Hit.Voxel;
+                B.Brush.Shape = SBR_BRUSH_SPHERE;
+                B.Brush.Op = K ? SBR_BRUSH_ADD : SBR_BRUSH_REMOVE;
+                B.Brush.Centre = sbr_dvec3{0.5, K ? 40.5 : 0.5, 0.5};
+                B.Brush.Radius = K ? 6 : 12;
+                B.Brush.Colour = SBR_PackColour(sbrv3{1, 0, 0});
+                Check(SBR_WorldApplyBrush(H.W, &B, nullptr), "SBR_WorldApplyBrush");
+                E.push_back(SphereEdit{{P[0], P[1] + (K ? 40 : 0), P[2]}, B.Brush.Radius, K != 0});
+            }
+        }
+        const sbr_world_camera Back = FlightCamera(0, 0, 0);
+        Check(SBR_SettleWorld(H.W, &Back), "SBR_SettleWorld");
+        AfterEviction = IntactEdits(H.W, E);
+        sbr_world_stats St{};
+        Check(SBR_GetWorldStats(H.W, &St), "SBR_GetWorldStats");
+    }
+    {
+        D.CreateStore = 0;
+        WorldHolder H;
+        Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld (reopen)");
+        AfterReopen = IntactEdits(H.W, E);
+        sbr_world_stats St{};
+        Check(SBR_GetWorldStats(H.W, &St), "SBR_GetWorldStats");
+        StoreBytes = St.StoreBytes;
+    }
+    JsonLine().Add("workload", "W8E").Add("run", "edits").Add("x0", int64_t(0)).Add("frames", int64_t(O.W8Frames))
+        .Add("edits", uint64_t(E.size() / 2)).Add("edits_intact_after_eviction", AfterEviction)
+        .Add("edits_intact_after_reopen", AfterReopen).Add("store_bytes", StoreBytes).Print();
+    if (O.W8Store.empty() && std::system(Clear.c_str()) != 0) throw BenchError("cannot remove " + Store);
+}
+
 } // namespace
 
 void RunW8(const Options& O)
@@ -259,6 +382,7 @@ void RunW8(const Options& O)
             Report("settled", X0, F, Gen, nullptr, Equal);
         }
     }
+    RunW8E(O);
 }
 
 } // namespace bench

@@ -1189,7 +1189,8 @@ typedef struct sbr_world_desc
 typedef struct sbr_world sbr_world;
 
 /* Create a world and build, on the calling thread and the workers, the coarsest level of every
- * tile within the view distance of Desc->Camera before returning. That takes the generation time
+ * tile within the view distance of Desc->Camera (and a prefetch margin of max(one tile, an eighth
+ * of the view distance) past it) before returning. That takes the generation time
  * of those tiles at full resolution (coarse levels are cut from it), in proportion to the area of
  * the view disc, pi ViewDistance^2 columns, spread over the workers and the calling thread. Fails with SBR_ERROR_OUT_OF_MEMORY, naming the bytes needed
  * and the budget, when even that ring does not fit the budget; SBR_ERROR_INVALID_ARGUMENT for a

@@ -349,15 +349,15 @@ void Queue(sbr_world& W, const Scan& S)
     W.WorkReady.notify_all();
 }
 
-// Every tile within the view distance resident at least at the coarsest level, before returning.
-sbr_result EnsureRing(sbr_world& W, const Scan& S, const char* Function)
+// Every tile within Reach resident at least at the coarsest level, before returning.
+sbr_result EnsureRing(sbr_world& W, const Scan& S, double Reach, const char* Function)
 {
     for (;;)
     {
         TakeResults(W, 0);
         std::vector<TileState*> Missing;
         for (TileState* T : S.InRange)
-            if (!T->Scene && T->Distance <= W.Desc.ViewDistance) Missing.push_back(T);
+            if (!T->Scene && T->Distance <= Reach) Missing.push_back(T);
         if (Missing.empty()) return SBR_OK;
         TileState* Here = nullptr;
         for (TileState* T : Missing)
@@ -561,6 +561,21 @@ sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, con
     sbr_world_camera Cam = Camera;
     if (!Normalise(Cam.Eye)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the camera's eye offset is not finite", Function);
     TakeResults(W, Deadline);
+    // Creation and a jump farther than the view distance build the ring out to the prefetch
+    // margin, so that the frames after it find the tiles they move towards already there.
+    bool Jump = !W.HaveCamera;
+    if (W.HaveCamera)
+    {
+        const LocalPos A = Localise(W.Camera.Eye, W.T), B = Localise(Cam.Eye, W.T);
+        double D2 = 0;
+        const int64_t DT[3] = {B.Tile.X - A.Tile.X, B.Tile.Y - A.Tile.Y, B.Tile.Z - A.Tile.Z};
+        for (int K = 0; K < 3; ++K)
+        {
+            const double D = double(DT[K]) * double(W.Side) + (B.L[K] - A.L[K]);
+            D2 += D * D;
+        }
+        Jump = !(std::sqrt(D2) <= W.Desc.ViewDistance);
+    }
     Scan S = Survey(W, Cam);
     W.Camera = Cam;
     W.HaveCamera = true;
@@ -568,7 +583,7 @@ sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, con
     Queue(W, S);
     // Tiles within the view distance that are absent (a camera jump, creation, or a camera that
     // outran the prefetch margin) are built now: a frame never shows a hole.
-    if (sbr_result R = EnsureRing(W, S, Function)) return R;
+    if (sbr_result R = EnsureRing(W, S, W.Desc.ViewDistance + (Jump ? W.Prefetch : 0), Function)) return R;
     if (Settle)
     {
         for (;;)
@@ -577,7 +592,7 @@ sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, con
             S = Survey(W, Cam);
             Evict(W, S, 0);
             Queue(W, S);
-            if (sbr_result R = EnsureRing(W, S, Function)) return R;
+            if (sbr_result R = EnsureRing(W, S, W.Desc.ViewDistance, Function)) return R;
             Job J{};
             if (Steal(W, J, [](const Job&) { return true; }))
             {

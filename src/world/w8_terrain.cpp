@@ -35,15 +35,13 @@ inline int64_t DirectHeight(int64_t X, int64_t Z)
     return HeightOf(SinA(P), CosB(Q), SinE(P + Q), SinC(P), SinD(Q));
 }
 
-// The normalised gradient normal (-dh/dx, 1, -dh/dz) of the continuous field at column (P, Q).
-sbrv3 GradientNormal(int64_t P, int64_t Q)
+// The normalised gradient normal (-dh/dx, 1, -dh/dz) of the continuous field at a column, from
+// the sines and cosines of its terms: A = 2 pi p/4096, B = 2 pi q/2048, E = 2 pi (p+q)/512,
+// C = 2 pi p/64, D = 2 pi q/128.
+sbrv3 GradientNormal(double SA, double CA, double SB, double CB, double CE, double SC, double CC, double SD, double CD)
 {
-    const double A = kTau * double(P) / 4096.0, B = kTau * double(Q) / 2048.0, E = kTau * double(P + Q) / 512.0;
-    const double C = kTau * double(P) / 64.0, D = kTau * double(Q) / 128.0;
-    const double Dx = 40.0 * (kTau / 4096.0) * std::cos(A) * std::cos(B) + 16.0 * (kTau / 512.0) * std::cos(E) +
-                      6.0 * (kTau / 64.0) * std::cos(C) * std::sin(D);
-    const double Dz = -40.0 * (kTau / 2048.0) * std::sin(A) * std::sin(B) + 16.0 * (kTau / 512.0) * std::cos(E) +
-                      6.0 * (kTau / 128.0) * std::sin(C) * std::cos(D);
+    const double Dx = 40.0 * (kTau / 4096.0) * CA * CB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 64.0) * CC * SD;
+    const double Dz = -40.0 * (kTau / 2048.0) * SA * SB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 128.0) * SC * CD;
     const double L = std::sqrt(Dx * Dx + 1.0 + Dz * Dz);
     return sbrv3{float(-Dx / L), float(1.0 / L), float(-Dz / L)};
 }
@@ -59,6 +57,7 @@ struct TileField
     int32_t N, Levels;
     int32_t* MaxH;   // pyramid: level l has (N >> l)^2 entries, level 0 first
     int32_t* MinE;
+    float* Normal;   // per column: the exposed voxels' normal (x, y, z)
     size_t* LevelAt; // offset of level l
     size_t Bytes;    // of the one allocation holding everything
     void* Block;
@@ -90,7 +89,7 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
     for (int32_t L = 0; L < Levels; ++L) Pyramid += size_t(N >> L) * size_t(N >> L);
     const size_t A = size_t(N) + 2;
     const size_t Bytes = sizeof(TileField) + sizeof(size_t) * size_t(Levels) + 2 * sizeof(int32_t) * Pyramid +
-                         sizeof(int32_t) * A * A + 16;
+                         3 * sizeof(float) * size_t(N) * size_t(N) + sizeof(int32_t) * A * A + 16;
     void* Mem = Alloc->Alloc ? Alloc->Alloc(Bytes, alignof(std::max_align_t), Alloc->UserData) : std::malloc(Bytes);
     if (!Mem) return nullptr;
     auto* F = new (Mem) TileField{};
@@ -107,6 +106,8 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
     Cur += sizeof(int32_t) * Pyramid;
     F->MinE = reinterpret_cast<int32_t*>(Cur);
     Cur += sizeof(int32_t) * Pyramid;
+    F->Normal = reinterpret_cast<float*>(Cur);
+    Cur += 3 * sizeof(float) * size_t(N) * size_t(N);
     int32_t* Apron = reinterpret_cast<int32_t*>(Cur); // (N + 2)^2 heights, column (-1, -1) first
 
     // Per-axis terms for the interior columns (the same expressions as DirectHeight), and the
@@ -123,6 +124,29 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
     }
     if (Contiguous)
         for (int32_t K = 0; K < 2 * N - 1; ++K) TE[K] = SinE(P0 + Q0 + K);
+    // The gradient's terms per axis (and by p + q), then the normal per column.
+    {
+        std::vector<double> CA(N), CC(N), SB(N), CD(N), CE(2 * size_t(N));
+        for (int32_t I = 0; I < N; ++I)
+        {
+            CA[I] = std::cos(kTau * double(Wrap(P0 + I)) / 4096.0);
+            CC[I] = std::cos(kTau * double(Wrap(P0 + I)) / 64.0);
+            SB[I] = std::sin(kTau * double(Wrap(Q0 + I)) / 2048.0);
+            CD[I] = std::cos(kTau * double(Wrap(Q0 + I)) / 128.0);
+        }
+        if (Contiguous)
+            for (int32_t K = 0; K < 2 * N - 1; ++K) CE[K] = std::cos(kTau * double(P0 + Q0 + K) / 512.0);
+        for (int32_t J = 0; J < N; ++J)
+            for (int32_t I = 0; I < N; ++I)
+            {
+                const double Ce = Contiguous ? CE[I + J] : std::cos(kTau * double(Wrap(P0 + I) + Wrap(Q0 + J)) / 512.0);
+                const sbrv3 V = GradientNormal(TA[I], CA[I], SB[J], TB[J], Ce, TC[I], CC[I], TD[J], CD[J]);
+                float* Out = F->Normal + 3 * (size_t(J) * N + I);
+                Out[0] = V.X;
+                Out[1] = V.Y;
+                Out[2] = V.Z;
+            }
+    }
     for (int32_t J = -1; J <= N; ++J)
         for (int32_t I = -1; I <= N; ++I)
         {
@@ -233,7 +257,8 @@ sbrv3 Normal(sbr_world_box B, const void* U)
     if (!F || B.Size != 1) return sbrv3{0, 1, 0}; // coarse leaves hold enclosed voxels only
     const int32_t I = int32_t(B.Min.X - F->X0), J = int32_t(B.Min.Z - F->Z0);
     if (B.Min.Y < F->E(I, J)) return sbrv3{0, 1, 0};
-    return GradientNormal(Wrap(B.Min.X), Wrap(B.Min.Z));
+    const float* N = F->Normal + 3 * (size_t(J) * F->N + I);
+    return sbrv3{N[0], N[1], N[2]};
 }
 
 } // namespace

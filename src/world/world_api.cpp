@@ -92,7 +92,7 @@ sbr_result Resolve(const sbr_world_desc& In, sbr_world& W)
     W.Side = Side;
     W.FullDistance = Full;
     W.Coarsest = Coarsest;
-    W.Prefetch = double(Side);
+    W.Prefetch = std::max(double(Side), D.ViewDistance / 8);
     W.UpdateBudgetMs = D.UpdateBudgetMs;
     W.HasColour = D.Generator.Colour != nullptr;
     W.HasNormal = D.Generator.Normal != nullptr;
