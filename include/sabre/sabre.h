@@ -1307,9 +1307,9 @@ SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxel
                                         sbr_batch_result* OutResult);
 
 /* Render the resident world on the CPU (as SBR_RenderImageCPU: the same pixel rays, shading modes,
- * level of detail and options), traversing the tile grid, then each tile's octree, in
- * camera-relative coordinates. Depths are world distances from the eye. OutDepth and OutStats
- * are optional. */
+ * level of detail and options, except Shadows, which worlds ignore for now), traversing the tile
+ * grid, then each tile's octree, in camera-relative coordinates, up to the view distance. Depths
+ * are world distances from the eye. OutDepth and OutStats are optional. */
 SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_camera* Camera,
                                       const sbr_render_options* Options, uint8_t* OutRGBA, float* OutDepth,
                                       sbr_render_stats* OutStats);

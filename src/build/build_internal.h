@@ -108,38 +108,7 @@ struct Emitter
                 NodeOut<Attrs>& Out, LeafFn&& LeafAttr) const
     {
         Out.Masks = (Leaf & 0xFFu) | (Occ << 8);
-        Out.Child = 0;
-        if (NK)
-        {
-            if (St.Bias + St.Masks.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc(); // 32-bit node indices
-            Out.Child = uint32_t(St.Bias + St.Masks.Size);
-            uint32_t WithChildren = 0;
-            for (uint32_t K = 0; K < NK; ++K)
-            {
-                St.Masks.PushBack(uint16_t(Kids[K].Masks));
-                if (NonLeafMask(Kids[K].Masks))
-                {
-                    St.Children.PushBack(Kids[K].Child);
-                    ++WithChildren;
-                }
-            }
-            St.ArraySizes.PushBack(uint8_t(NK | WithChildren << 4));
-            if constexpr (Attrs)
-            {
-                uint32_t Records = 0;
-                for (uint32_t K = 0; K < NK; ++K) Records += PopCount(Kids[K].Masks >> 8);
-                St.ArrayRecords.PushBack(uint8_t(Records));
-                for (uint32_t K = 0; K < NK; ++K)
-                {
-                    uint32_t Cnt = PopCount(Kids[K].Masks >> 8);
-                    for (uint32_t R = 0; R < Cnt; ++R)
-                    {
-                        if (HasColour) St.Attrs.PushBack(Kids[K].Col[R]);
-                        if (HasNormal) St.Attrs.PushBack(Kids[K].Nrm[R]);
-                    }
-                }
-            }
-        }
+        Out.Child = NK ? PushSiblings<Attrs>(St, Kids, NK) : 0;
         if constexpr (Attrs)
         {
             Aggregate Total = Aggregate::Zero();
@@ -172,6 +141,42 @@ struct Emitter
             (void)KidOct;
             (void)LeafAttr;
         }
+    }
+
+    // Appends the sibling array of the NK stored children Kids (their masks, child indices and
+    // records) to St and returns the index of its first node.
+    template <bool Attrs>
+    uint32_t PushSiblings(Stream& St, const NodeOut<Attrs>* Kids, uint32_t NK) const
+    {
+        if (St.Bias + St.Masks.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc(); // 32-bit node indices
+        const uint32_t First = uint32_t(St.Bias + St.Masks.Size);
+        uint32_t WithChildren = 0;
+        for (uint32_t K = 0; K < NK; ++K)
+        {
+            St.Masks.PushBack(uint16_t(Kids[K].Masks));
+            if (NonLeafMask(Kids[K].Masks))
+            {
+                St.Children.PushBack(Kids[K].Child);
+                ++WithChildren;
+            }
+        }
+        St.ArraySizes.PushBack(uint8_t(NK | WithChildren << 4));
+        if constexpr (Attrs)
+        {
+            uint32_t Records = 0;
+            for (uint32_t K = 0; K < NK; ++K) Records += PopCount(Kids[K].Masks >> 8);
+            St.ArrayRecords.PushBack(uint8_t(Records));
+            for (uint32_t K = 0; K < NK; ++K)
+            {
+                uint32_t Cnt = PopCount(Kids[K].Masks >> 8);
+                for (uint32_t R = 0; R < Cnt; ++R)
+                {
+                    if (HasColour) St.Attrs.PushBack(Kids[K].Col[R]);
+                    if (HasNormal) St.Attrs.PushBack(Kids[K].Nrm[R]);
+                }
+            }
+        }
+        return First;
     }
 
     // Interior attribute: count-weighted mean colour, normalised mean normal.

@@ -60,6 +60,7 @@ struct Cutter
     const sbr_svo& Src;
     uint32_t Cut; // depth of the new leaves
     build::Stream& St;
+    const build::Emitter& E;
 
     void Records(NodeRef R, uint32_t Occ, build::NodeOut<Attrs>& Out) const
     {
@@ -108,35 +109,7 @@ struct Cutter
         Out.Masks = (Leaf & 0xFFu) | (Occ << 8);
         Out.Child = 0;
         Records(R, Occ, Out);
-        if (!NK) return;
-        if (St.Bias + St.Masks.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc();
-        Out.Child = uint32_t(St.Bias + St.Masks.Size);
-        uint32_t WithChildren = 0;
-        for (uint32_t K = 0; K < NK; ++K)
-        {
-            St.Masks.PushBack(uint16_t(Kids[K].Masks));
-            if (NonLeafMask(Kids[K].Masks))
-            {
-                St.Children.PushBack(Kids[K].Child);
-                ++WithChildren;
-            }
-        }
-        St.ArraySizes.PushBack(uint8_t(NK | WithChildren << 4));
-        if constexpr (Attrs)
-        {
-            uint32_t Count = 0;
-            for (uint32_t K = 0; K < NK; ++K) Count += PopCount(Kids[K].Masks >> 8);
-            St.ArrayRecords.PushBack(uint8_t(Count));
-            for (uint32_t K = 0; K < NK; ++K)
-            {
-                const uint32_t Cnt = PopCount(Kids[K].Masks >> 8);
-                for (uint32_t I = 0; I < Cnt; ++I)
-                {
-                    if (Src.HasColour) St.Attrs.PushBack(Kids[K].Col[I]);
-                    if (Src.HasNormal) St.Attrs.PushBack(Kids[K].Nrm[I]);
-                }
-            }
-        }
+        if (NK) Out.Child = E.PushSiblings<Attrs>(St, Kids, NK);
     }
 };
 
@@ -149,8 +122,8 @@ void CutInto(const sbr_svo& Src, uint32_t Cut, sbr_svo& Dst)
     build::Stream& St = *Set.New();
     build::NodeOut<Attrs> Root{};
     const bool NonEmpty = OccupiedMask(Src.Node(Src.Root)) != 0;
-    if (NonEmpty) Cutter<Attrs>{Src, Cut, St}.Node(Src.Root, 0, Root);
     build::Emitter E{Src.HasColour, Src.HasNormal};
+    if (NonEmpty) Cutter<Attrs>{Src, Cut, St, E}.Node(Src.Root, 0, Root);
     build::PackScene<Attrs>(Dst, Set.Streams, Regions, Root, NonEmpty, E, Dst.AttrStride / 4, 1);
     Dst.RootAttr[0] = Src.RootAttr[0];
     Dst.RootAttr[1] = Src.RootAttr[1];
