@@ -57,7 +57,7 @@ void Usage(FILE* F)
                  "                   [--w6-nobeam] [--w6-egl auto|surfaceless|device]\n"
                  "                   [--w8-dump DIR] [--w8-frames N] [--w8-tile-log2 T] [--w8-no-checksum] [--w8-store DIR]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
-                 "  --only       workloads to run (W1..W7, W3B, W3BL, IO, REGION; default: all; unimplemented ones print \"skipped\")\n"
+                 "  --only       workloads to run (W1..W8, W3B, W3BL, IO, REGION; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
                  "  --reps       repetitions per configuration; the median is reported, plus *_all (3)\n"
                  "  --threads    CPU thread counts (1,2)\n"

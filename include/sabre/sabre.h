@@ -1249,7 +1249,8 @@ typedef struct sbr_world_desc
 typedef struct sbr_world sbr_world;
 
 /* Create a world and build, on the calling thread and the workers, the coarsest level of every
- * tile within the view distance of Desc->Camera before returning. That takes the generation time
+ * tile within the view distance of Desc->Camera (and a prefetch margin of max(one tile, an eighth
+ * of the view distance) past it) before returning. That takes the generation time
  * of those tiles at full resolution (coarse levels are cut from it), in proportion to the area of
  * the view disc, pi ViewDistance^2 columns, spread over the workers and the calling thread. Fails with SBR_ERROR_OUT_OF_MEMORY, naming the bytes needed
  * and the budget, when even that ring does not fit the budget; SBR_ERROR_INVALID_ARGUMENT for a
@@ -1366,9 +1367,9 @@ SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxel
                                         sbr_batch_result* OutResult);
 
 /* Render the resident world on the CPU (as SBR_RenderImageCPU: the same pixel rays, shading modes,
- * level of detail and options), traversing the tile grid, then each tile's octree, in
- * camera-relative coordinates. Depths are world distances from the eye. OutDepth and OutStats
- * are optional. */
+ * level of detail and options, except Shadows, which worlds ignore for now), traversing the tile
+ * grid, then each tile's octree, in camera-relative coordinates, up to the view distance. Depths
+ * are world distances from the eye. OutDepth and OutStats are optional. */
 SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_camera* Camera,
                                       const sbr_render_options* Options, uint8_t* OutRGBA, float* OutDepth,
                                       sbr_render_stats* OutStats);
