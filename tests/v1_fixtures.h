@@ -15,6 +15,20 @@ constexpr uint32_t kDepth = 6; // 64^3 voxels
 
 inline const char* Stem(int K) { return K == ColourNormal ? "v1_colour_normal" : "v1_geometry"; }
 
+// The fixture's colours: the position within the shell's bounding box as RGB, clamped to 0..1, the
+// values stored as they are. Written out here rather than taken from the library's sphere colour
+// sampler, so that a change of the built-in samplers cannot change what the fixtures must hold.
+inline sbrv3 PositionColour(sbr_box B, const sbr_svo*, const void* U)
+{
+    const sbr_sphere_params* P = static_cast<const sbr_sphere_params*>(U);
+    const double H = B.Size * 0.5, S = P->Radius > 0 ? 0.5 / P->Radius : 0.0;
+    auto F = [&](double V, double C) {
+        const double T = (V - C) * S + 0.5;
+        return float(T < 0 ? 0 : T > 1 ? 1 : T);
+    };
+    return sbrv3{F(B.Min.X + H, P->Centre.X), F(B.Min.Y + H, P->Centre.Y), F(B.Min.Z + H, P->Centre.Z)};
+}
+
 // The scene of fixture K, built by sampling (a sphere shell with colours and normals off the
 // centre; a solid sphere without attributes), with a non-default placement so that the header's
 // scale, origin and voxel size are checked too.
@@ -30,7 +44,7 @@ inline sbr_result Build(int K, sbr_svo** Out)
     if (K == ColourNormal)
     {
         D.Shape = SBR_SphereShellSampler(&Shell);
-        D.Colour = SBR_SphereColourSampler(&Shell);
+        D.Colour = sbr_data_sampler{PositionColour, &Shell};
         D.Normal = SBR_SphereNormalSampler(&Shell);
     }
     else D.Shape = SBR_SolidSphereSampler(&Solid);
