@@ -223,7 +223,7 @@ void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<Batc
         Out.push_back(BatchEntry{Morton(V.X, V.Y, V.Z), uint64_t(I)});
     }
     const size_t N = Out.size();
-    if (N < 256)
+    if (N < 2048)
         std::sort(Out.begin(), Out.end(),
                   [](const BatchEntry& A, const BatchEntry& B) { return A.Key < B.Key || (A.Key == B.Key && A.Index < B.Index); });
     else
