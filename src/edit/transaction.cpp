@@ -62,18 +62,13 @@ void Transaction::Commit()
     Clear();
 }
 
-// The log capacity a transaction keeps for the next one: enough for a batch call of a few thousand
-// entries (consecutive calls reuse it instead of growing it again), at most 1 MiB per log; a
-// larger edit's logs are given back.
-constexpr size_t kKeptLog = size_t(1) << 16;
-
 void Transaction::Clear()
 {
     E.Log.clear();
     E.Snaps.clear();
     E.Frees.clear();
-    if (E.Log.capacity() > kKeptLog) Vec<EditState::LogEntry>(HookAllocator<EditState::LogEntry>(&S.Mem)).swap(E.Log);
-    if (E.Frees.capacity() > kKeptLog) Vec<EditState::Pending>(HookAllocator<EditState::Pending>(&S.Mem)).swap(E.Frees);
+    if (E.Log.capacity() > (size_t(1) << 12)) Vec<EditState::LogEntry>(HookAllocator<EditState::LogEntry>(&S.Mem)).swap(E.Log);
+    if (E.Frees.capacity() > (size_t(1) << 12)) Vec<EditState::Pending>(HookAllocator<EditState::Pending>(&S.Mem)).swap(E.Frees);
 }
 
 void Transaction::Rollback() noexcept
