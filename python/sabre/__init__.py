@@ -22,7 +22,8 @@ and ``e.name`` the result code); a progress callback that returns True raises :c
 Bad arguments raise ``TypeError`` (dtype) or ``ValueError`` (shape, NaN, a closed scene).
 
 Threads: every long call releases the GIL. Readers of a scene (query, raycast, voxels, render,
-save) may run on it from several threads at once; edits wait for them and hold it alone.
+save, copy_region, and paste of its source) may run on it from several threads at once; edits
+(paste into it included) wait for them and hold it alone.
 """
 
 from ._sabre import (  # noqa: F401

@@ -176,6 +176,9 @@ py::array_t<float, py::array::c_style> Normals(const py::handle& A, const char* 
 
 // A 3-vector argument (a sequence of three numbers), checked finite.
 sbr_dvec3 Vec3Arg(const py::handle& V, const char* Name);
+// A voxel coordinate argument: a sequence (or 1-D array) of three integers within int32; floats
+// raise TypeError, another length or a value beyond int32 ValueError.
+sbr_ivec3 IVec3Arg(const py::handle& V, const char* Name);
 // A colour argument: a sequence of 3 or 4 integers 0..255 (linear RGB(A)), packed RGBA8.
 uint32_t ColourArg(const py::handle& V, const char* Name);
 
@@ -190,6 +193,7 @@ py::array_t<T, py::array::c_style> NewArray(std::vector<py::ssize_t> Shape)
 void BindErrors(py::module_& M);
 void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C);
 void BindEdit(py::class_<Scene, ScenePtr>& C);
+void BindRegion(py::class_<Scene, ScenePtr>& C);
 void BindRead(py::class_<Scene, ScenePtr>& C);
 void BindRender(py::module_& M, py::class_<Scene, ScenePtr>& C);
 

@@ -308,6 +308,38 @@ sbr_dvec3 Vec3Arg(const py::handle& V, const char* Name)
     return sbr_dvec3{C[0], C[1], C[2]};
 }
 
+sbr_ivec3 IVec3Arg(const py::handle& V, const char* Name)
+{
+    const std::string Need = std::string("sabre: ") + Name + " must be a sequence of three integers";
+    if (py::isinstance<py::str>(V) || (!py::isinstance<py::sequence>(V) && !py::isinstance<py::array>(V)))
+        throw py::type_error(Need);
+    if (py::isinstance<py::array>(V) && py::reinterpret_borrow<py::array>(V).ndim() != 1)
+        throw py::value_error(Need + " (a 1-D array of 3)");
+    py::sequence S = py::reinterpret_borrow<py::sequence>(V);
+    if (py::len(S) != 3) throw py::value_error(Need + ", not " + std::to_string(py::len(S)) + " values");
+    sbr_ivec3 Out{};
+    int32_t* C[3] = {&Out.X, &Out.Y, &Out.Z};
+    for (size_t I = 0; I < 3; ++I)
+    {
+        // Integers only (Python or numpy, through __index__): a float or a bool raises TypeError.
+        py::object E = S[I];
+        if (PyBool_Check(E.ptr())) throw py::type_error(Need + ", not booleans");
+        PyObject* Index = PyNumber_Index(E.ptr());
+        if (!Index)
+        {
+            PyErr_Clear();
+            throw py::type_error(Need + ", not " + std::string(py::str(py::type::handle_of(E).attr("__name__"))));
+        }
+        int Overflow = 0;
+        const long long X = PyLong_AsLongLongAndOverflow(Index, &Overflow);
+        Py_DECREF(Index);
+        if (Overflow || X < INT32_MIN || X > INT32_MAX)
+            throw py::value_error(std::string("sabre: ") + Name + " is outside the scene (beyond int32)");
+        *C[I] = int32_t(X);
+    }
+    return Out;
+}
+
 uint32_t ColourArg(const py::handle& V, const char* Name)
 {
     std::vector<long> C;
@@ -377,6 +409,7 @@ PYBIND11_MODULE(_sabre, M)
     C.def_property_readonly("closed", &Scene::Closed, "True once close() was called.");
     BindBuild(M, C);
     BindEdit(C);
+    BindRegion(C);
     BindRead(C);
     BindRender(M, C);
 }

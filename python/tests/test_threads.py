@@ -128,3 +128,25 @@ def test_gpu_render_per_thread(gpu_available):
     for img in images:
         assert np.array_equal(img, want)
     s.close()  # frees every thread's GPU copy
+
+
+def test_pastes_in_opposite_directions_do_not_deadlock():
+    # Two threads paste a into b and b into a at once, many times: each paste holds its source for
+    # reading and its destination alone, so the two orders must not wait for each other. The result
+    # equals the same pastes done serially in some order; with union-pastes of the whole scenes
+    # both end up as the union of the two.
+    rng = np.random.default_rng(11)
+    va, vb = rng.random((2, 32, 32, 32)) < 0.2
+    a, b = sabre.Scene.from_dense(va), sabre.Scene.from_dense(vb)
+    run_threads([lambda: [a.paste(b, (0, 0, 0), "union") for _ in range(20)],
+                 lambda: [b.paste(a, (0, 0, 0), "union") for _ in range(20)]])
+    assert np.array_equal(dense_of(a), va | vb) and np.array_equal(dense_of(b), va | vb)
+
+
+def test_copy_region_runs_beside_other_readers():
+    s = sabre.Scene.sphere(6)
+    want = dense_of(s)[10:40, 5:50, 20:30]
+    results = run_threads([lambda: dense_of(s.copy_region((10, 5, 20), (39, 49, 29)))[:30, :45, :10]
+                           for _ in range(4)])
+    for r in results:
+        assert np.array_equal(r, want)
