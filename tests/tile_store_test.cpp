@@ -226,7 +226,8 @@ TileCoord JobTile(int Job, int I) { return TileCoord{int64_t(I) - 3, int64_t(Job
 TEST(TileManifest, RoundTripsAnyBytes)
 {
     StoreManifest M = TestManifest();
-    M.Parameters = std::string("a\\b\nc\r\x01\x7f\xff: \\x41", 17);
+    static const char kBytes[] = "a\\b\nc\r\x01\x7f\xff: \\x41"; // control bytes, 0x7f, 0xff, backslashes
+    M.Parameters = std::string(kBytes, sizeof(kBytes) - 1);
     M.Generator = "gen with spaces \t tab";
     M.VoxelSize = 0.1;
     const std::string Text = sbr::EncodeManifest(M);
