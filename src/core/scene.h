@@ -89,13 +89,20 @@ struct sbr_svo
         C.Slot += sbr::PopCount(sbr::NonLeafMask(Node(R)) & ((1u << Oct) - 1u));
         return C;
     }
+    // Index of the attribute record of (node, octant) in its block's record arrays (octant must be
+    // occupied, the scene must have attributes). Every reader finds records through this one
+    // function, so how the per-node offsets are stored is its business alone.
+    uint32_t RecordIndex(sbr::NodeRef R, uint32_t Oct) const
+    {
+        const sbr::Block* B = Blocks[R.Blk];
+        uint32_t Rank = sbr::PopCount(sbr::OccupiedMask(B->Entries[R.Slot]) & ((1u << Oct) - 1u));
+        return B->AttrBase[R.Slot] + Rank;
+    }
     // Attribute record of (node, octant) (octant must be occupied), or null without attributes.
     const uint8_t* Attr(sbr::NodeRef R, uint32_t Oct) const
     {
         if (!AttrStride) return nullptr;
-        const sbr::Block* B = Blocks[R.Blk];
-        uint32_t Rank = sbr::PopCount(sbr::OccupiedMask(B->Entries[R.Slot]) & ((1u << Oct) - 1u));
-        return B->AttrRecords.data() + size_t(B->AttrBase[R.Slot] + Rank) * AttrStride;
+        return Blocks[R.Blk]->AttrRecords.data() + size_t(RecordIndex(R, Oct)) * AttrStride;
     }
     // Allocates a new empty block and returns its index.
     uint32_t NewBlock();
