@@ -732,7 +732,7 @@ TEST(Errors, ValidatorFindsCorruption)
         auto& Base = S.Blocks[Root.Blk]->AttrBase;
         ASSERT_GT(Base.size(), Root.Slot);
         const uint32_t Saved = Base[Root.Slot];
-        Base[Root.Slot] = uint32_t(S.Blocks[Root.Blk]->AttrRecords.size());
+        Base[Root.Slot] = uint32_t(S.Blocks[Root.Blk]->Records().size());
         ExpectCorrupt(S, "attribute run out of range");
         Base[Root.Slot] = Saved;
     }

@@ -256,9 +256,9 @@ TEST(SceneFile, SaveCompactsOrphanedStorage)
             if (S.AttrStride)
             {
                 uint32_t Recs = sbr::PopCount(sbr::OccupiedMask(W));
-                Dst.AttrBase.push_back(uint32_t(Dst.AttrRecords.size() / S.AttrStride));
-                const uint8_t* R = Src.AttrRecords.data() + size_t(Src.AttrBase[C.Slot + I]) * S.AttrStride;
-                Dst.AttrRecords.insert(Dst.AttrRecords.end(), R, R + Recs * S.AttrStride);
+                Dst.AttrBase.push_back(uint32_t(Dst.Records().size() / S.AttrStride));
+                const uint8_t* R = Src.Records().data() + size_t(Src.AttrBase[C.Slot + I]) * S.AttrStride;
+                Dst.Records().insert(Dst.Records().end(), R, R + Recs * S.AttrStride);
             }
         }
         Dst.NextFreeSlot = Count;

@@ -366,7 +366,7 @@ TEST(Region, ChangeListNamesOnlyChangedBlocks)
                 EXPECT_EQ(Base, M.Nodes[Count + R.Slot]);
                 const size_t Lo = size_t(Base) * Sc.AttrStride, Hi = Lo + sbr::PopCount(sbr::OccupiedMask(W)) * Sc.AttrStride;
                 ASSERT_LE(Hi, M.Attr.size());
-                EXPECT_EQ(std::memcmp(Sc.Blocks[R.Blk]->AttrRecords.data() + Lo, M.Attr.data() + Lo, Hi - Lo), 0);
+                EXPECT_EQ(std::memcmp(Sc.Blocks[R.Blk]->Records().data() + Lo, M.Attr.data() + Lo, Hi - Lo), 0);
             }
         }
         for (uint32_t M = sbr::NonLeafMask(W); M; M &= M - 1) Walk(Sc.Child(R, sbr::LowBit32(M)));

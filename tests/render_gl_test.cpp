@@ -535,7 +535,7 @@ void EditBlock(sbr_svo* S, uint32_t B, uint32_t Begin, uint32_t End, bool Paint)
             for (uint32_t Oct = 0; Oct < 8; ++Oct)
                 if (Occ >> Oct & 1u)
                 {
-                    uint8_t* A = Blk.AttrRecords.data() +
+                    uint8_t* A = Blk.Records().data() +
                                  size_t(Blk.AttrBase[Slot] + sbr::PopCount(Occ & ((1u << Oct) - 1u))) * S->AttrStride;
                     const uint32_t Red = 0xFF2020E0u;
                     std::memcpy(A + S->ColourOffset, &Red, 4);
@@ -579,7 +579,7 @@ TEST(RenderGL, IncrementalUpdateUploadsOnlyTheEditedBlock)
         for (uint32_t B : Edited)
         {
             const sbr::Block& Blk = *S.S->Blocks[B];
-            Expected += uint64_t(Blk.NextFreeSlot) * 4 * (S.S->AttrStride ? 2 : 1) + Blk.AttrRecords.size() +
+            Expected += uint64_t(Blk.NextFreeSlot) * 4 * (S.S->AttrStride ? 2 : 1) + Blk.Records().size() +
                         Blk.FarPtrs.size() * 8 + 8;
         }
         EXPECT_LE(U.BytesUploaded, Expected);
@@ -700,7 +700,7 @@ TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
             const sbr::Block& Blk = *S.S->Blocks[C.Block];
             Expected += uint64_t(C.NodeEnd - C.NodeBegin) * 8 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
             if (C.AttrEnd > C.AttrBegin) Expected += uint64_t((C.AttrEnd + 3) / 4 - C.AttrBegin / 4) * 4;
-            Whole = std::max<uint64_t>(Whole, uint64_t(Blk.NextFreeSlot) * 8 + Blk.AttrRecords.size() + Blk.FarPtrs.size() * 8 + 8);
+            Whole = std::max<uint64_t>(Whole, uint64_t(Blk.NextFreeSlot) * 8 + Blk.Records().size() + Blk.FarPtrs.size() * 8 + 8);
         }
         sbr_gpu_update_stats U{};
         ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, Ch.data(), Ch.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
@@ -839,7 +839,7 @@ TEST(RenderGL, SmallBrushUploadsFollowWhatTheEditWrote)
             uint64_t Moved = 0;
             if (U.BlocksMoved)
                 for (const sbr_block_change& C : Ch)
-                    Moved += S.S->Blocks[C.Block]->FarPtrs.size() * 8 + S.S->Blocks[C.Block]->AttrRecords.size();
+                    Moved += S.S->Blocks[C.Block]->FarPtrs.size() * 8 + S.S->Blocks[C.Block]->Records().size();
             EXPECT_LE(U.BytesUploaded, 3 * Written + 64 * Ch.size() + Moved) << "step " << Step;
             const std::string Name = std::string(K == Kind::Shell ? "small_attr" : "small_geom") + std::to_string(Step);
             Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL), Name.c_str());

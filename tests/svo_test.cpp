@@ -301,12 +301,12 @@ struct Walker
         uint32_t Occ = (Node & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
         size_t Rank = size_t(Popc(Occ & ((1u << Oct) - 1u)));
         size_t Off = (size_t(B.AttrBase[Ref.Slot]) + Rank) * S.AttrStride;
-        if (Off + S.AttrStride > B.AttrRecords.size())
+        if (Off + S.AttrStride > B.Records().size())
         {
             Fail("attribute record out of range");
             return nullptr;
         }
-        return B.AttrRecords.data() + Off;
+        return B.Records().data() + Off;
     }
 
     void ReadRecord(const uint8_t* Rec, uint32_t& Col, uint32_t& Nrm) const
@@ -1686,7 +1686,7 @@ void ExpectIdentical(const sbr_svo* A, const sbr_svo* B, const std::string& Name
             EXPECT_EQ(X.FarPtrs[F].NodeOffset, Y.FarPtrs[F].NodeOffset);
         }
         EXPECT_TRUE(std::equal(X.AttrBase.begin(), X.AttrBase.end(), Y.AttrBase.begin(), Y.AttrBase.end()));
-        EXPECT_TRUE(std::equal(X.AttrRecords.begin(), X.AttrRecords.end(), Y.AttrRecords.begin(), Y.AttrRecords.end()));
+        EXPECT_TRUE(std::equal(X.Records().begin(), X.Records().end(), Y.Records().begin(), Y.Records().end()));
     }
 }
 

@@ -196,6 +196,12 @@ typedef struct sbr_scene_desc
      * stopped as soon as it would cross it. Either way SBR_ERROR_OUT_OF_MEMORY, with everything
      * freed and a message naming the budget. The finished scene's later edits are not bounded. */
     uint64_t MaxMemoryBytes;
+    /* User channels (section "Channels"): ChannelCount declarations, after the built-in colour
+     * and normal in the scene's table. ChannelSamplers: NULL, or ChannelCount samplers (a NULL
+     * SamplerFn gives the channel its default), called on every leaf box like Colour. */
+    const struct sbr_channel_desc* Channels;
+    uint32_t ChannelCount;
+    const struct sbr_value_sampler* ChannelSamplers;
 } sbr_scene_desc;
 
 /* Build a scene by sampling. On failure *OutScene is NULL; SBR_ERROR_CANCELLED when Progress
@@ -239,6 +245,13 @@ typedef struct sbr_voxel_list_desc
      * memory); the list's size gives a lower bound checked before the build (the sorted copy when
      * Sorted = 0, a record per voxel). */
     uint64_t MaxMemoryBytes;
+    /* User channels, as sbr_scene_desc. ChannelValues: NULL, or ChannelCount pointers, each NULL
+     * (every voxel takes the default) or Count values packed (the channel's value size each), in
+     * the order of Codes. Eight sibling voxels merge into a coarse leaf only when every channel is
+     * equal. */
+    const struct sbr_channel_desc* Channels;
+    uint32_t ChannelCount;
+    const void* const* ChannelValues;
 } sbr_voxel_list_desc;
 
 /* Build a scene holding exactly the listed voxels, with their attributes. Eight full sibling
@@ -255,6 +268,7 @@ typedef struct sbr_scene_info
     uint32_t HasColour;
     uint32_t HasNormal;
     uint32_t EntriesPerBlock; /* SVO_ENTRIES_PER_BLOCK this library was built with */
+    uint32_t ChannelCount;    /* channels in the table, built-ins included (SBR_GetChannelInfo) */
 } sbr_scene_info;
 SBR_API sbr_result SBR_GetSceneInfo(const sbr_svo* Scene, sbr_scene_info* OutInfo);
 
@@ -266,8 +280,10 @@ typedef struct sbr_scene_stats
     uint64_t Leaves;         /* leaf octants (voxels and coarse leaves) */
     uint64_t Voxels;         /* finest-level voxels represented (a coarse leaf counts all) */
     uint64_t GeometryBytes;  /* nodes (whole blocks), far pointer tables, block headers */
-    uint64_t AttributeBytes; /* attribute records and their per-node offsets */
+    uint64_t AttributeBytes; /* attribute records of every stream and their per-node offsets */
     uint64_t TotalBytes;     /* everything the scene holds, the scene object included */
+    uint64_t DirectoryBytes; /* the record offsets' share of AttributeBytes */
+    uint64_t UniformBlocks;  /* (block, stream) pairs stored as one value (section "Channels") */
 } sbr_scene_stats;
 SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* OutStats);
 
@@ -314,6 +330,9 @@ typedef struct sbr_ray_hit
     sbr_ivec3 FaceNormal;/* the face entered: one axis -1 or +1; zero if the origin was inside */
     uint32_t Colour;     /* RGBA8 of the cell (0 without colours) */
     sbrv3 Normal;        /* the stored normal (zero without normals) */
+    /* The hit cell's record, for SBR_ReadRecord: 0 on a miss and in scenes without channels;
+     * valid until the next edit of the scene. */
+    uint64_t Record;
 } sbr_ray_hit;
 
 SBR_API sbr_result SBR_CastRay(const sbr_svo* Scene, const sbr_ray* Ray, sbr_ray_hit* OutHit);
@@ -613,6 +632,98 @@ typedef struct sbr_block_data
     uint64_t AttrBytes;
 } sbr_block_data;
 SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_block_data* OutData);
+
+/* ---------------------------------------------------------------------------------------------
+ * Channels: named, typed voxel attributes (docs/design/attributes.md)
+ *
+ * A scene has an ordered table of at most SBR_MAX_CHANNELS channels: the built-in colour (u8 x 4,
+ * RGBA8) and normal (u32, SBR_PackNormal) first where present, then the user channels declared
+ * at creation (sbr_scene_desc / sbr_voxel_list_desc .Channels). A channel's value is Components
+ * numbers of its type, packed (ValueBytes bytes, at most 16; f16 numbers are IEEE binary16 bit
+ * patterns). Every leaf and every interior octant a ray can stop at holds a value; an interior
+ * value is its children's by the channel's reduction:
+ *   MEAN  voxel-weighted mean per component (integers round half up, floats to nearest even);
+ *   MODE  (integer types) the value covering the most voxels, ties to the smaller value;
+ *   MIN / MAX per component; ANY (integer types) bitwise OR.
+ * Eight equal values reduce to that value under every reduction. A block whose records of a user
+ * channel are all equal stores that one value (sbr_channel_info.UniformBlocks).
+ *
+ * Declarations are refused (SBR_ERROR_INVALID_ARGUMENT, naming Channels[i] and the rule) for a
+ * bad name ([A-Za-z_][A-Za-z0-9_]*, 1..31 bytes; "colour" and "normal" are reserved), a duplicate
+ * name, an unknown type or reduction, more than 4 components, MODE or ANY on a float type, more
+ * than SBR_MAX_CHANNELS channels with the built-ins, a "material" channel other than u8 x 1, and a
+ * non-finite float default. A non-finite float sampled or given for a voxel is refused too.
+ *
+ * Not yet supported on scenes with user channels (SBR_ERROR_UNSUPPORTED, saying so): edits,
+ * compaction, copying regions, saving to a file and GPU render data. CPU renders shade them as
+ * today (the built-in colour and normal; a scene with user channels only renders like one
+ * without attributes).
+ * ------------------------------------------------------------------------------------------- */
+#define SBR_MAX_CHANNELS 32
+typedef enum sbr_channel_type
+{
+    SBR_CHANNEL_U8 = 1,
+    SBR_CHANNEL_U16 = 2,
+    SBR_CHANNEL_U32 = 3,
+    SBR_CHANNEL_F16 = 4,
+    SBR_CHANNEL_F32 = 5
+} sbr_channel_type;
+typedef enum sbr_reduction
+{
+    SBR_REDUCE_MEAN = 0,
+    SBR_REDUCE_MODE = 1,
+    SBR_REDUCE_MIN = 2,
+    SBR_REDUCE_MAX = 3,
+    SBR_REDUCE_ANY = 4
+} sbr_reduction;
+/* One value of any channel: its ValueBytes bytes first, the rest zero in outputs. */
+typedef union sbr_value
+{
+    uint8_t U8[16];
+    uint16_t U16[8];
+    uint32_t U32[4];
+    float F32[4];
+} sbr_value;
+typedef struct sbr_channel_desc
+{
+    const char* Name;
+    sbr_channel_type Type;
+    uint32_t Components;     /* 1..4 (0: 1) */
+    sbr_reduction Reduction;
+    sbr_value Default;       /* the value of voxels nobody gave one; its first ValueBytes bytes */
+} sbr_channel_desc;
+/* A channel's value on a leaf box; OutValue is zeroed before the call. */
+typedef void (*sbr_value_fn)(sbr_box Box, const sbr_svo* Scene, const void* UserData, sbr_value* OutValue);
+typedef struct sbr_value_sampler
+{
+    sbr_value_fn SamplerFn;
+    const void* UserData;
+} sbr_value_sampler;
+
+typedef struct sbr_channel_info
+{
+    char Name[32];
+    sbr_channel_type Type;
+    uint32_t Components;
+    sbr_reduction Reduction; /* the built-ins report MEAN (their own rules: mean colour, normalised normal) */
+    sbr_value Default;       /* colour: opaque white; normal: 0 (derived from the neighbours) */
+    uint32_t Builtin;        /* 1 for colour and normal */
+    uint32_t ValueBytes;
+    uint64_t Bytes;          /* the channel's stream bytes (the built-ins share stream 0) */
+    uint64_t UniformBlocks;  /* blocks whose stream holds one value */
+} sbr_channel_info;
+/* Channel is an index into the table, below sbr_scene_info.ChannelCount (else SBR_ERROR_OUT_OF_RANGE). */
+SBR_API sbr_result SBR_GetChannelInfo(const sbr_svo* Scene, uint32_t Channel, sbr_channel_info* OutInfo);
+/* The index of the channel called Name; SBR_ERROR_INVALID_ARGUMENT when there is none. */
+SBR_API sbr_result SBR_FindChannel(const sbr_svo* Scene, const char* Name, uint32_t* OutChannel);
+/* SBR_QueryVoxel, plus every channel's value of the voxel's leaf, by index: OutValues holds
+ * Capacity entries (>= sbr_scene_info.ChannelCount, else SBR_ERROR_INVALID_ARGUMENT; NULL with
+ * Capacity 0 reads none). Empty voxels read as zero. OutInfo is optional. */
+SBR_API sbr_result SBR_QueryVoxelValues(const sbr_svo* Scene, sbr_ivec3 Voxel, sbr_voxel_info* OutInfo,
+                                        sbr_value* OutValues, uint32_t Capacity);
+/* The value of one channel at a record sbr_ray_hit.Record gave (SBR_ERROR_OUT_OF_RANGE for a
+ * record the scene does not hold). */
+SBR_API sbr_result SBR_ReadRecord(const sbr_svo* Scene, uint64_t Record, uint32_t Channel, sbr_value* OutValue);
 
 /* ---------------------------------------------------------------------------------------------
  * Images (CPU ray caster)

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "build/build_internal.h"
+#include "build/channel_fill.h"
 #include "build/sampler_kernels.h"
 
 #include <cmath>
@@ -357,6 +358,7 @@ sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, 
             sbr::BuildAll<false>(*Scene, B, Threads, Prog);
     };
     const auto* Sphere = static_cast<const sbr_sphere_params*>(Desc->Shape.UserData);
+    sbr_result Filled = SBR_OK;
     sbr_result R = sbr::RunCancellable("SBR_CreateScene", Prog, [&]() {
         Prog.Report(0.0);
         if (Desc->Shape.ChildrenFn == sbr::ShellChildrenFn && Sphere && Sphere->Thickness <= 0)
@@ -365,8 +367,14 @@ sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, 
             Run(std::integral_constant<sbr::Kernel, sbr::Kernel::SolidSphere>{});
         else
             Run(std::integral_constant<sbr::Kernel, sbr::Kernel::Generic>{});
+        if (Scene->Channels)
+        {
+            const sbr::build::SampledValues Leaf(Scene, Desc->ChannelSamplers);
+            Filled = sbr::build::FillChannels("SBR_CreateScene", *Scene, Leaf, Threads);
+        }
     });
     if (R) return R;
+    if (Filled) return Filled;
     sbr::DetachBudget(*Scene);
     *OutScene = Own.Release();
     return SBR_OK;
@@ -384,6 +392,10 @@ extern "C" SBR_API sbr_result SBR_CreateScene(const sbr_scene_desc* Desc, sbr_sv
         if (!Desc) return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_CreateScene: Desc is NULL");
         sbr::SceneParams P{Desc->MaxDepth, Desc->ScaleExponent, Desc->Origin, Desc->VoxelSize, Desc->Allocator,
                            Desc->Colour.SamplerFn != nullptr, Desc->Normal.SamplerFn != nullptr};
+        if (Desc->ChannelCount && !Desc->Channels)
+            return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_CreateScene: Channels is NULL with ChannelCount %u", Desc->ChannelCount);
+        const sbr::PublicChannels Channels(Desc->Channels, Desc->ChannelCount);
+        Channels.Into(P);
         if (sbr_result R = sbr::CheckSceneParams("SBR_CreateScene", P)) return R;
         if (!Desc->Shape.SamplerFn)
             return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_CreateScene: the shape sampler function is NULL");

@@ -200,6 +200,7 @@ struct Packer
 {
     sbr_svo& Scene;
     uint32_t AttrWords;
+    bool Records; // the blocks get record offsets (built-in attributes or user channels)
     const Vec<Region>& Regions;
     Vec<uint64_t> First;        // First[b]: global index of block b's slot 0; plus a sentinel
     Vec<size_t> StartRegion;    // per block: the region holding First[b]
@@ -207,7 +208,7 @@ struct Packer
     Vec<size_t> StartChild;     // per block: Children cursor (in that region's stream) at First[b]
 
     Packer(sbr_svo& S, uint32_t W, const Vec<Region>& R)
-        : Scene(S), AttrWords(W), Regions(R), First(HookAllocator<uint64_t>(&S.Mem)),
+        : Scene(S), AttrWords(W), Records(S.HasRecords()), Regions(R), First(HookAllocator<uint64_t>(&S.Mem)),
           StartRegion(HookAllocator<size_t>(&S.Mem)), StartAttr(HookAllocator<size_t>(&S.Mem)),
           StartChild(HookAllocator<size_t>(&S.Mem))
     {
@@ -270,9 +271,10 @@ struct Packer
                 const Region& R = Regions[R2];
                 Words += size_t(PopCount(uint32_t(R.St->Masks[R.NodeBegin + size_t(G - R.GlobalBegin)]) >> 8)) * AttrWords;
             }
-            Blk.AttrBase.reserve(size_t(End - Begin));
-            Blk.AttrRecords.resize(Words * 4);
+            Blk.Records().resize(Words * 4);
         }
+        if (Records) Blk.AttrBase.reserve(size_t(End - Begin));
+        uint32_t RecordCount = 0; // without built-in attributes: records so far
         size_t OutWords = 0;
         for (uint64_t G = Begin; G < End; ++G)
         {
@@ -305,10 +307,15 @@ struct Packer
             {
                 uint32_t Cnt = PopCount(Masks >> 8);
                 Blk.AttrBase.push_back(uint32_t(OutWords / AttrWords));
-                uint32_t* Dst = reinterpret_cast<uint32_t*>(Blk.AttrRecords.data());
+                uint32_t* Dst = reinterpret_cast<uint32_t*>(Blk.Records().data());
                 for (size_t K = 0; K < size_t(Cnt) * AttrWords; ++K) Dst[OutWords + K] = R.St->Attrs[Attr + K];
                 OutWords += size_t(Cnt) * AttrWords;
                 Attr += size_t(Cnt) * AttrWords;
+            }
+            else if (Records)
+            {
+                Blk.AttrBase.push_back(RecordCount);
+                RecordCount += PopCount(Masks >> 8);
             }
         }
         Blk.FarPtrs.shrink_to_fit();

@@ -8,8 +8,10 @@
 #include "core/progress.h"
 #include "build/cell_source.h"
 #include "build/build_internal.h"
+#include "build/channel_fill.h"
 
 #include <cstdio>
+#include <cstring>
 
 namespace sbr {
 namespace {
@@ -24,6 +26,7 @@ struct VoxelBuilder
     const uint8_t* Levels; // may be null (every entry a voxel); else the level of each entry's cell
     uint32_t MaxDepth;
     Emitter E;
+    const ListValues* User = nullptr; // the whole sorted list's user channels, if the scene has any
 
     // First index in [Lo, Hi) whose code is >= Key.
     size_t LowerBound(size_t Lo, size_t Hi, uint64_t Key) const
@@ -95,12 +98,13 @@ struct VoxelBuilder
         }
     }
 
-    // Takes the child just built into Ks.K[Ks.N], for octant I.
-    void Add(Kids& Ks, uint32_t I) const
+    // Takes the child just built into Ks.K[Ks.N], for octant I, which holds the codes
+    // [CodeLo, CodeHi).
+    void Add(Kids& Ks, uint32_t I, uint64_t CodeLo, uint64_t CodeHi) const
     {
         const NodeOut<Attrs>& C = Ks.K[Ks.N];
         Ks.Occ |= 1u << I;
-        if (Uniform(C))
+        if (Uniform(C) && (!User || SameValues(*User->Scene, User->Codes, User->Count, User->Values, CodeLo, CodeHi)))
         {
             Ks.Leaf |= 1u << I;
             Ks.Merged[I] = C;
@@ -157,7 +161,8 @@ struct VoxelBuilder
             else
             {
                 Build(St, Start, End, Level + 1, Ks.K[Ks.N]);
-                Add(Ks, Oct);
+                const uint64_t ChildLo = Base + (uint64_t(Oct) << Shift);
+                Add(Ks, Oct, ChildLo, ChildLo + (uint64_t(1) << Shift));
             }
             Start = End;
         }
@@ -174,11 +179,11 @@ constexpr double kListDone = 0.1, kTasksDone = 0.9;
 // reports the fraction of tasks finished, from Prog's last fraction up to kTasksDone.
 template <bool Attrs>
 void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, const Emitter& E, uint32_t Threads,
-                     ProgressReporter& Prog)
+                     ProgressReporter& Prog, const ListValues* User = nullptr)
 {
     Memory* M = &Scene.Mem;
     using B = VoxelBuilder<Attrs>;
-    const B Top{nullptr, nullptr, nullptr, nullptr, MaxDepth, E};
+    const B Top{nullptr, nullptr, nullptr, nullptr, MaxDepth, E, User};
     NodeOut<Attrs> Root{};
     StreamSet Set(M);
     Vec<Region> Regions{HookAllocator<Region>(M)};
@@ -205,7 +210,7 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
         T.Span.Open(St, W);
         T.Empty = Sp.Count == 0;
         T.IsCell = Sp.Count == 1 && Sp.Levels && Sp.Levels[0] == TaskLevel;
-        const B Bd{Sp.Codes, Sp.Colours, Sp.Normals, Sp.Levels, MaxDepth, E};
+        const B Bd{Sp.Codes, Sp.Colours, Sp.Normals, Sp.Levels, MaxDepth, E, User};
         if (T.IsCell)
         {
             if constexpr (Attrs) Bd.CellAttr(0, TaskLevel, T.Cell.Col[0], T.Cell.Nrm[0], T.Cell.A);
@@ -264,7 +269,8 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
                     {
                         Run(Level + 1, C);
                     }
-                    Bd.Add(Ks, Oct);
+                    const uint64_t ChildLo = (Parent << (Shift + 3)) | (uint64_t(Oct) << Shift);
+                    Bd.Add(Ks, Oct, ChildLo, ChildLo + (uint64_t(1) << Shift));
                 }
                 Bd.Finish(St, Ks, Out);
             }
@@ -306,7 +312,7 @@ void BuildFromVoxels(sbr_svo& Scene, const VoxelBuilder<Attrs>& B, size_t Count,
             Sp.Levels = B.Levels ? B.Levels + Lo : nullptr;
             Sp.Count = Starts[I + 1] - Lo;
         };
-        BuildFromSource<Attrs>(Scene, Src, D, B.E, Threads, Prog);
+        BuildFromSource<Attrs>(Scene, Src, D, B.E, Threads, Prog, B.User);
         return;
     }
     NodeOut<Attrs> Root{};
@@ -387,12 +393,15 @@ struct SortedVoxels
 {
     Vec<uint64_t> Codes;
     Vec<uint32_t> Cols, Nrms;
+    Vec<size_t> Kept; // with KeepOrder: the input index of each entry kept
     explicit SortedVoxels(Memory* M)
-        : Codes(HookAllocator<uint64_t>(M)), Cols(HookAllocator<uint32_t>(M)), Nrms(HookAllocator<uint32_t>(M))
+        : Codes(HookAllocator<uint64_t>(M)), Cols(HookAllocator<uint32_t>(M)), Nrms(HookAllocator<uint32_t>(M)),
+          Kept(HookAllocator<size_t>(M))
     {
     }
 
-    void Sort(Memory* M, const uint64_t* InCodes, const uint32_t* InCols, const uint32_t* InNrms, size_t Count)
+    void Sort(Memory* M, const uint64_t* InCodes, const uint32_t* InCols, const uint32_t* InNrms, size_t Count,
+              bool KeepOrder)
     {
         Vec<size_t> Order{HookAllocator<size_t>(M)};
         Order.resize(Count);
@@ -408,9 +417,31 @@ struct SortedVoxels
             Codes.push_back(InCodes[I]);
             if (InCols) Cols.push_back(InCols[I]);
             if (InNrms) Nrms.push_back(InNrms[I]);
+            if (KeepOrder) Kept.push_back(I);
         }
     }
 };
+
+// Values[K] (the list's user channel K, in input order) reordered by Kept into Out, one run per
+// channel given; Values[K] then points at its run.
+void SortUserValues(const sbr_svo& S, const Vec<size_t>& Kept, Vec<uint8_t>& Out, const void** Values)
+{
+    size_t Total = 0;
+    for (uint32_t K = 0; K < S.UserChannels(); ++K)
+        if (Values[K]) Total += Kept.size() * ValueBytes(S.Channels->Table.Entries[S.Channels->Builtins + K]);
+    Out.resize(Total);
+    size_t At = 0;
+    for (uint32_t K = 0; K < S.UserChannels(); ++K)
+    {
+        if (!Values[K]) continue;
+        const size_t Bytes = ValueBytes(S.Channels->Table.Entries[S.Channels->Builtins + K]);
+        const uint8_t* In = static_cast<const uint8_t*>(Values[K]);
+        uint8_t* Dst = Out.data() + At;
+        for (size_t I = 0; I < Kept.size(); ++I) std::memcpy(Dst + I * Bytes, In + Kept[I] * Bytes, Bytes);
+        Values[K] = Dst;
+        At += Kept.size() * Bytes;
+    }
+}
 
 // A lower bound on what a build of Count entries holds: the sorted copy (codes, attributes and the
 // sort's order) when the list is unsorted, and a leaf record and an eighth of a node word per entry.
@@ -455,6 +486,10 @@ sbr_result BuildFromCells(const char* Fn, const sbr_voxel_list_desc* Desc, const
 {
     SceneParams P{Desc->MaxDepth, Desc->ScaleExponent, Desc->Origin, Desc->VoxelSize, Desc->Allocator,
                   Desc->Colours != nullptr, Desc->Normals != nullptr};
+    if (Desc->ChannelCount && !Desc->Channels)
+        return Fail(SBR_ERROR_NULL_POINTER, "%s: Channels is NULL with ChannelCount %u", Fn, Desc->ChannelCount);
+    const PublicChannels Channels(Desc->Channels, Desc->ChannelCount);
+    Channels.Into(P);
     if (sbr_result R = CheckSceneParams(Fn, P)) return R;
     if (Desc->Count && !Desc->Codes) return Fail(SBR_ERROR_NULL_POINTER, "%s: Codes is NULL", Fn);
     if (sbr_result R = CheckEntries(Fn, Desc, Levels)) return R;
@@ -468,29 +503,41 @@ sbr_result BuildFromCells(const char* Fn, const sbr_voxel_list_desc* Desc, const
     const uint32_t* Cols = Desc->Colours;
     const uint32_t* Nrms = Desc->Normals;
     size_t Count = Desc->Count;
+    if (sbr_result R = CheckListValues(Fn, *Scene, Count, Desc->ChannelValues)) return R;
     SortedVoxels Sorted(M);
+    // The user channels' values in the order of the sorted codes (when the list is sorted here).
+    Vec<uint8_t> SortedUser{HookAllocator<uint8_t>(M)};
+    const void* UserValues[kMaxChannels] = {};
     ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
+    sbr_result Filled = SBR_OK;
     sbr_result R = RunCancellable(Fn, Prog, [&]() {
         Prog.Report(0.0);
+        const uint32_t Users = Scene->UserChannels();
+        for (uint32_t K = 0; K < Users && Desc->ChannelValues; ++K) UserValues[K] = Desc->ChannelValues[K];
         if (!Levels && !Desc->Sorted && Count)
         {
-            Sorted.Sort(M, Codes, Cols, Nrms, Count);
+            Sorted.Sort(M, Codes, Cols, Nrms, Count, Users && Desc->ChannelValues);
             Codes = Sorted.Codes.data();
             Count = Sorted.Codes.size();
             if (Cols) Cols = Sorted.Cols.data();
             if (Nrms) Nrms = Sorted.Nrms.data();
+            if (!Sorted.Kept.empty()) SortUserValues(*Scene, Sorted.Kept, SortedUser, UserValues);
         }
         Prog.Report(kListDone);
         uint32_t Threads = ThreadCount(Desc->Threads);
         build::Emitter E{Scene->HasColour, Scene->HasNormal};
+        const ListValues List(Scene, Codes, Count, Users ? UserValues : nullptr);
+        const ListValues* User = Users ? &List : nullptr;
         if (Scene->AttrStride)
-            BuildFromVoxels<true>(*Scene, VoxelBuilder<true>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E}, Count,
+            BuildFromVoxels<true>(*Scene, VoxelBuilder<true>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E, User}, Count,
                                   Threads, Prog);
         else
-            BuildFromVoxels<false>(*Scene, VoxelBuilder<false>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E}, Count,
+            BuildFromVoxels<false>(*Scene, VoxelBuilder<false>{Codes, Cols, Nrms, Levels, Desc->MaxDepth, E, User}, Count,
                                    Threads, Prog);
+        if (User) Filled = FillChannels(Fn, *Scene, List, Threads);
     });
     if (R) return R;
+    if (Filled) return Filled;
     DetachBudget(*Scene);
     *OutScene = Own.Release();
     return SBR_OK;

@@ -17,6 +17,11 @@ sbr_svo::~sbr_svo()
         if (!InArena) Mem.Release(B, sizeof(sbr::Block));
     }
     for (const Arena& A : Arenas) Mem.Release(A.Ptr, A.Bytes);
+    if (Channels)
+    {
+        Channels->~SceneChannels();
+        Mem.Release(Channels, sizeof(sbr::SceneChannels));
+    }
 }
 
 void sbr_svo::NewBlocks(size_t Count)
@@ -101,15 +106,25 @@ bool WalkTree(const sbr_svo& S, Walk& W, char* Problem, size_t ProblemSize)
         W.Leaves += LeafCount;
         uint32_t Shift = 3 * (S.MaxDepth - ChildLevel);
         W.Voxels += uint64_t(LeafCount) << Shift;
-        if (S.AttrStride)
+        if (S.HasRecords())
         {
             const Block* B = S.Blocks[F.R.Blk];
             if (F.R.Slot >= B->AttrBase.size())
                 return Bad("node %u:%u has no attribute offset%c", F.R.Blk, F.R.Slot, ' ');
-            uint64_t End = (uint64_t(B->AttrBase[F.R.Slot]) + PopCount(Occ)) * S.AttrStride;
-            if (End > B->AttrRecords.size())
+            const uint64_t Records = uint64_t(B->AttrBase[F.R.Slot]) + PopCount(Occ);
+            if (Records * S.AttrStride > B->Records().size())
                 return Bad("node %u:%u attribute run ends past its block's records (%u)", F.R.Blk, F.R.Slot,
-                           uint32_t(B->AttrRecords.size()));
+                           uint32_t(B->Records().size()));
+            if (B->Streams.Count() != 1 + S.UserChannels())
+                return Bad("block %u has %u record streams, not %u", F.R.Blk, uint32_t(B->Streams.Count()),
+                           1 + S.UserChannels());
+            for (uint32_t St = 1; St < B->Streams.Count(); ++St)
+            {
+                const RecordStream& R = B->Streams[St];
+                const uint64_t Stride = ValueBytes(S.Channels->Table.Entries[S.Channels->Builtins + St - 1]);
+                if (R.Uniform ? R.Bytes.size() != Stride : Records * Stride > R.Bytes.size())
+                    return Bad("node %u:%u records end past stream %u of its block", F.R.Blk, F.R.Slot, St);
+            }
         }
         uint32_t NonLeaf = Occ & ~Leaf & 0xFFu;
         if (!NonLeaf) continue;
@@ -156,6 +171,13 @@ sbr_result CheckSceneParams(const char* Fn, const SceneParams& P)
         return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Origin must be finite", Fn);
     if ((P.Allocator.Alloc == nullptr) != (P.Allocator.Free == nullptr))
         return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: give both Allocator.Alloc and Allocator.Free, or neither", Fn);
+    if (P.ChannelCount && !P.Channels)
+        return Fail(SBR_ERROR_NULL_POINTER, "%s: Channels is NULL with ChannelCount %u", Fn, P.ChannelCount);
+    if (P.ChannelCount)
+    {
+        ChannelTable T = BuiltinChannels(P.HasColour, P.HasNormal);
+        if (sbr_result R = AddChannels(Fn, T, P.Channels, P.ChannelCount)) return R;
+    }
     return SBR_OK;
 }
 
@@ -186,6 +208,17 @@ sbr_svo* NewScene(const SceneParams& P)
     S->AttrStride = 4 * (uint32_t(P.HasColour) + uint32_t(P.HasNormal));
     S->ColourOffset = 0;
     S->NormalOffset = P.HasColour ? 4 : 0;
+    if (P.ChannelCount)
+    {
+        SceneOwner Own(S);
+        void* C = S->Mem.Allocate(sizeof(SceneChannels), alignof(SceneChannels));
+        S->Channels = new (C) SceneChannels{};
+        S->Channels->Table = BuiltinChannels(P.HasColour, P.HasNormal);
+        S->Channels->Builtins = S->Channels->Table.Count;
+        if (AddChannels("NewScene", S->Channels->Table, P.Channels, P.ChannelCount) != SBR_OK) throw std::bad_alloc();
+        for (uint32_t I = 0; I < S->Channels->Table.Count; ++I) S->Channels->Root[I] = S->Channels->Table.Entries[I].Default;
+        Own.Release();
+    }
     return S;
 }
 
@@ -235,6 +268,8 @@ SBR_API sbr_result SBR_GetSceneInfo(const sbr_svo* Scene, sbr_scene_info* Info)
         Info->HasColour = Scene->HasColour;
         Info->HasNormal = Scene->HasNormal;
         Info->EntriesPerBlock = sbr::kEntriesPerBlock;
+        Info->ChannelCount = Scene->Channels ? Scene->Channels->Table.Count
+                                             : uint32_t(Scene->HasColour) + uint32_t(Scene->HasNormal);
         return SBR_OK;
     });
 }
@@ -258,8 +293,17 @@ SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* Stat
         {
             Stats->FarPtrs += B->FarPtrs.size();
             Geo += sizeof(sbr::Block) + B->FarPtrs.capacity() * sizeof(sbr::FarPtr);
-            Attr += B->AttrBase.capacity() * sizeof(uint32_t) + B->AttrRecords.capacity() + B->Weight.capacity() * sizeof(float);
+            const uint64_t Directory = B->AttrBase.capacity() * sizeof(uint32_t);
+            Stats->DirectoryBytes += Directory;
+            Attr += Directory + B->Records().capacity() + B->Weight.capacity() * sizeof(float);
+            Attr += B->Streams.User.capacity() * sizeof(sbr::RecordStream);
+            for (const sbr::RecordStream& St : B->Streams.User)
+            {
+                Attr += St.Bytes.capacity();
+                Stats->UniformBlocks += St.Uniform;
+            }
         }
+        if (Scene->Channels) Attr += sizeof(sbr::SceneChannels);
         Stats->GeometryBytes = Geo;
         Stats->AttributeBytes = Attr;
         Stats->TotalBytes = Geo + Attr + sizeof(sbr_svo) + sbr::EditStateBytes(*Scene);

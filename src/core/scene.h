@@ -4,6 +4,7 @@
 
 #include "sabre/sabre.h"
 #include "core/block_edit.h"
+#include "core/channels.h"
 #include "core/memory.h"
 #include "core/node.h"
 #include "core/svo_layout.h"
@@ -13,6 +14,30 @@
 
 namespace sbr {
 
+// One array of attribute records of a block (design 2.2): every stream shares the block's record
+// index space, so record r is the same octant in each. Non-uniform: Bytes holds one value of the
+// stream's stride per record index. Uniform: Bytes holds the one value every record has.
+struct RecordStream
+{
+    Vec<uint8_t> Bytes;
+    bool Uniform = false;
+    explicit RecordStream(Memory* M) : Bytes(HookAllocator<uint8_t>(M)) {}
+};
+
+// A block's streams. Stream 0 holds the built-in colour and normal interleaved (sbr_svo::AttrStride
+// bytes a record; empty without them) and is never uniform, so the old views of it
+// (sbr_block_data.AttrRecords, the change list) stay real memory. Streams 1.. hold one user channel
+// each, in table order; they exist only in scenes that have user channels.
+struct BlockStreams
+{
+    RecordStream Builtin;
+    Vec<RecordStream> User;
+    explicit BlockStreams(Memory* M) : Builtin(M), User(HookAllocator<RecordStream>(M)) {}
+    RecordStream& operator[](size_t S) { return S ? User[S - 1] : Builtin; }
+    const RecordStream& operator[](size_t S) const { return S ? User[S - 1] : Builtin; }
+    size_t Count() const { return 1 + User.size(); }
+};
+
 // A fixed-size block of nodes. Blocks refer to each other by index only.
 struct Block
 {
@@ -21,11 +46,25 @@ struct Block
     uint32_t Entries[kEntriesPerBlock]; // the nodes
     Vec<FarPtr> FarPtrs;                // grows as needed
     Vec<uint32_t> AttrBase;             // per used slot: first attribute record (if attributes)
-    Vec<uint8_t> AttrRecords;           // AttrStride bytes per record (if attributes)
+    BlockStreams Streams;               // the record streams (if the scene has records)
     Vec<float> Weight;                  // per used slot once edited (attributes only): voxels below
     BlockEdit Edit;
     explicit Block(Memory* M) : FarPtrs(HookAllocator<FarPtr>(M)), AttrBase(HookAllocator<uint32_t>(M)),
-                                AttrRecords(HookAllocator<uint8_t>(M)), Weight(HookAllocator<float>(M)) {}
+                                Streams(M), Weight(HookAllocator<float>(M)) {}
+    // Stream 0's bytes: the built-in colour and normal records (AttrStride bytes each).
+    Vec<uint8_t>& Records() { return Streams.Builtin.Bytes; }
+    const Vec<uint8_t>& Records() const { return Streams.Builtin.Bytes; }
+};
+
+// The channel table of a scene that has user channels (design 2.1, 2.2), with the root's value of
+// each channel: the value at the root cell, which a ray stopped above the root's children shows.
+// Channel c < Builtins is a built-in (stream 0); channel c >= Builtins is stream c - Builtins + 1,
+// whose stride is the channel's value size.
+struct SceneChannels
+{
+    ChannelTable Table;
+    uint32_t Builtins = 0;
+    ChannelValue Root[kMaxChannels] = {};
 };
 
 // Hooks the edit module (src/edit) defines: the core calls them without seeing the edit state.
@@ -51,6 +90,9 @@ struct sbr_svo
     uint32_t NormalOffset = 0;  // byte offset of the normal channel in a record
     sbr::NodeRef Root{0, 0};
     uint32_t RootAttr[2] = {0, 0}; // colour and normal of the whole scene (LOD at the root)
+    // The channel table and the user channels' root values; null when the scene has only the
+    // built-ins (whose table BuiltinChannels(HasColour, HasNormal) gives).
+    sbr::SceneChannels* Channels = nullptr;
     // The voxels [0, Extent) a region made by SBR_CopyRegion holds (the part a replace-paste of it
     // overwrites); 0 on every axis: the whole cube. Edits and compaction keep it; files do not.
     uint32_t Extent[3] = {0, 0, 0};
@@ -102,7 +144,17 @@ struct sbr_svo
     const uint8_t* Attr(sbr::NodeRef R, uint32_t Oct) const
     {
         if (!AttrStride) return nullptr;
-        return Blocks[R.Blk]->AttrRecords.data() + size_t(RecordIndex(R, Oct)) * AttrStride;
+        return Blocks[R.Blk]->Records().data() + size_t(RecordIndex(R, Oct)) * AttrStride;
+    }
+    // User channels (streams 1..); 0 for scenes with the built-ins only.
+    uint32_t UserChannels() const { return Channels ? Channels->Table.Count - Channels->Builtins : 0; }
+    // Whether the blocks hold record offsets: the scene has built-in attributes or user channels.
+    bool HasRecords() const { return AttrStride != 0 || Channels != nullptr; }
+    // The value of user stream Stream (>= 1, stride Stride) at record Index of block Blk.
+    const uint8_t* StreamValue(uint32_t Blk, uint32_t Stream, uint32_t Stride, uint32_t Index) const
+    {
+        const sbr::RecordStream& St = Blocks[Blk]->Streams[Stream];
+        return St.Uniform ? St.Bytes.data() : St.Bytes.data() + size_t(Index) * Stride;
     }
     // Allocates a new empty block and returns its index.
     uint32_t NewBlock();
@@ -113,6 +165,25 @@ struct sbr_svo
 namespace sbr {
 // Colour (RGBA8) and normal of (node, octant); zero for channels the scene lacks.
 void ReadAttr(const sbr_svo& S, NodeRef R, uint32_t Oct, uint32_t& Colour, sbrv3& Normal);
+// The scene's channel table: its SceneChannels' table, or the built-ins'.
+ChannelTable ChannelsOf(const sbr_svo& S);
+// Channel C's value (ValueBytes bytes, zeros after them) at record Index of block Blk (the root
+// cell's value when Blk is kNoRecordBlock). C must be below the table's count.
+constexpr uint32_t kNoRecordBlock = 0xFFFFFFFFu;
+void ReadChannelValue(const sbr_svo& S, uint32_t C, uint32_t Blk, uint32_t Index, ChannelValue& Out);
+// The public record handle (sbr_ray_hit.Record) of record Index of block Blk; never 0, which means
+// "no record".
+inline uint64_t PackRecord(uint32_t Blk, uint32_t Index) { return ((uint64_t(Blk) << 32) | Index) + 1; }
+// Records a block holds (the record index space every stream shares).
+uint32_t BlockRecordCount(const sbr_svo& S, const Block& B);
+// SBR_ERROR_UNSUPPORTED naming Function when S has user channels, which Function cannot handle yet
+// (edits, file saving and GPU render data come with later steps of the channel design).
+// What names the refused calls ("edits", "files", ...).
+sbr_result UserChannelsUnsupported(const char* Function, const char* What);
+inline sbr_result RefuseUserChannels(const char* Function, const sbr_svo& S, const char* What)
+{
+    return S.Channels && S.UserChannels() ? UserChannelsUnsupported(Function, What) : SBR_OK;
+}
 } // namespace sbr
 
 namespace sbr {
@@ -125,6 +196,22 @@ struct SceneParams
     double VoxelSize; // 0: 2^(ScaleExponent - MaxDepth)
     sbr_allocator Allocator;
     bool HasColour, HasNormal;
+    const ChannelDesc* Channels = nullptr; // user channels (checked by CheckSceneParams)
+    uint32_t ChannelCount = 0;
+};
+// Public declarations (sbr_channel_desc) as the core's ChannelDesc: at most kMaxChannels + 1 of
+// them are kept, so that a longer list still fails AddChannels' count check.
+struct PublicChannels
+{
+    ChannelDesc Descs[kMaxChannels + 1];
+    uint32_t Count = 0;
+    PublicChannels(const sbr_channel_desc* Channels, uint32_t Count);
+    // Sets P's channels to these.
+    void Into(SceneParams& P) const
+    {
+        P.Channels = Count ? Descs : nullptr;
+        P.ChannelCount = Count;
+    }
 };
 // SBR_OK, or a failure naming Function and the bad parameter.
 sbr_result CheckSceneParams(const char* Function, const SceneParams& P);

@@ -24,8 +24,9 @@
  *
  * Attributes (colour, normal, ...) are kept per block, one fixed-size record per occupied child
  * octant: the record of (node, octant i) is
- *   AttrRecords[AttrBase[slot] + bitCount(occupied & ((1 << i) - 1))]
- * where AttrBase is a 32-bit offset per node slot in the same block.
+ *   stream[AttrBase[slot] + bitCount(occupied & ((1 << i) - 1))]
+ * in each record stream of the block (stream 0: colour and normal interleaved; one stream per
+ * user channel), where AttrBase is a 32-bit offset per node slot in the same block.
  */
 #ifndef SBR_SVO_LAYOUT_H
 #define SBR_SVO_LAYOUT_H

@@ -34,7 +34,7 @@ struct DirectWrites
     static void Touch(uint32_t) {}
     // Writes the link word of a free run that a split returns to a list.
     static void NodeLink(Block& B, uint32_t, uint32_t Slot, uint32_t Word) { B.Entries[Slot] = Word; }
-    static void RecordLink(Block& B, uint32_t, uint32_t Word, uint32_t V) { reinterpret_cast<uint32_t*>(B.AttrRecords.data())[Word] = V; }
+    static void RecordLink(Block& B, uint32_t, uint32_t Word, uint32_t V) { reinterpret_cast<uint32_t*>(B.Records().data())[Word] = V; }
 };
 
 // ---- node runs ----
@@ -145,7 +145,7 @@ inline uint32_t TailUse(const Block& B, const uint8_t* Seq, size_t N)
 // ---- attribute record runs (RecWords 32-bit words each) ----
 inline void PushFreeRecs(Block& B, uint32_t RecWords, uint32_t First, uint32_t K)
 {
-    reinterpret_cast<uint32_t*>(B.AttrRecords.data())[size_t(First) * RecWords] = B.Edit.FreeRecs[K];
+    reinterpret_cast<uint32_t*>(B.Records().data())[size_t(First) * RecWords] = B.Edit.FreeRecs[K];
     B.Edit.FreeRecs[K] = First;
     B.Edit.WasteRecords += K;
 }
@@ -155,7 +155,7 @@ template <typename Writes>
 inline uint32_t TakeRecords(Block& B, uint32_t Blk, uint32_t RecWords, uint32_t K, Writes&& W)
 {
     W.Touch(Blk);
-    uint32_t* Words = reinterpret_cast<uint32_t*>(B.AttrRecords.data());
+    uint32_t* Words = reinterpret_cast<uint32_t*>(B.Records().data());
     for (uint32_t M = K; M <= 8; ++M)
     {
         const uint32_t Head = B.Edit.FreeRecs[M];
@@ -170,9 +170,9 @@ inline uint32_t TakeRecords(Block& B, uint32_t Blk, uint32_t RecWords, uint32_t 
         }
         return Head;
     }
-    const size_t Stride = size_t(RecWords) * 4, Recs = B.AttrRecords.size() / Stride;
+    const size_t Stride = size_t(RecWords) * 4, Recs = B.Records().size() / Stride;
     if (std::decay_t<Writes>::kChecked && Recs + K > 0xFFFFFFF0u) throw std::length_error("attribute records of a block are full");
-    B.AttrRecords.resize((Recs + K) * Stride);
+    B.Records().resize((Recs + K) * Stride);
     return uint32_t(Recs);
 }
 

@@ -161,6 +161,7 @@ sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* V
 {
     if (Out) *Out = sbr_batch_result{};
     if (!S) return Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", Fn);
+    if (sbr_result R = RefuseUserChannels(Fn, *S, "edits")) return R;
     uint64_t Skipped = 0;
     if (sbr_result R = CheckBatch(Fn, *S, Voxels, Count, Values, Options, Skipped)) return R;
     const bool Paints = S->AttrStride && Values && ((S->HasColour && Values->Colours) || (S->HasNormal && Values->Normals));

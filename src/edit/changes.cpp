@@ -26,7 +26,7 @@ SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t
         auto Entries = [&](const Block* B) {
             return std::max<uint32_t>({1u, B->Edit.DirtyNodes.CountBelow(B->NextFreeSlot),
                                        B->Edit.DirtyFar.CountBelow(uint32_t(B->FarPtrs.size())),
-                                       B->Edit.DirtyAttr.CountBelow(uint32_t(B->AttrRecords.size()))});
+                                       B->Edit.DirtyAttr.CountBelow(uint32_t(B->Records().size()))});
         };
         uint64_t Total = 0;
         for (uint32_t Bi : E.Changed) Total += Entries(Scene->Blocks[Bi]);
@@ -54,7 +54,7 @@ SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t
                 C.Block = Bi;
                 Range(B->Edit.DirtyNodes, I, B->NextFreeSlot, C.NodeBegin, C.NodeEnd);
                 Range(B->Edit.DirtyFar, I, uint32_t(B->FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
-                Range(B->Edit.DirtyAttr, I, uint32_t(B->AttrRecords.size()), C.AttrBegin, C.AttrEnd);
+                Range(B->Edit.DirtyAttr, I, uint32_t(B->Records().size()), C.AttrBegin, C.AttrEnd);
                 Info->Bytes += (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
                                (C.AttrEnd - C.AttrBegin);
                 Out[N++] = C;
@@ -84,8 +84,8 @@ SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_bl
         Out->FarPtrs = reinterpret_cast<const uint32_t*>(B->FarPtrs.data());
         Out->FarPtrCount = uint32_t(B->FarPtrs.size());
         Out->AttrBase = Scene->AttrStride ? B->AttrBase.data() : nullptr;
-        Out->AttrRecords = B->AttrRecords.data();
-        Out->AttrBytes = B->AttrRecords.size();
+        Out->AttrRecords = B->Records().data();
+        Out->AttrBytes = B->Records().size();
         return SBR_OK;
     });
 }

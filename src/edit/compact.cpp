@@ -80,7 +80,7 @@ struct Repacker
         if (Stride)
         {
             B->AttrBase.assign(Base.data(), Base.data() + Next);
-            B->AttrRecords.assign(Recs.data(), Recs.data() + RecBytes);
+            B->Records().assign(Recs.data(), Recs.data() + RecBytes);
             if (Weights) B->Weight.assign(Wt.data(), Wt.data() + Next);
         }
     }
@@ -117,7 +117,7 @@ struct Repacker
     {
         const size_t Bytes = size_t(PopCount(OccupiedMask(W))) * Stride;
         Base[At] = uint32_t(RecBytes / Stride);
-        if (Bytes) std::memcpy(Recs.data() + RecBytes, FB->AttrRecords.data() + size_t(FB->AttrBase[Slot]) * Stride, Bytes);
+        if (Bytes) std::memcpy(Recs.data() + RecBytes, FB->Records().data() + size_t(FB->AttrBase[Slot]) * Stride, Bytes);
         RecBytes += Bytes;
         if (Weights) Wt[At] = FB->Weight[Slot];
     }
@@ -303,7 +303,7 @@ void CompactScene(sbr_svo& S, ProgressReporter* Prog)
         B->Edit.DirtyFar.Clear();
         B->Edit.DirtyFar.Add(0, uint32_t(B->FarPtrs.size()));
         B->Edit.DirtyAttr.Clear();
-        B->Edit.DirtyAttr.Add(0, uint32_t(B->AttrRecords.size()));
+        B->Edit.DirtyAttr.Add(0, uint32_t(B->Records().size()));
         B->Edit.Listed = 1;
         E.Changed.push_back(I);
         E.Used += B->NextFreeSlot;
@@ -337,6 +337,7 @@ SBR_API sbr_result SBR_CompactScene(sbr_svo* Scene)
 {
     return Guard("SBR_CompactScene", [&]() -> sbr_result {
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CompactScene: Scene is NULL");
+        if (sbr_result R = RefuseUserChannels("SBR_CompactScene", *Scene, "compactions")) return R;
         CompactScene(*Scene);
         return SBR_OK;
     });
@@ -346,6 +347,7 @@ SBR_API sbr_result SBR_CompactSceneWithOptions(sbr_svo* Scene, const sbr_compact
 {
     return Guard("SBR_CompactSceneWithOptions", [&]() -> sbr_result {
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CompactSceneWithOptions: Scene is NULL");
+        if (sbr_result R = RefuseUserChannels("SBR_CompactSceneWithOptions", *Scene, "compactions")) return R;
         const sbr_compact_options Opt = Options ? *Options : sbr_compact_options{};
         ProgressReporter Prog{Opt.Progress, Opt.ProgressUserData};
         const bool NeverEdited = !Scene->Edit;

@@ -65,6 +65,7 @@ void EngineDelete(sbr_svo* S, sbr_ivec3 V);
 // A single-voxel insert: the fast path, else the general engine; then the automatic compaction.
 sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr* A)
 {
+    if (sbr_result R = RefuseUserChannels(Fn, *S, "edits")) return R;
     if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
     if (A && BadNormal(A->Normal)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the normal is not finite", Fn);
     Painter P{};
@@ -94,6 +95,7 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
 // (when a voxel went: otherwise nothing changed).
 sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
 {
+    if (sbr_result R = RefuseUserChannels(Fn, *S, "edits")) return R;
     if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
     EditState& E = GetEditState(*S);
     NeedWeights(*S, E);
@@ -283,6 +285,7 @@ SBR_API sbr_result SBR_ApplyBrush(sbr_svo* Scene, const sbr_brush* Brush, uint64
     return Guard("SBR_ApplyBrush", [&]() -> sbr_result {
         if (OutVoxelsChanged) *OutVoxelsChanged = 0;
         if (!Scene || !Brush) return Fail(SBR_ERROR_NULL_POINTER, "SBR_ApplyBrush: %s is NULL", !Scene ? "Scene" : "Brush");
+        if (sbr_result R = RefuseUserChannels("SBR_ApplyBrush", *Scene, "edits")) return R;
         BrushVoxels V;
         bool Empty = false;
         if (sbr_result R = ToBrushVoxels(*Scene, *Brush, V, Empty)) return R;

@@ -58,11 +58,11 @@ void FastPath<kAttrs>::GrowRecs(NodeRef R, uint32_t K, uint32_t Rank)
 {
     Block* B = S.Blocks[R.Blk];
     const uint32_t Old = B->AttrBase[R.Slot];
-    const bool AtTail = K && size_t(Old + K) * Stride == B->AttrRecords.size();
+    const bool AtTail = K && size_t(Old + K) * Stride == B->Records().size();
     uint32_t New;
     if (AtTail)
     {
-        B->AttrRecords.resize(B->AttrRecords.size() + Stride);
+        B->Records().resize(B->Records().size() + Stride);
         New = Old;
         std::memmove(Rec(R.Blk, New + Rank + 1), Rec(R.Blk, New + Rank), size_t(K - Rank) * Stride);
     }

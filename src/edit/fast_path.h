@@ -209,7 +209,7 @@ struct FastPath
         Block* B = S.Blocks[Blk];
         if (kAttrs && Slots) Room(B->AttrBase, size_t(B->NextFreeSlot) + Slots, kEntriesPerBlock);
         if (kAttrs && Weights && Slots) Room(B->Weight, size_t(B->NextFreeSlot) + Slots, kEntriesPerBlock);
-        if (kAttrs && Recs) Room(B->AttrRecords, B->AttrRecords.size() + size_t(Recs) * Stride);
+        if (kAttrs && Recs) Room(B->Records(), B->Records().size() + size_t(Recs) * Stride);
         if (Far) Room(B->FarPtrs, B->FarPtrs.size() + Far);
     }
     void ReserveChanges() { Room(E.Changed, S.Blocks.size() + 1); }
@@ -231,7 +231,7 @@ struct FastPath
         if (Lo == kNone) return;
         for (; Lo < Hi; Lo += 8) FreeSlots(Blk, Lo, Hi - Lo < 8 ? Hi - Lo : 8);
     }
-    uint32_t* Rec(uint32_t Blk, uint32_t R) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->AttrRecords.data()) + size_t(R) * RecWords; }
+    uint32_t* Rec(uint32_t Blk, uint32_t R) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->Records().data()) + size_t(R) * RecWords; }
     uint32_t AllocRecs(uint32_t Blk, uint32_t K) { return TakeRecords(*S.Blocks[Blk], Blk, RecWords, K, DirectWrites{}); }
     void FreeRecs(uint32_t Blk, uint32_t First, uint32_t K)
     {

@@ -384,7 +384,7 @@ void Settle(sbr_svo& S) noexcept
         Vec<float>(HookAllocator<float>(&S.Mem)).swap(B->Weight);
         try
         {
-            B->AttrRecords.shrink_to_fit();
+            B->Records().shrink_to_fit();
             B->AttrBase.shrink_to_fit();
             B->FarPtrs.shrink_to_fit();
         }
@@ -408,6 +408,7 @@ SBR_API sbr_result SBR_CopyRegion(const sbr_svo* Scene, sbr_ivec3 Min, sbr_ivec3
         if (!OutRegion) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CopyRegion: OutRegion is NULL");
         *OutRegion = nullptr;
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CopyRegion: Scene is NULL");
+        if (sbr_result R = RefuseUserChannels("SBR_CopyRegion", *Scene, "region copies")) return R;
         const int64_t Mn[3] = {Min.X, Min.Y, Min.Z}, Mx[3] = {Max.X, Max.Y, Max.Z};
         const int64_t N = int64_t(1) << Scene->MaxDepth;
         int64_t Lo[3], Hi[3], Size = 1;
@@ -456,6 +457,8 @@ SBR_API sbr_result SBR_PasteRegion(sbr_svo* Scene, const sbr_svo* Source, sbr_iv
         if (OutResult) *OutResult = sbr_paste_result{};
         if (!Scene || !Source) return Fail(SBR_ERROR_NULL_POINTER, "SBR_PasteRegion: %s is NULL", !Scene ? "Scene" : "Source");
         if (Scene == Source) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_PasteRegion: Source is Scene (copy a region of it first)");
+        if (sbr_result R = RefuseUserChannels("SBR_PasteRegion", *Scene, "edits")) return R;
+        if (sbr_result R = RefuseUserChannels("SBR_PasteRegion", *Source, "region pastes")) return R;
         // Read as an integer: a C caller may pass any value (loading it through the enum is undefined).
         static_assert(sizeof(sbr_paste_mode) == sizeof(int), "int-sized enum");
         int ModeValue;

@@ -43,11 +43,11 @@ void Transaction::Snapshot(uint32_t Blk)
 {
     Block* B = S.Blocks[Blk];
     E.Snaps.push_back(EditState::Snap{Blk, B->NextFreeSlot, B->Edit, B->FarPtrs.size(), B->AttrBase.size(),
-                                      B->Weight.size(), B->AttrRecords.size()});
+                                      B->Weight.size(), B->Records().size()});
     B->Edit.Epoch = E.Epoch;
     B->Edit.SnapSlots = B->NextFreeSlot;
     B->Edit.SnapFar = uint32_t(B->FarPtrs.size());
-    B->Edit.SnapRecs = uint32_t(B->AttrRecords.size());
+    B->Edit.SnapRecs = uint32_t(B->Records().size());
 }
 
 void Transaction::Commit()
@@ -96,7 +96,7 @@ void Transaction::Rollback() noexcept
         B->FarPtrs.resize(Sn.Far);
         B->AttrBase.resize(Sn.Base);
         B->Weight.resize(Sn.Weight);
-        B->AttrRecords.resize(Sn.Recs);
+        B->Records().resize(Sn.Recs);
     }
     while (S.Blocks.size() > E.SnapBlocks)
     {

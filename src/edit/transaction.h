@@ -103,7 +103,7 @@ struct Transaction
         if (R.Slot < B->Edit.SnapSlots) Log(kLogWeight, R.Blk, R.Slot, Old);
         B->Weight[R.Slot] = W;
     }
-    uint32_t* RecWord(uint32_t Blk, uint32_t Word) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->AttrRecords.data()) + Word; }
+    uint32_t* RecWord(uint32_t Blk, uint32_t Word) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->Records().data()) + Word; }
     SBR_EDIT_INLINE void SetRecWord(uint32_t Blk, uint32_t Word, uint32_t V, bool Dirty = true)
     {
         Touch(Blk);

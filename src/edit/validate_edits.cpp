@@ -83,7 +83,7 @@ struct Checker
             RecAt.push_back(NR);
             NS += B->NextFreeSlot;
             NF += B->FarPtrs.size();
-            NR += S.AttrStride ? B->AttrRecords.size() / S.AttrStride : 0;
+            NR += S.AttrStride ? B->Records().size() / S.AttrStride : 0;
         }
         SlotMark.assign(NS, 0);
         FarMark.assign(NF, 0);
@@ -137,12 +137,12 @@ struct Checker
                 if (!FarMark[FarAt[Bi] + K]) return Bad("block %u far pointer %u is neither used nor free (leaked)", Bi, K);
             if (S.AttrStride)
             {
-                uint32_t Recs = uint32_t(B->AttrRecords.size() / S.AttrStride), FreeRecs = 0;
+                uint32_t Recs = uint32_t(B->Records().size() / S.AttrStride), FreeRecs = 0;
                 for (uint32_t L = 1; L <= 8; ++L)
                 {
                     uint32_t St = 0;
                     for (uint32_t P = B->Edit.FreeRecs[L]; P != kNone;
-                         P = reinterpret_cast<const uint32_t*>(B->AttrRecords.data())[size_t(P) * (S.AttrStride / 4)])
+                         P = reinterpret_cast<const uint32_t*>(B->Records().data())[size_t(P) * (S.AttrStride / 4)])
                     {
                         if (++St > Recs || P + L > Recs) return Bad("block %u free record list %u is broken at %u", Bi, L, P);
                         for (uint32_t K = 0; K < L; ++K)

@@ -97,9 +97,9 @@ void Check::CheckBlock(uint32_t Bi, Scratch& W)
     int32_t* Max = W.MaxOf.data(); // per entry: Entry::MaxNonLeaf
     std::fill(Ent, Ent + Used, kNoChild);
     uint32_t Far = uint32_t(B.FarPtrs.size());
-    if (S.AttrStride ? B.AttrRecords.size() % S.AttrStride != 0 : !B.AttrRecords.empty())
+    if (S.AttrStride ? B.Records().size() % S.AttrStride != 0 : !B.Records().empty())
         return Note(Bi, "block %u: unused attribute records%c", Bi, ' ');
-    uint64_t Base = S.AttrStride ? B.AttrRecords.size() / S.AttrStride : 0; // records before node K, plus its own
+    uint64_t Base = S.AttrStride ? B.Records().size() / S.AttrStride : 0; // records before node K, plus its own
     uint64_t Kids = 0; // (not O.Kids: other threads write the neighbouring BlockOut)
     for (uint32_t K = Used; K-- > 0;)
     {

@@ -139,7 +139,7 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
         if (S.AttrStride)
         {
             Blk.AttrBase.resize(Table[4 * B]);
-            Blk.AttrRecords.resize(size_t(Table[4 * B + 2]) * S.AttrStride);
+            Blk.Records().resize(size_t(Table[4 * B + 2]) * S.AttrStride);
         }
     }
     // The sections, in file order, straight into the blocks.
@@ -163,7 +163,7 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
         if (sbr_result E = R.Finish()) return E;
         SectionReader RR(Fn, Name, Src, H.Secs[kSecRecords], kSecRecords);
         for (Block* B : S.Blocks)
-            if (sbr_result E = RR.Read(B->AttrRecords.data(), B->AttrRecords.size())) return E;
+            if (sbr_result E = RR.Read(B->Records().data(), B->Records().size())) return E;
         if (sbr_result E = RR.Finish()) return E;
     }
 

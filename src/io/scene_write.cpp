@@ -217,7 +217,7 @@ sbr_result WriteScene(const sbr_svo& S, const Plan& P, const SceneHeader& H0, Si
             const Block* B = S.Blocks[N.Old.Blk];
             uint32_t Cnt = PopCount(OccupiedMask(B->Entries[N.Old.Slot]));
             if (!Cnt) continue;
-            const uint8_t* Rec = B->AttrRecords.data() + size_t(B->AttrBase[N.Old.Slot]) * S.AttrStride;
+            const uint8_t* Rec = B->Records().data() + size_t(B->AttrBase[N.Old.Slot]) * S.AttrStride;
             uint32_t Tmp[8 * 2];
             std::memcpy(Tmp, Rec, size_t(Cnt) * S.AttrStride);
             if (sbr_result R = RW.PutWords(Tmp, size_t(Cnt) * Words)) return R;
@@ -245,7 +245,7 @@ sbr_result WriteDirect(const sbr_svo& S, const SceneHeader& H0, Sink& Out)
         SectionWriter W(Out);
         for (const Block* B : S.Blocks)
             for (uint32_t V : {B->NextFreeSlot, uint32_t(B->FarPtrs.size()),
-                               S.AttrStride ? uint32_t(B->AttrRecords.size() / S.AttrStride) : 0u, 0u})
+                               S.AttrStride ? uint32_t(B->Records().size() / S.AttrStride) : 0u, 0u})
                 if (sbr_result R = W.Put(V)) return R;
         if (sbr_result R = W.Finish(H.Secs[kSecBlocks].Hash)) return R;
     }
@@ -258,7 +258,7 @@ sbr_result WriteDirect(const sbr_svo& S, const SceneHeader& H0, Sink& Out)
             if (Sec == kSecNodes) R = W.PutWords(B->Entries, B->NextFreeSlot);
             else if (Sec == kSecFar) R = W.PutWords(reinterpret_cast<const uint32_t*>(B->FarPtrs.data()), 2 * B->FarPtrs.size());
             else if (Sec == kSecAttrBase) R = W.PutWords(B->AttrBase.data(), B->AttrBase.size());
-            else R = W.PutWords(reinterpret_cast<const uint32_t*>(B->AttrRecords.data()), B->AttrRecords.size() / 4);
+            else R = W.PutWords(reinterpret_cast<const uint32_t*>(B->Records().data()), B->Records().size() / 4);
             if (R) return R;
         }
         if (sbr_result R = W.Finish(H.Secs[Sec].Hash)) return R;
@@ -271,6 +271,7 @@ sbr_result WriteDirect(const sbr_svo& S, const SceneHeader& H0, Sink& Out)
 sbr_result Prepare(const char* Fn, const sbr_svo* Scene, std::unique_ptr<Plan>& P, SceneHeader& H)
 {
     if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", Fn);
+    if (sbr_result R = RefuseUserChannels(Fn, *Scene, "files")) return R;
     H = SceneHeader{};
     H.MaxDepth = Scene->MaxDepth;
     H.ScaleExponent = Scene->ScaleExponent;
@@ -294,7 +295,7 @@ sbr_result Prepare(const char* Fn, const sbr_svo* Scene, std::unique_ptr<Plan>& 
         {
             H.Nodes += B->NextFreeSlot;
             H.FarPtrs += B->FarPtrs.size();
-            H.Records += Scene->AttrStride ? B->AttrRecords.size() / Scene->AttrStride : 0;
+            H.Records += Scene->AttrStride ? B->Records().size() / Scene->AttrStride : 0;
         }
         H.Layout();
         return SBR_OK;

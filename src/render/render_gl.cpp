@@ -69,6 +69,7 @@ SBR_API sbr_result SBR_CreateRenderData(const sbr_svo* Scene, const sbr_render_d
         if (!OutRenderData) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutRenderData is NULL", F);
         *OutRenderData = nullptr;
         if (!Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", F);
+        if (sbr_result R = sbr::RefuseUserChannels(F, *Scene, "GPU render data")) return R;
         sbr_render_data_options O{};
         if (Options) O = *Options;
         // The enums read as integers: an out-of-range value from C is refused without undefined

@@ -103,7 +103,7 @@ void PutRecords(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk
 {
     const uint64_t ChunkWords = RecChunkWords(Rd);
     uint64_t W = uint64_t(Pl.RecBase) * (Rd.AttrStride / 4) + W0;
-    const uint8_t* Src = Blk.AttrRecords.data() + W0 * 4;
+    const uint8_t* Src = Blk.Records().data() + W0 * 4;
     while (Words)
     {
         const uint64_t C = W / ChunkWords, Off = W - C * ChunkWords;
@@ -123,7 +123,7 @@ uint32_t WithSlack(uint64_t N) { return uint32_t(N + N / 8 + (N ? 4 : 0)); }
 // their place) and sends them all.
 sbr_result PlaceRecords(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
 {
-    const uint64_t Recs = Blk.AttrRecords.size() / Rd.AttrStride;
+    const uint64_t Recs = Blk.Records().size() / Rd.AttrStride;
     if (Fresh || Recs > Pl.RecCap)
     {
         Pl.RecBase = uint32_t(Rd.RecUsed);
@@ -227,7 +227,7 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     const uint32_t B = C.Block;
     const sbr::Block& Blk = *S.Blocks[B];
     BlockPlace& Pl = Rd.Places[B];
-    const uint64_t Recs = Rd.AttrStride ? Blk.AttrRecords.size() / Rd.AttrStride : 0;
+    const uint64_t Recs = Rd.AttrStride ? Blk.Records().size() / Rd.AttrStride : 0;
     const bool MoveRecs = Rd.AttrStride && !(Sent & kSentRecords) && Recs > Pl.RecCap;
     const bool MoveFar = !(Sent & kSentFarTable) && Blk.FarPtrs.size() > Pl.FarCap;
     if (MoveRecs || MoveFar) ++Up.Moved;
@@ -256,7 +256,7 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
         const uint32_t A0 = std::min(N0, Bases), A1 = std::min(N1, Bases);
         Up.Put(CB, Base + uint64_t(sbr::kEntriesPerBlock + A0) * 4, Blk.AttrBase.data() + A0, uint64_t(A1 - A0) * 4);
         // Record bytes, widened to whole words.
-        const uint64_t Bytes = Blk.AttrRecords.size();
+        const uint64_t Bytes = Blk.Records().size();
         const uint64_t R0 = std::min<uint64_t>(C.AttrBegin, Bytes) / 4;
         const uint64_t R1 = (std::min<uint64_t>(std::max(C.AttrEnd, C.AttrBegin), Bytes) + 3) / 4;
         if (!(Sent & kSentRecords)) PutRecords(Rd, Pl, Blk, R0, R1 - R0, Up);
@@ -378,7 +378,7 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     Rd.BaseBytes = 0;
     for (const sbr::Block* B : S.Blocks)
     {
-        Rd.RawRecordBytes += B->AttrRecords.size();
+        Rd.RawRecordBytes += B->Records().size();
         Rd.BaseBytes += B->AttrBase.size() * 4;
     }
     CloseSlot(Rd);

@@ -30,9 +30,10 @@ void ReadAttr(const sbr_svo& S, NodeRef R, uint32_t Oct, uint32_t& Colour, sbrv3
     }
 }
 
-// The voxel V (inside the scene) as SBR_QueryVoxel reports it; false when the tree is deeper than
-// MaxDepth (a corrupt scene).
-bool QueryOne(const sbr_svo& S, sbr_ivec3 V, sbr_voxel_info& Out)
+// The voxel V (inside the scene) as SBR_QueryVoxel reports it, and where Cell is given, the
+// (node, octant) of its leaf when occupied; false when the tree is deeper than MaxDepth (a corrupt
+// scene).
+bool QueryOne(const sbr_svo& S, sbr_ivec3 V, sbr_voxel_info& Out, NodeRef* Cell = nullptr, uint32_t* CellOct = nullptr)
 {
     Out = sbr_voxel_info{};
     NodeRef R = S.Root;
@@ -54,6 +55,8 @@ bool QueryOne(const sbr_svo& S, sbr_ivec3 V, sbr_voxel_info& Out)
         {
             Out.Occupied = 1;
             ReadAttr(S, R, Oct, Out.Colour, Out.Normal);
+            if (Cell) *Cell = R;
+            if (CellOct) *CellOct = Oct;
         }
         return true;
     }
@@ -76,6 +79,62 @@ SBR_API sbr_result SBR_QueryVoxel(const sbr_svo* Scene, sbr_ivec3 V, sbr_voxel_i
             return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "SBR_QueryVoxel: voxel (%d, %d, %d) is outside the scene [0, %lld)",
                              V.X, V.Y, V.Z, (long long)N);
         if (!sbr::QueryOne(*Scene, V, *Out)) return sbr::Fail(SBR_ERROR_INTERNAL, "SBR_QueryVoxel: tree deeper than MaxDepth");
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_QueryVoxelValues(const sbr_svo* Scene, sbr_ivec3 V, sbr_voxel_info* OutInfo, sbr_value* OutValues,
+                                        uint32_t Capacity)
+{
+    return sbr::Guard("SBR_QueryVoxelValues", [&]() -> sbr_result {
+        if (!Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_QueryVoxelValues: Scene is NULL");
+        if (Capacity && !OutValues)
+            return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_QueryVoxelValues: OutValues is NULL with Capacity %u", Capacity);
+        const uint32_t Channels = Scene->Channels ? Scene->Channels->Table.Count
+                                                  : uint32_t(Scene->HasColour) + uint32_t(Scene->HasNormal);
+        if (OutValues && Capacity < Channels)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_QueryVoxelValues: Capacity %u is below the scene's %u channels",
+                             Capacity, Channels);
+        if (!sbr::Inside(*Scene, V))
+            return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "SBR_QueryVoxelValues: voxel (%d, %d, %d) is outside the scene [0, %lld)",
+                             V.X, V.Y, V.Z, (long long)(int64_t(1) << Scene->MaxDepth));
+        sbr_voxel_info Info;
+        sbr::NodeRef Cell{0, 0};
+        uint32_t Oct = 0;
+        if (!sbr::QueryOne(*Scene, V, Info, &Cell, &Oct))
+            return sbr::Fail(SBR_ERROR_INTERNAL, "SBR_QueryVoxelValues: tree deeper than MaxDepth");
+        if (OutInfo) *OutInfo = Info;
+        if (!OutValues) return SBR_OK;
+        const uint32_t Index = Info.Occupied ? Scene->RecordIndex(Cell, Oct) : 0;
+        for (uint32_t C = 0; C < Channels; ++C)
+        {
+            sbr::ChannelValue Value;
+            if (Info.Occupied) sbr::ReadChannelValue(*Scene, C, Cell.Blk, Index, Value);
+            else std::memset(Value.Bytes, 0, sizeof Value.Bytes);
+            std::memcpy(&OutValues[C], Value.Bytes, sizeof(sbr_value));
+        }
+        return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_ReadRecord(const sbr_svo* Scene, uint64_t Record, uint32_t Channel, sbr_value* OutValue)
+{
+    return sbr::Guard("SBR_ReadRecord", [&]() -> sbr_result {
+        if (!Scene || !OutValue)
+            return sbr::Fail(SBR_ERROR_NULL_POINTER, "SBR_ReadRecord: %s is NULL", !Scene ? "Scene" : "OutValue");
+        const uint32_t Channels = Scene->Channels ? Scene->Channels->Table.Count
+                                                  : uint32_t(Scene->HasColour) + uint32_t(Scene->HasNormal);
+        if (Channel >= Channels)
+            return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "SBR_ReadRecord: channel %u is outside the scene's %u channels", Channel,
+                             Channels);
+        const uint32_t Blk = uint32_t((Record - 1) >> 32), Index = uint32_t(Record - 1);
+        const bool Root = Record != 0 && Blk == sbr::kNoRecordBlock && Index == 0;
+        if (!Root && (Record == 0 || Blk >= Scene->Blocks.size() || Index >= sbr::BlockRecordCount(*Scene, *Scene->Blocks[Blk])))
+            return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "SBR_ReadRecord: record %llu is not one of the scene's",
+                             (unsigned long long)Record);
+        sbr::ChannelValue Value;
+        sbr::ReadChannelValue(*Scene, Channel, Blk, Index, Value);
+        std::memcpy(OutValue, Value.Bytes, sizeof(sbr_value));
         return SBR_OK;
     });
 }

@@ -68,6 +68,7 @@ SBR_API sbr_result SBR_CastRay(const sbr_svo* Scene, const sbr_ray* Ray, sbr_ray
         sbr::HitAttributes(*Scene, H, Colour, Normal);
         OutHit->Colour = Colour;
         OutHit->Normal = Scene->HasNormal ? SBR_UnpackNormal(Normal) : sbrv3{0, 0, 0};
+        OutHit->Record = sbr::HitRecord(*Scene, H);
         return SBR_OK;
     });
 }

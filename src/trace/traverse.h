@@ -519,6 +519,15 @@ inline void HitAttributes(const sbr_svo& Scene, const sbr_tr_hit& H, uint32_t& C
     if (Scene.HasNormal) std::memcpy(&Normal, A + Scene.NormalOffset, 4);
 }
 
+// The public record handle of a hit's cell (sbr_ray_hit.Record): 0 without records; the root
+// cell's values when the ray stopped at the root.
+inline uint64_t HitRecord(const sbr_svo& Scene, const sbr_tr_hit& H)
+{
+    if (!Scene.HasRecords()) return 0;
+    if (H.Scale >= int32_t(Scene.MaxDepth)) return PackRecord(kNoRecordBlock, 0);
+    return PackRecord(H.ParentBlk, Scene.RecordIndex(NodeRef{H.ParentBlk, H.ParentSlot}, H.Oct));
+}
+
 // Where a hit enters its cell: the finest voxel at the entry point, the axes whose voxel plane the
 // ray crosses exactly there (several at an edge or corner), and the entered face of the cell (its
 // outward normal, the lowest such axis; zero when the origin lies in the cell).
