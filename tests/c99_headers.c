@@ -12,8 +12,22 @@ int main(void)
     sbr_render_options options = {SBR_SHADING_ALBEDO, 0.0, 1, {0, 0, 0}, {0, 0, 0}, 0, 1, {0.5f, 0.5f, 0.5f}};
     sbr_result result = SBR_OK;
     uint32_t version = SBR_GetVersion();
+    /* The Channels section: declarations reach the descs through their struct tags. */
+    sbr_channel_desc channel = {"material", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, {{0}}};
+    sbr_value_sampler channel_sampler = {NULL, NULL};
+    sbr_voxel_list_desc list = {0};
+    sbr_channel_info channel_info;
+    sbr_ray_hit hit = {0};
 
     desc.MaxDepth = 4;
+    desc.Channels = &channel;
+    desc.ChannelCount = 1;
+    desc.ChannelSamplers = &channel_sampler;
+    list.Channels = &channel;
+    (void)list;
+    channel_info.Builtin = 0;
+    (void)channel_info;
+    (void)hit.Record;
     (void)box;
     (void)ray;
     (void)options;
