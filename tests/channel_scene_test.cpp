@@ -7,6 +7,7 @@
 // records, renders, statistics and the refusals of the calls later steps add.
 #include "core/channels.h"
 #include "core/scene.h"
+#include "test_scenes.h"
 #include "v1_fixtures.h"
 
 #include <gtest/gtest.h>
@@ -47,16 +48,6 @@ sbr_shape_class BallClass(sbr_box B, const sbr_svo*, const void* U)
     return SBR_SHAPE_PARTIAL;
 }
 const Ball kBall{{30.5, 33.25, 31.75}, 21.0};
-
-uint32_t Hash(uint32_t X)
-{
-    X ^= X >> 16;
-    X *= 0x7feb352du;
-    X ^= X >> 15;
-    X *= 0x846ca68bu;
-    X ^= X >> 16;
-    return X;
-}
 
 // What channel K of the test set holds on a box. Mode and any channels take few distinct values so
 // that their reductions have ties and overlaps to decide; "parity" differs between any two sibling
@@ -101,11 +92,10 @@ sbr_value Sample(sbr_box B, uint32_t K)
 {
     sbr_value V{};
     const Spec& S = kSpecs[K];
-    const uint32_t Seed = Hash(uint32_t(B.Min.X) * 73856093u ^ uint32_t(B.Min.Y) * 19349663u ^ uint32_t(B.Min.Z) * 83492791u ^
-                               uint32_t(B.Size) * 2654435761u ^ (K + 1) * 40503u);
+    const uint32_t Seed = sbr_test::Hash(B.Min.X, B.Min.Y, B.Min.Z, B.Size * 64 + int(K));
     for (uint32_t C = 0; C < S.Components; ++C)
     {
-        const uint32_t H = Hash(Seed + C);
+        const uint32_t H = sbr_test::Hash(int(Seed), int(C), 0);
         const bool Few = S.Reduce == SBR_REDUCE_MODE || S.Reduce == SBR_REDUCE_ANY;
         uint32_t I = Few ? (S.Reduce == SBR_REDUCE_ANY ? 1u << (H % 5) : H % 3) : H;
         if (S.Kind == 1) I = uint32_t((B.Min.X / B.Size) & 1) | uint32_t((B.Min.Y / B.Size) & 1) << 1 | uint32_t((B.Min.Z / B.Size) & 1) << 2;
@@ -691,6 +681,15 @@ TEST(ChannelScene, UnsupportedCallsRefuseClearly)
     const sbr_result R = SBR_CreateRenderData(S.S, nullptr, &Rd);
     EXPECT_EQ(R, SBR_ERROR_UNSUPPORTED);
     EXPECT_EQ(Rd, nullptr);
+    // Render data of a scene without user channels, where this machine has OpenGL: no update from
+    // a scene with them.
+    sbr_render_data_options RO{};
+    RO.Context = SBR_GL_CONTEXT_HEADLESS;
+    if (SBR_CreateRenderData(Plain.S, &RO, &Rd) == SBR_OK)
+    {
+        Refused(SBR_UpdateRenderData(Rd, S.S, nullptr, 0, nullptr), "SBR_UpdateRenderData");
+        SBR_DestroyRenderData(Rd);
+    }
     // Nothing changed: the scene still matches the reference, and a scene without user channels
     // still edits.
     ExpectRecordsMatch(*S.S);

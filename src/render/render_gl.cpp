@@ -133,6 +133,7 @@ sbr_result Update(const char* F, sbr_render_data* Rd, const sbr_svo* Scene, cons
     return sbr::Guard(F, [&]() -> sbr_result {
         if (OutStats) *OutStats = sbr_gpu_update_stats{};
         if (!Rd || !Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", F, !Rd ? "RenderData" : "Scene");
+        if (sbr_result R = sbr::RefuseUserChannels(F, *Scene, "GPU render data")) return R;
         if (!Blocks && !Changes && Count)
             return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL but the count is %zu", F, Ranges ? "Changes" : "Blocks",
                              Count);
