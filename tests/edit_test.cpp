@@ -825,6 +825,9 @@ void ExpectSameBlocks(const sbr_svo* A, const sbr_svo* B, const std::string& Wha
     {
         sbr_block_data X{}, Y{};
         ASSERT_EQ(SBR_GetBlockData(A, I, &X), SBR_OK);
+        // A block's offsets may be a per-thread copy (a rank directory's), which the next call replaces.
+        const std::vector<uint32_t> XBase(X.AttrBase, X.AttrBase ? X.AttrBase + X.NodeCount : nullptr);
+        X.AttrBase = XBase.data();
         ASSERT_EQ(SBR_GetBlockData(B, I, &Y), SBR_OK);
         ASSERT_EQ(X.NodeCount, Y.NodeCount) << "block " << I;
         ASSERT_EQ(X.FarPtrCount, Y.FarPtrCount) << "block " << I;

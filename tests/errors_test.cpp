@@ -729,12 +729,12 @@ TEST(Errors, ValidatorFindsCorruption)
 
     // An attribute run past the block's records.
     {
-        auto& Base = S.Blocks[Root.Blk]->AttrBase;
-        ASSERT_GT(Base.size(), Root.Slot);
-        const uint32_t Saved = Base[Root.Slot];
-        Base[Root.Slot] = uint32_t(S.Blocks[Root.Blk]->AttrRecords.size());
+        auto& Base = S.Blocks[Root.Blk]->GroupBase;
+        ASSERT_GT(Base.size(), Root.Slot / 8);
+        const uint32_t Saved = Base[Root.Slot / 8];
+        Base[Root.Slot / 8] = uint32_t(S.Blocks[Root.Blk]->AttrRecords.size());
         ExpectCorrupt(S, "attribute run out of range");
-        Base[Root.Slot] = Saved;
+        Base[Root.Slot / 8] = Saved;
     }
     SetSomeError();
     EXPECT_SUCCEEDS(SBR_ValidateScene(&S));

@@ -187,7 +187,9 @@ TEST(SceneFile, RoundTripEveryVoxelAttributeAndPixel)
         for (const sbr::Block* Blk : B.S->Blocks) // exact sizes: nothing but what the tree uses
         {
             EXPECT_EQ(Blk->FarPtrs.size(), Blk->FarPtrs.capacity());
-            EXPECT_EQ(Blk->AttrBase.size(), B.S->AttrStride ? Blk->NextFreeSlot : 0u);
+            EXPECT_TRUE(Blk->AttrBase.empty()); // a rank directory (one entry per 8 slots) instead
+            EXPECT_EQ(Blk->GroupBase.size(), B.S->AttrStride ? (Blk->NextFreeSlot + 7) / 8 : 0u);
+            EXPECT_EQ(Blk->GroupBase.size(), Blk->GroupBase.capacity());
         }
         // Saving is deterministic, the file is the memory image, and a loaded scene saves to the
         // same bytes (the layout is canonical).
@@ -257,7 +259,7 @@ TEST(SceneFile, SaveCompactsOrphanedStorage)
             {
                 uint32_t Recs = sbr::PopCount(sbr::OccupiedMask(W));
                 Dst.AttrBase.push_back(uint32_t(Dst.AttrRecords.size() / S.AttrStride));
-                const uint8_t* R = Src.AttrRecords.data() + size_t(Src.AttrBase[C.Slot + I]) * S.AttrStride;
+                const uint8_t* R = Src.AttrRecords.data() + size_t(sbr::FirstRecord(Src, C.Slot + I)) * S.AttrStride;
                 Dst.AttrRecords.insert(Dst.AttrRecords.end(), R, R + Recs * S.AttrStride);
             }
         }

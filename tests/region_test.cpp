@@ -362,7 +362,7 @@ TEST(Region, ChangeListNamesOnlyChangedBlocks)
             }
             if (Sc.AttrStride)
             {
-                const uint32_t Base = Sc.Blocks[R.Blk]->AttrBase[R.Slot];
+                const uint32_t Base = sbr::FirstRecord(*Sc.Blocks[R.Blk], R.Slot);
                 EXPECT_EQ(Base, M.Nodes[Count + R.Slot]);
                 const size_t Lo = size_t(Base) * Sc.AttrStride, Hi = Lo + sbr::PopCount(sbr::OccupiedMask(W)) * Sc.AttrStride;
                 ASSERT_LE(Hi, M.Attr.size());

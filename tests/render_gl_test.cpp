@@ -536,7 +536,7 @@ void EditBlock(sbr_svo* S, uint32_t B, uint32_t Begin, uint32_t End, bool Paint)
                 if (Occ >> Oct & 1u)
                 {
                     uint8_t* A = Blk.AttrRecords.data() +
-                                 size_t(Blk.AttrBase[Slot] + sbr::PopCount(Occ & ((1u << Oct) - 1u))) * S->AttrStride;
+                                 size_t(sbr::FirstRecord(Blk, Slot) + sbr::PopCount(Occ & ((1u << Oct) - 1u))) * S->AttrStride;
                     const uint32_t Red = 0xFF2020E0u;
                     std::memcpy(A + S->ColourOffset, &Red, 4);
                 }

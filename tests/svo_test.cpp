@@ -293,14 +293,14 @@ struct Walker
     const uint8_t* Record(sbr::NodeRef Ref, uint32_t Node, uint32_t Oct)
     {
         const sbr::Block& B = *S.Blocks[Ref.Blk];
-        if (Ref.Slot >= B.AttrBase.size())
+        if (B.AttrBase.empty() ? Ref.Slot / 8 >= B.GroupBase.size() : Ref.Slot >= B.AttrBase.size())
         {
-            Fail("no AttrBase for a node");
+            Fail("no record offset for a node");
             return nullptr;
         }
         uint32_t Occ = (Node & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
         size_t Rank = size_t(Popc(Occ & ((1u << Oct) - 1u)));
-        size_t Off = (size_t(B.AttrBase[Ref.Slot]) + Rank) * S.AttrStride;
+        size_t Off = (size_t(sbr::FirstRecord(B, Ref.Slot)) + Rank) * S.AttrStride;
         if (Off + S.AttrStride > B.AttrRecords.size())
         {
             Fail("attribute record out of range");
@@ -1412,6 +1412,107 @@ TEST(Attributes, LeavesAndInteriorMeans)
     }
 }
 
+// The rank directory (core/scene.h) against an independent reference: a block's records follow
+// one another in slot order (the builder's order), so the record of (slot s, octant i) is the
+// number of occupied octants of the slots before s plus i's rank in the node. Every reachable
+// (node, octant) of built, loaded and compacted scenes of every kind is checked, with the
+// directory's size (one 32-bit entry per 8 used slots) and its bytes in the statistics.
+void CheckRankDirectory(const sbr_svo* S, const std::string& Name)
+{
+    SCOPED_TRACE(Name);
+    ASSERT_TRUE(S);
+    ASSERT_NE(S->AttrStride, 0u);
+    uint64_t Dir = 0, Recs = 0, Checked = 0, Wrong = 0;
+    std::vector<std::vector<uint32_t>> Prefix(S->Blocks.size());
+    for (size_t B = 0; B < S->Blocks.size(); ++B)
+    {
+        const sbr::Block& Blk = *S->Blocks[B];
+        EXPECT_TRUE(Blk.AttrBase.empty()) << "block " << B << " keeps per-slot offsets";
+        EXPECT_EQ(Blk.GroupBase.size(), (Blk.NextFreeSlot + 7) / 8) << "block " << B;
+        Dir += Blk.GroupBase.capacity() * 4;
+        Recs += Blk.AttrRecords.capacity() + Blk.Weight.capacity() * 4;
+        uint32_t Sum = 0;
+        for (uint32_t K = 0; K < Blk.NextFreeSlot; ++K)
+        {
+            Prefix[B].push_back(Sum);
+            const uint32_t Occ = (Blk.Entries[K] & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
+            Sum += uint32_t(Popc(Occ));
+        }
+        EXPECT_EQ(size_t(Sum) * S->AttrStride, Blk.AttrRecords.size()) << "block " << B;
+    }
+    std::vector<sbr::NodeRef> Stack{S->Root};
+    while (!Stack.empty())
+    {
+        const sbr::NodeRef R = Stack.back();
+        Stack.pop_back();
+        const uint32_t W = S->Node(R);
+        const uint32_t Occ = (W & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT, Leaf = W & SBR_NODE_LEAF_MASK;
+        for (uint32_t O = 0; O < 8; ++O)
+        {
+            if (!(Occ >> O & 1u)) continue;
+            const uint32_t Want = Prefix[R.Blk][R.Slot] + uint32_t(Popc(Occ & ((1u << O) - 1u)));
+            Wrong += S->RecordIndex(R, O) != Want;
+            ++Checked;
+        }
+        const uint32_t NonLeaf = Occ & ~Leaf & 0xFFu;
+        if (!NonLeaf) continue;
+        const sbr::NodeRef C = S->FirstChild(R);
+        for (uint32_t I = 0; I < uint32_t(Popc(NonLeaf)); ++I) Stack.push_back(sbr::NodeRef{C.Blk, C.Slot + I});
+    }
+    EXPECT_GT(Checked, 0u);
+    EXPECT_EQ(Wrong, 0u) << "of " << Checked << " (node, octant) records";
+    const sbr_scene_stats St = Stats(S);
+    EXPECT_EQ(St.AttributeBytes, Dir + Recs) << "attribute bytes: the directory and the records, nothing per node";
+}
+
+TEST(Attributes, RankDirectory)
+{
+    uint64_t Seed = 11;
+    for (uint32_t D : {2u, 3u, 5u, 7u})
+    {
+        const int N = 1 << D;
+        sbr_terrain_params T{};
+        T.Seed = uint32_t(Seed++);
+        T.SceneSize = uint32_t(N);
+        Noise Nz;
+        Nz.N = N;
+        Nz.Seed = Seed++;
+        Nz.P0 = 0.3;
+        Nz.P1 = 0.35;
+        Nz.P2 = 0.5;
+        Nz.Prepare();
+        sbr_sphere_params P = Centred(N, 0.45);
+        sbr_box_params Bx{{1, 0, N / 4}, {N - 1, N / 2 + 1, N}, {0.25f, 0.5f, 0.75f}};
+        const sbr_shape_sampler Shapes[] = {SBR_TerrainSampler(&T), sbr_shape_sampler{Noise::Fn, Noise::Fn8, &Nz},
+                                            SBR_SphereShellSampler(&P), SBR_BoxSampler(&Bx)};
+        for (size_t Sh = 0; Sh < 4; ++Sh)
+            for (int Kind = 0; Kind < 3; ++Kind) // colour and normal, colour only, normal only
+            {
+                sbr_scene_desc Dc = Desc(D, Shapes[Sh]);
+                if (Kind != 2) Dc.Colour = sbr_data_sampler{HashColour, reinterpret_cast<const void*>(uintptr_t(D))};
+                if (Kind != 1) Dc.Normal = sbr_data_sampler{HashNormal, nullptr};
+                const std::string Name = "d=" + std::to_string(D) + " shape " + std::to_string(Sh) + " kind " + std::to_string(Kind);
+                auto S = Build(Dc);
+                ASSERT_TRUE(S) << Name;
+                if (!(S->Node(S->Root) & SBR_NODE_OCCUPIED_MASK)) continue; // empty
+                CheckRankDirectory(S.get(), Name + " built");
+                CheckAttributes(S.get(), Dc.Colour, Dc.Normal, Name + " built");
+                size_t Size = 0;
+                ASSERT_EQ(SBR_SaveSceneToMemory(S.get(), nullptr, 0, &Size), SBR_OK) << SBR_GetLastError();
+                std::vector<uint8_t> File(Size);
+                ASSERT_EQ(SBR_SaveSceneToMemory(S.get(), File.data(), File.size(), &Size), SBR_OK) << SBR_GetLastError();
+                sbr_svo* L = nullptr;
+                ASSERT_EQ(SBR_LoadSceneFromMemory(File.data(), File.size(), nullptr, &L), SBR_OK) << SBR_GetLastError();
+                ScenePtr Loaded(L);
+                CheckRankDirectory(Loaded.get(), Name + " loaded");
+                CheckAttributes(Loaded.get(), Dc.Colour, Dc.Normal, Name + " loaded");
+                ASSERT_EQ(SBR_CompactScene(Loaded.get()), SBR_OK) << SBR_GetLastError();
+                CheckRankDirectory(Loaded.get(), Name + " compacted");
+                CheckAttributes(Loaded.get(), Dc.Colour, Dc.Normal, Name + " compacted");
+            }
+    }
+}
+
 TEST(Attributes, NoAttributesNoMemory)
 {
     sbr_sphere_params P = Centred(64, 0.45);
@@ -1685,6 +1786,7 @@ void ExpectIdentical(const sbr_svo* A, const sbr_svo* B, const std::string& Name
             EXPECT_EQ(X.FarPtrs[F].BlkIndex, Y.FarPtrs[F].BlkIndex);
             EXPECT_EQ(X.FarPtrs[F].NodeOffset, Y.FarPtrs[F].NodeOffset);
         }
+        EXPECT_TRUE(std::equal(X.GroupBase.begin(), X.GroupBase.end(), Y.GroupBase.begin(), Y.GroupBase.end()));
         EXPECT_TRUE(std::equal(X.AttrBase.begin(), X.AttrBase.end(), Y.AttrBase.begin(), Y.AttrBase.end()));
         EXPECT_TRUE(std::equal(X.AttrRecords.begin(), X.AttrRecords.end(), Y.AttrRecords.begin(), Y.AttrRecords.end()));
     }

@@ -601,7 +601,8 @@ typedef struct sbr_change_info
  * must hold them: SBR_ERROR_INVALID_ARGUMENT otherwise, nothing taken) and clears them. */
 SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t Capacity, sbr_change_info* OutInfo);
 
-/* Read-only view of one block, as a GPU upload copies it (valid until the next edit). */
+/* Read-only view of one block, as a GPU upload copies it (valid until the next edit; AttrBase of a
+ * block not yet edited is a per-thread copy, valid until this thread's next call). */
 typedef struct sbr_block_data
 {
     const uint32_t* Nodes;      /* NodeCount node words (svo_layout.h) */

@@ -270,7 +270,7 @@ struct Packer
                 const Region& R = Regions[R2];
                 Words += size_t(PopCount(uint32_t(R.St->Masks[R.NodeBegin + size_t(G - R.GlobalBegin)]) >> 8)) * AttrWords;
             }
-            Blk.AttrBase.reserve(size_t(End - Begin));
+            Blk.GroupBase.reserve((size_t(End - Begin) + 7) / 8);
             Blk.AttrRecords.resize(Words * 4);
         }
         size_t OutWords = 0;
@@ -304,7 +304,7 @@ struct Packer
             if (AttrWords)
             {
                 uint32_t Cnt = PopCount(Masks >> 8);
-                Blk.AttrBase.push_back(uint32_t(OutWords / AttrWords));
+                if (!((G - Begin) & 7u)) Blk.GroupBase.push_back(uint32_t(OutWords / AttrWords)); // the rank directory
                 uint32_t* Dst = reinterpret_cast<uint32_t*>(Blk.AttrRecords.data());
                 for (size_t K = 0; K < size_t(Cnt) * AttrWords; ++K) Dst[OutWords + K] = R.St->Attrs[Attr + K];
                 OutWords += size_t(Cnt) * AttrWords;
@@ -312,6 +312,7 @@ struct Packer
             }
         }
         Blk.FarPtrs.shrink_to_fit();
+        if (AttrWords) ClearGroupTail(Blk);
     }
 };
 

@@ -75,6 +75,25 @@ bool WalkTree(const sbr_svo& S, Walk& W, char* Problem, size_t ProblemSize)
     }();
     if (S.Root.Blk >= S.Blocks.size() || S.Root.Slot >= S.Blocks[S.Root.Blk]->NextFreeSlot)
         return Bad("root %u:%u is outside the blocks (%u)", S.Root.Blk, S.Root.Slot, uint32_t(S.Blocks.size()));
+    // Blocks with a rank directory: one entry per group of 8 used slots, the groups' record runs
+    // back to back in slot order from record 0, covering every record.
+    for (uint32_t Bi = 0; S.AttrStride && Bi < S.Blocks.size(); ++Bi)
+    {
+        const Block& B = *S.Blocks[Bi];
+        const uint32_t N = B.NextFreeSlot;
+        if (!B.AttrBase.empty() || !N) continue;
+        if (B.GroupBase.size() != (size_t(N) + 7) / 8)
+            return Bad("block %u has %u directory entries for %u slots", Bi, uint32_t(B.GroupBase.size()), N);
+        uint64_t Sum = 0;
+        for (uint32_t K = 0; K < N; ++K)
+        {
+            if (!(K & 7u) && B.GroupBase[K >> 3] != Sum)
+                return Bad("block %u group %u starts at record %u, not after the groups before it", Bi, K >> 3, B.GroupBase[K >> 3]);
+            Sum += PopCount(OccupiedMask(B.Entries[K]));
+        }
+        if (Sum * S.AttrStride != B.AttrRecords.size())
+            return Bad("block %u holds %u records, its groups use %u", Bi, uint32_t(B.AttrRecords.size() / S.AttrStride), uint32_t(Sum));
+    }
     // Iterative depth-first walk; Pending[L] holds the children still to visit at level L.
     PendingCount[0] = 1;
     PendingNext[0] = 0;
@@ -104,9 +123,9 @@ bool WalkTree(const sbr_svo& S, Walk& W, char* Problem, size_t ProblemSize)
         if (S.AttrStride)
         {
             const Block* B = S.Blocks[F.R.Blk];
-            if (F.R.Slot >= B->AttrBase.size())
+            if (B->AttrBase.empty() ? F.R.Slot / 8 >= B->GroupBase.size() : F.R.Slot >= B->AttrBase.size())
                 return Bad("node %u:%u has no attribute offset%c", F.R.Blk, F.R.Slot, ' ');
-            uint64_t End = (uint64_t(B->AttrBase[F.R.Slot]) + PopCount(Occ)) * S.AttrStride;
+            uint64_t End = (uint64_t(FirstRecord(*B, F.R.Slot)) + PopCount(Occ)) * S.AttrStride;
             if (End > B->AttrRecords.size())
                 return Bad("node %u:%u attribute run ends past its block's records (%u)", F.R.Blk, F.R.Slot,
                            uint32_t(B->AttrRecords.size()));
@@ -142,6 +161,35 @@ bool WalkTree(const sbr_svo& S, Walk& W, char* Problem, size_t ProblemSize)
 } // namespace sbr
 
 namespace sbr {
+
+void BuildDirectory(Block& B)
+{
+    const uint32_t N = B.NextFreeSlot;
+    Vec<uint32_t> G(B.GroupBase.get_allocator());
+    G.resize((size_t(N) + 7) / 8);
+    uint32_t Sum = 0;
+    for (uint32_t S = 0; S < N; ++S)
+    {
+        if (!(S & 7u)) G[S >> 3] = Sum;
+        Sum += PopCount(OccupiedMask(B.Entries[S]));
+    }
+    B.GroupBase.swap(G);
+    Vec<uint32_t>(B.AttrBase.get_allocator()).swap(B.AttrBase);
+    ClearGroupTail(B);
+}
+
+void PackDirectory(Block& B, uint32_t Stride)
+{
+    if (B.AttrBase.size() != B.NextFreeSlot || !B.NextFreeSlot || B.Edit.WasteSlots || B.Edit.WasteRecords) return;
+    uint64_t Sum = 0;
+    for (uint32_t K = 0; K < B.NextFreeSlot; ++K)
+    {
+        if (B.AttrBase[K] != Sum) return;
+        Sum += PopCount(OccupiedMask(B.Entries[K]));
+    }
+    if (Sum * Stride != B.AttrRecords.size()) return;
+    BuildDirectory(B);
+}
 
 sbr_result CheckSceneParams(const char* Fn, const SceneParams& P)
 {
@@ -258,7 +306,7 @@ SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* Stat
         {
             Stats->FarPtrs += B->FarPtrs.size();
             Geo += sizeof(sbr::Block) + B->FarPtrs.capacity() * sizeof(sbr::FarPtr);
-            Attr += B->AttrBase.capacity() * sizeof(uint32_t) + B->AttrRecords.capacity() + B->Weight.capacity() * sizeof(float);
+            Attr += (B->GroupBase.capacity() + B->AttrBase.capacity()) * sizeof(uint32_t) + B->AttrRecords.capacity() + B->Weight.capacity() * sizeof(float);
         }
         Stats->GeometryBytes = Geo;
         Stats->AttributeBytes = Attr;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "sabre/sabre.h"
+#include "core/bits.h"
 #include "core/block_edit.h"
 #include "core/memory.h"
 #include "core/node.h"
@@ -20,13 +21,55 @@ struct Block
     bool InArena = false;               // memory owned by one of the scene's arenas
     uint32_t Entries[kEntriesPerBlock]; // the nodes
     Vec<FarPtr> FarPtrs;                // grows as needed
-    Vec<uint32_t> AttrBase;             // per used slot: first attribute record (if attributes)
+    // Where each node's attribute records start (attribute scenes), in one of two forms:
+    //   GroupBase  the rank directory: per group g of 8 slots (8g .. 8g+7), the first record of the
+    //              group's nodes, whose records follow one another in slot order (built, loaded
+    //              and compacted blocks of scenes not yet edited); AttrBase is then empty.
+    //   AttrBase   per used slot: the node's first record, its run anywhere in AttrRecords (the
+    //              blocks of a scene whose attributes have been edited, src/edit); GroupBase is
+    //              then empty.
+    // sbr_svo::RecordIndex reads either; FirstRecord below is its per-node part.
+    Vec<uint32_t> GroupBase;
+    Vec<uint32_t> AttrBase;
     Vec<uint8_t> AttrRecords;           // AttrStride bytes per record (if attributes)
     Vec<float> Weight;                  // per used slot once edited (attributes only): voxels below
     BlockEdit Edit;
-    explicit Block(Memory* M) : FarPtrs(HookAllocator<FarPtr>(M)), AttrBase(HookAllocator<uint32_t>(M)),
-                                AttrRecords(HookAllocator<uint8_t>(M)), Weight(HookAllocator<float>(M)) {}
+    explicit Block(Memory* M) : FarPtrs(HookAllocator<FarPtr>(M)), GroupBase(HookAllocator<uint32_t>(M)),
+                                AttrBase(HookAllocator<uint32_t>(M)), AttrRecords(HookAllocator<uint8_t>(M)),
+                                Weight(HookAllocator<float>(M)) {}
 };
+
+// Records of the nodes at slots [8g, Slot) of block B's group g = Slot / 8: the occupied masks of
+// the group's 8 words packed into one 64-bit word (byte t: slot 8g + t), the bytes at and past
+// Slot masked off, one population count. Branch-free: a loop over the Slot % 8 words before it
+// mispredicts its exit. The words at and past Slot are read but never counted (blocks with a
+// directory keep the unused words of their last group 0: ClearGroupTail).
+inline uint32_t GroupRank(const Block& B, uint32_t Slot)
+{
+    const uint32_t* W = B.Entries + (Slot & ~7u);
+    uint64_t M = 0;
+    for (uint32_t T = 0; T < 8; ++T) M |= uint64_t(OccupiedMask(W[T])) << (8 * T);
+    return BitCount64(M & ((uint64_t(1) << (8 * (Slot & 7u))) - 1u));
+}
+// The first attribute record of the node at Slot of block B (a used slot of a scene with
+// attributes), from either form of the offsets.
+inline uint32_t FirstRecord(const Block& B, uint32_t Slot)
+{
+    if (!B.AttrBase.empty()) return B.AttrBase[Slot];
+    return B.GroupBase[Slot >> 3] + GroupRank(B, Slot);
+}
+// Zeroes the words of block B's last group past its used slots, which GroupRank reads.
+inline void ClearGroupTail(Block& B)
+{
+    for (uint32_t K = B.NextFreeSlot; K & 7u; ++K) B.Entries[K] = 0;
+}
+// Builds block B's rank directory from its node words: the records of its NextFreeSlot nodes back
+// to back in slot order from record 0, the layout of every built or loaded block (may throw).
+void BuildDirectory(Block& B);
+// Replaces block B's per-slot offsets by the rank directory where they are that layout (every
+// record of Stride bytes used, in slot order, no free runs), else leaves them (may throw, leaving
+// them too).
+void PackDirectory(Block& B, uint32_t Stride);
 
 // Hooks the edit module (src/edit) defines: the core calls them without seeing the edit state.
 struct EditState; // src/edit: undo log, change list, options (created by the first edit)
@@ -96,7 +139,7 @@ struct sbr_svo
     {
         const sbr::Block* B = Blocks[R.Blk];
         uint32_t Rank = sbr::PopCount(sbr::OccupiedMask(B->Entries[R.Slot]) & ((1u << Oct) - 1u));
-        return B->AttrBase[R.Slot] + Rank;
+        return sbr::FirstRecord(*B, R.Slot) + Rank;
     }
     // Attribute record of (node, octant) (octant must be occupied), or null without attributes.
     const uint8_t* Attr(sbr::NodeRef R, uint32_t Oct) const

@@ -24,8 +24,12 @@
  *
  * Attributes (colour, normal, ...) are kept per block, one fixed-size record per occupied child
  * octant: the record of (node, octant i) is
- *   AttrRecords[AttrBase[slot] + bitCount(occupied & ((1 << i) - 1))]
- * where AttrBase is a 32-bit offset per node slot in the same block.
+ *   AttrRecords[first(slot) + bitCount(occupied & ((1 << i) - 1))]
+ * where first(slot) is the node's first record. On the CPU it comes from the block's rank
+ * directory, one 32-bit base per group of 8 slots (the group's records follow one another in slot
+ * order): first(slot) = GroupBase[slot / 8] + the occupied counts of the slots 8 (slot / 8) ..
+ * slot - 1; edited blocks keep a 32-bit offset per slot instead (core/scene.h). The GPU copy holds
+ * a 32-bit offset per slot, AttrBase, in the same block.
  */
 #ifndef SBR_SVO_LAYOUT_H
 #define SBR_SVO_LAYOUT_H

@@ -4,6 +4,7 @@
 #include "edit/edit.h"
 
 #include <algorithm>
+#include <vector>
 
 using namespace sbr;
 
@@ -83,7 +84,16 @@ SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_bl
         Out->NodeCount = B->NextFreeSlot;
         Out->FarPtrs = reinterpret_cast<const uint32_t*>(B->FarPtrs.data());
         Out->FarPtrCount = uint32_t(B->FarPtrs.size());
-        Out->AttrBase = Scene->AttrStride ? B->AttrBase.data() : nullptr;
+        if (Scene->AttrStride && B->AttrBase.empty() && B->NextFreeSlot)
+        {
+            // A rank directory: the per-node offsets it implies, in a per-thread copy.
+            thread_local std::vector<uint32_t> Offsets;
+            Offsets.resize(B->NextFreeSlot);
+            for (uint32_t K = 0; K < B->NextFreeSlot; ++K) Offsets[K] = FirstRecord(*B, K);
+            Out->AttrBase = Offsets.data();
+        }
+        else
+            Out->AttrBase = Scene->AttrStride ? B->AttrBase.data() : nullptr;
         Out->AttrRecords = B->AttrRecords.data();
         Out->AttrBytes = B->AttrRecords.size();
         return SBR_OK;

@@ -82,6 +82,7 @@ struct Repacker
             B->AttrBase.assign(Base.data(), Base.data() + Next);
             B->AttrRecords.assign(Recs.data(), Recs.data() + RecBytes);
             if (Weights) B->Weight.assign(Wt.data(), Wt.data() + Next);
+            else PackDirectory(*B, Stride); // a scene not yet edited keeps its rank directories
         }
     }
     void NewBlock()
@@ -117,7 +118,7 @@ struct Repacker
     {
         const size_t Bytes = size_t(PopCount(OccupiedMask(W))) * Stride;
         Base[At] = uint32_t(RecBytes / Stride);
-        if (Bytes) std::memcpy(Recs.data() + RecBytes, FB->AttrRecords.data() + size_t(FB->AttrBase[Slot]) * Stride, Bytes);
+        if (Bytes) std::memcpy(Recs.data() + RecBytes, FB->AttrRecords.data() + size_t(FirstRecord(*FB, Slot)) * Stride, Bytes);
         RecBytes += Bytes;
         if (Weights) Wt[At] = FB->Weight[Slot];
     }

@@ -44,7 +44,11 @@ SBR_API sbr_result SBR_CreateEmptyScene(const sbr_empty_scene_desc* Desc, sbr_sv
         uint32_t B = S->NewBlock();
         S->Blocks[B]->NextFreeSlot = 1;
         S->Blocks[B]->Entries[0] = 0;
-        if (S->AttrStride) S->Blocks[B]->AttrBase.push_back(0);
+        if (S->AttrStride)
+        {
+            S->Blocks[B]->GroupBase.push_back(0);
+            ClearGroupTail(*S->Blocks[B]);
+        }
         S->Root = NodeRef{B, 0};
         *OutScene = S;
         Own.S = nullptr;

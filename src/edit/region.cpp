@@ -385,6 +385,7 @@ void Settle(sbr_svo& S) noexcept
         try
         {
             B->AttrRecords.shrink_to_fit();
+            if (S.AttrStride) PackDirectory(*B, S.AttrStride);
             B->AttrBase.shrink_to_fit();
             B->FarPtrs.shrink_to_fit();
         }

@@ -41,7 +41,7 @@ struct Checker
         Voxels = double(PopCount(LeafMask(W))) * std::ldexp(1.0, int(3 * H));
         if (S.AttrStride)
         {
-            uint32_t Base = B->AttrBase[R.Slot];
+            uint32_t Base = FirstRecord(*B, R.Slot);
             for (uint32_t I = 0, K = PopCount(OccupiedMask(W)); I < K; ++I)
             {
                 uint8_t& RM = RecMark[RecAt[R.Blk] + Base + I];
@@ -91,7 +91,11 @@ struct Checker
         for (uint32_t Bi = 0; Bi < S.Blocks.size(); ++Bi)
         {
             const Block* B = S.Blocks[Bi];
-            if (S.AttrStride && B->AttrBase.size() < B->NextFreeSlot) return Bad("block %u has %u attribute offsets for more slots", Bi, uint32_t(B->AttrBase.size()));
+            if (S.AttrStride && !B->AttrBase.empty() && B->AttrBase.size() < B->NextFreeSlot) return Bad("block %u has %u attribute offsets for more slots", Bi, uint32_t(B->AttrBase.size()));
+            // A rank directory sums the words of every slot before a node (core/scene.h checks
+            // its entries): no slot of such a block may be free.
+            if (S.AttrStride && B->AttrBase.empty() && (B->Edit.WasteSlots || B->Edit.WasteRecords))
+                return Bad("block %u has a rank directory and free runs (%u slots, %u records)", Bi, B->Edit.WasteSlots, B->Edit.WasteRecords);
             if (Weights && B->Weight.size() < B->NextFreeSlot) return Bad("block %u has %u weights for more slots", Bi, uint32_t(B->Weight.size()));
         }
         double V;

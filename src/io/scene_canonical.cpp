@@ -109,7 +109,7 @@ void Check::CheckBlock(uint32_t Bi, Scratch& W)
         if (S.AttrStride)
         {
             const uint32_t P = PopCount(Occ);
-            if (Base < P || B.AttrBase[K] != Base - P)
+            if (Base < P || FirstRecord(B, K) != Base - P)
                 return Note(Bi, "block %u slot %u: attribute offsets out of order", Bi, K);
             Base -= P;
         }
@@ -181,7 +181,8 @@ bool CheckCanonical(const sbr_svo& S, char* Why, size_t WhySize, uint32_t Thread
         const Block& B = *S.Blocks[Bi];
         if (B.NextFreeSlot == 0 || B.NextFreeSlot > kEntriesPerBlock) return Bad("block %u: node count out of range%c", Bi, ' ');
         if (Bi + 1 < Count && B.NextFreeSlot + 8 <= kEntriesPerBlock) return Bad("block %u is not full%c", Bi, ' ');
-        if (S.AttrStride && B.AttrBase.size() != B.NextFreeSlot) return Bad("block %u: attribute offsets missing%c", Bi, ' ');
+        if (S.AttrStride && (B.AttrBase.empty() ? B.GroupBase.size() != (B.NextFreeSlot + 7) / 8 : B.AttrBase.size() != B.NextFreeSlot))
+            return Bad("block %u: attribute offsets missing%c", Bi, ' ');
         Off[Bi + 1] = Off[Bi] + B.NextFreeSlot;
     }
     const uint64_t Nodes = Off[Count];

@@ -81,12 +81,6 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
     if (sbr_result R = Src.Read(Head, Avail)) return R;
     SceneHeader H;
     if (sbr_result R = CheckSceneHeader(Fn, Name, Head, Avail, FileSize, H)) return R;
-    // What the scene will hold, exactly (as LoadFrom allocates it below), before anything is read.
-    const double Holds = double(sizeof(sbr_svo)) + double(sizeof(sbr_svo::Arena)) +
-                         double(H.BlockCount) * double(sizeof(Block) + sizeof(Block*)) +
-                         double(H.FarPtrs) * double(sizeof(FarPtr)) +
-                         (H.AttrStride ? double(H.Nodes) * 4.0 + double(H.Records) * double(H.AttrStride) : 0.0);
-    CheckEstimate(Bud, Holds, true);
     auto Corrupt = [&](const char* Why, uint32_t Blk) {
         return Fail(SBR_ERROR_CORRUPT, "%s: %s: block %u: %s", Fn, Name, Blk, Why);
     };
@@ -114,6 +108,15 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
         (!H.AttrStride && SumRec != 0))
         return Fail(SBR_ERROR_CORRUPT, "%s: %s: block table totals do not match the header", Fn, Name);
     if (H.RootSlot >= Table[4 * H.RootBlock]) return Fail(SBR_ERROR_CORRUPT, "%s: %s: root slot out of range", Fn, Name);
+    // What the scene will hold, exactly (as LoadFrom allocates it below: a rank directory entry per
+    // 8 nodes of a block), before anything of it is allocated.
+    uint64_t Groups = 0;
+    for (uint32_t B = 0; B < H.BlockCount; ++B) Groups += (uint64_t(Table[4 * B]) + 7) / 8;
+    const double Holds = double(sizeof(sbr_svo)) + double(sizeof(sbr_svo::Arena)) +
+                         double(H.BlockCount) * double(sizeof(Block) + sizeof(Block*)) +
+                         double(H.FarPtrs) * double(sizeof(FarPtr)) +
+                         (H.AttrStride ? double(Groups) * 4.0 + double(H.Records) * double(H.AttrStride) : 0.0);
+    CheckEstimate(Bud, Holds, true);
 
     SceneParams SP{};
     SP.MaxDepth = H.MaxDepth;
@@ -138,7 +141,7 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
         Blk.FarPtrs.resize(Table[4 * B + 1]);
         if (S.AttrStride)
         {
-            Blk.AttrBase.resize(Table[4 * B]);
+            Blk.GroupBase.resize((size_t(Table[4 * B]) + 7) / 8);
             Blk.AttrRecords.resize(size_t(Table[4 * B + 2]) * S.AttrStride);
         }
     }
@@ -146,7 +149,10 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
     {
         SectionReader R(Fn, Name, Src, H.Secs[kSecNodes], kSecNodes);
         for (Block* B : S.Blocks)
+        {
             if (sbr_result E = R.Read(B->Entries, size_t(B->NextFreeSlot) * 4)) return E;
+            ClearGroupTail(*B);
+        }
         if (sbr_result E = R.Finish()) return E;
     }
     {
@@ -157,9 +163,28 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
     }
     if (S.AttrStride)
     {
+        // The per-node offsets must be the prefix sums of the occupied counts (canonical rule 5):
+        // checked as they are read, they leave only the rank directory (one entry per 8 nodes).
         SectionReader R(Fn, Name, Src, H.Secs[kSecAttrBase], kSecAttrBase);
-        for (Block* B : S.Blocks)
-            if (sbr_result E = R.Read(B->AttrBase.data(), B->AttrBase.size() * 4)) return E;
+        uint32_t Piece[1024];
+        for (uint32_t Bi = 0; Bi < S.Blocks.size(); ++Bi)
+        {
+            Block* B = S.Blocks[Bi];
+            uint32_t Sum = 0;
+            for (uint32_t K0 = 0; K0 < B->NextFreeSlot; K0 += 1024)
+            {
+                const uint32_t N = std::min<uint32_t>(1024, B->NextFreeSlot - K0);
+                if (sbr_result E = R.Read(Piece, size_t(N) * 4)) return E;
+                for (uint32_t I = 0; I < N; ++I)
+                {
+                    const uint32_t K = K0 + I;
+                    if (Piece[I] != Sum)
+                        return Fail(SBR_ERROR_CORRUPT, "%s: %s: block %u slot %u: attribute offsets out of order", Fn, Name, Bi, K);
+                    if (!(K & 7u)) B->GroupBase[K >> 3] = Sum;
+                    Sum += PopCount(OccupiedMask(B->Entries[K]));
+                }
+            }
+        }
         if (sbr_result E = R.Finish()) return E;
         SectionReader RR(Fn, Name, Src, H.Secs[kSecRecords], kSecRecords);
         for (Block* B : S.Blocks)

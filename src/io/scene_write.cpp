@@ -217,7 +217,7 @@ sbr_result WriteScene(const sbr_svo& S, const Plan& P, const SceneHeader& H0, Si
             const Block* B = S.Blocks[N.Old.Blk];
             uint32_t Cnt = PopCount(OccupiedMask(B->Entries[N.Old.Slot]));
             if (!Cnt) continue;
-            const uint8_t* Rec = B->AttrRecords.data() + size_t(B->AttrBase[N.Old.Slot]) * S.AttrStride;
+            const uint8_t* Rec = B->AttrRecords.data() + size_t(FirstRecord(*B, N.Old.Slot)) * S.AttrStride;
             uint32_t Tmp[8 * 2];
             std::memcpy(Tmp, Rec, size_t(Cnt) * S.AttrStride);
             if (sbr_result R = RW.PutWords(Tmp, size_t(Cnt) * Words)) return R;
@@ -257,7 +257,11 @@ sbr_result WriteDirect(const sbr_svo& S, const SceneHeader& H0, Sink& Out)
             sbr_result R = SBR_OK;
             if (Sec == kSecNodes) R = W.PutWords(B->Entries, B->NextFreeSlot);
             else if (Sec == kSecFar) R = W.PutWords(reinterpret_cast<const uint32_t*>(B->FarPtrs.data()), 2 * B->FarPtrs.size());
-            else if (Sec == kSecAttrBase) R = W.PutWords(B->AttrBase.data(), B->AttrBase.size());
+            else if (Sec == kSecAttrBase) // the per-node offsets: the prefix sums (canonical), from either form
+            {
+                if (!S.AttrStride) continue;
+                for (uint32_t K = 0; K < B->NextFreeSlot && !R; ++K) R = W.Put(FirstRecord(*B, K));
+            }
             else R = W.PutWords(reinterpret_cast<const uint32_t*>(B->AttrRecords.data()), B->AttrRecords.size() / 4);
             if (R) return R;
         }

@@ -94,6 +94,29 @@ struct Uploader
     }
 };
 
+// The per-node first-record offsets of slots [A0, A1) of block Blk to B at Offset: the block's own
+// array once edited, else computed from its rank directory (core/scene.h), a bounded piece at a time.
+void PutOffsets(Uploader& Up, const GpuBuffer& B, uint64_t Offset, const sbr::Block& Blk, uint32_t A0, uint32_t A1)
+{
+    if (!Blk.AttrBase.empty())
+    {
+        Up.Put(B, Offset, Blk.AttrBase.data() + A0, uint64_t(A1 - A0) * 4);
+        return;
+    }
+    uint32_t Tmp[1024];
+    for (uint32_t K = A0; K < A1;)
+    {
+        const uint32_t N = std::min<uint32_t>(A1 - K, 1024);
+        for (uint32_t I = 0; I < N; ++I) Tmp[I] = sbr::FirstRecord(Blk, K + I);
+        Up.Put(B, Offset + uint64_t(K - A0) * 4, Tmp, uint64_t(N) * 4);
+        K += N;
+    }
+}
+// Per-node offsets block Blk holds (the GPU keeps one per used slot).
+uint32_t OffsetCount(const sbr::Block& Blk)
+{
+    return Blk.AttrBase.empty() ? (Blk.GroupBase.empty() ? 0 : Blk.NextFreeSlot) : uint32_t(Blk.AttrBase.size());
+}
 
 uint64_t RecChunkWords(const sbr_render_data& Rd) { return uint64_t(1) << Log2Floor(std::max<uint64_t>(Rd.Limit / 4, 1)); }
 
@@ -207,8 +230,8 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
     BlockPlace& Pl = Rd.Places[B];
     if (Rd.AttrStride)
     {
-        const uint32_t Bases = std::min<uint32_t>(uint32_t(Blk.AttrBase.size()), sbr::kEntriesPerBlock);
-        Up.Put(CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk.AttrBase.data(), uint64_t(Bases) * 4);
+        const uint32_t Bases = std::min<uint32_t>(OffsetCount(Blk), sbr::kEntriesPerBlock);
+        PutOffsets(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, 0, Bases);
         if (sbr_result E = PlaceRecords(Rd, Blk, Pl, Fresh, Up)) return E;
     }
     if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, Fresh, Up)) return E;
@@ -252,9 +275,9 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     Up.Put(CB, Base + uint64_t(N0) * 4, Blk.Entries + N0, uint64_t(N1 - N0) * 4);
     if (Rd.AttrStride)
     {
-        const uint32_t Bases = std::min<uint32_t>(uint32_t(Blk.AttrBase.size()), sbr::kEntriesPerBlock);
+        const uint32_t Bases = std::min<uint32_t>(OffsetCount(Blk), sbr::kEntriesPerBlock);
         const uint32_t A0 = std::min(N0, Bases), A1 = std::min(N1, Bases);
-        Up.Put(CB, Base + uint64_t(sbr::kEntriesPerBlock + A0) * 4, Blk.AttrBase.data() + A0, uint64_t(A1 - A0) * 4);
+        PutOffsets(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock + A0) * 4, Blk, A0, A1);
         // Record bytes, widened to whole words.
         const uint64_t Bytes = Blk.AttrRecords.size();
         const uint64_t R0 = std::min<uint64_t>(C.AttrBegin, Bytes) / 4;
@@ -379,7 +402,7 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     for (const sbr::Block* B : S.Blocks)
     {
         Rd.RawRecordBytes += B->AttrRecords.size();
-        Rd.BaseBytes += B->AttrBase.size() * 4;
+        Rd.BaseBytes += uint64_t(OffsetCount(*B)) * 4;
     }
     CloseSlot(Rd);
     if (Up.Error) return Up.Error;
