@@ -273,7 +273,7 @@ struct Packer
             }
             Blk.Records().resize(Words * 4);
         }
-        if (Records) Blk.AttrBase.reserve(size_t(End - Begin));
+        if (Records) Blk.GroupBase.reserve((size_t(End - Begin) + 7) / 8);
         uint32_t RecordCount = 0; // without built-in attributes: records so far
         size_t OutWords = 0;
         for (uint64_t G = Begin; G < End; ++G)
@@ -306,7 +306,7 @@ struct Packer
             if (AttrWords)
             {
                 uint32_t Cnt = PopCount(Masks >> 8);
-                Blk.AttrBase.push_back(uint32_t(OutWords / AttrWords));
+                if (!((G - Begin) & 7u)) Blk.GroupBase.push_back(uint32_t(OutWords / AttrWords)); // the rank directory
                 uint32_t* Dst = reinterpret_cast<uint32_t*>(Blk.Records().data());
                 for (size_t K = 0; K < size_t(Cnt) * AttrWords; ++K) Dst[OutWords + K] = R.St->Attrs[Attr + K];
                 OutWords += size_t(Cnt) * AttrWords;
@@ -314,11 +314,12 @@ struct Packer
             }
             else if (Records)
             {
-                Blk.AttrBase.push_back(RecordCount);
+                if (!((G - Begin) & 7u)) Blk.GroupBase.push_back(RecordCount);
                 RecordCount += PopCount(Masks >> 8);
             }
         }
         Blk.FarPtrs.shrink_to_fit();
+        if (Records) ClearGroupTail(Blk);
     }
 };
 
