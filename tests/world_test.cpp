@@ -126,7 +126,7 @@ TEST(World, CoarseLevelsAreTheReductionOfTheirFullTile)
         if (T.Level == 0) continue;
         Levels.insert(T.Level);
         sbr_svo* Full = nullptr;
-        ASSERT_EQ(sbr::world::GenerateTile(*W, sbr::TileCoord{T.Tile.X, T.Tile.Y, T.Tile.Z}, &Full, nullptr), SBR_OK);
+        ASSERT_EQ(sbr::world::GenerateTile(*W, sbr::TileCoord{T.Tile.X, T.Tile.Y, T.Tile.Z}, 0, &Full, nullptr), SBR_OK);
         const uint32_t Depth = kT - T.Level;
         ASSERT_EQ(T.Scene->MaxDepth, Depth);
         EXPECT_EQ(T.Scene->VoxelSize, std::ldexp(1.0, int(T.Level)));
@@ -142,6 +142,89 @@ TEST(World, CoarseLevelsAreTheReductionOfTheirFullTile)
     EXPECT_GE(Levels.size(), 2u);
     EXPECT_GT(Compared, 10);
     SBR_DestroyWorld(W);
+}
+
+namespace {
+
+// A user generator with only a per-box shape sampler (no Children, no BeginTile): a wavy floor
+// whose colour and normal vary voxel to voxel, so the coarse records are real means.
+int64_t WavyHeight(int64_t X, int64_t Z) { return 60 + (X * 7 + Z * 3) % 23 + ((X / 5 + Z / 7) % 9); }
+sbr_shape_class WavyShape(sbr_world_box B, const void*)
+{
+    int64_t Lo = INT64_MAX, Hi = INT64_MIN;
+    for (int64_t Z = B.Min.Z; Z < B.Min.Z + B.Size; ++Z)
+        for (int64_t X = B.Min.X; X < B.Min.X + B.Size; ++X)
+        {
+            const int64_t H = WavyHeight(X < 0 ? -X : X, Z < 0 ? -Z : Z);
+            Lo = std::min(Lo, H);
+            Hi = std::max(Hi, H);
+        }
+    if (B.Min.Y >= Hi || B.Min.Y + B.Size <= 0) return SBR_SHAPE_EMPTY;
+    if (B.Min.Y >= 0 && B.Min.Y + B.Size <= Lo) return SBR_SHAPE_FULL;
+    return SBR_SHAPE_PARTIAL;
+}
+sbrv3 WavyColour(sbr_world_box B, const void*)
+{
+    return sbrv3{float((B.Min.X & 15) / 15.0), float((B.Min.Y & 31) / 31.0), float((B.Min.Z & 7) / 7.0)};
+}
+sbrv3 WavyNormal(sbr_world_box B, const void*)
+{
+    return sbrv3{float(std::sin(0.3 * double(B.Min.X))), 1.0f, float(std::cos(0.2 * double(B.Min.Z + B.Min.Y)))};
+}
+
+// Every coarse tile the world holds (generated at its level directly) against its full tile from
+// the generator, truncated at the coarse depth by an independent walk: node for node, record for
+// record.
+void ExpectCoarseTilesAreReductions(sbr_world_desc D, const sbr_world_camera& C, size_t MinLevels)
+{
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+    std::set<uint32_t> Levels;
+    int Compared = 0;
+    for (const sbr_world_tile& T : Tiles(W))
+    {
+        if (T.Level == 0) continue;
+        Levels.insert(T.Level);
+        sbr_svo* Full = nullptr;
+        ASSERT_EQ(sbr::world::GenerateTile(*W, sbr::TileCoord{T.Tile.X, T.Tile.Y, T.Tile.Z}, 0, &Full, nullptr), SBR_OK);
+        const uint32_t Depth = kT - T.Level;
+        ASSERT_EQ(T.Scene->MaxDepth, Depth);
+        const Octants A = OctantsOf(*T.Scene, Depth), B = OctantsOf(*Full, Depth);
+        EXPECT_EQ(A.size(), B.size());
+        EXPECT_TRUE(A == B) << "tile " << T.Tile.X << "," << T.Tile.Y << "," << T.Tile.Z << " level " << T.Level;
+        EXPECT_EQ(T.Scene->RootAttr[0], Full->RootAttr[0]);
+        EXPECT_EQ(T.Scene->RootAttr[1], Full->RootAttr[1]);
+        EXPECT_EQ(SBR_ValidateScene(T.Scene), SBR_OK) << SBR_GetLastError();
+        SBR_DestroyScene(Full);
+        ++Compared;
+    }
+    EXPECT_GE(Levels.size(), MinLevels);
+    EXPECT_GT(Compared, 10);
+    SBR_DestroyWorld(W);
+}
+
+} // namespace
+
+TEST(World, DirectCoarseLevelsOfUserAndTerrainGeneratorsAreReductions)
+{
+    const sbr_world_camera C = CamAt(0, 150, 0);
+    sbr_world_desc D = SmallDesc(C);
+    D.Lod.FullDetailDistance = 20;
+    D.Generator = sbr_world_generator{};
+    D.Generator.Shape = WavyShape;
+    D.Generator.Colour = WavyColour;
+    D.Generator.Normal = WavyNormal;
+    D.Generator.Name = "wavy";
+    ExpectCoarseTilesAreReductions(D, C, 2);
+
+    sbr_terrain_params P{};
+    P.Seed = 5;
+    P.BaseHeight = 90;
+    P.Amplitude = 50;
+    P.Wavelength = 200;
+    D.Generator = SBR_TerrainWorldGenerator(&P);
+    ExpectCoarseTilesAreReductions(D, C, 2);
 }
 
 TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)

@@ -38,6 +38,10 @@ struct Builder
     uint32_t MaxDepth;
     uint32_t AttrWords; // 0, 1 or 2 (colour and/or normal)
     Emitter E;
+    // Side of the built tree's leaves in sampler voxels (a power of two): above 1, a box of this
+    // side is a leaf whose record is the reduction of its full-resolution subtree (see Reduce).
+    int32_t LeafSize = 1;
+    LeafAttributes Leaf; // optional: the leaves' packed attributes directly
 
     void Classify8(int32_t X, int32_t Y, int32_t Z, int32_t S, uint8_t& Occ, uint8_t& Full) const
     {
@@ -74,25 +78,73 @@ struct Builder
     }
 
     // Attributes of a leaf box; also its aggregate contribution.
-    void SampleLeaf(const sbr_box& B, uint32_t& Col, uint32_t& Nrm, Aggregate& A) const
+    void SampleLeaf(const sbr_box& B, uint32_t& Col, uint32_t& Nrm, Aggregate& A, PackMemo& Memo) const
     {
         double W = double(B.Size) * double(B.Size) * double(B.Size);
         A = Aggregate::Zero();
         A.W = W;
+        if (Leaf.Fn)
+        {
+            sbrv3 QC{0, 0, 0}, QN{0, 0, 0};
+            Leaf.Fn(B, Leaf.UserData, &Col, &Nrm, &QC, &QN);
+            if (Colour.SamplerFn) { A.C[0] = W * QC.X; A.C[1] = W * QC.Y; A.C[2] = W * QC.Z; }
+            if (Normal.SamplerFn) { A.N[0] = W * QN.X; A.N[1] = W * QN.Y; A.N[2] = W * QN.Z; }
+            return;
+        }
         if (Colour.SamplerFn)
         {
-            sbrv3 C = Colour.SamplerFn(B, Scene, Colour.UserData);
-            Col = SBR_PackColour(C);
-            sbrv3 Q = SBR_UnpackColour(Col);
-            A.C[0] = W * Q.X; A.C[1] = W * Q.Y; A.C[2] = W * Q.Z;
+            const PackMemo::Slot& P = Memo.PackColour(Colour.SamplerFn(B, Scene, Colour.UserData));
+            Col = P.Packed;
+            A.C[0] = W * P.Quantised.X; A.C[1] = W * P.Quantised.Y; A.C[2] = W * P.Quantised.Z;
         }
         if (Normal.SamplerFn)
         {
-            sbrv3 N = Normal.SamplerFn(B, Scene, Normal.UserData);
-            Nrm = SBR_PackNormal(N);
-            sbrv3 Q = SBR_UnpackNormal(Nrm);
-            A.N[0] = W * Q.X; A.N[1] = W * Q.Y; A.N[2] = W * Q.Z;
+            const PackMemo::Slot& P = Memo.PackNormal(Normal.SamplerFn(B, Scene, Normal.UserData));
+            Nrm = P.Packed;
+            A.N[0] = W * P.Quantised.X; A.N[1] = W * P.Quantised.Y; A.N[2] = W * P.Quantised.Z;
         }
+    }
+
+    // The aggregate of the full-resolution subtree of box (X, Y, Z, S) without storing it: the
+    // same classification, pruning, leaf sampling and summation order as Build, so the sums (and
+    // the record Summarise makes of them) are exactly those of the full tree's node there.
+    // Returns false when nothing inside is occupied.
+    template <bool Attrs>
+    bool Reduce(PackMemo& Memo, int32_t X, int32_t Y, int32_t Z, int32_t S, Aggregate& Out) const
+    {
+        uint8_t Occ, Full;
+        Classify8(X, Y, Z, S, Occ, Full);
+        if (!Occ) return false;
+        const int32_t H = S / 2;
+        const uint32_t Leaf = (H == 1) ? Occ : Full;
+        Aggregate Total = Aggregate::Zero();
+        bool Any = false;
+        for (uint32_t I = 0; I < 8; ++I)
+        {
+            if (!(Occ >> I & 1u)) continue;
+            const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
+            Aggregate A = Aggregate::Zero();
+            if (Leaf >> I & 1u)
+            {
+                if constexpr (Attrs)
+                {
+                    uint32_t Col = 0, Nrm = 0;
+                    SampleLeaf(sbr_box{{CX, CY, CZ}, H}, Col, Nrm, A, Memo);
+                }
+            }
+            else if (!Reduce<Attrs>(Memo, CX, CY, CZ, H, A))
+            {
+                continue;
+            }
+            Any = true;
+            if constexpr (Attrs)
+            {
+                Total.W += A.W;
+                for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
+            }
+        }
+        Out = Total;
+        return Any;
     }
 
     // Builds the node covering box (X, Y, Z, S), S >= 2. Returns false when nothing inside is
@@ -110,6 +162,34 @@ struct Builder
         NodeOut<Attrs> Kids[8];
         uint32_t KidOct[8];
         uint32_t NK = 0;
+        if (H == LeafSize && H > 1)
+        {
+            // The children are the tree's leaves: a partial child's record is the reduction of
+            // its full-resolution subtree (the interior record the full tree holds there).
+            Aggregate Reduced[8];
+            for (uint32_t M = NonLeaf; M; M &= M - 1)
+            {
+                uint32_t I = LowBit32(M);
+                if (!Reduce<Attrs>(St.Memo, X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H,
+                                   H, Reduced[I]))
+                    Occ &= ~(1u << I);
+            }
+            if (!Occ) return false;
+            E.template Finish<Attrs>(St, Occ, Occ, Kids, KidOct, 0, Out,
+                                     [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
+                                         if (NonLeaf >> I & 1u)
+                                         {
+                                             A = Reduced[I];
+                                             Summarise(A, Col, Nrm);
+                                             return;
+                                         }
+                                         sbr_box B{{X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H,
+                                                    Z + int32_t(I >> 2) * H},
+                                                   H};
+                                         SampleLeaf(B, Col, Nrm, A, St.Memo);
+                                     });
+            return true;
+        }
         if (!Attrs && H == 2)
         {
             // Children just above the voxels: classify their voxels here instead of recursing
@@ -156,7 +236,7 @@ struct Builder
         E.template Finish<Attrs>(St, Leaf, Occ, Kids, KidOct, NK, Out,
                                  [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
                                      sbr_box B{{X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H}, H};
-                                     SampleLeaf(B, Col, Nrm, A);
+                                     SampleLeaf(B, Col, Nrm, A, St.Memo);
                                  });
     }
     void Summarise(const Aggregate& A, uint32_t& Col, uint32_t& Nrm) const { E.Summarise(A, Col, Nrm); }
@@ -249,7 +329,7 @@ struct Top
 template <bool Attrs, typename BuilderT>
 void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, ProgressReporter& Prog)
 {
-    const int32_t RootSize = int32_t(1) << Scene.MaxDepth;
+    const int32_t RootSize = B.LeafSize << Scene.MaxDepth;
     Memory* M = &Scene.Mem;
     NodeOut<Attrs> Root{};
     bool RootNonEmpty = false;
@@ -332,13 +412,16 @@ double EstimateSurfaceBytes(const BuilderT& B, uint32_t MaxDepth, uint32_t AttrS
     return double(Partial) * Side * Side / 1.7320508075688772 * (double(AttrStride) + 0.5);
 }
 
-// SBR_CreateScene once its arguments are checked; throws OverBudget past the budget.
-sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, sbr_svo** OutScene)
+// SBR_CreateScene once its arguments are checked; throws OverBudget past the budget. LeafLog2 > 0:
+// the tree of P (depth Desc->MaxDepth - LeafLog2) holds leaves of 2^LeafLog2 sampler voxels, each
+// the reduction of the full-resolution subtree there (Builder::Reduce).
+sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, sbr_svo** OutScene, uint32_t LeafLog2 = 0,
+                 const LeafAttributes& Leaf = LeafAttributes{})
 {
     if (Desc->MaxDepth >= sbr::kProbeFromDepth && sbr::IsBuiltInShape(Desc->Shape))
     {
         const uint32_t Stride = 4 * (uint32_t(P.HasColour) + uint32_t(P.HasNormal));
-        sbr::Builder<sbr::Kernel::Generic> Probe{nullptr, Desc->Shape, {}, {}, Desc->MaxDepth, 0, {}};
+        sbr::Builder<sbr::Kernel::Generic> Probe{nullptr, Desc->Shape, {}, {}, Desc->MaxDepth, 0, {}, 1, {}};
         sbr::CheckEstimate(Bud, sbr::EstimateSurfaceBytes(Probe, Desc->MaxDepth, Stride));
     }
     sbr::SceneOwner Own(sbr::NewScene(P));
@@ -350,7 +433,7 @@ sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, 
     auto Run = [&](auto KernelTag) {
         constexpr sbr::Kernel K = decltype(KernelTag)::value;
         sbr::Builder<K> B{Scene, Desc->Shape, Desc->Colour, Desc->Normal, Desc->MaxDepth, Words,
-                          sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}};
+                          sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}, int32_t(1) << LeafLog2, Leaf};
         if (Words)
             sbr::BuildAll<true>(*Scene, B, Threads, Prog);
         else
@@ -373,6 +456,21 @@ sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, 
 }
 
 } // namespace
+
+sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_svo** OutScene, const LeafAttributes& Leaf)
+{
+    *OutScene = nullptr;
+    if (Level >= Desc.MaxDepth || !Desc.Shape.SamplerFn || Desc.MaxMemoryBytes)
+        return Fail(SBR_ERROR_INTERNAL, "CreateReducedScene: level %u of a depth-%u scene (or no sampler, or a memory limit)",
+                    Level, Desc.MaxDepth);
+    return Guard("CreateReducedScene", [&]() -> sbr_result {
+        SceneParams P{Desc.MaxDepth - Level, Desc.ScaleExponent, Desc.Origin, Desc.VoxelSize * std::ldexp(1.0, int(Level)),
+                      Desc.Allocator, Desc.Colour.SamplerFn != nullptr, Desc.Normal.SamplerFn != nullptr};
+        if (sbr_result R = CheckSceneParams("CreateReducedScene", P)) return R;
+        Budget Bud(0);
+        return Build(&Desc, P, Bud, OutScene, Level, Leaf);
+    });
+}
 
 } // namespace sbr
 

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <mutex>
 #include <thread>
@@ -57,6 +58,49 @@ struct Chunked
     const T& operator[](size_t I) const { return Chunks[I >> Shift][I & (kChunk - 1)]; }
 };
 
+// A worker's memo of the leaf attribute packing (SBR_PackColour / SBR_PackNormal and the
+// quantised value each decodes to): pure functions of their inputs' bits, so a direct-mapped
+// table keyed by those bits returns exactly what packing again would. Samplers return few
+// distinct values (colour bands, one normal per column), so most leaves hit.
+struct PackMemo
+{
+    static constexpr uint32_t kSlots = 1024;
+    struct Slot
+    {
+        uint32_t Key[3];
+        uint32_t Packed;
+        sbrv3 Quantised;
+    };
+    Slot Colour[kSlots], Normal[kSlots];
+    PackMemo()
+    {
+        const Slot C{{0, 0, 0}, SBR_PackColour(sbrv3{0, 0, 0}), SBR_UnpackColour(SBR_PackColour(sbrv3{0, 0, 0}))};
+        const Slot N{{0, 0, 0}, SBR_PackNormal(sbrv3{0, 0, 0}), SBR_UnpackNormal(SBR_PackNormal(sbrv3{0, 0, 0}))};
+        for (uint32_t I = 0; I < kSlots; ++I)
+        {
+            Colour[I] = C;
+            Normal[I] = N;
+        }
+    }
+    template <uint32_t (*Pack)(sbrv3), sbrv3 (*Unpack)(uint32_t)>
+    static const Slot& Lookup(Slot* Table, sbrv3 V)
+    {
+        uint32_t K[3];
+        std::memcpy(K, &V, sizeof K);
+        Slot& S = Table[((K[0] * 0x9E3779B1u) ^ (K[1] * 0x85EBCA77u) ^ (K[2] * 0xC2B2AE3Du)) >> 22];
+        if (S.Key[0] != K[0] || S.Key[1] != K[1] || S.Key[2] != K[2])
+        {
+            std::memcpy(S.Key, K, sizeof K);
+            S.Packed = Pack(V);
+            S.Quantised = Unpack(S.Packed);
+        }
+        return S;
+    }
+    const Slot& PackColour(sbrv3 V) { return Lookup<SBR_PackColour, SBR_UnpackColour>(Colour, V); }
+    const Slot& PackNormal(sbrv3 V) { return Lookup<SBR_PackNormal, SBR_UnpackNormal>(Normal, V); }
+};
+static_assert(sizeof(sbrv3) == 3 * sizeof(uint32_t), "sbrv3 is three floats");
+
 // One worker's output: a post-order sequence of sibling arrays with their attribute runs.
 // Masks holds every node (leaf mask | occupied mask << 8); Children holds, in the same order,
 // the first-child index of just the nodes that have stored children (most nodes, those just
@@ -73,6 +117,7 @@ struct Stream
     Chunked<uint8_t, 18> ArrayRecords; // attributes only: records of the array's nodes (<= 64)
     Chunked<uint32_t, 18> Attrs;       // per stored node: one record (AttrWords words) per occupied child
     uint64_t Bias = 0;
+    PackMemo Memo; // the worker's packing memo (the sampler build's leaves)
     explicit Stream(Memory* M) : Masks(M), Children(M), ArraySizes(M), ArrayRecords(M), Attrs(M) {}
 };
 
@@ -456,4 +501,26 @@ struct TaskProgress
 };
 
 } // namespace build
+
+// The scene Desc describes (Level 0: the full build, as SBR_CreateScene), reduced to leaves of
+// 2^Level sampler voxels without building its deeper levels: a tree of depth Desc.MaxDepth - Level, voxel size Desc.VoxelSize x 2^Level, equal
+// node for node and record for record to the full build's tree truncated at that depth (its
+// interior records there becoming leaf records). Every full-resolution leaf is still sampled (the
+// records are the means of the leaves), but nothing below the cut is stored. Desc's samplers are
+// called on the calling thread and on Desc.Threads workers, as by SBR_CreateScene; the caller
+// checks Desc (no memory limit: the allocator's hooks bound it).
+//
+// Leaf, when given (Fn not null), replaces the colour and normal samplers at the leaves: for a
+// leaf box it must give exactly what packing those samplers' values gives (SBR_PackColour,
+// SBR_PackNormal) and the values the packed words decode to (SBR_UnpackColour, SBR_UnpackNormal),
+// so the tree is the same with or without it; a generator that knows its attributes per column
+// packs them once per column instead of once per leaf.
+struct LeafAttributes
+{
+    void (*Fn)(sbr_box B, const void* UserData, uint32_t* Colour, uint32_t* Normal, sbrv3* ColourValue,
+               sbrv3* NormalValue) = nullptr;
+    const void* UserData = nullptr;
+};
+sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_svo** OutScene,
+                              const LeafAttributes& Leaf = LeafAttributes{});
 } // namespace sbr

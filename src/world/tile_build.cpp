@@ -1,7 +1,9 @@
-// Building one tile: the full-resolution tile from the generator (the sampler build with the
-// generator shifted to the tile, so every coordinate the build sees is tile-relative), a coarse
-// level as the full tile's tree cut at a depth (nodes and interior records copied, so a level is
-// exactly the full tile's level-of-detail reduction), and a worker's job (store, then generator).
+// Building one tile: a level of the tile from the generator (the sampler build with the generator
+// shifted to the tile, so every coordinate the build sees is tile-relative; a coarse level by the
+// reduced build, which stores nothing below its leaves but sums them exactly as the full build
+// does, so it equals the full tile cut at that depth for every generator), a coarse level of a
+// resident or stored tile as its tree cut at a depth (nodes and interior records copied, so a
+// level of an edited tile comes from the edited tile), and a worker's job (store, then generator).
 #include "world/world.h"
 
 #include "build/build_internal.h"
@@ -138,7 +140,7 @@ double ThreadMs()
     return double(T.tv_sec) * 1e3 + double(T.tv_nsec) * 1e-6;
 }
 
-sbr_result GenerateTile(sbr_world& W, TileCoord Tile, sbr_svo** Out, uint64_t* Voxels)
+sbr_result GenerateTile(sbr_world& W, TileCoord Tile, int32_t Level, sbr_svo** Out, uint64_t* Voxels)
 {
     *Out = nullptr;
     const sbr_world_generator& G = W.Desc.Generator;
@@ -164,7 +166,9 @@ sbr_result GenerateTile(sbr_world& W, TileCoord Tile, sbr_svo** Out, uint64_t* V
     D.VoxelSize = 1.0;
     D.Threads = 1;
     D.Allocator = Hooks;
-    sbr_result R = SBR_CreateScene(&D, Out);
+    LeafAttributes Leaf;
+    if (TileData) Leaf = LeafAttributes{W8LeafAttributes(G), TileData};
+    sbr_result R = CreateReducedScene(D, uint32_t(Level), Out, Leaf);
     if (G.EndTile && TileData) G.EndTile(TileData, G.UserData, &Hooks);
     if (R) return R;
     if (Voxels)
@@ -242,13 +246,11 @@ JobResult RunJob(sbr_world& W, const Job& J)
     }
     if (!Full)
     {
-        R.Code = GenerateTile(W, J.Key, &Full, &R.Voxels);
-        if (R.Code)
-        {
-            R.Message = SBR_GetLastError();
-            R.Ms = ThreadMs() - T0;
-            return R;
-        }
+        // Generated at the job's level directly (the reduction of the full tile, exactly).
+        R.Code = GenerateTile(W, J.Key, J.Level, &R.Scene, &R.Voxels);
+        if (R.Code) R.Message = SBR_GetLastError();
+        R.Ms = ThreadMs() - T0;
+        return R;
     }
     // Level 0 from the store is copied into the budget; a generated full tile is kept as is.
     const int32_t Rel = J.Level - (J.Source ? J.SourceLevel : 0);

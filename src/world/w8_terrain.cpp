@@ -1,8 +1,11 @@
 // The streamed-world benchmark's terrain as a world generator (SBR_W8TerrainGenerator): the exact
 // height field, its colour bands and exposed-voxel normals. BeginTile evaluates the tile's height
 // field once (with a one-column apron for the exposure test) and a min/max pyramid over it, so
-// every box classification is exact and costs a lookup.
+// every box classification is exact and costs a lookup. It also packs each column's normal once
+// (and the colour bands), so the build's leaves take their records from tables
+// (W8LeafAttributes) instead of packing a sampled value per leaf.
 #include "core/error.h"
+#include "world/world.h"
 
 #include <algorithm>
 #include <cmath>
@@ -53,11 +56,17 @@ const sbrv3 kBand[3] = {{0.76f, 0.70f, 0.50f}, {0.30f, 0.55f, 0.25f}, {0.50f, 0.
 // max height / min exposure start over aligned squares of columns.
 struct TileField
 {
-    int64_t X0, Z0;
+    int64_t X0, Y0, Z0;
     int32_t N, Levels;
     int32_t* MaxH;   // pyramid: level l has (N >> l)^2 entries, level 0 first
     int32_t* MinE;
     float* Normal;   // per column: the exposed voxels' normal (x, y, z)
+    // Per column: the exposed voxels' packed normal and the value it decodes to.
+    uint32_t* PackedNormal;
+    sbrv3* NormalValue;
+    // The enclosed voxels' normal and the colour bands, packed and decoded.
+    uint32_t UpPacked, BandPacked[3];
+    sbrv3 UpValue, BandValue[3];
     size_t* LevelAt; // offset of level l
     size_t Bytes;    // of the one allocation holding everything
     void* Block;
@@ -89,11 +98,13 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
     for (int32_t L = 0; L < Levels; ++L) Pyramid += size_t(N >> L) * size_t(N >> L);
     const size_t A = size_t(N) + 2;
     const size_t Bytes = sizeof(TileField) + sizeof(size_t) * size_t(Levels) + 2 * sizeof(int32_t) * Pyramid +
-                         3 * sizeof(float) * size_t(N) * size_t(N) + sizeof(int32_t) * A * A + 16;
+                         3 * sizeof(float) * size_t(N) * size_t(N) + sizeof(int32_t) * A * A +
+                         (sizeof(uint32_t) + sizeof(sbrv3)) * size_t(N) * size_t(N) + 16;
     void* Mem = Alloc->Alloc ? Alloc->Alloc(Bytes, alignof(std::max_align_t), Alloc->UserData) : std::malloc(Bytes);
     if (!Mem) return nullptr;
     auto* F = new (Mem) TileField{};
     F->X0 = Tile.Min.X;
+    F->Y0 = Tile.Min.Y;
     F->Z0 = Tile.Min.Z;
     F->N = N;
     F->Levels = Levels;
@@ -108,6 +119,10 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
     Cur += sizeof(int32_t) * Pyramid;
     F->Normal = reinterpret_cast<float*>(Cur);
     Cur += 3 * sizeof(float) * size_t(N) * size_t(N);
+    F->NormalValue = reinterpret_cast<sbrv3*>(Cur);
+    Cur += sizeof(sbrv3) * size_t(N) * size_t(N);
+    F->PackedNormal = reinterpret_cast<uint32_t*>(Cur);
+    Cur += sizeof(uint32_t) * size_t(N) * size_t(N);
     int32_t* Apron = reinterpret_cast<int32_t*>(Cur); // (N + 2)^2 heights, column (-1, -1) first
 
     // Per-axis terms for the interior columns (the same expressions as DirectHeight), and the
@@ -145,7 +160,17 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
                 Out[0] = V.X;
                 Out[1] = V.Y;
                 Out[2] = V.Z;
+                const uint32_t P = SBR_PackNormal(V);
+                F->PackedNormal[size_t(J) * N + I] = P;
+                F->NormalValue[size_t(J) * N + I] = SBR_UnpackNormal(P);
             }
+    }
+    F->UpPacked = SBR_PackNormal(sbrv3{0, 1, 0});
+    F->UpValue = SBR_UnpackNormal(F->UpPacked);
+    for (int K = 0; K < 3; ++K)
+    {
+        F->BandPacked[K] = SBR_PackColour(kBand[K]);
+        F->BandValue[K] = SBR_UnpackColour(F->BandPacked[K]);
     }
     for (int32_t J = -1; J <= N; ++J)
         for (int32_t I = -1; I <= N; ++I)
@@ -261,7 +286,32 @@ sbrv3 Normal(sbr_world_box B, const void* U)
     return sbrv3{N[0], N[1], N[2]};
 }
 
+// The packed records of a leaf box in tile coordinates: exactly SBR_PackColour(Colour(B)) and
+// SBR_PackNormal(Normal(B)) with their decoded values, from the tile's tables.
+void LeafAttributesOf(sbr_box B, const void* U, uint32_t* Col, uint32_t* Nrm, sbrv3* ColValue, sbrv3* NrmValue)
+{
+    const auto* F = static_cast<const TileField*>(U);
+    const int B0 = Band(F->Y0 + B.Min.Y);
+    *Col = F->BandPacked[B0];
+    *ColValue = F->BandValue[B0];
+    if (B.Size == 1 && F->Y0 + B.Min.Y >= F->E(B.Min.X, B.Min.Z))
+    {
+        const size_t K = size_t(B.Min.Z) * size_t(F->N) + size_t(B.Min.X);
+        *Nrm = F->PackedNormal[K];
+        *NrmValue = F->NormalValue[K];
+        return;
+    }
+    *Nrm = F->UpPacked;
+    *NrmValue = F->UpValue;
+}
+
 } // namespace
+
+namespace sbr {
+namespace world {
+LeafAttributeFn W8LeafAttributes(const sbr_world_generator& G) { return G.Shape == Shape ? LeafAttributesOf : nullptr; }
+} // namespace world
+} // namespace sbr
 
 extern "C" {
 

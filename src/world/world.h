@@ -144,13 +144,20 @@ namespace sbr {
 namespace world {
 
 // Tile builds (tile_build.cpp), on any thread; the scene's memory comes from W.Mem.
-// The full-resolution tile from the generator (*Voxels: its voxels).
-sbr_result GenerateTile(sbr_world& W, TileCoord Tile, sbr_svo** Out, uint64_t* Voxels);
+// The tile at Level from the generator (*Voxels: the voxels of the result); a coarse level equals
+// CutTile of the full tile at that level, node for node and record for record.
+sbr_result GenerateTile(sbr_world& W, TileCoord Tile, int32_t Level, sbr_svo** Out, uint64_t* Voxels);
 // The tile cut at Level (its tree truncated at depth T - Level, the interior records kept): a new
 // scene whose voxels are 2^Level world voxels. Level 0 copies the tree (into W's budget).
 sbr_result CutTile(sbr_world& W, const sbr_svo& Full, int32_t Level, sbr_svo** Out);
 // Runs a job: loads or generates the full tile, then cuts it to the job's level.
 JobResult RunJob(sbr_world& W, const Job& J);
+
+// Generators that pack a leaf's records themselves (build::LeafAttributes; boxes in tile
+// coordinates, the user data the generator's BeginTile returned): the W8 terrain's, when G is
+// SBR_W8TerrainGenerator's; null for any other generator.
+using LeafAttributeFn = void (*)(sbr_box, const void*, uint32_t*, uint32_t*, sbrv3*, sbrv3*);
+LeafAttributeFn W8LeafAttributes(const sbr_world_generator& G);
 
 // Thread CPU time of the calling thread, milliseconds.
 double ThreadMs();

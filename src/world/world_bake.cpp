@@ -42,7 +42,7 @@ void BakeOne(sbr_world& W, TileCoord T, bool Retry, BakeState& B)
     auto Start = std::chrono::steady_clock::now();
     sbr_svo* Scene = nullptr;
     uint64_t Voxels = 0;
-    sbr_result R = GenerateTile(W, T, &Scene, &Voxels);
+    sbr_result R = GenerateTile(W, T, 0, &Scene, &Voxels);
     const double GenMs = MsSince(Start);
     double WriteMs = 0;
     if (R == SBR_OK)
