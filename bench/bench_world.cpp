@@ -171,7 +171,7 @@ double GenMs256(const Options& O)
     D.TileLog2 = 8;
     D.ViewDistance = 600;
     D.Lod.FullDetailDistance = 1e6;
-    D.Lod.CoarsestLevel = 1;
+    D.Lod.CoarsestLevel = 0; // automatic: level 0, since level 0 reaches past the view distance
     WorldHolder H;
     Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
     Check(SBR_SettleWorld(H.W, &D.Camera), "SBR_SettleWorld");

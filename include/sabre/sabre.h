@@ -1194,8 +1194,9 @@ typedef struct sbr_world_generator
  * FullDetailDistance, level k within FullDetailDistance x 2^k. */
 typedef struct sbr_world_lod
 {
-    /* Voxels (0: the distance at which one voxel covers LodPixels pixels of the camera given to
-     * SBR_CreateWorld, so that ground within view shows detail down to the renderer's cut). */
+    /* Voxels (0: the distance at which one voxel covers LodPixels / 2 pixels of the camera given
+     * to SBR_CreateWorld, so that a tile's voxels cover at most LodPixels pixels at its nearest
+     * point and ground within view shows detail down to the renderer's cut). */
     double FullDetailDistance;
     double LodPixels;  /* for the default FullDetailDistance (0: 1 pixel) */
     /* The coarsest level kept (0: the level the view distance needs, at most TileLog2). Every tile
@@ -1369,7 +1370,9 @@ SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxel
 /* Render the resident world on the CPU (as SBR_RenderImageCPU: the same pixel rays, shading modes,
  * level of detail and options, except Shadows, which worlds ignore for now), traversing the tile
  * grid, then each tile's octree, in camera-relative coordinates, up to the view distance. Depths
- * are world distances from the eye. OutDepth and OutStats are optional. */
+ * are world distances from the eye. OutDepth and OutStats are optional. With LodPixels > 0, a
+ * tile at (or coarser than) the level the world's policy wants for it is drawn down to its leaves
+ * (the policy sized them for the cut); LodPixels cuts only tiles held finer than wanted. */
 SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_camera* Camera,
                                       const sbr_render_options* Options, uint8_t* OutRGBA, float* OutDepth,
                                       sbr_render_stats* OutStats);

@@ -70,7 +70,9 @@ sbr_result Resolve(const sbr_world_desc& In, sbr_world& W)
         if (V.Height == 0 || !(Fov < 3.14159))
             return Fail(SBR_ERROR_INVALID_ARGUMENT,
                         "%s: Lod.FullDetailDistance is 0 (from the camera) but Camera.View has no Height or FovY", Fn);
-        Full = double(V.Height) / (D.Lod.LodPixels * 2 * std::tan(Fov / 2)); // one voxel covers LodPixels pixels
+        // One voxel covers LodPixels / 2 pixels: a level's cells cover at most LodPixels pixels
+        // at the nearest point of every tile given that level.
+        Full = double(V.Height) / (D.Lod.LodPixels * std::tan(Fov / 2));
     }
     if (!(Full > 0) || !std::isfinite(Full))
         return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Lod.FullDetailDistance %g must be finite and > 0", Fn, Full);

@@ -67,8 +67,14 @@ struct WorldHit
 };
 
 // The first hit along unit direction Dir from eye-local position L (voxels from the corner of
-// the eye's tile), up to MaxT voxels, with the traversal's level of detail Lod.
-WorldHit Trace(const sbr_world& W, const TileGrid& G, const double L[3], const double Dir[3], double MaxT, double Lod)
+// the eye's tile), up to MaxT voxels, with the traversal's level of detail Lod. PolicyCut: a tile
+// at or coarser than the level the policy wants for it is traversed down to its leaves (the
+// policy made them cover at most the cut's pixels at the tile's nearest point, so they are the
+// level-of-detail cut there, and stopping on a coarser interior cell would stop a grazing ray on
+// a cell top above ground it does not reach); only a tile finer than wanted (kept for an edit, or
+// not yet coarsened) is cut at Lod.
+WorldHit Trace(const sbr_world& W, const TileGrid& G, const double L[3], const double Dir[3], double MaxT, double Lod,
+               bool PolicyCut)
 {
     WorldHit Out;
     const double S = double(W.Side);
@@ -107,7 +113,9 @@ WorldHit Trace(const sbr_world& W, const TileGrid& G, const double L[3], const d
             const double Scale = std::ldexp(1.0, Tile->Level);
             const double O[3] = {(L[0] - double(Cell[0]) * S) / Scale, (L[1] - double(Cell[1]) * S) / Scale,
                                  (L[2] - double(Cell[2]) * S) / Scale};
-            sbr_tr_ray R = sbr_tr_setup(int32_t(Sc.MaxDepth), O[0], O[1], O[2], Dir[0], Dir[1], Dir[2], MaxT / Scale, Lod);
+            const double TileLod = PolicyCut && Tile->Wanted >= 0 && Tile->Level >= Tile->Wanted ? 0.0 : Lod;
+            sbr_tr_ray R =
+                sbr_tr_setup(int32_t(Sc.MaxDepth), O[0], O[1], O[2], Dir[0], Dir[1], Dir[2], MaxT / Scale, TileLod);
             sbr_tr_hit H;
             sbr_tr_cast(sbr_tr_make_buf(&Sc), TraversalScene(Sc), R, H);
             if (H.Hit && H.T * Scale <= MaxT)
@@ -151,7 +159,7 @@ sbr_result CastFrom(const char* Fn, const sbr_world& W, sbr_world_pos Origin, co
     if (!UnitOf(Dir, U)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the direction is zero or not finite", Fn);
     Eye = Localise(Origin, W.T);
     G.Build(W, Eye.Tile, MaxT);
-    Hit = Trace(W, G, Eye.L, U, MaxT, Lod);
+    Hit = Trace(W, G, Eye.L, U, MaxT, Lod, false);
     return SBR_OK;
 }
 
@@ -326,7 +334,7 @@ SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_ca
                                   V.Forward.Z + Sx * V.Right.Z + Sy * V.Up.Z};
                 double U[3] = {0, 0, -1};
                 UnitOf(D, U);
-                const WorldHit H = Trace(W, G, Eye.L, U, MaxT, Lod);
+                const WorldHit H = Trace(W, G, Eye.L, U, MaxT, Lod, Lod > 0);
                 uint32_t Colour = Miss;
                 const size_t I = size_t(Py) * V.Width + Px;
                 if (!H.Hit) Depth[I] = std::numeric_limits<float>::infinity();
