@@ -378,6 +378,101 @@ TEST(World, EditsAcrossTileBordersMatchADenseReferenceBeforeAndAfterEviction)
     SBR_DestroyWorld(W);
 }
 
+// The renderer's stop rule against a march of the terrain's definition: a tile at the level the
+// policy wants is drawn down to its leaves, so each pixel's depth is where its ray enters the first
+// occupied cell of its tile's level (a cell of 2^L voxels is occupied when some column under it
+// rises above its floor), found by a unit-voxel DDA over the height field.
+TEST(World, RenderedTilesAtTheirLevelStopAtTheirLeaves)
+{
+    const sbr_world_camera C = Camera(sbr_lvec3{5, 175, -9}, sbr_dvec3{0.3, 0.6, 0.2}, sbr_dvec3{1, -0.3, 0.25}, 96, 64);
+    sbr_world_desc D = SmallDesc(C);
+    // The default policy: voxels of half a pixel at the reach of level 0 (110.9 voxels here),
+    // where a traversal cut at one pixel would stop on cells above them.
+    D.Lod.FullDetailDistance = 0;
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
+    std::map<std::tuple<int64_t, int64_t, int64_t>, uint32_t> Level;
+    std::set<uint32_t> Levels;
+    for (const sbr_world_tile& T : Tiles(W))
+    {
+        Level[{T.Tile.X, T.Tile.Y, T.Tile.Z}] = T.Level;
+        Levels.insert(T.Level);
+    }
+    ASSERT_GE(Levels.size(), 2u);
+    std::vector<uint8_t> Img(96 * 64 * 4);
+    std::vector<float> Dep(96 * 64);
+    sbr_render_options O{};
+    O.LodPixels = 1;
+    ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Img.data(), Dep.data(), nullptr), SBR_OK) << SBR_GetLastError();
+
+    std::map<std::tuple<uint32_t, int64_t, int64_t>, int64_t> MaxH; // (level, cell x, cell z)
+    auto FloorDiv = [](int64_t A, int64_t B) { return A / B - ((A % B != 0) && ((A < 0) != (B < 0))); };
+    auto Occupied = [&](int64_t X, int64_t Y, int64_t Z) {
+        if (Y < 0 || Y >= 3 * kSide) return false;
+        auto It = Level.find({FloorDiv(X, kSide), FloorDiv(Y, kSide), FloorDiv(Z, kSide)});
+        if (It == Level.end()) return false;
+        const int64_t S = int64_t(1) << It->second;
+        const int64_t CX = FloorDiv(X, S), CZ = FloorDiv(Z, S), Y0 = FloorDiv(Y, S) * S;
+        auto M = MaxH.find({It->second, CX, CZ});
+        if (M == MaxH.end())
+        {
+            int64_t H = INT64_MIN;
+            for (int64_t J = 0; J < S; ++J)
+                for (int64_t I = 0; I < S; ++I) H = std::max(H, Height(CX * S + I, CZ * S + J));
+            M = MaxH.emplace(std::make_tuple(It->second, CX, CZ), H).first;
+        }
+        return M->second > Y0;
+    };
+    const double E[3] = {double(C.Eye.Voxel.X) + C.Eye.Offset.X, double(C.Eye.Voxel.Y) + C.Eye.Offset.Y,
+                         double(C.Eye.Voxel.Z) + C.Eye.Offset.Z};
+    const double Tan = std::tan(C.View.FovY / 2);
+    uint64_t Compared = 0, Equal = 0, SubPixel = 0;
+    for (uint32_t Py = 0; Py < 64; ++Py)
+        for (uint32_t Px = 0; Px < 96; ++Px)
+        {
+            const double Sx = (2.0 * (Px + 0.5) / 96 - 1.0) * Tan * 96 / 64, Sy = (1.0 - 2.0 * (Py + 0.5) / 64) * Tan;
+            double Dir[3] = {C.View.Forward.X + Sx * C.View.Right.X + Sy * C.View.Up.X,
+                             C.View.Forward.Y + Sx * C.View.Right.Y + Sy * C.View.Up.Y,
+                             C.View.Forward.Z + Sx * C.View.Right.Z + Sy * C.View.Up.Z};
+            const double L = std::sqrt(Dir[0] * Dir[0] + Dir[1] * Dir[1] + Dir[2] * Dir[2]);
+            for (double& V : Dir) V /= L;
+            int64_t Cell[3];
+            double Next[3], Delta[3];
+            int Step[3];
+            for (int K = 0; K < 3; ++K)
+            {
+                Cell[K] = int64_t(std::floor(E[K]));
+                Step[K] = Dir[K] > 0 ? 1 : -1;
+                Delta[K] = Dir[K] != 0 ? std::fabs(1 / Dir[K]) : INFINITY;
+                Next[K] = Dir[K] > 0 ? (double(Cell[K] + 1) - E[K]) / Dir[K]
+                                     : Dir[K] < 0 ? (double(Cell[K]) - E[K]) / Dir[K] : INFINITY;
+            }
+            double T = 0, Ref = INFINITY;
+            while (T <= D.ViewDistance)
+            {
+                if (Occupied(Cell[0], Cell[1], Cell[2]))
+                {
+                    Ref = T;
+                    break;
+                }
+                const int K = Next[0] < Next[1] ? (Next[0] < Next[2] ? 0 : 2) : (Next[1] < Next[2] ? 1 : 2);
+                T = Next[K];
+                Next[K] += Delta[K];
+                Cell[K] += Step[K];
+            }
+            if (Ref > D.ViewDistance - 8) continue; // the far cut: either side may end there
+            ++Compared;
+            const double Got = Dep[size_t(Py) * 96 + Px];
+            if (std::fabs(Got - Ref) <= 1e-3 * (1 + Ref)) ++Equal;
+            if (Ref > 60) ++SubPixel; // where a voxel covers less than a pixel
+        }
+    EXPECT_GT(Compared, 96u * 64u / 3);
+    EXPECT_GT(SubPixel, Compared / 4);
+    EXPECT_GE(double(Equal), 0.995 * double(Compared)) << Equal << " of " << Compared << " pixels";
+    SBR_DestroyWorld(W);
+}
+
 TEST(World, RendersFarOutEqualRendersAtTheOrigin)
 {
     const int64_t Far = int64_t(1) << 40; // a multiple of the terrain's period
