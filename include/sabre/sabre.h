@@ -1283,9 +1283,10 @@ typedef struct sbr_world_stats
     uint64_t TilesPerLevel[21];  /* resident tiles by their finest resident level */
     uint64_t TilesQueued;        /* tiles waiting for a worker */
     uint64_t TilesBuilding;      /* tiles a worker is building */
-    uint64_t TilesGenerated;     /* full-resolution tiles built from the generator since creation */
+    uint64_t TilesGenerated;     /* tiles built from the generator since creation (each at the level
+                                    wanted: a coarse level directly, without its full tile) */
     uint64_t TilesLoaded;        /* tiles read from the store */
-    uint64_t VoxelsGenerated;    /* voxels of the generated tiles (coarse leaves count all) */
+    uint64_t VoxelsGenerated;    /* full-resolution voxels the generated tiles were built from */
     uint64_t TilesEvicted;       /* tile levels dropped since creation */
     uint64_t DirtyTiles;         /* edited tiles not yet written */
     uint64_t StoreBytes;         /* bytes of tile files in the store */

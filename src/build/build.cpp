@@ -326,8 +326,10 @@ struct Top
     }
 };
 
+// Returns the voxels the tree represents at the samplers' resolution (0 without attributes, whose
+// builds keep no aggregate).
 template <bool Attrs, typename BuilderT>
-void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, ProgressReporter& Prog)
+double BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, ProgressReporter& Prog)
 {
     const int32_t RootSize = B.LeafSize << Scene.MaxDepth;
     Memory* M = &Scene.Mem;
@@ -370,6 +372,8 @@ void BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, ProgressRepor
     }
     Prog.Report(kTaskShare);
     PackScene<Attrs>(Scene, Set.Streams, Regions, Root, RootNonEmpty, B.E, B.AttrWords, Threads);
+    if constexpr (Attrs) return RootNonEmpty ? Root.A.W : 0.0;
+    return 0.0;
 }
 
 // Levels probed for the memory estimate, and the depth from which a build is probed (shallower
@@ -416,7 +420,7 @@ double EstimateSurfaceBytes(const BuilderT& B, uint32_t MaxDepth, uint32_t AttrS
 // the tree of P (depth Desc->MaxDepth - LeafLog2) holds leaves of 2^LeafLog2 sampler voxels, each
 // the reduction of the full-resolution subtree there (Builder::Reduce).
 sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, sbr_svo** OutScene, uint32_t LeafLog2 = 0,
-                 const LeafAttributes& Leaf = LeafAttributes{})
+                 const LeafAttributes& Leaf = LeafAttributes{}, double* OutVoxels = nullptr)
 {
     if (Desc->MaxDepth >= sbr::kProbeFromDepth && sbr::IsBuiltInShape(Desc->Shape))
     {
@@ -434,10 +438,8 @@ sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, 
         constexpr sbr::Kernel K = decltype(KernelTag)::value;
         sbr::Builder<K> B{Scene, Desc->Shape, Desc->Colour, Desc->Normal, Desc->MaxDepth, Words,
                           sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}, int32_t(1) << LeafLog2, Leaf};
-        if (Words)
-            sbr::BuildAll<true>(*Scene, B, Threads, Prog);
-        else
-            sbr::BuildAll<false>(*Scene, B, Threads, Prog);
+        const double Voxels = Words ? sbr::BuildAll<true>(*Scene, B, Threads, Prog) : sbr::BuildAll<false>(*Scene, B, Threads, Prog);
+        if (OutVoxels) *OutVoxels = Voxels;
     };
     const auto* Sphere = static_cast<const sbr_sphere_params*>(Desc->Shape.UserData);
     sbr_result R = sbr::RunCancellable("SBR_CreateScene", Prog, [&]() {
@@ -457,7 +459,8 @@ sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, 
 
 } // namespace
 
-sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_svo** OutScene, const LeafAttributes& Leaf)
+sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_svo** OutScene, const LeafAttributes& Leaf,
+                              double* OutVoxels)
 {
     *OutScene = nullptr;
     if (Level >= Desc.MaxDepth || !Desc.Shape.SamplerFn || Desc.MaxMemoryBytes)
@@ -468,7 +471,7 @@ sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_sv
                       Desc.Allocator, Desc.Colour.SamplerFn != nullptr, Desc.Normal.SamplerFn != nullptr};
         if (sbr_result R = CheckSceneParams("CreateReducedScene", P)) return R;
         Budget Bud(0);
-        return Build(&Desc, P, Bud, OutScene, Level, Leaf);
+        return Build(&Desc, P, Bud, OutScene, Level, Leaf, OutVoxels);
     });
 }
 

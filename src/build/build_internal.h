@@ -521,6 +521,8 @@ struct LeafAttributes
                sbrv3* NormalValue) = nullptr;
     const void* UserData = nullptr;
 };
+// *OutVoxels (optional): the occupied voxels at the samplers' resolution the leaves stand for, when
+// the scene has attributes (their aggregate; 0 without attributes).
 sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_svo** OutScene,
-                              const LeafAttributes& Leaf = LeafAttributes{});
+                              const LeafAttributes& Leaf = LeafAttributes{}, double* OutVoxels = nullptr);
 } // namespace sbr

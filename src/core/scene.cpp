@@ -214,6 +214,25 @@ void SummariseAttributes(double Weight, const double C[3], const double N[3], bo
 
 } // namespace sbr
 
+namespace sbr {
+void SceneBytes(const sbr_svo& S, sbr_scene_stats& Stats)
+{
+    Stats.Blocks = S.Blocks.size();
+    Stats.FarPtrs = 0;
+    uint64_t Geo = S.Blocks.capacity() * sizeof(Block*) + S.Arenas.capacity() * sizeof(sbr_svo::Arena);
+    uint64_t Attr = 0;
+    for (const Block* B : S.Blocks)
+    {
+        Stats.FarPtrs += B->FarPtrs.size();
+        Geo += sizeof(Block) + B->FarPtrs.capacity() * sizeof(FarPtr);
+        Attr += B->AttrBase.capacity() * sizeof(uint32_t) + B->AttrRecords.capacity() + B->Weight.capacity() * sizeof(float);
+    }
+    Stats.GeometryBytes = Geo;
+    Stats.AttributeBytes = Attr;
+    Stats.TotalBytes = Geo + Attr + sizeof(sbr_svo) + EditStateBytes(S);
+}
+} // namespace sbr
+
 extern "C" {
 
 SBR_API void SBR_DestroyScene(sbr_svo* Scene)
@@ -239,6 +258,7 @@ SBR_API sbr_result SBR_GetSceneInfo(const sbr_svo* Scene, sbr_scene_info* Info)
     });
 }
 
+
 SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* Stats)
 {
     return sbr::Guard("SBR_GetSceneStats", [&]() -> sbr_result {
@@ -251,18 +271,7 @@ SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* Stat
         Stats->Nodes = W.Nodes;
         Stats->Leaves = W.Leaves;
         Stats->Voxels = W.Voxels;
-        Stats->Blocks = Scene->Blocks.size();
-        uint64_t Geo = Scene->Blocks.capacity() * sizeof(sbr::Block*) + Scene->Arenas.capacity() * sizeof(sbr_svo::Arena);
-        uint64_t Attr = 0;
-        for (const sbr::Block* B : Scene->Blocks)
-        {
-            Stats->FarPtrs += B->FarPtrs.size();
-            Geo += sizeof(sbr::Block) + B->FarPtrs.capacity() * sizeof(sbr::FarPtr);
-            Attr += B->AttrBase.capacity() * sizeof(uint32_t) + B->AttrRecords.capacity() + B->Weight.capacity() * sizeof(float);
-        }
-        Stats->GeometryBytes = Geo;
-        Stats->AttributeBytes = Attr;
-        Stats->TotalBytes = Geo + Attr + sizeof(sbr_svo) + sbr::EditStateBytes(*Scene);
+        sbr::SceneBytes(*Scene, *Stats);
         return SBR_OK;
     });
 }

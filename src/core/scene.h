@@ -153,6 +153,9 @@ namespace sbr {
 // W * colour and W * normal): count-weighted mean colour, normalised mean normal. Opposite normals
 // that cancel (a thin wall seen from both sides) fall back to the axis of largest magnitude, or
 // +Y, so the record always holds a unit normal. Used by construction and by edits alike.
+// The byte and block counts of sbr_scene_stats (Blocks, FarPtrs, GeometryBytes, AttributeBytes,
+// TotalBytes) without walking the tree: what SBR_GetSceneStats reports for them.
+void SceneBytes(const sbr_svo& S, sbr_scene_stats& Stats);
 void SummariseAttributes(double W, const double C[3], const double N[3], bool HasColour, bool HasNormal,
                          uint32_t& Colour, uint32_t& Normal);
 } // namespace sbr

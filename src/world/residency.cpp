@@ -6,6 +6,7 @@
 #include "world/world.h"
 
 #include "core/error.h"
+#include "core/scene.h"
 
 #include <algorithm>
 #include <chrono>
@@ -123,7 +124,7 @@ TileState& Entry(sbr_world& W, TileCoord Key)
 uint64_t SceneBytes(const sbr_svo* S)
 {
     sbr_scene_stats St{};
-    if (S) SBR_GetSceneStats(S, &St);
+    if (S) sbr::SceneBytes(*S, St);
     return St.TotalBytes;
 }
 

@@ -168,14 +168,19 @@ sbr_result GenerateTile(sbr_world& W, TileCoord Tile, int32_t Level, sbr_svo** O
     D.Allocator = Hooks;
     LeafAttributes Leaf;
     if (TileData) Leaf = LeafAttributes{W8LeafAttributes(G), TileData};
-    sbr_result R = CreateReducedScene(D, uint32_t(Level), Out, Leaf);
+    double Represented = 0;
+    sbr_result R = CreateReducedScene(D, uint32_t(Level), Out, Leaf, &Represented);
     if (G.EndTile && TileData) G.EndTile(TileData, G.UserData, &Hooks);
     if (R) return R;
     if (Voxels)
     {
-        sbr_scene_stats St{};
-        SBR_GetSceneStats(*Out, &St);
-        *Voxels = St.Voxels;
+        *Voxels = uint64_t(Represented);
+        if (!(*Out)->AttrStride)
+        {
+            sbr_scene_stats St{};
+            SBR_GetSceneStats(*Out, &St);
+            *Voxels = St.Voxels << (3 * Level); // a coarse voxel stands for 8^Level
+        }
     }
     return SBR_OK;
 }
@@ -219,7 +224,7 @@ JobResult RunJob(sbr_world& W, const Job& J)
         {
             // The store's scene lives outside the budget's hooks: charge it while it is held.
             sbr_scene_stats St{};
-            SBR_GetSceneStats(Loaded, &St);
+            SceneBytes(*Loaded, St);
             if (!W.Mem.Charge(St.TotalBytes))
             {
                 SBR_DestroyScene(Loaded);

@@ -61,9 +61,15 @@ struct TileField
     int32_t* MaxH;   // pyramid: level l has (N >> l)^2 entries, level 0 first
     int32_t* MinE;
     float* Normal;   // per column: the exposed voxels' normal (x, y, z)
-    // Per column: the exposed voxels' packed normal and the value it decodes to.
-    uint32_t* PackedNormal;
-    sbrv3* NormalValue;
+    // Per column, together (one cache line per leaf): where its exposed voxels start, their packed
+    // normal and the value it decodes to.
+    struct ColumnLeaf
+    {
+        int32_t ExposedFrom;
+        uint32_t Packed;
+        sbrv3 Value;
+    };
+    ColumnLeaf* Column;
     // The enclosed voxels' normal and the colour bands, packed and decoded.
     uint32_t UpPacked, BandPacked[3];
     sbrv3 UpValue, BandValue[3];
@@ -99,7 +105,7 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
     const size_t A = size_t(N) + 2;
     const size_t Bytes = sizeof(TileField) + sizeof(size_t) * size_t(Levels) + 2 * sizeof(int32_t) * Pyramid +
                          3 * sizeof(float) * size_t(N) * size_t(N) + sizeof(int32_t) * A * A +
-                         (sizeof(uint32_t) + sizeof(sbrv3)) * size_t(N) * size_t(N) + 16;
+                         sizeof(TileField::ColumnLeaf) * size_t(N) * size_t(N) + 16;
     void* Mem = Alloc->Alloc ? Alloc->Alloc(Bytes, alignof(std::max_align_t), Alloc->UserData) : std::malloc(Bytes);
     if (!Mem) return nullptr;
     auto* F = new (Mem) TileField{};
@@ -119,10 +125,8 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
     Cur += sizeof(int32_t) * Pyramid;
     F->Normal = reinterpret_cast<float*>(Cur);
     Cur += 3 * sizeof(float) * size_t(N) * size_t(N);
-    F->NormalValue = reinterpret_cast<sbrv3*>(Cur);
-    Cur += sizeof(sbrv3) * size_t(N) * size_t(N);
-    F->PackedNormal = reinterpret_cast<uint32_t*>(Cur);
-    Cur += sizeof(uint32_t) * size_t(N) * size_t(N);
+    F->Column = reinterpret_cast<TileField::ColumnLeaf*>(Cur);
+    Cur += sizeof(TileField::ColumnLeaf) * size_t(N) * size_t(N);
     int32_t* Apron = reinterpret_cast<int32_t*>(Cur); // (N + 2)^2 heights, column (-1, -1) first
 
     // Per-axis terms for the interior columns (the same expressions as DirectHeight), and the
@@ -160,9 +164,9 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
                 Out[0] = V.X;
                 Out[1] = V.Y;
                 Out[2] = V.Z;
-                const uint32_t P = SBR_PackNormal(V);
-                F->PackedNormal[size_t(J) * N + I] = P;
-                F->NormalValue[size_t(J) * N + I] = SBR_UnpackNormal(P);
+                TileField::ColumnLeaf& C = F->Column[size_t(J) * N + I];
+                C.Packed = SBR_PackNormal(V);
+                C.Value = SBR_UnpackNormal(C.Packed);
             }
     }
     F->UpPacked = SBR_PackNormal(sbrv3{0, 1, 0});
@@ -195,6 +199,7 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
             int32_t E = std::min({H - 1, C[-1], C[1], C[-int64_t(A)], C[int64_t(A)]});
             F->MaxH[size_t(J) * N + I] = H;
             F->MinE[size_t(J) * N + I] = std::max(E, 0);
+            F->Column[size_t(J) * N + I].ExposedFrom = std::max(E, 0);
         }
     for (int32_t L = 1; L < Levels; ++L)
     {
@@ -294,12 +299,15 @@ void LeafAttributesOf(sbr_box B, const void* U, uint32_t* Col, uint32_t* Nrm, sb
     const int B0 = Band(F->Y0 + B.Min.Y);
     *Col = F->BandPacked[B0];
     *ColValue = F->BandValue[B0];
-    if (B.Size == 1 && F->Y0 + B.Min.Y >= F->E(B.Min.X, B.Min.Z))
+    if (B.Size == 1)
     {
-        const size_t K = size_t(B.Min.Z) * size_t(F->N) + size_t(B.Min.X);
-        *Nrm = F->PackedNormal[K];
-        *NrmValue = F->NormalValue[K];
-        return;
+        const TileField::ColumnLeaf& C = F->Column[size_t(B.Min.Z) * size_t(F->N) + size_t(B.Min.X)];
+        if (F->Y0 + B.Min.Y >= C.ExposedFrom)
+        {
+            *Nrm = C.Packed;
+            *NrmValue = C.Value;
+            return;
+        }
     }
     *Nrm = F->UpPacked;
     *NrmValue = F->UpValue;

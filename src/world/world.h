@@ -144,8 +144,9 @@ namespace sbr {
 namespace world {
 
 // Tile builds (tile_build.cpp), on any thread; the scene's memory comes from W.Mem.
-// The tile at Level from the generator (*Voxels: the voxels of the result); a coarse level equals
-// CutTile of the full tile at that level, node for node and record for record.
+// The tile at Level from the generator (*Voxels: the full-resolution voxels it was reduced from,
+// or, without attributes, its voxels times 8^Level); a coarse level equals CutTile of the full
+// tile at that level, node for node and record for record.
 sbr_result GenerateTile(sbr_world& W, TileCoord Tile, int32_t Level, sbr_svo** Out, uint64_t* Voxels);
 // The tile cut at Level (its tree truncated at depth T - Level, the interior records kept): a new
 // scene whose voxels are 2^Level world voxels. Level 0 copies the tree (into W's budget).
