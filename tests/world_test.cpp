@@ -126,7 +126,7 @@ TEST(World, CoarseLevelsAreTheReductionOfTheirFullTile)
         if (T.Level == 0) continue;
         Levels.insert(T.Level);
         sbr_svo* Full = nullptr;
-        ASSERT_EQ(sbr::world::GenerateTile(*W, sbr::TileCoord{T.Tile.X, T.Tile.Y, T.Tile.Z}, &Full, nullptr), SBR_OK);
+        ASSERT_EQ(sbr::world::GenerateTile(*W, sbr::TileCoord{T.Tile.X, T.Tile.Y, T.Tile.Z}, 0, &Full, nullptr), SBR_OK);
         const uint32_t Depth = kT - T.Level;
         ASSERT_EQ(T.Scene->MaxDepth, Depth);
         EXPECT_EQ(T.Scene->VoxelSize, std::ldexp(1.0, int(T.Level)));
@@ -142,6 +142,89 @@ TEST(World, CoarseLevelsAreTheReductionOfTheirFullTile)
     EXPECT_GE(Levels.size(), 2u);
     EXPECT_GT(Compared, 10);
     SBR_DestroyWorld(W);
+}
+
+namespace {
+
+// A user generator with only a per-box shape sampler (no Children, no BeginTile): a wavy floor
+// whose colour and normal vary voxel to voxel, so the coarse records are real means.
+int64_t WavyHeight(int64_t X, int64_t Z) { return 60 + (X * 7 + Z * 3) % 23 + ((X / 5 + Z / 7) % 9); }
+sbr_shape_class WavyShape(sbr_world_box B, const void*)
+{
+    int64_t Lo = INT64_MAX, Hi = INT64_MIN;
+    for (int64_t Z = B.Min.Z; Z < B.Min.Z + B.Size; ++Z)
+        for (int64_t X = B.Min.X; X < B.Min.X + B.Size; ++X)
+        {
+            const int64_t H = WavyHeight(X < 0 ? -X : X, Z < 0 ? -Z : Z);
+            Lo = std::min(Lo, H);
+            Hi = std::max(Hi, H);
+        }
+    if (B.Min.Y >= Hi || B.Min.Y + B.Size <= 0) return SBR_SHAPE_EMPTY;
+    if (B.Min.Y >= 0 && B.Min.Y + B.Size <= Lo) return SBR_SHAPE_FULL;
+    return SBR_SHAPE_PARTIAL;
+}
+sbrv3 WavyColour(sbr_world_box B, const void*)
+{
+    return sbrv3{float((B.Min.X & 15) / 15.0), float((B.Min.Y & 31) / 31.0), float((B.Min.Z & 7) / 7.0)};
+}
+sbrv3 WavyNormal(sbr_world_box B, const void*)
+{
+    return sbrv3{float(std::sin(0.3 * double(B.Min.X))), 1.0f, float(std::cos(0.2 * double(B.Min.Z + B.Min.Y)))};
+}
+
+// Every coarse tile the world holds (generated at its level directly) against its full tile from
+// the generator, truncated at the coarse depth by an independent walk: node for node, record for
+// record.
+void ExpectCoarseTilesAreReductions(sbr_world_desc D, const sbr_world_camera& C, size_t MinLevels)
+{
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+    std::set<uint32_t> Levels;
+    int Compared = 0;
+    for (const sbr_world_tile& T : Tiles(W))
+    {
+        if (T.Level == 0) continue;
+        Levels.insert(T.Level);
+        sbr_svo* Full = nullptr;
+        ASSERT_EQ(sbr::world::GenerateTile(*W, sbr::TileCoord{T.Tile.X, T.Tile.Y, T.Tile.Z}, 0, &Full, nullptr), SBR_OK);
+        const uint32_t Depth = kT - T.Level;
+        ASSERT_EQ(T.Scene->MaxDepth, Depth);
+        const Octants A = OctantsOf(*T.Scene, Depth), B = OctantsOf(*Full, Depth);
+        EXPECT_EQ(A.size(), B.size());
+        EXPECT_TRUE(A == B) << "tile " << T.Tile.X << "," << T.Tile.Y << "," << T.Tile.Z << " level " << T.Level;
+        EXPECT_EQ(T.Scene->RootAttr[0], Full->RootAttr[0]);
+        EXPECT_EQ(T.Scene->RootAttr[1], Full->RootAttr[1]);
+        EXPECT_EQ(SBR_ValidateScene(T.Scene), SBR_OK) << SBR_GetLastError();
+        SBR_DestroyScene(Full);
+        ++Compared;
+    }
+    EXPECT_GE(Levels.size(), MinLevels);
+    EXPECT_GT(Compared, 10);
+    SBR_DestroyWorld(W);
+}
+
+} // namespace
+
+TEST(World, DirectCoarseLevelsOfUserAndTerrainGeneratorsAreReductions)
+{
+    const sbr_world_camera C = CamAt(0, 150, 0);
+    sbr_world_desc D = SmallDesc(C);
+    D.Lod.FullDetailDistance = 20;
+    D.Generator = sbr_world_generator{};
+    D.Generator.Shape = WavyShape;
+    D.Generator.Colour = WavyColour;
+    D.Generator.Normal = WavyNormal;
+    D.Generator.Name = "wavy";
+    ExpectCoarseTilesAreReductions(D, C, 2);
+
+    sbr_terrain_params P{};
+    P.Seed = 5;
+    P.BaseHeight = 90;
+    P.Amplitude = 50;
+    P.Wavelength = 200;
+    D.Generator = SBR_TerrainWorldGenerator(&P);
+    ExpectCoarseTilesAreReductions(D, C, 2);
 }
 
 TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
@@ -292,6 +375,101 @@ TEST(World, EditsAcrossTileBordersMatchADenseReferenceBeforeAndAfterEviction)
     ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
     EXPECT_EQ(Ref.Mismatches(W), 0u);
     EXPECT_EQ(SBR_SaveWorld(W), SBR_ERROR_UNSUPPORTED);
+    SBR_DestroyWorld(W);
+}
+
+// The renderer's stop rule against a march of the terrain's definition: a tile at the level the
+// policy wants is drawn down to its leaves, so each pixel's depth is where its ray enters the first
+// occupied cell of its tile's level (a cell of 2^L voxels is occupied when some column under it
+// rises above its floor), found by a unit-voxel DDA over the height field.
+TEST(World, RenderedTilesAtTheirLevelStopAtTheirLeaves)
+{
+    const sbr_world_camera C = Camera(sbr_lvec3{5, 175, -9}, sbr_dvec3{0.3, 0.6, 0.2}, sbr_dvec3{1, -0.3, 0.25}, 96, 64);
+    sbr_world_desc D = SmallDesc(C);
+    // The default policy: voxels of half a pixel at the reach of level 0 (110.9 voxels here),
+    // where a traversal cut at one pixel would stop on cells above them.
+    D.Lod.FullDetailDistance = 0;
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
+    std::map<std::tuple<int64_t, int64_t, int64_t>, uint32_t> Level;
+    std::set<uint32_t> Levels;
+    for (const sbr_world_tile& T : Tiles(W))
+    {
+        Level[{T.Tile.X, T.Tile.Y, T.Tile.Z}] = T.Level;
+        Levels.insert(T.Level);
+    }
+    ASSERT_GE(Levels.size(), 2u);
+    std::vector<uint8_t> Img(96 * 64 * 4);
+    std::vector<float> Dep(96 * 64);
+    sbr_render_options O{};
+    O.LodPixels = 1;
+    ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Img.data(), Dep.data(), nullptr), SBR_OK) << SBR_GetLastError();
+
+    std::map<std::tuple<uint32_t, int64_t, int64_t>, int64_t> MaxH; // (level, cell x, cell z)
+    auto FloorDiv = [](int64_t A, int64_t B) { return A / B - ((A % B != 0) && ((A < 0) != (B < 0))); };
+    auto Occupied = [&](int64_t X, int64_t Y, int64_t Z) {
+        if (Y < 0 || Y >= 3 * kSide) return false;
+        auto It = Level.find({FloorDiv(X, kSide), FloorDiv(Y, kSide), FloorDiv(Z, kSide)});
+        if (It == Level.end()) return false;
+        const int64_t S = int64_t(1) << It->second;
+        const int64_t CX = FloorDiv(X, S), CZ = FloorDiv(Z, S), Y0 = FloorDiv(Y, S) * S;
+        auto M = MaxH.find({It->second, CX, CZ});
+        if (M == MaxH.end())
+        {
+            int64_t H = INT64_MIN;
+            for (int64_t J = 0; J < S; ++J)
+                for (int64_t I = 0; I < S; ++I) H = std::max(H, Height(CX * S + I, CZ * S + J));
+            M = MaxH.emplace(std::make_tuple(It->second, CX, CZ), H).first;
+        }
+        return M->second > Y0;
+    };
+    const double E[3] = {double(C.Eye.Voxel.X) + C.Eye.Offset.X, double(C.Eye.Voxel.Y) + C.Eye.Offset.Y,
+                         double(C.Eye.Voxel.Z) + C.Eye.Offset.Z};
+    const double Tan = std::tan(C.View.FovY / 2);
+    uint64_t Compared = 0, Equal = 0, SubPixel = 0;
+    for (uint32_t Py = 0; Py < 64; ++Py)
+        for (uint32_t Px = 0; Px < 96; ++Px)
+        {
+            const double Sx = (2.0 * (Px + 0.5) / 96 - 1.0) * Tan * 96 / 64, Sy = (1.0 - 2.0 * (Py + 0.5) / 64) * Tan;
+            double Dir[3] = {C.View.Forward.X + Sx * C.View.Right.X + Sy * C.View.Up.X,
+                             C.View.Forward.Y + Sx * C.View.Right.Y + Sy * C.View.Up.Y,
+                             C.View.Forward.Z + Sx * C.View.Right.Z + Sy * C.View.Up.Z};
+            const double L = std::sqrt(Dir[0] * Dir[0] + Dir[1] * Dir[1] + Dir[2] * Dir[2]);
+            for (double& V : Dir) V /= L;
+            int64_t Cell[3];
+            double Next[3], Delta[3];
+            int Step[3];
+            for (int K = 0; K < 3; ++K)
+            {
+                Cell[K] = int64_t(std::floor(E[K]));
+                Step[K] = Dir[K] > 0 ? 1 : -1;
+                Delta[K] = Dir[K] != 0 ? std::fabs(1 / Dir[K]) : INFINITY;
+                Next[K] = Dir[K] > 0 ? (double(Cell[K] + 1) - E[K]) / Dir[K]
+                                     : Dir[K] < 0 ? (double(Cell[K]) - E[K]) / Dir[K] : INFINITY;
+            }
+            double T = 0, Ref = INFINITY;
+            while (T <= D.ViewDistance)
+            {
+                if (Occupied(Cell[0], Cell[1], Cell[2]))
+                {
+                    Ref = T;
+                    break;
+                }
+                const int K = Next[0] < Next[1] ? (Next[0] < Next[2] ? 0 : 2) : (Next[1] < Next[2] ? 1 : 2);
+                T = Next[K];
+                Next[K] += Delta[K];
+                Cell[K] += Step[K];
+            }
+            if (Ref > D.ViewDistance - 8) continue; // the far cut: either side may end there
+            ++Compared;
+            const double Got = Dep[size_t(Py) * 96 + Px];
+            if (std::fabs(Got - Ref) <= 1e-3 * (1 + Ref)) ++Equal;
+            if (Ref > 60) ++SubPixel; // where a voxel covers less than a pixel
+        }
+    EXPECT_GT(Compared, 96u * 64u / 3);
+    EXPECT_GT(SubPixel, Compared / 4);
+    EXPECT_GE(double(Equal), 0.995 * double(Compared)) << Equal << " of " << Compared << " pixels";
     SBR_DestroyWorld(W);
 }
 

@@ -1306,8 +1306,9 @@ typedef struct sbr_world_generator
  * FullDetailDistance, level k within FullDetailDistance x 2^k. */
 typedef struct sbr_world_lod
 {
-    /* Voxels (0: the distance at which one voxel covers LodPixels pixels of the camera given to
-     * SBR_CreateWorld, so that ground within view shows detail down to the renderer's cut). */
+    /* Voxels (0: the distance at which one voxel covers LodPixels / 2 pixels of the camera given
+     * to SBR_CreateWorld, so that a tile's voxels cover at most LodPixels pixels at its nearest
+     * point and ground within view shows detail down to the renderer's cut). */
     double FullDetailDistance;
     double LodPixels;  /* for the default FullDetailDistance (0: 1 pixel) */
     /* The coarsest level kept (0: the level the view distance needs, at most TileLog2). Every tile
@@ -1394,9 +1395,10 @@ typedef struct sbr_world_stats
     uint64_t TilesPerLevel[21];  /* resident tiles by their finest resident level */
     uint64_t TilesQueued;        /* tiles waiting for a worker */
     uint64_t TilesBuilding;      /* tiles a worker is building */
-    uint64_t TilesGenerated;     /* full-resolution tiles built from the generator since creation */
+    uint64_t TilesGenerated;     /* tiles built from the generator since creation (each at the level
+                                    wanted: a coarse level directly, without its full tile) */
     uint64_t TilesLoaded;        /* tiles read from the store */
-    uint64_t VoxelsGenerated;    /* voxels of the generated tiles (coarse leaves count all) */
+    uint64_t VoxelsGenerated;    /* full-resolution voxels the generated tiles were built from */
     uint64_t TilesEvicted;       /* tile levels dropped since creation */
     uint64_t DirtyTiles;         /* edited tiles not yet written */
     uint64_t StoreBytes;         /* bytes of tile files in the store */
@@ -1481,7 +1483,9 @@ SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxel
 /* Render the resident world on the CPU (as SBR_RenderImageCPU: the same pixel rays, shading modes,
  * level of detail and options, except Shadows, which worlds ignore for now), traversing the tile
  * grid, then each tile's octree, in camera-relative coordinates, up to the view distance. Depths
- * are world distances from the eye. OutDepth and OutStats are optional. */
+ * are world distances from the eye. OutDepth and OutStats are optional. With LodPixels > 0, a
+ * tile at (or coarser than) the level the world's policy wants for it is drawn down to its leaves
+ * (the policy sized them for the cut); LodPixels cuts only tiles held finer than wanted. */
 SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_camera* Camera,
                                       const sbr_render_options* Options, uint8_t* OutRGBA, float* OutDepth,
                                       sbr_render_stats* OutStats);

@@ -301,6 +301,36 @@ void SummariseAttributes(double Weight, const double C[3], const double N[3], bo
 
 } // namespace sbr
 
+namespace sbr {
+void SceneBytes(const sbr_svo& S, sbr_scene_stats& Stats)
+{
+    Stats.Blocks = S.Blocks.size();
+    Stats.FarPtrs = 0;
+    Stats.DirectoryBytes = 0;
+    Stats.UniformBlocks = 0;
+    uint64_t Geo = S.Blocks.capacity() * sizeof(Block*) + S.Arenas.capacity() * sizeof(sbr_svo::Arena);
+    uint64_t Attr = 0;
+    for (const Block* B : S.Blocks)
+    {
+        Stats.FarPtrs += B->FarPtrs.size();
+        Geo += sizeof(Block) + B->FarPtrs.capacity() * sizeof(FarPtr);
+        const uint64_t Directory = (B->GroupBase.capacity() + B->AttrBase.capacity()) * sizeof(uint32_t);
+        Stats.DirectoryBytes += Directory;
+        Attr += Directory + B->Records().capacity() + B->Weight.capacity() * sizeof(float);
+        Attr += B->Streams.User.capacity() * sizeof(RecordStream);
+        for (const RecordStream& St : B->Streams.User)
+        {
+            Attr += St.Bytes.capacity();
+            Stats.UniformBlocks += St.Uniform;
+        }
+    }
+    if (S.Channels) Attr += sizeof(SceneChannels);
+    Stats.GeometryBytes = Geo;
+    Stats.AttributeBytes = Attr;
+    Stats.TotalBytes = Geo + Attr + sizeof(sbr_svo) + EditStateBytes(S);
+}
+} // namespace sbr
+
 extern "C" {
 
 SBR_API void SBR_DestroyScene(sbr_svo* Scene)
@@ -328,6 +358,7 @@ SBR_API sbr_result SBR_GetSceneInfo(const sbr_svo* Scene, sbr_scene_info* Info)
     });
 }
 
+
 SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* Stats)
 {
     return sbr::Guard("SBR_GetSceneStats", [&]() -> sbr_result {
@@ -340,27 +371,7 @@ SBR_API sbr_result SBR_GetSceneStats(const sbr_svo* Scene, sbr_scene_stats* Stat
         Stats->Nodes = W.Nodes;
         Stats->Leaves = W.Leaves;
         Stats->Voxels = W.Voxels;
-        Stats->Blocks = Scene->Blocks.size();
-        uint64_t Geo = Scene->Blocks.capacity() * sizeof(sbr::Block*) + Scene->Arenas.capacity() * sizeof(sbr_svo::Arena);
-        uint64_t Attr = 0;
-        for (const sbr::Block* B : Scene->Blocks)
-        {
-            Stats->FarPtrs += B->FarPtrs.size();
-            Geo += sizeof(sbr::Block) + B->FarPtrs.capacity() * sizeof(sbr::FarPtr);
-            const uint64_t Directory = (B->GroupBase.capacity() + B->AttrBase.capacity()) * sizeof(uint32_t);
-            Stats->DirectoryBytes += Directory;
-            Attr += Directory + B->Records().capacity() + B->Weight.capacity() * sizeof(float);
-            Attr += B->Streams.User.capacity() * sizeof(sbr::RecordStream);
-            for (const sbr::RecordStream& St : B->Streams.User)
-            {
-                Attr += St.Bytes.capacity();
-                Stats->UniformBlocks += St.Uniform;
-            }
-        }
-        if (Scene->Channels) Attr += sizeof(sbr::SceneChannels);
-        Stats->GeometryBytes = Geo;
-        Stats->AttributeBytes = Attr;
-        Stats->TotalBytes = Geo + Attr + sizeof(sbr_svo) + sbr::EditStateBytes(*Scene);
+        sbr::SceneBytes(*Scene, *Stats);
         return SBR_OK;
     });
 }
