@@ -10,6 +10,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 using namespace edit_test;
@@ -465,6 +466,108 @@ TEST(Batch, QueryEqualsTheSingleQuery)
     O.SkipOutOfRange = 1;
     ASSERT_EQ(SBR_QueryVoxels(S.get(), Q.data(), Q.size(), &Some, &O, &Res), SBR_OK);
     EXPECT_EQ(Occ2, Occ);
+}
+
+// The parallel walk (Threads 2 and 0 on batches large enough to be spread over workers) leaves
+// what one thread leaves: the same voxels as the dense grid, the same structure statistics, a
+// valid tree, memory within a few blocks of it, and a change list that names only blocks whose
+// words changed and gives the scene again on a mirror.
+TEST(Batch, ThreadsEqualOneThread)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    const uint32_t Threads[3] = {1, 2, 0};
+    ScenePtr S[3] = {Empty(D, false, false), Empty(D, false, false), Empty(D, false, false)};
+    std::vector<ChangeMirror> Mirror(3, ChangeMirror(false));
+    Grid G(N, false, false);
+    sbr_brush Box{};
+    Box.Shape = SBR_BRUSH_BOX;
+    Box.Op = SBR_BRUSH_ADD;
+    Box.Centre = sbr_dvec3{N / 2.0, N / 2.0, N / 2.0};
+    Box.HalfExtent = sbr_dvec3{N / 4.0, N / 4.0, N / 4.0};
+    for (int K = 0; K < 3; ++K)
+    {
+        ASSERT_EQ(SBR_ApplyBrush(S[K].get(), &Box, nullptr), SBR_OK);
+        Mirror[K].Sync(S[K].get());
+    }
+    G.Brush(Box);
+    uint64_t R = 77;
+    for (int Round = 0; Round < 10; ++Round)
+    {
+        // Spread over the cube, or packed into one corner (a few subtrees hold all the work).
+        const int Span = Round % 3 == 2 ? N / 4 : N;
+        const Batch B = RandomBatch(R, 5000 + Xorshift(R) % 30000, Round % 3 == 2 ? N / 8 : 0, Span);
+        const bool Insert = Round % 2 == 0;
+        const uint64_t Expect = Insert ? RefInsert(G, B, false, false) : RefDelete(G, B);
+        sbr_scene_stats St[3]{};
+        for (int K = 0; K < 3; ++K)
+        {
+            const std::string What = "round " + std::to_string(Round) + " threads " + std::to_string(Threads[K]);
+            sbr_batch_options O{};
+            O.Threads = Threads[K];
+            sbr_batch_result Res{};
+            if (Insert) ASSERT_EQ(SBR_InsertVoxels(S[K].get(), B.V.data(), B.V.size(), nullptr, &O, &Res), SBR_OK) << SBR_GetLastError();
+            else ASSERT_EQ(SBR_DeleteVoxels(S[K].get(), B.V.data(), B.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+            EXPECT_EQ(Res.VoxelsChanged, Expect) << What;
+            ExpectValid(S[K].get(), What);
+            ASSERT_EQ(Diff(Expand(S[K].get()), G), "") << What;
+            EXPECT_EQ(Mirror[K].Sync(S[K].get()), 0) << What << ": blocks listed whose words did not change";
+            Grid M(N, false, false);
+            Mirror[K].Expand(M);
+            ASSERT_EQ(Diff(M, G), "") << What << ": the change list";
+            ASSERT_EQ(SBR_GetSceneStats(S[K].get(), &St[K]), SBR_OK);
+            EXPECT_EQ(St[K].Nodes, St[0].Nodes) << What;
+            EXPECT_EQ(St[K].Leaves, St[0].Leaves) << What;
+            EXPECT_EQ(St[K].Voxels, St[0].Voxels) << What;
+            // Each further worker may leave one more block partly used (and its far pointers).
+            const uint64_t Slack = (std::thread::hardware_concurrency() + 1) * (sizeof(uint32_t) * SVO_ENTRIES_PER_BLOCK + 4096);
+            EXPECT_LE(St[K].TotalBytes, St[0].TotalBytes + Slack) << What << " blocks " << St[K].Blocks << " / " << St[0].Blocks << " far " << St[K].FarPtrs << " / " << St[0].FarPtrs << " geo " << St[K].GeometryBytes << " / " << St[0].GeometryBytes;
+        }
+    }
+}
+
+// Allocation k of a two-thread batch refused, for k = 0, 1, 2, ... (then every 7th): all or
+// nothing, valid, whichever worker the failure hits.
+TEST(Batch, AllocationFailureWithTwoThreads)
+{
+    FailingAllocator FA;
+    const sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
+    {
+        const uint32_t D = 6;
+        const int N = 1 << D;
+        ScenePtr S = Empty(D, false, false, A);
+        ASSERT_TRUE(S);
+        Grid G(N, false, false), Pre(N, false, false), Got(N, false, false);
+        uint64_t R = 23;
+        int Failures = 0;
+        sbr_batch_options O{};
+        O.Threads = 2;
+        for (int Op = 0; Op < 4; ++Op)
+        {
+            const Batch B = RandomBatch(R, 6000 + Xorshift(R) % 4000, 0, N);
+            const bool Insert = Op % 2 == 0;
+            for (long K = 0;; K += K < 64 ? 1 : 7)
+            {
+                ExpandInto(S.get(), Pre);
+                FA.Countdown = K;
+                sbr_batch_result Res{};
+                const sbr_result Rc = Insert ? SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), nullptr, &O, &Res)
+                                             : SBR_DeleteVoxels(S.get(), B.V.data(), B.V.size(), &O, &Res);
+                FA.Countdown = -1;
+                ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "op " << Op << " fail at " << K << ": " << SBR_GetLastError();
+                if (Rc == SBR_OK) break;
+                ASSERT_EQ(Rc, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+                ExpandInto(S.get(), Got);
+                ASSERT_EQ(Diff(Got, Pre), "") << "op " << Op << " fail at " << K;
+                ++Failures;
+            }
+            if (Insert) RefInsert(G, B, false, false);
+            else RefDelete(G, B);
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << "op " << Op;
+        }
+        EXPECT_GT(Failures, 10);
+    }
+    EXPECT_EQ(FA.Live, 0);
 }
 
 } // namespace

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -106,13 +107,17 @@ inline std::string Diff(const Grid& A, const Grid& B)
 // blocks it has out.
 struct FailingAllocator
 {
-    long Countdown = -1; // allocations left before failing (-1: never fail)
-    long Live = 0;
+    // Atomic: a batch edit allocates from several threads.
+    std::atomic<long> Countdown{-1}; // allocations left before failing (-1: never fail)
+    std::atomic<long> Live{0};
     static void* Alloc(size_t Size, size_t Align, void* U)
     {
         auto* A = static_cast<FailingAllocator*>(U);
-        if (A->Countdown == 0) return nullptr;
-        if (A->Countdown > 0) --A->Countdown;
+        for (long C = A->Countdown.load(); C >= 0;)
+        {
+            if (C == 0) return nullptr;
+            if (A->Countdown.compare_exchange_weak(C, C - 1)) break;
+        }
         ++A->Live;
         size_t Rounded = (Size + Align - 1) / Align * Align;
         return Align <= alignof(std::max_align_t) ? std::malloc(Size) : std::aligned_alloc(Align, Rounded);

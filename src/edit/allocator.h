@@ -18,7 +18,10 @@
 #include "core/bits.h"
 #include "edit/edit.h"
 
+#include <atomic>
 #include <cstring>
+#include <mutex>
+#include <thread>
 #include <stdexcept>
 #include <type_traits>
 
@@ -201,5 +204,62 @@ inline uint32_t TakeFarSlot(Block& B, uint32_t Blk, Writes&& W)
     B.FarPtrs.push_back(FarPtr{kNone, kNone});
     return uint32_t(B.FarPtrs.size() - 1);
 }
+
+// ---- the workers of one parallel edit ----
+// Parts of one edit that run at the same time on disjoint subtrees share the blocks. Each block's
+// allocator state (node free lists, tail) belongs to the first worker that claims it (Claim), and
+// only that worker takes node runs or regions there; a worker's new blocks are its own from the
+// start. A block's far pointer table and change marks are shared by every worker with a node in
+// the block: they are read and written under the block's lock (Locked). New blocks join the
+// scene's list under one mutex, within the capacity reserved before the workers start, so that
+// the list never moves while they read it (Full: the edit must go on with fewer workers).
+class BlockClaims
+{
+public:
+    // Claims for the blocks [0, Capacity) of a scene (Capacity: its reserved block list).
+    BlockClaims(Memory* M, size_t Capacity) : Slots_(Capacity, Slot{}, HookAllocator<Slot>(M)) {}
+    // Whether worker W may allocate node storage in block Blk: it owns it, or claims it now.
+    bool Claim(uint32_t Blk, uint32_t W)
+    {
+        std::atomic<uint32_t>& O = Slots_[Blk].Owner;
+        uint32_t Cur = O.load(std::memory_order_relaxed);
+        if (Cur == W + 1) return true;
+        if (Cur) return false;
+        return O.compare_exchange_strong(Cur, W + 1, std::memory_order_relaxed) || Cur == W + 1;
+    }
+    // Runs Fn() holding block Blk's lock (far pointer table, change marks).
+    template <typename F>
+    decltype(auto) Locked(uint32_t Blk, F&& Fn)
+    {
+        std::atomic<uint32_t>& L = Slots_[Blk].Lock;
+        while (L.exchange(1, std::memory_order_acquire))
+            while (L.load(std::memory_order_relaxed)) std::this_thread::yield();
+        struct Release
+        {
+            std::atomic<uint32_t>& L;
+            ~Release() { L.store(0, std::memory_order_release); }
+        } R{L};
+        return Fn();
+    }
+    // A new block for worker W (owned by it), or kNone when the reserved list is full.
+    uint32_t NewBlock(sbr_svo& S, uint32_t W)
+    {
+        std::lock_guard<std::mutex> G(NewLock_);
+        if (S.Blocks.size() >= Slots_.size()) return kNone;
+        const uint32_t B = S.NewBlock();
+        Slots_[B].Owner.store(W + 1, std::memory_order_relaxed);
+        return B;
+    }
+
+private:
+    struct Slot
+    {
+        std::atomic<uint32_t> Owner{0}, Lock{0};
+        Slot() = default;
+        Slot(const Slot&) {}
+    };
+    Vec<Slot> Slots_;
+    std::mutex NewLock_;
+};
 
 } // namespace sbr

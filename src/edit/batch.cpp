@@ -12,10 +12,13 @@
 //     derives them before its pass from the scene plus the batch, a delete refreshes the
 //     neighbours it exposes after its pass (the remove brush's refresh).
 #include "edit/batch.h"
+#include "core/parallel.h"
 #include "edit/shapes.h"
 #include "edit/transaction.h"
 
 #include <cmath>
+#include <memory>
+#include <vector>
 
 namespace sbr {
 
@@ -89,18 +92,74 @@ void PaintValues(const sbr_svo& S, const sbr_ivec3* Voxels, const sbr_voxel_valu
     }
 }
 
+// The fewest entries a batch walk spreads over workers, and the level its work splits at: the
+// subtrees below it (up to 8^Split) are the workers' tasks.
+constexpr size_t kParallelEntries = 4096;
+inline uint32_t SplitLevel(uint32_t MaxDepth) { return MaxDepth >= 6 ? 2 : 1; }
+
+// The parallel walk on Workers workers in one transaction (BatchGeometryParallel); false, with
+// the scene as it was, when the workers need more new blocks than this reserved for them.
+bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint32_t Workers, uint64_t& Changed)
+{
+    // New blocks the walk can need: every node it makes or moves takes at most 9 slots, and a
+    // block is left for a new one only with less room than the largest region.
+    const uint64_t Slots = uint64_t(Keys.size()) * (S.MaxDepth + 1) * 9;
+    const uint64_t Room = kEntriesPerBlock > 2048 ? kEntriesPerBlock - kEntriesPerBlock / 32 : 1;
+    const uint64_t Cap = S.Blocks.size() + Workers + 2 + Slots / Room;
+    if (Cap >= (uint64_t(1) << 30)) return false;
+    S.Blocks.reserve(size_t(Cap));
+    BlockClaims Claims(&S.Mem, S.Blocks.capacity());
+    std::vector<std::unique_ptr<EditState>> Own;
+    std::vector<EditState*> States;
+    for (uint32_t W = 0; W < Workers; ++W)
+    {
+        Own.push_back(std::unique_ptr<EditState>(new EditState(&S.Mem)));
+        States.push_back(Own.back().get());
+    }
+    BatchWorkers P{States.data(), States.size(), &Claims, SplitLevel(S.MaxDepth)};
+    // The block list gives back the room reserved for the workers (where that fails for want of
+    // memory, it keeps it).
+    auto GiveBack = [&S]() {
+        try
+        {
+            S.Blocks.shrink_to_fit();
+        }
+        catch (const std::bad_alloc&)
+        {
+        }
+    };
+    try
+    {
+        Transact(S, [&](Transaction& T) { Changed = BatchGeometryParallel(T, P, Operation == kAdd, Keys.data(), Keys.size()); });
+    }
+    catch (const Transaction::BlocksFull&)
+    {
+        GiveBack();
+        return false;
+    }
+    catch (...)
+    {
+        GiveBack();
+        throw;
+    }
+    GiveBack();
+    return true;
+}
+
 // Scenes without attributes: one walk of the tree over the sorted codes (batch_tree.cpp) in one
-// transaction; returns the voxels it changed.
-uint64_t ApplyGeometry(sbr_svo& S, Op Operation, Vec<BatchEntry>& Sorted)
+// transaction, on up to Threads workers for a large batch; returns the voxels it changed.
+uint64_t ApplyGeometry(sbr_svo& S, Op Operation, Vec<BatchEntry>& Sorted, uint32_t Threads)
 {
     if (Sorted.empty()) return 0;
     Vec<uint64_t> Keys(Sorted.size(), 0u, HookAllocator<uint64_t>(&S.Mem));
     for (size_t I = 0; I < Sorted.size(); ++I) Keys[I] = Sorted[I].Key;
     Vec<BatchEntry>(HookAllocator<BatchEntry>(&S.Mem)).swap(Sorted);
     uint64_t Changed = 0;
-    Transact(S, [&](Transaction& T) {
-        Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());
-    });
+    const uint32_t Workers = Keys.size() >= kParallelEntries && S.MaxDepth >= 3 ? ThreadCount(Threads) : 1;
+    if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Changed))
+        Transact(S, [&](Transaction& T) {
+            Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());
+        });
     // A large batch grows far pointer tables by doubling: the changed blocks' tables give back
     // their spare capacity (where that fails for want of memory, they keep it).
     if (S.Edit && Keys.size() >= 4096)
@@ -169,7 +228,8 @@ sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* V
     {
         Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
         SortBatch(*S, Voxels, Count, Sorted);
-        Changed = S->AttrStride ? ApplyWithAttributes(*S, Operation, Voxels, Values, Sorted) : ApplyGeometry(*S, Operation, Sorted);
+        Changed = S->AttrStride ? ApplyWithAttributes(*S, Operation, Voxels, Values, Sorted)
+                                : ApplyGeometry(*S, Operation, Sorted, Options ? Options->Threads : 0);
     }
     if (Out)
     {

@@ -29,4 +29,22 @@ struct Transaction;
 uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N);
 uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N);
 
+// The workers of a parallel batch walk, made by the caller before the transaction and kept until
+// it ends (the transaction undoes their logs and returns their frees): their edit states, the
+// block claims they share (allocator.h), and the level the work splits at (the nodes above it
+// are edited on the calling thread, each subtree below by one worker).
+class BlockClaims;
+struct BatchWorkers
+{
+    EditState* const* States;
+    size_t Count;
+    BlockClaims* Claims;
+    uint32_t Split;
+};
+// BatchInsertGeometry (Insert) or BatchDeleteGeometry with the subtrees below level P.Split on
+// P.Count workers: the same voxels, the same validity; the storage layout depends on which
+// worker took which block. Throws Transaction::BlocksFull when the workers need more blocks than
+// the scene's list had room for (the caller rolls back and walks on one thread).
+uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, const uint64_t* Keys, size_t N);
+
 } // namespace sbr

@@ -15,9 +15,11 @@
 // that existed before goes through the transaction, so a failure anywhere rolls the whole batch
 // back.
 #include "edit/batch.h"
+#include "core/parallel.h"
 #include "edit/transaction.h"
 
 #include <algorithm>
+#include <functional>
 
 namespace sbr {
 
@@ -269,7 +271,7 @@ struct GeometryWalk
         V.Leaf = V.NLeaf = LeafMask(V.W);
         V.Occ = V.NOcc = OccupiedMask(V.W);
         V.OldNL = NonLeafMask(V.W);
-        V.First = V.OldNL ? T.S.FirstChildOf(R, V.W) : NodeRef{0, 0};
+        V.First = V.OldNL ? T.FirstChild(R, V.W) : NodeRef{0, 0};
         V.Created = 0;
         SplitByOctant(K, B, E, 3 * (V.H - 1), V.Sp);
         if (V.OldNL) PrefetchBelow(V.First, V.OldNL, V.Sp.Mask & V.OldNL);
@@ -332,7 +334,7 @@ struct GeometryWalk
             const bool Leaf = LeafMask(W) & Bit;
             if (Leaf && H > 1) return Delete(R, L, B, B + 1, false);
             const uint32_t NL = NonLeafMask(W);
-            const NodeRef First = NL ? T.S.FirstChildOf(Cur, W) : NodeRef{0, 0};
+            const NodeRef First = NL ? T.FirstChild(Cur, W) : NodeRef{0, 0};
             Path[N++] = Step{Cur, First, W, Bit};
             if (Leaf) break;
             Cur = NodeRef{First.Blk, First.Slot + PopCount(NL & (Bit - 1u))};
@@ -379,7 +381,165 @@ struct GeometryWalk
     }
 };
 
+// The parallel walk (BatchGeometryParallel): the stored nodes of the levels above Split that the
+// codes pass through are opened on the calling thread (Top), every octant below them that needs
+// work becomes a task (Task: the walk of a stored child, or the build of a new subtree), the
+// tasks run on the workers, each in its worker's transaction, and the top nodes close on the
+// calling thread, children first, exactly as the single walk closes them.
+struct ParallelWalk
+{
+    struct Top
+    {
+        GeometryWalk::Visit V;
+        size_t Parent;    // index of the parent in Tops (kNoParent: the root)
+        uint32_t Octant;  // its octant in the parent
+    };
+    struct Task
+    {
+        bool Build;       // a new subtree (else the walk of a stored child)
+        NodeRef R;        // the stored child, or the hint block's node (Build)
+        uint32_t L;       // its level
+        size_t B, E;      // its codes
+        size_t Parent;    // the top node it belongs to
+        uint32_t Octant;  // its octant there
+        bool Result = false; // walk: the child is gone (all leaves, or empty); build: a node was made
+        Made Kid{0, 0, NodeRef{0, 0}};
+    };
+    static constexpr size_t kNoParent = ~size_t(0);
+
+    GeometryWalk& Wk; // the calling thread's walk, in the edit's own transaction
+    const bool Insert;
+    const uint32_t Split;
+    Vec<Top> Tops;
+    Vec<Task> Tasks;
+
+    // The top nodes there can be above level Split (the vector never moves while they are planned).
+    static size_t MaxTops(uint32_t Split) { return Split <= 1 ? 1 : 1 + 8 * MaxTops(Split - 1); }
+    // Opens the stored node R at level L with the codes [B, E) and plans its octants.
+    void Plan(NodeRef R, uint32_t L, size_t B, size_t E, size_t Parent, uint32_t Octant)
+    {
+        const size_t Me = Tops.size();
+        Tops.push_back(Top{});
+        Tops[Me].Parent = Parent;
+        Tops[Me].Octant = Octant;
+        Wk.Open(R, L, B, E, Tops[Me].V);
+        GeometryWalk::Visit& V = Tops[Me].V;
+        for (uint32_t M = Insert ? V.Sp.Mask & ~V.Leaf : V.Sp.Mask & V.Occ; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M), Bit = 1u << I;
+            const size_t Lo = V.Sp.Lo[I], Hi = V.Sp.Hi[I];
+            const bool Stored = Insert ? (V.Occ & Bit) != 0 : !(V.Leaf & Bit);
+            if (Stored)
+            {
+                const NodeRef C = V.ChildAt(Bit);
+                if (L + 1 < Split) Plan(C, L + 1, Lo, Hi, Me, I);
+                else Tasks.push_back(Task{false, C, L + 1, Lo, Hi, Me, I});
+                continue;
+            }
+            Wk.Changed += Hi - Lo; // empty (insert) or a leaf holding every voxel (delete)
+            if (Insert) Tops[Me].V.NOcc |= Bit;
+            else Tops[Me].V.NLeaf &= ~Bit;
+            if (V.H == 1)
+            {
+                if (Insert) Tops[Me].V.NLeaf |= Bit;
+                else Tops[Me].V.NOcc &= ~Bit;
+            }
+            else Tasks.push_back(Task{true, R, L + 1, Lo, Hi, Me, I});
+        }
+    }
+    // Octant I of top node V ends gone (a walked child, or a build that made nothing) or made.
+    void Settle(GeometryWalk::Visit& V, uint32_t I, bool Gone, bool Built, const Made* Kid)
+    {
+        const uint32_t Bit = 1u << I;
+        if (Built)
+        {
+            V.Created |= Bit;
+            V.Kid[I] = *Kid;
+        }
+        else if (Gone)
+        {
+            if (Insert) V.NLeaf |= Bit;
+            else V.NOcc &= ~Bit;
+        }
+    }
+    // Runs task K in worker W's walk.
+    void Run(Task& K, GeometryWalk& W)
+    {
+        if (K.Build) K.Result = W.Build(K.L, K.B, K.E, K.R.Blk, !Insert, K.Kid);
+        else if (Insert) K.Result = W.Insert(K.R, K.L, K.B, K.E, false);
+        else K.Result = K.E - K.B == 1 ? W.DeleteOne(K.R, K.L, K.B) : W.Delete(K.R, K.L, K.B, K.E, false);
+    }
+    // After the tasks: their results into the top nodes, which close children first.
+    void Close()
+    {
+        for (const Task& K : Tasks) Settle(Tops[K.Parent].V, K.Octant, K.Build != K.Result, K.Build && K.Result, &K.Kid);
+        for (size_t I = Tops.size(); I-- > 0;)
+        {
+            Top& Tp = Tops[I];
+            const bool Gone = Insert ? Tp.V.NLeaf == 0xFFu : !Tp.V.NOcc;
+            const bool Root = Tp.Parent == kNoParent;
+            const bool Out = Wk.Close(Tp.V, Gone, Root);
+            if (!Root) Settle(Tops[Tp.Parent].V, Tp.Octant, Out, false, nullptr);
+        }
+    }
+};
+
 } // namespace
+
+uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, const uint64_t* Keys, size_t N)
+{
+    if (!N) return 0;
+    sbr_svo& S = T.S;
+    // Every block a worker can reach is snapshotted now, so that the workers never snapshot. The
+    // blocks with the most room at their end (past the largest region) are where the workers
+    // other than the first start allocating (the first goes on in the edit's block), so that
+    // each batch does not leave new, partly used blocks behind.
+    Vec<std::pair<uint32_t, uint32_t>> Roomy(HookAllocator<std::pair<uint32_t, uint32_t>>(&S.Mem)); // (room, block)
+    for (uint32_t B = 0; B < S.Blocks.size(); ++B)
+    {
+        T.Touch(B);
+        const uint32_t Room = kEntriesPerBlock - S.Blocks[B]->NextFreeSlot;
+        if (B != T.E.AllocBlock && Room > GeometryWalk::kRegionMax) Roomy.push_back({Room, B});
+    }
+    const size_t Extra = std::min(Roomy.size(), P.Count - 1);
+    std::partial_sort(Roomy.begin(), Roomy.begin() + Extra, Roomy.end(), std::greater<std::pair<uint32_t, uint32_t>>());
+    for (size_t W = 0; W < P.Count; ++W)
+    {
+        EditState& E = *P.States[W];
+        E.Epoch = T.E.Epoch;
+        E.Weights = T.E.Weights;
+        E.AllocBlock = W == 0 ? T.E.AllocBlock : W <= Extra ? Roomy[W - 1].second : kNone;
+    }
+    T.Parts = P.States;
+    T.PartCount = P.Count;
+    GeometryWalk Wk{T, Keys, S.MaxDepth};
+    ParallelWalk Pw{Wk, Insert, P.Split, Vec<ParallelWalk::Top>(HookAllocator<ParallelWalk::Top>(&S.Mem)),
+                    Vec<ParallelWalk::Task>(HookAllocator<ParallelWalk::Task>(&S.Mem))};
+    Pw.Tops.reserve(ParallelWalk::MaxTops(P.Split));
+    Pw.Plan(S.Root, 0, 0, N, ParallelWalk::kNoParent, 0);
+    Vec<uint64_t> Changed(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem));
+    ParallelFor(Pw.Tasks.size(), uint32_t(P.Count), [&](size_t I, uint32_t W) {
+        Transaction Tw(S, *P.States[W], *P.Claims, W);
+        GeometryWalk Part{Tw, Keys, S.MaxDepth};
+        Pw.Run(Pw.Tasks[I], Part);
+        Changed[W] += Part.Changed;
+    });
+    // The workers' allocation counts, change lists and last blocks join the edit's.
+    size_t Listed = T.E.Changed.size();
+    for (size_t W = 0; W < P.Count; ++W)
+    {
+        const EditState& E = *P.States[W];
+        T.E.Used += E.Used;
+        T.E.Waste += E.Waste;
+        Listed += E.Changed.size();
+        Wk.Changed += Changed[W];
+    }
+    T.E.Changed.reserve(Listed);
+    for (size_t W = 0; W < P.Count; ++W) T.E.Changed.insert(T.E.Changed.end(), P.States[W]->Changed.begin(), P.States[W]->Changed.end());
+    if (P.States[0]->AllocBlock != kNone) T.E.AllocBlock = P.States[0]->AllocBlock;
+    Pw.Close();
+    return Wk.Changed;
+}
 
 uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N)
 {

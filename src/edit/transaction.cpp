@@ -52,13 +52,17 @@ void Transaction::Snapshot(uint32_t Blk)
 
 void Transaction::Commit()
 {
-    for (const EditState::Pending& P : E.Frees)
-    {
-        Block* B = S.Blocks[P.Blk];
-        if (P.Kind == kFreeNodes) PushFreeNodes(*B, E, P.Index, P.Size);
-        else if (P.Kind == kFreeFar) PushFreeFar(*B, P.Index);
-        else PushFreeRecs(*B, RecWords, P.Index, P.Size);
-    }
+    auto Return = [&](const Vec<EditState::Pending>& Frees) {
+        for (const EditState::Pending& P : Frees)
+        {
+            Block* B = S.Blocks[P.Blk];
+            if (P.Kind == kFreeNodes) PushFreeNodes(*B, E, P.Index, P.Size);
+            else if (P.Kind == kFreeFar) PushFreeFar(*B, P.Index);
+            else PushFreeRecs(*B, RecWords, P.Index, P.Size);
+        }
+    };
+    Return(E.Frees);
+    for (size_t I = 0; I < PartCount; ++I) Return(Parts[I]->Frees);
     Clear();
 }
 
@@ -69,24 +73,31 @@ void Transaction::Clear()
     E.Frees.clear();
     if (E.Log.capacity() > (size_t(1) << 12)) Vec<EditState::LogEntry>(HookAllocator<EditState::LogEntry>(&S.Mem)).swap(E.Log);
     if (E.Frees.capacity() > (size_t(1) << 12)) Vec<EditState::Pending>(HookAllocator<EditState::Pending>(&S.Mem)).swap(E.Frees);
+    if (E.Snaps.capacity() > (size_t(1) << 8)) Vec<EditState::Snap>(HookAllocator<EditState::Snap>(&S.Mem)).swap(E.Snaps);
 }
 
 void Transaction::Rollback() noexcept
 {
-    for (size_t I = E.Log.size(); I-- > 0;)
-    {
-        const EditState::LogEntry& L = E.Log[I];
-        Block* B = S.Blocks[L.Blk];
-        switch (L.Kind)
+    // The edit's own log is the later one (a parallel edit's own writes follow its workers'); the
+    // workers' logs name disjoint words, so their order does not matter.
+    auto Undo = [&](const Vec<EditState::LogEntry>& Log) {
+        for (size_t I = Log.size(); I-- > 0;)
         {
-        case kLogNode: B->Entries[L.Index] = L.Old; break;
-        case kLogFarBlk: B->FarPtrs[L.Index].BlkIndex = L.Old; break;
-        case kLogFarOff: B->FarPtrs[L.Index].NodeOffset = L.Old; break;
-        case kLogBase: B->AttrBase[L.Index] = L.Old; break;
-        case kLogRec: *RecWord(L.Blk, L.Index) = L.Old; break;
-        case kLogWeight: std::memcpy(&B->Weight[L.Index], &L.Old, 4); break;
+            const EditState::LogEntry& L = Log[I];
+            Block* B = S.Blocks[L.Blk];
+            switch (L.Kind)
+            {
+            case kLogNode: B->Entries[L.Index] = L.Old; break;
+            case kLogFarBlk: B->FarPtrs[L.Index].BlkIndex = L.Old; break;
+            case kLogFarOff: B->FarPtrs[L.Index].NodeOffset = L.Old; break;
+            case kLogBase: B->AttrBase[L.Index] = L.Old; break;
+            case kLogRec: *RecWord(L.Blk, L.Index) = L.Old; break;
+            case kLogWeight: std::memcpy(&B->Weight[L.Index], &L.Old, 4); break;
+            }
         }
-    }
+    };
+    Undo(E.Log);
+    for (size_t I = PartCount; I-- > 0;) Undo(Parts[I]->Log);
     for (size_t I = E.Snaps.size(); I-- > 0;)
     {
         const EditState::Snap& Sn = E.Snaps[I];

@@ -26,9 +26,23 @@ struct Transaction
     EditState& E;
     const bool Attrs;
     const uint32_t RecWords; // 32-bit words per attribute record
+    // A worker of a parallel edit (null: the edit's own transaction): the blocks it shares with
+    // the other workers (allocator.h) and its number there.
+    BlockClaims* const Claims = nullptr;
+    const uint32_t Worker = 0;
+    // The workers' states of a parallel edit this transaction owns: their logs are undone after
+    // its own by Rollback, their queued frees returned after its own by Commit.
+    EditState* const* Parts = nullptr;
+    size_t PartCount = 0;
 
     // Starts the edit: a fresh epoch (no block looks touched), empty logs, the scene-level snapshot.
     Transaction(sbr_svo& Scene, EditState& State);
+    // Worker W's part of the running edit of Scene, with its own state Part (empty logs, the
+    // edit's epoch): every block the workers can reach was snapshotted by the edit beforehand.
+    Transaction(sbr_svo& Scene, EditState& Part, BlockClaims& Shared, uint32_t W)
+        : S(Scene), E(Part), Attrs(Scene.AttrStride != 0), RecWords(Scene.AttrStride / 4), Claims(&Shared), Worker(W)
+    {
+    }
 
     // Snapshots a block the first time the edit touches it (the check inline: it precedes every write).
     SBR_EDIT_INLINE void Touch(uint32_t Blk)
@@ -37,6 +51,27 @@ struct Transaction
     }
     void Snapshot(uint32_t Blk);
     void List(uint32_t Blk) { ListChanged(S, E, Blk); }
+    // Block Blk joins the change list with [Lo, Hi) of its dirty ranges R (under the block's lock
+    // in a worker: the marks are the block's, shared).
+    void Mark(uint32_t Blk, DirtyRanges BlockEdit::*R, uint32_t Lo, uint32_t Hi)
+    {
+        if (Claims)
+            return Claims->Locked(Blk, [&]() {
+                List(Blk);
+                Widen(S.Blocks[Blk]->Edit.*R, Lo, Hi);
+            });
+        List(Blk);
+        Widen(S.Blocks[Blk]->Edit.*R, Lo, Hi);
+    }
+    // The first child of node R (word W): a far pointer is read under its block's lock in a
+    // worker (another worker may be growing that table).
+    NodeRef FirstChild(NodeRef R, uint32_t W)
+    {
+        if (Claims && IsFar(W)) return Claims->Locked(R.Blk, [&]() { return S.FirstChildOf(R, W); });
+        return S.FirstChildOf(R, W);
+    }
+    // Whether this transaction may allocate node storage in block Blk (a worker: its claim).
+    bool Mine(uint32_t Blk) { return !Claims || Claims->Claim(Blk, Worker); }
     static void Widen(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { WidenRange(R, Lo, Hi); }
     void Log(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Old) { E.Log.push_back(EditState::LogEntry{Kind, Blk, Index, Old}); }
 
@@ -46,11 +81,7 @@ struct Transaction
     {
         Touch(R.Blk);
         Block* B = S.Blocks[R.Blk];
-        if (Dirty)
-        {
-            List(R.Blk);
-            Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + 1);
-        }
+        if (Dirty) Mark(R.Blk, &BlockEdit::DirtyNodes, R.Slot, R.Slot + 1);
         if (R.Slot < B->Edit.SnapSlots) Log(kLogNode, R.Blk, R.Slot, B->Entries[R.Slot]);
         B->Entries[R.Slot] = V;
     }
@@ -60,8 +91,7 @@ struct Transaction
     {
         Touch(R.Blk);
         Block* B = S.Blocks[R.Blk];
-        List(R.Blk);
-        Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + K);
+        Mark(R.Blk, &BlockEdit::DirtyNodes, R.Slot, R.Slot + K);
         for (uint32_t I = 0; I < K; ++I)
         {
             if (R.Slot + I < B->Edit.SnapSlots) Log(kLogNode, R.Blk, R.Slot + I, B->Entries[R.Slot + I]);
@@ -69,6 +99,11 @@ struct Transaction
         }
     }
     void SetFar(uint32_t Blk, uint32_t I, FarPtr F, bool Dirty = true)
+    {
+        if (Claims) return Claims->Locked(Blk, [&]() { WriteFar(Blk, I, F, Dirty); });
+        WriteFar(Blk, I, F, Dirty);
+    }
+    void WriteFar(uint32_t Blk, uint32_t I, FarPtr F, bool Dirty)
     {
         Touch(Blk);
         Block* B = S.Blocks[Blk];
@@ -135,7 +170,8 @@ struct Transaction
     // A new block, touched from the start (a rollback drops it whole); new runs go there next.
     uint32_t NewBlock()
     {
-        uint32_t B = S.NewBlock();
+        const uint32_t B = Claims ? Claims->NewBlock(S, Worker) : S.NewBlock();
+        if (B == kNone) throw BlocksFull{};
         S.Blocks[B]->Edit.Epoch = E.Epoch;
         S.Blocks[B]->Edit.SnapSlots = 0;
         S.Blocks[B]->Edit.SnapFar = 0;
@@ -143,6 +179,10 @@ struct Transaction
         E.AllocBlock = B;
         return B;
     }
+    // What a worker's NewBlock throws when the reserved block list is full (BlockClaims).
+    struct BlocksFull
+    {
+    };
     // The allocator's hook (allocator.h): blocks are snapshotted before their first change and
     // the free-run links it overwrites are logged; limits are checked (full: kNone or a throw).
     struct UndoWrites
@@ -156,6 +196,7 @@ struct Transaction
     // K consecutive node slots in block Blk (allocator.h's TakeNodes); false when it has no room.
     bool TryNodes(uint32_t Blk, uint32_t K, NodeRef& Out)
     {
+        if (!Mine(Blk)) return false;
         const uint32_t Slot = TakeNodes(*S.Blocks[Blk], Blk, E, K, Attrs, E.Weights, UndoWrites{*this});
         Out = NodeRef{Blk, Slot};
         return Slot != kNone;
@@ -164,8 +205,9 @@ struct Transaction
     // sibling arrays point to each other with near pointers.
     SBR_EDIT_INLINE uint32_t BranchBlock(uint32_t Hint, uint32_t Need)
     {
-        if (Hint != kNone && S.Blocks[Hint]->NextFreeSlot + Need <= kEntriesPerBlock) return Hint;
-        if (E.AllocBlock != kNone && S.Blocks[E.AllocBlock]->NextFreeSlot + Need <= kEntriesPerBlock) return E.AllocBlock;
+        if (Hint != kNone && Mine(Hint) && S.Blocks[Hint]->NextFreeSlot + Need <= kEntriesPerBlock) return Hint;
+        if (E.AllocBlock != kNone && Mine(E.AllocBlock) && S.Blocks[E.AllocBlock]->NextFreeSlot + Need <= kEntriesPerBlock)
+            return E.AllocBlock;
         return NewBlock();
     }
     // K consecutive node slots: in block Hint if it has room, else in the block new runs go to,
@@ -193,12 +235,14 @@ struct Transaction
     {
         Block* B = S.Blocks[R.Blk];
         GiveBackTail(*B, E, Taken - Used, Attrs, E.Weights);
-        if (!Used) return;
-        List(R.Blk);
-        Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + Used);
+        if (Used) Mark(R.Blk, &BlockEdit::DirtyNodes, R.Slot, R.Slot + Used);
     }
     // A far pointer slot of block Blk (throws when its 15-bit table is full).
-    uint32_t AllocFar(uint32_t Blk) { return TakeFarSlot(*S.Blocks[Blk], Blk, UndoWrites{*this}); }
+    uint32_t AllocFar(uint32_t Blk)
+    {
+        if (Claims) return Claims->Locked(Blk, [&]() { return TakeFarSlot(*S.Blocks[Blk], Blk, UndoWrites{*this}); });
+        return TakeFarSlot(*S.Blocks[Blk], Blk, UndoWrites{*this});
+    }
     // K consecutive attribute records of block Blk (throws when its records are full).
     uint32_t AllocRecs(uint32_t Blk, uint32_t K) { return TakeRecords(*S.Blocks[Blk], Blk, RecWords, K, UndoWrites{*this}); }
     // Queues a run the edit orphans (kFreeNodes, kFreeFar or kFreeRecs) for the commit.
@@ -240,7 +284,7 @@ struct Transaction
     {
         const uint32_t W = S.Blocks[From.Blk]->Entries[From.Slot];
         if (!NonLeafMask(W) || ToBlk == From.Blk) return W;
-        const NodeRef C = S.FirstChildOf(From, W);
+        const NodeRef C = FirstChild(From, W);
         if (IsFar(W)) FreeLater(kFreeFar, From.Blk, ChildPtr(W), 1);
         return Encode(ToBlk, LeafMask(W), OccupiedMask(W), C, kNone);
     }
