@@ -496,7 +496,9 @@ TEST(Batch, ThreadsEqualOneThread)
     {
         // Spread over the cube, or packed into one corner (a few subtrees hold all the work).
         const int Span = Round % 3 == 2 ? N / 4 : N;
-        const Batch B = RandomBatch(R, 5000 + Xorshift(R) % 30000, Round % 3 == 2 ? N / 8 : 0, Span);
+        // Rounds 4 and 5 are large enough to be sorted on several workers too.
+        const size_t Count = Round / 2 == 2 ? 70000 + Xorshift(R) % 20000 : 5000 + Xorshift(R) % 30000;
+        const Batch B = RandomBatch(R, Count, Round % 3 == 2 ? N / 8 : 0, Span);
         const bool Insert = Round % 2 == 0;
         const uint64_t Expect = Insert ? RefInsert(G, B, false, false) : RefDelete(G, B);
         sbr_scene_stats St[3]{};
@@ -526,6 +528,44 @@ TEST(Batch, ThreadsEqualOneThread)
     }
 }
 
+// A batch with attributes large enough to be sorted on several workers: the last entry for a
+// voxel wins, as on one thread (insert, paint, delete against the grid).
+TEST(Batch, LargeBatchWithAttributesOnThreads)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    ScenePtr S = Empty(D, true, true);
+    Grid G(N, true, true);
+    uint64_t R = 91;
+    sbr_batch_options O{};
+    O.Threads = 2;
+    for (int Kind = 0; Kind < 3; ++Kind)
+    {
+        const Batch B = RandomBatch(R, 70000, 0, N);
+        const sbr_voxel_values Vals = ValuesOf(B, true, true);
+        sbr_batch_result Res{};
+        uint64_t Expect = 0;
+        if (Kind == 0)
+        {
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), &Vals, &O, &Res), SBR_OK) << SBR_GetLastError();
+            Expect = RefInsert(G, B, true, true);
+        }
+        else if (Kind == 1)
+        {
+            ASSERT_EQ(SBR_PaintVoxels(S.get(), B.V.data(), B.V.size(), &Vals, &O, &Res), SBR_OK) << SBR_GetLastError();
+            Expect = RefPaint(G, B, true, true);
+        }
+        else
+        {
+            ASSERT_EQ(SBR_DeleteVoxels(S.get(), B.V.data(), B.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+            Expect = RefDelete(G, B);
+        }
+        EXPECT_EQ(Res.VoxelsChanged, Expect) << "kind " << Kind;
+        ExpectValid(S.get(), "kind " + std::to_string(Kind));
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << "kind " << Kind;
+    }
+}
+
 // Allocation k of a two-thread batch refused, for k = 0, 1, 2, ... (then every 7th): all or
 // nothing, valid, whichever worker the failure hits.
 TEST(Batch, AllocationFailureWithTwoThreads)
@@ -542,9 +582,10 @@ TEST(Batch, AllocationFailureWithTwoThreads)
         int Failures = 0;
         sbr_batch_options O{};
         O.Threads = 2;
-        for (int Op = 0; Op < 4; ++Op)
+        for (int Op = 0; Op < 6; ++Op)
         {
-            const Batch B = RandomBatch(R, 6000 + Xorshift(R) % 4000, 0, N);
+            // Ops 4 and 5 are also sorted on both workers.
+            const Batch B = RandomBatch(R, Op >= 4 ? 70000 : 6000 + Xorshift(R) % 4000, 0, N);
             const bool Insert = Op % 2 == 0;
             for (long K = 0;; K += K < 64 ? 1 : 7)
             {

@@ -92,6 +92,8 @@ void PaintValues(const sbr_svo& S, const sbr_ivec3* Voxels, const sbr_voxel_valu
     }
 }
 
+// The fewest entries a batch sorts on several workers.
+constexpr size_t kParallelSort = size_t(1) << 16;
 // The fewest entries a batch walk spreads over workers, and the level its work splits at: the
 // subtrees below it (up to 8^Split) are the workers' tasks.
 constexpr size_t kParallelEntries = 4096;
@@ -148,12 +150,9 @@ bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, 
 
 // Scenes without attributes: one walk of the tree over the sorted codes (batch_tree.cpp) in one
 // transaction, on up to Threads workers for a large batch; returns the voxels it changed.
-uint64_t ApplyGeometry(sbr_svo& S, Op Operation, Vec<BatchEntry>& Sorted, uint32_t Threads)
+uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint32_t Threads)
 {
-    if (Sorted.empty()) return 0;
-    Vec<uint64_t> Keys(Sorted.size(), 0u, HookAllocator<uint64_t>(&S.Mem));
-    for (size_t I = 0; I < Sorted.size(); ++I) Keys[I] = Sorted[I].Key;
-    Vec<BatchEntry>(HookAllocator<BatchEntry>(&S.Mem)).swap(Sorted);
+    if (Keys.empty()) return 0;
     uint64_t Changed = 0;
     const uint32_t Workers = Keys.size() >= kParallelEntries && S.MaxDepth >= 3 ? ThreadCount(Threads) : 1;
     if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Changed))
@@ -226,10 +225,29 @@ sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* V
     uint64_t Changed = 0;
     if (Operation != kPaint || Paints)
     {
+        const uint32_t Threads = Options ? Options->Threads : 0;
+        const uint32_t Workers = Count >= kParallelSort && !Skipped ? ThreadCount(Threads) : 1;
         Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
-        SortBatch(*S, Voxels, Count, Sorted);
-        Changed = S->AttrStride ? ApplyWithAttributes(*S, Operation, Voxels, Values, Sorted)
-                                : ApplyGeometry(*S, Operation, Sorted, Options ? Options->Threads : 0);
+        if (S->AttrStride)
+        {
+            if (Workers > 1) SortBatchParallel(*S, Voxels, Count, Sorted, Workers);
+            else SortBatch(*S, Voxels, Count, Sorted);
+            Changed = ApplyWithAttributes(*S, Operation, Voxels, Values, Sorted);
+        }
+        else
+        {
+            // Without attributes the entries for one voxel are alike: the codes alone are sorted.
+            Vec<uint64_t> Keys(HookAllocator<uint64_t>(&S->Mem));
+            if (Workers > 1) SortKeysParallel(*S, Voxels, Count, Keys, Workers);
+            else
+            {
+                SortBatch(*S, Voxels, Count, Sorted);
+                Keys.resize(Sorted.size());
+                for (size_t I = 0; I < Sorted.size(); ++I) Keys[I] = Sorted[I].Key;
+                Vec<BatchEntry>(HookAllocator<BatchEntry>(&S->Mem)).swap(Sorted);
+            }
+            Changed = ApplyGeometry(*S, Operation, Keys, Threads);
+        }
     }
     if (Out)
     {
@@ -313,6 +331,117 @@ void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<Batc
     for (size_t I = 0; I < N; ++I)
         if (I + 1 == N || Out[I + 1].Key != Out[I].Key) Out[K++] = Out[I];
     Out.resize(K);
+}
+
+// The sort on Workers threads (no entry outside the scene): a first pass splits the entries by
+// the top digit of their code into buckets of about a thousand (per-worker histograms over
+// consecutive chunks, so the scatter keeps array order), then each bucket is sorted on the
+// remaining bits in cache (stable LSD passes) and keeps the last entry of each run of equal codes,
+// and the buckets are copied together. Equal codes share a bucket, so the result is SortBatch's.
+namespace {
+
+inline uint64_t KeyOf(const BatchEntry& E) { return E.Key; }
+inline uint64_t KeyOf(uint64_t K) { return K; }
+inline void MakeEntry(uint64_t K, size_t I, BatchEntry& Out) { Out = BatchEntry{K, uint64_t(I)}; }
+inline void MakeEntry(uint64_t K, size_t, uint64_t& Out) { Out = K; }
+
+// SortBatchParallel for entries T: BatchEntry, or the bare codes (uint64_t).
+template <typename T>
+void SortParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t Workers)
+{
+    const uint32_t Bits = 3 * S.MaxDepth;
+    const uint64_t Groups = uint64_t(Count) >> 10; // buckets of about 2^10 entries
+    const uint32_t Log = Groups >> 32 ? 31u : Groups ? HighBit32(uint32_t(Groups)) : 0u;
+    const uint32_t TopBits = std::min(Bits, std::min(12u, std::max(3u, Log))), Low = Bits - TopBits;
+    const size_t Buckets = size_t(1) << TopBits, Chunks = Workers;
+    HookAllocator<T> A(Out.get_allocator());
+    Vec<T> Tmp(Count, T{}, A);
+    Out.assign(Count, T{});
+    Vec<size_t> Hist(Chunks * Buckets, 0u, HookAllocator<size_t>(A));
+    ParallelFor(Chunks, Workers, [&](size_t C, uint32_t) {
+        size_t* H = &Hist[C * Buckets];
+        for (size_t I = Count * C / Chunks, E = Count * (C + 1) / Chunks; I < E; ++I)
+        {
+            const sbr_ivec3 V = Voxels[I];
+            const uint64_t K = Morton(V.X, V.Y, V.Z);
+            MakeEntry(K, I, Out[I]);
+            ++H[K >> Low];
+        }
+    });
+    Vec<size_t> Start(Buckets + 1, 0u, HookAllocator<size_t>(A)); // each bucket's first entry
+    size_t Sum = 0;
+    for (size_t B = 0; B < Buckets; ++B)
+    {
+        Start[B] = Sum;
+        for (size_t C = 0; C < Chunks; ++C)
+        {
+            const size_t N = Hist[C * Buckets + B];
+            Hist[C * Buckets + B] = Sum;
+            Sum += N;
+        }
+    }
+    Start[Buckets] = Count;
+    ParallelFor(Chunks, Workers, [&](size_t C, uint32_t) {
+        size_t* H = &Hist[C * Buckets];
+        for (size_t I = Count * C / Chunks, E = Count * (C + 1) / Chunks; I < E; ++I) Tmp[H[KeyOf(Out[I]) >> Low]++] = Out[I];
+    });
+    // Each bucket sorted in Tmp (Out's range of it as the scratch), then its kept entries counted.
+    const uint32_t Passes = (Low + 10) / 11, Digit = Passes ? (Low + Passes - 1) / Passes : 0;
+    Vec<size_t> Kept(Buckets + 1, 0u, HookAllocator<size_t>(A));
+    ParallelFor(Buckets, Workers, [&](size_t B, uint32_t) {
+        T *P = Tmp.data() + Start[B], *Q = Out.data() + Start[B];
+        const size_t N = Start[B + 1] - Start[B];
+        if (N > 1)
+        {
+            uint32_t H[1u << 11];
+            const uint32_t Mask = (1u << Digit) - 1u;
+            for (uint32_t Pass = 0; Pass < Passes; ++Pass)
+            {
+                const uint32_t Sh = Pass * Digit;
+                std::fill(H, H + (Mask + 1), 0u);
+                for (size_t I = 0; I < N; ++I) ++H[uint32_t(KeyOf(P[I]) >> Sh) & Mask];
+                if (H[uint32_t(KeyOf(P[0]) >> Sh) & Mask] == N) continue; // one digit everywhere: in order already
+                uint32_t Run = 0;
+                for (uint32_t D = 0; D <= Mask; ++D)
+                {
+                    const uint32_t C = H[D];
+                    H[D] = Run;
+                    Run += C;
+                }
+                for (size_t I = 0; I < N; ++I) Q[H[uint32_t(KeyOf(P[I]) >> Sh) & Mask]++] = P[I];
+                std::swap(P, Q);
+            }
+        }
+        size_t K = 0; // the last entry of each run of equal keys, into the bucket's range of Tmp
+        T* Dst = Tmp.data() + Start[B];
+        for (size_t I = 0; I < N; ++I)
+            if (I + 1 == N || KeyOf(P[I + 1]) != KeyOf(P[I])) Dst[K++] = P[I];
+        Kept[B] = K;
+    });
+    size_t Total = 0;
+    for (size_t B = 0; B < Buckets; ++B)
+    {
+        const size_t N = Kept[B];
+        Kept[B] = Total;
+        Total += N;
+    }
+    Kept[Buckets] = Total;
+    ParallelFor(Buckets, Workers, [&](size_t B, uint32_t) {
+        std::copy(Tmp.data() + Start[B], Tmp.data() + Start[B] + (Kept[B + 1] - Kept[B]), Out.data() + Kept[B]);
+    });
+    Out.resize(Total);
+}
+
+} // namespace
+
+void SortBatchParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out, uint32_t Workers)
+{
+    SortParallel(S, Voxels, Count, Out, Workers);
+}
+
+void SortKeysParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out, uint32_t Workers)
+{
+    SortParallel(S, Voxels, Count, Out, Workers);
 }
 
 } // namespace sbr

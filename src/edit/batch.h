@@ -21,6 +21,11 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
 // The checked entries inside the scene, sorted by Morton code, one per voxel: the last entry the
 // array gives for it (array order, as the single-voxel calls would leave it). May throw.
 void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out);
+// The same on Workers threads, when no entry lies outside the scene (may throw).
+void SortBatchParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out, uint32_t Workers);
+// Its codes alone, one per voxel (for a scene without attributes, where the entries for one
+// voxel are alike).
+void SortKeysParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out, uint32_t Workers);
 
 struct Transaction;
 // Scenes without attributes: inserts (deletes) the voxels of the sorted, distinct Morton codes
