@@ -59,6 +59,18 @@ inline uint32_t HighBit32(uint32_t X)
 #endif
 }
 
+// Index of the highest set bit; X must not be 0.
+inline uint32_t HighBit64(uint64_t X)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return 63u - uint32_t(__builtin_clzll(X));
+#else
+    uint32_t N = 0;
+    while (X >>= 1) ++N;
+    return N;
+#endif
+}
+
 // Number of set bits.
 inline uint32_t BitCount64(uint64_t X)
 {

@@ -15,7 +15,9 @@
 #include "edit/shapes.h"
 #include "edit/transaction.h"
 
+#include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 namespace sbr {
 
@@ -89,14 +91,11 @@ void PaintValues(const sbr_svo& S, const sbr_ivec3* Voxels, const sbr_voxel_valu
     }
 }
 
-// Scenes without attributes: one walk of the tree over the sorted codes (batch_tree.cpp) in one
-// transaction; returns the voxels it changed.
-uint64_t ApplyGeometry(sbr_svo& S, Op Operation, Vec<BatchEntry>& Sorted)
+// Scenes without attributes: one walk of the tree over the sorted, distinct codes (batch_tree.cpp)
+// in one transaction; returns the voxels it changed.
+uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys)
 {
-    if (Sorted.empty()) return 0;
-    Vec<uint64_t> Keys(Sorted.size(), 0u, HookAllocator<uint64_t>(&S.Mem));
-    for (size_t I = 0; I < Sorted.size(); ++I) Keys[I] = Sorted[I].Key;
-    Vec<BatchEntry>(HookAllocator<BatchEntry>(&S.Mem)).swap(Sorted);
+    if (Keys.empty()) return 0;
     uint64_t Changed = 0;
     Transact(S, [&](Transaction& T) {
         Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());
@@ -167,9 +166,18 @@ sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* V
     uint64_t Changed = 0;
     if (Operation != kPaint || Paints)
     {
-        Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
-        SortBatch(*S, Voxels, Count, Sorted);
-        Changed = S->AttrStride ? ApplyWithAttributes(*S, Operation, Voxels, Values, Sorted) : ApplyGeometry(*S, Operation, Sorted);
+        if (S->AttrStride)
+        {
+            Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
+            SortBatch(*S, Voxels, Count, Sorted);
+            Changed = ApplyWithAttributes(*S, Operation, Voxels, Values, Sorted);
+        }
+        else
+        {
+            Vec<uint64_t> Keys(HookAllocator<uint64_t>(&S->Mem));
+            SortKeys(*S, Voxels, Count, Keys);
+            Changed = ApplyGeometry(*S, Operation, Keys);
+        }
     }
     if (Out)
     {
@@ -210,49 +218,101 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
     return SBR_OK;
 }
 
-// Stable LSD radix sort on the code bits (11 a pass): the entries start in array order, so equal
-// codes stay in it and the last of each run is the last one given. Small batches use std::sort.
-void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out)
+namespace {
+
+// The Morton codes of the entries inside the scene (the others were skipped: CheckBatch), made
+// by Make(code, index) into Out, in array order; Varying: the bits in which the codes differ.
+template <typename T, typename MakeFn>
+uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
 {
-    Out.clear();
-    Out.reserve(Count);
+    Out.resize(Count);
+    T* O = Out.data();
+    uint64_t Or = 0, And = ~uint64_t(0);
+    size_t N = 0;
     for (size_t I = 0; I < Count; ++I)
     {
         const sbr_ivec3 V = Voxels[I];
         if ((uint32_t(V.X) | uint32_t(V.Y) | uint32_t(V.Z)) >> S.MaxDepth) continue; // skipped (CheckBatch)
-        Out.push_back(BatchEntry{Morton(V.X, V.Y, V.Z), uint64_t(I)});
+        const uint64_t K = Morton(V.X, V.Y, V.Z);
+        Or |= K;
+        And &= K;
+        O[N++] = Make(K, I);
     }
+    Out.resize(N);
+    return N ? Or & ~And : 0;
+}
+
+// Stable LSD radix sort of A by the bits Varying spans of Key(element) (the bits outside that span
+// are equal in every element): the fewest passes of at most 11 bits (8 for small arrays, whose
+// histograms would cost more than their scatters), the span split evenly between them; one read
+// counts every pass's digits, and a pass whose digit is the same everywhere is skipped.
+template <typename T, typename KeyFn>
+void RadixSort(Vec<T>& A, uint64_t Varying, KeyFn Key)
+{
+    const size_t N = A.size();
+    if (N < 2 || !Varying) return;
+    const uint32_t Lo = LowBit64(Varying), Span = HighBit64(Varying) + 1 - Lo;
+    const uint32_t Max = N >= (size_t(1) << 16) ? 11 : 8, Passes = (Span + Max - 1) / Max, Bits = (Span + Passes - 1) / Passes;
+    const uint32_t Buckets = 1u << Bits, Mask = Buckets - 1;
+    Vec<size_t> Hist(size_t(Passes) << Bits, 0u, HookAllocator<size_t>(A.get_allocator()));
+    auto CountDigits = [&](auto Fixed) { // Fixed: the number of passes when known here (unrolled), else 0
+        constexpr uint32_t kFixed = decltype(Fixed)::value;
+        const uint32_t NP = kFixed ? kFixed : Passes;
+        size_t* H = Hist.data();
+        for (const T& X : A)
+        {
+            const uint64_t K = Key(X) >> Lo;
+            for (uint32_t P = 0; P < NP; ++P) ++H[(size_t(P) << Bits) + (uint32_t(K >> (P * Bits)) & Mask)];
+        }
+    };
+    if (Passes == 2) CountDigits(std::integral_constant<uint32_t, 2>{});
+    else if (Passes == 3) CountDigits(std::integral_constant<uint32_t, 3>{});
+    else if (Passes == 4) CountDigits(std::integral_constant<uint32_t, 4>{});
+    else CountDigits(std::integral_constant<uint32_t, 0>{});
+    Vec<T> Tmp(A.get_allocator());
+    for (uint32_t P = 0; P < Passes; ++P)
+    {
+        size_t* H = &Hist[size_t(P) << Bits];
+        const uint32_t Shift = Lo + P * Bits;
+        if (H[uint32_t(Key(A[0]) >> Shift) & Mask] == N) continue; // one digit everywhere: in order already
+        size_t Sum = 0;
+        for (uint32_t B = 0; B < Buckets; ++B)
+        {
+            const size_t C = H[B];
+            H[B] = Sum;
+            Sum += C;
+        }
+        Tmp.resize(N);
+        T* Dst = Tmp.data();
+        for (const T& X : A) Dst[H[uint32_t(Key(X) >> Shift) & Mask]++] = X;
+        A.swap(Tmp);
+    }
+}
+
+} // namespace
+
+// The array's order is the tie-break (a stable sort of entries made in array order), so the last
+// of each run of equal codes is the last entry given. Small batches use std::sort.
+void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out)
+{
+    const uint64_t Varying = MortonCodes(S, Voxels, Count, Out, [](uint64_t K, size_t I) { return BatchEntry{K, uint64_t(I)}; });
     const size_t N = Out.size();
-    if (N < 2048)
+    if (N < 64)
         std::sort(Out.begin(), Out.end(),
                   [](const BatchEntry& A, const BatchEntry& B) { return A.Key < B.Key || (A.Key == B.Key && A.Index < B.Index); });
-    else
-    {
-        constexpr uint32_t kBits = 11, kBuckets = 1u << kBits;
-        const uint32_t Passes = (3 * S.MaxDepth + kBits - 1) / kBits;
-        Vec<uint32_t> Hist(size_t(Passes) * kBuckets, 0u, HookAllocator<uint32_t>(Out.get_allocator()));
-        for (const BatchEntry& E : Out)
-            for (uint32_t P = 0; P < Passes; ++P) ++Hist[P * kBuckets + (uint32_t(E.Key >> (P * kBits)) & (kBuckets - 1))];
-        Vec<BatchEntry> Tmp(N, BatchEntry{0, 0}, Out.get_allocator());
-        for (uint32_t P = 0; P < Passes; ++P)
-        {
-            uint32_t* H = &Hist[P * kBuckets];
-            if (H[uint32_t(Out[0].Key >> (P * kBits)) & (kBuckets - 1)] == N) continue; // one digit everywhere: in order already
-            uint32_t Sum = 0;
-            for (uint32_t B = 0; B < kBuckets; ++B)
-            {
-                const uint32_t C = H[B];
-                H[B] = Sum;
-                Sum += C;
-            }
-            for (const BatchEntry& E : Out) Tmp[H[uint32_t(E.Key >> (P * kBits)) & (kBuckets - 1)]++] = E;
-            Out.swap(Tmp);
-        }
-    }
+    else RadixSort(Out, Varying, [](const BatchEntry& E) { return E.Key; });
     size_t K = 0; // the last entry of each run of equal keys
     for (size_t I = 0; I < N; ++I)
         if (I + 1 == N || Out[I + 1].Key != Out[I].Key) Out[K++] = Out[I];
     Out.resize(K);
+}
+
+void SortKeys(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out)
+{
+    const uint64_t Varying = MortonCodes(S, Voxels, Count, Out, [](uint64_t K, size_t) { return K; });
+    if (Out.size() < 64) std::sort(Out.begin(), Out.end());
+    else RadixSort(Out, Varying, [](uint64_t K) { return K; });
+    Out.erase(std::unique(Out.begin(), Out.end()), Out.end());
 }
 
 } // namespace sbr

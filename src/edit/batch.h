@@ -21,6 +21,9 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
 // The checked entries inside the scene, sorted by Morton code, one per voxel: the last entry the
 // array gives for it (array order, as the single-voxel calls would leave it). May throw.
 void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out);
+// The distinct Morton codes of the checked entries inside the scene, sorted (the scenes without
+// attributes: which entry of a voxel comes last changes nothing there). May throw.
+void SortKeys(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out);
 
 struct Transaction;
 // Scenes without attributes: inserts (deletes) the voxels of the sorted, distinct Morton codes

@@ -392,6 +392,9 @@ uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N)
 uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N)
 {
     if (!N) return 0;
+    // A delete queues about three runs an entry (the voxel's chain, its array, a far slot): one
+    // reservation instead of a doubling that copies (and first touches) the queue again and again.
+    T.E.Frees.reserve(T.E.Frees.size() + 3 * N);
     GeometryWalk Wk{T, Keys, T.S.MaxDepth};
     Wk.Delete(T.S.Root, 0, 0, N, true);
     return Wk.Changed;
