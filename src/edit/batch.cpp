@@ -16,8 +16,10 @@
 #include "edit/shapes.h"
 #include "edit/transaction.h"
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
 namespace sbr {
@@ -227,25 +229,18 @@ sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* V
     {
         const uint32_t Threads = Options ? Options->Threads : 0;
         const uint32_t Workers = Count >= kParallelSort && !Skipped ? ThreadCount(Threads) : 1;
-        Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
         if (S->AttrStride)
         {
+            Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
             if (Workers > 1) SortBatchParallel(*S, Voxels, Count, Sorted, Workers);
             else SortBatch(*S, Voxels, Count, Sorted);
             Changed = ApplyWithAttributes(*S, Operation, Voxels, Values, Sorted);
         }
         else
         {
-            // Without attributes the entries for one voxel are alike: the codes alone are sorted.
             Vec<uint64_t> Keys(HookAllocator<uint64_t>(&S->Mem));
             if (Workers > 1) SortKeysParallel(*S, Voxels, Count, Keys, Workers);
-            else
-            {
-                SortBatch(*S, Voxels, Count, Sorted);
-                Keys.resize(Sorted.size());
-                for (size_t I = 0; I < Sorted.size(); ++I) Keys[I] = Sorted[I].Key;
-                Vec<BatchEntry>(HookAllocator<BatchEntry>(&S->Mem)).swap(Sorted);
-            }
+            else SortKeys(*S, Voxels, Count, Keys);
             Changed = ApplyGeometry(*S, Operation, Keys, Threads);
         }
     }
@@ -288,56 +283,132 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
     return SBR_OK;
 }
 
-// Stable LSD radix sort on the code bits (11 a pass): the entries start in array order, so equal
-// codes stay in it and the last of each run is the last one given. Small batches use std::sort.
-void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out)
+namespace {
+
+// The Morton codes of the entries inside the scene (the others were skipped: CheckBatch), made
+// by Make(code, index) into Out, in array order; Varying: the bits in which the codes differ.
+template <typename T, typename MakeFn>
+uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
 {
-    Out.clear();
-    Out.reserve(Count);
+    Out.resize(Count);
+    T* O = Out.data();
+    uint64_t Or = 0, And = ~uint64_t(0);
+    size_t N = 0;
     for (size_t I = 0; I < Count; ++I)
     {
         const sbr_ivec3 V = Voxels[I];
         if ((uint32_t(V.X) | uint32_t(V.Y) | uint32_t(V.Z)) >> S.MaxDepth) continue; // skipped (CheckBatch)
-        Out.push_back(BatchEntry{Morton(V.X, V.Y, V.Z), uint64_t(I)});
+        const uint64_t K = Morton(V.X, V.Y, V.Z);
+        Or |= K;
+        And &= K;
+        O[N++] = Make(K, I);
     }
+    Out.resize(N);
+    return N ? Or & ~And : 0;
+}
+
+// Stable LSD radix sort of A by the bits Varying spans of Key(element) (the bits outside that span
+// are equal in every element): the fewest passes of at most 11 bits (8 for small arrays, whose
+// histograms would cost more than their scatters), the span split evenly between them; one read
+// counts every pass's digits, and a pass whose digit is the same everywhere is skipped.
+// How RadixSort splits the bits Varying spans for N elements into passes.
+struct RadixPlan
+{
+    uint32_t Lo, Passes, Bits;
+    static RadixPlan Of(size_t N, uint64_t Varying)
+    {
+        const uint32_t Lo = LowBit64(Varying), Span = HighBit64(Varying) + 1 - Lo;
+        const uint32_t Max = N >= (size_t(1) << 16) ? 11 : 8, Passes = (Span + Max - 1) / Max, Bits = (Span + Passes - 1) / Passes;
+        return RadixPlan{Lo, Passes, Bits};
+    }
+    size_t HistWords() const { return size_t(Passes) << Bits; } // the histogram words the sort needs
+};
+
+// The sort of A[0, N) (Varying not 0, N > 1), with Tmp[0, N) as the scratch and Hist (zeroed,
+// Plan.HistWords() words); returns the array holding the result (A or Tmp).
+template <typename T, typename KeyFn>
+T* RadixSortRange(T* A, T* Tmp, size_t N, const RadixPlan& Plan, size_t* Hist, KeyFn Key)
+{
+    const uint32_t Lo = Plan.Lo, Passes = Plan.Passes, Bits = Plan.Bits;
+    const uint32_t Buckets = 1u << Bits, Mask = Buckets - 1;
+    auto CountDigits = [&](auto Fixed) { // Fixed: the number of passes when known here (unrolled), else 0
+        constexpr uint32_t kFixed = decltype(Fixed)::value;
+        const uint32_t NP = kFixed ? kFixed : Passes;
+        for (size_t I = 0; I < N; ++I)
+        {
+            const uint64_t K = Key(A[I]) >> Lo;
+            for (uint32_t P = 0; P < NP; ++P) ++Hist[(size_t(P) << Bits) + (uint32_t(K >> (P * Bits)) & Mask)];
+        }
+    };
+    if (Passes == 2) CountDigits(std::integral_constant<uint32_t, 2>{});
+    else if (Passes == 3) CountDigits(std::integral_constant<uint32_t, 3>{});
+    else if (Passes == 4) CountDigits(std::integral_constant<uint32_t, 4>{});
+    else CountDigits(std::integral_constant<uint32_t, 0>{});
+    for (uint32_t P = 0; P < Passes; ++P)
+    {
+        size_t* H = &Hist[size_t(P) << Bits];
+        const uint32_t Shift = Lo + P * Bits;
+        if (H[uint32_t(Key(A[0]) >> Shift) & Mask] == N) continue; // one digit everywhere: in order already
+        size_t Sum = 0;
+        for (uint32_t B = 0; B < Buckets; ++B)
+        {
+            const size_t C = H[B];
+            H[B] = Sum;
+            Sum += C;
+        }
+        for (size_t I = 0; I < N; ++I) Tmp[H[uint32_t(Key(A[I]) >> Shift) & Mask]++] = A[I];
+        std::swap(A, Tmp);
+    }
+    return A;
+}
+
+// Stable LSD radix sort of A by the bits Varying spans of Key(element) (the bits outside that span
+// are equal in every element): the fewest passes of at most 11 bits (8 for small arrays, whose
+// histograms would cost more than their scatters), the span split evenly between them; one read
+// counts every pass's digits, and a pass whose digit is the same everywhere is skipped.
+template <typename T, typename KeyFn>
+void RadixSort(Vec<T>& A, uint64_t Varying, KeyFn Key)
+{
+    const size_t N = A.size();
+    if (N < 2 || !Varying) return;
+    const RadixPlan Plan = RadixPlan::Of(N, Varying);
+    Vec<size_t> Hist(Plan.HistWords(), 0u, HookAllocator<size_t>(A.get_allocator()));
+    Vec<T> Tmp(N, T{}, A.get_allocator());
+    if (RadixSortRange(A.data(), Tmp.data(), N, Plan, Hist.data(), Key) == Tmp.data()) A.swap(Tmp);
+}
+
+} // namespace
+
+// The array's order is the tie-break (a stable sort of entries made in array order), so the last
+// of each run of equal codes is the last entry given. Small batches use std::sort.
+void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out)
+{
+    const uint64_t Varying = MortonCodes(S, Voxels, Count, Out, [](uint64_t K, size_t I) { return BatchEntry{K, uint64_t(I)}; });
     const size_t N = Out.size();
-    if (N < 2048)
+    if (N < 64)
         std::sort(Out.begin(), Out.end(),
                   [](const BatchEntry& A, const BatchEntry& B) { return A.Key < B.Key || (A.Key == B.Key && A.Index < B.Index); });
-    else
-    {
-        constexpr uint32_t kBits = 11, kBuckets = 1u << kBits;
-        const uint32_t Passes = (3 * S.MaxDepth + kBits - 1) / kBits;
-        Vec<uint32_t> Hist(size_t(Passes) * kBuckets, 0u, HookAllocator<uint32_t>(Out.get_allocator()));
-        for (const BatchEntry& E : Out)
-            for (uint32_t P = 0; P < Passes; ++P) ++Hist[P * kBuckets + (uint32_t(E.Key >> (P * kBits)) & (kBuckets - 1))];
-        Vec<BatchEntry> Tmp(N, BatchEntry{0, 0}, Out.get_allocator());
-        for (uint32_t P = 0; P < Passes; ++P)
-        {
-            uint32_t* H = &Hist[P * kBuckets];
-            if (H[uint32_t(Out[0].Key >> (P * kBits)) & (kBuckets - 1)] == N) continue; // one digit everywhere: in order already
-            uint32_t Sum = 0;
-            for (uint32_t B = 0; B < kBuckets; ++B)
-            {
-                const uint32_t C = H[B];
-                H[B] = Sum;
-                Sum += C;
-            }
-            for (const BatchEntry& E : Out) Tmp[H[uint32_t(E.Key >> (P * kBits)) & (kBuckets - 1)]++] = E;
-            Out.swap(Tmp);
-        }
-    }
+    else RadixSort(Out, Varying, [](const BatchEntry& E) { return E.Key; });
     size_t K = 0; // the last entry of each run of equal keys
     for (size_t I = 0; I < N; ++I)
         if (I + 1 == N || Out[I + 1].Key != Out[I].Key) Out[K++] = Out[I];
     Out.resize(K);
 }
 
-// The sort on Workers threads (no entry outside the scene): a first pass splits the entries by
-// the top digit of their code into buckets of about a thousand (per-worker histograms over
-// consecutive chunks, so the scatter keeps array order), then each bucket is sorted on the
-// remaining bits in cache (stable LSD passes) and keeps the last entry of each run of equal codes,
-// and the buckets are copied together. Equal codes share a bucket, so the result is SortBatch's.
+void SortKeys(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out)
+{
+    const uint64_t Varying = MortonCodes(S, Voxels, Count, Out, [](uint64_t K, size_t) { return K; });
+    if (Out.size() < 64) std::sort(Out.begin(), Out.end());
+    else RadixSort(Out, Varying, [](uint64_t K) { return K; });
+    Out.erase(std::unique(Out.begin(), Out.end()), Out.end());
+}
+
+// The sorts on Workers threads (no entry outside the scene): the codes are made on consecutive
+// chunks of the array, one per worker, and split by their top digit (the highest bits they differ
+// in) into buckets of about a thousand; per-worker histograms over the chunks make that scatter
+// keep array order. Each bucket is then sorted on the bits below in cache (RadixSortRange: stable)
+// and keeps the last entry of each run of equal codes, and the buckets are copied together.
+// Equal codes share a bucket, so the result is the one-thread sort's.
 namespace {
 
 inline uint64_t KeyOf(const BatchEntry& E) { return E.Key; }
@@ -345,28 +416,55 @@ inline uint64_t KeyOf(uint64_t K) { return K; }
 inline void MakeEntry(uint64_t K, size_t I, BatchEntry& Out) { Out = BatchEntry{K, uint64_t(I)}; }
 inline void MakeEntry(uint64_t K, size_t, uint64_t& Out) { Out = K; }
 
-// SortBatchParallel for entries T: BatchEntry, or the bare codes (uint64_t).
+// For entries T: BatchEntry, or the bare codes (uint64_t).
 template <typename T>
-void SortParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t Workers)
+void SortParallel(const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t Workers)
 {
-    const uint32_t Bits = 3 * S.MaxDepth;
-    const uint64_t Groups = uint64_t(Count) >> 10; // buckets of about 2^10 entries
-    const uint32_t Log = Groups >> 32 ? 31u : Groups ? HighBit32(uint32_t(Groups)) : 0u;
-    const uint32_t TopBits = std::min(Bits, std::min(12u, std::max(3u, Log))), Low = Bits - TopBits;
-    const size_t Buckets = size_t(1) << TopBits, Chunks = Workers;
     HookAllocator<T> A(Out.get_allocator());
-    Vec<T> Tmp(Count, T{}, A);
+    const size_t Chunks = Workers;
+    auto ChunkOf = [&](size_t C, size_t& B, size_t& E) {
+        B = Count * C / Chunks;
+        E = Count * (C + 1) / Chunks;
+    };
     Out.assign(Count, T{});
-    Vec<size_t> Hist(Chunks * Buckets, 0u, HookAllocator<size_t>(A));
+    Vec<uint64_t> Or(Chunks, 0u, HookAllocator<uint64_t>(A)), And(Chunks, ~uint64_t(0), HookAllocator<uint64_t>(A));
     ParallelFor(Chunks, Workers, [&](size_t C, uint32_t) {
-        size_t* H = &Hist[C * Buckets];
-        for (size_t I = Count * C / Chunks, E = Count * (C + 1) / Chunks; I < E; ++I)
+        size_t B, E;
+        ChunkOf(C, B, E);
+        uint64_t O = 0, N = ~uint64_t(0);
+        for (size_t I = B; I < E; ++I)
         {
             const sbr_ivec3 V = Voxels[I];
             const uint64_t K = Morton(V.X, V.Y, V.Z);
             MakeEntry(K, I, Out[I]);
-            ++H[K >> Low];
+            O |= K;
+            N &= K;
         }
+        Or[C] = O;
+        And[C] = N;
+    });
+    uint64_t O = 0, N = ~uint64_t(0);
+    for (size_t C = 0; C < Chunks; ++C)
+    {
+        O |= Or[C];
+        N &= And[C];
+    }
+    const uint64_t Varying = O & ~N;
+    if (!Varying) // one voxel
+    {
+        Out.erase(Out.begin(), Out.end() - 1);
+        return;
+    }
+    const uint64_t Groups = uint64_t(Count) >> 10; // buckets of about 2^10 entries
+    const uint32_t Hi = HighBit64(Varying) + 1, Log = Groups >> 32 ? 31u : Groups ? HighBit32(uint32_t(Groups)) : 0u;
+    const uint32_t TopBits = std::min(Hi - LowBit64(Varying), std::min(12u, std::max(3u, Log))), Low = Hi - TopBits;
+    const size_t Buckets = size_t(1) << TopBits;
+    const uint64_t Top = Buckets - 1;
+    Vec<size_t> Hist(Chunks * Buckets, 0u, HookAllocator<size_t>(A));
+    ParallelFor(Chunks, Workers, [&](size_t C, uint32_t) {
+        size_t B, E, *H = &Hist[C * Buckets];
+        ChunkOf(C, B, E);
+        for (size_t I = B; I < E; ++I) ++H[KeyOf(Out[I]) >> Low & Top];
     });
     Vec<size_t> Start(Buckets + 1, 0u, HookAllocator<size_t>(A)); // each bucket's first entry
     size_t Sum = 0;
@@ -375,55 +473,42 @@ void SortParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T
         Start[B] = Sum;
         for (size_t C = 0; C < Chunks; ++C)
         {
-            const size_t N = Hist[C * Buckets + B];
+            const size_t K = Hist[C * Buckets + B];
             Hist[C * Buckets + B] = Sum;
-            Sum += N;
+            Sum += K;
         }
     }
     Start[Buckets] = Count;
+    Vec<T> Tmp(Count, T{}, A);
     ParallelFor(Chunks, Workers, [&](size_t C, uint32_t) {
-        size_t* H = &Hist[C * Buckets];
-        for (size_t I = Count * C / Chunks, E = Count * (C + 1) / Chunks; I < E; ++I) Tmp[H[KeyOf(Out[I]) >> Low]++] = Out[I];
+        size_t B, E, *H = &Hist[C * Buckets];
+        ChunkOf(C, B, E);
+        for (size_t I = B; I < E; ++I) Tmp[H[KeyOf(Out[I]) >> Low & Top]++] = Out[I];
     });
-    // Each bucket sorted in Tmp (Out's range of it as the scratch), then its kept entries counted.
-    const uint32_t Passes = (Low + 10) / 11, Digit = Passes ? (Low + Passes - 1) / Passes : 0;
+    // Each bucket sorted in Tmp (Out's range of it the scratch), its kept entries back into Tmp.
+    const uint64_t Below = Varying & ((uint64_t(1) << Low) - 1u);
     Vec<size_t> Kept(Buckets + 1, 0u, HookAllocator<size_t>(A));
-    ParallelFor(Buckets, Workers, [&](size_t B, uint32_t) {
-        T *P = Tmp.data() + Start[B], *Q = Out.data() + Start[B];
-        const size_t N = Start[B + 1] - Start[B];
-        if (N > 1)
+    std::vector<Vec<size_t>> Scratch(Workers, Vec<size_t>(HookAllocator<size_t>(A)));
+    ParallelFor(Buckets, Workers, [&](size_t B, uint32_t W) {
+        T *P = Tmp.data() + Start[B], *Dst = P;
+        const size_t K = Start[B + 1] - Start[B];
+        if (K > 1 && Below)
         {
-            uint32_t H[1u << 11];
-            const uint32_t Mask = (1u << Digit) - 1u;
-            for (uint32_t Pass = 0; Pass < Passes; ++Pass)
-            {
-                const uint32_t Sh = Pass * Digit;
-                std::fill(H, H + (Mask + 1), 0u);
-                for (size_t I = 0; I < N; ++I) ++H[uint32_t(KeyOf(P[I]) >> Sh) & Mask];
-                if (H[uint32_t(KeyOf(P[0]) >> Sh) & Mask] == N) continue; // one digit everywhere: in order already
-                uint32_t Run = 0;
-                for (uint32_t D = 0; D <= Mask; ++D)
-                {
-                    const uint32_t C = H[D];
-                    H[D] = Run;
-                    Run += C;
-                }
-                for (size_t I = 0; I < N; ++I) Q[H[uint32_t(KeyOf(P[I]) >> Sh) & Mask]++] = P[I];
-                std::swap(P, Q);
-            }
+            const RadixPlan Plan = RadixPlan::Of(K, Below);
+            Scratch[W].assign(Plan.HistWords(), 0u);
+            P = RadixSortRange(P, Out.data() + Start[B], K, Plan, Scratch[W].data(), [](const T& X) { return KeyOf(X); });
         }
-        size_t K = 0; // the last entry of each run of equal keys, into the bucket's range of Tmp
-        T* Dst = Tmp.data() + Start[B];
-        for (size_t I = 0; I < N; ++I)
-            if (I + 1 == N || KeyOf(P[I + 1]) != KeyOf(P[I])) Dst[K++] = P[I];
-        Kept[B] = K;
+        size_t Keep = 0; // the last entry of each run of equal keys
+        for (size_t I = 0; I < K; ++I)
+            if (I + 1 == K || KeyOf(P[I + 1]) != KeyOf(P[I])) Dst[Keep++] = P[I];
+        Kept[B] = Keep;
     });
     size_t Total = 0;
     for (size_t B = 0; B < Buckets; ++B)
     {
-        const size_t N = Kept[B];
+        const size_t K = Kept[B];
         Kept[B] = Total;
-        Total += N;
+        Total += K;
     }
     Kept[Buckets] = Total;
     ParallelFor(Buckets, Workers, [&](size_t B, uint32_t) {
@@ -434,14 +519,14 @@ void SortParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T
 
 } // namespace
 
-void SortBatchParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out, uint32_t Workers)
+void SortBatchParallel(const sbr_svo&, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out, uint32_t Workers)
 {
-    SortParallel(S, Voxels, Count, Out, Workers);
+    SortParallel(Voxels, Count, Out, Workers);
 }
 
-void SortKeysParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out, uint32_t Workers)
+void SortKeysParallel(const sbr_svo&, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out, uint32_t Workers)
 {
-    SortParallel(S, Voxels, Count, Out, Workers);
+    SortParallel(Voxels, Count, Out, Workers);
 }
 
 } // namespace sbr

@@ -510,6 +510,10 @@ uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, con
         E.Weights = T.E.Weights;
         E.AllocBlock = W == 0 ? T.E.AllocBlock : W <= Extra ? Roomy[W - 1].second : kNone;
     }
+    // A delete queues about three runs an entry (BatchDeleteGeometry): each worker's queue is
+    // reserved for its share at once.
+    if (!Insert)
+        for (size_t W = 0; W < P.Count; ++W) P.States[W]->Frees.reserve(3 * N / P.Count + 1024);
     T.Parts = P.States;
     T.PartCount = P.Count;
     GeometryWalk Wk{T, Keys, S.MaxDepth};
@@ -552,6 +556,9 @@ uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N)
 uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N)
 {
     if (!N) return 0;
+    // A delete queues about three runs an entry (the voxel's chain, its array, a far slot): one
+    // reservation instead of a doubling that copies (and first touches) the queue again and again.
+    T.E.Frees.reserve(T.E.Frees.size() + 3 * N);
     GeometryWalk Wk{T, Keys, T.S.MaxDepth};
     Wk.Delete(T.S.Root, 0, 0, N, true);
     return Wk.Changed;
