@@ -440,8 +440,10 @@ typedef struct sbr_voxel_values
 typedef struct sbr_batch_options
 {
     uint32_t Threads;        /* worker threads (0: all hardware threads; at most SBR_MAX_THREADS):
-                                SBR_QueryVoxels spreads its entries over them; the edits run on
-                                the calling thread */
+                                SBR_QueryVoxels spreads its entries over them; a large edit
+                                sorts its entries on them and, in a scene without attributes,
+                                edits disjoint subtrees on them (the voxels are the same as on
+                                one thread; where new nodes go may differ) */
     uint32_t SkipOutOfRange; /* 1: entries outside the scene are skipped and counted instead of
                                 failing the call */
 } sbr_batch_options;

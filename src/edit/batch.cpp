@@ -94,11 +94,15 @@ void PaintValues(const sbr_svo& S, const sbr_ivec3* Voxels, const sbr_voxel_valu
     }
 }
 
-// The fewest entries a batch sorts on several workers.
-constexpr size_t kParallelSort = size_t(1) << 16;
-// The fewest entries a batch walk spreads over workers, and the level its work splits at: the
-// subtrees below it (up to 8^Split) are the workers' tasks.
-constexpr size_t kParallelEntries = 4096;
+// The entries per worker of a batch's sort and of its walk, below which fewer workers are asked
+// for (starting one costs about as much as sorting or walking that many entries).
+constexpr size_t kParallelSort = size_t(1) << 15;
+constexpr size_t kParallelEntries = 2048;
+inline uint32_t WorkersFor(uint32_t Threads, size_t Entries, size_t PerWorker)
+{
+    return uint32_t(std::max<size_t>(1, std::min<size_t>(ThreadCount(Threads), Entries / PerWorker)));
+}
+// The level the walk's work splits at: the subtrees below it (up to 8^Split) are its tasks.
 inline uint32_t SplitLevel(uint32_t MaxDepth) { return MaxDepth >= 6 ? 2 : 1; }
 
 // The parallel walk on Workers workers in one transaction (BatchGeometryParallel); false, with
@@ -156,7 +160,7 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
 {
     if (Keys.empty()) return 0;
     uint64_t Changed = 0;
-    const uint32_t Workers = Keys.size() >= kParallelEntries && S.MaxDepth >= 3 ? ThreadCount(Threads) : 1;
+    const uint32_t Workers = S.MaxDepth >= 3 ? WorkersFor(Threads, Keys.size(), kParallelEntries) : 1;
     if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Changed))
         Transact(S, [&](Transaction& T) {
             Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());
@@ -228,7 +232,7 @@ sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* V
     if (Operation != kPaint || Paints)
     {
         const uint32_t Threads = Options ? Options->Threads : 0;
-        const uint32_t Workers = Count >= kParallelSort && !Skipped ? ThreadCount(Threads) : 1;
+        const uint32_t Workers = Skipped ? 1 : WorkersFor(Threads, Count, kParallelSort);
         if (S->AttrStride)
         {
             Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
