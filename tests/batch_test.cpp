@@ -384,6 +384,69 @@ TEST(Batch, AllocationFailureIsAllOrNothing)
     EXPECT_EQ(FA.Live, 0);
 }
 
+// A delete that frees most of the scene's storage compacts in the same call, before its freed
+// runs join the free lists; where the compaction finds no memory, the runs join the lists
+// instead. Allocation k of the delete refused (on a fresh copy of the scene each time), for k
+// from 0 up until the compaction succeeds: the delete fails and changes nothing, or succeeds
+// without compacting (its runs on the lists), or succeeds and compacts; the scene is valid and
+// edits on.
+TEST(Batch, DeleteThatCompactsFallsBackToTheFreeLists)
+{
+    FailingAllocator FA;
+    const sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
+    for (int Attrs = 0; Attrs < 2; ++Attrs)
+    {
+        uint64_t R = 77;
+        const Batch Ins = RandomBatch(R, 4000, 0, 128);
+        Batch Del = Ins;
+        Del.V.resize(Del.V.size() * 9 / 10); // most of them: the scene keeps some
+        const Batch More = RandomBatch(R, 2000, 0, 128);
+        const sbr_voxel_values Vals = ValuesOf(Ins, true, true), MVals = ValuesOf(More, true, true);
+        Grid Pre(128, Attrs, Attrs);
+        RefInsert(Pre, Ins, true, true);
+        int Failed = 0, FellBack = 0;
+        for (long K = 0;; K += 1 + K / 16) // every k at first, then a sixteenth apart
+        {
+            ScenePtr S = Empty(7, Attrs, Attrs, A);
+            ASSERT_TRUE(S);
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), Ins.V.data(), Ins.V.size(), &Vals, nullptr, nullptr), SBR_OK);
+            sbr_edit_stats Before{}, After{};
+            ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
+            FA.Countdown = K;
+            const sbr_result Res = SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), nullptr, nullptr);
+            FA.Countdown = -1;
+            ExpectValid(S.get(), "fail at " + std::to_string(K));
+            Grid G = Pre;
+            if (Res != SBR_OK)
+            {
+                ASSERT_EQ(Res, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+                ASSERT_EQ(Diff(Expand(S.get()), G), "") << "fail at " << K;
+                ++Failed;
+                continue;
+            }
+            RefDelete(G, Del);
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << "fail at " << K;
+            ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
+            const bool Compacted = After.Compactions == Before.Compactions + 1;
+            if (Compacted) EXPECT_EQ(After.WastedSlots, 0u);
+            else
+            {
+                EXPECT_EQ(After.Compactions, Before.Compactions) << "fail at " << K;
+                EXPECT_GT(After.WastedSlots, After.UsedSlots / 2) << "fail at " << K;
+                ++FellBack;
+            }
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), &MVals, nullptr, nullptr), SBR_OK);
+            RefInsert(G, More, true, true);
+            ExpectValid(S.get(), "after, fail at " + std::to_string(K));
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << "after, fail at " << K;
+            if (Compacted) break;
+        }
+        EXPECT_GT(Failed, 0);
+        EXPECT_GT(FellBack, 0);
+    }
+    EXPECT_EQ(FA.Live, 0);
+}
+
 // The change list after a batch: each listed block has words that changed (or is new), and the
 // listed ranges copied onto a mirror of the blocks give the scene again.
 TEST(Batch, ChangeListNamesTheChangedBlocks)

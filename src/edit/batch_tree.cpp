@@ -213,13 +213,28 @@ struct GeometryWalk
     }
 
     // The stored node R (word W, first child First) takes its new masks; NL's children are its
-    // stored ones kept (moved when the array moves) and the made ones (Created, Kid).
+    // stored ones kept (moved when the array moves) and the made ones (Created, Kid). A node that
+    // only loses stored children keeps its run: the kept ones close up at its start (within one
+    // block, so their near pointers stay valid) and the run's end is queued for freeing.
     void Update(NodeRef R, uint32_t W, NodeRef First, uint32_t NLeaf, uint32_t NOcc, uint32_t Created, const Made* Kid)
     {
         const uint32_t OldNL = NonLeafMask(W), NL = NOcc & ~NLeaf & 0xFFu;
+        const uint32_t Masks = uint32_t(SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK);
         uint32_t Word;
         if (NL == OldNL) // same stored children, same run
-            Word = (W & ~uint32_t(SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK)) | MakeNode(NLeaf, NOcc, 0, false);
+            Word = (W & ~Masks) | MakeNode(NLeaf, NOcc, 0, false);
+        else if (NL && !(NL & ~OldNL)) // fewer stored children: the run shrinks in place
+        {
+            const uint32_t* Old = T.S.Blocks[First.Blk]->Entries;
+            uint32_t Rank = 0;
+            for (uint32_t M = NL; M; M &= M - 1, ++Rank)
+            {
+                const uint32_t From = First.Slot + PopCount(OldNL & ((1u << LowBit32(M)) - 1u)), To = First.Slot + Rank;
+                if (From != To) T.SetNode(NodeRef{First.Blk, To}, Old[From]); // To < From: read before overwritten
+            }
+            T.FreeLater(kFreeNodes, First.Blk, First.Slot + Rank, PopCount(OldNL) - Rank);
+            Word = (W & ~Masks) | MakeNode(NLeaf, NOcc, 0, false);
+        }
         else
         {
             const uint32_t OldFar = IsFar(W) && OldNL ? ChildPtr(W) : kNone;

@@ -137,11 +137,14 @@ void CompactScene(sbr_svo& S, ProgressReporter* Prog = nullptr);
 // without memory for the copy, the tree stays as it is. The counts are below 2^63: converted as
 // signed (one instruction each, where unsigned takes a branchy sequence).
 void AutoCompact(sbr_svo& S) noexcept;
+// Whether a scene of E's used slots with Waste of them wasted is over the limit.
+inline bool OverWaste(const EditState& E, uint64_t Waste)
+{
+    return Waste >= 4096 && double(int64_t(Waste)) > E.CompactWaste * double(int64_t(E.Used)) && E.CompactWaste >= 0;
+}
 inline void MaybeAutoCompact(sbr_svo& S) noexcept
 {
-    const EditState& E = *S.Edit;
-    if (E.Waste < 4096 || double(int64_t(E.Waste)) <= E.CompactWaste * double(int64_t(E.Used)) || E.CompactWaste < 0) return;
-    AutoCompact(S);
+    if (OverWaste(*S.Edit, S.Edit->Waste)) AutoCompact(S);
 }
 uint64_t UsedSlots(const sbr_svo& S);
 uint64_t WastedSlots(const sbr_svo& S);

@@ -62,6 +62,30 @@ void Transaction::Commit()
     Clear();
 }
 
+void Transaction::CommitAndCompact() noexcept
+{
+    uint64_t Queued = 0; // node slots the queued runs give back
+    for (const EditState::Pending& P : E.Frees) Queued += P.Kind == kFreeNodes ? P.Size : 0u;
+    if (OverWaste(E, E.Waste + Queued))
+    {
+        E.Log.clear();
+        E.Snaps.clear();
+        E.Waste += Queued; // the compaction sizes its copy by the live slots (used less wasted)
+        try
+        {
+            CompactScene(S);
+            Clear();
+            return;
+        }
+        catch (...)
+        {
+            E.Waste -= Queued; // Commit counts them as they join the lists
+        }
+    }
+    Commit(); // never throws: the lists are linked through the freed slots
+    MaybeAutoCompact(S);
+}
+
 void Transaction::Clear()
 {
     E.Log.clear();

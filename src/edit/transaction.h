@@ -247,6 +247,10 @@ struct Transaction
 
     // Returns the queued runs to the free lists and empties the logs.
     void Commit();
+    // Commit, then the automatic compaction when the waste is over the limit (MaybeAutoCompact).
+    // When the queued runs alone take the waste over it, the compaction comes first: it drops
+    // the free lists, so the runs join them only where it fails (no memory for the copy).
+    void CommitAndCompact() noexcept;
     // Empties the logs, giving back their memory when an edit made them large.
     void Clear();
     // Restores every logged word and snapshotted block, drops the blocks the edit made.
@@ -273,8 +277,9 @@ void Transact(sbr_svo& S, F&& Fn, const sbr_ivec3* Voxel = nullptr)
         T.Rollback();
         throw;
     }
+    if (!Voxel) return T.CommitAndCompact();
     T.Commit();
-    if (Voxel) RefreshCells(S, E, Voxel->X, Voxel->Y, Voxel->Z);
+    RefreshCells(S, E, Voxel->X, Voxel->Y, Voxel->Z);
     MaybeAutoCompact(S);
 }
 
