@@ -571,12 +571,20 @@ TEST(Batch, ThreadsEqualOneThread)
             sbr_batch_options O{};
             O.Threads = Threads[K];
             sbr_batch_result Res{};
+            sbr_edit_stats Before{}, After{};
+            ASSERT_EQ(SBR_GetEditStats(S[K].get(), &Before), SBR_OK);
             if (Insert) ASSERT_EQ(SBR_InsertVoxels(S[K].get(), B.V.data(), B.V.size(), nullptr, &O, &Res), SBR_OK) << SBR_GetLastError();
             else ASSERT_EQ(SBR_DeleteVoxels(S[K].get(), B.V.data(), B.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+            ASSERT_EQ(SBR_GetEditStats(S[K].get(), &After), SBR_OK);
             EXPECT_EQ(Res.VoxelsChanged, Expect) << What;
             ExpectValid(S[K].get(), What);
             ASSERT_EQ(Diff(Expand(S[K].get()), G), "") << What;
-            EXPECT_EQ(Mirror[K].Sync(S[K].get()), 0) << What << ": blocks listed whose words did not change";
+            // A compaction the call ended with lists every block (the whole scene is re-laid).
+            const int Unchanged = Mirror[K].Sync(S[K].get());
+            if (After.Compactions == Before.Compactions)
+            {
+                EXPECT_EQ(Unchanged, 0) << What << ": blocks listed whose words did not change";
+            }
             Grid M(N, false, false);
             Mirror[K].Expand(M);
             ASSERT_EQ(Diff(M, G), "") << What << ": the change list";

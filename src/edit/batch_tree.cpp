@@ -232,7 +232,7 @@ struct GeometryWalk
             for (uint32_t M = NL; M; M &= M - 1, ++Rank)
             {
                 const uint32_t From = First.Slot + PopCount(OldNL & ((1u << LowBit32(M)) - 1u)), To = First.Slot + Rank;
-                if (From != To) T.SetNode(NodeRef{First.Blk, To}, Old[From]); // To < From: read before overwritten
+                if (Old[From] != Old[To]) T.SetNode(NodeRef{First.Blk, To}, Old[From]); // To <= From: read before overwritten
             }
             T.FreeLater(kFreeNodes, First.Blk, First.Slot + Rank, PopCount(OldNL) - Rank);
             Word = (W & ~Masks) | MakeNode(NLeaf, NOcc, 0, false);

@@ -69,7 +69,11 @@ void Transaction::Commit()
 void Transaction::CommitAndCompact() noexcept
 {
     uint64_t Queued = 0; // node slots the queued runs give back
-    for (const EditState::Pending& P : E.Frees) Queued += P.Kind == kFreeNodes ? P.Size : 0u;
+    auto Count = [&Queued](const Vec<EditState::Pending>& Frees) {
+        for (const EditState::Pending& P : Frees) Queued += P.Kind == kFreeNodes ? P.Size : 0u;
+    };
+    Count(E.Frees);
+    for (size_t I = 0; I < PartCount; ++I) Count(Parts[I]->Frees);
     if (OverWaste(E, E.Waste + Queued))
     {
         E.Log.clear();
