@@ -212,7 +212,8 @@ inline uint32_t TakeFarSlot(Block& B, uint32_t Blk, Writes&& W)
 // start. A block's far pointer table and change marks are shared by every worker with a node in
 // the block: they are read and written under the block's lock (Locked). New blocks join the
 // scene's list under one mutex, within the capacity reserved before the workers start, so that
-// the list never moves while they read it (Full: the edit must go on with fewer workers).
+// the list never moves while they read it (when it is full, NewBlock says so and the edit goes
+// on with one worker).
 class BlockClaims
 {
 public:

@@ -311,10 +311,6 @@ uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Ve
     return N ? Or & ~And : 0;
 }
 
-// Stable LSD radix sort of A by the bits Varying spans of Key(element) (the bits outside that span
-// are equal in every element): the fewest passes of at most 11 bits (8 for small arrays, whose
-// histograms would cost more than their scatters), the span split evenly between them; one read
-// counts every pass's digits, and a pass whose digit is the same everywhere is skipped.
 // How RadixSort splits the bits Varying spans for N elements into passes.
 struct RadixPlan
 {
