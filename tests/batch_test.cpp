@@ -532,7 +532,7 @@ TEST(Batch, QueryEqualsTheSingleQuery)
 }
 
 // The parallel walk (Threads 2 and 0 on batches large enough to be spread over workers) leaves
-// what one thread leaves: the same voxels as the dense grid, the same structure statistics, a
+// what one thread and the single-voxel calls leave: the same voxels as the dense grid, the same structure statistics, a
 // valid tree, memory within a few blocks of it, and a change list that names only blocks whose
 // words changed and gives the scene again on a mirror.
 TEST(Batch, ThreadsEqualOneThread)
@@ -541,6 +541,7 @@ TEST(Batch, ThreadsEqualOneThread)
     const int N = 1 << D;
     const uint32_t Threads[3] = {1, 2, 0};
     ScenePtr S[3] = {Empty(D, false, false), Empty(D, false, false), Empty(D, false, false)};
+    ScenePtr Single = Empty(D, false, false); // the same edits as single-voxel calls in array order
     std::vector<ChangeMirror> Mirror(3, ChangeMirror(false));
     Grid G(N, false, false);
     sbr_brush Box{};
@@ -553,6 +554,7 @@ TEST(Batch, ThreadsEqualOneThread)
         ASSERT_EQ(SBR_ApplyBrush(S[K].get(), &Box, nullptr), SBR_OK);
         Mirror[K].Sync(S[K].get());
     }
+    ASSERT_EQ(SBR_ApplyBrush(Single.get(), &Box, nullptr), SBR_OK);
     G.Brush(Box);
     uint64_t R = 77;
     for (int Round = 0; Round < 10; ++Round)
@@ -564,6 +566,12 @@ TEST(Batch, ThreadsEqualOneThread)
         const Batch B = RandomBatch(R, Count, Round % 3 == 2 ? N / 8 : 0, Span);
         const bool Insert = Round % 2 == 0;
         const uint64_t Expect = Insert ? RefInsert(G, B, false, false) : RefDelete(G, B);
+        for (const sbr_ivec3& V : B.V)
+            ASSERT_EQ(Insert ? SBR_InsertVoxel(Single.get(), V, nullptr) : SBR_DeleteVoxel(Single.get(), V), SBR_OK);
+        const Grid Singles = Expand(Single.get());
+        ASSERT_EQ(Diff(Singles, G), "") << "round " << Round << ": the single calls";
+        sbr_scene_stats SingleSt{};
+        ASSERT_EQ(SBR_GetSceneStats(Single.get(), &SingleSt), SBR_OK);
         sbr_scene_stats St[3]{};
         for (int K = 0; K < 3; ++K)
         {
@@ -590,7 +598,7 @@ TEST(Batch, ThreadsEqualOneThread)
             ASSERT_EQ(Diff(M, G), "") << What << ": the change list";
             ASSERT_EQ(SBR_GetSceneStats(S[K].get(), &St[K]), SBR_OK);
             EXPECT_EQ(St[K].Nodes, St[0].Nodes) << What;
-            EXPECT_EQ(St[K].Leaves, St[0].Leaves) << What;
+            EXPECT_EQ(St[K].Leaves, SingleSt.Leaves) << What << ": coarse leaves merge as after the single calls";
             EXPECT_EQ(St[K].Voxels, St[0].Voxels) << What;
             // Each further worker may leave one more block partly used (and its far pointers).
             const uint64_t Slack = (std::thread::hardware_concurrency() + 1) * (sizeof(uint32_t) * SVO_ENTRIES_PER_BLOCK + 4096);
