@@ -10,6 +10,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 using namespace edit_test;
@@ -384,6 +385,69 @@ TEST(Batch, AllocationFailureIsAllOrNothing)
     EXPECT_EQ(FA.Live, 0);
 }
 
+// A delete that frees most of the scene's storage compacts in the same call, before its freed
+// runs join the free lists; where the compaction finds no memory, the runs join the lists
+// instead. Allocation k of the delete refused (on a fresh copy of the scene each time), for k
+// from 0 up until the compaction succeeds: the delete fails and changes nothing, or succeeds
+// without compacting (its runs on the lists), or succeeds and compacts; the scene is valid and
+// edits on.
+TEST(Batch, DeleteThatCompactsFallsBackToTheFreeLists)
+{
+    FailingAllocator FA;
+    const sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
+    for (int Attrs = 0; Attrs < 2; ++Attrs)
+    {
+        uint64_t R = 77;
+        const Batch Ins = RandomBatch(R, 4000, 0, 128);
+        Batch Del = Ins;
+        Del.V.resize(Del.V.size() * 9 / 10); // most of them: the scene keeps some
+        const Batch More = RandomBatch(R, 2000, 0, 128);
+        const sbr_voxel_values Vals = ValuesOf(Ins, true, true), MVals = ValuesOf(More, true, true);
+        Grid Pre(128, Attrs, Attrs);
+        RefInsert(Pre, Ins, true, true);
+        int Failed = 0, FellBack = 0;
+        for (long K = 0;; K += 1 + K / 16) // every k at first, then a sixteenth apart
+        {
+            ScenePtr S = Empty(7, Attrs, Attrs, A);
+            ASSERT_TRUE(S);
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), Ins.V.data(), Ins.V.size(), &Vals, nullptr, nullptr), SBR_OK);
+            sbr_edit_stats Before{}, After{};
+            ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
+            FA.Countdown = K;
+            const sbr_result Res = SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), nullptr, nullptr);
+            FA.Countdown = -1;
+            ExpectValid(S.get(), "fail at " + std::to_string(K));
+            Grid G = Pre;
+            if (Res != SBR_OK)
+            {
+                ASSERT_EQ(Res, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+                ASSERT_EQ(Diff(Expand(S.get()), G), "") << "fail at " << K;
+                ++Failed;
+                continue;
+            }
+            RefDelete(G, Del);
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << "fail at " << K;
+            ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
+            const bool Compacted = After.Compactions == Before.Compactions + 1;
+            if (Compacted) EXPECT_EQ(After.WastedSlots, 0u);
+            else
+            {
+                EXPECT_EQ(After.Compactions, Before.Compactions) << "fail at " << K;
+                EXPECT_GT(After.WastedSlots, After.UsedSlots / 2) << "fail at " << K;
+                ++FellBack;
+            }
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), &MVals, nullptr, nullptr), SBR_OK);
+            RefInsert(G, More, true, true);
+            ExpectValid(S.get(), "after, fail at " + std::to_string(K));
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << "after, fail at " << K;
+            if (Compacted) break;
+        }
+        EXPECT_GT(Failed, 0);
+        EXPECT_GT(FellBack, 0);
+    }
+    EXPECT_EQ(FA.Live, 0);
+}
+
 // The change list after a batch: each listed block has words that changed (or is new), and the
 // listed ranges copied onto a mirror of the blocks give the scene again.
 TEST(Batch, ChangeListNamesTheChangedBlocks)
@@ -465,6 +529,165 @@ TEST(Batch, QueryEqualsTheSingleQuery)
     O.SkipOutOfRange = 1;
     ASSERT_EQ(SBR_QueryVoxels(S.get(), Q.data(), Q.size(), &Some, &O, &Res), SBR_OK);
     EXPECT_EQ(Occ2, Occ);
+}
+
+// The parallel walk (Threads 2 and 0 on batches large enough to be spread over workers) leaves
+// what one thread and the single-voxel calls leave: the same voxels as the dense grid, the same structure statistics, a
+// valid tree, memory within a few blocks of it, and a change list that names only blocks whose
+// words changed and gives the scene again on a mirror.
+TEST(Batch, ThreadsEqualOneThread)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    const uint32_t Threads[3] = {1, 2, 0};
+    ScenePtr S[3] = {Empty(D, false, false), Empty(D, false, false), Empty(D, false, false)};
+    ScenePtr Single = Empty(D, false, false); // the same edits as single-voxel calls in array order
+    std::vector<ChangeMirror> Mirror(3, ChangeMirror(false));
+    Grid G(N, false, false);
+    sbr_brush Box{};
+    Box.Shape = SBR_BRUSH_BOX;
+    Box.Op = SBR_BRUSH_ADD;
+    Box.Centre = sbr_dvec3{N / 2.0, N / 2.0, N / 2.0};
+    Box.HalfExtent = sbr_dvec3{N / 4.0, N / 4.0, N / 4.0};
+    for (int K = 0; K < 3; ++K)
+    {
+        ASSERT_EQ(SBR_ApplyBrush(S[K].get(), &Box, nullptr), SBR_OK);
+        Mirror[K].Sync(S[K].get());
+    }
+    ASSERT_EQ(SBR_ApplyBrush(Single.get(), &Box, nullptr), SBR_OK);
+    G.Brush(Box);
+    uint64_t R = 77;
+    for (int Round = 0; Round < 10; ++Round)
+    {
+        // Spread over the cube, or packed into one corner (a few subtrees hold all the work).
+        const int Span = Round % 3 == 2 ? N / 4 : N;
+        // Rounds 4 and 5 are large enough to be sorted on several workers too.
+        const size_t Count = Round / 2 == 2 ? 70000 + Xorshift(R) % 20000 : 5000 + Xorshift(R) % 30000;
+        const Batch B = RandomBatch(R, Count, Round % 3 == 2 ? N / 8 : 0, Span);
+        const bool Insert = Round % 2 == 0;
+        const uint64_t Expect = Insert ? RefInsert(G, B, false, false) : RefDelete(G, B);
+        for (const sbr_ivec3& V : B.V)
+            ASSERT_EQ(Insert ? SBR_InsertVoxel(Single.get(), V, nullptr) : SBR_DeleteVoxel(Single.get(), V), SBR_OK);
+        const Grid Singles = Expand(Single.get());
+        ASSERT_EQ(Diff(Singles, G), "") << "round " << Round << ": the single calls";
+        sbr_scene_stats SingleSt{};
+        ASSERT_EQ(SBR_GetSceneStats(Single.get(), &SingleSt), SBR_OK);
+        sbr_scene_stats St[3]{};
+        for (int K = 0; K < 3; ++K)
+        {
+            const std::string What = "round " + std::to_string(Round) + " threads " + std::to_string(Threads[K]);
+            sbr_batch_options O{};
+            O.Threads = Threads[K];
+            sbr_batch_result Res{};
+            sbr_edit_stats Before{}, After{};
+            ASSERT_EQ(SBR_GetEditStats(S[K].get(), &Before), SBR_OK);
+            if (Insert) ASSERT_EQ(SBR_InsertVoxels(S[K].get(), B.V.data(), B.V.size(), nullptr, &O, &Res), SBR_OK) << SBR_GetLastError();
+            else ASSERT_EQ(SBR_DeleteVoxels(S[K].get(), B.V.data(), B.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+            ASSERT_EQ(SBR_GetEditStats(S[K].get(), &After), SBR_OK);
+            EXPECT_EQ(Res.VoxelsChanged, Expect) << What;
+            ExpectValid(S[K].get(), What);
+            ASSERT_EQ(Diff(Expand(S[K].get()), G), "") << What;
+            // A compaction the call ended with lists every block (the whole scene is re-laid).
+            const int Unchanged = Mirror[K].Sync(S[K].get());
+            if (After.Compactions == Before.Compactions)
+            {
+                EXPECT_EQ(Unchanged, 0) << What << ": blocks listed whose words did not change";
+            }
+            Grid M(N, false, false);
+            Mirror[K].Expand(M);
+            ASSERT_EQ(Diff(M, G), "") << What << ": the change list";
+            ASSERT_EQ(SBR_GetSceneStats(S[K].get(), &St[K]), SBR_OK);
+            EXPECT_EQ(St[K].Nodes, St[0].Nodes) << What;
+            EXPECT_EQ(St[K].Leaves, SingleSt.Leaves) << What << ": coarse leaves merge as after the single calls";
+            EXPECT_EQ(St[K].Voxels, St[0].Voxels) << What;
+            // Each further worker may leave one more block partly used (and its far pointers).
+            const uint64_t Slack = (std::thread::hardware_concurrency() + 1) * (sizeof(uint32_t) * SVO_ENTRIES_PER_BLOCK + 4096);
+            EXPECT_LE(St[K].TotalBytes, St[0].TotalBytes + Slack) << What << " blocks " << St[K].Blocks << " / " << St[0].Blocks << " far " << St[K].FarPtrs << " / " << St[0].FarPtrs << " geo " << St[K].GeometryBytes << " / " << St[0].GeometryBytes;
+        }
+    }
+}
+
+// A batch with attributes large enough to be sorted on several workers: the last entry for a
+// voxel wins, as on one thread (insert, paint, delete against the grid).
+TEST(Batch, LargeBatchWithAttributesOnThreads)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    ScenePtr S = Empty(D, true, true);
+    Grid G(N, true, true);
+    uint64_t R = 91;
+    sbr_batch_options O{};
+    O.Threads = 2;
+    for (int Kind = 0; Kind < 3; ++Kind)
+    {
+        const Batch B = RandomBatch(R, 70000, 0, N);
+        const sbr_voxel_values Vals = ValuesOf(B, true, true);
+        sbr_batch_result Res{};
+        uint64_t Expect = 0;
+        if (Kind == 0)
+        {
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), &Vals, &O, &Res), SBR_OK) << SBR_GetLastError();
+            Expect = RefInsert(G, B, true, true);
+        }
+        else if (Kind == 1)
+        {
+            ASSERT_EQ(SBR_PaintVoxels(S.get(), B.V.data(), B.V.size(), &Vals, &O, &Res), SBR_OK) << SBR_GetLastError();
+            Expect = RefPaint(G, B, true, true);
+        }
+        else
+        {
+            ASSERT_EQ(SBR_DeleteVoxels(S.get(), B.V.data(), B.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+            Expect = RefDelete(G, B);
+        }
+        EXPECT_EQ(Res.VoxelsChanged, Expect) << "kind " << Kind;
+        ExpectValid(S.get(), "kind " + std::to_string(Kind));
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << "kind " << Kind;
+    }
+}
+
+// Allocation k of a two-thread batch refused, for k = 0, 1, 2, ... (then every 7th): all or
+// nothing, valid, whichever worker the failure hits.
+TEST(Batch, AllocationFailureWithTwoThreads)
+{
+    FailingAllocator FA;
+    const sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
+    {
+        const uint32_t D = 6;
+        const int N = 1 << D;
+        ScenePtr S = Empty(D, false, false, A);
+        ASSERT_TRUE(S);
+        Grid G(N, false, false), Pre(N, false, false), Got(N, false, false);
+        uint64_t R = 23;
+        int Failures = 0;
+        sbr_batch_options O{};
+        O.Threads = 2;
+        for (int Op = 0; Op < 6; ++Op)
+        {
+            // Ops 4 and 5 are also sorted on both workers.
+            const Batch B = RandomBatch(R, Op >= 4 ? 70000 : 6000 + Xorshift(R) % 4000, 0, N);
+            const bool Insert = Op % 2 == 0;
+            for (long K = 0;; K += K < 64 ? 1 : 7)
+            {
+                ExpandInto(S.get(), Pre);
+                FA.Countdown = K;
+                sbr_batch_result Res{};
+                const sbr_result Rc = Insert ? SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), nullptr, &O, &Res)
+                                             : SBR_DeleteVoxels(S.get(), B.V.data(), B.V.size(), &O, &Res);
+                FA.Countdown = -1;
+                ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << "op " << Op << " fail at " << K << ": " << SBR_GetLastError();
+                if (Rc == SBR_OK) break;
+                ASSERT_EQ(Rc, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+                ExpandInto(S.get(), Got);
+                ASSERT_EQ(Diff(Got, Pre), "") << "op " << Op << " fail at " << K;
+                ++Failures;
+            }
+            if (Insert) RefInsert(G, B, false, false);
+            else RefDelete(G, B);
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << "op " << Op;
+        }
+        EXPECT_GT(Failures, 10);
+    }
+    EXPECT_EQ(FA.Live, 0);
 }
 
 } // namespace

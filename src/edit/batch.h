@@ -21,6 +21,12 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
 // The checked entries inside the scene, sorted by Morton code, one per voxel: the last entry the
 // array gives for it (array order, as the single-voxel calls would leave it). May throw.
 void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out);
+// The distinct Morton codes of the checked entries inside the scene, sorted (the scenes without
+// attributes: which entry of a voxel comes last changes nothing there). May throw.
+void SortKeys(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out);
+// SortBatch and SortKeys on Workers threads, when no entry lies outside the scene (may throw).
+void SortBatchParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out, uint32_t Workers);
+void SortKeysParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out, uint32_t Workers);
 
 struct Transaction;
 // Scenes without attributes: inserts (deletes) the voxels of the sorted, distinct Morton codes
@@ -28,5 +34,23 @@ struct Transaction;
 // (occupied). May throw (T rolls back).
 uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N);
 uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N);
+
+// The workers of a parallel batch walk, made by the caller before the transaction and kept until
+// it ends (the transaction undoes their logs and returns their frees): their edit states, the
+// block claims they share (allocator.h), and the level the work splits at (the nodes above it
+// are edited on the calling thread, each subtree below by one worker).
+class BlockClaims;
+struct BatchWorkers
+{
+    EditState* const* States;
+    size_t Count;
+    BlockClaims* Claims;
+    uint32_t Split;
+};
+// BatchInsertGeometry (Insert) or BatchDeleteGeometry with the subtrees below level P.Split on
+// P.Count workers: the same voxels, the same validity; the storage layout depends on which
+// worker took which block. Throws Transaction::BlocksFull when the workers need more blocks than
+// the scene's list had room for (the caller rolls back and walks on one thread).
+uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, const uint64_t* Keys, size_t N);
 
 } // namespace sbr
