@@ -384,6 +384,32 @@ TEST(Batch, AllocationFailureIsAllOrNothing)
     EXPECT_EQ(FA.Live, 0);
 }
 
+// A batch of more than 65,536 entries (the sort's wider digits), with duplicates, in a scene
+// without attributes (codes alone) and with colours (the last entry of a voxel wins): against the
+// grid, then the delete of half of them.
+TEST(Batch, LargeBatchesEqualTheGrid)
+{
+    for (int Attrs = 0; Attrs < 2; ++Attrs)
+    {
+        ScenePtr S = Empty(7, Attrs, false);
+        ASSERT_TRUE(S);
+        Grid G(128, Attrs, false);
+        uint64_t R = 91;
+        Batch B = RandomBatch(R, 70000, 0, 128);
+        const sbr_voxel_values Vals = ValuesOf(B, true, false);
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), &Vals, nullptr, &Res), SBR_OK);
+        EXPECT_EQ(Res.VoxelsChanged, RefInsert(G, B, true, false));
+        ExpectValid(S.get(), "insert");
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << "insert, attributes " << Attrs;
+        B.V.resize(B.V.size() / 2);
+        ASSERT_EQ(SBR_DeleteVoxels(S.get(), B.V.data(), B.V.size(), nullptr, &Res), SBR_OK);
+        EXPECT_EQ(Res.VoxelsChanged, RefDelete(G, B));
+        ExpectValid(S.get(), "delete");
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << "delete, attributes " << Attrs;
+    }
+}
+
 // A delete that frees most of the scene's storage compacts in the same call, before its freed
 // runs join the free lists; where the compaction finds no memory, the runs join the lists
 // instead. Allocation k of the delete refused (on a fresh copy of the scene each time), for k
