@@ -115,6 +115,7 @@ struct Options
     uint32_t W8TileLog2 = 0;   // W8: tile size (0: the library's default)
     bool W8Checksum = true;    // W8: count the terrain at full resolution after the settled flight
     std::string W8Store;       // W8E: the store folder (empty: a fresh one under /tmp)
+    std::string W8Runs = "123"; // W8: which runs (1 streamed, 2 settled, 3 the W8E edits)
     bool Has(const char* W) const { return Only.empty() || Only.count(W) != 0; }
 };
 

@@ -10,6 +10,7 @@
 #include <ctime>
 #include <fstream>
 #include <string>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <vector>
@@ -25,6 +26,14 @@ double ThreadMs()
     timespec T{};
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &T);
     return double(T.tv_sec) * 1e3 + double(T.tv_nsec) * 1e-6;
+}
+
+// The process's peak resident set so far (getrusage's ru_maxrss, KiB on Linux), bytes.
+uint64_t PeakRssBytes()
+{
+    rusage U{};
+    getrusage(RUSAGE_SELF, &U);
+    return uint64_t(U.ru_maxrss) * 1024;
 }
 
 double Percentile(std::vector<double> V, double P)
@@ -131,7 +140,7 @@ void Report(const char* Run, int64_t X0, const FlightResult& F, double GenMs256,
         .Add("tiles_evicted", F.Stats.TilesEvicted).Add("voxels_generated", F.Stats.VoxelsGenerated)
         .Add("gen_ms_256sq", GenMs256).Add("tile_log2", F.Stats.TileLog2)
         .Add("full_detail_distance", F.Stats.FullDetailDistance).Add("coarsest_level", F.Stats.CoarsestLevel)
-        .Add("build_retries", F.Stats.BuildRetries);
+        .Add("build_retries", F.Stats.BuildRetries).Add("peak_rss_bytes", PeakRssBytes());
     if (FramesEqual >= 0) J.Add("frames_equal", FramesEqual);
     if (Checksum) J.Add("terrain_checksum", Checksum).Add("terrain_checksum_formula", Expected).Add("checksum_ok", Checksum == Expected);
     if (Extra) J.Add("note", Extra);
@@ -288,7 +297,7 @@ void RunW8E(const Options& O)
     D.StoreFolder = Store.c_str();
     D.CreateStore = 1;
     std::vector<SphereEdit> E;
-    uint64_t AfterEviction = 0, AfterReopen = 0, StoreBytes = 0;
+    uint64_t AfterEviction = 0, AfterReopen = 0, StoreBytes = 0, ResidentMax = 0;
     {
         WorldHolder H;
         Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
@@ -322,6 +331,7 @@ void RunW8E(const Options& O)
         AfterEviction = IntactEdits(H.W, E);
         sbr_world_stats St{};
         Check(SBR_GetWorldStats(H.W, &St), "SBR_GetWorldStats");
+        ResidentMax = St.ResidentBytesMax;
     }
     {
         D.CreateStore = 0;
@@ -331,10 +341,12 @@ void RunW8E(const Options& O)
         sbr_world_stats St{};
         Check(SBR_GetWorldStats(H.W, &St), "SBR_GetWorldStats");
         StoreBytes = St.StoreBytes;
+        ResidentMax = std::max(ResidentMax, St.ResidentBytesMax);
     }
     JsonLine().Add("workload", "W8E").Add("run", "edits").Add("x0", int64_t(0)).Add("frames", int64_t(O.W8Frames))
         .Add("edits", uint64_t(E.size() / 2)).Add("edits_intact_after_eviction", AfterEviction)
-        .Add("edits_intact_after_reopen", AfterReopen).Add("store_bytes", StoreBytes).Print();
+        .Add("edits_intact_after_reopen", AfterReopen).Add("store_bytes", StoreBytes)
+        .Add("resident_bytes_max", ResidentMax).Add("peak_rss_bytes", PeakRssBytes()).Print();
     if (O.W8Store.empty() && std::system(Clear.c_str()) != 0) throw BenchError("cannot remove " + Store);
 }
 
@@ -344,7 +356,10 @@ void RunW8(const Options& O)
 {
     if (!O.W8Dump.empty()) mkdir(O.W8Dump.c_str(), 0755);
     const double Gen = GenMs256(O);
+    const bool Run[3] = {O.W8Runs.find('1') != std::string::npos, O.W8Runs.find('2') != std::string::npos,
+                         O.W8Runs.find('3') != std::string::npos};
     // Run 1: streamed.
+    if (Run[0])
     {
         sbr_world_desc D = W8Desc(O, 0, 0);
         WorldHolder H;
@@ -355,7 +370,7 @@ void RunW8(const Options& O)
     // Run 2: settled at the origin and at 2^40; frames compared block by block (a differing 8x8
     // block counts all its pixels as different).
     std::vector<std::vector<uint64_t>> Origin;
-    for (int Pass = 0; Pass < 2; ++Pass)
+    for (int Pass = 0; Pass < 2 && Run[1]; ++Pass)
     {
         const int64_t X0 = Pass ? (int64_t(1) << 40) : 0;
         sbr_world_desc D = W8Desc(O, X0, X0);
@@ -382,7 +397,7 @@ void RunW8(const Options& O)
             Report("settled", X0, F, Gen, nullptr, Equal);
         }
     }
-    RunW8E(O);
+    if (Run[2]) RunW8E(O);
 }
 
 } // namespace bench

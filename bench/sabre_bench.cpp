@@ -72,7 +72,8 @@ void Usage(FILE* F)
                  "               --w6-nobeam traces every ray from the eye (no beam pre-pass); --w6-egl picks the\n"
                  "               headless EGL platform (auto: surfaceless, then device; device: a GPU's EGL device)\n"
                  "  --w8-*       W8 (streamed world): dump every 50th frame of runs 1 and 2 to DIR (for w8_check),\n"
-                 "               frames per flight (1200), the tile size, no terrain checksum, W8E's store folder\n");
+                 "               frames per flight (1200), the tile size, no terrain checksum, W8E's store folder,\n"
+                 "               the runs (--w8-runs 123: 1 streamed, 2 settled at 0 and 2^40, 3 W8E)\n");
 }
 
 Options ParseArgs(int Argc, char** Argv)
@@ -130,6 +131,7 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--w8-tile-log2") O.W8TileLog2 = uint32_t(std::atoi(Next().c_str()));
         else if (S == "--w8-no-checksum") O.W8Checksum = false;
         else if (S == "--w8-store") O.W8Store = Next();
+        else if (S == "--w8-runs") O.W8Runs = Next();
         else
         {
             Usage(stderr);

@@ -21,6 +21,11 @@ Errors from the library raise :class:`SabreError` (``str(e)`` is the library's m
 and ``e.name`` the result code); a progress callback that returns True raises :class:`Cancelled`.
 Bad arguments raise ``TypeError`` (dtype) or ``ValueError`` (shape, NaN, a closed scene).
 
+Worlds (:class:`World`): unbounded worlds of tiles streamed within a memory budget, in 64-bit
+world voxel coordinates (``(N, 3)`` int64 arrays; a camera's eye is three Python ints plus an
+offset). A world's calls run one at a time; a Python generator's functions are called from the
+world's worker threads, each call taking the GIL.
+
 Threads: every long call releases the GIL. Readers of a scene (query, raycast, voxels, render,
 save, copy_region, and paste of its source) may run on it from several threads at once; edits
 (paste into it included) wait for them and hold it alone.
@@ -36,6 +41,9 @@ from ._sabre import (  # noqa: F401
     Cancelled,
     SabreError,
     Scene,
+    World,
+    WorldCamera,
+    w8_terrain_height,
     write_png,
 )
 
@@ -49,10 +57,21 @@ __all__ = [
     "Cancelled",
     "SabreError",
     "Scene",
+    "World",
+    "WorldCamera",
+    "w8_terrain_height",
     "write_png",
     "load",
     "voxel_to_world",
 ]
+
+# A world's workers may need the GIL while they stop: close the open worlds before the
+# interpreter goes.
+import atexit as _atexit
+
+from ._sabre import _close_worlds
+
+_atexit.register(_close_worlds)
 
 __version__ = "%d.%d.%d" % (VERSION // 10000, VERSION // 100 % 100, VERSION % 100)
 

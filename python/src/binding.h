@@ -182,6 +182,11 @@ sbr_ivec3 IVec3Arg(const py::handle& V, const char* Name);
 // A colour argument: a sequence of 3 or 4 integers 0..255 (linear RGB(A)), packed RGBA8.
 uint32_t ColourArg(const py::handle& V, const char* Name);
 
+// The render options of a render() call (shading name, lod_pixels, shadows, light direction, sky
+// and background colours, threads), checked.
+sbr_render_options RenderOptionsArg(const std::string& Shading, double LodPixels, bool Shadows, const py::object& LightDir,
+                                    const py::object& Sky, const py::object& Background, unsigned Threads);
+
 // Allocates an uninitialised C-contiguous array of the given shape.
 template <typename T>
 py::array_t<T, py::array::c_style> NewArray(std::vector<py::ssize_t> Shape)
@@ -196,5 +201,6 @@ void BindEdit(py::class_<Scene, ScenePtr>& C);
 void BindRegion(py::class_<Scene, ScenePtr>& C);
 void BindRead(py::class_<Scene, ScenePtr>& C);
 void BindRender(py::module_& M, py::class_<Scene, ScenePtr>& C);
+void BindWorld(py::module_& M);
 
 } // namespace sabre_py

@@ -412,4 +412,5 @@ PYBIND11_MODULE(_sabre, M)
     BindRegion(C);
     BindRead(C);
     BindRender(M, C);
+    BindWorld(M);
 }

@@ -8,6 +8,49 @@
 namespace sabre_py {
 namespace {
 
+sbrv3 LinearArg(const py::handle& V, const char* Name)
+{
+    const uint32_t P = ColourArg(V, Name);
+    return sbrv3{float(P & 255u) / 255.0f, float(P >> 8 & 255u) / 255.0f, float(P >> 16 & 255u) / 255.0f};
+}
+
+sbr_shading Shading(const std::string& S)
+{
+    if (S == "full") return SBR_SHADING_FULL;
+    if (S == "depth") return SBR_SHADING_DEPTH;
+    if (S == "normals") return SBR_SHADING_NORMALS;
+    if (S == "albedo") return SBR_SHADING_ALBEDO;
+    throw py::value_error("sabre: shading must be 'full', 'depth', 'normals' or 'albedo', not '" + S + "'");
+}
+
+} // namespace
+
+sbr_render_options RenderOptionsArg(const std::string& ShadingName, double LodPixels, bool Shadows,
+                                    const py::object& LightDir, const py::object& Sky, const py::object& Background,
+                                    unsigned Threads)
+{
+    if (!std::isfinite(LodPixels) || LodPixels < 0) throw py::value_error("sabre: lod_pixels must be finite and >= 0");
+    sbr_render_options O{};
+    O.Shading = Shading(ShadingName);
+    O.LodPixels = LodPixels;
+    O.Threads = Threads;
+    O.Shadows = Shadows;
+    if (!LightDir.is_none())
+    {
+        const sbr_dvec3 L = Vec3Arg(LightDir, "light_dir");
+        O.LightDir = sbrv3{float(L.X), float(L.Y), float(L.Z)};
+    }
+    if (!Sky.is_none()) O.SkyColour = LinearArg(Sky, "sky");
+    if (!Background.is_none())
+    {
+        O.HasBackground = 1;
+        O.Background = LinearArg(Background, "background");
+    }
+    return O;
+}
+
+namespace {
+
 // sbr_view_data's camera part; the image size is given to each render.
 struct Camera
 {
@@ -44,43 +87,12 @@ py::tuple Tuple3(const sbr_dvec3& V)
     return py::make_tuple(V.X, V.Y, V.Z);
 }
 
-sbrv3 LinearArg(const py::handle& V, const char* Name)
-{
-    const uint32_t P = ColourArg(V, Name);
-    return sbrv3{float(P & 255u) / 255.0f, float(P >> 8 & 255u) / 255.0f, float(P >> 16 & 255u) / 255.0f};
-}
-
-sbr_shading Shading(const std::string& S)
-{
-    if (S == "full") return SBR_SHADING_FULL;
-    if (S == "depth") return SBR_SHADING_DEPTH;
-    if (S == "normals") return SBR_SHADING_NORMALS;
-    if (S == "albedo") return SBR_SHADING_ALBEDO;
-    throw py::value_error("sabre: shading must be 'full', 'depth', 'normals' or 'albedo', not '" + S + "'");
-}
-
 py::object Render(Scene& S, const Camera& Cam, int W, int H, bool Gpu, const std::string& ShadingName, double LodPixels,
                   bool Shadows, const py::object& LightDir, const py::object& Sky, const py::object& Background,
                   unsigned Threads, bool WantDepth, const py::object& Out)
 {
     if (W < 1 || H < 1 || W > 16384 || H > 16384) throw py::value_error("sabre: width and height must be 1..16384");
-    if (!std::isfinite(LodPixels) || LodPixels < 0) throw py::value_error("sabre: lod_pixels must be finite and >= 0");
-    sbr_render_options O{};
-    O.Shading = Shading(ShadingName);
-    O.LodPixels = LodPixels;
-    O.Threads = Threads;
-    O.Shadows = Shadows;
-    if (!LightDir.is_none())
-    {
-        const sbr_dvec3 L = Vec3Arg(LightDir, "light_dir");
-        O.LightDir = sbrv3{float(L.X), float(L.Y), float(L.Z)};
-    }
-    if (!Sky.is_none()) O.SkyColour = LinearArg(Sky, "sky");
-    if (!Background.is_none())
-    {
-        O.HasBackground = 1;
-        O.Background = LinearArg(Background, "background");
-    }
+    const sbr_render_options O = RenderOptionsArg(ShadingName, LodPixels, Shadows, LightDir, Sky, Background, Threads);
     py::array_t<uint8_t, py::array::c_style> Rgba;
     if (Out.is_none())
         Rgba = NewArray<uint8_t>({H, W, 4});

@@ -46,13 +46,15 @@ def public(obj):
 def test_stubs_cover_the_module_and_everything_has_a_docstring():
     top, methods = stub_names()
     assert public(sabre._sabre) <= top, public(sabre._sabre) - top
-    for cls in ("Scene", "Camera"):
+    for cls in ("Scene", "Camera", "World", "WorldCamera"):
         have = public(getattr(sabre, cls)) | {"__init__", "__enter__", "__exit__"} & set(dir(getattr(sabre, cls)))
         assert public(getattr(sabre, cls)) <= methods[cls], public(getattr(sabre, cls)) - methods[cls]
         assert methods[cls] - {"__init__", "__enter__", "__exit__"} <= have
     for name in public(sabre.Scene) - {"closed", "depth", "size", "origin", "voxel_size", "scale_exponent",
                                        "has_colour", "has_normal"}:
         assert getattr(sabre.Scene, name).__doc__, name
+    for name in public(sabre.World) - {"closed"}:
+        assert getattr(sabre.World, name).__doc__, name
     assert "x, y, z" in sabre.__doc__ and "volume[x, y, z]" in sabre.__doc__
 
 
@@ -69,6 +71,12 @@ def test_examples_run(tmp_path):
     out = run_script([str(SOURCE_DIR / "python" / "examples" / "carve_mask.py"), "--size", "32", "--out", "c.png"],
                      tmp_path)
     assert "carved" in out and (tmp_path / "c.png").exists()
+    out = run_script([str(SOURCE_DIR / "python" / "examples" / "world_flight.py"), "--frames", "3", "--far",
+                      "--out", "w.png"], tmp_path)
+    assert "crater of" in out and (tmp_path / "w.png").read_bytes()[:4] == b"\x89PNG"
+    out = run_script([str(SOURCE_DIR / "python" / "examples" / "world_flight.py"), "--python", "--frames", "2",
+                      "--out", "p.png"], tmp_path)
+    assert "wrote p.png" in out
 
 
 def test_readme_first_python_block_runs(tmp_path):

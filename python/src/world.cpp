@@ -1,0 +1,914 @@
+// Streamed worlds from Python: sabre.World over the C API's world calls (creation with a built-in
+// or Python generator, update and settle, saving, statistics, vectorised rays, edits, queries,
+// CPU renders, change events and the resident tiles) and sabre.WorldCamera. The world's calls are
+// made one at a time (a lock per world, waited for with the GIL released); every call that may
+// generate tiles, wait for the workers or trace many rays runs with the GIL released. A Python
+// generator's callables run on the world's worker threads (and on the calling thread), each call
+// taking the GIL.
+#include "binding.h"
+
+#include <cmath>
+#include <cstring>
+#include <set>
+
+namespace sabre_py {
+namespace {
+
+// ---- cameras ----------------------------------------------------------------------------------
+// sbr_world_camera: the eye as a 64-bit voxel plus an offset, a view direction and the image size.
+struct WorldCamera
+{
+    sbr_world_camera C{};
+};
+
+sbr_lvec3 LVec3Arg(const py::handle& V, const char* Name)
+{
+    const std::string Need = std::string("sabre: ") + Name + " must be a sequence of three integers";
+    if (py::isinstance<py::str>(V) || (!py::isinstance<py::sequence>(V) && !py::isinstance<py::array>(V)))
+        throw py::type_error(Need);
+    py::sequence S = py::reinterpret_borrow<py::sequence>(V);
+    if (py::len(S) != 3) throw py::value_error(Need + ", not " + std::to_string(py::len(S)) + " values");
+    int64_t C[3];
+    for (size_t I = 0; I < 3; ++I)
+    {
+        py::object E = S[I];
+        if (PyBool_Check(E.ptr())) throw py::type_error(Need + ", not booleans");
+        PyObject* Index = PyNumber_Index(E.ptr());
+        if (!Index)
+        {
+            PyErr_Clear();
+            throw py::type_error(Need + ", not " + std::string(py::str(py::type::handle_of(E).attr("__name__"))));
+        }
+        int Overflow = 0;
+        const long long X = PyLong_AsLongLongAndOverflow(Index, &Overflow);
+        Py_DECREF(Index);
+        if (Overflow) throw py::value_error(std::string("sabre: ") + Name + " is beyond 64-bit voxel coordinates");
+        C[I] = int64_t(X);
+    }
+    return sbr_lvec3{C[0], C[1], C[2]};
+}
+
+py::tuple LTuple(const sbr_lvec3& V)
+{
+    return py::make_tuple(V.X, V.Y, V.Z);
+}
+
+WorldCamera MakeCamera(const py::object& Eye, const py::object& Direction, const py::object& Up, double FovY, int W,
+                       int H, const py::object& Offset)
+{
+    if (W < 1 || H < 1 || W > 16384 || H > 16384) throw py::value_error("sabre: width and height must be 1..16384");
+    if (!std::isfinite(FovY) || FovY < 0 || FovY >= 3.14159) throw py::value_error("sabre: fov_y must be in [0, pi)");
+    WorldCamera K;
+    K.C.Eye.Voxel = LVec3Arg(Eye, "eye");
+    K.C.Eye.Offset = Offset.is_none() ? sbr_dvec3{0, 0, 0} : Vec3Arg(Offset, "eye_offset");
+    K.C.View.Width = uint32_t(W);
+    K.C.View.Height = uint32_t(H);
+    K.C.View.FovY = FovY;
+    Check(SBR_LookAt(&K.C.View, sbr_dvec3{0, 0, 0}, Vec3Arg(Direction, "direction"), Vec3Arg(Up, "up")));
+    return K;
+}
+
+// ---- (N, 3) int64 coordinates -------------------------------------------------------------------
+py::array_t<int64_t, py::array::c_style> LCoords(const py::handle& H, const char* Name)
+{
+    py::array A = py::isinstance<py::array>(H) ? py::reinterpret_borrow<py::array>(H) : py::array(py::array::ensure(H));
+    if (!A) throw py::type_error(std::string("sabre: ") + Name + " must be a numpy array");
+    const char K = A.dtype().kind();
+    if (K != 'i' && K != 'u')
+        throw py::type_error(std::string("sabre: ") + Name + " must be an integer array (int64 is used in place), not " +
+                             std::string(py::str(A.dtype())));
+    if (A.ndim() != 2 || A.shape(1) != 3)
+        throw py::value_error(std::string("sabre: ") + Name + " must have shape (N, 3) (x, y, z world voxels)");
+    if (A.dtype().is(py::dtype::of<int64_t>()) && (A.flags() & py::array::c_style))
+        return py::reinterpret_borrow<py::array_t<int64_t, py::array::c_style>>(A);
+    if (K == 'u' && A.itemsize() == 8)
+    {
+        py::array_t<uint64_t, py::array::c_style | py::array::forcecast> U(A);
+        for (py::ssize_t I = 0; I < U.size(); ++I)
+            if (U.data()[I] > uint64_t(INT64_MAX))
+                throw py::value_error(std::string("sabre: ") + Name + " entry " + std::to_string(I / 3) +
+                                      " is beyond 64-bit voxel coordinates");
+    }
+    return py::array_t<int64_t, py::array::c_style | py::array::forcecast>(A);
+}
+
+const sbr_lvec3* LPtr(const py::array_t<int64_t, py::array::c_style>& A)
+{
+    static_assert(sizeof(sbr_lvec3) == 3 * sizeof(int64_t), "sbr_lvec3 is three int64");
+    return reinterpret_cast<const sbr_lvec3*>(A.data());
+}
+
+// ---- the world --------------------------------------------------------------------------------
+class World;
+
+// A Python generator: shape(x, y, z, size) and optionally colour(...) and normal(...), called from
+// the world's threads with the GIL taken. The first exception a callable raises is kept (the box
+// then reads as empty and later boxes are not sampled) and raised by the next call on the world.
+struct PyGenerator
+{
+    py::object Shape, Colour, Normal;
+    std::mutex ErrorMutex;
+    std::optional<py::error_already_set> Error;
+    std::atomic<bool> Failed{false};
+
+    void Fail(py::error_already_set&& E)
+    {
+        std::lock_guard<std::mutex> G(ErrorMutex);
+        if (!Error) Error.emplace(std::move(E));
+        Failed.store(true);
+    }
+};
+
+sbr_shape_class PyShape(sbr_world_box B, const void* U)
+{
+    auto* G = static_cast<PyGenerator*>(const_cast<void*>(U));
+    if (G->Failed.load()) return SBR_SHAPE_EMPTY;
+    py::gil_scoped_acquire Gil;
+    try
+    {
+        const int C = G->Shape(B.Min.X, B.Min.Y, B.Min.Z, B.Size).cast<int>();
+        if (C < 0 || C > 2)
+        {
+            PyErr_SetString(PyExc_ValueError, "sabre: a shape function must return EMPTY (0), PARTIAL (1) or FULL (2)");
+            throw py::error_already_set();
+        }
+        return sbr_shape_class(C);
+    }
+    catch (py::error_already_set& E)
+    {
+        G->Fail(std::move(E));
+    }
+    catch (py::cast_error&)
+    {
+        PyErr_SetString(PyExc_TypeError, "sabre: a shape function must return an int (EMPTY, PARTIAL or FULL)");
+        G->Fail(py::error_already_set());
+    }
+    return SBR_SHAPE_EMPTY;
+}
+
+sbrv3 PyData(PyGenerator* G, const py::object& Fn, bool IsColour, sbr_world_box B)
+{
+    if (G->Failed.load()) return sbrv3{0, 0, 0};
+    py::gil_scoped_acquire Gil;
+    try
+    {
+        py::object R = Fn(B.Min.X, B.Min.Y, B.Min.Z, B.Size);
+        if (IsColour)
+        {
+            const uint32_t P = ColourArg(R, "the colour function's result");
+            return sbrv3{float(P & 255u) / 255.0f, float(P >> 8 & 255u) / 255.0f, float(P >> 16 & 255u) / 255.0f};
+        }
+        const sbr_dvec3 V = Vec3Arg(R, "the normal function's result");
+        return sbrv3{float(V.X), float(V.Y), float(V.Z)};
+    }
+    catch (py::error_already_set& E)
+    {
+        G->Fail(std::move(E));
+    }
+    catch (py::builtin_exception& E)
+    {
+        E.set_error();
+        G->Fail(py::error_already_set());
+    }
+    return sbrv3{0, 0, 0};
+}
+
+sbrv3 PyColour(sbr_world_box B, const void* U)
+{
+    auto* G = static_cast<PyGenerator*>(const_cast<void*>(U));
+    return PyData(G, G->Colour, true, B);
+}
+
+sbrv3 PyNormal(sbr_world_box B, const void* U)
+{
+    auto* G = static_cast<PyGenerator*>(const_cast<void*>(U));
+    return PyData(G, G->Normal, false, B);
+}
+
+// The worlds not yet closed, closed by sabre's atexit hook before the interpreter goes (their
+// workers may need the GIL while they stop).
+std::mutex gWorldsMutex;
+std::set<World*> gWorlds;
+
+struct WorldError
+{
+    sbr_result Code;
+    std::string Message;
+    sbr_lvec3 Tile;
+};
+
+class World
+{
+public:
+    World() = default;
+    World(const World&) = delete;
+    World& operator=(const World&) = delete;
+    ~World()
+    {
+        {
+            std::lock_guard<std::mutex> G(gWorldsMutex);
+            gWorlds.erase(this);
+        }
+        if (W_)
+        {
+            py::gil_scoped_release NoGil;
+            SBR_DestroyWorld(W_);
+            W_ = nullptr;
+        }
+    }
+
+    // Creates the world from Desc (its generator already set), with the GIL released.
+    void Create(sbr_world_desc D, const std::string& Store, bool CreateStore)
+    {
+        D.StoreFolder = Store.empty() ? nullptr : Store.c_str();
+        D.CreateStore = CreateStore;
+        D.ErrorFn = &World::ErrorThunk;
+        D.ErrorUserData = this;
+        sbr_result R;
+        {
+            py::gil_scoped_release NoGil;
+            R = SBR_CreateWorld(&D, &W_);
+        }
+        RaiseGenerator();
+        Check(R);
+        std::lock_guard<std::mutex> G(gWorldsMutex);
+        gWorlds.insert(this);
+    }
+
+    // Runs Fn(world) with the world's lock and the GIL released; then raises a generator's error,
+    // else checks the result.
+    template <typename F>
+    void Run(F&& Fn)
+    {
+        sbr_result R;
+        {
+            py::gil_scoped_release NoGil;
+            std::lock_guard<std::mutex> L(Lock_);
+            if (!W_) throw py::value_error("sabre: the world is closed");
+            R = Fn(W_);
+        }
+        RaiseGenerator();
+        Check(R);
+    }
+
+    void Close()
+    {
+        {
+            std::lock_guard<std::mutex> G(gWorldsMutex);
+            gWorlds.erase(this);
+        }
+        {
+            py::gil_scoped_release NoGil;
+            std::lock_guard<std::mutex> L(Lock_);
+            SBR_DestroyWorld(W_);
+            W_ = nullptr;
+        }
+        RaiseGenerator();
+    }
+    // Closes without raising (the atexit hook).
+    void CloseQuietly()
+    {
+        {
+            py::gil_scoped_release NoGil;
+            std::lock_guard<std::mutex> L(Lock_);
+            SBR_DestroyWorld(W_);
+            W_ = nullptr;
+        }
+        if (Gen_) Gen_->Error.reset();
+    }
+    bool Closed() const { return W_ == nullptr; }
+    // For readers that need no lock (statistics: any thread, any time).
+    const sbr_world* Handle() const
+    {
+        if (!W_) throw py::value_error("sabre: the world is closed");
+        return W_;
+    }
+
+    py::list TakeErrors()
+    {
+        std::vector<WorldError> E;
+        {
+            std::lock_guard<std::mutex> G(ErrorsLock_);
+            E.swap(Errors_);
+        }
+        py::list L;
+        for (const WorldError& X : E)
+        {
+            py::dict D;
+            D["code"] = int(X.Code);
+            D["name"] = SBR_ResultString(X.Code);
+            D["message"] = X.Message;
+            D["tile"] = LTuple(X.Tile);
+            L.append(D);
+        }
+        return L;
+    }
+
+    std::unique_ptr<PyGenerator> Gen_;
+    sbr_terrain_params Terrain_{};
+
+private:
+    static void ErrorThunk(sbr_result Result, const char* Message, sbr_lvec3 Tile, void* U)
+    {
+        auto* Self = static_cast<World*>(U);
+        std::lock_guard<std::mutex> G(Self->ErrorsLock_);
+        Self->Errors_.push_back(WorldError{Result, Message ? Message : "", Tile});
+    }
+    // With the GIL held: raises the generator's first exception once; later calls find the world
+    // marked failed and raise RuntimeError instead.
+    void RaiseGenerator()
+    {
+        if (!Gen_ || !Gen_->Failed.load()) return;
+        std::optional<py::error_already_set> E;
+        {
+            std::lock_guard<std::mutex> G(Gen_->ErrorMutex);
+            E.swap(Gen_->Error);
+        }
+        if (E) throw *E;
+        throw std::runtime_error("sabre: the world's generator raised an exception earlier; its tiles are not "
+                                 "trustworthy (close the world)");
+    }
+
+    sbr_world* W_ = nullptr;
+    std::mutex Lock_;
+    std::mutex ErrorsLock_;
+    std::vector<WorldError> Errors_;
+};
+
+using WorldPtr = std::shared_ptr<World>;
+
+WorldPtr CreateWorld(const py::object& Generator, const py::object& Colour, const py::object& Normal,
+                     const std::string& Name, const std::string& Parameters, const py::dict& Terrain, uint32_t TileLog2,
+                     double VoxelSize, int64_t MinTileY, uint32_t TileLayers, uint32_t Workers, uint64_t Budget,
+                     double ViewDistance, double FullDetail, double LodPixels, uint32_t Coarsest,
+                     const py::object& Camera, double UpdateBudgetMs, const py::object& Store, bool CreateStore)
+{
+    auto W = std::make_shared<World>();
+    sbr_world_desc D{};
+    if (py::isinstance<py::str>(Generator))
+    {
+        const std::string G = Generator.cast<std::string>();
+        if (!Colour.is_none() || !Normal.is_none())
+            throw py::value_error("sabre: colour and normal functions go with a Python shape function, not '" + G + "'");
+        if (G == "w8_terrain") D.Generator = SBR_W8TerrainGenerator();
+        else if (G == "terrain")
+        {
+            sbr_terrain_params& T = W->Terrain_;
+            for (auto KV : Terrain)
+            {
+                const std::string K = py::str(KV.first);
+                if (K == "seed") T.Seed = KV.second.cast<uint32_t>();
+                else if (K == "base_height") T.BaseHeight = KV.second.cast<double>();
+                else if (K == "amplitude") T.Amplitude = KV.second.cast<double>();
+                else if (K == "wavelength") T.Wavelength = KV.second.cast<double>();
+                else if (K == "octaves") T.Octaves = KV.second.cast<uint32_t>();
+                else if (K == "scene_size") T.SceneSize = KV.second.cast<uint32_t>();
+                else throw py::value_error("sabre: unknown terrain parameter '" + K + "'");
+            }
+            D.Generator = SBR_TerrainWorldGenerator(&T);
+        }
+        else throw py::value_error("sabre: generator must be 'w8_terrain', 'terrain' or a shape function, not '" + G + "'");
+        if (!Name.empty() || !Parameters.empty())
+            throw py::value_error("sabre: name and parameters go with a Python shape function");
+    }
+    else
+    {
+        if (!PyCallable_Check(Generator.ptr())) throw py::type_error("sabre: generator must be a name or callable");
+        if (!Colour.is_none() && !PyCallable_Check(Colour.ptr())) throw py::type_error("sabre: colour must be callable");
+        if (!Normal.is_none() && !PyCallable_Check(Normal.ptr())) throw py::type_error("sabre: normal must be callable");
+        W->Gen_ = std::make_unique<PyGenerator>();
+        W->Gen_->Shape = Generator;
+        W->Gen_->Colour = Colour;
+        W->Gen_->Normal = Normal;
+        D.Generator.Shape = &PyShape;
+        if (!Colour.is_none()) D.Generator.Colour = &PyColour;
+        if (!Normal.is_none()) D.Generator.Normal = &PyNormal;
+        D.Generator.UserData = W->Gen_.get();
+        D.Generator.Name = Name.c_str();
+        D.Generator.Parameters = Parameters.c_str();
+    }
+    if (!Terrain.empty() && !(py::isinstance<py::str>(Generator) && Generator.cast<std::string>() == "terrain"))
+        throw py::value_error("sabre: terrain parameters go with generator='terrain'");
+    D.TileLog2 = TileLog2;
+    D.VoxelSize = VoxelSize;
+    D.MinTileY = MinTileY;
+    D.TileLayers = TileLayers;
+    D.Workers = Workers;
+    D.BudgetBytes = Budget;
+    D.ViewDistance = ViewDistance;
+    D.Lod.FullDetailDistance = FullDetail;
+    D.Lod.LodPixels = LodPixels;
+    D.Lod.CoarsestLevel = Coarsest;
+    if (!Camera.is_none()) D.Camera = Camera.cast<const WorldCamera&>().C;
+    else
+    {
+        D.Camera.View.Width = 640;
+        D.Camera.View.Height = 360;
+        Check(SBR_LookAt(&D.Camera.View, sbr_dvec3{0, 0, 0}, sbr_dvec3{0, 0, 1}, sbr_dvec3{0, 1, 0}));
+    }
+    D.UpdateBudgetMs = UpdateBudgetMs;
+    const std::string StorePath = Store.is_none() ? std::string() : std::string(py::str(Store));
+    W->Create(D, StorePath, CreateStore);
+    return W;
+}
+
+py::dict Stats(const World& W)
+{
+    sbr_world_stats S{};
+    Check(SBR_GetWorldStats(W.Handle(), &S));
+    py::dict D;
+    D["resident_bytes"] = S.ResidentBytes;
+    D["resident_bytes_max"] = S.ResidentBytesMax;
+    D["budget_bytes"] = S.BudgetBytes;
+    D["tiles_resident"] = S.TilesResident;
+    py::list L;
+    for (uint64_t N : S.TilesPerLevel) L.append(N);
+    D["tiles_per_level"] = L;
+    D["tiles_queued"] = S.TilesQueued;
+    D["tiles_building"] = S.TilesBuilding;
+    D["tiles_generated"] = S.TilesGenerated;
+    D["tiles_loaded"] = S.TilesLoaded;
+    D["voxels_generated"] = S.VoxelsGenerated;
+    D["tiles_evicted"] = S.TilesEvicted;
+    D["dirty_tiles"] = S.DirtyTiles;
+    D["store_bytes"] = S.StoreBytes;
+    D["store_errors"] = S.StoreErrors;
+    D["corrupt_tiles"] = S.CorruptTiles;
+    D["build_retries"] = S.BuildRetries;
+    D["updates"] = S.Updates;
+    D["last_update_ms"] = S.LastUpdateMs;
+    D["generate_ms_total"] = S.GenerateMsTotal;
+    D["tile_log2"] = S.TileLog2;
+    D["coarsest_level"] = S.CoarsestLevel;
+    D["full_detail_distance"] = S.FullDetailDistance;
+    return D;
+}
+
+py::dict CastRays(World& W, const py::handle& OriginsArg, const py::handle& DirsArg, const py::object& OffsetsArg,
+                  double MaxDistance, double LodFactor)
+{
+    auto O = LCoords(OriginsArg, "origins");
+    const size_t N = size_t(O.shape(0));
+    auto Dv = Vec3d(DirsArg, "directions", true);
+    if (size_t(Dv.shape(0)) != N) throw py::value_error("sabre: directions must have as many rows as origins");
+    std::optional<py::array_t<double, py::array::c_style>> Off;
+    if (!OffsetsArg.is_none())
+    {
+        Off = Vec3d(OffsetsArg, "offsets", true);
+        if (size_t(Off->shape(0)) != N) throw py::value_error("sabre: offsets must have as many rows as origins");
+    }
+    if (!std::isfinite(MaxDistance) || MaxDistance < 0) throw py::value_error("sabre: max_distance must be finite and >= 0");
+    if (!std::isfinite(LodFactor) || LodFactor < 0) throw py::value_error("sabre: lod_factor must be finite and >= 0");
+    const py::ssize_t Rows = py::ssize_t(N);
+    auto Hit = NewArray<bool>({Rows});
+    auto Level = NewArray<uint32_t>({Rows});
+    auto Dist = NewArray<double>({Rows});
+    auto Tile = NewArray<int64_t>({Rows, 3});
+    auto Cell = NewArray<int64_t>({Rows, 3});
+    auto CellSize = NewArray<int64_t>({Rows});
+    auto Voxel = NewArray<int64_t>({Rows, 3});
+    auto Face = NewArray<int32_t>({Rows, 3});
+    auto Colour = NewArray<uint32_t>({Rows});
+    auto Normal = NewArray<float>({Rows, 3});
+    const sbr_lvec3* OP = LPtr(O);
+    const double* DP = Dv.data();
+    const double* FP = Off ? Off->data() : nullptr;
+    bool* HP = Hit.mutable_data();
+    uint32_t* LP = Level.mutable_data();
+    double* TP = Dist.mutable_data();
+    int64_t *TiP = Tile.mutable_data(), *CP = Cell.mutable_data(), *SP = CellSize.mutable_data(), *VP = Voxel.mutable_data();
+    int32_t* FcP = Face.mutable_data();
+    uint32_t* CoP = Colour.mutable_data();
+    float* NP = Normal.mutable_data();
+    W.Run([&](sbr_world* H) -> sbr_result {
+        for (size_t I = 0; I < N; ++I)
+        {
+            sbr_world_ray R{};
+            R.Origin.Voxel = OP[I];
+            if (FP) R.Origin.Offset = sbr_dvec3{FP[3 * I], FP[3 * I + 1], FP[3 * I + 2]};
+            R.Dir = sbr_dvec3{DP[3 * I], DP[3 * I + 1], DP[3 * I + 2]};
+            R.MaxDistance = MaxDistance;
+            R.LodFactor = LodFactor;
+            sbr_world_hit X{};
+            if (sbr_result E = SBR_WorldCastRay(H, &R, &X)) return E;
+            HP[I] = X.Hit != 0;
+            LP[I] = X.Level;
+            TP[I] = X.Hit ? X.Distance : std::numeric_limits<double>::infinity();
+            const sbr_lvec3* V3[3] = {&X.Tile, &X.CellMin, &X.Voxel};
+            int64_t* Out3[3] = {TiP, CP, VP};
+            for (int K = 0; K < 3; ++K)
+            {
+                Out3[K][3 * I] = V3[K]->X;
+                Out3[K][3 * I + 1] = V3[K]->Y;
+                Out3[K][3 * I + 2] = V3[K]->Z;
+            }
+            SP[I] = X.CellSize;
+            FcP[3 * I] = X.FaceNormal.X;
+            FcP[3 * I + 1] = X.FaceNormal.Y;
+            FcP[3 * I + 2] = X.FaceNormal.Z;
+            CoP[I] = X.Colour;
+            NP[3 * I] = X.Normal.X;
+            NP[3 * I + 1] = X.Normal.Y;
+            NP[3 * I + 2] = X.Normal.Z;
+        }
+        return SBR_OK;
+    });
+    py::dict D;
+    D["hit"] = Hit;
+    D["level"] = Level;
+    D["distance"] = Dist;
+    D["tile"] = Tile;
+    D["cell_min"] = Cell;
+    D["cell_size"] = CellSize;
+    D["voxel"] = Voxel;
+    D["face_normal"] = Face;
+    D["colour"] = Colour.attr("view")("uint8").attr("reshape")(Rows, 4);
+    D["normal"] = Normal;
+    return D;
+}
+
+py::object Slot(World& W, const py::object& Origin, const py::object& Dir, const py::object& Offset, bool Free)
+{
+    sbr_world_pos P{};
+    P.Voxel = LVec3Arg(Origin, "origin");
+    if (!Offset.is_none()) P.Offset = Vec3Arg(Offset, "offset");
+    const sbr_dvec3 D = Vec3Arg(Dir, "direction");
+    uint32_t Found = 0;
+    sbr_lvec3 V{};
+    W.Run([&](sbr_world* H) {
+        return Free ? SBR_WorldNearestFreeSlot(H, P, D, &Found, &V) : SBR_WorldNearestLeafSlot(H, P, D, &Found, &V);
+    });
+    if (!Found) return py::none();
+    return LTuple(V);
+}
+
+enum class Batch
+{
+    Insert,
+    Delete,
+    Paint
+};
+
+py::dict RunBatch(World& W, Batch Kind, const py::handle& VoxelsArg, const py::object& Colour, const py::object& Normal,
+                  bool Skip)
+{
+    auto V = LCoords(VoxelsArg, "voxels");
+    const size_t N = size_t(V.shape(0));
+    const ChannelArgs Ch(Colour, Normal, N);
+    sbr_voxel_values Val{};
+    Val.Colours = Ch.ColourData();
+    Val.Normals = reinterpret_cast<const sbrv3*>(Ch.NormalData());
+    sbr_batch_options O{};
+    O.SkipOutOfRange = Skip;
+    sbr_batch_result R{};
+    const sbr_lvec3* P = LPtr(V);
+    W.Run([&](sbr_world* H) {
+        switch (Kind)
+        {
+        case Batch::Insert: return SBR_WorldInsertVoxels(H, P, N, &Val, &O, &R);
+        case Batch::Delete: return SBR_WorldDeleteVoxels(H, P, N, &O, &R);
+        default: return SBR_WorldPaintVoxels(H, P, N, &Val, &O, &R);
+        }
+    });
+    py::dict D;
+    D["changed"] = R.VoxelsChanged;
+    D["skipped"] = R.EntriesSkipped;
+    return D;
+}
+
+uint64_t Brush(World& W, const py::object& AnchorArg, const std::string& Shape, const std::string& Op,
+               const py::object& Centre, const py::object& Radius, const py::object& HalfExtent, const py::object& Colour,
+               const py::object& Normal, bool InWorldUnits)
+{
+    sbr_world_brush B{};
+    B.Anchor = LVec3Arg(AnchorArg, "anchor");
+    if (Shape == "sphere")
+    {
+        B.Brush.Shape = SBR_BRUSH_SPHERE;
+        if (Radius.is_none()) throw py::value_error("sabre: a sphere brush needs radius");
+        B.Brush.Radius = Radius.cast<double>();
+        if (!std::isfinite(B.Brush.Radius) || !(B.Brush.Radius > 0))
+            throw py::value_error("sabre: radius must be finite and > 0");
+    }
+    else if (Shape == "box")
+    {
+        B.Brush.Shape = SBR_BRUSH_BOX;
+        if (HalfExtent.is_none()) throw py::value_error("sabre: a box brush needs half_extent");
+        B.Brush.HalfExtent = Vec3Arg(HalfExtent, "half_extent");
+    }
+    else throw py::value_error("sabre: brush shape must be 'sphere' or 'box', not '" + Shape + "'");
+    if (Op == "add") B.Brush.Op = SBR_BRUSH_ADD;
+    else if (Op == "remove") B.Brush.Op = SBR_BRUSH_REMOVE;
+    else if (Op == "paint") B.Brush.Op = SBR_BRUSH_PAINT;
+    else throw py::value_error("sabre: brush op must be 'add', 'remove' or 'paint', not '" + Op + "'");
+    B.Brush.Centre = Vec3Arg(Centre, "centre");
+    if (!Colour.is_none()) B.Brush.Colour = ColourArg(Colour, "colour");
+    if (!Normal.is_none())
+    {
+        const sbr_dvec3 N = Vec3Arg(Normal, "normal");
+        B.Brush.Normal = sbrv3{float(N.X), float(N.Y), float(N.Z)};
+    }
+    B.Brush.World = InWorldUnits;
+    uint64_t Changed = 0;
+    W.Run([&](sbr_world* H) { return SBR_WorldApplyBrush(H, &B, &Changed); });
+    return Changed;
+}
+
+py::dict Query(World& W, const py::handle& VoxelsArg, bool Skip)
+{
+    auto V = LCoords(VoxelsArg, "voxels");
+    const py::ssize_t N = V.shape(0);
+    auto Occ = NewArray<uint8_t>({N});
+    auto Col = NewArray<uint32_t>({N});
+    auto Nor = NewArray<float>({N, 3});
+    auto Dep = NewArray<uint8_t>({N});
+    sbr_voxel_query_arrays Q{};
+    Q.Occupied = Occ.mutable_data();
+    Q.Colours = Col.mutable_data();
+    Q.Normals = reinterpret_cast<sbrv3*>(Nor.mutable_data());
+    Q.Depths = Dep.mutable_data();
+    sbr_batch_options O{};
+    O.SkipOutOfRange = Skip;
+    const sbr_lvec3* P = LPtr(V);
+    W.Run([&](sbr_world* H) { return SBR_WorldQueryVoxels(H, P, size_t(N), &Q, &O, nullptr); });
+    py::dict D;
+    D["occupied"] = Occ.attr("astype")("bool");
+    D["colour"] = Col.attr("view")("uint8").attr("reshape")(N, 4);
+    D["normal"] = Nor;
+    D["depth"] = Dep;
+    return D;
+}
+
+py::object Render(World& W, const WorldCamera& Cam, const std::string& ShadingName, double LodPixels, bool Shadows,
+                  const py::object& LightDir, const py::object& Sky, const py::object& Background, unsigned Threads,
+                  bool WantDepth)
+{
+    const sbr_render_options O = RenderOptionsArg(ShadingName, LodPixels, Shadows, LightDir, Sky, Background, Threads);
+    const py::ssize_t Wd = Cam.C.View.Width, Ht = Cam.C.View.Height;
+    auto Rgba = NewArray<uint8_t>({Ht, Wd, 4});
+    py::array_t<float, py::array::c_style> Depth;
+    if (WantDepth) Depth = NewArray<float>({Ht, Wd});
+    uint8_t* P = Rgba.mutable_data();
+    float* D = WantDepth ? Depth.mutable_data() : nullptr;
+    W.Run([&](sbr_world* H) { return SBR_RenderWorldCPU(H, &Cam.C, &O, P, D, nullptr); });
+    if (WantDepth) return py::make_tuple(Rgba, Depth);
+    return std::move(Rgba);
+}
+
+py::dict TakeChanges(World& W)
+{
+    std::vector<sbr_world_change> C;
+    W.Run([&](sbr_world* H) -> sbr_result {
+        size_t N = 0;
+        if (sbr_result R = SBR_TakeWorldChanges(H, nullptr, 0, &N)) return R;
+        C.resize(N);
+        return SBR_TakeWorldChanges(H, C.data(), N, &N);
+    });
+    const py::ssize_t N = py::ssize_t(C.size());
+    auto Kind = NewArray<uint8_t>({N});
+    auto Tile = NewArray<int64_t>({N, 3});
+    auto Level = NewArray<uint32_t>({N});
+    auto Block = NewArray<uint32_t>({N});
+    for (py::ssize_t I = 0; I < N; ++I)
+    {
+        const sbr_world_change& X = C[size_t(I)];
+        Kind.mutable_data()[I] = uint8_t(X.Kind);
+        Tile.mutable_data()[3 * I] = X.Tile.X;
+        Tile.mutable_data()[3 * I + 1] = X.Tile.Y;
+        Tile.mutable_data()[3 * I + 2] = X.Tile.Z;
+        Level.mutable_data()[I] = X.Level;
+        Block.mutable_data()[I] = X.Block;
+    }
+    py::dict D;
+    D["kind"] = Kind;
+    D["tile"] = Tile;
+    D["level"] = Level;
+    D["block"] = Block;
+    return D;
+}
+
+py::dict Tiles(World& W)
+{
+    std::vector<sbr_world_tile> T;
+    W.Run([&](sbr_world* H) -> sbr_result {
+        size_t N = 0;
+        if (sbr_result R = SBR_GetWorldTiles(H, nullptr, 0, &N)) return R;
+        T.resize(N);
+        return SBR_GetWorldTiles(H, T.data(), N, &N);
+    });
+    const py::ssize_t N = py::ssize_t(T.size());
+    auto Tile = NewArray<int64_t>({N, 3});
+    auto Level = NewArray<uint32_t>({N});
+    auto Dirty = NewArray<bool>({N});
+    for (py::ssize_t I = 0; I < N; ++I)
+    {
+        const sbr_world_tile& X = T[size_t(I)];
+        Tile.mutable_data()[3 * I] = X.Tile.X;
+        Tile.mutable_data()[3 * I + 1] = X.Tile.Y;
+        Tile.mutable_data()[3 * I + 2] = X.Tile.Z;
+        Level.mutable_data()[I] = X.Level;
+        Dirty.mutable_data()[I] = X.Dirty != 0;
+    }
+    py::dict D;
+    D["tile"] = Tile;
+    D["level"] = Level;
+    D["dirty"] = Dirty;
+    return D;
+}
+
+// A copy of a resident tile's scene at its finest resident level (None when it is not resident).
+py::object TileScene(World& W, const py::object& TileArg)
+{
+    const sbr_lvec3 Want = LVec3Arg(TileArg, "tile");
+    sbr_svo* Copy = nullptr;
+    uint32_t Level = 0;
+    W.Run([&](sbr_world* H) -> sbr_result {
+        size_t N = 0;
+        if (sbr_result R = SBR_GetWorldTiles(H, nullptr, 0, &N)) return R;
+        std::vector<sbr_world_tile> T(N);
+        if (sbr_result R = SBR_GetWorldTiles(H, T.data(), N, &N)) return R;
+        for (const sbr_world_tile& X : T)
+            if (X.Tile.X == Want.X && X.Tile.Y == Want.Y && X.Tile.Z == Want.Z)
+            {
+                sbr_scene_info I{};
+                if (sbr_result R = SBR_GetSceneInfo(X.Scene, &I)) return R;
+                const int32_t M = int32_t((uint32_t(1) << I.MaxDepth) - 1);
+                Level = X.Level;
+                return SBR_CopyRegion(X.Scene, sbr_ivec3{0, 0, 0}, sbr_ivec3{M, M, M}, &Copy);
+            }
+        return SBR_OK;
+    });
+    if (!Copy) return py::none();
+    return py::make_tuple(Wrap(Copy), Level);
+}
+
+} // namespace
+
+void BindWorld(py::module_& M)
+{
+    using namespace py::literals;
+    py::class_<WorldCamera> Cam(M, "WorldCamera",
+                                "A camera for a World: the eye as a 64-bit voxel (three Python ints) plus an offset in "
+                                "[0, 1) voxels, a view direction, the up vector, the vertical field of view in "
+                                "radians (0: 60 degrees) and the image size. Row 0 of its images is at the top.");
+    Cam.def(py::init(&MakeCamera), "eye"_a, "direction"_a, "up"_a = py::make_tuple(0, 1, 0), "fov_y"_a = 0.0,
+            "width"_a = 640, "height"_a = 360, "eye_offset"_a = py::none());
+    Cam.def_property_readonly("eye", [](const WorldCamera& K) { return LTuple(K.C.Eye.Voxel); });
+    Cam.def_property_readonly("eye_offset", [](const WorldCamera& K) {
+        return py::make_tuple(K.C.Eye.Offset.X, K.C.Eye.Offset.Y, K.C.Eye.Offset.Z);
+    });
+    Cam.def_property_readonly("forward", [](const WorldCamera& K) {
+        return py::make_tuple(K.C.View.Forward.X, K.C.View.Forward.Y, K.C.View.Forward.Z);
+    });
+    Cam.def_property_readonly("right", [](const WorldCamera& K) {
+        return py::make_tuple(K.C.View.Right.X, K.C.View.Right.Y, K.C.View.Right.Z);
+    });
+    Cam.def_property_readonly("up", [](const WorldCamera& K) {
+        return py::make_tuple(K.C.View.Up.X, K.C.View.Up.Y, K.C.View.Up.Z);
+    });
+    Cam.def_property_readonly("fov_y", [](const WorldCamera& K) { return K.C.View.FovY; });
+    Cam.def_property_readonly("width", [](const WorldCamera& K) { return K.C.View.Width; });
+    Cam.def_property_readonly("height", [](const WorldCamera& K) { return K.C.View.Height; });
+
+    py::class_<World, WorldPtr> C(
+        M, "World",
+        "An unbounded world of tiles generated on demand and streamed within a memory budget (SBR_CreateWorld). "
+        "Coordinates are 64-bit world voxels: (N, 3) int64 arrays (other integer arrays are converted), single "
+        "voxels as three Python ints. The world's calls run one at a time (a lock per world) with the GIL released.");
+    C.def(py::init(&CreateWorld), "generator"_a = "w8_terrain", py::kw_only(), "colour"_a = py::none(),
+          "normal"_a = py::none(), "name"_a = "", "parameters"_a = "", "terrain"_a = py::dict(), "tile_log2"_a = 0,
+          "voxel_size"_a = 0.0, "min_tile_y"_a = 0, "tile_layers"_a = 0, "workers"_a = 0, "budget_bytes"_a = 0,
+          "view_distance"_a = 0.0, "full_detail_distance"_a = 0.0, "lod_pixels"_a = 0.0, "coarsest_level"_a = 0,
+          "camera"_a = py::none(), "update_budget_ms"_a = 0.0, "store"_a = py::none(), "create_store"_a = false,
+          "Create a world and build the coarsest ring of tiles around camera (a WorldCamera; None: at the origin, "
+          "looking along +z) before returning. generator: 'w8_terrain' (SBR_W8TerrainGenerator), 'terrain' "
+          "(SBR_TerrainWorldGenerator; terrain={'seed', 'base_height', 'amplitude', 'wavelength', 'octaves', "
+          "'scene_size'}) or a Python shape function shape(x, y, z, size) -> EMPTY, PARTIAL or FULL for the box "
+          "[x, x+size) x [y, y+size) x [z, z+size) of world voxels (Python ints), with optional colour(x, y, z, "
+          "size) -> RGB 0..255 and normal(x, y, z, size) -> a vector, and name/parameters for a store's manifest. "
+          "The Python functions are called from the world's worker threads (and the calling thread), several "
+          "tiles at once, each call taking the GIL (so they run one at a time and slowly: small tiles and view "
+          "distances); the first exception one raises is raised by the next call on the world, after which the "
+          "world raises RuntimeError until closed. Zero for the other arguments means the C API's defaults "
+          "(sbr_world_desc). store: a folder (tiles loaded from and edits written to it; create_store=True "
+          "creates it).");
+    C.def("close", &World::Close, "Write edited tiles to the store, stop the workers and free the world; later "
+                                  "calls raise ValueError.");
+    C.def_property_readonly("closed", &World::Closed);
+    C.def("__enter__", [](WorldPtr W) { return W; });
+    C.def("__exit__", [](World& W, py::args) { W.Close(); });
+    C.def(
+        "update",
+        [](World& W, const WorldCamera& K) { W.Run([&](sbr_world* H) { return SBR_UpdateWorld(H, &K.C); }); },
+        "camera"_a, "One frame's residency work for camera (SBR_UpdateWorld): never waits for generation.");
+    C.def(
+        "settle",
+        [](World& W, const WorldCamera& K) { W.Run([&](sbr_world* H) { return SBR_SettleWorld(H, &K.C); }); },
+        "camera"_a, "Update, then wait until every tile camera asks for is resident at the level it wants "
+                    "(SBR_SettleWorld).");
+    C.def(
+        "save", [](World& W) { W.Run([](sbr_world* H) { return SBR_SaveWorld(H); }); },
+        "Write every edited tile to the store now (SBR_SaveWorld).");
+    C.def("stats", &Stats, "The world's statistics (SBR_GetWorldStats) as a dict; any thread, any time.");
+    C.def("take_errors", &World::TakeErrors,
+          "The failures reported through the world's error callback since the last take (failed store writes, "
+          "corrupt stored tiles, failed builds): a list of {'code', 'name', 'message', 'tile'}.");
+    C.def("cast_rays", &CastRays, "origins"_a, "directions"_a, py::kw_only(), "offsets"_a = py::none(),
+          "max_distance"_a = 0.0, "lod_factor"_a = 0.0,
+          "Cast rays (SBR_WorldCastRay) from origins ((N, 3) integer voxels) plus offsets ((N, 3) float, voxels; "
+          "None: zero) along directions ((N, 3) float). max_distance: world units (0: the view distance). "
+          "Returns a dict of arrays: hit (bool), level, distance (inf on a miss), tile, cell_min, cell_size, "
+          "voxel (the finest voxel at the entry point), face_normal, colour ((N, 4) uint8 RGBA), normal.");
+    C.def(
+        "nearest_leaf_slot",
+        [](World& W, const py::object& O, const py::object& D, const py::object& Off) { return Slot(W, O, D, Off, false); },
+        "origin"_a, "direction"_a, "offset"_a = py::none(),
+        "The voxel a destroy would remove (SBR_WorldNearestLeafSlot): (x, y, z), or None.");
+    C.def(
+        "nearest_free_slot",
+        [](World& W, const py::object& O, const py::object& D, const py::object& Off) { return Slot(W, O, D, Off, true); },
+        "origin"_a, "direction"_a, "offset"_a = py::none(),
+        "The empty voxel a place would fill (SBR_WorldNearestFreeSlot): (x, y, z), or None.");
+    C.def(
+        "insert",
+        [](World& W, const py::handle& V, const py::object& Colour, const py::object& Normal, bool Skip) {
+            return RunBatch(W, Batch::Insert, V, Colour, Normal, Skip);
+        },
+        "voxels"_a, "colour"_a = py::none(), "normal"_a = py::none(), py::kw_only(), "skip_out_of_range"_a = false,
+        "Insert voxels ((N, 3) integer world voxels) with optional colour ((N, 4) uint8 or (N,) uint32) and "
+        "normal ((N, 3) float) (SBR_WorldInsertVoxels), all or nothing across tiles. Returns {'changed', "
+        "'skipped'}.");
+    C.def(
+        "delete",
+        [](World& W, const py::handle& V, bool Skip) { return RunBatch(W, Batch::Delete, V, py::none(), py::none(), Skip); },
+        "voxels"_a, py::kw_only(), "skip_out_of_range"_a = false,
+        "Delete voxels (SBR_WorldDeleteVoxels); returns {'changed', 'skipped'}.");
+    C.def(
+        "paint",
+        [](World& W, const py::handle& V, const py::object& Colour, const py::object& Normal, bool Skip) {
+            return RunBatch(W, Batch::Paint, V, Colour, Normal, Skip);
+        },
+        "voxels"_a, "colour"_a = py::none(), "normal"_a = py::none(), py::kw_only(), "skip_out_of_range"_a = false,
+        "Rewrite the given attributes of the occupied voxels among voxels (SBR_WorldPaintVoxels).");
+    C.def(
+        "insert_voxel",
+        [](World& W, const py::object& V, const py::object& Colour, const py::object& Normal) {
+            const sbr_lvec3 P = LVec3Arg(V, "voxel");
+            sbr_voxel_attr A{};
+            if (!Colour.is_none()) A.Colour = ColourArg(Colour, "colour");
+            if (!Normal.is_none())
+            {
+                const sbr_dvec3 N = Vec3Arg(Normal, "normal");
+                A.Normal = sbrv3{float(N.X), float(N.Y), float(N.Z)};
+            }
+            W.Run([&](sbr_world* H) { return SBR_WorldInsertVoxel(H, P, &A); });
+        },
+        "voxel"_a, "colour"_a = py::none(), "normal"_a = py::none(), "Insert one voxel (SBR_WorldInsertVoxel).");
+    C.def(
+        "delete_voxel",
+        [](World& W, const py::object& V) {
+            const sbr_lvec3 P = LVec3Arg(V, "voxel");
+            W.Run([&](sbr_world* H) { return SBR_WorldDeleteVoxel(H, P); });
+        },
+        "voxel"_a, "Delete one voxel (SBR_WorldDeleteVoxel).");
+    C.def("brush", &Brush, "anchor"_a, "shape"_a, "op"_a, "centre"_a, py::kw_only(), "radius"_a = py::none(),
+          "half_extent"_a = py::none(), "colour"_a = py::none(), "normal"_a = py::none(), "world"_a = false,
+          "Apply a brush (SBR_WorldApplyBrush) whose centre is in voxels relative to the corner of world voxel "
+          "anchor (three ints): shape 'sphere' (radius) or 'box' (half_extent), op 'add', 'remove' or 'paint'. "
+          "All or nothing across the tiles it touches. Returns the voxels changed.");
+    C.def("query", &Query, "voxels"_a, py::kw_only(), "skip_out_of_range"_a = false,
+          "Full-resolution queries (SBR_WorldQueryVoxels; tiles are brought to full resolution): a dict of "
+          "occupied (bool), colour ((N, 4) uint8 RGBA, linear), normal ((N, 3) float32) and depth (uint8, of the "
+          "tile's scene).");
+    C.def("render", &Render, "camera"_a, py::kw_only(), "shading"_a = "full", "lod_pixels"_a = 0.0, "shadows"_a = false,
+          "light_dir"_a = py::none(), "sky"_a = py::none(), "background"_a = py::none(), "threads"_a = 0,
+          "depth"_a = false,
+          "Render the resident world on the CPU (SBR_RenderWorldCPU) at the camera's image size: an (height, "
+          "width, 4) uint8 RGBA array, or (rgba, depth) with depth=True (float32 world distances, inf for sky). "
+          "Options as Scene.render().");
+    C.def("take_changes", &TakeChanges,
+          "The change events since the last take (SBR_TakeWorldChanges), oldest first: a dict of arrays kind "
+          "(0 added, 1 removed, 2 edited), tile ((N, 3) int64), level and block (0xFFFFFFFF: none or the root).");
+    C.def("tiles", &Tiles, "The resident tiles (SBR_GetWorldTiles): a dict of arrays tile, level, dirty.");
+    C.def("tile_scene", &TileScene, "tile"_a,
+          "A copy of a resident tile's scene at its finest resident level, and that level: (Scene, level), or "
+          "None when the tile is not resident. Voxel (0, 0, 0) of the scene is the tile's corner; one scene voxel "
+          "is 2**level world voxels.");
+
+    M.def("w8_terrain_height", [](int64_t X, int64_t Z) { return SBR_W8TerrainHeight(X, Z); }, "x"_a, "z"_a,
+          "h(x, z) of the 'w8_terrain' generator (SBR_W8TerrainHeight).");
+    M.def(
+        "_close_worlds",
+        []() {
+            std::vector<World*> Open;
+            {
+                std::lock_guard<std::mutex> G(gWorldsMutex);
+                Open.assign(gWorlds.begin(), gWorlds.end());
+                gWorlds.clear();
+            }
+            for (World* W : Open) W->CloseQuietly();
+        },
+        "Close every open world (sabre registers it with atexit).");
+}
+
+} // namespace sabre_py
