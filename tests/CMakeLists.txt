@@ -85,6 +85,7 @@ sabre_add_test(concurrency SOURCES concurrency_test.cpp LABELS unit)
 sabre_add_test(soak SOURCES soak_test.cpp LABELS unit)           # 1 million edits
 sabre_add_test(world SOURCES world_test.cpp LABELS unit)
 sabre_add_test(world_store SOURCES world_store_test.cpp LABELS unit)
+sabre_add_test(world_edit SOURCES world_edit_test.cpp LABELS unit)
 sabre_add_test(soak_long SOURCES soak_test.cpp LABELS slow)      # 10 million edits, by hand
 # The GPU copy under fault injection (render data create and update): the same file, GPU tests only.
 if(SABRE_WITH_GL)

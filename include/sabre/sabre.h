@@ -1337,7 +1337,10 @@ SBR_API sbr_result SBR_WorldNearestFreeSlot(const sbr_world* World, sbr_world_po
  * store or generated): the call then takes up to the generation time of the touched tiles. An
  * edited tile is dirty: it stays resident (counted in the budget) until it is written to the
  * store; without a store it is never evicted. Its coarse levels are re-derived from it.
- * Voxels outside the world's tile layers are SBR_ERROR_OUT_OF_RANGE. */
+ * Deletes and remove brushes re-derive the normals of the voxels they expose (as SBR_DeleteVoxel
+ * does), across tile borders as one scene holding the region would (for a brush, where its part
+ * within two voxels of a border holds at most 2^20 voxels per border; past that, each tile's from
+ * its own voxels). Voxels outside the world's tile layers are SBR_ERROR_OUT_OF_RANGE. */
 SBR_API sbr_result SBR_WorldInsertVoxel(sbr_world* World, sbr_lvec3 Voxel, const sbr_voxel_attr* Attr);
 SBR_API sbr_result SBR_WorldDeleteVoxel(sbr_world* World, sbr_lvec3 Voxel);
 
@@ -1367,9 +1370,10 @@ SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxel
                                         sbr_batch_result* OutResult);
 
 /* Render the resident world on the CPU (as SBR_RenderImageCPU: the same pixel rays, shading modes,
- * level of detail and options, except Shadows, which worlds ignore for now), traversing the tile
- * grid, then each tile's octree, in camera-relative coordinates, up to the view distance. Depths
- * are world distances from the eye. OutDepth and OutStats are optional. */
+ * level of detail and options), traversing the tile grid, then each tile's octree, in
+ * camera-relative coordinates, up to the view distance. With Shadows, each hit's shadow ray is
+ * traced through the tiles too (at their resident levels, up to the view distance). Depths are
+ * world distances from the eye. OutDepth and OutStats are optional. */
 SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_camera* Camera,
                                       const sbr_render_options* Options, uint8_t* OutRGBA, float* OutDepth,
                                       sbr_render_stats* OutStats);

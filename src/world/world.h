@@ -15,7 +15,10 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <map>
+#include <tuple>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 namespace sbr {
@@ -25,6 +28,13 @@ inline bool SameTile(const TileCoord& A, const TileCoord& B) { return A.X == B.X
 struct TileEq
 {
     bool operator()(const TileCoord& A, const TileCoord& B) const { return SameTile(A, B); }
+};
+struct CoordLess
+{
+    bool operator()(const TileCoord& A, const TileCoord& B) const
+    {
+        return std::tie(A.X, A.Y, A.Z) < std::tie(B.X, B.Y, B.Z);
+    }
 };
 struct TileHash
 {
@@ -176,6 +186,41 @@ void RefreshStats(sbr_world& W);
 
 // The store manifest a world expects.
 StoreManifest ManifestOf(const sbr_world& W);
+
+// The normals a remove exposes on tiles' border layers, re-derived from their neighbours in the
+// world (border_normals.cpp; main thread, with the tiles involved at full resolution): add the
+// boxes the edit may empty, bring Tiles() to full resolution with the edit's own, Snapshot()
+// before the edit and Apply() after it (it paints the tiles' scenes; undo with the edit's).
+class BorderNormals
+{
+public:
+    explicit BorderNormals(const sbr_world& W);
+    // World voxels [Lo, Hi] (inclusive) where the edit may remove voxels.
+    void AddRemoval(const int64_t Lo[3], const int64_t Hi[3]);
+    // The tiles the border slabs read.
+    std::vector<TileCoord> Tiles() const;
+    sbr_result Snapshot();
+    sbr_result Apply();
+
+private:
+    // The voxels [Lo, Hi] around border P (the first voxel of a tile along axis K), P - 2 to P + 1
+    // along K; what they held before the edit.
+    struct Slab
+    {
+        int K = 0;
+        int64_t P = 0;
+        int64_t Lo[3] = {0, 0, 0}, Hi[3] = {0, 0, 0};
+        bool Used = false;
+        std::vector<uint8_t> Occ;
+        std::vector<sbrv3> Nrm;
+        uint64_t Voxels() const;
+    };
+    sbr_result Read(Slab& B, std::vector<uint8_t>& Occ, std::vector<sbrv3>& Nrm) const;
+
+    const sbr_world& W_;
+    int64_t LayerLo_ = 0, LayerHi_ = 0; // the world's voxel rows along y
+    std::map<std::pair<int, int64_t>, Slab> Slabs_;
+};
 
 } // namespace world
 } // namespace sbr

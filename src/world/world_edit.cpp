@@ -13,19 +13,13 @@
 #include <cmath>
 #include <functional>
 #include <map>
-#include <set>
-#include <tuple>
 #include <vector>
 
 namespace sbr {
 namespace world {
 namespace {
 
-bool Less(const TileCoord& A, const TileCoord& B) { return std::tie(A.X, A.Y, A.Z) < std::tie(B.X, B.Y, B.Z); }
-struct CoordLess
-{
-    bool operator()(const TileCoord& A, const TileCoord& B) const { return Less(A, B); }
-};
+bool Less(const TileCoord& A, const TileCoord& B) { return CoordLess()(A, B); }
 
 bool InLayers(const sbr_world& W, int64_t Y)
 {
@@ -61,10 +55,18 @@ void Publish(sbr_world& W, TileState& S)
     if (Info.RootChanged) PushChange(W, SBR_WORLD_TILE_EDITED, S.Key, 0, UINT32_MAX);
 }
 
-// Runs Edit(Scene, Tile) on every tile in Keys at full resolution, all or nothing.
+// Runs Edit(Scene, Tile) on every tile in Keys at full resolution, all or nothing; with Border, a
+// remove's exposed normals at tile borders are re-derived across them (its tiles join Keys).
 sbr_result EditTiles(sbr_world& W, const char* Fn, std::vector<TileCoord> Keys,
-                     const std::function<sbr_result(sbr_svo*, const TileCoord&)>& Edit, bool ManyCalls)
+                     const std::function<sbr_result(sbr_svo*, const TileCoord&)>& Edit, bool ManyCalls,
+                     BorderNormals* Border = nullptr)
 {
+    if (Border)
+    {
+        const std::vector<TileCoord> More = Border->Tiles();
+        Keys.insert(Keys.end(), More.begin(), More.end());
+        ManyCalls = true; // the repair paints tiles after their edit
+    }
     std::sort(Keys.begin(), Keys.end(), Less);
     Keys.erase(std::unique(Keys.begin(), Keys.end(), SameTile),
                Keys.end());
@@ -84,6 +86,8 @@ sbr_result EditTiles(sbr_world& W, const char* Fn, std::vector<TileCoord> Keys,
         S->Pinned = true;
         Tiles.push_back(S);
     }
+    if (Border)
+        if (sbr_result R = Border->Snapshot()) return Fail(R, "%s: %s", Fn, SBR_GetLastError());
     // Copies for the rollback: every tile when one tile takes several calls, else all but the
     // last (a single call on one scene is all or nothing by itself).
     const size_t Copies = ManyCalls ? Tiles.size() : Tiles.size() - (Tiles.empty() ? 0 : 1);
@@ -101,15 +105,11 @@ sbr_result EditTiles(sbr_world& W, const char* Fn, std::vector<TileCoord> Keys,
             FreeSaved();
             return Fail(R, "%s: no memory to make the edit undoable: %s", Fn, SBR_GetLastError());
         }
-    for (size_t I = 0; I < Tiles.size(); ++I)
-    {
-        const sbr_result R = Edit(Tiles[I]->Scene, Tiles[I]->Key);
-        if (R == SBR_OK) continue;
+    // Restores the tiles [0, Upto) from their copies and fails with R.
+    auto Undo = [&](size_t Upto, sbr_result R) {
         const std::string Message = SBR_GetLastError();
-        // Restore every tile edited so far (and this one, when it took several calls).
-        for (size_t J = 0; J <= I && J < Copies; ++J)
+        for (size_t J = 0; J < Upto && J < Copies; ++J)
         {
-            if (J == I && !ManyCalls) break;
             SBR_DestroyScene(Tiles[J]->Scene);
             Tiles[J]->Scene = Saved[J];
             Saved[J] = nullptr;
@@ -117,7 +117,15 @@ sbr_result EditTiles(sbr_world& W, const char* Fn, std::vector<TileCoord> Keys,
         }
         FreeSaved();
         return Fail(R, "%s: %s", Fn, Message.c_str());
+    };
+    for (size_t I = 0; I < Tiles.size(); ++I)
+    {
+        const sbr_result R = Edit(Tiles[I]->Scene, Tiles[I]->Key);
+        // Restore every tile edited so far (and this one, when it took several calls).
+        if (R != SBR_OK) return Undo(ManyCalls ? I + 1 : I, R);
     }
+    if (Border)
+        if (sbr_result R = Border->Apply()) return Undo(Tiles.size(), R);
     FreeSaved();
     for (TileState* S : Tiles)
     {
@@ -161,36 +169,42 @@ sbr_result Batch(sbr_world* W, const char* Fn, Op Kind, const sbr_lvec3* Voxels,
     }
     std::vector<TileCoord> Keys;
     for (auto& KV : ByTile) Keys.push_back(KV.first);
+    // Each tile's entries in one batch call of its scene, in their order (so that the last of
+    // repeated coordinates wins, and a delete refreshes the normals it exposes once).
+    BorderNormals Border(*W);
+    if (Kind == Op::Delete)
+        for (const auto& KV : ByTile)
+            for (size_t I : KV.second)
+            {
+                const int64_t P[3] = {Voxels[I].X, Voxels[I].Y, Voxels[I].Z};
+                Border.AddRemoval(P, P);
+            }
     uint64_t Changed = 0;
     auto Edit = [&](sbr_svo* Scene, const TileCoord& T) -> sbr_result {
-        std::set<std::tuple<int32_t, int32_t, int32_t>> Touched;
-        for (size_t I : ByTile[T])
+        auto It = ByTile.find(T);
+        if (It == ByTile.end()) return SBR_OK; // a tile the border repair reads
+        const std::vector<size_t>& Ix = It->second;
+        std::vector<sbr_ivec3> L(Ix.size());
+        std::vector<uint32_t> Col(Val.Colours ? Ix.size() : 0);
+        std::vector<sbrv3> Nrm(Val.Normals ? Ix.size() : 0);
+        for (size_t J = 0; J < Ix.size(); ++J)
         {
-            const sbr_ivec3 L = LocalOf(*W, T, Voxels[I]);
-            sbr_voxel_info Before{};
-            if (sbr_result R = SBR_QueryVoxel(Scene, L, &Before)) return R;
-            sbr_result R = SBR_OK;
-            if (Kind == Op::Delete)
-            {
-                R = SBR_DeleteVoxel(Scene, L);
-                if (!R && Before.Occupied) Touched.insert({L.X, L.Y, L.Z});
-            }
-            else
-            {
-                if (Kind == Op::Paint && !Before.Occupied) continue;
-                sbr_voxel_attr A{};
-                A.Colour = Val.Colours ? Val.Colours[I] : (Kind == Op::Paint ? Before.Colour : 0);
-                if (Val.Normals) A.Normal = Val.Normals[I];
-                else if (Kind == Op::Paint) A.Normal = Before.Normal;
-                R = SBR_InsertVoxel(Scene, L, &A);
-                if (!R && (Kind == Op::Paint || !Before.Occupied)) Touched.insert({L.X, L.Y, L.Z});
-            }
-            if (R) return R;
+            L[J] = LocalOf(*W, T, Voxels[Ix[J]]);
+            if (Val.Colours) Col[J] = Val.Colours[Ix[J]];
+            if (Val.Normals) Nrm[J] = Val.Normals[Ix[J]];
         }
-        Changed += Touched.size();
-        return SBR_OK;
+        sbr_voxel_values V{};
+        V.Colours = Val.Colours ? Col.data() : nullptr;
+        V.Normals = Val.Normals ? Nrm.data() : nullptr;
+        sbr_batch_result R{};
+        sbr_result Res;
+        if (Kind == Op::Insert) Res = SBR_InsertVoxels(Scene, L.data(), L.size(), &V, nullptr, &R);
+        else if (Kind == Op::Delete) Res = SBR_DeleteVoxels(Scene, L.data(), L.size(), nullptr, &R);
+        else Res = SBR_PaintVoxels(Scene, L.data(), L.size(), &V, nullptr, &R);
+        Changed += R.VoxelsChanged;
+        return Res;
     };
-    if (sbr_result R = EditTiles(*W, Fn, Keys, Edit, true)) return R;
+    if (sbr_result R = EditTiles(*W, Fn, Keys, Edit, true, Kind == Op::Delete ? &Border : nullptr)) return R;
     if (OutResult)
     {
         OutResult->VoxelsChanged = Changed;
@@ -226,8 +240,14 @@ SBR_API sbr_result SBR_WorldDeleteVoxel(sbr_world* World, sbr_lvec3 Voxel)
         if (!World) return Fail(SBR_ERROR_NULL_POINTER, "SBR_WorldDeleteVoxel: World is NULL");
         if (sbr_result R = CheckVoxel(*World, "SBR_WorldDeleteVoxel", Voxel)) return R;
         const TileCoord T = TileOf(*World, Voxel);
+        BorderNormals Border(*World);
+        const int64_t P[3] = {Voxel.X, Voxel.Y, Voxel.Z};
+        Border.AddRemoval(P, P);
         return EditTiles(*World, "SBR_WorldDeleteVoxel", {T},
-                         [&](sbr_svo* S, const TileCoord&) { return SBR_DeleteVoxel(S, LocalOf(*World, T, Voxel)); }, false);
+                         [&](sbr_svo* S, const TileCoord& K) {
+                             return SameTile(K, T) ? SBR_DeleteVoxel(S, LocalOf(*World, T, Voxel)) : SBR_OK;
+                         },
+                         false, &Border);
     });
 }
 
@@ -284,7 +304,19 @@ SBR_API sbr_result SBR_WorldApplyBrush(sbr_world* World, const sbr_world_brush* 
             Changed += N;
             return R;
         };
-        if (sbr_result R = EditTiles(*World, Fn, Keys, Edit, false)) return R;
+        BorderNormals Border(*World);
+        if (B.Op == SBR_BRUSH_REMOVE)
+        {
+            int64_t BLo[3], BHi[3];
+            for (int K = 0; K < 3; ++K)
+            {
+                BLo[K] = A[K] + int64_t(std::floor(C[K] - Ext[K])) - 1;
+                BHi[K] = A[K] + int64_t(std::ceil(C[K] + Ext[K])) + 1;
+            }
+            Border.AddRemoval(BLo, BHi);
+        }
+        if (sbr_result R = EditTiles(*World, Fn, Keys, Edit, false, B.Op == SBR_BRUSH_REMOVE ? &Border : nullptr))
+            return R;
         if (OutVoxelsChanged) *OutVoxelsChanged = Changed;
         return SBR_OK;
     });

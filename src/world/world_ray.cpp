@@ -132,6 +132,24 @@ WorldHit Trace(const sbr_world& W, const TileGrid& G, const double L[3], const d
     return Out;
 }
 
+// True when the light is blocked from the entry point of hit H: a shadow ray towards Light (unit)
+// from there, started exactly on the voxel planes the hit crossed (as the scene renderer's, so it
+// cannot see the cell it leaves), traced through the tiles up to MaxT voxels.
+bool InShadow(const sbr_world& W, const TileGrid& G, const WorldHit& H, const float Light[3], double MaxT)
+{
+    const HitEntry E = EntryOf(*H.Tile->Scene, H.Ray, H.H);
+    const double Scale = std::ldexp(1.0, H.Tile->Level), S = double(W.Side);
+    const double P[3] = {
+        double(H.D[0]) * S + Scale * sbr_tr_entry_coord(H.Ray.OX, H.Ray.DX, H.H.T, (E.Crossed & 1u) != 0,
+                                                        (H.Ray.Mirror & 1u) != 0, E.Voxel.X),
+        double(H.D[1]) * S + Scale * sbr_tr_entry_coord(H.Ray.OY, H.Ray.DY, H.H.T, (E.Crossed & 2u) != 0,
+                                                        (H.Ray.Mirror & 2u) != 0, E.Voxel.Y),
+        double(H.D[2]) * S + Scale * sbr_tr_entry_coord(H.Ray.OZ, H.Ray.DZ, H.H.T, (E.Crossed & 4u) != 0,
+                                                        (H.Ray.Mirror & 4u) != 0, E.Voxel.Z)};
+    const double L[3] = {Light[0], Light[1], Light[2]};
+    return Trace(W, G, P, L, MaxT, 0.0).Hit;
+}
+
 bool UnitOf(const sbr_dvec3& D, double Out[3])
 {
     if (!std::isfinite(D.X) || !std::isfinite(D.Y) || !std::isfinite(D.Z)) return false;
@@ -339,7 +357,8 @@ SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_ca
                     St.Min = std::min(St.Min, Dist);
                     St.Max = std::max(St.Max, Dist);
                     if (Opt.Shading != SBR_SHADING_DEPTH)
-                        Colour = ShadeHit(*H.Tile->Scene, H.Ray, H.H, Opt.Shading, Light, false, []() { return false; });
+                        Colour = ShadeHit(*H.Tile->Scene, H.Ray, H.H, Opt.Shading, Light, Opt.Shadows != 0,
+                                          [&]() { return InShadow(W, G, H, Light, MaxT); });
                 }
                 for (int K = 0; K < 4; ++K) OutRGBA[4 * I + size_t(K)] = uint8_t(Colour >> (8 * K));
             }
