@@ -176,8 +176,11 @@ py::array_t<float, py::array::c_style> Normals(const py::handle& A, const char* 
 
 // A 3-vector argument (a sequence of three numbers), checked finite.
 sbr_dvec3 Vec3Arg(const py::handle& V, const char* Name);
-// A voxel coordinate argument: a sequence (or 1-D array) of three integers within int32; floats
-// raise TypeError, another length or a value beyond int32 ValueError.
+// Three integers (a sequence or 1-D array; floats and booleans raise TypeError, another length
+// ValueError) into Out; false when one is beyond int64 (then 0).
+bool IntTripleArg(const py::handle& V, const char* Name, int64_t Out[3]);
+// A voxel coordinate argument: three integers within int32 (IntTripleArg; a value beyond int32
+// raises ValueError).
 sbr_ivec3 IVec3Arg(const py::handle& V, const char* Name);
 // A colour argument: a sequence of 3 or 4 integers 0..255 (linear RGB(A)), packed RGBA8.
 uint32_t ColourArg(const py::handle& V, const char* Name);
@@ -193,6 +196,14 @@ py::array_t<T, py::array::c_style> NewArray(std::vector<py::ssize_t> Shape)
 {
     return py::array_t<T, py::array::c_style>(Shape);
 }
+
+// ---- Python callables as samplers -------------------------------------------------------------
+// Called from the library's worker threads, each call taking the GIL: shape(x, y, z, size) of the
+// box [x, x+size) x [y, y+size) x [z, z+size) -> EMPTY, PARTIAL or FULL; colour(...) -> RGB
+// 0..255 (linear); normal(...) -> a vector. An exception, or a result of the wrong kind, goes to
+// CB (asking the call to stop) and the box reads as empty (zero); after one, no call is made.
+sbr_shape_class CallShape(const py::object& Fn, int64_t X, int64_t Y, int64_t Z, int64_t Size, Callbacks* CB);
+sbrv3 CallData(const py::object& Fn, bool IsColour, int64_t X, int64_t Y, int64_t Z, int64_t Size, Callbacks* CB);
 
 // ---- the parts of the module ------------------------------------------------------------------
 void BindErrors(py::module_& M);

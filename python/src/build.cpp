@@ -80,51 +80,12 @@ struct PySampler
 sbr_shape_class ShapeThunk(sbr_box B, const sbr_svo*, const void* U)
 {
     auto* P = static_cast<const PySampler*>(U);
-    if (P->CB->Failed.load()) return SBR_SHAPE_EMPTY;
-    py::gil_scoped_acquire Gil;
-    try
-    {
-        const int C = P->Shape(B.Min.X, B.Min.Y, B.Min.Z, B.Size).cast<int>();
-        if (C < 0 || C > 2)
-        {
-            PyErr_SetString(PyExc_ValueError, "sabre: a shape function must return EMPTY (0), PARTIAL (1) or FULL (2)");
-            throw py::error_already_set();
-        }
-        return sbr_shape_class(C);
-    }
-    catch (py::error_already_set& E)
-    {
-        P->CB->Fail(std::move(E));
-    }
-    catch (py::cast_error&)
-    {
-        PyErr_SetString(PyExc_TypeError, "sabre: a shape function must return an int (EMPTY, PARTIAL or FULL)");
-        P->CB->Fail(py::error_already_set());
-    }
-    return SBR_SHAPE_EMPTY;
+    return CallShape(P->Shape, B.Min.X, B.Min.Y, B.Min.Z, B.Size, P->CB);
 }
 
 sbrv3 DataThunk(const py::object& Fn, bool IsColour, sbr_box B, Callbacks* CB)
 {
-    if (CB->Failed.load()) return sbrv3{0, 0, 0};
-    py::gil_scoped_acquire Gil;
-    try
-    {
-        py::object R = Fn(B.Min.X, B.Min.Y, B.Min.Z, B.Size);
-        if (IsColour) return LinearColour(ColourArg(R, "the colour function's result"));
-        const sbr_dvec3 V = Vec3Arg(R, "the normal function's result");
-        return sbrv3{float(V.X), float(V.Y), float(V.Z)};
-    }
-    catch (py::error_already_set& E)
-    {
-        CB->Fail(std::move(E));
-    }
-    catch (py::builtin_exception& E)
-    {
-        E.set_error();
-        CB->Fail(py::error_already_set());
-    }
-    return sbrv3{0, 0, 0};
+    return CallData(Fn, IsColour, B.Min.X, B.Min.Y, B.Min.Z, B.Size, CB);
 }
 
 sbrv3 ColourThunk(sbr_box B, const sbr_svo*, const void* U)
@@ -264,6 +225,55 @@ ScenePtr FromDense(const py::handle& VolumeArg, const py::object& DepthArg, cons
 }
 
 } // namespace
+
+sbr_shape_class CallShape(const py::object& Fn, int64_t X, int64_t Y, int64_t Z, int64_t Size, Callbacks* CB)
+{
+    if (CB->Failed.load()) return SBR_SHAPE_EMPTY;
+    py::gil_scoped_acquire Gil;
+    try
+    {
+        const int C = Fn(X, Y, Z, Size).cast<int>();
+        if (C < 0 || C > 2)
+        {
+            PyErr_SetString(PyExc_ValueError, "sabre: a shape function must return EMPTY (0), PARTIAL (1) or FULL (2)");
+            throw py::error_already_set();
+        }
+        return sbr_shape_class(C);
+    }
+    catch (py::error_already_set& E)
+    {
+        CB->Fail(std::move(E));
+    }
+    catch (py::cast_error&)
+    {
+        PyErr_SetString(PyExc_TypeError, "sabre: a shape function must return an int (EMPTY, PARTIAL or FULL)");
+        CB->Fail(py::error_already_set());
+    }
+    return SBR_SHAPE_EMPTY;
+}
+
+sbrv3 CallData(const py::object& Fn, bool IsColour, int64_t X, int64_t Y, int64_t Z, int64_t Size, Callbacks* CB)
+{
+    if (CB->Failed.load()) return sbrv3{0, 0, 0};
+    py::gil_scoped_acquire Gil;
+    try
+    {
+        py::object R = Fn(X, Y, Z, Size);
+        if (IsColour) return LinearColour(ColourArg(R, "the colour function's result"));
+        const sbr_dvec3 V = Vec3Arg(R, "the normal function's result");
+        return sbrv3{float(V.X), float(V.Y), float(V.Z)};
+    }
+    catch (py::error_already_set& E)
+    {
+        CB->Fail(std::move(E));
+    }
+    catch (py::builtin_exception& E)
+    {
+        E.set_error();
+        CB->Fail(py::error_already_set());
+    }
+    return sbrv3{0, 0, 0};
+}
 
 void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C)
 {

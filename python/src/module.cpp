@@ -308,7 +308,7 @@ sbr_dvec3 Vec3Arg(const py::handle& V, const char* Name)
     return sbr_dvec3{C[0], C[1], C[2]};
 }
 
-sbr_ivec3 IVec3Arg(const py::handle& V, const char* Name)
+bool IntTripleArg(const py::handle& V, const char* Name, int64_t Out[3])
 {
     const std::string Need = std::string("sabre: ") + Name + " must be a sequence of three integers";
     if (py::isinstance<py::str>(V) || (!py::isinstance<py::sequence>(V) && !py::isinstance<py::array>(V)))
@@ -317,8 +317,7 @@ sbr_ivec3 IVec3Arg(const py::handle& V, const char* Name)
         throw py::value_error(Need + " (a 1-D array of 3)");
     py::sequence S = py::reinterpret_borrow<py::sequence>(V);
     if (py::len(S) != 3) throw py::value_error(Need + ", not " + std::to_string(py::len(S)) + " values");
-    sbr_ivec3 Out{};
-    int32_t* C[3] = {&Out.X, &Out.Y, &Out.Z};
+    bool Fits = true;
     for (size_t I = 0; I < 3; ++I)
     {
         // Integers only (Python or numpy, through __index__): a float or a bool raises TypeError.
@@ -333,11 +332,20 @@ sbr_ivec3 IVec3Arg(const py::handle& V, const char* Name)
         int Overflow = 0;
         const long long X = PyLong_AsLongLongAndOverflow(Index, &Overflow);
         Py_DECREF(Index);
-        if (Overflow || X < INT32_MIN || X > INT32_MAX)
-            throw py::value_error(std::string("sabre: ") + Name + " is outside the scene (beyond int32)");
-        *C[I] = int32_t(X);
+        Fits = Fits && !Overflow;
+        Out[I] = Overflow ? 0 : int64_t(X);
     }
-    return Out;
+    return Fits;
+}
+
+sbr_ivec3 IVec3Arg(const py::handle& V, const char* Name)
+{
+    int64_t C[3];
+    const bool Fits = IntTripleArg(V, Name, C);
+    for (int64_t X : C)
+        if (!Fits || X < INT32_MIN || X > INT32_MAX)
+            throw py::value_error(std::string("sabre: ") + Name + " is outside the scene (beyond int32)");
+    return sbr_ivec3{int32_t(C[0]), int32_t(C[1]), int32_t(C[2])};
 }
 
 uint32_t ColourArg(const py::handle& V, const char* Name)

@@ -23,28 +23,9 @@ struct WorldCamera
 
 sbr_lvec3 LVec3Arg(const py::handle& V, const char* Name)
 {
-    const std::string Need = std::string("sabre: ") + Name + " must be a sequence of three integers";
-    if (py::isinstance<py::str>(V) || (!py::isinstance<py::sequence>(V) && !py::isinstance<py::array>(V)))
-        throw py::type_error(Need);
-    py::sequence S = py::reinterpret_borrow<py::sequence>(V);
-    if (py::len(S) != 3) throw py::value_error(Need + ", not " + std::to_string(py::len(S)) + " values");
     int64_t C[3];
-    for (size_t I = 0; I < 3; ++I)
-    {
-        py::object E = S[I];
-        if (PyBool_Check(E.ptr())) throw py::type_error(Need + ", not booleans");
-        PyObject* Index = PyNumber_Index(E.ptr());
-        if (!Index)
-        {
-            PyErr_Clear();
-            throw py::type_error(Need + ", not " + std::string(py::str(py::type::handle_of(E).attr("__name__"))));
-        }
-        int Overflow = 0;
-        const long long X = PyLong_AsLongLongAndOverflow(Index, &Overflow);
-        Py_DECREF(Index);
-        if (Overflow) throw py::value_error(std::string("sabre: ") + Name + " is beyond 64-bit voxel coordinates");
-        C[I] = int64_t(X);
-    }
+    if (!IntTripleArg(V, Name, C))
+        throw py::value_error(std::string("sabre: ") + Name + " is beyond 64-bit voxel coordinates");
     return sbr_lvec3{C[0], C[1], C[2]};
 }
 
@@ -101,88 +82,31 @@ const sbr_lvec3* LPtr(const py::array_t<int64_t, py::array::c_style>& A)
 // ---- the world --------------------------------------------------------------------------------
 class World;
 
-// A Python generator: shape(x, y, z, size) and optionally colour(...) and normal(...), called from
-// the world's threads with the GIL taken. The first exception a callable raises is kept (the box
-// then reads as empty and later boxes are not sampled) and raised by the next call on the world.
+// A Python generator: shape(x, y, z, size) and optionally colour(...) and normal(...) (CallShape,
+// CallData). The first exception a callable raises is kept in CB (the box then reads as empty and
+// later boxes are not sampled) and raised by the next call on the world.
 struct PyGenerator
 {
     py::object Shape, Colour, Normal;
-    std::mutex ErrorMutex;
-    std::optional<py::error_already_set> Error;
-    std::atomic<bool> Failed{false};
-
-    void Fail(py::error_already_set&& E)
-    {
-        std::lock_guard<std::mutex> G(ErrorMutex);
-        if (!Error) Error.emplace(std::move(E));
-        Failed.store(true);
-    }
+    Callbacks CB;
 };
 
 sbr_shape_class PyShape(sbr_world_box B, const void* U)
 {
     auto* G = static_cast<PyGenerator*>(const_cast<void*>(U));
-    if (G->Failed.load()) return SBR_SHAPE_EMPTY;
-    py::gil_scoped_acquire Gil;
-    try
-    {
-        const int C = G->Shape(B.Min.X, B.Min.Y, B.Min.Z, B.Size).cast<int>();
-        if (C < 0 || C > 2)
-        {
-            PyErr_SetString(PyExc_ValueError, "sabre: a shape function must return EMPTY (0), PARTIAL (1) or FULL (2)");
-            throw py::error_already_set();
-        }
-        return sbr_shape_class(C);
-    }
-    catch (py::error_already_set& E)
-    {
-        G->Fail(std::move(E));
-    }
-    catch (py::cast_error&)
-    {
-        PyErr_SetString(PyExc_TypeError, "sabre: a shape function must return an int (EMPTY, PARTIAL or FULL)");
-        G->Fail(py::error_already_set());
-    }
-    return SBR_SHAPE_EMPTY;
-}
-
-sbrv3 PyData(PyGenerator* G, const py::object& Fn, bool IsColour, sbr_world_box B)
-{
-    if (G->Failed.load()) return sbrv3{0, 0, 0};
-    py::gil_scoped_acquire Gil;
-    try
-    {
-        py::object R = Fn(B.Min.X, B.Min.Y, B.Min.Z, B.Size);
-        if (IsColour)
-        {
-            const uint32_t P = ColourArg(R, "the colour function's result");
-            return sbrv3{float(P & 255u) / 255.0f, float(P >> 8 & 255u) / 255.0f, float(P >> 16 & 255u) / 255.0f};
-        }
-        const sbr_dvec3 V = Vec3Arg(R, "the normal function's result");
-        return sbrv3{float(V.X), float(V.Y), float(V.Z)};
-    }
-    catch (py::error_already_set& E)
-    {
-        G->Fail(std::move(E));
-    }
-    catch (py::builtin_exception& E)
-    {
-        E.set_error();
-        G->Fail(py::error_already_set());
-    }
-    return sbrv3{0, 0, 0};
+    return CallShape(G->Shape, B.Min.X, B.Min.Y, B.Min.Z, B.Size, &G->CB);
 }
 
 sbrv3 PyColour(sbr_world_box B, const void* U)
 {
     auto* G = static_cast<PyGenerator*>(const_cast<void*>(U));
-    return PyData(G, G->Colour, true, B);
+    return CallData(G->Colour, true, B.Min.X, B.Min.Y, B.Min.Z, B.Size, &G->CB);
 }
 
 sbrv3 PyNormal(sbr_world_box B, const void* U)
 {
     auto* G = static_cast<PyGenerator*>(const_cast<void*>(U));
-    return PyData(G, G->Normal, false, B);
+    return CallData(G->Normal, false, B.Min.X, B.Min.Y, B.Min.Z, B.Size, &G->CB);
 }
 
 // The worlds not yet closed, closed by sabre's atexit hook before the interpreter goes (their
@@ -274,7 +198,7 @@ public:
             SBR_DestroyWorld(W_);
             W_ = nullptr;
         }
-        if (Gen_) Gen_->Error.reset();
+        if (Gen_) Gen_->CB.Error.reset();
     }
     bool Closed() const { return W_ == nullptr; }
     // For readers that need no lock (statistics: any thread, any time).
@@ -318,11 +242,11 @@ private:
     // marked failed and raise RuntimeError instead.
     void RaiseGenerator()
     {
-        if (!Gen_ || !Gen_->Failed.load()) return;
+        if (!Gen_ || !Gen_->CB.Failed.load()) return;
         std::optional<py::error_already_set> E;
         {
-            std::lock_guard<std::mutex> G(Gen_->ErrorMutex);
-            E.swap(Gen_->Error);
+            std::lock_guard<std::mutex> G(Gen_->CB.ErrorMutex);
+            E.swap(Gen_->CB.Error);
         }
         if (E) throw *E;
         throw std::runtime_error("sabre: the world's generator raised an exception earlier; its tiles are not "
@@ -819,16 +743,15 @@ void BindWorld(py::module_& M)
           "None: zero) along directions ((N, 3) float). max_distance: world units (0: the view distance). "
           "Returns a dict of arrays: hit (bool), level, distance (inf on a miss), tile, cell_min, cell_size, "
           "voxel (the finest voxel at the entry point), face_normal, colour ((N, 4) uint8 RGBA), normal.");
-    C.def(
-        "nearest_leaf_slot",
-        [](World& W, const py::object& O, const py::object& D, const py::object& Off) { return Slot(W, O, D, Off, false); },
-        "origin"_a, "direction"_a, "offset"_a = py::none(),
-        "The voxel a destroy would remove (SBR_WorldNearestLeafSlot): (x, y, z), or None.");
-    C.def(
-        "nearest_free_slot",
-        [](World& W, const py::object& O, const py::object& D, const py::object& Off) { return Slot(W, O, D, Off, true); },
-        "origin"_a, "direction"_a, "offset"_a = py::none(),
-        "The empty voxel a place would fill (SBR_WorldNearestFreeSlot): (x, y, z), or None.");
+    for (const bool Free : {false, true})
+        C.def(
+            Free ? "nearest_free_slot" : "nearest_leaf_slot",
+            [Free](World& W, const py::object& O, const py::object& D, const py::object& Off) {
+                return Slot(W, O, D, Off, Free);
+            },
+            "origin"_a, "direction"_a, "offset"_a = py::none(),
+            Free ? "The empty voxel a place would fill (SBR_WorldNearestFreeSlot): (x, y, z), or None."
+                 : "The voxel a destroy would remove (SBR_WorldNearestLeafSlot): (x, y, z), or None.");
     C.def(
         "insert",
         [](World& W, const py::handle& V, const py::object& Colour, const py::object& Normal, bool Skip) {
