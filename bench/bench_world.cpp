@@ -138,13 +138,48 @@ void Report(const char* Run, int64_t X0, const FlightResult& F, double GenMs256,
         .Add("resident_bytes_max", F.Stats.ResidentBytesMax).Add("budget_bytes", F.Stats.BudgetBytes)
         .Add("upload_bytes_p99", uint64_t(0)).Add("tiles_generated", F.Stats.TilesGenerated)
         .Add("tiles_evicted", F.Stats.TilesEvicted).Add("voxels_generated", F.Stats.VoxelsGenerated)
-        .Add("gen_ms_256sq", GenMs256).Add("tile_log2", F.Stats.TileLog2)
+        .Add("gen_ms_256sq", GenMs256 >= 0 ? GenMs256 : 0.0).Add("tile_log2", F.Stats.TileLog2)
         .Add("full_detail_distance", F.Stats.FullDetailDistance).Add("coarsest_level", F.Stats.CoarsestLevel)
         .Add("build_retries", F.Stats.BuildRetries).Add("peak_rss_bytes", PeakRssBytes());
     if (FramesEqual >= 0) J.Add("frames_equal", FramesEqual);
     if (Checksum) J.Add("terrain_checksum", Checksum).Add("terrain_checksum_formula", Expected).Add("checksum_ok", Checksum == Expected);
     if (Extra) J.Add("note", Extra);
     J.Print();
+}
+
+// A settled frame's block hashes, DIR/<x0>_<t>.hash (little-endian uint64s), for a flight
+// compared with another process's.
+void WriteHashes(const Options& O, int64_t X0, int T, const std::vector<uint64_t>& H)
+{
+    const std::string Path = O.W8Hashes + "/" + std::to_string(X0) + "_" + std::to_string(T) + ".hash";
+    std::ofstream F(Path, std::ios::binary);
+    F.write(reinterpret_cast<const char*>(H.data()), std::streamsize(H.size() * sizeof(uint64_t)));
+    if (!F) throw BenchError("cannot write " + Path);
+}
+
+bool ReadHashes(const Options& O, int64_t X0, int T, std::vector<uint64_t>& H)
+{
+    std::ifstream F(O.W8Hashes + "/" + std::to_string(X0) + "_" + std::to_string(T) + ".hash", std::ios::binary);
+    if (!F) return false;
+    const uint32_t BX = (kW + 7) / 8, BY = (kH + 7) / 8;
+    H.assign(size_t(BX) * BY, 0);
+    F.read(reinterpret_cast<char*>(H.data()), std::streamsize(H.size() * sizeof(uint64_t)));
+    return bool(F);
+}
+
+// Frames of the 2^40 flight whose pixels match the origin flight's in at least 99.9% (a
+// differing 8x8 block counts all its pixels as different).
+int64_t FramesEqual(const std::vector<std::vector<uint64_t>>& A, const std::vector<std::vector<uint64_t>>& B)
+{
+    int64_t Equal = 0;
+    const size_t Pixels = size_t(kW) * kH;
+    for (size_t T = 0; T < A.size() && T < B.size(); ++T)
+    {
+        size_t Diff = 0;
+        for (size_t K = 0; K < A[T].size() && K < B[T].size(); ++K) Diff += A[T][K] != B[T][K] ? 64 : 0;
+        if (double(Diff) <= 0.001 * double(Pixels)) ++Equal;
+    }
+    return Equal;
 }
 
 // Flies the W8 path; Settle: the world finishes the camera's work before each frame.
@@ -165,8 +200,18 @@ FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bo
         Check(SBR_RenderWorldCPU(W, &C, &R, RGBA.data(), Depth.data(), nullptr), "SBR_RenderWorldCPU");
         F.FrameMs.push_back(MsSince(T0));
         F.UpdateMs.push_back(Upd);
-        if (KeepHashes) F.Hashes.push_back(BlockHashes(RGBA));
+        if (KeepHashes)
+        {
+            F.Hashes.push_back(BlockHashes(RGBA));
+            if (!O.W8Hashes.empty()) WriteHashes(O, X0, T, F.Hashes.back());
+        }
         if (!O.W8Dump.empty() && T % 50 == 0) Dump(O, Run, X0, T, C, Depth);
+        if ((T + 1) % 100 == 0 && T + 1 < O.W8Frames)
+        {
+            // A line so far, for flights that may not finish.
+            Check(SBR_GetWorldStats(W, &F.Stats), "SBR_GetWorldStats");
+            Report(Run, X0, F, -1, "partial");
+        }
     }
     Check(SBR_GetWorldStats(W, &F.Stats), "SBR_GetWorldStats");
     return F;
@@ -355,11 +400,26 @@ void RunW8E(const Options& O)
 void RunW8(const Options& O)
 {
     if (!O.W8Dump.empty()) mkdir(O.W8Dump.c_str(), 0755);
+    if (!O.W8Hashes.empty()) mkdir(O.W8Hashes.c_str(), 0755);
+    auto Has = [&](char C) { return O.W8Runs.find(C) != std::string::npos; };
+    const int64_t Far = int64_t(1) << 40;
+    // 'c': only compare two settled flights flown by other processes (--w8-hashes).
+    if (Has('c'))
+    {
+        std::vector<std::vector<uint64_t>> A, B;
+        std::vector<uint64_t> HA, HB;
+        for (int T = 0; T < O.W8Frames && ReadHashes(O, 0, T, HA) && ReadHashes(O, Far, T, HB); ++T)
+        {
+            A.push_back(HA);
+            B.push_back(HB);
+        }
+        JsonLine().Add("workload", "W8").Add("run", "settled_compare").Add("x0", Far).Add("frames", uint64_t(A.size()))
+            .Add("frames_equal", FramesEqual(A, B)).Print();
+        return;
+    }
     const double Gen = GenMs256(O);
-    const bool Run[3] = {O.W8Runs.find('1') != std::string::npos, O.W8Runs.find('2') != std::string::npos,
-                         O.W8Runs.find('3') != std::string::npos};
     // Run 1: streamed.
-    if (Run[0])
+    if (Has('1'))
     {
         sbr_world_desc D = W8Desc(O, 0, 0);
         WorldHolder H;
@@ -367,12 +427,13 @@ void RunW8(const Options& O)
         FlightResult F = Fly(O, H.W, "streamed", 0, false, false);
         Report("streamed", 0, F, Gen);
     }
-    // Run 2: settled at the origin and at 2^40; frames compared block by block (a differing 8x8
-    // block counts all its pixels as different).
+    // Run 2: settled at the origin ('2' or 'o') and at 2^40 ('2' or 'f'); frames compared block
+    // by block, here or (each pass in its own process, --w8-hashes) by a later 'c'.
     std::vector<std::vector<uint64_t>> Origin;
-    for (int Pass = 0; Pass < 2 && Run[1]; ++Pass)
+    for (int Pass = 0; Pass < 2; ++Pass)
     {
-        const int64_t X0 = Pass ? (int64_t(1) << 40) : 0;
+        if (!Has('2') && !Has(Pass ? 'f' : 'o')) continue;
+        const int64_t X0 = Pass ? Far : 0;
         sbr_world_desc D = W8Desc(O, X0, X0);
         WorldHolder H;
         Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
@@ -384,20 +445,9 @@ void RunW8(const Options& O)
             if (O.W8Checksum) Checksum(H.W, D.TileLog2 ? D.TileLog2 : 9, World, Formula);
             Report("settled", X0, F, Gen, nullptr, -1, World, Formula);
         }
-        else
-        {
-            int64_t Equal = 0;
-            const size_t Pixels = size_t(kW) * kH;
-            for (size_t T = 0; T < F.Hashes.size() && T < Origin.size(); ++T)
-            {
-                size_t Diff = 0;
-                for (size_t B = 0; B < F.Hashes[T].size(); ++B) Diff += F.Hashes[T][B] != Origin[T][B] ? 64 : 0;
-                if (double(Diff) <= 0.001 * double(Pixels)) ++Equal;
-            }
-            Report("settled", X0, F, Gen, nullptr, Equal);
-        }
+        else Report("settled", X0, F, Gen, nullptr, Origin.empty() ? -1 : FramesEqual(F.Hashes, Origin));
     }
-    if (Run[2]) RunW8E(O);
+    if (Has('3')) RunW8E(O);
 }
 
 } // namespace bench

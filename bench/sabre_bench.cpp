@@ -73,7 +73,8 @@ void Usage(FILE* F)
                  "               headless EGL platform (auto: surfaceless, then device; device: a GPU's EGL device)\n"
                  "  --w8-*       W8 (streamed world): dump every 50th frame of runs 1 and 2 to DIR (for w8_check),\n"
                  "               frames per flight (1200), the tile size, no terrain checksum, W8E's store folder,\n"
-                 "               the runs (--w8-runs 123: 1 streamed, 2 settled at 0 and 2^40, 3 W8E)\n");
+                 "               the runs (--w8-runs 123: 1 streamed, 2 settled at 0 and 2^40, or o and f for one of\n"
+                 "               them, 3 W8E; c compares the settled flights' --w8-hashes DIR of other processes)\n");
 }
 
 Options ParseArgs(int Argc, char** Argv)
@@ -132,6 +133,7 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--w8-no-checksum") O.W8Checksum = false;
         else if (S == "--w8-store") O.W8Store = Next();
         else if (S == "--w8-runs") O.W8Runs = Next();
+        else if (S == "--w8-hashes") O.W8Hashes = Next();
         else
         {
             Usage(stderr);
