@@ -138,7 +138,7 @@ void Report(const char* Run, int64_t X0, const FlightResult& F, double GenMs256,
         .Add("resident_bytes_max", F.Stats.ResidentBytesMax).Add("budget_bytes", F.Stats.BudgetBytes)
         .Add("upload_bytes_p99", uint64_t(0)).Add("tiles_generated", F.Stats.TilesGenerated)
         .Add("tiles_evicted", F.Stats.TilesEvicted).Add("voxels_generated", F.Stats.VoxelsGenerated)
-        .Add("gen_ms_256sq", GenMs256 >= 0 ? GenMs256 : 0.0).Add("tile_log2", F.Stats.TileLog2)
+        .Add("gen_ms_256sq", GenMs256).Add("tile_log2", F.Stats.TileLog2)
         .Add("full_detail_distance", F.Stats.FullDetailDistance).Add("coarsest_level", F.Stats.CoarsestLevel)
         .Add("build_retries", F.Stats.BuildRetries).Add("peak_rss_bytes", PeakRssBytes());
     if (FramesEqual >= 0) J.Add("frames_equal", FramesEqual);
@@ -183,7 +183,7 @@ int64_t FramesEqual(const std::vector<std::vector<uint64_t>>& A, const std::vect
 }
 
 // Flies the W8 path; Settle: the world finishes the camera's work before each frame.
-FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bool Settle, bool KeepHashes)
+FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bool Settle, bool KeepHashes, double Gen)
 {
     FlightResult F;
     std::vector<uint8_t> RGBA(size_t(kW) * kH * 4);
@@ -210,7 +210,7 @@ FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bo
         {
             // A line so far, for flights that may not finish.
             Check(SBR_GetWorldStats(W, &F.Stats), "SBR_GetWorldStats");
-            Report(Run, X0, F, -1, "partial");
+            Report(Run, X0, F, Gen, "partial");
         }
     }
     Check(SBR_GetWorldStats(W, &F.Stats), "SBR_GetWorldStats");
@@ -418,13 +418,15 @@ void RunW8(const Options& O)
         return;
     }
     const double Gen = GenMs256(O);
+    // 'g': the generation time alone.
+    if (Has('g')) JsonLine().Add("workload", "W8").Add("run", "generation").Add("gen_ms_256sq", Gen).Print();
     // Run 1: streamed.
     if (Has('1'))
     {
         sbr_world_desc D = W8Desc(O, 0, 0);
         WorldHolder H;
         Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
-        FlightResult F = Fly(O, H.W, "streamed", 0, false, false);
+        FlightResult F = Fly(O, H.W, "streamed", 0, false, false, Gen);
         Report("streamed", 0, F, Gen);
     }
     // Run 2: settled at the origin ('2' or 'o') and at 2^40 ('2' or 'f'); frames compared block
@@ -437,7 +439,7 @@ void RunW8(const Options& O)
         sbr_world_desc D = W8Desc(O, X0, X0);
         WorldHolder H;
         Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
-        FlightResult F = Fly(O, H.W, "settled", X0, true, true);
+        FlightResult F = Fly(O, H.W, "settled", X0, true, true, Gen);
         if (Pass == 0)
         {
             Origin = std::move(F.Hashes);
