@@ -111,14 +111,16 @@ TEST(World, FullTilesEqualTheTerrainDefinition)
     SBR_DestroyWorld(W);
 }
 
-TEST(World, CoarseLevelsAreTheReductionOfTheirFullTile)
+namespace {
+
+// Every coarse tile the world holds (generated at its level directly) against its full tile from
+// the generator, truncated at the coarse depth by an independent walk: node for node, record for
+// record.
+void ExpectCoarseTilesAreReductions(sbr_world_desc D, const sbr_world_camera& C, size_t MinLevels)
 {
-    const sbr_world_camera C = CamAt(0, 150, 0);
-    sbr_world_desc D = SmallDesc(C);
-    D.Lod.FullDetailDistance = 20; // coarse levels 1..3 within the view distance
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
-    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
     std::set<uint32_t> Levels;
     int Compared = 0;
     for (const sbr_world_tile& T : Tiles(W))
@@ -139,9 +141,19 @@ TEST(World, CoarseLevelsAreTheReductionOfTheirFullTile)
         SBR_DestroyScene(Full);
         ++Compared;
     }
-    EXPECT_GE(Levels.size(), 2u);
+    EXPECT_GE(Levels.size(), MinLevels);
     EXPECT_GT(Compared, 10);
     SBR_DestroyWorld(W);
+}
+
+} // namespace
+
+TEST(World, CoarseLevelsAreTheReductionOfTheirFullTile)
+{
+    const sbr_world_camera C = CamAt(0, 150, 0);
+    sbr_world_desc D = SmallDesc(C);
+    D.Lod.FullDetailDistance = 20; // coarse levels 1..3 within the view distance
+    ExpectCoarseTilesAreReductions(D, C, 2);
 }
 
 namespace {
@@ -170,38 +182,6 @@ sbrv3 WavyColour(sbr_world_box B, const void*)
 sbrv3 WavyNormal(sbr_world_box B, const void*)
 {
     return sbrv3{float(std::sin(0.3 * double(B.Min.X))), 1.0f, float(std::cos(0.2 * double(B.Min.Z + B.Min.Y)))};
-}
-
-// Every coarse tile the world holds (generated at its level directly) against its full tile from
-// the generator, truncated at the coarse depth by an independent walk: node for node, record for
-// record.
-void ExpectCoarseTilesAreReductions(sbr_world_desc D, const sbr_world_camera& C, size_t MinLevels)
-{
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
-    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
-    std::set<uint32_t> Levels;
-    int Compared = 0;
-    for (const sbr_world_tile& T : Tiles(W))
-    {
-        if (T.Level == 0) continue;
-        Levels.insert(T.Level);
-        sbr_svo* Full = nullptr;
-        ASSERT_EQ(sbr::world::GenerateTile(*W, sbr::TileCoord{T.Tile.X, T.Tile.Y, T.Tile.Z}, 0, &Full, nullptr), SBR_OK);
-        const uint32_t Depth = kT - T.Level;
-        ASSERT_EQ(T.Scene->MaxDepth, Depth);
-        const Octants A = OctantsOf(*T.Scene, Depth), B = OctantsOf(*Full, Depth);
-        EXPECT_EQ(A.size(), B.size());
-        EXPECT_TRUE(A == B) << "tile " << T.Tile.X << "," << T.Tile.Y << "," << T.Tile.Z << " level " << T.Level;
-        EXPECT_EQ(T.Scene->RootAttr[0], Full->RootAttr[0]);
-        EXPECT_EQ(T.Scene->RootAttr[1], Full->RootAttr[1]);
-        EXPECT_EQ(SBR_ValidateScene(T.Scene), SBR_OK) << SBR_GetLastError();
-        SBR_DestroyScene(Full);
-        ++Compared;
-    }
-    EXPECT_GE(Levels.size(), MinLevels);
-    EXPECT_GT(Compared, 10);
-    SBR_DestroyWorld(W);
 }
 
 } // namespace
