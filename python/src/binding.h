@@ -157,6 +157,14 @@ struct ChannelArgs
     ChannelArgs(const py::object& Colour, const py::object& Normal, size_t N);
     const uint32_t* ColourData() const { return Colours ? Colours->data() : nullptr; }
     const float* NormalData() const { return Normals ? Normals->data() : nullptr; }
+    // The batch calls' per-entry values (null arrays where the argument was None).
+    sbr_voxel_values Values() const
+    {
+        sbr_voxel_values V{};
+        V.Colours = ColourData();
+        V.Normals = reinterpret_cast<const sbrv3*>(NormalData());
+        return V;
+    }
 };
 
 // ---- numpy inputs ---------------------------------------------------------------------------

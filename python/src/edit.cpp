@@ -36,9 +36,7 @@ py::dict RunBatch(Scene& Sc, Batch Kind, const py::handle& CoordsArg, const py::
     auto C = Coords(CoordsArg, "coords");
     const size_t N = size_t(C.shape(0));
     const ChannelArgs Ch(Colour, Normal, N);
-    sbr_voxel_values V{};
-    V.Colours = Ch.ColourData();
-    V.Normals = reinterpret_cast<const sbrv3*>(Ch.NormalData());
+    const sbr_voxel_values V = Ch.Values();
     const sbr_batch_options O = BatchOptions(Threads, Skip);
     const sbr_ivec3* P = reinterpret_cast<const sbr_ivec3*>(C.data());
     sbr_batch_result R{};

@@ -479,9 +479,7 @@ py::dict RunBatch(World& W, Batch Kind, const py::handle& VoxelsArg, const py::o
     auto V = LCoords(VoxelsArg, "voxels");
     const size_t N = size_t(V.shape(0));
     const ChannelArgs Ch(Colour, Normal, N);
-    sbr_voxel_values Val{};
-    Val.Colours = Ch.ColourData();
-    Val.Normals = reinterpret_cast<const sbrv3*>(Ch.NormalData());
+    const sbr_voxel_values Val = Ch.Values();
     sbr_batch_options O{};
     O.SkipOutOfRange = Skip;
     sbr_batch_result R{};
