@@ -5,6 +5,9 @@
 // generate tiles, wait for the workers or trace many rays runs with the GIL released. A Python
 // generator's callables run on the world's worker threads (and on the calling thread), each call
 // taking the GIL.
+// size-limit: the binding of one Python class (sabre.World, with sabre.WorldCamera), each method a
+// thin wrapper over one world call; the handle's lifetime rules (the per-world lock, the set of open
+// worlds closed at exit, a generator's first error) are private to this file.
 #include "binding.h"
 
 #include <cmath>
