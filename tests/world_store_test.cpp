@@ -20,6 +20,15 @@ using namespace world_test;
 
 namespace {
 
+// SmallDesc with a new store in Folder (which must outlive the description).
+sbr_world_desc StoreDesc(const sbr_world_camera& C, const std::string& Folder)
+{
+    sbr_world_desc D = SmallDesc(C);
+    D.StoreFolder = Folder.c_str();
+    D.CreateStore = 1;
+    return D;
+}
+
 std::string FreshFolder(const char* Name)
 {
     std::string F = std::string("/tmp/sabre_world_store_") + Name + "_" + std::to_string(getpid());
@@ -88,9 +97,7 @@ TEST(WorldStore, EditsSurviveEvictionAndReopening)
 {
     const std::string Folder = FreshFolder("edits");
     sbr_world_camera C = CamAt(64, 170, 64);
-    sbr_world_desc D = SmallDesc(C);
-    D.StoreFolder = Folder.c_str();
-    D.CreateStore = 1;
+    sbr_world_desc D = StoreDesc(C, Folder);
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     EditReference Ref(40, 100, 40, 48);
@@ -147,9 +154,7 @@ TEST(WorldStore, FailedWritesLoseNothingAndKeepTheBudget)
 {
     const std::string Folder = FreshFolder("faults");
     sbr_world_camera C = CamAt(64, 170, 64);
-    sbr_world_desc D = SmallDesc(C);
-    D.StoreFolder = Folder.c_str();
-    D.CreateStore = 1;
+    sbr_world_desc D = StoreDesc(C, Folder);
     D.BudgetBytes = uint64_t(64) << 20;
     Errors E;
     D.ErrorFn = &Errors::Fn;
@@ -187,9 +192,7 @@ TEST(WorldStore, CorruptTilesAreSetAsideAndShownFromTheGenerator)
 {
     const std::string Folder = FreshFolder("corrupt");
     sbr_world_camera C = CamAt(64, 170, 64);
-    sbr_world_desc D = SmallDesc(C);
-    D.StoreFolder = Folder.c_str();
-    D.CreateStore = 1;
+    sbr_world_desc D = StoreDesc(C, Folder);
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     const sbr_lvec3 T{1, 1, 1};
@@ -231,9 +234,7 @@ TEST(WorldStore, AStoreOfAnotherWorldIsRefused)
 {
     const std::string Folder = FreshFolder("manifest");
     sbr_world_camera C = CamAt(64, 170, 64);
-    sbr_world_desc D = SmallDesc(C);
-    D.StoreFolder = Folder.c_str();
-    D.CreateStore = 1;
+    sbr_world_desc D = StoreDesc(C, Folder);
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     SBR_DestroyWorld(W);
@@ -315,14 +316,6 @@ std::vector<uint8_t> FileBytes(const std::string& Path)
         std::fclose(F);
     }
     return B;
-}
-
-sbr_world_desc StoreDesc(const sbr_world_camera& C, const std::string& Folder)
-{
-    sbr_world_desc D = SmallDesc(C);
-    D.StoreFolder = Folder.c_str();
-    D.CreateStore = 1;
-    return D;
 }
 
 } // namespace
