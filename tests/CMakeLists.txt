@@ -58,6 +58,7 @@ sabre_add_test(channel_scene SOURCES channel_scene_test.cpp LABELS unit)
 # Old files load: the committed version 1 files in tests/data (v1_fixtures.h) against today's build.
 # make_v1_fixtures[_tiny] DIR is the program that wrote them (run it only to add a fixture).
 sabre_add_test(v1_files SOURCES v1_files_test.cpp LABELS unit)
+sabre_add_test(scene_v2 SOURCES scene_v2_test.cpp LABELS unit) # scene files version 2: channels round trip, forged tables
 foreach(_v "" _tiny)
   add_executable(make_v1_fixtures${_v} make_v1_fixtures.cpp)
   sabre_target_defaults(make_v1_fixtures${_v})

@@ -4,7 +4,7 @@
 // value) against a recursive reduction over that reference; the uniform blocks it implies; the
 // voxel-list build against the sampler build byte for byte; stream 0 of colour+normal scenes
 // against the version 1 fixtures and against the same scene with user channels; the queries, ray
-// records, renders, statistics and the refusals of the calls later steps add.
+// records, renders, statistics, a save and load, and the refusals of the calls later steps add.
 #include "core/channels.h"
 #include "core/scene.h"
 #include "test_scenes.h"
@@ -379,6 +379,27 @@ TEST(ChannelScene, SampledEveryTypeMatchesTheReference)
     }
 }
 
+// Saved (file format version 2) and loaded, the sampled scene with every type still matches the
+// reference in every record, interior octants and uniform blocks included, and in every voxel.
+TEST(ChannelScene, SavedAndLoadedMatchesTheReference)
+{
+    for (bool Colour : {false, true})
+    {
+        Owned S;
+        ASSERT_EQ(BuildSampled(Colour, true, &S.S), SBR_OK) << SBR_GetLastError();
+        size_t Size = 0;
+        ASSERT_EQ(SBR_SaveSceneToMemory(S.S, nullptr, 0, &Size), SBR_OK) << SBR_GetLastError();
+        std::vector<uint8_t> F(Size);
+        ASSERT_EQ(SBR_SaveSceneToMemory(S.S, F.data(), F.size(), &Size), SBR_OK) << SBR_GetLastError();
+        Owned L;
+        sbr_load_options O{};
+        O.FullValidation = 1;
+        ASSERT_EQ(SBR_LoadSceneFromMemory(F.data(), F.size(), &O, &L.S), SBR_OK) << SBR_GetLastError();
+        ExpectRecordsMatch(*L.S);
+        ExpectVoxelsMatch(L.S);
+    }
+}
+
 // The sampled scene's leaves as a voxel list (every occupied voxel with its leaf's values), in
 // shuffled order with duplicates, builds the same blocks byte for byte: eight equal siblings merge
 // exactly where the sampler found a full box.
@@ -676,9 +697,6 @@ TEST(ChannelScene, UnsupportedCallsRefuseClearly)
     ASSERT_EQ(BuildSampled(true, false, &Plain.S), SBR_OK);
     Refused(SBR_PasteRegion(Plain.S, S.S, {0, 0, 0}, SBR_PASTE_UNION, nullptr), "SBR_PasteRegion");
     Refused(SBR_PasteRegion(S.S, Plain.S, {0, 0, 0}, SBR_PASTE_UNION, nullptr), "SBR_PasteRegion");
-    size_t Size = 0;
-    Refused(SBR_SaveSceneToMemory(S.S, nullptr, 0, &Size), "SBR_SaveSceneToMemory");
-    Refused(SBR_SaveScene(S.S, "never_written.svo", nullptr), "SBR_SaveScene");
     sbr_render_data* Rd = nullptr;
     const sbr_result R = SBR_CreateRenderData(S.S, nullptr, &Rd);
     EXPECT_EQ(R, SBR_ERROR_UNSUPPORTED);

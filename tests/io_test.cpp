@@ -128,11 +128,13 @@ void ExpectSameScene(const sbr_svo* A, const sbr_svo* B)
     EXPECT_EQ(Render(A, SBR_SHADING_NORMALS), Render(B, SBR_SHADING_NORMALS));
 }
 
-// Recomputes the header checksum after a forged field (bytes 248..255 over 0..247).
+// Recomputes the header checksum after a forged field (the header's last 8 bytes over the rest:
+// 248..255 in version 1, 504..511 in version 2).
 void Reseal(std::vector<uint8_t>& F)
 {
-    uint64_t H = XXH3_64bits(F.data(), 248);
-    for (int I = 0; I < 8; ++I) F[248 + I] = uint8_t(H >> (8 * I));
+    const size_t At = F[8] == 1 ? 248 : 504;
+    uint64_t H = XXH3_64bits(F.data(), At);
+    for (int I = 0; I < 8; ++I) F[At + I] = uint8_t(H >> (8 * I));
 }
 uint32_t Get32(const std::vector<uint8_t>& F, size_t At)
 {
@@ -1116,7 +1118,8 @@ TEST(Cli, SaveInfoRenderConvertAndFailures)
 
     CliRun R = Sabre("info '" + Svo + "'");
     EXPECT_EQ(R.Code, 0) << R.Err;
-    EXPECT_NE(R.Out.find("format version   1"), std::string::npos) << R.Out;
+    EXPECT_NE(R.Out.find("format version   " + std::to_string(SBR_SCENE_FILE_VERSION)), std::string::npos) << R.Out;
+    EXPECT_NE(R.Out.find("channels         2"), std::string::npos) << R.Out;
     EXPECT_NE(R.Out.find("validation       ok"), std::string::npos) << R.Out;
     sbr_scene_stats St;
     ASSERT_EQ(SBR_GetSceneStats(A.S, &St), SBR_OK);

@@ -74,16 +74,31 @@ TEST_P(V1Files, LoadsToTheSceneTodaysLibraryBuilds)
     ASSERT_EQ(SBR_GetSceneStats(Loaded.S, &Stats), SBR_OK);
     EXPECT_GT(Stats.Voxels, 1000u);
 
-    // The writer still writes exactly these bytes for these scenes. Once the default format is
-    // version 2 (design step 4), this asks for sbr_save_options.Version = 1.
+    // The writer still writes exactly these bytes for these scenes when asked for version 1.
+    sbr_save_options SO{};
+    SO.Version = 1;
     size_t Size = 0;
-    ASSERT_EQ(SBR_SaveSceneToMemory(Fresh.S, nullptr, 0, &Size), SBR_OK);
+    ASSERT_EQ(SBR_SaveSceneToMemoryWithOptions(Fresh.S, &SO, nullptr, 0, &Size), SBR_OK);
     std::vector<uint8_t> Written(Size);
-    ASSERT_EQ(SBR_SaveSceneToMemory(Fresh.S, Written.data(), Size, &Size), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SaveSceneToMemoryWithOptions(Fresh.S, &SO, Written.data(), Size, &Size), SBR_OK) << SBR_GetLastError();
     std::ifstream F(Path, std::ios::binary);
     const std::vector<uint8_t> File((std::istreambuf_iterator<char>(F)), std::istreambuf_iterator<char>());
     EXPECT_EQ(File.size(), FI.FileBytes);
     EXPECT_TRUE(Written == File) << "today's writer no longer writes " << Path;
+
+    // Saved again in version 2 (the default), it loads to the same scene; the file drops the
+    // per-node offsets (4 bytes a node with attributes) and gains 256 header bytes and the channel
+    // table (a count and 80 bytes per channel).
+    ASSERT_EQ(SBR_SaveSceneToMemory(Loaded.S, nullptr, 0, &Size), SBR_OK) << SBR_GetLastError();
+    std::vector<uint8_t> V2(Size);
+    ASSERT_EQ(SBR_SaveSceneToMemory(Loaded.S, V2.data(), Size, &Size), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(V2[8], 2u);
+    const uint64_t Channels = FI.HasColour + FI.HasNormal;
+    EXPECT_EQ(V2.size(), File.size() - (Channels ? 4 * FI.Nodes : 0) + 256 + 4 + 80 * Channels);
+    sbr_svo* Again = nullptr;
+    ASSERT_EQ(SBR_LoadSceneFromMemory(V2.data(), V2.size(), &LO, &Again), SBR_OK) << SBR_GetLastError();
+    const Scene Reloaded(Again);
+    ExpectSameVoxels(Reloaded.S, Fresh.S);
 
     // Renders through the interior records (level of detail) and to the leaves.
     for (double Lod : {0.0, 3.0})

@@ -72,6 +72,20 @@ int InfoFile(const std::string& Path, const SceneOptions& SO)
         std::printf("nodes            %llu\n", U(F.Nodes));
         std::printf("far pointers     %llu\n", U(F.FarPtrs));
         std::printf("attr records     %llu\n", U(F.AttrRecords));
+        // The channel table, from the file without its blocks.
+        std::vector<sbr_channel_info> Ch(F.ChannelCount);
+        uint32_t Count = 0;
+        Check(SBR_ReadSceneFileChannels(Path.c_str(), Ch.data(), uint32_t(Ch.size()), &Count), "channel table");
+        static const char* const Types[] = {"?", "u8", "u16", "u32", "f16", "f32"};
+        static const char* const Reductions[] = {"mean", "mode", "min", "max", "any"};
+        std::printf("channels         %u\n", Count);
+        for (uint32_t I = 0; I < Count && I < Ch.size(); ++I)
+        {
+            const sbr_channel_info& C = Ch[I];
+            const uint32_t T = uint32_t(C.Type) <= 5 ? uint32_t(C.Type) : 0, R = uint32_t(C.Reduction);
+            std::printf("  channel %-2u     %-31s %s x %u  %s\n", I, C.Name, Types[T], C.Components,
+                        C.Builtin ? "built-in" : R <= 4 ? Reductions[R] : "?");
+        }
     }
     OwnedScene S;
     try

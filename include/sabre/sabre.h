@@ -917,12 +917,17 @@ SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDepth, const 
  * Threads: saving and exporting read the scene (like SBR_GetSceneStats); loading and importing
  * create a new scene and may run concurrently from any number of threads.
  * ------------------------------------------------------------------------------------------- */
-/* Version of the scene file format this library writes; it reads every version up to this one. */
-#define SBR_SCENE_FILE_VERSION 1
+/* Version of the scene file format this library writes; it reads every version up to this one.
+ * Version 2 holds the channel table and the user channels (docs/FORMAT.md); version 1, written on
+ * request, holds colour and normal only. */
+#define SBR_SCENE_FILE_VERSION 2
 
 typedef struct sbr_save_options
 {
     uint32_t NoSync; /* 1: skip fsync of the file and its folder (faster; not crash safe). 0: sync */
+    /* Format version to write: 0 for SBR_SCENE_FILE_VERSION; 1 for readers from before version 2
+     * (SBR_ERROR_UNSUPPORTED for a scene with user channels); anything else SBR_ERROR_INVALID_ARGUMENT. */
+    uint32_t Version;
 } sbr_save_options;
 
 typedef struct sbr_load_options
@@ -953,6 +958,9 @@ SBR_API sbr_result SBR_LoadScene(const char* Path, const sbr_load_options* Optio
 /* The same file image in memory. With Buffer == NULL only *OutSize (the exact file size) is set;
  * otherwise Capacity must be at least that (SBR_ERROR_INVALID_ARGUMENT, nothing written). */
 SBR_API sbr_result SBR_SaveSceneToMemory(const sbr_svo* Scene, void* Buffer, size_t Capacity, size_t* OutSize);
+/* The same with save options (may be NULL; NoSync is ignored). */
+SBR_API sbr_result SBR_SaveSceneToMemoryWithOptions(const sbr_svo* Scene, const sbr_save_options* Options,
+                                                    void* Buffer, size_t Capacity, size_t* OutSize);
 SBR_API sbr_result SBR_LoadSceneFromMemory(const void* Data, size_t Size, const sbr_load_options* Options,
                                            sbr_svo** OutScene);
 
@@ -968,10 +976,17 @@ typedef struct sbr_scene_file_info
     uint32_t Blocks;
     uint64_t Nodes, FarPtrs, AttrRecords;
     uint64_t FileBytes;
+    uint32_t ChannelCount; /* channels, built-ins included (version 1: colour and normal as the flags say) */
 } sbr_scene_file_info;
 /* Read and check only the header of a scene file (magic, version, header checksum, sizes against
  * the file size); the sections are not read. */
 SBR_API sbr_result SBR_ReadSceneFileInfo(const char* Path, sbr_scene_file_info* OutInfo);
+/* The channel table of a scene file, checked, without reading the blocks (version 2: its channel
+ * table section; version 1: the built-ins its flags name). *OutCount is the file's channel count;
+ * the first min(Capacity, count) entries go to Out (Out may be NULL with Capacity 0), with Bytes
+ * and UniformBlocks 0 (they need the blocks). */
+SBR_API sbr_result SBR_ReadSceneFileChannels(const char* Path, sbr_channel_info* Out, uint32_t Capacity,
+                                             uint32_t* OutCount);
 
 typedef struct sbr_vox_options
 {

@@ -265,15 +265,21 @@ sbr_svo* NewScene(const SceneParams& P)
     if (P.ChannelCount)
     {
         SceneOwner Own(S);
-        void* C = S->Mem.Allocate(sizeof(SceneChannels), alignof(SceneChannels));
-        S->Channels = new (C) SceneChannels{};
-        S->Channels->Table = BuiltinChannels(P.HasColour, P.HasNormal);
-        S->Channels->Builtins = S->Channels->Table.Count;
-        if (AddChannels("NewScene", S->Channels->Table, P.Channels, P.ChannelCount) != SBR_OK) throw std::bad_alloc();
-        for (uint32_t I = 0; I < S->Channels->Table.Count; ++I) S->Channels->Root[I] = S->Channels->Table.Entries[I].Default;
+        ChannelTable T = BuiltinChannels(P.HasColour, P.HasNormal);
+        if (AddChannels("NewScene", T, P.Channels, P.ChannelCount) != SBR_OK) throw std::bad_alloc();
+        AttachChannels(*S, T);
         Own.Release();
     }
     return S;
+}
+
+void AttachChannels(sbr_svo& S, const ChannelTable& T)
+{
+    void* C = S.Mem.Allocate(sizeof(SceneChannels), alignof(SceneChannels));
+    S.Channels = new (C) SceneChannels{};
+    S.Channels->Table = T;
+    S.Channels->Builtins = uint32_t(S.HasColour) + uint32_t(S.HasNormal);
+    for (uint32_t I = 0; I < T.Count; ++I) S.Channels->Root[I] = T.Entries[I].Default;
 }
 
 void SummariseAttributes(double Weight, const double C[3], const double N[3], bool HasColour, bool HasNormal,

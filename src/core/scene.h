@@ -219,7 +219,7 @@ inline uint64_t PackRecord(uint32_t Blk, uint32_t Index) { return ((uint64_t(Blk
 // Records a block holds (the record index space every stream shares).
 uint32_t BlockRecordCount(const sbr_svo& S, const Block& B);
 // SBR_ERROR_UNSUPPORTED naming Function when S has user channels, which Function cannot handle yet
-// (edits, file saving and GPU render data come with later steps of the channel design).
+// (edits and GPU render data come with later steps of the channel design).
 // What names the refused calls ("edits", "files", ...).
 sbr_result UserChannelsUnsupported(const char* Function, const char* What);
 inline sbr_result RefuseUserChannels(const char* Function, const sbr_svo& S, const char* What)
@@ -259,6 +259,9 @@ struct PublicChannels
 sbr_result CheckSceneParams(const char* Function, const SceneParams& P);
 // A scene with no blocks yet (throws std::bad_alloc).
 sbr_svo* NewScene(const SceneParams& P);
+// Gives S (which has no channel table yet) the checked table T: its built-ins are S's, its user
+// channels follow; every root value starts at the channel's default (throws std::bad_alloc).
+void AttachChannels(sbr_svo& S, const ChannelTable& T);
 
 // Counts a scene under construction (its own object included) against B, which must outlive it
 // or the detach; DetachBudget when the build has succeeded (its later edits are not bounded).

@@ -167,6 +167,13 @@ sbr_result InputFile::Read(void* Dst, size_t Bytes)
     return SBR_OK;
 }
 
+sbr_result InputFile::Seek(uint64_t Offset)
+{
+    if (Offset > Size_ || ::lseek(Fd_, off_t(Offset), SEEK_SET) < 0)
+        return Fail(SBR_ERROR_IO, "%s: cannot seek in %s: %s", Fn_, Path_.c_str(), std::strerror(errno));
+    return SBR_OK;
+}
+
 sbr_result CheckSceneValid(const char* Fn, const sbr_svo* S, const char* What)
 {
     const sbr_result R = SBR_ValidateScene(S);

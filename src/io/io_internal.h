@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace sbr {
@@ -60,6 +61,24 @@ inline void SwapWords(void* Data, size_t Words)
     }
 }
 
+// Byte-swaps the Bytes / Size numbers of Size bytes each (1, 2 or 4) at Data in place on big-endian
+// hosts: channel values are numbers in the host's order in memory and little-endian in files.
+inline void SwapNumbers(void* Data, size_t Bytes, uint32_t Size)
+{
+    if constexpr (kBigEndian)
+    {
+        uint8_t* P = static_cast<uint8_t*>(Data);
+        for (size_t I = 0; I + Size <= Bytes; I += Size)
+            for (uint32_t A = 0, B = Size - 1; A < B; ++A, --B) std::swap(P[I + A], P[I + B]);
+    }
+    else
+    {
+        (void)Data;
+        (void)Bytes;
+        (void)Size;
+    }
+}
+
 // Output written atomically: a temporary file in Path's folder, renamed over Path by Commit.
 // Until Commit succeeds Path is untouched; the destructor removes an uncommitted temporary.
 class AtomicFile
@@ -98,6 +117,8 @@ public:
     uint64_t Size() const { return Size_; }
     // Reads exactly Bytes at the current position (SBR_ERROR_IO, or SBR_ERROR_CORRUPT at the end).
     sbr_result Read(void* Dst, size_t Bytes);
+    // Moves the position to Offset (at most the size).
+    sbr_result Seek(uint64_t Offset);
 
 private:
     const char* Fn_ = "";

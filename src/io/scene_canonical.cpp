@@ -3,7 +3,8 @@
 //
 // The canonical layout, checked without a tree walk: blocks full but the last, the root the last
 // node, far pointers used once each in order, attribute runs back to back with no record left
-// over, and every sibling array stored before its parent (in block order) with exactly one parent.
+// over (in every user stream too: one value per record, or one value where the stream is uniform),
+// and every sibling array stored before its parent (in block order) with exactly one parent.
 // Then the parent chains strictly increase, so the stored nodes form one tree under the root.
 //
 // (1) Per block, on Threads threads, from the block's last node down: the local rules, every
@@ -99,14 +100,24 @@ void Check::CheckBlock(uint32_t Bi, Scratch& W)
     uint32_t Far = uint32_t(B.FarPtrs.size());
     if (S.AttrStride ? B.Records().size() % S.AttrStride != 0 : !B.Records().empty())
         return Note(Bi, "block %u: unused attribute records%c", Bi, ' ');
-    uint64_t Base = S.AttrStride ? B.Records().size() / S.AttrStride : 0; // records before node K, plus its own
+    const bool HasRecords = S.HasRecords();
+    uint64_t Base = HasRecords ? BlockRecordCount(S, B) : 0; // records before node K, plus its own
+    // Every user stream holds one value per record, or one value for all (and then records exist).
+    if (B.Streams.Count() != 1 + S.UserChannels()) return Note(Bi, "block %u: %u record streams", Bi, uint32_t(B.Streams.Count()));
+    for (uint32_t St = 1; St < B.Streams.Count(); ++St)
+    {
+        const RecordStream& R = B.Streams[St];
+        const uint64_t Stride = ValueBytes(S.Channels->Table.Entries[S.Channels->Builtins + St - 1]);
+        if (R.Uniform ? R.Bytes.size() != Stride || Base == 0 : R.Bytes.size() != Base * Stride)
+            return Note(Bi, "block %u: user stream %u does not hold its records", Bi, St);
+    }
     uint64_t Kids = 0; // (not O.Kids: other threads write the neighbouring BlockOut)
     for (uint32_t K = Used; K-- > 0;)
     {
         const uint32_t N = B.Entries[K], Occ = OccupiedMask(N), Leaf = LeafMask(N), NonLeaf = Occ & ~Leaf & 0xFFu;
         if (Leaf & ~Occ) return Note(Bi, "node %u:%u has leaf bits outside its occupied mask", Bi, K);
         if (Occ == 0 && K != RootSlot) return Note(Bi, "stored node %u:%u is empty", Bi, K);
-        if (S.AttrStride)
+        if (HasRecords)
         {
             const uint32_t P = PopCount(Occ);
             if (Base < P || FirstRecord(B, K) != Base - P)
@@ -181,7 +192,7 @@ bool CheckCanonical(const sbr_svo& S, char* Why, size_t WhySize, uint32_t Thread
         const Block& B = *S.Blocks[Bi];
         if (B.NextFreeSlot == 0 || B.NextFreeSlot > kEntriesPerBlock) return Bad("block %u: node count out of range%c", Bi, ' ');
         if (Bi + 1 < Count && B.NextFreeSlot + 8 <= kEntriesPerBlock) return Bad("block %u is not full%c", Bi, ' ');
-        if (S.AttrStride && (B.AttrBase.empty() ? B.GroupBase.size() != (B.NextFreeSlot + 7) / 8 : B.AttrBase.size() != B.NextFreeSlot))
+        if (S.HasRecords() && (B.AttrBase.empty() ? B.GroupBase.size() != (B.NextFreeSlot + 7) / 8 : B.AttrBase.size() != B.NextFreeSlot))
             return Bad("block %u: attribute offsets missing%c", Bi, ' ');
         Off[Bi + 1] = Off[Bi] + B.NextFreeSlot;
     }

@@ -14,10 +14,11 @@ namespace io {
 
 void EncodeHeader(const SceneHeader& H, uint8_t* P)
 {
-    std::memset(P, 0, kHeaderBytes);
+    const uint32_t Bytes = HeaderBytesOf(H.Version), Count = SectionCountOf(H.Version);
+    std::memset(P, 0, Bytes);
     std::memcpy(P, kSceneMagic, 8);
     Put32(P + 8, H.Version);
-    Put32(P + 12, H.HeaderBytes);
+    Put32(P + 12, Bytes);
     Put32(P + 16, H.EntriesPerBlock);
     Put32(P + 20, H.MaxDepth);
     Put32(P + 24, uint32_t(H.ScaleExponent));
@@ -34,14 +35,15 @@ void EncodeHeader(const SceneHeader& H, uint8_t* P)
     Put64(P + 96, H.FarPtrs);
     Put64(P + 104, H.Records);
     Put64(P + 112, H.FileBytes);
-    Put32(P + 120, H.SectionCount);
-    for (uint32_t I = 0; I < kSectionCount; ++I)
+    Put32(P + 120, Count);
+    if (H.Version != 1) Put32(P + 124, H.ChannelCount);
+    for (uint32_t I = 0; I < Count; ++I)
     {
         Put64(P + 128 + 24 * I, H.Secs[I].Offset);
         Put64(P + 136 + 24 * I, H.Secs[I].Bytes);
         Put64(P + 144 + 24 * I, H.Secs[I].Hash);
     }
-    Put64(P + 248, XXH3_64bits(P, 248));
+    Put64(P + Bytes - 8, XXH3_64bits(P, Bytes - 8));
 }
 
 namespace {
@@ -67,8 +69,12 @@ void Decode(const uint8_t* P, SceneHeader& H)
     H.Records = Get64(P + 104);
     H.FileBytes = Get64(P + 112);
     H.SectionCount = Get32(P + 120);
+    H.ChannelCount = H.Version == 1 ? 0 : Get32(P + 124);
+    const uint32_t Count = SectionCountOf(H.Version);
     for (uint32_t I = 0; I < kSectionCount; ++I)
     {
+        H.Secs[I] = SceneHeader::Sec{0, 0, 0};
+        if (I >= Count) continue;
         H.Secs[I].Offset = Get64(P + 128 + 24 * I);
         H.Secs[I].Bytes = Get64(P + 136 + 24 * I);
         H.Secs[I].Hash = Get64(P + 144 + 24 * I);
@@ -90,9 +96,10 @@ sbr_result CheckSceneHeader(const char* Fn, const char* Name, const uint8_t* P, 
         return Fail(SBR_ERROR_UNSUPPORTED,
                     "%s: %s: format version %u is newer than this library reads (%u): use a newer Sabre", Fn, Name,
                     Version, kSceneVersion);
-    if (Get32(P + 12) != kHeaderBytes) return Corrupt("wrong header size");
-    if (Avail < kHeaderBytes) return Corrupt("truncated header");
-    if (Get64(P + 248) != XXH3_64bits(P, 248)) return Corrupt("header checksum mismatch");
+    const uint32_t HeadBytes = HeaderBytesOf(Version);
+    if (Get32(P + 12) != HeadBytes) return Corrupt("wrong header size");
+    if (Avail < HeadBytes) return Corrupt("truncated header");
+    if (Get64(P + HeadBytes - 8) != XXH3_64bits(P, HeadBytes - 8)) return Corrupt("header checksum mismatch");
     Decode(P, H);
     if (H.EntriesPerBlock != kEntriesPerBlock)
         return Fail(SBR_ERROR_UNSUPPORTED,
@@ -101,13 +108,25 @@ sbr_result CheckSceneHeader(const char* Fn, const char* Name, const uint8_t* P, 
     if (H.MaxDepth < 1 || H.MaxDepth > SBR_MAX_DEPTH) return Corrupt("depth out of range");
     if (H.ScaleExponent < SBR_MIN_SCALE_EXPONENT || H.ScaleExponent > SBR_MAX_SCALE_EXPONENT)
         return Corrupt("scale exponent out of range");
-    if (H.Flags & ~(kFlagColour | kFlagNormal)) return Corrupt("unknown flags");
+    const uint32_t Known = Version == 1 ? (kFlagColour | kFlagNormal) : (kFlagColour | kFlagNormal | kFlagUser);
+    if (Version != 1 && (H.Flags & kFlagPalette))
+        return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s: the file has a palette (flag bit 3), which this library does not read",
+                    Fn, Name);
+    if (H.Flags & ~Known) return Corrupt("unknown flags");
     for (double O : H.Origin)
         if (!std::isfinite(O)) return Corrupt("origin is not finite");
     if (!(H.VoxelSize > 0) || !std::isfinite(H.VoxelSize)) return Corrupt("voxel size is not finite and positive");
-    uint32_t Stride = 4 * (uint32_t((H.Flags & kFlagColour) != 0) + uint32_t((H.Flags & kFlagNormal) != 0));
-    if (H.AttrStride != Stride) return Corrupt("attribute record size does not match the attributes");
-    if (H.SectionCount != kSectionCount) return Corrupt("wrong section count");
+    const uint32_t Builtins = uint32_t((H.Flags & kFlagColour) != 0) + uint32_t((H.Flags & kFlagNormal) != 0);
+    if (H.AttrStride != 4 * Builtins) return Corrupt("attribute record size does not match the attributes");
+    if (H.SectionCount != SectionCountOf(Version)) return Corrupt("wrong section count");
+    if (Version != 1)
+    {
+        if (H.ChannelCount > kMaxChannels) return Corrupt("channel table: the count is above the limit of 32");
+        if ((H.ChannelCount > Builtins) != ((H.Flags & kFlagUser) != 0) || H.ChannelCount < Builtins)
+            return Corrupt("channel table: the count does not match the flags");
+        for (uint32_t At = 128 + 24 * kSectionCount; At < HeadBytes - 8; ++At)
+            if (P[At]) return Corrupt("reserved header bytes are not zero");
+    }
     if (H.BlockCount == 0) return Corrupt("no blocks");
     if (H.RootBlock >= H.BlockCount) return Corrupt("root block out of range");
     // Every count is bounded by the file size before any arithmetic can overflow.
@@ -115,14 +134,23 @@ sbr_result CheckSceneHeader(const char* Fn, const char* Name, const uint8_t* P, 
     if (H.Nodes < H.BlockCount || H.Nodes > uint64_t(H.BlockCount) * kEntriesPerBlock)
         return Corrupt("node count does not fit the blocks");
     if (H.FarPtrs > H.Nodes) return Corrupt("more far pointers than nodes");
-    if (H.Records > 8 * H.Nodes || (H.AttrStride == 0 && H.Records != 0)) return Corrupt("wrong attribute record count");
-    SceneHeader L = H;
-    L.Layout();
-    for (uint32_t I = 0; I < kSectionCount; ++I)
-        if (L.Secs[I].Offset != H.Secs[I].Offset || L.Secs[I].Bytes != H.Secs[I].Bytes)
-            return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s section has the wrong offset or size", Fn, Name,
-                        kSectionNames[I]);
-    if (L.FileBytes != H.FileBytes) return Corrupt("recorded file size does not match the sections");
+    const bool HasRecords = H.AttrStride != 0 || (H.Flags & kFlagUser) != 0;
+    if (H.Records > 8 * H.Nodes || (!HasRecords && H.Records != 0)) return Corrupt("wrong attribute record count");
+    // The sections follow the header in order; the counts fix every size but, in version 2, those
+    // of sections 4, 6 and 7 (bounded here, checked exactly against the tables by the reader).
+    uint64_t Off = HeadBytes;
+    for (uint32_t I = 0; I < H.SectionCount; ++I)
+    {
+        const bool Free = Version != 1 && (I == kSecRecords || I == kSecUniform || I == kSecUser);
+        const uint64_t Bytes = Free ? H.Secs[I].Bytes : H.FixedBytes(I);
+        const bool Bad = H.Secs[I].Offset != Off || H.Secs[I].Bytes != Bytes || Bytes > FileSize ||
+                         (I == kSecRecords && Bytes > H.Records * H.AttrStride) ||
+                         (I == kSecUniform && Bytes % kUniformValueBytes != 0);
+        if (Bad)
+            return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s section has the wrong offset or size", Fn, Name, kSectionNames[I]);
+        Off += Bytes;
+    }
+    if (Off != H.FileBytes) return Corrupt("recorded file size does not match the sections");
     if (H.FileBytes != FileSize)
     {
         char Why[128];

@@ -1,6 +1,8 @@
 // Saving scenes (docs/FORMAT.md): the tree in the canonical block layout of a fresh build, written
-// in one sequential pass with a checksum per section. A scene already in that layout is written
-// block by block; an edited one is re-packed on the way out (Plan), leaving out what edits orphaned.
+// in one sequential pass with a checksum per section, as version 2 (or version 1 on request). A
+// scene already in that layout is written block by block; an edited one is re-packed on the way
+// out (Plan), leaving out what edits orphaned. Either way a user stream whose records in a file
+// block all hold one value is written as that value.
 #include "core/error.h"
 #include "io/scene_format.h"
 
@@ -48,7 +50,8 @@ struct MemorySink final : Sink
     }
 };
 
-// Stages 32-bit little-endian words of one section, hashing them on the way to the sink.
+// Stages 32-bit little-endian words of one section, hashing them on the way to the sink; byte
+// fields (the channel table, user records) go through PutBytes and PutNumbers.
 class SectionWriter
 {
 public:
@@ -72,6 +75,29 @@ public:
         }
         return SBR_OK;
     }
+    // Bytes as they are (after the staged words).
+    sbr_result PutBytes(const void* Data, size_t Bytes)
+    {
+        if (sbr_result R = Flush()) return R;
+        if (!Bytes) return SBR_OK;
+        XXH3_64bits_update(&State_, Data, Bytes);
+        return S_.Write(Data, Bytes);
+    }
+    // Numbers of Size bytes each (channel values), little-endian.
+    sbr_result PutNumbers(const uint8_t* Data, size_t Bytes, uint32_t Size)
+    {
+        if constexpr (!kBigEndian) return PutBytes(Data, Bytes);
+        uint8_t Tmp[4096];
+        for (size_t Done = 0; Done < Bytes;)
+        {
+            const size_t K = std::min(Bytes - Done, sizeof Tmp);
+            std::memcpy(Tmp, Data + Done, K);
+            SwapNumbers(Tmp, K, Size);
+            if (sbr_result R = PutBytes(Tmp, K)) return R;
+            Done += K;
+        }
+        return SBR_OK;
+    }
     sbr_result Finish(uint64_t& Hash)
     {
         if (sbr_result R = Flush()) return R;
@@ -82,6 +108,7 @@ public:
 private:
     sbr_result Flush()
     {
+        if (!N_) return SBR_OK;
         SwapWords(Buf_, N_);
         XXH3_64bits_update(&State_, Buf_, N_ * 4);
         sbr_result R = S_.Write(Buf_, N_ * 4);
@@ -114,6 +141,7 @@ struct Plan
     const sbr_svo& S;
     std::vector<Node> Order;
     std::vector<BlockCounts> Blocks;
+    std::vector<size_t> Start; // per new block: its first node in Order
     uint32_t Fill = kEntriesPerBlock;
 
     explicit Plan(const sbr_svo& Scene) : S(Scene) {}
@@ -131,6 +159,7 @@ struct Plan
         if (Fill + Count > kEntriesPerBlock)
         {
             Blocks.emplace_back();
+            Start.push_back(Order.size());
             Fill = 0;
         }
         uint32_t Blk = uint32_t(Blocks.size() - 1);
@@ -149,18 +178,98 @@ struct Plan
     }
 };
 
-sbr_result WriteScene(const sbr_svo& S, const Plan& P, const SceneHeader& H0, Sink& Out)
+// What one save writes: the scene, its plan (null: the scene is canonical and its blocks are the
+// file's), the header, and per file block its record count, its uniform user streams' mask and
+// their values (in block, then stream order).
+struct Job
 {
-    SceneHeader H = H0;
-    uint8_t Head[kHeaderBytes];
+    const sbr_svo& S;
+    const Plan* P = nullptr;
+    SceneHeader H;
+    uint32_t Users = 0, Builtins = 0;
+    uint32_t Stride[kMaxChannels] = {}; // value bytes per user stream
+    uint32_t Size[kMaxChannels] = {};   // bytes per number per user stream
+    std::vector<uint32_t> Records, Mask;
+    std::vector<ChannelValue> Uniform;
+
+    explicit Job(const sbr_svo& Scene) : S(Scene) {}
+    uint32_t Blocks() const { return uint32_t(P ? P->Blocks.size() : S.Blocks.size()); }
+
+    // Fn(Word) for the node words of file block B, in order (their occupancy is what counts).
+    template <typename F> void ForEachNode(uint32_t B, F&& Fn) const
+    {
+        if (!P)
+        {
+            const Block& Blk = *S.Blocks[B];
+            for (uint32_t K = 0; K < Blk.NextFreeSlot; ++K) Fn(Blk.Entries[K]);
+            return;
+        }
+        for (size_t G = P->Start[B], E = G + P->Blocks[B].Nodes; G < E; ++G) Fn(S.Node(P->Order[G].Old));
+    }
+    // Fn(SourceBlock, FirstRecord, Count) for the records of file block B, in order, in maximal
+    // runs of consecutive records of one source block.
+    template <typename F> void ForEachRun(uint32_t B, F&& Fn) const
+    {
+        if (!P)
+        {
+            if (Records[B]) Fn(B, 0u, Records[B]);
+            return;
+        }
+        uint32_t RunBlk = 0, RunFirst = 0, RunCount = 0;
+        for (size_t G = P->Start[B], E = G + P->Blocks[B].Nodes; G < E; ++G)
+        {
+            const NodeRef R = P->Order[G].Old;
+            const Block& Src = *S.Blocks[R.Blk];
+            const uint32_t Cnt = PopCount(OccupiedMask(Src.Entries[R.Slot]));
+            if (!Cnt) continue;
+            const uint32_t First = FirstRecord(Src, R.Slot);
+            if (RunCount && R.Blk == RunBlk && First == RunFirst + RunCount)
+            {
+                RunCount += Cnt;
+                continue;
+            }
+            if (RunCount) Fn(RunBlk, RunFirst, RunCount);
+            RunBlk = R.Blk, RunFirst = First, RunCount = Cnt;
+        }
+        if (RunCount) Fn(RunBlk, RunFirst, RunCount);
+    }
+    // Whether user stream K (0-based) holds one value in every record of file block B; Out is it.
+    bool UniformStream(uint32_t B, uint32_t K, ChannelValue& Out) const
+    {
+        if (!Records[B]) return false;
+        const uint32_t VB = Stride[K];
+        const uint8_t* First = nullptr;
+        bool Same = true;
+        ForEachRun(B, [&](uint32_t Blk, uint32_t F, uint32_t C) {
+            const RecordStream& St = S.Blocks[Blk]->Streams[K + 1];
+            const uint32_t Step = St.Uniform ? 0 : VB, N = St.Uniform ? 1 : C;
+            const uint8_t* V = St.Uniform ? St.Bytes.data() : St.Bytes.data() + size_t(F) * VB;
+            if (!First) First = V;
+            for (uint32_t I = 0; I < N && Same; ++I) Same = std::memcmp(First, V + size_t(I) * Step, VB) == 0;
+        });
+        std::memset(Out.Bytes, 0, sizeof Out.Bytes);
+        if (Same) std::memcpy(Out.Bytes, First, VB);
+        return Same;
+    }
+};
+
+sbr_result Write(const Job& J, Sink& Out)
+{
+    const sbr_svo& S = J.S;
+    const Plan* P = J.P;
+    SceneHeader H = J.H;
+    const bool V1 = H.Version == 1;
+    uint8_t Head[kMaxHeaderBytes];
     EncodeHeader(H, Head); // placeholder; rewritten with the section checksums at the end
-    if (sbr_result R = Out.Write(Head, kHeaderBytes)) return R;
+    if (sbr_result R = Out.Write(Head, H.HeaderBytes)) return R;
     // Block table.
     {
         SectionWriter W(Out);
-        for (const Plan::BlockCounts& C : P.Blocks)
+        for (uint32_t B = 0; B < J.Blocks(); ++B)
         {
-            for (uint32_t V : {C.Nodes, C.Far, S.AttrStride ? C.Records : 0u, 0u})
+            const uint32_t Nodes = P ? P->Blocks[B].Nodes : S.Blocks[B]->NextFreeSlot;
+            const uint32_t Far = P ? P->Blocks[B].Far : uint32_t(S.Blocks[B]->FarPtrs.size());
+            for (uint32_t V : {Nodes, Far, J.Records[B], V1 ? 0u : J.Mask[B]})
                 if (sbr_result R = W.Put(V)) return R;
         }
         if (sbr_result R = W.Finish(H.Secs[kSecBlocks].Hash)) return R;
@@ -169,13 +278,22 @@ sbr_result WriteScene(const sbr_svo& S, const Plan& P, const SceneHeader& H0, Si
     for (int Pass = 0; Pass < 2; ++Pass)
     {
         SectionWriter W(Out);
+        if (!P)
+        {
+            for (const Block* B : S.Blocks)
+            {
+                sbr_result R = Pass == 0 ? W.PutWords(B->Entries, B->NextFreeSlot)
+                                         : W.PutWords(reinterpret_cast<const uint32_t*>(B->FarPtrs.data()), 2 * B->FarPtrs.size());
+                if (R) return R;
+            }
+        }
         size_t G = 0;
-        for (uint32_t B = 0; B < P.Blocks.size(); ++B)
+        for (uint32_t B = 0; P && B < P->Blocks.size(); ++B)
         {
             uint32_t Far = 0;
-            for (uint32_t K = 0; K < P.Blocks[B].Nodes; ++K, ++G)
+            for (uint32_t K = 0; K < P->Blocks[B].Nodes; ++K, ++G)
             {
-                const Plan::Node& N = P.Order[G];
+                const Plan::Node& N = P->Order[G];
                 uint32_t Word = S.Node(N.Old);
                 uint32_t Out32;
                 if (N.ChildBlk == kNoChild) Out32 = MakeNode(LeafMask(Word), OccupiedMask(Word), 0, false);
@@ -195,91 +313,111 @@ sbr_result WriteScene(const sbr_svo& S, const Plan& P, const SceneHeader& H0, Si
         }
         if (sbr_result R = W.Finish(H.Secs[Pass == 0 ? kSecNodes : kSecFar].Hash)) return R;
     }
-    // Attribute offsets and records.
-    if (S.AttrStride)
+    // Version 1's per-node record offsets: the prefix sums of the occupied counts.
     {
         SectionWriter W(Out);
-        size_t G = 0;
-        for (const Plan::BlockCounts& C : P.Blocks)
+        for (uint32_t B = 0; V1 && S.AttrStride && B < J.Blocks(); ++B)
         {
             uint32_t Base = 0;
-            for (uint32_t K = 0; K < C.Nodes; ++K, ++G)
-            {
-                if (sbr_result R = W.Put(Base)) return R;
-                Base += PopCount(OccupiedMask(S.Node(P.Order[G].Old)));
-            }
-        }
-        if (sbr_result R = W.Finish(H.Secs[kSecAttrBase].Hash)) return R;
-        SectionWriter RW(Out);
-        const uint32_t Words = S.AttrStride / 4;
-        for (const Plan::Node& N : P.Order)
-        {
-            const Block* B = S.Blocks[N.Old.Blk];
-            uint32_t Cnt = PopCount(OccupiedMask(B->Entries[N.Old.Slot]));
-            if (!Cnt) continue;
-            const uint8_t* Rec = B->Records().data() + size_t(FirstRecord(*B, N.Old.Slot)) * S.AttrStride;
-            uint32_t Tmp[8 * 2];
-            std::memcpy(Tmp, Rec, size_t(Cnt) * S.AttrStride);
-            if (sbr_result R = RW.PutWords(Tmp, size_t(Cnt) * Words)) return R;
-        }
-        if (sbr_result R = RW.Finish(H.Secs[kSecRecords].Hash)) return R;
-    }
-    else
-    {
-        H.Secs[kSecAttrBase].Hash = XXH3_64bits(nullptr, 0);
-        H.Secs[kSecRecords].Hash = XXH3_64bits(nullptr, 0);
-    }
-    EncodeHeader(H, Head);
-    return Out.WriteAt(0, Head, kHeaderBytes);
-}
-
-
-// A scene already in the canonical layout (a fresh build, a loaded file) is written block by block.
-sbr_result WriteDirect(const sbr_svo& S, const SceneHeader& H0, Sink& Out)
-{
-    SceneHeader H = H0;
-    uint8_t Head[kHeaderBytes];
-    EncodeHeader(H, Head);
-    if (sbr_result R = Out.Write(Head, kHeaderBytes)) return R;
-    {
-        SectionWriter W(Out);
-        for (const Block* B : S.Blocks)
-            for (uint32_t V : {B->NextFreeSlot, uint32_t(B->FarPtrs.size()),
-                               S.AttrStride ? uint32_t(B->Records().size() / S.AttrStride) : 0u, 0u})
-                if (sbr_result R = W.Put(V)) return R;
-        if (sbr_result R = W.Finish(H.Secs[kSecBlocks].Hash)) return R;
-    }
-    for (int Sec : {kSecNodes, kSecFar, kSecAttrBase, kSecRecords})
-    {
-        SectionWriter W(Out);
-        for (const Block* B : S.Blocks)
-        {
             sbr_result R = SBR_OK;
-            if (Sec == kSecNodes) R = W.PutWords(B->Entries, B->NextFreeSlot);
-            else if (Sec == kSecFar) R = W.PutWords(reinterpret_cast<const uint32_t*>(B->FarPtrs.data()), 2 * B->FarPtrs.size());
-            else if (Sec == kSecAttrBase) // the per-node offsets: the prefix sums (canonical), from either form
-            {
-                if (!S.AttrStride) continue;
-                for (uint32_t K = 0; K < B->NextFreeSlot && !R; ++K) R = W.Put(FirstRecord(*B, K));
-            }
-            else R = W.PutWords(reinterpret_cast<const uint32_t*>(B->Records().data()), B->Records().size() / 4);
+            J.ForEachNode(B, [&](uint32_t Word) {
+                if (!R) R = W.Put(Base);
+                Base += PopCount(OccupiedMask(Word));
+            });
             if (R) return R;
         }
-        if (sbr_result R = W.Finish(H.Secs[Sec].Hash)) return R;
+        if (sbr_result R = W.Finish(H.Secs[kSecAttrBase].Hash)) return R;
+    }
+    // Stream 0: the built-in records, words.
+    {
+        SectionWriter W(Out);
+        for (uint32_t B = 0; S.AttrStride && B < J.Blocks(); ++B)
+        {
+            sbr_result R = SBR_OK;
+            J.ForEachRun(B, [&](uint32_t Blk, uint32_t F, uint32_t C) {
+                const uint8_t* Rec = S.Blocks[Blk]->Records().data() + size_t(F) * S.AttrStride;
+                if (!R) R = W.PutWords(reinterpret_cast<const uint32_t*>(Rec), size_t(C) * S.AttrStride / 4);
+            });
+            if (R) return R;
+        }
+        if (sbr_result R = W.Finish(H.Secs[kSecRecords].Hash)) return R;
+    }
+    if (!V1)
+    {
+        {
+            SectionWriter W(Out);
+            std::vector<uint8_t> Table;
+            EncodeChannelTable(S, Table);
+            if (sbr_result R = W.PutBytes(Table.data(), Table.size())) return R;
+            if (sbr_result R = W.Finish(H.Secs[kSecChannels].Hash)) return R;
+        }
+        {
+            SectionWriter W(Out);
+            size_t V = 0;
+            for (uint32_t B = 0; B < J.Blocks(); ++B)
+                for (uint32_t K = 0; K < J.Users; ++K)
+                    if (J.Mask[B] >> K & 1u)
+                    {
+                        uint8_t Tmp[kUniformValueBytes] = {};
+                        std::memcpy(Tmp, J.Uniform[V++].Bytes, J.Stride[K]);
+                        SwapNumbers(Tmp, J.Stride[K], J.Size[K]);
+                        if (sbr_result R = W.PutBytes(Tmp, sizeof Tmp)) return R;
+                    }
+            if (sbr_result R = W.Finish(H.Secs[kSecUniform].Hash)) return R;
+        }
+        {
+            SectionWriter W(Out);
+            for (uint32_t K = 0; K < J.Users; ++K)
+                for (uint32_t B = 0; B < J.Blocks(); ++B)
+                {
+                    if (J.Mask[B] >> K & 1u) continue;
+                    const uint32_t VB = J.Stride[K];
+                    sbr_result R = SBR_OK;
+                    J.ForEachRun(B, [&](uint32_t Blk, uint32_t F, uint32_t C) {
+                        const RecordStream& St = S.Blocks[Blk]->Streams[K + 1];
+                        if (!St.Uniform)
+                        {
+                            if (!R) R = W.PutNumbers(St.Bytes.data() + size_t(F) * VB, size_t(C) * VB, J.Size[K]);
+                            return;
+                        }
+                        for (uint32_t I = 0; I < C && !R; ++I) R = W.PutNumbers(St.Bytes.data(), VB, J.Size[K]);
+                    });
+                    const uint8_t Zero[4] = {};
+                    const size_t Pad = (4 - size_t(J.Records[B]) * VB % 4) % 4;
+                    if (!R) R = W.PutBytes(Zero, Pad);
+                    if (R) return R;
+                }
+            if (sbr_result R = W.Finish(H.Secs[kSecUser].Hash)) return R;
+        }
+        H.Secs[kSecPalette].Hash = XXH3_64bits(nullptr, 0);
     }
     EncodeHeader(H, Head);
-    return Out.WriteAt(0, Head, kHeaderBytes);
+    return Out.WriteAt(0, Head, H.HeaderBytes);
 }
 
-// Validates the scene, plans its canonical layout and fills the header's counts and sizes.
-sbr_result Prepare(const char* Fn, const sbr_svo* Scene, std::unique_ptr<Plan>& P, SceneHeader& H)
+// Validates the scene and the options, plans its canonical layout and fills the job: the header's
+// counts and sizes, each file block's records and uniform user streams.
+sbr_result Prepare(const char* Fn, const sbr_svo* Scene, const sbr_save_options* Options, std::unique_ptr<Plan>& P,
+                   std::unique_ptr<Job>& J)
 {
     if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", Fn);
-    if (sbr_result R = RefuseUserChannels(Fn, *Scene, "files")) return R;
+    const uint32_t Version = Options && Options->Version ? Options->Version : kSceneVersion;
+    if (Version > kSceneVersion)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: sbr_save_options.Version %u: this library writes versions 1 and 2",
+                    Fn, Version);
+    if (Version == 1 && Scene->UserChannels())
+        return Fail(SBR_ERROR_UNSUPPORTED,
+                    "%s: sbr_save_options.Version 1: version 1 files hold no user channels (the scene has %u); save "
+                    "version 2",
+                    Fn, Scene->UserChannels());
+    J.reset(new Job(*Scene));
+    SceneHeader& H = J->H;
     H = SceneHeader{};
+    H.Version = Version;
     H.MaxDepth = Scene->MaxDepth;
     H.ScaleExponent = Scene->ScaleExponent;
-    H.Flags = (Scene->HasColour ? kFlagColour : 0) | (Scene->HasNormal ? kFlagNormal : 0);
+    H.Flags = (Scene->HasColour ? kFlagColour : 0) | (Scene->HasNormal ? kFlagNormal : 0) |
+              (Scene->UserChannels() ? kFlagUser : 0);
     H.Origin[0] = Scene->Origin.X;
     H.Origin[1] = Scene->Origin.Y;
     H.Origin[2] = Scene->Origin.Z;
@@ -287,11 +425,12 @@ sbr_result Prepare(const char* Fn, const sbr_svo* Scene, std::unique_ptr<Plan>& 
     H.AttrStride = Scene->AttrStride;
     H.RootAttr[0] = Scene->RootAttr[0];
     H.RootAttr[1] = Scene->RootAttr[1];
+    H.ChannelCount = Version == 1 ? 0 : ChannelsOf(*Scene).Count;
     char Why[256];
+    P.reset();
     if (CheckCanonical(*Scene, Why, sizeof Why, 0))
     {
         // Already compact: nothing orphaned, nothing to re-pack.
-        P.reset();
         H.BlockCount = uint32_t(Scene->Blocks.size());
         H.RootBlock = Scene->Root.Blk;
         H.RootSlot = Scene->Root.Slot;
@@ -299,28 +438,74 @@ sbr_result Prepare(const char* Fn, const sbr_svo* Scene, std::unique_ptr<Plan>& 
         {
             H.Nodes += B->NextFreeSlot;
             H.FarPtrs += B->FarPtrs.size();
-            H.Records += Scene->AttrStride ? B->Records().size() / Scene->AttrStride : 0;
+            J->Records.push_back(Scene->HasRecords() ? BlockRecordCount(*Scene, *B) : 0u);
         }
-        H.Layout();
-        return SBR_OK;
     }
-    if (sbr_result R = CheckSceneValid(Fn, Scene, "the scene is invalid, nothing written")) return R;
-    P.reset(new Plan(*Scene));
-    size_t Slots = 0;
-    for (const Block* B : Scene->Blocks) Slots += B->NextFreeSlot;
-    P->Order.reserve(Slots); // the live nodes are at most the used slots
-    P->Emit(Scene->Root, 1);
-    H.BlockCount = uint32_t(P->Blocks.size());
-    H.RootBlock = H.BlockCount - 1; // the root is the last sibling array
-    H.RootSlot = P->Blocks.back().Nodes - 1;
-    H.Nodes = P->Order.size();
-    for (const Plan::BlockCounts& C : P->Blocks)
+    else
     {
-        H.FarPtrs += C.Far;
-        H.Records += Scene->AttrStride ? C.Records : 0;
+        if (sbr_result R = CheckSceneValid(Fn, Scene, "the scene is invalid, nothing written")) return R;
+        P.reset(new Plan(*Scene));
+        size_t Slots = 0;
+        for (const Block* B : Scene->Blocks) Slots += B->NextFreeSlot;
+        P->Order.reserve(Slots); // the live nodes are at most the used slots
+        P->Emit(Scene->Root, 1);
+        H.BlockCount = uint32_t(P->Blocks.size());
+        H.RootBlock = H.BlockCount - 1; // the root is the last sibling array
+        H.RootSlot = P->Blocks.back().Nodes - 1;
+        H.Nodes = P->Order.size();
+        for (const Plan::BlockCounts& C : P->Blocks)
+        {
+            H.FarPtrs += C.Far;
+            J->Records.push_back(Scene->HasRecords() ? C.Records : 0u);
+        }
+        J->P = P.get();
     }
-    H.Layout();
+    for (uint32_t R : J->Records) H.Records += R;
+    // The user streams: uniform in a file block where every record holds one value.
+    J->Users = Scene->UserChannels();
+    J->Builtins = Scene->Channels ? Scene->Channels->Builtins : 0;
+    for (uint32_t K = 0; K < J->Users; ++K)
+    {
+        const Channel& C = Scene->Channels->Table.Entries[J->Builtins + K];
+        J->Stride[K] = ValueBytes(C);
+        J->Size[K] = TypeBytes(C.Type);
+    }
+    uint64_t UserBytes = 0;
+    J->Mask.assign(J->Blocks(), 0);
+    for (uint32_t B = 0; B < J->Blocks(); ++B)
+        for (uint32_t K = 0; K < J->Users; ++K)
+        {
+            ChannelValue V;
+            if (J->UniformStream(B, K, V))
+            {
+                J->Mask[B] |= 1u << K;
+                J->Uniform.push_back(V);
+            }
+            else UserBytes += (uint64_t(J->Records[B]) * J->Stride[K] + 3) / 4 * 4;
+        }
+    H.Layout(H.Records * H.AttrStride, uint64_t(J->Uniform.size()) * kUniformValueBytes, UserBytes);
     return SBR_OK;
+}
+
+// SBR_SaveSceneToMemory(WithOptions) as Fn.
+sbr_result SaveToMemory(const char* Fn, const sbr_svo* Scene, const sbr_save_options* Options, void* Buffer,
+                        size_t Capacity, size_t* OutSize)
+{
+    return Guard(Fn, [&]() -> sbr_result {
+        if (!OutSize) return Fail(SBR_ERROR_NULL_POINTER, "%s: OutSize is NULL", Fn);
+        std::unique_ptr<Plan> P;
+        std::unique_ptr<Job> J;
+        if (sbr_result R = Prepare(Fn, Scene, Options, P, J)) return R;
+        const uint64_t Bytes = J->H.FileBytes;
+        if (Bytes > SIZE_MAX) return Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: the image is too large", Fn);
+        *OutSize = size_t(Bytes);
+        if (!Buffer) return SBR_OK;
+        if (Capacity < Bytes)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Capacity %zu is below the %zu bytes needed", Fn, Capacity,
+                        size_t(Bytes));
+        MemorySink Out(Buffer, Capacity);
+        return Write(*J, Out);
+    });
 }
 
 } // namespace
@@ -335,32 +520,24 @@ SBR_API sbr_result SBR_SaveScene(const sbr_svo* Scene, const char* Path, const s
     return sbr::Guard(Fn, [&]() -> sbr_result {
         if (!Path) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Path is NULL", Fn);
         std::unique_ptr<sbr::io::Plan> P;
-        sbr::io::SceneHeader H;
-        if (sbr_result R = sbr::io::Prepare(Fn, Scene, P, H)) return R;
+        std::unique_ptr<sbr::io::Job> J;
+        if (sbr_result R = sbr::io::Prepare(Fn, Scene, Options, P, J)) return R;
         sbr::io::FileSink Out;
         if (sbr_result R = Out.F.Open(Fn, Path)) return R;
-        if (sbr_result R = P ? sbr::io::WriteScene(*Scene, *P, H, Out) : sbr::io::WriteDirect(*Scene, H, Out)) return R;
+        if (sbr_result R = sbr::io::Write(*J, Out)) return R;
         return Out.F.Commit(!(Options && Options->NoSync));
     });
 }
 
+SBR_API sbr_result SBR_SaveSceneToMemoryWithOptions(const sbr_svo* Scene, const sbr_save_options* Options,
+                                                    void* Buffer, size_t Capacity, size_t* OutSize)
+{
+    return sbr::io::SaveToMemory("SBR_SaveSceneToMemoryWithOptions", Scene, Options, Buffer, Capacity, OutSize);
+}
+
 SBR_API sbr_result SBR_SaveSceneToMemory(const sbr_svo* Scene, void* Buffer, size_t Capacity, size_t* OutSize)
 {
-    const char* Fn = "SBR_SaveSceneToMemory";
-    return sbr::Guard(Fn, [&]() -> sbr_result {
-        if (!OutSize) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutSize is NULL", Fn);
-        std::unique_ptr<sbr::io::Plan> P;
-        sbr::io::SceneHeader H;
-        if (sbr_result R = sbr::io::Prepare(Fn, Scene, P, H)) return R;
-        if (H.FileBytes > SIZE_MAX) return sbr::Fail(SBR_ERROR_OUT_OF_MEMORY, "%s: the image is too large", Fn);
-        *OutSize = size_t(H.FileBytes);
-        if (!Buffer) return SBR_OK;
-        if (Capacity < H.FileBytes)
-            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Capacity %zu is below the %zu bytes needed", Fn, Capacity,
-                             size_t(H.FileBytes));
-        sbr::io::MemorySink Out(Buffer, Capacity);
-        return P ? sbr::io::WriteScene(*Scene, *P, H, Out) : sbr::io::WriteDirect(*Scene, H, Out);
-    });
+    return sbr::io::SaveToMemory("SBR_SaveSceneToMemory", Scene, nullptr, Buffer, Capacity, OutSize);
 }
 
 } // extern "C"
