@@ -1,5 +1,6 @@
 // Scene comparison the tests share: two scenes equal in their info, in every voxel (occupancy,
-// leaf box, colour and normal, bit for bit) and in their voxel, leaf and node counts.
+// leaf box, colour and normal, bit for bit) and in their voxel, leaf and node counts; and a CPU
+// render framing a scene's occupied bounds, to compare two scenes' pixels.
 #pragma once
 
 #include "sabre/sabre.h"
@@ -8,6 +9,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <vector>
 
 namespace sbr_test {
 
@@ -44,6 +46,25 @@ inline void ExpectSameVoxels(const sbr_svo* A, const sbr_svo* B)
     EXPECT_EQ(SA.Voxels, SB.Voxels);
     EXPECT_EQ(SA.Leaves, SB.Leaves);
     EXPECT_EQ(SA.Nodes, SB.Nodes);
+}
+
+// A 96 x 72 CPU render of S's occupied bounds (through the interior records at LodPixels > 0).
+inline std::vector<uint8_t> RenderFramed(const sbr_svo* S, sbr_shading Shading, double LodPixels)
+{
+    sbr_occupied_bounds B{};
+    EXPECT_EQ(SBR_GetOccupiedBounds(S, &B), SBR_OK);
+    sbr_view_data V{};
+    V.Width = 96, V.Height = 72;
+    EXPECT_EQ(SBR_FrameView(&V, B.Min, B.Max, {-0.6, -0.5, -1.0}, {0, 1, 0}, 0.95), SBR_OK);
+    sbr_render_options O{};
+    O.Shading = Shading;
+    O.LodPixels = LodPixels;
+    O.Threads = 1;
+    std::vector<uint8_t> Pixels(size_t(V.Width) * V.Height * 4);
+    sbr_render_stats Stats{};
+    EXPECT_EQ(SBR_RenderImageCPU(S, &V, &O, Pixels.data(), nullptr, &Stats), SBR_OK) << SBR_GetLastError();
+    EXPECT_GT(Stats.Hits, 0u);
+    return Pixels;
 }
 
 } // namespace sbr_test

@@ -8,6 +8,7 @@
 // SBR_ERROR_CORRUPT and a message naming the section and field.
 #include "core/channels.h"
 #include "core/scene.h"
+#include "scene_compare.h"
 #include "test_scenes.h"
 
 #include <gtest/gtest.h>
@@ -333,6 +334,9 @@ TEST(SceneV2, EveryTypeComponentsAndReductionRoundTrips)
         ASSERT_EQ(Load(F, L), SBR_OK) << SBR_GetLastError();
         ExpectVoxelsMatch(C, L.S);
         ExpectSameRecords(*C.S.S, *L.S);
+        for (double Lod : {0.0, 3.0})
+            for (sbr_shading Sh : {SBR_SHADING_ALBEDO, SBR_SHADING_NORMALS, SBR_SHADING_FULL})
+                EXPECT_TRUE(sbr_test::RenderFramed(C.S.S, Sh, Lod) == sbr_test::RenderFramed(L.S, Sh, Lod)) << "shading " << int(Sh) << ", lod " << Lod;
         // The loaded blocks are the file's: saved again they give the same bytes, and loaded again
         // the same blocks.
         EXPECT_TRUE(Image(L.S) == F);

@@ -26,24 +26,6 @@ std::string FixturePath(int K)
     return std::string(SABRE_SOURCE_DIR) + "/tests/data/" + v1fixture::Stem(K) + Suffix + ".svo";
 }
 
-std::vector<uint8_t> Render(const sbr_svo* S, sbr_shading Shading, double LodPixels)
-{
-    sbr_occupied_bounds B{};
-    EXPECT_EQ(SBR_GetOccupiedBounds(S, &B), SBR_OK);
-    sbr_view_data V{};
-    V.Width = 96, V.Height = 72;
-    EXPECT_EQ(SBR_FrameView(&V, B.Min, B.Max, {-0.6, -0.5, -1.0}, {0, 1, 0}, 0.95), SBR_OK);
-    sbr_render_options O{};
-    O.Shading = Shading;
-    O.LodPixels = LodPixels;
-    O.Threads = 1;
-    std::vector<uint8_t> Pixels(size_t(V.Width) * V.Height * 4);
-    sbr_render_stats Stats{};
-    EXPECT_EQ(SBR_RenderImageCPU(S, &V, &O, Pixels.data(), nullptr, &Stats), SBR_OK) << SBR_GetLastError();
-    EXPECT_GT(Stats.Hits, 0u);
-    return Pixels;
-}
-
 class V1Files : public ::testing::TestWithParam<int> {};
 
 TEST_P(V1Files, LoadsToTheSceneTodaysLibraryBuilds)
@@ -103,7 +85,7 @@ TEST_P(V1Files, LoadsToTheSceneTodaysLibraryBuilds)
     // Renders through the interior records (level of detail) and to the leaves.
     for (double Lod : {0.0, 3.0})
         for (sbr_shading Sh : {SBR_SHADING_ALBEDO, SBR_SHADING_NORMALS, SBR_SHADING_FULL})
-            EXPECT_TRUE(Render(Loaded.S, Sh, Lod) == Render(Fresh.S, Sh, Lod))
+            EXPECT_TRUE(sbr_test::RenderFramed(Loaded.S, Sh, Lod) == sbr_test::RenderFramed(Fresh.S, Sh, Lod))
                 << "shading " << int(Sh) << ", lod " << Lod;
 }
 

@@ -167,6 +167,18 @@ struct ChannelArgs
     }
 };
 
+// The user channels of a voxel list for N entries, checked: {name: array}, each (N,) or (N, C)
+// (C in 1..4) of uint8, uint16, uint32, float16 or float32; reductions {name: "mean" | "mode" |
+// "min" | "max" | "any"} (default mean). Empty when Channels is None.
+struct UserChannelArgs
+{
+    std::vector<std::string> Names;
+    std::vector<sbr_channel_desc> Descs; // Name points into Names
+    std::vector<py::array> Arrays;       // C-contiguous
+    std::vector<const void*> Values;     // Arrays' data, for sbr_voxel_list_desc.ChannelValues
+    UserChannelArgs(const py::object& Channels, const py::object& Reductions, size_t N);
+};
+
 // ---- numpy inputs ---------------------------------------------------------------------------
 // Every array argument is checked here: its dtype kind, its shape, and that it is C-contiguous.
 // An array of exactly the native type that is already contiguous is used in place (no copy);
@@ -219,6 +231,7 @@ void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C);
 void BindEdit(py::class_<Scene, ScenePtr>& C);
 void BindRegion(py::class_<Scene, ScenePtr>& C);
 void BindRead(py::class_<Scene, ScenePtr>& C);
+void BindChannels(py::class_<Scene, ScenePtr>& C);
 void BindRender(py::module_& M, py::class_<Scene, ScenePtr>& C);
 void BindWorld(py::module_& M);
 

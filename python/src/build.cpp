@@ -102,7 +102,7 @@ sbrv3 NormalThunk(sbr_box B, const sbr_svo*, const void* U)
 
 // ---- voxel lists ---------------------------------------------------------------------------------
 ScenePtr FromCodes(uint32_t D, const Placement& P, std::vector<uint64_t>& Codes, const uint32_t* Colours,
-                   const uint32_t* Normals, unsigned Threads, Callbacks& CB)
+                   const uint32_t* Normals, unsigned Threads, Callbacks& CB, const UserChannelArgs* User = nullptr)
 {
     sbr_voxel_list_desc L{};
     L.MaxDepth = D;
@@ -116,18 +116,25 @@ ScenePtr FromCodes(uint32_t D, const Placement& P, std::vector<uint64_t>& Codes,
     L.Normals = Normals;
     L.Progress = &Callbacks::ProgressThunk;
     L.ProgressUserData = &CB;
+    if (User && !User->Descs.empty())
+    {
+        L.Channels = User->Descs.data();
+        L.ChannelCount = uint32_t(User->Descs.size());
+        L.ChannelValues = User->Values.data();
+    }
     return Creating(&CB, [&](sbr_svo** Out) { return SBR_CreateSceneFromVoxels(&L, Out); });
 }
 
 ScenePtr FromVoxels(const py::handle& CoordsArg, int DepthArg, const py::object& Colour, const py::object& Normal,
                     unsigned Threads, const py::object& Progress, const py::object& Origin, double VoxelSize,
-                    int ScaleExponent)
+                    int ScaleExponent, const py::object& Channels, const py::object& Reductions)
 {
     const uint32_t D = Depth(DepthArg);
     const Placement P = Place(Origin, VoxelSize, ScaleExponent);
     auto C = Coords(CoordsArg, "coords");
     const size_t N = size_t(C.shape(0));
     const ChannelArgs Ch(Colour, Normal, N);
+    const UserChannelArgs User(Channels, Reductions, N);
     std::vector<uint64_t> Codes(N);
     std::vector<uint32_t> Packed(Ch.Normals ? N : 0);
     {
@@ -148,7 +155,7 @@ ScenePtr FromVoxels(const py::handle& CoordsArg, int DepthArg, const py::object&
     }
     Callbacks CB;
     CB.Progress = Progress;
-    return FromCodes(D, P, Codes, Ch.ColourData(), Ch.Normals ? Packed.data() : nullptr, Threads, CB);
+    return FromCodes(D, P, Codes, Ch.ColourData(), Ch.Normals ? Packed.data() : nullptr, Threads, CB, &User);
 }
 
 ScenePtr FromDense(const py::handle& VolumeArg, const py::object& DepthArg, const py::object& Colour,
@@ -403,10 +410,12 @@ void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C)
 
     C.def_static("from_voxels", &FromVoxels, "coords"_a, "depth"_a, "colour"_a = py::none(), "normal"_a = py::none(),
                  py::kw_only(), "threads"_a = 0, "progress"_a = py::none(), "origin"_a = py::none(),
-                 "voxel_size"_a = 0.0, "scale_exponent"_a = 0,
+                 "voxel_size"_a = 0.0, "scale_exponent"_a = 0, "channels"_a = py::none(), "reductions"_a = py::none(),
                  "A scene holding exactly the voxels of coords ((N, 3) integers, x, y, z in [0, 2**depth)), with "
                  "optional colour ((N, 4) uint8 RGBA or (N,) uint32 packed, linear) and normal ((N, 3) float). Of "
-                 "repeated coordinates the first is kept.");
+                 "repeated coordinates the first is kept. channels: user channels {name: (N,) or (N, C) array of "
+                 "uint8, uint16, uint32, float16 or float32, C <= 4}; reductions: {name: 'mean' (default), 'mode', "
+                 "'min', 'max' or 'any'}, how interior records are computed (Scene.values reads them back).");
 
     C.def_static("from_dense", &FromDense, "volume"_a, "depth"_a = py::none(), "colour"_a = py::none(),
                  "normal"_a = py::none(), py::kw_only(), "threads"_a = 0, "progress"_a = py::none(),

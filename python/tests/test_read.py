@@ -131,3 +131,32 @@ def test_world_to_voxel_and_bounds():
     assert wmin == (11.0, 21.5, 32.0) and wmax == (12.5, 23.0, 33.5)
     st = s.stats()
     assert st["voxels"] == 27 and st["total_bytes"] > 0
+
+
+def test_channel_scene_saves_and_loads(rng, tmp_path):
+    # A u8 and an f32 channel (a vector of 2) on random voxels: the values read back equal the
+    # arrays given, before and after a save and load (scene file version 2), and from bytes.
+    coords = np.unique(rng.integers(0, 32, (2000, 3)), axis=0).astype(np.int32)
+    n = len(coords)
+    material = rng.integers(0, 12, n, dtype=np.uint8)
+    heat = rng.normal(size=(n, 2)).astype(np.float32)
+    s = sabre.Scene.from_voxels(coords, 5, channels={"material": material, "heat": heat},
+                                reductions={"material": "mode"})
+    path = str(tmp_path / "channels.svo")
+    s.save(path)
+    loaded = sabre.Scene.load(path, full_validation=True)
+    again = sabre.Scene.from_bytes(s.to_bytes(), full_validation=True)
+    for scene in (s, loaded, again):
+        v = scene.values(coords)
+        assert set(v) == {"material", "heat"}
+        assert v["material"].dtype == np.uint8 and v["heat"].dtype == np.float32
+        assert np.array_equal(v["material"], material)
+        assert np.array_equal(v["heat"], heat)
+    # Empty voxels read as zeros.
+    empty = np.array([c for c in np.argwhere(np.ones((32, 32, 32), bool))[:4000] if not (c == coords).all(1).any()][:50],
+                     dtype=np.int32)
+    assert (loaded.values(empty)["material"] == 0).all() and (loaded.values(empty)["heat"] == 0).all()
+    with pytest.raises(TypeError):
+        sabre.Scene.from_voxels(coords, 5, channels={"bad": heat.astype(np.float64)})
+    with pytest.raises(ValueError):
+        sabre.Scene.from_voxels(coords, 5, channels={"material": material}, reductions={"material": "median"})

@@ -426,6 +426,8 @@ sbr_result Prepare(const char* Fn, const sbr_svo* Scene, const sbr_save_options*
     H.RootAttr[0] = Scene->RootAttr[0];
     H.RootAttr[1] = Scene->RootAttr[1];
     H.ChannelCount = Version == 1 ? 0 : ChannelsOf(*Scene).Count;
+    // Record counts are written for a scene whose records some stream holds.
+    const bool HasRecords = Scene->AttrStride != 0 || Scene->UserChannels() != 0;
     char Why[256];
     P.reset();
     if (CheckCanonical(*Scene, Why, sizeof Why, 0))
@@ -438,7 +440,7 @@ sbr_result Prepare(const char* Fn, const sbr_svo* Scene, const sbr_save_options*
         {
             H.Nodes += B->NextFreeSlot;
             H.FarPtrs += B->FarPtrs.size();
-            J->Records.push_back(Scene->HasRecords() ? BlockRecordCount(*Scene, *B) : 0u);
+            J->Records.push_back(HasRecords ? BlockRecordCount(*Scene, *B) : 0u);
         }
     }
     else
@@ -456,7 +458,7 @@ sbr_result Prepare(const char* Fn, const sbr_svo* Scene, const sbr_save_options*
         for (const Plan::BlockCounts& C : P->Blocks)
         {
             H.FarPtrs += C.Far;
-            J->Records.push_back(Scene->HasRecords() ? C.Records : 0u);
+            J->Records.push_back(HasRecords ? C.Records : 0u);
         }
         J->P = P.get();
     }
