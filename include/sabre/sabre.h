@@ -948,7 +948,8 @@ typedef struct sbr_load_options
 /* Write Scene to Path (options may be NULL). SBR_ERROR_IO with the path and the system's reason
  * when the file cannot be written (the previous file, if any, is then unchanged), including a
  * folder that does not exist: folders are never created; SBR_ERROR_CORRUPT
- * when the scene itself fails SBR_ValidateScene. */
+ * when the scene itself fails SBR_ValidateScene; SBR_ERROR_UNSUPPORTED for Version 1 and a scene
+ * with user channels, SBR_ERROR_INVALID_ARGUMENT for an unknown Version. */
 SBR_API sbr_result SBR_SaveScene(const sbr_svo* Scene, const char* Path, const sbr_save_options* Options);
 /* Read a scene file (options may be NULL). On failure *OutScene is NULL: SBR_ERROR_IO (missing,
  * unreadable, a directory), SBR_ERROR_CORRUPT (any check failed; the message names it),
