@@ -1120,6 +1120,29 @@ TEST(Cli, SaveInfoRenderConvertAndFailures)
     EXPECT_EQ(R.Code, 0) << R.Err;
     EXPECT_NE(R.Out.find("format version   " + std::to_string(SBR_SCENE_FILE_VERSION)), std::string::npos) << R.Out;
     EXPECT_NE(R.Out.find("channels         2"), std::string::npos) << R.Out;
+    EXPECT_NE(R.Out.find("channel 1      normal"), std::string::npos) << R.Out;
+    {
+        // A user channel, listed from the file's table.
+        const uint64_t Codes[2] = {SBR_MortonEncode({1, 2, 3}), SBR_MortonEncode({5, 5, 5})};
+        const uint16_t Depth[2] = {7, 9};
+        const void* Values[1] = {Depth};
+        const sbr_channel_desc Desc{"depth_mm", SBR_CHANNEL_U16, 1, SBR_REDUCE_MAX, {}};
+        sbr_voxel_list_desc L{};
+        L.MaxDepth = 3;
+        L.Codes = Codes;
+        L.Count = 2;
+        L.Channels = &Desc;
+        L.ChannelCount = 1;
+        L.ChannelValues = Values;
+        Scene U;
+        ASSERT_EQ(SBR_CreateSceneFromVoxels(&L, &U.S), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_SaveScene(U.S, (D + "/user.svo").c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+        const CliRun UR = Sabre("info '" + D + "/user.svo'");
+        EXPECT_EQ(UR.Code, 0) << UR.Err;
+        EXPECT_NE(UR.Out.find("channels         1"), std::string::npos) << UR.Out;
+        EXPECT_NE(UR.Out.find("depth_mm"), std::string::npos) << UR.Out;
+        EXPECT_NE(UR.Out.find("u16 x 1  max"), std::string::npos) << UR.Out;
+    }
     EXPECT_NE(R.Out.find("validation       ok"), std::string::npos) << R.Out;
     sbr_scene_stats St;
     ASSERT_EQ(SBR_GetSceneStats(A.S, &St), SBR_OK);

@@ -247,7 +247,8 @@ void ExpectSameBlocks(const sbr_svo& A, const sbr_svo& B)
         ASSERT_EQ(X.NextFreeSlot, Y.NextFreeSlot);
         EXPECT_EQ(std::memcmp(X.Entries, Y.Entries, size_t(X.NextFreeSlot) * 4), 0) << "block " << I;
         ASSERT_EQ(X.FarPtrs.size(), Y.FarPtrs.size());
-        EXPECT_EQ(std::memcmp(X.FarPtrs.data(), Y.FarPtrs.data(), X.FarPtrs.size() * sizeof(sbr::FarPtr)), 0);
+        for (size_t F = 0; F < X.FarPtrs.size(); ++F)
+            EXPECT_TRUE(X.FarPtrs[F].BlkIndex == Y.FarPtrs[F].BlkIndex && X.FarPtrs[F].NodeOffset == Y.FarPtrs[F].NodeOffset);
         EXPECT_TRUE(std::equal(X.GroupBase.begin(), X.GroupBase.end(), Y.GroupBase.begin(), Y.GroupBase.end()));
         ASSERT_EQ(X.Streams.Count(), Y.Streams.Count());
         for (size_t St = 0; St < X.Streams.Count(); ++St)
@@ -443,10 +444,12 @@ void Put64(std::vector<uint8_t>& F, size_t At, uint64_t V)
 }
 uint64_t SecOff(const std::vector<uint8_t>& F, int I) { return Get64(F, 128 + 24 * I); }
 uint64_t SecLen(const std::vector<uint8_t>& F, int I) { return Get64(F, 136 + 24 * I); }
-// Recomputes every section's checksum, then the header's.
+// Recomputes the checksum of every section inside the file, then the header's.
 void Reseal(std::vector<uint8_t>& F)
 {
-    for (int I = 0; I < 9; ++I) Put64(F, 144 + 24 * I, XXH3_64bits(F.data() + SecOff(F, I), size_t(SecLen(F, I))));
+    for (int I = 0; I < 9; ++I)
+        if (SecOff(F, I) <= F.size() && SecLen(F, I) <= F.size() - SecOff(F, I))
+            Put64(F, 144 + 24 * I, XXH3_64bits(F.data() + SecOff(F, I), size_t(SecLen(F, I))));
     Put64(F, 504, XXH3_64bits(F.data(), 504));
 }
 

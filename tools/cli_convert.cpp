@@ -73,12 +73,14 @@ int InfoFile(const std::string& Path, const SceneOptions& SO)
         std::printf("far pointers     %llu\n", U(F.FarPtrs));
         std::printf("attr records     %llu\n", U(F.AttrRecords));
         // The channel table, from the file without its blocks.
+        // (A file this library cannot load, e.g. of another block size, fails the load below.)
         std::vector<sbr_channel_info> Ch(F.ChannelCount);
         uint32_t Count = 0;
-        Check(SBR_ReadSceneFileChannels(Path.c_str(), Ch.data(), uint32_t(Ch.size()), &Count), "channel table");
+        if (SBR_ReadSceneFileChannels(Path.c_str(), Ch.data(), uint32_t(Ch.size()), &Count) != SBR_OK)
+            std::printf("channels         %u (table not read: %s)\n", F.ChannelCount, SBR_GetLastError());
+        else std::printf("channels         %u\n", Count);
         static const char* const Types[] = {"?", "u8", "u16", "u32", "f16", "f32"};
         static const char* const Reductions[] = {"mean", "mode", "min", "max", "any"};
-        std::printf("channels         %u\n", Count);
         for (uint32_t I = 0; I < Count && I < Ch.size(); ++I)
         {
             const sbr_channel_info& C = Ch[I];
