@@ -29,11 +29,11 @@
  *   no writer of that scene runs: SBR_GetSceneInfo, SBR_GetSceneStats, SBR_ValidateScene,
  *   SBR_QueryVoxel, SBR_QueryVoxels, SBR_WorldToVoxel, SBR_GetOccupiedBounds, SBR_CastRay,
  *   SBR_GetNearestLeafSlot, SBR_GetNearestFreeSlot, SBR_RenderImageCPU, SBR_GetEditStats,
- *   SBR_GetBlockData and SBR_CopyRegion (and SBR_PasteRegion of its Source).
+ *   SBR_GetBlockData, SBR_GetPalette and SBR_CopyRegion (and SBR_PasteRegion of its Source).
  * - Writers of one scene need it to themselves (no other call on that scene at the same time):
  *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_InsertVoxels, SBR_DeleteVoxels, SBR_PaintVoxels,
  *   SBR_ApplyBrush, SBR_PasteRegion, SBR_SetEditOptions, SBR_CompactScene(WithOptions),
- *   SBR_TakeChanges and SBR_DestroyScene.
+ *   SBR_SetPalette, SBR_TakeChanges and SBR_DestroyScene.
  * - Samplers passed to SBR_CreateScene may be called from several threads at once (set
  *   sbr_scene_desc.Threads = 1 to avoid that); they must not modify shared state unsynchronised.
  *   Allocator hooks may likewise be called from the library's worker threads at once.
@@ -532,8 +532,8 @@ SBR_API sbr_result SBR_GetVoxels(const sbr_svo* Scene, const sbr_voxel_list_out*
  * world, and which remembers the box's extent (the region a replace-paste overwrites; kept by
  * edits and compaction, not by scene files: a saved region loads as its whole cube). Octants
  * that line up with Scene's are copied as whole subtrees. SBR_ERROR_INVALID_ARGUMENT when Min
- * is above Max on an axis, SBR_ERROR_OUT_OF_RANGE when the box meets no voxel of Scene. Scene
- * is only read. */
+ * is above Max on an axis, SBR_ERROR_OUT_OF_RANGE when the box meets no voxel of Scene. The
+ * copy has Scene's palette. Scene is only read. */
 SBR_API sbr_result SBR_CopyRegion(const sbr_svo* Scene, sbr_ivec3 Min, sbr_ivec3 Max, sbr_svo** OutRegion);
 
 typedef enum sbr_paste_mode
@@ -555,11 +555,12 @@ typedef struct sbr_paste_result
  * outside Scene is clipped). Source's extent is the one SBR_CopyRegion gave it (a scene not made
  * by it: its whole cube). Attributes Source lacks get Scene's defaults (colour white, as
  * SBR_InsertVoxel gives without one; normal +Y); those Scene lacks are dropped. Octants that line
- * up are compared and, where they differ, copied as whole subtrees. Where the paste removes
- * voxels (replace, subtract) in a scene that keeps exposed normals (sbr_edit_options), their
- * occupied face neighbours get derived normals as after a remove brush, except, for a replace,
- * those inside the pasted extent (they take Source's). Coarse leaves merge as after single
- * edits. All or nothing, changes tracked. Source must not be Scene. OutResult is optional. */
+ * up are compared and, where they differ, copied as whole subtrees. Scene keeps its palette.
+ * Where the paste removes voxels (replace, subtract) in a scene that keeps exposed normals
+ * (sbr_edit_options), their occupied face neighbours get derived normals as after a remove
+ * brush, except, for a replace, those inside the pasted extent (they take Source's). Coarse
+ * leaves merge as after single edits. All or nothing, changes tracked. Source must not be
+ * Scene. OutResult is optional. */
 SBR_API sbr_result SBR_PasteRegion(sbr_svo* Scene, const sbr_svo* Source, sbr_ivec3 Offset,
                                    sbr_paste_mode Mode, sbr_paste_result* OutResult);
 
@@ -617,6 +618,9 @@ typedef struct sbr_change_info
     uint32_t Relaid;        /* a compaction replaced every block (all are listed, whole) */
     uint64_t ChangedBlocks; /* entries in the list (blocks with several ranges count once per range) */
     uint64_t Bytes;         /* bytes the listed ranges cover (nodes and offsets, far pointers, records) */
+    uint32_t PaletteChanged; /* SBR_SetPalette changed an entry since the palette was last taken
+                                (no block lists it); taken with the list, by a call with Out
+                                (Capacity may be 0 when the list is empty) */
 } sbr_change_info;
 /* With Out == NULL, only fills *OutInfo. Otherwise writes the ChangedBlocks entries to Out (which
  * must hold them: SBR_ERROR_INVALID_ARGUMENT otherwise, nothing taken) and clears them. */
@@ -727,6 +731,27 @@ SBR_API sbr_result SBR_QueryVoxelValues(const sbr_svo* Scene, sbr_ivec3 Voxel, s
 /* The value of one channel at a record sbr_ray_hit.Record gave (SBR_ERROR_OUT_OF_RANGE for a
  * record the scene does not hold). */
 SBR_API sbr_result SBR_ReadRecord(const sbr_svo* Scene, uint64_t Record, uint32_t Channel, sbr_value* OutValue);
+
+/* The material palette. Every scene has SBR_PALETTE_SIZE entries, each by default albedo 0.6 grey
+ * (what scenes without colours show), roughness 1, metalness 0, emission 0, user 0.
+ * SBR_SetPalette writes entries [First, First + Count) (a writer of the scene; SBR_GetPalette is a
+ * reader). It changes no block: the next SBR_TakeChanges reports PaletteChanged (when an entry
+ * changed) and lists no block for it. Refused, with nothing written: First + Count past
+ * SBR_PALETTE_SIZE (SBR_ERROR_OUT_OF_RANGE), a NULL Entries / OutEntries with Count > 0, and
+ * (SBR_ERROR_INVALID_ARGUMENT, naming the entry and field) a non-finite value, an albedo,
+ * roughness or metalness component outside [0, 1], or a negative emission. Count 0 does nothing.
+ * SBR_CopyRegion copies the palette; compaction keeps it. */
+#define SBR_PALETTE_SIZE 256
+typedef struct sbr_palette_entry
+{
+    sbrv3 Albedo;    /* linear RGB 0..1 */
+    float Roughness; /* 0..1 */
+    float Metalness; /* 0..1 */
+    sbrv3 Emission;  /* linear RGB, >= 0 (no upper bound), added after lighting */
+    uint32_t User;   /* free for user shading */
+} sbr_palette_entry;
+SBR_API sbr_result SBR_SetPalette(sbr_svo* Scene, uint32_t First, uint32_t Count, const sbr_palette_entry* Entries);
+SBR_API sbr_result SBR_GetPalette(const sbr_svo* Scene, uint32_t First, uint32_t Count, sbr_palette_entry* OutEntries);
 
 /* ---------------------------------------------------------------------------------------------
  * Images (CPU ray caster)

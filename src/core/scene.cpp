@@ -17,6 +17,7 @@ sbr_svo::~sbr_svo()
         if (!InArena) Mem.Release(B, sizeof(sbr::Block));
     }
     for (const Arena& A : Arenas) Mem.Release(A.Ptr, A.Bytes);
+    if (Palette) Mem.Release(Palette, sizeof(sbr::ScenePalette));
     if (Channels)
     {
         Channels->~SceneChannels();
@@ -325,6 +326,7 @@ void SceneBytes(const sbr_svo& S, sbr_scene_stats& Stats)
         }
     }
     if (S.Channels) Attr += sizeof(SceneChannels);
+    if (S.Palette) Attr += sizeof(ScenePalette);
     Stats.GeometryBytes = Geo;
     Stats.AttributeBytes = Attr;
     Stats.TotalBytes = Geo + Attr + sizeof(sbr_svo) + EditStateBytes(S);

@@ -77,6 +77,15 @@ struct SceneChannels
     ChannelValue Root[kMaxChannels] = {};
 };
 
+// A scene's material palette where it differs from the default (design 2.10).
+struct ScenePalette
+{
+    sbr_palette_entry Entries[SBR_PALETTE_SIZE];
+};
+// The default entry's albedo on each channel: trace/shading.h's SBR_SHADE_BASE, the grey of a
+// scene without colours (the renderer checks that they agree).
+constexpr float kPaletteAlbedo = 0.6f;
+
 // Records of the nodes at slots [8g, Slot) of block B's group g = Slot / 8: the occupied masks of
 // the group's 8 words packed into one 64-bit word (byte t: slot 8g + t), the bytes at and past
 // Slot masked off, one population count. Branch-free: a loop over the Slot % 8 words before it
@@ -135,6 +144,10 @@ struct sbr_svo
     // The channel table and the user channels' root values; null when the scene has only the
     // built-ins (whose table BuiltinChannels(HasColour, HasNormal) gives).
     sbr::SceneChannels* Channels = nullptr;
+    // The palette: null while every entry is the default (DefaultPalette). PaletteChanged: an
+    // entry changed since the last SBR_TakeChanges, which reports and clears it.
+    sbr::ScenePalette* Palette = nullptr;
+    bool PaletteChanged = false;
     // The voxels [0, Extent) a region made by SBR_CopyRegion holds (the part a replace-paste of it
     // overwrites); 0 on every axis: the whole cube. Edits and compaction keep it; files do not.
     uint32_t Extent[3] = {0, 0, 0};
@@ -226,6 +239,25 @@ inline sbr_result RefuseUserChannels(const char* Function, const sbr_svo& S, con
 {
     return S.Channels && S.UserChannels() ? UserChannelsUnsupported(Function, What) : SBR_OK;
 }
+} // namespace sbr
+
+namespace sbr {
+// The SBR_PALETTE_SIZE default entries.
+const sbr_palette_entry* DefaultPalette();
+// S's SBR_PALETTE_SIZE palette entries (its own or the default ones).
+inline const sbr_palette_entry* PaletteOf(const sbr_svo& S) { return S.Palette ? S.Palette->Entries : DefaultPalette(); }
+// SBR_OK, or SBR_ERROR_INVALID_ARGUMENT naming Function, Entries[Index] (palette entry First +
+// Index) and the field: a non-finite value, albedo, roughness or metalness outside [0, 1], a
+// negative emission.
+sbr_result CheckPaletteEntry(const char* Function, uint32_t First, uint32_t Index, const sbr_palette_entry& E);
+// Writes checked entries [First, First + Count) (within the palette) into S's palette; true when
+// an entry changed. Sets no change flag (SBR_SetPalette does; a loader need not). May throw
+// std::bad_alloc, leaving the palette as it was.
+bool WritePalette(sbr_svo& S, uint32_t First, uint32_t Count, const sbr_palette_entry* Entries);
+// Whether every entry of S's palette is the default one.
+bool PaletteIsDefault(const sbr_svo& S);
+// To's palette becomes From's (may throw std::bad_alloc, leaving To's as it was).
+void CopyPalette(sbr_svo& To, const sbr_svo& From);
 } // namespace sbr
 
 namespace sbr {

@@ -18,7 +18,13 @@ SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t
         Info->Blocks = uint32_t(Scene->Blocks.size());
         Info->RootBlock = Scene->Root.Blk;
         Info->RootSlot = Scene->Root.Slot;
-        if (!Scene->Edit) return SBR_OK;
+        // The palette flag is taken with the list: by a call with Out, not by counting.
+        Info->PaletteChanged = Scene->PaletteChanged;
+        if (!Scene->Edit)
+        {
+            if (Out) Scene->PaletteChanged = false;
+            return SBR_OK;
+        }
         EditState& E = *Scene->Edit;
         Info->RootChanged = E.RootChanged;
         Info->Relaid = E.Relaid;
@@ -68,6 +74,7 @@ SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t
         E.Changed.clear();
         E.RootChanged = 0;
         E.Relaid = 0;
+        Scene->PaletteChanged = false;
         return SBR_OK;
     });
 }

@@ -440,6 +440,7 @@ SBR_API sbr_result SBR_CopyRegion(const sbr_svo* Scene, sbr_ivec3 Min, sbr_ivec3
         sbr_svo* New = nullptr;
         if (sbr_result R = SBR_CreateEmptyScene(&D, &New)) return R;
         SceneOwner Own(New);
+        CopyPalette(*New, *Scene);
         for (int A = 0; A < 3; ++A) New->Extent[A] = uint32_t(Hi[A] - Lo[A]);
         const int64_t Off[3] = {-Lo[0], -Lo[1], -Lo[2]};
         PastePlan Pl;
