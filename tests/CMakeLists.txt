@@ -55,7 +55,8 @@ endif()
 sabre_add_test(channel SOURCES channel_test.cpp LABELS unit)
 # Scenes with user channels (design step 2b): builds against a dense reference, queries, refusals.
 sabre_add_test(channel_scene SOURCES channel_scene_test.cpp LABELS unit)
-# The material palette (design 2.10): set, get, refusals, the change list, region copies, compaction.
+# The material palette and the shading hooks (design 2.9, 2.10): palette calls, palette shading and
+# the CPU shading callback against per-pixel references.
 sabre_add_test(palette SOURCES palette_test.cpp LABELS unit)
 # Old files load: the committed version 1 files in tests/data (v1_fixtures.h) against today's build.
 # make_v1_fixtures[_tiny] DIR is the program that wrote them (run it only to add a fixture).

@@ -4,12 +4,23 @@
 
 #include <stdio.h>
 
+/* A user shading callback (SBR_SHADING_USER) in C. */
+static sbrv3 shade_grey(const sbr_shade_input* in, void* user_data)
+{
+    sbrv3 c = {0.5f, 0.5f, 0.5f};
+    (void)user_data;
+    c.X = (float)(in->Depth & 1u);
+    return c;
+}
+
 int main(void)
 {
     sbr_scene_desc desc = {0};
     sbr_box box = {{0, 0, 0}, 8};
     sbr_ray ray = {{0, 0, 0}, {1, 0, 0}, 0.0, 0.0};
-    sbr_render_options options = {SBR_SHADING_ALBEDO, 0.0, 1, {0, 0, 0}, {0, 0, 0}, 0, 1, {0.5f, 0.5f, 0.5f}};
+    sbr_render_options options = {SBR_SHADING_USER, 0.0, 1, {0, 0, 0}, {0, 0, 0}, 0, 1, {0.5f, 0.5f, 0.5f}, shade_grey, NULL};
+    sbr_palette_entry entry = {{0.6f, 0.6f, 0.6f}, 1.0f, 0.0f, {0, 0, 0}, 0};
+    sbr_change_info changes = {0};
     sbr_result result = SBR_OK;
     uint32_t version = SBR_GetVersion();
     /* The Channels section: declarations reach the descs through their struct tags. */
@@ -31,6 +42,8 @@ int main(void)
     (void)box;
     (void)ray;
     (void)options;
+    (void)entry;
+    (void)changes.PaletteChanged;
     if (version != SABRE_VERSION)
     {
         fprintf(stderr, "c99: header says %d, library says %u\n", SABRE_VERSION, version);

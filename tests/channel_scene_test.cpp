@@ -622,19 +622,23 @@ std::vector<uint8_t> Render(const sbr_svo* S, sbr_shading Shading, double Lod)
     return P;
 }
 
-// CPU renders: the built-in shading ignores user channels, so a scene renders as the same scene
-// without them.
+// CPU renders: the built-in shading reads no user channel but "material", whose default palette
+// (every entry the grey of a scene without colours) replaces the colours in full and albedo
+// shading; so a scene renders as the same scene without user channels, and without colours where
+// the palette applies (tests/palette_test.cpp checks palettes that are not the default).
 TEST(ChannelScene, RendersLikeTheSceneWithoutUserChannels)
 {
     for (bool Colour : {false, true})
     {
-        Owned A, B;
+        Owned A, B, Grey;
         ASSERT_EQ(BuildSampled(Colour, true, &A.S), SBR_OK);
         ASSERT_EQ(BuildSampled(Colour, false, &B.S), SBR_OK);
+        ASSERT_EQ(BuildSampled(false, false, &Grey.S), SBR_OK);
         for (sbr_shading Sh : {SBR_SHADING_FULL, SBR_SHADING_ALBEDO, SBR_SHADING_NORMALS})
             for (double Lod : {0.0, 8.0})
             {
-                const std::vector<uint8_t> X = Render(A.S, Sh, Lod), Y = Render(B.S, Sh, Lod);
+                const std::vector<uint8_t> X = Render(A.S, Sh, Lod);
+                const std::vector<uint8_t> Y = Render(Sh == SBR_SHADING_NORMALS ? B.S : Grey.S, Sh, Lod);
                 EXPECT_TRUE(X == Y) << "colour " << Colour << " shading " << Sh << " lod " << Lod;
                 EXPECT_NE(std::count(X.begin(), X.end(), uint8_t(0)), std::ptrdiff_t(X.size()));
             }

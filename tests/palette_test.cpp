@@ -1,11 +1,15 @@
-// The material palette (docs/design/attributes.md, 2.10): every scene's 256 default entries, set
-// and get against a reference array kept by the test, every refusal (with the palette unchanged
-// after it), the change list's PaletteChanged with no block listed, and the palette kept by region
-// copies and compaction.
+// The material palette and the shading hooks (docs/design/attributes.md, 2.9 and 2.10): every
+// scene's 256 default entries, set and get against a reference array kept by the test, every
+// refusal (with the palette unchanged after it), the change list's PaletteChanged with no block
+// listed, the palette kept by region copies and compaction; CPU frames of material scenes against
+// a per-pixel reference (SBR_CastRay for the hit, the record's material, the palette formula
+// written out here), before and after a palette change; and SBR_SHADING_USER's callback against
+// the same reference with the callback's formula.
 #include "test_scenes.h"
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -269,6 +273,289 @@ TEST(Palette, RegionCopiesAndCompactionKeepThePalette)
     ASSERT_EQ(SBR_CompactScene(S.S), SBR_OK) << SBR_GetLastError();
     ASSERT_EQ(SBR_ValidateScene(S.S), SBR_OK);
     ExpectPalette(S.S, Want);
+}
+
+// ---- shading ---------------------------------------------------------------------------------
+
+constexpr uint32_t kDepth = 6;
+
+// The material sampler: a palette index per leaf box, spread over all 256 entries.
+void MaterialFn(sbr_box B, const sbr_svo*, const void*, sbr_value* Out)
+{
+    Out->U8[0] = uint8_t(sbr_test::Hash(B.Min.X, B.Min.Y, B.Min.Z, B.Size * 3 + 1) & 255u);
+}
+// A u16 channel for the callback.
+void HeightFn(sbr_box B, const sbr_svo*, const void*, sbr_value* Out)
+{
+    Out->U16[0] = uint16_t(sbr_test::Hash(B.Min.X, B.Min.Y, B.Min.Z, B.Size + 11) & 0xFFFFu);
+}
+
+// The depth-6 shell with colours (which the palette overrides), normals where asked, and the user
+// channels Descs (sampled by Fns).
+sbr_result ChannelShell(bool Normals, const std::vector<sbr_channel_desc>& Descs, const std::vector<sbr_value_sampler>& Fns,
+                        sbr_sphere_params& P, sbr_svo** Out)
+{
+    const double N = std::ldexp(1.0, int(kDepth));
+    P = sbr_sphere_params{};
+    P.Centre = sbr_dvec3{N / 2, N / 2 + 1.5, N / 2 - 0.5};
+    P.Radius = 0.43 * N;
+    sbr_scene_desc D{};
+    D.MaxDepth = kDepth;
+    D.Shape = SBR_SphereShellSampler(&P);
+    D.Colour = sbr_data_sampler{sbr_test::HashColour, nullptr};
+    if (Normals) D.Normal = SBR_SphereNormalSampler(&P);
+    D.Channels = Descs.data();
+    D.ChannelCount = uint32_t(Descs.size());
+    D.ChannelSamplers = Fns.data();
+    return SBR_CreateScene(&D, Out);
+}
+
+sbr_view_data View()
+{
+    sbr_view_data V{};
+    V.Width = 96;
+    V.Height = 72;
+    EXPECT_EQ(SBR_FrameView(&V, {0, 0, 0}, {1, 1, 1}, {0.6, -0.5, 0.7}, {0, 1, 0}, 0.95), SBR_OK);
+    return V;
+}
+
+// The renderer's pixel ray (SBR_LookAt's documented camera), not normalised.
+sbr_ray PixelRay(const sbr_view_data& V, uint32_t X, uint32_t Y, double LodPixels)
+{
+    const double TanHalf = std::tan((V.FovY == 0 ? 3.14159265358979323846 / 3 : V.FovY) / 2);
+    const double Sx = (2.0 * (X + 0.5) / V.Width - 1.0) * TanHalf * V.Width / V.Height;
+    const double Sy = (1.0 - 2.0 * (Y + 0.5) / V.Height) * TanHalf;
+    sbr_ray R{};
+    R.Origin = V.Position;
+    R.Dir = sbr_dvec3{V.Forward.X + Sx * V.Right.X + Sy * V.Up.X, V.Forward.Y + Sx * V.Right.Y + Sy * V.Up.Y,
+                      V.Forward.Z + Sx * V.Right.Z + Sy * V.Up.Z};
+    R.LodFactor = LodPixels * 2 * TanHalf / V.Height;
+    return R;
+}
+
+// A linear colour as the image holds it: sRGB-encoded, each channel clamped and rounded to a byte.
+uint32_t Encode(float R, float G, float B)
+{
+    const sbrv3 S = SBR_ColourToSRGB(sbrv3{R, G, B});
+    auto Byte = [](float V) { return uint32_t(std::min(1.0f, std::max(0.0f, V)) * 255.0f + 0.5f); };
+    return Byte(S.X) | Byte(S.Y) << 8 | Byte(S.Z) << 16 | 0xFF000000u;
+}
+
+// The default key light, unit length, in float as the header's default.
+void DefaultLight(float L[3])
+{
+    const float X = 0.35f, Y = 1.0f, Z = 0.25f;
+    const float Len = std::sqrt(X * X + Y * Y + Z * Z);
+    L[0] = X / Len;
+    L[1] = Y / Len;
+    L[2] = Z / Len;
+}
+
+uint32_t Sky() { return Encode(0.2429f, 0.477f, 0.8276f); }
+
+// Renders Scene and compares every pixel with Want(hit) (Sky() on a miss); returns the hits.
+template <typename WantFn>
+uint64_t ExpectFrame(const sbr_svo* S, const sbr_render_options& O, WantFn&& Want, const char* What)
+{
+    SCOPED_TRACE(What);
+    const sbr_view_data V = View();
+    std::vector<uint8_t> Px(size_t(V.Width) * V.Height * 4);
+    sbr_render_stats St{};
+    EXPECT_EQ(SBR_RenderImageCPU(S, &V, &O, Px.data(), nullptr, &St), SBR_OK) << SBR_GetLastError();
+    uint64_t Hits = 0, Bad = 0;
+    for (uint32_t Y = 0; Y < V.Height; ++Y)
+        for (uint32_t X = 0; X < V.Width; ++X)
+        {
+            const sbr_ray R = PixelRay(V, X, Y, O.LodPixels);
+            sbr_ray_hit H{};
+            EXPECT_EQ(SBR_CastRay(S, &R, &H), SBR_OK);
+            Hits += H.Hit;
+            const uint32_t W = H.Hit ? Want(H) : Sky();
+            uint32_t Got;
+            std::memcpy(&Got, &Px[(size_t(Y) * V.Width + X) * 4], 4);
+            if (Got != W && Bad++ < 5)
+                ADD_FAILURE() << "pixel (" << X << ", " << Y << "): " << std::hex << Got << ", reference " << W << std::dec
+                              << " (hit " << H.Hit << " depth " << H.Depth << ")";
+        }
+    EXPECT_EQ(Bad, 0u);
+    EXPECT_EQ(Hits, St.Hits);
+    EXPECT_GT(Hits, uint64_t(V.Width) * V.Height / 8);
+    return Hits;
+}
+
+// The material of a hit: its record's value, which for a voxel hit equals the voxel query's.
+uint32_t MaterialOf(const sbr_svo* S, uint32_t Channel, const sbr_ray_hit& H)
+{
+    sbr_value V{};
+    EXPECT_EQ(SBR_ReadRecord(S, H.Record, Channel, &V), SBR_OK) << SBR_GetLastError();
+    if (H.Depth == kDepth)
+    {
+        std::vector<sbr_value> All(Channel + 1);
+        sbr_voxel_info VI{};
+        EXPECT_EQ(SBR_QueryVoxelValues(S, H.Voxel, &VI, All.data(), uint32_t(All.size())), SBR_OK);
+        EXPECT_EQ(All[Channel].U8[0], V.U8[0]);
+    }
+    return V.U8[0];
+}
+
+// Full and albedo shading from the palette, written out: base = palette[material].Albedo; full:
+// base x (0.3 + 0.25 (N.y / 2 + 1/2) + 0.45 max(0, N . L)) + emission.
+uint32_t PaletteShade(const sbr_palette_entry& E, const sbrv3& N, sbr_shading Mode)
+{
+    if (Mode == SBR_SHADING_ALBEDO) return Encode(E.Albedo.X, E.Albedo.Y, E.Albedo.Z);
+    float L[3];
+    DefaultLight(L);
+    const float Lambert = std::max(0.0f, N.X * L[0] + N.Y * L[1] + N.Z * L[2]);
+    const float Level = 0.3f + (0.55f - 0.3f) * (0.5f * N.Y + 0.5f) + 0.45f * Lambert;
+    return Encode(E.Albedo.X * Level + E.Emission.X, E.Albedo.Y * Level + E.Emission.Y, E.Albedo.Z * Level + E.Emission.Z);
+}
+
+TEST(PaletteShading, MaterialScenesShadeFromThePalette)
+{
+    const std::vector<sbr_channel_desc> Descs = {
+        sbr_channel_desc{"roughness_map", SBR_CHANNEL_U8, 1, SBR_REDUCE_MEAN, sbr_value{}},
+        sbr_channel_desc{"material", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, sbr_value{}}};
+    const std::vector<sbr_value_sampler> Fns = {sbr_value_sampler{HeightFn, nullptr}, sbr_value_sampler{MaterialFn, nullptr}};
+    sbr_sphere_params P;
+    SceneHandle S;
+    ASSERT_EQ(ChannelShell(true, Descs, Fns, P, &S.S), SBR_OK) << SBR_GetLastError();
+    uint32_t Material = 0;
+    ASSERT_EQ(SBR_FindChannel(S.S, "material", &Material), SBR_OK);
+    std::vector<sbr_palette_entry> Pal(SBR_PALETTE_SIZE);
+    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
+    {
+        Pal[I] = Entry(I);
+        Pal[I].Emission = sbrv3{float(I % 5) * 0.05f, 0.0f, I % 3 == 0 ? 0.2f : 0.0f};
+    }
+    for (int Step = 0; Step < 3; ++Step)
+    {
+        // Step 0: the default palette; 1: the test palette; 2: a palette change (half the
+        // entries, shifted), which changes no block.
+        if (Step == 1) { ASSERT_EQ(SBR_SetPalette(S.S, 0, SBR_PALETTE_SIZE, Pal.data()), SBR_OK); }
+        if (Step == 2)
+        {
+            Take(S.S, false);
+            std::vector<sbr_palette_entry> Half(128);
+            for (uint32_t I = 0; I < 128; ++I) Half[I] = Pal[64 + I] = Entry(I * 7 + 300);
+            ASSERT_EQ(SBR_SetPalette(S.S, 64, 128, Half.data()), SBR_OK);
+            const sbr_change_info Ci = Take(S.S, false);
+            EXPECT_EQ(Ci.PaletteChanged, 1u);
+            EXPECT_EQ(Ci.ChangedBlocks, 0u);
+            EXPECT_EQ(Ci.RootChanged, 0u);
+        }
+        const std::vector<sbr_palette_entry> Now = Step == 0 ? std::vector<sbr_palette_entry>(SBR_PALETTE_SIZE, DefaultEntry()) : Pal;
+        for (sbr_shading Mode : {SBR_SHADING_FULL, SBR_SHADING_ALBEDO})
+            for (double Lod : {0.0, 6.0})
+            {
+                sbr_render_options O{};
+                O.Shading = Mode;
+                O.LodPixels = Lod;
+                O.Threads = 2;
+                const std::string What = "step " + std::to_string(Step) + " mode " + std::to_string(int(Mode)) + " lod " +
+                                         std::to_string(Lod);
+                ExpectFrame(S.S, O, [&](const sbr_ray_hit& H) { return PaletteShade(Now[MaterialOf(S.S, Material, H)], H.Normal, Mode); },
+                            What.c_str());
+            }
+    }
+}
+
+// A scene without a material channel keeps its colours whatever the palette holds.
+TEST(PaletteShading, ScenesWithoutMaterialIgnoreThePalette)
+{
+    const std::vector<sbr_channel_desc> Descs = {sbr_channel_desc{"materials", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, sbr_value{}}};
+    const std::vector<sbr_value_sampler> Fns = {sbr_value_sampler{MaterialFn, nullptr}};
+    sbr_sphere_params P;
+    SceneHandle S;
+    ASSERT_EQ(ChannelShell(true, Descs, Fns, P, &S.S), SBR_OK) << SBR_GetLastError();
+    std::vector<sbr_palette_entry> Pal(SBR_PALETTE_SIZE);
+    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I) Pal[I] = Entry(I);
+    ASSERT_EQ(SBR_SetPalette(S.S, 0, SBR_PALETTE_SIZE, Pal.data()), SBR_OK);
+    sbr_render_options O{};
+    O.Shading = SBR_SHADING_ALBEDO;
+    ExpectFrame(S.S, O, [&](const sbr_ray_hit& H) {
+        const sbrv3 C = SBR_UnpackColour(H.Colour);
+        return Encode(C.X, C.Y, C.Z);
+    }, "albedo from the colours");
+}
+
+// SBR_SHADING_USER: a callback that maps a u16 channel (read through the record) through a
+// formula, lit by the normal and the light it is given and dimmed by the distance, renders what
+// the same formula gives on SBR_CastRay's hit and SBR_QueryVoxelValues' value; its other inputs
+// are checked against the hit inside the callback.
+struct UserShade
+{
+    uint32_t Channel;
+    sbr_dvec3 Eye;
+    std::atomic<uint64_t> Calls{0}, BadInputs{0};
+};
+
+sbrv3 HeightColour(uint32_t V, const sbrv3& N, double Distance)
+{
+    float L[3];
+    DefaultLight(L);
+    const float Lambert = std::max(0.0f, N.X * L[0] + N.Y * L[1] + N.Z * L[2]);
+    const float K = (0.4f + 0.6f * Lambert) * float(1.0 / (1.0 + Distance));
+    return sbrv3{float(V & 31u) / 31.0f * K, float(V >> 5 & 63u) / 63.0f * K, float(V >> 11) / 31.0f * K};
+}
+
+sbrv3 HeightShade(const sbr_shade_input* In, void* U)
+{
+    UserShade& Us = *static_cast<UserShade*>(U);
+    ++Us.Calls;
+    sbr_value V{};
+    if (SBR_ReadRecord(In->Scene, In->Record, Us.Channel, &V) != SBR_OK) ++Us.BadInputs;
+    float L[3];
+    DefaultLight(L);
+    const double DL = std::sqrt(In->Dir.X * In->Dir.X + In->Dir.Y * In->Dir.Y + In->Dir.Z * In->Dir.Z);
+    const double PX = Us.Eye.X + In->Dir.X * In->Distance - In->Position.X, PY = Us.Eye.Y + In->Dir.Y * In->Distance - In->Position.Y,
+                 PZ = Us.Eye.Z + In->Dir.Z * In->Distance - In->Position.Z;
+    const int F = std::abs(In->FaceNormal.X) + std::abs(In->FaceNormal.Y) + std::abs(In->FaceNormal.Z);
+    if (std::fabs(DL - 1) > 1e-12 || std::sqrt(PX * PX + PY * PY + PZ * PZ) > 1e-9 || F != 1 || In->Depth < 1 || In->Depth > kDepth ||
+        In->Light.X != L[0] || In->Light.Y != L[1] || In->Light.Z != L[2] || In->Normal.X != float(In->FaceNormal.X) ||
+        In->Normal.Y != float(In->FaceNormal.Y) || In->Normal.Z != float(In->FaceNormal.Z))
+        ++Us.BadInputs;
+    return HeightColour(V.U16[0], In->Normal, In->Distance);
+}
+
+TEST(UserShading, CallbackReadsAnyChannel)
+{
+    const std::vector<sbr_channel_desc> Descs = {sbr_channel_desc{"height", SBR_CHANNEL_U16, 1, SBR_REDUCE_MAX, sbr_value{}}};
+    const std::vector<sbr_value_sampler> Fns = {sbr_value_sampler{HeightFn, nullptr}};
+    sbr_sphere_params P;
+    SceneHandle S;
+    ASSERT_EQ(ChannelShell(false, Descs, Fns, P, &S.S), SBR_OK) << SBR_GetLastError();
+    UserShade Us;
+    ASSERT_EQ(SBR_FindChannel(S.S, "height", &Us.Channel), SBR_OK);
+    Us.Eye = View().Position;
+    sbr_render_options O{};
+    O.Shading = SBR_SHADING_USER;
+    O.ShadeFn = HeightShade;
+    O.ShadeUserData = &Us;
+    O.Threads = 3;
+    O.Shadows = 1; // user shading casts none
+    const uint64_t Hits = ExpectFrame(S.S, O, [&](const sbr_ray_hit& H) {
+        std::vector<sbr_value> All(Us.Channel + 1);
+        EXPECT_EQ(SBR_QueryVoxelValues(S.S, H.Voxel, nullptr, All.data(), uint32_t(All.size())), SBR_OK);
+        const sbrv3 N{float(H.FaceNormal.X), float(H.FaceNormal.Y), float(H.FaceNormal.Z)};
+        const sbrv3 C = HeightColour(All[Us.Channel].U16[0], N, H.Distance);
+        return Encode(C.X, C.Y, C.Z);
+    }, "user shading");
+    EXPECT_EQ(Us.Calls.load(), Hits);
+    EXPECT_EQ(Us.BadInputs.load(), 0u);
+
+    // Without a callback: refused, nothing drawn.
+    O.ShadeFn = nullptr;
+    const sbr_view_data V = View();
+    std::vector<uint8_t> Px(size_t(V.Width) * V.Height * 4, 7);
+    EXPECT_EQ(SBR_RenderImageCPU(S.S, &V, &O, Px.data(), nullptr, nullptr), SBR_ERROR_INVALID_ARGUMENT);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("SBR_SHADING_USER needs Options->ShadeFn"), std::string::npos);
+    EXPECT_EQ(std::count(Px.begin(), Px.end(), uint8_t(7)), std::ptrdiff_t(Px.size()));
+    // A callback with another mode is not called.
+    O.ShadeFn = HeightShade;
+    O.Shading = SBR_SHADING_FULL;
+    const uint64_t Before = Us.Calls.load();
+    EXPECT_EQ(SBR_RenderImageCPU(S.S, &V, &O, Px.data(), nullptr, nullptr), SBR_OK);
+    EXPECT_EQ(Us.Calls.load(), Before);
 }
 
 } // namespace

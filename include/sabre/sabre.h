@@ -662,9 +662,9 @@ SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_bl
  * non-finite float default. A non-finite float sampled or given for a voxel is refused too.
  *
  * Not yet supported on scenes with user channels (SBR_ERROR_UNSUPPORTED, saying so): edits,
- * compaction, copying regions, saving to a file and GPU render data. CPU renders shade them as
- * today (the built-in colour and normal; a scene with user channels only renders like one
- * without attributes).
+ * compaction, copying regions, saving to a file and GPU render data. CPU renders shade them with
+ * the built-in colour and normal, except that a "material" channel takes the base colour from the
+ * palette (below); SBR_SHADING_USER's callback reads any channel (SBR_ReadRecord).
  * ------------------------------------------------------------------------------------------- */
 #define SBR_MAX_CHANNELS 32
 typedef enum sbr_channel_type
@@ -733,7 +733,11 @@ SBR_API sbr_result SBR_QueryVoxelValues(const sbr_svo* Scene, sbr_ivec3 Voxel, s
 SBR_API sbr_result SBR_ReadRecord(const sbr_svo* Scene, uint64_t Record, uint32_t Channel, sbr_value* OutValue);
 
 /* The material palette. Every scene has SBR_PALETTE_SIZE entries, each by default albedo 0.6 grey
- * (what scenes without colours show), roughness 1, metalness 0, emission 0, user 0.
+ * (what scenes without colours show), roughness 1, metalness 0, emission 0, user 0. In a scene
+ * with a "material" channel, full and albedo shading take the base colour from
+ * palette[material].Albedo instead of the colour channel, and full shading adds the entry's
+ * Emission after lighting: base x (ambient + key light x Lambert) + emission. Roughness,
+ * metalness and User are for user shading (SBR_SHADING_USER).
  * SBR_SetPalette writes entries [First, First + Count) (a writer of the scene; SBR_GetPalette is a
  * reader). It changes no block: the next SBR_TakeChanges reports PaletteChanged (when an entry
  * changed) and lists no block for it. Refused, with nothing written: First + Count past
@@ -793,14 +797,39 @@ SBR_API sbr_result SBR_GetOccupiedBounds(const sbr_svo* Scene, sbr_occupied_boun
 SBR_API sbr_result SBR_FrameView(sbr_view_data* View, sbr_dvec3 Min, sbr_dvec3 Max, sbr_dvec3 Direction,
                                  sbr_dvec3 Up, double Fill);
 
+/* Full and albedo shading of a scene with a "material" channel take the base colour from the
+ * palette instead of the colour channel, and full shading adds the entry's emission (section
+ * "Channels", SBR_SetPalette). */
 typedef enum sbr_shading
 {
     SBR_SHADING_FULL = 0,    /* colour x (sky/ground hemisphere ambient + key light x Lambert),
                                 encoded to sRGB; sky colour on a miss */
     SBR_SHADING_DEPTH = 1,   /* grey by distance: near bright, far dark, misses black */
     SBR_SHADING_NORMALS = 2, /* the stored (or face) normal as RGB (N x 0.5 + 0.5, not encoded) */
-    SBR_SHADING_ALBEDO = 3   /* the stored colour, unlit, encoded to sRGB; sky colour on a miss */
+    SBR_SHADING_ALBEDO = 3,  /* the stored colour, unlit, encoded to sRGB; sky colour on a miss */
+    SBR_SHADING_USER = 4     /* the CPU renderer calls sbr_render_options.ShadeFn per hit (which
+                                must be set) and encodes its linear RGB to sRGB; sky colour on a
+                                miss; no shadow rays. The GPU renderer and worlds refuse it
+                                (SBR_ERROR_UNSUPPORTED) */
 } sbr_shading;
+/* What SBR_SHADING_USER's callback gets for a primary hit. */
+typedef struct sbr_shade_input
+{
+    const sbr_svo* Scene;  /* the scene rendered (the callback may read it: SBR_ReadRecord,
+                              SBR_GetPalette, SBR_CastRay, ...; never write it) */
+    uint64_t Record;       /* the hit cell's record for SBR_ReadRecord (0 in scenes without
+                              records), as sbr_ray_hit.Record */
+    sbr_dvec3 Position;    /* world point where the ray enters the cell */
+    sbr_dvec3 Dir;         /* unit ray direction */
+    double Distance;       /* world distance from the eye */
+    sbr_ivec3 FaceNormal;  /* the face entered (zero if the eye is inside the cell) */
+    sbrv3 Normal;          /* the stored normal, else the face normal (towards the eye inside) */
+    sbrv3 Light;           /* unit direction towards the key light */
+    uint32_t Depth;        /* depth of the cell (MaxDepth for a voxel) */
+} sbr_shade_input;
+/* Returns the hit's linear RGB (clamped to [0, 1] when encoded). Called from the renderer's
+ * worker threads, several at once: it must be thread-safe. */
+typedef sbrv3 (*sbr_shade_fn)(const sbr_shade_input* In, void* UserData);
 
 typedef struct sbr_render_options
 {
@@ -816,6 +845,8 @@ typedef struct sbr_render_options
                                the sky or black (0: as without) */
     sbrv3 Background;    /* linear RGB 0..1 (SBR_ColourFromSRGB of a colour given in sRGB), with
                             HasBackground; finite */
+    sbr_shade_fn ShadeFn; /* SBR_SHADING_USER's callback (CPU renderer; ignored by other modes) */
+    void* ShadeUserData;  /* passed to ShadeFn */
 } sbr_render_options;
 
 typedef struct sbr_render_stats

@@ -41,6 +41,8 @@ sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_
     const double Fov = View->FovY == 0 ? kPi / 3 : View->FovY;
     if (!(Fov > 0 && Fov < kPi))
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: FovY %g must be in (0, pi) radians", Function, View->FovY);
+    if (Opt.Shading == SBR_SHADING_USER)
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: SBR_SHADING_USER is not supported by the GPU renderer yet", Function);
     if (Opt.Shading != SBR_SHADING_FULL && Opt.Shading != SBR_SHADING_DEPTH && Opt.Shading != SBR_SHADING_NORMALS &&
         Opt.Shading != SBR_SHADING_ALBEDO)
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown shading mode %d", Function, int(Opt.Shading));

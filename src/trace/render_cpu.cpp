@@ -1,6 +1,7 @@
 // CPU image rendering: one primary ray per pixel through trace/traverse.h, 8x8-pixel tiles handed
 // out to the library's workers (core/parallel.h), shaded by trace/shading.h's rules (colour x
-// (hemisphere ambient + key light), optional shadow rays, sRGB output), as the GPU kernel shades.
+// (hemisphere ambient + key light), optional shadow rays, sRGB output), as the GPU kernel shades,
+// or by the user's callback (SBR_SHADING_USER), called from the workers.
 //
 // Beam start (Laine & Karras 2010, section 5.2, made exact): before tracing a tile, a best-first
 // search of the octree with the tile's pyramid (the eye and the four corner pixels' rays; every
@@ -103,6 +104,7 @@ struct Renderer
     bool Shadows;
     float Light[3];
     uint32_t Miss; // packed (sbr::ShadingSetup)
+    sbr::ShadeSource Src;
     uint8_t* RGBA;
     float* Depth;
     sbr_tr_hit* HitsOut; // optional, per pixel
@@ -232,7 +234,7 @@ struct Renderer
     // which St counts.
     uint32_t ShadeHit(const sbr_tr_ray& Ray, const sbr_tr_hit& Hit, TileStats& St) const
     {
-        return sbr::ShadeHit(*Scene, Ray, Hit, Shading, Light, Shadows, [&]() {
+        return sbr::ShadeHit(*Scene, Src, Ray, Hit, Shading, Light, Shadows, [&]() {
             ++St.Rays;
             return InShadow(Ray, Hit);
         });
@@ -419,8 +421,10 @@ sbr_result CheckArguments(const sbr_view_data& View, const sbr_render_options& O
     int ShadingValue;
     std::memcpy(&ShadingValue, &Opt.Shading, sizeof ShadingValue);
     if (ShadingValue != SBR_SHADING_FULL && ShadingValue != SBR_SHADING_DEPTH && ShadingValue != SBR_SHADING_NORMALS &&
-        ShadingValue != SBR_SHADING_ALBEDO)
+        ShadingValue != SBR_SHADING_ALBEDO && ShadingValue != SBR_SHADING_USER)
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: unknown shading mode %d", ShadingValue);
+    if (ShadingValue == SBR_SHADING_USER && !Opt.ShadeFn)
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: SBR_SHADING_USER needs Options->ShadeFn");
     if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderImageCPU: LodPixels %g must be finite and >= 0", Opt.LodPixels);
     if (!std::isfinite(Opt.LightDir.X) || !std::isfinite(Opt.LightDir.Y) || !std::isfinite(Opt.LightDir.Z))
@@ -546,7 +550,8 @@ sbr_result sbr::RenderImageCPU(const sbr_svo* Scene, const sbr_view_data* View, 
         Rd.H = View->Height;
         Rd.Lod = Opt.LodPixels * 2 * Rd.TanHalf / View->Height; // the angle of LodPixels pixels
         Rd.Shading = Opt.Shading;
-        Rd.Shadows = Opt.Shadows != 0;
+        Rd.Shadows = Opt.Shadows != 0 && Opt.Shading != SBR_SHADING_USER;
+        Rd.Src = sbr::ShadeSourceOf(*Scene, &Opt);
         sbr::ShadingSetup(Opt, Rd.Light, Rd.Miss);
         Rd.RGBA = OutRGBA;
         std::vector<float> DepthTmp;

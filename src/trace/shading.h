@@ -6,16 +6,19 @@
  *
  * Colours are linear RGB (sabre.h's colour convention) until the last step, which encodes them
  * to sRGB (sbr_shade_pack_colour). The rules, for every renderer:
- *   full shading   base colour (the hit's colour, or SBR_SHADE_BASE without colours) times
+ *   full shading   base colour (the hit's colour, or SBR_SHADE_BASE without colours; in a scene
+ *                  with a "material" channel the albedo of the hit's palette entry) times
  *                  sbr_shade_level: a sky/ground hemisphere ambient by the normal's Y plus a key
  *                  light scaled by the Lambert term of the unit normal and the unit light
  *                  direction; a shadow ray (optional) is cast only where sbr_shade_wants_shadow
- *                  holds, and a blocked one zeroes the Lambert term
+ *                  holds, and a blocked one zeroes the Lambert term; then the palette entry's
+ *                  emission is added (sbr_shade_lit; zero without a material channel)
  *   albedo         the base colour, unlit
+ *   user           (CPU only) the callback's linear colour, encoded like the others
  *   normals        the unit normal mapped to RGB (sbr_shade_normal_channel), not sRGB-encoded
  *   depth          grey levels over the image's depth range, SBR_SHADE_GREY of the position in
  *                  the range (near 1, far 0.2), not sRGB-encoded
- * A miss is the background colour of the options, else the sky colour in full and albedo
+ * A miss is the background colour of the options, else the sky colour in full, albedo and user
  * shading and black otherwise (sbr::ShadingSetup), sRGB-encoded.
  * Channels become bytes by sbr_shade_byte (clamped to [0, 1], rounded to nearest) and pack into
  * a word with R in the low byte (sbr_shade_pack), as the GPU's colour image holds them.
@@ -34,6 +37,7 @@
 #include <cstdint>
 
 #define SBR_SHADE_FN static inline
+#define SBR_SHADE_PRECISE
 typedef uint32_t sbr_shade_uint;
 /* std::max's and std::min's results (a NaN input gives the other argument). */
 static inline float sbr_shade_max(float A, float B) { return std::max(A, B); }
@@ -42,6 +46,7 @@ static inline double sbr_shade_unit(double V) { return std::min(1.0, std::max(0.
 static inline float sbr_shade_pow(float X, float Y) { return std::pow(X, Y); }
 #else
 #define SBR_SHADE_FN
+#define SBR_SHADE_PRECISE precise
 #define sbr_shade_uint uint
 #define sbr_shade_max(A, B) max(A, B)
 #define sbr_shade_unit(V) clamp(V, 0.0, 1.0)
@@ -94,6 +99,15 @@ SBR_SHADE_FN float sbr_shade_level(float NY, float Lambert)
     return SBR_SHADE_GROUND_LIGHT + (SBR_SHADE_SKY_LIGHT - SBR_SHADE_GROUND_LIGHT) * Up + SBR_SHADE_KEY * Lambert;
 }
 
+/* One channel of full shading: the base colour's channel lit by sbr_shade_level, plus the
+ * emission's (0 where nothing emits, which leaves Base * Level exact). Rounded once per
+ * operation on both sides: GLSL's precise forbids a fused multiply-add. */
+SBR_SHADE_FN float sbr_shade_lit(float Base, float Level, float Emission)
+{
+    SBR_SHADE_PRECISE float Lit = Base * Level + Emission;
+    return Lit;
+}
+
 /* One channel, linear in [0, 1] (clamped), encoded by the sRGB transfer function (IEC 61966-2-1). */
 SBR_SHADE_FN float sbr_shade_to_srgb(float L)
 {
@@ -132,7 +146,7 @@ namespace sbr {
 
 // The light direction (unit) a render uses, the options' or the default where they are zero, and
 // the packed miss colour: the background where the options set one, else the sky (the options'
-// or the default) in full and albedo shading and black otherwise.
+// or the default) in full, albedo and user shading and black otherwise.
 inline void ShadingSetup(const sbr_render_options& Opt, float Light[3], uint32_t& Miss)
 {
     sbrv3 L = Opt.LightDir;
@@ -143,7 +157,7 @@ inline void ShadingSetup(const sbr_render_options& Opt, float Light[3], uint32_t
     Light[2] = L.Z / Len;
     sbrv3 M{0, 0, 0};
     if (Opt.HasBackground) M = Opt.Background;
-    else if (Opt.Shading == SBR_SHADING_FULL || Opt.Shading == SBR_SHADING_ALBEDO)
+    else if (Opt.Shading == SBR_SHADING_FULL || Opt.Shading == SBR_SHADING_ALBEDO || Opt.Shading == SBR_SHADING_USER)
     {
         M = Opt.SkyColour;
         if (M.X == 0 && M.Y == 0 && M.Z == 0) M = sbrv3{SBR_SHADE_SKY_R, SBR_SHADE_SKY_G, SBR_SHADE_SKY_B};

@@ -316,6 +316,8 @@ SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_ca
         if (!(Fov > 0 && Fov < kPi)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderWorldCPU: FovY %g must be in (0, pi)", V.FovY);
         if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
             return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderWorldCPU: LodPixels %g must be finite and >= 0", Opt.LodPixels);
+        if (Opt.Shading == SBR_SHADING_USER)
+            return Fail(SBR_ERROR_UNSUPPORTED, "SBR_RenderWorldCPU: SBR_SHADING_USER is not supported for worlds");
         if (Opt.Shading != SBR_SHADING_FULL && Opt.Shading != SBR_SHADING_DEPTH && Opt.Shading != SBR_SHADING_NORMALS &&
             Opt.Shading != SBR_SHADING_ALBEDO)
             return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderWorldCPU: unknown shading mode %d", int(Opt.Shading));
@@ -365,8 +367,8 @@ SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_ca
                     St.Min = std::min(St.Min, Dist);
                     St.Max = std::max(St.Max, Dist);
                     if (Opt.Shading != SBR_SHADING_DEPTH)
-                        Colour = ShadeHit(*H.Tile->Scene, H.Ray, H.H, Opt.Shading, Light, Opt.Shadows != 0,
-                                          [&]() { return InShadow(W, G, H, Light, MaxT); });
+                        Colour = ShadeHit(*H.Tile->Scene, ShadeSourceOf(*H.Tile->Scene, nullptr), H.Ray, H.H, Opt.Shading,
+                                          Light, Opt.Shadows != 0, [&]() { return InShadow(W, G, H, Light, MaxT); });
                 }
                 for (int K = 0; K < 4; ++K) OutRGBA[4 * I + size_t(K)] = uint8_t(Colour >> (8 * K));
             }
