@@ -6,7 +6,7 @@ set(_py_out "${PROJECT_BINARY_DIR}/python/sabre")
 
 # NO_EXTRAS: no link-time optimisation (the library is linked as built) and no strip.
 pybind11_add_module(_sabre MODULE NO_EXTRAS
-  src/module.cpp src/build.cpp src/edit.cpp src/read.cpp src/region.cpp src/render.cpp src/world.cpp)
+  src/module.cpp src/build.cpp src/edit.cpp src/read.cpp src/palette.cpp src/region.cpp src/render.cpp src/world.cpp)
 sabre_target_defaults(_sabre)
 target_compile_features(_sabre PRIVATE cxx_std_17)
 target_link_libraries(_sabre PRIVATE sabre_static Python3::NumPy)

@@ -27,8 +27,14 @@ offset). A world's calls run one at a time; a Python generator's functions are c
 world's worker threads, each call taking the GIL.
 
 Threads: every long call releases the GIL. Readers of a scene (query, raycast, voxels, render,
-save, copy_region, and paste of its source) may run on it from several threads at once; edits
-(paste into it included) wait for them and hold it alone.
+save, copy_region, palette, and paste of its source) may run on it from several threads at once;
+edits (paste into it included, and setting the palette) wait for them and hold it alone.
+
+The material palette (``Scene.palette``): a ``(256,)`` numpy structured array with the C layout of
+``sbr_palette_entry`` (``albedo`` (3,) float32 linear RGB, ``roughness``, ``metalness`` float32,
+``emission`` (3,) float32, ``user`` uint32), so ``palette["albedo"]`` is ``(256, 3)``. Getting it
+returns a copy; assign it back (or a real ``(256, 9)`` array of albedo, roughness, metalness,
+emission, which keeps the user words), or ``set_palette(entries, first)`` for part of it.
 """
 
 from ._sabre import (  # noqa: F401

@@ -219,6 +219,7 @@ void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C);
 void BindEdit(py::class_<Scene, ScenePtr>& C);
 void BindRegion(py::class_<Scene, ScenePtr>& C);
 void BindRead(py::class_<Scene, ScenePtr>& C);
+void BindPalette(py::class_<Scene, ScenePtr>& C);
 void BindRender(py::module_& M, py::class_<Scene, ScenePtr>& C);
 void BindWorld(py::module_& M);
 

@@ -419,6 +419,7 @@ PYBIND11_MODULE(_sabre, M)
     BindEdit(C);
     BindRegion(C);
     BindRead(C);
+    BindPalette(C);
     BindRender(M, C);
     BindWorld(M);
 }
