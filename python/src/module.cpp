@@ -420,6 +420,7 @@ PYBIND11_MODULE(_sabre, M)
     BindRegion(C);
     BindRead(C);
     BindChannels(C);
+    BindPalette(C);
     BindRender(M, C);
     BindWorld(M);
 }
