@@ -1,6 +1,6 @@
 // Writes seed inputs into the folder given as the first argument: for fuzz_load small saved
 // scenes (sphere shell with attributes, a box, a solid sphere; version 2 files with user channels of
-// every type, some of their streams uniform, and a version 1 file: *.svo), and for fuzz_vox the
+// every type, some of their streams uniform, one with a palette, and a version 1 file: *.svo), and for fuzz_vox the
 // first three exported by SBR_ExportVoxFile (*.vox). Usage: make_corpus DIR [svo|vox] (default both).
 #include <sabre/sabre.h>
 
@@ -78,8 +78,8 @@ int main(int Argc, char** Argv)
             Written += int(Svo) + int(Vox);
         }
     }
-    // Version 2 with user channels of every type (beside colour and normal, beside colour, alone),
-    // and a version 1 file.
+    // Version 2 with user channels of every type (beside colour and normal with a palette, beside
+    // colour, alone), and a version 1 file.
     for (uint32_t Depth : {3u, 4u})
         for (int Kind = 0; Kind < 4 && Svo; ++Kind)
         {
@@ -102,6 +102,11 @@ int main(int Argc, char** Argv)
             }
             sbr_svo* S = nullptr;
             if (SBR_CreateScene(&D, &S) != SBR_OK) { std::fprintf(stderr, "%s\n", SBR_GetLastError()); return 1; }
+            if (Kind == 0) // a palette too (section 8)
+            {
+                const sbr_palette_entry E{{0.2f, 0.4f, 0.8f}, 0.5f, 0.25f, {1.5f, 0.0f, 0.0f}, 7u};
+                if (SBR_SetPalette(S, 3, 1, &E) != SBR_OK) { std::fprintf(stderr, "%s\n", SBR_GetLastError()); return 1; }
+            }
             sbr_save_options O{};
             O.NoSync = 1;
             O.Version = Kind == 3 ? 1 : 0;

@@ -28,7 +28,7 @@ enum Section
     kSecChannels, // version 2: the channel table
     kSecUniform,  // version 2: the uniform user streams' values
     kSecUser,     // version 2: the user streams stored in full
-    kSecPalette,  // version 2: reserved (0 bytes; flag bit 3 is refused)
+    kSecPalette,  // version 2: the material palette (flag bit 3; 0 bytes without it)
 };
 inline constexpr const char* kSectionNames[kSectionCount] = {
     "block table", "nodes",         "far pointers",   "attribute offsets", "attribute records",
@@ -39,6 +39,9 @@ constexpr uint32_t kBlockEntryBytes = 16;
 constexpr uint32_t kFlagColour = 1, kFlagNormal = 2, kFlagUser = 4, kFlagPalette = 8;
 constexpr uint32_t kChannelEntryBytes = 80; // name[32], type, components, reduction, flags, u32 0, default[16], root[16], 8 zero bytes
 constexpr uint32_t kUniformValueBytes = 16; // one uniform stream's value, zero-padded
+constexpr uint32_t kPaletteEntryWords = 9;  // albedo xyz, roughness, metalness, emission xyz (f32), user (u32)
+constexpr uint32_t kPaletteBytes = SBR_PALETTE_SIZE * kPaletteEntryWords * 4;
+static_assert(sizeof(sbr_palette_entry) == kPaletteEntryWords * 4, "a palette entry is nine 32-bit words");
 constexpr uint32_t kNoChild = 0xFFFFFFFFu;
 
 struct SceneHeader
@@ -69,6 +72,7 @@ struct SceneHeader
         case kSecAttrBase: return Version == 1 && AttrStride ? Nodes * 4 : 0;
         case kSecRecords: return Version == 1 ? Records * AttrStride : 0;
         case kSecChannels: return Version == 1 ? 0 : 4 + uint64_t(ChannelCount) * kChannelEntryBytes;
+        case kSecPalette: return Version != 1 && (Flags & kFlagPalette) ? kPaletteBytes : 0;
         default: return 0;
         }
     }

@@ -108,10 +108,8 @@ sbr_result CheckSceneHeader(const char* Fn, const char* Name, const uint8_t* P, 
     if (H.MaxDepth < 1 || H.MaxDepth > SBR_MAX_DEPTH) return Corrupt("depth out of range");
     if (H.ScaleExponent < SBR_MIN_SCALE_EXPONENT || H.ScaleExponent > SBR_MAX_SCALE_EXPONENT)
         return Corrupt("scale exponent out of range");
-    const uint32_t Known = Version == 1 ? (kFlagColour | kFlagNormal) : (kFlagColour | kFlagNormal | kFlagUser);
-    if (Version != 1 && (H.Flags & kFlagPalette))
-        return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s: the file has a palette (flag bit 3), which this library does not read",
-                    Fn, Name);
+    const uint32_t Known =
+        Version == 1 ? (kFlagColour | kFlagNormal) : (kFlagColour | kFlagNormal | kFlagUser | kFlagPalette);
     if (H.Flags & ~Known) return Corrupt("unknown flags");
     for (double O : H.Origin)
         if (!std::isfinite(O)) return Corrupt("origin is not finite");

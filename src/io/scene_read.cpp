@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 namespace sbr {
@@ -82,7 +83,7 @@ private:
 
 // Version 2's sections 5 to 8 into S: the channel table, the uniform user streams' values, the user
 // streams stored in full (each number finite; a stream stored in full holds two values at least,
-// as the writer stores one value otherwise) and the (empty) palette. Table is the block table.
+// as the writer stores one value otherwise) and the palette. Table is the block table.
 sbr_result ReadChannels(const char* Fn, const char* Name, Source& Src, const SceneHeader& H,
                         const std::vector<uint32_t>& Table, sbr_svo& S)
 {
@@ -164,8 +165,24 @@ sbr_result ReadChannels(const char* Fn, const char* Name, Source& Src, const Sce
             }
         if (sbr_result E = R.Finish()) return E;
     }
+    // The palette: every entry as SBR_SetPalette checks it; a file holds one only where it is not
+    // the default.
     SectionReader R(Fn, Name, Src, H.Secs[kSecPalette], kSecPalette);
-    return R.Finish();
+    if (!(H.Flags & kFlagPalette)) return R.Finish();
+    std::vector<sbr_palette_entry> E(SBR_PALETTE_SIZE);
+    if (sbr_result Er = R.Read(E.data(), kPaletteBytes)) return Er;
+    if (sbr_result Er = R.Finish()) return Er;
+    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
+        if (CheckPaletteEntry("palette", 0, I, E[I]) != SBR_OK)
+        {
+            const std::string Why = SBR_GetLastError(); // (Fail writes the buffer it points at)
+            return Fail(SBR_ERROR_CORRUPT, "%s: %s: %s", Fn, Name, Why.c_str());
+        }
+    WritePalette(S, 0, SBR_PALETTE_SIZE, E.data());
+    if (PaletteIsDefault(S))
+        return Fail(SBR_ERROR_CORRUPT, "%s: %s: palette: the flag is set but every entry is the default (no palette is stored then)",
+                    Fn, Name);
+    return SBR_OK;
 }
 
 // Reads and checks the header: its first 16 bytes give the version, and so the header's size.
@@ -242,6 +259,7 @@ sbr_result LoadFrom(const char* Fn, const char* Name, Source& Src, uint64_t File
                          double(H.BlockCount) * double(sizeof(Block) + sizeof(Block*)) +
                          double(H.FarPtrs) * double(sizeof(FarPtr)) +
                          (HasRecords ? double(Groups) * 4.0 + double(H.Records) * double(H.AttrStride) : 0.0) +
+                         ((H.Flags & kFlagPalette) ? double(sizeof(ScenePalette)) : 0.0) +
                          (Users ? double(sizeof(SceneChannels)) +
                                       double(H.BlockCount) * double(Users) * double(sizeof(RecordStream)) +
                                       double(H.Secs[kSecUniform].Bytes) + double(H.Secs[kSecUser].Bytes)

@@ -389,7 +389,18 @@ sbr_result Write(const Job& J, Sink& Out)
                 }
             if (sbr_result R = W.Finish(H.Secs[kSecUser].Hash)) return R;
         }
-        H.Secs[kSecPalette].Hash = XXH3_64bits(nullptr, 0);
+        {
+            // The palette: nine words per entry, where it is not the default one.
+            SectionWriter W(Out);
+            const sbr_palette_entry* E = PaletteOf(S);
+            for (uint32_t I = 0; (H.Flags & kFlagPalette) && I < SBR_PALETTE_SIZE; ++I)
+            {
+                uint32_t Words[kPaletteEntryWords];
+                std::memcpy(Words, &E[I], sizeof Words);
+                if (sbr_result R = W.PutWords(Words, kPaletteEntryWords)) return R;
+            }
+            if (sbr_result R = W.Finish(H.Secs[kSecPalette].Hash)) return R;
+        }
     }
     EncodeHeader(H, Head);
     return Out.WriteAt(0, Head, H.HeaderBytes);
@@ -410,6 +421,12 @@ sbr_result Prepare(const char* Fn, const sbr_svo* Scene, const sbr_save_options*
                     "%s: sbr_save_options.Version 1: version 1 files hold no user channels (the scene has %u); save "
                     "version 2",
                     Fn, Scene->UserChannels());
+    const bool Palette = !PaletteIsDefault(*Scene);
+    if (Version == 1 && Palette)
+        return Fail(SBR_ERROR_UNSUPPORTED,
+                    "%s: sbr_save_options.Version 1: version 1 files hold no palette (the scene's differs from the "
+                    "default); save version 2",
+                    Fn);
     J.reset(new Job(*Scene));
     SceneHeader& H = J->H;
     H = SceneHeader{};
@@ -417,7 +434,7 @@ sbr_result Prepare(const char* Fn, const sbr_svo* Scene, const sbr_save_options*
     H.MaxDepth = Scene->MaxDepth;
     H.ScaleExponent = Scene->ScaleExponent;
     H.Flags = (Scene->HasColour ? kFlagColour : 0) | (Scene->HasNormal ? kFlagNormal : 0) |
-              (Scene->UserChannels() ? kFlagUser : 0);
+              (Scene->UserChannels() ? kFlagUser : 0) | (Version != 1 && Palette ? kFlagPalette : 0);
     H.Origin[0] = Scene->Origin.X;
     H.Origin[1] = Scene->Origin.Y;
     H.Origin[2] = Scene->Origin.Z;
