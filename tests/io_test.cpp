@@ -128,11 +128,13 @@ void ExpectSameScene(const sbr_svo* A, const sbr_svo* B)
     EXPECT_EQ(Render(A, SBR_SHADING_NORMALS), Render(B, SBR_SHADING_NORMALS));
 }
 
-// Recomputes the header checksum after a forged field (bytes 248..255 over 0..247).
+// Recomputes the header checksum after a forged field (the header's last 8 bytes over the rest:
+// 248..255 in version 1, 504..511 in version 2).
 void Reseal(std::vector<uint8_t>& F)
 {
-    uint64_t H = XXH3_64bits(F.data(), 248);
-    for (int I = 0; I < 8; ++I) F[248 + I] = uint8_t(H >> (8 * I));
+    const size_t At = F[8] == 1 ? 248 : 504;
+    uint64_t H = XXH3_64bits(F.data(), At);
+    for (int I = 0; I < 8; ++I) F[At + I] = uint8_t(H >> (8 * I));
 }
 uint32_t Get32(const std::vector<uint8_t>& F, size_t At)
 {
@@ -1116,7 +1118,31 @@ TEST(Cli, SaveInfoRenderConvertAndFailures)
 
     CliRun R = Sabre("info '" + Svo + "'");
     EXPECT_EQ(R.Code, 0) << R.Err;
-    EXPECT_NE(R.Out.find("format version   1"), std::string::npos) << R.Out;
+    EXPECT_NE(R.Out.find("format version   " + std::to_string(SBR_SCENE_FILE_VERSION)), std::string::npos) << R.Out;
+    EXPECT_NE(R.Out.find("channels         2"), std::string::npos) << R.Out;
+    EXPECT_NE(R.Out.find("channel 1      normal"), std::string::npos) << R.Out;
+    {
+        // A user channel, listed from the file's table.
+        const uint64_t Codes[2] = {SBR_MortonEncode({1, 2, 3}), SBR_MortonEncode({5, 5, 5})};
+        const uint16_t Depth[2] = {7, 9};
+        const void* Values[1] = {Depth};
+        const sbr_channel_desc Desc{"depth_mm", SBR_CHANNEL_U16, 1, SBR_REDUCE_MAX, {}};
+        sbr_voxel_list_desc L{};
+        L.MaxDepth = 3;
+        L.Codes = Codes;
+        L.Count = 2;
+        L.Channels = &Desc;
+        L.ChannelCount = 1;
+        L.ChannelValues = Values;
+        Scene U;
+        ASSERT_EQ(SBR_CreateSceneFromVoxels(&L, &U.S), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_SaveScene(U.S, (D + "/user.svo").c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+        const CliRun UR = Sabre("info '" + D + "/user.svo'");
+        EXPECT_EQ(UR.Code, 0) << UR.Err;
+        EXPECT_NE(UR.Out.find("channels         1"), std::string::npos) << UR.Out;
+        EXPECT_NE(UR.Out.find("depth_mm"), std::string::npos) << UR.Out;
+        EXPECT_NE(UR.Out.find("u16 x 1  max"), std::string::npos) << UR.Out;
+    }
     EXPECT_NE(R.Out.find("validation       ok"), std::string::npos) << R.Out;
     sbr_scene_stats St;
     ASSERT_EQ(SBR_GetSceneStats(A.S, &St), SBR_OK);

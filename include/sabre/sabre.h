@@ -29,11 +29,11 @@
  *   no writer of that scene runs: SBR_GetSceneInfo, SBR_GetSceneStats, SBR_ValidateScene,
  *   SBR_QueryVoxel, SBR_QueryVoxels, SBR_WorldToVoxel, SBR_GetOccupiedBounds, SBR_CastRay,
  *   SBR_GetNearestLeafSlot, SBR_GetNearestFreeSlot, SBR_RenderImageCPU, SBR_GetEditStats,
- *   SBR_GetBlockData and SBR_CopyRegion (and SBR_PasteRegion of its Source).
+ *   SBR_GetBlockData, SBR_GetPalette and SBR_CopyRegion (and SBR_PasteRegion of its Source).
  * - Writers of one scene need it to themselves (no other call on that scene at the same time):
  *   SBR_InsertVoxel(At), SBR_DeleteVoxel(At), SBR_InsertVoxels, SBR_DeleteVoxels, SBR_PaintVoxels,
  *   SBR_ApplyBrush, SBR_PasteRegion, SBR_SetEditOptions, SBR_CompactScene(WithOptions),
- *   SBR_TakeChanges and SBR_DestroyScene.
+ *   SBR_SetPalette, SBR_TakeChanges and SBR_DestroyScene.
  * - Samplers passed to SBR_CreateScene may be called from several threads at once (set
  *   sbr_scene_desc.Threads = 1 to avoid that); they must not modify shared state unsynchronised.
  *   Allocator hooks may likewise be called from the library's worker threads at once.
@@ -532,8 +532,8 @@ SBR_API sbr_result SBR_GetVoxels(const sbr_svo* Scene, const sbr_voxel_list_out*
  * world, and which remembers the box's extent (the region a replace-paste overwrites; kept by
  * edits and compaction, not by scene files: a saved region loads as its whole cube). Octants
  * that line up with Scene's are copied as whole subtrees. SBR_ERROR_INVALID_ARGUMENT when Min
- * is above Max on an axis, SBR_ERROR_OUT_OF_RANGE when the box meets no voxel of Scene. Scene
- * is only read. */
+ * is above Max on an axis, SBR_ERROR_OUT_OF_RANGE when the box meets no voxel of Scene. The
+ * copy has Scene's palette. Scene is only read. */
 SBR_API sbr_result SBR_CopyRegion(const sbr_svo* Scene, sbr_ivec3 Min, sbr_ivec3 Max, sbr_svo** OutRegion);
 
 typedef enum sbr_paste_mode
@@ -555,11 +555,12 @@ typedef struct sbr_paste_result
  * outside Scene is clipped). Source's extent is the one SBR_CopyRegion gave it (a scene not made
  * by it: its whole cube). Attributes Source lacks get Scene's defaults (colour white, as
  * SBR_InsertVoxel gives without one; normal +Y); those Scene lacks are dropped. Octants that line
- * up are compared and, where they differ, copied as whole subtrees. Where the paste removes
- * voxels (replace, subtract) in a scene that keeps exposed normals (sbr_edit_options), their
- * occupied face neighbours get derived normals as after a remove brush, except, for a replace,
- * those inside the pasted extent (they take Source's). Coarse leaves merge as after single
- * edits. All or nothing, changes tracked. Source must not be Scene. OutResult is optional. */
+ * up are compared and, where they differ, copied as whole subtrees. Scene keeps its palette.
+ * Where the paste removes voxels (replace, subtract) in a scene that keeps exposed normals
+ * (sbr_edit_options), their occupied face neighbours get derived normals as after a remove
+ * brush, except, for a replace, those inside the pasted extent (they take Source's). Coarse
+ * leaves merge as after single edits. All or nothing, changes tracked. Source must not be
+ * Scene. OutResult is optional. */
 SBR_API sbr_result SBR_PasteRegion(sbr_svo* Scene, const sbr_svo* Source, sbr_ivec3 Offset,
                                    sbr_paste_mode Mode, sbr_paste_result* OutResult);
 
@@ -617,6 +618,9 @@ typedef struct sbr_change_info
     uint32_t Relaid;        /* a compaction replaced every block (all are listed, whole) */
     uint64_t ChangedBlocks; /* entries in the list (blocks with several ranges count once per range) */
     uint64_t Bytes;         /* bytes the listed ranges cover (nodes and offsets, far pointers, records) */
+    uint32_t PaletteChanged; /* SBR_SetPalette changed an entry since the palette was last taken
+                                (no block lists it); taken with the list, by a call with Out
+                                (Capacity may be 0 when the list is empty) */
 } sbr_change_info;
 /* With Out == NULL, only fills *OutInfo. Otherwise writes the ChangedBlocks entries to Out (which
  * must hold them: SBR_ERROR_INVALID_ARGUMENT otherwise, nothing taken) and clears them. */
@@ -658,9 +662,9 @@ SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_bl
  * non-finite float default. A non-finite float sampled or given for a voxel is refused too.
  *
  * Not yet supported on scenes with user channels (SBR_ERROR_UNSUPPORTED, saying so): edits,
- * compaction, copying regions, saving to a file and GPU render data. CPU renders shade them as
- * today (the built-in colour and normal; a scene with user channels only renders like one
- * without attributes).
+ * compaction, copying regions, saving to a file and GPU render data. CPU renders shade them with
+ * the built-in colour and normal, except that a "material" channel takes the base colour from the
+ * palette (below); SBR_SHADING_USER's callback reads any channel (SBR_ReadRecord).
  * ------------------------------------------------------------------------------------------- */
 #define SBR_MAX_CHANNELS 32
 typedef enum sbr_channel_type
@@ -728,6 +732,31 @@ SBR_API sbr_result SBR_QueryVoxelValues(const sbr_svo* Scene, sbr_ivec3 Voxel, s
  * record the scene does not hold). */
 SBR_API sbr_result SBR_ReadRecord(const sbr_svo* Scene, uint64_t Record, uint32_t Channel, sbr_value* OutValue);
 
+/* The material palette. Every scene has SBR_PALETTE_SIZE entries, each by default albedo 0.6 grey
+ * (what scenes without colours show), roughness 1, metalness 0, emission 0, user 0. In a scene
+ * with a "material" channel, full and albedo shading take the base colour from
+ * palette[material].Albedo instead of the colour channel, and full shading adds the entry's
+ * Emission after lighting: base x (ambient + key light x Lambert) + emission. Roughness,
+ * metalness and User are for user shading (SBR_SHADING_USER).
+ * SBR_SetPalette writes entries [First, First + Count) (a writer of the scene; SBR_GetPalette is a
+ * reader). It changes no block: the next SBR_TakeChanges reports PaletteChanged (when an entry
+ * changed) and lists no block for it. Refused, with nothing written: First + Count past
+ * SBR_PALETTE_SIZE (SBR_ERROR_OUT_OF_RANGE), a NULL Entries / OutEntries with Count > 0, and
+ * (SBR_ERROR_INVALID_ARGUMENT, naming the entry and field) a non-finite value, an albedo,
+ * roughness or metalness component outside [0, 1], or a negative emission. Count 0 does nothing.
+ * SBR_CopyRegion copies the palette; compaction keeps it. */
+#define SBR_PALETTE_SIZE 256
+typedef struct sbr_palette_entry
+{
+    sbrv3 Albedo;    /* linear RGB 0..1 */
+    float Roughness; /* 0..1 */
+    float Metalness; /* 0..1 */
+    sbrv3 Emission;  /* linear RGB, >= 0 (no upper bound), added after lighting */
+    uint32_t User;   /* free for user shading */
+} sbr_palette_entry;
+SBR_API sbr_result SBR_SetPalette(sbr_svo* Scene, uint32_t First, uint32_t Count, const sbr_palette_entry* Entries);
+SBR_API sbr_result SBR_GetPalette(const sbr_svo* Scene, uint32_t First, uint32_t Count, sbr_palette_entry* OutEntries);
+
 /* ---------------------------------------------------------------------------------------------
  * Images (CPU ray caster)
  * ------------------------------------------------------------------------------------------- */
@@ -768,14 +797,39 @@ SBR_API sbr_result SBR_GetOccupiedBounds(const sbr_svo* Scene, sbr_occupied_boun
 SBR_API sbr_result SBR_FrameView(sbr_view_data* View, sbr_dvec3 Min, sbr_dvec3 Max, sbr_dvec3 Direction,
                                  sbr_dvec3 Up, double Fill);
 
+/* Full and albedo shading of a scene with a "material" channel take the base colour from the
+ * palette instead of the colour channel, and full shading adds the entry's emission (section
+ * "Channels", SBR_SetPalette). */
 typedef enum sbr_shading
 {
     SBR_SHADING_FULL = 0,    /* colour x (sky/ground hemisphere ambient + key light x Lambert),
                                 encoded to sRGB; sky colour on a miss */
     SBR_SHADING_DEPTH = 1,   /* grey by distance: near bright, far dark, misses black */
     SBR_SHADING_NORMALS = 2, /* the stored (or face) normal as RGB (N x 0.5 + 0.5, not encoded) */
-    SBR_SHADING_ALBEDO = 3   /* the stored colour, unlit, encoded to sRGB; sky colour on a miss */
+    SBR_SHADING_ALBEDO = 3,  /* the stored colour, unlit, encoded to sRGB; sky colour on a miss */
+    SBR_SHADING_USER = 4     /* the CPU renderer calls sbr_render_options.ShadeFn per hit (which
+                                must be set) and encodes its linear RGB to sRGB; sky colour on a
+                                miss; no shadow rays. The GPU renderer and worlds refuse it
+                                (SBR_ERROR_UNSUPPORTED) */
 } sbr_shading;
+/* What SBR_SHADING_USER's callback gets for a primary hit. */
+typedef struct sbr_shade_input
+{
+    const sbr_svo* Scene;  /* the scene rendered (the callback may read it: SBR_ReadRecord,
+                              SBR_GetPalette, SBR_CastRay, ...; never write it) */
+    uint64_t Record;       /* the hit cell's record for SBR_ReadRecord (0 in scenes without
+                              records), as sbr_ray_hit.Record */
+    sbr_dvec3 Position;    /* world point where the ray enters the cell */
+    sbr_dvec3 Dir;         /* unit ray direction */
+    double Distance;       /* world distance from the eye */
+    sbr_ivec3 FaceNormal;  /* the face entered (zero if the eye is inside the cell) */
+    sbrv3 Normal;          /* the stored normal, else the face normal (towards the eye inside) */
+    sbrv3 Light;           /* unit direction towards the key light */
+    uint32_t Depth;        /* depth of the cell (MaxDepth for a voxel) */
+} sbr_shade_input;
+/* Returns the hit's linear RGB (clamped to [0, 1] when encoded). Called from the renderer's
+ * worker threads, several at once: it must be thread-safe. */
+typedef sbrv3 (*sbr_shade_fn)(const sbr_shade_input* In, void* UserData);
 
 typedef struct sbr_render_options
 {
@@ -791,6 +845,8 @@ typedef struct sbr_render_options
                                the sky or black (0: as without) */
     sbrv3 Background;    /* linear RGB 0..1 (SBR_ColourFromSRGB of a colour given in sRGB), with
                             HasBackground; finite */
+    sbr_shade_fn ShadeFn; /* SBR_SHADING_USER's callback (CPU renderer; ignored by other modes) */
+    void* ShadeUserData;  /* passed to ShadeFn */
 } sbr_render_options;
 
 typedef struct sbr_render_stats
@@ -917,12 +973,17 @@ SBR_API sbr_result SBR_ImportGLBFile(const char* Path, uint32_t MaxDepth, const 
  * Threads: saving and exporting read the scene (like SBR_GetSceneStats); loading and importing
  * create a new scene and may run concurrently from any number of threads.
  * ------------------------------------------------------------------------------------------- */
-/* Version of the scene file format this library writes; it reads every version up to this one. */
-#define SBR_SCENE_FILE_VERSION 1
+/* Version of the scene file format this library writes; it reads every version up to this one.
+ * Version 2 holds the channel table and the user channels (docs/FORMAT.md); version 1, written on
+ * request, holds colour and normal only. */
+#define SBR_SCENE_FILE_VERSION 2
 
 typedef struct sbr_save_options
 {
     uint32_t NoSync; /* 1: skip fsync of the file and its folder (faster; not crash safe). 0: sync */
+    /* Format version to write: 0 for SBR_SCENE_FILE_VERSION; 1 for readers from before version 2
+     * (SBR_ERROR_UNSUPPORTED for a scene with user channels); anything else SBR_ERROR_INVALID_ARGUMENT. */
+    uint32_t Version;
 } sbr_save_options;
 
 typedef struct sbr_load_options
@@ -943,7 +1004,8 @@ typedef struct sbr_load_options
 /* Write Scene to Path (options may be NULL). SBR_ERROR_IO with the path and the system's reason
  * when the file cannot be written (the previous file, if any, is then unchanged), including a
  * folder that does not exist: folders are never created; SBR_ERROR_CORRUPT
- * when the scene itself fails SBR_ValidateScene. */
+ * when the scene itself fails SBR_ValidateScene; SBR_ERROR_UNSUPPORTED for Version 1 and a scene
+ * with user channels, SBR_ERROR_INVALID_ARGUMENT for an unknown Version. */
 SBR_API sbr_result SBR_SaveScene(const sbr_svo* Scene, const char* Path, const sbr_save_options* Options);
 /* Read a scene file (options may be NULL). On failure *OutScene is NULL: SBR_ERROR_IO (missing,
  * unreadable, a directory), SBR_ERROR_CORRUPT (any check failed; the message names it),
@@ -953,6 +1015,9 @@ SBR_API sbr_result SBR_LoadScene(const char* Path, const sbr_load_options* Optio
 /* The same file image in memory. With Buffer == NULL only *OutSize (the exact file size) is set;
  * otherwise Capacity must be at least that (SBR_ERROR_INVALID_ARGUMENT, nothing written). */
 SBR_API sbr_result SBR_SaveSceneToMemory(const sbr_svo* Scene, void* Buffer, size_t Capacity, size_t* OutSize);
+/* The same with save options (may be NULL; NoSync is ignored). */
+SBR_API sbr_result SBR_SaveSceneToMemoryWithOptions(const sbr_svo* Scene, const sbr_save_options* Options,
+                                                    void* Buffer, size_t Capacity, size_t* OutSize);
 SBR_API sbr_result SBR_LoadSceneFromMemory(const void* Data, size_t Size, const sbr_load_options* Options,
                                            sbr_svo** OutScene);
 
@@ -968,10 +1033,17 @@ typedef struct sbr_scene_file_info
     uint32_t Blocks;
     uint64_t Nodes, FarPtrs, AttrRecords;
     uint64_t FileBytes;
+    uint32_t ChannelCount; /* channels, built-ins included (version 1: colour and normal as the flags say) */
 } sbr_scene_file_info;
 /* Read and check only the header of a scene file (magic, version, header checksum, sizes against
  * the file size); the sections are not read. */
 SBR_API sbr_result SBR_ReadSceneFileInfo(const char* Path, sbr_scene_file_info* OutInfo);
+/* The channel table of a scene file, checked, without reading the blocks (version 2: its channel
+ * table section; version 1: the built-ins its flags name). *OutCount is the file's channel count;
+ * the first min(Capacity, count) entries go to Out (Out may be NULL with Capacity 0), with Bytes
+ * and UniformBlocks 0 (they need the blocks). */
+SBR_API sbr_result SBR_ReadSceneFileChannels(const char* Path, sbr_channel_info* Out, uint32_t Capacity,
+                                             uint32_t* OutCount);
 
 typedef struct sbr_vox_options
 {

@@ -419,6 +419,8 @@ PYBIND11_MODULE(_sabre, M)
     BindEdit(C);
     BindRegion(C);
     BindRead(C);
+    BindChannels(C);
+    BindPalette(C);
     BindRender(M, C);
     BindWorld(M);
 }
