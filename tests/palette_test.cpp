@@ -5,6 +5,7 @@
 // a per-pixel reference (SBR_CastRay for the hit, the record's material, the palette formula
 // written out here), before and after a palette change; and SBR_SHADING_USER's callback against
 // the same reference with the callback's formula.
+#include "pixel_ray.h"
 #include "test_scenes.h"
 
 #include <gtest/gtest.h>
@@ -319,20 +320,6 @@ sbr_view_data View()
     return V;
 }
 
-// The renderer's pixel ray (SBR_LookAt's documented camera), not normalised.
-sbr_ray PixelRay(const sbr_view_data& V, uint32_t X, uint32_t Y, double LodPixels)
-{
-    const double TanHalf = std::tan((V.FovY == 0 ? 3.14159265358979323846 / 3 : V.FovY) / 2);
-    const double Sx = (2.0 * (X + 0.5) / V.Width - 1.0) * TanHalf * V.Width / V.Height;
-    const double Sy = (1.0 - 2.0 * (Y + 0.5) / V.Height) * TanHalf;
-    sbr_ray R{};
-    R.Origin = V.Position;
-    R.Dir = sbr_dvec3{V.Forward.X + Sx * V.Right.X + Sy * V.Up.X, V.Forward.Y + Sx * V.Right.Y + Sy * V.Up.Y,
-                      V.Forward.Z + Sx * V.Right.Z + Sy * V.Up.Z};
-    R.LodFactor = LodPixels * 2 * TanHalf / V.Height;
-    return R;
-}
-
 // A linear colour as the image holds it: sRGB-encoded, each channel clamped and rounded to a byte.
 uint32_t Encode(float R, float G, float B)
 {
@@ -366,7 +353,7 @@ uint64_t ExpectFrame(const sbr_svo* S, const sbr_render_options& O, WantFn&& Wan
     for (uint32_t Y = 0; Y < V.Height; ++Y)
         for (uint32_t X = 0; X < V.Width; ++X)
         {
-            const sbr_ray R = PixelRay(V, X, Y, O.LodPixels);
+            const sbr_ray R = sbr_test::PixelRay(V, X, Y, O.LodPixels);
             sbr_ray_hit H{};
             EXPECT_EQ(SBR_CastRay(S, &R, &H), SBR_OK);
             Hits += H.Hit;

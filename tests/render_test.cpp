@@ -13,6 +13,7 @@ static uint64_t gTrSteps[4];
 
 #include <gtest/gtest.h>
 
+#include "pixel_ray.h"
 #include "test_scenes.h"
 
 #include <cmath>
@@ -162,22 +163,12 @@ uint64_t CheckView(const sbr_svo* S, const sbr_view_data& V, double LodPixels, c
     EXPECT_EQ(St.Hits, St2.Hits);
     EXPECT_EQ(std::memcmp(&St.DepthMean, &St2.DepthMean, sizeof(double)), 0) << "stats depend on the thread count";
 
-    const double Fov = V.FovY == 0 ? kPi / 3 : V.FovY;
-    const double TanHalf = std::tan(Fov / 2);
-    const double Lod = LodPixels * 2 * TanHalf / V.Height;
     const double VS = S->VoxelSize;
     uint64_t HitCount = 0, Bad = 0;
     for (uint32_t Y = 0; Y < V.Height; ++Y)
         for (uint32_t X = 0; X < V.Width; ++X)
         {
-            // The renderer's pixel ray (SBR_LookAt's documented camera), not normalised.
-            const double Sx = (2.0 * (X + 0.5) / V.Width - 1.0) * TanHalf * V.Width / V.Height;
-            const double Sy = (1.0 - 2.0 * (Y + 0.5) / V.Height) * TanHalf;
-            sbr_ray R{};
-            R.Origin = V.Position;
-            R.Dir = sbr_dvec3{V.Forward.X + Sx * V.Right.X + Sy * V.Up.X, V.Forward.Y + Sx * V.Right.Y + Sy * V.Up.Y,
-                              V.Forward.Z + Sx * V.Right.Z + Sy * V.Up.Z};
-            R.LodFactor = Lod;
+            const sbr_ray R = sbr_test::PixelRay(V, X, Y, LodPixels);
             sbr_ray_hit Ref{};
             EXPECT_EQ(SBR_CastRay(S, &R, &Ref), SBR_OK);
             const size_t I = size_t(Y) * V.Width + X;
