@@ -439,7 +439,6 @@ TEST(ChannelScene, VoxelListBuildEqualsSamplerBuild)
         const sbr::Block& Y = *B.Blocks[I];
         ASSERT_EQ(X.NextFreeSlot, Y.NextFreeSlot) << "block " << I;
         EXPECT_EQ(std::memcmp(X.Entries, Y.Entries, X.NextFreeSlot * 4u), 0) << "block " << I;
-        EXPECT_TRUE(X.AttrBase == Y.AttrBase) << "block " << I;
         EXPECT_TRUE(X.GroupBase == Y.GroupBase) << "block " << I;
         EXPECT_FALSE(X.GroupBase.empty()) << "block " << I;
         ASSERT_EQ(X.Streams.Count(), Y.Streams.Count());

@@ -187,7 +187,6 @@ TEST(SceneFile, RoundTripEveryVoxelAttributeAndPixel)
         for (const sbr::Block* Blk : B.S->Blocks) // exact sizes: nothing but what the tree uses
         {
             EXPECT_EQ(Blk->FarPtrs.size(), Blk->FarPtrs.capacity());
-            EXPECT_TRUE(Blk->AttrBase.empty()); // a rank directory (one entry per 8 slots) instead
             EXPECT_EQ(Blk->GroupBase.size(), B.S->AttrStride ? (Blk->NextFreeSlot + 7) / 8 : 0u);
             EXPECT_EQ(Blk->GroupBase.size(), Blk->GroupBase.capacity());
         }
@@ -258,12 +257,12 @@ TEST(SceneFile, SaveCompactsOrphanedStorage)
             if (S.AttrStride)
             {
                 uint32_t Recs = sbr::PopCount(sbr::OccupiedMask(W));
-                Dst.AttrBase.push_back(uint32_t(Dst.Records().size() / S.AttrStride));
                 const uint8_t* R = Src.Records().data() + size_t(sbr::FirstRecord(Src, C.Slot + I)) * S.AttrStride;
                 Dst.Records().insert(Dst.Records().end(), R, R + Recs * S.AttrStride);
             }
         }
         Dst.NextFreeSlot = Count;
+        if (S.AttrStride) sbr::BuildDirectory(Dst); // its records were appended in slot order
         sbr::Block& PB = *S.Blocks[P.Blk];
         PB.FarPtrs.push_back(sbr::FarPtr{NB, 0});
         PB.Entries[P.Slot] = sbr::MakeNode(sbr::LeafMask(N), sbr::OccupiedMask(N), uint32_t(PB.FarPtrs.size() - 1), true);

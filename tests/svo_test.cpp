@@ -293,7 +293,7 @@ struct Walker
     const uint8_t* Record(sbr::NodeRef Ref, uint32_t Node, uint32_t Oct)
     {
         const sbr::Block& B = *S.Blocks[Ref.Blk];
-        if (B.AttrBase.empty() ? Ref.Slot / 8 >= B.GroupBase.size() : Ref.Slot >= B.AttrBase.size())
+        if (Ref.Slot / 8 >= B.GroupBase.size())
         {
             Fail("no record offset for a node");
             return nullptr;
@@ -1427,7 +1427,6 @@ void CheckRankDirectory(const sbr_svo* S, const std::string& Name)
     for (size_t B = 0; B < S->Blocks.size(); ++B)
     {
         const sbr::Block& Blk = *S->Blocks[B];
-        EXPECT_TRUE(Blk.AttrBase.empty()) << "block " << B << " keeps per-slot offsets";
         EXPECT_EQ(Blk.GroupBase.size(), (Blk.NextFreeSlot + 7) / 8) << "block " << B;
         Dir += Blk.GroupBase.capacity() * 4;
         Recs += Blk.Records().capacity() + Blk.Weight.capacity() * 4;
@@ -1787,7 +1786,6 @@ void ExpectIdentical(const sbr_svo* A, const sbr_svo* B, const std::string& Name
             EXPECT_EQ(X.FarPtrs[F].NodeOffset, Y.FarPtrs[F].NodeOffset);
         }
         EXPECT_TRUE(std::equal(X.GroupBase.begin(), X.GroupBase.end(), Y.GroupBase.begin(), Y.GroupBase.end()));
-        EXPECT_TRUE(std::equal(X.AttrBase.begin(), X.AttrBase.end(), Y.AttrBase.begin(), Y.AttrBase.end()));
         EXPECT_TRUE(std::equal(X.Records().begin(), X.Records().end(), Y.Records().begin(), Y.Records().end()));
     }
 }

@@ -1,6 +1,8 @@
 // Per-block state of dynamic edits, kept inside each block: runs orphaned by reallocation, kept in
-// free lists for reuse (the first word of a free run links to the next run of the same size; a
-// free far pointer has BlkIndex == kNone and links through NodeOffset), the waste they amount to,
+// free lists for reuse (the first word of a free node run links to the next run of the same size;
+// a free far pointer has BlkIndex == kNone and links through NodeOffset; a free record run is an
+// entry of the block's side table, Block::FreeRecs, since a record may be as small as one byte),
+// the waste they amount to,
 // the ranges changed since the last SBR_TakeChanges, and the undo bookkeeping of the running edit.
 // The edit module (src/edit) writes it; the core only stores it.
 #pragma once
@@ -180,11 +182,24 @@ private:
 };
 
 
+// A free run of attribute records: its first record and the next entry of its list (kNone ends
+// it). The entries live in Block::FreeRecs; unused ones form a list of their own (RecSpare).
+struct FreeRecordRun
+{
+    uint32_t First, Next;
+};
+
+// The longest record run: the records of one group of 8 node slots (design docs/design/attributes.md, 2.4).
+constexpr uint32_t kMaxRecordRun = 64;
+
 struct BlockEdit
 {
     uint32_t FreeNodes[9];    // by run length 1..8: first slot of a free node run
     uint32_t FreeRuns[9];     // by run length 1..8: runs in that list
-    uint32_t FreeRecs[9];     // by run length 1..8: first record of a free attribute run
+    uint32_t RecHead[kMaxRecordRun + 1]; // by run length 1..64: first entry (Block::FreeRecs) of its list
+    uint64_t RecMask = 0;     // bit L - 1 set while RecHead[L] holds a run
+    uint32_t RecSpare = kNone; // first unused entry of Block::FreeRecs
+    uint32_t RecFreesQueued = 0; // record runs the running engine edit frees at its commit
     uint32_t FreeFar = kNone; // first free far pointer
     uint32_t FreeMask = 0;    // bit M set while FreeNodes[M] holds a run
     uint32_t WasteSlots = 0, WasteRecords = 0, WasteFarPtrs = 0;
@@ -194,11 +209,12 @@ struct BlockEdit
     uint32_t SnapSlots = 0;   // NextFreeSlot, far pointer and record byte counts when that edit
     uint32_t SnapFar = 0;     // first touched it (what existed before it)
     uint32_t SnapRecs = 0;
+    uint32_t SnapFreeRecs = 0; // entries of Block::FreeRecs then
     BlockEdit()
     {
         for (uint32_t& F : FreeNodes) F = kNone;
         for (uint32_t& F : FreeRuns) F = 0;
-        for (uint32_t& F : FreeRecs) F = kNone;
+        for (uint32_t& F : RecHead) F = kNone;
     }
 };
 

@@ -80,15 +80,18 @@ bool WalkTree(const sbr_svo& S, Walk& W, char* Problem, size_t ProblemSize)
     }();
     if (S.Root.Blk >= S.Blocks.size() || S.Root.Slot >= S.Blocks[S.Root.Blk]->NextFreeSlot)
         return Bad("root %u:%u is outside the blocks (%u)", S.Root.Blk, S.Root.Slot, uint32_t(S.Blocks.size()));
-    // Blocks with a rank directory: one entry per group of 8 used slots, the groups' record runs
-    // back to back in slot order from record 0, covering every record.
+    // The rank directory: one entry per group of 8 used slots. As built, loaded or compacted (a
+    // scene without edit state), the groups' record runs are back to back in slot order from
+    // record 0, covering every record; edits keep group runs anywhere (the edit validator checks
+    // them, validate_edits.cpp).
     for (uint32_t Bi = 0; S.HasRecords() && Bi < S.Blocks.size(); ++Bi)
     {
         const Block& B = *S.Blocks[Bi];
         const uint32_t N = B.NextFreeSlot;
-        if (!B.AttrBase.empty() || !N) continue;
+        if (!N) continue;
         if (B.GroupBase.size() != (size_t(N) + 7) / 8)
             return Bad("block %u has %u directory entries for %u slots", Bi, uint32_t(B.GroupBase.size()), N);
+        if (S.Edit) continue;
         uint64_t Sum = 0;
         for (uint32_t K = 0; K < N; ++K)
         {
@@ -134,7 +137,7 @@ bool WalkTree(const sbr_svo& S, Walk& W, char* Problem, size_t ProblemSize)
         if (S.HasRecords())
         {
             const Block* B = S.Blocks[F.R.Blk];
-            if (B->AttrBase.empty() ? F.R.Slot / 8 >= B->GroupBase.size() : F.R.Slot >= B->AttrBase.size())
+            if (F.R.Slot / 8 >= B->GroupBase.size())
                 return Bad("node %u:%u has no attribute offset%c", F.R.Blk, F.R.Slot, ' ');
             const uint64_t Records = uint64_t(FirstRecord(*B, F.R.Slot)) + PopCount(Occ);
             if (Records * S.AttrStride > B->Records().size())
@@ -195,21 +198,7 @@ void BuildDirectory(Block& B)
         Sum += PopCount(OccupiedMask(B.Entries[S]));
     }
     B.GroupBase.swap(G);
-    Vec<uint32_t>(B.AttrBase.get_allocator()).swap(B.AttrBase);
     ClearGroupTail(B);
-}
-
-void PackDirectory(Block& B, uint32_t Stride)
-{
-    if (B.AttrBase.size() != B.NextFreeSlot || !B.NextFreeSlot || B.Edit.WasteSlots || B.Edit.WasteRecords) return;
-    uint64_t Sum = 0;
-    for (uint32_t K = 0; K < B.NextFreeSlot; ++K)
-    {
-        if (B.AttrBase[K] != Sum) return;
-        Sum += PopCount(OccupiedMask(B.Entries[K]));
-    }
-    if (Sum * Stride != B.Records().size()) return;
-    BuildDirectory(B);
 }
 
 sbr_result CheckSceneParams(const char* Fn, const SceneParams& P)
@@ -314,9 +303,10 @@ void SceneBytes(const sbr_svo& S, sbr_scene_stats& Stats)
     {
         Stats.FarPtrs += B->FarPtrs.size();
         Geo += sizeof(Block) + B->FarPtrs.capacity() * sizeof(FarPtr);
-        const uint64_t Directory = (B->GroupBase.capacity() + B->AttrBase.capacity()) * sizeof(uint32_t);
+        const uint64_t Directory = B->GroupBase.capacity() * sizeof(uint32_t);
         Stats.DirectoryBytes += Directory;
         Attr += Directory + B->Records().capacity() + B->Weight.capacity() * sizeof(float);
+        Attr += B->FreeRecs.capacity() * sizeof(FreeRecordRun);
         Attr += B->Streams.User.capacity() * sizeof(RecordStream);
         for (const RecordStream& St : B->Streams.User)
         {

@@ -46,21 +46,19 @@ struct Block
     bool InArena = false;               // memory owned by one of the scene's arenas
     uint32_t Entries[kEntriesPerBlock]; // the nodes
     Vec<FarPtr> FarPtrs;                // grows as needed
-    // Where each node's attribute records start (scenes with records), in one of two forms:
-    //   GroupBase  the rank directory: per group g of 8 slots (8g .. 8g+7), the first record of the
-    //              group's nodes, whose records follow one another in slot order (built, loaded
-    //              and compacted blocks of scenes not yet edited); AttrBase is then empty.
-    //   AttrBase   per used slot: the node's first record, its run anywhere in the records (the
-    //              blocks of a scene whose attributes have been edited, src/edit); GroupBase is
-    //              then empty.
-    // sbr_svo::RecordIndex reads either; FirstRecord below is its per-node part.
+    // Where each node's attribute records start (scenes with records): the rank directory. Per
+    // group g of 8 slots (8g .. 8g+7), GroupBase[g] is the first record of the group's nodes, whose
+    // records follow one another in slot order (invariant 1 of docs/design/attributes.md, 2.4);
+    // ceil(NextFreeSlot / 8) entries. sbr_svo::RecordIndex reads it, FirstRecord below is its
+    // per-node part. Edits keep every group in one run (edit/group_records.h); a free node slot of
+    // such a scene has occupied mask 0, so it holds no records.
     Vec<uint32_t> GroupBase;
-    Vec<uint32_t> AttrBase;
     BlockStreams Streams;               // the record streams (if the scene has records)
     Vec<float> Weight;                  // per used slot once edited (attributes only): voxels below
+    Vec<FreeRecordRun> FreeRecs;        // the free record runs' side table (edits; block_edit.h)
     BlockEdit Edit;
-    explicit Block(Memory* M) : FarPtrs(HookAllocator<FarPtr>(M)), GroupBase(HookAllocator<uint32_t>(M)),
-                                AttrBase(HookAllocator<uint32_t>(M)), Streams(M), Weight(HookAllocator<float>(M)) {}
+    explicit Block(Memory* M) : FarPtrs(HookAllocator<FarPtr>(M)), GroupBase(HookAllocator<uint32_t>(M)), Streams(M),
+                                Weight(HookAllocator<float>(M)), FreeRecs(HookAllocator<FreeRecordRun>(M)) {}
     // Stream 0's bytes: the built-in colour and normal records (AttrStride bytes each).
     Vec<uint8_t>& Records() { return Streams.Builtin.Bytes; }
     const Vec<uint8_t>& Records() const { return Streams.Builtin.Bytes; }
@@ -90,12 +88,8 @@ inline uint32_t GroupRank(const Block& B, uint32_t Slot)
     return BitCount64(M & ((uint64_t(1) << (8 * (Slot & 7u))) - 1u));
 }
 // The first attribute record of the node at Slot of block B (a used slot of a scene with
-// attributes), from either form of the offsets.
-inline uint32_t FirstRecord(const Block& B, uint32_t Slot)
-{
-    if (!B.AttrBase.empty()) return B.AttrBase[Slot];
-    return B.GroupBase[Slot >> 3] + GroupRank(B, Slot);
-}
+// attributes).
+inline uint32_t FirstRecord(const Block& B, uint32_t Slot) { return B.GroupBase[Slot >> 3] + GroupRank(B, Slot); }
 // Zeroes the words of block B's last group past its used slots, which GroupRank reads.
 inline void ClearGroupTail(Block& B)
 {
@@ -104,10 +98,6 @@ inline void ClearGroupTail(Block& B)
 // Builds block B's rank directory from its node words: the records of its NextFreeSlot nodes back
 // to back in slot order from record 0, the layout of every built or loaded block (may throw).
 void BuildDirectory(Block& B);
-// Replaces block B's per-slot offsets by the rank directory where they are that layout (every
-// record of Stride bytes used, in slot order, no free runs), else leaves them (may throw, leaving
-// them too).
-void PackDirectory(Block& B, uint32_t Stride);
 
 // Hooks the edit module (src/edit) defines: the core calls them without seeing the edit state.
 struct EditState; // src/edit: undo log, change list, options (created by the first edit)

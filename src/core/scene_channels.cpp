@@ -16,7 +16,7 @@ ChannelTable ChannelsOf(const sbr_svo& S)
 uint32_t BlockRecordCount(const sbr_svo& S, const Block& B)
 {
     if (S.AttrStride) return uint32_t(B.Records().size() / S.AttrStride);
-    if (!S.HasRecords() || B.NextFreeSlot == 0 || (B.AttrBase.empty() && B.GroupBase.empty())) return 0;
+    if (!S.HasRecords() || B.NextFreeSlot == 0 || B.GroupBase.empty()) return 0;
     // Without the built-ins the scene is as built (user channels refuse edits): its records are
     // packed in slot order, so the last slot's run ends the record space.
     const uint32_t Last = B.NextFreeSlot - 1;

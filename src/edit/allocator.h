@@ -1,7 +1,12 @@
 // The one allocator of a block's storage for edits: node runs (1 to 8 slots), attribute record
-// runs and far pointer slots, with their per-block free lists (core/block_edit.h).
+// runs (1 to 64 records) and far pointer slots, with their per-block free lists (core/block_edit.h).
 //
-// Each free list holds places of one size, linked through the first word of each free place.
+// Each free list holds places of one size. Node runs link through the first word of each free
+// run; far pointer slots through the slot; record runs through entries of the block's side table
+// (Block::FreeRecs), since a record can be one byte. In a scene with records a free node slot
+// holds occupied mask 0 (the rank directory sums the masks of a group's slots, core/scene.h): the
+// link sits in the child pointer field, the far bit marks the end of the list, and the other
+// words of a free run are 0. Geometry-only scenes keep the plain link word.
 // Taking a run pops the smallest free run that fits and returns the rest of it to the list of its
 // length, else grows the block's tail. Both users call the same functions and differ only in the
 // Writes hook they pass:
@@ -37,13 +42,30 @@ struct DirectWrites
     static void Touch(uint32_t) {}
     // Writes the link word of a free run that a split returns to a list.
     static void NodeLink(Block& B, uint32_t, uint32_t Slot, uint32_t Word) { B.Entries[Slot] = Word; }
-    static void RecordLink(Block& B, uint32_t, uint32_t Word, uint32_t V) { reinterpret_cast<uint32_t*>(B.Records().data())[Word] = V; }
+    // Writes entry I of block B's free record table.
+    static void RecordEntry(Block& B, uint32_t, uint32_t I, FreeRecordRun V) { B.FreeRecs[I] = V; }
 };
 
 // ---- node runs ----
-inline void PushFreeNodes(Block& B, EditState& E, uint32_t Slot, uint32_t K)
+// The link word of a free node run whose next run is Next (kNone: the last): with Attrs (a scene
+// with records) occupied mask 0, the link in the child pointer field and the far bit at the end.
+inline uint32_t FreeLinkWord(uint32_t Next, bool Attrs)
 {
-    B.Entries[Slot] = B.Edit.FreeNodes[K];
+    if (!Attrs) return Next;
+    return Next == kNone ? SBR_NODE_FAR_BIT : Next << SBR_NODE_CHILD_PTR_SHIFT;
+}
+inline uint32_t FreeLinkNext(uint32_t Word, bool Attrs)
+{
+    if (!Attrs) return Word;
+    return IsFar(Word) ? kNone : ChildPtr(Word);
+}
+// Puts the K slots at Slot on block B's free list of that length (Attrs: a scene with records,
+// whose free slots hold occupied mask 0; the caller marks them changed).
+inline void PushFreeNodes(Block& B, EditState& E, uint32_t Slot, uint32_t K, bool Attrs = false)
+{
+    B.Entries[Slot] = FreeLinkWord(B.Edit.FreeNodes[K], Attrs);
+    if (Attrs)
+        for (uint32_t I = 1; I < K; ++I) B.Entries[Slot + I] = 0;
     B.Edit.FreeNodes[K] = Slot;
     B.Edit.FreeMask |= 1u << K;
     B.Edit.FreeRuns[K] += 1;
@@ -52,22 +74,27 @@ inline void PushFreeNodes(Block& B, EditState& E, uint32_t Slot, uint32_t K)
 }
 // Pops the first run of block B's free list of length M (not empty): its first slot. The caller
 // accounts the waste and returns what it does not use.
-inline uint32_t PopFreeNodes(Block& B, uint32_t M)
+inline uint32_t PopFreeNodes(Block& B, uint32_t M, bool Attrs = false)
 {
     const uint32_t Head = B.Edit.FreeNodes[M];
-    B.Edit.FreeNodes[M] = B.Entries[Head];
+    B.Edit.FreeNodes[M] = FreeLinkNext(B.Entries[Head], Attrs);
     if (B.Edit.FreeNodes[M] == kNone) B.Edit.FreeMask &= ~(1u << M);
     B.Edit.FreeRuns[M] -= 1;
     return Head;
 }
 // The free lists of block B holding a run of at least K slots (bit M: length M), 0 when none does.
 inline uint32_t FreeFits(const Block& B, uint32_t K) { return B.Edit.FreeMask >> K << K & 0x1FEu; }
-// K slots at the end of block B (the caller made sure they fit), with attribute offsets and
-// weights where the scene keeps them (their capacity reserved, unless the caller may throw).
+// K slots at the end of block B (the caller made sure they fit), with directory entries and
+// weights where the scene keeps them (their capacity reserved, unless the caller may throw); with
+// Attrs the new slots are 0 (empty), so a group's capture and rank read no stale word.
 inline uint32_t ExtendTail(Block& B, EditState& E, uint32_t K, bool Attrs, bool Weights)
 {
     const uint32_t Slot = B.NextFreeSlot;
-    if (Attrs) B.AttrBase.resize(size_t(Slot) + K);
+    if (Attrs)
+    {
+        B.GroupBase.resize((size_t(Slot) + K + 7) / 8);
+        for (uint32_t I = 0; I < K; ++I) B.Entries[Slot + I] = 0;
+    }
     if (Weights) B.Weight.resize(size_t(Slot) + K);
     B.NextFreeSlot = Slot + K;
     E.Used += K;
@@ -82,13 +109,13 @@ inline uint32_t TakeNodes(Block& B, uint32_t Blk, EditState& E, uint32_t K, bool
     if (const uint32_t Fit = FreeFits(B, K))
     {
         W.Touch(Blk);
-        const uint32_t M = LowBit32(Fit), Head = PopFreeNodes(B, M);
+        const uint32_t M = LowBit32(Fit), Head = PopFreeNodes(B, M, Attrs);
         B.Edit.WasteSlots -= K;
         E.Waste -= K;
         if (M > K)
         {
             const uint32_t Rest = Head + K, R = M - K;
-            W.NodeLink(B, Blk, Rest, B.Edit.FreeNodes[R]);
+            W.NodeLink(B, Blk, Rest, FreeLinkWord(B.Edit.FreeNodes[R], Attrs));
             B.Edit.FreeNodes[R] = Rest;
             B.Edit.FreeMask |= 1u << R;
             B.Edit.FreeRuns[R] += 1;
@@ -114,7 +141,7 @@ inline void GiveBackTail(Block& B, EditState& E, uint32_t K, bool Attrs, bool We
 {
     B.NextFreeSlot -= K;
     E.Used -= K;
-    if (Attrs) B.AttrBase.resize(B.NextFreeSlot);
+    if (Attrs) B.GroupBase.resize((size_t(B.NextFreeSlot) + 7) / 8);
     if (Weights) B.Weight.resize(B.NextFreeSlot);
 }
 
@@ -145,38 +172,56 @@ inline uint32_t TailUse(const Block& B, const uint8_t* Seq, size_t N)
     return T;
 }
 
-// ---- attribute record runs (RecWords 32-bit words each) ----
-inline void PushFreeRecs(Block& B, uint32_t RecWords, uint32_t First, uint32_t K)
+// ---- attribute record runs (1..64 records, every stream of the block; group_records.h lays them out) ----
+// An entry of block B's free record table for a new list member: an unused one, else a new one at
+// the end (its capacity reserved, unless the caller may throw).
+template <typename Writes>
+inline uint32_t RecordEntry(Block& B, uint32_t Blk, Writes&& W)
 {
-    reinterpret_cast<uint32_t*>(B.Records().data())[size_t(First) * RecWords] = B.Edit.FreeRecs[K];
-    B.Edit.FreeRecs[K] = First;
+    const uint32_t I = B.Edit.RecSpare;
+    if (I == kNone)
+    {
+        B.FreeRecs.push_back(FreeRecordRun{kNone, kNone});
+        return uint32_t(B.FreeRecs.size() - 1);
+    }
+    B.Edit.RecSpare = B.FreeRecs[I].Next;
+    (void)W;
+    (void)Blk;
+    return I;
+}
+// Puts the K records (1..64) at First on block B's free list of that length.
+template <typename Writes>
+inline void PushFreeRecs(Block& B, uint32_t Blk, uint32_t First, uint32_t K, Writes&& W)
+{
+    const uint32_t I = RecordEntry(B, Blk, W);
+    W.RecordEntry(B, Blk, I, FreeRecordRun{First, B.Edit.RecHead[K]});
+    B.Edit.RecHead[K] = I;
+    B.Edit.RecMask |= uint64_t(1) << (K - 1);
     B.Edit.WasteRecords += K;
 }
-// A run of K records (1..8) in block B: the smallest free run that fits, else the end of the
-// records (their capacity reserved, unless the caller may throw).
-template <typename Writes>
-inline uint32_t TakeRecords(Block& B, uint32_t Blk, uint32_t RecWords, uint32_t K, Writes&& W)
+// A run of K records (1..64) in block B: the smallest free run that fits (the rest of it stays
+// free), else Records more at the end, where Grow(Count) gives every stream Count records
+// (their capacity reserved, unless the caller may throw). Returns its first record.
+template <typename Writes, typename GrowFn>
+inline uint32_t TakeRecords(Block& B, uint32_t Blk, uint32_t K, uint32_t Records, Writes&& W, GrowFn&& Grow)
 {
     W.Touch(Blk);
-    uint32_t* Words = reinterpret_cast<uint32_t*>(B.Records().data());
-    for (uint32_t M = K; M <= 8; ++M)
+    const uint64_t Fit = B.Edit.RecMask >> (K - 1) << (K - 1);
+    if (Fit)
     {
-        const uint32_t Head = B.Edit.FreeRecs[M];
-        if (Head == kNone) continue;
-        B.Edit.FreeRecs[M] = Words[size_t(Head) * RecWords];
-        B.Edit.WasteRecords -= K;
-        if (M > K)
-        {
-            const uint32_t Rest = Head + K, R = M - K;
-            W.RecordLink(B, Blk, Rest * RecWords, B.Edit.FreeRecs[R]);
-            B.Edit.FreeRecs[R] = Rest;
-        }
-        return Head;
+        const uint32_t M = LowBit64(Fit) + 1, I = B.Edit.RecHead[M];
+        const FreeRecordRun Run = B.FreeRecs[I];
+        B.Edit.RecHead[M] = Run.Next;
+        if (Run.Next == kNone) B.Edit.RecMask &= ~(uint64_t(1) << (M - 1));
+        W.RecordEntry(B, Blk, I, FreeRecordRun{kNone, B.Edit.RecSpare}); // the entry becomes unused
+        B.Edit.RecSpare = I;
+        B.Edit.WasteRecords -= M;
+        if (M > K) PushFreeRecs(B, Blk, Run.First + K, M - K, W);
+        return Run.First;
     }
-    const size_t Stride = size_t(RecWords) * 4, Recs = B.Records().size() / Stride;
-    if (std::decay_t<Writes>::kChecked && Recs + K > 0xFFFFFFF0u) throw std::length_error("attribute records of a block are full");
-    B.Records().resize((Recs + K) * Stride);
-    return uint32_t(Recs);
+    if (std::decay_t<Writes>::kChecked && uint64_t(Records) + K > 0xFFFFFFF0u) throw std::length_error("attribute records of a block are full");
+    Grow(Records + K);
+    return Records;
 }
 
 // ---- far pointer slots ----

@@ -84,16 +84,14 @@ SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_bl
         Out->NodeCount = B->NextFreeSlot;
         Out->FarPtrs = reinterpret_cast<const uint32_t*>(B->FarPtrs.data());
         Out->FarPtrCount = uint32_t(B->FarPtrs.size());
-        if (Scene->AttrStride && B->AttrBase.empty() && B->NextFreeSlot)
+        if (Scene->AttrStride)
         {
-            // A rank directory: the per-node offsets it implies, in a per-thread copy.
+            // The per-node offsets the rank directory implies, in a per-thread copy.
             thread_local std::vector<uint32_t> Offsets;
             Offsets.resize(B->NextFreeSlot);
             for (uint32_t K = 0; K < B->NextFreeSlot; ++K) Offsets[K] = FirstRecord(*B, K);
             Out->AttrBase = Offsets.data();
         }
-        else
-            Out->AttrBase = Scene->AttrStride ? B->AttrBase.data() : nullptr;
         Out->AttrRecords = B->Records().data();
         Out->AttrBytes = B->Records().size();
         return SBR_OK;

@@ -19,10 +19,11 @@ namespace {
 // placed), the current frame and the fill state of the current block in locals (node writes
 // through a uint32_t pointer would otherwise make every member and frame field be reloaded),
 // and places the arrays of level MaxDepth - 1 (no stored children: the validator's invariant;
-// the most numerous) without a frame. A block's far pointers, attribute offsets, records and
-// weights are gathered in scratch arrays (sized once: the smaller of a block and the live slots)
-// and copied into exactly sized vectors when the block is sealed, so that no vector grows per
-// node (the scratch: at most 12 bytes a slot, 2 MiB more with colours and normals).
+// the most numerous) without a frame. A block's far pointers, records and weights are gathered in
+// scratch arrays (sized once: the smaller of a block and the live slots) and copied into exactly
+// sized vectors when the block is sealed, so that no vector grows per node (the scratch: at most
+// 12 bytes a slot, 2 MiB more with colours and normals). The records go in slot order, so each
+// sealed block gets the built layout: its rank directory is the prefix sum of its nodes' counts.
 struct Repacker
 {
     static constexpr uint32_t kMasks = SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK; // a node without its pointer
@@ -37,9 +38,8 @@ struct Repacker
     ProgressReporter* Prog;
     uint64_t Placed = 0, NextReport = ~uint64_t(0), ReportStep = 0;
     double Live = 1;
-    // the current block's far pointers, attribute offsets (one per slot), records and weights
+    // the current block's far pointers, records and weights
     Vec<FarPtr> Far;
-    Vec<uint32_t> Base;
     Vec<uint8_t> Recs;
     Vec<float> Wt;
     uint32_t NFar = 0;
@@ -48,17 +48,15 @@ struct Repacker
     Repacker(sbr_svo& Scene, bool W, ProgressReporter* P, uint64_t LiveSlots)
         : S(Scene), NB(HookAllocator<Block*>(&Scene.Mem)), Stride(Scene.AttrStride), Weights(W && Scene.AttrStride != 0),
           Prog(P), ReportStep(std::max<uint64_t>(1024, LiveSlots / 256)), Live(double(std::max<uint64_t>(1, LiveSlots))),
-          Far(HookAllocator<FarPtr>(&Scene.Mem)), Base(HookAllocator<uint32_t>(&Scene.Mem)),
-          Recs(HookAllocator<uint8_t>(&Scene.Mem)), Wt(HookAllocator<float>(&Scene.Mem))
+          Far(HookAllocator<FarPtr>(&Scene.Mem)), Recs(HookAllocator<uint8_t>(&Scene.Mem)), Wt(HookAllocator<float>(&Scene.Mem))
     {
         if (Prog) NextReport = ReportStep;
-        // A block holds at most this many of the live slots: one far pointer, attribute offset and
-        // weight each at most, and eight records.
+        // A block holds at most this many of the live slots: one far pointer and weight each at
+        // most, and eight records.
         const size_t Slots = size_t(std::min<uint64_t>(kEntriesPerBlock, std::max<uint64_t>(1, LiveSlots)));
         Far.resize(Slots);
         if (Stride)
         {
-            Base.resize(Slots);
             Recs.resize(Slots * 8 * Stride);
             if (Weights) Wt.resize(Slots);
         }
@@ -79,10 +77,9 @@ struct Repacker
         B->FarPtrs.assign(Far.data(), Far.data() + NFar);
         if (Stride)
         {
-            B->AttrBase.assign(Base.data(), Base.data() + Next);
             B->Records().assign(Recs.data(), Recs.data() + RecBytes);
             if (Weights) B->Weight.assign(Wt.data(), Wt.data() + Next);
-            else PackDirectory(*B, Stride); // a scene not yet edited keeps its rank directories
+            BuildDirectory(*B);
         }
     }
     void NewBlock()
@@ -117,7 +114,7 @@ struct Repacker
     void CopyAttrs(const Block* FB, uint32_t Slot, uint32_t W, uint32_t At)
     {
         const size_t Bytes = size_t(PopCount(OccupiedMask(W))) * Stride;
-        Base[At] = uint32_t(RecBytes / Stride);
+        (void)At;
         if (Bytes) std::memcpy(Recs.data() + RecBytes, FB->Records().data() + size_t(FirstRecord(*FB, Slot)) * Stride, Bytes);
         RecBytes += Bytes;
         if (Weights) Wt[At] = FB->Weight[Slot];

@@ -13,6 +13,7 @@
 #include "core/progress.h"
 #include "core/scene.h"
 #include "edit/cell_table.h"
+#include "edit/group_records.h"
 
 namespace sbr {
 
@@ -65,7 +66,7 @@ struct EditState
     {
         uint32_t Blk, NextFreeSlot;
         BlockEdit Edit;
-        size_t Far, Base, Weight, Recs;
+        size_t Far, Base, Weight, Recs, FreeRecs;
     };
     struct Pending
     {
@@ -77,6 +78,7 @@ struct EditState
     Vec<uint32_t> Changed; // blocks whose BlockEdit dirty ranges are set
     Vec<int32_t> RemovedBoxes; // leaf boxes (x, y, z, side) a remove brush emptied (exposed normals)
     CellTable Cells;           // the fast path's shortcut past the top levels (cell_table.h)
+    GroupRecords Groups;       // the running edit's captured groups (group_records.h)
     uint32_t Epoch = 0;
     uint32_t AllocBlock = kNone; // block new runs go to when the preferred one is full
     uint32_t RootChanged = 0, Relaid = 0;
@@ -94,7 +96,7 @@ struct EditState
 
     explicit EditState(Memory* M)
         : Log(HookAllocator<LogEntry>(M)), Snaps(HookAllocator<Snap>(M)), Frees(HookAllocator<Pending>(M)),
-          Changed(HookAllocator<uint32_t>(M)), RemovedBoxes(HookAllocator<int32_t>(M)), Cells(M)
+          Changed(HookAllocator<uint32_t>(M)), RemovedBoxes(HookAllocator<int32_t>(M)), Cells(M), Groups(M)
     {
     }
 };

@@ -46,7 +46,7 @@ size_t EditStateBytes(const sbr_svo& S) noexcept
     return sizeof(EditState) + E.Log.capacity() * sizeof(EditState::LogEntry) + E.Snaps.capacity() * sizeof(EditState::Snap) +
            E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t) +
            E.RemovedBoxes.capacity() * sizeof(int32_t) +
-           E.Cells.Ref.capacity() * sizeof(uint32_t);
+           E.Cells.Ref.capacity() * sizeof(uint32_t) + E.Groups.Bytes();
 }
 
 } // namespace sbr

@@ -107,11 +107,7 @@ struct Engine
         W.Occ = OccupiedMask(W.Word);
         W.First = NonLeafMask(W.Word) ? T.S.FirstChildOf(R, W.Word) : NodeRef{0, 0};
         if (T.Attrs)
-        {
-            uint32_t Base = T.S.Blocks[R.Blk]->AttrBase[R.Slot], Rank = 0;
-            for (uint32_t I = 0; I < 8; ++I)
-                if (W.Occ >> I & 1u) W.Rec[I] = T.GetRec(R.Blk, Base + Rank++);
-        }
+            for (uint32_t M = W.Occ; M; M &= M - 1) W.Rec[LowBit32(M)] = T.GetRec(R, LowBit32(M));
     }
     NodeRef ChildOf(const EditedNode& W, uint32_t I) const
     {
@@ -158,15 +154,13 @@ struct Engine
             T.FreeLater(kFreeNodes, C.Blk, C.Slot, K);
             if (IsFar(W)) T.FreeLater(kFreeFar, R.Blk, ChildPtr(W), 1);
         }
-        if (T.Attrs) T.FreeLater(kFreeRecs, R.Blk, T.S.Blocks[R.Blk]->AttrBase[R.Slot], PopCount(OccupiedMask(W)));
-        return Count;
+        return Count; // (R's records go with its slot, which its parent's new array leaves out)
     }
     // Frees an existing node's own storage (its child array must already be empty or freed).
     void FreeOwn(const EditedNode& W, bool ArrayToo)
     {
         if (ArrayToo && NonLeafMask(W.Word)) T.FreeLater(kFreeNodes, W.First.Blk, W.First.Slot, PopCount(NonLeafMask(W.Word)));
         if (IsFar(W.Word) && NonLeafMask(W.Word)) T.FreeLater(kFreeFar, W.Self.Blk, ChildPtr(W.Word), 1);
-        if (T.Attrs) T.FreeLater(kFreeRecs, W.Self.Blk, T.S.Blocks[W.Self.Blk]->AttrBase[W.Self.Slot], PopCount(W.Occ));
     }
 
     uint32_t MovedWord(NodeRef From, uint32_t ToBlk) { return T.MovedWord(From, ToBlk); }
@@ -176,39 +170,29 @@ struct Engine
         return Occ & ~Leaf & 0xFFu ? T.Encode(Blk, Leaf, Occ, Kids, kNone) : MakeNode(Leaf, Occ, 0, false);
     }
     uint32_t PlacedWord(const NodeOutcome& R, uint32_t Blk) { return CreatedWord(Blk, R.Leaf, R.Occ, R.Kids); }
-    // Moves the stored node at From (its word and run already current) to To, with its
-    // attribute records (copied when it changes block) and weight.
+    // Moves the stored node at From (its word and records already current) to the new slot To,
+    // with its attribute records (into To's group, group_records.h) and weight.
     void Move(NodeRef From, NodeRef To)
     {
-        Block* FB = T.S.Blocks[From.Blk];
-        uint32_t W = FB->Entries[From.Slot];
+        const uint32_t W = T.S.Blocks[From.Blk]->Entries[From.Slot];
+        VoxelAttrs Rec[8];
+        if (T.Attrs)
+            for (uint32_t M = OccupiedMask(W); M; M &= M - 1) Rec[LowBit32(M)] = T.GetRec(From, LowBit32(M));
         T.SetNode(To, MovedWord(From, To.Blk));
         if (T.Attrs)
         {
-            uint32_t Base = FB->AttrBase[From.Slot];
-            if (To.Blk == From.Blk)
-                T.SetBase(To, Base);
-            else
-            {
-                uint32_t K = PopCount(OccupiedMask(W));
-                uint32_t NB = T.AllocRecs(To.Blk, K);
-                for (uint32_t I = 0; I < K; ++I) T.SetRec(To.Blk, NB + I, T.GetRec(From.Blk, Base + I));
-                T.SetBase(To, NB);
-                T.FreeLater(kFreeRecs, From.Blk, Base, K);
-            }
+            for (uint32_t M = OccupiedMask(W); M; M &= M - 1) T.SetRec(To, LowBit32(M), Rec[LowBit32(M)]);
             T.SetWeight(To, WeightOf(From));
         }
     }
-    // Stores the created node R at To, with new attribute records and its weight.
+    // Stores the created node R at the new slot To, with its attribute records and weight.
     void Place(const NodeOutcome& R, NodeRef To)
     {
         T.SetNode(To, PlacedWord(R, To.Blk));
         if (T.Attrs)
         {
-            uint32_t K = PopCount(R.Occ);
-            uint32_t NB = T.AllocRecs(To.Blk, K);
-            for (uint32_t I = 0; I < K; ++I) T.SetRec(To.Blk, NB + I, R.Recs[I]);
-            T.SetBase(To, NB);
+            uint32_t Rank = 0;
+            for (uint32_t M = R.Occ; M; M &= M - 1) T.SetRec(To, LowBit32(M), R.Recs[Rank++]);
             T.SetWeight(To, R.Weight);
         }
     }
@@ -500,19 +484,16 @@ struct Engine
     uint64_t Differing(NodeRef R, uint32_t Level, VoxelAttrs V)
     {
         const uint32_t Wd = T.S.Node(R), H = MaxDepth - Level - 1;
-        const uint32_t Base = T.S.Blocks[R.Blk]->AttrBase[R.Slot];
         uint64_t Count = 0;
-        uint32_t Rank = 0;
         for (uint32_t I = 0; I < 8; ++I)
         {
             if (!(OccupiedMask(Wd) >> I & 1u)) continue;
             if (LeafMask(Wd) >> I & 1u)
             {
-                if (T.GetRec(R.Blk, Base + Rank) != V) Count += uint64_t(1) << (3 * H);
+                if (T.GetRec(R, I) != V) Count += uint64_t(1) << (3 * H);
             }
             else
                 Count += Differing(T.S.Child(R, I), Level + 1, V);
-            ++Rank;
         }
         return Count;
     }
@@ -710,29 +691,12 @@ struct Engine
             Word = T.Encode(W.Self.Blk, N.Leaf, N.Occ, Arr, OldFar);
         else
             Word = (W.Word & ~(SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK)) | MakeNode(N.Leaf, N.Occ, 0, false);
-        if (Word != W.Word) T.SetNode(W.Self, Word);
+        if (Word != W.Word) T.SetNode(W.Self, Word); // a new occupancy captures the node's group first
         if (!T.Attrs) return;
-        const Block* B = T.S.Blocks[W.Self.Blk];
-        const uint32_t Base = B->AttrBase[W.Self.Slot];
-        if (N.Occ == W.Occ)
+        for (uint32_t M = N.Occ; M; M &= M - 1)
         {
-            uint32_t Rank = 0;
-            for (uint32_t I = 0; I < 8; ++I)
-            {
-                if (!(N.Occ >> I & 1u)) continue;
-                if (N.Rec[I] != W.Rec[I]) T.SetRec(W.Self.Blk, Base + Rank, N.Rec[I]);
-                ++Rank;
-            }
-        }
-        else
-        {
-            const uint32_t K = PopCount(N.Occ);
-            const uint32_t NB = K ? T.AllocRecs(W.Self.Blk, K) : 0;
-            uint32_t Rank = 0;
-            for (uint32_t I = 0; I < 8; ++I)
-                if (N.Occ >> I & 1u) T.SetRec(W.Self.Blk, NB + Rank++, N.Rec[I]);
-            T.SetBase(W.Self, NB);
-            T.FreeLater(kFreeRecs, W.Self.Blk, Base, PopCount(W.Occ));
+            const uint32_t I = LowBit32(M);
+            if (N.Occ != W.Occ || N.Rec[I] != W.Rec[I]) T.SetRec(W.Self, I, N.Rec[I]);
         }
         T.SetWeight(W.Self, Weight);
     }
@@ -745,6 +709,7 @@ struct Engine
         NodeOutcome R;
         int32_t Half = int32_t(1) << (MaxDepth - 1);
         Visit(W, 0, 0, 0, 0, Half, T.S.Root.Blk, true, R);
+        if (T.Attrs) T.Relay(); // every group in one run again before anything else reads the records
         if (R.K == kInPlace && T.Attrs)
         {
             if (T.S.HasColour) T.S.RootAttr[0] = R.V.C;

@@ -13,7 +13,7 @@ VoxelAttrs FastPath<kAttrs>::Summary(NodeRef R, uint32_t Level, float& Weight)
     const Block* B = S.Blocks[R.Blk];
     const uint32_t W = B->Entries[R.Slot], H = MaxDepth - Level - 1;
     const NodeRef C = NonLeafMask(W) ? S.FirstChildOf(R, W) : NodeRef{0, 0};
-    uint32_t Base = B->AttrBase[R.Slot], Kid = 0;
+    uint32_t Kid = 0;
     AttrSum A;
     Weight = 0;
     for (uint32_t I = 0; I < 8; ++I)
@@ -25,7 +25,7 @@ VoxelAttrs FastPath<kAttrs>::Summary(NodeRef R, uint32_t Level, float& Weight)
         else
             Wi = Weights ? S.Blocks[C.Blk]->Weight[C.Slot + Kid++] : 0.f;
         Weight += Wi;
-        A.Add(S, Wi, GetVal(R.Blk, Base++));
+        A.Add(S, Wi, GetVal(R, I));
     }
     return Summarise(S, A);
 }
@@ -46,47 +46,8 @@ void FastPath<kAttrs>::UpdatePath(const DescentPath& P, uint32_t From)
             E.RootChanged = 1;
             return;
         }
-        const NodeRef Up = P.R[J - 1];
-        PutVal(Up.Blk, RecOf(Up, S.Blocks[Up.Blk]->Entries[Up.Slot], P.Bit[J - 1]), V);
+        PutVal(P.R[J - 1], LowBit32(P.Bit[J - 1]), V);
     }
-}
-
-// Inserts a record (zeroed) at rank Rank into the K records of the node at R: in place when they
-// end the block's records, else as a new run of K + 1 (the old run freed).
-template <bool kAttrs>
-void FastPath<kAttrs>::GrowRecs(NodeRef R, uint32_t K, uint32_t Rank)
-{
-    Block* B = S.Blocks[R.Blk];
-    const uint32_t Old = B->AttrBase[R.Slot];
-    const bool AtTail = K && size_t(Old + K) * Stride == B->Records().size();
-    uint32_t New;
-    if (AtTail)
-    {
-        B->Records().resize(B->Records().size() + Stride);
-        New = Old;
-        std::memmove(Rec(R.Blk, New + Rank + 1), Rec(R.Blk, New + Rank), size_t(K - Rank) * Stride);
-    }
-    else
-    {
-        New = AllocRecs(R.Blk, K + 1);
-        std::memcpy(Rec(R.Blk, New), Rec(R.Blk, Old), size_t(Rank) * Stride);
-        std::memcpy(Rec(R.Blk, New + Rank + 1), Rec(R.Blk, Old + Rank), size_t(K - Rank) * Stride);
-        FreeRecs(R.Blk, Old, K);
-        B->AttrBase[R.Slot] = New;
-    }
-    std::memset(Rec(R.Blk, New + Rank), 0, Stride);
-    DirtyRecs(R.Blk, New, New + K + 1);
-    DirtyNodes(R.Blk, R.Slot, R.Slot + 1);
-}
-
-// Removes the record of rank Rank from the K records of the node at R (the last one freed).
-template <bool kAttrs>
-void FastPath<kAttrs>::ShrinkRecs(NodeRef R, uint32_t K, uint32_t Rank)
-{
-    const uint32_t Base = S.Blocks[R.Blk]->AttrBase[R.Slot];
-    std::memmove(Rec(R.Blk, Base + Rank), Rec(R.Blk, Base + Rank + 1), size_t(K - 1 - Rank) * Stride);
-    FreeRecs(R.Blk, Base + K - 1, 1);
-    if (K > 1) DirtyRecs(R.Blk, Base + Rank, Base + K - 1);
 }
 
 // ---- insert ----
@@ -96,11 +57,11 @@ template <bool kAttrs>
 bool FastPath<kAttrs>::Repaint(DescentPath& P, uint32_t L, VoxelAttrs V)
 {
     const NodeRef N = P.R[L];
-    const uint32_t R = RecOf(N, P.W[L], P.Bit[L]);
-    if (GetVal(N.Blk, R) == V) return true;
+    const uint32_t Oct = LowBit32(P.Bit[L]);
+    if (GetVal(N, Oct) == V) return true;
     if (L + 1 != MaxDepth) return false; // a coarse leaf to split
     ReserveChanges();
-    PutVal(N.Blk, R, V);
+    PutVal(N, Oct, V); // no occupancy changes: the records are written where they are
     UpdatePath(P, L);
     return true;
 }
@@ -112,16 +73,18 @@ bool FastPath<kAttrs>::SetVoxelBit(DescentPath& P, uint32_t L, VoxelAttrs V)
     const NodeRef N = P.R[L];
     const uint32_t W = P.W[L], Bit = P.Bit[L], Occ = OccupiedMask(W);
     if ((LeafMask(W) | Bit) == 0xFFu && L > 0) return false; // eight leaves: the engine merges them
-    if constexpr (kAttrs) Reserve(N.Blk, 0, PopCount(Occ) + 1, 0);
+    (void)Occ;
+    ReserveGroups(N.Blk, 1, 1);
     ReserveChanges();
     // Nothing below throws.
     const uint32_t Word = W | Bit | Bit << SBR_NODE_OCCUPIED_SHIFT;
+    if constexpr (kAttrs) Touch(N);
     SetNode(N, Word);
     if constexpr (kAttrs)
     {
-        GrowRecs(N, PopCount(Occ), PopCount(Occ & (Bit - 1u)));
-        PutVal(N.Blk, RecOf(N, Word, Bit), V);
+        PutVal(N, LowBit32(Bit), V);
         UpdatePath(P, L);
+        Relay();
     }
     return true;
 }
@@ -132,19 +95,17 @@ bool FastPath<kAttrs>::SetVoxelBit(DescentPath& P, uint32_t L, VoxelAttrs V)
 template <bool kAttrs>
 SBR_ALWAYS_INLINE void FastPath<kAttrs>::HangChain(DescentPath& P, uint32_t L, Block* BA, uint32_t Ba, uint32_t At, VoxelAttrs V)
 {
+    // (The chain nodes' records are their groups' rows: UpdatePath writes the interior ones.)
     auto Records = [&](uint32_t J, uint32_t B, bool Last) {
         P.R[J] = NodeRef{Ba, At};
         P.Bit[J] = uint8_t(B);
-        const uint32_t R = AllocRecs(Ba, 1);
-        BA->AttrBase[At] = R;
-        std::memset(Rec(Ba, R), 0, Stride);
-        if (Last) PutVal(Ba, R, V);
-        else DirtyRecs(Ba, R, R + 1);
+        if (Last) PutVal(NodeRef{Ba, At}, LowBit32(B), V);
         if (Weights) BA->Weight[At] = 1.f;
     };
     for (uint32_t J = L + 1;; ++J)
     {
         const uint32_t B = 1u << OctantAt(P.M, MaxDepth - 1 - J);
+        if constexpr (kAttrs) Touch(NodeRef{Ba, At});
         if (J + 1 == MaxDepth)
         {
             BA->Entries[At] = MakeNode(B, B, 0, false);
@@ -199,14 +160,11 @@ SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Insert(int32_t X, int32_t Y, int32_t Z,
         }
         if constexpr (kAttrs)
         {
-            const uint32_t Occ = OccupiedMask(W);
-            if (N.Blk == Ba)
-                Reserve(Ba, K + Chain, Chain + PopCount(Occ) + 1, 0);
-            else
-            {
-                Reserve(Ba, K + Chain, Chain, 0);
-                Reserve(N.Blk, 0, PopCount(Occ) + 1, 0);
-            }
+            // The groups it changes: N's, the old array's and the new one's (two each at most),
+            // and the chain's.
+            Reserve(Ba, K + Chain, 0, 0);
+            ReserveGroups(Ba, Chain + 6, Chain + 6);
+            ReserveGroups(N.Blk, Chain + 6, Chain + 6);
         }
         ReserveChanges();
         // Nothing below throws.
@@ -216,19 +174,20 @@ SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Insert(int32_t X, int32_t Y, int32_t Z,
         {
             Arr = Old.Slot;
             ExtendTail(*BA, E, 1, kAttrs, kAttrs && Weights);
-            for (uint32_t I = K; I > Rank; --I) Shift(BA, Arr + I - 1, Arr + I);
+            for (uint32_t I = K; I > Rank; --I) Shift(Ba, BA, Arr + I - 1, Arr + I);
         }
         else
         {
             Arr = AllocSlots(BA, Ba, K + 1);
-            for (uint32_t I = 0; I < Rank; ++I) Shift(BA, Old.Slot + I, Arr + I);
-            for (uint32_t I = Rank; I < K; ++I) Shift(BA, Old.Slot + I, Arr + I + 1);
+            for (uint32_t I = 0; I < Rank; ++I) Shift(Ba, BA, Old.Slot + I, Arr + I);
+            for (uint32_t I = Rank; I < K; ++I) Shift(Ba, BA, Old.Slot + I, Arr + I + 1);
             if (K) FreeSlots(Ba, Old.Slot, K);
         }
         DirtyNodes(Ba, Arr, Arr + K + 1);
         HangChain(P, L, BA, Ba, Arr + Rank, V);
         // N itself: a near pointer, or its far pointer (to another block) re-aimed.
         const uint32_t OldFar = K && IsFar(W) ? ChildPtr(W) : kNone;
+        if constexpr (kAttrs) Touch(N);
         SetNode(N, Encode(N, LeafMask(W), OccupiedMask(W) | Bit, NodeRef{Ba, Arr}, OldFar));
         // Nodes of the table's level moved or appeared (never below a cell: L >= kLevel there).
         if (!kFromCell && L + 1 <= CellTable::kLevel && Tracking())
@@ -243,9 +202,8 @@ SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Insert(int32_t X, int32_t Y, int32_t Z,
         }
         if constexpr (kAttrs)
         {
-            const uint32_t Occ = OccupiedMask(W);
-            GrowRecs(N, PopCount(Occ), PopCount(Occ & (Bit - 1u)));
             UpdatePath(P, MaxDepth - 1);
+            Relay();
         }
         return true;
     }
@@ -273,15 +231,21 @@ SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Delete(int32_t X, int32_t Y, int32_t Z,
         }
         --J;
     }
+    if constexpr (kAttrs)
+    {
+        // The groups it changes: one per emptied node and J's, and the shrunk array's (two).
+        const uint32_t Groups = L - J + 3;
+        for (uint32_t I = J; I <= L; ++I) ReserveGroups(P.R[I].Blk, Groups, Groups);
+        if (J < L) ReserveGroups(S.FirstChildOf(P.R[J], P.W[J]).Blk, Groups, Groups);
+    }
     ReserveChanges();
     // Nothing below throws.
     for (uint32_t I = J + 2; I <= L; ++I) // the one-node arrays of the emptied nodes, and their far pointers
     {
+        if constexpr (kAttrs) Touch(P.R[I]);
         FreeSlots(P.R[I].Blk, P.R[I].Slot, 1);
         if (IsFar(P.W[I - 1])) FreeFar(P.R[I - 1].Blk, ChildPtr(P.W[I - 1]));
     }
-    if constexpr (kAttrs)
-        for (uint32_t I = L; I > J; --I) FreeRecs(P.R[I].Blk, S.Blocks[P.R[I].Blk]->AttrBase[P.R[I].Slot], 1);
     const uint32_t Wj = P.W[J], B = P.Bit[J];
     uint32_t Word = Wj & ~(B | B << SBR_NODE_OCCUPIED_SHIFT);
     if (J < L) // node J loses the stored child of octant B
@@ -291,13 +255,15 @@ SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Delete(int32_t X, int32_t Y, int32_t Z,
         Block* BA = S.Blocks[A.Blk];
         if (K == 1)
         {
+            if constexpr (kAttrs) Touch(A);
             FreeSlots(A.Blk, A.Slot, 1);
             if (IsFar(Wj)) FreeFar(P.R[J].Blk, ChildPtr(Wj));
             Word &= SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK;
         }
         else
         {
-            for (uint32_t I = Rank; I + 1 < K; ++I) Shift(BA, A.Slot + I + 1, A.Slot + I);
+            for (uint32_t I = Rank; I + 1 < K; ++I) Shift(A.Blk, BA, A.Slot + I + 1, A.Slot + I);
+            if constexpr (kAttrs) Touch(NodeRef{A.Blk, A.Slot + K - 1});
             FreeSlots(A.Blk, A.Slot + K - 1, 1);
             DirtyNodes(A.Blk, A.Slot + Rank, A.Slot + K - 1);
         }
@@ -309,11 +275,12 @@ SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Delete(int32_t X, int32_t Y, int32_t Z,
             if (J + 1 == CellTable::kLevel && K > 1) PutSiblings(X, Y, Z, NL & ~B, A);
         }
     }
+    if constexpr (kAttrs) Touch(P.R[J]);
     SetNode(P.R[J], Word);
     if constexpr (kAttrs)
     {
-        ShrinkRecs(P.R[J], PopCount(OccupiedMask(Wj)), PopCount(OccupiedMask(Wj) & (B - 1u)));
         UpdatePath(P, J);
+        Relay();
     }
     Removed = true;
     return true;

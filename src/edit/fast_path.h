@@ -11,8 +11,11 @@
 // A delete shrinks arrays in place and frees what empties.
 //
 // All or nothing without an undo log: every allocation the edit can need (vector capacity, a new
-// block) is made before the first write, so nothing after it can fail (the allocator runs with
-// DirectWrites, allocator.h). When the block of the array has no room, the edit makes some first
+// block, room for the groups it captures) is made before the first write, so nothing after it
+// can fail (the allocator runs with DirectWrites, allocator.h). In a scene with records, every
+// node slot whose occupancy or node changes has its group captured first (group_records.h); the
+// edit reads and writes those groups' records by (slot, octant) and lays them out at its end,
+// in place where they fit. When the block of the array has no room, the edit makes some first
 // (fast_path_room.cpp): it packs the block in place, or moves the largest subtree around the path
 // that fits a quarter block to a block with room. Both change the layout only, never what the
 // tree represents, and are complete before the edit starts.
@@ -83,6 +86,7 @@ struct FastPath
           RecWords(kAttrs ? Scene.AttrStride / 4 : 0), MaxDepth(Scene.MaxDepth),
           UseCells(!kAttrs && Scene.MaxDepth >= CellTable::kLevel + 2)
     {
+        if constexpr (kAttrs) E.Groups.Begin(Scene);
     }
 
     // False: the engine must do the edit (nothing changed). kFromCell: the descent starts at the
@@ -183,7 +187,7 @@ struct FastPath
     {
         const uint32_t H = B->Edit.FreeNodes[1];
         Prefetch(B, H);
-        const uint32_t Next = B->Entries[H];
+        const uint32_t Next = FreeLinkNext(B->Entries[H], kAttrs);
         if (Next < kEntriesPerBlock) Prefetch(B, Next);
     }
 
@@ -202,15 +206,27 @@ struct FastPath
     void SetNode(NodeRef R, uint32_t W) { WriteNode(S, E, R, W); }
 
     // ---- capacity (may throw; changes nothing the tree or its counts can see) ----
-    // Room in block Blk for Slots more node slots (their offsets and weights), Recs records and
-    // Far far pointers.
-    void Reserve(uint32_t Blk, uint32_t Slots, uint32_t Recs, uint32_t Far)
+    // Room in block Blk for Slots more node slots (their directory entries and weights), Recs
+    // more records and Far far pointers, and for Groups groups to lay out (their free record runs).
+    void Reserve(uint32_t Blk, uint32_t Slots, uint32_t Recs, uint32_t Far, uint32_t Groups = 0)
     {
         Block* B = S.Blocks[Blk];
-        if (kAttrs && Slots) Room(B->AttrBase, size_t(B->NextFreeSlot) + Slots, kEntriesPerBlock);
+        if (kAttrs && Slots) Room(B->GroupBase, (size_t(B->NextFreeSlot) + Slots + 7) / 8, kEntriesPerBlock / 8);
         if (kAttrs && Weights && Slots) Room(B->Weight, size_t(B->NextFreeSlot) + Slots, kEntriesPerBlock);
-        if (kAttrs && Recs) Room(B->Records(), B->Records().size() + size_t(Recs) * Stride);
+        if (kAttrs && Recs) E.Groups.L.Reserve(*B, size_t(E.Groups.L.Count(*B)) + Recs);
+        if (kAttrs && Groups) Room(B->FreeRecs, B->FreeRecs.size() + 2 * size_t(Groups));
         if (Far) Room(B->FarPtrs, B->FarPtrs.size() + Far);
+    }
+    // Room for an edit that lays out at most Groups groups in block Blk (all its calls name the
+    // same bound: each makes room for that many, not that many more) and captures at most
+    // Captures groups in all: records at the end for each group, their free runs, the captures.
+    void ReserveGroups(uint32_t Blk, uint32_t Groups, uint32_t Captures)
+    {
+        if constexpr (kAttrs)
+        {
+            Reserve(Blk, 0, Groups * kMaxRecordRun, 0, Groups);
+            E.Groups.Reserve(Captures);
+        }
     }
     void ReserveChanges() { Room(E.Changed, S.Blocks.size() + 1); }
 
@@ -224,18 +240,18 @@ struct FastPath
         return N;
     }
     uint32_t AllocSlots(Block* B, uint32_t Blk, uint32_t K) { return TakeNodes(*B, Blk, E, K, kAttrs, kAttrs && Weights, DirectWrites{}); }
-    void FreeSlots(uint32_t Blk, uint32_t Slot, uint32_t K) { PushFreeNodes(*S.Blocks[Blk], E, Slot, K); }
+    // Frees K slots (their groups captured already, in a scene with records, where the freed
+    // words become 0 and are uploaded as such).
+    void FreeSlots(uint32_t Blk, uint32_t Slot, uint32_t K)
+    {
+        PushFreeNodes(*S.Blocks[Blk], E, Slot, K, kAttrs);
+        if constexpr (kAttrs) DirtyNodes(Blk, Slot, Slot + K);
+    }
     // Frees slots [Lo, Hi) of block Blk (none when Lo is kNone) as runs of 8 and the rest.
     void FreeStretch(uint32_t Blk, uint32_t Lo, uint32_t Hi)
     {
         if (Lo == kNone) return;
         for (; Lo < Hi; Lo += 8) FreeSlots(Blk, Lo, Hi - Lo < 8 ? Hi - Lo : 8);
-    }
-    uint32_t* Rec(uint32_t Blk, uint32_t R) { return reinterpret_cast<uint32_t*>(S.Blocks[Blk]->Records().data()) + size_t(R) * RecWords; }
-    uint32_t AllocRecs(uint32_t Blk, uint32_t K) { return TakeRecords(*S.Blocks[Blk], Blk, RecWords, K, DirectWrites{}); }
-    void FreeRecs(uint32_t Blk, uint32_t First, uint32_t K)
-    {
-        if (K) PushFreeRecs(*S.Blocks[Blk], RecWords, First, K);
     }
     uint32_t AllocFar(uint32_t Blk) { return TakeFarSlot(*S.Blocks[Blk], Blk, DirectWrites{}); } // room checked (FarRoom)
     void FreeFar(uint32_t Blk, uint32_t I) { PushFreeFar(*S.Blocks[Blk], I); }
@@ -255,42 +271,48 @@ struct FastPath
         DirtyFar(Self.Blk, I);
         return MakeNode(Leaf, Occ, I, true);
     }
-    // Moves the node at slot From to slot To of the same block (word, attribute offset, weight).
-    void Shift(Block* B, uint32_t From, uint32_t To)
+    // Captures the group of the node slot R (kAttrs; room reserved): before its word changes.
+    uint32_t Touch(NodeRef R) { return E.Groups.Ensure(S, R.Blk, R.Slot); }
+    // Moves the node at slot From to slot To of block Blk (word, records, weight).
+    void Shift(uint32_t Blk, Block* B, uint32_t From, uint32_t To)
     {
-        B->Entries[To] = B->Entries[From];
         if constexpr (kAttrs)
         {
-            B->AttrBase[To] = B->AttrBase[From];
+            const uint32_t IF = Touch(NodeRef{Blk, From}), IT = Touch(NodeRef{Blk, To});
+            E.Groups.Move(IF, From, IT, To);
             if (Weights) B->Weight[To] = B->Weight[From];
         }
+        B->Entries[To] = B->Entries[From];
     }
 
     // ---- attributes along the path (kAttrs) ----
-    VoxelAttrs GetVal(uint32_t Blk, uint32_t R)
+    // The built-in attributes of octant Oct (occupied) of the node at R, as they are now.
+    VoxelAttrs GetVal(NodeRef R, uint32_t Oct)
     {
+        const uint8_t* P = E.Groups.Live(S, R, Oct);
         VoxelAttrs V;
-        const uint32_t* W = Rec(Blk, R);
-        if (S.HasColour) V.C = W[S.ColourOffset / 4];
-        if (S.HasNormal) V.N = W[S.NormalOffset / 4];
+        if (S.HasColour) std::memcpy(&V.C, P + S.ColourOffset, 4);
+        if (S.HasNormal) std::memcpy(&V.N, P + S.NormalOffset, 4);
         return V;
     }
-    void PutVal(uint32_t Blk, uint32_t R, VoxelAttrs V)
+    void PutVal(NodeRef R, uint32_t Oct, VoxelAttrs V)
     {
-        uint32_t* W = Rec(Blk, R);
-        if (S.HasColour) W[S.ColourOffset / 4] = V.C;
-        if (S.HasNormal) W[S.NormalOffset / 4] = V.N;
-        DirtyRecs(Blk, R, R + 1);
-    }
-    // The record of the octant with bit Bit of the node at R with word W.
-    uint32_t RecOf(NodeRef R, uint32_t W, uint32_t Bit) const
-    {
-        return S.Blocks[R.Blk]->AttrBase[R.Slot] + PopCount(OccupiedMask(W) & (Bit - 1u));
+        const uint32_t G = E.Groups.Find(R.Blk, R.Slot >> 3);
+        uint8_t* P;
+        if (G != kNone) P = E.Groups.Row(G, R.Slot, Oct);
+        else
+        {
+            const uint32_t Rec = S.RecordIndex(R, Oct);
+            P = S.Blocks[R.Blk]->Records().data() + size_t(Rec) * Stride;
+            DirtyRecs(R.Blk, Rec, Rec + 1);
+        }
+        if (S.HasColour) std::memcpy(P + S.ColourOffset, &V.C, 4);
+        if (S.HasNormal) std::memcpy(P + S.NormalOffset, &V.N, 4);
     }
     VoxelAttrs Summary(NodeRef R, uint32_t Level, float& Weight);
     void UpdatePath(const DescentPath& P, uint32_t From);
-    void GrowRecs(NodeRef R, uint32_t K, uint32_t Rank);
-    void ShrinkRecs(NodeRef R, uint32_t K, uint32_t Rank);
+    // Lays the captured groups out again (group_records.h), in place where they fit.
+    void Relay();
 
     // ---- the insert's pieces (fast_path.cpp) ----
     bool Repaint(DescentPath& P, uint32_t L, VoxelAttrs V);
@@ -301,12 +323,12 @@ struct FastPath
     bool MakeRoom(int32_t X, int32_t Y, int32_t Z, const DescentPath& P, uint32_t L, RoomTried& Tried);
     bool Repack(uint32_t Ba);
     bool Evict(int32_t X, int32_t Y, int32_t Z, const DescentPath& P, uint32_t Lowest, uint32_t Ba, uint32_t Array,
-               uint32_t Singles, uint32_t NeedRecs);
+               uint32_t Singles);
     bool Measure(NodeRef A, uint32_t K, SubtreeSize& C, uint32_t Limit, uint32_t Skip = kNone);
     uint32_t CopyOut(NodeRef A, uint32_t K, uint32_t Bn);
     template <bool kWeights>
     uint32_t CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn);
-    uint32_t FreshBlock(uint32_t Slots, uint32_t Recs, uint32_t Far);
+    uint32_t FreshBlock(uint32_t Slots, uint32_t Recs, uint32_t Far, uint32_t Groups);
 };
 
 } // namespace sbr

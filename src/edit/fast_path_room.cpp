@@ -1,7 +1,8 @@
 // The fast path making room for an insert whose block has none (fast_path.h): it packs the block
 // in place (Repack), or moves a subtree around the path to a block with room (Evict). Both change
 // the layout only, never what the tree represents, and finish before the insert starts; the
-// insert then descends again.
+// insert then descends again. Also the fast path's group re-lay (Relay, group_records.h), which
+// every edit of a scene with records ends with.
 #include "edit/fast_path.h"
 
 #include <type_traits>
@@ -22,7 +23,7 @@ bool FastPath<kAttrs>::MakeRoom(int32_t X, int32_t Y, int32_t Z, const DescentPa
         return true;
     }
     if (Tried.Evicted || (K == 0 && L == 0)) return false;
-    if (!Evict(X, Y, Z, P, K ? L : L - 1, Ba, K + 1, Chain - 1, Chain + 8)) return false;
+    if (!Evict(X, Y, Z, P, K ? L : L - 1, Ba, K + 1, Chain - 1)) return false;
     Tried.Evicted = true;
     return true;
 }
@@ -62,7 +63,8 @@ bool FastPath<kAttrs>::Measure(NodeRef A, uint32_t K, SubtreeSize& C, uint32_t L
 
 // Copies the run of K nodes at A and its near descendants to the tail of block Bn, arrays in
 // depth-first pre-order (an array's first child array right after it), and frees their old runs.
-// Returns the new place of the run. The tail has room (Evict), nothing throws.
+// Returns the new place of the run. The tail has room (Evict), nothing throws. With records, the
+// groups of both places are captured as the nodes move, and Evict lays them out after.
 template <bool kAttrs>
 uint32_t FastPath<kAttrs>::CopyOut(NodeRef A, uint32_t K, uint32_t Bn)
 {
@@ -87,7 +89,7 @@ uint32_t FastPath<kAttrs>::CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn)
         const uint32_t Parent = Stack[--N], Len = Stack[--N], From = Stack[--N], At = Next;
         Next += Len;
         if (Parent != kNone) BN->Entries[Parent] |= At << SBR_NODE_CHILD_PTR_SHIFT;
-        if constexpr (kAttrs) BN->AttrBase.resize(Next);
+        if constexpr (kAttrs) BN->GroupBase.resize((size_t(Next) + 7) / 8);
         if constexpr (kWeighted) BN->Weight.resize(Next);
         for (uint32_t I = Len; I-- > 0;) // pushed last first: the first child's array comes next
         {
@@ -108,16 +110,12 @@ uint32_t FastPath<kAttrs>::CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn)
                     Word = Encode(NodeRef{Bn, At + I}, LeafMask(W), OccupiedMask(W), NodeRef{F.BlkIndex, F.NodeOffset}, kNone);
                 }
             }
-            BN->Entries[At + I] = Word;
             if constexpr (kAttrs)
             {
-                const uint32_t K2 = PopCount(OccupiedMask(W)), Old = BA->AttrBase[From + I];
-                const uint32_t New = K2 ? AllocRecs(Bn, K2) : 0;
-                std::memcpy(Rec(Bn, New), Rec(A.Blk, Old), size_t(K2) * Stride);
-                FreeRecs(A.Blk, Old, K2);
-                BN->AttrBase[At + I] = New;
-                if (K2) DirtyRecs(Bn, New, New + K2);
+                const uint32_t IF = Touch(NodeRef{A.Blk, From + I}), IT = Touch(NodeRef{Bn, At + I});
+                E.Groups.Move(IF, From + I, IT, At + I);
             }
+            BN->Entries[At + I] = Word;
             if constexpr (kWeighted) BN->Weight[At + I] = BA->Weight[From + I];
         }
         // The old places: runs that follow each other (a subtree laid out in pre-order) are freed
@@ -139,12 +137,12 @@ uint32_t FastPath<kAttrs>::CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn)
 
 // A new block, given back if reserving its capacity fails.
 template <bool kAttrs>
-uint32_t FastPath<kAttrs>::FreshBlock(uint32_t Slots, uint32_t Recs, uint32_t Far)
+uint32_t FastPath<kAttrs>::FreshBlock(uint32_t Slots, uint32_t Recs, uint32_t Far, uint32_t Groups)
 {
     const uint32_t Bn = S.NewBlock();
     try
     {
-        Reserve(Bn, Slots, Recs, Far);
+        Reserve(Bn, Slots, Recs, Far, Groups);
         ReserveChanges();
     }
     catch (...)
@@ -159,12 +157,12 @@ uint32_t FastPath<kAttrs>::FreshBlock(uint32_t Slots, uint32_t Recs, uint32_t Fa
 }
 
 // Moves a subtree holding the array of P.R[Lowest] (in block Ba) to the tail of a block with room
-// for it plus the edit's own runs (Array slots and Singles chain nodes, NeedRecs records). The
+// for it plus the edit's own runs (Array slots and Singles chain nodes). The
 // subtree is the largest around the path that fits a quarter block, found from the bottom up
 // (each level's count adds to the one below). False when none qualifies (nothing changed).
 template <bool kAttrs>
 bool FastPath<kAttrs>::Evict(int32_t X, int32_t Y, int32_t Z, const DescentPath& P, uint32_t Lowest, uint32_t Ba,
-                             uint32_t Array, uint32_t Singles, uint32_t NeedRecs)
+                             uint32_t Array, uint32_t Singles)
 {
     const uint32_t Need = Array + Singles;
     const uint32_t Limit = kEntriesPerBlock / 4;
@@ -218,16 +216,25 @@ bool FastPath<kAttrs>::Evict(int32_t X, int32_t Y, int32_t Z, const DescentPath&
             break;
         }
     }
+    // With records: the groups of the moved slots there (one per slot at most) and here.
+    const uint32_t SrcGroups = std::min(C.Slots, (S.Blocks[Ba]->NextFreeSlot + 7) / 8), DstGroups = C.Slots / 8 + 2;
+    if constexpr (kAttrs)
+    {
+        Reserve(Ba, 0, 0, 0, SrcGroups);
+        E.Groups.Reserve(SrcGroups + DstGroups);
+    }
     if (Bn == kNone)
-        Bn = FreshBlock(C.Slots + Need, C.Recs + NeedRecs, C.Far + 2);
+        Bn = FreshBlock(C.Slots + Need, C.Recs + kMaxRecordRun, C.Far + 2, DstGroups);
     else
     {
-        Reserve(Bn, C.Slots + Need, C.Recs + NeedRecs, C.Far + 2);
+        Reserve(Bn, C.Slots + Need, C.Recs + kMaxRecordRun, C.Far + 2, DstGroups);
         ReserveChanges();
     }
     E.AllocBlock = Bn;
     // Nothing below throws.
     const uint32_t To = CopyOut(A, PopCount(NonLeafMask(W)), Bn);
+    Relay();
+    E.Groups.Trim();
     const uint32_t Word = Encode(Self, LeafMask(W), OccupiedMask(W), NodeRef{Bn, To}, IsFar(W) ? ChildPtr(W) : kNone);
     SetNode(Self, Word);
     if (Q + 1 <= CellTable::kLevel && Tracking()) // nodes of the table's level moved: find them again
@@ -253,11 +260,11 @@ enum : uint8_t { kFreeSlot = 1, kArrayStart = 2, kSeen = 4 }; // kFreeSlot or kA
 // every array (from the near pointers of B and the roots); finds the length of each root's array
 // (Len 0) from where the next array or free run starts. False when the block's lists or pointers
 // are not as the packing needs them (nothing changes then).
-bool MarkArrays(const Block* B, uint32_t Used, Vec<RepackRoot>& Roots, uint8_t* Mark)
+bool MarkArrays(const Block* B, uint32_t Used, Vec<RepackRoot>& Roots, uint8_t* Mark, bool Attrs)
 {
     std::memset(Mark, 0, size_t(Used) + 1);
     for (uint32_t M = 1; M <= 8; ++M)
-        for (uint32_t H = B->Edit.FreeNodes[M]; H != kNone; H = B->Entries[H])
+        for (uint32_t H = B->Edit.FreeNodes[M]; H != kNone; H = FreeLinkNext(B->Entries[H], Attrs))
         {
             if (H + M > Used || Mark[H]) return false;
             for (uint32_t I = 0; I < M; ++I) Mark[H + I] = kFreeSlot;
@@ -288,12 +295,12 @@ bool MarkArrays(const Block* B, uint32_t Used, Vec<RepackRoot>& Roots, uint8_t* 
 // The new places of the arrays below the roots: arrays in depth-first pre-order (each array
 // contiguous), so that an array's first child array follows it and a small subtree shares a few
 // cache lines: the deep levels of a descent then cost one miss, not one per level. Each new word
-// is written to Words as its array is placed (offsets to Base, weights to Wt), its child pointer
+// is written to Words as its array is placed (weights to Wt), its child pointer
 // once the child array is placed; NewSlot maps old slots to new. Next: the slots placed. One copy
 // of the loop per kind of scene (no per-node tests of what the scene stores).
-template <bool kAttrs, bool kWeights>
-bool LayOut(const Block* B, uint32_t Used, const Vec<RepackRoot>& Roots, uint8_t* Mark, uint32_t* Words, uint32_t* Base,
-            float* Wt, uint16_t* NewSlot, uint32_t& Next)
+template <bool kWeights>
+bool PlaceArrays(const Block* B, uint32_t Used, const Vec<RepackRoot>& Roots, uint8_t* Mark, uint32_t* Words, float* Wt,
+                 uint16_t* NewSlot, uint32_t& Next)
 {
     // A stack of (slot, length, new place of the parent word): an expanded array pushes at most 8
     // arrays one level down, and arrays within one block span at most MaxDepth levels.
@@ -326,7 +333,6 @@ bool LayOut(const Block* B, uint32_t Used, const Vec<RepackRoot>& Roots, uint8_t
                     W &= ~SBR_NODE_CHILD_PTR_MASK;
                 }
                 Words[At + I] = W;
-                if constexpr (kAttrs) Base[At + I] = B->AttrBase[A + I];
                 if constexpr (kWeights) Wt[At + I] = B->Weight[A + I];
             }
         }
@@ -350,7 +356,9 @@ struct Scratch
 
 // The arrays stored in block Ba are found from what points into it (far pointers of any block,
 // the root) and their near descendants, then laid out again without the free runs between them.
-// Only those pointers change. False when it cannot be done (nothing changed).
+// Only those pointers change. With records, the block's records are laid out again in the new
+// slot order (every group back to back, no free runs: the built layout). False when it cannot be
+// done (nothing changed).
 template <bool kAttrs>
 bool FastPath<kAttrs>::Repack(uint32_t Ba)
 {
@@ -368,26 +376,55 @@ bool FastPath<kAttrs>::Repack(uint32_t Ba)
         for (uint32_t I = 0; I < T.size(); ++I)
             if (T[I].BlkIndex == Ba) Roots.push_back(RepackRoot{Src, I, T[I].NodeOffset, 0});
     }
-    // The new words, offsets and weights, the new place of each slot, a mark per slot.
+    // The new words and weights, the first record of each new slot, the new place of each slot,
+    // a mark per slot.
     const size_t N = size_t(Used) + 1;
     Scratch Buf(S.Mem, N * (4 + sizeof(uint16_t) + 1) + (kAttrs ? N * 4 : 0) + (Weighted ? N * 4 : 0));
     uint32_t* Words = reinterpret_cast<uint32_t*>(Buf.P);
-    uint32_t* Base = Words + N;
-    float* Wt = reinterpret_cast<float*>(Base + (kAttrs ? N : 0));
+    uint32_t* First = Words + N;
+    float* Wt = reinterpret_cast<float*>(First + (kAttrs ? N : 0));
     uint16_t* NewSlot = reinterpret_cast<uint16_t*>(Wt + (Weighted ? N : 0));
     uint8_t* Mark = reinterpret_cast<uint8_t*>(NewSlot + N);
-    if (!MarkArrays(B, Used, Roots, Mark)) return false;
+    if (!MarkArrays(B, Used, Roots, Mark, kAttrs)) return false;
     uint32_t Next = 0;
-    const bool Placed = !Weighted ? LayOut<kAttrs, false>(B, Used, Roots, Mark, Words, Base, Wt, NewSlot, Next)
-                                  : LayOut<kAttrs, true>(B, Used, Roots, Mark, Words, Base, Wt, NewSlot, Next);
+    const bool Placed = !Weighted ? PlaceArrays<false>(B, Used, Roots, Mark, Words, Wt, NewSlot, Next)
+                                  : PlaceArrays<true>(B, Used, Roots, Mark, Words, Wt, NewSlot, Next);
     if (!Placed || Next + B->Edit.WasteSlots != Used) return false; // not every slot accounted for
+    // The records in the new slot order, as rows of every stream, read while the old words stand.
+    const RecordLayout& L = E.Groups.L;
+    Vec<uint8_t> Rows(HookAllocator<uint8_t>(&S.Mem));
+    uint32_t Records = 0;
+    if constexpr (kAttrs)
+    {
+        for (uint32_t K = 0; K < Next; ++K)
+        {
+            First[K] = Records;
+            Records += PopCount(OccupiedMask(Words[K]));
+        }
+        Rows.resize(size_t(Records) * L.Row);
+        for (uint32_t K = 0; K < Used; ++K)
+        {
+            if (!(Mark[K] & kSeen)) continue;
+            const uint32_t From = FirstRecord(*B, K), To = First[NewSlot[K]], Count = PopCount(OccupiedMask(B->Entries[K]));
+            for (uint32_t I = 0; I < Count; ++I) L.Get(*B, From + I, Rows.data() + size_t(To + I) * L.Row);
+        }
+    }
     ReserveChanges();
     // Nothing below throws.
     std::memcpy(B->Entries, Words, size_t(Next) * 4);
     if constexpr (kAttrs)
     {
-        std::memcpy(B->AttrBase.data(), Base, size_t(Next) * 4);
-        B->AttrBase.resize(Next);
+        L.Grow(*B, Records); // (no more than the block held)
+        for (uint32_t R = 0; R < Records; ++R) L.Put(*B, R, Rows.data() + size_t(R) * L.Row);
+        B->GroupBase.resize((size_t(Next) + 7) / 8);
+        for (uint32_t G = 0; G < B->GroupBase.size(); ++G) B->GroupBase[G] = First[8 * G];
+        for (uint32_t K = Next; K & 7u; ++K) B->Entries[K] = 0; // the last group's unused words (GroupRank reads them)
+        for (uint32_t& H : B->Edit.RecHead) H = kNone;
+        B->Edit.RecMask = 0;
+        B->Edit.RecSpare = kNone;
+        B->Edit.WasteRecords = 0;
+        B->FreeRecs.clear();
+        if (Records) DirtyRecs(Ba, 0, Records);
     }
     if (Weighted)
     {
@@ -422,6 +459,40 @@ bool FastPath<kAttrs>::Repack(uint32_t Ba)
     B->NextFreeSlot = Next;
     if (Next) DirtyNodes(Ba, 0, Next);
     return true;
+}
+
+// ---- the group re-lay (group_records.h) ----
+
+namespace {
+
+// The fast path's hook of the group re-lay (group_records.h): in place where a run fits, free
+// runs returned at once, capacities reserved beforehand.
+template <typename F>
+struct FastLay
+{
+    F& P;
+    static constexpr bool kInPlace = true;
+    uint32_t Take(Block& B, uint32_t Blk, uint32_t K, uint32_t Records)
+    {
+        const RecordLayout& L = P.E.Groups.L;
+        return TakeRecords(B, Blk, K, Records, DirectWrites{}, [&](uint32_t N) { L.Grow(B, N); });
+    }
+    void Free(Block& B, uint32_t Blk, uint32_t First, uint32_t K) { PushFreeRecs(B, Blk, First, K, DirectWrites{}); }
+    void SetBase(Block& B, uint32_t, uint32_t G, uint32_t V) { B.GroupBase[G] = V; }
+    void Dirty(uint32_t Blk, uint32_t G, uint32_t First, uint32_t K)
+    {
+        P.DirtyNodes(Blk, 8 * G, std::min(8 * G + 8, P.S.Blocks[Blk]->NextFreeSlot));
+        if (K) P.DirtyRecs(Blk, First, First + K);
+    }
+};
+
+} // namespace
+
+template <bool kAttrs>
+void FastPath<kAttrs>::Relay()
+{
+    if constexpr (kAttrs)
+        if (E.Groups.Count()) LayOut(S, E.Groups, FastLay<FastPath<kAttrs>>{*this});
 }
 
 // The members defined here, for both kinds of scene (fast_path.cpp calls them).

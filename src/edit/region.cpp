@@ -116,7 +116,8 @@ struct TreeDiff
         if (LeafMask(W) >> I & 1u)
         {
             C.K = RegionSide::kLeaf;
-            if (Attrs) C.V = Source ? R.Map(Sc.Attr(S.R, I)) : OwnAttrs(Sc, Sc.Attr(S.R, I));
+            // (the destination is being edited: its records as they are now, group_records.h)
+            if (Attrs) C.V = Source ? R.Map(Sc.Attr(S.R, I)) : OwnAttrs(Sc, Sc.Edit ? Sc.Edit->Groups.Live(Sc, S.R, I) : Sc.Attr(S.R, I));
             return C;
         }
         C.K = RegionSide::kNode;
@@ -369,24 +370,39 @@ uint64_t RunPaste(Transaction& T, const PastePlan& Pl, sbr_paste_mode Mode)
 }
 
 // A finished copy becomes a scene as if built: without edit state (undo logs, change list,
-// weights; the next edit makes them again) and with no spare capacity in its arrays, so that it
-// costs what it holds. Only when the copy orphaned nothing (it never does: it only adds to an
-// empty scene), so that no free list is lost.
+// weights; the next edit makes them again), its records in the built layout and with no spare
+// capacity in its arrays, so that it costs what it holds. Only when the copy orphaned no node
+// slot or far pointer (it never does: it only adds to an empty scene), so that no free list is
+// lost; the free record runs the group re-lay left go with the packing.
 void Settle(sbr_svo& S) noexcept
 {
     if (!S.Edit || S.Edit->Waste) return;
     for (const Block* B : S.Blocks)
-        if (B->Edit.WasteRecords || B->Edit.WasteFarPtrs || B->Edit.WasteSlots) return;
+        if (B->Edit.WasteFarPtrs || B->Edit.WasteSlots) return;
+    if (S.HasRecords())
+    {
+        RecordLayout L;
+        L.Of(S);
+        for (Block* B : S.Blocks)
+            try
+            {
+                PackRecords(*B, L);
+            }
+            catch (...) // out of memory: the scene stays an edited one
+            {
+                return;
+            }
+    }
     DestroyEditState(S);
     for (Block* B : S.Blocks)
     {
         B->Edit = BlockEdit();
         Vec<float>(HookAllocator<float>(&S.Mem)).swap(B->Weight);
+        Vec<FreeRecordRun>(HookAllocator<FreeRecordRun>(&S.Mem)).swap(B->FreeRecs);
         try
         {
             B->Records().shrink_to_fit();
-            if (S.AttrStride) PackDirectory(*B, S.AttrStride);
-            B->AttrBase.shrink_to_fit();
+            B->GroupBase.shrink_to_fit();
             B->FarPtrs.shrink_to_fit();
         }
         catch (...) // out of memory: the spare capacity stays

@@ -36,18 +36,58 @@ Transaction::Transaction(sbr_svo& Scene, EditState& State)
     E.Frees.clear();
     E.SnapBlocks = S.Blocks.size();
     E.SnapChanged = E.Changed.size();
+    if (Attrs) E.Groups.Begin(S);
     SceneFields(S, E, [](auto& Saved, auto& Live) { Saved = Live; });
 }
 
 void Transaction::Snapshot(uint32_t Blk)
 {
     Block* B = S.Blocks[Blk];
-    E.Snaps.push_back(EditState::Snap{Blk, B->NextFreeSlot, B->Edit, B->FarPtrs.size(), B->AttrBase.size(),
-                                      B->Weight.size(), B->Records().size()});
+    E.Snaps.push_back(EditState::Snap{Blk, B->NextFreeSlot, B->Edit, B->FarPtrs.size(), B->GroupBase.size(),
+                                      B->Weight.size(), B->Records().size(), B->FreeRecs.size()});
     B->Edit.Epoch = E.Epoch;
     B->Edit.SnapSlots = B->NextFreeSlot;
     B->Edit.SnapFar = uint32_t(B->FarPtrs.size());
     B->Edit.SnapRecs = uint32_t(B->Records().size());
+    B->Edit.SnapFreeRecs = uint32_t(B->FreeRecs.size());
+}
+
+namespace {
+
+// The engine's hook of the group re-lay (group_records.h): every captured group in a new run,
+// the old one queued for the commit (with room in the free table for it, so the commit cannot
+// fail), the directory entry logged.
+struct EngineLay
+{
+    Transaction& T;
+    static constexpr bool kInPlace = false;
+    uint32_t Take(Block& B, uint32_t Blk, uint32_t K, uint32_t Records)
+    {
+        const RecordLayout& L = T.E.Groups.L;
+        return TakeRecords(B, Blk, K, Records, Transaction::UndoWrites{T}, [&](uint32_t N) { L.Grow(B, N); });
+    }
+    void Free(Block& B, uint32_t Blk, uint32_t First, uint32_t K)
+    {
+        T.Touch(Blk);
+        const size_t Need = B.FreeRecs.size() + B.Edit.RecFreesQueued + 1;
+        if (B.FreeRecs.capacity() < Need) B.FreeRecs.reserve(std::max(Need, B.FreeRecs.capacity() * 2));
+        T.FreeLater(kFreeRecs, Blk, First, K);
+        B.Edit.RecFreesQueued += 1;
+    }
+    void SetBase(Block&, uint32_t Blk, uint32_t G, uint32_t V) { T.SetGroupBase(Blk, G, V); }
+    void Dirty(uint32_t Blk, uint32_t G, uint32_t First, uint32_t K)
+    {
+        const uint32_t End = std::min(8 * G + 8, T.S.Blocks[Blk]->NextFreeSlot);
+        T.Mark(Blk, &BlockEdit::DirtyNodes, 8 * G, End);
+        if (K) T.Mark(Blk, &BlockEdit::DirtyAttr, First * T.S.AttrStride, (First + K) * T.S.AttrStride);
+    }
+};
+
+} // namespace
+
+void Transaction::Relay()
+{
+    if (E.Groups.Count()) LayOut(S, E.Groups, EngineLay{*this});
 }
 
 void Transaction::Commit()
@@ -56,9 +96,13 @@ void Transaction::Commit()
         for (const EditState::Pending& P : Frees)
         {
             Block* B = S.Blocks[P.Blk];
-            if (P.Kind == kFreeNodes) PushFreeNodes(*B, E, P.Index, P.Size);
+            if (P.Kind == kFreeNodes) PushFreeNodes(*B, E, P.Index, P.Size, Attrs);
             else if (P.Kind == kFreeFar) PushFreeFar(*B, P.Index);
-            else PushFreeRecs(*B, RecWords, P.Index, P.Size);
+            else
+            {
+                PushFreeRecs(*B, P.Blk, P.Index, P.Size, DirectWrites{}); // room reserved (EngineLay::Free)
+                B->Edit.RecFreesQueued = 0;
+            }
         }
     };
     Return(E.Frees);
@@ -96,6 +140,7 @@ void Transaction::CommitAndCompact() noexcept
 
 void Transaction::Clear()
 {
+    E.Groups.Trim();
     E.Log.clear();
     E.Snaps.clear();
     E.Frees.clear();
@@ -118,7 +163,9 @@ void Transaction::Rollback() noexcept
             case kLogNode: B->Entries[L.Index] = L.Old; break;
             case kLogFarBlk: B->FarPtrs[L.Index].BlkIndex = L.Old; break;
             case kLogFarOff: B->FarPtrs[L.Index].NodeOffset = L.Old; break;
-            case kLogBase: B->AttrBase[L.Index] = L.Old; break;
+            case kLogBase: B->GroupBase[L.Index] = L.Old; break;
+            case kLogFreeFirst: B->FreeRecs[L.Index].First = L.Old; break;
+            case kLogFreeNext: B->FreeRecs[L.Index].Next = L.Old; break;
             case kLogRec: *RecWord(L.Blk, L.Index) = L.Old; break;
             case kLogWeight: std::memcpy(&B->Weight[L.Index], &L.Old, 4); break;
             }
@@ -133,7 +180,8 @@ void Transaction::Rollback() noexcept
         B->NextFreeSlot = Sn.NextFreeSlot;
         B->Edit = Sn.Edit;
         B->FarPtrs.resize(Sn.Far);
-        B->AttrBase.resize(Sn.Base);
+        B->GroupBase.resize(Sn.Base);
+        B->FreeRecs.resize(Sn.FreeRecs);
         B->Weight.resize(Sn.Weight);
         B->Records().resize(Sn.Recs);
     }
@@ -145,6 +193,7 @@ void Transaction::Rollback() noexcept
         S.Mem.Release(B, sizeof(Block));
     }
     E.Changed.resize(E.SnapChanged);
+    E.Groups.Clear();
     SceneFields(S, E, [](auto& Saved, auto& Live) { Live = Saved; });
     E.Log.clear();
     E.Snaps.clear();

@@ -17,7 +17,7 @@
 namespace sbr {
 
 // What an undo log entry restores, and what a queued free returns.
-enum : uint32_t { kLogNode, kLogFarBlk, kLogFarOff, kLogBase, kLogRec, kLogWeight };
+enum : uint32_t { kLogNode, kLogFarBlk, kLogFarOff, kLogBase, kLogRec, kLogWeight, kLogFreeFirst, kLogFreeNext };
 enum : uint32_t { kFreeNodes, kFreeFar, kFreeRecs };
 
 struct Transaction
@@ -76,11 +76,13 @@ struct Transaction
     void Log(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Old) { E.Log.push_back(EditState::LogEntry{Kind, Blk, Index, Old}); }
 
     // -- writes: each touches its block, logs the old word when it existed before the edit, and
-    // (Dirty) marks the change for the GPU upload (a free list's link is not uploaded) --
+    // (Dirty) marks the change for the GPU upload (a free list's link is not uploaded). In a scene
+    // with records, a node word whose occupancy changes first captures its group (group_records.h) --
     void SetNode(NodeRef R, uint32_t V, bool Dirty = true)
     {
         Touch(R.Blk);
         Block* B = S.Blocks[R.Blk];
+        if (Attrs && OccupiedMask(V) != OccupiedMask(B->Entries[R.Slot])) E.Groups.Ensure(S, R.Blk, R.Slot);
         if (Dirty) Mark(R.Blk, &BlockEdit::DirtyNodes, R.Slot, R.Slot + 1);
         if (R.Slot < B->Edit.SnapSlots) Log(kLogNode, R.Blk, R.Slot, B->Entries[R.Slot]);
         B->Entries[R.Slot] = V;
@@ -91,6 +93,9 @@ struct Transaction
     {
         Touch(R.Blk);
         Block* B = S.Blocks[R.Blk];
+        if (Attrs)
+            for (uint32_t I = 0; I < K; ++I)
+                if (OccupiedMask(V[I]) != OccupiedMask(B->Entries[R.Slot + I])) E.Groups.Ensure(S, R.Blk, R.Slot + I);
         Mark(R.Blk, &BlockEdit::DirtyNodes, R.Slot, R.Slot + K);
         for (uint32_t I = 0; I < K; ++I)
         {
@@ -119,14 +124,24 @@ struct Transaction
         }
         B->FarPtrs[I] = F;
     }
-    void SetBase(NodeRef R, uint32_t V)
+    // Directory entry G of block Blk (a group laid out anew).
+    void SetGroupBase(uint32_t Blk, uint32_t G, uint32_t V)
     {
-        Touch(R.Blk);
-        Block* B = S.Blocks[R.Blk];
-        List(R.Blk);
-        Widen(B->Edit.DirtyNodes, R.Slot, R.Slot + 1);
-        if (R.Slot < B->Edit.SnapSlots) Log(kLogBase, R.Blk, R.Slot, B->AttrBase[R.Slot]);
-        B->AttrBase[R.Slot] = V;
+        Touch(Blk);
+        Block* B = S.Blocks[Blk];
+        if (G < (B->Edit.SnapSlots + 7) / 8) Log(kLogBase, Blk, G, B->GroupBase[G]);
+        B->GroupBase[G] = V;
+    }
+    // Entry I of block Blk's free record table (allocator.h).
+    void SetFreeEntry(uint32_t Blk, uint32_t I, FreeRecordRun V)
+    {
+        Block* B = S.Blocks[Blk];
+        if (I < B->Edit.SnapFreeRecs)
+        {
+            Log(kLogFreeFirst, Blk, I, B->FreeRecs[I].First);
+            Log(kLogFreeNext, Blk, I, B->FreeRecs[I].Next);
+        }
+        B->FreeRecs[I] = V;
     }
     void SetWeight(NodeRef R, float W)
     {
@@ -151,20 +166,34 @@ struct Transaction
         if (size_t(Word) * 4 < B->Edit.SnapRecs) Log(kLogRec, Blk, Word, *RecWord(Blk, Word));
         *RecWord(Blk, Word) = V;
     }
-    void SetRec(uint32_t Blk, uint32_t Rec, VoxelAttrs V)
+    // The built-in attributes of octant Oct (occupied) of the node at R, as they are now: from
+    // its group's capture, else from its record.
+    SBR_EDIT_INLINE VoxelAttrs GetRec(NodeRef R, uint32_t Oct) const
     {
-        uint32_t W0 = Rec * RecWords;
-        if (S.HasColour) SetRecWord(Blk, W0 + S.ColourOffset / 4, V.C);
-        if (S.HasNormal) SetRecWord(Blk, W0 + S.NormalOffset / 4, V.N);
-    }
-    VoxelAttrs GetRec(uint32_t Blk, uint32_t Rec)
-    {
+        const uint8_t* P = E.Groups.Live(S, R, Oct);
         VoxelAttrs V;
-        const uint32_t* W = RecWord(Blk, Rec * RecWords);
-        if (S.HasColour) V.C = W[S.ColourOffset / 4];
-        if (S.HasNormal) V.N = W[S.NormalOffset / 4];
+        if (S.HasColour) std::memcpy(&V.C, P + S.ColourOffset, 4);
+        if (S.HasNormal) std::memcpy(&V.N, P + S.NormalOffset, 4);
         return V;
     }
+    // Sets them: into its group's capture, else into its record in place (logged).
+    SBR_EDIT_INLINE void SetRec(NodeRef R, uint32_t Oct, VoxelAttrs V)
+    {
+        const uint32_t G = E.Groups.Find(R.Blk, R.Slot >> 3);
+        if (G != kNone)
+        {
+            uint8_t* P = E.Groups.Row(G, R.Slot, Oct);
+            if (S.HasColour) std::memcpy(P + S.ColourOffset, &V.C, 4);
+            if (S.HasNormal) std::memcpy(P + S.NormalOffset, &V.N, 4);
+            return;
+        }
+        const uint32_t W0 = S.RecordIndex(R, Oct) * RecWords;
+        if (S.HasColour) SetRecWord(R.Blk, W0 + S.ColourOffset / 4, V.C);
+        if (S.HasNormal) SetRecWord(R.Blk, W0 + S.NormalOffset / 4, V.N);
+    }
+    // Lays out every captured group again (group_records.h): each in a new run, its directory
+    // entry logged, the old run freed at the commit (may throw: the edit then rolls back).
+    void Relay();
 
     // -- allocation (runs freed by this edit are not reused until it commits) --
     // A new block, touched from the start (a rollback drops it whole); new runs go there next.
@@ -176,6 +205,7 @@ struct Transaction
         S.Blocks[B]->Edit.SnapSlots = 0;
         S.Blocks[B]->Edit.SnapFar = 0;
         S.Blocks[B]->Edit.SnapRecs = 0;
+        S.Blocks[B]->Edit.SnapFreeRecs = 0;
         E.AllocBlock = B;
         return B;
     }
@@ -191,7 +221,7 @@ struct Transaction
         static constexpr bool kChecked = true;
         void Touch(uint32_t Blk) { T.Touch(Blk); }
         void NodeLink(Block&, uint32_t Blk, uint32_t Slot, uint32_t Word) { T.SetNode(NodeRef{Blk, Slot}, Word, false); }
-        void RecordLink(Block&, uint32_t Blk, uint32_t Word, uint32_t V) { T.SetRecWord(Blk, Word, V, false); }
+        void RecordEntry(Block&, uint32_t Blk, uint32_t I, FreeRecordRun V) { T.SetFreeEntry(Blk, I, V); }
     };
     // K consecutive node slots in block Blk (allocator.h's TakeNodes); false when it has no room.
     bool TryNodes(uint32_t Blk, uint32_t K, NodeRef& Out)
@@ -243,14 +273,16 @@ struct Transaction
         if (Claims) return Claims->Locked(Blk, [&]() { return TakeFarSlot(*S.Blocks[Blk], Blk, UndoWrites{*this}); });
         return TakeFarSlot(*S.Blocks[Blk], Blk, UndoWrites{*this});
     }
-    // K consecutive attribute records of block Blk (throws when its records are full).
-    uint32_t AllocRecs(uint32_t Blk, uint32_t K) { return TakeRecords(*S.Blocks[Blk], Blk, RecWords, K, UndoWrites{*this}); }
     // Queues a run the edit orphans (kFreeNodes, kFreeFar or kFreeRecs) for the commit.
     // A node run that ends where the last queued one starts (a chain of one-child nodes freed from
-    // the bottom up) joins it, up to the longest run a free list holds (8 slots).
+    // the bottom up) joins it, up to the longest run a free list holds (8 slots). In a scene with
+    // records the run's words become 0 at once (logged; their groups captured first), so that the
+    // group re-lay sees the slots empty; nothing reads a queued node run again.
     void FreeLater(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
     {
         if (!Size) return;
+        if (Attrs && Kind == kFreeNodes)
+            for (uint32_t I = 0; I < Size; ++I) SetNode(NodeRef{Blk, Index + I}, 0);
         if (Kind == kFreeNodes && !E.Frees.empty())
         {
             EditState::Pending& P = E.Frees.back();

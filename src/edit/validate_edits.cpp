@@ -1,8 +1,12 @@
 // The validator's edit invariants (SBR_ValidateScene on an edited scene): every stored node is
 // reached once, every slot, far pointer and attribute record is either reached or on exactly one
 // free list, the free lists and their counts agree, weights match the voxels below, the change
-// list matches the blocks' marks, and a valid cell table matches a fresh walk of the tree.
-#include "edit/edit.h"
+// list matches the blocks' marks, and a valid cell table matches a fresh walk of the tree. In a
+// scene with records, every block has one directory entry per group of 8 used slots, each group's
+// records lie in one run inside the block's records (the reached nodes' runs, as the directory
+// finds them, share no record), free node slots hold occupied mask 0 (so they hold no records),
+// and the group runs and the free record runs of the side table partition the records.
+#include "edit/allocator.h"
 
 #include <cmath>
 #include <cstdio>
@@ -91,11 +95,15 @@ struct Checker
         for (uint32_t Bi = 0; Bi < S.Blocks.size(); ++Bi)
         {
             const Block* B = S.Blocks[Bi];
-            if (S.AttrStride && !B->AttrBase.empty() && B->AttrBase.size() < B->NextFreeSlot) return Bad("block %u has %u attribute offsets for more slots", Bi, uint32_t(B->AttrBase.size()));
-            // A rank directory sums the words of every slot before a node (core/scene.h checks
-            // its entries): no slot of such a block may be free.
-            if (S.AttrStride && B->AttrBase.empty() && (B->Edit.WasteSlots || B->Edit.WasteRecords))
-                return Bad("block %u has a rank directory and free runs (%u slots, %u records)", Bi, B->Edit.WasteSlots, B->Edit.WasteRecords);
+            if (S.AttrStride && B->GroupBase.size() != (size_t(B->NextFreeSlot) + 7) / 8)
+                return Bad("block %u has %u directory entries for %u slots", Bi, uint32_t(B->GroupBase.size()), B->NextFreeSlot);
+            if (S.AttrStride)
+            {
+                const uint32_t Recs = uint32_t(B->Records().size() / S.AttrStride);
+                for (uint32_t G = 0; G < B->GroupBase.size(); ++G)
+                    if (uint64_t(B->GroupBase[G]) + GroupCount(*B, G) > Recs)
+                        return Bad("block %u group %u runs past the block's %u records", Bi, G, Recs);
+            }
             if (Weights && B->Weight.size() < B->NextFreeSlot) return Bad("block %u has %u weights for more slots", Bi, uint32_t(B->Weight.size()));
         }
         double V;
@@ -108,7 +116,8 @@ struct Checker
             for (uint32_t L = 1; L <= 8; ++L)
             {
                 uint32_t Steps = 0;
-                for (uint32_t P = B->Edit.FreeNodes[L]; P != kNone; P = B->Entries[P])
+                const bool Attrs = S.AttrStride != 0;
+                for (uint32_t P = B->Edit.FreeNodes[L]; P != kNone; P = FreeLinkNext(B->Entries[P], Attrs))
                 {
                     if (++Steps > B->NextFreeSlot || P + L > B->NextFreeSlot) return Bad("block %u free run list %u is broken at %u", Bi, L, P);
                     for (uint32_t K = 0; K < L; ++K)
@@ -116,6 +125,9 @@ struct Checker
                         uint8_t& M = SlotMark[SlotAt[Bi] + P + K];
                         if (M) return Bad("block %u slot %u is both free and in use (or free twice)", Bi, P + K);
                         M = 1;
+                        const uint32_t W = B->Entries[P + K];
+                        if (Attrs && (K ? W != 0 : (W & (SBR_NODE_LEAF_MASK | SBR_NODE_OCCUPIED_MASK)) != 0))
+                            return Bad("block %u free slot %u holds word %x (a scene with records keeps free slots empty)", Bi, P + K, W);
                     }
                     Free += L;
                 }
@@ -141,23 +153,41 @@ struct Checker
                 if (!FarMark[FarAt[Bi] + K]) return Bad("block %u far pointer %u is neither used nor free (leaked)", Bi, K);
             if (S.AttrStride)
             {
-                uint32_t Recs = uint32_t(B->Records().size() / S.AttrStride), FreeRecs = 0;
-                for (uint32_t L = 1; L <= 8; ++L)
+                // The free record runs: the side table's lists by length, each entry in one list
+                // or among the unused ones, exactly once.
+                const uint32_t Recs = uint32_t(B->Records().size() / S.AttrStride), Entries = uint32_t(B->FreeRecs.size());
+                uint32_t FreeRecs = 0, Seen = 0;
+                Vec<uint8_t> EntryMark(Entries, uint8_t(0), HookAllocator<uint8_t>(const_cast<Memory*>(&S.Mem)));
+                auto Entry = [&](uint32_t I) {
+                    if (I >= Entries || EntryMark[I]) return false;
+                    EntryMark[I] = 1;
+                    ++Seen;
+                    return true;
+                };
+                for (uint32_t L = 1; L <= kMaxRecordRun; ++L)
                 {
                     uint32_t St = 0;
-                    for (uint32_t P = B->Edit.FreeRecs[L]; P != kNone;
-                         P = reinterpret_cast<const uint32_t*>(B->Records().data())[size_t(P) * (S.AttrStride / 4)])
+                    for (uint32_t I = B->Edit.RecHead[L]; I != kNone; I = B->FreeRecs[I].Next)
                     {
-                        if (++St > Recs || P + L > Recs) return Bad("block %u free record list %u is broken at %u", Bi, L, P);
+                        if (!Entry(I)) return Bad("block %u free record list %u is broken at entry %u", Bi, L, I);
+                        const uint32_t P = B->FreeRecs[I].First;
+                        if (P > Recs || P + L > Recs) return Bad("block %u free record run %u is past the records (list %u)", Bi, P, L);
                         for (uint32_t K = 0; K < L; ++K)
                         {
                             uint8_t& M = RecMark[RecAt[Bi] + P + K];
-                            if (M) return Bad("block %u record %u is both free and in use", Bi, P + K);
+                            if (M) return Bad("block %u record %u is both free and in use (or free twice)", Bi, P + K);
                             M = 1;
                         }
                         FreeRecs += L;
+                        ++St;
                     }
+                    if ((B->Edit.RecMask >> (L - 1) & 1u) != (St != 0))
+                        return Bad("block %u: free record list %u and its bit of the mask disagree%c", Bi, L, ' ');
                 }
+                for (uint32_t I = B->Edit.RecSpare; I != kNone; I = B->FreeRecs[I].Next)
+                    if (!Entry(I)) return Bad("block %u unused free record entries are broken at %u%c", Bi, I, ' ');
+                if (Seen != Entries) return Bad("block %u: %u of %u free record entries are neither listed nor unused", Bi, Entries - Seen, Entries);
+                if (B->Edit.RecFreesQueued) return Bad("block %u has %u record runs queued outside an edit", Bi, B->Edit.RecFreesQueued);
                 if (FreeRecs != B->Edit.WasteRecords) return Bad("block %u counts %u wasted records, its free runs hold %u", Bi, B->Edit.WasteRecords, FreeRecs);
                 for (uint32_t K = 0; K < Recs; ++K)
                     if (!RecMark[RecAt[Bi] + K]) return Bad("block %u attribute record %u is neither used nor free (leaked)", Bi, K);

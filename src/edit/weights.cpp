@@ -1,7 +1,7 @@
 // Attribute weights: Block::Weight holds, for every stored node of a scene with attributes, the
 // voxels below it, so that an edit re-summarises a node's attributes (count-weighted means) from
-// its children alone. The build does not store them; a scene's first attribute edit fills them,
-// and turns the blocks' rank directories into per-slot record offsets (core/scene.h).
+// its children alone. The build does not store them; a scene's first attribute edit fills them.
+// (The blocks' rank directories stay: edits keep them, edit/group_records.h.)
 #include "core/parallel.h"
 #include "edit/edit.h"
 
@@ -47,28 +47,12 @@ void EnsureWeights(sbr_svo& S, EditState& E)
     if (!S.AttrStride || E.Weights) return;
     try
     {
-        for (Block* B : S.Blocks)
-        {
-            B->Weight.resize(B->NextFreeSlot);
-            if (B->AttrBase.empty() && B->NextFreeSlot) B->AttrBase.resize(B->NextFreeSlot);
-        }
+        for (Block* B : S.Blocks) B->Weight.resize(B->NextFreeSlot);
     }
     catch (...)
     {
-        for (Block* B : S.Blocks)
-        {
-            Vec<float>(HookAllocator<float>(&S.Mem)).swap(B->Weight);
-            if (!B->GroupBase.empty()) Vec<uint32_t>(HookAllocator<uint32_t>(&S.Mem)).swap(B->AttrBase);
-        }
+        for (Block* B : S.Blocks) Vec<float>(HookAllocator<float>(&S.Mem)).swap(B->Weight);
         throw;
-    }
-    // Edits move a node's records on their own (allocator.h), so every block trades its rank
-    // directory for per-slot offsets (Block::AttrBase), which nothing after this can fail.
-    for (Block* B : S.Blocks)
-    {
-        if (B->GroupBase.empty()) continue;
-        for (uint32_t K = 0; K < B->NextFreeSlot; ++K) B->AttrBase[K] = B->GroupBase[K >> 3] + GroupRank(*B, K);
-        Vec<uint32_t>(HookAllocator<uint32_t>(&S.Mem)).swap(B->GroupBase);
     }
     // The first attribute edit of a scene waits for this: on a large tree the subtrees of level 3
     // (up to 512) go to worker threads, and the levels above them are summed after.

@@ -181,7 +181,7 @@ bool CheckCanonical(const sbr_svo& S, char* Why, size_t WhySize, uint32_t Thread
         const Block& B = *S.Blocks[Bi];
         if (B.NextFreeSlot == 0 || B.NextFreeSlot > kEntriesPerBlock) return Bad("block %u: node count out of range%c", Bi, ' ');
         if (Bi + 1 < Count && B.NextFreeSlot + 8 <= kEntriesPerBlock) return Bad("block %u is not full%c", Bi, ' ');
-        if (S.AttrStride && (B.AttrBase.empty() ? B.GroupBase.size() != (B.NextFreeSlot + 7) / 8 : B.AttrBase.size() != B.NextFreeSlot))
+        if (S.AttrStride && B.GroupBase.size() != (B.NextFreeSlot + 7) / 8)
             return Bad("block %u: attribute offsets missing%c", Bi, ' ');
         Off[Bi + 1] = Off[Bi] + B.NextFreeSlot;
     }

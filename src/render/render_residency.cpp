@@ -94,15 +94,10 @@ struct Uploader
     }
 };
 
-// The per-node first-record offsets of slots [A0, A1) of block Blk to B at Offset: the block's own
-// array once edited, else computed from its rank directory (core/scene.h), a bounded piece at a time.
+// The per-node first-record offsets of slots [A0, A1) of block Blk to B at Offset, computed from
+// its rank directory (core/scene.h), a bounded piece at a time.
 void PutOffsets(Uploader& Up, const GpuBuffer& B, uint64_t Offset, const sbr::Block& Blk, uint32_t A0, uint32_t A1)
 {
-    if (!Blk.AttrBase.empty())
-    {
-        Up.Put(B, Offset, Blk.AttrBase.data() + A0, uint64_t(A1 - A0) * 4);
-        return;
-    }
     uint32_t Tmp[1024];
     for (uint32_t K = A0; K < A1;)
     {
@@ -115,7 +110,7 @@ void PutOffsets(Uploader& Up, const GpuBuffer& B, uint64_t Offset, const sbr::Bl
 // Per-node offsets block Blk holds (the GPU keeps one per used slot).
 uint32_t OffsetCount(const sbr::Block& Blk)
 {
-    return Blk.AttrBase.empty() ? (Blk.GroupBase.empty() ? 0 : Blk.NextFreeSlot) : uint32_t(Blk.AttrBase.size());
+    return Blk.GroupBase.empty() ? 0 : Blk.NextFreeSlot;
 }
 
 uint64_t RecChunkWords(const sbr_render_data& Rd) { return uint64_t(1) << Log2Floor(std::max<uint64_t>(Rd.Limit / 4, 1)); }

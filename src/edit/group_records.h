@@ -1,0 +1,313 @@
+// The group re-lay of the edit paths (design docs/design/attributes.md, 2.4): every block of a
+// scene with records keeps the records of each group of 8 node slots in one run, found through the
+// rank directory (core/scene.h: Block::GroupBase). An edit that changes a group (a node's
+// occupancy changes, a node is written into a free slot of the group, moves out of it, or its slot
+// is freed) first captures the group: the records of its nodes by (slot, octant), every stream of
+// the block at once, into a scratch of 64 rows. Until the edit lays the group out again, the
+// group's records are read and written there, addressed by (slot, octant), so node words may
+// change in any order. LayOut then gives each captured group one run again, in slot order, from
+// its nodes' current words: in place when it fits (the fast path, which never rolls back), else in
+// a run from the allocator (allocator.h), the old run freed; the engine takes a new run for every
+// captured group and frees the old one when the edit commits, so a rollback only restores the
+// logged directory entries.
+//
+// One GroupRecords lives in the edit state (EditState::Groups); both the single-voxel fast path
+// and the engine use it, and LayOut is their one layout rule.
+#pragma once
+
+#include "core/channels.h"
+#include "core/scene.h"
+
+#include <cstring>
+
+namespace sbr {
+
+// The record streams of a scene as edits move them: each stream's stride, where a stream sits in
+// a row (one record over every stream), and the row's bytes.
+struct RecordLayout
+{
+    uint32_t Streams = 0;
+    uint32_t Stride[kMaxChannels + 1] = {};
+    uint32_t Offset[kMaxChannels + 1] = {};
+    uint32_t Row = 0;
+    void Of(const sbr_svo& S)
+    {
+        Streams = 1 + S.UserChannels();
+        Stride[0] = S.AttrStride;
+        for (uint32_t St = 1; St < Streams; ++St) Stride[St] = ValueBytes(S.Channels->Table.Entries[S.Channels->Builtins + St - 1]);
+        Row = 0;
+        for (uint32_t St = 0; St < Streams; ++St)
+        {
+            Offset[St] = Row;
+            Row += Stride[St];
+        }
+    }
+    // Whether stream St of block B holds a byte range per record (a uniform one holds one value).
+    bool PerRecord(const Block& B, uint32_t St) const { return Stride[St] && !B.Streams[St].Uniform; }
+    // The records block B holds: the record index space every stream shares.
+    uint32_t Count(const Block& B) const
+    {
+        for (uint32_t St = 0; St < Streams; ++St)
+            if (PerRecord(B, St)) return uint32_t(B.Streams[St].Bytes.size() / Stride[St]);
+        return 0;
+    }
+    // Every per-record stream of block B sized for N records (may throw).
+    void Grow(Block& B, uint32_t N) const
+    {
+        for (uint32_t St = 0; St < Streams; ++St)
+            if (PerRecord(B, St)) B.Streams[St].Bytes.resize(size_t(N) * Stride[St]);
+    }
+    // Room in every per-record stream of block B for N records without allocating (may throw).
+    void Reserve(Block& B, size_t N) const
+    {
+        for (uint32_t St = 0; St < Streams; ++St)
+            if (PerRecord(B, St) && B.Streams[St].Bytes.capacity() < N * Stride[St])
+            {
+                Vec<uint8_t>& V = B.Streams[St].Bytes;
+                V.reserve(std::max(N * Stride[St], V.capacity() + V.capacity() / 2 + 16));
+            }
+    }
+    // Copies record R of block B (every per-record stream) to Row / from Row.
+    void Get(const Block& B, uint32_t R, uint8_t* To) const
+    {
+        for (uint32_t St = 0; St < Streams; ++St)
+            if (PerRecord(B, St)) std::memcpy(To + Offset[St], B.Streams[St].Bytes.data() + size_t(R) * Stride[St], Stride[St]);
+    }
+    void Put(Block& B, uint32_t R, const uint8_t* From) const
+    {
+        for (uint32_t St = 0; St < Streams; ++St)
+            if (PerRecord(B, St)) std::memcpy(B.Streams[St].Bytes.data() + size_t(R) * Stride[St], From + Offset[St], Stride[St]);
+    }
+};
+
+// The captured groups of the running edit.
+class GroupRecords
+{
+public:
+    struct Group
+    {
+        uint32_t Blk, G;
+        uint32_t OldBase, OldCount; // the group's run when it was captured
+        uint32_t Pos;               // its entry of the lookup table
+    };
+    RecordLayout L;
+
+    explicit GroupRecords(Memory* M)
+        : Groups_(HookAllocator<Group>(M)), Rows_(HookAllocator<uint8_t>(M)), Table_(HookAllocator<uint32_t>(M))
+    {
+    }
+    // Starts an edit of scene S with nothing captured.
+    void Begin(const sbr_svo& S)
+    {
+        L.Of(S);
+        Clear();
+    }
+    void Clear()
+    {
+        if (Groups_.empty()) return;
+        for (const Group& Gr : Groups_) Table_[Gr.Pos] = 0; // (by position: a probe past a cleared entry would stop)
+        Groups_.clear();
+        Rows_.clear();
+    }
+    // Gives back the memory of a large capture (after an edit that moved many groups).
+    void Trim()
+    {
+        if (Rows_.capacity() <= (size_t(1) << 20)) return;
+        Clear();
+        Vec<Group>(Groups_.get_allocator()).swap(Groups_);
+        Vec<uint8_t>(Rows_.get_allocator()).swap(Rows_);
+        Vec<uint32_t>(Table_.get_allocator()).swap(Table_);
+    }
+    // Room for N more captured groups without allocating (may throw).
+    void Reserve(size_t N)
+    {
+        const size_t Need = Groups_.size() + N;
+        if (Groups_.capacity() < Need) Groups_.reserve(Need);
+        if (Rows_.capacity() < Need * 64 * L.Row) Rows_.reserve(Need * 64 * L.Row);
+        if (Table_.size() < 2 * Need) Rehash(2 * Need);
+    }
+    size_t Count() const { return Groups_.size(); }
+    const Group& operator[](size_t I) const { return Groups_[I]; }
+    size_t Bytes() const
+    {
+        return Groups_.capacity() * sizeof(Group) + Rows_.capacity() + Table_.capacity() * sizeof(uint32_t);
+    }
+
+    // The index of the captured group G of block Blk, or kNone.
+    uint32_t Find(uint32_t Blk, uint32_t G) const
+    {
+        if (Groups_.empty()) return kNone;
+        const uint32_t V = Table_[Slot(Blk, G)];
+        return V ? V - 1 : kNone;
+    }
+    // The captured group of slot Slot of block Blk, captured now if it is not yet: its nodes'
+    // records are copied out of its run (the group's words are as they were when it was laid out).
+    // May throw unless Reserve made room.
+    uint32_t Ensure(const sbr_svo& S, uint32_t Blk, uint32_t Slot)
+    {
+        const uint32_t G = Slot >> 3, I = Find(Blk, G);
+        return I != kNone ? I : Capture(S, Blk, G);
+    }
+    // Row (every stream of one record) of octant Oct of slot Slot in captured group I.
+    uint8_t* Row(uint32_t I, uint32_t Slot, uint32_t Oct) { return Rows_.data() + (size_t(I) * 64 + (Slot & 7u) * 8 + Oct) * L.Row; }
+    const uint8_t* Row(uint32_t I, uint32_t Slot, uint32_t Oct) const
+    {
+        return Rows_.data() + (size_t(I) * 64 + (Slot & 7u) * 8 + Oct) * L.Row;
+    }
+    // Stream 0's bytes of (node R, octant Oct) as they are now (the octant occupied): the row of a
+    // captured group, else the record in the block.
+    const uint8_t* Live(const sbr_svo& S, NodeRef R, uint32_t Oct) const
+    {
+        const uint32_t I = Find(R.Blk, R.Slot >> 3);
+        if (I != kNone) return Row(I, R.Slot, Oct);
+        return S.Attr(R, Oct);
+    }
+    // Copies the 8 rows of slot From (captured group IF) to slot To (captured group IT).
+    void Move(uint32_t IF, uint32_t From, uint32_t IT, uint32_t To) { std::memmove(Row(IT, To, 0), Row(IF, From, 0), size_t(8) * L.Row); }
+
+private:
+    Vec<Group> Groups_;
+    Vec<uint8_t> Rows_;
+    Vec<uint32_t> Table_; // open addressing: index + 1 of a group, 0 empty (a power of two)
+
+    uint32_t Slot(uint32_t Blk, uint32_t G) const
+    {
+        const size_t Mask = Table_.size() - 1;
+        size_t H = size_t((uint64_t(Blk) << 16 | G) * 0x9E3779B97F4A7C15ull >> 32) & Mask;
+        for (;;)
+        {
+            const uint32_t V = Table_[H];
+            if (!V || (Groups_[V - 1].Blk == Blk && Groups_[V - 1].G == G)) return uint32_t(H);
+            H = (H + 1) & Mask;
+        }
+    }
+    void Rehash(size_t Min)
+    {
+        size_t N = 16;
+        while (N < Min) N *= 2;
+        Vec<uint32_t> T(N, 0u, Table_.get_allocator());
+        Table_.swap(T);
+        for (uint32_t I = 0; I < Groups_.size(); ++I)
+        {
+            Groups_[I].Pos = Slot(Groups_[I].Blk, Groups_[I].G);
+            Table_[Groups_[I].Pos] = I + 1;
+        }
+    }
+    uint32_t Capture(const sbr_svo& S, uint32_t Blk, uint32_t G)
+    {
+        if (Table_.size() < 2 * (Groups_.size() + 1)) Rehash(2 * (Groups_.size() + 1));
+        const Block& B = *S.Blocks[Blk];
+        const uint32_t I = uint32_t(Groups_.size());
+        if (Groups_.size() == Groups_.capacity()) Groups_.reserve(2 * Groups_.capacity() + 16); // all allocations before it is listed
+        Rows_.resize(Rows_.size() + size_t(64) * L.Row);
+        const uint32_t Pos = Slot(Blk, G);
+        Groups_.push_back(Group{Blk, G, 0, 0, Pos});
+        Table_[Pos] = I + 1;
+        std::memset(Row(I, 0, 0), 0, size_t(64) * L.Row);
+        if (G >= B.GroupBase.size()) return I;
+        const uint32_t Base = B.GroupBase[G], End = std::min(8 * G + 8, B.NextFreeSlot);
+        uint32_t N = 0;
+        for (uint32_t T = 8 * G; T < End; ++T)
+            for (uint32_t M = OccupiedMask(B.Entries[T]); M; M &= M - 1) L.Get(B, Base + N++, Row(I, T, LowBit32(M)));
+        Groups_[I].OldBase = Base;
+        Groups_[I].OldCount = N;
+        return I;
+    }
+};
+
+// The records of group G of block B as its words say now: the occupied octants of its used slots.
+inline uint32_t GroupCount(const Block& B, uint32_t G)
+{
+    const uint32_t End = std::min(8 * G + 8, B.NextFreeSlot);
+    uint32_t N = 0;
+    for (uint32_t T = 8 * G; T < End; ++T) N += PopCount(OccupiedMask(B.Entries[T]));
+    return N;
+}
+
+// Lays every captured group of Gr out again as one run of block records, from its nodes' words
+// now, and empties the capture. Lay is the edit's hook:
+//   kInPlace               a run that does not grow (or ends the records) stays where it is;
+//   Take(B, Blk, K, Count) a run of K records (allocator.h's TakeRecords);
+//   Free(B, Blk, First, K) gives back a run it no longer uses;
+//   SetBase(B, Blk, G, V)  writes directory entry G;
+//   Dirty(Blk, G, First, K) marks the group's slots and its new run changed.
+template <typename Lay>
+void LayOut(sbr_svo& S, GroupRecords& Gr, Lay&& W)
+{
+    const RecordLayout& L = Gr.L;
+    for (uint32_t I = 0; I < Gr.Count(); ++I)
+    {
+        const GroupRecords::Group Gp = Gr[I];
+        Block& B = *S.Blocks[Gp.Blk];
+        if (Gp.G >= B.GroupBase.size()) // the tail gave the group's slots back
+        {
+            if (Gp.OldCount) W.Free(B, Gp.Blk, Gp.OldBase, Gp.OldCount);
+            continue;
+        }
+        const uint32_t N = GroupCount(B, Gp.G), Records = L.Count(B);
+        uint32_t At = 0;
+        bool OldDone = !Gp.OldCount; // the old run is kept, or given back already
+        if (N)
+        {
+            if (W.kInPlace && Gp.OldCount && N <= Gp.OldCount) // shrinks or stays: in place
+            {
+                At = Gp.OldBase;
+                if (N < Gp.OldCount) W.Free(B, Gp.Blk, Gp.OldBase + N, Gp.OldCount - N);
+                OldDone = true;
+            }
+            else if (W.kInPlace && Gp.OldCount && Gp.OldBase + Gp.OldCount == Records) // grows at the end of the records
+            {
+                L.Grow(B, Gp.OldBase + N);
+                At = Gp.OldBase;
+                OldDone = true;
+            }
+            else
+            {
+                if (W.kInPlace && !OldDone) // given back first, so that the new run may come from a longer free one
+                {
+                    W.Free(B, Gp.Blk, Gp.OldBase, Gp.OldCount);
+                    OldDone = true;
+                }
+                At = W.Take(B, Gp.Blk, N, Records);
+            }
+            const uint32_t End = std::min(8 * Gp.G + 8, B.NextFreeSlot);
+            uint32_t R = At;
+            for (uint32_t T = 8 * Gp.G; T < End; ++T)
+                for (uint32_t M = OccupiedMask(B.Entries[T]); M; M &= M - 1) L.Put(B, R++, Gr.Row(I, T, LowBit32(M)));
+        }
+        if (!OldDone) W.Free(B, Gp.Blk, Gp.OldBase, Gp.OldCount);
+        if (B.GroupBase[Gp.G] != At) W.SetBase(B, Gp.Blk, Gp.G, At);
+        W.Dirty(Gp.Blk, Gp.G, At, N);
+    }
+    Gr.Clear();
+}
+
+// Lays block B's records out as a build does: every group's run back to back in slot order from
+// record 0, no free runs (may throw, leaving B as it was).
+inline void PackRecords(Block& B, const RecordLayout& L)
+{
+    Vec<uint32_t> Dir(B.GroupBase.get_allocator());
+    Dir.resize((size_t(B.NextFreeSlot) + 7) / 8);
+    uint32_t Count = 0;
+    for (uint32_t K = 0; K < B.NextFreeSlot; ++K)
+    {
+        if (!(K & 7u)) Dir[K >> 3] = Count;
+        Count += PopCount(OccupiedMask(B.Entries[K]));
+    }
+    Vec<uint8_t> Rows(size_t(Count) * L.Row, uint8_t(0), B.Streams.Builtin.Bytes.get_allocator());
+    for (uint32_t K = 0, R = 0; K < B.NextFreeSlot; ++K)
+        for (uint32_t I = 0, First = FirstRecord(B, K), N = PopCount(OccupiedMask(B.Entries[K])); I < N; ++I)
+            L.Get(B, First + I, Rows.data() + size_t(R++) * L.Row);
+    // Nothing below throws: the streams only shrink.
+    L.Grow(B, Count);
+    for (uint32_t R = 0; R < Count; ++R) L.Put(B, R, Rows.data() + size_t(R) * L.Row);
+    B.GroupBase.swap(Dir);
+    ClearGroupTail(B);
+    for (uint32_t& H : B.Edit.RecHead) H = kNone;
+    B.Edit.RecMask = 0;
+    B.Edit.RecSpare = kNone;
+    B.Edit.WasteRecords = 0;
+    B.FreeRecs.clear();
+}
+
+} // namespace sbr
