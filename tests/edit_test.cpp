@@ -78,6 +78,139 @@ TEST(Edit, PropertyNoAutoCompaction) { PropertyRun(6, true, false, 20000, 500, 9
 // then random inserts and deletes, uniform and clustered (so arrays at the table's level grow,
 // shrink and empty, and full blocks make the edits move subtrees). The validator compares the
 // table with a fresh walk whenever it is in use; the grid checks what the edits did.
+// Every edit path on a colour+normal scene built from a voxel list (so the first edit meets the
+// built rank directory): single inserts and deletes, brushes, and batch inserts, paints and
+// deletes, against the dense grid, with the validator (group runs, the free record table, empty
+// free slots) after each batch; then a compaction. In the _tiny build the blocks are small, so
+// arrays move between blocks and groups re-lay often.
+TEST(Edit, GroupRunsThroughEveryEditPath)
+{
+    const uint32_t D = 6;
+    const int N = 1 << D;
+    Grid G(N, true, true), Got(N, true, true);
+    uint64_t R = 77;
+    auto Rand = [&](uint64_t M) { return Xorshift(R) % M; };
+    auto Colour = [&]() { return SBR_PackColour(sbrv3{float(Rand(4)) / 3.f, float(Rand(4)) / 3.f, 0.5f}); };
+    const sbrv3 Normals[3] = {{1, 0, 0}, {0, -1, 0}, {0.6f, 0, 0.8f}};
+    std::vector<uint64_t> Codes;
+    std::vector<uint32_t> Cols, Nrms;
+    for (int I = 0; I < 20000; ++I)
+    {
+        const int X = N / 4 + int(Rand(N / 2)), Y = N / 4 + int(Rand(N / 2)), Z = N / 4 + int(Rand(N / 2));
+        if (G.Get(X, Y, Z)) continue;
+        const uint32_t C = Colour(), Nm = SBR_PackNormal(Normals[Rand(3)]);
+        G.Set(X, Y, Z, C, Nm);
+        Codes.push_back(SBR_MortonEncode(sbr_ivec3{X, Y, Z}));
+        Cols.push_back(C);
+        Nrms.push_back(Nm);
+    }
+    sbr_voxel_list_desc VD{};
+    VD.MaxDepth = D;
+    VD.Codes = Codes.data();
+    VD.Count = Codes.size();
+    VD.Colours = Cols.data();
+    VD.Normals = Nrms.data();
+    VD.Threads = 1;
+    sbr_svo* Raw = nullptr;
+    ASSERT_EQ(SBR_CreateSceneFromVoxels(&VD, &Raw), SBR_OK) << SBR_GetLastError();
+    ScenePtr S(Raw);
+    auto Check = [&](const std::string& What) {
+        ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << What << ": " << SBR_GetLastError();
+        ExpandInto(S.get(), Got);
+        ASSERT_EQ(Diff(Got, G), "") << What;
+        // (No CheckSummaries: the build's interior normals come from its leaf sums, not from the
+        // child records that rule recomputes, so untouched built nodes differ from it.)
+    };
+    for (int Round = 0; Round < 60; ++Round)
+    {
+        const std::string What = "round " + std::to_string(Round);
+        for (int Op = 0; Op < 40; ++Op) // single voxels and small brushes
+        {
+            const int X = N / 4 + int(Rand(N / 2)), Y = N / 4 + int(Rand(N / 2)), Z = N / 4 + int(Rand(N / 2));
+            const uint64_t K = Rand(10);
+            if (K < 4)
+            {
+                const sbr_voxel_attr A{Colour(), Normals[Rand(3)]};
+                ASSERT_EQ(SBR_InsertVoxel(S.get(), sbr_ivec3{X, Y, Z}, &A), SBR_OK) << SBR_GetLastError();
+                G.Insert(X, Y, Z, A.Colour, A.Normal);
+            }
+            else if (K < 7)
+            {
+                ASSERT_EQ(SBR_DeleteVoxel(S.get(), sbr_ivec3{X, Y, Z}), SBR_OK) << SBR_GetLastError();
+                G.Delete(X, Y, Z);
+            }
+            else
+            {
+                sbr_brush B{};
+                B.Shape = Rand(2) ? SBR_BRUSH_SPHERE : SBR_BRUSH_BOX;
+                B.Op = K == 7 ? SBR_BRUSH_ADD : K == 8 ? SBR_BRUSH_REMOVE : SBR_BRUSH_PAINT;
+                B.Centre = sbr_dvec3{X + 0.5, Y + 0.5, Z + 0.5};
+                B.Radius = 0.5 + double(Rand(4));
+                B.HalfExtent = sbr_dvec3{B.Radius, 0.5 + double(Rand(3)), 1.5};
+                B.Colour = Colour();
+                B.Normal = sbrv3{0, 0, 1};
+                uint64_t Changed = 0;
+                ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, &Changed), SBR_OK) << SBR_GetLastError();
+                ASSERT_EQ(Changed, G.Brush(B)) << What;
+            }
+        }
+        Check(What + " singles and brushes");
+        // A batch: entries with duplicates (the last one wins), explicit colours and normals.
+        std::vector<sbr_ivec3> V;
+        std::vector<uint32_t> C;
+        std::vector<sbrv3> Nv;
+        for (size_t I = 0, Count = 1 + Rand(300); I < Count; ++I)
+        {
+            if (I && Rand(4) == 0) V.push_back(V[Rand(V.size())]);
+            else V.push_back(sbr_ivec3{N / 4 + int(Rand(N / 2)), N / 4 + int(Rand(N / 2)), N / 4 + int(Rand(N / 2))});
+            C.push_back(Colour());
+            Nv.push_back(Normals[Rand(3)]);
+        }
+        std::map<size_t, size_t> Last; // grid index -> last entry
+        for (size_t I = 0; I < V.size(); ++I) Last[G.At(V[I].X, V[I].Y, V[I].Z)] = I;
+        sbr_voxel_values Vals{};
+        Vals.Colours = C.data();
+        Vals.Normals = Nv.data();
+        sbr_batch_result Res{};
+        const int Kind = Round % 3;
+        if (Kind == 0)
+        {
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), V.data(), V.size(), &Vals, nullptr, &Res), SBR_OK) << SBR_GetLastError();
+            for (const auto& KV : Last) G.Set(V[KV.second].X, V[KV.second].Y, V[KV.second].Z, C[KV.second], SBR_PackNormal(Nv[KV.second]));
+        }
+        else if (Kind == 1)
+        {
+            Vals.Normals = nullptr; // paint the colours alone
+            ASSERT_EQ(SBR_PaintVoxels(S.get(), V.data(), V.size(), &Vals, nullptr, &Res), SBR_OK) << SBR_GetLastError();
+            for (const auto& KV : Last)
+                if (G.Occ[KV.first]) G.C[KV.first] = C[KV.second];
+        }
+        else
+        {
+            ASSERT_EQ(SBR_DeleteVoxels(S.get(), V.data(), V.size(), nullptr, &Res), SBR_OK) << SBR_GetLastError();
+            std::vector<sbr_ivec3> Gone;
+            for (const auto& KV : Last)
+            {
+                const sbr_ivec3 P = V[KV.second];
+                if (!G.Get(P.X, P.Y, P.Z)) continue;
+                G.Clear(P.X, P.Y, P.Z);
+                Gone.push_back(P);
+            }
+            static const int Dn[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
+            for (const sbr_ivec3& P : Gone) // the exposed neighbours, from the final occupancy
+                for (const auto& d : Dn)
+                {
+                    uint32_t Nm;
+                    if (G.Get(P.X + d[0], P.Y + d[1], P.Z + d[2]) && G.Derive(P.X + d[0], P.Y + d[1], P.Z + d[2], Nm))
+                        G.Nrm[G.At(P.X + d[0], P.Y + d[1], P.Z + d[2])] = Nm;
+                }
+        }
+        Check(What + " batch kind " + std::to_string(Kind));
+    }
+    ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK) << SBR_GetLastError();
+    Check("after compaction");
+}
+
 TEST(Edit, PointEditsKeepTheCellTable)
 {
     const uint32_t D = 7;

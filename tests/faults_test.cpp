@@ -828,6 +828,16 @@ TEST(Faults, Edits)
         Rem.Centre = sbr_dvec3{5, 4.5, 4};
         Rem.HalfExtent = sbr_dvec3{1.5, 2, 6};
         EveryK_OnScene("brush remove box" + Tag, Setup, [&](sbr_svo* S) { return SBR_ApplyBrush(S, &Rem, nullptr); }, true);
+        // A box across most of the scene: with records, every group it reaches is re-laid (new
+        // runs, free-table entries, the captures), and a failure in any of them rolls back.
+        sbr_brush Big{};
+        Big.Shape = SBR_BRUSH_BOX;
+        Big.Op = SBR_BRUSH_ADD;
+        Big.Centre = sbr_dvec3{7.5, 8, 8.5};
+        Big.HalfExtent = sbr_dvec3{5.5, 3, 6};
+        Big.Colour = 0xFF8040C0u;
+        EveryK_OnScene("brush add box (group re-lay)" + Tag, Setup, [&](sbr_svo* S) { return SBR_ApplyBrush(S, &Big, nullptr); },
+                       true);
         sbr_brush Paint = Add;
         Paint.Op = SBR_BRUSH_PAINT;
         Paint.Centre = sbr_dvec3{4, 4, 4};
