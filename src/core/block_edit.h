@@ -196,10 +196,6 @@ struct BlockEdit
 {
     uint32_t FreeNodes[9];    // by run length 1..8: first slot of a free node run
     uint32_t FreeRuns[9];     // by run length 1..8: runs in that list
-    uint32_t RecHead[kMaxRecordRun + 1]; // by run length 1..64: first entry (Block::FreeRecs) of its list
-    uint64_t RecMask = 0;     // bit L - 1 set while RecHead[L] holds a run
-    uint32_t RecSpare = kNone; // first unused entry of Block::FreeRecs
-    uint32_t RecFreesQueued = 0; // record runs the running engine edit frees at its commit
     uint32_t FreeFar = kNone; // first free far pointer
     uint32_t FreeMask = 0;    // bit M set while FreeNodes[M] holds a run
     uint32_t WasteSlots = 0, WasteRecords = 0, WasteFarPtrs = 0;
@@ -210,6 +206,11 @@ struct BlockEdit
     uint32_t SnapFar = 0;     // first touched it (what existed before it)
     uint32_t SnapRecs = 0;
     uint32_t SnapFreeRecs = 0; // entries of Block::FreeRecs then
+    // The free record runs (scenes with records; after the fields the geometry edits use).
+    uint64_t RecMask = 0;     // bit L - 1 set while RecHead[L] holds a run
+    uint32_t RecHead[kMaxRecordRun + 1]; // by run length 1..64: first entry (Block::FreeRecs) of its list
+    uint32_t RecSpare = kNone; // first unused entry of Block::FreeRecs
+    uint32_t RecFreesQueued = 0; // record runs the running engine edit frees at its commit
     BlockEdit()
     {
         for (uint32_t& F : FreeNodes) F = kNone;

@@ -107,7 +107,12 @@ struct Engine
         W.Occ = OccupiedMask(W.Word);
         W.First = NonLeafMask(W.Word) ? T.S.FirstChildOf(R, W.Word) : NodeRef{0, 0};
         if (T.Attrs)
-            for (uint32_t M = W.Occ; M; M &= M - 1) W.Rec[LowBit32(M)] = T.GetRec(R, LowBit32(M));
+            T.E.Groups.EachRecord(T.S, R, W.Word, [&](uint32_t I, const uint8_t* P) {
+                VoxelAttrs V;
+                if (T.S.HasColour) std::memcpy(&V.C, P + T.S.ColourOffset, 4);
+                if (T.S.HasNormal) std::memcpy(&V.N, P + T.S.NormalOffset, 4);
+                W.Rec[I] = V;
+            });
     }
     NodeRef ChildOf(const EditedNode& W, uint32_t I) const
     {

@@ -16,17 +16,18 @@ VoxelAttrs FastPath<kAttrs>::Summary(NodeRef R, uint32_t Level, float& Weight)
     uint32_t Kid = 0;
     AttrSum A;
     Weight = 0;
-    for (uint32_t I = 0; I < 8; ++I)
-    {
-        if (!(OccupiedMask(W) >> I & 1u)) continue;
+    E.Groups.EachRecord(S, R, W, [&](uint32_t I, const uint8_t* P) {
         float Wi;
         if (LeafMask(W) >> I & 1u)
             Wi = OctantVoxels(H);
         else
             Wi = Weights ? S.Blocks[C.Blk]->Weight[C.Slot + Kid++] : 0.f;
         Weight += Wi;
-        A.Add(S, Wi, GetVal(R, I));
-    }
+        VoxelAttrs V;
+        if (S.HasColour) std::memcpy(&V.C, P + S.ColourOffset, 4);
+        if (S.HasNormal) std::memcpy(&V.N, P + S.NormalOffset, 4);
+        A.Add(S, Wi, V);
+    });
     return Summarise(S, A);
 }
 
@@ -299,10 +300,12 @@ SBR_NOINLINE bool FastPath<kAttrs>::DeleteFromRoot(sbr_svo& S, EditState& E, int
 
 // ---- entry points (edit.h) ----
 
+// (The attribute instantiation stays out of line, so that its size never changes how the
+// geometry-only edit inlines.)
 bool FastInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, VoxelAttrs V)
 {
     if (!S.AttrStride) return FastPath<false>(S, E).Insert<true>(X, Y, Z, V);
-    return FastPath<true>(S, E).Insert<false>(X, Y, Z, V);
+    return FastPath<true>::InsertFromRoot(S, E, X, Y, Z, V);
 }
 
 bool FastDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed)
@@ -310,7 +313,7 @@ bool FastDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool&
     if (!S.AttrStride) return FastPath<false>(S, E).Delete<true>(X, Y, Z, Removed);
     // The exposed neighbours' normals: the engine's one-voxel remove brush re-derives them.
     if (S.HasNormal && E.NeighbourNormals) return false;
-    return FastPath<true>(S, E).Delete<false>(X, Y, Z, Removed);
+    return FastPath<true>::DeleteFromRoot(S, E, X, Y, Z, Removed);
 }
 
 } // namespace sbr

@@ -67,16 +67,26 @@ struct RecordLayout
                 V.reserve(std::max(N * Stride[St], V.capacity() + V.capacity() / 2 + 16));
             }
     }
-    // Copies record R of block B (every per-record stream) to Row / from Row.
+    // Copies record R of block B (every per-record stream) to Row / from Row. The built-ins alone
+    // (one stream of 4 or 8 bytes, the common case) copy a word or two without a library call.
     void Get(const Block& B, uint32_t R, uint8_t* To) const
     {
+        if (Streams == 1 && Copy(To, B.Streams.Builtin.Bytes.data() + size_t(R) * Stride[0])) return;
         for (uint32_t St = 0; St < Streams; ++St)
             if (PerRecord(B, St)) std::memcpy(To + Offset[St], B.Streams[St].Bytes.data() + size_t(R) * Stride[St], Stride[St]);
     }
     void Put(Block& B, uint32_t R, const uint8_t* From) const
     {
+        if (Streams == 1 && Copy(B.Streams.Builtin.Bytes.data() + size_t(R) * Stride[0], From)) return;
         for (uint32_t St = 0; St < Streams; ++St)
             if (PerRecord(B, St)) std::memcpy(B.Streams[St].Bytes.data() + size_t(R) * Stride[St], From + Offset[St], Stride[St]);
+    }
+    bool Copy(uint8_t* To, const uint8_t* From) const
+    {
+        if (Stride[0] == 8) std::memcpy(To, From, 8);
+        else if (Stride[0] == 4) std::memcpy(To, From, 4);
+        else return false;
+        return true;
     }
 };
 
@@ -161,6 +171,21 @@ public:
         const uint32_t I = Find(R.Blk, R.Slot >> 3);
         if (I != kNone) return Row(I, R.Slot, Oct);
         return S.Attr(R, Oct);
+    }
+    // Fn(Octant, stream 0's bytes) for every occupied octant of the node at R (word W), in octant
+    // order, as they are now: one lookup and one directory read for the node, not one per octant.
+    template <typename F>
+    void EachRecord(const sbr_svo& S, NodeRef R, uint32_t W, F&& Fn) const
+    {
+        const uint32_t I = Find(R.Blk, R.Slot >> 3);
+        if (I != kNone)
+        {
+            for (uint32_t M = OccupiedMask(W); M; M &= M - 1) Fn(LowBit32(M), Row(I, R.Slot, LowBit32(M)));
+            return;
+        }
+        const Block& B = *S.Blocks[R.Blk];
+        const uint8_t* P = B.Records().data() + size_t(FirstRecord(B, R.Slot)) * S.AttrStride;
+        for (uint32_t M = OccupiedMask(W); M; M &= M - 1, P += S.AttrStride) Fn(LowBit32(M), P);
     }
     // Copies the 8 rows of slot From (captured group IF) to slot To (captured group IT).
     void Move(uint32_t IF, uint32_t From, uint32_t IT, uint32_t To) { std::memmove(Row(IT, To, 0), Row(IF, From, 0), size_t(8) * L.Row); }
