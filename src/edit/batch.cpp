@@ -13,6 +13,7 @@
 //     neighbours it exposes after its pass (the remove brush's refresh).
 #include "edit/batch.h"
 #include "core/parallel.h"
+#include "edit/fast_path.h"
 #include "edit/shapes.h"
 #include "edit/transaction.h"
 
@@ -102,6 +103,10 @@ inline uint32_t WorkersFor(uint32_t Threads, size_t Entries, size_t PerWorker)
 {
     return uint32_t(std::max<size_t>(1, std::min<size_t>(ThreadCount(Threads), Entries / PerWorker)));
 }
+// The largest insert batch that makes room in the blocks its runs go to before its walk
+// (MakeRoomForInserts: one more descent per entry, which a batch that rewrites most of the nodes
+// it passes does not need).
+constexpr size_t kRoomEntries = size_t(1) << 14;
 // The level the walk's work splits at: the subtrees below it (up to 8^Split) are its tasks.
 inline uint32_t SplitLevel(uint32_t MaxDepth) { return MaxDepth >= 6 ? 2 : 1; }
 
@@ -161,6 +166,7 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
     if (Keys.empty()) return 0;
     uint64_t Changed = 0;
     const uint32_t Workers = S.MaxDepth >= 3 ? WorkersFor(Threads, Keys.size(), kParallelEntries) : 1;
+    if (Operation == kAdd && Workers < 2 && Keys.size() <= kRoomEntries) MakeRoomForInserts(S, GetEditState(S), Keys.data(), Keys.size());
     if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Changed))
         Transact(S, [&](Transaction& T) {
             Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());

@@ -102,6 +102,16 @@ struct GeometryWalk
         const uint32_t H = D - L;
         if (E - B == Volume(H)) return false;
         const uint64_t Bound = uint64_t(E - B) * (H - 1); // stored nodes below: at most one a code a level
+        if (E - B == 1 && Bound && Bound <= 8)
+        {
+            // One code: its chain is one run from the allocator (a free run of its length first),
+            // written through the transaction (the run may be storage that existed before).
+            const NodeRef Run = T.AllocNodes(Hint, uint32_t(Bound));
+            uint32_t Words[8], Cursor = Run.Slot;
+            LayOne(H, K[B], Minus, Run.Blk, Words, Run.Slot, Cursor, Out);
+            T.SetNodes(Run, Words, uint32_t(Bound));
+            return true;
+        }
         if (Bound <= kRegionMax)
         {
             const NodeRef Reg = T.TakeRegion(Hint, uint32_t(Bound));
@@ -139,8 +149,9 @@ struct GeometryWalk
         Out.Kids = NodeRef{0, 0};
     }
     // Lay for one code below a node of side 2^H: a chain of nodes with one stored child each,
-    // the voxel a leaf of the last (Minus: the box less that voxel, seven leaves a level).
-    void LayOne(uint32_t H, uint64_t Code, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t& Cursor, Made& Out)
+    // the voxel a leaf of the last (Minus: the box less that voxel, seven leaves a level). The
+    // word of slot J goes to Words[J - Base].
+    void LayOne(uint32_t H, uint64_t Code, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t Base, uint32_t& Cursor, Made& Out)
     {
         // A chain node's masks, given the octant that continues the chain (or holds the voxel).
         auto MasksOf = [Minus](uint32_t Bit, bool Last, uint32_t& Leaf, uint32_t& Occ) {
@@ -154,7 +165,7 @@ struct GeometryWalk
             uint32_t Leaf, Occ;
             MasksOf(1u << (uint32_t(Code >> (3 * (Level - 1))) & 7u), Level == 1, Leaf, Occ);
             const uint32_t Slot = Cursor++;
-            Words[Slot] = MakeNode(Leaf, Occ, Level > 1 ? Cursor : 0u, false);
+            Words[Slot - Base] = MakeNode(Leaf, Occ, Level > 1 ? Cursor : 0u, false);
         }
     }
 
@@ -164,7 +175,7 @@ struct GeometryWalk
     void Lay(uint32_t L, size_t B, size_t E, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t& Cursor, Made& Out)
     {
         const uint32_t H = D - L;
-        if (E - B == 1) return LayOne(H, K[B], Minus, Blk, Words, Cursor, Out);
+        if (E - B == 1) return LayOne(H, K[B], Minus, Blk, Words, 0, Cursor, Out);
         Octants8 Sp;
         SplitByOctant(K, B, E, 3 * (H - 1), Sp);
         uint32_t Done = Sp.Mask;
@@ -244,7 +255,7 @@ struct GeometryWalk
             if (NL)
             {
                 const uint32_t N = PopCount(NL);
-                Arr = T.AllocNodes(R.Blk, N);
+                Arr = T.AllocNodes(OldNL ? First.Blk : R.Blk, N); // where the kept children are: their pointers stay near
                 uint32_t Words[8], Rank = 0;
                 for (uint32_t M = NL; M; M &= M - 1)
                 {
@@ -323,7 +334,7 @@ struct GeometryWalk
             }
             Changed += Hi - Lo;
             V.NOcc |= Bit;
-            if (V.H == 1 || !Build(L + 1, Lo, Hi, R.Blk, false, V.Kid[I])) V.NLeaf |= Bit;
+            if (V.H == 1 || !Build(L + 1, Lo, Hi, V.OldNL ? V.First.Blk : R.Blk, false, V.Kid[I])) V.NLeaf |= Bit;
             else V.Created |= Bit;
         }
         return Close(V, V.NLeaf == 0xFFu, Root);

@@ -159,15 +159,47 @@ struct FastPath
         P.Top = L;
         P.M = MaxDepth - L <= 8 ? Morton8(X, Y, Z) : Morton(X, Y, Z); // the octants of levels L and below
         for (;; ++L)
+            if (!DescendStep(R, L, P)) return L;
+    }
+    // One level of a descent: node R of level L joins P; false when the descent ends there, else
+    // R becomes the child holding the voxel.
+    SBR_ALWAYS_INLINE bool DescendStep(NodeRef& R, uint32_t L, DescentPath& P) const
+    {
+        const uint32_t W = S.Blocks[R.Blk]->Entries[R.Slot], Bit = 1u << OctantAt(P.M, MaxDepth - 1 - L);
+        P.R[L] = R;
+        P.W[L] = W;
+        P.Bit[L] = uint8_t(Bit);
+        if (!(NonLeafMask(W) & Bit) || L + 1 == MaxDepth) return false;
+        R = S.FirstChildOf(R, W);
+        R.Slot += PopCount(NonLeafMask(W) & (Bit - 1u));
+        return true;
+    }
+    // The descents from the root for the voxels of the Morton codes Keys[0, N) (N <= 32) side by
+    // side, one level at a time for all of them, each next node fetched ahead (Prefetch), so that
+    // their cache misses overlap instead of following one another. Depth[J]: Descend's result
+    // for Keys[J], P[J] its path.
+    void DescendMany(const uint64_t* Keys, size_t N, DescentPath* P, uint32_t* Depth)
+    {
+        NodeRef R[32];
+        uint32_t Live = 0;
+        for (size_t J = 0; J < N; ++J)
         {
-            const uint32_t W = S.Blocks[R.Blk]->Entries[R.Slot], Bit = 1u << OctantAt(P.M, MaxDepth - 1 - L);
-            P.R[L] = R;
-            P.W[L] = W;
-            P.Bit[L] = uint8_t(Bit);
-            if (!(NonLeafMask(W) & Bit) || L + 1 == MaxDepth) return L;
-            R = S.FirstChildOf(R, W);
-            R.Slot += PopCount(NonLeafMask(W) & (Bit - 1u));
+            P[J].Top = 0;
+            P[J].M = Keys[J];
+            R[J] = S.Root;
+            Live |= 1u << J;
         }
+        for (uint32_t L = 0; Live; ++L)
+            for (uint32_t M = Live; M; M &= M - 1)
+            {
+                const uint32_t J = LowBit32(M);
+                if (DescendStep(R[J], L, P[J])) Prefetch(S.Blocks[R[J].Blk], R[J].Slot);
+                else
+                {
+                    Depth[J] = L;
+                    Live &= ~(1u << J);
+                }
+            }
     }
     // The words an insert reads next are far apart and mostly not cached: it starts loading them
     // (the old array, the free runs its allocations pop) so that the misses overlap.
@@ -308,5 +340,13 @@ struct FastPath
     uint32_t CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn);
     uint32_t FreshBlock(uint32_t Slots, uint32_t Recs, uint32_t Far);
 };
+
+// Before a batch insert's walk (batch_tree.cpp) of a scene without attributes: makes room, as the
+// single insert does (MakeRoom), in the blocks that the new sibling arrays and chains of the
+// sorted, distinct Morton codes Keys[0, N) will go to (the block of the array that grows), each
+// block's share of the batch counted together. A change of layout only, complete at each step
+// (an exception leaves a valid scene with the same voxels); where no room can be made, the walk
+// puts those runs in another block. fast_path_room.cpp.
+void MakeRoomForInserts(sbr_svo& S, EditState& E, const uint64_t* Keys, size_t N);
 
 } // namespace sbr

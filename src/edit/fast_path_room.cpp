@@ -4,6 +4,7 @@
 // insert then descends again.
 #include "edit/fast_path.h"
 
+#include <algorithm>
 #include <type_traits>
 
 namespace sbr {
@@ -427,5 +428,55 @@ bool FastPath<kAttrs>::Repack(uint32_t Ba)
 // The members defined here, for both kinds of scene (fast_path.cpp calls them).
 template struct FastPath<false>;
 template struct FastPath<true>;
+
+// ---- room for a batch of inserts (fast_path.h) ----
+
+void MakeRoomForInserts(sbr_svo& S, EditState& E, const uint64_t* Keys, size_t N)
+{
+    FastPath<false> F(S, E);
+    const uint32_t D = S.MaxDepth;
+    Vec<uint32_t> Claimed(S.Blocks.size(), 0u, HookAllocator<uint32_t>(&S.Mem)); // slots earlier entries will take, per block
+    NodeRef Last{kNone, kNone};                                                 // the node the previous entry grows
+    constexpr size_t kGroup = 16;                                               // descents side by side
+    DescentPath Paths[kGroup];
+    uint32_t Depth[kGroup];
+    bool Moved = false; // room was made since the group's descents: the later ones descend again
+    for (size_t I = 0; I < N; ++I)
+    {
+        if (I % kGroup == 0)
+        {
+            F.DescendMany(Keys + I, std::min(kGroup, N - I), Paths, Depth);
+            Moved = false;
+        }
+        const int32_t X = int32_t(CompactBits3(Keys[I])), Y = int32_t(CompactBits3(Keys[I] >> 1)), Z = int32_t(CompactBits3(Keys[I] >> 2));
+        RoomTried Tried;
+        for (;;)
+        {
+            DescentPath& P = Paths[I % kGroup];
+            const uint32_t L = Moved ? F.Descend<false>(X, Y, Z, P) : Depth[I % kGroup];
+            const uint32_t W = P.W[L];
+            if ((OccupiedMask(W) & P.Bit[L]) || L + 1 == D) break; // a leaf already, or one more leaf bit
+            const NodeRef Nd = P.R[L];
+            const uint32_t K = PopCount(NonLeafMask(W));
+            const uint32_t Ba = K ? S.FirstChildOf(Nd, W).Blk : Nd.Blk;
+            const bool Same = Nd.Blk == Last.Blk && Nd.Slot == Last.Slot; // its array is counted already
+            uint8_t Seq[2];
+            size_t NS = 0;
+            if (!Same) Seq[NS++] = uint8_t(K + 1); // the array
+            if (L + 2 < D) Seq[NS++] = uint8_t(std::min<uint32_t>(D - 2 - L, 8)); // the chain below its new child, one run
+            const uint32_t Need = TailUse(*S.Blocks[Ba], Seq, NS);
+            if (Claimed.size() < S.Blocks.size()) Claimed.resize(S.Blocks.size(), 0u);
+            if (S.Blocks[Ba]->NextFreeSlot + Claimed[Ba] + Need <= kEntriesPerBlock)
+            {
+                Claimed[Ba] += Need;
+                Last = Nd;
+                break;
+            }
+            if (!F.MakeRoom(X, Y, Z, P, L, Tried)) break; // the walk puts its runs elsewhere
+            Moved = true;
+            Last = NodeRef{kNone, kNone};
+        }
+    }
+}
 
 } // namespace sbr
