@@ -717,3 +717,110 @@ TEST(Batch, AllocationFailureWithTwoThreads)
 }
 
 } // namespace
+
+namespace {
+
+// A sphere shell built by the sampler (its blocks packed full, as every built scene's are).
+ScenePtr Shell(uint32_t D)
+{
+    const double N = double(1u << D);
+    sbr_sphere_params P{};
+    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = D;
+    Desc.Shape = SBR_SphereShellSampler(&P);
+    sbr_svo* S = nullptr;
+    if (SBR_CreateScene(&Desc, &S) != SBR_OK) return ScenePtr();
+    return ScenePtr(S);
+}
+
+// Scattered small insert batches (the small calls make room in the blocks their runs go to, as the
+// single insert does) on a packed scene: the voxels equal the grid's and the single calls', and
+// the storage stays within a few percent of what the same single-voxel calls leave (no far pointer
+// and block per moved array); then the deletes of the same batches.
+TEST(Batch, SmallInsertsMakeRoomLikeTheSingleCalls)
+{
+    const uint32_t D = 8;
+    const int N = 1 << D;
+    ScenePtr S = Shell(D), Single = Shell(D);
+    ASSERT_TRUE(S && Single);
+    Grid G = Expand(S.get());
+    uint64_t R = 5;
+    for (int Round = 0; Round < 40; ++Round)
+    {
+        const Batch B = RandomBatch(R, 200 + Xorshift(R) % 400, 0, N);
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), nullptr, nullptr, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, RefInsert(G, B, false, false)) << "round " << Round;
+        for (const sbr_ivec3& V : B.V) ASSERT_EQ(SBR_InsertVoxel(Single.get(), V, nullptr), SBR_OK);
+        if (Round % 8 == 7)
+        {
+            ExpectValid(S.get(), "round " + std::to_string(Round));
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << "round " << Round;
+        }
+    }
+    ASSERT_EQ(Diff(Expand(Single.get()), G), "");
+    sbr_scene_stats A{}, B{};
+    ASSERT_EQ(SBR_GetSceneStats(S.get(), &A), SBR_OK);
+    ASSERT_EQ(SBR_GetSceneStats(Single.get(), &B), SBR_OK);
+    EXPECT_EQ(A.Nodes, B.Nodes);
+    // (Blocks of a few dozen slots, the _tiny builds, hold few arrays each: more far pointers.)
+    const uint64_t Margin = SVO_ENTRIES_PER_BLOCK >= 4096 ? B.GeometryBytes / 16 : B.GeometryBytes / 8;
+    EXPECT_LE(A.GeometryBytes, B.GeometryBytes + Margin) << "far " << A.FarPtrs << " / " << B.FarPtrs;
+    R = 5;
+    for (int Round = 0; Round < 40; ++Round)
+    {
+        const Batch B2 = RandomBatch(R, 200 + Xorshift(R) % 400, 0, N);
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_DeleteVoxels(S.get(), B2.V.data(), B2.V.size(), nullptr, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, RefDelete(G, B2)) << "round " << Round;
+    }
+    ExpectValid(S.get(), "deletes");
+    ASSERT_EQ(Diff(Expand(S.get()), G), "");
+}
+
+// A two-thread batch on a packed scene: each worker ends with a partly used block, and the last
+// one folds into another block's tail, so the batch leaves no more blocks than one thread does
+// (the voxels as the grid's, the scene valid, the change list replaying onto a mirror).
+TEST(Batch, TwoThreadsLeaveNoMoreBlocksThanOne)
+{
+    const uint32_t D = 8;
+    const int N = 1 << D;
+    uint64_t R = 17;
+    for (int Round = 0; Round < 4; ++Round)
+    {
+        ScenePtr One = Shell(D), Two = Shell(D);
+        ASSERT_TRUE(One && Two);
+        ChangeMirror Mirror(false);
+        ASSERT_EQ(SBR_CompactScene(Two.get()), SBR_OK); // packed again, and every block listed: the mirror's start
+        Mirror.Sync(Two.get());
+        Grid G = Expand(One.get());
+        const Batch B = RandomBatch(R, 20000 + Xorshift(R) % 20000, 0, N);
+        const uint64_t Expect = RefInsert(G, B, false, false);
+        sbr_batch_options O1{}, O2{};
+        O1.Threads = 1;
+        O2.Threads = 2;
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_InsertVoxels(One.get(), B.V.data(), B.V.size(), nullptr, &O1, &Res), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_InsertVoxels(Two.get(), B.V.data(), B.V.size(), nullptr, &O2, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, Expect);
+        ExpectValid(Two.get(), "round " + std::to_string(Round));
+        ASSERT_EQ(Diff(Expand(Two.get()), G), "") << "round " << Round;
+        Mirror.Sync(Two.get());
+        Grid M(N, false, false);
+        Mirror.Expand(M);
+        ASSERT_EQ(Diff(M, G), "") << "round " << Round << ": the change list";
+        sbr_scene_stats S1{}, S2{};
+        ASSERT_EQ(SBR_GetSceneStats(One.get(), &S1), SBR_OK);
+        ASSERT_EQ(SBR_GetSceneStats(Two.get(), &S2), SBR_OK);
+        // (Blocks of a few dozen slots, the _tiny builds: the walks' regions leave different ends.)
+        EXPECT_LE(S2.Blocks, S1.Blocks + (SVO_ENTRIES_PER_BLOCK >= 4096 ? 0u : 4u)) << "round " << Round;
+        ASSERT_EQ(SBR_DeleteVoxels(Two.get(), B.V.data(), B.V.size(), &O2, &Res), SBR_OK) << SBR_GetLastError();
+        RefDelete(G, B);
+        ExpectValid(Two.get(), "delete, round " + std::to_string(Round));
+        ASSERT_EQ(Diff(Expand(Two.get()), G), "") << "delete, round " << Round;
+    }
+}
+
+} // namespace

@@ -510,6 +510,83 @@ struct ParallelWalk
     }
 };
 
+// After a parallel walk: every worker ends with a partly used block of its own, where one walk
+// leaves one. When the scene's last block is new to the edit and another block's tail can take
+// its nodes, they move there and the block goes: its near pointers shift by the new offset, its
+// far pointers join the end of that block's table, and every far pointer into it (of any block),
+// the root and the queued frees are renamed. Every write to storage that existed before goes
+// through T (logged); what can fail (the table's capacity, the log's) comes before the first.
+void FoldLastBlock(Transaction& T)
+{
+    sbr_svo& S = T.S;
+    EditState& E = T.E;
+    if (S.Blocks.size() < 2 || S.Blocks.size() <= E.SnapBlocks) return;
+    const uint32_t Bl = uint32_t(S.Blocks.size() - 1);
+    Block* L = S.Blocks[Bl];
+    const uint32_t U = L->NextFreeSlot;
+    uint32_t Bd = kNone, Best = 0; // the block with the most tail room that takes it all
+    for (uint32_t B = 0; B < Bl; ++B)
+    {
+        const Block* X = S.Blocks[B];
+        const uint32_t Room = kEntriesPerBlock - X->NextFreeSlot;
+        if (Room >= U && Room > Best && X->FarPtrs.size() + L->FarPtrs.size() <= size_t(SBR_NODE_MAX_CHILD_PTR) + 1u)
+        {
+            Best = Room;
+            Bd = B;
+        }
+    }
+    if (Bd == kNone) return;
+    Block* Dst = S.Blocks[Bd];
+    const uint32_t O = Dst->NextFreeSlot, FO = uint32_t(Dst->FarPtrs.size());
+    for (uint32_t I = 0; I < U; ++I) // the pointers of the moved nodes must fit 15 bits
+    {
+        const uint32_t W = L->Entries[I];
+        if (NonLeafMask(W) && ChildPtr(W) + (IsFar(W) ? FO : O) > SBR_NODE_MAX_CHILD_PTR) return;
+    }
+    size_t Into = S.Root.Blk == Bl ? 1 : 0; // far pointers into the block, to rename
+    for (uint32_t B = 0; B < Bl; ++B)
+        for (const FarPtr& F : S.Blocks[B]->FarPtrs) Into += F.BlkIndex == Bl;
+    T.Touch(Bd);
+    Dst->FarPtrs.reserve(size_t(FO) + L->FarPtrs.size());
+    E.Log.reserve(E.Log.size() + 2 * Into);
+    E.Changed.reserve(E.Changed.size() + 1); // Bd may join the list
+    // Nothing below throws.
+    const uint32_t Slot = TakeTail(*Dst, Bd, E, U, false, false, Transaction::UndoWrites{T});
+    for (uint32_t I = 0; I < U; ++I)
+    {
+        const uint32_t W = L->Entries[I];
+        Dst->Entries[Slot + I] = NonLeafMask(W) ? MakeNode(LeafMask(W), OccupiedMask(W), ChildPtr(W) + (IsFar(W) ? FO : O), IsFar(W)) : W;
+    }
+    if (U) T.Mark(Bd, &BlockEdit::DirtyNodes, Slot, Slot + U);
+    Dst->FarPtrs.insert(Dst->FarPtrs.end(), L->FarPtrs.begin(), L->FarPtrs.end());
+    if (!L->FarPtrs.empty()) T.Mark(Bd, &BlockEdit::DirtyFar, FO, uint32_t(Dst->FarPtrs.size()));
+    for (uint32_t B = 0; B < Bl; ++B)
+    {
+        Vec<FarPtr>& Tb = S.Blocks[B]->FarPtrs;
+        for (uint32_t I = 0; I < Tb.size(); ++I)
+            if (Tb[I].BlkIndex == Bl) T.SetFar(B, I, FarPtr{Bd, Tb[I].NodeOffset + O});
+    }
+    if (S.Root.Blk == Bl) S.Root = NodeRef{Bd, S.Root.Slot + O};
+    auto Rename = [&](Vec<EditState::Pending>& Frees) {
+        for (EditState::Pending& P : Frees)
+            if (P.Blk == Bl && P.Kind != kFreeRecs)
+            {
+                P.Blk = Bd;
+                P.Index += P.Kind == kFreeFar ? FO : O;
+            }
+    };
+    Rename(E.Frees);
+    for (size_t I = 0; I < T.PartCount; ++I) Rename(T.Parts[I]->Frees);
+    E.Changed.erase(std::remove(E.Changed.begin() + E.SnapChanged, E.Changed.end(), Bl), E.Changed.end());
+    if (E.AllocBlock == Bl) E.AllocBlock = Bd;
+    for (size_t I = 0; I < T.PartCount; ++I)
+        if (T.Parts[I]->AllocBlock == Bl) T.Parts[I]->AllocBlock = Bd;
+    E.Used -= U;
+    S.Blocks.pop_back();
+    L->~Block();
+    S.Mem.Release(L, sizeof(Block));
+}
+
 } // namespace
 
 uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, const uint64_t* Keys, size_t N)
@@ -568,6 +645,7 @@ uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, con
     for (size_t W = 0; W < P.Count; ++W) T.E.Changed.insert(T.E.Changed.end(), P.States[W]->Changed.begin(), P.States[W]->Changed.end());
     if (P.States[0]->AllocBlock != kNone) T.E.AllocBlock = P.States[0]->AllocBlock;
     Pw.Close();
+    FoldLastBlock(T);
     return Wk.Changed;
 }
 
