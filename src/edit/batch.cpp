@@ -110,6 +110,19 @@ constexpr size_t kRoomEntries = size_t(1) << 14;
 // The level the walk's work splits at: the subtrees below it (up to 8^Split) are its tasks.
 inline uint32_t SplitLevel(uint32_t MaxDepth) { return MaxDepth >= 6 ? 2 : 1; }
 
+// The paths of a small batch's voxels from the root, descended 16 side by side (DescendMany), so
+// that the walk after finds them in the cache: a few random voxels share no node below the top
+// levels, and one descent's cache misses would follow one another.
+void FetchPaths(sbr_svo& S, const Vec<uint64_t>& Keys)
+{
+    if (S.MaxDepth < 2) return;
+    FastPath<false> F(S, GetEditState(S));
+    constexpr size_t kGroup = 16;
+    DescentPath Paths[kGroup];
+    uint32_t Depth[kGroup];
+    for (size_t I = 0; I < Keys.size(); I += kGroup) F.DescendMany(Keys.data() + I, std::min(kGroup, Keys.size() - I), Paths, Depth);
+}
+
 // The parallel walk on Workers workers in one transaction (BatchGeometryParallel); false, with
 // the scene as it was, when the workers need more new blocks than this reserved for them.
 bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint32_t Workers, uint64_t& Changed)
@@ -166,7 +179,11 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
     if (Keys.empty()) return 0;
     uint64_t Changed = 0;
     const uint32_t Workers = S.MaxDepth >= 3 ? WorkersFor(Threads, Keys.size(), kParallelEntries) : 1;
-    if (Operation == kAdd && Workers < 2 && Keys.size() <= kRoomEntries) MakeRoomForInserts(S, GetEditState(S), Keys.data(), Keys.size());
+    if (Workers < 2 && Keys.size() <= kRoomEntries)
+    {
+        if (Operation == kAdd) MakeRoomForInserts(S, GetEditState(S), Keys.data(), Keys.size());
+        else FetchPaths(S, Keys);
+    }
     if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Changed))
         Transact(S, [&](Transaction& T) {
             Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());
