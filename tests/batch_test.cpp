@@ -824,3 +824,36 @@ TEST(Batch, TwoThreadsLeaveNoMoreBlocksThanOne)
 }
 
 } // namespace
+
+namespace {
+
+// A batch entry alone below a node (the one-code walk) that gives a node its eighth leaf: the node
+// merges into a coarse leaf of its parent, as after the single insert; one that lands in a node
+// with fewer leaves sets its bit.
+TEST(Batch, OneEntryCompletesACoarseLeaf)
+{
+    ScenePtr S = Empty(6, false, false), Single = Empty(6, false, false);
+    std::vector<sbr_ivec3> Seven;
+    for (int I = 0; I < 7; ++I) Seven.push_back(sbr_ivec3{10 + (I & 1), 20 + (I >> 1 & 1), 30 + (I >> 2)});
+    Seven.push_back(sbr_ivec3{50, 3, 3}); // elsewhere: the codes split at the root
+    ASSERT_EQ(SBR_InsertVoxels(S.get(), Seven.data(), Seven.size(), nullptr, nullptr, nullptr), SBR_OK);
+    std::vector<sbr_ivec3> More = {sbr_ivec3{11, 21, 31}, sbr_ivec3{40, 40, 40}, sbr_ivec3{50, 3, 2}};
+    sbr_batch_result Res{};
+    ASSERT_EQ(SBR_InsertVoxels(S.get(), More.data(), More.size(), nullptr, nullptr, &Res), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Res.VoxelsChanged, 3u);
+    for (std::vector<sbr_ivec3>* V : {&Seven, &More})
+        for (const sbr_ivec3& C : *V) ASSERT_EQ(SBR_InsertVoxel(Single.get(), C, nullptr), SBR_OK);
+    sbr_voxel_info Info{};
+    ASSERT_EQ(SBR_QueryVoxel(S.get(), sbr_ivec3{10, 20, 30}, &Info), SBR_OK);
+    EXPECT_TRUE(Info.Occupied);
+    EXPECT_EQ(Info.Depth, 5u) << "the eight voxels are one coarse leaf";
+    ExpectValid(S.get(), "merge");
+    ASSERT_EQ(Diff(Expand(S.get()), Expand(Single.get())), "");
+    sbr_scene_stats A{}, B{};
+    ASSERT_EQ(SBR_GetSceneStats(S.get(), &A), SBR_OK);
+    ASSERT_EQ(SBR_GetSceneStats(Single.get(), &B), SBR_OK);
+    EXPECT_EQ(A.Leaves, B.Leaves);
+    EXPECT_EQ(A.Nodes, B.Nodes);
+}
+
+} // namespace

@@ -329,7 +329,7 @@ struct GeometryWalk
             const size_t Lo = V.Sp.Lo[I], Hi = V.Sp.Hi[I];
             if (V.Occ & Bit)
             {
-                if (Insert(V.ChildAt(Bit), L + 1, Lo, Hi, false)) V.NLeaf |= Bit;
+                if (Hi - Lo == 1 ? InsertOne(V.ChildAt(Bit), L + 1, Lo) : Insert(V.ChildAt(Bit), L + 1, Lo, Hi, false)) V.NLeaf |= Bit;
                 continue;
             }
             Changed += Hi - Lo;
@@ -338,6 +338,35 @@ struct GeometryWalk
             else V.Created |= Bit;
         }
         return Close(V, V.NLeaf == 0xFFu, Root);
+    }
+
+    // Insert for the one code K[B] below the stored node R (not the root) at level L, without the
+    // split per node: down the stored nodes to the one whose octant holding the voxel is empty,
+    // which alone changes (a leaf bit, or a new chain below it: Build, Update). Where that would
+    // fill a node with eight leaves (it merges into its parent), Insert does it, before any change.
+    bool InsertOne(NodeRef R, uint32_t L, size_t B)
+    {
+        const uint64_t Code = K[B];
+        const uint32_t Top = L;
+        for (NodeRef Cur = R;; ++L)
+        {
+            const uint32_t W = T.S.Node(Cur), H = D - L, Bit = 1u << (uint32_t(Code >> (3 * (H - 1))) & 7u);
+            if (LeafMask(W) & Bit) return false; // a leaf holds the voxel already
+            const uint32_t NL = NonLeafMask(W);
+            const NodeRef First = NL ? T.FirstChild(Cur, W) : NodeRef{0, 0};
+            if (OccupiedMask(W) & Bit)
+            {
+                Cur = NodeRef{First.Blk, First.Slot + PopCount(NL & (Bit - 1u))};
+                continue;
+            }
+            if (H == 1 && (LeafMask(W) | Bit) == 0xFFu) return Insert(R, Top, B, B + 1, false);
+            Changed += 1;
+            Made Kid[8];
+            uint32_t Created = 0;
+            if (H > 1 && Build(L + 1, B, B + 1, NL ? First.Blk : Cur.Blk, false, Kid[LowBit32(Bit)])) Created = Bit;
+            Update(Cur, W, First, LeafMask(W) | (Created ? 0u : Bit), OccupiedMask(W) | Bit, Created, Kid);
+            return false;
+        }
     }
 
     // Delete for the one code K[B] below the stored node R (not the root) at level L, without the
