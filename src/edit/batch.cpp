@@ -107,7 +107,7 @@ inline uint32_t SplitLevel(uint32_t MaxDepth) { return MaxDepth >= 6 ? 2 : 1; }
 
 // The parallel walk on Workers workers in one transaction (BatchGeometryParallel); false, with
 // the scene as it was, when the workers need more new blocks than this reserved for them.
-bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint32_t Workers, uint64_t& Changed)
+bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint32_t Workers, bool Drop, uint64_t& Changed)
 {
     // New blocks the walk can need: every node it makes or moves takes at most 9 slots, and a
     // block is left for a new one only with less room than the largest region.
@@ -138,7 +138,7 @@ bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, 
     };
     try
     {
-        Transact(S, [&](Transaction& T) { Changed = BatchGeometryParallel(T, P, Operation == kAdd, Keys.data(), Keys.size()); });
+        Transact(S, [&](Transaction& T) { Changed = BatchGeometryParallel(T, P, Operation == kAdd, Keys.data(), Keys.size(), Drop); });
     }
     catch (const Transaction::BlocksFull&)
     {
@@ -161,10 +161,22 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
     if (Keys.empty()) return 0;
     uint64_t Changed = 0;
     const uint32_t Workers = S.MaxDepth >= 3 ? WorkersFor(Threads, Keys.size(), kParallelEntries) : 1;
-    if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Changed))
-        Transact(S, [&](Transaction& T) {
-            Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());
-        });
+    // A delete first drops the storage past the compaction's limit (BatchDeleteGeometry); where
+    // that compaction fails, the scene is as it was and the delete runs again, queuing it all.
+    for (bool Drop = Operation == kRemove;; Drop = false)
+        try
+        {
+            if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Drop, Changed))
+                Transact(S, [&](Transaction& T) {
+                    Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size())
+                                                : BatchDeleteGeometry(T, Keys.data(), Keys.size(), Drop);
+                });
+            break;
+        }
+        catch (const CompactFailed&)
+        {
+            if (!Drop) throw; // not thrown without Drop
+        }
     // A large batch grows far pointer tables by doubling: the changed blocks' tables give back
     // their spare capacity (where that fails for want of memory, they keep it).
     if (S.Edit && Keys.size() >= 4096)

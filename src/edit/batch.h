@@ -32,8 +32,17 @@ struct Transaction;
 // Scenes without attributes: inserts (deletes) the voxels of the sorted, distinct Morton codes
 // Keys[0, N) in transaction T, in one walk of the tree; returns the voxels that were empty
 // (occupied). May throw (T rolls back).
+//
+// A delete with Drop queues what it orphans for the free lists only until that storage takes the
+// scene's waste over the automatic compaction's limit; from then on it drops it, and ends with
+// the compaction, inside T (the compaction needs no free lists). Where the compaction finds no
+// memory it throws CompactFailed: T rolls back, and the caller walks again without Drop (the
+// runs then join the free lists, as the compaction's own fallback does).
 uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N);
-uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N);
+uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N, bool Drop);
+struct CompactFailed
+{
+};
 
 // The workers of a parallel batch walk, made by the caller before the transaction and kept until
 // it ends (the transaction undoes their logs and returns their frees): their edit states, the
@@ -51,6 +60,7 @@ struct BatchWorkers
 // P.Count workers: the same voxels, the same validity; the storage layout depends on which
 // worker took which block. Throws Transaction::BlocksFull when the workers need more blocks than
 // the scene's list had room for (the caller rolls back and walks on one thread).
-uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, const uint64_t* Keys, size_t N);
+// Drop as for BatchDeleteGeometry (a delete's workers each drop past their share of the limit).
+uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, const uint64_t* Keys, size_t N, bool Drop);
 
 } // namespace sbr

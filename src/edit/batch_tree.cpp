@@ -1,8 +1,9 @@
 // Batch inserts and deletes in scenes without attributes: one walk of the tree over the batch's
 // sorted Morton codes, inside the caller's transaction (batch.h).
 //
-// At each stored node the sorted codes split by their octant digit, so every stored node on the
-// way is read once however many entries pass through it. An octant the batch reaches where
+// An insert splits the sorted codes by their octant digit at each stored node; a delete passes
+// over them once, with one open node a level (Delete); either way every stored node on the way
+// is read once however many entries pass through it. An octant the batch reaches where
 // nothing is stored (an insert) or where a coarse leaf is (a delete: the leaf minus the batch's
 // voxels) gets its whole new subtree made from the codes, as the voxel-list build does: a box the
 // codes fill is a leaf at once (insert) or nothing (delete), and a small subtree is laid out in
@@ -75,6 +76,18 @@ struct GeometryWalk
     const uint64_t* K;
     const uint32_t D; // MaxDepth
     uint64_t Changed = 0;
+    // The storage a delete orphans is queued for the free lists (Free) until the node slots queued
+    // reach DropAt, the count that takes the scene's waste over the automatic compaction's limit,
+    // or until they are on course to pass it by a quarter (Project: Queued over the Seen codes of
+    // the Expect this walk has, once it has seen a sixteenth); from then on (Drop) it is only
+    // counted (Dropped: node slots), and the edit ends with the compaction (CompactForDelete),
+    // which needs no free lists.
+    uint64_t DropAt = ~uint64_t(0), Queued = 0, Dropped = 0, Seen = 0, Expect = 0;
+    bool Drop = false;
+    void Project(uint64_t Done)
+    {
+        if (Done * 16 >= Expect && double(Queued) * double(Expect) >= 1.25 * double(DropAt) * double(Done)) Drop = true;
+    }
 
     // Voxels in a box of side 2^H.
     static uint64_t Volume(uint32_t H) { return uint64_t(1) << (3 * H); }
@@ -204,14 +217,25 @@ struct GeometryWalk
         }
     }
 
+    // Queues a run the edit orphans (Transaction::FreeLater), or counts it once Drop is set.
+    void Free(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
+    {
+        if (Drop)
+        {
+            Dropped += Kind == kFreeNodes ? Size : 0u;
+            return;
+        }
+        T.FreeLater(Kind, Blk, Index, Size);
+        if (Kind == kFreeNodes && (Queued += Size) >= DropAt) Drop = true;
+    }
     // Queues the storage of the stored node R (word W) below its own slot: its sibling array
     // (whose nodes' storage the walk freed already) and its far pointer.
     void FreeBelow(NodeRef R, uint32_t W, NodeRef First)
     {
         const uint32_t NL = NonLeafMask(W);
         if (!NL) return;
-        T.FreeLater(kFreeNodes, First.Blk, First.Slot, PopCount(NL));
-        if (IsFar(W)) T.FreeLater(kFreeFar, R.Blk, ChildPtr(W), 1);
+        Free(kFreeNodes, First.Blk, First.Slot, PopCount(NL));
+        if (IsFar(W)) Free(kFreeFar, R.Blk, ChildPtr(W), 1);
     }
 
     // The stored node R (word W, first child First) takes its new masks; NL's children are its
@@ -234,7 +258,7 @@ struct GeometryWalk
                 const uint32_t From = First.Slot + PopCount(OldNL & ((1u << LowBit32(M)) - 1u)), To = First.Slot + Rank;
                 if (Old[From] != Old[To]) T.SetNode(NodeRef{First.Blk, To}, Old[From]); // To <= From: read before overwritten
             }
-            T.FreeLater(kFreeNodes, First.Blk, First.Slot + Rank, PopCount(OldNL) - Rank);
+            Free(kFreeNodes, First.Blk, First.Slot + Rank, PopCount(OldNL) - Rank);
             Word = (W & ~Masks) | MakeNode(NLeaf, NOcc, 0, false);
         }
         else
@@ -254,11 +278,11 @@ struct GeometryWalk
                 }
                 T.SetNodes(Arr, Words, N);
             }
-            if (OldNL) T.FreeLater(kFreeNodes, First.Blk, First.Slot, PopCount(OldNL));
+            if (OldNL) Free(kFreeNodes, First.Blk, First.Slot, PopCount(OldNL));
             if (NL) Word = T.Encode(R.Blk, NLeaf, NOcc, Arr, OldFar);
             else
             {
-                if (OldFar != kNone) T.FreeLater(kFreeFar, R.Blk, OldFar, 1);
+                if (OldFar != kNone) Free(kFreeFar, R.Blk, OldFar, 1);
                 Word = MakeNode(NLeaf, NOcc, 0, false);
             }
         }
@@ -329,70 +353,135 @@ struct GeometryWalk
         return Close(V, V.NLeaf == 0xFFu, Root);
     }
 
-    // Delete for the one code K[B] below the stored node R (not the root) at level L, without the
-    // split per node: down the stored nodes to the leaf that holds the voxel, then up, freeing
-    // the nodes it empties, to the lowest one that keeps something, which alone is rewritten. A
-    // coarse leaf on the way (a split) goes to Delete.
-    bool DeleteOne(NodeRef R, uint32_t L, size_t B)
+    // When the stored node C (side 2^H) holds exactly the voxel of Code, as a chain of nodes with
+    // one occupied octant each (the one on the voxel's path) down to it: queues the chain's
+    // storage below C for freeing, bottom up (a chain laid out in one region is one run), and
+    // returns true (the parent clears C's octant). Otherwise changes nothing.
+    bool FreeChain(NodeRef C, uint32_t H, uint64_t Code)
     {
-        const uint64_t Code = K[B];
-        struct Step
+        struct Link
         {
-            NodeRef Ref, First;
-            uint32_t Word, Bit;
-        } Path[SBR_MAX_DEPTH];
+            NodeRef R, First;
+            uint32_t W;
+        } Chain[SBR_MAX_DEPTH];
         uint32_t N = 0;
-        for (NodeRef Cur = R;;)
+        for (NodeRef Cur = C;; --H)
         {
-            const uint32_t W = T.S.Node(Cur), H = D - L - N, Bit = 1u << (uint32_t(Code >> (3 * (H - 1))) & 7u);
-            if (!(OccupiedMask(W) & Bit)) return false; // empty already
-            const bool Leaf = LeafMask(W) & Bit;
-            if (Leaf && H > 1) return Delete(R, L, B, B + 1, false);
-            const uint32_t NL = NonLeafMask(W);
-            const NodeRef First = NL ? T.FirstChild(Cur, W) : NodeRef{0, 0};
-            Path[N++] = Step{Cur, First, W, Bit};
-            if (Leaf) break;
-            Cur = NodeRef{First.Blk, First.Slot + PopCount(NL & (Bit - 1u))};
+            const uint32_t W = T.S.Node(Cur), Bit = 1u << (uint32_t(Code >> (3 * (H - 1))) & 7u);
+            if (OccupiedMask(W) != Bit) return false;
+            if (H == 1) break; // the voxel, alone in the chain's last node
+            if (LeafMask(W) & Bit) return false; // a coarse leaf
+            const NodeRef First = T.FirstChild(Cur, W);
+            Chain[N++] = Link{Cur, First, W};
+            Cur = First;
         }
-        Changed += 1;
-        // Up from the node whose voxel goes: a node left empty is freed and leaves its parent's
-        // octant empty; the first that keeps something is rewritten.
-        for (uint32_t I = N; I-- > 0;)
-        {
-            const Step& P = Path[I];
-            const uint32_t Occ = OccupiedMask(P.Word) & ~P.Bit;
-            if (!Occ)
-            {
-                FreeBelow(P.Ref, P.Word, P.First);
-                continue;
-            }
-            Update(P.Ref, P.Word, P.First, LeafMask(P.Word) & ~P.Bit, Occ, 0, nullptr);
-            return false;
-        }
-        return true; // R itself is empty
+        while (N-- > 0) FreeBelow(Chain[N].R, Chain[N].W, Chain[N].First);
+        return true;
     }
 
-    // Deletes the codes [B, E) below the stored node R at level L; true when R is now empty (not
-    // the root): the parent clears the octant and R's storage is queued for freeing.
-    bool Delete(NodeRef R, uint32_t L, size_t B, size_t E, bool Root)
+    // Deletes the codes [B, E) below the stored node R0 at level L0; true when R0 is now empty (not
+    // the root): the parent clears the octant and R0's storage is queued for freeing.
+    //
+    // One pass over the codes in order, with one open node a level (Frames, R0 first): each code
+    // closes the open nodes below the level where its path leaves the previous code's (the
+    // highest bit in which the two codes differ names it), then descends from the deepest one
+    // still open to the leaf that holds its voxel, opening the stored nodes on the way. A sorted
+    // batch enters every octant of every node in one run of consecutive codes, so each stored
+    // node is opened and closed once, and a code pays only for the part of its path that it
+    // does not share with the previous one. A node closes as in the single-voxel calls: emptied
+    // (not R0 the root), its storage is queued for freeing and its parent's octant cleared; else
+    // it takes its new masks (Update). A coarse leaf on the way takes all the codes in its box at
+    // once: its new subtree is the box less them (Build).
+    bool Delete(NodeRef R0, uint32_t L0, size_t B, size_t E, bool Root)
     {
-        Visit V;
-        Open(R, L, B, E, V);
-        for (uint32_t M = V.Sp.Mask & V.Occ; M; M &= M - 1)
+        struct Frame
         {
-            const uint32_t I = LowBit32(M), Bit = 1u << I;
-            const size_t Lo = V.Sp.Lo[I], Hi = V.Sp.Hi[I];
-            if (!(V.Leaf & Bit))
+            NodeRef R, First; // the node, its first stored child
+            uint32_t W;       // its word as it was
+            uint32_t Bit;     // its octant in the open node above
+            uint32_t NLeaf, NOcc, Created;
+            Made Kid[8];
+        } Frames[SBR_MAX_DEPTH + 1];
+        auto OpenAt = [&](Frame& F, NodeRef R, uint32_t Bit) {
+            const uint32_t W = T.S.Node(R);
+            F.R = R;
+            F.W = W;
+            F.Bit = Bit;
+            F.NLeaf = LeafMask(W);
+            F.NOcc = OccupiedMask(W);
+            F.Created = 0;
+            F.First = NonLeafMask(W) ? T.FirstChild(R, W) : NodeRef{0, 0};
+        };
+        // Closes the open node F (Top: R0): true when it ends empty and is gone (R0: not the root).
+        auto CloseAt = [&](const Frame& F, bool Top) {
+            if (F.NLeaf == LeafMask(F.W) && F.NOcc == OccupiedMask(F.W)) return false;
+            if (!F.NOcc && !(Top && Root))
             {
-                if (Hi - Lo == 1 ? DeleteOne(V.ChildAt(Bit), L + 1, Lo) : Delete(V.ChildAt(Bit), L + 1, Lo, Hi, false)) V.NOcc &= ~Bit;
-                continue;
+                FreeBelow(F.R, F.W, F.First);
+                return true;
             }
-            Changed += Hi - Lo; // a leaf holds every voxel of its box
-            V.NLeaf &= ~Bit;
-            if (V.H == 1 || !Build(L + 1, Lo, Hi, R.Blk, true, V.Kid[I])) V.NOcc &= ~Bit;
-            else V.Created |= Bit;
+            Update(F.R, F.W, F.First, F.NLeaf, F.NOcc, F.Created, F.Kid);
+            return false;
+        };
+        uint32_t Top = 0; // Frames[0, Top] are open; Frames[I] is at level L0 + I
+        OpenAt(Frames[0], R0, 0);
+        for (size_t I = B; I < E;)
+        {
+            const uint64_t Code = K[I];
+            if (!Drop && ((I - B) & 1023u) == 1023u) Project(Seen + (I - B));
+            if (I > B) // close the open nodes below the one where the paths of K[I - 1] and Code part
+            {
+                const uint32_t Part = D - 1 - HighBit64(K[I - 1] ^ Code) / 3; // that node's level
+                while (L0 + Top > Part)
+                {
+                    const Frame& F = Frames[Top--];
+                    if (CloseAt(F, false)) Frames[Top].NOcc &= ~F.Bit;
+                }
+            }
+            for (;;) // down from the deepest open node
+            {
+                Frame& F = Frames[Top];
+                const uint32_t H = D - L0 - Top, Oct = uint32_t(Code >> (3 * (H - 1))) & 7u, Bit = 1u << Oct;
+                if (!(F.NOcc & Bit)) // empty already (or emptied by FreeChain)
+                {
+                    ++I;
+                    break;
+                }
+                if (LeafMask(F.W) & Bit)
+                {
+                    F.NLeaf &= ~Bit;
+                    if (H == 1) // the voxel
+                    {
+                        F.NOcc &= ~Bit;
+                        ++Changed;
+                        ++I;
+                        break;
+                    }
+                    // A coarse leaf: the codes in its box, [I, J), all of whose voxels it holds.
+                    const uint32_t Below = 3 * (H - 1);
+                    size_t J = I + 1;
+                    while (J < E && K[J] >> Below == Code >> Below) ++J;
+                    Changed += J - I;
+                    if (!Build(L0 + Top + 1, I, J, F.R.Blk, true, F.Kid[Oct])) F.NOcc &= ~Bit;
+                    else F.Created |= Bit;
+                    I = J;
+                    break;
+                }
+                const NodeRef C{F.First.Blk, F.First.Slot + PopCount(NonLeafMask(F.W) & (Bit - 1u))};
+                if (FreeChain(C, H - 1, Code)) // the octant held the voxel alone
+                {
+                    F.NOcc &= ~Bit;
+                    ++Changed;
+                    ++I;
+                    break;
+                }
+                OpenAt(Frames[++Top], C, Bit);
+            }
         }
-        return Close(V, !V.NOcc, Root);
+        for (; Top > 0; --Top)
+            if (CloseAt(Frames[Top], false)) Frames[Top - 1].NOcc &= ~Frames[Top].Bit;
+        Seen += E - B;
+        return CloseAt(Frames[0], true);
     }
 };
 
@@ -482,7 +571,7 @@ struct ParallelWalk
     {
         if (K.Build) K.Result = W.Build(K.L, K.B, K.E, K.R.Blk, !Insert, K.Kid);
         else if (Insert) K.Result = W.Insert(K.R, K.L, K.B, K.E, false);
-        else K.Result = K.E - K.B == 1 ? W.DeleteOne(K.R, K.L, K.B) : W.Delete(K.R, K.L, K.B, K.E, false);
+        else K.Result = W.Delete(K.R, K.L, K.B, K.E, false);
     }
     // After the tasks: their results into the top nodes, which close children first.
     void Close()
@@ -499,9 +588,52 @@ struct ParallelWalk
     }
 };
 
+// The node slots a delete may queue before the scene's waste is over the automatic compaction's
+// limit (OverWaste) when it commits; never, where the scene does not compact.
+uint64_t DropLimit(const EditState& E)
+{
+    if (!(E.CompactWaste >= 0)) return ~uint64_t(0);
+    const double Limit = std::max(4096.0, E.CompactWaste * double(int64_t(E.Used)));
+    if (!(Limit < 1e18)) return ~uint64_t(0);
+    uint64_t Q = uint64_t(Limit) > E.Waste ? uint64_t(Limit) - E.Waste : 0u;
+    while (!OverWaste(E, E.Waste + Q)) ++Q; // the first count over the limit (a step or two)
+    return Q;
+}
+
+// The end of a delete whose walks dropped storage (Dropped: the node slots they did not queue):
+// the compaction, inside the transaction. The scene's waste counts the dropped and the queued
+// node slots (the compaction sizes its copy by the live ones); once it has re-packed the tree,
+// the queued runs, logs and snapshots, which name the old blocks, are dropped. Throws
+// CompactFailed, the old tree untouched, where the copy finds no memory.
+void CompactForDelete(Transaction& T, uint64_t Dropped)
+{
+    uint64_t Waste = T.E.Waste + Dropped;
+    auto Count = [&Waste](const Vec<EditState::Pending>& Frees) {
+        for (const EditState::Pending& P : Frees) Waste += P.Kind == kFreeNodes ? P.Size : 0u;
+    };
+    Count(T.E.Frees);
+    for (size_t I = 0; I < T.PartCount; ++I) Count(T.Parts[I]->Frees);
+    T.E.Waste = Waste;
+    try
+    {
+        CompactScene(T.S);
+    }
+    catch (...)
+    {
+        throw CompactFailed{};
+    }
+    auto Drop = [](EditState& E) {
+        E.Frees.clear();
+        E.Log.clear();
+        E.Snaps.clear();
+    };
+    Drop(T.E);
+    for (size_t I = 0; I < T.PartCount; ++I) Drop(*T.Parts[I]);
+}
+
 } // namespace
 
-uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, const uint64_t* Keys, size_t N)
+uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, const uint64_t* Keys, size_t N, bool Drop)
 {
     if (!N) return 0;
     sbr_svo& S = T.S;
@@ -526,22 +658,39 @@ uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, con
         E.AllocBlock = W == 0 ? T.E.AllocBlock : W <= Extra ? Roomy[W - 1].second : kNone;
     }
     // A delete queues about three runs an entry (BatchDeleteGeometry): each worker's queue is
-    // reserved for its share at once.
+    // reserved for its share at once. With Drop, each worker drops storage once it has queued its
+    // share of the slots that take the scene over the compaction's limit.
     if (!Insert)
         for (size_t W = 0; W < P.Count; ++W) P.States[W]->Frees.reserve(3 * N / P.Count + 1024);
+    const uint64_t DropAt = Drop && !Insert ? DropLimit(T.E) : ~uint64_t(0);
     T.Parts = P.States;
     T.PartCount = P.Count;
     GeometryWalk Wk{T, Keys, S.MaxDepth};
+    Wk.DropAt = DropAt;
+    Wk.Expect = N;
     ParallelWalk Pw{Wk, Insert, P.Split, Vec<ParallelWalk::Top>(HookAllocator<ParallelWalk::Top>(&S.Mem)),
                     Vec<ParallelWalk::Task>(HookAllocator<ParallelWalk::Task>(&S.Mem))};
     Pw.Tops.reserve(ParallelWalk::MaxTops(P.Split));
     Pw.Plan(S.Root, 0, 0, N, ParallelWalk::kNoParent, 0);
-    Vec<uint64_t> Changed(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem));
+    // Per worker: voxels changed; node slots queued and dropped, codes seen, and whether it drops.
+    Vec<uint64_t> Changed(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem)), Queued(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem)),
+        Dropped(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem)), Seen(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem));
+    Vec<uint8_t> Drops(P.Count, 0u, HookAllocator<uint8_t>(&S.Mem));
+    const uint64_t Share = DropAt == ~uint64_t(0) ? DropAt : DropAt / P.Count;
     ParallelFor(Pw.Tasks.size(), uint32_t(P.Count), [&](size_t I, uint32_t W) {
         Transaction Tw(S, *P.States[W], *P.Claims, W);
         GeometryWalk Part{Tw, Keys, S.MaxDepth};
+        Part.DropAt = Share;
+        Part.Queued = Queued[W];
+        Part.Seen = Seen[W];
+        Part.Expect = N / P.Count;
+        Part.Drop = Drops[W] != 0;
         Pw.Run(Pw.Tasks[I], Part);
         Changed[W] += Part.Changed;
+        Queued[W] = Part.Queued;
+        Seen[W] = Part.Seen;
+        Dropped[W] += Part.Dropped;
+        Drops[W] = Part.Drop;
     });
     // The workers' allocation counts, change lists and last blocks join the edit's.
     size_t Listed = T.E.Changed.size();
@@ -556,7 +705,14 @@ uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, con
     T.E.Changed.reserve(Listed);
     for (size_t W = 0; W < P.Count; ++W) T.E.Changed.insert(T.E.Changed.end(), P.States[W]->Changed.begin(), P.States[W]->Changed.end());
     if (P.States[0]->AllocBlock != kNone) T.E.AllocBlock = P.States[0]->AllocBlock;
-    Pw.Close();
+    uint64_t Gone = 0; // node slots the workers dropped
+    for (size_t W = 0; W < P.Count; ++W)
+    {
+        Wk.Drop = Wk.Drop || Drops[W];
+        Gone += Dropped[W];
+    }
+    Pw.Close(); // the top nodes drop their storage too where a worker did (the compaction follows)
+    if (Wk.Drop) CompactForDelete(T, Gone + Wk.Dropped);
     return Wk.Changed;
 }
 
@@ -568,14 +724,19 @@ uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N)
     return Wk.Changed;
 }
 
-uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N)
+uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N, bool Drop)
 {
     if (!N) return 0;
     // A delete queues about three runs an entry (the voxel's chain, its array, a far slot): one
     // reservation instead of a doubling that copies (and first touches) the queue again and again.
+    // (A walk that drops touches only the start of it; one that walks again after a failed
+    // compaction finds the capacity there.)
     T.E.Frees.reserve(T.E.Frees.size() + 3 * N);
     GeometryWalk Wk{T, Keys, T.S.MaxDepth};
+    if (Drop) Wk.DropAt = DropLimit(T.E);
+    Wk.Expect = N;
     Wk.Delete(T.S.Root, 0, 0, N, true);
+    if (Wk.Drop) CompactForDelete(T, Wk.Dropped);
     return Wk.Changed;
 }
 
