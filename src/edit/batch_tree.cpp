@@ -354,28 +354,54 @@ struct GeometryWalk
     }
 
     // When the stored node C (side 2^H) holds exactly the voxel of Code, as a chain of nodes with
-    // one occupied octant each (the one on the voxel's path) down to it: queues the chain's
-    // storage below C for freeing, bottom up (a chain laid out in one region is one run), and
-    // returns true (the parent clears C's octant). Otherwise changes nothing.
+    // one occupied octant each (the one on the voxel's path) down to it: frees the chain's storage
+    // below C (Free: the one-slot sibling arrays of the nodes below C, bottom up, joined into runs
+    // where they follow one another, as a chain laid out in one region does; the far pointers)
+    // and returns true (the parent clears C's octant). Otherwise changes nothing.
     bool FreeChain(NodeRef C, uint32_t H, uint64_t Code)
     {
         struct Link
         {
-            NodeRef R, First;
+            NodeRef At;
             uint32_t W;
-        } Chain[SBR_MAX_DEPTH];
-        uint32_t N = 0;
+        } Chain[SBR_MAX_DEPTH + 1];
+        Block* const* Blocks = T.S.Blocks.data();
+        uint32_t N = 0; // Chain[0, N): C and the nodes below it with a stored child
         for (NodeRef Cur = C;; --H)
         {
-            const uint32_t W = T.S.Node(Cur), Bit = 1u << (uint32_t(Code >> (3 * (H - 1))) & 7u);
+            const uint32_t W = Blocks[Cur.Blk]->Entries[Cur.Slot], Bit = 1u << (uint32_t(Code >> (3 * (H - 1))) & 7u);
             if (OccupiedMask(W) != Bit) return false;
+            Chain[N] = Link{Cur, W};
             if (H == 1) break; // the voxel, alone in the chain's last node
             if (LeafMask(W) & Bit) return false; // a coarse leaf
-            const NodeRef First = T.FirstChild(Cur, W);
-            Chain[N++] = Link{Cur, First, W};
-            Cur = First;
+            ++N;
+            if (IsFar(W)) Cur = T.FirstChild(Cur, W);
+            else Cur.Slot = ChildPtr(W);
         }
-        while (N-- > 0) FreeBelow(Chain[N].R, Chain[N].W, Chain[N].First);
+        if (Drop)
+        {
+            Dropped += N;
+            return true;
+        }
+        // Chain[K] for K in [1, N] is the one-slot array of Chain[K - 1].
+        NodeRef Run = Chain[N].At;
+        uint32_t Size = 1;
+        for (uint32_t K = N; K-- > 1;)
+        {
+            const NodeRef At = Chain[K].At;
+            if (At.Blk == Run.Blk && At.Slot + 1 == Run.Slot && Size < 8)
+            {
+                Run.Slot = At.Slot;
+                ++Size;
+                continue;
+            }
+            Free(kFreeNodes, Run.Blk, Run.Slot, Size);
+            Run = At;
+            Size = 1;
+        }
+        if (N) Free(kFreeNodes, Run.Blk, Run.Slot, Size);
+        for (uint32_t K = 0; K < N; ++K)
+            if (IsFar(Chain[K].W)) Free(kFreeFar, Chain[K].At.Blk, ChildPtr(Chain[K].W), 1);
         return true;
     }
 
