@@ -302,10 +302,17 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
 
 namespace {
 
+// The Morton code of a voxel of a scene MaxDepth deep (Morton16 where the coordinates fit).
+template <bool Short>
+inline uint64_t CodeOf(const sbr_ivec3& V)
+{
+    return Short ? Morton16(V.X, V.Y, V.Z) : Morton(V.X, V.Y, V.Z);
+}
+
 // The Morton codes of the entries inside the scene (the others were skipped: CheckBatch), made
 // by Make(code, index) into Out, in array order; Varying: the bits in which the codes differ.
-template <typename T, typename MakeFn>
-uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
+template <bool Short, typename T, typename MakeFn>
+uint64_t MortonCodesOf(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
 {
     Out.resize(Count);
     T* O = Out.data();
@@ -315,13 +322,18 @@ uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Ve
     {
         const sbr_ivec3 V = Voxels[I];
         if ((uint32_t(V.X) | uint32_t(V.Y) | uint32_t(V.Z)) >> S.MaxDepth) continue; // skipped (CheckBatch)
-        const uint64_t K = Morton(V.X, V.Y, V.Z);
+        const uint64_t K = CodeOf<Short>(V);
         Or |= K;
         And &= K;
         O[N++] = Make(K, I);
     }
     Out.resize(N);
     return N ? Or & ~And : 0;
+}
+template <typename T, typename MakeFn>
+uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
+{
+    return S.MaxDepth <= 16 ? MortonCodesOf<true>(S, Voxels, Count, Out, Make) : MortonCodesOf<false>(S, Voxels, Count, Out, Make);
 }
 
 // How RadixSort splits the bits Varying spans for N elements into passes.
@@ -431,7 +443,7 @@ inline void MakeEntry(uint64_t K, size_t, uint64_t& Out) { Out = K; }
 
 // For entries T: BatchEntry, or the bare codes (uint64_t).
 template <typename T>
-void SortParallel(const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t Workers)
+void SortParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t Workers)
 {
     HookAllocator<T> A(Out.get_allocator());
     const size_t Chunks = Workers;
@@ -445,14 +457,17 @@ void SortParallel(const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t W
         size_t B, E;
         ChunkOf(C, B, E);
         uint64_t O = 0, N = ~uint64_t(0);
-        for (size_t I = B; I < E; ++I)
-        {
-            const sbr_ivec3 V = Voxels[I];
-            const uint64_t K = Morton(V.X, V.Y, V.Z);
-            MakeEntry(K, I, Out[I]);
-            O |= K;
-            N &= K;
-        }
+        auto Codes = [&](auto Short) {
+            for (size_t I = B; I < E; ++I)
+            {
+                const uint64_t K = CodeOf<decltype(Short)::value>(Voxels[I]);
+                MakeEntry(K, I, Out[I]);
+                O |= K;
+                N &= K;
+            }
+        };
+        if (S.MaxDepth <= 16) Codes(std::true_type{});
+        else Codes(std::false_type{});
         Or[C] = O;
         And[C] = N;
     });
@@ -532,14 +547,14 @@ void SortParallel(const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t W
 
 } // namespace
 
-void SortBatchParallel(const sbr_svo&, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out, uint32_t Workers)
+void SortBatchParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out, uint32_t Workers)
 {
-    SortParallel(Voxels, Count, Out, Workers);
+    SortParallel(S, Voxels, Count, Out, Workers);
 }
 
-void SortKeysParallel(const sbr_svo&, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out, uint32_t Workers)
+void SortKeysParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out, uint32_t Workers)
 {
-    SortParallel(Voxels, Count, Out, Workers);
+    SortParallel(S, Voxels, Count, Out, Workers);
 }
 
 } // namespace sbr

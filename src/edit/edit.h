@@ -41,6 +41,12 @@ inline uint64_t Spread3(uint32_t V) // up to 21 bits
     return uint64_t(kSpread.V[V & 0xFFu]) | uint64_t(kSpread.V[V >> 8 & 0xFFu]) << 24 | uint64_t(kSpread.V[V >> 16 & 0x1Fu]) << 48;
 }
 inline uint64_t Morton(int32_t X, int32_t Y, int32_t Z) { return Spread3(uint32_t(X)) | Spread3(uint32_t(Y)) << 1 | Spread3(uint32_t(Z)) << 2; }
+// The same for the low 16 bits only (scenes of up to 2^16 voxels a side: two lookups a coordinate).
+inline uint64_t Spread16(uint32_t V) { return uint64_t(kSpread.V[V & 0xFFu]) | uint64_t(kSpread.V[V >> 8 & 0xFFu]) << 24; }
+inline uint64_t Morton16(int32_t X, int32_t Y, int32_t Z)
+{
+    return Spread16(uint32_t(X)) | Spread16(uint32_t(Y)) << 1 | Spread16(uint32_t(Z)) << 2;
+}
 // The same for the low 8 bits only (the levels below a cell of the table, in most scenes).
 inline uint64_t Morton8(int32_t X, int32_t Y, int32_t Z)
 {
