@@ -474,6 +474,144 @@ TEST(Batch, DeleteThatCompactsFallsBackToTheFreeLists)
     EXPECT_EQ(FA.Live, 0);
 }
 
+// A delete whose freed storage takes the scene over the compaction's limit (most of a scene of
+// scattered voxels, each a chain of one-child nodes) compacts in the same call, on 1, 2 and all
+// threads: the grid's voxels, a valid tree with no waste left, the same structure as the single
+// calls leave, and edits go on. Allocation k of the two-thread delete refused (a fresh copy of
+// the scene each time), for k from 0 until the delete succeeds with its compaction: it fails and
+// changes nothing, or succeeds (compacted, or with its runs on the free lists).
+TEST(Batch, DeleteThatCompactsOnThreads)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    uint64_t R = 57;
+    const Batch Ins = RandomBatch(R, 30000, 0, N);
+    Batch Del = Ins;
+    Del.V.resize(Del.V.size() * 9 / 10);
+    const Batch More = RandomBatch(R, 3000, 0, N);
+    Grid Pre(N, false, false);
+    RefInsert(Pre, Ins, false, false);
+    Grid Post = Pre;
+    const uint64_t Gone = RefDelete(Post, Del);
+    // The same deletes as single calls: the structure the batch must leave.
+    ScenePtr Single = Empty(D, false, false);
+    ASSERT_EQ(SBR_InsertVoxels(Single.get(), Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+    for (const sbr_ivec3& V : Del.V) ASSERT_EQ(SBR_DeleteVoxel(Single.get(), V), SBR_OK);
+    sbr_scene_stats SingleSt{};
+    ASSERT_EQ(SBR_GetSceneStats(Single.get(), &SingleSt), SBR_OK);
+    for (uint32_t Threads : {1u, 2u, 0u})
+    {
+        const std::string What = "threads " + std::to_string(Threads);
+        ScenePtr S = Empty(D, false, false);
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+        sbr_edit_stats Before{}, After{};
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
+        sbr_batch_options O{};
+        O.Threads = Threads;
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, Gone) << What;
+        ExpectValid(S.get(), What);
+        ASSERT_EQ(Diff(Expand(S.get()), Post), "") << What;
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
+        EXPECT_EQ(After.Compactions, Before.Compactions + 1) << What;
+        EXPECT_EQ(After.WastedSlots, 0u) << What;
+        sbr_scene_stats St{};
+        ASSERT_EQ(SBR_GetSceneStats(S.get(), &St), SBR_OK);
+        EXPECT_EQ(St.Voxels, SingleSt.Voxels) << What;
+        EXPECT_EQ(St.Nodes, SingleSt.Nodes) << What;
+        EXPECT_EQ(St.Leaves, SingleSt.Leaves) << What;
+        Grid G = Post;
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), nullptr, &O, nullptr), SBR_OK);
+        RefInsert(G, More, false, false);
+        ExpectValid(S.get(), What + ", after");
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << What << ", after";
+    }
+    FailingAllocator FA;
+    const sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
+    int Failed = 0, Succeeded = 0;
+    sbr_batch_options Two{};
+    Two.Threads = 2;
+    for (long K = 0;; K += 1 + K / 8)
+    {
+        const std::string What = "fail at " + std::to_string(K);
+        ScenePtr S = Empty(D, false, false, A);
+        ASSERT_TRUE(S);
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+        sbr_edit_stats Before{}, After{};
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
+        FA.Countdown = K;
+        const sbr_result Rc = SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), &Two, nullptr);
+        FA.Countdown = -1;
+        ExpectValid(S.get(), What);
+        if (Rc != SBR_OK)
+        {
+            ASSERT_EQ(Rc, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+            ASSERT_EQ(Diff(Expand(S.get()), Pre), "") << What;
+            ++Failed;
+            continue;
+        }
+        ++Succeeded;
+        ASSERT_EQ(Diff(Expand(S.get()), Post), "") << What;
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), nullptr, &Two, nullptr), SBR_OK);
+        Grid G = Post;
+        RefInsert(G, More, false, false);
+        ExpectValid(S.get(), What + ", after");
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << What << ", after";
+        if (After.Compactions == Before.Compactions + 1) break;
+    }
+    EXPECT_GT(Failed, 0);
+    EXPECT_GT(Succeeded, 0);
+    EXPECT_EQ(FA.Live, 0);
+}
+
+// Scenes deeper than 16 levels (the Morton codes of all 21 bits a coordinate): batches spread
+// over the whole scene and packed into one corner leave what the single calls leave, voxel for
+// voxel (queried at every entry and a neighbour of it) and in their structure.
+TEST(Batch, DeepScenesEqualTheSingleCalls)
+{
+    for (uint32_t D : {17u, 20u})
+    {
+        const int N = 1 << D;
+        ScenePtr A = Empty(D, false, false), B = Empty(D, false, false);
+        uint64_t R = 13 + D;
+        for (int Round = 0; Round < 6; ++Round)
+        {
+            const std::string What = "depth " + std::to_string(D) + " round " + std::to_string(Round);
+            const bool Corner = Round % 3 == 2;
+            Batch Bt = RandomBatch(R, 3000 + Xorshift(R) % 3000, Corner ? N - 40 : 0, Corner ? 32 : N);
+            const bool Insert = Round % 2 == 0;
+            if (!Insert) // the voxels inserted so far, and some never inserted
+                for (size_t I = 0; I < Bt.V.size(); I += 2) Bt.V[I] = sbr_ivec3{int(Xorshift(R) % N), int(Xorshift(R) % N), int(Xorshift(R) % N)};
+            sbr_batch_options O{};
+            O.Threads = Round % 4 == 1 ? 2 : 1;
+            sbr_batch_result Res{};
+            if (Insert) ASSERT_EQ(SBR_InsertVoxels(A.get(), Bt.V.data(), Bt.V.size(), nullptr, &O, &Res), SBR_OK) << SBR_GetLastError();
+            else ASSERT_EQ(SBR_DeleteVoxels(A.get(), Bt.V.data(), Bt.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+            sbr_scene_stats SB{}, SA{};
+            ASSERT_EQ(SBR_GetSceneStats(B.get(), &SB), SBR_OK);
+            const uint64_t Before = SB.Voxels;
+            for (const sbr_ivec3& V : Bt.V) ASSERT_EQ(Insert ? SBR_InsertVoxel(B.get(), V, nullptr) : SBR_DeleteVoxel(B.get(), V), SBR_OK);
+            ASSERT_EQ(SBR_GetSceneStats(B.get(), &SB), SBR_OK);
+            EXPECT_EQ(Res.VoxelsChanged, Insert ? SB.Voxels - Before : Before - SB.Voxels) << What;
+            ExpectValid(A.get(), What);
+            for (const sbr_ivec3& V : Bt.V)
+                for (const sbr_ivec3& Q : {V, sbr_ivec3{V.X ^ 1, V.Y, V.Z}})
+                {
+                    sbr_voxel_info IA{}, IB{};
+                    ASSERT_EQ(SBR_QueryVoxel(A.get(), Q, &IA), SBR_OK);
+                    ASSERT_EQ(SBR_QueryVoxel(B.get(), Q, &IB), SBR_OK);
+                    ASSERT_EQ(IA.Occupied, IB.Occupied) << What << " at " << Q.X << "," << Q.Y << "," << Q.Z;
+                }
+            ASSERT_EQ(SBR_GetSceneStats(A.get(), &SA), SBR_OK);
+            EXPECT_EQ(SA.Voxels, SB.Voxels) << What;
+            EXPECT_EQ(SA.Nodes, SB.Nodes) << What;
+            EXPECT_EQ(SA.Leaves, SB.Leaves) << What;
+        }
+    }
+}
+
 // The change list after a batch: each listed block has words that changed (or is new), and the
 // listed ranges copied onto a mirror of the blocks give the scene again.
 TEST(Batch, ChangeListNamesTheChangedBlocks)
