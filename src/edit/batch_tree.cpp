@@ -633,13 +633,7 @@ uint64_t DropLimit(const EditState& E)
 // CompactFailed, the old tree untouched, where the copy finds no memory.
 void CompactForDelete(Transaction& T, uint64_t Dropped)
 {
-    uint64_t Waste = T.E.Waste + Dropped;
-    auto Count = [&Waste](const Vec<EditState::Pending>& Frees) {
-        for (const EditState::Pending& P : Frees) Waste += P.Kind == kFreeNodes ? P.Size : 0u;
-    };
-    Count(T.E.Frees);
-    for (size_t I = 0; I < T.PartCount; ++I) Count(T.Parts[I]->Frees);
-    T.E.Waste = Waste;
+    T.E.Waste += Dropped + T.QueuedSlots();
     try
     {
         CompactScene(T.S);

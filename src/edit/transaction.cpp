@@ -66,14 +66,20 @@ void Transaction::Commit()
     Clear();
 }
 
-void Transaction::CommitAndCompact() noexcept
+uint64_t Transaction::QueuedSlots() const
 {
-    uint64_t Queued = 0; // node slots the queued runs give back
+    uint64_t Queued = 0;
     auto Count = [&Queued](const Vec<EditState::Pending>& Frees) {
         for (const EditState::Pending& P : Frees) Queued += P.Kind == kFreeNodes ? P.Size : 0u;
     };
     Count(E.Frees);
     for (size_t I = 0; I < PartCount; ++I) Count(Parts[I]->Frees);
+    return Queued;
+}
+
+void Transaction::CommitAndCompact() noexcept
+{
+    const uint64_t Queued = QueuedSlots(); // node slots the queued runs give back
     if (OverWaste(E, E.Waste + Queued))
     {
         E.Log.clear();

@@ -289,6 +289,8 @@ struct Transaction
         return Encode(ToBlk, LeafMask(W), OccupiedMask(W), C, kNone);
     }
 
+    // The node slots the queued runs (the edit's and its workers') give back.
+    uint64_t QueuedSlots() const;
     // Returns the queued runs to the free lists and empties the logs.
     void Commit();
     // Commit, then the automatic compaction when the waste is over the limit (MaybeAutoCompact).
