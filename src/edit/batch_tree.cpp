@@ -1,5 +1,7 @@
 // Batch inserts and deletes in scenes without attributes: one walk of the tree over the batch's
 // sorted Morton codes, inside the caller's transaction (batch.h).
+// size-limit: one walk; the insert, the delete and the parallel driver share its node visit, builds,
+// updates and frees (GeometryWalk), which a split would have to export from one file to another.
 //
 // An insert splits the sorted codes by their octant digit at each stored node; a delete passes
 // over them once, with one open node a level (Delete); either way every stored node on the way
