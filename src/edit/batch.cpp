@@ -115,7 +115,6 @@ inline uint32_t SplitLevel(uint32_t MaxDepth) { return MaxDepth >= 6 ? 2 : 1; }
 // levels, and one descent's cache misses would follow one another.
 void FetchPaths(sbr_svo& S, const Vec<uint64_t>& Keys)
 {
-    if (S.MaxDepth < 2) return;
     FastPath<false> F(S, GetEditState(S));
     constexpr size_t kGroup = 16;
     DescentPath Paths[kGroup];
@@ -179,7 +178,7 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
     if (Keys.empty()) return 0;
     uint64_t Changed = 0;
     const uint32_t Workers = S.MaxDepth >= 3 ? WorkersFor(Threads, Keys.size(), kParallelEntries) : 1;
-    if (Workers < 2 && Keys.size() <= kRoomEntries)
+    if (Workers < 2 && Keys.size() <= kRoomEntries && S.MaxDepth >= 2)
     {
         if (Operation == kAdd) MakeRoomForInserts(S, GetEditState(S), Keys.data(), Keys.size());
         else FetchPaths(S, Keys);
