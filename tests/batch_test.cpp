@@ -474,6 +474,144 @@ TEST(Batch, DeleteThatCompactsFallsBackToTheFreeLists)
     EXPECT_EQ(FA.Live, 0);
 }
 
+// A delete whose freed storage takes the scene over the compaction's limit (most of a scene of
+// scattered voxels, each a chain of one-child nodes) compacts in the same call, on 1, 2 and all
+// threads: the grid's voxels, a valid tree with no waste left, the same structure as the single
+// calls leave, and edits go on. Allocation k of the two-thread delete refused (a fresh copy of
+// the scene each time), for k from 0 until the delete succeeds with its compaction: it fails and
+// changes nothing, or succeeds (compacted, or with its runs on the free lists).
+TEST(Batch, DeleteThatCompactsOnThreads)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    uint64_t R = 57;
+    const Batch Ins = RandomBatch(R, 30000, 0, N);
+    Batch Del = Ins;
+    Del.V.resize(Del.V.size() * 9 / 10);
+    const Batch More = RandomBatch(R, 3000, 0, N);
+    Grid Pre(N, false, false);
+    RefInsert(Pre, Ins, false, false);
+    Grid Post = Pre;
+    const uint64_t Gone = RefDelete(Post, Del);
+    // The same deletes as single calls: the structure the batch must leave.
+    ScenePtr Single = Empty(D, false, false);
+    ASSERT_EQ(SBR_InsertVoxels(Single.get(), Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+    for (const sbr_ivec3& V : Del.V) ASSERT_EQ(SBR_DeleteVoxel(Single.get(), V), SBR_OK);
+    sbr_scene_stats SingleSt{};
+    ASSERT_EQ(SBR_GetSceneStats(Single.get(), &SingleSt), SBR_OK);
+    for (uint32_t Threads : {1u, 2u, 0u})
+    {
+        const std::string What = "threads " + std::to_string(Threads);
+        ScenePtr S = Empty(D, false, false);
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+        sbr_edit_stats Before{}, After{};
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
+        sbr_batch_options O{};
+        O.Threads = Threads;
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, Gone) << What;
+        ExpectValid(S.get(), What);
+        ASSERT_EQ(Diff(Expand(S.get()), Post), "") << What;
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
+        EXPECT_EQ(After.Compactions, Before.Compactions + 1) << What;
+        EXPECT_EQ(After.WastedSlots, 0u) << What;
+        sbr_scene_stats St{};
+        ASSERT_EQ(SBR_GetSceneStats(S.get(), &St), SBR_OK);
+        EXPECT_EQ(St.Voxels, SingleSt.Voxels) << What;
+        EXPECT_EQ(St.Nodes, SingleSt.Nodes) << What;
+        EXPECT_EQ(St.Leaves, SingleSt.Leaves) << What;
+        Grid G = Post;
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), nullptr, &O, nullptr), SBR_OK);
+        RefInsert(G, More, false, false);
+        ExpectValid(S.get(), What + ", after");
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << What << ", after";
+    }
+    FailingAllocator FA;
+    const sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
+    int Failed = 0, Succeeded = 0;
+    sbr_batch_options Two{};
+    Two.Threads = 2;
+    for (long K = 0;; K += 1 + K / 8)
+    {
+        const std::string What = "fail at " + std::to_string(K);
+        ScenePtr S = Empty(D, false, false, A);
+        ASSERT_TRUE(S);
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+        sbr_edit_stats Before{}, After{};
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
+        FA.Countdown = K;
+        const sbr_result Rc = SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), &Two, nullptr);
+        FA.Countdown = -1;
+        ExpectValid(S.get(), What);
+        if (Rc != SBR_OK)
+        {
+            ASSERT_EQ(Rc, SBR_ERROR_OUT_OF_MEMORY) << SBR_GetLastError();
+            ASSERT_EQ(Diff(Expand(S.get()), Pre), "") << What;
+            ++Failed;
+            continue;
+        }
+        ++Succeeded;
+        ASSERT_EQ(Diff(Expand(S.get()), Post), "") << What;
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), nullptr, &Two, nullptr), SBR_OK);
+        Grid G = Post;
+        RefInsert(G, More, false, false);
+        ExpectValid(S.get(), What + ", after");
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << What << ", after";
+        if (After.Compactions == Before.Compactions + 1) break;
+    }
+    EXPECT_GT(Failed, 0);
+    EXPECT_GT(Succeeded, 0);
+    EXPECT_EQ(FA.Live, 0);
+}
+
+// Scenes deeper than 16 levels (the Morton codes of all 21 bits a coordinate): batches spread
+// over the whole scene and packed into one corner leave what the single calls leave, voxel for
+// voxel (queried at every entry and a neighbour of it) and in their structure.
+TEST(Batch, DeepScenesEqualTheSingleCalls)
+{
+    for (uint32_t D : {17u, 20u})
+    {
+        const int N = 1 << D;
+        ScenePtr A = Empty(D, false, false), B = Empty(D, false, false);
+        uint64_t R = 13 + D;
+        for (int Round = 0; Round < 6; ++Round)
+        {
+            const std::string What = "depth " + std::to_string(D) + " round " + std::to_string(Round);
+            const bool Corner = Round % 3 == 2;
+            Batch Bt = RandomBatch(R, 3000 + Xorshift(R) % 3000, Corner ? N - 40 : 0, Corner ? 32 : N);
+            const bool Insert = Round % 2 == 0;
+            if (!Insert) // the voxels inserted so far, and some never inserted
+                for (size_t I = 0; I < Bt.V.size(); I += 2) Bt.V[I] = sbr_ivec3{int(Xorshift(R) % N), int(Xorshift(R) % N), int(Xorshift(R) % N)};
+            sbr_batch_options O{};
+            O.Threads = Round % 4 == 1 ? 2 : 1;
+            sbr_batch_result Res{};
+            if (Insert) ASSERT_EQ(SBR_InsertVoxels(A.get(), Bt.V.data(), Bt.V.size(), nullptr, &O, &Res), SBR_OK) << SBR_GetLastError();
+            else ASSERT_EQ(SBR_DeleteVoxels(A.get(), Bt.V.data(), Bt.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+            sbr_scene_stats SB{}, SA{};
+            ASSERT_EQ(SBR_GetSceneStats(B.get(), &SB), SBR_OK);
+            const uint64_t Before = SB.Voxels;
+            for (const sbr_ivec3& V : Bt.V) ASSERT_EQ(Insert ? SBR_InsertVoxel(B.get(), V, nullptr) : SBR_DeleteVoxel(B.get(), V), SBR_OK);
+            ASSERT_EQ(SBR_GetSceneStats(B.get(), &SB), SBR_OK);
+            EXPECT_EQ(Res.VoxelsChanged, Insert ? SB.Voxels - Before : Before - SB.Voxels) << What;
+            ExpectValid(A.get(), What);
+            for (const sbr_ivec3& V : Bt.V)
+                for (const sbr_ivec3& Q : {V, sbr_ivec3{V.X ^ 1, V.Y, V.Z}})
+                {
+                    sbr_voxel_info IA{}, IB{};
+                    ASSERT_EQ(SBR_QueryVoxel(A.get(), Q, &IA), SBR_OK);
+                    ASSERT_EQ(SBR_QueryVoxel(B.get(), Q, &IB), SBR_OK);
+                    ASSERT_EQ(IA.Occupied, IB.Occupied) << What << " at " << Q.X << "," << Q.Y << "," << Q.Z;
+                }
+            ASSERT_EQ(SBR_GetSceneStats(A.get(), &SA), SBR_OK);
+            EXPECT_EQ(SA.Voxels, SB.Voxels) << What;
+            EXPECT_EQ(SA.Nodes, SB.Nodes) << What;
+            EXPECT_EQ(SA.Leaves, SB.Leaves) << What;
+        }
+    }
+}
+
 // The change list after a batch: each listed block has words that changed (or is new), and the
 // listed ranges copied onto a mirror of the blocks give the scene again.
 TEST(Batch, ChangeListNamesTheChangedBlocks)
@@ -714,6 +852,146 @@ TEST(Batch, AllocationFailureWithTwoThreads)
         EXPECT_GT(Failures, 10);
     }
     EXPECT_EQ(FA.Live, 0);
+}
+
+} // namespace
+
+namespace {
+
+// A sphere shell built by the sampler (its blocks packed full, as every built scene's are).
+ScenePtr Shell(uint32_t D)
+{
+    const double N = double(1u << D);
+    sbr_sphere_params P{};
+    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = D;
+    Desc.Shape = SBR_SphereShellSampler(&P);
+    sbr_svo* S = nullptr;
+    if (SBR_CreateScene(&Desc, &S) != SBR_OK) return ScenePtr();
+    return ScenePtr(S);
+}
+
+// Scattered small insert batches (the small calls make room in the blocks their runs go to, as the
+// single insert does) on a packed scene: the voxels equal the grid's and the single calls', and
+// the storage stays within a few percent of what the same single-voxel calls leave (no far pointer
+// and block per moved array); then the deletes of the same batches.
+TEST(Batch, SmallInsertsMakeRoomLikeTheSingleCalls)
+{
+    const uint32_t D = 8;
+    const int N = 1 << D;
+    ScenePtr S = Shell(D), Single = Shell(D);
+    ASSERT_TRUE(S && Single);
+    Grid G = Expand(S.get());
+    uint64_t R = 5;
+    for (int Round = 0; Round < 40; ++Round)
+    {
+        const Batch B = RandomBatch(R, 200 + Xorshift(R) % 400, 0, N);
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), B.V.data(), B.V.size(), nullptr, nullptr, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, RefInsert(G, B, false, false)) << "round " << Round;
+        for (const sbr_ivec3& V : B.V) ASSERT_EQ(SBR_InsertVoxel(Single.get(), V, nullptr), SBR_OK);
+        if (Round % 8 == 7)
+        {
+            ExpectValid(S.get(), "round " + std::to_string(Round));
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << "round " << Round;
+        }
+    }
+    ASSERT_EQ(Diff(Expand(Single.get()), G), "");
+    sbr_scene_stats A{}, B{};
+    ASSERT_EQ(SBR_GetSceneStats(S.get(), &A), SBR_OK);
+    ASSERT_EQ(SBR_GetSceneStats(Single.get(), &B), SBR_OK);
+    EXPECT_EQ(A.Nodes, B.Nodes);
+    // (Blocks of a few dozen slots, the _tiny builds, hold few arrays each: more far pointers.)
+    const uint64_t Margin = SVO_ENTRIES_PER_BLOCK >= 4096 ? B.GeometryBytes / 16 : B.GeometryBytes / 8;
+    EXPECT_LE(A.GeometryBytes, B.GeometryBytes + Margin) << "far " << A.FarPtrs << " / " << B.FarPtrs;
+    R = 5;
+    for (int Round = 0; Round < 40; ++Round)
+    {
+        const Batch B2 = RandomBatch(R, 200 + Xorshift(R) % 400, 0, N);
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_DeleteVoxels(S.get(), B2.V.data(), B2.V.size(), nullptr, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, RefDelete(G, B2)) << "round " << Round;
+    }
+    ExpectValid(S.get(), "deletes");
+    ASSERT_EQ(Diff(Expand(S.get()), G), "");
+}
+
+// A two-thread batch on a packed scene: each worker ends with a partly used block, and the last
+// one folds into another block's tail, so the batch leaves no more blocks than one thread does
+// (the voxels as the grid's, the scene valid, the change list replaying onto a mirror).
+TEST(Batch, TwoThreadsLeaveNoMoreBlocksThanOne)
+{
+    const uint32_t D = 8;
+    const int N = 1 << D;
+    uint64_t R = 17;
+    for (int Round = 0; Round < 4; ++Round)
+    {
+        ScenePtr One = Shell(D), Two = Shell(D);
+        ASSERT_TRUE(One && Two);
+        ChangeMirror Mirror(false);
+        ASSERT_EQ(SBR_CompactScene(Two.get()), SBR_OK); // packed again, and every block listed: the mirror's start
+        Mirror.Sync(Two.get());
+        Grid G = Expand(One.get());
+        const Batch B = RandomBatch(R, 20000 + Xorshift(R) % 20000, 0, N);
+        const uint64_t Expect = RefInsert(G, B, false, false);
+        sbr_batch_options O1{}, O2{};
+        O1.Threads = 1;
+        O2.Threads = 2;
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_InsertVoxels(One.get(), B.V.data(), B.V.size(), nullptr, &O1, &Res), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_InsertVoxels(Two.get(), B.V.data(), B.V.size(), nullptr, &O2, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, Expect);
+        ExpectValid(Two.get(), "round " + std::to_string(Round));
+        ASSERT_EQ(Diff(Expand(Two.get()), G), "") << "round " << Round;
+        Mirror.Sync(Two.get());
+        Grid M(N, false, false);
+        Mirror.Expand(M);
+        ASSERT_EQ(Diff(M, G), "") << "round " << Round << ": the change list";
+        sbr_scene_stats S1{}, S2{};
+        ASSERT_EQ(SBR_GetSceneStats(One.get(), &S1), SBR_OK);
+        ASSERT_EQ(SBR_GetSceneStats(Two.get(), &S2), SBR_OK);
+        // (Blocks of a few dozen slots, the _tiny builds: the walks' regions leave different ends.)
+        EXPECT_LE(S2.Blocks, S1.Blocks + (SVO_ENTRIES_PER_BLOCK >= 4096 ? 0u : 4u)) << "round " << Round;
+        ASSERT_EQ(SBR_DeleteVoxels(Two.get(), B.V.data(), B.V.size(), &O2, &Res), SBR_OK) << SBR_GetLastError();
+        RefDelete(G, B);
+        ExpectValid(Two.get(), "delete, round " + std::to_string(Round));
+        ASSERT_EQ(Diff(Expand(Two.get()), G), "") << "delete, round " << Round;
+    }
+}
+
+} // namespace
+
+namespace {
+
+// A batch entry alone below a node (the one-code walk) that gives a node its eighth leaf: the node
+// merges into a coarse leaf of its parent, as after the single insert; one that lands in a node
+// with fewer leaves sets its bit.
+TEST(Batch, OneEntryCompletesACoarseLeaf)
+{
+    ScenePtr S = Empty(6, false, false), Single = Empty(6, false, false);
+    std::vector<sbr_ivec3> Seven;
+    for (int I = 0; I < 7; ++I) Seven.push_back(sbr_ivec3{10 + (I & 1), 20 + (I >> 1 & 1), 30 + (I >> 2)});
+    Seven.push_back(sbr_ivec3{50, 3, 3}); // elsewhere: the codes split at the root
+    ASSERT_EQ(SBR_InsertVoxels(S.get(), Seven.data(), Seven.size(), nullptr, nullptr, nullptr), SBR_OK);
+    std::vector<sbr_ivec3> More = {sbr_ivec3{11, 21, 31}, sbr_ivec3{40, 40, 40}, sbr_ivec3{50, 3, 2}};
+    sbr_batch_result Res{};
+    ASSERT_EQ(SBR_InsertVoxels(S.get(), More.data(), More.size(), nullptr, nullptr, &Res), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Res.VoxelsChanged, 3u);
+    for (std::vector<sbr_ivec3>* V : {&Seven, &More})
+        for (const sbr_ivec3& C : *V) ASSERT_EQ(SBR_InsertVoxel(Single.get(), C, nullptr), SBR_OK);
+    sbr_voxel_info Info{};
+    ASSERT_EQ(SBR_QueryVoxel(S.get(), sbr_ivec3{10, 20, 30}, &Info), SBR_OK);
+    EXPECT_TRUE(Info.Occupied);
+    EXPECT_EQ(Info.Depth, 5u) << "the eight voxels are one coarse leaf";
+    ExpectValid(S.get(), "merge");
+    ASSERT_EQ(Diff(Expand(S.get()), Expand(Single.get())), "");
+    sbr_scene_stats A{}, B{};
+    ASSERT_EQ(SBR_GetSceneStats(S.get(), &A), SBR_OK);
+    ASSERT_EQ(SBR_GetSceneStats(Single.get(), &B), SBR_OK);
+    EXPECT_EQ(A.Leaves, B.Leaves);
+    EXPECT_EQ(A.Nodes, B.Nodes);
 }
 
 } // namespace

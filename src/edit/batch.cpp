@@ -13,6 +13,7 @@
 //     neighbours it exposes after its pass (the remove brush's refresh).
 #include "edit/batch.h"
 #include "core/parallel.h"
+#include "edit/fast_path.h"
 #include "edit/shapes.h"
 #include "edit/transaction.h"
 
@@ -102,12 +103,28 @@ inline uint32_t WorkersFor(uint32_t Threads, size_t Entries, size_t PerWorker)
 {
     return uint32_t(std::max<size_t>(1, std::min<size_t>(ThreadCount(Threads), Entries / PerWorker)));
 }
+// The largest insert batch that makes room in the blocks its runs go to before its walk
+// (MakeRoomForInserts: one more descent per entry, which a batch that rewrites most of the nodes
+// it passes does not need).
+constexpr size_t kRoomEntries = size_t(1) << 14;
 // The level the walk's work splits at: the subtrees below it (up to 8^Split) are its tasks.
 inline uint32_t SplitLevel(uint32_t MaxDepth) { return MaxDepth >= 6 ? 2 : 1; }
 
+// The paths of a small batch's voxels from the root, descended 16 side by side (DescendMany), so
+// that the walk after finds them in the cache: a few random voxels share no node below the top
+// levels, and one descent's cache misses would follow one another.
+void FetchPaths(sbr_svo& S, const Vec<uint64_t>& Keys)
+{
+    FastPath<false> F(S, GetEditState(S));
+    constexpr size_t kGroup = 16;
+    DescentPath Paths[kGroup];
+    uint32_t Depth[kGroup];
+    for (size_t I = 0; I < Keys.size(); I += kGroup) F.DescendMany(Keys.data() + I, std::min(kGroup, Keys.size() - I), Paths, Depth);
+}
+
 // The parallel walk on Workers workers in one transaction (BatchGeometryParallel); false, with
 // the scene as it was, when the workers need more new blocks than this reserved for them.
-bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint32_t Workers, uint64_t& Changed)
+bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint32_t Workers, bool Drop, uint64_t& Changed)
 {
     // New blocks the walk can need: every node it makes or moves takes at most 9 slots, and a
     // block is left for a new one only with less room than the largest region.
@@ -138,7 +155,7 @@ bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, 
     };
     try
     {
-        Transact(S, [&](Transaction& T) { Changed = BatchGeometryParallel(T, P, Operation == kAdd, Keys.data(), Keys.size()); });
+        Transact(S, [&](Transaction& T) { Changed = BatchGeometryParallel(T, P, Operation == kAdd, Keys.data(), Keys.size(), Drop); });
     }
     catch (const Transaction::BlocksFull&)
     {
@@ -161,10 +178,27 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
     if (Keys.empty()) return 0;
     uint64_t Changed = 0;
     const uint32_t Workers = S.MaxDepth >= 3 ? WorkersFor(Threads, Keys.size(), kParallelEntries) : 1;
-    if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Changed))
-        Transact(S, [&](Transaction& T) {
-            Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size()) : BatchDeleteGeometry(T, Keys.data(), Keys.size());
-        });
+    if (Workers < 2 && Keys.size() <= kRoomEntries && S.MaxDepth >= 2)
+    {
+        if (Operation == kAdd) MakeRoomForInserts(S, GetEditState(S), Keys.data(), Keys.size());
+        else FetchPaths(S, Keys);
+    }
+    // A delete first drops the storage past the compaction's limit (BatchDeleteGeometry); where
+    // that compaction fails, the scene is as it was and the delete runs again, queuing it all.
+    for (bool Drop = Operation == kRemove;; Drop = false)
+        try
+        {
+            if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Drop, Changed))
+                Transact(S, [&](Transaction& T) {
+                    Changed = Operation == kAdd ? BatchInsertGeometry(T, Keys.data(), Keys.size())
+                                                : BatchDeleteGeometry(T, Keys.data(), Keys.size(), Drop);
+                });
+            break;
+        }
+        catch (const CompactFailed&)
+        {
+            if (!Drop) throw; // not thrown without Drop
+        }
     // A large batch grows far pointer tables by doubling: the changed blocks' tables give back
     // their spare capacity (where that fails for want of memory, they keep it).
     if (S.Edit && Keys.size() >= 4096)
@@ -290,10 +324,17 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
 
 namespace {
 
+// The Morton code of a voxel of a scene MaxDepth deep (Morton16 where the coordinates fit).
+template <bool Short>
+inline uint64_t CodeOf(const sbr_ivec3& V)
+{
+    return Short ? Morton16(V.X, V.Y, V.Z) : Morton(V.X, V.Y, V.Z);
+}
+
 // The Morton codes of the entries inside the scene (the others were skipped: CheckBatch), made
 // by Make(code, index) into Out, in array order; Varying: the bits in which the codes differ.
-template <typename T, typename MakeFn>
-uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
+template <bool Short, typename T, typename MakeFn>
+uint64_t MortonCodesOf(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
 {
     Out.resize(Count);
     T* O = Out.data();
@@ -303,13 +344,18 @@ uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Ve
     {
         const sbr_ivec3 V = Voxels[I];
         if ((uint32_t(V.X) | uint32_t(V.Y) | uint32_t(V.Z)) >> S.MaxDepth) continue; // skipped (CheckBatch)
-        const uint64_t K = Morton(V.X, V.Y, V.Z);
+        const uint64_t K = CodeOf<Short>(V);
         Or |= K;
         And &= K;
         O[N++] = Make(K, I);
     }
     Out.resize(N);
     return N ? Or & ~And : 0;
+}
+template <typename T, typename MakeFn>
+uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
+{
+    return S.MaxDepth <= 16 ? MortonCodesOf<true>(S, Voxels, Count, Out, Make) : MortonCodesOf<false>(S, Voxels, Count, Out, Make);
 }
 
 // How RadixSort splits the bits Varying spans for N elements into passes.
@@ -419,7 +465,7 @@ inline void MakeEntry(uint64_t K, size_t, uint64_t& Out) { Out = K; }
 
 // For entries T: BatchEntry, or the bare codes (uint64_t).
 template <typename T>
-void SortParallel(const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t Workers)
+void SortParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t Workers)
 {
     HookAllocator<T> A(Out.get_allocator());
     const size_t Chunks = Workers;
@@ -433,14 +479,17 @@ void SortParallel(const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t W
         size_t B, E;
         ChunkOf(C, B, E);
         uint64_t O = 0, N = ~uint64_t(0);
-        for (size_t I = B; I < E; ++I)
-        {
-            const sbr_ivec3 V = Voxels[I];
-            const uint64_t K = Morton(V.X, V.Y, V.Z);
-            MakeEntry(K, I, Out[I]);
-            O |= K;
-            N &= K;
-        }
+        auto Codes = [&](auto Short) {
+            for (size_t I = B; I < E; ++I)
+            {
+                const uint64_t K = CodeOf<decltype(Short)::value>(Voxels[I]);
+                MakeEntry(K, I, Out[I]);
+                O |= K;
+                N &= K;
+            }
+        };
+        if (S.MaxDepth <= 16) Codes(std::true_type{});
+        else Codes(std::false_type{});
         Or[C] = O;
         And[C] = N;
     });
@@ -520,14 +569,14 @@ void SortParallel(const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, uint32_t W
 
 } // namespace
 
-void SortBatchParallel(const sbr_svo&, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out, uint32_t Workers)
+void SortBatchParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out, uint32_t Workers)
 {
-    SortParallel(Voxels, Count, Out, Workers);
+    SortParallel(S, Voxels, Count, Out, Workers);
 }
 
-void SortKeysParallel(const sbr_svo&, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out, uint32_t Workers)
+void SortKeysParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out, uint32_t Workers)
 {
-    SortParallel(Voxels, Count, Out, Workers);
+    SortParallel(S, Voxels, Count, Out, Workers);
 }
 
 } // namespace sbr
