@@ -20,6 +20,7 @@
 #include "edit/transaction.h"
 
 #include <algorithm>
+#include <atomic>
 #include <functional>
 
 namespace sbr {
@@ -63,6 +64,14 @@ SBR_EDIT_INLINE void SplitByOctant(const uint64_t* K, size_t B, size_t E, uint32
     }
 }
 
+// What the workers of a parallel delete share for the decision to drop (GeometryWalk): the node
+// slots they queued and the codes of the tasks they finished, summed, and whether one drops.
+struct DropShare
+{
+    std::atomic<uint64_t> Queued{0}, Seen{0};
+    std::atomic<bool> Any{false};
+};
+
 // A node the batch makes, not stored yet: its masks and, when it has stored children, their run.
 struct Made
 {
@@ -78,15 +87,41 @@ struct GeometryWalk
     uint64_t Changed = 0;
     // The storage a delete orphans is queued for the free lists (Free) until the node slots queued
     // reach DropAt, the count that takes the scene's waste over the automatic compaction's limit,
-    // or until they are on course to pass it by a quarter (Project: Queued over the Seen codes of
-    // the Expect this walk has, once it has seen a sixteenth); from then on (Drop) it is only
-    // counted (Dropped: node slots), and the edit ends with the compaction (CompactForDelete),
-    // which needs no free lists.
+    // or until they are on course to pass it by a quarter (Project: the slots queued per code
+    // seen, times the Expect codes of the batch, once a sixteenth is seen); from then on (Drop)
+    // it is only counted (Dropped: node slots), and the edit ends with the compaction
+    // (CompactForDelete), which needs no free lists. A worker of a parallel delete (Share) adds
+    // its counts to the workers' sums (Flushed: the slots added so far; at least every 4,096) and
+    // decides on those, and drops once any worker does.
     uint64_t DropAt = ~uint64_t(0), Queued = 0, Dropped = 0, Seen = 0, Expect = 0;
+    uint64_t NextCheck = ~uint64_t(0), Flushed = 0;
+    DropShare* Share = nullptr;
     bool Drop = false;
+    void StartDrop()
+    {
+        Drop = true;
+        if (Share) Share->Any.store(true, std::memory_order_relaxed);
+    }
+    // The slots queued so far, of every worker (after adding this walk's).
+    uint64_t QueuedSum()
+    {
+        if (!Share) return Queued;
+        const uint64_t Sum = Share->Queued.fetch_add(Queued - Flushed, std::memory_order_relaxed) + (Queued - Flushed);
+        Flushed = Queued;
+        return Sum;
+    }
+    void Check()
+    {
+        NextCheck = Share ? Queued + 4096 : DropAt;
+        if (QueuedSum() >= DropAt) StartDrop();
+    }
+    // Done: the codes this walk has seen (Seen of them in finished tasks).
     void Project(uint64_t Done)
     {
-        if (Done * 16 >= Expect && double(Queued) * double(Expect) >= 1.25 * double(DropAt) * double(Done)) Drop = true;
+        const uint64_t Q = QueuedSum();
+        if (Share && Share->Any.load(std::memory_order_relaxed)) return StartDrop();
+        const uint64_t All = Share ? Share->Seen.load(std::memory_order_relaxed) + (Done - Seen) : Done;
+        if (All * 16 >= Expect && double(Q) * double(Expect) >= 1.25 * double(DropAt) * double(All)) StartDrop();
     }
 
     // Voxels in a box of side 2^H.
@@ -226,7 +261,7 @@ struct GeometryWalk
             return;
         }
         T.FreeLater(Kind, Blk, Index, Size);
-        if (Kind == kFreeNodes && (Queued += Size) >= DropAt) Drop = true;
+        if (Kind == kFreeNodes && (Queued += Size) >= NextCheck) Check();
     }
     // Queues the storage of the stored node R (word W) below its own slot: its sibling array
     // (whose nodes' storage the walk freed already) and its far pointer.
@@ -507,6 +542,7 @@ struct GeometryWalk
         for (; Top > 0; --Top)
             if (CloseAt(Frames[Top], false)) Frames[Top - 1].NOcc &= ~Frames[Top].Bit;
         Seen += E - B;
+        if (Share) Share->Seen.fetch_add(E - B, std::memory_order_relaxed);
         return CloseAt(Frames[0], true);
     }
 };
@@ -678,36 +714,41 @@ uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, con
         E.AllocBlock = W == 0 ? T.E.AllocBlock : W <= Extra ? Roomy[W - 1].second : kNone;
     }
     // A delete queues about three runs an entry (BatchDeleteGeometry): each worker's queue is
-    // reserved for its share at once. With Drop, each worker drops storage once it has queued its
-    // share of the slots that take the scene over the compaction's limit.
+    // reserved for its share at once. With Drop, the workers decide to drop on their summed counts.
     if (!Insert)
         for (size_t W = 0; W < P.Count; ++W) P.States[W]->Frees.reserve(3 * N / P.Count + 1024);
     const uint64_t DropAt = Drop && !Insert ? DropLimit(T.E) : ~uint64_t(0);
     T.Parts = P.States;
     T.PartCount = P.Count;
     GeometryWalk Wk{T, Keys, S.MaxDepth};
-    Wk.DropAt = DropAt;
+    Wk.DropAt = Wk.NextCheck = DropAt;
     Wk.Expect = N;
     ParallelWalk Pw{Wk, Insert, P.Split, Vec<ParallelWalk::Top>(HookAllocator<ParallelWalk::Top>(&S.Mem)),
                     Vec<ParallelWalk::Task>(HookAllocator<ParallelWalk::Task>(&S.Mem))};
     Pw.Tops.reserve(ParallelWalk::MaxTops(P.Split));
     Pw.Plan(S.Root, 0, 0, N, ParallelWalk::kNoParent, 0);
-    // Per worker: voxels changed; node slots queued and dropped, codes seen, and whether it drops.
+    // Per worker: voxels changed; node slots queued (and of those, added to the sums) and dropped,
+    // codes seen, and whether it drops.
     Vec<uint64_t> Changed(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem)), Queued(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem)),
-        Dropped(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem)), Seen(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem));
+        Flushed(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem)), Dropped(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem)),
+        Seen(P.Count, 0u, HookAllocator<uint64_t>(&S.Mem));
     Vec<uint8_t> Drops(P.Count, 0u, HookAllocator<uint8_t>(&S.Mem));
-    const uint64_t Share = DropAt == ~uint64_t(0) ? DropAt : DropAt / P.Count;
+    DropShare Share;
     ParallelFor(Pw.Tasks.size(), uint32_t(P.Count), [&](size_t I, uint32_t W) {
         Transaction Tw(S, *P.States[W], *P.Claims, W);
         GeometryWalk Part{Tw, Keys, S.MaxDepth};
-        Part.DropAt = Share;
+        Part.DropAt = DropAt;
+        Part.Expect = N;
+        Part.Share = &Share;
         Part.Queued = Queued[W];
+        Part.Flushed = Flushed[W];
+        Part.NextCheck = DropAt == ~uint64_t(0) ? DropAt : Part.Queued + 4096;
         Part.Seen = Seen[W];
-        Part.Expect = N / P.Count;
-        Part.Drop = Drops[W] != 0;
+        Part.Drop = Drops[W] != 0 || Share.Any.load(std::memory_order_relaxed);
         Pw.Run(Pw.Tasks[I], Part);
         Changed[W] += Part.Changed;
         Queued[W] = Part.Queued;
+        Flushed[W] = Part.Flushed;
         Seen[W] = Part.Seen;
         Dropped[W] += Part.Dropped;
         Drops[W] = Part.Drop;
@@ -753,7 +794,7 @@ uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N, boo
     // compaction finds the capacity there.)
     T.E.Frees.reserve(T.E.Frees.size() + 3 * N);
     GeometryWalk Wk{T, Keys, T.S.MaxDepth};
-    if (Drop) Wk.DropAt = DropLimit(T.E);
+    if (Drop) Wk.DropAt = Wk.NextCheck = DropLimit(T.E);
     Wk.Expect = N;
     Wk.Delete(T.S.Root, 0, 0, N, true);
     if (Wk.Drop) CompactForDelete(T, Wk.Dropped);
