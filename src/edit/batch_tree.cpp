@@ -15,6 +15,10 @@
 // children re-encoded for its block) and the old one is queued for freeing. Every write to storage
 // that existed before goes through the transaction, so a failure anywhere rolls the whole batch
 // back.
+//
+// size-limit: one walker (GeometryWalk) whose insert, delete and subtree builds share its node
+// edits (Update, Free, Build), and the parallel split that runs it on workers; apart, they would
+// need its internals in a header.
 #include "edit/batch.h"
 #include "core/parallel.h"
 #include "edit/transaction.h"
