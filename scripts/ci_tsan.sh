@@ -21,4 +21,4 @@ cmake --build "$build" --target concurrency world batch --parallel "$jobs"
 export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1:history_size=4}
 "$build/tests/concurrency" "$@"
 "$build/tests/world" --gtest_filter='World.RandomCameraWalk*:World.AllocationFailures*:World.Edits*:World.Renders*'
-"$build/tests/batch" --gtest_filter='Batch.ThreadsEqualOneThread:Batch.LargeBatchWithAttributesOnThreads:Batch.AllocationFailureWithTwoThreads'
+"$build/tests/batch" --gtest_filter='Batch.ThreadsEqualOneThread:Batch.LargeBatchWithAttributesOnThreads:Batch.AllocationFailureWithTwoThreads:Batch.DeleteThatCompactsOnThreads'
