@@ -1,5 +1,5 @@
 // Streamed worlds (src/world): tiles against a dense evaluation of the generator's definition,
-// coarse levels against their full tile's tree, a random camera walk against the budget and the
+// coarse levels against their full tile's tree, height-field tiles against the sampler build, a random camera walk against the budget and the
 // no-hole rule, edits across tile borders against a dense reference (before and after eviction),
 // renders 2^40 voxels out against renders at the origin, and allocation failures in the workers.
 #include "world_reference.h"
@@ -205,6 +205,69 @@ TEST(World, DirectCoarseLevelsOfUserAndTerrainGeneratorsAreReductions)
     P.Wavelength = 200;
     D.Generator = SBR_TerrainWorldGenerator(&P);
     ExpectCoarseTilesAreReductions(D, C, 2);
+}
+
+namespace {
+
+// The W8 terrain's samplers behind other function pointers: the world cannot tell it is the W8
+// terrain, so its tiles come from the sampler build (the reference of the height-field build).
+const sbr_world_generator& W8() { static const sbr_world_generator G = SBR_W8TerrainGenerator(); return G; }
+sbr_shape_class HiddenW8Shape(sbr_world_box B, const void* U) { return W8().Shape(B, U); }
+
+} // namespace
+
+TEST(World, HeightFieldTilesEqualTheSamplerBuild)
+{
+    // Tiles of every layer (the floor, the band boundaries at 70 and 120, the tops), both signs of
+    // x and z, at full resolution and at every coarse level, built from the W8 terrain's columns
+    // and by the sampler build of the same samplers: node for node, record for record.
+    for (uint32_t T : {kT, 8u})
+    {
+        const sbr_world_camera C = CamAt(0, 150, 0);
+        sbr_world_desc D = SmallDesc(C);
+        D.TileLog2 = T;
+        D.TileLayers = T == kT ? 3 : 1;
+        D.ViewDistance = 16;
+        sbr_world* Columns = nullptr;
+        ASSERT_EQ(SBR_CreateWorld(&D, &Columns), SBR_OK) << SBR_GetLastError();
+        D.Generator.Shape = HiddenW8Shape;
+        sbr_world* Sampled = nullptr;
+        ASSERT_EQ(SBR_CreateWorld(&D, &Sampled), SBR_OK) << SBR_GetLastError();
+        const int64_t Range = T == kT ? 2 : 0;
+        int Compared = 0;
+        for (int64_t Y = 0; Y < int64_t(D.TileLayers); ++Y)
+            for (int64_t Z = -Range; Z <= Range; ++Z)
+                for (int64_t X = -Range; X <= Range; X += 2)
+                    for (int32_t Level = 0; Level < int32_t(T) - 1; Level += (T == kT ? 1 : 3))
+                    {
+                        const sbr::TileCoord Tile{X * 37, Y, Z * 101};
+                        sbr_svo* A = nullptr;
+                        sbr_svo* B = nullptr;
+                        uint64_t VA = 0, VB = 0;
+                        ASSERT_EQ(sbr::world::GenerateTile(*Columns, Tile, Level, &A, &VA), SBR_OK) << SBR_GetLastError();
+                        ASSERT_EQ(sbr::world::GenerateTile(*Sampled, Tile, Level, &B, &VB), SBR_OK) << SBR_GetLastError();
+                        const uint32_t Depth = T - uint32_t(Level);
+                        const Octants OA = OctantsOf(*A, Depth), OB = OctantsOf(*B, Depth);
+                        EXPECT_EQ(OA.size(), OB.size());
+                        EXPECT_TRUE(OA == OB) << "tile " << Tile.X << "," << Tile.Y << "," << Tile.Z << " level " << Level;
+                        EXPECT_EQ(A->RootAttr[0], B->RootAttr[0]);
+                        EXPECT_EQ(A->RootAttr[1], B->RootAttr[1]);
+                        EXPECT_EQ(VA, VB);
+                        sbr_scene_stats SA{}, SB{};
+                        SBR_GetSceneStats(A, &SA);
+                        SBR_GetSceneStats(B, &SB);
+                        EXPECT_EQ(SA.Voxels, SB.Voxels);
+                        EXPECT_EQ(SA.Nodes, SB.Nodes);
+                        EXPECT_EQ(SA.TotalBytes, SB.TotalBytes);
+                        EXPECT_EQ(SBR_ValidateScene(A), SBR_OK) << SBR_GetLastError();
+                        Compared += OA.empty() ? 0 : 1;
+                        SBR_DestroyScene(A);
+                        SBR_DestroyScene(B);
+                    }
+        EXPECT_GT(Compared, T == kT ? 40 : 2);
+        SBR_DestroyWorld(Columns);
+        SBR_DestroyWorld(Sampled);
+    }
 }
 
 TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)

@@ -10,6 +10,8 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "build/build_internal.h"
+#include "build/height_field.h"
+#include "build/tree_builder.h"
 #include "build/channel_fill.h"
 #include "build/sampler_kernels.h"
 
@@ -42,7 +44,6 @@ struct Builder
     // Side of the built tree's leaves in sampler voxels (a power of two): above 1, a box of this
     // side is a leaf whose record is the reduction of its full-resolution subtree (see Reduce).
     int32_t LeafSize = 1;
-    LeafAttributes Leaf; // optional: the leaves' packed attributes directly
 
     void Classify8(int32_t X, int32_t Y, int32_t Z, int32_t S, uint8_t& Occ, uint8_t& Full) const
     {
@@ -84,14 +85,6 @@ struct Builder
         double W = double(B.Size) * double(B.Size) * double(B.Size);
         A = Aggregate::Zero();
         A.W = W;
-        if (Leaf.Fn)
-        {
-            sbrv3 QC{0, 0, 0}, QN{0, 0, 0};
-            Leaf.Fn(B, Leaf.UserData, &Col, &Nrm, &QC, &QN);
-            if (Colour.SamplerFn) { A.C[0] = W * QC.X; A.C[1] = W * QC.Y; A.C[2] = W * QC.Z; }
-            if (Normal.SamplerFn) { A.N[0] = W * QN.X; A.N[1] = W * QN.Y; A.N[2] = W * QN.Z; }
-            return;
-        }
         if (Colour.SamplerFn)
         {
             const PackMemo::Slot& P = Memo.PackColour(Colour.SamplerFn(B, Scene, Colour.UserData));
@@ -241,141 +234,8 @@ struct Builder
                                  });
     }
     void Summarise(const Aggregate& A, uint32_t& Col, uint32_t& Nrm) const { E.Summarise(A, Col, Nrm); }
+    sbr_shape_class RootClass(sbr_box B) const { return Shape.SamplerFn(B, Scene, Shape.UserData); }
 };
-
-// Share of the fraction for the sampling tasks; packing the blocks takes the rest.
-constexpr double kTaskShare = 0.9;
-
-// A subtree below the task level, built by one worker into its stream.
-template <bool Attrs>
-struct Task
-{
-    sbr_box Box;
-    bool NonEmpty = false;
-    NodeOut<Attrs> Out;
-    TaskSpan Span;
-};
-
-// Top levels: the same recursion as Builder::Build, but boxes at TaskSize are either collected
-// as tasks (Collect) or taken from finished tasks (Assemble), in the same depth-first order.
-template <bool Attrs, typename BuilderT>
-struct Top
-{
-    const BuilderT& B;
-    int32_t TaskSize;
-    Vec<Task<Attrs>>& Tasks;
-    size_t Next = 0;
-
-    void Collect(int32_t X, int32_t Y, int32_t Z, int32_t S)
-    {
-        uint8_t Occ, Full;
-        B.Classify8(X, Y, Z, S, Occ, Full);
-        int32_t H = S / 2;
-        uint32_t Leaf = (H == 1) ? Occ : Full;
-        for (uint32_t M = Occ & ~Leaf & 0xFFu; M; M &= M - 1)
-        {
-            uint32_t I = LowBit32(M);
-            int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
-            if (H == TaskSize)
-            {
-                Task<Attrs> T;
-                T.Box = sbr_box{{CX, CY, CZ}, H};
-                Tasks.push_back(T);
-            }
-            else
-            {
-                Collect(CX, CY, CZ, H);
-            }
-        }
-    }
-
-    bool Assemble(Stream& St, int32_t X, int32_t Y, int32_t Z, int32_t S, NodeOut<Attrs>& Out)
-    {
-        uint8_t Occ, Full;
-        B.Classify8(X, Y, Z, S, Occ, Full);
-        if (!Occ) return false;
-        int32_t H = S / 2;
-        uint32_t Leaf = (H == 1) ? Occ : Full;
-        NodeOut<Attrs> Kids[8];
-        uint32_t KidOct[8];
-        uint32_t NK = 0;
-        for (uint32_t M = Occ & ~Leaf & 0xFFu; M; M &= M - 1)
-        {
-            uint32_t I = LowBit32(M);
-            int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
-            bool Got;
-            if (H == TaskSize)
-            {
-                Task<Attrs>& T = Tasks[Next++];
-                Got = T.NonEmpty;
-                if (Got)
-                {
-                    Kids[NK] = T.Out;
-                    Kids[NK].Child = T.Span.GlobalChild(T.Out.Child);
-                }
-            }
-            else
-            {
-                Got = Assemble(St, CX, CY, CZ, H, Kids[NK]);
-            }
-            if (Got) KidOct[NK++] = I;
-            else Occ &= ~(1u << I);
-        }
-        if (!Occ) return false;
-        B.template Finish<Attrs>(St, X, Y, Z, S, Leaf, Occ, Kids, KidOct, NK, Out);
-        return true;
-    }
-};
-
-// Returns the voxels the tree represents at the samplers' resolution (0 without attributes, whose
-// builds keep no aggregate).
-template <bool Attrs, typename BuilderT>
-double BuildAll(sbr_svo& Scene, const BuilderT& B, uint32_t Threads, ProgressReporter& Prog)
-{
-    const int32_t RootSize = B.LeafSize << Scene.MaxDepth;
-    Memory* M = &Scene.Mem;
-    NodeOut<Attrs> Root{};
-    bool RootNonEmpty = false;
-    StreamSet Set(M); // one stream per worker, plus the top levels' (last)
-
-    // Tasks are the subtrees three levels below the root (at most 512), built in parallel; the
-    // levels above them are assembled on this thread from the finished tasks.
-    uint32_t TaskLevel = Scene.MaxDepth >= 5 ? 3u : 0u;
-    Vec<Task<Attrs>> Tasks{HookAllocator<Task<Attrs>>(M)};
-    Vec<Region> Regions{HookAllocator<Region>(M)};
-    Top<Attrs, BuilderT> T{B, RootSize >> TaskLevel, Tasks};
-
-    sbr_box RootBox{{0, 0, 0}, RootSize};
-    sbr_shape_class RootClass = B.Shape.SamplerFn(RootBox, &Scene, B.Shape.UserData);
-    if (RootClass != SBR_SHAPE_EMPTY && TaskLevel > 0)
-    {
-        T.Collect(0, 0, 0, RootSize);
-        uint32_t Workers = uint32_t(std::max<size_t>(1, std::min<size_t>(Threads, Tasks.size())));
-        for (uint32_t I = 0; I < Workers; ++I) Set.New();
-        TaskProgress Done(Prog, 0.0, kTaskShare, Tasks.size());
-        ParallelFor(Tasks.size(), Workers, [&](size_t I, uint32_t W) {
-            Task<Attrs>& Tk = Tasks[I];
-            Stream& St = *Set.Streams[W];
-            Tk.Span.Open(St, W);
-            Tk.NonEmpty = B.template Build<Attrs>(St, Tk.Box.Min.X, Tk.Box.Min.Y, Tk.Box.Min.Z, Tk.Box.Size, Tk.Out);
-            Tk.Span.Close(St);
-            Done.TaskDone(W);
-        });
-        Prog.Report(kTaskShare);
-        const uint64_t Placed = PlaceTasks(Tasks, Set.Streams, Regions);
-        Stream* TopSt = Set.New();
-        TopSt->Bias = Placed;
-        RootNonEmpty = T.Assemble(*TopSt, 0, 0, 0, RootSize, Root);
-    }
-    else if (RootClass != SBR_SHAPE_EMPTY)
-    {
-        RootNonEmpty = B.template Build<Attrs>(*Set.New(), 0, 0, 0, RootSize, Root);
-    }
-    Prog.Report(kTaskShare);
-    PackScene<Attrs>(Scene, Set.Streams, Regions, Root, RootNonEmpty, B.E, B.AttrWords, Threads);
-    if constexpr (Attrs) return RootNonEmpty ? Root.A.W : 0.0;
-    return 0.0;
-}
 
 // Levels probed for the memory estimate, and the depth from which a build is probed (shallower
 // builds are small enough to be stopped by the budget as they go).
@@ -421,12 +281,12 @@ double EstimateSurfaceBytes(const BuilderT& B, uint32_t MaxDepth, uint32_t AttrS
 // the tree of P (depth Desc->MaxDepth - LeafLog2) holds leaves of 2^LeafLog2 sampler voxels, each
 // the reduction of the full-resolution subtree there (Builder::Reduce).
 sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, sbr_svo** OutScene, uint32_t LeafLog2 = 0,
-                 const LeafAttributes& Leaf = LeafAttributes{}, double* OutVoxels = nullptr)
+                 const build::HeightField* Field = nullptr, double* OutVoxels = nullptr)
 {
     if (Desc->MaxDepth >= sbr::kProbeFromDepth && sbr::IsBuiltInShape(Desc->Shape))
     {
         const uint32_t Stride = 4 * (uint32_t(P.HasColour) + uint32_t(P.HasNormal));
-        sbr::Builder<sbr::Kernel::Generic> Probe{nullptr, Desc->Shape, {}, {}, Desc->MaxDepth, 0, {}, 1, {}};
+        sbr::Builder<sbr::Kernel::Generic> Probe{nullptr, Desc->Shape, {}, {}, Desc->MaxDepth, 0, {}, 1};
         sbr::CheckEstimate(Bud, sbr::EstimateSurfaceBytes(Probe, Desc->MaxDepth, Stride));
     }
     sbr::SceneOwner Own(sbr::NewScene(P));
@@ -438,15 +298,21 @@ sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, 
     auto Run = [&](auto KernelTag) {
         constexpr sbr::Kernel K = decltype(KernelTag)::value;
         sbr::Builder<K> B{Scene, Desc->Shape, Desc->Colour, Desc->Normal, Desc->MaxDepth, Words,
-                          sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}, int32_t(1) << LeafLog2, Leaf};
-        const double Voxels = Words ? sbr::BuildAll<true>(*Scene, B, Threads, Prog) : sbr::BuildAll<false>(*Scene, B, Threads, Prog);
+                          sbr::build::Emitter{Scene->HasColour, Scene->HasNormal}, int32_t(1) << LeafLog2};
+        const double Voxels = Words ? sbr::build::BuildAll<true>(*Scene, B, Threads, Prog)
+                                    : sbr::build::BuildAll<false>(*Scene, B, Threads, Prog);
         if (OutVoxels) *OutVoxels = Voxels;
     };
     const auto* Sphere = static_cast<const sbr_sphere_params*>(Desc->Shape.UserData);
     sbr_result Filled = SBR_OK;
     sbr_result R = sbr::RunCancellable("SBR_CreateScene", Prog, [&]() {
         Prog.Report(0.0);
-        if (Desc->Shape.ChildrenFn == sbr::ShellChildrenFn && Sphere && Sphere->Thickness <= 0)
+        if (Field)
+        {
+            const double Voxels = sbr::build::BuildHeightField(*Scene, *Field, LeafLog2, Threads, Prog);
+            if (OutVoxels) *OutVoxels = Voxels;
+        }
+        else if (Desc->Shape.ChildrenFn == sbr::ShellChildrenFn && Sphere && Sphere->Thickness <= 0)
             Run(std::integral_constant<sbr::Kernel, sbr::Kernel::ThinShell>{});
         else if (Desc->Shape.ChildrenFn == sbr::SolidSphereChildrenFn && Sphere)
             Run(std::integral_constant<sbr::Kernel, sbr::Kernel::SolidSphere>{});
@@ -467,7 +333,7 @@ sbr_result Build(const sbr_scene_desc* Desc, const SceneParams& P, Budget& Bud, 
 
 } // namespace
 
-sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_svo** OutScene, const LeafAttributes& Leaf,
+sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_svo** OutScene, const build::HeightField* Field,
                               double* OutVoxels)
 {
     *OutScene = nullptr;
@@ -479,7 +345,7 @@ sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_sv
                       Desc.Allocator, Desc.Colour.SamplerFn != nullptr, Desc.Normal.SamplerFn != nullptr};
         if (sbr_result R = CheckSceneParams("CreateReducedScene", P)) return R;
         Budget Bud(0);
-        return Build(&Desc, P, Bud, OutScene, Level, Leaf, OutVoxels);
+        return Build(&Desc, P, Bud, OutScene, Level, Field, OutVoxels);
     });
 }
 

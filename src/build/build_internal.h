@@ -19,6 +19,8 @@
 namespace sbr {
 namespace build {
 
+struct HeightField;
+
 // The attribute sums of a subtree, from which an interior node's attributes are averaged.
 struct Aggregate
 {
@@ -53,6 +55,23 @@ struct Chunked
         }
         Chunks[Size >> Shift][Size & (kChunk - 1)] = V;
         ++Size;
+    }
+    // Appends V[0..N).
+    void Append(const T* V, size_t N)
+    {
+        while (N)
+        {
+            if ((Size >> Shift) == Chunks.size())
+            {
+                Chunks.reserve(Chunks.size() + 1);
+                Chunks.push_back(static_cast<T*>(Mem->Allocate(kChunk * sizeof(T), alignof(T))));
+            }
+            const size_t At = Size & (kChunk - 1), K = std::min(N, kChunk - At);
+            std::memcpy(Chunks[Size >> Shift] + At, V, K * sizeof(T));
+            Size += K;
+            V += K;
+            N -= K;
+        }
     }
     T& operator[](size_t I) { return Chunks[I >> Shift][I & (kChunk - 1)]; }
     const T& operator[](size_t I) const { return Chunks[I >> Shift][I & (kChunk - 1)]; }
@@ -195,31 +214,33 @@ struct Emitter
     {
         if (St.Bias + St.Masks.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc(); // 32-bit node indices
         const uint32_t First = uint32_t(St.Bias + St.Masks.Size);
+        uint16_t Masks[8];
+        uint32_t Children[8];
         uint32_t WithChildren = 0;
         for (uint32_t K = 0; K < NK; ++K)
         {
-            St.Masks.PushBack(uint16_t(Kids[K].Masks));
-            if (NonLeafMask(Kids[K].Masks))
-            {
-                St.Children.PushBack(Kids[K].Child);
-                ++WithChildren;
-            }
+            Masks[K] = uint16_t(Kids[K].Masks);
+            if (NonLeafMask(Kids[K].Masks)) Children[WithChildren++] = Kids[K].Child;
         }
+        St.Masks.Append(Masks, NK);
+        St.Children.Append(Children, WithChildren);
         St.ArraySizes.PushBack(uint8_t(NK | WithChildren << 4));
         if constexpr (Attrs)
         {
-            uint32_t Records = 0;
-            for (uint32_t K = 0; K < NK; ++K) Records += PopCount(Kids[K].Masks >> 8);
-            St.ArrayRecords.PushBack(uint8_t(Records));
+            uint32_t Words[8 * 8 * 2];
+            uint32_t Records = 0, W = 0;
             for (uint32_t K = 0; K < NK; ++K)
             {
-                uint32_t Cnt = PopCount(Kids[K].Masks >> 8);
+                const uint32_t Cnt = PopCount(Kids[K].Masks >> 8);
+                Records += Cnt;
                 for (uint32_t R = 0; R < Cnt; ++R)
                 {
-                    if (HasColour) St.Attrs.PushBack(Kids[K].Col[R]);
-                    if (HasNormal) St.Attrs.PushBack(Kids[K].Nrm[R]);
+                    if (HasColour) Words[W++] = Kids[K].Col[R];
+                    if (HasNormal) Words[W++] = Kids[K].Nrm[R];
                 }
             }
+            St.ArrayRecords.PushBack(uint8_t(Records));
+            St.Attrs.Append(Words, W);
         }
         return First;
     }
@@ -518,19 +539,10 @@ struct TaskProgress
 // called on the calling thread and on Desc.Threads workers, as by SBR_CreateScene; the caller
 // checks Desc (no memory limit: the allocator's hooks bound it).
 //
-// Leaf, when given (Fn not null), replaces the colour and normal samplers at the leaves: for a
-// leaf box it must give exactly what packing those samplers' values gives (SBR_PackColour,
-// SBR_PackNormal) and the values the packed words decode to (SBR_UnpackColour, SBR_UnpackNormal),
-// so the tree is the same with or without it; a generator that knows its attributes per column
-// packs them once per column instead of once per leaf.
-struct LeafAttributes
-{
-    void (*Fn)(sbr_box B, const void* UserData, uint32_t* Colour, uint32_t* Normal, sbrv3* ColourValue,
-               sbrv3* NormalValue) = nullptr;
-    const void* UserData = nullptr;
-};
+// Field, when given, is the tile as a height field (build/height_field.h) that Desc's samplers
+// describe: the tree is built from its columns instead (the same tree, faster).
 // *OutVoxels (optional): the occupied voxels at the samplers' resolution the leaves stand for, when
 // the scene has attributes (their aggregate; 0 without attributes).
 sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_svo** OutScene,
-                              const LeafAttributes& Leaf = LeafAttributes{}, double* OutVoxels = nullptr);
+                              const build::HeightField* Field = nullptr, double* OutVoxels = nullptr);
 } // namespace sbr

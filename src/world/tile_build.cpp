@@ -1,7 +1,9 @@
 // Building one tile: a level of the tile from the generator (the sampler build with the generator
-// shifted to the tile, so every coordinate the build sees is tile-relative; a coarse level by the
-// reduced build, which stores nothing below its leaves but sums them exactly as the full build
-// does, so it equals the full tile cut at that depth for every generator), a coarse level of a
+// shifted to the tile, so every coordinate the build sees is tile-relative, or, for a generator
+// that knows its height field, the height-field build from the tile's columns, which gives the
+// same tree; a coarse level by the reduced build, which stores nothing below its leaves but sums
+// them exactly as the full build does, so it equals the full tile cut at that depth for every
+// generator), a coarse level of a
 // resident or stored tile as its tree cut at a depth (nodes and interior records copied, so a
 // level of an edited tile comes from the edited tile), and a worker's job (store, then generator).
 #include "world/world.h"
@@ -166,10 +168,10 @@ sbr_result GenerateTile(sbr_world& W, TileCoord Tile, int32_t Level, sbr_svo** O
     D.VoxelSize = 1.0;
     D.Threads = 1;
     D.Allocator = Hooks;
-    LeafAttributes Leaf;
-    if (TileData) Leaf = LeafAttributes{W8LeafAttributes(G), TileData};
+    build::HeightField Field;
+    const bool Columns = TileData && TileHeightField(G, TileData, &Field);
     double Represented = 0;
-    sbr_result R = CreateReducedScene(D, uint32_t(Level), Out, Leaf, &Represented);
+    sbr_result R = CreateReducedScene(D, uint32_t(Level), Out, Columns ? &Field : nullptr, &Represented);
     if (G.EndTile && TileData) G.EndTile(TileData, G.UserData, &Hooks);
     if (R) return R;
     if (Voxels)

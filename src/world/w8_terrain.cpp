@@ -2,8 +2,9 @@
 // height field, its colour bands and exposed-voxel normals. BeginTile evaluates the tile's height
 // field once (with a one-column apron for the exposure test) and a min/max pyramid over it, so
 // every box classification is exact and costs a lookup. It also packs each column's normal once
-// (and the colour bands), so the build's leaves take their records from tables
-// (W8LeafAttributes) instead of packing a sampled value per leaf.
+// (and the colour bands): the tile is a height field (build/height_field.h, TileHeightField),
+// built from these tables by the height-field builder. The samplers give the same classes and
+// values, for the sampler build and for the world's other queries.
 #include "core/error.h"
 #include "world/world.h"
 
@@ -63,12 +64,7 @@ struct TileField
     float* Normal;   // per column: the exposed voxels' normal (x, y, z)
     // Per column, together (one cache line per leaf): where its exposed voxels start, their packed
     // normal and the value it decodes to.
-    struct ColumnLeaf
-    {
-        int32_t ExposedFrom;
-        uint32_t Packed;
-        sbrv3 Value;
-    };
+    using ColumnLeaf = sbr::build::ColumnLeaf;
     ColumnLeaf* Column;
     // The enclosed voxels' normal and the colour bands, packed and decoded.
     uint32_t UpPacked, BandPacked[3];
@@ -291,33 +287,35 @@ sbrv3 Normal(sbr_world_box B, const void* U)
     return sbrv3{N[0], N[1], N[2]};
 }
 
-// The packed records of a leaf box in tile coordinates: exactly SBR_PackColour(Colour(B)) and
-// SBR_PackNormal(Normal(B)) with their decoded values, from the tile's tables.
-void LeafAttributesOf(sbr_box B, const void* U, uint32_t* Col, uint32_t* Nrm, sbrv3* ColValue, sbrv3* NrmValue)
-{
-    const auto* F = static_cast<const TileField*>(U);
-    const int B0 = Band(F->Y0 + B.Min.Y);
-    *Col = F->BandPacked[B0];
-    *ColValue = F->BandValue[B0];
-    if (B.Size == 1)
-    {
-        const TileField::ColumnLeaf& C = F->Column[size_t(B.Min.Z) * size_t(F->N) + size_t(B.Min.X)];
-        if (F->Y0 + B.Min.Y >= C.ExposedFrom)
-        {
-            *Nrm = C.Packed;
-            *NrmValue = C.Value;
-            return;
-        }
-    }
-    *Nrm = F->UpPacked;
-    *NrmValue = F->UpValue;
-}
-
 } // namespace
 
 namespace sbr {
 namespace world {
-LeafAttributeFn W8LeafAttributes(const sbr_world_generator& G) { return G.Shape == Shape ? LeafAttributesOf : nullptr; }
+bool TileHeightField(const sbr_world_generator& G, const void* TileData, build::HeightField* Out)
+{
+    if (G.Shape != Shape || !TileData) return false;
+    const auto* F = static_cast<const TileField*>(TileData);
+    build::HeightField H;
+    H.Log2 = uint32_t(F->Levels - 1);
+    H.Y0 = F->Y0;
+    H.Floor = 0;
+    H.LevelAt = F->LevelAt;
+    H.MaxHeight = F->MaxH;
+    H.MinExposed = F->MinE;
+    H.Columns = F->Column;
+    H.Layers = 3; // the bands of Band()
+    H.LayerTop[0] = 70;
+    H.LayerTop[1] = 120;
+    for (int K = 0; K < 3; ++K)
+    {
+        H.LayerColour[K] = F->BandPacked[K];
+        H.LayerColourValue[K] = F->BandValue[K];
+    }
+    H.Enclosed = F->UpPacked;
+    H.EnclosedValue = F->UpValue;
+    *Out = H;
+    return true;
+}
 } // namespace world
 } // namespace sbr
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "sabre/sabre.h"
+#include "build/height_field.h"
 #include "core/parallel.h"
 #include "world/budget.h"
 #include "world/tile_store.h"
@@ -164,11 +165,11 @@ sbr_result CutTile(sbr_world& W, const sbr_svo& Full, int32_t Level, sbr_svo** O
 // Runs a job: loads or generates the full tile, then cuts it to the job's level.
 JobResult RunJob(sbr_world& W, const Job& J);
 
-// Generators that pack a leaf's records themselves (build::LeafAttributes; boxes in tile
-// coordinates, the user data the generator's BeginTile returned): the W8 terrain's, when G is
-// SBR_W8TerrainGenerator's; null for any other generator.
-using LeafAttributeFn = void (*)(sbr_box, const void*, uint32_t*, uint32_t*, sbrv3*, sbrv3*);
-LeafAttributeFn W8LeafAttributes(const sbr_world_generator& G);
+// Generators that know their height field (the W8 terrain's): the tile's columns as a
+// build::HeightField, from the user data the generator's BeginTile returned for the tile, so that
+// the tile is built from its columns (the same tree as the sampler build). False for any other
+// generator (the sampler build).
+bool TileHeightField(const sbr_world_generator& G, const void* TileData, build::HeightField* Out);
 
 // Thread CPU time of the calling thread, milliseconds.
 double ThreadMs();

@@ -1,0 +1,294 @@
+// The height-field builder: a tile's octree from its columns (build/height_field.h), emitted
+// through the same emitter, task split and packer as the sampler build (build/tree_builder.h), so
+// that the blocks come out in the same order. Every box is classified from the field's pyramid
+// and every leaf's records come from the column and layer tables inline: no sampler calls, no
+// packing per leaf. Box coordinates are tile-relative (x, z: columns; y: rows from Y0).
+#include "build/height_field.h"
+#include "build/tree_builder.h"
+
+namespace sbr {
+namespace build {
+namespace {
+
+struct ColumnBuilder
+{
+    const HeightField& F;
+    int32_t N; // columns per side
+    uint32_t AttrWords;
+    Emitter E;
+    int32_t LeafSize; // side of the tree's leaves (a power of two; above 1: reduced leaves)
+
+    uint32_t Layer(int64_t Y) const
+    {
+        uint32_t K = 0;
+        while (K + 1 < F.Layers && Y >= F.LayerTop[K]) ++K;
+        return K;
+    }
+
+    // Class of a box of side S at world row Yw whose columns' max height is Hi and min exposure
+    // start Lo (the rule of HeightField).
+    sbr_shape_class Classify(int64_t Yw, int64_t S, int32_t Hi, int32_t Lo) const
+    {
+        if (Yw + S <= F.Floor || Yw >= Hi) return SBR_SHAPE_EMPTY;
+        if (Yw >= F.Floor && Yw + S <= Lo && Layer(Yw) == Layer(Yw + S - 1)) return SBR_SHAPE_FULL;
+        return SBR_SHAPE_PARTIAL;
+    }
+
+    void Square(int32_t I, int32_t J, uint32_t L, int32_t& Hi, int32_t& Lo) const
+    {
+        const size_t K = F.LevelAt[L] + size_t(J >> L) * size_t(N >> L) + size_t(I >> L);
+        Hi = F.MaxHeight[K];
+        Lo = F.MinExposed[K];
+    }
+
+    sbr_shape_class RootClass(sbr_box B) const
+    {
+        int32_t Hi, Lo;
+        Square(B.Min.X, B.Min.Z, HighBit32(uint32_t(B.Size)), Hi, Lo);
+        return Classify(F.Y0 + B.Min.Y, B.Size, Hi, Lo);
+    }
+
+    // The occupied and full children of box (X, Y, Z, S); single voxels are occupied below their
+    // column's height and never reported full (they are leaves anyway).
+    void Classify8(int32_t X, int32_t Y, int32_t Z, int32_t S, uint8_t& Occ, uint8_t& Full) const
+    {
+        const int32_t H = S / 2;
+        const int64_t Yw = F.Y0 + Y;
+        uint32_t O = 0, Fl = 0;
+        if (H == 1)
+        {
+            const int32_t* Col = F.MaxHeight + size_t(Z) * size_t(N) + size_t(X);
+            const int32_t Hs[4] = {Col[0], Col[1], Col[N], Col[N + 1]};
+            for (uint32_t Q = 0; Q < 4; ++Q)
+                for (uint32_t DY = 0; DY < 2; ++DY)
+                {
+                    const int64_t V = Yw + DY;
+                    O |= uint32_t(V >= F.Floor && V < Hs[Q]) << ((Q & 1) | DY << 1 | (Q >> 1) << 2);
+                }
+            Occ = uint8_t(O);
+            Full = 0;
+            return;
+        }
+        const uint32_t L = HighBit32(uint32_t(H));
+        for (uint32_t Q = 0; Q < 4; ++Q)
+        {
+            int32_t Hi, Lo;
+            Square(X + int32_t(Q & 1) * H, Z + int32_t(Q >> 1) * H, L, Hi, Lo);
+            for (uint32_t DY = 0; DY < 2; ++DY)
+            {
+                const uint32_t Oct = (Q & 1) | DY << 1 | (Q >> 1) << 2;
+                const sbr_shape_class C = Classify(Yw + int64_t(DY) * H, H, Hi, Lo);
+                O |= uint32_t(C != SBR_SHAPE_EMPTY) << Oct;
+                Fl |= uint32_t(C == SBR_SHAPE_FULL) << Oct;
+            }
+        }
+        Occ = uint8_t(O);
+        Full = uint8_t(Fl);
+    }
+
+    // The records of leaf box (X, Y, Z, S) and its aggregate: what the sampler build's packing of
+    // the samplers' values gives (the field's tables hold those packed words and their values).
+    void LeafRecord(int32_t X, int32_t Y, int32_t Z, int32_t S, uint32_t& Col, uint32_t& Nrm, Aggregate& A) const
+    {
+        const double W = double(S) * double(S) * double(S);
+        A = Aggregate::Zero();
+        A.W = W;
+        const int64_t Yw = F.Y0 + Y;
+        const uint32_t K = Layer(Yw);
+        Col = F.LayerColour[K];
+        const sbrv3 QC = F.LayerColourValue[K];
+        Nrm = F.Enclosed;
+        sbrv3 QN = F.EnclosedValue;
+        if (S == 1)
+        {
+            const ColumnLeaf& C = F.Columns[size_t(Z) * size_t(N) + size_t(X)];
+            if (Yw >= C.ExposedFrom)
+            {
+                Nrm = C.Packed;
+                QN = C.Value;
+            }
+        }
+        if (E.HasColour) { A.C[0] = W * QC.X; A.C[1] = W * QC.Y; A.C[2] = W * QC.Z; }
+        if (E.HasNormal) { A.N[0] = W * QN.X; A.N[1] = W * QN.Y; A.N[2] = W * QN.Z; }
+    }
+
+    // A node just above the voxels (box (X, Y, Z) of side 2): its occupied voxels, their records
+    // and its aggregate from its four columns, in octant order (as Finish with LeafRecord gives
+    // them: a voxel's aggregate is its values times 1).
+    template <bool Attrs>
+    bool BuildVoxels(int32_t X, int32_t Y, int32_t Z, NodeOut<Attrs>& Out) const
+    {
+        const int64_t Yw = F.Y0 + Y;
+        const size_t C0 = size_t(Z) * size_t(N) + size_t(X);
+        const size_t Col[4] = {C0, C0 + 1, C0 + size_t(N), C0 + size_t(N) + 1};
+        const uint32_t Rows = uint32_t(Yw >= F.Floor) | uint32_t(Yw + 1 >= F.Floor) << 1;
+        uint32_t Occ = 0;
+        for (uint32_t Q = 0; Q < 4; ++Q)
+        {
+            const int32_t H = F.MaxHeight[Col[Q]];
+            const uint32_t In = (uint32_t(Yw < H) | uint32_t(Yw + 1 < H) << 1) & Rows;
+            Occ |= ((In & 1u) | (In >> 1) << 2) << ((Q & 1) | (Q >> 1) << 2); // row y + 1: octant + 2
+        }
+        if (!Occ) return false;
+        Out.Masks = Occ | Occ << 8;
+        Out.Child = 0;
+        if constexpr (Attrs)
+        {
+            const uint32_t L[2] = {Layer(Yw), Layer(Yw + 1)};
+            Aggregate T = Aggregate::Zero();
+            uint32_t Rank = 0;
+            for (uint32_t M = Occ; M; M &= M - 1)
+            {
+                const uint32_t I = LowBit32(M), DY = I >> 1 & 1u;
+                const ColumnLeaf& C = F.Columns[Col[(I & 1) | (I >> 2) << 1]];
+                const bool Exposed = Yw + int64_t(DY) >= C.ExposedFrom;
+                Out.Col[Rank] = F.LayerColour[L[DY]];
+                Out.Nrm[Rank] = Exposed ? C.Packed : F.Enclosed;
+                ++Rank;
+                T.W += 1.0;
+                if (E.HasColour)
+                {
+                    const sbrv3& QC = F.LayerColourValue[L[DY]];
+                    T.C[0] += double(QC.X);
+                    T.C[1] += double(QC.Y);
+                    T.C[2] += double(QC.Z);
+                }
+                if (E.HasNormal)
+                {
+                    const sbrv3& QN = Exposed ? C.Value : F.EnclosedValue;
+                    T.N[0] += double(QN.X);
+                    T.N[1] += double(QN.Y);
+                    T.N[2] += double(QN.Z);
+                }
+            }
+            Out.A = T;
+        }
+        return true;
+    }
+
+    // The aggregate of the full-resolution subtree of a box, in the sampler build's order
+    // (Builder::Reduce); false when nothing inside is occupied.
+    template <bool Attrs>
+    bool Reduce(int32_t X, int32_t Y, int32_t Z, int32_t S, Aggregate& Out) const
+    {
+        if (S == 2)
+        {
+            NodeOut<Attrs> V;
+            if (!BuildVoxels<Attrs>(X, Y, Z, V)) return false;
+            if constexpr (Attrs) Out = V.A;
+            else Out = Aggregate::Zero();
+            return true;
+        }
+        uint8_t Occ, Full;
+        Classify8(X, Y, Z, S, Occ, Full);
+        if (!Occ) return false;
+        const int32_t H = S / 2;
+        const uint32_t Leaf = (H == 1) ? Occ : Full;
+        Aggregate Total = Aggregate::Zero();
+        bool Any = false;
+        for (uint32_t I = 0; I < 8; ++I)
+        {
+            if (!(Occ >> I & 1u)) continue;
+            const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
+            Aggregate A = Aggregate::Zero();
+            if (Leaf >> I & 1u)
+            {
+                if constexpr (Attrs)
+                {
+                    uint32_t Col = 0, Nrm = 0;
+                    LeafRecord(CX, CY, CZ, H, Col, Nrm, A);
+                }
+            }
+            else if (!Reduce<Attrs>(CX, CY, CZ, H, A))
+            {
+                continue;
+            }
+            Any = true;
+            if constexpr (Attrs)
+            {
+                Total.W += A.W;
+                for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
+            }
+        }
+        Out = Total;
+        return Any;
+    }
+
+    // The node of box (X, Y, Z, S), S >= 2, its stored children appended to St (Builder::Build).
+    template <bool Attrs>
+    bool Build(Stream& St, int32_t X, int32_t Y, int32_t Z, int32_t S, NodeOut<Attrs>& Out) const
+    {
+        if (S == 2) return BuildVoxels<Attrs>(X, Y, Z, Out);
+        uint8_t Occ, Full;
+        Classify8(X, Y, Z, S, Occ, Full);
+        if (!Occ) return false;
+        const int32_t H = S / 2;
+        const uint32_t Leaf = (H == 1) ? Occ : Full;
+        const uint32_t NonLeaf = Occ & ~Leaf & 0xFFu;
+        uint32_t Occupied = Occ;
+        NodeOut<Attrs> Kids[8];
+        uint32_t KidOct[8];
+        uint32_t NK = 0;
+        if (H == LeafSize && H > 1)
+        {
+            Aggregate Reduced[8];
+            for (uint32_t M = NonLeaf; M; M &= M - 1)
+            {
+                const uint32_t I = LowBit32(M);
+                if (!Reduce<Attrs>(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H, Reduced[I]))
+                    Occupied &= ~(1u << I);
+            }
+            if (!Occupied) return false;
+            E.template Finish<Attrs>(St, Occupied, Occupied, Kids, KidOct, 0, Out,
+                                     [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
+                                         if (NonLeaf >> I & 1u)
+                                         {
+                                             A = Reduced[I];
+                                             E.Summarise(A, Col, Nrm);
+                                             return;
+                                         }
+                                         LeafRecord(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H,
+                                                    Z + int32_t(I >> 2) * H, H, Col, Nrm, A);
+                                     });
+            return true;
+        }
+        for (uint32_t M = NonLeaf; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            const bool Got = H == 2 ? BuildVoxels<Attrs>(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H,
+                                                         Z + int32_t(I >> 2) * H, Kids[NK])
+                                    : Build<Attrs>(St, X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H, Kids[NK]);
+            if (Got)
+                KidOct[NK++] = I;
+            else
+                Occupied &= ~(1u << I);
+        }
+        if (!Occupied) return false;
+        Finish<Attrs>(St, X, Y, Z, S, Leaf, Occupied, Kids, KidOct, NK, Out);
+        return true;
+    }
+
+    template <bool Attrs>
+    void Finish(Stream& St, int32_t X, int32_t Y, int32_t Z, int32_t S, uint32_t Leaf, uint32_t Occ,
+                NodeOut<Attrs>* Kids, const uint32_t* KidOct, uint32_t NK, NodeOut<Attrs>& Out) const
+    {
+        const int32_t H = S / 2;
+        E.template Finish<Attrs>(St, Leaf, Occ, Kids, KidOct, NK, Out,
+                                 [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
+                                     LeafRecord(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H,
+                                                Z + int32_t(I >> 2) * H, H, Col, Nrm, A);
+                                 });
+    }
+};
+
+} // namespace
+
+double BuildHeightField(sbr_svo& Scene, const HeightField& F, uint32_t LeafLog2, uint32_t Threads, ProgressReporter& Prog)
+{
+    const ColumnBuilder B{F, int32_t(1) << F.Log2, Scene.AttrStride / 4, Emitter{Scene.HasColour, Scene.HasNormal},
+                          int32_t(1) << LeafLog2};
+    return B.AttrWords ? BuildAll<true>(Scene, B, Threads, Prog) : BuildAll<false>(Scene, B, Threads, Prog);
+}
+
+} // namespace build
+} // namespace sbr
