@@ -24,6 +24,10 @@ struct ColumnLeaf
     sbrv3 Value;
 };
 
+// Columns[i].Packed = SBR_PackNormal(Normals[i]) and Columns[i].Value = SBR_UnpackNormal of it, for
+// i < Count (samplers.cpp).
+void PackColumnNormals(const sbrv3* Normals, size_t Count, ColumnLeaf* Columns);
+
 // A tile of 2^Log2 columns per side and 2^Log2 voxel rows from world y Y0. Column (i, j) (x, z
 // from the tile's corner) holds the voxels Floor <= y < its height. Heights are given as a
 // pyramid over aligned squares of 2^l columns (l = 0..Log2; level l has (N >> l)^2 entries in rows

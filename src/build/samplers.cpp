@@ -3,6 +3,7 @@
 // so a sphere or box with integer parameters is classified exactly. The sphere distance kernels
 // are shared with the builder (sampler_kernels.h).
 #include "core/scene.h"
+#include "build/height_field.h"
 #include "build/sampler_kernels.h"
 #include "build/terrain.h"
 
@@ -417,11 +418,9 @@ SBR_API double SBR_TerrainHeight(const sbr_terrain_params* P, double X, double Z
 // std::lround (halves away from zero) without the libm call: exact, for |V| < 2^62.
 static inline int64_t RoundHalfAway(double V)
 {
-    int64_t T = int64_t(V); // towards zero
+    const int64_t T = int64_t(V); // towards zero
     const double F = V - double(T); // exact
-    if (F >= 0.5) ++T;
-    else if (F <= -0.5) --T;
-    return T;
+    return T + int64_t(F >= 0.5) - int64_t(F <= -0.5); // no branch: the fraction is unpredictable
 }
 
 SBR_API uint32_t SBR_PackColour(sbrv3 C)
@@ -435,7 +434,7 @@ SBR_API sbrv3 SBR_UnpackColour(uint32_t C)
     return sbrv3{float(C & 0xFF) / 255.f, float(C >> 8 & 0xFF) / 255.f, float(C >> 16 & 0xFF) / 255.f};
 }
 
-SBR_API uint32_t SBR_PackNormal(sbrv3 N)
+static inline uint32_t PackNormalOf(sbrv3 N)
 {
     double X = N.X, Y = N.Y, Z = N.Z;
     if (!std::isfinite(X) || !std::isfinite(Y) || !std::isfinite(Z)) X = Y = Z = 0;
@@ -454,7 +453,7 @@ SBR_API uint32_t SBR_PackNormal(sbrv3 N)
     return Q(X) | Q(Y) << 16;
 }
 
-SBR_API sbrv3 SBR_UnpackNormal(uint32_t P)
+static inline sbrv3 UnpackNormalOf(uint32_t P)
 {
     double X = std::max(-1.0, int16_t(P & 0xFFFF) / 32767.0);
     double Y = std::max(-1.0, int16_t(P >> 16) / 32767.0);
@@ -470,4 +469,19 @@ SBR_API sbrv3 SBR_UnpackNormal(uint32_t P)
     return sbrv3{float(X / L), float(Y / L), float(Z / L)};
 }
 
+SBR_API uint32_t SBR_PackNormal(sbrv3 N) { return PackNormalOf(N); }
+SBR_API sbrv3 SBR_UnpackNormal(uint32_t P) { return UnpackNormalOf(P); }
+
 } // extern "C"
+
+namespace sbr {
+namespace build {
+// Two passes, each of short independent iterations, so that the divisions and square roots of
+// consecutive columns overlap.
+void PackColumnNormals(const sbrv3* Normals, size_t Count, ColumnLeaf* Columns)
+{
+    for (size_t I = 0; I < Count; ++I) Columns[I].Packed = PackNormalOf(Normals[I]);
+    for (size_t I = 0; I < Count; ++I) Columns[I].Value = UnpackNormalOf(Columns[I].Packed);
+}
+} // namespace build
+} // namespace sbr

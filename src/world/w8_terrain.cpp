@@ -61,7 +61,7 @@ struct TileField
     int32_t N, Levels;
     int32_t* MaxH;   // pyramid: level l has (N >> l)^2 entries, level 0 first
     int32_t* MinE;
-    float* Normal;   // per column: the exposed voxels' normal (x, y, z)
+    sbrv3* Normal;   // per column: the exposed voxels' normal
     // Per column, together (one cache line per leaf): where its exposed voxels start, their packed
     // normal and the value it decodes to.
     using ColumnLeaf = sbr::build::ColumnLeaf;
@@ -119,7 +119,7 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
     Cur += sizeof(int32_t) * Pyramid;
     F->MinE = reinterpret_cast<int32_t*>(Cur);
     Cur += sizeof(int32_t) * Pyramid;
-    F->Normal = reinterpret_cast<float*>(Cur);
+    F->Normal = reinterpret_cast<sbrv3*>(Cur);
     Cur += 3 * sizeof(float) * size_t(N) * size_t(N);
     F->Column = reinterpret_cast<TileField::ColumnLeaf*>(Cur);
     Cur += sizeof(TileField::ColumnLeaf) * size_t(N) * size_t(N);
@@ -156,14 +156,9 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
             {
                 const double Ce = Contiguous ? CE[I + J] : std::cos(kTau * double(Wrap(P0 + I) + Wrap(Q0 + J)) / 512.0);
                 const sbrv3 V = GradientNormal(TA[I], CA[I], SB[J], TB[J], Ce, TC[I], CC[I], TD[J], CD[J]);
-                float* Out = F->Normal + 3 * (size_t(J) * N + I);
-                Out[0] = V.X;
-                Out[1] = V.Y;
-                Out[2] = V.Z;
-                TileField::ColumnLeaf& C = F->Column[size_t(J) * N + I];
-                C.Packed = SBR_PackNormal(V);
-                C.Value = SBR_UnpackNormal(C.Packed);
+                F->Normal[size_t(J) * N + I] = V;
             }
+        sbr::build::PackColumnNormals(F->Normal, size_t(N) * size_t(N), F->Column);
     }
     F->UpPacked = SBR_PackNormal(sbrv3{0, 1, 0});
     F->UpValue = SBR_UnpackNormal(F->UpPacked);
@@ -283,8 +278,7 @@ sbrv3 Normal(sbr_world_box B, const void* U)
     if (!F || B.Size != 1) return sbrv3{0, 1, 0}; // coarse leaves hold enclosed voxels only
     const int32_t I = int32_t(B.Min.X - F->X0), J = int32_t(B.Min.Z - F->Z0);
     if (B.Min.Y < F->E(I, J)) return sbrv3{0, 1, 0};
-    const float* N = F->Normal + 3 * (size_t(J) * F->N + I);
-    return sbrv3{N[0], N[1], N[2]};
+    return F->Normal[size_t(J) * F->N + I];
 }
 
 } // namespace
