@@ -442,13 +442,11 @@ static inline uint32_t PackNormalOf(sbrv3 N)
     if (L1 <= 0) return 0; // decodes to +Z
     X /= L1;
     Y /= L1;
-    if (Z < 0)
-    {
-        double Ox = (1 - std::fabs(Y)) * (X >= 0 ? 1 : -1);
-        double Oy = (1 - std::fabs(X)) * (Y >= 0 ? 1 : -1);
-        X = Ox;
-        Y = Oy;
-    }
+    // The lower hemisphere folded, without a branch (the sign of Z is unpredictable).
+    const double Ox = (1 - std::fabs(Y)) * sbr::SelectDouble(X >= 0, 1.0, -1.0);
+    const double Oy = (1 - std::fabs(X)) * sbr::SelectDouble(Y >= 0, 1.0, -1.0);
+    X = sbr::SelectDouble(Z < 0, Ox, X);
+    Y = sbr::SelectDouble(Z < 0, Oy, Y);
     auto Q = [](double V) { return uint32_t(uint16_t(int16_t(RoundHalfAway(std::max(-1.0, std::min(1.0, V)) * 32767.0)))); };
     return Q(X) | Q(Y) << 16;
 }
@@ -458,13 +456,10 @@ static inline sbrv3 UnpackNormalOf(uint32_t P)
     double X = std::max(-1.0, int16_t(P & 0xFFFF) / 32767.0);
     double Y = std::max(-1.0, int16_t(P >> 16) / 32767.0);
     double Z = 1 - std::fabs(X) - std::fabs(Y);
-    if (Z < 0)
-    {
-        double Ox = (1 - std::fabs(Y)) * (X >= 0 ? 1 : -1);
-        double Oy = (1 - std::fabs(X)) * (Y >= 0 ? 1 : -1);
-        X = Ox;
-        Y = Oy;
-    }
+    const double Ox = (1 - std::fabs(Y)) * sbr::SelectDouble(X >= 0, 1.0, -1.0);
+    const double Oy = (1 - std::fabs(X)) * sbr::SelectDouble(Y >= 0, 1.0, -1.0);
+    X = sbr::SelectDouble(Z < 0, Ox, X);
+    Y = sbr::SelectDouble(Z < 0, Oy, Y);
     double L = std::sqrt(X * X + Y * Y + Z * Z);
     return sbrv3{float(X / L), float(Y / L), float(Z / L)};
 }

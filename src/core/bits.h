@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 
 #if defined(__GNUC__) || defined(__clang__)
 #define SBR_NOINLINE __attribute__((noinline))
@@ -114,6 +115,19 @@ inline uint32_t CompactBits3(uint64_t C)
     C = (C ^ (C >> 16)) & 0x1F00000000FFFFull;
     C = (C ^ (C >> 32)) & 0x1FFFFFull;
     return uint32_t(C);
+}
+
+// C ? A : B for doubles by their bits, without a branch (for unpredictable conditions).
+inline double SelectDouble(bool C, double A, double B)
+{
+    uint64_t BA, BB;
+    std::memcpy(&BA, &A, sizeof BA);
+    std::memcpy(&BB, &B, sizeof BB);
+    const uint64_t M = uint64_t(0) - uint64_t(C);
+    const uint64_t R = (BA & M) | (BB & ~M);
+    double Out;
+    std::memcpy(&Out, &R, sizeof Out);
+    return Out;
 }
 
 } // namespace sbr
