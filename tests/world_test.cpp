@@ -270,6 +270,32 @@ TEST(World, HeightFieldTilesEqualTheSamplerBuild)
     }
 }
 
+TEST(World, ColumnNormalsPackAsSBRPackNormal)
+{
+    // The height-field tables' packing (two at a time) against the public scalar calls, bit for
+    // bit: random directions of every octant, axes, signed zeros, tiny and non-finite values.
+    std::mt19937 Rng(7);
+    std::uniform_real_distribution<float> U(-1.f, 1.f);
+    std::vector<sbrv3> N;
+    for (int I = 0; I < 20000; ++I) N.push_back(sbrv3{U(Rng), U(Rng), U(Rng)});
+    const float Inf = INFINITY, Nan = NAN;
+    for (sbrv3 V : {sbrv3{0, 0, 0}, sbrv3{-0.f, -0.f, -0.f}, sbrv3{1, 0, 0}, sbrv3{-1, 0, 0}, sbrv3{0, 0, -1},
+                    sbrv3{-0.f, 0, -1}, sbrv3{0, -0.f, -1}, sbrv3{1e-30f, -1e-30f, -1e-30f}, sbrv3{Inf, 0, 0},
+                    sbrv3{Nan, 1, 0}, sbrv3{0.5f, 0.5f, -0.f}, sbrv3{3, -4, 5}})
+        N.push_back(V);
+    N.push_back(sbrv3{0, 1, 0}); // an odd count: the last one alone
+    std::vector<sbr::build::ColumnLeaf> C(N.size());
+    sbr::build::PackColumnNormals(N.data(), N.size(), C.data());
+    size_t Bad = 0;
+    for (size_t I = 0; I < N.size(); ++I)
+    {
+        const uint32_t P = SBR_PackNormal(N[I]);
+        const sbrv3 V = SBR_UnpackNormal(P);
+        if (C[I].Packed != P || std::memcmp(&C[I].Value, &V, sizeof V) != 0) ++Bad;
+    }
+    EXPECT_EQ(Bad, 0u);
+}
+
 TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
 {
     sbr_world_camera C = CamAt(0, 150, 0);

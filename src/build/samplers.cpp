@@ -7,6 +7,9 @@
 #include "build/sampler_kernels.h"
 #include "build/terrain.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -471,12 +474,109 @@ SBR_API sbrv3 SBR_UnpackNormal(uint32_t P) { return UnpackNormalOf(P); }
 
 namespace sbr {
 namespace build {
-// Two passes, each of short independent iterations, so that the divisions and square roots of
-// consecutive columns overlap.
+#if defined(__SSE2__)
+// SBR_PackNormal and SBR_UnpackNormal of two normals at once, lane by lane the same operations
+// (SSE2 divisions and square roots are correctly rounded: the same bits). Comparisons select
+// whole lanes; std::min / std::max of non-NaN values are _mm_min_pd / _mm_max_pd with the
+// arguments swapped.
+static inline __m128d Select2(__m128d Mask, __m128d A, __m128d B) { return _mm_or_pd(_mm_and_pd(Mask, A), _mm_andnot_pd(Mask, B)); }
+static inline __m128d Abs2(__m128d V) { return _mm_andnot_pd(_mm_set1_pd(-0.0), V); }
+static inline __m128d Sign2(__m128d V) // V >= 0 ? 1 : -1
+{
+    return Select2(_mm_cmpge_pd(V, _mm_setzero_pd()), _mm_set1_pd(1.0), _mm_set1_pd(-1.0));
+}
+// The octahedral fold of the lower hemisphere (Z < 0) of X, Y.
+static inline void Fold2(__m128d Z, __m128d& X, __m128d& Y)
+{
+    const __m128d One = _mm_set1_pd(1.0);
+    const __m128d Ox = _mm_mul_pd(_mm_sub_pd(One, Abs2(Y)), Sign2(X));
+    const __m128d Oy = _mm_mul_pd(_mm_sub_pd(One, Abs2(X)), Sign2(Y));
+    const __m128d Low = _mm_cmplt_pd(Z, _mm_setzero_pd());
+    X = Select2(Low, Ox, X);
+    Y = Select2(Low, Oy, Y);
+}
+// The 16-bit code of each lane of V (clamped to [-1, 1], times 32767, rounded half away).
+static inline void Quantise2(__m128d V, uint32_t Out[2])
+{
+    V = _mm_mul_pd(_mm_max_pd(_mm_min_pd(V, _mm_set1_pd(1.0)), _mm_set1_pd(-1.0)), _mm_set1_pd(32767.0));
+    const __m128i T = _mm_cvttpd_epi32(V);
+    const __m128d F = _mm_sub_pd(V, _mm_cvtepi32_pd(T));
+    int32_t Ti[4], Up[2], Dn[2];
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(Ti), T);
+    const int Ge = _mm_movemask_pd(_mm_cmpge_pd(F, _mm_set1_pd(0.5)));
+    const int Le = _mm_movemask_pd(_mm_cmple_pd(F, _mm_set1_pd(-0.5)));
+    for (int K = 0; K < 2; ++K)
+    {
+        Up[K] = Ge >> K & 1;
+        Dn[K] = Le >> K & 1;
+        Out[K] = uint32_t(uint16_t(int16_t(Ti[K] + Up[K] - Dn[K])));
+    }
+}
+static void PackNormals2(const sbrv3& A, const sbrv3& B, uint32_t Out[2])
+{
+    const double In[6] = {A.X, A.Y, A.Z, B.X, B.Y, B.Z};
+    for (double V : In)
+        if (!std::isfinite(V))
+        {
+            Out[0] = PackNormalOf(A);
+            Out[1] = PackNormalOf(B);
+            return;
+        }
+    __m128d X = _mm_set_pd(B.X, A.X), Y = _mm_set_pd(B.Y, A.Y);
+    const __m128d Z = _mm_set_pd(B.Z, A.Z);
+    const __m128d L1 = _mm_add_pd(_mm_add_pd(Abs2(X), Abs2(Y)), Abs2(Z));
+    if (_mm_movemask_pd(_mm_cmple_pd(L1, _mm_setzero_pd())))
+    {
+        Out[0] = PackNormalOf(A);
+        Out[1] = PackNormalOf(B);
+        return;
+    }
+    X = _mm_div_pd(X, L1);
+    Y = _mm_div_pd(Y, L1);
+    Fold2(Z, X, Y);
+    uint32_t QX[2], QY[2];
+    Quantise2(X, QX);
+    Quantise2(Y, QY);
+    Out[0] = QX[0] | QY[0] << 16;
+    Out[1] = QX[1] | QY[1] << 16;
+}
+static void UnpackNormals2(uint32_t P, uint32_t Q, sbrv3& A, sbrv3& B)
+{
+    const __m128d K = _mm_set1_pd(32767.0), M1 = _mm_set1_pd(-1.0), One = _mm_set1_pd(1.0);
+    __m128d X = _mm_max_pd(_mm_div_pd(_mm_set_pd(int16_t(Q & 0xFFFF), int16_t(P & 0xFFFF)), K), M1);
+    __m128d Y = _mm_max_pd(_mm_div_pd(_mm_set_pd(int16_t(Q >> 16), int16_t(P >> 16)), K), M1);
+    const __m128d Z = _mm_sub_pd(_mm_sub_pd(One, Abs2(X)), Abs2(Y));
+    Fold2(Z, X, Y);
+    const __m128d L = _mm_sqrt_pd(_mm_add_pd(_mm_add_pd(_mm_mul_pd(X, X), _mm_mul_pd(Y, Y)), _mm_mul_pd(Z, Z)));
+    float FX[4], FY[4], FZ[4];
+    _mm_storeu_ps(FX, _mm_cvtpd_ps(_mm_div_pd(X, L)));
+    _mm_storeu_ps(FY, _mm_cvtpd_ps(_mm_div_pd(Y, L)));
+    _mm_storeu_ps(FZ, _mm_cvtpd_ps(_mm_div_pd(Z, L)));
+    A = sbrv3{FX[0], FY[0], FZ[0]};
+    B = sbrv3{FX[1], FY[1], FZ[1]};
+}
+#endif
+
+// Two passes, each of short independent iterations (two columns at a time where SSE2 is there),
+// so that the divisions and square roots of consecutive columns overlap.
 void PackColumnNormals(const sbrv3* Normals, size_t Count, ColumnLeaf* Columns)
 {
-    for (size_t I = 0; I < Count; ++I) Columns[I].Packed = PackNormalOf(Normals[I]);
-    for (size_t I = 0; I < Count; ++I) Columns[I].Value = UnpackNormalOf(Columns[I].Packed);
+    size_t I = 0;
+#if defined(__SSE2__)
+    for (; I + 2 <= Count; I += 2)
+    {
+        uint32_t P[2];
+        PackNormals2(Normals[I], Normals[I + 1], P);
+        Columns[I].Packed = P[0];
+        Columns[I + 1].Packed = P[1];
+    }
+#endif
+    for (; I < Count; ++I) Columns[I].Packed = PackNormalOf(Normals[I]);
+    I = 0;
+#if defined(__SSE2__)
+    for (; I + 2 <= Count; I += 2) UnpackNormals2(Columns[I].Packed, Columns[I + 1].Packed, Columns[I].Value, Columns[I + 1].Value);
+#endif
+    for (; I < Count; ++I) Columns[I].Value = UnpackNormalOf(Columns[I].Packed);
 }
 } // namespace build
 } // namespace sbr
