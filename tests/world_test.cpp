@@ -270,7 +270,7 @@ TEST(World, HeightFieldTilesEqualTheSamplerBuild)
     }
 }
 
-TEST(World, ColumnNormalsPackAsSBRPackNormal)
+TEST(World, ColumnNormalsAreTheScalarFormulas)
 {
     // The height-field tables' packing (two at a time) against the public scalar calls, bit for
     // bit: random directions of every octant, axes, signed zeros, tiny and non-finite values.
@@ -292,6 +292,25 @@ TEST(World, ColumnNormalsPackAsSBRPackNormal)
         const uint32_t P = SBR_PackNormal(N[I]);
         const sbrv3 V = SBR_UnpackNormal(P);
         if (C[I].Packed != P || std::memcmp(&C[I].Value, &V, sizeof V) != 0) ++Bad;
+    }
+    EXPECT_EQ(Bad, 0u);
+
+    // The gradient normals (two at a time) against the formula (-dx, 1, -dz) / sqrt(dx^2 + 1 + dz^2).
+    std::uniform_real_distribution<double> G(-3.0, 3.0);
+    std::vector<double> Dx, Dz;
+    for (int I = 0; I < 10001; ++I)
+    {
+        Dx.push_back(I % 97 == 0 ? 0.0 : G(Rng));
+        Dz.push_back(I % 89 == 0 ? -0.0 : G(Rng));
+    }
+    std::vector<sbrv3> Out(Dx.size());
+    sbr::build::GradientNormals(Dx.data(), Dz.data(), Dx.size(), Out.data());
+    Bad = 0;
+    for (size_t I = 0; I < Dx.size(); ++I)
+    {
+        const double L = std::sqrt(Dx[I] * Dx[I] + 1.0 + Dz[I] * Dz[I]);
+        const sbrv3 V{float(-Dx[I] / L), float(1.0 / L), float(-Dz[I] / L)};
+        if (std::memcmp(&Out[I], &V, sizeof V) != 0) ++Bad;
     }
     EXPECT_EQ(Bad, 0u);
 }

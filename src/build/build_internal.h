@@ -73,6 +73,18 @@ struct Chunked
             N -= K;
         }
     }
+    // Copies [From, From + N) to Dst.
+    void CopyOut(size_t From, size_t N, T* Dst) const
+    {
+        while (N)
+        {
+            const size_t At = From & (kChunk - 1), K = std::min(N, kChunk - At);
+            std::memcpy(Dst, Chunks[From >> Shift] + At, K * sizeof(T));
+            From += K;
+            Dst += K;
+            N -= K;
+        }
+    }
     T& operator[](size_t I) { return Chunks[I >> Shift][I & (kChunk - 1)]; }
     const T& operator[](size_t I) const { return Chunks[I >> Shift][I & (kChunk - 1)]; }
 };
@@ -374,7 +386,7 @@ struct Packer
                 uint32_t Cnt = PopCount(Masks >> 8);
                 if (!((G - Begin) & 7u)) Blk.GroupBase.push_back(uint32_t(OutWords / AttrWords)); // the rank directory
                 uint32_t* Dst = reinterpret_cast<uint32_t*>(Blk.Records().data());
-                for (size_t K = 0; K < size_t(Cnt) * AttrWords; ++K) Dst[OutWords + K] = R.St->Attrs[Attr + K];
+                R.St->Attrs.CopyOut(Attr, size_t(Cnt) * AttrWords, Dst + OutWords);
                 OutWords += size_t(Cnt) * AttrWords;
                 Attr += size_t(Cnt) * AttrWords;
             }

@@ -28,6 +28,10 @@ struct ColumnLeaf
 // i < Count (samplers.cpp).
 void PackColumnNormals(const sbrv3* Normals, size_t Count, ColumnLeaf* Columns);
 
+// Out[i] = the normalised gradient normal (-Dx[i], 1, -Dz[i]) as floats, for i < Count: the
+// division by sqrt(Dx^2 + 1 + Dz^2) in that order (samplers.cpp).
+void GradientNormals(const double* Dx, const double* Dz, size_t Count, sbrv3* Out);
+
 // A tile of 2^Log2 columns per side and 2^Log2 voxel rows from world y Y0. Column (i, j) (x, z
 // from the tile's corner) holds the voxels Floor <= y < its height. Heights are given as a
 // pyramid over aligned squares of 2^l columns (l = 0..Log2; level l has (N >> l)^2 entries in rows

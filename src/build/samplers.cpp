@@ -557,6 +557,30 @@ static void UnpackNormals2(uint32_t P, uint32_t Q, sbrv3& A, sbrv3& B)
 }
 #endif
 
+void GradientNormals(const double* Dx, const double* Dz, size_t Count, sbrv3* Out)
+{
+    size_t I = 0;
+#if defined(__SSE2__)
+    for (; I + 2 <= Count; I += 2)
+    {
+        const __m128d X = _mm_loadu_pd(Dx + I), Z = _mm_loadu_pd(Dz + I), One = _mm_set1_pd(1.0);
+        const __m128d L = _mm_sqrt_pd(_mm_add_pd(_mm_add_pd(_mm_mul_pd(X, X), One), _mm_mul_pd(Z, Z)));
+        const __m128d Neg = _mm_set1_pd(-0.0);
+        float FX[4], FY[4], FZ[4];
+        _mm_storeu_ps(FX, _mm_cvtpd_ps(_mm_div_pd(_mm_xor_pd(X, Neg), L)));
+        _mm_storeu_ps(FY, _mm_cvtpd_ps(_mm_div_pd(One, L)));
+        _mm_storeu_ps(FZ, _mm_cvtpd_ps(_mm_div_pd(_mm_xor_pd(Z, Neg), L)));
+        Out[I] = sbrv3{FX[0], FY[0], FZ[0]};
+        Out[I + 1] = sbrv3{FX[1], FY[1], FZ[1]};
+    }
+#endif
+    for (; I < Count; ++I)
+    {
+        const double L = std::sqrt(Dx[I] * Dx[I] + 1.0 + Dz[I] * Dz[I]);
+        Out[I] = sbrv3{float(-Dx[I] / L), float(1.0 / L), float(-Dz[I] / L)};
+    }
+}
+
 // Two passes, each of short independent iterations (two columns at a time where SSE2 is there),
 // so that the divisions and square roots of consecutive columns overlap.
 void PackColumnNormals(const sbrv3* Normals, size_t Count, ColumnLeaf* Columns)

@@ -39,15 +39,14 @@ inline int64_t DirectHeight(int64_t X, int64_t Z)
     return HeightOf(SinA(P), CosB(Q), SinE(P + Q), SinC(P), SinD(Q));
 }
 
-// The normalised gradient normal (-dh/dx, 1, -dh/dz) of the continuous field at a column, from
-// the sines and cosines of its terms: A = 2 pi p/4096, B = 2 pi q/2048, E = 2 pi (p+q)/512,
-// C = 2 pi p/64, D = 2 pi q/128.
-sbrv3 GradientNormal(double SA, double CA, double SB, double CB, double CE, double SC, double CC, double SD, double CD)
+// The gradient (dh/dx, dh/dz) of the continuous field at a column, from the sines and cosines of
+// its terms: A = 2 pi p/4096, B = 2 pi q/2048, E = 2 pi (p+q)/512, C = 2 pi p/64, D = 2 pi q/128.
+// Its normal (-dh/dx, 1, -dh/dz), normalised, is sbr::build::GradientNormals'.
+inline void Gradient(double SA, double CA, double SB, double CB, double CE, double SC, double CC, double SD, double CD,
+                     double& Dx, double& Dz)
 {
-    const double Dx = 40.0 * (kTau / 4096.0) * CA * CB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 64.0) * CC * SD;
-    const double Dz = -40.0 * (kTau / 2048.0) * SA * SB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 128.0) * SC * CD;
-    const double L = std::sqrt(Dx * Dx + 1.0 + Dz * Dz);
-    return sbrv3{float(-Dx / L), float(1.0 / L), float(-Dz / L)};
+    Dx = 40.0 * (kTau / 4096.0) * CA * CB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 64.0) * CC * SD;
+    Dz = -40.0 * (kTau / 2048.0) * SA * SB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 128.0) * SC * CD;
 }
 
 inline int Band(int64_t Y) { return Y < 70 ? 0 : (Y < 120 ? 1 : 2); }
@@ -151,13 +150,16 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
         }
         if (Contiguous)
             for (int32_t K = 0; K < 2 * N - 1; ++K) CE[K] = std::cos(kTau * double(P0 + Q0 + K) / 512.0);
+        std::vector<double> Dx(N), Dz(N);
         for (int32_t J = 0; J < N; ++J)
+        {
             for (int32_t I = 0; I < N; ++I)
             {
                 const double Ce = Contiguous ? CE[I + J] : std::cos(kTau * double(Wrap(P0 + I) + Wrap(Q0 + J)) / 512.0);
-                const sbrv3 V = GradientNormal(TA[I], CA[I], SB[J], TB[J], Ce, TC[I], CC[I], TD[J], CD[J]);
-                F->Normal[size_t(J) * N + I] = V;
+                Gradient(TA[I], CA[I], SB[J], TB[J], Ce, TC[I], CC[I], TD[J], CD[J], Dx[I], Dz[I]);
             }
+            sbr::build::GradientNormals(Dx.data(), Dz.data(), size_t(N), F->Normal + size_t(J) * N);
+        }
         sbr::build::PackColumnNormals(F->Normal, size_t(N) * size_t(N), F->Column);
     }
     F->UpPacked = SBR_PackNormal(sbrv3{0, 1, 0});
