@@ -79,7 +79,8 @@ struct Chunked
         while (N)
         {
             const size_t At = From & (kChunk - 1), K = std::min(N, kChunk - At);
-            std::memcpy(Dst, Chunks[From >> Shift] + At, K * sizeof(T));
+            const T* Src = Chunks[From >> Shift] + At;
+            for (size_t I = 0; I < K; ++I) Dst[I] = Src[I]; // short runs: no call
             From += K;
             Dst += K;
             N -= K;
@@ -187,6 +188,14 @@ struct Emitter
         Out.Child = NK ? PushSiblings<Attrs>(St, Kids, NK) : 0;
         if constexpr (Attrs)
         {
+            // The stored children's records first, back to back: they are independent chains of
+            // divisions and square roots that overlap in the pipeline.
+            uint32_t KidCol[8], KidNrm[8];
+            for (uint32_t J = 0; J < NK; ++J)
+            {
+                KidCol[J] = KidNrm[J] = 0;
+                Summarise(Kids[J].A, KidCol[J], KidNrm[J]);
+            }
             Aggregate Total = Aggregate::Zero();
             uint32_t Rank = 0, K = 0;
             for (uint32_t I = 0; I < 8; ++I)
@@ -202,7 +211,8 @@ struct Emitter
                 {
                     while (KidOct[K] != I) ++K;
                     A = Kids[K].A;
-                    Summarise(A, Col, Nrm);
+                    Col = KidCol[K];
+                    Nrm = KidNrm[K];
                 }
                 Out.Col[Rank] = Col;
                 Out.Nrm[Rank] = Nrm;
