@@ -99,46 +99,10 @@ struct Builder
         }
     }
 
-    // The aggregate of the full-resolution subtree of box (X, Y, Z, S) without storing it: the
-    // same classification, pruning, leaf sampling and summation order as Build, so the sums (and
-    // the record Summarise makes of them) are exactly those of the full tree's node there.
-    // Returns false when nothing inside is occupied.
     template <bool Attrs>
     bool Reduce(PackMemo& Memo, int32_t X, int32_t Y, int32_t Z, int32_t S, Aggregate& Out) const
     {
-        uint8_t Occ, Full;
-        Classify8(X, Y, Z, S, Occ, Full);
-        if (!Occ) return false;
-        const int32_t H = S / 2;
-        const uint32_t Leaf = (H == 1) ? Occ : Full;
-        Aggregate Total = Aggregate::Zero();
-        bool Any = false;
-        for (uint32_t I = 0; I < 8; ++I)
-        {
-            if (!(Occ >> I & 1u)) continue;
-            const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
-            Aggregate A = Aggregate::Zero();
-            if (Leaf >> I & 1u)
-            {
-                if constexpr (Attrs)
-                {
-                    uint32_t Col = 0, Nrm = 0;
-                    SampleLeaf(sbr_box{{CX, CY, CZ}, H}, Col, Nrm, A, Memo);
-                }
-            }
-            else if (!Reduce<Attrs>(Memo, CX, CY, CZ, H, A))
-            {
-                continue;
-            }
-            Any = true;
-            if constexpr (Attrs)
-            {
-                Total.W += A.W;
-                for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
-            }
-        }
-        Out = Total;
-        return Any;
+        return ReduceBox<Attrs>(*this, Memo, X, Y, Z, S, Out);
     }
 
     // Builds the node covering box (X, Y, Z, S), S >= 2. Returns false when nothing inside is
@@ -156,34 +120,7 @@ struct Builder
         NodeOut<Attrs> Kids[8];
         uint32_t KidOct[8];
         uint32_t NK = 0;
-        if (H == LeafSize && H > 1)
-        {
-            // The children are the tree's leaves: a partial child's record is the reduction of
-            // its full-resolution subtree (the interior record the full tree holds there).
-            Aggregate Reduced[8];
-            for (uint32_t M = NonLeaf; M; M &= M - 1)
-            {
-                uint32_t I = LowBit32(M);
-                if (!Reduce<Attrs>(St.Memo, X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H,
-                                   H, Reduced[I]))
-                    Occ &= ~(1u << I);
-            }
-            if (!Occ) return false;
-            E.template Finish<Attrs>(St, Occ, Occ, Kids, KidOct, 0, Out,
-                                     [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
-                                         if (NonLeaf >> I & 1u)
-                                         {
-                                             A = Reduced[I];
-                                             Summarise(A, Col, Nrm);
-                                             return;
-                                         }
-                                         sbr_box B{{X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H,
-                                                    Z + int32_t(I >> 2) * H},
-                                                   H};
-                                         SampleLeaf(B, Col, Nrm, A, St.Memo);
-                                     });
-            return true;
-        }
+        if (H == LeafSize && H > 1) return ReducedNode<Attrs>(*this, St, X, Y, Z, S, Occ, NonLeaf, Out);
         if (!Attrs && H == 2)
         {
             // Children just above the voxels: classify their voxels here instead of recursing

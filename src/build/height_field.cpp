@@ -166,10 +166,14 @@ struct ColumnBuilder
         return true;
     }
 
-    // The aggregate of the full-resolution subtree of a box, in the sampler build's order
-    // (Builder::Reduce); false when nothing inside is occupied.
+    void SampleLeaf(const sbr_box& B, uint32_t& Col, uint32_t& Nrm, Aggregate& A, PackMemo&) const
+    {
+        LeafRecord(B.Min.X, B.Min.Y, B.Min.Z, B.Size, Col, Nrm, A);
+    }
+
+    // The aggregate of a box's full-resolution subtree (ReduceBox; voxel nodes directly).
     template <bool Attrs>
-    bool Reduce(int32_t X, int32_t Y, int32_t Z, int32_t S, Aggregate& Out) const
+    bool Reduce(PackMemo& Memo, int32_t X, int32_t Y, int32_t Z, int32_t S, Aggregate& Out) const
     {
         if (S == 2)
         {
@@ -179,39 +183,7 @@ struct ColumnBuilder
             else Out = Aggregate::Zero();
             return true;
         }
-        uint8_t Occ, Full;
-        Classify8(X, Y, Z, S, Occ, Full);
-        if (!Occ) return false;
-        const int32_t H = S / 2;
-        const uint32_t Leaf = (H == 1) ? Occ : Full;
-        Aggregate Total = Aggregate::Zero();
-        bool Any = false;
-        for (uint32_t I = 0; I < 8; ++I)
-        {
-            if (!(Occ >> I & 1u)) continue;
-            const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
-            Aggregate A = Aggregate::Zero();
-            if (Leaf >> I & 1u)
-            {
-                if constexpr (Attrs)
-                {
-                    uint32_t Col = 0, Nrm = 0;
-                    LeafRecord(CX, CY, CZ, H, Col, Nrm, A);
-                }
-            }
-            else if (!Reduce<Attrs>(CX, CY, CZ, H, A))
-            {
-                continue;
-            }
-            Any = true;
-            if constexpr (Attrs)
-            {
-                Total.W += A.W;
-                for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
-            }
-        }
-        Out = Total;
-        return Any;
+        return ReduceBox<Attrs>(*this, Memo, X, Y, Z, S, Out);
     }
 
     // The node of box (X, Y, Z, S), S >= 2, its stored children appended to St (Builder::Build).
@@ -229,29 +201,7 @@ struct ColumnBuilder
         NodeOut<Attrs> Kids[8];
         uint32_t KidOct[8];
         uint32_t NK = 0;
-        if (H == LeafSize && H > 1)
-        {
-            Aggregate Reduced[8];
-            for (uint32_t M = NonLeaf; M; M &= M - 1)
-            {
-                const uint32_t I = LowBit32(M);
-                if (!Reduce<Attrs>(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H, Reduced[I]))
-                    Occupied &= ~(1u << I);
-            }
-            if (!Occupied) return false;
-            E.template Finish<Attrs>(St, Occupied, Occupied, Kids, KidOct, 0, Out,
-                                     [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
-                                         if (NonLeaf >> I & 1u)
-                                         {
-                                             A = Reduced[I];
-                                             E.Summarise(A, Col, Nrm);
-                                             return;
-                                         }
-                                         LeafRecord(X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H,
-                                                    Z + int32_t(I >> 2) * H, H, Col, Nrm, A);
-                                     });
-            return true;
-        }
+        if (H == LeafSize && H > 1) return ReducedNode<Attrs>(*this, St, X, Y, Z, S, Occ, NonLeaf, Out);
         for (uint32_t M = NonLeaf; M; M &= M - 1)
         {
             const uint32_t I = LowBit32(M);

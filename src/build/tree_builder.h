@@ -1,7 +1,8 @@
 // The tree assembly every top-down builder shares (the samplers' Builder, the height-field
 // builder): subtrees three levels below the root built as tasks into the workers' streams, the
 // levels above assembled from them on the calling thread in the same depth-first order, then
-// packed. A builder gives Classify8 (the occupied and full children of a box), Build (a subtree
+// packed, and the reduced leaves of a coarse build. A builder gives Classify8 (the occupied and
+// full children of a box), SampleLeaf (a leaf's records and aggregate), Reduce, Build (a subtree
 // into a stream), Finish (a node from its children), RootClass (the root box's class), its
 // Emitter E, AttrWords and LeafSize.
 #pragma once
@@ -11,6 +12,82 @@
 
 namespace sbr {
 namespace build {
+
+// The aggregate of the full-resolution subtree of box (X, Y, Z, S) without storing it: B's
+// classification, pruning, leaf records and the summation order of its Build, so that the sums
+// (and the record Summarise makes of them) are exactly those of the full tree's node there. False
+// when nothing inside is occupied. The children go through B.Reduce (which may answer some boxes
+// itself, faster, with the same sums).
+template <bool Attrs, typename BuilderT>
+bool ReduceBox(const BuilderT& B, PackMemo& Memo, int32_t X, int32_t Y, int32_t Z, int32_t S, Aggregate& Out)
+{
+    uint8_t Occ, Full;
+    B.Classify8(X, Y, Z, S, Occ, Full);
+    if (!Occ) return false;
+    const int32_t H = S / 2;
+    const uint32_t Leaf = (H == 1) ? Occ : Full;
+    Aggregate Total = Aggregate::Zero();
+    bool Any = false;
+    for (uint32_t I = 0; I < 8; ++I)
+    {
+        if (!(Occ >> I & 1u)) continue;
+        const int32_t CX = X + int32_t(I & 1) * H, CY = Y + int32_t(I >> 1 & 1) * H, CZ = Z + int32_t(I >> 2) * H;
+        Aggregate A = Aggregate::Zero();
+        if (Leaf >> I & 1u)
+        {
+            if constexpr (Attrs)
+            {
+                uint32_t Col = 0, Nrm = 0;
+                B.SampleLeaf(sbr_box{{CX, CY, CZ}, H}, Col, Nrm, A, Memo);
+            }
+        }
+        else if (!B.template Reduce<Attrs>(Memo, CX, CY, CZ, H, A))
+        {
+            continue;
+        }
+        Any = true;
+        if constexpr (Attrs)
+        {
+            Total.W += A.W;
+            for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
+        }
+    }
+    Out = Total;
+    return Any;
+}
+
+// A node of box (X, Y, Z, S) whose children are the tree's leaves (side B.LeafSize > 1), Occ and
+// NonLeaf its classified children: a partial child's record is the reduction of its
+// full-resolution subtree (the interior record the full tree holds there). False when nothing
+// inside is occupied.
+template <bool Attrs, typename BuilderT>
+bool ReducedNode(const BuilderT& B, Stream& St, int32_t X, int32_t Y, int32_t Z, int32_t S, uint32_t Occ, uint32_t NonLeaf,
+                 NodeOut<Attrs>& Out)
+{
+    const int32_t H = S / 2;
+    NodeOut<Attrs> Kids[1];
+    uint32_t KidOct[1];
+    Aggregate Reduced[8];
+    for (uint32_t M = NonLeaf; M; M &= M - 1)
+    {
+        const uint32_t I = LowBit32(M);
+        if (!B.template Reduce<Attrs>(St.Memo, X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H, H,
+                                      Reduced[I]))
+            Occ &= ~(1u << I);
+    }
+    if (!Occ) return false;
+    B.E.template Finish<Attrs>(St, Occ, Occ, Kids, KidOct, 0, Out, [&](uint32_t I, uint32_t& Col, uint32_t& Nrm, Aggregate& A) {
+        if (NonLeaf >> I & 1u)
+        {
+            A = Reduced[I];
+            B.E.Summarise(A, Col, Nrm);
+            return;
+        }
+        B.SampleLeaf(sbr_box{{X + int32_t(I & 1) * H, Y + int32_t(I >> 1 & 1) * H, Z + int32_t(I >> 2) * H}, H}, Col, Nrm, A,
+                     St.Memo);
+    });
+    return true;
+}
 
 // Share of the fraction for the sampling tasks; packing the blocks takes the rest.
 constexpr double kTaskShare = 0.9;
