@@ -270,6 +270,34 @@ TEST(World, HeightFieldTilesEqualTheSamplerBuild)
     }
 }
 
+TEST(World, HeightFieldWorldsRenderAsSamplerWorlds)
+{
+    // The same settled world from the W8 terrain's columns and from its samplers: every pixel
+    // and depth of the CPU render equal (full and coarse tiles in view).
+    const sbr_world_camera C = CamAt(30, 150, -20);
+    std::vector<uint8_t> Img[2];
+    std::vector<float> Dep[2];
+    for (int Run = 0; Run < 2; ++Run)
+    {
+        sbr_world_desc D = SmallDesc(C);
+        if (Run) D.Generator.Shape = HiddenW8Shape;
+        sbr_world* W = nullptr;
+        ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+        Img[Run].resize(96 * 64 * 4);
+        Dep[Run].resize(96 * 64);
+        sbr_render_options O{};
+        O.LodPixels = 1;
+        ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Img[Run].data(), Dep[Run].data(), nullptr), SBR_OK) << SBR_GetLastError();
+        SBR_DestroyWorld(W);
+    }
+    size_t Ground = 0;
+    for (float V : Dep[0]) Ground += std::isfinite(V) ? 1 : 0;
+    EXPECT_GT(Ground, Dep[0].size() / 4);
+    EXPECT_TRUE(Img[0] == Img[1]);
+    EXPECT_EQ(std::memcmp(Dep[0].data(), Dep[1].data(), Dep[0].size() * sizeof(float)), 0);
+}
+
 TEST(World, ColumnNormalsAreTheScalarFormulas)
 {
     // The height-field tables' packing (two at a time) against the public scalar calls, bit for
