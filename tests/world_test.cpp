@@ -1,5 +1,5 @@
 // Streamed worlds (src/world): tiles against a dense evaluation of the generator's definition,
-// coarse levels against their full tile's tree, a random camera walk against the budget and the
+// coarse levels against their full tile's tree, height-field tiles against the sampler build, a random camera walk against the budget and the
 // no-hole rule, edits across tile borders against a dense reference (before and after eviction),
 // renders 2^40 voxels out against renders at the origin, and allocation failures in the workers.
 #include "world_reference.h"
@@ -205,6 +205,142 @@ TEST(World, DirectCoarseLevelsOfUserAndTerrainGeneratorsAreReductions)
     P.Wavelength = 200;
     D.Generator = SBR_TerrainWorldGenerator(&P);
     ExpectCoarseTilesAreReductions(D, C, 2);
+}
+
+namespace {
+
+// The W8 terrain's samplers behind other function pointers: the world cannot tell it is the W8
+// terrain, so its tiles come from the sampler build (the reference of the height-field build).
+const sbr_world_generator& W8() { static const sbr_world_generator G = SBR_W8TerrainGenerator(); return G; }
+sbr_shape_class HiddenW8Shape(sbr_world_box B, const void* U) { return W8().Shape(B, U); }
+
+} // namespace
+
+TEST(World, HeightFieldTilesEqualTheSamplerBuild)
+{
+    // Tiles of every layer (the floor, the band boundaries at 70 and 120, the tops), both signs of
+    // x and z, at full resolution and at every coarse level, built from the W8 terrain's columns
+    // and by the sampler build of the same samplers: node for node, record for record.
+    for (uint32_t T : {kT, 8u})
+    {
+        const sbr_world_camera C = CamAt(0, 150, 0);
+        sbr_world_desc D = SmallDesc(C);
+        D.TileLog2 = T;
+        D.TileLayers = T == kT ? 3 : 1;
+        D.ViewDistance = 16;
+        sbr_world* Columns = nullptr;
+        ASSERT_EQ(SBR_CreateWorld(&D, &Columns), SBR_OK) << SBR_GetLastError();
+        D.Generator.Shape = HiddenW8Shape;
+        sbr_world* Sampled = nullptr;
+        ASSERT_EQ(SBR_CreateWorld(&D, &Sampled), SBR_OK) << SBR_GetLastError();
+        const int64_t Range = T == kT ? 2 : 0;
+        int Compared = 0;
+        for (int64_t Y = 0; Y < int64_t(D.TileLayers); ++Y)
+            for (int64_t Z = -Range; Z <= Range; ++Z)
+                for (int64_t X = -Range; X <= Range; X += 2)
+                    for (int32_t Level = 0; Level < int32_t(T) - 1; Level += (T == kT ? 1 : 3))
+                    {
+                        const sbr::TileCoord Tile{X * 37, Y, Z * 101};
+                        sbr_svo* A = nullptr;
+                        sbr_svo* B = nullptr;
+                        uint64_t VA = 0, VB = 0;
+                        ASSERT_EQ(sbr::world::GenerateTile(*Columns, Tile, Level, &A, &VA), SBR_OK) << SBR_GetLastError();
+                        ASSERT_EQ(sbr::world::GenerateTile(*Sampled, Tile, Level, &B, &VB), SBR_OK) << SBR_GetLastError();
+                        const uint32_t Depth = T - uint32_t(Level);
+                        const Octants OA = OctantsOf(*A, Depth), OB = OctantsOf(*B, Depth);
+                        EXPECT_EQ(OA.size(), OB.size());
+                        EXPECT_TRUE(OA == OB) << "tile " << Tile.X << "," << Tile.Y << "," << Tile.Z << " level " << Level;
+                        EXPECT_EQ(A->RootAttr[0], B->RootAttr[0]);
+                        EXPECT_EQ(A->RootAttr[1], B->RootAttr[1]);
+                        EXPECT_EQ(VA, VB);
+                        sbr_scene_stats SA{}, SB{};
+                        SBR_GetSceneStats(A, &SA);
+                        SBR_GetSceneStats(B, &SB);
+                        EXPECT_EQ(SA.Voxels, SB.Voxels);
+                        EXPECT_EQ(SA.Nodes, SB.Nodes);
+                        EXPECT_EQ(SA.TotalBytes, SB.TotalBytes);
+                        EXPECT_EQ(SBR_ValidateScene(A), SBR_OK) << SBR_GetLastError();
+                        Compared += OA.empty() ? 0 : 1;
+                        SBR_DestroyScene(A);
+                        SBR_DestroyScene(B);
+                    }
+        EXPECT_GT(Compared, T == kT ? 40 : 2);
+        SBR_DestroyWorld(Columns);
+        SBR_DestroyWorld(Sampled);
+    }
+}
+
+TEST(World, HeightFieldWorldsRenderAsSamplerWorlds)
+{
+    // The same settled world from the W8 terrain's columns and from its samplers: every pixel
+    // and depth of the CPU render equal (full and coarse tiles in view).
+    const sbr_world_camera C = CamAt(30, 150, -20);
+    std::vector<uint8_t> Img[2];
+    std::vector<float> Dep[2];
+    for (int Run = 0; Run < 2; ++Run)
+    {
+        sbr_world_desc D = SmallDesc(C);
+        if (Run) D.Generator.Shape = HiddenW8Shape;
+        sbr_world* W = nullptr;
+        ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+        Img[Run].resize(96 * 64 * 4);
+        Dep[Run].resize(96 * 64);
+        sbr_render_options O{};
+        O.LodPixels = 1;
+        ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Img[Run].data(), Dep[Run].data(), nullptr), SBR_OK) << SBR_GetLastError();
+        SBR_DestroyWorld(W);
+    }
+    size_t Ground = 0;
+    for (float V : Dep[0]) Ground += std::isfinite(V) ? 1 : 0;
+    EXPECT_GT(Ground, Dep[0].size() / 4);
+    EXPECT_TRUE(Img[0] == Img[1]);
+    EXPECT_EQ(std::memcmp(Dep[0].data(), Dep[1].data(), Dep[0].size() * sizeof(float)), 0);
+}
+
+TEST(World, ColumnNormalsAreTheScalarFormulas)
+{
+    // The height-field tables' packing (two at a time) against the public scalar calls, bit for
+    // bit: random directions of every octant, axes, signed zeros, tiny and non-finite values.
+    std::mt19937 Rng(7);
+    std::uniform_real_distribution<float> U(-1.f, 1.f);
+    std::vector<sbrv3> N;
+    for (int I = 0; I < 20000; ++I) N.push_back(sbrv3{U(Rng), U(Rng), U(Rng)});
+    const float Inf = INFINITY, Nan = NAN;
+    for (sbrv3 V : {sbrv3{0, 0, 0}, sbrv3{-0.f, -0.f, -0.f}, sbrv3{1, 0, 0}, sbrv3{-1, 0, 0}, sbrv3{0, 0, -1},
+                    sbrv3{-0.f, 0, -1}, sbrv3{0, -0.f, -1}, sbrv3{1e-30f, -1e-30f, -1e-30f}, sbrv3{Inf, 0, 0},
+                    sbrv3{Nan, 1, 0}, sbrv3{0.5f, 0.5f, -0.f}, sbrv3{3, -4, 5}})
+        N.push_back(V);
+    N.push_back(sbrv3{0, 1, 0}); // an odd count: the last one alone
+    std::vector<sbr::build::ColumnLeaf> C(N.size());
+    sbr::build::PackColumnNormals(N.data(), N.size(), C.data());
+    size_t Bad = 0;
+    for (size_t I = 0; I < N.size(); ++I)
+    {
+        const uint32_t P = SBR_PackNormal(N[I]);
+        const sbrv3 V = SBR_UnpackNormal(P);
+        if (C[I].Packed != P || std::memcmp(&C[I].Value, &V, sizeof V) != 0) ++Bad;
+    }
+    EXPECT_EQ(Bad, 0u);
+
+    // The gradient normals (two at a time) against the formula (-dx, 1, -dz) / sqrt(dx^2 + 1 + dz^2).
+    std::uniform_real_distribution<double> G(-3.0, 3.0);
+    std::vector<double> Dx, Dz;
+    for (int I = 0; I < 10001; ++I)
+    {
+        Dx.push_back(I % 97 == 0 ? 0.0 : G(Rng));
+        Dz.push_back(I % 89 == 0 ? -0.0 : G(Rng));
+    }
+    std::vector<sbrv3> Out(Dx.size());
+    sbr::build::GradientNormals(Dx.data(), Dz.data(), Dx.size(), Out.data());
+    Bad = 0;
+    for (size_t I = 0; I < Dx.size(); ++I)
+    {
+        const double L = std::sqrt(Dx[I] * Dx[I] + 1.0 + Dz[I] * Dz[I]);
+        const sbrv3 V{float(-Dx[I] / L), float(1.0 / L), float(-Dz[I] / L)};
+        if (std::memcmp(&Out[I], &V, sizeof V) != 0) ++Bad;
+    }
+    EXPECT_EQ(Bad, 0u);
 }
 
 TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)

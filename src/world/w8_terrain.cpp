@@ -2,8 +2,9 @@
 // height field, its colour bands and exposed-voxel normals. BeginTile evaluates the tile's height
 // field once (with a one-column apron for the exposure test) and a min/max pyramid over it, so
 // every box classification is exact and costs a lookup. It also packs each column's normal once
-// (and the colour bands), so the build's leaves take their records from tables
-// (W8LeafAttributes) instead of packing a sampled value per leaf.
+// (and the colour bands): the tile is a height field (build/height_field.h, TileHeightField),
+// built from these tables by the height-field builder. The samplers give the same classes and
+// values, for the sampler build and for the world's other queries.
 #include "core/error.h"
 #include "world/world.h"
 
@@ -38,15 +39,14 @@ inline int64_t DirectHeight(int64_t X, int64_t Z)
     return HeightOf(SinA(P), CosB(Q), SinE(P + Q), SinC(P), SinD(Q));
 }
 
-// The normalised gradient normal (-dh/dx, 1, -dh/dz) of the continuous field at a column, from
-// the sines and cosines of its terms: A = 2 pi p/4096, B = 2 pi q/2048, E = 2 pi (p+q)/512,
-// C = 2 pi p/64, D = 2 pi q/128.
-sbrv3 GradientNormal(double SA, double CA, double SB, double CB, double CE, double SC, double CC, double SD, double CD)
+// The gradient (dh/dx, dh/dz) of the continuous field at a column, from the sines and cosines of
+// its terms: A = 2 pi p/4096, B = 2 pi q/2048, E = 2 pi (p+q)/512, C = 2 pi p/64, D = 2 pi q/128.
+// Its normal (-dh/dx, 1, -dh/dz), normalised, is sbr::build::GradientNormals'.
+inline void Gradient(double SA, double CA, double SB, double CB, double CE, double SC, double CC, double SD, double CD,
+                     double& Dx, double& Dz)
 {
-    const double Dx = 40.0 * (kTau / 4096.0) * CA * CB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 64.0) * CC * SD;
-    const double Dz = -40.0 * (kTau / 2048.0) * SA * SB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 128.0) * SC * CD;
-    const double L = std::sqrt(Dx * Dx + 1.0 + Dz * Dz);
-    return sbrv3{float(-Dx / L), float(1.0 / L), float(-Dz / L)};
+    Dx = 40.0 * (kTau / 4096.0) * CA * CB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 64.0) * CC * SD;
+    Dz = -40.0 * (kTau / 2048.0) * SA * SB + 16.0 * (kTau / 512.0) * CE + 6.0 * (kTau / 128.0) * SC * CD;
 }
 
 inline int Band(int64_t Y) { return Y < 70 ? 0 : (Y < 120 ? 1 : 2); }
@@ -60,15 +60,10 @@ struct TileField
     int32_t N, Levels;
     int32_t* MaxH;   // pyramid: level l has (N >> l)^2 entries, level 0 first
     int32_t* MinE;
-    float* Normal;   // per column: the exposed voxels' normal (x, y, z)
+    sbrv3* Normal;   // per column: the exposed voxels' normal
     // Per column, together (one cache line per leaf): where its exposed voxels start, their packed
     // normal and the value it decodes to.
-    struct ColumnLeaf
-    {
-        int32_t ExposedFrom;
-        uint32_t Packed;
-        sbrv3 Value;
-    };
+    using ColumnLeaf = sbr::build::ColumnLeaf;
     ColumnLeaf* Column;
     // The enclosed voxels' normal and the colour bands, packed and decoded.
     uint32_t UpPacked, BandPacked[3];
@@ -123,7 +118,7 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
     Cur += sizeof(int32_t) * Pyramid;
     F->MinE = reinterpret_cast<int32_t*>(Cur);
     Cur += sizeof(int32_t) * Pyramid;
-    F->Normal = reinterpret_cast<float*>(Cur);
+    F->Normal = reinterpret_cast<sbrv3*>(Cur);
     Cur += 3 * sizeof(float) * size_t(N) * size_t(N);
     F->Column = reinterpret_cast<TileField::ColumnLeaf*>(Cur);
     Cur += sizeof(TileField::ColumnLeaf) * size_t(N) * size_t(N);
@@ -155,19 +150,17 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
         }
         if (Contiguous)
             for (int32_t K = 0; K < 2 * N - 1; ++K) CE[K] = std::cos(kTau * double(P0 + Q0 + K) / 512.0);
+        std::vector<double> Dx(N), Dz(N);
         for (int32_t J = 0; J < N; ++J)
+        {
             for (int32_t I = 0; I < N; ++I)
             {
                 const double Ce = Contiguous ? CE[I + J] : std::cos(kTau * double(Wrap(P0 + I) + Wrap(Q0 + J)) / 512.0);
-                const sbrv3 V = GradientNormal(TA[I], CA[I], SB[J], TB[J], Ce, TC[I], CC[I], TD[J], CD[J]);
-                float* Out = F->Normal + 3 * (size_t(J) * N + I);
-                Out[0] = V.X;
-                Out[1] = V.Y;
-                Out[2] = V.Z;
-                TileField::ColumnLeaf& C = F->Column[size_t(J) * N + I];
-                C.Packed = SBR_PackNormal(V);
-                C.Value = SBR_UnpackNormal(C.Packed);
+                Gradient(TA[I], CA[I], SB[J], TB[J], Ce, TC[I], CC[I], TD[J], CD[J], Dx[I], Dz[I]);
             }
+            sbr::build::GradientNormals(Dx.data(), Dz.data(), size_t(N), F->Normal + size_t(J) * N);
+        }
+        sbr::build::PackColumnNormals(F->Normal, size_t(N) * size_t(N), F->Column);
     }
     F->UpPacked = SBR_PackNormal(sbrv3{0, 1, 0});
     F->UpValue = SBR_UnpackNormal(F->UpPacked);
@@ -287,37 +280,38 @@ sbrv3 Normal(sbr_world_box B, const void* U)
     if (!F || B.Size != 1) return sbrv3{0, 1, 0}; // coarse leaves hold enclosed voxels only
     const int32_t I = int32_t(B.Min.X - F->X0), J = int32_t(B.Min.Z - F->Z0);
     if (B.Min.Y < F->E(I, J)) return sbrv3{0, 1, 0};
-    const float* N = F->Normal + 3 * (size_t(J) * F->N + I);
-    return sbrv3{N[0], N[1], N[2]};
-}
-
-// The packed records of a leaf box in tile coordinates: exactly SBR_PackColour(Colour(B)) and
-// SBR_PackNormal(Normal(B)) with their decoded values, from the tile's tables.
-void LeafAttributesOf(sbr_box B, const void* U, uint32_t* Col, uint32_t* Nrm, sbrv3* ColValue, sbrv3* NrmValue)
-{
-    const auto* F = static_cast<const TileField*>(U);
-    const int B0 = Band(F->Y0 + B.Min.Y);
-    *Col = F->BandPacked[B0];
-    *ColValue = F->BandValue[B0];
-    if (B.Size == 1)
-    {
-        const TileField::ColumnLeaf& C = F->Column[size_t(B.Min.Z) * size_t(F->N) + size_t(B.Min.X)];
-        if (F->Y0 + B.Min.Y >= C.ExposedFrom)
-        {
-            *Nrm = C.Packed;
-            *NrmValue = C.Value;
-            return;
-        }
-    }
-    *Nrm = F->UpPacked;
-    *NrmValue = F->UpValue;
+    return F->Normal[size_t(J) * F->N + I];
 }
 
 } // namespace
 
 namespace sbr {
 namespace world {
-LeafAttributeFn W8LeafAttributes(const sbr_world_generator& G) { return G.Shape == Shape ? LeafAttributesOf : nullptr; }
+bool TileHeightField(const sbr_world_generator& G, const void* TileData, build::HeightField* Out)
+{
+    if (G.Shape != Shape || !TileData) return false;
+    const auto* F = static_cast<const TileField*>(TileData);
+    build::HeightField H;
+    H.Log2 = uint32_t(F->Levels - 1);
+    H.Y0 = F->Y0;
+    H.Floor = 0;
+    H.LevelAt = F->LevelAt;
+    H.MaxHeight = F->MaxH;
+    H.MinExposed = F->MinE;
+    H.Columns = F->Column;
+    H.Layers = 3; // the bands of Band()
+    H.LayerTop[0] = 70;
+    H.LayerTop[1] = 120;
+    for (int K = 0; K < 3; ++K)
+    {
+        H.LayerColour[K] = F->BandPacked[K];
+        H.LayerColourValue[K] = F->BandValue[K];
+    }
+    H.Enclosed = F->UpPacked;
+    H.EnclosedValue = F->UpValue;
+    *Out = H;
+    return true;
+}
 } // namespace world
 } // namespace sbr
 
