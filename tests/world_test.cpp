@@ -76,6 +76,43 @@ void ExpectTileMatchesDefinition(const sbr_svo* S, sbr_lvec3 Tile)
     EXPECT_EQ(Bad, 0u) << "tile " << Tile.X << "," << Tile.Y << "," << Tile.Z;
 }
 
+// The depth (voxels from the eye) of the first voxel Occupied(X, Y, Z) holds along pixel (Px, Py)'s
+// ray of camera C (the pinhole model SBR_LookAt documents), up to MaxT (INFINITY: none): a DDA
+// that visits every voxel the ray crosses.
+template <typename F>
+double MarchPixel(const sbr_world_camera& C, uint32_t Px, uint32_t Py, double MaxT, F&& Occupied)
+{
+    const double E[3] = {double(C.Eye.Voxel.X) + C.Eye.Offset.X, double(C.Eye.Voxel.Y) + C.Eye.Offset.Y,
+                         double(C.Eye.Voxel.Z) + C.Eye.Offset.Z};
+    const double Tan = std::tan(C.View.FovY / 2), Wd = C.View.Width, Ht = C.View.Height;
+    const double Sx = (2.0 * (Px + 0.5) / Wd - 1.0) * Tan * Wd / Ht, Sy = (1.0 - 2.0 * (Py + 0.5) / Ht) * Tan;
+    double Dir[3] = {C.View.Forward.X + Sx * C.View.Right.X + Sy * C.View.Up.X,
+                     C.View.Forward.Y + Sx * C.View.Right.Y + Sy * C.View.Up.Y,
+                     C.View.Forward.Z + Sx * C.View.Right.Z + Sy * C.View.Up.Z};
+    const double L = std::sqrt(Dir[0] * Dir[0] + Dir[1] * Dir[1] + Dir[2] * Dir[2]);
+    for (double& V : Dir) V /= L;
+    int64_t Cell[3];
+    double Next[3], Delta[3];
+    int Step[3];
+    for (int K = 0; K < 3; ++K)
+    {
+        Cell[K] = int64_t(std::floor(E[K]));
+        Step[K] = Dir[K] > 0 ? 1 : -1;
+        Delta[K] = Dir[K] != 0 ? std::fabs(1 / Dir[K]) : INFINITY;
+        Next[K] = Dir[K] > 0 ? (double(Cell[K] + 1) - E[K]) / Dir[K] : Dir[K] < 0 ? (double(Cell[K]) - E[K]) / Dir[K] : INFINITY;
+    }
+    double T = 0;
+    while (T <= MaxT)
+    {
+        if (Occupied(Cell[0], Cell[1], Cell[2])) return T;
+        const int K = Next[0] < Next[1] ? (Next[0] < Next[2] ? 0 : 2) : (Next[1] < Next[2] ? 1 : 2);
+        T = Next[K];
+        Next[K] += Delta[K];
+        Cell[K] += Step[K];
+    }
+    return INFINITY;
+}
+
 } // namespace
 
 TEST(World, FullTilesEqualTheTerrainDefinition)
@@ -270,6 +307,9 @@ TEST(World, BadDescriptionsAreRefused)
     D.Lod.CoarsestLevel = kT;
     EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_INVALID_ARGUMENT);
     D = SmallDesc(C);
+    D.Lod.ViewLevels = 17;
+    EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_INVALID_ARGUMENT);
+    D = SmallDesc(C);
     D.Camera.Eye.Offset.X = NAN;
     EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_INVALID_ARGUMENT);
     EXPECT_EQ(W, nullptr);
@@ -366,9 +406,11 @@ TEST(World, RenderedTilesAtTheirLevelStopAtTheirLeaves)
 {
     const sbr_world_camera C = Camera(sbr_lvec3{5, 175, -9}, sbr_dvec3{0.3, 0.6, 0.2}, sbr_dvec3{1, -0.3, 0.25}, 96, 64);
     sbr_world_desc D = SmallDesc(C);
-    // The default policy: voxels of half a pixel at the reach of level 0 (110.9 voxels here),
-    // where a traversal cut at one pixel would stop on cells above them.
+    // The default distance policy: voxels of half a pixel at the reach of level 0 (110.9 voxels
+    // here), where a traversal cut at one pixel would stop on cells above them; by distance
+    // alone, so that tiles in view are coarse too.
     D.Lod.FullDetailDistance = 0;
+    D.Lod.ViewLevels = SBR_WORLD_VIEW_LEVELS_NONE;
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
@@ -404,43 +446,11 @@ TEST(World, RenderedTilesAtTheirLevelStopAtTheirLeaves)
         }
         return M->second > Y0;
     };
-    const double E[3] = {double(C.Eye.Voxel.X) + C.Eye.Offset.X, double(C.Eye.Voxel.Y) + C.Eye.Offset.Y,
-                         double(C.Eye.Voxel.Z) + C.Eye.Offset.Z};
-    const double Tan = std::tan(C.View.FovY / 2);
     uint64_t Compared = 0, Equal = 0, SubPixel = 0;
     for (uint32_t Py = 0; Py < 64; ++Py)
         for (uint32_t Px = 0; Px < 96; ++Px)
         {
-            const double Sx = (2.0 * (Px + 0.5) / 96 - 1.0) * Tan * 96 / 64, Sy = (1.0 - 2.0 * (Py + 0.5) / 64) * Tan;
-            double Dir[3] = {C.View.Forward.X + Sx * C.View.Right.X + Sy * C.View.Up.X,
-                             C.View.Forward.Y + Sx * C.View.Right.Y + Sy * C.View.Up.Y,
-                             C.View.Forward.Z + Sx * C.View.Right.Z + Sy * C.View.Up.Z};
-            const double L = std::sqrt(Dir[0] * Dir[0] + Dir[1] * Dir[1] + Dir[2] * Dir[2]);
-            for (double& V : Dir) V /= L;
-            int64_t Cell[3];
-            double Next[3], Delta[3];
-            int Step[3];
-            for (int K = 0; K < 3; ++K)
-            {
-                Cell[K] = int64_t(std::floor(E[K]));
-                Step[K] = Dir[K] > 0 ? 1 : -1;
-                Delta[K] = Dir[K] != 0 ? std::fabs(1 / Dir[K]) : INFINITY;
-                Next[K] = Dir[K] > 0 ? (double(Cell[K] + 1) - E[K]) / Dir[K]
-                                     : Dir[K] < 0 ? (double(Cell[K]) - E[K]) / Dir[K] : INFINITY;
-            }
-            double T = 0, Ref = INFINITY;
-            while (T <= D.ViewDistance)
-            {
-                if (Occupied(Cell[0], Cell[1], Cell[2]))
-                {
-                    Ref = T;
-                    break;
-                }
-                const int K = Next[0] < Next[1] ? (Next[0] < Next[2] ? 0 : 2) : (Next[1] < Next[2] ? 1 : 2);
-                T = Next[K];
-                Next[K] += Delta[K];
-                Cell[K] += Step[K];
-            }
+            const double Ref = MarchPixel(C, Px, Py, D.ViewDistance, Occupied);
             if (Ref > D.ViewDistance - 8) continue; // the far cut: either side may end there
             ++Compared;
             const double Got = Dep[size_t(Py) * 96 + Px];
@@ -451,6 +461,84 @@ TEST(World, RenderedTilesAtTheirLevelStopAtTheirLeaves)
     EXPECT_GT(SubPixel, Compared / 4);
     EXPECT_GE(double(Equal), 0.995 * double(Compared)) << Equal << " of " << Compared << " pixels";
     SBR_DestroyWorld(W);
+}
+
+// The view-dependent policy against the formula's height field (a voxel DDA of h(x, z), not the
+// world's tiles): with the default ViewLevels, tiles in view are finer than their distance asks
+// and tiles out of view coarser, and the frame's depths come closer to the height field's
+// (W8's detail: within max(2, 3 x footprint) voxels) than by distance alone, within the budget.
+TEST(World, TilesInViewAreFinerAndShowTheHeightFieldCloser)
+{
+    const sbr_world_camera C = Camera(sbr_lvec3{5, 175, -9}, sbr_dvec3{0.3, 0.6, 0.2}, sbr_dvec3{1, -0.3, 0.25}, 96, 64);
+    const auto Occupied = [](int64_t X, int64_t Y, int64_t Z) { return Y >= 0 && Y < Height(X, Z); };
+    const double Tan = std::tan(C.View.FovY / 2), PixelAngle = 2 * Tan / 64;
+    double Detail[2] = {0, 0};
+    uint64_t Exact[2] = {0, 0}, Compared[2] = {0, 0};
+    for (int Run = 0; Run < 2; ++Run)
+    {
+        sbr_world_desc D = SmallDesc(C);
+        D.Lod.ViewLevels = Run ? SBR_WORLD_VIEW_LEVELS_NONE : 0;
+        sbr_world* W = nullptr;
+        ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
+        sbr_world_stats St{};
+        ASSERT_EQ(SBR_GetWorldStats(W, &St), SBR_OK);
+        EXPECT_LE(St.ResidentBytesMax, D.BudgetBytes);
+        // Levels against the distance rule (the finest k whose reach 48 x 2^k covers the tile's
+        // nearest point): by distance alone every tile in range equals it; with ViewLevels some
+        // are finer (in view) and some coarser (behind the eye).
+        uint64_t Finer = 0, Coarser = 0;
+        const double E[3] = {double(C.Eye.Voxel.X) + C.Eye.Offset.X, double(C.Eye.Voxel.Y) + C.Eye.Offset.Y,
+                             double(C.Eye.Voxel.Z) + C.Eye.Offset.Z};
+        for (const sbr_world_tile& T : Tiles(W))
+        {
+            const int64_t K3[3] = {T.Tile.X, T.Tile.Y, T.Tile.Z};
+            double S = 0;
+            for (int K = 0; K < 3; ++K)
+            {
+                const double Lo = double(K3[K] * kSide) - E[K], Hi = Lo + kSide;
+                const double G = Lo > 0 ? Lo : (Hi < 0 ? -Hi : 0);
+                S += G * G;
+            }
+            if (std::sqrt(S) > D.ViewDistance) continue;
+            uint32_t ByDistance = 0;
+            while (ByDistance < St.CoarsestLevel && std::sqrt(S) > 48.0 * std::ldexp(1.0, int(ByDistance))) ++ByDistance;
+            Finer += T.Level < ByDistance;
+            Coarser += T.Level > ByDistance;
+        }
+        if (Run)
+            EXPECT_EQ(Finer + Coarser, 0u);
+        else
+        {
+            EXPECT_GT(Finer, 0u);
+            EXPECT_GT(Coarser, 0u);
+        }
+        std::vector<uint8_t> Img(96 * 64 * 4);
+        std::vector<float> Dep(96 * 64);
+        sbr_render_options O{};
+        O.LodPixels = 1;
+        ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Img.data(), Dep.data(), nullptr), SBR_OK) << SBR_GetLastError();
+        uint64_t Close = 0;
+        for (uint32_t Py = 0; Py < 64; ++Py)
+            for (uint32_t Px = 0; Px < 96; ++Px)
+            {
+                const double Ref = MarchPixel(C, Px, Py, D.ViewDistance, Occupied);
+                if (Ref > D.ViewDistance - 8) continue; // the far cut: either side may end there
+                ++Compared[Run];
+                const double Got = Dep[size_t(Py) * 96 + Px];
+                Close += std::fabs(Got - Ref) <= std::max(2.0, 3 * PixelAngle * Ref);
+                Exact[Run] += std::fabs(Got - Ref) <= 1e-3 * (1 + Ref);
+            }
+        ASSERT_GT(Compared[Run], 96u * 64u / 3);
+        Detail[Run] = double(Close) / double(Compared[Run]);
+        SBR_DestroyWorld(W);
+    }
+    // Everything this camera sees lies within level 0's reach once two levels finer: the frame
+    // is the height field's, pixel for pixel.
+    EXPECT_GE(double(Exact[0]), 0.995 * double(Compared[0])) << Exact[0] << " of " << Compared[0];
+    EXPECT_GE(Detail[0], 0.99);
+    EXPECT_GT(Detail[0], Detail[1]);
+    EXPECT_LT(Exact[1], Exact[0]);
 }
 
 TEST(World, RendersFarOutEqualRendersAtTheOrigin)

@@ -1303,9 +1303,14 @@ typedef struct sbr_world_generator
     const char* Parameters;
 } sbr_world_generator;
 
-/* Level-of-detail policy. Level k keeps voxels of 2^k (tile depth TileLog2 - k). A tile is wanted
- * at the finest level k whose reach covers its nearest point to the eye: level 0 within
- * FullDetailDistance, level k within FullDetailDistance x 2^k. */
+/* Level-of-detail policy. Level k keeps voxels of 2^k (tile depth TileLog2 - k). By distance, a
+ * tile is at the finest level k whose reach covers its nearest point to the eye: level 0 within
+ * FullDetailDistance, level k within FullDetailDistance x 2^k. A tile in the camera's view is
+ * wanted ViewLevels levels finer than that (at least level 0), one out of view ViewLevels coarser
+ * (at most CoarsestLevel); beyond the view distance, at CoarsestLevel. Refinements go breadth
+ * first, one level a job, the tiles in view whose voxels look largest on screen first, while the
+ * world holds less than 80% of its budget: the budget, not the policy, bounds the detail a view
+ * gets. */
 typedef struct sbr_world_lod
 {
     /* Voxels (0: the distance at which one voxel covers LodPixels / 2 pixels of the camera given
@@ -1316,7 +1321,11 @@ typedef struct sbr_world_lod
     /* The coarsest level kept (0: the level the view distance needs, at most TileLog2). Every tile
      * within the view distance is resident at least at this level. */
     uint32_t CoarsestLevel;
+    /* Levels finer in view and coarser out of view (0: 2; SBR_WORLD_VIEW_LEVELS_NONE: the
+     * distance alone decides, in view or not). At most 16. */
+    uint32_t ViewLevels;
 } sbr_world_lod;
+#define SBR_WORLD_VIEW_LEVELS_NONE 0xFFFFFFFFu
 
 /* Called with a failure the world could not report through a return value (a worker's build
  * failed for a reason other than memory, a store write failed, a stored tile was corrupt).

@@ -91,6 +91,17 @@ int32_t LevelFor(const sbr_world& W, double D)
     return K;
 }
 
+// The level the policy wants for a tile at distance D: in view, ViewLevels finer than the
+// distance alone asks (at least level 0); out of view, ViewLevels coarser (at most the
+// coarsest); beyond the view distance, the coarsest.
+int32_t WantedLevel(const sbr_world& W, double D, bool Visible)
+{
+    if (D > W.Desc.ViewDistance) return W.Coarsest;
+    const int32_t V = int32_t(W.Desc.Lod.ViewLevels);
+    const int32_t K = LevelFor(W, D);
+    return Visible ? std::max(0, K - V) : std::min(W.Coarsest, K + V);
+}
+
 bool InView(const sbr_world& W, const LocalPos& Eye, TileCoord Key, const sbr_view_data& V)
 {
     const double H = double(W.Side) * 0.5;
@@ -262,8 +273,8 @@ Scan Survey(sbr_world& W, const sbr_world_camera& Cam)
                 if (D > Reach) continue;
                 TileState& T = Entry(W, Key);
                 T.Distance = D;
-                T.Wanted = D > W.Desc.ViewDistance ? W.Coarsest : LevelFor(W, D);
                 T.InView = InView(W, S.Eye, Key, Cam.View);
+                T.Wanted = WantedLevel(W, D, T.InView);
                 T.Seen = W.Serial;
                 S.InRange.push_back(&T);
             }
@@ -293,7 +304,13 @@ void Evict(sbr_world& W, const Scan& S, double DeadlineMs)
     }
 }
 
-// Rebuilds the queue: missing tiles first, then refinements (in view first, nearest first), then
+// Refinements go largest voxels on screen first: the tile's distance over its voxel size (the
+// inverse of its voxels' projected size), so that under the budget every tile in view is
+// refined a level before the nearest ones are refined again.
+double RefineOrder(const TileState& T) { return T.Distance / std::ldexp(1.0, T.Level); }
+
+// Rebuilds the queue: missing tiles first, then refinements (in view first, largest voxels on
+// screen first, one level a job, as many as the refinement limit leaves room for), then
 // downgrades of tiles finer than wanted; near the budget, downgrades first and no refinements.
 void Queue(sbr_world& W, const Scan& S)
 {
@@ -315,14 +332,14 @@ void Queue(sbr_world& W, const Scan& S)
     const double Used = double(W.Mem.Used());
     const bool Refine = Used < W.RefineLimit;
     const bool Pressure = Used > 0.9 * Limit;
-    std::vector<Job> Jobs;
+    std::vector<Job> Jobs, Refines;
     for (TileState* T : S.InRange)
     {
         if (T->Queued || T->Failures >= 3) continue;
         if (!T->Scene)
             Jobs.push_back(Job{T->Key, T->Wanted, T->Epoch, T->Distance});
         else if (T->Level > T->Wanted && Refine && !T->Dirty)
-            Jobs.push_back(Job{T->Key, T->Wanted, T->Epoch, (T->InView ? 1e15 : 2e15) + T->Distance});
+            Refines.push_back(Job{T->Key, T->Level - 1, T->Epoch, (T->InView ? 1e15 : 2e15) + RefineOrder(*T)});
         else if (T->Level < T->Wanted && !T->Dirty)
         {
             Job J{T->Key, T->Wanted, T->Epoch, (Pressure ? -1e15 : 3e15) - T->Distance};
@@ -337,6 +354,16 @@ void Queue(sbr_world& W, const Scan& S)
             J.SourceLevel = T->Level;
             Jobs.push_back(J);
         }
+    }
+    // Refinements in their order while what they are expected to add (a level finer holds about
+    // four times the bytes) keeps the world below the refinement limit.
+    std::sort(Refines.begin(), Refines.end(), [](const Job& A, const Job& B) { return A.Priority < B.Priority; });
+    double Expected = Used;
+    for (const Job& J : Refines)
+    {
+        Expected += 3.0 * double(W.Tiles[J.Key]->Bytes);
+        if (Expected > W.RefineLimit) break;
+        Jobs.push_back(J);
     }
     std::sort(Jobs.begin(), Jobs.end(), [](const Job& A, const Job& B) { return A.Priority > B.Priority; });
     for (const Job& J : Jobs)

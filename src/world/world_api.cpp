@@ -82,6 +82,11 @@ sbr_result Resolve(const sbr_world_desc& In, sbr_world& W)
     if (Coarsest > int32_t(D.TileLog2) - 1)
         return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Lod.CoarsestLevel %d is over TileLog2 - 1 = %u", Fn, Coarsest,
                     D.TileLog2 - 1);
+    if (D.Lod.ViewLevels == 0) D.Lod.ViewLevels = 2;
+    else if (D.Lod.ViewLevels == SBR_WORLD_VIEW_LEVELS_NONE) D.Lod.ViewLevels = 0;
+    else if (D.Lod.ViewLevels > 16)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Lod.ViewLevels %u is over 16 (SBR_WORLD_VIEW_LEVELS_NONE: none)", Fn,
+                    D.Lod.ViewLevels);
     for (const double* V : {&D.Camera.Eye.Offset.X, &D.Camera.Eye.Offset.Y, &D.Camera.Eye.Offset.Z})
         if (!std::isfinite(*V)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Camera.Eye.Offset is not finite", Fn);
     W.Desc = D;
