@@ -3,9 +3,13 @@
 // so a sphere or box with integer parameters is classified exactly. The sphere distance kernels
 // are shared with the builder (sampler_kernels.h).
 #include "core/scene.h"
+#include "build/height_field.h"
 #include "build/sampler_kernels.h"
 #include "build/terrain.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -417,11 +421,9 @@ SBR_API double SBR_TerrainHeight(const sbr_terrain_params* P, double X, double Z
 // std::lround (halves away from zero) without the libm call: exact, for |V| < 2^62.
 static inline int64_t RoundHalfAway(double V)
 {
-    int64_t T = int64_t(V); // towards zero
+    const int64_t T = int64_t(V); // towards zero
     const double F = V - double(T); // exact
-    if (F >= 0.5) ++T;
-    else if (F <= -0.5) --T;
-    return T;
+    return T + int64_t(F >= 0.5) - int64_t(F <= -0.5); // no branch: the fraction is unpredictable
 }
 
 SBR_API uint32_t SBR_PackColour(sbrv3 C)
@@ -435,7 +437,7 @@ SBR_API sbrv3 SBR_UnpackColour(uint32_t C)
     return sbrv3{float(C & 0xFF) / 255.f, float(C >> 8 & 0xFF) / 255.f, float(C >> 16 & 0xFF) / 255.f};
 }
 
-SBR_API uint32_t SBR_PackNormal(sbrv3 N)
+static inline uint32_t PackNormalOf(sbrv3 N)
 {
     double X = N.X, Y = N.Y, Z = N.Z;
     if (!std::isfinite(X) || !std::isfinite(Y) || !std::isfinite(Z)) X = Y = Z = 0;
@@ -443,31 +445,162 @@ SBR_API uint32_t SBR_PackNormal(sbrv3 N)
     if (L1 <= 0) return 0; // decodes to +Z
     X /= L1;
     Y /= L1;
-    if (Z < 0)
-    {
-        double Ox = (1 - std::fabs(Y)) * (X >= 0 ? 1 : -1);
-        double Oy = (1 - std::fabs(X)) * (Y >= 0 ? 1 : -1);
-        X = Ox;
-        Y = Oy;
-    }
+    // The lower hemisphere folded, without a branch (the sign of Z is unpredictable).
+    const double Ox = (1 - std::fabs(Y)) * sbr::SelectDouble(X >= 0, 1.0, -1.0);
+    const double Oy = (1 - std::fabs(X)) * sbr::SelectDouble(Y >= 0, 1.0, -1.0);
+    X = sbr::SelectDouble(Z < 0, Ox, X);
+    Y = sbr::SelectDouble(Z < 0, Oy, Y);
     auto Q = [](double V) { return uint32_t(uint16_t(int16_t(RoundHalfAway(std::max(-1.0, std::min(1.0, V)) * 32767.0)))); };
     return Q(X) | Q(Y) << 16;
 }
 
-SBR_API sbrv3 SBR_UnpackNormal(uint32_t P)
+static inline sbrv3 UnpackNormalOf(uint32_t P)
 {
     double X = std::max(-1.0, int16_t(P & 0xFFFF) / 32767.0);
     double Y = std::max(-1.0, int16_t(P >> 16) / 32767.0);
     double Z = 1 - std::fabs(X) - std::fabs(Y);
-    if (Z < 0)
-    {
-        double Ox = (1 - std::fabs(Y)) * (X >= 0 ? 1 : -1);
-        double Oy = (1 - std::fabs(X)) * (Y >= 0 ? 1 : -1);
-        X = Ox;
-        Y = Oy;
-    }
+    const double Ox = (1 - std::fabs(Y)) * sbr::SelectDouble(X >= 0, 1.0, -1.0);
+    const double Oy = (1 - std::fabs(X)) * sbr::SelectDouble(Y >= 0, 1.0, -1.0);
+    X = sbr::SelectDouble(Z < 0, Ox, X);
+    Y = sbr::SelectDouble(Z < 0, Oy, Y);
     double L = std::sqrt(X * X + Y * Y + Z * Z);
     return sbrv3{float(X / L), float(Y / L), float(Z / L)};
 }
 
+SBR_API uint32_t SBR_PackNormal(sbrv3 N) { return PackNormalOf(N); }
+SBR_API sbrv3 SBR_UnpackNormal(uint32_t P) { return UnpackNormalOf(P); }
+
 } // extern "C"
+
+namespace sbr {
+namespace build {
+#if defined(__SSE2__)
+// SBR_PackNormal and SBR_UnpackNormal of two normals at once, lane by lane the same operations
+// (SSE2 divisions and square roots are correctly rounded: the same bits). Comparisons select
+// whole lanes; std::min / std::max of non-NaN values are _mm_min_pd / _mm_max_pd with the
+// arguments swapped.
+static inline __m128d Select2(__m128d Mask, __m128d A, __m128d B) { return _mm_or_pd(_mm_and_pd(Mask, A), _mm_andnot_pd(Mask, B)); }
+static inline __m128d Abs2(__m128d V) { return _mm_andnot_pd(_mm_set1_pd(-0.0), V); }
+static inline __m128d Sign2(__m128d V) // V >= 0 ? 1 : -1
+{
+    return Select2(_mm_cmpge_pd(V, _mm_setzero_pd()), _mm_set1_pd(1.0), _mm_set1_pd(-1.0));
+}
+// The octahedral fold of the lower hemisphere (Z < 0) of X, Y.
+static inline void Fold2(__m128d Z, __m128d& X, __m128d& Y)
+{
+    const __m128d One = _mm_set1_pd(1.0);
+    const __m128d Ox = _mm_mul_pd(_mm_sub_pd(One, Abs2(Y)), Sign2(X));
+    const __m128d Oy = _mm_mul_pd(_mm_sub_pd(One, Abs2(X)), Sign2(Y));
+    const __m128d Low = _mm_cmplt_pd(Z, _mm_setzero_pd());
+    X = Select2(Low, Ox, X);
+    Y = Select2(Low, Oy, Y);
+}
+// The 16-bit code of each lane of V (clamped to [-1, 1], times 32767, rounded half away).
+static inline void Quantise2(__m128d V, uint32_t Out[2])
+{
+    V = _mm_mul_pd(_mm_max_pd(_mm_min_pd(V, _mm_set1_pd(1.0)), _mm_set1_pd(-1.0)), _mm_set1_pd(32767.0));
+    const __m128i T = _mm_cvttpd_epi32(V);
+    const __m128d F = _mm_sub_pd(V, _mm_cvtepi32_pd(T));
+    int32_t Ti[4], Up[2], Dn[2];
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(Ti), T);
+    const int Ge = _mm_movemask_pd(_mm_cmpge_pd(F, _mm_set1_pd(0.5)));
+    const int Le = _mm_movemask_pd(_mm_cmple_pd(F, _mm_set1_pd(-0.5)));
+    for (int K = 0; K < 2; ++K)
+    {
+        Up[K] = Ge >> K & 1;
+        Dn[K] = Le >> K & 1;
+        Out[K] = uint32_t(uint16_t(int16_t(Ti[K] + Up[K] - Dn[K])));
+    }
+}
+static void PackNormals2(const sbrv3& A, const sbrv3& B, uint32_t Out[2])
+{
+    const double In[6] = {A.X, A.Y, A.Z, B.X, B.Y, B.Z};
+    for (double V : In)
+        if (!std::isfinite(V))
+        {
+            Out[0] = PackNormalOf(A);
+            Out[1] = PackNormalOf(B);
+            return;
+        }
+    __m128d X = _mm_set_pd(B.X, A.X), Y = _mm_set_pd(B.Y, A.Y);
+    const __m128d Z = _mm_set_pd(B.Z, A.Z);
+    const __m128d L1 = _mm_add_pd(_mm_add_pd(Abs2(X), Abs2(Y)), Abs2(Z));
+    if (_mm_movemask_pd(_mm_cmple_pd(L1, _mm_setzero_pd())))
+    {
+        Out[0] = PackNormalOf(A);
+        Out[1] = PackNormalOf(B);
+        return;
+    }
+    X = _mm_div_pd(X, L1);
+    Y = _mm_div_pd(Y, L1);
+    Fold2(Z, X, Y);
+    uint32_t QX[2], QY[2];
+    Quantise2(X, QX);
+    Quantise2(Y, QY);
+    Out[0] = QX[0] | QY[0] << 16;
+    Out[1] = QX[1] | QY[1] << 16;
+}
+static void UnpackNormals2(uint32_t P, uint32_t Q, sbrv3& A, sbrv3& B)
+{
+    const __m128d K = _mm_set1_pd(32767.0), M1 = _mm_set1_pd(-1.0), One = _mm_set1_pd(1.0);
+    __m128d X = _mm_max_pd(_mm_div_pd(_mm_set_pd(int16_t(Q & 0xFFFF), int16_t(P & 0xFFFF)), K), M1);
+    __m128d Y = _mm_max_pd(_mm_div_pd(_mm_set_pd(int16_t(Q >> 16), int16_t(P >> 16)), K), M1);
+    const __m128d Z = _mm_sub_pd(_mm_sub_pd(One, Abs2(X)), Abs2(Y));
+    Fold2(Z, X, Y);
+    const __m128d L = _mm_sqrt_pd(_mm_add_pd(_mm_add_pd(_mm_mul_pd(X, X), _mm_mul_pd(Y, Y)), _mm_mul_pd(Z, Z)));
+    float FX[4], FY[4], FZ[4];
+    _mm_storeu_ps(FX, _mm_cvtpd_ps(_mm_div_pd(X, L)));
+    _mm_storeu_ps(FY, _mm_cvtpd_ps(_mm_div_pd(Y, L)));
+    _mm_storeu_ps(FZ, _mm_cvtpd_ps(_mm_div_pd(Z, L)));
+    A = sbrv3{FX[0], FY[0], FZ[0]};
+    B = sbrv3{FX[1], FY[1], FZ[1]};
+}
+#endif
+
+void GradientNormals(const double* Dx, const double* Dz, size_t Count, sbrv3* Out)
+{
+    size_t I = 0;
+#if defined(__SSE2__)
+    for (; I + 2 <= Count; I += 2)
+    {
+        const __m128d X = _mm_loadu_pd(Dx + I), Z = _mm_loadu_pd(Dz + I), One = _mm_set1_pd(1.0);
+        const __m128d L = _mm_sqrt_pd(_mm_add_pd(_mm_add_pd(_mm_mul_pd(X, X), One), _mm_mul_pd(Z, Z)));
+        const __m128d Neg = _mm_set1_pd(-0.0);
+        float FX[4], FY[4], FZ[4];
+        _mm_storeu_ps(FX, _mm_cvtpd_ps(_mm_div_pd(_mm_xor_pd(X, Neg), L)));
+        _mm_storeu_ps(FY, _mm_cvtpd_ps(_mm_div_pd(One, L)));
+        _mm_storeu_ps(FZ, _mm_cvtpd_ps(_mm_div_pd(_mm_xor_pd(Z, Neg), L)));
+        Out[I] = sbrv3{FX[0], FY[0], FZ[0]};
+        Out[I + 1] = sbrv3{FX[1], FY[1], FZ[1]};
+    }
+#endif
+    for (; I < Count; ++I)
+    {
+        const double L = std::sqrt(Dx[I] * Dx[I] + 1.0 + Dz[I] * Dz[I]);
+        Out[I] = sbrv3{float(-Dx[I] / L), float(1.0 / L), float(-Dz[I] / L)};
+    }
+}
+
+// Two passes, each of short independent iterations (two columns at a time where SSE2 is there),
+// so that the divisions and square roots of consecutive columns overlap.
+void PackColumnNormals(const sbrv3* Normals, size_t Count, ColumnLeaf* Columns)
+{
+    size_t I = 0;
+#if defined(__SSE2__)
+    for (; I + 2 <= Count; I += 2)
+    {
+        uint32_t P[2];
+        PackNormals2(Normals[I], Normals[I + 1], P);
+        Columns[I].Packed = P[0];
+        Columns[I + 1].Packed = P[1];
+    }
+#endif
+    for (; I < Count; ++I) Columns[I].Packed = PackNormalOf(Normals[I]);
+    I = 0;
+#if defined(__SSE2__)
+    for (; I + 2 <= Count; I += 2) UnpackNormals2(Columns[I].Packed, Columns[I + 1].Packed, Columns[I].Value, Columns[I + 1].Value);
+#endif
+    for (; I < Count; ++I) Columns[I].Value = UnpackNormalOf(Columns[I].Packed);
+}
+} // namespace build
+} // namespace sbr
