@@ -91,9 +91,8 @@ int32_t LevelFor(const sbr_world& W, double D)
     return K;
 }
 
-// The level the policy wants for a tile at distance D: in view, ViewLevels finer than the
-// distance alone asks (at least level 0); out of view, ViewLevels coarser (at most the
-// coarsest); beyond the view distance, the coarsest.
+// The level the policy wants at distance D: ViewLevels finer than by distance in view (at least
+// 0), ViewLevels coarser out of view (at most the coarsest); past the view distance, the coarsest.
 int32_t WantedLevel(const sbr_world& W, double D, bool Visible)
 {
     if (D > W.Desc.ViewDistance) return W.Coarsest;
@@ -102,7 +101,15 @@ int32_t WantedLevel(const sbr_world& W, double D, bool Visible)
     return Visible ? std::max(0, K - V) : std::min(W.Coarsest, K + V);
 }
 
-bool InView(const sbr_world& W, const LocalPos& Eye, TileCoord Key, const sbr_view_data& V)
+// Half the angle of the view's diagonal (the cone InView tests against).
+double HalfDiagonal(const sbr_view_data& V)
+{
+    const double Fov = V.FovY > 0 ? V.FovY : 1.0471975511965976;
+    const double Aspect = V.Height ? double(V.Width) / double(V.Height) : 1.0;
+    return std::atan(std::tan(Fov / 2) * std::sqrt(1 + Aspect * Aspect));
+}
+
+bool InView(const sbr_world& W, const LocalPos& Eye, TileCoord Key, const sbr_view_data& V, double HalfDiag)
 {
     const double H = double(W.Side) * 0.5;
     const double C[3] = {double(Key.X - Eye.Tile.X) * double(W.Side) + H - Eye.L[0],
@@ -111,10 +118,6 @@ bool InView(const sbr_world& W, const LocalPos& Eye, TileCoord Key, const sbr_vi
     const double Len = std::sqrt(C[0] * C[0] + C[1] * C[1] + C[2] * C[2]);
     const double R = H * 1.7320508075688772;
     if (Len <= R) return true;
-    const double Fov = V.FovY > 0 ? V.FovY : 1.0471975511965976;
-    const double Aspect = V.Height ? double(V.Width) / double(V.Height) : 1.0;
-    const double T = std::tan(Fov / 2);
-    const double HalfDiag = std::atan(T * std::sqrt(1 + Aspect * Aspect));
     const double Cos = (C[0] * V.Forward.X + C[1] * V.Forward.Y + C[2] * V.Forward.Z) / Len;
     const double Angle = std::acos(std::max(-1.0, std::min(1.0, Cos)));
     return Angle <= HalfDiag + std::asin(std::min(1.0, R / Len));
@@ -263,6 +266,7 @@ Scan Survey(sbr_world& W, const sbr_world_camera& Cam)
     S.Eye = Localise(Cam.Eye, W.T);
     const double Reach = W.Desc.ViewDistance + W.Prefetch;
     const int64_t R = int64_t(std::ceil(Reach / double(W.Side))) + 1;
+    const double HalfDiag = HalfDiagonal(Cam.View);
     ++W.Serial;
     for (int64_t Y = W.Desc.MinTileY; Y < W.Desc.MinTileY + int64_t(W.Desc.TileLayers); ++Y)
         for (int64_t DZ = -R; DZ <= R; ++DZ)
@@ -273,7 +277,7 @@ Scan Survey(sbr_world& W, const sbr_world_camera& Cam)
                 if (D > Reach) continue;
                 TileState& T = Entry(W, Key);
                 T.Distance = D;
-                T.InView = InView(W, S.Eye, Key, Cam.View);
+                T.InView = InView(W, S.Eye, Key, Cam.View, HalfDiag);
                 T.Wanted = WantedLevel(W, D, T.InView);
                 T.Seen = W.Serial;
                 S.InRange.push_back(&T);
@@ -336,8 +340,8 @@ void Queue(sbr_world& W, const Scan& S)
     for (TileState* T : S.InRange)
     {
         if (T->Queued || T->Failures >= 3) continue;
-        if (!T->Scene)
-            Jobs.push_back(Job{T->Key, T->Wanted, T->Epoch, T->Distance});
+        if (!T->Scene) // at the coarsest level: the refinements below then share the budget
+            Jobs.push_back(Job{T->Key, W.Coarsest, T->Epoch, T->Distance});
         else if (T->Level > T->Wanted && Refine && !T->Dirty)
             Refines.push_back(Job{T->Key, T->Level - 1, T->Epoch, (T->InView ? 1e15 : 2e15) + RefineOrder(*T)});
         else if (T->Level < T->Wanted && !T->Dirty)
@@ -585,7 +589,9 @@ void RefreshStats(sbr_world& W)
 sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, const char* Function)
 {
     const double Start = ThreadMs();
-    const double Deadline = Settle ? 0 : Start + W.UpdateBudgetMs;
+    // The work that can wait for the next update (installing results, evicting) stops at half
+    // the time budget, leaving the rest to the survey, the queue and the statistics.
+    const double Deadline = Settle ? 0 : Start + 0.5 * W.UpdateBudgetMs;
     sbr_world_camera Cam = Camera;
     if (!Normalise(Cam.Eye)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the camera's eye offset is not finite", Function);
     TakeResults(W, Deadline);
