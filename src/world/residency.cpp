@@ -340,8 +340,8 @@ void Queue(sbr_world& W, const Scan& S)
     for (TileState* T : S.InRange)
     {
         if (T->Queued || T->Failures >= 3) continue;
-        if (!T->Scene) // at the coarsest level: the refinements below then share the budget
-            Jobs.push_back(Job{T->Key, W.Coarsest, T->Epoch, T->Distance});
+        if (!T->Scene) // at most the distance's level: the view's refinements share the budget
+            Jobs.push_back(Job{T->Key, std::max(T->Wanted, LevelFor(W, T->Distance)), T->Epoch, T->Distance});
         else if (T->Level > T->Wanted && Refine && !T->Dirty)
             Refines.push_back(Job{T->Key, T->Level - 1, T->Epoch, (T->InView ? 1e15 : 2e15) + RefineOrder(*T)});
         else if (T->Level < T->Wanted && !T->Dirty)
