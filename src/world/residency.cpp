@@ -3,6 +3,8 @@
 // coarsening the least useful tiles near the budget, and the guarantee that every tile within the
 // view distance is resident at least at the coarsest level (built before the call returns where a
 // camera jump left one absent).
+// size-limit: one policy and its queue; the update, the settle and the worker loop share their
+// private state (the scan, the refinement limit, the hold) and split no further without exposing it.
 #include "world/world.h"
 
 #include "core/error.h"
@@ -589,6 +591,28 @@ void RefreshStats(sbr_world& W)
 sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, const char* Function)
 {
     const double Start = ThreadMs();
+    // A settle holds the workers and runs every job here, one after another, once the one in
+    // flight is installed: the refinements the budget admits then depend only on the world's
+    // state and the camera, never on timing, so that equal worlds settle to equal tiles.
+    struct Hold
+    {
+        sbr_world& W;
+        bool On;
+        Hold(sbr_world& World, bool Settle) : W(World), On(Settle)
+        {
+            if (!On) return;
+            std::unique_lock<std::mutex> G(W.Lock);
+            W.Hold = true;
+            while (W.Running) W.WorkDone.wait(G);
+        }
+        ~Hold()
+        {
+            if (!On) return;
+            std::lock_guard<std::mutex> G(W.Lock);
+            W.Hold = false;
+            W.WorkReady.notify_all();
+        }
+    } Held(W, Settle);
     // The work that can wait for the next update (installing results, evicting) stops at half
     // the time budget, leaving the rest to the survey, the queue and the statistics.
     const double Deadline = Settle ? 0 : Start + 0.5 * W.UpdateBudgetMs;
@@ -658,7 +682,7 @@ void StartWorkers(sbr_world& W)
         std::unique_lock<std::mutex> G(W.Lock);
         while (!W.Stop)
         {
-            if (W.Pending.empty())
+            if (W.Pending.empty() || W.Hold)
             {
                 W.WorkReady.wait(G);
                 continue;

@@ -142,6 +142,7 @@ struct sbr_world
     uint64_t Running = 0;
     std::vector<sbr::TileCoord> RunningKeys;
     bool Stop = false;
+    bool Hold = false;                 // a settle runs the jobs itself: workers take none
     sbr::WorkerThreads Workers;
 
     // Statistics (any thread reads them).
