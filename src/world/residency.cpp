@@ -3,6 +3,8 @@
 // coarsening the least useful tiles near the budget, and the guarantee that every tile within the
 // view distance is resident at least at the coarsest level (built before the call returns where a
 // camera jump left one absent).
+// size-limit: one policy and its queue; the update, the settle and the worker loop share their
+// private state (the scan, the refinement limit, the hold) and split no further without exposing it.
 #include "world/world.h"
 
 #include "core/error.h"
@@ -91,7 +93,25 @@ int32_t LevelFor(const sbr_world& W, double D)
     return K;
 }
 
-bool InView(const sbr_world& W, const LocalPos& Eye, TileCoord Key, const sbr_view_data& V)
+// The level the policy wants at distance D: ViewLevels finer than by distance in view (at least
+// 0), ViewLevels coarser out of view (at most the coarsest); past the view distance, the coarsest.
+int32_t WantedLevel(const sbr_world& W, double D, bool Visible)
+{
+    if (D > W.Desc.ViewDistance) return W.Coarsest;
+    const int32_t V = int32_t(W.Desc.Lod.ViewLevels);
+    const int32_t K = LevelFor(W, D);
+    return Visible ? std::max(0, K - V) : std::min(W.Coarsest, K + V);
+}
+
+// Half the angle of the view's diagonal (the cone InView tests against).
+double HalfDiagonal(const sbr_view_data& V)
+{
+    const double Fov = V.FovY > 0 ? V.FovY : 1.0471975511965976;
+    const double Aspect = V.Height ? double(V.Width) / double(V.Height) : 1.0;
+    return std::atan(std::tan(Fov / 2) * std::sqrt(1 + Aspect * Aspect));
+}
+
+bool InView(const sbr_world& W, const LocalPos& Eye, TileCoord Key, const sbr_view_data& V, double HalfDiag)
 {
     const double H = double(W.Side) * 0.5;
     const double C[3] = {double(Key.X - Eye.Tile.X) * double(W.Side) + H - Eye.L[0],
@@ -100,10 +120,6 @@ bool InView(const sbr_world& W, const LocalPos& Eye, TileCoord Key, const sbr_vi
     const double Len = std::sqrt(C[0] * C[0] + C[1] * C[1] + C[2] * C[2]);
     const double R = H * 1.7320508075688772;
     if (Len <= R) return true;
-    const double Fov = V.FovY > 0 ? V.FovY : 1.0471975511965976;
-    const double Aspect = V.Height ? double(V.Width) / double(V.Height) : 1.0;
-    const double T = std::tan(Fov / 2);
-    const double HalfDiag = std::atan(T * std::sqrt(1 + Aspect * Aspect));
     const double Cos = (C[0] * V.Forward.X + C[1] * V.Forward.Y + C[2] * V.Forward.Z) / Len;
     const double Angle = std::acos(std::max(-1.0, std::min(1.0, Cos)));
     return Angle <= HalfDiag + std::asin(std::min(1.0, R / Len));
@@ -252,6 +268,7 @@ Scan Survey(sbr_world& W, const sbr_world_camera& Cam)
     S.Eye = Localise(Cam.Eye, W.T);
     const double Reach = W.Desc.ViewDistance + W.Prefetch;
     const int64_t R = int64_t(std::ceil(Reach / double(W.Side))) + 1;
+    const double HalfDiag = HalfDiagonal(Cam.View);
     ++W.Serial;
     for (int64_t Y = W.Desc.MinTileY; Y < W.Desc.MinTileY + int64_t(W.Desc.TileLayers); ++Y)
         for (int64_t DZ = -R; DZ <= R; ++DZ)
@@ -262,8 +279,8 @@ Scan Survey(sbr_world& W, const sbr_world_camera& Cam)
                 if (D > Reach) continue;
                 TileState& T = Entry(W, Key);
                 T.Distance = D;
-                T.Wanted = D > W.Desc.ViewDistance ? W.Coarsest : LevelFor(W, D);
-                T.InView = InView(W, S.Eye, Key, Cam.View);
+                T.InView = InView(W, S.Eye, Key, Cam.View, HalfDiag);
+                T.Wanted = WantedLevel(W, D, T.InView);
                 T.Seen = W.Serial;
                 S.InRange.push_back(&T);
             }
@@ -293,7 +310,13 @@ void Evict(sbr_world& W, const Scan& S, double DeadlineMs)
     }
 }
 
-// Rebuilds the queue: missing tiles first, then refinements (in view first, nearest first), then
+// Refinements go largest voxels on screen first: the tile's distance over its voxel size (the
+// inverse of its voxels' projected size), so that under the budget every tile in view is
+// refined a level before the nearest ones are refined again.
+double RefineOrder(const TileState& T) { return T.Distance / std::ldexp(1.0, T.Level); }
+
+// Rebuilds the queue: missing tiles first, then refinements (in view first, largest voxels on
+// screen first, one level a job, as many as the refinement limit leaves room for), then
 // downgrades of tiles finer than wanted; near the budget, downgrades first and no refinements.
 void Queue(sbr_world& W, const Scan& S)
 {
@@ -315,14 +338,14 @@ void Queue(sbr_world& W, const Scan& S)
     const double Used = double(W.Mem.Used());
     const bool Refine = Used < W.RefineLimit;
     const bool Pressure = Used > 0.9 * Limit;
-    std::vector<Job> Jobs;
+    std::vector<Job> Jobs, Refines;
     for (TileState* T : S.InRange)
     {
         if (T->Queued || T->Failures >= 3) continue;
-        if (!T->Scene)
-            Jobs.push_back(Job{T->Key, T->Wanted, T->Epoch, T->Distance});
+        if (!T->Scene) // at most the distance's level: the view's refinements share the budget
+            Jobs.push_back(Job{T->Key, std::max(T->Wanted, LevelFor(W, T->Distance)), T->Epoch, T->Distance});
         else if (T->Level > T->Wanted && Refine && !T->Dirty)
-            Jobs.push_back(Job{T->Key, T->Wanted, T->Epoch, (T->InView ? 1e15 : 2e15) + T->Distance});
+            Refines.push_back(Job{T->Key, T->Level - 1, T->Epoch, (T->InView ? 1e15 : 2e15) + RefineOrder(*T)});
         else if (T->Level < T->Wanted && !T->Dirty)
         {
             Job J{T->Key, T->Wanted, T->Epoch, (Pressure ? -1e15 : 3e15) - T->Distance};
@@ -337,6 +360,16 @@ void Queue(sbr_world& W, const Scan& S)
             J.SourceLevel = T->Level;
             Jobs.push_back(J);
         }
+    }
+    // Refinements in their order while what they are expected to add (a level finer holds about
+    // four times the bytes) keeps the world below the refinement limit.
+    std::sort(Refines.begin(), Refines.end(), [](const Job& A, const Job& B) { return A.Priority < B.Priority; });
+    double Expected = Used;
+    for (const Job& J : Refines)
+    {
+        Expected += 3.0 * double(W.Tiles[J.Key]->Bytes);
+        if (Expected > W.RefineLimit) break;
+        Jobs.push_back(J);
     }
     std::sort(Jobs.begin(), Jobs.end(), [](const Job& A, const Job& B) { return A.Priority > B.Priority; });
     for (const Job& J : Jobs)
@@ -558,7 +591,31 @@ void RefreshStats(sbr_world& W)
 sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, const char* Function)
 {
     const double Start = ThreadMs();
-    const double Deadline = Settle ? 0 : Start + W.UpdateBudgetMs;
+    // A settle holds the workers and runs every job here, one after another, once the one in
+    // flight is installed: the refinements the budget admits then depend only on the world's
+    // state and the camera, never on timing, so that equal worlds settle to equal tiles.
+    struct Hold
+    {
+        sbr_world& W;
+        bool On;
+        Hold(sbr_world& World, bool Settle) : W(World), On(Settle)
+        {
+            if (!On) return;
+            std::unique_lock<std::mutex> G(W.Lock);
+            W.Hold = true;
+            while (W.Running) W.WorkDone.wait(G);
+        }
+        ~Hold()
+        {
+            if (!On) return;
+            std::lock_guard<std::mutex> G(W.Lock);
+            W.Hold = false;
+            W.WorkReady.notify_all();
+        }
+    } Held(W, Settle);
+    // The work that can wait for the next update (installing results, evicting) stops at half
+    // the time budget, leaving the rest to the survey, the queue and the statistics.
+    const double Deadline = Settle ? 0 : Start + 0.5 * W.UpdateBudgetMs;
     sbr_world_camera Cam = Camera;
     if (!Normalise(Cam.Eye)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the camera's eye offset is not finite", Function);
     TakeResults(W, Deadline);
@@ -625,7 +682,7 @@ void StartWorkers(sbr_world& W)
         std::unique_lock<std::mutex> G(W.Lock);
         while (!W.Stop)
         {
-            if (W.Pending.empty())
+            if (W.Pending.empty() || W.Hold)
             {
                 W.WorkReady.wait(G);
                 continue;
