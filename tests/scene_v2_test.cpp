@@ -262,7 +262,7 @@ void ExpectSameBlocks(const sbr_svo& A, const sbr_svo& B)
 }
 
 // What edits leave behind, by hand: the child arrays of the root's children moved to blocks of their
-// own (per-slot record offsets, every stream's records copied, the old ones orphaned), so that a
+// own (their records copied back to back under a rank directory, every stream's, the old ones orphaned), so that a
 // save must re-pack the scene. Returns the arrays moved.
 uint32_t MoveGrandchildArrays(sbr_svo& S)
 {
@@ -293,7 +293,7 @@ uint32_t MoveGrandchildArrays(sbr_svo& S)
             }
             Dst.Entries[I] = W;
             const uint32_t Recs = sbr::PopCount(sbr::OccupiedMask(W)), First = sbr::FirstRecord(Src, C.Slot + I);
-            Dst.AttrBase.push_back(Records);
+            if (I % 8 == 0) Dst.GroupBase.push_back(Records); // the records back to back in slot order
             Records += Recs;
             const uint8_t* R = Src.Records().data() + size_t(First) * S.AttrStride;
             Dst.Records().insert(Dst.Records().end(), R, R + Recs * S.AttrStride);
