@@ -1,7 +1,8 @@
 // Worlds with a store (src/world with world/tile_store.h): edits that survive eviction and
 // reopening (against a dense reference), the coarse level of an edited tile cut from the edited
 // tile, failed writes that lose nothing and keep the budget, a corrupt stored tile set aside and
-// shown from the generator, a store of another world refused, and baking; saving and destroying
+// shown from the generator, a store of another world refused, a store of an older file format
+// version kept in it, and baking; saving and destroying
 // write edited tiles; a corrupt tile is reported once with its tile, kept whole under its aside
 // name and shown exactly as the generator's; bakes never replace edited tiles.
 #include "world_reference.h"
@@ -253,6 +254,51 @@ TEST(WorldStore, AStoreOfAnotherWorldIsRefused)
     Other.StoreFolder = "/nonexistent_folder_for_sabre/store";
     Other.CreateStore = 0;
     EXPECT_EQ(SBR_CreateWorld(&Other, &W), SBR_ERROR_IO);
+}
+
+// A store made in an older file format version (its manifest says format_version 1) opens, keeps
+// its version for the tiles it writes (so an older library still reads it) and keeps its edits.
+TEST(WorldStore, AStoreOfAnOlderFormatVersionStaysInIt)
+{
+    const std::string Folder = FreshFolder("version1");
+    sbr_world_camera C = CamAt(64, 170, 64);
+    sbr_world_desc D = StoreDesc(C, Folder);
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    SBR_DestroyWorld(W);
+    sbr::StoreManifest M;
+    ASSERT_EQ(sbr::TileStore::ReadManifest("test", Folder, &M), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(M.FormatVersion, uint32_t(SBR_SCENE_FILE_VERSION));
+    ASSERT_GT(SBR_SCENE_FILE_VERSION, 1);
+    M.FormatVersion = 1;
+    const std::string Manifest = Folder + "/" + sbr::TileStore::kManifestName, Text = sbr::EncodeManifest(M);
+    ASSERT_EQ(::unlink(Manifest.c_str()), 0);
+    FILE* F = std::fopen(Manifest.c_str(), "wb");
+    ASSERT_NE(F, nullptr);
+    EXPECT_EQ(std::fwrite(Text.data(), 1, Text.size(), F), Text.size());
+    std::fclose(F);
+
+    D.CreateStore = 0;
+    W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    EditReference Ref(40, 100, 40, 48);
+    Edit(W, Ref);
+    SBR_DestroyWorld(W); // writes the edited tiles
+    uint32_t Tiles = 0;
+    for (const std::string& Name : Files(Folder))
+    {
+        sbr::TileCoord T;
+        if (!sbr::TileStore::ParseTileFileName(Name.c_str(), &T)) continue;
+        sbr_scene_file_info I{};
+        ASSERT_EQ(SBR_ReadSceneFileInfo((Folder + "/" + Name).c_str(), &I), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(I.FormatVersion, 1u) << Name;
+        ++Tiles;
+    }
+    EXPECT_GE(Tiles, 4u);
+    W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Ref.Mismatches(W), 0u);
+    SBR_DestroyWorld(W);
 }
 
 TEST(WorldStore, TheUnboundedTerrainStreamsFarOut)

@@ -119,7 +119,9 @@ sbr_result CompareManifests(const char* Fn, const std::string& Folder, const Sto
                     "%s: the store %s was made with voxel_size %.17g, the world asks for %.17g", Fn, Folder.c_str(),
                     S.VoxelSize, E.VoxelSize);
     if (S.Channels != E.Channels) return Text("channels", S.Channels, E.Channels);
-    if (S.FormatVersion != E.FormatVersion)
+    // An older version's store stays in its version (its tiles are written in it), so the worlds of
+    // an older library keep reading it.
+    if (S.FormatVersion == 0 || S.FormatVersion > E.FormatVersion)
         return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the store %s was made with format_version %u, the world asks for %u",
                     Fn, Folder.c_str(), S.FormatVersion, E.FormatVersion);
     return SBR_OK;
@@ -172,6 +174,7 @@ sbr_result TileStore::Open(const std::string& Folder, const StoreManifest& Expec
         std::unique_ptr<TileStore> T(new TileStore());
         T->Folder_ = Folder;
         T->Manifest_ = E;
+        T->Manifest_.FormatVersion = S.FormatVersion;
         DIR* D = ::opendir(Folder.c_str());
         if (!D) return Fail(SBR_ERROR_IO, "%s: cannot list %s: %s", Fn, Folder.c_str(), std::strerror(errno));
         uint64_t Bytes = 0;
@@ -345,6 +348,7 @@ sbr_result TileStore::Write(TileCoord Tile, const sbr_svo* Scene)
         struct stat St;
         const uint64_t OldBytes = ::stat(Path.c_str(), &St) == 0 && S_ISREG(St.st_mode) ? uint64_t(St.st_size) : 0;
         sbr_save_options Opt{};
+        Opt.Version = Manifest_.FormatVersion;
         if (const sbr_result R = SBR_SaveScene(Scene, Path.c_str(), &Opt))
         {
             const std::string Msg = WithoutPrefix(SBR_GetLastError(), "SBR_SaveScene");

@@ -55,7 +55,8 @@ public:
     // message naming the first differing field. Sets *Out on success.
     // Expected: Generator non-empty, TileLog2 in 1..SBR_MAX_DEPTH, VoxelSize finite and positive,
     // FormatVersion 0 (this library's SBR_SCENE_FILE_VERSION) or SBR_SCENE_FILE_VERSION; anything
-    // else is SBR_ERROR_INVALID_ARGUMENT. A mismatch is SBR_ERROR_INVALID_ARGUMENT naming the field
+    // else is SBR_ERROR_INVALID_ARGUMENT. A store of an older format version (1 and up) is opened in
+    // its version: its tiles are written in it. A mismatch is SBR_ERROR_INVALID_ARGUMENT naming the field
     // (with both values); an unreadable manifest SBR_ERROR_CORRUPT; a manifest of a newer format
     // version SBR_ERROR_UNSUPPORTED; no folder or no manifest without Create SBR_ERROR_IO. Create
     // makes missing parent folders too. Processes racing to create one store agree: the first
