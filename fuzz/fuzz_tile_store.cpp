@@ -138,8 +138,15 @@ void OpenManifest(const uint8_t* Data, size_t Size)
     sbr::StoreManifest M;
     std::string Why;
     const std::string Text(reinterpret_cast<const char*>(Data), Size);
-    sbr::StoreManifest E = Expected();
-    const bool Same = sbr::ParseManifest(Text, &M, &Why) == SBR_OK && sbr::EncodeManifest(M) == sbr::EncodeManifest(E);
+    const sbr::StoreManifest E = Expected();
+    // The expected world's manifest, in this version or an older one (a store stays in its version).
+    bool Same = sbr::ParseManifest(Text, &M, &Why) == SBR_OK && M.FormatVersion >= 1 && M.FormatVersion <= E.FormatVersion;
+    if (Same)
+    {
+        sbr::StoreManifest AsNow = M;
+        AsNow.FormatVersion = E.FormatVersion;
+        Same = sbr::EncodeManifest(AsNow) == sbr::EncodeManifest(E);
+    }
     if ((R == SBR_OK) != Same || (R == SBR_OK) != bool(S)) std::abort();
     if (R != SBR_OK && !SBR_GetLastError()[0]) std::abort();
     if (FileBytes(Path) != std::vector<uint8_t>(Data, Data + Size)) std::abort(); // never rewritten
