@@ -30,6 +30,14 @@ sbr_world_desc StoreDesc(const sbr_world_camera& C, const std::string& Folder)
     return D;
 }
 
+// Creates the store D names (its manifest written) and closes the world again.
+void MakeStore(const sbr_world_desc& D)
+{
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    SBR_DestroyWorld(W);
+}
+
 std::string FreshFolder(const char* Name)
 {
     std::string F = std::string("/tmp/sabre_world_store_") + Name + "_" + std::to_string(getpid());
@@ -236,10 +244,8 @@ TEST(WorldStore, AStoreOfAnotherWorldIsRefused)
     const std::string Folder = FreshFolder("manifest");
     sbr_world_camera C = CamAt(64, 170, 64);
     sbr_world_desc D = StoreDesc(C, Folder);
+    ASSERT_NO_FATAL_FAILURE(MakeStore(D));
     sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
-    SBR_DestroyWorld(W);
-    W = nullptr;
     sbr_world_desc Other = D;
     Other.TileLog2 = kT + 1;
     EXPECT_EQ(SBR_CreateWorld(&Other, &W), SBR_ERROR_INVALID_ARGUMENT);
@@ -263,9 +269,7 @@ TEST(WorldStore, AStoreOfAnOlderFormatVersionStaysInIt)
     const std::string Folder = FreshFolder("version1");
     sbr_world_camera C = CamAt(64, 170, 64);
     sbr_world_desc D = StoreDesc(C, Folder);
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
-    SBR_DestroyWorld(W);
+    ASSERT_NO_FATAL_FAILURE(MakeStore(D));
     sbr::StoreManifest M;
     ASSERT_EQ(sbr::TileStore::ReadManifest("test", Folder, &M), SBR_OK) << SBR_GetLastError();
     ASSERT_EQ(M.FormatVersion, uint32_t(SBR_SCENE_FILE_VERSION));
@@ -279,7 +283,7 @@ TEST(WorldStore, AStoreOfAnOlderFormatVersionStaysInIt)
     std::fclose(F);
 
     D.CreateStore = 0;
-    W = nullptr;
+    sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     EditReference Ref(40, 100, 40, 48);
     Edit(W, Ref);
