@@ -4,13 +4,16 @@
 // renders 2^40 voxels out against renders at the origin, and allocation failures in the workers.
 #include "world_reference.h"
 #include "world/world.h"
+#include "core/scene.h"
 
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <map>
+#include <mutex>
 #include <random>
 #include <set>
 #include <string>
@@ -380,14 +383,59 @@ TEST(World, ColumnNormalsAreTheScalarFormulas)
     EXPECT_EQ(Bad, 0u);
 }
 
+namespace {
+
+// An allocator that keeps every live allocation's size: each free must give back the size its
+// allocation asked for (a block's storage is sized by its capacity), and nothing may be left.
+struct TrackingAllocator
+{
+    std::mutex Lock;
+    std::map<void*, size_t> Live;
+    uint64_t LiveBytes = 0, Mismatches = 0;
+    static void* Alloc(size_t Size, size_t Align, void* U)
+    {
+        auto& T = *static_cast<TrackingAllocator*>(U);
+        void* P = std::aligned_alloc(std::max<size_t>(Align, sizeof(void*)), (Size + Align - 1) / Align * Align);
+        if (!P) return nullptr;
+        std::lock_guard<std::mutex> G(T.Lock);
+        T.Live[P] = Size;
+        T.LiveBytes += Size;
+        return P;
+    }
+    static void Free(void* P, size_t Size, void* U)
+    {
+        if (!P) return;
+        auto& T = *static_cast<TrackingAllocator*>(U);
+        {
+            std::lock_guard<std::mutex> G(T.Lock);
+            auto It = T.Live.find(P);
+            if (It == T.Live.end() || It->second != Size) ++T.Mismatches;
+            if (It != T.Live.end())
+            {
+                T.LiveBytes -= It->second;
+                T.Live.erase(It);
+            }
+        }
+        std::free(P);
+    }
+    sbr_allocator Hooks() { return sbr_allocator{Alloc, Free, this}; }
+};
+
+} // namespace
+
 TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
 {
     sbr_world_camera C = CamAt(0, 150, 0);
     sbr_world_desc D = SmallDesc(C);
     D.BudgetBytes = uint64_t(48) << 20;
+    TrackingAllocator Track;
+    D.Allocator = Track.Hooks();
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     std::mt19937_64 Rng(21);
+    // Tiles whose nodes fill a part of a block hold a block sized to them (the scene's bytes then
+    // count only that part), and the world's count of its bytes covers every tile's own count.
+    uint64_t SizedTiles = 0;
     for (int Step = 0; Step < 60; ++Step)
     {
         const bool Jump = Rng() % 10 == 0;
@@ -401,7 +449,23 @@ TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
         ASSERT_EQ(SBR_GetWorldStats(W, &St), SBR_OK);
         ASSERT_LE(St.ResidentBytesMax, D.BudgetBytes);
         std::set<std::tuple<int64_t, int64_t, int64_t>> Present;
-        for (const sbr_world_tile& T : Tiles(W)) Present.insert({T.Tile.X, T.Tile.Y, T.Tile.Z});
+        uint64_t TileBytes = 0;
+        for (const sbr_world_tile& T : Tiles(W))
+        {
+            Present.insert({T.Tile.X, T.Tile.Y, T.Tile.Z});
+            sbr_scene_stats SS{};
+            ASSERT_EQ(SBR_GetSceneStats(T.Scene, &SS), SBR_OK);
+            TileBytes += SS.TotalBytes;
+            const sbr::Block& Last = *T.Scene->Blocks.back();
+            ASSERT_GE(Last.Capacity, Last.NextFreeSlot);
+            ASSERT_EQ(Last.Capacity % 8, 0u);
+            if (Last.Capacity <= sbr::kEntriesPerBlock / 2)
+            {
+                ++SizedTiles;
+                EXPECT_LT(SS.GeometryBytes, sizeof(sbr::Block) * T.Scene->Blocks.size());
+            }
+        }
+        EXPECT_LE(TileBytes, St.ResidentBytes) << "step " << Step;
         for (const sbr_lvec3& T : TilesWithin(C, D.ViewDistance, 3))
             ASSERT_TRUE(Present.count({T.X, T.Y, T.Z})) << "step " << Step << ": tile " << T.X << "," << T.Y << "," << T.Z
                                                         << " within the view distance is absent";
@@ -410,7 +474,10 @@ TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
     SBR_GetWorldStats(W, &St);
     EXPECT_GT(St.TilesEvicted, 0u);
     EXPECT_LE(St.ResidentBytesMax, D.BudgetBytes);
+    EXPECT_GT(SizedTiles, 0u);
     SBR_DestroyWorld(W);
+    EXPECT_EQ(Track.Mismatches, 0u) << "frees that gave back another size than their allocation's";
+    EXPECT_EQ(Track.LiveBytes, 0u);
 }
 
 TEST(World, CreationFailsClearlyWhenTheCoarsestRingDoesNotFit)
@@ -510,6 +577,12 @@ TEST(World, EditsAcrossTileBordersMatchADenseReferenceBeforeAndAfterEviction)
     std::vector<sbr_lvec3> Bad = {{50, 130, 50}, {50, 9999, 50}};
     EXPECT_EQ(SBR_WorldDeleteVoxels(W, Bad.data(), Bad.size(), nullptr, nullptr), SBR_ERROR_OUT_OF_RANGE);
     EXPECT_EQ(Ref.Mismatches(W), 0u);
+    // The edited tiles were built with a sized last block; their edits gave them full ones.
+    for (const sbr_world_tile& T : Tiles(W))
+    {
+        if (!T.Dirty) continue;
+        for (const sbr::Block* Blk : T.Scene->Blocks) EXPECT_EQ(Blk->Capacity, sbr::kEntriesPerBlock);
+    }
 
     sbr_world_stats St{};
     SBR_GetWorldStats(W, &St);

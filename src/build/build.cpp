@@ -280,6 +280,7 @@ sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_sv
     return Guard("CreateReducedScene", [&]() -> sbr_result {
         SceneParams P{Desc.MaxDepth - Level, Desc.ScaleExponent, Desc.Origin, Desc.VoxelSize * std::ldexp(1.0, int(Level)),
                       Desc.Allocator, Desc.Colour.SamplerFn != nullptr, Desc.Normal.SamplerFn != nullptr};
+        P.SizedBlocks = true;
         if (sbr_result R = CheckSceneParams("CreateReducedScene", P)) return R;
         Budget Bud(0);
         return Build(&Desc, P, Bud, OutScene, Level, Field, OutVoxels);

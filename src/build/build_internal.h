@@ -452,7 +452,8 @@ void PackScene(sbr_svo& Scene, Vec<Stream*>& Streams, Vec<Region>& Regions, Node
     Packer P(Scene, AttrWords, Regions);
     P.Plan();
     size_t NumBlocks = P.First.size() - 1;
-    Scene.NewBlocks(NumBlocks);
+    Scene.NewBlocks(NumBlocks, Scene.SizedBlocks && NumBlocks ? uint32_t(P.First[NumBlocks] - P.First[NumBlocks - 1])
+                                                             : kEntriesPerBlock);
     ParallelFor(NumBlocks, Threads, [&](size_t Bi, uint32_t) { P.Fill(Bi); });
     Scene.Root = P.Locate(RootGlobal, NumBlocks - 1);
     if constexpr (Attrs)

@@ -3,6 +3,7 @@
 #include "core/scene.h"
 
 #include <cstdio>
+#include <cstring>
 #include <algorithm>
 #include <cmath>
 
@@ -13,8 +14,9 @@ sbr_svo::~sbr_svo()
     {
         if (!B) continue;
         bool InArena = B->InArena;
+        const size_t Bytes = sbr::BlockBytes(*B);
         B->~Block();
-        if (!InArena) Mem.Release(B, sizeof(sbr::Block));
+        if (!InArena) Mem.Release(B, Bytes);
     }
     for (const Arena& A : Arenas) Mem.Release(A.Ptr, A.Bytes);
     if (Palette) Mem.Release(Palette, sizeof(sbr::ScenePalette));
@@ -25,19 +27,47 @@ sbr_svo::~sbr_svo()
     }
 }
 
-void sbr_svo::NewBlocks(size_t Count)
+void sbr_svo::NewBlocks(size_t Count, uint32_t LastSlots)
 {
     if (Count == 0) return;
+    const uint32_t Last = std::min<uint32_t>(sbr::kEntriesPerBlock, std::max<uint32_t>(8, (LastSlots + 7) & ~7u));
     Blocks.reserve(Blocks.size() + Count);
     Arenas.reserve(Arenas.size() + 1);
-    size_t Bytes = Count * sizeof(sbr::Block);
+    size_t Bytes = (Count - 1) * sizeof(sbr::Block) + sbr::BlockBytes(Last);
     char* P = static_cast<char*>(Mem.Allocate(Bytes, alignof(sbr::Block)));
     Arenas.push_back(Arena{P, Bytes});
     for (size_t I = 0; I < Count; ++I)
     {
         sbr::Block* B = new (P + I * sizeof(sbr::Block)) sbr::Block(&Mem);
         B->InArena = true;
+        if (I + 1 == Count) B->Capacity = Last;
         Blocks.push_back(B);
+    }
+}
+
+void sbr_svo::FullBlocks()
+{
+    for (sbr::Block*& Old : Blocks)
+    {
+        if (Old->Capacity == sbr::kEntriesPerBlock) continue;
+        void* P = Mem.Allocate(sizeof(sbr::Block), alignof(sbr::Block)); // may throw: nothing changed yet
+        sbr::Block* B = new (P) sbr::Block(&Mem);
+        // The members' allocators are the scene's (equal), so the moves take the buffers over.
+        B->NextFreeSlot = Old->NextFreeSlot;
+        std::memcpy(B->Entries, Old->Entries, size_t(Old->Capacity) * sizeof(uint32_t));
+        B->FarPtrs = std::move(Old->FarPtrs);
+        B->GroupBase = std::move(Old->GroupBase);
+        B->Streams.Builtin.Bytes = std::move(Old->Streams.Builtin.Bytes);
+        B->Streams.Builtin.Uniform = Old->Streams.Builtin.Uniform;
+        B->Streams.User = std::move(Old->Streams.User);
+        B->Weight = std::move(Old->Weight);
+        B->FreeRecs = std::move(Old->FreeRecs);
+        B->Edit = Old->Edit;
+        const bool InArena = Old->InArena;
+        const size_t Bytes = sbr::BlockBytes(*Old);
+        Old->~Block();
+        if (!InArena) Mem.Release(Old, Bytes);
+        Old = B;
     }
 }
 
@@ -249,6 +279,7 @@ sbr_svo* NewScene(const SceneParams& P)
     S->VoxelSize = P.VoxelSize > 0 ? P.VoxelSize : std::ldexp(1.0, P.ScaleExponent - int32_t(P.MaxDepth));
     S->HasColour = P.HasColour;
     S->HasNormal = P.HasNormal;
+    S->SizedBlocks = P.SizedBlocks;
     S->AttrStride = 4 * (uint32_t(P.HasColour) + uint32_t(P.HasNormal));
     S->ColourOffset = 0;
     S->NormalOffset = P.HasColour ? 4 : 0;
@@ -309,7 +340,7 @@ void SceneBytes(const sbr_svo& S, sbr_scene_stats& Stats)
     for (const Block* B : S.Blocks)
     {
         Stats.FarPtrs += B->FarPtrs.size();
-        Geo += sizeof(Block) + B->FarPtrs.capacity() * sizeof(FarPtr);
+        Geo += BlockBytes(*B) + B->FarPtrs.capacity() * sizeof(FarPtr);
         const uint64_t Directory = B->GroupBase.capacity() * sizeof(uint32_t);
         Stats.DirectoryBytes += Directory;
         Attr += Directory + B->Records().capacity() + B->Weight.capacity() * sizeof(float);

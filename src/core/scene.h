@@ -39,12 +39,16 @@ struct BlockStreams
     size_t Count() const { return 1 + User.size(); }
 };
 
-// A fixed-size block of nodes. Blocks refer to each other by index only.
+// A block of nodes. Blocks refer to each other by index only. A block holds kEntriesPerBlock node
+// slots, except a sized one (the last block of a build that asked for it, sbr_svo::SizedBlocks),
+// whose storage ends after Capacity slots: its allocation is BlockBytes(Capacity), Entries stays
+// the last member so that the slots past Capacity are simply not there. Nothing writes a sized
+// block's slots: a scene's blocks get their full storage before its first edit (FullBlocks).
 struct Block
 {
     uint32_t NextFreeSlot = 0;          // stack pointer of the node slots
+    uint32_t Capacity = kEntriesPerBlock; // node slots the storage holds (a multiple of 8)
     bool InArena = false;               // memory owned by one of the scene's arenas
-    uint32_t Entries[kEntriesPerBlock]; // the nodes
     Vec<FarPtr> FarPtrs;                // grows as needed
     // Where each node's attribute records start (scenes with records): the rank directory. Per
     // group g of 8 slots (8g .. 8g+7), GroupBase[g] is the first record of the group's nodes, whose
@@ -57,12 +61,17 @@ struct Block
     Vec<float> Weight;                  // per used slot once edited (attributes only): voxels below
     Vec<FreeRecordRun> FreeRecs;        // the free record runs' side table (edits; block_edit.h)
     BlockEdit Edit;
+    uint32_t Entries[kEntriesPerBlock]; // the nodes (the first Capacity of them exist)
     explicit Block(Memory* M) : FarPtrs(HookAllocator<FarPtr>(M)), GroupBase(HookAllocator<uint32_t>(M)), Streams(M),
                                 Weight(HookAllocator<float>(M)), FreeRecs(HookAllocator<FreeRecordRun>(M)) {}
     // Stream 0's bytes: the built-in colour and normal records (AttrStride bytes each).
     Vec<uint8_t>& Records() { return Streams.Builtin.Bytes; }
     const Vec<uint8_t>& Records() const { return Streams.Builtin.Bytes; }
 };
+
+// The bytes of a block's storage with Capacity node slots (sizeof(Block) for a full one).
+inline size_t BlockBytes(uint32_t Capacity) { return sizeof(Block) - sizeof(uint32_t) * size_t(kEntriesPerBlock - Capacity); }
+inline size_t BlockBytes(const Block& B) { return BlockBytes(B.Capacity); }
 
 // The channel table of a scene that has user channels (design 2.1, 2.2), with the root's value of
 // each channel: the value at the root cell, which a ray stopped above the root's children shows.
@@ -149,6 +158,9 @@ struct sbr_svo
     };
     sbr::Vec<Arena> Arenas; // blocks allocated together (a bulk build), freed with the scene
     sbr::EditState* Edit = nullptr; // dynamic edit state (src/edit), null until the first edit
+    // A build sizes the scene's last block to the slots it fills (a small scene then holds a few
+    // KiB of nodes, not a whole block): set for scenes that are read far more than edited.
+    bool SizedBlocks = false;
 
     explicit sbr_svo(const sbr_allocator& A)
         : Blocks(sbr::HookAllocator<sbr::Block*>(&Mem)), Arenas(sbr::HookAllocator<Arena>(&Mem))
@@ -203,8 +215,12 @@ struct sbr_svo
     }
     // Allocates a new empty block and returns its index.
     uint32_t NewBlock();
-    // Appends Count new empty blocks in one allocation (fewer page faults for bulk builds).
-    void NewBlocks(size_t Count);
+    // Appends Count new empty blocks in one allocation (fewer page faults for bulk builds); the
+    // last one holds LastSlots node slots (rounded up to a multiple of 8; at most a full block).
+    void NewBlocks(size_t Count, uint32_t LastSlots = sbr::kEntriesPerBlock);
+    // Gives every sized block its full storage (may throw, changing nothing then): edits take
+    // node slots up to kEntriesPerBlock in any block.
+    void FullBlocks();
 };
 
 namespace sbr {
@@ -262,6 +278,7 @@ struct SceneParams
     bool HasColour, HasNormal;
     const ChannelDesc* Channels = nullptr; // user channels (checked by CheckSceneParams)
     uint32_t ChannelCount = 0;
+    bool SizedBlocks = false; // sbr_svo::SizedBlocks
 };
 // Public declarations (sbr_channel_desc) as the core's ChannelDesc: at most kMaxChannels + 1 of
 // them are kept, so that a longer list still fails AddChannels' count check.

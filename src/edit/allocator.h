@@ -16,6 +16,9 @@
 //   the engine's  (transaction.h): snapshots a block before its first change, logs
 //   undo hook     each link word it overwrites so that a failing edit rolls back exactly, and
 //                 asks for checked limits (kChecked).
+// Every block it takes places in holds kEntriesPerBlock slots: a scene's sized blocks (core/scene.h,
+// the right-sized last block of a world tile's build) get their full storage when its edit state
+// is made (CreateEditState), before any edit reads a block's room.
 // Returning places to the lists needs no hook: the fast path returns them at once (after its
 // last possible failure), the engine only when its edit commits.
 #pragma once

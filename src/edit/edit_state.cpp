@@ -23,6 +23,7 @@ uint64_t WastedSlots(const sbr_svo& S)
 
 SBR_COLD EditState& CreateEditState(sbr_svo& S)
 {
+    S.FullBlocks(); // a sized block takes no runs: every block an edit sees is a full one
     void* P = S.Mem.Allocate(sizeof(EditState), alignof(EditState));
     S.Edit = new (P) EditState(&S.Mem);
     S.Edit->AllocBlock = S.Blocks.empty() ? kNone : uint32_t(S.Blocks.size() - 1);

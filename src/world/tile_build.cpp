@@ -195,6 +195,7 @@ sbr_result CutTile(sbr_world& W, const sbr_svo& Full, int32_t Level, sbr_svo** O
     return Guard("world: cutting a tile", [&]() -> sbr_result {
         SceneParams P{Full.MaxDepth - uint32_t(Level), int32_t(Full.MaxDepth), sbr_dvec3{0, 0, 0},
                       Full.VoxelSize * std::ldexp(1.0, Level), W.Mem.Hooks(), Full.HasColour, Full.HasNormal};
+        P.SizedBlocks = true;
         SceneOwner Own(NewScene(P));
         if (Own.S->AttrStride) CutInto<true>(Full, P.MaxDepth, *Own.S);
         else CutInto<false>(Full, P.MaxDepth, *Own.S);
