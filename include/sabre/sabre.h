@@ -1448,7 +1448,9 @@ typedef struct sbr_world sbr_world;
  * tile within the view distance of Desc->Camera (and a prefetch margin of max(one tile, an eighth
  * of the view distance) past it) before returning. That takes the generation time
  * of those tiles at full resolution (coarse levels are cut from it), in proportion to the area of
- * the view disc, pi ViewDistance^2 columns, spread over the workers and the calling thread. Fails with SBR_ERROR_OUT_OF_MEMORY, naming the bytes needed
+ * the view disc, pi ViewDistance^2 columns, spread over the workers and the calling thread. It then
+ * settles Desc->Camera (as SBR_SettleWorld, on the calling thread), so that the first frame shows
+ * the detail the policy and the budget give that view. Fails with SBR_ERROR_OUT_OF_MEMORY, naming the bytes needed
  * and the budget, when even that ring does not fit the budget; SBR_ERROR_INVALID_ARGUMENT for a
  * bad field (named); the store's errors when its manifest does not match. */
 SBR_API sbr_result SBR_CreateWorld(const sbr_world_desc* Desc, sbr_world** OutWorld);

@@ -515,6 +515,9 @@ sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, con
             W.WorkReady.notify_all();
         }
     } Held(W, Settle);
+    // A settle starts from the full refinement limit: what an earlier update's failed build
+    // lowered it to (timing) never decides what the camera settles to.
+    if (Settle) W.RefineLimit = 0.8 * double(W.Mem.Limit());
     // The work that can wait for the next update (installing results, evicting) stops at half
     // the time budget, leaving the rest to the survey, the queue and the statistics.
     const double Deadline = Settle ? 0 : Start + 0.5 * W.UpdateBudgetMs;

@@ -150,7 +150,11 @@ SBR_API sbr_result SBR_CreateWorld(const sbr_world_desc* Desc, sbr_world** OutWo
         }
         StartWorkers(*W);
         sbr_world* Raw = W.release();
-        if (sbr_result R = Update(*Raw, Raw->Desc.Camera, false, "SBR_CreateWorld"))
+        // The ring first, with the workers; then the camera's first frame settled, so that it
+        // already shows the detail the view asks for within the budget.
+        sbr_result R = Update(*Raw, Raw->Desc.Camera, false, "SBR_CreateWorld");
+        if (!R) R = Update(*Raw, Raw->Desc.Camera, true, "SBR_CreateWorld");
+        if (R)
         {
             FreeWorld(Raw);
             return R;
