@@ -9,6 +9,7 @@
 #include <cstring>
 #include <ctime>
 #include <fstream>
+#include <malloc.h>
 #include <string>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -399,6 +400,10 @@ void RunW8E(const Options& O)
 
 void RunW8(const Options& O)
 {
+    // glibc gives each thread that allocates its own arena; a world's worker allocates the tiles
+    // that the main thread later frees, which fragments the arenas until the process holds far
+    // more than the world does. One arena keeps the process's resident set near the budget.
+    mallopt(M_ARENA_MAX, 1);
     if (!O.W8Dump.empty()) mkdir(O.W8Dump.c_str(), 0755);
     if (!O.W8Hashes.empty()) mkdir(O.W8Hashes.c_str(), 0755);
     auto Has = [&](char C) { return O.W8Runs.find(C) != std::string::npos; };
