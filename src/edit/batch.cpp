@@ -7,7 +7,7 @@
 //     the last entry given for a voxel is the one kept (array order: the last single call wins).
 //  3. Apply, inside ONE transaction, so that an allocation failure anywhere leaves the scene as it
 //     was: in a scene without attributes, one walk of the tree over the sorted codes
-//     (batch_tree.cpp); with attributes, one engine pass over the sorted set (VoxelSetShape,
+//     (batch_walk.h); with attributes, one engine pass over the sorted set (VoxelSetShape,
 //     per-voxel values in the Painter). Derived normals come from the final occupancy: an insert
 //     derives them before its pass from the scene plus the batch, a delete refreshes the
 //     neighbours it exposes after its pass (the remove brush's refresh).
@@ -171,7 +171,7 @@ bool ApplyGeometryParallel(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, 
     return true;
 }
 
-// Scenes without attributes: one walk of the tree over the sorted codes (batch_tree.cpp) in one
+// Scenes without attributes: one walk of the tree over the sorted codes (batch_walk.h) in one
 // transaction, on up to Threads workers for a large batch; returns the voxels it changed.
 uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint32_t Threads)
 {

@@ -1,5 +1,5 @@
 // Batch edits (private to src/edit): the checked, sorted entries of a batch call (batch.cpp) and
-// the walk that applies a batch to a scene without attributes (batch_tree.cpp).
+// the walk that applies a batch to a scene without attributes (batch_walk.h).
 #pragma once
 
 #include "edit/edit.h"

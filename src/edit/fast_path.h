@@ -363,7 +363,7 @@ struct FastPath
     uint32_t FreshBlock(uint32_t Slots, uint32_t Recs, uint32_t Far, uint32_t Groups);
 };
 
-// Before a batch insert's walk (batch_tree.cpp) of a scene without attributes: makes room, as the
+// Before a batch insert's walk (batch_insert.cpp) of a scene without attributes: makes room, as the
 // single insert does (MakeRoom), in the blocks that the new sibling arrays and chains of the
 // sorted, distinct Morton codes Keys[0, N) will go to (the block of the array that grows), each
 // block's share of the batch counted together. A change of layout only, complete at each step
