@@ -519,11 +519,18 @@ void MakeRoomForInserts(sbr_svo& S, EditState& E, const uint64_t* Keys, size_t N
             F.DescendMany(Keys + I, std::min(kGroup, N - I), Paths, Depth);
             Moved = false;
         }
-        const int32_t X = int32_t(CompactBits3(Keys[I])), Y = int32_t(CompactBits3(Keys[I] >> 1)), Z = int32_t(CompactBits3(Keys[I] >> 2));
+        int32_t X = -1, Y = 0, Z = 0; // the voxel, once a descent or MakeRoom needs it
+        auto Voxel = [&]() {
+            if (X >= 0) return;
+            X = int32_t(CompactBits3(Keys[I]));
+            Y = int32_t(CompactBits3(Keys[I] >> 1));
+            Z = int32_t(CompactBits3(Keys[I] >> 2));
+        };
         RoomTried Tried;
         for (;;)
         {
             DescentPath& P = Paths[I % kGroup];
+            if (Moved) Voxel();
             const uint32_t L = Moved ? F.Descend<false>(X, Y, Z, P) : Depth[I % kGroup];
             const uint32_t W = P.W[L];
             if ((OccupiedMask(W) & P.Bit[L]) || L + 1 == D) break; // a leaf already, or one more leaf bit
@@ -543,6 +550,7 @@ void MakeRoomForInserts(sbr_svo& S, EditState& E, const uint64_t* Keys, size_t N
                 Last = Nd;
                 break;
             }
+            Voxel();
             if (!F.MakeRoom(X, Y, Z, P, L, Tried)) break; // the walk puts its runs elsewhere
             Moved = true;
             Last = NodeRef{kNone, kNone};
