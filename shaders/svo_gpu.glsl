@@ -6,7 +6,8 @@
 // this file, traverse.h, shading.h, then the kernel (raycast.comp or beam.comp). Configuration:
 //   SBR_FP64                1: the traversal runs in double (GLSL 4.00 core), 0: in float
 //   SBR_BLOCK_WORDS         words per block in the block heap: SVO_ENTRIES_PER_BLOCK nodes, then
-//                           (with attributes) SVO_ENTRIES_PER_BLOCK first-record offsets (AttrBase)
+//                           (with attributes) SVO_ENTRIES_PER_BLOCK / 8 rank directory words (the
+//                           CPU's GroupBase: the first record of each group of 8 slots)
 //   SBR_BLOCKS_PER_CHUNK    blocks per block-heap buffer (each buffer within the SSBO size limit)
 //   SBR_BLOCK_CHUNKS        block-heap buffers, 1..8, bindings 0.. SBR_BLOCK_CHUNKS - 1
 //   SBR_REC_WORDS           words per attribute record (0: no attributes, 1 or 2)
@@ -163,12 +164,29 @@ uint sbr_rec_word(uint W)
     return 0u;
 }
 
+// Records of the nodes at slots [8g, Slot) of block Blk's group g = Slot / 8: the rank directory's
+// per-node part, as core/scene.h's GroupRank. The group's 8 node words (one aligned 32-byte span)
+// are all read and the occupied masks of those before Slot summed: a fixed, unrolled loop with no
+// data-dependent exit. Words at and past Slot are never counted (they may be stale past the
+// block's used slots).
+uint sbr_group_rank(uint Blk, uint Slot)
+{
+    uint G = Slot & ~7u, K = Slot & 7u, N = 0u;
+    for (uint T = 0u; T < 8u; ++T)
+    {
+        uint Occ = (sbr_block_word(Blk, G + T) & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
+        N += T < K ? uint(bitCount(Occ)) : 0u;
+    }
+    return N;
+}
+
 // First word of the attribute record of (node, octant): constant time, as on the CPU
-// (svo_layout.h): the block's first record, plus the node's AttrBase, plus the octant's rank.
+// (sbr_svo::RecordIndex): the block's first record, plus the group's directory word, plus the
+// records of the group's nodes before the node, plus the octant's rank.
 uint sbr_attr_record(uint Blk, uint Slot, uint Oct)
 {
     uint Node = sbr_block_word(Blk, Slot);
-    uint Base = sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + Slot);
+    uint Base = sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + (Slot >> 3u)) + sbr_group_rank(Blk, Slot);
     uint Occ = (Node & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
     uint Rec = SbrMeta[2u * Blk + 1u] + Base + uint(bitCount(Occ & ((1u << Oct) - 1u)));
     return Rec * uint(SBR_REC_WORDS);

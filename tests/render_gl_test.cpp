@@ -579,7 +579,7 @@ TEST(RenderGL, IncrementalUpdateUploadsOnlyTheEditedBlock)
         for (uint32_t B : Edited)
         {
             const sbr::Block& Blk = *S.S->Blocks[B];
-            Expected += uint64_t(Blk.NextFreeSlot) * 4 * (S.S->AttrStride ? 2 : 1) + Blk.Records().size() +
+            Expected += uint64_t(Blk.NextFreeSlot) * 4 + Blk.GroupBase.size() * 4 + Blk.Records().size() +
                         Blk.FarPtrs.size() * 8 + 8;
         }
         EXPECT_LE(U.BytesUploaded, Expected);
@@ -693,14 +693,21 @@ TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
         ASSERT_EQ(CI.Relaid, 0u);
         // The bytes of the listed ranges, record bytes widened to whole words, counted here; a block
         // the scene gained also gets its directory entry (8 bytes).
-        uint64_t Expected = 0, Whole = 0;
+        uint64_t Expected = 0, Whole = 0, Tracked = 0;
         for (const sbr_block_change& C : Ch)
         {
             if (C.Block >= Blocks) Expected += 8;
+            // What the change tracking counts: 8 bytes a node (its word and its first-record offset).
+            Tracked += uint64_t(C.NodeEnd - C.NodeBegin) * 8 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
+            if (C.AttrEnd > C.AttrBegin) Tracked += uint64_t((C.AttrEnd + 3) / 4 - C.AttrBegin / 4) * 4;
             const sbr::Block& Blk = *S.S->Blocks[C.Block];
-            Expected += uint64_t(C.NodeEnd - C.NodeBegin) * 8 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
+            // The node words, the rank directory words of the groups they touch, the far pointers.
+            const uint32_t Groups = uint32_t(Blk.GroupBase.size());
+            const uint32_t G0 = std::min(C.NodeBegin / 8, Groups), G1 = std::min((C.NodeEnd + 7) / 8, Groups);
+            Expected += uint64_t(C.NodeEnd - C.NodeBegin) * 4 + uint64_t(G1 - G0) * 4 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
             if (C.AttrEnd > C.AttrBegin) Expected += uint64_t((C.AttrEnd + 3) / 4 - C.AttrBegin / 4) * 4;
-            Whole = std::max<uint64_t>(Whole, uint64_t(Blk.NextFreeSlot) * 8 + Blk.Records().size() + Blk.FarPtrs.size() * 8 + 8);
+            Whole = std::max<uint64_t>(Whole, uint64_t(Blk.NextFreeSlot) * 4 + uint64_t(Groups) * 4 + Blk.Records().size() +
+                                                  Blk.FarPtrs.size() * 8 + 8);
         }
         sbr_gpu_update_stats U{};
         ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, Ch.data(), Ch.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
@@ -720,8 +727,9 @@ TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
             EXPECT_LE(U.BytesUploaded, Expected + U.BlocksMoved * Whole) << "step " << Step;
         }
         // The ranges are what the change tracking reports (its bytes, widened to words), a share of the scene.
-        EXPECT_GE(Expected, CI.Bytes);
-        EXPECT_LE(Expected, CI.Bytes + 16 * Ch.size());
+        EXPECT_GE(Tracked, CI.Bytes);
+        EXPECT_LE(Tracked, CI.Bytes + 16 * Ch.size());
+        EXPECT_LE(Expected, Tracked + 8 * Ch.size()); // the GPU sends 4 bytes a node, 4 a group
         Blocks = CI.Blocks;
         EXPECT_LT(U.BytesUploaded, Scn.TotalBytes / 4) << "step " << Step;
         std::printf("range step %d (r %g): %zu blocks, %llu bytes (ranges %llu), %u moved, %u fence waits, %.2f ms\n", Step,
@@ -846,6 +854,134 @@ TEST(RenderGL, SmallBrushUploadsFollowWhatTheEditWrote)
         }
         EXPECT_EQ(R.GLErrors(), 0u);
     }
+}
+
+// The GPU copy of every used slot read back through the kernel's own lookups (svo_gpu.glsl), one
+// invocation per (block, slot): the node word, its group's rank directory word and, for each
+// occupied octant, the words of the record sbr_attr_record finds. Compared with the CPU scene:
+// the node words and GroupBase as stored, the records as sbr_svo::RecordIndex finds them.
+constexpr uint32_t kReadWords = 2 + 8 * 2;
+const char* const kReadBackBody = R"(
+layout(local_size_x = 64) in;
+layout(std430, binding = SBR_BIND_TEST) restrict buffer SbrTestOut { uint Out[]; };
+void main()
+{
+    uint I = gl_GlobalInvocationID.x;
+    if (I >= uint(SBR_TEST_SLOTS)) return;
+    uint Blk = I / uint(SVO_ENTRIES_PER_BLOCK), Slot = I % uint(SVO_ENTRIES_PER_BLOCK);
+    uint Node = sbr_block_word(Blk, Slot);
+    Out[I * 18u] = Node;
+#if SBR_REC_CHUNKS > 0
+    Out[I * 18u + 1u] = sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + (Slot >> 3u));
+    uint Occ = (Node & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
+    for (uint Oct = 0u; Oct < 8u; ++Oct)
+    {
+        if ((Occ & (1u << Oct)) == 0u) continue;
+        uint A = sbr_attr_record(Blk, Slot, Oct);
+        for (uint W = 0u; W < uint(SBR_REC_WORDS); ++W) Out[I * 18u + 2u + 2u * Oct + W] = sbr_rec_word(A + W);
+    }
+#endif
+}
+)";
+
+// Checks the GPU copy of S (see kReadBackBody) against S; What names the step.
+void ExpectGpuCopyEqualsScene(const sbr_svo* S, sbr_render_data* Rd, const std::string& What)
+{
+    const uint32_t E = sbr::kEntriesPerBlock, NB = uint32_t(S->Blocks.size());
+    const std::string Body = "#define SBR_TEST_SLOTS " + std::to_string(uint64_t(NB) * E) + "u\n" + kReadBackBody;
+    std::vector<uint32_t> Out(size_t(NB) * E * kReadWords);
+    ASSERT_EQ(sbr::gl::RunKernelForTest(Rd, Body.c_str(), NB * E, uint32_t(Out.size()), Out.data()), SBR_OK)
+        << SBR_GetLastError();
+    uint64_t BadNodes = 0, BadDir = 0, BadRecs = 0, Records = 0;
+    for (uint32_t B = 0; B < NB; ++B)
+    {
+        const sbr::Block& Blk = *S->Blocks[B];
+        for (uint32_t K = 0; K < Blk.NextFreeSlot; ++K)
+        {
+            const uint32_t* G = &Out[(size_t(B) * E + K) * kReadWords];
+            const uint32_t N = Blk.Entries[K];
+            // A free slot (occupied mask 0) holds its free-list link, which no reader follows and
+            // the change list need not send: only its masks must be 0 on the GPU too.
+            const bool Free = sbr::OccupiedMask(N) == 0;
+            if ((Free ? (G[0] & 0xFFFFu) != 0 : G[0] != N) && BadNodes++ < 4)
+                std::printf("%s: block %u slot %u (of %u): GPU node word %08x, CPU %08x\n", What.c_str(), B, K,
+                            Blk.NextFreeSlot, G[0], N);
+            if (!S->AttrStride) continue;
+            BadDir += G[1] != Blk.GroupBase[K >> 3];
+            for (uint32_t Oct = 0; Oct < 8; ++Oct)
+            {
+                if (!(sbr::OccupiedMask(N) >> Oct & 1u)) continue;
+                ++Records;
+                uint32_t Rec[2] = {0, 0};
+                std::memcpy(Rec, S->Attr(sbr::NodeRef{B, K}, Oct), S->AttrStride);
+                BadRecs += std::memcmp(Rec, G + 2 + 2 * Oct, S->AttrStride) != 0;
+            }
+        }
+    }
+    EXPECT_EQ(BadNodes, 0u) << What;
+    EXPECT_EQ(BadDir, 0u) << What;
+    EXPECT_EQ(BadRecs, 0u) << What << " (" << Records << " records)";
+    if (S->AttrStride)
+    {
+        EXPECT_GT(Records, 0u) << What;
+    }
+}
+
+TEST(RenderGL, RandomEditsKeepTheGpuDirectoryAndRecordsEqualToTheCpu)
+{
+    // Random brushes (add, remove, paint) near the shell's surface, each followed by a range
+    // update: the GPU copy read back (node words, rank directory words, and every record found by
+    // the kernel's lookup) equals the CPU scene, and so do the frames.
+    Scene S;
+    Build(S, Kind::Shell, 8);
+    RenderData R;
+    Create(R, S.S);
+    ExpectGpuCopyEqualsScene(S.S, R.Rd, "built");
+    sbr_change_info CI{};
+    std::vector<sbr_block_change> Ch;
+    auto Take = [&] {
+        ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
+        Ch.resize(size_t(CI.ChangedBlocks));
+        ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
+    };
+    Take(); // the build's: already uploaded
+    uint64_t Seed = 0x9E3779B97F4A7C15ull;
+    auto Next = [&] {
+        Seed ^= Seed << 13;
+        Seed ^= Seed >> 7;
+        Seed ^= Seed << 17;
+        return double(Seed >> 11) / double(1ull << 53);
+    };
+    const sbr_brush_op Ops[] = {SBR_BRUSH_ADD, SBR_BRUSH_REMOVE, SBR_BRUSH_PAINT};
+    for (int Step = 0; Step < 12; ++Step)
+    {
+        // A point on the shell (radius 0.45 N about the centre), a brush of radius 1 to 9.
+        const double Th = 2 * kPi * Next(), Z = 2 * Next() - 1, Rr = std::sqrt(1 - Z * Z), N = 256;
+        sbr_brush B{};
+        B.Shape = Step % 4 == 3 ? SBR_BRUSH_BOX : SBR_BRUSH_SPHERE;
+        B.Op = Ops[Step % 3];
+        B.Centre = {N / 2 + 0.45 * N * Rr * std::cos(Th), N / 2 + 0.45 * N * Rr * std::sin(Th), N / 2 + 0.45 * N * Z};
+        B.Radius = 1 + 8 * Next();
+        B.HalfExtent = {B.Radius, B.Radius * 0.5, B.Radius};
+        B.Colour = 0xFF000000u | uint32_t(Next() * 0xFFFFFF);
+        uint64_t Changed = 0;
+        ASSERT_EQ(SBR_ApplyBrush(S.S, &B, &Changed), SBR_OK) << SBR_GetLastError();
+        Take();
+        sbr_gpu_update_stats U{};
+        ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, CI.Relaid ? nullptr : Ch.data(), CI.Relaid ? 0 : Ch.size(),
+                                             SBR_GPU_UPDATE_WAIT, &U),
+                  SBR_OK)
+            << SBR_GetLastError();
+        if (CI.Relaid)
+        {
+            ASSERT_EQ(SBR_UpdateRenderData(R.Rd, S.S, nullptr, 0, &U), SBR_OK) << SBR_GetLastError();
+        }
+        ExpectGpuCopyEqualsScene(S.S, R.Rd, "step " + std::to_string(Step));
+    }
+    ASSERT_EQ(SBR_ValidateScene(S.S), SBR_OK) << SBR_GetLastError();
+    const sbr_view_data V = Camera(96, 72, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+    Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL), "random_edits");
+    EXPECT_EQ(R.GLErrors(), 0u);
 }
 
 // ---- bad input -------------------------------------------------------------------------------

@@ -1219,7 +1219,7 @@ typedef struct sbr_render_data_info
     uint32_t RecordBuffers;      /* buffers holding attribute records */
     uint32_t Double;             /* 1: the kernel traverses in double */
     uint64_t GpuBytes;           /* bytes of all GPU buffers (capacity) */
-    uint64_t AttributeBytes;     /* GPU bytes used by attributes: records plus per-node offsets */
+    uint64_t AttributeBytes;     /* GPU bytes used by attributes: records plus the rank directory (4 bytes per 8 nodes) */
     uint64_t RawAttributeBytes;  /* the records' own bytes (8 a record with colour and normal) */
     uint64_t GLErrors;           /* GL errors seen since creation (zero unless a call failed) */
 } sbr_render_data_info;

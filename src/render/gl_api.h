@@ -63,6 +63,7 @@ namespace gl {
     X(PFNGLBINDIMAGETEXTUREPROC, glBindImageTexture)                                               \
     X(PFNGLBINDTEXTUREUNITPROC, glBindTextureUnit)                                                 \
     X(PFNGLGETTEXTUREIMAGEPROC, glGetTextureImage)                                                 \
+    X(PFNGLGETNAMEDBUFFERSUBDATAPROC, glGetNamedBufferSubData)                                     \
     X(PFNGLDISPATCHCOMPUTEPROC, glDispatchCompute)                                                 \
     X(PFNGLDISPATCHCOMPUTEINDIRECTPROC, glDispatchComputeIndirect)                                 \
     X(PFNGLBINDBUFFERPROC, glBindBuffer)                                                           \

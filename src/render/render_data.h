@@ -9,14 +9,16 @@
 //   render_frame.cpp      a frame: beam pass, ray casting, depth grey levels, present, read back
 //
 // GPU layout (shaders/svo_gpu.glsl reads it):
-//   block heap   per block SVO_ENTRIES_PER_BLOCK node words, then (with attributes) as many
-//                first-record offsets (the CPU's AttrBase), at block index x block words, split
-//                over up to kMaxChunks buffers of whole blocks, each within the storage buffer limit
+//   block heap   per block SVO_ENTRIES_PER_BLOCK node words, then (with attributes)
+//                SVO_ENTRIES_PER_BLOCK / 8 rank directory words (the CPU's GroupBase: the first
+//                record of each group of 8 slots), at block index x block words, split over up to
+//                kMaxChunks buffers of whole blocks, each within the storage buffer limit
 //   record heap  the attribute records (1 or 2 words), each block's run at its RecBase, split over
 //                up to kMaxChunks buffers of 2^k words
 //   meta         per block {far table word, RecBase} (the directory), then the far pointer tables
-// A record lookup is constant time (RecBase + AttrBase + rank within the node), and the GPU copy
-// costs the records plus 4 bytes a node.
+// A record lookup is constant time (RecBase + the group's directory word + the records of the
+// group's nodes before the node, from their 8 node words + rank within the node), and the GPU
+// copy costs the records plus 4 bytes per 8 nodes.
 #pragma once
 
 #include "core/scene.h"
@@ -101,7 +103,7 @@ struct sbr_render_data
     uint32_t MetaDirCap = 0;            // blocks the meta directory has room for
     uint64_t MetaUsed = 0;              // words used in meta
     std::vector<sbr::gl::BlockPlace> Places;
-    uint64_t RawRecordBytes = 0, BaseBytes = 0;
+    uint64_t RawRecordBytes = 0, BaseBytes = 0; // BaseBytes: the rank directory words
 
     // The staging ring (render_residency.cpp).
     GLuint Ring = 0;
@@ -158,6 +160,8 @@ sbr_result WaitForUploads(sbr_render_data& Rd, const char* Function);
 
 // ---- render_frame.cpp ----
 
+// Binds the scene's storage buffers (block heap, meta, records, the tiles) for a kernel.
+void BindScene(const sbr_render_data& Rd);
 // One frame of View into the target (SBR_DrawRenderData after its argument checks).
 sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
                 const sbr_gpu_target& T, sbr_gpu_frame_stats& St);

@@ -73,18 +73,6 @@ sbr_result EnsureImages(sbr_render_data& Rd, const char* Function, uint32_t W, u
     return CheckGl(Rd, Function, "allocating the frame images");
 }
 
-void BindScene(const sbr_render_data& Rd)
-{
-    const Api& G = *Rd.G;
-    const KernelConfig& C = Rd.Config;
-    for (uint32_t I = 0; I < C.BlockChunks; ++I)
-        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, I, I < Rd.BlockChunks.size() ? Rd.BlockChunks[I].Id : Rd.Stats.Id);
-    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindMeta(), Rd.Meta.Id);
-    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindTiles(), Rd.Tiles.Id);
-    for (uint32_t I = 0; I < C.RecChunks; ++I)
-        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, I < Rd.RecChunks.size() ? Rd.RecChunks[I].Id : Rd.Stats.Id);
-}
-
 // Frame statistics from a depth image, in row order, in double (as the CPU renderer).
 void DepthStats(const float* Depth, size_t Count, sbr_gpu_frame_stats& St)
 {
@@ -415,6 +403,19 @@ sbr_result ReadBack(sbr_render_data& Rd, const char* Function, const sbr_gpu_tar
 }
 
 } // namespace
+
+void BindScene(const sbr_render_data& Rd)
+{
+    const Api& G = *Rd.G;
+    const KernelConfig& C = Rd.Config;
+    for (uint32_t I = 0; I < C.BlockChunks; ++I)
+        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, I, I < Rd.BlockChunks.size() ? Rd.BlockChunks[I].Id : Rd.Stats.Id);
+    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindMeta(), Rd.Meta.Id);
+    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindTiles(), Rd.Tiles.Id);
+    for (uint32_t I = 0; I < C.RecChunks; ++I)
+        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, I < Rd.RecChunks.size() ? Rd.RecChunks[I].Id : Rd.Stats.Id);
+}
+
 
 sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
                 const sbr_gpu_target& T, sbr_gpu_frame_stats& St)

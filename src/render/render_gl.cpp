@@ -10,6 +10,7 @@
 #include <cstring>
 #include <memory>
 #include <string>
+#include <vector>
 
 using namespace sbr::gl;
 
@@ -268,6 +269,33 @@ sbr_result CompileComputeForTest(sbr_render_data* Rd, const char* Source)
             return E;
         Rd->G->glDeleteProgram(P);
         return SBR_OK;
+    });
+}
+
+sbr_result RunKernelForTest(sbr_render_data* Rd, const char* Body, uint32_t Invocations, uint32_t OutWords, uint32_t* Out)
+{
+    static const char* const F = "RunKernelForTest";
+    return sbr::Guard(F, [&]() -> sbr_result {
+        CurrentScope Scope(*Rd->G, Rd->Egl);
+        const Api& G = *Rd->G;
+        GLuint P = 0;
+        if (sbr_result E = CompileProgram(*Rd, F, "test compute", {{GL_COMPUTE_SHADER, TestKernelSource(Rd->Config, Body)}},
+                                          true, P))
+            return E;
+        GLuint Buf = 0;
+        G.glCreateBuffers(1, &Buf);
+        std::vector<uint32_t> Zero(std::max<uint32_t>(OutWords, 1), 0);
+        G.glNamedBufferStorage(Buf, GLsizeiptr(Zero.size() * 4), Zero.data(), GL_DYNAMIC_STORAGE_BIT);
+        BindScene(*Rd);
+        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, Rd->Config.StorageBlocks(), Buf);
+        G.glUseProgram(P);
+        if (Invocations) G.glDispatchCompute((Invocations + 63) / 64, 1, 1);
+        G.glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+        G.glGetNamedBufferSubData(Buf, 0, GLsizeiptr(uint64_t(OutWords) * 4), Out);
+        G.glUseProgram(0);
+        G.glDeleteBuffers(1, &Buf);
+        G.glDeleteProgram(P);
+        return CheckGl(*Rd, F, "running a test kernel");
     });
 }
 

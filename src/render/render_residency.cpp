@@ -94,23 +94,15 @@ struct Uploader
     }
 };
 
-// The per-node first-record offsets of slots [A0, A1) of block Blk to B at Offset, computed from
-// its rank directory (core/scene.h), a bounded piece at a time.
-void PutOffsets(Uploader& Up, const GpuBuffer& B, uint64_t Offset, const sbr::Block& Blk, uint32_t A0, uint32_t A1)
+// Directory words [G0, G1) of block Blk (its rank directory, core/scene.h) to B at Offset.
+void PutDirectoryWords(Uploader& Up, const GpuBuffer& B, uint64_t Offset, const sbr::Block& Blk, uint32_t G0, uint32_t G1)
 {
-    uint32_t Tmp[1024];
-    for (uint32_t K = A0; K < A1;)
-    {
-        const uint32_t N = std::min<uint32_t>(A1 - K, 1024);
-        for (uint32_t I = 0; I < N; ++I) Tmp[I] = sbr::FirstRecord(Blk, K + I);
-        Up.Put(B, Offset + uint64_t(K - A0) * 4, Tmp, uint64_t(N) * 4);
-        K += N;
-    }
+    if (G1 > G0) Up.Put(B, Offset + uint64_t(G0) * 4, Blk.GroupBase.data() + G0, uint64_t(G1 - G0) * 4);
 }
-// Per-node offsets block Blk holds (the GPU keeps one per used slot).
-uint32_t OffsetCount(const sbr::Block& Blk)
+// Rank directory words block Blk holds (one per group of 8 used slots; none without records).
+uint32_t GroupCount(const sbr::Block& Blk)
 {
-    return Blk.GroupBase.empty() ? 0 : Blk.NextFreeSlot;
+    return std::min<uint32_t>(uint32_t(Blk.GroupBase.size()), sbr::kEntriesPerBlock / 8);
 }
 
 uint64_t RecChunkWords(const sbr_render_data& Rd) { return uint64_t(1) << Log2Floor(std::max<uint64_t>(Rd.Limit / 4, 1)); }
@@ -197,7 +189,7 @@ void PutDirectory(sbr_render_data& Rd, uint32_t B, const BlockPlace& Pl, Uploade
     Up.Put(Rd.Meta, uint64_t(B) * 8, Dir, 8);
 }
 
-// Uploads block B of S (nodes, offsets, records, far table), moving its records or far table to
+// Uploads block B of S (nodes, rank directory, records, far table), moving its records or far table to
 // the end of their heap when they outgrew their place.
 sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool Fresh, Uploader& Up)
 {
@@ -225,8 +217,7 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
     BlockPlace& Pl = Rd.Places[B];
     if (Rd.AttrStride)
     {
-        const uint32_t Bases = std::min<uint32_t>(OffsetCount(Blk), sbr::kEntriesPerBlock);
-        PutOffsets(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, 0, Bases);
+        PutDirectoryWords(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, 0, GroupCount(Blk));
         if (sbr_result E = PlaceRecords(Rd, Blk, Pl, Fresh, Up)) return E;
     }
     if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, Fresh, Up)) return E;
@@ -237,7 +228,7 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
 // What of a block an update has sent so far (a block may be listed once per changed range).
 enum : uint8_t { kSentRanges = 1, kSentRecords = 2, kSentFarTable = 4, kSentWhole = 8 };
 
-// Uploads one changed range entry of an already uploaded block (nodes and their offsets, records,
+// Uploads one changed range entry of an already uploaded block (nodes and their directory words, records,
 // far pointers). Where the block's records or far pointers outgrew their place, that table alone
 // moves and is sent whole (once: Sent remembers), and the directory entry follows it.
 sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_change& C, Uploader& Up, uint8_t& Sent)
@@ -270,9 +261,11 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     Up.Put(CB, Base + uint64_t(N0) * 4, Blk.Entries + N0, uint64_t(N1 - N0) * 4);
     if (Rd.AttrStride)
     {
-        const uint32_t Bases = std::min<uint32_t>(OffsetCount(Blk), sbr::kEntriesPerBlock);
-        const uint32_t A0 = std::min(N0, Bases), A1 = std::min(N1, Bases);
-        PutOffsets(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock + A0) * 4, Blk, A0, A1);
+        // The directory words of the groups the node range touches: a group's run moves only
+        // when a node of the group changes, and the edit marks its used slots changed then.
+        const uint32_t Groups = GroupCount(Blk);
+        const uint32_t G0 = std::min(N0 / 8, Groups), G1 = std::min((N1 + 7) / 8, Groups);
+        PutDirectoryWords(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, G0, G1);
         // Record bytes, widened to whole words.
         const uint64_t Bytes = Blk.Records().size();
         const uint64_t R0 = std::min<uint64_t>(C.AttrBegin, Bytes) / 4;
@@ -296,7 +289,10 @@ uint32_t Log2Floor(uint64_t V)
 }
 
 
-uint32_t BlockWords(const sbr_render_data& Rd) { return sbr::kEntriesPerBlock * (Rd.AttrStride ? 2u : 1u); }
+uint32_t BlockWords(const sbr_render_data& Rd)
+{
+    return sbr::kEntriesPerBlock + (Rd.AttrStride ? sbr::kEntriesPerBlock / 8 : 0u);
+}
 
 void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S)
 {
@@ -397,7 +393,7 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     for (const sbr::Block* B : S.Blocks)
     {
         Rd.RawRecordBytes += B->Records().size();
-        Rd.BaseBytes += uint64_t(OffsetCount(*B)) * 4;
+        Rd.BaseBytes += uint64_t(GroupCount(*B)) * 4;
     }
     CloseSlot(Rd);
     if (Up.Error) return Up.Error;

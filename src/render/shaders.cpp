@@ -57,6 +57,12 @@ std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const ch
 } // namespace
 
 std::string RaycastSource(const KernelConfig& C, const KernelVariant& V) { return KernelSource(C, V, kRaycastComp); }
+std::string TestKernelSource(const KernelConfig& C, const char* Body)
+{
+    std::string S = KernelSource(C, KernelVariant(), Body);
+    const size_t At = S.find('\n') + 1; // after #version
+    return S.insert(At, "#define SBR_BIND_TEST " + std::to_string(C.StorageBlocks()) + "\n");
+}
 std::string BeamSource(const KernelConfig& C) { return KernelSource(C, KernelVariant(), kBeamComp); }
 
 const char* RaycastSourceName(int Number)

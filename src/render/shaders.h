@@ -62,6 +62,9 @@ constexpr int kKernelSourceStrings = 6;
 // traverse.h, shading.h and raycast.comp, each after a #line directive naming its source-string
 // number (1 to 5 in that order; 0 is the configuration).
 std::string RaycastSource(const KernelConfig& C, const KernelVariant& V);
+// A white-box test kernel: Body in place of raycast.comp (same numbering), with SBR_BIND_TEST the
+// binding of its output buffer (after every scene binding).
+std::string TestKernelSource(const KernelConfig& C, const char* Body);
 // The beam pre-pass (beam.comp in place of raycast.comp, same numbering).
 std::string BeamSource(const KernelConfig& C);
 // Which file a source-string number of RaycastSource stands for (5: the kernel's body).
