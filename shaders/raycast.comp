@@ -71,7 +71,7 @@ sbr_vec3 CameraRay(ivec2 Px)
 uvec2 HitAttributes(sbr_tr_hit Hit)
 {
     uint HitColour = 0u, HitNormal = 0u;
-#if SBR_REC_CHUNKS > 0
+#if SBR_REC_WORDS > 0
     if (Hit.Scale >= uMaxDepth)
     {
         HitColour = uRootAttr.x;

@@ -1,6 +1,7 @@
 // The GLSL side of src/trace/traverse.h: the names its shared part needs (types, parameter modes,
-// bit functions) and the node fetches, reading the scene from shader storage buffers; and the
-// decoding of a hit's attribute record (colour, normal).
+// bit functions) and the node fetches, reading the scene from shader storage buffers; the record
+// lookup (rank directory) and the channel heap's reads (any channel's value in constant time); and
+// the decoding of the built-in colour and normal.
 //
 // The library pastes, in this order: #version 450, its configuration #defines (below), svo_layout.h,
 // this file, traverse.h, shading.h, then the kernel (raycast.comp or beam.comp). Configuration:
@@ -10,12 +11,18 @@
 //                           CPU's GroupBase: the first record of each group of 8 slots)
 //   SBR_BLOCKS_PER_CHUNK    blocks per block-heap buffer (each buffer within the SSBO size limit)
 //   SBR_BLOCK_CHUNKS        block-heap buffers, 1..8, bindings 0.. SBR_BLOCK_CHUNKS - 1
-//   SBR_REC_WORDS           words per attribute record (0: no attributes, 1 or 2)
-//   SBR_REC_CHUNK_LOG2      log2 of the words per record-heap buffer
-//   SBR_REC_CHUNKS          record-heap buffers, 0..8, bindings SBR_BIND_REC ..
-//   SBR_COLOUR_WORD, SBR_NORMAL_WORD   word of each channel in a record (-1: channel absent)
-//   SBR_BIND_META           binding of the meta buffer: per block {far table word, first record},
-//                           then the far pointer tables ({block, slot} pairs)
+//   SBR_REC_WORDS           words per built-in record, stream 0 (0: no colour or normal, 1 or 2)
+//   SBR_REC_CHUNK_LOG2      log2 of the words per channel-heap buffer
+//   SBR_REC_CHUNKS          channel-heap buffers, 0..8 (0: no records), bindings SBR_BIND_REC ..
+//   SBR_COLOUR_WORD, SBR_NORMAL_WORD   word of each built-in in a stream-0 record (-1: absent)
+//   SBR_STREAMS             streams per block: stream 0 (the built-ins), then one per user channel
+//   SBR_CHANNEL_COUNT       channels; SBR_CHANNEL_<name> each one's index; the constant tables
+//                           SbrChStream, SbrChOffset, SbrChBytes, SbrChType (sbr_channel_type),
+//                           SbrChComponents by channel; SBR_COLOUR_CHANNEL, SBR_NORMAL_CHANNEL,
+//                           SBR_MATERIAL_CHANNEL (-1 when absent)
+//   SBR_BIND_META           binding of the meta buffer: per block SBR_DIR_WORDS words {far table
+//                           word, then per stream {first word, stride in bytes}}, then the far
+//                           pointer tables ({block, slot} pairs)
 //
 // A buffer is chosen with a switch over a fixed set of bindings, never by indexing an array of
 // buffers with a divergent index (undefined in GLSL, although Mesa happens to accept it).
@@ -104,8 +111,11 @@ uint sbr_block_word(uint Blk, uint W)
 }
 
 uint sbr_tr_fetch_node(sbr_tr_buf B, uint Blk, uint Slot) { return sbr_block_word(Blk, Slot); }
-uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[2u * Blk] + 2u * Index]; }
-uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[2u * Blk] + 2u * Index + 1u]; }
+// Words of a block's entry in the meta directory: its far table's first word, then per stream
+// {first word in the channel heap, stride in bytes (0: the stream's one uniform value)}.
+#define SBR_DIR_WORDS (1u + 2u * uint(SBR_STREAMS))
+uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[SBR_DIR_WORDS * Blk] + 2u * Index]; }
+uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[SBR_DIR_WORDS * Blk] + 2u * Index + 1u]; }
 
 #if SBR_REC_CHUNKS > 0
 SBR_DECLARE_CHUNK(SBR_BIND_REC + 0, SbrRecs0, SbrR0)
@@ -180,17 +190,65 @@ uint sbr_group_rank(uint Blk, uint Slot)
     return N;
 }
 
-// First word of the attribute record of (node, octant): constant time, as on the CPU
-// (sbr_svo::RecordIndex): the block's first record, plus the group's directory word, plus the
-// records of the group's nodes before the node, plus the octant's rank.
-uint sbr_attr_record(uint Blk, uint Slot, uint Oct)
+// Index of the record of (node, octant) in its block's record index space, which every stream
+// shares: constant time, as on the CPU (sbr_svo::RecordIndex): the group's directory word, plus
+// the records of the group's nodes before the node, plus the octant's rank.
+uint sbr_record_index(uint Blk, uint Slot, uint Oct)
 {
     uint Node = sbr_block_word(Blk, Slot);
     uint Base = sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + (Slot >> 3u)) + sbr_group_rank(Blk, Slot);
     uint Occ = (Node & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
-    uint Rec = SbrMeta[2u * Blk + 1u] + Base + uint(bitCount(Occ & ((1u << Oct) - 1u)));
-    return Rec * uint(SBR_REC_WORDS);
+    return Base + uint(bitCount(Occ & ((1u << Oct) - 1u)));
 }
+
+// First word of the built-in record (stream 0: colour and normal, SBR_REC_WORDS words, word
+// aligned) of (node, octant) in the channel heap.
+uint sbr_attr_record(uint Blk, uint Slot, uint Oct)
+{
+    return SbrMeta[SBR_DIR_WORDS * Blk + 1u] + sbr_record_index(Blk, Slot, Oct) * uint(SBR_REC_WORDS);
+}
+
+// Bytes (1..16) of the channel heap from byte ByteOff of word BaseWord, as little-endian words
+// (the bytes past Bytes zero): the 1 to 5 words that cover them, shifted. Words past those are
+// never read.
+uvec4 sbr_heap_read(uint BaseWord, uint ByteOff, uint Bytes)
+{
+    uint W = BaseWord + (ByteOff >> 2u), Sh = (ByteOff & 3u) * 8u;
+    uint N = ((ByteOff & 3u) + Bytes + 3u) >> 2u;
+    uint V[5] = uint[](0u, 0u, 0u, 0u, 0u);
+    for (uint K = 0u; K < 5u; ++K)
+        if (K < N) V[K] = sbr_rec_word(W + K);
+    uvec4 R;
+    for (uint K = 0u; K < 4u; ++K)
+        R[K] = Sh == 0u ? V[K] : (V[K] >> Sh) | (V[K + 1u] << (32u - Sh));
+    for (uint K = 0u; K < 4u; ++K)
+    {
+        uint Have = Bytes > 4u * K ? Bytes - 4u * K : 0u; // bytes of this word that belong to the value
+        if (Have < 4u) R[K] &= Have == 0u ? 0u : (1u << (8u * Have)) - 1u;
+    }
+    return R;
+}
+
+// The Bytes bytes at Offset in record Rec of stream Stream of block Blk (the stream's one value
+// where the block's stream is uniform: its stride is 0).
+uvec4 sbr_stream_value(uint Blk, uint Stream, uint Rec, uint Offset, uint Bytes)
+{
+    uint D = SBR_DIR_WORDS * Blk + 1u + 2u * Stream;
+    return sbr_heap_read(SbrMeta[D], Rec * SbrMeta[D + 1u] + Offset, Bytes);
+}
+
+#if SBR_CHANNEL_COUNT > 0
+// Every channel's value at the root cell (a ray stopped above the root's children shows it).
+uniform uvec4 uRootValues[SBR_CHANNEL_COUNT];
+
+// Channel Channel's value (its bytes as little-endian words, zero past them) at record Rec of
+// block Blk, or at the root cell where Blk is 0xFFFFFFFF.
+uvec4 sbr_channel_value(uint Blk, uint Rec, uint Channel)
+{
+    if (Blk == 0xFFFFFFFFu) return uRootValues[Channel];
+    return sbr_stream_value(Blk, SbrChStream[Channel], Rec, SbrChOffset[Channel], SbrChBytes[Channel]);
+}
+#endif
 #endif
 
 // A record's colour word as RGB in [0, 1]: SBR_UnpackColour's steps.

@@ -700,17 +700,15 @@ TEST(ChannelScene, UnsupportedCallsRefuseClearly)
     ASSERT_EQ(BuildSampled(true, false, &Plain.S), SBR_OK);
     Refused(SBR_PasteRegion(Plain.S, S.S, {0, 0, 0}, SBR_PASTE_UNION, nullptr), "SBR_PasteRegion");
     Refused(SBR_PasteRegion(S.S, Plain.S, {0, 0, 0}, SBR_PASTE_UNION, nullptr), "SBR_PasteRegion");
+    // GPU render data takes scenes with user channels (render_gl_test); render data of a scene
+    // without them, where this machine has OpenGL, takes no update from a scene with them.
     sbr_render_data* Rd = nullptr;
-    const sbr_result R = SBR_CreateRenderData(S.S, nullptr, &Rd);
-    EXPECT_EQ(R, SBR_ERROR_UNSUPPORTED);
-    EXPECT_EQ(Rd, nullptr);
-    // Render data of a scene without user channels, where this machine has OpenGL: no update from
-    // a scene with them.
     sbr_render_data_options RO{};
     RO.Context = SBR_GL_CONTEXT_HEADLESS;
     if (SBR_CreateRenderData(Plain.S, &RO, &Rd) == SBR_OK)
     {
-        Refused(SBR_UpdateRenderData(Rd, S.S, nullptr, 0, nullptr), "SBR_UpdateRenderData");
+        EXPECT_EQ(SBR_UpdateRenderData(Rd, S.S, nullptr, 0, nullptr), SBR_ERROR_INVALID_ARGUMENT);
+        EXPECT_NE(std::string(SBR_GetLastError()).find("channels"), std::string::npos) << SBR_GetLastError();
         SBR_DestroyRenderData(Rd);
     }
     // Nothing changed: the scene still matches the reference, and a scene without user channels

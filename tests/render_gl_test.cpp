@@ -6,6 +6,7 @@
 // the error count. Images are small: llvmpipe is a CPU.
 #include "render/render_internal.h"
 #include "sabre/sabre.h"
+#include "core/channels.h"
 #include "core/scene.h"
 #include "test_scenes.h"
 
@@ -579,8 +580,9 @@ TEST(RenderGL, IncrementalUpdateUploadsOnlyTheEditedBlock)
         for (uint32_t B : Edited)
         {
             const sbr::Block& Blk = *S.S->Blocks[B];
+            // The block's directory entry: its far table, then stream 0's {first word, stride}.
             Expected += uint64_t(Blk.NextFreeSlot) * 4 + Blk.GroupBase.size() * 4 + Blk.Records().size() +
-                        Blk.FarPtrs.size() * 8 + 8;
+                        Blk.FarPtrs.size() * 8 + 12;
         }
         EXPECT_LE(U.BytesUploaded, Expected);
         EXPECT_LT(U.BytesUploaded, St.TotalBytes / 2 + 1) << "scene " << St.TotalBytes << " bytes";
@@ -692,11 +694,11 @@ TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
         ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK);
         ASSERT_EQ(CI.Relaid, 0u);
         // The bytes of the listed ranges, record bytes widened to whole words, counted here; a block
-        // the scene gained also gets its directory entry (8 bytes).
+        // the scene gained also gets its directory entry (12 bytes: far table, stream 0's place and stride).
         uint64_t Expected = 0, Whole = 0, Tracked = 0;
         for (const sbr_block_change& C : Ch)
         {
-            if (C.Block >= Blocks) Expected += 8;
+            if (C.Block >= Blocks) Expected += 12;
             // What the change tracking counts: 8 bytes a node (its word and its first-record offset).
             Tracked += uint64_t(C.NodeEnd - C.NodeBegin) * 8 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
             if (C.AttrEnd > C.AttrBegin) Tracked += uint64_t((C.AttrEnd + 3) / 4 - C.AttrBegin / 4) * 4;
@@ -707,7 +709,7 @@ TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
             Expected += uint64_t(C.NodeEnd - C.NodeBegin) * 4 + uint64_t(G1 - G0) * 4 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
             if (C.AttrEnd > C.AttrBegin) Expected += uint64_t((C.AttrEnd + 3) / 4 - C.AttrBegin / 4) * 4;
             Whole = std::max<uint64_t>(Whole, uint64_t(Blk.NextFreeSlot) * 4 + uint64_t(Groups) * 4 + Blk.Records().size() +
-                                                  Blk.FarPtrs.size() * 8 + 8);
+                                                  Blk.FarPtrs.size() * 8 + 12);
         }
         sbr_gpu_update_stats U{};
         ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, Ch.data(), Ch.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
@@ -982,6 +984,243 @@ TEST(RenderGL, RandomEditsKeepTheGpuDirectoryAndRecordsEqualToTheCpu)
     const sbr_view_data V = Camera(96, 72, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
     Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL), "random_edits");
     EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+// ---- channels (the channel heap) -----------------------------------------------------------------
+
+// A user channel set with every type and component count, sampled from a hash of the leaf box
+// and a seed; "steady" is uniform in every block (one value each), "unsampled" keeps its default.
+struct ChannelSpec
+{
+    const char* Name;
+    sbr_channel_type Type;
+    uint32_t Components;
+    sbr_reduction Reduce;
+};
+const ChannelSpec kChannelSpecs[] = {
+    {"id8", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE},     {"rgb8", SBR_CHANNEL_U8, 3, SBR_REDUCE_MEAN},
+    {"pair8", SBR_CHANNEL_U8, 2, SBR_REDUCE_MIN},    {"quad8", SBR_CHANNEL_U8, 4, SBR_REDUCE_MAX},
+    {"w16", SBR_CHANNEL_U16, 1, SBR_REDUCE_MEAN},    {"v16", SBR_CHANNEL_U16, 3, SBR_REDUCE_MAX},
+    {"q16", SBR_CHANNEL_U16, 4, SBR_REDUCE_ANY},     {"w32", SBR_CHANNEL_U32, 1, SBR_REDUCE_MODE},
+    {"v32", SBR_CHANNEL_U32, 3, SBR_REDUCE_MIN},     {"q32", SBR_CHANNEL_U32, 4, SBR_REDUCE_MEAN},
+    {"h1", SBR_CHANNEL_F16, 1, SBR_REDUCE_MEAN},     {"h3", SBR_CHANNEL_F16, 3, SBR_REDUCE_MIN},
+    {"f1", SBR_CHANNEL_F32, 1, SBR_REDUCE_MAX},      {"f2", SBR_CHANNEL_F32, 2, SBR_REDUCE_MEAN},
+    {"f4", SBR_CHANNEL_F32, 4, SBR_REDUCE_MIN},      {"steady", SBR_CHANNEL_U16, 2, SBR_REDUCE_MEAN},
+    {"unsampled", SBR_CHANNEL_U8, 3, SBR_REDUCE_MEAN},
+};
+constexpr uint32_t kChannelSpecCount = sizeof(kChannelSpecs) / sizeof(kChannelSpecs[0]);
+
+struct ChannelSampling
+{
+    uint32_t K, Seed;
+};
+void SampleChannel(sbr_box B, const sbr_svo*, const void* U, sbr_value* Out)
+{
+    const ChannelSampling& P = *static_cast<const ChannelSampling*>(U);
+    const ChannelSpec& S = kChannelSpecs[P.K];
+    for (uint32_t C = 0; C < S.Components; ++C)
+    {
+        uint32_t H = sbr_test::Hash(B.Min.X, B.Min.Y, B.Min.Z, int(B.Size * 977 + P.K * 31 + C * 7 + P.Seed));
+        if (std::strcmp(S.Name, "steady") == 0) H = 1000 + C + P.Seed; // one value in the whole scene
+        switch (S.Type)
+        {
+        case SBR_CHANNEL_U8: Out->U8[C] = uint8_t(S.Reduce == SBR_REDUCE_MODE ? H % 5 : H); break;
+        case SBR_CHANNEL_U16: Out->U16[C] = uint16_t(S.Reduce == SBR_REDUCE_ANY ? 1u << (H % 16) : H); break;
+        case SBR_CHANNEL_U32: Out->U32[C] = S.Reduce == SBR_REDUCE_MODE ? H % 7 : H; break;
+        case SBR_CHANNEL_F16: Out->U16[C] = sbr::FloatToHalf(float(int32_t(H % 4001) - 2000) / 64.0f); break;
+        case SBR_CHANNEL_F32: Out->F32[C] = float(int32_t(H % 200001) - 100000) / 7.0f; break;
+        }
+    }
+}
+
+// A shell of depth Depth with the channel set sampled with Seed, with or without colour and normal.
+struct ChannelScene
+{
+    Scene Base;
+    ChannelSampling Tags[kChannelSpecCount];
+    sbr_channel_desc Descs[kChannelSpecCount];
+    sbr_value_sampler Samplers[kChannelSpecCount];
+};
+void BuildChannels(ChannelScene& Out, uint32_t Depth, bool Builtins, uint32_t Seed)
+{
+    const double N = std::ldexp(1.0, int(Depth));
+    Out.Base.Sphere.Centre = {N / 2 + 0.3, N / 2 - 0.2, N / 2 + 0.1};
+    Out.Base.Sphere.Radius = 0.42 * N;
+    sbr_scene_desc D{};
+    D.MaxDepth = Depth;
+    D.Shape = SBR_SphereShellSampler(&Out.Base.Sphere);
+    if (Builtins)
+    {
+        D.Colour = SBR_SphereColourSampler(&Out.Base.Sphere);
+        D.Normal = SBR_SphereNormalSampler(&Out.Base.Sphere);
+    }
+    for (uint32_t K = 0; K < kChannelSpecCount; ++K)
+    {
+        const ChannelSpec& S = kChannelSpecs[K];
+        Out.Tags[K] = {K, Seed};
+        Out.Descs[K] = sbr_channel_desc{};
+        Out.Descs[K].Name = S.Name;
+        Out.Descs[K].Type = S.Type;
+        Out.Descs[K].Components = S.Components;
+        Out.Descs[K].Reduction = S.Reduce;
+        Out.Descs[K].Default.U8[0] = 9;
+        const bool Sampled = std::strcmp(S.Name, "unsampled") != 0;
+        Out.Samplers[K] = sbr_value_sampler{Sampled ? SampleChannel : nullptr, &Out.Tags[K]};
+    }
+    D.Channels = Out.Descs;
+    D.ChannelCount = kChannelSpecCount;
+    D.ChannelSamplers = Out.Samplers;
+    ASSERT_EQ(SBR_CreateScene(&D, &Out.Base.S), SBR_OK) << SBR_GetLastError();
+}
+
+// Every record of every channel read on the GPU through sbr_channel_value (sbr_heap_read over the
+// channel heap), one invocation per used slot of every block plus one for the root cell, against
+// SBR_ReadRecord. Returns the records compared.
+uint64_t ExpectGpuChannelsEqualReadRecord(const sbr_svo* S, sbr_render_data* Rd, const std::string& What)
+{
+    sbr_scene_info Info{};
+    EXPECT_EQ(SBR_GetSceneInfo(S, &Info), SBR_OK);
+    const uint32_t NC = Info.ChannelCount, NB = uint32_t(S->Blocks.size());
+    // The invocations: the used slots of block B are [First[B], First[B + 1]); the last is the root.
+    std::string Starts = "const uint SbrTestFirst[" + std::to_string(NB + 1) + "] = uint[](";
+    std::vector<uint32_t> First(NB + 1, 0);
+    for (uint32_t B = 0; B < NB; ++B) First[B + 1] = First[B] + S->Blocks[B]->NextFreeSlot;
+    for (uint32_t B = 0; B <= NB; ++B) Starts += (B ? ", " : "") + std::to_string(First[B]) + "u";
+    Starts += ");\n";
+    const uint32_t Slots = First[NB], Invocations = Slots + 1;
+    const std::string Body = "#define SBR_TEST_BLOCKS " + std::to_string(NB) + "u\n#define SBR_TEST_SLOTS " +
+                             std::to_string(Slots) + "u\n" + Starts + R"(
+layout(local_size_x = 64) in;
+layout(std430, binding = SBR_BIND_TEST) restrict buffer SbrTestOut { uint Out[]; };
+void main()
+{
+    uint I = gl_GlobalInvocationID.x;
+    if (I > SBR_TEST_SLOTS) return;
+    if (I == SBR_TEST_SLOTS)
+    {
+        for (uint C = 0u; C < uint(SBR_CHANNEL_COUNT); ++C)
+        {
+            uvec4 V = sbr_channel_value(0xFFFFFFFFu, 0u, C);
+            for (uint W = 0u; W < 4u; ++W) Out[((I * 8u) * uint(SBR_CHANNEL_COUNT) + C) * 4u + W] = V[W];
+        }
+        return;
+    }
+    uint Blk = 0u;
+    while (Blk + 1u < SBR_TEST_BLOCKS && SbrTestFirst[Blk + 1u] <= I) ++Blk;
+    uint Slot = I - SbrTestFirst[Blk];
+    uint Occ = (sbr_block_word(Blk, Slot) & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
+    for (uint Oct = 0u; Oct < 8u; ++Oct)
+    {
+        if ((Occ & (1u << Oct)) == 0u) continue;
+        uint Rec = sbr_record_index(Blk, Slot, Oct);
+        for (uint C = 0u; C < uint(SBR_CHANNEL_COUNT); ++C)
+        {
+            uvec4 V = sbr_channel_value(Blk, Rec, C);
+            for (uint W = 0u; W < 4u; ++W) Out[((I * 8u + Oct) * uint(SBR_CHANNEL_COUNT) + C) * 4u + W] = V[W];
+        }
+    }
+}
+)";
+    std::vector<uint32_t> Out(size_t(Invocations) * 8 * NC * 4);
+    EXPECT_EQ(sbr::gl::RunKernelForTest(Rd, Body.c_str(), Invocations, uint32_t(Out.size()), Out.data()), SBR_OK)
+        << SBR_GetLastError();
+    uint64_t Records = 0, Bad = 0;
+    auto Check = [&](uint64_t Record, const uint32_t* G, uint32_t C, const char* Where) {
+        sbr_value Want{};
+        EXPECT_EQ(SBR_ReadRecord(S, Record, C, &Want), SBR_OK) << SBR_GetLastError();
+        if (std::memcmp(&Want, G, 16) != 0 && Bad++ < 5)
+        {
+            sbr_channel_info CI{};
+            SBR_GetChannelInfo(S, C, &CI);
+            ADD_FAILURE() << What << ": channel " << CI.Name << " at " << Where << " record " << Record << ": GPU " << std::hex
+                          << G[0] << " " << G[1] << " " << G[2] << " " << G[3] << ", CPU " << Want.U32[0] << " "
+                          << Want.U32[1] << " " << Want.U32[2] << " " << Want.U32[3];
+        }
+    };
+    for (uint32_t B = 0; B < NB; ++B)
+    {
+        const sbr::Block& Blk = *S->Blocks[B];
+        for (uint32_t K = 0; K < Blk.NextFreeSlot; ++K)
+            for (uint32_t Oct = 0; Oct < 8; ++Oct)
+            {
+                if (!(sbr::OccupiedMask(Blk.Entries[K]) >> Oct & 1u)) continue;
+                ++Records;
+                const uint64_t Record = sbr::PackRecord(B, S->RecordIndex(sbr::NodeRef{B, K}, Oct));
+                for (uint32_t C = 0; C < NC; ++C)
+                    Check(Record, &Out[((size_t(First[B] + K) * 8 + Oct) * NC + C) * 4], C, "a node");
+            }
+    }
+    for (uint32_t C = 0; C < NC; ++C) Check(sbr::PackRecord(sbr::kNoRecordBlock, 0), &Out[(size_t(Slots) * 8 * NC + C) * 4], C, "the root");
+    EXPECT_EQ(Bad, 0u) << What << ": " << Records << " records of " << NC << " channels";
+    EXPECT_GT(Records, 0u) << What;
+    return Records;
+}
+
+TEST(RenderGL, EveryChannelOfEveryRecordReadsBackAsTheCpu)
+{
+    // Scenes with a channel of every type and component count (with and without colour and
+    // normal): every record of every channel read on the GPU equals SBR_ReadRecord, uniform
+    // streams (stride 0) included; then another sampling of the same shape is uploaded over it,
+    // block by block (in place where a stream fits, moved where it outgrew its place, the
+    // uniform streams' places among them) and through range entries, and the read-back follows.
+    for (bool Builtins : {true, false})
+    {
+        ChannelScene A, B;
+        BuildChannels(A, 6, Builtins, 0);
+        BuildChannels(B, 6, Builtins, 5);
+        uint32_t Steady = 0;
+        ASSERT_EQ(SBR_FindChannel(A.Base.S, "steady", &Steady), SBR_OK);
+        sbr_channel_info CI{};
+        ASSERT_EQ(SBR_GetChannelInfo(A.Base.S, Steady, &CI), SBR_OK);
+        EXPECT_EQ(CI.UniformBlocks, A.Base.S->Blocks.size()); // stride 0 in every block
+        RenderData R;
+        Create(R, A.Base.S);
+        const std::string Name = Builtins ? "with colour and normal" : "user channels only";
+        ExpectGpuChannelsEqualReadRecord(A.Base.S, R.Rd, Name + ", built");
+        std::vector<uint32_t> All(A.Base.S->Blocks.size());
+        for (uint32_t K = 0; K < All.size(); ++K) All[K] = K;
+        ASSERT_EQ(B.Base.S->Blocks.size(), All.size());
+        sbr_gpu_update_stats U{};
+        ASSERT_EQ(SBR_UpdateRenderData(R.Rd, B.Base.S, All.data(), All.size(), &U), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(U.BlocksUploaded, All.size());
+        ExpectGpuChannelsEqualReadRecord(B.Base.S, R.Rd, Name + ", blocks re-uploaded");
+        std::vector<sbr_block_change> Ch;
+        for (uint32_t K = 0; K < All.size(); ++K)
+        {
+            const sbr::Block& Blk = *A.Base.S->Blocks[K];
+            sbr_block_change C{};
+            C.Block = K;
+            C.NodeEnd = Blk.NextFreeSlot;
+            C.AttrEnd = uint32_t(Blk.Records().size());
+            C.FarPtrEnd = uint32_t(Blk.FarPtrs.size());
+            Ch.push_back(C);
+        }
+        ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, A.Base.S, Ch.data(), Ch.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
+            << SBR_GetLastError();
+        ExpectGpuChannelsEqualReadRecord(A.Base.S, R.Rd, Name + ", ranges");
+        // The kernel shades these scenes by the built-ins as the CPU does.
+        const sbr_view_data V = Camera(64, 48, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+        Compare(A.Base.S, R.Rd, V, Shading(SBR_SHADING_FULL, 0, 1.0), Builtins ? "channels_builtins" : "channels_only");
+        sbr_render_data_info I{};
+        ASSERT_EQ(SBR_GetRenderDataInfo(R.Rd, &I), SBR_OK);
+        sbr_scene_stats St{};
+        ASSERT_EQ(SBR_GetSceneStats(A.Base.S, &St), SBR_OK);
+        EXPECT_GT(I.RawAttributeBytes, 0u);
+        EXPECT_LE(I.RawAttributeBytes, St.AttributeBytes);
+        EXPECT_EQ(R.GLErrors(), 0u);
+    }
+}
+
+TEST(RenderGL, ADifferentChannelSetIsRefused)
+{
+    ChannelScene A;
+    BuildChannels(A, 5, true, 0);
+    Scene Plain;
+    Build(Plain, Kind::Shell, 5);
+    RenderData R;
+    Create(R, A.Base.S);
+    EXPECT_EQ(SBR_UpdateRenderData(R.Rd, Plain.S, nullptr, 0, nullptr), SBR_ERROR_INVALID_ARGUMENT);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("channels"), std::string::npos) << SBR_GetLastError();
 }
 
 // ---- bad input -------------------------------------------------------------------------------

@@ -45,6 +45,7 @@ namespace gl {
     X(PFNGLPROGRAMUNIFORM2IPROC, glProgramUniform2i)                                               \
     X(PFNGLPROGRAMUNIFORM1UIPROC, glProgramUniform1ui)                                             \
     X(PFNGLPROGRAMUNIFORM2UIPROC, glProgramUniform2ui)                                             \
+    X(PFNGLPROGRAMUNIFORM4UIVPROC, glProgramUniform4uiv)                                           \
     X(PFNGLPROGRAMUNIFORM4IPROC, glProgramUniform4i)                                               \
     X(PFNGLPROGRAMUNIFORM1FPROC, glProgramUniform1f)                                               \
     X(PFNGLPROGRAMUNIFORM3FPROC, glProgramUniform3f)                                               \

@@ -152,7 +152,9 @@ sbr_result EnsureKernel(sbr_render_data& Rd, const char* Function, bool Fp64, ui
     C.BlockChunks = uint32_t(std::max<size_t>(1, Rd.BlockChunks.size()));
     C.RecWords = Rd.AttrStride / 4;
     C.RecChunkLog2 = Log2Floor(Rd.Limit / 4);
-    C.RecChunks = C.RecWords ? uint32_t(std::max<size_t>(1, Rd.RecChunks.size())) : 0;
+    C.RecChunks = Rd.HasRecords ? uint32_t(std::max<size_t>(1, Rd.RecChunks.size())) : 0;
+    C.Streams = Rd.Streams;
+    C.Channels = Rd.Layout;
     C.ColourWord = Rd.HasColour ? int32_t(0) : -1;
     C.NormalWord = Rd.HasNormal ? int32_t(Rd.HasColour ? 1 : 0) : -1;
     if (Rd.Raycast && C == Rd.Config) return SBR_OK;

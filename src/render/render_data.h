@@ -9,16 +9,20 @@
 //   render_frame.cpp      a frame: beam pass, ray casting, depth grey levels, present, read back
 //
 // GPU layout (shaders/svo_gpu.glsl reads it):
-//   block heap   per block SVO_ENTRIES_PER_BLOCK node words, then (with attributes)
+//   block heap   per block SVO_ENTRIES_PER_BLOCK node words, then (with records)
 //                SVO_ENTRIES_PER_BLOCK / 8 rank directory words (the CPU's GroupBase: the first
 //                record of each group of 8 slots), at block index x block words, split over up to
 //                kMaxChunks buffers of whole blocks, each within the storage buffer limit
-//   record heap  the attribute records (1 or 2 words), each block's run at its RecBase, split over
-//                up to kMaxChunks buffers of 2^k words
-//   meta         per block {far table word, RecBase} (the directory), then the far pointer tables
-// A record lookup is constant time (RecBase + the group's directory word + the records of the
-// group's nodes before the node, from their 8 node words + rank within the node), and the GPU
-// copy costs the records plus 4 bytes per 8 nodes.
+//   channel heap every stream of every block (stream 0: the built-in colour and normal records of
+//                1 or 2 words; then one stream per user channel, its values packed at the
+//                channel's value size, or one value where the block's stream is uniform), each at
+//                a word-aligned place, split over up to kMaxChunks buffers of 2^k words
+//   meta         per block DirWords words (the directory): {far table word, then per stream
+//                {first word, stride in bytes, 0 when uniform}}, then the far pointer tables
+// A value lookup is constant time: record = the group's directory word + the records of the
+// group's nodes before the node (from their 8 node words) + the octant's rank; its bytes are at
+// byte record x stride of its stream's place (sbr_heap_read). The GPU copy costs the streams plus
+// 4 bytes per 8 nodes, whatever the number of channels, and the bindings stay fixed.
 #pragma once
 
 #include "core/scene.h"
@@ -48,10 +52,16 @@ struct GpuBuffer
     uint64_t Bytes = 0; // capacity
 };
 
+// Where one stream of a block sits in the channel heap, with room to grow in place.
+struct StreamPlace
+{
+    uint32_t BaseWord = 0, CapWords = 0;
+    uint32_t Stride = 0; // bytes per record in the directory: 0 for a uniform stream's one value
+};
 // Where a block's tables sit in their heaps, with room to grow in place.
 struct BlockPlace
 {
-    uint32_t RecBase = 0, RecCap = 0; // records
+    std::vector<StreamPlace> Streams;  // stream 0 (colour and normal), then one per user channel
     uint32_t FarBase = 0, FarCap = 0; // far table: first word in meta, capacity in far pointers
 };
 
@@ -80,6 +90,11 @@ struct sbr_render_data
     uint32_t RootAttr[2] = {0, 0};
     bool HasColour = false, HasNormal = false;
     uint32_t AttrStride = 0;
+    bool HasRecords = false;           // built-in attributes or user channels: a rank directory
+    sbr::gl::ChannelLayout Layout;     // every channel's stream and place in its record
+    uint32_t Streams = 1;              // stream 0 plus one per user channel
+    std::vector<uint32_t> StreamStride; // bytes per record of each stream
+    uint32_t RootValues[sbr::kMaxChannels][4] = {}; // each channel's value at the root cell
 
     sbr::gl::KernelConfig Config;
     GLuint Raycast = 0; // the default variant (full shading, beam), compiled with the configuration
@@ -99,7 +114,7 @@ struct sbr_render_data
     std::vector<GpuBuffer> RecChunks;   // capacity in words (a power of two)
     GpuBuffer Meta;
     uint32_t BlockCount = 0;            // blocks uploaded
-    uint64_t RecUsed = 0;               // records allocated in the record heap
+    uint64_t RecUsed = 0;               // words allocated in the channel heap
     uint32_t MetaDirCap = 0;            // blocks the meta directory has room for
     uint64_t MetaUsed = 0;              // words used in meta
     std::vector<sbr::gl::BlockPlace> Places;
@@ -144,6 +159,11 @@ sbr_result CreateObjects(sbr_render_data& Rd, const char* Function, uint64_t Sta
 uint32_t Log2Floor(uint64_t V);
 // Words of one block in the block heap.
 uint32_t BlockWords(const sbr_render_data& Rd);
+// Words of one block's entry in the meta directory: the far table's first word, then a
+// {first word, stride} pair per stream.
+uint32_t DirWords(const sbr_render_data& Rd);
+// The channel layout of S as the kernel reads it.
+ChannelLayout ChannelLayoutOf(const sbr_svo& S);
 // Ensures buffer B holds at least Need bytes (capacity a power of two, at most Max): a new buffer,
 // the first Keep bytes copied on the GPU. Grown counts reallocations of an existing buffer.
 sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint64_t Need, uint64_t Max, uint64_t Keep,
@@ -160,6 +180,8 @@ sbr_result WaitForUploads(sbr_render_data& Rd, const char* Function);
 
 // ---- render_frame.cpp ----
 
+// Sets Program's uRootValues (every channel's value at the root cell), where it reads them.
+void SetRootValues(const sbr_render_data& Rd, GLuint Program);
 // Binds the scene's storage buffers (block heap, meta, records, the tiles) for a kernel.
 void BindScene(const sbr_render_data& Rd);
 // One frame of View into the target (SBR_DrawRenderData after its argument checks).

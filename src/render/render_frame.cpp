@@ -235,6 +235,7 @@ void SetUniforms(const sbr_render_data& Rd, const FramePlan& F, const sbr_view_d
     K.Real("uLod", F.Lod);
     K.Real("uVoxelSize", Rd.VoxelSize);
     G.glProgramUniform2ui(Kernel, K.Loc("uRootAttr"), Rd.RootAttr[0], Rd.RootAttr[1]);
+    SetRootValues(Rd, Kernel);
     G.glProgramUniform3f(Kernel, K.Loc("uLight"), F.Light[0], F.Light[1], F.Light[2]);
     G.glProgramUniform1ui(Kernel, K.Loc("uMiss"), F.Miss);
 }
@@ -404,6 +405,13 @@ sbr_result ReadBack(sbr_render_data& Rd, const char* Function, const sbr_gpu_tar
 
 } // namespace
 
+void SetRootValues(const sbr_render_data& Rd, GLuint Program)
+{
+    const GLint Loc = Rd.G->glGetUniformLocation(Program, "uRootValues");
+    if (Loc >= 0 && !Rd.Layout.Slots.empty())
+        Rd.G->glProgramUniform4uiv(Program, Loc, GLsizei(Rd.Layout.Slots.size()), &Rd.RootValues[0][0]);
+}
+
 void BindScene(const sbr_render_data& Rd)
 {
     const Api& G = *Rd.G;
@@ -423,6 +431,11 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     const auto T0 = Clock::now();
     const Api& G = *Rd.G;
     if (sbr_result E = CheckView(Function, View, Opt)) return E;
+    if (Rd.Config.MaterialChannel() >= 0 && (Opt.Shading == SBR_SHADING_FULL || Opt.Shading == SBR_SHADING_ALBEDO))
+        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
+                         "%s: the scene has a \"material\" channel, whose palette shading the GPU renderer does not "
+                         "support yet (depth and normal shading work)",
+                         Function);
     if (sbr_result E = EnsureImages(Rd, Function, View->Width, View->Height)) return E;
     while (G.glGetError() != GL_NO_ERROR) {} // the caller's, not ours
     Rd.DebugErrors.clear();

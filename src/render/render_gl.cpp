@@ -70,7 +70,6 @@ SBR_API sbr_result SBR_CreateRenderData(const sbr_svo* Scene, const sbr_render_d
         if (!OutRenderData) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: OutRenderData is NULL", F);
         *OutRenderData = nullptr;
         if (!Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", F);
-        if (sbr_result R = sbr::RefuseUserChannels(F, *Scene, "GPU render data")) return R;
         sbr_render_data_options O{};
         if (Options) O = *Options;
         // The enums read as integers: an out-of-range value from C is refused without undefined
@@ -134,7 +133,6 @@ sbr_result Update(const char* F, sbr_render_data* Rd, const sbr_svo* Scene, cons
     return sbr::Guard(F, [&]() -> sbr_result {
         if (OutStats) *OutStats = sbr_gpu_update_stats{};
         if (!Rd || !Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", F, !Rd ? "RenderData" : "Scene");
-        if (sbr_result R = sbr::RefuseUserChannels(F, *Scene, "GPU render data")) return R;
         if (!Blocks && !Changes && Count)
             return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL but the count is %zu", F, Ranges ? "Changes" : "Blocks",
                              Count);
@@ -148,6 +146,11 @@ sbr_result Update(const char* F, sbr_render_data* Rd, const sbr_svo* Scene, cons
                              "%s: Scene (depth %u) is not the scene the render data was created from (depth %u, same "
                              "attributes required)",
                              F, Scene->MaxDepth, Rd->MaxDepth);
+        if (ChannelLayoutOf(*Scene) != Rd->Layout)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT,
+                             "%s: Scene's channels differ from those the render data was created with (%zu channels); "
+                             "create a new render data for it",
+                             F, Rd->Layout.Slots.size());
         CurrentScope Scope(*Rd->G, Rd->Egl);
         if (!Scope.Ok()) return sbr::Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
         if (!Rd->G->glGetString(GL_VERSION)) return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: no current OpenGL context", F);
@@ -221,7 +224,7 @@ SBR_API sbr_result SBR_GetRenderDataInfo(const sbr_render_data* Rd, sbr_render_d
         for (const GpuBuffer& B : Rd->BlockChunks) Bytes += B.Bytes;
         for (const GpuBuffer& B : Rd->RecChunks) Bytes += B.Bytes;
         Out->GpuBytes = Bytes;
-        Out->AttributeBytes = Rd->AttrStride ? Rd->RecUsed * Rd->AttrStride + Rd->BaseBytes : 0;
+        Out->AttributeBytes = Rd->HasRecords ? Rd->RecUsed * 4 + Rd->BaseBytes : 0;
         Out->RawAttributeBytes = Rd->RawRecordBytes;
         Out->GLErrors = Rd->GLErrors;
         return SBR_OK;
@@ -287,6 +290,7 @@ sbr_result RunKernelForTest(sbr_render_data* Rd, const char* Body, uint32_t Invo
         std::vector<uint32_t> Zero(std::max<uint32_t>(OutWords, 1), 0);
         G.glNamedBufferStorage(Buf, GLsizeiptr(Zero.size() * 4), Zero.data(), GL_DYNAMIC_STORAGE_BIT);
         BindScene(*Rd);
+        SetRootValues(*Rd, P);
         G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, Rd->Config.StorageBlocks(), Buf);
         G.glUseProgram(P);
         if (Invocations) G.glDispatchCompute((Invocations + 63) / 64, 1, 1);

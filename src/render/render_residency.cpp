@@ -107,13 +107,11 @@ uint32_t GroupCount(const sbr::Block& Blk)
 
 uint64_t RecChunkWords(const sbr_render_data& Rd) { return uint64_t(1) << Log2Floor(std::max<uint64_t>(Rd.Limit / 4, 1)); }
 
-// Copies words [W0, W0 + Words) of block Blk's records to their place, split where they straddle
-// a record-heap buffer boundary.
-void PutRecords(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk, uint64_t W0, uint64_t Words, Uploader& Up)
+// Copies Words words from Src to the channel heap at word W, split where they straddle a
+// heap buffer boundary.
+void PutHeapWords(sbr_render_data& Rd, uint64_t W, const uint8_t* Src, uint64_t Words, Uploader& Up)
 {
     const uint64_t ChunkWords = RecChunkWords(Rd);
-    uint64_t W = uint64_t(Pl.RecBase) * (Rd.AttrStride / 4) + W0;
-    const uint8_t* Src = Blk.Records().data() + W0 * 4;
     while (Words)
     {
         const uint64_t C = W / ChunkWords, Off = W - C * ChunkWords;
@@ -125,24 +123,47 @@ void PutRecords(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk
     }
 }
 
-// Room for growth given to a block's records and far pointers when they are laid out afresh, so
+// The bytes of stream St of block Blk as the GPU holds them: every record's value, or the one
+// value of a uniform stream.
+const sbr::Vec<uint8_t>& StreamBytes(const sbr::Block& Blk, uint32_t St) { return Blk.Streams[St].Bytes; }
+uint32_t StreamWords(const sbr::Block& Blk, uint32_t St) { return uint32_t((StreamBytes(Blk, St).size() + 3) / 4); }
+
+// Copies words [W0, W0 + Words) of stream St of block Blk to its place; a last word the stream
+// fills only in part is sent zero-padded.
+void PutStream(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk, uint32_t St, uint64_t W0, uint64_t Words,
+               Uploader& Up)
+{
+    const sbr::Vec<uint8_t>& Bytes = StreamBytes(Blk, St);
+    const uint64_t End = std::min<uint64_t>(W0 + Words, StreamWords(Blk, St)), Full = std::min<uint64_t>(End, Bytes.size() / 4);
+    const uint64_t Base = Pl.Streams[St].BaseWord;
+    if (Full > W0) PutHeapWords(Rd, Base + W0, Bytes.data() + W0 * 4, Full - W0, Up);
+    if (End > Full && End > W0)
+    {
+        uint8_t Tail[4] = {0, 0, 0, 0};
+        std::memcpy(Tail, Bytes.data() + Full * 4, Bytes.size() - Full * 4);
+        PutHeapWords(Rd, Base + Full, Tail, 1, Up);
+    }
+}
+
+// Room for growth given to a block's streams and far pointers when they are laid out afresh, so
 // that edits can add to them in place (and uploads stay range-exact) for a while: 1/8 more.
 uint32_t WithSlack(uint64_t N) { return uint32_t(N + N / 8 + (N ? 4 : 0)); }
 
-// Places block B's attribute records (afresh, or at the end of the record heap when they outgrew
-// their place) and sends them all.
-sbr_result PlaceRecords(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
+// Places stream St of block Blk in the channel heap (afresh, or at the end of the heap when it
+// outgrew its place) and sends it all.
+sbr_result PlaceStream(sbr_render_data& Rd, const sbr::Block& Blk, uint32_t St, BlockPlace& Pl, bool Fresh, Uploader& Up)
 {
-    const uint64_t Recs = Blk.Records().size() / Rd.AttrStride;
-    if (Fresh || Recs > Pl.RecCap)
+    const uint64_t Words = StreamWords(Blk, St);
+    StreamPlace& P = Pl.Streams[St];
+    if (Fresh || Words > P.CapWords)
     {
-        Pl.RecBase = uint32_t(Rd.RecUsed);
-        Pl.RecCap = Fresh ? WithSlack(Recs) : uint32_t(Recs * 2);
-        Rd.RecUsed += Pl.RecCap;
+        P.BaseWord = uint32_t(Rd.RecUsed);
+        P.CapWords = Fresh ? WithSlack(Words) : uint32_t(Words * 2);
+        Rd.RecUsed += P.CapWords;
     }
-    const uint32_t RW = Rd.AttrStride / 4;
+    P.Stride = Blk.Streams[St].Uniform ? 0 : Rd.StreamStride[St];
     const uint64_t ChunkWords = RecChunkWords(Rd);
-    const uint64_t EndWord = Rd.RecUsed * RW;
+    const uint64_t EndWord = Rd.RecUsed;
     if (EndWord > ChunkWords * kMaxChunks)
         return sbr::Fail(SBR_ERROR_UNSUPPORTED,
                          "%s: the scene is too large for the GPU: %llu bytes of attributes need more than %u "
@@ -157,7 +178,7 @@ sbr_result PlaceRecords(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& 
         if (sbr_result E = Reserve(Rd, Up.Function, Rd.RecChunks[C], Need * 4, ChunkWords * 4, Rd.RecChunks[C].Bytes, Up.Grown))
             return E;
     }
-    PutRecords(Rd, Pl, Blk, 0, Recs * RW, Up);
+    PutStream(Rd, Pl, Blk, St, 0, Words, Up);
     return SBR_OK;
 }
 
@@ -182,11 +203,18 @@ sbr_result PlaceFarTable(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace&
     return SBR_OK;
 }
 
-// Block B's directory entry: where its far table and records are.
+// Block B's directory entry (DirWords words): where its far table is, then per stream where its
+// values are ({first word, stride in bytes}, stride 0 for a uniform stream's one value).
 void PutDirectory(sbr_render_data& Rd, uint32_t B, const BlockPlace& Pl, Uploader& Up)
 {
-    const uint32_t Dir[2] = {Pl.FarBase, Pl.RecBase};
-    Up.Put(Rd.Meta, uint64_t(B) * 8, Dir, 8);
+    uint32_t Dir[1 + 2 * (1 + sbr::kMaxChannels)];
+    Dir[0] = Pl.FarBase;
+    for (uint32_t St = 0; St < Rd.Streams; ++St)
+    {
+        Dir[1 + 2 * St] = Pl.Streams[St].BaseWord;
+        Dir[2 + 2 * St] = Pl.Streams[St].Stride;
+    }
+    Up.Put(Rd.Meta, uint64_t(B) * DirWords(Rd) * 4, Dir, uint64_t(DirWords(Rd)) * 4);
 }
 
 // Uploads block B of S (nodes, rank directory, records, far table), moving its records or far table to
@@ -215,10 +243,12 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
 
     if (Rd.Places.size() <= B) Rd.Places.resize(B + 1);
     BlockPlace& Pl = Rd.Places[B];
-    if (Rd.AttrStride)
+    Pl.Streams.resize(Rd.Streams);
+    if (Rd.HasRecords)
     {
         PutDirectoryWords(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, 0, GroupCount(Blk));
-        if (sbr_result E = PlaceRecords(Rd, Blk, Pl, Fresh, Up)) return E;
+        for (uint32_t St = 0; St < Rd.Streams; ++St)
+            if (sbr_result E = PlaceStream(Rd, Blk, St, Pl, Fresh, Up)) return E;
     }
     if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, Fresh, Up)) return E;
     PutDirectory(Rd, B, Pl, Up);
@@ -226,7 +256,7 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
 }
 
 // What of a block an update has sent so far (a block may be listed once per changed range).
-enum : uint8_t { kSentRanges = 1, kSentRecords = 2, kSentFarTable = 4, kSentWhole = 8 };
+enum : uint8_t { kSentRanges = 1, kSentRecords = 2, kSentFarTable = 4, kSentWhole = 8, kSentUser = 16 };
 
 // Uploads one changed range entry of an already uploaded block (nodes and their directory words, records,
 // far pointers). Where the block's records or far pointers outgrew their place, that table alone
@@ -236,21 +266,29 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     const uint32_t B = C.Block;
     const sbr::Block& Blk = *S.Blocks[B];
     BlockPlace& Pl = Rd.Places[B];
-    const uint64_t Recs = Rd.AttrStride ? Blk.Records().size() / Rd.AttrStride : 0;
-    const bool MoveRecs = Rd.AttrStride && !(Sent & kSentRecords) && Recs > Pl.RecCap;
+    const bool MoveRecs = Rd.HasRecords && !(Sent & kSentRecords) && StreamWords(Blk, 0) > Pl.Streams[0].CapWords;
     const bool MoveFar = !(Sent & kSentFarTable) && Blk.FarPtrs.size() > Pl.FarCap;
     if (MoveRecs || MoveFar) ++Up.Moved;
     if (MoveRecs)
     {
-        if (sbr_result E = PlaceRecords(Rd, Blk, Pl, false, Up)) return E;
+        if (sbr_result E = PlaceStream(Rd, Blk, 0, Pl, false, Up)) return E;
         Sent |= kSentRecords;
+    }
+    // The user streams are sent whole, once per update (in place while they fit): the change
+    // list's record ranges are stream 0's bytes.
+    const bool User = Rd.Streams > 1 && !(Sent & kSentUser);
+    if (User)
+    {
+        for (uint32_t St = 1; St < Rd.Streams; ++St)
+            if (sbr_result E = PlaceStream(Rd, Blk, St, Pl, false, Up)) return E;
+        Sent |= kSentUser;
     }
     if (MoveFar)
     {
         if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, false, Up)) return E;
         Sent |= kSentFarTable;
     }
-    if (MoveRecs || MoveFar) PutDirectory(Rd, B, Pl, Up);
+    if (MoveRecs || MoveFar || User) PutDirectory(Rd, B, Pl, Up);
     Sent |= kSentRanges;
     const uint32_t BW = BlockWords(Rd);
     const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
@@ -259,7 +297,7 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
     const uint32_t N0 = std::min(C.NodeBegin, Used), N1 = std::min(std::max(C.NodeEnd, N0), Used);
     Up.Put(CB, Base + uint64_t(N0) * 4, Blk.Entries + N0, uint64_t(N1 - N0) * 4);
-    if (Rd.AttrStride)
+    if (Rd.HasRecords)
     {
         // The directory words of the groups the node range touches: a group's run moves only
         // when a node of the group changes, and the edit marks its used slots changed then.
@@ -270,7 +308,7 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
         const uint64_t Bytes = Blk.Records().size();
         const uint64_t R0 = std::min<uint64_t>(C.AttrBegin, Bytes) / 4;
         const uint64_t R1 = (std::min<uint64_t>(std::max(C.AttrEnd, C.AttrBegin), Bytes) + 3) / 4;
-        if (!(Sent & kSentRecords)) PutRecords(Rd, Pl, Blk, R0, R1 - R0, Up);
+        if (!(Sent & kSentRecords)) PutStream(Rd, Pl, Blk, 0, R0, R1 - R0, Up);
     }
     const uint32_t Far = uint32_t(Blk.FarPtrs.size());
     const uint32_t F0 = std::min(C.FarPtrBegin, Far), F1 = std::min(std::max(C.FarPtrEnd, F0), Far);
@@ -291,8 +329,10 @@ uint32_t Log2Floor(uint64_t V)
 
 uint32_t BlockWords(const sbr_render_data& Rd)
 {
-    return sbr::kEntriesPerBlock + (Rd.AttrStride ? sbr::kEntriesPerBlock / 8 : 0u);
+    return sbr::kEntriesPerBlock + (Rd.HasRecords ? sbr::kEntriesPerBlock / 8 : 0u);
 }
+
+uint32_t DirWords(const sbr_render_data& Rd) { return 1 + 2 * Rd.Streams; }
 
 void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S)
 {
@@ -305,8 +345,49 @@ void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S)
     Rd.HasColour = S.HasColour;
     Rd.HasNormal = S.HasNormal;
     Rd.AttrStride = S.AttrStride;
+    Rd.HasRecords = S.HasRecords();
+    Rd.Layout = ChannelLayoutOf(S);
+    Rd.Streams = 1 + S.UserChannels();
+    Rd.StreamStride.assign(Rd.Streams, 0);
+    Rd.StreamStride[0] = S.AttrStride;
+    for (const ChannelSlot& C : Rd.Layout.Slots)
+        if (C.Stream) Rd.StreamStride[C.Stream] = C.Bytes;
+    for (uint32_t C = 0; C < Rd.Layout.Slots.size(); ++C)
+    {
+        sbr::ChannelValue V;
+        sbr::ReadChannelValue(S, C, sbr::kNoRecordBlock, 0, V);
+        std::memcpy(Rd.RootValues[C], V.Bytes, 16);
+    }
 }
 
+ChannelLayout ChannelLayoutOf(const sbr_svo& S)
+{
+    ChannelLayout L;
+    const sbr::ChannelTable T = sbr::ChannelsOf(S);
+    const uint32_t Builtins = S.Channels ? S.Channels->Builtins : uint32_t(S.HasColour) + uint32_t(S.HasNormal);
+    for (uint32_t C = 0; C < T.Count; ++C)
+    {
+        const sbr::Channel& Ch = T.Entries[C];
+        ChannelSlot Sl;
+        Sl.Name = Ch.Name;
+        Sl.Type = uint32_t(Ch.Type);
+        Sl.Components = Ch.Components;
+        Sl.Bytes = sbr::ValueBytes(Ch);
+        if (C < Builtins)
+        {
+            const bool Colour = S.HasColour && C == 0;
+            Sl.Stream = 0;
+            Sl.Offset = Colour ? S.ColourOffset : S.NormalOffset;
+        }
+        else
+        {
+            Sl.Stream = C - Builtins + 1;
+            Sl.Offset = 0;
+        }
+        L.Slots.push_back(Sl);
+    }
+    return L;
+}
 
 sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint64_t Need, uint64_t Max, uint64_t Keep,
                    uint32_t& Grown)
@@ -346,7 +427,7 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     {
         // A fresh layout: the directory first (room for growth), then everything packed.
         Rd.MetaDirCap = std::max<uint32_t>(64, uint32_t(NextPow2(NB) * (All ? 1 : 2)));
-        Rd.MetaUsed = uint64_t(Rd.MetaDirCap) * 2;
+        Rd.MetaUsed = uint64_t(Rd.MetaDirCap) * DirWords(Rd);
         Rd.RecUsed = 0;
         Rd.Places.assign(NB, BlockPlace{});
         for (uint32_t B = 0; B < NB; ++B)
@@ -392,7 +473,7 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     Rd.BaseBytes = 0;
     for (const sbr::Block* B : S.Blocks)
     {
-        Rd.RawRecordBytes += B->Records().size();
+        for (size_t St = 0; St < B->Streams.Count(); ++St) Rd.RawRecordBytes += B->Streams[St].Bytes.size();
         Rd.BaseBytes += uint64_t(GroupCount(*B)) * 4;
     }
     CloseSlot(Rd);

@@ -11,10 +11,36 @@ bool KernelConfig::operator==(const KernelConfig& O) const
     return Fp64 == O.Fp64 && EntriesPerBlock == O.EntriesPerBlock && BlockWords == O.BlockWords &&
            BlocksPerChunk == O.BlocksPerChunk && BlockChunks == O.BlockChunks && RecWords == O.RecWords &&
            RecChunkLog2 == O.RecChunkLog2 && RecChunks == O.RecChunks && ColourWord == O.ColourWord &&
-           NormalWord == O.NormalWord;
+           NormalWord == O.NormalWord && Streams == O.Streams && Channels == O.Channels;
 }
 
 namespace {
+
+// The channel layout as GLSL: SBR_STREAMS, SBR_CHANNEL_COUNT, SBR_CHANNEL_<name> (each channel's
+// index) and constant tables indexed by channel (SbrChStream, SbrChOffset, SbrChBytes, SbrChType,
+// SbrChComponents), with SBR_COLOUR_CHANNEL, SBR_NORMAL_CHANNEL, SBR_MATERIAL_CHANNEL (-1 when absent).
+std::string ChannelDefines(const KernelConfig& C)
+{
+    const std::vector<ChannelSlot>& Ch = C.Channels.Slots;
+    std::string S = "#define SBR_STREAMS " + std::to_string(C.Streams) + "\n#define SBR_CHANNEL_COUNT " +
+                    std::to_string(Ch.size()) + "\n";
+    for (size_t K = 0; K < Ch.size(); ++K) S += "#define SBR_CHANNEL_" + Ch[K].Name + " " + std::to_string(K) + "u\n";
+    S += "#define SBR_COLOUR_CHANNEL " + std::to_string(C.Channels.Find("colour")) + "\n#define SBR_NORMAL_CHANNEL " +
+         std::to_string(C.Channels.Find("normal")) + "\n#define SBR_MATERIAL_CHANNEL " +
+         std::to_string(C.MaterialChannel()) + "\n";
+    if (Ch.empty()) return S;
+    auto Table = [&](const char* Name, uint32_t ChannelSlot::*Field) {
+        S += std::string("const uint ") + Name + "[" + std::to_string(Ch.size()) + "] = uint[](";
+        for (size_t K = 0; K < Ch.size(); ++K) S += (K ? ", " : "") + std::to_string(Ch[K].*Field) + "u";
+        S += ");\n";
+    };
+    Table("SbrChStream", &ChannelSlot::Stream);
+    Table("SbrChOffset", &ChannelSlot::Offset);
+    Table("SbrChBytes", &ChannelSlot::Bytes);
+    Table("SbrChType", &ChannelSlot::Type);
+    Table("SbrChComponents", &ChannelSlot::Components);
+    return S;
+}
 
 std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const char* Body)
 {
@@ -44,6 +70,7 @@ std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const ch
                   C.RecChunkLog2, C.RecChunks, C.ColourWord, C.NormalWord, C.BindMeta(), C.BindRec(), C.BindTiles(),
                   kWorkGroupX, kWorkGroupY, V.Shading, V.Shadows ? 1 : 0, V.Cells ? 1 : 0, V.Beam ? 1 : 0);
     std::string S = Defs;
+    S += ChannelDefines(C);
     const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, kShadingH, Body};
     for (int I = 0; I < 5; ++I)
     {

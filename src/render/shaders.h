@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace sbr {
 namespace gl {
@@ -18,6 +19,32 @@ extern const char* const kDepthGreyComp;// shaders/depth_grey.comp
 extern const char* const kPresentVert;  // shaders/present.vert
 extern const char* const kPresentFrag;  // shaders/present.frag
 
+// One channel as the kernel reads it: its stream, its byte offset in the stream's record, its
+// value size, type (sbr_channel_type) and components.
+struct ChannelSlot
+{
+    std::string Name;
+    uint32_t Stream = 0, Offset = 0, Bytes = 0, Type = 0, Components = 0;
+    bool operator==(const ChannelSlot& O) const
+    {
+        return Name == O.Name && Stream == O.Stream && Offset == O.Offset && Bytes == O.Bytes && Type == O.Type &&
+               Components == O.Components;
+    }
+};
+struct ChannelLayout
+{
+    std::vector<ChannelSlot> Slots; // in channel table order
+    bool operator==(const ChannelLayout& O) const { return Slots == O.Slots; }
+    // Index of the channel called Name, -1 when there is none.
+    int Find(const char* Name) const
+    {
+        for (size_t K = 0; K < Slots.size(); ++K)
+            if (Slots[K].Name == Name) return int(K);
+        return -1;
+    }
+    bool operator!=(const ChannelLayout& O) const { return !(*this == O); }
+};
+
 // What the kernel is compiled for (the #defines documented in shaders/svo_gpu.glsl).
 struct KernelConfig
 {
@@ -30,6 +57,9 @@ struct KernelConfig
     uint32_t RecChunkLog2 = 0;
     uint32_t RecChunks = 0;
     int32_t ColourWord = -1, NormalWord = -1;
+    uint32_t Streams = 1;   // stream 0 plus one per user channel
+    ChannelLayout Channels; // SBR_CHANNEL_COUNT, the per-channel tables, SBR_CHANNEL_<name>
+    int MaterialChannel() const { return Channels.Find("material"); }
 
     // Bindings: block heap 0..BlockChunks-1, then meta, then records, then the tiles' beam starts.
     uint32_t BindMeta() const { return BlockChunks; }
