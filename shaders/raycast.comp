@@ -1,7 +1,8 @@
 // Sabre's GPU ray caster: one invocation per pixel, the traversal of src/trace/traverse.h (Laine &
 // Karras 2010) over the scene in storage buffers (svo_gpu.glsl), shaded by the rules of
-// src/trace/shading.h that the CPU renderer (src/trace/render_cpu.cpp) shares: colour x (hemisphere
-// ambient + key light) with an optional shadow ray, or the unlit colour, encoded to sRGB; depth; or
+// src/trace/shading.h that the CPU renderer (src/trace/render_cpu.cpp) shares: the base colour (a
+// "material" channel's palette entry, else the colour channel) x (hemisphere ambient + key light)
+// plus the entry's emission, with an optional shadow ray, or the unlit base, encoded to sRGB; depth; or
 // normals as RGB; the options' miss colour on a miss.
 //
 // Outputs: SbrColour (r32ui, RGBA8 packed with R in the low byte, row 0 = top of the image) and
@@ -91,6 +92,26 @@ uvec2 HitAttributes(sbr_tr_hit Hit)
     return uvec2(HitColour, HitNormal);
 }
 
+#if SBR_MATERIAL_CHANNEL >= 0
+// The material palette (the scene's 256 entries, the CPU's floats).
+struct SbrPaletteGpu
+{
+    vec4 AlbedoRoughness;
+    vec4 EmissionMetalness;
+    uvec4 User;
+};
+layout(std140, binding = 0) uniform SbrPaletteBuf { SbrPaletteGpu SbrPalette[256]; };
+
+// The palette index of the hit cell: its record's material value (the root cell's value where the
+// ray stopped at the root).
+uint HitMaterial(sbr_tr_hit Hit)
+{
+    if (Hit.Scale >= uMaxDepth) return uRootValues[SBR_MATERIAL_CHANNEL].x & 255u;
+    uint Rec = sbr_record_index(Hit.ParentBlk, Hit.ParentSlot, Hit.Oct);
+    return sbr_channel_value(Hit.ParentBlk, Rec, uint(SBR_MATERIAL_CHANNEL)).x & 255u;
+}
+#endif
+
 // The packed colour of hit Hit of ray R by shading.h's rules: normal shading, albedo, or full
 // shading with its optional shadow ray.
 uint ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
@@ -130,8 +151,12 @@ uint ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
 #if SBR_SHADING == 2
     return sbr_shade_pack(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
 #else
-    vec3 Base = vec3(SBR_SHADE_BASE);
-#if SBR_COLOUR_WORD >= 0
+    vec3 Base = vec3(SBR_SHADE_BASE), Emission = vec3(0.0);
+#if SBR_MATERIAL_CHANNEL >= 0
+    SbrPaletteGpu E = SbrPalette[HitMaterial(Hit)];
+    Base = E.AlbedoRoughness.xyz;
+    Emission = E.EmissionMetalness.xyz;
+#elif SBR_COLOUR_WORD >= 0
     Base = sbr_unpack_colour(Attr.x);
 #endif
 #if SBR_SHADING == 3
@@ -152,7 +177,8 @@ uint ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
     }
 #endif
     float Shade = sbr_shade_level(N.y, Lambert);
-    return sbr_shade_pack_colour(Base.x * Shade, Base.y * Shade, Base.z * Shade);
+    return sbr_shade_pack_colour(sbr_shade_lit(Base.x, Shade, Emission.x), sbr_shade_lit(Base.y, Shade, Emission.y),
+                                 sbr_shade_lit(Base.z, Shade, Emission.z));
 #endif
 #endif
 }

@@ -1223,6 +1223,118 @@ TEST(RenderGL, ADifferentChannelSetIsRefused)
     EXPECT_NE(std::string(SBR_GetLastError()).find("channels"), std::string::npos) << SBR_GetLastError();
 }
 
+// ---- palette shading ---------------------------------------------------------------------------
+
+void SampleMaterial(sbr_box B, const sbr_svo*, const void*, sbr_value* Out)
+{
+    Out->U8[0] = uint8_t(sbr_test::Hash(B.Min.X / 4, B.Min.Y / 4, B.Min.Z / 4, 17));
+}
+
+// A shell of depth Depth with colour, normal and a "material" channel (u8, mode) that changes
+// every 4 voxels.
+void BuildMaterialScene(Scene& Out, uint32_t Depth)
+{
+    const double N = std::ldexp(1.0, int(Depth));
+    Out.Sphere.Centre = {N / 2, N / 2, N / 2};
+    Out.Sphere.Radius = 0.45 * N;
+    sbr_scene_desc D{};
+    D.MaxDepth = Depth;
+    D.Shape = SBR_SphereShellSampler(&Out.Sphere);
+    D.Colour = SBR_SphereColourSampler(&Out.Sphere);
+    D.Normal = SBR_SphereNormalSampler(&Out.Sphere);
+    static const sbr_channel_desc Material{"material", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, {}};
+    static const sbr_value_sampler Sampler{SampleMaterial, nullptr};
+    D.Channels = &Material;
+    D.ChannelCount = 1;
+    D.ChannelSamplers = &Sampler;
+    ASSERT_EQ(SBR_CreateScene(&D, &Out.S), SBR_OK) << SBR_GetLastError();
+}
+
+// 256 palette entries from Seed: albedo, roughness and metalness in [0, 1], an emission on one
+// entry in five.
+std::vector<sbr_palette_entry> MakePalette(uint32_t Seed)
+{
+    std::vector<sbr_palette_entry> P(SBR_PALETTE_SIZE);
+    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
+    {
+        auto U = [&](int K) { return float(sbr_test::Hash(int(I), K, int(Seed)) % 1001) / 1000.0f; };
+        P[I].Albedo = {U(0), U(1), U(2)};
+        P[I].Roughness = U(3);
+        P[I].Metalness = U(4);
+        if (I % 5 == 0) P[I].Emission = {0.3f * U(5), 0.2f * U(6), 0.25f * U(7)};
+        P[I].User = I * 977u;
+    }
+    return P;
+}
+
+// The share of pixels whose RGBA bytes are equal in the GPU frame and the CPU frame of View.
+double PixelsEqualCpu(const sbr_svo* S, sbr_render_data* Rd, const sbr_view_data& V, const sbr_render_options& O)
+{
+    const size_t Px = size_t(V.Width) * V.Height;
+    std::vector<uint8_t> Gpu(Px * 4), Cpu(Px * 4);
+    sbr_gpu_target T{};
+    T.RGBA = Gpu.data();
+    EXPECT_EQ(SBR_DrawRenderData(Rd, &V, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(SBR_RenderImageCPU(S, &V, &O, Cpu.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    size_t Equal = 0;
+    for (size_t I = 0; I < Px; ++I) Equal += std::memcmp(&Gpu[4 * I], &Cpu[4 * I], 4) == 0;
+    return double(Equal) / double(Px);
+}
+
+TEST(RenderGL, PaletteShadingOfTheW4CloseCameraEqualsTheCpu)
+{
+    // W2 d = 10 with a material channel and a 256-entry palette, the W4 close camera: the GPU frame
+    // (full shading with shadows, and albedo) equals the CPU frame on >= 99.9% of pixels. Then a
+    // palette change uploads only the palette (no block) and the frames follow it.
+    Scene S;
+    BuildMaterialScene(S, 10);
+    const std::vector<sbr_palette_entry> P1 = MakePalette(1), P2 = MakePalette(2);
+    ASSERT_EQ(SBR_SetPalette(S.S, 0, SBR_PALETTE_SIZE, P1.data()), SBR_OK) << SBR_GetLastError();
+    RenderData R;
+    Create(R, S.S);
+    const sbr_view_data V = Camera(1280, 720, {0.5, 0.62, -0.25}, {0.5, 0.5, 0.5});
+    const double Full = PixelsEqualCpu(S.S, R.Rd, V, Shading(SBR_SHADING_FULL, 1));
+    const double Albedo = PixelsEqualCpu(S.S, R.Rd, V, Shading(SBR_SHADING_ALBEDO));
+    std::printf("W4 close, material scene: pixels_equal_cpu full %.6f, albedo %.6f\n", Full, Albedo);
+    std::vector<uint8_t> First(size_t(V.Width) * V.Height * 4);
+    {
+        sbr_gpu_target T{};
+        T.RGBA = First.data();
+        const sbr_render_options O = Shading(SBR_SHADING_ALBEDO);
+        ASSERT_EQ(SBR_DrawRenderData(R.Rd, &V, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+    }
+    EXPECT_GE(Full, 0.999);
+    EXPECT_GE(Albedo, 0.999);
+    sbr_change_info CI{};
+    ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK);
+    std::vector<sbr_block_change> Ch(size_t(CI.ChangedBlocks));
+    ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK); // the build's: uploaded
+    ASSERT_EQ(SBR_SetPalette(S.S, 0, SBR_PALETTE_SIZE, P2.data()), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK);
+    EXPECT_EQ(CI.ChangedBlocks, 0u);
+    EXPECT_EQ(CI.PaletteChanged, 1u);
+    sbr_gpu_update_stats U{};
+    ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, nullptr, 0, 0, &U), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(U.BlocksUploaded, 0u);
+    EXPECT_EQ(U.BytesUploaded, uint64_t(SBR_PALETTE_SIZE) * 48); // the palette buffer alone
+    const double After = PixelsEqualCpu(S.S, R.Rd, V, Shading(SBR_SHADING_FULL));
+    EXPECT_GE(After, 0.999);
+    // An update that changes nothing sends nothing.
+    ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, nullptr, 0, 0, &U), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(U.BytesUploaded, 0u);
+    // And the GPU frame is not the first palette's: most pixels changed.
+    const size_t Px = size_t(V.Width) * V.Height;
+    std::vector<uint8_t> Now(Px * 4);
+    sbr_gpu_target T{};
+    T.RGBA = Now.data();
+    const sbr_render_options O = Shading(SBR_SHADING_ALBEDO);
+    ASSERT_EQ(SBR_DrawRenderData(R.Rd, &V, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+    size_t Changed = 0;
+    for (size_t I = 0; I < Px; ++I) Changed += std::memcmp(&Now[4 * I], &First[4 * I], 4) != 0;
+    EXPECT_GT(Changed, Px / 4);
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
 // ---- bad input -------------------------------------------------------------------------------
 
 TEST(RenderGL, NoCurrentContextIsReported)

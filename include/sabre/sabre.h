@@ -666,9 +666,8 @@ SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_bl
  * the built-in colour and normal, except that a "material" channel takes the base colour from the
  * palette (below); SBR_SHADING_USER's callback reads any channel (SBR_ReadRecord).
  * GPU render data holds every channel (one channel heap, the same bindings whatever the count)
- * and shades by the built-ins as the CPU does; full and albedo frames of a scene with a
- * "material" channel are refused there (SBR_ERROR_UNSUPPORTED) until palette shading comes to
- * the GPU.
+ * and shades as the CPU does, the palette included (an update after SBR_SetPalette sends only
+ * the palette).
  * ------------------------------------------------------------------------------------------- */
 #define SBR_MAX_CHANNELS 32
 typedef enum sbr_channel_type

@@ -17,6 +17,8 @@
 //                1 or 2 words; then one stream per user channel, its values packed at the
 //                channel's value size, or one value where the block's stream is uniform), each at
 //                a word-aligned place, split over up to kMaxChunks buffers of 2^k words
+//   palette      (scenes with a "material" channel) a uniform buffer of 256 entries of three vec4:
+//                {Albedo, Roughness}, {Emission, Metalness}, {User, 0, 0, 0} (the CPU's floats)
 //   meta         per block DirWords words (the directory): {far table word, then per stream
 //                {first word, stride in bytes, 0 when uniform}}, then the far pointer tables
 // A value lookup is constant time: record = the group's directory word + the records of the
@@ -109,6 +111,11 @@ struct sbr_render_data
     GLuint Queries[5] = {0, 0, 0, 0, 0};
     GpuBuffer Stats;                    // depth_grey.comp's depth range; also bound to unused bindings
     GpuBuffer Tiles;                    // the beam pass's tile list (beam.comp): group counts, entries
+    // The material palette as the kernel reads it (a std140 uniform buffer, binding 0, created
+    // for scenes with a "material" channel), and the entries it holds, to send it only when an
+    // entry changed.
+    GpuBuffer Palette;
+    std::vector<sbr_palette_entry> PaletteCopy;
 
     std::vector<GpuBuffer> BlockChunks; // capacity in whole blocks
     std::vector<GpuBuffer> RecChunks;   // capacity in words (a power of two)

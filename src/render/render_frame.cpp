@@ -422,6 +422,7 @@ void BindScene(const sbr_render_data& Rd)
     G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindTiles(), Rd.Tiles.Id);
     for (uint32_t I = 0; I < C.RecChunks; ++I)
         G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, I < Rd.RecChunks.size() ? Rd.RecChunks[I].Id : Rd.Stats.Id);
+    if (Rd.Palette.Id) G.glBindBufferBase(GL_UNIFORM_BUFFER, 0, Rd.Palette.Id);
 }
 
 
@@ -431,11 +432,6 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     const auto T0 = Clock::now();
     const Api& G = *Rd.G;
     if (sbr_result E = CheckView(Function, View, Opt)) return E;
-    if (Rd.Config.MaterialChannel() >= 0 && (Opt.Shading == SBR_SHADING_FULL || Opt.Shading == SBR_SHADING_ALBEDO))
-        return sbr::Fail(SBR_ERROR_UNSUPPORTED,
-                         "%s: the scene has a \"material\" channel, whose palette shading the GPU renderer does not "
-                         "support yet (depth and normal shading work)",
-                         Function);
     if (sbr_result E = EnsureImages(Rd, Function, View->Width, View->Height)) return E;
     while (G.glGetError() != GL_NO_ERROR) {} // the caller's, not ours
     Rd.DebugErrors.clear();

@@ -44,7 +44,7 @@ sbr_render_data::~sbr_render_data()
             if (RingMap) G->glUnmapNamedBuffer(Ring);
             G->glDeleteBuffers(1, &Ring);
         }
-        for (GpuBuffer* B : {&Meta, &Stats, &Tiles})
+        for (GpuBuffer* B : {&Meta, &Stats, &Tiles, &Palette})
             if (B->Id) G->glDeleteBuffers(1, &B->Id);
         for (GLuint Prog : Variants)
             if (Prog) G->glDeleteProgram(Prog);

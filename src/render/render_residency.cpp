@@ -415,6 +415,36 @@ sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint
     return CheckGl(Rd, Function, "growing a storage buffer");
 }
 
+namespace {
+
+// Sends S's palette to the palette buffer when the kernel reads one (a "material" channel) and an
+// entry differs from what the GPU holds (std140: three vec4 an entry).
+sbr_result UploadPalette(sbr_render_data& Rd, const char* Function, const sbr_svo& S, uint64_t& Bytes)
+{
+    if (Rd.Layout.Find("material") < 0) return SBR_OK;
+    const sbr_palette_entry* P = sbr::PaletteOf(S);
+    if (Rd.PaletteCopy.size() == SBR_PALETTE_SIZE &&
+        std::memcmp(Rd.PaletteCopy.data(), P, sizeof(sbr_palette_entry) * SBR_PALETTE_SIZE) == 0)
+        return SBR_OK;
+    std::vector<float> Data(size_t(SBR_PALETTE_SIZE) * 12, 0.0f);
+    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
+    {
+        float* D = &Data[size_t(I) * 12];
+        const sbr_palette_entry& E = P[I];
+        D[0] = E.Albedo.X; D[1] = E.Albedo.Y; D[2] = E.Albedo.Z; D[3] = E.Roughness;
+        D[4] = E.Emission.X; D[5] = E.Emission.Y; D[6] = E.Emission.Z; D[7] = E.Metalness;
+        std::memcpy(&D[8], &E.User, 4);
+    }
+    uint32_t Grown = 0;
+    if (sbr_result E = Reserve(Rd, Function, Rd.Palette, Data.size() * 4, Data.size() * 4, 0, Grown)) return E;
+    Rd.G->glNamedBufferSubData(Rd.Palette.Id, 0, GLsizeiptr(Data.size() * 4), Data.data());
+    Rd.PaletteCopy.assign(P, P + SBR_PALETTE_SIZE);
+    Bytes += Data.size() * 4;
+    return SBR_OK;
+}
+
+} // namespace
+
 sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks,
                   const sbr_block_change* Changes, size_t Count, sbr_gpu_update_stats& St)
 {
@@ -478,6 +508,7 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     }
     CloseSlot(Rd);
     if (Up.Error) return Up.Error;
+    if (sbr_result E = UploadPalette(Rd, Function, S, Up.Bytes)) return E;
     St.BytesUploaded += Up.Bytes;
     St.BuffersGrown += Up.Grown;
     St.FenceWaits += Up.Waits;
