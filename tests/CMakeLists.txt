@@ -58,6 +58,9 @@ sabre_add_test(channel_scene SOURCES channel_scene_test.cpp LABELS unit)
 # The material palette and the shading hooks (design 2.9, 2.10): palette calls, palette shading and
 # the CPU shading callback against per-pixel references.
 sabre_add_test(palette SOURCES palette_test.cpp LABELS unit)
+# The importers' "material" channel (design step 7): glTF materials against an area reference,
+# .vox colour indices and palette round trip, refusals.
+sabre_add_test(material SOURCES material_test.cpp LABELS unit)
 # Old files load: the committed version 1 files in tests/data (v1_fixtures.h) against today's build.
 # make_v1_fixtures[_tiny] DIR is the program that wrote them (run it only to add a fixture).
 sabre_add_test(v1_files SOURCES v1_files_test.cpp LABELS unit)

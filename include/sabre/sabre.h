@@ -881,8 +881,18 @@ typedef enum sbr_import_flags
                                  normal +Y; wholly inside regions become coarse leaves */
     SBR_IMPORT_NO_COLOUR = 2, /* store no colours */
     SBR_IMPORT_NO_NORMAL = 4, /* store no normals */
-    SBR_IMPORT_BOUNDS = 8     /* the grid spans the bounding cube of BoundsMin..BoundsMax instead
+    SBR_IMPORT_BOUNDS = 8,    /* the grid spans the bounding cube of BoundsMin..BoundsMax instead
                                  of the mesh's; surface outside it is dropped */
+    SBR_IMPORT_MATERIAL = 16  /* a "material" channel (u8, MODE; section "Channels"): per voxel the
+                                 glTF material index whose triangles touching the voxel have the
+                                 largest summed area (ties to the smaller index); primitives
+                                 without a material take the index after the file's materials;
+                                 inside voxels (SBR_IMPORT_SOLID) the material of the crossing
+                                 below them. The palette gets entry i from glTF material i (albedo
+                                 = base colour factor x the mean of its base colour texture,
+                                 linear; roughness, metalness and emissive factors, emission times
+                                 KHR_materials_emissive_strength), then the default material.
+                                 A used index past 255 is SBR_ERROR_UNSUPPORTED */
 } sbr_import_flags;
 
 typedef struct sbr_import_stats
@@ -1054,6 +1064,11 @@ typedef struct sbr_vox_options
      * instead of as a staircase of stripes; a voxel with as much around it on every side (inside,
      * alone, in a wall one voxel thick) gets +Y. 0: no normals (shaded by the face a ray enters). */
     uint32_t DeriveNormals;
+    /* import: 1: also a "material" channel (u8, MODE; section "Channels") holding each voxel's
+     * colour index, and the palette from the file's (entry k = colour index k, decoded from sRGB;
+     * roughness 1, metalness 0; entry 0 keeps the default). Export needs no option: a scene with
+     * a "material" channel always writes it (below). */
+    uint32_t Material;
 } sbr_vox_options;
 
 /* Import a MagicaVoxel .vox file (versions 150 and 200): every model of the scene graph placed by
@@ -1072,7 +1087,10 @@ SBR_API sbr_result SBR_ImportVoxFile(const char* Path, const sbr_vox_options* Op
  * <= 8), each placed by a translation under one group, atomically as SBR_SaveScene. Colours are
  * mapped to a palette of at most 255 entries (exact when the scene has at most 255 distinct
  * colours; otherwise bucket means), encoded to sRGB (an 8-bit linear colour comes back from
- * import within 1 of each channel); a scene without colours exports white. The scene's Origin and
+ * import within 1 of each channel); a scene without colours exports white. A scene with a
+ * "material" channel writes its values as the colour indices instead and its palette's albedos
+ * (encoded to sRGB) as the file's palette, colour index k being palette entry k (material 0,
+ * which MagicaVoxel does not show, stays 0 and imports as 0). The scene's Origin and
  * VoxelSize go into an SBRG chunk, which MagicaVoxel skips; normals are not written.
  * SBR_ERROR_UNSUPPORTED above depth 11. */
 SBR_API sbr_result SBR_ExportVoxFile(const sbr_svo* Scene, const char* Path, const sbr_vox_options* Options);

@@ -10,8 +10,11 @@
 #include "build/build_internal.h"
 #include "build/channel_fill.h"
 
+#include <atomic>
 #include <cstdio>
 #include <cstring>
+#include <memory>
+#include <mutex>
 
 namespace sbr {
 namespace {
@@ -26,7 +29,7 @@ struct VoxelBuilder
     const uint8_t* Levels; // may be null (every entry a voxel); else the level of each entry's cell
     uint32_t MaxDepth;
     Emitter E;
-    const ListValues* User = nullptr; // the whole sorted list's user channels, if the scene has any
+    const LeafValues* User = nullptr; // the entries' user channels, if the scene has any
 
     // First index in [Lo, Hi) whose code is >= Key.
     size_t LowerBound(size_t Lo, size_t Hi, uint64_t Key) const
@@ -104,7 +107,7 @@ struct VoxelBuilder
     {
         const NodeOut<Attrs>& C = Ks.K[Ks.N];
         Ks.Occ |= 1u << I;
-        if (Uniform(C) && (!User || SameValues(*User->Scene, User->Codes, User->Count, User->Values, CodeLo, CodeHi)))
+        if (Uniform(C) && (!User || User->Same(CodeLo, CodeHi)))
         {
             Ks.Leaf |= 1u << I;
             Ks.Merged[I] = C;
@@ -177,13 +180,24 @@ constexpr double kListDone = 0.1, kTasksDone = 0.9;
 // Tasks (boxes at one level, in code order) are produced and built in parallel into the
 // workers' streams; the levels above them are assembled on this thread. The calling thread
 // reports the fraction of tasks finished, from Prog's last fraction up to kTasksDone.
+// User: the entries' user channels (a whole list's, or Kept, which keeps each span's values as
+// it comes); a span with values of its own is read through them within its task. Bad: a
+// non-finite float among Kept's values (the first found: its task, entry and channel).
+struct BadValue
+{
+    std::atomic<bool> Found{false};
+    std::mutex Lock;
+    size_t Task = 0, Entry = 0;
+    uint32_t Channel = 0;
+};
 template <bool Attrs>
 void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, const Emitter& E, uint32_t Threads,
-                     ProgressReporter& Prog, const ListValues* User = nullptr)
+                     ProgressReporter& Prog, const LeafValues* User = nullptr, TaskValues* Kept = nullptr,
+                     BadValue* Bad = nullptr)
 {
     Memory* M = &Scene.Mem;
     using B = VoxelBuilder<Attrs>;
-    const B Top{nullptr, nullptr, nullptr, nullptr, MaxDepth, E, User};
+    const B Top{nullptr, nullptr, nullptr, nullptr, MaxDepth, E, Kept ? Kept : User};
     NodeOut<Attrs> Root{};
     StreamSet Set(M);
     Vec<Region> Regions{HookAllocator<Region>(M)};
@@ -210,7 +224,19 @@ void BuildFromSource(sbr_svo& Scene, const CellSource& Src, uint32_t MaxDepth, c
         T.Span.Open(St, W);
         T.Empty = Sp.Count == 0;
         T.IsCell = Sp.Count == 1 && Sp.Levels && Sp.Levels[0] == TaskLevel;
-        const B Bd{Sp.Codes, Sp.Colours, Sp.Normals, Sp.Levels, MaxDepth, E, User};
+        const ListValues SpanValues(&Scene, Sp.Codes, Sp.Count, Sp.Values);
+        if (Kept)
+        {
+            size_t Entry = 0;
+            uint32_t Channel = 0;
+            if (!Kept->Keep(I, Sp, Entry, Channel))
+            {
+                std::lock_guard<std::mutex> L(Bad->Lock);
+                if (!Bad->Found.load() || I < Bad->Task) Bad->Task = I, Bad->Entry = Entry, Bad->Channel = Channel;
+                Bad->Found.store(true);
+            }
+        }
+        const B Bd{Sp.Codes, Sp.Colours, Sp.Normals, Sp.Levels, MaxDepth, E, Kept ? &SpanValues : User};
         if (T.IsCell)
         {
             if constexpr (Attrs) Bd.CellAttr(0, TaskLevel, T.Cell.Col[0], T.Cell.Nrm[0], T.Cell.A);
@@ -552,23 +578,44 @@ sbr_result CreateSceneFromCellSource(const char* Fn, const sbr_voxel_list_desc* 
     *OutScene = nullptr;
     sbr::SceneParams P{Desc->MaxDepth, Desc->ScaleExponent, Desc->Origin, Desc->VoxelSize, Desc->Allocator,
                        Src.Colours, Src.Normals};
+    if (Src.ChannelCount && !Src.Channels)
+        return Fail(SBR_ERROR_NULL_POINTER, "%s: Channels is NULL with ChannelCount %u", Fn, Src.ChannelCount);
+    const PublicChannels Channels(Src.Channels, Src.ChannelCount);
+    Channels.Into(P);
     if (sbr_result R = sbr::CheckSceneParams(Fn, P)) return R;
     if (Src.TaskLevel < 1 || Src.TaskLevel > Desc->MaxDepth)
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: task level %u outside 1..%u", Fn, Src.TaskLevel, Desc->MaxDepth);
+    if (Src.ChannelCount && !TaskValues::Fits(Desc->MaxDepth, Src.TaskLevel))
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: tasks at level %u of a depth-%u scene hold more than 2^32 voxels, "
+                         "too many for user channel values", Fn, Src.TaskLevel, Desc->MaxDepth);
     sbr::SceneOwner Own(sbr::NewScene(P));
     sbr_svo* Scene = Own.S;
     if (Shared) AttachBudget(*Scene, *Shared);
     const uint32_t Threads = sbr::ThreadCount(Desc->Threads);
     sbr::build::Emitter E{Scene->HasColour, Scene->HasNormal};
     sbr::ProgressReporter Prog{Desc->Progress, Desc->ProgressUserData};
+    std::unique_ptr<TaskValues> Kept;
+    BadValue Bad;
+    sbr_result Filled = SBR_OK;
     sbr_result R = sbr::RunCancellable(Fn, Prog, [&]() {
         Prog.Report(0.0);
+        if (Scene->UserChannels()) Kept.reset(new TaskValues(*Scene, Src));
         if (Scene->AttrStride)
-            sbr::BuildFromSource<true>(*Scene, Src, Desc->MaxDepth, E, Threads, Prog);
+            sbr::BuildFromSource<true>(*Scene, Src, Desc->MaxDepth, E, Threads, Prog, nullptr, Kept.get(), &Bad);
         else
-            sbr::BuildFromSource<false>(*Scene, Src, Desc->MaxDepth, E, Threads, Prog);
+            sbr::BuildFromSource<false>(*Scene, Src, Desc->MaxDepth, E, Threads, Prog, nullptr, Kept.get(), &Bad);
+        if (Kept && !Bad.Found.load()) Filled = FillChannels(Fn, *Scene, *Kept, Threads);
+        Kept.reset(); // before the budget lets go of the scene
     });
+    Kept.reset();
     if (R) return R;
+    if (Bad.Found.load())
+    {
+        const Channel& C = Scene->Channels->Table.Entries[Scene->Channels->Builtins + Bad.Channel];
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: task %zu entry %zu: channel \"%s\" is not finite", Fn, Bad.Task,
+                    Bad.Entry, C.Name);
+    }
+    if (Filled) return Filled;
     DetachBudget(*Scene);
     *OutScene = Own.Release();
     return SBR_OK;

@@ -24,7 +24,10 @@ sbr_result CreateSceneFromCells(const char* Function, const sbr_voxel_list_desc*
 // span holds task i's entries, sorted (possibly none; one cell at TaskLevel: the whole box).
 // Desc gives the scene (depth, transform, allocator, Threads) and Progress (the tasks take the
 // fraction to 0.9); its Codes, Count, Colours and Normals are not read (the source's
-// Colours/Normals say which attributes the spans carry).
+// Colours/Normals say which attributes the spans carry). Its Channels (ChannelCount of them) are
+// the scene's user channels; a span's Values then holds one array per channel (null: the
+// channel's default for every entry) of Count packed values, and the build keeps them until the
+// user records are filled (TaskValues), so each task may hold at most 2^32 voxels.
 // Exceptions from Produce propagate (after the workers stop).
 struct CellSpan
 {
@@ -33,6 +36,7 @@ struct CellSpan
     const uint32_t* Normals;
     const uint8_t* Levels;
     size_t Count;
+    const void* const* Values; // per user channel (see above); null: every channel's default
 };
 struct CellSource
 {
@@ -40,6 +44,8 @@ struct CellSource
     uint32_t TaskLevel = 0;
     const uint64_t* TaskCodes = nullptr;
     bool Colours = false, Normals = false;
+    const sbr_channel_desc* Channels = nullptr; // the user channels (ChannelCount)
+    uint32_t ChannelCount = 0;
     std::function<void(size_t Task, uint32_t Worker, CellSpan& Out)> Produce;
 };
 // Shared: the budget the scene counts against (the caller reports an OverBudget), or null: none.

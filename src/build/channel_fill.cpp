@@ -231,6 +231,94 @@ bool ListValues::Value(const sbr_box& Box, uint32_t K, uint8_t* Out) const
     return true;
 }
 
+bool ListValues::Same(uint64_t CodeLo, uint64_t CodeHi) const
+{
+    return SameValues(*Scene, Codes, Count, Values, CodeLo, CodeHi);
+}
+
+TaskValues::TaskValues(sbr_svo& S, const CellSource& Src) : Scene(&S), TaskCodes(Src.TaskCodes), Tasks(Src.Tasks)
+{
+    for (uint32_t K = 0; K < S.UserChannels(); ++K)
+    {
+        Bytes[K] = ValueBytes(S.Channels->Table.Entries[S.Channels->Builtins + K]);
+        RowBytes += Bytes[K];
+    }
+    Kept.reserve(Tasks);
+    for (size_t I = 0; I < Tasks; ++I) Kept.emplace_back(&S.Mem);
+}
+
+bool TaskValues::Keep(size_t I, const CellSpan& Sp, size_t& BadEntry, uint32_t& BadChannel)
+{
+    Task& T = Kept[I];
+    T.Local.resize(Sp.Count);
+    T.Values.resize(Sp.Count * RowBytes);
+    for (size_t E = 0; E < Sp.Count; ++E) T.Local[E] = uint32_t(Sp.Codes[E] - TaskCodes[I]);
+    uint32_t At = 0;
+    for (uint32_t K = 0; K < Scene->UserChannels(); At += Bytes[K], ++K)
+    {
+        const Channel& C = Scene->Channels->Table.Entries[Scene->Channels->Builtins + K];
+        const uint8_t* In = Sp.Values ? static_cast<const uint8_t*>(Sp.Values[K]) : nullptr;
+        for (size_t E = 0; E < Sp.Count; ++E)
+        {
+            uint8_t* Dst = T.Values.data() + E * RowBytes + At;
+            std::memcpy(Dst, In ? In + E * Bytes[K] : C.Default.Bytes, Bytes[K]);
+            if (In && IsFloat(C.Type) && !FiniteValue(C, Dst))
+            {
+                BadEntry = E;
+                BadChannel = K;
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
+void TaskValues::Find(uint64_t Code, size_t& T, size_t& I) const
+{
+    T = size_t(std::upper_bound(TaskCodes, TaskCodes + Tasks, Code) - TaskCodes);
+    if (T == 0)
+    {
+        I = 0; // before the first task: its first entry
+        return;
+    }
+    --T;
+    const Task& Tk = Kept[T];
+    const uint64_t Local = Code - TaskCodes[T];
+    I = Local > UINT32_MAX ? Tk.Local.size()
+                           : size_t(std::lower_bound(Tk.Local.begin(), Tk.Local.end(), uint32_t(Local)) - Tk.Local.begin());
+}
+
+bool TaskValues::Value(const sbr_box& Box, uint32_t K, uint8_t* Out) const
+{
+    size_t T, I;
+    Find(SBR_MortonEncode(Box.Min), T, I);
+    // A leaf holds an entry, so the first one at or after its corner lies in it (in a later task
+    // only when the leaf spans tasks and its own first tasks are empty).
+    while (I == Kept[T].Local.size() && T + 1 < Tasks) ++T, I = 0;
+    uint32_t At = 0;
+    for (uint32_t J = 0; J < K; ++J) At += Bytes[J];
+    std::memcpy(Out, Kept[T].Values.data() + I * RowBytes + At, Bytes[K]);
+    return true;
+}
+
+bool TaskValues::Same(uint64_t CodeLo, uint64_t CodeHi) const
+{
+    size_t T, I;
+    Find(CodeLo, T, I);
+    const uint8_t* First = nullptr;
+    for (; T < Tasks && TaskCodes[T] < CodeHi; ++T, I = 0)
+    {
+        const Task& Tk = Kept[T];
+        for (; I < Tk.Local.size() && TaskCodes[T] + Tk.Local[I] < CodeHi; ++I)
+        {
+            const uint8_t* V = Tk.Values.data() + I * RowBytes;
+            if (!First) First = V;
+            else if (std::memcmp(First, V, RowBytes) != 0) return false;
+        }
+    }
+    return true;
+}
+
 bool SameValues(const sbr_svo& S, const uint64_t* Codes, size_t Count, const void* const* Values, uint64_t CodeLo,
                 uint64_t CodeHi)
 {

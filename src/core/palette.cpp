@@ -87,6 +87,16 @@ sbr_result CheckRange(const char* Fn, const void* Scene, uint32_t First, uint32_
 }
 
 } // namespace
+sbr_channel_desc MaterialChannelDesc()
+{
+    sbr_channel_desc D{};
+    D.Name = "material";
+    D.Type = SBR_CHANNEL_U8;
+    D.Components = 1;
+    D.Reduction = SBR_REDUCE_MODE;
+    return D;
+}
+
 } // namespace sbr
 
 extern "C" {

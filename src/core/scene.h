@@ -248,6 +248,9 @@ bool WritePalette(sbr_svo& S, uint32_t First, uint32_t Count, const sbr_palette_
 bool PaletteIsDefault(const sbr_svo& S);
 // To's palette becomes From's (may throw std::bad_alloc, leaving To's as it was).
 void CopyPalette(sbr_svo& To, const sbr_svo& From);
+// The "material" channel that the importers declare (mesh and .vox): u8 x 1, MODE, default 0;
+// its values index the palette.
+sbr_channel_desc MaterialChannelDesc();
 } // namespace sbr
 
 namespace sbr {

@@ -59,6 +59,14 @@ public:
     // M[5]) (identity without one).
     const std::array<double, 6>& UVMap(uint32_t I) const { return MaterialUVMap[I]; }
 
+    // The palette of the file's materials (LoadLimits::WantMaterial): entry i from glTF material i
+    // for the first SBR_PALETTE_SIZE of them, then the default material (base colour 1, metallic
+    // 1, roughness 1, no emission) when it fits. Albedo = base colour factor times the mean of the
+    // base colour texture (linear) where a primitive used the material (its texture is decoded);
+    // roughness and metalness the factors; emission the emissive factor times
+    // KHR_materials_emissive_strength. Values are clamped to the palette's ranges.
+    void Palette(std::vector<sbr_palette_entry>& Entries) const;
+
     // Why an external image has no bytes (glTF image index -> "cannot open the file ..."): a
     // texture that uses it fails with SBR_ERROR_IO and this cause.
     std::map<int, std::string> ImageFailures;

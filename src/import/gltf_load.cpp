@@ -566,6 +566,11 @@ sbr_result LoadGLTFMemory(const char* Function, const char* Path, std::vector<un
                 L.Materials.ImageFailures[int(I)] = Files.ImageFailure(Img.uri);
         }
         L.Run();
+        if (Limits.WantMaterial)
+        {
+            Out.FileMaterials = uint32_t(std::min<size_t>(Model.materials.size(), UINT32_MAX));
+            L.Materials.Palette(Out.Palette);
+        }
     }
     catch (const LoadError& E)
     {

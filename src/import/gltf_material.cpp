@@ -115,7 +115,7 @@ uint32_t MaterialTable::Index(int Mat)
                 double F = PBR.baseColorFactor[size_t(I)];
                 Mt.Factor[I] = std::isfinite(F) ? float(std::min(std::max(F, 0.0), 1.0)) : 1.0f;
             }
-        if (Lim.WantColour && PBR.baseColorTexture.index >= 0)
+        if ((Lim.WantColour || Lim.WantMaterial) && PBR.baseColorTexture.index >= 0)
         {
             Mt.Texture = ImageTexture(PBR.baseColorTexture.index, "material " + std::to_string(Mat));
             TexCoord = PBR.baseColorTexture.texCoord;
@@ -123,12 +123,76 @@ uint32_t MaterialTable::Index(int Mat)
             if (X != PBR.baseColorTexture.extensions.end()) TextureTransform(X->second, TexCoord, UVMap);
         }
     }
+    Mt.Source = Mat;
     Out.Materials.push_back(Mt);
     MaterialTexCoord.push_back(TexCoord);
     MaterialUVMap.push_back(UVMap);
     uint32_t R = uint32_t(Out.Materials.size() - 1);
     MaterialOf.emplace(Mat, R);
     return R;
+}
+
+namespace {
+
+// The linear mean of a texture's RGB (8-bit sRGB texels).
+void TextureMean(const Texture& T, double Out[3])
+{
+    double Lin[256];
+    for (int I = 0; I < 256; ++I)
+    {
+        const double C = I / 255.0;
+        Lin[I] = C <= 0.04045 ? C / 12.92 : std::pow((C + 0.055) / 1.055, 2.4);
+    }
+    double Sum[3] = {0, 0, 0};
+    const size_t N = size_t(T.W) * size_t(T.H);
+    for (size_t P = 0; P < N; ++P)
+        for (int K = 0; K < 3; ++K) Sum[K] += Lin[T.RGBA[P * 4 + size_t(K)]];
+    for (int K = 0; K < 3; ++K) Out[K] = N ? Sum[K] / double(N) : 1.0;
+}
+
+float Clamp01(double V) { return std::isfinite(V) ? float(std::min(std::max(V, 0.0), 1.0)) : 1.0f; }
+float NonNegative(double V) { return std::isfinite(V) && V > 0 ? float(std::min(V, 3.0e38)) : 0.0f; }
+
+} // namespace
+
+void MaterialTable::Palette(std::vector<sbr_palette_entry>& Entries) const
+{
+    const size_t N = std::min<size_t>(G.materials.size(), SBR_PALETTE_SIZE);
+    Entries.assign(N + (N < SBR_PALETTE_SIZE ? 1 : 0), sbr_palette_entry{});
+    for (size_t I = 0; I < Entries.size(); ++I)
+    {
+        sbr_palette_entry& E = Entries[I];
+        E.Albedo = sbrv3{1, 1, 1};
+        E.Roughness = 1;
+        E.Metalness = 1;
+        if (I == N) continue; // the default material
+        const tinygltf::Material& GM = G.materials[I];
+        const auto& PBR = GM.pbrMetallicRoughness;
+        double Base[3] = {1, 1, 1};
+        if (PBR.baseColorFactor.size() == 4)
+            for (int K = 0; K < 3; ++K) Base[K] = Clamp01(PBR.baseColorFactor[size_t(K)]);
+        auto It = MaterialOf.find(int(I));
+        if (It != MaterialOf.end() && Out.Materials[It->second].Texture >= 0)
+        {
+            double Mean[3];
+            TextureMean(Out.Textures[size_t(Out.Materials[It->second].Texture)], Mean);
+            for (int K = 0; K < 3; ++K) Base[K] *= Mean[K];
+        }
+        E.Albedo = sbrv3{Clamp01(Base[0]), Clamp01(Base[1]), Clamp01(Base[2])};
+        E.Roughness = Clamp01(PBR.roughnessFactor);
+        E.Metalness = Clamp01(PBR.metallicFactor);
+        double Strength = 1;
+        auto X = GM.extensions.find("KHR_materials_emissive_strength");
+        if (X != GM.extensions.end() && X->second.IsObject() && X->second.Has("emissiveStrength"))
+        {
+            const tinygltf::Value& V = X->second.Get("emissiveStrength");
+            if (V.IsNumber() || V.IsInt()) Strength = V.GetNumberAsDouble();
+        }
+        double Em[3] = {0, 0, 0};
+        if (GM.emissiveFactor.size() == 3)
+            for (int K = 0; K < 3; ++K) Em[K] = GM.emissiveFactor[size_t(K)] * Strength;
+        E.Emission = sbrv3{NonNegative(Em[0]), NonNegative(Em[1]), NonNegative(Em[2])};
+    }
 }
 
 } // namespace gltf

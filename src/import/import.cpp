@@ -31,7 +31,8 @@ sbr_result CheckArguments(const char* Path, uint32_t MaxDepth, const sbr_import_
     if (MaxDepth < 1 || MaxDepth > SBR_MAX_DEPTH)
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: MaxDepth %u outside 1..%d", Fn, MaxDepth, SBR_MAX_DEPTH);
     if (Options) Opt = *Options;
-    if (Opt.Flags & ~uint32_t(SBR_IMPORT_SOLID | SBR_IMPORT_NO_COLOUR | SBR_IMPORT_NO_NORMAL | SBR_IMPORT_BOUNDS))
+    if (Opt.Flags & ~uint32_t(SBR_IMPORT_SOLID | SBR_IMPORT_NO_COLOUR | SBR_IMPORT_NO_NORMAL | SBR_IMPORT_BOUNDS |
+                              SBR_IMPORT_MATERIAL))
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown flags 0x%x", Fn, Opt.Flags);
     if (Opt.Flags & SBR_IMPORT_BOUNDS)
     {
@@ -117,6 +118,7 @@ sbr_result VoxeliseParamsFor(const char* Path, uint32_t MaxDepth, const sbr_impo
         return sbr::Fail(SBR_ERROR_CORRUPT, "%s: %s: the mesh's extent is not representable", Fn, Path);
     VP.Colour = !(Opt.Flags & SBR_IMPORT_NO_COLOUR);
     VP.Normal = !(Opt.Flags & SBR_IMPORT_NO_NORMAL);
+    VP.Material = (Opt.Flags & SBR_IMPORT_MATERIAL) != 0;
     VP.Solid = (Opt.Flags & SBR_IMPORT_SOLID) != 0;
     VP.Threads = Opt.Threads;
     if (Opt.MaxVoxels) VP.MaxVoxels = Opt.MaxVoxels;
@@ -171,6 +173,7 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
     sbr_import_options Opt{};
     if (sbr_result R = CheckArguments(Path, MaxDepth, Options, OutScene, Opt)) return R;
     const bool WantC = !(Opt.Flags & SBR_IMPORT_NO_COLOUR), WantN = !(Opt.Flags & SBR_IMPORT_NO_NORMAL);
+    const bool WantM = (Opt.Flags & SBR_IMPORT_MATERIAL) != 0;
 
     auto T0 = std::chrono::steady_clock::now();
     if (Opt.Progress && Opt.Progress(0.0, Opt.ProgressUserData))
@@ -180,11 +183,14 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
     if (Opt.MaxImageSide) Lim.MaxImageSide = Opt.MaxImageSide;
     Lim.WantColour = WantC;
     Lim.WantNormal = WantN;
+    Lim.WantMaterial = WantM;
     Lim.AllowOutsideURIs = Opt.AllowOutsideURIs != 0;
     sbr::import::Mesh Mesh;
     sbr_result R = sbr::import::LoadGLTF(Fn, Path, Lim, Mesh);
     if (R != SBR_OK) return R;
     const double LoadMs = MsSince(T0);
+    std::vector<sbr_palette_entry> Palette; // kept past the mesh, which a listed build frees first
+    Palette.swap(Mesh.Palette);
     if (Opt.Progress && Opt.Progress(0.1, Opt.ProgressUserData))
         return sbr::Fail(SBR_ERROR_CANCELLED, "%s: %s: cancelled by the progress callback", Fn, Path);
 
@@ -193,7 +199,8 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
     sbr::import::VoxeliseParams VP;
     if ((R = VoxeliseParamsFor(Path, MaxDepth, Opt, Mn, Mx, VP))) return R;
     sbr_voxel_list_desc D = SceneDesc(MaxDepth, Opt, VP.G);
-    sbr::CheckEstimate(Bud, EstimateImportBytes(Mesh, Opt, VP.G.VoxelSize, 4 * (uint32_t(WantC) + uint32_t(WantN))));
+    sbr::CheckEstimate(Bud, EstimateImportBytes(Mesh, Opt, VP.G.VoxelSize,
+                                                4 * (uint32_t(WantC) + uint32_t(WantN)) + uint32_t(WantM)));
     VP.Budget = &Bud;
     // From depth 6 (bricks below the root) the voxeliser streams bricks into the builder.
     sbr_svo* Scene = nullptr;
@@ -222,6 +229,14 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
         D.Count = List.Count;
         D.Colours = WantC ? List.Colours.P : nullptr;
         D.Normals = WantN ? List.Normals.P : nullptr;
+        const sbr_channel_desc Material = sbr::MaterialChannelDesc();
+        const void* Values[1] = {List.Materials.P};
+        if (WantM)
+        {
+            D.Channels = &Material;
+            D.ChannelCount = 1;
+            D.ChannelValues = Values;
+        }
         R = sbr::CreateSceneFromCells(Fn, &D, VP.Solid ? List.Levels.P : nullptr, &Scene, &Bud);
         if (R != SBR_OK)
         {
@@ -231,6 +246,8 @@ sbr_result Import(const char* Path, uint32_t MaxDepth, const sbr_import_options*
         }
         Own.S = Scene;
     }
+    // The materials' palette (checked entries: the loader clamps them), set as a load sets one.
+    if (WantM) sbr::WritePalette(*Scene, 0, uint32_t(Palette.size()), Palette.data());
     if (Opt.Progress) Opt.Progress(1.0, Opt.ProgressUserData); // done: too late to cancel
     if (Opt.OutStats)
     {

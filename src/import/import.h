@@ -49,6 +49,7 @@ struct Material
 {
     float Factor[4] = {1, 1, 1, 1}; // baseColorFactor (linear)
     int Texture = -1;               // index into Mesh::Textures
+    int Source = -1;                // the glTF material's index (-1: the default material)
 };
 
 struct Mesh
@@ -59,7 +60,19 @@ struct Mesh
     std::vector<Material> Materials;
     std::vector<Texture> Textures;
     uint64_t SkippedPrimitives = 0; // points and lines
+    // With LoadLimits::WantMaterial: the glTF file's material count, and the palette its materials
+    // give (MaterialPalette).
+    uint32_t FileMaterials = 0;
+    std::vector<sbr_palette_entry> Palette;
 };
+
+// The "material" channel's value of Mesh::Materials entry M: its glTF index, the default material
+// taking the index after the file's materials (so a file without materials gives 0).
+inline uint32_t MaterialValue(const Mesh& Me, uint32_t M)
+{
+    const int S = Me.Materials[M].Source;
+    return S >= 0 ? uint32_t(S) : Me.FileMaterials;
+}
 
 struct LoadLimits
 {
@@ -68,6 +81,7 @@ struct LoadLimits
     uint64_t MaxImagePixels = uint64_t(1) << 26;
     bool WantColour = true; // decode textures and read COLOR_0 / TEXCOORD
     bool WantNormal = true;
+    bool WantMaterial = false; // the palette from the materials (base colour textures decoded for their means)
     bool AllowOutsideURIs = false; // external files outside the asset's folder may be read
 };
 
@@ -129,6 +143,7 @@ struct VoxelList
     RawBuf<uint64_t> Codes;   // strictly increasing Morton codes
     RawBuf<uint32_t> Colours; // RGBA8 (SBR_PackColour), when requested
     RawBuf<uint32_t> Normals; // SBR_PackNormal, when requested
+    RawBuf<uint8_t> Materials; // the "material" channel (MaterialValue), when requested
     RawBuf<uint8_t> Levels;   // solid only: the level of each entry's cell (MaxDepth: a voxel)
     size_t Count = 0;
     uint64_t Represented = 0; // voxels the entries stand for (solid: cells count all their voxels)
@@ -142,7 +157,8 @@ struct VoxeliseParams
     Grid G{};
     bool Colour = true;
     bool Normal = true;
-    bool Solid = false; // also fill the inside (see Voxelise)
+    bool Material = false; // the "material" channel: per voxel the material of the largest area
+    bool Solid = false;    // also fill the inside (see Voxelise)
     uint32_t Threads = 0;
     uint64_t MaxVoxels = uint64_t(1) << 28;
     sbr_progress_fn Progress = nullptr;
@@ -157,13 +173,15 @@ struct VoxeliseParams
 };
 
 // Every voxel whose closed box the triangle touches (exact separating-axis test), with
-// area-weighted attributes. Sets a message (sbr::Fail) on failure.
+// area-weighted attributes; with Material, the material value (MaterialValue, at most 255) whose
+// triangles touching the voxel have the largest summed area, ties to the smaller value. Sets a
+// message (sbr::Fail) on failure.
 // Solid: also every voxel whose centre is inside the mesh by the parity of the crossings of the
 // vertical line through it below the centre (exact integer predicates on the xy projection, so
 // shared edges and vertices count once), as runs per voxel column; a column the mesh crosses an
 // odd number of times (a hole: the mesh is not closed there) is left hollow. Interior voxels take
 // the base colour factor of the material of the triangle that opens their run (the crossing
-// below them) and the normal +Y; 32^3 bricks wholly inside become coarse cells (Levels).
+// below them), its material and the normal +Y; 32^3 bricks wholly inside become coarse cells (Levels).
 sbr_result Voxelise(const char* Function, const char* Path, const Mesh& M, const VoxeliseParams& P,
                     VoxelList& Out);
 

@@ -256,12 +256,14 @@ size_t FillFullBrick(const BrickContext& C, uint64_t Prefix, uint64_t Bz, size_t
     });
     const BrickDest Dst = Out.Reserve(C.CellsPerBrick);
     const uint32_t Col = C.WantC ? C.InteriorColour(Opener) : 0;
+    const uint8_t Mat = uint8_t(C.TriangleMaterial(Opener));
     for (uint32_t Ci = 0; Ci < C.CellsPerBrick; ++Ci)
     {
         Dst.Codes[Ci] = Prefix | uint64_t(Ci) << (3 * (C.D - C.CellLevel));
         Dst.Levels[Ci] = uint8_t(C.CellLevel);
         if (C.WantC) Dst.Colours[Ci] = Col;
         if (C.WantN) Dst.Normals[Ci] = C.InteriorNormal;
+        if (C.WantM) Dst.Materials[Ci] = Mat;
     }
     Ws.Represented += uint64_t(1) << (3 * SBits);
     return size_t(C.CellsPerBrick);
@@ -278,6 +280,7 @@ void FillInteriorRuns(const BrickContext& C, uint64_t Bz, size_t CB, size_t CE, 
         if (A >= B) return;
         const uint32_t XY = Spread5[L & LM] | Spread5[(L >> SBits) & LM] << 1;
         const uint32_t Col = C.WantC ? C.InteriorColour(Tri) : 0;
+        const uint32_t Mat = C.TriangleMaterial(Tri);
         for (uint64_t Z = A; Z < B; ++Z)
         {
             const uint32_t Li = XY | Spread5[Z - Z0] << 2;
@@ -286,8 +289,9 @@ void FillInteriorRuns(const BrickContext& C, uint64_t Bz, size_t CB, size_t CE, 
             if (Wd & Bit) continue;
             Wd |= Bit;
             VoxelAccumulator& Ac = Ws.Scratch[Li];
-            Ac.W = 0; // interior: Col in C[0] as bits
+            Ac.W = 0; // interior: Col in C[0] and Mat in C[1] as bits
             std::memcpy(&Ac.C[0], &Col, 4);
+            std::memcpy(&Ac.C[1], &Mat, 4);
         }
     });
 }

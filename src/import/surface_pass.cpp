@@ -8,6 +8,7 @@
 #include "core/parallel.h"
 #include "import/voxelise_passes.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstring>
@@ -72,9 +73,52 @@ void SampleTexture(const Texture& T, double U, double V, float Out[3])
         Out[K] = (L[A[K]] * (1 - Tx) + L[B[K]] * Tx) * (1 - Ty) + (L[C[K]] * (1 - Tx) + L[D[K]] * Tx) * Ty;
 }
 
+// Adds weight W to material value Id in voxel L's votes (V).
+void Vote(MaterialVotes& V, uint32_t L, uint32_t Id, float W, std::vector<ExtraVote>& Extra)
+{
+    const uint32_t Inline = std::min<uint32_t>(V.N, 4);
+    for (uint32_t K = 0; K < Inline; ++K)
+        if (V.Id[K] == Id)
+        {
+            V.W[K] += W;
+            return;
+        }
+    if (V.N < 4)
+    {
+        V.Id[V.N] = uint8_t(Id);
+        V.W[V.N++] = W;
+        return;
+    }
+    V.N = 5;
+    Extra.push_back(ExtraVote{L, Id, W});
+}
+
+// Whether (W, Id) beats (BestW, BestId): the larger area, ties to the smaller value.
+inline bool Beats(float W, uint32_t Id, float BestW, uint32_t BestId) { return W > BestW || (W == BestW && Id < BestId); }
+
+// The winning material of voxel L; Next walks Extra (sorted by voxel, then value, in triangle
+// order within a value) in step with the voxels, which come in increasing L.
+uint32_t Winner(const MaterialVotes& V, uint32_t L, const std::vector<ExtraVote>& Extra, size_t& Next)
+{
+    uint32_t Best = V.Id[0];
+    float BestW = V.W[0];
+    for (uint32_t K = 1; K < std::min<uint32_t>(V.N, 4); ++K)
+        if (Beats(V.W[K], V.Id[K], BestW, Best)) Best = V.Id[K], BestW = V.W[K];
+    if (V.N <= 4) return Best;
+    while (Next < Extra.size() && Extra[Next].Voxel < L) ++Next;
+    while (Next < Extra.size() && Extra[Next].Voxel == L)
+    {
+        const uint32_t Id = Extra[Next].Id;
+        float Sum = 0;
+        for (; Next < Extra.size() && Extra[Next].Voxel == L && Extra[Next].Id == Id; ++Next) Sum += Extra[Next].W;
+        if (Beats(Sum, Id, BestW, Best)) Best = Id, BestW = Sum;
+    }
+    return Best;
+}
+
 // Adds triangle TI to the voxels of the brick [Lo, Hi] it touches: weight its area, colour the
 // material factor times the interpolated vertex colour and texture, normal the interpolated
-// vertex normal (or the face normal).
+// vertex normal (or the face normal), and (WantM) its area to its material's votes.
 void AccumulateTriangle(const BrickContext& C, uint32_t TI, const int64_t Lo[3], const int64_t Hi[3],
                         BrickScratch& Ws)
 {
@@ -103,6 +147,8 @@ void AccumulateTriangle(const BrickContext& C, uint32_t TI, const int64_t Lo[3],
     }
     const double Den = D00 * D11 - D01 * D01;
     const Vertex* VX[3] = {&M.Verts[Tr.V[0]], &M.Verts[Tr.V[1]], &M.Verts[Tr.V[2]]};
+    const bool WantM = C.WantM;
+    const uint32_t MatId = WantM ? C.MaterialOf[Pr.Material] : 0;
     Enumerate(Ws.S, Lo, Hi, 0.0, [&](int64_t X, int64_t Y, int64_t Z) {
         ++Ws.Pairs;
         const uint32_t L = Spread5[X - Lo[0]] | Spread5[Y - Lo[1]] << 1 | Spread5[Z - Lo[2]] << 2;
@@ -157,15 +203,17 @@ void AccumulateTriangle(const BrickContext& C, uint32_t TI, const int64_t Lo[3],
             Wd |= Bit;
             A.W = 0;
             for (int K = 0; K < 3; ++K) A.C[K] = 0, A.N[K] = 0, A.N0[K] = Nr[K];
+            if (WantM) Ws.Votes[L].N = 0;
         }
+        if (WantM) Vote(Ws.Votes[L], L, MatId, Wt, Ws.Extra);
         A.W += Wt;
         for (int K = 0; K < 3; ++K) A.C[K] += Wt * Col[K], A.N[K] += Wt * Nr[K];
     });
 }
 
-// Writes the scratch brick's voxels in Morton order and clears its mask; returns the record count.
-// Solid, from depth 6: an aligned 4^3 block (one mask word) wholly inside with one colour goes out
-// as one cell two levels up.
+// Writes the scratch brick's voxels in Morton order and clears its mask (and the extra votes);
+// returns the record count. Solid, from depth 6: an aligned 4^3 block (one mask word) wholly
+// inside with one colour and material goes out as one cell two levels up.
 size_t EmitBrick(const BrickContext& C, uint64_t Prefix, BrickScratch& Ws, BrickOutput& Out)
 {
     const bool WantC = C.WantC, WantN = C.WantN, Solid = C.Solid;
@@ -182,7 +230,7 @@ size_t EmitBrick(const BrickContext& C, uint64_t Prefix, BrickScratch& Ws, Brick
         {
             const VoxelAccumulator* A = &Ws.Scratch[Wi * 64];
             Cell = A[0].W == 0;
-            for (int K = 1; K < 64 && Cell; ++K) Cell = A[K].W == 0 && std::memcmp(&A[K].C[0], &A[0].C[0], 4) == 0;
+            for (int K = 1; K < 64 && Cell; ++K) Cell = A[K].W == 0 && std::memcmp(&A[K].C[0], &A[0].C[0], 8) == 0;
         }
         Ws.Cell4[Wi] = Cell;
         InBrick += Cell ? 1 : Pc;
@@ -193,6 +241,19 @@ size_t EmitBrick(const BrickContext& C, uint64_t Prefix, BrickScratch& Ws, Brick
     uint32_t* OCol = Dst.Colours;
     uint32_t* ONrm = Dst.Normals;
     uint8_t* OLv = Dst.Levels;
+    uint8_t* OMat = Dst.Materials;
+    const bool WantM = C.WantM;
+    if (WantM && !Ws.Extra.empty())
+        std::stable_sort(Ws.Extra.begin(), Ws.Extra.end(), [](const ExtraVote& A, const ExtraVote& B) {
+            return A.Voxel != B.Voxel ? A.Voxel < B.Voxel : A.Id < B.Id;
+        });
+    size_t NextExtra = 0;
+    // The material value an interior voxel holds in C[1].
+    auto InteriorMaterial = [](const VoxelAccumulator& A) {
+        uint32_t M;
+        std::memcpy(&M, &A.C[1], 4);
+        return uint8_t(M);
+    };
     for (size_t Wi = 0; Wi < Ws.Mask.size(); ++Wi)
     {
         uint64_t Bits = Ws.Mask[Wi];
@@ -203,6 +264,7 @@ size_t EmitBrick(const BrickContext& C, uint64_t Prefix, BrickScratch& Ws, Brick
             *OLv++ = uint8_t(D - 2);
             if (WantC) std::memcpy(OCol++, &Ws.Scratch[Wi * 64].C[0], 4);
             if (WantN) *ONrm++ = C.InteriorNormal;
+            if (WantM) *OMat++ = InteriorMaterial(Ws.Scratch[Wi * 64]);
             continue;
         }
         while (Bits)
@@ -216,8 +278,10 @@ size_t EmitBrick(const BrickContext& C, uint64_t Prefix, BrickScratch& Ws, Brick
             {
                 if (WantC) std::memcpy(OCol++, &A.C[0], 4);
                 if (WantN) *ONrm++ = C.InteriorNormal;
+                if (WantM) *OMat++ = InteriorMaterial(A);
                 continue;
             }
+            if (WantM) *OMat++ = uint8_t(Winner(Ws.Votes[L], L, Ws.Extra, NextExtra));
             if (WantC)
             {
                 const float Inv = 1.0f / A.W;
@@ -231,6 +295,7 @@ size_t EmitBrick(const BrickContext& C, uint64_t Prefix, BrickScratch& Ws, Brick
             }
         }
     }
+    Ws.Extra.clear();
     return InBrick;
 }
 

@@ -66,12 +66,12 @@ struct WorkerPages
     {
         RawBuf<uint64_t> Codes;
         RawBuf<uint32_t> Colours, Normals;
-        RawBuf<uint8_t> Levels;
+        RawBuf<uint8_t> Levels, Materials;
     };
     std::vector<std::unique_ptr<Page>> Pages;
     size_t Used = kPage; // in the last page
     // Room for Need more records in one page; returns the page index.
-    uint32_t Reserve(sbr::Memory& M, size_t Need, bool C, bool N, bool L)
+    uint32_t Reserve(sbr::Memory& M, size_t Need, bool C, bool N, bool L, bool Mat)
     {
         if (Pages.empty() || Used + Need > kPage)
         {
@@ -80,6 +80,7 @@ struct WorkerPages
             if (C) Pg->Colours.Allocate(M, kPage);
             if (N) Pg->Normals.Allocate(M, kPage);
             if (L) Pg->Levels.Allocate(M, kPage);
+            if (Mat) Pg->Materials.Allocate(M, kPage);
             Pages.push_back(std::move(Pg));
             Used = 0;
         }
@@ -104,11 +105,12 @@ public:
     }
     BrickDest Reserve(size_t Need) override
     {
-        Place.Page = O.Reserve(Mem, Need, C.WantC, C.WantN, C.Solid);
+        Place.Page = O.Reserve(Mem, Need, C.WantC, C.WantN, C.Solid, C.WantM);
         Place.Offset = O.Used;
         WorkerPages::Page& Pg = *O.Pages[Place.Page];
         return BrickDest{Pg.Codes.P + O.Used, C.WantC ? Pg.Colours.P + O.Used : nullptr,
-                         C.WantN ? Pg.Normals.P + O.Used : nullptr, C.Solid ? Pg.Levels.P + O.Used : nullptr};
+                         C.WantN ? Pg.Normals.P + O.Used : nullptr, C.Solid ? Pg.Levels.P + O.Used : nullptr,
+                         C.WantM ? Pg.Materials.P + O.Used : nullptr};
     }
 
 private:
@@ -123,9 +125,10 @@ struct WorkerBuffer final : BrickOutput
 {
     RawBuf<uint64_t> Codes;
     RawBuf<uint32_t> Colours, Normals;
-    RawBuf<uint8_t> Levels;
+    RawBuf<uint8_t> Levels, Materials;
+    const void* Values[1] = {nullptr}; // the span's user channel: Materials
     std::unique_ptr<BrickScratch> Scratch;
-    BrickDest Reserve(size_t) override { return BrickDest{Codes.P, Colours.P, Normals.P, Levels.P}; }
+    BrickDest Reserve(size_t) override { return BrickDest{Codes.P, Colours.P, Normals.P, Levels.P, Materials.P}; }
 };
 
 const char* const kCancelled = "%s: %s: cancelled by the progress callback";
@@ -165,6 +168,7 @@ void Concatenate(const BrickContext& C, const std::vector<BrickPlace>& Places, c
     if (C.WantC) Out.Colours.Allocate(Out.Mem, std::max<size_t>(1, Out.Count));
     if (C.WantN) Out.Normals.Allocate(Out.Mem, std::max<size_t>(1, Out.Count));
     if (C.Solid) Out.Levels.Allocate(Out.Mem, std::max<size_t>(1, Out.Count));
+    if (C.WantM) Out.Materials.Allocate(Out.Mem, std::max<size_t>(1, Out.Count));
     std::vector<uint64_t> Dst(NB + 1, 0);
     for (size_t B = 0; B < NB; ++B) Dst[B + 1] = Dst[B] + Places[B].Count;
     // Two halves of the bricks, on two workers for a large list.
@@ -179,6 +183,7 @@ void Concatenate(const BrickContext& C, const std::vector<BrickPlace>& Places, c
             if (C.WantC) std::memcpy(Out.Colours.P + Dst[B], Pg.Colours.P + BP.Offset, BP.Count * sizeof(uint32_t));
             if (C.WantN) std::memcpy(Out.Normals.P + Dst[B], Pg.Normals.P + BP.Offset, BP.Count * sizeof(uint32_t));
             if (C.Solid) std::memcpy(Out.Levels.P + Dst[B], Pg.Levels.P + BP.Offset, BP.Count);
+            if (C.WantM) std::memcpy(Out.Materials.P + Dst[B], Pg.Materials.P + BP.Offset, BP.Count);
         }
     });
 }
@@ -206,7 +211,7 @@ sbr_result BuildListed(const char* Function, const char* Path, const BrickContex
         const size_t First = Batch * kBatch, Last = std::min(NB, First + kBatch);
         try
         {
-            if (!Scratch[W]) Scratch[W] = std::make_unique<BrickScratch>(C.LocalN);
+            if (!Scratch[W]) Scratch[W] = std::make_unique<BrickScratch>(C.LocalN, C.WantM);
             for (size_t Bk = First; Bk < Last; ++Bk)
             {
                 BrickPlace& Place = Places[Bk];
@@ -266,6 +271,12 @@ sbr_result BuildStreamed(const char* Function, const char* Path, const BrickCont
     Src.TaskCodes = TaskCodes.data();
     Src.Colours = C.WantC;
     Src.Normals = C.WantN;
+    const sbr_channel_desc Material = MaterialChannelDesc();
+    if (C.WantM)
+    {
+        Src.Channels = &Material;
+        Src.ChannelCount = 1;
+    }
     Src.Produce = [&](size_t Bk, uint32_t W, sbr::CellSpan& Sp) {
         if (!Bufs[W])
         {
@@ -274,13 +285,15 @@ sbr_result BuildStreamed(const char* Function, const char* Path, const BrickCont
             if (C.WantC) B->Colours.Allocate(OutMem, Cap);
             if (C.WantN) B->Normals.Allocate(OutMem, Cap);
             if (C.Solid) B->Levels.Allocate(OutMem, Cap);
-            B->Scratch = std::make_unique<BrickScratch>(C.LocalN);
+            if (C.WantM) B->Materials.Allocate(OutMem, Cap);
+            B->Values[0] = B->Materials.P;
+            B->Scratch = std::make_unique<BrickScratch>(C.LocalN, C.WantM);
             Bufs[W] = std::move(B);
         }
         WorkerBuffer& B = *Bufs[W];
         const size_t Count = VoxeliseBrick(C, Bk, *B.Scratch, B);
         if (VoxelCount.fetch_add(Count) + Count > P.MaxVoxels) throw LimitReached{};
-        Sp = sbr::CellSpan{B.Codes.P, B.Colours.P, B.Normals.P, B.Levels.P, Count};
+        Sp = sbr::CellSpan{B.Codes.P, B.Colours.P, B.Normals.P, B.Levels.P, Count, C.WantM ? B.Values : nullptr};
         const size_t Dn = Done.fetch_add(1) + 1;
         if (W == 0 && Prog.Enabled() && (Dn & 15) == 0) Prog.ReportNowAndThen(0.1 + 0.85 * double(Dn) / double(NB));
     };
@@ -353,6 +366,23 @@ sbr_result VoxeliseAll(const char* Function, const char* Path, const Mesh& M, co
             BP[I * 3 + size_t(K)] = G * BScale;
         }
     const uint32_t Threads = ThreadCount(P.Threads);
+    // The material channel's value of each material (checked: a u8 channel holds 0..255).
+    std::vector<uint8_t> MaterialOf;
+    if (P.Material)
+    {
+        MaterialOf.resize(M.Materials.size());
+        for (uint32_t I = 0; I < M.Materials.size(); ++I) MaterialOf[I] = uint8_t(std::min<uint32_t>(MaterialValue(M, I), 255));
+        for (const Prim& Pr : M.Prims) // the primitives with triangles
+        {
+            const uint32_t I = Pr.Material, V = MaterialValue(M, I);
+            if (V > 255)
+                return Fail(SBR_ERROR_UNSUPPORTED,
+                            "%s: %s: a primitive uses %s %u; the \"material\" channel (SBR_IMPORT_MATERIAL) holds "
+                            "indices 0..255",
+                            Function, Path, M.Materials[I].Source >= 0 ? "material" : "the default material, index",
+                            V);
+        }
+    }
 
     PairChunks Chunks;
     const int E = FindBrickPairs(M, BP, SBits, CBits, P.MaxVoxels, Threads, Chunks);
@@ -389,6 +419,8 @@ sbr_result VoxeliseAll(const char* Function, const char* Path, const Mesh& M, co
     C.Bricks1 = uint64_t(1) << CBits;
     C.WantC = P.Colour;
     C.WantN = P.Normal;
+    C.WantM = P.Material;
+    C.MaterialOf = MaterialOf.data();
     C.Solid = P.Solid;
     C.CellLevel = std::max(uint32_t(CBits), std::min<uint32_t>(D, 4));
     C.CellsPerBrick = 1u << (3 * (C.CellLevel - uint32_t(CBits)));

@@ -133,13 +133,30 @@ struct BrickTask
 };
 
 // Attributes of one voxel of the scratch brick. W == 0 marks an interior voxel (solid), whose
-// packed colour is held in C[0] as bits.
+// packed colour is held in C[0] as bits and its material value in C[1].
 struct VoxelAccumulator
 {
     float W;
     float C[3];
     float N[3];
     float N0[3]; // first triangle's normal (when the weighted sum cancels)
+};
+
+// The summed triangle areas per material value in one surface voxel of the scratch brick (with
+// Material): the first four values inline, in the order their triangles came; a voxel that meets
+// more (N == 5) has the others in BrickScratch::Extra. Each sum adds its triangles in triangle
+// order, so the result does not depend on the worker.
+struct MaterialVotes
+{
+    uint8_t Id[4];
+    uint8_t N;
+    float W[4];
+};
+struct ExtraVote
+{
+    uint32_t Voxel; // local index in the brick
+    uint32_t Id;
+    float W;
 };
 
 // Where a brick's records go (Morton order); the arrays not requested are null.
@@ -149,6 +166,7 @@ struct BrickDest
     uint32_t* Colours;
     uint32_t* Normals;
     uint8_t* Levels;
+    uint8_t* Materials;
 };
 
 // Storage for a brick's records, asked for once the brick knows its count.
@@ -169,9 +187,14 @@ struct BrickScratch
     std::vector<VoxelAccumulator> Scratch;
     std::vector<uint64_t> Mask;
     std::vector<uint8_t> Cell4;
+    std::vector<MaterialVotes> Votes; // with Material: per voxel, beside Scratch
+    std::vector<ExtraVote> Extra;     // the votes past a voxel's fourth material, in triangle order
     TriangleSetup S;
     uint64_t Pairs = 0, Represented = 0;
-    explicit BrickScratch(size_t N) : Scratch(N), Mask(std::max<size_t>(1, N / 64), 0), Cell4(Mask.size(), 0) {}
+    BrickScratch(size_t N, bool Material)
+        : Scratch(N), Mask(std::max<size_t>(1, N / 64), 0), Cell4(Mask.size(), 0), Votes(Material ? N : 0)
+    {
+    }
 };
 
 // What every brick reads: the mesh, the grid, the tasks and (Solid) the columns.
@@ -184,7 +207,8 @@ struct BrickContext
     int LocalBits = 0;          // 3 * SBits: voxel bits inside a brick
     size_t LocalN = 0;          // voxels per brick
     uint64_t Bricks1 = 0;       // bricks along an axis
-    bool WantC = false, WantN = false, Solid = false;
+    bool WantC = false, WantN = false, WantM = false, Solid = false;
+    const uint8_t* MaterialOf = nullptr; // with WantM: the channel value of each Mesh::Materials entry
     uint32_t CellLevel = 0;     // level of the coarse cells of a full brick
     uint32_t CellsPerBrick = 0; // coarse cells in a full brick
     uint32_t InteriorNormal = 0;
@@ -199,6 +223,8 @@ struct BrickContext
         const Material& Mt = M->Materials[M->Prims[M->Tris[Tri].Prim].Material];
         return SBR_PackColour(sbrv3{Mt.Factor[0], Mt.Factor[1], Mt.Factor[2]});
     }
+    // The material value of triangle Tri (0 without WantM).
+    uint32_t TriangleMaterial(uint32_t Tri) const { return WantM ? MaterialOf[M->Prims[M->Tris[Tri].Prim].Material] : 0; }
 };
 
 // Voxelises task Task into Out (Morton order) and returns its record count. Triangles of a brick

@@ -380,10 +380,13 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
     while ((int64_t(1) << Depth) < Extent) ++Depth;
     if (Depth > SBR_MAX_DEPTH) return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s: the models span more than 2^%d voxels", Fn, Path, SBR_MAX_DEPTH);
 
+    const bool WantM = Opt && Opt->Material;
     std::vector<uint64_t> Codes;
     std::vector<uint32_t> Cols;
+    std::vector<uint8_t> Mats; // with Material: each voxel's colour index
     Codes.reserve(Total);
     Cols.reserve(Total);
+    if (WantM) Mats.reserve(Total);
     for (const Placed& P : Place)
     {
         const Model& M = Models[P.Model];
@@ -405,6 +408,7 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
             Codes.push_back(SBR_MortonEncode(C));
             uint32_t Idx = V[3];
             Cols.push_back(Idx ? Palette[Idx - 1] : 0xFFFFFFFFu);
+            if (WantM) Mats.push_back(uint8_t(Idx));
         }
     }
     sbr_voxel_list_desc D{};
@@ -430,11 +434,33 @@ sbr_result ImportVoxData(const char* Fn, const char* Path, const std::vector<uin
         D.Normals = Normals.data();
     }
     D.Sorted = 0;
+    const sbr_channel_desc Material = MaterialChannelDesc();
+    const void* Values[1] = {Mats.data()};
+    if (WantM)
+    {
+        D.Channels = &Material;
+        D.ChannelCount = 1;
+        D.ChannelValues = Values;
+    }
     sbr_result R = SBR_CreateSceneFromVoxels(&D, Out);
     if (R != SBR_OK)
     {
         std::string Why = SBR_GetLastError();
         return Fail(R, "%s: %s: %s", Fn, Path, Why.c_str());
+    }
+    if (WantM)
+    {
+        // Palette entry k is colour index k (the file's entry k - 1), decoded from sRGB; entry 0,
+        // which no colour index names, keeps the default.
+        sbr_palette_entry Entries[SBR_PALETTE_SIZE - 1];
+        for (uint32_t K = 1; K < SBR_PALETTE_SIZE; ++K)
+        {
+            sbr_palette_entry& E = Entries[K - 1];
+            E = sbr_palette_entry{};
+            E.Albedo = SBR_ColourFromSRGB(SBR_UnpackColour(F.Palette[K - 1]));
+            E.Roughness = 1;
+        }
+        WritePalette(**Out, 1, SBR_PALETTE_SIZE - 1, Entries);
     }
     return SBR_OK;
 }

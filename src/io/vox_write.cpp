@@ -52,8 +52,9 @@ struct Tiling
     int32_t N, Side, Tiles;
 };
 
-// Every finest voxel of the scene, by tile.
-std::vector<std::vector<Vox>> CollectTiles(const sbr_svo& S, const Tiling& G)
+// Every finest voxel of the scene, by tile: its colour, or with Material >= 0 the value of that
+// channel (a palette index).
+std::vector<std::vector<Vox>> CollectTiles(const sbr_svo& S, const Tiling& G, int Material)
 {
     const int32_t N = G.N, Side = G.Side, Tiles = G.Tiles;
     std::vector<std::vector<Vox>> ByTile(size_t(Tiles) * Tiles * Tiles);
@@ -80,7 +81,14 @@ std::vector<std::vector<Vox>> CollectTiles(const sbr_svo& S, const Tiling& G)
             }
             uint32_t Colour = 0xFFFFFFFFu;
             sbrv3 Nrm;
-            if (S.HasColour) ReadAttr(S, It.R, Oct, Colour, Nrm);
+            if (Material >= 0)
+            {
+                ChannelValue V;
+                ReadChannelValue(S, uint32_t(Material), It.R.Blk, S.RecordIndex(It.R, Oct), V);
+                Colour = V.Bytes[0];
+            }
+            else if (S.HasColour)
+                ReadAttr(S, It.R, Oct, Colour, Nrm);
             for (int32_t K = Z; K < Z + H; ++K)
                 for (int32_t J = Y; J < Y + H; ++J)
                     for (int32_t I = X; I < X + H; ++I)
@@ -89,7 +97,7 @@ std::vector<std::vector<Vox>> CollectTiles(const sbr_svo& S, const Tiling& G)
                         int32_t Mx = I, My = N - 1 - K, Mz = J;
                         size_t T = (size_t(Mz / Side) * Tiles + size_t(My / Side)) * Tiles + size_t(Mx / Side);
                         uint32_t L = uint32_t(Mx % Side) | uint32_t(My % Side) << 8 | uint32_t(Mz % Side) << 16;
-                        ByTile[T].push_back({L, Colour | 0xFF000000u});
+                        ByTile[T].push_back({L, Material >= 0 ? Colour : Colour | 0xFF000000u});
                     }
         }
     }
@@ -139,6 +147,16 @@ std::array<uint32_t, 256> BuildPalette(std::vector<std::vector<Vox>>& ByTile)
             Palette[I - 1] = LinearToPalette(C);
         }
     }
+    return Palette;
+}
+
+// The palette of a scene's "material" channel: colour index k is palette entry k's albedo,
+// encoded to sRGB (the file's last entry, which no colour index names, is left 0).
+std::array<uint32_t, 256> MaterialPalette(const sbr_svo& S)
+{
+    std::array<uint32_t, 256> Palette{};
+    const sbr_palette_entry* P = PaletteOf(S);
+    for (uint32_t K = 1; K < SBR_PALETTE_SIZE; ++K) Palette[K - 1] = SBR_PackColour(SBR_ColourToSRGB(P[K].Albedo));
     return Palette;
 }
 
@@ -231,8 +249,10 @@ sbr_result ExportVox(const char* Fn, const sbr_svo& S, const char* Path)
     G.N = 1 << S.MaxDepth;
     G.Side = std::min(G.N, kVoxMaxModelSide);
     G.Tiles = G.N / G.Side;
-    std::vector<std::vector<Vox>> ByTile = CollectTiles(S, G);
-    const std::array<uint32_t, 256> Palette = BuildPalette(ByTile);
+    // A "material" channel (u8 x 1 by its declaration rules) is written as the colour indices.
+    const int Material = S.Channels ? FindChannel(S.Channels->Table, "material") : -1;
+    std::vector<std::vector<Vox>> ByTile = CollectTiles(S, G, Material);
+    const std::array<uint32_t, 256> Palette = Material >= 0 ? MaterialPalette(S) : BuildPalette(ByTile);
     const std::vector<uint8_t> Image = EncodeVox(ByTile, Palette, G, S);
     AtomicFile F;
     if (sbr_result R = F.Open(Fn, Path)) return R;
