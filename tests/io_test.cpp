@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <set>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -1229,6 +1230,86 @@ TEST(Cli, VoxelizeSharedMesh)
     EXPECT_EQ(R.Code, 0) << R.Err;
     R = Sabre("render '" + Mesh + "' '" + D + "/bunny.png'");
     EXPECT_NE(R.Code, 0) << "a mesh needs --depth";
+#endif
+}
+
+// `sabre voxelize --material`: the written file's material channel and palette equal the library's
+// import with SBR_IMPORT_MATERIAL voxel by voxel, and `sabre info` lists its channels with what
+// SBR_GetChannelInfo says of the file.
+TEST(Cli, VoxelizeMaterialAndInfoChannels)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    const std::string Mesh = std::string(SABRE_MESH_DIR) + "/2CylinderEngine.glb";
+    if (!std::ifstream(Mesh)) GTEST_SKIP() << Mesh << " is not there";
+    const std::string D = OutDir() + "/cli_material";
+    ::mkdir(D.c_str(), 0777);
+    const std::string Svo = D + "/engine.svo";
+    CliRun R = Sabre("voxelize '" + Mesh + "' '" + Svo + "' --depth 6 --material");
+    if (R.Code != 0 && R.Err.find("not available") != std::string::npos) GTEST_SKIP() << R.Err;
+    ASSERT_EQ(R.Code, 0) << R.Err;
+    Scene F, L;
+    ASSERT_EQ(SBR_LoadScene(Svo.c_str(), nullptr, &F.S), SBR_OK) << SBR_GetLastError();
+    sbr_import_options O{};
+    O.Flags = SBR_IMPORT_MATERIAL;
+    ASSERT_EQ(SBR_ImportGLBFile(Mesh.c_str(), 6, &O, &L.S), SBR_OK) << SBR_GetLastError();
+    uint32_t CF = 0, CL = 0;
+    ASSERT_EQ(SBR_FindChannel(F.S, "material", &CF), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_FindChannel(L.S, "material", &CL), SBR_OK) << SBR_GetLastError();
+    sbr_scene_info IF{};
+    ASSERT_EQ(SBR_GetSceneInfo(F.S, &IF), SBR_OK);
+    std::vector<sbr_value> VF(IF.ChannelCount), VL(IF.ChannelCount);
+    std::set<int> Seen;
+    for (int Z = 0; Z < 64; ++Z)
+        for (int Y = 0; Y < 64; ++Y)
+            for (int X = 0; X < 64; ++X)
+            {
+                sbr_voxel_info A{}, B{};
+                ASSERT_EQ(SBR_QueryVoxelValues(F.S, sbr_ivec3{X, Y, Z}, &A, VF.data(), uint32_t(VF.size())), SBR_OK);
+                ASSERT_EQ(SBR_QueryVoxelValues(L.S, sbr_ivec3{X, Y, Z}, &B, VL.data(), uint32_t(VL.size())), SBR_OK);
+                ASSERT_EQ(A.Occupied, B.Occupied) << X << " " << Y << " " << Z;
+                if (!A.Occupied) continue;
+                ASSERT_EQ(VF[CF].U8[0], VL[CL].U8[0]) << X << " " << Y << " " << Z;
+                Seen.insert(VF[CF].U8[0]);
+            }
+    EXPECT_GT(Seen.size(), 10u) << "the engine's materials reach the voxels";
+    std::vector<sbr_palette_entry> PF(SBR_PALETTE_SIZE), PL(SBR_PALETTE_SIZE);
+    ASSERT_EQ(SBR_GetPalette(F.S, 0, SBR_PALETTE_SIZE, PF.data()), SBR_OK);
+    ASSERT_EQ(SBR_GetPalette(L.S, 0, SBR_PALETTE_SIZE, PL.data()), SBR_OK);
+    EXPECT_EQ(std::memcmp(PF.data(), PL.data(), PF.size() * sizeof(sbr_palette_entry)), 0);
+
+    R = Sabre("info '" + Svo + "'");
+    ASSERT_EQ(R.Code, 0) << R.Err;
+    EXPECT_NE(R.Out.find("channels         " + std::to_string(IF.ChannelCount) + "\n"), std::string::npos) << R.Out;
+    for (uint32_t I = 0; I < IF.ChannelCount; ++I)
+    {
+        sbr_channel_info C{};
+        ASSERT_EQ(SBR_GetChannelInfo(F.S, I, &C), SBR_OK);
+        const size_t At = R.Out.find("  channel " + std::to_string(I) + " ");
+        ASSERT_NE(At, std::string::npos) << R.Out;
+        const std::string Line = R.Out.substr(At, R.Out.find('\n', At) - At);
+        EXPECT_NE(Line.find(C.Name), std::string::npos) << Line;
+        EXPECT_NE(Line.find("bytes " + std::to_string(C.Bytes) + "  uniform blocks " + std::to_string(C.UniformBlocks)),
+                  std::string::npos)
+            << Line;
+        if (std::string(C.Name) == "material")
+        {
+            EXPECT_NE(Line.find("u8 x 1  mode"), std::string::npos) << Line;
+            EXPECT_NE(Line.find("default 0 "), std::string::npos) << Line;
+            EXPECT_GT(C.Bytes, 0u);
+        }
+        if (std::string(C.Name) == "colour")
+        {
+            EXPECT_NE(Line.find("built-in default 255,255,255,255"), std::string::npos) << Line;
+        }
+    }
+    // Without --material there is no channel.
+    R = Sabre("voxelize '" + Mesh + "' '" + D + "/plain.svo' --depth 5");
+    ASSERT_EQ(R.Code, 0) << R.Err;
+    R = Sabre("info '" + D + "/plain.svo'");
+    EXPECT_NE(R.Out.find("channels         2\n"), std::string::npos) << R.Out;
+    EXPECT_EQ(R.Out.find("  channel 2 "), std::string::npos) << R.Out;
 #endif
 }
 

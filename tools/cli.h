@@ -86,6 +86,8 @@ struct ImportSettings
 {
     bool AllowOutsideURIs = false; // --allow-outside-uris
     std::string Bounds;            // --bounds x0,y0,z0,x1,y1,z1 (empty: the mesh's own bounds)
+    bool Material = false;         // --material (sabre voxelize): a "material" channel and palette,
+                                   // from the glTF materials or the .vox colour indices
 };
 ImportSettings& MeshImport();
 // --allow-outside-uris and --bounds on a command that imports meshes.

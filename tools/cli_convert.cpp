@@ -4,7 +4,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 namespace cli {
 
@@ -17,6 +20,9 @@ CLI::App* AddVoxelizeCommand(CLI::App& App, VoxelizeOptions& VO)
     VoxCmd->add_option("--depth", VO.Depth, "Meshes: 2^D voxels along the longest side")
         ->check(WholeNumber(1, SBR_MAX_DEPTH));
     VoxCmd->add_flag("--solid", VO.Solid, "Meshes: also fill the inside of closed meshes");
+    VoxCmd->add_flag("--material", MeshImport().Material,
+                     "Also a \"material\" channel (u8) and the palette: the glTF material index of the largest "
+                     "area per voxel, or the .vox colour index");
     AddImportOptions(VoxCmd);
     VoxCmd->add_option("--threads", VO.Threads, "Worker threads (0: all)")->capture_default_str();
     AddMaxVoxelsOption(VoxCmd, VO.MaxVoxels);
@@ -52,6 +58,52 @@ CLI::App* AddInfoCommand(CLI::App& App, SceneOptions& SO, std::string& In)
     return InfoCmd;
 }
 
+namespace {
+
+// A channel value as its components: integers in decimal, f32 as %g, f16 as its bit pattern.
+std::string FormatValue(const sbr_channel_info& C)
+{
+    std::string Out;
+    for (uint32_t K = 0; K < C.Components && K < 4; ++K)
+    {
+        char B[32];
+        switch (C.Type)
+        {
+        case SBR_CHANNEL_U8: std::snprintf(B, sizeof B, "%u", unsigned(C.Default.U8[K])); break;
+        case SBR_CHANNEL_U16: std::snprintf(B, sizeof B, "%u", unsigned(C.Default.U16[K])); break;
+        case SBR_CHANNEL_U32: std::snprintf(B, sizeof B, "%u", unsigned(C.Default.U32[K])); break;
+        case SBR_CHANNEL_F16: std::snprintf(B, sizeof B, "0x%04x", unsigned(C.Default.U16[K])); break;
+        case SBR_CHANNEL_F32: std::snprintf(B, sizeof B, "%g", double(C.Default.F32[K])); break;
+        default: std::snprintf(B, sizeof B, "?"); break;
+        }
+        Out += (K ? "," : "") + std::string(B);
+    }
+    return Out;
+}
+
+// One line per channel: index, name, type x components, reduction, default and, for a loaded
+// scene (Loaded), its stream bytes and the blocks where it is stored as one value.
+void PrintChannels(const std::vector<sbr_channel_info>& Channels, bool Loaded)
+{
+    static const char* const Types[] = {"?", "u8", "u16", "u32", "f16", "f32"};
+    static const char* const Reductions[] = {"mean", "mode", "min", "max", "any"};
+    if (Channels.empty()) return;
+    std::printf("channels         %zu\n", Channels.size());
+    for (size_t I = 0; I < Channels.size(); ++I)
+    {
+        const sbr_channel_info& C = Channels[I];
+        const uint32_t T = uint32_t(C.Type) <= 5 ? uint32_t(C.Type) : 0, R = uint32_t(C.Reduction);
+        std::printf("  channel %-2zu     %-16s %s x %u  %-8s default %s", I, C.Name, Types[T], C.Components,
+                    C.Builtin ? "built-in" : R <= 4 ? Reductions[R] : "?", FormatValue(C).c_str());
+        if (Loaded)
+            std::printf("  bytes %llu  uniform blocks %llu", static_cast<unsigned long long>(C.Bytes),
+                        static_cast<unsigned long long>(C.UniformBlocks));
+        std::printf("\n");
+    }
+}
+
+} // namespace
+
 int InfoFile(const std::string& Path, const SceneOptions& SO)
 {
     const auto U = [](uint64_t V) { return static_cast<unsigned long long>(V); };
@@ -72,22 +124,22 @@ int InfoFile(const std::string& Path, const SceneOptions& SO)
         std::printf("nodes            %llu\n", U(F.Nodes));
         std::printf("far pointers     %llu\n", U(F.FarPtrs));
         std::printf("attr records     %llu\n", U(F.AttrRecords));
-        // The channel table, from the file without its blocks.
-        // (A file this library cannot load, e.g. of another block size, fails the load below.)
-        std::vector<sbr_channel_info> Ch(F.ChannelCount);
+    }
+    // The channel table: a .svo's from the file without its blocks (printed at once only when the
+    // scene does not load, e.g. of another block size), then every scene's with its bytes.
+    std::vector<sbr_channel_info> FileChannels;
+    if (Extension(Path) == ".svo")
+    {
+        sbr_scene_file_info F{};
+        Check(SBR_ReadSceneFileInfo(Path.c_str(), &F), "header");
+        FileChannels.resize(F.ChannelCount);
         uint32_t Count = 0;
-        if (SBR_ReadSceneFileChannels(Path.c_str(), Ch.data(), uint32_t(Ch.size()), &Count) != SBR_OK)
-            std::printf("channels         %u (table not read: %s)\n", F.ChannelCount, SBR_GetLastError());
-        else std::printf("channels         %u\n", Count);
-        static const char* const Types[] = {"?", "u8", "u16", "u32", "f16", "f32"};
-        static const char* const Reductions[] = {"mean", "mode", "min", "max", "any"};
-        for (uint32_t I = 0; I < Count && I < Ch.size(); ++I)
+        if (SBR_ReadSceneFileChannels(Path.c_str(), FileChannels.data(), uint32_t(FileChannels.size()), &Count) != SBR_OK)
         {
-            const sbr_channel_info& C = Ch[I];
-            const uint32_t T = uint32_t(C.Type) <= 5 ? uint32_t(C.Type) : 0, R = uint32_t(C.Reduction);
-            std::printf("  channel %-2u     %-31s %s x %u  %s\n", I, C.Name, Types[T], C.Components,
-                        C.Builtin ? "built-in" : R <= 4 ? Reductions[R] : "?");
+            std::printf("channels         %u (table not read: %s)\n", F.ChannelCount, SBR_GetLastError());
+            FileChannels.clear();
         }
+        FileChannels.resize(std::min<size_t>(Count, FileChannels.size()));
     }
     OwnedScene S;
     try
@@ -96,9 +148,15 @@ int InfoFile(const std::string& Path, const SceneOptions& SO)
     }
     catch (const CliError&)
     {
+        PrintChannels(FileChannels, false);
         std::printf("validation       FAILED\n");
         throw;
     }
+    sbr_scene_info SI{};
+    Check(SBR_GetSceneInfo(S.Scene, &SI), "SBR_GetSceneInfo");
+    std::vector<sbr_channel_info> Channels(SI.ChannelCount);
+    for (uint32_t I = 0; I < SI.ChannelCount; ++I) Check(SBR_GetChannelInfo(S.Scene, I, &Channels[I]), "SBR_GetChannelInfo");
+    PrintChannels(Channels, true);
     if (Extension(Path) != ".svo")
     {
         // A mesh or .vox: the scene as imported (a .svo's header said all this above).

@@ -214,6 +214,7 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
         sbr_vox_options O{};
         O.Threads = Threads;
         O.DeriveNormals = 1; // flat slopes shade flat, not as stripes
+        O.Material = MeshImport().Material ? 1u : 0u;
         Check(SBR_ImportVoxFile(Path.c_str(), &O, &Out.Scene), "import");
     }
     else if (E == ".glb" || E == ".gltf")
@@ -221,7 +222,7 @@ void LoadScene(const std::string& Path, uint32_t Depth, bool Solid, uint32_t Thr
 #if defined(SABRE_HAVE_GLB_IMPORT)
         if (!Depth) throw CliError(Path + ": meshes need --depth D (2^D voxels along the longest side)");
         sbr_import_options O{};
-        O.Flags = Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u;
+        O.Flags = (Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u) | (MeshImport().Material ? uint32_t(SBR_IMPORT_MATERIAL) : 0u);
         O.Threads = Threads;
         O.MaxVoxels = MaxVoxels;
         O.MaxMemoryBytes = MaxMemory;
