@@ -1,7 +1,7 @@
 # sabre_bench: the workloads of shared/bench/WORKLOADS.md (W1..W7) and scene files (IO), one JSON object per
 # line. Uses only the public C API, through the shared library, like an application would.
 add_executable(sabre_bench sabre_bench.cpp bench_harness.cpp bench_build.cpp bench_edit.cpp bench_batch.cpp bench_render.cpp
-  bench_io.cpp bench_region.cpp bench_world.cpp)
+  bench_io.cpp bench_region.cpp bench_world.cpp bench_channels.cpp)
 sabre_target_defaults(sabre_bench)
 target_link_libraries(sabre_bench PRIVATE sabre::sabre)
 target_compile_features(sabre_bench PRIVATE cxx_std_17)

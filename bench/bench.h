@@ -59,6 +59,8 @@ public:
         return *this;
     }
     JsonLine& Null(const char* K) { Key(K); S_ += "null"; return *this; }
+    // A nested object: Object's keys and values.
+    JsonLine& Add(const char* K, const JsonLine& Object) { Key(K); S_ += '{' + Object.S_ + '}'; return *this; }
     void Print()
     {
         std::printf("{%s}\n", S_.c_str());
@@ -95,6 +97,7 @@ struct Options
     std::vector<uint32_t> W4D = {10, 12};
     std::vector<uint32_t> W5D = {10, 11};
     std::vector<uint32_t> W6D = {10, 12};
+    std::vector<uint32_t> W9D = {12}; // W9: the material-only shell's depths (the mesh: 10)
     int W6Warmup = 10, W6Frames = 30;
     double W6BudgetS = 120;
     std::string W6Shading = "depth,full";
@@ -156,6 +159,9 @@ double Build(Shape K, uint32_t D, uint32_t Threads, const sbr_sphere_params& P, 
 // The scene's statistics and the expected voxel count, as JSON fields.
 void AddStats(JsonLine& J, const sbr_svo* S, uint64_t Expected);
 
+// W2's exact voxel count at depth D (bench_build.cpp).
+uint64_t ShellExpected(uint32_t D);
+
 uint64_t TotalBytes(const sbr_svo* S);
 uint64_t ActiveVoxels(const sbr_svo* S);
 
@@ -214,5 +220,6 @@ void RunW7(const Options& O);
 void RunW8(const Options& O); // W8 and W8E (bench_world.cpp)
 void RunIO(const Options& O);
 void RunRegion(const Options& O); // SBR_CopyRegion / SBR_PasteRegion on the W5 bunny; the viewer's undo
+void RunW9(const Options& O);      // attributes: the material-only shell and 2CylinderEngine (bench_channels.cpp)
 
 } // namespace bench

@@ -39,6 +39,8 @@ uint64_t SolidExpected(uint32_t D)
     return 4 * Total;
 }
 
+} // namespace
+
 // W2, voxel units with integer box corners, centre c = N/2: with R2 = floor(81 N^2/400) the voxel
 // is occupied iff minDist2(c, box) <= R2 < maxDist2(c, box corners). Along each axis, voxel
 // c + m and voxel c - 1 - m (m >= 0) have min distance m and max distance m + 1, so per column
@@ -66,8 +68,6 @@ uint64_t ShellExpected(uint32_t D)
     }
     return 4 * Total;
 }
-
-} // namespace
 
 // ---- W1 / W2 ------------------------------------------------------------------------------------
 void RunBuildWorkload(const Options& O, Shape K)

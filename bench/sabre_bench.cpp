@@ -57,7 +57,7 @@ void Usage(FILE* F)
                  "                   [--w6-nobeam] [--w6-egl auto|surfaceless|device]\n"
                  "                   [--w8-dump DIR] [--w8-frames N] [--w8-tile-log2 T] [--w8-no-checksum] [--w8-store DIR]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
-                 "  --only       workloads to run (W1..W8, W3B, W3BL, IO, REGION; default: all; unimplemented ones print \"skipped\")\n"
+                 "  --only       workloads to run (W1..W9, W3B, W3BL, IO, REGION; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
                  "  --reps       repetitions per configuration; the median is reported, plus *_all (3)\n"
                  "  --threads    CPU thread counts (1,2)\n"
@@ -95,7 +95,7 @@ Options ParseArgs(int Argc, char** Argv)
                 for (char& C : W) C = char(std::toupper(static_cast<unsigned char>(C)));
                 if (W == "IO" || W == "W3B" || W == "W3BL") { O.Only.insert(W); continue; }
                 if (W == "REGION") { O.Only.insert(W); continue; } // region copy, paste and undo (bench_region.cpp)
-                if (W.size() < 2 || W[0] != 'W' || W[1] < '1' || W[1] > '8') throw BenchError("unknown workload '" + W + "'");
+                if (W.size() < 2 || W[0] != 'W' || W[1] < '1' || W[1] > '9') throw BenchError("unknown workload '" + W + "'");
                 O.Only.insert(W.substr(0, 2));
             }
         }
@@ -140,11 +140,11 @@ Options ParseArgs(int Argc, char** Argv)
             throw BenchError("unknown option '" + S + "'");
         }
     }
-    if (!O.D.empty()) O.W1D = O.W2D = O.W4D = O.W5D = O.W6D = O.IOD = O.D;
+    if (!O.D.empty()) O.W1D = O.W2D = O.W4D = O.W5D = O.W6D = O.W9D = O.IOD = O.D;
     for (uint32_t T : O.Threads)
         if (T == 0) throw BenchError("--threads: 0 is not a thread count");
     if (O.IOMeshD > SBR_MAX_DEPTH) throw BenchError("--io-mesh-d: depth outside 0.." + std::to_string(SBR_MAX_DEPTH));
-    for (const auto* L : {&O.W1D, &O.W2D, &O.W4D, &O.W5D, &O.W6D, &O.IOD})
+    for (const auto* L : {&O.W1D, &O.W2D, &O.W4D, &O.W5D, &O.W6D, &O.W9D, &O.IOD})
         for (uint32_t D : *L)
             if (D < 1 || D > SBR_MAX_DEPTH) throw BenchError("depth " + std::to_string(D) + " outside 1.." + std::to_string(SBR_MAX_DEPTH));
     return O;
@@ -228,6 +228,7 @@ int main(int Argc, char** Argv)
         if (O.Has("W6")) RunW6(O);
         if (O.Has("W7")) RunW7(O);
         if (O.Has("W8")) RunW8(O);
+        if (O.Has("W9")) RunW9(O);
         if (O.Has("IO")) RunIO(O);
         if (O.Has("REGION")) RunRegion(O);
         JsonLine().Add("workload", "done").Add("total_s", MsSince(TStart) / 1000.0).Add("max_rss_mib", MaxRssMiB()).Print();
