@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <fstream>
 #include <string>
+#include <vector>
 
 namespace bench {
 namespace {
@@ -46,6 +47,22 @@ void AddChannelStats(JsonLine& J, const sbr_svo* S)
         .Add("pixels_equal_cpu_reason", "the GPU renderer does not shade from the palette yet (design step 6, GPU part)");
 }
 
+// Reps builds of S by Make (each after the previous scene is destroyed, outside the timer); the
+// times in ms.
+template <typename F>
+std::vector<double> TimedBuilds(int Reps, SceneHolder& S, F&& Make)
+{
+    std::vector<double> Ms;
+    for (int R = 0; R < Reps; ++R)
+    {
+        S.Reset();
+        const auto T0 = Clock::now();
+        Make(&S.S);
+        Ms.push_back(MsSince(T0));
+    }
+    return Ms;
+}
+
 // The folder of the W5 mesh option, where 2CylinderEngine.glb lies beside bunny.glb.
 std::string MeshFolder(const std::string& Mesh)
 {
@@ -69,22 +86,16 @@ void RunW9(const Options& O)
         const sbr_value_sampler Sampler{MaterialOfVoxel, nullptr};
         for (uint32_t T : O.Threads)
         {
-            std::vector<double> Ms;
+            sbr_scene_desc Desc{};
+            Desc.MaxDepth = D;
+            Desc.Shape = SBR_SphereShellSampler(&P);
+            Desc.Threads = T;
+            Desc.Channels = &Material;
+            Desc.ChannelCount = 1;
+            Desc.ChannelSamplers = &Sampler;
             SceneHolder S;
-            for (int R = 0; R < O.Reps; ++R)
-            {
-                S.Reset();
-                sbr_scene_desc Desc{};
-                Desc.MaxDepth = D;
-                Desc.Shape = SBR_SphereShellSampler(&P);
-                Desc.Threads = T;
-                Desc.Channels = &Material;
-                Desc.ChannelCount = 1;
-                Desc.ChannelSamplers = &Sampler;
-                const auto T0 = Clock::now();
-                Check(SBR_CreateScene(&Desc, &S.S), "SBR_CreateScene");
-                Ms.push_back(MsSince(T0));
-            }
+            const std::vector<double> Ms =
+                TimedBuilds(O.Reps, S, [&](sbr_svo** Out) { Check(SBR_CreateScene(&Desc, Out), "SBR_CreateScene"); });
             JsonLine J;
             J.Add("workload", "W9_material_shell").Add("d", D).Add("N", N)
                 .Add("method", "SBR_CreateScene(SBR_SphereShellSampler, u8 material 1 + ((7i+3j+k) mod 255), MODE)")
@@ -106,18 +117,12 @@ void RunW9(const Options& O)
     const uint32_t D = 10;
     for (uint32_t T : O.Threads)
     {
-        std::vector<double> Ms;
+        sbr_import_options Opt{};
+        Opt.Flags = SBR_IMPORT_MATERIAL | SBR_IMPORT_NO_NORMAL;
+        Opt.Threads = T;
         SceneHolder S;
-        for (int R = 0; R < O.Reps; ++R)
-        {
-            S.Reset();
-            sbr_import_options Opt{};
-            Opt.Flags = SBR_IMPORT_MATERIAL | SBR_IMPORT_NO_NORMAL;
-            Opt.Threads = T;
-            const auto T0 = Clock::now();
-            Check(SBR_ImportGLBFile(Mesh.c_str(), D, &Opt, &S.S), "SBR_ImportGLBFile");
-            Ms.push_back(MsSince(T0));
-        }
+        const std::vector<double> Ms = TimedBuilds(
+            O.Reps, S, [&](sbr_svo** Out) { Check(SBR_ImportGLBFile(Mesh.c_str(), D, &Opt, Out), "SBR_ImportGLBFile"); });
         JsonLine J;
         J.Add("workload", "W9_engine_material").Add("d", D).Add("N", uint64_t(1) << D).Add("mesh", Mesh)
             .Add("method", "SBR_ImportGLBFile(SBR_IMPORT_MATERIAL: u8 glTF material index of the largest area, MODE; colours)")

@@ -427,10 +427,10 @@ void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C)
     C.def_static(
         "import_gltf",
         [](const std::string& Path, int DepthArg, bool Solid, bool Colour, bool Normals, const py::object& Bounds,
-           unsigned Threads, uint64_t MaxVoxels, bool AllowOutside, const py::object& Progress) {
+           unsigned Threads, uint64_t MaxVoxels, bool AllowOutside, const py::object& Progress, bool Material) {
             sbr_import_options O{};
             O.Flags = (Solid ? uint32_t(SBR_IMPORT_SOLID) : 0u) | (Colour ? 0u : uint32_t(SBR_IMPORT_NO_COLOUR)) |
-                      (Normals ? 0u : uint32_t(SBR_IMPORT_NO_NORMAL));
+                      (Normals ? 0u : uint32_t(SBR_IMPORT_NO_NORMAL)) | (Material ? uint32_t(SBR_IMPORT_MATERIAL) : 0u);
             if (!Bounds.is_none())
             {
                 py::sequence B = Bounds.cast<py::sequence>();
@@ -451,19 +451,22 @@ void BindBuild(py::module_& M, py::class_<Scene, ScenePtr>& C)
         },
         "path"_a, "depth"_a, "solid"_a = false, "colour"_a = true, "normals"_a = true, py::kw_only(),
         "bounds"_a = py::none(), "threads"_a = 0, "max_voxels"_a = 0, "allow_outside_uris"_a = false,
-        "progress"_a = py::none(),
+        "progress"_a = py::none(), "material"_a = false,
         "Voxelise a glTF 2.0 file (.glb or .gltf) into 2**depth voxels along the mesh's bounding cube; solid=True "
-        "fills closed meshes; bounds=(min, max) picks the world box instead.");
+        "fills closed meshes; bounds=(min, max) picks the world box instead; material=True adds a u8 'material' "
+        "channel (the glTF material index of the largest area per voxel) and the palette from the materials.");
 
     C.def_static(
         "import_vox",
-        [](const std::string& Path, unsigned Threads) {
+        [](const std::string& Path, unsigned Threads, bool Material) {
             sbr_vox_options O{};
             O.Threads = Threads;
+            O.Material = Material ? 1u : 0u;
             return Creating(nullptr, [&](sbr_svo** Out) { return SBR_ImportVoxFile(Path.c_str(), &O, Out); });
         },
-        "path"_a, py::kw_only(), "threads"_a = 0,
-        "Import a MagicaVoxel .vox file (z up there: its (x, y, z) becomes (x, z, -y)).");
+        "path"_a, py::kw_only(), "threads"_a = 0, "material"_a = false,
+        "Import a MagicaVoxel .vox file (z up there: its (x, y, z) becomes (x, z, -y)); material=True adds a u8 "
+        "'material' channel (each voxel's colour index) and the palette from the file's.");
 
     C.def_static(
         "load",

@@ -188,6 +188,20 @@ def test_gltf_and_vox_import(tmp_path):
         sabre.Scene.import_vox(str(tmp_path / "missing.vox"))
 
 
+def test_material_import_and_vox_round_trip(tmp_path):
+    s = sabre.Scene.import_gltf(str(BUNNY), 6, material=True)
+    coords = np.argwhere(dense_of(s))
+    assert len(coords) == s.stats()["voxels"]
+    mat = s.values(coords)["material"]
+    plain = sabre.Scene.import_gltf(str(BUNNY), 6)
+    assert "material" not in plain.values(coords[:4])
+    vox = tmp_path / "material.vox"
+    s.export_vox(str(vox))
+    back = sabre.Scene.import_vox(str(vox), material=True)
+    np.testing.assert_array_equal(back.values(coords)["material"], mat)
+    assert "material" not in sabre.Scene.import_vox(str(vox)).values(coords[:4])
+
+
 def test_save_load_and_bytes(tmp_path, rng):
     mask = rng.random((16, 16, 16)) < 0.4
     colour = rng.integers(0, 256, (16, 16, 16, 4), dtype=np.uint8)
