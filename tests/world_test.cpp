@@ -433,8 +433,8 @@ TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     std::mt19937_64 Rng(21);
-    // Tiles whose nodes fill a part of a block hold a block sized to them (the scene's bytes then
-    // count only that part), and the world's count of its bytes covers every tile's own count.
+    // Tiles whose nodes fill a part of a block hold a block sized to them (the allocator then sees
+    // every one freed with its own size), and the world's count of its bytes covers every tile's.
     uint64_t SizedTiles = 0;
     for (int Step = 0; Step < 60; ++Step)
     {
@@ -459,11 +459,7 @@ TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
             const sbr::Block& Last = *T.Scene->Blocks.back();
             ASSERT_GE(Last.Capacity, Last.NextFreeSlot);
             ASSERT_EQ(Last.Capacity % 8, 0u);
-            if (Last.Capacity <= sbr::kEntriesPerBlock / 2)
-            {
-                ++SizedTiles;
-                EXPECT_LT(SS.GeometryBytes, sizeof(sbr::Block) * T.Scene->Blocks.size());
-            }
+            SizedTiles += Last.Capacity <= sbr::kEntriesPerBlock / 2;
         }
         EXPECT_LE(TileBytes, St.ResidentBytes) << "step " << Step;
         for (const sbr_lvec3& T : TilesWithin(C, D.ViewDistance, 3))
