@@ -6,7 +6,7 @@
 namespace sbr {
 namespace batchwalk {
 
-bool GeometryWalk::FreeChain(NodeRef C, uint32_t H, uint64_t Code)
+SBR_EDIT_INLINE bool GeometryWalk::FreeChain(NodeRef C, uint32_t H, uint64_t Code)
 {
     struct Link
     {

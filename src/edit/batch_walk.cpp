@@ -50,7 +50,7 @@ bool GeometryWalk::Build(uint32_t L, size_t B, size_t E, uint32_t Hint, bool Min
     return true;
 }
 
-void GeometryWalk::LayOne(uint32_t H, uint64_t Code, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t Base, uint32_t& Cursor, Made& Out)
+SBR_EDIT_INLINE void GeometryWalk::LayOne(uint32_t H, uint64_t Code, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t Base, uint32_t& Cursor, Made& Out)
 {
     // A chain node's masks, given the octant that continues the chain (or holds the voxel).
     auto MasksOf = [Minus](uint32_t Bit, bool Last, uint32_t& Leaf, uint32_t& Occ) {
@@ -95,14 +95,6 @@ void GeometryWalk::Lay(uint32_t L, size_t B, size_t E, bool Minus, uint32_t Blk,
         Lay(L + 1, Sp.Lo[I], Sp.Hi[I], Minus, Blk, Words, Cursor, C);
         Words[Arr + Rank++] = MakeNode(C.Leaf, C.Occ, C.Occ & ~C.Leaf & 0xFFu ? C.Kids.Slot : 0u, false);
     }
-}
-
-void GeometryWalk::FreeBelow(NodeRef R, uint32_t W, NodeRef First)
-{
-    const uint32_t NL = NonLeafMask(W);
-    if (!NL) return;
-    Free(kFreeNodes, First.Blk, First.Slot, PopCount(NL));
-    if (IsFar(W)) Free(kFreeFar, R.Blk, ChildPtr(W), 1);
 }
 
 void GeometryWalk::Update(NodeRef R, uint32_t W, NodeRef First, uint32_t NLeaf, uint32_t NOcc, uint32_t Created, const Made* Kid)

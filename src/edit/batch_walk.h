@@ -155,8 +155,8 @@ struct GeometryWalk
     }
     // Lay for one code below a node of side 2^H: a chain of nodes with one stored child each,
     // the voxel a leaf of the last (Minus: the box less that voxel, seven leaves a level). The
-    // word of slot J goes to Words[J - Base].
-    void LayOne(uint32_t H, uint64_t Code, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t Base, uint32_t& Cursor, Made& Out);
+    // word of slot J goes to Words[J - Base]. (Inline: used in batch_walk.cpp only.)
+    SBR_EDIT_INLINE void LayOne(uint32_t H, uint64_t Code, bool Minus, uint32_t Blk, uint32_t* Words, uint32_t Base, uint32_t& Cursor, Made& Out);
 
     // Build's node (whose box the codes do not fill) with its subtree laid out in block Blk from
     // slot Cursor on, in pre-order: each node's sibling array, then its children's subtrees in
@@ -178,7 +178,7 @@ struct GeometryWalk
     }
 
     // Queues a run the edit orphans (Transaction::FreeLater), or counts it once Drop is set.
-    void Free(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
+    SBR_EDIT_INLINE void Free(uint32_t Kind, uint32_t Blk, uint32_t Index, uint32_t Size)
     {
         if (Drop)
         {
@@ -190,7 +190,13 @@ struct GeometryWalk
     }
     // Queues the storage of the stored node R (word W) below its own slot: its sibling array
     // (whose nodes' storage the walk freed already) and its far pointer.
-    void FreeBelow(NodeRef R, uint32_t W, NodeRef First);
+    SBR_EDIT_INLINE void FreeBelow(NodeRef R, uint32_t W, NodeRef First)
+    {
+        const uint32_t NL = NonLeafMask(W);
+        if (!NL) return;
+        Free(kFreeNodes, First.Blk, First.Slot, PopCount(NL));
+        if (IsFar(W)) Free(kFreeFar, R.Blk, ChildPtr(W), 1);
+    }
 
     // The stored node R (word W, first child First) takes its new masks; NL's children are its
     // stored ones kept (moved when the array moves) and the made ones (Created, Kid). A node that
@@ -243,8 +249,9 @@ struct GeometryWalk
     // one occupied octant each (the one on the voxel's path) down to it: frees the chain's storage
     // below C (Free: the one-slot sibling arrays of the nodes below C, bottom up, joined into runs
     // where they follow one another, as a chain laid out in one region does; the far pointers)
-    // and returns true (the parent clears C's octant). Otherwise changes nothing.
-    bool FreeChain(NodeRef C, uint32_t H, uint64_t Code);
+    // and returns true (the parent clears C's octant). Otherwise changes nothing. (Inline: used
+    // in batch_delete.cpp only.)
+    SBR_EDIT_INLINE bool FreeChain(NodeRef C, uint32_t H, uint64_t Code);
 
     // Deletes the codes [B, E) below the stored node R0 at level L0; true when R0 is now empty (not
     // the root): the parent clears the octant and R0's storage is queued for freeing.
