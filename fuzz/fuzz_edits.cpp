@@ -6,7 +6,9 @@
 // followed by the edit the viewer makes there (at most 48 brushes an input, the rest skipped),
 // batch calls (SBR_InsertVoxels, SBR_DeleteVoxels, SBR_PaintVoxels, SBR_QueryVoxels: up to 64
 // entries with duplicates, some outside the scene), and (RegionStep) a copy of any box pasted back
-// at any offset in any mode, or a bad mode, or the scene into itself. Whatever the input, every
+// at any offset in any mode, or a bad mode, or the scene into itself, and (ChannelStep) user
+// channels added (any declaration) and removed (any index) and voxels inserted or painted with
+// values of any channels (bad indices, repeats, non-finite floats). Whatever the input, every
 // call must return a
 // documented result, the scene must pass the validator after each one (edits are all or
 // nothing), and the voxel count must move exactly as the edit reports: +1 / -1 for an insert into
@@ -232,6 +234,50 @@ sbr_result RegionStep(Reader& R, sbr_svo* S, int32_t N, edit_test::Grid& G, int6
     return Res;
 }
 
+// A channel operation: a user channel added (a random declaration, which may be refused) or
+// removed (any index), or one voxel inserted or painted with random values for random channels
+// (raw bytes: non-finite floats and bad indices are refused). Expect: the voxel count's change.
+sbr_result ChannelStep(Reader& R, sbr_svo* S, int32_t N, int64_t& Expect, int Step, edit_test::Grid* G)
+{
+    const uint8_t Op = R.Get<uint8_t>();
+    sbr_scene_info SI{};
+    if (SBR_GetSceneInfo(S, &SI) != SBR_OK) Die("SBR_GetSceneInfo failed", Step);
+    if (Op % 4 == 0)
+    {
+        static const char* const kNames[4] = {"a", "b", "material", "colour"};
+        sbr_channel_desc D{};
+        D.Name = kNames[Op / 4 % 4];
+        D.Type = sbr_channel_type(R.Get<uint8_t>() % 7);
+        D.Components = R.Get<uint8_t>() % 6;
+        D.Reduction = sbr_reduction(R.Get<uint8_t>() % 6);
+        D.Default.U32[0] = R.Get<uint32_t>();
+        uint32_t C = 0;
+        const sbr_result Res = SBR_AddChannel(S, &D, &C);
+        if (Res == SBR_OK && C != SI.ChannelCount) Die("SBR_AddChannel gave another index than the table's end", Step);
+        return Res;
+    }
+    if (Op % 4 == 1) return SBR_RemoveChannel(S, R.Get<uint8_t>() % (SI.ChannelCount + 2));
+    const sbr_ivec3 V{Coord(R, N), Coord(R, N), Coord(R, N)};
+    sbr_channel_value Values[4]{};
+    const uint32_t K = R.Get<uint8_t>() % 5;
+    for (uint32_t I = 0; I < K; ++I)
+    {
+        Values[I].Channel = R.Get<uint8_t>() % (SI.ChannelCount + 1);
+        for (uint32_t& W : Values[I].Value.U32) W = R.Get<uint32_t>();
+    }
+    sbr_voxel_info Info{};
+    const bool Inside = V.X >= 0 && V.Y >= 0 && V.Z >= 0 && V.X < N && V.Y < N && V.Z < N;
+    if (Inside && SBR_QueryVoxel(S, V, &Info) != SBR_OK) Die("SBR_QueryVoxel failed inside the scene", Step);
+    if (Op % 4 == 2)
+    {
+        const sbr_result Res = SBR_InsertVoxelValues(S, V, Values, K);
+        Expect = Info.Occupied ? 0 : 1;
+        if (Res == SBR_OK && G && G->In(V.X, V.Y, V.Z)) G->Set(V.X, V.Y, V.Z, 0, 0);
+        return Res;
+    }
+    return SBR_PaintVoxelValues(S, V, Values, K);
+}
+
 } // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
@@ -263,7 +309,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
         const uint8_t Kind = R.Get<uint8_t>();
         sbr_result Res = SBR_OK;
         int64_t Expect = 0; // the change of the voxel count when the call succeeds
-        if (Kind >= 240 && G) Res = RegionStep(R, S, N, *G, Expect, Step); // copy and paste
+        sbr_scene_info SI{};
+        if (SBR_GetSceneInfo(S, &SI) != SBR_OK) Die("SBR_GetSceneInfo failed", Step);
+        const uint32_t Builtins = uint32_t(E.HasColour) + uint32_t(E.HasNormal);
+        if (Kind >= 240 && G && SI.ChannelCount == Builtins) Res = RegionStep(R, S, N, *G, Expect, Step); // copy and paste
+        else if (Kind >= 224) Res = ChannelStep(R, S, N, Expect, Step, G.get()); // channels: add, remove, insert or paint values
         else switch (Kind % 8)
         {
         case 0:

@@ -55,6 +55,7 @@ endif()
 sabre_add_test(channel SOURCES channel_test.cpp LABELS unit)
 # Scenes with user channels (design step 2b): builds against a dense reference, queries, refusals.
 sabre_add_test(channel_scene SOURCES channel_scene_test.cpp LABELS unit)
+sabre_add_test(channel_edit SOURCES channel_edit_test.cpp LABELS unit) # edits of scenes with user channels
 # The material palette and the shading hooks (design 2.9, 2.10): palette calls, palette shading and
 # the CPU shading callback against per-pixel references.
 sabre_add_test(palette SOURCES palette_test.cpp LABELS unit)

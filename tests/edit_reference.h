@@ -366,4 +366,256 @@ inline void PropertyRun(uint32_t D, bool Colour, bool Normal, uint32_t Ops, uint
     }
 }
 
+// The dense reference extended to every channel of a scene (docs/design/attributes.md, step 3):
+// per voxel its occupancy, colour (scenes with colour) and the bytes of every user channel, updated
+// from sabre.h's rules for SBR_InsertVoxel(Values), SBR_PaintVoxelValues, SBR_DeleteVoxel and
+// brushes; Check compares every voxel (SBR_QueryVoxelValues) and every interior record of every
+// user channel with the channel's reduction recomputed recursively from the voxels (the weights:
+// occupied voxels as float), and the root's values.
+struct ChannelGrid
+{
+    int N = 0;
+    uint32_t Builtins = 0, Count = 0; // table entries: built-ins first
+    bool Colour = false;
+    std::vector<sbr::Channel> Table;
+    std::vector<uint8_t> Occ;
+    std::vector<uint32_t> Col;
+    std::vector<std::vector<sbr_value>> Val; // per channel (user ones), per voxel
+
+    size_t At(int X, int Y, int Z) const { return (size_t(Z) * N + size_t(Y)) * N + size_t(X); }
+    // Reads the scene's table and every voxel (the starting state, which the build tests check).
+    void Load(const sbr_svo* S)
+    {
+        sbr_scene_info Info{};
+        ASSERT_EQ(SBR_GetSceneInfo(S, &Info), SBR_OK);
+        N = 1 << S->MaxDepth;
+        Colour = S->HasColour;
+        const sbr::ChannelTable T = sbr::ChannelsOf(*S);
+        Count = T.Count;
+        Builtins = uint32_t(S->HasColour) + uint32_t(S->HasNormal);
+        Table.assign(T.Entries, T.Entries + T.Count);
+        const size_t V = size_t(N) * N * N;
+        Occ.assign(V, 0);
+        Col.assign(V, 0);
+        Val.assign(Count, std::vector<sbr_value>(V, sbr_value{}));
+        std::vector<sbr_value> Out(Count + 1);
+        for (int Z = 0; Z < N; ++Z)
+            for (int Y = 0; Y < N; ++Y)
+                for (int X = 0; X < N; ++X)
+                {
+                    sbr_voxel_info I{};
+                    ASSERT_EQ(SBR_QueryVoxelValues(S, sbr_ivec3{X, Y, Z}, &I, Out.data(), uint32_t(Out.size())), SBR_OK);
+                    const size_t K = At(X, Y, Z);
+                    Occ[K] = uint8_t(I.Occupied);
+                    Col[K] = I.Colour;
+                    for (uint32_t C = Builtins; C < Count; ++C) Val[C][K] = Out[C];
+                }
+    }
+    // The scene's last channel, just added: every occupied voxel holds its default.
+    void Add(const sbr_svo* S)
+    {
+        const sbr::ChannelTable T = sbr::ChannelsOf(*S);
+        Table.push_back(T.Entries[Count]);
+        ++Count;
+        Val.emplace_back(Occ.size(), sbr_value{});
+        for (size_t I = 0; I < Occ.size(); ++I)
+            if (Occ[I]) Val.back()[I] = Default(Count - 1);
+    }
+    void Remove(uint32_t C)
+    {
+        Table.erase(Table.begin() + C);
+        Val.erase(Val.begin() + C);
+        --Count;
+    }
+    sbr_value Default(uint32_t C) const
+    {
+        sbr_value V{};
+        std::memcpy(&V, Table[C].Default.Bytes, sizeof V);
+        return V;
+    }
+    // An insert: the listed channels, colour white and the other channels their defaults unlisted.
+    void Insert(int X, int Y, int Z, const sbr_channel_value* Values, uint32_t K)
+    {
+        const size_t I = At(X, Y, Z);
+        Occ[I] = 1;
+        Col[I] = 0xFFFFFFFFu;
+        for (uint32_t C = Builtins; C < Count; ++C) Val[C][I] = Default(C);
+        Paint(X, Y, Z, Values, K);
+    }
+    // A paint of the listed channels (occupied voxels only); true when a value changed.
+    bool Paint(int X, int Y, int Z, const sbr_channel_value* Values, uint32_t K)
+    {
+        const size_t I = At(X, Y, Z);
+        if (!Occ[I]) return false;
+        bool Changed = false;
+        for (uint32_t E = 0; E < K; ++E)
+        {
+            const uint32_t C = Values[E].Channel;
+            if (C < Builtins)
+            {
+                if (Colour && C == 0) { Changed |= Col[I] != Values[E].Value.U32[0]; Col[I] = Values[E].Value.U32[0]; }
+                continue;
+            }
+            sbr_value V{};
+            std::memcpy(&V, &Values[E].Value, sbr::ValueBytes(Table[C]));
+            Changed |= std::memcmp(&V, &Val[C][I], sizeof V) != 0;
+            Val[C][I] = V;
+        }
+        return Changed;
+    }
+    void Delete(int X, int Y, int Z)
+    {
+        const size_t I = At(X, Y, Z);
+        Occ[I] = 0;
+        Col[I] = 0;
+        for (uint32_t C = Builtins; C < Count; ++C) Val[C][I] = sbr_value{};
+    }
+    // A brush (sabre.h: a voxel is inside when its centre is), with its Values.
+    void Brush(const sbr_brush& B)
+    {
+        for (int Z = 0; Z < N; ++Z)
+            for (int Y = 0; Y < N; ++Y)
+                for (int X = 0; X < N; ++X)
+                {
+                    const double Dx = X + 0.5 - B.Centre.X, Dy = Y + 0.5 - B.Centre.Y, Dz = Z + 0.5 - B.Centre.Z;
+                    const bool Inside = B.Shape == SBR_BRUSH_SPHERE ? Dx * Dx + Dy * Dy + Dz * Dz <= B.Radius * B.Radius
+                                                                     : std::fabs(Dx) <= B.HalfExtent.X && std::fabs(Dy) <= B.HalfExtent.Y &&
+                                                                           std::fabs(Dz) <= B.HalfExtent.Z;
+                    if (!Inside) continue;
+                    const size_t I = At(X, Y, Z);
+                    if (B.Op == SBR_BRUSH_REMOVE) Delete(X, Y, Z);
+                    else if (B.Op == SBR_BRUSH_ADD)
+                    {
+                        Insert(X, Y, Z, B.Values, B.ValueCount);
+                        if (!HasColourValue(B.Values, B.ValueCount)) Col[I] = B.Colour ? B.Colour : 0xFFFFFFFFu;
+                    }
+                    else if (B.ValueCount) Paint(X, Y, Z, B.Values, B.ValueCount);
+                    else if (Occ[I] && Colour) Col[I] = B.Colour ? B.Colour : 0xFFFFFFFFu;
+                }
+    }
+    bool HasColourValue(const sbr_channel_value* V, uint32_t K) const
+    {
+        for (uint32_t E = 0; E < K; ++E)
+            if (Colour && V[E].Channel == 0) return true;
+        return false;
+    }
+
+    // -- the recursive reduction, level by level: Cnt[L] and Pyr[C][L] for the boxes of side 2^L --
+    mutable std::vector<std::vector<uint64_t>> Cnt;
+    mutable std::vector<std::vector<std::vector<sbr_value>>> Pyr;
+    static int Log2i(int V) { int L = 0; while ((1 << L) < V) ++L; return L; }
+    size_t BoxAt(int L, int X, int Y, int Z) const
+    {
+        const int M = N >> L;
+        return (size_t(Z >> L) * M + size_t(Y >> L)) * M + size_t(X >> L);
+    }
+    void BuildPyramid() const
+    {
+        const int Levels = Log2i(N) + 1;
+        Cnt.assign(Levels, {});
+        Pyr.assign(Count, std::vector<std::vector<sbr_value>>(Levels));
+        Cnt[0].assign(Occ.begin(), Occ.end());
+        for (uint32_t C = Builtins; C < Count; ++C) Pyr[C][0] = Val[C];
+        for (int L = 1; L < Levels; ++L)
+        {
+            const int M = N >> L, H = 1 << (L - 1);
+            Cnt[L].assign(size_t(M) * M * M, 0);
+            for (uint32_t C = Builtins; C < Count; ++C) Pyr[C][L].assign(size_t(M) * M * M, sbr_value{});
+            for (int Z = 0; Z < N; Z += 2 * H)
+                for (int Y = 0; Y < N; Y += 2 * H)
+                    for (int X = 0; X < N; X += 2 * H)
+                    {
+                        uint64_t Sum = 0;
+                        size_t Kids[8];
+                        float W[8];
+                        uint32_t K = 0;
+                        for (uint32_t I = 0; I < 8; ++I)
+                        {
+                            const size_t J = BoxAt(L - 1, X + int(I & 1) * H, Y + int(I >> 1 & 1) * H, Z + int(I >> 2) * H);
+                            if (!Cnt[L - 1][J]) continue;
+                            Sum += Cnt[L - 1][J];
+                            Kids[K] = J;
+                            W[K++] = float(Cnt[L - 1][J]);
+                        }
+                        const size_t Me = BoxAt(L, X, Y, Z);
+                        Cnt[L][Me] = Sum;
+                        if (!K) continue;
+                        for (uint32_t C = Builtins; C < Count; ++C)
+                        {
+                            uint8_t In[8 * 16];
+                            const uint32_t Bytes = sbr::ValueBytes(Table[C]);
+                            for (uint32_t I = 0; I < K; ++I) std::memcpy(In + I * Bytes, &Pyr[C][L - 1][Kids[I]], Bytes);
+                            sbr::ReduceValues(Table[C], In, W, K, &Pyr[C][L][Me]);
+                        }
+                    }
+        }
+    }
+    uint64_t Occupied(int X, int Y, int Z, int Size) const { return Cnt[Log2i(Size)][BoxAt(Log2i(Size), X, Y, Z)]; }
+    sbr_value Reduced(uint32_t C, int X, int Y, int Z, int Size) const { return Pyr[C][Log2i(Size)][BoxAt(Log2i(Size), X, Y, Z)]; }
+    // "" when S equals the reference in every voxel and every record; else the first difference.
+    std::string Check(const sbr_svo* S) const
+    {
+        std::vector<sbr_value> Out(Count + 1);
+        char Buf[256];
+        BuildPyramid();
+        for (int Z = 0; Z < N; ++Z)
+            for (int Y = 0; Y < N; ++Y)
+                for (int X = 0; X < N; ++X)
+                {
+                    sbr_voxel_info I{};
+                    if (SBR_QueryVoxelValues(S, sbr_ivec3{X, Y, Z}, &I, Out.data(), uint32_t(Out.size())) != SBR_OK) return SBR_GetLastError();
+                    const size_t K = At(X, Y, Z);
+                    if (uint8_t(I.Occupied) != Occ[K] || (Colour && Occ[K] && I.Colour != Col[K]))
+                    {
+                        std::snprintf(Buf, sizeof Buf, "voxel (%d,%d,%d): occupied %u/%u colour %08x/%08x", X, Y, Z, I.Occupied, Occ[K],
+                                      I.Colour, Col[K]);
+                        return Buf;
+                    }
+                    for (uint32_t C = Builtins; C < Count; ++C)
+                        if (std::memcmp(&Out[C], &Val[C][K], sbr::ValueBytes(Table[C])))
+                        {
+                            std::snprintf(Buf, sizeof Buf, "voxel (%d,%d,%d) channel %s: %08x, want %08x", X, Y, Z, Table[C].Name,
+                                          Out[C].U32[0], Val[C][K].U32[0]);
+                            return Buf;
+                        }
+                }
+        // Every record the tree holds, leaves and interior octants, and the root's values.
+        std::string Problem;
+        std::function<void(sbr::NodeRef, int, int, int, int)> Walk = [&](sbr::NodeRef R, int X, int Y, int Z, int Size) {
+            const uint32_t W = S->Node(R);
+            const int H = Size / 2;
+            for (uint32_t I = 0; I < 8 && Problem.empty(); ++I)
+            {
+                if (!(sbr::OccupiedMask(W) >> I & 1u)) continue;
+                const int CX = X + int(I & 1) * H, CY = Y + int(I >> 1 & 1) * H, CZ = Z + int(I >> 2) * H;
+                const uint32_t Index = S->RecordIndex(R, I);
+                for (uint32_t C = Builtins; C < Count && Problem.empty(); ++C)
+                {
+                    sbr::ChannelValue Got;
+                    sbr::ReadChannelValue(*S, C, R.Blk, Index, Got);
+                    const sbr_value Want = Reduced(C, CX, CY, CZ, H);
+                    if (std::memcmp(Got.Bytes, &Want, sbr::ValueBytes(Table[C])))
+                    {
+                        std::snprintf(Buf, sizeof Buf, "record of box (%d,%d,%d) size %d channel %s (%s): %08x %08x, want %08x %08x", CX, CY, CZ,
+                                      H, Table[C].Name, sbr::ReductionName(Table[C].Reduce), Got.Bytes[0] | Got.Bytes[1] << 8 | Got.Bytes[2] << 16 | uint32_t(Got.Bytes[3]) << 24,
+                                      Got.Bytes[4] | Got.Bytes[5] << 8 | Got.Bytes[6] << 16 | uint32_t(Got.Bytes[7]) << 24, Want.U32[0], Want.U32[1]);
+                        Problem = Buf;
+                    }
+                }
+                if (sbr::NonLeafMask(W) >> I & 1u) Walk(S->Child(R, I), CX, CY, CZ, H);
+            }
+        };
+        Walk(S->Root, 0, 0, 0, N);
+        if (!Problem.empty()) return Problem;
+        if (Occupied(0, 0, 0, N))
+            for (uint32_t C = Builtins; C < Count; ++C)
+            {
+                const sbr_value Want = Reduced(C, 0, 0, 0, N);
+                if (std::memcmp(S->Channels->Root[C].Bytes, &Want, sbr::ValueBytes(Table[C])))
+                    return std::string("root value of channel ") + Table[C].Name;
+            }
+        return "";
+    }
+};
+
 } // namespace edit_test

@@ -410,6 +410,12 @@ typedef struct sbr_brush
     uint32_t Colour;      /* RGBA8; 0: opaque white */
     sbrv3 Normal;         /* add: zero gives each leaf the shape's outward normal at its centre */
     uint32_t World;       /* 1: Centre, Radius and HalfExtent are in world units */
+    /* Channel values (section "Channels"; NULL / 0: none). Add: the listed channels take these
+     * values, colour and normal unlisted follow Colour and Normal above, other channels unlisted
+     * take their defaults. Paint with ValueCount > 0: writes exactly the listed channels (the
+     * others are kept); with ValueCount 0: recolours as above. */
+    const struct sbr_channel_value* Values;
+    uint32_t ValueCount;
 } sbr_brush;
 
 /* Apply a brush in one pass over the octants it touches; covered octants become coarse leaves.
@@ -454,6 +460,13 @@ typedef struct sbr_voxel_values
                                 colours as they are */
     const sbrv3* Normals;    /* NULL, or a zero normal in it: derived as for SBR_InsertVoxel
                                 (insert); left as they are (paint) */
+    /* Channel values (section "Channels"): NULL, or ChannelCount pointers indexed by channel,
+     * each NULL (not given) or Count values of that channel packed (ValueBytes each). Insert gives
+     * the channels not given their defaults; paint leaves them as they are. ChannelCount may not
+     * exceed the scene's channels; a built-in given here (colour and normal come through Colours
+     * and Normals), or a non-finite float, is SBR_ERROR_INVALID_ARGUMENT. */
+    const void* const* Channels;
+    uint32_t ChannelCount;
 } sbr_voxel_values;
 
 typedef struct sbr_batch_options
@@ -496,6 +509,11 @@ typedef struct sbr_voxel_query_arrays
     uint32_t* Colours; /* RGBA8 as SBR_QueryVoxel (0 when empty or without colours) */
     sbrv3* Normals;    /* as SBR_QueryVoxel (zero when empty or without normals) */
     uint8_t* Depths;   /* depth of the leaf holding the voxel (0 when empty) */
+    /* Channel values (section "Channels"): NULL, or ChannelCount pointers indexed by channel,
+     * each NULL (not wanted) or room for Count values of that channel packed (ValueBytes each;
+     * zero bytes for empty voxels). ChannelCount may not exceed the scene's channels. */
+    void* const* Channels;
+    uint32_t ChannelCount;
 } sbr_voxel_query_arrays;
 /* SBR_QueryVoxel for Count coordinates at once. An entry outside the scene fails the call (nothing
  * written), or with SkipOutOfRange reads as empty and is counted. Safe to call from several
@@ -661,8 +679,12 @@ SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_bl
  * than SBR_MAX_CHANNELS channels with the built-ins, a "material" channel other than u8 x 1, and a
  * non-finite float default. A non-finite float sampled or given for a voxel is refused too.
  *
- * Not yet supported on scenes with user channels (SBR_ERROR_UNSUPPORTED, saying so): edits,
- * compaction, copying regions, saving to a file and GPU render data. CPU renders shade them with
+ * Edits (single voxels, brushes, batches: the Values arguments below), compaction, queries and
+ * region copies handle every channel. A copied region has its source's channel table; a paste
+ * matches channels by name (the destination's default where the source lacks a channel, the
+ * source's others dropped; same-named channels of another type, size or reduction are
+ * SBR_ERROR_INVALID_ARGUMENT). Not yet supported on scenes with user channels
+ * (SBR_ERROR_UNSUPPORTED, saying so): GPU render data. CPU renders shade them with
  * the built-in colour and normal, except that a "material" channel takes the base colour from the
  * palette (below); SBR_SHADING_USER's callback reads any channel (SBR_ReadRecord).
  * ------------------------------------------------------------------------------------------- */
@@ -731,6 +753,30 @@ SBR_API sbr_result SBR_QueryVoxelValues(const sbr_svo* Scene, sbr_ivec3 Voxel, s
 /* The value of one channel at a record sbr_ray_hit.Record gave (SBR_ERROR_OUT_OF_RANGE for a
  * record the scene does not hold). */
 SBR_API sbr_result SBR_ReadRecord(const sbr_svo* Scene, uint64_t Record, uint32_t Channel, sbr_value* OutValue);
+
+/* Edits of channel values. A sbr_channel_value names a channel by index (below
+ * sbr_scene_info.ChannelCount, else SBR_ERROR_OUT_OF_RANGE) and gives its value (its first
+ * ValueBytes bytes; the built-in colour as RGBA8, the normal as SBR_PackNormal). A channel listed
+ * twice, or a non-finite float, is SBR_ERROR_INVALID_ARGUMENT; nothing changes then.
+ * SBR_InsertVoxelValues: as SBR_InsertVoxel, the listed channels taking the values given, colour
+ * and normal unlisted following SBR_InsertVoxel's rules (opaque white, a derived normal), every
+ * other channel its default. SBR_PaintVoxelValues: writes the listed channels of an occupied
+ * voxel and keeps the others (an empty voxel stays empty). Interior values follow each
+ * channel's reduction; a block's uniform stream holds a value per record from the first write
+ * of a different value (sbr_channel_info.UniformBlocks). Every edit is all or nothing. */
+typedef struct sbr_channel_value
+{
+    uint32_t Channel;
+    sbr_value Value;
+} sbr_channel_value;
+SBR_API sbr_result SBR_InsertVoxelValues(sbr_svo* Scene, sbr_ivec3 Voxel, const sbr_channel_value* Values, uint32_t Count);
+SBR_API sbr_result SBR_PaintVoxelValues(sbr_svo* Scene, sbr_ivec3 Voxel, const sbr_channel_value* Values, uint32_t Count);
+/* A user channel added to the table's end (its index in *OutChannel, optional): every voxel and
+ * record holds Desc->Default, each block storing it once (uniform) until a different value is
+ * written. Refused as a declaration at creation is. SBR_RemoveChannel drops user channel Channel
+ * (a built-in: SBR_ERROR_INVALID_ARGUMENT); the later channels' indices move down by one. */
+SBR_API sbr_result SBR_AddChannel(sbr_svo* Scene, const sbr_channel_desc* Desc, uint32_t* OutChannel);
+SBR_API sbr_result SBR_RemoveChannel(sbr_svo* Scene, uint32_t Channel);
 
 /* The material palette. Every scene has SBR_PALETTE_SIZE entries, each by default albedo 0.6 grey
  * (what scenes without colours show), roughness 1, metalness 0, emission 0, user 0. In a scene

@@ -170,6 +170,8 @@ struct ChannelArgs
 // The user channels of a voxel list for N entries, checked: {name: array}, each (N,) or (N, C)
 // (C in 1..4) of uint8, uint16, uint32, float16 or float32; reductions {name: "mean" | "mode" |
 // "min" | "max" | "any"} (default mean). Empty when Channels is None.
+// The numpy dtype name of a channel type ("uint8", ..., "float16", "float32").
+const char* DtypeOfChannel(sbr_channel_type T);
 struct UserChannelArgs
 {
     std::vector<std::string> Names;

@@ -27,12 +27,7 @@ sbr_reduction ReductionArg(const std::string& Name, const std::string& Channel)
     throw py::value_error("sabre: reductions[\"" + Channel + "\"] must be mean, mode, min, max or any, not \"" + Name + "\"");
 }
 
-const char* DtypeOf(sbr_channel_type T)
-{
-    for (const TypeOf& E : kTypes)
-        if (E.Type == T) return E.Dtype;
-    return "uint8";
-}
+const char* DtypeOf(sbr_channel_type T) { return DtypeOfChannel(T); }
 
 // Scene.values: every channel's value of each voxel of coords, as {name: (N,) or (N, C) array of
 // the channel's type}; empty voxels give zeros.
@@ -72,6 +67,13 @@ py::dict Values(const Scene& S, const py::handle& CoordsArg)
 }
 
 } // namespace
+
+const char* DtypeOfChannel(sbr_channel_type T)
+{
+    for (const TypeOf& E : kTypes)
+        if (E.Type == T) return E.Dtype;
+    return "uint8";
+}
 
 UserChannelArgs::UserChannelArgs(const py::object& Channels, const py::object& Reductions, size_t N)
 {

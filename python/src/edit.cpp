@@ -30,13 +30,57 @@ enum class Batch
     Paint
 };
 
+// The user-channel arrays of a batch ({name: (N,) or (N, C) array of the channel's type and
+// components}), indexed by channel for sbr_voxel_values.Channels.
+struct BatchChannels
+{
+    std::vector<py::array> Arrays;
+    std::vector<const void*> Ptrs;
+    BatchChannels(const Scene& Sc, const py::object& Channels, size_t N)
+    {
+        if (Channels.is_none()) return;
+        if (!py::isinstance<py::dict>(Channels)) throw py::type_error("sabre: channels must be a dict {name: array}");
+        sbr_scene_info Info{};
+        Reading(Sc, [&](const sbr_svo* H) { return SBR_GetSceneInfo(H, &Info); });
+        Ptrs.assign(Info.ChannelCount, nullptr);
+        for (auto Item : Channels.cast<py::dict>())
+        {
+            const std::string Name = py::str(Item.first);
+            uint32_t K = 0;
+            Reading(Sc, [&](const sbr_svo* H) { return SBR_FindChannel(H, Name.c_str(), &K); });
+            sbr_channel_info CI{};
+            Reading(Sc, [&](const sbr_svo* H) { return SBR_GetChannelInfo(H, K, &CI); });
+            if (CI.Builtin) throw py::value_error("sabre: channels[\"" + Name + "\"] is a built-in: give it as colour= or normal=");
+            if (!py::isinstance<py::array>(Item.second)) throw py::type_error("sabre: channels[\"" + Name + "\"] must be a numpy array");
+            py::array A = py::reinterpret_borrow<py::array>(Item.second);
+            const py::dtype Want(DtypeOfChannel(CI.Type));
+            if (!A.dtype().is(Want))
+                throw py::type_error("sabre: channels[\"" + Name + "\"] must be " + std::string(py::str(Want)) + ", not " +
+                                     std::string(py::str(A.dtype())));
+            const bool Shape = CI.Components == 1 ? (A.ndim() == 1 || (A.ndim() == 2 && A.shape(1) == 1))
+                                                  : A.ndim() == 2 && uint32_t(A.shape(1)) == CI.Components;
+            if (!Shape || size_t(A.shape(0)) != N)
+                throw py::value_error("sabre: channels[\"" + Name + "\"] must have shape (" + std::to_string(N) +
+                                      (CI.Components == 1 ? ",)" : ", " + std::to_string(CI.Components) + ")"));
+            Arrays.push_back(py::array::ensure(A, py::array::c_style));
+            Ptrs[K] = Arrays.back().data();
+        }
+    }
+};
+
 py::dict RunBatch(Scene& Sc, Batch Kind, const py::handle& CoordsArg, const py::object& Colour,
-                  const py::object& Normal, unsigned Threads, bool Skip)
+                  const py::object& Normal, unsigned Threads, bool Skip, const py::object& Channels = py::none())
 {
     auto C = Coords(CoordsArg, "coords");
     const size_t N = size_t(C.shape(0));
     const ChannelArgs Ch(Colour, Normal, N);
-    const sbr_voxel_values V = Ch.Values();
+    const BatchChannels User(Sc, Channels, N);
+    sbr_voxel_values V = Ch.Values();
+    if (!User.Ptrs.empty())
+    {
+        V.Channels = User.Ptrs.data();
+        V.ChannelCount = uint32_t(User.Ptrs.size());
+    }
     const sbr_batch_options O = BatchOptions(Threads, Skip);
     const sbr_ivec3* P = reinterpret_cast<const sbr_ivec3*>(C.data());
     sbr_batch_result R{};
@@ -97,14 +141,15 @@ void BindEdit(py::class_<Scene, ScenePtr>& C)
     using namespace py::literals;
     C.def(
         "insert",
-        [](Scene& S, const py::handle& Coords, const py::object& Colour, const py::object& Normal, unsigned Threads,
-           bool Skip) { return RunBatch(S, Batch::Insert, Coords, Colour, Normal, Threads, Skip); },
-        "coords"_a, "colour"_a = py::none(), "normal"_a = py::none(), py::kw_only(), "threads"_a = 0,
+        [](Scene& S, const py::handle& Coords, const py::object& Colour, const py::object& Normal, const py::object& Channels,
+           unsigned Threads, bool Skip) { return RunBatch(S, Batch::Insert, Coords, Colour, Normal, Threads, Skip, Channels); },
+        "coords"_a, "colour"_a = py::none(), "normal"_a = py::none(), py::kw_only(), "channels"_a = py::none(), "threads"_a = 0,
         "skip_out_of_range"_a = false,
         "Insert the voxels of coords ((N, 3) integers; int32 C-contiguous is used in place), or overwrite their "
         "attributes, in one batch call (SBR_InsertVoxels): the result is that of inserting them one by one in "
         "order (the last of repeated coordinates wins). colour: (N, 4) uint8 or (N,) uint32 (default opaque "
-        "white); normal: (N, 3) float (default, or a zero row: derived from the neighbours). All or nothing. "
+        "white); normal: (N, 3) float (default, or a zero row: derived from the neighbours); channels: {name: (N,) or "
+        "(N, C) array of a user channel's type} (channels not given take their defaults). All or nothing. "
         "Returns {'changed': voxels changed, 'skipped': entries skipped with skip_out_of_range}.");
     C.def(
         "delete",
@@ -116,12 +161,12 @@ void BindEdit(py::class_<Scene, ScenePtr>& C)
         "(SBR_DeleteVoxels). Returns {'changed', 'skipped'} as insert().");
     C.def(
         "paint",
-        [](Scene& S, const py::handle& Coords, const py::object& Colour, const py::object& Normal, unsigned Threads,
-           bool Skip) { return RunBatch(S, Batch::Paint, Coords, Colour, Normal, Threads, Skip); },
-        "coords"_a, "colour"_a = py::none(), "normal"_a = py::none(), py::kw_only(), "threads"_a = 0,
+        [](Scene& S, const py::handle& Coords, const py::object& Colour, const py::object& Normal, const py::object& Channels,
+           unsigned Threads, bool Skip) { return RunBatch(S, Batch::Paint, Coords, Colour, Normal, Threads, Skip, Channels); },
+        "coords"_a, "colour"_a = py::none(), "normal"_a = py::none(), py::kw_only(), "channels"_a = py::none(), "threads"_a = 0,
         "skip_out_of_range"_a = false,
         "Rewrite the given attributes of the occupied voxels among coords (SBR_PaintVoxels); empty ones stay "
-        "empty. Returns {'changed', 'skipped'} as insert().");
+        "empty; channels as for insert() (the channels not given are kept). Returns {'changed', 'skipped'} as insert().");
     C.def("brush", &Brush, "shape"_a, "op"_a, "centre"_a, py::kw_only(), "radius"_a = py::none(),
           "half_extent"_a = py::none(), "colour"_a = py::none(), "normal"_a = py::none(), "world"_a = false,
           "Apply a brush (SBR_ApplyBrush): shape 'sphere' (radius) or 'box' (half_extent, per axis), op 'add', "

@@ -210,3 +210,50 @@ def test_callback_using_its_own_scene_fails_instead_of_deadlocking():
     assert np.array_equal(dense_of(s), before)
     s.compact()  # the scene is usable again
     assert np.array_equal(dense_of(s), before)
+
+
+def test_insert_paint_query_with_channels(rng):
+    # A u8 "material" (mode) and an f32 x 2 "heat" channel: inserts give some channels (the others
+    # take their defaults, 0 here), paints rewrite one channel and keep the other, and query()
+    # returns every channel, against dense numpy references of both.
+    n = 32
+    coords = np.unique(rng.integers(0, n, (1500, 3)), axis=0).astype(np.int32)
+    material = rng.integers(0, 5, len(coords), dtype=np.uint8)
+    heat = rng.normal(size=(len(coords), 2)).astype(np.float32)
+    s = sabre.Scene.from_voxels(coords, 5, channels={"material": material, "heat": heat}, reductions={"material": "mode"})
+    occ = np.zeros((n, n, n), bool)
+    mat = np.zeros((n, n, n), np.uint8)
+    hot = np.zeros((n, n, n, 2), np.float32)
+    occ[tuple(coords.T)] = True
+    mat[tuple(coords.T)] = material
+    hot[tuple(coords.T)] = heat
+    for step in range(6):
+        new = np.unique(rng.integers(0, n, (200, 3)), axis=0).astype(np.int32)
+        m = rng.integers(0, 5, len(new), dtype=np.uint8)
+        s.insert(new, channels={"material": m})
+        occ[tuple(new.T)] = True
+        mat[tuple(new.T)] = m
+        hot[tuple(new.T)] = 0
+        target = np.unique(rng.integers(0, n, (300, 3)), axis=0).astype(np.int32)
+        h = rng.normal(size=(len(target), 2)).astype(np.float32)
+        s.paint(target, channels={"heat": h})
+        painted = occ[tuple(target.T)]
+        hot[tuple(target[painted].T)] = h[painted]
+        gone = np.unique(rng.integers(0, n, (100, 3)), axis=0).astype(np.int32)
+        s.delete(gone)
+        occ[tuple(gone.T)] = False
+        mat[tuple(gone.T)] = 0
+        hot[tuple(gone.T)] = 0
+        s.validate()
+    every = np.ascontiguousarray(np.argwhere(np.ones((n, n, n), bool)), dtype=np.int32)
+    q = s.query(every)
+    assert set(q["channels"]) == {"material", "heat"}
+    assert np.array_equal(q["occupied"], occ[tuple(every.T)])
+    assert np.array_equal(q["channels"]["material"], mat[tuple(every.T)])
+    assert np.array_equal(q["channels"]["heat"], hot[tuple(every.T)])
+    with pytest.raises(TypeError):
+        s.insert(new, channels={"material": m.astype(np.int64)})
+    with pytest.raises(ValueError):
+        s.paint(target, channels={"heat": h[:, 0].copy()})
+    with pytest.raises(sabre.SabreError):
+        s.insert(new, channels={"nosuch": m})

@@ -211,6 +211,10 @@ struct BlockEdit
     uint32_t RecHead[kMaxRecordRun + 1]; // by run length 1..64: first entry (Block::FreeRecs) of its list
     uint32_t RecSpare = kNone; // first unused entry of Block::FreeRecs
     uint32_t RecFreesQueued = 0; // record runs the running engine edit frees at its commit
+    // The block's record index space [0, Records) once an edit laid records out in it; kNone
+    // while the block is as built (its last node's run ends the records). Every stream's size
+    // says it too, except in a block whose streams are all uniform (user channels only).
+    uint32_t Records = kNone;
     BlockEdit()
     {
         for (uint32_t& F : FreeNodes) F = kNone;

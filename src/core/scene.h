@@ -104,6 +104,14 @@ inline void ClearGroupTail(Block& B)
 {
     for (uint32_t K = B.NextFreeSlot; K & 7u; ++K) B.Entries[K] = 0;
 }
+// The records of block B laid out as built (records packed in slot order: the last used slot's
+// run ends them).
+inline uint32_t BuiltRecordCount(const Block& B)
+{
+    if (B.NextFreeSlot == 0 || B.GroupBase.empty()) return 0;
+    const uint32_t Last = B.NextFreeSlot - 1;
+    return FirstRecord(B, Last) + PopCount(OccupiedMask(B.Entries[Last]));
+}
 // Builds block B's rank directory from its node words: the records of its NextFreeSlot nodes back
 // to back in slot order from record 0, the layout of every built or loaded block (may throw).
 void BuildDirectory(Block& B);
@@ -222,7 +230,7 @@ inline uint64_t PackRecord(uint32_t Blk, uint32_t Index) { return ((uint64_t(Blk
 // Records a block holds (the record index space every stream shares).
 uint32_t BlockRecordCount(const sbr_svo& S, const Block& B);
 // SBR_ERROR_UNSUPPORTED naming Function when S has user channels, which Function cannot handle yet
-// (edits and GPU render data come with later steps of the channel design).
+// (GPU render data comes with a later step of the channel design).
 // What names the refused calls ("edits", "files", ...).
 sbr_result UserChannelsUnsupported(const char* Function, const char* What);
 inline sbr_result RefuseUserChannels(const char* Function, const sbr_svo& S, const char* What)

@@ -16,11 +16,13 @@ ChannelTable ChannelsOf(const sbr_svo& S)
 uint32_t BlockRecordCount(const sbr_svo& S, const Block& B)
 {
     if (S.AttrStride) return uint32_t(B.Records().size() / S.AttrStride);
-    if (!S.HasRecords() || B.NextFreeSlot == 0 || B.GroupBase.empty()) return 0;
-    // Without the built-ins the scene is as built (user channels refuse edits): its records are
-    // packed in slot order, so the last slot's run ends the record space.
-    const uint32_t Last = B.NextFreeSlot - 1;
-    return FirstRecord(B, Last) + PopCount(OccupiedMask(B.Entries[Last]));
+    if (!S.HasRecords()) return 0;
+    // User channels only: a stream that holds a value per record says it, else the count an edit
+    // kept (edit/group_records.h), else the block is as built.
+    for (uint32_t St = 1; St < B.Streams.Count(); ++St)
+        if (!B.Streams[St].Uniform)
+            return uint32_t(B.Streams[St].Bytes.size() / ValueBytes(S.Channels->Table.Entries[S.Channels->Builtins + St - 1]));
+    return B.Edit.Records != kNone ? B.Edit.Records : BuiltRecordCount(B);
 }
 
 void ReadChannelValue(const sbr_svo& S, uint32_t C, uint32_t Blk, uint32_t Index, ChannelValue& Out)

@@ -88,7 +88,8 @@ void PaintValues(const sbr_svo& S, const sbr_ivec3* Voxels, const sbr_voxel_valu
         const sbr_ivec3 V = Voxels[E.Index];
         VoxelAttrs Old;
         if (!Lookup(S, V.X, V.Y, V.Z, &Old)) continue;
-        KeyedAttrs A{E.Key, Old.C, Old.N};
+        KeyedAttrs A{E.Key, Old.C, Old.N, uint32_t(0)};
+        A.U = uint32_t(E.Index); // (the entry; UserRows turns it into the entry's row)
         if (S.HasColour && Values.Colours) A.C = StoredColour(Values.Colours[E.Index]);
         if (S.HasNormal && Values.Normals && !ZeroNormal(Values.Normals[E.Index])) A.N = SBR_PackNormal(Values.Normals[E.Index]);
         Set.push_back(A);
@@ -213,15 +214,54 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
     return Changed;
 }
 
+// Scenes with user channels: each entry of Set gets its row of user channels in Rows (U becomes
+// 1 + its index there): the defaults (Insert) and the values the call gives for the entry's array
+// index (Sorted[I].Index for an insert; for a paint, the index PaintValues left in U). Returns
+// the user channels given (bit C: user channel C).
+uint32_t UserRows(const sbr_svo& S, const sbr_voxel_values* Values, Vec<KeyedAttrs>& Set, Vec<uint8_t>& Rows, const BatchEntry* Sorted,
+                  bool Insert)
+{
+    if (!S.UserChannels()) return 0;
+    uint32_t Off[kMaxChannels];
+    uint8_t Defaults[kMaxChannels * kMaxValueBytes];
+    const uint32_t W = ValueRows::Layout(S, Off, Defaults), B0 = S.Channels->Builtins;
+    Rows.resize(Set.size() * W);
+    uint32_t Mask = 0;
+    const uint32_t Given = Values && Values->Channels ? Values->ChannelCount : 0u;
+    for (uint32_t C = B0; C < Given; ++C)
+        if (Values->Channels[C]) Mask |= 1u << (C - B0);
+    for (size_t I = 0; I < Set.size(); ++I)
+    {
+        uint8_t* Row = Rows.data() + I * W;
+        std::memcpy(Row, Defaults, W);
+        const uint64_t Ix = Insert ? Sorted[I].Index : Set[I].U;
+        for (uint32_t M = Mask; M; M &= M - 1)
+        {
+            const uint32_t U = LowBit32(M), Bytes = ValueBytes(S.Channels->Table.Entries[B0 + U]);
+            std::memcpy(Row + Off[U], static_cast<const uint8_t*>(Values->Channels[B0 + U]) + Ix * Bytes, Bytes);
+        }
+        Set[I].U = uint32_t(I + 1);
+    }
+    return Mask;
+}
+
 // One engine pass over Set (sorted, one entry per voxel) in one transaction; returns the voxels it
 // changed. A remove refreshes the normals it exposes (RunBrush).
-uint64_t ApplySet(sbr_svo& S, Op Operation, const Vec<KeyedAttrs>& Set)
+// Rows (scenes with user channels): each entry's row of user channels (value_rows.h), which
+// KeyedAttrs::U - 1 indexes; Mask: the user channels a paint writes.
+uint64_t ApplySet(sbr_svo& S, Op Operation, const Vec<KeyedAttrs>& Set, const uint8_t* Rows = nullptr, uint32_t Mask = 0)
 {
     if (Set.empty()) return 0;
     Painter P{};
     P.Operation = Operation;
     P.Uniform = false;
     P.HasNormal = S.HasNormal;
+    if (S.UserChannels())
+    {
+        P.Rows = &GetEditState(S).Values;
+        P.KeyRows = Rows;
+        P.PaintMask = Mask;
+    }
     P.Keyed = KeyCursor(Set.data(), Set.data() + Set.size());
     const VoxelSetShape Sh(Set.data(), Set.data() + Set.size());
     uint64_t Changed = 0;
@@ -238,10 +278,13 @@ uint64_t ApplyWithAttributes(sbr_svo& S, Op Operation, const sbr_ivec3* Voxels, 
                              const Vec<BatchEntry>& Sorted)
 {
     Vec<KeyedAttrs> Set(HookAllocator<KeyedAttrs>(&S.Mem));
+    Vec<uint8_t> Rows(HookAllocator<uint8_t>(&S.Mem));
     if (Operation == kAdd)
     {
         InsertValues(S, Voxels, Values, Sorted, Set);
-        return ApplySet(S, kAdd, Set);
+        const uint32_t Mask = UserRows(S, Values, Set, Rows, Sorted.data(), true);
+        (void)Mask;
+        return ApplySet(S, kAdd, Set, Rows.data());
     }
     if (Operation == kRemove)
     {
@@ -250,7 +293,8 @@ uint64_t ApplyWithAttributes(sbr_svo& S, Op Operation, const sbr_ivec3* Voxels, 
         return ApplySet(S, kRemove, Set);
     }
     PaintValues(S, Voxels, *Values, Sorted, Set);
-    ApplySet(S, kPaint, Set);
+    const uint32_t Mask = UserRows(S, Values, Set, Rows, nullptr, false);
+    ApplySet(S, kPaint, Set, Rows.data(), Mask);
     return Set.size();
 }
 
@@ -259,16 +303,17 @@ sbr_result RunBatch(const char* Fn, sbr_svo* S, Op Operation, const sbr_ivec3* V
 {
     if (Out) *Out = sbr_batch_result{};
     if (!S) return Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", Fn);
-    if (sbr_result R = RefuseUserChannels(Fn, *S, "edits")) return R;
     uint64_t Skipped = 0;
     if (sbr_result R = CheckBatch(Fn, *S, Voxels, Count, Values, Options, Skipped)) return R;
-    const bool Paints = S->AttrStride && Values && ((S->HasColour && Values->Colours) || (S->HasNormal && Values->Normals));
+    bool UserGiven = false;
+    for (uint32_t C = 0; Values && Values->Channels && C < Values->ChannelCount; ++C) UserGiven |= Values->Channels[C] != nullptr;
+    const bool Paints = (S->AttrStride && Values && ((S->HasColour && Values->Colours) || (S->HasNormal && Values->Normals))) || UserGiven;
     uint64_t Changed = 0;
     if (Operation != kPaint || Paints)
     {
         const uint32_t Threads = Options ? Options->Threads : 0;
         const uint32_t Workers = Skipped ? 1 : WorkersFor(Threads, Count, kParallelSort);
-        if (S->AttrStride)
+        if (S->HasRecords())
         {
             Vec<BatchEntry> Sorted(HookAllocator<BatchEntry>(&S->Mem));
             if (Workers > 1) SortBatchParallel(*S, Voxels, Count, Sorted, Workers);
@@ -318,6 +363,29 @@ sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels,
         }
         if (Normals && (!std::isfinite(Normals[I].X) || !std::isfinite(Normals[I].Y) || !std::isfinite(Normals[I].Z)))
             return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: entry %zu: the normal is not finite", Fn, I);
+    }
+    return CheckChannels(Fn, S, Count, Values);
+}
+
+sbr_result CheckChannels(const char* Fn, const sbr_svo& S, size_t Count, const sbr_voxel_values* Values)
+{
+    if (!Values || !Values->Channels) return SBR_OK;
+    const ChannelTable T = ChannelsOf(S);
+    if (Values->ChannelCount > T.Count)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: ChannelCount %u is over the scene's %u channels", Fn, Values->ChannelCount, T.Count);
+    const uint32_t B0 = uint32_t(S.HasColour) + uint32_t(S.HasNormal);
+    for (uint32_t C = 0; C < Values->ChannelCount; ++C)
+    {
+        if (!Values->Channels[C]) continue;
+        const Channel& Ch = T.Entries[C];
+        if (C < B0)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Channels[%u] is the built-in \"%s\": give it through %s", Fn, C, Ch.Name,
+                        S.HasColour && C == 0 ? "Colours" : "Normals");
+        if (!IsFloat(Ch.Type)) continue;
+        const uint8_t* P = static_cast<const uint8_t*>(Values->Channels[C]);
+        for (size_t I = 0; I < Count; ++I)
+            if (!FiniteValue(Ch, P + I * ValueBytes(Ch)))
+                return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: entry %zu: the value of channel \"%s\" is not finite", Fn, I, Ch.Name);
     }
     return SBR_OK;
 }

@@ -18,6 +18,9 @@ struct BatchEntry
 // the first bad entry. Under SkipOutOfRange the entries outside the scene are counted (Skipped).
 sbr_result CheckBatch(const char* Fn, const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, const sbr_voxel_values* Values,
                       const sbr_batch_options* Options, uint64_t& Skipped);
+// The channel arrays of Values (sbr_voxel_values.Channels; CheckBatch calls it): at most the
+// scene's channels, none of them a built-in, finite floats (a Fail naming Fn and the entry).
+sbr_result CheckChannels(const char* Fn, const sbr_svo& S, size_t Count, const sbr_voxel_values* Values);
 // The checked entries inside the scene, sorted by Morton code, one per voxel: the last entry the
 // array gives for it (array order, as the single-voxel calls would leave it). May throw.
 void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out);

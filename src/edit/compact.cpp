@@ -2,6 +2,7 @@
 // slots, far pointers and records the edits left on free lists. SBR_CompactScene does it on
 // request; AutoCompact after an edit when the waste is over the scene's limit (edit.h).
 #include "edit/edit.h"
+#include "edit/group_records.h"
 
 #include <algorithm>
 #include <cstring>
@@ -33,7 +34,10 @@ struct Repacker
     Block* CurB = nullptr;            // the block being filled (NB.back()), null before the first
     uint32_t Cur = kNone;             // its index in NB
     uint32_t Next = kEntriesPerBlock; // its next free slot (full before the first block)
-    const uint32_t Stride;            // attribute bytes per record (0: none)
+    const uint32_t Stride;            // stream 0's bytes per record (0: none)
+    const bool Records;               // the scene has records (built-ins or user channels)
+    RecordLayout L;                   // its streams; user channels: L.Streams > 1
+    uint32_t UserRow = 0;             // the user streams' bytes of one record (a row of them)
     const bool Weights;
     ProgressReporter* Prog;
     uint64_t Placed = 0, NextReport = ~uint64_t(0), ReportStep = 0;
@@ -41,23 +45,28 @@ struct Repacker
     // the current block's far pointers, records and weights
     Vec<FarPtr> Far;
     Vec<uint8_t> Recs;
+    Vec<uint8_t> URecs; // the current block's user streams, a row per record
     Vec<float> Wt;
     uint32_t NFar = 0;
-    size_t RecBytes = 0;
+    size_t RecBytes = 0, NRecs = 0;
 
     Repacker(sbr_svo& Scene, bool W, ProgressReporter* P, uint64_t LiveSlots)
-        : S(Scene), NB(HookAllocator<Block*>(&Scene.Mem)), Stride(Scene.AttrStride), Weights(W && Scene.AttrStride != 0),
+        : S(Scene), NB(HookAllocator<Block*>(&Scene.Mem)), Stride(Scene.AttrStride), Records(Scene.HasRecords()), Weights(W && Records),
           Prog(P), ReportStep(std::max<uint64_t>(1024, LiveSlots / 256)), Live(double(std::max<uint64_t>(1, LiveSlots))),
-          Far(HookAllocator<FarPtr>(&Scene.Mem)), Recs(HookAllocator<uint8_t>(&Scene.Mem)), Wt(HookAllocator<float>(&Scene.Mem))
+          Far(HookAllocator<FarPtr>(&Scene.Mem)), Recs(HookAllocator<uint8_t>(&Scene.Mem)), URecs(HookAllocator<uint8_t>(&Scene.Mem)),
+          Wt(HookAllocator<float>(&Scene.Mem))
     {
+        L.Of(Scene);
+        UserRow = L.Row - L.Stride[0];
         if (Prog) NextReport = ReportStep;
         // A block holds at most this many of the live slots: one far pointer and weight each at
         // most, and eight records.
         const size_t Slots = size_t(std::min<uint64_t>(kEntriesPerBlock, std::max<uint64_t>(1, LiveSlots)));
         Far.resize(Slots);
-        if (Stride)
+        if (Records)
         {
             Recs.resize(Slots * 8 * Stride);
+            URecs.resize(Slots * 8 * UserRow);
             if (Weights) Wt.resize(Slots);
         }
     }
@@ -75,11 +84,31 @@ struct Repacker
         Block* B = CurB;
         B->NextFreeSlot = Next;
         B->FarPtrs.assign(Far.data(), Far.data() + NFar);
-        if (Stride)
+        if (Records)
         {
             B->Records().assign(Recs.data(), Recs.data() + RecBytes);
             if (Weights) B->Weight.assign(Wt.data(), Wt.data() + Next);
             BuildDirectory(*B);
+            if (L.Streams > 1) SealUser(*B);
+        }
+    }
+    // The user streams of the sealed block B from the rows gathered: each stored uniform where
+    // every record holds the same value (design 2.5: compaction detects uniform streams again).
+    void SealUser(Block& B)
+    {
+        const size_t N = NRecs;
+        L.NewStreams(S, B);
+        for (uint32_t St = 1; St < L.Streams; ++St)
+        {
+            const uint32_t K = L.Stride[St], At = L.Offset[St] - L.Stride[0];
+            bool Same = true;
+            for (size_t R = 1; R < N && Same; ++R) Same = !std::memcmp(URecs.data() + R * UserRow + At, URecs.data() + At, K);
+            RecordStream& Sm = B.Streams[St];
+            Sm.Uniform = Same && N > 0;
+            Sm.Bytes.resize(Sm.Uniform ? K : N * K);
+            if (Sm.Uniform) std::memcpy(Sm.Bytes.data(), URecs.data() + At, K);
+            else
+                for (size_t R = 0; R < N; ++R) std::memcpy(Sm.Bytes.data() + R * K, URecs.data() + R * UserRow + At, K);
         }
     }
     void NewBlock()
@@ -94,6 +123,7 @@ struct Repacker
         Next = 0;
         NFar = 0;
         RecBytes = 0;
+        NRecs = 0;
     }
     void Report()
     {
@@ -117,6 +147,14 @@ struct Repacker
         (void)At;
         if (Bytes) std::memcpy(Recs.data() + RecBytes, FB->Records().data() + size_t(FirstRecord(*FB, Slot)) * Stride, Bytes);
         RecBytes += Bytes;
+        if (L.Streams > 1)
+            for (uint32_t I = 0, First = FirstRecord(*FB, Slot), K = PopCount(OccupiedMask(W)); I < K; ++I, ++NRecs)
+                for (uint32_t St = 1; St < L.Streams; ++St)
+                {
+                    const RecordStream& Sm = FB->Streams[St];
+                    std::memcpy(URecs.data() + NRecs * UserRow + L.Offset[St] - L.Stride[0],
+                                Sm.Uniform ? Sm.Bytes.data() : Sm.Bytes.data() + size_t(First + I) * L.Stride[St], L.Stride[St]);
+                }
         if (Weights) Wt[At] = FB->Weight[Slot];
     }
     // The new word, in block Blk (the current one), of the stored node W whose children array (if
@@ -269,10 +307,10 @@ void CompactScene(sbr_svo& S, ProgressReporter* Prog)
     EditState& E = GetEditState(S);
     Repacker P(S, E.Weights, Prog, E.Used - E.Waste);
     NodeRef Kids{0, 0};
-    if (NonLeafMask(S.Node(S.Root))) Kids = S.AttrStride ? P.Walk<true>(S.Root) : P.Walk<false>(S.Root);
+    if (NonLeafMask(S.Node(S.Root))) Kids = S.HasRecords() ? P.Walk<true>(S.Root) : P.Walk<false>(S.Root);
     const uint32_t RootAt = P.Alloc(1);
     P.CurB->Entries[RootAt] = P.Word(S.Node(S.Root), Kids, P.Cur);
-    if (S.AttrStride) P.CopyAttrs(S.Blocks[S.Root.Blk], S.Root.Slot, S.Node(S.Root), RootAt);
+    if (S.HasRecords()) P.CopyAttrs(S.Blocks[S.Root.Blk], S.Root.Slot, S.Node(S.Root), RootAt);
     const NodeRef Root{P.Cur, RootAt};
     P.Seal();
     // Everything is in place: nothing below may fail.
@@ -335,7 +373,6 @@ SBR_API sbr_result SBR_CompactScene(sbr_svo* Scene)
 {
     return Guard("SBR_CompactScene", [&]() -> sbr_result {
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CompactScene: Scene is NULL");
-        if (sbr_result R = RefuseUserChannels("SBR_CompactScene", *Scene, "compactions")) return R;
         CompactScene(*Scene);
         return SBR_OK;
     });
@@ -345,7 +382,6 @@ SBR_API sbr_result SBR_CompactSceneWithOptions(sbr_svo* Scene, const sbr_compact
 {
     return Guard("SBR_CompactSceneWithOptions", [&]() -> sbr_result {
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CompactSceneWithOptions: Scene is NULL");
-        if (sbr_result R = RefuseUserChannels("SBR_CompactSceneWithOptions", *Scene, "compactions")) return R;
         const sbr_compact_options Opt = Options ? *Options : sbr_compact_options{};
         ProgressReporter Prog{Opt.Progress, Opt.ProgressUserData};
         const bool NeverEdited = !Scene->Edit;

@@ -14,14 +14,18 @@
 #include "core/scene.h"
 #include "edit/cell_table.h"
 #include "edit/group_records.h"
+#include "edit/value_rows.h"
 
 namespace sbr {
 
-// The stored attributes of one voxel or octant, packed as in its record.
+// The stored attributes of one voxel or octant, packed as in its record: the built-ins, and the
+// user channels' row as a handle into the edit's ValueRows (value_rows.h; equal handles, equal
+// values).
 struct VoxelAttrs
 {
     uint32_t C = 0, N = 0; // packed colour and normal (0 for channels the scene lacks)
-    bool operator==(const VoxelAttrs& O) const { return C == O.C && N == O.N; }
+    uint32_t U = 0;        // the user channels' row (0: none, in scenes without user channels)
+    bool operator==(const VoxelAttrs& O) const { return C == O.C && N == O.N && U == O.U; }
     bool operator!=(const VoxelAttrs& O) const { return !(*this == O); }
 };
 
@@ -73,6 +77,15 @@ struct EditState
         uint32_t Blk, NextFreeSlot;
         BlockEdit Edit;
         size_t Far, Base, Weight, Recs, FreeRecs;
+        size_t Streams; // the first of the block's user streams' entries in StreamSnaps
+    };
+    // A user stream of a snapshotted block: its bytes, whether it was uniform, and its one value
+    // then (an expansion and later writes replace it).
+    struct StreamSnap
+    {
+        size_t Bytes;
+        bool Uniform;
+        ChannelValue Value;
     };
     struct Pending
     {
@@ -80,11 +93,13 @@ struct EditState
     };
     Vec<LogEntry> Log;
     Vec<Snap> Snaps;
+    Vec<StreamSnap> StreamSnaps;
     Vec<Pending> Frees;
     Vec<uint32_t> Changed; // blocks whose BlockEdit dirty ranges are set
     Vec<int32_t> RemovedBoxes; // leaf boxes (x, y, z, side) a remove brush emptied (exposed normals)
     CellTable Cells;           // the fast path's shortcut past the top levels (cell_table.h)
     GroupRecords Groups;       // the running edit's captured groups (group_records.h)
+    ValueRows Values;          // the running edit's user-channel rows (value_rows.h)
     uint32_t Epoch = 0;
     uint32_t AllocBlock = kNone; // block new runs go to when the preferred one is full
     uint32_t RootChanged = 0, Relaid = 0;
@@ -97,12 +112,14 @@ struct EditState
     size_t SnapBlocks = 0, SnapChanged = 0;
     NodeRef SnapRoot{0, 0};
     uint32_t SnapRootAttr[2] = {0, 0};
+    ChannelValue SnapChannelRoot[kMaxChannels] = {};
     uint32_t SnapAllocBlock = kNone, SnapRootChanged = 0;
     uint64_t SnapUsed = 0, SnapWaste = 0;
 
     explicit EditState(Memory* M)
-        : Log(HookAllocator<LogEntry>(M)), Snaps(HookAllocator<Snap>(M)), Frees(HookAllocator<Pending>(M)),
-          Changed(HookAllocator<uint32_t>(M)), RemovedBoxes(HookAllocator<int32_t>(M)), Cells(M), Groups(M)
+        : Log(HookAllocator<LogEntry>(M)), Snaps(HookAllocator<Snap>(M)), StreamSnaps(HookAllocator<StreamSnap>(M)),
+          Frees(HookAllocator<Pending>(M)), Changed(HookAllocator<uint32_t>(M)), RemovedBoxes(HookAllocator<int32_t>(M)), Cells(M),
+          Groups(M), Values(M)
     {
     }
 };
@@ -137,7 +154,7 @@ void EnsureWeights(sbr_svo& S, EditState& E); // fills Block::Weight for attribu
 // The same, calling it only when there is something to do (every single-voxel edit asks).
 inline void NeedWeights(sbr_svo& S, EditState& E)
 {
-    if (S.AttrStride && !E.Weights) EnsureWeights(S, E);
+    if (S.HasRecords() && !E.Weights) EnsureWeights(S, E);
 }
 // Re-packs every block, all or nothing (may throw; Prog's Cancelled too, leaving the tree as it was).
 void CompactScene(sbr_svo& S, ProgressReporter* Prog = nullptr);
@@ -176,9 +193,13 @@ inline void DropCells(EditState& E) { E.Cells.Valid = false; E.Cells.EditsSinceD
 // The running sums behind an interior record: W voxels, and the sums of W * colour and W *
 // normal; Summarise turns them into the count-weighted mean colour and normalised mean normal
 // (core's SummariseAttributes, as the build computes them).
+// With user channels it also keeps each octant's row and weight (up to 8), which Summarise
+// reduces channel by channel (ValueRows::Reduce).
 struct AttrSum
 {
     double W = 0, C[3] = {0, 0, 0}, N[3] = {0, 0, 0};
+    uint32_t K = 0, U[8];
+    float UW[8];
     void Add(const sbr_svo& S, double Weight, VoxelAttrs V);
 };
 VoxelAttrs Summarise(const sbr_svo& S, const AttrSum& A);

@@ -62,25 +62,90 @@ sbr_result ToVoxel(const char* Fn, const sbr_svo* S, sbr_dvec3 P, sbr_ivec3& Out
 void EngineInsert(sbr_svo* S, sbr_ivec3 V, const Painter& P);
 void EngineDelete(sbr_svo* S, sbr_ivec3 V);
 
-// A single-voxel insert: the fast path, else the general engine; then the automatic compaction.
-sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr* A)
+// Channel values a call gives (sbr_channel_value): the built-ins' packed values where listed, and
+// the user channels' row (value_rows.h layout: each user channel's value in table order), each
+// channel's default where not listed; Mask has bit C for user channel C listed.
+struct GivenValues
 {
-    if (sbr_result R = RefuseUserChannels(Fn, *S, "edits")) return R;
+    uint8_t Row[kMaxChannels * kMaxValueBytes];
+    uint32_t Mask = 0, C = 0, N = 0;
+    bool Colour = false, Normal = false;
+    uint32_t Count = 0; // entries given
+};
+
+// Checks Values[0, Count) against S's table and fills G (a Fail naming Fn and the first bad entry).
+sbr_result ReadValues(const char* Fn, const sbr_svo& S, const sbr_channel_value* Values, uint32_t Count, GivenValues& G)
+{
+    if (Count && !Values) return Fail(SBR_ERROR_NULL_POINTER, "%s: Values is NULL with %u entries", Fn, Count);
+    const ChannelTable T = ChannelsOf(S);
+    const uint32_t Builtins = S.Channels ? S.Channels->Builtins : uint32_t(S.HasColour) + uint32_t(S.HasNormal);
+    uint32_t Off = 0;
+    for (uint32_t C = Builtins; C < T.Count; ++C)
+    {
+        std::memcpy(G.Row + Off, T.Entries[C].Default.Bytes, ValueBytes(T.Entries[C]));
+        Off += ValueBytes(T.Entries[C]);
+    }
+    G.Count = Count;
+    uint32_t Seen = 0;
+    for (uint32_t I = 0; I < Count; ++I)
+    {
+        const uint32_t C = Values[I].Channel;
+        if (C >= T.Count)
+            return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: Values[%u] names channel %u, outside the scene's %u channels", Fn, I, C, T.Count);
+        if (Seen >> C & 1u) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Values[%u] names channel %u again", Fn, I, C);
+        Seen |= 1u << C;
+        const Channel& Ch = T.Entries[C];
+        if (!FiniteValue(Ch, &Values[I].Value))
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Values[%u] (channel \"%s\") is not finite", Fn, I, Ch.Name);
+        if (C < Builtins)
+        {
+            const bool IsColour = S.HasColour && C == 0;
+            (IsColour ? G.Colour : G.Normal) = true;
+            std::memcpy(IsColour ? &G.C : &G.N, &Values[I].Value, 4);
+            continue;
+        }
+        uint32_t At = 0;
+        for (uint32_t K = Builtins; K < C; ++K) At += ValueBytes(T.Entries[K]);
+        std::memcpy(G.Row + At, &Values[I].Value, ValueBytes(Ch));
+        G.Mask |= 1u << (C - Builtins);
+    }
+    return SBR_OK;
+}
+
+// A single-voxel insert: the fast path, else the general engine; then the automatic compaction.
+// G (optional): the channel values given (the others take their defaults; colour and normal
+// unlisted follow A's rules).
+sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr* A, const GivenValues* G = nullptr)
+{
     if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
     if (A && BadNormal(A->Normal)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the normal is not finite", Fn);
+    GivenValues Defaults;
+    if (!G && S->UserChannels())
+    {
+        if (sbr_result R = ReadValues(Fn, *S, nullptr, 0, Defaults)) return R;
+        G = &Defaults;
+    }
     Painter P{};
     P.Operation = kAdd;
     P.V = DefaultVal(*S, A);
     P.HasNormal = S->HasNormal;
+    if (G && G->Colour && S->HasColour) P.V.C = G->C;
     if (S->HasNormal)
     {
-        if (A && !ZeroNormal(A->Normal))
+        if (G && G->Normal)
+            P.V.N = G->N;
+        else if (A && !ZeroNormal(A->Normal))
             P.V.N = SBR_PackNormal(A->Normal);
         else if (!DeriveNormal(*S, V.X, V.Y, V.Z, P.V.N))
             P.V.N = SBR_PackNormal(sbrv3{0, 1, 0});
     }
     EditState& E = GetEditState(*S);
     NeedWeights(*S, E);
+    if (S->UserChannels())
+    {
+        P.Rows = &E.Values;
+        P.AddRow = G->Row;
+    }
     // The fast path first (fast_path.cpp); where it declines, nothing changed and the engine does it.
     if (FastInsert(*S, E, V.X, V.Y, V.Z, P.V))
     {
@@ -95,7 +160,6 @@ sbr_result Insert(const char* Fn, sbr_svo* S, sbr_ivec3 V, const sbr_voxel_attr*
 // (when a voxel went: otherwise nothing changed).
 sbr_result Delete(const char* Fn, sbr_svo* S, sbr_ivec3 V)
 {
-    if (sbr_result R = RefuseUserChannels(Fn, *S, "edits")) return R;
     if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
     EditState& E = GetEditState(*S);
     NeedWeights(*S, E);
@@ -117,6 +181,31 @@ SBR_NOINLINE void EngineInsert(sbr_svo* S, sbr_ivec3 V, const Painter& P)
 {
     PointShape Sh{V.X, V.Y, V.Z};
     Transact(*S, [&](Transaction& T) { RunShape(T, Sh, P, nullptr); }, &V);
+}
+
+// A single-voxel paint of the channels G lists (an empty voxel stays empty): the engine's paint
+// as a one-voxel shape.
+sbr_result Paint(const char* Fn, sbr_svo* S, sbr_ivec3 V, const GivenValues& G)
+{
+    if (sbr_result R = CheckVoxel(Fn, S, V)) return R;
+    if (!G.Count) return SBR_OK;
+    Painter P{};
+    P.Operation = kPaint;
+    P.SetC = G.Colour;
+    P.SetN = G.Normal;
+    P.V.C = G.C;
+    P.V.N = G.N;
+    P.HasNormal = S->HasNormal;
+    EditState& E = GetEditState(*S);
+    if (S->UserChannels())
+    {
+        P.Rows = &E.Values;
+        P.PaintRow = G.Row;
+        P.PaintMask = G.Mask;
+    }
+    PointShape Sh{V.X, V.Y, V.Z};
+    Transact(*S, [&](Transaction& T) { RunShape(T, Sh, P, nullptr); }, &V);
+    return SBR_OK;
 }
 
 SBR_NOINLINE void EngineDelete(sbr_svo* S, sbr_ivec3 V)
@@ -200,7 +289,7 @@ sbr_result ToBrushVoxels(const sbr_svo& S, const sbr_brush& B, BrushVoxels& Out,
 }
 
 // Runs the checked brush B (V: in voxel units) as one transaction; returns the voxels it changed.
-uint64_t ApplyBrush(sbr_svo& S, const sbr_brush& B, const BrushVoxels& V)
+uint64_t ApplyBrush(sbr_svo& S, const sbr_brush& B, const BrushVoxels& V, const GivenValues& G)
 {
     const double *C = V.C, *Ext = V.Ext;
     Painter P{};
@@ -208,8 +297,21 @@ uint64_t ApplyBrush(sbr_svo& S, const sbr_brush& B, const BrushVoxels& V)
     sbr_voxel_attr A{B.Colour, B.Normal};
     P.V = DefaultVal(S, &A);
     P.HasNormal = S.HasNormal;
-    if (P.Operation == kPaint) P.SetN = false;
-    if (S.HasNormal && P.Operation == kAdd)
+    if (G.Colour && S.HasColour) P.V.C = G.C;
+    if (G.Normal && S.HasNormal) P.V.N = G.N;
+    if (P.Operation == kPaint)
+    {
+        P.SetN = G.Count ? G.Normal : false;
+        P.SetC = G.Count ? G.Colour : true;
+    }
+    EditState& E = GetEditState(S);
+    if (S.UserChannels())
+    {
+        P.Rows = &E.Values;
+        P.AddRow = P.PaintRow = G.Row;
+        P.PaintMask = G.Mask;
+    }
+    if (S.HasNormal && P.Operation == kAdd && !G.Normal)
     {
         if (!ZeroNormal(B.Normal))
             P.V.N = SBR_PackNormal(B.Normal);
@@ -285,15 +387,36 @@ SBR_API sbr_result SBR_ApplyBrush(sbr_svo* Scene, const sbr_brush* Brush, uint64
     return Guard("SBR_ApplyBrush", [&]() -> sbr_result {
         if (OutVoxelsChanged) *OutVoxelsChanged = 0;
         if (!Scene || !Brush) return Fail(SBR_ERROR_NULL_POINTER, "SBR_ApplyBrush: %s is NULL", !Scene ? "Scene" : "Brush");
-        if (sbr_result R = RefuseUserChannels("SBR_ApplyBrush", *Scene, "edits")) return R;
         BrushVoxels V;
         bool Empty = false;
         if (sbr_result R = ToBrushVoxels(*Scene, *Brush, V, Empty)) return R;
+        GivenValues G;
+        if (sbr_result R = ReadValues("SBR_ApplyBrush", *Scene, Brush->Values, Brush->ValueCount, G)) return R;
         if (Empty) return SBR_OK;
-        if (Brush->Op == SBR_BRUSH_PAINT && !Scene->AttrStride) return SBR_OK; // nothing to paint
-        const uint64_t Changed = ApplyBrush(*Scene, *Brush, V);
+        if (Brush->Op == SBR_BRUSH_PAINT && (G.Count ? false : !Scene->AttrStride)) return SBR_OK; // nothing to paint
+        const uint64_t Changed = ApplyBrush(*Scene, *Brush, V, G);
         if (OutVoxelsChanged) *OutVoxelsChanged = Changed;
         return SBR_OK;
+    });
+}
+
+SBR_API sbr_result SBR_InsertVoxelValues(sbr_svo* Scene, sbr_ivec3 Voxel, const sbr_channel_value* Values, uint32_t Count)
+{
+    return Guard("SBR_InsertVoxelValues", [&]() -> sbr_result {
+        if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_InsertVoxelValues: Scene is NULL");
+        GivenValues G;
+        if (sbr_result R = ReadValues("SBR_InsertVoxelValues", *Scene, Values, Count, G)) return R;
+        return Insert("SBR_InsertVoxelValues", Scene, Voxel, nullptr, &G);
+    });
+}
+
+SBR_API sbr_result SBR_PaintVoxelValues(sbr_svo* Scene, sbr_ivec3 Voxel, const sbr_channel_value* Values, uint32_t Count)
+{
+    return Guard("SBR_PaintVoxelValues", [&]() -> sbr_result {
+        if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_PaintVoxelValues: Scene is NULL");
+        GivenValues G;
+        if (sbr_result R = ReadValues("SBR_PaintVoxelValues", *Scene, Values, Count, G)) return R;
+        return Paint("SBR_PaintVoxelValues", Scene, Voxel, G);
     });
 }
 

@@ -46,7 +46,8 @@ size_t EditStateBytes(const sbr_svo& S) noexcept
     return sizeof(EditState) + E.Log.capacity() * sizeof(EditState::LogEntry) + E.Snaps.capacity() * sizeof(EditState::Snap) +
            E.Frees.capacity() * sizeof(EditState::Pending) + E.Changed.capacity() * sizeof(uint32_t) +
            E.RemovedBoxes.capacity() * sizeof(int32_t) +
-           E.Cells.Ref.capacity() * sizeof(uint32_t) + E.Groups.Bytes();
+           E.Cells.Ref.capacity() * sizeof(uint32_t) + E.Groups.Bytes() + E.Values.MemoryBytes() +
+           E.StreamSnaps.capacity() * sizeof(EditState::StreamSnap);
 }
 
 } // namespace sbr

@@ -14,6 +14,11 @@ namespace sbr {
 void AttrSum::Add(const sbr_svo& S, double Weight, VoxelAttrs V)
 {
     W += Weight;
+    if (V.U)
+    {
+        U[K] = V.U;
+        UW[K++] = float(Weight);
+    }
     if (S.HasColour)
     {
         sbrv3 Q = SBR_UnpackColour(V.C);
@@ -33,6 +38,7 @@ SBR_EDIT_INLINE VoxelAttrs SummaryOf(const sbr_svo& S, const AttrSum& A)
 {
     VoxelAttrs V;
     SummariseAttributes(A.W, A.C, A.N, S.HasColour, S.HasNormal, V.C, V.N);
+    if (A.K) V.U = S.Edit->Values.Reduce(A.U, A.UW, A.K);
     return V;
 }
 
@@ -106,7 +112,9 @@ struct Engine
         W.Leaf = LeafMask(W.Word);
         W.Occ = OccupiedMask(W.Word);
         W.First = NonLeafMask(W.Word) ? T.S.FirstChildOf(R, W.Word) : NodeRef{0, 0};
-        if (T.Attrs)
+        if (T.User)
+            for (uint32_t M = W.Occ; M; M &= M - 1) W.Rec[LowBit32(M)] = T.GetRow(R, LowBit32(M));
+        else if (T.Attrs)
             T.E.Groups.EachRecord(T.S, R, W.Word, [&](uint32_t I, const uint8_t* P) {
                 VoxelAttrs V;
                 if (T.S.HasColour) std::memcpy(&V.C, P + T.S.ColourOffset, 4);
@@ -560,7 +568,7 @@ struct Engine
             const uint32_t I = LowBit32(M);
             if (Leaf >> I & 1u)
             {
-                if (T.Attrs) Rec[I] = Rs.Map(Src.Attr(From, I));
+                if (T.Attrs) Rec[I] = Rs.Map(From, I);
                 continue;
             }
             CopyNode(NodeRef{First.Blk, First.Slot + Rank++}, HLog - 1, Hint, Kid[I]);
@@ -719,6 +727,16 @@ struct Engine
         {
             if (T.S.HasColour) T.S.RootAttr[0] = R.V.C;
             if (T.S.HasNormal) T.S.RootAttr[1] = R.V.N;
+            if (T.User) // (a scene left empty shows the defaults)
+            {
+                const ValueRows& Vr = T.E.Values;
+                for (uint32_t C = 0; C < Vr.Channels(); ++C)
+                {
+                    ChannelValue& Root = T.S.Channels->Root[T.S.Channels->Builtins + C];
+                    if (R.V.U) std::memcpy(Root.Bytes, Vr.Bytes(R.V.U) + Vr.Offset(C), ValueBytes(Vr.ChannelOf(C)));
+                    else Root = Vr.ChannelOf(C).Default;
+                }
+            }
             T.E.RootChanged = 1;
         }
     }

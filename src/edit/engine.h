@@ -40,6 +40,7 @@ struct KeyedAttrs
 {
     uint64_t Key;
     uint32_t C, N;
+    uint32_t U = 0; // 0, or 1 + the index of the voxel's row of user channels (Painter::KeyRows)
     bool operator<(uint64_t K) const { return Key < K; }
 };
 
@@ -91,6 +92,15 @@ struct Painter
     bool HasNormal = false;
     KeyCursor Keyed; // per voxel (VoxelSetShape's voxels), when Keyed.Begin is set
     const RegionSource* Source = nullptr; // a paste: the value comes from the pasted scene
+    // User channels (value_rows.h): an add stores the row AddRow (every user channel); a paint
+    // takes the channels of PaintMask (bit C: user channel C) from the row PaintRow and keeps the
+    // others. Rows are interned on first use, inside the edit's transaction.
+    ValueRows* Rows = nullptr;
+    const uint8_t* AddRow = nullptr;
+    const uint8_t* PaintRow = nullptr;
+    const uint8_t* KeyRows = nullptr; // per voxel (Keyed): KeyedAttrs::U - 1 indexes these rows
+    uint32_t PaintMask = 0;
+    mutable uint32_t AddU = 0, LastOld = 0, LastNew = 0; // the last paint's rows (most octants repeat them)
     // Changed counts voxels whose attributes alone changed too (a paste; a brush counts only
     // the voxels it adds or removes, and the ones it paints).
     bool ExactCount = false;
@@ -106,9 +116,15 @@ struct Painter
             {
                 if (SetC) R.C = It->C;
                 if (SetN) R.N = It->N;
+                if (Rows && It->U) // the entry's row of KeyRows
+                {
+                    const uint8_t* Row = KeyRows + size_t(It->U - 1) * Rows->Width();
+                    R.U = Operation == kAdd ? Rows->Intern(Row) : Rows->Merge(Old.U, PaintMask, Row);
+                }
             }
             return R;
         }
+        if (Rows) R.U = Operation == kAdd ? AddValues() : PaintMask ? PaintValues(Old.U) : Old.U;
         if (SetC) R.C = V.C;
         if (SetN)
         {
@@ -133,6 +149,20 @@ struct Painter
             }
         }
         return R;
+    }
+    uint32_t AddValues() const
+    {
+        if (!AddU) AddU = Rows->Intern(AddRow);
+        return AddU;
+    }
+    uint32_t PaintValues(uint32_t Old) const
+    {
+        if (Old != LastOld || !LastNew)
+        {
+            LastOld = Old;
+            LastNew = Rows->Merge(Old, PaintMask, PaintRow);
+        }
+        return LastNew;
     }
 };
 

@@ -304,12 +304,15 @@ SBR_NOINLINE bool FastPath<kAttrs>::DeleteFromRoot(sbr_svo& S, EditState& E, int
 // geometry-only edit inlines.)
 bool FastInsert(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, VoxelAttrs V)
 {
+    // User channels (or records without the built-ins): the engine's value rows (value_rows.h).
+    if (S.UserChannels() || (!S.AttrStride && S.HasRecords())) return false;
     if (!S.AttrStride) return FastPath<false>(S, E).Insert<true>(X, Y, Z, V);
     return FastPath<true>::InsertFromRoot(S, E, X, Y, Z, V);
 }
 
 bool FastDelete(sbr_svo& S, EditState& E, int32_t X, int32_t Y, int32_t Z, bool& Removed)
 {
+    if (S.UserChannels() || (!S.AttrStride && S.HasRecords())) return false;
     if (!S.AttrStride) return FastPath<false>(S, E).Delete<true>(X, Y, Z, Removed);
     // The exposed neighbours' normals: the engine's one-voxel remove brush re-derives them.
     if (S.HasNormal && E.NeighbourNormals) return false;

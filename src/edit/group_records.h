@@ -49,13 +49,14 @@ struct RecordLayout
     {
         for (uint32_t St = 0; St < Streams; ++St)
             if (PerRecord(B, St)) return uint32_t(B.Streams[St].Bytes.size() / Stride[St]);
-        return 0;
+        return B.Edit.Records != kNone ? B.Edit.Records : BuiltRecordCount(B);
     }
     // Every per-record stream of block B sized for N records (may throw).
     void Grow(Block& B, uint32_t N) const
     {
         for (uint32_t St = 0; St < Streams; ++St)
             if (PerRecord(B, St)) B.Streams[St].Bytes.resize(size_t(N) * Stride[St]);
+        B.Edit.Records = N;
     }
     // Room in every per-record stream of block B for N records without allocating (may throw).
     void Reserve(Block& B, size_t N) const
@@ -67,19 +68,50 @@ struct RecordLayout
                 V.reserve(std::max(N * Stride[St], V.capacity() + V.capacity() / 2 + 16));
             }
     }
-    // Copies record R of block B (every per-record stream) to Row / from Row. The built-ins alone
-    // (one stream of 4 or 8 bytes, the common case) copy a word or two without a library call.
+    // Copies record R of block B (every stream; a uniform one gives its value) to Row / from Row
+    // (every per-record stream). The built-ins alone (one stream of 4 or 8 bytes, the common case)
+    // copy a word or two without a library call.
     void Get(const Block& B, uint32_t R, uint8_t* To) const
     {
         if (Streams == 1 && Copy(To, B.Streams.Builtin.Bytes.data() + size_t(R) * Stride[0])) return;
         for (uint32_t St = 0; St < Streams; ++St)
             if (PerRecord(B, St)) std::memcpy(To + Offset[St], B.Streams[St].Bytes.data() + size_t(R) * Stride[St], Stride[St]);
+            else if (Stride[St]) std::memcpy(To + Offset[St], B.Streams[St].Bytes.data(), Stride[St]);
     }
     void Put(Block& B, uint32_t R, const uint8_t* From) const
     {
         if (Streams == 1 && Copy(B.Streams.Builtin.Bytes.data() + size_t(R) * Stride[0], From)) return;
         for (uint32_t St = 0; St < Streams; ++St)
             if (PerRecord(B, St)) std::memcpy(B.Streams[St].Bytes.data() + size_t(R) * Stride[St], From + Offset[St], Stride[St]);
+    }
+    // Uniform stream St of block B holds a value per record from now on, each the one value it
+    // held (design 2.5: an edit that writes a different value expands it; may throw, leaving it
+    // uniform).
+    void Expand(Block& B, uint32_t St) const
+    {
+        RecordStream& Sm = B.Streams[St];
+        const size_t N = Count(B), K = Stride[St];
+        B.Edit.Records = uint32_t(N);
+        Sm.Uniform = false;
+        if (!N) return Sm.Bytes.clear(); // (keeps the value's room: a rollback restores it without allocating)
+        Vec<uint8_t> Bytes(Sm.Bytes.get_allocator());
+        try
+        {
+            Bytes.resize(N * K);
+        }
+        catch (...)
+        {
+            Sm.Uniform = true;
+            throw;
+        }
+        for (size_t R = 0; R < N; ++R) std::memcpy(Bytes.data() + R * K, Sm.Bytes.data(), K);
+        Sm.Bytes.swap(Bytes);
+    }
+    // Gives a block made by an edit its user streams: empty, a value per record (may throw).
+    void NewStreams(sbr_svo& S, Block& B) const
+    {
+        B.Streams.User.reserve(Streams - 1);
+        while (B.Streams.Count() < Streams) B.Streams.User.emplace_back(&S.Mem);
     }
     bool Copy(uint8_t* To, const uint8_t* From) const
     {
@@ -171,6 +203,13 @@ public:
         const uint32_t I = Find(R.Blk, R.Slot >> 3);
         if (I != kNone) return Row(I, R.Slot, Oct);
         return S.Attr(R, Oct);
+    }
+    // The whole row (every stream) of (node R, octant Oct) as it is now, into To.
+    void FullRow(const sbr_svo& S, NodeRef R, uint32_t Oct, uint8_t* To) const
+    {
+        const uint32_t I = Find(R.Blk, R.Slot >> 3);
+        if (I != kNone) std::memcpy(To, Row(I, R.Slot, Oct), L.Row);
+        else L.Get(*S.Blocks[R.Blk], S.RecordIndex(R, Oct), To);
     }
     // Fn(Octant, stream 0's bytes) for every occupied octant of the node at R (word W), in octant
     // order, as they are now: one lookup and one directory read for the node, not one per octant.

@@ -67,7 +67,7 @@ struct RegionScan
             }
             if (!Meets) continue;
             if (!(OccupiedMask(W) >> I & 1u)) Empty();
-            else if (LeafMask(W) >> I & 1u) Leaf(R.Map(S.Attr(N, I)));
+            else if (LeafMask(W) >> I & 1u) Leaf(R.Map(N, I));
             else if (Inside) Mixed = true; // a stored node never holds one value (builds and edits merge those)
             else Node(S.Child(N, I), C, H);
         }
@@ -117,7 +117,7 @@ struct TreeDiff
         {
             C.K = RegionSide::kLeaf;
             // (the destination is being edited: its records as they are now, group_records.h)
-            if (Attrs) C.V = Source ? R.Map(Sc.Attr(S.R, I)) : OwnAttrs(Sc, Sc.Edit ? Sc.Edit->Groups.Live(Sc, S.R, I) : Sc.Attr(S.R, I));
+            if (Attrs) C.V = Source ? R.Map(S.R, I) : R.Own(Sc, S.R, I);
             return C;
         }
         C.K = RegionSide::kNode;
@@ -146,11 +146,34 @@ struct TreeDiff
 
 } // namespace
 
-VoxelAttrs RegionSource::Map(const uint8_t* Rec) const
+VoxelAttrs RegionSource::Map(NodeRef N, uint32_t Oct) const
 {
     VoxelAttrs V;
+    const uint8_t* Rec = Src->Attr(N, Oct);
     if (DstColour) V.C = Rec && Src->HasColour ? Word32(Rec + Src->ColourOffset) : DefColour;
     if (DstNormal) V.N = Rec && Src->HasNormal ? Word32(Rec + Src->NormalOffset) : DefNormal;
+    if (!Rows) return V;
+    uint8_t Row[kMaxChannels * kMaxValueBytes];
+    std::memcpy(Row, Defaults, Rows->Width());
+    const uint32_t Index = Src->HasRecords() ? Src->RecordIndex(N, Oct) : 0;
+    for (uint32_t C = 0; C < Rows->Channels(); ++C)
+        if (From[C] >= 0)
+        {
+            ChannelValue Value;
+            ReadChannelValue(*Src, uint32_t(From[C]), N.Blk, Index, Value);
+            std::memcpy(Row + Offset[C], Value.Bytes, ValueBytes(Rows->ChannelOf(C)));
+        }
+    V.U = Rows->Intern(Row);
+    return V;
+}
+
+VoxelAttrs RegionSource::Own(const sbr_svo& D, NodeRef N, uint32_t Oct) const
+{
+    if (!Rows) return OwnAttrs(D, D.Edit ? D.Edit->Groups.Live(D, N, Oct) : D.Attr(N, Oct));
+    uint8_t Row[kMaxChannels * kMaxValueBytes + 8];
+    D.Edit->Groups.FullRow(D, N, Oct, Row);
+    VoxelAttrs V = OwnAttrs(D, Row);
+    V.U = Rows->Intern(Row + D.Edit->Groups.L.Offset[1]);
     return V;
 }
 
@@ -205,7 +228,7 @@ bool Descend(const RegionSource& R, ProbeStart& P, const int32_t* Lo, const int3
     if (LeafMask(W) >> I & 1u)
     {
         P.Stop = ProbeStart::kLeaf;
-        P.V = R.Map(S.Attr(P.N, I));
+        P.V = R.Map(P.N, I);
         return false;
     }
     const int32_t Half = P.Side / 2;
@@ -299,6 +322,17 @@ bool Plan(const sbr_svo& Dst, const sbr_svo& Src, const int64_t* Off, const int6
     R.DstNormal = Dst.HasNormal;
     R.DefColour = 0xFFFFFFFFu; // SBR_InsertVoxel's colour when none is given
     R.DefNormal = SBR_PackNormal(sbrv3{0, 1, 0});
+    if (Dst.UserChannels())
+    {
+        R.Rows = &Dst.Edit->Values; // (the paste's transaction fills it)
+        ValueRows::Layout(Dst, R.Offset, R.Defaults);
+        const ChannelTable T = ChannelsOf(Src);
+        for (uint32_t C = 0; C < Dst.UserChannels(); ++C)
+        {
+            const int F = FindChannel(T, Dst.Channels->Table.Entries[Dst.Channels->Builtins + C].Name);
+            R.From[C] = F >= 0 && !T.Entries[F].Builtin ? F : -1;
+        }
+    }
     const int64_t N = int64_t(1) << Dst.MaxDepth;
     Out.Clipped = false;
     bool Any = true;
@@ -319,7 +353,7 @@ bool Plan(const sbr_svo& Dst, const sbr_svo& Src, const int64_t* Off, const int6
 
 SourceShape ShapeFor(const PastePlan& Pl, const sbr_svo& Dst, RegionPass Pass, bool CopyOver)
 {
-    SourceShape Sh{&Pl.R, Pass, CopyOver, {Pl.ILo[0], Pl.ILo[1], Pl.ILo[2]}, {Pl.IHi[0], Pl.IHi[1], Pl.IHi[2]}, Dst.AttrStride != 0};
+    SourceShape Sh{&Pl.R, Pass, CopyOver, {Pl.ILo[0], Pl.ILo[1], Pl.ILo[2]}, {Pl.IHi[0], Pl.IHi[1], Pl.IHi[2]}, Dst.HasRecords()};
     return Sh;
 }
 
@@ -425,7 +459,6 @@ SBR_API sbr_result SBR_CopyRegion(const sbr_svo* Scene, sbr_ivec3 Min, sbr_ivec3
         if (!OutRegion) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CopyRegion: OutRegion is NULL");
         *OutRegion = nullptr;
         if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "SBR_CopyRegion: Scene is NULL");
-        if (sbr_result R = RefuseUserChannels("SBR_CopyRegion", *Scene, "region copies")) return R;
         const int64_t Mn[3] = {Min.X, Min.Y, Min.Z}, Mx[3] = {Max.X, Max.Y, Max.Z};
         const int64_t N = int64_t(1) << Scene->MaxDepth;
         int64_t Lo[3], Hi[3], Size = 1;
@@ -457,6 +490,18 @@ SBR_API sbr_result SBR_CopyRegion(const sbr_svo* Scene, sbr_ivec3 Min, sbr_ivec3
         if (sbr_result R = SBR_CreateEmptyScene(&D, &New)) return R;
         SceneOwner Own(New);
         CopyPalette(*New, *Scene);
+        if (Scene->UserChannels()) // the copy has the source's channel table (design 2.12)
+        {
+            AttachChannels(*New, ChannelsOf(*Scene));
+            RecordLayout L;
+            L.Of(*New);
+            for (Block* B : New->Blocks)
+            {
+                if (B->GroupBase.empty()) BuildDirectory(*B);
+                L.NewStreams(*New, *B);
+            }
+            GetEditState(*New);
+        }
         for (int A = 0; A < 3; ++A) New->Extent[A] = uint32_t(Hi[A] - Lo[A]);
         const int64_t Off[3] = {-Lo[0], -Lo[1], -Lo[2]};
         PastePlan Pl;
@@ -475,8 +520,19 @@ SBR_API sbr_result SBR_PasteRegion(sbr_svo* Scene, const sbr_svo* Source, sbr_iv
         if (OutResult) *OutResult = sbr_paste_result{};
         if (!Scene || !Source) return Fail(SBR_ERROR_NULL_POINTER, "SBR_PasteRegion: %s is NULL", !Scene ? "Scene" : "Source");
         if (Scene == Source) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_PasteRegion: Source is Scene (copy a region of it first)");
-        if (sbr_result R = RefuseUserChannels("SBR_PasteRegion", *Scene, "edits")) return R;
-        if (sbr_result R = RefuseUserChannels("SBR_PasteRegion", *Source, "region pastes")) return R;
+        // Channels match by name; one of the same name must have the same type and reduction.
+        const ChannelTable DT = ChannelsOf(*Scene), ST = ChannelsOf(*Source);
+        for (uint32_t C = 0; C < DT.Count; ++C)
+        {
+            const int F = FindChannel(ST, DT.Entries[C].Name);
+            if (F < 0 || DT.Entries[C].Builtin) continue;
+            const Channel &A = DT.Entries[C], &B = ST.Entries[F];
+            if (B.Builtin || A.Type != B.Type || A.Components != B.Components || A.Reduce != B.Reduce)
+                return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_PasteRegion: channel \"%s\" is %s x %u (%s) in Scene but %s x %u (%s) in Source",
+                            A.Name, TypeName(A.Type), A.Components, ReductionName(A.Reduce), TypeName(B.Type), B.Components,
+                            ReductionName(B.Reduce));
+        }
+        if (Scene->UserChannels()) GetEditState(*Scene); // (the plan points to its value rows)
         // Read as an integer: a C caller may pass any value (loading it through the enum is undefined).
         static_assert(sizeof(sbr_paste_mode) == sizeof(int), "int-sized enum");
         int ModeValue;

@@ -30,8 +30,16 @@ struct RegionSource
     int64_t Lo[3], Hi[3];
     bool DstColour, DstNormal; // the destination's channels
     uint32_t DefColour, DefNormal; // what the destination gets for a channel the source lacks
-    // The destination's attributes for a source record (Rec null: a source without attributes).
-    VoxelAttrs Map(const uint8_t* Rec) const;
+    // A destination with user channels: its rows (the running edit's ValueRows), each of its user
+    // channels' source channel (matched by name; -1: the source lacks it) and their defaults.
+    ValueRows* Rows = nullptr;
+    int32_t From[kMaxChannels] = {};
+    uint32_t Offset[kMaxChannels] = {};
+    uint8_t Defaults[kMaxChannels * kMaxValueBytes] = {};
+    // The destination's attributes for the record of octant Oct (occupied) of the source node N.
+    VoxelAttrs Map(NodeRef N, uint32_t Oct) const;
+    // The destination D's own attributes of octant Oct of its node N (being edited: as they are now).
+    VoxelAttrs Own(const sbr_svo& D, NodeRef N, uint32_t Oct) const;
     // The values the last classification of each octant side (log2) found, by octant: the engine
     // asks for a covered octant's value (SourceValue) right after it classified the octants of
     // its node, and its descents in between only classify smaller ones.

@@ -18,12 +18,14 @@ void SceneFields(sbr_svo& S, EditState& E, F&& Fn)
     Fn(E.SnapRootChanged, E.RootChanged);
     Fn(E.SnapUsed, E.Used);
     Fn(E.SnapWaste, E.Waste);
+    if (S.Channels)
+        for (uint32_t C = S.Channels->Builtins; C < S.Channels->Table.Count; ++C) Fn(E.SnapChannelRoot[C], S.Channels->Root[C]);
 }
 
 } // namespace
 
 Transaction::Transaction(sbr_svo& Scene, EditState& State)
-    : S(Scene), E(State), Attrs(Scene.AttrStride != 0), RecWords(Scene.AttrStride / 4)
+    : S(Scene), E(State), Attrs(Scene.HasRecords()), User(Scene.UserChannels() != 0), RecWords(Scene.AttrStride / 4)
 {
     ++E.Epoch;
     if (E.Epoch == 0) // wrapped: no block may look touched
@@ -33,23 +35,69 @@ Transaction::Transaction(sbr_svo& Scene, EditState& State)
     }
     E.Log.clear();
     E.Snaps.clear();
+    E.StreamSnaps.clear();
     E.Frees.clear();
     E.SnapBlocks = S.Blocks.size();
     E.SnapChanged = E.Changed.size();
     if (Attrs) E.Groups.Begin(S);
+    if (User) E.Values.Begin(S);
     SceneFields(S, E, [](auto& Saved, auto& Live) { Saved = Live; });
 }
 
 void Transaction::Snapshot(uint32_t Blk)
 {
     Block* B = S.Blocks[Blk];
+    // Room for the user streams' entries first, so that a snapshot is listed whole or not at all.
+    if (E.StreamSnaps.capacity() < E.StreamSnaps.size() + B->Streams.Count() - 1)
+        E.StreamSnaps.reserve(std::max(E.StreamSnaps.size() + B->Streams.Count() - 1, 2 * E.StreamSnaps.capacity()));
     E.Snaps.push_back(EditState::Snap{Blk, B->NextFreeSlot, B->Edit, B->FarPtrs.size(), B->GroupBase.size(),
-                                      B->Weight.size(), B->Records().size(), B->FreeRecs.size()});
+                                      B->Weight.size(), B->Records().size(), B->FreeRecs.size(), E.StreamSnaps.size()});
+    for (size_t St = 1; St < B->Streams.Count(); ++St)
+    {
+        const RecordStream& Sm = B->Streams[St];
+        EditState::StreamSnap Sn{Sm.Bytes.size(), Sm.Uniform, {}};
+        if (Sm.Uniform) std::memcpy(Sn.Value.Bytes, Sm.Bytes.data(), std::min(Sm.Bytes.size(), sizeof Sn.Value.Bytes));
+        E.StreamSnaps.push_back(Sn);
+    }
+    // A block as built knows its record count from its last node (BuiltRecordCount), which the
+    // edit's new nodes would change before their records exist: kept from now on.
+    if (B->Edit.Records == kNone && Attrs) B->Edit.Records = E.Groups.L.Count(*B);
     B->Edit.Epoch = E.Epoch;
     B->Edit.SnapSlots = B->NextFreeSlot;
     B->Edit.SnapFar = uint32_t(B->FarPtrs.size());
     B->Edit.SnapRecs = uint32_t(B->Records().size());
     B->Edit.SnapFreeRecs = uint32_t(B->FreeRecs.size());
+}
+
+VoxelAttrs Transaction::FromRow(const uint8_t* Row) const
+{
+    VoxelAttrs V;
+    if (S.HasColour) std::memcpy(&V.C, Row + S.ColourOffset, 4);
+    if (S.HasNormal) std::memcpy(&V.N, Row + S.NormalOffset, 4);
+    V.U = E.Values.Intern(Row + E.Groups.L.Offset[1]);
+    return V;
+}
+
+VoxelAttrs Transaction::GetRow(NodeRef R, uint32_t Oct) const
+{
+    uint8_t Row[kMaxChannels * kMaxValueBytes + 8];
+    E.Groups.FullRow(S, R, Oct, Row);
+    return FromRow(Row);
+}
+
+void Transaction::SetRow(NodeRef R, uint32_t Oct, VoxelAttrs V)
+{
+    Touch(R.Blk);
+    const RecordLayout& L = E.Groups.L;
+    const uint32_t G = E.Groups.Ensure(S, R.Blk, R.Slot);
+    uint8_t* P = E.Groups.Row(G, R.Slot, Oct);
+    if (S.HasColour) std::memcpy(P + S.ColourOffset, &V.C, 4);
+    if (S.HasNormal) std::memcpy(P + S.NormalOffset, &V.N, 4);
+    std::memcpy(P + L.Offset[1], E.Values.Bytes(V.U), E.Values.Width());
+    Block& B = *S.Blocks[R.Blk];
+    for (uint32_t St = 1; St < L.Streams; ++St)
+        if (B.Streams[St].Uniform && std::memcmp(B.Streams[St].Bytes.data(), P + L.Offset[St], L.Stride[St]))
+            L.Expand(B, St);
 }
 
 namespace {
@@ -190,6 +238,14 @@ void Transaction::Rollback() noexcept
         B->FreeRecs.resize(Sn.FreeRecs);
         B->Weight.resize(Sn.Weight);
         B->Records().resize(Sn.Recs);
+        for (size_t St = 1; St < B->Streams.Count(); ++St)
+        {
+            const EditState::StreamSnap& Ss = E.StreamSnaps[Sn.Streams + St - 1];
+            RecordStream& Sm = B->Streams[St];
+            Sm.Bytes.resize(Ss.Bytes); // never grows: an expanded stream was longer
+            if (Ss.Uniform) std::memcpy(Sm.Bytes.data(), Ss.Value.Bytes, Ss.Bytes);
+            Sm.Uniform = Ss.Uniform;
+        }
     }
     while (S.Blocks.size() > E.SnapBlocks)
     {
@@ -203,6 +259,7 @@ void Transaction::Rollback() noexcept
     SceneFields(S, E, [](auto& Saved, auto& Live) { Live = Saved; });
     E.Log.clear();
     E.Snaps.clear();
+    E.StreamSnaps.clear();
     E.Frees.clear();
 }
 

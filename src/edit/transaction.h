@@ -24,7 +24,8 @@ struct Transaction
 {
     sbr_svo& S;
     EditState& E;
-    const bool Attrs;
+    const bool Attrs;        // the scene has records (built-ins or user channels)
+    const bool User;         // it has user channels: every record write goes through its group's capture
     const uint32_t RecWords; // 32-bit words per attribute record
     // A worker of a parallel edit (null: the edit's own transaction): the blocks it shares with
     // the other workers (allocator.h) and its number there.
@@ -40,7 +41,8 @@ struct Transaction
     // Worker W's part of the running edit of Scene, with its own state Part (empty logs, the
     // edit's epoch): every block the workers can reach was snapshotted by the edit beforehand.
     Transaction(sbr_svo& Scene, EditState& Part, BlockClaims& Shared, uint32_t W)
-        : S(Scene), E(Part), Attrs(Scene.AttrStride != 0), RecWords(Scene.AttrStride / 4), Claims(&Shared), Worker(W)
+        : S(Scene), E(Part), Attrs(Scene.HasRecords()), User(Scene.UserChannels() != 0), RecWords(Scene.AttrStride / 4),
+          Claims(&Shared), Worker(W)
     {
     }
 
@@ -166,10 +168,11 @@ struct Transaction
         if (size_t(Word) * 4 < B->Edit.SnapRecs) Log(kLogRec, Blk, Word, *RecWord(Blk, Word));
         *RecWord(Blk, Word) = V;
     }
-    // The built-in attributes of octant Oct (occupied) of the node at R, as they are now: from
-    // its group's capture, else from its record.
+    // The attributes of octant Oct (occupied) of the node at R, as they are now: from its group's
+    // capture, else from its record.
     SBR_EDIT_INLINE VoxelAttrs GetRec(NodeRef R, uint32_t Oct) const
     {
+        if (User) return GetRow(R, Oct);
         const uint8_t* P = E.Groups.Live(S, R, Oct);
         VoxelAttrs V;
         if (S.HasColour) std::memcpy(&V.C, P + S.ColourOffset, 4);
@@ -179,6 +182,7 @@ struct Transaction
     // Sets them: into its group's capture, else into its record in place (logged).
     SBR_EDIT_INLINE void SetRec(NodeRef R, uint32_t Oct, VoxelAttrs V)
     {
+        if (User) return SetRow(R, Oct, V);
         const uint32_t G = E.Groups.Find(R.Blk, R.Slot >> 3);
         if (G != kNone)
         {
@@ -191,6 +195,13 @@ struct Transaction
         if (S.HasColour) SetRecWord(R.Blk, W0 + S.ColourOffset / 4, V.C);
         if (S.HasNormal) SetRecWord(R.Blk, W0 + S.NormalOffset / 4, V.N);
     }
+    // The same in a scene with user channels (value rows, value_rows.h): a write captures the
+    // node's group (so the old run stays as it was until the commit, and a rollback needs no log
+    // of record bytes), and expands a uniform stream of the block that the value differs from.
+    VoxelAttrs GetRow(NodeRef R, uint32_t Oct) const;
+    void SetRow(NodeRef R, uint32_t Oct, VoxelAttrs V);
+    // The row's bytes in a capture row laid out as RecordLayout says.
+    VoxelAttrs FromRow(const uint8_t* Row) const;
     // Lays out every captured group again (group_records.h): each in a new run, its directory
     // entry logged, the old run freed at the commit (may throw: the edit then rolls back).
     void Relay();
@@ -201,6 +212,7 @@ struct Transaction
     {
         const uint32_t B = Claims ? Claims->NewBlock(S, Worker) : S.NewBlock();
         if (B == kNone) throw BlocksFull{};
+        if (User) E.Groups.L.NewStreams(S, *S.Blocks[B]); // (a rollback drops the block whole)
         S.Blocks[B]->Edit.Epoch = E.Epoch;
         S.Blocks[B]->Edit.SnapSlots = 0;
         S.Blocks[B]->Edit.SnapFar = 0;

@@ -116,7 +116,7 @@ struct Checker
             for (uint32_t L = 1; L <= 8; ++L)
             {
                 uint32_t Steps = 0;
-                const bool Attrs = S.AttrStride != 0;
+                const bool Attrs = S.HasRecords();
                 for (uint32_t P = B->Edit.FreeNodes[L]; P != kNone; P = FreeLinkNext(B->Entries[P], Attrs))
                 {
                     if (++Steps > B->NextFreeSlot || P + L > B->NextFreeSlot) return Bad("block %u free run list %u is broken at %u", Bi, L, P);

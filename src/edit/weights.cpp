@@ -44,7 +44,7 @@ void NodesAt(const sbr_svo& S, NodeRef R, uint32_t Level, uint32_t L, NodeRef* O
 
 void EnsureWeights(sbr_svo& S, EditState& E)
 {
-    if (!S.AttrStride || E.Weights) return;
+    if (!S.HasRecords() || E.Weights) return;
     try
     {
         for (Block* B : S.Blocks) B->Weight.resize(B->NextFreeSlot);

@@ -163,6 +163,11 @@ SBR_API sbr_result SBR_QueryVoxels(const sbr_svo* Scene, const sbr_ivec3* Voxels
             ++Skipped;
         }
         const sbr_voxel_query_arrays A = Out ? *Out : sbr_voxel_query_arrays{};
+        const sbr::ChannelTable Table = sbr::ChannelsOf(*Scene);
+        if (A.ChannelCount > Table.Count)
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_QueryVoxels: ChannelCount %u is over the scene's %u channels", A.ChannelCount,
+                             Table.Count);
+        const uint32_t Wanted = A.Channels ? A.ChannelCount : 0u;
         constexpr size_t kChunk = 4096;
         std::atomic<bool> Corrupt{false};
         sbr::ParallelFor((Count + kChunk - 1) / kChunk, sbr::ThreadCount(Options ? Options->Threads : 0), [&](size_t C, uint32_t) {
@@ -170,7 +175,18 @@ SBR_API sbr_result SBR_QueryVoxels(const sbr_svo* Scene, const sbr_ivec3* Voxels
             for (size_t I = C * kChunk; I < End; ++I)
             {
                 sbr_voxel_info V{};
-                if (sbr::Inside(*Scene, Voxels[I]) && !sbr::QueryOne(*Scene, Voxels[I], V)) Corrupt = true;
+                sbr::NodeRef Cell{0, 0};
+                uint32_t Oct = 0;
+                if (sbr::Inside(*Scene, Voxels[I]) && !sbr::QueryOne(*Scene, Voxels[I], V, &Cell, &Oct)) Corrupt = true;
+                for (uint32_t Ch = 0; Ch < Wanted; ++Ch)
+                    if (A.Channels[Ch])
+                    {
+                        const uint32_t Bytes = sbr::ValueBytes(Table.Entries[Ch]);
+                        sbr::ChannelValue Value;
+                        if (V.Occupied) sbr::ReadChannelValue(*Scene, Ch, Cell.Blk, Scene->RecordIndex(Cell, Oct), Value);
+                        else std::memset(Value.Bytes, 0, sizeof Value.Bytes);
+                        std::memcpy(static_cast<uint8_t*>(A.Channels[Ch]) + I * Bytes, Value.Bytes, Bytes);
+                    }
                 if (A.Occupied) A.Occupied[I] = uint8_t(V.Occupied);
                 if (A.Colours) A.Colours[I] = V.Occupied ? V.Colour : 0u;
                 if (A.Normals) A.Normals[I] = V.Occupied ? V.Normal : sbrv3{0, 0, 0};
