@@ -2371,3 +2371,32 @@ TEST(Progress, VoxelListCancelLeavesNoSceneAndNoLeakThenRebuildMatches)
 }
 
 } // namespace
+
+// core/bits.h's population count (the rank directory's GroupRank sums a group's occupied masks
+// with it) against a bit-by-bit count: edge words, every single bit, random words.
+TEST(Bits, BitCount64CountsEveryBit)
+{
+    auto Reference = [](uint64_t X) {
+        uint32_t N = 0;
+        for (uint32_t I = 0; I < 64; ++I) N += uint32_t(X >> I & 1u);
+        return N;
+    };
+    const uint64_t Edge[] = {0, ~uint64_t(0), 0x8000000000000000ull, 0x5555555555555555ull, 0xAAAAAAAAAAAAAAAAull,
+                             0xFF00FF00FF00FF00ull, 0x0101010101010101ull};
+    for (uint64_t X : Edge) EXPECT_EQ(sbr::BitCount64(X), Reference(X)) << X;
+    for (uint32_t I = 0; I < 64; ++I)
+    {
+        EXPECT_EQ(sbr::BitCount64(uint64_t(1) << I), 1u);
+        EXPECT_EQ(sbr::BitCount64(~(uint64_t(1) << I)), 63u);
+        EXPECT_EQ(sbr::BitCount64((uint64_t(1) << I) - 1u), I);
+    }
+    uint64_t S = 0x9E3779B97F4A7C15ull;
+    for (int K = 0; K < 100000; ++K)
+    {
+        S ^= S << 13;
+        S ^= S >> 7;
+        S ^= S << 17;
+        const uint64_t X = S & (S >> (K % 64)); // denser and sparser words too
+        ASSERT_EQ(sbr::BitCount64(X), Reference(X)) << X;
+    }
+}

@@ -72,15 +72,19 @@ inline uint32_t HighBit64(uint64_t X)
 #endif
 }
 
-// Number of set bits.
+// Number of set bits. With the POPCNT instruction enabled (-mpopcnt, or an -march that has it)
+// the builtin is that one instruction; without it the builtin is a library call, so the bits
+// are summed in the word instead (pairs, nibbles, bytes, then one multiply: a dozen instructions,
+// no branch, no table).
 inline uint32_t BitCount64(uint64_t X)
 {
-#if defined(__GNUC__) || defined(__clang__)
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__POPCNT__)
     return uint32_t(__builtin_popcountll(X));
 #else
-    uint32_t N = 0;
-    for (; X; X &= X - 1) ++N;
-    return N;
+    X = X - (X >> 1 & 0x5555555555555555ull);
+    X = (X & 0x3333333333333333ull) + (X >> 2 & 0x3333333333333333ull);
+    X = (X + (X >> 4)) & 0x0F0F0F0F0F0F0F0Full;
+    return uint32_t((X * 0x0101010101010101ull) >> 56);
 #endif
 }
 
