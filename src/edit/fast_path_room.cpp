@@ -65,7 +65,10 @@ bool FastPath<kAttrs>::Measure(NodeRef A, uint32_t K, SubtreeSize& C, uint32_t L
 // Copies the run of K nodes at A and its near descendants to the tail of block Bn, arrays in
 // depth-first pre-order (an array's first child array right after it), and frees their old runs.
 // Returns the new place of the run. The tail has room (Evict), nothing throws. With records, the
-// groups of both places are captured as the nodes move, and Evict lays them out after.
+// old places' groups are captured as the nodes move, and Evict lays them out after; so is the
+// group the tail starts in, when the copy fills the rest of it. The groups the copy starts hold
+// only copied nodes, written in slot order: their records go straight to the end of the block's
+// records, back to back, each group's directory entry set as its first slot is reached.
 template <bool kAttrs>
 uint32_t FastPath<kAttrs>::CopyOut(NodeRef A, uint32_t K, uint32_t Bn)
 {
@@ -80,6 +83,9 @@ uint32_t FastPath<kAttrs>::CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn)
     Block* BN = S.Blocks[Bn];
     const uint32_t To = BN->NextFreeSlot;
     uint32_t Next = To, GoneLo = kNone, GoneHi = 0;
+    const uint32_t Fresh = (To + 7u) & ~7u; // the first slot of the groups the copy starts
+    const uint32_t RecFirst = kAttrs ? E.Groups.L.Count(*BN) : 0;
+    uint32_t RecEnd = RecFirst; // the end of the block's records as the copy appends them
     // (source slot, length, slot of the parent's new word or kNone for the top run)
     uint32_t Stack[3 * (8 * SBR_MAX_DEPTH + 1)], N = 0;
     Stack[N++] = A.Slot;
@@ -92,6 +98,8 @@ uint32_t FastPath<kAttrs>::CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn)
         if (Parent != kNone) BN->Entries[Parent] |= At << SBR_NODE_CHILD_PTR_SHIFT;
         if constexpr (kAttrs) BN->GroupBase.resize((size_t(Next) + 7) / 8);
         if constexpr (kWeighted) BN->Weight.resize(Next);
+        if constexpr (kAttrs) // the tail's first group is captured before its words change
+            for (uint32_t I = 0; I < Len && At + I < Fresh; ++I) Touch(NodeRef{Bn, At + I});
         for (uint32_t I = Len; I-- > 0;) // pushed last first: the first child's array comes next
         {
             const uint32_t W = BA->Entries[From + I];
@@ -111,13 +119,27 @@ uint32_t FastPath<kAttrs>::CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn)
                     Word = Encode(NodeRef{Bn, At + I}, LeafMask(W), OccupiedMask(W), NodeRef{F.BlkIndex, F.NodeOffset}, kNone);
                 }
             }
-            if constexpr (kAttrs)
-            {
-                const uint32_t IF = Touch(NodeRef{A.Blk, From + I}), IT = Touch(NodeRef{Bn, At + I});
-                E.Groups.Move(IF, From + I, IT, At + I);
-            }
             BN->Entries[At + I] = Word;
             if constexpr (kWeighted) BN->Weight[At + I] = BA->Weight[From + I];
+        }
+        if constexpr (kAttrs) // the records, in slot order (the source words are not freed yet)
+        {
+            const RecordLayout& L = E.Groups.L;
+            uint32_t Recs = 0;
+            for (uint32_t I = 0; I < Len; ++I)
+                if (At + I >= Fresh) Recs += PopCount(OccupiedMask(BA->Entries[From + I]));
+            if (Recs) L.Grow(*BN, RecEnd + Recs); // within the capacity Evict reserved
+            for (uint32_t I = 0; I < Len; ++I)
+            {
+                const uint32_t IF = Touch(NodeRef{A.Blk, From + I}), T = At + I;
+                if (T < Fresh)
+                {
+                    E.Groups.Move(IF, From + I, Touch(NodeRef{Bn, T}), T);
+                    continue;
+                }
+                if (!(T & 7u)) BN->GroupBase[T >> 3] = RecEnd;
+                for (uint32_t M = OccupiedMask(BA->Entries[From + I]); M; M &= M - 1) L.Put(*BN, RecEnd++, E.Groups.Row(IF, From + I, LowBit32(M)));
+            }
         }
         // The old places: runs that follow each other (a subtree laid out in pre-order) are freed
         // as one stretch, cut into runs of 8, so later arrays of any length fit there.
@@ -133,6 +155,7 @@ uint32_t FastPath<kAttrs>::CopyOutAs(NodeRef A, uint32_t K, uint32_t Bn)
     BN->NextFreeSlot = Next; // the tail slots the copy took (their offsets and weights resized as it went)
     E.Used += Next - To;
     DirtyNodes(Bn, To, Next);
+    if (RecEnd > RecFirst) DirtyRecs(Bn, RecFirst, RecEnd);
     return To;
 }
 

@@ -19,6 +19,7 @@
 #include "core/scene.h"
 
 #include <cstring>
+#include <type_traits>
 
 namespace sbr {
 
@@ -88,7 +89,33 @@ struct RecordLayout
         else return false;
         return true;
     }
+    // Fn(K) with K a std::integral_constant: the row bytes when a row is stream 0 alone, 4 or 8
+    // bytes (its records copy as one word from consecutive places), else 0 (Get / Put per record).
+    // The loops over a group's records are compiled once per case.
+    template <typename F>
+    SBR_ALWAYS_INLINE void Dispatch(F&& Fn) const
+    {
+        if (Streams == 1 && Stride[0] == 8) Fn(std::integral_constant<uint32_t, 8>{});
+        else if (Streams == 1 && Stride[0] == 4) Fn(std::integral_constant<uint32_t, 4>{});
+        else Fn(std::integral_constant<uint32_t, 0>{});
+    }
 };
+
+// Fn(row, n) for the occupied octants of group G's used slots of block B in slot and octant
+// order (n = 0, 1, ...: the rank in the group's run), Rows the group's 64 rows of RowBytes each
+// (kRow when it is not 0).
+template <uint32_t kRow, typename F>
+SBR_ALWAYS_INLINE uint32_t EachGroupRow(const Block& B, uint32_t G, uint8_t* Rows, uint32_t RowBytes, F&& Fn)
+{
+    const uint32_t RB = kRow ? kRow : RowBytes, End = std::min(8 * G + 8, B.NextFreeSlot);
+    uint32_t N = 0;
+    for (uint32_t T = 8 * G; T < End; ++T)
+    {
+        uint8_t* P = Rows + size_t(T & 7u) * 8 * RB;
+        for (uint32_t M = OccupiedMask(B.Entries[T]); M; M &= M - 1) Fn(P + size_t(LowBit32(M)) * RB, N++);
+    }
+    return N;
+}
 
 // The captured groups of the running edit.
 class GroupRecords
@@ -152,11 +179,15 @@ public:
     }
     // The captured group of slot Slot of block Blk, captured now if it is not yet: its nodes'
     // records are copied out of its run (the group's words are as they were when it was laid out).
-    // May throw unless Reserve made room.
+    // May throw unless Reserve made room. The group it answered last is checked first: an edit's
+    // consecutive node writes mostly stay in one group (the edit's own thread alone calls it).
     uint32_t Ensure(const sbr_svo& S, uint32_t Blk, uint32_t Slot)
     {
-        const uint32_t G = Slot >> 3, I = Find(Blk, G);
-        return I != kNone ? I : Capture(S, Blk, G);
+        const uint32_t G = Slot >> 3;
+        if (Last_ < Groups_.size() && Groups_[Last_].G == G && Groups_[Last_].Blk == Blk) return Last_;
+        const uint32_t I = Find(Blk, G);
+        Last_ = I != kNone ? I : Capture(S, Blk, G);
+        return Last_;
     }
     // Row (every stream of one record) of octant Oct of slot Slot in captured group I.
     uint8_t* Row(uint32_t I, uint32_t Slot, uint32_t Oct) { return Rows_.data() + (size_t(I) * 64 + (Slot & 7u) * 8 + Oct) * L.Row; }
@@ -194,6 +225,7 @@ private:
     Vec<Group> Groups_;
     Vec<uint8_t> Rows_;
     Vec<uint32_t> Table_; // open addressing: index + 1 of a group, 0 empty (a power of two)
+    uint32_t Last_ = 0; // Ensure's last answer (checked against Groups_ before use)
 
     uint32_t Slot(uint32_t Blk, uint32_t G) const
     {
@@ -227,13 +259,19 @@ private:
         Rows_.resize(Rows_.size() + size_t(64) * L.Row);
         const uint32_t Pos = Slot(Blk, G);
         Groups_.push_back(Group{Blk, G, 0, 0, Pos});
-        Table_[Pos] = I + 1;
-        std::memset(Row(I, 0, 0), 0, size_t(64) * L.Row);
+        Table_[Pos] = I + 1; // (the resize wrote the new rows 0)
         if (G >= B.GroupBase.size()) return I;
-        const uint32_t Base = B.GroupBase[G], End = std::min(8 * G + 8, B.NextFreeSlot);
+        const uint32_t Base = B.GroupBase[G];
+        uint8_t* Rows = Row(I, 0, 0);
         uint32_t N = 0;
-        for (uint32_t T = 8 * G; T < End; ++T)
-            for (uint32_t M = OccupiedMask(B.Entries[T]); M; M &= M - 1) L.Get(B, Base + N++, Row(I, T, LowBit32(M)));
+        L.Dispatch([&](auto K) {
+            constexpr uint32_t kRow = decltype(K)::value;
+            const uint8_t* From = B.Streams.Builtin.Bytes.data() + size_t(Base) * kRow;
+            N = EachGroupRow<kRow>(B, G, Rows, L.Row, [&](uint8_t* P, uint32_t R) {
+                if constexpr (kRow) std::memcpy(P, From + size_t(R) * kRow, kRow);
+                else L.Get(B, Base + R, P);
+            });
+        });
         Groups_[I].OldBase = Base;
         Groups_[I].OldCount = N;
         return I;
@@ -295,10 +333,15 @@ void LayOut(sbr_svo& S, GroupRecords& Gr, Lay&& W)
                 }
                 At = W.Take(B, Gp.Blk, N, Records);
             }
-            const uint32_t End = std::min(8 * Gp.G + 8, B.NextFreeSlot);
-            uint32_t R = At;
-            for (uint32_t T = 8 * Gp.G; T < End; ++T)
-                for (uint32_t M = OccupiedMask(B.Entries[T]); M; M &= M - 1) L.Put(B, R++, Gr.Row(I, T, LowBit32(M)));
+            uint8_t* Rows = Gr.Row(I, 0, 0);
+            L.Dispatch([&](auto K) {
+                constexpr uint32_t kRow = decltype(K)::value;
+                uint8_t* To = B.Streams.Builtin.Bytes.data() + size_t(At) * kRow;
+                EachGroupRow<kRow>(B, Gp.G, Rows, L.Row, [&](uint8_t* P, uint32_t R) {
+                    if constexpr (kRow) std::memcpy(To + size_t(R) * kRow, P, kRow);
+                    else L.Put(B, At + R, P);
+                });
+            });
         }
         if (!OldDone) W.Free(B, Gp.Blk, Gp.OldBase, Gp.OldCount);
         if (B.GroupBase[Gp.G] != At) W.SetBase(B, Gp.Blk, Gp.G, At);
