@@ -55,7 +55,7 @@ struct BatchChannels
             py::array A = py::reinterpret_borrow<py::array>(Item.second);
             const py::dtype Want(DtypeOfChannel(CI.Type));
             if (!A.dtype().is(Want))
-                throw py::type_error("sabre: channels[\"" + Name + "\"] must be " + std::string(py::str(Want)) + ", not " +
+                throw py::type_error("sabre: channels[\"" + Name + "\"] must be " + std::string(DtypeOfChannel(CI.Type)) + ", not " +
                                      std::string(py::str(A.dtype())));
             const bool Shape = CI.Components == 1 ? (A.ndim() == 1 || (A.ndim() == 2 && A.shape(1) == 1))
                                                   : A.ndim() == 2 && uint32_t(A.shape(1)) == CI.Components;
