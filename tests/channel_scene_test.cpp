@@ -665,43 +665,16 @@ TEST(ChannelScene, RendersLikeTheSceneWithoutUserChannels)
     }
 }
 
-// The calls later steps of the design add refuse scenes with user channels, saying so.
-TEST(ChannelScene, UnsupportedCallsRefuseClearly)
+// Render data of a scene without user channels takes no update from a scene with them, and the
+// refusal changes neither scene. (Edits, compaction, copy and paste of channel scenes:
+// channel_edit_test.cpp; their GPU render data: render_gl_test.cpp.)
+TEST(ChannelScene, RenderDataRefusesAnUpdateFromAnotherChannelSet)
 {
     Owned S;
     ASSERT_EQ(BuildSampled(true, true, &S.S), SBR_OK);
-    auto Refused = [](sbr_result R, const char* Fn) {
-        EXPECT_EQ(R, SBR_ERROR_UNSUPPORTED) << Fn;
-        const std::string M = SBR_GetLastError();
-        EXPECT_NE(M.find(Fn), std::string::npos) << M;
-        EXPECT_NE(M.find("user channels are not supported yet"), std::string::npos) << M;
-    };
     sbr_voxel_attr A{};
-    Refused(SBR_InsertVoxel(S.S, {1, 1, 1}, &A), "SBR_InsertVoxel");
-    Refused(SBR_DeleteVoxel(S.S, {32, 32, 32}), "SBR_DeleteVoxel");
-    Refused(SBR_InsertVoxelAt(S.S, {0.5, 0.5, 0.5}, &A), "SBR_InsertVoxelAt");
-    Refused(SBR_DeleteVoxelAt(S.S, {0.5, 0.5, 0.5}), "SBR_DeleteVoxelAt");
-    sbr_brush Br{};
-    Br.Shape = SBR_BRUSH_SPHERE;
-    Br.Op = SBR_BRUSH_ADD;
-    Br.Centre = {0.5, 0.5, 0.5};
-    Br.Radius = 0.05;
-    Refused(SBR_ApplyBrush(S.S, &Br, nullptr), "SBR_ApplyBrush");
-    const sbr_ivec3 V{2, 2, 2};
-    Refused(SBR_InsertVoxels(S.S, &V, 1, nullptr, nullptr, nullptr), "SBR_InsertVoxels");
-    Refused(SBR_DeleteVoxels(S.S, &V, 1, nullptr, nullptr), "SBR_DeleteVoxels");
-    Refused(SBR_PaintVoxels(S.S, &V, 1, nullptr, nullptr, nullptr), "SBR_PaintVoxels");
-    Refused(SBR_CompactScene(S.S), "SBR_CompactScene");
-    Refused(SBR_CompactSceneWithOptions(S.S, nullptr), "SBR_CompactSceneWithOptions");
-    sbr_svo* Region = nullptr;
-    Refused(SBR_CopyRegion(S.S, {0, 0, 0}, {8, 8, 8}, &Region), "SBR_CopyRegion");
-    EXPECT_EQ(Region, nullptr);
     Owned Plain;
     ASSERT_EQ(BuildSampled(true, false, &Plain.S), SBR_OK);
-    Refused(SBR_PasteRegion(Plain.S, S.S, {0, 0, 0}, SBR_PASTE_UNION, nullptr), "SBR_PasteRegion");
-    Refused(SBR_PasteRegion(S.S, Plain.S, {0, 0, 0}, SBR_PASTE_UNION, nullptr), "SBR_PasteRegion");
-    // GPU render data takes scenes with user channels (render_gl_test); render data of a scene
-    // without them, where this machine has OpenGL, takes no update from a scene with them.
     sbr_render_data* Rd = nullptr;
     sbr_render_data_options RO{};
     RO.Context = SBR_GL_CONTEXT_HEADLESS;
