@@ -33,6 +33,7 @@ uniform sbr_vec3 uUp;
 uniform sbr_real uTanHalf; // tan(FovY / 2)
 uniform sbr_real uLod;     // level of detail factor (0: off)
 uniform sbr_real uVoxelSize;
+uniform sbr_vec3 uOrigin;  // world position of voxel (0, 0, 0)
 uniform int uMaxDepth;
 uniform uvec2 uRoot;       // root block, slot
 uniform uvec2 uRootAttr;   // colour and packed normal of the whole scene
@@ -92,7 +93,7 @@ uvec2 HitAttributes(sbr_tr_hit Hit)
     return uvec2(HitColour, HitNormal);
 }
 
-#if SBR_MATERIAL_CHANNEL >= 0
+#if SBR_MATERIAL_CHANNEL >= 0 || SBR_SHADING == 4
 // The material palette (the scene's 256 entries, the CPU's floats).
 struct SbrPaletteGpu
 {
@@ -101,7 +102,9 @@ struct SbrPaletteGpu
     uvec4 User;
 };
 layout(std140, binding = 0) uniform SbrPaletteBuf { SbrPaletteGpu SbrPalette[256]; };
+#endif
 
+#if SBR_MATERIAL_CHANNEL >= 0
 // The palette index of the hit cell: its record's material value (the root cell's value where the
 // ray stopped at the root).
 uint HitMaterial(sbr_tr_hit Hit)
@@ -110,6 +113,63 @@ uint HitMaterial(sbr_tr_hit Hit)
     uint Rec = sbr_record_index(Hit.ParentBlk, Hit.ParentSlot, Hit.Oct);
     return sbr_channel_value(Hit.ParentBlk, Rec, uint(SBR_MATERIAL_CHANNEL)).x & 255u;
 }
+#endif
+
+#if SBR_SHADING == 4
+// User shading (SBR_SetRenderShader): the documented inputs of a hit and the helpers a user's
+// sbr_user_shade reads channels and the palette with; its source follows this file.
+struct SbrHit
+{
+    vec3 Position;     // world point where the ray enters the cell
+    float Distance;    // world distance from the eye
+    vec3 Dir;          // unit ray direction
+    ivec3 FaceNormal;  // the face entered (zero if the eye is inside the cell)
+    vec3 Normal;       // stored normal, or the face normal without normals
+    vec3 Light;        // unit direction towards the key light
+    uint Depth;        // depth of the cell (MaxDepth for a voxel)
+    uint Blk, Rec;     // the record (the root cell: Blk = 0xFFFFFFFF)
+};
+struct SbrPaletteEntry
+{
+    vec3 Albedo;
+    float Roughness;
+    float Metalness;
+    vec3 Emission;
+    uint User;
+};
+#if SBR_CHANNEL_COUNT > 0
+// The value's bytes as little-endian words (zero past them).
+uvec4 sbr_channel_raw(SbrHit H, uint Channel) { return sbr_channel_value(H.Blk, H.Rec, Channel); }
+// Component Component of an integer channel (its bits for a float channel).
+uint sbr_channel_uint(SbrHit H, uint Channel, uint Component)
+{
+    uvec4 V = sbr_channel_raw(H, Channel);
+    uint TB = SbrChBytes[Channel] / SbrChComponents[Channel], Off = Component * TB;
+    uint W = V[Off >> 2u] >> ((Off & 3u) * 8u);
+    return TB == 4u ? W : W & ((1u << (8u * TB)) - 1u);
+}
+// Component Component as a float: f16 and f32 as stored, integers converted.
+float sbr_channel_float(SbrHit H, uint Channel, uint Component)
+{
+    uint Bits = sbr_channel_uint(H, Channel, Component);
+    if (SbrChType[Channel] == 4u) return unpackHalf2x16(Bits).x;
+    if (SbrChType[Channel] == 5u) return uintBitsToFloat(Bits);
+    return float(Bits);
+}
+#endif
+SbrPaletteEntry sbr_palette(uint Index)
+{
+    SbrPaletteGpu G = SbrPalette[Index & 255u];
+    SbrPaletteEntry E;
+    E.Albedo = G.AlbedoRoughness.xyz;
+    E.Roughness = G.AlbedoRoughness.w;
+    E.Metalness = G.EmissionMetalness.w;
+    E.Emission = G.EmissionMetalness.xyz;
+    E.User = G.User.x;
+    return E;
+}
+// The user's function: the linear RGB of a hit, encoded to sRGB as the built-in shading.
+vec3 sbr_user_shade(SbrHit H);
 #endif
 
 // The packed colour of hit Hit of ray R by shading.h's rules: normal shading, albedo, or full
@@ -148,7 +208,40 @@ uint ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
     }
     else N = -vec3(R.DX, R.DY, R.DZ);
 #endif
-#if SBR_SHADING == 2
+#if SBR_SHADING == 4
+    SbrHit H;
+    H.FaceNormal = ivec3(0);
+    if (Hit.EntryMask != 0u)
+    {
+        for (int K = 0; K < 3; ++K)
+        {
+            if (!Crossed[K]) continue;
+            bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
+            if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
+            {
+                H.FaceNormal[K] = Mirrored ? 1 : -1;
+                break;
+            }
+        }
+    }
+    H.Position = vec3(uOrigin + sbr_vec3(R.OX + R.DX * Hit.T, R.OY + R.DY * Hit.T, R.OZ + R.DZ * Hit.T) * uVoxelSize);
+    H.Distance = float(Hit.T * uVoxelSize);
+    H.Dir = vec3(R.DX, R.DY, R.DZ);
+    H.Normal = N;
+    H.Light = uLight;
+    H.Depth = uint(uMaxDepth - Hit.Scale);
+    H.Blk = 0xFFFFFFFFu;
+    H.Rec = 0u;
+#if SBR_REC_CHUNKS > 0
+    if (Hit.Scale < uMaxDepth)
+    {
+        H.Blk = Hit.ParentBlk;
+        H.Rec = sbr_record_index(Hit.ParentBlk, Hit.ParentSlot, Hit.Oct);
+    }
+#endif
+    vec3 User = sbr_user_shade(H);
+    return sbr_shade_pack_colour(User.x, User.y, User.z);
+#elif SBR_SHADING == 2
     return sbr_shade_pack(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
 #else
     vec3 Base = vec3(SBR_SHADE_BASE), Emission = vec3(0.0);

@@ -1335,6 +1335,95 @@ TEST(RenderGL, PaletteShadingOfTheW4CloseCameraEqualsTheCpu)
     EXPECT_EQ(R.GLErrors(), 0u);
 }
 
+// ---- user shading (SBR_SetRenderShader) ---------------------------------------------------------
+
+void SampleHeat(sbr_box B, const sbr_svo*, const void*, sbr_value* Out)
+{
+    Out->U16[0] = uint16_t(sbr_test::Hash(B.Min.X / 2, B.Min.Y / 2, B.Min.Z / 2, 5));
+}
+
+// The CPU side of the user shader below: the same formula on the hit's "heat" value.
+sbrv3 HeatShade(const sbr_shade_input* In, void* UserData)
+{
+    const uint32_t Heat = *static_cast<const uint32_t*>(UserData);
+    sbr_value V{};
+    if (SBR_ReadRecord(In->Scene, In->Record, Heat, &V) != SBR_OK) return sbrv3{1, 0, 1};
+    const float H = float(V.U16[0]) / 65535.0f;
+    return sbrv3{H, 0.25f + 0.5f * H, 1.0f - H};
+}
+const char* const kHeatShader = R"(vec3 sbr_user_shade(SbrHit H)
+{
+    float V = float(sbr_channel_uint(H, SBR_CHANNEL_heat, 0u)) / 65535.0;
+    return vec3(V, 0.25 + 0.5 * V, 1.0 - V);
+}
+)";
+
+TEST(RenderGL, UserShaderReadingAU16ChannelEqualsTheCpuCallback)
+{
+    // A user GLSL shader reading a u16 channel against a CPU ShadeFn with the same formula: >= 99.9%
+    // of pixels equal, every channel byte within 1. A shader with a syntax error on line 3 is
+    // refused naming line 3, and the previous shader still draws.
+    Scene S;
+    const double N = 256;
+    S.Sphere.Centre = {N / 2, N / 2, N / 2};
+    S.Sphere.Radius = 0.45 * N;
+    sbr_scene_desc D{};
+    D.MaxDepth = 8;
+    D.Shape = SBR_SphereShellSampler(&S.Sphere);
+    D.Normal = SBR_SphereNormalSampler(&S.Sphere);
+    static const sbr_channel_desc Heat{"heat", SBR_CHANNEL_U16, 1, SBR_REDUCE_MEAN, {}};
+    static const sbr_value_sampler Sampler{SampleHeat, nullptr};
+    D.Channels = &Heat;
+    D.ChannelCount = 1;
+    D.ChannelSamplers = &Sampler;
+    ASSERT_EQ(SBR_CreateScene(&D, &S.S), SBR_OK) << SBR_GetLastError();
+    uint32_t HeatIndex = 0;
+    ASSERT_EQ(SBR_FindChannel(S.S, "heat", &HeatIndex), SBR_OK);
+    RenderData R;
+    Create(R, S.S);
+    sbr_render_options O = Shading(SBR_SHADING_USER);
+    O.ShadeFn = HeatShade;
+    O.ShadeUserData = &HeatIndex;
+    const sbr_view_data V = Camera(320, 240, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+    EXPECT_EQ(SBR_DrawRenderData(R.Rd, &V, &O, nullptr, nullptr), SBR_ERROR_INVALID_ARGUMENT); // no shader yet
+    ASSERT_EQ(SBR_SetRenderShader(R.Rd, kHeatShader), SBR_OK) << SBR_GetLastError();
+    auto Check = [&](const char* What) {
+        const size_t Px = size_t(V.Width) * V.Height;
+        std::vector<uint8_t> Gpu(Px * 4), Cpu(Px * 4);
+        sbr_gpu_target T{};
+        T.RGBA = Gpu.data();
+        ASSERT_EQ(SBR_DrawRenderData(R.Rd, &V, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_RenderImageCPU(S.S, &V, &O, Cpu.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+        size_t Equal = 0, Within1 = 0, Hits = 0;
+        for (size_t I = 0; I < Px; ++I)
+        {
+            Equal += std::memcmp(&Gpu[4 * I], &Cpu[4 * I], 4) == 0;
+            int Worst = 0;
+            for (int K = 0; K < 4; ++K) Worst = std::max(Worst, std::abs(int(Gpu[4 * I + K]) - int(Cpu[4 * I + K])));
+            Within1 += Worst <= 1;
+            Hits += std::memcmp(&Cpu[4 * I], &Cpu[0], 4) != 0; // not the corner's miss colour
+        }
+        std::printf("%s: pixels equal %.6f, within 1 %.6f\n", What, double(Equal) / double(Px), double(Within1) / double(Px));
+        EXPECT_GE(double(Equal), 0.999 * double(Px)) << What;
+        EXPECT_GE(double(Within1), 0.999 * double(Px)) << What;
+        EXPECT_GT(Hits, Px / 10) << What;
+    };
+    Check("user shader");
+    // A syntax error on line 3: refused, naming line 3; the previous shader still draws.
+    const char* Broken = "vec3 sbr_user_shade(SbrHit H)\n{\n    return vec3(1.0) +;\n}\n";
+    EXPECT_EQ(SBR_SetRenderShader(R.Rd, Broken), SBR_ERROR_INVALID_ARGUMENT);
+    const std::string Msg = SBR_GetLastError();
+    EXPECT_NE(Msg.find("user shader line 3:"), std::string::npos) << Msg;
+    EXPECT_NE(Msg.find("SBR_SetRenderShader"), std::string::npos) << Msg;
+    std::printf("refused: %s\n", Msg.c_str());
+    Check("after a refused shader");
+    // NULL removes the shader.
+    ASSERT_EQ(SBR_SetRenderShader(R.Rd, nullptr), SBR_OK);
+    EXPECT_EQ(SBR_DrawRenderData(R.Rd, &V, &O, nullptr, nullptr), SBR_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(SBR_SetRenderShader(nullptr, kHeatShader), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
 // ---- bad input -------------------------------------------------------------------------------
 
 TEST(RenderGL, NoCurrentContextIsReported)

@@ -812,8 +812,9 @@ typedef enum sbr_shading
     SBR_SHADING_ALBEDO = 3,  /* the stored colour, unlit, encoded to sRGB; sky colour on a miss */
     SBR_SHADING_USER = 4     /* the CPU renderer calls sbr_render_options.ShadeFn per hit (which
                                 must be set) and encodes its linear RGB to sRGB; sky colour on a
-                                miss; no shadow rays. The GPU renderer and worlds refuse it
-                                (SBR_ERROR_UNSUPPORTED) */
+                                miss; no shadow rays. The GPU renderer runs the shader of
+                                SBR_SetRenderShader instead (SBR_ERROR_INVALID_ARGUMENT without
+                                one); worlds refuse it (SBR_ERROR_UNSUPPORTED) */
 } sbr_shading;
 /* What SBR_SHADING_USER's callback gets for a primary hit. */
 typedef struct sbr_shade_input
@@ -1136,6 +1137,17 @@ SBR_API sbr_result SBR_CreateRenderData(const sbr_svo* Scene, const sbr_render_d
                                         sbr_render_data** OutRenderData);
 /* Free the GPU objects (and a headless context). NULL is ignored. */
 SBR_API void SBR_DestroyRenderData(sbr_render_data* RenderData);
+/* GPU user shading (SBR_SHADING_USER in SBR_DrawRenderData): Source is GLSL 4.50 defining
+ *   vec3 sbr_user_shade(SbrHit H);   the linear RGB of a hit, encoded to sRGB as built-in shading
+ * with struct SbrHit { vec3 Position; float Distance; vec3 Dir; ivec3 FaceNormal; vec3 Normal;
+ * vec3 Light; uint Depth; uint Blk, Rec; } (the inputs of sbr_shade_input; Blk = 0xFFFFFFFF at the
+ * root cell) and the helpers uint sbr_channel_uint(SbrHit, uint Channel, uint Component),
+ * float sbr_channel_float(...), uvec4 sbr_channel_raw(SbrHit, uint Channel),
+ * SbrPaletteEntry sbr_palette(uint Index) {Albedo, Roughness, Metalness, Emission, User}, and
+ * SBR_CHANNEL_<name> (each channel's index). It is compiled at once; a source that does not
+ * compile is refused (SBR_ERROR_INVALID_ARGUMENT, the message naming its line: "user shader line
+ * N: ...") and the previous shader stays. NULL removes the shader. */
+SBR_API sbr_result SBR_SetRenderShader(sbr_render_data* RenderData, const char* Source);
 
 typedef struct sbr_gpu_update_stats
 {

@@ -192,7 +192,7 @@ sbr_result VariantProgram(sbr_render_data& Rd, const char* Function, const Kerne
     GLuint& P = Rd.Variants[V.Key()];
     if (!P)
         if (sbr_result E = CompileProgram(Rd, Function, "ray-casting compute",
-                                          {{GL_COMPUTE_SHADER, RaycastSource(Rd.Config, V)}}, true, P))
+                                          {{GL_COMPUTE_SHADER, RaycastSource(Rd.Config, V, Rd.UserShader)}}, true, P))
             return E;
     Out = P;
     return SBR_OK;

@@ -17,7 +17,7 @@
 //                1 or 2 words; then one stream per user channel, its values packed at the
 //                channel's value size, or one value where the block's stream is uniform), each at
 //                a word-aligned place, split over up to kMaxChunks buffers of 2^k words
-//   palette      (scenes with a "material" channel) a uniform buffer of 256 entries of three vec4:
+//   palette      a uniform buffer of 256 entries of three vec4 (palette shading, user shaders):
 //                {Albedo, Roughness}, {Emission, Metalness}, {User, 0, 0, 0} (the CPU's floats)
 //   meta         per block DirWords words (the directory): {far table word, then per stream
 //                {first word, stride in bytes, 0 when uniform}}, then the far pointer tables
@@ -103,6 +103,7 @@ struct sbr_render_data
     GLuint Variants[sbr::gl::kKernelVariants] = {}; // raycast.comp's variants, compiled on first use (Variants[Key])
     GLuint Beam = 0, DepthGrey = 0, Present = 0;
     bool BeamOn = true;                 // the beam pre-pass (Options.NoBeam = 0)
+    std::string UserShader;             // SBR_SetRenderShader's source (empty: none)
     GLuint Vao = 0;
     GLuint ColourTex = 0, DepthTex = 0, CellTex = 0, NoCellTex = 0;
     uint32_t TexW = 0, TexH = 0, CellW = 0, CellH = 0;
@@ -111,9 +112,8 @@ struct sbr_render_data
     GLuint Queries[5] = {0, 0, 0, 0, 0};
     GpuBuffer Stats;                    // depth_grey.comp's depth range; also bound to unused bindings
     GpuBuffer Tiles;                    // the beam pass's tile list (beam.comp): group counts, entries
-    // The material palette as the kernel reads it (a std140 uniform buffer, binding 0, created
-    // for scenes with a "material" channel), and the entries it holds, to send it only when an
-    // entry changed.
+    // The material palette as the kernel reads it (a std140 uniform buffer, binding 0), and the
+    // entries it holds, to send it only when an entry changed.
     GpuBuffer Palette;
     std::vector<sbr_palette_entry> PaletteCopy;
 

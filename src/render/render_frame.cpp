@@ -41,9 +41,7 @@ sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_
     const double Fov = View->FovY == 0 ? kPi / 3 : View->FovY;
     if (!(Fov > 0 && Fov < kPi))
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: FovY %g must be in (0, pi) radians", Function, View->FovY);
-    if (Opt.Shading == SBR_SHADING_USER)
-        return sbr::Fail(SBR_ERROR_UNSUPPORTED, "%s: SBR_SHADING_USER is not supported by the GPU renderer yet", Function);
-    if (Opt.Shading != SBR_SHADING_FULL && Opt.Shading != SBR_SHADING_DEPTH && Opt.Shading != SBR_SHADING_NORMALS &&
+    if (Opt.Shading != SBR_SHADING_USER && Opt.Shading != SBR_SHADING_FULL && Opt.Shading != SBR_SHADING_DEPTH && Opt.Shading != SBR_SHADING_NORMALS &&
         Opt.Shading != SBR_SHADING_ALBEDO)
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown shading mode %d", Function, int(Opt.Shading));
     if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
@@ -234,6 +232,7 @@ void SetUniforms(const sbr_render_data& Rd, const FramePlan& F, const sbr_view_d
     G.glProgramUniform1i(Kernel, K.Loc("uTilesX"), GLint(F.TilesX));
     K.Real("uLod", F.Lod);
     K.Real("uVoxelSize", Rd.VoxelSize);
+    K.Vec3("uOrigin", Rd.Origin.X, Rd.Origin.Y, Rd.Origin.Z);
     G.glProgramUniform2ui(Kernel, K.Loc("uRootAttr"), Rd.RootAttr[0], Rd.RootAttr[1]);
     SetRootValues(Rd, Kernel);
     G.glProgramUniform3f(Kernel, K.Loc("uLight"), F.Light[0], F.Light[1], F.Light[2]);
@@ -432,6 +431,8 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     const auto T0 = Clock::now();
     const Api& G = *Rd.G;
     if (sbr_result E = CheckView(Function, View, Opt)) return E;
+    if (Opt.Shading == SBR_SHADING_USER && Rd.UserShader.empty())
+        return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: SBR_SHADING_USER needs a shader (SBR_SetRenderShader)", Function);
     if (sbr_result E = EnsureImages(Rd, Function, View->Width, View->Height)) return E;
     while (G.glGetError() != GL_NO_ERROR) {} // the caller's, not ours
     Rd.DebugErrors.clear();

@@ -6,6 +6,7 @@
 #include "render/render_data.h"
 #include "render/render_internal.h"
 
+#include <cctype>
 #include <cstdio>
 #include <cstring>
 #include <memory>
@@ -121,6 +122,75 @@ SBR_API void SBR_DestroyRenderData(sbr_render_data* RenderData)
     catch (...)
     {
     }
+}
+
+} // extern "C"
+
+namespace {
+
+// A failed compile's message reduced to the user's first error: "user shader line N: ..." where
+// the driver's log names the user's source string (kUserShaderString) as "S:N(C): ..." (Mesa) or
+// "ERROR: S:N: ..."; else the whole message.
+std::string UserShaderError(const std::string& Msg)
+{
+    const std::string Tag = std::to_string(kUserShaderString) + ":";
+    for (size_t At = Msg.find(Tag); At != std::string::npos; At = Msg.find(Tag, At + 1))
+    {
+        if (At > 0 && std::isdigit(static_cast<unsigned char>(Msg[At - 1]))) continue;
+        size_t P = At + Tag.size(), Q = P;
+        while (Q < Msg.size() && std::isdigit(static_cast<unsigned char>(Msg[Q]))) ++Q;
+        if (Q == P) continue;
+        const std::string Line = Msg.substr(P, Q - P);
+        size_t Text = Msg.find(':', Q);
+        size_t End = Msg.find('\n', Q);
+        if (Text == std::string::npos || (End != std::string::npos && Text > End)) Text = Q;
+        return "user shader line " + Line + ":" + Msg.substr(Text + 1, (End == std::string::npos ? Msg.size() : End) - Text - 1);
+    }
+    return "the user shader does not compile: " + Msg;
+}
+
+} // namespace
+
+extern "C" {
+
+SBR_API sbr_result SBR_SetRenderShader(sbr_render_data* Rd, const char* Source)
+{
+    static const char* const F = "SBR_SetRenderShader";
+    return sbr::Guard(F, [&]() -> sbr_result {
+        if (!Rd) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: RenderData is NULL", F);
+        CurrentScope Scope(*Rd->G, Rd->Egl);
+        if (!Scope.Ok()) return sbr::Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
+        auto DropUserVariants = [&] {
+            KernelVariant U;
+            U.Shading = 4;
+            for (int K = 0; K < kKernelVariants; ++K)
+                if ((K & U.Key()) == U.Key() && Rd->Variants[K])
+                {
+                    Rd->G->glDeleteProgram(Rd->Variants[K]);
+                    Rd->Variants[K] = 0;
+                }
+        };
+        if (!Source)
+        {
+            DropUserVariants();
+            Rd->UserShader.clear();
+            return SBR_OK;
+        }
+        KernelVariant V;
+        V.Shading = 4;
+        V.Beam = Rd->BeamOn;
+        GLuint P = 0;
+        if (CompileProgram(*Rd, F, "user shading compute", {{GL_COMPUTE_SHADER, RaycastSource(Rd->Config, V, Source)}}, false,
+                           P) != SBR_OK)
+        {
+            const std::string Why = UserShaderError(SBR_GetLastError());
+            return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s", F, Why.c_str());
+        }
+        DropUserVariants();
+        Rd->UserShader = Source;
+        Rd->Variants[V.Key()] = P;
+        return SBR_OK;
+    });
 }
 
 } // extern "C"

@@ -417,11 +417,10 @@ sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint
 
 namespace {
 
-// Sends S's palette to the palette buffer when the kernel reads one (a "material" channel) and an
-// entry differs from what the GPU holds (std140: three vec4 an entry).
+// Sends S's palette to the palette buffer (palette shading and user shaders read it) when an entry
+// differs from what the GPU holds (std140: three vec4 an entry).
 sbr_result UploadPalette(sbr_render_data& Rd, const char* Function, const sbr_svo& S, uint64_t& Bytes)
 {
-    if (Rd.Layout.Find("material") < 0) return SBR_OK;
     const sbr_palette_entry* P = sbr::PaletteOf(S);
     if (Rd.PaletteCopy.size() == SBR_PALETTE_SIZE &&
         std::memcmp(Rd.PaletteCopy.data(), P, sizeof(sbr_palette_entry) * SBR_PALETTE_SIZE) == 0)

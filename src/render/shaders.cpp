@@ -83,7 +83,12 @@ std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const ch
 
 } // namespace
 
-std::string RaycastSource(const KernelConfig& C, const KernelVariant& V) { return KernelSource(C, V, kRaycastComp); }
+std::string RaycastSource(const KernelConfig& C, const KernelVariant& V, const std::string& UserShader)
+{
+    std::string S = KernelSource(C, V, kRaycastComp);
+    if (V.Shading == 4) S += "#line 1 " + std::to_string(kUserShaderString) + "\n" + UserShader + "\n";
+    return S;
+}
 std::string TestKernelSource(const KernelConfig& C, const char* Body)
 {
     std::string S = KernelSource(C, KernelVariant(), Body);
@@ -95,7 +100,8 @@ std::string BeamSource(const KernelConfig& C) { return KernelSource(C, KernelVar
 const char* RaycastSourceName(int Number)
 {
     static const char* const kNames[] = {"(configuration)",      "src/core/svo_layout.h", "shaders/svo_gpu.glsl",
-                                         "src/trace/traverse.h", "src/trace/shading.h",   "shaders/raycast.comp or beam.comp"};
+                                         "src/trace/traverse.h", "src/trace/shading.h",   "shaders/raycast.comp or beam.comp",
+                                         "the user shader"};
     static_assert(sizeof kNames / sizeof kNames[0] == kKernelSourceStrings, "one name per source string");
     return Number >= 0 && Number < kKernelSourceStrings ? kNames[Number] : "(unknown)";
 }

@@ -77,21 +77,27 @@ struct KernelVariant
     bool Shadows = false;
     bool Cells = false;  // writes the hit cells
     bool Beam = false;   // starts rays at the beam pass's tile bounds
-    int Key() const { return Shading | (Shadows ? 4 : 0) | (Cells ? 8 : 0) | (Beam ? 16 : 0); }
+    int Key() const
+    {
+        return (Shading & 3) | (Shadows ? 4 : 0) | (Cells ? 8 : 0) | (Beam ? 16 : 0) | (Shading == 4 ? 32 : 0);
+    }
 };
-constexpr int kKernelVariants = 32; // Key() < kKernelVariants
+constexpr int kKernelVariants = 64; // Key() < kKernelVariants
 
 // Work group of the ray-casting kernel (pixels). On llvmpipe a work group runs on one thread in
 // SIMD batches of its lanes.
 constexpr uint32_t kWorkGroupX = 8, kWorkGroupY = 8;
 
-// Source strings of RaycastSource and BeamSource (#line numbers 0 to kKernelSourceStrings - 1).
-constexpr int kKernelSourceStrings = 6;
+// Source strings of RaycastSource and BeamSource (#line numbers 0 to kKernelSourceStrings - 1;
+// kUserShaderString: the user's shading function, SBR_SHADING_USER only).
+constexpr int kKernelSourceStrings = 7;
+constexpr int kUserShaderString = 6;
 
 // The ray-casting kernel's full source: #version, the configuration, svo_layout.h, svo_gpu.glsl,
 // traverse.h, shading.h and raycast.comp, each after a #line directive naming its source-string
 // number (1 to 5 in that order; 0 is the configuration).
-std::string RaycastSource(const KernelConfig& C, const KernelVariant& V);
+// User shading (V.Shading 4) appends UserShader after its own #line directive.
+std::string RaycastSource(const KernelConfig& C, const KernelVariant& V, const std::string& UserShader = std::string());
 // A white-box test kernel: Body in place of raycast.comp (same numbering), with SBR_BIND_TEST the
 // binding of its output buffer (after every scene binding).
 std::string TestKernelSource(const KernelConfig& C, const char* Body);

@@ -19,6 +19,10 @@ SBR_API sbr_result SBR_CreateRenderData(const sbr_svo*, const sbr_render_data_op
     return NoGl("SBR_CreateRenderData");
 }
 SBR_API void SBR_DestroyRenderData(sbr_render_data*) {}
+SBR_API sbr_result SBR_SetRenderShader(sbr_render_data*, const char*)
+{
+    return NoGl("SBR_SetRenderShader");
+}
 SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data*, const sbr_svo*, const uint32_t*, size_t, sbr_gpu_update_stats*)
 {
     return NoGl("SBR_UpdateRenderData");
