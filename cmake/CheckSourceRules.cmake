@@ -28,7 +28,7 @@ endif()
 set(_root "${SABRE_SOURCE_DIR}")
 
 # ---- the dependency table: module -> the other modules it may include ----------------------
-set(_modules core build trace edit render import io world)
+set(_modules core build trace edit render import io world world_gpu)
 set(_may_core "")
 set(_may_build core)
 set(_may_trace core)
@@ -37,6 +37,7 @@ set(_may_render core trace)
 set(_may_import core build)
 set(_may_io core)
 set(_may_world core build trace edit io)
+set(_may_world_gpu core trace render world)
 set(_clients apps tools bench python)
 
 # Lines (a regular expression on the file's path relative to the root, and one on the line) that

@@ -1683,6 +1683,88 @@ typedef struct sbr_world_store_info
 SBR_API sbr_result SBR_GetWorldStoreInfo(const char* Folder, uint32_t Verify, uint32_t Threads,
                                          sbr_world_store_info* OutInfo);
 
+/* ---------------------------------------------------------------------------------------------
+ * Worlds on the GPU: the resident tiles in a pool of GPU buffers, drawn by the GPU ray caster
+ *
+ * A world render data keeps a GPU copy of one world's resident tiles: their blocks in a pool of
+ * storage buffers (several per heap, each within the storage buffer limit) and a tile table the
+ * kernel walks (the tile grid in camera-relative coordinates, as SBR_RenderWorldCPU, then each
+ * tile's octree). It follows the world through the world's change events (its own copy of them:
+ * SBR_TakeWorldChanges is not affected): a newly resident tile, a new level or an edit uploads
+ * only its blocks, an eviction frees pool space for reuse. Uploads are spread over calls by a
+ * per-call byte budget; a tile is drawn at the level it had on the GPU until its new level is
+ * fully uploaded, and a tile that has no level on the GPU yet is uploaded at once (never a hole).
+ * An edit's blocks are sent together, in the call that first sees them.
+ *
+ * The render data belongs to the world it was created for (calls with another world fail) and
+ * must be destroyed before it; its calls are made from the world's main thread.
+ * ------------------------------------------------------------------------------------------- */
+typedef struct sbr_world_render_data sbr_world_render_data;
+
+typedef struct sbr_world_render_options
+{
+    sbr_render_data_options Render; /* the context, precision, debug output, buffer limit and staging
+                                       ring, as for a scene (NoBeam is ignored: worlds have no beam pass) */
+    uint64_t UploadBudgetBytes;     /* bytes one update may send (0: 8 MiB); tiles with no level on the
+                                       GPU and edits go regardless, and a block is never split */
+    uint64_t PoolBytes;             /* most bytes of the tile pool (0: 8 buffers per heap at the
+                                       storage buffer limit); a tile that finds no room waits */
+} sbr_world_render_options;
+
+SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world* World, const sbr_world_render_options* Options,
+                                             sbr_world_render_data** OutRenderData);
+/* NULL is ignored. */
+SBR_API void SBR_DestroyWorldRenderData(sbr_world_render_data* RenderData);
+
+typedef struct sbr_world_gpu_stats
+{
+    uint64_t GpuBytes;        /* bytes of all the render data's GPU buffers (capacity) */
+    uint64_t PoolBytes;       /* bytes the pool's heaps may hold (node blocks, records, far tables) */
+    uint64_t PoolUsedBytes;   /* of PoolBytes, allocated to tiles (shown or being uploaded) */
+    uint64_t PoolFreeBytes;   /* PoolBytes - PoolUsedBytes */
+    uint64_t TilesShown;      /* tiles the kernel draws */
+    uint64_t TilesPending;    /* tiles whose new level (or first one) is not fully uploaded yet */
+    uint64_t TilesWaiting;    /* of those, tiles that found no room in the pool */
+    /* Of the last update (SBR_UpdateWorldRenderData, or the one SBR_DrawWorld runs): */
+    uint64_t BytesUploaded;
+    uint64_t BlocksUploaded;
+    uint64_t TilesCompleted;  /* tiles whose new level became the one drawn */
+    uint64_t ChangesTaken;    /* world change events read */
+    double UpdateMs;          /* thread CPU time of the update */
+} sbr_world_gpu_stats;
+
+/* SBR_UpdateWorldRenderData flags. */
+#define SBR_WORLD_GPU_UPLOAD_ALL 1u /* no byte budget: send everything pending now */
+
+/* Bring the GPU copy towards World's resident set: read its change events, free what was evicted,
+ * send pending blocks within the budget (Flags 0 or SBR_WORLD_GPU_UPLOAD_ALL). OutStats optional. */
+SBR_API sbr_result SBR_UpdateWorldRenderData(sbr_world_render_data* RenderData, const sbr_world* World, uint32_t Flags,
+                                             sbr_world_gpu_stats* OutStats);
+SBR_API sbr_result SBR_GetWorldRenderDataStats(const sbr_world_render_data* RenderData, sbr_world_gpu_stats* OutStats);
+
+typedef struct sbr_world_frame_stats
+{
+    sbr_gpu_frame_stats Frame; /* the frame, as SBR_DrawRenderData's */
+    sbr_world_gpu_stats Gpu;   /* the update before it and the pool after it */
+} sbr_world_frame_stats;
+
+/* One frame of the world as the GPU copy holds it: an update within the budget (as
+ * SBR_UpdateWorldRenderData with Flags 0), then the ray casting of Camera (the pixel rays, shading
+ * modes, level-of-detail rule, light, sky and shadow options of SBR_RenderWorldCPU; Threads is
+ * ignored; SBR_SHADING_USER is unsupported) into Target (as SBR_DrawRenderData: read back, depth,
+ * cells in world voxels relative to the eye's tile corner, PNG, present). Once every resident tile
+ * is uploaded, the image equals SBR_RenderWorldCPU's. Options, Target and OutStats are optional. */
+SBR_API sbr_result SBR_DrawWorld(sbr_world_render_data* RenderData, const sbr_world* World, const sbr_world_camera* Camera,
+                                 const sbr_render_options* Options, const sbr_gpu_target* Target,
+                                 sbr_world_frame_stats* OutStats);
+
+/* One-shot: the resident world rendered on the GPU into memory (as SBR_RenderWorldCPU, the same
+ * arguments), every resident tile uploaded, through the current context if there is one, else a
+ * temporary headless context. OutDepth and OutStats are optional. */
+SBR_API sbr_result SBR_RenderWorldGPU(const sbr_world* World, const sbr_world_camera* Camera,
+                                      const sbr_render_options* Options, uint8_t* OutRGBA, float* OutDepth,
+                                      sbr_gpu_frame_stats* OutStats);
+
 #ifdef __cplusplus
 }
 #endif
