@@ -97,9 +97,6 @@ if(SABRE_WITH_GL)
   sabre_embed_shaders(_sabre_shaders_cpp)
   file(GLOB _sabre_gl_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/render/*.cpp"
        "${CMAKE_CURRENT_SOURCE_DIR}/src/world_gpu/*.cpp")
-  if(NOT _sabre_gl_sources MATCHES "world_gpu")
-    list(APPEND _sabre_gl_sources "${CMAKE_CURRENT_SOURCE_DIR}/src/world_gpu/none/world_gpu_none.cpp")
-  endif()
   list(APPEND SABRE_SOURCES ${_sabre_gl_sources} "${_sabre_shaders_cpp}")
 else()
   list(APPEND SABRE_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/src/render/none/render_none.cpp"

@@ -102,9 +102,12 @@ uint sbr_block_word(uint Blk, uint W)
 #endif
 }
 
-uint sbr_tr_fetch_node(sbr_tr_buf B, uint Blk, uint Slot) { return sbr_block_word(Blk, Slot); }
-uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[2u * Blk] + 2u * Index]; }
-uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[2u * Blk] + 2u * Index + 1u]; }
+// The traversal's buffer handle B is the block index of the tree's block 0 in the block heap: 0 for
+// a scene, a world tile's first block in the world's pool (its blocks lie in one run; its far
+// pointers name blocks of the tile).
+uint sbr_tr_fetch_node(sbr_tr_buf B, uint Blk, uint Slot) { return sbr_block_word(B + Blk, Slot); }
+uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[2u * (B + Blk)] + 2u * Index]; }
+uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[2u * (B + Blk)] + 2u * Index + 1u]; }
 
 #if SBR_REC_CHUNKS > 0
 SBR_DECLARE_CHUNK(SBR_BIND_REC + 0, SbrRecs0, SbrR0)

@@ -126,6 +126,8 @@ if(SABRE_WITH_GL)
   # The shaders through glslangValidator (no GPU); the renderer on the GPU, headless through EGL.
   sabre_add_test(render_shaders SOURCES render_shaders_test.cpp LABELS unit)
   sabre_add_test(render_gl SOURCES render_gl_test.cpp LABELS gpu)
+  # Worlds on the GPU against the CPU world renderer (headless through EGL).
+  sabre_add_test(world_gpu SOURCES world_gpu_test.cpp LABELS gpu)
 endif()
 
 # ---- the public headers are C99 ---------------------------------------------------------

@@ -155,12 +155,51 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
 sbr_result CreateStagingRing(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes);
 // Waits until the GPU has copied every upload out of the staging ring and finished any growth.
 sbr_result WaitForUploads(sbr_render_data& Rd, const char* Function);
+// The GPU form of one block (the one encoding of a block, shared with the world's tile pool):
+// its node words and, with attributes, per-node first-record offsets at block index B of the
+// block heap, its records at record Pl.RecBase of the record heap, its far pointer table at meta
+// word Pl.FarBase, and its directory entry {FarBase, RecBase} at meta word 2 B, written through
+// the staging ring (the heaps must already hold those places). Bytes and FenceWaits add up.
+sbr_result PutBlock(sbr_render_data& Rd, const char* Function, const sbr::Block& Blk, uint32_t B, const BlockPlace& Pl,
+                    uint64_t& Bytes, uint32_t& FenceWaits);
+// Ends the staging slot being filled (a fence after its copies), so its copies are submitted.
+void FlushStaging(sbr_render_data& Rd);
 
 // ---- render_frame.cpp ----
 
 // One frame of View into the target (SBR_DrawRenderData after its argument checks).
 sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
                 const sbr_gpu_target& T, sbr_gpu_frame_stats& St);
+
+// The parts of a frame the world renderer (src/world_gpu) shares: the checks of the view and
+// options; the frame images at W x H (and the hit-cell image when Cells); depth shading's grey
+// levels; the timer queries around Dispatch (a compute dispatch the caller set up, then the grey
+// levels when DepthMode); and the end of a frame (presentation and read back as T asks).
+sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt);
+sbr_result EnsureFrameImages(sbr_render_data& Rd, const char* Function, uint32_t W, uint32_t H, bool Cells);
+void TimedDispatch(sbr_render_data& Rd, uint32_t W, uint32_t H, bool DepthMode, GLuint Kernel, uint32_t GroupsX,
+                   uint32_t GroupsY);
+sbr_result FinishFrame(sbr_render_data& Rd, const char* Function, const sbr_gpu_target& T, uint32_t W, uint32_t H,
+                       sbr_gpu_frame_stats& St);
+
+// Uniforms of one program, reals in the kernels' precision (sbr_real).
+struct Uniforms
+{
+    const Api& G;
+    GLuint P;
+    bool Fp64;
+    GLint Loc(const char* Name) const { return G.glGetUniformLocation(P, Name); }
+    void Real(const char* Name, double X) const
+    {
+        if (Fp64) G.glProgramUniform1d(P, Loc(Name), X);
+        else G.glProgramUniform1f(P, Loc(Name), float(X));
+    }
+    void Vec3(const char* Name, double X, double Y, double Z) const
+    {
+        if (Fp64) G.glProgramUniform3d(P, Loc(Name), X, Y, Z);
+        else G.glProgramUniform3f(P, Loc(Name), float(X), float(Y), float(Z));
+    }
+};
 
 } // namespace gl
 } // namespace sbr

@@ -21,7 +21,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt)
+sbr_result CheckViewOf(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt)
 {
     auto Unit = [&](const char* Name, const sbr_dvec3& V) -> sbr_result {
         const double L = std::sqrt(V.X * V.X + V.Y * V.Y + V.Z * V.Z);
@@ -199,25 +199,6 @@ FramePlan PlanFrame(const sbr_render_data& Rd, const sbr_view_data& View, const 
     F.Variant.Beam = F.Beam;
     return F;
 }
-
-// Uniforms of one program, reals in the kernels' precision (sbr_real).
-struct Uniforms
-{
-    const Api& G;
-    GLuint P;
-    bool Fp64;
-    GLint Loc(const char* Name) const { return G.glGetUniformLocation(P, Name); }
-    void Real(const char* Name, double X) const
-    {
-        if (Fp64) G.glProgramUniform1d(P, Loc(Name), X);
-        else G.glProgramUniform1f(P, Loc(Name), float(X));
-    }
-    void Vec3(const char* Name, double X, double Y, double Z) const
-    {
-        if (Fp64) G.glProgramUniform3d(P, Loc(Name), X, Y, Z);
-        else G.glProgramUniform3f(P, Loc(Name), float(X), float(Y), float(Z));
-    }
-};
 
 // The camera, scene and shading uniforms of the beam pass, the kernel and depth shading.
 void SetUniforms(const sbr_render_data& Rd, const FramePlan& F, const sbr_view_data& View, GLuint Kernel)
@@ -416,12 +397,51 @@ sbr_result ReadBack(sbr_render_data& Rd, const char* Function, const sbr_gpu_tar
 
 } // namespace
 
+sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt)
+{
+    return CheckViewOf(Function, View, Opt);
+}
+
+sbr_result EnsureFrameImages(sbr_render_data& Rd, const char* Function, uint32_t W, uint32_t H, bool Cells)
+{
+    if (sbr_result E = EnsureImages(Rd, Function, W, H)) return E;
+    EnsureCellImages(Rd, W, H, Cells);
+    return CheckGl(Rd, Function, "allocating the frame images");
+}
+
+void TimedDispatch(sbr_render_data& Rd, uint32_t W, uint32_t H, bool DepthMode, GLuint Kernel, uint32_t GroupsX,
+                   uint32_t GroupsY)
+{
+    const Api& G = *Rd.G;
+    G.glQueryCounter(Rd.Queries[0], GL_TIMESTAMP);
+    G.glBeginQuery(GL_TIME_ELAPSED, Rd.Queries[1]);
+    G.glQueryCounter(Rd.Queries[3], GL_TIMESTAMP);
+    G.glUseProgram(Kernel);
+    G.glDispatchCompute(GroupsX, GroupsY, 1);
+    G.glQueryCounter(Rd.Queries[4], GL_TIMESTAMP);
+    if (DepthMode) RunDepthGrey(Rd, W, H);
+    G.glEndQuery(GL_TIME_ELAPSED);
+    G.glQueryCounter(Rd.Queries[2], GL_TIMESTAMP);
+    G.glUseProgram(0);
+    G.glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+}
+
+sbr_result FinishFrame(sbr_render_data& Rd, const char* Function, const sbr_gpu_target& T, uint32_t W, uint32_t H,
+                       sbr_gpu_frame_stats& St)
+{
+    ReadTimers(Rd, false, St);
+    St.Rays = uint64_t(W) * H;
+    if (T.Present)
+        if (sbr_result E = PresentImage(Rd, Function)) return E;
+    return ReadBack(Rd, Function, T, W, H, St);
+}
+
 sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
                 const sbr_gpu_target& T, sbr_gpu_frame_stats& St)
 {
     const auto T0 = Clock::now();
     const Api& G = *Rd.G;
-    if (sbr_result E = CheckView(Function, View, Opt)) return E;
+    if (sbr_result E = CheckViewOf(Function, View, Opt)) return E;
     if (sbr_result E = EnsureImages(Rd, Function, View->Width, View->Height)) return E;
     while (G.glGetError() != GL_NO_ERROR) {} // the caller's, not ours
     Rd.DebugErrors.clear();

@@ -138,7 +138,7 @@ void PutRecords(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk
 uint32_t WithSlack(uint64_t N) { return uint32_t(N + N / 8 + (N ? 4 : 0)); }
 
 // Places block B's attribute records (afresh, or at the end of the record heap when they outgrew
-// their place) and sends them all.
+// their place) and makes the record heap hold them (PutBlock or PutRecords sends them).
 sbr_result PlaceRecords(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
 {
     const uint64_t Recs = Blk.Records().size() / Rd.AttrStride;
@@ -165,12 +165,11 @@ sbr_result PlaceRecords(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& 
         if (sbr_result E = Reserve(Rd, Up.Function, Rd.RecChunks[C], Need * 4, ChunkWords * 4, Rd.RecChunks[C].Bytes, Up.Grown))
             return E;
     }
-    PutRecords(Rd, Pl, Blk, 0, Recs * RW, Up);
     return SBR_OK;
 }
 
 // Places block B's far pointer table in meta (afresh, or at the end when it outgrew its place)
-// and sends it all.
+// and makes meta hold it (PutBlock or PutFarTable sends it).
 sbr_result PlaceFarTable(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
 {
     const uint32_t Far = uint32_t(Blk.FarPtrs.size());
@@ -186,8 +185,12 @@ sbr_result PlaceFarTable(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace&
                          "exceed the storage buffer limit of %llu bytes",
                          Up.Function, (unsigned long long)(Rd.MetaUsed * 4), (unsigned long long)Rd.Limit);
     if (sbr_result E = Reserve(Rd, Up.Function, Rd.Meta, Rd.MetaUsed * 4, Rd.Limit, Rd.Meta.Bytes, Up.Grown)) return E;
-    Up.Put(Rd.Meta, uint64_t(Pl.FarBase) * 4, Blk.FarPtrs.data(), uint64_t(Far) * 8);
     return SBR_OK;
+}
+
+void PutFarTable(sbr_render_data& Rd, const sbr::Block& Blk, const BlockPlace& Pl, Uploader& Up)
+{
+    Up.Put(Rd.Meta, uint64_t(Pl.FarBase) * 4, Blk.FarPtrs.data(), uint64_t(Blk.FarPtrs.size()) * 8);
 }
 
 // Block B's directory entry: where its far table and records are.
@@ -195,6 +198,25 @@ void PutDirectory(sbr_render_data& Rd, uint32_t B, const BlockPlace& Pl, Uploade
 {
     const uint32_t Dir[2] = {Pl.FarBase, Pl.RecBase};
     Up.Put(Rd.Meta, uint64_t(B) * 8, Dir, 8);
+}
+
+// The GPU form of block Blk at block index B (see PutBlock in render_data.h).
+void PutBlockForm(sbr_render_data& Rd, const sbr::Block& Blk, uint32_t B, const BlockPlace& Pl, Uploader& Up)
+{
+    const uint32_t BW = BlockWords(Rd);
+    const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
+    const GpuBuffer& CB = Rd.BlockChunks[B / PerChunk];
+    const uint64_t Base = uint64_t(B % PerChunk) * BW * 4;
+    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
+    Up.Put(CB, Base, Blk.Entries, uint64_t(Used) * 4);
+    if (Rd.AttrStride)
+    {
+        const uint32_t Bases = std::min<uint32_t>(OffsetCount(Blk), sbr::kEntriesPerBlock);
+        PutOffsets(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, 0, Bases);
+        PutRecords(Rd, Pl, Blk, 0, Blk.Records().size() / 4, Up);
+    }
+    PutFarTable(Rd, Blk, Pl, Up);
+    PutDirectory(Rd, B, Pl, Up);
 }
 
 // Uploads block B of S (nodes, offsets, records, far table), moving its records or far table to
@@ -217,20 +239,12 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
     const uint64_t NeedBlocks = InChunk + 1;
     if (sbr_result E = Reserve(Rd, Function, CB, NeedBlocks * BW * 4, uint64_t(PerChunk) * BW * 4, CB.Bytes, Up.Grown))
         return E;
-    const uint64_t Base = uint64_t(InChunk) * BW * 4;
-    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
-    Up.Put(CB, Base, Blk.Entries, uint64_t(Used) * 4);
-
     if (Rd.Places.size() <= B) Rd.Places.resize(B + 1);
     BlockPlace& Pl = Rd.Places[B];
     if (Rd.AttrStride)
-    {
-        const uint32_t Bases = std::min<uint32_t>(OffsetCount(Blk), sbr::kEntriesPerBlock);
-        PutOffsets(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, 0, Bases);
         if (sbr_result E = PlaceRecords(Rd, Blk, Pl, Fresh, Up)) return E;
-    }
     if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, Fresh, Up)) return E;
-    PutDirectory(Rd, B, Pl, Up);
+    PutBlockForm(Rd, Blk, B, Pl, Up);
     return SBR_OK;
 }
 
@@ -252,11 +266,13 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     if (MoveRecs)
     {
         if (sbr_result E = PlaceRecords(Rd, Blk, Pl, false, Up)) return E;
+        PutRecords(Rd, Pl, Blk, 0, Blk.Records().size() / 4, Up);
         Sent |= kSentRecords;
     }
     if (MoveFar)
     {
         if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, false, Up)) return E;
+        PutFarTable(Rd, Blk, Pl, Up);
         Sent |= kSentFarTable;
     }
     if (MoveRecs || MoveFar) PutDirectory(Rd, B, Pl, Up);
@@ -408,6 +424,18 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     St.WallMs += MsSince(T0);
     return CheckGl(Rd, Function, "uploading the scene");
 }
+
+sbr_result PutBlock(sbr_render_data& Rd, const char* Function, const sbr::Block& Blk, uint32_t B, const BlockPlace& Pl,
+                    uint64_t& Bytes, uint32_t& FenceWaits)
+{
+    Uploader Up{Rd, Function};
+    PutBlockForm(Rd, Blk, B, Pl, Up);
+    Bytes += Up.Bytes;
+    FenceWaits += Up.Waits;
+    return Up.Error;
+}
+
+void FlushStaging(sbr_render_data& Rd) { CloseSlot(Rd); }
 
 sbr_result CreateStagingRing(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes)
 {

@@ -58,11 +58,12 @@ std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const ch
 
 std::string RaycastSource(const KernelConfig& C, const KernelVariant& V) { return KernelSource(C, V, kRaycastComp); }
 std::string BeamSource(const KernelConfig& C) { return KernelSource(C, KernelVariant(), kBeamComp); }
+std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V) { return KernelSource(C, V, kWorldRaycastComp); }
 
 const char* RaycastSourceName(int Number)
 {
     static const char* const kNames[] = {"(configuration)",      "src/core/svo_layout.h", "shaders/svo_gpu.glsl",
-                                         "src/trace/traverse.h", "src/trace/shading.h",   "shaders/raycast.comp or beam.comp"};
+                                         "src/trace/traverse.h", "src/trace/shading.h",   "shaders/raycast.comp, beam.comp or world_raycast.comp"};
     static_assert(sizeof kNames / sizeof kNames[0] == kKernelSourceStrings, "one name per source string");
     return Number >= 0 && Number < kKernelSourceStrings ? kNames[Number] : "(unknown)";
 }

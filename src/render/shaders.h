@@ -13,6 +13,7 @@ extern const char* const kTraverseH;    // src/trace/traverse.h
 extern const char* const kShadingH;     // src/trace/shading.h
 extern const char* const kSvoGpuGlsl;   // shaders/svo_gpu.glsl
 extern const char* const kRaycastComp;  // shaders/raycast.comp
+extern const char* const kWorldRaycastComp; // shaders/world_raycast.comp
 extern const char* const kBeamComp;     // shaders/beam.comp
 extern const char* const kDepthGreyComp;// shaders/depth_grey.comp
 extern const char* const kPresentVert;  // shaders/present.vert
@@ -64,6 +65,8 @@ constexpr int kKernelSourceStrings = 6;
 std::string RaycastSource(const KernelConfig& C, const KernelVariant& V);
 // The beam pre-pass (beam.comp in place of raycast.comp, same numbering).
 std::string BeamSource(const KernelConfig& C);
+// The world's ray caster (world_raycast.comp in place of raycast.comp, same numbering).
+std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V);
 // Which file a source-string number of RaycastSource stands for (5: the kernel's body).
 const char* RaycastSourceName(int Number);
 // The depth shading pass: "#version 450", shading.h (source string 1), depth_grey.comp (2).

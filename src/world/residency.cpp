@@ -61,7 +61,33 @@ void PushChange(sbr_world& W, sbr_world_change_kind Kind, TileCoord Tile, uint32
     // A consumer that never takes its changes must not grow this without bound: past a cap the
     // oldest entries go (the consumer then sees a gap and should reload the resident set).
     if (W.Changes.size() >= (size_t(1) << 20)) W.Changes.pop_front();
-    W.Changes.push_back(sbr_world_change{Kind, sbr_lvec3{Tile.X, Tile.Y, Tile.Z}, Level, Block});
+    const sbr_world_change C{Kind, sbr_lvec3{Tile.X, Tile.Y, Tile.Z}, Level, Block};
+    W.Changes.push_back(C);
+    for (const std::shared_ptr<ChangeSink>& S : W.Sinks)
+    {
+        if (S->Changes.size() >= (size_t(1) << 20))
+        {
+            S->Changes.clear();
+            S->Overflow = true;
+        }
+        if (!S->Overflow) S->Changes.push_back(C);
+    }
+}
+
+std::shared_ptr<ChangeSink> AttachChangeSink(const sbr_world& W)
+{
+    W.Sinks.push_back(std::make_shared<ChangeSink>());
+    return W.Sinks.back();
+}
+
+void DetachChangeSink(const sbr_world& W, const ChangeSink* Sink)
+{
+    for (size_t I = 0; I < W.Sinks.size(); ++I)
+        if (W.Sinks[I].get() == Sink)
+        {
+            W.Sinks.erase(W.Sinks.begin() + std::ptrdiff_t(I));
+            return;
+        }
 }
 
 namespace {

@@ -104,6 +104,19 @@ struct JobResult
     uint64_t Voxels = 0;  // voxels of a generated tile
 };
 
+// A second reader of the change events (the world's GPU copy, src/world_gpu): PushChange appends
+// every event to each attached sink as well, so SBR_TakeWorldChanges and the sink each see all of
+// them. Overflow: events were dropped (the reader reloads the resident set); WorldGone: the world
+// was destroyed.
+struct ChangeSink
+{
+    std::deque<sbr_world_change> Changes;
+    // The attached readers (attaching one changes nothing a world call sees: mutable).
+    mutable std::vector<std::shared_ptr<sbr::world::ChangeSink>> Sinks;
+    bool Overflow = false;
+    bool WorldGone = false;
+};
+
 } // namespace world
 } // namespace sbr
 
@@ -129,6 +142,8 @@ struct sbr_world
         sbr_world_camera Camera{};
     bool HaveCamera = false;
     std::deque<sbr_world_change> Changes;
+    // The attached readers (attaching one changes nothing a world call sees: mutable).
+    mutable std::vector<std::shared_ptr<sbr::world::ChangeSink>> Sinks;
     uint64_t Serial = 0;              // updates so far
     uint64_t EpochCounter = 0;
     double RefineLimit = 0;           // refinements are queued only while the budget's use is below
@@ -191,6 +206,9 @@ void StopWorkers(sbr_world& W);
 // Reports an error through the callback and the statistics.
 void ReportError(sbr_world& W, sbr_result Code, const std::string& Message, TileCoord Tile);
 void PushChange(sbr_world& W, sbr_world_change_kind Kind, TileCoord Tile, uint32_t Level, uint32_t Block);
+// Attaches a change sink (main thread) and detaches it again.
+std::shared_ptr<ChangeSink> AttachChangeSink(const sbr_world& W);
+void DetachChangeSink(const sbr_world& W, const ChangeSink* Sink);
 // Refreshes the statistics' resident counts.
 void RefreshStats(sbr_world& W);
 

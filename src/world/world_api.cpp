@@ -114,6 +114,7 @@ sbr_result Resolve(const sbr_world_desc& In, sbr_world& W)
 void FreeWorld(sbr_world* W)
 {
     StopWorkers(*W);
+    for (auto& S : W->Sinks) S->WorldGone = true;
     for (auto& KV : W->Tiles) SBR_DestroyScene(KV.second->Scene);
     W->Tiles.clear();
     delete W;
