@@ -117,6 +117,7 @@ struct Options
     std::string W8Store;       // W8E: the store folder (empty: a fresh one under /tmp)
     std::string W8Runs = "123"; // W8: which runs (1 streamed, 2 settled, 3 the W8E edits)
     std::string W8Hashes;      // W8: where the settled frames' block hashes go (empty: none)
+    bool W8Gpu = false;        // W8: frames drawn by the GPU world renderer (SBR_DrawWorld)
     bool Has(const char* W) const { return Only.empty() || Only.count(W) != 0; }
 };
 

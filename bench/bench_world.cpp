@@ -126,6 +126,11 @@ struct FlightResult
     sbr_world_stats Stats{};
     std::vector<std::vector<uint64_t>> Hashes;
     uint64_t Checksum = 0;
+    // --gpu: bytes uploaded per frame, the most GPU bytes held, and the least fraction of pixels
+    // equal to the CPU frame of the same resident set (-1: not compared).
+    std::vector<double> UploadBytes;
+    uint64_t GpuBytesMax = 0;
+    double PixelsEqualCpu = -1;
 };
 
 void Report(const char* Run, int64_t X0, const FlightResult& F, double GenMs256, const char* Extra = nullptr,
@@ -136,12 +141,13 @@ void Report(const char* Run, int64_t X0, const FlightResult& F, double GenMs256,
         .Add("frame_ms_p50", Percentile(F.FrameMs, 0.5)).Add("frame_ms_p99", Percentile(F.FrameMs, 0.99))
         .Add("frame_ms_max", Percentile(F.FrameMs, 1.0)).Add("update_ms_p99", Percentile(F.UpdateMs, 0.99))
         .Add("resident_bytes_max", F.Stats.ResidentBytesMax).Add("budget_bytes", F.Stats.BudgetBytes)
-        .Add("upload_bytes_p99", uint64_t(0)).Add("tiles_generated", F.Stats.TilesGenerated)
+        .Add("upload_bytes_p99", uint64_t(Percentile(F.UploadBytes, 0.99))).Add("tiles_generated", F.Stats.TilesGenerated)
         .Add("tiles_evicted", F.Stats.TilesEvicted).Add("voxels_generated", F.Stats.VoxelsGenerated)
         .Add("gen_ms_256sq", GenMs256).Add("tile_log2", F.Stats.TileLog2)
         .Add("full_detail_distance", F.Stats.FullDetailDistance).Add("coarsest_level", F.Stats.CoarsestLevel)
         .Add("build_retries", F.Stats.BuildRetries).Add("peak_rss_bytes", PeakRssBytes());
     if (FramesEqual >= 0) J.Add("frames_equal", FramesEqual);
+    if (F.PixelsEqualCpu >= 0) J.Add("renderer", "gpu").Add("gpu_bytes_max", F.GpuBytesMax).Add("pixels_equal_cpu", F.PixelsEqualCpu);
     if (Checksum) J.Add("terrain_checksum", Checksum).Add("terrain_checksum_formula", Expected).Add("checksum_ok", Checksum == Expected);
     if (Extra) J.Add("note", Extra);
     J.Print();
@@ -182,13 +188,41 @@ int64_t FramesEqual(const std::vector<std::vector<uint64_t>>& A, const std::vect
     return Equal;
 }
 
-// Flies the W8 path; Settle: the world finishes the camera's work before each frame.
+struct GpuHolder
+{
+    sbr_world_render_data* D = nullptr;
+    ~GpuHolder() { SBR_DestroyWorldRenderData(D); }
+};
+
+// The fraction of pixels of two RGBA frames that are equal.
+double EqualPixels(const std::vector<uint8_t>& A, const std::vector<uint8_t>& B)
+{
+    size_t Eq = 0;
+    for (size_t I = 0; I < size_t(kW) * kH; ++I) Eq += std::memcmp(&A[4 * I], &B[4 * I], 4) == 0 ? 1 : 0;
+    return double(Eq) / double(size_t(kW) * kH);
+}
+
+// Flies the W8 path; Settle: the world finishes the camera's work before each frame. With --gpu
+// the frames are SBR_DrawWorld's (its uploads, within the 8 MiB budget, count in the update time);
+// every 50th frame the GPU copy is then brought up to date and drawn again, untimed, against the
+// CPU frame of the same resident set.
 FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bool Settle, bool KeepHashes, double Gen)
 {
     FlightResult F;
-    std::vector<uint8_t> RGBA(size_t(kW) * kH * 4);
+    std::vector<uint8_t> RGBA(size_t(kW) * kH * 4), Ref;
     std::vector<float> Depth(size_t(kW) * kH);
     const sbr_render_options R = RenderOptions();
+    GpuHolder G;
+    if (O.W8Gpu)
+    {
+        sbr_world_render_options GO{};
+        GO.Render.Context = SBR_GL_CONTEXT_HEADLESS;
+        Check(SBR_CreateWorldRenderData(W, &GO, &G.D), "SBR_CreateWorldRenderData");
+        F.PixelsEqualCpu = 1;
+    }
+    sbr_gpu_target Target{};
+    Target.RGBA = RGBA.data();
+    Target.Depth = Depth.data();
     for (int T = 0; T < O.W8Frames; ++T)
     {
         const sbr_world_camera C = FlightCamera(X0, X0, T);
@@ -196,10 +230,26 @@ FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bo
         const auto T0 = Clock::now();
         const double C0 = ThreadMs();
         if (!Settle) Check(SBR_UpdateWorld(W, &C), "SBR_UpdateWorld");
-        const double Upd = ThreadMs() - C0;
-        Check(SBR_RenderWorldCPU(W, &C, &R, RGBA.data(), Depth.data(), nullptr), "SBR_RenderWorldCPU");
+        double Upd = ThreadMs() - C0;
+        if (G.D)
+        {
+            sbr_world_frame_stats St{};
+            Check(SBR_DrawWorld(G.D, W, &C, &R, &Target, &St), "SBR_DrawWorld");
+            Upd += St.Gpu.UpdateMs;
+            F.UploadBytes.push_back(double(St.Gpu.BytesUploaded));
+            F.GpuBytesMax = std::max(F.GpuBytesMax, St.Gpu.GpuBytes);
+        }
+        else Check(SBR_RenderWorldCPU(W, &C, &R, RGBA.data(), Depth.data(), nullptr), "SBR_RenderWorldCPU");
         F.FrameMs.push_back(MsSince(T0));
         F.UpdateMs.push_back(Upd);
+        if (G.D && T % 50 == 0)
+        {
+            Check(SBR_UpdateWorldRenderData(G.D, W, SBR_WORLD_GPU_UPLOAD_ALL, nullptr), "SBR_UpdateWorldRenderData");
+            Check(SBR_DrawWorld(G.D, W, &C, &R, &Target, nullptr), "SBR_DrawWorld");
+            Ref.resize(RGBA.size());
+            Check(SBR_RenderWorldCPU(W, &C, &R, Ref.data(), nullptr, nullptr), "SBR_RenderWorldCPU");
+            F.PixelsEqualCpu = std::min(F.PixelsEqualCpu, EqualPixels(RGBA, Ref));
+        }
         if (KeepHashes)
         {
             F.Hashes.push_back(BlockHashes(RGBA));

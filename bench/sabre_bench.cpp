@@ -56,6 +56,7 @@ void Usage(FILE* F)
                  "                   [--io-d LIST] [--io-mesh-d D] [--io-dir DIR]\n"
                  "                   [--w6-nobeam] [--w6-egl auto|surfaceless|device]\n"
                  "                   [--w8-dump DIR] [--w8-frames N] [--w8-tile-log2 T] [--w8-no-checksum] [--w8-store DIR]\n"
+                 "                   [--gpu]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
                  "  --only       workloads to run (W1..W8, W3B, W3BL, IO, REGION; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
@@ -74,7 +75,9 @@ void Usage(FILE* F)
                  "  --w8-*       W8 (streamed world): dump every 50th frame of runs 1 and 2 to DIR (for w8_check),\n"
                  "               frames per flight (1200), the tile size, no terrain checksum, W8E's store folder,\n"
                  "               the runs (--w8-runs 123: 1 streamed, 2 settled at 0 and 2^40, or o and f for one of\n"
-                 "               them, 3 W8E; c compares the settled flights' --w8-hashes DIR of other processes)\n");
+                 "               them, 3 W8E; c compares the settled flights' --w8-hashes DIR of other processes)\n"
+                 "  --gpu        W8: frames drawn by the GPU world renderer (SBR_DrawWorld, the 8 MiB upload budget),\n"
+                 "               compared with SBR_RenderWorldCPU of the same resident set every 50th frame\n");
 }
 
 Options ParseArgs(int Argc, char** Argv)
@@ -134,6 +137,7 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--w8-store") O.W8Store = Next();
         else if (S == "--w8-runs") O.W8Runs = Next();
         else if (S == "--w8-hashes") O.W8Hashes = Next();
+        else if (S == "--gpu") O.W8Gpu = true;
         else
         {
             Usage(stderr);
