@@ -172,11 +172,17 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
                 const sbr_gpu_target& T, sbr_gpu_frame_stats& St);
 
 // The parts of a frame the world renderer (src/world_gpu) shares: the checks of the view and
-// options; the frame images at W x H (and the hit-cell image when Cells); depth shading's grey
-// levels; the timer queries around Dispatch (a compute dispatch the caller set up, then the grey
-// levels when DepthMode); and the end of a frame (presentation and read back as T asks).
+// options; the frame images at W x H (and the hit-cell image when Cells); the bindings; the timer
+// queries around a compute dispatch of Kernel (then depth shading's grey levels when DepthMode);
+// and the end of a frame (presentation and read back as T asks).
 sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt);
 sbr_result EnsureFrameImages(sbr_render_data& Rd, const char* Function, uint32_t W, uint32_t H, bool Cells);
+// Binds the heaps (and the beam tile list, which the world kernel uses as its tile table) at the
+// configuration's bindings; a missing buffer binds the small stats buffer.
+void BindHeaps(const sbr_render_data& Rd);
+// Depth shading's uniforms (and the depth range reset when DepthMode) and the frame images'
+// bindings (units 0 colour, 1 depth, 2 cells or the 1x1 stand-in).
+void BindFrameOutputs(sbr_render_data& Rd, uint32_t W, uint32_t H, uint32_t Miss, bool DepthMode, bool Cells);
 void TimedDispatch(sbr_render_data& Rd, uint32_t W, uint32_t H, bool DepthMode, GLuint Kernel, uint32_t GroupsX,
                    uint32_t GroupsY);
 sbr_result FinishFrame(sbr_render_data& Rd, const char* Function, const sbr_gpu_target& T, uint32_t W, uint32_t H,

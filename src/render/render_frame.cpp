@@ -73,17 +73,6 @@ sbr_result EnsureImages(sbr_render_data& Rd, const char* Function, uint32_t W, u
     return CheckGl(Rd, Function, "allocating the frame images");
 }
 
-void BindScene(const sbr_render_data& Rd)
-{
-    const Api& G = *Rd.G;
-    const KernelConfig& C = Rd.Config;
-    for (uint32_t I = 0; I < C.BlockChunks; ++I)
-        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, I, I < Rd.BlockChunks.size() ? Rd.BlockChunks[I].Id : Rd.Stats.Id);
-    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindMeta(), Rd.Meta.Id);
-    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindTiles(), Rd.Tiles.Id);
-    for (uint32_t I = 0; I < C.RecChunks; ++I)
-        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, I < Rd.RecChunks.size() ? Rd.RecChunks[I].Id : Rd.Stats.Id);
-}
 
 // Frame statistics from a depth image, in row order, in double (as the CPU renderer).
 void DepthStats(const float* Depth, size_t Count, sbr_gpu_frame_stats& St)
@@ -402,6 +391,32 @@ sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_
     return CheckViewOf(Function, View, Opt);
 }
 
+void BindHeaps(const sbr_render_data& Rd)
+{
+    const Api& G = *Rd.G;
+    const KernelConfig& C = Rd.Config;
+    auto Id = [&](const std::vector<GpuBuffer>& V, uint32_t I) { return I < V.size() && V[I].Id ? V[I].Id : Rd.Stats.Id; };
+    for (uint32_t I = 0; I < C.BlockChunks; ++I) G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, I, Id(Rd.BlockChunks, I));
+    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindMeta(), Rd.Meta.Id);
+    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindTiles(), Rd.Tiles.Id);
+    for (uint32_t I = 0; I < C.RecChunks; ++I) G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, Id(Rd.RecChunks, I));
+}
+
+void BindFrameOutputs(sbr_render_data& Rd, uint32_t W, uint32_t H, uint32_t Miss, bool DepthMode, bool Cells)
+{
+    const Api& G = *Rd.G;
+    G.glProgramUniform2i(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uSize"), GLint(W), GLint(H));
+    G.glProgramUniform1ui(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uMiss"), Miss);
+    if (DepthMode)
+    {
+        const uint32_t Reset[2] = {0xFFFFFFFFu, 0u};
+        G.glNamedBufferSubData(Rd.Stats.Id, 0, 8, Reset);
+    }
+    G.glBindImageTexture(0, Rd.ColourTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
+    G.glBindImageTexture(1, Rd.DepthTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
+    G.glBindImageTexture(2, Cells ? Rd.CellTex : Rd.NoCellTex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32I);
+}
+
 sbr_result EnsureFrameImages(sbr_render_data& Rd, const char* Function, uint32_t W, uint32_t H, bool Cells)
 {
     if (sbr_result E = EnsureImages(Rd, Function, W, H)) return E;
@@ -457,17 +472,8 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     if (sbr_result E = VariantProgram(Rd, Function, F.Variant, Kernel)) return E;
     SetUniforms(Rd, F, *View, Kernel);
     EnsureCellImages(Rd, F.W, F.H, T.Cells != nullptr);
-    G.glProgramUniform2i(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uSize"), GLint(F.W), GLint(F.H));
-    G.glProgramUniform1ui(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uMiss"), F.Miss);
-    if (F.DepthMode)
-    {
-        const uint32_t Reset[2] = {0xFFFFFFFFu, 0u};
-        G.glNamedBufferSubData(Rd.Stats.Id, 0, 8, Reset);
-    }
-    BindScene(Rd);
-    G.glBindImageTexture(0, Rd.ColourTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
-    G.glBindImageTexture(1, Rd.DepthTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
-    G.glBindImageTexture(2, T.Cells ? Rd.CellTex : Rd.NoCellTex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32I);
+    BindFrameOutputs(Rd, F.W, F.H, F.Miss, F.DepthMode, T.Cells != nullptr);
+    BindHeaps(Rd);
     RunPasses(Rd, F, Opt, T.Cells != nullptr, Kernel);
     if (sbr_result E = CheckGl(Rd, Function, "dispatching the ray-casting kernel")) return E;
 

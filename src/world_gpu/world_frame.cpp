@@ -91,19 +91,6 @@ void BuildTable(sbr_world_render_data& D, const world::LocalPos& Eye, int32_t Gr
     }
 }
 
-void BindPool(const sbr_render_data& Rd)
-{
-    const gl::Api& G = *Rd.G;
-    const gl::KernelConfig& C = Rd.Config;
-    for (uint32_t I = 0; I < C.BlockChunks; ++I)
-        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, I, I < Rd.BlockChunks.size() && Rd.BlockChunks[I].Id ? Rd.BlockChunks[I].Id : Rd.Stats.Id);
-    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindMeta(), Rd.Meta.Id);
-    G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindTiles(), Rd.Tiles.Id);
-    for (uint32_t I = 0; I < C.RecChunks; ++I)
-        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I,
-                           I < Rd.RecChunks.size() && Rd.RecChunks[I].Id ? Rd.RecChunks[I].Id : Rd.Stats.Id);
-}
-
 } // namespace
 
 uint64_t GpuBytes(const sbr_world_render_data& D)
@@ -169,17 +156,8 @@ sbr_result DrawFrame(sbr_world_render_data& D, const char* Function, const sbr_w
     G.glProgramUniform1ui(K, U.Loc("uMiss"), Miss);
 
     const bool DepthMode = Opt.Shading == SBR_SHADING_DEPTH && (T.RGBA || T.PNGPath || T.Present);
-    G.glProgramUniform2i(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uSize"), GLint(Wd), GLint(Ht));
-    G.glProgramUniform1ui(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uMiss"), Miss);
-    if (DepthMode)
-    {
-        const uint32_t Reset[2] = {0xFFFFFFFFu, 0u};
-        G.glNamedBufferSubData(Rd.Stats.Id, 0, 8, Reset);
-    }
-    BindPool(Rd);
-    G.glBindImageTexture(0, Rd.ColourTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
-    G.glBindImageTexture(1, Rd.DepthTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
-    G.glBindImageTexture(2, T.Cells ? Rd.CellTex : Rd.NoCellTex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32I);
+    gl::BindFrameOutputs(Rd, Wd, Ht, Miss, DepthMode, T.Cells != nullptr);
+    gl::BindHeaps(Rd);
     G.glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
     gl::TimedDispatch(Rd, Wd, Ht, DepthMode, K, (Wd + gl::kWorkGroupX - 1) / gl::kWorkGroupX,
                       (Ht + gl::kWorkGroupY - 1) / gl::kWorkGroupY);
