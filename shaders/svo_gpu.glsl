@@ -15,6 +15,11 @@
 //   SBR_COLOUR_WORD, SBR_NORMAL_WORD   word of each channel in a record (-1: channel absent)
 //   SBR_BIND_META           binding of the meta buffer: per block {far table word, first record},
 //                           then the far pointer tables ({block, slot} pairs)
+//   SBR_NODE_RUNS           1 (a world's pool): each block's nodes are a run of words anywhere in the
+//                           block heap, its directory entry {far table word, first record, the run's
+//                           first word, the slots it has room for} (the first-record offsets follow
+//                           the nodes at first word + room); SBR_NODE_CHUNK_LOG2 is log2 of the words
+//                           per block-heap buffer. 0: block B at word B x SBR_BLOCK_WORDS.
 //
 // A buffer is chosen with a switch over a fixed set of bindings, never by indexing an array of
 // buffers with a divergent index (undefined in GLSL, although Mesa happens to accept it).
@@ -67,14 +72,32 @@ SBR_DECLARE_CHUNK(7, SbrBlocks7, SbrB7)
 #endif
 SBR_DECLARE_CHUNK(SBR_BIND_META, SbrMetaBuf, SbrMeta)
 
-// Word W (< SBR_BLOCK_WORDS) of block Blk in the block heap.
+#if SBR_NODE_RUNS
+#define SBR_DIR_WORDS 4u
+#else
+#define SBR_DIR_WORDS 2u
+#endif
+
+// Word W (< SBR_BLOCK_WORDS: a node, then from SVO_ENTRIES_PER_BLOCK the first-record offsets) of
+// block Blk in the block heap.
 uint sbr_block_word(uint Blk, uint W)
 {
+#if SBR_NODE_RUNS
+    uint At = SbrMeta[4u * Blk + 2u] +
+              (W < uint(SVO_ENTRIES_PER_BLOCK) ? W : SbrMeta[4u * Blk + 3u] + W - uint(SVO_ENTRIES_PER_BLOCK));
 #if SBR_BLOCK_CHUNKS == 1
+    return SbrB0[At];
+#else
+    uint C = At >> uint(SBR_NODE_CHUNK_LOG2);
+    uint L = At & ((1u << uint(SBR_NODE_CHUNK_LOG2)) - 1u);
+#endif
+#elif SBR_BLOCK_CHUNKS == 1
     return SbrB0[Blk * uint(SBR_BLOCK_WORDS) + W];
 #else
     uint C = Blk / uint(SBR_BLOCKS_PER_CHUNK);
     uint L = (Blk - C * uint(SBR_BLOCKS_PER_CHUNK)) * uint(SBR_BLOCK_WORDS) + W;
+#endif
+#if SBR_BLOCK_CHUNKS > 1
     switch (C)
     {
     case 0u: return SbrB0[L];
@@ -106,8 +129,11 @@ uint sbr_block_word(uint Blk, uint W)
 // a scene, a world tile's first block in the world's pool (its blocks lie in one run; its far
 // pointers name blocks of the tile).
 uint sbr_tr_fetch_node(sbr_tr_buf B, uint Blk, uint Slot) { return sbr_block_word(B + Blk, Slot); }
-uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[2u * (B + Blk)] + 2u * Index]; }
-uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[2u * (B + Blk)] + 2u * Index + 1u]; }
+uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[SBR_DIR_WORDS * (B + Blk)] + 2u * Index]; }
+uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index)
+{
+    return SbrMeta[SbrMeta[SBR_DIR_WORDS * (B + Blk)] + 2u * Index + 1u];
+}
 
 #if SBR_REC_CHUNKS > 0
 SBR_DECLARE_CHUNK(SBR_BIND_REC + 0, SbrRecs0, SbrR0)
@@ -173,7 +199,7 @@ uint sbr_attr_record(uint Blk, uint Slot, uint Oct)
     uint Node = sbr_block_word(Blk, Slot);
     uint Base = sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + Slot);
     uint Occ = (Node & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
-    uint Rec = SbrMeta[2u * Blk + 1u] + Base + uint(bitCount(Occ & ((1u << Oct) - 1u)));
+    uint Rec = SbrMeta[SBR_DIR_WORDS * Blk + 1u] + Base + uint(bitCount(Occ & ((1u << Oct) - 1u)));
     return Rec * uint(SBR_REC_WORDS);
 }
 #endif

@@ -155,13 +155,25 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
 sbr_result CreateStagingRing(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes);
 // Waits until the GPU has copied every upload out of the staging ring and finished any growth.
 sbr_result WaitForUploads(sbr_render_data& Rd, const char* Function);
+// Where PutBlock writes a block's nodes and directory entry: its node words at byte NodeByte of
+// Chunk (a block-heap buffer), its per-node first-record offsets at OffsetByte, its directory
+// entry at meta word DirWord: {FarBase, RecBase}, then with Runs (the world pool, whose blocks
+// take runs of words) {NodeWord, NodeCap}: the run's first word in the block heap and the slots
+// it has room for (the offsets follow the nodes at NodeWord + NodeCap).
+struct BlockDest
+{
+    const GpuBuffer* Chunk = nullptr;
+    uint64_t NodeByte = 0, OffsetByte = 0, DirWord = 0;
+    bool Runs = false;
+    uint32_t NodeWord = 0, NodeCap = 0;
+};
 // The GPU form of one block (the one encoding of a block, shared with the world's tile pool):
-// its node words and, with attributes, per-node first-record offsets at block index B of the
-// block heap, its records at record Pl.RecBase of the record heap, its far pointer table at meta
-// word Pl.FarBase, and its directory entry {FarBase, RecBase} at meta word 2 B, written through
-// the staging ring (the heaps must already hold those places). Bytes and FenceWaits add up.
-sbr_result PutBlock(sbr_render_data& Rd, const char* Function, const sbr::Block& Blk, uint32_t B, const BlockPlace& Pl,
-                    uint64_t& Bytes, uint32_t& FenceWaits);
+// its node words and, with attributes, per-node first-record offsets, its records at record
+// Pl.RecBase of the record heap, its far pointer table at meta word Pl.FarBase and its directory
+// entry, at Dest, written through the staging ring (the heaps must already hold those places).
+// Bytes and FenceWaits add up.
+sbr_result PutBlock(sbr_render_data& Rd, const char* Function, const sbr::Block& Blk, const BlockDest& Dest,
+                    const BlockPlace& Pl, uint64_t& Bytes, uint32_t& FenceWaits);
 // Ends the staging slot being filled (a fence after its copies), so its copies are submitted.
 void FlushStaging(sbr_render_data& Rd);
 

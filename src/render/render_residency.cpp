@@ -200,23 +200,33 @@ void PutDirectory(sbr_render_data& Rd, uint32_t B, const BlockPlace& Pl, Uploade
     Up.Put(Rd.Meta, uint64_t(B) * 8, Dir, 8);
 }
 
-// The GPU form of block Blk at block index B (see PutBlock in render_data.h).
-void PutBlockForm(sbr_render_data& Rd, const sbr::Block& Blk, uint32_t B, const BlockPlace& Pl, Uploader& Up)
+// Where block B of a scene goes in the block heap (fixed places: B x BlockWords words).
+BlockDest SceneDest(const sbr_render_data& Rd, uint32_t B)
 {
     const uint32_t BW = BlockWords(Rd);
     const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
-    const GpuBuffer& CB = Rd.BlockChunks[B / PerChunk];
-    const uint64_t Base = uint64_t(B % PerChunk) * BW * 4;
+    BlockDest D;
+    D.Chunk = &Rd.BlockChunks[B / PerChunk];
+    D.NodeByte = uint64_t(B % PerChunk) * BW * 4;
+    D.OffsetByte = D.NodeByte + uint64_t(sbr::kEntriesPerBlock) * 4;
+    D.DirWord = uint64_t(B) * 2;
+    return D;
+}
+
+// The GPU form of block Blk at Dest (see PutBlock in render_data.h).
+void PutBlockForm(sbr_render_data& Rd, const sbr::Block& Blk, const BlockDest& Dest, const BlockPlace& Pl, Uploader& Up)
+{
     const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
-    Up.Put(CB, Base, Blk.Entries, uint64_t(Used) * 4);
+    Up.Put(*Dest.Chunk, Dest.NodeByte, Blk.Entries, uint64_t(Used) * 4);
     if (Rd.AttrStride)
     {
         const uint32_t Bases = std::min<uint32_t>(OffsetCount(Blk), sbr::kEntriesPerBlock);
-        PutOffsets(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, 0, Bases);
+        PutOffsets(Up, *Dest.Chunk, Dest.OffsetByte, Blk, 0, Bases);
         PutRecords(Rd, Pl, Blk, 0, Blk.Records().size() / 4, Up);
     }
     PutFarTable(Rd, Blk, Pl, Up);
-    PutDirectory(Rd, B, Pl, Up);
+    const uint32_t Dir[4] = {Pl.FarBase, Pl.RecBase, Dest.NodeWord, Dest.NodeCap};
+    Up.Put(Rd.Meta, Dest.DirWord * 4, Dir, Dest.Runs ? 16 : 8);
 }
 
 // Uploads block B of S (nodes, offsets, records, far table), moving its records or far table to
@@ -244,7 +254,7 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
     if (Rd.AttrStride)
         if (sbr_result E = PlaceRecords(Rd, Blk, Pl, Fresh, Up)) return E;
     if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, Fresh, Up)) return E;
-    PutBlockForm(Rd, Blk, B, Pl, Up);
+    PutBlockForm(Rd, Blk, SceneDest(Rd, B), Pl, Up);
     return SBR_OK;
 }
 
@@ -425,11 +435,11 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     return CheckGl(Rd, Function, "uploading the scene");
 }
 
-sbr_result PutBlock(sbr_render_data& Rd, const char* Function, const sbr::Block& Blk, uint32_t B, const BlockPlace& Pl,
-                    uint64_t& Bytes, uint32_t& FenceWaits)
+sbr_result PutBlock(sbr_render_data& Rd, const char* Function, const sbr::Block& Blk, const BlockDest& Dest,
+                    const BlockPlace& Pl, uint64_t& Bytes, uint32_t& FenceWaits)
 {
     Uploader Up{Rd, Function};
-    PutBlockForm(Rd, Blk, B, Pl, Up);
+    PutBlockForm(Rd, Blk, Dest, Pl, Up);
     Bytes += Up.Bytes;
     FenceWaits += Up.Waits;
     return Up.Error;

@@ -11,7 +11,7 @@ bool KernelConfig::operator==(const KernelConfig& O) const
     return Fp64 == O.Fp64 && EntriesPerBlock == O.EntriesPerBlock && BlockWords == O.BlockWords &&
            BlocksPerChunk == O.BlocksPerChunk && BlockChunks == O.BlockChunks && RecWords == O.RecWords &&
            RecChunkLog2 == O.RecChunkLog2 && RecChunks == O.RecChunks && ColourWord == O.ColourWord &&
-           NormalWord == O.NormalWord;
+           NormalWord == O.NormalWord && NodeRuns == O.NodeRuns && NodeChunkLog2 == O.NodeChunkLog2;
 }
 
 namespace {
@@ -39,10 +39,13 @@ std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const ch
                   "#define SBR_SHADING %d\n"
                   "#define SBR_SHADOWS %d\n"
                   "#define SBR_CELLS %d\n"
-                  "#define SBR_BEAM %d\n",
+                  "#define SBR_BEAM %d\n"
+                  "#define SBR_NODE_RUNS %d\n"
+                  "#define SBR_NODE_CHUNK_LOG2 %u\n",
                   C.Fp64 ? 1 : 0, C.EntriesPerBlock, C.BlockWords, C.BlocksPerChunk, C.BlockChunks, C.RecWords,
                   C.RecChunkLog2, C.RecChunks, C.ColourWord, C.NormalWord, C.BindMeta(), C.BindRec(), C.BindTiles(),
-                  kWorkGroupX, kWorkGroupY, V.Shading, V.Shadows ? 1 : 0, V.Cells ? 1 : 0, V.Beam ? 1 : 0);
+                  kWorkGroupX, kWorkGroupY, V.Shading, V.Shadows ? 1 : 0, V.Cells ? 1 : 0, V.Beam ? 1 : 0,
+                  C.NodeRuns ? 1 : 0, C.NodeChunkLog2);
     std::string S = Defs;
     const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, kShadingH, Body};
     for (int I = 0; I < 5; ++I)

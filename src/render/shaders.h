@@ -31,6 +31,8 @@ struct KernelConfig
     uint32_t RecChunkLog2 = 0;
     uint32_t RecChunks = 0;
     int32_t ColourWord = -1, NormalWord = -1;
+    bool NodeRuns = false;     // the world pool's node runs (SBR_NODE_RUNS)
+    uint32_t NodeChunkLog2 = 0;
 
     // Bindings: block heap 0..BlockChunks-1, then meta, then records, then the tiles' beam starts.
     uint32_t BindMeta() const { return BlockChunks; }

@@ -81,9 +81,11 @@ namespace {
 
 uint64_t WithRoom(uint64_t N) { return N + N / 8 + (N ? 4 : 0); }
 
-uint32_t BlockBytes(const sbr_render_data& Rd) { return gl::BlockWords(Rd) * 4; }
-uint32_t PerChunk(const sbr_render_data& Rd) { return uint32_t(Rd.Limit / BlockBytes(Rd)); }
 uint64_t RecChunkWords(const sbr_render_data& Rd) { return Rd.Limit / 4; }
+// Words per slot of a node run: the node, and with attributes its first-record offset.
+uint32_t SlotWords(const sbr_render_data& Rd) { return Rd.AttrStride ? 2u : 1u; }
+// Directory entries the pool has room for.
+constexpr uint64_t kMaxPoolBlocks = uint64_t(1) << 16;
 
 void SetRoot(GpuLevel& L, const sbr_svo& S)
 {
@@ -94,29 +96,61 @@ void SetRoot(GpuLevel& L, const sbr_svo& S)
     L.RootAttr[1] = S.HasNormal ? S.RootAttr[1] : 0;
 }
 
+uint64_t NodeWordsUsed(const Pool& P)
+{
+    uint64_t N = 0;
+    for (const RangeAlloc& A : P.Nodes) N += A.Used();
+    return N;
+}
+
+// A run of Words words of the block heap: in the first buffer with room, or a new buffer.
+bool AllocNodes(Pool& P, uint64_t Words, uint32_t& Out)
+{
+    for (size_t C = 0; C < P.Nodes.size(); ++C)
+    {
+        uint64_t At = 0;
+        if (P.Nodes[C].Alloc(Words, At))
+        {
+            Out = uint32_t(C * P.NodeChunkWords + At);
+            return true;
+        }
+    }
+    const uint64_t Have = P.Nodes.size() * P.NodeChunkWords;
+    if (Have >= P.NodeWordsMax || P.Nodes.size() >= gl::kMaxChunks) return false;
+    P.Nodes.emplace_back();
+    P.Nodes.back().Reset(std::min(P.NodeChunkWords, P.NodeWordsMax - Have));
+    uint64_t At = 0;
+    if (!P.Nodes.back().Alloc(Words, At)) return false;
+    Out = uint32_t((P.Nodes.size() - 1) * P.NodeChunkWords + At);
+    return true;
+}
+
+void ReleaseNodes(Pool& P, uint32_t Word, uint64_t Words)
+{
+    if (!Words) return;
+    P.Nodes[Word / P.NodeChunkWords].Release(Word % P.NodeChunkWords, Words);
+}
+
 } // namespace
 
 sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t PoolBytes)
 {
     sbr_render_data& Rd = *D.Rd;
     Pool& P = D.P;
-    const uint64_t MaxBlocks = uint64_t(PerChunk(Rd)) * gl::kMaxChunks;
-    const uint64_t Blocks = PoolBytes ? std::min(MaxBlocks, std::max<uint64_t>(1, PoolBytes / BlockBytes(Rd))) : MaxBlocks;
+    const uint64_t MetaWords = Rd.Limit / 4;
+    const uint64_t Blocks = std::min(kMaxPoolBlocks, (MetaWords / 2) / 4);
     P.Blocks.Reset(Blocks);
-    P.BlockChunksMax = uint32_t((Blocks + PerChunk(Rd) - 1) / PerChunk(Rd));
+    P.DirWords = 4 * Blocks;
+    P.NodeChunkWords = Rd.Limit / 4;
+    const uint64_t MaxNodeWords = P.NodeChunkWords * gl::kMaxChunks;
+    P.NodeWordsMax = PoolBytes ? std::min(MaxNodeWords, std::max<uint64_t>(1024, PoolBytes / 4)) : MaxNodeWords;
+    P.Nodes.clear();
     const uint64_t MaxRecs = Rd.AttrStride ? RecChunkWords(Rd) * gl::kMaxChunks * 4 / Rd.AttrStride : 0;
     P.Records.Reset(PoolBytes && Rd.AttrStride ? std::min(MaxRecs, PoolBytes / Rd.AttrStride) : MaxRecs);
-    P.RecChunksMax = Rd.AttrStride ? uint32_t((P.Records.Capacity() * Rd.AttrStride / 4 + RecChunkWords(Rd) - 1) /
-                                              RecChunkWords(Rd))
-                                   : 0;
-    P.DirWords = 2 * Blocks;
-    const uint64_t MetaWords = Rd.Limit / 4;
-    if (P.DirWords + 16 > MetaWords)
-        return Fail(SBR_ERROR_UNSUPPORTED, "%s: the pool's block directory (%llu words) does not fit a storage buffer",
-                    Function, (unsigned long long)P.DirWords);
     const uint64_t MaxFar = (MetaWords - P.DirWords) / 2;
     P.Far.Reset(PoolBytes ? std::min(MaxFar, std::max<uint64_t>(16, PoolBytes / 8)) : MaxFar);
     uint32_t Grown = 0;
+    (void)Function;
     return gl::Reserve(Rd, Function, Rd.Meta, (P.DirWords + 16) * 4, Rd.Limit, 0, Grown);
 }
 
@@ -124,7 +158,23 @@ bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint
 {
     const sbr_render_data& Rd = *D.Rd;
     Pool& P = D.P;
-    if (L.Places.size() <= B) L.Places.resize(B + 1);
+    if (L.Places.size() <= B)
+    {
+        L.Places.resize(B + 1);
+        L.NodeWord.resize(B + 1, 0);
+        L.NodeCap.resize(B + 1, 0);
+    }
+    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
+    if (Used > L.NodeCap[B] || (Used == 0 && L.NodeCap[B] == 0))
+    {
+        const uint32_t Cap = uint32_t(std::min<uint64_t>(sbr::kEntriesPerBlock,
+                                                         std::max<uint64_t>(WithRoom(std::max(Used, 1u)), 2 * uint64_t(L.NodeCap[B]))));
+        uint32_t Word = 0;
+        if (!AllocNodes(P, uint64_t(Cap) * SlotWords(Rd), Word)) return false;
+        ReleaseNodes(P, L.NodeWord[B], uint64_t(L.NodeCap[B]) * SlotWords(Rd));
+        L.NodeWord[B] = Word;
+        L.NodeCap[B] = Cap;
+    }
     gl::BlockPlace& Pl = L.Places[B];
     if (Rd.AttrStride)
     {
@@ -155,10 +205,12 @@ bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint
 void ReleaseLevel(sbr_world_render_data& D, GpuLevel& L)
 {
     Pool& P = D.P;
-    for (const gl::BlockPlace& Pl : L.Places)
+    for (size_t B = 0; B < L.Places.size(); ++B)
     {
+        const gl::BlockPlace& Pl = L.Places[B];
         P.Records.Release(Pl.RecBase, Pl.RecCap);
         if (Pl.FarBase) P.Far.Release((Pl.FarBase - P.DirWords) / 2, Pl.FarCap);
+        ReleaseNodes(P, L.NodeWord[B], uint64_t(L.NodeCap[B]) * SlotWords(*D.Rd));
     }
     if (L.Cap) P.Blocks.Release(L.Base, L.Cap);
     L = GpuLevel{};
@@ -183,33 +235,43 @@ bool PlaceLevel(sbr_world_render_data& D, const sbr_svo& Scene, uint32_t Cap, Gp
 
 void RefreshRoot(GpuLevel& L, const sbr_svo& Scene) { SetRoot(L, Scene); }
 
+gl::BlockDest DestOf(const sbr_world_render_data& D, const GpuLevel& L, uint32_t B)
+{
+    const sbr_render_data& Rd = *D.Rd;
+    const uint64_t CW = D.P.NodeChunkWords, W = L.NodeWord[B];
+    gl::BlockDest Dest;
+    Dest.Chunk = &Rd.BlockChunks[W / CW];
+    Dest.NodeByte = (W % CW) * 4;
+    Dest.OffsetByte = Dest.NodeByte + uint64_t(L.NodeCap[B]) * 4;
+    Dest.DirWord = uint64_t(L.Base + B) * 4;
+    Dest.Runs = true;
+    Dest.NodeWord = uint32_t(W);
+    Dest.NodeCap = L.NodeCap[B];
+    return Dest;
+}
+
 sbr_result ReserveBlock(sbr_world_render_data& D, const char* Function, const GpuLevel& L, uint32_t B)
 {
     sbr_render_data& Rd = *D.Rd;
+    const Pool& P = D.P;
     uint32_t Grown = 0;
-    // The block heap: the chunk of pool block Base + B, as far as that block.
-    const uint32_t G = L.Base + B, PC = PerChunk(Rd), C = G / PC;
-    if (Rd.BlockChunks.size() <= C) Rd.BlockChunks.resize(C + 1);
-    const uint64_t ChunkBytes = uint64_t(PC) * BlockBytes(Rd);
-    for (uint32_t K = 0; K <= C; ++K)
-    {
-        const uint64_t Need = K < C ? std::max<uint64_t>(Rd.BlockChunks[K].Bytes, 1) : uint64_t(G - C * PC + 1) * BlockBytes(Rd);
-        if (sbr_result E = gl::Reserve(Rd, Function, Rd.BlockChunks[K], Need, ChunkBytes, Rd.BlockChunks[K].Bytes, Grown))
-            return E;
-    }
+    // Each block-heap buffer is made whole when its first run is taken (no growth copies later).
+    if (Rd.BlockChunks.size() < P.Nodes.size()) Rd.BlockChunks.resize(P.Nodes.size());
+    for (size_t C = 0; C < P.Nodes.size(); ++C)
+        if (!Rd.BlockChunks[C].Id)
+            if (sbr_result E = gl::Reserve(Rd, Function, Rd.BlockChunks[C], P.Nodes[C].Capacity() * 4,
+                                           P.Nodes[C].Capacity() * 4, 0, Grown))
+                return E;
     const gl::BlockPlace& Pl = L.Places[B];
     if (Rd.AttrStride && Pl.RecCap)
     {
         const uint64_t EndWord = uint64_t(Pl.RecBase + Pl.RecCap) * (Rd.AttrStride / 4), CW = RecChunkWords(Rd);
         const uint32_t Chunks = uint32_t((EndWord + CW - 1) / CW);
         if (Rd.RecChunks.size() < Chunks) Rd.RecChunks.resize(Chunks);
+        const uint64_t Last = std::min(CW, P.Records.Capacity() * Rd.AttrStride / 4);
         for (uint32_t K = 0; K < Chunks; ++K)
-        {
-            const uint64_t Need = K + 1 < Chunks ? CW : EndWord - uint64_t(K) * CW;
-            if (sbr_result E = gl::Reserve(Rd, Function, Rd.RecChunks[K], std::max(Need * 4, Rd.RecChunks[K].Bytes), CW * 4,
-                                           Rd.RecChunks[K].Bytes, Grown))
-                return E;
-        }
+            if (!Rd.RecChunks[K].Id)
+                if (sbr_result E = gl::Reserve(Rd, Function, Rd.RecChunks[K], Last * 4, CW * 4, 0, Grown)) return E;
     }
     const uint64_t FarEnd = uint64_t(Pl.FarBase) + 2 * uint64_t(Pl.FarCap);
     return gl::Reserve(Rd, Function, Rd.Meta, std::max(FarEnd * 4, Rd.Meta.Bytes), Rd.Limit, Rd.Meta.Bytes, Grown);
@@ -219,8 +281,8 @@ void PoolStats(const sbr_world_render_data& D, sbr_world_gpu_stats& St)
 {
     const sbr_render_data& Rd = *D.Rd;
     const Pool& P = D.P;
-    St.PoolBytes = P.Blocks.Capacity() * BlockBytes(Rd) + P.Records.Capacity() * Rd.AttrStride + P.Far.Capacity() * 8;
-    St.PoolUsedBytes = P.Blocks.Used() * BlockBytes(Rd) + P.Records.Used() * Rd.AttrStride + P.Far.Used() * 8;
+    St.PoolBytes = P.NodeWordsMax * 4 + P.Records.Capacity() * Rd.AttrStride + P.Far.Capacity() * 8;
+    St.PoolUsedBytes = NodeWordsUsed(P) * 4 + P.Records.Used() * Rd.AttrStride + P.Far.Used() * 8;
     St.PoolFreeBytes = St.PoolBytes - St.PoolUsedBytes;
     St.GpuBytes = GpuBytes(D);
     St.TilesShown = St.TilesPending = St.TilesWaiting = 0;

@@ -109,7 +109,7 @@ struct Sender
         if (!Room) return SBR_OK;
         if (sbr_result E = ReserveBlock(D, Function, L, B)) return E;
         ++St.BlocksUploaded;
-        return gl::PutBlock(*D.Rd, Function, *Scene.Blocks[B], L.Base + B, L.Places[B], St.BytesUploaded, FenceWaits);
+        return gl::PutBlock(*D.Rd, Function, *Scene.Blocks[B], DestOf(D, L, B), L.Places[B], St.BytesUploaded, FenceWaits);
     }
 };
 
@@ -186,7 +186,6 @@ sbr_result Advance(Sender& S, GpuTile& G, const TileState& T, bool Must, uint64_
         }
     }
     G.Resend.clear();
-    G.Next.Places.resize(NB);
     RefreshRoot(G.Next, Scene);
     ReleaseLevel(S.D, G.Shown);
     G.Shown = std::move(G.Next);

@@ -30,6 +30,8 @@ gl::KernelConfig ConfigOf(const sbr_world_render_data& D)
     C.RecChunks = C.RecWords ? uint32_t(std::max<size_t>(1, Rd.RecChunks.size())) : 0;
     C.ColourWord = Rd.HasColour ? int32_t(0) : -1;
     C.NormalWord = Rd.HasNormal ? int32_t(Rd.HasColour ? 1 : 0) : -1;
+    C.NodeRuns = true;
+    C.NodeChunkLog2 = gl::Log2Floor(D.P.NodeChunkWords);
     return C;
 }
 

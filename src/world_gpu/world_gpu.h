@@ -6,11 +6,13 @@
 //   world_frame.cpp    the kernel (shaders/world_raycast.comp), the tile table, a frame
 //   world_gpu_api.cpp  the C API
 //
-// The pool is the heaps of an sbr_render_data (src/render): the block heap of whole blocks (a
-// tile's blocks take one run of block indices, so the kernel reaches block b of a tile at the
-// tile's first block + b and its far pointers stay the tile's own), the record heap and the meta
-// buffer (the directory {far table word, first record} of every pool block, then the far pointer
-// tables). Each block is written by render's one block encoding (gl::PutBlock).
+// The pool is the heaps of an sbr_render_data (src/render): the block heap, where each block's
+// nodes (and first-record offsets) take a run of words sized to its used slots, the record heap
+// and the meta buffer (the directory {far table word, first record, node run word, node room} of
+// every pool block, then the far pointer tables). A tile's blocks take one run of directory
+// entries (pool blocks), so the kernel reaches block b of a tile at the tile's first pool block
+// + b and its far pointers stay the tile's own. Each block is written by render's one block
+// encoding (gl::PutBlock).
 #pragma once
 
 #include "render/render_data.h"
@@ -48,6 +50,7 @@ struct GpuLevel
     int32_t Level = -1;                 // -1: none
     uint32_t Base = 0, Cap = 0;         // pool blocks [Base, Base + Cap)
     std::vector<gl::BlockPlace> Places; // per block: records (RecBase, RecCap), far table (word, capacity)
+    std::vector<uint32_t> NodeWord, NodeCap; // per block: its node run (first word, room in slots)
     uint32_t MaxDepth = 0;
     uint32_t RootBlk = 0, RootSlot = 0;
     uint32_t RootAttr[2] = {0, 0};
@@ -67,11 +70,12 @@ struct GpuTile
 
 struct Pool
 {
-    RangeAlloc Blocks;  // pool block indices
+    RangeAlloc Blocks;  // pool block indices (directory entries)
+    std::vector<RangeAlloc> Nodes; // words of each block-heap buffer (node runs never straddle two)
+    uint64_t NodeChunkWords = 0, NodeWordsMax = 0;
     RangeAlloc Records; // records of the record heap
     RangeAlloc Far;     // far pointers of meta, after the directory
     uint64_t DirWords = 0; // the directory's words at the start of meta
-    uint32_t BlockChunksMax = 0, RecChunksMax = 0;
 };
 
 } // namespace wgpu
@@ -108,6 +112,8 @@ bool PlaceLevel(sbr_world_render_data& D, const sbr_svo& Scene, uint32_t Cap, Gp
 bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint32_t B);
 // Frees everything of L.
 void ReleaseLevel(sbr_world_render_data& D, GpuLevel& L);
+// Where gl::PutBlock writes block B of level L.
+gl::BlockDest DestOf(const sbr_world_render_data& D, const GpuLevel& L, uint32_t B);
 // Makes the heaps' buffers hold block B of level L (its pool block, records and far pointers;
 // buffers grow, copied on the GPU).
 sbr_result ReserveBlock(sbr_world_render_data& D, const char* Function, const GpuLevel& L, uint32_t B);
