@@ -237,7 +237,7 @@ py::dict Query(World& W, const py::handle& VoxelsArg, bool Skip)
 
 py::object Render(World& W, const WorldCamera& Cam, const std::string& ShadingName, double LodPixels, bool Shadows,
                   const py::object& LightDir, const py::object& Sky, const py::object& Background, unsigned Threads,
-                  bool WantDepth)
+                  bool WantDepth, bool Gpu)
 {
     const sbr_render_options O = RenderOptionsArg(ShadingName, LodPixels, Shadows, LightDir, Sky, Background, Threads);
     const py::ssize_t Wd = Cam.C.View.Width, Ht = Cam.C.View.Height;
@@ -246,7 +246,9 @@ py::object Render(World& W, const WorldCamera& Cam, const std::string& ShadingNa
     if (WantDepth) Depth = NewArray<float>({Ht, Wd});
     uint8_t* P = Rgba.mutable_data();
     float* D = WantDepth ? Depth.mutable_data() : nullptr;
-    W.Run([&](sbr_world* H) { return SBR_RenderWorldCPU(H, &Cam.C, &O, P, D, nullptr); });
+    W.Run([&](sbr_world* H) {
+        return Gpu ? SBR_RenderWorldGPU(H, &Cam.C, &O, P, D, nullptr) : SBR_RenderWorldCPU(H, &Cam.C, &O, P, D, nullptr);
+    });
     if (WantDepth) return py::make_tuple(Rgba, Depth);
     return std::move(Rgba);
 }
@@ -477,10 +479,11 @@ void BindWorld(py::module_& M)
           "tile's scene).");
     C.def("render", &Render, "camera"_a, py::kw_only(), "shading"_a = "full", "lod_pixels"_a = 0.0, "shadows"_a = false,
           "light_dir"_a = py::none(), "sky"_a = py::none(), "background"_a = py::none(), "threads"_a = 0,
-          "depth"_a = false,
-          "Render the resident world on the CPU (SBR_RenderWorldCPU) at the camera's image size: an (height, "
-          "width, 4) uint8 RGBA array, or (rgba, depth) with depth=True (float32 world distances, inf for sky). "
-          "Options as Scene.render().");
+          "depth"_a = false, "gpu"_a = false,
+          "Render the resident world at the camera's image size, on the CPU (SBR_RenderWorldCPU) or with gpu=True "
+          "on the GPU (SBR_RenderWorldGPU: every resident tile uploaded to a temporary headless context; the same "
+          "image): an (height, width, 4) uint8 RGBA array, or (rgba, depth) with depth=True (float32 world "
+          "distances, inf for sky). Options as Scene.render().");
     C.def("take_changes", &TakeChanges,
           "The change events since the last take (SBR_TakeWorldChanges), oldest first: a dict of arrays kind "
           "(0 added, 1 removed, 2 edited), tile ((N, 3) int64), level and block (0xFFFFFFFF: none or the root).");

@@ -203,6 +203,20 @@ def test_render_at_2_40_equals_render_at_the_origin():
     np.testing.assert_array_equal(images[0][1], images[1][1])
 
 
+def test_render_gpu_equals_the_cpu_render(gpu_available):
+    if not gpu_available:
+        pytest.skip("no OpenGL 4.5")
+    cam = camera()
+    with world(cam) as w:
+        w.settle(cam)
+        cpu, cpu_depth = w.render(cam, depth=True, lod_pixels=1, shadows=True)
+        gpu, gpu_depth = w.render(cam, depth=True, lod_pixels=1, shadows=True, gpu=True)
+        assert gpu.shape == cpu.shape and gpu_depth.shape == cpu_depth.shape
+        assert np.isfinite(cpu_depth).mean() > 0.3
+        equal = np.all(gpu == cpu, axis=2).mean()
+        assert equal >= 0.999, equal
+
+
 def test_streamed_world_reaches_the_synchronous_worlds_tiles():
     cam = camera()
     with world(cam, workers=1) as ref:
