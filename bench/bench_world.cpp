@@ -129,7 +129,7 @@ struct FlightResult
     // --gpu: bytes uploaded per frame, the most GPU bytes held, and the least fraction of pixels
     // equal to the CPU frame of the same resident set (-1: not compared).
     std::vector<double> UploadBytes;
-    uint64_t GpuBytesMax = 0;
+    uint64_t GpuBytesMax = 0, PoolUsedMax = 0;
     double PixelsEqualCpu = -1;
 };
 
@@ -147,7 +147,7 @@ void Report(const char* Run, int64_t X0, const FlightResult& F, double GenMs256,
         .Add("full_detail_distance", F.Stats.FullDetailDistance).Add("coarsest_level", F.Stats.CoarsestLevel)
         .Add("build_retries", F.Stats.BuildRetries).Add("peak_rss_bytes", PeakRssBytes());
     if (FramesEqual >= 0) J.Add("frames_equal", FramesEqual);
-    if (F.PixelsEqualCpu >= 0) J.Add("renderer", "gpu").Add("gpu_bytes_max", F.GpuBytesMax).Add("pixels_equal_cpu", F.PixelsEqualCpu);
+    if (F.PixelsEqualCpu >= 0) J.Add("renderer", "gpu").Add("gpu_bytes_max", F.GpuBytesMax).Add("pool_used_bytes_max", F.PoolUsedMax).Add("pixels_equal_cpu", F.PixelsEqualCpu);
     if (Checksum) J.Add("terrain_checksum", Checksum).Add("terrain_checksum_formula", Expected).Add("checksum_ok", Checksum == Expected);
     if (Extra) J.Add("note", Extra);
     J.Print();
@@ -238,6 +238,7 @@ FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bo
             Upd += St.Gpu.UpdateMs;
             F.UploadBytes.push_back(double(St.Gpu.BytesUploaded));
             F.GpuBytesMax = std::max(F.GpuBytesMax, St.Gpu.GpuBytes);
+            F.PoolUsedMax = std::max(F.PoolUsedMax, St.Gpu.PoolUsedBytes);
         }
         else Check(SBR_RenderWorldCPU(W, &C, &R, RGBA.data(), Depth.data(), nullptr), "SBR_RenderWorldCPU");
         F.FrameMs.push_back(MsSince(T0));

@@ -1703,12 +1703,14 @@ typedef struct sbr_world_render_data sbr_world_render_data;
 
 typedef struct sbr_world_render_options
 {
-    sbr_render_data_options Render; /* the context, precision, debug output, buffer limit and staging
-                                       ring, as for a scene (NoBeam is ignored: worlds have no beam pass) */
+    sbr_render_data_options Render; /* the context, precision, debug output, buffer limit (0 here: 64 MiB
+                                       buffers) and staging ring, as for a scene (NoBeam is ignored: worlds
+                                       have no beam pass) */
     uint64_t UploadBudgetBytes;     /* bytes one update may send (0: 8 MiB); tiles with no level on the
                                        GPU and edits go regardless, and a block is never split */
-    uint64_t PoolBytes;             /* most bytes of the tile pool (0: 8 buffers per heap at the
-                                       storage buffer limit); a tile that finds no room waits */
+    uint64_t PoolBytes;             /* most bytes of each of the pool's heaps (node runs, records, far
+                                       pointers; 0: 8 buffers of the buffer limit each); a tile that
+                                       finds no room waits */
 } sbr_world_render_options;
 
 SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world* World, const sbr_world_render_options* Options,

@@ -46,6 +46,9 @@ SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world* World, const sbr_w
         if (!World) return Fail(SBR_ERROR_NULL_POINTER, "%s: World is NULL", F);
         sbr_world_render_options O{};
         if (Options) O = *Options;
+        // Buffers of 64 MiB by default: each heap's buffers are made whole when first used, so
+        // smaller ones keep the capacity close to what the tiles use.
+        if (!O.Render.MaxBufferBytes) O.Render.MaxBufferBytes = uint64_t(64) << 20;
         // The enums read as integers (an out-of-range value from C is refused without undefined behaviour).
         int Context, Precision;
         std::memcpy(&Context, &O.Render.Context, sizeof Context);
