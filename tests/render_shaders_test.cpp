@@ -76,6 +76,17 @@ TEST(Shaders, KernelConfigurationsValidate)
             Validate(sbr::gl::RaycastSource(K, V), std::to_string(Key) + "_" + C.Name);
         }
         Validate(sbr::gl::BeamSource(K), (std::string("beam_") + C.Name).c_str());
+        // The world kernel over node runs (no beam variant).
+        K.NodeRuns = true;
+        K.NodeChunkLog2 = 24;
+        for (int Key = 0; Key < 16; ++Key)
+        {
+            sbr::gl::KernelVariant V;
+            V.Shading = Key & 3;
+            V.Shadows = (Key & 4) != 0;
+            V.Cells = (Key & 8) != 0;
+            Validate(sbr::gl::WorldRaycastSource(K, V), std::to_string(Key) + "_world_" + C.Name);
+        }
     }
 }
 
