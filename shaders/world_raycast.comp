@@ -147,12 +147,16 @@ WorldHit Trace(sbr_vec3 L, sbr_vec3 Dir, sbr_real MaxT, sbr_real Lod, bool Polic
     return Out;
 }
 
+#if SBR_CHANNEL_COUNT > 0
+#error "world_raycast.comp: a world's pool holds the built-in colour and normal only (no user channels, no palette)"
+#endif
+
 #if SBR_SHADING != 1
 // The hit cell's colour and packed normal words (zero where the world has no such attribute).
 uvec2 HitAttributes(WorldHit W)
 {
     uint HitColour = 0u, HitNormal = 0u;
-#if SBR_REC_CHUNKS > 0
+#if SBR_REC_WORDS > 0
     uint Depth = (SbrTab[8 * W.Entry + 3] >> 8u) & 0xFFu;
     if (W.H.Scale >= int(Depth))
     {

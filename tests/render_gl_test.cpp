@@ -6,6 +6,7 @@
 // the error count. Images are small: llvmpipe is a CPU.
 #include "render/render_internal.h"
 #include "sabre/sabre.h"
+#include "core/channels.h"
 #include "core/scene.h"
 #include "test_scenes.h"
 
@@ -579,8 +580,9 @@ TEST(RenderGL, IncrementalUpdateUploadsOnlyTheEditedBlock)
         for (uint32_t B : Edited)
         {
             const sbr::Block& Blk = *S.S->Blocks[B];
-            Expected += uint64_t(Blk.NextFreeSlot) * 4 * (S.S->AttrStride ? 2 : 1) + Blk.Records().size() +
-                        Blk.FarPtrs.size() * 8 + 8;
+            // The block's directory entry: its far table, then stream 0's {first word, stride}.
+            Expected += uint64_t(Blk.NextFreeSlot) * 4 + Blk.GroupBase.size() * 4 + Blk.Records().size() +
+                        Blk.FarPtrs.size() * 8 + 12;
         }
         EXPECT_LE(U.BytesUploaded, Expected);
         EXPECT_LT(U.BytesUploaded, St.TotalBytes / 2 + 1) << "scene " << St.TotalBytes << " bytes";
@@ -692,15 +694,22 @@ TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
         ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK);
         ASSERT_EQ(CI.Relaid, 0u);
         // The bytes of the listed ranges, record bytes widened to whole words, counted here; a block
-        // the scene gained also gets its directory entry (8 bytes).
-        uint64_t Expected = 0, Whole = 0;
+        // the scene gained also gets its directory entry (12 bytes: far table, stream 0's place and stride).
+        uint64_t Expected = 0, Whole = 0, Tracked = 0;
         for (const sbr_block_change& C : Ch)
         {
-            if (C.Block >= Blocks) Expected += 8;
+            if (C.Block >= Blocks) Expected += 12;
+            // What the change tracking counts: 8 bytes a node (its word and its first-record offset).
+            Tracked += uint64_t(C.NodeEnd - C.NodeBegin) * 8 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
+            if (C.AttrEnd > C.AttrBegin) Tracked += uint64_t((C.AttrEnd + 3) / 4 - C.AttrBegin / 4) * 4;
             const sbr::Block& Blk = *S.S->Blocks[C.Block];
-            Expected += uint64_t(C.NodeEnd - C.NodeBegin) * 8 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
+            // The node words, the rank directory words of the groups they touch, the far pointers.
+            const uint32_t Groups = uint32_t(Blk.GroupBase.size());
+            const uint32_t G0 = std::min(C.NodeBegin / 8, Groups), G1 = std::min((C.NodeEnd + 7) / 8, Groups);
+            Expected += uint64_t(C.NodeEnd - C.NodeBegin) * 4 + uint64_t(G1 - G0) * 4 + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * 8;
             if (C.AttrEnd > C.AttrBegin) Expected += uint64_t((C.AttrEnd + 3) / 4 - C.AttrBegin / 4) * 4;
-            Whole = std::max<uint64_t>(Whole, uint64_t(Blk.NextFreeSlot) * 8 + Blk.Records().size() + Blk.FarPtrs.size() * 8 + 8);
+            Whole = std::max<uint64_t>(Whole, uint64_t(Blk.NextFreeSlot) * 4 + uint64_t(Groups) * 4 + Blk.Records().size() +
+                                                  Blk.FarPtrs.size() * 8 + 12);
         }
         sbr_gpu_update_stats U{};
         ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, Ch.data(), Ch.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
@@ -720,8 +729,9 @@ TEST(RenderGL, RangeUploadsAreExactAndTheStagingRingIsFenced)
             EXPECT_LE(U.BytesUploaded, Expected + U.BlocksMoved * Whole) << "step " << Step;
         }
         // The ranges are what the change tracking reports (its bytes, widened to words), a share of the scene.
-        EXPECT_GE(Expected, CI.Bytes);
-        EXPECT_LE(Expected, CI.Bytes + 16 * Ch.size());
+        EXPECT_GE(Tracked, CI.Bytes);
+        EXPECT_LE(Tracked, CI.Bytes + 16 * Ch.size());
+        EXPECT_LE(Expected, Tracked + 8 * Ch.size()); // the GPU sends 4 bytes a node, 4 a group
         Blocks = CI.Blocks;
         EXPECT_LT(U.BytesUploaded, Scn.TotalBytes / 4) << "step " << Step;
         std::printf("range step %d (r %g): %zu blocks, %llu bytes (ranges %llu), %u moved, %u fence waits, %.2f ms\n", Step,
@@ -846,6 +856,483 @@ TEST(RenderGL, SmallBrushUploadsFollowWhatTheEditWrote)
         }
         EXPECT_EQ(R.GLErrors(), 0u);
     }
+}
+
+// The GPU copy of every used slot read back through the kernel's own lookups (svo_gpu.glsl), one
+// invocation per (block, slot): the node word, its group's rank directory word and, for each
+// occupied octant, the words of the record sbr_attr_record finds. Compared with the CPU scene:
+// the node words and GroupBase as stored, the records as sbr_svo::RecordIndex finds them.
+constexpr uint32_t kReadWords = 2 + 8 * 2;
+const char* const kReadBackBody = R"(
+layout(local_size_x = 64) in;
+layout(std430, binding = SBR_BIND_TEST) restrict buffer SbrTestOut { uint Out[]; };
+void main()
+{
+    uint I = gl_GlobalInvocationID.x;
+    if (I >= uint(SBR_TEST_SLOTS)) return;
+    uint Blk = I / uint(SVO_ENTRIES_PER_BLOCK), Slot = I % uint(SVO_ENTRIES_PER_BLOCK);
+    uint Node = sbr_block_word(Blk, Slot);
+    Out[I * 18u] = Node;
+#if SBR_REC_CHUNKS > 0
+    Out[I * 18u + 1u] = sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + (Slot >> 3u));
+    uint Occ = (Node & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
+    for (uint Oct = 0u; Oct < 8u; ++Oct)
+    {
+        if ((Occ & (1u << Oct)) == 0u) continue;
+        uint A = sbr_attr_record(Blk, Slot, Oct);
+        for (uint W = 0u; W < uint(SBR_REC_WORDS); ++W) Out[I * 18u + 2u + 2u * Oct + W] = sbr_rec_word(A + W);
+    }
+#endif
+}
+)";
+
+// Checks the GPU copy of S (see kReadBackBody) against S; What names the step.
+void ExpectGpuCopyEqualsScene(const sbr_svo* S, sbr_render_data* Rd, const std::string& What)
+{
+    const uint32_t E = sbr::kEntriesPerBlock, NB = uint32_t(S->Blocks.size());
+    const std::string Body = "#define SBR_TEST_SLOTS " + std::to_string(uint64_t(NB) * E) + "u\n" + kReadBackBody;
+    std::vector<uint32_t> Out(size_t(NB) * E * kReadWords);
+    ASSERT_EQ(sbr::gl::RunKernelForTest(Rd, Body.c_str(), NB * E, uint32_t(Out.size()), Out.data()), SBR_OK)
+        << SBR_GetLastError();
+    uint64_t BadNodes = 0, BadDir = 0, BadRecs = 0, Records = 0;
+    for (uint32_t B = 0; B < NB; ++B)
+    {
+        const sbr::Block& Blk = *S->Blocks[B];
+        for (uint32_t K = 0; K < Blk.NextFreeSlot; ++K)
+        {
+            const uint32_t* G = &Out[(size_t(B) * E + K) * kReadWords];
+            const uint32_t N = Blk.Entries[K];
+            // A free slot (occupied mask 0) holds its free-list link, which no reader follows and
+            // the change list need not send: only its masks must be 0 on the GPU too.
+            const bool Free = sbr::OccupiedMask(N) == 0;
+            if ((Free ? (G[0] & 0xFFFFu) != 0 : G[0] != N) && BadNodes++ < 4)
+                std::printf("%s: block %u slot %u (of %u): GPU node word %08x, CPU %08x\n", What.c_str(), B, K,
+                            Blk.NextFreeSlot, G[0], N);
+            if (!S->AttrStride) continue;
+            BadDir += G[1] != Blk.GroupBase[K >> 3];
+            for (uint32_t Oct = 0; Oct < 8; ++Oct)
+            {
+                if (!(sbr::OccupiedMask(N) >> Oct & 1u)) continue;
+                ++Records;
+                uint32_t Rec[2] = {0, 0};
+                std::memcpy(Rec, S->Attr(sbr::NodeRef{B, K}, Oct), S->AttrStride);
+                BadRecs += std::memcmp(Rec, G + 2 + 2 * Oct, S->AttrStride) != 0;
+            }
+        }
+    }
+    EXPECT_EQ(BadNodes, 0u) << What;
+    EXPECT_EQ(BadDir, 0u) << What;
+    EXPECT_EQ(BadRecs, 0u) << What << " (" << Records << " records)";
+    if (S->AttrStride)
+    {
+        EXPECT_GT(Records, 0u) << What;
+    }
+}
+
+TEST(RenderGL, RandomEditsKeepTheGpuDirectoryAndRecordsEqualToTheCpu)
+{
+    // Random brushes (add, remove, paint) near the shell's surface, each followed by a range
+    // update: the GPU copy read back (node words, rank directory words, and every record found by
+    // the kernel's lookup) equals the CPU scene, and so do the frames.
+    Scene S;
+    Build(S, Kind::Shell, 8);
+    RenderData R;
+    Create(R, S.S);
+    ExpectGpuCopyEqualsScene(S.S, R.Rd, "built");
+    sbr_change_info CI{};
+    std::vector<sbr_block_change> Ch;
+    auto Take = [&] {
+        ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
+        Ch.resize(size_t(CI.ChangedBlocks));
+        ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
+    };
+    Take(); // the build's: already uploaded
+    uint64_t Seed = 0x9E3779B97F4A7C15ull;
+    auto Next = [&] {
+        Seed ^= Seed << 13;
+        Seed ^= Seed >> 7;
+        Seed ^= Seed << 17;
+        return double(Seed >> 11) / double(1ull << 53);
+    };
+    const sbr_brush_op Ops[] = {SBR_BRUSH_ADD, SBR_BRUSH_REMOVE, SBR_BRUSH_PAINT};
+    for (int Step = 0; Step < 12; ++Step)
+    {
+        // A point on the shell (radius 0.45 N about the centre), a brush of radius 1 to 9.
+        const double Th = 2 * kPi * Next(), Z = 2 * Next() - 1, Rr = std::sqrt(1 - Z * Z), N = 256;
+        sbr_brush B{};
+        B.Shape = Step % 4 == 3 ? SBR_BRUSH_BOX : SBR_BRUSH_SPHERE;
+        B.Op = Ops[Step % 3];
+        B.Centre = {N / 2 + 0.45 * N * Rr * std::cos(Th), N / 2 + 0.45 * N * Rr * std::sin(Th), N / 2 + 0.45 * N * Z};
+        B.Radius = 1 + 8 * Next();
+        B.HalfExtent = {B.Radius, B.Radius * 0.5, B.Radius};
+        B.Colour = 0xFF000000u | uint32_t(Next() * 0xFFFFFF);
+        uint64_t Changed = 0;
+        ASSERT_EQ(SBR_ApplyBrush(S.S, &B, &Changed), SBR_OK) << SBR_GetLastError();
+        Take();
+        sbr_gpu_update_stats U{};
+        ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, CI.Relaid ? nullptr : Ch.data(), CI.Relaid ? 0 : Ch.size(),
+                                             SBR_GPU_UPDATE_WAIT, &U),
+                  SBR_OK)
+            << SBR_GetLastError();
+        if (CI.Relaid)
+        {
+            ASSERT_EQ(SBR_UpdateRenderData(R.Rd, S.S, nullptr, 0, &U), SBR_OK) << SBR_GetLastError();
+        }
+        ExpectGpuCopyEqualsScene(S.S, R.Rd, "step " + std::to_string(Step));
+    }
+    ASSERT_EQ(SBR_ValidateScene(S.S), SBR_OK) << SBR_GetLastError();
+    const sbr_view_data V = Camera(96, 72, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+    Compare(S.S, R.Rd, V, Shading(SBR_SHADING_FULL), "random_edits");
+    EXPECT_EQ(R.GLErrors(), 0u);
+}
+
+// ---- channels (the channel heap) -----------------------------------------------------------------
+
+// A user channel set with every type and component count, sampled from a hash of the leaf box
+// and a seed; "steady" is uniform in every block (one value each), "unsampled" keeps its default.
+struct ChannelSpec
+{
+    const char* Name;
+    sbr_channel_type Type;
+    uint32_t Components;
+    sbr_reduction Reduce;
+};
+const ChannelSpec kChannelSpecs[] = {
+    {"id8", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE},     {"rgb8", SBR_CHANNEL_U8, 3, SBR_REDUCE_MEAN},
+    {"pair8", SBR_CHANNEL_U8, 2, SBR_REDUCE_MIN},    {"quad8", SBR_CHANNEL_U8, 4, SBR_REDUCE_MAX},
+    {"w16", SBR_CHANNEL_U16, 1, SBR_REDUCE_MEAN},    {"v16", SBR_CHANNEL_U16, 3, SBR_REDUCE_MAX},
+    {"q16", SBR_CHANNEL_U16, 4, SBR_REDUCE_ANY},     {"w32", SBR_CHANNEL_U32, 1, SBR_REDUCE_MODE},
+    {"v32", SBR_CHANNEL_U32, 3, SBR_REDUCE_MIN},     {"q32", SBR_CHANNEL_U32, 4, SBR_REDUCE_MEAN},
+    {"h1", SBR_CHANNEL_F16, 1, SBR_REDUCE_MEAN},     {"h3", SBR_CHANNEL_F16, 3, SBR_REDUCE_MIN},
+    {"f1", SBR_CHANNEL_F32, 1, SBR_REDUCE_MAX},      {"f2", SBR_CHANNEL_F32, 2, SBR_REDUCE_MEAN},
+    {"f4", SBR_CHANNEL_F32, 4, SBR_REDUCE_MIN},      {"steady", SBR_CHANNEL_U16, 2, SBR_REDUCE_MEAN},
+    {"unsampled", SBR_CHANNEL_U8, 3, SBR_REDUCE_MEAN},
+};
+constexpr uint32_t kChannelSpecCount = sizeof(kChannelSpecs) / sizeof(kChannelSpecs[0]);
+
+struct ChannelSampling
+{
+    uint32_t K, Seed;
+};
+void SampleChannel(sbr_box B, const sbr_svo*, const void* U, sbr_value* Out)
+{
+    const ChannelSampling& P = *static_cast<const ChannelSampling*>(U);
+    const ChannelSpec& S = kChannelSpecs[P.K];
+    for (uint32_t C = 0; C < S.Components; ++C)
+    {
+        uint32_t H = sbr_test::Hash(B.Min.X, B.Min.Y, B.Min.Z, int(B.Size * 977 + P.K * 31 + C * 7 + P.Seed));
+        if (std::strcmp(S.Name, "steady") == 0) H = 1000 + C + P.Seed; // one value in the whole scene
+        switch (S.Type)
+        {
+        case SBR_CHANNEL_U8: Out->U8[C] = uint8_t(S.Reduce == SBR_REDUCE_MODE ? H % 5 : H); break;
+        case SBR_CHANNEL_U16: Out->U16[C] = uint16_t(S.Reduce == SBR_REDUCE_ANY ? 1u << (H % 16) : H); break;
+        case SBR_CHANNEL_U32: Out->U32[C] = S.Reduce == SBR_REDUCE_MODE ? H % 7 : H; break;
+        case SBR_CHANNEL_F16: Out->U16[C] = sbr::FloatToHalf(float(int32_t(H % 4001) - 2000) / 64.0f); break;
+        case SBR_CHANNEL_F32: Out->F32[C] = float(int32_t(H % 200001) - 100000) / 7.0f; break;
+        }
+    }
+}
+
+// A shell of depth Depth with the channel set sampled with Seed, with or without colour and normal.
+struct ChannelScene
+{
+    Scene Base;
+    ChannelSampling Tags[kChannelSpecCount];
+    sbr_channel_desc Descs[kChannelSpecCount];
+    sbr_value_sampler Samplers[kChannelSpecCount];
+};
+void BuildChannels(ChannelScene& Out, uint32_t Depth, bool Builtins, uint32_t Seed)
+{
+    const double N = std::ldexp(1.0, int(Depth));
+    Out.Base.Sphere.Centre = {N / 2 + 0.3, N / 2 - 0.2, N / 2 + 0.1};
+    Out.Base.Sphere.Radius = 0.42 * N;
+    sbr_scene_desc D{};
+    D.MaxDepth = Depth;
+    D.Shape = SBR_SphereShellSampler(&Out.Base.Sphere);
+    if (Builtins)
+    {
+        D.Colour = SBR_SphereColourSampler(&Out.Base.Sphere);
+        D.Normal = SBR_SphereNormalSampler(&Out.Base.Sphere);
+    }
+    for (uint32_t K = 0; K < kChannelSpecCount; ++K)
+    {
+        const ChannelSpec& S = kChannelSpecs[K];
+        Out.Tags[K] = {K, Seed};
+        Out.Descs[K] = sbr_channel_desc{};
+        Out.Descs[K].Name = S.Name;
+        Out.Descs[K].Type = S.Type;
+        Out.Descs[K].Components = S.Components;
+        Out.Descs[K].Reduction = S.Reduce;
+        Out.Descs[K].Default.U8[0] = 9;
+        const bool Sampled = std::strcmp(S.Name, "unsampled") != 0;
+        Out.Samplers[K] = sbr_value_sampler{Sampled ? SampleChannel : nullptr, &Out.Tags[K]};
+    }
+    D.Channels = Out.Descs;
+    D.ChannelCount = kChannelSpecCount;
+    D.ChannelSamplers = Out.Samplers;
+    ASSERT_EQ(SBR_CreateScene(&D, &Out.Base.S), SBR_OK) << SBR_GetLastError();
+}
+
+// Every record of every channel read on the GPU through sbr_channel_value (sbr_heap_read over the
+// channel heap), one invocation per used slot of every block plus one for the root cell, against
+// SBR_ReadRecord. Returns the records compared.
+uint64_t ExpectGpuChannelsEqualReadRecord(const sbr_svo* S, sbr_render_data* Rd, const std::string& What)
+{
+    sbr_scene_info Info{};
+    EXPECT_EQ(SBR_GetSceneInfo(S, &Info), SBR_OK);
+    const uint32_t NC = Info.ChannelCount, NB = uint32_t(S->Blocks.size());
+    // The invocations: the used slots of block B are [First[B], First[B + 1]); the last is the root.
+    std::string Starts = "const uint SbrTestFirst[" + std::to_string(NB + 1) + "] = uint[](";
+    std::vector<uint32_t> First(NB + 1, 0);
+    for (uint32_t B = 0; B < NB; ++B) First[B + 1] = First[B] + S->Blocks[B]->NextFreeSlot;
+    for (uint32_t B = 0; B <= NB; ++B) Starts += (B ? ", " : "") + std::to_string(First[B]) + "u";
+    Starts += ");\n";
+    const uint32_t Slots = First[NB], Invocations = Slots + 1;
+    const std::string Body = "#define SBR_TEST_BLOCKS " + std::to_string(NB) + "u\n#define SBR_TEST_SLOTS " +
+                             std::to_string(Slots) + "u\n" + Starts + R"(
+layout(local_size_x = 64) in;
+layout(std430, binding = SBR_BIND_TEST) restrict buffer SbrTestOut { uint Out[]; };
+void main()
+{
+    uint I = gl_GlobalInvocationID.x;
+    if (I > SBR_TEST_SLOTS) return;
+    if (I == SBR_TEST_SLOTS)
+    {
+        for (uint C = 0u; C < uint(SBR_CHANNEL_COUNT); ++C)
+        {
+            uvec4 V = sbr_channel_value(0xFFFFFFFFu, 0u, C);
+            for (uint W = 0u; W < 4u; ++W) Out[((I * 8u) * uint(SBR_CHANNEL_COUNT) + C) * 4u + W] = V[W];
+        }
+        return;
+    }
+    uint Blk = 0u;
+    while (Blk + 1u < SBR_TEST_BLOCKS && SbrTestFirst[Blk + 1u] <= I) ++Blk;
+    uint Slot = I - SbrTestFirst[Blk];
+    uint Occ = (sbr_block_word(Blk, Slot) & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
+    for (uint Oct = 0u; Oct < 8u; ++Oct)
+    {
+        if ((Occ & (1u << Oct)) == 0u) continue;
+        uint Rec = sbr_record_index(Blk, Slot, Oct);
+        for (uint C = 0u; C < uint(SBR_CHANNEL_COUNT); ++C)
+        {
+            uvec4 V = sbr_channel_value(Blk, Rec, C);
+            for (uint W = 0u; W < 4u; ++W) Out[((I * 8u + Oct) * uint(SBR_CHANNEL_COUNT) + C) * 4u + W] = V[W];
+        }
+    }
+}
+)";
+    std::vector<uint32_t> Out(size_t(Invocations) * 8 * NC * 4);
+    EXPECT_EQ(sbr::gl::RunKernelForTest(Rd, Body.c_str(), Invocations, uint32_t(Out.size()), Out.data()), SBR_OK)
+        << SBR_GetLastError();
+    uint64_t Records = 0, Bad = 0;
+    auto Check = [&](uint64_t Record, const uint32_t* G, uint32_t C, const char* Where) {
+        sbr_value Want{};
+        EXPECT_EQ(SBR_ReadRecord(S, Record, C, &Want), SBR_OK) << SBR_GetLastError();
+        if (std::memcmp(&Want, G, 16) != 0 && Bad++ < 5)
+        {
+            sbr_channel_info CI{};
+            SBR_GetChannelInfo(S, C, &CI);
+            ADD_FAILURE() << What << ": channel " << CI.Name << " at " << Where << " record " << Record << ": GPU " << std::hex
+                          << G[0] << " " << G[1] << " " << G[2] << " " << G[3] << ", CPU " << Want.U32[0] << " "
+                          << Want.U32[1] << " " << Want.U32[2] << " " << Want.U32[3];
+        }
+    };
+    for (uint32_t B = 0; B < NB; ++B)
+    {
+        const sbr::Block& Blk = *S->Blocks[B];
+        for (uint32_t K = 0; K < Blk.NextFreeSlot; ++K)
+            for (uint32_t Oct = 0; Oct < 8; ++Oct)
+            {
+                if (!(sbr::OccupiedMask(Blk.Entries[K]) >> Oct & 1u)) continue;
+                ++Records;
+                const uint64_t Record = sbr::PackRecord(B, S->RecordIndex(sbr::NodeRef{B, K}, Oct));
+                for (uint32_t C = 0; C < NC; ++C)
+                    Check(Record, &Out[((size_t(First[B] + K) * 8 + Oct) * NC + C) * 4], C, "a node");
+            }
+    }
+    for (uint32_t C = 0; C < NC; ++C) Check(sbr::PackRecord(sbr::kNoRecordBlock, 0), &Out[(size_t(Slots) * 8 * NC + C) * 4], C, "the root");
+    EXPECT_EQ(Bad, 0u) << What << ": " << Records << " records of " << NC << " channels";
+    EXPECT_GT(Records, 0u) << What;
+    return Records;
+}
+
+TEST(RenderGL, EveryChannelOfEveryRecordReadsBackAsTheCpu)
+{
+    // Scenes with a channel of every type and component count (with and without colour and
+    // normal): every record of every channel read on the GPU equals SBR_ReadRecord, uniform
+    // streams (stride 0) included; then another sampling of the same shape is uploaded over it,
+    // block by block (in place where a stream fits, moved where it outgrew its place, the
+    // uniform streams' places among them) and through range entries, and the read-back follows.
+    for (bool Builtins : {true, false})
+    {
+        ChannelScene A, B;
+        BuildChannels(A, 6, Builtins, 0);
+        BuildChannels(B, 6, Builtins, 5);
+        uint32_t Steady = 0;
+        ASSERT_EQ(SBR_FindChannel(A.Base.S, "steady", &Steady), SBR_OK);
+        sbr_channel_info CI{};
+        ASSERT_EQ(SBR_GetChannelInfo(A.Base.S, Steady, &CI), SBR_OK);
+        EXPECT_EQ(CI.UniformBlocks, A.Base.S->Blocks.size()); // stride 0 in every block
+        RenderData R;
+        Create(R, A.Base.S);
+        const std::string Name = Builtins ? "with colour and normal" : "user channels only";
+        ExpectGpuChannelsEqualReadRecord(A.Base.S, R.Rd, Name + ", built");
+        std::vector<uint32_t> All(A.Base.S->Blocks.size());
+        for (uint32_t K = 0; K < All.size(); ++K) All[K] = K;
+        ASSERT_EQ(B.Base.S->Blocks.size(), All.size());
+        sbr_gpu_update_stats U{};
+        ASSERT_EQ(SBR_UpdateRenderData(R.Rd, B.Base.S, All.data(), All.size(), &U), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(U.BlocksUploaded, All.size());
+        ExpectGpuChannelsEqualReadRecord(B.Base.S, R.Rd, Name + ", blocks re-uploaded");
+        std::vector<sbr_block_change> Ch;
+        for (uint32_t K = 0; K < All.size(); ++K)
+        {
+            const sbr::Block& Blk = *A.Base.S->Blocks[K];
+            sbr_block_change C{};
+            C.Block = K;
+            C.NodeEnd = Blk.NextFreeSlot;
+            C.AttrEnd = uint32_t(Blk.Records().size());
+            C.FarPtrEnd = uint32_t(Blk.FarPtrs.size());
+            Ch.push_back(C);
+        }
+        ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, A.Base.S, Ch.data(), Ch.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
+            << SBR_GetLastError();
+        ExpectGpuChannelsEqualReadRecord(A.Base.S, R.Rd, Name + ", ranges");
+        // The kernel shades these scenes by the built-ins as the CPU does.
+        const sbr_view_data V = Camera(64, 48, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+        Compare(A.Base.S, R.Rd, V, Shading(SBR_SHADING_FULL, 0, 1.0), Builtins ? "channels_builtins" : "channels_only");
+        sbr_render_data_info I{};
+        ASSERT_EQ(SBR_GetRenderDataInfo(R.Rd, &I), SBR_OK);
+        sbr_scene_stats St{};
+        ASSERT_EQ(SBR_GetSceneStats(A.Base.S, &St), SBR_OK);
+        EXPECT_GT(I.RawAttributeBytes, 0u);
+        EXPECT_LE(I.RawAttributeBytes, St.AttributeBytes);
+        EXPECT_EQ(R.GLErrors(), 0u);
+    }
+}
+
+TEST(RenderGL, ADifferentChannelSetIsRefused)
+{
+    ChannelScene A;
+    BuildChannels(A, 5, true, 0);
+    Scene Plain;
+    Build(Plain, Kind::Shell, 5);
+    RenderData R;
+    Create(R, A.Base.S);
+    EXPECT_EQ(SBR_UpdateRenderData(R.Rd, Plain.S, nullptr, 0, nullptr), SBR_ERROR_INVALID_ARGUMENT);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("channels"), std::string::npos) << SBR_GetLastError();
+}
+
+// ---- palette shading ---------------------------------------------------------------------------
+
+void SampleMaterial(sbr_box B, const sbr_svo*, const void*, sbr_value* Out)
+{
+    Out->U8[0] = uint8_t(sbr_test::Hash(B.Min.X / 4, B.Min.Y / 4, B.Min.Z / 4, 17));
+}
+
+// A shell of depth Depth with colour, normal and a "material" channel (u8, mode) that changes
+// every 4 voxels.
+void BuildMaterialScene(Scene& Out, uint32_t Depth)
+{
+    const double N = std::ldexp(1.0, int(Depth));
+    Out.Sphere.Centre = {N / 2, N / 2, N / 2};
+    Out.Sphere.Radius = 0.45 * N;
+    sbr_scene_desc D{};
+    D.MaxDepth = Depth;
+    D.Shape = SBR_SphereShellSampler(&Out.Sphere);
+    D.Colour = SBR_SphereColourSampler(&Out.Sphere);
+    D.Normal = SBR_SphereNormalSampler(&Out.Sphere);
+    static const sbr_channel_desc Material{"material", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, {}};
+    static const sbr_value_sampler Sampler{SampleMaterial, nullptr};
+    D.Channels = &Material;
+    D.ChannelCount = 1;
+    D.ChannelSamplers = &Sampler;
+    ASSERT_EQ(SBR_CreateScene(&D, &Out.S), SBR_OK) << SBR_GetLastError();
+}
+
+// 256 palette entries from Seed: albedo, roughness and metalness in [0, 1], an emission on one
+// entry in five.
+std::vector<sbr_palette_entry> MakePalette(uint32_t Seed)
+{
+    std::vector<sbr_palette_entry> P(SBR_PALETTE_SIZE);
+    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
+    {
+        auto U = [&](int K) { return float(sbr_test::Hash(int(I), K, int(Seed)) % 1001) / 1000.0f; };
+        P[I].Albedo = {U(0), U(1), U(2)};
+        P[I].Roughness = U(3);
+        P[I].Metalness = U(4);
+        if (I % 5 == 0) P[I].Emission = {0.3f * U(5), 0.2f * U(6), 0.25f * U(7)};
+        P[I].User = I * 977u;
+    }
+    return P;
+}
+
+// The share of pixels whose RGBA bytes are equal in the GPU frame and the CPU frame of View.
+double PixelsEqualCpu(const sbr_svo* S, sbr_render_data* Rd, const sbr_view_data& V, const sbr_render_options& O)
+{
+    const size_t Px = size_t(V.Width) * V.Height;
+    std::vector<uint8_t> Gpu(Px * 4), Cpu(Px * 4);
+    sbr_gpu_target T{};
+    T.RGBA = Gpu.data();
+    EXPECT_EQ(SBR_DrawRenderData(Rd, &V, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(SBR_RenderImageCPU(S, &V, &O, Cpu.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    size_t Equal = 0;
+    for (size_t I = 0; I < Px; ++I) Equal += std::memcmp(&Gpu[4 * I], &Cpu[4 * I], 4) == 0;
+    return double(Equal) / double(Px);
+}
+
+TEST(RenderGL, PaletteShadingOfTheW4CloseCameraEqualsTheCpu)
+{
+    // W2 d = 10 with a material channel and a 256-entry palette, the W4 close camera: the GPU frame
+    // (full shading with shadows, and albedo) equals the CPU frame on >= 99.9% of pixels. Then a
+    // palette change uploads only the palette (no block) and the frames follow it.
+    Scene S;
+    BuildMaterialScene(S, 10);
+    const std::vector<sbr_palette_entry> P1 = MakePalette(1), P2 = MakePalette(2);
+    ASSERT_EQ(SBR_SetPalette(S.S, 0, SBR_PALETTE_SIZE, P1.data()), SBR_OK) << SBR_GetLastError();
+    RenderData R;
+    Create(R, S.S);
+    const sbr_view_data V = Camera(1280, 720, {0.5, 0.62, -0.25}, {0.5, 0.5, 0.5});
+    const double Full = PixelsEqualCpu(S.S, R.Rd, V, Shading(SBR_SHADING_FULL, 1));
+    const double Albedo = PixelsEqualCpu(S.S, R.Rd, V, Shading(SBR_SHADING_ALBEDO));
+    std::printf("W4 close, material scene: pixels_equal_cpu full %.6f, albedo %.6f\n", Full, Albedo);
+    std::vector<uint8_t> First(size_t(V.Width) * V.Height * 4);
+    {
+        sbr_gpu_target T{};
+        T.RGBA = First.data();
+        const sbr_render_options O = Shading(SBR_SHADING_ALBEDO);
+        ASSERT_EQ(SBR_DrawRenderData(R.Rd, &V, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+    }
+    EXPECT_GE(Full, 0.999);
+    EXPECT_GE(Albedo, 0.999);
+    sbr_change_info CI{};
+    ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK);
+    std::vector<sbr_block_change> Ch(size_t(CI.ChangedBlocks));
+    ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK); // the build's: uploaded
+    ASSERT_EQ(SBR_SetPalette(S.S, 0, SBR_PALETTE_SIZE, P2.data()), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK);
+    EXPECT_EQ(CI.ChangedBlocks, 0u);
+    EXPECT_EQ(CI.PaletteChanged, 1u);
+    sbr_gpu_update_stats U{};
+    ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, nullptr, 0, 0, &U), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(U.BlocksUploaded, 0u);
+    EXPECT_EQ(U.BytesUploaded, uint64_t(SBR_PALETTE_SIZE) * 48); // the palette buffer alone
+    const double After = PixelsEqualCpu(S.S, R.Rd, V, Shading(SBR_SHADING_FULL));
+    EXPECT_GE(After, 0.999);
+    // An update that changes nothing sends nothing.
+    ASSERT_EQ(SBR_UpdateRenderDataRanges(R.Rd, S.S, nullptr, 0, 0, &U), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(U.BytesUploaded, 0u);
+    // And the GPU frame is not the first palette's: most pixels changed.
+    const size_t Px = size_t(V.Width) * V.Height;
+    std::vector<uint8_t> Now(Px * 4);
+    sbr_gpu_target T{};
+    T.RGBA = Now.data();
+    const sbr_render_options O = Shading(SBR_SHADING_ALBEDO);
+    ASSERT_EQ(SBR_DrawRenderData(R.Rd, &V, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+    size_t Changed = 0;
+    for (size_t I = 0; I < Px; ++I) Changed += std::memcmp(&Now[4 * I], &First[4 * I], 4) != 0;
+    EXPECT_GT(Changed, Px / 4);
+    EXPECT_EQ(R.GLErrors(), 0u);
 }
 
 // ---- bad input -------------------------------------------------------------------------------

@@ -662,9 +662,12 @@ SBR_API sbr_result SBR_GetBlockData(const sbr_svo* Scene, uint32_t Block, sbr_bl
  * non-finite float default. A non-finite float sampled or given for a voxel is refused too.
  *
  * Not yet supported on scenes with user channels (SBR_ERROR_UNSUPPORTED, saying so): edits,
- * compaction, copying regions, saving to a file and GPU render data. CPU renders shade them with
+ * compaction, copying regions and saving to a file. CPU renders shade them with
  * the built-in colour and normal, except that a "material" channel takes the base colour from the
  * palette (below); SBR_SHADING_USER's callback reads any channel (SBR_ReadRecord).
+ * GPU render data holds every channel (one channel heap, the same bindings whatever the count)
+ * and shades as the CPU does, the palette included (an update after SBR_SetPalette sends only
+ * the palette).
  * ------------------------------------------------------------------------------------------- */
 #define SBR_MAX_CHANNELS 32
 typedef enum sbr_channel_type
@@ -1219,7 +1222,7 @@ typedef struct sbr_render_data_info
     uint32_t RecordBuffers;      /* buffers holding attribute records */
     uint32_t Double;             /* 1: the kernel traverses in double */
     uint64_t GpuBytes;           /* bytes of all GPU buffers (capacity) */
-    uint64_t AttributeBytes;     /* GPU bytes used by attributes: records plus per-node offsets */
+    uint64_t AttributeBytes;     /* GPU bytes used by attributes: records plus the rank directory (4 bytes per 8 nodes) */
     uint64_t RawAttributeBytes;  /* the records' own bytes (8 a record with colour and normal) */
     uint64_t GLErrors;           /* GL errors seen since creation (zero unless a call failed) */
 } sbr_render_data_info;

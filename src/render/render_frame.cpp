@@ -73,7 +73,6 @@ sbr_result EnsureImages(sbr_render_data& Rd, const char* Function, uint32_t W, u
     return CheckGl(Rd, Function, "allocating the frame images");
 }
 
-
 // Frame statistics from a depth image, in row order, in double (as the CPU renderer).
 void DepthStats(const float* Depth, size_t Count, sbr_gpu_frame_stats& St)
 {
@@ -217,6 +216,7 @@ void SetUniforms(const sbr_render_data& Rd, const FramePlan& F, const sbr_view_d
     K.Real("uLod", F.Lod);
     K.Real("uVoxelSize", Rd.VoxelSize);
     G.glProgramUniform2ui(Kernel, K.Loc("uRootAttr"), Rd.RootAttr[0], Rd.RootAttr[1]);
+    SetRootValues(Rd, Kernel);
     G.glProgramUniform3f(Kernel, K.Loc("uLight"), F.Light[0], F.Light[1], F.Light[2]);
     G.glProgramUniform1ui(Kernel, K.Loc("uMiss"), F.Miss);
 }
@@ -391,7 +391,14 @@ sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_
     return CheckViewOf(Function, View, Opt);
 }
 
-void BindHeaps(const sbr_render_data& Rd)
+void SetRootValues(const sbr_render_data& Rd, GLuint Program)
+{
+    const GLint Loc = Rd.G->glGetUniformLocation(Program, "uRootValues");
+    if (Loc >= 0 && !Rd.Layout.Slots.empty())
+        Rd.G->glProgramUniform4uiv(Program, Loc, GLsizei(Rd.Layout.Slots.size()), &Rd.RootValues[0][0]);
+}
+
+void BindScene(const sbr_render_data& Rd)
 {
     const Api& G = *Rd.G;
     const KernelConfig& C = Rd.Config;
@@ -400,6 +407,7 @@ void BindHeaps(const sbr_render_data& Rd)
     G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindMeta(), Rd.Meta.Id);
     G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindTiles(), Rd.Tiles.Id);
     for (uint32_t I = 0; I < C.RecChunks; ++I) G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, Id(Rd.RecChunks, I));
+    if (Rd.Palette.Id) G.glBindBufferBase(GL_UNIFORM_BUFFER, 0, Rd.Palette.Id);
 }
 
 void BindFrameOutputs(sbr_render_data& Rd, uint32_t W, uint32_t H, uint32_t Miss, bool DepthMode, bool Cells)
@@ -451,6 +459,7 @@ sbr_result FinishFrame(sbr_render_data& Rd, const char* Function, const sbr_gpu_
     return ReadBack(Rd, Function, T, W, H, St);
 }
 
+
 sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
                 const sbr_gpu_target& T, sbr_gpu_frame_stats& St)
 {
@@ -473,7 +482,7 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     SetUniforms(Rd, F, *View, Kernel);
     EnsureCellImages(Rd, F.W, F.H, T.Cells != nullptr);
     BindFrameOutputs(Rd, F.W, F.H, F.Miss, F.DepthMode, T.Cells != nullptr);
-    BindHeaps(Rd);
+    BindScene(Rd);
     RunPasses(Rd, F, Opt, T.Cells != nullptr, Kernel);
     if (sbr_result E = CheckGl(Rd, Function, "dispatching the ray-casting kernel")) return E;
 

@@ -94,34 +94,24 @@ struct Uploader
     }
 };
 
-// The per-node first-record offsets of slots [A0, A1) of block Blk to B at Offset, computed from
-// its rank directory (core/scene.h), a bounded piece at a time.
-void PutOffsets(Uploader& Up, const GpuBuffer& B, uint64_t Offset, const sbr::Block& Blk, uint32_t A0, uint32_t A1)
+// Directory words [G0, G1) of block Blk (its rank directory, core/scene.h) to B at Offset.
+void PutDirectoryWords(Uploader& Up, const GpuBuffer& B, uint64_t Offset, const sbr::Block& Blk, uint32_t G0, uint32_t G1)
 {
-    uint32_t Tmp[1024];
-    for (uint32_t K = A0; K < A1;)
-    {
-        const uint32_t N = std::min<uint32_t>(A1 - K, 1024);
-        for (uint32_t I = 0; I < N; ++I) Tmp[I] = sbr::FirstRecord(Blk, K + I);
-        Up.Put(B, Offset + uint64_t(K - A0) * 4, Tmp, uint64_t(N) * 4);
-        K += N;
-    }
+    if (G1 > G0) Up.Put(B, Offset + uint64_t(G0) * 4, Blk.GroupBase.data() + G0, uint64_t(G1 - G0) * 4);
 }
-// Per-node offsets block Blk holds (the GPU keeps one per used slot).
-uint32_t OffsetCount(const sbr::Block& Blk)
+// Rank directory words block Blk holds (one per group of 8 used slots; none without records).
+uint32_t GroupCount(const sbr::Block& Blk)
 {
-    return Blk.GroupBase.empty() ? 0 : Blk.NextFreeSlot;
+    return std::min<uint32_t>(uint32_t(Blk.GroupBase.size()), sbr::kEntriesPerBlock / 8);
 }
 
 uint64_t RecChunkWords(const sbr_render_data& Rd) { return uint64_t(1) << Log2Floor(std::max<uint64_t>(Rd.Limit / 4, 1)); }
 
-// Copies words [W0, W0 + Words) of block Blk's records to their place, split where they straddle
-// a record-heap buffer boundary.
-void PutRecords(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk, uint64_t W0, uint64_t Words, Uploader& Up)
+// Copies Words words from Src to the channel heap at word W, split where they straddle a
+// heap buffer boundary.
+void PutHeapWords(sbr_render_data& Rd, uint64_t W, const uint8_t* Src, uint64_t Words, Uploader& Up)
 {
     const uint64_t ChunkWords = RecChunkWords(Rd);
-    uint64_t W = uint64_t(Pl.RecBase) * (Rd.AttrStride / 4) + W0;
-    const uint8_t* Src = Blk.Records().data() + W0 * 4;
     while (Words)
     {
         const uint64_t C = W / ChunkWords, Off = W - C * ChunkWords;
@@ -133,24 +123,46 @@ void PutRecords(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk
     }
 }
 
-// Room for growth given to a block's records and far pointers when they are laid out afresh, so
+// The bytes of stream St of block Blk as the GPU holds them: every record's value, or the one
+// value of a uniform stream.
+const sbr::Vec<uint8_t>& StreamBytes(const sbr::Block& Blk, uint32_t St) { return Blk.Streams[St].Bytes; }
+uint32_t StreamWords(const sbr::Block& Blk, uint32_t St) { return uint32_t((StreamBytes(Blk, St).size() + 3) / 4); }
+
+// Copies words [W0, W0 + Words) of stream St of block Blk to its place; a last word the stream
+// fills only in part is sent zero-padded.
+void PutStream(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk, uint32_t St, uint64_t W0, uint64_t Words,
+               Uploader& Up)
+{
+    const sbr::Vec<uint8_t>& Bytes = StreamBytes(Blk, St);
+    const uint64_t End = std::min<uint64_t>(W0 + Words, StreamWords(Blk, St)), Full = std::min<uint64_t>(End, Bytes.size() / 4);
+    const uint64_t Base = Pl.Streams[St].BaseWord;
+    if (Full > W0) PutHeapWords(Rd, Base + W0, Bytes.data() + W0 * 4, Full - W0, Up);
+    if (End > Full && End > W0)
+    {
+        uint8_t Tail[4] = {0, 0, 0, 0};
+        std::memcpy(Tail, Bytes.data() + Full * 4, Bytes.size() - Full * 4);
+        PutHeapWords(Rd, Base + Full, Tail, 1, Up);
+    }
+}
+
+// Room for growth given to a block's streams and far pointers when they are laid out afresh, so
 // that edits can add to them in place (and uploads stay range-exact) for a while: 1/8 more.
 uint32_t WithSlack(uint64_t N) { return uint32_t(N + N / 8 + (N ? 4 : 0)); }
 
-// Places block B's attribute records (afresh, or at the end of the record heap when they outgrew
-// their place) and makes the record heap hold them (PutBlock or PutRecords sends them).
-sbr_result PlaceRecords(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
+// Places stream St of block Blk in the channel heap (afresh, or at the end of the heap when it
+// outgrew its place) and makes the heap hold it (PutBlock or PutStream sends it).
+sbr_result PlaceStream(sbr_render_data& Rd, const sbr::Block& Blk, uint32_t St, BlockPlace& Pl, bool Fresh, Uploader& Up)
 {
-    const uint64_t Recs = Blk.Records().size() / Rd.AttrStride;
-    if (Fresh || Recs > Pl.RecCap)
+    const uint64_t Words = StreamWords(Blk, St);
+    StreamPlace& P = Pl.Streams[St];
+    if (Fresh || Words > P.CapWords)
     {
-        Pl.RecBase = uint32_t(Rd.RecUsed);
-        Pl.RecCap = Fresh ? WithSlack(Recs) : uint32_t(Recs * 2);
-        Rd.RecUsed += Pl.RecCap;
+        P.BaseWord = uint32_t(Rd.RecUsed);
+        P.CapWords = Fresh ? WithSlack(Words) : uint32_t(Words * 2);
+        Rd.RecUsed += P.CapWords;
     }
-    const uint32_t RW = Rd.AttrStride / 4;
     const uint64_t ChunkWords = RecChunkWords(Rd);
-    const uint64_t EndWord = Rd.RecUsed * RW;
+    const uint64_t EndWord = Rd.RecUsed;
     if (EndWord > ChunkWords * kMaxChunks)
         return sbr::Fail(SBR_ERROR_UNSUPPORTED,
                          "%s: the scene is too large for the GPU: %llu bytes of attributes need more than %u "
@@ -193,11 +205,25 @@ void PutFarTable(sbr_render_data& Rd, const sbr::Block& Blk, const BlockPlace& P
     Up.Put(Rd.Meta, uint64_t(Pl.FarBase) * 4, Blk.FarPtrs.data(), uint64_t(Blk.FarPtrs.size()) * 8);
 }
 
-// Block B's directory entry: where its far table and records are.
-void PutDirectory(sbr_render_data& Rd, uint32_t B, const BlockPlace& Pl, Uploader& Up)
+// Block Blk's directory entry at Dest.DirWord (DirWords words): where its far table is, then per
+// stream where its values are ({first word, stride in bytes}, stride 0 for a uniform stream's one
+// value), then with Dest.Runs its node run {first word, room}.
+void PutDirectory(sbr_render_data& Rd, const sbr::Block& Blk, const BlockDest& Dest, const BlockPlace& Pl, Uploader& Up)
 {
-    const uint32_t Dir[2] = {Pl.FarBase, Pl.RecBase};
-    Up.Put(Rd.Meta, uint64_t(B) * 8, Dir, 8);
+    uint32_t Dir[3 + 2 * (1 + sbr::kMaxChannels)];
+    uint32_t N = 0;
+    Dir[N++] = Pl.FarBase;
+    for (uint32_t St = 0; St < Rd.Streams; ++St)
+    {
+        Dir[N++] = St < Pl.Streams.size() ? Pl.Streams[St].BaseWord : 0;
+        Dir[N++] = St < Blk.Streams.Count() && Blk.Streams[St].Uniform ? 0 : Rd.StreamStride[St];
+    }
+    if (Dest.Runs)
+    {
+        Dir[N++] = Dest.NodeWord;
+        Dir[N++] = Dest.NodeCap;
+    }
+    Up.Put(Rd.Meta, Dest.DirWord * 4, Dir, uint64_t(N) * 4);
 }
 
 // Where block B of a scene goes in the block heap (fixed places: B x BlockWords words).
@@ -208,8 +234,8 @@ BlockDest SceneDest(const sbr_render_data& Rd, uint32_t B)
     BlockDest D;
     D.Chunk = &Rd.BlockChunks[B / PerChunk];
     D.NodeByte = uint64_t(B % PerChunk) * BW * 4;
-    D.OffsetByte = D.NodeByte + uint64_t(sbr::kEntriesPerBlock) * 4;
-    D.DirWord = uint64_t(B) * 2;
+    D.DirectoryByte = D.NodeByte + uint64_t(sbr::kEntriesPerBlock) * 4;
+    D.DirWord = uint64_t(B) * DirWords(Rd);
     return D;
 }
 
@@ -218,18 +244,16 @@ void PutBlockForm(sbr_render_data& Rd, const sbr::Block& Blk, const BlockDest& D
 {
     const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
     Up.Put(*Dest.Chunk, Dest.NodeByte, Blk.Entries, uint64_t(Used) * 4);
-    if (Rd.AttrStride)
+    if (Rd.HasRecords)
     {
-        const uint32_t Bases = std::min<uint32_t>(OffsetCount(Blk), sbr::kEntriesPerBlock);
-        PutOffsets(Up, *Dest.Chunk, Dest.OffsetByte, Blk, 0, Bases);
-        PutRecords(Rd, Pl, Blk, 0, Blk.Records().size() / 4, Up);
+        PutDirectoryWords(Up, *Dest.Chunk, Dest.DirectoryByte, Blk, 0, GroupCount(Blk));
+        for (uint32_t St = 0; St < Rd.Streams; ++St) PutStream(Rd, Pl, Blk, St, 0, StreamWords(Blk, St), Up);
     }
     PutFarTable(Rd, Blk, Pl, Up);
-    const uint32_t Dir[4] = {Pl.FarBase, Pl.RecBase, Dest.NodeWord, Dest.NodeCap};
-    Up.Put(Rd.Meta, Dest.DirWord * 4, Dir, Dest.Runs ? 16 : 8);
+    PutDirectory(Rd, Blk, Dest, Pl, Up);
 }
 
-// Uploads block B of S (nodes, offsets, records, far table), moving its records or far table to
+// Uploads block B of S (nodes, rank directory, streams, far table), moving its streams or far table to
 // the end of their heap when they outgrew their place.
 sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool Fresh, Uploader& Up)
 {
@@ -251,17 +275,19 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
         return E;
     if (Rd.Places.size() <= B) Rd.Places.resize(B + 1);
     BlockPlace& Pl = Rd.Places[B];
-    if (Rd.AttrStride)
-        if (sbr_result E = PlaceRecords(Rd, Blk, Pl, Fresh, Up)) return E;
+    Pl.Streams.resize(Rd.Streams);
+    if (Rd.HasRecords)
+        for (uint32_t St = 0; St < Rd.Streams; ++St)
+            if (sbr_result E = PlaceStream(Rd, Blk, St, Pl, Fresh, Up)) return E;
     if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, Fresh, Up)) return E;
     PutBlockForm(Rd, Blk, SceneDest(Rd, B), Pl, Up);
     return SBR_OK;
 }
 
 // What of a block an update has sent so far (a block may be listed once per changed range).
-enum : uint8_t { kSentRanges = 1, kSentRecords = 2, kSentFarTable = 4, kSentWhole = 8 };
+enum : uint8_t { kSentRanges = 1, kSentRecords = 2, kSentFarTable = 4, kSentWhole = 8, kSentUser = 16 };
 
-// Uploads one changed range entry of an already uploaded block (nodes and their offsets, records,
+// Uploads one changed range entry of an already uploaded block (nodes and their directory words, records,
 // far pointers). Where the block's records or far pointers outgrew their place, that table alone
 // moves and is sent whole (once: Sent remembers), and the directory entry follows it.
 sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_change& C, Uploader& Up, uint8_t& Sent)
@@ -269,15 +295,26 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     const uint32_t B = C.Block;
     const sbr::Block& Blk = *S.Blocks[B];
     BlockPlace& Pl = Rd.Places[B];
-    const uint64_t Recs = Rd.AttrStride ? Blk.Records().size() / Rd.AttrStride : 0;
-    const bool MoveRecs = Rd.AttrStride && !(Sent & kSentRecords) && Recs > Pl.RecCap;
+    const bool MoveRecs = Rd.HasRecords && !(Sent & kSentRecords) && StreamWords(Blk, 0) > Pl.Streams[0].CapWords;
     const bool MoveFar = !(Sent & kSentFarTable) && Blk.FarPtrs.size() > Pl.FarCap;
     if (MoveRecs || MoveFar) ++Up.Moved;
     if (MoveRecs)
     {
-        if (sbr_result E = PlaceRecords(Rd, Blk, Pl, false, Up)) return E;
-        PutRecords(Rd, Pl, Blk, 0, Blk.Records().size() / 4, Up);
+        if (sbr_result E = PlaceStream(Rd, Blk, 0, Pl, false, Up)) return E;
+        PutStream(Rd, Pl, Blk, 0, 0, StreamWords(Blk, 0), Up);
         Sent |= kSentRecords;
+    }
+    // The user streams are sent whole, once per update (in place while they fit): the change
+    // list's record ranges are stream 0's bytes.
+    const bool User = Rd.Streams > 1 && !(Sent & kSentUser);
+    if (User)
+    {
+        for (uint32_t St = 1; St < Rd.Streams; ++St)
+        {
+            if (sbr_result E = PlaceStream(Rd, Blk, St, Pl, false, Up)) return E;
+            PutStream(Rd, Pl, Blk, St, 0, StreamWords(Blk, St), Up);
+        }
+        Sent |= kSentUser;
     }
     if (MoveFar)
     {
@@ -285,7 +322,7 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
         PutFarTable(Rd, Blk, Pl, Up);
         Sent |= kSentFarTable;
     }
-    if (MoveRecs || MoveFar) PutDirectory(Rd, B, Pl, Up);
+    if (MoveRecs || MoveFar || User) PutDirectory(Rd, Blk, SceneDest(Rd, B), Pl, Up);
     Sent |= kSentRanges;
     const uint32_t BW = BlockWords(Rd);
     const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
@@ -294,16 +331,18 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
     const uint32_t N0 = std::min(C.NodeBegin, Used), N1 = std::min(std::max(C.NodeEnd, N0), Used);
     Up.Put(CB, Base + uint64_t(N0) * 4, Blk.Entries + N0, uint64_t(N1 - N0) * 4);
-    if (Rd.AttrStride)
+    if (Rd.HasRecords)
     {
-        const uint32_t Bases = std::min<uint32_t>(OffsetCount(Blk), sbr::kEntriesPerBlock);
-        const uint32_t A0 = std::min(N0, Bases), A1 = std::min(N1, Bases);
-        PutOffsets(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock + A0) * 4, Blk, A0, A1);
+        // The directory words of the groups the node range touches: a group's run moves only
+        // when a node of the group changes, and the edit marks its used slots changed then.
+        const uint32_t Groups = GroupCount(Blk);
+        const uint32_t G0 = std::min(N0 / 8, Groups), G1 = std::min((N1 + 7) / 8, Groups);
+        PutDirectoryWords(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, G0, G1);
         // Record bytes, widened to whole words.
         const uint64_t Bytes = Blk.Records().size();
         const uint64_t R0 = std::min<uint64_t>(C.AttrBegin, Bytes) / 4;
         const uint64_t R1 = (std::min<uint64_t>(std::max(C.AttrEnd, C.AttrBegin), Bytes) + 3) / 4;
-        if (!(Sent & kSentRecords)) PutRecords(Rd, Pl, Blk, R0, R1 - R0, Up);
+        if (!(Sent & kSentRecords)) PutStream(Rd, Pl, Blk, 0, R0, R1 - R0, Up);
     }
     const uint32_t Far = uint32_t(Blk.FarPtrs.size());
     const uint32_t F0 = std::min(C.FarPtrBegin, Far), F1 = std::min(std::max(C.FarPtrEnd, F0), Far);
@@ -322,7 +361,12 @@ uint32_t Log2Floor(uint64_t V)
 }
 
 
-uint32_t BlockWords(const sbr_render_data& Rd) { return sbr::kEntriesPerBlock * (Rd.AttrStride ? 2u : 1u); }
+uint32_t BlockWords(const sbr_render_data& Rd)
+{
+    return sbr::kEntriesPerBlock + (Rd.HasRecords ? sbr::kEntriesPerBlock / 8 : 0u);
+}
+
+uint32_t DirWords(const sbr_render_data& Rd, bool Runs) { return 1 + 2 * Rd.Streams + (Runs ? 2 : 0); }
 
 void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S)
 {
@@ -335,8 +379,49 @@ void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S)
     Rd.HasColour = S.HasColour;
     Rd.HasNormal = S.HasNormal;
     Rd.AttrStride = S.AttrStride;
+    Rd.HasRecords = S.HasRecords();
+    Rd.Layout = ChannelLayoutOf(S);
+    Rd.Streams = 1 + S.UserChannels();
+    Rd.StreamStride.assign(Rd.Streams, 0);
+    Rd.StreamStride[0] = S.AttrStride;
+    for (const ChannelSlot& C : Rd.Layout.Slots)
+        if (C.Stream) Rd.StreamStride[C.Stream] = C.Bytes;
+    for (uint32_t C = 0; C < Rd.Layout.Slots.size(); ++C)
+    {
+        sbr::ChannelValue V;
+        sbr::ReadChannelValue(S, C, sbr::kNoRecordBlock, 0, V);
+        std::memcpy(Rd.RootValues[C], V.Bytes, 16);
+    }
 }
 
+ChannelLayout ChannelLayoutOf(const sbr_svo& S)
+{
+    ChannelLayout L;
+    const sbr::ChannelTable T = sbr::ChannelsOf(S);
+    const uint32_t Builtins = S.Channels ? S.Channels->Builtins : uint32_t(S.HasColour) + uint32_t(S.HasNormal);
+    for (uint32_t C = 0; C < T.Count; ++C)
+    {
+        const sbr::Channel& Ch = T.Entries[C];
+        ChannelSlot Sl;
+        Sl.Name = Ch.Name;
+        Sl.Type = uint32_t(Ch.Type);
+        Sl.Components = Ch.Components;
+        Sl.Bytes = sbr::ValueBytes(Ch);
+        if (C < Builtins)
+        {
+            const bool Colour = S.HasColour && C == 0;
+            Sl.Stream = 0;
+            Sl.Offset = Colour ? S.ColourOffset : S.NormalOffset;
+        }
+        else
+        {
+            Sl.Stream = C - Builtins + 1;
+            Sl.Offset = 0;
+        }
+        L.Slots.push_back(Sl);
+    }
+    return L;
+}
 
 sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint64_t Need, uint64_t Max, uint64_t Keep,
                    uint32_t& Grown)
@@ -364,6 +449,36 @@ sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint
     return CheckGl(Rd, Function, "growing a storage buffer");
 }
 
+namespace {
+
+// Sends S's palette to the palette buffer when the kernel reads one (a "material" channel) and an
+// entry differs from what the GPU holds (std140: three vec4 an entry).
+sbr_result UploadPalette(sbr_render_data& Rd, const char* Function, const sbr_svo& S, uint64_t& Bytes)
+{
+    if (Rd.Layout.Find("material") < 0) return SBR_OK;
+    const sbr_palette_entry* P = sbr::PaletteOf(S);
+    if (Rd.PaletteCopy.size() == SBR_PALETTE_SIZE &&
+        std::memcmp(Rd.PaletteCopy.data(), P, sizeof(sbr_palette_entry) * SBR_PALETTE_SIZE) == 0)
+        return SBR_OK;
+    std::vector<float> Data(size_t(SBR_PALETTE_SIZE) * 12, 0.0f);
+    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
+    {
+        float* D = &Data[size_t(I) * 12];
+        const sbr_palette_entry& E = P[I];
+        D[0] = E.Albedo.X; D[1] = E.Albedo.Y; D[2] = E.Albedo.Z; D[3] = E.Roughness;
+        D[4] = E.Emission.X; D[5] = E.Emission.Y; D[6] = E.Emission.Z; D[7] = E.Metalness;
+        std::memcpy(&D[8], &E.User, 4);
+    }
+    uint32_t Grown = 0;
+    if (sbr_result E = Reserve(Rd, Function, Rd.Palette, Data.size() * 4, Data.size() * 4, 0, Grown)) return E;
+    Rd.G->glNamedBufferSubData(Rd.Palette.Id, 0, GLsizeiptr(Data.size() * 4), Data.data());
+    Rd.PaletteCopy.assign(P, P + SBR_PALETTE_SIZE);
+    Bytes += Data.size() * 4;
+    return SBR_OK;
+}
+
+} // namespace
+
 sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks,
                   const sbr_block_change* Changes, size_t Count, sbr_gpu_update_stats& St)
 {
@@ -376,7 +491,7 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     {
         // A fresh layout: the directory first (room for growth), then everything packed.
         Rd.MetaDirCap = std::max<uint32_t>(64, uint32_t(NextPow2(NB) * (All ? 1 : 2)));
-        Rd.MetaUsed = uint64_t(Rd.MetaDirCap) * 2;
+        Rd.MetaUsed = uint64_t(Rd.MetaDirCap) * DirWords(Rd);
         Rd.RecUsed = 0;
         Rd.Places.assign(NB, BlockPlace{});
         for (uint32_t B = 0; B < NB; ++B)
@@ -422,11 +537,12 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     Rd.BaseBytes = 0;
     for (const sbr::Block* B : S.Blocks)
     {
-        Rd.RawRecordBytes += B->Records().size();
-        Rd.BaseBytes += uint64_t(OffsetCount(*B)) * 4;
+        for (size_t St = 0; St < B->Streams.Count(); ++St) Rd.RawRecordBytes += B->Streams[St].Bytes.size();
+        Rd.BaseBytes += uint64_t(GroupCount(*B)) * 4;
     }
     CloseSlot(Rd);
     if (Up.Error) return Up.Error;
+    if (sbr_result E = UploadPalette(Rd, Function, S, Up.Bytes)) return E;
     St.BytesUploaded += Up.Bytes;
     St.BuffersGrown += Up.Grown;
     St.FenceWaits += Up.Waits;

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace sbr {
 namespace gl {
@@ -19,6 +20,32 @@ extern const char* const kDepthGreyComp;// shaders/depth_grey.comp
 extern const char* const kPresentVert;  // shaders/present.vert
 extern const char* const kPresentFrag;  // shaders/present.frag
 
+// One channel as the kernel reads it: its stream, its byte offset in the stream's record, its
+// value size, type (sbr_channel_type) and components.
+struct ChannelSlot
+{
+    std::string Name;
+    uint32_t Stream = 0, Offset = 0, Bytes = 0, Type = 0, Components = 0;
+    bool operator==(const ChannelSlot& O) const
+    {
+        return Name == O.Name && Stream == O.Stream && Offset == O.Offset && Bytes == O.Bytes && Type == O.Type &&
+               Components == O.Components;
+    }
+};
+struct ChannelLayout
+{
+    std::vector<ChannelSlot> Slots; // in channel table order
+    bool operator==(const ChannelLayout& O) const { return Slots == O.Slots; }
+    // Index of the channel called Name, -1 when there is none.
+    int Find(const char* Name) const
+    {
+        for (size_t K = 0; K < Slots.size(); ++K)
+            if (Slots[K].Name == Name) return int(K);
+        return -1;
+    }
+    bool operator!=(const ChannelLayout& O) const { return !(*this == O); }
+};
+
 // What the kernel is compiled for (the #defines documented in shaders/svo_gpu.glsl).
 struct KernelConfig
 {
@@ -31,6 +58,9 @@ struct KernelConfig
     uint32_t RecChunkLog2 = 0;
     uint32_t RecChunks = 0;
     int32_t ColourWord = -1, NormalWord = -1;
+    uint32_t Streams = 1;   // stream 0 plus one per user channel
+    ChannelLayout Channels; // SBR_CHANNEL_COUNT, the per-channel tables, SBR_CHANNEL_<name>
+    int MaterialChannel() const { return Channels.Find("material"); }
     bool NodeRuns = false;     // the world pool's node runs (SBR_NODE_RUNS)
     uint32_t NodeChunkLog2 = 0;
 
@@ -65,6 +95,9 @@ constexpr int kKernelSourceStrings = 6;
 // traverse.h, shading.h and raycast.comp, each after a #line directive naming its source-string
 // number (1 to 5 in that order; 0 is the configuration).
 std::string RaycastSource(const KernelConfig& C, const KernelVariant& V);
+// A white-box test kernel: Body in place of raycast.comp (same numbering), with SBR_BIND_TEST the
+// binding of its output buffer (after every scene binding).
+std::string TestKernelSource(const KernelConfig& C, const char* Body);
 // The beam pre-pass (beam.comp in place of raycast.comp, same numbering).
 std::string BeamSource(const KernelConfig& C);
 // The world's ray caster (world_raycast.comp in place of raycast.comp, same numbering).

@@ -1,9 +1,9 @@
 // The world's tile pool (world_gpu.h): three first-fit allocators over the render data's heaps
-// (pool block indices, records, far pointers after the meta directory), the places of a tile
+// (pool block indices, channel-heap words, far pointers after the meta directory), the places of a tile
 // level's blocks, and the buffers grown to hold them.
 //
 // A level's blocks take one run of pool blocks (the kernel adds the run's start to the tile's own
-// block indices); each block's records and far pointers take runs of their own, with room to grow
+// block indices); each block's node run, streams and far pointers take runs of their own, with room to grow
 // in place (an eighth, plus four), so that an edit rewrites the block where it is. A run that an
 // edit outgrows is replaced by one twice its size.
 #include "world_gpu/world_gpu.h"
@@ -82,8 +82,9 @@ namespace {
 uint64_t WithRoom(uint64_t N) { return N + N / 8 + (N ? 4 : 0); }
 
 uint64_t RecChunkWords(const sbr_render_data& Rd) { return Rd.Limit / 4; }
-// Words per slot of a node run: the node, and with attributes its first-record offset.
-uint32_t SlotWords(const sbr_render_data& Rd) { return Rd.AttrStride ? 2u : 1u; }
+// Words of a node run with room for Cap slots (a multiple of 8): the nodes, and with records the
+// rank directory's word per group of 8.
+uint64_t RunWords(const sbr_render_data& Rd, uint32_t Cap) { return uint64_t(Cap) + (Rd.HasRecords ? Cap / 8 : 0); }
 // Directory entries the pool has room for.
 constexpr uint64_t kMaxPoolBlocks = uint64_t(1) << 16;
 
@@ -138,15 +139,16 @@ sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t Poo
     sbr_render_data& Rd = *D.Rd;
     Pool& P = D.P;
     const uint64_t MetaWords = Rd.Limit / 4;
-    const uint64_t Blocks = std::min(kMaxPoolBlocks, (MetaWords / 2) / 4);
+    const uint64_t Entry = gl::DirWords(Rd, true);
+    const uint64_t Blocks = std::min(kMaxPoolBlocks, (MetaWords / 2) / Entry);
     P.Blocks.Reset(Blocks);
-    P.DirWords = 4 * Blocks;
+    P.DirWords = Entry * Blocks;
     P.NodeChunkWords = Rd.Limit / 4;
     const uint64_t MaxNodeWords = P.NodeChunkWords * gl::kMaxChunks;
     P.NodeWordsMax = PoolBytes ? std::min(MaxNodeWords, std::max<uint64_t>(1024, PoolBytes / 4)) : MaxNodeWords;
     P.Nodes.clear();
-    const uint64_t MaxRecs = Rd.AttrStride ? RecChunkWords(Rd) * gl::kMaxChunks * 4 / Rd.AttrStride : 0;
-    P.Records.Reset(PoolBytes && Rd.AttrStride ? std::min(MaxRecs, PoolBytes / Rd.AttrStride) : MaxRecs);
+    const uint64_t MaxWords = Rd.HasRecords ? RecChunkWords(Rd) * gl::kMaxChunks : 0;
+    P.Records.Reset(PoolBytes ? std::min(MaxWords, PoolBytes / 4) : MaxWords);
     const uint64_t MaxFar = (MetaWords - P.DirWords) / 2;
     P.Far.Reset(PoolBytes ? std::min(MaxFar, std::max<uint64_t>(16, PoolBytes / 8)) : MaxFar);
     uint32_t Grown = 0;
@@ -167,28 +169,30 @@ bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint
     const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
     if (Used > L.NodeCap[B] || (Used == 0 && L.NodeCap[B] == 0))
     {
-        const uint32_t Cap = uint32_t(std::min<uint64_t>(sbr::kEntriesPerBlock,
-                                                         std::max<uint64_t>(WithRoom(std::max(Used, 1u)), 2 * uint64_t(L.NodeCap[B]))));
+        // Whole groups of 8: the rank directory's reads of a group stay inside the run.
+        const uint64_t Want = std::max<uint64_t>(WithRoom(std::max(Used, 1u)), 2 * uint64_t(L.NodeCap[B]));
+        const uint32_t Cap = uint32_t(std::min<uint64_t>(sbr::kEntriesPerBlock, (Want + 7) & ~uint64_t(7)));
         uint32_t Word = 0;
-        if (!AllocNodes(P, uint64_t(Cap) * SlotWords(Rd), Word)) return false;
-        ReleaseNodes(P, L.NodeWord[B], uint64_t(L.NodeCap[B]) * SlotWords(Rd));
+        if (!AllocNodes(P, RunWords(Rd, Cap), Word)) return false;
+        ReleaseNodes(P, L.NodeWord[B], RunWords(Rd, L.NodeCap[B]));
         L.NodeWord[B] = Word;
         L.NodeCap[B] = Cap;
     }
     gl::BlockPlace& Pl = L.Places[B];
-    if (Rd.AttrStride)
-    {
-        const uint64_t Recs = Blk.Records().size() / Rd.AttrStride;
-        if (Recs > Pl.RecCap)
+    Pl.Streams.resize(Rd.Streams);
+    if (Rd.HasRecords)
+        for (uint32_t St = 0; St < Rd.Streams; ++St)
         {
-            const uint64_t Cap = std::max(WithRoom(Recs), uint64_t(Pl.RecCap) * 2);
+            const uint64_t Words = (Blk.Streams[St].Bytes.size() + 3) / 4;
+            gl::StreamPlace& SP = Pl.Streams[St];
+            if (Words <= SP.CapWords) continue;
+            const uint64_t Cap = std::max(WithRoom(Words), uint64_t(SP.CapWords) * 2);
             uint64_t At = 0;
             if (!P.Records.Alloc(Cap, At)) return false;
-            P.Records.Release(Pl.RecBase, Pl.RecCap);
-            Pl.RecBase = uint32_t(At);
-            Pl.RecCap = uint32_t(Cap);
+            P.Records.Release(SP.BaseWord, SP.CapWords);
+            SP.BaseWord = uint32_t(At);
+            SP.CapWords = uint32_t(Cap);
         }
-    }
     const uint64_t Far = Blk.FarPtrs.size();
     if (Far > Pl.FarCap || Pl.FarBase == 0)
     {
@@ -208,9 +212,9 @@ void ReleaseLevel(sbr_world_render_data& D, GpuLevel& L)
     for (size_t B = 0; B < L.Places.size(); ++B)
     {
         const gl::BlockPlace& Pl = L.Places[B];
-        P.Records.Release(Pl.RecBase, Pl.RecCap);
+        for (const gl::StreamPlace& SP : Pl.Streams) P.Records.Release(SP.BaseWord, SP.CapWords);
         if (Pl.FarBase) P.Far.Release((Pl.FarBase - P.DirWords) / 2, Pl.FarCap);
-        ReleaseNodes(P, L.NodeWord[B], uint64_t(L.NodeCap[B]) * SlotWords(*D.Rd));
+        ReleaseNodes(P, L.NodeWord[B], RunWords(*D.Rd, L.NodeCap[B]));
     }
     if (L.Cap) P.Blocks.Release(L.Base, L.Cap);
     L = GpuLevel{};
@@ -242,8 +246,8 @@ gl::BlockDest DestOf(const sbr_world_render_data& D, const GpuLevel& L, uint32_t
     gl::BlockDest Dest;
     Dest.Chunk = &Rd.BlockChunks[W / CW];
     Dest.NodeByte = (W % CW) * 4;
-    Dest.OffsetByte = Dest.NodeByte + uint64_t(L.NodeCap[B]) * 4;
-    Dest.DirWord = uint64_t(L.Base + B) * 4;
+    Dest.DirectoryByte = Dest.NodeByte + uint64_t(L.NodeCap[B]) * 4;
+    Dest.DirWord = uint64_t(L.Base + B) * gl::DirWords(Rd, true);
     Dest.Runs = true;
     Dest.NodeWord = uint32_t(W);
     Dest.NodeCap = L.NodeCap[B];
@@ -263,12 +267,14 @@ sbr_result ReserveBlock(sbr_world_render_data& D, const char* Function, const Gp
                                            P.Nodes[C].Capacity() * 4, 0, Grown))
                 return E;
     const gl::BlockPlace& Pl = L.Places[B];
-    if (Rd.AttrStride && Pl.RecCap)
+    uint64_t EndWord = 0;
+    for (const gl::StreamPlace& SP : Pl.Streams) EndWord = std::max(EndWord, uint64_t(SP.BaseWord) + SP.CapWords);
+    if (Rd.HasRecords && EndWord)
     {
-        const uint64_t EndWord = uint64_t(Pl.RecBase + Pl.RecCap) * (Rd.AttrStride / 4), CW = RecChunkWords(Rd);
+        const uint64_t CW = RecChunkWords(Rd);
         const uint32_t Chunks = uint32_t((EndWord + CW - 1) / CW);
         if (Rd.RecChunks.size() < Chunks) Rd.RecChunks.resize(Chunks);
-        const uint64_t Last = std::min(CW, P.Records.Capacity() * Rd.AttrStride / 4);
+        const uint64_t Last = std::min(CW, P.Records.Capacity());
         for (uint32_t K = 0; K < Chunks; ++K)
             if (!Rd.RecChunks[K].Id)
                 if (sbr_result E = gl::Reserve(Rd, Function, Rd.RecChunks[K], Last * 4, CW * 4, 0, Grown)) return E;
@@ -279,10 +285,9 @@ sbr_result ReserveBlock(sbr_world_render_data& D, const char* Function, const Gp
 
 void PoolStats(const sbr_world_render_data& D, sbr_world_gpu_stats& St)
 {
-    const sbr_render_data& Rd = *D.Rd;
     const Pool& P = D.P;
-    St.PoolBytes = P.NodeWordsMax * 4 + P.Records.Capacity() * Rd.AttrStride + P.Far.Capacity() * 8;
-    St.PoolUsedBytes = NodeWordsUsed(P) * 4 + P.Records.Used() * Rd.AttrStride + P.Far.Used() * 8;
+    St.PoolBytes = P.NodeWordsMax * 4 + P.Records.Capacity() * 4 + P.Far.Capacity() * 8;
+    St.PoolUsedBytes = NodeWordsUsed(P) * 4 + P.Records.Used() * 4 + P.Far.Used() * 8;
     St.PoolFreeBytes = St.PoolBytes - St.PoolUsedBytes;
     St.GpuBytes = GpuBytes(D);
     St.TilesShown = St.TilesPending = St.TilesWaiting = 0;

@@ -27,7 +27,9 @@ gl::KernelConfig ConfigOf(const sbr_world_render_data& D)
     C.BlockChunks = uint32_t(std::max<size_t>(1, Rd.BlockChunks.size()));
     C.RecWords = Rd.AttrStride / 4;
     C.RecChunkLog2 = gl::Log2Floor(Rd.Limit / 4);
-    C.RecChunks = C.RecWords ? uint32_t(std::max<size_t>(1, Rd.RecChunks.size())) : 0;
+    C.RecChunks = Rd.HasRecords ? uint32_t(std::max<size_t>(1, Rd.RecChunks.size())) : 0;
+    C.Streams = Rd.Streams;
+    C.Channels = Rd.Layout;
     C.ColourWord = Rd.HasColour ? int32_t(0) : -1;
     C.NormalWord = Rd.HasNormal ? int32_t(Rd.HasColour ? 1 : 0) : -1;
     C.NodeRuns = true;
@@ -159,7 +161,7 @@ sbr_result DrawFrame(sbr_world_render_data& D, const char* Function, const sbr_w
 
     const bool DepthMode = Opt.Shading == SBR_SHADING_DEPTH && (T.RGBA || T.PNGPath || T.Present);
     gl::BindFrameOutputs(Rd, Wd, Ht, Miss, DepthMode, T.Cells != nullptr);
-    gl::BindHeaps(Rd);
+    gl::BindScene(Rd);
     G.glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
     gl::TimedDispatch(Rd, Wd, Ht, DepthMode, K, (Wd + gl::kWorkGroupX - 1) / gl::kWorkGroupX,
                       (Ht + gl::kWorkGroupY - 1) / gl::kWorkGroupY);

@@ -1,15 +1,15 @@
 // The GPU copy of a streamed world (sbr_world_render_data): the resident tiles' blocks in a pool of
 // storage buffers, the tile table the kernel walks, and the incremental uploads that follow the
 // world's change events. Its files, one job each:
-//   pool.cpp           the pool's allocators (block runs, record runs, far pointer runs) and heaps
+//   pool.cpp           the pool's allocators (block runs, node runs, stream runs, far pointer runs) and heaps
 //   tile_uploads.cpp   the change events, the pending levels, the per-update byte budget, uploads
 //   world_frame.cpp    the kernel (shaders/world_raycast.comp), the tile table, a frame
 //   world_gpu_api.cpp  the C API
 //
 // The pool is the heaps of an sbr_render_data (src/render): the block heap, where each block's
-// nodes (and first-record offsets) take a run of words sized to its used slots, the record heap
-// and the meta buffer (the directory {far table word, first record, node run word, node room} of
-// every pool block, then the far pointer tables). A tile's blocks take one run of directory
+// nodes (and rank directory words) take a run of words sized to its used slots, the channel heap
+// and the meta buffer (the directory {far table word, {first word, stride} per stream, node run
+// word, node room} of every pool block, then the far pointer tables). A tile's blocks take one run of directory
 // entries (pool blocks), so the kernel reaches block b of a tile at the tile's first pool block
 // + b and its far pointers stay the tile's own. Each block is written by render's one block
 // encoding (gl::PutBlock).
@@ -49,7 +49,7 @@ struct GpuLevel
 {
     int32_t Level = -1;                 // -1: none
     uint32_t Base = 0, Cap = 0;         // pool blocks [Base, Base + Cap)
-    std::vector<gl::BlockPlace> Places; // per block: records (RecBase, RecCap), far table (word, capacity)
+    std::vector<gl::BlockPlace> Places; // per block: its streams (word, capacity), far table (word, capacity)
     std::vector<uint32_t> NodeWord, NodeCap; // per block: its node run (first word, room in slots)
     uint32_t MaxDepth = 0;
     uint32_t RootBlk = 0, RootSlot = 0;
@@ -73,7 +73,7 @@ struct Pool
     RangeAlloc Blocks;  // pool block indices (directory entries)
     std::vector<RangeAlloc> Nodes; // words of each block-heap buffer (node runs never straddle two)
     uint64_t NodeChunkWords = 0, NodeWordsMax = 0;
-    RangeAlloc Records; // records of the record heap
+    RangeAlloc Records; // words of the channel heap
     RangeAlloc Far;     // far pointers of meta, after the directory
     uint64_t DirWords = 0; // the directory's words at the start of meta
 };

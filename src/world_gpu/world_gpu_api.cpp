@@ -81,6 +81,10 @@ SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world* World, const sbr_w
         Rd->HasColour = World->HasColour;
         Rd->HasNormal = World->HasNormal;
         Rd->AttrStride = 4u * ((World->HasColour ? 1u : 0u) + (World->HasNormal ? 1u : 0u));
+        // A world's tiles hold the built-ins only: stream 0, no user channels (so no palette).
+        Rd->HasRecords = Rd->AttrStride != 0;
+        Rd->Streams = 1;
+        Rd->StreamStride.assign(1, Rd->AttrStride);
         D->World = World;
         D->Budget = O.UploadBudgetBytes ? O.UploadBudgetBytes : (uint64_t(8) << 20);
         D->Fp64 = Precision == SBR_GPU_PRECISION_DOUBLE;
