@@ -117,6 +117,9 @@ sbr_result DrawFrame(sbr_world_render_data& D, const char* Function, const sbr_w
     sbr_view_data View = Camera.View;
     View.Position = sbr_dvec3{0, 0, 0};
     if (sbr_result E = gl::CheckView(Function, &View, Opt)) return E;
+    if (Opt.Shading == SBR_SHADING_USER)
+        return Fail(SBR_ERROR_UNSUPPORTED, "%s: SBR_SHADING_USER is not supported by the world's GPU renderer (a user "
+                    "shader is a scene render data's, SBR_SetRenderShader)", Function);
     sbr_world_pos EyeP = Camera.Eye;
     if (!world::Normalise(EyeP)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the eye's offset is not finite", Function);
     const world::LocalPos Eye = world::Localise(EyeP, W.T);
