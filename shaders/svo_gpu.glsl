@@ -23,6 +23,12 @@
 //   SBR_BIND_META           binding of the meta buffer: per block SBR_DIR_WORDS words {far table
 //                           word, then per stream {first word, stride in bytes}}, then the far
 //                           pointer tables ({block, slot} pairs)
+//   SBR_NODE_RUNS           1 (a world's pool): each block's nodes are a run of words anywhere in the
+//                           block heap, its directory entry two words longer: after the stream pairs
+//                           {the run's first word, the slots it has room for} (a multiple of 8; the
+//                           rank directory words follow the nodes at first word + room);
+//                           SBR_NODE_CHUNK_LOG2 is log2 of the words per block-heap buffer.
+//                           0: block B at word B x SBR_BLOCK_WORDS.
 //
 // A buffer is chosen with a switch over a fixed set of bindings, never by indexing an array of
 // buffers with a divergent index (undefined in GLSL, although Mesa happens to accept it).
@@ -75,14 +81,36 @@ SBR_DECLARE_CHUNK(7, SbrBlocks7, SbrB7)
 #endif
 SBR_DECLARE_CHUNK(SBR_BIND_META, SbrMetaBuf, SbrMeta)
 
-// Word W (< SBR_BLOCK_WORDS) of block Blk in the block heap.
+// Words of a block's entry in the meta directory: its far table's first word, then per stream
+// {first word in the channel heap, stride in bytes (0: the stream's one uniform value)}
+// (SBR_STREAM_DIR_WORDS), then with SBR_NODE_RUNS its node run {first word, room in slots}.
+#define SBR_STREAM_DIR_WORDS (1u + 2u * uint(SBR_STREAMS))
+#if SBR_NODE_RUNS
+#define SBR_DIR_WORDS (SBR_STREAM_DIR_WORDS + 2u)
+#else
+#define SBR_DIR_WORDS SBR_STREAM_DIR_WORDS
+#endif
+
+// Word W (< SBR_BLOCK_WORDS: a node, then from SVO_ENTRIES_PER_BLOCK the rank directory words) of
+// block Blk in the block heap.
 uint sbr_block_word(uint Blk, uint W)
 {
+#if SBR_NODE_RUNS
+    uint Run = SBR_DIR_WORDS * Blk + SBR_STREAM_DIR_WORDS;
+    uint At = SbrMeta[Run] + (W < uint(SVO_ENTRIES_PER_BLOCK) ? W : SbrMeta[Run + 1u] + W - uint(SVO_ENTRIES_PER_BLOCK));
 #if SBR_BLOCK_CHUNKS == 1
+    return SbrB0[At];
+#else
+    uint C = At >> uint(SBR_NODE_CHUNK_LOG2);
+    uint L = At & ((1u << uint(SBR_NODE_CHUNK_LOG2)) - 1u);
+#endif
+#elif SBR_BLOCK_CHUNKS == 1
     return SbrB0[Blk * uint(SBR_BLOCK_WORDS) + W];
 #else
     uint C = Blk / uint(SBR_BLOCKS_PER_CHUNK);
     uint L = (Blk - C * uint(SBR_BLOCKS_PER_CHUNK)) * uint(SBR_BLOCK_WORDS) + W;
+#endif
+#if SBR_BLOCK_CHUNKS > 1
     switch (C)
     {
     case 0u: return SbrB0[L];
@@ -110,12 +138,15 @@ uint sbr_block_word(uint Blk, uint W)
 #endif
 }
 
-uint sbr_tr_fetch_node(sbr_tr_buf B, uint Blk, uint Slot) { return sbr_block_word(Blk, Slot); }
-// Words of a block's entry in the meta directory: its far table's first word, then per stream
-// {first word in the channel heap, stride in bytes (0: the stream's one uniform value)}.
-#define SBR_DIR_WORDS (1u + 2u * uint(SBR_STREAMS))
-uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[SBR_DIR_WORDS * Blk] + 2u * Index]; }
-uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[SBR_DIR_WORDS * Blk] + 2u * Index + 1u]; }
+// The traversal's buffer handle B is the block index of the tree's block 0 in the block heap: 0 for
+// a scene, a world tile's first block in the world's pool (its blocks lie in one run; its far
+// pointers name blocks of the tile).
+uint sbr_tr_fetch_node(sbr_tr_buf B, uint Blk, uint Slot) { return sbr_block_word(B + Blk, Slot); }
+uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[SBR_DIR_WORDS * (B + Blk)] + 2u * Index]; }
+uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index)
+{
+    return SbrMeta[SbrMeta[SBR_DIR_WORDS * (B + Blk)] + 2u * Index + 1u];
+}
 
 #if SBR_REC_CHUNKS > 0
 SBR_DECLARE_CHUNK(SBR_BIND_REC + 0, SbrRecs0, SbrR0)

@@ -25,6 +25,9 @@
 // group's nodes before the node (from their 8 node words) + the octant's rank; its bytes are at
 // byte record x stride of its stream's place (sbr_heap_read). The GPU copy costs the streams plus
 // 4 bytes per 8 nodes, whatever the number of channels, and the bindings stay fixed.
+// A world's pool (src/world_gpu) holds the same encoding (PutBlock) with node runs: a block's nodes
+// and rank directory words at a run of the block heap of its own, its entry two words longer
+// ({run's first word, room}), a tile's blocks at consecutive entries (SBR_NODE_RUNS).
 #pragma once
 
 #include "core/scene.h"
@@ -57,8 +60,7 @@ struct GpuBuffer
 // Where one stream of a block sits in the channel heap, with room to grow in place.
 struct StreamPlace
 {
-    uint32_t BaseWord = 0, CapWords = 0;
-    uint32_t Stride = 0; // bytes per record in the directory: 0 for a uniform stream's one value
+    uint32_t BaseWord = 0, CapWords = 0; // the stride the directory gives is the block's (0: uniform)
 };
 // Where a block's tables sit in their heaps, with room to grow in place.
 struct BlockPlace
@@ -167,8 +169,8 @@ uint32_t Log2Floor(uint64_t V);
 // Words of one block in the block heap.
 uint32_t BlockWords(const sbr_render_data& Rd);
 // Words of one block's entry in the meta directory: the far table's first word, then a
-// {first word, stride} pair per stream.
-uint32_t DirWords(const sbr_render_data& Rd);
+// {first word, stride} pair per stream, then with Runs (the world pool) {node run word, room}.
+uint32_t DirWords(const sbr_render_data& Rd, bool Runs = false);
 // The channel layout of S as the kernel reads it.
 ChannelLayout ChannelLayoutOf(const sbr_svo& S);
 // Ensures buffer B holds at least Need bytes (capacity a power of two, at most Max): a new buffer,
@@ -184,16 +186,73 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
 sbr_result CreateStagingRing(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes);
 // Waits until the GPU has copied every upload out of the staging ring and finished any growth.
 sbr_result WaitForUploads(sbr_render_data& Rd, const char* Function);
+// Where PutBlock writes a block's nodes and directory entry: its node words at byte NodeByte of
+// Chunk (a block-heap buffer), its rank directory words at DirectoryByte, its directory entry at
+// meta word DirWord: {FarBase, then per stream {first word, stride}}, then with Runs (the world
+// pool, whose blocks take runs of words) {NodeWord, NodeCap}: the run's first word in the block
+// heap and the slots it has room for, a multiple of 8 (the rank directory words follow the nodes
+// at NodeWord + NodeCap).
+struct BlockDest
+{
+    const GpuBuffer* Chunk = nullptr;
+    uint64_t NodeByte = 0, DirectoryByte = 0, DirWord = 0;
+    bool Runs = false;
+    uint32_t NodeWord = 0, NodeCap = 0;
+};
+// The GPU form of one block (the one encoding of a block, shared with the world's tile pool):
+// its node words and, with records, its rank directory words, every stream at its place
+// Pl.Streams in the channel heap, its far pointer table at meta word Pl.FarBase and its directory
+// entry, at Dest, written through the staging ring (the heaps must already hold those places).
+// Bytes and FenceWaits add up.
+sbr_result PutBlock(sbr_render_data& Rd, const char* Function, const sbr::Block& Blk, const BlockDest& Dest,
+                    const BlockPlace& Pl, uint64_t& Bytes, uint32_t& FenceWaits);
+// Ends the staging slot being filled (a fence after its copies), so its copies are submitted.
+void FlushStaging(sbr_render_data& Rd);
 
 // ---- render_frame.cpp ----
 
 // Sets Program's uRootValues (every channel's value at the root cell), where it reads them.
 void SetRootValues(const sbr_render_data& Rd, GLuint Program);
-// Binds the scene's storage buffers (block heap, meta, records, the tiles) for a kernel.
+// Binds the heaps (block heap, meta, channel heap, the tiles: the beam pass's list, which the world
+// kernel uses as its tile table) at the configuration's bindings, a missing buffer the small stats
+// buffer, and the palette where there is one: the one binding of a scene's or a world's kernel.
 void BindScene(const sbr_render_data& Rd);
 // One frame of View into the target (SBR_DrawRenderData after its argument checks).
 sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* View, const sbr_render_options& Opt,
                 const sbr_gpu_target& T, sbr_gpu_frame_stats& St);
+
+// The parts of a frame the world renderer (src/world_gpu) shares: the checks of the view and
+// options; the frame images at W x H (and the hit-cell image when Cells); the bindings; the timer
+// queries around a compute dispatch of Kernel (then depth shading's grey levels when DepthMode);
+// and the end of a frame (presentation and read back as T asks).
+sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt);
+sbr_result EnsureFrameImages(sbr_render_data& Rd, const char* Function, uint32_t W, uint32_t H, bool Cells);
+// Depth shading's uniforms (and the depth range reset when DepthMode) and the frame images'
+// bindings (units 0 colour, 1 depth, 2 cells or the 1x1 stand-in).
+void BindFrameOutputs(sbr_render_data& Rd, uint32_t W, uint32_t H, uint32_t Miss, bool DepthMode, bool Cells);
+void TimedDispatch(sbr_render_data& Rd, uint32_t W, uint32_t H, bool DepthMode, GLuint Kernel, uint32_t GroupsX,
+                   uint32_t GroupsY);
+sbr_result FinishFrame(sbr_render_data& Rd, const char* Function, const sbr_gpu_target& T, uint32_t W, uint32_t H,
+                       sbr_gpu_frame_stats& St);
+
+// Uniforms of one program, reals in the kernels' precision (sbr_real).
+struct Uniforms
+{
+    const Api& G;
+    GLuint P;
+    bool Fp64;
+    GLint Loc(const char* Name) const { return G.glGetUniformLocation(P, Name); }
+    void Real(const char* Name, double X) const
+    {
+        if (Fp64) G.glProgramUniform1d(P, Loc(Name), X);
+        else G.glProgramUniform1f(P, Loc(Name), float(X));
+    }
+    void Vec3(const char* Name, double X, double Y, double Z) const
+    {
+        if (Fp64) G.glProgramUniform3d(P, Loc(Name), X, Y, Z);
+        else G.glProgramUniform3f(P, Loc(Name), float(X), float(Y), float(Z));
+    }
+};
 
 } // namespace gl
 } // namespace sbr

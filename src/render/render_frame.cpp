@@ -21,7 +21,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt)
+sbr_result CheckViewOf(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt)
 {
     auto Unit = [&](const char* Name, const sbr_dvec3& V) -> sbr_result {
         const double L = std::sqrt(V.X * V.X + V.Y * V.Y + V.Z * V.Z);
@@ -185,25 +185,6 @@ FramePlan PlanFrame(const sbr_render_data& Rd, const sbr_view_data& View, const 
     F.Variant.Beam = F.Beam;
     return F;
 }
-
-// Uniforms of one program, reals in the kernels' precision (sbr_real).
-struct Uniforms
-{
-    const Api& G;
-    GLuint P;
-    bool Fp64;
-    GLint Loc(const char* Name) const { return G.glGetUniformLocation(P, Name); }
-    void Real(const char* Name, double X) const
-    {
-        if (Fp64) G.glProgramUniform1d(P, Loc(Name), X);
-        else G.glProgramUniform1f(P, Loc(Name), float(X));
-    }
-    void Vec3(const char* Name, double X, double Y, double Z) const
-    {
-        if (Fp64) G.glProgramUniform3d(P, Loc(Name), X, Y, Z);
-        else G.glProgramUniform3f(P, Loc(Name), float(X), float(Y), float(Z));
-    }
-};
 
 // The camera, scene and shading uniforms of the beam pass, the kernel and depth shading.
 void SetUniforms(const sbr_render_data& Rd, const FramePlan& F, const sbr_view_data& View, GLuint Kernel)
@@ -404,6 +385,11 @@ sbr_result ReadBack(sbr_render_data& Rd, const char* Function, const sbr_gpu_tar
 
 } // namespace
 
+sbr_result CheckView(const char* Function, const sbr_view_data* View, const sbr_render_options& Opt)
+{
+    return CheckViewOf(Function, View, Opt);
+}
+
 void SetRootValues(const sbr_render_data& Rd, GLuint Program)
 {
     const GLint Loc = Rd.G->glGetUniformLocation(Program, "uRootValues");
@@ -415,13 +401,61 @@ void BindScene(const sbr_render_data& Rd)
 {
     const Api& G = *Rd.G;
     const KernelConfig& C = Rd.Config;
-    for (uint32_t I = 0; I < C.BlockChunks; ++I)
-        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, I, I < Rd.BlockChunks.size() ? Rd.BlockChunks[I].Id : Rd.Stats.Id);
+    auto Id = [&](const std::vector<GpuBuffer>& V, uint32_t I) { return I < V.size() && V[I].Id ? V[I].Id : Rd.Stats.Id; };
+    for (uint32_t I = 0; I < C.BlockChunks; ++I) G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, I, Id(Rd.BlockChunks, I));
     G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindMeta(), Rd.Meta.Id);
     G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindTiles(), Rd.Tiles.Id);
-    for (uint32_t I = 0; I < C.RecChunks; ++I)
-        G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, I < Rd.RecChunks.size() ? Rd.RecChunks[I].Id : Rd.Stats.Id);
+    for (uint32_t I = 0; I < C.RecChunks; ++I) G.glBindBufferBase(GL_SHADER_STORAGE_BUFFER, C.BindRec() + I, Id(Rd.RecChunks, I));
     if (Rd.Palette.Id) G.glBindBufferBase(GL_UNIFORM_BUFFER, 0, Rd.Palette.Id);
+}
+
+void BindFrameOutputs(sbr_render_data& Rd, uint32_t W, uint32_t H, uint32_t Miss, bool DepthMode, bool Cells)
+{
+    const Api& G = *Rd.G;
+    G.glProgramUniform2i(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uSize"), GLint(W), GLint(H));
+    G.glProgramUniform1ui(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uMiss"), Miss);
+    if (DepthMode)
+    {
+        const uint32_t Reset[2] = {0xFFFFFFFFu, 0u};
+        G.glNamedBufferSubData(Rd.Stats.Id, 0, 8, Reset);
+    }
+    G.glBindImageTexture(0, Rd.ColourTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
+    G.glBindImageTexture(1, Rd.DepthTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
+    G.glBindImageTexture(2, Cells ? Rd.CellTex : Rd.NoCellTex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32I);
+}
+
+sbr_result EnsureFrameImages(sbr_render_data& Rd, const char* Function, uint32_t W, uint32_t H, bool Cells)
+{
+    if (sbr_result E = EnsureImages(Rd, Function, W, H)) return E;
+    EnsureCellImages(Rd, W, H, Cells);
+    return CheckGl(Rd, Function, "allocating the frame images");
+}
+
+void TimedDispatch(sbr_render_data& Rd, uint32_t W, uint32_t H, bool DepthMode, GLuint Kernel, uint32_t GroupsX,
+                   uint32_t GroupsY)
+{
+    const Api& G = *Rd.G;
+    G.glQueryCounter(Rd.Queries[0], GL_TIMESTAMP);
+    G.glBeginQuery(GL_TIME_ELAPSED, Rd.Queries[1]);
+    G.glQueryCounter(Rd.Queries[3], GL_TIMESTAMP);
+    G.glUseProgram(Kernel);
+    G.glDispatchCompute(GroupsX, GroupsY, 1);
+    G.glQueryCounter(Rd.Queries[4], GL_TIMESTAMP);
+    if (DepthMode) RunDepthGrey(Rd, W, H);
+    G.glEndQuery(GL_TIME_ELAPSED);
+    G.glQueryCounter(Rd.Queries[2], GL_TIMESTAMP);
+    G.glUseProgram(0);
+    G.glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_TEXTURE_UPDATE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+}
+
+sbr_result FinishFrame(sbr_render_data& Rd, const char* Function, const sbr_gpu_target& T, uint32_t W, uint32_t H,
+                       sbr_gpu_frame_stats& St)
+{
+    ReadTimers(Rd, false, St);
+    St.Rays = uint64_t(W) * H;
+    if (T.Present)
+        if (sbr_result E = PresentImage(Rd, Function)) return E;
+    return ReadBack(Rd, Function, T, W, H, St);
 }
 
 
@@ -430,7 +464,7 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
 {
     const auto T0 = Clock::now();
     const Api& G = *Rd.G;
-    if (sbr_result E = CheckView(Function, View, Opt)) return E;
+    if (sbr_result E = CheckViewOf(Function, View, Opt)) return E;
     if (Opt.Shading == SBR_SHADING_USER && Rd.UserShader.empty())
         return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: SBR_SHADING_USER needs a shader (SBR_SetRenderShader)", Function);
     if (sbr_result E = EnsureImages(Rd, Function, View->Width, View->Height)) return E;
@@ -448,17 +482,8 @@ sbr_result Draw(sbr_render_data& Rd, const char* Function, const sbr_view_data* 
     if (sbr_result E = VariantProgram(Rd, Function, F.Variant, Kernel)) return E;
     SetUniforms(Rd, F, *View, Kernel);
     EnsureCellImages(Rd, F.W, F.H, T.Cells != nullptr);
-    G.glProgramUniform2i(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uSize"), GLint(F.W), GLint(F.H));
-    G.glProgramUniform1ui(Rd.DepthGrey, G.glGetUniformLocation(Rd.DepthGrey, "uMiss"), F.Miss);
-    if (F.DepthMode)
-    {
-        const uint32_t Reset[2] = {0xFFFFFFFFu, 0u};
-        G.glNamedBufferSubData(Rd.Stats.Id, 0, 8, Reset);
-    }
+    BindFrameOutputs(Rd, F.W, F.H, F.Miss, F.DepthMode, T.Cells != nullptr);
     BindScene(Rd);
-    G.glBindImageTexture(0, Rd.ColourTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
-    G.glBindImageTexture(1, Rd.DepthTex, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
-    G.glBindImageTexture(2, T.Cells ? Rd.CellTex : Rd.NoCellTex, 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA32I);
     RunPasses(Rd, F, Opt, T.Cells != nullptr, Kernel);
     if (sbr_result E = CheckGl(Rd, Function, "dispatching the ray-casting kernel")) return E;
 

@@ -150,7 +150,7 @@ void PutStream(sbr_render_data& Rd, const BlockPlace& Pl, const sbr::Block& Blk,
 uint32_t WithSlack(uint64_t N) { return uint32_t(N + N / 8 + (N ? 4 : 0)); }
 
 // Places stream St of block Blk in the channel heap (afresh, or at the end of the heap when it
-// outgrew its place) and sends it all.
+// outgrew its place) and makes the heap hold it (PutBlock or PutStream sends it).
 sbr_result PlaceStream(sbr_render_data& Rd, const sbr::Block& Blk, uint32_t St, BlockPlace& Pl, bool Fresh, Uploader& Up)
 {
     const uint64_t Words = StreamWords(Blk, St);
@@ -161,7 +161,6 @@ sbr_result PlaceStream(sbr_render_data& Rd, const sbr::Block& Blk, uint32_t St, 
         P.CapWords = Fresh ? WithSlack(Words) : uint32_t(Words * 2);
         Rd.RecUsed += P.CapWords;
     }
-    P.Stride = Blk.Streams[St].Uniform ? 0 : Rd.StreamStride[St];
     const uint64_t ChunkWords = RecChunkWords(Rd);
     const uint64_t EndWord = Rd.RecUsed;
     if (EndWord > ChunkWords * kMaxChunks)
@@ -178,12 +177,11 @@ sbr_result PlaceStream(sbr_render_data& Rd, const sbr::Block& Blk, uint32_t St, 
         if (sbr_result E = Reserve(Rd, Up.Function, Rd.RecChunks[C], Need * 4, ChunkWords * 4, Rd.RecChunks[C].Bytes, Up.Grown))
             return E;
     }
-    PutStream(Rd, Pl, Blk, St, 0, Words, Up);
     return SBR_OK;
 }
 
 // Places block B's far pointer table in meta (afresh, or at the end when it outgrew its place)
-// and sends it all.
+// and makes meta hold it (PutBlock or PutFarTable sends it).
 sbr_result PlaceFarTable(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace& Pl, bool Fresh, Uploader& Up)
 {
     const uint32_t Far = uint32_t(Blk.FarPtrs.size());
@@ -199,25 +197,63 @@ sbr_result PlaceFarTable(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace&
                          "exceed the storage buffer limit of %llu bytes",
                          Up.Function, (unsigned long long)(Rd.MetaUsed * 4), (unsigned long long)Rd.Limit);
     if (sbr_result E = Reserve(Rd, Up.Function, Rd.Meta, Rd.MetaUsed * 4, Rd.Limit, Rd.Meta.Bytes, Up.Grown)) return E;
-    Up.Put(Rd.Meta, uint64_t(Pl.FarBase) * 4, Blk.FarPtrs.data(), uint64_t(Far) * 8);
     return SBR_OK;
 }
 
-// Block B's directory entry (DirWords words): where its far table is, then per stream where its
-// values are ({first word, stride in bytes}, stride 0 for a uniform stream's one value).
-void PutDirectory(sbr_render_data& Rd, uint32_t B, const BlockPlace& Pl, Uploader& Up)
+void PutFarTable(sbr_render_data& Rd, const sbr::Block& Blk, const BlockPlace& Pl, Uploader& Up)
 {
-    uint32_t Dir[1 + 2 * (1 + sbr::kMaxChannels)];
-    Dir[0] = Pl.FarBase;
-    for (uint32_t St = 0; St < Rd.Streams; ++St)
-    {
-        Dir[1 + 2 * St] = Pl.Streams[St].BaseWord;
-        Dir[2 + 2 * St] = Pl.Streams[St].Stride;
-    }
-    Up.Put(Rd.Meta, uint64_t(B) * DirWords(Rd) * 4, Dir, uint64_t(DirWords(Rd)) * 4);
+    Up.Put(Rd.Meta, uint64_t(Pl.FarBase) * 4, Blk.FarPtrs.data(), uint64_t(Blk.FarPtrs.size()) * 8);
 }
 
-// Uploads block B of S (nodes, rank directory, records, far table), moving its records or far table to
+// Block Blk's directory entry at Dest.DirWord (DirWords words): where its far table is, then per
+// stream where its values are ({first word, stride in bytes}, stride 0 for a uniform stream's one
+// value), then with Dest.Runs its node run {first word, room}.
+void PutDirectory(sbr_render_data& Rd, const sbr::Block& Blk, const BlockDest& Dest, const BlockPlace& Pl, Uploader& Up)
+{
+    uint32_t Dir[3 + 2 * (1 + sbr::kMaxChannels)];
+    uint32_t N = 0;
+    Dir[N++] = Pl.FarBase;
+    for (uint32_t St = 0; St < Rd.Streams; ++St)
+    {
+        Dir[N++] = St < Pl.Streams.size() ? Pl.Streams[St].BaseWord : 0;
+        Dir[N++] = St < Blk.Streams.Count() && Blk.Streams[St].Uniform ? 0 : Rd.StreamStride[St];
+    }
+    if (Dest.Runs)
+    {
+        Dir[N++] = Dest.NodeWord;
+        Dir[N++] = Dest.NodeCap;
+    }
+    Up.Put(Rd.Meta, Dest.DirWord * 4, Dir, uint64_t(N) * 4);
+}
+
+// Where block B of a scene goes in the block heap (fixed places: B x BlockWords words).
+BlockDest SceneDest(const sbr_render_data& Rd, uint32_t B)
+{
+    const uint32_t BW = BlockWords(Rd);
+    const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
+    BlockDest D;
+    D.Chunk = &Rd.BlockChunks[B / PerChunk];
+    D.NodeByte = uint64_t(B % PerChunk) * BW * 4;
+    D.DirectoryByte = D.NodeByte + uint64_t(sbr::kEntriesPerBlock) * 4;
+    D.DirWord = uint64_t(B) * DirWords(Rd);
+    return D;
+}
+
+// The GPU form of block Blk at Dest (see PutBlock in render_data.h).
+void PutBlockForm(sbr_render_data& Rd, const sbr::Block& Blk, const BlockDest& Dest, const BlockPlace& Pl, Uploader& Up)
+{
+    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
+    Up.Put(*Dest.Chunk, Dest.NodeByte, Blk.Entries, uint64_t(Used) * 4);
+    if (Rd.HasRecords)
+    {
+        PutDirectoryWords(Up, *Dest.Chunk, Dest.DirectoryByte, Blk, 0, GroupCount(Blk));
+        for (uint32_t St = 0; St < Rd.Streams; ++St) PutStream(Rd, Pl, Blk, St, 0, StreamWords(Blk, St), Up);
+    }
+    PutFarTable(Rd, Blk, Pl, Up);
+    PutDirectory(Rd, Blk, Dest, Pl, Up);
+}
+
+// Uploads block B of S (nodes, rank directory, streams, far table), moving its streams or far table to
 // the end of their heap when they outgrew their place.
 sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool Fresh, Uploader& Up)
 {
@@ -237,21 +273,14 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
     const uint64_t NeedBlocks = InChunk + 1;
     if (sbr_result E = Reserve(Rd, Function, CB, NeedBlocks * BW * 4, uint64_t(PerChunk) * BW * 4, CB.Bytes, Up.Grown))
         return E;
-    const uint64_t Base = uint64_t(InChunk) * BW * 4;
-    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
-    Up.Put(CB, Base, Blk.Entries, uint64_t(Used) * 4);
-
     if (Rd.Places.size() <= B) Rd.Places.resize(B + 1);
     BlockPlace& Pl = Rd.Places[B];
     Pl.Streams.resize(Rd.Streams);
     if (Rd.HasRecords)
-    {
-        PutDirectoryWords(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, 0, GroupCount(Blk));
         for (uint32_t St = 0; St < Rd.Streams; ++St)
             if (sbr_result E = PlaceStream(Rd, Blk, St, Pl, Fresh, Up)) return E;
-    }
     if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, Fresh, Up)) return E;
-    PutDirectory(Rd, B, Pl, Up);
+    PutBlockForm(Rd, Blk, SceneDest(Rd, B), Pl, Up);
     return SBR_OK;
 }
 
@@ -272,6 +301,7 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     if (MoveRecs)
     {
         if (sbr_result E = PlaceStream(Rd, Blk, 0, Pl, false, Up)) return E;
+        PutStream(Rd, Pl, Blk, 0, 0, StreamWords(Blk, 0), Up);
         Sent |= kSentRecords;
     }
     // The user streams are sent whole, once per update (in place while they fit): the change
@@ -280,15 +310,19 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
     if (User)
     {
         for (uint32_t St = 1; St < Rd.Streams; ++St)
+        {
             if (sbr_result E = PlaceStream(Rd, Blk, St, Pl, false, Up)) return E;
+            PutStream(Rd, Pl, Blk, St, 0, StreamWords(Blk, St), Up);
+        }
         Sent |= kSentUser;
     }
     if (MoveFar)
     {
         if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, false, Up)) return E;
+        PutFarTable(Rd, Blk, Pl, Up);
         Sent |= kSentFarTable;
     }
-    if (MoveRecs || MoveFar || User) PutDirectory(Rd, B, Pl, Up);
+    if (MoveRecs || MoveFar || User) PutDirectory(Rd, Blk, SceneDest(Rd, B), Pl, Up);
     Sent |= kSentRanges;
     const uint32_t BW = BlockWords(Rd);
     const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
@@ -332,7 +366,7 @@ uint32_t BlockWords(const sbr_render_data& Rd)
     return sbr::kEntriesPerBlock + (Rd.HasRecords ? sbr::kEntriesPerBlock / 8 : 0u);
 }
 
-uint32_t DirWords(const sbr_render_data& Rd) { return 1 + 2 * Rd.Streams; }
+uint32_t DirWords(const sbr_render_data& Rd, bool Runs) { return 1 + 2 * Rd.Streams + (Runs ? 2 : 0); }
 
 void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S)
 {
@@ -515,6 +549,18 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     St.WallMs += MsSince(T0);
     return CheckGl(Rd, Function, "uploading the scene");
 }
+
+sbr_result PutBlock(sbr_render_data& Rd, const char* Function, const sbr::Block& Blk, const BlockDest& Dest,
+                    const BlockPlace& Pl, uint64_t& Bytes, uint32_t& FenceWaits)
+{
+    Uploader Up{Rd, Function};
+    PutBlockForm(Rd, Blk, Dest, Pl, Up);
+    Bytes += Up.Bytes;
+    FenceWaits += Up.Waits;
+    return Up.Error;
+}
+
+void FlushStaging(sbr_render_data& Rd) { CloseSlot(Rd); }
 
 sbr_result CreateStagingRing(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes)
 {

@@ -11,7 +11,8 @@ bool KernelConfig::operator==(const KernelConfig& O) const
     return Fp64 == O.Fp64 && EntriesPerBlock == O.EntriesPerBlock && BlockWords == O.BlockWords &&
            BlocksPerChunk == O.BlocksPerChunk && BlockChunks == O.BlockChunks && RecWords == O.RecWords &&
            RecChunkLog2 == O.RecChunkLog2 && RecChunks == O.RecChunks && ColourWord == O.ColourWord &&
-           NormalWord == O.NormalWord && Streams == O.Streams && Channels == O.Channels;
+           NormalWord == O.NormalWord && Streams == O.Streams && Channels == O.Channels && NodeRuns == O.NodeRuns &&
+           NodeChunkLog2 == O.NodeChunkLog2;
 }
 
 namespace {
@@ -65,10 +66,13 @@ std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const ch
                   "#define SBR_SHADING %d\n"
                   "#define SBR_SHADOWS %d\n"
                   "#define SBR_CELLS %d\n"
-                  "#define SBR_BEAM %d\n",
+                  "#define SBR_BEAM %d\n"
+                  "#define SBR_NODE_RUNS %d\n"
+                  "#define SBR_NODE_CHUNK_LOG2 %u\n",
                   C.Fp64 ? 1 : 0, C.EntriesPerBlock, C.BlockWords, C.BlocksPerChunk, C.BlockChunks, C.RecWords,
                   C.RecChunkLog2, C.RecChunks, C.ColourWord, C.NormalWord, C.BindMeta(), C.BindRec(), C.BindTiles(),
-                  kWorkGroupX, kWorkGroupY, V.Shading, V.Shadows ? 1 : 0, V.Cells ? 1 : 0, V.Beam ? 1 : 0);
+                  kWorkGroupX, kWorkGroupY, V.Shading, V.Shadows ? 1 : 0, V.Cells ? 1 : 0, V.Beam ? 1 : 0,
+                  C.NodeRuns ? 1 : 0, C.NodeChunkLog2);
     std::string S = Defs;
     S += ChannelDefines(C);
     const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, kShadingH, Body};
@@ -96,12 +100,13 @@ std::string TestKernelSource(const KernelConfig& C, const char* Body)
     return S.insert(At, "#define SBR_BIND_TEST " + std::to_string(C.StorageBlocks()) + "\n");
 }
 std::string BeamSource(const KernelConfig& C) { return KernelSource(C, KernelVariant(), kBeamComp); }
+std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V) { return KernelSource(C, V, kWorldRaycastComp); }
 
 const char* RaycastSourceName(int Number)
 {
     static const char* const kNames[] = {"(configuration)",      "src/core/svo_layout.h", "shaders/svo_gpu.glsl",
-                                         "src/trace/traverse.h", "src/trace/shading.h",   "shaders/raycast.comp or beam.comp",
-                                         "the user shader"};
+                                         "src/trace/traverse.h", "src/trace/shading.h",
+                                         "shaders/raycast.comp, beam.comp or world_raycast.comp", "the user shader"};
     static_assert(sizeof kNames / sizeof kNames[0] == kKernelSourceStrings, "one name per source string");
     return Number >= 0 && Number < kKernelSourceStrings ? kNames[Number] : "(unknown)";
 }

@@ -14,6 +14,7 @@ extern const char* const kTraverseH;    // src/trace/traverse.h
 extern const char* const kShadingH;     // src/trace/shading.h
 extern const char* const kSvoGpuGlsl;   // shaders/svo_gpu.glsl
 extern const char* const kRaycastComp;  // shaders/raycast.comp
+extern const char* const kWorldRaycastComp; // shaders/world_raycast.comp
 extern const char* const kBeamComp;     // shaders/beam.comp
 extern const char* const kDepthGreyComp;// shaders/depth_grey.comp
 extern const char* const kPresentVert;  // shaders/present.vert
@@ -60,6 +61,8 @@ struct KernelConfig
     uint32_t Streams = 1;   // stream 0 plus one per user channel
     ChannelLayout Channels; // SBR_CHANNEL_COUNT, the per-channel tables, SBR_CHANNEL_<name>
     int MaterialChannel() const { return Channels.Find("material"); }
+    bool NodeRuns = false;     // the world pool's node runs (SBR_NODE_RUNS)
+    uint32_t NodeChunkLog2 = 0;
 
     // Bindings: block heap 0..BlockChunks-1, then meta, then records, then the tiles' beam starts.
     uint32_t BindMeta() const { return BlockChunks; }
@@ -103,6 +106,8 @@ std::string RaycastSource(const KernelConfig& C, const KernelVariant& V, const s
 std::string TestKernelSource(const KernelConfig& C, const char* Body);
 // The beam pre-pass (beam.comp in place of raycast.comp, same numbering).
 std::string BeamSource(const KernelConfig& C);
+// The world's ray caster (world_raycast.comp in place of raycast.comp, same numbering).
+std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V);
 // Which file a source-string number of RaycastSource stands for (5: the kernel's body).
 const char* RaycastSourceName(int Number);
 // The depth shading pass: "#version 450", shading.h (source string 1), depth_grey.comp (2).

@@ -1,0 +1,304 @@
+// The world's tile pool (world_gpu.h): three first-fit allocators over the render data's heaps
+// (pool block indices, channel-heap words, far pointers after the meta directory), the places of a tile
+// level's blocks, and the buffers grown to hold them.
+//
+// A level's blocks take one run of pool blocks (the kernel adds the run's start to the tile's own
+// block indices); each block's node run, streams and far pointers take runs of their own, with room to grow
+// in place (an eighth, plus four), so that an edit rewrites the block where it is. A run that an
+// edit outgrows is replaced by one twice its size.
+#include "world_gpu/world_gpu.h"
+
+#include "core/error.h"
+
+#include <algorithm>
+#include <iterator>
+
+namespace sbr {
+namespace wgpu {
+
+void RangeAlloc::Reset(uint64_t Capacity)
+{
+    Capacity_ = Capacity;
+    Used_ = 0;
+    Free_.clear();
+    if (Capacity) Free_[0] = Capacity;
+}
+
+bool RangeAlloc::Alloc(uint64_t N, uint64_t& Out)
+{
+    Out = 0;
+    if (N == 0) return true;
+    for (auto It = Free_.begin(); It != Free_.end(); ++It)
+    {
+        if (It->second < N) continue;
+        Out = It->first;
+        const uint64_t Rest = It->second - N;
+        Free_.erase(It);
+        if (Rest) Free_[Out + N] = Rest;
+        Used_ += N;
+        return true;
+    }
+    return false;
+}
+
+void RangeAlloc::Release(uint64_t At, uint64_t N)
+{
+    if (N == 0) return;
+    Used_ -= N;
+    auto Next = Free_.lower_bound(At);
+    if (Next != Free_.end() && At + N == Next->first)
+    {
+        N += Next->second;
+        Next = Free_.erase(Next);
+    }
+    if (Next != Free_.begin())
+    {
+        auto Prev = std::prev(Next);
+        if (Prev->first + Prev->second == At)
+        {
+            Prev->second += N;
+            return;
+        }
+    }
+    Free_[At] = N;
+}
+
+bool RangeAlloc::Consistent() const
+{
+    uint64_t End = 0, Sum = 0;
+    bool First = true;
+    for (const auto& KV : Free_)
+    {
+        if (KV.second == 0 || (!First && KV.first <= End) || KV.first + KV.second > Capacity_) return false;
+        End = KV.first + KV.second;
+        Sum += KV.second;
+        First = false;
+    }
+    return Sum + Used_ == Capacity_;
+}
+
+namespace {
+
+uint64_t WithRoom(uint64_t N) { return N + N / 8 + (N ? 4 : 0); }
+
+uint64_t RecChunkWords(const sbr_render_data& Rd) { return Rd.Limit / 4; }
+// Words of a node run with room for Cap slots (a multiple of 8): the nodes, and with records the
+// rank directory's word per group of 8.
+uint64_t RunWords(const sbr_render_data& Rd, uint32_t Cap) { return uint64_t(Cap) + (Rd.HasRecords ? Cap / 8 : 0); }
+// Directory entries the pool has room for.
+constexpr uint64_t kMaxPoolBlocks = uint64_t(1) << 16;
+
+void SetRoot(GpuLevel& L, const sbr_svo& S)
+{
+    L.MaxDepth = S.MaxDepth;
+    L.RootBlk = S.Root.Blk;
+    L.RootSlot = S.Root.Slot;
+    L.RootAttr[0] = S.HasColour ? S.RootAttr[0] : 0;
+    L.RootAttr[1] = S.HasNormal ? S.RootAttr[1] : 0;
+}
+
+uint64_t NodeWordsUsed(const Pool& P)
+{
+    uint64_t N = 0;
+    for (const RangeAlloc& A : P.Nodes) N += A.Used();
+    return N;
+}
+
+// A run of Words words of the block heap: in the first buffer with room, or a new buffer.
+bool AllocNodes(Pool& P, uint64_t Words, uint32_t& Out)
+{
+    for (size_t C = 0; C < P.Nodes.size(); ++C)
+    {
+        uint64_t At = 0;
+        if (P.Nodes[C].Alloc(Words, At))
+        {
+            Out = uint32_t(C * P.NodeChunkWords + At);
+            return true;
+        }
+    }
+    const uint64_t Have = P.Nodes.size() * P.NodeChunkWords;
+    if (Have >= P.NodeWordsMax || P.Nodes.size() >= gl::kMaxChunks) return false;
+    P.Nodes.emplace_back();
+    P.Nodes.back().Reset(std::min(P.NodeChunkWords, P.NodeWordsMax - Have));
+    uint64_t At = 0;
+    if (!P.Nodes.back().Alloc(Words, At)) return false;
+    Out = uint32_t((P.Nodes.size() - 1) * P.NodeChunkWords + At);
+    return true;
+}
+
+void ReleaseNodes(Pool& P, uint32_t Word, uint64_t Words)
+{
+    if (!Words) return;
+    P.Nodes[Word / P.NodeChunkWords].Release(Word % P.NodeChunkWords, Words);
+}
+
+} // namespace
+
+sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t PoolBytes)
+{
+    sbr_render_data& Rd = *D.Rd;
+    Pool& P = D.P;
+    const uint64_t MetaWords = Rd.Limit / 4;
+    const uint64_t Entry = gl::DirWords(Rd, true);
+    const uint64_t Blocks = std::min(kMaxPoolBlocks, (MetaWords / 2) / Entry);
+    P.Blocks.Reset(Blocks);
+    P.DirWords = Entry * Blocks;
+    P.NodeChunkWords = Rd.Limit / 4;
+    const uint64_t MaxNodeWords = P.NodeChunkWords * gl::kMaxChunks;
+    P.NodeWordsMax = PoolBytes ? std::min(MaxNodeWords, std::max<uint64_t>(1024, PoolBytes / 4)) : MaxNodeWords;
+    P.Nodes.clear();
+    const uint64_t MaxWords = Rd.HasRecords ? RecChunkWords(Rd) * gl::kMaxChunks : 0;
+    P.Records.Reset(PoolBytes ? std::min(MaxWords, PoolBytes / 4) : MaxWords);
+    const uint64_t MaxFar = (MetaWords - P.DirWords) / 2;
+    P.Far.Reset(PoolBytes ? std::min(MaxFar, std::max<uint64_t>(16, PoolBytes / 8)) : MaxFar);
+    uint32_t Grown = 0;
+    (void)Function;
+    return gl::Reserve(Rd, Function, Rd.Meta, (P.DirWords + 16) * 4, Rd.Limit, 0, Grown);
+}
+
+bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint32_t B)
+{
+    const sbr_render_data& Rd = *D.Rd;
+    Pool& P = D.P;
+    if (L.Places.size() <= B)
+    {
+        L.Places.resize(B + 1);
+        L.NodeWord.resize(B + 1, 0);
+        L.NodeCap.resize(B + 1, 0);
+    }
+    const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
+    if (Used > L.NodeCap[B] || (Used == 0 && L.NodeCap[B] == 0))
+    {
+        // Whole groups of 8: the rank directory's reads of a group stay inside the run.
+        const uint64_t Want = std::max<uint64_t>(WithRoom(std::max(Used, 1u)), 2 * uint64_t(L.NodeCap[B]));
+        const uint32_t Cap = uint32_t(std::min<uint64_t>(sbr::kEntriesPerBlock, (Want + 7) & ~uint64_t(7)));
+        uint32_t Word = 0;
+        if (!AllocNodes(P, RunWords(Rd, Cap), Word)) return false;
+        ReleaseNodes(P, L.NodeWord[B], RunWords(Rd, L.NodeCap[B]));
+        L.NodeWord[B] = Word;
+        L.NodeCap[B] = Cap;
+    }
+    gl::BlockPlace& Pl = L.Places[B];
+    Pl.Streams.resize(Rd.Streams);
+    if (Rd.HasRecords)
+        for (uint32_t St = 0; St < Rd.Streams; ++St)
+        {
+            const uint64_t Words = (Blk.Streams[St].Bytes.size() + 3) / 4;
+            gl::StreamPlace& SP = Pl.Streams[St];
+            if (Words <= SP.CapWords) continue;
+            const uint64_t Cap = std::max(WithRoom(Words), uint64_t(SP.CapWords) * 2);
+            uint64_t At = 0;
+            if (!P.Records.Alloc(Cap, At)) return false;
+            P.Records.Release(SP.BaseWord, SP.CapWords);
+            SP.BaseWord = uint32_t(At);
+            SP.CapWords = uint32_t(Cap);
+        }
+    const uint64_t Far = Blk.FarPtrs.size();
+    if (Far > Pl.FarCap || Pl.FarBase == 0)
+    {
+        const uint64_t Cap = Far > Pl.FarCap ? std::max(WithRoom(Far), uint64_t(Pl.FarCap) * 2) : Pl.FarCap;
+        uint64_t At = 0;
+        if (!P.Far.Alloc(Cap, At)) return false;
+        if (Pl.FarBase) P.Far.Release((Pl.FarBase - P.DirWords) / 2, Pl.FarCap);
+        Pl.FarBase = uint32_t(P.DirWords + 2 * At);
+        Pl.FarCap = uint32_t(Cap);
+    }
+    return true;
+}
+
+void ReleaseLevel(sbr_world_render_data& D, GpuLevel& L)
+{
+    Pool& P = D.P;
+    for (size_t B = 0; B < L.Places.size(); ++B)
+    {
+        const gl::BlockPlace& Pl = L.Places[B];
+        for (const gl::StreamPlace& SP : Pl.Streams) P.Records.Release(SP.BaseWord, SP.CapWords);
+        if (Pl.FarBase) P.Far.Release((Pl.FarBase - P.DirWords) / 2, Pl.FarCap);
+        ReleaseNodes(P, L.NodeWord[B], RunWords(*D.Rd, L.NodeCap[B]));
+    }
+    if (L.Cap) P.Blocks.Release(L.Base, L.Cap);
+    L = GpuLevel{};
+}
+
+bool PlaceLevel(sbr_world_render_data& D, const sbr_svo& Scene, uint32_t Cap, GpuLevel& L)
+{
+    L = GpuLevel{};
+    uint64_t At = 0;
+    if (!D.P.Blocks.Alloc(Cap, At)) return false;
+    L.Base = uint32_t(At);
+    L.Cap = Cap;
+    for (uint32_t B = 0; B < uint32_t(Scene.Blocks.size()); ++B)
+        if (!FitBlock(D, *Scene.Blocks[B], L, B))
+        {
+            ReleaseLevel(D, L);
+            return false;
+        }
+    SetRoot(L, Scene);
+    return true;
+}
+
+void RefreshRoot(GpuLevel& L, const sbr_svo& Scene) { SetRoot(L, Scene); }
+
+gl::BlockDest DestOf(const sbr_world_render_data& D, const GpuLevel& L, uint32_t B)
+{
+    const sbr_render_data& Rd = *D.Rd;
+    const uint64_t CW = D.P.NodeChunkWords, W = L.NodeWord[B];
+    gl::BlockDest Dest;
+    Dest.Chunk = &Rd.BlockChunks[W / CW];
+    Dest.NodeByte = (W % CW) * 4;
+    Dest.DirectoryByte = Dest.NodeByte + uint64_t(L.NodeCap[B]) * 4;
+    Dest.DirWord = uint64_t(L.Base + B) * gl::DirWords(Rd, true);
+    Dest.Runs = true;
+    Dest.NodeWord = uint32_t(W);
+    Dest.NodeCap = L.NodeCap[B];
+    return Dest;
+}
+
+sbr_result ReserveBlock(sbr_world_render_data& D, const char* Function, const GpuLevel& L, uint32_t B)
+{
+    sbr_render_data& Rd = *D.Rd;
+    const Pool& P = D.P;
+    uint32_t Grown = 0;
+    // Each block-heap buffer is made whole when its first run is taken (no growth copies later).
+    if (Rd.BlockChunks.size() < P.Nodes.size()) Rd.BlockChunks.resize(P.Nodes.size());
+    for (size_t C = 0; C < P.Nodes.size(); ++C)
+        if (!Rd.BlockChunks[C].Id)
+            if (sbr_result E = gl::Reserve(Rd, Function, Rd.BlockChunks[C], P.Nodes[C].Capacity() * 4,
+                                           P.Nodes[C].Capacity() * 4, 0, Grown))
+                return E;
+    const gl::BlockPlace& Pl = L.Places[B];
+    uint64_t EndWord = 0;
+    for (const gl::StreamPlace& SP : Pl.Streams) EndWord = std::max(EndWord, uint64_t(SP.BaseWord) + SP.CapWords);
+    if (Rd.HasRecords && EndWord)
+    {
+        const uint64_t CW = RecChunkWords(Rd);
+        const uint32_t Chunks = uint32_t((EndWord + CW - 1) / CW);
+        if (Rd.RecChunks.size() < Chunks) Rd.RecChunks.resize(Chunks);
+        const uint64_t Last = std::min(CW, P.Records.Capacity());
+        for (uint32_t K = 0; K < Chunks; ++K)
+            if (!Rd.RecChunks[K].Id)
+                if (sbr_result E = gl::Reserve(Rd, Function, Rd.RecChunks[K], Last * 4, CW * 4, 0, Grown)) return E;
+    }
+    const uint64_t FarEnd = uint64_t(Pl.FarBase) + 2 * uint64_t(Pl.FarCap);
+    return gl::Reserve(Rd, Function, Rd.Meta, std::max(FarEnd * 4, Rd.Meta.Bytes), Rd.Limit, Rd.Meta.Bytes, Grown);
+}
+
+void PoolStats(const sbr_world_render_data& D, sbr_world_gpu_stats& St)
+{
+    const Pool& P = D.P;
+    St.PoolBytes = P.NodeWordsMax * 4 + P.Records.Capacity() * 4 + P.Far.Capacity() * 8;
+    St.PoolUsedBytes = NodeWordsUsed(P) * 4 + P.Records.Used() * 4 + P.Far.Used() * 8;
+    St.PoolFreeBytes = St.PoolBytes - St.PoolUsedBytes;
+    St.GpuBytes = GpuBytes(D);
+    St.TilesShown = St.TilesPending = St.TilesWaiting = 0;
+    for (const auto& KV : D.Tiles)
+    {
+        const GpuTile& G = KV.second;
+        if (G.Shown.Level >= 0) ++St.TilesShown;
+        if (G.NeedNext || G.Next.Level >= 0) ++St.TilesPending;
+        if (G.Waiting) ++St.TilesWaiting;
+    }
+}
+
+} // namespace wgpu
+} // namespace sbr
