@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -749,12 +750,151 @@ TEST(Viewer, OpenGLBelow45IsAClearFailure)
 
 TEST(Viewer, BadScriptsAreRefused)
 {
-    RunResult R = RunScript("badscript", "scene sphere 4\nfly 1 2 3\n");
+    RunResult R = RunScript("badscript", "scene sphere 4\nteleport 1 2 3\n");
     EXPECT_EQ(R.Code, 1) << R.Output;
-    EXPECT_NE(R.Output.find(":2: unknown command 'fly'"), std::string::npos) << R.Output;
+    EXPECT_NE(R.Output.find(":2: unknown command 'teleport'"), std::string::npos) << R.Output;
+    R = RunScript("badfly", "scene sphere 4\nfly 1 2 3 4\n");
+    EXPECT_EQ(R.Code, 1) << R.Output;
+    EXPECT_NE(R.Output.find(":2: fly needs world mode (--world)"), std::string::npos) << R.Output;
     R = RunScript("badargs", "scene sphere 4\nmove 1 x 3\n");
     EXPECT_EQ(R.Code, 1) << R.Output;
     EXPECT_NE(R.Output.find("'x' is not a number"), std::string::npos) << R.Output;
+}
+
+// ---- world mode (--world): the streamed world, its edits kept in the store -----------------
+
+struct WorldFree
+{
+    void operator()(sbr_world* W) const { SBR_DestroyWorld(W); }
+};
+using World = std::unique_ptr<sbr_world, WorldFree>;
+
+// The camera the viewer gives a world: eye Eye (voxels), looking at Target, up +y, kW x kH, 60 degrees.
+sbr_world_camera WorldCam(sbr_lvec3 Eye, sbr_dvec3 Offset, sbr_dvec3 ToTarget)
+{
+    sbr_world_camera C{};
+    C.Eye.Voxel = Eye;
+    C.Eye.Offset = Offset;
+    EXPECT_EQ(SBR_LookAt(&C.View, {0, 0, 0}, ToTarget, {0, 1, 0}), SBR_OK);
+    C.View.Width = kW;
+    C.View.Height = kH;
+    C.View.FovY = 60 * 3.14159265358979323846 / 180;
+    return C;
+}
+
+// The viewer's world on Store as the viewer opens it (w8_terrain, 512-voxel tiles, one layer, its
+// start camera), settled for Camera.
+void OpenStore(const std::string& Store, double ViewDistance, const sbr_world_camera& Camera, World& Out)
+{
+    sbr_world_desc D{};
+    D.Generator = SBR_W8TerrainGenerator();
+    D.TileLayers = 1;
+    D.ViewDistance = ViewDistance;
+    D.StoreFolder = Store.c_str();
+    D.Camera = WorldCam({0, 200, 0}, {0.5, 0, 0.5}, {100, -35, 20});
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    Out.reset(W);
+    ASSERT_EQ(SBR_SettleWorld(W, &Camera), SBR_OK) << SBR_GetLastError();
+}
+
+// The last "destroyed voxel X Y Z" the viewer printed.
+bool LastDestroyed(const std::string& Output, sbr_lvec3& V)
+{
+    const size_t At = Output.rfind("destroyed voxel ");
+    long long X = 0, Y = 0, Z = 0;
+    if (At == std::string::npos || std::sscanf(Output.c_str() + At, "destroyed voxel %lld %lld %lld", &X, &Y, &Z) != 3)
+        return false;
+    V = {X, Y, Z};
+    return true;
+}
+
+TEST(Viewer, WorldEditsSurviveARestart)
+{
+    // Run 1 flies, carves with a brush, destroys and places voxels (by voxel and at a pixel) and
+    // quits; run 2 opens the same store. The store, opened here through the API, holds the
+    // terrain (SBR_W8TerrainHeight) with exactly those edits.
+    const std::string Store = kOut + "world_store";
+    std::error_code Ec;
+    std::filesystem::remove_all(Store, Ec);
+    const int64_t Bx = 300, Bz = 70, By = SBR_W8TerrainHeight(Bx, Bz) - 1; // the brush: a surface voxel
+    const int64_t Dx = 320, Dz = 40, Dy = SBR_W8TerrainHeight(Dx, Dz) - 1; // destroyed: a surface voxel
+    const int64_t Px = 280, Pz = 90, Py = SBR_W8TerrainHeight(Px, Pz);     // placed: on the surface
+    auto Line = [](const char* Cmd, int64_t X, int64_t Y, int64_t Z) {
+        return std::string(Cmd) + " " + std::to_string(X) + " " + std::to_string(Y) + " " + std::to_string(Z) + "\n";
+    };
+    const std::string Look = "camera 256.5 200 64.5 306.5 100 74.5\n"; // down onto the edits
+    const RunResult R1 = RunScript("world_run1", "ui off\ncamera 0.5 200 0.5 100.5 165 20.5\nsettle\nfly 256 0 64 8\n" + Look +
+                                                     "settle\nmode remove\nshape sphere\nsize 4.5\n" +
+                                                     Line("brush voxel", Bx, By, Bz) + Line("destroy voxel", Dx, Dy, Dz) +
+                                                     "colour 255 0 0\n" + Line("place voxel", Px, Py, Pz) +
+                                                     "destroy 160 120\nscreenshot " + kOut + "world_run1.png\nquit\n",
+                                   {}, {"--world", Store, "--view-distance", "384"});
+    ASSERT_EQ(R1.Code, 0) << R1.Output;
+    sbr_lvec3 Picked{};
+    ASSERT_TRUE(LastDestroyed(R1.Output, Picked)) << R1.Output;
+    EXPECT_NE(R1.Output.find("saved 1 edited tiles"), std::string::npos) << R1.Output;
+    const RunResult R2 = RunScript("world_run2", "ui off\n" + Look + "settle\nscreenshot " + kOut + "world_run2.png\nquit\n", {},
+                                   {"--world", Store, "--view-distance", "384"});
+    ASSERT_EQ(R2.Code, 0) << R2.Output;
+
+    const sbr_world_camera Cam = WorldCam({256, 200, 64}, {0.5, 0, 0.5}, {50, -100, 10});
+    World W;
+    OpenStore(Store, 384, Cam, W);
+    auto Occupied = [&](int64_t X, int64_t Y, int64_t Z) {
+        sbr_voxel_info I{};
+        EXPECT_EQ(SBR_WorldQueryVoxel(W.get(), {X, Y, Z}, &I), SBR_OK) << SBR_GetLastError();
+        return I;
+    };
+    // The pixel's voxel was ground and is gone.
+    EXPECT_LT(Picked.Y, SBR_W8TerrainHeight(Picked.X, Picked.Z)) << "the pick at the centre pixel missed the ground";
+    EXPECT_EQ(Occupied(Picked.X, Picked.Y, Picked.Z).Occupied, 0u);
+    EXPECT_EQ(Occupied(Dx, Dy, Dz).Occupied, 0u);
+    const sbr_voxel_info Placed = Occupied(Px, Py, Pz);
+    EXPECT_EQ(Placed.Occupied, 1u);
+    EXPECT_EQ(Placed.Colour, SBR_PackColour({1, 0, 0}));
+    // Around the brush: the terrain less the voxels whose centres lie within 4.5 voxels of its
+    // centre (and the picked voxel, which may lie there too).
+    uint64_t Wrong = 0, Carved = 0;
+    for (int64_t Z = Bz - 8; Z <= Bz + 8; ++Z)
+        for (int64_t X = Bx - 8; X <= Bx + 8; ++X)
+            for (int64_t Y = By - 8; Y <= By + 8; ++Y)
+            {
+                const int64_t Ex = X - Bx, Ey = Y - By, Ez = Z - Bz;
+                const bool InBrush = Ex * Ex + Ey * Ey + Ez * Ez <= 20; // (4.5)^2 = 20.25
+                const bool IsPicked = X == Picked.X && Y == Picked.Y && Z == Picked.Z;
+                const bool Want = Y >= 0 && Y < SBR_W8TerrainHeight(X, Z) && !InBrush && !IsPicked;
+                Carved += InBrush && Y < SBR_W8TerrainHeight(X, Z);
+                const bool Got = Occupied(X, Y, Z).Occupied != 0;
+                if (Got != Want && Wrong++ < 5)
+                    ADD_FAILURE() << "voxel " << X << " " << Y << " " << Z << ": occupied " << Got << ", expected " << Want;
+            }
+    EXPECT_EQ(Wrong, 0u);
+    EXPECT_GT(Carved, 100u);
+
+    // Run 2's frame is the reopened world's frame for the same camera (both settled), and shows
+    // the carve: it differs from the uncarved terrain's frame.
+    std::vector<uint8_t> Ref(size_t(kW) * kH * 4), Plain(Ref.size());
+    sbr_render_options O{};
+    ASSERT_EQ(SBR_RenderWorldCPU(W.get(), &Cam, &O, Ref.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    const std::vector<uint8_t> Shot = ReadPng(kOut + "world_run2.png");
+    const size_t Bad = Differing(Shot, Ref);
+    EXPECT_LE(Bad, size_t(kW) * kH / 100) << Bad << " pixels differ from the world's CPU frame";
+    if (Bad > size_t(kW) * kH / 100) SBR_WritePNG((kOut + "ref_world_run2.png").c_str(), Ref.data(), kW, kH);
+    W.reset();
+    {
+        sbr_world_desc D{};
+        D.Generator = SBR_W8TerrainGenerator();
+        D.TileLayers = 1;
+        D.ViewDistance = 384;
+        D.Camera = Cam;
+        sbr_world* P = nullptr;
+        ASSERT_EQ(SBR_CreateWorld(&D, &P), SBR_OK) << SBR_GetLastError();
+        World Pw(P);
+        ASSERT_EQ(SBR_SettleWorld(P, &Cam), SBR_OK);
+        ASSERT_EQ(SBR_RenderWorldCPU(P, &Cam, &O, Plain.data(), nullptr, nullptr), SBR_OK);
+    }
+    EXPECT_GT(Differing(Shot, Plain, 4), 20u) << "the carve should be visible in run 2's frame";
 }
 
 } // namespace

@@ -13,7 +13,7 @@ if(NOT glfw3_FOUND OR NOT SABRE_IMGUI_INCLUDE_DIR OR NOT SABRE_IMGUI_LIBRARY OR 
   return()
 endif()
 
-add_executable(sabre_viewer main.cpp viewer.cpp viewer_input.cpp viewer_ui.cpp viewer_script.cpp scene_loader.cpp edits.cpp
+add_executable(sabre_viewer main.cpp viewer.cpp viewer_input.cpp viewer_ui.cpp viewer_script.cpp viewer_world.cpp scene_loader.cpp edits.cpp
   script.cpp)
 sabre_target_defaults(sabre_viewer)
 target_compile_features(sabre_viewer PRIVATE cxx_std_17)

@@ -55,9 +55,21 @@ int main(int Argc, char** Argv)
     App.add_option("--up", O.Up, "The model's up axis (glTF: y; z for z-up assets): framing, mouse look, Space")
         ->check(CLI::IsMember({"y", "z"}))
         ->capture_default_str();
+    App.add_option("--world", O.World,
+                   "World mode: fly over an unbounded streamed world; GENERATOR (w8_terrain, terrain) or a STORE folder "
+                   "(edits are kept there)")
+        ->expected(0, 1);
+    App.add_option("--store", O.Store, "World mode: the store folder (default: $XDG_DATA_HOME/sabre/worlds/GENERATOR)");
+    App.add_option("--view-distance", O.ViewDistance, "World mode: view distance in voxels")
+        ->check(CLI::Range(16.0, 1e7))
+        ->capture_default_str();
+    App.add_option("--budget", O.BudgetMiB, "World mode: memory budget in MiB")
+        ->check(CLI::Range(uint64_t(16), uint64_t(1) << 20))
+        ->capture_default_str();
     try
     {
         App.parse(Argc, Argv);
+        O.WorldMode = App.count("--world") > 0 || App.count("--store") > 0;
     }
     catch (const CLI::ParseError& E)
     {

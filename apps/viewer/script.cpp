@@ -1,5 +1,6 @@
 #include "script.h"
 
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -13,7 +14,7 @@ namespace {
 const std::map<std::string, std::pair<int, int>> kCommands = {
     {"scene", {1, 2}},      // scene NAME|PATH [DEPTH]
     {"depth", {1, 1}},      // depth D: rebuild the current scene
-    {"camera", {6, 6}},     // camera EX EY EZ TX TY TZ
+    {"camera", {6, 6}},     // camera EX EY EZ TX TY TZ (world mode: world voxels, 64-bit)
     {"frame", {0, 1}},      // frame [front|back|left|right|top|iso]
     {"move", {3, 3}},       // move DX DY DZ (world)
     {"turn", {2, 2}},       // turn DYAW DPITCH (degrees)
@@ -35,6 +36,8 @@ const std::map<std::string, std::pair<int, int>> kCommands = {
     {"ui", {1, 1}},         // ui on|off
     {"lod", {1, 1}},        // lod PIXELS
     {"bench", {1, 2}},      // bench FRAMES [WARMUP]
+    {"settle", {0, 0}},     // settle: world mode, wait until the view's tiles are resident (SBR_SettleWorld)
+    {"fly", {4, 4}},        // fly DX DY DZ FRAMES: world mode, move the eye by D over FRAMES frames
     {"quit", {0, 0}},
 };
 
@@ -46,6 +49,37 @@ bool ParseNumber(const std::string& Text, double& Out)
     char* End = nullptr;
     Out = std::strtod(Text.c_str(), &End);
     return End && *End == '\0' && std::isfinite(Out);
+}
+
+bool ParseVoxelCoordinate(const std::string& Text, int64_t& Whole, double& Frac)
+{
+    // The whole part as a 64-bit integer, the digits after the point as a fraction, so that a
+    // coordinate past 2^53 keeps both.
+    const size_t Dot = Text.find('.');
+    const std::string Int = Text.substr(0, Dot), Fraction = Dot == std::string::npos ? "" : Text.substr(Dot + 1);
+    const bool Negative = !Int.empty() && Int[0] == '-';
+    const size_t Digits = !Int.empty() && (Int[0] == '-' || Int[0] == '+') ? 1 : 0; // where the digits start
+    if (Int.size() - Digits == 0 && Fraction.empty()) return false;
+    if (Int.find_first_not_of("0123456789", Digits) != std::string::npos ||
+        Fraction.find_first_not_of("0123456789") != std::string::npos)
+        return false;
+    errno = 0;
+    const long long W = Int.size() > Digits ? std::strtoll(Int.c_str() + Digits, nullptr, 10) : 0;
+    if (errno == ERANGE || W > (1ll << 62)) return false;
+    double F = Fraction.empty() ? 0.0 : std::strtod(("0." + Fraction).c_str(), nullptr);
+    Whole = Negative ? -W : W;
+    if (Negative && F > 0)
+    {
+        Whole -= 1;
+        F = 1 - F;
+    }
+    if (F >= 1)
+    {
+        Whole += 1;
+        F -= 1;
+    }
+    Frac = F;
+    return true;
 }
 
 bool ReadScript(const std::string& Path, std::vector<ScriptCommand>& Out, std::string& Error)

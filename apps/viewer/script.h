@@ -1,6 +1,7 @@
 // The viewer's scripted mode: one command per line (docs in README.md, "Viewer").
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -18,5 +19,9 @@ bool ReadScript(const std::string& Path, std::vector<ScriptCommand>& Out, std::s
 
 // Parses a number argument; false when it is not a finite number.
 bool ParseNumber(const std::string& Text, double& Out);
+
+// Parses a world voxel coordinate ("-12", "1099511627776.25") as a whole voxel and a fraction in
+// [0, 1); false when it is not a decimal number with at most 2^62 whole voxels.
+bool ParseVoxelCoordinate(const std::string& Text, int64_t& Whole, double& Frac);
 
 } // namespace viewer

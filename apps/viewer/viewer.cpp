@@ -176,7 +176,7 @@ void Viewer::RefreshStats()
 // Counts a frame of a running bench (after the warm-up), and at the end prints the report.
 bool Viewer::BenchStep(double FrameMs)
 {
-    if (!Benching_ || WaitLoad_ || !Scene_ || Loader_.Busy()) return false;
+    if (!Benching_ || WaitLoad_ || (!Scene_ && !InWorld()) || Loader_.Busy()) return false;
     if (BenchSkipped_++ >= BenchWarmup_)
     {
         BenchWall_.push_back(FrameMs);
@@ -192,8 +192,10 @@ bool Viewer::BenchStep(double FrameMs)
             std::printf("bench %s ms: mean %.2f median %.2f min %.2f max %.2f (%zu frames)\n", What,
                         Sum / double(V.size()), V[V.size() / 2], V.front(), V.back(), V.size());
         };
-        std::printf("bench %s depth %u %dx%d, %s\n", Scene_->Request.Name.c_str(), Scene_->Request.Depth, Fbw_,
-                    Fbh_, RdInfo_.Renderer);
+        if (InWorld()) std::printf("bench world %s %dx%d\n", World_.Generator.c_str(), Fbw_, Fbh_);
+        else
+            std::printf("bench %s depth %u %dx%d, %s\n", Scene_->Request.Name.c_str(), Scene_->Request.Depth, Fbw_,
+                        Fbh_, RdInfo_.Renderer);
         Report(BenchWall_, "frame");
         Report(BenchGpu_, "gpu");
         Report(BenchDraw_, "draw call");
@@ -217,8 +219,14 @@ int Viewer::Run()
             return kExitFailure;
         }
     }
-    // The first scene, unless the script starts with one of its own.
-    if (Script_.empty() || Script_[0].Words[0] != "scene")
+    // World mode: the world instead of a scene. Otherwise the first scene, unless the script
+    // starts with one of its own.
+    if (Opt_.WorldMode)
+    {
+        glfwGetFramebufferSize(Window_, &Fbw_, &Fbh_);
+        if (!OpenWorld()) return kExitFailure;
+    }
+    else if (Script_.empty() || Script_[0].Words[0] != "scene")
     {
         Request(Opt_.Scene, Opt_.Depth);
         WaitLoad_ = true; // the script runs on the loaded scene
@@ -228,7 +236,7 @@ int Viewer::Run()
         BenchFrames_ = Opt_.BenchFrames;
         BenchWarmup_ = Opt_.BenchWarmup;
         Benching_ = true;
-        WaitLoad_ = true;
+        WaitLoad_ = !InWorld();
     }
     UiDepth_ = int(Opt_.Depth ? Opt_.Depth : 10);
     auto Last = std::chrono::steady_clock::now();

@@ -1,7 +1,8 @@
 // The viewer application: its state (the scene, its GPU copy, the camera, the edit history, the
 // UI's settings, a running script or bench) and the jobs of a frame. The methods live by job:
 // viewer.cpp (scenes and the frame loop), viewer_input.cpp (keys, mouse and edits),
-// viewer_ui.cpp (the image, the overlay and the settings window), viewer_script.cpp (--script).
+// viewer_ui.cpp (the image, the overlay and the settings window), viewer_script.cpp (--script),
+// viewer_world.cpp (world mode, --world: a streamed world instead of a scene).
 #pragma once
 
 #include <sabre/sabre.h>
@@ -37,8 +38,30 @@ struct Gl
     PFNGLPIXELSTOREIPROC PixelStorei = nullptr;
     PFNGLREADBUFFERPROC ReadBuffer = nullptr;
     PFNGLGETSTRINGPROC GetString = nullptr;
+    // The world mode's CPU frames: a texture blitted to the window.
+    PFNGLGENTEXTURESPROC GenTextures = nullptr;
+    PFNGLDELETETEXTURESPROC DeleteTextures = nullptr;
+    PFNGLBINDTEXTUREPROC BindTexture = nullptr;
+    PFNGLTEXIMAGE2DPROC TexImage2D = nullptr;
+    PFNGLTEXSUBIMAGE2DPROC TexSubImage2D = nullptr;
+    PFNGLGENFRAMEBUFFERSPROC GenFramebuffers = nullptr;
+    PFNGLDELETEFRAMEBUFFERSPROC DeleteFramebuffers = nullptr;
+    PFNGLBINDFRAMEBUFFERPROC BindFramebuffer = nullptr;
+    PFNGLFRAMEBUFFERTEXTURE2DPROC FramebufferTexture2D = nullptr;
+    PFNGLBLITFRAMEBUFFERPROC BlitFramebuffer = nullptr;
+    template <class T> static bool Get(T& F, const char* Name)
+    {
+        F = reinterpret_cast<T>(glfwGetProcAddress(Name));
+        return F != nullptr;
+    }
     bool Load()
     {
+        if (!(Get(GenTextures, "glGenTextures") && Get(DeleteTextures, "glDeleteTextures") &&
+              Get(BindTexture, "glBindTexture") && Get(TexImage2D, "glTexImage2D") &&
+              Get(TexSubImage2D, "glTexSubImage2D") && Get(GenFramebuffers, "glGenFramebuffers") &&
+              Get(DeleteFramebuffers, "glDeleteFramebuffers") && Get(BindFramebuffer, "glBindFramebuffer") &&
+              Get(FramebufferTexture2D, "glFramebufferTexture2D") && Get(BlitFramebuffer, "glBlitFramebuffer")))
+            return false;
         Viewport = reinterpret_cast<PFNGLVIEWPORTPROC>(glfwGetProcAddress("glViewport"));
         ClearColor = reinterpret_cast<PFNGLCLEARCOLORPROC>(glfwGetProcAddress("glClearColor"));
         Clear = reinterpret_cast<PFNGLCLEARPROC>(glfwGetProcAddress("glClear"));
@@ -62,6 +85,12 @@ struct Options
     bool Vsync = false;
     bool AllowOutsideUris = false; // sbr_import_options.AllowOutsideURIs for .gltf files
     std::string Up = "y";          // the model's up axis: y (glTF's convention) or z
+    // World mode (--world [GENERATOR|STORE]): viewer_world.cpp.
+    bool WorldMode = false;
+    std::string World;         // a built-in generator name or a store folder ("": w8_terrain)
+    std::string Store;         // --store: the store folder ("": the default for the generator)
+    double ViewDistance = 2048; // voxels
+    uint64_t BudgetMiB = 512;
 };
 
 enum class Tool { Voxel = 0, Brush = 1 };
@@ -76,6 +105,7 @@ public:
     }
     ~Viewer()
     {
+        CloseWorld();
         SBR_DestroyRenderData(Rd_);
         Rd_ = nullptr;
     }
@@ -127,6 +157,24 @@ private:
     bool ScriptNeedsScene(const viewer::ScriptCommand& C); // false (the script fails) without one
     // Counts a frame of a running bench; true once its report is printed and the viewer should exit.
     bool BenchStep(double FrameMs);
+    // World mode (viewer_world.cpp). The camera's eye and target are voxels relative to
+    // World_.Anchor, a 64-bit voxel moved with the eye (Rebase), so the fly camera's doubles stay
+    // small however far it flies.
+    bool InWorld() const { return World_.W != nullptr; }
+    bool OpenWorld();  // false: the error printed (the viewer exits with kExitFailure)
+    void CloseWorld(); // writes the edits to the store and frees the world
+    void Rebase();
+    sbr_world_camera WorldCamera() const;
+    sbr_world_pos WorldPos(sbr_dvec3 Relative) const; // a camera-relative position as a world position
+    void UpdateWorld();
+    void DrawWorld();
+    void DrawWorldUi();
+    bool WorldPick(double X, double Y, bool Free, sbr_lvec3& Out);
+    // The edits (false: none made; the reason shown).
+    bool WorldEditAt(double X, double Y, bool Place);
+    bool WorldEditVoxel(sbr_lvec3 V, bool Place);
+    bool WorldBrushAt(sbr_lvec3 V);
+    bool RunWorldCommand(const viewer::ScriptCommand& C, bool& Yield); // camera, settle, fly, edits, save
     void Fail(const std::string& Message);
     void Note(const std::string& Message);
 
@@ -176,6 +224,24 @@ private:
     bool ScriptFailed_ = false;
     bool Quit_ = false;
     int ExitCode_ = 0;
+    // World mode
+    struct WorldState
+    {
+        sbr_world* W = nullptr;
+        std::string Generator, Store;
+        sbr_terrain_params Terrain{}; // the terrain generator's parameters (outlive the world)
+        sbr_lvec3 Anchor{0, 0, 0};
+        sbr_world_stats Stats{};
+        double LastUpdateMs = 0;
+        // A path being flown: the move left per frame and the frames left.
+        sbr_dvec3 FlyStep{0, 0, 0};
+        uint64_t FlyFrames = 0;
+        // The CPU-rendered frame, shown through a texture blitted to the window.
+        uint32_t Texture = 0, Framebuffer = 0;
+        int TexW = 0, TexH = 0;
+        std::vector<uint8_t> Pixels;
+        double RenderMs = 0;
+    } World_;
     // Bench
     uint64_t BenchFrames_ = 0, BenchWarmup_ = 0, BenchSkipped_ = 0;
     std::vector<double> BenchWall_, BenchGpu_, BenchDraw_;

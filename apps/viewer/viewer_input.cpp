@@ -65,6 +65,11 @@ void Viewer::BrushAt(sbr_ivec3 V)
 
 void Viewer::EditAt(double X, double Y, bool Place)
 {
+    if (InWorld())
+    {
+        WorldEditAt(X, Y, Place);
+        return;
+    }
     if (!Scene_) return;
     // Voxel tool: place at the free slot, destroy the leaf. Brush: add at the free slot, remove
     // and paint around the leaf hit.
@@ -84,6 +89,7 @@ void Viewer::Redo() { Restore(true); }
 
 void Viewer::Restore(bool Redo)
 {
+    if (InWorld()) return Note("undo and redo: not in world mode (edits go straight to the world's store)");
     if (!Scene_) return;
     std::string Error;
     const auto& Records = Redo ? History_.RedoRecords() : History_.Records();
@@ -162,7 +168,7 @@ bool Viewer::PasteAt(sbr_ivec3 V, sbr_paste_mode Mode)
 
 bool Viewer::CursorPixel(double& X, double& Y)
 {
-    if (!Scene_) return false;
+    if (!Scene_ && !InWorld()) return false;
     X = Fbw_ / 2.0, Y = Fbh_ / 2.0; // the crosshair while looking around
     if (!Captured_)
     {
@@ -207,6 +213,8 @@ void Viewer::OnKey(int Key, int Action, int Mods)
              Key == GLFW_KEY_R)
         Redo();
     else if ((Key == GLFW_KEY_Z && (Mods & GLFW_MOD_CONTROL)) || Key == GLFW_KEY_U) Undo();
+    else if ((Key == GLFW_KEY_X || Key == GLFW_KEY_V || Key == GLFW_KEY_C) && InWorld())
+        Note("copy and paste: not in world mode (the world API has no region copy)");
     else if (Key == GLFW_KEY_X || Key == GLFW_KEY_V) // a selection corner at the leaf, a paste at the free slot
     {
         double X = 0, Y = 0;
@@ -241,7 +249,7 @@ void Viewer::OnKey(int Key, int Action, int Mods)
 
 void Viewer::OnMouseButton(int Button, int Action)
 {
-    if (Action != GLFW_PRESS || !Scene_) return;
+    if (Action != GLFW_PRESS || (!Scene_ && !InWorld())) return;
     if (!Captured_ && ImGui::GetIO().WantCaptureMouse) return;
     if (Button != GLFW_MOUSE_BUTTON_LEFT && Button != GLFW_MOUSE_BUTTON_RIGHT) return;
     double X = 0, Y = 0;
@@ -265,8 +273,8 @@ void Viewer::Input(double Dt)
     LastY_ = Y;
     if (ImGui::GetIO().WantCaptureKeyboard && !Captured_) return;
     // W A S D along the view (flattened), Space up (the model's up axis), Left Shift down; speed by the scene's size.
-    double Side = 1;
-    if (Scene_)
+    double Side = InWorld() ? 256 : 1; // a world: voxels
+    if (Scene_ && !InWorld())
     {
         sbr_scene_info I{};
         SBR_GetSceneInfo(Scene_->Scene, &I);

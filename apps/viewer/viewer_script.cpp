@@ -41,6 +41,11 @@ bool Viewer::RunCommand(const viewer::ScriptCommand& C, bool& Yield)
     std::vector<double> N;
     auto Numbers = [&](size_t From) { return ScriptNumbers(C, From, N); };
     auto NeedScene = [&] { return ScriptNeedsScene(C); };
+    if (InWorld() && (Cmd == "scene" || Cmd == "depth" || Cmd == "camera" || Cmd == "settle" || Cmd == "fly" ||
+                      Cmd == "place" || Cmd == "destroy" || Cmd == "brush" || Cmd == "save"))
+        return RunWorldCommand(C, Yield);
+    if (Cmd == "settle" || Cmd == "fly")
+        return Fail(Opt_.Script + ":" + std::to_string(C.Line) + ": " + Cmd + " needs world mode (--world)"), false;
     if (Cmd == "scene")
     {
         uint32_t D = uint32_t(UiDepth_);

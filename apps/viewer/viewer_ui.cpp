@@ -34,6 +34,7 @@ void Viewer::DrawScene()
     G_.Viewport(0, 0, Fbw_, Fbh_);
     G_.ClearColor(0.08f, 0.08f, 0.1f, 1.0f);
     G_.Clear(GL_COLOR_BUFFER_BIT);
+    if (InWorld()) return DrawWorld();
     if (!Rd_ || !Cam_.View(uint32_t(Fbw_), uint32_t(Fbh_), View_)) return;
     sbr_gpu_target T{};
     T.Present = 1;
@@ -52,15 +53,28 @@ void Viewer::DrawOverlay()
     const float Sy = Io.DisplayFramebufferScale.y > 0 ? 1.0f / Io.DisplayFramebufferScale.y : 1.0f;
     L->AddLine({(Cx - 8) * Sx, Cy * Sy}, {(Cx + 8) * Sx, Cy * Sy}, IM_COL32(255, 255, 255, 220), 1.5f);
     L->AddLine({Cx * Sx, (Cy - 8) * Sy}, {Cx * Sx, (Cy + 8) * Sy}, IM_COL32(255, 255, 255, 220), 1.5f);
-    sbr_ivec3 V{};
-    if (!Rd_ || !PickAt(Cx, Cy, false, V)) return;
-    sbr_scene_info I{};
-    SBR_GetSceneInfo(Scene_->Scene, &I);
+    // The voxel's lowest corner and side in the camera's coordinates (world mode: voxels from the anchor).
+    sbr_dvec3 Corner{};
+    double Side = 1;
+    if (InWorld())
+    {
+        sbr_lvec3 V{};
+        if (!WorldPick(Cx, Cy, false, V)) return;
+        Corner = {double(V.X - World_.Anchor.X), double(V.Y - World_.Anchor.Y), double(V.Z - World_.Anchor.Z)};
+    }
+    else
+    {
+        sbr_ivec3 V{};
+        if (!Rd_ || !PickAt(Cx, Cy, false, V)) return;
+        sbr_scene_info I{};
+        SBR_GetSceneInfo(Scene_->Scene, &I);
+        Corner = {I.Origin.X + V.X * I.VoxelSize, I.Origin.Y + V.Y * I.VoxelSize, I.Origin.Z + V.Z * I.VoxelSize};
+        Side = I.VoxelSize;
+    }
     ImVec2 P[8];
     for (int K = 0; K < 8; ++K)
     {
-        const sbr_dvec3 W = {I.Origin.X + (V.X + (K & 1)) * I.VoxelSize, I.Origin.Y + (V.Y + ((K >> 1) & 1)) * I.VoxelSize,
-                             I.Origin.Z + (V.Z + ((K >> 2) & 1)) * I.VoxelSize};
+        const sbr_dvec3 W = Add(Corner, Mul(sbr_dvec3{double(K & 1), double((K >> 1) & 1), double((K >> 2) & 1)}, Side));
         double X = 0, Y = 0;
         if (!Project(View_, W, X, Y)) return;
         P[K] = {float(X) * Sx, float(Y) * Sy};
@@ -100,9 +114,10 @@ void Viewer::DrawUi()
                      {ImGui::GetContentRegionAvail().x, 50});
     // Some drivers (llvmpipe through GLX) answer the timer queries with zero: then the draw
     // call's host time, which waits for the GPU, is the best figure there is.
-    if (Frame_.GpuMs > 0.01) ImGui::Text("GPU %.2f ms (%s)", Frame_.GpuMs, Frame_.GpuTimer ? Frame_.GpuTimer : "-");
+    if (InWorld()) {} // the world's figures follow (DrawWorldUi)
+    else if (Frame_.GpuMs > 0.01) ImGui::Text("GPU %.2f ms (%s)", Frame_.GpuMs, Frame_.GpuTimer ? Frame_.GpuTimer : "-");
     else ImGui::Text("GPU %.2f ms (draw call; timer reads 0)", Frame_.WallMs);
-    ImGui::TextWrapped("%s", RdInfo_.Renderer[0] ? RdInfo_.Renderer : "(no renderer yet)");
+    if (!InWorld()) ImGui::TextWrapped("%s", RdInfo_.Renderer[0] ? RdInfo_.Renderer : "(no renderer yet)");
     if (Scene_)
     {
         ImGui::TextWrapped("%s, depth %u", Scene_->Request.Name.c_str(), Scene_->Request.Depth);
@@ -125,7 +140,8 @@ void Viewer::DrawUi()
         ImGui::EndChild();
         if (ImGui::SmallButton("dismiss")) Error_.clear();
     }
-    if (ImGui::CollapsingHeader("Scene", ImGuiTreeNodeFlags_DefaultOpen))
+    if (InWorld()) DrawWorldUi();
+    else if (ImGui::CollapsingHeader("Scene", ImGuiTreeNodeFlags_DefaultOpen))
     {
         const std::string Current = Scene_ ? Scene_->Request.Name : Opt_.Scene;
         for (const char* Name : {"bunny", "sphere", "terrain"})
