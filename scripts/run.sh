@@ -3,8 +3,10 @@
 # arguments it opens the viewer (build/sabre_viewer: the bundled bunny, editable); where the viewer
 # cannot open a window (no display that works, no OpenGL 4.5) or SABRE_HEADLESS=1 is set, and
 # whenever arguments are given, it renders the bundled default scene (procedural terrain, depth 9)
-# headlessly into out/default.png, printing the GPU time. Extra arguments go to `sabre render`,
-# e.g. --scene sphere.
+# headlessly into out/default.png, printing the GPU time, and a frame of the unbounded streamed
+# world (the w8_terrain generator, its tiles around the camera baked into the store out/world_store
+# first) into out/world.png on the CPU. Extra arguments go to `sabre render`, e.g. --scene sphere.
+# With a display, `build/sabre_viewer --world` flies over that world instead of the bunny.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
@@ -22,3 +24,7 @@ fi
 mkdir -p out
 "$build_dir/sabre" render out/default.png "$@"
 echo "image: $root/out/default.png"
+"$build_dir/sabre" world bake out/world_store --generator w8_terrain --region 0,0,1024,1024
+"$build_dir/sabre" world render out/world_store out/world.png --camera 0,200,0.5,100,165,20.5 --size 1280x720 \
+  --view-distance 1024
+echo "world: $root/out/world.png"

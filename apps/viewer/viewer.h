@@ -236,9 +236,13 @@ private:
         // A path being flown: the move left per frame and the frames left.
         sbr_dvec3 FlyStep{0, 0, 0};
         uint64_t FlyFrames = 0;
-        // The CPU-rendered frame, shown through a texture blitted to the window.
+        // The GPU copy (SBR_DrawWorld presents into the window) and its last frame.
+        sbr_world_render_data* Rd = nullptr;
+        sbr_world_frame_stats Frame{};
+        // Without a GPU copy, the CPU-rendered frame, shown through a texture blitted to the window.
         uint32_t Texture = 0, Framebuffer = 0;
         int TexW = 0, TexH = 0;
+        int Scale = 1; // the image's resolution is the window's over Scale
         std::vector<uint8_t> Pixels;
         double RenderMs = 0;
     } World_;
