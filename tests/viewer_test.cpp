@@ -897,4 +897,29 @@ TEST(Viewer, WorldEditsSurviveARestart)
     EXPECT_GT(Differing(Shot, Plain, 4), 20u) << "the carve should be visible in run 2's frame";
 }
 
+TEST(Viewer, WorldFlightFarOutEqualsTheFlightAtTheOrigin)
+{
+    // The W8 terrain repeats every 65536 voxels along x and z, so the same flight started at
+    // x = 2^40 (a multiple of the period and of the tile size) must show the same frames as the
+    // one from the origin: the camera's 64-bit anchor carries the whole voxels, its doubles only
+    // the flight's last few hundred (the 1500-voxel flight moves whole voxels into the anchor).
+    const std::string Store = kOut + "world_far_store";
+    std::error_code Ec;
+    std::filesystem::remove_all(Store, Ec);
+    const RunResult R = RunScript("world_far", "ui off\ncamera 0.5 200 0.5 100.5 165 20.5\nfly 1500 0 0 6\nsettle\nscreenshot " +
+                                                   kOut + "world_near.png\n"
+                                                   "camera 1099511627776.5 200 0.5 1099511627876.5 165 20.5\n"
+                                                   "fly 1500 0 0 6\nsettle\nscreenshot " + kOut + "world_far.png\nquit\n",
+                                  {}, {"--world", Store, "--view-distance", "384"});
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    const std::vector<uint8_t> Near = ReadPng(kOut + "world_near.png"), Far = ReadPng(kOut + "world_far.png");
+    ASSERT_FALSE(Near.empty());
+    const size_t Bad = Differing(Near, Far);
+    EXPECT_LE(Bad, size_t(kW) * kH / 200) << Bad << " pixels differ between the flights at 0 and at 2^40";
+    // And the frame is the terrain, not the sky: the sky's colour fills less than half of it.
+    size_t Sky = 0;
+    for (size_t I = 0; I < Far.size(); I += 4) Sky += Far[I] == Far[0] && Far[I + 1] == Far[1] && Far[I + 2] == Far[2];
+    EXPECT_LT(Sky, size_t(kW) * kH / 2);
+}
+
 } // namespace
