@@ -224,7 +224,7 @@ int Viewer::Run()
     if (Opt_.WorldMode)
     {
         glfwGetFramebufferSize(Window_, &Fbw_, &Fbh_);
-        if (!OpenWorld()) return kExitFailure;
+        if (!OpenWorld()) return ExitCode_ ? ExitCode_ : kExitFailure;
     }
     else if (Script_.empty() || Script_[0].Words[0] != "scene")
     {

@@ -38,30 +38,8 @@ struct Gl
     PFNGLPIXELSTOREIPROC PixelStorei = nullptr;
     PFNGLREADBUFFERPROC ReadBuffer = nullptr;
     PFNGLGETSTRINGPROC GetString = nullptr;
-    // The world mode's CPU frames: a texture blitted to the window.
-    PFNGLGENTEXTURESPROC GenTextures = nullptr;
-    PFNGLDELETETEXTURESPROC DeleteTextures = nullptr;
-    PFNGLBINDTEXTUREPROC BindTexture = nullptr;
-    PFNGLTEXIMAGE2DPROC TexImage2D = nullptr;
-    PFNGLTEXSUBIMAGE2DPROC TexSubImage2D = nullptr;
-    PFNGLGENFRAMEBUFFERSPROC GenFramebuffers = nullptr;
-    PFNGLDELETEFRAMEBUFFERSPROC DeleteFramebuffers = nullptr;
-    PFNGLBINDFRAMEBUFFERPROC BindFramebuffer = nullptr;
-    PFNGLFRAMEBUFFERTEXTURE2DPROC FramebufferTexture2D = nullptr;
-    PFNGLBLITFRAMEBUFFERPROC BlitFramebuffer = nullptr;
-    template <class T> static bool Get(T& F, const char* Name)
-    {
-        F = reinterpret_cast<T>(glfwGetProcAddress(Name));
-        return F != nullptr;
-    }
     bool Load()
     {
-        if (!(Get(GenTextures, "glGenTextures") && Get(DeleteTextures, "glDeleteTextures") &&
-              Get(BindTexture, "glBindTexture") && Get(TexImage2D, "glTexImage2D") &&
-              Get(TexSubImage2D, "glTexSubImage2D") && Get(GenFramebuffers, "glGenFramebuffers") &&
-              Get(DeleteFramebuffers, "glDeleteFramebuffers") && Get(BindFramebuffer, "glBindFramebuffer") &&
-              Get(FramebufferTexture2D, "glFramebufferTexture2D") && Get(BlitFramebuffer, "glBlitFramebuffer")))
-            return false;
         Viewport = reinterpret_cast<PFNGLVIEWPORTPROC>(glfwGetProcAddress("glViewport"));
         ClearColor = reinterpret_cast<PFNGLCLEARCOLORPROC>(glfwGetProcAddress("glClearColor"));
         Clear = reinterpret_cast<PFNGLCLEARPROC>(glfwGetProcAddress("glClear"));
@@ -161,7 +139,7 @@ private:
     // World_.Anchor, a 64-bit voxel moved with the eye (Rebase), so the fly camera's doubles stay
     // small however far it flies.
     bool InWorld() const { return World_.W != nullptr; }
-    bool OpenWorld();  // false: the error printed (the viewer exits with kExitFailure)
+    bool OpenWorld();  // false: the error printed (the viewer exits: kExitNoGl without a usable GL, else kExitFailure)
     void CloseWorld(); // writes the edits to the store and frees the world
     void Rebase();
     sbr_world_camera WorldCamera() const;
@@ -232,19 +210,12 @@ private:
         sbr_terrain_params Terrain{}; // the terrain generator's parameters (outlive the world)
         sbr_lvec3 Anchor{0, 0, 0};
         sbr_world_stats Stats{};
-        double LastUpdateMs = 0;
         // A path being flown: the move left per frame and the frames left.
         sbr_dvec3 FlyStep{0, 0, 0};
         uint64_t FlyFrames = 0;
         // The GPU copy (SBR_DrawWorld presents into the window) and its last frame.
         sbr_world_render_data* Rd = nullptr;
         sbr_world_frame_stats Frame{};
-        // Without a GPU copy, the CPU-rendered frame, shown through a texture blitted to the window.
-        uint32_t Texture = 0, Framebuffer = 0;
-        int TexW = 0, TexH = 0;
-        int Scale = 1; // the image's resolution is the window's over Scale
-        std::vector<uint8_t> Pixels;
-        double RenderMs = 0;
     } World_;
     // Bench
     uint64_t BenchFrames_ = 0, BenchWarmup_ = 0, BenchSkipped_ = 0;

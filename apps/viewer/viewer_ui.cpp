@@ -114,8 +114,7 @@ void Viewer::DrawUi()
                      {ImGui::GetContentRegionAvail().x, 50});
     // Some drivers (llvmpipe through GLX) answer the timer queries with zero: then the draw
     // call's host time, which waits for the GPU, is the best figure there is.
-    if (InWorld()) {} // the world's figures follow (DrawWorldUi)
-    else if (Frame_.GpuMs > 0.01) ImGui::Text("GPU %.2f ms (%s)", Frame_.GpuMs, Frame_.GpuTimer ? Frame_.GpuTimer : "-");
+    if (Frame_.GpuMs > 0.01) ImGui::Text("GPU %.2f ms (%s)", Frame_.GpuMs, Frame_.GpuTimer ? Frame_.GpuTimer : "-");
     else ImGui::Text("GPU %.2f ms (draw call; timer reads 0)", Frame_.WallMs);
     if (!InWorld()) ImGui::TextWrapped("%s", RdInfo_.Renderer[0] ? RdInfo_.Renderer : "(no renderer yet)");
     if (Scene_)
@@ -183,16 +182,20 @@ void Viewer::DrawUi()
         ImGui::SliderFloat("size", &BrushRadius_, 1, float(viewer::EditHistory::kMaxBrushRadius), "%.0f voxels");
         ImGui::ColorEdit3("colour", Colour_);
         char Label[48];
-        std::snprintf(Label, sizeof Label, "Undo (%zu)", History_.Size());
-        if (ImGui::Button(Label)) Undo();
-        ImGui::SameLine();
-        std::snprintf(Label, sizeof Label, "Redo (%zu)", History_.RedoSize());
-        if (ImGui::Button(Label)) Redo();
-        ImGui::SameLine();
-        ImGui::Text("%.1f MiB", double(History_.Bytes()) / (1 << 20));
-        if (SelCorners_ == 2)
-            ImGui::Text("selection %d %d %d .. %d %d %d", Sel_[0].X, Sel_[0].Y, Sel_[0].Z, Sel_[1].X, Sel_[1].Y, Sel_[1].Z);
-        if (Clipboard_) ImGui::Text("clipboard %d x %d x %d voxels", ClipSize_.X, ClipSize_.Y, ClipSize_.Z);
+        if (InWorld()) ImGui::TextWrapped("Edits go to the world's store (no undo, copy or paste).");
+        else
+        {
+            std::snprintf(Label, sizeof Label, "Undo (%zu)", History_.Size());
+            if (ImGui::Button(Label)) Undo();
+            ImGui::SameLine();
+            std::snprintf(Label, sizeof Label, "Redo (%zu)", History_.RedoSize());
+            if (ImGui::Button(Label)) Redo();
+            ImGui::SameLine();
+            ImGui::Text("%.1f MiB", double(History_.Bytes()) / (1 << 20));
+            if (SelCorners_ == 2)
+                ImGui::Text("selection %d %d %d .. %d %d %d", Sel_[0].X, Sel_[0].Y, Sel_[0].Z, Sel_[1].X, Sel_[1].Y, Sel_[1].Z);
+            if (Clipboard_) ImGui::Text("clipboard %d x %d x %d voxels", ClipSize_.X, ClipSize_.Y, ClipSize_.Z);
+        }
     }
     if (ImGui::CollapsingHeader("Render"))
     {

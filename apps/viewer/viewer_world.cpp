@@ -1,8 +1,7 @@
 // World mode (--world [GENERATOR|STORE]): an unbounded streamed world (sabre.h, "Worlds") instead
 // of a scene. The fly camera moves in voxels relative to an anchor voxel; each frame the world's
-// residency is updated for the camera and the resident tiles are drawn (SBR_DrawWorld from the
-// world's GPU copy; where that cannot be made, SBR_RenderWorldCPU); edits go through the world
-// edit calls and reach the store (written on eviction, on `save` and when the viewer closes, so a
+// residency is updated for the camera and the resident tiles are drawn from the world's GPU copy
+// (SBR_DrawWorld); edits go through the world edit calls and reach the store (written on eviction, on `save` and when the viewer closes, so a
 // restart on the same store shows them).
 #include "viewer.h"
 
@@ -117,13 +116,15 @@ bool Viewer::OpenWorld()
         return false;
     }
     SBR_GetWorldStats(M.W, &M.Stats);
-    // The GPU copy of the resident tiles; where it cannot be made, frames are drawn on the CPU.
+    // The GPU copy of the resident tiles, on the window's context.
     sbr_world_render_options Ro{};
     Ro.Render.Context = SBR_GL_CONTEXT_CURRENT;
-    if (SBR_CreateWorldRenderData(M.W, &Ro, &M.Rd) != SBR_OK)
+    if (sbr_result E = SBR_CreateWorldRenderData(M.W, &Ro, &M.Rd))
     {
         M.Rd = nullptr;
-        Note(std::string("world: frames drawn on the CPU (") + SBR_GetLastError() + ")");
+        std::fprintf(stderr, "sabre_viewer: world: %s\n", SBR_GetLastError());
+        if (E == SBR_ERROR_UNSUPPORTED) ExitCode_ = kExitNoGl; // no usable OpenGL 4.5 with compute shaders
+        return false;
     }
     char Buf[160];
     std::snprintf(Buf, sizeof Buf, "world ready in %.0f ms: %" PRIu64 " tiles resident, %" PRIu64 " from the store",
@@ -147,9 +148,6 @@ void Viewer::CloseWorld()
         SBR_DestroyWorld(M.W);
         M.W = nullptr;
     }
-    if (M.Framebuffer) G_.DeleteFramebuffers(1, &M.Framebuffer);
-    if (M.Texture) G_.DeleteTextures(1, &M.Texture);
-    M.Framebuffer = M.Texture = 0;
 }
 
 // Keeps the camera within a few thousand voxels of the anchor, whole voxels moved to the anchor,
@@ -194,54 +192,20 @@ void Viewer::UpdateWorld()
     SBR_GetWorldStats(M.W, &M.Stats);
 }
 
-// The resident world rendered on the CPU (SBR_RenderWorldCPU), uploaded to a texture and blitted
-// to the window (flipped: the image's first row is the window's top). Interactively the image is
-// rendered at 1/Scale of the window's resolution, Scale doubling while a frame takes over 60 ms
-// and halving under 15 ms; a script's frames (and screenshots) are always full resolution.
+// The world's GPU copy brought towards the resident set (within the per-frame upload budget) and
+// ray cast into the window (SBR_DrawWorld, presenting).
 void Viewer::DrawWorld()
 {
     WorldState& M = World_;
     UpdateWorld();
-    sbr_world_camera C = WorldCamera();
+    const sbr_world_camera C = WorldCamera();
     View_ = C.View;
     View_.Position = Cam_.Eye;
     Render_.Shading = sbr_shading(Shading_);
-    if (M.Rd)
-    {
-        sbr_gpu_target T{};
-        T.Present = 1;
-        if (SBR_DrawWorld(M.Rd, M.W, &C, &Render_, &T, &M.Frame) != SBR_OK) Fail(std::string("draw: ") + SBR_GetLastError());
-        Frame_ = M.Frame.Frame;
-        return;
-    }
-    if (!Script_.empty()) M.Scale = 1;
-    else if (M.RenderMs > 60 && M.Scale < 8) M.Scale *= 2;
-    else if (M.RenderMs < 15 && M.Scale > 1) M.Scale /= 2;
-    const int W = std::max(Fbw_ / M.Scale, 1), H = std::max(Fbh_ / M.Scale, 1);
-    C.View.Width = uint32_t(W);
-    C.View.Height = uint32_t(H);
-    M.Pixels.resize(size_t(W) * size_t(H) * 4);
-    sbr_render_stats St{};
-    if (SBR_RenderWorldCPU(M.W, &C, &Render_, M.Pixels.data(), nullptr, &St) != SBR_OK)
-        return Fail(std::string("world render: ") + SBR_GetLastError());
-    M.RenderMs = St.WallMs;
-    if (!M.Texture) G_.GenTextures(1, &M.Texture);
-    if (!M.Framebuffer) G_.GenFramebuffers(1, &M.Framebuffer);
-    G_.BindTexture(GL_TEXTURE_2D, M.Texture);
-    G_.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    if (M.TexW != W || M.TexH != H)
-    {
-        G_.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, W, H, 0, GL_RGBA, GL_UNSIGNED_BYTE, M.Pixels.data());
-        M.TexW = W, M.TexH = H;
-        G_.BindFramebuffer(GL_READ_FRAMEBUFFER, M.Framebuffer);
-        G_.FramebufferTexture2D(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, M.Texture, 0);
-    }
-    else G_.TexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, W, H, GL_RGBA, GL_UNSIGNED_BYTE, M.Pixels.data());
-    G_.BindTexture(GL_TEXTURE_2D, 0);
-    G_.BindFramebuffer(GL_READ_FRAMEBUFFER, M.Framebuffer);
-    G_.BindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
-    G_.BlitFramebuffer(0, 0, W, H, 0, Fbh_, Fbw_, 0, GL_COLOR_BUFFER_BIT, M.Scale > 1 ? GL_LINEAR : GL_NEAREST);
-    G_.BindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+    sbr_gpu_target T{};
+    T.Present = 1;
+    if (SBR_DrawWorld(M.Rd, M.W, &C, &Render_, &T, &M.Frame) != SBR_OK) Fail(std::string("draw: ") + SBR_GetLastError());
+    Frame_ = M.Frame.Frame;
 }
 
 void Viewer::DrawWorldUi()
@@ -250,8 +214,7 @@ void Viewer::DrawWorldUi()
     const sbr_world_stats& S = M.Stats;
     if (!ImGui::CollapsingHeader("World", ImGuiTreeNodeFlags_DefaultOpen)) return;
     ImGui::TextWrapped("%s, store %s", M.Generator.c_str(), M.Store.c_str());
-    ImGui::Text("resident %s of %s (most %s)", Bytes(S.ResidentBytes).c_str(), Bytes(S.BudgetBytes).c_str(),
-                Bytes(S.ResidentBytesMax).c_str());
+    ImGui::Text("resident %s of %s", Bytes(S.ResidentBytes).c_str(), Bytes(S.BudgetBytes).c_str());
     std::string Levels;
     for (size_t L = 0; L < std::size(S.TilesPerLevel); ++L)
         if (S.TilesPerLevel[L]) Levels += (Levels.empty() ? "" : ", ") + ("L" + std::to_string(L)) + " " + std::to_string(S.TilesPerLevel[L]);
@@ -259,15 +222,10 @@ void Viewer::DrawWorldUi()
     ImGui::Text("queue %" PRIu64 ", building %" PRIu64 ", evicted %" PRIu64, S.TilesQueued, S.TilesBuilding, S.TilesEvicted);
     ImGui::Text("generated %" PRIu64 ", loaded %" PRIu64 ", dirty %" PRIu64, S.TilesGenerated, S.TilesLoaded, S.DirtyTiles);
     ImGui::Text("update %.2f ms (thread CPU)", S.LastUpdateMs);
-    if (M.Rd)
-    {
-        const sbr_world_gpu_stats& G = M.Frame.Gpu;
-        ImGui::Text("GPU %.2f ms; upload %s, %" PRIu64 " blocks this frame", Frame_.GpuMs > 0.01 ? Frame_.GpuMs : Frame_.WallMs,
-                    Bytes(G.BytesUploaded).c_str(), G.BlocksUploaded);
-        ImGui::Text("pool %s of %s, GPU %s", Bytes(G.PoolUsedBytes).c_str(), Bytes(G.PoolBytes).c_str(), Bytes(G.GpuBytes).c_str());
-        ImGui::Text("tiles shown %" PRIu64 ", pending %" PRIu64 ", waiting %" PRIu64, G.TilesShown, G.TilesPending, G.TilesWaiting);
-    }
-    else ImGui::Text("CPU frame %.1f ms at 1/%d (no GPU copy: no uploads)", M.RenderMs, M.Scale);
+    const sbr_world_gpu_stats& G = M.Frame.Gpu;
+    ImGui::Text("upload %s, %" PRIu64 " blocks a frame", Bytes(G.BytesUploaded).c_str(), G.BlocksUploaded);
+    ImGui::Text("GPU %s, pool %s of %s", Bytes(G.GpuBytes).c_str(), Bytes(G.PoolUsedBytes).c_str(), Bytes(G.PoolBytes).c_str());
+    ImGui::Text("tiles shown %" PRIu64 ", pending %" PRIu64 ", waiting %" PRIu64, G.TilesShown, G.TilesPending, G.TilesWaiting);
     const sbr_world_pos E = WorldPos(Cam_.Eye);
     ImGui::Text("eye voxel %" PRId64 " %" PRId64 " %" PRId64, E.Voxel.X, E.Voxel.Y, E.Voxel.Z);
 }
