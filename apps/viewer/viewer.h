@@ -1,7 +1,8 @@
 // The viewer application: its state (the scene, its GPU copy, the camera, the edit history, the
 // UI's settings, a running script or bench) and the jobs of a frame. The methods live by job:
 // viewer.cpp (scenes and the frame loop), viewer_input.cpp (keys, mouse and edits),
-// viewer_ui.cpp (the image, the overlay and the settings window), viewer_script.cpp (--script).
+// viewer_ui.cpp (the image, the overlay and the settings window), viewer_script.cpp (--script),
+// viewer_world.cpp (world mode, --world: a streamed world instead of a scene).
 #pragma once
 
 #include <sabre/sabre.h>
@@ -62,6 +63,12 @@ struct Options
     bool Vsync = false;
     bool AllowOutsideUris = false; // sbr_import_options.AllowOutsideURIs for .gltf files
     std::string Up = "y";          // the model's up axis: y (glTF's convention) or z
+    // World mode (--world [GENERATOR|STORE]): viewer_world.cpp.
+    bool WorldMode = false;
+    std::string World;         // a built-in generator name or a store folder ("": w8_terrain)
+    std::string Store;         // --store: the store folder ("": the default for the generator)
+    double ViewDistance = 2048; // voxels
+    uint64_t BudgetMiB = 512;
 };
 
 enum class Tool { Voxel = 0, Brush = 1 };
@@ -76,6 +83,7 @@ public:
     }
     ~Viewer()
     {
+        CloseWorld();
         SBR_DestroyRenderData(Rd_);
         Rd_ = nullptr;
     }
@@ -127,6 +135,24 @@ private:
     bool ScriptNeedsScene(const viewer::ScriptCommand& C); // false (the script fails) without one
     // Counts a frame of a running bench; true once its report is printed and the viewer should exit.
     bool BenchStep(double FrameMs);
+    // World mode (viewer_world.cpp). The camera's eye and target are voxels relative to
+    // World_.Anchor, a 64-bit voxel moved with the eye (Rebase), so the fly camera's doubles stay
+    // small however far it flies.
+    bool InWorld() const { return World_.W != nullptr; }
+    bool OpenWorld();  // false: the error printed (the viewer exits: kExitNoGl without a usable GL, else kExitFailure)
+    void CloseWorld(); // writes the edits to the store and frees the world
+    void Rebase();
+    sbr_world_camera WorldCamera() const;
+    sbr_world_pos WorldPos(sbr_dvec3 Relative) const; // a camera-relative position as a world position
+    void UpdateWorld();
+    void DrawWorld();
+    void DrawWorldUi();
+    bool WorldPick(double X, double Y, bool Free, sbr_lvec3& Out);
+    // The edits (false: none made; the reason shown).
+    bool WorldEditAt(double X, double Y, bool Place);
+    bool WorldEditVoxel(sbr_lvec3 V, bool Place);
+    bool WorldBrushAt(sbr_lvec3 V);
+    bool RunWorldCommand(const viewer::ScriptCommand& C, bool& Yield); // camera, settle, fly, edits, save
     void Fail(const std::string& Message);
     void Note(const std::string& Message);
 
@@ -176,6 +202,21 @@ private:
     bool ScriptFailed_ = false;
     bool Quit_ = false;
     int ExitCode_ = 0;
+    // World mode
+    struct WorldState
+    {
+        sbr_world* W = nullptr;
+        std::string Generator, Store;
+        sbr_terrain_params Terrain{}; // the terrain generator's parameters (outlive the world)
+        sbr_lvec3 Anchor{0, 0, 0};
+        sbr_world_stats Stats{};
+        // A path being flown: the move left per frame and the frames left.
+        sbr_dvec3 FlyStep{0, 0, 0};
+        uint64_t FlyFrames = 0;
+        // The GPU copy (SBR_DrawWorld presents into the window) and its last frame.
+        sbr_world_render_data* Rd = nullptr;
+        sbr_world_frame_stats Frame{};
+    } World_;
     // Bench
     uint64_t BenchFrames_ = 0, BenchWarmup_ = 0, BenchSkipped_ = 0;
     std::vector<double> BenchWall_, BenchGpu_, BenchDraw_;
