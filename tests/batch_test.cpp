@@ -657,7 +657,11 @@ TEST(Batch, QueryEqualsTheSingleQuery)
     std::vector<uint8_t> Occ(Q.size(), 7), Dep(Q.size(), 7);
     std::vector<uint32_t> Col(Q.size(), 7);
     std::vector<sbrv3> Nrm(Q.size(), sbrv3{7, 7, 7});
-    const sbr_voxel_query_arrays Out{Occ.data(), Col.data(), Nrm.data(), Dep.data()};
+    sbr_voxel_query_arrays Out{};
+    Out.Occupied = Occ.data();
+    Out.Colours = Col.data();
+    Out.Normals = Nrm.data();
+    Out.Depths = Dep.data();
     sbr_batch_result Res{};
     EXPECT_EQ(SBR_QueryVoxels(S.get(), Q.data(), Q.size(), &Out, nullptr, &Res), SBR_ERROR_OUT_OF_RANGE);
     EXPECT_NE(std::string(SBR_GetLastError()).find("entry 100"), std::string::npos) << SBR_GetLastError();
