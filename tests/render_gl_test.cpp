@@ -23,6 +23,16 @@
 
 namespace {
 
+// Every change the scene logged since the last take: the count, then the list.
+std::vector<sbr_block_change> TakeAllChanges(sbr_svo* S, sbr_change_info& CI)
+{
+    std::vector<sbr_block_change> Ch;
+    EXPECT_EQ(SBR_TakeChanges(S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
+    Ch.resize(size_t(CI.ChangedBlocks));
+    EXPECT_EQ(SBR_TakeChanges(S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
+    return Ch;
+}
+
 constexpr double kPi = 3.14159265358979323846;
 
 struct Scene
@@ -811,11 +821,7 @@ TEST(RenderGL, SmallBrushUploadsFollowWhatTheEditWrote)
         Create(R, S.S);
         sbr_change_info CI{};
         std::vector<sbr_block_change> Ch;
-        auto Take = [&] {
-            ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
-            Ch.resize(size_t(CI.ChangedBlocks));
-            ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
-        };
+        auto Take = [&] { Ch = TakeAllChanges(S.S, CI); };
         Take(); // the build's: already uploaded
         const sbr_view_data V = Camera(160, 120, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
         const sbr_dvec3 P{389.7, 336.0, 86.8}; // the surface facing the camera, voxels
@@ -941,11 +947,7 @@ TEST(RenderGL, RandomEditsKeepTheGpuDirectoryAndRecordsEqualToTheCpu)
     ExpectGpuCopyEqualsScene(S.S, R.Rd, "built");
     sbr_change_info CI{};
     std::vector<sbr_block_change> Ch;
-    auto Take = [&] {
-        ASSERT_EQ(SBR_TakeChanges(S.S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
-        Ch.resize(size_t(CI.ChangedBlocks));
-        ASSERT_EQ(SBR_TakeChanges(S.S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
-    };
+    auto Take = [&] { Ch = TakeAllChanges(S.S, CI); };
     Take(); // the build's: already uploaded
     uint64_t Seed = 0x9E3779B97F4A7C15ull;
     auto Next = [&] {
