@@ -1,10 +1,13 @@
 // W9 (attributes, user-defined channels): the W2 shell with one u8 "material" channel and no
 // colour or normal, and 2CylinderEngine.glb imported at 1024 with its glTF material indices and
 // colours. Reports what the channels cost (geometry, the shared record offsets, each channel's
-// stream, everything attributes cost), the build time and the blocks stored as one value.
+// stream, everything attributes cost), the build time and the blocks stored as one value, and for
+// the shell the share of pixels of a GPU frame of the W4 close camera, shaded from a 256-entry
+// palette, that equal the CPU renderer's frame.
 #include "bench.h"
 
 #include <algorithm>
+#include <cstring>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -19,8 +22,7 @@ void MaterialOfVoxel(sbr_box Box, const sbr_svo*, const void*, sbr_value* Out)
     Out->U8[0] = uint8_t(1 + (7 * I + 3 * J + K) % 255);
 }
 
-// The W9 keys of scene S: sizes, each channel's stream, uniform blocks, and pixels_equal_cpu
-// (skipped: the GPU renderer does not shade from the palette yet).
+// The W9 keys of scene S: sizes, each channel's stream, uniform blocks.
 void AddChannelStats(JsonLine& J, const sbr_svo* S)
 {
     sbr_scene_stats St{};
@@ -42,9 +44,63 @@ void AddChannelStats(JsonLine& J, const sbr_svo* S)
         .Add("offset_bytes_per_voxel", double(St.DirectoryBytes) / V).Add("channel_bytes", Bytes)
         .Add("channel_bytes_per_voxel", PerVoxel).Add("attribute_bytes", St.AttributeBytes)
         .Add("attribute_bytes_per_voxel", double(St.AttributeBytes) / V).Add("uniform_blocks", St.UniformBlocks)
-        .Add("uniform_blocks_by_channel", Uniform).Add("blocks", St.Blocks)
-        .Add("pixels_equal_cpu", "skipped")
-        .Add("pixels_equal_cpu_reason", "the GPU renderer does not shade from the palette yet (design step 6, GPU part)");
+        .Add("uniform_blocks_by_channel", Uniform).Add("blocks", St.Blocks);
+}
+
+// A 256-entry palette with every field in use: albedo, roughness and metalness spread over their
+// ranges by a hash of the index, emission on every fifth entry.
+std::vector<sbr_palette_entry> W9Palette()
+{
+    std::vector<sbr_palette_entry> P(SBR_PALETTE_SIZE);
+    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
+    {
+        auto U = [&](uint32_t K) {
+            uint32_t H = (I * 0x9E3779B1u) ^ (K * 0x85EBCA77u);
+            H ^= H >> 15;
+            H *= 0x2C1B3C6Du;
+            H ^= H >> 12;
+            return float(H % 1001u) / 1000.0f;
+        };
+        P[I].Albedo = {U(0), U(1), U(2)};
+        P[I].Roughness = U(3);
+        P[I].Metalness = U(4);
+        if (I % 5 == 0) P[I].Emission = {0.3f * U(5), 0.2f * U(6), 0.25f * U(7)};
+    }
+    return P;
+}
+
+// pixels_equal_cpu of scene S (palette set): the W4 close camera at 1280 x 720, full shading with
+// shadows, level of detail off, the GPU frame's RGBA bytes against the CPU frame's. Without an
+// OpenGL 4.5 context the key says "skipped" and why.
+void AddPixelsEqualCpu(JsonLine& J, const sbr_svo* S)
+{
+    sbr_render_data_options RO{};
+    RO.Context = SBR_GL_CONTEXT_HEADLESS;
+    sbr_render_data* Rd = nullptr;
+    if (SBR_CreateRenderData(S, &RO, &Rd) != SBR_OK)
+    {
+        J.Add("pixels_equal_cpu", "skipped").Add("pixels_equal_cpu_reason", SBR_GetLastError());
+        return;
+    }
+    sbr_view_data View{};
+    View.FovY = 60.0 * 3.14159265358979323846 / 180.0;
+    View.Width = 1280;
+    View.Height = 720;
+    Check(SBR_LookAt(&View, kCameras[1].Eye, sbr_dvec3{0.5, 0.5, 0.5}, sbr_dvec3{0, 1, 0}), "SBR_LookAt");
+    sbr_render_options Opt{};
+    Opt.Shading = SBR_SHADING_FULL;
+    Opt.Shadows = 1;
+    const size_t Px = size_t(View.Width) * View.Height;
+    std::vector<uint8_t> Gpu(Px * 4), Cpu(Px * 4);
+    sbr_gpu_target T{};
+    T.RGBA = Gpu.data();
+    const sbr_result R = SBR_DrawRenderData(Rd, &View, &Opt, &T, nullptr);
+    SBR_DestroyRenderData(Rd);
+    Check(R, "SBR_DrawRenderData");
+    Check(SBR_RenderImageCPU(S, &View, &Opt, Cpu.data(), nullptr, nullptr), "SBR_RenderImageCPU");
+    size_t Equal = 0;
+    for (size_t I = 0; I < Px; ++I) Equal += std::memcmp(&Gpu[4 * I], &Cpu[4 * I], 4) == 0;
+    J.Add("pixels_equal_cpu", double(Equal) / double(Px)).Add("pixels_equal_cpu_camera", kCameras[1].Name);
 }
 
 // Reps builds of S by Make (each after the previous scene is destroyed, outside the timer); the
@@ -102,6 +158,9 @@ void RunW9(const Options& O)
                 .Add("threads", T).Add("reps", O.Reps).Add("build_ms", Median(Ms)).Add("build_ms_all", Ms)
                 .Add("expected_voxels", ShellExpected(D));
             AddChannelStats(J, S.S);
+            const std::vector<sbr_palette_entry> Palette = W9Palette();
+            Check(SBR_SetPalette(S.S, 0, SBR_PALETTE_SIZE, Palette.data()), "SBR_SetPalette");
+            AddPixelsEqualCpu(J, S.S);
             sbr_scene_stats St{};
             Check(SBR_GetSceneStats(S.S, &St), "SBR_GetSceneStats");
             J.Add("count_ok", St.Voxels == ShellExpected(D));
