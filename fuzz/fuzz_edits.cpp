@@ -144,7 +144,11 @@ bool Batch(Reader& R, sbr_svo* S, int32_t N, int Step, sbr_result& Res, int64_t&
         std::vector<uint8_t> Occ(Count), Dep(Count);
         std::vector<uint32_t> Col(Count);
         std::vector<sbrv3> Nrm(Count);
-        const sbr_voxel_query_arrays Q{Occ.data(), Col.data(), Nrm.data(), Dep.data()};
+        sbr_voxel_query_arrays Q{};
+        Q.Occupied = Occ.data();
+        Q.Colours = Col.data();
+        Q.Normals = Nrm.data();
+        Q.Depths = Dep.data();
         Res = SBR_QueryVoxels(S, V.data(), Count, &Q, &O, &Out);
         if (Res != (Refusal == SBR_ERROR_OUT_OF_RANGE ? Refusal : SBR_OK)) Die("SBR_QueryVoxels: an unexpected result", Step);
         if (Res == SBR_OK)

@@ -692,7 +692,8 @@ TEST(Batch, QueryEqualsTheSingleQuery)
     }
     // Only some outputs wanted.
     std::vector<uint8_t> Occ2(Q.size());
-    const sbr_voxel_query_arrays Some{Occ2.data(), nullptr, nullptr, nullptr};
+    sbr_voxel_query_arrays Some{};
+    Some.Occupied = Occ2.data();
     sbr_batch_options O{};
     O.SkipOutOfRange = 1;
     ASSERT_EQ(SBR_QueryVoxels(S.get(), Q.data(), Q.size(), &Some, &O, &Res), SBR_OK);

@@ -149,6 +149,7 @@ struct EditOptions
     std::string In, Out;
     std::string Brush = "sphere", Op = "add";
     std::string Centre, Min, Max, Colour;
+    std::vector<std::string> Set; // NAME=V[,V...] per user channel
     double Radius = 0;
     uint32_t Threads = 0;
 };

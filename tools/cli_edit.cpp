@@ -1,4 +1,4 @@
-// `sabre edit`: one brush applied to a scene file.
+// `sabre edit`: one brush applied to a scene file, with colour and any user channel's value.
 #include "cli.h"
 
 #include <CLI/CLI.hpp>
@@ -7,6 +7,8 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 namespace cli {
 sbrv3 ParseHexColour(const std::string& Text, const char* What)
@@ -20,12 +22,54 @@ sbrv3 ParseHexColour(const std::string& Text, const char* What)
                                     float(V & 0xFFu) / 255.0f});
 }
 
+namespace {
+
+// One --set NAME=V[,V...] as the channel's value: the channel found by name in S, one number per
+// component, each checked against the channel's type.
+sbr_channel_value ParseSet(const sbr_svo* S, const std::string& Text)
+{
+    const size_t Eq = Text.find('=');
+    if (Eq == std::string::npos || Eq == 0) throw CliError("--set: expected NAME=V[,V...], got '" + Text + "'");
+    const std::string Name = Text.substr(0, Eq);
+    sbr_channel_value Out{};
+    if (SBR_FindChannel(S, Name.c_str(), &Out.Channel) != SBR_OK)
+        throw CliError("--set: the scene has no channel '" + Name + "' (sabre info lists its channels)");
+    sbr_channel_info CI{};
+    Check(SBR_GetChannelInfo(S, Out.Channel, &CI), "SBR_GetChannelInfo");
+    if (CI.Builtin) throw CliError("--set: '" + Name + "' is a built-in channel: use --colour");
+    const std::vector<double> V = ParseList(Text.substr(Eq + 1), ',', CI.Components, "--set");
+    static const double kMax[] = {0, 255.0, 65535.0, 4294967295.0};
+    for (uint32_t K = 0; K < CI.Components; ++K)
+    {
+        const double X = V[K];
+        if (CI.Type == SBR_CHANNEL_F16 || CI.Type == SBR_CHANNEL_F32)
+        {
+            if (!std::isfinite(X)) throw CliError("--set " + Name + ": values must be finite");
+            if (CI.Type == SBR_CHANNEL_F32)
+                Out.Value.F32[K] = float(X);
+            else
+                Out.Value.U16[K] = SBR_HalfFromFloat(float(X));
+            continue;
+        }
+        if (X != std::floor(X) || X < 0 || X > kMax[CI.Type])
+            throw CliError("--set " + Name + ": expected whole numbers 0.." + std::to_string(uint64_t(kMax[CI.Type])) +
+                           " for its type, got '" + Text.substr(Eq + 1) + "'");
+        if (CI.Type == SBR_CHANNEL_U8) Out.Value.U8[K] = uint8_t(X);
+        else if (CI.Type == SBR_CHANNEL_U16) Out.Value.U16[K] = uint16_t(X);
+        else Out.Value.U32[K] = uint32_t(X);
+    }
+    return Out;
+}
+
+} // namespace
+
 CLI::App* AddEditCommand(CLI::App& App, EditOptions& EO)
 {
     CLI::App* EditCmd = App.add_subcommand(
         "edit", "Apply a brush to a scene file (voxel coordinates; voxel (i,j,k) spans [i,i+1) x [j,j+1) x [k,k+1)):\n"
                 "  sabre edit IN.svo OUT.svo --brush sphere --op add --center 64,64,64 --radius 10 --colour ff8000\n"
                 "  sabre edit IN.svo OUT.svo --brush box --op remove --min 0,0,0 --max 31,31,31\n"
+                "  sabre edit IN.svo OUT.svo --brush box --op paint --min 0,0,0 --max 9,9,9 --set material=7\n"
                 "OUT (.svo or .vox) is written atomically; it may be IN.");
     EditCmd->add_option("in", EO.In, "Input scene: .svo or .vox")->required();
     EditCmd->add_option("out", EO.Out, "Output scene: .svo or .vox")->required();
@@ -38,6 +82,12 @@ CLI::App* AddEditCommand(CLI::App& App, EditOptions& EO)
     EditCmd->add_option("--min", EO.Min, "Box: first voxel x,y,z (inclusive)");
     EditCmd->add_option("--max", EO.Max, "Box: last voxel x,y,z (inclusive)");
     EditCmd->add_option("--colour,--color", EO.Colour, "Add or paint: colour RRGGBB (sRGB hex, as colour pickers give it; add default: white)");
+    EditCmd->add_option("--set", EO.Set,
+                        "Add or paint: a user channel's value NAME=V[,V...] (one number per component, as the "
+                        "channel's type: integers for u8/u16/u32, decimals for f16/f32); repeat for several. "
+                        "Paint writes only the channels given")
+        ->expected(1)
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     EditCmd->add_option("--threads", EO.Threads, "Worker threads for loading (0: all)")->capture_default_str();
     return EditCmd;
 }
@@ -79,12 +129,17 @@ int Edit(const EditOptions& EO)
         if (B.Op == SBR_BRUSH_REMOVE) throw CliError("--colour is for --op add or paint");
         B.Colour = SBR_PackColour(ParseHexColour(EO.Colour, "--colour"));
     }
-    else if (B.Op == SBR_BRUSH_PAINT)
-        throw CliError("--op paint needs --colour RRGGBB");
+    else if (B.Op == SBR_BRUSH_PAINT && EO.Set.empty())
+        throw CliError("--op paint needs --colour RRGGBB or --set NAME=V");
+    if (!EO.Set.empty() && B.Op == SBR_BRUSH_REMOVE) throw CliError("--set is for --op add or paint");
     const std::string E = Extension(EO.In);
     if (E != ".svo" && E != ".vox") throw CliError(EO.In + ": edit reads .svo or .vox scenes");
     OwnedScene S;
     LoadScene(EO.In, 0, false, EO.Threads, false, S);
+    std::vector<sbr_channel_value> Values;
+    for (const std::string& T : EO.Set) Values.push_back(ParseSet(S.Scene, T));
+    B.Values = Values.data();
+    B.ValueCount = uint32_t(Values.size());
     uint64_t Changed = 0;
     auto Start = std::chrono::steady_clock::now();
     Check(SBR_ApplyBrush(S.Scene, &B, &Changed), "SBR_ApplyBrush");

@@ -755,6 +755,10 @@ SBR_API sbr_result SBR_QueryVoxelValues(const sbr_svo* Scene, sbr_ivec3 Voxel, s
 /* The value of one channel at a record sbr_ray_hit.Record gave (SBR_ERROR_OUT_OF_RANGE for a
  * record the scene does not hold). */
 SBR_API sbr_result SBR_ReadRecord(const sbr_svo* Scene, uint64_t Record, uint32_t Channel, sbr_value* OutValue);
+/* f16 channel values are IEEE binary16 bit patterns: SBR_HalfFromFloat rounds to nearest, ties to
+ * even (past 65,520 to infinity), as the library's own reductions do; SBR_FloatFromHalf is exact. */
+SBR_API uint16_t SBR_HalfFromFloat(float Value);
+SBR_API float SBR_FloatFromHalf(uint16_t Half);
 
 /* Edits of channel values. A sbr_channel_value names a channel by index (below
  * sbr_scene_info.ChannelCount, else SBR_ERROR_OUT_OF_RANGE) and gives its value (its first

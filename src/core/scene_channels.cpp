@@ -1,5 +1,6 @@
 // A scene's channels as the API shows them: the table (SBR_GetChannelInfo, SBR_FindChannel), a
 // channel's value at a record, and the refusal of the calls that do not handle user channels yet.
+#include "core/channels.h"
 #include "core/error.h"
 #include "core/scene.h"
 
@@ -110,5 +111,8 @@ SBR_API sbr_result SBR_FindChannel(const sbr_svo* Scene, const char* Name, uint3
         return SBR_OK;
     });
 }
+
+SBR_API uint16_t SBR_HalfFromFloat(float Value) { return sbr::FloatToHalf(Value); }
+SBR_API float SBR_FloatFromHalf(uint16_t Half) { return sbr::HalfToFloat(Half); }
 
 } // extern "C"
