@@ -1236,6 +1236,80 @@ TEST(Cli, VoxelizeSharedMesh)
 // `sabre voxelize --material`: the written file's material channel and palette equal the library's
 // import with SBR_IMPORT_MATERIAL voxel by voxel, and `sabre info` lists its channels with what
 // SBR_GetChannelInfo says of the file.
+// `sabre edit --set`: a paint brush writes exactly the channels given, by their types, and leaves
+// every other channel and voxel as it was (the input scene queried voxel by voxel is the
+// reference); bad values are refused and write nothing.
+TEST(Cli, EditSetsUserChannels)
+{
+#if !defined(SABRE_CLI)
+    GTEST_SKIP() << "the command-line tests run in the default build only";
+#else
+    const std::string D = OutDir() + "/cli_set";
+    std::system(("rm -rf '" + D + "' && mkdir -p '" + D + "'").c_str());
+    Scene A(Shell(5, true, false));
+    const sbr_channel_desc Material{"material", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, {}};
+    const sbr_channel_desc Tint{"tint", SBR_CHANNEL_U16, 2, SBR_REDUCE_MAX, {}};
+    const sbr_channel_desc Heat{"heat", SBR_CHANNEL_F16, 1, SBR_REDUCE_MEAN, {}};
+    uint32_t CM = 0, CT = 0, CH = 0;
+    ASSERT_EQ(SBR_AddChannel(A.S, &Material, &CM), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_AddChannel(A.S, &Tint, &CT), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_AddChannel(A.S, &Heat, &CH), SBR_OK) << SBR_GetLastError();
+    const std::string In = D + "/in.svo", Out = D + "/out.svo";
+    ASSERT_EQ(SBR_SaveScene(A.S, In.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+    const std::string Box = " --brush box --op paint --min 0,0,0 --max 15,31,31";
+    CliRun R = Sabre("edit '" + In + "' '" + Out + "'" + Box + " --set material=7 --set tint=3,65535 --set heat=0.3");
+    ASSERT_EQ(R.Code, 0) << R.Err;
+    Scene B;
+    ASSERT_EQ(SBR_LoadScene(Out.c_str(), nullptr, &B.S), SBR_OK) << SBR_GetLastError();
+    sbr_scene_info Info{};
+    ASSERT_EQ(SBR_GetSceneInfo(A.S, &Info), SBR_OK);
+    std::vector<sbr_value> VA(Info.ChannelCount), VB(Info.ChannelCount);
+    uint64_t Painted = 0;
+    for (int Z = 0; Z < 32; ++Z)
+        for (int Y = 0; Y < 32; ++Y)
+            for (int X = 0; X < 32; ++X)
+            {
+                sbr_voxel_info IA{}, IB{};
+                ASSERT_EQ(SBR_QueryVoxelValues(A.S, {X, Y, Z}, &IA, VA.data(), Info.ChannelCount), SBR_OK);
+                ASSERT_EQ(SBR_QueryVoxelValues(B.S, {X, Y, Z}, &IB, VB.data(), Info.ChannelCount), SBR_OK);
+                ASSERT_EQ(IA.Occupied, IB.Occupied) << X << " " << Y << " " << Z;
+                if (!IA.Occupied) continue;
+                EXPECT_EQ(IA.Colour, IB.Colour) << X << " " << Y << " " << Z; // paint with --set only: colour kept
+                if (X <= 15)
+                {
+                    ++Painted;
+                    EXPECT_EQ(VB[CM].U8[0], 7u);
+                    EXPECT_EQ(VB[CT].U16[0], 3u);
+                    EXPECT_EQ(VB[CT].U16[1], 65535u);
+                    EXPECT_EQ(VB[CH].U16[0], SBR_HalfFromFloat(0.3f));
+                }
+                else
+                    for (uint32_t C = 0; C < Info.ChannelCount; ++C)
+                        EXPECT_EQ(std::memcmp(&VA[C], &VB[C], sizeof(sbr_value)), 0) << C << ": " << X << " " << Y << " " << Z;
+            }
+    EXPECT_GT(Painted, 100u);
+    EXPECT_EQ(SBR_FloatFromHalf(SBR_HalfFromFloat(0.3f)), SBR_FloatFromHalf(0x34CDu)); // 0.3 rounds to 0x34CD
+    // Refusals name the problem, exit non-zero and write nothing.
+    const std::string Bad = D + "/bad.svo";
+    const std::pair<std::string, std::string> Cases[] = {
+        {Box + " --set material=256", "0..255"},
+        {Box + " --set material=1.5", "whole numbers"},
+        {Box + " --set tint=3", "tint"},
+        {Box + " --set nope=1", "no channel 'nope'"},
+        {Box + " --set colour=1", "built-in"},
+        {Box + " --set material", "NAME=V"},
+        {" --brush box --op remove --min 0,0,0 --max 3,3,3 --set material=1", "add or paint"},
+    };
+    for (const auto& K : Cases)
+    {
+        R = Sabre("edit '" + In + "' '" + Bad + "'" + K.first);
+        EXPECT_NE(R.Code, 0) << K.first;
+        EXPECT_NE(R.Err.find(K.second), std::string::npos) << K.first << ": " << R.Err;
+        EXPECT_FALSE(std::ifstream(Bad)) << K.first;
+    }
+#endif
+}
+
 TEST(Cli, VoxelizeMaterialAndInfoChannels)
 {
 #if !defined(SABRE_CLI)

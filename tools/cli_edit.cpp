@@ -37,7 +37,8 @@ sbr_channel_value ParseSet(const sbr_svo* S, const std::string& Text)
     sbr_channel_info CI{};
     Check(SBR_GetChannelInfo(S, Out.Channel, &CI), "SBR_GetChannelInfo");
     if (CI.Builtin) throw CliError("--set: '" + Name + "' is a built-in channel: use --colour");
-    const std::vector<double> V = ParseList(Text.substr(Eq + 1), ',', CI.Components, "--set");
+    const std::string What = "--set " + Name;
+    const std::vector<double> V = ParseList(Text.substr(Eq + 1), ',', CI.Components, What.c_str());
     static const double kMax[] = {0, 255.0, 65535.0, 4294967295.0};
     for (uint32_t K = 0; K < CI.Components; ++K)
     {
