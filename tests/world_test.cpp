@@ -395,7 +395,10 @@ struct TrackingAllocator
     static void* Alloc(size_t Size, size_t Align, void* U)
     {
         auto& T = *static_cast<TrackingAllocator*>(U);
-        void* P = std::aligned_alloc(std::max<size_t>(Align, sizeof(void*)), (Size + Align - 1) / Align * Align);
+        // aligned_alloc wants a power-of-two alignment of at least a pointer and a size that is a
+        // multiple of it.
+        const size_t A = std::max<size_t>(Align, sizeof(void*));
+        void* P = std::aligned_alloc(A, (std::max<size_t>(Size, 1) + A - 1) / A * A);
         if (!P) return nullptr;
         std::lock_guard<std::mutex> G(T.Lock);
         T.Live[P] = Size;
