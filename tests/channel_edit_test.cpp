@@ -270,7 +270,10 @@ void RandomEdits(bool Colour, uint32_t Seed, int Ops, int CheckEvery)
             ASSERT_EQ(SBR_ApplyBrush(S.get(), &B, nullptr), SBR_OK) << SBR_GetLastError();
             G.Brush(B);
         }
-        if (Op % 97 == 0) ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK) << SBR_GetLastError();
+        if (Op % 97 == 0)
+        {
+            ASSERT_EQ(SBR_CompactScene(S.get()), SBR_OK) << SBR_GetLastError();
+        }
         if (Op % 61 == 0) // a channel added (uniform at its default) or one removed
         {
             if (R() % 2 && G.Count > G.Builtins + 1)
@@ -336,7 +339,10 @@ TEST(ChannelEdit, UniformStreamsExpandOnADifferentValueAndStayOnAnEqualOne)
     G.Paint(15, 16, 16, &V, 1);
     const uint64_t After = UniformBlocks(S.get(), Flag);
     EXPECT_LT(After, Before);
-    if (Before > kDepth) EXPECT_GT(After, 0u) << "blocks off the path stay uniform";
+    if (Before > kDepth)
+    {
+        EXPECT_GT(After, 0u) << "blocks off the path stay uniform";
+    }
     EXPECT_EQ(G.Check(S.get()), "");
     ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
     // Painting it back leaves the expanded streams expanded (edits never collapse a stream).
@@ -559,7 +565,10 @@ TEST(ChannelEdit, AddAndRemoveChannels)
         ASSERT_EQ(SBR_ValidateScene(S.get()), SBR_OK) << SBR_GetLastError();
         ASSERT_EQ(G.Check(S.get()), "");
         EXPECT_EQ(SBR_RemoveChannel(S.get(), G.Count), SBR_ERROR_OUT_OF_RANGE);
-        if (Colour) EXPECT_EQ(SBR_RemoveChannel(S.get(), 0), SBR_ERROR_INVALID_ARGUMENT);
+        if (Colour)
+        {
+            EXPECT_EQ(SBR_RemoveChannel(S.get(), 0), SBR_ERROR_INVALID_ARGUMENT);
+        }
         ASSERT_EQ(SBR_RemoveChannel(S.get(), G.Builtins), SBR_OK) << SBR_GetLastError();
         G.Remove(G.Builtins);
         uint32_t Found = 0;
