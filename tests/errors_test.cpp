@@ -121,6 +121,10 @@ TEST(Errors, WrappedMessagesNameTheFunctionOnce)
     const std::string Inner = sbr::WithoutPrefix(SBR_GetLastError(), "SBR_ImportGLBFile");
     sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s: %s", "SBR_ImportGLBFile", "a.glb", Inner.c_str());
     EXPECT_STREQ(SBR_GetLastError(), "SBR_ImportGLBFile: a.glb: cell 3 overlaps cell 2");
+    // Wrapping the last message itself, without a copy: the new message holds the old one whole.
+    sbr::Fail(SBR_ERROR_OUT_OF_MEMORY, "SBR_LoadScene: out of memory");
+    sbr::Fail(SBR_ERROR_OUT_OF_MEMORY, "SBR_WorldQueryVoxel: %s", SBR_GetLastError());
+    EXPECT_STREQ(SBR_GetLastError(), "SBR_WorldQueryVoxel: SBR_LoadScene: out of memory");
     sbr::ClearError();
 }
 

@@ -14,10 +14,14 @@ namespace sbr {
 
 sbr_result Fail(sbr_result Code, const char* Fmt, ...)
 {
+    // Formatted into a local buffer first: callers wrap the last message in a new one
+    // (Fail(R, "%s: %s", Fn, SBR_GetLastError())), so an argument may point into gLastError.
+    char Message[sizeof(gLastError)];
     va_list Args;
     va_start(Args, Fmt);
-    std::vsnprintf(gLastError, sizeof(gLastError), Fmt, Args);
+    std::vsnprintf(Message, sizeof(Message), Fmt, Args);
     va_end(Args);
+    std::memcpy(gLastError, Message, sizeof(gLastError));
     return Code;
 }
 

@@ -82,7 +82,7 @@ sbr_result EditTiles(sbr_world& W, const char* Fn, std::vector<TileCoord> Keys,
     for (const TileCoord& K : Keys)
     {
         TileState* S = nullptr;
-        if (sbr_result R = RequireFull(W, K, &S)) return Fail(R, "%s: %s", Fn, SBR_GetLastError());
+        if (sbr_result R = RequireFull(W, K, &S)) return Fail(R, "%s: %s", Fn, WithoutPrefix(SBR_GetLastError(), Fn));
         S->Pinned = true;
         Tiles.push_back(S);
     }
@@ -356,7 +356,8 @@ SBR_API sbr_result SBR_WorldQueryVoxel(sbr_world* World, sbr_lvec3 Voxel, sbr_vo
         if (sbr_result R = CheckVoxel(*World, "SBR_WorldQueryVoxel", Voxel)) return R;
         const TileCoord T = TileOf(*World, Voxel);
         TileState* S = nullptr;
-        if (sbr_result R = RequireFull(*World, T, &S)) return Fail(R, "SBR_WorldQueryVoxel: %s", SBR_GetLastError());
+        if (sbr_result R = RequireFull(*World, T, &S))
+            return Fail(R, "SBR_WorldQueryVoxel: %s", WithoutPrefix(SBR_GetLastError(), "SBR_WorldQueryVoxel"));
         return SBR_QueryVoxel(S->Scene, LocalOf(*World, T, Voxel), OutInfo);
     });
 }
@@ -383,7 +384,7 @@ SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxel
             {
                 const TileCoord T = TileOf(*World, Voxels[I]);
                 TileState* S = nullptr;
-                if (sbr_result R = RequireFull(*World, T, &S)) return Fail(R, "%s: %s", Fn, SBR_GetLastError());
+                if (sbr_result R = RequireFull(*World, T, &S)) return Fail(R, "%s: %s", Fn, WithoutPrefix(SBR_GetLastError(), Fn));
                 if (sbr_result R = SBR_QueryVoxel(S->Scene, LocalOf(*World, T, Voxels[I]), &V)) return R;
             }
             else ++Skipped;
