@@ -467,11 +467,13 @@ sbr_result RequireFull(sbr_world& W, TileCoord Key, TileState** Out)
         TakeResults(W, 0);
     }
     if (S->Scene && S->Level == 0) return SBR_OK;
-    for (int Attempt = 0;; ++Attempt)
+    // Out of memory frees the least useful tile and tries again, for as long as there is one to
+    // free: each FreeSomething drops a tile or coarsens one a level, so the loop ends (a coarse
+    // tile frees little, and a full tile may need hundreds of them).
+    for (;;)
     {
         JobResult R = RunJob(W, Job{Key, 0, S->Epoch, 0});
-        if (R.Code == SBR_ERROR_OUT_OF_MEMORY && Attempt < 64 && FreeSomething(W, W.Desc.ViewDistance + W.Prefetch))
-            continue;
+        if (R.Code == SBR_ERROR_OUT_OF_MEMORY && FreeSomething(W, W.Desc.ViewDistance + W.Prefetch)) continue;
         const sbr_result Code = R.Code;
         const std::string Message = R.Message;
         Install(W, R);
