@@ -121,6 +121,8 @@ struct Options
     std::string W8Runs = "123"; // W8: which runs (1 streamed, 2 settled, 3 the W8E edits)
     std::string W8Hashes;      // W8: where the settled frames' block hashes go (empty: none)
     bool W8Gpu = false;        // W8: frames drawn by the GPU world renderer (SBR_DrawWorld)
+    uint32_t W8Width = 640, W8Height = 360; // W8: the frame size
+    double W8ViewDistance = 8192; // W8: the world's view distance, voxels
     bool Has(const char* W) const { return Only.empty() || Only.count(W) != 0; }
 };
 

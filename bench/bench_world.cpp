@@ -19,7 +19,9 @@
 namespace bench {
 namespace {
 
-constexpr uint32_t kW = 640, kH = 360;
+// The frame size (--w8-size; 640 x 360 by default), set once by RunW8 before any flight.
+uint32_t kW = 640, kH = 360;
+double kViewDistance = 8192; // --w8-view-distance, likewise
 constexpr double kFovDeg = 60;
 
 double ThreadMs()
@@ -64,7 +66,7 @@ sbr_world_desc W8Desc(const Options& O, int64_t X0, int64_t Z0)
     D.Generator = SBR_W8TerrainGenerator();
     D.Workers = 1;
     D.BudgetBytes = 536870912;
-    D.ViewDistance = 8192;
+    D.ViewDistance = O.W8ViewDistance;
     D.Lod.LodPixels = 1;
     D.Camera = FlightCamera(X0, Z0, 0);
     return D;
@@ -146,7 +148,8 @@ void Report(const char* Run, int64_t X0, const FlightResult& F, double GenMs256,
         .Add("tiles_evicted", F.Stats.TilesEvicted).Add("voxels_generated", F.Stats.VoxelsGenerated)
         .Add("gen_ms_256sq", GenMs256).Add("tile_log2", F.Stats.TileLog2)
         .Add("full_detail_distance", F.Stats.FullDetailDistance).Add("coarsest_level", F.Stats.CoarsestLevel)
-        .Add("build_retries", F.Stats.BuildRetries).Add("peak_rss_bytes", PeakRssBytes());
+        .Add("build_retries", F.Stats.BuildRetries).Add("peak_rss_bytes", PeakRssBytes())
+        .Add("width", uint64_t(kW)).Add("height", uint64_t(kH)).Add("view_distance", kViewDistance);
     if (FramesEqual >= 0) J.Add("frames_equal", FramesEqual);
     if (F.PixelsEqualCpu >= 0) J.Add("renderer", "gpu").Add("gpu_bytes_max", F.GpuBytesMax).Add("pool_used_bytes_max", F.PoolUsedMax).Add("pixels_equal_cpu", F.PixelsEqualCpu);
     if (Checksum) J.Add("terrain_checksum", Checksum).Add("terrain_checksum_formula", Expected).Add("checksum_ok", Checksum == Expected);
@@ -218,6 +221,7 @@ FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bo
     {
         sbr_world_render_options GO{};
         GO.Render.Context = SBR_GL_CONTEXT_HEADLESS;
+        GO.Render.EglPlatform = O.W6Egl;
         Check(SBR_CreateWorldRenderData(W, &GO, &G.D), "SBR_CreateWorldRenderData");
         F.PixelsEqualCpu = 1;
     }
@@ -249,7 +253,10 @@ FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bo
             Check(SBR_UpdateWorldRenderData(G.D, W, SBR_WORLD_GPU_UPLOAD_ALL, nullptr), "SBR_UpdateWorldRenderData");
             Check(SBR_DrawWorld(G.D, W, &C, &R, &Target, nullptr), "SBR_DrawWorld");
             Ref.resize(RGBA.size());
-            Check(SBR_RenderWorldCPU(W, &C, &R, Ref.data(), nullptr, nullptr), "SBR_RenderWorldCPU");
+            // Untimed: every hardware thread (the image does not depend on the thread count).
+            sbr_render_options RefOpt = R;
+            RefOpt.Threads = 0;
+            Check(SBR_RenderWorldCPU(W, &C, &RefOpt, Ref.data(), nullptr, nullptr), "SBR_RenderWorldCPU");
             F.PixelsEqualCpu = std::min(F.PixelsEqualCpu, EqualPixels(RGBA, Ref));
         }
         if (KeepHashes)
@@ -455,6 +462,9 @@ void RunW8(const Options& O)
     // that the main thread later frees, which fragments the arenas until the process holds far
     // more than the world does. One arena keeps the process's resident set near the budget.
     mallopt(M_ARENA_MAX, 1);
+    kW = O.W8Width;
+    kH = O.W8Height;
+    kViewDistance = O.W8ViewDistance;
     if (!O.W8Dump.empty()) mkdir(O.W8Dump.c_str(), 0755);
     if (!O.W8Hashes.empty()) mkdir(O.W8Hashes.c_str(), 0755);
     auto Has = [&](char C) { return O.W8Runs.find(C) != std::string::npos; };

@@ -19,6 +19,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <string>
@@ -56,7 +57,7 @@ void Usage(FILE* F)
                  "                   [--io-d LIST] [--io-mesh-d D] [--io-dir DIR]\n"
                  "                   [--w6-nobeam] [--w6-egl auto|surfaceless|device]\n"
                  "                   [--w8-dump DIR] [--w8-frames N] [--w8-tile-log2 T] [--w8-no-checksum] [--w8-store DIR]\n"
-                 "                   [--gpu]\n"
+                 "                   [--w8-size WxH] [--w8-view-distance V] [--gpu]\n"
                  "Runs the workloads of bench/WORKLOADS.md and prints one JSON object per line.\n"
                  "  --only       workloads to run (W1..W9, W3B, W3BL, IO, REGION; default: all; unimplemented ones print \"skipped\")\n"
                  "  --d          depths for every workload (default W1 8:12, W2 8:13, W4 10,12)\n"
@@ -75,9 +76,11 @@ void Usage(FILE* F)
                  "  --w8-*       W8 (streamed world): dump every 50th frame of runs 1 and 2 to DIR (for w8_check),\n"
                  "               frames per flight (1200), the tile size, no terrain checksum, W8E's store folder,\n"
                  "               the runs (--w8-runs 123: 1 streamed, 2 settled at 0 and 2^40, or o and f for one of\n"
-                 "               them, 3 W8E; c compares the settled flights' --w8-hashes DIR of other processes)\n"
+                 "               them, 3 W8E; c compares the settled flights' --w8-hashes DIR of other processes),\n"
+                 "               the frame size (640x360) and the view distance in voxels (8192)\n"
                  "  --gpu        W8: frames drawn by the GPU world renderer (SBR_DrawWorld, the 8 MiB upload budget),\n"
-                 "               compared with SBR_RenderWorldCPU of the same resident set every 50th frame\n");
+                 "               compared with SBR_RenderWorldCPU of the same resident set every 50th frame;\n"
+                 "               --w6-egl picks its EGL platform too\n");
 }
 
 Options ParseArgs(int Argc, char** Argv)
@@ -138,6 +141,24 @@ Options ParseArgs(int Argc, char** Argv)
         else if (S == "--w8-runs") O.W8Runs = Next();
         else if (S == "--w8-hashes") O.W8Hashes = Next();
         else if (S == "--gpu") O.W8Gpu = true;
+        else if (S == "--w8-size")
+        {
+            const std::string V = Next();
+            unsigned W = 0, H = 0;
+            char Tail = 0;
+            if (std::sscanf(V.c_str(), "%ux%u%c", &W, &H, &Tail) != 2 || W == 0 || H == 0 || W > 16384 || H > 16384)
+                throw BenchError("bad --w8-size '" + V + "' (WIDTHxHEIGHT, 1..16384)");
+            O.W8Width = W;
+            O.W8Height = H;
+        }
+        else if (S == "--w8-view-distance")
+        {
+            const std::string V = Next();
+            char* End = nullptr;
+            O.W8ViewDistance = std::strtod(V.c_str(), &End);
+            if (!End || *End || !(O.W8ViewDistance > 0) || O.W8ViewDistance > 1e7)
+                throw BenchError("bad --w8-view-distance '" + V + "' (voxels, > 0)");
+        }
         else
         {
             Usage(stderr);
