@@ -1790,11 +1790,14 @@ typedef struct sbr_world_render_options
     sbr_render_data_options Render; /* the context, precision, debug output, buffer limit (0 here: 64 MiB
                                        buffers) and staging ring, as for a scene (NoBeam is ignored: worlds
                                        have no beam pass) */
-    uint64_t UploadBudgetBytes;     /* bytes one update may send (0: 8 MiB); tiles with no level on the
-                                       GPU and edits go regardless, and a block is never split */
-    uint64_t PoolBytes;             /* most bytes of each of the pool's heaps (node runs, records, far
-                                       pointers; 0: 8 buffers of the buffer limit each); a tile that
-                                       finds no room waits */
+    uint64_t UploadBudgetBytes;     /* bytes one update may send (0: 8 MiB); the sends also stop at half
+                                       the world's UpdateBudgetMs of thread CPU time; tiles with no level
+                                       on the GPU and edits go regardless, and a block is never split */
+    uint64_t PoolBytes;             /* bytes of the pool's heaps together (node runs, records, far
+                                       pointers; 0: 7/8 of the world's BudgetBytes), all allocated at
+                                       creation and split between the heaps as the tiles resident then
+                                       need them (each heap at most 8 buffers of the buffer limit); a
+                                       tile that finds no room waits */
 } sbr_world_render_options;
 
 SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world* World, const sbr_world_render_options* Options,

@@ -1,11 +1,16 @@
-// The world's tile pool (world_gpu.h): three first-fit allocators over the render data's heaps
-// (pool block indices, channel-heap words, far pointers after the meta directory), the places of a tile
-// level's blocks, and the buffers grown to hold them.
+// The world's tile pool (world_gpu.h): allocators over the render data's heaps (pool block indices,
+// node runs of the block-heap buffers, channel-heap words, far pointers after the meta directory),
+// the places of a tile level's blocks, and the heaps' buffers, every one made whole when the pool is
+// created.
 //
-// A level's blocks take one run of pool blocks (the kernel adds the run's start to the tile's own
-// block indices); each block's node run, streams and far pointers take runs of their own, with room to grow
-// in place (an eighth, plus four), so that an edit rewrites the block where it is. A run that an
-// edit outgrows is replaced by one twice its size.
+// The pool's bytes (PoolBytes, or 7/8 of the world's memory budget) are split between the heaps as
+// the tiles resident at creation need them (node runs given half as much again, far pointers four
+// times as much), so no buffer grows or is made while tiles arrive: no frame pays for an
+// allocation or a GPU copy of a buffer. A level's blocks take one run of pool blocks (the kernel
+// adds the run's start to the tile's own block indices); each block's node run, streams and far
+// pointers take runs of their own, exact for a tile never edited and with room to grow in place (an
+// eighth, plus four) for an edited one, so that an edit rewrites the block where it is. A run that
+// an edit outgrows is replaced by one twice its size.
 #include "world_gpu/world_gpu.h"
 
 #include "core/error.h"
@@ -104,7 +109,7 @@ uint64_t NodeWordsUsed(const Pool& P)
     return N;
 }
 
-// A run of Words words of the block heap: in the first buffer with room, or a new buffer.
+// A run of Words words of the block heap, in the first buffer with room.
 bool AllocNodes(Pool& P, uint64_t Words, uint32_t& Out)
 {
     for (size_t C = 0; C < P.Nodes.size(); ++C)
@@ -116,14 +121,7 @@ bool AllocNodes(Pool& P, uint64_t Words, uint32_t& Out)
             return true;
         }
     }
-    const uint64_t Have = P.Nodes.size() * P.NodeChunkWords;
-    if (Have >= P.NodeWordsMax || P.Nodes.size() >= gl::kMaxChunks) return false;
-    P.Nodes.emplace_back();
-    P.Nodes.back().Reset(std::min(P.NodeChunkWords, P.NodeWordsMax - Have));
-    uint64_t At = 0;
-    if (!P.Nodes.back().Alloc(Words, At)) return false;
-    Out = uint32_t((P.Nodes.size() - 1) * P.NodeChunkWords + At);
-    return true;
+    return false;
 }
 
 void ReleaseNodes(Pool& P, uint32_t Word, uint64_t Words)
@@ -132,28 +130,78 @@ void ReleaseNodes(Pool& P, uint32_t Word, uint64_t Words)
     P.Nodes[Word / P.NodeChunkWords].Release(Word % P.NodeChunkWords, Words);
 }
 
+// Words of a node run with room for Used slots: exact (whole groups of 8) or with room to grow.
+uint32_t NodeRunCap(uint32_t Used, bool Room)
+{
+    const uint64_t Want = Room ? WithRoom(std::max(Used, 1u)) : std::max(Used, 1u);
+    return uint32_t(std::min<uint64_t>(sbr::kEntriesPerBlock, (Want + 7) & ~uint64_t(7)));
+}
+
+// Makes buffer B whole at Bytes bytes.
+sbr_result MakeBuffer(sbr_render_data& Rd, const char* Function, gl::GpuBuffer& B, uint64_t Bytes)
+{
+    uint32_t Grown = 0;
+    return gl::Reserve(Rd, Function, B, Bytes, Bytes, 0, Grown);
+}
+
 } // namespace
 
 sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t PoolBytes)
 {
     sbr_render_data& Rd = *D.Rd;
+    const sbr_world& W = *D.World;
     Pool& P = D.P;
-    const uint64_t MetaWords = Rd.Limit / 4;
+    const uint64_t LimitWords = Rd.Limit / 4;
     const uint64_t Entry = gl::DirWords(Rd, true);
-    const uint64_t Blocks = std::min(kMaxPoolBlocks, (MetaWords / 2) / Entry);
+    const uint64_t Blocks = std::min(kMaxPoolBlocks, (LimitWords / 2) / Entry);
     P.Blocks.Reset(Blocks);
     P.DirWords = Entry * Blocks;
-    P.NodeChunkWords = Rd.Limit / 4;
-    const uint64_t MaxNodeWords = P.NodeChunkWords * gl::kMaxChunks;
-    P.NodeWordsMax = PoolBytes ? std::min(MaxNodeWords, std::max<uint64_t>(1024, PoolBytes / 4)) : MaxNodeWords;
+    P.NodeChunkWords = LimitWords;
+    // What the resident tiles take, exactly: the split of the pool's bytes.
+    double NodeBytes = 0, RecBytes = 0, FarBytes = 0;
+    for (const auto& KV : W.Tiles)
+        if (const sbr_svo* S = KV.second->Scene)
+            for (const sbr::Block* B : S->Blocks)
+            {
+                NodeBytes += 4.0 * double(RunWords(Rd, NodeRunCap(std::min<uint32_t>(B->NextFreeSlot, sbr::kEntriesPerBlock), false)));
+                if (Rd.HasRecords)
+                    for (uint32_t St = 0; St < Rd.Streams && St < B->Streams.Count(); ++St)
+                        RecBytes += 4.0 * double((B->Streams[St].Bytes.size() + 3) / 4);
+                FarBytes += 8.0 * double(B->FarPtrs.size());
+            }
+    NodeBytes *= 1.5;
+    FarBytes *= 4;
+    if (NodeBytes + RecBytes == 0) (Rd.HasRecords ? RecBytes : NodeBytes) = 1;
+    if (!Rd.HasRecords) RecBytes = 0;
+    const uint64_t Total = std::max<uint64_t>(PoolBytes ? PoolBytes : W.Mem.Limit() / 8 * 7, 64 << 10);
+    // Far pointers: their share, at least 1/256 of the pool and 4 KiB, within meta after the directory.
+    const uint64_t MaxFar = (LimitWords - P.DirWords) / 2;
+    const uint64_t Far = std::min(MaxFar, std::max<uint64_t>({512, Total / 256 / 8, uint64_t(FarBytes / 8)}));
+    const double Rest = double(Total > Far * 8 ? Total - Far * 8 : 0);
+    const uint64_t MaxNodes = P.NodeChunkWords * gl::kMaxChunks;
+    const uint64_t MaxRecs = Rd.HasRecords ? RecChunkWords(Rd) * gl::kMaxChunks : 0;
+    P.NodeWordsMax = std::min(MaxNodes, std::max<uint64_t>(1024, uint64_t(Rest * NodeBytes / (NodeBytes + RecBytes) / 4)));
+    P.Records.Reset(Rd.HasRecords ? std::min(MaxRecs, std::max<uint64_t>(1024, uint64_t(Rest * RecBytes / (NodeBytes + RecBytes) / 4))) : 0);
+    P.Far.Reset(Far);
+    // Every buffer now, whole.
     P.Nodes.clear();
-    const uint64_t MaxWords = Rd.HasRecords ? RecChunkWords(Rd) * gl::kMaxChunks : 0;
-    P.Records.Reset(PoolBytes ? std::min(MaxWords, PoolBytes / 4) : MaxWords);
-    const uint64_t MaxFar = (MetaWords - P.DirWords) / 2;
-    P.Far.Reset(PoolBytes ? std::min(MaxFar, std::max<uint64_t>(16, PoolBytes / 8)) : MaxFar);
-    uint32_t Grown = 0;
-    (void)Function;
-    return gl::Reserve(Rd, Function, Rd.Meta, (P.DirWords + 16) * 4, Rd.Limit, 0, Grown);
+    Rd.BlockChunks.clear();
+    for (uint64_t At = 0; At < P.NodeWordsMax; At += P.NodeChunkWords)
+    {
+        const uint64_t Words = std::min(P.NodeChunkWords, P.NodeWordsMax - At);
+        P.Nodes.emplace_back();
+        P.Nodes.back().Reset(Words);
+        Rd.BlockChunks.emplace_back();
+        if (sbr_result E = MakeBuffer(Rd, Function, Rd.BlockChunks.back(), Words * 4)) return E;
+    }
+    Rd.RecChunks.clear();
+    const uint64_t CW = RecChunkWords(Rd);
+    for (uint64_t At = 0; At < P.Records.Capacity(); At += CW)
+    {
+        Rd.RecChunks.emplace_back();
+        if (sbr_result E = MakeBuffer(Rd, Function, Rd.RecChunks.back(), std::min(CW, P.Records.Capacity() - At) * 4)) return E;
+    }
+    return MakeBuffer(Rd, Function, Rd.Meta, (P.DirWords + 2 * Far) * 4);
 }
 
 bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint32_t B)
@@ -169,9 +217,10 @@ bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint
     const uint32_t Used = std::min<uint32_t>(Blk.NextFreeSlot, sbr::kEntriesPerBlock);
     if (Used > L.NodeCap[B] || (Used == 0 && L.NodeCap[B] == 0))
     {
-        // Whole groups of 8: the rank directory's reads of a group stay inside the run.
-        const uint64_t Want = std::max<uint64_t>(WithRoom(std::max(Used, 1u)), 2 * uint64_t(L.NodeCap[B]));
-        const uint32_t Cap = uint32_t(std::min<uint64_t>(sbr::kEntriesPerBlock, (Want + 7) & ~uint64_t(7)));
+        // Whole groups of 8: the rank directory's reads of a group stay inside the run. A run an
+        // edit outgrew doubles.
+        const uint32_t Cap = L.NodeCap[B] ? std::min<uint32_t>(sbr::kEntriesPerBlock, std::max(NodeRunCap(Used, true), 2 * L.NodeCap[B]))
+                                          : NodeRunCap(Used, L.Room);
         uint32_t Word = 0;
         if (!AllocNodes(P, RunWords(Rd, Cap), Word)) return false;
         ReleaseNodes(P, L.NodeWord[B], RunWords(Rd, L.NodeCap[B]));
@@ -186,7 +235,7 @@ bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint
             const uint64_t Words = (Blk.Streams[St].Bytes.size() + 3) / 4;
             gl::StreamPlace& SP = Pl.Streams[St];
             if (Words <= SP.CapWords) continue;
-            const uint64_t Cap = std::max(WithRoom(Words), uint64_t(SP.CapWords) * 2);
+            const uint64_t Cap = SP.CapWords ? std::max(WithRoom(Words), uint64_t(SP.CapWords) * 2) : L.Room ? WithRoom(Words) : Words;
             uint64_t At = 0;
             if (!P.Records.Alloc(Cap, At)) return false;
             P.Records.Release(SP.BaseWord, SP.CapWords);
@@ -196,7 +245,7 @@ bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint
     const uint64_t Far = Blk.FarPtrs.size();
     if (Far > Pl.FarCap || Pl.FarBase == 0)
     {
-        const uint64_t Cap = Far > Pl.FarCap ? std::max(WithRoom(Far), uint64_t(Pl.FarCap) * 2) : Pl.FarCap;
+        const uint64_t Cap = Pl.FarBase == 0 ? (L.Room ? WithRoom(Far) : Far) : std::max(WithRoom(Far), uint64_t(Pl.FarCap) * 2);
         uint64_t At = 0;
         if (!P.Far.Alloc(Cap, At)) return false;
         if (Pl.FarBase) P.Far.Release((Pl.FarBase - P.DirWords) / 2, Pl.FarCap);
@@ -220,9 +269,10 @@ void ReleaseLevel(sbr_world_render_data& D, GpuLevel& L)
     L = GpuLevel{};
 }
 
-bool PlaceLevel(sbr_world_render_data& D, const sbr_svo& Scene, uint32_t Cap, GpuLevel& L)
+bool PlaceLevel(sbr_world_render_data& D, const sbr_svo& Scene, uint32_t Cap, bool Room, GpuLevel& L)
 {
     L = GpuLevel{};
+    L.Room = Room;
     uint64_t At = 0;
     if (!D.P.Blocks.Alloc(Cap, At)) return false;
     L.Base = uint32_t(At);
@@ -252,35 +302,6 @@ gl::BlockDest DestOf(const sbr_world_render_data& D, const GpuLevel& L, uint32_t
     Dest.NodeWord = uint32_t(W);
     Dest.NodeCap = L.NodeCap[B];
     return Dest;
-}
-
-sbr_result ReserveBlock(sbr_world_render_data& D, const char* Function, const GpuLevel& L, uint32_t B)
-{
-    sbr_render_data& Rd = *D.Rd;
-    const Pool& P = D.P;
-    uint32_t Grown = 0;
-    // Each block-heap buffer is made whole when its first run is taken (no growth copies later).
-    if (Rd.BlockChunks.size() < P.Nodes.size()) Rd.BlockChunks.resize(P.Nodes.size());
-    for (size_t C = 0; C < P.Nodes.size(); ++C)
-        if (!Rd.BlockChunks[C].Id)
-            if (sbr_result E = gl::Reserve(Rd, Function, Rd.BlockChunks[C], P.Nodes[C].Capacity() * 4,
-                                           P.Nodes[C].Capacity() * 4, 0, Grown))
-                return E;
-    const gl::BlockPlace& Pl = L.Places[B];
-    uint64_t EndWord = 0;
-    for (const gl::StreamPlace& SP : Pl.Streams) EndWord = std::max(EndWord, uint64_t(SP.BaseWord) + SP.CapWords);
-    if (Rd.HasRecords && EndWord)
-    {
-        const uint64_t CW = RecChunkWords(Rd);
-        const uint32_t Chunks = uint32_t((EndWord + CW - 1) / CW);
-        if (Rd.RecChunks.size() < Chunks) Rd.RecChunks.resize(Chunks);
-        const uint64_t Last = std::min(CW, P.Records.Capacity());
-        for (uint32_t K = 0; K < Chunks; ++K)
-            if (!Rd.RecChunks[K].Id)
-                if (sbr_result E = gl::Reserve(Rd, Function, Rd.RecChunks[K], Last * 4, CW * 4, 0, Grown)) return E;
-    }
-    const uint64_t FarEnd = uint64_t(Pl.FarBase) + 2 * uint64_t(Pl.FarCap);
-    return gl::Reserve(Rd, Function, Rd.Meta, std::max(FarEnd * 4, Rd.Meta.Bytes), Rd.Limit, Rd.Meta.Bytes, Grown);
 }
 
 void PoolStats(const sbr_world_render_data& D, sbr_world_gpu_stats& St)

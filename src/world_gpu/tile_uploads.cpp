@@ -1,5 +1,10 @@
 // The GPU copy following the world: its change events (a tile added at a new level, removed, a
-// block edited), the pending levels and the per-update byte budget.
+// block edited), the pending levels and the per-update budget.
+//
+// The budget is of bytes (UploadBudgetBytes) and of thread CPU time, the world's own mechanism:
+// the sends that can wait stop at half the world's UpdateBudgetMs, as the world's own work that
+// can wait does (on a software renderer every copy is work of the calling thread, so bytes alone
+// do not bound the time). A block is never split, so an update may go one block past either.
 //
 // A tile the world holds a new scene for gets a Next level: its places in the pool, then its
 // blocks sent in order, as many as the budget lets each update, while the kernel keeps drawing the
@@ -71,8 +76,8 @@ void Apply(sbr_world_render_data& D, const sbr_world_change& C)
     }
 }
 
-// The world's resident set against the copy's tiles: whatever the events did not say (a sink
-// that overflowed) is caught here.
+// The world's resident set against the copy's tiles, when the events do not say it all: at
+// creation (the tiles resident before the sink was attached) and after the sink overflowed.
 void Reconcile(sbr_world_render_data& D, const sbr_world& W)
 {
     for (const auto& KV : W.Tiles)
@@ -100,7 +105,11 @@ struct Sender
     sbr_world_render_data& D;
     const char* Function;
     sbr_world_gpu_stats& St;
+    double Deadline; // thread CPU ms past which the sends that can wait stop (0: none)
     uint32_t FenceWaits = 0;
+
+    // Whether the budget (bytes and time) is spent.
+    bool Spent() const { return St.BytesUploaded >= D.Budget || (Deadline > 0 && world::ThreadMs() > Deadline); }
 
     // Block B of Scene into level L (its places made to fit first); false: no room in the pool.
     sbr_result Send(const sbr_svo& Scene, GpuLevel& L, uint32_t B, bool& Room)
@@ -114,7 +123,6 @@ struct Sender
                         Function, Scene.UserChannels(), int(Scene.HasColour), int(Scene.HasNormal));
         Room = FitBlock(D, *Scene.Blocks[B], L, B);
         if (!Room) return SBR_OK;
-        if (sbr_result E = ReserveBlock(D, Function, L, B)) return E;
         ++St.BlocksUploaded;
         return gl::PutBlock(*D.Rd, Function, *Scene.Blocks[B], DestOf(D, L, B), L.Places[B], St.BytesUploaded, FenceWaits);
     }
@@ -149,8 +157,8 @@ sbr_result SendEdits(Sender& S, GpuTile& G, const sbr_svo& Scene)
     return SBR_OK;
 }
 
-// Sends what Next still lacks, within Left bytes unless Must; completes it when all is sent.
-sbr_result Advance(Sender& S, GpuTile& G, const TileState& T, bool Must, uint64_t Budget)
+// Sends what Next still lacks, within the budget unless Must; completes it when all is sent.
+sbr_result Advance(Sender& S, GpuTile& G, const TileState& T, bool Must)
 {
     const sbr_svo& Scene = *T.Scene;
     const uint32_t NB = uint32_t(Scene.Blocks.size());
@@ -159,7 +167,7 @@ sbr_result Advance(Sender& S, GpuTile& G, const TileState& T, bool Must, uint64_
     {
         // An edited tile gets spare blocks in its run, for edits that add blocks.
         const uint32_t Cap = std::max<uint32_t>(1, T.Dirty ? NB + NB / 4 + 1 : NB);
-        if (!PlaceLevel(S.D, Scene, Cap, G.Next))
+        if (!PlaceLevel(S.D, Scene, Cap, T.Dirty, G.Next))
         {
             G.Waiting = true;
             return SBR_OK;
@@ -170,7 +178,7 @@ sbr_result Advance(Sender& S, GpuTile& G, const TileState& T, bool Must, uint64_
         G.Resend.clear();
     }
     G.Waiting = false;
-    while (G.NextSent < NB && (Must || S.St.BytesUploaded < Budget))
+    while (G.NextSent < NB && (Must || !S.Spent()))
     {
         bool Room = true;
         if (sbr_result E = S.Send(Scene, G.Next, G.NextSent, Room)) return E;
@@ -213,6 +221,7 @@ sbr_result Update(sbr_world_render_data& D, const char* Function, bool All, sbr_
         Sink.Overflow = false;
         Sink.Changes.clear();
         for (auto& KV : D.Tiles) Restart(D, KV.second);
+        D.Reconciled = false;
     }
     while (!Sink.Changes.empty())
     {
@@ -220,14 +229,25 @@ sbr_result Update(sbr_world_render_data& D, const char* Function, bool All, sbr_
         Sink.Changes.pop_front();
         ++St.ChangesTaken;
     }
-    Reconcile(D, W);
+    if (!D.Reconciled) Reconcile(D, W);
+    D.Reconciled = true;
 
-    Sender S{D, Function, St};
+    Sender S{D, Function, St, All ? 0.0 : T0 + 0.5 * W.UpdateBudgetMs};
     std::vector<std::pair<double, GpuTile*>> Pending;
-    for (auto& KV : D.Tiles)
+    for (auto It = D.Tiles.begin(); It != D.Tiles.end();)
     {
-        GpuTile& G = KV.second;
-        const TileState* T = Resident(W, KV.first);
+        GpuTile& G = It->second;
+        const TileState* T = Resident(W, It->first);
+        if (!T)
+        {
+            // Gone from the world without an event (none is missed, but a copy never draws a
+            // tile the world lacks).
+            ReleaseLevel(D, G.Shown);
+            ReleaseLevel(D, G.Next);
+            It = D.Tiles.erase(It);
+            continue;
+        }
+        ++It;
         if (!G.Edited.empty() && !G.NeedNext && G.Next.Level < 0)
             if (sbr_result E = SendEdits(S, G, *T->Scene)) return E;
         if (G.NeedNext || G.Next.Level >= 0)
@@ -240,8 +260,8 @@ sbr_result Update(sbr_world_render_data& D, const char* Function, bool All, sbr_
     {
         GpuTile& G = *P.second;
         const bool Must = All || G.Shown.Level < 0;
-        if (!Must && St.BytesUploaded >= D.Budget) break;
-        if (sbr_result E = Advance(S, G, *Resident(W, G.Key), Must, D.Budget)) return E;
+        if (!Must && S.Spent()) break; // the tiles with no level yet came first
+        if (sbr_result E = Advance(S, G, *Resident(W, G.Key), Must)) return E;
     }
     gl::FlushStaging(*D.Rd);
     if (sbr_result E = gl::CheckGl(*D.Rd, Function, "uploading the world's tiles")) return E;

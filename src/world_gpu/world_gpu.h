@@ -2,7 +2,7 @@
 // storage buffers, the tile table the kernel walks, and the incremental uploads that follow the
 // world's change events. Its files, one job each:
 //   pool.cpp           the pool's allocators (block runs, node runs, stream runs, far pointer runs) and heaps
-//   tile_uploads.cpp   the change events, the pending levels, the per-update byte budget, uploads
+//   tile_uploads.cpp   the change events, the pending levels, the per-update budget (bytes, time), uploads
 //   world_frame.cpp    the kernel (shaders/world_raycast.comp), the tile table, a frame
 //   world_gpu_api.cpp  the C API
 //
@@ -48,6 +48,7 @@ private:
 struct GpuLevel
 {
     int32_t Level = -1;                 // -1: none
+    bool Room = false;                  // its runs got room to grow in place (an edited tile's)
     uint32_t Base = 0, Cap = 0;         // pool blocks [Base, Base + Cap)
     std::vector<gl::BlockPlace> Places; // per block: its streams (word, capacity), far table (word, capacity)
     std::vector<uint32_t> NodeWord, NodeCap; // per block: its node run (first word, room in slots)
@@ -89,6 +90,7 @@ struct sbr_world_render_data
     uint64_t Budget = 8ull << 20;
     bool Fp64 = false;
     sbr::wgpu::Pool P;
+    bool Reconciled = false;     // the tiles match the world's (false: at creation, after the sink overflowed)
     std::unordered_map<sbr::TileCoord, sbr::wgpu::GpuTile, sbr::world::TileHash, sbr::world::TileEq> Tiles;
     sbr_world_gpu_stats Last{};  // of the last update
     GLuint Kernels[sbr::gl::kKernelVariants] = {}; // world_raycast.comp's variants for Rd->Config
@@ -101,12 +103,12 @@ namespace sbr {
 namespace wgpu {
 
 // ---- pool.cpp ----
-// Sets the pool's capacities from the render data's buffer limit and PoolBytes (0: the most the
-// heaps hold) and makes the meta buffer's directory.
+// Splits PoolBytes (0: 7/8 of the world's memory budget) between the heaps as the world's resident
+// tiles need them and makes every buffer of the pool whole (nothing grows later).
 sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t PoolBytes);
-// Places a level of Blocks blocks for Scene (room for Cap >= Blocks blocks): false when the pool
-// has no room (nothing is kept then).
-bool PlaceLevel(sbr_world_render_data& D, const sbr_svo& Scene, uint32_t Cap, GpuLevel& L);
+// Places a level of Blocks blocks for Scene (room for Cap >= Blocks blocks; Room: its runs get room
+// to grow in place): false when the pool has no room (nothing is kept then).
+bool PlaceLevel(sbr_world_render_data& D, const sbr_svo& Scene, uint32_t Cap, bool Room, GpuLevel& L);
 // Makes block B of level L fit Blk (its records and far pointers moved to new runs when they outgrew
 // theirs); false when the pool has no room.
 bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint32_t B);
@@ -114,9 +116,6 @@ bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint
 void ReleaseLevel(sbr_world_render_data& D, GpuLevel& L);
 // Where gl::PutBlock writes block B of level L.
 gl::BlockDest DestOf(const sbr_world_render_data& D, const GpuLevel& L, uint32_t B);
-// Makes the heaps' buffers hold block B of level L (its pool block, records and far pointers;
-// buffers grow, copied on the GPU).
-sbr_result ReserveBlock(sbr_world_render_data& D, const char* Function, const GpuLevel& L, uint32_t B);
 // The level's root and the root cell's attributes, from Scene.
 void RefreshRoot(GpuLevel& L, const sbr_svo& Scene);
 // The pool's byte counts.

@@ -46,8 +46,8 @@ SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world* World, const sbr_w
         if (!World) return Fail(SBR_ERROR_NULL_POINTER, "%s: World is NULL", F);
         sbr_world_render_options O{};
         if (Options) O = *Options;
-        // Buffers of 64 MiB by default: each heap's buffers are made whole when first used, so
-        // smaller ones keep the capacity close to what the tiles use.
+        // Buffers of 64 MiB by default: a heap's last buffer is cut to the heap's share of the
+        // pool, so the capacity stays close to the pool's bytes.
         if (!O.Render.MaxBufferBytes) O.Render.MaxBufferBytes = uint64_t(64) << 20;
         // The enums read as integers (an out-of-range value from C is refused without undefined behaviour).
         int Context, Precision;
