@@ -206,8 +206,35 @@ double EqualPixels(const std::vector<uint8_t>& A, const std::vector<uint8_t>& B)
     return double(Eq) / double(size_t(kW) * kH);
 }
 
+// With --gpu: the GPU copy of W brought up to date (no budget) and drawn at C, against the CPU
+// frame of the same resident set: the fraction of equal pixels.
+double GpuAgainstCpu(sbr_world* W, sbr_world_render_data* D, const sbr_world_camera& C)
+{
+    const sbr_render_options R = RenderOptions();
+    std::vector<uint8_t> RGBA(size_t(kW) * kH * 4), Ref(RGBA.size());
+    sbr_gpu_target Target{};
+    Target.RGBA = RGBA.data();
+    Check(SBR_UpdateWorldRenderData(D, W, SBR_WORLD_GPU_UPLOAD_ALL, nullptr), "SBR_UpdateWorldRenderData");
+    Check(SBR_DrawWorld(D, W, &C, &R, &Target, nullptr), "SBR_DrawWorld");
+    sbr_render_options RefOpt = R;
+    RefOpt.Threads = 0;
+    Check(SBR_RenderWorldCPU(W, &C, &RefOpt, Ref.data(), nullptr, nullptr), "SBR_RenderWorldCPU");
+    return EqualPixels(RGBA, Ref);
+}
+
+sbr_world_render_data* MakeGpuCopy(const Options& O, sbr_world* W)
+{
+    sbr_world_render_options GO{};
+    GO.Render.Context = SBR_GL_CONTEXT_HEADLESS;
+    GO.Render.EglPlatform = O.W6Egl;
+    sbr_world_render_data* D = nullptr;
+    Check(SBR_CreateWorldRenderData(W, &GO, &D), "SBR_CreateWorldRenderData");
+    return D;
+}
+
 // Flies the W8 path; Settle: the world finishes the camera's work before each frame. With --gpu
-// the frames are SBR_DrawWorld's (its uploads, within the 8 MiB budget, count in the update time);
+// the frames are SBR_DrawWorld's (its uploads, within the 8 MiB and time budget, count in the
+// update time);
 // every 50th frame the GPU copy is then brought up to date and drawn again, untimed, against the
 // CPU frame of the same resident set.
 FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bool Settle, bool KeepHashes, double Gen)
@@ -219,10 +246,7 @@ FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bo
     GpuHolder G;
     if (O.W8Gpu)
     {
-        sbr_world_render_options GO{};
-        GO.Render.Context = SBR_GL_CONTEXT_HEADLESS;
-        GO.Render.EglPlatform = O.W6Egl;
-        Check(SBR_CreateWorldRenderData(W, &GO, &G.D), "SBR_CreateWorldRenderData");
+        G.D = MakeGpuCopy(O, W);
         F.PixelsEqualCpu = 1;
     }
     sbr_gpu_target Target{};
@@ -232,6 +256,9 @@ FlightResult Fly(const Options& O, sbr_world* W, const char* Run, int64_t X0, bo
     {
         const sbr_world_camera C = FlightCamera(X0, X0, T);
         if (Settle) Check(SBR_SettleWorld(W, &C), "SBR_SettleWorld");
+        // A settled frame is one with all the camera's work done: the GPU copy's uploads too
+        // (untimed, as the settle is), so that the frame does not depend on the time budget.
+        if (Settle && G.D) Check(SBR_UpdateWorldRenderData(G.D, W, SBR_WORLD_GPU_UPLOAD_ALL, nullptr), "SBR_UpdateWorldRenderData");
         const auto T0 = Clock::now();
         const double C0 = ThreadMs();
         if (!Settle) Check(SBR_UpdateWorld(W, &C), "SBR_UpdateWorld");
@@ -392,6 +419,9 @@ uint64_t IntactEdits(sbr_world* W, const std::vector<SphereEdit>& E)
     return Intact;
 }
 
+// W8E; with --gpu a GPU copy follows the world through the flight, its edits and evictions (every
+// update, drawn every 50th frame), and after the settle back at the start (and in the reopened
+// world, a fresh copy) the GPU frame is compared with the CPU frame of the same resident set.
 void RunW8E(const Options& O)
 {
     const std::string Store = O.W8Store.empty() ? "/tmp/sabre_w8e_store_" + std::to_string(getpid()) : O.W8Store;
@@ -402,13 +432,22 @@ void RunW8E(const Options& O)
     D.CreateStore = 1;
     std::vector<SphereEdit> E;
     uint64_t AfterEviction = 0, AfterReopen = 0, StoreBytes = 0, ResidentMax = 0;
+    double GpuAfterEviction = -1, GpuAfterReopen = -1;
+    std::vector<uint8_t> RGBA(size_t(kW) * kH * 4);
+    sbr_gpu_target Target{};
+    Target.RGBA = RGBA.data();
+    const sbr_render_options R = RenderOptions();
     {
         WorldHolder H;
         Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld");
+        GpuHolder G;
+        if (O.W8Gpu) G.D = MakeGpuCopy(O, H.W);
         for (int T = 0; T < O.W8Frames; ++T)
         {
             const sbr_world_camera C = FlightCamera(0, 0, T);
             Check(SBR_UpdateWorld(H.W, &C), "SBR_UpdateWorld");
+            if (G.D && T % 50 == 0) Check(SBR_DrawWorld(G.D, H.W, &C, &R, &Target, nullptr), "SBR_DrawWorld");
+            else if (G.D) Check(SBR_UpdateWorldRenderData(G.D, H.W, 0, nullptr), "SBR_UpdateWorldRenderData");
             if (T == 0 || T % 100 != 0 || T > 1100) continue;
             sbr_world_ray R{};
             R.Origin = C.Eye;
@@ -433,6 +472,7 @@ void RunW8E(const Options& O)
         const sbr_world_camera Back = FlightCamera(0, 0, 0);
         Check(SBR_SettleWorld(H.W, &Back), "SBR_SettleWorld");
         AfterEviction = IntactEdits(H.W, E);
+        if (G.D) GpuAfterEviction = GpuAgainstCpu(H.W, G.D, Back);
         sbr_world_stats St{};
         Check(SBR_GetWorldStats(H.W, &St), "SBR_GetWorldStats");
         ResidentMax = St.ResidentBytesMax;
@@ -442,15 +482,26 @@ void RunW8E(const Options& O)
         WorldHolder H;
         Check(SBR_CreateWorld(&D, &H.W), "SBR_CreateWorld (reopen)");
         AfterReopen = IntactEdits(H.W, E);
+        if (O.W8Gpu)
+        {
+            GpuHolder G;
+            G.D = MakeGpuCopy(O, H.W);
+            GpuAfterReopen = GpuAgainstCpu(H.W, G.D, FlightCamera(0, 0, 0));
+        }
         sbr_world_stats St{};
         Check(SBR_GetWorldStats(H.W, &St), "SBR_GetWorldStats");
         StoreBytes = St.StoreBytes;
         ResidentMax = std::max(ResidentMax, St.ResidentBytesMax);
     }
-    JsonLine().Add("workload", "W8E").Add("run", "edits").Add("x0", int64_t(0)).Add("frames", int64_t(O.W8Frames))
+    JsonLine J;
+    J.Add("workload", "W8E").Add("run", "edits").Add("x0", int64_t(0)).Add("frames", int64_t(O.W8Frames))
         .Add("edits", uint64_t(E.size() / 2)).Add("edits_intact_after_eviction", AfterEviction)
         .Add("edits_intact_after_reopen", AfterReopen).Add("store_bytes", StoreBytes)
-        .Add("resident_bytes_max", ResidentMax).Add("peak_rss_bytes", PeakRssBytes()).Print();
+        .Add("resident_bytes_max", ResidentMax).Add("peak_rss_bytes", PeakRssBytes());
+    if (O.W8Gpu)
+        J.Add("renderer", "gpu").Add("pixels_equal_cpu_after_eviction", GpuAfterEviction)
+            .Add("pixels_equal_cpu_after_reopen", GpuAfterReopen);
+    J.Print();
     if (O.W8Store.empty() && std::system(Clear.c_str()) != 0) throw BenchError("cannot remove " + Store);
 }
 

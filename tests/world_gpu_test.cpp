@@ -3,7 +3,11 @@
 // mid-flight while tiles arrive and leave under a small upload budget (never a hole; equal once the
 // copy has caught up), a pool far smaller than the resident set and a long random walk (never over
 // the pool, no space lost: the walked copy holds exactly what a fresh copy holds), and edits while
-// a tile's upload is in flight.
+// a tile's upload is in flight. Every copy's buffers are made at creation: none grows or is added
+// while tiles arrive and leave.
+//
+// One fixture makes the world around the start camera and a first GPU copy (the test skips
+// without OpenGL 4.5), and owns every world and copy a test makes.
 #include "world_reference.h"
 
 #include <gtest/gtest.h>
@@ -58,19 +62,6 @@ size_t Holes(const Frame& Cpu, const Frame& Gpu)
     return N;
 }
 
-sbr_world_render_data* MakeGpu(const sbr_world* W, uint64_t Budget = 0, uint64_t Pool = 0)
-{
-    sbr_world_render_options O{};
-    O.Render.Context = SBR_GL_CONTEXT_HEADLESS;
-    O.UploadBudgetBytes = Budget;
-    O.PoolBytes = Pool;
-    sbr_world_render_data* D = nullptr;
-    const sbr_result R = SBR_CreateWorldRenderData(W, &O, &D);
-    if (R == SBR_ERROR_UNSUPPORTED) return nullptr;
-    EXPECT_EQ(R, SBR_OK) << SBR_GetLastError();
-    return D;
-}
-
 size_t ResidentTiles(const sbr_world* W)
 {
     size_t N = 0;
@@ -83,26 +74,83 @@ sbr_world_camera StartCamera(int64_t X0 = 0)
     return Camera(sbr_lvec3{X0 + 10, 170, X0 - 7}, sbr_dvec3{0.3, 0.25, 0.5}, sbr_dvec3{1, -0.35, 0.2}, kW, kH);
 }
 
+// The pool of the tests' copies (the small worlds need a few MiB; the default, 7/8 of the world's
+// budget, would make hundreds of MiB of buffers per copy).
+constexpr uint64_t kPool = uint64_t(48) << 20;
+
+class WorldGpu : public ::testing::Test
+{
+protected:
+    sbr_world_camera C = StartCamera();
+    sbr_world* W = nullptr;         // the world around C (not settled)
+    sbr_world_render_data* D = nullptr; // its first GPU copy (the default upload budget)
+
+    void SetUp() override
+    {
+        W = World(C);
+        ASSERT_NE(W, nullptr);
+        sbr_world_render_options O{};
+        O.Render.Context = SBR_GL_CONTEXT_HEADLESS;
+        O.PoolBytes = kPool;
+        const sbr_result R = SBR_CreateWorldRenderData(W, &O, &D);
+        if (R == SBR_ERROR_UNSUPPORTED) GTEST_SKIP() << "no OpenGL 4.5: " << SBR_GetLastError();
+        ASSERT_EQ(R, SBR_OK) << SBR_GetLastError();
+        Copies.push_back(D);
+    }
+
+    void TearDown() override
+    {
+        for (sbr_world_render_data* Cp : Copies) SBR_DestroyWorldRenderData(Cp);
+        for (sbr_world* Wd : Worlds) SBR_DestroyWorld(Wd);
+    }
+
+    // A world around Cam (the fixture destroys it).
+    sbr_world* World(const sbr_world_camera& Cam)
+    {
+        sbr_world_desc Desc = SmallDesc(Cam);
+        sbr_world* Wd = nullptr;
+        EXPECT_EQ(SBR_CreateWorld(&Desc, &Wd), SBR_OK) << SBR_GetLastError();
+        if (Wd) Worlds.push_back(Wd);
+        return Wd;
+    }
+
+    // Another GPU copy of Wd (the fixture destroys it).
+    sbr_world_render_data* Copy(const sbr_world* Wd, uint64_t Budget = 0, uint64_t Pool = kPool)
+    {
+        sbr_world_render_options O{};
+        O.Render.Context = SBR_GL_CONTEXT_HEADLESS;
+        O.UploadBudgetBytes = Budget;
+        O.PoolBytes = Pool;
+        sbr_world_render_data* Cp = nullptr;
+        EXPECT_EQ(SBR_CreateWorldRenderData(Wd, &O, &Cp), SBR_OK) << SBR_GetLastError();
+        if (Cp) Copies.push_back(Cp);
+        return Cp;
+    }
+
+    // Everything pending sent now.
+    static sbr_world_gpu_stats UploadAll(sbr_world_render_data* Cp, const sbr_world* Wd)
+    {
+        sbr_world_gpu_stats St{};
+        EXPECT_EQ(SBR_UpdateWorldRenderData(Cp, Wd, SBR_WORLD_GPU_UPLOAD_ALL, &St), SBR_OK) << SBR_GetLastError();
+        return St;
+    }
+
+private:
+    std::vector<sbr_world*> Worlds;
+    std::vector<sbr_world_render_data*> Copies;
+};
+
 } // namespace
 
-TEST(WorldGpu, SettledFramesEqualTheCpuFramesInEveryMode)
+TEST_F(WorldGpu, SettledFramesEqualTheCpuFramesInEveryMode)
 {
-    sbr_world_camera C = StartCamera();
-    sbr_world_desc Desc = SmallDesc(C);
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&Desc, &W), SBR_OK) << SBR_GetLastError();
     ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
-    sbr_world_render_data* D = MakeGpu(W);
-    if (!D)
-    {
-        SBR_DestroyWorld(W);
-        GTEST_SKIP() << "no OpenGL 4.5: " << SBR_GetLastError();
-    }
-    sbr_world_gpu_stats St{};
-    ASSERT_EQ(SBR_UpdateWorldRenderData(D, W, SBR_WORLD_GPU_UPLOAD_ALL, &St), SBR_OK) << SBR_GetLastError();
+    const sbr_world_gpu_stats St = UploadAll(D, W);
     EXPECT_EQ(St.TilesPending, 0u);
     EXPECT_EQ(St.TilesShown, ResidentTiles(W));
     EXPECT_GT(St.GpuBytes, St.PoolUsedBytes);
+    EXPECT_GE(St.GpuBytes, St.PoolBytes); // the whole pool is made at creation
+    EXPECT_LE(St.PoolBytes, kPool);
     EXPECT_EQ(St.PoolUsedBytes + St.PoolFreeBytes, St.PoolBytes);
     const sbr_shading Modes[] = {SBR_SHADING_FULL, SBR_SHADING_NORMALS, SBR_SHADING_ALBEDO, SBR_SHADING_DEPTH};
     for (sbr_shading M : Modes)
@@ -122,77 +170,72 @@ TEST(WorldGpu, SettledFramesEqualTheCpuFramesInEveryMode)
     ASSERT_EQ(SBR_RenderWorldGPU(W, &C, nullptr, B.Rgba.data(), B.Depth.data(), nullptr), SBR_OK) << SBR_GetLastError();
     EXPECT_GE(EqualFraction(A, B), 0.999);
     // Another world is refused.
-    sbr_world* Other = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&Desc, &Other), SBR_OK);
+    sbr_world* Other = World(C);
+    ASSERT_NE(Other, nullptr);
     EXPECT_EQ(SBR_UpdateWorldRenderData(D, Other, 0, nullptr), SBR_ERROR_INVALID_ARGUMENT);
     EXPECT_EQ(SBR_DrawWorld(D, W, nullptr, nullptr, nullptr, nullptr), SBR_ERROR_NULL_POINTER);
-    SBR_DestroyWorld(Other);
-    SBR_DestroyWorldRenderData(D);
-    SBR_DestroyWorld(W);
 }
 
-TEST(WorldGpu, FramesFarOutEqualFramesAtTheOrigin)
+TEST_F(WorldGpu, FramesFarOutEqualFramesAtTheOrigin)
 {
     const int64_t Far = int64_t(1) << 40; // a multiple of the terrain's period
+    sbr_render_options O{};
+    O.LodPixels = 1;
+    O.Shadows = 1;
     Frame F[2];
     for (int Run = 0; Run < 2; ++Run)
     {
-        sbr_world_camera C = StartCamera(Run ? Far : 0);
-        sbr_world_desc Desc = SmallDesc(C);
-        sbr_world* W = nullptr;
-        ASSERT_EQ(SBR_CreateWorld(&Desc, &W), SBR_OK) << SBR_GetLastError();
-        ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
-        sbr_world_render_data* D = MakeGpu(W);
-        if (!D)
-        {
-            SBR_DestroyWorld(W);
-            GTEST_SKIP() << "no OpenGL 4.5";
-        }
-        ASSERT_EQ(SBR_UpdateWorldRenderData(D, W, SBR_WORLD_GPU_UPLOAD_ALL, nullptr), SBR_OK);
-        sbr_render_options O{};
-        O.LodPixels = 1;
-        O.Shadows = 1;
-        F[Run] = Gpu(D, W, C, O);
-        EXPECT_GE(EqualFraction(Cpu(W, C, O), F[Run]), 0.999);
-        SBR_DestroyWorldRenderData(D);
-        SBR_DestroyWorld(W);
+        const sbr_world_camera Cam = StartCamera(Run ? Far : 0);
+        sbr_world* Wd = Run ? World(Cam) : W;
+        ASSERT_NE(Wd, nullptr);
+        ASSERT_EQ(SBR_SettleWorld(Wd, &Cam), SBR_OK);
+        sbr_world_render_data* Cp = Run ? Copy(Wd) : D;
+        ASSERT_NE(Cp, nullptr);
+        UploadAll(Cp, Wd);
+        F[Run] = Gpu(Cp, Wd, Cam, O);
+        EXPECT_GE(EqualFraction(Cpu(Wd, Cam, O), F[Run]), 0.999);
     }
     EXPECT_TRUE(F[0].Rgba == F[1].Rgba);
     EXPECT_EQ(std::memcmp(F[0].Depth.data(), F[1].Depth.data(), F[0].Depth.size() * sizeof(float)), 0);
 }
 
-TEST(WorldGpu, MidFlightFramesHaveNoHolesAndEqualTheCpuOnceCaughtUp)
+// Frames between uploads: never a hole, equal to the CPU's whenever nothing is pending, the copy's
+// buffers never changed. Under a small byte budget (refinements take several frames each) and
+// under the default one, which the time budget cuts.
+TEST_F(WorldGpu, MidFlightFramesHaveNoHolesAndEqualTheCpuOnceCaughtUp)
 {
-    sbr_world_camera C = StartCamera();
-    sbr_world_desc Desc = SmallDesc(C);
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&Desc, &W), SBR_OK) << SBR_GetLastError();
-    // A small budget: refinements take several frames each.
-    sbr_world_render_data* D = MakeGpu(W, 64 << 10);
-    if (!D)
-    {
-        SBR_DestroyWorld(W);
-        GTEST_SKIP() << "no OpenGL 4.5";
-    }
+    sbr_world_render_data* Small = Copy(W, 64 << 10);
+    ASSERT_NE(Small, nullptr);
     sbr_render_options O{};
     O.LodPixels = 1;
-    uint64_t Pending = 0, Compared = 0, Completed = 0;
+    uint64_t Pending = 0, Completed = 0, GpuBytes[2] = {0, 0};
     for (int Step = 0; Step < 60; ++Step)
     {
         C.Eye.Voxel.X += 9;
         C.Eye.Voxel.Z += 4;
         ASSERT_EQ(SBR_UpdateWorld(W, &C), SBR_OK) << SBR_GetLastError();
-        sbr_world_frame_stats St{};
-        const Frame B = Gpu(D, W, C, O, &St);
         const Frame A = Cpu(W, C, O);
-        EXPECT_EQ(Holes(A, B), 0u) << "step " << Step;
-        EXPECT_LE(St.Gpu.PoolUsedBytes, St.Gpu.PoolBytes);
-        Pending += St.Gpu.TilesPending;
-        Completed += St.Gpu.TilesCompleted;
-        if (St.Gpu.TilesPending == 0)
+        for (int K = 0; K < 2; ++K)
         {
-            ++Compared;
-            EXPECT_GE(EqualFraction(A, B), 0.999) << "step " << Step;
+            sbr_world_frame_stats St{};
+            const Frame B = Gpu(K ? D : Small, W, C, O, &St);
+            EXPECT_EQ(Holes(A, B), 0u) << "step " << Step << " copy " << K;
+            EXPECT_LE(St.Gpu.PoolUsedBytes, St.Gpu.PoolBytes);
+            // From the second frame on (the first made the frame images and the tile table).
+            if (Step == 1) GpuBytes[K] = St.Gpu.GpuBytes;
+            if (Step >= 1)
+            {
+                EXPECT_EQ(St.Gpu.GpuBytes, GpuBytes[K]) << "step " << Step << " copy " << K;
+            }
+            if (St.Gpu.TilesPending == 0)
+            {
+                EXPECT_GE(EqualFraction(A, B), 0.999) << "step " << Step << " copy " << K;
+            }
+            if (K == 0)
+            {
+                Pending += St.Gpu.TilesPending;
+                Completed += St.Gpu.TilesCompleted;
+            }
         }
     }
     EXPECT_GT(Pending, 0u);    // the budget held some levels back
@@ -201,92 +244,71 @@ TEST(WorldGpu, MidFlightFramesHaveNoHolesAndEqualTheCpuOnceCaughtUp)
     sbr_world_gpu_stats St{};
     for (int I = 0; I < 10000; ++I)
     {
-        ASSERT_EQ(SBR_UpdateWorldRenderData(D, W, 0, &St), SBR_OK);
+        ASSERT_EQ(SBR_UpdateWorldRenderData(Small, W, 0, &St), SBR_OK);
         if (St.TilesPending == 0) break;
         EXPECT_LE(St.BytesUploaded, (64u << 10) + 2 * 4 * 32768u * 4 + (1u << 20)); // one block past the budget at most
     }
     EXPECT_EQ(St.TilesPending, 0u);
-    EXPECT_GE(EqualFraction(Cpu(W, C, O), Gpu(D, W, C, O)), 0.999);
-    (void)Compared;
-    SBR_DestroyWorldRenderData(D);
-    SBR_DestroyWorld(W);
+    EXPECT_GE(EqualFraction(Cpu(W, C, O), Gpu(Small, W, C, O)), 0.999);
 }
 
-TEST(WorldGpu, PoolNeverOverflowsAndLosesNothingOnALongRandomWalk)
+TEST_F(WorldGpu, PoolNeverOverflowsAndLosesNothingOnALongRandomWalk)
 {
-    sbr_world_camera C = StartCamera();
-    sbr_world_desc Desc = SmallDesc(C);
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&Desc, &W), SBR_OK) << SBR_GetLastError();
     ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
-    sbr_world_render_data* Big = MakeGpu(W, 256 << 10);
-    if (!Big)
-    {
-        SBR_DestroyWorld(W);
-        GTEST_SKIP() << "no OpenGL 4.5";
-    }
-    sbr_world_gpu_stats BigSt{};
-    ASSERT_EQ(SBR_UpdateWorldRenderData(Big, W, SBR_WORLD_GPU_UPLOAD_ALL, &BigSt), SBR_OK);
+    sbr_world_render_data* Big = Copy(W, 256 << 10);
+    ASSERT_NE(Big, nullptr);
+    const sbr_world_gpu_stats BigSt = UploadAll(Big, W);
+    EXPECT_EQ(BigSt.TilesWaiting, 0u);
     // A pool of a third of what the resident set needs.
-    sbr_world_render_data* Small = MakeGpu(W, 256 << 10, BigSt.PoolUsedBytes / 3);
+    sbr_world_render_data* Small = Copy(W, 256 << 10, BigSt.PoolUsedBytes / 3);
     ASSERT_NE(Small, nullptr);
     std::mt19937_64 Rng(22);
-    uint64_t Waiting = 0;
+    uint64_t Waiting = 0, Completed = 0;
     for (int Step = 0; Step < 150; ++Step)
     {
         C.Eye.Voxel.X += int64_t(Rng() % 61) - 30;
         C.Eye.Voxel.Z += int64_t(Rng() % 61) - 30;
         ASSERT_EQ(SBR_UpdateWorld(W, &C), SBR_OK);
-        for (sbr_world_render_data* D : {Big, Small})
+        for (sbr_world_render_data* Cp : {Big, Small})
         {
             sbr_world_gpu_stats St{};
-            ASSERT_EQ(SBR_UpdateWorldRenderData(D, W, 0, &St), SBR_OK) << SBR_GetLastError();
+            ASSERT_EQ(SBR_UpdateWorldRenderData(Cp, W, 0, &St), SBR_OK) << SBR_GetLastError();
             ASSERT_LE(St.PoolUsedBytes, St.PoolBytes);
             ASSERT_EQ(St.PoolUsedBytes + St.PoolFreeBytes, St.PoolBytes);
-            if (D == Small) Waiting += St.TilesWaiting;
+            if (Cp == Small) Waiting += St.TilesWaiting;
+            else Completed += St.TilesCompleted;
         }
     }
-    EXPECT_GT(Waiting, 0u); // the small pool ran out
+    EXPECT_GT(Waiting, 0u);    // the small pool ran out
+    EXPECT_GT(Completed, 50u); // and the big one freed and reused its space many times
     ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
-    sbr_world_gpu_stats St{};
-    ASSERT_EQ(SBR_UpdateWorldRenderData(Big, W, SBR_WORLD_GPU_UPLOAD_ALL, &St), SBR_OK);
+    sbr_world_gpu_stats St = UploadAll(Big, W);
     EXPECT_EQ(St.TilesShown, ResidentTiles(W));
     EXPECT_EQ(St.TilesPending, 0u);
+    EXPECT_EQ(St.GpuBytes, BigSt.GpuBytes); // nothing grew
     // No space lost: the walked copy holds what a fresh copy of the same resident set holds.
-    sbr_world_render_data* Fresh = MakeGpu(W);
-    sbr_world_gpu_stats FreshSt{};
-    ASSERT_EQ(SBR_UpdateWorldRenderData(Fresh, W, SBR_WORLD_GPU_UPLOAD_ALL, &FreshSt), SBR_OK);
+    sbr_world_render_data* Fresh = Copy(W);
+    ASSERT_NE(Fresh, nullptr);
+    const sbr_world_gpu_stats FreshSt = UploadAll(Fresh, W);
     EXPECT_EQ(St.PoolUsedBytes, FreshSt.PoolUsedBytes);
     sbr_render_options O{};
     O.LodPixels = 1;
     const Frame A = Cpu(W, C, O);
     EXPECT_GE(EqualFraction(A, Gpu(Big, W, C, O)), 0.999);
     // The small pool shows what fits and waits for the rest, never over its size.
-    ASSERT_EQ(SBR_UpdateWorldRenderData(Small, W, SBR_WORLD_GPU_UPLOAD_ALL, &St), SBR_OK);
+    St = UploadAll(Small, W);
     EXPECT_LE(St.PoolUsedBytes, St.PoolBytes);
     EXPECT_GT(St.TilesWaiting, 0u);
     EXPECT_LT(St.TilesShown, ResidentTiles(W));
-    SBR_DestroyWorldRenderData(Fresh);
-    SBR_DestroyWorldRenderData(Small);
-    SBR_DestroyWorldRenderData(Big);
-    SBR_DestroyWorld(W);
 }
 
-TEST(WorldGpu, EditsWhileATileUploadsAndOnShownTiles)
+TEST_F(WorldGpu, EditsWhileATileUploadsAndOnShownTiles)
 {
-    sbr_world_camera C = StartCamera();
-    sbr_world_desc Desc = SmallDesc(C);
-    sbr_world* W = nullptr;
-    ASSERT_EQ(SBR_CreateWorld(&Desc, &W), SBR_OK) << SBR_GetLastError();
     ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
     // A budget of one byte: one block per update beyond the tiles that must go.
-    sbr_world_render_data* D = MakeGpu(W, 1);
-    if (!D)
-    {
-        SBR_DestroyWorld(W);
-        GTEST_SKIP() << "no OpenGL 4.5";
-    }
-    ASSERT_EQ(SBR_UpdateWorldRenderData(D, W, SBR_WORLD_GPU_UPLOAD_ALL, nullptr), SBR_OK);
+    sbr_world_render_data* One = Copy(W, 1);
+    ASSERT_NE(One, nullptr);
+    UploadAll(One, W);
     sbr_render_options O{};
     O.LodPixels = 1;
     // Ground held at a coarse level, carved: its tile comes to full resolution (a new level, sent
@@ -329,7 +351,7 @@ TEST(WorldGpu, EditsWhileATileUploadsAndOnShownTiles)
     }
     ASSERT_GT(Blocks, 0u);
     sbr_world_gpu_stats St{};
-    ASSERT_EQ(SBR_UpdateWorldRenderData(D, W, 0, &St), SBR_OK);
+    ASSERT_EQ(SBR_UpdateWorldRenderData(One, W, 0, &St), SBR_OK);
     const bool InFlight = St.TilesPending > 0;
     if (Blocks > 1)
     {
@@ -342,21 +364,19 @@ TEST(WorldGpu, EditsWhileATileUploadsAndOnShownTiles)
     uint64_t Completed = St.TilesCompleted;
     for (int I = 0; I < 10000 && St.TilesPending; ++I)
     {
-        ASSERT_EQ(SBR_UpdateWorldRenderData(D, W, 0, &St), SBR_OK);
+        ASSERT_EQ(SBR_UpdateWorldRenderData(One, W, 0, &St), SBR_OK);
         Completed += St.TilesCompleted;
     }
     EXPECT_GT(Completed, 0u);
     EXPECT_EQ(St.TilesPending, 0u);
-    EXPECT_GE(EqualFraction(Cpu(W, C, O), Gpu(D, W, C, O)), 0.999);
+    EXPECT_GE(EqualFraction(Cpu(W, C, O), Gpu(One, W, C, O)), 0.999);
     // An edit of a tile already shown at full resolution: its blocks go in the next update, whole.
     B.Brush.Op = SBR_BRUSH_ADD;
     B.Brush.Radius = 4;
     B.Anchor.Y += 3;
     ASSERT_EQ(SBR_WorldApplyBrush(W, &B, &Changed), SBR_OK) << SBR_GetLastError();
     sbr_world_frame_stats FS{};
-    const Frame G = Gpu(D, W, C, O, &FS);
+    const Frame G = Gpu(One, W, C, O, &FS);
     EXPECT_GT(FS.Gpu.BlocksUploaded, 0u);
     EXPECT_GE(EqualFraction(Cpu(W, C, O), G), 0.999);
-    SBR_DestroyWorldRenderData(D);
-    SBR_DestroyWorld(W);
 }
