@@ -9,8 +9,10 @@
 // A tile the world holds a new scene for gets a Next level: its places in the pool, then its
 // blocks sent in order, as many as the budget lets each update, while the kernel keeps drawing the
 // Shown level; once every block is sent (and those an edit changed meanwhile are sent again) Next
-// becomes Shown and the old level's space is freed. Tiles that have no Shown level go first and
-// regardless of the budget, so a frame never has a hole; the others go nearest first. An edit of
+// becomes Shown and the old level's space is freed. Tiles within the view distance that have no
+// Shown level go first and regardless of the budget, so a frame never has a hole; the others go
+// nearest first, a tile with no level (the world's prefetch past the view distance) counted as
+// near as its distance past the view distance's edge, so that it is there before the view reaches it. An edit of
 // a tile whose scene is the one shown rewrites its changed blocks in place, all in the same update
 // (so no frame sees half an edit); one that outgrew the tile's run of blocks uploads the tile
 // anew as a Next. An eviction frees the tile's space; nothing else is sent again.
@@ -251,7 +253,10 @@ sbr_result Update(sbr_world_render_data& D, const char* Function, bool All, sbr_
         if (!G.Edited.empty() && !G.NeedNext && G.Next.Level < 0)
             if (sbr_result E = SendEdits(S, G, *T->Scene)) return E;
         if (G.NeedNext || G.Next.Level >= 0)
-            Pending.emplace_back(G.Shown.Level < 0 ? -1.0 : T->Distance, &G);
+        {
+            const double Past = T->Distance - W.Desc.ViewDistance;
+            Pending.emplace_back(G.Shown.Level >= 0 ? T->Distance : Past <= 0 ? -1.0 : Past, &G);
+        }
     }
     std::sort(Pending.begin(), Pending.end(), [](const std::pair<double, GpuTile*>& A, const std::pair<double, GpuTile*>& B) {
         return A.first < B.first;
@@ -259,8 +264,8 @@ sbr_result Update(sbr_world_render_data& D, const char* Function, bool All, sbr_
     for (const auto& P : Pending)
     {
         GpuTile& G = *P.second;
-        const bool Must = All || G.Shown.Level < 0;
-        if (!Must && S.Spent()) break; // the tiles with no level yet came first
+        const bool Must = All || P.first < 0;
+        if (!Must && S.Spent()) break; // the tiles a frame may not miss came first
         if (sbr_result E = Advance(S, G, *Resident(W, G.Key), Must)) return E;
     }
     gl::FlushStaging(*D.Rd);
