@@ -379,4 +379,8 @@ TEST_F(WorldGpu, EditsWhileATileUploadsAndOnShownTiles)
     const Frame G = Gpu(One, W, C, O, &FS);
     EXPECT_GT(FS.Gpu.BlocksUploaded, 0u);
     EXPECT_GE(EqualFraction(Cpu(W, C, O), G), 0.999);
+    // The one-shot form (a pool just large enough for the resident tiles) holds the edited ones too.
+    Frame Shot;
+    ASSERT_EQ(SBR_RenderWorldGPU(W, &C, &O, Shot.Rgba.data(), Shot.Depth.data(), nullptr), SBR_OK) << SBR_GetLastError();
+    EXPECT_GE(EqualFraction(Cpu(W, C, O), Shot), 0.999);
 }

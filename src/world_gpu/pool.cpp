@@ -146,7 +146,7 @@ sbr_result MakeBuffer(sbr_render_data& Rd, const char* Function, gl::GpuBuffer& 
 
 } // namespace
 
-sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t PoolBytes)
+sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t PoolBytes, bool Exact)
 {
     sbr_render_data& Rd = *D.Rd;
     const sbr_world& W = *D.World;
@@ -157,23 +157,28 @@ sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t Poo
     P.Blocks.Reset(Blocks);
     P.DirWords = Entry * Blocks;
     P.NodeChunkWords = LimitWords;
-    // What the resident tiles take, exactly: the split of the pool's bytes.
+    // What the resident tiles take (an edited one with its room): the split of the pool's bytes.
     double NodeBytes = 0, RecBytes = 0, FarBytes = 0;
     for (const auto& KV : W.Tiles)
         if (const sbr_svo* S = KV.second->Scene)
+        {
+            const bool Room = KV.second->Dirty;
+            auto Sized = [Room](uint64_t N) { return double(Room ? WithRoom(N) : N); };
             for (const sbr::Block* B : S->Blocks)
             {
-                NodeBytes += 4.0 * double(RunWords(Rd, NodeRunCap(std::min<uint32_t>(B->NextFreeSlot, sbr::kEntriesPerBlock), false)));
+                NodeBytes += 4.0 * double(RunWords(Rd, NodeRunCap(std::min<uint32_t>(B->NextFreeSlot, sbr::kEntriesPerBlock), Room)));
                 if (Rd.HasRecords)
                     for (uint32_t St = 0; St < Rd.Streams && St < B->Streams.Count(); ++St)
-                        RecBytes += 4.0 * double((B->Streams[St].Bytes.size() + 3) / 4);
-                FarBytes += 8.0 * double(B->FarPtrs.size());
+                        RecBytes += 4.0 * Sized((B->Streams[St].Bytes.size() + 3) / 4);
+                FarBytes += 8.0 * Sized(B->FarPtrs.size());
             }
+        }
     NodeBytes *= 1.5;
     FarBytes *= 4;
     if (NodeBytes + RecBytes == 0) (Rd.HasRecords ? RecBytes : NodeBytes) = 1;
     if (!Rd.HasRecords) RecBytes = 0;
-    const uint64_t Total = std::max<uint64_t>(PoolBytes ? PoolBytes : W.Mem.Limit() / 8 * 7, 64 << 10);
+    const uint64_t Exactly = uint64_t((NodeBytes + RecBytes + FarBytes) * 1.0625);
+    const uint64_t Total = std::max<uint64_t>(Exact ? Exactly : PoolBytes ? PoolBytes : W.Mem.Limit() / 8 * 7, 64 << 10);
     // Far pointers: their share, at least 1/256 of the pool and 4 KiB, within meta after the directory.
     const uint64_t MaxFar = (LimitWords - P.DirWords) / 2;
     const uint64_t Far = std::min(MaxFar, std::max<uint64_t>({512, Total / 256 / 8, uint64_t(FarBytes / 8)}));

@@ -103,9 +103,10 @@ namespace sbr {
 namespace wgpu {
 
 // ---- pool.cpp ----
-// Splits PoolBytes (0: 7/8 of the world's memory budget) between the heaps as the world's resident
-// tiles need them and makes every buffer of the pool whole (nothing grows later).
-sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t PoolBytes);
+// Splits PoolBytes (0: 7/8 of the world's memory budget; Exact: what the resident tiles take, and
+// a sixteenth) between the heaps as the world's resident tiles need them and makes every buffer of
+// the pool whole (nothing grows later).
+sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t PoolBytes, bool Exact);
 // Places a level of Blocks blocks for Scene (room for Cap >= Blocks blocks; Room: its runs get room
 // to grow in place): false when the pool has no room (nothing is kept then).
 bool PlaceLevel(sbr_world_render_data& D, const sbr_svo& Scene, uint32_t Cap, bool Room, GpuLevel& L);

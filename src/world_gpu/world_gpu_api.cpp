@@ -32,6 +32,68 @@ sbr_result Enter(const char* F, sbr_world_render_data* D, const sbr_world* World
     return SBR_OK;
 }
 
+// SBR_CreateWorldRenderData after its guard; Exact: the pool just holds the tiles resident now
+// (a one-shot frame), whatever Options->PoolBytes says.
+sbr_result Create(const char* F, const sbr_world* World, const sbr_world_render_options* Options, bool Exact,
+                  sbr_world_render_data** OutRenderData)
+{
+    if (!OutRenderData) return Fail(SBR_ERROR_NULL_POINTER, "%s: OutRenderData is NULL", F);
+    *OutRenderData = nullptr;
+    if (!World) return Fail(SBR_ERROR_NULL_POINTER, "%s: World is NULL", F);
+    sbr_world_render_options O{};
+    if (Options) O = *Options;
+    // Buffers of 64 MiB by default: a heap's last buffer is cut to the heap's share of the
+    // pool, so the capacity stays close to the pool's bytes.
+    if (!O.Render.MaxBufferBytes) O.Render.MaxBufferBytes = uint64_t(64) << 20;
+    // The enums read as integers (an out-of-range value from C is refused without undefined behaviour).
+    int Context, Precision;
+    std::memcpy(&Context, &O.Render.Context, sizeof Context);
+    std::memcpy(&Precision, &O.Render.Precision, sizeof Precision);
+    if (Context != SBR_GL_CONTEXT_CURRENT && Context != SBR_GL_CONTEXT_HEADLESS)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Render.Context %d", F, Context);
+    if (Precision < SBR_GPU_PRECISION_AUTO || Precision > SBR_GPU_PRECISION_DOUBLE)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Render.Precision %d", F, Precision);
+    if (O.Render.EglPlatform > 2)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Options->Render.EglPlatform %u is not 0, 1 or 2", F,
+                    O.Render.EglPlatform);
+    const char* Why = nullptr;
+    const gl::Api* G = gl::Load(&Why);
+    if (!G) return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s", F, Why ? Why : "OpenGL is not available");
+    std::unique_ptr<sbr_world_render_data> D(new sbr_world_render_data());
+    D->Rd.reset(new sbr_render_data());
+    sbr_render_data* Rd = D->Rd.get();
+    Rd->Debug = O.Render.Debug != 0;
+    if (O.Render.Context == SBR_GL_CONTEXT_HEADLESS)
+    {
+        if (sbr_result E = gl::CreateHeadless(F, *G, int(O.Render.EglPlatform), 4, 5, Rd->Debug, Rd->Egl)) return E;
+        Rd->Platform = "EGL " + Rd->Egl.Platform;
+    }
+    else Rd->Platform = "current context";
+    Rd->G = G; // from here on the destructor releases what was made
+    gl::CurrentScope Scope(*G, Rd->Egl);
+    if (!Scope.Ok()) return Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
+    if (sbr_result E = gl::InitContext(*Rd, F, O.Render)) return E;
+    if (sbr_result E = gl::CreateObjects(*Rd, F, O.Render.StagingBytes)) return E;
+    Rd->HasColour = World->HasColour;
+    Rd->HasNormal = World->HasNormal;
+    Rd->AttrStride = 4u * ((World->HasColour ? 1u : 0u) + (World->HasNormal ? 1u : 0u));
+    // A world's tiles hold the built-ins only: stream 0, no user channels (so no palette).
+    Rd->HasRecords = Rd->AttrStride != 0;
+    Rd->Streams = 1;
+    Rd->StreamStride.assign(1, Rd->AttrStride);
+    D->World = World;
+    D->Budget = O.UploadBudgetBytes ? O.UploadBudgetBytes : (uint64_t(8) << 20);
+    D->Fp64 = Precision == SBR_GPU_PRECISION_DOUBLE;
+    if (sbr_result E2 = InitPool(*D, F, O.PoolBytes, Exact)) return E2;
+    D->Sink = world::AttachChangeSink(*World);
+    // Everything resident now is pending.
+    sbr_world_gpu_stats St{};
+    if (sbr_result E2 = wgpu::Update(*D, F, false, St)) return E2;
+    D->Last = St;
+    *OutRenderData = D.release();
+    return SBR_OK;
+}
+
 } // namespace
 
 extern "C" {
@@ -40,63 +102,7 @@ SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world* World, const sbr_w
                                              sbr_world_render_data** OutRenderData)
 {
     static const char* const F = "SBR_CreateWorldRenderData";
-    return Guard(F, [&]() -> sbr_result {
-        if (!OutRenderData) return Fail(SBR_ERROR_NULL_POINTER, "%s: OutRenderData is NULL", F);
-        *OutRenderData = nullptr;
-        if (!World) return Fail(SBR_ERROR_NULL_POINTER, "%s: World is NULL", F);
-        sbr_world_render_options O{};
-        if (Options) O = *Options;
-        // Buffers of 64 MiB by default: a heap's last buffer is cut to the heap's share of the
-        // pool, so the capacity stays close to the pool's bytes.
-        if (!O.Render.MaxBufferBytes) O.Render.MaxBufferBytes = uint64_t(64) << 20;
-        // The enums read as integers (an out-of-range value from C is refused without undefined behaviour).
-        int Context, Precision;
-        std::memcpy(&Context, &O.Render.Context, sizeof Context);
-        std::memcpy(&Precision, &O.Render.Precision, sizeof Precision);
-        if (Context != SBR_GL_CONTEXT_CURRENT && Context != SBR_GL_CONTEXT_HEADLESS)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Render.Context %d", F, Context);
-        if (Precision < SBR_GPU_PRECISION_AUTO || Precision > SBR_GPU_PRECISION_DOUBLE)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Options->Render.Precision %d", F, Precision);
-        if (O.Render.EglPlatform > 2)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Options->Render.EglPlatform %u is not 0, 1 or 2", F,
-                        O.Render.EglPlatform);
-        const char* Why = nullptr;
-        const gl::Api* G = gl::Load(&Why);
-        if (!G) return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s", F, Why ? Why : "OpenGL is not available");
-        std::unique_ptr<sbr_world_render_data> D(new sbr_world_render_data());
-        D->Rd.reset(new sbr_render_data());
-        sbr_render_data* Rd = D->Rd.get();
-        Rd->Debug = O.Render.Debug != 0;
-        if (O.Render.Context == SBR_GL_CONTEXT_HEADLESS)
-        {
-            if (sbr_result E = gl::CreateHeadless(F, *G, int(O.Render.EglPlatform), 4, 5, Rd->Debug, Rd->Egl)) return E;
-            Rd->Platform = "EGL " + Rd->Egl.Platform;
-        }
-        else Rd->Platform = "current context";
-        Rd->G = G; // from here on the destructor releases what was made
-        gl::CurrentScope Scope(*G, Rd->Egl);
-        if (!Scope.Ok()) return Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
-        if (sbr_result E = gl::InitContext(*Rd, F, O.Render)) return E;
-        if (sbr_result E = gl::CreateObjects(*Rd, F, O.Render.StagingBytes)) return E;
-        Rd->HasColour = World->HasColour;
-        Rd->HasNormal = World->HasNormal;
-        Rd->AttrStride = 4u * ((World->HasColour ? 1u : 0u) + (World->HasNormal ? 1u : 0u));
-        // A world's tiles hold the built-ins only: stream 0, no user channels (so no palette).
-        Rd->HasRecords = Rd->AttrStride != 0;
-        Rd->Streams = 1;
-        Rd->StreamStride.assign(1, Rd->AttrStride);
-        D->World = World;
-        D->Budget = O.UploadBudgetBytes ? O.UploadBudgetBytes : (uint64_t(8) << 20);
-        D->Fp64 = Precision == SBR_GPU_PRECISION_DOUBLE;
-        if (sbr_result E2 = InitPool(*D, F, O.PoolBytes)) return E2;
-        D->Sink = world::AttachChangeSink(*World);
-        // Everything resident now is pending.
-        sbr_world_gpu_stats St{};
-        if (sbr_result E2 = wgpu::Update(*D, F, false, St)) return E2;
-        D->Last = St;
-        *OutRenderData = D.release();
-        return SBR_OK;
-    });
+    return Guard(F, [&]() -> sbr_result { return Create(F, World, Options, false, OutRenderData); });
 }
 
 SBR_API void SBR_DestroyWorldRenderData(sbr_world_render_data* RenderData)
@@ -180,7 +186,7 @@ SBR_API sbr_result SBR_RenderWorldGPU(const sbr_world* World, const sbr_world_ca
         sbr_world_render_options O{};
         O.Render.Context = G->glGetString(GL_VERSION) ? SBR_GL_CONTEXT_CURRENT : SBR_GL_CONTEXT_HEADLESS;
         sbr_world_render_data* D = nullptr;
-        if (sbr_result E = SBR_CreateWorldRenderData(World, &O, &D)) return E;
+        if (sbr_result E = Create(F, World, &O, true, &D)) return E;
         sbr_gpu_target T{};
         T.RGBA = OutRGBA;
         T.Depth = OutDepth;
