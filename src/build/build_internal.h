@@ -21,6 +21,9 @@ namespace build {
 
 struct HeightField;
 
+// Out[i] = SBR_PackNormal(In[i]) for i < Count, two at a time (normal_batch.cpp).
+void PackNormals(const sbrv3* In, size_t Count, uint32_t* Out);
+
 // The attribute sums of a subtree, from which an interior node's attributes are averaged.
 struct Aggregate
 {
@@ -90,10 +93,10 @@ struct Chunked
     const T& operator[](size_t I) const { return Chunks[I >> Shift][I & (kChunk - 1)]; }
 };
 
-// A worker's memo of the leaf attribute packing (SBR_PackColour / SBR_PackNormal and the
-// quantised value each decodes to): pure functions of their inputs' bits, so a direct-mapped
-// table keyed by those bits returns exactly what packing again would. Samplers return few
-// distinct values (colour bands, one normal per column), so most leaves hit.
+// A worker's memo of the attribute packing (SBR_PackColour / SBR_PackNormal and the quantised
+// value each decodes to): pure functions of their inputs' bits, so a direct-mapped table keyed by
+// those bits returns exactly what packing again would. Samplers return few distinct values
+// (colour bands, one normal per column), so most leaves hit, and so do most interior colours.
 struct PackMemo
 {
     static constexpr uint32_t kSlots = 1024;
@@ -190,12 +193,8 @@ struct Emitter
         {
             // The stored children's records first, back to back: they are independent chains of
             // divisions and square roots that overlap in the pipeline.
-            uint32_t KidCol[8], KidNrm[8];
-            for (uint32_t J = 0; J < NK; ++J)
-            {
-                KidCol[J] = KidNrm[J] = 0;
-                Summarise(Kids[J].A, KidCol[J], KidNrm[J]);
-            }
+            uint32_t KidCol[8] = {}, KidNrm[8] = {};
+            SummariseKids(St.Memo, Kids, NK, KidCol, KidNrm);
             Aggregate Total = Aggregate::Zero();
             uint32_t Rank = 0, K = 0;
             for (uint32_t I = 0; I < 8; ++I)
@@ -265,6 +264,36 @@ struct Emitter
             St.Attrs.Append(Words, W);
         }
         return First;
+    }
+
+    // Col[J] and Nrm[J] = Summarise(Kids[J].A), the same bits, for J < NK (each left as it is where
+    // the scene lacks that attribute): the colours through the
+    // worker's memo (interior colours repeat), the mean normals packed two at a time.
+    template <bool Attrs>
+    void SummariseKids(PackMemo& Memo, const NodeOut<Attrs>* Kids, uint32_t NK, uint32_t* Col, uint32_t* Nrm) const
+    {
+        sbrv3 Dir[8];
+        uint32_t At[8], ND = 0;
+        for (uint32_t J = 0; J < NK; ++J)
+        {
+            const Aggregate& A = Kids[J].A;
+            const double W = A.W > 0 ? A.W : 1.0;
+            if (HasColour) Col[J] = Memo.PackColour(sbrv3{float(A.C[0] / W), float(A.C[1] / W), float(A.C[2] / W)}).Packed;
+            if (!HasNormal) continue;
+            const double L = std::sqrt(A.N[0] * A.N[0] + A.N[1] * A.N[1] + A.N[2] * A.N[2]);
+            if (L > 1e-3 * W)
+            {
+                Dir[ND] = sbrv3{float(A.N[0] / L), float(A.N[1] / L), float(A.N[2] / L)};
+                At[ND++] = J;
+                continue;
+            }
+            uint32_t Unused = 0;
+            SummariseAttributes(A.W, A.C, A.N, false, true, Unused, Nrm[J]); // a degenerate mean
+        }
+        if (!ND) return;
+        uint32_t Packed[8];
+        PackNormals(Dir, ND, Packed);
+        for (uint32_t K = 0; K < ND; ++K) Nrm[At[K]] = Packed[K];
     }
 
     // Interior attribute: count-weighted mean colour, normalised mean normal.

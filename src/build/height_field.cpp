@@ -69,7 +69,17 @@ struct ColumnBuilder
             Full = 0;
             return;
         }
+        // Classify's terms that depend on the row only, once for the two rows of children.
         const uint32_t L = HighBit32(uint32_t(H));
+        int64_t Y0[2], Y1[2];
+        bool Below[2], OneLayer[2];
+        for (uint32_t DY = 0; DY < 2; ++DY)
+        {
+            Y0[DY] = Yw + int64_t(DY) * H;
+            Y1[DY] = Y0[DY] + H;
+            Below[DY] = Y1[DY] <= F.Floor;
+            OneLayer[DY] = Y0[DY] >= F.Floor && Layer(Y0[DY]) == Layer(Y1[DY] - 1);
+        }
         for (uint32_t Q = 0; Q < 4; ++Q)
         {
             int32_t Hi, Lo;
@@ -77,9 +87,9 @@ struct ColumnBuilder
             for (uint32_t DY = 0; DY < 2; ++DY)
             {
                 const uint32_t Oct = (Q & 1) | DY << 1 | (Q >> 1) << 2;
-                const sbr_shape_class C = Classify(Yw + int64_t(DY) * H, H, Hi, Lo);
-                O |= uint32_t(C != SBR_SHAPE_EMPTY) << Oct;
-                Fl |= uint32_t(C == SBR_SHAPE_FULL) << Oct;
+                const bool Empty = Below[DY] || Y0[DY] >= Hi;
+                O |= uint32_t(!Empty) << Oct;
+                Fl |= uint32_t(!Empty && OneLayer[DY] && Y1[DY] <= Lo) << Oct;
             }
         }
         Occ = uint8_t(O);

@@ -1,9 +1,14 @@
-// Portable bit operations and code-placement hints. GCC and Clang use their builtins; other
-// compilers get plain C++ with the same results, so no other file names a compiler builtin.
+// Portable bit operations, code-placement hints and two-lane doubles. GCC and Clang use their
+// builtins, SSE2 targets their intrinsics; other compilers and targets get plain C++ with the same
+// results, so no other file names a compiler builtin or an intrinsic.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #if defined(__GNUC__) || defined(__clang__)
 #define SBR_NOINLINE __attribute__((noinline))
@@ -133,5 +138,95 @@ inline double SelectDouble(bool C, double A, double B)
     std::memcpy(&Out, &R, sizeof Out);
     return Out;
 }
+
+// Two doubles processed lane by lane (SSE2 where the target has it, two plain doubles otherwise).
+// Every operation is the IEEE operation of each lane, correctly rounded, so a lane holds exactly
+// the bits the same scalar expression gives: code written on Double2 is bit-identical to its
+// scalar reference, only faster. Masks are whole lanes (all ones or zero).
+struct Double2
+{
+#if defined(__SSE2__)
+    __m128d V;
+#else
+    double V[2];
+#endif
+};
+struct Mask2
+{
+#if defined(__SSE2__)
+    __m128d V;
+#else
+    bool V[2];
+#endif
+};
+
+#if defined(__SSE2__)
+inline Double2 D2Set(double Lo, double Hi) { return Double2{_mm_set_pd(Hi, Lo)}; }
+inline Double2 D2Splat(double A) { return Double2{_mm_set1_pd(A)}; }
+inline Double2 D2Load(const double* P) { return Double2{_mm_loadu_pd(P)}; }
+inline void D2Store(double* P, Double2 A) { _mm_storeu_pd(P, A.V); }
+inline Double2 operator+(Double2 A, Double2 B) { return Double2{_mm_add_pd(A.V, B.V)}; }
+inline Double2 operator-(Double2 A, Double2 B) { return Double2{_mm_sub_pd(A.V, B.V)}; }
+inline Double2 operator*(Double2 A, Double2 B) { return Double2{_mm_mul_pd(A.V, B.V)}; }
+inline Double2 operator/(Double2 A, Double2 B) { return Double2{_mm_div_pd(A.V, B.V)}; }
+inline Double2 D2Sqrt(Double2 A) { return Double2{_mm_sqrt_pd(A.V)}; }
+inline Double2 D2Neg(Double2 A) { return Double2{_mm_xor_pd(A.V, _mm_set1_pd(-0.0))}; }  // -A
+inline Double2 D2Abs(Double2 A) { return Double2{_mm_andnot_pd(_mm_set1_pd(-0.0), A.V)}; } // std::fabs
+// std::min(A, B) and std::max(A, B) (B < A ? B : A; A < B ? B : A), NaN and signed zeros included.
+inline Double2 D2Min(Double2 A, Double2 B) { return Double2{_mm_min_pd(B.V, A.V)}; }
+inline Double2 D2Max(Double2 A, Double2 B) { return Double2{_mm_max_pd(B.V, A.V)}; }
+inline Mask2 operator<(Double2 A, Double2 B) { return Mask2{_mm_cmplt_pd(A.V, B.V)}; }
+inline Mask2 operator<=(Double2 A, Double2 B) { return Mask2{_mm_cmple_pd(A.V, B.V)}; }
+inline Mask2 operator>=(Double2 A, Double2 B) { return Mask2{_mm_cmpge_pd(A.V, B.V)}; }
+inline Mask2 operator>(Double2 A, Double2 B) { return Mask2{_mm_cmpgt_pd(A.V, B.V)}; }
+inline Mask2 operator==(Double2 A, Double2 B) { return Mask2{_mm_cmpeq_pd(A.V, B.V)}; }
+inline Mask2 operator&(Mask2 A, Mask2 B) { return Mask2{_mm_and_pd(A.V, B.V)}; }
+// Bit K: lane K's mask.
+inline uint32_t MaskBits(Mask2 M) { return uint32_t(_mm_movemask_pd(M.V)); }
+// M ? A : B per lane.
+inline Double2 D2Select(Mask2 M, Double2 A, Double2 B) { return Double2{_mm_or_pd(_mm_and_pd(M.V, A.V), _mm_andnot_pd(M.V, B.V))}; }
+// Each lane rounded to float (the conversion double -> float).
+inline void D2StoreFloats(float* Out, Double2 A)
+{
+    float F[4];
+    _mm_storeu_ps(F, _mm_cvtpd_ps(A.V));
+    Out[0] = F[0];
+    Out[1] = F[1];
+}
+// Each lane truncated towards zero to an integer (|lane| < 2^31), as a double and as an int32.
+inline Double2 D2Trunc(Double2 A) { return Double2{_mm_cvtepi32_pd(_mm_cvttpd_epi32(A.V))}; }
+inline void D2StoreInt32(int32_t* Out, Double2 A)
+{
+    int32_t T[4];
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(T), _mm_cvttpd_epi32(A.V));
+    Out[0] = T[0];
+    Out[1] = T[1];
+}
+#else
+inline Double2 D2Set(double Lo, double Hi) { return Double2{{Lo, Hi}}; }
+inline Double2 D2Splat(double A) { return Double2{{A, A}}; }
+inline Double2 D2Load(const double* P) { return Double2{{P[0], P[1]}}; }
+inline void D2Store(double* P, Double2 A) { P[0] = A.V[0]; P[1] = A.V[1]; }
+inline Double2 operator+(Double2 A, Double2 B) { return Double2{{A.V[0] + B.V[0], A.V[1] + B.V[1]}}; }
+inline Double2 operator-(Double2 A, Double2 B) { return Double2{{A.V[0] - B.V[0], A.V[1] - B.V[1]}}; }
+inline Double2 operator*(Double2 A, Double2 B) { return Double2{{A.V[0] * B.V[0], A.V[1] * B.V[1]}}; }
+inline Double2 operator/(Double2 A, Double2 B) { return Double2{{A.V[0] / B.V[0], A.V[1] / B.V[1]}}; }
+inline Double2 D2Sqrt(Double2 A) { return Double2{{std::sqrt(A.V[0]), std::sqrt(A.V[1])}}; }
+inline Double2 D2Neg(Double2 A) { return Double2{{-A.V[0], -A.V[1]}}; }
+inline Double2 D2Abs(Double2 A) { return Double2{{std::fabs(A.V[0]), std::fabs(A.V[1])}}; }
+inline Double2 D2Min(Double2 A, Double2 B) { return Double2{{B.V[0] < A.V[0] ? B.V[0] : A.V[0], B.V[1] < A.V[1] ? B.V[1] : A.V[1]}}; }
+inline Double2 D2Max(Double2 A, Double2 B) { return Double2{{A.V[0] < B.V[0] ? B.V[0] : A.V[0], A.V[1] < B.V[1] ? B.V[1] : A.V[1]}}; }
+inline Mask2 operator<(Double2 A, Double2 B) { return Mask2{{A.V[0] < B.V[0], A.V[1] < B.V[1]}}; }
+inline Mask2 operator<=(Double2 A, Double2 B) { return Mask2{{A.V[0] <= B.V[0], A.V[1] <= B.V[1]}}; }
+inline Mask2 operator>=(Double2 A, Double2 B) { return Mask2{{A.V[0] >= B.V[0], A.V[1] >= B.V[1]}}; }
+inline Mask2 operator>(Double2 A, Double2 B) { return Mask2{{A.V[0] > B.V[0], A.V[1] > B.V[1]}}; }
+inline Mask2 operator==(Double2 A, Double2 B) { return Mask2{{A.V[0] == B.V[0], A.V[1] == B.V[1]}}; }
+inline Mask2 operator&(Mask2 A, Mask2 B) { return Mask2{{A.V[0] && B.V[0], A.V[1] && B.V[1]}}; }
+inline uint32_t MaskBits(Mask2 M) { return uint32_t(M.V[0]) | uint32_t(M.V[1]) << 1; }
+inline Double2 D2Select(Mask2 M, Double2 A, Double2 B) { return Double2{{M.V[0] ? A.V[0] : B.V[0], M.V[1] ? A.V[1] : B.V[1]}}; }
+inline void D2StoreFloats(float* Out, Double2 A) { Out[0] = float(A.V[0]); Out[1] = float(A.V[1]); }
+inline Double2 D2Trunc(Double2 A) { return Double2{{double(int32_t(A.V[0])), double(int32_t(A.V[1]))}}; }
+inline void D2StoreInt32(int32_t* Out, Double2 A) { Out[0] = int32_t(A.V[0]); Out[1] = int32_t(A.V[1]); }
+#endif
 
 } // namespace sbr
