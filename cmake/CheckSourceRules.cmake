@@ -11,10 +11,11 @@
 # error, so a new module gets one. apps/, tools/, bench/ and python/ (the binding) are clients:
 # they include the public API and their own folder's files, nothing of src/.
 #
-# Rule 2, compiler extensions. Compiler builtins and attributes live in src/core/bits.h (with a
-# plain C++ fallback beside each), so that the sources build with any C++17 compiler: no other
-# file of src/, apps/, tools/ or bench/ names __builtin_*, __attribute__, [[gnu::...]],
-# __declspec or __forceinline outside a // comment. The one exception is the printf-format
+# Rule 2, compiler extensions. Compiler builtins, attributes and SIMD intrinsics live in
+# src/core/bits.h (with a plain C++ fallback beside each), so that the sources build with any C++17
+# compiler for any target: no other file of src/, apps/, tools/ or bench/ names __builtin_*,
+# __attribute__, [[gnu::...]], __declspec, __forceinline, an intrinsics header (*intrin.h) or an
+# intrinsic's names (_mm_*, __m128...) outside a // comment. The one exception is the printf-format
 # attribute of Fail in src/core/error.h, which is behind #if defined(__GNUC__).
 #
 # Rule 3, size. A source of src/, apps/, tools/, bench/ or shaders/ has at most 700 lines, unless
@@ -45,7 +46,7 @@ set(_clients apps tools bench python)
 set(_ext_allowed_file "^src/core/bits\\.h$")
 set(_ext_allowed_line_file "^src/core/error\\.h$")
 set(_ext_allowed_line "__attribute__\\(\\(format\\(printf")
-set(_ext_pattern "__builtin|__attribute__|<LB><LB>gnu::|__declspec|__forceinline")
+set(_ext_pattern "__builtin|__attribute__|<LB><LB>gnu::|__declspec|__forceinline|intrin\\.h|__m128|__m256|__m512|_mm_|_mm256_|_mm512_")
 
 set(_errors 0)
 function(report rel line text)

@@ -323,11 +323,12 @@ struct Packer
     Vec<size_t> StartRegion;    // per block: the region holding First[b]
     Vec<size_t> StartAttr;      // per block: attribute word cursor (in that region's stream) at First[b]
     Vec<size_t> StartChild;     // per block: Children cursor (in that region's stream) at First[b]
+    Vec<size_t> BlockWords;     // per block: its attribute words (its arrays' records times AttrWords)
 
     Packer(sbr_svo& S, uint32_t W, const Vec<Region>& R)
         : Scene(S), AttrWords(W), Records(S.HasRecords()), Regions(R), First(HookAllocator<uint64_t>(&S.Mem)),
           StartRegion(HookAllocator<size_t>(&S.Mem)), StartAttr(HookAllocator<size_t>(&S.Mem)),
-          StartChild(HookAllocator<size_t>(&S.Mem))
+          StartChild(HookAllocator<size_t>(&S.Mem)), BlockWords(HookAllocator<size_t>(&S.Mem))
     {
     }
 
@@ -351,10 +352,16 @@ struct Packer
                     StartRegion.push_back(RI);
                     StartAttr.push_back(Attr);
                     StartChild.push_back(Child);
+                    BlockWords.push_back(0);
                     Fill = 0;
                 }
                 Child += Packed >> 4;
-                if (AttrWords) Attr += size_t(R.St->ArrayRecords[A]) * AttrWords;
+                if (AttrWords)
+                {
+                    const size_t Words = size_t(R.St->ArrayRecords[A]) * AttrWords;
+                    Attr += Words;
+                    BlockWords.back() += Words;
+                }
                 Fill += Size;
                 Global += Size;
             }
@@ -378,18 +385,7 @@ struct Packer
         size_t RI = StartRegion[Bi];
         size_t Attr = StartAttr[Bi];
         size_t ChildCur = StartChild[Bi];
-        if (AttrWords)
-        {
-            // Exact sizes first, so the tables hold no slack.
-            size_t Words = 0, R2 = RI;
-            for (uint64_t G = Begin; G < End; ++G)
-            {
-                while (G >= Regions[R2].GlobalEnd) ++R2;
-                const Region& R = Regions[R2];
-                Words += size_t(PopCount(uint32_t(R.St->Masks[R.NodeBegin + size_t(G - R.GlobalBegin)]) >> 8)) * AttrWords;
-            }
-            Blk.Records().resize(Words * 4);
-        }
+        if (AttrWords) Blk.Records().resize(BlockWords[Bi] * 4); // exact: the tables hold no slack
         if (Records) Blk.GroupBase.reserve((size_t(End - Begin) + 7) / 8);
         uint32_t RecordCount = 0; // without built-in attributes: records so far
         size_t OutWords = 0;

@@ -10,6 +10,9 @@ namespace sbr {
 namespace build {
 namespace {
 
+// The side of the boxes whose columns the build prefetches as it enters them.
+constexpr int32_t kPrefetchSide = 16;
+
 struct ColumnBuilder
 {
     const HeightField& F;
@@ -151,9 +154,12 @@ struct ColumnBuilder
             {
                 const uint32_t I = LowBit32(M), DY = I >> 1 & 1u;
                 const ColumnLeaf& C = F.Columns[Col[(I & 1) | (I >> 2) << 1]];
-                const bool Exposed = Yw + int64_t(DY) >= C.ExposedFrom;
+                // Exposed or enclosed by index and mask, not by a branch: the exposure start lies
+                // anywhere in the node's rows, so a branch would be mispredicted often.
+                const uint32_t Exposed = uint32_t(Yw + int64_t(DY) >= C.ExposedFrom), Mask = 0u - Exposed;
+                const sbrv3* const Value[2] = {&F.EnclosedValue, &C.Value};
                 Out.Col[Rank] = F.LayerColour[L[DY]];
-                Out.Nrm[Rank] = Exposed ? C.Packed : F.Enclosed;
+                Out.Nrm[Rank] = (C.Packed & Mask) | (F.Enclosed & ~Mask);
                 ++Rank;
                 T.W += 1.0;
                 if (E.HasColour)
@@ -165,7 +171,7 @@ struct ColumnBuilder
                 }
                 if (E.HasNormal)
                 {
-                    const sbrv3& QN = Exposed ? C.Value : F.EnclosedValue;
+                    const sbrv3& QN = *Value[Exposed];
                     T.N[0] += double(QN.X);
                     T.N[1] += double(QN.Y);
                     T.N[2] += double(QN.Z);
@@ -197,10 +203,27 @@ struct ColumnBuilder
     }
 
     // The node of box (X, Y, Z, S), S >= 2, its stored children appended to St (Builder::Build).
+    // Asks for the column tables of the S x S columns from (X, Z) ahead of their use: the rows lie
+    // a row of the tile apart, which the hardware's sequential prefetch does not follow.
+    void PrefetchColumns(int32_t X, int32_t Z, int32_t S) const
+    {
+        for (int32_t R = 0; R < S; ++R)
+        {
+            const size_t At = size_t(Z + R) * size_t(N) + size_t(X);
+            const char* C = reinterpret_cast<const char*>(F.Columns + At);
+            const size_t Bytes = size_t(S) * sizeof(ColumnLeaf);
+            for (size_t B = 0; B < Bytes; B += 64) SBR_PREFETCH(C + B);
+            SBR_PREFETCH(C + Bytes - 1);
+            SBR_PREFETCH(F.MaxHeight + At);
+            SBR_PREFETCH(F.MaxHeight + At + size_t(S) - 1);
+        }
+    }
+
     template <bool Attrs>
     bool Build(Stream& St, int32_t X, int32_t Y, int32_t Z, int32_t S, NodeOut<Attrs>& Out) const
     {
         if (S == 2) return BuildVoxels<Attrs>(X, Y, Z, Out);
+        if (S == kPrefetchSide) PrefetchColumns(X, Z, S);
         uint8_t Occ, Full;
         Classify8(X, Y, Z, S, Occ, Full);
         if (!Occ) return false;

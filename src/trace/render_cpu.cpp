@@ -17,15 +17,13 @@
 // each ray against that node's cell with its own plane t and descends from the root where it
 // falls outside, so every ray still takes exactly the path of SBR_CastRay. The rays' square
 // roots and divisions are done two at a time (SSE2; correctly rounded, the same bits).
+#include "core/bits.h"
 #include "core/error.h"
 #include "core/parallel.h"
 #include "trace/render_cpu.h"
 #include "trace/shading.h"
 
 #include <algorithm>
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -152,22 +150,23 @@ struct Renderer
     // divisions two at a time (correctly rounded in both lanes, so the same bits).
     void PixelRay2(uint32_t Px, uint32_t Py, double TStart, sbr_tr_ray& R0, sbr_tr_ray& R1) const
     {
-#if defined(__SSE2__)
         const sbr_dvec3 A = PixelDir(Px, Py), B = PixelDir(Px + 1, Py);
         // sbr::UnitDir's length, term for term.
         const double A2 = A.X * A.X + A.Y * A.Y + A.Z * A.Z, B2 = B.X * B.X + B.Y * B.Y + B.Z * B.Z;
-        const __m128d L = _mm_sqrt_pd(_mm_set_pd(B2, A2));
+        const sbr::Double2 L = sbr::D2Sqrt(sbr::D2Set(A2, B2));
         double Ls[2];
-        _mm_storeu_pd(Ls, L);
+        sbr::D2Store(Ls, L);
         if (Ls[0] > 1e-150 && Ls[0] < 1e150 && Ls[1] > 1e-150 && Ls[1] < 1e150)
         {
-            const __m128d UX = _mm_div_pd(_mm_set_pd(B.X, A.X), L), UY = _mm_div_pd(_mm_set_pd(B.Y, A.Y), L),
-                          UZ = _mm_div_pd(_mm_set_pd(B.Z, A.Z), L);
-            const __m128d One = _mm_set1_pd(1.0);
+            const sbr::Double2 UX = sbr::D2Set(A.X, B.X) / L, UY = sbr::D2Set(A.Y, B.Y) / L, UZ = sbr::D2Set(A.Z, B.Z) / L;
+            const sbr::Double2 One = sbr::D2Splat(1.0);
             double U[3][2], I[3][2];
-            _mm_storeu_pd(U[0], UX); _mm_storeu_pd(U[1], UY); _mm_storeu_pd(U[2], UZ);
-            _mm_storeu_pd(I[0], _mm_div_pd(One, UX)); _mm_storeu_pd(I[1], _mm_div_pd(One, UY));
-            _mm_storeu_pd(I[2], _mm_div_pd(One, UZ));
+            sbr::D2Store(U[0], UX);
+            sbr::D2Store(U[1], UY);
+            sbr::D2Store(U[2], UZ);
+            sbr::D2Store(I[0], One / UX);
+            sbr::D2Store(I[1], One / UY);
+            sbr::D2Store(I[2], One / UZ);
             R0 = sbr_tr_setup_inv(Sc.MaxDepth, EyeV[0], EyeV[1], EyeV[2], U[0][0], U[1][0], U[2][0], I[0][0], I[1][0], I[2][0],
                                   SBR_TR_BIG, Lod);
             R1 = sbr_tr_setup_inv(Sc.MaxDepth, EyeV[0], EyeV[1], EyeV[2], U[0][1], U[1][1], U[2][1], I[0][1], I[1][1], I[2][1],
@@ -176,7 +175,6 @@ struct Renderer
             R1.TStart = TStart;
             return;
         }
-#endif
         R0 = PixelRay(Px, Py, TStart);
         R1 = PixelRay(Px + 1, Py, TStart);
     }
