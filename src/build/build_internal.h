@@ -3,6 +3,7 @@
 // that lays them out in blocks with near or far child pointers.
 #pragma once
 
+#include "core/bits.h"
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "core/scene.h"
@@ -70,7 +71,11 @@ struct Chunked
                 Chunks.push_back(static_cast<T*>(Mem->Allocate(kChunk * sizeof(T), alignof(T))));
             }
             const size_t At = Size & (kChunk - 1), K = std::min(N, kChunk - At);
-            std::memcpy(Chunks[Size >> Shift] + At, V, K * sizeof(T));
+            T* Dst = Chunks[Size >> Shift] + At;
+            if (K <= 16)
+                for (size_t I = 0; I < K; ++I) Dst[I] = V[I]; // short runs (a sibling array's): no call
+            else
+                std::memcpy(Dst, V, K * sizeof(T));
             Size += K;
             V += K;
             N -= K;
@@ -272,23 +277,39 @@ struct Emitter
     template <bool Attrs>
     void SummariseKids(PackMemo& Memo, const NodeOut<Attrs>* Kids, uint32_t NK, uint32_t* Col, uint32_t* Nrm) const
     {
+        // The means' divisions and square roots of kids J and J + 1 in the two lanes of a Double2
+        // (a lone last kid in both).
         sbrv3 Dir[8];
         uint32_t At[8], ND = 0;
-        for (uint32_t J = 0; J < NK; ++J)
+        for (uint32_t J = 0; J < NK; J += 2)
         {
-            const Aggregate& A = Kids[J].A;
-            const double W = A.W > 0 ? A.W : 1.0;
-            if (HasColour) Col[J] = Memo.PackColour(sbrv3{float(A.C[0] / W), float(A.C[1] / W), float(A.C[2] / W)}).Packed;
-            if (!HasNormal) continue;
-            const double L = std::sqrt(A.N[0] * A.N[0] + A.N[1] * A.N[1] + A.N[2] * A.N[2]);
-            if (L > 1e-3 * W)
+            const Aggregate& A0 = Kids[J].A;
+            const Aggregate& A1 = Kids[J + 1 < NK ? J + 1 : J].A;
+            const Double2 W = D2Set(A0.W > 0 ? A0.W : 1.0, A1.W > 0 ? A1.W : 1.0);
+            float C[3][2] = {}, D[3][2] = {};
+            if (HasColour)
+                for (int K = 0; K < 3; ++K) D2StoreFloats(C[K], D2Set(A0.C[K], A1.C[K]) / W);
+            Double2 N[3];
+            for (int K = 0; K < 3; ++K) N[K] = D2Set(A0.N[K], A1.N[K]);
+            const Double2 L = D2Sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
+            const uint32_t Long = MaskBits(L > D2Splat(1e-3) * W);
+            if (HasNormal)
+                for (int K = 0; K < 3; ++K) D2StoreFloats(D[K], N[K] / L);
+            for (uint32_t Lane = 0; Lane < 2 && J + Lane < NK; ++Lane)
             {
-                Dir[ND] = sbrv3{float(A.N[0] / L), float(A.N[1] / L), float(A.N[2] / L)};
-                At[ND++] = J;
-                continue;
+                const uint32_t I = J + Lane;
+                if (HasColour) Col[I] = Memo.PackColour(sbrv3{C[0][Lane], C[1][Lane], C[2][Lane]}).Packed;
+                if (!HasNormal) continue;
+                if (Long >> Lane & 1u)
+                {
+                    Dir[ND] = sbrv3{D[0][Lane], D[1][Lane], D[2][Lane]};
+                    At[ND++] = I;
+                    continue;
+                }
+                const Aggregate& A = Kids[I].A;
+                uint32_t Unused = 0;
+                SummariseAttributes(A.W, A.C, A.N, false, true, Unused, Nrm[I]); // a degenerate mean
             }
-            uint32_t Unused = 0;
-            SummariseAttributes(A.W, A.C, A.N, false, true, Unused, Nrm[J]); // a degenerate mean
         }
         if (!ND) return;
         uint32_t Packed[8];
