@@ -29,15 +29,9 @@ inline double CosB(int64_t Q) { return std::cos(kTau * double(Q) / 2048.0); }
 inline double SinE(int64_t PQ) { return std::sin(kTau * double(PQ) / 512.0); }
 inline double SinC(int64_t P) { return std::sin(kTau * double(P) / 64.0); }
 inline double SinD(int64_t Q) { return std::sin(kTau * double(Q) / 128.0); }
-// floor(V) for |V| < 2^62, inline (the truncation, one less where it rounded up).
-inline int64_t FloorOf(double V)
-{
-    const int64_t T = int64_t(V);
-    return T - int64_t(double(T) > V);
-}
 inline int64_t HeightOf(double A, double B, double E, double C, double D)
 {
-    return FloorOf(96.0 + 40.0 * A * B + 16.0 * E + 6.0 * C * D);
+    return int64_t(std::floor(96.0 + 40.0 * A * B + 16.0 * E + 6.0 * C * D));
 }
 inline int64_t DirectHeight(int64_t X, int64_t Z)
 {
