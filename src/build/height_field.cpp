@@ -10,9 +10,6 @@ namespace sbr {
 namespace build {
 namespace {
 
-// The side of the boxes whose columns the build prefetches as it enters them.
-constexpr int32_t kPrefetchSide = 16;
-
 struct ColumnBuilder
 {
     const HeightField& F;
@@ -203,27 +200,10 @@ struct ColumnBuilder
     }
 
     // The node of box (X, Y, Z, S), S >= 2, its stored children appended to St (Builder::Build).
-    // Asks for the column tables of the S x S columns from (X, Z) ahead of their use: the rows lie
-    // a row of the tile apart, which the hardware's sequential prefetch does not follow.
-    void PrefetchColumns(int32_t X, int32_t Z, int32_t S) const
-    {
-        for (int32_t R = 0; R < S; ++R)
-        {
-            const size_t At = size_t(Z + R) * size_t(N) + size_t(X);
-            const char* C = reinterpret_cast<const char*>(F.Columns + At);
-            const size_t Bytes = size_t(S) * sizeof(ColumnLeaf);
-            for (size_t B = 0; B < Bytes; B += 64) SBR_PREFETCH(C + B);
-            SBR_PREFETCH(C + Bytes - 1);
-            SBR_PREFETCH(F.MaxHeight + At);
-            SBR_PREFETCH(F.MaxHeight + At + size_t(S) - 1);
-        }
-    }
-
     template <bool Attrs>
     bool Build(Stream& St, int32_t X, int32_t Y, int32_t Z, int32_t S, NodeOut<Attrs>& Out) const
     {
         if (S == 2) return BuildVoxels<Attrs>(X, Y, Z, Out);
-        if (S == kPrefetchSide) PrefetchColumns(X, Z, S);
         uint8_t Occ, Full;
         Classify8(X, Y, Z, S, Occ, Full);
         if (!Occ) return false;
