@@ -3,6 +3,7 @@
 // that lays them out in blocks with near or far child pointers.
 #pragma once
 
+#include "core/bits.h"
 #include "core/parallel.h"
 #include "core/progress.h"
 #include "core/scene.h"
@@ -20,6 +21,9 @@ namespace sbr {
 namespace build {
 
 struct HeightField;
+
+// Out[i] = SBR_PackNormal(In[i]) for i < Count, two at a time (normal_batch.cpp).
+void PackNormals(const sbrv3* In, size_t Count, uint32_t* Out);
 
 // The attribute sums of a subtree, from which an interior node's attributes are averaged.
 struct Aggregate
@@ -67,7 +71,11 @@ struct Chunked
                 Chunks.push_back(static_cast<T*>(Mem->Allocate(kChunk * sizeof(T), alignof(T))));
             }
             const size_t At = Size & (kChunk - 1), K = std::min(N, kChunk - At);
-            std::memcpy(Chunks[Size >> Shift] + At, V, K * sizeof(T));
+            T* Dst = Chunks[Size >> Shift] + At;
+            if (K <= 16)
+                for (size_t I = 0; I < K; ++I) Dst[I] = V[I]; // short runs (a sibling array's): no call
+            else
+                std::memcpy(Dst, V, K * sizeof(T));
             Size += K;
             V += K;
             N -= K;
@@ -90,10 +98,10 @@ struct Chunked
     const T& operator[](size_t I) const { return Chunks[I >> Shift][I & (kChunk - 1)]; }
 };
 
-// A worker's memo of the leaf attribute packing (SBR_PackColour / SBR_PackNormal and the
-// quantised value each decodes to): pure functions of their inputs' bits, so a direct-mapped
-// table keyed by those bits returns exactly what packing again would. Samplers return few
-// distinct values (colour bands, one normal per column), so most leaves hit.
+// A worker's memo of the attribute packing (SBR_PackColour / SBR_PackNormal and the quantised
+// value each decodes to): pure functions of their inputs' bits, so a direct-mapped table keyed by
+// those bits returns exactly what packing again would. Samplers return few distinct values
+// (colour bands, one normal per column), so most leaves hit, and so do most interior colours.
 struct PackMemo
 {
     static constexpr uint32_t kSlots = 1024;
@@ -190,12 +198,8 @@ struct Emitter
         {
             // The stored children's records first, back to back: they are independent chains of
             // divisions and square roots that overlap in the pipeline.
-            uint32_t KidCol[8], KidNrm[8];
-            for (uint32_t J = 0; J < NK; ++J)
-            {
-                KidCol[J] = KidNrm[J] = 0;
-                Summarise(Kids[J].A, KidCol[J], KidNrm[J]);
-            }
+            uint32_t KidCol[8] = {}, KidNrm[8] = {};
+            SummariseKids(St.Memo, Kids, NK, KidCol, KidNrm);
             Aggregate Total = Aggregate::Zero();
             uint32_t Rank = 0, K = 0;
             for (uint32_t I = 0; I < 8; ++I)
@@ -267,6 +271,52 @@ struct Emitter
         return First;
     }
 
+    // Col[J] and Nrm[J] = Summarise(Kids[J].A), the same bits, for J < NK (each left as it is where
+    // the scene lacks that attribute): the colours through the
+    // worker's memo (interior colours repeat), the mean normals packed two at a time.
+    template <bool Attrs>
+    void SummariseKids(PackMemo& Memo, const NodeOut<Attrs>* Kids, uint32_t NK, uint32_t* Col, uint32_t* Nrm) const
+    {
+        // The means' divisions and square roots of kids J and J + 1 in the two lanes of a Double2
+        // (a lone last kid in both).
+        sbrv3 Dir[8];
+        uint32_t At[8], ND = 0;
+        for (uint32_t J = 0; J < NK; J += 2)
+        {
+            const Aggregate& A0 = Kids[J].A;
+            const Aggregate& A1 = Kids[J + 1 < NK ? J + 1 : J].A;
+            const Double2 W = D2Set(A0.W > 0 ? A0.W : 1.0, A1.W > 0 ? A1.W : 1.0);
+            float C[3][2] = {}, D[3][2] = {};
+            if (HasColour)
+                for (int K = 0; K < 3; ++K) D2StoreFloats(C[K], D2Set(A0.C[K], A1.C[K]) / W);
+            Double2 N[3];
+            for (int K = 0; K < 3; ++K) N[K] = D2Set(A0.N[K], A1.N[K]);
+            const Double2 L = D2Sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]);
+            const uint32_t Long = MaskBits(L > D2Splat(1e-3) * W);
+            if (HasNormal)
+                for (int K = 0; K < 3; ++K) D2StoreFloats(D[K], N[K] / L);
+            for (uint32_t Lane = 0; Lane < 2 && J + Lane < NK; ++Lane)
+            {
+                const uint32_t I = J + Lane;
+                if (HasColour) Col[I] = Memo.PackColour(sbrv3{C[0][Lane], C[1][Lane], C[2][Lane]}).Packed;
+                if (!HasNormal) continue;
+                if (Long >> Lane & 1u)
+                {
+                    Dir[ND] = sbrv3{D[0][Lane], D[1][Lane], D[2][Lane]};
+                    At[ND++] = I;
+                    continue;
+                }
+                const Aggregate& A = Kids[I].A;
+                uint32_t Unused = 0;
+                SummariseAttributes(A.W, A.C, A.N, false, true, Unused, Nrm[I]); // a degenerate mean
+            }
+        }
+        if (!ND) return;
+        uint32_t Packed[8];
+        PackNormals(Dir, ND, Packed);
+        for (uint32_t K = 0; K < ND; ++K) Nrm[At[K]] = Packed[K];
+    }
+
     // Interior attribute: count-weighted mean colour, normalised mean normal.
     void Summarise(const Aggregate& A, uint32_t& Col, uint32_t& Nrm) const
     {
@@ -294,11 +344,12 @@ struct Packer
     Vec<size_t> StartRegion;    // per block: the region holding First[b]
     Vec<size_t> StartAttr;      // per block: attribute word cursor (in that region's stream) at First[b]
     Vec<size_t> StartChild;     // per block: Children cursor (in that region's stream) at First[b]
+    Vec<size_t> BlockWords;     // per block: its attribute words (its arrays' records times AttrWords)
 
     Packer(sbr_svo& S, uint32_t W, const Vec<Region>& R)
         : Scene(S), AttrWords(W), Records(S.HasRecords()), Regions(R), First(HookAllocator<uint64_t>(&S.Mem)),
           StartRegion(HookAllocator<size_t>(&S.Mem)), StartAttr(HookAllocator<size_t>(&S.Mem)),
-          StartChild(HookAllocator<size_t>(&S.Mem))
+          StartChild(HookAllocator<size_t>(&S.Mem)), BlockWords(HookAllocator<size_t>(&S.Mem))
     {
     }
 
@@ -322,10 +373,16 @@ struct Packer
                     StartRegion.push_back(RI);
                     StartAttr.push_back(Attr);
                     StartChild.push_back(Child);
+                    BlockWords.push_back(0);
                     Fill = 0;
                 }
                 Child += Packed >> 4;
-                if (AttrWords) Attr += size_t(R.St->ArrayRecords[A]) * AttrWords;
+                if (AttrWords)
+                {
+                    const size_t Words = size_t(R.St->ArrayRecords[A]) * AttrWords;
+                    Attr += Words;
+                    BlockWords.back() += Words;
+                }
                 Fill += Size;
                 Global += Size;
             }
@@ -349,18 +406,7 @@ struct Packer
         size_t RI = StartRegion[Bi];
         size_t Attr = StartAttr[Bi];
         size_t ChildCur = StartChild[Bi];
-        if (AttrWords)
-        {
-            // Exact sizes first, so the tables hold no slack.
-            size_t Words = 0, R2 = RI;
-            for (uint64_t G = Begin; G < End; ++G)
-            {
-                while (G >= Regions[R2].GlobalEnd) ++R2;
-                const Region& R = Regions[R2];
-                Words += size_t(PopCount(uint32_t(R.St->Masks[R.NodeBegin + size_t(G - R.GlobalBegin)]) >> 8)) * AttrWords;
-            }
-            Blk.Records().resize(Words * 4);
-        }
+        if (AttrWords) Blk.Records().resize(BlockWords[Bi] * 4); // exact: the tables hold no slack
         if (Records) Blk.GroupBase.reserve((size_t(End - Begin) + 7) / 8);
         uint32_t RecordCount = 0; // without built-in attributes: records so far
         size_t OutWords = 0;

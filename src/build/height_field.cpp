@@ -69,7 +69,17 @@ struct ColumnBuilder
             Full = 0;
             return;
         }
+        // Classify's terms that depend on the row only, once for the two rows of children.
         const uint32_t L = HighBit32(uint32_t(H));
+        int64_t Y0[2], Y1[2];
+        bool Below[2], OneLayer[2];
+        for (uint32_t DY = 0; DY < 2; ++DY)
+        {
+            Y0[DY] = Yw + int64_t(DY) * H;
+            Y1[DY] = Y0[DY] + H;
+            Below[DY] = Y1[DY] <= F.Floor;
+            OneLayer[DY] = Y0[DY] >= F.Floor && Layer(Y0[DY]) == Layer(Y1[DY] - 1);
+        }
         for (uint32_t Q = 0; Q < 4; ++Q)
         {
             int32_t Hi, Lo;
@@ -77,9 +87,9 @@ struct ColumnBuilder
             for (uint32_t DY = 0; DY < 2; ++DY)
             {
                 const uint32_t Oct = (Q & 1) | DY << 1 | (Q >> 1) << 2;
-                const sbr_shape_class C = Classify(Yw + int64_t(DY) * H, H, Hi, Lo);
-                O |= uint32_t(C != SBR_SHAPE_EMPTY) << Oct;
-                Fl |= uint32_t(C == SBR_SHAPE_FULL) << Oct;
+                const bool Empty = Below[DY] || Y0[DY] >= Hi;
+                O |= uint32_t(!Empty) << Oct;
+                Fl |= uint32_t(!Empty && OneLayer[DY] && Y1[DY] <= Lo) << Oct;
             }
         }
         Occ = uint8_t(O);
@@ -141,9 +151,12 @@ struct ColumnBuilder
             {
                 const uint32_t I = LowBit32(M), DY = I >> 1 & 1u;
                 const ColumnLeaf& C = F.Columns[Col[(I & 1) | (I >> 2) << 1]];
-                const bool Exposed = Yw + int64_t(DY) >= C.ExposedFrom;
+                // Exposed or enclosed by index and mask, not by a branch: the exposure start lies
+                // anywhere in the node's rows, so a branch would be mispredicted often.
+                const uint32_t Exposed = uint32_t(Yw + int64_t(DY) >= C.ExposedFrom), Mask = 0u - Exposed;
+                const sbrv3* const Value[2] = {&F.EnclosedValue, &C.Value};
                 Out.Col[Rank] = F.LayerColour[L[DY]];
-                Out.Nrm[Rank] = Exposed ? C.Packed : F.Enclosed;
+                Out.Nrm[Rank] = (C.Packed & Mask) | (F.Enclosed & ~Mask);
                 ++Rank;
                 T.W += 1.0;
                 if (E.HasColour)
@@ -155,7 +168,7 @@ struct ColumnBuilder
                 }
                 if (E.HasNormal)
                 {
-                    const sbrv3& QN = Exposed ? C.Value : F.EnclosedValue;
+                    const sbrv3& QN = *Value[Exposed];
                     T.N[0] += double(QN.X);
                     T.N[1] += double(QN.Y);
                     T.N[2] += double(QN.Z);
