@@ -566,6 +566,56 @@ TEST(Batch, DeleteThatCompactsOnThreads)
     EXPECT_EQ(FA.Live, 0);
 }
 
+// The compaction on workers (sbr::CompactScene with Workers, as a two-thread delete that compacts
+// ends): the same voxels and structure as the one-thread compaction, no waste, a valid tree whose
+// far pointers cross the workers' block lists (the _tiny build's small blocks), and edits after it
+// that equal the grid; also with more workers than subtrees.
+TEST(Batch, CompactionOnWorkersEqualsOneThread)
+{
+    for (uint32_t D : {6u, 8u})
+    {
+        const int N = 1 << D;
+        uint64_t R = 91 + D;
+        const Batch Ins = RandomBatch(R, D == 6 ? 20000 : 60000, 0, N);
+        Batch Del = Ins;
+        Del.V.resize(Del.V.size() / 3);
+        const Batch More = RandomBatch(R, 4000, 0, N);
+        Grid G(N, false, false);
+        RefInsert(G, Ins, false, false);
+        RefDelete(G, Del);
+        Grid After = G;
+        RefInsert(After, More, false, false);
+        sbr_scene_stats One{};
+        for (uint32_t Workers : {1u, 2u, 3u, 200u})
+        {
+            const std::string What = "d " + std::to_string(D) + ", workers " + std::to_string(Workers);
+            ScenePtr S = Empty(D, false, false);
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+            for (const sbr_ivec3& V : Del.V) ASSERT_EQ(SBR_DeleteVoxel(S.get(), V), SBR_OK);
+            sbr_edit_stats Before{}, Done{};
+            ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
+            sbr::CompactScene(*S, nullptr, Workers);
+            ExpectValid(S.get(), What);
+            ASSERT_EQ(Diff(Expand(S.get()), G), "") << What;
+            ASSERT_EQ(SBR_GetEditStats(S.get(), &Done), SBR_OK);
+            EXPECT_EQ(Done.Compactions, Before.Compactions + 1) << What;
+            EXPECT_EQ(Done.WastedSlots, 0u) << What;
+            sbr_scene_stats St{};
+            ASSERT_EQ(SBR_GetSceneStats(S.get(), &St), SBR_OK);
+            if (Workers == 1) One = St;
+            EXPECT_EQ(St.Voxels, One.Voxels) << What;
+            EXPECT_EQ(St.Nodes, One.Nodes) << What;
+            EXPECT_EQ(St.Leaves, One.Leaves) << What;
+            EXPECT_LE(St.Blocks, One.Blocks + std::min<uint64_t>(Workers, 64) - 1) << What; // a partly used block a worker
+            sbr_batch_options O{};
+            O.Threads = 2;
+            ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), nullptr, &O, nullptr), SBR_OK);
+            ExpectValid(S.get(), What + ", after");
+            ASSERT_EQ(Diff(Expand(S.get()), After), "") << What << ", after";
+        }
+    }
+}
+
 // Scenes deeper than 16 levels (the Morton codes of all 21 bits a coordinate): batches spread
 // over the whole scene and packed into one corner leave what the single calls leave, voxel for
 // voxel (queried at every entry and a neighbour of it) and in their structure.

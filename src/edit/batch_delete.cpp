@@ -156,12 +156,12 @@ uint64_t DropLimit(const EditState& E)
     return Q;
 }
 
-void CompactForDelete(Transaction& T, uint64_t Dropped)
+void CompactForDelete(Transaction& T, uint64_t Dropped, uint32_t Workers)
 {
     T.E.Waste += Dropped + T.QueuedSlots();
     try
     {
-        CompactScene(T.S);
+        CompactScene(T.S, nullptr, Workers);
     }
     catch (...)
     {
@@ -195,7 +195,7 @@ uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N, boo
     if (Drop) Wk.DropAt = Wk.NextCheck = DropLimit(T.E);
     Wk.Expect = N;
     Wk.Delete(T.S.Root, 0, 0, N, true);
-    if (Wk.Drop) CompactForDelete(T, Wk.Dropped);
+    if (Wk.Drop) CompactForDelete(T, Wk.Dropped, 1);
     return Wk.Changed;
 }
 

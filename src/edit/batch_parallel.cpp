@@ -282,7 +282,7 @@ uint64_t BatchGeometryParallel(Transaction& T, BatchWorkers& P, bool Insert, con
         Gone += Dropped[W];
     }
     Pw.Close(); // the top nodes drop their storage too where a worker did (the compaction follows)
-    if (Wk.Drop) CompactForDelete(T, Gone + Wk.Dropped);
+    if (Wk.Drop) CompactForDelete(T, Gone + Wk.Dropped, uint32_t(P.Count));
     else FoldLastBlock(T);
     return Wk.Changed;
 }

@@ -274,11 +274,11 @@ struct GeometryWalk
 uint64_t DropLimit(const EditState& E);
 
 // The end of a delete whose walks dropped storage (Dropped: the node slots they did not queue):
-// the compaction, inside the transaction. The scene's waste counts the dropped and the queued
+// the compaction on up to Workers threads (CompactScene), inside the transaction. The scene's waste counts the dropped and the queued
 // node slots (the compaction sizes its copy by the live ones); once it has re-packed the tree,
 // the queued runs, logs and snapshots, which name the old blocks, are dropped. Throws
 // CompactFailed, the old tree untouched, where the copy finds no memory.
-void CompactForDelete(Transaction& T, uint64_t Dropped);
+void CompactForDelete(Transaction& T, uint64_t Dropped, uint32_t Workers);
 
 } // namespace batchwalk
 } // namespace sbr

@@ -2,10 +2,12 @@
 // slots, far pointers and records the edits left on free lists. SBR_CompactScene does it on
 // request; AutoCompact after an edit when the waste is over the scene's limit (edit.h).
 #include "edit/edit.h"
+#include "core/parallel.h"
 #include "edit/group_records.h"
 
 #include <algorithm>
 #include <cstring>
+#include <memory>
 
 namespace sbr {
 
@@ -167,11 +169,11 @@ struct Repacker
         Far[NFar] = FarPtr{Kids.Blk, Kids.Slot};
         return N | NFar++ << SBR_NODE_CHILD_PTR_SHIFT | SBR_NODE_FAR_BIT;
     }
-    // Places the children of the stored node R (which has some), their subtrees first; returns
-    // where they went. Frame D holds a sibling array of level D + 1, whose children arrays are of
-    // level D + 2.
+    // Places the children of the stored node R at level LR (which has some), their subtrees
+    // first; returns where they went. Frame D holds a sibling array of level LR + D + 1, whose
+    // children arrays are of level LR + D + 2.
     template <bool Attrs>
-    NodeRef Walk(NodeRef R)
+    NodeRef Walk(NodeRef R, uint32_t LR = 0)
     {
         struct Frame
         {
@@ -238,14 +240,14 @@ struct Repacker
         };
         const NodeRef C0 = S.FirstChild(R);
         const uint32_t K0 = PopCount(NonLeafMask(S.Node(R)));
-        if (S.MaxDepth <= 2) // R is the root, its children of level 1 (MaxDepth - 1 or deeper)
+        if (S.MaxDepth <= LR + 2) // R's children of level LR + 1, MaxDepth - 1 or deeper
         {
             const NodeRef A = Flat(Blocks[C0.Blk], C0.Slot, K0);
             Sync();
             return A;
         }
         Frame St[SBR_MAX_DEPTH];
-        const uint32_t FlatFrame = S.MaxDepth - 3; // the frame whose children arrays are of level MaxDepth - 1
+        const uint32_t FlatFrame = S.MaxDepth - 3 - LR; // the frame whose children arrays are of level MaxDepth - 1
         uint32_t D = 0;
         const Block* FB = Blocks[C0.Blk]; // the current frame
         uint32_t FS = C0.Slot, FK = K0, FI = 0;
@@ -300,14 +302,63 @@ struct Repacker
     }
 };
 
-} // namespace
-
-void CompactScene(sbr_svo& S, ProgressReporter* Prog)
+// The compaction on workers (geometry only): the subtrees below the stored nodes of level
+// kSplit are the tasks, each re-packed by the worker that takes it into that worker's own blocks
+// (tasks in increasing order, so a worker's blocks hold its subtrees one after the other, each in
+// the build's order); the worker's block lists then join, in worker order, into one, their far
+// pointers renamed for the joined list, and the last worker's packer places the nodes above
+// level kSplit (post-order, as the one-thread walk places them) and the root after its own last
+// subtree. Every worker but the last ends with a partly used block.
+struct ParallelRepack
 {
-    EditState& E = GetEditState(S);
-    Repacker P(S, E.Weights, Prog, E.Used - E.Waste);
-    NodeRef Kids{0, 0};
-    if (NonLeafMask(S.Node(S.Root))) Kids = S.HasRecords() ? P.Walk<true>(S.Root) : P.Walk<false>(S.Root);
+    static constexpr uint32_t kSplit = 2;
+    struct Task
+    {
+        NodeRef R;    // a stored node of level kSplit with stored children
+        NodeRef Kids; // where its children went (a block of its worker's list, then of the joined)
+        uint32_t Worker;
+    };
+    sbr_svo& S;
+    Vec<Task> Tasks;
+    size_t Next = 0; // the next task PlaceTop takes
+
+    // The tasks below the stored node R of level L, in the order PlaceTop meets them.
+    void Collect(NodeRef R, uint32_t L)
+    {
+        const uint32_t W = S.Node(R);
+        const uint32_t NL = NonLeafMask(W);
+        if (!NL) return;
+        if (L == kSplit)
+        {
+            Tasks.push_back(Task{R, NodeRef{0, 0}, 0});
+            return;
+        }
+        const NodeRef C = S.FirstChildOf(R, W);
+        for (uint32_t J = 0, K = PopCount(NL); J < K; ++J) Collect(NodeRef{C.Blk, C.Slot + J}, L + 1);
+    }
+    // Places the children of the stored node R of level L < kSplit (which has some) with packer
+    // P, their subtrees first (the tasks' subtrees placed already); returns where they went.
+    NodeRef PlaceTop(Repacker& P, NodeRef R, uint32_t L)
+    {
+        const NodeRef C = S.FirstChild(R);
+        const uint32_t K = PopCount(NonLeafMask(S.Node(R)));
+        NodeRef Loc[8] = {};
+        for (uint32_t J = 0; J < K; ++J)
+        {
+            const NodeRef Cj{C.Blk, C.Slot + J};
+            if (!NonLeafMask(S.Node(Cj))) continue;
+            Loc[J] = L + 1 == kSplit ? Tasks[Next++].Kids : PlaceTop(P, Cj, L + 1);
+        }
+        const uint32_t At = P.Alloc(K);
+        for (uint32_t J = 0; J < K; ++J) P.CurB->Entries[At + J] = P.Word(S.Node(NodeRef{C.Blk, C.Slot + J}), Loc[J], P.Cur);
+        return NodeRef{P.Cur, At};
+    }
+};
+
+// The new tree's root placed after its children (Kids) by P, P's last block sealed; then the old
+// blocks go and P's take their place.
+void Install(sbr_svo& S, EditState& E, Repacker& P, NodeRef Kids)
+{
     const uint32_t RootAt = P.Alloc(1);
     P.CurB->Entries[RootAt] = P.Word(S.Node(S.Root), Kids, P.Cur);
     if (S.HasRecords()) P.CopyAttrs(S.Blocks[S.Root.Blk], S.Root.Slot, S.Node(S.Root), RootAt);
@@ -349,6 +400,62 @@ void CompactScene(sbr_svo& S, ProgressReporter* Prog)
     E.Relaid = 1;
     E.RootChanged = 1;
     ++E.Compactions;
+}
+
+} // namespace
+
+void CompactScene(sbr_svo& S, ProgressReporter* Prog, uint32_t Workers)
+{
+    EditState& E = GetEditState(S);
+    const uint64_t Live = E.Used - E.Waste;
+    const bool Split = Workers > 1 && !Prog && !S.HasRecords() && S.MaxDepth > ParallelRepack::kSplit + 3 && NonLeafMask(S.Node(S.Root));
+    ParallelRepack Top{S, Vec<ParallelRepack::Task>(HookAllocator<ParallelRepack::Task>(&S.Mem))};
+    if (Split) Top.Collect(S.Root, 0);
+    if (Top.Tasks.size() < 2)
+    {
+        Repacker P(S, E.Weights, Prog, Live);
+        NodeRef Kids{0, 0};
+        if (NonLeafMask(S.Node(S.Root))) Kids = S.HasRecords() ? P.Walk<true>(S.Root) : P.Walk<false>(S.Root);
+        Install(S, E, P, Kids);
+        return;
+    }
+    Workers = uint32_t(std::min<size_t>(Workers, Top.Tasks.size()));
+    std::vector<std::unique_ptr<Repacker>> Parts;
+    for (uint32_t W = 0; W < Workers; ++W) Parts.emplace_back(new Repacker(S, false, nullptr, Live));
+    ParallelFor(Top.Tasks.size(), Workers, [&](size_t I, uint32_t W) {
+        ParallelRepack::Task& K = Top.Tasks[I];
+        K.Kids = Parts[W]->Walk<false>(K.R, ParallelRepack::kSplit);
+        K.Worker = W;
+    });
+    uint32_t Last = 0; // the last worker that placed something: its packer goes on with the top
+    size_t Blocks = 0;
+    for (uint32_t W = 0; W < Workers; ++W)
+        if (!Parts[W]->NB.empty())
+        {
+            Last = W;
+            Blocks += Parts[W]->NB.size();
+        }
+    Repacker& P = *Parts[Last];
+    Vec<Block*> All(HookAllocator<Block*>(&S.Mem));
+    All.reserve(Blocks + 2); // may throw: every packer still owns (and frees) its blocks
+    Vec<uint32_t> Base(Workers, 0u, HookAllocator<uint32_t>(&S.Mem));
+    for (uint32_t W = 0; W < Workers; ++W)
+    {
+        Repacker& Q = *Parts[W];
+        if (Q.NB.empty()) continue;
+        if (W != Last) Q.Seal();
+        Base[W] = uint32_t(All.size());
+        for (Block* B : Q.NB)
+            for (FarPtr& F : B->FarPtrs) F.BlkIndex += Base[W];
+        All.insert(All.end(), Q.NB.begin(), Q.NB.end());
+    }
+    for (uint32_t I = 0; I < P.NFar; ++I) P.Far[I].BlkIndex += Base[Last]; // the unsealed block's
+    for (ParallelRepack::Task& K : Top.Tasks) K.Kids.Blk += Base[K.Worker];
+    for (uint32_t W = 0; W < Workers; ++W)
+        if (W != Last) Parts[W]->NB.clear();
+    P.NB.swap(All); // P owns every new block now
+    P.Cur += Base[Last];
+    Install(S, E, P, Top.PlaceTop(P, S.Root, 0));
 }
 
 void AutoCompact(sbr_svo& S) noexcept

@@ -157,7 +157,10 @@ inline void NeedWeights(sbr_svo& S, EditState& E)
     if (S.HasRecords() && !E.Weights) EnsureWeights(S, E);
 }
 // Re-packs every block, all or nothing (may throw; Prog's Cancelled too, leaving the tree as it was).
-void CompactScene(sbr_svo& S, ProgressReporter* Prog = nullptr);
+// Workers > 1, in a scene without records and without Prog: the subtrees below level 2 are
+// re-packed on up to Workers threads (core/parallel.h), each worker's into blocks of its own;
+// the same tree, a layout that depends on which worker took which subtree.
+void CompactScene(sbr_svo& S, ProgressReporter* Prog = nullptr, uint32_t Workers = 1);
 // Compacts when the waste is over E.CompactWaste of the used slots (and at least 4096 slots);
 // without memory for the copy, the tree stays as it is. The counts are below 2^63: converted as
 // signed (one instruction each, where unsigned takes a branchy sequence).
