@@ -401,13 +401,13 @@ inline uint64_t CodeOf(const sbr_ivec3& V)
 
 // The Morton codes of the entries inside the scene (the others were skipped: CheckBatch), made
 // by Make(code, index) into Out, in array order; Varying: the bits in which the codes differ.
+// (Appended to a reserved array, so that its memory is first written with the codes.)
 template <bool Short, typename T, typename MakeFn>
 uint64_t MortonCodesOf(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
 {
-    Out.resize(Count);
-    T* O = Out.data();
+    Out.clear();
+    Out.reserve(Count);
     uint64_t Or = 0, And = ~uint64_t(0);
-    size_t N = 0;
     for (size_t I = 0; I < Count; ++I)
     {
         const sbr_ivec3 V = Voxels[I];
@@ -415,10 +415,9 @@ uint64_t MortonCodesOf(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, 
         const uint64_t K = CodeOf<Short>(V);
         Or |= K;
         And &= K;
-        O[N++] = Make(K, I);
+        Out.push_back(Make(K, I));
     }
-    Out.resize(N);
-    return N ? Or & ~And : 0;
+    return Out.empty() ? 0 : Or & ~And;
 }
 template <typename T, typename MakeFn>
 uint64_t MortonCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, MakeFn Make)
@@ -477,19 +476,42 @@ T* RadixSortRange(T* A, T* Tmp, size_t N, const RadixPlan& Plan, size_t* Hist, K
     return A;
 }
 
-// Stable LSD radix sort of A by the bits Varying spans of Key(element) (the bits outside that span
-// are equal in every element): the fewest passes of at most 11 bits (8 for small arrays, whose
-// histograms would cost more than their scatters), the span split evenly between them; one read
-// counts every pass's digits, and a pass whose digit is the same everywhere is skipped.
-template <typename T, typename KeyFn>
-void RadixSort(Vec<T>& A, uint64_t Varying, KeyFn Key)
+// An element of a scratch array that a vector leaves unwritten when it grows: the sorts write
+// their scratch before they read it, and zeroing it first would be one more pass over its memory.
+template <typename T>
+struct Unset
 {
-    const size_t N = A.size();
-    if (N < 2 || !Varying) return;
+    T V;
+    Unset() {} // V stays unset
+};
+template <typename T>
+T* Elements(Vec<Unset<T>>& A)
+{
+    static_assert(sizeof(Unset<T>) == sizeof(T) && alignof(Unset<T>) == alignof(T), "an Unset<T> is a T");
+    return reinterpret_cast<T*>(A.data());
+}
+
+// The Morton codes of the entries inside the scene, made by Make into Out in array order, then
+// sorted: stably by Key where they are many (an LSD radix sort by the bits the codes differ in,
+// RadixPlan's passes, one read counting every pass's digits, a pass whose digit is the same
+// everywhere skipped; Tmp the scratch), else by Less. Returns where the sorted entries are: Out's
+// array or Tmp's, Out.size() of them.
+template <typename T, typename MakeFn, typename KeyFn, typename LessFn>
+const T* SortedCodes(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T>& Out, Vec<Unset<T>>& Tmp, MakeFn Make,
+                     KeyFn Key, LessFn Less)
+{
+    const uint64_t Varying = MortonCodes(S, Voxels, Count, Out, Make);
+    const size_t N = Out.size();
+    if (N < 64)
+    {
+        std::sort(Out.begin(), Out.end(), Less);
+        return Out.data();
+    }
+    if (!Varying) return Out.data();
     const RadixPlan Plan = RadixPlan::Of(N, Varying);
-    Vec<size_t> Hist(Plan.HistWords(), 0u, HookAllocator<size_t>(A.get_allocator()));
-    Vec<T> Tmp(N, T{}, A.get_allocator());
-    if (RadixSortRange(A.data(), Tmp.data(), N, Plan, Hist.data(), Key) == Tmp.data()) A.swap(Tmp);
+    Vec<size_t> Hist(Plan.HistWords(), 0u, HookAllocator<size_t>(Out.get_allocator()));
+    Tmp.resize(N);
+    return RadixSortRange(Out.data(), Elements(Tmp), N, Plan, Hist.data(), Key);
 }
 
 } // namespace
@@ -498,24 +520,29 @@ void RadixSort(Vec<T>& A, uint64_t Varying, KeyFn Key)
 // of each run of equal codes is the last entry given. Small batches use std::sort.
 void SortBatch(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<BatchEntry>& Out)
 {
-    const uint64_t Varying = MortonCodes(S, Voxels, Count, Out, [](uint64_t K, size_t I) { return BatchEntry{K, uint64_t(I)}; });
+    Vec<Unset<BatchEntry>> Tmp(HookAllocator<Unset<BatchEntry>>(Out.get_allocator()));
+    const BatchEntry* R = SortedCodes(
+        S, Voxels, Count, Out, Tmp, [](uint64_t K, size_t I) { return BatchEntry{K, uint64_t(I)}; },
+        [](const BatchEntry& E) { return E.Key; },
+        [](const BatchEntry& A, const BatchEntry& B) { return A.Key < B.Key || (A.Key == B.Key && A.Index < B.Index); });
     const size_t N = Out.size();
-    if (N < 64)
-        std::sort(Out.begin(), Out.end(),
-                  [](const BatchEntry& A, const BatchEntry& B) { return A.Key < B.Key || (A.Key == B.Key && A.Index < B.Index); });
-    else RadixSort(Out, Varying, [](const BatchEntry& E) { return E.Key; });
-    size_t K = 0; // the last entry of each run of equal keys
+    size_t K = 0; // the last entry of each run of equal keys, into Out (K <= I: in place where R is Out's)
     for (size_t I = 0; I < N; ++I)
-        if (I + 1 == N || Out[I + 1].Key != Out[I].Key) Out[K++] = Out[I];
+        if (I + 1 == N || R[I + 1].Key != R[I].Key) Out[K++] = R[I];
     Out.resize(K);
 }
 
 void SortKeys(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<uint64_t>& Out)
 {
-    const uint64_t Varying = MortonCodes(S, Voxels, Count, Out, [](uint64_t K, size_t) { return K; });
-    if (Out.size() < 64) std::sort(Out.begin(), Out.end());
-    else RadixSort(Out, Varying, [](uint64_t K) { return K; });
-    Out.erase(std::unique(Out.begin(), Out.end()), Out.end());
+    Vec<Unset<uint64_t>> Tmp(HookAllocator<Unset<uint64_t>>(Out.get_allocator()));
+    const uint64_t* R = SortedCodes(
+        S, Voxels, Count, Out, Tmp, [](uint64_t K, size_t) { return K; }, [](uint64_t K) { return K; },
+        [](uint64_t A, uint64_t B) { return A < B; });
+    const size_t N = Out.size();
+    size_t K = 0; // one of each code, into Out (K <= I: in place where R is Out's)
+    for (size_t I = 0; I < N; ++I)
+        if (I == 0 || R[I] != R[I - 1]) Out[K++] = R[I];
+    Out.resize(K);
 }
 
 // The sorts on Workers threads (no entry outside the scene): the codes are made on consecutive
@@ -597,7 +624,8 @@ void SortParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T
         }
     }
     Start[Buckets] = Count;
-    Vec<T> Tmp(Count, T{}, A);
+    Vec<Unset<T>> TmpArr(Count, HookAllocator<Unset<T>>(A)); // unset: the scatter below writes all of it
+    T* const Tmp = Elements(TmpArr);
     ParallelFor(Chunks, Workers, [&](size_t C, uint32_t) {
         size_t B, E, *H = &Hist[C * Buckets];
         ChunkOf(C, B, E);
@@ -608,7 +636,7 @@ void SortParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T
     Vec<size_t> Kept(Buckets + 1, 0u, HookAllocator<size_t>(A));
     std::vector<Vec<size_t>> Scratch(Workers, Vec<size_t>(HookAllocator<size_t>(A)));
     ParallelFor(Buckets, Workers, [&](size_t B, uint32_t W) {
-        T *P = Tmp.data() + Start[B], *Dst = P;
+        T *P = Tmp + Start[B], *Dst = P;
         const size_t K = Start[B + 1] - Start[B];
         if (K > 1 && Below)
         {
@@ -630,7 +658,7 @@ void SortParallel(const sbr_svo& S, const sbr_ivec3* Voxels, size_t Count, Vec<T
     }
     Kept[Buckets] = Total;
     ParallelFor(Buckets, Workers, [&](size_t B, uint32_t) {
-        std::copy(Tmp.data() + Start[B], Tmp.data() + Start[B] + (Kept[B + 1] - Kept[B]), Out.data() + Kept[B]);
+        std::copy(Tmp + Start[B], Tmp + Start[B] + (Kept[B + 1] - Kept[B]), Out.data() + Kept[B]);
     });
     Out.resize(Total);
 }
