@@ -113,14 +113,23 @@ inline uint32_t SplitLevel(uint32_t MaxDepth) { return MaxDepth >= 6 ? 2 : 1; }
 
 // The paths of a small batch's voxels from the root, descended 16 side by side (DescendMany), so
 // that the walk after finds them in the cache: a few random voxels share no node below the top
-// levels, and one descent's cache misses would follow one another.
+// levels, and one descent's cache misses would follow one another. Only the fetches matter: the
+// depths are summed and the sum stored where the compiler must keep it (descents whose results
+// go unused may be dropped, prefetches and all, as having no effect).
 void FetchPaths(sbr_svo& S, const Vec<uint64_t>& Keys)
 {
     FastPath<false> F(S, GetEditState(S));
     constexpr size_t kGroup = 16;
     DescentPath Paths[kGroup];
-    uint32_t Depth[kGroup];
-    for (size_t I = 0; I < Keys.size(); I += kGroup) F.DescendMany(Keys.data() + I, std::min(kGroup, Keys.size() - I), Paths, Depth);
+    uint32_t Depth[kGroup], Sum = 0;
+    for (size_t I = 0; I < Keys.size(); I += kGroup)
+    {
+        const size_t N = std::min(kGroup, Keys.size() - I);
+        F.DescendMany(Keys.data() + I, N, Paths, Depth);
+        for (size_t J = 0; J < N; ++J) Sum += Depth[J];
+    }
+    volatile uint32_t Kept = Sum;
+    (void)Kept;
 }
 
 // The parallel walk on Workers workers in one transaction (BatchGeometryParallel); false, with

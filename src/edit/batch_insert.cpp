@@ -1,6 +1,7 @@
 // The batch insert walk (batch_walk.h): the sorted codes split by octant at each stored node,
 // an entry alone below a node descending without the split (InsertOne).
 #include "edit/batch_walk.h"
+#include "edit/fast_path.h"
 
 namespace sbr {
 namespace batchwalk {
@@ -42,6 +43,15 @@ bool GeometryWalk::InsertOne(NodeRef R, uint32_t L, size_t B)
             continue;
         }
         if (H == 1 && (LeafMask(W) | Bit) == 0xFFu) return Insert(R, Top, B, B + 1, false);
+        if (H > 1)
+        {
+            // Cur grows: its old array, read by Update, and the heads of the free runs its new
+            // array and the voxel's chain pop are fetched together, so that their misses overlap.
+            const Block* BA = T.S.Blocks[NL ? First.Blk : Cur.Blk];
+            if (NL) SBR_PREFETCH(&BA->Entries[First.Slot]);
+            FastPath<false>::PrefetchFree(BA, PopCount(NL) + 1);
+            if (H > 2 && H - 2 <= 8) FastPath<false>::PrefetchFree(BA, H - 2); // the chain's one run (Build)
+        }
         Changed += 1;
         Made Kid[8];
         uint32_t Created = 0;

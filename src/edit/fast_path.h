@@ -181,9 +181,12 @@ struct FastPath
     // The descents from the root for the voxels of the Morton codes Keys[0, N) (N <= 32) side by
     // side, one level at a time for all of them, each next node fetched ahead (Prefetch), so that
     // their cache misses overlap instead of following one another. Depth[J]: Descend's result
-    // for Keys[J], P[J] its path.
-    void DescendMany(const uint64_t* Keys, size_t N, DescentPath* P, uint32_t* Depth)
+    // for Keys[J]; P[J] holds only the end of its path (R, W and Bit at Depth[J], Top and M: a
+    // caller that needs the levels above descends again, Descend). The loop keeps the scene's
+    // block table and each level's shift in locals: it writes nothing the descents read.
+    void DescendMany(const uint64_t* Keys, size_t N, DescentPath* P, uint32_t* Depth) const
     {
+        Block* const* Blocks = S.Blocks.data();
         NodeRef R[32];
         uint32_t Live = 0;
         for (size_t J = 0; J < N; ++J)
@@ -194,16 +197,35 @@ struct FastPath
             Live |= 1u << J;
         }
         for (uint32_t L = 0; Live; ++L)
+        {
+            const uint32_t Shift = 3 * (MaxDepth - 1 - L);
+            const bool Last = L + 1 == MaxDepth;
             for (uint32_t M = Live; M; M &= M - 1)
             {
                 const uint32_t J = LowBit32(M);
-                if (DescendStep(R[J], L, P[J])) Prefetch(S.Blocks[R[J].Blk], R[J].Slot);
-                else
+                const NodeRef Cur = R[J];
+                const Block* B = Blocks[Cur.Blk];
+                const uint32_t W = B->Entries[Cur.Slot], Bit = 1u << (uint32_t(Keys[J] >> Shift) & 7u), NL = NonLeafMask(W);
+                if (!(NL & Bit) || Last)
                 {
+                    P[J].R[L] = Cur;
+                    P[J].W[L] = W;
+                    P[J].Bit[L] = uint8_t(Bit);
                     Depth[J] = L;
                     Live &= ~(1u << J);
+                    continue;
                 }
+                NodeRef C{Cur.Blk, ChildPtr(W)};
+                if (IsFar(W))
+                {
+                    const FarPtr& F = B->FarPtrs[ChildPtr(W)];
+                    C = NodeRef{F.BlkIndex, F.NodeOffset};
+                }
+                C.Slot += PopCount(NL & (Bit - 1u));
+                R[J] = C;
+                Prefetch(Blocks[C.Blk], C.Slot);
             }
+        }
     }
     // The words an insert reads next are far apart and mostly not cached: it starts loading them
     // (the old array, the free runs its allocations pop) so that the misses overlap.

@@ -550,11 +550,13 @@ void MakeRoomForInserts(sbr_svo& S, EditState& E, const uint64_t* Keys, size_t N
             Z = int32_t(CompactBits3(Keys[I] >> 2));
         };
         RoomTried Tried;
+        bool Whole = false; // P holds the whole path (Descend), not only its end (DescendMany)
         for (;;)
         {
             DescentPath& P = Paths[I % kGroup];
             if (Moved) Voxel();
             const uint32_t L = Moved ? F.Descend<false>(X, Y, Z, P) : Depth[I % kGroup];
+            Whole |= Moved;
             const uint32_t W = P.W[L];
             if ((OccupiedMask(W) & P.Bit[L]) || L + 1 == D) break; // a leaf already, or one more leaf bit
             const NodeRef Nd = P.R[L];
@@ -574,6 +576,11 @@ void MakeRoomForInserts(sbr_svo& S, EditState& E, const uint64_t* Keys, size_t N
                 break;
             }
             Voxel();
+            if (!Whole) // MakeRoom needs the levels above: the same descent (nothing moved since DescendMany)
+            {
+                F.Descend<false>(X, Y, Z, P);
+                Whole = true;
+            }
             if (!F.MakeRoom(X, Y, Z, P, L, Tried)) break; // the walk puts its runs elsewhere
             Moved = true;
             Last = NodeRef{kNone, kNone};
