@@ -456,15 +456,17 @@ static inline uint32_t PackNormalOf(sbrv3 N)
 
 static inline sbrv3 UnpackNormalOf(uint32_t P)
 {
-    double X = std::max(-1.0, int16_t(P & 0xFFFF) / 32767.0);
-    double Y = std::max(-1.0, int16_t(P >> 16) / 32767.0);
-    double Z = 1 - std::fabs(X) - std::fabs(Y);
-    const double Ox = (1 - std::fabs(Y)) * sbr::SelectDouble(X >= 0, 1.0, -1.0);
-    const double Oy = (1 - std::fabs(X)) * sbr::SelectDouble(Y >= 0, 1.0, -1.0);
-    X = sbr::SelectDouble(Z < 0, Ox, X);
-    Y = sbr::SelectDouble(Z < 0, Oy, Y);
-    double L = std::sqrt(X * X + Y * Y + Z * Z);
-    return sbrv3{float(X / L), float(Y / L), float(Z / L)};
+    // Each code over 32767, the code -32768 clamped to -1 (as -32767: the same double).
+    const int32_t IX = int16_t(P & 0xFFFF), IY = int16_t(P >> 16);
+    const double X = (IX + int32_t(IX == -32768)) / 32767.0, Y = (IY + int32_t(IY == -32768)) / 32767.0;
+    const double AX = std::fabs(X), AY = std::fabs(Y), Z = 1 - AX - AY;
+    // The lower hemisphere (Z < 0) unfolded: there |X| becomes 1 - |Y| and |Y| 1 - |X|, each
+    // then the smaller of the two, and elsewhere each is the smaller already, so a minimum of
+    // non-negative values (without a branch: the sign of Z is unpredictable) with the sign kept.
+    // (X is never -0, so its sign is that of X >= 0 ? 1 : -1.)
+    const double FX = std::copysign(sbr::MinNonNegative(AX, 1 - AY), X), FY = std::copysign(sbr::MinNonNegative(AY, 1 - AX), Y);
+    const double L = std::sqrt(FX * FX + FY * FY + Z * Z);
+    return sbrv3{float(FX / L), float(FY / L), float(Z / L)};
 }
 
 SBR_API uint32_t SBR_PackNormal(sbrv3 N) { return PackNormalOf(N); }

@@ -134,4 +134,17 @@ inline double SelectDouble(bool C, double A, double B)
     return Out;
 }
 
+// The smaller of two doubles that are both +0 or more (neither NaN nor -0), without a branch:
+// such doubles order as their bits do.
+inline double MinNonNegative(double A, double B)
+{
+    uint64_t BA, BB;
+    std::memcpy(&BA, &A, sizeof BA);
+    std::memcpy(&BB, &B, sizeof BB);
+    const uint64_t R = BA < BB ? BA : BB;
+    double Out;
+    std::memcpy(&Out, &R, sizeof Out);
+    return Out;
+}
+
 } // namespace sbr
