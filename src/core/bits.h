@@ -229,4 +229,17 @@ inline Double2 D2Trunc(Double2 A) { return Double2{{double(int32_t(A.V[0])), dou
 inline void D2StoreInt32(int32_t* Out, Double2 A) { Out[0] = int32_t(A.V[0]); Out[1] = int32_t(A.V[1]); }
 #endif
 
+// The smaller of two doubles that are both +0 or more (neither NaN nor -0), without a branch:
+// such doubles order as their bits do.
+inline double MinNonNegative(double A, double B)
+{
+    uint64_t BA, BB;
+    std::memcpy(&BA, &A, sizeof BA);
+    std::memcpy(&BB, &B, sizeof BB);
+    const uint64_t R = BA < BB ? BA : BB;
+    double Out;
+    std::memcpy(&Out, &R, sizeof Out);
+    return Out;
+}
+
 } // namespace sbr
