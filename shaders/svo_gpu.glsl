@@ -205,29 +205,100 @@ uint sbr_rec_word(uint W)
     return 0u;
 }
 
-// Records of the nodes at slots [8g, Slot) of block Blk's group g = Slot / 8: the rank directory's
-// per-node part, as core/scene.h's GroupRank. The group's 8 node words (one aligned 32-byte span)
-// are all read and the occupied masks of those before Slot summed: a fixed, unrolled loop with no
-// data-dependent exit. Words at and past Slot are never counted (they may be stale past the
-// block's used slots).
-uint sbr_group_rank(uint Blk, uint Slot)
+// The group views: the block-heap buffers again, bound at the same bindings, as uvec4 arrays, so
+// that a group of 8 node words (an aligned 32-byte span: the block's first word and every group's
+// first slot are multiples of 8) is two vector loads. A world's pool places its node runs at any
+// word, so there a group is 8 word reads.
+#if !SBR_NODE_RUNS
+#define SBR_DECLARE_GROUPS(Binding, Block, Array) \
+    layout(std430, binding = Binding) readonly restrict buffer Block { uvec4 Array[]; };
+
+SBR_DECLARE_GROUPS(0, SbrGroups0, SbrG0)
+#if SBR_BLOCK_CHUNKS > 1
+SBR_DECLARE_GROUPS(1, SbrGroups1, SbrG1)
+#endif
+#if SBR_BLOCK_CHUNKS > 2
+SBR_DECLARE_GROUPS(2, SbrGroups2, SbrG2)
+#endif
+#if SBR_BLOCK_CHUNKS > 3
+SBR_DECLARE_GROUPS(3, SbrGroups3, SbrG3)
+#endif
+#if SBR_BLOCK_CHUNKS > 4
+SBR_DECLARE_GROUPS(4, SbrGroups4, SbrG4)
+#endif
+#if SBR_BLOCK_CHUNKS > 5
+SBR_DECLARE_GROUPS(5, SbrGroups5, SbrG5)
+#endif
+#if SBR_BLOCK_CHUNKS > 6
+SBR_DECLARE_GROUPS(6, SbrGroups6, SbrG6)
+#endif
+#if SBR_BLOCK_CHUNKS > 7
+SBR_DECLARE_GROUPS(7, SbrGroups7, SbrG7)
+#endif
+#endif
+
+// Node words G .. G + 7 of block Blk (G a multiple of 8: the group of slot G), words 0-3 in Lo
+// and 4-7 in Hi.
+void sbr_block_group(uint Blk, uint G, out uvec4 Lo, out uvec4 Hi)
 {
-    uint G = Slot & ~7u, K = Slot & 7u, N = 0u;
-    for (uint T = 0u; T < 8u; ++T)
+#if SBR_NODE_RUNS
+    Lo = uvec4(sbr_block_word(Blk, G), sbr_block_word(Blk, G + 1u), sbr_block_word(Blk, G + 2u), sbr_block_word(Blk, G + 3u));
+    Hi = uvec4(sbr_block_word(Blk, G + 4u), sbr_block_word(Blk, G + 5u), sbr_block_word(Blk, G + 6u), sbr_block_word(Blk, G + 7u));
+#elif SBR_BLOCK_CHUNKS == 1
+    uint Q = (Blk * uint(SBR_BLOCK_WORDS) + G) >> 2u;
+    Lo = SbrG0[Q];
+    Hi = SbrG0[Q + 1u];
+#else
+    uint C = Blk / uint(SBR_BLOCKS_PER_CHUNK);
+    uint Q = ((Blk - C * uint(SBR_BLOCKS_PER_CHUNK)) * uint(SBR_BLOCK_WORDS) + G) >> 2u;
+    Lo = uvec4(0u);
+    Hi = uvec4(0u);
+    switch (C)
     {
-        uint Occ = (sbr_block_word(Blk, G + T) & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
-        N += T < K ? uint(bitCount(Occ)) : 0u;
+    case 0u: Lo = SbrG0[Q]; Hi = SbrG0[Q + 1u]; break;
+    case 1u: Lo = SbrG1[Q]; Hi = SbrG1[Q + 1u]; break;
+#if SBR_BLOCK_CHUNKS > 2
+    case 2u: Lo = SbrG2[Q]; Hi = SbrG2[Q + 1u]; break;
+#endif
+#if SBR_BLOCK_CHUNKS > 3
+    case 3u: Lo = SbrG3[Q]; Hi = SbrG3[Q + 1u]; break;
+#endif
+#if SBR_BLOCK_CHUNKS > 4
+    case 4u: Lo = SbrG4[Q]; Hi = SbrG4[Q + 1u]; break;
+#endif
+#if SBR_BLOCK_CHUNKS > 5
+    case 5u: Lo = SbrG5[Q]; Hi = SbrG5[Q + 1u]; break;
+#endif
+#if SBR_BLOCK_CHUNKS > 6
+    case 6u: Lo = SbrG6[Q]; Hi = SbrG6[Q + 1u]; break;
+#endif
+#if SBR_BLOCK_CHUNKS > 7
+    case 7u: Lo = SbrG7[Q]; Hi = SbrG7[Q + 1u]; break;
+#endif
     }
-    return N;
+#endif
 }
 
 // Index of the record of (node, octant) in its block's record index space, which every stream
 // shares: constant time, as on the CPU (sbr_svo::RecordIndex): the group's directory word, plus
-// the records of the group's nodes before the node, plus the octant's rank.
+// the records of the group's nodes before the node (core/scene.h's GroupRank: the occupied masks
+// of the words before Slot summed, with no data-dependent exit; words at and past Slot are never
+// counted, they may be stale past the block's used slots), plus the octant's rank. The node's own
+// word is one of the group's.
 uint sbr_record_index(uint Blk, uint Slot, uint Oct)
 {
-    uint Node = sbr_block_word(Blk, Slot);
-    uint Base = sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + (Slot >> 3u)) + sbr_group_rank(Blk, Slot);
+    uvec4 Lo, Hi;
+    sbr_block_group(Blk, Slot & ~7u, Lo, Hi);
+    uint K = Slot & 7u;
+    uvec4 CLo = uvec4(bitCount(Lo & SBR_NODE_OCCUPIED_MASK));
+    uvec4 CHi = uvec4(bitCount(Hi & SBR_NODE_OCCUPIED_MASK));
+    uvec4 T = uvec4(0u, 1u, 2u, 3u);
+    uvec4 Before = mix(uvec4(0u), CLo, lessThan(T, uvec4(K))) + mix(uvec4(0u), CHi, lessThan(T + 4u, uvec4(K)));
+    uint N = Before.x + Before.y + Before.z + Before.w;
+    uvec4 Half = K < 4u ? Lo : Hi;
+    uint J = K & 3u;
+    uint Node = J == 0u ? Half.x : J == 1u ? Half.y : J == 2u ? Half.z : Half.w;
+    uint Base = sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + (Slot >> 3u)) + N;
     uint Occ = (Node & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
     return Base + uint(bitCount(Occ & ((1u << Oct) - 1u)));
 }
