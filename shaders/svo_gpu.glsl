@@ -206,9 +206,9 @@ uint sbr_rec_word(uint W)
 }
 
 // The group views: the block-heap buffers again, bound at the same bindings, as uvec4 arrays, so
-// that a group of 8 node words (an aligned 32-byte span: the block's first word and every group's
-// first slot are multiples of 8) is two vector loads. A world's pool places its node runs at any
-// word, so there a group is 8 word reads.
+// that each half of a group of 8 node words (an aligned 32-byte span: the block's first word and
+// every group's first slot are multiples of 8) is one vector load. A world's pool places its node
+// runs at any word, so there a half is 4 word reads.
 #if !SBR_NODE_RUNS
 #define SBR_DECLARE_GROUPS(Binding, Block, Array) \
     layout(std430, binding = Binding) readonly restrict buffer Block { uvec4 Array[]; };
@@ -237,45 +237,40 @@ SBR_DECLARE_GROUPS(7, SbrGroups7, SbrG7)
 #endif
 #endif
 
-// Node words G .. G + 7 of block Blk (G a multiple of 8: the group of slot G), words 0-3 in Lo
-// and 4-7 in Hi.
-void sbr_block_group(uint Blk, uint G, out uvec4 Lo, out uvec4 Hi)
+// Node words Q .. Q + 3 of block Blk (Q a multiple of 4: half a group).
+uvec4 sbr_block_quad(uint Blk, uint Q)
 {
 #if SBR_NODE_RUNS
-    Lo = uvec4(sbr_block_word(Blk, G), sbr_block_word(Blk, G + 1u), sbr_block_word(Blk, G + 2u), sbr_block_word(Blk, G + 3u));
-    Hi = uvec4(sbr_block_word(Blk, G + 4u), sbr_block_word(Blk, G + 5u), sbr_block_word(Blk, G + 6u), sbr_block_word(Blk, G + 7u));
+    return uvec4(sbr_block_word(Blk, Q), sbr_block_word(Blk, Q + 1u), sbr_block_word(Blk, Q + 2u), sbr_block_word(Blk, Q + 3u));
 #elif SBR_BLOCK_CHUNKS == 1
-    uint Q = (Blk * uint(SBR_BLOCK_WORDS) + G) >> 2u;
-    Lo = SbrG0[Q];
-    Hi = SbrG0[Q + 1u];
+    return SbrG0[(Blk * uint(SBR_BLOCK_WORDS) + Q) >> 2u];
 #else
     uint C = Blk / uint(SBR_BLOCKS_PER_CHUNK);
-    uint Q = ((Blk - C * uint(SBR_BLOCKS_PER_CHUNK)) * uint(SBR_BLOCK_WORDS) + G) >> 2u;
-    Lo = uvec4(0u);
-    Hi = uvec4(0u);
+    uint L = ((Blk - C * uint(SBR_BLOCKS_PER_CHUNK)) * uint(SBR_BLOCK_WORDS) + Q) >> 2u;
     switch (C)
     {
-    case 0u: Lo = SbrG0[Q]; Hi = SbrG0[Q + 1u]; break;
-    case 1u: Lo = SbrG1[Q]; Hi = SbrG1[Q + 1u]; break;
+    case 0u: return SbrG0[L];
+    case 1u: return SbrG1[L];
 #if SBR_BLOCK_CHUNKS > 2
-    case 2u: Lo = SbrG2[Q]; Hi = SbrG2[Q + 1u]; break;
+    case 2u: return SbrG2[L];
 #endif
 #if SBR_BLOCK_CHUNKS > 3
-    case 3u: Lo = SbrG3[Q]; Hi = SbrG3[Q + 1u]; break;
+    case 3u: return SbrG3[L];
 #endif
 #if SBR_BLOCK_CHUNKS > 4
-    case 4u: Lo = SbrG4[Q]; Hi = SbrG4[Q + 1u]; break;
+    case 4u: return SbrG4[L];
 #endif
 #if SBR_BLOCK_CHUNKS > 5
-    case 5u: Lo = SbrG5[Q]; Hi = SbrG5[Q + 1u]; break;
+    case 5u: return SbrG5[L];
 #endif
 #if SBR_BLOCK_CHUNKS > 6
-    case 6u: Lo = SbrG6[Q]; Hi = SbrG6[Q + 1u]; break;
+    case 6u: return SbrG6[L];
 #endif
 #if SBR_BLOCK_CHUNKS > 7
-    case 7u: Lo = SbrG7[Q]; Hi = SbrG7[Q + 1u]; break;
+    case 7u: return SbrG7[L];
 #endif
     }
+    return uvec4(0u);
 #endif
 }
 
@@ -287,13 +282,12 @@ void sbr_block_group(uint Blk, uint G, out uvec4 Lo, out uvec4 Hi)
 // word is one of the group's.
 uint sbr_record_index(uint Blk, uint Slot, uint Oct)
 {
-    uvec4 Lo, Hi;
-    sbr_block_group(Blk, Slot & ~7u, Lo, Hi);
-    uint K = Slot & 7u;
-    uvec4 CLo = uvec4(bitCount(Lo & SBR_NODE_OCCUPIED_MASK));
-    uvec4 CHi = uvec4(bitCount(Hi & SBR_NODE_OCCUPIED_MASK));
+    uint G = Slot & ~7u, K = Slot & 7u;
+    uvec4 Lo = sbr_block_quad(Blk, G), Hi = uvec4(0u);
+    if (K >= 4u) Hi = sbr_block_quad(Blk, G + 4u); // the upper half holds the node
     uvec4 T = uvec4(0u, 1u, 2u, 3u);
-    uvec4 Before = mix(uvec4(0u), CLo, lessThan(T, uvec4(K))) + mix(uvec4(0u), CHi, lessThan(T + 4u, uvec4(K)));
+    uvec4 Before = mix(uvec4(0u), uvec4(bitCount(Lo & SBR_NODE_OCCUPIED_MASK)), lessThan(T, uvec4(K))) +
+                   mix(uvec4(0u), uvec4(bitCount(Hi & SBR_NODE_OCCUPIED_MASK)), lessThan(T + 4u, uvec4(K)));
     uint N = Before.x + Before.y + Before.z + Before.w;
     uvec4 Half = K < 4u ? Lo : Hi;
     uint J = K & 3u;
