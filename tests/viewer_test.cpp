@@ -539,6 +539,197 @@ save )" + kOut + R"(paste_undone.svo
     ExpectSameVoxels(Undone.get(), Ref.get());
 }
 
+// ---- the palette panel's script commands on a scene with a "material" channel ------------------
+
+// A material per 8-voxel cube of the sphere, entries 1..4.
+void SampleMaterial(sbr_box B, const sbr_svo*, const void*, sbr_value* Out)
+{
+    Out->U8[0] = uint8_t(1 + (int(B.Min.X) / 8 + int(B.Min.Y) / 8 + int(B.Min.Z) / 8) % 4);
+}
+
+// The viewer's sphere with a "material" channel (u8, mode) and palette entries 1..4 set.
+void BuildMaterialSphere(uint32_t Depth, Scene& Out)
+{
+    const double N = std::ldexp(1.0, int(Depth));
+    sbr_sphere_params P{};
+    P.Centre = {N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    sbr_scene_desc D{};
+    D.MaxDepth = Depth;
+    D.Shape = SBR_SolidSphereSampler(&P);
+    D.Colour = SBR_SphereColourSampler(&P);
+    D.Normal = SBR_SphereNormalSampler(&P);
+    const sbr_channel_desc Material{"material", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, {}};
+    const sbr_value_sampler Sampler{SampleMaterial, nullptr};
+    D.Channels = &Material;
+    D.ChannelCount = 1;
+    D.ChannelSamplers = &Sampler;
+    ASSERT_EQ(SBR_CreateScene(&D, Into(Out)), SBR_OK) << SBR_GetLastError();
+    const sbr_palette_entry E[4] = {{{0.8f, 0.1f, 0.1f}, 1, 0, {0, 0, 0}, 0},
+                                    {{0.1f, 0.7f, 0.2f}, 1, 0, {0, 0, 0}, 0},
+                                    {{0.15f, 0.2f, 0.9f}, 1, 0, {0, 0, 0}, 0},
+                                    {{0.9f, 0.8f, 0.3f}, 1, 0, {0.1f, 0.05f, 0.0f}, 0}};
+    ASSERT_EQ(SBR_SetPalette(Out.get(), 1, 4, E), SBR_OK) << SBR_GetLastError();
+}
+
+// The share of pixels whose RGB bytes are equal.
+double EqualShare(const std::vector<uint8_t>& A, const std::vector<uint8_t>& B)
+{
+    if (A.size() != B.size() || A.empty()) return 0;
+    size_t N = 0;
+    for (size_t I = 0; I < A.size(); I += 4) N += A[I] == B[I] && A[I + 1] == B[I + 1] && A[I + 2] == B[I + 2];
+    return double(N) / double(A.size() / 4);
+}
+
+// The viewer's screenshot equals the CPU renderer's image on >= 99.9% of pixels.
+void ExpectSameImage(const std::string& Name, const sbr_svo* Reference, const sbr_view_data& V)
+{
+    const std::vector<uint8_t> Shot = ReadPng(kOut + Name), Ref = RenderCpu(Reference, V);
+    const double Share = EqualShare(Shot, Ref);
+    std::printf("%s: %.6f of the pixels equal the CPU renderer's\n", Name.c_str(), Share);
+    EXPECT_GE(Share, 0.999) << Name << ": " << Share << " of the pixels equal the CPU renderer's";
+    if (Share < 0.999) SBR_WritePNG((kOut + "ref_" + Name).c_str(), Ref.data(), kW, kH);
+}
+
+sbr_palette_entry Entry(const sbr_svo* S, uint32_t I)
+{
+    sbr_palette_entry E{};
+    EXPECT_EQ(SBR_GetPalette(S, I, 1, &E), SBR_OK);
+    return E;
+}
+
+TEST(Viewer, PaletteCommandsPaintWithAMaterialAndReShade)
+{
+    // A material scene saved here; the script paints with material 7, sets entry 7's colour, adds
+    // and places with material 9, then edits entry 9 (all its fields) and entry 2, which the build
+    // used. Each screenshot equals the CPU renderer's image of the same scene and palette, the
+    // palette updates send only the palette, and the saved scene holds the materials.
+    Scene Start;
+    BuildMaterialSphere(7, Start);
+    const std::string In = kOut + "palette_in.svo";
+    ASSERT_EQ(SBR_SaveScene(Start.get(), In.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+    const RunResult R = RunScript("palette", "scene " + In + R"(
+camera 1.25 0.95 -0.45 0.5 0.5 0.5
+ui off
+screenshot )" + kOut + R"(palette_0.png
+colour 200 100 50
+material 7
+mode paint
+size 10
+brush 160 120
+palette 7 255 40 200
+screenshot )" + kOut + R"(palette_1.png
+material 9
+mode add
+size 4
+brush 110 90
+place 215 150
+palette 9 30 220 60 0.5 0.25 0.4 0.2 0
+palette 2 250 250 250
+screenshot )" + kOut + R"(palette_2.png
+save )" + kOut + R"(palette_final.svo
+)");
+    ASSERT_EQ(R.Code, 0) << R.Output;
+    for (const char* Want : {"palette entry 7 set: GPU upload 12288 bytes, 0 blocks",
+                             "palette entry 9 set: GPU upload 12288 bytes, 0 blocks",
+                             "palette entry 2 set: GPU upload 12288 bytes, 0 blocks"})
+        EXPECT_NE(R.Output.find(Want), std::string::npos) << Want << "\n" << R.Output;
+
+    // The same edits here: picks by the documented pixel rays, the brush values, the palette.
+    Scene Ref;
+    ASSERT_EQ(SBR_LoadScene(In.c_str(), nullptr, Into(Ref)), SBR_OK) << SBR_GetLastError();
+    const Cam C{{1.25, 0.95, -0.45}, {0.5, 0.5, 0.5}};
+    const sbr_view_data V = C.View();
+    ExpectSameImage("palette_0.png", Ref.get(), V);
+    const std::vector<uint8_t> Before = RenderCpu(Ref.get(), V);
+    uint32_t Material = 0, Colour = 0;
+    ASSERT_EQ(SBR_FindChannel(Ref.get(), "material", &Material), SBR_OK);
+    ASSERT_EQ(SBR_FindChannel(Ref.get(), "colour", &Colour), SBR_OK);
+    const uint32_t Paint = SBR_PackColour(SBR_ColourFromSRGB({float(200 / 255.0), float(100 / 255.0), float(50 / 255.0)}));
+    auto Values = [&](uint8_t M, sbr_channel_value Out[2]) {
+        Out[0] = sbr_channel_value{};
+        Out[0].Channel = Material;
+        Out[0].Value.U8[0] = M;
+        Out[1] = sbr_channel_value{};
+        Out[1].Channel = Colour;
+        Out[1].Value.U32[0] = Paint;
+    };
+    auto SetAlbedo = [&](uint32_t I, float R8, float G8, float B8) {
+        sbr_palette_entry E = Entry(Ref.get(), I);
+        E.Albedo = SBR_ColourFromSRGB({float(R8 / 255.0), float(G8 / 255.0), float(B8 / 255.0)});
+        return E;
+    };
+    sbr_channel_value Vals[2];
+    Values(7, Vals);
+    const sbr_ivec3 Painted = Pick(Ref.get(), V, 160, 120, false);
+    sbr_brush B = Brush(SBR_BRUSH_PAINT, Painted, 10, Paint);
+    B.Values = Vals;
+    B.ValueCount = 2;
+    ASSERT_EQ(SBR_ApplyBrush(Ref.get(), &B, nullptr), SBR_OK) << SBR_GetLastError();
+    sbr_palette_entry E7 = SetAlbedo(7, 255, 40, 200);
+    ASSERT_EQ(SBR_SetPalette(Ref.get(), 7, 1, &E7), SBR_OK);
+    ExpectSameImage("palette_1.png", Ref.get(), V);
+    const std::vector<uint8_t> AfterPaint = RenderCpu(Ref.get(), V);
+    EXPECT_GT(Differing(Before, AfterPaint), 500u) << "the paint with material 7 should be visible";
+
+    Values(9, Vals);
+    const sbr_ivec3 Added = Pick(Ref.get(), V, 110, 90, true);
+    B = Brush(SBR_BRUSH_ADD, Added, 4, Paint);
+    B.Values = Vals;
+    B.ValueCount = 2;
+    ASSERT_EQ(SBR_ApplyBrush(Ref.get(), &B, nullptr), SBR_OK) << SBR_GetLastError();
+    const sbr_ivec3 Placed = Pick(Ref.get(), V, 215, 150, true);
+    ASSERT_EQ(SBR_InsertVoxelValues(Ref.get(), Placed, Vals, 2), SBR_OK) << SBR_GetLastError();
+    sbr_palette_entry E9 = SetAlbedo(9, 30, 220, 60);
+    E9.Roughness = 0.5f;
+    E9.Metalness = 0.25f;
+    E9.Emission = {0.4f, 0.2f, 0.0f};
+    ASSERT_EQ(SBR_SetPalette(Ref.get(), 9, 1, &E9), SBR_OK);
+    const sbr_palette_entry E2 = SetAlbedo(2, 250, 250, 250);
+    ASSERT_EQ(SBR_SetPalette(Ref.get(), 2, 1, &E2), SBR_OK);
+    ExpectSameImage("palette_2.png", Ref.get(), V);
+    EXPECT_GT(Differing(AfterPaint, RenderCpu(Ref.get(), V)), 500u) << "entry 2's new colour should be visible";
+
+    // The saved scene: the same voxels and materials, and the same palette.
+    Scene Saved;
+    ASSERT_EQ(SBR_LoadScene((kOut + "palette_final.svo").c_str(), nullptr, Into(Saved)), SBR_OK) << SBR_GetLastError();
+    ExpectSameVoxels(Saved.get(), Ref.get());
+    sbr_value Va[4], Vb[4];
+    sbr_voxel_info Ia{}, Ib{};
+    uint64_t Wrong = 0, Sevens = 0, Nines = 0;
+    for (int32_t Z = 0; Z < 128; ++Z)
+        for (int32_t Y = 0; Y < 128; ++Y)
+            for (int32_t X = 0; X < 128; ++X)
+            {
+                ASSERT_EQ(SBR_QueryVoxelValues(Saved.get(), {X, Y, Z}, &Ia, Va, 4), SBR_OK);
+                ASSERT_EQ(SBR_QueryVoxelValues(Ref.get(), {X, Y, Z}, &Ib, Vb, 4), SBR_OK);
+                Wrong += Va[Material].U8[0] != Vb[Material].U8[0];
+                Sevens += Ia.Occupied && Va[Material].U8[0] == 7;
+                Nines += Ia.Occupied && Va[Material].U8[0] == 9;
+            }
+    EXPECT_EQ(Wrong, 0u);
+    EXPECT_GT(Sevens, 100u);
+    EXPECT_GT(Nines, 10u);
+    EXPECT_EQ(SBR_QueryVoxelValues(Saved.get(), Placed, &Ia, Va, 4), SBR_OK);
+    EXPECT_EQ(Va[Material].U8[0], 9);
+    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
+    {
+        const sbr_palette_entry A = Entry(Saved.get(), I), Bp = Entry(Ref.get(), I);
+        EXPECT_EQ(std::memcmp(&A, &Bp, sizeof A), 0) << "palette entry " << I;
+    }
+
+    // Refusals: a scene without a material channel, an entry out of range, a bad field.
+    const RunResult NoMat = RunScript("palette_nomat", "scene sphere 4\nmaterial 3\n");
+    EXPECT_EQ(NoMat.Code, 1) << NoMat.Output;
+    EXPECT_NE(NoMat.Output.find("material: the scene has no material channel"), std::string::npos) << NoMat.Output;
+    const RunResult Range = RunScript("palette_range", "scene " + In + "\npalette 256 1 2 3\n");
+    EXPECT_EQ(Range.Code, 1) << Range.Output;
+    EXPECT_NE(Range.Output.find("the entry must be a whole number in [0, 255]"), std::string::npos) << Range.Output;
+    const RunResult Field = RunScript("palette_field", "scene " + In + "\npalette 3 1 2 3 1.5 0\n");
+    EXPECT_EQ(Field.Code, 1) << Field.Output;
+    EXPECT_NE(Field.Output.find("Roughness"), std::string::npos) << Field.Output;
+}
+
 // The viewer frames a loaded scene from the three-quarter view, `frame VIEW` from a side and
 // `frame` (the F key) along the current direction: the screenshots match the CPU ray caster with
 // SBR_FrameView's camera, and the sphere fills at least 60% of the window's width or height; with

@@ -13,8 +13,8 @@ if(NOT glfw3_FOUND OR NOT SABRE_IMGUI_INCLUDE_DIR OR NOT SABRE_IMGUI_LIBRARY OR 
   return()
 endif()
 
-add_executable(sabre_viewer main.cpp viewer.cpp viewer_input.cpp viewer_ui.cpp viewer_script.cpp viewer_world.cpp scene_loader.cpp edits.cpp
-  script.cpp)
+add_executable(sabre_viewer main.cpp viewer.cpp viewer_input.cpp viewer_ui.cpp viewer_script.cpp viewer_world.cpp viewer_palette.cpp
+  scene_loader.cpp edits.cpp materials.cpp script.cpp)
 sabre_target_defaults(sabre_viewer)
 target_compile_features(sabre_viewer PRIVATE cxx_std_17)
 target_include_directories(sabre_viewer SYSTEM PRIVATE "${SABRE_IMGUI_INCLUDE_DIR}" "${SABRE_GL_INCLUDE_DIR}"

@@ -73,13 +73,14 @@ void EditHistory::Push(UndoRecord&& R)
     while (Records_.size() > kMaxRecords) Records_.pop_front();
 }
 
-sbr_result EditHistory::Insert(sbr_svo* Scene, sbr_ivec3 Voxel, uint32_t Colour, std::string& Error)
+sbr_result EditHistory::Insert(sbr_svo* Scene, sbr_ivec3 Voxel, uint32_t Colour, const sbr_channel_value* Values,
+                               uint32_t Count, std::string& Error)
 {
     UndoRecord R;
     if (!Record(Scene, Around(Voxel, 1), "place", R, Error)) return SBR_ERROR_INVALID_ARGUMENT;
     sbr_voxel_attr A{};
     A.Colour = Colour;
-    if (sbr_result E = SBR_InsertVoxel(Scene, Voxel, &A))
+    if (sbr_result E = Count ? SBR_InsertVoxelValues(Scene, Voxel, Values, Count) : SBR_InsertVoxel(Scene, Voxel, &A))
     {
         Error = Message("place", E);
         return E;

@@ -59,7 +59,9 @@ public:
 
     // Each edit: records, then edits (a new edit drops what could be redone). On failure nothing
     // is recorded; Error is set.
-    sbr_result Insert(sbr_svo* Scene, sbr_ivec3 Voxel, uint32_t Colour, std::string& Error);
+    // Insert: with Count > 0, SBR_InsertVoxelValues of the Count values (else the colour alone).
+    sbr_result Insert(sbr_svo* Scene, sbr_ivec3 Voxel, uint32_t Colour, const sbr_channel_value* Values, uint32_t Count,
+                      std::string& Error);
     sbr_result Delete(sbr_svo* Scene, sbr_ivec3 Voxel, std::string& Error);
     // Brush in voxel units (Brush.World must be 0); radius/half extents at most kMaxBrushRadius.
     sbr_result Brush(sbr_svo* Scene, const sbr_brush& Brush, uint64_t* OutChanged, std::string& Error);

@@ -161,6 +161,7 @@ std::unique_ptr<LoadedScene> BuildScene(const SceneRequest& R, sbr_progress_fn P
     Out->Request = R;
     sbr_scene_info Info{};
     if (SBR_GetSceneInfo(Out->Scene, &Info) == SBR_OK) Out->Request.Depth = Info.MaxDepth;
+    Out->Materials = CountMaterials(Out->Scene);
     Out->BuildMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - Start).count();
     return Out;
 }

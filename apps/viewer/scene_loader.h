@@ -4,6 +4,8 @@
 
 #include <sabre/sabre.h>
 
+#include "materials.h"
+
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -37,6 +39,7 @@ struct LoadedScene
     sbr_svo* Scene = nullptr;
     SceneRequest Request;
     double BuildMs = 0;
+    MaterialUse Materials; // the material channel and the palette entries its records use (counted on the worker)
     LoadedScene() = default;
     LoadedScene(const LoadedScene&) = delete;
     LoadedScene& operator=(const LoadedScene&) = delete;

@@ -25,6 +25,8 @@ const std::map<std::string, std::pair<int, int>> kCommands = {
     {"shape", {1, 1}},      // shape sphere|box
     {"size", {1, 1}},       // size R (voxels)
     {"colour", {3, 3}},     // colour R G B (0..255, sRGB)
+    {"material", {1, 1}},   // material N: the brush's palette entry (a scene with a material channel)
+    {"palette", {4, 9}},    // palette N R G B [ROUGHNESS METALNESS [ER EG EB]]: entry N (sRGB 0..255; 0..1; linear emission)
     {"undo", {0, 1}},       // undo [N]
     {"redo", {0, 1}},       // redo [N]
     {"select", {6, 6}},     // select X0 Y0 Z0 X1 Y1 Z1 (voxels, the box's corners)

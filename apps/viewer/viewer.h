@@ -1,7 +1,8 @@
 // The viewer application: its state (the scene, its GPU copy, the camera, the edit history, the
 // UI's settings, a running script or bench) and the jobs of a frame. The methods live by job:
 // viewer.cpp (scenes and the frame loop), viewer_input.cpp (keys, mouse and edits),
-// viewer_ui.cpp (the image, the overlay and the settings window), viewer_script.cpp (--script),
+// viewer_ui.cpp (the image, the overlay and the settings window), viewer_palette.cpp (the palette
+// panel of scenes with a material channel), viewer_script.cpp (--script),
 // viewer_world.cpp (world mode, --world: a streamed world instead of a scene).
 #pragma once
 
@@ -124,6 +125,10 @@ private:
     void DrawScene();
     void DrawUi();
     void DrawOverlay();
+    // The palette panel (viewer_palette.cpp): swatches, the brush material, the entry editor.
+    void DrawPaletteUi();
+    bool SetPaletteEntry(uint32_t Index, const sbr_palette_entry& E); // false: refused (the error shown)
+    bool RunPaletteCommand(const viewer::ScriptCommand& C);          // material, palette
     bool Screenshot(const std::string& Path);
     // Script
     bool StepScript(); // false: the script failed
@@ -188,6 +193,7 @@ private:
     int BrushOp_ = SBR_BRUSH_ADD, BrushShape_ = SBR_BRUSH_SPHERE;
     float BrushRadius_ = 4;
     float Colour_[3] = {0.9f, 0.3f, 0.2f};
+    int BrushMaterial_ = 1; // the palette entry brushes and placed voxels write (scenes with a material channel)
     int Shading_ = 0;
     std::vector<float> FrameMs_ = std::vector<float>(240, 0.0f);
     size_t FrameAt_ = 0;

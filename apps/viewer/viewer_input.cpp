@@ -32,9 +32,12 @@ bool Viewer::PickAt(double X, double Y, bool Free, sbr_ivec3& Out)
 void Viewer::EditVoxel(sbr_ivec3 V, bool Place)
 {
     std::string Error;
-    const sbr_result R = Place ? History_.Insert(Scene_->Scene, V, PackColour(Colour_), Error)
+    sbr_channel_value Values[2];
+    const uint32_t Count = viewer::MaterialValues(Scene_->Materials, uint32_t(BrushMaterial_), PackColour(Colour_), Values);
+    const sbr_result R = Place ? History_.Insert(Scene_->Scene, V, PackColour(Colour_), Values, Count, Error)
                                : History_.Delete(Scene_->Scene, V, Error);
     if (R != SBR_OK) return Fail(Error);
+    if (Place && Count) ++Scene_->Materials.Records[BrushMaterial_];
     ++Edits_;
     char Buf[96];
     std::snprintf(Buf, sizeof Buf, "%s voxel %d %d %d", Place ? "placed" : "destroyed", V.X, V.Y, V.Z);
@@ -51,9 +54,14 @@ void Viewer::BrushAt(sbr_ivec3 V)
     B.Radius = BrushRadius_;
     B.HalfExtent = {BrushRadius_, BrushRadius_, BrushRadius_};
     B.Colour = PackColour(Colour_);
+    // With a material channel the brush writes the brush material (and the colour) as values.
+    sbr_channel_value Values[2];
+    B.ValueCount = viewer::MaterialValues(Scene_->Materials, uint32_t(BrushMaterial_), B.Colour, Values);
+    B.Values = B.ValueCount ? Values : nullptr;
     uint64_t Changed = 0;
     std::string Error;
     if (History_.Brush(Scene_->Scene, B, &Changed, Error) != SBR_OK) return Fail(Error);
+    if (B.ValueCount && B.Op != SBR_BRUSH_REMOVE) Scene_->Materials.Records[BrushMaterial_] += Changed;
     ++Edits_;
     static const char* kOps[] = {"add", "remove", "paint"};
     char Buf[128];
@@ -181,7 +189,8 @@ bool Viewer::CursorPixel(double& X, double& Y)
     return true;
 }
 
-// Edits reach the GPU incrementally: only the blocks the edits wrote are uploaded.
+// Edits reach the GPU incrementally: only the ranges the edits wrote are uploaded (a compaction
+// re-lays every block: all are sent), and a palette change alone sends only the palette.
 void Viewer::SyncGpu()
 {
     if (!Scene_ || !Rd_) return;
@@ -189,13 +198,11 @@ void Viewer::SyncGpu()
     if (SBR_TakeChanges(Scene_->Scene, nullptr, 0, &Ci) != SBR_OK) return Fail(SBR_GetLastError());
     std::vector<sbr_block_change> Changes(Ci.ChangedBlocks);
     if (SBR_TakeChanges(Scene_->Scene, Changes.data(), Changes.size(), &Ci) != SBR_OK) return Fail(SBR_GetLastError());
-    std::vector<uint32_t> Blocks;
-    for (const auto& C : Changes) Blocks.push_back(C.Block);
-    const bool All = Ci.Relaid != 0;
-    if (!All && Blocks.empty() && !Ci.RootChanged) return;
-    if (SBR_UpdateRenderData(Rd_, Scene_->Scene, All ? nullptr : Blocks.data(), All ? 0 : Blocks.size(),
-                             &LastUpdate_) != SBR_OK)
-        return Fail(std::string("GPU update: ") + SBR_GetLastError());
+    if (!Ci.Relaid && Changes.empty() && !Ci.RootChanged && !Ci.PaletteChanged) return;
+    const sbr_result R = Ci.Relaid ? SBR_UpdateRenderData(Rd_, Scene_->Scene, nullptr, 0, &LastUpdate_)
+                                   : SBR_UpdateRenderDataRanges(Rd_, Scene_->Scene, Changes.data(), Changes.size(), 0,
+                                                                &LastUpdate_);
+    if (R != SBR_OK) return Fail(std::string("GPU update: ") + SBR_GetLastError());
     RefreshStats();
 }
 

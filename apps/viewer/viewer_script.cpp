@@ -182,6 +182,7 @@ bool Viewer::RunSettingCommand(const viewer::ScriptCommand& C, bool& Yield)
         if (!Numbers(1)) return false;
         for (int I = 0; I < 3; ++I) Colour_[I] = float(std::clamp(N[size_t(I)], 0.0, 255.0) / 255.0);
     }
+    else if (Cmd == "material" || Cmd == "palette") return RunPaletteCommand(C);
     else if (Cmd == "undo" || Cmd == "redo")
     {
         double Count = 1;

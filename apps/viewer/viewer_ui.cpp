@@ -197,6 +197,7 @@ void Viewer::DrawUi()
             if (Clipboard_) ImGui::Text("clipboard %d x %d x %d voxels", ClipSize_.X, ClipSize_.Y, ClipSize_.Z);
         }
     }
+    if (!InWorld()) DrawPaletteUi();
     if (ImGui::CollapsingHeader("Render"))
     {
         ImGui::Combo("shading", &Shading_, "full\0depth\0normals\0albedo\0"); // sbr_shading order
