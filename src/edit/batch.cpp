@@ -1,4 +1,7 @@
 // Batch edits: SBR_InsertVoxels, SBR_DeleteVoxels and SBR_PaintVoxels (sabre.h, "Batch edits").
+// size-limit: the three steps of every batch call (checks, sorts, dispatch to the walks) and the
+// C entry points; the sorts (Morton codes, the radix sorts, the parallel sort) are the part to
+// move to a file of their own next.
 //
 // Every call runs in three steps:
 //  1. Check: every entry is checked before anything else (the message names the first bad one);
