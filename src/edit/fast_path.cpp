@@ -91,8 +91,9 @@ bool FastPath<kAttrs>::SetVoxelBit(DescentPath& P, uint32_t L, VoxelAttrs V)
 }
 
 // The chain below a new branch in block Ba: one-child nodes of levels L+1 .. MaxDepth-1, the
-// first at slot At (in the grown array, marked with it), the others single runs; the last holds
-// the voxel as a leaf (with attributes V). Attribute scenes record the chain in P.
+// first at slot At (in the grown array, marked with it), the others in the runs InsertRuns
+// names; the last holds the voxel as a leaf (with attributes V). Attribute scenes record the
+// chain in P.
 template <bool kAttrs>
 SBR_ALWAYS_INLINE void FastPath<kAttrs>::HangChain(DescentPath& P, uint32_t L, Block* BA, uint32_t Ba, uint32_t At, VoxelAttrs V)
 {
@@ -103,6 +104,7 @@ SBR_ALWAYS_INLINE void FastPath<kAttrs>::HangChain(DescentPath& P, uint32_t L, B
         if (Last) PutVal(NodeRef{Ba, At}, LowBit32(B), V);
         if (Weights) BA->Weight[At] = 1.f;
     };
+    uint32_t Run = 0, Left = 0; // with records: the chain's run being filled (InsertRuns)
     for (uint32_t J = L + 1;; ++J)
     {
         const uint32_t B = 1u << OctantAt(P.M, MaxDepth - 1 - J);
@@ -114,7 +116,19 @@ SBR_ALWAYS_INLINE void FastPath<kAttrs>::HangChain(DescentPath& P, uint32_t L, B
             if constexpr (kAttrs) Records(J, B, true);
             return;
         }
-        const uint32_t Next = AllocSlots(BA, Ba, 1);
+        uint32_t Next;
+        if constexpr (kAttrs)
+        {
+            if (!Left)
+            {
+                Left = std::min<uint32_t>(MaxDepth - 1 - J, 8);
+                Run = AllocSlots(BA, Ba, Left);
+            }
+            Next = Run++;
+            --Left;
+        }
+        else
+            Next = AllocSlots(BA, Ba, 1);
         BA->Entries[At] = MakeNode(0, B, Next, false);
         if (J > L + 1) DirtyNodes(Ba, At, At + 1);
         if constexpr (kAttrs) Records(J, B, false);
@@ -149,8 +163,14 @@ SBR_ALWAYS_INLINE bool FastPath<kAttrs>::Insert(int32_t X, int32_t Y, int32_t Z,
         const bool Tail = K && Old.Slot + K == BA->NextFreeSlot && BA->NextFreeSlot < kEntriesPerBlock;
         if (K) Prefetch(BA, Old.Slot);
         PrefetchFree(BA, K + 1);
-        if (Chain > 2 && BA->Edit.FreeRuns[1] > 1) PrefetchSingles(BA); // the chain takes two singles or more
-        else if (Chain > 1) PrefetchFree(BA, 1);
+        if constexpr (kAttrs)
+        {
+            if (Chain > 1) PrefetchFree(BA, std::min(Chain - 1, 8u)); // the chain's first run
+        }
+        else if (Chain > 2 && BA->Edit.FreeRuns[1] > 1)
+            PrefetchSingles(BA); // the chain takes two singles or more
+        else if (Chain > 1)
+            PrefetchFree(BA, 1);
         uint8_t Seq[SBR_MAX_DEPTH + 2];
         const size_t NS = InsertRuns(Tail ? 0 : K + 1, Chain, Seq);
         if (TailUse(*BA, Seq, NS) + (Tail ? 1u : 0u) > kEntriesPerBlock - BA->NextFreeSlot)

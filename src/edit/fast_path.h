@@ -25,6 +25,7 @@
 #include "edit/allocator.h"
 #include "edit/edit.h"
 
+#include <algorithm>
 #include <cstring>
 
 namespace sbr {
@@ -263,12 +264,24 @@ struct FastPath
     void ReserveChanges() { Room(E.Changed, S.Blocks.size() + 1); }
 
     // ---- runs of slots, records and far pointers (allocator.h; never throw once reserved) ----
-    // The runs an insert takes: its array (Array slots, 0: grown in place) and its chain.
+    // The runs an insert takes: its array (Array slots, 0: grown in place) and its chain's nodes
+    // below the first (which is in the array), in the order HangChain takes them. Without
+    // records each is a one-node array (reusing free singles); with records they are runs of
+    // up to 8 consecutive slots, so that the chain lies in one or two groups and its insert (and
+    // its delete) re-lays those instead of a group per node.
     static size_t InsertRuns(uint32_t Array, uint32_t Chain, uint8_t* Seq)
     {
         size_t N = 0;
         if (Array) Seq[N++] = uint8_t(Array);
-        for (uint32_t I = 1; I < Chain; ++I) Seq[N++] = 1; // the chain: one-node arrays (reusing free singles)
+        if constexpr (!kAttrs)
+            for (uint32_t I = 1; I < Chain; ++I) Seq[N++] = 1;
+        else
+            for (uint32_t Left = Chain ? Chain - 1 : 0; Left;)
+            {
+                const uint32_t K = std::min<uint32_t>(Left, 8);
+                Seq[N++] = uint8_t(K);
+                Left -= K;
+            }
         return N;
     }
     uint32_t AllocSlots(Block* B, uint32_t Blk, uint32_t K) { return TakeNodes(*B, Blk, E, K, kAttrs, kAttrs && Weights, DirectWrites{}); }
