@@ -46,7 +46,15 @@ static inline double sbr_shade_unit(double V) { return std::min(1.0, std::max(0.
 static inline float sbr_shade_pow(float X, float Y) { return std::pow(X, Y); }
 #else
 #define SBR_SHADE_FN
+/* precise (sbr_shade_lit) only in a kernel with a material channel: the GLSL compiler extends it
+ * to every value the lit colour depends on (the normal's decoding, the light terms), which costs
+ * the whole shading its optimisations. Without one the emission is the constant 0, and Base *
+ * Level + 0 is Base * Level rounded once however it is compiled, as on the CPU. */
+#if SBR_MATERIAL_CHANNEL >= 0
 #define SBR_SHADE_PRECISE precise
+#else
+#define SBR_SHADE_PRECISE
+#endif
 #define sbr_shade_uint uint
 #define sbr_shade_max(A, B) max(A, B)
 #define sbr_shade_unit(V) clamp(V, 0.0, 1.0)
