@@ -5,6 +5,7 @@
 // the shell the share of pixels of a GPU frame of the W4 close camera, shaded from a 256-entry
 // palette, that equal the CPU renderer's frame.
 #include "bench.h"
+#include "palette_fixture.h"
 
 #include <algorithm>
 #include <cstring>
@@ -45,28 +46,6 @@ void AddChannelStats(JsonLine& J, const sbr_svo* S)
         .Add("channel_bytes_per_voxel", PerVoxel).Add("attribute_bytes", St.AttributeBytes)
         .Add("attribute_bytes_per_voxel", double(St.AttributeBytes) / V).Add("uniform_blocks", St.UniformBlocks)
         .Add("uniform_blocks_by_channel", Uniform).Add("blocks", St.Blocks);
-}
-
-// A 256-entry palette with every field in use: albedo, roughness and metalness spread over their
-// ranges by a hash of the index, emission on every fifth entry.
-std::vector<sbr_palette_entry> W9Palette()
-{
-    std::vector<sbr_palette_entry> P(SBR_PALETTE_SIZE);
-    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
-    {
-        auto U = [&](uint32_t K) {
-            uint32_t H = (I * 0x9E3779B1u) ^ (K * 0x85EBCA77u);
-            H ^= H >> 15;
-            H *= 0x2C1B3C6Du;
-            H ^= H >> 12;
-            return float(H % 1001u) / 1000.0f;
-        };
-        P[I].Albedo = {U(0), U(1), U(2)};
-        P[I].Roughness = U(3);
-        P[I].Metalness = U(4);
-        if (I % 5 == 0) P[I].Emission = {0.3f * U(5), 0.2f * U(6), 0.25f * U(7)};
-    }
-    return P;
 }
 
 // pixels_equal_cpu of scene S (palette set): the W4 close camera at 1280 x 720, full shading with
@@ -158,7 +137,7 @@ void RunW9(const Options& O)
                 .Add("threads", T).Add("reps", O.Reps).Add("build_ms", Median(Ms)).Add("build_ms_all", Ms)
                 .Add("expected_voxels", ShellExpected(D));
             AddChannelStats(J, S.S);
-            const std::vector<sbr_palette_entry> Palette = W9Palette();
+            const std::vector<sbr_palette_entry> Palette = fixture::SpreadPalette(0);
             Check(SBR_SetPalette(S.S, 0, SBR_PALETTE_SIZE, Palette.data()), "SBR_SetPalette");
             AddPixelsEqualCpu(J, S.S);
             sbr_scene_stats St{};

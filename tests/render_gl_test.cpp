@@ -8,6 +8,7 @@
 #include "sabre/sabre.h"
 #include "core/channels.h"
 #include "core/scene.h"
+#include "../bench/palette_fixture.h"
 #include "test_scenes.h"
 
 #include <gtest/gtest.h>
@@ -1225,6 +1226,240 @@ TEST(RenderGL, ADifferentChannelSetIsRefused)
     EXPECT_NE(std::string(SBR_GetLastError()).find("channels"), std::string::npos) << SBR_GetLastError();
 }
 
+// ---- block ranges (SBR_TakeBlockRanges / SBR_UpdateRenderDataBlockRanges) ---------------------
+
+std::vector<sbr_block_range> TakeAllRanges(sbr_svo* S, sbr_change_info& CI)
+{
+    std::vector<sbr_block_range> Ch;
+    EXPECT_EQ(SBR_TakeBlockRanges(S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
+    Ch.resize(size_t(CI.ChangedBlocks));
+    EXPECT_EQ(SBR_TakeBlockRanges(S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
+    return Ch;
+}
+
+// A random value of channel spec K: any bytes for the integer types, finite numbers for floats.
+sbr_value RandomValue(uint32_t K, uint64_t R)
+{
+    const ChannelSpec& S = kChannelSpecs[K];
+    sbr_value V{};
+    for (uint32_t C = 0; C < S.Components; ++C)
+    {
+        const uint32_t H = uint32_t(R >> (C * 13)) ^ uint32_t(R >> 40);
+        switch (S.Type)
+        {
+        case SBR_CHANNEL_U8: V.U8[C] = uint8_t(H); break;
+        case SBR_CHANNEL_U16: V.U16[C] = uint16_t(H); break;
+        case SBR_CHANNEL_U32: V.U32[C] = H * 2654435761u; break;
+        case SBR_CHANNEL_F16: V.U16[C] = sbr::FloatToHalf(float(int32_t(H % 4001) - 2000) / 32.0f); break;
+        case SBR_CHANNEL_F32: V.F32[C] = float(int32_t(H % 200001) - 100000) / 3.0f; break;
+        }
+    }
+    return V;
+}
+
+TEST(RenderGL, BlockRangesAfterRandomChannelEditsKeepTheGpuCopyEqualToAFreshUpload)
+{
+    // Random edits of random channel sets (brushes that add, remove and paint a random subset of
+    // the channels, single-voxel inserts and paints), each followed by SBR_TakeBlockRanges and
+    // SBR_UpdateRenderDataBlockRanges: every record of every channel read back on the GPU equals
+    // SBR_ReadRecord and the node and directory words equal the scene's; at the end the GPU copy
+    // draws what a fresh upload of the scene draws, byte for byte. A single-voxel paint sends
+    // fewer bytes than the whole blocks it changed (SBR_UpdateRenderData of the same blocks on a
+    // twin), and painting a uniform stream with a new value flags the block.
+    for (bool Builtins : {true, false})
+    {
+        const std::string Name = Builtins ? "with colour and normal" : "user channels only";
+        ChannelScene A;
+        BuildChannels(A, 6, Builtins, 0);
+        sbr_svo* S = A.Base.S;
+        uint32_t Index[kChannelSpecCount];
+        for (uint32_t K = 0; K < kChannelSpecCount; ++K) ASSERT_EQ(SBR_FindChannel(S, kChannelSpecs[K].Name, &Index[K]), SBR_OK);
+        RenderData R;
+        Create(R, S);
+        sbr_change_info CI{};
+        TakeAllRanges(S, CI); // the build's: already uploaded
+        uint64_t Seed = 0xD1B54A32D192ED03ull + (Builtins ? 1 : 0);
+        auto Next = [&] {
+            Seed ^= Seed << 13;
+            Seed ^= Seed >> 7;
+            Seed ^= Seed << 17;
+            return Seed;
+        };
+        auto Unit = [&] { return double(Next() >> 11) / double(1ull << 53); };
+        // A random subset of the channels (at least one), colour among them where the scene has it.
+        auto Values = [&](std::vector<sbr_channel_value>& V) {
+            V.clear();
+            for (uint32_t K = 0; K < kChannelSpecCount; ++K)
+                if (Next() % 3 == 0) V.push_back(sbr_channel_value{Index[K], RandomValue(K, Next())});
+            if (Builtins && Next() % 2)
+            {
+                sbr_channel_value C{};
+                C.Channel = 0;
+                C.Value.U32[0] = 0xFF000000u | uint32_t(Next() & 0xFFFFFF);
+                V.push_back(C);
+            }
+            if (V.empty()) V.push_back(sbr_channel_value{Index[0], RandomValue(0, Next())});
+        };
+        const double N = 64;
+        auto OnShell = [&] {
+            const double Th = 2 * kPi * Unit(), Z = 2 * Unit() - 1, Rr = std::sqrt(1 - Z * Z);
+            return sbr_dvec3{N / 2 + 0.42 * N * Rr * std::cos(Th), N / 2 + 0.42 * N * Rr * std::sin(Th), N / 2 + 0.42 * N * Z};
+        };
+        auto Upload = [&](const std::string& What) {
+            const std::vector<sbr_block_range> Ranges = TakeAllRanges(S, CI);
+            for (const sbr_block_range& Rg : Ranges)
+            {
+                EXPECT_LE(Rg.RecordBegin, Rg.RecordEnd) << What;
+                EXPECT_EQ(Rg.ChannelMask == 0, Rg.RecordBegin == Rg.RecordEnd) << What;
+            }
+            sbr_gpu_update_stats U{};
+            if (CI.Relaid)
+            {
+                EXPECT_EQ(SBR_UpdateRenderData(R.Rd, S, nullptr, 0, &U), SBR_OK) << SBR_GetLastError();
+            }
+            else
+            {
+                EXPECT_EQ(SBR_UpdateRenderDataBlockRanges(R.Rd, S, Ranges.data(), Ranges.size(), SBR_GPU_UPDATE_WAIT, &U), SBR_OK)
+                    << SBR_GetLastError();
+            }
+            ExpectGpuChannelsEqualReadRecord(S, R.Rd, Name + ", " + What);
+            ExpectGpuCopyEqualsScene(S, R.Rd, Name + ", " + What);
+            return Ranges;
+        };
+
+        // A paint of the uniform "steady" channel with a new value: the stream becomes a value per
+        // record, the block is flagged, and the GPU copy follows.
+        {
+            uint32_t Steady = 0;
+            ASSERT_EQ(SBR_FindChannel(S, "steady", &Steady), SBR_OK);
+            sbr_channel_value V{};
+            V.Channel = Steady;
+            V.Value.U16[0] = 4321;
+            V.Value.U16[1] = 1234;
+            sbr_brush B{};
+            B.Op = SBR_BRUSH_PAINT;
+            B.Centre = OnShell();
+            B.Radius = 3;
+            B.Values = &V;
+            B.ValueCount = 1;
+            ASSERT_EQ(SBR_ApplyBrush(S, &B, nullptr), SBR_OK) << SBR_GetLastError();
+            const std::vector<sbr_block_range> Ranges = Upload("steady painted");
+            bool Flagged = false;
+            for (const sbr_block_range& Rg : Ranges)
+            {
+                Flagged |= (Rg.Flags & SBR_RANGE_STREAMS_CHANGED) != 0;
+                if (Rg.RecordEnd > Rg.RecordBegin)
+                {
+                    EXPECT_TRUE(Rg.ChannelMask >> Steady & 1u);
+                }
+            }
+            EXPECT_TRUE(Flagged) << Name;
+        }
+        std::vector<sbr_channel_value> V;
+        const sbr_brush_op Ops[] = {SBR_BRUSH_ADD, SBR_BRUSH_REMOVE, SBR_BRUSH_PAINT};
+        for (int Step = 0; Step < 10; ++Step)
+        {
+            const std::string What = "step " + std::to_string(Step);
+            Values(V);
+            if (Step % 4 == 3)
+            {
+                // A single voxel: an insert at the shell's surface (or a paint where it is occupied).
+                const sbr_dvec3 P = OnShell();
+                const sbr_ivec3 Vx{int32_t(P.X), int32_t(P.Y), int32_t(P.Z)};
+                sbr_voxel_info I{};
+                ASSERT_EQ(SBR_QueryVoxel(S, Vx, &I), SBR_OK);
+                ASSERT_EQ(I.Occupied ? SBR_PaintVoxelValues(S, Vx, V.data(), uint32_t(V.size()))
+                                     : SBR_InsertVoxelValues(S, Vx, V.data(), uint32_t(V.size())),
+                          SBR_OK)
+                    << SBR_GetLastError();
+            }
+            else
+            {
+                sbr_brush B{};
+                B.Shape = Step % 5 == 4 ? SBR_BRUSH_BOX : SBR_BRUSH_SPHERE;
+                B.Op = Ops[Step % 3];
+                B.Centre = OnShell();
+                B.Radius = 1 + 5 * Unit();
+                B.HalfExtent = {B.Radius, B.Radius * 0.5, B.Radius};
+                B.Colour = 0xFF000000u | uint32_t(Next() & 0xFFFFFF);
+                B.Values = V.data();
+                B.ValueCount = uint32_t(V.size());
+                ASSERT_EQ(SBR_ApplyBrush(S, &B, nullptr), SBR_OK) << SBR_GetLastError();
+            }
+            Upload(What);
+        }
+        ASSERT_EQ(SBR_ValidateScene(S), SBR_OK) << SBR_GetLastError();
+
+        // A single-voxel paint: its ranges against the whole blocks, on a twin uploaded just before.
+        {
+            RenderData Twin;
+            Create(Twin, S);
+            sbr_ivec3 Vx{};
+            uint32_t Found = 0;
+            ASSERT_EQ(SBR_GetNearestLeafSlot(S, {0.5, 0.5, -1}, {0, 0, 1}, &Found, &Vx), SBR_OK);
+            ASSERT_EQ(Found, 1u);
+            Values(V);
+            ASSERT_EQ(SBR_PaintVoxelValues(S, Vx, V.data(), uint32_t(V.size())), SBR_OK) << SBR_GetLastError();
+            const std::vector<sbr_block_range> Ranges = TakeAllRanges(S, CI);
+            ASSERT_FALSE(Ranges.empty());
+            ASSERT_EQ(CI.Relaid, 0u);
+            std::vector<uint32_t> Blocks;
+            for (const sbr_block_range& Rg : Ranges)
+                if (Blocks.empty() || Blocks.back() != Rg.Block) Blocks.push_back(Rg.Block);
+            sbr_gpu_update_stats Part{}, Whole{};
+            ASSERT_EQ(SBR_UpdateRenderDataBlockRanges(R.Rd, S, Ranges.data(), Ranges.size(), SBR_GPU_UPDATE_WAIT, &Part), SBR_OK)
+                << SBR_GetLastError();
+            ASSERT_EQ(SBR_UpdateRenderData(Twin.Rd, S, Blocks.data(), Blocks.size(), &Whole), SBR_OK) << SBR_GetLastError();
+            std::printf("%s: a single-voxel paint of %zu channels sends %llu bytes by range, %llu by whole blocks (%zu)\n",
+                        Name.c_str(), V.size(), (unsigned long long)Part.BytesUploaded, (unsigned long long)Whole.BytesUploaded,
+                        Blocks.size());
+            EXPECT_GT(Part.BytesUploaded, 0u);
+            EXPECT_LT(Part.BytesUploaded * 4, Whole.BytesUploaded) << Name;
+            ExpectGpuChannelsEqualReadRecord(S, R.Rd, Name + ", single paint");
+            ExpectGpuChannelsEqualReadRecord(S, Twin.Rd, Name + ", single paint, whole blocks");
+        }
+
+        // The incremental copy draws what a fresh upload draws.
+        RenderData Fresh;
+        Create(Fresh, S);
+        const sbr_view_data View = Camera(96, 72, {1.25, 0.95, -0.45}, {0.5, 0.5, 0.5});
+        const sbr_render_options O = Shading(SBR_SHADING_FULL);
+        const size_t Px = size_t(View.Width) * View.Height * 4;
+        std::vector<uint8_t> Inc(Px), New(Px);
+        sbr_gpu_target T{};
+        T.RGBA = Inc.data();
+        ASSERT_EQ(SBR_DrawRenderData(R.Rd, &View, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+        T.RGBA = New.data();
+        ASSERT_EQ(SBR_DrawRenderData(Fresh.Rd, &View, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(std::memcmp(Inc.data(), New.data(), Px), 0) << Name;
+        EXPECT_EQ(R.GLErrors(), 0u);
+    }
+}
+
+TEST(RenderGL, TakeBlockRangesRefusesASmallListAndTakesNothing)
+{
+    ChannelScene A;
+    BuildChannels(A, 5, true, 0);
+    sbr_change_info CI{};
+    TakeAllRanges(A.Base.S, CI);
+    sbr_brush B{};
+    B.Op = SBR_BRUSH_ADD;
+    B.Centre = {16, 16, 3};
+    B.Radius = 6;
+    ASSERT_EQ(SBR_ApplyBrush(A.Base.S, &B, nullptr), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_TakeBlockRanges(A.Base.S, nullptr, 0, &CI), SBR_OK);
+    ASSERT_GT(CI.ChangedBlocks, 0u);
+    EXPECT_EQ(CI.UserRanges, 1u);
+    const uint64_t Count = CI.ChangedBlocks;
+    std::vector<sbr_block_range> Few(size_t(Count - 1) + 1);
+    EXPECT_EQ(SBR_TakeBlockRanges(A.Base.S, Few.data(), size_t(Count - 1), &CI), SBR_ERROR_INVALID_ARGUMENT);
+    EXPECT_NE(std::string(SBR_GetLastError()).find("SBR_TakeBlockRanges"), std::string::npos) << SBR_GetLastError();
+    ASSERT_EQ(SBR_TakeBlockRanges(A.Base.S, nullptr, 0, &CI), SBR_OK);
+    EXPECT_EQ(CI.ChangedBlocks, Count); // nothing taken
+    EXPECT_EQ(SBR_TakeBlockRanges(nullptr, nullptr, 0, &CI), SBR_ERROR_NULL_POINTER);
+    EXPECT_EQ(SBR_TakeBlockRanges(A.Base.S, nullptr, 0, nullptr), SBR_ERROR_NULL_POINTER);
+}
+
 // ---- palette shading ---------------------------------------------------------------------------
 
 void SampleMaterial(sbr_box B, const sbr_svo*, const void*, sbr_value* Out)
@@ -1232,9 +1467,10 @@ void SampleMaterial(sbr_box B, const sbr_svo*, const void*, sbr_value* Out)
     Out->U8[0] = uint8_t(sbr_test::Hash(B.Min.X / 4, B.Min.Y / 4, B.Min.Z / 4, 17));
 }
 
-// A shell of depth Depth with colour, normal and a "material" channel (u8, mode) that changes
-// every 4 voxels.
-void BuildMaterialScene(Scene& Out, uint32_t Depth)
+// A shell of depth Depth (radius 0.45 of the cube) with normals, colours where Colour, and one
+// user channel Channel sampled by Sampler.
+void BuildShellWithChannel(Scene& Out, uint32_t Depth, bool Colour, const sbr_channel_desc& Channel,
+                           const sbr_value_sampler& Sampler)
 {
     const double N = std::ldexp(1.0, int(Depth));
     Out.Sphere.Centre = {N / 2, N / 2, N / 2};
@@ -1242,31 +1478,21 @@ void BuildMaterialScene(Scene& Out, uint32_t Depth)
     sbr_scene_desc D{};
     D.MaxDepth = Depth;
     D.Shape = SBR_SphereShellSampler(&Out.Sphere);
-    D.Colour = SBR_SphereColourSampler(&Out.Sphere);
+    if (Colour) D.Colour = SBR_SphereColourSampler(&Out.Sphere);
     D.Normal = SBR_SphereNormalSampler(&Out.Sphere);
-    static const sbr_channel_desc Material{"material", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, {}};
-    static const sbr_value_sampler Sampler{SampleMaterial, nullptr};
-    D.Channels = &Material;
+    D.Channels = &Channel;
     D.ChannelCount = 1;
     D.ChannelSamplers = &Sampler;
     ASSERT_EQ(SBR_CreateScene(&D, &Out.S), SBR_OK) << SBR_GetLastError();
 }
 
-// 256 palette entries from Seed: albedo, roughness and metalness in [0, 1], an emission on one
-// entry in five.
-std::vector<sbr_palette_entry> MakePalette(uint32_t Seed)
+// A shell of depth Depth with colour, normal and a "material" channel (u8, mode) that changes
+// every 4 voxels.
+void BuildMaterialScene(Scene& Out, uint32_t Depth)
 {
-    std::vector<sbr_palette_entry> P(SBR_PALETTE_SIZE);
-    for (uint32_t I = 0; I < SBR_PALETTE_SIZE; ++I)
-    {
-        auto U = [&](int K) { return float(sbr_test::Hash(int(I), K, int(Seed)) % 1001) / 1000.0f; };
-        P[I].Albedo = {U(0), U(1), U(2)};
-        P[I].Roughness = U(3);
-        P[I].Metalness = U(4);
-        if (I % 5 == 0) P[I].Emission = {0.3f * U(5), 0.2f * U(6), 0.25f * U(7)};
-        P[I].User = I * 977u;
-    }
-    return P;
+    static const sbr_channel_desc Material{"material", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, {}};
+    static const sbr_value_sampler Sampler{SampleMaterial, nullptr};
+    BuildShellWithChannel(Out, Depth, true, Material, Sampler);
 }
 
 // The share of pixels whose RGBA bytes are equal in the GPU frame and the CPU frame of View.
@@ -1290,7 +1516,7 @@ TEST(RenderGL, PaletteShadingOfTheW4CloseCameraEqualsTheCpu)
     // palette change uploads only the palette (no block) and the frames follow it.
     Scene S;
     BuildMaterialScene(S, 10);
-    const std::vector<sbr_palette_entry> P1 = MakePalette(1), P2 = MakePalette(2);
+    const std::vector<sbr_palette_entry> P1 = fixture::SpreadPalette(1, true), P2 = fixture::SpreadPalette(2, true);
     ASSERT_EQ(SBR_SetPalette(S.S, 0, SBR_PALETTE_SIZE, P1.data()), SBR_OK) << SBR_GetLastError();
     RenderData R;
     Create(R, S.S);
@@ -1366,19 +1592,9 @@ TEST(RenderGL, UserShaderReadingAU16ChannelEqualsTheCpuCallback)
     // of pixels equal, every channel byte within 1. A shader with a syntax error on line 3 is
     // refused naming line 3, and the previous shader still draws.
     Scene S;
-    const double N = 256;
-    S.Sphere.Centre = {N / 2, N / 2, N / 2};
-    S.Sphere.Radius = 0.45 * N;
-    sbr_scene_desc D{};
-    D.MaxDepth = 8;
-    D.Shape = SBR_SphereShellSampler(&S.Sphere);
-    D.Normal = SBR_SphereNormalSampler(&S.Sphere);
     static const sbr_channel_desc Heat{"heat", SBR_CHANNEL_U16, 1, SBR_REDUCE_MEAN, {}};
     static const sbr_value_sampler Sampler{SampleHeat, nullptr};
-    D.Channels = &Heat;
-    D.ChannelCount = 1;
-    D.ChannelSamplers = &Sampler;
-    ASSERT_EQ(SBR_CreateScene(&D, &S.S), SBR_OK) << SBR_GetLastError();
+    BuildShellWithChannel(S, 8, false, Heat, Sampler);
     uint32_t HeatIndex = 0;
     ASSERT_EQ(SBR_FindChannel(S.S, "heat", &HeatIndex), SBR_OK);
     RenderData R;

@@ -153,10 +153,10 @@ void Viewer::PollLoader()
     ScriptLoadLine_ = 0;
     // The upload took the scene as it is; changes recorded until now are already on the GPU.
     sbr_change_info Ci{};
-    if (SBR_TakeChanges(Scene_->Scene, nullptr, 0, &Ci) == SBR_OK && Ci.ChangedBlocks)
+    if (SBR_TakeBlockRanges(Scene_->Scene, nullptr, 0, &Ci) == SBR_OK && Ci.ChangedBlocks)
     {
-        std::vector<sbr_block_change> All(Ci.ChangedBlocks);
-        SBR_TakeChanges(Scene_->Scene, All.data(), All.size(), &Ci);
+        std::vector<sbr_block_range> All(Ci.ChangedBlocks);
+        SBR_TakeBlockRanges(Scene_->Scene, All.data(), All.size(), &Ci);
     }
     History_.Clear();
     Error_.clear();

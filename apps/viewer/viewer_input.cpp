@@ -189,19 +189,20 @@ bool Viewer::CursorPixel(double& X, double& Y)
     return true;
 }
 
-// Edits reach the GPU incrementally: only the ranges the edits wrote are uploaded (a compaction
-// re-lays every block: all are sent), and a palette change alone sends only the palette.
+// Edits reach the GPU incrementally: only the ranges the edits wrote are uploaded, of every
+// channel (SBR_TakeBlockRanges; a compaction re-lays every block: all are sent), and a palette
+// change alone sends only the palette.
 void Viewer::SyncGpu()
 {
     if (!Scene_ || !Rd_) return;
     sbr_change_info Ci{};
-    if (SBR_TakeChanges(Scene_->Scene, nullptr, 0, &Ci) != SBR_OK) return Fail(SBR_GetLastError());
-    std::vector<sbr_block_change> Changes(Ci.ChangedBlocks);
-    if (SBR_TakeChanges(Scene_->Scene, Changes.data(), Changes.size(), &Ci) != SBR_OK) return Fail(SBR_GetLastError());
-    if (!Ci.Relaid && Changes.empty() && !Ci.RootChanged && !Ci.PaletteChanged) return;
+    if (SBR_TakeBlockRanges(Scene_->Scene, nullptr, 0, &Ci) != SBR_OK) return Fail(SBR_GetLastError());
+    std::vector<sbr_block_range> Ranges(Ci.ChangedBlocks);
+    if (SBR_TakeBlockRanges(Scene_->Scene, Ranges.data(), Ranges.size(), &Ci) != SBR_OK) return Fail(SBR_GetLastError());
+    if (!Ci.Relaid && Ranges.empty() && !Ci.RootChanged && !Ci.PaletteChanged) return;
     const sbr_result R = Ci.Relaid ? SBR_UpdateRenderData(Rd_, Scene_->Scene, nullptr, 0, &LastUpdate_)
-                                   : SBR_UpdateRenderDataRanges(Rd_, Scene_->Scene, Changes.data(), Changes.size(), 0,
-                                                                &LastUpdate_);
+                                   : SBR_UpdateRenderDataBlockRanges(Rd_, Scene_->Scene, Ranges.data(), Ranges.size(), 0,
+                                                                     &LastUpdate_);
     if (R != SBR_OK) return Fail(std::string("GPU update: ") + SBR_GetLastError());
     RefreshStats();
 }

@@ -639,6 +639,8 @@ typedef struct sbr_change_info
     uint32_t PaletteChanged; /* SBR_SetPalette changed an entry since the palette was last taken
                                 (no block lists it); taken with the list, by a call with Out
                                 (Capacity may be 0 when the list is empty) */
+    uint32_t UserRanges;     /* 1: the scene has user channels, whose record ranges sbr_block_change
+                                does not hold (SBR_TakeBlockRanges lists them) */
 } sbr_change_info;
 /* With Out == NULL, only fills *OutInfo. Otherwise writes the ChangedBlocks entries to Out (which
  * must hold them: SBR_ERROR_INVALID_ARGUMENT otherwise, nothing taken) and clears them. */
@@ -1248,10 +1250,53 @@ SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data* RenderData, const sbr_s
  * a block's records or far pointer table outgrew its GPU space, that table alone moves to a new
  * place and is sent whole, and blocks the scene gained are sent whole (list them).
  * After a compaction (sbr_change_info.Relaid) use SBR_UpdateRenderData with Blocks == NULL.
+ * In a scene with user channels (sbr_change_info.UserRanges) each listed block's user streams are
+ * sent whole, once per update: SBR_UpdateRenderDataBlockRanges (below) sends their ranges.
  * Flags: 0 or SBR_GPU_UPDATE_WAIT. */
 SBR_API sbr_result SBR_UpdateRenderDataRanges(sbr_render_data* RenderData, const sbr_svo* Scene,
                                               const sbr_block_change* Changes, size_t Count, uint32_t Flags,
                                               sbr_gpu_update_stats* OutStats);
+
+/* ---------------------------------------------------------------------------------------------
+ * Block ranges: change tracking for any channel set (docs/design/attributes.md, 2.11)
+ *
+ * SBR_TakeBlockRanges is SBR_TakeChanges for scenes with any channels: the same blocks, entries
+ * and node and far pointer ranges, with record ranges as record indices, which every stream of
+ * the block shares (the built-ins' stream 0 and one stream per user channel), so one range covers
+ * every channel. An edit that rewrites a record rewrites it in every stream (a group of nodes laid
+ * out again moves all its records), so ChannelMask names every channel whose stream the block
+ * stores a value per record (a uniform stream holds one value, which an edit never changes: a
+ * different value first makes it a value per record).
+ * It takes (clears) the list as SBR_TakeChanges does, the palette flag included; the two calls
+ * share one list, so a caller uses one of them. With Out == NULL only *OutInfo is filled; else
+ * Out must hold the OutInfo->ChangedBlocks entries (SBR_ERROR_INVALID_ARGUMENT otherwise,
+ * nothing taken). OutInfo->Bytes counts the listed node, far pointer and record bytes, the
+ * records at the bytes of every listed stream.
+ * SBR_UpdateRenderDataBlockRanges uploads exactly those ranges: per entry the node words and their
+ * groups' directory words, the far pointers and, of each channel's stream in ChannelMask, the range's records
+ * (widened to whole 4-byte words). A stream that outgrew its place on the GPU, or that became a
+ * value per record from one value (uniform, sbr_channel_info.UniformBlocks), moves and is sent
+ * whole, with the block's directory entry; blocks the scene gained are sent whole. After a
+ * compaction (Relaid) use SBR_UpdateRenderData with Blocks == NULL. Flags: 0 or
+ * SBR_GPU_UPDATE_WAIT.
+ * ------------------------------------------------------------------------------------------- */
+#define SBR_RANGE_STREAMS_CHANGED 1u /* sbr_block_range.Flags: a uniform stream of the block became a
+                                        value per record since the last take (on the block's first
+                                        entry; may also follow an edit that was rolled back) */
+typedef struct sbr_block_range
+{
+    uint32_t Block;
+    uint32_t NodeBegin, NodeEnd;     /* node slots [Begin, End) (their groups' directory words with them) */
+    uint32_t FarPtrBegin, FarPtrEnd; /* far pointer table entries */
+    uint32_t RecordBegin, RecordEnd; /* record indices [Begin, End), shared by every stream */
+    uint32_t ChannelMask;            /* bit c: channel c's values in the range changed (colour and normal
+                                        share one stream: both or neither); 0 when the range is empty */
+    uint32_t Flags;                  /* SBR_RANGE_STREAMS_CHANGED */
+} sbr_block_range;
+SBR_API sbr_result SBR_TakeBlockRanges(sbr_svo* Scene, sbr_block_range* Out, size_t Capacity, sbr_change_info* OutInfo);
+SBR_API sbr_result SBR_UpdateRenderDataBlockRanges(sbr_render_data* RenderData, const sbr_svo* Scene,
+                                                   const sbr_block_range* Ranges, size_t Count, uint32_t Flags,
+                                                   sbr_gpu_update_stats* OutStats);
 
 /* Where a frame goes. Any combination; all zero renders into the render data's own image only (in
  * depth shading the grey levels are then not made: only the distances, as a depth-only renderer). */

@@ -199,7 +199,10 @@ struct BlockEdit
     uint32_t FreeFar = kNone; // first free far pointer
     uint32_t FreeMask = 0;    // bit M set while FreeNodes[M] holds a run
     uint32_t WasteSlots = 0, WasteRecords = 0, WasteFarPtrs = 0;
-    DirtyRanges DirtyNodes, DirtyFar, DirtyAttr; // node slots, far pointer entries, record bytes
+    // Node slots, far pointer entries, and records: stream 0's bytes (AttrStride a record), or
+    // record indices in a scene whose records have no colour or normal (edit.h, DirtyRecordUnit).
+    DirtyRanges DirtyNodes, DirtyFar, DirtyAttr;
+    uint32_t StreamsChanged = 0; // a uniform stream became a value per record since the last take
     uint32_t Listed = 0;      // in the scene's changed-block list
     uint32_t Epoch = 0;       // edit that last snapshotted this block
     uint32_t SnapSlots = 0;   // NextFreeSlot, far pointer and record byte counts when that edit

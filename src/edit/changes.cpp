@@ -8,74 +8,144 @@
 
 using namespace sbr;
 
+namespace {
+
+// One range of R clipped to [0, Limit): the I-th, or [0, 0) where R has fewer.
+void RangeOf(const DirtyRanges& R, uint32_t I, uint32_t Limit, uint32_t& Lo, uint32_t& Hi)
+{
+    Lo = Hi = 0;
+    if (I < R.CountBelow(Limit))
+    {
+        Lo = R.R[I].Lo;
+        Hi = std::min(R.R[I].Hi, Limit);
+    }
+}
+
+// The take both SBR_TakeChanges and SBR_TakeBlockRanges make: the info, then (with Out) per
+// changed block its Entries(B) entries through Emit(Block index, Block, entry I) and the lists
+// cleared. Entries are counted and written by the same rule, so Capacity is checked first.
+template <class EntriesFn, class EmitFn>
+sbr_result Take(const char* Function, sbr_svo* Scene, bool WithOut, size_t Capacity, sbr_change_info* Info,
+                EntriesFn Entries, EmitFn Emit)
+{
+    if (!Scene || !Info) return Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Function, !Scene ? "Scene" : "OutInfo");
+    *Info = sbr_change_info{};
+    Info->Blocks = uint32_t(Scene->Blocks.size());
+    Info->RootBlock = Scene->Root.Blk;
+    Info->RootSlot = Scene->Root.Slot;
+    Info->UserRanges = Scene->UserChannels() ? 1 : 0;
+    // The palette flag is taken with the list: by a call with Out, not by counting.
+    Info->PaletteChanged = Scene->PaletteChanged;
+    if (!Scene->Edit)
+    {
+        if (WithOut) Scene->PaletteChanged = false;
+        return SBR_OK;
+    }
+    EditState& E = *Scene->Edit;
+    Info->RootChanged = E.RootChanged;
+    Info->Relaid = E.Relaid;
+    uint64_t Total = 0;
+    for (uint32_t Bi : E.Changed) Total += Entries(*Scene->Blocks[Bi]);
+    Info->ChangedBlocks = Total;
+    if (!WithOut) return SBR_OK; // count only
+    if (Capacity < Total)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %llu change entries do not fit %zu entries", Function,
+                    (unsigned long long)Total, Capacity);
+    for (uint32_t Bi : E.Changed)
+    {
+        Block* B = Scene->Blocks[Bi];
+        for (uint32_t I = 0, K = Entries(*B); I < K; ++I) Info->Bytes += Emit(Bi, *B, I);
+        B->Edit.DirtyNodes.Clear();
+        B->Edit.DirtyFar.Clear();
+        B->Edit.DirtyAttr.Clear();
+        B->Edit.StreamsChanged = 0;
+        B->Edit.Listed = 0;
+    }
+    E.Changed.clear();
+    E.RootChanged = 0;
+    E.Relaid = 0;
+    Scene->PaletteChanged = false;
+    return SBR_OK;
+}
+
+} // namespace
+
 extern "C" {
 
 SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t Capacity, sbr_change_info* Info)
 {
     return Guard("SBR_TakeChanges", [&]() -> sbr_result {
-        if (!Scene || !Info) return Fail(SBR_ERROR_NULL_POINTER, "SBR_TakeChanges: %s is NULL", !Scene ? "Scene" : "OutInfo");
-        *Info = sbr_change_info{};
-        Info->Blocks = uint32_t(Scene->Blocks.size());
-        Info->RootBlock = Scene->Root.Blk;
-        Info->RootSlot = Scene->Root.Slot;
-        // The palette flag is taken with the list: by a call with Out, not by counting.
-        Info->PaletteChanged = Scene->PaletteChanged;
-        if (!Scene->Edit)
-        {
-            if (Out) Scene->PaletteChanged = false;
-            return SBR_OK;
-        }
-        EditState& E = *Scene->Edit;
-        Info->RootChanged = E.RootChanged;
-        Info->Relaid = E.Relaid;
         // A block has one entry per dirty range, the i-th entry holding its i-th node, far pointer
         // and record range (empty where that array has fewer); at least one entry per block.
-        auto Entries = [&](const Block* B) {
-            return std::max<uint32_t>({1u, B->Edit.DirtyNodes.CountBelow(B->NextFreeSlot),
-                                       B->Edit.DirtyFar.CountBelow(uint32_t(B->FarPtrs.size())),
-                                       B->Edit.DirtyAttr.CountBelow(uint32_t(B->Records().size()))});
+        auto Entries = [](const Block& B) {
+            return std::max<uint32_t>({1u, B.Edit.DirtyNodes.CountBelow(B.NextFreeSlot),
+                                       B.Edit.DirtyFar.CountBelow(uint32_t(B.FarPtrs.size())),
+                                       B.Edit.DirtyAttr.CountBelow(uint32_t(B.Records().size()))});
         };
-        uint64_t Total = 0;
-        for (uint32_t Bi : E.Changed) Total += Entries(Scene->Blocks[Bi]);
-        Info->ChangedBlocks = Total;
-        if (!Out) return SBR_OK; // count only
-        if (Capacity < Total)
-            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_TakeChanges: %llu change entries do not fit %zu entries",
-                        (unsigned long long)Total, Capacity);
-        const uint64_t NodeBytes = 4 + (Scene->AttrStride ? 4 : 0);
+        const uint64_t NodeBytes = Scene ? 4 + (Scene->AttrStride ? 4 : 0) : 0;
         size_t N = 0;
-        for (uint32_t Bi : E.Changed)
-        {
-            Block* B = Scene->Blocks[Bi];
-            auto Range = [](const DirtyRanges& R, uint32_t I, uint32_t Limit, uint32_t& Lo, uint32_t& Hi) {
-                Lo = Hi = 0;
-                if (I < R.CountBelow(Limit))
-                {
-                    Lo = R.R[I].Lo;
-                    Hi = std::min(R.R[I].Hi, Limit);
-                }
-            };
-            for (uint32_t I = 0, K = Entries(B); I < K; ++I)
-            {
-                sbr_block_change C{};
-                C.Block = Bi;
-                Range(B->Edit.DirtyNodes, I, B->NextFreeSlot, C.NodeBegin, C.NodeEnd);
-                Range(B->Edit.DirtyFar, I, uint32_t(B->FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
-                Range(B->Edit.DirtyAttr, I, uint32_t(B->Records().size()), C.AttrBegin, C.AttrEnd);
-                Info->Bytes += (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
+        return Take("SBR_TakeChanges", Scene, Out != nullptr, Capacity, Info, Entries,
+                    [&](uint32_t Bi, const Block& B, uint32_t I) {
+                        sbr_block_change C{};
+                        C.Block = Bi;
+                        RangeOf(B.Edit.DirtyNodes, I, B.NextFreeSlot, C.NodeBegin, C.NodeEnd);
+                        RangeOf(B.Edit.DirtyFar, I, uint32_t(B.FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
+                        RangeOf(B.Edit.DirtyAttr, I, uint32_t(B.Records().size()), C.AttrBegin, C.AttrEnd);
+                        Out[N++] = C;
+                        return (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
                                (C.AttrEnd - C.AttrBegin);
-                Out[N++] = C;
-            }
-            B->Edit.DirtyNodes.Clear();
-            B->Edit.DirtyFar.Clear();
-            B->Edit.DirtyAttr.Clear();
-            B->Edit.Listed = 0;
-        }
-        E.Changed.clear();
-        E.RootChanged = 0;
-        E.Relaid = 0;
-        Scene->PaletteChanged = false;
-        return SBR_OK;
+                    });
+    });
+}
+
+SBR_API sbr_result SBR_TakeBlockRanges(sbr_svo* Scene, sbr_block_range* Out, size_t Capacity, sbr_change_info* Info)
+{
+    return Guard("SBR_TakeBlockRanges", [&]() -> sbr_result {
+        // As SBR_TakeChanges, the record ranges in record indices: DirtyAttr's units
+        // (DirtyRecordUnit) rounded out to whole records.
+        const uint32_t Unit = Scene ? DirtyRecordUnit(*Scene) : 1;
+        auto Entries = [&](const Block& B) {
+            return std::max<uint32_t>({1u, B.Edit.DirtyNodes.CountBelow(B.NextFreeSlot),
+                                       B.Edit.DirtyFar.CountBelow(uint32_t(B.FarPtrs.size())),
+                                       B.Edit.DirtyAttr.CountBelow(BlockRecordCount(*Scene, B) * Unit)});
+        };
+        const uint64_t NodeBytes = Scene ? 4 + (Scene->HasRecords() ? 4 : 0) : 0;
+        const uint32_t Builtins = Scene && Scene->Channels ? Scene->Channels->Builtins
+                                                           : Scene ? uint32_t(Scene->HasColour) + uint32_t(Scene->HasNormal) : 0;
+        size_t N = 0;
+        return Take("SBR_TakeBlockRanges", Scene, Out != nullptr, Capacity, Info, Entries,
+                    [&](uint32_t Bi, const Block& B, uint32_t I) {
+                        sbr_block_range C{};
+                        C.Block = Bi;
+                        RangeOf(B.Edit.DirtyNodes, I, B.NextFreeSlot, C.NodeBegin, C.NodeEnd);
+                        RangeOf(B.Edit.DirtyFar, I, uint32_t(B.FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
+                        const uint32_t Records = BlockRecordCount(*Scene, B);
+                        uint32_t Lo = 0, Hi = 0;
+                        RangeOf(B.Edit.DirtyAttr, I, Records * Unit, Lo, Hi);
+                        C.RecordBegin = Lo / Unit;
+                        C.RecordEnd = std::min((Hi + Unit - 1) / Unit, Records);
+                        // The channels whose streams hold a value per record: stream 0 (the built-ins)
+                        // where it has bytes, each user stream that is not uniform.
+                        uint64_t RecordBytes = 0;
+                        if (C.RecordEnd > C.RecordBegin)
+                        {
+                            if (Scene->AttrStride)
+                            {
+                                C.ChannelMask |= (1u << Builtins) - 1;
+                                RecordBytes += Scene->AttrStride;
+                            }
+                            for (uint32_t St = 1; St < B.Streams.Count(); ++St)
+                                if (!B.Streams[St].Uniform)
+                                {
+                                    C.ChannelMask |= 1u << (Builtins + St - 1);
+                                    RecordBytes += ValueBytes(Scene->Channels->Table.Entries[Builtins + St - 1]);
+                                }
+                        }
+                        if (I == 0 && B.Edit.StreamsChanged) C.Flags |= SBR_RANGE_STREAMS_CHANGED;
+                        Out[N++] = C;
+                        return (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
+                               uint64_t(C.RecordEnd - C.RecordBegin) * RecordBytes;
+                    });
     });
 }
 

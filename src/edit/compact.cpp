@@ -339,7 +339,7 @@ void CompactScene(sbr_svo& S, ProgressReporter* Prog)
         B->Edit.DirtyFar.Clear();
         B->Edit.DirtyFar.Add(0, uint32_t(B->FarPtrs.size()));
         B->Edit.DirtyAttr.Clear();
-        B->Edit.DirtyAttr.Add(0, uint32_t(B->Records().size()));
+        B->Edit.DirtyAttr.Add(0, BlockRecordCount(S, *B) * DirtyRecordUnit(S));
         B->Edit.Listed = 1;
         E.Changed.push_back(I);
         E.Used += B->NextFreeSlot;

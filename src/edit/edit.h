@@ -134,6 +134,9 @@ inline void ListChanged(sbr_svo& S, EditState& E, uint32_t Blk)
     B->Edit.Listed = 1;
 }
 inline void WidenRange(DirtyRanges& R, uint32_t Lo, uint32_t Hi) { R.Add(Lo, Hi); }
+// The units of BlockEdit::DirtyAttr per record: stream 0's bytes, so that SBR_TakeChanges hands
+// them out as they are, or 1 (record indices) where stream 0 is empty.
+inline uint32_t DirtyRecordUnit(const sbr_svo& S) { return S.AttrStride ? S.AttrStride : 1u; }
 // A write the fast path makes without undo (its changes are all prepared first): nodes [Lo, Hi)
 // of block Blk join its dirty ranges; WriteNode stores one word and marks it.
 inline void MarkNodes(sbr_svo& S, EditState& E, uint32_t Blk, uint32_t Lo, uint32_t Hi)

@@ -93,6 +93,7 @@ struct RecordLayout
         RecordStream& Sm = B.Streams[St];
         const size_t N = Count(B), K = Stride[St];
         B.Edit.Records = uint32_t(N);
+        B.Edit.StreamsChanged = 1;
         Sm.Uniform = false;
         if (!N) return Sm.Bytes.clear(); // (keeps the value's room: a rollback restores it without allocating)
         Vec<uint8_t> Bytes(Sm.Bytes.get_allocator());

@@ -127,7 +127,8 @@ struct EngineLay
     {
         const uint32_t End = std::min(8 * G + 8, T.S.Blocks[Blk]->NextFreeSlot);
         T.Mark(Blk, &BlockEdit::DirtyNodes, 8 * G, End);
-        if (K) T.Mark(Blk, &BlockEdit::DirtyAttr, First * T.S.AttrStride, (First + K) * T.S.AttrStride);
+        const uint32_t Unit = DirtyRecordUnit(T.S);
+        if (K) T.Mark(Blk, &BlockEdit::DirtyAttr, First * Unit, (First + K) * Unit);
     }
 };
 

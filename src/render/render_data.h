@@ -61,6 +61,17 @@ struct GpuBuffer
 struct StreamPlace
 {
     uint32_t BaseWord = 0, CapWords = 0; // the stride the directory gives is the block's (0: uniform)
+    bool Uniform = false;                // what the directory entry says (one value, stride 0)
+};
+// One changed range of a block, from either change list: sbr_block_change (Bytes: the record
+// range is stream 0's bytes, and the user streams are sent whole, once per update) or
+// sbr_block_range (the record range is record indices, sent of the streams of ChannelMask's
+// channels).
+struct ChangeRange
+{
+    uint32_t Block = 0, NodeBegin = 0, NodeEnd = 0, FarBegin = 0, FarEnd = 0;
+    uint32_t RecordBegin = 0, RecordEnd = 0, ChannelMask = 0;
+    bool Bytes = false;
 };
 // Where a block's tables sit in their heaps, with room to grow in place.
 struct BlockPlace
@@ -181,7 +192,7 @@ void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S);
 // Uploads the listed blocks (all with Blocks and Changes null, laid out afresh): whole, or with
 // Changes only their changed ranges.
 sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks,
-                  const sbr_block_change* Changes, size_t Count, sbr_gpu_update_stats& St);
+                  const ChangeRange* Changes, size_t Count, sbr_gpu_update_stats& St);
 // The staging ring of StagingBytes (0: a default), in kRingSlots slots.
 sbr_result CreateStagingRing(sbr_render_data& Rd, const char* Function, uint64_t StagingBytes);
 // Waits until the GPU has copied every upload out of the staging ring and finished any growth.

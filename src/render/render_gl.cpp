@@ -197,17 +197,42 @@ SBR_API sbr_result SBR_SetRenderShader(sbr_render_data* Rd, const char* Source)
 
 namespace {
 
+// Changes (the old list, records as stream 0's bytes) or BlockRanges (record indices) as the
+// uploader's ranges.
+std::vector<ChangeRange> ToRanges(const sbr_block_change* Changes, const sbr_block_range* BlockRanges, size_t Count)
+{
+    std::vector<ChangeRange> Out(Count);
+    for (size_t I = 0; I < Count; ++I)
+    {
+        ChangeRange& R = Out[I];
+        if (Changes)
+        {
+            const sbr_block_change& C = Changes[I];
+            R = {C.Block, C.NodeBegin, C.NodeEnd, C.FarPtrBegin, C.FarPtrEnd, C.AttrBegin, C.AttrEnd, 0, true};
+        }
+        else
+        {
+            const sbr_block_range& C = BlockRanges[I];
+            R = {C.Block, C.NodeBegin, C.NodeEnd, C.FarPtrBegin, C.FarPtrEnd, C.RecordBegin, C.RecordEnd, C.ChannelMask, false};
+        }
+    }
+    return Out;
+}
+
 sbr_result Update(const char* F, sbr_render_data* Rd, const sbr_svo* Scene, const uint32_t* Blocks,
-                  const sbr_block_change* Changes, bool Ranges, size_t Count, uint32_t Flags, sbr_gpu_update_stats* OutStats)
+                  const sbr_block_change* Changes, const sbr_block_range* BlockRanges, bool Ranges, size_t Count,
+                  uint32_t Flags, sbr_gpu_update_stats* OutStats)
 {
     return sbr::Guard(F, [&]() -> sbr_result {
         if (OutStats) *OutStats = sbr_gpu_update_stats{};
         if (!Rd || !Scene) return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", F, !Rd ? "RenderData" : "Scene");
-        if (!Blocks && !Changes && Count)
-            return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL but the count is %zu", F, Ranges ? "Changes" : "Blocks",
-                             Count);
-        static const sbr_block_change kNoChange{};
-        if (Ranges && !Changes) Changes = &kNoChange; // nothing listed: not a full upload
+        if (!Blocks && !Changes && !BlockRanges && Count)
+            return sbr::Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL but the count is %zu", F,
+                             Ranges ? (BlockRanges || !Changes ? "Ranges" : "Changes") : "Blocks", Count);
+        // Nothing listed in a range list is not a full upload: the list passed is never NULL.
+        const std::vector<ChangeRange> List = Ranges ? ToRanges(Changes, BlockRanges, Count) : std::vector<ChangeRange>{};
+        static const ChangeRange kNothing{};
+        const ChangeRange* Listed = Ranges ? (List.empty() ? &kNothing : List.data()) : nullptr;
         if (Flags & ~uint32_t(SBR_GPU_UPDATE_WAIT))
             return sbr::Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: unknown Flags 0x%x", F, Flags);
         if (Scene->MaxDepth != Rd->MaxDepth || Scene->AttrStride != Rd->AttrStride || Scene->HasColour != Rd->HasColour ||
@@ -227,7 +252,8 @@ sbr_result Update(const char* F, sbr_render_data* Rd, const sbr_svo* Scene, cons
         while (Rd->G->glGetError() != GL_NO_ERROR) {}
         const auto T0 = Clock::now();
         sbr_gpu_update_stats St{};
-        if (sbr_result E = Upload(*Rd, F, *Scene, Blocks, Changes, Count, St)) return E;
+        if (sbr_result E = Upload(*Rd, F, *Scene, Blocks, Listed, Count, St))
+            return E;
         uint32_t Recompiled = 0;
         if (sbr_result E = EnsureKernel(*Rd, F, Rd->Config.Fp64, Recompiled)) return E;
         St.Recompiled = Recompiled;
@@ -246,13 +272,19 @@ extern "C" {
 SBR_API sbr_result SBR_UpdateRenderData(sbr_render_data* Rd, const sbr_svo* Scene, const uint32_t* Blocks, size_t BlockCount,
                                         sbr_gpu_update_stats* OutStats)
 {
-    return Update("SBR_UpdateRenderData", Rd, Scene, Blocks, nullptr, false, BlockCount, 0, OutStats);
+    return Update("SBR_UpdateRenderData", Rd, Scene, Blocks, nullptr, nullptr, false, BlockCount, 0, OutStats);
 }
 
 SBR_API sbr_result SBR_UpdateRenderDataRanges(sbr_render_data* Rd, const sbr_svo* Scene, const sbr_block_change* Changes,
                                               size_t Count, uint32_t Flags, sbr_gpu_update_stats* OutStats)
 {
-    return Update("SBR_UpdateRenderDataRanges", Rd, Scene, nullptr, Changes, true, Count, Flags, OutStats);
+    return Update("SBR_UpdateRenderDataRanges", Rd, Scene, nullptr, Changes, nullptr, true, Count, Flags, OutStats);
+}
+
+SBR_API sbr_result SBR_UpdateRenderDataBlockRanges(sbr_render_data* Rd, const sbr_svo* Scene, const sbr_block_range* Ranges,
+                                                   size_t Count, uint32_t Flags, sbr_gpu_update_stats* OutStats)
+{
+    return Update("SBR_UpdateRenderDataBlockRanges", Rd, Scene, nullptr, nullptr, Ranges, true, Count, Flags, OutStats);
 }
 
 SBR_API sbr_result SBR_DrawRenderData(sbr_render_data* Rd, const sbr_view_data* View, const sbr_render_options* Options,

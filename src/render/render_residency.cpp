@@ -155,6 +155,7 @@ sbr_result PlaceStream(sbr_render_data& Rd, const sbr::Block& Blk, uint32_t St, 
 {
     const uint64_t Words = StreamWords(Blk, St);
     StreamPlace& P = Pl.Streams[St];
+    P.Uniform = St < Blk.Streams.Count() && Blk.Streams[St].Uniform;
     if (Fresh || Words > P.CapWords)
     {
         P.BaseWord = uint32_t(Rd.RecUsed);
@@ -285,45 +286,85 @@ sbr_result UploadBlock(sbr_render_data& Rd, const sbr_svo& S, uint32_t B, bool F
 }
 
 // What of a block an update has sent so far (a block may be listed once per changed range).
-enum : uint8_t { kSentRanges = 1, kSentRecords = 2, kSentFarTable = 4, kSentWhole = 8, kSentUser = 16 };
+struct SentState
+{
+    enum : uint8_t { kRanges = 1, kRecords = 2, kFarTable = 4, kWhole = 8, kUser = 16 };
+    uint8_t Flags = 0;
+    uint64_t WholeStreams = 0; // record-index ranges: the streams sent whole (bit St)
+};
+
+// Streams of block Blk whose GPU copy cannot take a record range: they outgrew their place, or
+// became a value per record from one value (or back); a range list sends them whole.
+uint64_t StreamsToSendWhole(const sbr_render_data& Rd, const sbr::Block& Blk, const BlockPlace& Pl)
+{
+    uint64_t M = 0;
+    for (uint32_t St = 0; St < Rd.Streams; ++St)
+    {
+        const bool Uniform = St < Blk.Streams.Count() && Blk.Streams[St].Uniform;
+        if (StreamWords(Blk, St) > Pl.Streams[St].CapWords || Uniform != Pl.Streams[St].Uniform) M |= uint64_t(1) << St;
+    }
+    return M;
+}
 
 // Uploads one changed range entry of an already uploaded block (nodes and their directory words, records,
 // far pointers). Where the block's records or far pointers outgrew their place, that table alone
 // moves and is sent whole (once: Sent remembers), and the directory entry follows it.
-sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_change& C, Uploader& Up, uint8_t& Sent)
+sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const ChangeRange& C, Uploader& Up, SentState& Sent)
 {
     const uint32_t B = C.Block;
     const sbr::Block& Blk = *S.Blocks[B];
     BlockPlace& Pl = Rd.Places[B];
-    const bool MoveRecs = Rd.HasRecords && !(Sent & kSentRecords) && StreamWords(Blk, 0) > Pl.Streams[0].CapWords;
-    const bool MoveFar = !(Sent & kSentFarTable) && Blk.FarPtrs.size() > Pl.FarCap;
-    if (MoveRecs || MoveFar) ++Up.Moved;
-    if (MoveRecs)
+    const bool First = Sent.Flags == 0;
+    bool Directory = false, Moved = false; // the directory entry to rewrite; a table moved
+    if (C.Bytes)
     {
-        if (sbr_result E = PlaceStream(Rd, Blk, 0, Pl, false, Up)) return E;
-        PutStream(Rd, Pl, Blk, 0, 0, StreamWords(Blk, 0), Up);
-        Sent |= kSentRecords;
-    }
-    // The user streams are sent whole, once per update (in place while they fit): the change
-    // list's record ranges are stream 0's bytes.
-    const bool User = Rd.Streams > 1 && !(Sent & kSentUser);
-    if (User)
-    {
-        for (uint32_t St = 1; St < Rd.Streams; ++St)
+        const bool MoveRecs = Rd.HasRecords && !(Sent.Flags & SentState::kRecords) && StreamWords(Blk, 0) > Pl.Streams[0].CapWords;
+        if (MoveRecs)
         {
-            if (sbr_result E = PlaceStream(Rd, Blk, St, Pl, false, Up)) return E;
-            PutStream(Rd, Pl, Blk, St, 0, StreamWords(Blk, St), Up);
+            Moved = true;
+            if (sbr_result E = PlaceStream(Rd, Blk, 0, Pl, false, Up)) return E;
+            PutStream(Rd, Pl, Blk, 0, 0, StreamWords(Blk, 0), Up);
+            Sent.Flags |= SentState::kRecords;
+            Directory = true;
         }
-        Sent |= kSentUser;
+        // The user streams are sent whole, once per update (in place while they fit): the change
+        // list's record ranges are stream 0's bytes.
+        if (Rd.Streams > 1 && !(Sent.Flags & SentState::kUser))
+        {
+            for (uint32_t St = 1; St < Rd.Streams; ++St)
+            {
+                if (sbr_result E = PlaceStream(Rd, Blk, St, Pl, false, Up)) return E;
+                PutStream(Rd, Pl, Blk, St, 0, StreamWords(Blk, St), Up);
+            }
+            Sent.Flags |= SentState::kUser;
+            Directory = true;
+        }
     }
+    else if (Rd.HasRecords && First)
+    {
+        // Record ranges: the streams whose place or form changed go whole, once.
+        Sent.WholeStreams = StreamsToSendWhole(Rd, Blk, Pl);
+        Moved = Sent.WholeStreams != 0;
+        for (uint32_t St = 0; St < Rd.Streams; ++St)
+            if (Sent.WholeStreams >> St & 1u)
+            {
+                if (sbr_result E = PlaceStream(Rd, Blk, St, Pl, false, Up)) return E;
+                PutStream(Rd, Pl, Blk, St, 0, StreamWords(Blk, St), Up);
+                Directory = true;
+            }
+    }
+    const bool MoveFar = !(Sent.Flags & SentState::kFarTable) && Blk.FarPtrs.size() > Pl.FarCap;
     if (MoveFar)
     {
+        Moved = true;
         if (sbr_result E = PlaceFarTable(Rd, Blk, Pl, false, Up)) return E;
         PutFarTable(Rd, Blk, Pl, Up);
-        Sent |= kSentFarTable;
+        Sent.Flags |= SentState::kFarTable;
+        Directory = true;
     }
-    if (MoveRecs || MoveFar || User) PutDirectory(Rd, Blk, SceneDest(Rd, B), Pl, Up);
-    Sent |= kSentRanges;
+    if (Directory) PutDirectory(Rd, Blk, SceneDest(Rd, B), Pl, Up);
+    if (Moved) ++Up.Moved;
+    Sent.Flags |= SentState::kRanges;
     const uint32_t BW = BlockWords(Rd);
     const uint32_t PerChunk = uint32_t(Rd.Limit / (uint64_t(BW) * 4));
     GpuBuffer& CB = Rd.BlockChunks[B / PerChunk];
@@ -338,15 +379,34 @@ sbr_result UploadRanges(sbr_render_data& Rd, const sbr_svo& S, const sbr_block_c
         const uint32_t Groups = GroupCount(Blk);
         const uint32_t G0 = std::min(N0 / 8, Groups), G1 = std::min((N1 + 7) / 8, Groups);
         PutDirectoryWords(Up, CB, Base + uint64_t(sbr::kEntriesPerBlock) * 4, Blk, G0, G1);
-        // Record bytes, widened to whole words.
-        const uint64_t Bytes = Blk.Records().size();
-        const uint64_t R0 = std::min<uint64_t>(C.AttrBegin, Bytes) / 4;
-        const uint64_t R1 = (std::min<uint64_t>(std::max(C.AttrEnd, C.AttrBegin), Bytes) + 3) / 4;
-        if (!(Sent & kSentRecords)) PutStream(Rd, Pl, Blk, 0, R0, R1 - R0, Up);
+        if (C.Bytes)
+        {
+            // Record bytes of stream 0, widened to whole words.
+            const uint64_t Bytes = Blk.Records().size();
+            const uint64_t R0 = std::min<uint64_t>(C.RecordBegin, Bytes) / 4;
+            const uint64_t R1 = (std::min<uint64_t>(std::max(C.RecordEnd, C.RecordBegin), Bytes) + 3) / 4;
+            if (!(Sent.Flags & SentState::kRecords)) PutStream(Rd, Pl, Blk, 0, R0, R1 - R0, Up);
+        }
+        else if (C.RecordEnd > C.RecordBegin)
+        {
+            // Records [RecordBegin, RecordEnd) of each stream of the listed channels, widened to
+            // whole words (PutStream clips to the stream's words).
+            uint64_t Streams = 0;
+            for (uint32_t Ch = 0; Ch < Rd.Layout.Slots.size() && Ch < 32; ++Ch)
+                if (C.ChannelMask >> Ch & 1u) Streams |= uint64_t(1) << Rd.Layout.Slots[Ch].Stream;
+            Streams &= ~Sent.WholeStreams;
+            for (uint32_t St = 0; St < Rd.Streams; ++St)
+            {
+                if (!(Streams >> St & 1u) || (St < Blk.Streams.Count() && Blk.Streams[St].Uniform)) continue;
+                const uint64_t Stride = Rd.StreamStride[St];
+                const uint64_t W0 = uint64_t(C.RecordBegin) * Stride / 4, W1 = (uint64_t(C.RecordEnd) * Stride + 3) / 4;
+                PutStream(Rd, Pl, Blk, St, W0, W1 - W0, Up);
+            }
+        }
     }
     const uint32_t Far = uint32_t(Blk.FarPtrs.size());
-    const uint32_t F0 = std::min(C.FarPtrBegin, Far), F1 = std::min(std::max(C.FarPtrEnd, F0), Far);
-    if (!(Sent & kSentFarTable))
+    const uint32_t F0 = std::min(C.FarBegin, Far), F1 = std::min(std::max(C.FarEnd, F0), Far);
+    if (!(Sent.Flags & SentState::kFarTable))
         Up.Put(Rd.Meta, (uint64_t(Pl.FarBase) + uint64_t(F0) * 2) * 4, Blk.FarPtrs.data() + F0, uint64_t(F1 - F0) * 8);
     return SBR_OK;
 }
@@ -479,7 +539,7 @@ sbr_result UploadPalette(sbr_render_data& Rd, const char* Function, const sbr_sv
 } // namespace
 
 sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks,
-                  const sbr_block_change* Changes, size_t Count, sbr_gpu_update_stats& St)
+                  const ChangeRange* Changes, size_t Count, sbr_gpu_update_stats& St)
 {
     const auto T0 = Clock::now();
     Uploader Up{Rd, Function};
@@ -513,12 +573,12 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
         }
         // A block may be listed several times (SBR_TakeChanges lists it once per changed range):
         // each range is sent; a block sent whole is not sent again.
-        std::vector<uint8_t> Sent(Rd.BlockCount, 0);
+        std::vector<SentState> Sent(Rd.BlockCount);
         for (size_t I = 0; I < Count; ++I)
         {
             const uint32_t B = BlockOf(I);
-            if (B >= Rd.BlockCount || (Sent[B] & kSentWhole)) continue;
-            if (!Sent[B]) ++St.BlocksUploaded;
+            if (B >= Rd.BlockCount || (Sent[B].Flags & SentState::kWhole)) continue;
+            if (!Sent[B].Flags) ++St.BlocksUploaded;
             if (Changes)
             {
                 if (sbr_result E = UploadRanges(Rd, S, Changes[I], Up, Sent[B])) return E;
@@ -526,7 +586,7 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
             else
             {
                 if (sbr_result E = UploadBlock(Rd, S, B, false, Up)) return E;
-                Sent[B] = kSentWhole;
+                Sent[B].Flags = SentState::kWhole;
             }
         }
     }

@@ -27,6 +27,11 @@ SBR_API sbr_result SBR_UpdateRenderDataRanges(sbr_render_data*, const sbr_svo*, 
 {
     return Refuse("SBR_UpdateRenderDataRanges");
 }
+SBR_API sbr_result SBR_UpdateRenderDataBlockRanges(sbr_render_data*, const sbr_svo*, const sbr_block_range*, size_t, uint32_t,
+                                                   sbr_gpu_update_stats*)
+{
+    return Refuse("SBR_UpdateRenderDataBlockRanges");
+}
 SBR_API sbr_result SBR_DrawRenderData(sbr_render_data*, const sbr_view_data*, const sbr_render_options*, const sbr_gpu_target*,
                                       sbr_gpu_frame_stats*)
 {
