@@ -56,11 +56,12 @@ class Scene;
 using ScenePtr = std::shared_ptr<Scene>;
 
 // One headless render data per thread that renders a scene on the GPU, with the edit generation it
-// was last brought up to.
+// was last brought up to and the user shader generation it compiled.
 struct GpuCopy
 {
     sbr_render_data* RenderData = nullptr;
     uint64_t Generation = 0;
+    uint64_t ShaderGeneration = 0;
 };
 
 // A scene handle. Readers (queries, ray casts, renders, saves) share the lock; writers (edits,
@@ -91,9 +92,13 @@ public:
     sbr_svo* Handle() const { return S_; }
     // Marks the scene edited (call while holding the write lock): GPU copies re-upload.
     void Edited() { ++Generation_; }
-    // The GPU copy of the calling thread, created (headless) or brought up to date as needed.
-    // Call while holding the read lock.
+    // The GPU copy of the calling thread, created (headless) or brought up to date as needed,
+    // the user shader included. Call while holding the read lock.
     sbr_render_data* GpuForThisThread();
+    // The GPU user shader (SBR_SetRenderShader; Source NULL removes it): compiled at once into this
+    // thread's GPU copy (a compile error throws, and the previous shader stays), and into the other
+    // threads' copies at their next GPU render. Call while holding the read lock.
+    void SetUserShader(const char* Source);
     // Frees the scene and its GPU copies (with the GIL released); later calls raise ValueError.
     void Close();
     bool Closed() const { return S_ == nullptr; }
@@ -108,6 +113,9 @@ private:
     std::atomic<uint64_t> Generation_{1};
     std::mutex GpuLock_;
     std::map<std::thread::id, GpuCopy> Gpu_;
+    std::string UserShader_;      // the shader's source (under GpuLock_)
+    bool HasUserShader_ = false;
+    uint64_t ShaderGeneration_ = 0; // bumped by each SetUserShader that took effect
 };
 
 // Wraps a new scene (takes ownership).

@@ -119,7 +119,23 @@ sbr_render_data* Scene::GpuForThisThread()
         Check(SBR_UpdateRenderData(C.RenderData, S_, nullptr, 0, nullptr));
         C.Generation = Generation_.load();
     }
+    if (C.ShaderGeneration != ShaderGeneration_)
+    {
+        Check(SBR_SetRenderShader(C.RenderData, HasUserShader_ ? UserShader_.c_str() : nullptr));
+        C.ShaderGeneration = ShaderGeneration_;
+    }
     return C.RenderData;
+}
+
+void Scene::SetUserShader(const char* Source)
+{
+    sbr_render_data* RD = GpuForThisThread();
+    Check(SBR_SetRenderShader(RD, Source)); // the copies keep the previous shader on failure
+    std::lock_guard<std::mutex> G(GpuLock_);
+    HasUserShader_ = Source != nullptr;
+    UserShader_ = Source ? Source : "";
+    ++ShaderGeneration_;
+    Gpu_[std::this_thread::get_id()].ShaderGeneration = ShaderGeneration_;
 }
 
 void Scene::DestroyAll()

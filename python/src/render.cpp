@@ -20,7 +20,8 @@ sbr_shading Shading(const std::string& S)
     if (S == "depth") return SBR_SHADING_DEPTH;
     if (S == "normals") return SBR_SHADING_NORMALS;
     if (S == "albedo") return SBR_SHADING_ALBEDO;
-    throw py::value_error("sabre: shading must be 'full', 'depth', 'normals' or 'albedo', not '" + S + "'");
+    if (S == "user") return SBR_SHADING_USER;
+    throw py::value_error("sabre: shading must be 'full', 'depth', 'normals', 'albedo' or 'user', not '" + S + "'");
 }
 
 } // namespace
@@ -93,6 +94,9 @@ py::object Render(Scene& S, const Camera& Cam, int W, int H, bool Gpu, const std
 {
     if (W < 1 || H < 1 || W > 16384 || H > 16384) throw py::value_error("sabre: width and height must be 1..16384");
     const sbr_render_options O = RenderOptionsArg(ShadingName, LodPixels, Shadows, LightDir, Sky, Background, Threads);
+    if (O.Shading == SBR_SHADING_USER && !Gpu)
+        throw py::value_error("sabre: shading='user' needs gpu=True (the shader of set_render_shader; the CPU renderer's "
+                              "user shading is a C callback, sbr_render_options.ShadeFn)");
     py::array_t<uint8_t, py::array::c_style> Rgba;
     if (Out.is_none())
         Rgba = NewArray<uint8_t>({H, W, 4});
@@ -199,7 +203,24 @@ void BindRender(py::module_& M, py::class_<Scene, ScenePtr>& C)
           "gpu=False: the CPU ray caster (SBR_RenderImageCPU). gpu=True: the OpenGL compute renderer; the first "
           "GPU render of a scene on a thread creates a headless EGL context and the scene's GPU copy for that "
           "thread (kept until the scene is closed, re-uploaded after edits); without a usable EGL/OpenGL 4.5 "
-          "driver it raises SabreError saying so. The images of both equal the C API's byte for byte.");
+          "driver it raises SabreError saying so. The images of both equal the C API's byte for byte. "
+          "shading='user' (gpu=True only) runs the shader of set_render_shader.");
+    C.def(
+        "set_render_shader",
+        [](Scene& S, const py::object& Source) {
+            const bool Remove = Source.is_none();
+            const std::string Text = Remove ? std::string() : py::cast<std::string>(Source);
+            py::gil_scoped_release NoGil;
+            auto L = S.Read();
+            S.SetUserShader(Remove ? nullptr : Text.c_str());
+        },
+        "source"_a,
+        "The GPU user shading of render(gpu=True, shading='user') (SBR_SetRenderShader): GLSL 4.50 defining "
+        "vec3 sbr_user_shade(SbrHit H), the linear RGB of a hit, with the helpers sbr_channel_uint, "
+        "sbr_channel_float, sbr_channel_raw, sbr_palette and SBR_CHANNEL_<name> (sabre.h, SBR_SetRenderShader). "
+        "Compiled at once, on this thread's GPU copy (created as render(gpu=True) does): a source that does not "
+        "compile raises SabreError naming its line ('user shader line N: ...') and the previous shader stays. "
+        "None removes the shader.");
 
     M.def(
         "write_png",

@@ -144,3 +144,65 @@ def test_gpu_without_egl_is_a_clear_error(tmp_path):
     first, second = r.stdout.splitlines()[:2]
     assert first.startswith("SBR_ERROR_UNSUPPORTED") and "headless OpenGL 4.5 context through EGL" in first
     assert second == "(8, 8, 4)"  # the CPU renderer still works
+
+
+def material_shell(rng):
+    """A shell with a u8 "material" channel (mode), entries 0..7 of a random palette."""
+    n = 32
+    g = np.indices((n, n, n)).reshape(3, -1).T
+    r = np.linalg.norm(g + 0.5 - n / 2, axis=1)
+    coords = g[(r < 0.45 * n) & (r > 0.45 * n - 2)].astype(np.int32)
+    material = ((coords[:, 0] // 4 + coords[:, 1] // 4 + coords[:, 2] // 4) % 8).astype(np.uint8)
+    s = sabre.Scene.from_voxels(coords, 5, channels={"material": material}, reductions={"material": "mode"})
+    p = s.palette
+    p["albedo"][:8] = rng.random((8, 3), dtype=np.float32)
+    s.palette = p
+    return s
+
+
+ALBEDO_SHADER = """vec3 sbr_user_shade(SbrHit H)
+{
+    return sbr_palette(sbr_channel_uint(H, SBR_CHANNEL_material, 0u)).Albedo;
+}
+"""
+
+
+def test_user_shader_equals_the_built_in_shading(rng, gpu_available):
+    # A user shader returning the material's palette albedo renders what albedo shading renders (the
+    # CPU ray caster's image, >= 99.9% of pixels), on this thread's GPU copy and another's, and follows
+    # a palette change. A shader that does not compile names its line and the previous one stays;
+    # shading='user' without a shader, or on the CPU, is refused.
+    if not gpu_available:
+        pytest.skip("no headless OpenGL 4.5 context")
+    s = material_shell(rng)
+    cam = sabre.Camera.frame(s, 96, 72)
+    with pytest.raises(sabre.SabreError, match="SBR_SHADING_USER|shader"):
+        s.render(cam, 96, 72, gpu=True, shading="user")
+    s.set_render_shader(ALBEDO_SHADER)
+    user = s.render(cam, 96, 72, gpu=True, shading="user")
+    cpu = s.render(cam, 96, 72, shading="albedo")
+    assert (user == cpu).all(axis=2).mean() >= 0.999
+    assert len(np.unique(cpu.reshape(-1, 4), axis=0)) > 4  # several materials in view
+    with pytest.raises(sabre.SabreError, match="user shader line 3"):
+        s.set_render_shader("vec3 sbr_user_shade(SbrHit H)\n{\n    return vec3(1.0) +;\n}\n")
+    assert (s.render(cam, 96, 72, gpu=True, shading="user") == user).all()
+    # Another thread's GPU copy gets the shader at its first render.
+    import threading
+    out = {}
+    t = threading.Thread(target=lambda: out.setdefault("img", s.render(cam, 96, 72, gpu=True, shading="user")))
+    t.start()
+    t.join()
+    assert (out["img"] == user).all()
+    # A palette change reaches the user shader too.
+    p = s.palette
+    p["albedo"][:8] = p["albedo"][:8][::-1]
+    s.palette = p
+    s.set_render_shader(ALBEDO_SHADER)
+    again = s.render(cam, 96, 72, gpu=True, shading="user")
+    assert (again == s.render(cam, 96, 72, shading="albedo")).all(axis=2).mean() >= 0.999
+    assert not (again == user).all()
+    s.set_render_shader(None)
+    with pytest.raises(sabre.SabreError):
+        s.render(cam, 96, 72, gpu=True, shading="user")
+    with pytest.raises(ValueError, match="gpu=True"):
+        s.render(cam, 96, 72, shading="user")
