@@ -25,14 +25,18 @@
 namespace {
 
 // Every change the scene logged since the last take: the count, then the list.
-std::vector<sbr_block_change> TakeAllChanges(sbr_svo* S, sbr_change_info& CI)
+// The whole change list of S through Take (SBR_TakeChanges or SBR_TakeBlockRanges): counted, then taken.
+template <class Entry>
+std::vector<Entry> TakeAll(sbr_svo* S, sbr_change_info& CI, sbr_result (*Take)(sbr_svo*, Entry*, size_t, sbr_change_info*))
 {
-    std::vector<sbr_block_change> Ch;
-    EXPECT_EQ(SBR_TakeChanges(S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
+    std::vector<Entry> Ch;
+    EXPECT_EQ(Take(S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
     Ch.resize(size_t(CI.ChangedBlocks));
-    EXPECT_EQ(SBR_TakeChanges(S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Take(S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
     return Ch;
 }
+std::vector<sbr_block_change> TakeAllChanges(sbr_svo* S, sbr_change_info& CI) { return TakeAll(S, CI, SBR_TakeChanges); }
+std::vector<sbr_block_range> TakeAllRanges(sbr_svo* S, sbr_change_info& CI) { return TakeAll(S, CI, SBR_TakeBlockRanges); }
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -1227,15 +1231,6 @@ TEST(RenderGL, ADifferentChannelSetIsRefused)
 }
 
 // ---- block ranges (SBR_TakeBlockRanges / SBR_UpdateRenderDataBlockRanges) ---------------------
-
-std::vector<sbr_block_range> TakeAllRanges(sbr_svo* S, sbr_change_info& CI)
-{
-    std::vector<sbr_block_range> Ch;
-    EXPECT_EQ(SBR_TakeBlockRanges(S, nullptr, 0, &CI), SBR_OK) << SBR_GetLastError();
-    Ch.resize(size_t(CI.ChangedBlocks));
-    EXPECT_EQ(SBR_TakeBlockRanges(S, Ch.data(), Ch.size(), &CI), SBR_OK) << SBR_GetLastError();
-    return Ch;
-}
 
 // A random value of channel spec K: any bytes for the integer types, finite numbers for floats.
 sbr_value RandomValue(uint32_t K, uint64_t R)

@@ -182,8 +182,10 @@ struct Into
     operator sbr_svo**() { return &Raw; }
 };
 
-// The viewer's sphere (README, Viewer): solid, radius 0.45 of the unit cube, coloured by position.
-void BuildSphere(uint32_t Depth, Scene& Out)
+// The viewer's sphere (README, Viewer): solid, radius 0.45 of the unit cube, coloured by position;
+// with Channel, that user channel too, sampled by Sampler.
+void BuildSphere(uint32_t Depth, Scene& Out, const sbr_channel_desc* Channel = nullptr,
+                 const sbr_value_sampler* Sampler = nullptr)
 {
     const double N = std::ldexp(1.0, int(Depth));
     sbr_sphere_params P{};
@@ -194,6 +196,9 @@ void BuildSphere(uint32_t Depth, Scene& Out)
     D.Shape = SBR_SolidSphereSampler(&P);
     D.Colour = SBR_SphereColourSampler(&P);
     D.Normal = SBR_SphereNormalSampler(&P);
+    D.Channels = Channel;
+    D.ChannelCount = Channel ? 1 : 0;
+    D.ChannelSamplers = Sampler;
     ASSERT_EQ(SBR_CreateScene(&D, Into(Out)), SBR_OK) << SBR_GetLastError();
 }
 
@@ -550,21 +555,10 @@ void SampleMaterial(sbr_box B, const sbr_svo*, const void*, sbr_value* Out)
 // The viewer's sphere with a "material" channel (u8, mode) and palette entries 1..4 set.
 void BuildMaterialSphere(uint32_t Depth, Scene& Out)
 {
-    const double N = std::ldexp(1.0, int(Depth));
-    sbr_sphere_params P{};
-    P.Centre = {N / 2, N / 2, N / 2};
-    P.Radius = 0.45 * N;
-    sbr_scene_desc D{};
-    D.MaxDepth = Depth;
-    D.Shape = SBR_SolidSphereSampler(&P);
-    D.Colour = SBR_SphereColourSampler(&P);
-    D.Normal = SBR_SphereNormalSampler(&P);
     const sbr_channel_desc Material{"material", SBR_CHANNEL_U8, 1, SBR_REDUCE_MODE, {}};
     const sbr_value_sampler Sampler{SampleMaterial, nullptr};
-    D.Channels = &Material;
-    D.ChannelCount = 1;
-    D.ChannelSamplers = &Sampler;
-    ASSERT_EQ(SBR_CreateScene(&D, Into(Out)), SBR_OK) << SBR_GetLastError();
+    BuildSphere(Depth, Out, &Material, &Sampler);
+    ASSERT_TRUE(Out);
     const sbr_palette_entry E[4] = {{{0.8f, 0.1f, 0.1f}, 1, 0, {0, 0, 0}, 0},
                                     {{0.1f, 0.7f, 0.2f}, 1, 0, {0, 0, 0}, 0},
                                     {{0.15f, 0.2f, 0.9f}, 1, 0, {0, 0, 0}, 0},

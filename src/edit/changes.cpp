@@ -21,13 +21,28 @@ void RangeOf(const DirtyRanges& R, uint32_t I, uint32_t Limit, uint32_t& Lo, uin
     }
 }
 
-// The take both SBR_TakeChanges and SBR_TakeBlockRanges make: the info, then (with Out) per
-// changed block its Entries(B) entries through Emit(Block index, Block, entry I) and the lists
-// cleared. Entries are counted and written by the same rule, so Capacity is checked first.
-template <class EntriesFn, class EmitFn>
-sbr_result Take(const char* Function, sbr_svo* Scene, bool WithOut, size_t Capacity, sbr_change_info* Info,
-                EntriesFn Entries, EmitFn Emit)
+// The I-th node and far pointer ranges of block B into C (a sbr_block_change or sbr_block_range).
+template <class Entry> void NodeAndFarRanges(const Block& B, uint32_t I, Entry& C)
 {
+    RangeOf(B.Edit.DirtyNodes, I, B.NextFreeSlot, C.NodeBegin, C.NodeEnd);
+    RangeOf(B.Edit.DirtyFar, I, uint32_t(B.FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
+}
+
+// The take both SBR_TakeChanges and SBR_TakeBlockRanges make: the info, then (with Out) per
+// changed block its entries through Emit(Block index, Block, entry I) and the lists cleared. A
+// block has one entry per dirty range, the i-th entry holding its i-th node, far pointer and
+// record range (empty where that array has fewer; the records' below RecordLimit(B) in
+// DirtyAttr's units); at least one entry per block. Entries are counted and written by the same
+// rule, so Capacity is checked first.
+template <class LimitFn, class EmitFn>
+sbr_result Take(const char* Function, sbr_svo* Scene, bool WithOut, size_t Capacity, sbr_change_info* Info,
+                LimitFn RecordLimit, EmitFn Emit)
+{
+    auto Entries = [&](const Block& B) {
+        return std::max<uint32_t>({1u, B.Edit.DirtyNodes.CountBelow(B.NextFreeSlot),
+                                   B.Edit.DirtyFar.CountBelow(uint32_t(B.FarPtrs.size())),
+                                   B.Edit.DirtyAttr.CountBelow(RecordLimit(B))});
+    };
     if (!Scene || !Info) return Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Function, !Scene ? "Scene" : "OutInfo");
     *Info = sbr_change_info{};
     Info->Blocks = uint32_t(Scene->Blocks.size());
@@ -75,21 +90,14 @@ extern "C" {
 SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t Capacity, sbr_change_info* Info)
 {
     return Guard("SBR_TakeChanges", [&]() -> sbr_result {
-        // A block has one entry per dirty range, the i-th entry holding its i-th node, far pointer
-        // and record range (empty where that array has fewer); at least one entry per block.
-        auto Entries = [](const Block& B) {
-            return std::max<uint32_t>({1u, B.Edit.DirtyNodes.CountBelow(B.NextFreeSlot),
-                                       B.Edit.DirtyFar.CountBelow(uint32_t(B.FarPtrs.size())),
-                                       B.Edit.DirtyAttr.CountBelow(uint32_t(B.Records().size()))});
-        };
+        auto RecordLimit = [](const Block& B) { return uint32_t(B.Records().size()); };
         const uint64_t NodeBytes = Scene ? 4 + (Scene->AttrStride ? 4 : 0) : 0;
         size_t N = 0;
-        return Take("SBR_TakeChanges", Scene, Out != nullptr, Capacity, Info, Entries,
+        return Take("SBR_TakeChanges", Scene, Out != nullptr, Capacity, Info, RecordLimit,
                     [&](uint32_t Bi, const Block& B, uint32_t I) {
                         sbr_block_change C{};
                         C.Block = Bi;
-                        RangeOf(B.Edit.DirtyNodes, I, B.NextFreeSlot, C.NodeBegin, C.NodeEnd);
-                        RangeOf(B.Edit.DirtyFar, I, uint32_t(B.FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
+                        NodeAndFarRanges(B, I, C);
                         RangeOf(B.Edit.DirtyAttr, I, uint32_t(B.Records().size()), C.AttrBegin, C.AttrEnd);
                         Out[N++] = C;
                         return (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
@@ -104,21 +112,16 @@ SBR_API sbr_result SBR_TakeBlockRanges(sbr_svo* Scene, sbr_block_range* Out, siz
         // As SBR_TakeChanges, the record ranges in record indices: DirtyAttr's units
         // (DirtyRecordUnit) rounded out to whole records.
         const uint32_t Unit = Scene ? DirtyRecordUnit(*Scene) : 1;
-        auto Entries = [&](const Block& B) {
-            return std::max<uint32_t>({1u, B.Edit.DirtyNodes.CountBelow(B.NextFreeSlot),
-                                       B.Edit.DirtyFar.CountBelow(uint32_t(B.FarPtrs.size())),
-                                       B.Edit.DirtyAttr.CountBelow(BlockRecordCount(*Scene, B) * Unit)});
-        };
+        auto RecordLimit = [&](const Block& B) { return BlockRecordCount(*Scene, B) * Unit; };
         const uint64_t NodeBytes = Scene ? 4 + (Scene->HasRecords() ? 4 : 0) : 0;
         const uint32_t Builtins = Scene && Scene->Channels ? Scene->Channels->Builtins
                                                            : Scene ? uint32_t(Scene->HasColour) + uint32_t(Scene->HasNormal) : 0;
         size_t N = 0;
-        return Take("SBR_TakeBlockRanges", Scene, Out != nullptr, Capacity, Info, Entries,
+        return Take("SBR_TakeBlockRanges", Scene, Out != nullptr, Capacity, Info, RecordLimit,
                     [&](uint32_t Bi, const Block& B, uint32_t I) {
                         sbr_block_range C{};
                         C.Block = Bi;
-                        RangeOf(B.Edit.DirtyNodes, I, B.NextFreeSlot, C.NodeBegin, C.NodeEnd);
-                        RangeOf(B.Edit.DirtyFar, I, uint32_t(B.FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
+                        NodeAndFarRanges(B, I, C);
                         const uint32_t Records = BlockRecordCount(*Scene, B);
                         uint32_t Lo = 0, Hi = 0;
                         RangeOf(B.Edit.DirtyAttr, I, Records * Unit, Lo, Hi);
