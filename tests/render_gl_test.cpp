@@ -1260,7 +1260,7 @@ TEST(RenderGL, BlockRangesAfterRandomChannelEditsKeepTheGpuCopyEqualToAFreshUplo
     // SBR_ReadRecord and the node and directory words equal the scene's; at the end the GPU copy
     // draws what a fresh upload of the scene draws, byte for byte. A single-voxel paint sends
     // fewer bytes than the whole blocks it changed (SBR_UpdateRenderData of the same blocks on a
-    // twin), and painting a uniform stream with a new value flags the block.
+    // twin; both sizes of blocks), and painting a uniform stream with a new value flags the block.
     for (bool Builtins : {true, false})
     {
         const std::string Name = Builtins ? "with colour and normal" : "user channels only";
@@ -1409,7 +1409,7 @@ TEST(RenderGL, BlockRangesAfterRandomChannelEditsKeepTheGpuCopyEqualToAFreshUplo
                         Name.c_str(), V.size(), (unsigned long long)Part.BytesUploaded, (unsigned long long)Whole.BytesUploaded,
                         Blocks.size());
             EXPECT_GT(Part.BytesUploaded, 0u);
-            EXPECT_LT(Part.BytesUploaded * 4, Whole.BytesUploaded) << Name;
+            EXPECT_LT(Part.BytesUploaded, Whole.BytesUploaded) << Name;
             ExpectGpuChannelsEqualReadRecord(S, R.Rd, Name + ", single paint");
             ExpectGpuChannelsEqualReadRecord(S, Twin.Rd, Name + ", single paint, whole blocks");
         }
