@@ -96,6 +96,7 @@ sabre_add_test(soak SOURCES soak_test.cpp LABELS unit)           # 1 million edi
 sabre_add_test(world SOURCES world_test.cpp LABELS unit)
 sabre_add_test(world_store SOURCES world_store_test.cpp LABELS unit)
 sabre_add_test(world_edit SOURCES world_edit_test.cpp LABELS unit)
+sabre_add_test(world_channel SOURCES world_channel_test.cpp LABELS unit) # worlds with user channels
 sabre_add_test(soak_long SOURCES soak_test.cpp LABELS slow)      # 10 million edits, by hand
 # The GPU copy under fault injection (render data create and update): the same file, GPU tests only.
 if(SABRE_WITH_GL)

@@ -863,7 +863,9 @@ typedef enum sbr_shading
                                 must be set) and encodes its linear RGB to sRGB; sky colour on a
                                 miss; no shadow rays. The GPU renderer runs the shader of
                                 SBR_SetRenderShader instead (SBR_ERROR_INVALID_ARGUMENT without
-                                one); worlds refuse it (SBR_ERROR_UNSUPPORTED) */
+                                one). In a world render the callback's Scene is the hit tile's
+                                scene at its resident level, Position in that scene (the tile's
+                                corner at 0) */
 } sbr_shading;
 /* What SBR_SHADING_USER's callback gets for a primary hit. */
 typedef struct sbr_shade_input
@@ -1436,6 +1438,8 @@ typedef sbr_shape_class (*sbr_world_shape_fn)(sbr_world_box Box, const void* Use
 typedef void (*sbr_world_shape8_fn)(sbr_world_box Parent, const void* UserData, uint8_t* OutOccupied,
                                     uint8_t* OutFull);
 typedef sbrv3 (*sbr_world_data_fn)(sbr_world_box Box, const void* UserData);
+/* A user channel's value on a leaf box (as sbr_value_fn; OutValue is zeroed before the call). */
+typedef void (*sbr_world_value_fn)(sbr_world_box Box, const void* UserData, sbr_value* OutValue);
 
 typedef struct sbr_world_generator
 {
@@ -1455,6 +1459,10 @@ typedef struct sbr_world_generator
      * as canonical text. NULL: "" (a store then only matches worlds that also give ""). */
     const char* Name;
     const char* Parameters;
+    /* User channels' samplers (section "World channels"): NULL, or one per channel of
+     * sbr_world_desc.Channels, in its order (a NULL entry gives that channel its default); called
+     * on every leaf box of a full-resolution tile, with the UserData the other samplers get. */
+    const sbr_world_value_fn* Values;
 } sbr_world_generator;
 
 /* Level-of-detail policy. Level k keeps voxels of 2^k (tile depth TileLog2 - k). By distance, a
@@ -1521,6 +1529,11 @@ typedef struct sbr_world_desc
     /* Allocation hooks for everything the world holds (zero: malloc/free); the budget is
      * enforced on top of them. A failed allocation in a worker makes it retry that tile later. */
     sbr_allocator Allocator;
+    /* User channels of every tile (as sbr_scene_desc.Channels: after the built-in colour and normal
+     * the generator has, in the tiles' table; section "World channels"); their values come from
+     * Generator.Values. Named in the store's manifest. */
+    const sbr_channel_desc* Channels;
+    uint32_t ChannelCount;
 } sbr_world_desc;
 
 /* Opaque world handle. */
@@ -1766,6 +1779,42 @@ typedef struct sbr_world_store_info
  * may add tiles meanwhile. */
 SBR_API sbr_result SBR_GetWorldStoreInfo(const char* Folder, uint32_t Verify, uint32_t Threads,
                                          sbr_world_store_info* OutInfo);
+
+/* ---------------------------------------------------------------------------------------------
+ * World channels: the scene's attribute channels in every tile
+ *
+ * A world's tiles all have one channel table: the built-in colour and normal where the generator
+ * has those samplers, then sbr_world_desc.Channels. Channel indices in the world calls (brush and
+ * batch Values, the calls below, sbr_voxel_query_arrays.Channels) index that table. Every tile,
+ * at every level, is built with the generator's value samplers: a coarse level is its full tile
+ * cut at that depth, each channel's interior values its reduction (with user channels a coarse
+ * level is cut from its full-resolution build, so it takes that tile's generation time). The
+ * store's manifest names the table (name, type, components, reduction, default of each channel);
+ * a store whose table differs, or a stored tile with another table, is refused.
+ * The world has one material palette (the default entries until set; not stored), which the CPU
+ * and GPU renders shade a "material" channel with, as for a scene (SBR_SetPalette).
+ * ------------------------------------------------------------------------------------------- */
+/* The world's channel count (*OutCount) and, with Out, up to Capacity entries of its table (as
+ * SBR_GetChannelInfo; Bytes and UniformBlocks are 0). */
+SBR_API sbr_result SBR_GetWorldChannels(const sbr_world* World, sbr_channel_info* Out, uint32_t Capacity,
+                                        uint32_t* OutCount);
+/* The index of the world's channel called Name; SBR_ERROR_INVALID_ARGUMENT when there is none. */
+SBR_API sbr_result SBR_FindWorldChannel(const sbr_world* World, const char* Name, uint32_t* OutChannel);
+/* SBR_InsertVoxelValues and SBR_PaintVoxelValues of one world voxel (the rules of
+ * SBR_WorldInsertVoxel: the tile brought to full resolution, all or nothing). */
+SBR_API sbr_result SBR_WorldInsertVoxelValues(sbr_world* World, sbr_lvec3 Voxel, const sbr_channel_value* Values,
+                                              uint32_t Count);
+SBR_API sbr_result SBR_WorldPaintVoxelValues(sbr_world* World, sbr_lvec3 Voxel, const sbr_channel_value* Values,
+                                             uint32_t Count);
+/* SBR_WorldQueryVoxel plus every channel's value (as SBR_QueryVoxelValues: Capacity >= the
+ * world's channel count). */
+SBR_API sbr_result SBR_WorldQueryVoxelValues(sbr_world* World, sbr_lvec3 Voxel, sbr_voxel_info* OutInfo,
+                                             sbr_value* OutValues, uint32_t Capacity);
+/* The world's palette (the rules and refusals of SBR_SetPalette / SBR_GetPalette). A change
+ * re-shades the next frames, CPU and GPU; no tile changes. */
+SBR_API sbr_result SBR_SetWorldPalette(sbr_world* World, uint32_t First, uint32_t Count, const sbr_palette_entry* Entries);
+SBR_API sbr_result SBR_GetWorldPalette(const sbr_world* World, uint32_t First, uint32_t Count,
+                                       sbr_palette_entry* OutEntries);
 
 /* ---------------------------------------------------------------------------------------------
  * Worlds on the GPU: the resident tiles in a pool of GPU buffers, drawn by the GPU ray caster

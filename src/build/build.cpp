@@ -281,6 +281,12 @@ sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_sv
         SceneParams P{Desc.MaxDepth - Level, Desc.ScaleExponent, Desc.Origin, Desc.VoxelSize * std::ldexp(1.0, int(Level)),
                       Desc.Allocator, Desc.Colour.SamplerFn != nullptr, Desc.Normal.SamplerFn != nullptr};
         P.SizedBlocks = true;
+        // User channels only at full resolution: their coarse leaves are the reduction of the
+        // full tree below them, which a reduced build does not keep (a caller cuts the full scene).
+        const PublicChannels Channels(Desc.Channels, Desc.ChannelCount);
+        if (Channels.Count && Level)
+            return Fail(SBR_ERROR_INTERNAL, "CreateReducedScene: user channels at level %u (cut the full scene instead)", Level);
+        Channels.Into(P);
         if (sbr_result R = CheckSceneParams("CreateReducedScene", P)) return R;
         Budget Bud(0);
         return Build(&Desc, P, Bud, OutScene, Level, Field, OutVoxels);

@@ -566,6 +566,8 @@ struct TaskProgress
 // describe: the tree is built from its columns instead (the same tree, faster).
 // *OutVoxels (optional): the occupied voxels at the samplers' resolution the leaves stand for, when
 // the scene has attributes (their aggregate; 0 without attributes).
+// Desc's user channels (Channels, ChannelSamplers) are built at Level 0 only (SBR_ERROR_INTERNAL
+// otherwise).
 sbr_result CreateReducedScene(const sbr_scene_desc& Desc, uint32_t Level, sbr_svo** OutScene,
                               const build::HeightField* Field = nullptr, double* OutVoxels = nullptr);
 } // namespace sbr

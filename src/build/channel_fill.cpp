@@ -157,21 +157,66 @@ void CollapseUniform(sbr_svo& S, uint32_t Threads)
     });
 }
 
+// Gives every block of S a user stream per user channel, a value per record (zeros).
+void AllocateUserStreams(sbr_svo& S)
+{
+    const uint32_t Users = S.UserChannels(), Builtins = S.Channels->Builtins;
+    for (Block* B : S.Blocks)
+    {
+        const uint32_t Records = BlockRecordCount(S, *B);
+        B->Streams.User.reserve(Users);
+        for (uint32_t K = 0; K < Users; ++K)
+        {
+            B->Streams.User.emplace_back(&S.Mem);
+            B->Streams.User.back().Bytes.resize(size_t(Records) * ValueBytes(S.Channels->Table.Entries[Builtins + K]));
+        }
+    }
+}
+
+// The lock-step walk of CopyChannels: node D of Dst and node R of Src hold the same octants.
+struct Copier
+{
+    sbr_svo& Dst;
+    const sbr_svo& Src;
+    uint32_t Users, Builtins;
+    uint32_t Stride[kMaxChannels];
+
+    void Node(NodeRef D, NodeRef R) const
+    {
+        const uint32_t N = Dst.Node(D);
+        for (uint32_t M = OccupiedMask(N); M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            const uint32_t To = Dst.RecordIndex(D, I), From = Src.RecordIndex(R, I);
+            for (uint32_t K = 0; K < Users; ++K)
+                std::memcpy(Dst.Blocks[D.Blk]->Streams[K + 1].Bytes.data() + size_t(To) * Stride[K],
+                            Src.StreamValue(R.Blk, K + 1, Stride[K], From), Stride[K]);
+        }
+        for (uint32_t M = NonLeafMask(N); M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            Node(Dst.Child(D, I), Src.Child(R, I));
+        }
+    }
+};
+
 } // namespace
+
+void CopyChannels(sbr_svo& Dst, const sbr_svo& Src)
+{
+    AllocateUserStreams(Dst);
+    Copier C{Dst, Src, Dst.UserChannels(), Dst.Channels->Builtins, {}};
+    for (uint32_t K = 0; K < C.Users; ++K) C.Stride[K] = ValueBytes(Dst.Channels->Table.Entries[C.Builtins + K]);
+    for (uint32_t Ch = 0; Ch < Dst.Channels->Table.Count; ++Ch) Dst.Channels->Root[Ch] = Src.Channels->Root[Ch];
+    if (Dst.Blocks.empty() || OccupiedMask(Dst.Node(Dst.Root)) == 0) return;
+    C.Node(Dst.Root, Src.Root);
+    CollapseUniform(Dst, 1);
+}
 
 sbr_result FillChannels(const char* Fn, sbr_svo& S, const LeafValues& Leaf, uint32_t Threads)
 {
     Filler F(S, Leaf);
-    for (Block* B : S.Blocks)
-    {
-        const uint32_t Records = BlockRecordCount(S, *B);
-        B->Streams.User.reserve(F.Users);
-        for (uint32_t K = 0; K < F.Users; ++K)
-        {
-            B->Streams.User.emplace_back(&S.Mem);
-            B->Streams.User.back().Bytes.resize(size_t(Records) * F.Stride[K]);
-        }
-    }
+    AllocateUserStreams(S);
     const sbr_box Whole{{0, 0, 0}, int32_t(1) << S.MaxDepth};
     if (S.Blocks.empty() || OccupiedMask(S.Node(S.Root)) == 0) return SBR_OK; // the defaults stay
     F.Collect(S.Root, Whole, 0);

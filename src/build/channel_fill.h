@@ -29,6 +29,13 @@ struct LeafValues
 // of the first non-finite value. Throws std::bad_alloc (and OverBudget) as allocation does.
 sbr_result FillChannels(const char* Function, sbr_svo& S, const LeafValues& Leaf, uint32_t Threads);
 
+// Fills the user streams of Dst, which is Src's tree cut at Dst's depth (the same nodes and
+// occupied masks above the cut, every occupied octant at the cut a leaf: world tile levels) and
+// has Src's channel table: every record, and the root's value, copied from the same octant of
+// Src, so a leaf at the cut keeps Src's interior value there (the reduction of the full tree
+// below, with its true voxel weights). Throws std::bad_alloc (and OverBudget) as allocation does.
+void CopyChannels(sbr_svo& Dst, const sbr_svo& Src);
+
 // Samplers of sbr_scene_desc.ChannelSamplers (Samplers null, or one per user channel; a null
 // SamplerFn gives the default).
 struct SampledValues final : LeafValues

@@ -76,17 +76,18 @@ void CopyPalette(sbr_svo& To, const sbr_svo& From)
 
 namespace {
 
-// The range and pointer checks SBR_SetPalette and SBR_GetPalette share.
-sbr_result CheckRange(const char* Fn, const void* Scene, uint32_t First, uint32_t Count, const void* Entries, const char* Name)
+} // namespace
+
+sbr_result CheckPaletteRange(const char* Fn, const void* Owner, const char* OwnerName, uint32_t First, uint32_t Count,
+                             const void* Entries, const char* Name)
 {
-    if (!Scene) return Fail(SBR_ERROR_NULL_POINTER, "%s: Scene is NULL", Fn);
+    if (!Owner) return Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, OwnerName);
     if (uint64_t(First) + Count > SBR_PALETTE_SIZE)
         return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: entries %u + %u run past the palette's %d", Fn, First, Count, SBR_PALETTE_SIZE);
     if (Count && !Entries) return Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL with Count %u", Fn, Name, Count);
     return SBR_OK;
 }
 
-} // namespace
 sbr_channel_desc MaterialChannelDesc()
 {
     sbr_channel_desc D{};
@@ -104,7 +105,7 @@ extern "C" {
 SBR_API sbr_result SBR_SetPalette(sbr_svo* Scene, uint32_t First, uint32_t Count, const sbr_palette_entry* Entries)
 {
     return sbr::Guard("SBR_SetPalette", [&]() -> sbr_result {
-        if (sbr_result R = sbr::CheckRange("SBR_SetPalette", Scene, First, Count, Entries, "Entries")) return R;
+        if (sbr_result R = sbr::CheckPaletteRange("SBR_SetPalette", Scene, "Scene", First, Count, Entries, "Entries")) return R;
         for (uint32_t I = 0; I < Count; ++I)
             if (sbr_result R = sbr::CheckPaletteEntry("SBR_SetPalette", First, I, Entries[I])) return R;
         if (sbr::WritePalette(*Scene, First, Count, Entries)) Scene->PaletteChanged = true;
@@ -115,7 +116,7 @@ SBR_API sbr_result SBR_SetPalette(sbr_svo* Scene, uint32_t First, uint32_t Count
 SBR_API sbr_result SBR_GetPalette(const sbr_svo* Scene, uint32_t First, uint32_t Count, sbr_palette_entry* Out)
 {
     return sbr::Guard("SBR_GetPalette", [&]() -> sbr_result {
-        if (sbr_result R = sbr::CheckRange("SBR_GetPalette", Scene, First, Count, Out, "OutEntries")) return R;
+        if (sbr_result R = sbr::CheckPaletteRange("SBR_GetPalette", Scene, "Scene", First, Count, Out, "OutEntries")) return R;
         if (Count) std::memcpy(Out, sbr::PaletteOf(*Scene) + First, size_t(Count) * sizeof(sbr_palette_entry));
         return SBR_OK;
     });

@@ -264,6 +264,10 @@ inline const sbr_palette_entry* PaletteOf(const sbr_svo& S) { return S.Palette ?
 // Index) and the field: a non-finite value, albedo, roughness or metalness outside [0, 1], a
 // negative emission.
 sbr_result CheckPaletteEntry(const char* Function, uint32_t First, uint32_t Index, const sbr_palette_entry& E);
+// The range and pointer checks of the palette calls (SBR_SetPalette and SBR_GetPalette, the
+// world's): Owner (named OwnerName) and Entries (named Name) non-null, First + Count within it.
+sbr_result CheckPaletteRange(const char* Function, const void* Owner, const char* OwnerName, uint32_t First, uint32_t Count,
+                             const void* Entries, const char* Name);
 // Writes checked entries [First, First + Count) (within the palette) into S's palette; true when
 // an entry changed. Sets no change flag (SBR_SetPalette does; a loader need not). May throw
 // std::bad_alloc, leaving the palette as it was.

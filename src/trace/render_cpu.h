@@ -22,26 +22,31 @@ struct ShadeSource
     sbr_shade_fn ShadeFn = nullptr;
     void* ShadeUserData = nullptr;
 };
-inline ShadeSource ShadeSourceOf(const sbr_svo& Scene, const sbr_render_options* Opt)
+// The source of scenes with channel table Table (Builtins of them colour and normal), shaded
+// from Palette (a world's tiles share one table and the world's palette).
+inline ShadeSource ShadeSourceOf(const ChannelTable& Table, uint32_t Builtins, const sbr_palette_entry* Palette,
+                                 const sbr_render_options* Opt)
 {
     ShadeSource Src;
-    Src.Palette = PaletteOf(Scene);
+    Src.Palette = Palette;
     if (Opt)
     {
         Src.ShadeFn = Opt->ShadeFn;
         Src.ShadeUserData = Opt->ShadeUserData;
     }
-    if (Scene.Channels)
+    const int C = FindChannel(Table, "material");
+    if (C >= int(Builtins))
     {
-        const int C = FindChannel(Scene.Channels->Table, "material");
-        if (C >= int(Scene.Channels->Builtins))
-        {
-            Src.Material = true;
-            Src.MaterialChannel = uint32_t(C);
-            Src.MaterialStream = uint32_t(C) - Scene.Channels->Builtins + 1;
-        }
+        Src.Material = true;
+        Src.MaterialChannel = uint32_t(C);
+        Src.MaterialStream = uint32_t(C) - Builtins + 1;
     }
     return Src;
+}
+inline ShadeSource ShadeSourceOf(const sbr_svo& Scene, const sbr_render_options* Opt)
+{
+    if (!Scene.Channels) return ShadeSourceOf(ChannelTable{}, 0, PaletteOf(Scene), Opt);
+    return ShadeSourceOf(Scene.Channels->Table, Scene.Channels->Builtins, PaletteOf(Scene), Opt);
 }
 
 // The material (palette index) of a hit cell; Src.Material must hold.

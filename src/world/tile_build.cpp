@@ -3,12 +3,14 @@
 // that knows its height field, the height-field build from the tile's columns, which gives the
 // same tree; a coarse level by the reduced build, which stores nothing below its leaves but sums
 // them exactly as the full build does, so it equals the full tile cut at that depth for every
-// generator), a coarse level of a
+// generator; with user channels a coarse level is the full build cut, since its leaves' values are
+// the reduction of the full tree below them), a coarse level of a
 // resident or stored tile as its tree cut at a depth (nodes and interior records copied, so a
 // level of an edited tile comes from the edited tile), and a worker's job (store, then generator).
 #include "world/world.h"
 
 #include "build/build_internal.h"
+#include "build/channel_fill.h"
 #include "core/error.h"
 #include "core/scene.h"
 
@@ -16,6 +18,7 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <vector>
 
 namespace sbr {
 namespace world {
@@ -53,6 +56,17 @@ sbrv3 NormalFn(sbr_box B, const sbr_svo*, const void* U)
 {
     const auto* S = static_cast<const TileSampler*>(U);
     return S->G->Normal(S->Shift(B), S->Data);
+}
+// One user channel's sampler seen from the tile.
+struct TileValues
+{
+    const TileSampler* S;
+    sbr_world_value_fn Fn;
+};
+void ValueFn(sbr_box B, const sbr_svo*, const void* U, sbr_value* Out)
+{
+    const auto* V = static_cast<const TileValues*>(U);
+    V->Fn(V->S->Shift(B), V->S->Data, Out);
 }
 
 // The cut: a post-order walk of the source tree down to the cut depth, emitting the same sibling
@@ -131,6 +145,7 @@ void CutInto(const sbr_svo& Src, uint32_t Cut, sbr_svo& Dst)
     build::PackScene<Attrs>(Dst, Set.Streams, Regions, Root, NonEmpty, E, Dst.AttrStride / 4, 1);
     Dst.RootAttr[0] = Src.RootAttr[0];
     Dst.RootAttr[1] = Src.RootAttr[1];
+    if (Dst.Channels) build::CopyChannels(Dst, Src);
 }
 
 } // namespace
@@ -165,13 +180,26 @@ sbr_result GenerateTile(sbr_world& W, TileCoord Tile, int32_t Level, sbr_svo** O
     D.Shape = sbr_shape_sampler{ShapeFn, G.Children ? ChildrenFn : nullptr, &S};
     if (G.Colour) D.Colour = sbr_data_sampler{ColourFn, &S};
     if (G.Normal) D.Normal = sbr_data_sampler{NormalFn, &S};
+    // User channels: sampled at full resolution; a coarse level is cut from that build below.
+    const uint32_t Users = uint32_t(W.ChannelDescs.size());
+    std::vector<TileValues> Values(Users);
+    std::vector<sbr_value_sampler> Samplers(Users);
+    for (uint32_t K = 0; K < Users; ++K)
+    {
+        Values[K] = TileValues{&S, G.Values ? G.Values[K] : nullptr};
+        Samplers[K] = sbr_value_sampler{Values[K].Fn ? ValueFn : nullptr, &Values[K]};
+    }
+    D.Channels = Users ? W.ChannelDescs.data() : nullptr;
+    D.ChannelCount = Users;
+    D.ChannelSamplers = Users ? Samplers.data() : nullptr;
+    const uint32_t BuildLevel = Users ? 0u : uint32_t(Level);
     D.VoxelSize = 1.0;
     D.Threads = 1;
     D.Allocator = Hooks;
     build::HeightField Field;
     const bool Columns = TileData && TileHeightField(G, TileData, &Field);
     double Represented = 0;
-    sbr_result R = CreateReducedScene(D, uint32_t(Level), Out, Columns ? &Field : nullptr, &Represented);
+    sbr_result R = CreateReducedScene(D, BuildLevel, Out, Columns ? &Field : nullptr, &Represented);
     if (G.EndTile && TileData) G.EndTile(TileData, G.UserData, &Hooks);
     if (R) return R;
     if (Voxels)
@@ -181,8 +209,16 @@ sbr_result GenerateTile(sbr_world& W, TileCoord Tile, int32_t Level, sbr_svo** O
         {
             sbr_scene_stats St{};
             SBR_GetSceneStats(*Out, &St);
-            *Voxels = St.Voxels << (3 * Level); // a coarse voxel stands for 8^Level
+            *Voxels = St.Voxels << (3 * BuildLevel); // a coarse voxel stands for 8^Level
         }
+    }
+    if (BuildLevel != uint32_t(Level))
+    {
+        sbr_svo* Full = *Out;
+        *Out = nullptr;
+        R = CutTile(W, *Full, Level, Out);
+        SBR_DestroyScene(Full);
+        if (R) return R;
     }
     return SBR_OK;
 }
@@ -197,6 +233,7 @@ sbr_result CutTile(sbr_world& W, const sbr_svo& Full, int32_t Level, sbr_svo** O
                       Full.VoxelSize * std::ldexp(1.0, Level), W.Mem.Hooks(), Full.HasColour, Full.HasNormal};
         P.SizedBlocks = true;
         SceneOwner Own(NewScene(P));
+        if (Full.Channels) AttachChannels(*Own.S, Full.Channels->Table);
         if (Own.S->AttrStride) CutInto<true>(Full, P.MaxDepth, *Own.S);
         else CutInto<false>(Full, P.MaxDepth, *Own.S);
         *Out = Own.Release();

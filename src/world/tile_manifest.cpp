@@ -8,12 +8,14 @@
 //     parameters: <text>
 //     tile_log2: <decimal>
 //     voxel_size: <%.17g>
-//     channels: <text>
+//     channels: <text> (the channel table, ChannelsText)
 //     format_version: <decimal>
 //     checksum: <hex>
 // Text values escape '\' as "\\" and every byte below 0x20 or equal to 0x7F as "\xHH", so each
 // value is one line and any byte string round-trips.
 #include "world/tile_store.h"
+
+#include "core/error.h"
 
 #define XXH_INLINE_ALL
 #include <xxhash.h>
@@ -23,7 +25,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <cstring>
+#include <string>
 #include <vector>
 
 namespace sbr {
@@ -141,6 +145,98 @@ bool Refuse(std::string* Error, const std::string& Why)
 
 } // namespace
 
+std::string ChannelsText(const ChannelTable& T)
+{
+    std::string Out;
+    for (uint32_t I = 0; I < T.Count; ++I)
+    {
+        const Channel& C = T.Entries[I];
+        if (I) Out += ',';
+        Out += C.Name;
+        if (C.Builtin) continue;
+        char Head[64];
+        std::snprintf(Head, sizeof Head, ":%s:%u:%s:", TypeName(C.Type), unsigned(C.Components), ReductionName(C.Reduce));
+        Out += Head;
+        for (uint32_t B = 0; B < ValueBytes(C); ++B)
+        {
+            char H[3];
+            std::snprintf(H, sizeof H, "%02x", unsigned(C.Default.Bytes[B]));
+            Out += H;
+        }
+    }
+    return Out;
+}
+
+bool ParseChannelsText(const std::string& Text, ChannelTable* Out, std::string* Error)
+{
+    const auto No = [&](const std::string& Why) {
+        if (Error) *Error = Why;
+        return false;
+    };
+    std::vector<std::string> Parts;
+    for (size_t Start = 0; Start <= Text.size() && !Text.empty();)
+    {
+        const size_t End = std::min(Text.find(',', Start), Text.size());
+        Parts.push_back(Text.substr(Start, End - Start));
+        Start = End + 1;
+    }
+    if (Parts.size() > kMaxChannels) return No("channels: more than " + std::to_string(kMaxChannels) + " channels");
+    size_t P = 0;
+    const bool Colour = P < Parts.size() && Parts[P] == "colour";
+    if (Colour) ++P;
+    const bool Normal = P < Parts.size() && Parts[P] == "normal";
+    if (Normal) ++P;
+    ChannelTable T = BuiltinChannels(Colour, Normal);
+    std::vector<std::string> Names(Parts.size());
+    std::vector<ChannelDesc> Descs;
+    for (; P < Parts.size(); ++P)
+    {
+        // name:type:components:reduction:default
+        std::vector<std::string> F;
+        for (size_t Start = 0;;)
+        {
+            const size_t End = Parts[P].find(':', Start);
+            F.push_back(Parts[P].substr(Start, End == std::string::npos ? std::string::npos : End - Start));
+            if (End == std::string::npos) break;
+            Start = End + 1;
+        }
+        const std::string Which = "channels: entry " + std::to_string(P) + " \"" + Parts[P] + "\"";
+        if (F.size() != 5) return No(Which + " is not name:type:components:reduction:default");
+        ChannelDesc D{};
+        Names[P] = F[0];
+        D.Name = Names[P].c_str();
+        for (uint32_t Ty = 1; Ty <= 5; ++Ty)
+            if (F[1] == TypeName(ChannelType(Ty))) D.Type = Ty;
+        for (uint32_t R = 0; R <= 4; ++R)
+            if (F[3] == ReductionName(Reduction(R))) D.Reduction = R + 1;
+        if (!D.Type) return No(Which + ": unknown type");
+        if (!D.Reduction) return No(Which + ": unknown reduction");
+        --D.Reduction;
+        if (F[2].size() != 1 || F[2][0] < '1' || F[2][0] > '4') return No(Which + ": components is not 1..4");
+        D.Components = uint32_t(F[2][0] - '0');
+        const size_t Bytes = size_t(TypeBytes(ChannelType(D.Type))) * D.Components;
+        if (F[4].size() != 2 * Bytes) return No(Which + ": the default is not " + std::to_string(Bytes) + " hex bytes");
+        for (size_t B = 0; B < Bytes; ++B)
+        {
+            unsigned V = 0;
+            for (size_t K = 0; K < 2; ++K)
+            {
+                const char Ch = F[4][2 * B + K];
+                const int Digit = Ch >= '0' && Ch <= '9' ? Ch - '0' : Ch >= 'a' && Ch <= 'f' ? Ch - 'a' + 10 : -1;
+                if (Digit < 0) return No(Which + ": the default is not lowercase hex");
+                V = V * 16 + unsigned(Digit);
+            }
+            D.Default.Bytes[B] = uint8_t(V);
+        }
+        Descs.push_back(D);
+    }
+    if (!Descs.empty() && AddChannels("channels", T, Descs.data(), uint32_t(Descs.size()), SBR_ERROR_CORRUPT) != SBR_OK)
+        return No(SBR_GetLastError());
+    if (ChannelsText(T) != Text) return No("channels: \"" + Text + "\" is not a channel table in canonical form");
+    if (Out) *Out = T;
+    return true;
+}
+
 std::string EncodeManifest(const StoreManifest& M)
 {
     const std::string Values[kKeyCount] = {Escape(M.Generator),        Escape(M.Parameters),
@@ -188,6 +284,8 @@ sbr_result ParseManifest(const std::string& Text, StoreManifest* Out, std::strin
     if (!ParseU32(Values[2], &M.TileLog2)) return Corrupt("tile_log2 is not a number");
     if (!ParseDouble(Values[3], &M.VoxelSize)) return Corrupt("voxel_size is not a number");
     if (!Unescape(Values[4], &M.Channels)) return Corrupt("bad escape in channels");
+    std::string Why;
+    if (!ParseChannelsText(M.Channels, nullptr, &Why)) return Corrupt(Why);
     if (!ParseU32(Values[5], &M.FormatVersion)) return Corrupt("format_version is not a number");
     *Out = M;
     if (Error) Error->clear();

@@ -7,6 +7,7 @@
 #include "world/tile_store.h"
 
 #include "core/error.h"
+#include "core/scene.h"
 #include "io/io_internal.h"
 
 #include <cerrno>
@@ -419,6 +420,8 @@ std::string TileStore::Misfit(const sbr_svo* Scene, const StoreManifest& M)
     else if (!(Info.VoxelSize == M.VoxelSize))
         std::snprintf(B, sizeof B, "it holds a scene of voxel size %.17g, the store's is %.17g", Info.VoxelSize,
                       M.VoxelSize);
+    else if (ChannelsText(ChannelsOf(*Scene)) != M.Channels)
+        return "it holds the channels \"" + ChannelsText(ChannelsOf(*Scene)) + "\", the store's are \"" + M.Channels + "\"";
     return B;
 }
 

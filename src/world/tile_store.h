@@ -7,6 +7,7 @@
 #pragma once
 
 #include "sabre/sabre.h"
+#include "core/channels.h"
 
 #include <atomic>
 #include <cstdint>
@@ -28,7 +29,7 @@ struct StoreManifest // what a store is bound to
     std::string Parameters; // the generator's parameters, canonical text
     uint32_t TileLog2 = 0;  // T
     double VoxelSize = 1.0;
-    std::string Channels;       // e.g. "colour,normal" (attribute set)
+    std::string Channels;       // the channel table as ChannelsText writes it, e.g. "colour,normal"
     uint32_t FormatVersion = 0; // the scene file format version
 };
 
@@ -45,6 +46,13 @@ enum class TileReadStatus
 // The manifest as text (one "key: value" line per field, values escaped), and back. Parse
 // refuses anything but exactly the fields Encode writes (SBR_ERROR_CORRUPT, *Error says why).
 std::string EncodeManifest(const StoreManifest& M);
+// A channel table as the manifest names it: comma-separated, the built-ins by name ("colour",
+// "normal"), each user channel as name:type:components:reduction:default (type "u8".."f32",
+// reduction "mean".."any", the default's ValueBytes bytes as lowercase hex), e.g.
+// "colour,normal,material:u8:1:mode:00". ParseChannelsText takes exactly that form back (the
+// declaration rules of a scene's channels; anything else is refused, *Error says why).
+std::string ChannelsText(const ChannelTable& T);
+bool ParseChannelsText(const std::string& Text, ChannelTable* Out, std::string* Error);
 sbr_result ParseManifest(const std::string& Text, StoreManifest* Out, std::string* Error);
 
 class TileStore

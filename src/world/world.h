@@ -5,6 +5,7 @@
 
 #include "sabre/sabre.h"
 #include "build/height_field.h"
+#include "core/channels.h"
 #include "core/parallel.h"
 #include "world/budget.h"
 #include "world/tile_store.h"
@@ -131,6 +132,15 @@ struct sbr_world
     double Prefetch = 0;              // the coarse ring reaches this much past the view distance
     double UpdateBudgetMs = 1.5;
     bool HasColour = false, HasNormal = false;
+    // The tiles' channel table (the generator's built-ins, then Desc.Channels), and the user
+    // channels' declarations and samplers as the build takes them (the names owned here).
+    sbr::ChannelTable Table;
+    std::vector<std::string> ChannelNames;
+    std::vector<sbr_channel_desc> ChannelDescs;
+    std::vector<sbr_world_value_fn> ChannelValues;
+    // The material palette (SBR_SetWorldPalette; main thread); PaletteSerial counts its changes.
+    std::vector<sbr_palette_entry> Palette;
+    uint64_t PaletteSerial = 0;
 
     sbr::world::Budget Mem;           // the counting allocator (the hard budget)
     std::unique_ptr<sbr::TileStore> Store;
@@ -214,6 +224,9 @@ void RefreshStats(sbr_world& W);
 
 // The store manifest a world expects.
 StoreManifest ManifestOf(const sbr_world& W);
+// Checks Desc's channels and generator value samplers and keeps them in W (W.HasColour and
+// W.HasNormal set); SBR_ERROR_INVALID_ARGUMENT / SBR_ERROR_NULL_POINTER naming the field.
+sbr_result ResolveChannels(const sbr_world_desc& Desc, sbr_world& W);
 
 // The normals a remove exposes on tiles' border layers, re-derived from their neighbours in the
 // world (border_normals.cpp; main thread, with the tiles involved at full resolution): add the

@@ -20,7 +20,7 @@ StoreManifest ManifestOf(const sbr_world& W)
     M.Parameters = W.GenParams;
     M.TileLog2 = W.T;
     M.VoxelSize = W.Desc.VoxelSize;
-    M.Channels = W.HasColour && W.HasNormal ? "colour,normal" : W.HasColour ? "colour" : W.HasNormal ? "normal" : "";
+    M.Channels = ChannelsText(W.Table);
     M.FormatVersion = SBR_SCENE_FILE_VERSION;
     return M;
 }
@@ -101,8 +101,10 @@ sbr_result Resolve(const sbr_world_desc& In, sbr_world& W)
     W.Coarsest = Coarsest;
     W.Prefetch = std::max(double(Side), D.ViewDistance / 8);
     W.UpdateBudgetMs = D.UpdateBudgetMs;
-    W.HasColour = D.Generator.Colour != nullptr;
-    W.HasNormal = D.Generator.Normal != nullptr;
+    if (sbr_result R = ResolveChannels(D, W)) return R;
+    W.Desc.Channels = W.ChannelDescs.empty() ? nullptr : W.ChannelDescs.data();
+    W.Desc.ChannelCount = uint32_t(W.ChannelDescs.size());
+    W.Desc.Generator.Values = W.ChannelValues.empty() ? nullptr : W.ChannelValues.data();
     W.RefineLimit = 0.8 * double(D.BudgetBytes);
     W.Stats.BudgetBytes = D.BudgetBytes;
     W.Stats.TileLog2 = W.T;

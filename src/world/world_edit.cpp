@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <map>
 #include <vector>
@@ -144,6 +145,17 @@ sbr_result CheckVoxel(const sbr_world& W, const char* Fn, const sbr_lvec3& V)
     return SBR_OK;
 }
 
+// A single-voxel edit (Edit: the scene call on the tile's scene and the voxel in it) that removes
+// nothing.
+sbr_result OneVoxel(sbr_world* W, const char* Fn, const sbr_lvec3& Voxel,
+                    const std::function<sbr_result(sbr_svo*, sbr_ivec3)>& Edit)
+{
+    if (!W) return Fail(SBR_ERROR_NULL_POINTER, "%s: World is NULL", Fn);
+    if (sbr_result R = CheckVoxel(*W, Fn, Voxel)) return R;
+    const TileCoord T = TileOf(*W, Voxel);
+    return EditTiles(*W, Fn, {T}, [&](sbr_svo* S, const TileCoord&) { return Edit(S, LocalOf(*W, T, Voxel)); }, false);
+}
+
 enum class Op { Insert, Delete, Paint };
 
 sbr_result Batch(sbr_world* W, const char* Fn, Op Kind, const sbr_lvec3* Voxels, size_t Count,
@@ -155,6 +167,11 @@ sbr_result Batch(sbr_world* W, const char* Fn, Op Kind, const sbr_lvec3* Voxels,
     const bool Skip = Options && Options->SkipOutOfRange;
     sbr_voxel_values Val{};
     if (Values) Val = *Values;
+    if (Val.ChannelCount > W->Table.Count)
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Values->ChannelCount %u is over the world's %u channels", Fn,
+                    Val.ChannelCount, W->Table.Count);
+    if (Val.ChannelCount && !Val.Channels)
+        return Fail(SBR_ERROR_NULL_POINTER, "%s: Values->Channels is NULL with ChannelCount %u", Fn, Val.ChannelCount);
     std::map<TileCoord, std::vector<size_t>, CoordLess> ByTile;
     uint64_t Skipped = 0;
     for (size_t I = 0; I < Count; ++I)
@@ -193,9 +210,23 @@ sbr_result Batch(sbr_world* W, const char* Fn, Op Kind, const sbr_lvec3* Voxels,
             if (Val.Colours) Col[J] = Val.Colours[Ix[J]];
             if (Val.Normals) Nrm[J] = Val.Normals[Ix[J]];
         }
+        // Each given channel's values of the tile's entries, packed in their order.
+        std::vector<std::vector<uint8_t>> Ch(Val.ChannelCount);
+        std::vector<const void*> ChPtr(Val.ChannelCount, nullptr);
+        for (uint32_t C = 0; C < Val.ChannelCount; ++C)
+        {
+            if (!Val.Channels[C]) continue;
+            const size_t Bytes = ValueBytes(W->Table.Entries[C]);
+            Ch[C].resize(Ix.size() * Bytes);
+            for (size_t J = 0; J < Ix.size(); ++J)
+                std::memcpy(Ch[C].data() + J * Bytes, static_cast<const uint8_t*>(Val.Channels[C]) + Ix[J] * Bytes, Bytes);
+            ChPtr[C] = Ch[C].data();
+        }
         sbr_voxel_values V{};
         V.Colours = Val.Colours ? Col.data() : nullptr;
         V.Normals = Val.Normals ? Nrm.data() : nullptr;
+        V.Channels = Val.ChannelCount ? ChPtr.data() : nullptr;
+        V.ChannelCount = Val.ChannelCount;
         sbr_batch_result R{};
         sbr_result Res;
         if (Kind == Op::Insert) Res = SBR_InsertVoxels(Scene, L.data(), L.size(), &V, nullptr, &R);
@@ -225,12 +256,28 @@ extern "C" {
 SBR_API sbr_result SBR_WorldInsertVoxel(sbr_world* World, sbr_lvec3 Voxel, const sbr_voxel_attr* Attr)
 {
     return Guard("SBR_WorldInsertVoxel", [&]() -> sbr_result {
-        if (!World) return Fail(SBR_ERROR_NULL_POINTER, "SBR_WorldInsertVoxel: World is NULL");
-        if (sbr_result R = CheckVoxel(*World, "SBR_WorldInsertVoxel", Voxel)) return R;
-        const TileCoord T = TileOf(*World, Voxel);
-        return EditTiles(*World, "SBR_WorldInsertVoxel", {T},
-                         [&](sbr_svo* S, const TileCoord&) { return SBR_InsertVoxel(S, LocalOf(*World, T, Voxel), Attr); },
-                         false);
+        return OneVoxel(World, "SBR_WorldInsertVoxel", Voxel,
+                        [&](sbr_svo* S, sbr_ivec3 L) { return SBR_InsertVoxel(S, L, Attr); });
+    });
+}
+
+SBR_API sbr_result SBR_WorldInsertVoxelValues(sbr_world* World, sbr_lvec3 Voxel, const sbr_channel_value* Values,
+                                              uint32_t Count)
+{
+    return Guard("SBR_WorldInsertVoxelValues", [&]() -> sbr_result {
+        return OneVoxel(World, "SBR_WorldInsertVoxelValues", Voxel, [&](sbr_svo* S, sbr_ivec3 L) {
+            return SBR_InsertVoxelValues(S, L, Values, Count);
+        });
+    });
+}
+
+SBR_API sbr_result SBR_WorldPaintVoxelValues(sbr_world* World, sbr_lvec3 Voxel, const sbr_channel_value* Values,
+                                             uint32_t Count)
+{
+    return Guard("SBR_WorldPaintVoxelValues", [&]() -> sbr_result {
+        return OneVoxel(World, "SBR_WorldPaintVoxelValues", Voxel, [&](sbr_svo* S, sbr_ivec3 L) {
+            return SBR_PaintVoxelValues(S, L, Values, Count);
+        });
     });
 }
 
@@ -361,6 +408,25 @@ SBR_API sbr_result SBR_WorldQueryVoxel(sbr_world* World, sbr_lvec3 Voxel, sbr_vo
     });
 }
 
+SBR_API sbr_result SBR_WorldQueryVoxelValues(sbr_world* World, sbr_lvec3 Voxel, sbr_voxel_info* OutInfo,
+                                             sbr_value* OutValues, uint32_t Capacity)
+{
+    return Guard("SBR_WorldQueryVoxelValues", [&]() -> sbr_result {
+        const char* Fn = "SBR_WorldQueryVoxelValues";
+        if (!World) return Fail(SBR_ERROR_NULL_POINTER, "%s: World is NULL", Fn);
+        if (OutInfo) *OutInfo = sbr_voxel_info{};
+        if (Capacity && !OutValues) return Fail(SBR_ERROR_NULL_POINTER, "%s: OutValues is NULL with Capacity %u", Fn, Capacity);
+        if (Capacity < World->Table.Count)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Capacity %u is below the world's %u channels", Fn, Capacity,
+                        World->Table.Count);
+        if (sbr_result R = CheckVoxel(*World, Fn, Voxel)) return R;
+        const TileCoord T = TileOf(*World, Voxel);
+        TileState* S = nullptr;
+        if (sbr_result R = RequireFull(*World, T, &S)) return Fail(R, "%s: %s", Fn, SBR_GetLastError());
+        return SBR_QueryVoxelValues(S->Scene, LocalOf(*World, T, Voxel), OutInfo, OutValues, Capacity);
+    });
+}
+
 SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxels, size_t Count,
                                         const sbr_voxel_query_arrays* Out, const sbr_batch_options* Options,
                                         sbr_batch_result* OutResult)
@@ -371,6 +437,11 @@ SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxel
         if (OutResult) *OutResult = sbr_batch_result{};
         if (Count && !Voxels) return Fail(SBR_ERROR_NULL_POINTER, "%s: Voxels is NULL with Count %zu", Fn, Count);
         const bool Skip = Options && Options->SkipOutOfRange;
+        if (Out->ChannelCount > World->Table.Count)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: Out->ChannelCount %u is over the world's %u channels", Fn,
+                        Out->ChannelCount, World->Table.Count);
+        if (Out->ChannelCount && !Out->Channels)
+            return Fail(SBR_ERROR_NULL_POINTER, "%s: Out->Channels is NULL with ChannelCount %u", Fn, Out->ChannelCount);
         for (size_t I = 0; I < Count; ++I)
             if (!InLayers(*World, Voxels[I].Y) && !Skip)
                 return Fail(SBR_ERROR_OUT_OF_RANGE, "%s: entry %zu (y %lld) is outside the world's tile layers", Fn, I,
@@ -379,14 +450,23 @@ SBR_API sbr_result SBR_WorldQueryVoxels(sbr_world* World, const sbr_lvec3* Voxel
         for (size_t I = 0; I < Count; ++I)
         {
             sbr_voxel_info V{};
+            sbr_value Values[kMaxChannels] = {};
             if (InLayers(*World, Voxels[I].Y))
             {
                 const TileCoord T = TileOf(*World, Voxels[I]);
                 TileState* S = nullptr;
                 if (sbr_result R = RequireFull(*World, T, &S)) return Fail(R, "%s: %s", Fn, SBR_GetLastError());
-                if (sbr_result R = SBR_QueryVoxel(S->Scene, LocalOf(*World, T, Voxels[I]), &V)) return R;
+                if (sbr_result R = SBR_QueryVoxelValues(S->Scene, LocalOf(*World, T, Voxels[I]), &V, Values, kMaxChannels))
+                    return R;
             }
             else ++Skipped;
+            // An empty voxel reads as zero bytes in every channel.
+            for (uint32_t C = 0; C < Out->ChannelCount; ++C)
+                if (Out->Channels[C])
+                {
+                    const size_t Bytes = ValueBytes(World->Table.Entries[C]);
+                    std::memcpy(static_cast<uint8_t*>(Out->Channels[C]) + I * Bytes, &Values[C], Bytes);
+                }
             if (Out->Occupied) Out->Occupied[I] = uint8_t(V.Occupied);
             if (Out->Colours) Out->Colours[I] = V.Colour;
             if (Out->Normals) Out->Normals[I] = V.Normal;

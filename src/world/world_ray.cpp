@@ -316,14 +316,17 @@ SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_ca
         if (!(Fov > 0 && Fov < kPi)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderWorldCPU: FovY %g must be in (0, pi)", V.FovY);
         if (!(Opt.LodPixels >= 0) || std::isinf(Opt.LodPixels))
             return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderWorldCPU: LodPixels %g must be finite and >= 0", Opt.LodPixels);
-        if (Opt.Shading == SBR_SHADING_USER)
-            return Fail(SBR_ERROR_UNSUPPORTED, "SBR_RenderWorldCPU: SBR_SHADING_USER is not supported for worlds");
+        if (Opt.Shading == SBR_SHADING_USER && !Opt.ShadeFn)
+            return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderWorldCPU: SBR_SHADING_USER needs Options->ShadeFn");
         if (Opt.Shading != SBR_SHADING_FULL && Opt.Shading != SBR_SHADING_DEPTH && Opt.Shading != SBR_SHADING_NORMALS &&
-            Opt.Shading != SBR_SHADING_ALBEDO)
+            Opt.Shading != SBR_SHADING_ALBEDO && Opt.Shading != SBR_SHADING_USER)
             return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderWorldCPU: unknown shading mode %d", int(Opt.Shading));
         sbr_world_pos EyeP = Camera->Eye;
         if (!Normalise(EyeP)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "SBR_RenderWorldCPU: the eye's offset is not finite");
         const sbr_world& W = *World;
+        // Every tile has the world's channel table; the material channel shades from the world's palette.
+        const ShadeSource Src = ShadeSourceOf(W.Table, uint32_t(W.HasColour) + uint32_t(W.HasNormal), W.Palette.data(), &Opt);
+        const bool Shadows = Opt.Shadows != 0 && Opt.Shading != SBR_SHADING_USER;
         const LocalPos Eye = Localise(EyeP, W.T);
         const double MaxT = W.Desc.ViewDistance;
         TileGrid G;
@@ -367,8 +370,8 @@ SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_ca
                     St.Min = std::min(St.Min, Dist);
                     St.Max = std::max(St.Max, Dist);
                     if (Opt.Shading != SBR_SHADING_DEPTH)
-                        Colour = ShadeHit(*H.Tile->Scene, ShadeSourceOf(*H.Tile->Scene, nullptr), H.Ray, H.H, Opt.Shading,
-                                          Light, Opt.Shadows != 0, [&]() { return InShadow(W, G, H, Light, MaxT); });
+                        Colour = ShadeHit(*H.Tile->Scene, Src, H.Ray, H.H, Opt.Shading, Light, Shadows,
+                                          [&]() { return InShadow(W, G, H, Light, MaxT); });
                 }
                 for (int K = 0; K < 4; ++K) OutRGBA[4 * I + size_t(K)] = uint8_t(Colour >> (8 * K));
             }
