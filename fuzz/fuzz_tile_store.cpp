@@ -1,7 +1,9 @@
 // libFuzzer target for the world's tile store (src/world/tile_store.h). The first input byte picks
 // what the rest is:
 //   0: manifest text (sbr::ParseManifest): refused as corrupt with a reason, or parsed, and then
-//      the text is exactly what EncodeManifest writes for what it parsed (the encoding is canonical);
+//      the text is exactly what EncodeManifest writes for what it parsed (the encoding is canonical;
+//      its channel table too, ParseChannelsText: forged tables are refused, the seed
+//      manifest_channels holds user channels);
 //   1: a stored tile file, read by TileStore::Read: loaded as a valid scene of the store's depth,
 //      or refused as corrupt and set aside with its bytes intact (never left in place, never
 //      altered); nothing else;
