@@ -93,17 +93,6 @@ uvec2 HitAttributes(sbr_tr_hit Hit)
     return uvec2(HitColour, HitNormal);
 }
 
-#if SBR_MATERIAL_CHANNEL >= 0 || SBR_SHADING == 4
-// The material palette (the scene's 256 entries, the CPU's floats).
-struct SbrPaletteGpu
-{
-    vec4 AlbedoRoughness;
-    vec4 EmissionMetalness;
-    uvec4 User;
-};
-layout(std140, binding = 0) uniform SbrPaletteBuf { SbrPaletteGpu SbrPalette[256]; };
-#endif
-
 #if SBR_MATERIAL_CHANNEL >= 0
 // The palette index of the hit cell: its record's material value (the root cell's value where the
 // ray stopped at the root).

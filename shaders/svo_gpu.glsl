@@ -282,6 +282,18 @@ uvec4 sbr_channel_value(uint Blk, uint Rec, uint Channel)
 #endif
 #endif
 
+#if SBR_MATERIAL_CHANNEL >= 0 || SBR_SHADING == 4
+// The material palette (256 entries, the CPU's floats; a scene's or a world's), which raycast.comp
+// and world_raycast.comp shade a "material" channel with.
+struct SbrPaletteGpu
+{
+    vec4 AlbedoRoughness;
+    vec4 EmissionMetalness;
+    uvec4 User;
+};
+layout(std140, binding = 0) uniform SbrPaletteBuf { SbrPaletteGpu SbrPalette[256]; };
+#endif
+
 // A record's colour word as RGB in [0, 1]: SBR_UnpackColour's steps.
 vec3 sbr_unpack_colour(uint C)
 {

@@ -12,7 +12,8 @@
 // (Y * N + Z) * N + X of 8 words: the tile's first block in the pool, its root block and slot, an
 // info word (bit 31 resident; bits 0-7 its level, 8-15 its depth, bit 16: drawn down to its leaves
 // under a level-of-detail cut, as the CPU renderer's policy rule), the root cell's colour and normal
-// words, two spare words.
+// words, the root cell's "material" value (0 without one), a spare word. A "material" channel
+// (SBR_MATERIAL_CHANNEL) shades from the world's palette as raycast.comp does.
 //
 // Variants as raycast.comp: SBR_SHADING (0 full, 1 depth, 2 normals, 3 albedo), SBR_SHADOWS,
 // SBR_CELLS (the hit cell, world voxels relative to the eye tile's corner).
@@ -147,8 +148,16 @@ WorldHit Trace(sbr_vec3 L, sbr_vec3 Dir, sbr_real MaxT, sbr_real Lod, bool Polic
     return Out;
 }
 
-#if SBR_CHANNEL_COUNT > 0
-#error "world_raycast.comp: a world's pool holds the built-in colour and normal only (no user channels, no palette)"
+#if SBR_MATERIAL_CHANNEL >= 0
+// The palette index of hit W: its record's material value, or the tile's root cell value (the
+// table's word 6) where the ray stopped at the tile's root.
+uint HitMaterial(WorldHit W)
+{
+    uint Depth = (SbrTab[8 * W.Entry + 3] >> 8u) & 0xFFu;
+    if (W.H.Scale >= int(Depth)) return SbrTab[8 * W.Entry + 6] & 255u;
+    uint Blk = SbrTab[8 * W.Entry] + W.H.ParentBlk;
+    return sbr_channel_value(Blk, sbr_record_index(Blk, W.H.ParentSlot, W.H.Oct), uint(SBR_MATERIAL_CHANNEL)).x & 255u;
+}
 #endif
 
 #if SBR_SHADING != 1
@@ -217,8 +226,12 @@ uint ShadeWorldHit(WorldHit W)
 #if SBR_SHADING == 2
     return sbr_shade_pack(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
 #else
-    vec3 Base = vec3(SBR_SHADE_BASE);
-#if SBR_COLOUR_WORD >= 0
+    vec3 Base = vec3(SBR_SHADE_BASE), Emission = vec3(0.0);
+#if SBR_MATERIAL_CHANNEL >= 0
+    SbrPaletteGpu E = SbrPalette[HitMaterial(W)];
+    Base = E.AlbedoRoughness.xyz;
+    Emission = E.EmissionMetalness.xyz;
+#elif SBR_COLOUR_WORD >= 0
     Base = sbr_unpack_colour(Attr.x);
 #endif
 #if SBR_SHADING == 3
@@ -237,7 +250,8 @@ uint ShadeWorldHit(WorldHit W)
     }
 #endif
     float Shade = sbr_shade_level(N.y, Lambert);
-    return sbr_shade_pack_colour(Base.x * Shade, Base.y * Shade, Base.z * Shade);
+    return sbr_shade_pack_colour(sbr_shade_lit(Base.x, Shade, Emission.x), sbr_shade_lit(Base.y, Shade, Emission.y),
+                                 sbr_shade_lit(Base.z, Shade, Emission.z));
 #endif
 #endif
 }

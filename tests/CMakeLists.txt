@@ -133,6 +133,8 @@ if(SABRE_WITH_GL)
   sabre_add_test(render_gl SOURCES render_gl_test.cpp LABELS gpu)
   # Worlds on the GPU against the CPU world renderer (headless through EGL).
   sabre_add_test(world_gpu SOURCES world_gpu_test.cpp LABELS gpu)
+  # A world's channels and palette on the GPU against the CPU world renderer.
+  sabre_add_test(world_gpu_channel SOURCES world_gpu_channel_test.cpp LABELS gpu)
 endif()
 
 # ---- the public headers are C99 ---------------------------------------------------------

@@ -6,7 +6,7 @@
 // values across tile borders against a dense region, before and after eviction and reopening,
 // all or nothing; the CPU render shaded from the world's palette and by a user callback, pixel by
 // pixel against the voxel each pixel's ray hits.
-#include "world_reference.h"
+#include "world_channel_reference.h"
 #include "edit_reference.h"
 #include "world/tile_store.h"
 
@@ -20,90 +20,9 @@
 #include <unistd.h>
 #include <vector>
 
+using namespace world_channel_test;
+
 namespace {
-
-constexpr uint32_t kTL = 5; // tiles of 32 voxels
-constexpr int64_t kS = int64_t(1) << kTL;
-
-// The test terrain: occupied iff 0 <= y < H(x, z).
-int64_t H(int64_t X, int64_t Z) { return 6 + ((X * 7 + Z * 13) % 17 + 17) % 17 + ((X / 9 + Z / 5) % 4 + 4) % 4; }
-uint8_t Material(int64_t X, int64_t Y, int64_t Z) { return uint8_t(((X + 2 * Y + 3 * Z) % 5 + 5) % 5); }
-uint16_t Rough(int64_t X, int64_t Y, int64_t Z)
-{
-    return SBR_HalfFromFloat(float(((X % 4) + 4) % 4) * 0.25f + float(Y) * 0.01f + float(((Z % 3) + 3) % 3) * 0.125f);
-}
-bool Occupied(int64_t X, int64_t Y, int64_t Z) { return Y >= 0 && Y < H(X, Z); }
-
-// Boxes are FULL only at one voxel, so every leaf is one voxel and its sampled value is the voxel's.
-sbr_shape_class Shape(sbr_world_box B, const void*)
-{
-    int64_t Lo = INT64_MAX, Hi = INT64_MIN;
-    for (int64_t Z = B.Min.Z; Z < B.Min.Z + B.Size; ++Z)
-        for (int64_t X = B.Min.X; X < B.Min.X + B.Size; ++X)
-        {
-            Lo = std::min(Lo, H(X, Z));
-            Hi = std::max(Hi, H(X, Z));
-        }
-    const int64_t Y0 = std::max<int64_t>(B.Min.Y, 0), Y1 = B.Min.Y + B.Size;
-    if (Y1 <= 0 || Y0 >= Hi) return SBR_SHAPE_EMPTY;
-    if (B.Size == 1) return SBR_SHAPE_FULL;
-    (void)Lo;
-    return SBR_SHAPE_PARTIAL;
-}
-sbrv3 Colour(sbr_world_box B, const void*)
-{
-    return sbrv3{float(B.Min.Y % 7) / 7.0f, 0.5f, float(((B.Min.X % 3) + 3) % 3) / 3.0f};
-}
-void MaterialFn(sbr_world_box B, const void*, sbr_value* Out) { Out->U8[0] = Material(B.Min.X, B.Min.Y, B.Min.Z); }
-void RoughFn(sbr_world_box B, const void*, sbr_value* Out) { Out->U16[0] = Rough(B.Min.X, B.Min.Y, B.Min.Z); }
-
-const sbr_world_value_fn kValues[2] = {MaterialFn, RoughFn};
-
-sbr_channel_desc Decl(const char* Name, sbr_channel_type T, sbr_reduction R)
-{
-    sbr_channel_desc D{};
-    D.Name = Name;
-    D.Type = T;
-    D.Components = 1;
-    D.Reduction = R;
-    return D;
-}
-const sbr_channel_desc kChannels[2] = {Decl("material", SBR_CHANNEL_U8, SBR_REDUCE_MODE),
-                                       Decl("rough", SBR_CHANNEL_F16, SBR_REDUCE_MEAN)};
-// Table indices: colour is channel 0, then material 1, rough 2.
-constexpr uint32_t kMat = 1, kRough = 2;
-
-sbr_world_generator Generator()
-{
-    sbr_world_generator G{};
-    G.Shape = Shape;
-    G.Colour = Colour;
-    G.Values = kValues;
-    G.Name = "channel_test";
-    return G;
-}
-
-sbr_world_camera Cam(int64_t X, int64_t Z, uint32_t W = 64, uint32_t Hh = 48)
-{
-    return world_test::Camera(sbr_lvec3{X, 40, Z}, sbr_dvec3{0.5, 0.25, 0.5}, sbr_dvec3{0.8, -0.6, 0.3}, W, Hh);
-}
-
-sbr_world_desc Desc(const sbr_world_camera& C)
-{
-    sbr_world_desc D{};
-    D.TileLog2 = kTL;
-    D.TileLayers = 1;
-    D.Generator = Generator();
-    D.Workers = 1;
-    D.BudgetBytes = uint64_t(256) << 20;
-    D.ViewDistance = 96;
-    D.Lod.FullDetailDistance = 12;
-    D.Lod.ViewLevels = SBR_WORLD_VIEW_LEVELS_NONE;
-    D.Camera = C;
-    D.Channels = kChannels;
-    D.ChannelCount = 2;
-    return D;
-}
 
 // The dense full-resolution tile from the generator's functions, as a ChannelGrid (colour left
 // out of the comparison: its quantisation is the built-in build's, tested elsewhere).

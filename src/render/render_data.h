@@ -173,6 +173,12 @@ uint32_t BlockWords(const sbr_render_data& Rd);
 uint32_t DirWords(const sbr_render_data& Rd, bool Runs = false);
 // The channel layout of S as the kernel reads it.
 ChannelLayout ChannelLayoutOf(const sbr_svo& S);
+// The layout of scenes with channel table T (its built-ins colour and normal as the flags say).
+ChannelLayout ChannelLayoutOf(const sbr::ChannelTable& T, bool HasColour, bool HasNormal);
+// Sends the palette P (SBR_PALETTE_SIZE entries) to the palette buffer (palette shading and user
+// shaders read it) when an entry differs from what the GPU holds (std140: three vec4 an entry);
+// adds the bytes sent to Bytes.
+sbr_result UploadPalette(sbr_render_data& Rd, const char* Function, const sbr_palette_entry* P, uint64_t& Bytes);
 // Ensures buffer B holds at least Need bytes (capacity a power of two, at most Max): a new buffer,
 // the first Keep bytes copied on the GPU. Grown counts reallocations of an existing buffer.
 sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint64_t Need, uint64_t Max, uint64_t Keep,

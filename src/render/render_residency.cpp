@@ -396,9 +396,13 @@ void CopySceneParams(sbr_render_data& Rd, const sbr_svo& S)
 
 ChannelLayout ChannelLayoutOf(const sbr_svo& S)
 {
+    return ChannelLayoutOf(sbr::ChannelsOf(S), S.HasColour, S.HasNormal);
+}
+
+ChannelLayout ChannelLayoutOf(const sbr::ChannelTable& T, bool HasColour, bool HasNormal)
+{
     ChannelLayout L;
-    const sbr::ChannelTable T = sbr::ChannelsOf(S);
-    const uint32_t Builtins = S.Channels ? S.Channels->Builtins : uint32_t(S.HasColour) + uint32_t(S.HasNormal);
+    const uint32_t Builtins = uint32_t(HasColour) + uint32_t(HasNormal);
     for (uint32_t C = 0; C < T.Count; ++C)
     {
         const sbr::Channel& Ch = T.Entries[C];
@@ -409,9 +413,10 @@ ChannelLayout ChannelLayoutOf(const sbr_svo& S)
         Sl.Bytes = sbr::ValueBytes(Ch);
         if (C < Builtins)
         {
-            const bool Colour = S.HasColour && C == 0;
+            // Stream 0 interleaves colour at byte 0 and normal after it (sbr_svo's offsets).
+            const bool Colour = HasColour && C == 0;
             Sl.Stream = 0;
-            Sl.Offset = Colour ? S.ColourOffset : S.NormalOffset;
+            Sl.Offset = Colour || !HasColour ? 0u : 4u;
         }
         else
         {
@@ -449,13 +454,8 @@ sbr_result Reserve(sbr_render_data& Rd, const char* Function, GpuBuffer& B, uint
     return CheckGl(Rd, Function, "growing a storage buffer");
 }
 
-namespace {
-
-// Sends S's palette to the palette buffer (palette shading and user shaders read it) when an entry
-// differs from what the GPU holds (std140: three vec4 an entry).
-sbr_result UploadPalette(sbr_render_data& Rd, const char* Function, const sbr_svo& S, uint64_t& Bytes)
+sbr_result UploadPalette(sbr_render_data& Rd, const char* Function, const sbr_palette_entry* P, uint64_t& Bytes)
 {
-    const sbr_palette_entry* P = sbr::PaletteOf(S);
     if (Rd.PaletteCopy.size() == SBR_PALETTE_SIZE &&
         std::memcmp(Rd.PaletteCopy.data(), P, sizeof(sbr_palette_entry) * SBR_PALETTE_SIZE) == 0)
         return SBR_OK;
@@ -475,8 +475,6 @@ sbr_result UploadPalette(sbr_render_data& Rd, const char* Function, const sbr_sv
     Bytes += Data.size() * 4;
     return SBR_OK;
 }
-
-} // namespace
 
 sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, const uint32_t* Blocks,
                   const sbr_block_change* Changes, size_t Count, sbr_gpu_update_stats& St)
@@ -541,7 +539,7 @@ sbr_result Upload(sbr_render_data& Rd, const char* Function, const sbr_svo& S, c
     }
     CloseSlot(Rd);
     if (Up.Error) return Up.Error;
-    if (sbr_result E = UploadPalette(Rd, Function, S, Up.Bytes)) return E;
+    if (sbr_result E = UploadPalette(Rd, Function, sbr::PaletteOf(S), Up.Bytes)) return E;
     St.BytesUploaded += Up.Bytes;
     St.BuffersGrown += Up.Grown;
     St.FenceWaits += Up.Waits;

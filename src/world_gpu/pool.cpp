@@ -95,6 +95,12 @@ void SetRoot(GpuLevel& L, const sbr_svo& S)
     L.RootSlot = S.Root.Slot;
     L.RootAttr[0] = S.HasColour ? S.RootAttr[0] : 0;
     L.RootAttr[1] = S.HasNormal ? S.RootAttr[1] : 0;
+    L.RootMaterial = 0;
+    if (S.Channels)
+    {
+        const int M = FindChannel(S.Channels->Table, "material");
+        if (M >= int(S.Channels->Builtins)) L.RootMaterial = S.Channels->Root[M].Bytes[0];
+    }
 }
 
 uint64_t NodeWordsUsed(const Pool& P)

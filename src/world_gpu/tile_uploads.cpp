@@ -105,12 +105,12 @@ struct Sender
     // Block B of Scene into level L (its places made to fit first); false: no room in the pool.
     sbr_result Send(const sbr_svo& Scene, GpuLevel& L, uint32_t B, bool& Room)
     {
-        // The pool's encoding holds the built-in colour and normal (stream 0) of every tile; a
-        // scene with user channels (a "material" channel's palette among them) is not drawn.
-        if (Scene.UserChannels() || Scene.HasColour != D.Rd->HasColour || Scene.HasNormal != D.Rd->HasNormal)
-            return Fail(SBR_ERROR_UNSUPPORTED,
-                        "%s: a tile's scene has channels the world's GPU copy does not hold (%u user channels; "
-                        "colour %d, normal %d): the world's GPU kernel draws colour and normal only",
+        // Every tile has the world's channel table, which the pool's streams were laid out for.
+        if (Scene.HasColour != D.Rd->HasColour || Scene.HasNormal != D.Rd->HasNormal ||
+            1 + Scene.UserChannels() != D.Rd->Streams || (Scene.UserChannels() && gl::ChannelLayoutOf(Scene) != D.Rd->Layout))
+            return Fail(SBR_ERROR_INTERNAL,
+                        "%s: a tile's scene has other channels than the world's GPU copy holds (%u user channels; "
+                        "colour %d, normal %d)",
                         Function, Scene.UserChannels(), int(Scene.HasColour), int(Scene.HasNormal));
         Room = FitBlock(D, *Scene.Blocks[B], L, B);
         if (!Room) return SBR_OK;

@@ -92,6 +92,7 @@ void BuildTable(sbr_world_render_data& D, const world::LocalPos& Eye, int32_t Gr
         E[3] = 0x80000000u | uint32_t(G.Shown.Level) | (G.Shown.MaxDepth << 8) | (Leaves ? 0x10000u : 0u);
         E[4] = G.Shown.RootAttr[0];
         E[5] = G.Shown.RootAttr[1];
+        E[6] = G.Shown.RootMaterial;
     }
 }
 
@@ -120,6 +121,12 @@ sbr_result DrawFrame(sbr_world_render_data& D, const char* Function, const sbr_w
     if (Opt.Shading == SBR_SHADING_USER)
         return Fail(SBR_ERROR_UNSUPPORTED, "%s: SBR_SHADING_USER is not supported by the world's GPU renderer (a user "
                     "shader is a scene render data's, SBR_SetRenderShader)", Function);
+    // The world's palette, where the kernel shades a "material" channel with it.
+    if (Rd.Layout.Find("material") >= 0)
+    {
+        uint64_t PaletteBytes = 0;
+        if (sbr_result E = gl::UploadPalette(Rd, Function, W.Palette.data(), PaletteBytes)) return E;
+    }
     sbr_world_pos EyeP = Camera.Eye;
     if (!world::Normalise(EyeP)) return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: the eye's offset is not finite", Function);
     const world::LocalPos Eye = world::Localise(EyeP, W.T);

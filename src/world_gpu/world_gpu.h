@@ -54,6 +54,7 @@ struct GpuLevel
     uint32_t MaxDepth = 0;
     uint32_t RootBlk = 0, RootSlot = 0;
     uint32_t RootAttr[2] = {0, 0};
+    uint32_t RootMaterial = 0; // the "material" channel's value at the root cell (0 without one)
 };
 
 struct GpuTile

@@ -81,10 +81,19 @@ SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world* World, const sbr_w
         Rd->HasColour = World->HasColour;
         Rd->HasNormal = World->HasNormal;
         Rd->AttrStride = 4u * ((World->HasColour ? 1u : 0u) + (World->HasNormal ? 1u : 0u));
-        // A world's tiles hold the built-ins only: stream 0, no user channels (so no palette).
-        Rd->HasRecords = Rd->AttrStride != 0;
-        Rd->Streams = 1;
-        Rd->StreamStride.assign(1, Rd->AttrStride);
+        // Stream 0 holds the built-ins; a world with user channels has a stream for each (every
+        // tile has the world's table) and the kernel reads them through its channel layout.
+        const uint32_t Users = World->Table.Count - (uint32_t(World->HasColour) + uint32_t(World->HasNormal));
+        Rd->HasRecords = Rd->AttrStride != 0 || Users != 0;
+        Rd->Streams = 1 + Users;
+        Rd->StreamStride.assign(Rd->Streams, 0);
+        Rd->StreamStride[0] = Rd->AttrStride;
+        if (Users)
+        {
+            Rd->Layout = gl::ChannelLayoutOf(World->Table, World->HasColour, World->HasNormal);
+            for (const gl::ChannelSlot& C : Rd->Layout.Slots)
+                if (C.Stream) Rd->StreamStride[C.Stream] = C.Bytes;
+        }
         D->World = World;
         D->Budget = O.UploadBudgetBytes ? O.UploadBudgetBytes : (uint64_t(8) << 20);
         D->Fp64 = Precision == SBR_GPU_PRECISION_DOUBLE;

@@ -1,0 +1,117 @@
+// A world with user channels on the GPU (src/world_gpu) against the CPU world renderer of the same
+// resident set: the tiles' channel streams in the pool, a "material" channel shaded from the
+// world's palette (full and albedo shading, emission included, tiles at several levels), a palette
+// change re-shading the next frame, and edits of the material reaching the GPU copy.
+#include "world_channel_reference.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <vector>
+
+using namespace world_channel_test;
+
+namespace {
+
+double EqualFraction(const std::vector<uint8_t>& A, const std::vector<uint8_t>& B)
+{
+    size_t Eq = 0, N = A.size() / 4;
+    for (size_t I = 0; I < N; ++I) Eq += std::memcmp(&A[4 * I], &B[4 * I], 4) == 0 ? 1 : 0;
+    return double(Eq) / double(N);
+}
+
+TEST(WorldGpuChannels, PaletteShadingEqualsTheCpuFrame)
+{
+    const sbr_world_camera C = Cam(20, 20, 96, 64);
+    sbr_world_desc D = Desc(C);
+    D.ViewDistance = 80;
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+    sbr_palette_entry P[5] = {};
+    const sbrv3 Colours[5] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 0}, {0.2f, 0.9f, 0.7f}};
+    for (int I = 0; I < 5; ++I)
+    {
+        P[I].Albedo = Colours[I];
+        P[I].Roughness = 1;
+    }
+    P[3].Emission = sbrv3{0.25f, 0.1f, 0};
+    ASSERT_EQ(SBR_SetWorldPalette(W, 0, 5, P), SBR_OK) << SBR_GetLastError();
+    sbr_world_render_options RO{};
+    RO.Render.Context = SBR_GL_CONTEXT_HEADLESS;
+    sbr_world_render_data* G = nullptr;
+    const sbr_result R = SBR_CreateWorldRenderData(W, &RO, &G);
+    if (R == SBR_ERROR_UNSUPPORTED)
+    {
+        SBR_DestroyWorld(W);
+        GTEST_SKIP() << "no OpenGL 4.5: " << SBR_GetLastError();
+    }
+    ASSERT_EQ(R, SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_UpdateWorldRenderData(G, W, SBR_WORLD_GPU_UPLOAD_ALL, nullptr), SBR_OK) << SBR_GetLastError();
+    const size_t Np = size_t(C.View.Width) * C.View.Height;
+    auto Both = [&](sbr_shading S, double Lod, std::vector<uint8_t>& Cpu, std::vector<uint8_t>& Gpu) {
+        sbr_render_options O{};
+        O.Shading = S;
+        O.LodPixels = Lod;
+        Cpu.assign(4 * Np, 0);
+        Gpu.assign(4 * Np, 0);
+        ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Cpu.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+        sbr_gpu_target T{};
+        T.RGBA = Gpu.data();
+        ASSERT_EQ(SBR_DrawWorld(G, W, &C, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+    };
+    std::vector<uint8_t> Cpu, Gpu;
+    for (sbr_shading S : {SBR_SHADING_FULL, SBR_SHADING_ALBEDO})
+        for (double Lod : {0.0, 1.0})
+        {
+            Both(S, Lod, Cpu, Gpu);
+            EXPECT_GE(EqualFraction(Cpu, Gpu), 0.999) << "shading " << int(S) << " lod " << Lod;
+        }
+    // The frame shows the palette: most hit pixels are one of its albedos (albedo shading).
+    Both(SBR_SHADING_ALBEDO, 0.0, Cpu, Gpu);
+    size_t Palette = 0;
+    for (size_t I = 0; I < Np; ++I)
+        for (const sbrv3& A : Colours)
+        {
+            const sbrv3 E = SBR_ColourToSRGB(A);
+            if (std::abs(int(Gpu[4 * I]) - int(E.X * 255 + 0.5f)) <= 1 && std::abs(int(Gpu[4 * I + 1]) - int(E.Y * 255 + 0.5f)) <= 1 &&
+                std::abs(int(Gpu[4 * I + 2]) - int(E.Z * 255 + 0.5f)) <= 1)
+            {
+                ++Palette;
+                break;
+            }
+        }
+    EXPECT_GE(Palette, Np / 3);
+    // A palette change re-shades the next frame on both.
+    const std::vector<uint8_t> Before = Gpu;
+    P[0].Albedo = sbrv3{0.1f, 0.2f, 0.3f};
+    ASSERT_EQ(SBR_SetWorldPalette(W, 0, 1, P), SBR_OK);
+    Both(SBR_SHADING_ALBEDO, 0.0, Cpu, Gpu);
+    EXPECT_GE(EqualFraction(Cpu, Gpu), 0.999);
+    EXPECT_LT(EqualFraction(Before, Gpu), 0.99);
+    // An edit of the material (a brush painting material 4 near the eye) reaches the GPU copy.
+    Both(SBR_SHADING_FULL, 0.0, Cpu, Gpu);
+    const std::vector<uint8_t> Unedited = Gpu;
+    sbr_world_brush B{};
+    B.Anchor = sbr_lvec3{40, 10, 30};
+    B.Brush.Shape = SBR_BRUSH_SPHERE;
+    B.Brush.Op = SBR_BRUSH_PAINT;
+    B.Brush.Radius = 10;
+    sbr_channel_value V{};
+    V.Channel = 1;
+    V.Value.U8[0] = 4;
+    B.Brush.Values = &V;
+    B.Brush.ValueCount = 1;
+    uint64_t Changed = 0;
+    ASSERT_EQ(SBR_WorldApplyBrush(W, &B, &Changed), SBR_OK) << SBR_GetLastError();
+    EXPECT_GT(Changed, 0u);
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_UpdateWorldRenderData(G, W, SBR_WORLD_GPU_UPLOAD_ALL, nullptr), SBR_OK) << SBR_GetLastError();
+    Both(SBR_SHADING_FULL, 0.0, Cpu, Gpu);
+    EXPECT_GE(EqualFraction(Cpu, Gpu), 0.999);
+    EXPECT_LT(EqualFraction(Unedited, Gpu), 0.995) << "the painted material shows";
+    SBR_DestroyWorldRenderData(G);
+    SBR_DestroyWorld(W);
+}
+
+} // namespace
