@@ -104,62 +104,6 @@ uint HitMaterial(sbr_tr_hit Hit)
 }
 #endif
 
-#if SBR_SHADING == 4
-// User shading (SBR_SetRenderShader): the documented inputs of a hit and the helpers a user's
-// sbr_user_shade reads channels and the palette with; its source follows this file.
-struct SbrHit
-{
-    vec3 Position;     // world point where the ray enters the cell
-    float Distance;    // world distance from the eye
-    vec3 Dir;          // unit ray direction
-    ivec3 FaceNormal;  // the face entered (zero if the eye is inside the cell)
-    vec3 Normal;       // stored normal, or the face normal without normals
-    vec3 Light;        // unit direction towards the key light
-    uint Depth;        // depth of the cell (MaxDepth for a voxel)
-    uint Blk, Rec;     // the record (the root cell: Blk = 0xFFFFFFFF)
-};
-struct SbrPaletteEntry
-{
-    vec3 Albedo;
-    float Roughness;
-    float Metalness;
-    vec3 Emission;
-    uint User;
-};
-#if SBR_CHANNEL_COUNT > 0
-// The value's bytes as little-endian words (zero past them).
-uvec4 sbr_channel_raw(SbrHit H, uint Channel) { return sbr_channel_value(H.Blk, H.Rec, Channel); }
-// Component Component of an integer channel (its bits for a float channel).
-uint sbr_channel_uint(SbrHit H, uint Channel, uint Component)
-{
-    uvec4 V = sbr_channel_raw(H, Channel);
-    uint TB = SbrChBytes[Channel] / SbrChComponents[Channel], Off = Component * TB;
-    uint W = V[Off >> 2u] >> ((Off & 3u) * 8u);
-    return TB == 4u ? W : W & ((1u << (8u * TB)) - 1u);
-}
-// Component Component as a float: f16 and f32 as stored, integers converted.
-float sbr_channel_float(SbrHit H, uint Channel, uint Component)
-{
-    uint Bits = sbr_channel_uint(H, Channel, Component);
-    if (SbrChType[Channel] == 4u) return unpackHalf2x16(Bits).x;
-    if (SbrChType[Channel] == 5u) return uintBitsToFloat(Bits);
-    return float(Bits);
-}
-#endif
-SbrPaletteEntry sbr_palette(uint Index)
-{
-    SbrPaletteGpu G = SbrPalette[Index & 255u];
-    SbrPaletteEntry E;
-    E.Albedo = G.AlbedoRoughness.xyz;
-    E.Roughness = G.AlbedoRoughness.w;
-    E.Metalness = G.EmissionMetalness.w;
-    E.Emission = G.EmissionMetalness.xyz;
-    E.User = G.User.x;
-    return E;
-}
-// The user's function: the linear RGB of a hit, encoded to sRGB as the built-in shading.
-vec3 sbr_user_shade(SbrHit H);
-#endif
 
 // The packed colour of hit Hit of ray R by shading.h's rules: normal shading, albedo, or full
 // shading with its optional shadow ray.

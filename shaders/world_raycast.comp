@@ -15,7 +15,7 @@
 // words, the root cell's "material" value (0 without one), a spare word. A "material" channel
 // (SBR_MATERIAL_CHANNEL) shades from the world's palette as raycast.comp does.
 //
-// Variants as raycast.comp: SBR_SHADING (0 full, 1 depth, 2 normals, 3 albedo), SBR_SHADOWS,
+// Variants as raycast.comp: SBR_SHADING (0 full, 1 depth, 2 normals, 3 albedo, 4 user), SBR_SHADOWS,
 // SBR_CELLS (the hit cell, world voxels relative to the eye tile's corner).
 
 layout(local_size_x = SBR_WG_X, local_size_y = SBR_WG_Y) in;
@@ -223,7 +223,44 @@ uint ShadeWorldHit(WorldHit W)
     }
     else N = -vec3(R.DX, R.DY, R.DZ);
 #endif
-#if SBR_SHADING == 2
+#if SBR_SHADING == 4
+    // The user's shading (SBR_SetWorldRenderShader), with the inputs SBR_RenderWorldCPU gives its
+    // callback: positions and distances in world units relative to the eye tile's corner.
+    SbrHit H;
+    H.FaceNormal = ivec3(0);
+    if (Hit.EntryMask != 0u)
+    {
+        for (int K = 0; K < 3; ++K)
+        {
+            if (!Crossed[K]) continue;
+            bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
+            if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
+            {
+                H.FaceNormal[K] = Mirrored ? 1 : -1;
+                break;
+            }
+        }
+    }
+    sbr_real LevelScale = sbr_real(1 << int(SbrTab[8 * W.Entry + 3] & 0xFFu));
+    H.Position = vec3((sbr_vec3(W.D) * uSide +
+                       LevelScale * sbr_vec3(R.OX + R.DX * Hit.T, R.OY + R.DY * Hit.T, R.OZ + R.DZ * Hit.T)) * uVoxelSize);
+    H.Distance = float(W.T * uVoxelSize);
+    H.Dir = vec3(R.DX, R.DY, R.DZ);
+    H.Normal = N;
+    H.Light = uLight;
+    H.Depth = uint(Depth - Hit.Scale);
+    H.Blk = 0xFFFFFFFFu;
+    H.Rec = 0u;
+#if SBR_REC_CHUNKS > 0
+    if (Hit.Scale < Depth)
+    {
+        H.Blk = SbrTab[8 * W.Entry] + Hit.ParentBlk;
+        H.Rec = sbr_record_index(H.Blk, Hit.ParentSlot, Hit.Oct);
+    }
+#endif
+    vec3 User = sbr_user_shade(H);
+    return sbr_shade_pack_colour(User.x, User.y, User.z);
+#elif SBR_SHADING == 2
     return sbr_shade_pack(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
 #else
     vec3 Base = vec3(SBR_SHADE_BASE), Emission = vec3(0.0);

@@ -1,12 +1,15 @@
 // A world with user channels on the GPU (src/world_gpu) against the CPU world renderer of the same
 // resident set: the tiles' channel streams in the pool, a "material" channel shaded from the
 // world's palette (full and albedo shading, emission included, tiles at several levels), a palette
-// change re-shading the next frame, and edits of the material reaching the GPU copy.
+// change re-shading the next frame, edits of the material reaching the GPU copy, and a user GLSL
+// shader reading a u8 and an f16 channel and the palette against a CPU callback of the same formula.
 #include "world_channel_reference.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
+#include <string>
 #include <vector>
 
 using namespace world_channel_test;
@@ -18,6 +21,30 @@ double EqualFraction(const std::vector<uint8_t>& A, const std::vector<uint8_t>& 
     size_t Eq = 0, N = A.size() / 4;
     for (size_t I = 0; I < N; ++I) Eq += std::memcmp(&A[4 * I], &B[4 * I], 4) == 0 ? 1 : 0;
     return double(Eq) / double(N);
+}
+
+// The same formula as GLSL (SBR_SetWorldRenderShader) and as a CPU callback.
+const char* const kUserGlsl = R"(
+vec3 sbr_user_shade(SbrHit H)
+{
+    uint M = sbr_channel_uint(H, uint(SBR_CHANNEL_material), 0u);
+    float F = clamp(sbr_channel_float(H, uint(SBR_CHANNEL_rough), 0u), 0.0, 1.0);
+    vec3 A = sbr_palette(M % 5u).Albedo;
+    return vec3(A.x * F, A.y, A.z * (1.0 - F));
+}
+)";
+struct UserData
+{
+    sbr_palette_entry Palette[5];
+};
+sbrv3 UserFn(const sbr_shade_input* In, void* U)
+{
+    sbr_value M{}, R{};
+    SBR_ReadRecord(In->Scene, In->Record, 1, &M);
+    SBR_ReadRecord(In->Scene, In->Record, 2, &R);
+    const sbrv3 A = static_cast<const UserData*>(U)->Palette[M.U8[0] % 5].Albedo;
+    const float F = std::min(1.0f, std::max(0.0f, SBR_FloatFromHalf(R.U16[0])));
+    return sbrv3{A.X * F, A.Y, A.Z * (1 - F)};
 }
 
 TEST(WorldGpuChannels, PaletteShadingEqualsTheCpuFrame)
@@ -67,6 +94,30 @@ TEST(WorldGpuChannels, PaletteShadingEqualsTheCpuFrame)
             Both(S, Lod, Cpu, Gpu);
             EXPECT_GE(EqualFraction(Cpu, Gpu), 0.999) << "shading " << int(S) << " lod " << Lod;
         }
+    // User shading: the GLSL function against the CPU callback of the same formula.
+    {
+        sbr_render_options O{};
+        O.Shading = SBR_SHADING_USER;
+        sbr_gpu_target T{};
+        Gpu.assign(4 * Np, 0);
+        T.RGBA = Gpu.data();
+        EXPECT_EQ(SBR_DrawWorld(G, W, &C, &O, &T, nullptr), SBR_ERROR_INVALID_ARGUMENT); // no shader yet
+        EXPECT_EQ(SBR_SetWorldRenderShader(G, "vec3 sbr_user_shade(SbrHit H) { return undefined_thing; }"),
+                  SBR_ERROR_INVALID_ARGUMENT);
+        EXPECT_NE(std::string(SBR_GetLastError()).find("user shader line"), std::string::npos) << SBR_GetLastError();
+        ASSERT_EQ(SBR_SetWorldRenderShader(G, kUserGlsl), SBR_OK) << SBR_GetLastError();
+        ASSERT_EQ(SBR_DrawWorld(G, W, &C, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+        UserData U{};
+        std::memcpy(U.Palette, P, sizeof U.Palette);
+        O.ShadeFn = UserFn;
+        O.ShadeUserData = &U;
+        Cpu.assign(4 * Np, 0);
+        ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Cpu.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+        EXPECT_GE(EqualFraction(Cpu, Gpu), 0.999);
+        std::vector<uint8_t> Albedo, AlbedoGpu;
+        Both(SBR_SHADING_ALBEDO, 0.0, Albedo, AlbedoGpu);
+        EXPECT_LT(EqualFraction(Albedo, Gpu), 0.9) << "the user shading differs from the built-in";
+    }
     // The frame shows the palette: most hit pixels are one of its albedos (albedo shading).
     Both(SBR_SHADING_ALBEDO, 0.0, Cpu, Gpu);
     size_t Palette = 0;

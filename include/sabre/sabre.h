@@ -864,8 +864,8 @@ typedef enum sbr_shading
                                 miss; no shadow rays. The GPU renderer runs the shader of
                                 SBR_SetRenderShader instead (SBR_ERROR_INVALID_ARGUMENT without
                                 one). In a world render the callback's Scene is the hit tile's
-                                scene at its resident level, Position in that scene (the tile's
-                                corner at 0) */
+                                scene at its resident level, Position in world units relative to
+                                the eye tile's corner */
 } sbr_shading;
 /* What SBR_SHADING_USER's callback gets for a primary hit. */
 typedef struct sbr_shade_input
@@ -1886,7 +1886,7 @@ typedef struct sbr_world_frame_stats
 /* One frame of the world as the GPU copy holds it: an update within the budget (as
  * SBR_UpdateWorldRenderData with Flags 0), then the ray casting of Camera (the pixel rays, shading
  * modes, level-of-detail rule, light, sky and shadow options of SBR_RenderWorldCPU; Threads is
- * ignored; SBR_SHADING_USER is unsupported) into Target (as SBR_DrawRenderData: read back, depth,
+ * ignored; SBR_SHADING_USER runs SBR_SetWorldRenderShader's function) into Target (as SBR_DrawRenderData: read back, depth,
  * cells in world voxels relative to the eye's tile corner, PNG, present). Once every resident tile
  * is uploaded, the image equals SBR_RenderWorldCPU's. Options, Target and OutStats are optional. */
 SBR_API sbr_result SBR_DrawWorld(sbr_world_render_data* RenderData, const sbr_world* World, const sbr_world_camera* Camera,
@@ -1899,6 +1899,14 @@ SBR_API sbr_result SBR_DrawWorld(sbr_world_render_data* RenderData, const sbr_wo
 SBR_API sbr_result SBR_RenderWorldGPU(const sbr_world* World, const sbr_world_camera* Camera,
                                       const sbr_render_options* Options, uint8_t* OutRGBA, float* OutDepth,
                                       sbr_gpu_frame_stats* OutStats);
+
+/* World channels on the GPU: the user shading of SBR_DrawWorld (SBR_SHADING_USER), as
+ * SBR_SetRenderShader's for a scene (the same signature, SbrHit inputs and helpers; the channels
+ * are the world's, SBR_CHANNEL_<name> its indices, sbr_palette the world's palette). SbrHit's
+ * Position and Distance are world units, Position relative to the corner of the eye's tile (as
+ * SBR_RenderWorldCPU gives its callback). Compiled at once (a compile error is
+ * SBR_ERROR_INVALID_ARGUMENT naming the user's line; the previous shader stays); NULL removes it. */
+SBR_API sbr_result SBR_SetWorldRenderShader(sbr_world_render_data* RenderData, const char* Source);
 
 #ifdef __cplusplus
 }

@@ -175,6 +175,10 @@ uint32_t DirWords(const sbr_render_data& Rd, bool Runs = false);
 ChannelLayout ChannelLayoutOf(const sbr_svo& S);
 // The layout of scenes with channel table T (its built-ins colour and normal as the flags say).
 ChannelLayout ChannelLayoutOf(const sbr::ChannelTable& T, bool HasColour, bool HasNormal);
+// A failed compile's message reduced to the user's first error: "user shader line N: ..." where
+// the driver's log names the user's source string (kUserShaderString) as "S:N(C): ..." (Mesa) or
+// "ERROR: S:N: ..."; else the whole message (SBR_SetRenderShader, SBR_SetWorldRenderShader).
+std::string UserShaderError(const std::string& Msg);
 // Sends the palette P (SBR_PALETTE_SIZE entries) to the palette buffer (palette shading and user
 // shaders read it) when an entry differs from what the GPU holds (std140: three vec4 an entry);
 // adds the bytes sent to Bytes.

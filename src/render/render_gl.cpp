@@ -126,12 +126,7 @@ SBR_API void SBR_DestroyRenderData(sbr_render_data* RenderData)
 
 } // extern "C"
 
-namespace {
-
-// A failed compile's message reduced to the user's first error: "user shader line N: ..." where
-// the driver's log names the user's source string (kUserShaderString) as "S:N(C): ..." (Mesa) or
-// "ERROR: S:N: ..."; else the whole message.
-std::string UserShaderError(const std::string& Msg)
+std::string sbr::gl::UserShaderError(const std::string& Msg)
 {
     const std::string Tag = std::to_string(kUserShaderString) + ":";
     for (size_t At = Msg.find(Tag); At != std::string::npos; At = Msg.find(Tag, At + 1))
@@ -148,8 +143,6 @@ std::string UserShaderError(const std::string& Msg)
     }
     return "the user shader does not compile: " + Msg;
 }
-
-} // namespace
 
 extern "C" {
 

@@ -87,11 +87,19 @@ std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const ch
 
 } // namespace
 
-std::string RaycastSource(const KernelConfig& C, const KernelVariant& V, const std::string& UserShader)
+namespace {
+// Kernel Body, with the user's shading function after it for user shading (V.Shading 4).
+std::string WithUserShader(const KernelConfig& C, const KernelVariant& V, const char* Body, const std::string& UserShader)
 {
-    std::string S = KernelSource(C, V, kRaycastComp);
+    std::string S = KernelSource(C, V, Body);
     if (V.Shading == 4) S += "#line 1 " + std::to_string(kUserShaderString) + "\n" + UserShader + "\n";
     return S;
+}
+} // namespace
+
+std::string RaycastSource(const KernelConfig& C, const KernelVariant& V, const std::string& UserShader)
+{
+    return WithUserShader(C, V, kRaycastComp, UserShader);
 }
 std::string TestKernelSource(const KernelConfig& C, const char* Body)
 {
@@ -100,7 +108,10 @@ std::string TestKernelSource(const KernelConfig& C, const char* Body)
     return S.insert(At, "#define SBR_BIND_TEST " + std::to_string(C.StorageBlocks()) + "\n");
 }
 std::string BeamSource(const KernelConfig& C) { return KernelSource(C, KernelVariant(), kBeamComp); }
-std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V) { return KernelSource(C, V, kWorldRaycastComp); }
+std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V, const std::string& UserShader)
+{
+    return WithUserShader(C, V, kWorldRaycastComp, UserShader);
+}
 
 const char* RaycastSourceName(int Number)
 {

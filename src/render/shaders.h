@@ -107,7 +107,7 @@ std::string TestKernelSource(const KernelConfig& C, const char* Body);
 // The beam pre-pass (beam.comp in place of raycast.comp, same numbering).
 std::string BeamSource(const KernelConfig& C);
 // The world's ray caster (world_raycast.comp in place of raycast.comp, same numbering).
-std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V);
+std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V, const std::string& UserShader = std::string());
 // Which file a source-string number of RaycastSource stands for (5: the kernel's body).
 const char* RaycastSourceName(int Number);
 // The depth shading pass: "#version 450", shading.h (source string 1), depth_grey.comp (2).

@@ -21,6 +21,11 @@ struct ShadeSource
     const sbr_palette_entry* Palette = nullptr;
     sbr_shade_fn ShadeFn = nullptr;
     void* ShadeUserData = nullptr;
+    // A world render's frame for the callback's Position and Distance (world units, Position
+    // relative to the eye tile's corner), set per hit; false: the scene's own.
+    bool HasFrame = false;
+    sbr_dvec3 FramePosition{0, 0, 0};
+    double FrameDistance = 0;
 };
 // The source of scenes with channel table Table (Builtins of them colour and normal), shaded
 // from Palette (a world's tiles share one table and the world's palette).
@@ -95,6 +100,11 @@ uint32_t ShadeHit(const sbr_svo& Scene, const ShadeSource& Src, const sbr_tr_ray
                                 Scene.Origin.Z + (Ray.OZ + Ray.DZ * Hit.T) * VS};
         In.Dir = sbr_dvec3{Ray.DX, Ray.DY, Ray.DZ};
         In.Distance = Hit.T * VS;
+        if (Src.HasFrame)
+        {
+            In.Position = Src.FramePosition;
+            In.Distance = Src.FrameDistance;
+        }
         In.FaceNormal = Face;
         In.Normal = sbrv3{N[0], N[1], N[2]};
         In.Light = sbrv3{Light[0], Light[1], Light[2]};

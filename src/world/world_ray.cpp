@@ -369,7 +369,16 @@ SBR_API sbr_result SBR_RenderWorldCPU(const sbr_world* World, const sbr_world_ca
                     St.Sum += Dist;
                     St.Min = std::min(St.Min, Dist);
                     St.Max = std::max(St.Max, Dist);
-                    if (Opt.Shading != SBR_SHADING_DEPTH)
+                    if (Opt.Shading == SBR_SHADING_USER)
+                    {
+                        ShadeSource User = Src;
+                        User.HasFrame = true;
+                        User.FramePosition = sbr_dvec3{(Eye.L[0] + U[0] * H.T) * VS, (Eye.L[1] + U[1] * H.T) * VS,
+                                                       (Eye.L[2] + U[2] * H.T) * VS};
+                        User.FrameDistance = Dist;
+                        Colour = ShadeHit(*H.Tile->Scene, User, H.Ray, H.H, Opt.Shading, Light, false, [] { return false; });
+                    }
+                    else if (Opt.Shading != SBR_SHADING_DEPTH)
                         Colour = ShadeHit(*H.Tile->Scene, Src, H.Ray, H.H, Opt.Shading, Light, Shadows,
                                           [&]() { return InShadow(W, G, H, Light, MaxT); });
                 }

@@ -58,7 +58,7 @@ sbr_result Kernel(sbr_world_render_data& D, const char* Function, const gl::Kern
     GLuint& P = D.Kernels[V.Key()];
     if (!P)
         if (sbr_result E = gl::CompileProgram(Rd, Function, "world ray-casting compute",
-                                              {{GL_COMPUTE_SHADER, gl::WorldRaycastSource(C, V)}}, true, P))
+                                              {{GL_COMPUTE_SHADER, gl::WorldRaycastSource(C, V, D.UserShader)}}, true, P))
             return E;
     Out = P;
     return SBR_OK;
@@ -98,6 +98,41 @@ void BuildTable(sbr_world_render_data& D, const world::LocalPos& Eye, int32_t Gr
 
 } // namespace
 
+sbr_result SetUserShader(sbr_world_render_data& D, const char* Function, const char* Source)
+{
+    sbr_render_data& Rd = *D.Rd;
+    gl::KernelVariant U;
+    U.Shading = 4;
+    auto DropUserVariants = [&] {
+        for (int K = 0; K < gl::kKernelVariants; ++K)
+            if ((K & U.Key()) == U.Key() && D.Kernels[K])
+            {
+                Rd.G->glDeleteProgram(D.Kernels[K]);
+                D.Kernels[K] = 0;
+            }
+    };
+    if (!Source)
+    {
+        DropUserVariants();
+        D.UserShader.clear();
+        return SBR_OK;
+    }
+    const gl::KernelConfig C = ConfigOf(D);
+    GLuint P = 0;
+    if (gl::CompileProgram(Rd, Function, "world user shading compute", {{GL_COMPUTE_SHADER, gl::WorldRaycastSource(C, U, Source)}},
+                           false, P) != SBR_OK)
+    {
+        const std::string Why = gl::UserShaderError(SBR_GetLastError());
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: %s", Function, Why.c_str());
+    }
+    DropUserVariants();
+    D.UserShader = Source;
+    // Kept where the kernels are compiled for this configuration (else Kernel() compiles afresh).
+    if (C == Rd.Config) D.Kernels[U.Key()] = P;
+    else Rd.G->glDeleteProgram(P);
+    return SBR_OK;
+}
+
 uint64_t GpuBytes(const sbr_world_render_data& D)
 {
     const sbr_render_data& Rd = *D.Rd;
@@ -118,9 +153,8 @@ sbr_result DrawFrame(sbr_world_render_data& D, const char* Function, const sbr_w
     sbr_view_data View = Camera.View;
     View.Position = sbr_dvec3{0, 0, 0};
     if (sbr_result E = gl::CheckView(Function, &View, Opt)) return E;
-    if (Opt.Shading == SBR_SHADING_USER)
-        return Fail(SBR_ERROR_UNSUPPORTED, "%s: SBR_SHADING_USER is not supported by the world's GPU renderer (a user "
-                    "shader is a scene render data's, SBR_SetRenderShader)", Function);
+    if (Opt.Shading == SBR_SHADING_USER && D.UserShader.empty())
+        return Fail(SBR_ERROR_INVALID_ARGUMENT, "%s: SBR_SHADING_USER needs a shader (SBR_SetWorldRenderShader)", Function);
     // The world's palette, where the kernel shades a "material" channel with it.
     if (Rd.Layout.Find("material") >= 0)
     {

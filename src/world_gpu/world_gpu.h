@@ -21,6 +21,7 @@
 #include <map>
 #include <memory>
 #include <set>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -94,12 +95,19 @@ struct sbr_world_render_data
     sbr_world_gpu_stats Last{};  // of the last update
     GLuint Kernels[sbr::gl::kKernelVariants] = {}; // world_raycast.comp's variants for Rd->Config
     std::vector<uint32_t> Table; // the tile table of the last frame (CPU copy)
+    std::string UserShader;      // SBR_SetWorldRenderShader's source (empty: none)
 
     ~sbr_world_render_data();
 };
 
 namespace sbr {
 namespace wgpu {
+
+// ---- world_frame.cpp (the user shader) ----
+// Compiles Source (the user's sbr_user_shade) into the world kernel's user variant, keeps it and
+// drops the user variants compiled before; a source that does not compile is
+// SBR_ERROR_INVALID_ARGUMENT naming its first error, and the shader in use stays. NULL: none.
+sbr_result SetUserShader(sbr_world_render_data& D, const char* Function, const char* Source);
 
 // ---- pool.cpp ----
 // Sets the pool's capacities from the render data's buffer limit and PoolBytes (0: the most the

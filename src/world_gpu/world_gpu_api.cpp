@@ -108,6 +108,17 @@ SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world* World, const sbr_w
     });
 }
 
+SBR_API sbr_result SBR_SetWorldRenderShader(sbr_world_render_data* D, const char* Source)
+{
+    static const char* const F = "SBR_SetWorldRenderShader";
+    return Guard(F, [&]() -> sbr_result {
+        if (!D) return Fail(SBR_ERROR_NULL_POINTER, "%s: RenderData is NULL", F);
+        gl::CurrentScope Scope(*D->Rd->G, D->Rd->Egl);
+        if (!Scope.Ok()) return Fail(SBR_ERROR_INTERNAL, "%s: cannot make the headless context current", F);
+        return SetUserShader(*D, F, Source);
+    });
+}
+
 SBR_API void SBR_DestroyWorldRenderData(sbr_world_render_data* RenderData)
 {
     try

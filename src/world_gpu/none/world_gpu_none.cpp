@@ -12,6 +12,7 @@ SBR_API sbr_result SBR_CreateWorldRenderData(const sbr_world*, const sbr_world_r
     return Refuse("SBR_CreateWorldRenderData");
 }
 SBR_API void SBR_DestroyWorldRenderData(sbr_world_render_data*) {}
+SBR_API sbr_result SBR_SetWorldRenderShader(sbr_world_render_data*, const char*) { return Refuse("SBR_SetWorldRenderShader"); }
 SBR_API sbr_result SBR_UpdateWorldRenderData(sbr_world_render_data*, const sbr_world*, uint32_t, sbr_world_gpu_stats* Out)
 {
     if (Out) *Out = sbr_world_gpu_stats{};
