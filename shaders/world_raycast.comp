@@ -12,9 +12,10 @@
 // (Y * N + Z) * N + X of 8 words: the tile's first block in the pool, its root block and slot, an
 // info word (bit 31 resident; bits 0-7 its level, 8-15 its depth, bit 16: drawn down to its leaves
 // under a level-of-detail cut, as the CPU renderer's policy rule), the root cell's colour and normal
-// words, two spare words.
+// words, the root cell's "material" value (0 without one), a spare word. A "material" channel
+// (SBR_MATERIAL_CHANNEL) shades from the world's palette as raycast.comp does.
 //
-// Variants as raycast.comp: SBR_SHADING (0 full, 1 depth, 2 normals, 3 albedo), SBR_SHADOWS,
+// Variants as raycast.comp: SBR_SHADING (0 full, 1 depth, 2 normals, 3 albedo, 4 user), SBR_SHADOWS,
 // SBR_CELLS (the hit cell, world voxels relative to the eye tile's corner).
 
 layout(local_size_x = SBR_WG_X, local_size_y = SBR_WG_Y) in;
@@ -147,8 +148,16 @@ WorldHit Trace(sbr_vec3 L, sbr_vec3 Dir, sbr_real MaxT, sbr_real Lod, bool Polic
     return Out;
 }
 
-#if SBR_CHANNEL_COUNT > 0
-#error "world_raycast.comp: a world's pool holds the built-in colour and normal only (no user channels, no palette)"
+#if SBR_MATERIAL_CHANNEL >= 0
+// The palette index of hit W: its record's material value, or the tile's root cell value (the
+// table's word 6) where the ray stopped at the tile's root.
+uint HitMaterial(WorldHit W)
+{
+    uint Depth = (SbrTab[8 * W.Entry + 3] >> 8u) & 0xFFu;
+    if (W.H.Scale >= int(Depth)) return SbrTab[8 * W.Entry + 6] & 255u;
+    uint Blk = SbrTab[8 * W.Entry] + W.H.ParentBlk;
+    return sbr_channel_value(Blk, sbr_record_index(Blk, W.H.ParentSlot, W.H.Oct), uint(SBR_MATERIAL_CHANNEL)).x & 255u;
+}
 #endif
 
 #if SBR_SHADING != 1
@@ -214,11 +223,52 @@ uint ShadeWorldHit(WorldHit W)
     }
     else N = -vec3(R.DX, R.DY, R.DZ);
 #endif
-#if SBR_SHADING == 2
+#if SBR_SHADING == 4
+    // The user's shading (SBR_SetWorldRenderShader), with the inputs SBR_RenderWorldCPU gives its
+    // callback: positions and distances in world units relative to the eye tile's corner.
+    SbrHit H;
+    H.FaceNormal = ivec3(0);
+    if (Hit.EntryMask != 0u)
+    {
+        for (int K = 0; K < 3; ++K)
+        {
+            if (!Crossed[K]) continue;
+            bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
+            if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
+            {
+                H.FaceNormal[K] = Mirrored ? 1 : -1;
+                break;
+            }
+        }
+    }
+    sbr_real LevelScale = sbr_real(1 << int(SbrTab[8 * W.Entry + 3] & 0xFFu));
+    H.Position = vec3((sbr_vec3(W.D) * uSide +
+                       LevelScale * sbr_vec3(R.OX + R.DX * Hit.T, R.OY + R.DY * Hit.T, R.OZ + R.DZ * Hit.T)) * uVoxelSize);
+    H.Distance = float(W.T * uVoxelSize);
+    H.Dir = vec3(R.DX, R.DY, R.DZ);
+    H.Normal = N;
+    H.Light = uLight;
+    H.Depth = uint(Depth - Hit.Scale);
+    H.Blk = 0xFFFFFFFFu;
+    H.Rec = 0u;
+#if SBR_REC_CHUNKS > 0
+    if (Hit.Scale < Depth)
+    {
+        H.Blk = SbrTab[8 * W.Entry] + Hit.ParentBlk;
+        H.Rec = sbr_record_index(H.Blk, Hit.ParentSlot, Hit.Oct);
+    }
+#endif
+    vec3 User = sbr_user_shade(H);
+    return sbr_shade_pack_colour(User.x, User.y, User.z);
+#elif SBR_SHADING == 2
     return sbr_shade_pack(sbr_shade_normal_channel(N.x), sbr_shade_normal_channel(N.y), sbr_shade_normal_channel(N.z));
 #else
-    vec3 Base = vec3(SBR_SHADE_BASE);
-#if SBR_COLOUR_WORD >= 0
+    vec3 Base = vec3(SBR_SHADE_BASE), Emission = vec3(0.0);
+#if SBR_MATERIAL_CHANNEL >= 0
+    SbrPaletteGpu E = SbrPalette[HitMaterial(W)];
+    Base = E.AlbedoRoughness.xyz;
+    Emission = E.EmissionMetalness.xyz;
+#elif SBR_COLOUR_WORD >= 0
     Base = sbr_unpack_colour(Attr.x);
 #endif
 #if SBR_SHADING == 3
@@ -237,7 +287,8 @@ uint ShadeWorldHit(WorldHit W)
     }
 #endif
     float Shade = sbr_shade_level(N.y, Lambert);
-    return sbr_shade_pack_colour(Base.x * Shade, Base.y * Shade, Base.z * Shade);
+    return sbr_shade_pack_colour(sbr_shade_lit(Base.x, Shade, Emission.x), sbr_shade_lit(Base.y, Shade, Emission.y),
+                                 sbr_shade_lit(Base.z, Shade, Emission.z));
 #endif
 #endif
 }
