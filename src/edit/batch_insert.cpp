@@ -47,10 +47,15 @@ bool GeometryWalk::InsertOne(NodeRef R, uint32_t L, size_t B)
         {
             // Cur grows: its old array, read by Update, and the heads of the free runs its new
             // array and the voxel's chain pop are fetched together, so that their misses overlap.
+            // A worker of a parallel walk reads no free lists here: another worker may be taking
+            // runs from that block (its allocations go through the claims, allocator.h).
             const Block* BA = T.S.Blocks[NL ? First.Blk : Cur.Blk];
             if (NL) SBR_PREFETCH(&BA->Entries[First.Slot]);
-            FastPath<false>::PrefetchFree(BA, PopCount(NL) + 1);
-            if (H > 2 && H - 2 <= 8) FastPath<false>::PrefetchFree(BA, H - 2); // the chain's one run (Build)
+            if (!T.Claims)
+            {
+                FastPath<false>::PrefetchFree(BA, PopCount(NL) + 1);
+                if (H > 2 && H - 2 <= 8) FastPath<false>::PrefetchFree(BA, H - 2); // the chain's one run (Build)
+            }
         }
         Changed += 1;
         Made Kid[8];
