@@ -112,7 +112,7 @@ uint64_t SceneBytes(const sbr_svo* S)
 void DropScene(sbr_world& W, TileState& S)
 {
     if (!S.Scene) return;
-    SBR_DestroyScene(S.Scene);
+    Retire(W, S.Scene);
     S.Scene = nullptr;
     S.Level = -1;
     S.Bytes = 0;
@@ -124,7 +124,7 @@ void SetScene(sbr_world& W, TileState& S, sbr_svo* Scene, int32_t Level)
 {
     if (S.Scene)
     {
-        SBR_DestroyScene(S.Scene);
+        Retire(W, S.Scene);
         std::lock_guard<std::mutex> G(W.StatsLock);
         if (Level > S.Level) ++W.Stats.TilesEvicted; // a finer level dropped
     }
@@ -191,6 +191,7 @@ void WaitForWork(sbr_world& W)
 // drops one out of range): frees memory for a build that must succeed. False: nothing to free.
 bool FreeSomething(sbr_world& W, double ViewReach)
 {
+    if (DestroyRetired(W)) return true;
     TileState* Best = nullptr;
     double BestScore = -1;
     for (auto& KV : W.Tiles)
@@ -417,7 +418,7 @@ void Install(sbr_world& W, JobResult& R)
                         (!S->Scene || R.J.Level < S->Level || (R.J.Source && R.J.Source == S->Scene && !S->Dirty));
     if (!Accept)
     {
-        SBR_DestroyScene(R.Scene);
+        Retire(W, R.Scene);
         R.Scene = nullptr;
         return;
     }
@@ -533,7 +534,9 @@ sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, con
             if (!On) return;
             std::unique_lock<std::mutex> G(W.Lock);
             W.Hold = true;
-            while (W.Running) W.WorkDone.wait(G);
+            while (W.Running || W.Reaping) W.WorkDone.wait(G);
+            G.unlock();
+            DestroyRetired(W);
         }
         ~Hold()
         {
@@ -609,12 +612,52 @@ sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, con
     return SBR_OK;
 }
 
+void Retire(sbr_world& W, sbr_svo* Scene)
+{
+    if (!Scene) return;
+    {
+        std::lock_guard<std::mutex> G(W.Lock);
+        if (!W.Hold && !W.Stop)
+        {
+            W.Retired.push_back(Scene);
+            W.WorkReady.notify_one();
+            return;
+        }
+    }
+    SBR_DestroyScene(Scene);
+}
+
+bool DestroyRetired(sbr_world& W)
+{
+    std::vector<sbr_svo*> Take;
+    {
+        std::lock_guard<std::mutex> G(W.Lock);
+        Take.swap(W.Retired);
+    }
+    for (sbr_svo* S : Take) SBR_DestroyScene(S);
+    return !Take.empty();
+}
+
 void StartWorkers(sbr_world& W)
 {
     W.Workers.Start(W.Desc.Workers, [&W](uint32_t) {
         std::unique_lock<std::mutex> G(W.Lock);
         while (!W.Stop)
         {
+            // Retired scenes first (a settle waits for these too, and then sees the budget as they
+            // leave it).
+            if (!W.Retired.empty() && !W.Hold)
+            {
+                std::vector<sbr_svo*> Take;
+                Take.swap(W.Retired);
+                ++W.Reaping;
+                G.unlock();
+                for (sbr_svo* S : Take) SBR_DestroyScene(S);
+                G.lock();
+                --W.Reaping;
+                W.WorkDone.notify_all();
+                continue;
+            }
             if (W.Pending.empty() || W.Hold)
             {
                 W.WorkReady.wait(G);
@@ -649,6 +692,7 @@ void StopWorkers(sbr_world& W)
         W.WorkReady.notify_all();
     }
     W.Workers.Join();
+    DestroyRetired(W);
     for (JobResult& R : W.Done) SBR_DestroyScene(R.Scene);
     W.Done.clear();
 }

@@ -168,6 +168,11 @@ struct sbr_world
     std::vector<sbr::TileCoord> RunningKeys;
     bool Stop = false;
     bool Hold = false;                 // a settle runs the jobs itself: workers take none
+    // Scenes the main thread has let go of (replaced, coarsened, evicted, or a result it refused),
+    // for a worker to destroy between jobs: freeing a tile's blocks is no part of a frame's
+    // update. Their bytes stay charged to the budget until then.
+    std::vector<sbr_svo*> Retired;
+    uint32_t Reaping = 0;              // workers destroying retired scenes now
     sbr::WorkerThreads Workers;
 
     // Statistics (any thread reads them).
@@ -210,6 +215,11 @@ sbr_result RequireFull(sbr_world& W, TileCoord Tile, TileState** Out);
 void Install(sbr_world& W, JobResult& R);
 // Writes a dirty tile to the store (main thread); SBR_OK when written or nothing to do.
 sbr_result WriteTile(sbr_world& W, TileState& S);
+// Hands a scene the world no longer shows to the workers to destroy (destroys it here when no
+// worker may: during a settle, or once the workers stop).
+void Retire(sbr_world& W, sbr_svo* Scene);
+// Destroys the retired scenes no worker has taken yet, on the calling thread; false: none.
+bool DestroyRetired(sbr_world& W);
 // Starts and stops the workers.
 void StartWorkers(sbr_world& W);
 void StopWorkers(sbr_world& W);
