@@ -453,8 +453,12 @@ TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
         ASSERT_LE(St.ResidentBytesMax, D.BudgetBytes);
         std::set<std::tuple<int64_t, int64_t, int64_t>> Present;
         uint64_t TileBytes = 0;
+        // The statistics' resident counts against the listing of the resident tiles.
+        uint64_t PerLevel[21] = {}, Listed = 0;
         for (const sbr_world_tile& T : Tiles(W))
         {
+            ++PerLevel[std::min<uint32_t>(T.Level, 20)];
+            ++Listed;
             Present.insert({T.Tile.X, T.Tile.Y, T.Tile.Z});
             sbr_scene_stats SS{};
             ASSERT_EQ(SBR_GetSceneStats(T.Scene, &SS), SBR_OK);
@@ -465,6 +469,8 @@ TEST(World, RandomCameraWalkKeepsBudgetAndLeavesNoHole)
             SizedTiles += Last.Capacity <= sbr::kEntriesPerBlock / 2;
         }
         EXPECT_LE(TileBytes, St.ResidentBytes) << "step " << Step;
+        ASSERT_EQ(St.TilesResident, Listed) << "step " << Step;
+        for (int L = 0; L <= 20; ++L) ASSERT_EQ(St.TilesPerLevel[L], PerLevel[L]) << "step " << Step << ", level " << L;
         for (const sbr_lvec3& T : TilesWithin(C, D.ViewDistance, 3))
             ASSERT_TRUE(Present.count({T.X, T.Y, T.Z})) << "step " << Step << ": tile " << T.X << "," << T.Y << "," << T.Z
                                                         << " within the view distance is absent";

@@ -109,9 +109,12 @@ uint64_t SceneBytes(const sbr_svo* S)
     return St.TotalBytes;
 }
 
+uint64_t& LevelCount(sbr_world& W, int32_t Level) { return W.LevelTiles[std::min(std::max(Level, 0), 20)]; }
+
 void DropScene(sbr_world& W, TileState& S)
 {
     if (!S.Scene) return;
+    --LevelCount(W, S.Level);
     Retire(W, S.Scene);
     S.Scene = nullptr;
     S.Level = -1;
@@ -124,12 +127,14 @@ void SetScene(sbr_world& W, TileState& S, sbr_svo* Scene, int32_t Level)
 {
     if (S.Scene)
     {
+        --LevelCount(W, S.Level);
         Retire(W, S.Scene);
         std::lock_guard<std::mutex> G(W.StatsLock);
         if (Level > S.Level) ++W.Stats.TilesEvicted; // a finer level dropped
     }
     S.Scene = Scene;
     S.Level = Level;
+    ++LevelCount(W, Level);
     S.Bytes = SceneBytes(Scene);
     PushChange(W, SBR_WORLD_TILE_ADDED, S.Key, uint32_t(Level), UINT32_MAX);
 }
@@ -436,8 +441,16 @@ sbr_result WriteTile(sbr_world& W, TileState& S)
         ReportError(W, R, SBR_GetLastError(), S.Key);
         return R;
     }
-    S.Dirty = false;
+    MarkDirty(W, S, false);
     return SBR_OK;
+}
+
+void MarkDirty(sbr_world& W, TileState& S, bool Dirty)
+{
+    if (S.Dirty == Dirty) return;
+    S.Dirty = Dirty;
+    if (Dirty) ++W.DirtyCount;
+    else --W.DirtyCount;
 }
 
 sbr_result RequireFull(sbr_world& W, TileCoord Key, TileState** Out)
@@ -489,14 +502,12 @@ sbr_result RequireFull(sbr_world& W, TileCoord Key, TileState** Out)
 void RefreshStats(sbr_world& W)
 {
     sbr_world_stats N{};
-    for (auto& KV : W.Tiles)
+    for (int L = 0; L <= 20; ++L)
     {
-        const TileState& S = *KV.second;
-        if (!S.Scene) continue;
-        ++N.TilesResident;
-        ++N.TilesPerLevel[std::min(S.Level, 20)];
-        N.DirtyTiles += S.Dirty ? 1 : 0;
+        N.TilesPerLevel[L] = W.LevelTiles[L];
+        N.TilesResident += W.LevelTiles[L];
     }
+    N.DirtyTiles = W.DirtyCount;
     {
         std::lock_guard<std::mutex> G(W.Lock);
         N.TilesQueued = W.Pending.size();

@@ -154,6 +154,10 @@ struct sbr_world
     std::deque<sbr_world_change> Changes;
     // The attached readers (attaching one changes nothing a world call sees: mutable).
     mutable std::vector<std::shared_ptr<sbr::world::ChangeSink>> Sinks;
+    // Resident tiles by their finest resident level (levels past 20 counted as 20) and dirty
+    // tiles, kept by SetScene, DropScene and MarkDirty so that the statistics walk no tiles.
+    uint64_t LevelTiles[21] = {};
+    uint64_t DirtyCount = 0;
     uint64_t Serial = 0;              // updates so far
     uint64_t EpochCounter = 0;
     double RefineLimit = 0;           // refinements are queued only while the budget's use is below
@@ -213,6 +217,8 @@ sbr_result Update(sbr_world& W, const sbr_world_camera& Camera, bool Settle, con
 sbr_result RequireFull(sbr_world& W, TileCoord Tile, TileState** Out);
 // Installs a finished result (main thread).
 void Install(sbr_world& W, JobResult& R);
+// Marks a tile edited (Dirty) or written (main thread).
+void MarkDirty(sbr_world& W, TileState& S, bool Dirty);
 // Writes a dirty tile to the store (main thread); SBR_OK when written or nothing to do.
 sbr_result WriteTile(sbr_world& W, TileState& S);
 // Hands a scene the world no longer shows to the workers to destroy (destroys it here when no

@@ -130,7 +130,7 @@ sbr_result EditTiles(sbr_world& W, const char* Fn, std::vector<TileCoord> Keys,
     FreeSaved();
     for (TileState* S : Tiles)
     {
-        S->Dirty = true;
+        MarkDirty(W, *S, true);
         S->Epoch = ++W.EpochCounter;
         Publish(W, *S);
     }
