@@ -416,7 +416,10 @@ TEST(Batch, LargeBatchesEqualTheGrid)
 // instead. Allocation k of the delete refused (on a fresh copy of the scene each time), for k
 // from 0 up until the compaction succeeds: the delete fails and changes nothing, or succeeds
 // without compacting (its runs on the lists), or succeeds and compacts; the scene is valid and
-// edits on.
+// edits on. (The allocator refuses every allocation from the k-th on. A scene without attributes
+// re-packs without the batch's voxels once a sixteenth of its walk projects the compaction
+// (CompactWithout): where that re-pack finds no memory, the walk that follows finds none for
+// its longer logs either, so there the delete fails as a whole or compacts.)
 TEST(Batch, DeleteThatCompactsFallsBackToTheFreeLists)
 {
     FailingAllocator FA;
@@ -469,7 +472,10 @@ TEST(Batch, DeleteThatCompactsFallsBackToTheFreeLists)
             if (Compacted) break;
         }
         EXPECT_GT(Failed, 0);
-        EXPECT_GT(FellBack, 0);
+        if (Attrs)
+        {
+            EXPECT_GT(FellBack, 0);
+        }
     }
     EXPECT_EQ(FA.Live, 0);
 }
@@ -564,6 +570,85 @@ TEST(Batch, DeleteThatCompactsOnThreads)
     EXPECT_GT(Failed, 0);
     EXPECT_GT(Succeeded, 0);
     EXPECT_EQ(FA.Live, 0);
+}
+
+// A delete that compacts and cuts coarse leaves: two solid boxes (one a coarse leaf just below
+// the root's children, one of smaller leaves inside the subtrees the workers take) and scattered
+// voxels, then most of the scattered ones deleted with voxels inside the boxes (each leaving its
+// box less the voxel), a whole 8^3 octant of a box (gone at once) and random voxels, some empty:
+// on 1 and 2 threads, the grid's voxels, the count, a valid tree with no waste, the single calls'
+// structure, and edits after that equal the grid.
+TEST(Batch, DeleteThatCompactsCutsCoarseLeaves)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    uint64_t R = 313;
+    Batch Boxes;
+    auto AddBox = [](Batch& B, int Lo, int Side) {
+        for (int Z = Lo; Z < Lo + Side; ++Z)
+            for (int Y = Lo; Y < Lo + Side; ++Y)
+                for (int X = Lo; X < Lo + Side; ++X) B.V.push_back(sbr_ivec3{X, Y, Z});
+    };
+    AddBox(Boxes, 64, 32); // an octant of a child of the root
+    AddBox(Boxes, 8, 16);  // unaligned: leaves of side 8 below level 2
+    const Batch Ins = RandomBatch(R, 30000, 0, N);
+    Batch Del = Ins;
+    Del.V.resize(Del.V.size() * 9 / 10);
+    for (int I = 0; I < 400; ++I)
+    {
+        const bool Big = I % 2 == 0;
+        const int Lo = Big ? 64 : 8, Side = Big ? 32 : 16;
+        Del.V.push_back(sbr_ivec3{Lo + int(Xorshift(R) % Side), Lo + int(Xorshift(R) % Side), Lo + int(Xorshift(R) % Side)});
+    }
+    Batch Octant;
+    AddBox(Octant, 72, 8);
+    Del.V.insert(Del.V.end(), Octant.V.begin(), Octant.V.end());
+    const Batch Extra = RandomBatch(R, 500, 0, N);
+    Del.V.insert(Del.V.end(), Extra.V.begin(), Extra.V.end());
+    const Batch More = RandomBatch(R, 3000, 0, N);
+    Grid Pre(N, false, false);
+    RefInsert(Pre, Boxes, false, false);
+    RefInsert(Pre, Ins, false, false);
+    Grid Post = Pre;
+    const uint64_t Gone = RefDelete(Post, Del);
+    auto Fill = [&](sbr_svo* S) {
+        ASSERT_EQ(SBR_InsertVoxels(S, Boxes.V.data(), Boxes.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+        ASSERT_EQ(SBR_InsertVoxels(S, Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK);
+    };
+    ScenePtr Single = Empty(D, false, false);
+    Fill(Single.get());
+    for (const sbr_ivec3& V : Del.V) ASSERT_EQ(SBR_DeleteVoxel(Single.get(), V), SBR_OK);
+    ASSERT_EQ(Diff(Expand(Single.get()), Post), "");
+    sbr_scene_stats SingleSt{};
+    ASSERT_EQ(SBR_GetSceneStats(Single.get(), &SingleSt), SBR_OK);
+    for (uint32_t Threads : {1u, 2u})
+    {
+        const std::string What = "threads " + std::to_string(Threads);
+        ScenePtr S = Empty(D, false, false);
+        Fill(S.get());
+        sbr_edit_stats Before{}, After{};
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
+        sbr_batch_options O{};
+        O.Threads = Threads;
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, Gone) << What;
+        ExpectValid(S.get(), What);
+        ASSERT_EQ(Diff(Expand(S.get()), Post), "") << What;
+        ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
+        EXPECT_EQ(After.Compactions, Before.Compactions + 1) << What;
+        EXPECT_EQ(After.WastedSlots, 0u) << What;
+        sbr_scene_stats St{};
+        ASSERT_EQ(SBR_GetSceneStats(S.get(), &St), SBR_OK);
+        EXPECT_EQ(St.Voxels, SingleSt.Voxels) << What;
+        EXPECT_EQ(St.Nodes, SingleSt.Nodes) << What;
+        EXPECT_EQ(St.Leaves, SingleSt.Leaves) << What;
+        Grid G = Post;
+        ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), nullptr, &O, nullptr), SBR_OK);
+        RefInsert(G, More, false, false);
+        ExpectValid(S.get(), What + ", after");
+        ASSERT_EQ(Diff(Expand(S.get()), G), "") << What << ", after";
+    }
 }
 
 // The compaction on workers (sbr::CompactScene with Workers, as a two-thread delete that compacts

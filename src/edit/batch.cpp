@@ -21,6 +21,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <new>
 #include <type_traits>
 #include <vector>
 
@@ -194,8 +195,10 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
         if (Operation == kAdd) MakeRoomForInserts(S, GetEditState(S), Keys.data(), Keys.size());
         else FetchPaths(S, Keys);
     }
-    // A delete first drops the storage past the compaction's limit (BatchDeleteGeometry); where
-    // that compaction fails, the scene is as it was and the delete runs again, queuing it all.
+    // A delete first drops the storage past the compaction's limit (BatchDeleteGeometry), or,
+    // decided early, leaves the walk for one re-pack of the tree without the batch's voxels
+    // (CompactWithout); where that compaction fails, the scene is as it was and the delete runs
+    // again, queuing it all.
     for (bool Drop = Operation == kRemove;; Drop = false)
         try
         {
@@ -209,6 +212,19 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
         catch (const CompactFailed&)
         {
             if (!Drop) throw; // not thrown without Drop
+        }
+        catch (const RepackInstead&)
+        {
+            if (!Drop) throw; // not thrown without Drop
+            try
+            {
+                Changed = CompactWithout(S, Keys.data(), Keys.size(), Workers);
+                ClearLogs(S, *S.Edit); // the walk's, rolled back
+                break;
+            }
+            catch (const std::bad_alloc&)
+            {
+            }
         }
     // A large batch grows far pointer tables by doubling: the changed blocks' tables give back
     // their spare capacity (where that fails for want of memory, they keep it).

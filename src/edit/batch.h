@@ -41,9 +41,16 @@ struct Transaction;
 // the compaction, inside T (the compaction needs no free lists). Where the compaction finds no
 // memory it throws CompactFailed: T rolls back, and the caller walks again without Drop (the
 // runs then join the free lists, as the compaction's own fallback does).
+//
+// Before the walk is halfway through the codes, a decision to drop (the projection of what it
+// orphans) throws RepackInstead instead: T rolls back, and the caller makes the scene the delete
+// and the compaction would leave in one re-pack of the tree (CompactWithout, edit.h).
 uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N);
 uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N, bool Drop);
 struct CompactFailed
+{
+};
+struct RepackInstead
 {
 };
 

@@ -92,7 +92,8 @@ struct GeometryWalk
     // it is only counted (Dropped: node slots), and the edit ends with the compaction
     // (CompactForDelete), which needs no free lists. A worker of a parallel delete (Share) adds
     // its counts to the workers' sums (Flushed: the slots added so far; at least every 4,096) and
-    // decides on those, and drops once any worker does.
+    // decides on those, and drops once any worker does. A projection to drop made before half
+    // the codes are seen throws RepackInstead (batch.h) instead.
     uint64_t DropAt = ~uint64_t(0), Queued = 0, Dropped = 0, Seen = 0, Expect = 0;
     uint64_t NextCheck = ~uint64_t(0), Flushed = 0;
     DropShare* Share = nullptr;
@@ -121,7 +122,11 @@ struct GeometryWalk
         const uint64_t Q = QueuedSum();
         if (Share && Share->Any.load(std::memory_order_relaxed)) return StartDrop();
         const uint64_t All = Share ? Share->Seen.load(std::memory_order_relaxed) + (Done - Seen) : Done;
-        if (All * 16 >= Expect && double(Q) * double(Expect) >= 1.25 * double(DropAt) * double(All)) StartDrop();
+        if (All * 16 >= Expect && double(Q) * double(Expect) >= 1.25 * double(DropAt) * double(All))
+        {
+            if (All * 2 <= Expect) throw RepackInstead{};
+            StartDrop();
+        }
     }
 
     // Voxels in a box of side 2^H.

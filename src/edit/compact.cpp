@@ -3,6 +3,7 @@
 // request; AutoCompact after an edit when the waste is over the scene's limit (edit.h).
 #include "edit/edit.h"
 #include "core/parallel.h"
+#include "edit/batch_walk.h"
 #include "edit/group_records.h"
 
 #include <algorithm>
@@ -302,65 +303,193 @@ struct Repacker
     }
 };
 
+// The re-pack of a scene without records less the voxels of sorted, distinct Morton codes
+// (CompactWithout): the stored nodes the codes pass through are re-made with their new masks,
+// each node's children array placed after its children's, as Walk places them (which re-packs
+// the subtrees the codes do not enter); a coarse leaf the codes cut becomes the box less them
+// (Minus), an emptied node is gone. Only the new blocks are written: the old tree stays as it was
+// until Install.
+struct Cutter
+{
+    using Made = batchwalk::Made;
+    Repacker& P;
+    const sbr_svo& S;
+    const uint64_t* K;
+    const uint32_t D;
+    uint64_t Removed = 0; // voxels the codes found occupied
+
+    // The N words of a new sibling array, whose children arrays went to Loc: placed now.
+    NodeRef Place(const uint32_t* Words, const NodeRef* Loc, uint32_t N)
+    {
+        const uint32_t At = P.Alloc(N);
+        for (uint32_t J = 0; J < N; ++J) P.CurB->Entries[At + J] = P.Word(Words[J], Loc[J], P.Cur);
+        return NodeRef{P.Cur, At};
+    }
+    // Whether the stored node C (side 2^H) holds exactly the voxel of Code: a chain of nodes with
+    // one occupied octant each, down to it.
+    bool Alone(NodeRef C, uint32_t H, uint64_t Code) const
+    {
+        for (;; --H)
+        {
+            const uint32_t W = S.Node(C), Bit = 1u << (uint32_t(Code >> (3 * (H - 1))) & 7u);
+            if (OccupiedMask(W) != Bit) return false;
+            if (H == 1) return true;
+            if (LeafMask(W) & Bit) return false;
+            C = S.FirstChildOf(C, W);
+        }
+    }
+    // The node of level L holding its box less the codes [B, E) (a coarse leaf they cut): false
+    // when they fill the box.
+    bool Minus(uint32_t L, size_t B, size_t E, Made& Out)
+    {
+        const uint32_t H = D - L;
+        if (E - B == batchwalk::GeometryWalk::Volume(H)) return false;
+        batchwalk::Octants8 Sp;
+        batchwalk::SplitByOctant(K, B, E, 3 * (H - 1), Sp);
+        Out.Occ = 0xFFu;
+        Out.Leaf = 0xFFu & ~Sp.Mask;
+        uint32_t Words[8], N = 0;
+        NodeRef Loc[8];
+        for (uint32_t M = Sp.Mask; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            Made C;
+            if (H == 1 || !Minus(L + 1, Sp.Lo[I], Sp.Hi[I], C))
+            {
+                Out.Occ &= ~(1u << I);
+                continue;
+            }
+            Words[N] = MakeNode(C.Leaf, C.Occ, 0, false);
+            Loc[N++] = C.Kids;
+        }
+        Out.Kids = N ? Place(Words, Loc, N) : NodeRef{0, 0};
+        return true;
+    }
+    // The stored node R (word W) of level L less the codes [B, E) (inside its box; none: W as it
+    // is): Out gets its masks and where its children array went (Out.Occ 0: nothing is left).
+    // Child(node, word, codes, Out): for each stored child of level Split (0: none), its masks
+    // and where its children went (the parallel re-pack's tasks), instead of the walk below it;
+    // above that level every stored child is cut (so that Child meets them all, in order).
+    template <typename ChildFn>
+    void Cut(NodeRef R, uint32_t W, uint32_t L, size_t B, size_t E, Made& Out, uint32_t Split, ChildFn&& Child)
+    {
+        const uint32_t H = D - L, NL = NonLeafMask(W);
+        batchwalk::Octants8 Sp;
+        Sp.Mask = 0;
+        if (E > B) batchwalk::SplitByOctant(K, B, E, 3 * (H - 1), Sp);
+        Out.Leaf = LeafMask(W);
+        Out.Occ = OccupiedMask(W);
+        const NodeRef First = NL ? S.FirstChildOf(R, W) : NodeRef{0, 0};
+        uint32_t Words[8], N = 0;
+        NodeRef Loc[8];
+        for (uint32_t M = Out.Occ; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M), Bit = 1u << I;
+            const bool Hit = (Sp.Mask & Bit) != 0;
+            const size_t Lo = Hit ? Sp.Lo[I] : 0, Hi = Hit ? Sp.Hi[I] : 0;
+            Made C;
+            if (Out.Leaf & Bit)
+            {
+                if (!Hit) continue;
+                Removed += Hi - Lo;
+                Out.Leaf &= ~Bit;
+                if (H == 1 || !Minus(L + 1, Lo, Hi, C))
+                {
+                    Out.Occ &= ~Bit;
+                    continue;
+                }
+            }
+            else
+            {
+                const NodeRef At{First.Blk, First.Slot + PopCount(NL & (Bit - 1u))};
+                const uint32_t CW = S.Node(At);
+                if (L + 1 == Split) Child(At, CW, Lo, Hi, C);
+                else if (L + 1 < Split) Cut(At, CW, L + 1, Lo, Hi, C, Split, Child);
+                else if (!Hit)
+                {
+                    Words[N] = CW;
+                    Loc[N++] = NonLeafMask(CW) ? P.Walk<false>(At, L + 1) : NodeRef{0, 0};
+                    continue;
+                }
+                else if (Hi - Lo == 1 && Alone(At, H - 1, K[Lo]))
+                {
+                    ++Removed;
+                    C.Occ = 0;
+                }
+                else Cut(At, CW, L + 1, Lo, Hi, C, Split, Child);
+                if (!C.Occ)
+                {
+                    Out.Occ &= ~Bit;
+                    continue;
+                }
+            }
+            Words[N] = MakeNode(C.Leaf, C.Occ, 0, false);
+            Loc[N++] = C.Kids;
+        }
+        Out.Kids = N ? Place(Words, Loc, N) : NodeRef{0, 0};
+    }
+    void Cut(NodeRef R, uint32_t W, uint32_t L, size_t B, size_t E, Made& Out)
+    {
+        Cut(R, W, L, B, E, Out, 0, [](NodeRef, uint32_t, size_t, size_t, Made&) {});
+    }
+};
+
 // The compaction on workers (geometry only): the subtrees below the stored nodes of level
-// kSplit are the tasks, each re-packed by the worker that takes it into that worker's own blocks
-// (tasks in increasing order, so a worker's blocks hold its subtrees one after the other, each in
-// the build's order); the worker's block lists then join, in worker order, into one, their far
-// pointers renamed for the joined list, and the last worker's packer places the nodes above
-// level kSplit (post-order, as the one-thread walk places them) and the root after its own last
-// subtree. Every worker but the last ends with a partly used block.
+// kSplit are the tasks, each re-packed (less the codes in its box: Cutter) by the worker that
+// takes it into that worker's own blocks (tasks in increasing order, so a worker's blocks hold
+// its subtrees one after the other, each in the build's order); the worker's block lists then
+// join, in worker order, into one, their far pointers renamed for the joined list, and the last
+// worker's packer places the nodes above level kSplit (post-order, as the one-thread walk places
+// them; Cutter with the tasks' results) and the root after its own last subtree. Every worker but
+// the last ends with a partly used block.
 struct ParallelRepack
 {
     static constexpr uint32_t kSplit = 2;
     struct Task
     {
         NodeRef R;    // a stored node of level kSplit with stored children
-        NodeRef Kids; // where its children went (a block of its worker's list, then of the joined)
+        size_t B, E;  // the codes in its box
+        batchwalk::Made Out; // its masks and where its children went (a block of its worker's list, then of the joined)
+        uint64_t Removed;
         uint32_t Worker;
     };
-    sbr_svo& S;
+    const sbr_svo& S;
+    const uint64_t* K; // the codes (sorted, distinct), if any
     Vec<Task> Tasks;
-    size_t Next = 0; // the next task PlaceTop takes
+    size_t Next = 0; // the next task the top's Cutter takes
 
-    // The tasks below the stored node R of level L, in the order PlaceTop meets them.
-    void Collect(NodeRef R, uint32_t L)
+    // The tasks below the stored node R of level L (codes [B, E) in its box), in the order the
+    // top's Cutter meets them.
+    void Collect(NodeRef R, uint32_t L, size_t B, size_t E)
     {
         const uint32_t W = S.Node(R);
         const uint32_t NL = NonLeafMask(W);
         if (!NL) return;
         if (L == kSplit)
         {
-            Tasks.push_back(Task{R, NodeRef{0, 0}, 0});
+            Tasks.push_back(Task{R, B, E, batchwalk::Made{0, 0, NodeRef{0, 0}}, 0, 0});
             return;
         }
+        batchwalk::Octants8 Sp;
+        Sp.Mask = 0;
+        if (E > B) batchwalk::SplitByOctant(K, B, E, 3 * (S.MaxDepth - L - 1), Sp);
         const NodeRef C = S.FirstChildOf(R, W);
-        for (uint32_t J = 0, K = PopCount(NL); J < K; ++J) Collect(NodeRef{C.Blk, C.Slot + J}, L + 1);
-    }
-    // Places the children of the stored node R of level L < kSplit (which has some) with packer
-    // P, their subtrees first (the tasks' subtrees placed already); returns where they went.
-    NodeRef PlaceTop(Repacker& P, NodeRef R, uint32_t L)
-    {
-        const NodeRef C = S.FirstChild(R);
-        const uint32_t K = PopCount(NonLeafMask(S.Node(R)));
-        NodeRef Loc[8] = {};
-        for (uint32_t J = 0; J < K; ++J)
+        uint32_t J = 0;
+        for (uint32_t M = NL; M; M &= M - 1, ++J)
         {
-            const NodeRef Cj{C.Blk, C.Slot + J};
-            if (!NonLeafMask(S.Node(Cj))) continue;
-            Loc[J] = L + 1 == kSplit ? Tasks[Next++].Kids : PlaceTop(P, Cj, L + 1);
+            const uint32_t I = LowBit32(M);
+            const bool Hit = (Sp.Mask >> I & 1u) != 0;
+            Collect(NodeRef{C.Blk, C.Slot + J}, L + 1, Hit ? Sp.Lo[I] : 0, Hit ? Sp.Hi[I] : 0);
         }
-        const uint32_t At = P.Alloc(K);
-        for (uint32_t J = 0; J < K; ++J) P.CurB->Entries[At + J] = P.Word(S.Node(NodeRef{C.Blk, C.Slot + J}), Loc[J], P.Cur);
-        return NodeRef{P.Cur, At};
     }
 };
 
-// The new tree's root placed after its children (Kids) by P, P's last block sealed; then the old
-// blocks go and P's take their place.
-void Install(sbr_svo& S, EditState& E, Repacker& P, NodeRef Kids)
+// The new tree's root (masks R.Leaf, R.Occ) placed after its children (R.Kids) by P, P's last
+// block sealed; then the old blocks go and P's take their place.
+void Install(sbr_svo& S, EditState& E, Repacker& P, const batchwalk::Made& R)
 {
     const uint32_t RootAt = P.Alloc(1);
-    P.CurB->Entries[RootAt] = P.Word(S.Node(S.Root), Kids, P.Cur);
+    P.CurB->Entries[RootAt] = P.Word(MakeNode(R.Leaf, R.Occ, 0, false), R.Kids, P.Cur);
     if (S.HasRecords()) P.CopyAttrs(S.Blocks[S.Root.Blk], S.Root.Slot, S.Node(S.Root), RootAt);
     const NodeRef Root{P.Cur, RootAt};
     P.Seal();
@@ -404,27 +533,44 @@ void Install(sbr_svo& S, EditState& E, Repacker& P, NodeRef Kids)
 
 } // namespace
 
-void CompactScene(sbr_svo& S, ProgressReporter* Prog, uint32_t Workers)
+namespace {
+
+// CompactScene less the voxels of the sorted, distinct codes Keys[0, N) (none: all of them kept);
+// returns the voxels it removed.
+uint64_t Repack(sbr_svo& S, ProgressReporter* Prog, uint32_t Workers, const uint64_t* Keys, size_t N)
 {
+    using batchwalk::Made;
     EditState& E = GetEditState(S);
-    const uint64_t Live = E.Used - E.Waste;
-    const bool Split = Workers > 1 && !Prog && !S.HasRecords() && S.MaxDepth > ParallelRepack::kSplit + 3 && NonLeafMask(S.Node(S.Root));
-    ParallelRepack Top{S, Vec<ParallelRepack::Task>(HookAllocator<ParallelRepack::Task>(&S.Mem))};
-    if (Split) Top.Collect(S.Root, 0);
+    // The live slots, and at most one more a level for each code a coarse leaf takes.
+    const uint64_t Live = E.Used - E.Waste + uint64_t(N) * S.MaxDepth;
+    const uint32_t RootW = S.Node(S.Root);
+    const bool Split = Workers > 1 && !Prog && !S.HasRecords() && S.MaxDepth > ParallelRepack::kSplit + 3 && NonLeafMask(RootW);
+    ParallelRepack Top{S, Keys, Vec<ParallelRepack::Task>(HookAllocator<ParallelRepack::Task>(&S.Mem))};
+    if (Split) Top.Collect(S.Root, 0, 0, N);
     if (Top.Tasks.size() < 2)
     {
         Repacker P(S, E.Weights, Prog, Live);
-        NodeRef Kids{0, 0};
-        if (NonLeafMask(S.Node(S.Root))) Kids = S.HasRecords() ? P.Walk<true>(S.Root) : P.Walk<false>(S.Root);
-        Install(S, E, P, Kids);
-        return;
+        Made Root{LeafMask(RootW), OccupiedMask(RootW), NodeRef{0, 0}};
+        Cutter C{P, S, Keys, S.MaxDepth};
+        if (N) C.Cut(S.Root, RootW, 0, 0, N, Root);
+        else if (NonLeafMask(RootW)) Root.Kids = S.HasRecords() ? P.Walk<true>(S.Root) : P.Walk<false>(S.Root);
+        Install(S, E, P, Root);
+        return C.Removed;
     }
     Workers = uint32_t(std::min<size_t>(Workers, Top.Tasks.size()));
     std::vector<std::unique_ptr<Repacker>> Parts;
     for (uint32_t W = 0; W < Workers; ++W) Parts.emplace_back(new Repacker(S, false, nullptr, Live));
     ParallelFor(Top.Tasks.size(), Workers, [&](size_t I, uint32_t W) {
         ParallelRepack::Task& K = Top.Tasks[I];
-        K.Kids = Parts[W]->Walk<false>(K.R, ParallelRepack::kSplit);
+        const uint32_t KW = S.Node(K.R);
+        K.Out = Made{LeafMask(KW), OccupiedMask(KW), NodeRef{0, 0}};
+        if (K.E > K.B)
+        {
+            Cutter C{*Parts[W], S, Keys, S.MaxDepth};
+            C.Cut(K.R, KW, ParallelRepack::kSplit, K.B, K.E, K.Out);
+            K.Removed = C.Removed;
+        }
+        else K.Out.Kids = Parts[W]->Walk<false>(K.R, ParallelRepack::kSplit);
         K.Worker = W;
     });
     uint32_t Last = 0; // the last worker that placed something: its packer goes on with the top
@@ -450,12 +596,34 @@ void CompactScene(sbr_svo& S, ProgressReporter* Prog, uint32_t Workers)
         All.insert(All.end(), Q.NB.begin(), Q.NB.end());
     }
     for (uint32_t I = 0; I < P.NFar; ++I) P.Far[I].BlkIndex += Base[Last]; // the unsealed block's
-    for (ParallelRepack::Task& K : Top.Tasks) K.Kids.Blk += Base[K.Worker];
+    for (ParallelRepack::Task& K : Top.Tasks) K.Out.Kids.Blk += Base[K.Worker];
     for (uint32_t W = 0; W < Workers; ++W)
         if (W != Last) Parts[W]->NB.clear();
     P.NB.swap(All); // P owns every new block now
     P.Cur += Base[Last];
-    Install(S, E, P, Top.PlaceTop(P, S.Root, 0));
+    Made Root;
+    Cutter C{P, S, Keys, S.MaxDepth};
+    C.Cut(S.Root, RootW, 0, 0, N, Root, ParallelRepack::kSplit, [&](NodeRef At, uint32_t CW, size_t Lo, size_t Hi, Made& Out) {
+        if (NonLeafMask(CW)) // a task's
+        {
+            const ParallelRepack::Task& K = Top.Tasks[Top.Next++];
+            Out = K.Out;
+            C.Removed += K.Removed;
+        }
+        else if (Hi > Lo) C.Cut(At, CW, ParallelRepack::kSplit, Lo, Hi, Out); // leaves only: cut here
+        else Out = Made{LeafMask(CW), OccupiedMask(CW), NodeRef{0, 0}};
+    });
+    Install(S, E, P, Root);
+    return C.Removed;
+}
+
+} // namespace
+
+void CompactScene(sbr_svo& S, ProgressReporter* Prog, uint32_t Workers) { Repack(S, Prog, Workers, nullptr, 0); }
+
+uint64_t CompactWithout(sbr_svo& S, const uint64_t* Keys, size_t N, uint32_t Workers)
+{
+    return Repack(S, nullptr, Workers, Keys, N);
 }
 
 void AutoCompact(sbr_svo& S) noexcept

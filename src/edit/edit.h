@@ -164,6 +164,11 @@ inline void NeedWeights(sbr_svo& S, EditState& E)
 // re-packed on up to Workers threads (core/parallel.h), each worker's into blocks of its own;
 // the same tree, a layout that depends on which worker took which subtree.
 void CompactScene(sbr_svo& S, ProgressReporter* Prog = nullptr, uint32_t Workers = 1);
+// CompactScene (Workers as there) in a scene without records, less the voxels of the sorted,
+// distinct Morton codes Keys[0, N): the tree the delete of those voxels then the compaction
+// would leave, made in one re-pack of the old tree, which stays untouched until the new one is
+// in place (may throw: the scene as it was). Returns the voxels it removed (those occupied).
+uint64_t CompactWithout(sbr_svo& S, const uint64_t* Keys, size_t N, uint32_t Workers);
 // Compacts when the waste is over E.CompactWaste of the used slots (and at least 4096 slots);
 // without memory for the copy, the tree stays as it is. The counts are below 2^63: converted as
 // signed (one instruction each, where unsigned takes a branchy sequence).

@@ -193,7 +193,9 @@ void Transaction::CommitAndCompact() noexcept
     MaybeAutoCompact(S);
 }
 
-void Transaction::Clear()
+void Transaction::Clear() { ClearLogs(S, E); }
+
+void ClearLogs(sbr_svo& S, EditState& E)
 {
     E.Groups.Trim();
     E.Log.clear();

@@ -347,6 +347,10 @@ struct Transaction
     void Rollback() noexcept;
 };
 
+// Empties E's logs and queued frees, giving back their memory when an edit made them large
+// (Transaction::Clear; after a rollback, where no commit follows).
+void ClearLogs(sbr_svo& S, EditState& E);
+
 // Runs Fn(Transaction&) as one transaction: committed on success, rolled back on any exception.
 // Voxel: the single voxel a single-voxel edit changes (the cell table is refreshed around it);
 // null for a brush (the engine may move nodes of any level: the cell table is dropped). An
