@@ -195,11 +195,21 @@ uint64_t ApplyGeometry(sbr_svo& S, Op Operation, const Vec<uint64_t>& Keys, uint
         if (Operation == kAdd) MakeRoomForInserts(S, GetEditState(S), Keys.data(), Keys.size());
         else FetchPaths(S, Keys);
     }
-    // A delete first drops the storage past the compaction's limit (BatchDeleteGeometry), or,
-    // decided early, leaves the walk for one re-pack of the tree without the batch's voxels
-    // (CompactWithout); where that compaction fails, the scene is as it was and the delete runs
-    // again, queuing it all.
-    for (bool Drop = Operation == kRemove;; Drop = false)
+    // A delete sure to compact re-packs the tree without the batch's voxels (CompactWithout)
+    // before any walk. Otherwise it drops the storage past the compaction's limit
+    // (BatchDeleteGeometry), or, decided a sixteenth in, leaves the walk for that re-pack; where
+    // the compaction fails, the scene is as it was and the delete runs again, queuing it all.
+    bool Done = false;
+    if (Operation == kRemove && DeleteCompacts(S, Keys.data(), Keys.size()))
+        try
+        {
+            Changed = CompactWithout(S, Keys.data(), Keys.size(), Workers);
+            Done = true;
+        }
+        catch (const std::bad_alloc&)
+        {
+        }
+    for (bool Drop = Operation == kRemove; !Done; Drop = false)
         try
         {
             if (Workers < 2 || !ApplyGeometryParallel(S, Operation, Keys, Workers, Drop, Changed))

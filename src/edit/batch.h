@@ -47,6 +47,13 @@ struct Transaction;
 // and the compaction would leave in one re-pack of the tree (CompactWithout, edit.h).
 uint64_t BatchInsertGeometry(Transaction& T, const uint64_t* Keys, size_t N);
 uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N, bool Drop);
+// Whether the delete of the sorted, distinct codes Keys[0, N) (a large batch, in a scene without
+// records) is sure to end with the automatic compaction, before any walk: the chains a sample of
+// the codes frees (about 1,024 of them, at least 256 and one in 64 at most, each descended from
+// the root), projected on the batch, are 5% over what the limit lets it queue (a bound from
+// below: the walk also frees the arrays of the nodes it empties). Such a delete re-packs without
+// the batch at once (CompactWithout).
+bool DeleteCompacts(sbr_svo& S, const uint64_t* Keys, size_t N);
 struct CompactFailed
 {
 };

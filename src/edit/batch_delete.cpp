@@ -156,6 +156,28 @@ uint64_t DropLimit(const EditState& E)
     return Q;
 }
 
+namespace {
+
+// The node slots the delete of the voxel of Code alone frees: the chain of nodes with one
+// occupied octant each that ends in it (as FreeChain frees it; never the root); 0 where the voxel
+// is empty or part of a coarse leaf.
+uint64_t ChainSlots(const sbr_svo& S, uint64_t Code)
+{
+    uint64_t Chain = 0; // the nodes that end the path so far with one occupied octant (below the root)
+    NodeRef R = S.Root;
+    for (uint32_t L = 0;; ++L)
+    {
+        const uint32_t H = S.MaxDepth - L, W = S.Node(R), Bit = 1u << (uint32_t(Code >> (3 * (H - 1))) & 7u);
+        if (!(OccupiedMask(W) & Bit)) return 0;
+        Chain = L > 0 && OccupiedMask(W) == Bit ? Chain + 1 : 0;
+        if (LeafMask(W) & Bit) return H == 1 ? Chain : 0;
+        const NodeRef C = S.FirstChildOf(R, W);
+        R = NodeRef{C.Blk, C.Slot + PopCount(NonLeafMask(W) & (Bit - 1u))};
+    }
+}
+
+} // namespace
+
 void CompactForDelete(Transaction& T, uint64_t Dropped, uint32_t Workers)
 {
     T.E.Waste += Dropped + T.QueuedSlots();
@@ -182,6 +204,17 @@ void CompactForDelete(Transaction& T, uint64_t Dropped, uint32_t Workers)
 namespace sbr {
 
 using namespace batchwalk;
+
+bool DeleteCompacts(sbr_svo& S, const uint64_t* Keys, size_t N)
+{
+    const size_t Step = std::max<size_t>(64, N / 1024);
+    if (N < 256 * Step) return false;
+    const uint64_t Limit = DropLimit(GetEditState(S));
+    if (Limit == ~uint64_t(0)) return false;
+    uint64_t Slots = 0, Samples = 0;
+    for (size_t I = Step / 2; I < N; I += Step, ++Samples) Slots += ChainSlots(S, Keys[I]);
+    return double(Slots) * double(N) >= 1.05 * double(Limit) * double(Samples);
+}
 
 uint64_t BatchDeleteGeometry(Transaction& T, const uint64_t* Keys, size_t N, bool Drop)
 {
