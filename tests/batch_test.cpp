@@ -480,6 +480,39 @@ TEST(Batch, DeleteThatCompactsFallsBackToTheFreeLists)
     EXPECT_EQ(FA.Live, 0);
 }
 
+// The delete of Del on Threads threads in a scene of depth D that Fill makes: Gone voxels, a
+// valid tree equal to Post, compacted (no waste left), with the structure of the single calls
+// (Single's stats), and More inserted after it equals the grid.
+void DeleteCompactsOnThreads(uint32_t D, const std::function<void(sbr_svo*)>& Fill, const Batch& Del, uint64_t Gone, const Grid& Post,
+                             const sbr_scene_stats& Single, const Batch& More, uint32_t Threads)
+{
+    const std::string What = "threads " + std::to_string(Threads);
+    ScenePtr S = Empty(D, false, false);
+    Fill(S.get());
+    sbr_edit_stats Before{}, After{};
+    ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
+    sbr_batch_options O{};
+    O.Threads = Threads;
+    sbr_batch_result Res{};
+    ASSERT_EQ(SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(Res.VoxelsChanged, Gone) << What;
+    ExpectValid(S.get(), What);
+    ASSERT_EQ(Diff(Expand(S.get()), Post), "") << What;
+    ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
+    EXPECT_EQ(After.Compactions, Before.Compactions + 1) << What;
+    EXPECT_EQ(After.WastedSlots, 0u) << What;
+    sbr_scene_stats St{};
+    ASSERT_EQ(SBR_GetSceneStats(S.get(), &St), SBR_OK);
+    EXPECT_EQ(St.Voxels, Single.Voxels) << What;
+    EXPECT_EQ(St.Nodes, Single.Nodes) << What;
+    EXPECT_EQ(St.Leaves, Single.Leaves) << What;
+    Grid G = Post;
+    ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), nullptr, &O, nullptr), SBR_OK);
+    RefInsert(G, More, false, false);
+    ExpectValid(S.get(), What + ", after");
+    ASSERT_EQ(Diff(Expand(S.get()), G), "") << What << ", after";
+}
+
 // A delete whose freed storage takes the scene over the compaction's limit (most of a scene of
 // scattered voxels, each a chain of one-child nodes) compacts in the same call, on 1, 2 and all
 // threads: the grid's voxels, a valid tree with no waste left, the same structure as the single
@@ -506,33 +539,9 @@ TEST(Batch, DeleteThatCompactsOnThreads)
     sbr_scene_stats SingleSt{};
     ASSERT_EQ(SBR_GetSceneStats(Single.get(), &SingleSt), SBR_OK);
     for (uint32_t Threads : {1u, 2u, 0u})
-    {
-        const std::string What = "threads " + std::to_string(Threads);
-        ScenePtr S = Empty(D, false, false);
-        ASSERT_EQ(SBR_InsertVoxels(S.get(), Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK);
-        sbr_edit_stats Before{}, After{};
-        ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
-        sbr_batch_options O{};
-        O.Threads = Threads;
-        sbr_batch_result Res{};
-        ASSERT_EQ(SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
-        EXPECT_EQ(Res.VoxelsChanged, Gone) << What;
-        ExpectValid(S.get(), What);
-        ASSERT_EQ(Diff(Expand(S.get()), Post), "") << What;
-        ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
-        EXPECT_EQ(After.Compactions, Before.Compactions + 1) << What;
-        EXPECT_EQ(After.WastedSlots, 0u) << What;
-        sbr_scene_stats St{};
-        ASSERT_EQ(SBR_GetSceneStats(S.get(), &St), SBR_OK);
-        EXPECT_EQ(St.Voxels, SingleSt.Voxels) << What;
-        EXPECT_EQ(St.Nodes, SingleSt.Nodes) << What;
-        EXPECT_EQ(St.Leaves, SingleSt.Leaves) << What;
-        Grid G = Post;
-        ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), nullptr, &O, nullptr), SBR_OK);
-        RefInsert(G, More, false, false);
-        ExpectValid(S.get(), What + ", after");
-        ASSERT_EQ(Diff(Expand(S.get()), G), "") << What << ", after";
-    }
+        DeleteCompactsOnThreads(
+            D, [&](sbr_svo* S) { ASSERT_EQ(SBR_InsertVoxels(S, Ins.V.data(), Ins.V.size(), nullptr, nullptr, nullptr), SBR_OK); }, Del, Gone,
+            Post, SingleSt, More, Threads);
     FailingAllocator FA;
     const sbr_allocator A{&FailingAllocator::Alloc, &FailingAllocator::Free, &FA};
     int Failed = 0, Succeeded = 0;
@@ -621,34 +630,7 @@ TEST(Batch, DeleteThatCompactsCutsCoarseLeaves)
     ASSERT_EQ(Diff(Expand(Single.get()), Post), "");
     sbr_scene_stats SingleSt{};
     ASSERT_EQ(SBR_GetSceneStats(Single.get(), &SingleSt), SBR_OK);
-    for (uint32_t Threads : {1u, 2u})
-    {
-        const std::string What = "threads " + std::to_string(Threads);
-        ScenePtr S = Empty(D, false, false);
-        Fill(S.get());
-        sbr_edit_stats Before{}, After{};
-        ASSERT_EQ(SBR_GetEditStats(S.get(), &Before), SBR_OK);
-        sbr_batch_options O{};
-        O.Threads = Threads;
-        sbr_batch_result Res{};
-        ASSERT_EQ(SBR_DeleteVoxels(S.get(), Del.V.data(), Del.V.size(), &O, &Res), SBR_OK) << SBR_GetLastError();
-        EXPECT_EQ(Res.VoxelsChanged, Gone) << What;
-        ExpectValid(S.get(), What);
-        ASSERT_EQ(Diff(Expand(S.get()), Post), "") << What;
-        ASSERT_EQ(SBR_GetEditStats(S.get(), &After), SBR_OK);
-        EXPECT_EQ(After.Compactions, Before.Compactions + 1) << What;
-        EXPECT_EQ(After.WastedSlots, 0u) << What;
-        sbr_scene_stats St{};
-        ASSERT_EQ(SBR_GetSceneStats(S.get(), &St), SBR_OK);
-        EXPECT_EQ(St.Voxels, SingleSt.Voxels) << What;
-        EXPECT_EQ(St.Nodes, SingleSt.Nodes) << What;
-        EXPECT_EQ(St.Leaves, SingleSt.Leaves) << What;
-        Grid G = Post;
-        ASSERT_EQ(SBR_InsertVoxels(S.get(), More.V.data(), More.V.size(), nullptr, &O, nullptr), SBR_OK);
-        RefInsert(G, More, false, false);
-        ExpectValid(S.get(), What + ", after");
-        ASSERT_EQ(Diff(Expand(S.get()), G), "") << What << ", after";
-    }
+    for (uint32_t Threads : {1u, 2u}) DeleteCompactsOnThreads(D, Fill, Del, Gone, Post, SingleSt, More, Threads);
 }
 
 // The compaction on workers (sbr::CompactScene with Workers, as a two-thread delete that compacts
