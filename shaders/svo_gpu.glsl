@@ -142,11 +142,21 @@ uint sbr_block_word(uint Blk, uint W)
 // a scene, a world tile's first block in the world's pool (its blocks lie in one run; its far
 // pointers name blocks of the tile).
 uint sbr_tr_fetch_node(sbr_tr_buf B, uint Blk, uint Slot) { return sbr_block_word(B + Blk, Slot); }
+#if SBR_NODE_RUNS
 uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return SbrMeta[SbrMeta[SBR_DIR_WORDS * (B + Blk)] + 2u * Index]; }
 uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index)
 {
     return SbrMeta[SbrMeta[SBR_DIR_WORDS * (B + Blk)] + 2u * Index + 1u];
 }
+#else
+// A scene's far tables start at even words of meta (render_residency.cpp, PlaceFarTable), so each
+// {block, slot} pair is one uvec2 of this view of the meta buffer (same binding): both fetches of a
+// far pointer read the same element, one load (on llvmpipe one loop over the lanes, not two).
+layout(std430, binding = SBR_BIND_META) readonly restrict buffer SbrMetaPairBuf { uvec2 SbrMetaPairs[]; };
+uvec2 sbr_far_pointer(uint Blk, uint Index) { return SbrMetaPairs[(SbrMeta[SBR_DIR_WORDS * Blk] >> 1u) + Index]; }
+uint sbr_tr_fetch_far_block(sbr_tr_buf B, uint Blk, uint Index) { return sbr_far_pointer(B + Blk, Index).x; }
+uint sbr_tr_fetch_far_offset(sbr_tr_buf B, uint Blk, uint Index) { return sbr_far_pointer(B + Blk, Index).y; }
+#endif
 
 #if SBR_REC_CHUNKS > 0
 SBR_DECLARE_CHUNK(SBR_BIND_REC + 0, SbrRecs0, SbrR0)

@@ -188,6 +188,7 @@ sbr_result PlaceFarTable(sbr_render_data& Rd, const sbr::Block& Blk, BlockPlace&
     const uint32_t Far = uint32_t(Blk.FarPtrs.size());
     if (Fresh || Far > Pl.FarCap)
     {
+        Rd.MetaUsed += Rd.MetaUsed & 1u; // an even first word: svo_gpu.glsl reads a pointer as one uvec2
         Pl.FarBase = uint32_t(Rd.MetaUsed);
         Pl.FarCap = Fresh ? WithSlack(Far) : std::max<uint32_t>(Far * 2, 8);
         Rd.MetaUsed += uint64_t(Pl.FarCap) * 2;
