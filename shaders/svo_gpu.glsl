@@ -284,32 +284,27 @@ uvec4 sbr_block_quad(uint Blk, uint Q)
 #endif
 }
 
-// The occupied masks of 4 node words as the bytes of one word (word t's in byte t).
-uint sbr_pack_occupied(uvec4 Q)
-{
-    uvec4 M = (Q & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
-    return M.x | (M.y << 8u) | (M.z << 16u) | (M.w << 24u);
-}
-
 // Index of the record of (node, octant) in its block's record index space, which every stream
 // shares: constant time, as on the CPU (sbr_svo::RecordIndex): the group's directory word, plus
 // the records of the group's nodes before the node (core/scene.h's GroupRank: the occupied masks
-// of the words before Slot, packed a byte each and masked, counted with no data-dependent exit;
-// words at and past Slot are never counted, they may be stale past the block's used slots), plus
-// the octant's rank. The node's own word is one of the group's. Two population counts: the lower
-// half's bytes before the node, and the upper half's (at most 3) with the node's octants before
-// Oct in the free top byte.
+// of the words before Slot summed, with no data-dependent exit; words at and past Slot are never
+// counted, they may be stale past the block's used slots), plus the octant's rank. The node's own
+// word is one of the group's.
 uint sbr_record_index(uint Blk, uint Slot, uint Oct)
 {
     uint G = Slot & ~7u, K = Slot & 7u;
     uvec4 Lo = sbr_block_quad(Blk, G), Hi = uvec4(0u);
     if (K >= 4u) Hi = sbr_block_quad(Blk, G + 4u); // the upper half holds the node
-    uint PLo = sbr_pack_occupied(Lo), PHi = sbr_pack_occupied(Hi);
-    uint Occ = ((K < 4u ? PLo : PHi) >> (8u * (K & 3u))) & 0xFFu;
-    uint Bytes = (1u << (8u * (K & 3u))) - 1u; // the half's bytes before the node's
-    uint Before = uint(bitCount(K >= 4u ? PLo : PLo & Bytes));
-    Before += uint(bitCount((K >= 4u ? PHi & Bytes : 0u) | ((Occ & ((1u << Oct) - 1u)) << 24u)));
-    return sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + (Slot >> 3u)) + Before;
+    uvec4 T = uvec4(0u, 1u, 2u, 3u);
+    uvec4 Before = mix(uvec4(0u), uvec4(bitCount(Lo & SBR_NODE_OCCUPIED_MASK)), lessThan(T, uvec4(K))) +
+                   mix(uvec4(0u), uvec4(bitCount(Hi & SBR_NODE_OCCUPIED_MASK)), lessThan(T + 4u, uvec4(K)));
+    uint N = Before.x + Before.y + Before.z + Before.w;
+    uvec4 Half = K < 4u ? Lo : Hi;
+    uint J = K & 3u;
+    uint Node = J == 0u ? Half.x : J == 1u ? Half.y : J == 2u ? Half.z : Half.w;
+    uint Base = sbr_block_word(Blk, uint(SVO_ENTRIES_PER_BLOCK) + (Slot >> 3u)) + N;
+    uint Occ = (Node & SBR_NODE_OCCUPIED_MASK) >> SBR_NODE_OCCUPIED_SHIFT;
+    return Base + uint(bitCount(Occ & ((1u << Oct) - 1u)));
 }
 
 // First word of the built-in record (stream 0: colour and normal, SBR_REC_WORDS words, word
