@@ -1,4 +1,4 @@
-// libFuzzer target for the world's tile store (src/world/tile_store.h). The first input byte picks
+// libFuzzer target for the world's tile store (src/world/tile_store.h) and its palette file. The first input byte picks
 // what the rest is:
 //   0: manifest text (sbr::ParseManifest): refused as corrupt with a reason, or parsed, and then
 //      the text is exactly what EncodeManifest writes for what it parsed (the encoding is canonical;
@@ -8,7 +8,10 @@
 //      or refused as corrupt and set aside with its bytes intact (never left in place, never
 //      altered); nothing else;
 //   2: a manifest file in a store folder, opened by TileStore::Open: opens only when it parses to
-//      the expected manifest, otherwise refused with a message and left unchanged.
+//      the expected manifest, otherwise refused with a message and left unchanged;
+//   3: a palette file in a store folder, read by TileStore::ReadPalette: entries that all pass
+//      SBR_SetPalette's checks and come back unchanged through WritePalette and ReadPalette, or
+//      refused as corrupt with a message; the file is never changed by the read.
 // Nothing may crash, leak or read out of bounds.
 #include <sabre/sabre.h>
 
@@ -154,14 +157,42 @@ void OpenManifest(const uint8_t* Data, size_t Size)
     if (FileBytes(Path) != std::vector<uint8_t>(Data, Data + Size)) std::abort(); // never rewritten
 }
 
+void Palette(const uint8_t* Data, size_t Size)
+{
+    static std::unique_ptr<sbr::TileStore> S;
+    if (!S && sbr::TileStore::Open(Folder() + "/palette", Expected(), true, &S) != SBR_OK) std::abort();
+    const std::string Path = Folder() + "/palette/" + sbr::TileStore::kPaletteName;
+    PutFile(Path, Data, Size);
+    std::vector<sbr_palette_entry> E(SBR_PALETTE_SIZE);
+    const sbr_result R = S->ReadPalette(E.data());
+    if (FileBytes(Path) != std::vector<uint8_t>(Data, Data + Size)) std::abort(); // read, not changed
+    if (R != SBR_OK)
+    {
+        if (R != SBR_ERROR_CORRUPT || !SBR_GetLastError()[0]) std::abort();
+        return;
+    }
+    sbr_empty_scene_desc D{};
+    D.MaxDepth = 1;
+    sbr_svo* Empty = nullptr;
+    if (SBR_CreateEmptyScene(&D, &Empty) != SBR_OK) std::abort();
+    const sbr_result Set = SBR_SetPalette(Empty, 0, SBR_PALETTE_SIZE, E.data());
+    SBR_DestroyScene(Empty);
+    if (Set != SBR_OK) std::abort(); // every entry as SBR_SetPalette checks it
+    std::vector<sbr_palette_entry> Back(SBR_PALETTE_SIZE);
+    if (S->WritePalette(E.data()) != SBR_OK || S->ReadPalette(Back.data()) != SBR_OK ||
+        std::memcmp(Back.data(), E.data(), sizeof(sbr_palette_entry) * SBR_PALETTE_SIZE) != 0)
+        std::abort();
+}
+
 } // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* Data, size_t Size)
 {
     if (Size == 0) return 0;
-    const uint8_t Mode = Data[0] % 3;
+    const uint8_t Mode = Data[0] % 4;
     if (Mode == 0) Manifest(Data + 1, Size - 1);
     if (Mode == 1) Tile(Data + 1, Size - 1);
     if (Mode == 2) OpenManifest(Data + 1, Size - 1);
+    if (Mode == 3) Palette(Data + 1, Size - 1);
     return 0;
 }

@@ -5,7 +5,7 @@
 // store's channel table (mismatches refused, stored tiles round-trip every channel); edits of
 // values across tile borders against a dense region, before and after eviction and reopening,
 // all or nothing; the CPU render shaded from the world's palette and by a user callback, pixel by
-// pixel against the voxel each pixel's ray hits.
+// pixel against the voxel each pixel's ray hits; the palette kept in the store.
 #include "world_channel_reference.h"
 #include "edit_reference.h"
 #include "world/tile_store.h"
@@ -15,6 +15,8 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <string>
 #include <unistd.h>
@@ -554,6 +556,122 @@ TEST(WorldChannels, BadDeclarationsAreRefused)
     D.Channels = nullptr;
     EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_NULL_POINTER);
     EXPECT_EQ(W, nullptr);
+}
+
+std::vector<uint8_t> Bytes(const std::string& Path)
+{
+    std::ifstream F(Path, std::ios::binary);
+    return std::vector<uint8_t>(std::istreambuf_iterator<char>(F), std::istreambuf_iterator<char>());
+}
+
+void PutBytes(const std::string& Path, const std::vector<uint8_t>& B)
+{
+    std::ofstream F(Path, std::ios::binary | std::ios::trunc);
+    F.write(reinterpret_cast<const char*>(B.data()), std::streamsize(B.size()));
+}
+
+// The world's palette in its store: written by SBR_SaveWorld and by SBR_DestroyWorld, loaded on
+// reopening (the same entries, the same CPU render); a store without one gives the default
+// palette; a truncated, forged or foreign palette file is refused with a message naming it and
+// left as it was.
+TEST(WorldChannels, ThePaletteIsKeptInTheStore)
+{
+    const std::string Dir = TempDir("palette");
+    const std::string File = Dir + "/" + sbr::TileStore::kPaletteName;
+    const sbr_world_camera C = Cam(20, 20, 48, 32);
+    sbr_world_desc D = Desc(C);
+    D.ViewDistance = 48;
+    D.StoreFolder = Dir.c_str();
+    D.CreateStore = 1;
+    sbr_palette_entry Default[SBR_PALETTE_SIZE], Got[SBR_PALETTE_SIZE];
+    {
+        sbr_svo* Empty = nullptr;
+        sbr_empty_scene_desc E{};
+        E.MaxDepth = 1;
+        ASSERT_EQ(SBR_CreateEmptyScene(&E, &Empty), SBR_OK);
+        ASSERT_EQ(SBR_GetPalette(Empty, 0, SBR_PALETTE_SIZE, Default), SBR_OK);
+        SBR_DestroyScene(Empty);
+    }
+    sbr_render_options O{};
+    O.Shading = SBR_SHADING_FULL;
+    O.Threads = 2;
+    const size_t Np = size_t(C.View.Width) * C.View.Height;
+    std::vector<uint8_t> Before(4 * Np), After(4 * Np), Plain(4 * Np);
+    sbr_palette_entry P[5] = {};
+    const sbrv3 Colours[5] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 0}, {0.2f, 0.9f, 0.7f}};
+    for (int I = 0; I < 5; ++I)
+    {
+        P[I].Albedo = Colours[I];
+        P[I].Roughness = 0.25f * float(I);
+        P[I].User = 100u + uint32_t(I);
+    }
+    P[2].Emission = sbrv3{0.5f, 0.25f, 2.0f};
+
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_GetWorldPalette(W, 0, SBR_PALETTE_SIZE, Got), SBR_OK);
+    EXPECT_EQ(std::memcmp(Got, Default, sizeof Got), 0) << "a new store: the default palette";
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Plain.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SaveWorld(W), SBR_OK) << SBR_GetLastError();
+    EXPECT_FALSE(std::filesystem::exists(File)) << "an unchanged palette is not written";
+    ASSERT_EQ(SBR_SetWorldPalette(W, 0, 5, P), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SaveWorld(W), SBR_OK) << SBR_GetLastError();
+    EXPECT_TRUE(std::filesystem::exists(File));
+    ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Before.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    EXPECT_NE(Before, Plain) << "the palette shows";
+    // Changed again after the save: destroy writes it.
+    P[4].Albedo = sbrv3{0.5f, 0.5f, 0.1f};
+    ASSERT_EQ(SBR_SetWorldPalette(W, 4, 1, &P[4]), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Before.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    SBR_DestroyWorld(W);
+
+    D.CreateStore = 0;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_GetWorldPalette(W, 0, SBR_PALETTE_SIZE, Got), SBR_OK);
+    EXPECT_EQ(std::memcmp(Got, P, sizeof P), 0);
+    EXPECT_EQ(std::memcmp(Got + 5, Default + 5, sizeof(sbr_palette_entry) * (SBR_PALETTE_SIZE - 5)), 0);
+    ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, After.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    EXPECT_EQ(After, Before) << "the reopened world renders as before";
+    SBR_DestroyWorld(W);
+
+    // Damaged palette files: each refused as corrupt, naming the file, and left unchanged.
+    const std::vector<uint8_t> Good = Bytes(File);
+    ASSERT_GT(Good.size(), 1000u);
+    std::vector<std::vector<uint8_t>> Bad;
+    Bad.emplace_back(Good.begin(), Good.begin() + Good.size() / 2); // truncated
+    Bad.push_back(Good);
+    Bad.back()[Good.size() - 40] ^= 0x5A; // a flipped byte (the checksum)
+    Bad.emplace_back(std::vector<uint8_t>{'n', 'o', 't', ' ', 'a', ' ', 'p', 'a', 'l', 'e', 't', 't', 'e'});
+    {
+        // A scene file holding voxels is not a palette.
+        sbr_svo* Full = nullptr;
+        sbr_scene_desc S{};
+        S.MaxDepth = 3;
+        S.Shape = sbr_shape_sampler{[](sbr_box, const sbr_svo*, const void*) { return SBR_SHAPE_FULL; }, nullptr, nullptr};
+        ASSERT_EQ(SBR_CreateScene(&S, &Full), SBR_OK) << SBR_GetLastError();
+        const std::string Tmp = Dir + "/full.sbr";
+        ASSERT_EQ(SBR_SaveScene(Full, Tmp.c_str(), nullptr), SBR_OK) << SBR_GetLastError();
+        SBR_DestroyScene(Full);
+        Bad.push_back(Bytes(Tmp));
+        std::filesystem::remove(Tmp);
+    }
+    for (size_t K = 0; K < Bad.size(); ++K)
+    {
+        PutBytes(File, Bad[K]);
+        EXPECT_EQ(SBR_CreateWorld(&D, &W), SBR_ERROR_CORRUPT) << K;
+        EXPECT_EQ(W, nullptr);
+        EXPECT_NE(std::string(SBR_GetLastError()).find("palette.sbr"), std::string::npos) << SBR_GetLastError();
+        EXPECT_EQ(Bytes(File), Bad[K]) << "left as it was";
+    }
+    // Removed: the default palette again.
+    std::filesystem::remove(File);
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_GetWorldPalette(W, 0, SBR_PALETTE_SIZE, Got), SBR_OK);
+    EXPECT_EQ(std::memcmp(Got, Default, sizeof Got), 0);
+    SBR_DestroyWorld(W);
+    std::filesystem::remove_all(Dir);
 }
 
 } // namespace

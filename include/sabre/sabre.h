@@ -1594,7 +1594,8 @@ typedef struct sbr_world sbr_world;
  * and the budget, when even that ring does not fit the budget; SBR_ERROR_INVALID_ARGUMENT for a
  * bad field (named); the store's errors when its manifest does not match. */
 SBR_API sbr_result SBR_CreateWorld(const sbr_world_desc* Desc, sbr_world** OutWorld);
-/* Write the edited tiles to the store (when there is one), stop the workers and free everything.
+/* Write the edited tiles and a changed palette to the store (when there is one), stop the
+ * workers and free everything.
  * A write that fails is reported through the error callback (the data is then lost: call
  * SBR_SaveWorld first to handle it). NULL is ignored. */
 SBR_API void SBR_DestroyWorld(sbr_world* World);
@@ -1607,8 +1608,9 @@ SBR_API sbr_result SBR_UpdateWorld(sbr_world* World, const sbr_world_camera* Cam
  * the policy wants (for tests, screenshots and benchmarks). Takes the generation time of those
  * tiles. */
 SBR_API sbr_result SBR_SettleWorld(sbr_world* World, const sbr_world_camera* Camera);
-/* Write every edited tile to the store now (SBR_ERROR_UNSUPPORTED without a store). A tile whose
- * write fails stays resident and dirty; the first failure is returned. */
+/* Write every edited tile, and the palette where it changed, to the store now
+ * (SBR_ERROR_UNSUPPORTED without a store). A tile whose write fails stays resident and dirty; the
+ * first failure is returned. */
 SBR_API sbr_result SBR_SaveWorld(sbr_world* World);
 
 typedef struct sbr_world_stats
@@ -1836,8 +1838,12 @@ SBR_API sbr_result SBR_GetWorldStoreInfo(const char* Folder, uint32_t Verify, ui
  * level is cut from its full-resolution build, so it takes that tile's generation time). The
  * store's manifest names the table (name, type, components, reduction, default of each channel);
  * a store whose table differs, or a stored tile with another table, is refused.
- * The world has one material palette (the default entries until set; not stored), which the CPU
- * and GPU renders shade a "material" channel with, as for a scene (SBR_SetPalette).
+ * The world has one material palette (the default entries until set), which the CPU and GPU
+ * renders shade a "material" channel with, as for a scene (SBR_SetPalette). A store keeps it in a
+ * file of its own, palette.sbr (a scene file holding an empty scene and the palette, checksummed
+ * and written atomically as tiles are): SBR_CreateWorld loads it (no file: the default entries; a
+ * damaged one is refused with SBR_ERROR_CORRUPT naming it, and left as it is), SBR_SaveWorld and
+ * SBR_DestroyWorld write it when it changed.
  * ------------------------------------------------------------------------------------------- */
 /* The world's channel count (*OutCount) and, with Out, up to Capacity entries of its table (as
  * SBR_GetChannelInfo; Bytes and UniformBlocks are 0). */

@@ -1,6 +1,7 @@
 // SBR_GetWorldStoreInfo: what a store folder holds (sabre.h, "World stores"), read without a world
 // and without changing anything: the manifest, the tile files and their bounds, the files set
-// aside, anything else, and (Verify) the tiles that fail to load.
+// aside, anything else (the palette file is the store's own, not counted), and (Verify) the tiles
+// that fail to load.
 #include "core/error.h"
 #include "core/parallel.h"
 #include "world/tile_store.h"
@@ -70,7 +71,8 @@ extern "C" SBR_API sbr_result SBR_GetWorldStoreInfo(const char* Folder, uint32_t
         while (const dirent* E = ::readdir(D))
         {
             const std::string Name = E->d_name;
-            if (Name == "." || Name == ".." || Name == sbr::TileStore::kManifestName) continue;
+            if (Name == "." || Name == ".." || Name == sbr::TileStore::kManifestName || Name == sbr::TileStore::kPaletteName)
+                continue;
             sbr::TileCoord T;
             const bool Regular = ::fstatat(::dirfd(D), E->d_name, &St, AT_SYMLINK_NOFOLLOW) == 0 && S_ISREG(St.st_mode);
             if (Regular && sbr::TileStore::ParseTileFileName(E->d_name, &T))

@@ -362,6 +362,80 @@ sbr_result TileStore::Write(TileCoord Tile, const sbr_svo* Scene)
     });
 }
 
+sbr_result TileStore::ReadPalette(sbr_palette_entry* Out) const
+{
+    const char* Fn = "TileStore::ReadPalette";
+    return Guard(Fn, [&]() -> sbr_result {
+        if (!Out) return Fail(SBR_ERROR_NULL_POINTER, "%s: Out is NULL", Fn);
+        const std::string Path = Folder_ + "/" + kPaletteName;
+        struct stat St;
+        if (::stat(Path.c_str(), &St) != 0)
+        {
+            if (errno != ENOENT) return Fail(SBR_ERROR_IO, "%s: cannot read %s: %s", Fn, Path.c_str(), std::strerror(errno));
+            std::memcpy(Out, DefaultPalette(), sizeof(sbr_palette_entry) * SBR_PALETTE_SIZE);
+            return SBR_OK;
+        }
+        std::string Data;
+        if (sbr_result R = ReadWhole(Fn, Path, &Data))
+        {
+            if (R != SBR_ERROR_CORRUPT) return R;
+            const std::string Why = WithoutPrefix(SBR_GetLastError(), Fn);
+            return Fail(R, "%s: the store's palette %s is corrupt (%s); repair or remove it (no file: the default palette)",
+                        Fn, Path.c_str(), Why.c_str());
+        }
+        sbr_load_options Opt{};
+        Opt.Threads = 1;
+        sbr_svo* Scene = nullptr;
+        const sbr_result R = SBR_LoadSceneFromMemory(Data.data(), Data.size(), &Opt, &Scene);
+        std::string Why;
+        if (R == SBR_ERROR_CORRUPT || R == SBR_ERROR_UNSUPPORTED)
+            Why = WithoutPrefix(SBR_GetLastError(), "SBR_LoadSceneFromMemory");
+        else if (R)
+        {
+            const std::string Msg = WithoutPrefix(SBR_GetLastError(), "SBR_LoadSceneFromMemory");
+            return Fail(R, "%s: %s: %s", Fn, Path.c_str(), Msg.c_str());
+        }
+        else if (!Scene->Blocks.empty() && OccupiedMask(Scene->Node(Scene->Root)) != 0)
+            Why = "it holds voxels; a palette file holds an empty scene";
+        else if (Scene->UserChannels() || Scene->HasColour || Scene->HasNormal)
+            Why = "it holds channels; a palette file holds none";
+        if (Why.empty()) std::memcpy(Out, PaletteOf(*Scene), sizeof(sbr_palette_entry) * SBR_PALETTE_SIZE);
+        SBR_DestroyScene(Scene);
+        if (!Why.empty())
+            return Fail(SBR_ERROR_CORRUPT, "%s: the store's palette %s is corrupt (%s); repair or remove it (no file: the default palette)",
+                        Fn, Path.c_str(), Why.c_str());
+        return SBR_OK;
+    });
+}
+
+sbr_result TileStore::WritePalette(const sbr_palette_entry* Entries)
+{
+    const char* Fn = "TileStore::WritePalette";
+    return Guard(Fn, [&]() -> sbr_result {
+        if (!Entries) return Fail(SBR_ERROR_NULL_POINTER, "%s: Entries is NULL", Fn);
+        const std::string Path = Folder_ + "/" + kPaletteName;
+        sbr_empty_scene_desc D{};
+        D.MaxDepth = 1;
+        D.VoxelSize = 1.0;
+        sbr_svo* Scene = nullptr;
+        sbr_result R = SBR_CreateEmptyScene(&D, &Scene);
+        if (!R) R = SBR_SetPalette(Scene, 0, SBR_PALETTE_SIZE, Entries);
+        if (!R)
+        {
+            sbr_save_options Opt{};
+            Opt.Version = SBR_SCENE_FILE_VERSION;
+            R = SBR_SaveScene(Scene, Path.c_str(), &Opt);
+        }
+        SBR_DestroyScene(Scene);
+        if (R)
+        {
+            const std::string Msg = SBR_GetLastError();
+            return Fail(R, "%s: %s: %s", Fn, Path.c_str(), Msg.c_str());
+        }
+        return SBR_OK;
+    });
+}
+
 bool TileStore::Contains(TileCoord Tile) const
 {
     struct stat St;

@@ -1,6 +1,7 @@
 // The tile store of a world: one scene file per full-resolution tile in a folder, plus a manifest
 // that binds the folder to one generator, its parameters, the tile size, the voxel size, the
-// attribute channels and the scene file format version. Coarse levels are never stored: they are
+// attribute channels and the scene file format version, and the world's palette in a file of its
+// own. Coarse levels are never stored: they are
 // always the reduction of the full tile. Several processes may write disjoint tiles into one store
 // (one file per tile; the manifest is written once, atomically, and must match for every process).
 // Internal C++, not public API.
@@ -83,6 +84,17 @@ public:
     // (SBR_ERROR_INVALID_ARGUMENT otherwise, nothing written).
     sbr_result Write(TileCoord Tile, const sbr_svo* Scene);
     bool Contains(TileCoord Tile) const;
+    // The world's material palette, a file of its own beside the tiles (kPaletteName): a scene file
+    // of the current format version (checksummed, written atomically as a tile is) holding an empty
+    // scene and the palette. ReadPalette: SBR_OK with the default entries when there is no file; a
+    // file that fails the scene file's checks (truncated, a checksum, an entry out of range) or
+    // holds voxels or channels is refused with SBR_ERROR_CORRUPT naming it and why, and left as it
+    // is (never set aside: the next write would otherwise replace the user's palette unseen); a
+    // file that cannot be read SBR_ERROR_IO. Out: SBR_PALETTE_SIZE entries, written only on SBR_OK.
+    sbr_result ReadPalette(sbr_palette_entry* Out) const;
+    // Writes Entries (SBR_PALETTE_SIZE, checked by the caller) as the palette file; on failure the
+    // previous file is intact.
+    sbr_result WritePalette(const sbr_palette_entry* Entries);
     // Bytes of tile files in the store: counted at Open, then kept up to date by this handle's
     // writes and set-asides (tiles other processes write later are not seen until reopened).
     uint64_t StoreBytes() const;
@@ -93,6 +105,7 @@ public:
 
     // The folder's files: the manifest, and a tile's file (relative to the folder).
     static constexpr const char* kManifestName = "manifest.txt";
+    static constexpr const char* kPaletteName = "palette.sbr";
     static std::string TileFileName(TileCoord Tile);
     // The tile a file name names (exactly as TileFileName writes it); false for any other name.
     static bool ParseTileFileName(const char* Name, TileCoord* Out);

@@ -138,9 +138,11 @@ struct sbr_world
     std::vector<std::string> ChannelNames;
     std::vector<sbr_channel_desc> ChannelDescs;
     std::vector<sbr_world_value_fn> ChannelValues;
-    // The material palette (SBR_SetWorldPalette; main thread); PaletteSerial counts its changes.
+    // The material palette (SBR_SetWorldPalette; main thread); PaletteSerial counts its changes,
+    // PaletteStored is the count the store's palette file holds (loaded at creation, written by
+    // SavePalette).
     std::vector<sbr_palette_entry> Palette;
-    uint64_t PaletteSerial = 0;
+    uint64_t PaletteSerial = 0, PaletteStored = 0;
 
     sbr::world::Budget Mem;           // the counting allocator (the hard budget)
     std::unique_ptr<sbr::TileStore> Store;
@@ -222,6 +224,9 @@ void DetachChangeSink(const sbr_world& W, const ChangeSink* Sink);
 // Refreshes the statistics' resident counts.
 void RefreshStats(sbr_world& W);
 
+// Writes the palette to the store when it changed since it was loaded or written (main thread);
+// SBR_OK when written or nothing to do (no store, no change).
+sbr_result SavePalette(sbr_world& W);
 // The store manifest a world expects.
 StoreManifest ManifestOf(const sbr_world& W);
 // Checks Desc's channels and generator value samplers and keeps them in W (W.HasColour and

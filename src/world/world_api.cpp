@@ -1,7 +1,7 @@
 // The world's lifetime and frame calls: SBR_CreateWorld (the description checked, defaults
-// resolved, the store opened, the workers started, the coarsest ring built), SBR_DestroyWorld,
-// SBR_UpdateWorld, SBR_SettleWorld, SBR_SaveWorld, SBR_GetWorldStats, SBR_GetWorldTiles and
-// SBR_TakeWorldChanges.
+// resolved, the store opened and its palette loaded, the workers started, the coarsest ring
+// built), SBR_DestroyWorld, SBR_UpdateWorld, SBR_SettleWorld, SBR_SaveWorld (tiles and palette),
+// SBR_GetWorldStats, SBR_GetWorldTiles and SBR_TakeWorldChanges.
 #include "world/world.h"
 
 #include "core/error.h"
@@ -122,6 +122,18 @@ void FreeWorld(sbr_world* W)
     delete W;
 }
 
+} // namespace
+
+sbr_result SavePalette(sbr_world& W)
+{
+    if (!W.Store || W.PaletteSerial == W.PaletteStored) return SBR_OK;
+    if (sbr_result R = W.Store->WritePalette(W.Palette.data())) return R;
+    W.PaletteStored = W.PaletteSerial;
+    return SBR_OK;
+}
+
+namespace {
+
 sbr_result CheckCamera(const char* Fn, const sbr_world* W, const sbr_world_camera* C)
 {
     if (!W || !C) return Fail(SBR_ERROR_NULL_POINTER, "%s: %s is NULL", Fn, !W ? "World" : "Camera");
@@ -150,6 +162,8 @@ SBR_API sbr_result SBR_CreateWorld(const sbr_world_desc* Desc, sbr_world** OutWo
         {
             if (sbr_result R = TileStore::Open(Desc->StoreFolder, ManifestOf(*W), Desc->CreateStore != 0, &W->Store))
                 return Fail(R, "SBR_CreateWorld: %s", SBR_GetLastError());
+            if (sbr_result R = W->Store->ReadPalette(W->Palette.data()))
+                return Fail(R, "SBR_CreateWorld: %s", SBR_GetLastError());
         }
         StartWorkers(*W);
         sbr_world* Raw = W.release();
@@ -174,6 +188,7 @@ SBR_API void SBR_DestroyWorld(sbr_world* World)
         StopWorkers(*World);
         if (World->Store)
             for (auto& KV : World->Tiles) WriteTile(*World, *KV.second);
+        if (const sbr_result R = SavePalette(*World)) ReportError(*World, R, SBR_GetLastError(), TileCoord{0, 0, 0});
         FreeWorld(World);
         return SBR_OK;
     });
@@ -211,6 +226,12 @@ SBR_API sbr_result SBR_SaveWorld(sbr_world* World)
                 Message = SBR_GetLastError();
             }
         }
+        if (const sbr_result R = SavePalette(*World))
+            if (!First)
+            {
+                First = R;
+                Message = SBR_GetLastError();
+            }
         RefreshStats(*World);
         if (First) return Fail(First, "SBR_SaveWorld: %s", Message.c_str());
         return SBR_OK;
