@@ -334,14 +334,21 @@ uvec4 sbr_stream_value(uint Blk, uint Stream, uint Rec, uint Offset, uint Bytes)
 }
 
 #if SBR_CHANNEL_COUNT > 0
+#ifdef SBR_WORLD
+// Every channel's value at a root cell (a ray stopped above the root's children shows it): a
+// world's are per tile, Rec naming the tile (world_raycast.comp defines it over its tile table).
+uvec4 sbr_root_value(uint Rec, uint Channel);
+#else
 // Every channel's value at the root cell (a ray stopped above the root's children shows it).
 uniform uvec4 uRootValues[SBR_CHANNEL_COUNT];
+uvec4 sbr_root_value(uint Rec, uint Channel) { return uRootValues[Channel]; }
+#endif
 
 // Channel Channel's value (its bytes as little-endian words, zero past them) at record Rec of
-// block Blk, or at the root cell where Blk is 0xFFFFFFFF.
+// block Blk, or at the root cell where Blk is 0xFFFFFFFF (sbr_root_value of Rec).
 uvec4 sbr_channel_value(uint Blk, uint Rec, uint Channel)
 {
-    if (Blk == 0xFFFFFFFFu) return uRootValues[Channel];
+    if (Blk == 0xFFFFFFFFu) return sbr_root_value(Rec, Channel);
     return sbr_stream_value(Blk, SbrChStream[Channel], Rec, SbrChOffset[Channel], SbrChBytes[Channel]);
 }
 #endif
@@ -372,7 +379,7 @@ struct SbrHit
     vec3 Normal;       // stored normal, or the face normal without normals
     vec3 Light;        // unit direction towards the key light
     uint Depth;        // depth of the cell (MaxDepth for a voxel)
-    uint Blk, Rec;     // the record (the root cell: Blk = 0xFFFFFFFF)
+    uint Blk, Rec;     // the record (a root cell: Blk = 0xFFFFFFFF)
 };
 struct SbrPaletteEntry
 {

@@ -12,8 +12,9 @@
 // (Y * N + Z) * N + X of 8 words: the tile's first block in the pool, its root block and slot, an
 // info word (bit 31 resident; bits 0-7 its level, 8-15 its depth, bit 16: drawn down to its leaves
 // under a level-of-detail cut, as the CPU renderer's policy rule), the root cell's colour and normal
-// words, the root cell's "material" value (0 without one), a spare word. A "material" channel
-// (SBR_MATERIAL_CHANNEL) shades from the world's palette as raycast.comp does.
+// words, two spare words. After the N x N x layers entries, each entry's root-cell channel values,
+// SBR_CHANNEL_COUNT values of 4 words (sbr_root_value). A "material" channel (SBR_MATERIAL_CHANNEL)
+// shades from the world's palette as raycast.comp does.
 //
 // Variants as raycast.comp: SBR_SHADING (0 full, 1 depth, 2 normals, 3 albedo, 4 user), SBR_SHADOWS,
 // SBR_CELLS (the hit cell, world voxels relative to the eye tile's corner).
@@ -41,6 +42,17 @@ uniform sbr_real uMaxT;    // the view distance, voxels
 uniform ivec4 uGrid;       // R, N = 2R + 1, layers, the eye tile's layer
 uniform vec3 uLight;       // unit, towards the light
 uniform uint uMiss;        // packed colour of a miss (sbr::ShadingSetup)
+
+#if SBR_CHANNEL_COUNT > 0
+// Channel Channel's value at the root cell of the tile at table entry Entry (svo_gpu.glsl's
+// sbr_channel_value reads a root cell through it: a hit at a tile's root has Blk 0xFFFFFFFF and
+// Rec its entry).
+uvec4 sbr_root_value(uint Entry, uint Channel)
+{
+    uint B = 8u * uint(uGrid.y * uGrid.y * uGrid.z) + 4u * (Entry * uint(SBR_CHANNEL_COUNT) + Channel);
+    return uvec4(SbrTab[B], SbrTab[B + 1u], SbrTab[B + 2u], SbrTab[B + 3u]);
+}
+#endif
 
 // The unit camera ray of pixel Px exactly as SBR_LookAt documents it, in the CPU renderer's order.
 sbr_vec3 CameraRay(ivec2 Px)
@@ -148,15 +160,24 @@ WorldHit Trace(sbr_vec3 L, sbr_vec3 Dir, sbr_real MaxT, sbr_real Lod, bool Polic
     return Out;
 }
 
+#if SBR_REC_CHUNKS > 0
+// The record of hit W: block and record index, or (0xFFFFFFFF, its table entry) where the ray
+// stopped at the tile's root (the root cell's values, sbr_root_value).
+uvec2 HitRecord(WorldHit W)
+{
+    int Depth = int((SbrTab[8 * W.Entry + 3] >> 8u) & 0xFFu);
+    if (W.H.Scale >= Depth) return uvec2(0xFFFFFFFFu, uint(W.Entry));
+    uint Blk = SbrTab[8 * W.Entry] + W.H.ParentBlk;
+    return uvec2(Blk, sbr_record_index(Blk, W.H.ParentSlot, W.H.Oct));
+}
+#endif
+
 #if SBR_MATERIAL_CHANNEL >= 0
-// The palette index of hit W: its record's material value, or the tile's root cell value (the
-// table's word 6) where the ray stopped at the tile's root.
+// The palette index of hit W: its record's material value.
 uint HitMaterial(WorldHit W)
 {
-    uint Depth = (SbrTab[8 * W.Entry + 3] >> 8u) & 0xFFu;
-    if (W.H.Scale >= int(Depth)) return SbrTab[8 * W.Entry + 6] & 255u;
-    uint Blk = SbrTab[8 * W.Entry] + W.H.ParentBlk;
-    return sbr_channel_value(Blk, sbr_record_index(Blk, W.H.ParentSlot, W.H.Oct), uint(SBR_MATERIAL_CHANNEL)).x & 255u;
+    uvec2 R = HitRecord(W);
+    return sbr_channel_value(R.x, R.y, uint(SBR_MATERIAL_CHANNEL)).x & 255u;
 }
 #endif
 
@@ -250,13 +271,11 @@ uint ShadeWorldHit(WorldHit W)
     H.Light = uLight;
     H.Depth = uint(Depth - Hit.Scale);
     H.Blk = 0xFFFFFFFFu;
-    H.Rec = 0u;
+    H.Rec = uint(W.Entry);
 #if SBR_REC_CHUNKS > 0
-    if (Hit.Scale < Depth)
-    {
-        H.Blk = SbrTab[8 * W.Entry] + Hit.ParentBlk;
-        H.Rec = sbr_record_index(H.Blk, Hit.ParentSlot, Hit.Oct);
-    }
+    uvec2 Rec = HitRecord(W);
+    H.Blk = Rec.x;
+    H.Rec = Rec.y;
 #endif
     vec3 User = sbr_user_shade(H);
     return sbr_shade_pack_colour(User.x, User.y, User.z);

@@ -2,12 +2,14 @@
 // resident set: the tiles' channel streams in the pool, a "material" channel shaded from the
 // world's palette (full and albedo shading, emission included, tiles at several levels), a palette
 // change re-shading the next frame, edits of the material reaching the GPU copy, and a user GLSL
-// shader reading a u8 and an f16 channel and the palette against a CPU callback of the same formula.
+// shader reading a u8 and an f16 channel and the palette against a CPU callback of the same formula,
+// root cells included.
 #include "world_channel_reference.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -161,6 +163,95 @@ TEST(WorldGpuChannels, PaletteShadingEqualsTheCpuFrame)
     Both(SBR_SHADING_FULL, 0.0, Cpu, Gpu);
     EXPECT_GE(EqualFraction(Cpu, Gpu), 0.999);
     EXPECT_LT(EqualFraction(Unedited, Gpu), 0.995) << "the painted material shows";
+    SBR_DestroyWorldRenderData(G);
+    SBR_DestroyWorld(W);
+}
+
+// The root-cell test's formula, reading both user channels and the cell's depth.
+const char* const kRootGlsl = R"(
+vec3 sbr_user_shade(SbrHit H)
+{
+    uint M = sbr_channel_uint(H, uint(SBR_CHANNEL_material), 0u);
+    float F = clamp(sbr_channel_float(H, uint(SBR_CHANNEL_rough), 0u), 0.0, 1.0);
+    return vec3(float(M) / 4.0, F, H.Depth == 0u ? 1.0 : 0.25);
+}
+)";
+struct RootData
+{
+    std::atomic<uint64_t> RootHits{0}, RootRoughZero{0};
+};
+sbrv3 RootFn(const sbr_shade_input* In, void* U)
+{
+    sbr_value M{}, R{};
+    SBR_ReadRecord(In->Scene, In->Record, kMat, &M);
+    SBR_ReadRecord(In->Scene, In->Record, kRough, &R);
+    const float F = std::min(1.0f, std::max(0.0f, SBR_FloatFromHalf(R.U16[0])));
+    if (In->Depth == 0)
+    {
+        auto* D = static_cast<RootData*>(U);
+        D->RootHits.fetch_add(1);
+        if (R.U16[0] == 0) D->RootRoughZero.fetch_add(1);
+    }
+    return sbrv3{float(M.U8[0]) / 4.0f, F, In->Depth == 0 ? 1.0f : 0.25f};
+}
+
+// Rays stopped at a tile's root cell (the level-of-detail cut on tiles held finer than the policy
+// wants: edited tiles stay at full resolution when the eye moves away) read the root cell's channel
+// values, the reduction of the tile's voxels after the edit: the GPU's user shader as the CPU
+// callback, which reads the tile scene's root record.
+TEST(WorldGpuChannels, UserShaderReadsRootCellValues)
+{
+    const sbr_world_camera Near = Cam(20, 20, 96, 64);
+    sbr_world_desc D = Desc(Near);
+    D.ViewDistance = 160;
+    sbr_world* W = nullptr;
+    ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SettleWorld(W, &Near), SBR_OK) << SBR_GetLastError();
+    // One voxel painted in each of twelve tiles: they are full resolution and dirty from now on.
+    for (int64_t TX = 0; TX < 4; ++TX)
+        for (int64_t TZ = 0; TZ < 3; ++TZ)
+        {
+            sbr_channel_value V{};
+            V.Channel = kMat;
+            V.Value.U8[0] = 4;
+            ASSERT_EQ(SBR_WorldPaintVoxelValues(W, sbr_lvec3{TX * kS + 5, 2, TZ * kS + 5}, &V, 1), SBR_OK)
+                << SBR_GetLastError();
+        }
+    const sbr_world_camera Far =
+        world_test::Camera(sbr_lvec3{140, 60, 24}, sbr_dvec3{0.5, 0.5, 0.5}, sbr_dvec3{-0.9, -0.42, -0.05}, 96, 64);
+    ASSERT_EQ(SBR_SettleWorld(W, &Far), SBR_OK) << SBR_GetLastError();
+    sbr_world_render_options RO{};
+    RO.Render.Context = SBR_GL_CONTEXT_HEADLESS;
+    sbr_world_render_data* G = nullptr;
+    const sbr_result R = SBR_CreateWorldRenderData(W, &RO, &G);
+    if (R == SBR_ERROR_UNSUPPORTED)
+    {
+        SBR_DestroyWorld(W);
+        GTEST_SKIP() << "no OpenGL 4.5: " << SBR_GetLastError();
+    }
+    ASSERT_EQ(R, SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_UpdateWorldRenderData(G, W, SBR_WORLD_GPU_UPLOAD_ALL, nullptr), SBR_OK) << SBR_GetLastError();
+    ASSERT_EQ(SBR_SetWorldRenderShader(G, kRootGlsl), SBR_OK) << SBR_GetLastError();
+    const size_t Np = size_t(Far.View.Width) * Far.View.Height;
+    sbr_render_options O{};
+    O.Shading = SBR_SHADING_USER;
+    O.LodPixels = 400;
+    std::vector<uint8_t> Cpu(4 * Np), Gpu(4 * Np);
+    std::vector<int32_t> Cells(4 * Np);
+    sbr_gpu_target T{};
+    T.RGBA = Gpu.data();
+    T.Cells = Cells.data();
+    ASSERT_EQ(SBR_DrawWorld(G, W, &Far, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
+    RootData U;
+    O.ShadeFn = RootFn;
+    O.ShadeUserData = &U;
+    ASSERT_EQ(SBR_RenderWorldCPU(W, &Far, &O, Cpu.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
+    size_t GpuRoots = 0;
+    for (size_t I = 0; I < Np; ++I) GpuRoots += Cells[4 * I + 3] == int32_t(kTL) ? 1 : 0;
+    EXPECT_GE(GpuRoots, Np / 20) << "the frame hits root cells";
+    EXPECT_GE(U.RootHits.load(), uint64_t(Np / 20));
+    EXPECT_EQ(U.RootRoughZero.load(), 0u) << "a root cell's rough is the mean of its tile's";
+    EXPECT_GE(EqualFraction(Cpu, Gpu), 0.999);
     SBR_DestroyWorldRenderData(G);
     SBR_DestroyWorld(W);
 }

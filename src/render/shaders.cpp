@@ -110,7 +110,9 @@ std::string TestKernelSource(const KernelConfig& C, const char* Body)
 std::string BeamSource(const KernelConfig& C) { return KernelSource(C, KernelVariant(), kBeamComp); }
 std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V, const std::string& UserShader)
 {
-    return WithUserShader(C, V, kWorldRaycastComp, UserShader);
+    std::string S = WithUserShader(C, V, kWorldRaycastComp, UserShader);
+    const size_t At = S.find('\n') + 1; // after #version
+    return S.insert(At, "#define SBR_WORLD 1\n"); // svo_gpu.glsl: root-cell values per tile
 }
 
 const char* RaycastSourceName(int Number)

@@ -16,6 +16,7 @@
 #include "core/error.h"
 
 #include <algorithm>
+#include <cstring>
 #include <iterator>
 
 namespace sbr {
@@ -100,11 +101,14 @@ void SetRoot(GpuLevel& L, const sbr_svo& S)
     L.RootSlot = S.Root.Slot;
     L.RootAttr[0] = S.HasColour ? S.RootAttr[0] : 0;
     L.RootAttr[1] = S.HasNormal ? S.RootAttr[1] : 0;
-    L.RootMaterial = 0;
-    if (S.Channels)
+    // The kernel's channels are the world's table, which every tile has (the built-ins first).
+    const uint32_t Channels = ChannelsOf(S).Count;
+    L.RootValues.assign(size_t(Channels) * 4, 0u);
+    for (uint32_t C = 0; C < Channels; ++C)
     {
-        const int M = FindChannel(S.Channels->Table, "material");
-        if (M >= int(S.Channels->Builtins)) L.RootMaterial = S.Channels->Root[M].Bytes[0];
+        ChannelValue V;
+        ReadChannelValue(S, C, kNoRecordBlock, 0, V);
+        std::memcpy(&L.RootValues[size_t(C) * 4], V.Bytes, 16);
     }
 }
 

@@ -75,7 +75,9 @@ void BuildTable(sbr_world_render_data& D, const world::LocalPos& Eye, int32_t Gr
     Grid[1] = int32_t(N);
     Grid[2] = int32_t(Layers);
     Grid[3] = int32_t(Eye.Tile.Y - MinY);
-    D.Table.assign(size_t(N * N * Layers) * 8, 0u);
+    // The 8-word entries, then each entry's root-cell channel values (4 words a channel).
+    const size_t Entries = size_t(N * N * Layers), Channels = D.Rd->Layout.Slots.size();
+    D.Table.assign(Entries * (8 + 4 * Channels), 0u);
     for (const auto& KV : D.Tiles)
     {
         const GpuTile& G = KV.second;
@@ -85,14 +87,16 @@ void BuildTable(sbr_world_render_data& D, const world::LocalPos& Eye, int32_t Gr
         const auto It = W.Tiles.find(G.Key);
         const int32_t Wanted = It != W.Tiles.end() ? It->second->Wanted : -1;
         const bool Leaves = Wanted >= 0 && G.Shown.Level >= Wanted;
-        uint32_t* E = &D.Table[size_t((Y * N + Z) * N + X) * 8];
+        const size_t At = size_t((Y * N + Z) * N + X);
+        uint32_t* E = &D.Table[At * 8];
         E[0] = G.Shown.Base;
         E[1] = G.Shown.RootBlk;
         E[2] = G.Shown.RootSlot;
         E[3] = 0x80000000u | uint32_t(G.Shown.Level) | (G.Shown.MaxDepth << 8) | (Leaves ? 0x10000u : 0u);
         E[4] = G.Shown.RootAttr[0];
         E[5] = G.Shown.RootAttr[1];
-        E[6] = G.Shown.RootMaterial;
+        if (Channels && G.Shown.RootValues.size() == 4 * Channels)
+            std::copy(G.Shown.RootValues.begin(), G.Shown.RootValues.end(), &D.Table[Entries * 8 + At * 4 * Channels]);
     }
 }
 

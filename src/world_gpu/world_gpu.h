@@ -56,7 +56,7 @@ struct GpuLevel
     uint32_t MaxDepth = 0;
     uint32_t RootBlk = 0, RootSlot = 0;
     uint32_t RootAttr[2] = {0, 0};
-    uint32_t RootMaterial = 0; // the "material" channel's value at the root cell (0 without one)
+    std::vector<uint32_t> RootValues; // every channel's value at the root cell, 4 words a channel
 };
 
 struct GpuTile
@@ -126,7 +126,7 @@ bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint
 void ReleaseLevel(sbr_world_render_data& D, GpuLevel& L);
 // Where gl::PutBlock writes block B of level L.
 gl::BlockDest DestOf(const sbr_world_render_data& D, const GpuLevel& L, uint32_t B);
-// The level's root and the root cell's attributes, from Scene.
+// The level's root and the root cell's attributes and channel values, from Scene.
 void RefreshRoot(GpuLevel& L, const sbr_svo& Scene);
 // The pool's byte counts.
 void PoolStats(const sbr_world_render_data& D, sbr_world_gpu_stats& St);
