@@ -11,6 +11,7 @@
 #include <atomic>
 #include <map>
 #include <memory>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <shared_mutex>
@@ -188,6 +189,58 @@ struct UserChannelArgs
     std::vector<const void*> Values;     // Arrays' data, for sbr_voxel_list_desc.ChannelValues
     UserChannelArgs(const py::object& Channels, const py::object& Reductions, size_t N);
 };
+
+// ---- user channels shared by scenes and worlds (channels.cpp) --------------------------------
+// A channel table (every channel's SBR_GetChannelInfo of a scene, SBR_GetWorldChannels of a
+// world) and the index of a channel by name (SBR_FindChannel / SBR_FindWorldChannel: an unknown
+// name raises SabreError).
+struct ChannelTableArg
+{
+    std::vector<sbr_channel_info> Info;
+    std::function<uint32_t(const std::string&)> Find;
+};
+ChannelTableArg SceneChannelTable(const Scene& S);
+// The user-channel arrays of a batch for N entries ({name: (N,) or (N, C) array of the channel's
+// dtype and components}; a built-in, another dtype or shape refused), indexed by channel for
+// sbr_voxel_values.Channels (Into sets Channels and ChannelCount where any was given).
+struct BatchChannels
+{
+    std::vector<py::array> Arrays;
+    std::vector<const void*> Ptrs;
+    BatchChannels(const ChannelTableArg& T, const py::object& Channels, size_t N);
+    void Into(sbr_voxel_values& V) const;
+};
+// Room for every user channel's value of N query entries (sbr_voxel_query_arrays.Channels, set by
+// Into) and the {name: (N,) or (N, C) array} of them.
+struct QueryChannels
+{
+    std::vector<py::array> Arrays;
+    std::vector<void*> Ptrs;
+    QueryChannels(const ChannelTableArg& T, size_t N);
+    void Into(sbr_voxel_query_arrays& Q);
+    py::dict Dict(const ChannelTableArg& T) const;
+};
+// One value of a channel of type Type with Components components from a Python number
+// (Components 1) or a sequence of Components numbers: integers within the type's range, finite
+// floats (float16 rounded by SBR_HalfFromFloat). TypeError / ValueError naming What.
+sbr_value ValueArg(sbr_channel_type Type, uint32_t Components, const py::handle& V, const std::string& What);
+// Channel declarations without values (a world's): {name: dtype or (dtype, components)} of
+// uint8, uint16, uint32, float16 or float32 (components 1..4), reductions {name: "mean" | "mode"
+// | "min" | "max" | "any"} (default mean), defaults {name: value} (default 0).
+struct ChannelDecls
+{
+    std::vector<std::string> Names;
+    std::vector<sbr_channel_desc> Descs; // Name points into Names
+    ChannelDecls(const py::object& Channels, const py::object& Reductions, const py::object& Defaults);
+};
+
+// ---- palettes shared by scenes and worlds (palette.cpp) ---------------------------------------
+// SBR_PALETTE_SIZE entries as a (256,) structured array of sbr_palette_entry records.
+py::array PaletteArray(const sbr_palette_entry* Entries);
+// Entries First.. from Value: the structured dtype (N,) or a real (N, 9) array, whose entries keep
+// the user words Current(First, N) gives (Whole: exactly SBR_PALETTE_SIZE entries).
+std::vector<sbr_palette_entry> PaletteArg(const py::handle& Value, uint32_t First, bool Whole,
+                                          const std::function<std::vector<sbr_palette_entry>(uint32_t, uint32_t)>& Current);
 
 // ---- numpy inputs ---------------------------------------------------------------------------
 // Every array argument is checked here: its dtype kind, its shape, and that it is C-contiguous.

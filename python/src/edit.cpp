@@ -30,57 +30,15 @@ enum class Batch
     Paint
 };
 
-// The user-channel arrays of a batch ({name: (N,) or (N, C) array of the channel's type and
-// components}), indexed by channel for sbr_voxel_values.Channels.
-struct BatchChannels
-{
-    std::vector<py::array> Arrays;
-    std::vector<const void*> Ptrs;
-    BatchChannels(const Scene& Sc, const py::object& Channels, size_t N)
-    {
-        if (Channels.is_none()) return;
-        if (!py::isinstance<py::dict>(Channels)) throw py::type_error("sabre: channels must be a dict {name: array}");
-        sbr_scene_info Info{};
-        Reading(Sc, [&](const sbr_svo* H) { return SBR_GetSceneInfo(H, &Info); });
-        Ptrs.assign(Info.ChannelCount, nullptr);
-        for (auto Item : Channels.cast<py::dict>())
-        {
-            const std::string Name = py::str(Item.first);
-            uint32_t K = 0;
-            Reading(Sc, [&](const sbr_svo* H) { return SBR_FindChannel(H, Name.c_str(), &K); });
-            sbr_channel_info CI{};
-            Reading(Sc, [&](const sbr_svo* H) { return SBR_GetChannelInfo(H, K, &CI); });
-            if (CI.Builtin) throw py::value_error("sabre: channels[\"" + Name + "\"] is a built-in: give it as colour= or normal=");
-            if (!py::isinstance<py::array>(Item.second)) throw py::type_error("sabre: channels[\"" + Name + "\"] must be a numpy array");
-            py::array A = py::reinterpret_borrow<py::array>(Item.second);
-            const py::dtype Want(DtypeOfChannel(CI.Type));
-            if (!A.dtype().is(Want))
-                throw py::type_error("sabre: channels[\"" + Name + "\"] must be " + std::string(DtypeOfChannel(CI.Type)) + ", not " +
-                                     std::string(py::str(A.dtype())));
-            const bool Shape = CI.Components == 1 ? (A.ndim() == 1 || (A.ndim() == 2 && A.shape(1) == 1))
-                                                  : A.ndim() == 2 && uint32_t(A.shape(1)) == CI.Components;
-            if (!Shape || size_t(A.shape(0)) != N)
-                throw py::value_error("sabre: channels[\"" + Name + "\"] must have shape (" + std::to_string(N) +
-                                      (CI.Components == 1 ? ",)" : ", " + std::to_string(CI.Components) + ")"));
-            Arrays.push_back(py::array::ensure(A, py::array::c_style));
-            Ptrs[K] = Arrays.back().data();
-        }
-    }
-};
-
 py::dict RunBatch(Scene& Sc, Batch Kind, const py::handle& CoordsArg, const py::object& Colour,
                   const py::object& Normal, unsigned Threads, bool Skip, const py::object& Channels = py::none())
 {
     auto C = Coords(CoordsArg, "coords");
     const size_t N = size_t(C.shape(0));
     const ChannelArgs Ch(Colour, Normal, N);
-    const BatchChannels User(Sc, Channels, N);
+    const BatchChannels User(Channels.is_none() ? ChannelTableArg{} : SceneChannelTable(Sc), Channels, N);
     sbr_voxel_values V = Ch.Values();
-    if (!User.Ptrs.empty())
-    {
-        V.Channels = User.Ptrs.data();
-        V.ChannelCount = uint32_t(User.Ptrs.size());
-    }
+    User.Into(V);
     const sbr_batch_options O = BatchOptions(Threads, Skip);
     const sbr_ivec3* P = reinterpret_cast<const sbr_ivec3*>(C.data());
     sbr_batch_result R{};

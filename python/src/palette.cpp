@@ -1,6 +1,6 @@
 // The material palette (SBR_GetPalette / SBR_SetPalette) as numpy arrays: a structured array of
 // sbr_palette_entry records (the C layout, 36 bytes a record), or a float (N, 9) array of albedo
-// RGB, roughness, metalness and emission RGB.
+// RGB, roughness, metalness and emission RGB; the conversions World.palette shares.
 #include "binding.h"
 
 #include <cstring>
@@ -30,17 +30,26 @@ std::vector<sbr_palette_entry> Read(const Scene& S, uint32_t First, uint32_t Cou
     return E;
 }
 
-py::array GetPalette(const Scene& S)
+py::array GetPalette(const Scene& S) { return PaletteArray(Read(S, 0, SBR_PALETTE_SIZE).data()); }
+
+void SetPalette(Scene& S, const py::handle& Value, uint32_t First, bool Whole)
 {
-    const std::vector<sbr_palette_entry> E = Read(S, 0, SBR_PALETTE_SIZE);
+    const std::vector<sbr_palette_entry> E =
+        PaletteArg(Value, First, Whole, [&](uint32_t F, uint32_t N) { return Read(S, F, N); });
+    Check(Writing(S, [&](sbr_svo* H) { return SBR_SetPalette(H, First, uint32_t(E.size()), E.data()); }));
+}
+
+} // namespace
+
+py::array PaletteArray(const sbr_palette_entry* Entries)
+{
     py::array Out(EntryDtype(), std::vector<py::ssize_t>{SBR_PALETTE_SIZE});
-    std::memcpy(Out.mutable_data(), E.data(), E.size() * sizeof(sbr_palette_entry));
+    std::memcpy(Out.mutable_data(), Entries, SBR_PALETTE_SIZE * sizeof(sbr_palette_entry));
     return Out;
 }
 
-// Entries First.. from Value: the structured dtype (N,) or a real (N, 9) array, whose entries
-// keep their user words.
-void SetPalette(Scene& S, const py::handle& Value, uint32_t First, bool Whole)
+std::vector<sbr_palette_entry> PaletteArg(const py::handle& Value, uint32_t First, bool Whole,
+                                          const std::function<std::vector<sbr_palette_entry>(uint32_t, uint32_t)>& Current)
 {
     const py::array A = py::array::ensure(Value);
     if (!A) throw py::type_error("palette: expected a numpy array");
@@ -66,7 +75,7 @@ void SetPalette(Scene& S, const py::handle& Value, uint32_t First, bool Whole)
         const auto F = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(A);
         const size_t N = size_t(F.shape(0));
         E.assign(N, sbr_palette_entry{});
-        if (First + N <= SBR_PALETTE_SIZE) E = Read(S, First, uint32_t(N)); // the user words kept (else refused below)
+        if (First + N <= SBR_PALETTE_SIZE) E = Current(First, uint32_t(N)); // the user words kept (else refused below)
         for (size_t I = 0; I < N; ++I)
         {
             const float* R = F.data() + 9 * I;
@@ -82,10 +91,8 @@ void SetPalette(Scene& S, const py::handle& Value, uint32_t First, bool Whole)
     if (E.size() > SBR_PALETTE_SIZE)
         throw py::value_error("palette: " + std::to_string(E.size()) + " entries do not fit the palette's " +
                               std::to_string(SBR_PALETTE_SIZE));
-    Check(Writing(S, [&](sbr_svo* H) { return SBR_SetPalette(H, First, uint32_t(E.size()), E.data()); }));
+    return E;
 }
-
-} // namespace
 
 void BindPalette(py::class_<Scene, ScenePtr>& C)
 {

@@ -79,32 +79,16 @@ py::dict Query(const Scene& S, const py::handle& CoordsArg, bool Skip, unsigned 
     Out.Normals = reinterpret_cast<sbrv3*>(Nrm.mutable_data());
     Out.Depths = Dep.mutable_data();
     // Every user channel, as {name: (N,) or (N, C) array of its type}.
-    sbr_scene_info Info{};
-    Reading(S, [&](const sbr_svo* H) { return SBR_GetSceneInfo(H, &Info); });
-    std::vector<sbr_channel_info> Ch(Info.ChannelCount);
-    std::vector<py::array> Arrays(Info.ChannelCount);
-    std::vector<void*> Ptrs(Info.ChannelCount, nullptr);
-    for (uint32_t K = 0; K < Info.ChannelCount; ++K)
-    {
-        Reading(S, [&](const sbr_svo* H) { return SBR_GetChannelInfo(H, K, &Ch[K]); });
-        if (Ch[K].Builtin) continue;
-        std::vector<py::ssize_t> Shape{py::ssize_t(N)};
-        if (Ch[K].Components > 1) Shape.push_back(py::ssize_t(Ch[K].Components));
-        Arrays[K] = py::array(py::dtype(DtypeOfChannel(Ch[K].Type)), Shape);
-        Ptrs[K] = Arrays[K].mutable_data();
-    }
-    Out.Channels = Ptrs.data();
-    Out.ChannelCount = Info.ChannelCount;
+    const ChannelTableArg Table = SceneChannelTable(S);
+    QueryChannels User(Table, N);
+    User.Into(Out);
     sbr_batch_options O{};
     O.Threads = Threads;
     O.SkipOutOfRange = Skip;
     sbr_batch_result R{};
     Reading(S, [&](const sbr_svo* H) { return SBR_QueryVoxels(H, reinterpret_cast<const sbr_ivec3*>(C.data()), N, &Out, &O, &R); });
     py::dict D;
-    py::dict Channels;
-    for (uint32_t K = 0; K < Info.ChannelCount; ++K)
-        if (Ptrs[K]) Channels[py::str(Ch[K].Name)] = Arrays[K];
-    D["channels"] = Channels;
+    D["channels"] = User.Dict(Table);
     D["occupied"] = Occ;
     D["colour"] = ColourView(Col);
     D["normal"] = Nrm;

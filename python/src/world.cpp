@@ -1,7 +1,8 @@
 // Streamed worlds from Python: the calls of sabre.World over the C API's world calls (update and
-// settle, saving, statistics, vectorised rays, edits, queries, CPU renders, change events and the
-// resident tiles) and sabre.WorldCamera's properties. Every call that may generate tiles, wait for
-// the workers or trace many rays runs through World::Run, with the GIL released (world_handle.h).
+// settle, saving, statistics, vectorised rays, edits and queries with user channels, the channel
+// table and the palette, CPU renders, change events and the resident tiles) and
+// sabre.WorldCamera's properties. Every call that may generate tiles, wait for the workers or
+// trace many rays runs through World::Run, with the GIL released (world_handle.h).
 #include "world_handle.h"
 
 #include <cmath>
@@ -148,12 +149,14 @@ enum class Batch
 };
 
 py::dict RunBatch(World& W, Batch Kind, const py::handle& VoxelsArg, const py::object& Colour, const py::object& Normal,
-                  bool Skip)
+                  bool Skip, const py::object& Channels = py::none())
 {
     auto V = LCoords(VoxelsArg, "voxels");
     const size_t N = size_t(V.shape(0));
     const ChannelArgs Ch(Colour, Normal, N);
-    const sbr_voxel_values Val = Ch.Values();
+    const BatchChannels User(W.Table(), Channels, N);
+    sbr_voxel_values Val = Ch.Values();
+    User.Into(Val);
     sbr_batch_options O{};
     O.SkipOutOfRange = Skip;
     sbr_batch_result R{};
@@ -172,11 +175,34 @@ py::dict RunBatch(World& W, Batch Kind, const py::handle& VoxelsArg, const py::o
     return D;
 }
 
+// {name: value} of user channels as sbr_channel_value entries (ValueArg for each channel's type).
+std::vector<sbr_channel_value> ChannelValuesArg(World& W, const py::object& Values)
+{
+    std::vector<sbr_channel_value> Out;
+    if (Values.is_none()) return Out;
+    if (!py::isinstance<py::dict>(Values)) throw py::type_error("sabre: values must be a dict {name: value}");
+    for (auto Item : Values.cast<py::dict>())
+    {
+        const std::string Name = py::str(Item.first);
+        const uint32_t K = W.Table().Find(Name);
+        const sbr_channel_info& CI = W.Table().Info[K];
+        if (CI.Builtin) throw py::value_error("sabre: values[\"" + Name + "\"] is a built-in: give it as colour= or normal=");
+        sbr_channel_value V{};
+        V.Channel = K;
+        V.Value = ValueArg(CI.Type, CI.Components, Item.second, "values[\"" + Name + "\"]");
+        Out.push_back(V);
+    }
+    return Out;
+}
+
 uint64_t Brush(World& W, const py::object& AnchorArg, const std::string& Shape, const std::string& Op,
                const py::object& Centre, const py::object& Radius, const py::object& HalfExtent, const py::object& Colour,
-               const py::object& Normal, bool InWorldUnits)
+               const py::object& Normal, bool InWorldUnits, const py::object& Values)
 {
+    const std::vector<sbr_channel_value> ChannelValues = ChannelValuesArg(W, Values);
     sbr_world_brush B{};
+    B.Brush.Values = ChannelValues.empty() ? nullptr : ChannelValues.data();
+    B.Brush.ValueCount = uint32_t(ChannelValues.size());
     B.Anchor = LVec3Arg(AnchorArg, "anchor");
     if (Shape == "sphere")
     {
@@ -223,11 +249,14 @@ py::dict Query(World& W, const py::handle& VoxelsArg, bool Skip)
     Q.Colours = Col.mutable_data();
     Q.Normals = reinterpret_cast<sbrv3*>(Nor.mutable_data());
     Q.Depths = Dep.mutable_data();
+    QueryChannels User(W.Table(), size_t(N));
+    User.Into(Q);
     sbr_batch_options O{};
     O.SkipOutOfRange = Skip;
     const sbr_lvec3* P = LPtr(V);
     W.Run([&](sbr_world* H) { return SBR_WorldQueryVoxels(H, P, size_t(N), &Q, &O, nullptr); });
     py::dict D;
+    D["channels"] = User.Dict(W.Table());
     D["occupied"] = Occ.attr("astype")("bool");
     D["colour"] = Col.attr("view")("uint8").attr("reshape")(N, 4);
     D["normal"] = Nor;
@@ -340,6 +369,38 @@ py::object TileScene(World& W, const py::object& TileArg)
     return py::make_tuple(Wrap(Copy), Level);
 }
 
+// The world's channel table as a list of dicts (name, dtype, components, reduction, builtin).
+py::list Channels(World& W)
+{
+    static const char* const Reductions[] = {"mean", "mode", "min", "max", "any"};
+    py::list L;
+    for (const sbr_channel_info& CI : W.Table().Info)
+    {
+        py::dict D;
+        D["name"] = std::string(CI.Name);
+        D["dtype"] = DtypeOfChannel(CI.Type);
+        D["components"] = CI.Components;
+        D["reduction"] = uint32_t(CI.Reduction) < 5 ? Reductions[CI.Reduction] : "mean";
+        D["builtin"] = CI.Builtin != 0;
+        L.append(D);
+    }
+    return L;
+}
+
+std::vector<sbr_palette_entry> ReadPalette(World& W, uint32_t First, uint32_t Count)
+{
+    std::vector<sbr_palette_entry> E(Count);
+    W.Run([&](sbr_world* H) { return SBR_GetWorldPalette(H, First, Count, E.data()); });
+    return E;
+}
+
+void SetPalette(World& W, const py::handle& Value, uint32_t First, bool Whole)
+{
+    const std::vector<sbr_palette_entry> E =
+        PaletteArg(Value, First, Whole, [&](uint32_t F, uint32_t N) { return ReadPalette(W, F, N); });
+    W.Run([&](sbr_world* H) { return SBR_SetWorldPalette(H, First, uint32_t(E.size()), E.data()); });
+}
+
 } // namespace
 
 void BindWorld(py::module_& M)
@@ -378,6 +439,7 @@ void BindWorld(py::module_& M)
           "voxel_size"_a = 0.0, "min_tile_y"_a = 0, "tile_layers"_a = 0, "workers"_a = 0, "budget_bytes"_a = 0,
           "view_distance"_a = 0.0, "full_detail_distance"_a = 0.0, "lod_pixels"_a = 0.0, "coarsest_level"_a = 0,
           "camera"_a = py::none(), "update_budget_ms"_a = 0.0, "store"_a = py::none(), "create_store"_a = false,
+          "channels"_a = py::none(), "reductions"_a = py::none(), "defaults"_a = py::none(), "values"_a = py::none(),
           "Create a world and build the coarsest ring of tiles around camera (a WorldCamera; None: at the origin, "
           "looking along +z) before returning. generator: 'w8_terrain' (SBR_W8TerrainGenerator), 'terrain' "
           "(SBR_TerrainWorldGenerator; terrain={'seed', 'base_height', 'amplitude', 'wavelength', 'octaves', "
@@ -389,7 +451,12 @@ void BindWorld(py::module_& M)
           "distances); the first exception one raises is raised by the next call on the world, after which the "
           "world raises RuntimeError until closed. Zero for the other arguments means the C API's defaults "
           "(sbr_world_desc). store: a folder (tiles loaded from and edits written to it; create_store=True "
-          "creates it).");
+          "creates it). channels: the world's user channels, {name: dtype or (dtype, components)} of uint8, "
+          "uint16, uint32, float16 or float32 and 1..4 components, with reductions {name: 'mean' | 'mode' | 'min' | "
+          "'max' | 'any'} (default mean) and defaults {name: value} (default 0), as Scene.from_voxels takes them; "
+          "values {name: function(x, y, z, size) -> a number, or a sequence of the channel's components} samples a "
+          "channel over a box of world voxels (with a Python shape function; called as it is), the channels "
+          "without one holding their defaults.");
     C.def("close", &World::Close, "Write edited tiles to the store, stop the workers and free the world; later "
                                   "calls raise ValueError.");
     C.def_property_readonly("closed", &World::Closed);
@@ -428,13 +495,14 @@ void BindWorld(py::module_& M)
                  : "The voxel a destroy would remove (SBR_WorldNearestLeafSlot): (x, y, z), or None.");
     C.def(
         "insert",
-        [](World& W, const py::handle& V, const py::object& Colour, const py::object& Normal, bool Skip) {
-            return RunBatch(W, Batch::Insert, V, Colour, Normal, Skip);
-        },
+        [](World& W, const py::handle& V, const py::object& Colour, const py::object& Normal, bool Skip,
+           const py::object& Channels) { return RunBatch(W, Batch::Insert, V, Colour, Normal, Skip, Channels); },
         "voxels"_a, "colour"_a = py::none(), "normal"_a = py::none(), py::kw_only(), "skip_out_of_range"_a = false,
-        "Insert voxels ((N, 3) integer world voxels) with optional colour ((N, 4) uint8 or (N,) uint32) and "
-        "normal ((N, 3) float) (SBR_WorldInsertVoxels), all or nothing across tiles. Returns {'changed', "
-        "'skipped'}.");
+        "channels"_a = py::none(),
+        "Insert voxels ((N, 3) integer world voxels) with optional colour ((N, 4) uint8 or (N,) uint32), "
+        "normal ((N, 3) float) and user channels ({name: (N,) or (N, C) array of the channel's dtype}; the "
+        "channels not given take their defaults) (SBR_WorldInsertVoxels), all or nothing across tiles. Returns "
+        "{'changed', 'skipped'}.");
     C.def(
         "delete",
         [](World& W, const py::handle& V, bool Skip) { return RunBatch(W, Batch::Delete, V, py::none(), py::none(), Skip); },
@@ -442,11 +510,12 @@ void BindWorld(py::module_& M)
         "Delete voxels (SBR_WorldDeleteVoxels); returns {'changed', 'skipped'}.");
     C.def(
         "paint",
-        [](World& W, const py::handle& V, const py::object& Colour, const py::object& Normal, bool Skip) {
-            return RunBatch(W, Batch::Paint, V, Colour, Normal, Skip);
-        },
+        [](World& W, const py::handle& V, const py::object& Colour, const py::object& Normal, bool Skip,
+           const py::object& Channels) { return RunBatch(W, Batch::Paint, V, Colour, Normal, Skip, Channels); },
         "voxels"_a, "colour"_a = py::none(), "normal"_a = py::none(), py::kw_only(), "skip_out_of_range"_a = false,
-        "Rewrite the given attributes of the occupied voxels among voxels (SBR_WorldPaintVoxels).");
+        "channels"_a = py::none(),
+        "Rewrite the given attributes and user channels (as insert(); the channels not given are kept) of the "
+        "occupied voxels among voxels (SBR_WorldPaintVoxels).");
     C.def(
         "insert_voxel",
         [](World& W, const py::object& V, const py::object& Colour, const py::object& Normal) {
@@ -470,13 +539,28 @@ void BindWorld(py::module_& M)
         "voxel"_a, "Delete one voxel (SBR_WorldDeleteVoxel).");
     C.def("brush", &Brush, "anchor"_a, "shape"_a, "op"_a, "centre"_a, py::kw_only(), "radius"_a = py::none(),
           "half_extent"_a = py::none(), "colour"_a = py::none(), "normal"_a = py::none(), "world"_a = false,
+          "values"_a = py::none(),
           "Apply a brush (SBR_WorldApplyBrush) whose centre is in voxels relative to the corner of world voxel "
-          "anchor (three ints): shape 'sphere' (radius) or 'box' (half_extent), op 'add', 'remove' or 'paint'. "
-          "All or nothing across the tiles it touches. Returns the voxels changed.");
+          "anchor (three ints): shape 'sphere' (radius) or 'box' (half_extent), op 'add', 'remove' or 'paint', "
+          "values {name: value} of user channels for add and paint. All or nothing across the tiles it touches. "
+          "Returns the voxels changed.");
     C.def("query", &Query, "voxels"_a, py::kw_only(), "skip_out_of_range"_a = false,
           "Full-resolution queries (SBR_WorldQueryVoxels; tiles are brought to full resolution): a dict of "
-          "occupied (bool), colour ((N, 4) uint8 RGBA, linear), normal ((N, 3) float32) and depth (uint8, of the "
-          "tile's scene).");
+          "occupied (bool), colour ((N, 4) uint8 RGBA, linear), normal ((N, 3) float32), depth (uint8, of the "
+          "tile's scene) and channels ({name: (N,) or (N, C) array of each user channel's dtype}, zeros for empty "
+          "voxels).");
+    C.def("channels", &Channels,
+          "The world's channel table (SBR_GetWorldChannels): a list of {'name', 'dtype', 'components', "
+          "'reduction', 'builtin'}, the built-ins first.");
+    C.def_property(
+        "palette", [](World& W) { return PaletteArray(ReadPalette(W, 0, SBR_PALETTE_SIZE).data()); },
+        [](World& W, const py::handle& V) { SetPalette(W, V, 0, true); },
+        "The world's material palette (SBR_GetWorldPalette / SBR_SetWorldPalette), as Scene.palette: a (256,) "
+        "structured array (a copy); assigning takes it or a real (256, 9) array. A store keeps it (save(), "
+        "close()).");
+    C.def(
+        "set_palette", [](World& W, const py::handle& V, uint32_t First) { SetPalette(W, V, First, false); }, "entries"_a,
+        "first"_a = 0, "Set palette entries first .. first + N - 1, as Scene.set_palette.");
     C.def("render", &Render, "camera"_a, py::kw_only(), "shading"_a = "full", "lod_pixels"_a = 0.0, "shadows"_a = false,
           "light_dir"_a = py::none(), "sky"_a = py::none(), "background"_a = py::none(), "threads"_a = 0,
           "depth"_a = false, "gpu"_a = false,

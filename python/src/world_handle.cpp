@@ -3,8 +3,11 @@
 // constructor's arguments.
 #include "world_handle.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <set>
+#include <utility>
 
 namespace sabre_py {
 
@@ -87,6 +90,41 @@ sbrv3 PyNormal(sbr_world_box B, const void* U)
     return CallData(G->Normal, false, B.Min.X, B.Min.Y, B.Min.Z, B.Size, &G->CB);
 }
 
+// User channel K's Python value function as the world's sbr_world_value_fn: one C function per
+// channel index, since a world's value samplers get only the generator's user data.
+void CallValue(PyGenerator& G, size_t K, sbr_world_box B, sbr_value* Out)
+{
+    if (G.CB.Failed.load() || K >= G.Values.size()) return;
+    py::gil_scoped_acquire Gil;
+    try
+    {
+        const py::object R = G.Values[K](B.Min.X, B.Min.Y, B.Min.Z, B.Size);
+        *Out = ValueArg(G.Types[K], G.Components[K], R, "the result of values[\"" + G.Names[K] + "\"]");
+    }
+    catch (py::error_already_set& E)
+    {
+        G.CB.Fail(std::move(E));
+    }
+    catch (py::builtin_exception& E)
+    {
+        E.set_error();
+        G.CB.Fail(py::error_already_set());
+    }
+}
+
+template <size_t K>
+void PyValue(sbr_world_box B, const void* U, sbr_value* Out)
+{
+    CallValue(*static_cast<PyGenerator*>(const_cast<void*>(U)), K, B, Out);
+}
+
+template <size_t... K>
+constexpr std::array<sbr_world_value_fn, sizeof...(K)> ValueFns(std::index_sequence<K...>)
+{
+    return {{&PyValue<K>...}};
+}
+constexpr std::array<sbr_world_value_fn, SBR_MAX_CHANNELS> kPyValues = ValueFns(std::make_index_sequence<SBR_MAX_CHANNELS>());
+
 // The worlds not yet closed, closed by sabre's atexit hook before the interpreter goes (their
 // workers may need the GIL while they stop).
 std::mutex gWorldsMutex;
@@ -121,8 +159,19 @@ void World::Create(sbr_world_desc D, const std::string& Store, bool CreateStore)
     }
     RaiseGenerator();
     Check(R);
-    std::lock_guard<std::mutex> G(gWorldsMutex);
-    gWorlds.insert(this);
+    {
+        std::lock_guard<std::mutex> G(gWorldsMutex);
+        gWorlds.insert(this);
+    }
+    uint32_t N = 0;
+    Check(SBR_GetWorldChannels(W_, nullptr, 0, &N));
+    Table_.Info.resize(N);
+    Check(SBR_GetWorldChannels(W_, Table_.Info.data(), N, &N));
+    Table_.Find = [this](const std::string& Name) {
+        uint32_t K = 0;
+        Run([&](sbr_world* H) { return SBR_FindWorldChannel(H, Name.c_str(), &K); });
+        return K;
+    };
 }
 
 void World::Close()
@@ -207,10 +256,28 @@ WorldPtr CreateWorld(const py::object& Generator, const py::object& Colour, cons
                      const std::string& Name, const std::string& Parameters, const py::dict& Terrain, uint32_t TileLog2,
                      double VoxelSize, int64_t MinTileY, uint32_t TileLayers, uint32_t Workers, uint64_t Budget,
                      double ViewDistance, double FullDetail, double LodPixels, uint32_t Coarsest,
-                     const py::object& Camera, double UpdateBudgetMs, const py::object& Store, bool CreateStore)
+                     const py::object& Camera, double UpdateBudgetMs, const py::object& Store, bool CreateStore,
+                     const py::object& Channels, const py::object& Reductions, const py::object& Defaults,
+                     const py::object& Values)
 {
     auto W = std::make_shared<World>();
     sbr_world_desc D{};
+    const ChannelDecls Decls(Channels, Reductions, Defaults);
+    std::vector<sbr_world_value_fn> ValueFnsOf(Decls.Descs.size(), nullptr);
+    if (!Values.is_none())
+    {
+        if (!py::isinstance<py::dict>(Values)) throw py::type_error("sabre: values must be a dict {name: function}");
+        if (py::isinstance<py::str>(Generator))
+            throw py::value_error("sabre: values go with a Python shape function (a built-in generator's channels hold "
+                                  "their defaults)");
+        for (auto Item : Values.cast<py::dict>())
+        {
+            const std::string Name = py::str(Item.first);
+            if (!PyCallable_Check(Item.second.ptr())) throw py::type_error("sabre: values[\"" + Name + "\"] must be callable");
+            if (std::find(Decls.Names.begin(), Decls.Names.end(), Name) == Decls.Names.end())
+                throw py::value_error("sabre: values names \"" + Name + "\", which channels lacks");
+        }
+    }
     if (py::isinstance<py::str>(Generator))
     {
         const std::string G = Generator.cast<std::string>();
@@ -249,6 +316,17 @@ WorldPtr CreateWorld(const py::object& Generator, const py::object& Colour, cons
         D.Generator.Shape = &PyShape;
         if (!Colour.is_none()) D.Generator.Colour = &PyColour;
         if (!Normal.is_none()) D.Generator.Normal = &PyNormal;
+        const py::dict Fns = Values.is_none() ? py::dict() : Values.cast<py::dict>();
+        for (size_t K = 0; K < Decls.Descs.size(); ++K)
+        {
+            const py::str Key(Decls.Names[K]);
+            W->Gen_->Values.push_back(Fns.contains(Key) ? py::object(Fns[Key]) : py::object(py::none()));
+            W->Gen_->Names.push_back(Decls.Names[K]);
+            W->Gen_->Types.push_back(Decls.Descs[K].Type);
+            W->Gen_->Components.push_back(Decls.Descs[K].Components ? Decls.Descs[K].Components : 1u);
+            if (Fns.contains(Key) && K < kPyValues.size()) ValueFnsOf[K] = kPyValues[K];
+        }
+        if (!Fns.empty()) D.Generator.Values = ValueFnsOf.data();
         D.Generator.UserData = W->Gen_.get();
         D.Generator.Name = Name.c_str();
         D.Generator.Parameters = Parameters.c_str();
@@ -273,6 +351,8 @@ WorldPtr CreateWorld(const py::object& Generator, const py::object& Colour, cons
         Check(SBR_LookAt(&D.Camera.View, sbr_dvec3{0, 0, 0}, sbr_dvec3{0, 0, 1}, sbr_dvec3{0, 1, 0}));
     }
     D.UpdateBudgetMs = UpdateBudgetMs;
+    D.Channels = Decls.Descs.empty() ? nullptr : Decls.Descs.data();
+    D.ChannelCount = uint32_t(Decls.Descs.size());
     const std::string StorePath = Store.is_none() ? std::string() : std::string(py::str(Store));
     W->Create(D, StorePath, CreateStore);
     return W;

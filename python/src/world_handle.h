@@ -26,11 +26,17 @@ py::array_t<int64_t, py::array::c_style> LCoords(const py::handle& H, const char
 const sbr_lvec3* LPtr(const py::array_t<int64_t, py::array::c_style>& A);
 
 // A Python generator: shape(x, y, z, size) and optionally colour(...) and normal(...) (CallShape,
-// CallData). The first exception a callable raises is kept in CB (the box then reads as empty and
-// later boxes are not sampled) and raised by the next call on the world.
+// CallData) and a value function per user channel (Values[K] of user channel K, None: the
+// channel's default; called as the others, its result checked by ValueArg against Types[K] and
+// Components[K]). The first exception a callable raises is kept in CB (the box then reads as empty
+// and later boxes are not sampled) and raised by the next call on the world.
 struct PyGenerator
 {
     py::object Shape, Colour, Normal;
+    std::vector<py::object> Values;
+    std::vector<std::string> Names;
+    std::vector<sbr_channel_type> Types;
+    std::vector<uint32_t> Components;
     Callbacks CB;
 };
 
@@ -81,6 +87,9 @@ public:
 
     // The failures reported through the world's error callback since the last take, as dicts.
     py::list TakeErrors();
+    // The world's channel table (SBR_GetWorldChannels, read at creation; names found by
+    // SBR_FindWorldChannel).
+    const ChannelTableArg& Table() const { return Table_; }
 
     std::unique_ptr<PyGenerator> Gen_;
     sbr_terrain_params Terrain_{};
@@ -92,6 +101,7 @@ private:
     void RaiseGenerator();
 
     sbr_world* W_ = nullptr;
+    ChannelTableArg Table_;
     std::mutex Lock_;
     std::mutex ErrorsLock_;
     std::vector<WorldError> Errors_;
@@ -100,12 +110,15 @@ private:
 using WorldPtr = std::shared_ptr<World>;
 
 // sabre.World(...): the generator by name or as Python callables, the description's fields, the
-// camera and the store.
+// camera, the store and the user channels (declarations, and value functions with a Python shape
+// function).
 WorldPtr CreateWorld(const py::object& Generator, const py::object& Colour, const py::object& Normal,
                      const std::string& Name, const std::string& Parameters, const py::dict& Terrain, uint32_t TileLog2,
                      double VoxelSize, int64_t MinTileY, uint32_t TileLayers, uint32_t Workers, uint64_t Budget,
                      double ViewDistance, double FullDetail, double LodPixels, uint32_t Coarsest,
-                     const py::object& Camera, double UpdateBudgetMs, const py::object& Store, bool CreateStore);
+                     const py::object& Camera, double UpdateBudgetMs, const py::object& Store, bool CreateStore,
+                     const py::object& Channels, const py::object& Reductions, const py::object& Defaults,
+                     const py::object& Values);
 
 // Closes every open world quietly (sabre's atexit hook: their workers may need the GIL to stop).
 void CloseOpenWorlds();

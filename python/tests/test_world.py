@@ -1,6 +1,8 @@
 """sabre.World: streamed worlds from Python, checked against independent references: the W8
 formula evaluated here (math.sin, column by column) for tile contents, queries and ray hits; a
-settled (synchronous) world for a streamed one; a dense numpy model for edits."""
+settled (synchronous) world for a streamed one; a dense numpy model for edits; user channels from
+Python value functions against their formulas, edits with values against a dense model, and the
+palette kept in a store."""
 import math
 import threading
 
@@ -421,3 +423,206 @@ def test_bad_arguments():
     with pytest.raises(ValueError):
         w.update(cam)
     assert sabre.World("w8_terrain", camera=cam, tile_log2=T, tile_layers=LAYERS, view_distance=32.0).stats()["tiles_resident"] > 0
+
+
+# ---- user channels ------------------------------------------------------------------------------
+class ChannelGround:
+    """A Python generator with user channels: the ground y < g(x, z) in [6, 11), every leaf one voxel
+    (FULL only at size 1), so that each voxel's values are the value functions' at that voxel: a
+    uint8 "material" (x + 2y + 3z) mod 5 and a float32 x 2 "heat" (x / 4, y - z / 2)."""
+
+    @staticmethod
+    def ground(x, z):
+        return 6 + (x * 7 + z * 13) % 5
+
+    def shape(self, x, y, z, size):
+        if y >= 11 or y + size <= 0:
+            return sabre.EMPTY
+        if size == 1:
+            return sabre.FULL if 0 <= y < self.ground(x, z) else sabre.EMPTY
+        return sabre.PARTIAL
+
+    @staticmethod
+    def material(x, y, z, size):
+        return (x + 2 * y + 3 * z) % 5
+
+    @staticmethod
+    def heat(x, y, z, size):
+        return (x / 4.0, y - z / 2.0)
+
+    def dense(self, box):
+        """Occupancy, material and heat of each voxel of box ((N, 3) ints), from the formulas."""
+        x, y, z = box[:, 0], box[:, 1], box[:, 2]
+        occ = (y >= 0) & (y < 6 + (x * 7 + z * 13) % 5)
+        mat = np.where(occ, (x + 2 * y + 3 * z) % 5, 0).astype(np.uint8)
+        heat = np.where(occ[:, None], np.stack([x / 4.0, y - z / 2.0], axis=1), 0).astype(np.float32)
+        return occ, mat, heat
+
+
+CHANNELS = {"material": np.uint8, "heat": (np.float32, 2)}
+
+
+def channel_world(g, cam, **kw):
+    args = dict(channels=CHANNELS, reductions={"material": "mode"},
+                values={"material": g.material, "heat": g.heat}, name="channel_ground", camera=cam, tile_log2=4,
+                tile_layers=1, view_distance=24.0, full_detail_distance=8.0, workers=2)
+    args.update(kw)
+    return sabre.World(g.shape, **args)
+
+
+def region(x0, z0, nx, nz, ny=16):
+    return np.stack(np.meshgrid(np.arange(x0, x0 + nx), np.arange(ny), np.arange(z0, z0 + nz), indexing="ij"),
+                    axis=-1).reshape(-1, 3).astype(np.int64)
+
+
+def test_world_channels_from_python_value_functions():
+    g = ChannelGround()
+    cam = sabre.WorldCamera((16, 30, 16), (0.4, -1, 0.3), width=24, height=16)
+    box = region(-8, -8, 40, 40)
+    occ, mat, heat = g.dense(box)
+    # A synchronous build (settle), then the queries, against the formulas.
+    with channel_world(g, cam) as ref:
+        ref.settle(cam)
+        assert [(c["name"], c["dtype"], c["components"], c["reduction"], c["builtin"]) for c in ref.channels()] == [
+            ("material", "uint8", 1, "mode", False), ("heat", "float32", 2, "mean", False)]
+        levels = set(int(v) for v in ref.tiles()["level"])
+        assert max(levels) > 0  # coarse tiles too (their values are cut from the full tiles)
+        want = ref.query(box)
+        np.testing.assert_array_equal(want["occupied"], occ)
+        np.testing.assert_array_equal(want["channels"]["material"], mat)
+        np.testing.assert_array_equal(want["channels"]["heat"], heat)
+        image = ref.render(cam, threads=1)
+    # A streamed world (updates only) gives the same queries and, once it holds the settled tiles,
+    # the same image.
+    with channel_world(g, cam) as w:
+        for _ in range(100000):
+            w.update(cam)
+            s = w.stats()
+            if s["tiles_queued"] == 0 and s["tiles_building"] == 0:
+                break
+        got = w.query(box)
+        for key in ("occupied",):
+            np.testing.assert_array_equal(got[key], want[key])
+        for name in CHANNELS:
+            np.testing.assert_array_equal(got["channels"][name], want["channels"][name])
+        w.settle(cam)
+        np.testing.assert_array_equal(w.render(cam, threads=1), image)
+
+
+def test_world_value_function_errors_are_raised():
+    g = ChannelGround()
+    cam = sabre.WorldCamera((8, 30, 8), (0.4, -1, 0.3), width=8, height=8)
+    with pytest.raises(ValueError):
+        channel_world(g, cam, values={"nosuch": g.material})
+    with pytest.raises(ValueError):
+        sabre.World("w8_terrain", camera=cam, channels=CHANNELS, values={"material": g.material})
+    with pytest.raises(TypeError):
+        channel_world(g, cam, channels={"material": np.float64})
+    with pytest.raises(ValueError):
+        channel_world(g, cam, channels={"material": (np.uint8, 5)})
+    with pytest.raises(ValueError):
+        channel_world(g, cam, reductions={"material": "median"})
+    # A value function returning the wrong number of components: raised by the call that ran it.
+    with pytest.raises(ValueError, match="heat"):
+        channel_world(g, cam, values={"material": g.material, "heat": lambda x, y, z, s: 1.0})
+    with pytest.raises(ValueError, match="material"):
+        channel_world(g, cam, values={"material": lambda x, y, z, s: 300})
+
+
+def test_world_edits_with_values_across_tile_borders_against_a_dense_model(rng):
+    # The W8 terrain with two user channels at their defaults; edits across the borders of four
+    # tile columns give values, checked against a dense numpy model of occupancy and both channels.
+    x0 = 1 << 40
+    cam = camera(x=x0, z=x0)
+    defaults = {"heat": (1.5, -2.0)}
+    with world(cam, channels=CHANNELS, reductions={"material": "mode"}, defaults=defaults) as w:
+        lo = np.array([x0 - 20, 60, x0 - 20])
+        n = (40, 80, 40)
+        grid = np.stack(np.meshgrid(*[np.arange(k) for k in n], indexing="ij"), axis=-1).reshape(-1, 3) + lo
+        h = heights(x0 - 20, x0 - 20, 40, 40)
+        occ = (grid[:, 1] < h[grid[:, 0] - lo[0], grid[:, 2] - lo[2]]).reshape(n)
+        mat = np.zeros(n, np.uint8)
+        heat = np.zeros(n + (2,), np.float32)
+        heat[occ] = defaults["heat"]
+
+        def at(v):
+            v = np.asarray(v) - lo
+            return v[:, 0], v[:, 1], v[:, 2]
+
+        q = w.query(grid.astype(np.int64))
+        np.testing.assert_array_equal(q["channels"]["heat"].reshape(n + (2,)), heat)
+        for step in range(3):
+            new = np.unique(rng.integers(0, n, (150, 3)), axis=0) + lo
+            m = rng.integers(0, 5, len(new), dtype=np.uint8)
+            w.insert(new.astype(np.int64), channels={"material": m})
+            occ[at(new)] = True
+            mat[at(new)] = m
+            heat[at(new)] = defaults["heat"]
+            target = np.unique(rng.integers(0, n, (200, 3)), axis=0) + lo
+            hv = rng.normal(size=(len(target), 2)).astype(np.float32)
+            w.paint(target.astype(np.int64), channels={"heat": hv})
+            painted = occ[at(target)]
+            heat[tuple(a[painted] for a in at(target))] = hv[painted]
+            gone = np.unique(rng.integers(0, n, (60, 3)), axis=0) + lo
+            w.delete(gone.astype(np.int64))
+            occ[at(gone)] = False
+            mat[at(gone)] = 0
+            heat[at(gone)] = 0
+        # A paint sphere centred on a tile corner, giving material 4 and a heat.
+        c = np.array([x0 + 0.5, 100.5, x0 + 0.5])
+        d2 = ((grid + 0.5 - c) ** 2).sum(axis=1).reshape(n)
+        w.brush((x0, 100, x0), "sphere", "paint", (0.5, 0.5, 0.5), radius=9,
+                values={"material": 4, "heat": (0.25, 8.0)})
+        inside = occ & (d2 <= 81)
+        mat[inside] = 4
+        heat[inside] = (0.25, 8.0)
+        q = w.query(grid.astype(np.int64))
+        np.testing.assert_array_equal(q["occupied"].reshape(n), occ)
+        np.testing.assert_array_equal(q["channels"]["material"].reshape(n), mat)
+        np.testing.assert_array_equal(q["channels"]["heat"].reshape(n + (2,)), heat)
+        with pytest.raises(TypeError):
+            w.insert(new.astype(np.int64), channels={"material": m.astype(np.int64)})
+        with pytest.raises(sabre.SabreError):
+            w.insert(new.astype(np.int64), channels={"nosuch": m})
+        with pytest.raises(ValueError):
+            w.brush((x0, 100, x0), "sphere", "paint", (0.5, 0.5, 0.5), radius=2, values={"material": 256})
+
+
+def test_world_palette_is_kept_in_the_store(tmp_path):
+    store = tmp_path / "store"
+    cam = camera(w=32, h=24)
+    args = dict(channels={"material": np.uint8}, reductions={"material": "mode"}, store=str(store))
+    with world(cam, create_store=True, **args) as w:
+        default = w.palette
+        assert default.shape == (256,)
+        w.settle(cam)
+        w.brush((40, 140, 40), "sphere", "add", (0.5, 0.5, 0.5), radius=6, values={"material": 3})
+        p = w.palette
+        p["albedo"][3] = (1.0, 0.0, 0.0)
+        p["emission"][3] = (0.5, 0.25, 0.0)
+        p["user"][3] = 77
+        w.palette = p
+        w.set_palette(np.array([[0, 0.5, 1, 0.5, 0, 0, 0, 0, 0]], dtype=np.float32), first=0)
+        want = w.palette
+        assert want["user"][3] == 77 and tuple(want["albedo"][0]) == (0.0, 0.5, 1.0)
+        w.settle(cam)
+        image = w.render(cam, threads=1)
+    assert (store / "palette.sbr").exists()
+    with world(cam, **args) as w:
+        np.testing.assert_array_equal(w.palette, want)
+        w.settle(cam)
+        np.testing.assert_array_equal(w.render(cam, threads=1), image)
+    # A forged palette file is refused, naming it; removed, the default palette comes back.
+    data = (store / "palette.sbr").read_bytes()
+    (store / "palette.sbr").write_bytes(data[: len(data) // 2])
+    with pytest.raises(sabre.SabreError) as e:
+        world(cam, **args)
+    assert e.value.name == "SBR_ERROR_CORRUPT" and "palette.sbr" in str(e.value)
+    (store / "palette.sbr").unlink()
+    with world(cam, **args) as w:
+        np.testing.assert_array_equal(w.palette, default)
+    with world(cam) as w:
+        with pytest.raises(ValueError):
+            w.palette = np.zeros((3, 9), np.float32)
+        with pytest.raises(sabre.SabreError):
+            w.set_palette(np.full((1, 9), 2.0, np.float32), first=5)  # albedo over 1
