@@ -10,13 +10,14 @@ function(sabre_embed_shaders out_var)
     "${_root}/src/trace/traverse.h"
     "${_root}/src/trace/shading.h"
     "${_root}/shaders/svo_gpu.glsl"
+    "${_root}/shaders/pixel_common.glsl"
     "${_root}/shaders/raycast.comp"
     "${_root}/shaders/world_raycast.comp"
     "${_root}/shaders/beam.comp"
     "${_root}/shaders/depth_grey.comp"
     "${_root}/shaders/present.vert"
     "${_root}/shaders/present.frag")
-  set(_symbols kSvoLayoutH kTraverseH kShadingH kSvoGpuGlsl kRaycastComp kWorldRaycastComp kBeamComp kDepthGreyComp kPresentVert kPresentFrag)
+  set(_symbols kSvoLayoutH kTraverseH kShadingH kSvoGpuGlsl kPixelCommonGlsl kRaycastComp kWorldRaycastComp kBeamComp kDepthGreyComp kPresentVert kPresentFrag)
   set(_out "${PROJECT_BINARY_DIR}/generated/sabre_shaders.cpp")
   # Lists travel to the script with '|' separators (a ';' would split the command line).
   string(JOIN "|" _files_arg ${_files})

@@ -25,19 +25,15 @@ layout(r32f, binding = 1) writeonly restrict uniform image2D SbrDepth;
 layout(rgba32i, binding = 2) writeonly restrict uniform iimage2D SbrCells;
 #endif
 
-uniform ivec2 uSize;       // image size in pixels
+// The camera's uniforms (uSize, uForward, uRight, uUp, uTanHalf, uLight), CameraRay and the entry
+// and shading helpers come from pixel_common.glsl, shared with world_raycast.comp.
 uniform sbr_vec3 uEye;     // eye, voxel units
-uniform sbr_vec3 uForward; // camera basis (SBR_LookAt)
-uniform sbr_vec3 uRight;
-uniform sbr_vec3 uUp;
-uniform sbr_real uTanHalf; // tan(FovY / 2)
 uniform sbr_real uLod;     // level of detail factor (0: off)
 uniform sbr_real uVoxelSize;
 uniform sbr_vec3 uOrigin;  // world position of voxel (0, 0, 0)
 uniform int uMaxDepth;
 uniform uvec2 uRoot;       // root block, slot
 uniform uvec2 uRootAttr;   // colour and packed normal of the whole scene
-uniform vec3 uLight;       // unit, towards the light
 uniform uint uMiss;        // packed colour of a miss (sbr::ShadingSetup)
 #if SBR_BEAM
 uniform int uTilesX;       // tiles across (8x8 pixels)
@@ -55,18 +51,6 @@ layout(std430, binding = SBR_BIND_TILES) readonly restrict buffer SbrTilesBuf
     SbrTileEntry SbrTileList[];
 };
 #endif
-
-// The unit camera ray of pixel Px exactly as SBR_LookAt documents it, in the CPU renderer's order.
-sbr_vec3 CameraRay(ivec2 Px)
-{
-    sbr_real W = sbr_real(uSize.x), H = sbr_real(uSize.y);
-    sbr_real Sx = (sbr_real(2) * (sbr_real(Px.x) + sbr_real(0.5)) / W - sbr_real(1)) * uTanHalf * W / H;
-    sbr_real Sy = (sbr_real(1) - sbr_real(2) * (sbr_real(Px.y) + sbr_real(0.5)) / H) * uTanHalf;
-    sbr_vec3 D = sbr_vec3(uForward.x + Sx * uRight.x + Sy * uUp.x, uForward.y + Sx * uRight.y + Sy * uUp.y,
-                          uForward.z + Sx * uRight.z + Sy * uUp.z);
-    sbr_real Len = sqrt(D.x * D.x + D.y * D.y + D.z * D.z);
-    return sbr_vec3(D.x / Len, D.y / Len, D.z / Len);
-}
 
 #if SBR_SHADING != 1
 // The hit cell's colour and packed normal words (zero where the scene has no such attribute).
@@ -110,61 +94,16 @@ uint HitMaterial(sbr_tr_hit Hit)
 uint ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
 {
     uvec2 Attr = HitAttributes(Hit);
-    // Where the ray enters the cell (sbr::EntryOf): the entry voxel and crossed planes.
-    int Size = 1 << Hit.Scale;
-    bool CX, CY, CZ;
-    int VX = sbr_tr_entry_voxel(uMaxDepth, R.OX, R.DX, R.IX, R.BX, R.SX, Hit.T, Hit.CX, Size, CX);
-    int VY = sbr_tr_entry_voxel(uMaxDepth, R.OY, R.DY, R.IY, R.BY, R.SY, Hit.T, Hit.CY, Size, CY);
-    int VZ = sbr_tr_entry_voxel(uMaxDepth, R.OZ, R.DZ, R.IZ, R.BZ, R.SZ, Hit.T, Hit.CZ, Size, CZ);
-    bvec3 Crossed = bvec3(CX, CY, CZ);
-    ivec3 V = ivec3(VX, VY, VZ);
-    ivec3 Cell = ivec3(Hit.CX, Hit.CY, Hit.CZ);
-
-    vec3 N;
+    SbrEntry E = sbr_hit_entry(uMaxDepth, R, Hit);
 #if SBR_NORMAL_WORD >= 0
-    N = vec3(sbr_unpack_normal(Attr.y));
+    vec3 N = vec3(sbr_unpack_normal(Attr.y));
 #else
-    // The entered face (sbr::EntryOf's Face), or towards the eye where the ray starts in the cell.
-    N = vec3(0.0);
-    if (Hit.EntryMask != 0u)
-    {
-        for (int K = 0; K < 3; ++K)
-        {
-            if (!Crossed[K]) continue;
-            bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
-            if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
-            {
-                N[K] = Mirrored ? 1.0 : -1.0;
-                break;
-            }
-        }
-    }
-    else N = -vec3(R.DX, R.DY, R.DZ);
+    vec3 N = sbr_face_normal(E, R, Hit);
 #endif
 #if SBR_SHADING == 4
-    SbrHit H;
-    H.FaceNormal = ivec3(0);
-    if (Hit.EntryMask != 0u)
-    {
-        for (int K = 0; K < 3; ++K)
-        {
-            if (!Crossed[K]) continue;
-            bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
-            if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
-            {
-                H.FaceNormal[K] = Mirrored ? 1 : -1;
-                break;
-            }
-        }
-    }
+    SbrHit H = sbr_user_hit(E, R, Hit, N, uMaxDepth);
     H.Position = vec3(uOrigin + sbr_vec3(R.OX + R.DX * Hit.T, R.OY + R.DY * Hit.T, R.OZ + R.DZ * Hit.T) * uVoxelSize);
     H.Distance = float(Hit.T * uVoxelSize);
-    H.Dir = vec3(R.DX, R.DY, R.DZ);
-    H.Normal = N;
-    H.Light = uLight;
-    H.Depth = uint(uMaxDepth - Hit.Scale);
-    H.Blk = 0xFFFFFFFFu;
-    H.Rec = 0u;
 #if SBR_REC_CHUNKS > 0
     if (Hit.Scale < uMaxDepth)
     {
@@ -179,9 +118,9 @@ uint ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
 #else
     vec3 Base = vec3(SBR_SHADE_BASE), Emission = vec3(0.0);
 #if SBR_MATERIAL_CHANNEL >= 0
-    SbrPaletteGpu E = SbrPalette[HitMaterial(Hit)];
-    Base = E.AlbedoRoughness.xyz;
-    Emission = E.EmissionMetalness.xyz;
+    SbrPaletteGpu Pal = SbrPalette[HitMaterial(Hit)];
+    Base = Pal.AlbedoRoughness.xyz;
+    Emission = Pal.EmissionMetalness.xyz;
 #elif SBR_COLOUR_WORD >= 0
     Base = sbr_unpack_colour(Attr.x);
 #endif
@@ -192,19 +131,15 @@ uint ShadeHit(sbr_tr_scene Sc, sbr_tr_ray R, sbr_tr_hit Hit)
 #if SBR_SHADOWS
     if (sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
     {
-        sbr_real PX = sbr_tr_entry_coord(R.OX, R.DX, Hit.T, CX, (R.Mirror & 1u) != 0u, VX);
-        sbr_real PY = sbr_tr_entry_coord(R.OY, R.DY, Hit.T, CY, (R.Mirror & 2u) != 0u, VY);
-        sbr_real PZ = sbr_tr_entry_coord(R.OZ, R.DZ, Hit.T, CZ, (R.Mirror & 4u) != 0u, VZ);
-        sbr_tr_ray S = sbr_tr_setup(uMaxDepth, PX, PY, PZ, sbr_real(uLight.x), sbr_real(uLight.y), sbr_real(uLight.z),
+        sbr_vec3 P = sbr_entry_point(E, R, Hit);
+        sbr_tr_ray S = sbr_tr_setup(uMaxDepth, P.x, P.y, P.z, sbr_real(uLight.x), sbr_real(uLight.y), sbr_real(uLight.z),
                                     SBR_TR_BIG, sbr_real(0));
         sbr_tr_hit SH;
         sbr_tr_cast(0u, Sc, S, SH);
         if (SH.Hit) Lambert = 0.0;
     }
 #endif
-    float Shade = sbr_shade_level(N.y, Lambert);
-    return sbr_shade_pack_colour(sbr_shade_lit(Base.x, Shade, Emission.x), sbr_shade_lit(Base.y, Shade, Emission.y),
-                                 sbr_shade_lit(Base.z, Shade, Emission.z));
+    return sbr_shade_full_pack(Base, Emission, N.y, Lambert);
 #endif
 #endif
 }

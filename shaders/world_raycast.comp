@@ -29,18 +29,14 @@ layout(rgba32i, binding = 2) writeonly restrict uniform iimage2D SbrCells;
 
 layout(std430, binding = SBR_BIND_TILES) readonly restrict buffer SbrTileTable { uint SbrTab[]; };
 
-uniform ivec2 uSize;       // image size in pixels
+// The camera's uniforms (uSize, uForward, uRight, uUp, uTanHalf, uLight), CameraRay and the entry
+// and shading helpers come from pixel_common.glsl, shared with raycast.comp.
 uniform sbr_vec3 uEye;     // the eye's offset in its tile, voxels
-uniform sbr_vec3 uForward; // camera basis (SBR_LookAt)
-uniform sbr_vec3 uRight;
-uniform sbr_vec3 uUp;
-uniform sbr_real uTanHalf; // tan(FovY / 2)
 uniform sbr_real uLod;     // level of detail factor (0: off)
 uniform sbr_real uVoxelSize;
 uniform sbr_real uSide;    // voxels per tile side
 uniform sbr_real uMaxT;    // the view distance, voxels
 uniform ivec4 uGrid;       // R, N = 2R + 1, layers, the eye tile's layer
-uniform vec3 uLight;       // unit, towards the light
 uniform uint uMiss;        // packed colour of a miss (sbr::ShadingSetup)
 
 #if SBR_CHANNEL_COUNT > 0
@@ -53,18 +49,6 @@ uvec4 sbr_root_value(uint Entry, uint Channel)
     return uvec4(SbrTab[B], SbrTab[B + 1u], SbrTab[B + 2u], SbrTab[B + 3u]);
 }
 #endif
-
-// The unit camera ray of pixel Px exactly as SBR_LookAt documents it, in the CPU renderer's order.
-sbr_vec3 CameraRay(ivec2 Px)
-{
-    sbr_real W = sbr_real(uSize.x), H = sbr_real(uSize.y);
-    sbr_real Sx = (sbr_real(2) * (sbr_real(Px.x) + sbr_real(0.5)) / W - sbr_real(1)) * uTanHalf * W / H;
-    sbr_real Sy = (sbr_real(1) - sbr_real(2) * (sbr_real(Px.y) + sbr_real(0.5)) / H) * uTanHalf;
-    sbr_vec3 D = sbr_vec3(uForward.x + Sx * uRight.x + Sy * uUp.x, uForward.y + Sx * uRight.y + Sy * uUp.y,
-                          uForward.z + Sx * uRight.z + Sy * uUp.z);
-    sbr_real Len = sqrt(D.x * D.x + D.y * D.y + D.z * D.z);
-    return sbr_vec3(D.x / Len, D.y / Len, D.z / Len);
-}
 
 // The table entry of the tile at offset D from the eye's tile (-1: absent or outside the table).
 int TileAt(ivec3 D)
@@ -215,62 +199,20 @@ uint ShadeWorldHit(WorldHit W)
     sbr_tr_ray R = W.Ray;
     sbr_tr_hit Hit = W.H;
     int Depth = int((SbrTab[8 * W.Entry + 3] >> 8u) & 0xFFu);
-    int Size = 1 << Hit.Scale;
-    bool CX, CY, CZ;
-    int VX = sbr_tr_entry_voxel(Depth, R.OX, R.DX, R.IX, R.BX, R.SX, Hit.T, Hit.CX, Size, CX);
-    int VY = sbr_tr_entry_voxel(Depth, R.OY, R.DY, R.IY, R.BY, R.SY, Hit.T, Hit.CY, Size, CY);
-    int VZ = sbr_tr_entry_voxel(Depth, R.OZ, R.DZ, R.IZ, R.BZ, R.SZ, Hit.T, Hit.CZ, Size, CZ);
-    bvec3 Crossed = bvec3(CX, CY, CZ);
-    ivec3 V = ivec3(VX, VY, VZ);
-    ivec3 Cell = ivec3(Hit.CX, Hit.CY, Hit.CZ);
-
-    vec3 N;
+    SbrEntry E = sbr_hit_entry(Depth, R, Hit);
 #if SBR_NORMAL_WORD >= 0
-    N = vec3(sbr_unpack_normal(Attr.y));
+    vec3 N = vec3(sbr_unpack_normal(Attr.y));
 #else
-    N = vec3(0.0);
-    if (Hit.EntryMask != 0u)
-    {
-        for (int K = 0; K < 3; ++K)
-        {
-            if (!Crossed[K]) continue;
-            bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
-            if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
-            {
-                N[K] = Mirrored ? 1.0 : -1.0;
-                break;
-            }
-        }
-    }
-    else N = -vec3(R.DX, R.DY, R.DZ);
+    vec3 N = sbr_face_normal(E, R, Hit);
 #endif
 #if SBR_SHADING == 4
     // The user's shading (SBR_SetWorldRenderShader), with the inputs SBR_RenderWorldCPU gives its
     // callback: positions and distances in world units relative to the eye tile's corner.
-    SbrHit H;
-    H.FaceNormal = ivec3(0);
-    if (Hit.EntryMask != 0u)
-    {
-        for (int K = 0; K < 3; ++K)
-        {
-            if (!Crossed[K]) continue;
-            bool Mirrored = ((R.Mirror >> uint(K)) & 1u) != 0u;
-            if (V[K] == (Mirrored ? Cell[K] + Size - 1 : Cell[K]))
-            {
-                H.FaceNormal[K] = Mirrored ? 1 : -1;
-                break;
-            }
-        }
-    }
+    SbrHit H = sbr_user_hit(E, R, Hit, N, Depth);
     sbr_real LevelScale = sbr_real(1 << int(SbrTab[8 * W.Entry + 3] & 0xFFu));
     H.Position = vec3((sbr_vec3(W.D) * uSide +
                        LevelScale * sbr_vec3(R.OX + R.DX * Hit.T, R.OY + R.DY * Hit.T, R.OZ + R.DZ * Hit.T)) * uVoxelSize);
     H.Distance = float(W.T * uVoxelSize);
-    H.Dir = vec3(R.DX, R.DY, R.DZ);
-    H.Normal = N;
-    H.Light = uLight;
-    H.Depth = uint(Depth - Hit.Scale);
-    H.Blk = 0xFFFFFFFFu;
     H.Rec = uint(W.Entry);
 #if SBR_REC_CHUNKS > 0
     uvec2 Rec = HitRecord(W);
@@ -284,9 +226,9 @@ uint ShadeWorldHit(WorldHit W)
 #else
     vec3 Base = vec3(SBR_SHADE_BASE), Emission = vec3(0.0);
 #if SBR_MATERIAL_CHANNEL >= 0
-    SbrPaletteGpu E = SbrPalette[HitMaterial(W)];
-    Base = E.AlbedoRoughness.xyz;
-    Emission = E.EmissionMetalness.xyz;
+    SbrPaletteGpu Pal = SbrPalette[HitMaterial(W)];
+    Base = Pal.AlbedoRoughness.xyz;
+    Emission = Pal.EmissionMetalness.xyz;
 #elif SBR_COLOUR_WORD >= 0
     Base = sbr_unpack_colour(Attr.x);
 #endif
@@ -298,16 +240,11 @@ uint ShadeWorldHit(WorldHit W)
     if (sbr_shade_wants_shadow(Lambert, Hit.EntryMask))
     {
         sbr_real Scale = sbr_real(1 << int(SbrTab[8 * W.Entry + 3] & 0xFFu));
-        sbr_vec3 P = sbr_vec3(W.D) * uSide +
-                     Scale * sbr_vec3(sbr_tr_entry_coord(R.OX, R.DX, Hit.T, CX, (R.Mirror & 1u) != 0u, VX),
-                                      sbr_tr_entry_coord(R.OY, R.DY, Hit.T, CY, (R.Mirror & 2u) != 0u, VY),
-                                      sbr_tr_entry_coord(R.OZ, R.DZ, Hit.T, CZ, (R.Mirror & 4u) != 0u, VZ));
+        sbr_vec3 P = sbr_vec3(W.D) * uSide + Scale * sbr_entry_point(E, R, Hit);
         if (Trace(P, sbr_vec3(uLight), uMaxT, sbr_real(0), false).Hit) Lambert = 0.0;
     }
 #endif
-    float Shade = sbr_shade_level(N.y, Lambert);
-    return sbr_shade_pack_colour(sbr_shade_lit(Base.x, Shade, Emission.x), sbr_shade_lit(Base.y, Shade, Emission.y),
-                                 sbr_shade_lit(Base.z, Shade, Emission.z));
+    return sbr_shade_full_pack(Base, Emission, N.y, Lambert);
 #endif
 #endif
 }

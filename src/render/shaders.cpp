@@ -43,7 +43,9 @@ std::string ChannelDefines(const KernelConfig& C)
     return S;
 }
 
-std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const char* Body)
+// Pixel: the per-pixel helpers of the ray-casting kernels (pixel_common.glsl) go before Body;
+// other kernels get an empty string in their place, so the strings' numbers stay the same.
+std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const char* Body, bool Pixel = false)
 {
     char Defs[1024];
     std::snprintf(Defs, sizeof Defs,
@@ -75,8 +77,8 @@ std::string KernelSource(const KernelConfig& C, const KernelVariant& V, const ch
                   C.NodeRuns ? 1 : 0, C.NodeChunkLog2);
     std::string S = Defs;
     S += ChannelDefines(C);
-    const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, kShadingH, Body};
-    for (int I = 0; I < 5; ++I)
+    const char* Parts[] = {kSvoLayoutH, kSvoGpuGlsl, kTraverseH, kShadingH, Pixel ? kPixelCommonGlsl : "", Body};
+    for (int I = 0; I < 6; ++I)
     {
         S += "#line 1 " + std::to_string(I + 1) + "\n";
         S += Parts[I];
@@ -91,7 +93,7 @@ namespace {
 // Kernel Body, with the user's shading function after it for user shading (V.Shading 4).
 std::string WithUserShader(const KernelConfig& C, const KernelVariant& V, const char* Body, const std::string& UserShader)
 {
-    std::string S = KernelSource(C, V, Body);
+    std::string S = KernelSource(C, V, Body, true);
     if (V.Shading == 4) S += "#line 1 " + std::to_string(kUserShaderString) + "\n" + UserShader + "\n";
     return S;
 }
@@ -118,7 +120,7 @@ std::string WorldRaycastSource(const KernelConfig& C, const KernelVariant& V, co
 const char* RaycastSourceName(int Number)
 {
     static const char* const kNames[] = {"(configuration)",      "src/core/svo_layout.h", "shaders/svo_gpu.glsl",
-                                         "src/trace/traverse.h", "src/trace/shading.h",
+                                         "src/trace/traverse.h", "src/trace/shading.h", "shaders/pixel_common.glsl",
                                          "shaders/raycast.comp, beam.comp or world_raycast.comp", "the user shader"};
     static_assert(sizeof kNames / sizeof kNames[0] == kKernelSourceStrings, "one name per source string");
     return Number >= 0 && Number < kKernelSourceStrings ? kNames[Number] : "(unknown)";

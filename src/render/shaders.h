@@ -13,6 +13,7 @@ extern const char* const kSvoLayoutH;   // src/core/svo_layout.h
 extern const char* const kTraverseH;    // src/trace/traverse.h
 extern const char* const kShadingH;     // src/trace/shading.h
 extern const char* const kSvoGpuGlsl;   // shaders/svo_gpu.glsl
+extern const char* const kPixelCommonGlsl; // shaders/pixel_common.glsl
 extern const char* const kRaycastComp;  // shaders/raycast.comp
 extern const char* const kWorldRaycastComp; // shaders/world_raycast.comp
 extern const char* const kBeamComp;     // shaders/beam.comp
@@ -93,8 +94,8 @@ constexpr uint32_t kWorkGroupX = 8, kWorkGroupY = 8;
 
 // Source strings of RaycastSource and BeamSource (#line numbers 0 to kKernelSourceStrings - 1;
 // kUserShaderString: the user's shading function, SBR_SHADING_USER only).
-constexpr int kKernelSourceStrings = 7;
-constexpr int kUserShaderString = 6;
+constexpr int kKernelSourceStrings = 8;
+constexpr int kUserShaderString = 7;
 
 // The ray-casting kernel's full source: #version, the configuration, svo_layout.h, svo_gpu.glsl,
 // traverse.h, shading.h and raycast.comp, each after a #line directive naming its source-string
