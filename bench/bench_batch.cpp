@@ -1,6 +1,7 @@
 // W3B and W3B-L (batch edits): W3's coordinates handed to SBR_InsertVoxels and SBR_DeleteVoxels
 // as one array (threads 1 and 2), in 1,000-entry calls, and with colours and normals for every
-// entry on the shell with attributes; W3B-L the same at d = 12 with 4,000,000 coordinates.
+// entry on the shell with attributes (and those entries as single calls, the batch's reference);
+// W3B-L the same at d = 12 with 4,000,000 coordinates.
 #include "bench.h"
 
 #include <algorithm>
@@ -73,6 +74,7 @@ struct Config
     uint32_t Threads;
     size_t Chunk;   // entries per call (0: one call)
     bool Attrs;     // the shell with colours and normals, values for every entry
+    bool Single = false; // the same entries through SBR_InsertVoxel / SBR_DeleteVoxel, in array order (the batch's reference)
 };
 
 void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V)
@@ -113,12 +115,19 @@ void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V
                 Vals.Normals = Normals.data() + I;
             }
             sbr_batch_result R{};
+            if (C.Single)
+            {
+                const sbr_voxel_attr A{C.Attrs ? Colours[I] : 0u, C.Attrs ? Normals[I] : sbrv3{0, 0, 0}};
+                Check(SBR_InsertVoxel(S.S, V[I], &A), "SBR_InsertVoxel");
+                continue;
+            }
             Check(SBR_InsertVoxels(S.S, V.data() + I, std::min(Step, Count - I), C.Attrs ? &Vals : nullptr, &Opt, &R), "SBR_InsertVoxels");
             ChangedIns += R.VoxelsChanged;
         }
         InsNs.push_back(MsSince(T0) * 1e6 / double(Count));
         InsCpuNs.push_back((CpuSeconds() - C0) * 1e9 / double(Count));
         AfterIns = ActiveVoxels(S.S);
+        if (C.Single) ChangedIns = AfterIns - Before;
         MemIns = TotalBytes(S.S);
         if (Rep == 0)
         {
@@ -130,9 +139,15 @@ void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V
         for (size_t I = 0; I < Count; I += Step)
         {
             sbr_batch_result R{};
+            if (C.Single)
+            {
+                Check(SBR_DeleteVoxel(S.S, V[I]), "SBR_DeleteVoxel");
+                continue;
+            }
             Check(SBR_DeleteVoxels(S.S, V.data() + I, std::min(Step, Count - I), &Opt, &R), "SBR_DeleteVoxels");
             ChangedDel += R.VoxelsChanged;
         }
+        if (C.Single) ChangedDel = AfterIns - ActiveVoxels(S.S);
         DelNs.push_back(MsSince(T0) * 1e6 / double(Count));
         DelCpuNs.push_back((CpuSeconds() - C0) * 1e9 / double(Count));
         AfterDel = ActiveVoxels(S.S);
@@ -143,7 +158,7 @@ void RunBatch(const Options& O, const Config& C, const std::vector<sbr_ivec3>& V
     JsonLine J;
     J.Add("workload", C.Workload).Add("variant", C.Variant).Add("d", C.D).Add("N", 1u << C.D).Add("start", "W2_sphere_shell")
         .Add("attributes", C.Attrs ? "colour+normal for every entry" : "none").Add("threads", C.Threads)
-        .Add("entries", uint64_t(Count)).Add("entries_per_call", uint64_t(C.Chunk ? C.Chunk : Count)).Add("seed", 42)
+        .Add("entries", uint64_t(Count)).Add("entries_per_call", uint64_t(C.Single ? 1 : C.Chunk ? C.Chunk : Count)).Add("seed", 42)
         .Add("reps", O.Reps).Add("ns_per_insert", Median(InsNs)).Add("ns_per_insert_all", InsNs)
         .Add("ns_per_delete", Median(DelNs)).Add("ns_per_delete_all", DelNs)
         .Add("cpu_ns_per_insert", Median(InsCpuNs)).Add("cpu_ns_per_delete", Median(DelCpuNs))
@@ -173,6 +188,8 @@ void RunW3B(const Options& O)
     RunBatch(O, Config{"W3B_batch_edits", "batch_1000", 10, 4997846, 3998763, 1, 1000, false}, V);
     // Not a count of WORKLOADS.md: the shell with attributes has the same voxels.
     for (uint32_t T : O.Threads) RunBatch(O, Config{"W3B_batch_edits", "batch_colour", 10, 4997846, 3998763, T, 0, true}, V);
+    // The batch_colour entries as single calls: the reference of its time and bytes.
+    RunBatch(O, Config{"W3B_batch_edits", "single_colour", 10, 4997846, 3998763, 1, 1, true, true}, V);
 }
 
 void RunW3BL(const Options& O)

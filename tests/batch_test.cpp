@@ -1020,6 +1020,75 @@ TEST(Batch, TwoThreadsLeaveNoMoreBlocksThanOne)
 
 namespace {
 
+// The W2 shell at depth D with the sphere's colours and normals.
+ScenePtr ColouredShell(uint32_t D)
+{
+    const double N = double(1u << D);
+    static sbr_sphere_params P{};
+    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
+    P.Radius = 0.45 * N;
+    sbr_scene_desc Desc{};
+    Desc.MaxDepth = D;
+    Desc.Shape = SBR_SphereShellSampler(&P);
+    Desc.Colour = SBR_SphereColourSampler(&P);
+    Desc.Normal = SBR_SphereNormalSampler(&P);
+    sbr_svo* S = nullptr;
+    if (SBR_CreateScene(&Desc, &S) != SBR_OK) return ScenePtr();
+    return ScenePtr(S);
+}
+
+uint64_t TotalBytes(const sbr_svo* S)
+{
+    sbr_scene_stats St{};
+    EXPECT_EQ(SBR_GetSceneStats(S, &St), SBR_OK);
+    return St.TotalBytes;
+}
+
+// Large batches with colours and normals inserted and deleted again and again on a coloured
+// scene: the voxels as the grid's, and the bytes bounded, never more than the same single-voxel
+// calls leave (the reference, run beside it), nor growing from round to round.
+TEST(Batch, RepeatedColouredBatchesKeepTheBytesOfTheSingleCalls)
+{
+    const uint32_t D = 7;
+    const int N = 1 << D;
+    ScenePtr A = ColouredShell(D), B = ColouredShell(D);
+    ASSERT_TRUE(A && B);
+    Grid G = Expand(A.get());
+    uint64_t R = 23;
+    Batch Bt = RandomBatch(R, 20000, 0, N);
+    for (sbrv3& Nm : Bt.N)
+        if (Nm.X == 0 && Nm.Y == 0 && Nm.Z == 0) Nm = sbrv3{0, 0, 1};
+    const sbr_voxel_values Vals = ValuesOf(Bt, true, true);
+    uint64_t FirstInsert = 0, FirstDelete = 0;
+    for (int Round = 0; Round < 4; ++Round)
+    {
+        const std::string What = "round " + std::to_string(Round);
+        sbr_batch_result Res{};
+        ASSERT_EQ(SBR_InsertVoxels(A.get(), Bt.V.data(), Bt.V.size(), &Vals, nullptr, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, RefInsert(G, Bt, true, true)) << What;
+        for (size_t I = 0; I < Bt.V.size(); ++I)
+        {
+            const sbr_voxel_attr VA{Bt.C[I], Bt.N[I]};
+            ASSERT_EQ(SBR_InsertVoxel(B.get(), Bt.V[I], &VA), SBR_OK);
+        }
+        ExpectValid(A.get(), "insert, " + What);
+        ASSERT_EQ(Diff(Expand(A.get()), G), "") << What;
+        const uint64_t Ins = TotalBytes(A.get());
+        EXPECT_LE(Ins, TotalBytes(B.get())) << "insert, " << What;
+        if (!Round) FirstInsert = Ins;
+        EXPECT_LE(Ins, FirstInsert + FirstInsert / 16) << "insert, " << What;
+        ASSERT_EQ(SBR_DeleteVoxels(A.get(), Bt.V.data(), Bt.V.size(), nullptr, &Res), SBR_OK) << SBR_GetLastError();
+        EXPECT_EQ(Res.VoxelsChanged, RefDelete(G, Bt)) << What;
+        for (const sbr_ivec3& V : Bt.V) ASSERT_EQ(SBR_DeleteVoxel(B.get(), V), SBR_OK);
+        ExpectValid(A.get(), "delete, " + What);
+        ASSERT_EQ(Diff(Expand(A.get()), G), "") << What;
+        const uint64_t Del = TotalBytes(A.get());
+        EXPECT_LE(Del, TotalBytes(B.get())) << "delete, " << What;
+        if (!Round) FirstDelete = Del;
+        EXPECT_LE(Del, FirstDelete + FirstDelete / 16) << "delete, " << What;
+    }
+}
+
 // A batch entry alone below a node (the one-code walk) that gives a node its eighth leaf: the node
 // merges into a coarse leaf of its parent, as after the single insert; one that lands in a node
 // with fewer leaves sets its bit.

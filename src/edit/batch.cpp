@@ -15,12 +15,14 @@
 #include "edit/batch.h"
 #include "core/parallel.h"
 #include "edit/fast_path.h"
+#include "edit/group_records.h"
 #include "edit/shapes.h"
 #include "edit/transaction.h"
 
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <new>
 #include <type_traits>
 #include <vector>
 
@@ -255,6 +257,52 @@ uint32_t UserRows(const sbr_svo& S, const sbr_voxel_values* Values, Vec<KeyedAtt
     return Mask;
 }
 
+// The entries from which a batch with attributes packs the blocks its pass leaves with spare
+// records (PackSpareRecords): a smaller one re-lays too few groups to leave much.
+constexpr size_t kPackEntries = 4096;
+
+// After an engine pass over a large set: every group the pass captured took a new run at the end
+// of its block's records and its old run joined the free lists at the commit (the engine never
+// reuses a run it may have to restore), so a block whose groups were mostly re-laid holds about
+// twice its records, in streams grown by doubling. Each changed block with a quarter or more of
+// its records free is laid out as a build lays it (PackRecords: the groups back to back, no free
+// runs), and every changed block's streams give back their spare capacity; a packed block's
+// directory and records are listed as changed whole. Where memory for a copy fails, the block
+// stays as the pass left it (valid; later edits reuse its free runs).
+template <typename T>
+void Trim(Vec<T>& V)
+{
+    if (V.capacity() - V.size() > V.size() / 8 + 16) Vec<T>(V.begin(), V.end(), V.get_allocator()).swap(V);
+}
+void PackSpareRecords(sbr_svo& S)
+{
+    if (!S.Edit || !S.HasRecords()) return;
+    EditState& E = *S.Edit;
+    RecordLayout L;
+    L.Of(S);
+    const uint32_t Unit = DirtyRecordUnit(S);
+    for (uint32_t Blk : E.Changed)
+    {
+        Block& B = *S.Blocks[Blk];
+        try
+        {
+            if (uint64_t(B.Edit.WasteRecords) * 4 >= L.Count(B))
+            {
+                PackRecords(B, L);
+                Vec<FreeRecordRun>(B.FreeRecs.get_allocator()).swap(B.FreeRecs);
+                WidenRange(B.Edit.DirtyNodes, 0, B.NextFreeSlot); // (the directory words go with the nodes)
+                if (const uint32_t N = L.Count(B)) WidenRange(B.Edit.DirtyAttr, 0, N * Unit);
+            }
+            for (uint32_t St = 0; St < L.Streams; ++St)
+                if (L.PerRecord(B, St)) Trim(B.Streams[St].Bytes);
+            Trim(B.Weight);
+        }
+        catch (const std::bad_alloc&)
+        {
+        }
+    }
+}
+
 // One engine pass over Set (sorted, one entry per voxel) in one transaction; returns the voxels it
 // changed. A remove refreshes the normals it exposes (RunBrush).
 // Rows (scenes with user channels): each entry's row of user channels (value_rows.h), which
@@ -279,6 +327,7 @@ uint64_t ApplySet(sbr_svo& S, Op Operation, const Vec<KeyedAttrs>& Set, const ui
         if (Operation == kRemove) RunBrush(T, Sh, P, &Changed);
         else RunShape(T, Sh, P, &Changed);
     });
+    if (Set.size() >= kPackEntries) PackSpareRecords(S);
     return Changed;
 }
 

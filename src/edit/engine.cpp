@@ -303,6 +303,11 @@ struct Engine
     // Edits the node W covering [X, X + 2H)^3 at depth Level; Hint: the block to place new runs in.
     void Visit(EditedNode& W, uint32_t Level, int32_t X, int32_t Y, int32_t Z, int32_t H, uint32_t Hint, bool Root, NodeOutcome& Out)
     {
+        // A pass that captured a scratch's worth of groups lays them out here, where no capture
+        // is being read or written (the pass keeps records by value): the scratch is reused
+        // instead of growing with the pass, and a group written again is captured again, from
+        // its new run (group_records.h).
+        if (T.Attrs && T.E.Groups.Full()) T.Relay();
         const uint32_t HLog = MaxDepth - Level - 1; // octant side 2^HLog == H
         NewState N;
         N.Leaf = W.Leaf;

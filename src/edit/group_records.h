@@ -179,10 +179,11 @@ public:
         Groups_.clear();
         Rows_.clear();
     }
-    // Gives back the memory of a large capture (after an edit that moved many groups).
+    // Gives back the memory of a large capture (after an edit that moved many groups, or filled
+    // the scratch: Full).
     void Trim()
     {
-        if (Rows_.capacity() <= (size_t(1) << 20)) return;
+        if (Rows_.capacity() < (size_t(1) << 20)) return;
         Clear();
         Vec<Group>(Groups_.get_allocator()).swap(Groups_);
         Vec<uint8_t>(Rows_.get_allocator()).swap(Rows_);
@@ -197,6 +198,9 @@ public:
         if (Table_.size() < 2 * Need) Rehash(2 * Need);
     }
     size_t Count() const { return Groups_.size(); }
+    // Whether the captured groups' rows fill the scratch an edit lays out before capturing more
+    // (the engine's pass, engine.cpp): 1 MiB, which a cache holds.
+    bool Full() const { return Groups_.size() * 64 * size_t(L.Row) >= (size_t(1) << 20); }
     const Group& operator[](size_t I) const { return Groups_[I]; }
     size_t Bytes() const
     {

@@ -202,6 +202,8 @@ void Transaction::Clear()
     if (E.Log.capacity() > (size_t(1) << 12)) Vec<EditState::LogEntry>(HookAllocator<EditState::LogEntry>(&S.Mem)).swap(E.Log);
     if (E.Frees.capacity() > (size_t(1) << 12)) Vec<EditState::Pending>(HookAllocator<EditState::Pending>(&S.Mem)).swap(E.Frees);
     if (E.Snaps.capacity() > (size_t(1) << 8)) Vec<EditState::Snap>(HookAllocator<EditState::Snap>(&S.Mem)).swap(E.Snaps);
+    if (E.RemovedBoxes.capacity() > (size_t(1) << 12)) // (a large remove's boxes: read before the commit only)
+        Vec<int32_t>(HookAllocator<int32_t>(&S.Mem)).swap(E.RemovedBoxes);
 }
 
 void Transaction::Rollback() noexcept
