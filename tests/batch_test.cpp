@@ -913,8 +913,9 @@ TEST(Batch, AllocationFailureWithTwoThreads)
 
 namespace {
 
-// A sphere shell built by the sampler (its blocks packed full, as every built scene's are).
-ScenePtr Shell(uint32_t D)
+// A sphere shell built by the sampler (its blocks packed full, as every built scene's are),
+// with the sphere's colours and normals where Attrs is set.
+ScenePtr Shell(uint32_t D, bool Attrs = false)
 {
     const double N = double(1u << D);
     sbr_sphere_params P{};
@@ -923,6 +924,11 @@ ScenePtr Shell(uint32_t D)
     sbr_scene_desc Desc{};
     Desc.MaxDepth = D;
     Desc.Shape = SBR_SphereShellSampler(&P);
+    if (Attrs)
+    {
+        Desc.Colour = SBR_SphereColourSampler(&P);
+        Desc.Normal = SBR_SphereNormalSampler(&P);
+    }
     sbr_svo* S = nullptr;
     if (SBR_CreateScene(&Desc, &S) != SBR_OK) return ScenePtr();
     return ScenePtr(S);
@@ -1020,23 +1026,6 @@ TEST(Batch, TwoThreadsLeaveNoMoreBlocksThanOne)
 
 namespace {
 
-// The W2 shell at depth D with the sphere's colours and normals.
-ScenePtr ColouredShell(uint32_t D)
-{
-    const double N = double(1u << D);
-    static sbr_sphere_params P{};
-    P.Centre = sbr_dvec3{N / 2, N / 2, N / 2};
-    P.Radius = 0.45 * N;
-    sbr_scene_desc Desc{};
-    Desc.MaxDepth = D;
-    Desc.Shape = SBR_SphereShellSampler(&P);
-    Desc.Colour = SBR_SphereColourSampler(&P);
-    Desc.Normal = SBR_SphereNormalSampler(&P);
-    sbr_svo* S = nullptr;
-    if (SBR_CreateScene(&Desc, &S) != SBR_OK) return ScenePtr();
-    return ScenePtr(S);
-}
-
 uint64_t TotalBytes(const sbr_svo* S)
 {
     sbr_scene_stats St{};
@@ -1051,7 +1040,7 @@ TEST(Batch, RepeatedColouredBatchesKeepTheBytesOfTheSingleCalls)
 {
     const uint32_t D = 7;
     const int N = 1 << D;
-    ScenePtr A = ColouredShell(D), B = ColouredShell(D);
+    ScenePtr A = Shell(D, true), B = Shell(D, true);
     ASSERT_TRUE(A && B);
     Grid G = Expand(A.get());
     uint64_t R = 23;
