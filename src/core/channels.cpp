@@ -1,4 +1,5 @@
-// Channel tables: declaration checks, reductions and binary16 conversions (core/channels.h).
+// Channel tables: declaration checks, the public description, reductions and binary16 conversions
+// (core/channels.h).
 #include "core/channels.h"
 
 #include "core/error.h"
@@ -277,6 +278,19 @@ int FindChannel(const ChannelTable& Table, const char* Name)
     for (uint32_t I = 0; I < Table.Count; ++I)
         if (std::strcmp(Table.Entries[I].Name, Name) == 0) return int(I);
     return -1;
+}
+
+sbr_channel_info ChannelInfoOf(const Channel& C)
+{
+    sbr_channel_info I{};
+    std::memcpy(I.Name, C.Name, sizeof I.Name);
+    I.Type = sbr_channel_type(C.Type);
+    I.Components = C.Components;
+    I.Reduction = C.Builtin ? SBR_REDUCE_MEAN : sbr_reduction(C.Reduce);
+    std::memcpy(&I.Default, C.Default.Bytes, sizeof I.Default);
+    I.Builtin = C.Builtin;
+    I.ValueBytes = ValueBytes(C);
+    return I;
 }
 
 bool FiniteValue(const Channel& C, const void* Value)

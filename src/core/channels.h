@@ -93,6 +93,10 @@ sbr_result AddChannels(const char* Function, ChannelTable& Table, const ChannelD
 // Index of the channel called Name, or -1.
 int FindChannel(const ChannelTable& Table, const char* Name);
 
+// C as the API describes it (SBR_GetChannelInfo, SBR_GetWorldChannels, SBR_ReadSceneFileChannels):
+// the built-ins report SBR_REDUCE_MEAN; Bytes and UniformBlocks are 0 (a scene's call adds them).
+sbr_channel_info ChannelInfoOf(const Channel& C);
+
 // True when Value's float numbers are all finite (always true for integer types). Writes and
 // samples of non-finite numbers are refused, so the reductions only see finite ones.
 bool FiniteValue(const Channel& C, const void* Value);

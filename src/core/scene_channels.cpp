@@ -80,14 +80,7 @@ SBR_API sbr_result SBR_GetChannelInfo(const sbr_svo* Scene, uint32_t Channel, sb
             return sbr::Fail(SBR_ERROR_OUT_OF_RANGE, "SBR_GetChannelInfo: channel %u is outside the scene's %u channels", Channel,
                              T.Count);
         const sbr::Channel& C = T.Entries[Channel];
-        *Out = sbr_channel_info{};
-        std::memcpy(Out->Name, C.Name, sizeof Out->Name);
-        Out->Type = sbr_channel_type(C.Type);
-        Out->Components = C.Components;
-        Out->Reduction = C.Builtin ? SBR_REDUCE_MEAN : sbr_reduction(C.Reduce);
-        std::memcpy(&Out->Default, C.Default.Bytes, sizeof Out->Default);
-        Out->Builtin = C.Builtin;
-        Out->ValueBytes = sbr::ValueBytes(C);
+        *Out = sbr::ChannelInfoOf(C);
         const uint32_t Stream = C.Builtin ? 0u : Channel - (Scene->Channels ? Scene->Channels->Builtins : 0u) + 1u;
         for (const sbr::Block* B : Scene->Blocks)
         {

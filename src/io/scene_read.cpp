@@ -457,18 +457,7 @@ SBR_API sbr_result SBR_ReadSceneFileChannels(const char* Path, sbr_channel_info*
             if (sbr_result R = sbr::io::DecodeChannelTable(Fn, Path, H, Bytes, size_t(Sec.Bytes), T, Roots)) return R;
         }
         *OutCount = T.Count;
-        for (uint32_t I = 0; I < T.Count && I < Capacity; ++I)
-        {
-            const sbr::Channel& C = T.Entries[I];
-            Out[I] = sbr_channel_info{};
-            std::memcpy(Out[I].Name, C.Name, sizeof Out[I].Name);
-            Out[I].Type = sbr_channel_type(C.Type);
-            Out[I].Components = C.Components;
-            Out[I].Reduction = C.Builtin ? SBR_REDUCE_MEAN : sbr_reduction(C.Reduce);
-            std::memcpy(&Out[I].Default, C.Default.Bytes, sizeof Out[I].Default);
-            Out[I].Builtin = C.Builtin;
-            Out[I].ValueBytes = sbr::ValueBytes(C);
-        }
+        for (uint32_t I = 0; I < T.Count && I < Capacity; ++I) Out[I] = sbr::ChannelInfoOf(T.Entries[I]);
         return SBR_OK;
     });
 }

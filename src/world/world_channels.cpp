@@ -55,18 +55,7 @@ SBR_API sbr_result SBR_GetWorldChannels(const sbr_world* World, sbr_channel_info
         if (Capacity && !Out) return Fail(SBR_ERROR_NULL_POINTER, "SBR_GetWorldChannels: Out is NULL with Capacity %u", Capacity);
         const ChannelTable& T = World->Table;
         *OutCount = T.Count;
-        for (uint32_t I = 0; I < T.Count && I < Capacity && Out; ++I)
-        {
-            const Channel& C = T.Entries[I];
-            Out[I] = sbr_channel_info{};
-            std::memcpy(Out[I].Name, C.Name, sizeof Out[I].Name);
-            Out[I].Type = sbr_channel_type(C.Type);
-            Out[I].Components = C.Components;
-            Out[I].Reduction = C.Builtin ? SBR_REDUCE_MEAN : sbr_reduction(C.Reduce);
-            std::memcpy(&Out[I].Default, C.Default.Bytes, sizeof Out[I].Default);
-            Out[I].Builtin = C.Builtin;
-            Out[I].ValueBytes = ValueBytes(C);
-        }
+        for (uint32_t I = 0; I < T.Count && I < Capacity && Out; ++I) Out[I] = ChannelInfoOf(T.Entries[I]);
         return SBR_OK;
     });
 }
