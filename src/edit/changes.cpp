@@ -21,11 +21,16 @@ void RangeOf(const DirtyRanges& R, uint32_t I, uint32_t Limit, uint32_t& Lo, uin
     }
 }
 
-// The I-th node and far pointer ranges of block B into C (a sbr_block_change or sbr_block_range).
-template <class Entry> void NodeAndFarRanges(const Block& B, uint32_t I, Entry& C)
+// Entry I of block Bi (B) as a sbr_block_change or sbr_block_range: the block and its I-th node
+// and far pointer ranges, the rest zero. Returns those ranges' bytes (NodeBytes per node).
+template <class Entry> Entry NodeAndFarEntry(uint32_t Bi, const Block& B, uint32_t I, uint64_t NodeBytes, uint64_t& Bytes)
 {
+    Entry C{};
+    C.Block = Bi;
     RangeOf(B.Edit.DirtyNodes, I, B.NextFreeSlot, C.NodeBegin, C.NodeEnd);
     RangeOf(B.Edit.DirtyFar, I, uint32_t(B.FarPtrs.size()), C.FarPtrBegin, C.FarPtrEnd);
+    Bytes = uint64_t(C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr);
+    return C;
 }
 
 // The take both SBR_TakeChanges and SBR_TakeBlockRanges make: the info, then (with Out) per
@@ -95,13 +100,11 @@ SBR_API sbr_result SBR_TakeChanges(sbr_svo* Scene, sbr_block_change* Out, size_t
         size_t N = 0;
         return Take("SBR_TakeChanges", Scene, Out != nullptr, Capacity, Info, RecordLimit,
                     [&](uint32_t Bi, const Block& B, uint32_t I) {
-                        sbr_block_change C{};
-                        C.Block = Bi;
-                        NodeAndFarRanges(B, I, C);
+                        uint64_t Bytes = 0;
+                        sbr_block_change C = NodeAndFarEntry<sbr_block_change>(Bi, B, I, NodeBytes, Bytes);
                         RangeOf(B.Edit.DirtyAttr, I, uint32_t(B.Records().size()), C.AttrBegin, C.AttrEnd);
                         Out[N++] = C;
-                        return (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
-                               (C.AttrEnd - C.AttrBegin);
+                        return Bytes + (C.AttrEnd - C.AttrBegin);
                     });
     });
 }
@@ -119,9 +122,8 @@ SBR_API sbr_result SBR_TakeBlockRanges(sbr_svo* Scene, sbr_block_range* Out, siz
         size_t N = 0;
         return Take("SBR_TakeBlockRanges", Scene, Out != nullptr, Capacity, Info, RecordLimit,
                     [&](uint32_t Bi, const Block& B, uint32_t I) {
-                        sbr_block_range C{};
-                        C.Block = Bi;
-                        NodeAndFarRanges(B, I, C);
+                        uint64_t Bytes = 0;
+                        sbr_block_range C = NodeAndFarEntry<sbr_block_range>(Bi, B, I, NodeBytes, Bytes);
                         const uint32_t Records = BlockRecordCount(*Scene, B);
                         uint32_t Lo = 0, Hi = 0;
                         RangeOf(B.Edit.DirtyAttr, I, Records * Unit, Lo, Hi);
@@ -146,8 +148,7 @@ SBR_API sbr_result SBR_TakeBlockRanges(sbr_svo* Scene, sbr_block_range* Out, siz
                         }
                         if (I == 0 && B.Edit.StreamsChanged) C.Flags |= SBR_RANGE_STREAMS_CHANGED;
                         Out[N++] = C;
-                        return (C.NodeEnd - C.NodeBegin) * NodeBytes + uint64_t(C.FarPtrEnd - C.FarPtrBegin) * sizeof(FarPtr) +
-                               uint64_t(C.RecordEnd - C.RecordBegin) * RecordBytes;
+                        return Bytes + uint64_t(C.RecordEnd - C.RecordBegin) * RecordBytes;
                     });
     });
 }
