@@ -57,28 +57,73 @@
 #define SBR_DECLARE_CHUNK(Binding, Block, Array) \
     layout(std430, binding = Binding) readonly restrict buffer Block { uint Array[]; };
 
-SBR_DECLARE_CHUNK(0, SbrBlocks0, SbrB0)
+// The block-heap buffers, listed once: SBR_BLOCK_CHUNK_LIST(Item) is Item(N, Words, WordArray,
+// Groups, GroupArray) for each buffer N below SBR_BLOCK_CHUNKS (SBR_BLOCK_CHUNK<N>(X) is X for
+// those, nothing for the others); the declarations and the buffer switches expand it. Buffer N has
+// a word view (uint WordArray[] in block Words) and, without SBR_NODE_RUNS, a group view at the
+// same binding (uvec4 GroupArray[] in block Groups), so that each half of a group of 8 node words
+// (an aligned 32-byte span: the block's first word and every group's first slot are multiples of
+// 8) is one vector load. A world's pool places its node runs at any word, so there a half is 4
+// word reads.
+#define SBR_BLOCK_CHUNK0(X) X
 #if SBR_BLOCK_CHUNKS > 1
-SBR_DECLARE_CHUNK(1, SbrBlocks1, SbrB1)
+#define SBR_BLOCK_CHUNK1(X) X
+#else
+#define SBR_BLOCK_CHUNK1(X)
 #endif
 #if SBR_BLOCK_CHUNKS > 2
-SBR_DECLARE_CHUNK(2, SbrBlocks2, SbrB2)
+#define SBR_BLOCK_CHUNK2(X) X
+#else
+#define SBR_BLOCK_CHUNK2(X)
 #endif
 #if SBR_BLOCK_CHUNKS > 3
-SBR_DECLARE_CHUNK(3, SbrBlocks3, SbrB3)
+#define SBR_BLOCK_CHUNK3(X) X
+#else
+#define SBR_BLOCK_CHUNK3(X)
 #endif
 #if SBR_BLOCK_CHUNKS > 4
-SBR_DECLARE_CHUNK(4, SbrBlocks4, SbrB4)
+#define SBR_BLOCK_CHUNK4(X) X
+#else
+#define SBR_BLOCK_CHUNK4(X)
 #endif
 #if SBR_BLOCK_CHUNKS > 5
-SBR_DECLARE_CHUNK(5, SbrBlocks5, SbrB5)
+#define SBR_BLOCK_CHUNK5(X) X
+#else
+#define SBR_BLOCK_CHUNK5(X)
 #endif
 #if SBR_BLOCK_CHUNKS > 6
-SBR_DECLARE_CHUNK(6, SbrBlocks6, SbrB6)
+#define SBR_BLOCK_CHUNK6(X) X
+#else
+#define SBR_BLOCK_CHUNK6(X)
 #endif
 #if SBR_BLOCK_CHUNKS > 7
-SBR_DECLARE_CHUNK(7, SbrBlocks7, SbrB7)
+#define SBR_BLOCK_CHUNK7(X) X
+#else
+#define SBR_BLOCK_CHUNK7(X)
 #endif
+#define SBR_BLOCK_CHUNK_LIST(Item) \
+    SBR_BLOCK_CHUNK0(Item(0, SbrBlocks0, SbrB0, SbrGroups0, SbrG0)) \
+    SBR_BLOCK_CHUNK1(Item(1, SbrBlocks1, SbrB1, SbrGroups1, SbrG1)) \
+    SBR_BLOCK_CHUNK2(Item(2, SbrBlocks2, SbrB2, SbrGroups2, SbrG2)) \
+    SBR_BLOCK_CHUNK3(Item(3, SbrBlocks3, SbrB3, SbrGroups3, SbrG3)) \
+    SBR_BLOCK_CHUNK4(Item(4, SbrBlocks4, SbrB4, SbrGroups4, SbrG4)) \
+    SBR_BLOCK_CHUNK5(Item(5, SbrBlocks5, SbrB5, SbrGroups5, SbrG5)) \
+    SBR_BLOCK_CHUNK6(Item(6, SbrBlocks6, SbrB6, SbrGroups6, SbrG6)) \
+    SBR_BLOCK_CHUNK7(Item(7, SbrBlocks7, SbrB7, SbrGroups7, SbrG7))
+
+#if SBR_NODE_RUNS
+#define SBR_DECLARE_BLOCK_CHUNK(N, Words, WordArray, Groups, GroupArray) SBR_DECLARE_CHUNK(N, Words, WordArray)
+#else
+#define SBR_DECLARE_BLOCK_CHUNK(N, Words, WordArray, Groups, GroupArray) \
+    SBR_DECLARE_CHUNK(N, Words, WordArray) \
+    layout(std430, binding = N) readonly restrict buffer Groups { uvec4 GroupArray[]; };
+#endif
+SBR_BLOCK_CHUNK_LIST(SBR_DECLARE_BLOCK_CHUNK)
+
+// The cases of a switch over the block-heap buffers: buffer N's word (or group) at index L.
+#define SBR_BLOCK_WORD_CASE(N, Words, WordArray, Groups, GroupArray) case uint(N): return WordArray[L];
+#define SBR_BLOCK_GROUP_CASE(N, Words, WordArray, Groups, GroupArray) case uint(N): return GroupArray[L];
+
 SBR_DECLARE_CHUNK(SBR_BIND_META, SbrMetaBuf, SbrMeta)
 
 // Words of a block's entry in the meta directory: its far table's first word, then per stream
@@ -113,26 +158,7 @@ uint sbr_block_word(uint Blk, uint W)
 #if SBR_BLOCK_CHUNKS > 1
     switch (C)
     {
-    case 0u: return SbrB0[L];
-    case 1u: return SbrB1[L];
-#if SBR_BLOCK_CHUNKS > 2
-    case 2u: return SbrB2[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 3
-    case 3u: return SbrB3[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 4
-    case 4u: return SbrB4[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 5
-    case 5u: return SbrB5[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 6
-    case 6u: return SbrB6[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 7
-    case 7u: return SbrB7[L];
-#endif
+    SBR_BLOCK_CHUNK_LIST(SBR_BLOCK_WORD_CASE)
     }
     return 0u;
 #endif
@@ -205,38 +231,6 @@ uint sbr_rec_word(uint W)
     return 0u;
 }
 
-// The group views: the block-heap buffers again, bound at the same bindings, as uvec4 arrays, so
-// that each half of a group of 8 node words (an aligned 32-byte span: the block's first word and
-// every group's first slot are multiples of 8) is one vector load. A world's pool places its node
-// runs at any word, so there a half is 4 word reads.
-#if !SBR_NODE_RUNS
-#define SBR_DECLARE_GROUPS(Binding, Block, Array) \
-    layout(std430, binding = Binding) readonly restrict buffer Block { uvec4 Array[]; };
-
-SBR_DECLARE_GROUPS(0, SbrGroups0, SbrG0)
-#if SBR_BLOCK_CHUNKS > 1
-SBR_DECLARE_GROUPS(1, SbrGroups1, SbrG1)
-#endif
-#if SBR_BLOCK_CHUNKS > 2
-SBR_DECLARE_GROUPS(2, SbrGroups2, SbrG2)
-#endif
-#if SBR_BLOCK_CHUNKS > 3
-SBR_DECLARE_GROUPS(3, SbrGroups3, SbrG3)
-#endif
-#if SBR_BLOCK_CHUNKS > 4
-SBR_DECLARE_GROUPS(4, SbrGroups4, SbrG4)
-#endif
-#if SBR_BLOCK_CHUNKS > 5
-SBR_DECLARE_GROUPS(5, SbrGroups5, SbrG5)
-#endif
-#if SBR_BLOCK_CHUNKS > 6
-SBR_DECLARE_GROUPS(6, SbrGroups6, SbrG6)
-#endif
-#if SBR_BLOCK_CHUNKS > 7
-SBR_DECLARE_GROUPS(7, SbrGroups7, SbrG7)
-#endif
-#endif
-
 // Node words Q .. Q + 3 of block Blk (Q a multiple of 4: half a group).
 uvec4 sbr_block_quad(uint Blk, uint Q)
 {
@@ -249,26 +243,7 @@ uvec4 sbr_block_quad(uint Blk, uint Q)
     uint L = ((Blk - C * uint(SBR_BLOCKS_PER_CHUNK)) * uint(SBR_BLOCK_WORDS) + Q) >> 2u;
     switch (C)
     {
-    case 0u: return SbrG0[L];
-    case 1u: return SbrG1[L];
-#if SBR_BLOCK_CHUNKS > 2
-    case 2u: return SbrG2[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 3
-    case 3u: return SbrG3[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 4
-    case 4u: return SbrG4[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 5
-    case 5u: return SbrG5[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 6
-    case 6u: return SbrG6[L];
-#endif
-#if SBR_BLOCK_CHUNKS > 7
-    case 7u: return SbrG7[L];
-#endif
+    SBR_BLOCK_CHUNK_LIST(SBR_BLOCK_GROUP_CASE)
     }
     return uvec4(0u);
 #endif
