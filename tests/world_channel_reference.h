@@ -1,6 +1,7 @@
 // The generator of the world channel tests (tests/world_channel_test.cpp, world_gpu_channel_test.cpp):
 // a small terrain of 32-voxel tiles whose voxels carry a u8 "material" (MODE) and an f16 "rough"
-// (MEAN) given by closed formulas, which the tests evaluate densely as their reference.
+// (MEAN) given by closed formulas, which the tests evaluate densely as their reference; the world
+// they make of it, and the palette and user shading their renders use.
 #pragma once
 
 #include "world_reference.h"
@@ -71,7 +72,8 @@ inline sbr_world_camera Cam(int64_t X, int64_t Z, uint32_t W = 64, uint32_t Hh =
     return world_test::Camera(sbr_lvec3{X, 40, Z}, sbr_dvec3{0.5, 0.25, 0.5}, sbr_dvec3{0.8, -0.6, 0.3}, W, Hh);
 }
 
-inline sbr_world_desc Desc(const sbr_world_camera& C)
+// The test world seen from C, stored in StoreFolder (created when absent) when one is given.
+inline sbr_world_desc Desc(const sbr_world_camera& C, double ViewDistance = 96, const char* StoreFolder = nullptr)
 {
     sbr_world_desc D{};
     D.TileLog2 = kTL;
@@ -79,13 +81,47 @@ inline sbr_world_desc Desc(const sbr_world_camera& C)
     D.Generator = Generator();
     D.Workers = 1;
     D.BudgetBytes = uint64_t(256) << 20;
-    D.ViewDistance = 96;
+    D.ViewDistance = ViewDistance;
+    D.StoreFolder = StoreFolder;
+    D.CreateStore = StoreFolder ? 1 : 0;
     D.Lod.FullDetailDistance = 12;
     D.Lod.ViewLevels = SBR_WORLD_VIEW_LEVELS_NONE;
     D.Camera = C;
     D.Channels = kChannels;
     D.ChannelCount = 2;
     return D;
+}
+
+// The render tests' palette: materials 0..4 shaded in five albedos, all of one roughness.
+inline const sbrv3 kAlbedos[5] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 0}, {0.2f, 0.9f, 0.7f}};
+struct UserShade
+{
+    sbr_palette_entry Palette[5];
+};
+inline UserShade TestPalette(float Roughness)
+{
+    UserShade U{};
+    for (int I = 0; I < 5; ++I)
+    {
+        U.Palette[I].Albedo = kAlbedos[I];
+        U.Palette[I].Roughness = Roughness;
+    }
+    return U;
+}
+
+// The render tests' user shading of a voxel of albedo A and rough value Rough (f16), and its CPU
+// callback (UserData a UserShade; world_gpu_channel_test.cpp has the GLSL form).
+inline sbrv3 UserShadeOf(sbrv3 A, uint16_t Rough)
+{
+    const float F = std::min(1.0f, std::max(0.0f, SBR_FloatFromHalf(Rough)));
+    return sbrv3{A.X * F, A.Y, A.Z * (1 - F)};
+}
+inline sbrv3 UserShadeFn(const sbr_shade_input* In, void* U)
+{
+    sbr_value M{}, R{};
+    SBR_ReadRecord(In->Scene, In->Record, kMat, &M);
+    SBR_ReadRecord(In->Scene, In->Record, kRough, &R);
+    return UserShadeOf(static_cast<const UserShade*>(U)->Palette[M.U8[0] % 5].Albedo, R.U16[0]);
 }
 
 } // namespace world_channel_test

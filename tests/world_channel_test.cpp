@@ -150,10 +150,7 @@ TEST(WorldChannels, ManifestNamesTheTableAndRefusesAnother)
 {
     const std::string Dir = TempDir("manifest");
     const sbr_world_camera C = Cam(16, 16);
-    sbr_world_desc D = Desc(C);
-    D.ViewDistance = 40;
-    D.StoreFolder = Dir.c_str();
-    D.CreateStore = 1;
+    const sbr_world_desc D = Desc(C, 40, Dir.c_str());
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     // A tile brought to full resolution and edited is stored with every channel.
@@ -293,10 +290,7 @@ TEST(WorldChannels, EditsOfValuesAcrossTilesAgainstADenseRegion)
 {
     const std::string Dir = TempDir("edits");
     const sbr_world_camera C = Cam(32, 32);
-    sbr_world_desc D = Desc(C);
-    D.ViewDistance = 48;
-    D.StoreFolder = Dir.c_str();
-    D.CreateStore = 1;
+    const sbr_world_desc D = Desc(C, 48, Dir.c_str());
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     Region Ref;
@@ -463,38 +457,15 @@ bool PixelVoxel(const sbr_world_camera& C, uint32_t Px, uint32_t Py, double MaxD
     return false;
 }
 
-struct UserShade
-{
-    sbr_palette_entry Palette[5];
-};
-sbrv3 UserFn(const sbr_shade_input* In, void* U)
-{
-    sbr_value M{}, R{};
-    SBR_ReadRecord(In->Scene, In->Record, kMat, &M);
-    SBR_ReadRecord(In->Scene, In->Record, kRough, &R);
-    const auto* S = static_cast<const UserShade*>(U);
-    const sbrv3 A = S->Palette[M.U8[0] % 5].Albedo;
-    const float F = std::min(1.0f, std::max(0.0f, SBR_FloatFromHalf(R.U16[0])));
-    return sbrv3{A.X * F, A.Y, A.Z * (1 - F)};
-}
-
 TEST(WorldChannels, CpuRenderShadesFromTheWorldPaletteAndTheUserCallback)
 {
     const sbr_world_camera C = Cam(20, 20, 48, 32);
-    sbr_world_desc D = Desc(C);
-    D.ViewDistance = 64;
+    sbr_world_desc D = Desc(C, 64);
     D.Lod.FullDetailDistance = 1e6; // every tile at full resolution: pixels hit single voxels
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
-    UserShade U{};
-    const sbrv3 Colours[5] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 0}, {0.2f, 0.9f, 0.7f}};
-    for (int I = 0; I < 5; ++I)
-    {
-        U.Palette[I] = sbr_palette_entry{};
-        U.Palette[I].Albedo = Colours[I];
-        U.Palette[I].Roughness = 0.5f;
-    }
+    UserShade U = TestPalette(0.5f);
     ASSERT_EQ(SBR_SetWorldPalette(W, 0, 5, U.Palette), SBR_OK) << SBR_GetLastError();
     sbr_palette_entry Back[5];
     ASSERT_EQ(SBR_GetWorldPalette(W, 0, 5, Back), SBR_OK);
@@ -512,7 +483,7 @@ TEST(WorldChannels, CpuRenderShadesFromTheWorldPaletteAndTheUserCallback)
     ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Albedo.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
     O.Shading = SBR_SHADING_USER;
     EXPECT_EQ(SBR_RenderWorldCPU(W, &C, &O, User.data(), nullptr, nullptr), SBR_ERROR_INVALID_ARGUMENT);
-    O.ShadeFn = UserFn;
+    O.ShadeFn = UserShadeFn;
     O.ShadeUserData = &U;
     ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, User.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
     auto Near = [](const uint8_t* P, sbrv3 Linear) {
@@ -531,9 +502,8 @@ TEST(WorldChannels, CpuRenderShadesFromTheWorldPaletteAndTheUserCallback)
             ++Hits;
             const size_t I = 4 * (size_t(Py) * C.View.Width + Px);
             const uint8_t Mat = Material(V.X, V.Y, V.Z);
-            AlbedoOk += Near(&Albedo[I], Colours[Mat]);
-            const float F = std::min(1.0f, std::max(0.0f, SBR_FloatFromHalf(Rough(V.X, V.Y, V.Z))));
-            UserOk += Near(&User[I], sbrv3{Colours[Mat].X * F, Colours[Mat].Y, Colours[Mat].Z * (1 - F)});
+            AlbedoOk += Near(&Albedo[I], kAlbedos[Mat]);
+            UserOk += Near(&User[I], UserShadeOf(kAlbedos[Mat], Rough(V.X, V.Y, V.Z)));
         }
     ASSERT_GT(Hits, Np / 2);
     // The brute-force step may pick the neighbour where a ray grazes an edge: allow 1%.

@@ -7,7 +7,6 @@
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -23,7 +22,7 @@ double EqualFraction(const std::vector<uint8_t>& A, const std::vector<uint8_t>& 
     return double(Eq) / double(N);
 }
 
-// The same formula as GLSL (SBR_SetWorldRenderShader) and as a CPU callback.
+// UserShadeFn's formula (world_channel_reference.h) as GLSL (SBR_SetWorldRenderShader).
 const char* const kUserGlsl = R"(
 vec3 sbr_user_shade(SbrHit H)
 {
@@ -33,35 +32,16 @@ vec3 sbr_user_shade(SbrHit H)
     return vec3(A.x * F, A.y, A.z * (1.0 - F));
 }
 )";
-struct UserData
-{
-    sbr_palette_entry Palette[5];
-};
-sbrv3 UserFn(const sbr_shade_input* In, void* U)
-{
-    sbr_value M{}, R{};
-    SBR_ReadRecord(In->Scene, In->Record, 1, &M);
-    SBR_ReadRecord(In->Scene, In->Record, 2, &R);
-    const sbrv3 A = static_cast<const UserData*>(U)->Palette[M.U8[0] % 5].Albedo;
-    const float F = std::min(1.0f, std::max(0.0f, SBR_FloatFromHalf(R.U16[0])));
-    return sbrv3{A.X * F, A.Y, A.Z * (1 - F)};
-}
 
 TEST(WorldGpuChannels, PaletteShadingEqualsTheCpuFrame)
 {
     const sbr_world_camera C = Cam(20, 20, 96, 64);
-    sbr_world_desc D = Desc(C);
-    D.ViewDistance = 80;
+    const sbr_world_desc D = Desc(C, 80);
     sbr_world* W = nullptr;
     ASSERT_EQ(SBR_CreateWorld(&D, &W), SBR_OK) << SBR_GetLastError();
     ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK) << SBR_GetLastError();
-    sbr_palette_entry P[5] = {};
-    const sbrv3 Colours[5] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 0}, {0.2f, 0.9f, 0.7f}};
-    for (int I = 0; I < 5; ++I)
-    {
-        P[I].Albedo = Colours[I];
-        P[I].Roughness = 1;
-    }
+    UserShade U = TestPalette(1);
+    sbr_palette_entry* P = U.Palette;
     P[3].Emission = sbrv3{0.25f, 0.1f, 0};
     ASSERT_EQ(SBR_SetWorldPalette(W, 0, 5, P), SBR_OK) << SBR_GetLastError();
     sbr_world_render_options RO{};
@@ -107,9 +87,7 @@ TEST(WorldGpuChannels, PaletteShadingEqualsTheCpuFrame)
         EXPECT_NE(std::string(SBR_GetLastError()).find("user shader line"), std::string::npos) << SBR_GetLastError();
         ASSERT_EQ(SBR_SetWorldRenderShader(G, kUserGlsl), SBR_OK) << SBR_GetLastError();
         ASSERT_EQ(SBR_DrawWorld(G, W, &C, &O, &T, nullptr), SBR_OK) << SBR_GetLastError();
-        UserData U{};
-        std::memcpy(U.Palette, P, sizeof U.Palette);
-        O.ShadeFn = UserFn;
+        O.ShadeFn = UserShadeFn;
         O.ShadeUserData = &U;
         Cpu.assign(4 * Np, 0);
         ASSERT_EQ(SBR_RenderWorldCPU(W, &C, &O, Cpu.data(), nullptr, nullptr), SBR_OK) << SBR_GetLastError();
@@ -122,7 +100,7 @@ TEST(WorldGpuChannels, PaletteShadingEqualsTheCpuFrame)
     Both(SBR_SHADING_ALBEDO, 0.0, Cpu, Gpu);
     size_t Palette = 0;
     for (size_t I = 0; I < Np; ++I)
-        for (const sbrv3& A : Colours)
+        for (const sbrv3& A : kAlbedos)
         {
             const sbrv3 E = SBR_ColourToSRGB(A);
             if (std::abs(int(Gpu[4 * I]) - int(E.X * 255 + 0.5f)) <= 1 && std::abs(int(Gpu[4 * I + 1]) - int(E.Y * 255 + 0.5f)) <= 1 &&
