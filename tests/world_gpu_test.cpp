@@ -9,6 +9,7 @@
 // One fixture makes the world around the start camera and a first GPU copy (the test skips
 // without OpenGL 4.5), and owns every world and copy a test makes.
 #include "world_reference.h"
+#include "world_gpu/world_gpu.h"
 
 #include <gtest/gtest.h>
 
@@ -383,4 +384,47 @@ TEST_F(WorldGpu, EditsWhileATileUploadsAndOnShownTiles)
     Frame Shot;
     ASSERT_EQ(SBR_RenderWorldGPU(W, &C, &O, Shot.Rgba.data(), Shot.Depth.data(), nullptr), SBR_OK) << SBR_GetLastError();
     EXPECT_GE(EqualFraction(Cpu(W, C, O), Shot), 0.999);
+}
+
+// A pool with room for the resident set but little more, after a walk that leaves its free space
+// in pieces and levels to replace: everything sent (SBR_WORLD_GPU_UPLOAD_ALL) still shows every
+// resident tile, and the frame equals the CPU's. The walk settles every step, so the resident sets
+// do not depend on the workers' timing.
+TEST_F(WorldGpu, AFragmentedPoolStillShowsEveryResidentTileAfterUploadAll)
+{
+    const sbr_world_camera Start = C;
+    auto Walk = [&](sbr_world_render_data* Cp) {
+        std::mt19937_64 Rng(7);
+        C = Start;
+        for (int Step = 0; Step < 100; ++Step)
+        {
+            C.Eye.Voxel.X += int64_t(Rng() % 41) - 20;
+            C.Eye.Voxel.Z += int64_t(Rng() % 41) - 20;
+            ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
+            sbr_world_gpu_stats St{};
+            ASSERT_EQ(SBR_UpdateWorldRenderData(Cp, W, 0, &St), SBR_OK) << SBR_GetLastError();
+            ASSERT_LE(St.PoolUsedBytes, St.PoolBytes);
+        }
+        C = Start;
+        ASSERT_EQ(SBR_SettleWorld(W, &C), SBR_OK);
+    };
+    // The walk once, for the resident set it leaves; a copy with an eighth more than that set takes.
+    Walk(D);
+    const sbr_world_gpu_stats Need = UploadAll(D, W);
+    ASSERT_EQ(Need.TilesWaiting, 0u);
+    sbr_world_render_data* Tight = Copy(W, 256 << 10, Need.PoolUsedBytes + Need.PoolUsedBytes / 8);
+    ASSERT_NE(Tight, nullptr);
+    const uint64_t Made = UploadAll(Tight, W).GpuBytes;
+    Walk(Tight);
+    ASSERT_TRUE(sbr::wgpu::EmptyPoolHolds(*Tight)); // the resident set fits the pool's heaps
+    const sbr_world_gpu_stats St = UploadAll(Tight, W);
+    EXPECT_EQ(St.TilesWaiting, 0u);
+    EXPECT_EQ(St.TilesPending, 0u);
+    EXPECT_EQ(St.TilesShown, ResidentTiles(W));
+    EXPECT_LE(St.PoolUsedBytes, St.PoolBytes);
+    EXPECT_EQ(St.GpuBytes, Made); // laid out anew in its own buffers: nothing grew
+    sbr_render_options O{};
+    O.LodPixels = 1;
+    EXPECT_GE(EqualFraction(Cpu(W, C, O), Gpu(Tight, W, C, O)), 0.999);
+    EXPECT_EQ(Holes(Cpu(W, C, O), Gpu(Tight, W, C, O)), 0u);
 }

@@ -4,8 +4,9 @@
 // created.
 //
 // The pool's bytes (PoolBytes, or 7/8 of the world's memory budget) are split between the heaps as
-// the tiles resident at creation need them (node runs given half as much again, far pointers four
-// times as much), so no buffer grows or is made while tiles arrive: no frame pays for an
+// the tiles resident at creation need them (node runs given an eighth more, for the ends of the
+// buffers that no run straddles, far pointers four times as much), so no buffer grows or is made
+// while tiles arrive: no frame pays for an
 // allocation or a GPU copy of a buffer. A level's blocks take one run of pool blocks (the kernel
 // adds the run's start to the tile's own block indices); each block's node run, streams and far
 // pointers take runs of their own, exact for a tile never edited and with room to grow in place (an
@@ -33,17 +34,22 @@ bool RangeAlloc::Alloc(uint64_t N, uint64_t& Out)
 {
     Out = 0;
     if (N == 0) return true;
+    // Best fit (the lowest of the smallest runs that hold N): the large free runs stay whole for
+    // the large runs a full block's records need.
+    auto Best = Free_.end();
     for (auto It = Free_.begin(); It != Free_.end(); ++It)
-    {
-        if (It->second < N) continue;
-        Out = It->first;
-        const uint64_t Rest = It->second - N;
-        Free_.erase(It);
-        if (Rest) Free_[Out + N] = Rest;
-        Used_ += N;
-        return true;
-    }
-    return false;
+        if (It->second >= N && (Best == Free_.end() || It->second < Best->second))
+        {
+            Best = It;
+            if (It->second == N) break;
+        }
+    if (Best == Free_.end()) return false;
+    Out = Best->first;
+    const uint64_t Rest = Best->second - N;
+    Free_.erase(Best);
+    if (Rest) Free_[Out + N] = Rest;
+    Used_ += N;
+    return true;
 }
 
 void RangeAlloc::Release(uint64_t At, uint64_t N)
@@ -143,6 +149,36 @@ uint32_t NodeRunCap(uint32_t Used, bool Room)
     return uint32_t(std::min<uint64_t>(sbr::kEntriesPerBlock, (Want + 7) & ~uint64_t(7)));
 }
 
+// What a level of every resident tile's scene takes in an empty pool, placed as PlaceLevel places
+// it (an edited tile with its room).
+struct Need
+{
+    uint64_t NodeWords = 0, NodeRunMax = 0, RecWords = 0, FarSlots = 0, Blocks = 0;
+};
+
+Need NeedOf(const sbr_render_data& Rd, const sbr_world& W)
+{
+    Need N;
+    for (const auto& KV : W.Tiles)
+        if (const sbr_svo* S = KV.second->Scene)
+        {
+            const bool Room = KV.second->Dirty;
+            auto Sized = [Room](uint64_t K) { return Room ? WithRoom(K) : K; };
+            N.Blocks += LevelCap(uint32_t(S->Blocks.size()), Room);
+            for (const sbr::Block* B : S->Blocks)
+            {
+                const uint64_t Run = RunWords(Rd, NodeRunCap(std::min<uint32_t>(B->NextFreeSlot, sbr::kEntriesPerBlock), Room));
+                N.NodeWords += Run;
+                N.NodeRunMax = std::max(N.NodeRunMax, Run);
+                if (Rd.HasRecords)
+                    for (uint32_t St = 0; St < Rd.Streams && St < B->Streams.Count(); ++St)
+                        N.RecWords += Sized((B->Streams[St].Bytes.size() + 3) / 4);
+                N.FarSlots += Sized(B->FarPtrs.size());
+            }
+        }
+    return N;
+}
+
 // Makes buffer B whole at Bytes bytes.
 sbr_result MakeBuffer(sbr_render_data& Rd, const char* Function, gl::GpuBuffer& B, uint64_t Bytes)
 {
@@ -164,22 +200,9 @@ sbr_result InitPool(sbr_world_render_data& D, const char* Function, uint64_t Poo
     P.DirWords = Entry * Blocks;
     P.NodeChunkWords = LimitWords;
     // What the resident tiles take (an edited one with its room): the split of the pool's bytes.
-    double NodeBytes = 0, RecBytes = 0, FarBytes = 0;
-    for (const auto& KV : W.Tiles)
-        if (const sbr_svo* S = KV.second->Scene)
-        {
-            const bool Room = KV.second->Dirty;
-            auto Sized = [Room](uint64_t N) { return double(Room ? WithRoom(N) : N); };
-            for (const sbr::Block* B : S->Blocks)
-            {
-                NodeBytes += 4.0 * double(RunWords(Rd, NodeRunCap(std::min<uint32_t>(B->NextFreeSlot, sbr::kEntriesPerBlock), Room)));
-                if (Rd.HasRecords)
-                    for (uint32_t St = 0; St < Rd.Streams && St < B->Streams.Count(); ++St)
-                        RecBytes += 4.0 * Sized((B->Streams[St].Bytes.size() + 3) / 4);
-                FarBytes += 8.0 * Sized(B->FarPtrs.size());
-            }
-        }
-    NodeBytes *= 1.5;
+    const Need N = NeedOf(Rd, W);
+    double NodeBytes = 4.0 * double(N.NodeWords), RecBytes = 4.0 * double(N.RecWords), FarBytes = 8.0 * double(N.FarSlots);
+    NodeBytes *= 1.125;
     FarBytes *= 4;
     if (NodeBytes + RecBytes == 0) (Rd.HasRecords ? RecBytes : NodeBytes) = 1;
     if (!Rd.HasRecords) RecBytes = 0;
@@ -264,6 +287,19 @@ bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint
         Pl.FarCap = uint32_t(Cap);
     }
     return true;
+}
+
+uint32_t LevelCap(uint32_t Blocks, bool Room) { return std::max<uint32_t>(1, Room ? Blocks + Blocks / 4 + 1 : Blocks); }
+
+bool EmptyPoolHolds(const sbr_world_render_data& D)
+{
+    const Pool& P = D.P;
+    const Need N = NeedOf(*D.Rd, *D.World);
+    // Node runs never straddle two buffers: each buffer may leave less than one run unused.
+    uint64_t NodeRoom = 0;
+    for (const RangeAlloc& A : P.Nodes) NodeRoom += A.Capacity() > N.NodeRunMax ? A.Capacity() - N.NodeRunMax : 0;
+    return N.NodeWords <= NodeRoom && N.RecWords <= P.Records.Capacity() && N.FarSlots <= P.Far.Capacity() &&
+           N.Blocks <= P.Blocks.Capacity();
 }
 
 void ReleaseLevel(sbr_world_render_data& D, GpuLevel& L)

@@ -15,7 +15,10 @@
 // near as its distance past the view distance's edge, so that it is there before the view reaches it. An edit of
 // a tile whose scene is the one shown rewrites its changed blocks in place, all in the same update
 // (so no frame sees half an edit); one that outgrew the tile's run of blocks uploads the tile
-// anew as a Next. An eviction frees the tile's space; nothing else is sent again.
+// anew as a Next. An eviction frees the tile's space; nothing else is sent again. A tile that must
+// go (every pending one, with no budget) and finds no room, while the pool would hold every
+// resident tile's scene, has the pool laid out anew: every tile's scene placed and sent again, so
+// that pieces of free space never keep a resident tile off the GPU.
 #include "world_gpu/world_gpu.h"
 
 #include "core/error.h"
@@ -168,7 +171,7 @@ sbr_result Advance(Sender& S, GpuTile& G, const TileState& T, bool Must)
     if (G.NeedNext)
     {
         // An edited tile gets spare blocks in its run, for edits that add blocks.
-        const uint32_t Cap = std::max<uint32_t>(1, T.Dirty ? NB + NB / 4 + 1 : NB);
+        const uint32_t Cap = LevelCap(NB, T.Dirty);
         if (!PlaceLevel(S.D, Scene, Cap, T.Dirty, G.Next))
         {
             G.Waiting = true;
@@ -208,6 +211,27 @@ sbr_result Advance(Sender& S, GpuTile& G, const TileState& T, bool Must)
     G.Shown = std::move(G.Next);
     G.Next = GpuLevel{};
     ++S.St.TilesCompleted;
+    return SBR_OK;
+}
+
+// Every tile's levels freed and its current scene placed again and sent, nearest first, into the
+// emptied pool: the pool's free space in one piece again, for a tile that must go and found none.
+sbr_result Repack(Sender& S)
+{
+    sbr_world_render_data& D = S.D;
+    const sbr_world& W = *D.World;
+    std::vector<std::pair<double, GpuTile*>> All;
+    for (auto& KV : D.Tiles)
+    {
+        ReleaseLevel(D, KV.second.Shown);
+        Restart(D, KV.second);
+        All.emplace_back(Resident(W, KV.first)->Distance, &KV.second);
+    }
+    std::sort(All.begin(), All.end(), [](const std::pair<double, GpuTile*>& A, const std::pair<double, GpuTile*>& B) {
+        return A.first < B.first;
+    });
+    for (const auto& P : All)
+        if (sbr_result E = Advance(S, *P.second, *Resident(W, P.second->Key), true)) return E;
     return SBR_OK;
 }
 
@@ -268,6 +292,13 @@ sbr_result Update(sbr_world_render_data& D, const char* Function, bool All, sbr_
         if (!Must && S.Spent()) break; // the tiles a frame may not miss came first
         if (sbr_result E = Advance(S, G, *Resident(W, G.Key), Must)) return E;
     }
+    // A tile that had to go (all of them, for All) and found no room although the pool holds the
+    // whole resident set: the free space is in pieces (or held by the levels it replaces), so the
+    // pool is laid out anew.
+    bool Stuck = false;
+    for (const auto& P : Pending) Stuck = Stuck || (P.second->Waiting && (All || P.first < 0));
+    if (Stuck && EmptyPoolHolds(D))
+        if (sbr_result E = Repack(S)) return E;
     gl::FlushStaging(*D.Rd);
     if (sbr_result E = gl::CheckGl(*D.Rd, Function, "uploading the world's tiles")) return E;
     PoolStats(D, St);

@@ -28,7 +28,7 @@
 namespace sbr {
 namespace wgpu {
 
-// First-fit allocation of runs of units in [0, Capacity), freed runs merged with their neighbours.
+// Best-fit allocation of runs of units in [0, Capacity), freed runs merged with their neighbours.
 class RangeAlloc
 {
 public:
@@ -122,6 +122,11 @@ bool PlaceLevel(sbr_world_render_data& D, const sbr_svo& Scene, uint32_t Cap, bo
 // Makes block B of level L fit Blk (its records and far pointers moved to new runs when they outgrew
 // theirs); false when the pool has no room.
 bool FitBlock(sbr_world_render_data& D, const sbr::Block& Blk, GpuLevel& L, uint32_t B);
+// Pool blocks of a level of Blocks blocks (an edited tile's run has a quarter spare, for edits that
+// add blocks).
+uint32_t LevelCap(uint32_t Blocks, bool Room);
+// Whether the pool, emptied, holds a level of every resident tile's current scene.
+bool EmptyPoolHolds(const sbr_world_render_data& D);
 // Frees everything of L.
 void ReleaseLevel(sbr_world_render_data& D, GpuLevel& L);
 // Where gl::PutBlock writes block B of level L.
