@@ -81,16 +81,17 @@ struct Chunked
             N -= K;
         }
     }
-    // Copies [From, From + N) to Dst.
-    void CopyOut(size_t From, size_t N, T* Dst) const
+    // Appends the bytes of [From, From + N) to Out (a byte vector with the capacity for them: no
+    // zero fill before the copy).
+    template <typename ByteVec>
+    void AppendBytes(size_t From, size_t N, ByteVec& Out) const
     {
         while (N)
         {
             const size_t At = From & (kChunk - 1), K = std::min(N, kChunk - At);
-            const T* Src = Chunks[From >> Shift] + At;
-            for (size_t I = 0; I < K; ++I) Dst[I] = Src[I]; // short runs: no call
+            const uint8_t* Src = reinterpret_cast<const uint8_t*>(Chunks[From >> Shift] + At);
+            Out.insert(Out.end(), Src, Src + K * sizeof(T));
             From += K;
-            Dst += K;
             N -= K;
         }
     }
@@ -238,19 +239,7 @@ struct Emitter
     template <bool Attrs>
     uint32_t PushSiblings(Stream& St, const NodeOut<Attrs>* Kids, uint32_t NK) const
     {
-        if (St.Bias + St.Masks.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc(); // 32-bit node indices
-        const uint32_t First = uint32_t(St.Bias + St.Masks.Size);
-        uint16_t Masks[8];
-        uint32_t Children[8];
-        uint32_t WithChildren = 0;
-        for (uint32_t K = 0; K < NK; ++K)
-        {
-            Masks[K] = uint16_t(Kids[K].Masks);
-            if (NonLeafMask(Kids[K].Masks)) Children[WithChildren++] = Kids[K].Child;
-        }
-        St.Masks.Append(Masks, NK);
-        St.Children.Append(Children, WithChildren);
-        St.ArraySizes.PushBack(uint8_t(NK | WithChildren << 4));
+        const uint32_t First = PushSiblingNodes<Attrs>(St, Kids, NK);
         if constexpr (Attrs)
         {
             uint32_t Words[8 * 8 * 2];
@@ -265,10 +254,38 @@ struct Emitter
                     if (HasNormal) Words[W++] = Kids[K].Nrm[R];
                 }
             }
-            St.ArrayRecords.PushBack(uint8_t(Records));
-            St.Attrs.Append(Words, W);
+            PushSiblingRecords(St, Words, W, Records);
         }
         return First;
+    }
+
+    // PushSiblings' first part: the array's masks and child indices (St.Masks, Children,
+    // ArraySizes). Returns the index of its first node.
+    template <bool Attrs>
+    uint32_t PushSiblingNodes(Stream& St, const NodeOut<Attrs>* Kids, uint32_t NK) const
+    {
+        if (St.Bias + St.Masks.Size + NK >= 0xFFFFFFF0ull) throw std::bad_alloc(); // 32-bit node indices
+        const uint32_t First = uint32_t(St.Bias + St.Masks.Size);
+        uint16_t Masks[8];
+        uint32_t Children[8];
+        uint32_t WithChildren = 0;
+        for (uint32_t K = 0; K < NK; ++K)
+        {
+            Masks[K] = uint16_t(Kids[K].Masks);
+            if (NonLeafMask(Kids[K].Masks)) Children[WithChildren++] = Kids[K].Child;
+        }
+        St.Masks.Append(Masks, NK);
+        St.Children.Append(Children, WithChildren);
+        St.ArraySizes.PushBack(uint8_t(NK | WithChildren << 4));
+        return First;
+    }
+
+    // PushSiblings' second part, with attributes: the array's Records records, W words (per
+    // record its colour word, then its normal word, each where the scene has it).
+    void PushSiblingRecords(Stream& St, const uint32_t* Words, uint32_t W, uint32_t Records) const
+    {
+        St.ArrayRecords.PushBack(uint8_t(Records));
+        St.Attrs.Append(Words, W);
     }
 
     // Col[J] and Nrm[J] = Summarise(Kids[J].A), the same bits, for J < NK (each left as it is where
@@ -397,25 +414,27 @@ struct Packer
         return NodeRef{uint32_t(B), uint32_t(G - First[B])};
     }
 
-    // 2. Fill block Bi (blocks are independent, so this runs in parallel).
+    // 2. Fill block Bi (blocks are independent, so this runs in parallel). A block's records are
+    // consecutive in each region's stream: they are copied one run per region it spans.
     void Fill(size_t Bi)
     {
         Block& Blk = *Scene.Blocks[Bi];
         uint64_t Begin = First[Bi], End = First[Bi + 1];
         Blk.NextFreeSlot = uint32_t(End - Begin);
         size_t RI = StartRegion[Bi];
-        size_t Attr = StartAttr[Bi];
+        size_t Attr = StartAttr[Bi], RunFrom = Attr;
         size_t ChildCur = StartChild[Bi];
-        if (AttrWords) Blk.Records().resize(BlockWords[Bi] * 4); // exact: the tables hold no slack
+        Vec<uint8_t>& Recs = Blk.Records();
+        if (AttrWords) Recs.reserve(BlockWords[Bi] * 4); // exact: the tables hold no slack
         if (Records) Blk.GroupBase.reserve((size_t(End - Begin) + 7) / 8);
-        uint32_t RecordCount = 0; // without built-in attributes: records so far
-        size_t OutWords = 0;
+        uint32_t RecordCount = 0; // records so far
         for (uint64_t G = Begin; G < End; ++G)
         {
             while (G >= Regions[RI].GlobalEnd)
             {
+                if (AttrWords) Regions[RI].St->Attrs.AppendBytes(RunFrom, Attr - RunFrom, Recs);
                 ++RI;
-                Attr = Regions[RI].AttrBegin;
+                Attr = RunFrom = Regions[RI].AttrBegin;
                 ChildCur = Regions[RI].ChildBegin;
             }
             const Region& R = Regions[RI];
@@ -437,21 +456,15 @@ struct Packer
                 }
             }
             Blk.Entries[G - Begin] = Word;
-            if (AttrWords)
+            if (Records)
             {
-                uint32_t Cnt = PopCount(Masks >> 8);
-                if (!((G - Begin) & 7u)) Blk.GroupBase.push_back(uint32_t(OutWords / AttrWords)); // the rank directory
-                uint32_t* Dst = reinterpret_cast<uint32_t*>(Blk.Records().data());
-                R.St->Attrs.CopyOut(Attr, size_t(Cnt) * AttrWords, Dst + OutWords);
-                OutWords += size_t(Cnt) * AttrWords;
+                if (!((G - Begin) & 7u)) Blk.GroupBase.push_back(RecordCount); // the rank directory
+                const uint32_t Cnt = PopCount(Masks >> 8);
+                RecordCount += Cnt;
                 Attr += size_t(Cnt) * AttrWords;
             }
-            else if (Records)
-            {
-                if (!((G - Begin) & 7u)) Blk.GroupBase.push_back(RecordCount);
-                RecordCount += PopCount(Masks >> 8);
-            }
         }
+        if (AttrWords) Regions[RI].St->Attrs.AppendBytes(RunFrom, Attr - RunFrom, Recs);
         Blk.FarPtrs.shrink_to_fit();
         if (Records) ClearGroupTail(Blk);
     }

@@ -17,6 +17,19 @@ struct ColumnBuilder
     uint32_t AttrWords;
     Emitter E;
     int32_t LeafSize; // side of the tree's leaves (a power of two; above 1: reduced leaves)
+    // Per layer: the colour record Summarise gives a voxel node whose voxels all lie in that layer
+    // (its colour sums are n times the layer's colour value plus 0, BuildVoxels, so their mean is
+    // that value plus 0 exactly).
+    uint32_t LayerMean[HeightField::kMaxLayers] = {};
+
+    void Prepare()
+    {
+        for (uint32_t K = 0; K < F.Layers; ++K)
+        {
+            const sbrv3& Q = F.LayerColourValue[K];
+            LayerMean[K] = SBR_PackColour(sbrv3{float(double(Q.X) + 0.0), float(double(Q.Y) + 0.0), float(double(Q.Z) + 0.0)});
+        }
+    }
 
     uint32_t Layer(int64_t Y) const
     {
@@ -124,9 +137,11 @@ struct ColumnBuilder
 
     // A node just above the voxels (box (X, Y, Z) of side 2): its occupied voxels, their records
     // and its aggregate from its four columns, in octant order (as Finish with LeafRecord gives
-    // them: a voxel's aggregate is its values times 1).
-    template <bool Attrs>
-    bool BuildVoxels(int32_t X, int32_t Y, int32_t Z, NodeOut<Attrs>& Out) const
+    // them: a voxel's aggregate is its values times 1). ToWords: the records go to Words as
+    // PushSiblings lays them out (each record's colour, then normal, where the scene has them),
+    // not to Out.Col and Out.Nrm.
+    template <bool Attrs, bool ToWords = false>
+    bool BuildVoxels(int32_t X, int32_t Y, int32_t Z, NodeOut<Attrs>& Out, uint32_t* Words = nullptr) const
     {
         const int64_t Yw = F.Y0 + Y;
         const size_t C0 = size_t(Z) * size_t(N) + size_t(X);
@@ -145,6 +160,10 @@ struct ColumnBuilder
         if constexpr (Attrs)
         {
             const uint32_t L[2] = {Layer(Yw), Layer(Yw + 1)};
+            // Both rows in one layer (all but the nodes a layer boundary splits): the colour sum of
+            // the n <= 8 voxels is n copies of one float's value, exact in a double at every step,
+            // so it is n times that value (plus 0: the sum of copies of -0 is +0).
+            const bool OneLayer = L[0] == L[1];
             Aggregate T = Aggregate::Zero();
             uint32_t Rank = 0;
             for (uint32_t M = Occ; M; M &= M - 1)
@@ -155,11 +174,19 @@ struct ColumnBuilder
                 // anywhere in the node's rows, so a branch would be mispredicted often.
                 const uint32_t Exposed = uint32_t(Yw + int64_t(DY) >= C.ExposedFrom), Mask = 0u - Exposed;
                 const sbrv3* const Value[2] = {&F.EnclosedValue, &C.Value};
-                Out.Col[Rank] = F.LayerColour[L[DY]];
-                Out.Nrm[Rank] = (C.Packed & Mask) | (F.Enclosed & ~Mask);
+                const uint32_t VCol = F.LayerColour[L[DY]], VNrm = (C.Packed & Mask) | (F.Enclosed & ~Mask);
+                if constexpr (ToWords)
+                {
+                    if (E.HasColour) *Words++ = VCol;
+                    if (E.HasNormal) *Words++ = VNrm;
+                }
+                else
+                {
+                    Out.Col[Rank] = VCol;
+                    Out.Nrm[Rank] = VNrm;
+                }
                 ++Rank;
-                T.W += 1.0;
-                if (E.HasColour)
+                if (E.HasColour && !OneLayer)
                 {
                     const sbrv3& QC = F.LayerColourValue[L[DY]];
                     T.C[0] += double(QC.X);
@@ -173,6 +200,14 @@ struct ColumnBuilder
                     T.N[1] += double(QN.Y);
                     T.N[2] += double(QN.Z);
                 }
+            }
+            T.W = double(Rank); // the sum of Rank ones
+            if (E.HasColour && OneLayer)
+            {
+                const sbrv3& QC = F.LayerColourValue[L[0]];
+                T.C[0] = T.W * double(QC.X) + 0.0;
+                T.C[1] = T.W * double(QC.Y) + 0.0;
+                T.C[2] = T.W * double(QC.Z) + 0.0;
             }
             Out.A = T;
         }
@@ -199,11 +234,105 @@ struct ColumnBuilder
         return ReduceBox<Attrs>(*this, Memo, X, Y, Z, S, Out);
     }
 
+    // A full-resolution node of side 4 (box (X, Y, Z)), the commonest node with stored children:
+    // Build and Finish for it in one, the same stream contents, records and aggregate. Its
+    // children are voxel nodes (BuildVoxels) and full boxes of side 2 (one layer each, the
+    // Enclosed normal). Where each row of its children lies in one layer, a voxel node's colour
+    // record is its layer's (LayerMean): only the normals are summarised.
+    bool BuildAboveVoxels(Stream& St, int32_t X, int32_t Y, int32_t Z, NodeOut<true>& Out) const
+    {
+        uint8_t Occ8, Full8;
+        Classify8(X, Y, Z, 4, Occ8, Full8);
+        uint32_t Occ = Occ8;
+        if (!Occ) return false;
+        const uint32_t Leaf = Full8, NonLeaf = Occ & ~Leaf & 0xFFu;
+        // The voxel nodes' records straight into their sibling array's words.
+        NodeOut<true> Kids[8];
+        uint32_t KidOct[8], Words[8 * 8 * 2];
+        uint32_t NK = 0, W = 0, Records = 0;
+        const uint32_t RecordWords = uint32_t(E.HasColour) + uint32_t(E.HasNormal);
+        for (uint32_t M = NonLeaf; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            if (BuildVoxels<true, true>(X + int32_t(I & 1) * 2, Y + int32_t(I >> 1 & 1) * 2, Z + int32_t(I >> 2) * 2, Kids[NK],
+                                        Words + W))
+            {
+                const uint32_t Cnt = PopCount(Kids[NK].Masks >> 8);
+                Records += Cnt;
+                W += Cnt * RecordWords;
+                KidOct[NK++] = I;
+            }
+            else
+            {
+                Occ &= ~(1u << I);
+            }
+        }
+        if (!Occ) return false;
+        Out.Masks = (Leaf & 0xFFu) | (Occ << 8);
+        Out.Child = 0;
+        if (NK)
+        {
+            Out.Child = E.PushSiblingNodes<true>(St, Kids, NK);
+            E.PushSiblingRecords(St, Words, W, Records);
+        }
+        // The two rows of children (y and y + 2): each one's layer at its bottom and whether its
+        // voxel rows share it.
+        const int64_t Yw = F.Y0 + Y;
+        const uint32_t RowLayer[2] = {Layer(Yw), Layer(Yw + 2)};
+        const bool OneLayer = RowLayer[0] == Layer(Yw + 1) && RowLayer[1] == Layer(Yw + 3);
+        uint32_t KidCol[8] = {}, KidNrm[8] = {};
+        if (OneLayer)
+        {
+            const Emitter Normals{false, E.HasNormal};
+            Normals.SummariseKids(St.Memo, Kids, NK, KidCol, KidNrm);
+            if (E.HasColour)
+                for (uint32_t K = 0; K < NK; ++K) KidCol[K] = LayerMean[RowLayer[KidOct[K] >> 1 & 1u]];
+        }
+        else
+        {
+            E.SummariseKids(St.Memo, Kids, NK, KidCol, KidNrm);
+        }
+        Aggregate Total = Aggregate::Zero();
+        uint32_t Rank = 0, K = 0;
+        for (uint32_t M = Occ; M; M &= M - 1)
+        {
+            const uint32_t I = LowBit32(M);
+            Aggregate A;
+            if (Leaf >> I & 1u)
+            {
+                // LeafRecord of a full box of side 2.
+                const uint32_t L = RowLayer[I >> 1 & 1u];
+                const sbrv3& QC = F.LayerColourValue[L];
+                const sbrv3& QN = F.EnclosedValue;
+                A = Aggregate::Zero();
+                A.W = 8.0;
+                if (E.HasColour) { A.C[0] = 8.0 * QC.X; A.C[1] = 8.0 * QC.Y; A.C[2] = 8.0 * QC.Z; }
+                if (E.HasNormal) { A.N[0] = 8.0 * QN.X; A.N[1] = 8.0 * QN.Y; A.N[2] = 8.0 * QN.Z; }
+                Out.Col[Rank] = F.LayerColour[L];
+                Out.Nrm[Rank] = F.Enclosed;
+            }
+            else
+            {
+                while (KidOct[K] != I) ++K;
+                A = Kids[K].A;
+                Out.Col[Rank] = KidCol[K];
+                Out.Nrm[Rank] = KidNrm[K];
+            }
+            ++Rank;
+            Total.W += A.W;
+            for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
+        }
+        Out.A = Total;
+        return true;
+    }
+
     // The node of box (X, Y, Z, S), S >= 2, its stored children appended to St (Builder::Build).
     template <bool Attrs>
     bool Build(Stream& St, int32_t X, int32_t Y, int32_t Z, int32_t S, NodeOut<Attrs>& Out) const
     {
         if (S == 2) return BuildVoxels<Attrs>(X, Y, Z, Out);
+        if constexpr (Attrs)
+            if (S == 4 && LeafSize == 1) return BuildAboveVoxels(St, X, Y, Z, Out);
         uint8_t Occ, Full;
         Classify8(X, Y, Z, S, Occ, Full);
         if (!Occ) return false;
@@ -248,8 +377,9 @@ struct ColumnBuilder
 
 double BuildHeightField(sbr_svo& Scene, const HeightField& F, uint32_t LeafLog2, uint32_t Threads, ProgressReporter& Prog)
 {
-    const ColumnBuilder B{F, int32_t(1) << F.Log2, Scene.AttrStride / 4, Emitter{Scene.HasColour, Scene.HasNormal},
-                          int32_t(1) << LeafLog2};
+    ColumnBuilder B{F, int32_t(1) << F.Log2, Scene.AttrStride / 4, Emitter{Scene.HasColour, Scene.HasNormal},
+                    int32_t(1) << LeafLog2};
+    B.Prepare();
     return B.AttrWords ? BuildAll<true>(Scene, B, Threads, Prog) : BuildAll<false>(Scene, B, Threads, Prog);
 }
 

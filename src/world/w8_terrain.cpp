@@ -169,14 +169,27 @@ void* BeginTile(sbr_world_box Tile, const void*, const sbr_allocator* Alloc)
         F->BandPacked[K] = SBR_PackColour(kBand[K]);
         F->BandValue[K] = SBR_UnpackColour(F->BandPacked[K]);
     }
+    // The apron's columns (I or J at -1 or N) are DirectHeight's: the per-axis terms of the rows
+    // and columns just outside the tile once each, the diagonal term per column.
+    const int32_t Edge[2] = {-1, N};
+    double EA[2], EC[2], EB[2], ED[2];
+    for (int K = 0; K < 2; ++K)
+    {
+        EA[K] = SinA(Wrap(P0 + Edge[K]));
+        EC[K] = SinC(Wrap(P0 + Edge[K]));
+        EB[K] = CosB(Wrap(Q0 + Edge[K]));
+        ED[K] = SinD(Wrap(Q0 + Edge[K]));
+    }
     for (int32_t J = -1; J <= N; ++J)
         for (int32_t I = -1; I <= N; ++I)
         {
             int64_t H;
-            if (I >= 0 && J >= 0 && I < N && J < N)
+            const bool InI = I >= 0 && I < N, InJ = J >= 0 && J < N;
+            if (InI && InJ)
                 H = HeightOf(TA[I], TB[J], Contiguous ? TE[I + J] : SinE(Wrap(P0 + I) + Wrap(Q0 + J)), TC[I], TD[J]);
             else
-                H = DirectHeight(Tile.Min.X + I, Tile.Min.Z + J);
+                H = HeightOf(InI ? TA[I] : EA[I >= 0], InJ ? TB[J] : EB[J >= 0], SinE(Wrap(P0 + I) + Wrap(Q0 + J)),
+                             InI ? TC[I] : EC[I >= 0], InJ ? TD[J] : ED[J >= 0]);
             Apron[size_t(J + 1) * A + size_t(I + 1)] = int32_t(H);
         }
     for (int32_t L = 0, Off = 0; L < Levels; ++L)
