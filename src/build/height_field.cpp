@@ -21,21 +21,27 @@ struct ColumnBuilder
     // (its colour sums are n times the layer's colour value plus 0, BuildVoxels, so their mean is
     // that value plus 0 exactly).
     uint32_t LayerMean[HeightField::kMaxLayers] = {};
+    // Per layer: the aggregate of a full box of side 2 in it (LeafRecord's).
+    Aggregate FullPair[HeightField::kMaxLayers] = {};
+    // The layers' tops, past the last layer the largest row (Layer counts the tops at or below a row).
+    int64_t Tops[HeightField::kMaxLayers - 1] = {};
 
     void Prepare()
     {
+        for (uint32_t K = 0; K + 1 < HeightField::kMaxLayers; ++K) Tops[K] = K + 1 < F.Layers ? F.LayerTop[K] : INT64_MAX;
         for (uint32_t K = 0; K < F.Layers; ++K)
         {
             const sbrv3& Q = F.LayerColourValue[K];
             LayerMean[K] = SBR_PackColour(sbrv3{float(double(Q.X) + 0.0), float(double(Q.Y) + 0.0), float(double(Q.Z) + 0.0)});
+            FullPair[K] = BoxAggregate(8.0, Q, F.EnclosedValue);
         }
     }
 
+    // The layer of row Y (LayerTop ascending: the number of tops at or below Y).
     uint32_t Layer(int64_t Y) const
     {
-        uint32_t K = 0;
-        while (K + 1 < F.Layers && Y >= F.LayerTop[K]) ++K;
-        return K;
+        static_assert(HeightField::kMaxLayers == 4, "Layer counts three tops");
+        return uint32_t(Y >= Tops[0]) + uint32_t(Y >= Tops[1]) + uint32_t(Y >= Tops[2]);
     }
 
     // Class of a box of side S at world row Yw whose columns' max height is Hi and min exposure
@@ -114,8 +120,6 @@ struct ColumnBuilder
     void LeafRecord(int32_t X, int32_t Y, int32_t Z, int32_t S, uint32_t& Col, uint32_t& Nrm, Aggregate& A) const
     {
         const double W = double(S) * double(S) * double(S);
-        A = Aggregate::Zero();
-        A.W = W;
         const int64_t Yw = F.Y0 + Y;
         const uint32_t K = Layer(Yw);
         Col = F.LayerColour[K];
@@ -131,8 +135,17 @@ struct ColumnBuilder
                 QN = C.Value;
             }
         }
+        A = BoxAggregate(W, QC, QN);
+    }
+
+    // The aggregate of W voxels of colour QC and normal QN (each where the scene has it).
+    Aggregate BoxAggregate(double W, const sbrv3& QC, const sbrv3& QN) const
+    {
+        Aggregate A = Aggregate::Zero();
+        A.W = W;
         if (E.HasColour) { A.C[0] = W * QC.X; A.C[1] = W * QC.Y; A.C[2] = W * QC.Z; }
         if (E.HasNormal) { A.N[0] = W * QN.X; A.N[1] = W * QN.Y; A.N[2] = W * QN.Z; }
+        return A;
     }
 
     // A node just above the voxels (box (X, Y, Z) of side 2): its occupied voxels, their records
@@ -297,30 +310,25 @@ struct ColumnBuilder
         for (uint32_t M = Occ; M; M &= M - 1)
         {
             const uint32_t I = LowBit32(M);
-            Aggregate A;
+            const Aggregate* A;
             if (Leaf >> I & 1u)
             {
                 // LeafRecord of a full box of side 2.
                 const uint32_t L = RowLayer[I >> 1 & 1u];
-                const sbrv3& QC = F.LayerColourValue[L];
-                const sbrv3& QN = F.EnclosedValue;
-                A = Aggregate::Zero();
-                A.W = 8.0;
-                if (E.HasColour) { A.C[0] = 8.0 * QC.X; A.C[1] = 8.0 * QC.Y; A.C[2] = 8.0 * QC.Z; }
-                if (E.HasNormal) { A.N[0] = 8.0 * QN.X; A.N[1] = 8.0 * QN.Y; A.N[2] = 8.0 * QN.Z; }
+                A = &FullPair[L];
                 Out.Col[Rank] = F.LayerColour[L];
                 Out.Nrm[Rank] = F.Enclosed;
             }
             else
             {
                 while (KidOct[K] != I) ++K;
-                A = Kids[K].A;
+                A = &Kids[K].A;
                 Out.Col[Rank] = KidCol[K];
                 Out.Nrm[Rank] = KidNrm[K];
             }
             ++Rank;
-            Total.W += A.W;
-            for (int C = 0; C < 3; ++C) { Total.C[C] += A.C[C]; Total.N[C] += A.N[C]; }
+            Total.W += A->W;
+            for (int C = 0; C < 3; ++C) { Total.C[C] += A->C[C]; Total.N[C] += A->N[C]; }
         }
         Out.A = Total;
         return true;

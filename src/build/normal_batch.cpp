@@ -12,14 +12,13 @@ namespace sbr {
 namespace build {
 namespace {
 
-inline Double2 Sign2(Double2 V) { return D2Select(V >= D2Splat(0.0), D2Splat(1.0), D2Splat(-1.0)); } // V >= 0 ? 1 : -1
-
-// The octahedral fold of the lower hemisphere (Z < 0) of X, Y.
+// The octahedral fold of the lower hemisphere (Z < 0) of X, Y: there X becomes (1 - |Y|) times
+// (X >= 0 ? 1 : -1), Y likewise (the product by -1 is the sign flip).
 inline void Fold2(Double2 Z, Double2& X, Double2& Y)
 {
-    const Double2 One = D2Splat(1.0);
-    const Double2 Ox = (One - D2Abs(Y)) * Sign2(X);
-    const Double2 Oy = (One - D2Abs(X)) * Sign2(Y);
+    const Double2 One = D2Splat(1.0), Zero = D2Splat(0.0);
+    const Double2 Ox = D2NegUnless(X >= Zero, One - D2Abs(Y));
+    const Double2 Oy = D2NegUnless(Y >= Zero, One - D2Abs(X));
     const Mask2 Low = Z < D2Splat(0.0);
     X = D2Select(Low, Ox, X);
     Y = D2Select(Low, Oy, Y);
@@ -31,8 +30,7 @@ inline void Quantise2(Double2 V, uint32_t Out[2])
 {
     V = D2Max(D2Splat(-1.0), D2Min(D2Splat(1.0), V)) * D2Splat(32767.0);
     const Double2 T = D2Trunc(V), F = V - T;
-    const Double2 R = T + D2Select(F >= D2Splat(0.5), D2Splat(1.0), D2Splat(0.0)) -
-                      D2Select(F <= D2Splat(-0.5), D2Splat(1.0), D2Splat(0.0));
+    const Double2 R = T + D2Keep(F >= D2Splat(0.5), D2Splat(1.0)) - D2Keep(F <= D2Splat(-0.5), D2Splat(1.0));
     int32_t I[2];
     D2StoreInt32(I, R);
     Out[0] = uint32_t(uint16_t(int16_t(I[0])));
@@ -47,7 +45,7 @@ inline uint32_t Finite2(Double2 X, Double2 Y, Double2 Z)
 }
 
 // SBR_PackNormal of (X, Y, Z) lane by lane.
-void PackNormals2(Double2 X, Double2 Y, Double2 Z, const sbrv3& A, const sbrv3& B, uint32_t Out[2])
+SBR_ALWAYS_INLINE void PackNormals2(Double2 X, Double2 Y, Double2 Z, const sbrv3& A, const sbrv3& B, uint32_t Out[2])
 {
     const Double2 L1 = D2Abs(X) + D2Abs(Y) + D2Abs(Z);
     if (Finite2(X, Y, Z) != 3u || MaskBits(L1 <= D2Splat(0.0)))
@@ -66,7 +64,7 @@ void PackNormals2(Double2 X, Double2 Y, Double2 Z, const sbrv3& A, const sbrv3& 
     Out[1] = QX[1] | QY[1] << 16;
 }
 
-void PackNormals2(const sbrv3& A, const sbrv3& B, uint32_t Out[2])
+SBR_ALWAYS_INLINE void PackNormals2(const sbrv3& A, const sbrv3& B, uint32_t Out[2])
 {
     PackNormals2(D2Set(A.X, B.X), D2Set(A.Y, B.Y), D2Set(A.Z, B.Z), A, B, Out);
 }
@@ -133,7 +131,12 @@ void PackNormals(const sbrv3* In, size_t Count, uint32_t* Out)
 {
     size_t I = 0;
     for (; I + 2 <= Count; I += 2) PackNormals2(In[I], In[I + 1], Out + I);
-    for (; I < Count; ++I) Out[I] = SBR_PackNormal(In[I]);
+    if (I < Count)
+    {
+        uint32_t Pair[2]; // a lone last normal in both lanes
+        PackNormals2(In[I], In[I], Pair);
+        Out[I] = Pair[0];
+    }
 }
 
 } // namespace build

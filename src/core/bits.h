@@ -185,6 +185,10 @@ inline Mask2 operator&(Mask2 A, Mask2 B) { return Mask2{_mm_and_pd(A.V, B.V)}; }
 inline uint32_t MaskBits(Mask2 M) { return uint32_t(_mm_movemask_pd(M.V)); }
 // M ? A : B per lane.
 inline Double2 D2Select(Mask2 M, Double2 A, Double2 B) { return Double2{_mm_or_pd(_mm_and_pd(M.V, A.V), _mm_andnot_pd(M.V, B.V))}; }
+// M ? A : +0 per lane (D2Select(M, A, D2Splat(0.0)), one operation).
+inline Double2 D2Keep(Mask2 M, Double2 A) { return Double2{_mm_and_pd(M.V, A.V)}; }
+// M ? A : -A per lane (A times M ? 1 : -1, exactly: the sign bit flipped).
+inline Double2 D2NegUnless(Mask2 M, Double2 A) { return Double2{_mm_xor_pd(A.V, _mm_andnot_pd(M.V, _mm_set1_pd(-0.0)))}; }
 // Each lane rounded to float (the conversion double -> float).
 inline void D2StoreFloats(float* Out, Double2 A)
 {
@@ -224,6 +228,8 @@ inline Mask2 operator==(Double2 A, Double2 B) { return Mask2{{A.V[0] == B.V[0], 
 inline Mask2 operator&(Mask2 A, Mask2 B) { return Mask2{{A.V[0] && B.V[0], A.V[1] && B.V[1]}}; }
 inline uint32_t MaskBits(Mask2 M) { return uint32_t(M.V[0]) | uint32_t(M.V[1]) << 1; }
 inline Double2 D2Select(Mask2 M, Double2 A, Double2 B) { return Double2{{M.V[0] ? A.V[0] : B.V[0], M.V[1] ? A.V[1] : B.V[1]}}; }
+inline Double2 D2Keep(Mask2 M, Double2 A) { return Double2{{M.V[0] ? A.V[0] : 0.0, M.V[1] ? A.V[1] : 0.0}}; }
+inline Double2 D2NegUnless(Mask2 M, Double2 A) { return Double2{{M.V[0] ? A.V[0] : -A.V[0], M.V[1] ? A.V[1] : -A.V[1]}}; }
 inline void D2StoreFloats(float* Out, Double2 A) { Out[0] = float(A.V[0]); Out[1] = float(A.V[1]); }
 inline Double2 D2Trunc(Double2 A) { return Double2{{double(int32_t(A.V[0])), double(int32_t(A.V[1]))}}; }
 inline void D2StoreInt32(int32_t* Out, Double2 A) { Out[0] = int32_t(A.V[0]); Out[1] = int32_t(A.V[1]); }
