@@ -245,14 +245,6 @@ void ReadChannelValue(const sbr_svo& S, uint32_t C, uint32_t Blk, uint32_t Index
 inline uint64_t PackRecord(uint32_t Blk, uint32_t Index) { return ((uint64_t(Blk) << 32) | Index) + 1; }
 // Records a block holds (the record index space every stream shares).
 uint32_t BlockRecordCount(const sbr_svo& S, const Block& B);
-// SBR_ERROR_UNSUPPORTED naming Function when S has user channels, which Function cannot handle yet
-// (GPU render data comes with a later step of the channel design).
-// What names the refused calls ("edits", "files", ...).
-sbr_result UserChannelsUnsupported(const char* Function, const char* What);
-inline sbr_result RefuseUserChannels(const char* Function, const sbr_svo& S, const char* What)
-{
-    return S.Channels && S.UserChannels() ? UserChannelsUnsupported(Function, What) : SBR_OK;
-}
 } // namespace sbr
 
 namespace sbr {

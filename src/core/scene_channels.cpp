@@ -1,5 +1,5 @@
 // A scene's channels as the API shows them: the table (SBR_GetChannelInfo, SBR_FindChannel), a
-// channel's value at a record, and the refusal of the calls that do not handle user channels yet.
+// channel's value at a record.
 #include "core/channels.h"
 #include "core/error.h"
 #include "core/scene.h"
@@ -60,11 +60,6 @@ PublicChannels::PublicChannels(const sbr_channel_desc* Channels, uint32_t N)
         Descs[I].Reduction = uint32_t(C.Reduction);
         std::memcpy(Descs[I].Default.Bytes, &C.Default, sizeof Descs[I].Default.Bytes);
     }
-}
-
-sbr_result UserChannelsUnsupported(const char* Function, const char* What)
-{
-    return Fail(SBR_ERROR_UNSUPPORTED, "%s: %s of scenes with user channels are not supported yet", Function, What);
 }
 
 } // namespace sbr
