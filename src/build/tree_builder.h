@@ -65,7 +65,7 @@ bool ReducedNode(const BuilderT& B, Stream& St, int32_t X, int32_t Y, int32_t Z,
                  NodeOut<Attrs>& Out)
 {
     const int32_t H = S / 2;
-    NodeOut<Attrs> Kids[1];
+    NodeOut<Attrs> Kids[1]{};
     uint32_t KidOct[1] = {0};
     Aggregate Reduced[8];
     for (uint32_t M = NonLeaf; M; M &= M - 1)
